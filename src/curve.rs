@@ -1,0 +1,138 @@
+//! A curve: the list of segments that every spline kind turns into (step 2
+//! of SPEC §5). The CPU evaluators and the GPU upload all consume this list.
+
+use glam::DVec4;
+
+use crate::error::{finite, Result, SplineError};
+use crate::points::Points;
+use crate::sampling::Sampling;
+use crate::segment::Segment;
+
+/// A piecewise cubic curve of `k` segments, parameter `u ∈ [0, k]`,
+/// `u = i + t` on segment `i`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Curve {
+    dim: usize,
+    segments: Vec<Segment>,
+}
+
+impl Curve {
+    /// A curve from segments already built. `dim` is the width of its points.
+    #[must_use]
+    pub fn from_segments(dim: usize, segments: Vec<Segment>) -> Self {
+        Curve { dim, segments }
+    }
+
+    /// Hermite segments (SPEC §1) through `points` with the given `tangents`,
+    /// one per point.
+    ///
+    /// - **Interpolation**: passes through every point.
+    /// - **Tangency**: `h'(0)`, `h'(1)` of each segment are the given tangents.
+    /// - **Continuity**: C¹; C² only if the tangents are chosen for it.
+    ///
+    /// ```
+    /// use splajn::{Curve, Points};
+    /// let p = Points::new(&[[0.0, 0.0], [1.0, 0.0]])?;
+    /// let t = Points::new(&[[1.0, 1.0], [1.0, -1.0]])?;
+    /// let c = Curve::hermite(&p, &t)?;
+    /// assert!((c.velocity(0.0)?.y - 1.0).abs() < 1e-15);
+    /// # Ok::<(), splajn::SplineError>(())
+    /// ```
+    pub fn hermite(points: &Points, tangents: &Points) -> Result<Curve> {
+        points.require("a Hermite spline", 2)?;
+        if tangents.len() != points.len() {
+            return Err(SplineError::ParameterCount { what: "tangents", expected: points.len(), given: tangents.len() });
+        }
+        if tangents.dim() != points.dim() {
+            return Err(SplineError::DimensionMismatch {
+                what: "the tangents".into(),
+                expected: points.dim(),
+                given: tangents.dim(),
+            });
+        }
+        Self::hermite_from_slices(points.dim(), points.as_slice(), tangents.as_slice())
+    }
+
+    /// Hermite segments from points and tangents of equal length; checks
+    /// that the solved tangents are finite (huge inputs can overflow).
+    pub(crate) fn hermite_from_slices(dim: usize, r: &[DVec4], t: &[DVec4]) -> Result<Curve> {
+        debug_assert_eq!(r.len(), t.len());
+        let segments = (0..r.len() - 1).map(|i| Segment::hermite(r[i], r[i + 1], t[i], t[i + 1])).collect();
+        Curve::checked(dim, segments)
+    }
+
+    /// A curve whose geometry is checked to be finite: finite input can
+    /// still overflow (huge coordinates, a phantom point divided by a tiny `s`).
+    pub(crate) fn checked(dim: usize, segments: Vec<Segment>) -> Result<Curve> {
+        for (i, s) in segments.iter().enumerate() {
+            for g in &s.geometry {
+                for axis in 0..4 {
+                    if !g[axis].is_finite() {
+                        return Err(SplineError::Overflow { segment: i, value: g[axis] });
+                    }
+                }
+            }
+        }
+        Ok(Curve { dim, segments })
+    }
+
+    /// Width of the points: 2, 3 or 4.
+    #[must_use]
+    pub fn dim(&self) -> usize {
+        self.dim
+    }
+
+    /// The segments, in order.
+    #[must_use]
+    pub fn segments(&self) -> &[Segment] {
+        &self.segments
+    }
+
+    /// Number of segments `k`; the parameter runs over `[0, k]`.
+    #[must_use]
+    pub fn segment_count(&self) -> usize {
+        self.segments.len()
+    }
+
+    /// The segment and local `t` of a global parameter `u ∈ [0, k]`.
+    pub fn locate(&self, u: f64) -> Result<(usize, f64)> {
+        let u = finite("the parameter u", u)?;
+        let k = self.segments.len();
+        if !(0.0..=k as f64).contains(&u) {
+            return Err(SplineError::ParameterOutOfRange { u, max: k as f64 });
+        }
+        let i = (u.floor() as usize).min(k - 1);
+        Ok((i, u - i as f64))
+    }
+
+    /// Position at the global parameter `u`.
+    pub fn position(&self, u: f64) -> Result<DVec4> {
+        let (i, t) = self.locate(u)?;
+        Ok(self.segments[i].position(t))
+    }
+
+    /// First derivative at `u` (in `u`, which is the derivative in `t`).
+    pub fn velocity(&self, u: f64) -> Result<DVec4> {
+        let (i, t) = self.locate(u)?;
+        Ok(self.segments[i].velocity(t))
+    }
+
+    /// Second derivative at `u`.
+    pub fn acceleration(&self, u: f64) -> Result<DVec4> {
+        let (i, t) = self.locate(u)?;
+        Ok(self.segments[i].acceleration(t))
+    }
+
+    /// The f64 reference samples in the crate's sample order (see
+    /// [`Sampling`]): positions and first derivatives.
+    pub fn sample(&self, sampling: Sampling) -> Result<(Vec<DVec4>, Vec<DVec4>)> {
+        let n = sampling.count(self.segment_count())?;
+        let mut pos = Vec::with_capacity(n);
+        let mut vel = Vec::with_capacity(n);
+        for (i, t) in sampling.params(self.segment_count()) {
+            pos.push(self.segments[i].position(t));
+            vel.push(self.segments[i].velocity(t));
+        }
+        Ok((pos, vel))
+    }
+}

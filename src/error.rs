@@ -1,0 +1,84 @@
+//! Typed errors. Every error carries the data a user needs to find the bad
+//! input: the point index, the parameter, what was expected and what was given.
+
+use thiserror::Error;
+
+/// Everything that can go wrong when building or evaluating a curve.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
+pub enum SplineError {
+    /// Not enough points for the chosen kind and ends.
+    #[error("{what} needs at least {expected} points, but was given {given}")]
+    TooFewPoints { what: &'static str, expected: usize, given: usize },
+    /// A coordinate of a point is NaN or infinite.
+    #[error("point {point} has a non-finite coordinate {axis}: {value}")]
+    NonFinitePoint { point: usize, axis: usize, value: f64 },
+    /// A shape parameter, tangent or evaluation parameter is NaN or infinite.
+    #[error("{what} is not finite: {value}")]
+    NonFiniteParameter { what: &'static str, value: f64 },
+    /// Points of 2, 3 or 4 components only.
+    #[error("points must have 2, 3 or 4 components, not {0}")]
+    UnsupportedDimension(usize),
+    /// A point or vector whose width differs from the rest of its curve.
+    #[error("{what} has {given} components, but the curve has {expected}")]
+    DimensionMismatch { what: String, expected: usize, given: usize },
+    /// Phantom end points divide by `s` (SPEC §3.1).
+    #[error("phantom ends divide by s, so s = {s} (tension {tension}) is not allowed with {ends} ends")]
+    ZeroScale { s: f64, tension: f64, ends: &'static str },
+    /// A tension above 1 would make the scale `s = (1 − T)/2` negative.
+    #[error("tension {tension} gives a negative scale s = {s}; the tension must be at most 1")]
+    NegativeScale { tension: f64, s: f64 },
+    /// The tangent system has no unique solution (SPEC §2.2).
+    #[error("the tangent system is singular: {reason}")]
+    Singular { reason: String },
+    /// A per-point parameter list of the wrong length.
+    #[error("{what} has {given} entries, but the curve has {expected} points")]
+    ParameterCount { what: &'static str, expected: usize, given: usize },
+    /// The local recurrence would amplify round-off beyond the allowed bound (SPEC §2.3).
+    #[error(
+        "the local Hermite recurrence amplifies errors by about {growth:.3e} over {segments} segments, \
+         above the limit {limit:.3e}; use the global spline or fewer points"
+    )]
+    LocalGrowth { segments: usize, growth: f64, limit: f64 },
+    /// Finite input whose tangents or phantom points overflow f64.
+    #[error("segment {segment} overflows: its geometry holds {value} (coordinates too large?)")]
+    Overflow { segment: usize, value: f64 },
+    /// An evaluation parameter outside the curve's domain `[0, k]`.
+    #[error("parameter u = {u} lies outside the curve's domain [0, {max}]")]
+    ParameterOutOfRange { u: f64, max: f64 },
+    /// Sampling needs at least one sample per segment.
+    #[error("samples per segment must be at least 1, not {0}")]
+    ZeroSamples(u64),
+    /// An output slice of the wrong length.
+    #[error("the output holds {given} samples, but the job produces {expected}")]
+    OutputLength { expected: usize, given: usize },
+    /// A job larger than the 32-bit sample indices allow.
+    #[error("the job has {samples} samples; at most {max} fit in one batch")]
+    TooManySamples { samples: u64, max: u64 },
+    /// An error in one curve of a batch.
+    #[error("curve {curve}: {source}")]
+    Curve { curve: usize, source: Box<SplineError> },
+}
+
+impl SplineError {
+    /// Wraps the error with the index of the curve it belongs to.
+    #[must_use]
+    pub fn in_curve(self, curve: usize) -> Self {
+        match self {
+            already @ SplineError::Curve { .. } => already,
+            other => SplineError::Curve { curve, source: Box::new(other) },
+        }
+    }
+}
+
+/// Shorthand for results of this crate's math.
+pub type Result<T, E = SplineError> = std::result::Result<T, E>;
+
+/// Checks that a scalar parameter is finite.
+pub(crate) fn finite(what: &'static str, value: f64) -> Result<f64> {
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        Err(SplineError::NonFiniteParameter { what, value })
+    }
+}

@@ -1,0 +1,141 @@
+//! Kochanek–Bartels (TCB) splines (SPEC §4): Hermite segments whose tangents
+//! are shaped by tension, bias and continuity.
+
+use glam::DVec4;
+
+use crate::cardinal::CardinalEnds;
+use crate::curve::Curve;
+use crate::error::{finite, Result, SplineError};
+use crate::points::Points;
+use crate::segment::Segment;
+
+/// The shape parameters of one point.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Tcb {
+    /// `T`: 0 is Catmull–Rom, 1 gives zero tangents.
+    pub tension: f64,
+    /// `b`: positive leans the tangent towards the incoming chord.
+    pub bias: f64,
+    /// `c`: non-zero breaks the tangent at the point (a corner).
+    pub continuity: f64,
+}
+
+impl Tcb {
+    /// `T = b = c = 0`: Catmull–Rom.
+    pub const CATMULL_ROM: Tcb = Tcb { tension: 0.0, bias: 0.0, continuity: 0.0 };
+
+    /// A triple.
+    #[must_use]
+    pub fn new(tension: f64, bias: f64, continuity: f64) -> Self {
+        Tcb { tension, bias, continuity }
+    }
+
+    fn check(&self) -> Result<()> {
+        finite("the tension", self.tension)?;
+        finite("the bias", self.bias)?;
+        finite("the continuity", self.continuity)?;
+        Ok(())
+    }
+
+    /// The outgoing tangent at `v` (start of the segment `v → next`).
+    fn outgoing(&self, prev: DVec4, v: DVec4, next: DVec4) -> DVec4 {
+        let Tcb { tension: t, bias: b, continuity: c } = *self;
+        ((v - prev) * ((1.0 + b) * (1.0 - c)) + (next - v) * ((1.0 - b) * (1.0 + c))) * ((1.0 - t) / 2.0)
+    }
+
+    /// The incoming tangent at `v` (end of the segment `prev → v`).
+    fn incoming(&self, prev: DVec4, v: DVec4, next: DVec4) -> DVec4 {
+        let Tcb { tension: t, bias: b, continuity: c } = *self;
+        ((v - prev) * ((1.0 + b) * (1.0 + c)) + (next - v) * ((1.0 - b) * (1.0 - c))) * ((1.0 - t) / 2.0)
+    }
+}
+
+/// One triple for the whole curve, or one per point.
+#[derive(Debug, Clone, PartialEq)]
+pub enum TcbParams {
+    /// The same triple at every point.
+    Uniform(Tcb),
+    /// The triple of point `i` shapes the tangents at `V_i`.
+    PerPoint(Vec<Tcb>),
+}
+
+impl TcbParams {
+    fn at(&self, i: usize) -> Tcb {
+        match self {
+            TcbParams::Uniform(p) => *p,
+            TcbParams::PerPoint(v) => v[i],
+        }
+    }
+
+    fn check(&self, points: usize) -> Result<()> {
+        match self {
+            TcbParams::Uniform(p) => p.check(),
+            TcbParams::PerPoint(v) => {
+                if v.len() != points {
+                    return Err(SplineError::ParameterCount { what: "the per-point TCB parameters", expected: points, given: v.len() });
+                }
+                v.iter().try_for_each(Tcb::check)
+            }
+        }
+    }
+}
+
+impl Curve {
+    /// The Kochanek–Bartels spline through `points` (SPEC §4).
+    ///
+    /// - **Interpolation**: passes through every point (open ends: through
+    ///   `V_1 … V_{n−1}`).
+    /// - **Tangency**: outgoing and incoming tangents at `V_i` from the TCB
+    ///   formulas of SPEC §4 with the triple of `V_i`.
+    /// - **Continuity**: C¹ when `c = 0` (and equal triples at a joint);
+    ///   `c ≠ 0` gives a corner; not C² in general.
+    /// - **Ends**: open, duplicated, closed, and clamped, Bessel or relaxed
+    ///   end tangents; with [`Tcb::CATMULL_ROM`] it is Catmull–Rom exactly.
+    ///
+    /// ```
+    /// use splajn::{CardinalEnds, Curve, Points, Tcb, TcbParams};
+    /// let p = Points::new(&[[0.0, 0.0], [1.0, 1.0], [2.0, 0.0], [3.0, 1.0]])?;
+    /// let c = Curve::kochanek_bartels(&p, &TcbParams::Uniform(Tcb::new(0.0, 0.0, 0.5)), CardinalEnds::Duplicate)?;
+    /// assert_eq!(c.segment_count(), 3);
+    /// # Ok::<(), splajn::SplineError>(())
+    /// ```
+    pub fn kochanek_bartels(points: &Points, params: &TcbParams, ends: CardinalEnds) -> Result<Curve> {
+        points.require("a Kochanek–Bartels spline with these ends", ends.min_points())?;
+        params.check(points.len())?;
+        let v = points.as_slice();
+        let n = v.len() - 1;
+        let len = v.len();
+        // Neighbours of V_i: wrapped for closed ends, duplicated otherwise
+        // (the duplicated neighbour of an end is replaced below for the
+        // clamped and relaxed ends, and never used for open ends).
+        let closed = ends == CardinalEnds::Closed;
+        let prev = |i: usize| if i == 0 { if closed { v[n] } else { v[0] } } else { v[i - 1] };
+        let next = |i: usize| if i == n { if closed { v[0] } else { v[n] } } else { v[i + 1] };
+        let out = |i: usize| params.at(i).outgoing(prev(i), v[i], next(i));
+        let inc = |i: usize| params.at(i).incoming(prev(i), v[i], next(i));
+        let seg = |i: usize, j: usize| Segment::hermite(v[i], v[j], out(i), inc(j));
+        let segments: Vec<Segment> = match ends {
+            CardinalEnds::Open => (1..n - 1).map(|i| seg(i, i + 1)).collect(),
+            CardinalEnds::Closed => (0..=n).map(|i| seg(i, (i + 1) % len)).collect(),
+            _ => {
+                let mut s: Vec<Segment> = (0..n).map(|i| seg(i, i + 1)).collect();
+                match ends.end_tangents(v, points.dim())? {
+                    Some((q0, qn)) => {
+                        s[0].geometry[2] = q0;
+                        s[n - 1].geometry[3] = qn;
+                    }
+                    None if ends == CardinalEnds::Relaxed => {
+                        // h'' = 0 at the end points: the natural rows of SPEC §2.1.
+                        let g0 = s[0].geometry;
+                        s[0].geometry[2] = ((g0[1] - g0[0]) * 3.0 - g0[3]) * 0.5;
+                        let gn = s[n - 1].geometry;
+                        s[n - 1].geometry[3] = ((gn[1] - gn[0]) * 3.0 - gn[2]) * 0.5;
+                    }
+                    None => {}
+                }
+                s
+            }
+        };
+        Curve::checked(points.dim(), segments)
+    }
+}

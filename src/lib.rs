@@ -1,0 +1,46 @@
+//! # splajn
+//!
+//! Interpolating cubic splines, tessellated on the GPU.
+//!
+//! The pipeline, one module per step (SPEC §5):
+//!
+//! 1. **points** ([`points`]): the input, 2, 3 or 4 components, checked finite;
+//! 2. **tangents** ([`tangents`], [`cardinal`], [`kochanek`]): each spline kind
+//!    turns its points and end conditions into Hermite or cardinal segments,
+//!    solving the global C² system in f64 in O(k);
+//! 3. **segments** ([`segment`], [`basis`]): every segment is `T · M · G`, a
+//!    basis matrix and a geometry column, collected in a [`Curve`];
+//! 4. **evaluation**: [`table`] flattens a batch of curves into the segment
+//!    table, which [`cpu`] (multi-threaded f32) and [`gpu`] (a WGSL compute
+//!    shader) evaluate at the [`sampling`] plan's parameters;
+//! 5. **output**: positions and first derivatives in the crate's sample order.
+//!
+//! ## Conventions
+//!
+//! - A segment runs over `t ∈ [0, 1]`; a curve of `k` segments over `u ∈ [0, k]`.
+//! - `T = [1 t t² t³]` is a row, `M` is written row by row, row `r` of
+//!   `M · G` is the coefficient of `t^r`.
+//! - Samples: per segment `t = j/n`, `j = 0 … n−1`, then `t = 1` of the last
+//!   segment; `m·n + 1` samples for `m` segments.
+
+pub mod basis;
+pub mod cardinal;
+pub mod cpu;
+pub mod curve;
+pub mod error;
+pub mod kochanek;
+pub mod points;
+pub mod sampling;
+pub mod segment;
+pub mod table;
+pub mod tangents;
+
+pub use basis::Basis;
+pub use cardinal::CardinalEnds;
+pub use curve::Curve;
+pub use error::{Result, SplineError};
+pub use kochanek::{Tcb, TcbParams};
+pub use points::{IntoPoint, Points, Vector};
+pub use sampling::Sampling;
+pub use segment::Segment;
+pub use tangents::{EndCondition, GlobalEnds};

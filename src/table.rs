@@ -1,0 +1,134 @@
+//! The segment table: a batch of curves flattened into the rows that both
+//! evaluators consume (the GPU upload and its CPU mirror).
+//!
+//! Each row holds the geometry `G` relative to the segment's start point,
+//! computed in f64 and rounded to f32 once, so that coordinates of 10⁶ keep
+//! their precision (PERF-NOTES, Precision); the row's basis index into a
+//! table of matrices; and where its samples go (`first_sample`, `count`) and
+//! which `t` they take (`t = j / divisor`). Non-uniform or adaptive plans only
+//! change how these last fields are filled in.
+
+use bytemuck::{Pod, Zeroable};
+use std::collections::HashMap;
+
+use crate::basis::Basis;
+use crate::curve::Curve;
+use crate::error::{Result, SplineError};
+use crate::sampling::{Sampling, MAX_SAMPLES};
+
+/// One row of the segment table. Keep in sync with `Segment` in
+/// `shaders/shared/segment.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuSegment {
+    /// `G` relative to `origin` (point rows shifted, vector rows as they are).
+    pub geometry: [[f32; 4]; 4],
+    /// The segment's start point.
+    pub origin: [f32; 4],
+    /// Index into [`SegmentTable::bases`].
+    pub basis: u32,
+    /// Index of the segment's first output sample in the batch.
+    pub first_sample: u32,
+    /// Number of samples the segment emits.
+    pub count: u32,
+    /// Sample `j` is at `t = j / divisor`.
+    pub divisor: u32,
+}
+
+/// A basis matrix as the shader reads it, row by row. Keep in sync with
+/// `Basis` in `shaders/shared/segment.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuBasis {
+    /// Row `r` of `M`.
+    pub rows: [[f32; 4]; 4],
+}
+
+/// Where one curve's segments and samples lie in the table.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CurveRange {
+    /// Width of the curve's points.
+    pub dim: usize,
+    /// Index of the curve's first segment row.
+    pub first_segment: usize,
+    /// Number of segments.
+    pub segments: usize,
+    /// Index of the curve's first sample.
+    pub first_sample: usize,
+    /// Number of samples.
+    pub samples: usize,
+}
+
+/// A batch of curves ready for evaluation.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SegmentTable {
+    /// One row per segment, in curve order; samples are contiguous and in order.
+    pub segments: Vec<GpuSegment>,
+    /// The distinct basis matrices; index 0 is always `M_H`.
+    pub bases: Vec<GpuBasis>,
+    /// One entry per curve.
+    pub curves: Vec<CurveRange>,
+    /// Total number of samples.
+    pub samples: usize,
+}
+
+fn to_f32(v: glam::DVec4) -> [f32; 4] {
+    v.as_vec4().to_array()
+}
+
+impl SegmentTable {
+    /// The table of `curves`, each sampled with the same plan.
+    pub fn new(curves: &[Curve], sampling: Sampling) -> Result<Self> {
+        Self::from_iter(curves.iter().map(|c| (c, sampling)))
+    }
+
+    /// The table of curves with a sampling plan each.
+    pub fn from_iter<'a>(curves: impl IntoIterator<Item = (&'a Curve, Sampling)>) -> Result<Self> {
+        let mut table = SegmentTable {
+            bases: vec![GpuBasis { rows: to_rows(&Basis::Hermite) }],
+            ..Default::default()
+        };
+        let mut basis_index: HashMap<u64, u32> = HashMap::new();
+        let mut next: u64 = 0;
+        for (ci, (curve, sampling)) in curves.into_iter().enumerate() {
+            let m = curve.segment_count();
+            let samples = sampling.count(m).map_err(|e| e.in_curve(ci))? as u64;
+            if next + samples > MAX_SAMPLES {
+                return Err(SplineError::TooManySamples { samples: next + samples, max: MAX_SAMPLES });
+            }
+            table.curves.push(CurveRange {
+                dim: curve.dim(),
+                first_segment: table.segments.len(),
+                segments: m,
+                first_sample: next as usize,
+                samples: samples as usize,
+            });
+            for (i, seg) in curve.segments().iter().enumerate() {
+                let basis = match seg.basis {
+                    Basis::Hermite => 0,
+                    b @ Basis::Cardinal { s } => *basis_index.entry(s.to_bits()).or_insert_with(|| {
+                        table.bases.push(GpuBasis { rows: to_rows(&b) });
+                        (table.bases.len() - 1) as u32
+                    }),
+                };
+                let (origin, g) = seg.relative_geometry();
+                let count = sampling.segment_count(i, m);
+                table.segments.push(GpuSegment {
+                    geometry: g.map(to_f32),
+                    origin: to_f32(origin),
+                    basis,
+                    first_sample: next as u32,
+                    count,
+                    divisor: sampling.per_segment(),
+                });
+                next += u64::from(count);
+            }
+        }
+        table.samples = next as usize;
+        Ok(table)
+    }
+}
+
+fn to_rows(b: &Basis) -> [[f32; 4]; 4] {
+    b.matrix().map(|r| r.map(|x| x as f32))
+}

@@ -1,0 +1,250 @@
+//! The global C² Hermite spline (SPEC §2): tangents so that the second
+//! derivative is continuous at every inner joint, with the end conditions of
+//! SPEC §2.1, solved in O(k) (SPEC §2.2).
+
+use glam::DVec4;
+
+use super::tridiag::{Singular, Tridiagonal};
+use crate::curve::Curve;
+use crate::error::{Result, SplineError};
+use crate::points::{Points, Vector};
+
+/// The condition at one end of a non-periodic global spline (SPEC §2.1).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum EndCondition {
+    /// The end tangent is given: `r'_0 = q_0`.
+    Clamped(Vector),
+    /// Clamped with the tangent of the parabola through the three end points;
+    /// with one segment, the chord.
+    Bessel,
+    /// `h'' = 0` at the end point (also called relaxed).
+    Natural,
+    /// The second derivative at the end point is given (`Natural` is zero).
+    Second(Vector),
+    /// The end segment is a parabola: `h''' = 0`.
+    Quadratic,
+    /// The third derivative of the end segment is given (`Quadratic` is zero).
+    Third(Vector),
+    /// `h'''` is continuous at the first (last) inner point.
+    NotAKnot,
+}
+
+/// How the ends of a global spline are tied down.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum GlobalEnds {
+    /// One condition for each end.
+    Ends { start: EndCondition, end: EndCondition },
+    /// `r'_k = r'_0` and `h''` continuous across the seam.
+    Cyclic,
+    /// `r'_k = −r'_0` and `h''` flips sign across the seam.
+    Acyclic,
+    /// The curve returns to its first point and is cyclic there.
+    Closed,
+}
+
+impl GlobalEnds {
+    /// The same condition at both ends.
+    #[must_use]
+    pub fn both(c: EndCondition) -> Self {
+        GlobalEnds::Ends { start: c, end: c }
+    }
+
+    /// Natural at both ends, the default.
+    pub const NATURAL: GlobalEnds = GlobalEnds::Ends { start: EndCondition::Natural, end: EndCondition::Natural };
+}
+
+impl Default for GlobalEnds {
+    fn default() -> Self {
+        Self::NATURAL
+    }
+}
+
+/// Which end a row belongs to.
+#[derive(Clone, Copy, PartialEq)]
+enum Side {
+    Start,
+    End,
+}
+
+impl Side {
+    fn label(self, what: &'static str) -> &'static str {
+        match (self, what) {
+            (Side::Start, "clamped") => "clamped start tangent",
+            (Side::End, "clamped") => "clamped end tangent",
+            (Side::Start, "second") => "second derivative at the start",
+            (Side::End, "second") => "second derivative at the end",
+            (Side::Start, _) => "third derivative at the start",
+            (Side::End, _) => "third derivative at the end",
+        }
+    }
+}
+
+/// One end row of SPEC §2.1 as `(diagonal, off-diagonal, right-hand side)`:
+/// the diagonal multiplies the end tangent (`r'_0` or `r'_k`), the
+/// off-diagonal its neighbour (`r'_1` or `r'_{k−1}`).
+fn end_row(cond: &EndCondition, side: Side, r: &[DVec4], dim: usize) -> Result<(f64, f64, DVec4)> {
+    let k = r.len() - 1;
+    // The chord at this end, oriented along the curve.
+    let chord = match side {
+        Side::Start => r[1] - r[0],
+        Side::End => r[k] - r[k - 1],
+    };
+    // A given second derivative enters as `− m_0/2` at the start, `+ m_k/2` at the end.
+    let m_sign = if side == Side::Start { -0.5 } else { 0.5 };
+    Ok(match cond {
+        EndCondition::Clamped(q) => (1.0, 0.0, q.checked(side.label("clamped"), dim)?),
+        EndCondition::Bessel => (1.0, 0.0, bessel_tangent(r, side == Side::Start)),
+        EndCondition::Natural => (2.0, 1.0, chord * 3.0),
+        EndCondition::Second(m) => (2.0, 1.0, chord * 3.0 + m.checked(side.label("second"), dim)? * m_sign),
+        EndCondition::Quadratic => (1.0, 1.0, chord * 2.0),
+        EndCondition::Third(d) => (1.0, 1.0, chord * 2.0 + d.checked(side.label("third"), dim)? / 6.0),
+        EndCondition::NotAKnot => match side {
+            Side::Start => (1.0, 2.0, (r[0] * -5.0 + r[1] * 4.0 + r[2]) * 0.5),
+            Side::End => (1.0, 2.0, (r[k] * 5.0 - r[k - 1] * 4.0 - r[k - 2]) * 0.5),
+        },
+    })
+}
+
+/// The Bessel end tangent (SPEC §2.1): the derivative of the parabola
+/// through the three end points at the end point; the chord for one segment.
+#[must_use]
+pub(crate) fn bessel_tangent(r: &[DVec4], start: bool) -> DVec4 {
+    let k = r.len() - 1;
+    match (k, start) {
+        (1, _) => r[1] - r[0],
+        (_, true) => (r[0] * -3.0 + r[1] * 4.0 - r[2]) * 0.5,
+        (_, false) => (r[k - 2] - r[k - 1] * 4.0 + r[k] * 3.0) * 0.5,
+    }
+}
+
+/// The third derivative that a row `r'_0 + r'_1 = …` prescribes (quadratic
+/// is zero), or `None` for the other conditions.
+fn third_of(cond: &EndCondition, what: &'static str, dim: usize) -> Result<Option<DVec4>> {
+    match cond {
+        EndCondition::Quadratic => Ok(Some(DVec4::ZERO)),
+        EndCondition::Third(d) => d.checked(what, dim).map(Some),
+        _ => Ok(None),
+    }
+}
+
+/// Solves the tangents `r'_0 … r'_k` of the global C² spline through `r`.
+/// For [`GlobalEnds::Closed`] the first point is appended at the end first.
+pub fn global_tangents(points: &Points, ends: &GlobalEnds) -> Result<(Vec<DVec4>, Vec<DVec4>)> {
+    let dim = points.dim();
+    match ends {
+        GlobalEnds::Ends { start, end } => {
+            points.require("a global C² Hermite spline", 2)?;
+            let r = points.as_slice().to_vec();
+            let t = solve_ends(&r, start, end, dim)?;
+            Ok((r, t))
+        }
+        GlobalEnds::Cyclic | GlobalEnds::Acyclic => {
+            points.require("a periodic global C² Hermite spline", 2)?;
+            let r = points.as_slice().to_vec();
+            let sign = if *ends == GlobalEnds::Cyclic { 1.0 } else { -1.0 };
+            let t = solve_periodic(&r, sign)?;
+            Ok((r, t))
+        }
+        GlobalEnds::Closed => {
+            points.require("a closed global C² Hermite spline", 2)?;
+            let mut r = points.as_slice().to_vec();
+            r.push(r[0]);
+            let t = solve_periodic(&r, 1.0)?;
+            Ok((r, t))
+        }
+    }
+}
+
+fn singular(s: Singular) -> SplineError {
+    SplineError::Singular { reason: format!("the pivot of row {} vanished", s.row) }
+}
+
+fn solve_ends(r: &[DVec4], start: &EndCondition, end: &EndCondition, dim: usize) -> Result<Vec<DVec4>> {
+    let k = r.len() - 1;
+    let nak_start = *start == EndCondition::NotAKnot;
+    let nak_end = *end == EndCondition::NotAKnot;
+    if k == 2 && nak_start && nak_end {
+        // The two conditions coincide: the parabola through the three points (SPEC §2.2).
+        return Ok(vec![bessel_tangent(r, true), (r[2] - r[0]) * 0.5, bessel_tangent(r, false)]);
+    }
+    // With one segment there is no inner knot: not-a-knot reads as the
+    // lowest-degree curve, the parabolic run-out.
+    let lower = |c: &EndCondition| if k == 1 && *c == EndCondition::NotAKnot { EndCondition::Quadratic } else { *c };
+    let (start, end) = (lower(start), lower(end));
+    if k == 1 {
+        let d0 = third_of(&start, "third derivative at the start", dim)?;
+        let d1 = third_of(&end, "third derivative at the end", dim)?;
+        if let (Some(d0), Some(d1)) = (d0, d1) {
+            // Both rows read r'_0 + r'_1 = 2(R_1 − R_0) + D/6: singular unless D_0 = D_1.
+            let tol = 1e-12 * (1.0 + d0.abs().max_element().max(d1.abs().max_element()));
+            if !d0.abs_diff_eq(d1, tol) {
+                return Err(SplineError::Singular {
+                    reason: format!(
+                        "with one segment, third-derivative conditions at both ends need D_0 = D_k, \
+                         but D_0 = {:?} and D_k = {:?}",
+                        &d0.to_array()[..dim],
+                        &d1.to_array()[..dim]
+                    ),
+                });
+            }
+            // Every cubic with r'_0 + r'_1 = c has h''' = D; take the symmetric one.
+            let t = (r[1] - r[0]) + d0 / 12.0;
+            return Ok(vec![t, t]);
+        }
+    }
+    let mut sys = Tridiagonal::with_capacity(k + 1);
+    let (b0, c0, d0) = end_row(&start, Side::Start, r, dim)?;
+    sys.push(0.0, b0, c0, d0);
+    for i in 0..k - 1 {
+        sys.push(1.0, 4.0, 1.0, (r[i + 2] - r[i]) * 3.0); // (A)
+    }
+    let (bk, ak, dk) = end_row(&end, Side::End, r, dim)?;
+    sys.push(ak, bk, 0.0, dk);
+    sys.solve().map_err(singular)
+}
+
+/// The cyclic (`sign = 1`) or acyclic (`sign = −1`) system of SPEC §2.1 for
+/// the unknowns `r'_0 … r'_{k−1}`; returns all `k + 1` tangents with
+/// `r'_k = sign · r'_0`.
+fn solve_periodic(r: &[DVec4], sign: f64) -> Result<Vec<DVec4>> {
+    let k = r.len() - 1;
+    let mut sys = Tridiagonal::with_capacity(k);
+    sys.push(0.0, 4.0, 1.0, ((r[1] - r[0]) + (r[k] - r[k - 1]) * sign) * 3.0);
+    for i in 0..k.saturating_sub(2) {
+        sys.push(1.0, 4.0, 1.0, (r[i + 2] - r[i]) * 3.0); // (A)
+    }
+    if k >= 2 {
+        sys.push(1.0, 4.0, 0.0, (r[k] - r[k - 2]) * 3.0);
+    }
+    let mut t = sys.solve_cyclic(sign, sign).map_err(singular)?;
+    t.push(t[0] * sign);
+    Ok(t)
+}
+
+impl Curve {
+    /// The global C² Hermite spline through `points` (SPEC §2).
+    ///
+    /// - **Interpolation**: passes through every point, in order.
+    /// - **Tangency**: the tangents are solved so that `h''` is continuous at
+    ///   every inner point; the ends follow `ends`.
+    /// - **Continuity**: C² (across the seam too for cyclic and closed; with
+    ///   the signs of `r'` and `h''` flipped for acyclic).
+    /// - **Parametrization**: uniform, segment `i` is `u ∈ [i, i+1]`.
+    /// - **Changes are global**: moving one point moves the whole curve.
+    ///
+    /// With `k` segments (`k + 1` points; `k` points for closed) the tangents
+    /// cost O(k) time and memory, solved in f64.
+    ///
+    /// ```
+    /// use splajn::{Curve, EndCondition, GlobalEnds, Points};
+    /// let p = Points::new(&[[0.0, 0.0], [1.0, 2.0], [3.0, 1.0], [4.0, 3.0]])?;
+    /// let c = Curve::global(&p, GlobalEnds::both(EndCondition::NotAKnot))?;
+    /// assert_eq!(c.segment_count(), 3);
+    /// assert!((c.position(1.0)? - glam::DVec4::new(1.0, 2.0, 0.0, 0.0)).length() < 1e-12);
+    /// # Ok::<(), splajn::SplineError>(())
+    /// ```
+    pub fn global(points: &Points, ends: GlobalEnds) -> Result<Curve> {
+        let (r, t) = global_tangents(points, &ends)?;
+        Curve::hermite_from_slices(points.dim(), &r, &t)
+    }
+}

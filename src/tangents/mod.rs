@@ -1,0 +1,9 @@
+//! Step 3 of the pipeline (SPEC §5): the tangents of the Hermite splines,
+//! solved on the CPU in f64.
+
+pub mod global;
+pub mod local;
+pub(crate) mod tridiag;
+
+pub use global::{EndCondition, GlobalEnds};
+pub use local::{local_growth, LOCAL_GROWTH_LIMIT};
