@@ -65,11 +65,13 @@ impl Curve {
     /// still overflow (huge coordinates, a phantom point divided by a tiny `s`).
     pub(crate) fn checked(dim: usize, segments: Vec<Segment>) -> Result<Curve> {
         for (i, s) in segments.iter().enumerate() {
-            for g in &s.geometry {
-                for axis in 0..4 {
-                    if !g[axis].is_finite() {
-                        return Err(SplineError::Overflow { segment: i, value: g[axis] });
-                    }
+            // |p(t)| and |p'(t)| on t ∈ [0, 1] are bounded by sums of the
+            // coefficients: finite sums mean every sample is finite too.
+            let c = s.coefficients().map(|c| c.abs());
+            let bound = c[0] + c[1] + c[2] + c[3] + c[2] + c[3] * 2.0;
+            for (axis, v) in s.geometry.iter().chain(std::iter::once(&bound)).flat_map(|g| g.to_array()).enumerate() {
+                if !v.is_finite() {
+                    return Err(SplineError::Overflow { segment: i, value: s.geometry[(axis / 4).min(3)][axis % 4] });
                 }
             }
         }

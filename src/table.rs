@@ -112,6 +112,10 @@ impl SegmentTable {
                     }),
                 };
                 let (origin, g) = seg.relative_geometry();
+                // f32 holds magnitudes up to 3.4e38: larger coordinates are an error, not inf.
+                if !seg.coefficients().iter().chain([&origin]).all(|v| v.as_vec4().is_finite()) {
+                    return Err(SplineError::Overflow { segment: i, value: origin.abs().max_element() }.in_curve(ci));
+                }
                 let count = sampling.segment_count(i, m);
                 table.segments.push(GpuSegment {
                     geometry: g.map(to_f32),
