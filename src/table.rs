@@ -72,6 +72,9 @@ pub struct SegmentTable {
     pub samples: usize,
 }
 
+/// The largest magnitude whose f32 evaluation cannot overflow (see its use).
+const F32_SAFE: f64 = f32::MAX as f64 / 64.0;
+
 fn to_f32(v: glam::DVec4) -> [f32; 4] {
     v.as_vec4().to_array()
 }
@@ -112,9 +115,16 @@ impl SegmentTable {
                     }),
                 };
                 let (origin, g) = seg.relative_geometry();
-                // f32 holds magnitudes up to 3.4e38: larger coordinates are an error, not inf.
-                if !seg.coefficients().iter().chain([&origin]).all(|v| v.as_vec4().is_finite()) {
-                    return Err(SplineError::Overflow { segment: i, value: origin.abs().max_element() }.in_curve(ci));
+                // Every f32 intermediate of the evaluation (M · G with entries
+                // up to 3, Horner, the derivative's factor 3) stays below 64
+                // times these magnitudes, so they must fit f32 with that margin.
+                let c = seg.coefficients().map(|c| c.abs());
+                let largest = (c[0] + c[1] + c[2] + c[3])
+                    .max(origin.abs())
+                    .max_element()
+                    .max(g.iter().map(|v| v.abs().max_element()).fold(0.0, f64::max));
+                if largest > F32_SAFE {
+                    return Err(SplineError::Overflow { segment: i, value: largest }.in_curve(ci));
                 }
                 let count = sampling.segment_count(i, m);
                 table.segments.push(GpuSegment {

@@ -1,0 +1,104 @@
+//! Property test: no public constructor or evaluator panics, whatever the
+//! input (random, duplicated, huge, tiny, NaN, 1–3 points), and a curve that
+//! builds only ever yields finite samples.
+
+use glam::{DVec4, Vec4};
+use proptest::prelude::*;
+use splajn::{cpu, table::SegmentTable, CardinalEnds, Curve, EndCondition, GlobalEnds, Points, Sampling, Tcb, TcbParams, Vector};
+
+fn coord() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        6 => -10.0..10.0f64,
+        1 => Just(f64::NAN),
+        1 => Just(f64::INFINITY),
+        1 => Just(1e300),
+        1 => Just(-1e300),
+        1 => Just(3e38),
+        1 => Just(1e-300),
+        1 => Just(0.0),
+    ]
+}
+
+fn points() -> impl Strategy<Value = (usize, Vec<DVec4>)> {
+    (2usize..=4, prop::collection::vec((coord(), coord(), coord(), coord()), 0..7), any::<bool>()).prop_map(
+        |(dim, v, dup)| {
+            let mut pts: Vec<DVec4> = v.into_iter().map(|(a, b, c, d)| DVec4::new(a, b, c, d)).collect();
+            if dup && pts.len() > 1 {
+                pts[1] = pts[0];
+            }
+            (dim, pts)
+        },
+    )
+}
+
+fn vector(dim: usize, x: f64) -> Vector {
+    Vector { value: DVec4::splat(x), dim }
+}
+
+fn all_curves(p: &Points, x: f64) -> Vec<Result<Curve, splajn::SplineError>> {
+    let d = p.dim();
+    let conds = [
+        EndCondition::Clamped(vector(d, x)),
+        EndCondition::Bessel,
+        EndCondition::Natural,
+        EndCondition::Second(vector(d, x)),
+        EndCondition::Quadratic,
+        EndCondition::Third(vector(d, x)),
+        EndCondition::NotAKnot,
+    ];
+    let mut out = Vec::new();
+    for s in &conds {
+        for e in &conds {
+            out.push(Curve::global(p, GlobalEnds::Ends { start: *s, end: *e }));
+        }
+    }
+    for e in [GlobalEnds::Cyclic, GlobalEnds::Acyclic, GlobalEnds::Closed] {
+        out.push(Curve::global(p, e));
+    }
+    out.push(Curve::local(p, vector(d, x), vector(d, -x)));
+    out.push(Curve::hermite(p, p));
+    let ends = [
+        CardinalEnds::Open,
+        CardinalEnds::Duplicate,
+        CardinalEnds::Clamped { start: vector(d, x), end: vector(d, x) },
+        CardinalEnds::Bessel,
+        CardinalEnds::Relaxed,
+        CardinalEnds::Closed,
+    ];
+    for e in ends {
+        for t in [x, 0.0, 1.0, -3.0] {
+            out.push(Curve::cardinal(p, t, e));
+            out.push(Curve::kochanek_bartels(p, &TcbParams::Uniform(Tcb::new(t, x, -x)), e));
+        }
+        out.push(Curve::kochanek_bartels(p, &TcbParams::PerPoint(vec![Tcb::new(x, 0.0, 0.0); p.len()]), e));
+    }
+    out
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(300))]
+
+    #[test]
+    fn no_constructor_or_evaluator_panics_and_built_curves_stay_finite(
+        (dim, pts) in points(), x in coord(), u in prop_oneof![any::<f64>(), -1.0..8.0f64], n in 0u32..5,
+    ) {
+        let p = match Points::from_dvec4(dim, pts) {
+            Ok(p) => p,
+            Err(_) => return Ok(()),
+        };
+        for c in all_curves(&p, x).into_iter().flatten() {
+            let _ = c.position(u);
+            let _ = c.velocity(u);
+            let Ok(sampling) = Sampling::uniform(n) else { continue };
+            let (pos, vel) = c.sample(sampling).unwrap();
+            prop_assert!(pos.iter().chain(&vel).all(|v| v.is_finite()), "non-finite f64 sample");
+            if let Ok(table) = SegmentTable::new(std::slice::from_ref(&c), sampling) {
+                let mut out = vec![Vec4::ZERO; table.samples];
+                let mut d = vec![Vec4::ZERO; table.samples];
+                cpu::evaluate(&table, &mut out, Some(&mut d)).unwrap();
+                prop_assert!(out.iter().chain(&d).all(|v| v.is_finite()), "non-finite f32 sample");
+                prop_assert!(cpu::evaluate(&table, &mut out[1..], None).is_err());
+            }
+        }
+    }
+}
