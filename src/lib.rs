@@ -28,6 +28,7 @@ pub mod cardinal;
 pub mod cpu;
 pub mod curve;
 pub mod error;
+pub mod gpu;
 pub mod kochanek;
 pub mod points;
 pub mod sampling;

@@ -88,6 +88,16 @@ impl Segment {
     }
 }
 
+impl Segment {
+    /// The scale of the first derivative: the largest absolute coordinate
+    /// of its quadratic Bézier control points `3(b_{j+1} − b_j)`.
+    #[must_use]
+    pub fn velocity_scale(&self) -> f64 {
+        let b = self.bezier();
+        (0..3).map(|j| ((b[j + 1] - b[j]) * 3.0).abs().max_element()).fold(0.0, f64::max)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

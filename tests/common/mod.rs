@@ -42,3 +42,62 @@ impl Rng {
 pub fn scale_of(p: &[DVec4]) -> f64 {
     p.iter().map(|v| v.abs().max_element()).fold(1.0, f64::max)
 }
+
+use splajn::{CardinalEnds, Curve, EndCondition, GlobalEnds, Tcb, TcbParams, Vector};
+
+/// One curve of every kind and end condition of SPEC §2–§4, with random
+/// points of the given width and coordinate scale, offset by `center`.
+pub fn every_kind(r: &mut Rng, dim: usize, n: usize, scale: f64, center: f64) -> Vec<Curve> {
+    let shifted = |r: &mut Rng| {
+        let p = r.points(n, dim, scale);
+        Points::from_dvec4(dim, p.as_slice().iter().map(|v| *v + DVec4::splat(center)).collect()).unwrap()
+    };
+    let vector = |r: &mut Rng| Vector { value: r.point(dim, scale), dim };
+    let mut out = Vec::new();
+    let conds = |r: &mut Rng| {
+        [
+            EndCondition::Clamped(vector(r)),
+            EndCondition::Bessel,
+            EndCondition::Natural,
+            EndCondition::Second(vector(r)),
+            EndCondition::Quadratic,
+            EndCondition::Third(vector(r)),
+            EndCondition::NotAKnot,
+        ]
+    };
+    for start in conds(r) {
+        for end in conds(r) {
+            let p = shifted(r);
+            out.push(Curve::global(&p, GlobalEnds::Ends { start, end }).unwrap());
+        }
+    }
+    for e in [GlobalEnds::Cyclic, GlobalEnds::Acyclic, GlobalEnds::Closed] {
+        let p = shifted(r);
+        out.push(Curve::global(&p, e).unwrap());
+    }
+    let p = shifted(r);
+    let few = Points::from_dvec4(dim, p.as_slice()[..n.min(6)].to_vec()).unwrap();
+    out.push(Curve::local(&few, vector(r), vector(r)).unwrap());
+    let ends = |r: &mut Rng| {
+        [
+            CardinalEnds::Open,
+            CardinalEnds::Duplicate,
+            CardinalEnds::Clamped { start: vector(r), end: vector(r) },
+            CardinalEnds::Bessel,
+            CardinalEnds::Relaxed,
+            CardinalEnds::Closed,
+        ]
+    };
+    for e in ends(r) {
+        for tension in [0.0, 0.5, -0.8] {
+            let p = shifted(r);
+            out.push(Curve::cardinal(&p, tension, e).unwrap());
+        }
+        let p = shifted(r);
+        let tcb = TcbParams::PerPoint((0..n).map(|_| Tcb::new(r.range(-1.0, 1.0), r.range(-1.0, 1.0), r.range(-1.0, 1.0))).collect());
+        out.push(Curve::kochanek_bartels(&p, &tcb, e).unwrap());
+        let p = shifted(r);
+        out.push(Curve::kochanek_bartels(&p, &TcbParams::Uniform(Tcb::new(0.3, -0.2, 0.4)), e).unwrap());
+    }
+    out
+}

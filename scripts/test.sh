@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# The project's test command: installs what the tests need (Mesa's lavapipe
+# Vulkan driver, so the GPU tests have an adapter on a machine without a
+# GPU), then runs every test in release mode (the GPU tests sample over 2^24
+# points, and release shares its build with the benches and the binary).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+have_lavapipe() {
+    ls /usr/share/vulkan/icd.d/lvp_icd*.json >/dev/null 2>&1 && ldconfig -p | grep -q libvulkan.so.1
+}
+
+if ! have_lavapipe; then
+    echo "test.sh: installing Mesa's lavapipe (mesa-vulkan-drivers)" >&2
+    SUDO=""
+    [ "$(id -u)" = 0 ] || SUDO="sudo"
+    $SUDO apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq mesa-vulkan-drivers libvulkan1 >/dev/null
+fi
+
+# lavapipe is installed now: a GPU test that finds no adapter must fail.
+export SPLAJN_REQUIRE_GPU="${SPLAJN_REQUIRE_GPU:-1}"
+# Harmless noise from the Vulkan loader otherwise.
+export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-/tmp}"
+
+cargo test --release --all-targets "$@"
+cargo test --release --doc

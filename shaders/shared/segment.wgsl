@@ -1,0 +1,64 @@
+// Shared by every splajn compute shader: the segment table's structs and the
+// T · M · G evaluation (SPEC §0). Keep the structs in sync with
+// `src/table.rs` (`GpuSegment`, `GpuBasis`) and `src/gpu/layout.rs`
+// (`Params`); a test compares their sizes and offsets with naga's layout.
+
+// One row of the segment table: G relative to `origin`, computed in f64 on
+// the CPU so that large coordinates keep their precision.
+struct Segment {
+    geometry: array<vec4<f32>, 4>,
+    origin: vec4<f32>,
+    basis: u32,
+    first_sample: u32,
+    count: u32,
+    divisor: u32,
+}
+
+// A basis matrix M, row by row: row r of M · G is the coefficient of t^r.
+struct Basis {
+    rows: array<vec4<f32>, 4>,
+}
+
+// One dispatch over a chunk of samples.
+struct Params {
+    // Segment rows bound for this chunk.
+    segment_count: u32,
+    // Batch index of the chunk's first sample.
+    sample_base: u32,
+    // Samples in the chunk.
+    sample_count: u32,
+    // Consecutive samples each invocation writes (amortises its start-up).
+    samples_per_invocation: u32,
+    // Invocations per row of the 2-D grid (65535 workgroups per dimension).
+    grid_width: u32,
+    // Bit 0: write first derivatives.
+    flags: u32,
+    _pad0: u32,
+    _pad1: u32,
+}
+
+// M · G: the coefficients of 1, t, t², t³, relative to the origin.
+fn coefficients(seg: Segment, m: Basis) -> array<vec4<f32>, 4> {
+    var c: array<vec4<f32>, 4>;
+    for (var r = 0u; r < 4u; r++) {
+        let w = m.rows[r];
+        c[r] = seg.geometry[0] * w.x + seg.geometry[1] * w.y + seg.geometry[2] * w.z + seg.geometry[3] * w.w;
+    }
+    return c;
+}
+
+// Sample j of a row lies at t = j / divisor, in integer-exact arithmetic
+// up to 2^24 per segment (never f32 of a batch-wide index).
+fn param(j: u32, divisor: u32) -> f32 {
+    return f32(j) / f32(divisor);
+}
+
+// Horner in t, then back to absolute coordinates.
+fn position(c: array<vec4<f32>, 4>, origin: vec4<f32>, t: f32) -> vec4<f32> {
+    return ((c[3] * t + c[2]) * t + c[1]) * t + c[0] + origin;
+}
+
+// The first derivative in t.
+fn velocity(c: array<vec4<f32>, 4>, t: f32) -> vec4<f32> {
+    return (c[3] * (3.0 * t) + c[2] * 2.0) * t + c[1];
+}

@@ -1,0 +1,27 @@
+//! Structs shared with WGSL beyond the segment table (`crate::table`).
+
+use bytemuck::{Pod, Zeroable};
+
+/// The uniform of one dispatch. Keep in sync with `Params` in
+/// `shaders/shared/segment.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Pod, Zeroable)]
+pub struct Params {
+    /// Segment rows bound for this chunk.
+    pub segment_count: u32,
+    /// Batch index of the chunk's first sample.
+    pub sample_base: u32,
+    /// Samples in the chunk.
+    pub sample_count: u32,
+    /// Consecutive samples per invocation.
+    pub samples_per_invocation: u32,
+    /// Invocations per row of the 2-D dispatch grid.
+    pub grid_width: u32,
+    /// Bit 0: write first derivatives.
+    pub flags: u32,
+    pub _pad0: u32,
+    pub _pad1: u32,
+}
+
+/// Flag bit: write first derivatives.
+pub const FLAG_VELOCITY: u32 = 1;

@@ -1,0 +1,552 @@
+//! Step 4 on the GPU: a WGSL compute shader evaluates the segment table.
+//!
+//! [`GpuContext`] owns the device, the pipeline and the reused buffers; it
+//! is created once ([`GpuContext::new`] picks an adapter, or
+//! [`GpuContext::from_device`] takes the caller's). Every wgpu error becomes
+//! a [`GpuError`]: operations run inside error scopes, an uncaptured-error
+//! handler records what escapes them, and device loss is watched.
+
+pub mod chunk;
+pub mod layout;
+pub mod shader;
+
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use glam::Vec4;
+use thiserror::Error;
+
+use crate::error::SplineError;
+use crate::table::{GpuBasis, GpuSegment, SegmentTable};
+use layout::{Params, FLAG_VELOCITY};
+
+/// What can go wrong on the GPU path.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
+pub enum GpuError {
+    /// No adapter at all (no driver, or none that wgpu can use).
+    #[error("no GPU adapter found (on Linux, install Mesa's lavapipe: apt-get install mesa-vulkan-drivers)")]
+    NoAdapter,
+    /// `WGPU_ADAPTER_NAME` named an adapter that is not there.
+    #[error("no adapter named like {wanted:?}; found: {found:?}")]
+    AdapterNotFound { wanted: String, found: Vec<String> },
+    /// The adapter refused the device.
+    #[error("could not create a device on {adapter}: {reason}")]
+    RequestDevice { adapter: String, reason: String },
+    /// wgpu reported a validation error (a bug, or a limit exceeded).
+    #[error("GPU validation error: {0}")]
+    Validation(String),
+    /// The device ran out of memory.
+    #[error("GPU out of memory: {0}")]
+    OutOfMemory(String),
+    /// An internal error of the driver.
+    #[error("GPU internal error: {0}")]
+    Internal(String),
+    /// The device was lost.
+    #[error("GPU device lost: {0}")]
+    DeviceLost(String),
+    /// Mapping a buffer for readback failed.
+    #[error("mapping the readback buffer failed: {0}")]
+    Map(String),
+    /// The GPU did not finish in time.
+    #[error("the GPU did not finish within {0:?}")]
+    Timeout(Duration),
+    /// A caller-supplied buffer is too small or lacks a usage.
+    #[error("output buffer: {0}")]
+    Buffer(String),
+    /// The batch itself is invalid.
+    #[error(transparent)]
+    Spline(#[from] SplineError),
+}
+
+/// Result of the GPU path.
+pub type GpuResult<T> = std::result::Result<T, GpuError>;
+
+/// Tuning and limits of a [`GpuContext`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct GpuOptions {
+    /// Consecutive samples per invocation. Default value: 32 (lavapipe is
+    /// limited by per-invocation overhead; a real GPU is not hurt by it).
+    pub samples_per_invocation: u32,
+    /// Largest chunk in samples; `None` uses the device's binding limit.
+    /// Tests set it small to force chunk boundaries. Default value: `None`.
+    pub max_chunk_samples: Option<usize>,
+    /// Largest chunk in segment rows; `None` uses the binding limit.
+    /// Default value: `None`.
+    pub max_chunk_segments: Option<usize>,
+    /// Workgroups per grid dimension; `None` uses the device's limit.
+    /// Default value: `None`.
+    pub max_workgroups_per_dimension: Option<u32>,
+    /// How long to wait for one chunk. Default value: 60 s.
+    pub timeout: Duration,
+}
+
+impl GpuOptions {
+    /// The defaults.
+    pub const DEFAULT: GpuOptions = GpuOptions {
+        samples_per_invocation: 32,
+        max_chunk_samples: None,
+        max_chunk_segments: None,
+        max_workgroups_per_dimension: None,
+        timeout: Duration::from_secs(60),
+    };
+}
+
+impl Default for GpuOptions {
+    fn default() -> Self {
+        Self::DEFAULT
+    }
+}
+
+/// Errors that escaped every error scope, and device loss.
+#[derive(Default)]
+struct ErrorSink {
+    uncaptured: Mutex<Option<GpuError>>,
+    lost: Mutex<Option<String>>,
+}
+
+/// A buffer that is reused while it is large enough.
+struct Reused {
+    buffer: Option<wgpu::Buffer>,
+    label: &'static str,
+    usage: wgpu::BufferUsages,
+}
+
+impl Reused {
+    fn new(label: &'static str, usage: wgpu::BufferUsages) -> Self {
+        Reused { buffer: None, label, usage }
+    }
+
+    fn get(&mut self, device: &wgpu::Device, size: u64) -> &wgpu::Buffer {
+        let size = size.max(16).next_multiple_of(16);
+        if self.buffer.as_ref().is_none_or(|b| b.size() < size) {
+            self.buffer = Some(device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(self.label),
+                size,
+                usage: self.usage,
+                mapped_at_creation: false,
+            }));
+        }
+        self.buffer.as_ref().expect("just created")
+    }
+}
+
+/// The GPU state: device, queue, pipeline, and buffers reused across calls.
+pub struct GpuContext {
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    info: wgpu::AdapterInfo,
+    options: GpuOptions,
+    pipeline: wgpu::ComputePipeline,
+    bind_layout: wgpu::BindGroupLayout,
+    errors: Arc<ErrorSink>,
+    params: wgpu::Buffer,
+    segments: Reused,
+    bases: Reused,
+    positions: Reused,
+    velocities: Reused,
+    staging_positions: Reused,
+    staging_velocities: Reused,
+}
+
+/// Every adapter wgpu finds, for `splajn info`.
+#[must_use]
+pub fn adapters() -> Vec<wgpu::AdapterInfo> {
+    let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle());
+    pollster::block_on(instance.enumerate_adapters(wgpu::Backends::all())).iter().map(|a| a.get_info()).collect()
+}
+
+/// Hardware first, then virtual, then CPU adapters such as lavapipe.
+fn preference(t: wgpu::DeviceType) -> u8 {
+    match t {
+        wgpu::DeviceType::DiscreteGpu => 0,
+        wgpu::DeviceType::IntegratedGpu => 1,
+        wgpu::DeviceType::VirtualGpu => 2,
+        wgpu::DeviceType::Cpu => 3,
+        wgpu::DeviceType::Other => 4,
+    }
+}
+
+impl GpuContext {
+    /// A context on the best adapter: the one whose name contains
+    /// `WGPU_ADAPTER_NAME` (case-insensitive) if that is set, else hardware
+    /// before lavapipe.
+    pub fn new(options: GpuOptions) -> GpuResult<Self> {
+        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle());
+        let mut found = pollster::block_on(instance.enumerate_adapters(wgpu::Backends::all()));
+        if found.is_empty() {
+            return Err(GpuError::NoAdapter);
+        }
+        found.sort_by_key(|a| preference(a.get_info().device_type));
+        let adapter = match std::env::var("WGPU_ADAPTER_NAME") {
+            Ok(wanted) if !wanted.is_empty() => {
+                let w = wanted.to_lowercase();
+                let names: Vec<String> = found.iter().map(|a| a.get_info().name).collect();
+                found
+                    .into_iter()
+                    .find(|a| a.get_info().name.to_lowercase().contains(&w))
+                    .ok_or(GpuError::AdapterNotFound { wanted, found: names })?
+            }
+            _ => found.into_iter().next().expect("not empty"),
+        };
+        let info = adapter.get_info();
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("splajn device"),
+            required_features: wgpu::Features::empty(),
+            required_limits: adapter.limits(),
+            ..Default::default()
+        }))
+        .map_err(|e| GpuError::RequestDevice { adapter: info.name.clone(), reason: e.to_string() })?;
+        Self::build(device, queue, info, options)
+    }
+
+    /// A context on the caller's device, so that outputs can stay on it.
+    pub fn from_device(device: wgpu::Device, queue: wgpu::Queue, options: GpuOptions) -> GpuResult<Self> {
+        let info = device.adapter_info();
+        Self::build(device, queue, info, options)
+    }
+
+    fn build(device: wgpu::Device, queue: wgpu::Queue, info: wgpu::AdapterInfo, options: GpuOptions) -> GpuResult<Self> {
+        let errors = Arc::new(ErrorSink::default());
+        let sink = errors.clone();
+        device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
+            let mut slot = sink.uncaptured.lock().unwrap_or_else(|p| p.into_inner());
+            slot.get_or_insert(convert(e));
+        }));
+        let sink = errors.clone();
+        device.set_device_lost_callback(move |reason, message| {
+            let mut slot = sink.lost.lock().unwrap_or_else(|p| p.into_inner());
+            *slot = Some(format!("{reason:?}: {message}"));
+        });
+        let scopes = Scopes::push(&device);
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("splajn eval.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(shader::eval_source().into()),
+        });
+        let storage = |binding: u32, read_only: bool| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: wgpu::ShaderStages::COMPUTE,
+            ty: wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Storage { read_only },
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        };
+        let bind_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("splajn eval bind group layout"),
+            entries: &[
+                wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: wgpu::ShaderStages::COMPUTE,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Uniform,
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                    count: None,
+                },
+                storage(1, true),
+                storage(2, true),
+                storage(3, false),
+                storage(4, false),
+            ],
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("splajn eval pipeline layout"),
+            bind_group_layouts: &[Some(&bind_layout)],
+            immediate_size: 0,
+        });
+        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some("splajn eval pipeline"),
+            layout: Some(&pipeline_layout),
+            module: &module,
+            entry_point: Some("main"),
+            compilation_options: Default::default(),
+            cache: None,
+        });
+        let params = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("splajn params"),
+            size: std::mem::size_of::<Params>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        use wgpu::BufferUsages as U;
+        let ctx = GpuContext {
+            segments: Reused::new("splajn segment table", U::STORAGE | U::COPY_DST),
+            bases: Reused::new("splajn bases", U::STORAGE | U::COPY_DST),
+            positions: Reused::new("splajn positions", U::STORAGE | U::COPY_SRC),
+            velocities: Reused::new("splajn velocities", U::STORAGE | U::COPY_SRC),
+            staging_positions: Reused::new("splajn positions readback", U::MAP_READ | U::COPY_DST),
+            staging_velocities: Reused::new("splajn velocities readback", U::MAP_READ | U::COPY_DST),
+            device,
+            queue,
+            info,
+            options,
+            pipeline,
+            bind_layout,
+            errors,
+            params,
+        };
+        scopes.pop()?;
+        Ok(ctx)
+    }
+
+    /// The adapter in use.
+    #[must_use]
+    pub fn adapter_info(&self) -> &wgpu::AdapterInfo {
+        &self.info
+    }
+
+    /// The device, for callers that keep outputs on the GPU.
+    #[must_use]
+    pub fn device(&self) -> &wgpu::Device {
+        &self.device
+    }
+
+    /// The queue.
+    #[must_use]
+    pub fn queue(&self) -> &wgpu::Queue {
+        &self.queue
+    }
+
+    /// The device's limits.
+    #[must_use]
+    pub fn limits(&self) -> wgpu::Limits {
+        self.device.limits()
+    }
+
+    /// The largest chunk, in samples and in rows, given options and limits.
+    fn chunk_limits(&self) -> (usize, usize) {
+        let l = self.device.limits();
+        let binding = l.max_storage_buffer_binding_size.min(l.max_buffer_size) as usize;
+        let samples = (binding / std::mem::size_of::<Vec4>()).min(u32::MAX as usize);
+        let rows = binding / std::mem::size_of::<GpuSegment>();
+        (
+            self.options.max_chunk_samples.map_or(samples, |m| m.min(samples)),
+            self.options.max_chunk_segments.map_or(rows, |m| m.min(rows)),
+        )
+    }
+
+    fn check_health(&self) -> GpuResult<()> {
+        if let Some(lost) = self.errors.lost.lock().unwrap_or_else(|p| p.into_inner()).clone() {
+            return Err(GpuError::DeviceLost(lost));
+        }
+        if let Some(e) = self.errors.uncaptured.lock().unwrap_or_else(|p| p.into_inner()).take() {
+            return Err(e);
+        }
+        Ok(())
+    }
+
+    /// Evaluates `table` and reads the samples back into `positions` (and
+    /// `velocities`, the first derivatives in `t`, if given). Staging buffers
+    /// are reused across calls; nothing is allocated per sample.
+    pub fn evaluate(&mut self, table: &SegmentTable, positions: &mut [Vec4], mut velocities: Option<&mut [Vec4]>) -> GpuResult<()> {
+        check_len(table.samples, positions.len())?;
+        if let Some(v) = &velocities {
+            check_len(table.samples, v.len())?;
+        }
+        let with_velocity = velocities.is_some();
+        self.dispatch(table, None, with_velocity, &mut |ctx, chunk, pos, vel| {
+            let range = chunk.samples.clone();
+            let bytes = (range.len() * 16) as u64;
+            let staging_p = ctx.staging_positions.get(&ctx.device, bytes).clone();
+            let staging_v = vel.map(|_| ctx.staging_velocities.get(&ctx.device, bytes).clone());
+            let mut encoder = ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("splajn readback") });
+            encoder.copy_buffer_to_buffer(pos, 0, &staging_p, 0, bytes);
+            if let (Some(v), Some(s)) = (vel, &staging_v) {
+                encoder.copy_buffer_to_buffer(v, 0, s, 0, bytes);
+            }
+            ctx.queue.submit([encoder.finish()]);
+            ctx.read_back(&staging_p, bytes, &mut positions[range.clone()])?;
+            if let (Some(s), Some(out)) = (&staging_v, velocities.as_deref_mut()) {
+                ctx.read_back(s, bytes, &mut out[range])?;
+            }
+            Ok(())
+        })
+    }
+
+    /// Evaluates `table` into the caller's buffers, which stay on the GPU
+    /// (for a renderer: vertex or storage buffers). Each must hold
+    /// `16 · samples` bytes from offset 0 and have `STORAGE` usage.
+    pub fn evaluate_to_buffers(&mut self, table: &SegmentTable, positions: &wgpu::Buffer, velocities: Option<&wgpu::Buffer>) -> GpuResult<()> {
+        let need = (table.samples * 16) as u64;
+        for b in std::iter::once(positions).chain(velocities) {
+            if b.size() < need {
+                return Err(GpuError::Buffer(format!("holds {} bytes, the batch needs {need}", b.size())));
+            }
+            if !b.usage().contains(wgpu::BufferUsages::STORAGE) {
+                return Err(GpuError::Buffer("needs STORAGE usage".into()));
+            }
+        }
+        self.dispatch(table, Some((positions, velocities)), velocities.is_some(), &mut |_, _, _, _| Ok(()))
+    }
+
+    /// Dispatches every chunk, into `targets` or, when `None`, into the
+    /// context's own output buffers followed by `after` (the readback).
+    fn dispatch(
+        &mut self,
+        table: &SegmentTable,
+        targets: Option<(&wgpu::Buffer, Option<&wgpu::Buffer>)>,
+        with_velocity: bool,
+        after: &mut dyn FnMut(&mut Self, &chunk::Chunk, &wgpu::Buffer, Option<&wgpu::Buffer>) -> GpuResult<()>,
+    ) -> GpuResult<()> {
+        self.check_health()?;
+        if table.samples == 0 {
+            return Ok(());
+        }
+        let (max_samples, max_rows) = self.chunk_limits();
+        let chunks = chunk::plan(&table.segments, table.samples, max_samples, max_rows);
+        let largest_rows = chunks.iter().map(|c| c.segments.len()).max().unwrap_or(0);
+        let largest_samples = chunks.iter().map(|c| c.samples.len()).max().unwrap_or(0);
+        let scopes = Scopes::push(&self.device);
+        let bases = self.bases.get(&self.device, std::mem::size_of_val(table.bases.as_slice()) as u64).clone();
+        self.queue.write_buffer(&bases, 0, bytemuck::cast_slice::<GpuBasis, u8>(&table.bases));
+        let segs = self.segments.get(&self.device, (largest_rows * std::mem::size_of::<GpuSegment>()) as u64).clone();
+        let own = targets.is_none();
+        let (pos_own, vel_own) = if own {
+            let bytes = (largest_samples * 16) as u64;
+            (Some(self.positions.get(&self.device, bytes).clone()), with_velocity.then(|| self.velocities.get(&self.device, bytes).clone()))
+        } else {
+            (None, None)
+        };
+        // A placeholder for binding 4 when no derivatives are written.
+        let dummy = (!with_velocity).then(|| self.velocities.get(&self.device, 16).clone());
+        let max_dim = self.options.max_workgroups_per_dimension.unwrap_or(u32::MAX).min(self.device.limits().max_compute_workgroups_per_dimension);
+        let spi = self.options.samples_per_invocation.max(1);
+        let result = (|| {
+            for c in &chunks {
+                let n = c.samples.len();
+                let invocations = n.div_ceil(spi as usize) as u32;
+                let (gx, gy) = chunk::grid(invocations, max_dim);
+                let params = Params {
+                    segment_count: c.segments.len() as u32,
+                    sample_base: c.samples.start as u32,
+                    sample_count: n as u32,
+                    samples_per_invocation: spi,
+                    grid_width: gx * chunk::WORKGROUP_SIZE,
+                    flags: if with_velocity { FLAG_VELOCITY } else { 0 },
+                    _pad0: 0,
+                    _pad1: 0,
+                };
+                self.queue.write_buffer(&self.params, 0, bytemuck::bytes_of(&params));
+                self.queue.write_buffer(&segs, 0, bytemuck::cast_slice(&table.segments[c.segments.clone()]));
+                let bytes = (n * 16) as u64;
+                let (offset, pos, vel) = match targets {
+                    Some((p, v)) => ((c.samples.start * 16) as u64, p, v.or(dummy.as_ref())),
+                    None => (0, pos_own.as_ref().expect("own"), vel_own.as_ref().or(dummy.as_ref())),
+                };
+                let vel = vel.expect("a velocity binding");
+                let vel_size = if with_velocity { bytes } else { 16 };
+                let vel_offset = if with_velocity { offset } else { 0 };
+                let bind = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+                    label: Some("splajn eval bind group"),
+                    layout: &self.bind_layout,
+                    entries: &[
+                        wgpu::BindGroupEntry { binding: 0, resource: self.params.as_entire_binding() },
+                        wgpu::BindGroupEntry { binding: 1, resource: binding(&segs, 0, (c.segments.len() * std::mem::size_of::<GpuSegment>()) as u64) },
+                        wgpu::BindGroupEntry { binding: 2, resource: bases.as_entire_binding() },
+                        wgpu::BindGroupEntry { binding: 3, resource: binding(pos, offset, bytes) },
+                        wgpu::BindGroupEntry { binding: 4, resource: binding(vel, vel_offset, vel_size) },
+                    ],
+                });
+                let mut encoder = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("splajn eval") });
+                {
+                    let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("splajn eval pass"), timestamp_writes: None });
+                    pass.set_pipeline(&self.pipeline);
+                    pass.set_bind_group(0, &bind, &[]);
+                    pass.dispatch_workgroups(gx, gy, 1);
+                }
+                let index = self.queue.submit([encoder.finish()]);
+                if own {
+                    after(self, c, pos, with_velocity.then_some(vel))?;
+                } else {
+                    self.wait(Some(index))?;
+                }
+                self.check_health()?;
+            }
+            Ok(())
+        })();
+        let popped = scopes.pop();
+        result.and(popped)
+    }
+
+    fn wait(&self, index: Option<wgpu::SubmissionIndex>) -> GpuResult<()> {
+        self.device
+            .poll(wgpu::PollType::Wait { submission_index: index, timeout: Some(self.options.timeout) })
+            .map(|_| ())
+            .map_err(|e| match e {
+                wgpu::PollError::Timeout => GpuError::Timeout(self.options.timeout),
+                other => GpuError::DeviceLost(other.to_string()),
+            })
+    }
+
+    /// Maps `staging`, copies `bytes` of it into `out`, unmaps.
+    fn read_back(&self, staging: &wgpu::Buffer, bytes: u64, out: &mut [Vec4]) -> GpuResult<()> {
+        let slice = staging.slice(..bytes);
+        let status: Arc<Mutex<Option<Result<(), wgpu::BufferAsyncError>>>> = Arc::default();
+        let s = status.clone();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            *s.lock().unwrap_or_else(|p| p.into_inner()) = Some(r);
+        });
+        self.wait(None)?;
+        match status.lock().unwrap_or_else(|p| p.into_inner()).take() {
+            Some(Ok(())) => {}
+            Some(Err(e)) => return Err(GpuError::Map(e.to_string())),
+            None => return Err(GpuError::Map("the map callback never ran".into())),
+        }
+        {
+            let view = slice.get_mapped_range().map_err(|e| GpuError::Map(e.to_string()))?;
+            bytemuck::cast_slice_mut::<Vec4, u8>(out).copy_from_slice(&view);
+        }
+        staging.unmap();
+        Ok(())
+    }
+}
+
+fn binding(buffer: &wgpu::Buffer, offset: u64, size: u64) -> wgpu::BindingResource<'_> {
+    wgpu::BindingResource::Buffer(wgpu::BufferBinding { buffer, offset, size: std::num::NonZeroU64::new(size.max(16)) })
+}
+
+fn check_len(expected: usize, given: usize) -> GpuResult<()> {
+    if expected != given {
+        return Err(SplineError::OutputLength { expected, given }.into());
+    }
+    Ok(())
+}
+
+fn convert(e: wgpu::Error) -> GpuError {
+    match e {
+        wgpu::Error::OutOfMemory { .. } => GpuError::OutOfMemory(e.to_string()),
+        wgpu::Error::Validation { description, .. } => GpuError::Validation(description),
+        other => GpuError::Internal(other.to_string()),
+    }
+}
+
+/// Validation, out-of-memory and internal error scopes around one operation.
+struct Scopes {
+    guards: Vec<wgpu::ErrorScopeGuard>,
+}
+
+impl Scopes {
+    fn push(device: &wgpu::Device) -> Self {
+        Scopes {
+            guards: vec![
+                device.push_error_scope(wgpu::ErrorFilter::Internal),
+                device.push_error_scope(wgpu::ErrorFilter::OutOfMemory),
+                device.push_error_scope(wgpu::ErrorFilter::Validation),
+            ],
+        }
+    }
+
+    /// Pops in reverse order; the first error found wins.
+    fn pop(mut self) -> GpuResult<()> {
+        let mut first = None;
+        while let Some(g) = self.guards.pop() {
+            if let Some(e) = pollster::block_on(g.pop()) {
+                first.get_or_insert(convert(e));
+            }
+        }
+        first.map_or(Ok(()), Err)
+    }
+}

@@ -1,0 +1,82 @@
+//! The WGSL sources and their validation. WGSL has no imports: each entry
+//! file is prefixed with the shared module when it is loaded.
+
+/// The shared structs and `T · M · G` functions.
+pub const SHARED: &str = include_str!("../../shaders/shared/segment.wgsl");
+/// The evaluation entry point (vec4 output).
+pub const EVAL: &str = include_str!("../../shaders/eval.wgsl");
+
+/// The full source of the evaluation shader.
+#[must_use]
+pub fn eval_source() -> String {
+    format!("{SHARED}\n{EVAL}")
+}
+
+/// Parses and validates a WGSL source with naga (`ValidationFlags::all()`),
+/// so that a broken shader fails on a machine without a GPU.
+pub fn validate(source: &str) -> Result<(naga::Module, naga::valid::ModuleInfo), String> {
+    let module = naga::front::wgsl::parse_str(source).map_err(|e| e.emit_to_string(source))?;
+    let info = naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::empty())
+        .validate(&module)
+        .map_err(|e| e.emit_to_string(source))?;
+    Ok((module, info))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gpu::layout::Params;
+    use crate::table::{GpuBasis, GpuSegment};
+    use std::mem::{offset_of, size_of};
+
+    #[test]
+    fn every_shader_parses_and_validates_with_naga() {
+        validate(&eval_source()).unwrap_or_else(|e| panic!("eval.wgsl:\n{e}"));
+    }
+
+    /// The size and member offsets naga computes for a WGSL struct.
+    fn wgsl_layout(module: &naga::Module, name: &str) -> (u32, Vec<(String, u32)>) {
+        for (_, ty) in module.types.iter() {
+            if ty.name.as_deref() == Some(name) {
+                if let naga::TypeInner::Struct { members, span } = &ty.inner {
+                    return (*span, members.iter().map(|m| (m.name.clone().unwrap(), m.offset)).collect());
+                }
+            }
+        }
+        panic!("struct {name} not found");
+    }
+
+    #[test]
+    fn rust_structs_match_the_wgsl_layout() {
+        let (module, _) = validate(&eval_source()).unwrap();
+        let (size, members) = wgsl_layout(&module, "Segment");
+        assert_eq!(size as usize, size_of::<GpuSegment>());
+        let rust = [
+            ("geometry", offset_of!(GpuSegment, geometry)),
+            ("origin", offset_of!(GpuSegment, origin)),
+            ("basis", offset_of!(GpuSegment, basis)),
+            ("first_sample", offset_of!(GpuSegment, first_sample)),
+            ("count", offset_of!(GpuSegment, count)),
+            ("divisor", offset_of!(GpuSegment, divisor)),
+        ];
+        assert_eq!(members, rust.map(|(n, o)| (n.to_string(), o as u32)).to_vec());
+
+        let (size, members) = wgsl_layout(&module, "Basis");
+        assert_eq!(size as usize, size_of::<GpuBasis>());
+        assert_eq!(members, vec![("rows".to_string(), offset_of!(GpuBasis, rows) as u32)]);
+
+        let (size, members) = wgsl_layout(&module, "Params");
+        assert_eq!(size as usize, size_of::<Params>());
+        let rust = [
+            ("segment_count", offset_of!(Params, segment_count)),
+            ("sample_base", offset_of!(Params, sample_base)),
+            ("sample_count", offset_of!(Params, sample_count)),
+            ("samples_per_invocation", offset_of!(Params, samples_per_invocation)),
+            ("grid_width", offset_of!(Params, grid_width)),
+            ("flags", offset_of!(Params, flags)),
+            ("_pad0", offset_of!(Params, _pad0)),
+            ("_pad1", offset_of!(Params, _pad1)),
+        ];
+        assert_eq!(members, rust.map(|(n, o)| (n.to_string(), o as u32)).to_vec());
+    }
+}

@@ -1,0 +1,249 @@
+//! The GPU evaluator against the f64 CPU reference, on whatever adapter
+//! `GpuContext::new` picks (lavapipe in CI). With `SPLAJN_REQUIRE_GPU=1`
+//! (set by CI) a missing adapter fails every test instead of skipping it.
+
+mod common;
+
+use common::{every_kind, Rng};
+use glam::Vec4;
+use splajn::gpu::{GpuContext, GpuError, GpuOptions};
+use splajn::table::SegmentTable;
+use splajn::{cpu, Curve, Sampling};
+
+/// GPU tolerance, in units of 2⁻²⁴ (one f32 rounding) times the segment's
+/// scale (the largest coordinate of its Bézier control points). The f32
+/// path rounds G once, forms M · G (four products with entries ≤ 3) and
+/// runs Horner (three steps): a simulation of 200k random segments stayed
+/// below 21 units (PERF-NOTES, Precision); 32 leaves room for the driver's
+/// choice of fused or separate multiply-adds. Relative to the segment's
+/// scale, so zero crossings do not fail it as ULP or value-relative bounds would.
+const GPU_K: f64 = 32.0;
+const F32_UNIT: f64 = 1.0 / (1u64 << 24) as f64;
+
+fn context(options: GpuOptions) -> Option<GpuContext> {
+    match GpuContext::new(options) {
+        Ok(c) => Some(c),
+        Err(e) => {
+            if std::env::var("SPLAJN_REQUIRE_GPU").is_ok_and(|v| v == "1") {
+                panic!("SPLAJN_REQUIRE_GPU=1 but no GPU context: {e}");
+            }
+            eprintln!("skipping GPU test: {e} (set SPLAJN_REQUIRE_GPU=1 to make this fail)");
+            None
+        }
+    }
+}
+
+/// Worst error of `got` against the f64 reference of every curve, in
+/// units of `F32_UNIT · scale`; panics naming the curve and sample past `GPU_K`.
+fn compare_with_reference(curves: &[Curve], sampling: Sampling, got: &[Vec4], vel: Option<&[Vec4]>) -> f64 {
+    let mut k = 0;
+    let mut worst: f64 = 0.0;
+    let mut sum = 0.0;
+    for (ci, c) in curves.iter().enumerate() {
+        let (pos, der) = c.sample(sampling).unwrap();
+        for (j, (i, _)) in sampling.params(c.segment_count()).enumerate() {
+            let seg = &c.segments()[i];
+            let unit = F32_UNIT * seg.scale().max(f64::MIN_POSITIVE);
+            let ep = (got[k].as_dvec4() - pos[j]).abs().max_element() / unit;
+            assert!(ep <= GPU_K, "curve {ci} sample {j} (segment {i}): position error {ep:.1} units > {GPU_K}; got {:?}, want {:?}", got[k], pos[j]);
+            let vunit = F32_UNIT * seg.velocity_scale().max(f64::MIN_POSITIVE);
+            let ev = vel.map_or(0.0, |v| (v[k].as_dvec4() - der[j]).abs().max_element() / vunit);
+            assert!(ev <= GPU_K, "curve {ci} sample {j} (segment {i}): velocity error {ev:.1} units > {GPU_K}; got {:?}, want {:?}", vel.unwrap()[k], der[j]);
+            let e = ep.max(ev);
+            worst = worst.max(e);
+            sum += e;
+            k += 1;
+        }
+    }
+    assert_eq!(k, got.len());
+    eprintln!("max error {worst:.2} units, mean {:.3}, over {k} samples", sum / k as f64);
+    worst
+}
+
+fn run(ctx: &mut GpuContext, table: &SegmentTable, derivatives: bool) -> (Vec<Vec4>, Option<Vec<Vec4>>) {
+    let mut pos = vec![Vec4::NAN; table.samples];
+    let mut vel = derivatives.then(|| vec![Vec4::NAN; table.samples]);
+    ctx.evaluate(table, &mut pos, vel.as_deref_mut()).unwrap();
+    (pos, vel)
+}
+
+#[test]
+fn gpu_matches_the_f64_reference_for_every_kind_and_end() {
+    let Some(mut ctx) = context(GpuOptions::default()) else { return };
+    eprintln!("adapter: {:?}", ctx.adapter_info());
+    let mut rng = Rng::new(100);
+    for (dim, n, scale, center, spp) in [(2, 5, 1.0, 0.0, 7), (3, 9, 100.0, 0.0, 16), (4, 6, 1.0, 1e6, 3), (3, 12, 1e-3, 0.0, 33)] {
+        let curves = every_kind(&mut rng, dim, n, scale, center);
+        let sampling = Sampling::uniform(spp).unwrap();
+        let table = SegmentTable::new(&curves, sampling).unwrap();
+        let (pos, vel) = run(&mut ctx, &table, true);
+        compare_with_reference(&curves, sampling, &pos, vel.as_deref());
+    }
+}
+
+#[test]
+fn gpu_and_its_cpu_mirror_agree() {
+    let Some(mut ctx) = context(GpuOptions::default()) else { return };
+    let mut rng = Rng::new(101);
+    let curves = every_kind(&mut rng, 3, 8, 10.0, 5.0);
+    let table = SegmentTable::new(&curves, Sampling::uniform(13).unwrap()).unwrap();
+    let (pos, vel) = run(&mut ctx, &table, true);
+    let mut cpos = vec![Vec4::ZERO; table.samples];
+    let mut cvel = vec![Vec4::ZERO; table.samples];
+    cpu::evaluate(&table, &mut cpos, Some(&mut cvel)).unwrap();
+    let vel = vel.unwrap();
+    let (mut worst, mut differ) = (0.0f32, 0);
+    for i in 0..table.samples {
+        let d = (pos[i] - cpos[i]).abs().max_element().max((vel[i] - cvel[i]).abs().max_element());
+        let scale = cpos[i].abs().max_element().max(cvel[i].abs().max_element()).max(1.0);
+        worst = worst.max(d / scale);
+        differ += usize::from(d != 0.0);
+    }
+    eprintln!("GPU vs CPU mirror: {differ} of {} samples differ, worst {worst:e} relative", table.samples);
+    // The same f32 operations in the same order: at most a few roundings
+    // apart (fused multiply-adds are the driver's choice).
+    assert!(worst < 1e-5, "worst relative difference {worst:e}");
+}
+
+#[test]
+fn chunk_boundaries_and_grid_limits_do_not_change_the_output() {
+    let Some(mut ctx) = context(GpuOptions::default()) else { return };
+    let mut rng = Rng::new(102);
+    let curves = every_kind(&mut rng, 3, 7, 2.0, 0.0);
+    let table = SegmentTable::new(&curves, Sampling::uniform(9).unwrap()).unwrap();
+    let (want_p, want_v) = run(&mut ctx, &table, true);
+    let Some(mut small) = context(GpuOptions {
+        max_chunk_samples: Some(1000),
+        max_chunk_segments: Some(37),
+        max_workgroups_per_dimension: Some(3),
+        samples_per_invocation: 5,
+        ..GpuOptions::default()
+    }) else {
+        return;
+    };
+    let (p, v) = run(&mut small, &table, true);
+    assert_eq!(p, want_p);
+    assert_eq!(v, want_v);
+    compare_with_reference(&curves, Sampling::uniform(9).unwrap(), &p, v.as_deref());
+}
+
+#[test]
+fn sample_counts_off_the_workgroup_size_and_single_samples() {
+    let Some(mut ctx) = context(GpuOptions::default()) else { return };
+    let mut rng = Rng::new(103);
+    let curves = every_kind(&mut rng, 2, 4, 3.0, 0.0);
+    for spp in [1, 2, 63, 65, 127] {
+        let sampling = Sampling::uniform(spp).unwrap();
+        let table = SegmentTable::new(&curves, sampling).unwrap();
+        let (pos, _) = run(&mut ctx, &table, false);
+        compare_with_reference(&curves, sampling, &pos, None);
+    }
+}
+
+#[test]
+fn an_empty_batch_writes_nothing_and_succeeds() {
+    let Some(mut ctx) = context(GpuOptions::default()) else { return };
+    let table = SegmentTable::new(&[], Sampling::uniform(4).unwrap()).unwrap();
+    assert_eq!(table.samples, 0);
+    ctx.evaluate(&table, &mut [], None).unwrap();
+}
+
+#[test]
+fn two_runs_are_bitwise_identical() {
+    let Some(mut ctx) = context(GpuOptions::default()) else { return };
+    let mut rng = Rng::new(104);
+    let curves = every_kind(&mut rng, 3, 10, 50.0, -20.0);
+    let table = SegmentTable::new(&curves, Sampling::uniform(21).unwrap()).unwrap();
+    let a = run(&mut ctx, &table, true);
+    let b = run(&mut ctx, &table, true);
+    assert_eq!(a.0.iter().map(|v| v.to_array().map(f32::to_bits)).collect::<Vec<_>>(), b.0.iter().map(|v| v.to_array().map(f32::to_bits)).collect::<Vec<_>>());
+    assert_eq!(a.1, b.1);
+}
+
+#[test]
+fn a_batch_beyond_two_to_the_24_samples_is_exact_in_t_and_chunked() {
+    let Some(mut ctx) = context(GpuOptions::default()) else { return };
+    let mut rng = Rng::new(105);
+    // 64 segments × 300 000 samples = 19.2 M samples > 2^24: more than one
+    // 8 M-sample chunk on lavapipe, and t = j/n must stay exact per segment.
+    let pts = rng.points(65, 3, 10.0);
+    let curve = Curve::catmull_rom(&pts, splajn::CardinalEnds::Duplicate).unwrap();
+    let sampling = Sampling::uniform(300_000).unwrap();
+    let curves = [curve];
+    let table = SegmentTable::new(&curves, sampling).unwrap();
+    assert!(table.samples > 1 << 24);
+    let (pos, _) = run(&mut ctx, &table, false);
+    // Check every 97th sample (and the last) against f64, the rest against the CPU mirror.
+    let c = &curves[0];
+    let mut checked = 0;
+    for (k, (i, t)) in sampling.params(c.segment_count()).enumerate() {
+        if k % 97 == 0 || k + 1 == table.samples {
+            let unit = F32_UNIT * c.segments()[i].scale();
+            let e = (pos[k].as_dvec4() - c.segments()[i].position(t)).abs().max_element() / unit;
+            assert!(e <= GPU_K, "sample {k}: {e} units");
+            checked += 1;
+        }
+    }
+    assert!(checked > 190_000);
+    let mut mirror = vec![Vec4::ZERO; table.samples];
+    cpu::evaluate(&table, &mut mirror, None).unwrap();
+    let worst = pos.iter().zip(&mirror).map(|(a, b)| (*a - *b).abs().max_element()).fold(0.0, f32::max);
+    assert!(worst < 1e-3, "GPU vs mirror {worst}");
+}
+
+#[test]
+fn outputs_can_stay_on_the_gpu_in_caller_buffers() {
+    let Some(mut ctx) = context(GpuOptions { max_chunk_samples: Some(512), ..GpuOptions::default() }) else { return };
+    let mut rng = Rng::new(106);
+    let curves = every_kind(&mut rng, 3, 5, 1.0, 0.0);
+    let table = SegmentTable::new(&curves, Sampling::uniform(11).unwrap()).unwrap();
+    let (want, _) = run(&mut ctx, &table, false);
+    let bytes = (table.samples * 16) as u64;
+    let device = ctx.device().clone();
+    let target = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("test vertex buffer"),
+        size: bytes,
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_SRC,
+        mapped_at_creation: false,
+    });
+    ctx.evaluate_to_buffers(&table, &target, None).unwrap();
+    let staging = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("test readback"),
+        size: bytes,
+        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    let mut enc = device.create_command_encoder(&Default::default());
+    enc.copy_buffer_to_buffer(&target, 0, &staging, 0, bytes);
+    ctx.queue().submit([enc.finish()]);
+    staging.slice(..).map_async(wgpu::MapMode::Read, |r| r.unwrap());
+    device.poll(wgpu::PollType::wait_indefinitely()).unwrap();
+    let got: Vec<Vec4> = bytemuck::cast_slice(&staging.slice(..).get_mapped_range().unwrap()).to_vec();
+    assert_eq!(got, want);
+}
+
+#[test]
+fn wrong_sizes_and_usages_are_errors_not_panics() {
+    let Some(mut ctx) = context(GpuOptions::default()) else { return };
+    let curves = every_kind(&mut Rng::new(107), 2, 4, 1.0, 0.0);
+    let table = SegmentTable::new(&curves, Sampling::uniform(4).unwrap()).unwrap();
+    let mut short = vec![Vec4::ZERO; table.samples - 1];
+    assert!(matches!(ctx.evaluate(&table, &mut short, None), Err(GpuError::Spline(_))));
+    let small = ctx.device().create_buffer(&wgpu::BufferDescriptor {
+        label: Some("too small"),
+        size: 16,
+        usage: wgpu::BufferUsages::STORAGE,
+        mapped_at_creation: false,
+    });
+    assert!(matches!(ctx.evaluate_to_buffers(&table, &small, None), Err(GpuError::Buffer(_))));
+    let no_storage = ctx.device().create_buffer(&wgpu::BufferDescriptor {
+        label: Some("no storage usage"),
+        size: (table.samples * 16) as u64,
+        usage: wgpu::BufferUsages::VERTEX,
+        mapped_at_creation: false,
+    });
+    assert!(matches!(ctx.evaluate_to_buffers(&table, &no_storage, None), Err(GpuError::Buffer(_))));
+    // The context still works afterwards.
+    let mut ok = vec![Vec4::ZERO; table.samples];
+    ctx.evaluate(&table, &mut ok, None).unwrap();
+}
