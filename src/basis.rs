@@ -26,6 +26,34 @@ pub fn cardinal(s: f64) -> Matrix4 {
     ]
 }
 
+/// The Kochanek–Bartels segment (SPEC §4) written on the geometry
+/// `[V_{i−1}, V_i, V_{i+1}, V_{i+2}]`: `M_H · S_KB`, where `S_KB` maps the
+/// four points to `[V_i, V_{i+1}, k_i'(0), k_i'(1)]`. `start` is the
+/// `(T, b, c)` of `V_i`, `end` that of `V_{i+1}`. Segments are built in the
+/// Hermite form; this matrix is for the blending functions and their plots.
+#[must_use]
+pub fn kochanek_bartels(start: [f64; 3], end: [f64; 3]) -> Matrix4 {
+    let [t0, b0, c0] = start;
+    let [t1, b1, c1] = end;
+    let (s0, s1) = ((1.0 - t0) / 2.0, (1.0 - t1) / 2.0);
+    let (a, b) = ((1.0 + b0) * (1.0 - c0), (1.0 - b0) * (1.0 + c0));
+    let (c, d) = ((1.0 + b1) * (1.0 + c1), (1.0 - b1) * (1.0 - c1));
+    let s_kb = [
+        [0.0, 1.0, 0.0, 0.0],
+        [0.0, 0.0, 1.0, 0.0],
+        [-s0 * a, s0 * (a - b), s0 * b, 0.0],
+        [0.0, -s1 * c, s1 * (c - d), s1 * d],
+    ];
+    std::array::from_fn(|r| std::array::from_fn(|col| (0..4).map(|k| HERMITE[r][k] * s_kb[k][col]).sum()))
+}
+
+/// The blending functions `T · M` of any matrix at `t`.
+#[must_use]
+pub fn blend(m: &Matrix4, t: f64) -> [f64; 4] {
+    let tp = [1.0, t, t * t, t * t * t];
+    std::array::from_fn(|c| (0..4).map(|r| tp[r] * m[r][c]).sum())
+}
+
 /// Which basis matrix a segment uses.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Basis {
@@ -71,9 +99,7 @@ impl Basis {
     /// The blending functions `T · M` at `t`, one weight per row of `G`.
     #[must_use]
     pub fn blend(&self, t: f64) -> [f64; 4] {
-        let m = self.matrix();
-        let tp = [1.0, t, t * t, t * t * t];
-        std::array::from_fn(|c| (0..4).map(|r| tp[r] * m[r][c]).sum())
+        blend(&self.matrix(), t)
     }
 }
 
@@ -111,6 +137,23 @@ mod tests {
                 assert!(close(w[3], -s * t2 + s * t3));
                 assert!(close(w.iter().sum::<f64>(), 1.0));
             }
+        }
+    }
+
+    #[test]
+    fn kochanek_bartels_matrix_reduces_to_cardinal_and_sums_to_one() {
+        for t in [-0.5, 0.0, 0.6] {
+            let kb = kochanek_bartels([t, 0.0, 0.0], [t, 0.0, 0.0]);
+            let mc = cardinal((1.0 - t) / 2.0);
+            for r in 0..4 {
+                for c in 0..4 {
+                    assert!(close(kb[r][c], mc[r][c]));
+                }
+            }
+        }
+        let kb = kochanek_bartels([0.3, -0.4, 0.7], [-0.2, 0.5, -0.6]);
+        for i in 0..=10 {
+            assert!(close(blend(&kb, i as f64 / 10.0).iter().sum::<f64>(), 1.0));
         }
     }
 

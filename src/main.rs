@@ -1,1 +1,98 @@
-fn main(){}
+//! The `splajn` command: tessellate curves from JSON or HAIR files, plot
+//! them, report the GPU, and benchmark.
+
+mod cli;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand, ValueEnum};
+
+#[derive(Parser)]
+#[command(name = "splajn", version, about = "Tessellate interpolating cubic splines on the GPU", long_about = None)]
+struct Args {
+    #[command(subcommand)]
+    command: Command,
+}
+
+/// Output formats of `eval`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Format {
+    Csv,
+    Json,
+    Bin,
+    Ply,
+    Obj,
+    Hair,
+}
+
+/// Where `eval` evaluates.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Backend {
+    /// The GPU when an adapter exists and the job is large enough, else the CPU.
+    Auto,
+    /// The GPU (lavapipe counts); fails when there is no adapter.
+    Gpu,
+    /// The multi-threaded CPU path.
+    Cpu,
+}
+
+/// Spline kinds for the curves of a HAIR file.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum KindArg {
+    Hermite,
+    HermiteLocal,
+    Cardinal,
+    CatmullRom,
+    KochanekBartels,
+}
+
+/// Bases of `plot --basis`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum BasisArg {
+    Hermite,
+    Cardinal,
+    KochanekBartels,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Tessellate the curves of a JSON (or HAIR) file into samples.
+    #[command(after_help = "Examples:\n  splajn eval examples/curves.json -o samples.csv\n  splajn eval examples/groom.hair --kind catmull-rom --samples 8 -o groom-tessellated.hair\n  splajn eval examples/curves.json --format bin --derivatives > samples.bin")]
+    Eval(cli::eval::EvalArgs),
+    /// Draw curves (control points, curve, samples) or a basis's blending functions.
+    #[command(after_help = "Examples:\n  splajn plot examples/curves.json -o curves.svg\n  splajn plot --basis cardinal --tension 0.5 -o cardinal-basis.png")]
+    Plot(cli::plot::PlotArgs),
+    /// List the GPU adapters, the one chosen and its limits.
+    #[command(after_help = "Example:\n  WGPU_ADAPTER_NAME=llvmpipe splajn info")]
+    Info,
+    /// Measure the evaluation paths against the machine's ceiling and the peers.
+    #[command(after_help = "Examples:\n  splajn bench --quick\n  splajn bench --json > bench.json")]
+    Bench(cli::bench::BenchArgs),
+}
+
+/// The error of a command: printed on stderr, exit code 1.
+#[derive(Debug)]
+pub struct Failure(pub String);
+
+impl<E: std::fmt::Display> From<E> for Failure {
+    fn from(e: E) -> Self {
+        Failure(e.to_string())
+    }
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    let result = match args.command {
+        Command::Eval(a) => cli::eval::run(a),
+        Command::Plot(a) => cli::plot::run(a),
+        Command::Info => cli::info::run(),
+        Command::Bench(a) => cli::bench::run(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(Failure(message)) => {
+            eprintln!("splajn: error: {message}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,142 @@
+//! `splajn plot`: curves with control points and samples, or the blending
+//! functions of a basis.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use splajn::basis::{self, Matrix4};
+use splajn::plot::{self, PlotCurve};
+
+use super::eval::{self, EvalArgs};
+use super::output_file::write_output;
+use super::progress::Progress;
+use crate::{Backend, BasisArg, Failure, Format, KindArg};
+
+#[derive(Args)]
+pub struct PlotArgs {
+    /// A JSON or HAIR input (not needed with --basis).
+    pub input: Option<PathBuf>,
+    /// The picture: .svg or .png.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Draw the four blending functions of this basis instead of curves.
+    #[arg(long, value_enum)]
+    pub basis: Option<BasisArg>,
+    /// Tension T of the cardinal or Kochanek–Bartels basis.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub tension: f64,
+    /// Bias b of the Kochanek–Bartels basis.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub bias: f64,
+    /// Continuity c of the Kochanek–Bartels basis.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub continuity: f64,
+    /// A title; by default the input's name or the basis.
+    #[arg(long)]
+    pub title: Option<String>,
+}
+
+/// The basis's matrix, labels and title; checks that the weights sum to
+/// one where SPEC says they do.
+pub fn basis_picture(b: BasisArg, tension: f64, bias: f64, continuity: f64) -> Result<(Matrix4, [&'static str; 4], String), Failure> {
+    for (name, v) in [("tension", tension), ("bias", bias), ("continuity", continuity)] {
+        if !v.is_finite() {
+            return Err(Failure(format!("--{name} must be finite, not {v}")));
+        }
+    }
+    let (m, names, title, sums): (Matrix4, _, String, &[usize]) = match b {
+        BasisArg::Hermite => (basis::HERMITE, ["H03 (R_i)", "H33 (R_i+1)", "H13 (r'_i)", "H23 (r'_i+1)"], "Hermite blending functions".into(), &[0, 1]),
+        BasisArg::Cardinal => {
+            let s = splajn::cardinal::scale_of_tension(tension)?;
+            (basis::cardinal(s), ["C_-1 (V_i-1)", "C_0 (V_i)", "C_1 (V_i+1)", "C_2 (V_i+2)"], format!("Cardinal blending functions, T = {tension}, s = {s}"), &[0, 1, 2, 3])
+        }
+        BasisArg::KochanekBartels => {
+            let p = [tension, bias, continuity];
+            (basis::kochanek_bartels(p, p), ["V_i-1", "V_i", "V_i+1", "V_i+2"], format!("Kochanek–Bartels blending functions, T = {tension}, b = {bias}, c = {continuity}"), &[0, 1, 2, 3])
+        }
+    };
+    for i in 0..=100 {
+        let t = f64::from(i) / 100.0;
+        let w = basis::blend(&m, t);
+        let sum: f64 = sums.iter().map(|&k| w[k]).sum();
+        if (sum - 1.0).abs() > 1e-12 {
+            return Err(Failure(format!("the point weights sum to {sum} at t = {t}, not 1: a bug in the basis")));
+        }
+    }
+    Ok((m, names, title))
+}
+
+pub fn run(a: PlotArgs) -> Result<(), Failure> {
+    let svg = match (a.basis, &a.input) {
+        (Some(b), _) => {
+            let (m, names, title) = basis_picture(b, a.tension, a.bias, a.continuity)?;
+            plot::basis_svg(&m, names, a.title.as_deref().unwrap_or(&title))
+        }
+        (None, Some(input)) => curves_picture(input, a.title.as_deref())?,
+        (None, None) => return Err(Failure("plot needs an INPUT file or --basis".into())),
+    };
+    write_picture(&a.output, &svg)
+}
+
+/// Evaluates an input on the CPU and draws it.
+pub fn curves_picture(input: &std::path::Path, title: Option<&str>) -> Result<String, Failure> {
+    let args = EvalArgs {
+        input: input.to_path_buf(),
+        output: None,
+        format: Some(Format::Csv),
+        backend: Backend::Cpu,
+        derivatives: false,
+        quiet: true,
+        kind: KindArg::CatmullRom,
+        samples: 8,
+        tension: None,
+        bias: None,
+        continuity: None,
+        ends: None,
+        start: None,
+        end: None,
+        closed: false,
+    };
+    let loaded = eval::load(input, &args, &mut Progress::new(true))?;
+    let table = splajn::table::SegmentTable::from_iter(loaded.curves.iter().zip(loaded.samplings.iter().copied()))?;
+    let (pos, _) = eval::evaluate(&table, Backend::Cpu, false, true)?;
+    let controls: Vec<Vec<glam::DVec4>> = loaded
+        .specs
+        .iter()
+        .map(|s| s.points.iter().map(|p| { let mut v = glam::DVec4::ZERO; for (i, x) in p.iter().enumerate() { v[i] = *x; } v }).collect())
+        .collect();
+    let curves: Vec<PlotCurve> = table
+        .curves
+        .iter()
+        .enumerate()
+        .map(|(i, c)| PlotCurve {
+            control: &controls[i],
+            samples: &pos[c.first_sample..c.first_sample + c.samples],
+            label: (table.curves.len() <= 12).then(|| format!("{i}: {}", spec_label(&loaded.specs[i]))),
+        })
+        .collect();
+    let name = input.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    Ok(plot::curves_svg(&curves, title.unwrap_or(&name)))
+}
+
+fn spec_label(s: &splajn::io::spec::CurveSpec) -> String {
+    let mut v = serde_json::to_value(s).unwrap_or_default();
+    if let Some(o) = v.as_object_mut() {
+        o.remove("points");
+        o.remove("samples_per_segment");
+    }
+    let text = v.to_string();
+    let text = text.trim_matches(|c| c == '{' || c == '}').replace('"', "").replace(',', ", ");
+    if text.chars().count() > 38 {
+        format!("{}…", text.chars().take(37).collect::<String>())
+    } else {
+        text
+    }
+}
+
+/// Writes SVG as it is, or PNG rasterised, by the output's extension.
+pub fn write_picture(path: &std::path::Path, svg: &str) -> Result<(), Failure> {
+    let png = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("png"));
+    let bytes = if png { plot::svg_to_png(svg).map_err(|e| Failure(format!("rendering PNG: {e}")))? } else { svg.as_bytes().to_vec() };
+    write_output(Some(path), |w| w.write_all(&bytes))
+}

@@ -1,0 +1,6 @@
+//! Reading curves and writing samples: the JSON contract ([`spec`]), the
+//! output formats ([`output`]) and Cem Yuksel's HAIR files ([`hair`]).
+
+pub mod hair;
+pub mod output;
+pub mod spec;

@@ -1,0 +1,347 @@
+//! The JSON input contract of `splajn eval` (see the README):
+//!
+//! ```json
+//! { "curves": [ { "points": [[0, 0], [1, 2], [3, 1]], "kind": "catmull-rom", "samples_per_segment": 8 } ] }
+//! ```
+//!
+//! [`CurveSpec`] mirrors one entry; [`CurveSpec::build`] turns it into a
+//! [`Curve`] with errors that name the curve and the point.
+
+use serde::{Deserialize, Serialize};
+
+use crate::cardinal::CardinalEnds;
+use crate::curve::Curve;
+use crate::error::SplineError;
+use crate::kochanek::{Tcb, TcbParams};
+use crate::points::{Points, Vector};
+use crate::sampling::Sampling;
+use crate::tangents::{EndCondition, GlobalEnds};
+
+/// The whole input file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Input {
+    /// The curves, evaluated and written in this order.
+    pub curves: Vec<CurveSpec>,
+}
+
+/// The spline kinds of the contract.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Kind {
+    /// The global C² Hermite spline (SPEC §2).
+    Hermite,
+    /// The local Hermite spline (SPEC §2.3).
+    HermiteLocal,
+    /// The cardinal spline (SPEC §3).
+    Cardinal,
+    /// Catmull–Rom: cardinal with tension 0.
+    CatmullRom,
+    /// Kochanek–Bartels (SPEC §4).
+    KochanekBartels,
+}
+
+/// An end condition of the global spline (`END` in the contract).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum EndSpec {
+    Natural,
+    Quadratic,
+    NotAKnot,
+    Bessel,
+    Clamped(Vec<f64>),
+    Second(Vec<f64>),
+    Third(Vec<f64>),
+}
+
+/// The ends of cardinal, Catmull–Rom and Kochanek–Bartels splines.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum EndsSpec {
+    Open,
+    Duplicate,
+    Relaxed,
+    Bessel,
+    Clamped { start: Vec<f64>, end: Vec<f64> },
+}
+
+/// The periodic conditions of the global spline.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Periodic {
+    Cyclic,
+    Acyclic,
+}
+
+/// A shape parameter: one number for the curve or one per point.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum OneOrMany {
+    One(f64),
+    Many(Vec<f64>),
+}
+
+/// One curve of the contract.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CurveSpec {
+    /// Rows of 2, 3 or 4 numbers, the same width within a curve.
+    pub points: Vec<Vec<f64>>,
+    /// The spline kind.
+    pub kind: Kind,
+    /// Samples per segment, at least 1.
+    pub samples_per_segment: u32,
+    /// Global spline: the start condition (default natural).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start: Option<EndSpec>,
+    /// Global spline: the end condition (default natural).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub end: Option<EndSpec>,
+    /// Global spline: cyclic or acyclic instead of start/end.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub periodic: Option<Periodic>,
+    /// The curve returns to its first point.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub closed: bool,
+    /// Local spline: the first tangent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub r0: Option<Vec<f64>>,
+    /// Local spline: the second tangent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub r1: Option<Vec<f64>>,
+    /// Cardinal and Kochanek–Bartels: tension (default 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tension: Option<OneOrMany>,
+    /// Kochanek–Bartels: bias (default 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bias: Option<OneOrMany>,
+    /// Kochanek–Bartels: continuity (default 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub continuity: Option<OneOrMany>,
+    /// Cardinal, Catmull–Rom and Kochanek–Bartels: the ends (default duplicate).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ends: Option<EndsSpec>,
+}
+
+/// A contract violation in one curve.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SpecError {
+    /// A field that does not apply to the curve's kind, or a conflict.
+    #[error("curve {curve}: {message}")]
+    Field { curve: usize, message: String },
+    /// The math refused the curve.
+    #[error(transparent)]
+    Spline(#[from] SplineError),
+}
+
+fn vector(v: &[f64]) -> Result<Vector, SplineError> {
+    Vector::from_slice(v)
+}
+
+impl EndSpec {
+    fn to_condition(&self) -> Result<EndCondition, SplineError> {
+        Ok(match self {
+            EndSpec::Natural => EndCondition::Natural,
+            EndSpec::Quadratic => EndCondition::Quadratic,
+            EndSpec::NotAKnot => EndCondition::NotAKnot,
+            EndSpec::Bessel => EndCondition::Bessel,
+            EndSpec::Clamped(v) => EndCondition::Clamped(vector(v)?),
+            EndSpec::Second(v) => EndCondition::Second(vector(v)?),
+            EndSpec::Third(v) => EndCondition::Third(vector(v)?),
+        })
+    }
+}
+
+impl EndsSpec {
+    /// The ends of the math, closed taking precedence.
+    pub fn to_ends(&self, closed: bool) -> Result<CardinalEnds, SplineError> {
+        if closed {
+            return Ok(CardinalEnds::Closed);
+        }
+        Ok(match self {
+            EndsSpec::Open => CardinalEnds::Open,
+            EndsSpec::Duplicate => CardinalEnds::Duplicate,
+            EndsSpec::Relaxed => CardinalEnds::Relaxed,
+            EndsSpec::Bessel => CardinalEnds::Bessel,
+            EndsSpec::Clamped { start, end } => CardinalEnds::Clamped { start: vector(start)?, end: vector(end)? },
+        })
+    }
+}
+
+impl OneOrMany {
+    fn at(&self, i: usize) -> f64 {
+        match self {
+            OneOrMany::One(x) => *x,
+            OneOrMany::Many(v) => v[i],
+        }
+    }
+    fn len(&self) -> Option<usize> {
+        match self {
+            OneOrMany::One(_) => None,
+            OneOrMany::Many(v) => Some(v.len()),
+        }
+    }
+}
+
+impl CurveSpec {
+    /// The sampling plan.
+    pub fn sampling(&self) -> Result<Sampling, SplineError> {
+        Sampling::uniform(self.samples_per_segment)
+    }
+
+    /// Builds curve number `index` (used in messages).
+    pub fn build(&self, index: usize) -> Result<Curve, SpecError> {
+        let field = |message: String| SpecError::Field { curve: index, message };
+        let wrap = |e: SplineError| SpecError::Spline(e.in_curve(index));
+        self.sampling().map_err(wrap)?;
+        let points = Points::from_rows(&self.points).map_err(wrap)?;
+        let global = matches!(self.kind, Kind::Hermite);
+        let shaped = matches!(self.kind, Kind::Cardinal | Kind::CatmullRom | Kind::KochanekBartels);
+        let misplaced = [
+            ("start", self.start.is_some() && !global),
+            ("end", self.end.is_some() && !global),
+            ("periodic", self.periodic.is_some() && !global),
+            ("r0", self.r0.is_some() && self.kind != Kind::HermiteLocal),
+            ("r1", self.r1.is_some() && self.kind != Kind::HermiteLocal),
+            ("ends", self.ends.is_some() && !shaped),
+            ("tension", self.tension.is_some() && !matches!(self.kind, Kind::Cardinal | Kind::KochanekBartels)),
+            ("bias", self.bias.is_some() && self.kind != Kind::KochanekBartels),
+            ("continuity", self.continuity.is_some() && self.kind != Kind::KochanekBartels),
+            ("closed", self.closed && self.kind == Kind::HermiteLocal),
+        ];
+        if let Some((name, _)) = misplaced.iter().find(|(_, bad)| *bad) {
+            return Err(field(format!("\"{name}\" does not apply to kind {:?}", kind_name(self.kind))));
+        }
+        let n = points.len();
+        for (name, p) in [("tension", &self.tension), ("bias", &self.bias), ("continuity", &self.continuity)] {
+            if let Some(len) = p.as_ref().and_then(OneOrMany::len) {
+                if len != n {
+                    return Err(field(format!("\"{name}\" has {len} values for {n} points")));
+                }
+            }
+        }
+        let ends = || self.ends.clone().unwrap_or(EndsSpec::Duplicate).to_ends(self.closed);
+        let curve = match self.kind {
+            Kind::Hermite => {
+                let ends = match (self.periodic, self.closed) {
+                    (Some(_), true) => return Err(field("\"closed\" and \"periodic\" exclude each other".into())),
+                    (Some(_), false) | (None, true) if self.start.is_some() || self.end.is_some() => {
+                        return Err(field("\"start\"/\"end\" do not apply to periodic or closed curves".into()))
+                    }
+                    (Some(Periodic::Cyclic), false) => GlobalEnds::Cyclic,
+                    (Some(Periodic::Acyclic), false) => GlobalEnds::Acyclic,
+                    (None, true) => GlobalEnds::Closed,
+                    (None, false) => GlobalEnds::Ends {
+                        start: self.start.as_ref().map_or(Ok(EndCondition::Natural), EndSpec::to_condition).map_err(wrap)?,
+                        end: self.end.as_ref().map_or(Ok(EndCondition::Natural), EndSpec::to_condition).map_err(wrap)?,
+                    },
+                };
+                Curve::global(&points, ends)
+            }
+            Kind::HermiteLocal => {
+                let (Some(r0), Some(r1)) = (&self.r0, &self.r1) else {
+                    return Err(field("kind \"hermite-local\" needs \"r0\" and \"r1\"".into()));
+                };
+                Curve::local(&points, vector(r0).map_err(wrap)?, vector(r1).map_err(wrap)?)
+            }
+            Kind::Cardinal => {
+                let t = match &self.tension {
+                    None => 0.0,
+                    Some(OneOrMany::One(t)) => *t,
+                    Some(OneOrMany::Many(_)) => return Err(field("a cardinal spline takes one \"tension\" (per-point values are for kochanek-bartels)".into())),
+                };
+                Curve::cardinal(&points, t, ends().map_err(wrap)?)
+            }
+            Kind::CatmullRom => Curve::catmull_rom(&points, ends().map_err(wrap)?),
+            Kind::KochanekBartels => {
+                let zero = OneOrMany::One(0.0);
+                let (t, b, c) = (
+                    self.tension.as_ref().unwrap_or(&zero),
+                    self.bias.as_ref().unwrap_or(&zero),
+                    self.continuity.as_ref().unwrap_or(&zero),
+                );
+                let params = if t.len().or(b.len()).or(c.len()).is_none() {
+                    TcbParams::Uniform(Tcb::new(t.at(0), b.at(0), c.at(0)))
+                } else {
+                    TcbParams::PerPoint((0..n).map(|i| Tcb::new(t.at(i), b.at(i), c.at(i))).collect())
+                };
+                Curve::kochanek_bartels(&points, &params, ends().map_err(wrap)?)
+            }
+        };
+        curve.map_err(wrap)
+    }
+
+    /// The input point index that the curve passes at `u = 0` (1 for open
+    /// ends, which skip the first point), and whether indices wrap around.
+    #[must_use]
+    pub fn point_offset(&self) -> (usize, bool) {
+        let open = matches!(self.ends, Some(EndsSpec::Open)) && !self.closed;
+        let wraps = self.closed || self.periodic.is_some();
+        (usize::from(open), wraps)
+    }
+}
+
+/// The contract's name of a kind.
+#[must_use]
+pub fn kind_name(k: Kind) -> &'static str {
+    match k {
+        Kind::Hermite => "hermite",
+        Kind::HermiteLocal => "hermite-local",
+        Kind::Cardinal => "cardinal",
+        Kind::CatmullRom => "catmull-rom",
+        Kind::KochanekBartels => "kochanek-bartels",
+    }
+}
+
+/// Parses the contract; serde's message carries the line and column.
+pub fn parse(text: &str) -> Result<Input, serde_json::Error> {
+    serde_json::from_str(text)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn one(json: &str) -> Result<Curve, SpecError> {
+        let input = parse(&format!("{{\"curves\": [{json}]}}")).unwrap();
+        input.curves[0].build(0)
+    }
+
+    #[test]
+    fn spec_parses_every_end_form() {
+        let c = one(r#"{"points": [[0,0],[1,1],[2,0]], "kind": "hermite", "samples_per_segment": 2,
+                        "start": {"clamped": [1, 0]}, "end": "not-a-knot"}"#)
+        .unwrap();
+        assert_eq!(c.segment_count(), 2);
+        let c = one(r#"{"points": [[0,0],[1,1],[2,0],[3,3]], "kind": "cardinal", "tension": 0.5, "samples_per_segment": 2,
+                        "ends": {"clamped": {"start": [1, 0], "end": [0, 1]}}}"#)
+        .unwrap();
+        assert_eq!(c.segment_count(), 3);
+        let c = one(r#"{"points": [[0,0],[1,1],[2,0]], "kind": "kochanek-bartels", "samples_per_segment": 2,
+                        "bias": [0, 0.5, 1], "closed": true}"#)
+        .unwrap();
+        assert_eq!(c.segment_count(), 3);
+    }
+
+    #[test]
+    fn spec_names_the_curve_and_point_of_bad_input() {
+        let e = one(r#"{"points": [[0,0],[1,1,1]], "kind": "hermite", "samples_per_segment": 2}"#).unwrap_err();
+        assert_eq!(e.to_string(), "curve 0: point 1 has 3 components, but the curve has 2");
+        let e = one(r#"{"points": [[0,0]], "kind": "catmull-rom", "samples_per_segment": 2}"#).unwrap_err();
+        assert!(e.to_string().contains("needs at least 2 points, but was given 1"), "{e}");
+        let e = one(r#"{"points": [[0,0],[1,0]], "kind": "catmull-rom", "samples_per_segment": 0}"#).unwrap_err();
+        assert!(e.to_string().contains("at least 1"), "{e}");
+        let e = one(r#"{"points": [[0,0],[1,0],[2,1]], "kind": "cardinal", "tension": 1, "ends": "relaxed", "samples_per_segment": 2}"#).unwrap_err();
+        assert!(e.to_string().contains("s = 0"), "{e}");
+        let e = one(r#"{"points": [[0,0],[1,0]], "kind": "catmull-rom", "bias": 1, "samples_per_segment": 2}"#).unwrap_err();
+        assert!(e.to_string().contains("\"bias\" does not apply"), "{e}");
+    }
+
+    #[test]
+    fn spec_rejects_unknown_kinds_and_fields() {
+        let e = parse(r#"{"curves": [{"points": [[0,0],[1,0]], "kind": "bezier", "samples_per_segment": 2}]}"#).unwrap_err();
+        assert!(e.to_string().contains("unknown variant `bezier`"), "{e}");
+        let e = parse(r#"{"curves": [{"points": [[0,0],[1,0]], "kind": "hermite", "samples": 2}]}"#).unwrap_err();
+        assert!(e.to_string().contains("unknown field `samples`"), "{e}");
+    }
+}
