@@ -78,7 +78,7 @@ fn escape(s: &str) -> String {
 #[must_use]
 pub fn curves_svg(curves: &[PlotCurve], title: &str) -> String {
     let labelled = curves.iter().any(|c| c.label.is_some());
-    let (legend_width, h) = (if labelled { 280.0 } else { 0.0 }, 600.0);
+    let (legend_width, h) = (if labelled { 340.0 } else { 0.0 }, 600.0);
     let w = 800.0 + legend_width;
     let all = curves.iter().flat_map(|c| c.control.iter().map(|p| project(*p)).chain(c.samples.iter().map(|p| project(p.as_dvec4()))));
     let f = Frame::fit(all, w - legend_width, h, 50.0);
@@ -106,7 +106,7 @@ pub fn curves_svg(curves: &[PlotCurve], title: &str) -> String {
 fn legend(out: &mut String, entries: impl Iterator<Item = (String, &'static str)>, width: f64) {
     for (k, (label, color)) in entries.enumerate() {
         let y = 50.0 + 20.0 * k as f64;
-        let x = width - 270.0;
+        let x = width - 330.0;
         let _ = writeln!(out, r#"<line x1="{x}" y1="{y}" x2="{}" y2="{y}" stroke="{color}" stroke-width="3"/>"#, x + 24.0);
         let _ = writeln!(out, r#"<text x="{}" y="{}" font-size="13">{}</text>"#, x + 30.0, y + 4.0, escape(&label));
     }
@@ -126,7 +126,7 @@ pub fn basis_svg(m: &Matrix4, names: [&str; 4], title: &str) -> String {
         .collect();
     let lo = curves.iter().flatten().map(|p| p.y).fold(0.0, f64::min);
     let hi = curves.iter().flatten().map(|p| p.y).fold(1.0, f64::max);
-    let (left, right, top, bottom) = (70.0, 290.0, 50.0, 50.0);
+    let (left, right, top, bottom) = (70.0, 340.0, 50.0, 50.0);
     let sx = |t: f64| left + t * (w - left - right);
     let sy = |v: f64| top + (hi - v) / (hi - lo) * (h - top - bottom);
     let mut out = String::new();

@@ -1,0 +1,244 @@
+//! The `splajn` command end to end: the JSON contract, every output format,
+//! HAIR round trips, and every kind of bad input.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use splajn::io::hair::HairFile;
+
+fn splajn(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_splajn")).args(args).env("XDG_RUNTIME_DIR", "/tmp").output().expect("runs")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("splajn-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+fn write(name: &str, text: &str) -> PathBuf {
+    let p = tmp(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn ok(out: &Output) -> String {
+    assert!(out.status.success(), "failed: {}", String::from_utf8_lossy(&out.stderr));
+    String::from_utf8(out.stdout.clone()).unwrap()
+}
+
+/// Runs a bad input and returns stderr; checks the exit code and that no
+/// output file appeared.
+fn fails(input: &Path, extra: &[&str]) -> String {
+    let out_file = tmp(&format!("{}.out.csv", input.file_name().unwrap().to_string_lossy()));
+    let mut args = vec!["eval", input.to_str().unwrap(), "-o", out_file.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    let out = splajn(&args);
+    assert!(!out.status.success(), "should fail: {}", String::from_utf8_lossy(&out.stdout));
+    assert!(!out_file.exists(), "a failed run left {}", out_file.display());
+    let dir = out_file.parent().unwrap();
+    assert!(std::fs::read_dir(dir).unwrap().all(|e| !e.unwrap().file_name().to_string_lossy().ends_with(".tmp")), "temp file left behind");
+    String::from_utf8(out.stderr).unwrap()
+}
+
+/// f32 samples of coordinates ≤ 4 (the GPU tolerance of tests/gpu.rs:
+/// 32 · 2⁻²⁴ · scale); NaN in `want` marks an empty field.
+fn near(got: &[&str], want: &[f64]) {
+    assert_eq!(got.len(), want.len(), "{got:?}");
+    for (g, w) in got.iter().zip(want) {
+        if w.is_nan() {
+            assert!(g.is_empty(), "{got:?}");
+        } else {
+            let g: f64 = g.parse().unwrap();
+            assert!((g - w).abs() <= 32.0 * 4.0 / (1u64 << 24) as f64, "{got:?} vs {want:?}");
+        }
+    }
+}
+
+const TWO: &str = r#"{"curves": [
+  {"kind": "catmull-rom", "samples_per_segment": 4, "points": [[0, 0], [1, 2], [3, 1]]},
+  {"kind": "hermite", "samples_per_segment": 3, "start": "not-a-knot", "end": {"second": [0, 0, 1]},
+   "points": [[0, 0, 0], [1, 1, 1], [2, 0, 1], [3, 1, 0]]}
+]}"#;
+
+#[test]
+fn csv_has_the_contract_header_and_m_n_plus_one_samples_per_curve() {
+    let input = write("two.json", TWO);
+    let csv = ok(&splajn(&["eval", input.to_str().unwrap(), "--derivatives", "--quiet"]));
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines[0], "curve,segment,t,x,y,z,dx,dy,dz");
+    // Curve 0: 2 segments × 4 + 1; curve 1: 3 segments × 3 + 1.
+    assert_eq!(lines.iter().filter(|l| l.starts_with("0,")).count(), 9);
+    assert_eq!(lines.iter().filter(|l| l.starts_with("1,")).count(), 10);
+    assert_eq!(lines[1], "0,0,0,0,0,,0.5,1,");
+    // The last sample of a curve is t = 1 of its last segment: the last point.
+    assert!(lines[9].starts_with("0,1,1,"), "{}", lines[9]);
+    near(&lines[9].split(',').skip(3).collect::<Vec<_>>(), &[3.0, 1.0, f64::NAN, 1.0, -0.5, f64::NAN]);
+    assert!(lines[19].starts_with("1,2,1,"));
+    near(&lines[19].split(',').skip(3).take(3).collect::<Vec<_>>(), &[3.0, 1.0, 0.0]);
+}
+
+#[test]
+fn every_output_format_holds_the_same_samples() {
+    let input = write("formats.json", TWO);
+    let i = input.to_str().unwrap();
+    let json: serde_json::Value = serde_json::from_str(&ok(&splajn(&["eval", i, "--format", "json", "-q", "--derivatives"]))).unwrap();
+    assert_eq!(json["curves"][0]["positions"].as_array().unwrap().len(), 9);
+    let last: Vec<String> = json["curves"][1]["positions"][9].as_array().unwrap().iter().map(|v| v.to_string()).collect();
+    near(&last.iter().map(String::as_str).collect::<Vec<_>>(), &[3.0, 1.0, 0.0]);
+    assert_eq!(json["curves"][1]["derivatives"].as_array().unwrap().len(), 10);
+
+    let bin_path = tmp("out.bin");
+    ok(&splajn(&["eval", i, "-o", bin_path.to_str().unwrap(), "-q"]));
+    let bin = std::fs::read(&bin_path).unwrap();
+    assert_eq!(&bin[..4], b"SPLJ");
+    let u = |k: usize| u32::from_le_bytes(bin[4 * k..4 * k + 4].try_into().unwrap());
+    assert_eq!((u(1), u(2), u(3)), (1, 2, 0));
+    assert_eq!((u(4), u(5), u(6), u(7)), (2, 9, 3, 10));
+    assert_eq!(bin.len(), 32 + 4 * (9 * 2 + 10 * 3));
+    let f = |k: usize| f32::from_le_bytes(bin[32 + 4 * k..36 + 4 * k].try_into().unwrap());
+    near(&[&f(16).to_string(), &f(17).to_string()], &[3.0, 1.0]);
+
+    let ply = ok(&splajn(&["eval", i, "--format", "ply", "-q"]));
+    assert!(ply.contains("element vertex 19\n") && ply.contains("element edge 17\n"), "{ply}");
+    let obj = ok(&splajn(&["eval", i, "--format", "obj", "-q"]));
+    assert_eq!(obj.lines().filter(|l| l.starts_with("v ")).count(), 19);
+    assert_eq!(obj.lines().filter(|l| l.starts_with("l ")).count(), 2);
+    assert!(obj.contains("\nl 1 2 3 4 5 6 7 8 9\n"));
+}
+
+#[test]
+fn gpu_and_cpu_backends_agree() {
+    let input = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/curves.json");
+    let i = input.to_str().unwrap();
+    let cpu = ok(&splajn(&["eval", i, "--backend", "cpu", "-q", "--derivatives"]));
+    let gpu = splajn(&["eval", i, "--backend", "gpu", "--derivatives"]);
+    if !gpu.status.success() {
+        assert!(std::env::var("SPLAJN_REQUIRE_GPU").map_or(true, |v| v != "1"), "GPU required: {}", String::from_utf8_lossy(&gpu.stderr));
+        eprintln!("skipping the GPU half: no adapter");
+        return;
+    }
+    assert!(String::from_utf8_lossy(&gpu.stderr).contains("backend gpu"));
+    let gpu = String::from_utf8(gpu.stdout).unwrap();
+    for (a, b) in cpu.lines().zip(gpu.lines()).skip(1) {
+        for (x, y) in a.split(',').zip(b.split(',')).skip(3) {
+            let (x, y): (f64, f64) = (x.parse().unwrap_or(0.0), y.parse().unwrap_or(0.0));
+            // The GPU's test tolerance (tests/gpu.rs) for coordinates below 20.
+            assert!((x - y).abs() <= 32.0 * 20.0 / (1u64 << 24) as f64, "{a} vs {b}");
+        }
+    }
+}
+
+#[test]
+fn hair_round_trip_keeps_strands_and_resamples_attributes() {
+    let groom = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/groom.hair");
+    let out = tmp("groom-out.hair");
+    ok(&splajn(&["eval", groom.to_str().unwrap(), "--kind", "catmull-rom", "--samples", "4", "-o", out.to_str().unwrap(), "-q"]));
+    let before = HairFile::parse(&std::fs::read(&groom).unwrap()).unwrap();
+    let after = HairFile::parse(&std::fs::read(&out).unwrap()).unwrap();
+    assert_eq!(after.strand_points.len(), before.strand_points.len());
+    // 11 segments × 4 + 1 samples per strand.
+    assert!(after.strand_points.iter().all(|&n| n == 45));
+    // Samples at t = 0 are the input points; their attributes carry over.
+    let (b, a) = (before.strands().nth(7).unwrap(), after.strands().nth(7).unwrap());
+    for j in 0..12 {
+        for k in 0..3 {
+            assert!((a[4 * j][k] - b[j][k]).abs() < 1e-6);
+        }
+    }
+    let (tb, ta) = (before.thickness.as_ref().unwrap(), after.thickness.as_ref().unwrap());
+    assert!((ta[7 * 45 + 8] - tb[7 * 12 + 2]).abs() < 1e-7);
+    assert!((ta[7 * 45 + 2] - (tb[7 * 12] + tb[7 * 12 + 1]) / 2.0).abs() < 1e-7, "halfway between points");
+    assert!(after.colors.is_some());
+    // And the tessellated file reads back in as input.
+    let again = tmp("again.csv");
+    ok(&splajn(&["eval", out.to_str().unwrap(), "--kind", "hermite", "--samples", "1", "-o", again.to_str().unwrap(), "-q"]));
+}
+
+#[test]
+fn bad_input_names_the_file_curve_and_point() {
+    let cases: &[(&str, &str, &str)] = &[
+        ("malformed.json", r#"{"curves": [ {"kind": "hermite", "#, "line 1 column"),
+        ("unknown-kind.json", r#"{"curves": [{"kind": "bezier", "samples_per_segment": 2, "points": [[0,0],[1,1]]}]}"#, "unknown variant `bezier`"),
+        ("too-few.json", r#"{"curves": [{"kind": "catmull-rom", "samples_per_segment": 2, "points": [[0,0],[1,1]]}, {"kind": "catmull-rom", "ends": "open", "samples_per_segment": 2, "points": [[0,0],[1,1],[2,2]]}]}"#, "curve 1: a cardinal spline with these ends needs at least 4 points, but was given 3"),
+        ("mixed.json", r#"{"curves": [{"kind": "hermite", "samples_per_segment": 2, "points": [[0,0],[1,1],[2,2,2]]}]}"#, "curve 0: point 2 has 3 components, but the curve has 2"),
+        ("zero.json", r#"{"curves": [{"kind": "hermite", "samples_per_segment": 0, "points": [[0,0],[1,1]]}]}"#, "curve 0: samples per segment must be at least 1"),
+        ("phantom.json", r#"{"curves": [{"kind": "cardinal", "tension": 1, "ends": "relaxed", "samples_per_segment": 2, "points": [[0,0],[1,1],[2,0]]}]}"#, "curve 0: phantom ends divide by s"),
+        ("huge.json", r#"{"curves": [{"kind": "hermite", "samples_per_segment": 2, "points": [[0,0],[1e400,1]]}]}"#, "number out of range"),
+    ];
+    for (name, text, expect) in cases {
+        let input = write(name, text);
+        let err = fails(&input, &[]);
+        assert!(err.contains(name), "{name}: {err}");
+        assert!(err.contains(expect), "{name}: expected {expect:?} in {err}");
+    }
+    let err = fails(Path::new("/nonexistent/curves.json"), &[]);
+    assert!(err.contains("/nonexistent/curves.json: cannot read"), "{err}");
+}
+
+#[test]
+fn bad_hair_files_are_clear_errors() {
+    let groom = std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/groom.hair")).unwrap();
+    let truncated = tmp("truncated.hair");
+    std::fs::write(&truncated, &groom[..groom.len() / 2]).unwrap();
+    let err = fails(&truncated, &[]);
+    assert!(err.contains("truncated.hair: truncated"), "{err}");
+    let mut nan = groom.clone();
+    // Strand 0, point 3, coordinate y: header, 2000 u16 counts, then 3 × f32 per point.
+    let at = 128 + 2 * 2000 + (3 * 3 + 1) * 4;
+    nan[at..at + 4].copy_from_slice(&f32::NAN.to_le_bytes());
+    let nan_path = tmp("nan.hair");
+    std::fs::write(&nan_path, &nan).unwrap();
+    let err = fails(&nan_path, &[]);
+    assert!(err.contains("strand 0, point 3: coordinate 1 is NaN"), "{err}");
+    let groom_path = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/groom.hair");
+    let err = fails(&groom_path, &["--kind", "cardinal", "--tension", "1", "--ends", "relaxed"]);
+    assert!(err.contains("strand curve 0: phantom ends divide by s") || err.contains("phantom ends"), "{err}");
+    let err = fails(&groom_path, &["--ends", "sideways"]);
+    assert!(err.contains("--ends \"sideways\""), "{err}");
+}
+
+#[test]
+fn gpu_backend_fails_clearly_without_an_adapter() {
+    let input = write("nogpu.json", TWO);
+    let out = Command::new(env!("CARGO_BIN_EXE_splajn"))
+        .args(["eval", input.to_str().unwrap(), "--backend", "gpu"])
+        .env("WGPU_ADAPTER_NAME", "no-such-adapter-anywhere")
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--backend gpu: no adapter named like \"no-such-adapter-anywhere\"") || err.contains("no GPU adapter found"), "{err}");
+    // auto falls back to the CPU and says so.
+    let out = Command::new(env!("CARGO_BIN_EXE_splajn"))
+        .args(["eval", input.to_str().unwrap()])
+        .env("WGPU_ADAPTER_NAME", "no-such-adapter-anywhere")
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("backend cpu"));
+}
+
+#[test]
+fn every_command_has_help_with_an_example() {
+    for cmd in ["eval", "plot", "info", "bench"] {
+        let help = ok(&splajn(&[cmd, "--help"]));
+        assert!(help.contains("Example"), "{cmd} --help: {help}");
+    }
+    assert!(ok(&splajn(&["--help"])).contains("eval"));
+}
+
+#[test]
+fn plot_writes_svg_and_png_of_curves_and_bases() {
+    let input = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/curves.json");
+    let svg = tmp("curves.svg");
+    ok(&splajn(&["plot", input.to_str().unwrap(), "-o", svg.to_str().unwrap()]));
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.starts_with("<svg") && text.matches("<polyline").count() == 12, "6 curves and 6 control polygons");
+    for basis in ["hermite", "cardinal", "kochanek-bartels"] {
+        let png = tmp(&format!("{basis}.png"));
+        ok(&splajn(&["plot", "--basis", basis, "--tension", "0.3", "-o", png.to_str().unwrap()]));
+        assert_eq!(&std::fs::read(&png).unwrap()[1..4], b"PNG");
+    }
+    assert!(!splajn(&["plot", "-o", tmp("x.svg").to_str().unwrap()]).status.success());
+}
