@@ -93,6 +93,18 @@ pub fn evaluate(table: &SegmentTable, positions: &mut [Vec4], velocities: Option
     Ok(())
 }
 
+/// Fills `out` with a constant using the same streaming stores and task
+/// split as [`evaluate`]: the machine's write ceiling for the same bytes,
+/// which the benchmarks compare the evaluator with.
+pub fn stream_fill(out: &mut [Vec4], value: Vec4) {
+    out.par_chunks_mut(TASK_SAMPLES).for_each(|chunk| {
+        for o in chunk {
+            store(o, value);
+        }
+        fence();
+    });
+}
+
 fn check_len(expected: usize, given: usize) -> Result<()> {
     if expected != given {
         return Err(SplineError::OutputLength { expected, given });

@@ -37,6 +37,7 @@ pub mod sampling;
 pub mod segment;
 pub mod table;
 pub mod tangents;
+pub mod workload;
 
 pub use basis::Basis;
 pub use cardinal::CardinalEnds;

@@ -1,20 +1,304 @@
-//! `splajn bench` (see the benchmark issue): placeholder until the
-//! workloads land.
+//! `splajn bench`: the benchmark issue's workloads, measured side by side
+//! in one run, with every figure also given as a ratio to a reference
+//! measured in the same run (the machine's streaming-write ceiling, the
+//! peers). Times are the best of several repetitions.
+
+use std::time::Instant;
 
 use clap::Args;
+use glam::Vec4;
+use serde::Serialize;
+use splajn::gpu::{GpuContext, GpuOptions};
+use splajn::table::SegmentTable;
+use splajn::{cpu, workload, Curve, GlobalEnds, Points, Sampling};
 
 use crate::Failure;
 
 #[derive(Args)]
 pub struct BenchArgs {
-    /// A short run.
+    /// A short run (smaller workloads, fewer repetitions).
     #[arg(long)]
     pub quick: bool,
-    /// JSON instead of a table.
+    /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// Skip the SciPy comparison even when python3 with SciPy is present.
+    #[arg(long)]
+    pub no_scipy: bool,
 }
 
-pub fn run(_a: BenchArgs) -> Result<(), Failure> {
-    Err(Failure("not implemented yet".into()))
+/// One measurement.
+#[derive(Serialize, Clone)]
+struct Row {
+    workload: String,
+    path: String,
+    /// Samples (or points, for solves) processed per run.
+    items: u64,
+    /// Best time of the repetitions, seconds.
+    seconds: f64,
+    /// Items per second.
+    rate: f64,
+}
+
+/// A target of the benchmark issue, as measured.
+#[derive(Serialize)]
+struct Ratio {
+    what: String,
+    ratio: f64,
+    target: f64,
+    met: bool,
+}
+
+#[derive(Serialize)]
+struct Report {
+    machine: String,
+    threads: usize,
+    gpu: Option<String>,
+    rows: Vec<Row>,
+    ratios: Vec<Ratio>,
+}
+
+fn best(reps: usize, mut f: impl FnMut()) -> f64 {
+    f();
+    (0..reps)
+        .map(|_| {
+            let t = Instant::now();
+            f();
+            t.elapsed().as_secs_f64()
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+struct Bench {
+    reps: usize,
+    rows: Vec<Row>,
+    one: rayon::ThreadPool,
+    gpu: Option<GpuContext>,
+}
+
+impl Bench {
+    fn add(&mut self, workload: &str, path: &str, items: u64, seconds: f64) {
+        self.rows.push(Row { workload: workload.into(), path: path.into(), items, seconds, rate: items as f64 / seconds });
+    }
+
+    fn rate(&self, workload: &str, path: &str) -> Option<f64> {
+        self.rows.iter().find(|r| r.workload == workload && r.path == path).map(|r| r.rate)
+    }
+
+    /// Every evaluation path on one batch; `peers` adds bevy_math and splines.
+    fn evaluation(&mut self, name: &str, curves: &[Curve], sampling: Sampling, peers: bool) -> Result<(), Failure> {
+        let table = SegmentTable::new(curves, sampling)?;
+        let n = table.samples;
+        let mut out = vec![Vec4::ZERO; n];
+        let reps = self.reps;
+        let t = best(reps, || cpu::stream_fill(&mut out, Vec4::ONE));
+        self.add(name, "ceiling (stream write, all threads)", n as u64, t);
+        let t = self.one.install(|| best(reps, || cpu::stream_fill(&mut out, Vec4::ONE)));
+        self.add(name, "ceiling (stream write, 1 thread)", n as u64, t);
+        let t = best(reps, || cpu::evaluate(&table, &mut out, None).expect("sized"));
+        self.add(name, "cpu (all threads)", n as u64, t);
+        let t = self.one.install(|| best(reps, || cpu::evaluate(&table, &mut out, None).expect("sized")));
+        self.add(name, "cpu (1 thread)", n as u64, t);
+        if let Some(mut gpu) = self.gpu.take() {
+            let mut err = None;
+            let t = best(reps, || {
+                if let Err(e) = gpu.evaluate(&table, &mut out, None) {
+                    err = Some(e);
+                }
+            });
+            if let Some(e) = err {
+                self.gpu = Some(gpu);
+                return Err(Failure(format!("gpu: {e}")));
+            }
+            self.add(name, "gpu end to end (readback)", n as u64, t);
+            let buffer = gpu.device().create_buffer(&wgpu::BufferDescriptor {
+                label: Some("splajn bench output"),
+                size: (n * 16) as u64,
+                usage: wgpu::BufferUsages::STORAGE,
+                mapped_at_creation: false,
+            });
+            let t = best(reps, || gpu.evaluate_to_buffers(&table, &buffer, None).expect("sized buffer"));
+            self.add(name, "gpu kernel (output stays on GPU)", n as u64, t);
+            self.gpu = Some(gpu);
+        }
+        if peers {
+            peers::run(self, name, curves, sampling, &mut out);
+        }
+        Ok(())
+    }
+}
+
+#[cfg(feature = "peers")]
+mod peers {
+    use bevy_math::cubic_splines::{CubicCardinalSpline, CubicGenerator};
+    use bevy_math::Vec3;
+    use glam::Vec4;
+    use splajn::{Curve, Sampling};
+
+    use super::{best, Bench};
+
+    /// The same curves in bevy_math (its fastest sampling: a loop over the
+    /// segments calling `position`) and in `splines` (`sample`), one thread.
+    pub fn run(b: &mut Bench, name: &str, curves: &[Curve], sampling: Sampling, out: &mut [Vec4]) {
+        let n = sampling.per_segment() as usize;
+        let bevy: Vec<_> = curves
+            .iter()
+            .map(|c| {
+                let mut pts: Vec<Vec3> = c.segments().iter().map(|s| s.geometry[1].truncate().as_vec3()).collect();
+                pts.push(c.segments().last().expect("segments").geometry[2].truncate().as_vec3());
+                CubicCardinalSpline::new_catmull_rom(pts).to_curve().expect("enough points")
+            })
+            .collect();
+        let bevy_samples: usize = bevy.iter().map(|c| c.segments().len() * n).sum();
+        let mut out3 = vec![Vec3::ZERO; bevy_samples.max(out.len())];
+        let mut count = 0;
+        let t = b.one.install(|| {
+            best(b.reps, || {
+                let mut k = 0;
+                for curve in &bevy {
+                    for seg in curve.segments() {
+                        for j in 0..n {
+                            out3[k] = seg.position(j as f32 / n as f32);
+                            k += 1;
+                        }
+                    }
+                }
+                count = k;
+            })
+        });
+        b.add(name, "bevy_math 0.16 (1 thread, segment loop)", count as u64, t);
+        // `splines` is about 50× slower: sample at most a million points.
+        let keys: Vec<_> = curves[0]
+            .segments()
+            .iter()
+            .enumerate()
+            .map(|(i, s)| splines::Key::new(i as f32, s.geometry[1].truncate().as_vec3(), splines::Interpolation::CatmullRom))
+            .collect();
+        let spline = splines::Spline::from_vec(keys);
+        let segs = curves[0].segment_count().saturating_sub(3).max(1);
+        let total = (segs * n).min(1 << 20);
+        let t = b.one.install(|| {
+            best(b.reps.min(3), || {
+                for k in 0..total {
+                    let u = 1.0 + (k as f32 / total as f32) * segs as f32;
+                    out3[k] = spline.sample(u).unwrap_or(Vec3::ZERO);
+                }
+            })
+        });
+        b.add(name, "splines 5 (1 thread, sample)", total as u64, t);
+        std::hint::black_box(&out3);
+    }
+}
+
+#[cfg(not(feature = "peers"))]
+mod peers {
+    use glam::Vec4;
+    use splajn::{Curve, Sampling};
+
+    use super::Bench;
+
+    pub fn run(_: &mut Bench, _: &str, _: &[Curve], _: Sampling, _: &mut [Vec4]) {}
+}
+
+/// Runs `benches/scipy_peer.py` if python3 with SciPy is there.
+fn scipy(sizes: &[usize], samples: usize) -> Option<serde_json::Value> {
+    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/scipy_peer.py");
+    let sizes: Vec<String> = sizes.iter().map(|s| s.to_string()).collect();
+    let out = std::process::Command::new("python3").arg(script).arg("--samples").arg(samples.to_string()).args(&sizes).output().ok()?;
+    if !out.status.success() {
+        return None;
+    }
+    serde_json::from_slice(&out.stdout).ok()
+}
+
+pub fn run(a: BenchArgs) -> Result<(), Failure> {
+    let reps = if a.quick { 2 } else { 5 };
+    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
+    let gpu = GpuContext::new(GpuOptions::default()).ok();
+    let gpu_name = gpu.as_ref().map(|g| format!("{} ({:?})", g.adapter_info().name, g.adapter_info().device_type));
+    let mut b = Bench { reps, rows: Vec::new(), one, gpu };
+    let peers = cfg!(feature = "peers");
+    if !peers && !a.json {
+        eprintln!("splajn bench: built without the `peers` feature: no bevy_math/splines rows (cargo run --release --features peers -- bench)");
+    }
+
+    // Tangent solve: the global C² spline, natural ends.
+    let sizes: &[usize] = if a.quick { &[1_000, 100_000] } else { &[1_000, 10_000, 100_000, 1_000_000] };
+    for &k in sizes {
+        let p = Points::from_dvec4(3, workload::walk(k, 7))?;
+        let t = best(reps, || {
+            std::hint::black_box(Curve::global(&p, GlobalEnds::NATURAL).expect("solvable"));
+        });
+        b.add(&format!("solve k={k}"), "splajn global C² (natural)", k as u64, t);
+    }
+    // Dense: 1000 segments.
+    let dense = [workload::dense(1000)];
+    let totals: &[usize] = if a.quick { &[1_000_000, 10_000_000] } else { &[10_000, 1_000_000, 10_000_000, 100_000_000] };
+    for &total in totals {
+        let s = Sampling::uniform((total / 1000).max(1) as u32)?;
+        b.evaluation(&format!("dense {total}"), &dense, s, peers)?;
+    }
+    // Hair: strands × 24 points × 16 samples per segment.
+    let strands = if a.quick { 10_000 } else { 100_000 };
+    let hair = workload::hair(strands, 24);
+    b.evaluation(&format!("hair {strands}x24x16"), &hair, Sampling::uniform(16)?, peers)?;
+    // Latency: small jobs.
+    for total in [100usize, 1_000, 10_000] {
+        let s = Sampling::uniform((total / 10) as u32)?;
+        let c = [workload::dense(10)];
+        b.evaluation(&format!("latency {total}"), &c, s, false)?;
+    }
+    let scipy_json = if a.no_scipy { None } else { scipy(sizes, 1_000_000) };
+    if let Some(v) = &scipy_json {
+        for c in v["construction"].as_array().into_iter().flatten() {
+            let k = c["points"].as_u64().unwrap_or(0);
+            b.add(&format!("solve k={k}"), "scipy CubicSpline construction", k, c["seconds"].as_f64().unwrap_or(f64::NAN));
+        }
+        if let Some(e) = v.get("evaluation") {
+            b.add("scipy eval", "scipy CubicSpline evaluation (3-D, f64)", e["samples"].as_u64().unwrap_or(0), e["seconds"].as_f64().unwrap_or(f64::NAN));
+        }
+    }
+
+    // The targets, as ratios within this run.
+    let mut ratios = Vec::new();
+    let mut ratio = |what: String, num: Option<f64>, den: Option<f64>, target: f64| {
+        if let (Some(n), Some(d)) = (num, den) {
+            let r = n / d;
+            ratios.push(Ratio { what, ratio: r, target, met: r >= target });
+        }
+    };
+    let big = format!("dense {}", totals.last().expect("sizes"));
+    let hair_name = format!("hair {strands}x24x16");
+    for w in [&big, &hair_name] {
+        ratio(format!("{w}: cpu all threads / stream-write ceiling"), b.rate(w, "cpu (all threads)"), b.rate(w, "ceiling (stream write, all threads)"), 0.8);
+        ratio(format!("{w}: cpu 1 thread / bevy_math 1 thread"), b.rate(w, "cpu (1 thread)"), b.rate(w, "bevy_math 0.16 (1 thread, segment loop)"), 3.0);
+        ratio(format!("{w}: gpu kernel / cpu all threads"), b.rate(w, "gpu kernel (output stays on GPU)"), b.rate(w, "cpu (all threads)"), 0.25);
+        ratio(format!("{w}: gpu end to end / cpu all threads"), b.rate(w, "gpu end to end (readback)"), b.rate(w, "cpu (all threads)"), 0.0);
+    }
+    for &k in sizes {
+        let w = format!("solve k={k}");
+        ratio(format!("{w}: splajn / scipy construction"), b.rate(&w, "splajn global C² (natural)"), b.rate(&w, "scipy CubicSpline construction"), 20.0);
+    }
+    let report = Report {
+        machine: format!("{} cores, {}", std::thread::available_parallelism().map_or(1, |n| n.get()), std::env::consts::ARCH),
+        threads: rayon::current_num_threads(),
+        gpu: gpu_name,
+        rows: b.rows,
+        ratios,
+    };
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+        return Ok(());
+    }
+    println!("machine: {}, rayon threads: {}, gpu: {}", report.machine, report.threads, report.gpu.as_deref().unwrap_or("none"));
+    println!("{:<22} {:<42} {:>12} {:>11} {:>12}", "workload", "path", "items", "best s", "G items/s");
+    for r in &report.rows {
+        println!("{:<22} {:<42} {:>12} {:>11.6} {:>12.4}", r.workload, r.path, r.items, r.seconds, r.rate / 1e9);
+    }
+    println!("\nratios measured in this run (target):");
+    for r in &report.ratios {
+        let mark = if r.target == 0.0 { "" } else if r.met { "  met" } else { "  MISSED" };
+        println!("  {:<64} {:>8.3} (≥ {}){mark}", r.what, r.ratio, r.target);
+    }
+    Ok(())
 }
