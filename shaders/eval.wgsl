@@ -1,6 +1,6 @@
 // Evaluates a chunk of the segment table: every invocation writes
-// `samples_per_invocation` consecutive samples (positions, and first
-// derivatives when flag bit 0 is set) as vec4<f32>. Prefixed with
+// `samples_per_invocation` samples (positions, and first derivatives when
+// flag bit 0 is set) as vec4<f32>. Prefixed with
 // shared/segment.wgsl at load time. CPU mirror: `src/cpu.rs`.
 
 @group(0) @binding(0) var<uniform> params: Params;
@@ -24,24 +24,43 @@ fn find_segment(sample: u32) -> u32 {
     return lo;
 }
 
+// A workgroup owns `64 · samples_per_invocation` consecutive samples. With
+// `interleave` (real GPUs) invocation `l` writes samples `l, l + 64, …` of
+// the block, so neighbouring invocations write neighbouring samples
+// (coalesced stores); without it (lavapipe, whose SIMD lanes are
+// invocations) each invocation writes a run of consecutive samples and
+// reuses its segment's coefficients along the run.
 @compute @workgroup_size(64)
-fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let invocation = gid.x + gid.y * params.grid_width;
-    let first = invocation * params.samples_per_invocation;
+fn main(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
+    let group = wid.x + wid.y * (params.grid_width / 64u);
+    let block = group * 64u * params.samples_per_invocation;
+    var first = block + lid * params.samples_per_invocation;
+    var stride = 1u;
+    if (params.interleave != 0u) {
+        first = block + lid;
+        stride = 64u;
+    }
     if (first >= params.sample_count) {
         return;
     }
-    let last = min(first + params.samples_per_invocation, params.sample_count);
     let with_velocity = (params.flags & 1u) != 0u;
 
     var s = find_segment(params.sample_base + first);
     var seg = segments[s];
     var c = coefficients(seg, bases[seg.basis]);
-    for (var i = first; i < last; i++) {
+    for (var m = 0u; m < params.samples_per_invocation; m++) {
+        let i = first + m * stride;
+        if (i >= params.sample_count) {
+            break;
+        }
         let sample = params.sample_base + i;
-        // Step to the row that holds this sample (rows may emit none).
-        while (sample - seg.first_sample >= seg.count) {
+        if (sample - seg.first_sample >= seg.count) {
+            // Step to the row that holds this sample (rows may emit none),
+            // reading only the sample range of the rows passed over.
             s += 1u;
+            while (sample - segments[s].first_sample >= segments[s].count) {
+                s += 1u;
+            }
             seg = segments[s];
             c = coefficients(seg, bases[seg.basis]);
         }

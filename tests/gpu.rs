@@ -6,7 +6,7 @@ mod common;
 
 use common::{every_kind, Rng};
 use glam::Vec4;
-use splajn::gpu::{GpuContext, GpuError, GpuOptions};
+use splajn::gpu::{GpuContext, GpuError, GpuOptions, SampleOrder};
 use splajn::table::SegmentTable;
 use splajn::{cpu, Curve, Sampling};
 
@@ -124,6 +124,12 @@ fn chunk_boundaries_and_grid_limits_do_not_change_the_output() {
     let (p, v) = run(&mut small, &table, true);
     assert_eq!(p, want_p);
     assert_eq!(v, want_v);
+    for order in [SampleOrder::Interleaved, SampleOrder::Runs] {
+        let Some(mut other) = context(GpuOptions { order, max_chunk_samples: Some(4000), samples_per_invocation: 7, ..GpuOptions::default() }) else { return };
+        let (p, v) = run(&mut other, &table, true);
+        assert_eq!(p, want_p, "{order:?}");
+        assert_eq!(v, want_v, "{order:?}");
+    }
     compare_with_reference(&curves, Sampling::uniform(9).unwrap(), &p, v.as_deref());
 }
 

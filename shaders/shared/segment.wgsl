@@ -33,8 +33,9 @@ struct Params {
     grid_width: u32,
     // Bit 0: write first derivatives.
     flags: u32,
-    _pad0: u32,
-    _pad1: u32,
+    // Non-zero: neighbouring invocations write neighbouring samples.
+    interleave: u32,
+    _pad: u32,
 }
 
 // M · G: the coefficients of 1, t, t², t³, relative to the origin.

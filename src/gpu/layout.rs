@@ -19,8 +19,9 @@ pub struct Params {
     pub grid_width: u32,
     /// Bit 0: write first derivatives.
     pub flags: u32,
-    pub _pad0: u32,
-    pub _pad1: u32,
+    /// Non-zero: neighbouring invocations write neighbouring samples.
+    pub interleave: u32,
+    pub _pad: u32,
 }
 
 /// Flag bit: write first derivatives.

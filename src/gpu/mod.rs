@@ -77,8 +77,21 @@ pub struct GpuOptions {
     /// Workgroups per grid dimension; `None` uses the device's limit.
     /// Default value: `None`.
     pub max_workgroups_per_dimension: Option<u32>,
+    /// How invocations share out their samples. Default value: `Auto`.
+    pub order: SampleOrder,
     /// How long to wait for one chunk. Default value: 60 s.
     pub timeout: Duration,
+}
+
+/// Which samples an invocation writes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SampleOrder {
+    /// Interleaved on hardware GPUs, runs on CPU adapters such as lavapipe.
+    Auto,
+    /// Neighbouring invocations write neighbouring samples (coalesced stores).
+    Interleaved,
+    /// Each invocation writes a run of consecutive samples.
+    Runs,
 }
 
 impl GpuOptions {
@@ -88,6 +101,7 @@ impl GpuOptions {
         max_chunk_samples: None,
         max_chunk_segments: None,
         max_workgroups_per_dimension: None,
+        order: SampleOrder::Auto,
         timeout: Duration::from_secs(60),
     };
 }
@@ -414,6 +428,11 @@ impl GpuContext {
         let dummy = (!with_velocity).then(|| self.velocities.get(&self.device, 16).clone());
         let max_dim = self.options.max_workgroups_per_dimension.unwrap_or(u32::MAX).min(self.device.limits().max_compute_workgroups_per_dimension);
         let spi = self.options.samples_per_invocation.max(1);
+        let interleave = match self.options.order {
+            SampleOrder::Auto => self.info.device_type != wgpu::DeviceType::Cpu,
+            SampleOrder::Interleaved => true,
+            SampleOrder::Runs => false,
+        };
         let result = (|| {
             for c in &chunks {
                 let n = c.samples.len();
@@ -426,8 +445,8 @@ impl GpuContext {
                     samples_per_invocation: spi,
                     grid_width: gx * chunk::WORKGROUP_SIZE,
                     flags: if with_velocity { FLAG_VELOCITY } else { 0 },
-                    _pad0: 0,
-                    _pad1: 0,
+                    interleave: u32::from(interleave),
+                    _pad: 0,
                 };
                 self.queue.write_buffer(&self.params, 0, bytemuck::bytes_of(&params));
                 self.queue.write_buffer(&segs, 0, bytemuck::cast_slice(&table.segments[c.segments.clone()]));

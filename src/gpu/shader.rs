@@ -74,8 +74,8 @@ mod tests {
             ("samples_per_invocation", offset_of!(Params, samples_per_invocation)),
             ("grid_width", offset_of!(Params, grid_width)),
             ("flags", offset_of!(Params, flags)),
-            ("_pad0", offset_of!(Params, _pad0)),
-            ("_pad1", offset_of!(Params, _pad1)),
+            ("interleave", offset_of!(Params, interleave)),
+            ("_pad", offset_of!(Params, _pad)),
         ];
         assert_eq!(members, rust.map(|(n, o)| (n.to_string(), o as u32)).to_vec());
     }
