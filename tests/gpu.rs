@@ -116,7 +116,7 @@ fn chunk_boundaries_and_grid_limits_do_not_change_the_output() {
         max_chunk_samples: Some(1000),
         max_chunk_segments: Some(37),
         max_workgroups_per_dimension: Some(3),
-        samples_per_invocation: 5,
+        samples_per_invocation: Some(5),
         ..GpuOptions::default()
     }) else {
         return;
@@ -125,7 +125,7 @@ fn chunk_boundaries_and_grid_limits_do_not_change_the_output() {
     assert_eq!(p, want_p);
     assert_eq!(v, want_v);
     for order in [SampleOrder::Interleaved, SampleOrder::Runs] {
-        let Some(mut other) = context(GpuOptions { order, max_chunk_samples: Some(4000), samples_per_invocation: 7, ..GpuOptions::default() }) else { return };
+        let Some(mut other) = context(GpuOptions { order, max_chunk_samples: Some(4000), samples_per_invocation: Some(7), ..GpuOptions::default() }) else { return };
         let (p, v) = run(&mut other, &table, true);
         assert_eq!(p, want_p, "{order:?}");
         assert_eq!(v, want_v, "{order:?}");
