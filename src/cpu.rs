@@ -13,7 +13,7 @@ use crate::error::{Result, SplineError};
 use crate::table::{GpuBasis, GpuSegment, SegmentTable};
 
 /// Samples per parallel task: large enough to hide the scheduling cost.
-const TASK_SAMPLES: usize = 1 << 15;
+const TASK_SAMPLES: usize = 1 << 17;
 
 /// `M · G` of one row: the coefficients of `1, t, t², t³`, relative to the origin.
 #[inline(always)]
@@ -130,20 +130,265 @@ fn split_tasks(segs: &[GpuSegment]) -> Vec<std::ops::Range<usize>> {
     tasks
 }
 
+/// Samples per block of parameters handed to a kernel.
+const BLOCK: usize = 1024;
+
 fn eval_segments(segs: &[GpuSegment], bases: &[GpuBasis], pos: &mut [Vec4], mut vel: Option<&mut [Vec4]>) {
+    let kernel = simd::Kernel::detect();
+    let mut params = Params::default();
     let mut k = 0;
     for seg in segs {
         let c = coefficients(seg, &bases[seg.basis as usize]);
         let origin = Vec4::from_array(seg.origin);
         let n = seg.count as usize;
-        for (j, out) in pos[k..k + n].iter_mut().enumerate() {
-            store(out, position(&c, origin, param(j as u32, seg.divisor)));
-        }
-        if let Some(v) = vel.as_deref_mut() {
-            for (j, out) in v[k..k + n].iter_mut().enumerate() {
-                store(out, velocity(&c, param(j as u32, seg.divisor)));
+        let mut j0 = 0;
+        while j0 < n {
+            let len = (n - j0).min(BLOCK);
+            let ts = params.get(seg.divisor, j0, len);
+            let out = &mut pos[k + j0..k + j0 + len];
+            kernel.positions(&c, origin, ts, out);
+            if let Some(v) = vel.as_deref_mut() {
+                kernel.velocities(&c, ts, &mut v[k + j0..k + j0 + len]);
             }
+            j0 += len;
         }
         k += n;
+    }
+}
+
+/// The shader's parameters `t = j / divisor` for a block of samples,
+/// kept while consecutive rows ask for the same ones (uniform sampling
+/// asks for the same few blocks over and over).
+struct Params {
+    ts: Vec<f32>,
+    divisor: u32,
+    j0: usize,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Params { ts: Vec::with_capacity(BLOCK), divisor: 0, j0: usize::MAX }
+    }
+}
+
+impl Params {
+    fn get(&mut self, divisor: u32, j0: usize, len: usize) -> &[f32] {
+        if divisor != self.divisor || j0 != self.j0 || self.ts.len() < len {
+            self.ts.clear();
+            self.ts.extend((j0..j0 + len).map(|j| param(j as u32, divisor)));
+            (self.divisor, self.j0) = (divisor, j0);
+        }
+        &self.ts[..len]
+    }
+}
+
+/// The Horner loops in the widest vectors the processor has. Each lane
+/// does exactly the scalar [`position`] / [`velocity`] arithmetic (separate
+/// multiplies and adds, no fusing), so every path gives the same bits.
+mod simd {
+    use super::{position, store, velocity};
+    use glam::Vec4;
+
+    #[derive(Clone, Copy)]
+    pub enum Kernel {
+        #[cfg(target_arch = "x86_64")]
+        Avx512,
+        #[cfg(target_arch = "x86_64")]
+        Avx,
+        Scalar,
+    }
+
+    impl Kernel {
+        pub fn detect() -> Self {
+            #[cfg(target_arch = "x86_64")]
+            {
+                if std::is_x86_feature_detected!("avx512f") {
+                    return Kernel::Avx512;
+                }
+                if std::is_x86_feature_detected!("avx") {
+                    return Kernel::Avx;
+                }
+            }
+            Kernel::Scalar
+        }
+
+        pub fn positions(self, c: &[Vec4; 4], origin: Vec4, ts: &[f32], out: &mut [Vec4]) {
+            match self {
+                // SAFETY: the features were detected at run time.
+                #[cfg(target_arch = "x86_64")]
+                Kernel::Avx512 => unsafe { x86::positions_avx512(c, origin, ts, out) },
+                #[cfg(target_arch = "x86_64")]
+                Kernel::Avx => unsafe { x86::positions_avx(c, origin, ts, out) },
+                Kernel::Scalar => scalar_positions(c, origin, ts, out),
+            }
+        }
+
+        pub fn velocities(self, c: &[Vec4; 4], ts: &[f32], out: &mut [Vec4]) {
+            match self {
+                // SAFETY: the features were detected at run time.
+                #[cfg(target_arch = "x86_64")]
+                Kernel::Avx512 => unsafe { x86::velocities_avx512(c, ts, out) },
+                #[cfg(target_arch = "x86_64")]
+                Kernel::Avx => unsafe { x86::velocities_avx(c, ts, out) },
+                Kernel::Scalar => scalar_velocities(c, ts, out),
+            }
+        }
+    }
+
+    pub fn scalar_positions(c: &[Vec4; 4], origin: Vec4, ts: &[f32], out: &mut [Vec4]) {
+        for (o, &t) in out.iter_mut().zip(ts) {
+            store(o, position(c, origin, t));
+        }
+    }
+
+    pub fn scalar_velocities(c: &[Vec4; 4], ts: &[f32], out: &mut [Vec4]) {
+        for (o, &t) in out.iter_mut().zip(ts) {
+            store(o, velocity(c, t));
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    mod x86 {
+        use super::{scalar_positions, scalar_velocities};
+        use glam::Vec4;
+        use std::arch::x86_64::*;
+
+        /// Samples before `out` reaches an `align`-byte boundary.
+        fn head(out: &[Vec4], align: usize) -> usize {
+            let misalign = (out.as_ptr() as usize) % align;
+            if misalign == 0 { 0 } else { ((align - misalign) / 16).min(out.len()) }
+        }
+
+        /// Four samples per 512-bit vector: lane group `k` holds sample `k`.
+        #[target_feature(enable = "avx512f")]
+        pub unsafe fn positions_avx512(c: &[Vec4; 4], origin: Vec4, ts: &[f32], out: &mut [Vec4]) {
+            let h = head(out, 64);
+            scalar_positions(c, origin, &ts[..h], &mut out[..h]);
+            let (ts, out) = (&ts[h..], &mut out[h..]);
+            let b = |v: Vec4| _mm512_broadcast_f32x4(v.into());
+            let (c0, c1, c2, c3, o) = (b(c[0]), b(c[1]), b(c[2]), b(c[3]), b(origin));
+            let spread = _mm512_set_epi32(3, 3, 3, 3, 2, 2, 2, 2, 1, 1, 1, 1, 0, 0, 0, 0);
+            let body = out.len() / 4 * 4;
+            for i in (0..body).step_by(4) {
+                let t = _mm512_permutexvar_ps(spread, _mm512_castps128_ps512(_mm_loadu_ps(ts.as_ptr().add(i))));
+                let p = _mm512_add_ps(_mm512_mul_ps(c3, t), c2);
+                let p = _mm512_add_ps(_mm512_mul_ps(p, t), c1);
+                let p = _mm512_add_ps(_mm512_add_ps(_mm512_mul_ps(p, t), c0), o);
+                _mm512_stream_ps(out.as_mut_ptr().add(i) as *mut f32, p);
+            }
+            scalar_positions(c, origin, &ts[body..], &mut out[body..]);
+        }
+
+        #[target_feature(enable = "avx512f")]
+        pub unsafe fn velocities_avx512(c: &[Vec4; 4], ts: &[f32], out: &mut [Vec4]) {
+            let h = head(out, 64);
+            scalar_velocities(c, &ts[..h], &mut out[..h]);
+            let (ts, out) = (&ts[h..], &mut out[h..]);
+            let b = |v: Vec4| _mm512_broadcast_f32x4(v.into());
+            let (c1, c2, c3) = (b(c[1]), b(c[2] * 2.0), b(c[3]));
+            let three = _mm512_set1_ps(3.0);
+            let spread = _mm512_set_epi32(3, 3, 3, 3, 2, 2, 2, 2, 1, 1, 1, 1, 0, 0, 0, 0);
+            let body = out.len() / 4 * 4;
+            for i in (0..body).step_by(4) {
+                let t = _mm512_permutexvar_ps(spread, _mm512_castps128_ps512(_mm_loadu_ps(ts.as_ptr().add(i))));
+                let v = _mm512_add_ps(_mm512_mul_ps(c3, _mm512_mul_ps(three, t)), c2);
+                let v = _mm512_add_ps(_mm512_mul_ps(v, t), c1);
+                _mm512_stream_ps(out.as_mut_ptr().add(i) as *mut f32, v);
+            }
+            scalar_velocities(c, &ts[body..], &mut out[body..]);
+        }
+
+        /// Two samples per 256-bit vector.
+        #[target_feature(enable = "avx")]
+        pub unsafe fn positions_avx(c: &[Vec4; 4], origin: Vec4, ts: &[f32], out: &mut [Vec4]) {
+            let h = head(out, 32);
+            scalar_positions(c, origin, &ts[..h], &mut out[..h]);
+            let (ts, out) = (&ts[h..], &mut out[h..]);
+            let b = |v: Vec4| {
+                let x: __m128 = v.into();
+                _mm256_set_m128(x, x)
+            };
+            let (c0, c1, c2, c3, o) = (b(c[0]), b(c[1]), b(c[2]), b(c[3]), b(origin));
+            let body = out.len() / 2 * 2;
+            for i in (0..body).step_by(2) {
+                let t = _mm256_set_m128(_mm_set1_ps(ts[i + 1]), _mm_set1_ps(ts[i]));
+                let p = _mm256_add_ps(_mm256_mul_ps(c3, t), c2);
+                let p = _mm256_add_ps(_mm256_mul_ps(p, t), c1);
+                let p = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(p, t), c0), o);
+                _mm256_stream_ps(out.as_mut_ptr().add(i) as *mut f32, p);
+            }
+            scalar_positions(c, origin, &ts[body..], &mut out[body..]);
+        }
+
+        #[target_feature(enable = "avx")]
+        pub unsafe fn velocities_avx(c: &[Vec4; 4], ts: &[f32], out: &mut [Vec4]) {
+            let h = head(out, 32);
+            scalar_velocities(c, &ts[..h], &mut out[..h]);
+            let (ts, out) = (&ts[h..], &mut out[h..]);
+            let b = |v: Vec4| {
+                let x: __m128 = v.into();
+                _mm256_set_m128(x, x)
+            };
+            let (c1, c2, c3) = (b(c[1]), b(c[2] * 2.0), b(c[3]));
+            let three = _mm256_set1_ps(3.0);
+            let body = out.len() / 2 * 2;
+            for i in (0..body).step_by(2) {
+                let t = _mm256_set_m128(_mm_set1_ps(ts[i + 1]), _mm_set1_ps(ts[i]));
+                let v = _mm256_add_ps(_mm256_mul_ps(c3, _mm256_mul_ps(three, t)), c2);
+                let v = _mm256_add_ps(_mm256_mul_ps(v, t), c1);
+                _mm256_stream_ps(out.as_mut_ptr().add(i) as *mut f32, v);
+            }
+            scalar_velocities(c, &ts[body..], &mut out[body..]);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sampling::Sampling;
+    use crate::{workload, CardinalEnds, Curve, Points};
+
+    /// Every vector width must give the scalar path's bits, at any alignment.
+    #[test]
+    fn simd_kernels_match_the_scalar_mirror_bit_for_bit() {
+        let c = [Vec4::new(1.0, -2.0, 3.0, 0.5), Vec4::new(0.3, 0.7, -1.1, 2.0), Vec4::new(-4.0, 1.5, 0.25, 1.0), Vec4::new(2.5, -0.5, 0.125, -3.0)];
+        let origin = Vec4::new(1e6, -3.0, 7.5, 0.0);
+        let ts: Vec<f32> = (0..37).map(|j| param(j, 29)).collect();
+        for skip in 0..4 {
+            let mut want = vec![Vec4::ZERO; 40];
+            let mut got = vec![Vec4::ZERO; 40];
+            simd::scalar_positions(&c, origin, &ts[skip..], &mut want[skip..skip + 37 - skip]);
+            simd::Kernel::detect().positions(&c, origin, &ts[skip..], &mut got[skip..skip + 37 - skip]);
+            fence();
+            assert_eq!(want.iter().map(|v| v.to_array().map(f32::to_bits)).collect::<Vec<_>>(), got.iter().map(|v| v.to_array().map(f32::to_bits)).collect::<Vec<_>>());
+            simd::scalar_velocities(&c, &ts[skip..], &mut want[skip..skip + 37 - skip]);
+            simd::Kernel::detect().velocities(&c, &ts[skip..], &mut got[skip..skip + 37 - skip]);
+            fence();
+            assert_eq!(want, got);
+        }
+    }
+
+    #[test]
+    fn cpu_evaluator_matches_the_f64_segments() {
+        let curves = workload::hair(20, 7);
+        let mut all = curves.clone();
+        all.push(Curve::cardinal(&Points::new(&[[0.0, 0.0], [1.0, 2.0], [3.0, 1.0]]).unwrap(), 0.3, CardinalEnds::Closed).unwrap());
+        let sampling = Sampling::uniform(2000).unwrap();
+        let table = SegmentTable::new(&all, sampling).unwrap();
+        let mut pos = vec![Vec4::ZERO; table.samples];
+        let mut vel = vec![Vec4::ZERO; table.samples];
+        evaluate(&table, &mut pos, Some(&mut vel)).unwrap();
+        let mut k = 0;
+        for c in &all {
+            for (i, t) in sampling.params(c.segment_count()) {
+                let seg = &c.segments()[i];
+                let tol = 32.0 / (1u64 << 24) as f64;
+                assert!((pos[k].as_dvec4() - seg.position(t)).abs().max_element() <= tol * seg.scale());
+                assert!((vel[k].as_dvec4() - seg.velocity(t)).abs().max_element() <= tol * seg.velocity_scale());
+                k += 1;
+            }
+        }
+        assert_eq!(k, table.samples);
     }
 }
