@@ -64,16 +64,27 @@ impl Curve {
     /// A curve whose geometry is checked to be finite: finite input can
     /// still overflow (huge coordinates, a phantom point divided by a tiny `s`).
     pub(crate) fn checked(dim: usize, segments: Vec<Segment>) -> Result<Curve> {
+        // Every sample is a sum of at most 16 products of a geometry
+        // coordinate with a matrix entry (times t^r ≤ 1, or up to 3 for the
+        // derivative), so a finite bound on those products bounds them all.
+        let mut worst = 0.0f64;
+        let mut entries = 0.0f64;
         for (i, s) in segments.iter().enumerate() {
-            // |p(t)| and |p'(t)| on t ∈ [0, 1] are bounded by sums of the
-            // coefficients: finite sums mean every sample is finite too.
-            let c = s.coefficients().map(|c| c.abs());
-            let bound = c[0] + c[1] + c[2] + c[3] + c[2] + c[3] * 2.0;
-            for (axis, v) in s.geometry.iter().chain(std::iter::once(&bound)).flat_map(|g| g.to_array()).enumerate() {
-                if !v.is_finite() {
-                    return Err(SplineError::Overflow { segment: i, value: s.geometry[(axis / 4).min(3)][axis % 4] });
+            for g in &s.geometry {
+                if !g.is_finite() {
+                    let value = g.to_array().into_iter().find(|v| !v.is_finite()).unwrap_or(f64::NAN);
+                    return Err(SplineError::Overflow { segment: i, value });
                 }
+                worst = worst.max(g.abs().max_element());
             }
+            if let crate::basis::Basis::Cardinal { s } = s.basis {
+                entries = entries.max(s.abs());
+            }
+        }
+        let bound = worst * (3.0 + 2.0 * entries) * 144.0;
+        if !bound.is_finite() {
+            let segment = segments.iter().position(|s| s.geometry.iter().any(|g| !(g.abs().max_element() * (3.0 + 2.0 * entries) * 144.0).is_finite())).unwrap_or(0);
+            return Err(SplineError::Overflow { segment, value: worst });
         }
         Ok(Curve { dim, segments })
     }

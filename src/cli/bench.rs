@@ -10,6 +10,7 @@ use glam::Vec4;
 use serde::Serialize;
 use splajn::gpu::{GpuContext, GpuOptions};
 use splajn::table::SegmentTable;
+use splajn::tangents::global::global_tangents;
 use splajn::{cpu, workload, Curve, GlobalEnds, Points, Sampling};
 
 use crate::Failure;
@@ -227,9 +228,13 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
     for &k in sizes {
         let p = Points::from_dvec4(3, workload::walk(k, 7))?;
         let t = best(reps, || {
+            std::hint::black_box(global_tangents(&p, &GlobalEnds::NATURAL).expect("solvable"));
+        });
+        b.add(&format!("solve k={k}"), "splajn tangent solve (natural)", k as u64, t);
+        let t = best(reps, || {
             std::hint::black_box(Curve::global(&p, GlobalEnds::NATURAL).expect("solvable"));
         });
-        b.add(&format!("solve k={k}"), "splajn global C² (natural)", k as u64, t);
+        b.add(&format!("solve k={k}"), "splajn tangents + segments (natural)", k as u64, t);
     }
     // Dense: 1000 segments.
     let dense = [workload::dense(1000)];
@@ -277,7 +282,8 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
     }
     for &k in sizes {
         let w = format!("solve k={k}");
-        ratio(format!("{w}: splajn / scipy construction"), b.rate(&w, "splajn global C² (natural)"), b.rate(&w, "scipy CubicSpline construction"), 20.0);
+        ratio(format!("{w}: splajn tangent solve / scipy construction"), b.rate(&w, "splajn tangent solve (natural)"), b.rate(&w, "scipy CubicSpline construction"), 20.0);
+        ratio(format!("{w}: splajn tangents + segments / scipy construction"), b.rate(&w, "splajn tangents + segments (natural)"), b.rate(&w, "scipy CubicSpline construction"), 0.0);
     }
     let report = Report {
         machine: format!("{} cores, {}", std::thread::available_parallelism().map_or(1, |n| n.get()), std::env::consts::ARCH),

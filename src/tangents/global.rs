@@ -127,32 +127,34 @@ fn third_of(cond: &EndCondition, what: &'static str, dim: usize) -> Result<Optio
     }
 }
 
-/// Solves the tangents `r'_0 … r'_k` of the global C² spline through `r`.
-/// For [`GlobalEnds::Closed`] the first point is appended at the end first.
-pub fn global_tangents(points: &Points, ends: &GlobalEnds) -> Result<(Vec<DVec4>, Vec<DVec4>)> {
+/// Solves the tangents of the global C² spline through `points`: one per
+/// point, plus for [`GlobalEnds::Closed`] the tangent back at the first
+/// point (equal to the first), so that there is always one per segment end.
+pub fn global_tangents(points: &Points, ends: &GlobalEnds) -> Result<Vec<DVec4>> {
     let dim = points.dim();
+    let r = points.as_slice();
     match ends {
         GlobalEnds::Ends { start, end } => {
             points.require("a global C² Hermite spline", 2)?;
-            let r = points.as_slice().to_vec();
-            let t = solve_ends(&r, start, end, dim)?;
-            Ok((r, t))
+            solve_ends(r, start, end, dim)
         }
         GlobalEnds::Cyclic | GlobalEnds::Acyclic => {
             points.require("a periodic global C² Hermite spline", 2)?;
-            let r = points.as_slice().to_vec();
-            let sign = if *ends == GlobalEnds::Cyclic { 1.0 } else { -1.0 };
-            let t = solve_periodic(&r, sign)?;
-            Ok((r, t))
+            solve_periodic(r, if *ends == GlobalEnds::Cyclic { 1.0 } else { -1.0 })
         }
         GlobalEnds::Closed => {
             points.require("a closed global C² Hermite spline", 2)?;
-            let mut r = points.as_slice().to_vec();
-            r.push(r[0]);
-            let t = solve_periodic(&r, 1.0)?;
-            Ok((r, t))
+            solve_periodic(&closed_points(r), 1.0)
         }
     }
+}
+
+/// The points of a closed curve: the first one again at the end.
+fn closed_points(r: &[DVec4]) -> Vec<DVec4> {
+    let mut v = Vec::with_capacity(r.len() + 1);
+    v.extend_from_slice(r);
+    v.push(r[0]);
+    v
 }
 
 fn singular(s: Singular) -> SplineError {
@@ -192,15 +194,57 @@ fn solve_ends(r: &[DVec4], start: &EndCondition, end: &EndCondition, dim: usize)
             return Ok(vec![t, t]);
         }
     }
-    let mut sys = Tridiagonal::with_capacity(k + 1);
-    let (b0, c0, d0) = end_row(&start, Side::Start, r, dim)?;
-    sys.push(0.0, b0, c0, d0);
-    for i in 0..k - 1 {
-        sys.push(1.0, 4.0, 1.0, (r[i + 2] - r[i]) * 3.0); // (A)
-    }
+    let first = end_row(&start, Side::Start, r, dim)?;
     let (bk, ak, dk) = end_row(&end, Side::End, r, dim)?;
-    sys.push(ak, bk, 0.0, dk);
-    sys.solve().map_err(singular)
+    thomas_interior(r, first, (ak, bk, dk)).map_err(singular)
+}
+
+/// Thomas' algorithm for the rows of SPEC §2: the start row
+/// `(b_0, c_0, d_0)`, the interior rows (A) `r'_{i−1} + 4r'_i + r'_{i+1} =
+/// 3(R_{i+1} − R_{i−1})` formed on the fly, and the end row
+/// `(a_k, b_k, d_k)`. The elimination factors `c'_i = 1/(4 − c'_{i−1})`
+/// depend on the start row only and reach their fixed point `2 − √3` in
+/// about 15 rows; from then on they are reused without dividing (the same
+/// numbers Thomas' algorithm computes, without its serial division).
+fn thomas_interior(r: &[DVec4], (b0, c0, d0): (f64, f64, DVec4), (ak, bk, dk): (f64, f64, DVec4)) -> Result<Vec<DVec4>, Singular> {
+    let k = r.len() - 1;
+    if b0.abs() <= 1e-12 {
+        return Err(Singular { row: 0 });
+    }
+    // The factors until they reach their fixed point; `fixed` after that.
+    let mut cp: Vec<f64> = Vec::with_capacity(32);
+    let mut x: Vec<DVec4> = Vec::with_capacity(k + 1);
+    cp.push(c0 / b0);
+    x.push(d0 / b0);
+    let mut fixed = None;
+    for i in 1..k {
+        let c = match fixed {
+            Some(c) => c,
+            None => {
+                let prev = cp[i - 1];
+                let c = 1.0 / (4.0 - prev);
+                if c == prev {
+                    fixed = Some(c);
+                } else {
+                    cp.push(c);
+                }
+                c
+            }
+        };
+        let d = (r[i + 1] - r[i - 1]) * 3.0;
+        x.push((d - x[i - 1]) * c);
+    }
+    let factor = |i: usize| if i < cp.len() { cp[i] } else { fixed.expect("converged past the stored factors") };
+    let pivot = bk - ak * factor(k - 1);
+    if pivot.abs() <= 1e-12 {
+        return Err(Singular { row: k });
+    }
+    x.push((dk - x[k - 1] * ak) / pivot);
+    for i in (0..k).rev() {
+        let next = x[i + 1];
+        x[i] -= next * factor(i);
+    }
+    Ok(x)
 }
 
 /// The cyclic (`sign = 1`) or acyclic (`sign = −1`) system of SPEC §2.1 for
@@ -244,7 +288,10 @@ impl Curve {
     /// # Ok::<(), splajn::SplineError>(())
     /// ```
     pub fn global(points: &Points, ends: GlobalEnds) -> Result<Curve> {
-        let (r, t) = global_tangents(points, &ends)?;
-        Curve::hermite_from_slices(points.dim(), &r, &t)
+        let t = global_tangents(points, &ends)?;
+        match ends {
+            GlobalEnds::Closed => Curve::hermite_from_slices(points.dim(), &closed_points(points.as_slice()), &t),
+            _ => Curve::hermite_from_slices(points.dim(), points.as_slice(), &t),
+        }
     }
 }
