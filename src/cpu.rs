@@ -144,7 +144,7 @@ fn eval_segments(segs: &[GpuSegment], bases: &[GpuBasis], pos: &mut [Vec4], mut 
         let mut j0 = 0;
         while j0 < n {
             let len = (n - j0).min(BLOCK);
-            let ts = params.get(seg.divisor, j0, len);
+            let ts = params.get(kernel, seg.divisor, j0, len);
             let out = &mut pos[k + j0..k + j0 + len];
             kernel.positions(&c, origin, ts, out);
             if let Some(v) = vel.as_deref_mut() {
@@ -172,10 +172,10 @@ impl Default for Params {
 }
 
 impl Params {
-    fn get(&mut self, divisor: u32, j0: usize, len: usize) -> &[f32] {
+    fn get(&mut self, kernel: simd::Kernel, divisor: u32, j0: usize, len: usize) -> &[f32] {
         if divisor != self.divisor || j0 != self.j0 || self.ts.len() < len {
-            self.ts.clear();
-            self.ts.extend((j0..j0 + len).map(|j| param(j as u32, divisor)));
+            self.ts.resize(len, 0.0);
+            kernel.params(&mut self.ts, j0 as u32, divisor);
             (self.divisor, self.j0) = (divisor, j0);
         }
         &self.ts[..len]
@@ -212,6 +212,19 @@ mod simd {
             Kernel::Scalar
         }
 
+        /// `ts[i] = param(j0 + i, divisor)`: the same correctly rounded
+        /// division, in vectors.
+        pub fn params(self, ts: &mut [f32], j0: u32, divisor: u32) {
+            match self {
+                // SAFETY: the features were detected at run time.
+                #[cfg(target_arch = "x86_64")]
+                Kernel::Avx512 => unsafe { x86::params_avx512(ts, j0, divisor) },
+                #[cfg(target_arch = "x86_64")]
+                Kernel::Avx => unsafe { x86::params_avx(ts, j0, divisor) },
+                Kernel::Scalar => scalar_params(ts, j0, divisor),
+            }
+        }
+
         pub fn positions(self, c: &[Vec4; 4], origin: Vec4, ts: &[f32], out: &mut [Vec4]) {
             match self {
                 // SAFETY: the features were detected at run time.
@@ -235,6 +248,13 @@ mod simd {
         }
     }
 
+    #[inline(always)]
+    pub fn scalar_params(ts: &mut [f32], j0: u32, divisor: u32) {
+        for (i, t) in ts.iter_mut().enumerate() {
+            *t = super::param(j0 + i as u32, divisor);
+        }
+    }
+
     pub fn scalar_positions(c: &[Vec4; 4], origin: Vec4, ts: &[f32], out: &mut [Vec4]) {
         for (o, &t) in out.iter_mut().zip(ts) {
             store(o, position(c, origin, t));
@@ -249,7 +269,7 @@ mod simd {
 
     #[cfg(target_arch = "x86_64")]
     mod x86 {
-        use super::{scalar_positions, scalar_velocities};
+        use super::{scalar_params, scalar_positions, scalar_velocities};
         use glam::Vec4;
         use std::arch::x86_64::*;
 
@@ -257,6 +277,16 @@ mod simd {
         fn head(out: &[Vec4], align: usize) -> usize {
             let misalign = (out.as_ptr() as usize) % align;
             if misalign == 0 { 0 } else { ((align - misalign) / 16).min(out.len()) }
+        }
+
+        #[target_feature(enable = "avx512f")]
+        pub unsafe fn params_avx512(ts: &mut [f32], j0: u32, divisor: u32) {
+            scalar_params(ts, j0, divisor)
+        }
+
+        #[target_feature(enable = "avx")]
+        pub unsafe fn params_avx(ts: &mut [f32], j0: u32, divisor: u32) {
+            scalar_params(ts, j0, divisor)
         }
 
         /// Four samples per 512-bit vector: lane group `k` holds sample `k`.

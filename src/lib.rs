@@ -48,3 +48,8 @@ pub use points::{IntoPoint, Points, Vector};
 pub use sampling::Sampling;
 pub use segment::Segment;
 pub use tangents::{EndCondition, GlobalEnds};
+
+/// The README's code blocks, compiled and run as doctests.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;
