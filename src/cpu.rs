@@ -105,6 +105,68 @@ pub fn stream_fill(out: &mut [Vec4], value: Vec4) {
     });
 }
 
+/// Evaluates `curve` at arbitrary global parameters `us` (each in
+/// `[0, k]`, checked), in parallel, with the same f32 arithmetic as the
+/// segment table path.
+pub fn evaluate_at(curve: &crate::curve::Curve, us: &[f64], positions: &mut [Vec4], velocities: Option<&mut [Vec4]>) -> Result<()> {
+    check_len(us.len(), positions.len())?;
+    if let Some(v) = &velocities {
+        check_len(us.len(), v.len())?;
+    }
+    let mut located = Vec::with_capacity(us.len());
+    for &u in us {
+        let (i, t) = curve.locate(u)?;
+        located.push((i as u32, t as f32));
+    }
+    let table = SegmentTable::new(std::slice::from_ref(curve), crate::sampling::Sampling::uniform(1)?)?;
+    let rows: Vec<([Vec4; 4], Vec4)> = table.segments.iter().map(|s| (coefficients(s, &table.bases[s.basis as usize]), Vec4::from_array(s.origin))).collect();
+    let work = |(loc, pos): (&[(u32, f32)], &mut [Vec4]), vel: Option<&mut [Vec4]>| {
+        for (k, &(i, t)) in loc.iter().enumerate() {
+            let (c, origin) = &rows[i as usize];
+            pos[k] = position(c, *origin, t);
+        }
+        if let Some(vel) = vel {
+            for (k, &(i, t)) in loc.iter().enumerate() {
+                vel[k] = velocity(&rows[i as usize].0, t);
+            }
+        }
+    };
+    match velocities {
+        Some(v) => located
+            .par_chunks(TASK_SAMPLES)
+            .zip(positions.par_chunks_mut(TASK_SAMPLES))
+            .zip(v.par_chunks_mut(TASK_SAMPLES))
+            .for_each(|(lp, v)| work(lp, Some(v))),
+        None => located.par_chunks(TASK_SAMPLES).zip(positions.par_chunks_mut(TASK_SAMPLES)).for_each(|lp| work(lp, None)),
+    }
+    Ok(())
+}
+
+/// Evaluates `table` into packed output: `stride` floats per sample (the
+/// first `stride` components of each vec4; 2, 3 or 4).
+pub fn evaluate_packed(table: &SegmentTable, stride: usize, positions: &mut [f32], velocities: Option<&mut [f32]>) -> Result<()> {
+    if !(2..=4).contains(&stride) {
+        return Err(SplineError::UnsupportedDimension(stride));
+    }
+    check_len(table.samples * stride, positions.len())?;
+    let mut pos = vec![Vec4::ZERO; table.samples];
+    let mut vel = velocities.as_ref().map(|_| vec![Vec4::ZERO; table.samples]);
+    evaluate(table, &mut pos, vel.as_deref_mut())?;
+    pack(&pos, stride, positions);
+    if let (Some(v), Some(out)) = (vel, velocities) {
+        check_len(table.samples * stride, out.len())?;
+        pack(&v, stride, out);
+    }
+    Ok(())
+}
+
+/// Copies the first `stride` components of every vec4 into `out`.
+pub fn pack(from: &[Vec4], stride: usize, out: &mut [f32]) {
+    for (o, v) in out.chunks_exact_mut(stride).zip(from) {
+        o.copy_from_slice(&v.to_array()[..stride]);
+    }
+}
+
 fn check_len(expected: usize, given: usize) -> Result<()> {
     if expected != given {
         return Err(SplineError::OutputLength { expected, given });
@@ -397,6 +459,36 @@ mod tests {
             fence();
             assert_eq!(want, got);
         }
+    }
+
+    #[test]
+    fn evaluate_at_matches_the_f64_curve_and_checks_parameters() {
+        let c = workload::dense(50);
+        let us: Vec<f64> = (0..=5000).map(|i| i as f64 / 100.0).collect();
+        let mut pos = vec![Vec4::ZERO; us.len()];
+        let mut vel = vec![Vec4::ZERO; us.len()];
+        evaluate_at(&c, &us, &mut pos, Some(&mut vel)).unwrap();
+        for (k, &u) in us.iter().enumerate() {
+            let (i, _) = c.locate(u).unwrap();
+            let tol = 32.0 / (1u64 << 24) as f64 * c.segments()[i].scale();
+            assert!((pos[k].as_dvec4() - c.position(u).unwrap()).abs().max_element() <= tol, "u = {u}");
+        }
+        assert!(evaluate_at(&c, &[f64::NAN], &mut pos[..1], None).is_err());
+        assert!(evaluate_at(&c, &[51.0], &mut pos[..1], None).is_err());
+    }
+
+    #[test]
+    fn packed_output_holds_the_vec4_components() {
+        let curves = workload::hair(3, 5);
+        let table = SegmentTable::new(&curves, Sampling::uniform(7).unwrap()).unwrap();
+        let mut v4 = vec![Vec4::ZERO; table.samples];
+        evaluate(&table, &mut v4, None).unwrap();
+        let mut packed = vec![0.0; table.samples * 3];
+        evaluate_packed(&table, 3, &mut packed, None).unwrap();
+        for (k, v) in v4.iter().enumerate() {
+            assert_eq!(&packed[3 * k..3 * k + 3], &v.to_array()[..3]);
+        }
+        assert!(evaluate_packed(&table, 5, &mut packed, None).is_err());
     }
 
     #[test]

@@ -203,6 +203,22 @@ fn third_derivative_at_both_ends_of_one_segment_is_singular_unless_equal() {
 }
 
 #[test]
+fn bessel_ends_use_the_parabola_tangent_and_the_chord_for_one_segment() {
+    let one = Points::new(&[[0.0, 0.0], [2.0, 1.0]]).unwrap();
+    let c = Curve::global(&one, GlobalEnds::both(EndCondition::Bessel)).unwrap();
+    let chord = DVec4::new(2.0, 1.0, 0.0, 0.0);
+    assert!(close(c.velocity(0.0).unwrap(), chord, 10.0) && close(c.velocity(1.0).unwrap(), chord, 10.0));
+    let three = Points::new(&[[0.0, 0.0], [1.0, 1.0], [2.0, 4.0]]).unwrap();
+    // The parabola y = x² through the points has slopes 0 and 4 at the ends.
+    let c = Curve::global(&three, GlobalEnds::Ends { start: EndCondition::Bessel, end: EndCondition::Natural }).unwrap();
+    assert!(close(c.velocity(0.0).unwrap(), DVec4::new(1.0, 0.0, 0.0, 0.0), 10.0));
+    let c = Curve::global(&three, GlobalEnds::Ends { start: EndCondition::Natural, end: EndCondition::Bessel }).unwrap();
+    assert!(close(c.velocity(2.0).unwrap(), DVec4::new(1.0, 4.0, 0.0, 0.0), 10.0));
+    let cr = Curve::catmull_rom(&one, splajn::CardinalEnds::Bessel).unwrap();
+    assert!(close(cr.velocity(0.0).unwrap(), chord, 10.0) && close(cr.velocity(1.0).unwrap(), chord, 10.0));
+}
+
+#[test]
 fn reversing_the_points_reverses_the_curve_for_symmetric_conditions() {
     let mut rng = Rng::new(4);
     for k in 1..=6 {

@@ -229,6 +229,21 @@ fn outputs_can_stay_on_the_gpu_in_caller_buffers() {
 }
 
 #[test]
+fn packed_readback_holds_the_vec4_components() {
+    let Some(mut ctx) = context(GpuOptions { max_chunk_samples: Some(1000), ..GpuOptions::default() }) else { return };
+    let curves = every_kind(&mut Rng::new(108), 3, 5, 1.0, 0.0);
+    let table = SegmentTable::new(&curves, Sampling::uniform(9).unwrap()).unwrap();
+    let (want, want_v) = run(&mut ctx, &table, true);
+    let (mut p, mut v) = (vec![0.0f32; table.samples * 3], vec![0.0f32; table.samples * 3]);
+    ctx.evaluate_packed(&table, 3, &mut p, Some(&mut v)).unwrap();
+    let want_v = want_v.unwrap();
+    for k in 0..table.samples {
+        assert_eq!(&p[3 * k..3 * k + 3], &want[k].to_array()[..3]);
+        assert_eq!(&v[3 * k..3 * k + 3], &want_v[k].to_array()[..3]);
+    }
+}
+
+#[test]
 fn wrong_sizes_and_usages_are_errors_not_panics() {
     let Some(mut ctx) = context(GpuOptions::default()) else { return };
     let curves = every_kind(&mut Rng::new(107), 2, 4, 1.0, 0.0);

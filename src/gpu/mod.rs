@@ -357,11 +357,28 @@ impl GpuContext {
     /// Evaluates `table` and reads the samples back into `positions` (and
     /// `velocities`, the first derivatives in `t`, if given). Staging buffers
     /// are reused across calls; nothing is allocated per sample.
-    pub fn evaluate(&mut self, table: &SegmentTable, positions: &mut [Vec4], mut velocities: Option<&mut [Vec4]>) -> GpuResult<()> {
+    pub fn evaluate(&mut self, table: &SegmentTable, positions: &mut [Vec4], velocities: Option<&mut [Vec4]>) -> GpuResult<()> {
         check_len(table.samples, positions.len())?;
         if let Some(v) = &velocities {
             check_len(table.samples, v.len())?;
         }
+        self.evaluate_into(table, Out::Vec4(positions), velocities.map(Out::Vec4))
+    }
+
+    /// [`GpuContext::evaluate`] into packed output: `stride` floats per
+    /// sample (2, 3 or 4), converted while copying out of the mapping.
+    pub fn evaluate_packed(&mut self, table: &SegmentTable, stride: usize, positions: &mut [f32], velocities: Option<&mut [f32]>) -> GpuResult<()> {
+        if !(2..=4).contains(&stride) {
+            return Err(SplineError::UnsupportedDimension(stride).into());
+        }
+        check_len(table.samples * stride, positions.len())?;
+        if let Some(v) = &velocities {
+            check_len(table.samples * stride, v.len())?;
+        }
+        self.evaluate_into(table, Out::Packed(positions, stride), velocities.map(|v| Out::Packed(v, stride)))
+    }
+
+    fn evaluate_into(&mut self, table: &SegmentTable, mut positions: Out, mut velocities: Option<Out>) -> GpuResult<()> {
         let with_velocity = velocities.is_some();
         self.dispatch(table, None, with_velocity, &mut |ctx, chunk, pos, vel| {
             let range = chunk.samples.clone();
@@ -374,9 +391,9 @@ impl GpuContext {
                 encoder.copy_buffer_to_buffer(v, 0, s, 0, bytes);
             }
             ctx.queue.submit([encoder.finish()]);
-            ctx.read_back(&staging_p, bytes, &mut positions[range.clone()])?;
-            if let (Some(s), Some(out)) = (&staging_v, velocities.as_deref_mut()) {
-                ctx.read_back(s, bytes, &mut out[range])?;
+            ctx.read_back(&staging_p, bytes, &mut positions, range.clone())?;
+            if let (Some(s), Some(out)) = (&staging_v, velocities.as_mut()) {
+                ctx.read_back(s, bytes, out, range)?;
             }
             Ok(())
         })
@@ -503,8 +520,8 @@ impl GpuContext {
             })
     }
 
-    /// Maps `staging`, copies `bytes` of it into `out`, unmaps.
-    fn read_back(&self, staging: &wgpu::Buffer, bytes: u64, out: &mut [Vec4]) -> GpuResult<()> {
+    /// Maps `staging`, copies `bytes` of it into samples `range` of `out`, unmaps.
+    fn read_back(&self, staging: &wgpu::Buffer, bytes: u64, out: &mut Out, range: std::ops::Range<usize>) -> GpuResult<()> {
         let slice = staging.slice(..bytes);
         let status: Arc<Mutex<Option<Result<(), wgpu::BufferAsyncError>>>> = Arc::default();
         let s = status.clone();
@@ -519,11 +536,23 @@ impl GpuContext {
         }
         {
             let view = slice.get_mapped_range().map_err(|e| GpuError::Map(e.to_string()))?;
-            bytemuck::cast_slice_mut::<Vec4, u8>(out).copy_from_slice(&view);
+            match out {
+                Out::Vec4(o) => bytemuck::cast_slice_mut::<Vec4, u8>(&mut o[range]).copy_from_slice(&view),
+                Out::Packed(o, stride) => {
+                    let from: &[Vec4] = bytemuck::cast_slice(&view);
+                    crate::cpu::pack(from, *stride, &mut o[range.start * *stride..range.end * *stride]);
+                }
+            }
         }
         staging.unmap();
         Ok(())
     }
+}
+
+/// Where readback goes.
+enum Out<'a> {
+    Vec4(&'a mut [Vec4]),
+    Packed(&'a mut [f32], usize),
 }
 
 fn binding(buffer: &wgpu::Buffer, offset: u64, size: u64) -> wgpu::BindingResource<'_> {
