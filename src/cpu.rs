@@ -18,9 +18,10 @@ const TASK_SAMPLES: usize = 1 << 17;
 /// `M · G` of one row: the coefficients of `1, t, t², t³`, relative to the origin.
 #[inline(always)]
 pub fn coefficients(seg: &GpuSegment, basis: &GpuBasis) -> [Vec4; 4] {
-    let g = seg.geometry.map(Vec4::from_array);
-    let m = &basis.rows;
-    std::array::from_fn(|r| g[0] * m[r][0] + g[1] * m[r][1] + g[2] * m[r][2] + g[3] * m[r][3])
+    // `g * M[r]` with the rows of G as columns: ((g0·m0 + g1·m1) + g2·m2) + g3·m3,
+    // the shader's order, with one load per row of M.
+    let g = glam::Mat4::from_cols_array_2d(&seg.geometry);
+    std::array::from_fn(|r| g * Vec4::from_array(basis.rows[r]))
 }
 
 /// The local parameter of sample `j` of a row, as the shader computes it.
@@ -70,13 +71,12 @@ pub fn evaluate(table: &SegmentTable, positions: &mut [Vec4], velocities: Option
     if let Some(v) = &velocities {
         check_len(table.samples, v.len())?;
     }
-    let tasks = split_tasks(&table.segments);
+    let tasks = split_tasks(table);
     let mut vel_rest = velocities;
     let mut pos_rest = positions;
     let mut jobs = Vec::with_capacity(tasks.len());
-    for range in tasks {
+    for (range, n) in tasks {
         let segs = &table.segments[range];
-        let n = segs.iter().map(|s| s.count as usize).sum::<usize>();
         let (p, rest) = std::mem::take(&mut pos_rest).split_at_mut(n);
         pos_rest = rest;
         let v = vel_rest.take().map(|v| {
@@ -174,20 +174,20 @@ fn check_len(expected: usize, given: usize) -> Result<()> {
     Ok(())
 }
 
-/// Groups consecutive rows into tasks of about [`TASK_SAMPLES`] samples.
-fn split_tasks(segs: &[GpuSegment]) -> Vec<std::ops::Range<usize>> {
+/// Groups consecutive rows into tasks of about [`TASK_SAMPLES`] samples,
+/// with their sample counts. The rows' first samples are sorted, so the
+/// boundaries come from binary searches, without a pass over the table.
+fn split_tasks(table: &SegmentTable) -> Vec<(std::ops::Range<usize>, usize)> {
+    let segs = &table.segments;
+    let first = |row: usize| segs.get(row).map_or(table.samples, |s| s.first_sample as usize);
     let mut tasks = Vec::new();
-    let (mut start, mut acc) = (0, 0usize);
-    for (i, s) in segs.iter().enumerate() {
-        acc += s.count as usize;
-        if acc >= TASK_SAMPLES {
-            tasks.push(start..i + 1);
-            start = i + 1;
-            acc = 0;
-        }
-    }
-    if start < segs.len() {
-        tasks.push(start..segs.len());
+    let mut start = 0;
+    while start < segs.len() {
+        let target = first(start) + TASK_SAMPLES;
+        // The first row that starts at or after the target ends this task.
+        let end = segs.partition_point(|s| (s.first_sample as usize) < target).max(start + 1);
+        tasks.push((start..end, first(end) - first(start)));
+        start = end;
     }
     tasks
 }
