@@ -55,6 +55,16 @@ fn store(dst: &mut Vec4, v: Vec4) {
     }
 }
 
+/// Stores `v` at `dst`: streaming when `NT`, else through the cache.
+#[inline(always)]
+fn put<const NT: bool>(dst: &mut Vec4, v: Vec4) {
+    if NT {
+        store(dst, v);
+    } else {
+        *dst = v;
+    }
+}
+
 fn fence() {
     #[cfg(target_arch = "x86_64")]
     // SAFETY: a store fence has no preconditions.
@@ -195,26 +205,111 @@ fn split_tasks(table: &SegmentTable) -> Vec<(std::ops::Range<usize>, usize)> {
 /// Samples per block of parameters handed to a kernel.
 const BLOCK: usize = 1024;
 
+/// Rows of at most this many samples are evaluated into a cache-resident
+/// scratch buffer with ordinary stores and copied out in whole 64-byte
+/// lines: a short row's unaligned first and last samples would otherwise
+/// cost partial-line streaming stores (hair: 8–32 samples per row).
+const SCRATCH: usize = 2048;
+
 fn eval_segments(segs: &[GpuSegment], bases: &[GpuBasis], pos: &mut [Vec4], mut vel: Option<&mut [Vec4]>) {
     let kernel = simd::Kernel::detect();
     let mut params = Params::default();
+    let mut scratch = Scratch::new(vel.is_some());
     let mut k = 0;
-    for seg in segs {
+    let mut r = 0;
+    while r < segs.len() {
+        // Four short rows of one basis and divisor, evaluated together into
+        // the scratch buffer: lane group q of a vector is row q at one t.
+        if let Some(group) = segs.get(r..r + 4).filter(|g| kernel.has_row_groups() && same_short_rows(g)) {
+            let n: usize = group.iter().map(|s| s.count as usize).sum();
+            if scratch.len + n > SCRATCH {
+                scratch.flush(pos, vel.as_deref_mut());
+            }
+            if scratch.len == 0 {
+                scratch.at = k;
+            }
+            let longest = group.iter().map(|s| s.count as usize).max().unwrap_or(0);
+            let ts = params.get(kernel, group[0].divisor, 0, longest);
+            let l = scratch.len;
+            let basis = &bases[group[0].basis as usize];
+            kernel.row_group(group, basis, ts, &mut scratch.pos.0[l..l + n], scratch.vel.as_mut().map(|v| &mut v.0[l..l + n]));
+            scratch.len += n;
+            k += n;
+            r += 4;
+            continue;
+        }
+        let seg = &segs[r];
+        r += 1;
         let c = coefficients(seg, &bases[seg.basis as usize]);
         let origin = Vec4::from_array(seg.origin);
         let n = seg.count as usize;
+        if n <= SCRATCH / 4 {
+            if scratch.len + n > SCRATCH {
+                scratch.flush(pos, vel.as_deref_mut());
+            }
+            if scratch.len == 0 {
+                scratch.at = k;
+            }
+            let ts = params.get(kernel, seg.divisor, 0, n);
+            let (l, p) = (scratch.len, &mut scratch.pos);
+            kernel.positions::<false>(&c, origin, ts, &mut p.0[l..l + n]);
+            if let Some(v) = scratch.vel.as_mut() {
+                kernel.velocities::<false>(&c, ts, &mut v.0[l..l + n]);
+            }
+            scratch.len += n;
+            k += n;
+            continue;
+        }
+        scratch.flush(pos, vel.as_deref_mut());
         let mut j0 = 0;
         while j0 < n {
             let len = (n - j0).min(BLOCK);
             let ts = params.get(kernel, seg.divisor, j0, len);
             let out = &mut pos[k + j0..k + j0 + len];
-            kernel.positions(&c, origin, ts, out);
+            kernel.positions::<true>(&c, origin, ts, out);
             if let Some(v) = vel.as_deref_mut() {
-                kernel.velocities(&c, ts, &mut v[k + j0..k + j0 + len]);
+                kernel.velocities::<true>(&c, ts, &mut v[k + j0..k + j0 + len]);
             }
             j0 += len;
         }
         k += n;
+    }
+    scratch.flush(pos, vel);
+}
+
+/// Four rows the row-group kernel can take together.
+fn same_short_rows(g: &[GpuSegment]) -> bool {
+    g.iter().all(|s| s.basis == g[0].basis && s.divisor == g[0].divisor && (s.count as usize) <= SCRATCH / 16)
+}
+
+/// 64-byte aligned storage for the scratch buffer.
+#[repr(C, align(64))]
+struct Lines([Vec4; SCRATCH]);
+
+/// Samples of short rows waiting to be copied to `out[at..at + len]`.
+struct Scratch {
+    pos: Box<Lines>,
+    vel: Option<Box<Lines>>,
+    at: usize,
+    len: usize,
+}
+
+impl Scratch {
+    fn new(with_velocity: bool) -> Self {
+        let lines = || Box::new(Lines([Vec4::ZERO; SCRATCH]));
+        Scratch { pos: lines(), vel: with_velocity.then(lines), at: 0, len: 0 }
+    }
+
+    fn flush(&mut self, pos: &mut [Vec4], vel: Option<&mut [Vec4]>) {
+        if self.len == 0 {
+            return;
+        }
+        let range = self.at..self.at + self.len;
+        simd::stream_copy(&self.pos.0[..self.len], &mut pos[range.clone()]);
+        if let (Some(s), Some(v)) = (&self.vel, vel) {
+            simd::stream_copy(&s.0[..self.len], &mut v[range]);
+        }
+        self.len = 0;
     }
 }
 
@@ -248,7 +343,8 @@ impl Params {
 /// does exactly the scalar [`position`] / [`velocity`] arithmetic (separate
 /// multiplies and adds, no fusing), so every path gives the same bits.
 mod simd {
-    use super::{position, store, velocity};
+    use super::{position, put, store, velocity};
+    use crate::table::{GpuBasis, GpuSegment};
     use glam::Vec4;
 
     #[derive(Clone, Copy)]
@@ -287,25 +383,47 @@ mod simd {
             }
         }
 
-        pub fn positions(self, c: &[Vec4; 4], origin: Vec4, ts: &[f32], out: &mut [Vec4]) {
+        /// Whether [`Kernel::row_group`] has a vector path.
+        pub fn has_row_groups(self) -> bool {
+            #[cfg(target_arch = "x86_64")]
+            if matches!(self, Kernel::Avx512) {
+                return true;
+            }
+            false
+        }
+
+        /// Four consecutive rows sharing a basis and divisor, into `pos`
+        /// (and `vel`), which cover exactly their samples, through the cache.
+        pub fn row_group(self, rows: &[GpuSegment], basis: &GpuBasis, ts: &[f32], pos: &mut [Vec4], vel: Option<&mut [Vec4]>) {
             match self {
                 // SAFETY: the features were detected at run time.
                 #[cfg(target_arch = "x86_64")]
-                Kernel::Avx512 => unsafe { x86::positions_avx512(c, origin, ts, out) },
-                #[cfg(target_arch = "x86_64")]
-                Kernel::Avx => unsafe { x86::positions_avx(c, origin, ts, out) },
-                Kernel::Scalar => scalar_positions(c, origin, ts, out),
+                Kernel::Avx512 => unsafe { x86::row_group_avx512(rows, basis, ts, pos, vel) },
+                _ => scalar_row_group_from(rows, basis, ts, pos, vel, 0),
             }
         }
 
-        pub fn velocities(self, c: &[Vec4; 4], ts: &[f32], out: &mut [Vec4]) {
+        /// Positions at `ts` into `out`, streaming past the cache when `NT`.
+        pub fn positions<const NT: bool>(self, c: &[Vec4; 4], origin: Vec4, ts: &[f32], out: &mut [Vec4]) {
             match self {
                 // SAFETY: the features were detected at run time.
                 #[cfg(target_arch = "x86_64")]
-                Kernel::Avx512 => unsafe { x86::velocities_avx512(c, ts, out) },
+                Kernel::Avx512 => unsafe { x86::positions_avx512::<NT>(c, origin, ts, out) },
                 #[cfg(target_arch = "x86_64")]
-                Kernel::Avx => unsafe { x86::velocities_avx(c, ts, out) },
-                Kernel::Scalar => scalar_velocities(c, ts, out),
+                Kernel::Avx => unsafe { x86::positions_avx::<NT>(c, origin, ts, out) },
+                Kernel::Scalar => scalar_positions::<NT>(c, origin, ts, out),
+            }
+        }
+
+        /// First derivatives at `ts` into `out`, streaming when `NT`.
+        pub fn velocities<const NT: bool>(self, c: &[Vec4; 4], ts: &[f32], out: &mut [Vec4]) {
+            match self {
+                // SAFETY: the features were detected at run time.
+                #[cfg(target_arch = "x86_64")]
+                Kernel::Avx512 => unsafe { x86::velocities_avx512::<NT>(c, ts, out) },
+                #[cfg(target_arch = "x86_64")]
+                Kernel::Avx => unsafe { x86::velocities_avx::<NT>(c, ts, out) },
+                Kernel::Scalar => scalar_velocities::<NT>(c, ts, out),
             }
         }
     }
@@ -317,23 +435,117 @@ mod simd {
         }
     }
 
-    pub fn scalar_positions(c: &[Vec4; 4], origin: Vec4, ts: &[f32], out: &mut [Vec4]) {
+    pub fn scalar_positions<const NT: bool>(c: &[Vec4; 4], origin: Vec4, ts: &[f32], out: &mut [Vec4]) {
         for (o, &t) in out.iter_mut().zip(ts) {
-            store(o, position(c, origin, t));
+            put::<NT>(o, position(c, origin, t));
         }
     }
 
-    pub fn scalar_velocities(c: &[Vec4; 4], ts: &[f32], out: &mut [Vec4]) {
+    pub fn scalar_velocities<const NT: bool>(c: &[Vec4; 4], ts: &[f32], out: &mut [Vec4]) {
         for (o, &t) in out.iter_mut().zip(ts) {
-            store(o, velocity(c, t));
+            put::<NT>(o, velocity(c, t));
+        }
+    }
+
+    /// Samples `from..` of every row of a group, one row at a time.
+    pub fn scalar_row_group_from(rows: &[GpuSegment], basis: &GpuBasis, ts: &[f32], pos: &mut [Vec4], mut vel: Option<&mut [Vec4]>, from: usize) {
+        let mut k = 0;
+        for row in rows {
+            let n = row.count as usize;
+            if n > from {
+                let c = super::coefficients(row, basis);
+                let origin = Vec4::from_array(row.origin);
+                scalar_positions::<false>(&c, origin, &ts[from..n], &mut pos[k + from..k + n]);
+                if let Some(v) = vel.as_deref_mut() {
+                    scalar_velocities::<false>(&c, &ts[from..n], &mut v[k + from..k + n]);
+                }
+            }
+            k += n;
+        }
+    }
+
+    /// Copies `src` to `dst` with streaming stores (whole 64-byte lines
+    /// where the alignment allows).
+    pub fn stream_copy(src: &[Vec4], dst: &mut [Vec4]) {
+        #[cfg(target_arch = "x86_64")]
+        if matches!(Kernel::detect(), Kernel::Avx512) {
+            // SAFETY: the feature was detected at run time.
+            unsafe { x86::stream_copy_avx512(src, dst) };
+            return;
+        }
+        for (d, s) in dst.iter_mut().zip(src) {
+            store(d, *s);
         }
     }
 
     #[cfg(target_arch = "x86_64")]
     mod x86 {
-        use super::{scalar_params, scalar_positions, scalar_velocities};
+        use super::{scalar_params, scalar_positions, scalar_row_group_from, scalar_velocities};
+        use crate::table::{GpuBasis, GpuSegment};
         use glam::Vec4;
         use std::arch::x86_64::*;
+
+        /// Row `q`'s `geometry[j]` (the origin for `j = 4`) in lane group `q`.
+        #[target_feature(enable = "avx512f")]
+        unsafe fn gather(rows: &[GpuSegment], j: usize) -> __m512 {
+            let at = |q: usize| {
+                let r = &rows[q];
+                _mm_loadu_ps(if j < 4 { r.geometry[j].as_ptr() } else { r.origin.as_ptr() })
+            };
+            let v = _mm512_castps128_ps512(at(0));
+            let v = _mm512_insertf32x4::<1>(v, at(1));
+            let v = _mm512_insertf32x4::<2>(v, at(2));
+            _mm512_insertf32x4::<3>(v, at(3))
+        }
+
+        /// Lane group `q` of `v` to `out[offsets[q]]` (cached stores).
+        #[target_feature(enable = "avx512f")]
+        unsafe fn scatter4(v: __m512, out: *mut Vec4, offsets: [usize; 4]) {
+            _mm_storeu_ps(out.add(offsets[0]) as *mut f32, _mm512_castps512_ps128(v));
+            _mm_storeu_ps(out.add(offsets[1]) as *mut f32, _mm512_extractf32x4_ps::<1>(v));
+            _mm_storeu_ps(out.add(offsets[2]) as *mut f32, _mm512_extractf32x4_ps::<2>(v));
+            _mm_storeu_ps(out.add(offsets[3]) as *mut f32, _mm512_extractf32x4_ps::<3>(v));
+        }
+
+        /// Four rows at once, lane group `q` = row `q`, all at the same t;
+        /// `M · G` and Horner in the scalar order, lane by lane.
+        #[target_feature(enable = "avx512f")]
+        pub unsafe fn row_group_avx512(rows: &[GpuSegment], basis: &GpuBasis, ts: &[f32], pos: &mut [Vec4], mut vel: Option<&mut [Vec4]>) {
+            assert_eq!(rows.len(), 4);
+            let n = |q: usize| rows[q].count as usize;
+            let total = n(0) + n(1) + n(2) + n(3);
+            assert!(pos.len() == total && vel.as_ref().is_none_or(|v| v.len() == total));
+            let common = n(0).min(n(1)).min(n(2)).min(n(3));
+            assert!(ts.len() >= n(0).max(n(1)).max(n(2)).max(n(3)));
+            let (g0, g1, g2, g3, o) = (gather(rows, 0), gather(rows, 1), gather(rows, 2), gather(rows, 3), gather(rows, 4));
+            let m = &basis.rows;
+            let s = _mm512_set1_ps;
+            let c: [__m512; 4] = std::array::from_fn(|r| {
+                let a = _mm512_add_ps(_mm512_mul_ps(g0, s(m[r][0])), _mm512_mul_ps(g1, s(m[r][1])));
+                let a = _mm512_add_ps(a, _mm512_mul_ps(g2, s(m[r][2])));
+                _mm512_add_ps(a, _mm512_mul_ps(g3, s(m[r][3])))
+            });
+            let offsets = [0, n(0), n(0) + n(1), n(0) + n(1) + n(2)];
+            let out = pos.as_mut_ptr();
+            for (j, &tj) in ts[..common].iter().enumerate() {
+                let t = s(tj);
+                let p = _mm512_add_ps(_mm512_mul_ps(c[3], t), c[2]);
+                let p = _mm512_add_ps(_mm512_mul_ps(p, t), c[1]);
+                let p = _mm512_add_ps(_mm512_add_ps(_mm512_mul_ps(p, t), c[0]), o);
+                scatter4(p, out.add(j), offsets);
+            }
+            if let Some(v) = vel.as_deref_mut() {
+                let (c1, c2, c3) = (c[1], _mm512_mul_ps(c[2], s(2.0)), c[3]);
+                let out = v.as_mut_ptr();
+                for (j, &tj) in ts[..common].iter().enumerate() {
+                    let d = _mm512_add_ps(_mm512_mul_ps(c3, s(3.0 * tj)), c2);
+                    let d = _mm512_add_ps(_mm512_mul_ps(d, s(tj)), c1);
+                    scatter4(d, out.add(j), offsets);
+                }
+            }
+            // The samples past the shortest row (a strand's last row has t = 1 too).
+            scalar_row_group_from(rows, basis, ts, pos, vel, common);
+        }
 
         /// Samples before `out` reaches an `align`-byte boundary.
         fn head(out: &[Vec4], align: usize) -> usize {
@@ -351,11 +563,27 @@ mod simd {
             scalar_params(ts, j0, divisor)
         }
 
+        #[target_feature(enable = "avx512f")]
+        pub unsafe fn stream_copy_avx512(src: &[Vec4], dst: &mut [Vec4]) {
+            let n = dst.len().min(src.len());
+            let h = head(dst, 64).min(n);
+            for i in 0..h {
+                crate::cpu::store(&mut dst[i], src[i]);
+            }
+            let body = h + (n - h) / 4 * 4;
+            for i in (h..body).step_by(4) {
+                _mm512_stream_ps(dst.as_mut_ptr().add(i) as *mut f32, _mm512_loadu_ps(src.as_ptr().add(i) as *const f32));
+            }
+            for i in body..n {
+                crate::cpu::store(&mut dst[i], src[i]);
+            }
+        }
+
         /// Four samples per 512-bit vector: lane group `k` holds sample `k`.
         #[target_feature(enable = "avx512f")]
-        pub unsafe fn positions_avx512(c: &[Vec4; 4], origin: Vec4, ts: &[f32], out: &mut [Vec4]) {
+        pub unsafe fn positions_avx512<const NT: bool>(c: &[Vec4; 4], origin: Vec4, ts: &[f32], out: &mut [Vec4]) {
             let h = head(out, 64);
-            scalar_positions(c, origin, &ts[..h], &mut out[..h]);
+            scalar_positions::<NT>(c, origin, &ts[..h], &mut out[..h]);
             let (ts, out) = (&ts[h..], &mut out[h..]);
             let b = |v: Vec4| _mm512_broadcast_f32x4(v.into());
             let (c0, c1, c2, c3, o) = (b(c[0]), b(c[1]), b(c[2]), b(c[3]), b(origin));
@@ -366,15 +594,19 @@ mod simd {
                 let p = _mm512_add_ps(_mm512_mul_ps(c3, t), c2);
                 let p = _mm512_add_ps(_mm512_mul_ps(p, t), c1);
                 let p = _mm512_add_ps(_mm512_add_ps(_mm512_mul_ps(p, t), c0), o);
-                _mm512_stream_ps(out.as_mut_ptr().add(i) as *mut f32, p);
+                if NT {
+                    _mm512_stream_ps(out.as_mut_ptr().add(i) as *mut f32, p);
+                } else {
+                    _mm512_store_ps(out.as_mut_ptr().add(i) as *mut f32, p);
+                }
             }
-            scalar_positions(c, origin, &ts[body..], &mut out[body..]);
+            scalar_positions::<NT>(c, origin, &ts[body..], &mut out[body..]);
         }
 
         #[target_feature(enable = "avx512f")]
-        pub unsafe fn velocities_avx512(c: &[Vec4; 4], ts: &[f32], out: &mut [Vec4]) {
+        pub unsafe fn velocities_avx512<const NT: bool>(c: &[Vec4; 4], ts: &[f32], out: &mut [Vec4]) {
             let h = head(out, 64);
-            scalar_velocities(c, &ts[..h], &mut out[..h]);
+            scalar_velocities::<NT>(c, &ts[..h], &mut out[..h]);
             let (ts, out) = (&ts[h..], &mut out[h..]);
             let b = |v: Vec4| _mm512_broadcast_f32x4(v.into());
             let (c1, c2, c3) = (b(c[1]), b(c[2] * 2.0), b(c[3]));
@@ -385,16 +617,20 @@ mod simd {
                 let t = _mm512_permutexvar_ps(spread, _mm512_castps128_ps512(_mm_loadu_ps(ts.as_ptr().add(i))));
                 let v = _mm512_add_ps(_mm512_mul_ps(c3, _mm512_mul_ps(three, t)), c2);
                 let v = _mm512_add_ps(_mm512_mul_ps(v, t), c1);
-                _mm512_stream_ps(out.as_mut_ptr().add(i) as *mut f32, v);
+                if NT {
+                    _mm512_stream_ps(out.as_mut_ptr().add(i) as *mut f32, v);
+                } else {
+                    _mm512_store_ps(out.as_mut_ptr().add(i) as *mut f32, v);
+                }
             }
-            scalar_velocities(c, &ts[body..], &mut out[body..]);
+            scalar_velocities::<NT>(c, &ts[body..], &mut out[body..]);
         }
 
         /// Two samples per 256-bit vector.
         #[target_feature(enable = "avx")]
-        pub unsafe fn positions_avx(c: &[Vec4; 4], origin: Vec4, ts: &[f32], out: &mut [Vec4]) {
+        pub unsafe fn positions_avx<const NT: bool>(c: &[Vec4; 4], origin: Vec4, ts: &[f32], out: &mut [Vec4]) {
             let h = head(out, 32);
-            scalar_positions(c, origin, &ts[..h], &mut out[..h]);
+            scalar_positions::<NT>(c, origin, &ts[..h], &mut out[..h]);
             let (ts, out) = (&ts[h..], &mut out[h..]);
             let b = |v: Vec4| {
                 let x: __m128 = v.into();
@@ -407,15 +643,19 @@ mod simd {
                 let p = _mm256_add_ps(_mm256_mul_ps(c3, t), c2);
                 let p = _mm256_add_ps(_mm256_mul_ps(p, t), c1);
                 let p = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(p, t), c0), o);
-                _mm256_stream_ps(out.as_mut_ptr().add(i) as *mut f32, p);
+                if NT {
+                    _mm256_stream_ps(out.as_mut_ptr().add(i) as *mut f32, p);
+                } else {
+                    _mm256_store_ps(out.as_mut_ptr().add(i) as *mut f32, p);
+                }
             }
-            scalar_positions(c, origin, &ts[body..], &mut out[body..]);
+            scalar_positions::<NT>(c, origin, &ts[body..], &mut out[body..]);
         }
 
         #[target_feature(enable = "avx")]
-        pub unsafe fn velocities_avx(c: &[Vec4; 4], ts: &[f32], out: &mut [Vec4]) {
+        pub unsafe fn velocities_avx<const NT: bool>(c: &[Vec4; 4], ts: &[f32], out: &mut [Vec4]) {
             let h = head(out, 32);
-            scalar_velocities(c, &ts[..h], &mut out[..h]);
+            scalar_velocities::<NT>(c, &ts[..h], &mut out[..h]);
             let (ts, out) = (&ts[h..], &mut out[h..]);
             let b = |v: Vec4| {
                 let x: __m128 = v.into();
@@ -428,9 +668,13 @@ mod simd {
                 let t = _mm256_set_m128(_mm_set1_ps(ts[i + 1]), _mm_set1_ps(ts[i]));
                 let v = _mm256_add_ps(_mm256_mul_ps(c3, _mm256_mul_ps(three, t)), c2);
                 let v = _mm256_add_ps(_mm256_mul_ps(v, t), c1);
-                _mm256_stream_ps(out.as_mut_ptr().add(i) as *mut f32, v);
+                if NT {
+                    _mm256_stream_ps(out.as_mut_ptr().add(i) as *mut f32, v);
+                } else {
+                    _mm256_store_ps(out.as_mut_ptr().add(i) as *mut f32, v);
+                }
             }
-            scalar_velocities(c, &ts[body..], &mut out[body..]);
+            scalar_velocities::<NT>(c, &ts[body..], &mut out[body..]);
         }
     }
 }
@@ -450,14 +694,33 @@ mod tests {
         for skip in 0..4 {
             let mut want = vec![Vec4::ZERO; 40];
             let mut got = vec![Vec4::ZERO; 40];
-            simd::scalar_positions(&c, origin, &ts[skip..], &mut want[skip..skip + 37 - skip]);
-            simd::Kernel::detect().positions(&c, origin, &ts[skip..], &mut got[skip..skip + 37 - skip]);
+            simd::scalar_positions::<true>(&c, origin, &ts[skip..], &mut want[skip..skip + 37 - skip]);
+            simd::Kernel::detect().positions::<true>(&c, origin, &ts[skip..], &mut got[skip..skip + 37 - skip]);
             fence();
             assert_eq!(want.iter().map(|v| v.to_array().map(f32::to_bits)).collect::<Vec<_>>(), got.iter().map(|v| v.to_array().map(f32::to_bits)).collect::<Vec<_>>());
-            simd::scalar_velocities(&c, &ts[skip..], &mut want[skip..skip + 37 - skip]);
-            simd::Kernel::detect().velocities(&c, &ts[skip..], &mut got[skip..skip + 37 - skip]);
+            simd::scalar_velocities::<false>(&c, &ts[skip..], &mut want[skip..skip + 37 - skip]);
+            simd::Kernel::detect().velocities::<false>(&c, &ts[skip..], &mut got[skip..skip + 37 - skip]);
             fence();
             assert_eq!(want, got);
+        }
+    }
+
+    #[test]
+    fn row_groups_match_the_scalar_mirror_bit_for_bit() {
+        let curves = workload::hair(9, 6);
+        let table = SegmentTable::new(&curves, Sampling::uniform(5).unwrap()).unwrap();
+        let basis = &table.bases[table.segments[0].basis as usize];
+        let ts: Vec<f32> = (0..6).map(|j| param(j, 5)).collect();
+        for start in 0..table.segments.len() - 4 {
+            let rows = &table.segments[start..start + 4];
+            let n: usize = rows.iter().map(|r| r.count as usize).sum();
+            let (mut a, mut b) = (vec![Vec4::ZERO; n], vec![Vec4::ZERO; n]);
+            let (mut va, mut vb) = (vec![Vec4::ZERO; n], vec![Vec4::ZERO; n]);
+            simd::scalar_row_group_from(rows, basis, &ts, &mut a, Some(&mut va), 0);
+            simd::Kernel::detect().row_group(rows, basis, &ts, &mut b, Some(&mut vb));
+            let bits = |v: &[Vec4]| v.iter().map(|x| x.to_array().map(f32::to_bits)).collect::<Vec<_>>();
+            assert_eq!(bits(&a), bits(&b), "rows {start}..");
+            assert_eq!(bits(&va), bits(&vb), "rows {start}..");
         }
     }
 
@@ -496,21 +759,24 @@ mod tests {
         let curves = workload::hair(20, 7);
         let mut all = curves.clone();
         all.push(Curve::cardinal(&Points::new(&[[0.0, 0.0], [1.0, 2.0], [3.0, 1.0]]).unwrap(), 0.3, CardinalEnds::Closed).unwrap());
-        let sampling = Sampling::uniform(2000).unwrap();
-        let table = SegmentTable::new(&all, sampling).unwrap();
-        let mut pos = vec![Vec4::ZERO; table.samples];
-        let mut vel = vec![Vec4::ZERO; table.samples];
-        evaluate(&table, &mut pos, Some(&mut vel)).unwrap();
-        let mut k = 0;
-        for c in &all {
-            for (i, t) in sampling.params(c.segment_count()) {
-                let seg = &c.segments()[i];
-                let tol = 32.0 / (1u64 << 24) as f64;
-                assert!((pos[k].as_dvec4() - seg.position(t)).abs().max_element() <= tol * seg.scale());
-                assert!((vel[k].as_dvec4() - seg.velocity(t)).abs().max_element() <= tol * seg.velocity_scale());
-                k += 1;
+        // Long rows (streamed directly) and short rows (through the scratch buffer).
+        for spp in [2000, 5, 600] {
+            let sampling = Sampling::uniform(spp).unwrap();
+            let table = SegmentTable::new(&all, sampling).unwrap();
+            let mut pos = vec![Vec4::ZERO; table.samples];
+            let mut vel = vec![Vec4::ZERO; table.samples];
+            evaluate(&table, &mut pos, Some(&mut vel)).unwrap();
+            let mut k = 0;
+            for c in &all {
+                for (i, t) in sampling.params(c.segment_count()) {
+                    let seg = &c.segments()[i];
+                    let tol = 32.0 / (1u64 << 24) as f64;
+                    assert!((pos[k].as_dvec4() - seg.position(t)).abs().max_element() <= tol * seg.scale());
+                    assert!((vel[k].as_dvec4() - seg.velocity(t)).abs().max_element() <= tol * seg.velocity_scale());
+                    k += 1;
+                }
             }
+            assert_eq!(k, table.samples);
         }
-        assert_eq!(k, table.samples);
     }
 }
