@@ -31,7 +31,8 @@ struct Frame {
     min: DVec2,
     scale: f64,
     height: f64,
-    margin: f64,
+    /// Left and bottom margins, centring the drawing in the frame.
+    offset: DVec2,
 }
 
 impl Frame {
@@ -46,13 +47,14 @@ impl Frame {
         }
         let span = (max - min).max(DVec2::splat(1e-9));
         let scale = ((width - 2.0 * margin) / span.x).min((height - 2.0 * margin) / span.y);
-        Frame { min, scale, height, margin }
+        let offset = DVec2::new(width - span.x * scale, height - span.y * scale) / 2.0;
+        Frame { min, scale, height, offset }
     }
 
     /// Screen coordinates, y pointing up on the page.
     fn map(&self, p: DVec2) -> DVec2 {
         let q = (p - self.min) * self.scale;
-        DVec2::new(self.margin + q.x, self.height - self.margin - q.y)
+        DVec2::new(self.offset.x + q.x, self.height - self.offset.y - q.y)
     }
 }
 
