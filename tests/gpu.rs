@@ -147,6 +147,21 @@ fn sample_counts_off_the_workgroup_size_and_single_samples() {
 }
 
 #[test]
+fn timestamp_queries_time_the_dispatches_where_the_device_has_them() {
+    let Some(mut ctx) = context(GpuOptions::default()) else { return };
+    let curves = every_kind(&mut Rng::new(109), 3, 6, 1.0, 0.0);
+    let table = SegmentTable::new(&curves, Sampling::uniform(50).unwrap()).unwrap();
+    let t0 = std::time::Instant::now();
+    run(&mut ctx, &table, false);
+    let wall = t0.elapsed().as_secs_f64();
+    let has = ctx.device().features().contains(wgpu::Features::TIMESTAMP_QUERY);
+    match ctx.last_kernel_seconds() {
+        Some(k) => assert!(has && k > 0.0 && k <= wall, "kernel {k} s, wall {wall} s"),
+        None => assert!(!has, "the device has timestamps but none were read"),
+    }
+}
+
+#[test]
 fn an_empty_batch_writes_nothing_and_succeeds() {
     let Some(mut ctx) = context(GpuOptions::default()) else { return };
     let table = SegmentTable::new(&[], Sampling::uniform(4).unwrap()).unwrap();

@@ -118,8 +118,15 @@ impl Bench {
                 usage: wgpu::BufferUsages::STORAGE,
                 mapped_at_creation: false,
             });
-            let t = best(reps, || gpu.evaluate_to_buffers(&table, &buffer, None).expect("sized buffer"));
+            let mut kernel = f64::INFINITY;
+            let t = best(reps, || {
+                gpu.evaluate_to_buffers(&table, &buffer, None).expect("sized buffer");
+                kernel = kernel.min(gpu.last_kernel_seconds().unwrap_or(f64::INFINITY));
+            });
             self.add(name, "gpu kernel (output stays on GPU)", n as u64, t);
+            if kernel.is_finite() {
+                self.add(name, "gpu dispatches alone (timestamp queries)", n as u64, kernel);
+            }
             self.gpu = Some(gpu);
         }
         if peers {
@@ -277,7 +284,8 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
     for w in [&big, &hair_name] {
         ratio(format!("{w}: cpu all threads / stream-write ceiling"), b.rate(w, "cpu (all threads)"), b.rate(w, "ceiling (stream write, all threads)"), 0.8);
         ratio(format!("{w}: cpu 1 thread / bevy_math 1 thread"), b.rate(w, "cpu (1 thread)"), b.rate(w, "bevy_math 0.16 (1 thread, segment loop)"), 3.0);
-        ratio(format!("{w}: gpu kernel / cpu all threads"), b.rate(w, "gpu kernel (output stays on GPU)"), b.rate(w, "cpu (all threads)"), 0.25);
+        let kernel = b.rate(w, "gpu dispatches alone (timestamp queries)").or(b.rate(w, "gpu kernel (output stays on GPU)"));
+        ratio(format!("{w}: gpu kernel / cpu all threads"), kernel, b.rate(w, "cpu (all threads)"), 0.25);
         ratio(format!("{w}: gpu end to end / cpu all threads"), b.rate(w, "gpu end to end (readback)"), b.rate(w, "cpu (all threads)"), 0.0);
     }
     for &k in sizes {

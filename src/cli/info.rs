@@ -24,6 +24,7 @@ pub fn run() -> Result<(), Failure> {
             println!("  max_compute_workgroups_per_dimension: {}", l.max_compute_workgroups_per_dimension);
             println!("  max_compute_invocations_per_workgroup: {}", l.max_compute_invocations_per_workgroup);
             println!("  min_storage_buffer_offset_alignment: {}", l.min_storage_buffer_offset_alignment);
+            println!("timestamp queries: {}", if ctx.device().features().contains(wgpu::Features::TIMESTAMP_QUERY) { "yes" } else { "no" });
             Ok(())
         }
         Err(e) => {

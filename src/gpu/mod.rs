@@ -157,6 +157,8 @@ pub struct GpuContext {
     bind_layout: wgpu::BindGroupLayout,
     errors: Arc<ErrorSink>,
     params: wgpu::Buffer,
+    timer: Option<Timer>,
+    last_kernel: Option<f64>,
     segments: Reused,
     bases: Reused,
     positions: Reused,
@@ -208,7 +210,8 @@ impl GpuContext {
         let info = adapter.get_info();
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("splajn device"),
-            required_features: wgpu::Features::empty(),
+            // Timestamps, where the adapter has them, time the kernel alone.
+            required_features: adapter.features() & wgpu::Features::TIMESTAMP_QUERY,
             required_limits: adapter.limits(),
             ..Default::default()
         }))
@@ -288,7 +291,10 @@ impl GpuContext {
             mapped_at_creation: false,
         });
         use wgpu::BufferUsages as U;
+        let timer = device.features().contains(wgpu::Features::TIMESTAMP_QUERY).then(|| Timer::new(&device));
         let ctx = GpuContext {
+            timer,
+            last_kernel: None,
             segments: Reused::new("splajn segment table", U::STORAGE | U::COPY_DST),
             bases: Reused::new("splajn bases", U::STORAGE | U::COPY_DST),
             positions: Reused::new("splajn positions", U::STORAGE | U::COPY_SRC),
@@ -324,6 +330,14 @@ impl GpuContext {
     #[must_use]
     pub fn queue(&self) -> &wgpu::Queue {
         &self.queue
+    }
+
+    /// GPU time of the last evaluation's dispatches alone, in seconds, from
+    /// timestamp queries; `None` where the device has none (or the job had
+    /// more than [`TIMED_CHUNKS`] chunks).
+    #[must_use]
+    pub fn last_kernel_seconds(&self) -> Option<f64> {
+        self.last_kernel
     }
 
     /// The device's limits.
@@ -453,8 +467,10 @@ impl GpuContext {
             SampleOrder::Interleaved => true,
             SampleOrder::Runs => false,
         };
+        self.last_kernel = None;
+        let timed = self.timer.is_some() && chunks.len() <= TIMED_CHUNKS;
         let result = (|| {
-            for c in &chunks {
+            for (ci, c) in chunks.iter().enumerate() {
                 let n = c.samples.len();
                 let invocations = n.div_ceil(spi as usize) as u32;
                 let (gx, gy) = chunk::grid(invocations, max_dim);
@@ -491,7 +507,12 @@ impl GpuContext {
                 });
                 let mut encoder = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("splajn eval") });
                 {
-                    let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("splajn eval pass"), timestamp_writes: None });
+                    let timestamp_writes = self.timer.as_ref().filter(|_| timed).map(|t| wgpu::ComputePassTimestampWrites {
+                        query_set: &t.queries,
+                        beginning_of_pass_write_index: Some(2 * ci as u32),
+                        end_of_pass_write_index: Some(2 * ci as u32 + 1),
+                    });
+                    let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("splajn eval pass"), timestamp_writes });
                     pass.set_pipeline(&self.pipeline);
                     pass.set_bind_group(0, &bind, &[]);
                     pass.dispatch_workgroups(gx, gy, 1);
@@ -504,10 +525,28 @@ impl GpuContext {
                 }
                 self.check_health()?;
             }
+            if timed {
+                self.last_kernel = Some(self.read_timestamps(chunks.len())?);
+            }
             Ok(())
         })();
         let popped = scopes.pop();
         result.and(popped)
+    }
+
+    /// Sums the end-minus-start timestamps of `chunks` passes, in seconds.
+    fn read_timestamps(&self, chunks: usize) -> GpuResult<f64> {
+        let t = self.timer.as_ref().expect("timed");
+        let bytes = (chunks * 16) as u64;
+        let mut encoder = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("splajn timestamps") });
+        encoder.resolve_query_set(&t.queries, 0..2 * chunks as u32, &t.resolve, 0);
+        encoder.copy_buffer_to_buffer(&t.resolve, 0, &t.readback, 0, bytes);
+        self.queue.submit([encoder.finish()]);
+        let mut ticks = vec![Vec4::ZERO; chunks];
+        self.read_back(&t.readback, bytes, &mut Out::Vec4(&mut ticks), 0..chunks)?;
+        let raw: &[u64] = bytemuck::cast_slice(&ticks);
+        let period = f64::from(self.queue.get_timestamp_period());
+        Ok(raw.chunks_exact(2).map(|p| p[1].saturating_sub(p[0]) as f64).sum::<f64>() * period * 1e-9)
     }
 
     fn wait(&self, index: Option<wgpu::SubmissionIndex>) -> GpuResult<()> {
@@ -546,6 +585,32 @@ impl GpuContext {
         }
         staging.unmap();
         Ok(())
+    }
+}
+
+/// The most chunks whose passes are timed with timestamp queries.
+pub const TIMED_CHUNKS: usize = 256;
+
+/// Timestamp queries around every chunk's pass.
+struct Timer {
+    queries: wgpu::QuerySet,
+    resolve: wgpu::Buffer,
+    readback: wgpu::Buffer,
+}
+
+impl Timer {
+    fn new(device: &wgpu::Device) -> Self {
+        let bytes = (TIMED_CHUNKS * 16) as u64;
+        let buffer = |label, usage| device.create_buffer(&wgpu::BufferDescriptor { label: Some(label), size: bytes, usage, mapped_at_creation: false });
+        Timer {
+            queries: device.create_query_set(&wgpu::QuerySetDescriptor {
+                label: Some("splajn pass timestamps"),
+                ty: wgpu::QueryType::Timestamp,
+                count: 2 * TIMED_CHUNKS as u32,
+            }),
+            resolve: buffer("splajn timestamp resolve", wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC),
+            readback: buffer("splajn timestamp readback", wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST),
+        }
     }
 }
 
