@@ -211,9 +211,12 @@ const BLOCK: usize = 1024;
 /// cost partial-line streaming stores (hair: 8–32 samples per row).
 const SCRATCH: usize = 2048;
 
-fn eval_segments(segs: &[GpuSegment], bases: &[GpuBasis], pos: &mut [Vec4], mut vel: Option<&mut [Vec4]>) {
+fn eval_segments(segs: &[GpuSegment], bases: &[GpuBasis], pos: &mut [Vec4], vel: Option<&mut [Vec4]>) {
+    PARAMS.with_borrow_mut(|params| eval_rows(segs, bases, pos, vel, params));
+}
+
+fn eval_rows(segs: &[GpuSegment], bases: &[GpuBasis], pos: &mut [Vec4], mut vel: Option<&mut [Vec4]>, params: &mut Params) {
     let kernel = simd::Kernel::detect();
-    let mut params = Params::default();
     let mut scratch = Scratch::new(vel.is_some());
     let mut k = 0;
     let mut r = 0;
@@ -313,29 +316,41 @@ impl Scratch {
     }
 }
 
-/// The shader's parameters `t = j / divisor` for a block of samples,
-/// kept while consecutive rows ask for the same ones (uniform sampling
-/// asks for the same few blocks over and over).
-struct Params {
+/// The shader's parameters `t = j / divisor` for a divisor, from `j = 0`,
+/// kept per thread across rows, tasks and calls (uniform sampling asks for
+/// the same ones over and over); past [`PARAM_TABLE`] entries a block is
+/// computed for each request.
+pub(crate) struct Params {
     ts: Vec<f32>,
     divisor: u32,
+    /// First `j` of `ts` (0 for the table, the block's start otherwise).
     j0: usize,
 }
 
+/// The largest parameter table kept per thread (512 KiB).
+const PARAM_TABLE: usize = 1 << 17;
+
 impl Default for Params {
     fn default() -> Self {
-        Params { ts: Vec::with_capacity(BLOCK), divisor: 0, j0: usize::MAX }
+        Params { ts: Vec::new(), divisor: 0, j0: usize::MAX }
     }
 }
 
+thread_local! {
+    static PARAMS: std::cell::RefCell<Params> = std::cell::RefCell::new(Params::default());
+}
+
 impl Params {
-    fn get(&mut self, kernel: simd::Kernel, divisor: u32, j0: usize, len: usize) -> &[f32] {
-        if divisor != self.divisor || j0 != self.j0 || self.ts.len() < len {
-            self.ts.resize(len, 0.0);
-            kernel.params(&mut self.ts, j0 as u32, divisor);
-            (self.divisor, self.j0) = (divisor, j0);
+    /// `t` for `j = j0 .. j0 + len`.
+    pub(crate) fn get(&mut self, kernel: simd::Kernel, divisor: u32, j0: usize, len: usize) -> &[f32] {
+        let covered = divisor == self.divisor && j0 >= self.j0 && j0 + len <= self.j0.saturating_add(self.ts.len());
+        if !covered {
+            let (start, n) = if j0 + len <= PARAM_TABLE { (0, (j0 + len).next_power_of_two().min(PARAM_TABLE)) } else { (j0, len) };
+            self.ts.resize(n, 0.0);
+            kernel.params(&mut self.ts, start as u32, divisor);
+            (self.divisor, self.j0) = (divisor, start);
         }
-        &self.ts[..len]
+        &self.ts[j0 - self.j0..j0 - self.j0 + len]
     }
 }
 
