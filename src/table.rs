@@ -115,14 +115,23 @@ impl SegmentTable {
                     }),
                 };
                 let (origin, g) = seg.relative_geometry();
-                // Every f32 intermediate of the evaluation (M · G with entries
-                // up to 3, Horner, the derivative's factor 3) stays below 64
-                // times these magnitudes, so they must fit f32 with that margin.
+                // Every f32 intermediate of the evaluation (the products and
+                // partial sums of M · G, Horner, the derivative's factor 3)
+                // stays below 64 times these magnitudes, so they must fit f32
+                // with that margin. A matrix entry alone can overflow f32 too
+                // (a huge scale s), and inf · 0 would be NaN.
                 let c = seg.coefficients().map(|c| c.abs());
+                let mat = seg.basis.matrix();
+                let products = (0..4)
+                    .map(|r| (0..4).map(|j| g[j].abs() * mat[r][j].abs()).fold(glam::DVec4::ZERO, |a, b| a + b).max_element())
+                    .fold(0.0, f64::max);
+                let entries = mat.iter().flatten().fold(0.0f64, |a, b| a.max(b.abs()));
                 let largest = (c[0] + c[1] + c[2] + c[3])
                     .max(origin.abs())
                     .max_element()
-                    .max(g.iter().map(|v| v.abs().max_element()).fold(0.0, f64::max));
+                    .max(g.iter().map(|v| v.abs().max_element()).fold(0.0, f64::max))
+                    .max(products)
+                    .max(entries);
                 if largest > F32_SAFE {
                     return Err(SplineError::Overflow { segment: i, value: largest }.in_curve(ci));
                 }

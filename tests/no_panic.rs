@@ -75,8 +75,21 @@ fn all_curves(p: &Points, x: f64) -> Vec<Result<Curve, splajn::SplineError>> {
     out
 }
 
+/// Regression: a huge cardinal scale (tension −1e300) with tiny points
+/// passed the f64 checks, but `s` itself overflows f32 and the f32 path
+/// computed inf · 0 = NaN.
+#[test]
+fn huge_scale_with_tiny_points_is_an_error_not_nan() {
+    let p = Points::from_dvec4(2, vec![DVec4::new(0.0, 1e-300, 0.0, 0.0); 2]).unwrap();
+    let c = Curve::cardinal(&p, -1e300, CardinalEnds::Duplicate).unwrap();
+    let e = SegmentTable::new(std::slice::from_ref(&c), Sampling::uniform(1).unwrap()).unwrap_err();
+    assert!(matches!(e, splajn::SplineError::Curve { curve: 0, .. }), "{e}");
+}
+
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(300))]
+    // A fixed seed keeps CI reproducible; raise the cases (or set
+    // PROPTEST_RNG_SEED) to search further locally.
+    #![proptest_config(ProptestConfig { cases: 1000, rng_seed: proptest::test_runner::RngSeed::Fixed(0x5911a), ..ProptestConfig::default() })]
 
     #[test]
     fn no_constructor_or_evaluator_panics_and_built_curves_stay_finite(
