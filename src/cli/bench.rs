@@ -10,7 +10,7 @@ use glam::Vec4;
 use serde::Serialize;
 use splajn::gpu::{GpuContext, GpuOptions};
 use splajn::table::SegmentTable;
-use splajn::tangents::global::global_tangents;
+use splajn::tangents::global::{global_tangents, global_tangents_into};
 use splajn::{cpu, workload, Curve, GlobalEnds, Points, Sampling};
 
 use crate::Failure;
@@ -238,6 +238,9 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
             std::hint::black_box(global_tangents(&p, &GlobalEnds::NATURAL).expect("solvable"));
         });
         b.add(&format!("solve k={k}"), "splajn tangent solve (natural)", k as u64, t);
+        let mut reused = Vec::new();
+        let t = best(reps, || global_tangents_into(&p, &GlobalEnds::NATURAL, &mut reused).expect("solvable"));
+        b.add(&format!("solve k={k}"), "splajn tangent solve into a reused buffer", k as u64, t);
         let t = best(reps, || {
             std::hint::black_box(Curve::global(&p, GlobalEnds::NATURAL).expect("solvable"));
         });
@@ -291,6 +294,7 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
     for &k in sizes {
         let w = format!("solve k={k}");
         ratio(format!("{w}: splajn tangent solve / scipy construction"), b.rate(&w, "splajn tangent solve (natural)"), b.rate(&w, "scipy CubicSpline construction"), 20.0);
+        ratio(format!("{w}: splajn tangent solve into a reused buffer / scipy construction"), b.rate(&w, "splajn tangent solve into a reused buffer"), b.rate(&w, "scipy CubicSpline construction"), 0.0);
         ratio(format!("{w}: splajn tangents + segments / scipy construction"), b.rate(&w, "splajn tangents + segments (natural)"), b.rate(&w, "scipy CubicSpline construction"), 0.0);
     }
     let report = Report {

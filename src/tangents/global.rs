@@ -131,20 +131,32 @@ fn third_of(cond: &EndCondition, what: &'static str, dim: usize) -> Result<Optio
 /// point, plus for [`GlobalEnds::Closed`] the tangent back at the first
 /// point (equal to the first), so that there is always one per segment end.
 pub fn global_tangents(points: &Points, ends: &GlobalEnds) -> Result<Vec<DVec4>> {
+    let mut out = Vec::new();
+    global_tangents_into(points, ends, &mut out)?;
+    Ok(out)
+}
+
+/// [`global_tangents`] into `out`, which is cleared first and keeps its
+/// allocation: solving many curves (or many frames) reuses one buffer
+/// instead of faulting in fresh pages each time.
+pub fn global_tangents_into(points: &Points, ends: &GlobalEnds, out: &mut Vec<DVec4>) -> Result<()> {
     let dim = points.dim();
     let r = points.as_slice();
+    out.clear();
     match ends {
         GlobalEnds::Ends { start, end } => {
             points.require("a global C² Hermite spline", 2)?;
-            solve_ends(r, start, end, dim)
+            solve_ends(r, start, end, dim, out)
         }
         GlobalEnds::Cyclic | GlobalEnds::Acyclic => {
             points.require("a periodic global C² Hermite spline", 2)?;
-            solve_periodic(r, if *ends == GlobalEnds::Cyclic { 1.0 } else { -1.0 })
+            out.extend(solve_periodic(r, if *ends == GlobalEnds::Cyclic { 1.0 } else { -1.0 })?);
+            Ok(())
         }
         GlobalEnds::Closed => {
             points.require("a closed global C² Hermite spline", 2)?;
-            solve_periodic(&closed_points(r), 1.0)
+            out.extend(solve_periodic(&closed_points(r), 1.0)?);
+            Ok(())
         }
     }
 }
@@ -161,13 +173,14 @@ fn singular(s: Singular) -> SplineError {
     SplineError::Singular { reason: format!("the pivot of row {} vanished", s.row) }
 }
 
-fn solve_ends(r: &[DVec4], start: &EndCondition, end: &EndCondition, dim: usize) -> Result<Vec<DVec4>> {
+fn solve_ends(r: &[DVec4], start: &EndCondition, end: &EndCondition, dim: usize, out: &mut Vec<DVec4>) -> Result<()> {
     let k = r.len() - 1;
     let nak_start = *start == EndCondition::NotAKnot;
     let nak_end = *end == EndCondition::NotAKnot;
     if k == 2 && nak_start && nak_end {
         // The two conditions coincide: the parabola through the three points (SPEC §2.2).
-        return Ok(vec![bessel_tangent(r, true), (r[2] - r[0]) * 0.5, bessel_tangent(r, false)]);
+        out.extend([bessel_tangent(r, true), (r[2] - r[0]) * 0.5, bessel_tangent(r, false)]);
+        return Ok(());
     }
     // With one segment there is no inner knot: not-a-knot reads as the
     // lowest-degree curve, the parabolic run-out.
@@ -191,12 +204,13 @@ fn solve_ends(r: &[DVec4], start: &EndCondition, end: &EndCondition, dim: usize)
             }
             // Every cubic with r'_0 + r'_1 = c has h''' = D; take the symmetric one.
             let t = (r[1] - r[0]) + d0 / 12.0;
-            return Ok(vec![t, t]);
+            out.extend([t, t]);
+            return Ok(());
         }
     }
     let first = end_row(&start, Side::Start, r, dim)?;
     let (bk, ak, dk) = end_row(&end, Side::End, r, dim)?;
-    thomas_interior(r, first, (ak, bk, dk)).map_err(singular)
+    thomas_interior(r, first, (ak, bk, dk), out).map_err(singular)
 }
 
 /// Thomas' algorithm for the rows of SPEC §2: the start row
@@ -206,14 +220,14 @@ fn solve_ends(r: &[DVec4], start: &EndCondition, end: &EndCondition, dim: usize)
 /// depend on the start row only and reach their fixed point `2 − √3` in
 /// about 15 rows; from then on they are reused without dividing (the same
 /// numbers Thomas' algorithm computes, without its serial division).
-fn thomas_interior(r: &[DVec4], (b0, c0, d0): (f64, f64, DVec4), (ak, bk, dk): (f64, f64, DVec4)) -> Result<Vec<DVec4>, Singular> {
+fn thomas_interior(r: &[DVec4], (b0, c0, d0): (f64, f64, DVec4), (ak, bk, dk): (f64, f64, DVec4), x: &mut Vec<DVec4>) -> Result<(), Singular> {
     let k = r.len() - 1;
     if b0.abs() <= 1e-12 {
         return Err(Singular { row: 0 });
     }
     // The factors until they reach their fixed point; `fixed` after that.
     let mut cp: Vec<f64> = Vec::with_capacity(32);
-    let mut x: Vec<DVec4> = Vec::with_capacity(k + 1);
+    x.reserve(k + 1);
     cp.push(c0 / b0);
     x.push(d0 / b0);
     let mut fixed = None;
@@ -244,7 +258,7 @@ fn thomas_interior(r: &[DVec4], (b0, c0, d0): (f64, f64, DVec4), (ak, bk, dk): (
         let next = x[i + 1];
         x[i] -= next * factor(i);
     }
-    Ok(x)
+    Ok(())
 }
 
 /// The cyclic (`sign = 1`) or acyclic (`sign = −1`) system of SPEC §2.1 for
