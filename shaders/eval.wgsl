@@ -46,26 +46,34 @@ fn main(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) 
     let with_velocity = (params.flags & 1u) != 0u;
 
     var s = find_segment(params.sample_base + first);
-    var seg = segments[s];
-    var c = coefficients(seg, bases[seg.basis]);
+    // The current row, held in scalars and vectors rather than a struct
+    // with an array, so that nothing is indexed at run time.
+    var c = coefficients(segments[s], bases[segments[s].basis]);
+    var origin = segments[s].origin;
+    var row_first = segments[s].first_sample;
+    var row_count = segments[s].count;
+    var divisor = segments[s].divisor;
     for (var m = 0u; m < params.samples_per_invocation; m++) {
         let i = first + m * stride;
         if (i >= params.sample_count) {
             break;
         }
         let sample = params.sample_base + i;
-        if (sample - seg.first_sample >= seg.count) {
+        if (sample - row_first >= row_count) {
             // Step to the row that holds this sample (rows may emit none),
             // reading only the sample range of the rows passed over.
             s += 1u;
             while (sample - segments[s].first_sample >= segments[s].count) {
                 s += 1u;
             }
-            seg = segments[s];
-            c = coefficients(seg, bases[seg.basis]);
+            c = coefficients(segments[s], bases[segments[s].basis]);
+            origin = segments[s].origin;
+            row_first = segments[s].first_sample;
+            row_count = segments[s].count;
+            divisor = segments[s].divisor;
         }
-        let t = param(sample - seg.first_sample, seg.divisor);
-        positions[i] = position(c, seg.origin, t);
+        let t = param(sample - row_first, divisor);
+        positions[i] = position(c, origin, t);
         if (with_velocity) {
             velocities[i] = velocity(c, t);
         }

@@ -38,14 +38,24 @@ struct Params {
     _pad: u32,
 }
 
-// M · G: the coefficients of 1, t, t², t³, relative to the origin.
-fn coefficients(seg: Segment, m: Basis) -> array<vec4<f32>, 4> {
-    var c: array<vec4<f32>, 4>;
-    for (var r = 0u; r < 4u; r++) {
-        let w = m.rows[r];
-        c[r] = seg.geometry[0] * w.x + seg.geometry[1] * w.y + seg.geometry[2] * w.z + seg.geometry[3] * w.w;
-    }
-    return c;
+// The coefficients of 1, t, t², t³ relative to the origin, as four named
+// vectors: no array indexed at run time, so they stay in registers (an
+// indexed local array lands in scratch memory on lavapipe).
+struct Coefficients {
+    c0: vec4<f32>,
+    c1: vec4<f32>,
+    c2: vec4<f32>,
+    c3: vec4<f32>,
+}
+
+// One row of M times G: ((g0·m.x + g1·m.y) + g2·m.z) + g3·m.w.
+fn row(g: array<vec4<f32>, 4>, m: vec4<f32>) -> vec4<f32> {
+    return g[0] * m.x + g[1] * m.y + g[2] * m.z + g[3] * m.w;
+}
+
+// M · G.
+fn coefficients(seg: Segment, m: Basis) -> Coefficients {
+    return Coefficients(row(seg.geometry, m.rows[0]), row(seg.geometry, m.rows[1]), row(seg.geometry, m.rows[2]), row(seg.geometry, m.rows[3]));
 }
 
 // Sample j of a row lies at t = j / divisor, in integer-exact arithmetic
@@ -55,11 +65,11 @@ fn param(j: u32, divisor: u32) -> f32 {
 }
 
 // Horner in t, then back to absolute coordinates.
-fn position(c: array<vec4<f32>, 4>, origin: vec4<f32>, t: f32) -> vec4<f32> {
-    return ((c[3] * t + c[2]) * t + c[1]) * t + c[0] + origin;
+fn position(c: Coefficients, origin: vec4<f32>, t: f32) -> vec4<f32> {
+    return ((c.c3 * t + c.c2) * t + c.c1) * t + c.c0 + origin;
 }
 
 // The first derivative in t.
-fn velocity(c: array<vec4<f32>, 4>, t: f32) -> vec4<f32> {
-    return (c[3] * (3.0 * t) + c[2] * 2.0) * t + c[1];
+fn velocity(c: Coefficients, t: f32) -> vec4<f32> {
+    return (c.c3 * (3.0 * t) + c.c2 * 2.0) * t + c.c1;
 }

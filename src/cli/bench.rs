@@ -118,6 +118,16 @@ impl Bench {
                 usage: wgpu::BufferUsages::STORAGE,
                 mapped_at_creation: false,
             });
+            let fill = splajn::gpu::ceiling::FillKernel::new(&gpu);
+            let mut fill_err = None;
+            let t = best(reps, || {
+                if let Err(e) = fill.run(&gpu, &buffer, n) {
+                    fill_err = Some(e);
+                }
+            });
+            if fill_err.is_none() {
+                self.add(name, "gpu ceiling (fill kernel, same mapping)", n as u64, t);
+            }
             let mut kernel = f64::INFINITY;
             let t = best(reps, || {
                 gpu.evaluate_to_buffers(&table, &buffer, None).expect("sized buffer");
@@ -289,6 +299,8 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
         ratio(format!("{w}: cpu 1 thread / bevy_math 1 thread"), b.rate(w, "cpu (1 thread)"), b.rate(w, "bevy_math 0.16 (1 thread, segment loop)"), 3.0);
         let kernel = b.rate(w, "gpu dispatches alone (timestamp queries)").or(b.rate(w, "gpu kernel (output stays on GPU)"));
         ratio(format!("{w}: gpu kernel / cpu all threads"), kernel, b.rate(w, "cpu (all threads)"), 0.25);
+        ratio(format!("{w}: gpu fill ceiling / cpu all threads"), b.rate(w, "gpu ceiling (fill kernel, same mapping)"), b.rate(w, "cpu (all threads)"), 0.0);
+        ratio(format!("{w}: gpu kernel / gpu fill ceiling"), b.rate(w, "gpu kernel (output stays on GPU)"), b.rate(w, "gpu ceiling (fill kernel, same mapping)"), 0.0);
         ratio(format!("{w}: gpu end to end / cpu all threads"), b.rate(w, "gpu end to end (readback)"), b.rate(w, "cpu (all threads)"), 0.0);
     }
     for &k in sizes {

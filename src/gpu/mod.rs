@@ -6,6 +6,7 @@
 //! a [`GpuError`]: operations run inside error scopes, an uncaptured-error
 //! handler records what escapes them, and device loss is watched.
 
+pub mod ceiling;
 pub mod chunk;
 pub mod layout;
 pub mod shader;
@@ -460,13 +461,7 @@ impl GpuContext {
         // A placeholder for binding 4 when no derivatives are written.
         let dummy = (!with_velocity).then(|| self.velocities.get(&self.device, 16).clone());
         let max_dim = self.options.max_workgroups_per_dimension.unwrap_or(u32::MAX).min(self.device.limits().max_compute_workgroups_per_dimension);
-        let cpu_adapter = self.info.device_type == wgpu::DeviceType::Cpu;
-        let spi = self.options.samples_per_invocation.unwrap_or(if cpu_adapter { 128 } else { 16 }).max(1);
-        let interleave = match self.options.order {
-            SampleOrder::Auto => !cpu_adapter,
-            SampleOrder::Interleaved => true,
-            SampleOrder::Runs => false,
-        };
+        let (spi, interleave) = self.sample_mapping();
         self.last_kernel = None;
         let timed = self.timer.is_some() && chunks.len() <= TIMED_CHUNKS;
         let result = (|| {
@@ -549,7 +544,19 @@ impl GpuContext {
         Ok(raw.chunks_exact(2).map(|p| p[1].saturating_sub(p[0]) as f64).sum::<f64>() * period * 1e-9)
     }
 
-    fn wait(&self, index: Option<wgpu::SubmissionIndex>) -> GpuResult<()> {
+    /// Samples per invocation and whether they interleave, for this adapter.
+    pub(crate) fn sample_mapping(&self) -> (u32, bool) {
+        let cpu_adapter = self.info.device_type == wgpu::DeviceType::Cpu;
+        let spi = self.options.samples_per_invocation.unwrap_or(if cpu_adapter { 128 } else { 16 }).max(1);
+        let interleave = match self.options.order {
+            SampleOrder::Auto => !cpu_adapter,
+            SampleOrder::Interleaved => true,
+            SampleOrder::Runs => false,
+        };
+        (spi, interleave)
+    }
+
+    pub(crate) fn wait(&self, index: Option<wgpu::SubmissionIndex>) -> GpuResult<()> {
         self.device
             .poll(wgpu::PollType::Wait { submission_index: index, timeout: Some(self.options.timeout) })
             .map(|_| ())

@@ -6,6 +6,9 @@ pub const SHARED: &str = include_str!("../../shaders/shared/segment.wgsl");
 /// The evaluation entry point (vec4 output).
 pub const EVAL: &str = include_str!("../../shaders/eval.wgsl");
 
+/// The fill kernel of the benchmarks' write ceiling (standalone).
+pub const FILL: &str = include_str!("../../shaders/fill.wgsl");
+
 /// The full source of the evaluation shader.
 #[must_use]
 pub fn eval_source() -> String {
@@ -32,6 +35,10 @@ mod tests {
     #[test]
     fn every_shader_parses_and_validates_with_naga() {
         validate(&eval_source()).unwrap_or_else(|e| panic!("eval.wgsl:\n{e}"));
+        let (module, _) = validate(FILL).unwrap_or_else(|e| panic!("fill.wgsl:\n{e}"));
+        let (size, members) = wgsl_layout(&module, "FillParams");
+        assert_eq!(size as usize, size_of::<crate::gpu::ceiling::FillParams>());
+        assert_eq!(members.iter().map(|(_, o)| *o).collect::<Vec<_>>(), vec![0, 4, 8, 12]);
     }
 
     /// The size and member offsets naga computes for a WGSL struct.
