@@ -4,7 +4,12 @@
 //!
 //! It is the fallback where no GPU exists. Positions go to a caller-supplied
 //! `&mut [Vec4]` (16-byte aligned, so the stores can bypass the cache on
-//! x86-64: the output is written once and not read back soon).
+//! x86-64: the output is written once and not read back soon). Long rows
+//! are evaluated straight into the output, four samples per AVX-512 vector;
+//! short rows (hair) four rows at a time into a cache-resident scratch
+//! buffer that is then streamed out in whole lines. Every path does the
+//! scalar arithmetic of [`position`] and [`velocity`] lane by lane, so all
+//! give the same bits as each other and as the shader.
 
 use glam::Vec4;
 use rayon::prelude::*;
@@ -225,15 +230,9 @@ fn eval_rows(segs: &[GpuSegment], bases: &[GpuBasis], pos: &mut [Vec4], mut vel:
         // the scratch buffer: lane group q of a vector is row q at one t.
         if let Some(group) = segs.get(r..r + 4).filter(|g| kernel.has_row_groups() && same_short_rows(g)) {
             let n: usize = group.iter().map(|s| s.count as usize).sum();
-            if scratch.len + n > SCRATCH {
-                scratch.flush(pos, vel.as_deref_mut());
-            }
-            if scratch.len == 0 {
-                scratch.at = k;
-            }
+            let l = scratch.reserve(n, k, pos, vel.as_deref_mut());
             let longest = group.iter().map(|s| s.count as usize).max().unwrap_or(0);
             let ts = params.get(kernel, group[0].divisor, 0, longest);
-            let l = scratch.len;
             let basis = &bases[group[0].basis as usize];
             kernel.row_group(group, basis, ts, &mut scratch.pos.0[l..l + n], scratch.vel.as_mut().map(|v| &mut v.0[l..l + n]));
             scratch.len += n;
@@ -247,15 +246,9 @@ fn eval_rows(segs: &[GpuSegment], bases: &[GpuBasis], pos: &mut [Vec4], mut vel:
         let origin = Vec4::from_array(seg.origin);
         let n = seg.count as usize;
         if n <= SCRATCH / 4 {
-            if scratch.len + n > SCRATCH {
-                scratch.flush(pos, vel.as_deref_mut());
-            }
-            if scratch.len == 0 {
-                scratch.at = k;
-            }
+            let l = scratch.reserve(n, k, pos, vel.as_deref_mut());
             let ts = params.get(kernel, seg.divisor, 0, n);
-            let (l, p) = (scratch.len, &mut scratch.pos);
-            kernel.positions::<false>(&c, origin, ts, &mut p.0[l..l + n]);
+            kernel.positions::<false>(&c, origin, ts, &mut scratch.pos.0[l..l + n]);
             if let Some(v) = scratch.vel.as_mut() {
                 kernel.velocities::<false>(&c, ts, &mut v.0[l..l + n]);
             }
@@ -301,6 +294,18 @@ impl Scratch {
     fn new(with_velocity: bool) -> Self {
         let lines = || Box::new(Lines([Vec4::ZERO; SCRATCH]));
         Scratch { pos: lines(), vel: with_velocity.then(lines), at: 0, len: 0 }
+    }
+
+    /// Room for `n` more samples, destined for `out[k..]`: flushes first
+    /// when full. Returns where in the scratch buffer they go.
+    fn reserve(&mut self, n: usize, k: usize, pos: &mut [Vec4], vel: Option<&mut [Vec4]>) -> usize {
+        if self.len + n > SCRATCH {
+            self.flush(pos, vel);
+        }
+        if self.len == 0 {
+            self.at = k;
+        }
+        self.len
     }
 
     fn flush(&mut self, pos: &mut [Vec4], vel: Option<&mut [Vec4]>) {
