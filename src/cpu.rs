@@ -8,7 +8,7 @@
 //! are evaluated straight into the output, four samples per AVX-512 vector;
 //! short rows (hair) four rows at a time into a cache-resident scratch
 //! buffer that is then streamed out in whole lines. Every path does the
-//! scalar arithmetic of [`position`] and [`velocity`] lane by lane, so all
+//! scalar arithmetic of `position` and `velocity` lane by lane, so all
 //! give the same bits as each other and as the shader.
 
 use glam::Vec4;

@@ -193,6 +193,8 @@ fn a_batch_beyond_two_to_the_24_samples_is_exact_in_t_and_chunked() {
     let curves = [curve];
     let table = SegmentTable::new(&curves, sampling).unwrap();
     assert!(table.samples > 1 << 24);
+    let binding_samples = ctx.limits().max_storage_buffer_binding_size as usize / 16;
+    assert!(table.samples > binding_samples, "one binding would hold the batch: no chunking exercised");
     let (pos, _) = run(&mut ctx, &table, false);
     // Check every 97th sample (and the last) against f64, the rest against the CPU mirror.
     let c = &curves[0];

@@ -180,7 +180,8 @@ pub fn evaluate(table: &SegmentTable, backend: Backend, derivatives: bool, quiet
     match gpu {
         Some(mut ctx) => {
             let i = ctx.adapter_info();
-            note(format!("backend gpu: {} ({:?}, {:?}) for {} samples", i.name, i.device_type, i.backend, table.samples));
+            let hint = if i.device_type == wgpu::DeviceType::Cpu { "; it is a CPU rasterizer, so --backend cpu is faster here" } else { "" };
+            note(format!("backend gpu: {} ({:?}, {:?}) for {} samples{hint}", i.name, i.device_type, i.backend, table.samples));
             ctx.evaluate(table, &mut pos, vel.as_deref_mut())?;
         }
         None => {
