@@ -183,7 +183,10 @@ fn two_runs_are_bitwise_identical() {
 
 #[test]
 fn a_batch_beyond_two_to_the_24_samples_is_exact_in_t_and_chunked() {
-    let Some(mut ctx) = context(GpuOptions::default()) else { return };
+    // Lavapipe's binding limit (128 MiB = 8 M vec4) on every device, so the
+    // batch spans chunks on hardware with larger bindings too.
+    let limit = 8 << 20;
+    let Some(mut ctx) = context(GpuOptions { max_chunk_samples: Some(limit), ..GpuOptions::default() }) else { return };
     let mut rng = Rng::new(105);
     // 64 segments × 300 000 samples = 19.2 M samples > 2^24: more than one
     // 8 M-sample chunk on lavapipe, and t = j/n must stay exact per segment.
@@ -193,8 +196,7 @@ fn a_batch_beyond_two_to_the_24_samples_is_exact_in_t_and_chunked() {
     let curves = [curve];
     let table = SegmentTable::new(&curves, sampling).unwrap();
     assert!(table.samples > 1 << 24);
-    let binding_samples = ctx.limits().max_storage_buffer_binding_size as usize / 16;
-    assert!(table.samples > binding_samples, "one binding would hold the batch: no chunking exercised");
+    assert!(table.samples > 2 * limit, "the batch must span at least three chunks");
     let (pos, _) = run(&mut ctx, &table, false);
     // Check every 97th sample (and the last) against f64, the rest against the CPU mirror.
     let c = &curves[0];
