@@ -82,11 +82,11 @@ fn to_f32(v: glam::DVec4) -> [f32; 4] {
 impl SegmentTable {
     /// The table of `curves`, each sampled with the same plan.
     pub fn new(curves: &[Curve], sampling: Sampling) -> Result<Self> {
-        Self::from_iter(curves.iter().map(|c| (c, sampling)))
+        Self::from_curves(curves.iter().map(|c| (c, sampling)))
     }
 
     /// The table of curves with a sampling plan each.
-    pub fn from_iter<'a>(curves: impl IntoIterator<Item = (&'a Curve, Sampling)>) -> Result<Self> {
+    pub fn from_curves<'a>(curves: impl IntoIterator<Item = (&'a Curve, Sampling)>) -> Result<Self> {
         let mut table = SegmentTable {
             bases: vec![GpuBasis { rows: to_rows(&Basis::Hermite) }],
             ..Default::default()

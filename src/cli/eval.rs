@@ -198,7 +198,7 @@ pub fn run(a: EvalArgs) -> Result<(), Failure> {
     let mut progress = Progress::new(a.quiet);
     let loaded = load(&a.input, &a, &mut progress)?;
     let format = format_of(&a);
-    let table = SegmentTable::from_iter(loaded.curves.iter().zip(loaded.samplings.iter().copied()))
+    let table = SegmentTable::from_curves(loaded.curves.iter().zip(loaded.samplings.iter().copied()))
         .map_err(|e| Failure(format!("{}: {e}", a.input.display())))?;
     progress.stage("evaluating", 1);
     let (pos, vel) = evaluate(&table, a.backend, a.derivatives, a.quiet)?;

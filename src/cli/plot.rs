@@ -98,7 +98,7 @@ pub fn curves_picture(input: &std::path::Path, title: Option<&str>) -> Result<St
         closed: false,
     };
     let loaded = eval::load(input, &args, &mut Progress::new(true))?;
-    let table = splajn::table::SegmentTable::from_iter(loaded.curves.iter().zip(loaded.samplings.iter().copied()))?;
+    let table = splajn::table::SegmentTable::from_curves(loaded.curves.iter().zip(loaded.samplings.iter().copied()))?;
     let (pos, _) = eval::evaluate(&table, Backend::Cpu, false, true)?;
     let controls: Vec<Vec<glam::DVec4>> = loaded
         .specs

@@ -437,7 +437,7 @@ impl GpuContext {
         table: &SegmentTable,
         targets: Option<(&wgpu::Buffer, Option<&wgpu::Buffer>)>,
         with_velocity: bool,
-        after: &mut dyn FnMut(&mut Self, &chunk::Chunk, &wgpu::Buffer, Option<&wgpu::Buffer>) -> GpuResult<()>,
+        after: &mut AfterChunk,
     ) -> GpuResult<()> {
         self.check_health()?;
         if table.samples == 0 {
@@ -594,6 +594,10 @@ impl GpuContext {
         Ok(())
     }
 }
+
+/// What runs after each chunk's dispatch into the context's own buffers
+/// (the readback): the chunk, its positions and its velocities.
+type AfterChunk<'a> = dyn FnMut(&mut GpuContext, &chunk::Chunk, &wgpu::Buffer, Option<&wgpu::Buffer>) -> GpuResult<()> + 'a;
 
 /// The most chunks whose passes are timed with timestamp queries.
 pub const TIMED_CHUNKS: usize = 256;

@@ -73,7 +73,7 @@ impl<'a> Reader<'a> {
         Ok(s)
     }
     fn f32s(&mut self, what: &'static str, n: usize) -> Result<Vec<f32>, HairError> {
-        let raw = self.take(what, n.checked_mul(4).unwrap_or(usize::MAX))?;
+        let raw = self.take(what, n.saturating_mul(4))?;
         Ok(raw.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect())
     }
 }
@@ -103,7 +103,7 @@ impl HairFile {
         let mut info = [0u8; 88];
         info.copy_from_slice(&h[40..128]);
         let strand_points: Vec<u32> = if arrays & SEGMENTS_BIT != 0 {
-            let raw = r.take("segments array", strands.checked_mul(2).unwrap_or(usize::MAX))?;
+            let raw = r.take("segments array", strands.saturating_mul(2))?;
             raw.chunks_exact(2).map(|c| u32::from(u16::from_le_bytes([c[0], c[1]])) + 1).collect()
         } else {
             vec![default_segments + 1; strands]
