@@ -227,36 +227,68 @@ fn thomas_interior(r: &[DVec4], (b0, c0, d0): (f64, f64, DVec4), (ak, bk, dk): (
     }
     // The factors until they reach their fixed point; `fixed` after that.
     let mut cp: Vec<f64> = Vec::with_capacity(32);
-    x.reserve(k + 1);
     cp.push(c0 / b0);
-    x.push(d0 / b0);
     let mut fixed = None;
-    for i in 1..k {
-        let c = match fixed {
-            Some(c) => c,
-            None => {
-                let prev = cp[i - 1];
-                let c = 1.0 / (4.0 - prev);
-                if c == prev {
-                    fixed = Some(c);
-                } else {
-                    cp.push(c);
-                }
-                c
-            }
-        };
-        let d = (r[i + 1] - r[i - 1]) * 3.0;
-        x.push((d - x[i - 1]) * c);
+    let mut i = 1;
+    while i < k && fixed.is_none() {
+        let prev = cp[i - 1];
+        let c = 1.0 / (4.0 - prev);
+        if c == prev {
+            fixed = Some(c);
+        } else {
+            cp.push(c);
+        }
+        i += 1;
     }
     let factor = |i: usize| if i < cp.len() { cp[i] } else { fixed.expect("converged past the stored factors") };
     let pivot = bk - ak * factor(k - 1);
     if pivot.abs() <= 1e-12 {
         return Err(Singular { row: k });
     }
-    x.push((dk - x[k - 1] * ak) / pivot);
-    for i in (0..k).rev() {
-        let next = x[i + 1];
-        x[i] -= next * factor(i);
+    x.clear();
+    x.reserve(k + 1);
+    // The forward sweep up to row `upto` (exclusive); row k has the end row.
+    let forward = |x: &mut Vec<DVec4>, upto: usize| {
+        while x.len() < upto {
+            let i = x.len();
+            let v = match i {
+                0 => d0 / b0,
+                _ if i == k => (dk - x[k - 1] * ak) / pivot,
+                _ => ((r[i + 1] - r[i - 1]) * 3.0 - x[i - 1]) * factor(i),
+            };
+            x.push(v);
+        }
+    };
+    // The backward sweep in cache-sized blocks, one block behind the
+    // forward sweep, so that the points and tangents stream through memory
+    // once. A block ends `TAIL` rows before the rows it needs are final:
+    // `x_i = x'_i − c_i x_{i+1}` forgets its start by `c ≈ 0.27` per row, so
+    // starting `TAIL` rows further on from `x'` alone is exact to far below
+    // f64 round-off (0.27⁶⁴ ≈ 10⁻³⁷); the last block is swept exactly.
+    const ROWS: usize = 4096;
+    const TAIL: usize = 64;
+    let n = k + 1;
+    forward(x, ROWS.min(n));
+    let mut start = 0;
+    while start < n {
+        let end = (start + ROWS).min(n);
+        forward(x, (end + ROWS).min(n));
+        if x.len() == n && end + TAIL >= n {
+            for i in (start..k).rev() {
+                let next = x[i + 1];
+                x[i] -= next * factor(i);
+            }
+            break;
+        }
+        let mut y = x[end + TAIL - 1];
+        for i in (end..end + TAIL - 1).rev() {
+            y = x[i] - y * factor(i);
+        }
+        for i in (start..end).rev() {
+            y = x[i] - y * factor(i);
+            x[i] = y;
+        }
+        start = end;
     }
     Ok(())
 }
@@ -306,6 +338,40 @@ impl Curve {
         match ends {
             GlobalEnds::Closed => Curve::hermite_from_slices(points.dim(), &closed_points(points.as_slice()), &t),
             _ => Curve::hermite_from_slices(points.dim(), points.as_slice(), &t),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The blocked sweep against the textbook Thomas solve of the same rows
+    /// (`Tridiagonal::solve`), on systems long enough for many blocks.
+    #[test]
+    fn blocked_sweep_matches_the_plain_thomas_solve() {
+        let mut seed = 7u64;
+        let mut next = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        for k in [4095, 4096, 4097, 4160, 4161, 10_000, 50_001] {
+            let r: Vec<DVec4> = (0..=k).map(|_| DVec4::new(next(), next(), next(), 0.0) * 100.0).collect();
+            for (start, end) in [(EndCondition::Natural, EndCondition::NotAKnot), (EndCondition::Bessel, EndCondition::Quadratic)] {
+                let first = end_row(&start, Side::Start, &r, 3).unwrap();
+                let (bk, ak, dk) = end_row(&end, Side::End, &r, 3).unwrap();
+                let mut sys = Tridiagonal::with_capacity(k + 1);
+                sys.push(0.0, first.0, first.1, first.2);
+                for i in 0..k - 1 {
+                    sys.push(1.0, 4.0, 1.0, (r[i + 2] - r[i]) * 3.0);
+                }
+                sys.push(ak, bk, 0.0, dk);
+                let want = sys.solve().unwrap();
+                let mut got = Vec::new();
+                thomas_interior(&r, first, (ak, bk, dk), &mut got).unwrap();
+                let worst = want.iter().zip(&got).map(|(a, b)| (*a - *b).abs().max_element()).fold(0.0, f64::max);
+                assert!(worst <= 1e-12 * 100.0, "k = {k}: worst difference {worst:e}");
+            }
         }
     }
 }
