@@ -194,12 +194,36 @@ pub fn evaluate(table: &SegmentTable, backend: Backend, derivatives: bool, quiet
     Ok((pos, vel))
 }
 
+/// Bytes of memory the system reports as available (Linux), if it does.
+fn available_memory() -> Option<u64> {
+    let info = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = info.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
+}
+
+/// Refuses a job whose samples alone would not fit in memory, instead of
+/// letting the allocation abort the process.
+fn check_memory(table: &SegmentTable, derivatives: bool) -> Result<(), Failure> {
+    let need = table.samples as u64 * 16 * if derivatives { 2 } else { 1 };
+    match available_memory() {
+        Some(have) if need > have => Err(Failure(format!(
+            "the job has {} samples, which need {:.1} GiB, but only {:.1} GiB of memory is available; lower samples_per_segment",
+            table.samples,
+            need as f64 / (1u64 << 30) as f64,
+            have as f64 / (1u64 << 30) as f64
+        ))),
+        _ => Ok(()),
+    }
+}
+
 pub fn run(a: EvalArgs) -> Result<(), Failure> {
     let mut progress = Progress::new(a.quiet);
     let loaded = load(&a.input, &a, &mut progress)?;
     let format = format_of(&a);
     let table = SegmentTable::from_curves(loaded.curves.iter().zip(loaded.samplings.iter().copied()))
         .map_err(|e| Failure(format!("{}: {e}", a.input.display())))?;
+    check_memory(&table, a.derivatives).map_err(|Failure(m)| Failure(format!("{}: {m}", a.input.display())))?;
     progress.stage("evaluating", 1);
     let (pos, vel) = evaluate(&table, a.backend, a.derivatives, a.quiet)?;
     progress.inc(1);
