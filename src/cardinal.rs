@@ -127,6 +127,7 @@ impl Curve {
     /// - **Continuity**: C¹ at every joint; C² does not hold in general.
     /// - **Ends**: see [`CardinalEnds`]; phantom ends (clamped, Bessel,
     ///   relaxed) divide by `s` and fail for `s = 0`.
+    /// - **Parametrization**: uniform, segment `i` is `u ∈ [i, i+1]`, `t ∈ [0, 1]`.
     /// - **Changes are local**: a point moves the four segments around it.
     ///
     /// ```

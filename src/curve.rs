@@ -29,6 +29,9 @@ impl Curve {
     /// - **Interpolation**: passes through every point.
     /// - **Tangency**: `h'(0)`, `h'(1)` of each segment are the given tangents.
     /// - **Continuity**: C¹; C² only if the tangents are chosen for it.
+    /// - **Ends**: the first and last points, with their given tangents.
+    /// - **Parametrization**: uniform, segment `i` is `u ∈ [i, i+1]`, `t ∈ [0, 1]`.
+    /// - **Changes are local**: a point or tangent moves the two segments beside it.
     ///
     /// ```
     /// use splajn::{Curve, Points};

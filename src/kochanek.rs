@@ -91,6 +91,8 @@ impl Curve {
     ///   `c ≠ 0` gives a corner; not C² in general.
     /// - **Ends**: open, duplicated, closed, and clamped, Bessel or relaxed
     ///   end tangents; with [`Tcb::CATMULL_ROM`] it is Catmull–Rom exactly.
+    /// - **Parametrization**: uniform, segment `i` is `u ∈ [i, i+1]`, `t ∈ [0, 1]`.
+    /// - **Changes are local**: a point or its triple moves the segments around it.
     ///
     /// ```
     /// use splajn::{CardinalEnds, Curve, Points, Tcb, TcbParams};

@@ -319,7 +319,8 @@ impl Curve {
     ///   every inner point; the ends follow `ends`.
     /// - **Continuity**: C² (across the seam too for cyclic and closed; with
     ///   the signs of `r'` and `h''` flipped for acyclic).
-    /// - **Parametrization**: uniform, segment `i` is `u ∈ [i, i+1]`.
+    /// - **Ends**: see [`EndCondition`] and [`GlobalEnds`], each end on its own.
+    /// - **Parametrization**: uniform, segment `i` is `u ∈ [i, i+1]`, `t ∈ [0, 1]`.
     /// - **Changes are global**: moving one point moves the whole curve.
     ///
     /// With `k` segments (`k + 1` points; `k` points for closed) the tangents

@@ -52,6 +52,8 @@ impl Curve {
     /// - **Interpolation**: passes through every point.
     /// - **Tangency**: `r'_0` and `r'_1` as given, the rest marched.
     /// - **Continuity**: C² at the joints by construction.
+    /// - **Ends**: the start is fixed by `r'_0`, `r'_1`; the end is whatever the march gives.
+    /// - **Parametrization**: uniform, segment `i` is `u ∈ [i, i+1]`, `t ∈ [0, 1]`.
     /// - **Changes are local**: editing a point or tangent touches the
     ///   segments beside it, but the marched tangents after it change too.
     /// - **Drift**: errors grow by about 3.73 per segment; past
