@@ -182,7 +182,8 @@ pub fn pack(from: &[Vec4], stride: usize, out: &mut [f32]) {
     }
 }
 
-fn check_len(expected: usize, given: usize) -> Result<()> {
+/// Fails with [`SplineError::OutputLength`] unless the output has the job's length.
+pub(crate) fn check_len(expected: usize, given: usize) -> Result<()> {
     if expected != given {
         return Err(SplineError::OutputLength { expected, given });
     }

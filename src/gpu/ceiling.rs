@@ -30,7 +30,7 @@ impl FillKernel {
         let device = ctx.device();
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("splajn fill.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(shader::FILL.into()),
+            source: wgpu::ShaderSource::Wgsl(shader::fill_source().into()),
         });
         let entry = |binding, ty| wgpu::BindGroupLayoutEntry { binding, visibility: wgpu::ShaderStages::COMPUTE, ty, count: None };
         let buffer = |ty| wgpu::BindingType::Buffer { ty, has_dynamic_offset: false, min_binding_size: None };
@@ -38,25 +38,8 @@ impl FillKernel {
             label: Some("splajn fill bind group layout"),
             entries: &[entry(0, buffer(wgpu::BufferBindingType::Uniform)), entry(1, buffer(wgpu::BufferBindingType::Storage { read_only: false }))],
         });
-        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("splajn fill pipeline layout"),
-            bind_group_layouts: &[Some(&layout)],
-            immediate_size: 0,
-        });
-        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: Some("splajn fill pipeline"),
-            layout: Some(&pipeline_layout),
-            module: &module,
-            entry_point: Some("main"),
-            compilation_options: Default::default(),
-            cache: None,
-        });
-        let params = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("splajn fill params"),
-            size: std::mem::size_of::<FillParams>() as u64,
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
+        let pipeline = super::compute_pipeline(device, "splajn fill", &module, &layout);
+        let params = super::uniform_buffer(device, "splajn fill params", std::mem::size_of::<FillParams>());
         FillKernel { pipeline, layout, params }
     }
 

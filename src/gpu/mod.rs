@@ -272,25 +272,8 @@ impl GpuContext {
                 storage(4, false),
             ],
         });
-        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("splajn eval pipeline layout"),
-            bind_group_layouts: &[Some(&bind_layout)],
-            immediate_size: 0,
-        });
-        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: Some("splajn eval pipeline"),
-            layout: Some(&pipeline_layout),
-            module: &module,
-            entry_point: Some("main"),
-            compilation_options: Default::default(),
-            cache: None,
-        });
-        let params = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("splajn params"),
-            size: std::mem::size_of::<Params>() as u64,
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
+        let pipeline = compute_pipeline(&device, "splajn eval", &module, &bind_layout);
+        let params = uniform_buffer(&device, "splajn params", std::mem::size_of::<Params>());
         use wgpu::BufferUsages as U;
         let timer = device.features().contains(wgpu::Features::TIMESTAMP_QUERY).then(|| Timer::new(&device));
         let ctx = GpuContext {
@@ -636,10 +619,34 @@ fn binding(buffer: &wgpu::Buffer, offset: u64, size: u64) -> wgpu::BindingResour
 }
 
 fn check_len(expected: usize, given: usize) -> GpuResult<()> {
-    if expected != given {
-        return Err(SplineError::OutputLength { expected, given }.into());
-    }
-    Ok(())
+    Ok(crate::cpu::check_len(expected, given)?)
+}
+
+/// The compute pipeline of `module`'s `main` with one bind group of `layout`.
+pub(crate) fn compute_pipeline(device: &wgpu::Device, name: &str, module: &wgpu::ShaderModule, layout: &wgpu::BindGroupLayout) -> wgpu::ComputePipeline {
+    let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some(&format!("{name} pipeline layout")),
+        bind_group_layouts: &[Some(layout)],
+        immediate_size: 0,
+    });
+    device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: Some(&format!("{name} pipeline")),
+        layout: Some(&pipeline_layout),
+        module,
+        entry_point: Some("main"),
+        compilation_options: Default::default(),
+        cache: None,
+    })
+}
+
+/// A uniform buffer of `size` bytes that the queue writes into.
+pub(crate) fn uniform_buffer(device: &wgpu::Device, label: &str, size: usize) -> wgpu::Buffer {
+    device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some(label),
+        size: size as u64,
+        usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    })
 }
 
 fn convert(e: wgpu::Error) -> GpuError {
