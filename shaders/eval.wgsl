@@ -1,7 +1,7 @@
 // Evaluates a chunk of the segment table: every invocation writes
 // `samples_per_invocation` samples (positions, and first derivatives when
 // flag bit 0 is set) as vec4<f32>. Prefixed with
-// shared/segment.wgsl at load time. CPU mirror: `src/cpu.rs`.
+// shared/segment.wgsl and shared/mapping.wgsl at load time. CPU mirror: `src/cpu.rs`.
 
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<storage, read> segments: array<Segment>;
@@ -24,22 +24,12 @@ fn find_segment(sample: u32) -> u32 {
     return lo;
 }
 
-// A workgroup owns `64 · samples_per_invocation` consecutive samples. With
-// `interleave` (real GPUs) invocation `l` writes samples `l, l + 64, …` of
-// the block, so neighbouring invocations write neighbouring samples
-// (coalesced stores); without it (lavapipe, whose SIMD lanes are
-// invocations) each invocation writes a run of consecutive samples and
-// reuses its segment's coefficients along the run.
+// See shared/mapping.wgsl for which samples an invocation writes.
 @compute @workgroup_size(64)
 fn main(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
-    let group = wid.x + wid.y * (params.grid_width / 64u);
-    let block = group * 64u * params.samples_per_invocation;
-    var first = block + lid * params.samples_per_invocation;
-    var stride = 1u;
-    if (params.interleave != 0u) {
-        first = block + lid;
-        stride = 64u;
-    }
+    let run = run_of(wid, lid, params.grid_width, params.samples_per_invocation, params.interleave);
+    let first = run.first;
+    let stride = run.stride;
     if (first >= params.sample_count) {
         return;
     }

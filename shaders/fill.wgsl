@@ -1,7 +1,7 @@
 // Writes a constant vec4 per sample, with the evaluator's mapping of
 // samples to invocations: the device's write ceiling for the evaluator's
 // output, which the benchmarks compare it with (CPU twin:
-// `cpu::stream_fill`). Standalone: it uses nothing of shared/.
+// `cpu::stream_fill`). Prefixed with shared/mapping.wgsl at load time.
 
 struct FillParams {
     sample_count: u32,
@@ -15,14 +15,9 @@ struct FillParams {
 
 @compute @workgroup_size(64)
 fn main(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
-    let group = wid.x + wid.y * (params.grid_width / 64u);
-    let block = group * 64u * params.samples_per_invocation;
-    var first = block + lid * params.samples_per_invocation;
-    var stride = 1u;
-    if (params.interleave != 0u) {
-        first = block + lid;
-        stride = 64u;
-    }
+    let run = run_of(wid, lid, params.grid_width, params.samples_per_invocation, params.interleave);
+    let first = run.first;
+    let stride = run.stride;
     for (var m = 0u; m < params.samples_per_invocation; m++) {
         let i = first + m * stride;
         if (i >= params.sample_count) {

@@ -6,13 +6,21 @@ pub const SHARED: &str = include_str!("../../shaders/shared/segment.wgsl");
 /// The evaluation entry point (vec4 output).
 pub const EVAL: &str = include_str!("../../shaders/eval.wgsl");
 
-/// The fill kernel of the benchmarks' write ceiling (standalone).
+/// Which samples an invocation writes (evaluation and fill alike).
+pub const MAPPING: &str = include_str!("../../shaders/shared/mapping.wgsl");
+/// The fill kernel of the benchmarks' write ceiling.
 pub const FILL: &str = include_str!("../../shaders/fill.wgsl");
 
 /// The full source of the evaluation shader.
 #[must_use]
 pub fn eval_source() -> String {
-    format!("{SHARED}\n{EVAL}")
+    format!("{SHARED}\n{MAPPING}\n{EVAL}")
+}
+
+/// The full source of the fill shader.
+#[must_use]
+pub fn fill_source() -> String {
+    format!("{MAPPING}\n{FILL}")
 }
 
 /// Parses and validates a WGSL source with naga (`ValidationFlags::all()`),
@@ -35,7 +43,7 @@ mod tests {
     #[test]
     fn every_shader_parses_and_validates_with_naga() {
         validate(&eval_source()).unwrap_or_else(|e| panic!("eval.wgsl:\n{e}"));
-        let (module, _) = validate(FILL).unwrap_or_else(|e| panic!("fill.wgsl:\n{e}"));
+        let (module, _) = validate(&fill_source()).unwrap_or_else(|e| panic!("fill.wgsl:\n{e}"));
         let (size, members) = wgsl_layout(&module, "FillParams");
         assert_eq!(size as usize, size_of::<crate::gpu::ceiling::FillParams>());
         assert_eq!(members.iter().map(|(_, o)| *o).collect::<Vec<_>>(), vec![0, 4, 8, 12]);
