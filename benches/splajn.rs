@@ -65,9 +65,7 @@ fn bevy_math_peer(c: &mut Criterion) {
     use bevy_math::cubic_splines::{CubicCardinalSpline, CubicGenerator};
     use bevy_math::Vec3;
     let curve = workload::dense(1000);
-    let mut pts: Vec<Vec3> = curve.segments().iter().map(|s| s.geometry[1].truncate().as_vec3()).collect();
-    pts.push(curve.segments().last().unwrap().geometry[2].truncate().as_vec3());
-    let bevy = CubicCardinalSpline::new_catmull_rom(pts).to_curve().unwrap();
+    let bevy = CubicCardinalSpline::new_catmull_rom(workload::interpolated_points(&curve)).to_curve().unwrap();
     let n = 10_000usize;
     let mut out = vec![Vec3::ZERO; bevy.segments().len() * n];
     let mut g = c.benchmark_group("peer_dense_10000000");

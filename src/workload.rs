@@ -58,3 +58,16 @@ pub fn hair(strands: usize, points: usize) -> Vec<Curve> {
         })
         .collect()
 }
+
+/// The points a Catmull–Rom curve of these workloads passes through (each
+/// segment's start, then the last end), as f32: the same curve handed to
+/// the peers (bevy_math, splines) in the benchmarks.
+#[must_use]
+pub fn interpolated_points(curve: &Curve) -> Vec<glam::Vec3> {
+    let segs = curve.segments();
+    let mut pts: Vec<glam::Vec3> = segs.iter().map(|s| s.position(0.0).truncate().as_vec3()).collect();
+    if let Some(last) = segs.last() {
+        pts.push(last.position(1.0).truncate().as_vec3());
+    }
+    pts
+}

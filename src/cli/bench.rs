@@ -161,11 +161,7 @@ mod peers {
         let n = sampling.per_segment() as usize;
         let bevy: Vec<_> = curves
             .iter()
-            .map(|c| {
-                let mut pts: Vec<Vec3> = c.segments().iter().map(|s| s.geometry[1].truncate().as_vec3()).collect();
-                pts.push(c.segments().last().expect("segments").geometry[2].truncate().as_vec3());
-                CubicCardinalSpline::new_catmull_rom(pts).to_curve().expect("enough points")
-            })
+            .map(|c| CubicCardinalSpline::new_catmull_rom(splajn::workload::interpolated_points(c)).to_curve().expect("enough points"))
             .collect();
         let bevy_samples: usize = bevy.iter().map(|c| c.segments().len() * n).sum();
         let mut out3 = vec![Vec3::ZERO; bevy_samples.max(out.len())];
@@ -186,20 +182,19 @@ mod peers {
         });
         b.add(name, "bevy_math 0.16 (1 thread, segment loop)", count as u64, t);
         // `splines` is about 50× slower: sample at most a million points.
-        let keys: Vec<_> = curves[0]
-            .segments()
-            .iter()
+        let keys: Vec<_> = splajn::workload::interpolated_points(&curves[0])
+            .into_iter()
             .enumerate()
-            .map(|(i, s)| splines::Key::new(i as f32, s.geometry[1].truncate().as_vec3(), splines::Interpolation::CatmullRom))
+            .map(|(i, p)| splines::Key::new(i as f32, p, splines::Interpolation::CatmullRom))
             .collect();
         let spline = splines::Spline::from_vec(keys);
         let segs = curves[0].segment_count().saturating_sub(3).max(1);
         let total = (segs * n).min(1 << 20);
         let t = b.one.install(|| {
             best(b.reps.min(3), || {
-                for k in 0..total {
+                for (k, o) in out3[..total].iter_mut().enumerate() {
                     let u = 1.0 + (k as f32 / total as f32) * segs as f32;
-                    out3[k] = spline.sample(u).unwrap_or(Vec3::ZERO);
+                    *o = spline.sample(u).unwrap_or(Vec3::ZERO);
                 }
             })
         });

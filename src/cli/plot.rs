@@ -100,17 +100,14 @@ pub fn curves_picture(input: &std::path::Path, title: Option<&str>) -> Result<St
     let loaded = eval::load(input, &args, &mut Progress::new(true))?;
     let table = splajn::table::SegmentTable::from_curves(loaded.curves.iter().zip(loaded.samplings.iter().copied()))?;
     let (pos, _) = eval::evaluate(&table, Backend::Cpu, false, true)?;
-    let controls: Vec<Vec<glam::DVec4>> = loaded
-        .specs
-        .iter()
-        .map(|s| s.points.iter().map(|p| { let mut v = glam::DVec4::ZERO; for (i, x) in p.iter().enumerate() { v[i] = *x; } v }).collect())
-        .collect();
+    // The specs built, so their rows are valid points.
+    let controls: Vec<splajn::Points> = loaded.specs.iter().map(|s| splajn::Points::from_rows(&s.points)).collect::<Result<_, _>>()?;
     let curves: Vec<PlotCurve> = table
         .curves
         .iter()
         .enumerate()
         .map(|(i, c)| PlotCurve {
-            control: &controls[i],
+            control: controls[i].as_slice(),
             samples: &pos[c.first_sample..c.first_sample + c.samples],
             label: (table.curves.len() <= 12).then(|| format!("{i}: {}", spec_label(&loaded.specs[i]))),
         })
