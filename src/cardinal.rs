@@ -73,9 +73,9 @@ pub fn scale_of_tension(tension: f64) -> Result<f64> {
     Ok(s)
 }
 
-/// The points `V_{−1} … V_{n+1}` (or the wrapped list for closed ends)
-/// whose windows of four are the segments' geometry.
-fn extended_points(v: &[DVec4], s: f64, tension: f64, ends: &CardinalEnds, dim: usize) -> Result<Vec<DVec4>> {
+/// The phantom points `V_{−1}` and `V_{n+1}` of the non-wrapping ends
+/// (SPEC §3.1); `None` for open and closed ends, which have none.
+fn phantom_points(v: &[DVec4], s: f64, tension: f64, ends: &CardinalEnds, dim: usize) -> Result<Option<(DVec4, DVec4)>> {
     let n = v.len() - 1;
     let phantom = |ends: &'static str| -> Result<()> {
         if s == 0.0 {
@@ -84,16 +84,8 @@ fn extended_points(v: &[DVec4], s: f64, tension: f64, ends: &CardinalEnds, dim: 
             Ok(())
         }
     };
-    let (first, last) = match ends {
-        CardinalEnds::Open => return Ok(v.to_vec()),
-        CardinalEnds::Closed => {
-            let mut ext = Vec::with_capacity(n + 4);
-            ext.push(v[n]);
-            ext.extend_from_slice(v);
-            ext.push(v[0]);
-            ext.push(v[1 % v.len()]);
-            return Ok(ext);
-        }
+    Ok(Some(match ends {
+        CardinalEnds::Open | CardinalEnds::Closed => return Ok(None),
         CardinalEnds::Duplicate => (v[0], v[n]),
         CardinalEnds::Clamped { .. } | CardinalEnds::Bessel => {
             phantom(ends.name())?;
@@ -108,12 +100,29 @@ fn extended_points(v: &[DVec4], s: f64, tension: f64, ends: &CardinalEnds, dim: 
                 v[n - 1] + (v[n] - v[n - 1]) * k - (v[n] - v[n - 2]) * 0.5,
             )
         }
-    };
-    let mut ext = Vec::with_capacity(n + 3);
-    ext.push(first);
-    ext.extend_from_slice(v);
-    ext.push(last);
-    Ok(ext)
+    }))
+}
+
+/// Appends the segments of the cardinal spline of tension `T` through
+/// `points` to `out`: the windows of four of `V_{−1} … V_{n+1}` (or of the
+/// wrapped list for closed ends), without building that list.
+pub(crate) fn cardinal_segments(points: &Points, tension: f64, ends: &CardinalEnds, out: &mut Vec<Segment>) -> Result<()> {
+    let s = scale_of_tension(tension)?;
+    points.require("a cardinal spline with these ends", ends.min_points())?;
+    let v = points.as_slice();
+    let len = v.len();
+    match phantom_points(v, s, tension, ends, points.dim())? {
+        None if *ends == CardinalEnds::Closed => {
+            out.extend((0..len).map(|i| Segment::cardinal(s, [v[(i + len - 1) % len], v[i], v[(i + 1) % len], v[(i + 2) % len]])));
+        }
+        None => out.extend(v.windows(4).map(|w| Segment::cardinal(s, [w[0], w[1], w[2], w[3]]))),
+        Some((first, last)) => {
+            // V_{i−1} … V_{i+2} with the phantoms at both ends.
+            let at = |i: usize| if i == 0 { first } else if i > len { last } else { v[i - 1] };
+            out.extend((0..len - 1).map(|i| Segment::cardinal(s, [at(i), at(i + 1), at(i + 2), at(i + 3)])));
+        }
+    }
+    Ok(())
 }
 
 impl Curve {
@@ -138,10 +147,8 @@ impl Curve {
     /// # Ok::<(), splajn::SplineError>(())
     /// ```
     pub fn cardinal(points: &Points, tension: f64, ends: CardinalEnds) -> Result<Curve> {
-        let s = scale_of_tension(tension)?;
-        points.require("a cardinal spline with these ends", ends.min_points())?;
-        let ext = extended_points(points.as_slice(), s, tension, &ends, points.dim())?;
-        let segments = ext.windows(4).map(|w| Segment::cardinal(s, [w[0], w[1], w[2], w[3]])).collect();
+        let mut segments = Vec::new();
+        cardinal_segments(points, tension, &ends, &mut segments)?;
         Curve::checked(points.dim(), segments)
     }
 

@@ -102,9 +102,28 @@ pub fn evaluate(table: &SegmentTable, positions: &mut [Vec4], velocities: Option
         jobs.push((segs, p, v));
     }
     jobs.into_par_iter().for_each(|(segs, p, v)| {
-        eval_segments(segs, &table.bases, p, v);
+        eval_segments::<true>(segs, &table.bases, p, v);
         fence();
     });
+    Ok(())
+}
+
+/// Evaluates consecutive `rows` into `positions` (and `velocities`) on the
+/// calling thread, the samples of the rows back to back from index 0.
+/// `streaming` bypasses the cache (output not read again soon); without it
+/// the samples stay in cache for an encoder that reads them next.
+pub fn evaluate_rows(rows: &[GpuSegment], bases: &[GpuBasis], positions: &mut [Vec4], velocities: Option<&mut [Vec4]>, streaming: bool) -> Result<()> {
+    let samples: usize = rows.iter().map(|r| r.count as usize).sum();
+    check_len(samples, positions.len())?;
+    if let Some(v) = &velocities {
+        check_len(samples, v.len())?;
+    }
+    if streaming {
+        eval_segments::<true>(rows, bases, positions, velocities);
+        fence();
+    } else {
+        eval_segments::<false>(rows, bases, positions, velocities);
+    }
     Ok(())
 }
 
@@ -217,11 +236,11 @@ const BLOCK: usize = 1024;
 /// cost partial-line streaming stores (hair: 8–32 samples per row).
 const SCRATCH: usize = 2048;
 
-fn eval_segments(segs: &[GpuSegment], bases: &[GpuBasis], pos: &mut [Vec4], vel: Option<&mut [Vec4]>) {
-    PARAMS.with_borrow_mut(|params| eval_rows(segs, bases, pos, vel, params));
+fn eval_segments<const NT: bool>(segs: &[GpuSegment], bases: &[GpuBasis], pos: &mut [Vec4], vel: Option<&mut [Vec4]>) {
+    PARAMS.with_borrow_mut(|params| eval_rows::<NT>(segs, bases, pos, vel, params));
 }
 
-fn eval_rows(segs: &[GpuSegment], bases: &[GpuBasis], pos: &mut [Vec4], mut vel: Option<&mut [Vec4]>, params: &mut Params) {
+fn eval_rows<const NT: bool>(segs: &[GpuSegment], bases: &[GpuBasis], pos: &mut [Vec4], mut vel: Option<&mut [Vec4]>, params: &mut Params) {
     let kernel = simd::Kernel::detect();
     let mut scratch = Scratch::new(vel.is_some());
     let mut k = 0;
@@ -231,7 +250,7 @@ fn eval_rows(segs: &[GpuSegment], bases: &[GpuBasis], pos: &mut [Vec4], mut vel:
         // the scratch buffer: lane group q of a vector is row q at one t.
         if let Some(group) = segs.get(r..r + 4).filter(|g| kernel.has_row_groups() && same_short_rows(g)) {
             let n: usize = group.iter().map(|s| s.count as usize).sum();
-            let l = scratch.reserve(n, k, pos, vel.as_deref_mut());
+            let l = scratch.reserve::<NT>(n, k, pos, vel.as_deref_mut());
             let longest = group.iter().map(|s| s.count as usize).max().unwrap_or(0);
             let ts = params.get(kernel, group[0].divisor, 0, longest);
             let basis = &bases[group[0].basis as usize];
@@ -247,7 +266,7 @@ fn eval_rows(segs: &[GpuSegment], bases: &[GpuBasis], pos: &mut [Vec4], mut vel:
         let origin = Vec4::from_array(seg.origin);
         let n = seg.count as usize;
         if n <= SCRATCH / 4 {
-            let l = scratch.reserve(n, k, pos, vel.as_deref_mut());
+            let l = scratch.reserve::<NT>(n, k, pos, vel.as_deref_mut());
             let ts = params.get(kernel, seg.divisor, 0, n);
             kernel.positions::<false>(&c, origin, ts, &mut scratch.pos.0[l..l + n]);
             if let Some(v) = scratch.vel.as_mut() {
@@ -257,21 +276,21 @@ fn eval_rows(segs: &[GpuSegment], bases: &[GpuBasis], pos: &mut [Vec4], mut vel:
             k += n;
             continue;
         }
-        scratch.flush(pos, vel.as_deref_mut());
+        scratch.flush::<NT>(pos, vel.as_deref_mut());
         let mut j0 = 0;
         while j0 < n {
             let len = (n - j0).min(BLOCK);
             let ts = params.get(kernel, seg.divisor, j0, len);
             let out = &mut pos[k + j0..k + j0 + len];
-            kernel.positions::<true>(&c, origin, ts, out);
+            kernel.positions::<NT>(&c, origin, ts, out);
             if let Some(v) = vel.as_deref_mut() {
-                kernel.velocities::<true>(&c, ts, &mut v[k + j0..k + j0 + len]);
+                kernel.velocities::<NT>(&c, ts, &mut v[k + j0..k + j0 + len]);
             }
             j0 += len;
         }
         k += n;
     }
-    scratch.flush(pos, vel);
+    scratch.flush::<NT>(pos, vel);
 }
 
 /// Four rows the row-group kernel can take together.
@@ -299,9 +318,9 @@ impl Scratch {
 
     /// Room for `n` more samples, destined for `out[k..]`: flushes first
     /// when full. Returns where in the scratch buffer they go.
-    fn reserve(&mut self, n: usize, k: usize, pos: &mut [Vec4], vel: Option<&mut [Vec4]>) -> usize {
+    fn reserve<const NT: bool>(&mut self, n: usize, k: usize, pos: &mut [Vec4], vel: Option<&mut [Vec4]>) -> usize {
         if self.len + n > SCRATCH {
-            self.flush(pos, vel);
+            self.flush::<NT>(pos, vel);
         }
         if self.len == 0 {
             self.at = k;
@@ -309,14 +328,17 @@ impl Scratch {
         self.len
     }
 
-    fn flush(&mut self, pos: &mut [Vec4], vel: Option<&mut [Vec4]>) {
+    /// Copies the waiting samples out: streaming stores when `NT`, else
+    /// through the cache (for output that is read again soon).
+    fn flush<const NT: bool>(&mut self, pos: &mut [Vec4], vel: Option<&mut [Vec4]>) {
         if self.len == 0 {
             return;
         }
         let range = self.at..self.at + self.len;
-        simd::stream_copy(&self.pos.0[..self.len], &mut pos[range.clone()]);
+        let copy = |src: &[Vec4], dst: &mut [Vec4]| if NT { simd::stream_copy(src, dst) } else { dst.copy_from_slice(src) };
+        copy(&self.pos.0[..self.len], &mut pos[range.clone()]);
         if let (Some(s), Some(v)) = (&self.vel, vel) {
-            simd::stream_copy(&s.0[..self.len], &mut v[range]);
+            copy(&s.0[..self.len], &mut v[range]);
         }
         self.len = 0;
     }

@@ -59,36 +59,15 @@ impl Curve {
     /// Hermite segments from points and tangents of equal length; checks
     /// that the solved tangents are finite (huge inputs can overflow).
     pub(crate) fn hermite_from_slices(dim: usize, r: &[DVec4], t: &[DVec4]) -> Result<Curve> {
-        debug_assert_eq!(r.len(), t.len());
-        let segments = (0..r.len() - 1).map(|i| Segment::hermite(r[i], r[i + 1], t[i], t[i + 1])).collect();
+        let mut segments = Vec::with_capacity(r.len().saturating_sub(1));
+        hermite_segments(r, t, &mut segments);
         Curve::checked(dim, segments)
     }
 
     /// A curve whose geometry is checked to be finite: finite input can
     /// still overflow (huge coordinates, a phantom point divided by a tiny `s`).
     pub(crate) fn checked(dim: usize, segments: Vec<Segment>) -> Result<Curve> {
-        // Every sample is a sum of at most 16 products of a geometry
-        // coordinate with a matrix entry (times t^r ≤ 1, or up to 3 for the
-        // derivative), so a finite bound on those products bounds them all.
-        let mut worst = 0.0f64;
-        let mut entries = 0.0f64;
-        for (i, s) in segments.iter().enumerate() {
-            for g in &s.geometry {
-                if !g.is_finite() {
-                    let value = g.to_array().into_iter().find(|v| !v.is_finite()).unwrap_or(f64::NAN);
-                    return Err(SplineError::Overflow { segment: i, value });
-                }
-                worst = worst.max(g.abs().max_element());
-            }
-            if let crate::basis::Basis::Cardinal { s } = s.basis {
-                entries = entries.max(s.abs());
-            }
-        }
-        let bound = worst * (3.0 + 2.0 * entries) * 144.0;
-        if !bound.is_finite() {
-            let segment = segments.iter().position(|s| s.geometry.iter().any(|g| !(g.abs().max_element() * (3.0 + 2.0 * entries) * 144.0).is_finite())).unwrap_or(0);
-            return Err(SplineError::Overflow { segment, value: worst });
-        }
+        check_segments(&segments)?;
         Ok(Curve { dim, segments })
     }
 
@@ -151,4 +130,39 @@ impl Curve {
         }
         Ok((pos, vel))
     }
+}
+
+/// Appends the Hermite segments through `r` with tangents `t` (equal lengths) to `out`.
+pub(crate) fn hermite_segments(r: &[DVec4], t: &[DVec4], out: &mut Vec<Segment>) {
+    debug_assert_eq!(r.len(), t.len());
+    out.extend((0..r.len().saturating_sub(1)).map(|i| Segment::hermite(r[i], r[i + 1], t[i], t[i + 1])));
+}
+
+/// Checks that the geometry of `segments` is finite and that no sample can
+/// overflow: finite input can still overflow (huge coordinates, a phantom
+/// point divided by a tiny `s`).
+pub(crate) fn check_segments(segments: &[Segment]) -> Result<()> {
+    // Every sample is a sum of at most 16 products of a geometry
+    // coordinate with a matrix entry (times t^r ≤ 1, or up to 3 for the
+    // derivative), so a finite bound on those products bounds them all.
+    let mut worst = 0.0f64;
+    let mut entries = 0.0f64;
+    for (i, s) in segments.iter().enumerate() {
+        for g in &s.geometry {
+            if !g.is_finite() {
+                let value = g.to_array().into_iter().find(|v| !v.is_finite()).unwrap_or(f64::NAN);
+                return Err(SplineError::Overflow { segment: i, value });
+            }
+            worst = worst.max(g.abs().max_element());
+        }
+        if let crate::basis::Basis::Cardinal { s } = s.basis {
+            entries = entries.max(s.abs());
+        }
+    }
+    let bound = worst * (3.0 + 2.0 * entries) * 144.0;
+    if !bound.is_finite() {
+        let segment = segments.iter().position(|s| s.geometry.iter().any(|g| !(g.abs().max_element() * (3.0 + 2.0 * entries) * 144.0).is_finite())).unwrap_or(0);
+        return Err(SplineError::Overflow { segment, value: worst });
+    }
+    Ok(())
 }

@@ -102,42 +102,50 @@ impl Curve {
     /// # Ok::<(), splajn::SplineError>(())
     /// ```
     pub fn kochanek_bartels(points: &Points, params: &TcbParams, ends: CardinalEnds) -> Result<Curve> {
-        points.require("a Kochanek–Bartels spline with these ends", ends.min_points())?;
-        params.check(points.len())?;
-        let v = points.as_slice();
-        let n = v.len() - 1;
-        let len = v.len();
-        // Neighbours of V_i: wrapped for closed ends, duplicated otherwise
-        // (the duplicated neighbour of an end is replaced below for the
-        // clamped and relaxed ends, and never used for open ends).
-        let closed = ends == CardinalEnds::Closed;
-        let prev = |i: usize| if i == 0 { if closed { v[n] } else { v[0] } } else { v[i - 1] };
-        let next = |i: usize| if i == n { if closed { v[0] } else { v[n] } } else { v[i + 1] };
-        let out = |i: usize| params.at(i).outgoing(prev(i), v[i], next(i));
-        let inc = |i: usize| params.at(i).incoming(prev(i), v[i], next(i));
-        let seg = |i: usize, j: usize| Segment::hermite(v[i], v[j], out(i), inc(j));
-        let segments: Vec<Segment> = match ends {
-            CardinalEnds::Open => (1..n - 1).map(|i| seg(i, i + 1)).collect(),
-            CardinalEnds::Closed => (0..=n).map(|i| seg(i, (i + 1) % len)).collect(),
-            _ => {
-                let mut s: Vec<Segment> = (0..n).map(|i| seg(i, i + 1)).collect();
-                match ends.end_tangents(v, points.dim())? {
-                    Some((q0, qn)) => {
-                        s[0].geometry[2] = q0;
-                        s[n - 1].geometry[3] = qn;
-                    }
-                    None if ends == CardinalEnds::Relaxed => {
-                        // h'' = 0 at the end points: the natural rows of SPEC §2.1.
-                        let g0 = s[0].geometry;
-                        s[0].geometry[2] = ((g0[1] - g0[0]) * 3.0 - g0[3]) * 0.5;
-                        let gn = s[n - 1].geometry;
-                        s[n - 1].geometry[3] = ((gn[1] - gn[0]) * 3.0 - gn[2]) * 0.5;
-                    }
-                    None => {}
-                }
-                s
-            }
-        };
+        let mut segments = Vec::new();
+        kochanek_segments(points, params, &ends, &mut segments)?;
         Curve::checked(points.dim(), segments)
     }
+}
+
+/// Appends the segments of the Kochanek–Bartels spline through `points` to `out`.
+pub(crate) fn kochanek_segments(points: &Points, params: &TcbParams, ends: &CardinalEnds, out: &mut Vec<Segment>) -> Result<()> {
+    points.require("a Kochanek–Bartels spline with these ends", ends.min_points())?;
+    params.check(points.len())?;
+    let v = points.as_slice();
+    let n = v.len() - 1;
+    let len = v.len();
+    // Neighbours of V_i: wrapped for closed ends, duplicated otherwise
+    // (the duplicated neighbour of an end is replaced below for the
+    // clamped and relaxed ends, and never used for open ends).
+    let closed = *ends == CardinalEnds::Closed;
+    let prev = |i: usize| if i == 0 { if closed { v[n] } else { v[0] } } else { v[i - 1] };
+    let next = |i: usize| if i == n { if closed { v[0] } else { v[n] } } else { v[i + 1] };
+    let outgoing = |i: usize| params.at(i).outgoing(prev(i), v[i], next(i));
+    let incoming = |i: usize| params.at(i).incoming(prev(i), v[i], next(i));
+    let seg = |i: usize, j: usize| Segment::hermite(v[i], v[j], outgoing(i), incoming(j));
+    match ends {
+        CardinalEnds::Open => out.extend((1..n - 1).map(|i| seg(i, i + 1))),
+        CardinalEnds::Closed => out.extend((0..=n).map(|i| seg(i, (i + 1) % len))),
+        _ => {
+            let first = out.len();
+            out.extend((0..n).map(|i| seg(i, i + 1)));
+            let s = &mut out[first..];
+            match ends.end_tangents(v, points.dim())? {
+                Some((q0, qn)) => {
+                    s[0].geometry[2] = q0;
+                    s[n - 1].geometry[3] = qn;
+                }
+                None if *ends == CardinalEnds::Relaxed => {
+                    // h'' = 0 at the end points: the natural rows of SPEC §2.1.
+                    let g0 = s[0].geometry;
+                    s[0].geometry[2] = ((g0[1] - g0[0]) * 3.0 - g0[3]) * 0.5;
+                    let gn = s[n - 1].geometry;
+                    s[n - 1].geometry[3] = ((gn[1] - gn[0]) * 3.0 - gn[2]) * 0.5;
+                }
+                None => {}
+            }
+        }
+    }
+    Ok(())
 }

@@ -24,6 +24,7 @@
 //!   segment; `m·n + 1` samples for `m` segments.
 
 pub mod basis;
+pub mod batch;
 pub mod cardinal;
 pub mod cpu;
 pub mod curve;
@@ -36,6 +37,7 @@ pub mod plot;
 pub mod points;
 pub mod sampling;
 pub mod segment;
+pub mod spline;
 pub mod table;
 pub mod tangents;
 pub mod workload;
@@ -49,6 +51,8 @@ pub use kochanek::{Tcb, TcbParams};
 pub use points::{IntoPoint, Points, Vector};
 pub use sampling::Sampling;
 pub use segment::Segment;
+pub use spline::Spline;
+pub use batch::{Batch, FlatCurves, Spec, Specs};
 pub use tangents::{EndCondition, GlobalEnds};
 
 /// The README's code blocks, compiled and run as doctests.

@@ -93,6 +93,21 @@ fn check_dim(dim: usize) -> Result<()> {
     }
 }
 
+/// Checks that the first `dim` components are finite (naming the first
+/// bad point and axis) and zeroes the rest.
+fn check_finite_padded(dim: usize, data: &mut [DVec4]) -> Result<()> {
+    for (point, p) in data.iter_mut().enumerate() {
+        for axis in 0..4 {
+            if axis >= dim {
+                p[axis] = 0.0;
+            } else if !p[axis].is_finite() {
+                return Err(SplineError::NonFinitePoint { point, axis, value: p[axis] });
+            }
+        }
+    }
+    Ok(())
+}
+
 /// The points of one curve: all of the same width, all finite.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Points {
@@ -126,16 +141,24 @@ impl Points {
     /// Points already padded to `DVec4`; components past `dim` are ignored (set to zero).
     pub fn from_dvec4(dim: usize, mut data: Vec<DVec4>) -> Result<Self> {
         check_dim(dim)?;
-        for (point, p) in data.iter_mut().enumerate() {
-            for axis in 0..4 {
-                if axis >= dim {
-                    p[axis] = 0.0;
-                } else if !p[axis].is_finite() {
-                    return Err(SplineError::NonFinitePoint { point, axis, value: p[axis] });
-                }
-            }
-        }
+        check_finite_padded(dim, &mut data)?;
         Ok(Points { dim, data })
+    }
+
+    /// No points yet, for [`Points::refill`].
+    pub(crate) fn empty() -> Self {
+        Points { dim: 3, data: Vec::new() }
+    }
+
+    /// Replaces the points with `data`, keeping the allocation (the batch
+    /// reuses one `Points` for every curve of a chunk). Checks as
+    /// [`Points::from_dvec4`] does.
+    pub(crate) fn refill(&mut self, dim: usize, data: impl IntoIterator<Item = DVec4>) -> Result<()> {
+        check_dim(dim)?;
+        self.dim = dim;
+        self.data.clear();
+        self.data.extend(data);
+        check_finite_padded(dim, &mut self.data)
     }
 
     /// Width of every point: 2, 3 or 4.

@@ -41,6 +41,13 @@ impl Sampling {
         Ok(n as usize)
     }
 
+    /// [`Sampling::count`] without the batch limit: a stream may exceed
+    /// what one table indexes.
+    #[must_use]
+    pub fn count_u64(&self, segments: usize) -> u64 {
+        segments as u64 * u64::from(self.per_segment) + 1
+    }
+
     /// How many samples segment `i` of `segments` emits: `n`, and `n + 1`
     /// for the last one (its `t = 1`).
     #[must_use]

@@ -15,6 +15,7 @@ use crate::basis::Basis;
 use crate::curve::Curve;
 use crate::error::{Result, SplineError};
 use crate::sampling::{Sampling, MAX_SAMPLES};
+use crate::segment::Segment;
 
 /// One row of the segment table. Keep in sync with `Segment` in
 /// `shaders/shared/segment.wgsl`.
@@ -87,69 +88,123 @@ impl SegmentTable {
 
     /// The table of curves with a sampling plan each.
     pub fn from_curves<'a>(curves: impl IntoIterator<Item = (&'a Curve, Sampling)>) -> Result<Self> {
-        let mut table = SegmentTable {
-            bases: vec![GpuBasis { rows: to_rows(&Basis::Hermite) }],
-            ..Default::default()
-        };
-        let mut basis_index: HashMap<u64, u32> = HashMap::new();
-        let mut next: u64 = 0;
+        let mut builder = TableBuilder::default();
         for (ci, (curve, sampling)) in curves.into_iter().enumerate() {
-            let m = curve.segment_count();
-            let samples = sampling.count(m).map_err(|e| e.in_curve(ci))? as u64;
-            if next + samples > MAX_SAMPLES {
-                return Err(SplineError::TooManySamples { samples: next + samples, max: MAX_SAMPLES });
-            }
-            table.curves.push(CurveRange {
-                dim: curve.dim(),
-                first_segment: table.segments.len(),
-                segments: m,
-                first_sample: next as usize,
-                samples: samples as usize,
+            builder.push_curve(curve.dim(), curve.segments(), sampling).map_err(|e| e.in_curve(ci))?;
+        }
+        Ok(builder.table)
+    }
+}
+
+impl SegmentTable {
+    /// A table of the consecutive `rows` alone, their samples renumbered
+    /// from 0, as one curve (for evaluating part of a long curve).
+    #[must_use]
+    pub fn rows(&self, rows: std::ops::Range<usize>) -> SegmentTable {
+        let mut segments = self.segments[rows].to_vec();
+        let base = segments.first().map_or(0, |s| s.first_sample);
+        let mut samples = 0usize;
+        for s in &mut segments {
+            s.first_sample -= base;
+            samples += s.count as usize;
+        }
+        let dim = self.curves.first().map_or(4, |c| c.dim);
+        let curves = vec![CurveRange { dim, first_segment: 0, segments: segments.len(), first_sample: 0, samples }];
+        SegmentTable { segments, bases: self.bases.clone(), curves, samples }
+    }
+}
+
+/// Builds a [`SegmentTable`] curve by curve, keeping its allocations when
+/// cleared (the batch builds one per chunk into the same buffers).
+#[derive(Debug, Default)]
+pub struct TableBuilder {
+    /// The table so far.
+    pub table: SegmentTable,
+    /// The index in `table.bases` of each cardinal scale seen, by its bits.
+    basis_index: HashMap<u64, u32>,
+}
+
+impl TableBuilder {
+    /// Empties the table, keeping its allocations.
+    pub fn clear(&mut self) {
+        self.table.segments.clear();
+        self.table.curves.clear();
+        self.table.samples = 0;
+        self.table.bases.clear();
+        self.basis_index.clear();
+    }
+
+    /// Appends the rows of one curve, sampled with `sampling`. Errors name
+    /// the segment, not the curve (the caller knows which curve it is).
+    pub fn push_curve(&mut self, dim: usize, segments: &[Segment], sampling: Sampling) -> Result<()> {
+        let table = &mut self.table;
+        if table.bases.is_empty() {
+            table.bases.push(GpuBasis { rows: to_rows(&Basis::Hermite) });
+        }
+        let m = segments.len();
+        let next = table.samples as u64;
+        let samples = sampling.count(m)? as u64;
+        if next + samples > MAX_SAMPLES {
+            return Err(SplineError::TooManySamples { samples: next + samples, max: MAX_SAMPLES });
+        }
+        table.curves.push(CurveRange { dim, first_segment: table.segments.len(), segments: m, first_sample: next as usize, samples: samples as usize });
+        table.segments.reserve(m);
+        let mut next = next as u32;
+        for (i, seg) in segments.iter().enumerate() {
+            let basis = match seg.basis {
+                Basis::Hermite => 0,
+                b @ Basis::Cardinal { s } => *self.basis_index.entry(s.to_bits()).or_insert_with(|| {
+                    table.bases.push(GpuBasis { rows: to_rows(&b) });
+                    (table.bases.len() - 1) as u32
+                }),
+            };
+            let (origin, g) = seg.relative_geometry();
+            check_f32_range(seg, origin, &g).map_err(|value| SplineError::Overflow { segment: i, value })?;
+            let count = sampling.segment_count(i, m);
+            table.segments.push(GpuSegment {
+                geometry: g.map(to_f32),
+                origin: to_f32(origin),
+                basis,
+                first_sample: next,
+                count,
+                divisor: sampling.per_segment(),
             });
-            for (i, seg) in curve.segments().iter().enumerate() {
-                let basis = match seg.basis {
-                    Basis::Hermite => 0,
-                    b @ Basis::Cardinal { s } => *basis_index.entry(s.to_bits()).or_insert_with(|| {
-                        table.bases.push(GpuBasis { rows: to_rows(&b) });
-                        (table.bases.len() - 1) as u32
-                    }),
-                };
-                let (origin, g) = seg.relative_geometry();
-                // Every f32 intermediate of the evaluation (the products and
-                // partial sums of M · G, Horner, the derivative's factor 3)
-                // stays below 64 times these magnitudes, so they must fit f32
-                // with that margin. A matrix entry alone can overflow f32 too
-                // (a huge scale s), and inf · 0 would be NaN.
-                let c = seg.coefficients().map(|c| c.abs());
-                let mat = seg.basis.matrix();
-                let products = (0..4)
-                    .map(|r| (0..4).map(|j| g[j].abs() * mat[r][j].abs()).fold(glam::DVec4::ZERO, |a, b| a + b).max_element())
-                    .fold(0.0, f64::max);
-                let entries = mat.iter().flatten().fold(0.0f64, |a, b| a.max(b.abs()));
-                let largest = (c[0] + c[1] + c[2] + c[3])
-                    .max(origin.abs())
-                    .max_element()
-                    .max(g.iter().map(|v| v.abs().max_element()).fold(0.0, f64::max))
-                    .max(products)
-                    .max(entries);
-                if largest > F32_SAFE {
-                    return Err(SplineError::Overflow { segment: i, value: largest }.in_curve(ci));
-                }
-                let count = sampling.segment_count(i, m);
-                table.segments.push(GpuSegment {
-                    geometry: g.map(to_f32),
-                    origin: to_f32(origin),
-                    basis,
-                    first_sample: next as u32,
-                    count,
-                    divisor: sampling.per_segment(),
-                });
-                next += u64::from(count);
-            }
+            next += count;
         }
         table.samples = next as usize;
-        Ok(table)
+        Ok(())
     }
+}
+
+/// Checks that every f32 intermediate of the segment's evaluation fits:
+/// the products and partial sums of `M · G`, Horner, the derivative's
+/// factor 3 all stay below 64 times the magnitudes checked here, so they
+/// must fit f32 with that margin. A matrix entry alone can overflow f32
+/// too (a huge scale s), and inf · 0 would be NaN. Returns the offending
+/// magnitude.
+#[inline]
+fn check_f32_range(seg: &Segment, origin: glam::DVec4, g: &[glam::DVec4; 4]) -> std::result::Result<(), f64> {
+    let mat = seg.basis.matrix();
+    let entries = match seg.basis {
+        Basis::Hermite => 3.0,
+        Basis::Cardinal { .. } => mat.iter().flatten().fold(0.0f64, |a, b| a.max(b.abs())),
+    };
+    // A cheap bound first: every checked magnitude is at most 16 · |G| · max(|M|, 1)
+    // (four products per row, four rows), or |origin|, or an entry.
+    let gmax = g.iter().map(|v| v.abs().max_element()).fold(0.0, f64::max);
+    let cheap = (16.0 * gmax * entries.max(1.0)).max(origin.abs().max_element()).max(entries);
+    if cheap <= F32_SAFE {
+        return Ok(());
+    }
+    let c = seg.coefficients().map(|c| c.abs());
+    let products = (0..4)
+        .map(|r| (0..4).map(|j| g[j].abs() * mat[r][j].abs()).fold(glam::DVec4::ZERO, |a, b| a + b).max_element())
+        .fold(0.0, f64::max);
+    let largest = (c[0] + c[1] + c[2] + c[3]).max(origin.abs()).max_element().max(gmax).max(products).max(entries);
+    if largest > F32_SAFE || !largest.is_finite() {
+        return Err(largest);
+    }
+    Ok(())
 }
 
 fn to_rows(b: &Basis) -> [[f32; 4]; 4] {

@@ -4,3 +4,4 @@
 pub mod hair;
 pub mod output;
 pub mod spec;
+pub mod text;

@@ -5,7 +5,8 @@
 use glam::DVec4;
 
 use super::tridiag::{Singular, Tridiagonal};
-use crate::curve::Curve;
+use crate::curve::{hermite_segments, Curve};
+use crate::segment::Segment;
 use crate::error::{Result, SplineError};
 use crate::points::{Points, Vector};
 
@@ -335,12 +336,21 @@ impl Curve {
     /// # Ok::<(), splajn::SplineError>(())
     /// ```
     pub fn global(points: &Points, ends: GlobalEnds) -> Result<Curve> {
-        let t = global_tangents(points, &ends)?;
-        match ends {
-            GlobalEnds::Closed => Curve::hermite_from_slices(points.dim(), &closed_points(points.as_slice()), &t),
-            _ => Curve::hermite_from_slices(points.dim(), points.as_slice(), &t),
-        }
+        let mut segments = Vec::new();
+        global_segments(points, &ends, &mut Vec::new(), &mut segments)?;
+        Curve::checked(points.dim(), segments)
     }
+}
+
+/// Appends the segments of the global spline through `points` to `out`;
+/// `tangents` is scratch space, kept between calls.
+pub(crate) fn global_segments(points: &Points, ends: &GlobalEnds, tangents: &mut Vec<DVec4>, out: &mut Vec<Segment>) -> Result<()> {
+    global_tangents_into(points, ends, tangents)?;
+    match ends {
+        GlobalEnds::Closed => hermite_segments(&closed_points(points.as_slice()), tangents, out),
+        _ => hermite_segments(points.as_slice(), tangents, out),
+    }
+    Ok(())
 }
 
 #[cfg(test)]

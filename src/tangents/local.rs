@@ -10,7 +10,8 @@
 
 use glam::DVec4;
 
-use crate::curve::Curve;
+use crate::curve::{hermite_segments, Curve};
+use crate::segment::Segment;
 use crate::error::{Result, SplineError};
 use crate::points::{Points, Vector};
 
@@ -74,7 +75,15 @@ impl Curve {
 
     /// [`Curve::local`] with a chosen bound on the error growth.
     pub fn local_with_limit(points: &Points, r0: Vector, r1: Vector, max_growth: f64) -> Result<Curve> {
-        let t = local_tangents(points, r0, r1, max_growth)?;
-        Curve::hermite_from_slices(points.dim(), points.as_slice(), &t)
+        let mut segments = Vec::new();
+        local_segments(points, r0, r1, max_growth, &mut segments)?;
+        Curve::checked(points.dim(), segments)
     }
+}
+
+/// Appends the segments of the local spline through `points` to `out`.
+pub(crate) fn local_segments(points: &Points, r0: Vector, r1: Vector, max_growth: f64, out: &mut Vec<Segment>) -> Result<()> {
+    let t = local_tangents(points, r0, r1, max_growth)?;
+    hermite_segments(points.as_slice(), &t, out);
+    Ok(())
 }

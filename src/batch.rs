@@ -1,0 +1,810 @@
+//! The batch API: many curves given as flat arrays (all points back to back
+//! plus a point count per curve, the layout of USD `curveVertexCounts` and
+//! of `.hair` files), evaluated chunk by chunk, in parallel, into a sink.
+//!
+//! Nothing proportional to the samples is kept: the curves go through
+//! points → segments → table rows → evaluation → sink in chunks of about
+//! [`CHUNK_SAMPLES`] samples (a chunk's rows and samples fit in a core's
+//! cache), with every buffer reused from a pool, and the chunks come out
+//! in order. What is kept is proportional to the curves: the [`Layout`],
+//! one entry per curve.
+//!
+//! A curve with more samples than a chunk is built once and its rows are
+//! split into pieces; formats that write a curve in several sections
+//! (JSON's lists, `.bin`'s positions then derivatives) get one pass over
+//! the pieces per section ([`Piece::section`]).
+//!
+//! Sinks: a caller slice ([`Batch::evaluate`]), or any ordered consumer
+//! ([`Batch::stream`]): an output encoder (`io::encode`), GPU buffers, a
+//! channel.
+
+use std::ops::Range;
+use std::sync::mpsc::sync_channel;
+use std::sync::{Arc, Mutex};
+
+use glam::{DVec4, Vec4};
+use rayon::prelude::*;
+
+use crate::cpu;
+use crate::error::{Result, SplineError};
+use crate::gpu::{GpuContext, GpuError, GpuResult};
+use crate::points::Points;
+use crate::sampling::Sampling;
+use crate::segment::Segment;
+use crate::spline::{Spline, Workspace};
+use crate::table::{CurveRange, SegmentTable, TableBuilder};
+
+/// Samples per chunk of the streaming pipeline: a chunk's positions
+/// (512 KiB), rows and encoded bytes stay within a core's 2 MiB L2 cache,
+/// and a chunk is still long enough (hundreds of curves of hair) that
+/// the per-chunk cost is small.
+pub const CHUNK_SAMPLES: usize = 1 << 15;
+
+/// Samples per chunk when evaluating straight into a caller's slice: the
+/// output is not read back, so chunks only need to amortise their set-up.
+pub const SLICE_CHUNK_SAMPLES: usize = 1 << 17;
+
+/// How one curve is built and sampled.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Spec {
+    /// The construction and its parameters.
+    pub spline: Spline,
+    /// Where the curve is sampled.
+    pub sampling: Sampling,
+}
+
+/// One spec for every curve, or one per curve.
+#[derive(Debug, Clone, Copy)]
+pub enum Specs<'a> {
+    /// The same spec for all curves.
+    One(&'a Spec),
+    /// `specs[i]` for curve `i`.
+    PerCurve(&'a [Spec]),
+}
+
+/// A number type of flat point arrays.
+pub trait Coordinate: Copy + Sync {
+    /// As f64 (exact for f32 and f64).
+    fn to_f64(self) -> f64;
+}
+impl Coordinate for f32 {
+    fn to_f64(self) -> f64 {
+        f64::from(self)
+    }
+}
+impl Coordinate for f64 {
+    fn to_f64(self) -> f64 {
+        self
+    }
+}
+
+/// Where a batch's curves come from: any indexed set of curves with
+/// points, a spline and a sampling plan each.
+pub trait CurveSource: Sync {
+    /// Number of curves.
+    fn len(&self) -> usize;
+    /// True without curves.
+    fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    /// Width of curve `i`'s points.
+    fn dim(&self, i: usize) -> usize;
+    /// Number of points of curve `i`.
+    fn point_count(&self, i: usize) -> usize;
+    /// Fills `points` with curve `i`'s points (checked: width, finite).
+    fn points(&self, i: usize, points: &mut Points) -> Result<()>;
+    /// Curve `i`'s spec.
+    fn spec(&self, i: usize) -> &Spec;
+}
+
+/// Curves as flat arrays: `points` holds `dim` numbers per point, the
+/// curves' points back to back, `counts[i]` points for curve `i`.
+#[derive(Debug, Clone)]
+pub struct FlatCurves<'a, T> {
+    points: &'a [T],
+    dim: usize,
+    /// `offsets[i]..offsets[i + 1]`: curve `i`'s points.
+    offsets: Vec<usize>,
+    specs: Specs<'a>,
+}
+
+impl<'a, T: Coordinate> FlatCurves<'a, T> {
+    /// Checks that the counts add up to the points and that there is a
+    /// spec per curve.
+    pub fn new(points: &'a [T], dim: usize, counts: &[u32], specs: Specs<'a>) -> Result<Self> {
+        if !(2..=4).contains(&dim) {
+            return Err(SplineError::UnsupportedDimension(dim));
+        }
+        if points.len() % dim != 0 {
+            return Err(SplineError::ParameterCount { what: "the flat coordinates (a multiple of the width)", expected: points.len() / dim * dim, given: points.len() });
+        }
+        let mut offsets = Vec::with_capacity(counts.len() + 1);
+        offsets.push(0usize);
+        let mut total = 0usize;
+        for &c in counts {
+            total = total.saturating_add(c as usize);
+            offsets.push(total);
+        }
+        if total != points.len() / dim {
+            return Err(SplineError::ParameterCount { what: "the point counts (their sum)", expected: points.len() / dim, given: total });
+        }
+        if let Specs::PerCurve(s) = specs {
+            if s.len() != counts.len() {
+                return Err(SplineError::ParameterCount { what: "the per-curve specs", expected: counts.len(), given: s.len() });
+            }
+        }
+        Ok(FlatCurves { points, dim, offsets, specs })
+    }
+}
+
+impl<T: Coordinate> CurveSource for FlatCurves<'_, T> {
+    fn len(&self) -> usize {
+        self.offsets.len() - 1
+    }
+    fn dim(&self, _: usize) -> usize {
+        self.dim
+    }
+    fn point_count(&self, i: usize) -> usize {
+        self.offsets[i + 1] - self.offsets[i]
+    }
+    fn points(&self, i: usize, points: &mut Points) -> Result<()> {
+        let d = self.dim;
+        let flat = &self.points[self.offsets[i] * d..self.offsets[i + 1] * d];
+        points.refill(
+            d,
+            flat.chunks_exact(d).map(|p| {
+                let mut v = DVec4::ZERO;
+                for (k, x) in p.iter().enumerate() {
+                    v[k] = x.to_f64();
+                }
+                v
+            }),
+        )
+    }
+    fn spec(&self, i: usize) -> &Spec {
+        match self.specs {
+            Specs::One(s) => s,
+            Specs::PerCurve(s) => &s[i],
+        }
+    }
+}
+
+/// Where one curve's samples go in the whole batch.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CurveLayout {
+    /// Width of the points.
+    pub dim: usize,
+    /// Number of segments.
+    pub segments: usize,
+    /// Samples per segment (`t = j / per_segment`); the last segment has one more.
+    pub per_segment: u32,
+    /// Index of the curve's first sample in the batch.
+    pub first_sample: u64,
+    /// Number of samples.
+    pub samples: u64,
+}
+
+impl CurveLayout {
+    /// The segment and `t` of the curve's sample `k`.
+    #[must_use]
+    pub fn param(&self, k: u64) -> (usize, f64) {
+        let n = u64::from(self.per_segment);
+        let segment = (k / n).min(self.segments.saturating_sub(1) as u64);
+        let j = k - segment * n;
+        (segment as usize, j as f64 / n as f64)
+    }
+}
+
+/// Where every curve's samples go: known before anything is evaluated, so
+/// headers that give counts can be written first.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Layout {
+    /// One entry per curve.
+    pub curves: Vec<CurveLayout>,
+    /// Samples of the whole batch.
+    pub samples: u64,
+}
+
+/// One ordered part of a batch as a sink sees it: whole curves, or a run
+/// of one long curve's rows.
+#[derive(Debug, Clone)]
+pub struct Piece<'a> {
+    /// The whole batch's layout.
+    pub layout: &'a Layout,
+    /// The curves the piece covers (one, for a part of a long curve).
+    pub curves: Range<usize>,
+    /// False when the piece is part of one curve that spans several pieces.
+    pub whole: bool,
+    /// Which section of a long curve this pass writes (0 for whole pieces).
+    pub section: usize,
+    /// The first (last) piece of a long curve's section; true for whole pieces.
+    pub first: bool,
+    /// See `first`.
+    pub last: bool,
+    /// Index of the piece's first sample in the batch.
+    pub first_sample: u64,
+    /// The rows of the piece, their samples back to back from index 0 of
+    /// `positions` (absent when the pass does not evaluate).
+    pub rows: Option<(&'a SegmentTable, Range<usize>)>,
+    /// Positions of the piece's samples (empty when not evaluated).
+    pub positions: &'a [Vec4],
+    /// First derivatives (in `t`), when asked for.
+    pub velocities: Option<&'a [Vec4]>,
+}
+
+impl Piece<'_> {
+    /// Number of samples in the piece.
+    #[must_use]
+    pub fn samples(&self) -> usize {
+        match self.rows {
+            Some((t, ref r)) => t.segments[r.clone()].iter().map(|s| s.count as usize).sum(),
+            None => {
+                let c = &self.layout.curves[self.curves.clone()];
+                c.iter().map(|c| c.samples as usize).sum()
+            }
+        }
+    }
+
+    /// Every sample of the piece in order: `(curve, segment, t, index in
+    /// the piece)`. Needs rows for parts of long curves.
+    pub fn for_each_sample(&self, mut f: impl FnMut(usize, usize, f64, usize)) {
+        let mut k = 0;
+        match self.rows {
+            Some((table, ref rows)) => {
+                // The curve each row belongs to, walking the table's curves.
+                let mut ci = table.curves.partition_point(|c| c.first_segment + c.segments <= rows.start);
+                for r in rows.clone() {
+                    while table.curves[ci].first_segment + table.curves[ci].segments <= r {
+                        ci += 1;
+                    }
+                    let range: &CurveRange = &table.curves[ci];
+                    let row = &table.segments[r];
+                    let curve = if self.whole { self.curves.start + ci } else { self.curves.start };
+                    let segment = r - range.first_segment;
+                    for j in 0..row.count {
+                        f(curve, segment, f64::from(j) / f64::from(row.divisor), k);
+                        k += 1;
+                    }
+                }
+            }
+            None => {
+                for c in self.curves.clone() {
+                    let l = &self.layout.curves[c];
+                    for s in 0..l.samples {
+                        let (segment, t) = l.param(s);
+                        f(c, segment, t, k);
+                        k += 1;
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Where a stream's chunks are evaluated.
+pub enum Engine<'g> {
+    /// The CPU path, chunks on all threads of the current rayon pool.
+    Cpu,
+    /// A GPU context, one chunk at a time (the rows are still built in parallel).
+    Gpu(Mutex<&'g mut GpuContext>),
+}
+
+/// Why a stream stopped: a curve, the GPU, or the caller's map or sink.
+#[derive(Debug, thiserror::Error)]
+pub enum StreamError<E> {
+    /// A curve of the batch is invalid (the error names it).
+    #[error(transparent)]
+    Spline(#[from] SplineError),
+    /// The GPU failed.
+    #[error(transparent)]
+    Gpu(GpuError),
+    /// The map or the sink failed.
+    #[error(transparent)]
+    Sink(E),
+}
+
+impl<E> From<GpuError> for StreamError<E> {
+    fn from(e: GpuError) -> Self {
+        match e {
+            GpuError::Spline(e) => StreamError::Spline(e),
+            e => StreamError::Gpu(e),
+        }
+    }
+}
+
+/// What a stream computes for each piece.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct StreamOptions {
+    /// Evaluate the samples (false for passes that need only the layout).
+    pub evaluate: bool,
+    /// Also first derivatives.
+    pub derivatives: bool,
+    /// Passes over each long curve's pieces (see [`Piece::section`]).
+    pub sections: usize,
+    /// Target samples per chunk.
+    pub chunk_samples: usize,
+}
+
+impl StreamOptions {
+    /// Evaluated positions, one section, [`CHUNK_SAMPLES`] per chunk.
+    pub const DEFAULT: StreamOptions = StreamOptions { evaluate: true, derivatives: false, sections: 1, chunk_samples: CHUNK_SAMPLES };
+}
+
+impl Default for StreamOptions {
+    fn default() -> Self {
+        Self::DEFAULT
+    }
+}
+
+/// A part of the work: whole curves, or rows of one long curve built once.
+#[derive(Clone)]
+enum Task {
+    Curves(Range<usize>),
+    Rows { curve: usize, table: Arc<SegmentTable>, rows: Range<usize>, section: usize, first: bool, last: bool, first_sample: u64 },
+}
+
+/// A group of the chunk plan: consecutive whole curves, or one long curve.
+#[derive(Debug, Clone, PartialEq, Eq)]
+enum Group {
+    Curves(Range<usize>),
+    Long(usize),
+}
+
+/// Buffers of one chunk in flight, reused through [`Pool`].
+struct Scratch {
+    points: Points,
+    workspace: Workspace,
+    segments: Vec<Segment>,
+    builder: TableBuilder,
+    positions: Vec<Vec4>,
+    velocities: Vec<Vec4>,
+}
+
+/// Scratch buffers handed out to chunks and returned after.
+struct Pool(Mutex<Vec<Scratch>>);
+
+impl Pool {
+    fn take(&self) -> Scratch {
+        self.0.lock().ok().and_then(|mut v| v.pop()).unwrap_or_else(|| Scratch {
+            points: Points::empty(),
+            workspace: Workspace::default(),
+            segments: Vec::new(),
+            builder: TableBuilder::default(),
+            positions: Vec::new(),
+            velocities: Vec::new(),
+        })
+    }
+    fn put(&self, s: Scratch) {
+        if let Ok(mut v) = self.0.lock() {
+            v.push(s);
+        }
+    }
+}
+
+/// A batch of curves, ready to stream.
+pub struct Batch<'s> {
+    source: &'s dyn CurveSource,
+    layout: Layout,
+    pool: Pool,
+}
+
+impl<'s> Batch<'s> {
+    /// The batch of `source`'s curves; computes the layout (fails only on
+    /// a sample count beyond `u64`).
+    pub fn new(source: &'s dyn CurveSource) -> Result<Self> {
+        let mut curves = Vec::new();
+        curves.try_reserve_exact(source.len()).map_err(|_| SplineError::TooManySamples { samples: source.len() as u64, max: 0 })?;
+        let mut next = 0u64;
+        for i in 0..source.len() {
+            let spec = source.spec(i);
+            let segments = spec.spline.segment_count(source.point_count(i));
+            let samples = spec.sampling.count_u64(segments);
+            curves.push(CurveLayout { dim: source.dim(i), segments, per_segment: spec.sampling.per_segment(), first_sample: next, samples });
+            next = next.checked_add(samples).ok_or(SplineError::TooManySamples { samples: u64::MAX, max: u64::MAX })?;
+        }
+        Ok(Batch { source, layout: Layout { curves, samples: next }, pool: Pool(Mutex::new(Vec::new())) })
+    }
+
+    /// Where every sample goes.
+    #[must_use]
+    pub fn layout(&self) -> &Layout {
+        &self.layout
+    }
+
+    /// Consecutive curves of about `chunk` samples, and every curve longer
+    /// than that on its own.
+    fn groups(&self, chunk: usize) -> Vec<Group> {
+        let mut groups = Vec::new();
+        let mut start = 0;
+        let mut samples = 0u64;
+        for (i, c) in self.layout.curves.iter().enumerate() {
+            if c.samples > chunk as u64 {
+                if start < i {
+                    groups.push(Group::Curves(start..i));
+                }
+                groups.push(Group::Long(i));
+                start = i + 1;
+                samples = 0;
+                continue;
+            }
+            if samples + c.samples > chunk as u64 && start < i {
+                groups.push(Group::Curves(start..i));
+                start = i;
+                samples = 0;
+            }
+            samples += c.samples;
+        }
+        if start < self.layout.curves.len() {
+            groups.push(Group::Curves(start..self.layout.curves.len()));
+        }
+        groups
+    }
+
+    /// Builds the rows of curves `range` into `s.builder` (cleared first).
+    fn build(&self, range: Range<usize>, s: &mut Scratch) -> Result<()> {
+        s.builder.clear();
+        for i in range {
+            self.build_curve(i, s)?;
+        }
+        Ok(())
+    }
+
+    fn build_curve(&self, i: usize, s: &mut Scratch) -> Result<()> {
+        let spec = self.source.spec(i);
+        let dim = self.source.dim(i);
+        self.source.points(i, &mut s.points).map_err(|e| e.in_curve(i))?;
+        s.segments.clear();
+        spec.spline.segments_into(&s.points, &mut s.workspace, &mut s.segments).map_err(|e| e.in_curve(i))?;
+        s.builder.push_curve(dim, &s.segments, spec.sampling).map_err(|e| e.in_curve(i))
+    }
+
+    /// The rows of one long curve, built once for all its pieces.
+    fn long_table(&self, curve: usize) -> Result<Arc<SegmentTable>> {
+        let mut s = self.pool.take();
+        s.builder.clear();
+        let r = self.build_curve(curve, &mut s);
+        let table = std::mem::take(&mut s.builder.table);
+        self.pool.put(s);
+        r.map(|()| Arc::new(table))
+    }
+
+    /// The pieces of a long curve's rows, each of at most `chunk` samples
+    /// (and at least one row).
+    fn row_pieces(table: &SegmentTable, chunk: usize) -> Vec<Range<usize>> {
+        let mut pieces = Vec::new();
+        let (mut start, mut samples) = (0, 0usize);
+        for (r, row) in table.segments.iter().enumerate() {
+            if samples + row.count as usize > chunk && start < r {
+                pieces.push(start..r);
+                (start, samples) = (r, 0);
+            }
+            samples += row.count as usize;
+        }
+        if start < table.segments.len() {
+            pieces.push(start..table.segments.len());
+        }
+        pieces
+    }
+
+    fn evaluate_group(&self, group: &Group, pos: &mut [Vec4], vel: Option<&mut [Vec4]>) -> Result<()> {
+        match group {
+            Group::Curves(range) => {
+                let mut s = self.pool.take();
+                let r = self.build(range.clone(), &mut s).and_then(|()| {
+                    let t = &s.builder.table;
+                    cpu::evaluate_rows(&t.segments, &t.bases, pos, vel, true)
+                });
+                self.pool.put(s);
+                r
+            }
+            Group::Long(curve) => {
+                let table = self.long_table(*curve)?;
+                cpu::evaluate(&table, pos, vel)
+            }
+        }
+    }
+}
+
+// The parallel drivers.
+impl Batch<'_> {
+    /// Evaluates every sample into `positions` (and `velocities`), which
+    /// must hold exactly [`Layout::samples`]: the chunks run in parallel,
+    /// each straight into its part of the slice.
+    pub fn evaluate(&self, positions: &mut [Vec4], velocities: Option<&mut [Vec4]>) -> Result<()> {
+        let total = usize::try_from(self.layout.samples).map_err(|_| SplineError::TooManySamples { samples: self.layout.samples, max: usize::MAX as u64 })?;
+        cpu::check_len(total, positions.len())?;
+        if let Some(v) = &velocities {
+            cpu::check_len(total, v.len())?;
+        }
+        let groups = self.groups(SLICE_CHUNK_SAMPLES);
+        let mut work = Vec::with_capacity(groups.len());
+        let (mut pos_rest, mut vel_rest) = (positions, velocities);
+        for group in groups {
+            let n = match &group {
+                Group::Curves(r) => self.layout.curves[r.clone()].iter().map(|c| c.samples as usize).sum(),
+                Group::Long(c) => self.layout.curves[*c].samples as usize,
+            };
+            let (p, rest) = std::mem::take(&mut pos_rest).split_at_mut(n);
+            pos_rest = rest;
+            let v = vel_rest.take().map(|v| {
+                let (a, b) = v.split_at_mut(n);
+                vel_rest = Some(b);
+                a
+            });
+            work.push((group, p, v));
+        }
+        // The first error in curve order wins, as a serial run would report.
+        let results: Vec<Result<()>> = work.into_par_iter().map(|(g, p, v)| self.evaluate_group(&g, p, v)).collect();
+        results.into_iter().collect()
+    }
+
+    /// Streams the batch through `map` (in parallel, one call per piece,
+    /// on pooled buffers) into `sink` (on the calling thread, in order).
+    /// `map` must not itself run rayon work that could steal another
+    /// piece. Stops at the first error, in batch order.
+    pub fn stream<T, E>(
+        &self,
+        engine: &Engine<'_>,
+        options: StreamOptions,
+        map: impl Fn(&Piece<'_>) -> std::result::Result<T, E> + Sync,
+        mut sink: impl FnMut(T) -> std::result::Result<(), E>,
+    ) -> std::result::Result<(), StreamError<E>>
+    where
+        T: Send,
+        E: Send,
+    {
+        let chunk = options.chunk_samples.max(1);
+        let wave = 4 * rayon::current_num_threads().max(1);
+        let groups = self.groups(chunk);
+        std::thread::scope(|scope| {
+            let (tx, rx) = sync_channel::<std::result::Result<T, StreamError<E>>>(wave);
+            let map = &map;
+            scope.spawn(move || {
+                let mut tasks: Vec<Task> = Vec::with_capacity(wave);
+                let flush = |tasks: &mut Vec<Task>| -> bool {
+                    let results: Vec<std::result::Result<T, StreamError<E>>> = tasks.par_iter().map(|t| self.run(t, engine, options, map)).collect();
+                    tasks.clear();
+                    for r in results {
+                        let failed = r.is_err();
+                        if tx.send(r).is_err() || failed {
+                            return false;
+                        }
+                    }
+                    true
+                };
+                for group in groups {
+                    match group {
+                        Group::Curves(r) => tasks.push(Task::Curves(r)),
+                        Group::Long(curve) => {
+                            let table = match self.long_table(curve) {
+                                Ok(t) => t,
+                                Err(e) => {
+                                    if flush(&mut tasks) {
+                                        let _ = tx.send(Err(StreamError::Spline(e)));
+                                    }
+                                    return;
+                                }
+                            };
+                            let pieces = Self::row_pieces(&table, chunk);
+                            let first_sample = self.layout.curves[curve].first_sample;
+                            for section in 0..options.sections.max(1) {
+                                let mut at = first_sample;
+                                for (p, rows) in pieces.iter().enumerate() {
+                                    let n: u64 = table.segments[rows.clone()].iter().map(|s| u64::from(s.count)).sum();
+                                    tasks.push(Task::Rows { curve, table: table.clone(), rows: rows.clone(), section, first: p == 0, last: p + 1 == pieces.len(), first_sample: at });
+                                    at += n;
+                                    if tasks.len() >= wave && !flush(&mut tasks) {
+                                        return;
+                                    }
+                                }
+                            }
+                        }
+                    }
+                    if tasks.len() >= wave && !flush(&mut tasks) {
+                        return;
+                    }
+                }
+                flush(&mut tasks);
+            });
+            for r in rx.iter() {
+                r.and_then(|t| sink(t).map_err(StreamError::Sink))?;
+            }
+            Ok(())
+        })
+    }
+
+    /// Builds, evaluates and maps one task on pooled buffers.
+    fn run<T, E>(&self, task: &Task, engine: &Engine<'_>, options: StreamOptions, map: &(impl Fn(&Piece<'_>) -> std::result::Result<T, E> + Sync)) -> std::result::Result<T, StreamError<E>> {
+        let mut s = self.pool.take();
+        let result = self.run_with(task, engine, options, map, &mut s);
+        self.pool.put(s);
+        result
+    }
+
+    fn run_with<T, E>(
+        &self,
+        task: &Task,
+        engine: &Engine<'_>,
+        options: StreamOptions,
+        map: &(impl Fn(&Piece<'_>) -> std::result::Result<T, E> + Sync),
+        s: &mut Scratch,
+    ) -> std::result::Result<T, StreamError<E>> {
+        let layout = &self.layout;
+        let (curves, whole, section, first, last, first_sample) = match task {
+            Task::Curves(r) => (r.clone(), true, 0, true, true, layout.curves.get(r.start).map_or(layout.samples, |c| c.first_sample)),
+            Task::Rows { curve, section, first, last, first_sample, .. } => (*curve..*curve + 1, false, *section, *first, *last, *first_sample),
+        };
+        if !options.evaluate && whole {
+            return map(&Piece { layout, curves, whole, section, first, last, first_sample, rows: None, positions: &[], velocities: None }).map_err(StreamError::Sink);
+        }
+        if let Task::Curves(r) = task {
+            self.build(r.clone(), s)?;
+        }
+        let Scratch { builder, positions, velocities, .. } = s;
+        let (table, rows): (&SegmentTable, Range<usize>) = match task {
+            Task::Curves(_) => (&builder.table, 0..builder.table.segments.len()),
+            Task::Rows { table, rows, .. } => (table, rows.clone()),
+        };
+        let n: usize = table.segments[rows.clone()].iter().map(|r| r.count as usize).sum();
+        let mut vel = None;
+        if options.evaluate {
+            if positions.len() < n {
+                positions.resize(n, Vec4::ZERO);
+            }
+            if options.derivatives && velocities.len() < n {
+                velocities.resize(n, Vec4::ZERO);
+            }
+            vel = options.derivatives.then(|| &mut velocities[..n]);
+            evaluate_rows(engine, table, rows.clone(), &mut positions[..n], vel.as_deref_mut())?;
+        }
+        let positions = if options.evaluate { &positions[..n] } else { &[][..] };
+        map(&Piece { layout, curves, whole, section, first, last, first_sample, rows: Some((table, rows)), positions, velocities: vel.map(|v| &*v) }).map_err(StreamError::Sink)
+    }
+}
+
+/// Evaluates `rows` of `table` on the engine into `pos` (and `vel`).
+fn evaluate_rows(engine: &Engine<'_>, table: &SegmentTable, rows: Range<usize>, pos: &mut [Vec4], vel: Option<&mut [Vec4]>) -> GpuResult<()> {
+    match engine {
+        Engine::Cpu => Ok(cpu::evaluate_rows(&table.segments[rows], &table.bases, pos, vel, false)?),
+        Engine::Gpu(ctx) => {
+            let sub;
+            let t = if rows.start == 0 && rows.end == table.segments.len() {
+                table
+            } else {
+                sub = table.rows(rows);
+                &sub
+            };
+            // A poisoned lock means another chunk panicked; the context is still usable.
+            let mut ctx = ctx.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+            ctx.evaluate(t, pos, vel)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cardinal::CardinalEnds;
+    use crate::kochanek::{Tcb, TcbParams};
+    use crate::tangents::{EndCondition, GlobalEnds};
+    use crate::workload::walk;
+    use crate::Curve;
+
+    /// Curves of every kind, some long, with their flat points and counts.
+    fn mixed() -> (Vec<f64>, Vec<u32>, Vec<Spec>) {
+        let kinds = [
+            Spline::CATMULL_ROM,
+            Spline::Global(GlobalEnds::both(EndCondition::NotAKnot)),
+            Spline::Cardinal { tension: 0.4, ends: CardinalEnds::Closed },
+            Spline::KochanekBartels { params: TcbParams::Uniform(Tcb::new(0.1, -0.2, 0.3)), ends: CardinalEnds::Relaxed },
+            Spline::Global(GlobalEnds::Closed),
+            Spline::Cardinal { tension: -0.5, ends: CardinalEnds::Open },
+        ];
+        let (mut flat, mut counts, mut specs) = (Vec::new(), Vec::new(), Vec::new());
+        for i in 0..60 {
+            let n = if i % 17 == 5 { 700 } else { 4 + i % 9 };
+            for p in walk(n, i as u64) {
+                flat.extend_from_slice(&p.to_array()[..3]);
+            }
+            counts.push(n as u32);
+            specs.push(Spec { spline: kinds[i % kinds.len()].clone(), sampling: Sampling::uniform(1 + (i % 5) as u32 * 3).unwrap() });
+        }
+        (flat, counts, specs)
+    }
+
+    /// The samples of the per-curve API: curves, one table, `cpu::evaluate`.
+    fn reference(flat: &[f64], counts: &[u32], specs: &[Spec]) -> (Vec<Vec4>, Vec<Vec4>) {
+        let mut at = 0;
+        let curves: Vec<Curve> = counts
+            .iter()
+            .zip(specs)
+            .map(|(&n, s)| {
+                let rows: Vec<&[f64]> = flat[at * 3..(at + n as usize) * 3].chunks(3).collect();
+                at += n as usize;
+                s.spline.build(&Points::from_rows(&rows).unwrap()).unwrap()
+            })
+            .collect();
+        let table = SegmentTable::from_curves(curves.iter().zip(specs.iter().map(|s| s.sampling))).unwrap();
+        let mut pos = vec![Vec4::ZERO; table.samples];
+        let mut vel = vec![Vec4::ZERO; table.samples];
+        cpu::evaluate(&table, &mut pos, Some(&mut vel)).unwrap();
+        (pos, vel)
+    }
+
+    #[test]
+    fn batch_evaluate_equals_the_per_curve_path_bitwise() {
+        let (flat, counts, specs) = mixed();
+        let (want_p, want_v) = reference(&flat, &counts, &specs);
+        let source = FlatCurves::new(&flat, 3, &counts, Specs::PerCurve(&specs)).unwrap();
+        let batch = Batch::new(&source).unwrap();
+        assert_eq!(batch.layout().samples as usize, want_p.len());
+        let mut pos = vec![Vec4::ZERO; want_p.len()];
+        let mut vel = vec![Vec4::ZERO; want_p.len()];
+        batch.evaluate(&mut pos, Some(&mut vel)).unwrap();
+        assert!(pos == want_p && vel == want_v);
+    }
+
+    /// Streamed in chunks of every size, with long curves split into pieces
+    /// and sections, the samples come out in order and bit-identical.
+    #[test]
+    fn batch_stream_in_any_chunk_size_gives_the_same_samples_in_order() {
+        let (flat, counts, specs) = mixed();
+        let (want_p, want_v) = reference(&flat, &counts, &specs);
+        let source = FlatCurves::new(&flat, 3, &counts, Specs::PerCurve(&specs)).unwrap();
+        let batch = Batch::new(&source).unwrap();
+        for chunk in [1, 7, 100, 1000, CHUNK_SAMPLES] {
+            for sections in [1, 2] {
+                let options = StreamOptions { evaluate: true, derivatives: true, sections, chunk_samples: chunk };
+                let mut got: Vec<Vec<(u64, Vec4, Vec4)>> = vec![Vec::new(); sections];
+                let mut whole = 0;
+                batch
+                    .stream(&Engine::Cpu, options, |p| Ok::<_, ()>((p.section, p.whole, p.first_sample, p.positions.to_vec(), p.velocities.unwrap().to_vec())), |(section, w, first, pos, vel)| {
+                        whole += usize::from(w);
+                        // Whole pieces carry every section at once.
+                        let sections: Vec<usize> = if w { (0..got.len()).collect() } else { vec![section] };
+                        for s in sections {
+                            for (k, (p, v)) in pos.iter().zip(&vel).enumerate() {
+                                got[s].push((first + k as u64, *p, *v));
+                            }
+                        }
+                        Ok(())
+                    })
+                    .unwrap();
+                // Chunks of one sample split every curve; larger ones keep short curves whole.
+                assert_eq!(whole > 0, chunk > 1, "chunk {chunk}");
+                for g in &got {
+                    assert_eq!(g.len(), want_p.len(), "chunk {chunk}");
+                    for (k, (i, p, v)) in g.iter().enumerate() {
+                        assert_eq!(*i as usize, k, "chunk {chunk}: out of order");
+                        assert!(*p == want_p[k] && *v == want_v[k], "chunk {chunk}, sample {k}");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn batch_stream_reports_the_first_bad_curve() {
+        let (mut flat, counts, specs) = mixed();
+        // A NaN in curve 9 and too few points nowhere else: curve 9 is named.
+        let start: usize = counts[..9].iter().map(|&c| c as usize).sum();
+        flat[(start + 1) * 3 + 2] = f64::NAN;
+        let source = FlatCurves::new(&flat, 3, &counts, Specs::PerCurve(&specs)).unwrap();
+        let batch = Batch::new(&source).unwrap();
+        let e = batch.stream(&Engine::Cpu, StreamOptions { chunk_samples: 50, ..StreamOptions::DEFAULT }, |_| Ok::<_, std::io::Error>(()), |()| Ok(())).unwrap_err();
+        assert_eq!(e.to_string(), "curve 9: point 1 has a non-finite coordinate 2: NaN");
+        let mut pos = vec![Vec4::ZERO; batch.layout().samples as usize];
+        assert!(matches!(batch.evaluate(&mut pos, None), Err(SplineError::Curve { curve: 9, .. })));
+    }
+
+    #[test]
+    fn flat_curves_check_counts_widths_and_specs() {
+        let spec = Spec { spline: Spline::CATMULL_ROM, sampling: Sampling::uniform(2).unwrap() };
+        let flat = [0.0f32; 12];
+        assert!(FlatCurves::new(&flat, 3, &[2, 2], Specs::One(&spec)).is_ok());
+        assert!(FlatCurves::new(&flat, 3, &[2, 3], Specs::One(&spec)).is_err());
+        assert!(FlatCurves::new(&flat, 5, &[2], Specs::One(&spec)).is_err());
+        assert!(FlatCurves::new(&flat[..11], 3, &[2, 2], Specs::One(&spec)).is_err());
+        assert!(FlatCurves::new(&flat, 3, &[2, 2], Specs::PerCurve(std::slice::from_ref(&spec))).is_err());
+    }
+}

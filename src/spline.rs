@@ -1,0 +1,130 @@
+//! The spline kind of a curve apart from its points: which construction
+//! turns the points into segments, with its shape parameters and ends. The
+//! batch API takes one per curve, or one for all.
+
+use crate::cardinal::{cardinal_segments, CardinalEnds};
+use crate::curve::{check_segments, Curve};
+use crate::error::Result;
+use crate::kochanek::{kochanek_segments, TcbParams};
+use crate::points::{Points, Vector};
+use crate::segment::Segment;
+use crate::tangents::global::global_segments;
+use crate::tangents::local::{local_segments, LOCAL_GROWTH_LIMIT};
+use crate::tangents::GlobalEnds;
+
+/// A construction of SPEC §2–§4 and its parameters.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Spline {
+    /// The global C² Hermite spline ([`Curve::global`]).
+    Global(GlobalEnds),
+    /// The local Hermite spline ([`Curve::local`]) from its first two tangents.
+    Local {
+        /// `r'_0`.
+        r0: Vector,
+        /// `r'_1`.
+        r1: Vector,
+    },
+    /// The cardinal spline of a tension ([`Curve::cardinal`]); tension 0 is Catmull–Rom.
+    Cardinal {
+        /// `T`, with scale `s = (1 − T)/2`.
+        tension: f64,
+        /// The ends.
+        ends: CardinalEnds,
+    },
+    /// The Kochanek–Bartels spline ([`Curve::kochanek_bartels`]).
+    KochanekBartels {
+        /// One triple, or one per point.
+        params: TcbParams,
+        /// The ends.
+        ends: CardinalEnds,
+    },
+}
+
+/// Scratch space for building segments, kept across curves.
+#[derive(Debug, Default)]
+pub(crate) struct Workspace {
+    pub tangents: Vec<glam::DVec4>,
+}
+
+impl Spline {
+    /// Catmull–Rom with duplicated ends, the common choice for hair.
+    pub const CATMULL_ROM: Spline = Spline::Cardinal { tension: 0.0, ends: CardinalEnds::Duplicate };
+
+    /// The number of segments a curve of `points` points gets (0 where the
+    /// construction needs more points; building such a curve fails).
+    #[must_use]
+    pub fn segment_count(&self, points: usize) -> usize {
+        let ends = match self {
+            Spline::Global(GlobalEnds::Closed) => return points,
+            Spline::Global(_) | Spline::Local { .. } => return points.saturating_sub(1),
+            Spline::Cardinal { ends, .. } | Spline::KochanekBartels { ends, .. } => ends,
+        };
+        match ends {
+            CardinalEnds::Open => points.saturating_sub(3),
+            CardinalEnds::Closed => points,
+            _ => points.saturating_sub(1),
+        }
+    }
+
+    /// The curve through `points`.
+    pub fn build(&self, points: &Points) -> Result<Curve> {
+        let mut segments = Vec::with_capacity(self.segment_count(points.len()));
+        self.segments_into(points, &mut Workspace::default(), &mut segments)?;
+        Ok(Curve::from_segments(points.dim(), segments))
+    }
+
+    /// Appends the checked segments of the curve through `points` to `out`.
+    pub(crate) fn segments_into(&self, points: &Points, ws: &mut Workspace, out: &mut Vec<Segment>) -> Result<()> {
+        let first = out.len();
+        match self {
+            Spline::Global(ends) => global_segments(points, ends, &mut ws.tangents, out)?,
+            Spline::Local { r0, r1 } => local_segments(points, *r0, *r1, LOCAL_GROWTH_LIMIT, out)?,
+            Spline::Cardinal { tension, ends } => cardinal_segments(points, *tension, ends, out)?,
+            Spline::KochanekBartels { params, ends } => kochanek_segments(points, params, ends, out)?,
+        }
+        check_segments(&out[first..])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kochanek::Tcb;
+    use crate::tangents::EndCondition;
+
+    /// `segment_count` is what the builders produce, for every kind and end.
+    #[test]
+    fn spline_segment_count_matches_the_builders() {
+        let ends = [CardinalEnds::Open, CardinalEnds::Duplicate, CardinalEnds::Relaxed, CardinalEnds::Bessel, CardinalEnds::Closed];
+        let mut kinds: Vec<Spline> = vec![
+            Spline::Global(GlobalEnds::NATURAL),
+            Spline::Global(GlobalEnds::both(EndCondition::NotAKnot)),
+            Spline::Global(GlobalEnds::Cyclic),
+            Spline::Global(GlobalEnds::Closed),
+            Spline::Local { r0: [1.0, 0.0].into(), r1: [0.0, 1.0].into() },
+        ];
+        for e in ends {
+            kinds.push(Spline::Cardinal { tension: 0.3, ends: e });
+            kinds.push(Spline::KochanekBartels { params: TcbParams::Uniform(Tcb::new(0.1, 0.2, 0.3)), ends: e });
+        }
+        for n in 4..9 {
+            let p = Points::new(&crate::workload::walk(n, 3).iter().map(|p| [p.x, p.y]).collect::<Vec<_>>()).unwrap();
+            for k in &kinds {
+                let c = k.build(&p).unwrap();
+                assert_eq!(c.segment_count(), k.segment_count(n), "{k:?}, {n} points");
+            }
+        }
+    }
+
+    /// The enum builds the same segments as the named constructors.
+    #[test]
+    fn spline_build_equals_the_constructors() {
+        let p = Points::new(&[[0.0, 0.0], [1.0, 2.0], [3.0, 1.0], [4.0, 3.0], [5.0, 0.5]]).unwrap();
+        let ends = GlobalEnds::both(EndCondition::Bessel);
+        assert_eq!(Spline::Global(ends).build(&p).unwrap(), Curve::global(&p, ends).unwrap());
+        assert_eq!(Spline::CATMULL_ROM.build(&p).unwrap(), Curve::catmull_rom(&p, CardinalEnds::Duplicate).unwrap());
+        let tcb = TcbParams::Uniform(Tcb::new(0.2, -0.3, 0.4));
+        let kb = Spline::KochanekBartels { params: tcb.clone(), ends: CardinalEnds::Relaxed };
+        assert_eq!(kb.build(&p).unwrap(), Curve::kochanek_bartels(&p, &tcb, CardinalEnds::Relaxed).unwrap());
+    }
+}
