@@ -225,19 +225,30 @@ pub struct Piece<'a> {
     pub first_sample: u64,
     /// The rows of the piece, their samples back to back from index 0 of
     /// `positions` (absent when the pass does not evaluate).
-    pub rows: Option<(&'a SegmentTable, Range<usize>)>,
+    pub rows: Option<Rows<'a>>,
     /// Positions of the piece's samples (empty when not evaluated).
     pub positions: &'a [Vec4],
     /// First derivatives (in `t`), when asked for.
     pub velocities: Option<&'a [Vec4]>,
 }
 
-impl Piece<'_> {
+/// Rows of a chunk's table.
+#[derive(Debug, Clone)]
+pub struct Rows<'a> {
+    /// The chunk's table.
+    pub table: &'a SegmentTable,
+    /// The rows of the piece.
+    pub range: Range<usize>,
+    /// The batch index of the table's first curve.
+    pub first_curve: usize,
+}
+
+impl<'a> Piece<'a> {
     /// Number of samples in the piece.
     #[must_use]
     pub fn samples(&self) -> usize {
-        match self.rows {
-            Some((t, ref r)) => t.segments[r.clone()].iter().map(|s| s.count as usize).sum(),
+        match &self.rows {
+            Some(r) => r.table.segments[r.range.clone()].iter().map(|s| s.count as usize).sum(),
             None => {
                 let c = &self.layout.curves[self.curves.clone()];
                 c.iter().map(|c| c.samples as usize).sum()
@@ -245,12 +256,27 @@ impl Piece<'_> {
         }
     }
 
+    /// The part of a whole piece that is curve `c`.
+    #[must_use]
+    pub fn curve(&self, c: usize) -> Piece<'a> {
+        debug_assert!(self.whole && self.curves.contains(&c));
+        let l = &self.layout.curves[c];
+        let start = (l.first_sample - self.first_sample) as usize;
+        let evaluated = !self.positions.is_empty();
+        let span = |v: &'a [Vec4]| if evaluated { &v[start..start + l.samples as usize] } else { v };
+        let rows = self.rows.as_ref().map(|r| {
+            let range = &r.table.curves[c - r.first_curve];
+            Rows { table: r.table, range: range.first_segment..range.first_segment + range.segments, first_curve: r.first_curve }
+        });
+        Piece { curves: c..c + 1, first_sample: l.first_sample, rows, positions: span(self.positions), velocities: self.velocities.map(span), ..self.clone() }
+    }
+
     /// Every sample of the piece in order: `(curve, segment, t, index in
     /// the piece)`. Needs rows for parts of long curves.
     pub fn for_each_sample(&self, mut f: impl FnMut(usize, usize, f64, usize)) {
         let mut k = 0;
-        match self.rows {
-            Some((table, ref rows)) => {
+        match &self.rows {
+            Some(Rows { table, range: rows, first_curve }) => {
                 // The curve each row belongs to, walking the table's curves.
                 let mut ci = table.curves.partition_point(|c| c.first_segment + c.segments <= rows.start);
                 for r in rows.clone() {
@@ -259,7 +285,7 @@ impl Piece<'_> {
                     }
                     let range: &CurveRange = &table.curves[ci];
                     let row = &table.segments[r];
-                    let curve = if self.whole { self.curves.start + ci } else { self.curves.start };
+                    let curve = first_curve + ci;
                     let segment = r - range.first_segment;
                     for j in 0..row.count {
                         f(curve, segment, f64::from(j) / f64::from(row.divisor), k);
@@ -658,7 +684,12 @@ impl Batch<'_> {
             evaluate_rows(engine, table, rows.clone(), &mut positions[..n], vel.as_deref_mut())?;
         }
         let positions = if options.evaluate { &positions[..n] } else { &[][..] };
-        map(&Piece { layout, curves, whole, section, first, last, first_sample, rows: Some((table, rows)), positions, velocities: vel.map(|v| &*v) }).map_err(StreamError::Sink)
+        let first_curve = match task {
+            Task::Curves(r) => r.start,
+            Task::Rows { curve, .. } => *curve,
+        };
+        let rows = Some(Rows { table, range: rows, first_curve });
+        map(&Piece { layout, curves, whole, section, first, last, first_sample, rows, positions, velocities: vel.map(|v| &*v) }).map_err(StreamError::Sink)
     }
 }
 

@@ -123,19 +123,26 @@ impl Points {
 
     /// Points from rows of 2, 3 or 4 numbers; every row must have the same width.
     pub fn from_rows<R: AsRef<[f64]>>(rows: &[R]) -> Result<Self> {
+        let mut points = Points::empty();
+        points.refill_rows(rows)?;
+        Ok(points)
+    }
+
+    /// [`Points::from_rows`] into these points, keeping the allocation.
+    pub(crate) fn refill_rows<R: AsRef<[f64]>>(&mut self, rows: &[R]) -> Result<()> {
         let dim = rows.first().map_or(3, |r| r.as_ref().len());
         check_dim(dim)?;
-        let mut data = Vec::with_capacity(rows.len());
-        for (i, row) in rows.iter().enumerate() {
-            let row = row.as_ref();
-            if row.len() != dim {
-                return Err(SplineError::DimensionMismatch { what: format!("point {i}"), expected: dim, given: row.len() });
-            }
-            let mut p = DVec4::ZERO;
-            p.as_mut()[..dim].copy_from_slice(row);
-            data.push(p);
+        if let Some(i) = rows.iter().position(|r| r.as_ref().len() != dim) {
+            return Err(SplineError::DimensionMismatch { what: format!("point {i}"), expected: dim, given: rows[i].as_ref().len() });
         }
-        Self::from_dvec4(dim, data)
+        self.refill(
+            dim,
+            rows.iter().map(|row| {
+                let mut p = DVec4::ZERO;
+                p.as_mut()[..dim].copy_from_slice(row.as_ref());
+                p
+            }),
+        )
     }
 
     /// Points already padded to `DVec4`; components past `dim` are ignored (set to zero).

@@ -36,8 +36,10 @@ fn fails(input: &Path, extra: &[&str]) -> String {
     let out = splajn(&args);
     assert!(!out.status.success(), "should fail: {}", String::from_utf8_lossy(&out.stdout));
     assert!(!out_file.exists(), "a failed run left {}", out_file.display());
+    // This run's temp file only: other tests write beside it at the same time.
     let dir = out_file.parent().unwrap();
-    assert!(std::fs::read_dir(dir).unwrap().all(|e| !e.unwrap().file_name().to_string_lossy().ends_with(".tmp")), "temp file left behind");
+    let own = format!(".{}.splajn-", out_file.file_name().unwrap().to_string_lossy());
+    assert!(std::fs::read_dir(dir).unwrap().all(|e| !e.unwrap().file_name().to_string_lossy().starts_with(&own)), "temp file left behind");
     String::from_utf8(out.stderr).unwrap()
 }
 
@@ -99,8 +101,18 @@ fn every_output_format_holds_the_same_samples() {
     let f = |k: usize| f32::from_le_bytes(bin[32 + 4 * k..36 + 4 * k].try_into().unwrap());
     near(&[&f(16).to_string(), &f(17).to_string()], &[3.0, 1.0]);
 
-    let ply = ok(&splajn(&["eval", i, "--format", "ply", "-q"]));
-    assert!(ply.contains("element vertex 19\n") && ply.contains("element edge 17\n"), "{ply}");
+    let ply = ok(&splajn(&["eval", i, "--format", "ply", "--ascii", "-q"]));
+    assert!(ply.contains("format ascii 1.0\n") && ply.contains("element vertex 19\n") && ply.contains("element edge 17\n"), "{ply}");
+    assert_eq!(ply.lines().count(), 11 + 19 + 17);
+    // Binary by default: the header, then 19 vertices of 3 f32 and 17 edges of 2 i32.
+    let out = splajn(&["eval", i, "--format", "ply", "-q"]);
+    assert!(out.status.success());
+    let end = out.stdout.windows(11).position(|w| w == b"end_header\n").unwrap() + 11;
+    assert!(String::from_utf8_lossy(&out.stdout[..end]).contains("format binary_little_endian 1.0\n"));
+    assert_eq!(out.stdout.len() - end, 19 * 12 + 17 * 8);
+    let edge = |k: usize| i32::from_le_bytes(out.stdout[end + 19 * 12 + 4 * k..end + 19 * 12 + 4 * k + 4].try_into().unwrap());
+    // Curve 1's strip starts at vertex 9: its first edge is (9, 10), the ninth edge.
+    assert_eq!((edge(0), edge(1), edge(16), edge(17)), (0, 1, 9, 10));
     let obj = ok(&splajn(&["eval", i, "--format", "obj", "-q"]));
     assert_eq!(obj.lines().filter(|l| l.starts_with("v ")).count(), 19);
     assert_eq!(obj.lines().filter(|l| l.starts_with("l ")).count(), 2);

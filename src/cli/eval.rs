@@ -4,13 +4,14 @@
 use std::path::{Path, PathBuf};
 
 use clap::Args;
-use glam::Vec4;
-use splajn::gpu::{GpuContext, GpuOptions};
+use splajn::batch::{Batch, CurveSource, Engine, FlatCurves, Spec, Specs, StreamError, StreamOptions, CHUNK_SAMPLES};
+use splajn::gpu::{adapters, GpuContext, GpuOptions};
+use splajn::io::encode::{self, Encoder};
 use splajn::io::hair::HairFile;
-use splajn::io::output::{self, Tessellation};
-use splajn::io::spec::{self, CurveSpec, EndSpec, EndsSpec, Kind, OneOrMany, Periodic};
+use splajn::io::spec::{self, CurveSpec, EndSpec, EndsSpec, Kind, OneOrMany, Periodic, SpecCurves};
 use splajn::table::SegmentTable;
 use splajn::{cpu, Curve, Sampling};
+use glam::Vec4;
 
 use super::output_file::write_output;
 use super::progress::Progress;
@@ -36,6 +37,9 @@ pub struct EvalArgs {
     /// Also write first derivatives (in t).
     #[arg(long)]
     pub derivatives: bool,
+    /// PLY: write ASCII instead of binary little-endian.
+    #[arg(long)]
+    pub ascii: bool,
     /// No progress bar and no backend note on stderr.
     #[arg(short, long)]
     pub quiet: bool,
@@ -68,13 +72,12 @@ pub struct EvalArgs {
     pub closed: bool,
 }
 
-/// The curves of an input, with their sampling plans and the specs they
-/// came from (for attribute resampling of HAIR output).
+/// The curves of a small input, built whole (for `plot`), with their
+/// sampling plans and the specs they came from.
 pub struct Loaded {
     pub curves: Vec<Curve>,
     pub samplings: Vec<Sampling>,
     pub specs: Vec<CurveSpec>,
-    pub hair: Option<HairFile>,
 }
 
 fn named<T: serde::de::DeserializeOwned>(flag: &str, value: &str) -> Result<T, Failure> {
@@ -106,37 +109,62 @@ fn hair_template(a: &EvalArgs) -> Result<CurveSpec, Failure> {
     })
 }
 
+/// Reads and builds every curve of `path` whole, naming the file in every error.
+pub fn load(path: &Path, a: &EvalArgs) -> Result<Loaded, Failure> {
+    let file = path.display();
+    let specs = match read(path, a)? {
+        Input::Json(specs) => specs,
+        Input::Hair { file: hair, template, .. } => hair
+            .strands()
+            .map(|s| CurveSpec { points: s.iter().map(|p| p.iter().map(|&x| f64::from(x)).collect()).collect(), ..template.clone() })
+            .collect(),
+    };
+    let mut curves = Vec::with_capacity(specs.len());
+    let mut samplings = Vec::with_capacity(specs.len());
+    for (i, s) in specs.iter().enumerate() {
+        curves.push(s.build(i).map_err(|e| Failure(format!("{file}: {e}")))?);
+        samplings.push(s.sampling().map_err(|e| Failure(format!("{file}: curve {i}: {e}")))?);
+    }
+    Ok(Loaded { curves, samplings, specs })
+}
+
+/// Evaluates a whole table on the chosen backend (for `plot`).
+pub fn evaluate(table: &SegmentTable, backend: Backend, derivatives: bool, quiet: bool) -> Result<(Vec<Vec4>, Option<Vec<Vec4>>), Failure> {
+    let mut pos = vec![Vec4::ZERO; table.samples];
+    let mut vel = derivatives.then(|| vec![Vec4::ZERO; table.samples]);
+    match choose(backend, table.samples as u64, quiet)? {
+        Some(mut ctx) => ctx.evaluate(table, &mut pos, vel.as_deref_mut())?,
+        None => cpu::evaluate(table, &mut pos, vel.as_deref_mut())?,
+    }
+    Ok((pos, vel))
+}
+
 fn is_hair(path: &Path, bytes: &[u8]) -> bool {
     path.extension().is_some_and(|e| e.eq_ignore_ascii_case("hair")) || bytes.starts_with(b"HAIR")
 }
 
-/// Reads and builds every curve of `path`, naming the file in every error.
-pub fn load(path: &Path, a: &EvalArgs, progress: &mut Progress) -> Result<Loaded, Failure> {
+/// A read input: the curves as a batch source, in flat arrays where the
+/// format has them (`.hair`), and what output formats need from it.
+pub enum Input {
+    /// A `.hair` file: one spec for every strand.
+    Hair { file: HairFile, spec: Spec, template: CurveSpec },
+    /// The JSON contract.
+    Json(Vec<CurveSpec>),
+}
+
+/// Reads `path`, naming the file in every error.
+pub fn read(path: &Path, a: &EvalArgs) -> Result<Input, Failure> {
     let file = path.display();
     let bytes = std::fs::read(path).map_err(|e| Failure(format!("{file}: cannot read: {e}")))?;
-    let (specs, hair) = if is_hair(path, &bytes) {
+    if is_hair(path, &bytes) {
         let hair = HairFile::parse(&bytes).map_err(|e| Failure(format!("{file}: {e}")))?;
         let template = hair_template(a)?;
-        let specs = hair
-            .strands()
-            .map(|s| CurveSpec { points: s.iter().map(|p| p.iter().map(|&x| f64::from(x)).collect()).collect(), ..template.clone() })
-            .collect();
-        (specs, Some(hair))
+        let spec = template.spec(0).map_err(|e| Failure(format!("{file}: strand {e}")))?;
+        Ok(Input::Hair { file: hair, spec, template })
     } else {
         let text = std::str::from_utf8(&bytes).map_err(|e| Failure(format!("{file}: not UTF-8 JSON: {e}")))?;
-        (spec::parse(text).map_err(|e| Failure(format!("{file}: {e}")))?.curves, None)
-    };
-    progress.stage("building", specs.len() as u64);
-    let mut curves = Vec::with_capacity(specs.len());
-    let mut samplings = Vec::with_capacity(specs.len());
-    let what = if hair.is_some() { "strand " } else { "" };
-    for (i, s) in specs.iter().enumerate() {
-        let c = s.build(i).map_err(|e| Failure(format!("{file}: {what}{e}")))?;
-        samplings.push(s.sampling().map_err(|e| Failure(format!("{file}: {what}curve {i}: {e}")))?);
-        curves.push(c);
-        progress.inc(1);
+        Ok(Input::Json(spec::parse(text).map_err(|e| Failure(format!("{file}: {e}")))?.curves))
     }
-    Ok(Loaded { curves, samplings, specs, hair })
 }
 
 fn format_of(a: &EvalArgs) -> Format {
@@ -153,131 +181,132 @@ fn format_of(a: &EvalArgs) -> Format {
     })
 }
 
-/// Evaluates `table` on the chosen backend; says which on stderr unless quiet.
-pub fn evaluate(table: &SegmentTable, backend: Backend, derivatives: bool, quiet: bool) -> Result<(Vec<Vec4>, Option<Vec<Vec4>>), Failure> {
-    let mut pos = vec![Vec4::ZERO; table.samples];
-    let mut vel = derivatives.then(|| vec![Vec4::ZERO; table.samples]);
+/// Whether this machine may have a hardware GPU, judged without loading a
+/// driver: on Linux every GPU driver exposes a render node or, for NVIDIA's,
+/// `/dev/nvidia*`; elsewhere assume it may.
+fn may_have_hardware_gpu() -> bool {
+    if !cfg!(target_os = "linux") {
+        return true;
+    }
+    let has = |dir: &str, prefix: &str| std::fs::read_dir(dir).is_ok_and(|d| d.flatten().any(|e| e.file_name().to_string_lossy().starts_with(prefix)));
+    has("/dev/dri", "renderD") || has("/dev", "nvidia")
+}
+
+/// The backend for a job of `samples` samples; says which on stderr unless quiet.
+///
+/// `auto` uses the GPU only on a hardware adapter (or the one
+/// `WGPU_ADAPTER_NAME` names) and only from [`AUTO_GPU_MIN_SAMPLES`]
+/// samples; it never picks a CPU rasterizer such as lavapipe on its own,
+/// since the CPU path is faster than one.
+pub fn choose(backend: Backend, samples: u64, quiet: bool) -> Result<Option<GpuContext>, Failure> {
     let note = |s: String| {
         if !quiet {
             eprintln!("splajn: {s}");
         }
     };
-    let gpu = match backend {
-        Backend::Cpu => None,
-        Backend::Gpu => Some(GpuContext::new(GpuOptions::default()).map_err(|e| Failure(format!("--backend gpu: {e}")))?),
-        Backend::Auto if table.samples < AUTO_GPU_MIN_SAMPLES => {
-            note(format!("backend cpu: {} samples are too few to gain from the GPU (below {AUTO_GPU_MIN_SAMPLES})", table.samples));
-            None
-        }
-        Backend::Auto => match GpuContext::new(GpuOptions::default()) {
-            Ok(c) => Some(c),
-            Err(e) => {
-                note(format!("backend cpu: {e}"));
-                None
-            }
-        },
+    let gpu_note = |ctx: &GpuContext| {
+        let i = ctx.adapter_info();
+        let hint = if i.device_type == wgpu::DeviceType::Cpu { "; it is a CPU rasterizer, so --backend cpu is faster here" } else { "" };
+        note(format!("backend gpu: {} ({:?}, {:?}) for {samples} samples{hint}", i.name, i.device_type, i.backend));
     };
-    match gpu {
-        Some(mut ctx) => {
-            let i = ctx.adapter_info();
-            let hint = if i.device_type == wgpu::DeviceType::Cpu { "; it is a CPU rasterizer, so --backend cpu is faster here" } else { "" };
-            note(format!("backend gpu: {} ({:?}, {:?}) for {} samples{hint}", i.name, i.device_type, i.backend, table.samples));
-            ctx.evaluate(table, &mut pos, vel.as_deref_mut())?;
+    let named = std::env::var("WGPU_ADAPTER_NAME").is_ok_and(|n| !n.is_empty());
+    match backend {
+        Backend::Cpu => {
+            note(format!("backend cpu ({} threads) for {samples} samples", rayon::current_num_threads()));
+            Ok(None)
         }
-        None => {
-            if backend == Backend::Cpu {
-                note(format!("backend cpu ({} threads) for {} samples", rayon::current_num_threads(), table.samples));
+        Backend::Gpu => {
+            let ctx = GpuContext::new(GpuOptions::default()).map_err(|e| Failure(format!("--backend gpu: {e}")))?;
+            gpu_note(&ctx);
+            Ok(Some(ctx))
+        }
+        Backend::Auto if samples < AUTO_GPU_MIN_SAMPLES as u64 => {
+            note(format!("backend cpu: {samples} samples are too few to gain from the GPU (below {AUTO_GPU_MIN_SAMPLES})"));
+            Ok(None)
+        }
+        Backend::Auto if !named && !may_have_hardware_gpu() => {
+            note("backend cpu: no hardware GPU here (lavapipe, if installed, is slower than the CPU path; --backend gpu uses it)".into());
+            Ok(None)
+        }
+        Backend::Auto => {
+            let hardware = named || adapters().iter().any(|a| a.device_type != wgpu::DeviceType::Cpu);
+            if !hardware {
+                note("backend cpu: only CPU rasterizers found, which are slower than the CPU path (--backend gpu uses them)".into());
+                return Ok(None);
             }
-            cpu::evaluate(table, &mut pos, vel.as_deref_mut())?;
+            match GpuContext::new(GpuOptions::default()) {
+                Ok(ctx) => {
+                    gpu_note(&ctx);
+                    Ok(Some(ctx))
+                }
+                Err(e) => {
+                    note(format!("backend cpu: {e}"));
+                    Ok(None)
+                }
+            }
         }
     }
-    Ok((pos, vel))
 }
 
-/// Bytes of memory the system reports as available (Linux), if it does.
-fn available_memory() -> Option<u64> {
-    let info = std::fs::read_to_string("/proc/meminfo").ok()?;
-    let line = info.lines().find(|l| l.starts_with("MemAvailable:"))?;
-    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kib * 1024)
-}
-
-/// Refuses a job whose samples alone would not fit in memory, instead of
-/// letting the allocation abort the process.
-fn check_memory(table: &SegmentTable, derivatives: bool) -> Result<(), Failure> {
-    let need = table.samples as u64 * 16 * if derivatives { 2 } else { 1 };
-    match available_memory() {
-        Some(have) if need > have => Err(Failure(format!(
-            "the job has {} samples, which need {:.1} GiB, but only {:.1} GiB of memory is available; lower samples_per_segment",
-            table.samples,
-            need as f64 / (1u64 << 30) as f64,
-            have as f64 / (1u64 << 30) as f64
-        ))),
-        _ => Ok(()),
-    }
-}
+/// Samples per chunk on the GPU: large enough that each submit-and-wait
+/// (about 0.1 ms on lavapipe) is small beside the chunk's work.
+const GPU_CHUNK_SAMPLES: usize = 1 << 18;
 
 pub fn run(a: EvalArgs) -> Result<(), Failure> {
     let mut progress = Progress::new(a.quiet);
-    let loaded = load(&a.input, &a, &mut progress)?;
-    let format = format_of(&a);
-    let table = SegmentTable::from_curves(loaded.curves.iter().zip(loaded.samplings.iter().copied()))
-        .map_err(|e| Failure(format!("{}: {e}", a.input.display())))?;
-    check_memory(&table, a.derivatives).map_err(|Failure(m)| Failure(format!("{}: {m}", a.input.display())))?;
-    progress.stage("evaluating", 1);
-    let (pos, vel) = evaluate(&table, a.backend, a.derivatives, a.quiet)?;
-    progress.inc(1);
-    let tess = Tessellation { table: &table, positions: &pos, velocities: vel.as_deref() };
-    tess.check_finite()?;
-    progress.stage("writing", 1);
-    let out = a.output.as_deref();
-    let result = match format {
-        Format::Csv => write_output(out, |w| output::write_csv(w, &tess)),
-        Format::Json => write_output(out, |w| output::write_json(w, &tess)),
-        Format::Bin => write_output(out, |w| output::write_bin(w, &tess)),
-        Format::Ply => write_output(out, |w| output::write_ply(w, &tess)),
-        Format::Obj => write_output(out, |w| output::write_obj(w, &tess)),
-        Format::Hair => {
-            let hair = to_hair(&loaded, &tess);
-            write_output(out, |w| hair.write(w))
+    let input = read(&a.input, &a)?;
+    let file = a.input.display().to_string();
+    let json_specs;
+    let hair_flat;
+    let (source, what, hair): (Box<dyn CurveSource + '_>, &str, Option<&HairFile>) = match &input {
+        Input::Hair { file: h, spec, .. } => {
+            hair_flat = bytemuck::cast_slice::<[f32; 3], f32>(&h.points);
+            let curves = FlatCurves::new(hair_flat, 3, &h.strand_points, Specs::One(spec)).map_err(|e| Failure(format!("{file}: {e}")))?;
+            (Box::new(curves), "strand ", Some(h))
+        }
+        Input::Json(curves) => {
+            json_specs = SpecCurves::new(curves).map_err(|e| Failure(format!("{file}: {e}")))?;
+            (Box::new(json_specs), "", None)
         }
     };
-    progress.finish();
-    result
-}
-
-/// The tessellated strands as a HAIR file; per-point arrays of a HAIR input
-/// are interpolated linearly at each sample's position along its strand.
-fn to_hair(loaded: &Loaded, tess: &Tessellation) -> HairFile {
-    let counts: Vec<u32> = tess.table.curves.iter().map(|c| c.samples as u32).collect();
-    let points: Vec<[f32; 3]> = tess.positions.iter().map(|p| [p.x, p.y, p.z]).collect();
-    // The input point each sample corresponds to: u = segment + t, shifted
-    // by one for open ends and wrapped for closed curves.
-    let params: Vec<Vec<f64>> = (0..tess.table.curves.len())
-        .map(|c| {
-            let (offset, wraps) = loaded.specs[c].point_offset();
-            let n = loaded.specs[c].points.len() as f64;
-            tess.curve_samples(c)
-                .map(|s| {
-                    let x = offset as f64 + s.segment as f64 + s.t;
-                    if wraps && x >= n { x - n } else { x }
-                })
-                .collect()
+    let batch = Batch::new(source.as_ref()).map_err(|e| Failure(format!("{file}: {e}")))?;
+    let samples = batch.layout().samples;
+    let mut gpu = choose(a.backend, samples, a.quiet)?;
+    let chunk_samples = if gpu.is_some() { GPU_CHUNK_SAMPLES } else { CHUNK_SAMPLES };
+    let engine = match gpu.as_mut() {
+        Some(ctx) => Engine::Gpu(std::sync::Mutex::new(ctx)),
+        None => Engine::Cpu,
+    };
+    let d = a.derivatives;
+    let offset = match &input {
+        Input::Hair { template, .. } => template.point_offset(),
+        Input::Json(_) => (0, false),
+    };
+    let encoder: Box<dyn Encoder> = match format_of(&a) {
+        Format::Csv => Box::new(encode::Csv { derivatives: d }),
+        Format::Json => Box::new(encode::Json { derivatives: d }),
+        Format::Bin => Box::new(encode::Bin { derivatives: d }),
+        Format::Ply => Box::new(encode::Ply { ascii: a.ascii }),
+        Format::Obj => Box::new(encode::Obj),
+        Format::Hair => Box::new(encode::Hair::new(hair, offset)),
+    };
+    let options = StreamOptions { evaluate: true, derivatives: d, sections: 1, chunk_samples };
+    progress.stage("evaluating", samples);
+    // An invalid curve stops the stream; it is reported against the input.
+    let mut bad_curve = None;
+    let result = write_output(a.output.as_deref(), |w| {
+        encode::write(&batch, &engine, encoder.as_ref(), options, w, &mut |n| progress.inc(n)).map_err(|e| match e {
+            StreamError::Sink(e) => e,
+            StreamError::Spline(e) => {
+                bad_curve = Some(e.to_string());
+                std::io::Error::other("invalid curve")
+            }
+            StreamError::Gpu(e) => std::io::Error::other(e.to_string()),
         })
-        .collect();
-    match &loaded.hair {
-        Some(h) => h.resampled(counts, points, |s, j| params[s][j]),
-        None => HairFile {
-            strand_points: counts,
-            points,
-            thickness: None,
-            transparency: None,
-            colors: None,
-            default_segments: 0,
-            default_thickness: 1.0,
-            default_transparency: 0.0,
-            default_color: [1.0, 1.0, 1.0],
-            info: [0; 88],
-        },
+    });
+    progress.finish();
+    match bad_curve {
+        Some(e) => Err(Failure(format!("{file}: {what}{e}"))),
+        None => result,
     }
 }

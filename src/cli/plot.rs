@@ -9,7 +9,6 @@ use splajn::plot::{self, PlotCurve};
 
 use super::eval::{self, EvalArgs};
 use super::output_file::write_output;
-use super::progress::Progress;
 use crate::{Backend, BasisArg, Failure, Format, KindArg};
 
 #[derive(Args)]
@@ -86,6 +85,7 @@ pub fn curves_picture(input: &std::path::Path, title: Option<&str>) -> Result<St
         format: Some(Format::Csv),
         backend: Backend::Cpu,
         derivatives: false,
+        ascii: false,
         quiet: true,
         kind: KindArg::CatmullRom,
         samples: 8,
@@ -97,7 +97,7 @@ pub fn curves_picture(input: &std::path::Path, title: Option<&str>) -> Result<St
         end: None,
         closed: false,
     };
-    let loaded = eval::load(input, &args, &mut Progress::new(true))?;
+    let loaded = eval::load(input, &args)?;
     let table = splajn::table::SegmentTable::from_curves(loaded.curves.iter().zip(loaded.samplings.iter().copied()))?;
     let (pos, _) = eval::evaluate(&table, Backend::Cpu, false, true)?;
     // The specs built, so their rows are valid points.

@@ -2,6 +2,7 @@
 //! output formats ([`output`]) and Cem Yuksel's HAIR files ([`hair`]).
 
 pub mod hair;
+pub mod encode;
 pub mod output;
 pub mod spec;
 pub mod text;

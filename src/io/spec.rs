@@ -9,12 +9,14 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::batch::{CurveSource, Spec};
 use crate::cardinal::CardinalEnds;
 use crate::curve::Curve;
 use crate::error::SplineError;
 use crate::kochanek::{Tcb, TcbParams};
 use crate::points::{Points, Vector};
 use crate::sampling::Sampling;
+use crate::spline::Spline;
 use crate::tangents::{EndCondition, GlobalEnds};
 
 /// The whole input file.
@@ -191,10 +193,17 @@ impl CurveSpec {
 
     /// Builds curve number `index` (used in messages).
     pub fn build(&self, index: usize) -> Result<Curve, SpecError> {
+        let spec = self.spec(index)?;
+        let points = Points::from_rows(&self.points).map_err(|e| SpecError::Spline(e.in_curve(index)))?;
+        spec.spline.build(&points).map_err(|e| SpecError::Spline(e.in_curve(index)))
+    }
+
+    /// The construction and sampling of curve number `index`, with every
+    /// field checked against its kind and its point count.
+    pub fn spec(&self, index: usize) -> Result<Spec, SpecError> {
         let field = |message: String| SpecError::Field { curve: index, message };
         let wrap = |e: SplineError| SpecError::Spline(e.in_curve(index));
-        self.sampling().map_err(wrap)?;
-        let points = Points::from_rows(&self.points).map_err(wrap)?;
+        let sampling = self.sampling().map_err(wrap)?;
         let global = matches!(self.kind, Kind::Hermite);
         let shaped = matches!(self.kind, Kind::Cardinal | Kind::CatmullRom | Kind::KochanekBartels);
         let misplaced = [
@@ -212,7 +221,7 @@ impl CurveSpec {
         if let Some((name, _)) = misplaced.iter().find(|(_, bad)| *bad) {
             return Err(field(format!("\"{name}\" does not apply to kind {:?}", kind_name(self.kind))));
         }
-        let n = points.len();
+        let n = self.points.len();
         for (name, p) in [("tension", &self.tension), ("bias", &self.bias), ("continuity", &self.continuity)] {
             if let Some(len) = p.as_ref().and_then(OneOrMany::len) {
                 if len != n {
@@ -221,38 +230,35 @@ impl CurveSpec {
             }
         }
         let ends = || self.ends.clone().unwrap_or(EndsSpec::Duplicate).to_ends(self.closed);
-        let curve = match self.kind {
-            Kind::Hermite => {
-                let ends = match (self.periodic, self.closed) {
-                    (Some(_), true) => return Err(field("\"closed\" and \"periodic\" exclude each other".into())),
-                    (Some(_), false) | (None, true) if self.start.is_some() || self.end.is_some() => {
-                        return Err(field("\"start\"/\"end\" do not apply to periodic or closed curves".into()))
-                    }
-                    (Some(Periodic::Cyclic), false) => GlobalEnds::Cyclic,
-                    (Some(Periodic::Acyclic), false) => GlobalEnds::Acyclic,
-                    (None, true) => GlobalEnds::Closed,
-                    (None, false) => GlobalEnds::Ends {
-                        start: self.start.as_ref().map_or(Ok(EndCondition::Natural), EndSpec::to_condition).map_err(wrap)?,
-                        end: self.end.as_ref().map_or(Ok(EndCondition::Natural), EndSpec::to_condition).map_err(wrap)?,
-                    },
-                };
-                Curve::global(&points, ends)
-            }
+        let spline = match self.kind {
+            Kind::Hermite => Spline::Global(match (self.periodic, self.closed) {
+                (Some(_), true) => return Err(field("\"closed\" and \"periodic\" exclude each other".into())),
+                (Some(_), false) | (None, true) if self.start.is_some() || self.end.is_some() => {
+                    return Err(field("\"start\"/\"end\" do not apply to periodic or closed curves".into()))
+                }
+                (Some(Periodic::Cyclic), false) => GlobalEnds::Cyclic,
+                (Some(Periodic::Acyclic), false) => GlobalEnds::Acyclic,
+                (None, true) => GlobalEnds::Closed,
+                (None, false) => GlobalEnds::Ends {
+                    start: self.start.as_ref().map_or(Ok(EndCondition::Natural), EndSpec::to_condition).map_err(wrap)?,
+                    end: self.end.as_ref().map_or(Ok(EndCondition::Natural), EndSpec::to_condition).map_err(wrap)?,
+                },
+            }),
             Kind::HermiteLocal => {
                 let (Some(r0), Some(r1)) = (&self.r0, &self.r1) else {
                     return Err(field("kind \"hermite-local\" needs \"r0\" and \"r1\"".into()));
                 };
-                Curve::local(&points, vector(r0).map_err(wrap)?, vector(r1).map_err(wrap)?)
+                Spline::Local { r0: vector(r0).map_err(wrap)?, r1: vector(r1).map_err(wrap)? }
             }
             Kind::Cardinal => {
-                let t = match &self.tension {
+                let tension = match &self.tension {
                     None => 0.0,
                     Some(OneOrMany::One(t)) => *t,
                     Some(OneOrMany::Many(_)) => return Err(field("a cardinal spline takes one \"tension\" (per-point values are for kochanek-bartels)".into())),
                 };
-                Curve::cardinal(&points, t, ends().map_err(wrap)?)
+                Spline::Cardinal { tension, ends: ends().map_err(wrap)? }
             }
-            Kind::CatmullRom => Curve::catmull_rom(&points, ends().map_err(wrap)?),
+            Kind::CatmullRom => Spline::Cardinal { tension: 0.0, ends: ends().map_err(wrap)? },
             Kind::KochanekBartels => {
                 let zero = OneOrMany::One(0.0);
                 let (t, b, c) = (
@@ -265,10 +271,10 @@ impl CurveSpec {
                 } else {
                     TcbParams::PerPoint((0..n).map(|i| Tcb::new(t.at(i), b.at(i), c.at(i))).collect())
                 };
-                Curve::kochanek_bartels(&points, &params, ends().map_err(wrap)?)
+                Spline::KochanekBartels { params, ends: ends().map_err(wrap)? }
             }
         };
-        curve.map_err(wrap)
+        Ok(Spec { spline, sampling })
     }
 
     /// The input point index that the curve passes at `u = 0` (1 for open
@@ -290,6 +296,39 @@ pub fn kind_name(k: Kind) -> &'static str {
         Kind::Cardinal => "cardinal",
         Kind::CatmullRom => "catmull-rom",
         Kind::KochanekBartels => "kochanek-bartels",
+    }
+}
+
+/// The curves of a parsed input as a batch source: the specs are checked
+/// up front (errors name the curve), the points when each curve is built.
+pub struct SpecCurves<'a> {
+    curves: &'a [CurveSpec],
+    specs: Vec<Spec>,
+}
+
+impl<'a> SpecCurves<'a> {
+    /// Checks every curve's fields.
+    pub fn new(curves: &'a [CurveSpec]) -> Result<Self, SpecError> {
+        let specs = curves.iter().enumerate().map(|(i, c)| c.spec(i)).collect::<Result<_, _>>()?;
+        Ok(SpecCurves { curves, specs })
+    }
+}
+
+impl CurveSource for SpecCurves<'_> {
+    fn len(&self) -> usize {
+        self.curves.len()
+    }
+    fn dim(&self, i: usize) -> usize {
+        self.curves[i].points.first().map_or(3, Vec::len)
+    }
+    fn point_count(&self, i: usize) -> usize {
+        self.curves[i].points.len()
+    }
+    fn points(&self, i: usize, points: &mut Points) -> Result<(), SplineError> {
+        points.refill_rows(&self.curves[i].points)
+    }
+    fn spec(&self, i: usize) -> &Spec {
+        &self.specs[i]
     }
 }
 
