@@ -71,3 +71,61 @@ pub fn interpolated_points(curve: &Curve) -> Vec<glam::Vec3> {
     }
     pts
 }
+
+/// xorshift64*, so the groom is the same on every machine.
+struct GroomRng(u64);
+
+impl GroomRng {
+    fn next(&mut self) -> f32 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        ((self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 40) as f32) / (1u64 << 24) as f32
+    }
+}
+
+/// The example groom: `strands` strands of `per_strand` points on a unit
+/// hemisphere, drooping under gravity, thinning to the tip, with
+/// thickness and colour per point (`examples/make_groom.rs` writes it).
+#[must_use]
+pub fn groom(strands: usize, per_strand: usize) -> crate::io::hair::HairFile {
+    let mut rng = GroomRng(0x5eed_1234_abcd_0001);
+    let (mut points, mut thickness, mut colors) = (Vec::new(), Vec::new(), Vec::new());
+    for _ in 0..strands {
+        // A root on the upper hemisphere, growing along the normal.
+        let (theta, z) = (rng.next() * std::f32::consts::TAU, rng.next() * 0.9 + 0.1);
+        let r = (1.0 - z * z).sqrt();
+        let normal = [r * theta.cos(), z, r * theta.sin()];
+        let mut p = normal;
+        let mut dir = normal;
+        let length = 0.6 + 0.4 * rng.next();
+        let step = length / (per_strand - 1) as f32;
+        let shade = 0.3 + 0.2 * rng.next();
+        for i in 0..per_strand {
+            points.push(p);
+            let f = i as f32 / (per_strand - 1) as f32;
+            thickness.push(0.02 * (1.0 - 0.8 * f));
+            colors.push([shade + 0.2 * f, shade * 0.7, shade * 0.4]);
+            // Gravity bends the direction down; a little noise curls it.
+            dir = [dir[0] + 0.05 * (rng.next() - 0.5), dir[1] - 0.25, dir[2] + 0.05 * (rng.next() - 0.5)];
+            let len = (dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]).sqrt();
+            dir = dir.map(|d| d / len);
+            p = [p[0] + dir[0] * step, p[1] + dir[1] * step, p[2] + dir[2] * step];
+        }
+    }
+    let mut info = [0u8; 88];
+    let text = b"splajn example groom (examples/make_groom.rs)";
+    info[..text.len()].copy_from_slice(text);
+    crate::io::hair::HairFile {
+        strand_points: vec![per_strand as u32; strands],
+        points,
+        thickness: Some(thickness),
+        transparency: None,
+        colors: Some(colors),
+        default_segments: (per_strand - 1) as u32,
+        default_thickness: 0.02,
+        default_transparency: 0.0,
+        default_color: [0.4, 0.3, 0.2],
+        info,
+    }
+}
