@@ -70,19 +70,20 @@ impl Spline {
     pub fn build(&self, points: &Points) -> Result<Curve> {
         let mut segments = Vec::with_capacity(self.segment_count(points.len()));
         self.segments_into(points, &mut Workspace::default(), &mut segments)?;
+        check_segments(&segments)?;
         Ok(Curve::from_segments(points.dim(), segments))
     }
 
-    /// Appends the checked segments of the curve through `points` to `out`.
+    /// Appends the segments of the curve through `points` to `out`,
+    /// unchecked: the batch checks them as it builds the table rows
+    /// (`TableBuilder::push_curve`), the per-curve API in [`Spline::build`].
     pub(crate) fn segments_into(&self, points: &Points, ws: &mut Workspace, out: &mut Vec<Segment>) -> Result<()> {
-        let first = out.len();
         match self {
-            Spline::Global(ends) => global_segments(points, ends, &mut ws.tangents, out)?,
-            Spline::Local { r0, r1 } => local_segments(points, *r0, *r1, LOCAL_GROWTH_LIMIT, out)?,
-            Spline::Cardinal { tension, ends } => cardinal_segments(points, *tension, ends, out)?,
-            Spline::KochanekBartels { params, ends } => kochanek_segments(points, params, ends, out)?,
+            Spline::Global(ends) => global_segments(points, ends, &mut ws.tangents, out),
+            Spline::Local { r0, r1 } => local_segments(points, *r0, *r1, LOCAL_GROWTH_LIMIT, out),
+            Spline::Cardinal { tension, ends } => cardinal_segments(points, *tension, ends, out),
+            Spline::KochanekBartels { params, ends } => kochanek_segments(points, params, ends, out),
         }
-        check_segments(&out[first..])
     }
 }
 

@@ -122,6 +122,17 @@ pub struct TableBuilder {
     pub table: SegmentTable,
     /// The index in `table.bases` of each cardinal scale seen, by its bits.
     basis_index: HashMap<u64, u32>,
+    /// The last basis looked up: consecutive segments nearly always share one.
+    last: Option<(Basis, BasisInfo)>,
+}
+
+/// What the row checks need of a basis, computed once per basis.
+#[derive(Debug, Clone, Copy)]
+struct BasisInfo {
+    index: u32,
+    matrix: crate::basis::Matrix4,
+    /// The largest absolute entry.
+    entries: f64,
 }
 
 impl TableBuilder {
@@ -132,70 +143,96 @@ impl TableBuilder {
         self.table.samples = 0;
         self.table.bases.clear();
         self.basis_index.clear();
+        self.last = None;
     }
 
-    /// Appends the rows of one curve, sampled with `sampling`. Errors name
-    /// the segment, not the curve (the caller knows which curve it is).
-    pub fn push_curve(&mut self, dim: usize, segments: &[Segment], sampling: Sampling) -> Result<()> {
+    /// The index of `basis` in the table (added if new), with its matrix.
+    fn basis(&mut self, basis: Basis) -> BasisInfo {
+        if let Some((b, info)) = self.last {
+            if b == basis {
+                return info;
+            }
+        }
         let table = &mut self.table;
         if table.bases.is_empty() {
             table.bases.push(GpuBasis { rows: to_rows(&Basis::Hermite) });
         }
+        let index = match basis {
+            Basis::Hermite => 0,
+            Basis::Cardinal { s } => *self.basis_index.entry(s.to_bits()).or_insert_with(|| {
+                table.bases.push(GpuBasis { rows: to_rows(&basis) });
+                (table.bases.len() - 1) as u32
+            }),
+        };
+        let matrix = basis.matrix();
+        let info = BasisInfo { index, matrix, entries: matrix.iter().flatten().fold(0.0f64, |a, b| a.max(b.abs())) };
+        self.last = Some((basis, info));
+        info
+    }
+
+    /// Appends the rows of one curve, sampled with `sampling`. Errors name
+    /// the segment, not the curve (the caller knows which curve it is).
+    /// Checks every segment: finite geometry whose f32 evaluation cannot
+    /// overflow.
+    pub fn push_curve(&mut self, dim: usize, segments: &[Segment], sampling: Sampling) -> Result<()> {
+        if self.table.bases.is_empty() {
+            self.basis(Basis::Hermite);
+        }
         let m = segments.len();
-        let next = table.samples as u64;
+        let next = self.table.samples as u64;
         let samples = sampling.count(m)? as u64;
         if next + samples > MAX_SAMPLES {
             return Err(SplineError::TooManySamples { samples: next + samples, max: MAX_SAMPLES });
         }
-        table.curves.push(CurveRange { dim, first_segment: table.segments.len(), segments: m, first_sample: next as usize, samples: samples as usize });
-        table.segments.reserve(m);
+        let first_segment = self.table.segments.len();
+        self.table.curves.push(CurveRange { dim, first_segment, segments: m, first_sample: next as usize, samples: samples as usize });
+        self.table.segments.reserve(m);
         let mut next = next as u32;
         for (i, seg) in segments.iter().enumerate() {
-            let basis = match seg.basis {
-                Basis::Hermite => 0,
-                b @ Basis::Cardinal { s } => *self.basis_index.entry(s.to_bits()).or_insert_with(|| {
-                    table.bases.push(GpuBasis { rows: to_rows(&b) });
-                    (table.bases.len() - 1) as u32
-                }),
-            };
+            let info = self.basis(seg.basis);
             let (origin, g) = seg.relative_geometry();
-            check_f32_range(seg, origin, &g).map_err(|value| SplineError::Overflow { segment: i, value })?;
+            if let Err(value) = check_f32_range(seg, &info, origin, &g) {
+                self.table.curves.pop();
+                self.table.segments.truncate(first_segment);
+                return Err(SplineError::Overflow { segment: i, value });
+            }
             let count = sampling.segment_count(i, m);
-            table.segments.push(GpuSegment {
+            self.table.segments.push(GpuSegment {
                 geometry: g.map(to_f32),
                 origin: to_f32(origin),
-                basis,
+                basis: info.index,
                 first_sample: next,
                 count,
                 divisor: sampling.per_segment(),
             });
             next += count;
         }
-        table.samples = next as usize;
+        self.table.samples = next as usize;
         Ok(())
     }
 }
 
-/// Checks that every f32 intermediate of the segment's evaluation fits:
-/// the products and partial sums of `M · G`, Horner, the derivative's
-/// factor 3 all stay below 64 times the magnitudes checked here, so they
-/// must fit f32 with that margin. A matrix entry alone can overflow f32
-/// too (a huge scale s), and inf · 0 would be NaN. Returns the offending
-/// magnitude.
+/// Checks that the segment is finite and that every f32 intermediate of
+/// its evaluation fits: the products and partial sums of `M · G`, Horner,
+/// the derivative's factor 3 all stay below 64 times the magnitudes
+/// checked here, so they must fit f32 with that margin. A matrix entry
+/// alone can overflow f32 too (a huge scale s), and inf · 0 would be NaN.
+/// Returns the offending value.
 #[inline]
-fn check_f32_range(seg: &Segment, origin: glam::DVec4, g: &[glam::DVec4; 4]) -> std::result::Result<(), f64> {
-    let mat = seg.basis.matrix();
-    let entries = match seg.basis {
-        Basis::Hermite => 3.0,
-        Basis::Cardinal { .. } => mat.iter().flatten().fold(0.0f64, |a, b| a.max(b.abs())),
-    };
-    // A cheap bound first: every checked magnitude is at most 16 · |G| · max(|M|, 1)
-    // (four products per row, four rows), or |origin|, or an entry.
+fn check_f32_range(seg: &Segment, basis: &BasisInfo, origin: glam::DVec4, g: &[glam::DVec4; 4]) -> std::result::Result<(), f64> {
+    if let Some(v) = seg.geometry.iter().find(|v| !v.is_finite()) {
+        return Err(v.to_array().into_iter().find(|x| !x.is_finite()).unwrap_or(f64::NAN));
+    }
+    let entries = basis.entries;
+    // A cheap bound first: every checked magnitude is at most
+    // 16 · |G| · max(|M|, 1) (four products per row, four rows), |origin|,
+    // or an entry.
     let gmax = g.iter().map(|v| v.abs().max_element()).fold(0.0, f64::max);
     let cheap = (16.0 * gmax * entries.max(1.0)).max(origin.abs().max_element()).max(entries);
     if cheap <= F32_SAFE {
         return Ok(());
     }
+    let mat = &basis.matrix;
     let c = seg.coefficients().map(|c| c.abs());
     let products = (0..4)
         .map(|r| (0..4).map(|j| g[j].abs() * mat[r][j].abs()).fold(glam::DVec4::ZERO, |a, b| a + b).max_element())

@@ -118,11 +118,14 @@ pub fn write(
 
 /// Never write NaN: a non-finite sample is a bug upstream.
 fn check_finite(piece: &Piece<'_>) -> io::Result<()> {
-    let bad = piece.positions.iter().chain(piece.velocities.unwrap_or(&[])).position(|v| !v.is_finite());
-    match bad {
-        None => Ok(()),
-        Some(i) => Err(io::Error::new(io::ErrorKind::InvalidData, format!("sample {} is not finite", piece.first_sample + (i % piece.positions.len().max(1)) as u64))),
+    for data in std::iter::once(piece.positions).chain(piece.velocities) {
+        // A flat pass the compiler vectorises; the search only on failure.
+        if !bytemuck::cast_slice::<Vec4, f32>(data).iter().fold(true, |ok, x| ok & x.is_finite()) {
+            let i = data.iter().position(|v| !v.is_finite()).unwrap_or(0);
+            return Err(io::Error::new(io::ErrorKind::InvalidData, format!("sample {} is not finite", piece.first_sample + i as u64)));
+        }
     }
+    Ok(())
 }
 
 /// The widest curve of the batch (2 for an empty one).
@@ -309,12 +312,30 @@ pub struct Bin {
     pub derivatives: bool,
 }
 
+/// Appends the first `dim` components of every sample as little-endian f32.
 fn push_packed(out: &mut Vec<u8>, samples: &[Vec4], dim: usize) {
-    out.reserve(samples.len() * dim * 4);
-    for v in samples {
-        for x in &v.to_array()[..dim] {
-            out.extend_from_slice(&x.to_le_bytes());
+    let start = out.len();
+    out.resize(start + samples.len() * dim * 4, 0);
+    let dst = &mut out[start..];
+    if cfg!(target_endian = "little") {
+        // Fixed-size copies the compiler turns into a few moves each.
+        match dim {
+            2 => pack::<8>(dst, samples),
+            3 => pack::<12>(dst, samples),
+            _ => pack::<16>(dst, samples),
         }
+    } else {
+        for (d, v) in dst.chunks_exact_mut(4).zip(samples.iter().flat_map(|v| v.to_array().into_iter().take(dim))) {
+            d.copy_from_slice(&v.to_le_bytes());
+        }
+    }
+}
+
+/// The first `B` bytes of every sample's in-memory (little-endian) form.
+#[inline]
+fn pack<const B: usize>(dst: &mut [u8], samples: &[Vec4]) {
+    for (d, v) in dst.chunks_exact_mut(B).zip(samples) {
+        d.copy_from_slice(&bytemuck::bytes_of(v)[..B]);
     }
 }
 

@@ -1,0 +1,120 @@
+//! The streamed output of every format is byte-identical to the output of
+//! the batch evaluated whole through the per-curve API, whatever the chunk
+//! size: chunks of one sample split every curve into pieces and sections.
+
+use glam::Vec4;
+use splajn::batch::{Batch, Engine, FlatCurves, Spec, Specs, StreamOptions, CHUNK_SAMPLES};
+use splajn::io::encode::{self, Encoder};
+use splajn::io::hair::HairFile;
+use splajn::io::output::Tessellation;
+use splajn::table::SegmentTable;
+use splajn::workload::walk;
+use splajn::{cpu, CardinalEnds, Curve, EndCondition, GlobalEnds, Points, Sampling, Spline, Tcb, TcbParams};
+
+/// Strands of every kind, a few long, 3-D, with per-point attributes.
+fn strands() -> (Vec<f32>, Vec<u32>, Vec<Spec>) {
+    let kinds = [
+        Spline::CATMULL_ROM,
+        Spline::Global(GlobalEnds::both(EndCondition::NotAKnot)),
+        Spline::Cardinal { tension: 0.4, ends: CardinalEnds::Closed },
+        Spline::KochanekBartels { params: TcbParams::Uniform(Tcb::new(0.1, -0.2, 0.3)), ends: CardinalEnds::Relaxed },
+        Spline::Cardinal { tension: -0.5, ends: CardinalEnds::Open },
+    ];
+    let (mut flat, mut counts, mut specs) = (Vec::new(), Vec::new(), Vec::new());
+    for i in 0..40 {
+        let n = if i % 13 == 4 { 300 } else { 4 + i % 7 };
+        for p in walk(n, 100 + i as u64) {
+            flat.extend(p.to_array()[..3].iter().map(|&x| x as f32));
+        }
+        counts.push(n as u32);
+        specs.push(Spec { spline: kinds[i % kinds.len()].clone(), sampling: Sampling::uniform(1 + (i % 4) as u32 * 5).unwrap() });
+    }
+    (flat, counts, specs)
+}
+
+/// Every format the command writes, with and without derivatives.
+fn encoders<'a>(hair: &'a HairFile) -> Vec<(String, Box<dyn Encoder + 'a>, bool)> {
+    let mut v: Vec<(String, Box<dyn Encoder>, bool)> = Vec::new();
+    for d in [false, true] {
+        v.push((format!("csv {d}"), Box::new(encode::Csv { derivatives: d }), d));
+        v.push((format!("json {d}"), Box::new(encode::Json { derivatives: d }), d));
+        v.push((format!("bin {d}"), Box::new(encode::Bin { derivatives: d }), d));
+    }
+    v.push(("ply".into(), Box::new(encode::Ply { ascii: false }), false));
+    v.push(("ply ascii".into(), Box::new(encode::Ply { ascii: true }), false));
+    v.push(("obj".into(), Box::new(encode::Obj), false));
+    v.push(("hair".into(), Box::new(encode::Hair::new(Some(hair), (0, false))), false));
+    v
+}
+
+#[test]
+fn every_format_streams_the_same_bytes_as_the_whole_batch() {
+    let (flat, counts, specs) = strands();
+    let n: usize = counts.iter().map(|&c| c as usize).sum();
+    let hair = HairFile {
+        strand_points: counts.clone(),
+        points: flat.chunks(3).map(|p| [p[0], p[1], p[2]]).collect(),
+        thickness: Some((0..n).map(|i| 0.01 + (i % 17) as f32 * 0.001).collect()),
+        transparency: Some((0..n).map(|i| (i % 5) as f32 * 0.2).collect()),
+        colors: Some((0..n).map(|i| [(i % 3) as f32 * 0.5, 0.25, (i % 7) as f32 / 7.0]).collect()),
+        default_segments: 0,
+        default_thickness: 0.02,
+        default_transparency: 0.0,
+        default_color: [0.5, 0.4, 0.3],
+        info: [7; 88],
+    };
+
+    // The whole batch through the per-curve API.
+    let mut at = 0;
+    let curves: Vec<Curve> = counts
+        .iter()
+        .zip(&specs)
+        .map(|(&c, s)| {
+            let rows: Vec<Vec<f64>> = flat[at * 3..(at + c as usize) * 3].chunks(3).map(|p| p.iter().map(|&x| f64::from(x)).collect()).collect();
+            at += c as usize;
+            s.spline.build(&Points::from_rows(&rows).unwrap()).unwrap()
+        })
+        .collect();
+    let table = SegmentTable::from_curves(curves.iter().zip(specs.iter().map(|s| s.sampling))).unwrap();
+    let mut pos = vec![Vec4::ZERO; table.samples];
+    let mut vel = vec![Vec4::ZERO; table.samples];
+    cpu::evaluate(&table, &mut pos, Some(&mut vel)).unwrap();
+
+    let source = FlatCurves::new(&flat, 3, &counts, Specs::PerCurve(&specs)).unwrap();
+    let batch = Batch::new(&source).unwrap();
+    for (name, encoder, d) in encoders(&hair) {
+        let tess = Tessellation { table: &table, positions: &pos, velocities: d.then_some(&vel[..]) };
+        let mut whole = Vec::new();
+        tess.write(encoder.as_ref(), &mut whole).unwrap();
+        for chunk in [1, 7, 100, CHUNK_SAMPLES, usize::MAX] {
+            let options = StreamOptions { evaluate: true, derivatives: d, sections: 1, chunk_samples: chunk };
+            let mut streamed = Vec::new();
+            encode::write(&batch, &Engine::Cpu, encoder.as_ref(), options, &mut streamed, &mut |_| {}).unwrap();
+            assert!(streamed == whole, "{name}, chunks of {chunk}: {} bytes streamed, {} whole", streamed.len(), whole.len());
+        }
+        // The bytes hold the samples: the bin body is the positions (and derivatives) packed.
+        if name.starts_with("bin") {
+            let body = &whole[16 + 8 * counts.len()..];
+            let c0 = &table.curves[0];
+            let want: Vec<u8> = pos[..c0.samples].iter().flat_map(|p| p.to_array()[..3].iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<_>>()).collect();
+            assert_eq!(&body[..want.len()], &want[..]);
+        }
+    }
+}
+
+/// The JSON output parses, and its numbers read back as the f32 samples.
+#[test]
+fn streamed_json_parses_and_holds_the_samples() {
+    let (flat, counts, specs) = strands();
+    let source = FlatCurves::new(&flat, 3, &counts, Specs::PerCurve(&specs)).unwrap();
+    let batch = Batch::new(&source).unwrap();
+    let mut pos = vec![Vec4::ZERO; batch.layout().samples as usize];
+    batch.evaluate(&mut pos, None).unwrap();
+    let mut out = Vec::new();
+    let options = StreamOptions { chunk_samples: 50, ..StreamOptions::DEFAULT };
+    encode::write(&batch, &Engine::Cpu, &encode::Json { derivatives: false }, options, &mut out, &mut |_| {}).unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&out).unwrap();
+    let got: Vec<f32> = v["curves"].as_array().unwrap().iter().flat_map(|c| c["positions"].as_array().unwrap().iter().flat_map(|p| p.as_array().unwrap().iter().map(|x| x.as_f64().unwrap() as f32).collect::<Vec<_>>())).collect();
+    let want: Vec<f32> = pos.iter().flat_map(|p| p.to_array()[..3].to_vec()).collect();
+    assert_eq!(got, want);
+}
