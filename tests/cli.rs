@@ -255,3 +255,27 @@ fn plot_writes_svg_and_png_of_curves_and_bases() {
     }
     assert!(!splajn(&["plot", "-o", tmp("x.svg").to_str().unwrap()]).status.success());
 }
+
+/// A job of 10⁸ samples runs under a 1 GiB address-space cap: its
+/// positions alone would take 1.6 GB unstreamed, so memory must not grow
+/// with the samples.
+#[test]
+fn a_job_larger_than_memory_streams_under_an_address_space_cap() {
+    const CAP_KIB: u64 = 1 << 20;
+    let (curves, per_segment) = (10_000u64, 5_000u64);
+    let samples = curves * (2 * per_segment + 1);
+    assert!(samples * 16 > CAP_KIB * 1024, "the job must not fit unstreamed");
+    let curve = format!(r#"{{"kind": "catmull-rom", "samples_per_segment": {per_segment}, "points": [[0,0,0],[1,2,0],[3,1,1]]}}"#);
+    let text = format!("{{\"curves\": [{}]}}", vec![curve; curves as usize].join(",\n"));
+    let input = write("huge-job.json", &text);
+    let out = Command::new("sh")
+        .arg("-c")
+        .arg(format!("ulimit -v {CAP_KIB} && exec \"$0\" eval \"$1\" --format bin --backend cpu -q | wc -c"))
+        .arg(env!("CARGO_BIN_EXE_splajn"))
+        .arg(&input)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let bytes: u64 = String::from_utf8_lossy(&out.stdout).trim().parse().unwrap();
+    assert_eq!(bytes, 16 + 8 * curves + samples * 3 * 4);
+}
