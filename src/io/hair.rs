@@ -57,6 +57,12 @@ pub enum HairError {
     NonFinite { strand: usize, point: usize, axis: usize, value: f32 },
     #[error("strand {strand} has {points} points; a tessellated strand may have at most 65536")]
     StrandTooLong { strand: usize, points: usize },
+    /// `default segments + 1` must count the points of a strand in a u32.
+    #[error("the header's default of {segments} segments per strand gives more points per strand than a u32 counts")]
+    DefaultSegments { segments: u32 },
+    /// Memory for an array the file's sizes ask for could not be had.
+    #[error("the {what} needs {bytes} bytes of memory, which could not be allocated")]
+    OutOfMemory { what: &'static str, bytes: u64 },
 }
 
 struct Reader<'a> {
@@ -74,8 +80,24 @@ impl<'a> Reader<'a> {
     }
     fn f32s(&mut self, what: &'static str, n: usize) -> Result<Vec<f32>, HairError> {
         let raw = self.take(what, n.saturating_mul(4))?;
-        Ok(raw.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect())
+        let mut v = reserved(what, raw.len() / 4)?;
+        v.extend(raw.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])));
+        Ok(v)
     }
+}
+
+/// An empty vector with room for `n` items, or a clear error instead of the
+/// allocator's abort. Every caller has first bounded `n` by the file's length.
+fn reserved<T>(what: &'static str, n: usize) -> Result<Vec<T>, HairError> {
+    let mut v = Vec::new();
+    v.try_reserve_exact(n).map_err(|_| HairError::OutOfMemory { what, bytes: (n as u64).saturating_mul(std::mem::size_of::<T>() as u64) })?;
+    Ok(v)
+}
+
+/// Bytes of `count` items of `size` bytes each, saturated at `usize::MAX`
+/// (which no file has, so the truncation check refuses it).
+fn bytes_of(count: u64, size: u64) -> usize {
+    usize::try_from(count.saturating_mul(size)).unwrap_or(usize::MAX)
 }
 
 fn u32_at(b: &[u8], at: usize) -> u32 {
@@ -85,8 +107,10 @@ fn f32_at(b: &[u8], at: usize) -> f32 {
     f32::from_bits(u32_at(b, at))
 }
 
-fn triples(v: Vec<f32>) -> Vec<[f32; 3]> {
-    v.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect()
+fn triples(what: &'static str, v: Vec<f32>) -> Result<Vec<[f32; 3]>, HairError> {
+    let mut out = reserved(what, v.len() / 3)?;
+    out.extend(v.chunks_exact(3).map(|c| [c[0], c[1], c[2]]));
+    Ok(out)
 }
 
 impl HairFile {
@@ -98,28 +122,63 @@ impl HairFile {
         if &magic != b"HAIR" {
             return Err(HairError::BadMagic(magic));
         }
-        let (strands, point_count, arrays) = (u32_at(h, 4) as usize, u32_at(h, 8), u32_at(h, 12));
+        let (strands, point_count, arrays) = (u32_at(h, 4), u32_at(h, 8), u32_at(h, 12));
         let default_segments = u32_at(h, 16);
         let mut info = [0u8; 88];
         info.copy_from_slice(&h[40..128]);
-        let strand_points: Vec<u32> = if arrays & SEGMENTS_BIT != 0 {
-            let raw = r.take("segments array", strands.saturating_mul(2))?;
-            raw.chunks_exact(2).map(|c| u32::from(u16::from_le_bytes([c[0], c[1]])) + 1).collect()
-        } else {
-            vec![default_segments + 1; strands]
+        // Every size comes from the header, so each is checked against the
+        // file's length before anything is allocated: a 128-byte file may
+        // claim 2^31 strands.
+        let segments_raw = if arrays & SEGMENTS_BIT != 0 { Some(r.take("segments array", bytes_of(u64::from(strands), 2))?) } else { None };
+        let counted: u64 = match segments_raw {
+            Some(raw) => raw.chunks_exact(2).map(|c| u64::from(u16::from_le_bytes([c[0], c[1]])) + 1).sum(),
+            None => {
+                // In u64: 0xFFFFFFFF + 1 must not wrap to 0 points per strand.
+                let per_strand = u64::from(default_segments) + 1;
+                if per_strand > u64::from(u32::MAX) {
+                    return Err(HairError::DefaultSegments { segments: default_segments });
+                }
+                u64::from(strands) * per_strand
+            }
         };
-        let counted: u64 = strand_points.iter().map(|&p| u64::from(p)).sum();
         if counted != u64::from(point_count) {
             return Err(HairError::PointCount { header: point_count, counted });
         }
         if arrays & POINTS_BIT == 0 {
             return Err(HairError::NoPoints);
         }
+        // All flagged arrays must fit in the rest of the file before any is read.
+        let n = u64::from(point_count);
+        let arrays_len = [(POINTS_BIT, 12), (THICKNESS_BIT, 4), (TRANSPARENCY_BIT, 4), (COLORS_BIT, 12)]
+            .iter()
+            .filter(|(bit, _)| arrays & bit != 0)
+            .fold(0u64, |acc, (_, size)| acc.saturating_add(n.saturating_mul(*size)));
+        let rest = (bytes.len() - r.at) as u64;
+        if arrays_len > rest {
+            // Name the first array that does not fit, as a sequential read would.
+            let mut at = r.at as u64;
+            for (bit, size, what) in [(POINTS_BIT, 12, "points array"), (THICKNESS_BIT, 4, "thickness array"), (TRANSPARENCY_BIT, 4, "transparency array"), (COLORS_BIT, 12, "color array")] {
+                if arrays & bit == 0 {
+                    continue;
+                }
+                let needed = n.saturating_mul(size);
+                if at.saturating_add(needed) > bytes.len() as u64 {
+                    return Err(HairError::Truncated { what, offset: at as usize, needed: bytes_of(n, size), len: bytes.len() });
+                }
+                at += needed;
+            }
+        }
+        // Bounded now: every strand has at least one point, 12 bytes each.
+        let mut strand_points: Vec<u32> = reserved("strand list", strands as usize)?;
+        match segments_raw {
+            Some(raw) => strand_points.extend(raw.chunks_exact(2).map(|c| u32::from(u16::from_le_bytes([c[0], c[1]])) + 1)),
+            None => strand_points.resize(strands as usize, default_segments + 1),
+        }
         let n = point_count as usize;
-        let points = triples(r.f32s("points array", n.saturating_mul(3))?);
+        let points = triples("points array", r.f32s("points array", n.saturating_mul(3))?)?;
         let thickness = (arrays & THICKNESS_BIT != 0).then(|| r.f32s("thickness array", n)).transpose()?;
         let transparency = (arrays & TRANSPARENCY_BIT != 0).then(|| r.f32s("transparency array", n)).transpose()?;
-        let colors = (arrays & COLORS_BIT != 0).then(|| r.f32s("color array", n.saturating_mul(3)).map(triples)).transpose()?;
+        let colors = (arrays & COLORS_BIT != 0).then(|| r.f32s("color array", n.saturating_mul(3)).and_then(|v| triples("color array", v))).transpose()?;
         let file = HairFile {
             strand_points,
             points,
@@ -284,5 +343,56 @@ mod tests {
         assert!(matches!(HairFile::parse(&bad), Err(HairError::BadMagic(_))));
         bytes[8] = 9;
         assert!(matches!(HairFile::parse(&bytes), Err(HairError::PointCount { header: 9, counted: 5 })));
+    }
+
+    fn header(strands: u32, points: u32, arrays: u32, default_segments: u32) -> Vec<u8> {
+        let mut h = vec![0u8; 128];
+        h[..4].copy_from_slice(b"HAIR");
+        for (at, v) in [(4, strands), (8, points), (12, arrays), (16, default_segments)] {
+            h[at..at + 4].copy_from_slice(&v.to_le_bytes());
+        }
+        h
+    }
+
+    /// Regression (issue 10): this 128-byte header allocated 8 GB of
+    /// strand counts before it said "truncated".
+    #[test]
+    fn hair_header_bomb_is_refused_before_allocating() {
+        let bomb = header(1 << 31, 1 << 31, POINTS_BIT, 0);
+        let start = std::time::Instant::now();
+        let e = HairFile::parse(&bomb).unwrap_err();
+        assert!(matches!(e, HairError::Truncated { what: "points array", offset: 128, len: 128, .. }), "{e}");
+        assert!(e.to_string().contains("25769803776 bytes"), "{e}");
+        assert!(start.elapsed() < std::time::Duration::from_millis(100));
+        // The same with every array flagged, and with a segments array.
+        let e = HairFile::parse(&header(u32::MAX, u32::MAX, 0x1e, 0)).unwrap_err();
+        assert!(matches!(e, HairError::Truncated { what: "points array", .. }), "{e}");
+        let e = HairFile::parse(&header(u32::MAX, u32::MAX, 0x1f, 0)).unwrap_err();
+        assert!(matches!(e, HairError::Truncated { what: "segments array", .. }), "{e}");
+    }
+
+    /// Regression (issue 10): 0xFFFFFFFF default segments wrapped to 0
+    /// points per strand.
+    #[test]
+    fn hair_default_segments_do_not_wrap() {
+        let e = HairFile::parse(&header(1, 0, POINTS_BIT, u32::MAX)).unwrap_err();
+        assert_eq!(e, HairError::DefaultSegments { segments: u32::MAX });
+        // Two strands of 2^31 points each are 2^32 points: more than the header's u32.
+        let e = HairFile::parse(&header(2, 0, POINTS_BIT, (1 << 31) - 1)).unwrap_err();
+        assert_eq!(e, HairError::PointCount { header: 0, counted: 1 << 32 });
+    }
+
+    #[test]
+    fn hair_with_default_segments_parses() {
+        let mut bytes = header(2, 4, POINTS_BIT | THICKNESS_BIT, 1);
+        for i in 0..12 {
+            bytes.extend_from_slice(&(i as f32).to_le_bytes());
+        }
+        let short = bytes.clone();
+        assert!(matches!(HairFile::parse(&short), Err(HairError::Truncated { what: "thickness array", offset: 176, needed: 16, .. })));
+        bytes.extend_from_slice(&[0u8; 16]);
+        let f = HairFile::parse(&bytes).unwrap();
+        assert_eq!(f.strand_points, vec![2, 2]);
+        assert_eq!(f.points[3], [9.0, 10.0, 11.0]);
     }
 }
