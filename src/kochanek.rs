@@ -31,7 +31,9 @@ impl Tcb {
     }
 
     fn check(&self) -> Result<()> {
-        finite("the tension", self.tension)?;
+        // One tension rule for cardinal and Kochanek–Bartels: the scale
+        // (1 − T)/2 of both tangent formulas must not be negative.
+        crate::cardinal::scale_of_tension(self.tension)?;
         finite("the bias", self.bias)?;
         finite("the continuity", self.continuity)?;
         Ok(())
@@ -139,5 +141,29 @@ impl Curve {
             }
         };
         Curve::checked(points.dim(), segments)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Regression (issue 10): cardinal refused T > 1 but Kochanek–Bartels
+    /// with b = c = 0, the same curve, accepted it.
+    #[test]
+    fn kochanek_bartels_refuses_tension_above_one_like_cardinal() {
+        let p = Points::new(&[[0.0, 0.0], [1.0, 1.0], [2.0, 0.0], [3.0, 1.0]]).unwrap();
+        let cardinal = Curve::cardinal(&p, 1.5, CardinalEnds::Duplicate).unwrap_err();
+        let kb = Curve::kochanek_bartels(&p, &TcbParams::Uniform(Tcb::new(1.5, 0.0, 0.0)), CardinalEnds::Duplicate).unwrap_err();
+        assert_eq!(kb, cardinal);
+        assert_eq!(kb, SplineError::NegativeScale { tension: 1.5, s: -0.25 });
+        let per_point = TcbParams::PerPoint(vec![Tcb::CATMULL_ROM, Tcb::new(1.0 + 1e-12, 0.0, 0.0), Tcb::CATMULL_ROM, Tcb::CATMULL_ROM]);
+        assert!(matches!(Curve::kochanek_bartels(&p, &per_point, CardinalEnds::Open), Err(SplineError::NegativeScale { .. })));
+        // T = 1 (zero tangents) and T < 0 stay allowed, as for cardinal.
+        for t in [1.0, -3.0] {
+            Curve::kochanek_bartels(&p, &TcbParams::Uniform(Tcb::new(t, 0.2, -0.1)), CardinalEnds::Relaxed).unwrap();
+        }
+        let e = Curve::kochanek_bartels(&p, &TcbParams::Uniform(Tcb::new(f64::NAN, 0.0, 0.0)), CardinalEnds::Open).unwrap_err();
+        assert!(matches!(e, SplineError::NonFiniteParameter { what: "the tension", .. }), "{e}");
     }
 }

@@ -7,7 +7,12 @@
 //! [`CurveSpec`] mirrors one entry; [`CurveSpec::build`] turns it into a
 //! [`Curve`] with errors that name the curve and the point.
 
-use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::marker::PhantomData;
+
+use serde::de::value::MapAccessDeserializer;
+use serde::de::{MapAccess, Visitor};
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 use crate::cardinal::CardinalEnds;
 use crate::curve::Curve;
@@ -18,8 +23,11 @@ use crate::sampling::Sampling;
 use crate::tangents::{EndCondition, GlobalEnds};
 
 /// The whole input file.
+// `remote = "Self"`: the derived code becomes inherent functions, and the
+// trait impls (`strict_object!`) accept only a JSON object; derive alone
+// also accepts the fields as an array, which the contract does not.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(remote = "Self", deny_unknown_fields)]
 pub struct Input {
     /// The curves, evaluated and written in this order.
     pub curves: Vec<CurveSpec>,
@@ -62,6 +70,7 @@ pub enum EndsSpec {
     Duplicate,
     Relaxed,
     Bessel,
+    #[serde(deserialize_with = "clamped_ends")]
     Clamped { start: Vec<f64>, end: Vec<f64> },
 }
 
@@ -83,7 +92,7 @@ pub enum OneOrMany {
 
 /// One curve of the contract.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(remote = "Self", deny_unknown_fields)]
 pub struct CurveSpec {
     /// Rows of 2, 3 or 4 numbers, the same width within a curve.
     pub points: Vec<Vec<f64>>,
@@ -121,6 +130,75 @@ pub struct CurveSpec {
     /// Cardinal, Catmull–Rom and Kochanek–Bartels: the ends (default duplicate).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ends: Option<EndsSpec>,
+}
+
+/// A struct of the contract read from a JSON object's entries.
+trait FromMap: Sized {
+    /// What the object is, for "expected …" in messages.
+    const WHAT: &'static str;
+    fn from_map<'de, A: MapAccess<'de>>(map: A) -> Result<Self, A::Error>;
+}
+
+/// Deserializes `T` from a JSON object and nothing else (an array is an
+/// invalid type; serde_json adds the line and column).
+fn from_object<'de, D: Deserializer<'de>, T: FromMap>(d: D) -> Result<T, D::Error> {
+    struct ObjectVisitor<T>(PhantomData<T>);
+    impl<'de, T: FromMap> Visitor<'de> for ObjectVisitor<T> {
+        type Value = T;
+        fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+            write!(f, "{} as a JSON object", T::WHAT)
+        }
+        fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<T, A::Error> {
+            T::from_map(map)
+        }
+    }
+    d.deserialize_map(ObjectVisitor(PhantomData))
+}
+
+/// The trait impls of a `remote = "Self"` struct: Deserialize from an
+/// object only, Serialize as derived.
+macro_rules! strict_object {
+    ($t:ident, $what:literal) => {
+        impl FromMap for $t {
+            const WHAT: &'static str = $what;
+            fn from_map<'de, A: MapAccess<'de>>(map: A) -> Result<Self, A::Error> {
+                // The inherent (derived) function, not the trait's: inherent
+                // functions win path resolution.
+                $t::deserialize(MapAccessDeserializer::new(map))
+            }
+        }
+        impl<'de> Deserialize<'de> for $t {
+            fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+                from_object(d)
+            }
+        }
+        impl Serialize for $t {
+            fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+                $t::serialize(self, s)
+            }
+        }
+    };
+}
+strict_object!(Input, "the input");
+strict_object!(CurveSpec, "a curve");
+
+/// `{"clamped": {"start": [...], "end": [...]}}`: a struct variant, which
+/// derive would also accept as `[start, end]`.
+fn clamped_ends<'de, D: Deserializer<'de>>(d: D) -> Result<(Vec<f64>, Vec<f64>), D::Error> {
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct Clamped {
+        start: Vec<f64>,
+        end: Vec<f64>,
+    }
+    impl FromMap for Clamped {
+        const WHAT: &'static str = "clamped ends";
+        fn from_map<'de, A: MapAccess<'de>>(map: A) -> Result<Self, A::Error> {
+            <Clamped as Deserialize>::deserialize(MapAccessDeserializer::new(map))
+        }
+    }
+    let c: Clamped = from_object(d)?;
+    Ok((c.start, c.end))
 }
 
 /// A contract violation in one curve.
@@ -294,6 +372,7 @@ pub fn kind_name(k: Kind) -> &'static str {
 }
 
 /// Parses the contract; serde's message carries the line and column.
+/// Every struct of the contract must be a JSON object.
 pub fn parse(text: &str) -> Result<Input, serde_json::Error> {
     serde_json::from_str(text)
 }
@@ -343,5 +422,52 @@ mod tests {
         assert!(e.to_string().contains("unknown variant `bezier`"), "{e}");
         let e = parse(r#"{"curves": [{"points": [[0,0],[1,0]], "kind": "hermite", "samples": 2}]}"#).unwrap_err();
         assert!(e.to_string().contains("unknown field `samples`"), "{e}");
+    }
+
+    /// Regression (issue 10): serde derive accepts a struct written as the
+    /// array of its fields; the contract's objects must be objects.
+    #[test]
+    fn spec_objects_given_as_arrays_are_errors() {
+        let e = parse(r#"[[[[[0,0],[1,1]],"hermite",2]]]"#).unwrap_err();
+        assert_eq!(e.to_string(), "invalid type: sequence, expected the input as a JSON object at line 1 column 0");
+        let e = parse(r#"{"curves": [[[[0,0],[1,1]],"hermite",2]]}"#).unwrap_err();
+        assert_eq!(e.to_string(), "invalid type: sequence, expected a curve as a JSON object at line 1 column 12");
+        let e = parse(r#"{"curves": [{"points": [[0,0],[1,1]], "kind": "cardinal", "samples_per_segment": 2,
+                          "ends": {"clamped": [[1, 0], [0, 1]]}}]}"#)
+        .unwrap_err();
+        assert!(e.to_string().starts_with("invalid type: sequence, expected clamped ends as a JSON object at line 2"), "{e}");
+        // Through the trait too, not only through `parse`.
+        assert!(serde_json::from_str::<CurveSpec>(r#"[[[0,0],[1,1]],"hermite",2]"#).is_err());
+        assert!(serde_json::from_value::<Input>(serde_json::json!([[]])).is_err());
+        // Objects still work, and errors inside them keep their position.
+        assert!(parse(r#"{"curves": []}"#).unwrap().curves.is_empty());
+        let e = parse("{\"curves\": [{\"points\": [[0,0]],\n \"kind\": \"hermite\"}]}").unwrap_err();
+        assert!(e.to_string().contains("missing field `samples_per_segment` at line 2"), "{e}");
+        let e = parse(r#"{"curves": [], "extra": 1}"#).unwrap_err();
+        assert!(e.to_string().contains("unknown field `extra`"), "{e}");
+    }
+
+    #[test]
+    fn spec_round_trips_through_serialize() {
+        let text = r#"{"curves":[{"points":[[0.0,0.0],[1.0,1.0]],"kind":"cardinal","samples_per_segment":2,"tension":0.5,"ends":{"clamped":{"start":[1.0,0.0],"end":[0.0,1.0]}}}]}"#;
+        let input = parse(text).unwrap();
+        assert_eq!(serde_json::to_string(&input).unwrap(), text);
+    }
+
+    /// `float_roundtrip`: numbers are read correctly rounded.
+    #[test]
+    fn spec_numbers_are_correctly_rounded() {
+        // Without the feature serde_json reads these one ulp off.
+        let input = parse(r#"{"curves": [{"points": [[1.947700395895162e-169, -1.490143767845386e129], [6.162599865641032e196, 1]], "kind": "hermite", "samples_per_segment": 1}]}"#).unwrap();
+        assert_eq!(input.curves[0].points[0], vec![1.947700395895162e-169, -1.490143767845386e129]);
+        assert_eq!(input.curves[0].points[1][0], 6.162599865641032e196);
+    }
+
+    #[test]
+    fn spec_kochanek_bartels_refuses_tension_above_one_like_cardinal() {
+        for kind in ["cardinal", "kochanek-bartels"] {
+            let e = one(&format!(r#"{{"points": [[0,0],[1,1],[2,0]], "kind": "{kind}", "tension": 1.5, "samples_per_segment": 2}}"#)).unwrap_err();
+            assert_eq!(e.to_string(), "curve 0: tension 1.5 gives a negative scale s = -0.25; the tension must be at most 1");
+        }
     }
 }
