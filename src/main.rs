@@ -70,9 +70,21 @@ enum Command {
     Bench(cli::bench::BenchArgs),
 }
 
-/// The error of a command: printed on stderr, exit code 1.
+/// The error of a command: printed on stderr, exit code 1. An empty
+/// message is [`Failure::broken_pipe`].
 #[derive(Debug)]
 pub struct Failure(pub String);
+
+/// The exit code of a broken pipe, as for a process that SIGPIPE ended.
+const BROKEN_PIPE_EXIT: u8 = 128 + 13;
+
+impl Failure {
+    /// Whoever read stdout has gone (`| head`): exit non-zero, quietly, as
+    /// the Unix convention is.
+    pub fn broken_pipe() -> Self {
+        Failure(String::new())
+    }
+}
 
 impl<E: std::fmt::Display> From<E> for Failure {
     fn from(e: E) -> Self {
@@ -90,8 +102,9 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
+        Err(Failure(message)) if message.is_empty() => ExitCode::from(BROKEN_PIPE_EXIT),
         Err(Failure(message)) => {
-            eprintln!("splajn: error: {message}");
+            cli::note(format_args!("error: {message}"));
             ExitCode::FAILURE
         }
     }

@@ -21,6 +21,50 @@ pub struct PlotCurve<'a> {
     pub label: Option<String>,
 }
 
+/// Bounds that keep the picture of a huge input small (10⁶ curves drew a
+/// 501 MB SVG, and rasterising it aborted): at most this many curves ...
+pub const MAX_CURVES: usize = 2_000;
+/// ... this many points of all lines together ...
+pub const MAX_LINE_POINTS: usize = 200_000;
+/// ... and dots for samples and control points only up to this many.
+pub const MAX_DOTS: usize = 20_000;
+
+/// What a picture of `curves` leaves out to stay within the bounds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Decimation {
+    /// Every `curve_step`-th curve is drawn.
+    pub curve_step: usize,
+    /// The curves drawn.
+    pub curves: usize,
+    /// Every `point_step`-th point of a line is drawn, and its last.
+    pub point_step: usize,
+    /// Samples and control points are drawn as dots.
+    pub dots: bool,
+}
+
+impl Decimation {
+    /// The decimation `curves_svg` applies to `curves`.
+    #[must_use]
+    pub fn of(curves: &[PlotCurve]) -> Self {
+        let curve_step = curves.len().div_ceil(MAX_CURVES).max(1);
+        let drawn = curves.iter().step_by(curve_step);
+        let points: usize = drawn.clone().map(|c| c.samples.len() + c.control.len()).sum();
+        Decimation { curve_step, curves: drawn.count(), point_step: points.div_ceil(MAX_LINE_POINTS).max(1), dots: points <= MAX_DOTS }
+    }
+
+    /// Whether everything is drawn.
+    #[must_use]
+    pub fn is_complete(&self) -> bool {
+        self.curve_step == 1 && self.point_step == 1 && self.dots
+    }
+}
+
+/// Every `step`-th item and the last.
+fn stepped<T: Copy>(v: &[T], step: usize) -> impl Iterator<Item = T> + '_ {
+    let last = v.len().checked_sub(1).filter(|l| l % step != 0).map(|l| v[l]);
+    v.iter().step_by(step).copied().chain(last)
+}
+
 /// 3-D points are drawn in an oblique projection (z recedes up and left);
 /// 2-D points as they are.
 fn project(p: DVec4) -> DVec2 {
@@ -87,10 +131,16 @@ pub fn curves_svg(curves: &[PlotCurve], title: &str) -> String {
     let mut out = String::new();
     svg_open(&mut out, w, h);
     let _ = writeln!(out, r#"<text x="{}" y="28" font-size="18" text-anchor="middle">{}</text>"#, w / 2.0, escape(title));
-    for (i, c) in curves.iter().enumerate() {
+    // Huge inputs: every k-th curve, every m-th point, no dots (the frame
+    // above still fits all of them).
+    let d = Decimation::of(curves);
+    for (i, c) in curves.iter().enumerate().step_by(d.curve_step) {
         let color = PALETTE[i % PALETTE.len()];
-        polyline(&mut out, c.control.iter().map(|p| f.map(project(*p))), "#999999", 1.0, Some("4 3"));
-        polyline(&mut out, c.samples.iter().map(|p| f.map(project(p.as_dvec4()))), color, 2.0, None);
+        polyline(&mut out, stepped(c.control, d.point_step).map(|p| f.map(project(p))), "#999999", 1.0, Some("4 3"));
+        polyline(&mut out, stepped(c.samples, d.point_step).map(|p| f.map(project(p.as_dvec4()))), color, 2.0, None);
+        if !d.dots {
+            continue;
+        }
         for p in c.samples {
             let q = f.map(project(p.as_dvec4()));
             let _ = writeln!(out, r#"<circle cx="{:.2}" cy="{:.2}" r="1.8" fill="{color}"/>"#, q.x, q.y);
@@ -166,4 +216,38 @@ pub fn svg_to_png(svg: &str) -> Result<Vec<u8>, String> {
     let mut pixmap = resvg::tiny_skia::Pixmap::new(size.width(), size.height()).ok_or("empty picture")?;
     resvg::render(&tree, resvg::tiny_skia::Transform::default(), &mut pixmap.as_mut());
     pixmap.encode_png().map_err(|e| e.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stepped_keeps_the_last_point() {
+        let v = [0, 1, 2, 3, 4, 5, 6];
+        assert_eq!(stepped(&v, 1).collect::<Vec<_>>(), v);
+        assert_eq!(stepped(&v, 3).collect::<Vec<_>>(), [0, 3, 6]);
+        assert_eq!(stepped(&v, 4).collect::<Vec<_>>(), [0, 4, 6]);
+        assert_eq!(stepped::<i32>(&[], 4).count(), 0);
+    }
+
+    /// Regression (issue 10): 10⁶ curves drew a 501 MB SVG.
+    #[test]
+    fn huge_inputs_are_decimated_to_a_bounded_picture() {
+        let control = [DVec4::ZERO, DVec4::ONE];
+        let samples: Vec<Vec4> = (0..9).map(|i| Vec4::splat(i as f32 / 8.0)).collect();
+        let many: Vec<PlotCurve> = (0..100_000).map(|_| PlotCurve { control: &control, samples: &samples, label: None }).collect();
+        let d = Decimation::of(&many);
+        assert_eq!(d, Decimation { curve_step: 50, curves: 2000, point_step: 1, dots: false });
+        let svg = curves_svg(&many, "many");
+        assert!(svg.len() < 8 << 20, "{} bytes", svg.len());
+        assert_eq!(svg.matches("<polyline").count(), 4000);
+        assert!(!svg.contains("<circle"));
+        let long: Vec<Vec4> = (0..1_000_001).map(|i| Vec4::splat(i as f32)).collect();
+        let one = [PlotCurve { control: &control, samples: &long, label: None }];
+        assert_eq!(Decimation::of(&one).point_step, 6);
+        assert!(curves_svg(&one, "long").len() < 8 << 20);
+        let few = [PlotCurve { control: &control, samples: &samples, label: None }];
+        assert!(Decimation::of(&few).is_complete());
+    }
 }

@@ -3,6 +3,7 @@
 //! measured in the same run (the machine's streaming-write ceiling, the
 //! peers). Times are the best of several repetitions.
 
+use std::fmt::Write as _;
 use std::time::Instant;
 
 use clap::Args;
@@ -232,7 +233,7 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
     let mut b = Bench { reps, rows: Vec::new(), one, gpu };
     let peers = cfg!(feature = "peers");
     if !peers && !a.json {
-        eprintln!("splajn bench: built without the `peers` feature: no bevy_math/splines rows (cargo run --release --features peers -- bench)");
+        super::note(format_args!("bench: built without the `peers` feature: no bevy_math/splines rows (cargo run --release --features peers -- bench)"));
     }
 
     // Tangent solve: the global C² spline, natural ends.
@@ -312,18 +313,19 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
         ratios,
     };
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
-        return Ok(());
+        return super::print(&format!("{}\n", serde_json::to_string_pretty(&report)?));
     }
-    println!("machine: {}, rayon threads: {}, gpu: {}", report.machine, report.threads, report.gpu.as_deref().unwrap_or("none"));
-    println!("{:<22} {:<42} {:>12} {:>11} {:>12}", "workload", "path", "items", "best s", "G items/s");
+    // Written at once, so a closed or broken stdout is an error, not a panic.
+    let mut out = String::new();
+    let _ = writeln!(out, "machine: {}, rayon threads: {}, gpu: {}", report.machine, report.threads, report.gpu.as_deref().unwrap_or("none"));
+    let _ = writeln!(out, "{:<22} {:<42} {:>12} {:>11} {:>12}", "workload", "path", "items", "best s", "G items/s");
     for r in &report.rows {
-        println!("{:<22} {:<42} {:>12} {:>11.6} {:>12.4}", r.workload, r.path, r.items, r.seconds, r.rate / 1e9);
+        let _ = writeln!(out, "{:<22} {:<42} {:>12} {:>11.6} {:>12.4}", r.workload, r.path, r.items, r.seconds, r.rate / 1e9);
     }
-    println!("\nratios measured in this run (target):");
+    let _ = writeln!(out, "\nratios measured in this run (target):");
     for r in &report.ratios {
         let mark = if r.target == 0.0 { "" } else if r.met { "  met" } else { "  MISSED" };
-        println!("  {:<64} {:>8.3} (≥ {}){mark}", r.what, r.ratio, r.target);
+        let _ = writeln!(out, "  {:<64} {:>8.3} (≥ {}){mark}", r.what, r.ratio, r.target);
     }
-    Ok(())
+    super::print(&out)
 }

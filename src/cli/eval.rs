@@ -21,6 +21,7 @@ use crate::{Backend, Failure, Format, KindArg};
 pub const AUTO_GPU_MIN_SAMPLES: usize = 1 << 17;
 
 #[derive(Args)]
+#[command(allow_negative_numbers = true)]
 pub struct EvalArgs {
     /// Input: a JSON file of the contract (see the README) or a .hair file.
     pub input: PathBuf,
@@ -159,7 +160,7 @@ pub fn evaluate(table: &SegmentTable, backend: Backend, derivatives: bool, quiet
     let mut vel = derivatives.then(|| vec![Vec4::ZERO; table.samples]);
     let note = |s: String| {
         if !quiet {
-            eprintln!("splajn: {s}");
+            super::note(s);
         }
     };
     let gpu = match backend {
@@ -194,27 +195,12 @@ pub fn evaluate(table: &SegmentTable, backend: Backend, derivatives: bool, quiet
     Ok((pos, vel))
 }
 
-/// Bytes of memory the system reports as available (Linux), if it does.
-fn available_memory() -> Option<u64> {
-    let info = std::fs::read_to_string("/proc/meminfo").ok()?;
-    let line = info.lines().find(|l| l.starts_with("MemAvailable:"))?;
-    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kib * 1024)
-}
-
-/// Refuses a job whose samples alone would not fit in memory, instead of
-/// letting the allocation abort the process.
+/// Refuses a job whose samples alone would not fit in the memory this
+/// process may still allocate (MemAvailable, RLIMIT_AS, the cgroup's
+/// limit), instead of letting the allocation abort the process.
 fn check_memory(table: &SegmentTable, derivatives: bool) -> Result<(), Failure> {
     let need = table.samples as u64 * 16 * if derivatives { 2 } else { 1 };
-    match available_memory() {
-        Some(have) if need > have => Err(Failure(format!(
-            "the job has {} samples, which need {:.1} GiB, but only {:.1} GiB of memory is available; lower samples_per_segment",
-            table.samples,
-            need as f64 / (1u64 << 30) as f64,
-            have as f64 / (1u64 << 30) as f64
-        ))),
-        _ => Ok(()),
-    }
+    super::memory::check(need, &format!("the job's {} samples", table.samples)).map_err(|m| Failure(format!("{m}; lower samples_per_segment")))
 }
 
 pub fn run(a: EvalArgs) -> Result<(), Failure> {

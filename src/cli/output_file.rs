@@ -1,40 +1,255 @@
-//! Output that is either complete or absent: a file is written beside its
-//! destination and renamed into place only when everything succeeded.
+//! Output that is either complete or absent, whatever ends the process.
+//!
+//! On Linux the file is written as an unnamed `O_TMPFILE` in the
+//! destination's directory: if the process dies, even by SIGKILL or an
+//! abort, the kernel frees it and nothing is left. On success it is linked
+//! to a temp name (`linkat` through `/proc/self/fd/N`) and renamed over the
+//! destination, so an existing output is replaced atomically and never
+//! damaged. Where `O_TMPFILE` is not supported (some filesystems, other
+//! systems) a named temp file `.NAME.splajn-PID.tmp` is used instead; it is
+//! removed on every error and on SIGINT, SIGTERM and SIGHUP, and stale ones
+//! of dead processes are removed by the next write to the directory.
 
-use std::fs::File;
+use std::fs::{self, File};
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 use crate::Failure;
 
+/// Set (to anything) to skip `O_TMPFILE`, so that the tests can run the
+/// named-temp-file path on a filesystem that supports it.
+pub const NO_TMPFILE_ENV: &str = "SPLAJN_TEST_NO_O_TMPFILE";
+
+/// A stale temp file is one whose process is dead and that nobody has
+/// written for this long (a PID of another PID namespace may look dead).
+const STALE_AFTER: std::time::Duration = std::time::Duration::from_secs(10);
+
 /// Writes with `f` to `path`, or to stdout when `path` is `None`.
 pub fn write_output(path: Option<&Path>, f: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> Result<(), Failure> {
     match path {
-        None => {
-            let stdout = io::stdout();
-            let mut w = BufWriter::with_capacity(1 << 20, stdout.lock());
-            f(&mut w).and_then(|()| w.flush()).map_err(|e| Failure(format!("writing to stdout: {e}")))
-        }
-        Some(path) => {
-            let tmp = temp_path(path);
-            let result = (|| {
-                let file = File::create(&tmp)?;
-                let mut w = BufWriter::with_capacity(1 << 20, file);
-                f(&mut w)?;
-                let file = w.into_inner().map_err(|e| e.into_error())?;
-                file.sync_all()?;
-                std::fs::rename(&tmp, path)
-            })();
-            if let Err(e) = result {
-                let _ = std::fs::remove_file(&tmp);
-                return Err(Failure(format!("{}: {e} (nothing was written)", path.display())));
-            }
-            Ok(())
+        None => write_stdout(f),
+        Some(path) => write_file(path, f).map_err(|e| Failure(format!("{}: {e} (nothing was written)", path.display()))),
+    }
+}
+
+fn write_stdout(f: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> Result<(), Failure> {
+    if super::stdout_was_closed() {
+        return Err(Failure("stdout is closed, so the samples would be lost; give -o FILE or an open stdout (nothing was written)".into()));
+    }
+    let stdout = io::stdout();
+    let mut w = BufWriter::with_capacity(1 << 20, stdout.lock());
+    match f(&mut w).and_then(|()| w.flush()) {
+        Ok(()) => Ok(()),
+        // Whoever read has gone (`| head`): a quiet non-zero exit.
+        Err(e) if e.kind() == io::ErrorKind::BrokenPipe => Err(Failure::broken_pipe()),
+        Err(e) => Err(Failure(format!("writing to stdout: {e}"))),
+    }
+}
+
+fn write_file(path: &Path, f: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> io::Result<()> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    remove_stale_temps(dir);
+    #[cfg(target_os = "linux")]
+    if std::env::var_os(NO_TMPFILE_ENV).is_none() {
+        if let Ok(file) = tmpfile::open(dir) {
+            return tmpfile::write(file, path, f);
         }
     }
+    write_named(path, |w| f(w))
+}
+
+/// The named-temp-file path: written beside the destination, renamed into
+/// place on success, removed on error or signal.
+fn write_named(path: &Path, f: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> io::Result<()> {
+    let tmp = temp_path(path);
+    let _guard = signals::remove_on_signal(&tmp);
+    let result = (|| {
+        let file = File::create(&tmp)?;
+        let mut w = BufWriter::with_capacity(1 << 20, file);
+        f(&mut w)?;
+        let file = w.into_inner().map_err(|e| e.into_error())?;
+        file.sync_all()?;
+        fs::rename(&tmp, path)
+    })();
+    if result.is_err() {
+        let _ = fs::remove_file(&tmp);
+    }
+    result
 }
 
 fn temp_path(path: &Path) -> PathBuf {
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     path.with_file_name(format!(".{name}.splajn-{}.tmp", std::process::id()))
+}
+
+/// The PID in a temp file's name `.NAME.splajn-PID.tmp`.
+fn temp_pid(file_name: &str) -> Option<u32> {
+    let rest = file_name.strip_prefix('.')?.strip_suffix(".tmp")?;
+    let (_, pid) = rest.rsplit_once(".splajn-")?;
+    pid.parse().ok()
+}
+
+/// Removes the temp files in `dir` that dead processes left (SIGKILL or an
+/// abort during the named-temp-file path). Best effort: errors are ignored.
+fn remove_stale_temps(dir: &Path) {
+    let Ok(entries) = fs::read_dir(dir) else { return };
+    for e in entries.flatten() {
+        let name = e.file_name();
+        let Some(pid) = name.to_str().and_then(temp_pid) else { continue };
+        let old = e.metadata().ok().and_then(|m| m.modified().ok()).and_then(|t| t.elapsed().ok()).is_some_and(|age| age >= STALE_AFTER);
+        if old && pid != std::process::id() && !process_alive(pid) {
+            let _ = fs::remove_file(e.path());
+        }
+    }
+}
+
+#[cfg(unix)]
+fn process_alive(pid: u32) -> bool {
+    let Ok(pid) = libc::pid_t::try_from(pid) else { return true };
+    // SAFETY: signal 0 only checks that the process exists.
+    let r = unsafe { libc::kill(pid, 0) };
+    // EPERM: it exists, someone else's.
+    r == 0 || io::Error::last_os_error().raw_os_error() != Some(libc::ESRCH)
+}
+
+#[cfg(not(unix))]
+fn process_alive(_pid: u32) -> bool {
+    true
+}
+
+#[cfg(target_os = "linux")]
+mod tmpfile {
+    use std::ffi::CString;
+    use std::fs::{self, File, OpenOptions};
+    use std::io::{self, BufWriter, Seek, Write};
+    use std::os::unix::ffi::OsStrExt;
+    use std::os::unix::fs::OpenOptionsExt;
+    use std::os::unix::io::AsRawFd;
+    use std::path::Path;
+
+    /// An unnamed file in `dir`; fails where the filesystem or kernel lacks
+    /// `O_TMPFILE` (EOPNOTSUPP, EISDIR on old kernels).
+    pub fn open(dir: &Path) -> io::Result<File> {
+        OpenOptions::new().read(true).write(true).custom_flags(libc::O_TMPFILE).mode(0o666).open(dir)
+    }
+
+    pub fn write(file: File, path: &Path, f: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> io::Result<()> {
+        let mut w = BufWriter::with_capacity(1 << 20, file);
+        f(&mut w)?;
+        let file = w.into_inner().map_err(|e| e.into_error())?;
+        file.sync_all()?;
+        // The file gets a name only now, and only for the instant before the
+        // rename; a signal then removes it, and a SIGKILL leaves a temp file
+        // that the next run removes.
+        let tmp = super::temp_path(path);
+        let _guard = super::signals::remove_on_signal(&tmp);
+        let _ = fs::remove_file(&tmp);
+        if let Err(e) = link(&file, &tmp) {
+            // No /proc, or linkat refused: copy into a named temp file.
+            return copy_named(file, path).map_err(|c| io::Error::new(c.kind(), format!("{c} (after linkat failed: {e})")));
+        }
+        fs::rename(&tmp, path).inspect_err(|_| {
+            let _ = fs::remove_file(&tmp);
+        })
+    }
+
+    fn link(file: &File, to: &Path) -> io::Result<()> {
+        let from = CString::new(format!("/proc/self/fd/{}", file.as_raw_fd())).map_err(io::Error::other)?;
+        let to = CString::new(to.as_os_str().as_bytes()).map_err(|_| io::Error::new(io::ErrorKind::InvalidInput, "a NUL byte in the path"))?;
+        // SAFETY: both are NUL-terminated paths that live across the call.
+        let r = unsafe { libc::linkat(libc::AT_FDCWD, from.as_ptr(), libc::AT_FDCWD, to.as_ptr(), libc::AT_SYMLINK_FOLLOW) };
+        if r == 0 {
+            Ok(())
+        } else {
+            Err(io::Error::last_os_error())
+        }
+    }
+
+    fn copy_named(mut file: File, path: &Path) -> io::Result<()> {
+        file.rewind()?;
+        super::write_named(path, |w| io::copy(&mut file, w).map(drop))
+    }
+}
+
+/// Removal of named temp files on SIGINT, SIGTERM and SIGHUP: a thread
+/// waits for them, removes the registered files, and ends the process by
+/// the same signal (so the exit status still tells).
+mod signals {
+    use std::path::{Path, PathBuf};
+    use std::sync::{Mutex, OnceLock};
+
+    static PENDING: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+    /// Unregisters its file when dropped.
+    pub struct Guard(PathBuf);
+
+    impl Drop for Guard {
+        fn drop(&mut self) {
+            let mut p = PENDING.lock().unwrap_or_else(|e| e.into_inner());
+            if let Some(i) = p.iter().position(|q| *q == self.0) {
+                p.swap_remove(i);
+            }
+        }
+    }
+
+    pub fn remove_on_signal(path: &Path) -> Guard {
+        start();
+        PENDING.lock().unwrap_or_else(|e| e.into_inner()).push(path.to_path_buf());
+        Guard(path.to_path_buf())
+    }
+
+    #[cfg(unix)]
+    fn start() {
+        use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
+        static STARTED: OnceLock<()> = OnceLock::new();
+        STARTED.get_or_init(|| {
+            // Without handlers the default action still ends the process;
+            // only the temp file would stay, as before.
+            let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP]) else { return };
+            let _ = std::thread::Builder::new().name("splajn-signals".into()).spawn(move || {
+                if let Some(sig) = signals.forever().next() {
+                    // Held to the end: no new temp file appears meanwhile.
+                    let p = PENDING.lock().unwrap_or_else(|e| e.into_inner());
+                    for path in p.iter() {
+                        let _ = std::fs::remove_file(path);
+                    }
+                    let _ = signal_hook::low_level::emulate_default_handler(sig);
+                    std::process::exit(128 + sig);
+                }
+            });
+        });
+    }
+
+    #[cfg(not(unix))]
+    fn start() {}
+
+    #[cfg(test)]
+    mod tests {
+        #[test]
+        fn guard_unregisters() {
+            let p = std::path::Path::new("/nonexistent/x.tmp");
+            let g = super::remove_on_signal(p);
+            assert!(super::PENDING.lock().unwrap().iter().any(|q| q == p));
+            drop(g);
+            assert!(!super::PENDING.lock().unwrap().iter().any(|q| q == p));
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn temp_names_carry_the_pid() {
+        assert_eq!(temp_pid(".out.csv.splajn-1234.tmp"), Some(1234));
+        assert_eq!(temp_pid(".a.splajn-b.splajn-77.tmp"), Some(77));
+        assert_eq!(temp_pid("out.csv"), None);
+        assert_eq!(temp_pid(".out.csv.splajn-x.tmp"), None);
+        let p = temp_path(Path::new("/d/out.csv"));
+        assert_eq!(temp_pid(p.file_name().unwrap().to_str().unwrap()), Some(std::process::id()));
+    }
 }

@@ -66,7 +66,27 @@ pub fn basis_picture(b: BasisArg, tension: f64, bias: f64, continuity: f64) -> R
     Ok((m, names, title))
 }
 
+/// The picture formats, by the output's extension.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Picture {
+    Svg,
+    Png,
+}
+
+fn picture_format(path: &std::path::Path) -> Result<Picture, Failure> {
+    let ext = path.extension().map(|e| e.to_string_lossy().to_lowercase());
+    match ext.as_deref() {
+        Some("svg") => Ok(Picture::Svg),
+        Some("png") => Ok(Picture::Png),
+        // Refused before any work: writing SVG into p.jpg made a file no
+        // viewer opens, with exit 0.
+        Some(other) => Err(Failure(format!("{}: plot writes .svg or .png, not .{other}", path.display()))),
+        None => Err(Failure(format!("{}: the output needs the extension .svg or .png", path.display()))),
+    }
+}
+
 pub fn run(a: PlotArgs) -> Result<(), Failure> {
+    picture_format(&a.output)?;
     let svg = match (a.basis, &a.input) {
         (Some(b), _) => {
             let (m, names, title) = basis_picture(b, a.tension, a.bias, a.continuity)?;
@@ -99,6 +119,10 @@ pub fn curves_picture(input: &std::path::Path, title: Option<&str>) -> Result<St
     };
     let loaded = eval::load(input, &args, &mut Progress::new(true))?;
     let table = splajn::table::SegmentTable::from_curves(loaded.curves.iter().zip(loaded.samplings.iter().copied()))?;
+    // The samples are the picture's one large allocation: refuse what the
+    // process may not allocate instead of aborting.
+    super::memory::check(table.samples as u64 * 16, &format!("the picture's {} samples", table.samples))
+        .map_err(|m| Failure(format!("{}: {m}; lower samples_per_segment", input.display())))?;
     let (pos, _) = eval::evaluate(&table, Backend::Cpu, false, true)?;
     // The specs built, so their rows are valid points.
     let controls: Vec<splajn::Points> = loaded.specs.iter().map(|s| splajn::Points::from_rows(&s.points)).collect::<Result<_, _>>()?;
@@ -112,6 +136,17 @@ pub fn curves_picture(input: &std::path::Path, title: Option<&str>) -> Result<St
             label: (table.curves.len() <= 12).then(|| format!("{i}: {}", spec_label(&loaded.specs[i]))),
         })
         .collect();
+    let d = plot::Decimation::of(&curves);
+    if !d.is_complete() {
+        let mut drawn = format!("every {}th curve ({} of {})", d.curve_step, d.curves, curves.len());
+        if d.curve_step == 1 {
+            drawn = format!("all {} curves", curves.len());
+        }
+        if d.point_step > 1 {
+            drawn += &format!(", every {}th point of each line", d.point_step);
+        }
+        super::note(format_args!("plot: {} curves with {} samples are too many to draw in full; drawing {drawn}, without dots", curves.len(), table.samples));
+    }
     let name = input.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     Ok(plot::curves_svg(&curves, title.unwrap_or(&name)))
 }
@@ -133,7 +168,7 @@ fn spec_label(s: &splajn::io::spec::CurveSpec) -> String {
 
 /// Writes SVG as it is, or PNG rasterised, by the output's extension.
 pub fn write_picture(path: &std::path::Path, svg: &str) -> Result<(), Failure> {
-    let png = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("png"));
+    let png = picture_format(path)? == Picture::Png;
     let bytes = if png { plot::svg_to_png(svg).map_err(|e| Failure(format!("rendering PNG: {e}")))? } else { svg.as_bytes().to_vec() };
     write_output(Some(path), |w| w.write_all(&bytes))
 }

@@ -1,5 +1,7 @@
 //! A progress bar on stderr that appears only once a job has run for about
-//! a second, and never with `--quiet`.
+//! a second, and never with `--quiet`. indicatif draws only on a terminal
+//! and ignores its write errors, so an unwritable stderr costs the bar, not
+//! the job.
 
 use std::time::{Duration, Instant};
 
@@ -17,7 +19,10 @@ pub struct Progress {
 impl Progress {
     pub fn new(quiet: bool) -> Self {
         let bar = ProgressBar::with_draw_target(Some(0), ProgressDrawTarget::hidden());
-        bar.set_style(ProgressStyle::with_template("{msg:>12} [{bar:40}] {pos}/{len} ({elapsed})").expect("valid template").progress_chars("=> "));
+        // A bad template would only lose the bar's looks, never the job.
+        if let Ok(style) = ProgressStyle::with_template("{msg:>12} [{bar:40}] {pos}/{len} ({elapsed})") {
+            bar.set_style(style.progress_chars("=> "));
+        }
         Progress { bar, start: Instant::now(), quiet, shown: false }
     }
 

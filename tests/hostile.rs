@@ -1,0 +1,378 @@
+//! The command against hostile input and faults (issue 10): resource bombs
+//! refused before allocating, nothing left behind on any failure or signal,
+//! stdout and stderr errors handled, and the strict contract. Each test
+//! failed before its fix.
+#![cfg(target_os = "linux")]
+
+use std::fs::{self, File};
+use std::io::Read;
+use std::os::unix::process::{CommandExt, ExitStatusExt};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn bin() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_splajn"));
+    c.env("XDG_RUNTIME_DIR", "/tmp").env_remove("SPLAJN_TEST_NO_O_TMPFILE");
+    c
+}
+
+fn splajn(args: &[&str]) -> Output {
+    bin().args(args).output().expect("runs")
+}
+
+/// A fresh directory per test, so that "no temp file left" looks only at
+/// what that test did.
+fn dir(test: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("splajn-hostile-{}-{test}", std::process::id()));
+    let _ = fs::remove_dir_all(&d);
+    fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn leftovers(d: &Path) -> Vec<String> {
+    fs::read_dir(d).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).filter(|n| n.contains(".splajn-") || n.ends_with(".tmp")).collect()
+}
+
+const SMALL: &str = r#"{"curves": [{"kind": "catmull-rom", "samples_per_segment": 4, "points": [[0, 0], [1, 2], [3, 1]]}]}"#;
+
+/// One curve of one segment and `n + 1` samples.
+fn big_job(d: &Path, n: u64) -> PathBuf {
+    let p = d.join("big.json");
+    fs::write(&p, format!(r#"{{"curves": [{{"kind": "catmull-rom", "samples_per_segment": {n}, "points": [[0, 0], [1, 1]]}}]}}"#)).unwrap();
+    p
+}
+
+/// Runs with an address-space limit; returns the status, stderr and the
+/// child's peak RSS in KiB (from wait4, so only this child counts).
+fn run_limited(args: &[&str], limit: u64) -> (std::process::ExitStatus, String, i64) {
+    let mut c = bin();
+    c.args(args).stdout(Stdio::null()).stderr(Stdio::piped());
+    // SAFETY: setrlimit is async-signal-safe; nothing else runs between fork and exec.
+    unsafe {
+        c.pre_exec(move || {
+            let r = libc::rlimit { rlim_cur: limit, rlim_max: limit };
+            if libc::setrlimit(libc::RLIMIT_AS, &r) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            Ok(())
+        });
+    }
+    let mut child = c.spawn().unwrap();
+    let mut err = String::new();
+    child.stderr.take().unwrap().read_to_string(&mut err).unwrap();
+    let mut status = 0;
+    // SAFETY: rusage is plain data, filled by the kernel.
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    let pid = child.id() as libc::pid_t;
+    assert_eq!(unsafe { libc::wait4(pid, &mut status, 0, &mut usage) }, pid);
+    (std::process::ExitStatus::from_raw(status), err, usage.ru_maxrss)
+}
+
+const GIB: u64 = 1 << 30;
+
+/// The 128-byte header that claimed 2³¹ strands and points allocated 8 GB
+/// before it said "truncated", and aborted (exit 134) under a 4 GiB cap.
+#[test]
+fn hair_header_bomb_fails_fast_in_small_memory() {
+    let d = dir("bomb");
+    let mut h = vec![0u8; 128];
+    h[..4].copy_from_slice(b"HAIR");
+    h[4..8].copy_from_slice(&(1u32 << 31).to_le_bytes());
+    h[8..12].copy_from_slice(&(1u32 << 31).to_le_bytes());
+    h[12..16].copy_from_slice(&2u32.to_le_bytes());
+    let bomb = d.join("bomb.hair");
+    fs::write(&bomb, &h).unwrap();
+    let out = d.join("out.csv");
+    let start = Instant::now();
+    let (status, err, rss_kib) = run_limited(&["eval", bomb.to_str().unwrap(), "-o", out.to_str().unwrap()], 4 * GIB);
+    assert_eq!(status.code(), Some(1), "{status:?}: {err}");
+    assert!(err.contains("bomb.hair: truncated: the points array needs 25769803776 bytes at offset 128, the file has 128"), "{err}");
+    assert!(start.elapsed() < Duration::from_secs(10), "took {:?}", start.elapsed());
+    assert!(rss_kib < 200 * 1024, "peak RSS {rss_kib} KiB");
+    assert!(!out.exists());
+    // Default segments 0xFFFFFFFF wrapped to 0 points per strand.
+    h[4..8].copy_from_slice(&1u32.to_le_bytes());
+    h[8..12].copy_from_slice(&0u32.to_le_bytes());
+    h[16..20].copy_from_slice(&u32::MAX.to_le_bytes());
+    fs::write(&bomb, &h).unwrap();
+    let o = splajn(&["eval", bomb.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("default of 4294967295 segments per strand"), "{}", stderr(&o));
+}
+
+/// The memory check read MemAvailable only, so under RLIMIT_AS the job
+/// tried and aborted (exit 134).
+#[test]
+fn memory_check_respects_the_address_space_limit() {
+    let d = dir("rlimit");
+    let input = d.join("three-segments.json");
+    // 3·10⁸ samples: 4.8 GB of positions.
+    fs::write(&input, r#"{"curves": [{"kind": "catmull-rom", "samples_per_segment": 100000000, "points": [[0, 0], [1, 1], [2, 0], [3, 1]]}]}"#).unwrap();
+    let out = d.join("out.csv");
+    let (status, err, _) = run_limited(&["eval", input.to_str().unwrap(), "-o", out.to_str().unwrap(), "--backend", "cpu"], 4 * GIB);
+    assert_eq!(status.code(), Some(1), "{status:?}: {err}");
+    assert!(err.contains("three-segments.json: the job's 300000001 samples need 4.47 GiB (4800000016 bytes)"), "{err}");
+    assert!(err.contains("RLIMIT_AS"), "{err}");
+    assert!(leftovers(&d).is_empty() && !out.exists());
+}
+
+/// `2>/dev/full` panicked (exit 101) on a valid job.
+#[test]
+fn unwritable_stderr_does_not_fail_a_valid_job() {
+    let d = dir("devfull");
+    let input = d.join("small.json");
+    fs::write(&input, SMALL).unwrap();
+    let out = d.join("out.csv");
+    let full = || File::options().write(true).open("/dev/full").unwrap();
+    // Without --quiet the backend note goes to stderr.
+    let o = bin().args(["eval", input.to_str().unwrap(), "-o", out.to_str().unwrap()]).stderr(full()).output().unwrap();
+    assert_eq!(o.status.code(), Some(0));
+    assert_eq!(fs::read_to_string(&out).unwrap().lines().count(), 1 + 9);
+    // A failing job still says so in its exit code.
+    let o = bin().args(["eval", "/nonexistent.json"]).stderr(full()).output().unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    let o = bin().args(["plot", input.to_str().unwrap(), "-o", d.join("p.svg").to_str().unwrap()]).stderr(full()).output().unwrap();
+    assert_eq!(o.status.code(), Some(0));
+}
+
+/// `>&-` lost the samples with exit 0.
+#[test]
+fn closed_stdout_is_an_error() {
+    let d = dir("closed");
+    let input = d.join("small.json");
+    fs::write(&input, SMALL).unwrap();
+    for args in [&["eval", input.to_str().unwrap()][..], &["info"]] {
+        let mut c = bin();
+        c.args(args).stderr(Stdio::piped());
+        // SAFETY: close is async-signal-safe.
+        unsafe {
+            c.pre_exec(|| {
+                libc::close(1);
+                Ok(())
+            });
+        }
+        let o = c.output().unwrap();
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains("stdout is closed"), "{}", stderr(&o));
+    }
+    // An open stdout on /dev/null is not closed.
+    let o = bin().args(["eval", input.to_str().unwrap(), "-q"]).stdout(Stdio::null()).output().unwrap();
+    assert!(o.status.success());
+}
+
+/// `| head -c 100` printed an error; the convention is a quiet non-zero exit.
+#[test]
+fn broken_pipe_is_a_quiet_non_zero_exit() {
+    let d = dir("epipe");
+    let input = big_job(&d, 1_000_000);
+    let mut child = bin().args(["eval", input.to_str().unwrap(), "--backend", "cpu", "-q"]).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
+    let mut stdout = child.stdout.take().unwrap();
+    let mut head = [0u8; 100];
+    stdout.read_exact(&mut head).unwrap();
+    assert!(head.starts_with(b"curve,segment,t,x,y\n"));
+    drop(stdout);
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(141));
+    assert_eq!(stderr(&o), "");
+}
+
+/// Waits until `pid` has a file open in `d` (the output being written),
+/// then a moment more so that the write is under way.
+fn wait_until_writing(pid: u32, d: &Path) {
+    let start = Instant::now();
+    let d = fs::canonicalize(d).unwrap();
+    loop {
+        let writing = fs::read_dir(format!("/proc/{pid}/fd")).into_iter().flatten().flatten().any(|e| fs::read_link(e.path()).is_ok_and(|t| t.starts_with(&d)));
+        if writing {
+            std::thread::sleep(Duration::from_millis(150));
+            return;
+        }
+        assert!(start.elapsed() < Duration::from_secs(120), "the job never started writing");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+/// Signals `eval` in the middle of a 10⁷-sample CSV; returns how it ended.
+fn interrupt(d: &Path, sig: i32, named: bool) -> std::process::ExitStatus {
+    let input = big_job(d, 10_000_000);
+    let out = d.join("out.csv");
+    fs::write(&out, "old output\n").unwrap();
+    let mut c = bin();
+    c.args(["eval", input.to_str().unwrap(), "-o", out.to_str().unwrap(), "--backend", "cpu", "-q"]);
+    if named {
+        c.env("SPLAJN_TEST_NO_O_TMPFILE", "1");
+    }
+    let mut child = c.spawn().unwrap();
+    wait_until_writing(child.id(), d);
+    // SAFETY: signals our own child.
+    assert_eq!(unsafe { libc::kill(child.id() as libc::pid_t, sig) }, 0);
+    let status = child.wait().unwrap();
+    assert_eq!(fs::read_to_string(&out).unwrap(), "old output\n", "signal {sig}: the old output was damaged");
+    status
+}
+
+/// SIGINT, SIGTERM, SIGHUP and SIGKILL in the middle of the write each left
+/// `.NAME.splajn-PID.tmp` behind (up to 109 MB).
+#[test]
+fn signals_leave_nothing_behind_and_the_old_output_intact() {
+    for sig in [libc::SIGINT, libc::SIGTERM, libc::SIGHUP, libc::SIGKILL] {
+        let d = dir(&format!("signal-{sig}"));
+        let status = interrupt(&d, sig, false);
+        assert_eq!(status.signal(), Some(sig), "{status:?}");
+        assert!(leftovers(&d).is_empty(), "signal {sig} left {:?}", leftovers(&d));
+    }
+}
+
+/// The same where O_TMPFILE is not used: the named temp file is removed
+/// on SIGINT, SIGTERM and SIGHUP, and the next run removes what SIGKILL left.
+#[test]
+fn named_temp_files_are_removed_on_signals_and_after_sigkill() {
+    for sig in [libc::SIGINT, libc::SIGTERM, libc::SIGHUP] {
+        let d = dir(&format!("named-{sig}"));
+        let status = interrupt(&d, sig, true);
+        assert_eq!(status.signal(), Some(sig), "{status:?}");
+        assert!(leftovers(&d).is_empty(), "signal {sig} left {:?}", leftovers(&d));
+    }
+    let d = dir("named-kill");
+    interrupt(&d, libc::SIGKILL, true);
+    let left = leftovers(&d);
+    assert_eq!(left.len(), 1, "SIGKILL cannot be caught: {left:?}");
+    // Stale only once nobody has written it for a while.
+    let stale = d.join(&left[0]);
+    File::options().write(true).open(&stale).unwrap().set_modified(std::time::SystemTime::now() - Duration::from_secs(60)).unwrap();
+    let small = d.join("small.json");
+    fs::write(&small, SMALL).unwrap();
+    let o = splajn(&["eval", small.to_str().unwrap(), "-o", d.join("other.csv").to_str().unwrap(), "-q"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(leftovers(&d).is_empty(), "the dead process's temp file stayed: {:?}", leftovers(&d));
+}
+
+/// A temp file of a live process, or a fresh one, is not touched.
+#[test]
+fn temp_files_of_live_processes_stay() {
+    let d = dir("live");
+    let live = d.join(format!(".out.csv.splajn-{}.tmp", std::process::id()));
+    fs::write(&live, "being written").unwrap();
+    File::options().write(true).open(&live).unwrap().set_modified(std::time::SystemTime::now() - Duration::from_secs(60)).unwrap();
+    let small = d.join("small.json");
+    fs::write(&small, SMALL).unwrap();
+    assert!(splajn(&["eval", small.to_str().unwrap(), "-o", d.join("out.csv").to_str().unwrap(), "-q"]).status.success());
+    assert!(live.exists());
+}
+
+/// An output that exists is replaced whole, and a failed run keeps it.
+#[test]
+fn outputs_are_replaced_atomically() {
+    for named in [false, true] {
+        let d = dir(&format!("replace-{named}"));
+        let small = d.join("small.json");
+        fs::write(&small, SMALL).unwrap();
+        let out = d.join("out.csv");
+        fs::write(&out, "old output\n").unwrap();
+        let run = |input: &Path| {
+            let mut c = bin();
+            c.args(["eval", input.to_str().unwrap(), "-o", out.to_str().unwrap(), "-q"]);
+            if named {
+                c.env("SPLAJN_TEST_NO_O_TMPFILE", "1");
+            }
+            c.output().unwrap()
+        };
+        let bad = d.join("bad.json");
+        fs::write(&bad, r#"{"curves": [{"kind": "hermite", "samples_per_segment": 0, "points": [[0,0],[1,1]]}]}"#).unwrap();
+        assert_eq!(run(&bad).status.code(), Some(1));
+        assert_eq!(fs::read_to_string(&out).unwrap(), "old output\n");
+        assert!(run(&small).status.success());
+        assert_eq!(fs::read_to_string(&out).unwrap().lines().count(), 10);
+        assert!(leftovers(&d).is_empty(), "{:?}", leftovers(&d));
+    }
+}
+
+/// `eval --tension -3` was rejected by the argument parser.
+#[test]
+fn eval_accepts_negative_flag_values() {
+    let d = dir("negative");
+    let groom = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/groom.hair");
+    let out = d.join("out.csv");
+    let o = splajn(&["eval", groom.to_str().unwrap(), "--kind", "kochanek-bartels", "--tension", "-3", "--bias", "-0.5", "--continuity", "-1", "-o", out.to_str().unwrap(), "-q"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(out.exists());
+}
+
+/// `plot -o p.jpg` (or .txt, or no extension) wrote SVG with exit 0.
+#[test]
+fn plot_refuses_unknown_picture_formats() {
+    let d = dir("plot-ext");
+    let input = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/curves.json");
+    for name in ["p.jpg", "p.txt", "p"] {
+        let out = d.join(name);
+        let o = splajn(&["plot", input.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(1), "{name}");
+        assert!(stderr(&o).contains(".svg or .png"), "{name}: {}", stderr(&o));
+        assert!(!out.exists(), "{name}");
+        let o = splajn(&["plot", "--basis", "hermite", "-o", out.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(1), "{name}");
+    }
+    assert!(leftovers(&d).is_empty());
+    assert!(splajn(&["plot", input.to_str().unwrap(), "-o", d.join("p.SVG").to_str().unwrap()]).status.success());
+}
+
+/// 10⁶ curves gave a 501 MB SVG and a PNG abort: huge inputs are drawn
+/// decimated, with a note.
+#[test]
+fn plot_of_a_huge_input_is_bounded_and_says_so() {
+    let d = dir("plot-huge");
+    let curve = r#"{"kind": "catmull-rom", "samples_per_segment": 8, "points": [[0, 0], [1, 2], [3, 1]]}"#;
+    let input = d.join("many.json");
+    fs::write(&input, format!(r#"{{"curves": [{}]}}"#, vec![curve; 100_000].join(","))).unwrap();
+    let svg = d.join("many.svg");
+    let o = splajn(&["plot", input.to_str().unwrap(), "-o", svg.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("100000 curves with 1700000 samples are too many to draw in full; drawing every 50th curve (2000 of 100000)"), "{}", stderr(&o));
+    let len = fs::metadata(&svg).unwrap().len();
+    assert!(len < 8 << 20, "{len} bytes");
+    let png = d.join("many.png");
+    let o = splajn(&["plot", input.to_str().unwrap(), "-o", png.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(&fs::read(&png).unwrap()[1..4], b"PNG");
+}
+
+/// Structs written as arrays of their fields (which serde derive accepts)
+/// gave exit 0 and samples.
+#[test]
+fn json_objects_given_as_arrays_are_refused() {
+    let d = dir("arrays");
+    for (name, text, want) in [
+        ("top.json", r#"[[[[[0,0],[1,1]],"hermite",2]]]"#, "expected the input as a JSON object at line 1 column 0"),
+        ("curve.json", r#"{"curves": [[[[0,0],[1,1]],"hermite",2]]}"#, "expected a curve as a JSON object at line 1 column 12"),
+        ("ends.json", r#"{"curves": [{"kind": "cardinal", "samples_per_segment": 2, "points": [[0,0],[1,1]], "ends": {"clamped": [[1,0],[0,1]]}}]}"#, "expected clamped ends as a JSON object"),
+    ] {
+        let input = d.join(name);
+        fs::write(&input, text).unwrap();
+        let o = splajn(&["eval", input.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(1), "{name}");
+        assert!(o.stdout.is_empty(), "{name}");
+        assert!(stderr(&o).contains(&format!("{name}: invalid type: sequence, {want}")), "{name}: {}", stderr(&o));
+    }
+}
+
+/// Kochanek–Bartels with b = c = 0 accepted T > 1, which cardinal refuses.
+#[test]
+fn kochanek_bartels_refuses_tension_above_one() {
+    let d = dir("kb");
+    for kind in ["cardinal", "kochanek-bartels"] {
+        let input = d.join(format!("{kind}.json"));
+        fs::write(&input, format!(r#"{{"curves": [{{"kind": "{kind}", "tension": 1.5, "samples_per_segment": 2, "points": [[0,0],[1,1],[2,0]]}}]}}"#)).unwrap();
+        let o = splajn(&["eval", input.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(1), "{kind}");
+        assert!(stderr(&o).contains("curve 0: tension 1.5 gives a negative scale s = -0.25; the tension must be at most 1"), "{kind}: {}", stderr(&o));
+    }
+    let groom = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/groom.hair");
+    let o = splajn(&["eval", groom.to_str().unwrap(), "--kind", "kochanek-bartels", "--tension", "1.5"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("negative scale"), "{}", stderr(&o));
+}
