@@ -1,0 +1,73 @@
+//! The whole `eval` pipeline as the command runs it: JSON or HAIR input →
+//! curves → segment table → CPU evaluation → every output format, into
+//! memory. A curve that builds must give finite samples (the no-panic
+//! property test's promise).
+#![no_main]
+
+use glam::Vec4;
+use libfuzzer_sys::fuzz_target;
+use splajn::io::hair::HairFile;
+use splajn::io::output::{self, Tessellation};
+use splajn::io::spec::{self, CurveSpec, Kind};
+use splajn::table::SegmentTable;
+use splajn::cpu;
+
+/// Jobs beyond this are refused by the command's memory check on a small
+/// machine; the fuzzer skips them to stay within its RSS limit.
+const MAX_SAMPLES: usize = 1 << 18;
+
+fn specs(data: &[u8]) -> Option<Vec<CurveSpec>> {
+    if data.starts_with(b"HAIR") {
+        let hair = HairFile::parse(data).ok()?;
+        // The command's --kind for HAIR input, chosen by the file's length.
+        let kinds = [Kind::CatmullRom, Kind::Hermite, Kind::Cardinal, Kind::KochanekBartels];
+        let kind = kinds[data.len() % kinds.len()];
+        let specs = hair
+            .strands()
+            .map(|s| CurveSpec {
+                points: s.iter().map(|p| p.iter().map(|&x| f64::from(x)).collect()).collect(),
+                kind,
+                samples_per_segment: 3,
+                start: None,
+                end: None,
+                periodic: None,
+                closed: false,
+                r0: None,
+                r1: None,
+                tension: None,
+                bias: None,
+                continuity: None,
+                ends: None,
+            })
+            .collect();
+        Some(specs)
+    } else {
+        Some(spec::parse(std::str::from_utf8(data).ok()?).ok()?.curves)
+    }
+}
+
+fuzz_target!(|data: &[u8]| {
+    let Some(specs) = specs(data) else { return };
+    let mut curves = Vec::new();
+    let mut samplings = Vec::new();
+    for (i, s) in specs.iter().enumerate() {
+        let (Ok(c), Ok(sampling)) = (s.build(i), s.sampling()) else { return };
+        curves.push(c);
+        samplings.push(sampling);
+    }
+    let Ok(table) = SegmentTable::from_curves(curves.iter().zip(samplings.iter().copied())) else { return };
+    if table.samples > MAX_SAMPLES {
+        return;
+    }
+    let mut pos = vec![Vec4::ZERO; table.samples];
+    let mut vel = vec![Vec4::ZERO; table.samples];
+    cpu::evaluate(&table, &mut pos, Some(&mut vel)).expect("a table of the right length evaluates");
+    let tess = Tessellation { table: &table, positions: &pos, velocities: Some(&vel) };
+    tess.check_finite().expect("curves that build give finite samples");
+    let mut out = Vec::new();
+    output::write_csv(&mut out, &tess).expect("csv");
+    output::write_json(&mut out, &tess).expect("json");
+    output::write_bin(&mut out, &tess).expect("bin");
+    output::write_ply(&mut out, &tess).expect("ply");
+    output::write_obj(&mut out, &tess).expect("obj");
+});
