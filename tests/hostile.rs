@@ -49,6 +49,8 @@ fn big_job(d: &Path, n: u64) -> PathBuf {
 
 /// Runs with an address-space limit; returns the status, stderr and the
 /// child's peak RSS in KiB (from wait4, so only this child counts).
+// wait4 reaps the child, which clippy cannot see.
+#[allow(clippy::zombie_processes)]
 fn run_limited(args: &[&str], limit: u64) -> (std::process::ExitStatus, String, i64) {
     let mut c = bin();
     c.args(args).stdout(Stdio::null()).stderr(Stdio::piped());

@@ -17,6 +17,9 @@ pub struct Bound {
 /// address-space limit less the address space in use, and what the
 /// cgroup (v2 `memory.max`, v1 `memory.limit_in_bytes`) leaves; `None`
 /// where none of them is known.
+// The number alone, for a caller that sizes its own batches (the streaming
+// pipeline); `check` also names the bound.
+#[allow(dead_code)]
 pub fn memory_limit() -> Option<u64> {
     tightest().map(|b| b.bytes)
 }
