@@ -415,8 +415,8 @@ pub struct Batch<'s> {
 }
 
 impl<'s> Batch<'s> {
-    /// The batch of `source`'s curves; computes the layout (fails only on
-    /// a sample count beyond `u64`).
+    /// The batch of `source`'s curves; computes the layout (fails on a
+    /// curve of more than `u32::MAX` samples, or a batch beyond `u64`).
     pub fn new(source: &'s dyn CurveSource) -> Result<Self> {
         let mut curves = Vec::new();
         curves.try_reserve_exact(source.len()).map_err(|_| SplineError::TooManySamples { samples: source.len() as u64, max: 0 })?;
@@ -424,7 +424,8 @@ impl<'s> Batch<'s> {
         for i in 0..source.len() {
             let spec = source.spec(i);
             let segments = spec.spline.segment_count(source.point_count(i));
-            let samples = spec.sampling.count_u64(segments);
+            // One curve's samples are indexed in 32 bits (by a chunk's table).
+            let samples = spec.sampling.count(segments).map_err(|e| e.in_curve(i))? as u64;
             curves.push(CurveLayout { dim: source.dim(i), segments, per_segment: spec.sampling.per_segment(), first_sample: next, samples });
             next = next.checked_add(samples).ok_or(SplineError::TooManySamples { samples: u64::MAX, max: u64::MAX })?;
         }

@@ -22,6 +22,7 @@ use crate::{Backend, Failure, Format, KindArg};
 pub const AUTO_GPU_MIN_SAMPLES: usize = 1 << 17;
 
 #[derive(Args)]
+#[command(allow_negative_numbers = true)]
 pub struct EvalArgs {
     /// Input: a JSON file of the contract (see the README) or a .hair file.
     pub input: PathBuf,
@@ -201,7 +202,7 @@ fn may_have_hardware_gpu() -> bool {
 pub fn choose(backend: Backend, samples: u64, quiet: bool) -> Result<Option<GpuContext>, Failure> {
     let note = |s: String| {
         if !quiet {
-            eprintln!("splajn: {s}");
+            super::note(s);
         }
     };
     let gpu_note = |ctx: &GpuContext| {
@@ -252,6 +253,21 @@ pub fn choose(backend: Backend, samples: u64, quiet: bool) -> Result<Option<GpuC
 /// (about 0.1 ms on lavapipe) is small beside the chunk's work.
 const GPU_CHUNK_SAMPLES: usize = 1 << 18;
 
+/// Refuses a job whose chunks in flight would not fit in the memory this
+/// process may still allocate (MemAvailable, RLIMIT_AS, the cgroup's
+/// limit), instead of letting an allocation abort the process. Streaming
+/// keeps a few chunks per thread in flight; a chunk holds at least one
+/// segment, so a huge `samples_per_segment` is what can exceed it.
+fn check_memory(layout: &splajn::batch::Layout, options: &StreamOptions) -> Result<(), Failure> {
+    let row = layout.curves.iter().map(|c| u64::from(c.per_segment) + 1).max().unwrap_or(0);
+    let chunk = row.max(options.chunk_samples as u64).min(layout.samples);
+    // Positions (and derivatives) as vec4, plus the encoded bytes, for each
+    // chunk in flight: a wave of four per thread and as many queued.
+    let in_flight = 8 * rayon::current_num_threads() as u64;
+    let need = chunk.saturating_mul(16 * (1 + u64::from(options.derivatives)) + 64).saturating_mul(in_flight);
+    super::memory::check(need, &format!("chunks of {chunk} samples")).map_err(|m| Failure(format!("{m}; lower samples_per_segment")))
+}
+
 pub fn run(a: EvalArgs) -> Result<(), Failure> {
     let mut progress = Progress::new(a.quiet);
     let input = read(&a.input, &a)?;
@@ -291,6 +307,7 @@ pub fn run(a: EvalArgs) -> Result<(), Failure> {
         Format::Hair => Box::new(encode::Hair::new(hair, offset)),
     };
     let options = StreamOptions { evaluate: true, derivatives: d, sections: 1, chunk_samples };
+    check_memory(batch.layout(), &options).map_err(|Failure(m)| Failure(format!("{file}: {m}")))?;
     progress.stage("evaluating", samples);
     // An invalid curve stops the stream; it is reported against the input.
     let mut bad_curve = None;
