@@ -1,4 +1,4 @@
-//! The basis matrices of SPEC §1 and §3, the one home of every `M`.
+//! The basis matrices of docs/math.md#hermite-segment and #cardinal-splines, the one home of every `M`.
 //!
 //! A segment is `p(t) = T · M · G` with `T = [1 t t² t³]` and `M` written row
 //! by row: row `r` of `M · G` is the coefficient of `t^r`.
@@ -6,7 +6,7 @@
 /// A 4×4 matrix stored row by row.
 pub type Matrix4 = [[f64; 4]; 4];
 
-/// The Hermite basis `M_H` (SPEC §1), geometry `[R_i, R_{i+1}, r'_i, r'_{i+1}]`.
+/// The Hermite basis `M_H` (docs/math.md#hermite-segment), geometry `[R_i, R_{i+1}, r'_i, r'_{i+1}]`.
 pub const HERMITE: Matrix4 = [
     [1.0, 0.0, 0.0, 0.0],
     [0.0, 0.0, 1.0, 0.0],
@@ -14,7 +14,7 @@ pub const HERMITE: Matrix4 = [
     [2.0, -2.0, 1.0, 1.0],
 ];
 
-/// The cardinal basis `M_C(s) = M_H · S` (SPEC §3), geometry
+/// The cardinal basis `M_C(s) = M_H · S` (docs/math.md#cardinal-splines), geometry
 /// `[V_{i−1}, V_i, V_{i+1}, V_{i+2}]`.
 #[must_use]
 pub fn cardinal(s: f64) -> Matrix4 {
@@ -26,7 +26,7 @@ pub fn cardinal(s: f64) -> Matrix4 {
     ]
 }
 
-/// The Kochanek–Bartels segment (SPEC §4) written on the geometry
+/// The Kochanek–Bartels segment (docs/math.md#kochanek-bartels-splines) written on the geometry
 /// `[V_{i−1}, V_i, V_{i+1}, V_{i+2}]`: `M_H · S_KB`, where `S_KB` maps the
 /// four points to `[V_i, V_{i+1}, k_i'(0), k_i'(1)]`. `start` is the
 /// `(T, b, c)` of `V_i`, `end` that of `V_{i+1}`. Segments are built in the

@@ -271,6 +271,23 @@ impl<'a> Piece<'a> {
         Piece { curves: c..c + 1, first_sample: l.first_sample, rows, positions: span(self.positions), velocities: self.velocities.map(span), ..self.clone() }
     }
 
+    /// Every row of the piece in order: `(curve, segment, samples, divisor,
+    /// index in the piece of its first sample)`; sample `j` of a row is at
+    /// `t = j / divisor`. Needs rows (evaluated pieces have them).
+    pub fn for_each_row(&self, mut f: impl FnMut(usize, usize, u32, u32, usize)) {
+        let Some(Rows { table, range: rows, first_curve }) = &self.rows else { return };
+        let mut k = 0;
+        let mut ci = table.curves.partition_point(|c| c.first_segment + c.segments <= rows.start);
+        for r in rows.clone() {
+            while table.curves[ci].first_segment + table.curves[ci].segments <= r {
+                ci += 1;
+            }
+            let row = &table.segments[r];
+            f(first_curve + ci, r - table.curves[ci].first_segment, row.count, row.divisor, k);
+            k += row.count as usize;
+        }
+    }
+
     /// Every sample of the piece in order: `(curve, segment, t, index in
     /// the piece)`. Needs rows for parts of long curves.
     pub fn for_each_sample(&self, mut f: impl FnMut(usize, usize, f64, usize)) {

@@ -1,4 +1,4 @@
-//! Cardinal splines and Catmull–Rom (SPEC §3), with the ends of SPEC §3.1.
+//! Cardinal splines and Catmull–Rom (docs/math.md#cardinal-splines), with the ends of docs/math.md#cardinal-ends.
 
 use glam::DVec4;
 
@@ -8,7 +8,7 @@ use crate::points::{Points, Vector};
 use crate::segment::Segment;
 use crate::tangents::global::bessel_tangent;
 
-/// The ends of a cardinal or Kochanek–Bartels spline (SPEC §3.1).
+/// The ends of a cardinal or Kochanek–Bartels spline (docs/math.md#cardinal-ends).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub enum CardinalEnds {
     /// Free ends: `n − 2` segments, interpolating `V_1 … V_{n−1}`.
@@ -63,7 +63,7 @@ impl CardinalEnds {
     }
 }
 
-/// The scale coefficient of a tension: `s = (1 − T)/2` (SPEC §3).
+/// The scale coefficient of a tension: `s = (1 − T)/2` (docs/math.md#cardinal-splines).
 pub fn scale_of_tension(tension: f64) -> Result<f64> {
     let tension = finite("the tension", tension)?;
     let s = (1.0 - tension) / 2.0;
@@ -74,7 +74,7 @@ pub fn scale_of_tension(tension: f64) -> Result<f64> {
 }
 
 /// The phantom points `V_{−1}` and `V_{n+1}` of the non-wrapping ends
-/// (SPEC §3.1); `None` for open and closed ends, which have none.
+/// (docs/math.md#cardinal-ends); `None` for open and closed ends, which have none.
 fn phantom_points(v: &[DVec4], s: f64, tension: f64, ends: &CardinalEnds, dim: usize) -> Result<Option<(DVec4, DVec4)>> {
     let n = v.len() - 1;
     let phantom = |ends: &'static str| -> Result<()> {
@@ -126,7 +126,7 @@ pub(crate) fn cardinal_segments(points: &Points, tension: f64, ends: &CardinalEn
 }
 
 impl Curve {
-    /// The cardinal spline of tension `T` through `points` (SPEC §3), scale
+    /// The cardinal spline of tension `T` through `points` (docs/math.md#cardinal-splines), scale
     /// coefficient `s = (1 − T)/2`, basis `M_C(s)`.
     ///
     /// - **Interpolation**: passes through every point (open ends: through

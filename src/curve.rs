@@ -1,5 +1,5 @@
 //! A curve: the list of segments that every spline kind turns into (step 2
-//! of SPEC §5). The CPU evaluators and the GPU upload all consume this list.
+//! of docs/math.md#pipeline). The CPU evaluators and the GPU upload all consume this list.
 
 use glam::DVec4;
 
@@ -23,7 +23,7 @@ impl Curve {
         Curve { dim, segments }
     }
 
-    /// Hermite segments (SPEC §1) through `points` with the given `tangents`,
+    /// Hermite segments (docs/math.md#hermite-segment) through `points` with the given `tangents`,
     /// one per point.
     ///
     /// - **Interpolation**: passes through every point.

@@ -22,19 +22,19 @@ pub enum SplineError {
     /// A point or vector whose width differs from the rest of its curve.
     #[error("{what} has {given} components, but the curve has {expected}")]
     DimensionMismatch { what: String, expected: usize, given: usize },
-    /// Phantom end points divide by `s` (SPEC §3.1).
+    /// Phantom end points divide by `s` (docs/math.md#cardinal-ends).
     #[error("phantom ends divide by s, so s = {s} (tension {tension}) is not allowed with {ends} ends")]
     ZeroScale { s: f64, tension: f64, ends: &'static str },
     /// A tension above 1 would make the scale `s = (1 − T)/2` negative.
     #[error("tension {tension} gives a negative scale s = {s}; the tension must be at most 1")]
     NegativeScale { tension: f64, s: f64 },
-    /// The tangent system has no unique solution (SPEC §2.2).
+    /// The tangent system has no unique solution (docs/math.md#solving).
     #[error("the tangent system is singular: {reason}")]
     Singular { reason: String },
     /// A per-point parameter list of the wrong length.
     #[error("{what} has {given} entries, but the curve has {expected} points")]
     ParameterCount { what: &'static str, expected: usize, given: usize },
-    /// The local recurrence would amplify round-off beyond the allowed bound (SPEC §2.3).
+    /// The local recurrence would amplify round-off beyond the allowed bound (docs/math.md#local-hermite-spline).
     #[error(
         "the local Hermite recurrence amplifies errors by about {growth:.3e} over {segments} segments, \
          above the limit {limit:.3e}; use the global spline or fewer points"

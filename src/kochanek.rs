@@ -1,4 +1,4 @@
-//! Kochanek–Bartels (TCB) splines (SPEC §4): Hermite segments whose tangents
+//! Kochanek–Bartels (TCB) splines (docs/math.md#kochanek-bartels-splines): Hermite segments whose tangents
 //! are shaped by tension, bias and continuity.
 
 use glam::DVec4;
@@ -83,12 +83,12 @@ impl TcbParams {
 }
 
 impl Curve {
-    /// The Kochanek–Bartels spline through `points` (SPEC §4).
+    /// The Kochanek–Bartels spline through `points` (docs/math.md#kochanek-bartels-splines).
     ///
     /// - **Interpolation**: passes through every point (open ends: through
     ///   `V_1 … V_{n−1}`).
     /// - **Tangency**: outgoing and incoming tangents at `V_i` from the TCB
-    ///   formulas of SPEC §4 with the triple of `V_i`.
+    ///   formulas of docs/math.md#kochanek-bartels-splines with the triple of `V_i`.
     /// - **Continuity**: C¹ when `c = 0` (and equal triples at a joint);
     ///   `c ≠ 0` gives a corner; not C² in general.
     /// - **Ends**: open, duplicated, closed, and clamped, Bessel or relaxed
@@ -139,7 +139,7 @@ pub(crate) fn kochanek_segments(points: &Points, params: &TcbParams, ends: &Card
                     s[n - 1].geometry[3] = qn;
                 }
                 None if *ends == CardinalEnds::Relaxed => {
-                    // h'' = 0 at the end points: the natural rows of SPEC §2.1.
+                    // h'' = 0 at the end points: the natural rows of docs/math.md#end-conditions.
                     let g0 = s[0].geometry;
                     s[0].geometry[2] = ((g0[1] - g0[0]) * 3.0 - g0[3]) * 0.5;
                     let gn = s[n - 1].geometry;

@@ -2,7 +2,7 @@
 //!
 //! Interpolating cubic splines, tessellated on the GPU.
 //!
-//! The pipeline, one module per step (SPEC §5):
+//! The pipeline, one module per step (docs/math.md#pipeline):
 //!
 //! 1. **points** ([`points`]): the input, 2, 3 or 4 components, checked finite;
 //! 2. **tangents** ([`tangents`], [`cardinal`], [`kochanek`]): each spline kind

@@ -1,6 +1,6 @@
 //! Input points. Every curve keeps its points as `DVec4` (unused components
 //! zero) together with its width of 2, 3 or 4 components; the math acts on
-//! each coordinate independently (SPEC §0), so the padding costs nothing.
+//! each coordinate independently (docs/math.md#conventions), so the padding costs nothing.
 
 use glam::{DVec2, DVec3, DVec4, Vec2, Vec3, Vec4};
 

@@ -1,4 +1,4 @@
-//! Where a curve is sampled (step 4 of SPEC §5).
+//! Where a curve is sampled (step 4 of docs/math.md#pipeline).
 //!
 //! The sample order is fixed: for each segment `i` in order, `t = j/n` for
 //! `j = 0 … n−1`; then one final sample at `t = 1` of the last segment. A

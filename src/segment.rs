@@ -1,4 +1,4 @@
-//! One cubic segment `p(t) = T · M · G`, `t ∈ [0, 1]` (SPEC §0, §1).
+//! One cubic segment `p(t) = T · M · G`, `t ∈ [0, 1]` (docs/math.md#conventions, #hermite-segment).
 
 use glam::DVec4;
 
@@ -14,13 +14,13 @@ pub struct Segment {
 }
 
 impl Segment {
-    /// A Hermite segment from its end points and end tangents (SPEC §1).
+    /// A Hermite segment from its end points and end tangents (docs/math.md#hermite-segment).
     #[must_use]
     pub fn hermite(p0: DVec4, p1: DVec4, r0: DVec4, r1: DVec4) -> Self {
         Segment { basis: Basis::Hermite, geometry: [p0, p1, r0, r1] }
     }
 
-    /// A cardinal segment from four consecutive points (SPEC §3).
+    /// A cardinal segment from four consecutive points (docs/math.md#cardinal-splines).
     #[must_use]
     pub fn cardinal(s: f64, v: [DVec4; 4]) -> Self {
         Segment { basis: Basis::Cardinal { s }, geometry: v }

@@ -12,7 +12,7 @@ use crate::tangents::global::global_segments;
 use crate::tangents::local::{local_segments, LOCAL_GROWTH_LIMIT};
 use crate::tangents::GlobalEnds;
 
-/// A construction of SPEC §2–§4 and its parameters.
+/// A construction of docs/math.md and its parameters.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Spline {
     /// The global C² Hermite spline ([`Curve::global`]).

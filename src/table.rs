@@ -3,7 +3,7 @@
 //!
 //! Each row holds the geometry `G` relative to the segment's start point,
 //! computed in f64 and rounded to f32 once, so that coordinates of 10⁶ keep
-//! their precision (PERF-NOTES, Precision); the row's basis index into a
+//! their precision (docs/gpu.md#precision); the row's basis index into a
 //! table of matrices; and where its samples go (`first_sample`, `count`) and
 //! which `t` they take (`t = j / divisor`). Non-uniform or adaptive plans only
 //! change how these last fields are filled in.

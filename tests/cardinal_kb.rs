@@ -1,4 +1,4 @@
-//! The invariants of SPEC §3 (cardinal, Catmull–Rom) and §4 (Kochanek–Bartels).
+//! The invariants of docs/math.md#cardinal-splines (cardinal, Catmull–Rom) and #kochanek-bartels-splines (Kochanek–Bartels).
 
 mod common;
 

@@ -1,4 +1,4 @@
-//! The invariants of SPEC §2 for the global and local Hermite splines.
+//! The invariants of docs/math.md#global-c2-spline for the global and local Hermite splines.
 
 mod common;
 
@@ -90,7 +90,7 @@ fn global_spline_interpolates_is_c2_and_meets_every_end_condition() {
                     };
                     let c = match Curve::global(&pts, GlobalEnds::Ends { start: *start, end: *end }) {
                         Ok(c) => c,
-                        // SPEC §2.2: k = 1 with third-derivative rows at both ends is singular unless D_0 = D_k.
+                        // docs/math.md#end-conditions: k = 1 with third-derivative rows at both ends is singular unless D_0 = D_k.
                         Err(SplineError::Singular { .. }) if k == 1 && quad_like(start) && quad_like(end) => continue,
                         Err(e) => panic!("{start:?}/{end:?} k = {k}: {e}"),
                     };
@@ -318,7 +318,7 @@ fn local_spline_with_the_global_tangents_is_the_global_spline() {
     let g = Curve::global(&pts, GlobalEnds::NATURAL).unwrap();
     let (t0, t1) = (g.velocity(0.0).unwrap(), g.velocity(1.0).unwrap());
     let l = Curve::local(&pts, Vector { value: t0, dim: 2 }, Vector { value: t1, dim: 2 }).unwrap();
-    // The rounding of t0, t1 grows by (2 + √3) per step (SPEC §2.3).
+    // The rounding of t0, t1 grows by (2 + √3) per step (docs/math.md#local-hermite-spline).
     let scale = scale_of(pts.as_slice()) * splajn::tangents::local_growth(7) * 10.0;
     for j in 0..=70 {
         let u = j as f64 / 10.0;

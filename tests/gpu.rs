@@ -14,7 +14,7 @@ use splajn::{cpu, Curve, Sampling};
 /// scale (the largest coordinate of its Bézier control points). The f32
 /// path rounds G once, forms M · G (four products with entries ≤ 3) and
 /// runs Horner (three steps): a simulation of 200k random segments stayed
-/// below 21 units (PERF-NOTES, Precision); 32 leaves room for the driver's
+/// below 21 units (docs/tolerance.md#measured-error); 32 leaves room for the driver's
 /// choice of fused or separate multiply-adds. Relative to the segment's
 /// scale, so zero crossings do not fail it as ULP or value-relative bounds would.
 const GPU_K: f64 = 32.0;

@@ -1,5 +1,5 @@
 // Shared by every splajn compute shader: the segment table's structs and the
-// T · M · G evaluation (SPEC §0). Keep the structs in sync with
+// T · M · G evaluation (docs/math.md#conventions). Keep the structs in sync with
 // `src/table.rs` (`GpuSegment`, `GpuBasis`) and `src/gpu/layout.rs`
 // (`Params`); a test compares their sizes and offsets with naga's layout.
 

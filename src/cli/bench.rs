@@ -58,6 +58,8 @@ struct Report {
     gpu: Option<String>,
     rows: Vec<Row>,
     ratios: Vec<Ratio>,
+    /// Peak resident memory of each command run, MiB.
+    peak_mib: Vec<(String, f64)>,
 }
 
 fn best(reps: usize, mut f: impl FnMut()) -> f64 {
@@ -74,6 +76,7 @@ fn best(reps: usize, mut f: impl FnMut()) -> f64 {
 struct Bench {
     reps: usize,
     rows: Vec<Row>,
+    peaks: Vec<(String, f64)>,
     one: rayon::ThreadPool,
     gpu: Option<GpuContext>,
 }
@@ -230,7 +233,7 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
     let one = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
     let gpu = GpuContext::new(GpuOptions::default()).ok();
     let gpu_name = gpu.as_ref().map(|g| format!("{} ({:?})", g.adapter_info().name, g.adapter_info().device_type));
-    let mut b = Bench { reps, rows: Vec::new(), one, gpu };
+    let mut b = Bench { reps, rows: Vec::new(), peaks: Vec::new(), one, gpu };
     let peers = cfg!(feature = "peers");
     if !peers && !a.json {
         super::note(format_args!("bench: built without the `peers` feature: no bevy_math/splines rows (cargo run --release --features peers -- bench)"));
@@ -269,6 +272,7 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
         let c = [workload::dense(10)];
         b.evaluation(&format!("latency {total}"), &c, s, false)?;
     }
+    let e2e = end_to_end::run(&mut b, a.quick)?;
     let scipy_json = if a.no_scipy { None } else { scipy(sizes, 1_000_000) };
     if let Some(v) = &scipy_json {
         for c in v["construction"].as_array().into_iter().flatten() {
@@ -299,6 +303,12 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
         ratio(format!("{w}: gpu kernel / gpu fill ceiling"), b.rate(w, "gpu kernel (output stays on GPU)"), b.rate(w, "gpu ceiling (fill kernel, same mapping)"), 0.0);
         ratio(format!("{w}: gpu end to end / cpu all threads"), b.rate(w, "gpu end to end (readback)"), b.rate(w, "cpu (all threads)"), 0.0);
     }
+    for (what, num, den, target) in e2e.ratios(&b) {
+        ratio(what, num, den, target);
+    }
+    for w in [&big, &hair_name] {
+        ratio(format!("{w}: gpu end to end / gpu dispatches alone"), b.rate(w, "gpu end to end (readback)"), b.rate(w, "gpu dispatches alone (timestamp queries)"), 0.85);
+    }
     for &k in sizes {
         let w = format!("solve k={k}");
         ratio(format!("{w}: splajn tangent solve / scipy construction"), b.rate(&w, "splajn tangent solve (natural)"), b.rate(&w, "scipy CubicSpline construction"), 20.0);
@@ -311,6 +321,7 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
         gpu: gpu_name,
         rows: b.rows,
         ratios,
+        peak_mib: b.peaks,
     };
     if a.json {
         return super::print(&format!("{}\n", serde_json::to_string_pretty(&report)?));
@@ -322,10 +333,203 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
     for r in &report.rows {
         let _ = writeln!(out, "{:<22} {:<42} {:>12} {:>11.6} {:>12.4}", r.workload, r.path, r.items, r.seconds, r.rate / 1e9);
     }
+    let _ = writeln!(out, "\npeak memory of the command runs:");
+    for (what, mib) in &report.peak_mib {
+        let _ = writeln!(out, "  {what:<64} {mib:>8.1} MiB");
+    }
     let _ = writeln!(out, "\nratios measured in this run (target):");
     for r in &report.ratios {
         let mark = if r.target == 0.0 { "" } else if r.met { "  met" } else { "  MISSED" };
         let _ = writeln!(out, "  {:<64} {:>8.3} (≥ {}){mark}", r.what, r.ratio, r.target);
     }
     super::print(&out)
+}
+
+/// The whole job as a user runs it, beside the kernel alone: the library
+/// from flat points to samples, and the command from a file to a file,
+/// against the I/O ceiling measured in the same run.
+mod end_to_end {
+    use std::path::{Path, PathBuf};
+    use std::time::Instant;
+
+    use glam::Vec4;
+    use splajn::batch::{Batch, FlatCurves, Spec, Specs};
+    use splajn::table::SegmentTable;
+    use splajn::tangents::global::global_tangents;
+    use splajn::{cpu, workload, CardinalEnds, Curve, GlobalEnds, Points, Sampling, Spline};
+
+    use super::{best, Bench};
+    use crate::Failure;
+
+    /// The names of the rows the ratios compare.
+    pub struct Names {
+        hair: String,
+        global: String,
+        groom: String,
+    }
+
+    /// Points per strand and samples per segment of the hair workload.
+    const POINTS: usize = 32;
+    const PER_SEGMENT: u32 = 8;
+
+    pub fn run(b: &mut Bench, quick: bool) -> Result<Names, Failure> {
+        let strands = if quick { 10_000 } else { 100_000 };
+        let groom = workload::groom(strands, POINTS);
+        let hair = format!("e2e hair {strands}x{POINTS}x{PER_SEGMENT}");
+        library_hair(b, &hair, &groom)?;
+        let global = format!("e2e global natural {}", if quick { 100_000 } else { 1_000_000 });
+        library_global(b, &global, if quick { 100_000 } else { 1_000_000 })?;
+        let groom_name = format!("e2e command groom {strands}x{POINTS}x{PER_SEGMENT}");
+        command(b, &groom_name, &groom)?;
+        Ok(Names { hair, global, groom: groom_name })
+    }
+
+    /// Flat strand points to samples in a reused buffer, against the
+    /// per-curve API and the evaluation of a ready table alone.
+    fn library_hair(b: &mut Bench, name: &str, groom: &splajn::io::hair::HairFile) -> Result<(), Failure> {
+        let spec = Spec { spline: Spline::CATMULL_ROM, sampling: Sampling::uniform(PER_SEGMENT)? };
+        let flat: &[f32] = bytemuck::cast_slice(&groom.points);
+        let source = FlatCurves::new(flat, 3, &groom.strand_points, Specs::One(&spec))?;
+        let batch = Batch::new(&source)?;
+        let n = batch.layout().samples as usize;
+        let mut out = vec![Vec4::ZERO; n];
+        let t = best(b.reps, || batch.evaluate(&mut out, None).expect("valid"));
+        b.add(name, "library points -> samples (batch, reused buffer)", n as u64, t);
+        let build = || -> Vec<Curve> {
+            groom.strands().map(|s| Curve::catmull_rom(&Points::new(s).expect("finite"), CardinalEnds::Duplicate).expect("enough points")).collect()
+        };
+        let t = best(b.reps, || {
+            let curves = build();
+            let table = SegmentTable::new(&curves, spec.sampling).expect("valid");
+            cpu::evaluate(&table, &mut out, None).expect("sized");
+        });
+        b.add(name, "library points -> samples (per-curve API)", n as u64, t);
+        let table = SegmentTable::new(&build(), spec.sampling)?;
+        let t = best(b.reps, || cpu::evaluate(&table, &mut out, None).expect("sized"));
+        b.add(name, "evaluation alone (ready table)", n as u64, t);
+        Ok(())
+    }
+
+    /// One global natural spline from its points to samples, against the
+    /// tangent solve alone plus the evaluation alone.
+    fn library_global(b: &mut Bench, name: &str, k: usize) -> Result<(), Failure> {
+        let walk = workload::walk(k, 9);
+        let flat: Vec<f64> = walk.iter().flat_map(|p| p.to_array()[..3].to_vec()).collect();
+        let spec = Spec { spline: Spline::Global(GlobalEnds::NATURAL), sampling: Sampling::uniform(PER_SEGMENT)? };
+        let counts = [k as u32];
+        let source = FlatCurves::new(&flat, 3, &counts, Specs::One(&spec))?;
+        let batch = Batch::new(&source)?;
+        let n = batch.layout().samples as usize;
+        let mut out = vec![Vec4::ZERO; n];
+        let t_all = best(b.reps, || batch.evaluate(&mut out, None).expect("valid"));
+        let points = Points::from_dvec4(3, walk)?;
+        let t_solve = best(b.reps, || {
+            std::hint::black_box(global_tangents(&points, &GlobalEnds::NATURAL).expect("solvable"));
+        });
+        let table = SegmentTable::new(&[Curve::global(&points, GlobalEnds::NATURAL)?], spec.sampling)?;
+        let t_eval = best(b.reps, || cpu::evaluate(&table, &mut out, None).expect("sized"));
+        b.add(name, "library points -> samples (batch, reused buffer)", n as u64, t_all);
+        b.add(name, "tangent solve alone + evaluation alone", n as u64, t_solve + t_eval);
+        Ok(())
+    }
+
+    /// Runs this binary as a user would and returns (seconds, peak RSS in
+    /// MiB). The peak is the child's `VmHWM`, read every millisecond until
+    /// it exits: `getrusage` would count the bench's own pages, which the
+    /// child shares between fork and exec.
+    fn timed(args: &[&str]) -> Result<(f64, f64), Failure> {
+        let exe = std::env::current_exe()?;
+        let start = Instant::now();
+        let mut child = std::process::Command::new(exe).args(args).stdin(std::process::Stdio::null()).stdout(std::process::Stdio::null()).spawn()?;
+        let status_file = format!("/proc/{}/status", child.id());
+        let mut peak_kib = 0u64;
+        let status = loop {
+            if let Some(line) = std::fs::read_to_string(&status_file).ok().and_then(|s| s.lines().find(|l| l.starts_with("VmHWM:")).map(str::to_owned)) {
+                peak_kib = peak_kib.max(line.split_whitespace().nth(1).and_then(|v| v.parse().ok()).unwrap_or(0));
+            }
+            if let Some(status) = child.try_wait()? {
+                break status;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        };
+        let seconds = start.elapsed().as_secs_f64();
+        if !status.success() {
+            return Err(Failure(format!("bench: splajn {} failed: {status}", args.join(" "))));
+        }
+        Ok((seconds, peak_kib as f64 / 1024.0))
+    }
+
+    /// Reading the input and writing `bytes` from a ready buffer (8 MiB
+    /// writes, fsync and rename, as the command does): the I/O ceiling.
+    fn io_ceiling(input: &Path, out: &Path, bytes: usize) -> Result<f64, Failure> {
+        use std::io::Write;
+        let buffer = vec![0x5au8; 8 << 20];
+        let start = Instant::now();
+        std::hint::black_box(std::fs::read(input)?);
+        let tmp = out.with_extension("ceiling.tmp");
+        let mut f = std::fs::File::create(&tmp)?;
+        let mut left = bytes;
+        while left > 0 {
+            let n = left.min(buffer.len());
+            f.write_all(&buffer[..n])?;
+            left -= n;
+        }
+        f.sync_all()?;
+        std::fs::rename(&tmp, out)?;
+        Ok(start.elapsed().as_secs_f64())
+    }
+
+    fn command(b: &mut Bench, name: &str, groom: &splajn::io::hair::HairFile) -> Result<(), Failure> {
+        let dir: PathBuf = std::env::temp_dir().join(format!("splajn-bench-{}", std::process::id()));
+        std::fs::create_dir_all(&dir)?;
+        let input = dir.join("groom.hair");
+        groom.write(&mut std::io::BufWriter::new(std::fs::File::create(&input)?))?;
+        let samples = groom.strand_points.iter().map(|&p| u64::from(p - 1) * u64::from(PER_SEGMENT) + 1).sum::<u64>();
+        let i = input.to_str().unwrap_or_default();
+        let per = PER_SEGMENT.to_string();
+        let result = (|| -> Result<(), Failure> {
+            for (ext, backend) in [("bin", "cpu"), ("bin", "auto"), ("hair", "cpu"), ("csv", "cpu")] {
+                let out = dir.join(format!("out.{ext}"));
+                let o = out.to_str().unwrap_or_default();
+                let mut runs = Vec::new();
+                for _ in 0..b.reps.min(3) {
+                    runs.push(timed(&["eval", i, "--kind", "catmull-rom", "--samples", &per, "--backend", backend, "-q", "-o", o])?);
+                }
+                let (t, peak) = runs.iter().fold((f64::INFINITY, 0.0f64), |(t, m), &(s, p)| (t.min(s), m.max(p)));
+                let bytes = std::fs::metadata(&out)?.len() as usize;
+                b.add(name, &format!("command -> .{ext} (--backend {backend})"), samples, t);
+                b.peaks.push((format!("{name} -> .{ext} (--backend {backend})"), peak));
+                if backend == "cpu" && ext != "csv" {
+                    let t = (0..b.reps.min(3)).map(|_| io_ceiling(&input, &dir.join("ceiling.out"), bytes)).collect::<Result<Vec<_>, _>>()?;
+                    b.add(name, &format!("I/O ceiling for .{ext} (read input, write {bytes} bytes)"), samples, t.into_iter().fold(f64::INFINITY, f64::min));
+                }
+            }
+            Ok(())
+        })();
+        let _ = std::fs::remove_dir_all(&dir);
+        result
+    }
+
+    impl Names {
+        /// The end-to-end targets: (what, numerator rate, denominator rate, target).
+        pub fn ratios(&self, b: &Bench) -> Vec<(String, Option<f64>, Option<f64>, f64)> {
+            let (h, g, c) = (&self.hair, &self.global, &self.groom);
+            vec![
+                (format!("{h}: batch points -> samples / evaluation alone"), b.rate(h, "library points -> samples (batch, reused buffer)"), b.rate(h, "evaluation alone (ready table)"), 0.5),
+                (format!("{h}: per-curve API points -> samples / evaluation alone"), b.rate(h, "library points -> samples (per-curve API)"), b.rate(h, "evaluation alone (ready table)"), 0.0),
+                // "At most 3× the solve plus the evaluation", as a rate: at least 1/3.
+                (format!("{g}: batch points -> samples / (solve alone + evaluation alone)"), b.rate(g, "library points -> samples (batch, reused buffer)"), b.rate(g, "tangent solve alone + evaluation alone"), 1.0 / 3.0),
+                (format!("{c}: command -> .bin / I/O ceiling"), b.rate(c, "command -> .bin (--backend cpu)"), b.rate(c, &self.ceiling(b, "bin")), 0.5),
+                (format!("{c}: command -> .hair / I/O ceiling"), b.rate(c, "command -> .hair (--backend cpu)"), b.rate(c, &self.ceiling(b, "hair")), 0.4),
+                // "auto at most 1.15× the time of cpu", as a rate: at least 1/1.15.
+                (format!("{c}: --backend auto / --backend cpu (.bin)"), b.rate(c, "command -> .bin (--backend auto)"), b.rate(c, "command -> .bin (--backend cpu)"), 1.0 / 1.15),
+                (format!("{c}: command -> .csv rows per second / 8 M"), b.rate(c, "command -> .csv (--backend cpu)"), Some(8e6), 1.0),
+            ]
+        }
+
+        fn ceiling(&self, b: &Bench, ext: &str) -> String {
+            let prefix = format!("I/O ceiling for .{ext} ");
+            b.rows.iter().find(|r| r.workload == self.groom && r.path.starts_with(&prefix)).map(|r| r.path.clone()).unwrap_or_default()
+        }
+    }
 }

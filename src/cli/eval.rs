@@ -18,7 +18,7 @@ use super::progress::Progress;
 use crate::{Backend, Failure, Format, KindArg};
 
 /// Below this many samples the GPU's fixed costs (device, upload,
-/// submit-and-wait) outweigh what it saves (PERF-NOTES, wgpu on lavapipe).
+/// submit-and-wait) outweigh what it saves (docs/gpu.md#lavapipe).
 pub const AUTO_GPU_MIN_SAMPLES: usize = 1 << 17;
 
 #[derive(Args)]

@@ -36,7 +36,7 @@ pub struct PlotArgs {
 }
 
 /// The basis's matrix, labels and title; checks that the weights sum to
-/// one where SPEC says they do.
+/// one where docs/math.md says they do.
 pub fn basis_picture(b: BasisArg, tension: f64, bias: f64, continuity: f64) -> Result<(Matrix4, [&'static str; 4], String), Failure> {
     for (name, v) in [("tension", tension), ("bias", bias), ("continuity", continuity)] {
         if !v.is_finite() {

@@ -168,18 +168,33 @@ impl Encoder for Csv {
     fn piece(&self, piece: &Piece<'_>, out: &mut Vec<u8>) {
         let width = max_dim(piece.layout);
         out.reserve(piece.positions.len() * 48);
-        piece.for_each_sample(|curve, segment, t, k| {
-            let dim = piece.layout.curves[curve].dim;
-            push_uint(out, curve as u64);
-            out.push(b',');
-            push_uint(out, segment as u64);
-            out.push(b',');
-            push_f64(out, t);
-            fields(out, piece.positions[k], dim, width);
-            if let Some(v) = piece.velocities {
-                fields(out, v[k], dim, width);
+        // The text of `curve,segment,` once per row and of each `t = j/n`
+        // once per divisor: rows repeat them.
+        let (mut prefix, mut ts, mut t_at, mut divisor) = (Vec::new(), Vec::new(), Vec::new(), 0);
+        piece.for_each_row(|curve, segment, count, n, k0| {
+            if n != divisor {
+                (divisor, ts, t_at) = (n, Vec::new(), vec![0]);
+                for j in 0..=n {
+                    push_f64(&mut ts, f64::from(j) / f64::from(n));
+                    t_at.push(ts.len());
+                }
             }
-            out.push(b'\n');
+            prefix.clear();
+            push_uint(&mut prefix, curve as u64);
+            prefix.push(b',');
+            push_uint(&mut prefix, segment as u64);
+            prefix.push(b',');
+            let dim = piece.layout.curves[curve].dim;
+            for j in 0..count as usize {
+                let k = k0 + j;
+                out.extend_from_slice(&prefix);
+                out.extend_from_slice(&ts[t_at[j]..t_at[j + 1]]);
+                fields(out, piece.positions[k], dim, width);
+                if let Some(v) = piece.velocities {
+                    fields(out, v[k], dim, width);
+                }
+                out.push(b'\n');
+            }
         });
     }
 }

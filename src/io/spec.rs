@@ -39,15 +39,15 @@ pub struct Input {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Kind {
-    /// The global C² Hermite spline (SPEC §2).
+    /// The global C² Hermite spline (docs/math.md#global-c2-spline).
     Hermite,
-    /// The local Hermite spline (SPEC §2.3).
+    /// The local Hermite spline (docs/math.md#local-hermite-spline).
     HermiteLocal,
-    /// The cardinal spline (SPEC §3).
+    /// The cardinal spline (docs/math.md#cardinal-splines).
     Cardinal,
     /// Catmull–Rom: cardinal with tension 0.
     CatmullRom,
-    /// Kochanek–Bartels (SPEC §4).
+    /// Kochanek–Bartels (docs/math.md#kochanek-bartels-splines).
     KochanekBartels,
 }
 

@@ -1,6 +1,6 @@
-//! The global C² Hermite spline (SPEC §2): tangents so that the second
+//! The global C² Hermite spline (docs/math.md#global-c2-spline): tangents so that the second
 //! derivative is continuous at every inner joint, with the end conditions of
-//! SPEC §2.1, solved in O(k) (SPEC §2.2).
+//! docs/math.md#end-conditions, solved in O(k) (docs/math.md#solving).
 
 use glam::DVec4;
 
@@ -10,7 +10,7 @@ use crate::segment::Segment;
 use crate::error::{Result, SplineError};
 use crate::points::{Points, Vector};
 
-/// The condition at one end of a non-periodic global spline (SPEC §2.1).
+/// The condition at one end of a non-periodic global spline (docs/math.md#end-conditions).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum EndCondition {
     /// The end tangent is given: `r'_0 = q_0`.
@@ -80,7 +80,7 @@ impl Side {
     }
 }
 
-/// One end row of SPEC §2.1 as `(diagonal, off-diagonal, right-hand side)`:
+/// One end row of docs/math.md#end-conditions as `(diagonal, off-diagonal, right-hand side)`:
 /// the diagonal multiplies the end tangent (`r'_0` or `r'_k`), the
 /// off-diagonal its neighbour (`r'_1` or `r'_{k−1}`).
 fn end_row(cond: &EndCondition, side: Side, r: &[DVec4], dim: usize) -> Result<(f64, f64, DVec4)> {
@@ -106,7 +106,7 @@ fn end_row(cond: &EndCondition, side: Side, r: &[DVec4], dim: usize) -> Result<(
     })
 }
 
-/// The Bessel end tangent (SPEC §2.1): the derivative of the parabola
+/// The Bessel end tangent (docs/math.md#end-conditions): the derivative of the parabola
 /// through the three end points at the end point; the chord for one segment.
 #[must_use]
 pub(crate) fn bessel_tangent(r: &[DVec4], start: bool) -> DVec4 {
@@ -179,7 +179,7 @@ fn solve_ends(r: &[DVec4], start: &EndCondition, end: &EndCondition, dim: usize,
     let nak_start = *start == EndCondition::NotAKnot;
     let nak_end = *end == EndCondition::NotAKnot;
     if k == 2 && nak_start && nak_end {
-        // The two conditions coincide: the parabola through the three points (SPEC §2.2).
+        // The two conditions coincide: the parabola through the three points (docs/math.md#end-conditions).
         out.extend([bessel_tangent(r, true), (r[2] - r[0]) * 0.5, bessel_tangent(r, false)]);
         return Ok(());
     }
@@ -214,7 +214,7 @@ fn solve_ends(r: &[DVec4], start: &EndCondition, end: &EndCondition, dim: usize,
     thomas_interior(r, first, (ak, bk, dk), out).map_err(singular)
 }
 
-/// Thomas' algorithm for the rows of SPEC §2: the start row
+/// Thomas' algorithm for the rows of docs/math.md#global-c2-spline: the start row
 /// `(b_0, c_0, d_0)`, the interior rows (A) `r'_{i−1} + 4r'_i + r'_{i+1} =
 /// 3(R_{i+1} − R_{i−1})` formed on the fly, and the end row
 /// `(a_k, b_k, d_k)`. The elimination factors `c'_i = 1/(4 − c'_{i−1})`
@@ -294,7 +294,7 @@ fn thomas_interior(r: &[DVec4], (b0, c0, d0): (f64, f64, DVec4), (ak, bk, dk): (
     Ok(())
 }
 
-/// The cyclic (`sign = 1`) or acyclic (`sign = −1`) system of SPEC §2.1 for
+/// The cyclic (`sign = 1`) or acyclic (`sign = −1`) system of docs/math.md#periodic-and-closed for
 /// the unknowns `r'_0 … r'_{k−1}`; returns all `k + 1` tangents with
 /// `r'_k = sign · r'_0`.
 fn solve_periodic(r: &[DVec4], sign: f64) -> Result<Vec<DVec4>> {
@@ -313,7 +313,7 @@ fn solve_periodic(r: &[DVec4], sign: f64) -> Result<Vec<DVec4>> {
 }
 
 impl Curve {
-    /// The global C² Hermite spline through `points` (SPEC §2).
+    /// The global C² Hermite spline through `points` (docs/math.md#global-c2-spline).
     ///
     /// - **Interpolation**: passes through every point, in order.
     /// - **Tangency**: the tangents are solved so that `h''` is continuous at

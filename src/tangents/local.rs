@@ -1,4 +1,4 @@
-//! The local Hermite spline (SPEC §2.3): the first two tangents are given,
+//! The local Hermite spline (docs/math.md#local-hermite-spline): the first two tangents are given,
 //! and the C² condition (A) is marched forward.
 //!
 //! The recurrence `r'_{i+2} = 3(R_{i+2} − R_i) − r'_i − 4 r'_{i+1}` has the
@@ -47,7 +47,7 @@ pub fn local_tangents(points: &Points, r0: Vector, r1: Vector, max_growth: f64) 
 }
 
 impl Curve {
-    /// The local Hermite spline (SPEC §2.3): `r'_0` and `r'_1` given, every
+    /// The local Hermite spline (docs/math.md#local-hermite-spline): `r'_0` and `r'_1` given, every
     /// further tangent from the recurrence (A).
     ///
     /// - **Interpolation**: passes through every point.

@@ -1,4 +1,4 @@
-//! Step 3 of the pipeline (SPEC §5): the tangents of the Hermite splines,
+//! Step 3 of the pipeline (docs/math.md#pipeline): the tangents of the Hermite splines,
 //! solved on the CPU in f64.
 
 pub mod global;

@@ -1,4 +1,4 @@
-//! O(n) solvers for the tangent systems of SPEC §2.2: Thomas' algorithm for
+//! O(n) solvers for the tangent systems of docs/math.md#solving: Thomas' algorithm for
 //! tridiagonal systems and Sherman–Morrison for the cyclic ones. One
 //! factorisation serves every coordinate: the right-hand sides are `DVec4`.
 
@@ -46,7 +46,7 @@ impl Tridiagonal {
     }
 
     /// Thomas' algorithm, no pivoting: valid for the diagonally dominant
-    /// systems of SPEC §2.2 and checked for a vanishing pivot otherwise.
+    /// systems of docs/math.md#solving and checked for a vanishing pivot otherwise.
     pub fn solve(&self) -> Result<Vec<DVec4>, Singular> {
         thomas(&self.a, &self.b, &self.c, &self.d)
     }

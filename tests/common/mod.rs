@@ -45,7 +45,7 @@ pub fn scale_of(p: &[DVec4]) -> f64 {
 
 use splajn::{CardinalEnds, Curve, EndCondition, GlobalEnds, Tcb, TcbParams, Vector};
 
-/// One curve of every kind and end condition of SPEC §2–§4, with random
+/// One curve of every kind and end condition of docs/math.md, with random
 /// points of the given width and coordinate scale, offset by `center`.
 pub fn every_kind(r: &mut Rng, dim: usize, n: usize, scale: f64, center: f64) -> Vec<Curve> {
     let shifted = |r: &mut Rng| {
