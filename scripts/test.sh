@@ -25,3 +25,6 @@ export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-/tmp}"
 
 cargo test --release --all-targets "$@"
 cargo test --release --doc
+
+# Fuzz each target briefly (scripts/fuzz.sh; longer runs: scripts/fuzz.sh 600).
+./scripts/fuzz.sh "${SPLAJN_FUZZ_SECONDS:-20}"
