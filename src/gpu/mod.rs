@@ -164,8 +164,9 @@ pub struct GpuContext {
     bases: Reused,
     positions: Reused,
     velocities: Reused,
-    staging_positions: Reused,
-    staging_velocities: Reused,
+    /// Two of each, so that one chunk is read back while the next runs.
+    staging_positions: [Reused; 2],
+    staging_velocities: [Reused; 2],
 }
 
 /// Every adapter wgpu finds, for `splajn info`.
@@ -283,8 +284,8 @@ impl GpuContext {
             bases: Reused::new("splajn bases", U::STORAGE | U::COPY_DST),
             positions: Reused::new("splajn positions", U::STORAGE | U::COPY_SRC),
             velocities: Reused::new("splajn velocities", U::STORAGE | U::COPY_SRC),
-            staging_positions: Reused::new("splajn positions readback", U::MAP_READ | U::COPY_DST),
-            staging_velocities: Reused::new("splajn velocities readback", U::MAP_READ | U::COPY_DST),
+            staging_positions: [0, 1].map(|_| Reused::new("splajn positions readback", U::MAP_READ | U::COPY_DST)),
+            staging_velocities: [0, 1].map(|_| Reused::new("splajn velocities readback", U::MAP_READ | U::COPY_DST)),
             device,
             queue,
             info,
@@ -376,25 +377,43 @@ impl GpuContext {
         self.evaluate_into(table, Out::Packed(positions, stride), velocities.map(|v| Out::Packed(v, stride)))
     }
 
+    /// Dispatches every chunk and reads it back, double-buffered: chunk
+    /// `k` is copied to a staging buffer and runs while chunk `k − 1` is
+    /// mapped and copied out of the other one.
     fn evaluate_into(&mut self, table: &SegmentTable, mut positions: Out, mut velocities: Option<Out>) -> GpuResult<()> {
         let with_velocity = velocities.is_some();
+        let mut pending: Option<Readback> = None;
+        let mut k = 0usize;
+        let mut finish = |ctx: &GpuContext, r: Readback| -> GpuResult<()> {
+            ctx.read_back(&r.positions, r.bytes, &mut positions, r.range.clone(), Some(r.index.clone()))?;
+            if let (Some(s), Some(out)) = (&r.velocities, velocities.as_mut()) {
+                ctx.read_back(s, r.bytes, out, r.range, Some(r.index))?;
+            }
+            Ok(())
+        };
         self.dispatch(table, None, with_velocity, &mut |ctx, chunk, pos, vel| {
             let range = chunk.samples.clone();
             let bytes = (range.len() * 16) as u64;
-            let staging_p = ctx.staging_positions.get(&ctx.device, bytes).clone();
-            let staging_v = vel.map(|_| ctx.staging_velocities.get(&ctx.device, bytes).clone());
+            let slot = k % 2;
+            k += 1;
+            let staging_p = ctx.staging_positions[slot].get(&ctx.device, bytes).clone();
+            let staging_v = vel.map(|_| ctx.staging_velocities[slot].get(&ctx.device, bytes).clone());
             let mut encoder = ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("splajn readback") });
             encoder.copy_buffer_to_buffer(pos, 0, &staging_p, 0, bytes);
             if let (Some(v), Some(s)) = (vel, &staging_v) {
                 encoder.copy_buffer_to_buffer(v, 0, s, 0, bytes);
             }
-            ctx.queue.submit([encoder.finish()]);
-            ctx.read_back(&staging_p, bytes, &mut positions, range.clone())?;
-            if let (Some(s), Some(out)) = (&staging_v, velocities.as_mut()) {
-                ctx.read_back(s, bytes, out, range)?;
+            let index = ctx.queue.submit([encoder.finish()]);
+            if let Some(previous) = pending.take() {
+                finish(ctx, previous)?;
             }
+            pending = Some(Readback { positions: staging_p, velocities: staging_v, bytes, range, index });
             Ok(())
-        })
+        })?;
+        match pending {
+            Some(last) => finish(self, last),
+            None => Ok(()),
+        }
     }
 
     /// Evaluates `table` into the caller's buffers, which stay on the GPU
@@ -521,7 +540,7 @@ impl GpuContext {
         encoder.copy_buffer_to_buffer(&t.resolve, 0, &t.readback, 0, bytes);
         self.queue.submit([encoder.finish()]);
         let mut ticks = vec![Vec4::ZERO; chunks];
-        self.read_back(&t.readback, bytes, &mut Out::Vec4(&mut ticks), 0..chunks)?;
+        self.read_back(&t.readback, bytes, &mut Out::Vec4(&mut ticks), 0..chunks, None)?;
         let raw: &[u64] = bytemuck::cast_slice(&ticks);
         let period = f64::from(self.queue.get_timestamp_period());
         Ok(raw.chunks_exact(2).map(|p| p[1].saturating_sub(p[0]) as f64).sum::<f64>() * period * 1e-9)
@@ -549,15 +568,17 @@ impl GpuContext {
             })
     }
 
-    /// Maps `staging`, copies `bytes` of it into samples `range` of `out`, unmaps.
-    fn read_back(&self, staging: &wgpu::Buffer, bytes: u64, out: &mut Out, range: std::ops::Range<usize>) -> GpuResult<()> {
+    /// Maps `staging`, copies `bytes` of it into samples `range` of `out`,
+    /// unmaps. Waits for submission `after` (the copy into `staging`) only,
+    /// so later submissions keep running; `None` waits for all.
+    fn read_back(&self, staging: &wgpu::Buffer, bytes: u64, out: &mut Out, range: std::ops::Range<usize>, after: Option<wgpu::SubmissionIndex>) -> GpuResult<()> {
         let slice = staging.slice(..bytes);
         let status: Arc<Mutex<Option<Result<(), wgpu::BufferAsyncError>>>> = Arc::default();
         let s = status.clone();
         slice.map_async(wgpu::MapMode::Read, move |r| {
             *s.lock().unwrap_or_else(|p| p.into_inner()) = Some(r);
         });
-        self.wait(None)?;
+        self.wait(after)?;
         match status.lock().unwrap_or_else(|p| p.into_inner()).take() {
             Some(Ok(())) => {}
             Some(Err(e)) => return Err(GpuError::Map(e.to_string())),
@@ -576,6 +597,16 @@ impl GpuContext {
         staging.unmap();
         Ok(())
     }
+}
+
+/// A chunk copied into staging buffers, waiting to be read back.
+struct Readback {
+    positions: wgpu::Buffer,
+    velocities: Option<wgpu::Buffer>,
+    bytes: u64,
+    range: std::ops::Range<usize>,
+    /// The submission of the copy.
+    index: wgpu::SubmissionIndex,
 }
 
 /// What runs after each chunk's dispatch into the context's own buffers
