@@ -183,13 +183,15 @@ fn broken_pipe_is_a_quiet_non_zero_exit() {
     assert_eq!(stderr(&o), "");
 }
 
-/// Waits until `pid` has a file open in `d` (the output being written),
-/// then a moment more so that the write is under way.
+/// Waits until `pid` has its output open in `d` (an unnamed `#N (deleted)`
+/// or the named temp file; not the input, not `d` itself), then a moment
+/// more so that the write is under way.
 fn wait_until_writing(pid: u32, d: &Path) {
     let start = Instant::now();
     let d = fs::canonicalize(d).unwrap();
+    let output = |t: &Path| t.parent() == Some(d.as_path()) && t.file_name().is_some_and(|n| n != "big.json");
     loop {
-        let writing = fs::read_dir(format!("/proc/{pid}/fd")).into_iter().flatten().flatten().any(|e| fs::read_link(e.path()).is_ok_and(|t| t.starts_with(&d)));
+        let writing = fs::read_dir(format!("/proc/{pid}/fd")).into_iter().flatten().flatten().any(|e| fs::read_link(e.path()).is_ok_and(|t| output(&t)));
         if writing {
             std::thread::sleep(Duration::from_millis(150));
             return;
@@ -244,8 +246,10 @@ fn named_temp_files_are_removed_on_signals_and_after_sigkill() {
     interrupt(&d, libc::SIGKILL, true);
     let left = leftovers(&d);
     assert_eq!(left.len(), 1, "SIGKILL cannot be caught: {left:?}");
-    // Stale only once nobody has written it for a while.
+    // The signal came in the middle of the write.
     let stale = d.join(&left[0]);
+    assert!(fs::metadata(&stale).unwrap().len() > 0, "killed before writing");
+    // Stale only once nobody has written it for a while.
     File::options().write(true).open(&stale).unwrap().set_modified(std::time::SystemTime::now() - Duration::from_secs(60)).unwrap();
     let small = d.join("small.json");
     fs::write(&small, SMALL).unwrap();
