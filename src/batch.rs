@@ -150,16 +150,24 @@ impl<T: Coordinate> CurveSource for FlatCurves<'_, T> {
     fn points(&self, i: usize, points: &mut Points) -> Result<()> {
         let d = self.dim;
         let flat = &self.points[self.offsets[i] * d..self.offsets[i + 1] * d];
-        points.refill(
-            d,
-            flat.chunks_exact(d).map(|p| {
-                let mut v = DVec4::ZERO;
-                for (k, x) in p.iter().enumerate() {
-                    v[k] = x.to_f64();
-                }
-                v
-            }),
-        )
+        // One loop per width, so that each point is a fixed-size copy.
+        fn fill<T: Coordinate, const D: usize>(flat: &[T], points: &mut Points) -> Result<()> {
+            points.refill(
+                D,
+                flat.chunks_exact(D).map(|p| {
+                    let mut v = [0.0; 4];
+                    for k in 0..D {
+                        v[k] = p[k].to_f64();
+                    }
+                    DVec4::from_array(v)
+                }),
+            )
+        }
+        match d {
+            2 => fill::<T, 2>(flat, points),
+            3 => fill::<T, 3>(flat, points),
+            _ => fill::<T, 4>(flat, points),
+        }
     }
     fn spec(&self, i: usize) -> &Spec {
         match self.specs {

@@ -96,6 +96,19 @@ fn check_dim(dim: usize) -> Result<()> {
 /// Checks that the first `dim` components are finite (naming the first
 /// bad point and axis) and zeroes the rest.
 fn check_finite_padded(dim: usize, data: &mut [DVec4]) -> Result<()> {
+    // A flat pass first (vectorised, no early exit), the search only on failure.
+    let mut ok = true;
+    for p in data.iter_mut() {
+        for axis in dim..4 {
+            p[axis] = 0.0;
+        }
+        for x in p.to_array() {
+            ok &= x.is_finite();
+        }
+    }
+    if ok {
+        return Ok(());
+    }
     for (point, p) in data.iter_mut().enumerate() {
         for axis in 0..4 {
             if axis >= dim {

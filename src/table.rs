@@ -220,18 +220,28 @@ impl TableBuilder {
 /// Returns the offending value.
 #[inline]
 fn check_f32_range(seg: &Segment, basis: &BasisInfo, origin: glam::DVec4, g: &[glam::DVec4; 4]) -> std::result::Result<(), f64> {
-    if let Some(v) = seg.geometry.iter().find(|v| !v.is_finite()) {
-        return Err(v.to_array().into_iter().find(|x| !x.is_finite()).unwrap_or(f64::NAN));
-    }
     let entries = basis.entries;
     // A cheap bound first: every checked magnitude is at most
     // 16 · |G| · max(|M|, 1) (four products per row, four rows), |origin|,
-    // or an entry.
-    let gmax = g.iter().map(|v| v.abs().max_element()).fold(0.0, f64::max);
-    let cheap = (16.0 * gmax * entries.max(1.0)).max(origin.abs().max_element()).max(entries);
-    if cheap <= F32_SAFE {
+    // or an entry. Written as comparisons that NaN fails, without the
+    // NaN-aware `max`, so that it compiles to a few vector compares.
+    let limit = F32_SAFE / (16.0 * entries.max(1.0));
+    let mut ok = entries <= F32_SAFE;
+    for v in g {
+        for x in v.to_array() {
+            ok &= x.abs() <= limit;
+        }
+    }
+    for x in origin.to_array() {
+        ok &= x.abs() <= F32_SAFE;
+    }
+    if ok {
         return Ok(());
     }
+    if let Some(v) = seg.geometry.iter().find(|v| !v.is_finite()) {
+        return Err(v.to_array().into_iter().find(|x| !x.is_finite()).unwrap_or(f64::NAN));
+    }
+    let gmax = g.iter().map(|v| v.abs().max_element()).fold(0.0, f64::max);
     let mat = &basis.matrix;
     let c = seg.coefficients().map(|c| c.abs());
     let products = (0..4)

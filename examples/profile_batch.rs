@@ -1,0 +1,28 @@
+//! Profiling harness for the batch path: the hair workload (a generated
+//! groom of 100k strands × 32 points, Catmull–Rom, 8 samples per segment)
+//! from flat points to samples in a reused buffer, repeated.
+//!
+//! Run: `cargo run --release --example profile_batch [REPEATS]`, or under
+//! `perf record` to see where the time goes.
+
+use std::time::Instant;
+
+use splajn::batch::{Batch, FlatCurves, Spec, Specs};
+use splajn::{workload, Sampling, Spline};
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let repeats: usize = std::env::args().nth(1).map_or(Ok(20), |s| s.parse())?;
+    let groom = workload::groom(100_000, 32);
+    let spec = Spec { spline: Spline::CATMULL_ROM, sampling: Sampling::uniform(8)? };
+    let source = FlatCurves::new(bytemuck::cast_slice::<_, f32>(&groom.points), 3, &groom.strand_points, Specs::One(&spec))?;
+    let batch = Batch::new(&source)?;
+    let mut out = vec![glam::Vec4::ZERO; batch.layout().samples as usize];
+    let mut best = f64::INFINITY;
+    for _ in 0..repeats {
+        let t = Instant::now();
+        batch.evaluate(&mut out, None)?;
+        best = best.min(t.elapsed().as_secs_f64());
+    }
+    println!("{} samples, best {:.1} ms, {:.3} G samples/s", out.len(), best * 1e3, out.len() as f64 / best / 1e9);
+    Ok(())
+}
