@@ -1,6 +1,7 @@
 //! Profiling harness for the batch path: the hair workload (a generated
 //! groom of 100k strands × 32 points, Catmull–Rom, 8 samples per segment)
-//! from flat points to samples in a reused buffer, repeated.
+//! from flat points to samples in a reused buffer, repeated; then one
+//! global natural spline through 10⁶ points.
 //!
 //! Run: `cargo run --release --example profile_batch [REPEATS]`, or under
 //! `perf record` to see where the time goes.
@@ -23,6 +24,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         batch.evaluate(&mut out, None)?;
         best = best.min(t.elapsed().as_secs_f64());
     }
-    println!("{} samples, best {:.1} ms, {:.3} G samples/s", out.len(), best * 1e3, out.len() as f64 / best / 1e9);
+    println!("hair: {} samples, best {:.1} ms, {:.3} G samples/s", out.len(), best * 1e3, out.len() as f64 / best / 1e9);
+    // One global natural spline through 10⁶ points.
+    let walk: Vec<f64> = workload::walk(1_000_000, 9).iter().flat_map(|p| p.to_array()[..3].to_vec()).collect();
+    let spec = Spec { spline: Spline::Global(splajn::GlobalEnds::NATURAL), sampling: Sampling::uniform(8)? };
+    let source = FlatCurves::new(&walk, 3, &[1_000_000], Specs::One(&spec))?;
+    let batch = Batch::new(&source)?;
+    let mut out = vec![glam::Vec4::ZERO; batch.layout().samples as usize];
+    let mut best = f64::INFINITY;
+    for _ in 0..repeats {
+        let t = Instant::now();
+        batch.evaluate(&mut out, None)?;
+        best = best.min(t.elapsed().as_secs_f64());
+    }
+    println!("global: {} samples, best {:.1} ms, {:.3} G samples/s", out.len(), best * 1e3, out.len() as f64 / best / 1e9);
     Ok(())
 }

@@ -550,8 +550,12 @@ impl<'s> Batch<'s> {
                 r
             }
             Group::Long(curve) => {
-                let table = self.long_table(*curve)?;
-                cpu::evaluate(&table, pos, vel)
+                // Built into pooled buffers, so repeated calls reuse them.
+                let mut s = self.pool.take();
+                s.builder.clear();
+                let r = self.build_curve(*curve, &mut s).and_then(|()| cpu::evaluate(&s.builder.table, pos, vel));
+                self.pool.put(s);
+                r
             }
         }
     }
