@@ -488,21 +488,27 @@ mod end_to_end {
         let i = input.to_str().unwrap_or_default();
         let per = PER_SEGMENT.to_string();
         let result = (|| -> Result<(), Failure> {
-            for (ext, backend) in [("bin", "cpu"), ("bin", "auto"), ("hair", "cpu"), ("csv", "cpu")] {
-                let out = dir.join(format!("out.{ext}"));
-                let o = out.to_str().unwrap_or_default();
-                let mut runs = Vec::new();
-                for _ in 0..b.reps.min(3) {
-                    runs.push(timed(&["eval", i, "--kind", "catmull-rom", "--samples", &per, "--backend", backend, "-q", "-o", o])?);
+            // Runs that are compared alternate, and the ceilings come after
+            // all of them: a ceiling's writes would still be going to disk
+            // (write-back) during the run right after it.
+            let cases = [("bin", "cpu"), ("bin", "auto"), ("hair", "cpu"), ("csv", "cpu")];
+            let mut runs: Vec<Vec<(f64, f64)>> = vec![Vec::new(); cases.len()];
+            for _ in 0..b.reps.min(3) {
+                for (c, (ext, backend)) in cases.iter().enumerate() {
+                    let out = dir.join(format!("out-{backend}.{ext}"));
+                    let o = out.to_str().unwrap_or_default();
+                    runs[c].push(timed(&["eval", i, "--kind", "catmull-rom", "--samples", &per, "--backend", backend, "-q", "-o", o])?);
                 }
-                let (t, peak) = runs.iter().fold((f64::INFINITY, 0.0f64), |(t, m), &(s, p)| (t.min(s), m.max(p)));
-                let bytes = std::fs::metadata(&out)?.len() as usize;
+            }
+            for (c, (ext, backend)) in cases.iter().enumerate() {
+                let (t, peak) = runs[c].iter().fold((f64::INFINITY, 0.0f64), |(t, m), &(s, p)| (t.min(s), m.max(p)));
                 b.add(name, &format!("command -> .{ext} (--backend {backend})"), samples, t);
                 b.peaks.push((format!("{name} -> .{ext} (--backend {backend})"), peak));
-                if backend == "cpu" && ext != "csv" {
-                    let t = (0..b.reps.min(3)).map(|_| io_ceiling(&input, &dir.join("ceiling.out"), bytes)).collect::<Result<Vec<_>, _>>()?;
-                    b.add(name, &format!("I/O ceiling for .{ext} (read input, write {bytes} bytes)"), samples, t.into_iter().fold(f64::INFINITY, f64::min));
-                }
+            }
+            for ext in ["bin", "hair"] {
+                let bytes = std::fs::metadata(dir.join(format!("out-cpu.{ext}")))?.len() as usize;
+                let t = (0..b.reps.min(3)).map(|_| io_ceiling(&input, &dir.join("ceiling.out"), bytes)).collect::<Result<Vec<_>, _>>()?;
+                b.add(name, &format!("I/O ceiling for .{ext} (read input, write {bytes} bytes)"), samples, t.into_iter().fold(f64::INFINITY, f64::min));
             }
             Ok(())
         })();
