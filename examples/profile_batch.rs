@@ -17,19 +17,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let spec = Spec { spline: Spline::CATMULL_ROM, sampling: Sampling::uniform(8)? };
     let source = FlatCurves::new(bytemuck::cast_slice::<_, f32>(&groom.points), 3, &groom.strand_points, Specs::One(&spec))?;
     let batch = Batch::new(&source)?;
-    let mut out = vec![glam::Vec4::ZERO; batch.layout().samples as usize];
-    let mut best = f64::INFINITY;
-    for _ in 0..repeats {
-        let t = Instant::now();
-        batch.evaluate(&mut out, None)?;
-        best = best.min(t.elapsed().as_secs_f64());
-    }
-    println!("hair: {} samples, best {:.1} ms, {:.3} G samples/s", out.len(), best * 1e3, out.len() as f64 / best / 1e9);
+    let (samples, best) = best_of(&batch, repeats)?;
+    println!("hair: {} samples, best {:.1} ms, {:.3} G samples/s", samples, best * 1e3, samples as f64 / best / 1e9);
     // One global natural spline through 10⁶ points.
     let walk: Vec<f64> = workload::walk(1_000_000, 9).iter().flat_map(|p| p.to_array()[..3].to_vec()).collect();
     let spec = Spec { spline: Spline::Global(splajn::GlobalEnds::NATURAL), sampling: Sampling::uniform(8)? };
     let source = FlatCurves::new(&walk, 3, &[1_000_000], Specs::One(&spec))?;
     let batch = Batch::new(&source)?;
+    let (samples, best) = best_of(&batch, repeats)?;
+    println!("global: {} samples, best {:.1} ms, {:.3} G samples/s", samples, best * 1e3, samples as f64 / best / 1e9);
+    Ok(())
+}
+
+/// The best time of `repeats` evaluations of `batch` into one reused buffer.
+fn best_of(batch: &Batch<'_>, repeats: usize) -> Result<(usize, f64), splajn::SplineError> {
     let mut out = vec![glam::Vec4::ZERO; batch.layout().samples as usize];
     let mut best = f64::INFINITY;
     for _ in 0..repeats {
@@ -37,6 +38,5 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         batch.evaluate(&mut out, None)?;
         best = best.min(t.elapsed().as_secs_f64());
     }
-    println!("global: {} samples, best {:.1} ms, {:.3} G samples/s", out.len(), best * 1e3, out.len() as f64 / best / 1e9);
-    Ok(())
+    Ok((out.len(), best))
 }

@@ -391,6 +391,19 @@ impl Encoder for Bin {
     }
 }
 
+/// `PREFIXx y z` lines, one per sample (the text vertices of PLY and OBJ).
+fn push_xyz_lines(out: &mut Vec<u8>, prefix: &[u8], samples: &[Vec4]) {
+    for p in samples {
+        out.extend_from_slice(prefix);
+        push_f32(out, p.x);
+        out.push(b' ');
+        push_f32(out, p.y);
+        out.push(b' ');
+        push_f32(out, p.z);
+        out.push(b'\n');
+    }
+}
+
 /// The number of edges of a batch drawn as one line strip per curve.
 fn edge_count(layout: &Layout) -> u64 {
     layout.curves.iter().map(|c| c.samples.saturating_sub(1)).sum()
@@ -444,14 +457,7 @@ impl Encoder for Ply {
 
     fn piece(&self, piece: &Piece<'_>, out: &mut Vec<u8>) {
         if self.ascii {
-            for p in piece.positions {
-                push_f32(out, p.x);
-                out.push(b' ');
-                push_f32(out, p.y);
-                out.push(b' ');
-                push_f32(out, p.z);
-                out.push(b'\n');
-            }
+            push_xyz_lines(out, b"", piece.positions);
         } else {
             push_packed(out, piece.positions, 3);
         }
@@ -486,15 +492,7 @@ impl Encoder for Obj {
     }
 
     fn piece(&self, piece: &Piece<'_>, out: &mut Vec<u8>) {
-        for p in piece.positions {
-            out.extend_from_slice(b"v ");
-            push_f32(out, p.x);
-            out.push(b' ');
-            push_f32(out, p.y);
-            out.push(b' ');
-            push_f32(out, p.z);
-            out.push(b'\n');
-        }
+        push_xyz_lines(out, b"v ", piece.positions);
     }
 
     fn trailers(&self) -> usize {

@@ -12,18 +12,18 @@
 /// Appends `x` in its shortest round-trip form, as plain decimal.
 #[inline]
 pub fn push_f32(out: &mut Vec<u8>, x: f32) {
-    if !x.is_finite() {
-        out.extend_from_slice(x.to_string().as_bytes());
-        return;
-    }
-    let mut buf = ryu::Buffer::new();
-    push_plain(out, buf.format_finite(x).as_bytes());
+    push_float(out, x, x.is_finite());
 }
 
 /// Appends `x` in its shortest round-trip form, as plain decimal.
 #[inline]
 pub fn push_f64(out: &mut Vec<u8>, x: f64) {
-    if !x.is_finite() {
+    push_float(out, x, x.is_finite());
+}
+
+#[inline]
+fn push_float<F: ryu::Float + std::fmt::Display>(out: &mut Vec<u8>, x: F, finite: bool) {
+    if !finite {
         out.extend_from_slice(x.to_string().as_bytes());
         return;
     }
