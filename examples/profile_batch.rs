@@ -3,7 +3,7 @@
 //! from flat points to samples in a reused buffer, repeated; then one
 //! global natural spline through 10⁶ points.
 //!
-//! Run: `cargo run --release --example profile_batch [REPEATS]`, or under
+//! Run: `cargo run --release --example profile_batch [REPEATS [hair|global]]`, or under
 //! `perf record` to see where the time goes.
 
 use std::time::Instant;
@@ -13,13 +13,29 @@ use splajn::{workload, Sampling, Spline};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let repeats: usize = std::env::args().nth(1).map_or(Ok(20), |s| s.parse())?;
+    let only = std::env::args().nth(2);
+    let run = |name: &str| only.as_deref().is_none_or(|o| o == name);
+    if run("hair") {
+        hair(repeats)?;
+    }
+    if run("global") {
+        global(repeats)?;
+    }
+    Ok(())
+}
+
+fn hair(repeats: usize) -> Result<(), Box<dyn std::error::Error>> {
     let groom = workload::groom(100_000, 32);
     let spec = Spec { spline: Spline::CATMULL_ROM, sampling: Sampling::uniform(8)? };
     let source = FlatCurves::new(bytemuck::cast_slice::<_, f32>(&groom.points), 3, &groom.strand_points, Specs::One(&spec))?;
     let batch = Batch::new(&source)?;
     let (samples, best) = best_of(&batch, repeats)?;
     println!("hair: {} samples, best {:.1} ms, {:.3} G samples/s", samples, best * 1e3, samples as f64 / best / 1e9);
-    // One global natural spline through 10⁶ points.
+    Ok(())
+}
+
+/// One global natural spline through 10⁶ points.
+fn global(repeats: usize) -> Result<(), Box<dyn std::error::Error>> {
     let walk: Vec<f64> = workload::walk(1_000_000, 9).iter().flat_map(|p| p.to_array()[..3].to_vec()).collect();
     let spec = Spec { spline: Spline::Global(splajn::GlobalEnds::NATURAL), sampling: Sampling::uniform(8)? };
     let source = FlatCurves::new(&walk, 3, &[1_000_000], Specs::One(&spec))?;

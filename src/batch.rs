@@ -510,11 +510,26 @@ impl<'s> Batch<'s> {
         s.builder.push_curve(dim, &s.segments, spec.sampling).map_err(|e| e.in_curve(i))
     }
 
+    /// [`Batch::build_curve`] for a curve longer than a chunk: its rows
+    /// are built on all threads.
+    fn build_long_curve(&self, i: usize, s: &mut Scratch) -> Result<()> {
+        self.build_curve_with(i, s, TableBuilder::push_long_curve)
+    }
+
+    fn build_curve_with(&self, i: usize, s: &mut Scratch, push: impl Fn(&mut TableBuilder, usize, &[Segment], Sampling) -> Result<()>) -> Result<()> {
+        let spec = self.source.spec(i);
+        let dim = self.source.dim(i);
+        self.source.points(i, &mut s.points).map_err(|e| e.in_curve(i))?;
+        s.segments.clear();
+        spec.spline.segments_into(&s.points, &mut s.workspace, &mut s.segments).map_err(|e| e.in_curve(i))?;
+        push(&mut s.builder, dim, &s.segments, spec.sampling).map_err(|e| e.in_curve(i))
+    }
+
     /// The rows of one long curve, built once for all its pieces.
     fn long_table(&self, curve: usize) -> Result<Arc<SegmentTable>> {
         let mut s = self.pool.take();
         s.builder.clear();
-        let r = self.build_curve(curve, &mut s);
+        let r = self.build_long_curve(curve, &mut s);
         let table = std::mem::take(&mut s.builder.table);
         self.pool.put(s);
         r.map(|()| Arc::new(table))
@@ -553,7 +568,7 @@ impl<'s> Batch<'s> {
                 // Built into pooled buffers, so repeated calls reuse them.
                 let mut s = self.pool.take();
                 s.builder.clear();
-                let r = self.build_curve(*curve, &mut s).and_then(|()| cpu::evaluate(&s.builder.table, pos, vel));
+                let r = self.build_long_curve(*curve, &mut s).and_then(|()| cpu::evaluate(&s.builder.table, pos, vel));
                 self.pool.put(s);
                 r
             }
@@ -856,6 +871,36 @@ mod tests {
         assert_eq!(e.to_string(), "curve 9: point 1 has a non-finite coordinate 2: NaN");
         let mut pos = vec![Vec4::ZERO; batch.layout().samples as usize];
         assert!(matches!(batch.evaluate(&mut pos, None), Err(SplineError::Curve { curve: 9, .. })));
+    }
+
+    /// Curves long enough for the parallel row builder give the rows and
+    /// samples of the per-curve path, and its first error.
+    #[test]
+    fn batch_long_curves_build_rows_in_parallel_with_the_same_result() {
+        let n = 40_000;
+        let mut flat: Vec<f64> = walk(n, 5).iter().flat_map(|p| p.to_array()[..3].to_vec()).collect();
+        let specs = vec![
+            Spec { spline: Spline::Global(GlobalEnds::NATURAL), sampling: Sampling::uniform(2).unwrap() },
+            Spec { spline: Spline::CATMULL_ROM, sampling: Sampling::uniform(3).unwrap() },
+        ];
+        flat.extend_from_within(..);
+        let counts = [n as u32, n as u32];
+        let (want_p, want_v) = reference(&flat, &counts, &specs);
+        let source = FlatCurves::new(&flat, 3, &counts, Specs::PerCurve(&specs)).unwrap();
+        let batch = Batch::new(&source).unwrap();
+        let mut pos = vec![Vec4::ZERO; want_p.len()];
+        let mut vel = vec![Vec4::ZERO; want_p.len()];
+        batch.evaluate(&mut pos, Some(&mut vel)).unwrap();
+        assert!(pos == want_p && vel == want_v);
+        // Two points far beyond f32 in the second curve: the first is named.
+        let at = (n + 30_000) * 3;
+        flat[at] = 1e300;
+        flat[at + 3 * 5000] = 1e300;
+        let source = FlatCurves::new(&flat, 3, &counts, Specs::PerCurve(&specs)).unwrap();
+        let batch = Batch::new(&source).unwrap();
+        let e = batch.evaluate(&mut pos, None).unwrap_err();
+        let SplineError::Curve { curve: 1, source } = e else { panic!("{e}") };
+        assert!(matches!(*source, SplineError::Overflow { segment: 29_998, .. }), "{source}");
     }
 
     #[test]

@@ -134,8 +134,16 @@ impl Curve {
 
 /// Appends the Hermite segments through `r` with tangents `t` (equal lengths) to `out`.
 pub(crate) fn hermite_segments(r: &[DVec4], t: &[DVec4], out: &mut Vec<Segment>) {
+    use rayon::prelude::*;
     debug_assert_eq!(r.len(), t.len());
-    out.extend((0..r.len().saturating_sub(1)).map(|i| Segment::hermite(r[i], r[i + 1], t[i], t[i + 1])));
+    let n = r.len().saturating_sub(1);
+    let segment = |i: usize| Segment::hermite(r[i], r[i + 1], t[i], t[i + 1]);
+    // A long curve (a global spline through 10⁶ points) on all threads.
+    if n >= 1 << 14 {
+        out.par_extend((0..n).into_par_iter().map(segment));
+    } else {
+        out.extend((0..n).map(segment));
+    }
 }
 
 /// Checks that the geometry of `segments` is finite and that no sample can

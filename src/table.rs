@@ -212,6 +212,66 @@ impl TableBuilder {
     }
 }
 
+/// Curves of at least this many segments have their rows built in
+/// parallel (a long global spline, a dense path).
+const PARALLEL_ROWS: usize = 1 << 14;
+
+impl TableBuilder {
+    /// [`TableBuilder::push_curve`] for one long curve: the rows are built
+    /// on all threads when the curve has one basis and at least
+    /// `PARALLEL_ROWS` segments; the same rows and the same first error.
+    pub fn push_long_curve(&mut self, dim: usize, segments: &[Segment], sampling: Sampling) -> Result<()> {
+        use rayon::prelude::*;
+        let m = segments.len();
+        if m < PARALLEL_ROWS || !segments.iter().all(|s| s.basis == segments[0].basis) {
+            return self.push_curve(dim, segments, sampling);
+        }
+        if self.table.bases.is_empty() {
+            self.basis(Basis::Hermite);
+        }
+        let info = self.basis(segments[0].basis);
+        let next = self.table.samples as u64;
+        let samples = sampling.count(m)? as u64;
+        if next + samples > MAX_SAMPLES {
+            return Err(SplineError::TooManySamples { samples: next + samples, max: MAX_SAMPLES });
+        }
+        let first_segment = self.table.segments.len();
+        let divisor = sampling.per_segment();
+        self.table.segments.resize(first_segment + m, GpuSegment::zeroed());
+        const RUN: usize = 4096;
+        let first_error = self.table.segments[first_segment..]
+            .par_chunks_mut(RUN)
+            .enumerate()
+            .filter_map(|(c, rows)| {
+                for (k, row) in rows.iter_mut().enumerate() {
+                    let i = c * RUN + k;
+                    let seg = &segments[i];
+                    let (origin, g) = seg.relative_geometry();
+                    if let Err(value) = check_f32_range(seg, &info, origin, &g) {
+                        return Some((i, value));
+                    }
+                    *row = GpuSegment {
+                        geometry: g.map(to_f32),
+                        origin: to_f32(origin),
+                        basis: info.index,
+                        first_sample: (next + i as u64 * u64::from(divisor)) as u32,
+                        count: sampling.segment_count(i, m),
+                        divisor,
+                    };
+                }
+                None
+            })
+            .min_by_key(|(i, _)| *i);
+        if let Some((segment, value)) = first_error {
+            self.table.segments.truncate(first_segment);
+            return Err(SplineError::Overflow { segment, value });
+        }
+        self.table.curves.push(CurveRange { dim, first_segment, segments: m, first_sample: next as usize, samples: samples as usize });
+        self.table.samples = (next + samples) as usize;
+        Ok(())
+    }
+}
+
 /// Checks that the segment is finite and that every f32 intermediate of
 /// its evaluation fits: the products and partial sums of `M · G`, Horner,
 /// the derivative's factor 3 all stay below 64 times the magnitudes

@@ -60,6 +60,8 @@ struct Report {
     ratios: Vec<Ratio>,
     /// Peak resident memory of each command run, MiB.
     peak_mib: Vec<(String, f64)>,
+    /// Bytes the GPU path moves per sample: (workload, uploaded, read back).
+    gpu_bytes_per_sample: Vec<(String, f64, f64)>,
 }
 
 fn best(reps: usize, mut f: impl FnMut()) -> f64 {
@@ -77,6 +79,7 @@ struct Bench {
     reps: usize,
     rows: Vec<Row>,
     peaks: Vec<(String, f64)>,
+    gpu_bytes: Vec<(String, f64, f64)>,
     one: rayon::ThreadPool,
     gpu: Option<GpuContext>,
 }
@@ -116,6 +119,9 @@ impl Bench {
                 return Err(Failure(format!("gpu: {e}")));
             }
             self.add(name, "gpu end to end (readback)", n as u64, t);
+            // The rows and bases go up, the vec4 positions come back.
+            let up = std::mem::size_of_val(table.segments.as_slice()) + std::mem::size_of_val(table.bases.as_slice());
+            self.gpu_bytes.push((name.to_string(), up as f64 / n as f64, 16.0));
             let buffer = gpu.device().create_buffer(&wgpu::BufferDescriptor {
                 label: Some("splajn bench output"),
                 size: (n * 16) as u64,
@@ -233,7 +239,7 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
     let one = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
     let gpu = GpuContext::new(GpuOptions::default()).ok();
     let gpu_name = gpu.as_ref().map(|g| format!("{} ({:?})", g.adapter_info().name, g.adapter_info().device_type));
-    let mut b = Bench { reps, rows: Vec::new(), peaks: Vec::new(), one, gpu };
+    let mut b = Bench { reps, rows: Vec::new(), peaks: Vec::new(), gpu_bytes: Vec::new(), one, gpu };
     let peers = cfg!(feature = "peers");
     if !peers && !a.json {
         super::note(format_args!("bench: built without the `peers` feature: no bevy_math/splines rows (cargo run --release --features peers -- bench)"));
@@ -322,6 +328,7 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
         rows: b.rows,
         ratios,
         peak_mib: b.peaks,
+        gpu_bytes_per_sample: b.gpu_bytes,
     };
     if a.json {
         return super::print(&format!("{}\n", serde_json::to_string_pretty(&report)?));
@@ -336,6 +343,10 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
     let _ = writeln!(out, "\npeak memory of the command runs:");
     for (what, mib) in &report.peak_mib {
         let _ = writeln!(out, "  {what:<64} {mib:>8.1} MiB");
+    }
+    let _ = writeln!(out, "\nbytes the GPU path moves per sample (uploaded, read back):");
+    for (what, up, down) in &report.gpu_bytes_per_sample {
+        let _ = writeln!(out, "  {what:<64} {up:>8.2} {down:>8.2}");
     }
     let _ = writeln!(out, "\nratios measured in this run (target):");
     for r in &report.ratios {
