@@ -185,16 +185,21 @@ fn broken_pipe_is_a_quiet_non_zero_exit() {
 }
 
 /// Waits until `pid` has its output open in `d` (an unnamed `#N (deleted)`
-/// or the named temp file; not the input, not `d` itself), then a moment
-/// more so that the write is under way.
+/// or the named temp file; not the input, not `d` itself) and the first
+/// bytes have reached it: the write is under way, however loaded the
+/// machine is.
 fn wait_until_writing(pid: u32, d: &Path) {
     let start = Instant::now();
     let d = fs::canonicalize(d).unwrap();
     let output = |t: &Path| t.parent() == Some(d.as_path()) && t.file_name().is_some_and(|n| n != "big.json");
     loop {
-        let writing = fs::read_dir(format!("/proc/{pid}/fd")).into_iter().flatten().flatten().any(|e| fs::read_link(e.path()).is_ok_and(|t| output(&t)));
+        // The fd's own metadata: it follows the link even to an unnamed file.
+        let writing = fs::read_dir(format!("/proc/{pid}/fd"))
+            .into_iter()
+            .flatten()
+            .flatten()
+            .any(|e| fs::read_link(e.path()).is_ok_and(|t| output(&t)) && fs::metadata(e.path()).is_ok_and(|m| m.len() > 0));
         if writing {
-            std::thread::sleep(Duration::from_millis(150));
             return;
         }
         assert!(start.elapsed() < Duration::from_secs(120), "the job never started writing");
