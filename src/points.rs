@@ -85,7 +85,7 @@ impl<P: IntoPoint> From<P> for Vector {
     }
 }
 
-fn check_dim(dim: usize) -> Result<()> {
+pub(crate) fn check_dim(dim: usize) -> Result<()> {
     if (2..=4).contains(&dim) {
         Ok(())
     } else {
@@ -179,6 +179,20 @@ impl Points {
         self.data.clear();
         self.data.extend(data);
         check_finite_padded(dim, &mut self.data)
+    }
+
+    /// Replaces the points with the rows of `dim` numbers in `flat`,
+    /// keeping the allocation; checked as [`Points::from_dvec4`] checks.
+    pub(crate) fn refill_flat(&mut self, dim: usize, flat: &[f64]) -> Result<()> {
+        check_dim(dim)?;
+        self.refill(
+            dim,
+            flat.chunks_exact(dim).map(|row| {
+                let mut p = DVec4::ZERO;
+                p.as_mut()[..dim].copy_from_slice(row);
+                p
+            }),
+        )
     }
 
     /// Width of every point: 2, 3 or 4.

@@ -7,6 +7,7 @@
 use glam::Vec4;
 use libfuzzer_sys::fuzz_target;
 use splajn::io::hair::HairFile;
+use splajn::io::rows::PointRows;
 use splajn::io::output::{self, Tessellation};
 use splajn::io::spec::{self, CurveSpec, Kind};
 use splajn::table::SegmentTable;
@@ -25,7 +26,7 @@ fn specs(data: &[u8]) -> Option<Vec<CurveSpec>> {
         let specs = hair
             .strands()
             .map(|s| CurveSpec {
-                points: s.iter().map(|p| p.iter().map(|&x| f64::from(x)).collect()).collect(),
+                points: PointRows::from_flat(3, s.iter().flatten().map(|&x| f64::from(x)).collect()),
                 kind,
                 samples_per_segment: 3,
                 start: None,

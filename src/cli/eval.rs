@@ -8,6 +8,7 @@ use splajn::batch::{Batch, CurveSource, Engine, FlatCurves, Spec, Specs, StreamE
 use splajn::gpu::{adapters, GpuContext, GpuOptions};
 use splajn::io::encode::{self, Encoder};
 use splajn::io::hair::HairFile;
+use splajn::io::rows::PointRows;
 use splajn::io::spec::{self, CurveSpec, EndSpec, EndsSpec, Kind, OneOrMany, Periodic, SpecCurves};
 use splajn::table::SegmentTable;
 use splajn::{cpu, Curve, Sampling};
@@ -94,7 +95,7 @@ fn hair_template(a: &EvalArgs) -> Result<CurveSpec, Failure> {
         KindArg::KochanekBartels => Kind::KochanekBartels,
     };
     Ok(CurveSpec {
-        points: Vec::new(),
+        points: PointRows::default(),
         kind,
         samples_per_segment: a.samples,
         start: a.start.as_deref().map(|s| named::<EndSpec>("start", s)).transpose()?,
@@ -117,7 +118,7 @@ pub fn load(path: &Path, a: &EvalArgs) -> Result<Loaded, Failure> {
         Input::Json(specs) => specs,
         Input::Hair { file: hair, template, .. } => hair
             .strands()
-            .map(|s| CurveSpec { points: s.iter().map(|p| p.iter().map(|&x| f64::from(x)).collect()).collect(), ..template.clone() })
+            .map(|s| CurveSpec { points: PointRows::from_flat(3, s.iter().flatten().map(|&x| f64::from(x)).collect()), ..template.clone() })
             .collect(),
     };
     let mut curves = Vec::with_capacity(specs.len());

@@ -125,7 +125,7 @@ pub fn curves_picture(input: &std::path::Path, title: Option<&str>) -> Result<St
         .map_err(|m| Failure(format!("{}: {m}; lower samples_per_segment", input.display())))?;
     let (pos, _) = eval::evaluate(&table, Backend::Cpu, false, true)?;
     // The specs built, so their rows are valid points.
-    let controls: Vec<splajn::Points> = loaded.specs.iter().map(|s| splajn::Points::from_rows(&s.points)).collect::<Result<_, _>>()?;
+    let controls: Vec<splajn::Points> = loaded.specs.iter().map(|s| s.points.points()).collect::<Result<_, _>>()?;
     let curves: Vec<PlotCurve> = table
         .curves
         .iter()

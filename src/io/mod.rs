@@ -4,5 +4,6 @@
 pub mod hair;
 pub mod encode;
 pub mod output;
+pub mod rows;
 pub mod spec;
 pub mod text;

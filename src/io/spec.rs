@@ -20,6 +20,7 @@ use crate::curve::Curve;
 use crate::error::SplineError;
 use crate::kochanek::{Tcb, TcbParams};
 use crate::points::{Points, Vector};
+use super::rows::PointRows;
 use crate::sampling::Sampling;
 use crate::spline::Spline;
 use crate::tangents::{EndCondition, GlobalEnds};
@@ -97,7 +98,7 @@ pub enum OneOrMany {
 #[serde(remote = "Self", deny_unknown_fields)]
 pub struct CurveSpec {
     /// Rows of 2, 3 or 4 numbers, the same width within a curve.
-    pub points: Vec<Vec<f64>>,
+    pub points: PointRows,
     /// The spline kind.
     pub kind: Kind,
     /// Samples per segment, at least 1.
@@ -272,7 +273,7 @@ impl CurveSpec {
     /// Builds curve number `index` (used in messages).
     pub fn build(&self, index: usize) -> Result<Curve, SpecError> {
         let spec = self.spec(index)?;
-        let points = Points::from_rows(&self.points).map_err(|e| SpecError::Spline(e.in_curve(index)))?;
+        let points = self.points.points().map_err(|e| SpecError::Spline(e.in_curve(index)))?;
         spec.spline.build(&points).map_err(|e| SpecError::Spline(e.in_curve(index)))
     }
 
@@ -397,13 +398,13 @@ impl CurveSource for SpecCurves<'_> {
         self.curves.len()
     }
     fn dim(&self, i: usize) -> usize {
-        self.curves[i].points.first().map_or(3, Vec::len)
+        self.curves[i].points.width()
     }
     fn point_count(&self, i: usize) -> usize {
         self.curves[i].points.len()
     }
     fn points(&self, i: usize, points: &mut Points) -> Result<(), SplineError> {
-        points.refill_rows(&self.curves[i].points)
+        self.curves[i].points.to_points(points)
     }
     fn spec(&self, i: usize) -> &Spec {
         &self.specs[i]
@@ -498,8 +499,9 @@ mod tests {
     fn spec_numbers_are_correctly_rounded() {
         // Without the feature serde_json reads these one ulp off.
         let input = parse(r#"{"curves": [{"points": [[1.947700395895162e-169, -1.490143767845386e129], [6.162599865641032e196, 1]], "kind": "hermite", "samples_per_segment": 1}]}"#).unwrap();
-        assert_eq!(input.curves[0].points[0], vec![1.947700395895162e-169, -1.490143767845386e129]);
-        assert_eq!(input.curves[0].points[1][0], 6.162599865641032e196);
+        let rows: Vec<&[f64]> = input.curves[0].points.rows().collect();
+        assert_eq!(rows[0], &[1.947700395895162e-169, -1.490143767845386e129]);
+        assert_eq!(rows[1][0], 6.162599865641032e196);
     }
 
     #[test]
