@@ -26,5 +26,10 @@ export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-/tmp}"
 cargo test --release --all-targets "$@"
 cargo test --release --doc
 
+# The lean feature sets build, without the command's crates, and the
+# library's docs build without a warning (every public item documented).
+./scripts/features.sh
+RUSTDOCFLAGS="-D warnings" cargo doc --quiet --no-deps --lib
+
 # Fuzz each target briefly (scripts/fuzz.sh; longer runs: scripts/fuzz.sh 600).
 ./scripts/fuzz.sh "${SPLAJN_FUZZ_SECONDS:-20}"

@@ -27,7 +27,8 @@ use rayon::prelude::*;
 
 use crate::cpu;
 use crate::error::{Result, SplineError};
-use crate::gpu::{GpuContext, GpuError, GpuResult};
+#[cfg(feature = "gpu")]
+use crate::gpu::{GpuContext, GpuError};
 use crate::points::Points;
 use crate::sampling::Sampling;
 use crate::segment::Segment;
@@ -337,7 +338,12 @@ pub enum Engine<'g> {
     /// The CPU path, chunks on all threads of the current rayon pool.
     Cpu,
     /// A GPU context, one chunk at a time (the rows are still built in parallel).
+    #[cfg(feature = "gpu")]
     Gpu(Mutex<&'g mut GpuContext>),
+    /// Keeps the lifetime without the `gpu` feature.
+    #[cfg(not(feature = "gpu"))]
+    #[doc(hidden)]
+    Never(std::convert::Infallible, std::marker::PhantomData<&'g ()>),
 }
 
 /// Why a stream stopped: a curve, the GPU, or the caller's map or sink.
@@ -347,6 +353,7 @@ pub enum StreamError<E> {
     #[error(transparent)]
     Spline(#[from] SplineError),
     /// The GPU failed.
+    #[cfg(feature = "gpu")]
     #[error(transparent)]
     Gpu(GpuError),
     /// The map or the sink failed.
@@ -354,6 +361,7 @@ pub enum StreamError<E> {
     Sink(E),
 }
 
+#[cfg(feature = "gpu")]
 impl<E> From<GpuError> for StreamError<E> {
     fn from(e: GpuError) -> Self {
         match e {
@@ -726,7 +734,7 @@ impl Batch<'_> {
                 velocities.resize(n, Vec4::ZERO);
             }
             vel = options.derivatives.then(|| &mut velocities[..n]);
-            evaluate_rows(engine, table, rows.clone(), &mut positions[..n], vel.as_deref_mut())?;
+            evaluate_rows::<E>(engine, table, rows.clone(), &mut positions[..n], vel.as_deref_mut())?;
         }
         let positions = if options.evaluate { &positions[..n] } else { &[][..] };
         let first_curve = match task {
@@ -739,9 +747,10 @@ impl Batch<'_> {
 }
 
 /// Evaluates `rows` of `table` on the engine into `pos` (and `vel`).
-fn evaluate_rows(engine: &Engine<'_>, table: &SegmentTable, rows: Range<usize>, pos: &mut [Vec4], vel: Option<&mut [Vec4]>) -> GpuResult<()> {
+fn evaluate_rows<E>(engine: &Engine<'_>, table: &SegmentTable, rows: Range<usize>, pos: &mut [Vec4], vel: Option<&mut [Vec4]>) -> std::result::Result<(), StreamError<E>> {
     match engine {
         Engine::Cpu => Ok(cpu::evaluate_rows(&table.segments[rows], &table.bases, pos, vel, false)?),
+        #[cfg(feature = "gpu")]
         Engine::Gpu(ctx) => {
             let sub;
             let t = if rows.start == 0 && rows.end == table.segments.len() {
@@ -752,8 +761,10 @@ fn evaluate_rows(engine: &Engine<'_>, table: &SegmentTable, rows: Range<usize>, 
             };
             // A poisoned lock means another chunk panicked; the context is still usable.
             let mut ctx = ctx.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-            ctx.evaluate(t, pos, vel)
+            Ok(ctx.evaluate(t, pos, vel)?)
         }
+        #[cfg(not(feature = "gpu"))]
+        Engine::Never(never, _) => match *never {},
     }
 }
 

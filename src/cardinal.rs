@@ -17,7 +17,12 @@ pub enum CardinalEnds {
     #[default]
     Duplicate,
     /// Phantom points that give the end tangents `start` and `end`.
-    Clamped { start: Vector, end: Vector },
+    Clamped {
+        /// The tangent at the first point.
+        start: Vector,
+        /// The tangent at the last point.
+        end: Vector,
+    },
     /// Clamped with the Bessel tangents (the parabola through the three end
     /// points; the chord for two points).
     Bessel,

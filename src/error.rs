@@ -9,55 +9,135 @@ use thiserror::Error;
 pub enum SplineError {
     /// Not enough points for the chosen kind and ends.
     #[error("{what} needs at least {expected} points, but was given {given}")]
-    TooFewPoints { what: &'static str, expected: usize, given: usize },
+    TooFewPoints {
+        /// What was checked, as the message names it.
+        what: &'static str,
+        /// What the curve requires.
+        expected: usize,
+        /// What was given.
+        given: usize,
+    },
     /// A coordinate of a point is NaN or infinite.
     #[error("point {point} has a non-finite coordinate {axis}: {value}")]
-    NonFinitePoint { point: usize, axis: usize, value: f64 },
+    NonFinitePoint {
+        /// Index of the point in its curve.
+        point: usize,
+        /// The coordinate (0 = x).
+        axis: usize,
+        /// The offending value.
+        value: f64,
+    },
     /// A shape parameter, tangent or evaluation parameter is NaN or infinite.
     #[error("{what} is not finite: {value}")]
-    NonFiniteParameter { what: &'static str, value: f64 },
+    NonFiniteParameter {
+        /// What was checked, as the message names it.
+        what: &'static str,
+        /// The offending value.
+        value: f64,
+    },
     /// Points of 2, 3 or 4 components only.
     #[error("points must have 2, 3 or 4 components, not {0}")]
     UnsupportedDimension(usize),
     /// A point or vector whose width differs from the rest of its curve.
     #[error("{what} has {given} components, but the curve has {expected}")]
-    DimensionMismatch { what: String, expected: usize, given: usize },
+    DimensionMismatch {
+        /// What was checked, as the message names it.
+        what: String,
+        /// What the curve requires.
+        expected: usize,
+        /// What was given.
+        given: usize,
+    },
     /// Phantom end points divide by `s` (docs/math.md#cardinal-ends).
     #[error("phantom ends divide by s, so s = {s} (tension {tension}) is not allowed with {ends} ends")]
-    ZeroScale { s: f64, tension: f64, ends: &'static str },
+    ZeroScale {
+        /// The scale coefficient `s = (1 − T)/2`.
+        s: f64,
+        /// The tension `T`.
+        tension: f64,
+        /// The ends that need the phantom points.
+        ends: &'static str,
+    },
     /// A tension above 1 would make the scale `s = (1 − T)/2` negative.
     #[error("tension {tension} gives a negative scale s = {s}; the tension must be at most 1")]
-    NegativeScale { tension: f64, s: f64 },
+    NegativeScale {
+        /// The tension `T`.
+        tension: f64,
+        /// The scale coefficient `s = (1 − T)/2`.
+        s: f64,
+    },
     /// The tangent system has no unique solution (docs/math.md#solving).
     #[error("the tangent system is singular: {reason}")]
-    Singular { reason: String },
+    Singular {
+        /// Why.
+        reason: String,
+    },
     /// A per-point parameter list of the wrong length.
     #[error("{what} has {given} entries, but the curve has {expected} points")]
-    ParameterCount { what: &'static str, expected: usize, given: usize },
+    ParameterCount {
+        /// What was checked, as the message names it.
+        what: &'static str,
+        /// What the curve requires.
+        expected: usize,
+        /// What was given.
+        given: usize,
+    },
     /// The local recurrence would amplify round-off beyond the allowed bound (docs/math.md#local-hermite-spline).
     #[error(
         "the local Hermite recurrence amplifies errors by about {growth:.3e} over {segments} segments, \
          above the limit {limit:.3e}; use the global spline or fewer points"
     )]
-    LocalGrowth { segments: usize, growth: f64, limit: f64 },
+    LocalGrowth {
+        /// Segments of the curve.
+        segments: usize,
+        /// The amplification factor.
+        growth: f64,
+        /// The largest factor allowed.
+        limit: f64,
+    },
     /// Finite input whose tangents or phantom points overflow f64.
     #[error("segment {segment} overflows: its geometry holds {value} (coordinates too large?)")]
-    Overflow { segment: usize, value: f64 },
+    Overflow {
+        /// Index of the segment in its curve.
+        segment: usize,
+        /// The offending value.
+        value: f64,
+    },
     /// An evaluation parameter outside the curve's domain `[0, k]`.
     #[error("parameter u = {u} lies outside the curve's domain [0, {max}]")]
-    ParameterOutOfRange { u: f64, max: f64 },
+    ParameterOutOfRange {
+        /// The parameter.
+        u: f64,
+        /// The largest allowed.
+        max: f64,
+    },
     /// Sampling needs at least one sample per segment.
     #[error("samples per segment must be at least 1, not {0}")]
     ZeroSamples(u64),
     /// An output slice of the wrong length.
     #[error("the output holds {given} samples, but the job produces {expected}")]
-    OutputLength { expected: usize, given: usize },
+    OutputLength {
+        /// What the curve requires.
+        expected: usize,
+        /// What was given.
+        given: usize,
+    },
     /// A job larger than the 32-bit sample indices allow.
     #[error("the job has {samples} samples; at most {max} fit in one batch")]
-    TooManySamples { samples: u64, max: u64 },
+    TooManySamples {
+        /// Samples of the job.
+        samples: u64,
+        /// The largest allowed.
+        max: u64,
+    },
     /// An error in one curve of a batch.
     #[error("curve {curve}: {source}")]
-    Curve { curve: usize, source: Box<SplineError> },
+    Curve {
+        /// Index of the curve in the batch.
+        curve: usize,
+        /// The error in that curve.
+        source: Box<SplineError>,
+    },
 }
 
 impl SplineError {

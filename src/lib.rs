@@ -23,16 +23,22 @@
 //! - Samples: per segment `t = j/n`, `j = 0 … n−1`, then `t = 1` of the last
 //!   segment; `m·n + 1` samples for `m` segments.
 
+#![warn(missing_docs)]
+
 pub mod basis;
 pub mod batch;
 pub mod cardinal;
 pub mod cpu;
 pub mod curve;
 pub mod error;
+#[cfg(feature = "gpu")]
 pub mod evaluator;
+#[cfg(feature = "gpu")]
 pub mod gpu;
+#[cfg(feature = "io")]
 pub mod io;
 pub mod kochanek;
+#[cfg(feature = "cli")]
 pub mod plot;
 pub mod points;
 pub mod sampling;
@@ -46,6 +52,7 @@ pub use basis::Basis;
 pub use cardinal::CardinalEnds;
 pub use curve::Curve;
 pub use error::{Result, SplineError};
+#[cfg(feature = "gpu")]
 pub use evaluator::Evaluator;
 pub use kochanek::{Tcb, TcbParams};
 pub use points::{IntoPoint, Points, Vector};
@@ -57,5 +64,5 @@ pub use tangents::{EndCondition, GlobalEnds};
 
 /// The README's code blocks, compiled and run as doctests.
 #[doc = include_str!("../README.md")]
-#[cfg(doctest)]
+#[cfg(all(doctest, feature = "cli"))]
 pub struct ReadmeDoctests;

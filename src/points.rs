@@ -183,6 +183,7 @@ impl Points {
 
     /// Replaces the points with the rows of `dim` numbers in `flat`,
     /// keeping the allocation; checked as [`Points::from_dvec4`] checks.
+    #[cfg(feature = "io")]
     pub(crate) fn refill_flat(&mut self, dim: usize, flat: &[f64]) -> Result<()> {
         check_dim(dim)?;
         self.refill(

@@ -73,8 +73,10 @@ pub fn interpolated_points(curve: &Curve) -> Vec<glam::Vec3> {
 }
 
 /// xorshift64*, so the groom is the same on every machine.
+#[cfg(feature = "io")]
 struct GroomRng(u64);
 
+#[cfg(feature = "io")]
 impl GroomRng {
     fn next(&mut self) -> f32 {
         self.0 ^= self.0 >> 12;
@@ -87,6 +89,7 @@ impl GroomRng {
 /// The example groom: `strands` strands of `per_strand` points on a unit
 /// hemisphere, drooping under gravity, thinning to the tip, with
 /// thickness and colour per point (`examples/make_groom.rs` writes it).
+#[cfg(feature = "io")]
 #[must_use]
 pub fn groom(strands: usize, per_strand: usize) -> crate::io::hair::HairFile {
     let mut rng = GroomRng(0x5eed_1234_abcd_0001);

@@ -11,9 +11,13 @@ use super::{chunk, shader, GpuContext, GpuError, GpuResult};
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Pod, Zeroable)]
 pub struct FillParams {
+    /// Samples to write.
     pub sample_count: u32,
+    /// Samples per invocation, as the evaluator's.
     pub samples_per_invocation: u32,
+    /// Invocations per row of the 2-D dispatch grid.
     pub grid_width: u32,
+    /// Non-zero: neighbouring invocations write neighbouring samples.
     pub interleave: u32,
 }
 

@@ -21,6 +21,7 @@ pub struct Params {
     pub flags: u32,
     /// Non-zero: neighbouring invocations write neighbouring samples.
     pub interleave: u32,
+    /// Padding to 16-byte uniform alignment.
     pub _pad: u32,
 }
 

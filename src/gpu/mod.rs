@@ -30,10 +30,20 @@ pub enum GpuError {
     NoAdapter,
     /// `WGPU_ADAPTER_NAME` named an adapter that is not there.
     #[error("no adapter named like {wanted:?}; found: {found:?}")]
-    AdapterNotFound { wanted: String, found: Vec<String> },
+    AdapterNotFound {
+        /// The name asked for.
+        wanted: String,
+        /// The adapters there are.
+        found: Vec<String>,
+    },
     /// The adapter refused the device.
     #[error("could not create a device on {adapter}: {reason}")]
-    RequestDevice { adapter: String, reason: String },
+    RequestDevice {
+        /// The adapter.
+        adapter: String,
+        /// Why.
+        reason: String,
+    },
     /// wgpu reported a validation error (a bug, or a limit exceeded).
     #[error("GPU validation error: {0}")]
     Validation(String),

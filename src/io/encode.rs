@@ -1,5 +1,5 @@
 //! Output formats as encoders over a streamed batch: each encodes one
-//! [`Piece`] at a time into bytes, in parallel, and [`write`] writes the
+//! [`Piece`] at a time into bytes, in parallel, and [`write()`] writes the
 //! pieces in order, so the output never has to be held in memory.
 //!
 //! A format is a header (from the [`Layout`] alone: counts are known

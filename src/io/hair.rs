@@ -33,10 +33,13 @@ pub struct HairFile {
     pub transparency: Option<Vec<f32>>,
     /// Per-point colour, if the file has it.
     pub colors: Option<Vec<[f32; 3]>>,
-    /// Header defaults: segments, thickness, transparency, colour.
+    /// The header's default segments per strand (used without a segments array).
     pub default_segments: u32,
+    /// The header's default thickness (used without a thickness array).
     pub default_thickness: f32,
+    /// The header's default transparency.
     pub default_transparency: f32,
+    /// The header's default colour.
     pub default_color: [f32; 3],
     /// The header's 88 bytes of free text.
     pub info: [u8; 88],
@@ -45,24 +48,66 @@ pub struct HairFile {
 /// What is wrong with a HAIR file.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum HairError {
+    /// The file does not start with `HAIR`.
     #[error("not a HAIR file: the first bytes are {0:?}, not \"HAIR\"")]
     BadMagic([u8; 4]),
+    /// An array runs past the end of the file.
     #[error("truncated: the {what} needs {needed} bytes at offset {offset}, the file has {len}")]
-    Truncated { what: &'static str, offset: usize, needed: usize, len: usize },
+    Truncated {
+        /// The array.
+        what: &'static str,
+        /// Where it starts in the file.
+        offset: usize,
+        /// Bytes it needs.
+        needed: usize,
+        /// Bytes the file has.
+        len: usize,
+    },
+    /// The header's point count is not the sum of the strands' counts.
     #[error("the header says {header} points, the segments array gives {counted}")]
-    PointCount { header: u32, counted: u64 },
+    PointCount {
+        /// The header's count.
+        header: u32,
+        /// The sum of the strands' counts.
+        counted: u64,
+    },
+    /// The file has no points.
     #[error("the file has no points array")]
     NoPoints,
+    /// A coordinate is NaN or infinite.
     #[error("strand {strand}, point {point}: coordinate {axis} is {value}")]
-    NonFinite { strand: usize, point: usize, axis: usize, value: f32 },
+    NonFinite {
+        /// Index of the strand.
+        strand: usize,
+        /// Index of the point in its strand.
+        point: usize,
+        /// The coordinate (0 = x).
+        axis: usize,
+        /// The value.
+        value: f32,
+    },
+    /// A strand too long for the segments array's u16 counts.
     #[error("strand {strand} has {points} points; a tessellated strand may have at most 65536")]
-    StrandTooLong { strand: usize, points: usize },
+    StrandTooLong {
+        /// Index of the strand.
+        strand: usize,
+        /// Its points.
+        points: usize,
+    },
     /// `default segments + 1` must count the points of a strand in a u32.
     #[error("the header's default of {segments} segments per strand gives more points per strand than a u32 counts")]
-    DefaultSegments { segments: u32 },
+    DefaultSegments {
+        /// The header's default.
+        segments: u32,
+    },
     /// Memory for an array the file's sizes ask for could not be had.
     #[error("the {what} needs {bytes} bytes of memory, which could not be allocated")]
-    OutOfMemory { what: &'static str, bytes: u64 },
+    OutOfMemory {
+        /// The array.
+        what: &'static str,
+        /// Bytes it needs.
+        bytes: u64,
+    },
 }
 
 struct Reader<'a> {

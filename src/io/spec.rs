@@ -56,12 +56,19 @@ pub enum Kind {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum EndSpec {
+    /// `h'' = 0` at the end.
     Natural,
+    /// The end segment is a parabola.
     Quadratic,
+    /// The third derivative is continuous at the first (last) inner point.
     NotAKnot,
+    /// The tangent of the parabola through the three end points.
     Bessel,
+    /// The end tangent.
     Clamped(Vec<f64>),
+    /// The second derivative at the end.
     Second(Vec<f64>),
+    /// The third derivative of the end segment.
     Third(Vec<f64>),
 }
 
@@ -69,19 +76,31 @@ pub enum EndSpec {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum EndsSpec {
+    /// Free ends: the curve runs from the second point to the last but one.
     Open,
+    /// The end points are repeated as phantoms.
     Duplicate,
+    /// Phantom points that make the second derivative vanish at the ends.
     Relaxed,
+    /// Phantom points that give the Bessel end tangents.
     Bessel,
+    /// Phantom points that give these end tangents.
     #[serde(deserialize_with = "clamped_ends")]
-    Clamped { start: Vec<f64>, end: Vec<f64> },
+    Clamped {
+        /// The tangent at the first point.
+        start: Vec<f64>,
+        /// The tangent at the last point.
+        end: Vec<f64>,
+    },
 }
 
 /// The periodic conditions of the global spline.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Periodic {
+    /// `r'_k = r'_0`, the second derivative continuous across the seam.
     Cyclic,
+    /// `r'_k = −r'_0`, the second derivative flips sign across the seam.
     Acyclic,
 }
 
@@ -89,7 +108,9 @@ pub enum Periodic {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(untagged)]
 pub enum OneOrMany {
+    /// The same value at every point.
     One(f64),
+    /// One value per point.
     Many(Vec<f64>),
 }
 
@@ -209,7 +230,12 @@ fn clamped_ends<'de, D: Deserializer<'de>>(d: D) -> Result<(Vec<f64>, Vec<f64>),
 pub enum SpecError {
     /// A field that does not apply to the curve's kind, or a conflict.
     #[error("curve {curve}: {message}")]
-    Field { curve: usize, message: String },
+    Field {
+        /// Index of the curve in the file.
+        curve: usize,
+        /// What is wrong.
+        message: String,
+    },
     /// The math refused the curve.
     #[error(transparent)]
     Spline(#[from] SplineError),

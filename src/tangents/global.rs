@@ -34,7 +34,12 @@ pub enum EndCondition {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum GlobalEnds {
     /// One condition for each end.
-    Ends { start: EndCondition, end: EndCondition },
+    Ends {
+        /// The condition at the first point.
+        start: EndCondition,
+        /// The condition at the last point.
+        end: EndCondition,
+    },
     /// `r'_k = r'_0` and `h''` continuous across the seam.
     Cyclic,
     /// `r'_k = −r'_0` and `h''` flips sign across the seam.
