@@ -250,6 +250,16 @@ pub struct Rows<'a> {
     pub range: Range<usize>,
     /// The batch index of the table's first curve.
     pub first_curve: usize,
+    /// Samples `j` of the one row of `range`, when a single segment holds
+    /// more samples than a chunk; `None`: all samples of every row.
+    pub part: Option<Range<u32>>,
+}
+
+impl Rows<'_> {
+    /// The samples `j` of row `r` that the piece holds.
+    fn samples_of(&self, r: usize) -> Range<u32> {
+        self.part.clone().unwrap_or(0..self.table.segments[r].count)
+    }
 }
 
 impl<'a> Piece<'a> {
@@ -257,7 +267,7 @@ impl<'a> Piece<'a> {
     #[must_use]
     pub fn samples(&self) -> usize {
         match &self.rows {
-            Some(r) => r.table.segments[r.range.clone()].iter().map(|s| s.count as usize).sum(),
+            Some(r) => r.range.clone().map(|i| r.samples_of(i).len()).sum(),
             None => {
                 let c = &self.layout.curves[self.curves.clone()];
                 c.iter().map(|c| c.samples as usize).sum()
@@ -275,25 +285,27 @@ impl<'a> Piece<'a> {
         let span = |v: &'a [Vec4]| if evaluated { &v[start..start + l.samples as usize] } else { v };
         let rows = self.rows.as_ref().map(|r| {
             let range = &r.table.curves[c - r.first_curve];
-            Rows { table: r.table, range: range.first_segment..range.first_segment + range.segments, first_curve: r.first_curve }
+            Rows { table: r.table, range: range.first_segment..range.first_segment + range.segments, first_curve: r.first_curve, part: None }
         });
         Piece { curves: c..c + 1, first_sample: l.first_sample, rows, positions: span(self.positions), velocities: self.velocities.map(span), ..self.clone() }
     }
 
-    /// Every row of the piece in order: `(curve, segment, samples, divisor,
-    /// index in the piece of its first sample)`; sample `j` of a row is at
-    /// `t = j / divisor`. Needs rows (evaluated pieces have them).
-    pub fn for_each_row(&self, mut f: impl FnMut(usize, usize, u32, u32, usize)) {
-        let Some(Rows { table, range: rows, first_curve }) = &self.rows else { return };
+    /// Every row of the piece in order: `(curve, segment, samples j,
+    /// divisor, index in the piece of its first sample)`; sample `j` of a
+    /// row is at `t = j / divisor`. Needs rows (evaluated pieces have them).
+    pub fn for_each_row(&self, mut f: impl FnMut(usize, usize, Range<u32>, u32, usize)) {
+        let Some(Rows { table, range: rows, first_curve, .. }) = &self.rows else { return };
+        let part = self.rows.as_ref().expect("rows");
         let mut k = 0;
         let mut ci = table.curves.partition_point(|c| c.first_segment + c.segments <= rows.start);
         for r in rows.clone() {
             while table.curves[ci].first_segment + table.curves[ci].segments <= r {
                 ci += 1;
             }
-            let row = &table.segments[r];
-            f(first_curve + ci, r - table.curves[ci].first_segment, row.count, row.divisor, k);
-            k += row.count as usize;
+            let js = part.samples_of(r);
+            let n = js.len();
+            f(first_curve + ci, r - table.curves[ci].first_segment, js, table.segments[r].divisor, k);
+            k += n;
         }
     }
 
@@ -302,7 +314,7 @@ impl<'a> Piece<'a> {
     pub fn for_each_sample(&self, mut f: impl FnMut(usize, usize, f64, usize)) {
         let mut k = 0;
         match &self.rows {
-            Some(Rows { table, range: rows, first_curve }) => {
+            Some(part @ Rows { table, range: rows, first_curve, .. }) => {
                 // The curve each row belongs to, walking the table's curves.
                 let mut ci = table.curves.partition_point(|c| c.first_segment + c.segments <= rows.start);
                 for r in rows.clone() {
@@ -313,7 +325,7 @@ impl<'a> Piece<'a> {
                     let row = &table.segments[r];
                     let curve = first_curve + ci;
                     let segment = r - range.first_segment;
-                    for j in 0..row.count {
+                    for j in part.samples_of(r) {
                         f(curve, segment, f64::from(j) / f64::from(row.divisor), k);
                         k += 1;
                     }
@@ -399,7 +411,7 @@ impl Default for StreamOptions {
 #[derive(Clone)]
 enum Task {
     Curves(Range<usize>),
-    Rows { curve: usize, table: Arc<SegmentTable>, rows: Range<usize>, section: usize, first: bool, last: bool, first_sample: u64 },
+    Rows { curve: usize, table: Arc<SegmentTable>, rows: Range<usize>, part: Option<Range<u32>>, section: usize, first: bool, last: bool, first_sample: u64 },
 }
 
 /// A group of the chunk plan: consecutive whole curves, or one long curve.
@@ -543,20 +555,32 @@ impl<'s> Batch<'s> {
         r.map(|()| Arc::new(table))
     }
 
-    /// The pieces of a long curve's rows, each of at most `chunk` samples
-    /// (and at least one row).
-    fn row_pieces(table: &SegmentTable, chunk: usize) -> Vec<Range<usize>> {
+    /// The pieces of a long curve's rows, each of at most `chunk` samples:
+    /// runs of whole rows, and a row of more samples than that in parts.
+    fn row_pieces(table: &SegmentTable, chunk: usize) -> Vec<(Range<usize>, Option<Range<u32>>)> {
         let mut pieces = Vec::new();
         let (mut start, mut samples) = (0, 0usize);
         for (r, row) in table.segments.iter().enumerate() {
-            if samples + row.count as usize > chunk && start < r {
-                pieces.push(start..r);
+            let count = row.count as usize;
+            if (samples + count > chunk || count > chunk) && start < r {
+                pieces.push((start..r, None));
                 (start, samples) = (r, 0);
             }
-            samples += row.count as usize;
+            if count > chunk {
+                let step = chunk.max(1) as u32;
+                let mut j = 0;
+                while j < row.count {
+                    let end = row.count.min(j.saturating_add(step));
+                    pieces.push((r..r + 1, Some(j..end)));
+                    j = end;
+                }
+                (start, samples) = (r + 1, 0);
+                continue;
+            }
+            samples += count;
         }
         if start < table.segments.len() {
-            pieces.push(start..table.segments.len());
+            pieces.push((start..table.segments.len(), None));
         }
         pieces
     }
@@ -668,9 +692,13 @@ impl Batch<'_> {
                             let first_sample = self.layout.curves[curve].first_sample;
                             for section in 0..options.sections.max(1) {
                                 let mut at = first_sample;
-                                for (p, rows) in pieces.iter().enumerate() {
-                                    let n: u64 = table.segments[rows.clone()].iter().map(|s| u64::from(s.count)).sum();
-                                    tasks.push(Task::Rows { curve, table: table.clone(), rows: rows.clone(), section, first: p == 0, last: p + 1 == pieces.len(), first_sample: at });
+                                for (p, (rows, part)) in pieces.iter().enumerate() {
+                                    let n: u64 = match part {
+                                        Some(js) => js.len() as u64,
+                                        None => table.segments[rows.clone()].iter().map(|s| u64::from(s.count)).sum(),
+                                    };
+                                    let (rows, part) = (rows.clone(), part.clone());
+                                    tasks.push(Task::Rows { curve, table: table.clone(), rows, part, section, first: p == 0, last: p + 1 == pieces.len(), first_sample: at });
                                     at += n;
                                     if tasks.len() >= wave && !flush(&mut tasks) {
                                         return;
@@ -720,11 +748,14 @@ impl Batch<'_> {
             self.build(r.clone(), s)?;
         }
         let Scratch { builder, positions, velocities, .. } = s;
-        let (table, rows): (&SegmentTable, Range<usize>) = match task {
-            Task::Curves(_) => (&builder.table, 0..builder.table.segments.len()),
-            Task::Rows { table, rows, .. } => (table, rows.clone()),
+        let (table, rows, part): (&SegmentTable, Range<usize>, Option<Range<u32>>) = match task {
+            Task::Curves(_) => (&builder.table, 0..builder.table.segments.len(), None),
+            Task::Rows { table, rows, part, .. } => (table, rows.clone(), part.clone()),
         };
-        let n: usize = table.segments[rows.clone()].iter().map(|r| r.count as usize).sum();
+        let n: usize = match &part {
+            Some(js) => js.len(),
+            None => table.segments[rows.clone()].iter().map(|r| r.count as usize).sum(),
+        };
         let mut vel = None;
         if options.evaluate {
             if positions.len() < n {
@@ -734,14 +765,19 @@ impl Batch<'_> {
                 velocities.resize(n, Vec4::ZERO);
             }
             vel = options.derivatives.then(|| &mut velocities[..n]);
-            evaluate_rows::<E>(engine, table, rows.clone(), &mut positions[..n], vel.as_deref_mut())?;
+            match &part {
+                // Part of one row: on the CPU whatever the engine (the GPU's
+                // rows start at j = 0; the CPU path gives the same bits).
+                Some(js) => cpu::evaluate_row_part(&table.segments[rows.start], &table.bases, js.clone(), &mut positions[..n], vel.as_deref_mut())?,
+                None => evaluate_rows::<E>(engine, table, rows.clone(), &mut positions[..n], vel.as_deref_mut())?,
+            }
         }
         let positions = if options.evaluate { &positions[..n] } else { &[][..] };
         let first_curve = match task {
             Task::Curves(r) => r.start,
             Task::Rows { curve, .. } => *curve,
         };
-        let rows = Some(Rows { table, range: rows, first_curve });
+        let rows = Some(Rows { table, range: rows, first_curve, part });
         map(&Piece { layout, curves, whole, section, first, last, first_sample, rows, positions, velocities: vel.map(|v| &*v) }).map_err(StreamError::Sink)
     }
 }

@@ -127,6 +127,32 @@ pub fn evaluate_rows(rows: &[GpuSegment], bases: &[GpuBasis], positions: &mut [V
     Ok(())
 }
 
+/// Evaluates samples `j ∈ js` of one `row` into `positions` (and
+/// `velocities`), through cache: the same bits as the whole row gives
+/// (part of a segment that holds more samples than a chunk).
+pub fn evaluate_row_part(row: &GpuSegment, bases: &[GpuBasis], js: std::ops::Range<u32>, positions: &mut [Vec4], mut velocities: Option<&mut [Vec4]>) -> Result<()> {
+    check_len(js.len(), positions.len())?;
+    if let Some(v) = &velocities {
+        check_len(js.len(), v.len())?;
+    }
+    let kernel = simd::Kernel::detect();
+    let c = coefficients(row, &bases[row.basis as usize]);
+    let origin = Vec4::from_array(row.origin);
+    PARAMS.with_borrow_mut(|params| {
+        let mut at = 0;
+        while at < positions.len() {
+            let len = (positions.len() - at).min(BLOCK);
+            let ts = params.get(kernel, row.divisor, js.start as usize + at, len);
+            kernel.positions::<false>(&c, origin, ts, &mut positions[at..at + len]);
+            if let Some(v) = velocities.as_deref_mut() {
+                kernel.velocities::<false>(&c, ts, &mut v[at..at + len]);
+            }
+            at += len;
+        }
+    });
+    Ok(())
+}
+
 /// Fills `out` with a constant using the same streaming stores and task
 /// split as [`evaluate`]: the machine's write ceiling for the same bytes,
 /// which the benchmarks compare the evaluator with.

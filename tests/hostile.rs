@@ -107,21 +107,21 @@ fn hair_header_bomb_fails_fast_in_small_memory() {
     assert!(stderr(&o).contains("default of 4294967295 segments per strand"), "{}", stderr(&o));
 }
 
-/// The memory check read MemAvailable only, so under RLIMIT_AS the job
-/// tried and aborted (exit 134).
+/// The memory check read MemAvailable only, so under RLIMIT_AS a job of
+/// 3·10⁸ samples (4.8 GB of positions) tried to allocate them and aborted
+/// (exit 134). The command streams now, a segment of 10⁸ samples in
+/// chunks too, so the same job runs to its end under a 4 GiB cap, in a
+/// few hundred MiB.
 #[test]
-fn memory_check_respects_the_address_space_limit() {
+fn a_job_beyond_the_address_space_limit_streams_within_it() {
     let d = dir("rlimit");
     let input = d.join("three-segments.json");
-    // 3·10⁸ samples: 4.8 GB of positions.
     fs::write(&input, r#"{"curves": [{"kind": "catmull-rom", "samples_per_segment": 100000000, "points": [[0, 0], [1, 1], [2, 0], [3, 1]]}]}"#).unwrap();
-    let out = d.join("out.csv");
-    let (status, err, _) = run_limited(&["eval", input.to_str().unwrap(), "-o", out.to_str().unwrap(), "--backend", "cpu"], 4 * GIB);
-    assert_eq!(status.code(), Some(1), "{status:?}: {err}");
-    // Streaming holds a few chunks per thread, and a chunk holds a whole segment here.
-    assert!(err.contains("three-segments.json: chunks of 100000001 samples need"), "{err}");
-    assert!(err.contains("RLIMIT_AS"), "{err}");
-    assert!(leftovers(&d).is_empty() && !out.exists());
+    // To stdout, which run_limited sends to /dev/null: 2.4 GB of bin.
+    let (status, err, rss_kib) = run_limited(&["eval", input.to_str().unwrap(), "--format", "bin", "--backend", "cpu", "-q"], 4 * GIB);
+    assert!(status.success(), "{status:?}: {err}");
+    assert!(rss_kib < 400 * 1024, "peak RSS {rss_kib} KiB");
+    assert!(leftovers(&d).is_empty());
 }
 
 /// `2>/dev/full` panicked (exit 101) on a valid job.

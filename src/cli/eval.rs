@@ -257,16 +257,14 @@ const GPU_CHUNK_SAMPLES: usize = 1 << 18;
 /// Refuses a job whose chunks in flight would not fit in the memory this
 /// process may still allocate (MemAvailable, RLIMIT_AS, the cgroup's
 /// limit), instead of letting an allocation abort the process. Streaming
-/// keeps a few chunks per thread in flight; a chunk holds at least one
-/// segment, so a huge `samples_per_segment` is what can exceed it.
-fn check_memory(layout: &splajn::batch::Layout, options: &StreamOptions) -> Result<(), Failure> {
-    let row = layout.curves.iter().map(|c| u64::from(c.per_segment) + 1).max().unwrap_or(0);
-    let chunk = row.max(options.chunk_samples as u64).min(layout.samples);
+/// keeps a few chunks per thread in flight, whatever the job's size.
+fn check_memory(options: &StreamOptions) -> Result<(), Failure> {
     // Positions (and derivatives) as vec4, plus the encoded bytes, for each
     // chunk in flight: a wave of four per thread and as many queued.
     let in_flight = 8 * rayon::current_num_threads() as u64;
+    let chunk = options.chunk_samples as u64;
     let need = chunk.saturating_mul(16 * (1 + u64::from(options.derivatives)) + 64).saturating_mul(in_flight);
-    super::memory::check(need, &format!("chunks of {chunk} samples")).map_err(|m| Failure(format!("{m}; lower samples_per_segment")))
+    super::memory::check(need, &format!("{in_flight} chunks of {chunk} samples in flight")).map_err(Failure)
 }
 
 pub fn run(a: EvalArgs) -> Result<(), Failure> {
@@ -308,7 +306,7 @@ pub fn run(a: EvalArgs) -> Result<(), Failure> {
         Format::Hair => Box::new(encode::Hair::new(hair, offset)),
     };
     let options = StreamOptions { evaluate: true, derivatives: d, sections: 1, chunk_samples };
-    check_memory(batch.layout(), &options).map_err(|Failure(m)| Failure(format!("{file}: {m}")))?;
+    check_memory(&options).map_err(|Failure(m)| Failure(format!("{file}: {m}")))?;
     progress.stage("evaluating", samples);
     // An invalid curve stops the stream; it is reported against the input.
     let mut bad_curve = None;

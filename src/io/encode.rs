@@ -171,7 +171,7 @@ impl Encoder for Csv {
         // The text of `curve,segment,` once per row and of each `t = j/n`
         // once per divisor: rows repeat them.
         let (mut prefix, mut ts, mut t_at, mut divisor) = (Vec::new(), Vec::new(), Vec::new(), 0);
-        piece.for_each_row(|curve, segment, count, n, k0| {
+        piece.for_each_row(|curve, segment, js, n, k0| {
             if n != divisor {
                 (divisor, ts, t_at) = (n, Vec::new(), vec![0]);
                 for j in 0..=n {
@@ -185,8 +185,7 @@ impl Encoder for Csv {
             push_uint(&mut prefix, segment as u64);
             prefix.push(b',');
             let dim = piece.layout.curves[curve].dim;
-            for j in 0..count as usize {
-                let k = k0 + j;
+            for (k, j) in (k0..).zip(js.start as usize..js.end as usize) {
                 out.extend_from_slice(&prefix);
                 out.extend_from_slice(&ts[t_at[j]..t_at[j + 1]]);
                 fields(out, piece.positions[k], dim, width);

@@ -58,7 +58,7 @@ impl Tessellation<'_> {
             return Err(io::Error::new(io::ErrorKind::InvalidInput, "the samples do not match the table"));
         }
         let layout = self.layout();
-        let rows = Rows { table: self.table, range: 0..self.table.segments.len(), first_curve: 0 };
+        let rows = Rows { table: self.table, range: 0..self.table.segments.len(), first_curve: 0, part: None };
         let piece = Piece {
             layout: &layout,
             curves: 0..layout.curves.len(),
