@@ -294,8 +294,8 @@ impl<'a> Piece<'a> {
     /// divisor, index in the piece of its first sample)`; sample `j` of a
     /// row is at `t = j / divisor`. Needs rows (evaluated pieces have them).
     pub fn for_each_row(&self, mut f: impl FnMut(usize, usize, Range<u32>, u32, usize)) {
-        let Some(Rows { table, range: rows, first_curve, .. }) = &self.rows else { return };
-        let part = self.rows.as_ref().expect("rows");
+        let Some(part) = &self.rows else { return };
+        let Rows { table, range: rows, first_curve, .. } = part;
         let mut k = 0;
         let mut ci = table.curves.partition_point(|c| c.first_segment + c.segments <= rows.start);
         for r in rows.clone() {
