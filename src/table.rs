@@ -278,7 +278,9 @@ impl TableBuilder {
 /// checked here, so they must fit f32 with that margin. A matrix entry
 /// alone can overflow f32 too (a huge scale s), and inf · 0 would be NaN.
 /// Returns the offending value.
-#[inline]
+// Inlined into both row builders' loops: a call per segment costs more
+// than the check.
+#[inline(always)]
 fn check_f32_range(seg: &Segment, basis: &BasisInfo, origin: glam::DVec4, g: &[glam::DVec4; 4]) -> std::result::Result<(), f64> {
     let entries = basis.entries;
     // A cheap bound first: every checked magnitude is at most
