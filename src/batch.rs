@@ -464,7 +464,8 @@ impl<'s> Batch<'s> {
     /// curve of more than `u32::MAX` samples, or a batch beyond `u64`).
     pub fn new(source: &'s dyn CurveSource) -> Result<Self> {
         let mut curves = Vec::new();
-        curves.try_reserve_exact(source.len()).map_err(|_| SplineError::TooManySamples { samples: source.len() as u64, max: 0 })?;
+        let bytes = (source.len() as u64).saturating_mul(std::mem::size_of::<CurveLayout>() as u64);
+        curves.try_reserve_exact(source.len()).map_err(|_| SplineError::OutOfMemory { what: "the batch's layout", bytes })?;
         let mut next = 0u64;
         for i in 0..source.len() {
             let spec = source.spec(i);
@@ -522,12 +523,7 @@ impl<'s> Batch<'s> {
     }
 
     fn build_curve(&self, i: usize, s: &mut Scratch) -> Result<()> {
-        let spec = self.source.spec(i);
-        let dim = self.source.dim(i);
-        self.source.points(i, &mut s.points).map_err(|e| e.in_curve(i))?;
-        s.segments.clear();
-        spec.spline.segments_into(&s.points, &mut s.workspace, &mut s.segments).map_err(|e| e.in_curve(i))?;
-        s.builder.push_curve(dim, &s.segments, spec.sampling).map_err(|e| e.in_curve(i))
+        self.build_curve_with(i, s, TableBuilder::push_curve)
     }
 
     /// [`Batch::build_curve`] for a curve longer than a chunk: its rows

@@ -130,6 +130,14 @@ pub enum SplineError {
         /// The largest allowed.
         max: u64,
     },
+    /// Memory for something sized by the input could not be had.
+    #[error("{what} needs {bytes} bytes of memory, which could not be allocated")]
+    OutOfMemory {
+        /// What needed it.
+        what: &'static str,
+        /// How much.
+        bytes: u64,
+    },
     /// An error in one curve of a batch.
     #[error("curve {curve}: {source}")]
     Curve {
