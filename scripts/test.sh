@@ -26,5 +26,17 @@ export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-/tmp}"
 cargo test --release --all-targets "$@"
 cargo test --release --doc
 
+# The Python package (python/): a virtualenv in target/pyenv, the package
+# built into it against this checkout (sharing the build above), then its
+# tests, which compare with the command built above and run
+# examples/dask_groom.py on a 2-worker LocalCluster.
+TARGET="${CARGO_TARGET_DIR:-$PWD/target}"
+VENV="$TARGET/pyenv"
+[ -x "$VENV/bin/python" ] || "${PYTHON:-python3}" -m venv "$VENV"
+"$VENV/bin/python" -m pip install -q --disable-pip-version-check maturin numpy pytest scipy "dask[distributed]"
+(cd python && VIRTUAL_ENV="$VENV" PATH="$VENV/bin:$PATH" CARGO_TARGET_DIR="$TARGET" maturin develop --release -q)
+cargo run --release -q --example make_groom -- 20000 16 "$TARGET/py-groom.hair" >/dev/null
+SPLAJN_BIN="$TARGET/release/splajn" SPLAJN_TEST_GROOM="$TARGET/py-groom.hair" "$VENV/bin/python" -m pytest -q -p no:cacheprovider python/tests
+
 # Fuzz each target briefly (scripts/fuzz.sh; longer runs: scripts/fuzz.sh 600).
 ./scripts/fuzz.sh "${SPLAJN_FUZZ_SECONDS:-20}"

@@ -177,6 +177,58 @@ impl<T: Coordinate> CurveSource for FlatCurves<'_, T> {
     }
 }
 
+/// A range of another source's curves, as a source of its own (curve `i`
+/// of the subset is curve `range.start + i` of the source): how a job
+/// evaluates one shard of a large input without copying it.
+pub struct Subset<'a> {
+    source: &'a dyn CurveSource,
+    range: Range<usize>,
+}
+
+impl<'a> Subset<'a> {
+    /// Curves `range` of `source`; fails when the range is not within it.
+    pub fn new(source: &'a dyn CurveSource, range: Range<usize>) -> Result<Self> {
+        if range.start > range.end || range.end > source.len() {
+            return Err(SplineError::ParameterCount { what: "the curves of the input (the end of the range)", expected: source.len(), given: range.end.max(range.start) });
+        }
+        Ok(Subset { source, range })
+    }
+
+    /// The index in the source of the subset's first curve.
+    #[must_use]
+    pub fn first(&self) -> usize {
+        self.range.start
+    }
+
+    /// Renames an error of the subset's curve `i` (as a batch reports it)
+    /// after curve `first + i` of the source.
+    #[must_use]
+    pub fn source_error(&self, e: SplineError) -> SplineError {
+        match e {
+            SplineError::Curve { curve, source } => SplineError::Curve { curve: curve + self.range.start, source },
+            e => e,
+        }
+    }
+}
+
+impl CurveSource for Subset<'_> {
+    fn len(&self) -> usize {
+        self.range.len()
+    }
+    fn dim(&self, i: usize) -> usize {
+        self.source.dim(self.range.start + i)
+    }
+    fn point_count(&self, i: usize) -> usize {
+        self.source.point_count(self.range.start + i)
+    }
+    fn points(&self, i: usize, points: &mut Points) -> Result<()> {
+        self.source.points(self.range.start + i, points)
+    }
+    fn spec(&self, i: usize) -> &Spec {
+        self.source.spec(self.range.start + i)
+    }
+}
+
 /// Where one curve's samples go in the whole batch.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct CurveLayout {
@@ -856,6 +908,34 @@ mod tests {
         assert_eq!(e.to_string(), "curve 9: point 1 has a non-finite coordinate 2: NaN");
         let mut pos = vec![Vec4::ZERO; batch.layout().samples as usize];
         assert!(matches!(batch.evaluate(&mut pos, None), Err(SplineError::Curve { curve: 9, .. })));
+    }
+
+    /// A subset's samples are the whole batch's samples of its curves,
+    /// and its errors name the source's curve.
+    #[test]
+    fn subset_gives_the_whole_batchs_samples_of_its_range() {
+        let (mut flat, counts, specs) = mixed();
+        let source = FlatCurves::new(&flat, 3, &counts, Specs::PerCurve(&specs)).unwrap();
+        let whole = Batch::new(&source).unwrap();
+        let mut all = vec![Vec4::ZERO; whole.layout().samples as usize];
+        whole.evaluate(&mut all, None).unwrap();
+        for (a, b) in [(0, 60), (0, 0), (7, 13), (20, 40), (59, 60)] {
+            let sub = Subset::new(&source, a..b).unwrap();
+            let batch = Batch::new(&sub).unwrap();
+            let mut got = vec![Vec4::ZERO; batch.layout().samples as usize];
+            batch.evaluate(&mut got, None).unwrap();
+            let from = whole.layout().curves.get(a).map_or(all.len(), |c| c.first_sample as usize);
+            assert!(got[..] == all[from..from + got.len()], "{a}..{b}");
+        }
+        assert!(Subset::new(&source, 50..61).is_err());
+        let start: usize = counts[..12].iter().map(|&c| c as usize).sum();
+        flat[start * 3] = f64::NAN;
+        let source = FlatCurves::new(&flat, 3, &counts, Specs::PerCurve(&specs)).unwrap();
+        let sub = Subset::new(&source, 10..20).unwrap();
+        let batch = Batch::new(&sub).unwrap();
+        let mut got = vec![Vec4::ZERO; batch.layout().samples as usize];
+        let e = sub.source_error(batch.evaluate(&mut got, None).unwrap_err());
+        assert!(e.to_string().starts_with("curve 12: point 0"), "{e}");
     }
 
     #[test]

@@ -36,7 +36,7 @@ fn strands() -> (Vec<f32>, Vec<u32>, Vec<Spec>) {
 fn encoders<'a>(hair: &'a HairFile) -> Vec<(String, Box<dyn Encoder + 'a>, bool)> {
     let mut v: Vec<(String, Box<dyn Encoder>, bool)> = Vec::new();
     for d in [false, true] {
-        v.push((format!("csv {d}"), Box::new(encode::Csv { derivatives: d }), d));
+        v.push((format!("csv {d}"), Box::new(encode::Csv { derivatives: d, first_curve: 0, columns: 0 }), d));
         v.push((format!("json {d}"), Box::new(encode::Json { derivatives: d }), d));
         v.push((format!("bin {d}"), Box::new(encode::Bin { derivatives: d }), d));
     }

@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use clap::Args;
-use splajn::batch::{Batch, CurveSource, Engine, FlatCurves, Spec, Specs, StreamError, StreamOptions, CHUNK_SAMPLES};
+use splajn::batch::{Batch, CurveSource, Subset, Engine, FlatCurves, Spec, Specs, StreamError, StreamOptions, CHUNK_SAMPLES};
 use splajn::gpu::{adapters, GpuContext, GpuOptions};
 use splajn::io::encode::{self, Encoder};
 use splajn::io::hair::HairFile;
@@ -12,6 +12,7 @@ use splajn::io::spec::{self, CurveSpec, EndSpec, EndsSpec, Kind, OneOrMany, Peri
 use splajn::table::SegmentTable;
 use splajn::{cpu, Curve, Sampling};
 use glam::Vec4;
+use sha2::{Digest, Sha256};
 
 use super::output_file::write_output;
 use super::progress::Progress;
@@ -71,6 +72,63 @@ pub struct EvalArgs {
     /// HAIR input: close every strand.
     #[arg(long)]
     pub closed: bool,
+    /// Evaluate only curves (strands) START … START+COUNT−1 of the input:
+    /// one shard of a job split across processes or machines. CSV's `curve`
+    /// column keeps the input's curve index; the other formats write a file
+    /// of the range's curves alone, which the manifest places in the whole.
+    #[arg(long, value_name = "START:COUNT", value_parser = parse_curves)]
+    pub curves: Option<CurveRange>,
+    /// Also write a JSON manifest of the output: the range, the sample
+    /// counts, the bytes and the SHA-256 of what was written.
+    #[arg(long, value_name = "FILE.json")]
+    pub manifest: Option<PathBuf>,
+}
+
+/// `--curves START:COUNT`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct CurveRange {
+    pub start: usize,
+    pub count: usize,
+}
+
+fn parse_curves(s: &str) -> Result<CurveRange, String> {
+    let (a, b) = s.split_once(':').ok_or_else(|| format!("{s:?} is not START:COUNT"))?;
+    let num = |x: &str, what: &str| x.trim().parse::<usize>().map_err(|_| format!("{what} {x:?} in {s:?} is not a non-negative integer"));
+    let (start, count) = (num(a, "START")?, num(b, "COUNT")?);
+    start.checked_add(count).ok_or_else(|| format!("{s:?}: START + COUNT overflows"))?;
+    Ok(CurveRange { start, count })
+}
+
+/// A `Write` that counts and hashes (SHA-256) what goes through it, for the manifest.
+struct Hashing<'a> {
+    inner: &'a mut dyn std::io::Write,
+    /// None when no manifest is asked for (the digest costs about 1 ns a byte).
+    hasher: Option<Sha256>,
+    bytes: u64,
+}
+
+impl std::io::Write for Hashing<'_> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let n = self.inner.write(buf)?;
+        if let Some(h) = &mut self.hasher {
+            h.update(&buf[..n]);
+        }
+        self.bytes += n as u64;
+        Ok(n)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
+    }
+}
+
+/// What `--manifest` records about one output.
+struct Manifest {
+    bytes: u64,
+    sha256: String,
+}
+
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
 
 /// The curves of a small input, built whole (for `plot`), with their
@@ -274,7 +332,7 @@ pub fn run(a: EvalArgs) -> Result<(), Failure> {
     let file = a.input.display().to_string();
     let json_specs;
     let hair_flat;
-    let (source, what, hair): (Box<dyn CurveSource + '_>, &str, Option<&HairFile>) = match &input {
+    let (whole, what, hair): (Box<dyn CurveSource + '_>, &str, Option<&HairFile>) = match &input {
         Input::Hair { file: h, spec, .. } => {
             hair_flat = bytemuck::cast_slice::<[f32; 3], f32>(&h.points);
             let curves = FlatCurves::new(hair_flat, 3, &h.strand_points, Specs::One(spec)).map_err(|e| Failure(format!("{file}: {e}")))?;
@@ -285,8 +343,26 @@ pub fn run(a: EvalArgs) -> Result<(), Failure> {
             (Box::new(json_specs), "", None)
         }
     };
-    let batch = Batch::new(source.as_ref()).map_err(|e| Failure(format!("{file}: {e}")))?;
+    // The shard: a range of the input's curves, evaluated as a batch of its own.
+    let total = whole.len();
+    let range = match a.curves {
+        Some(CurveRange { start, count }) if start + count > total => {
+            return Err(Failure(format!("{file}: --curves {start}:{count} ends at curve {}, past the input's {total} {what}curves", start + count)));
+        }
+        Some(CurveRange { start, count }) => start..start + count,
+        None => 0..total,
+    };
+    let source = Subset::new(whole.as_ref(), range.clone()).map_err(|e| Failure(format!("{file}: {e}")))?;
+    let global = |e: splajn::SplineError| source.source_error(e);
+    let batch = Batch::new(&source).map_err(|e| Failure(format!("{file}: {what}{}", global(e))))?;
     let samples = batch.layout().samples;
+    // Where the shard's samples start in the whole input's (its curves' layout alone).
+    let first_sample = if a.manifest.is_some() && range.start > 0 {
+        let before = Subset::new(whole.as_ref(), 0..range.start).map_err(|e| Failure(format!("{file}: {e}")))?;
+        Batch::new(&before).map_err(|e| Failure(format!("{file}: {what}{e}")))?.layout().samples
+    } else {
+        0
+    };
     let mut gpu = choose(a.backend, samples, a.quiet)?;
     let chunk_samples = if gpu.is_some() { GPU_CHUNK_SAMPLES } else { CHUNK_SAMPLES };
     let engine = match gpu.as_mut() {
@@ -298,32 +374,72 @@ pub fn run(a: EvalArgs) -> Result<(), Failure> {
         Input::Hair { template, .. } => template.point_offset(),
         Input::Json(_) => (0, false),
     };
-    let encoder: Box<dyn Encoder> = match format_of(&a) {
-        Format::Csv => Box::new(encode::Csv { derivatives: d }),
+    let format = format_of(&a);
+    let encoder: Box<dyn Encoder> = match format {
+        Format::Csv => {
+            // A shard's header has the whole input's columns.
+            let columns = if a.curves.is_some() { (0..total).map(|i| whole.dim(i)).max().unwrap_or(0) } else { 0 };
+            Box::new(encode::Csv { derivatives: d, first_curve: range.start, columns })
+        }
         Format::Json => Box::new(encode::Json { derivatives: d }),
         Format::Bin => Box::new(encode::Bin { derivatives: d }),
         Format::Ply => Box::new(encode::Ply { ascii: a.ascii }),
         Format::Obj => Box::new(encode::Obj),
-        Format::Hair => Box::new(encode::Hair::new(hair, offset)),
+        Format::Hair => {
+            // The shard's strands read their attributes from the input's.
+            let mut h = encode::Hair::new(hair, offset);
+            if hair.is_some() {
+                h.starts = h.starts[range.start..=range.end].to_vec();
+            }
+            Box::new(h)
+        }
     };
     let options = StreamOptions { evaluate: true, derivatives: d, sections: 1, chunk_samples };
     check_memory(batch.layout(), &options).map_err(|Failure(m)| Failure(format!("{file}: {m}")))?;
     progress.stage("evaluating", samples);
     // An invalid curve stops the stream; it is reported against the input.
     let mut bad_curve = None;
+    let mut manifest = None;
     let result = write_output(a.output.as_deref(), |w| {
-        encode::write(&batch, &engine, encoder.as_ref(), options, w, &mut |n| progress.inc(n)).map_err(|e| match e {
+        let mut hw = Hashing { inner: w, hasher: a.manifest.is_some().then(Sha256::new), bytes: 0 };
+        encode::write(&batch, &engine, encoder.as_ref(), options, &mut hw, &mut |n| progress.inc(n)).map_err(|e| match e {
             StreamError::Sink(e) => e,
             StreamError::Spline(e) => {
-                bad_curve = Some(e.to_string());
+                bad_curve = Some(global(e).to_string());
                 std::io::Error::other("invalid curve")
             }
             StreamError::Gpu(e) => std::io::Error::other(e.to_string()),
-        })
+        })?;
+        manifest = hw.hasher.map(|h| Manifest { bytes: hw.bytes, sha256: hex(&h.finalize()) });
+        Ok(())
     });
     progress.finish();
-    match bad_curve {
-        Some(e) => Err(Failure(format!("{file}: {what}{e}"))),
-        None => result,
+    if let Some(e) = bad_curve {
+        return Err(Failure(format!("{file}: {what}{e}")));
     }
+    result?;
+    if let (Some(path), Some(m)) = (&a.manifest, manifest) {
+        let format_name = match format {
+            Format::Csv => "csv",
+            Format::Json => "json",
+            Format::Bin => "bin",
+            Format::Ply => "ply",
+            Format::Obj => "obj",
+            Format::Hair => "hair",
+        };
+        let json = serde_json::json!({
+            "splajn_manifest": 1,
+            "input": file,
+            "output": a.output.as_ref().map(|p| p.display().to_string()),
+            "format": format_name,
+            "derivatives": d,
+            "curves": {"start": range.start, "count": range.len(), "total": total},
+            "samples": {"first": first_sample, "count": samples},
+            "bytes": m.bytes,
+            "sha256": m.sha256,
+        });
+        let text = serde_json::to_string_pretty(&json).map_err(|e| Failure(e.to_string()))? + "\n";
+        write_output(Some(path), |w| w.write_all(text.as_bytes()))?;
+    }
+    Ok(())
 }

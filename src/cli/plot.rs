@@ -116,6 +116,8 @@ pub fn curves_picture(input: &std::path::Path, title: Option<&str>) -> Result<St
         start: None,
         end: None,
         closed: false,
+        curves: None,
+        manifest: None,
     };
     let loaded = eval::load(input, &args)?;
     let table = splajn::table::SegmentTable::from_curves(loaded.curves.iter().zip(loaded.samplings.iter().copied()))?;

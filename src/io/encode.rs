@@ -150,11 +150,17 @@ const AXES: [&str; 4] = ["x", "y", "z", "w"];
 pub struct Csv {
     /// Whether the pieces carry derivatives (their columns are in the header).
     pub derivatives: bool,
+    /// Added to every `curve` column: the index in the whole input of the
+    /// batch's first curve, when the batch is one shard of it (0 otherwise).
+    pub first_curve: usize,
+    /// Coordinate columns at least (the whole input's widest curve, so that
+    /// every shard of it has the same header); 0 for the batch's widest.
+    pub columns: usize,
 }
 
 impl Encoder for Csv {
     fn header(&self, layout: &Layout, out: &mut Vec<u8>) -> io::Result<()> {
-        let dim = max_dim(layout);
+        let dim = max_dim(layout).max(self.columns);
         let mut header = vec!["curve".to_string(), "segment".into(), "t".into()];
         header.extend(AXES[..dim].iter().map(|a| a.to_string()));
         if self.derivatives {
@@ -166,7 +172,7 @@ impl Encoder for Csv {
     }
 
     fn piece(&self, piece: &Piece<'_>, out: &mut Vec<u8>) {
-        let width = max_dim(piece.layout);
+        let width = max_dim(piece.layout).max(self.columns);
         out.reserve(piece.positions.len() * 48);
         // The text of `curve,segment,` once per row and of each `t = j/n`
         // once per divisor: rows repeat them.
@@ -180,7 +186,7 @@ impl Encoder for Csv {
                 }
             }
             prefix.clear();
-            push_uint(&mut prefix, curve as u64);
+            push_uint(&mut prefix, (self.first_curve + curve) as u64);
             prefix.push(b',');
             push_uint(&mut prefix, segment as u64);
             prefix.push(b',');

@@ -85,7 +85,7 @@ impl Tessellation<'_> {
 
 /// CSV: `curve,segment,t,x,y[,z[,w]]` and `dx,…` with derivatives.
 pub fn write_csv(w: &mut (impl Write + ?Sized), tess: &Tessellation) -> io::Result<()> {
-    tess.write(&Csv { derivatives: tess.velocities.is_some() }, w)
+    tess.write(&Csv { derivatives: tess.velocities.is_some(), first_curve: 0, columns: 0 }, w)
 }
 
 /// JSON, one object per curve.

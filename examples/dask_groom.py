@@ -1,0 +1,142 @@
+#!/usr/bin/env python3
+"""Tessellate a large .hair groom on a Dask cluster: one output shard per
+range of strands, plus a manifest.
+
+Each task evaluates strands START … START+COUNT−1 with ``splajn.tessellate``
+and writes them as one ``bin`` shard, the same bytes that ``splajn eval
+GROOM --curves START:COUNT --format bin`` writes, with a per-shard manifest
+of the command's schema (range, sample counts, bytes, SHA-256). The driver
+writes ``manifest.json``: every shard in order. Concatenating the shards'
+samples (each file's bytes after its header and per-curve table) gives
+exactly the single-process output.
+
+The same code runs on a ``LocalCluster`` or on any Dask cluster:
+
+    python examples/dask_groom.py groom.hair out/ --workers 4          # LocalCluster
+    python examples/dask_groom.py groom.hair out/ --scheduler tcp://head:8786
+
+On a cluster, the groom and ``out/`` must be on storage that every worker
+sees (a shared file system or a mounted bucket), and every worker needs
+the ``splajn`` package installed. Each worker reads the groom once and
+keeps it for the next range it gets.
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import json
+import os
+import pathlib
+import sys
+from typing import Any, Dict, List, Optional, Tuple
+
+import numpy as np
+
+import splajn
+
+
+def ranges(total: int, shards: int) -> List[Tuple[int, int]]:
+    """`shards` (start, count) ranges covering strands 0 … total−1, as even as possible."""
+    shards = max(1, min(shards, total)) if total else 1
+    bounds = np.linspace(0, total, shards + 1).round().astype(int)
+    return [(int(a), int(b - a)) for a, b in zip(bounds[:-1], bounds[1:])]
+
+
+@functools.lru_cache(maxsize=1)
+def _groom(path: str, mtime_ns: int, size: int) -> Dict[str, Any]:
+    """The groom's strands, read once per worker (per file version)."""
+    h = splajn.read_hair(path)
+    starts = np.zeros(len(h["strand_points"]) + 1, np.int64)
+    np.cumsum(h["strand_points"], out=starts[1:])
+    return {"points": h["points"], "strand_points": h["strand_points"], "starts": starts}
+
+
+def evaluate_range(groom: str, start: int, count: int, out: str, kind: str, samples: int, backend: str, spec: Dict[str, Any]) -> Dict[str, Any]:
+    """One task: tessellates strands start … start+count−1 into the bin
+    shard `out`; returns its manifest (without `samples.first`, which the
+    driver knows once every shard's count is in)."""
+    st = os.stat(groom)
+    g = _groom(groom, st.st_mtime_ns, st.st_size)
+    total = len(g["strand_points"])
+    a, b = g["starts"][start], g["starts"][start + count]
+    t = splajn.tessellate(g["points"][a:b], g["strand_points"][start : start + count], kind, samples, backend=backend, **spec)
+    written = splajn.write_bin(out, t)
+    return {
+        "splajn_manifest": 1,
+        "input": groom,
+        "output": out,
+        "format": "bin",
+        "derivatives": False,
+        "curves": {"start": start, "count": count, "total": total},
+        "samples": {"first": None, "count": int(t.offsets[-1])},
+        **written,
+    }
+
+
+def run(client: Any, groom: str, out_dir: str, shards: int, kind: str = "catmull-rom", samples: int = 8, backend: str = "auto", **spec: Any) -> Dict[str, Any]:
+    """Submits one task per range to `client` (a `dask.distributed.Client`),
+    waits for them, and writes each shard's manifest and `manifest.json`
+    into `out_dir`. Returns the top-level manifest."""
+    out = pathlib.Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    groom = os.path.abspath(groom)
+    total = len(splajn.read_hair(groom)["strand_points"])
+    plan = ranges(total, shards)
+    futures = [
+        client.submit(evaluate_range, groom, s, c, str(out / f"shard-{i:05d}.bin"), kind, samples, backend, spec, key=f"splajn-shard-{i}-{s}-{c}", pure=False)
+        for i, (s, c) in enumerate(plan)
+    ]
+    results = client.gather(futures)
+    first = 0
+    for i, m in enumerate(results):
+        m["samples"]["first"] = first
+        first += m["samples"]["count"]
+        (out / f"shard-{i:05d}.json").write_text(json.dumps(m, indent=2) + "\n")
+    manifest = {
+        "splajn_manifest": 1,
+        "input": groom,
+        "kind": kind,
+        "samples_per_segment": samples,
+        "spec": spec,
+        "curves": total,
+        "samples": first,
+        "shards": [{"output": os.path.basename(m["output"]), "curves": m["curves"], "samples": m["samples"], "bytes": m["bytes"], "sha256": m["sha256"]} for m in results],
+    }
+    (out / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
+    return manifest
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("groom", help="the .hair input")
+    p.add_argument("out_dir", help="where the shards and manifest.json go")
+    p.add_argument("--scheduler", help="a Dask scheduler's address (tcp://host:8786); a LocalCluster when absent")
+    p.add_argument("--workers", type=int, default=2, help="LocalCluster workers (default 2)")
+    p.add_argument("--shards", type=int, default=None, help="number of ranges (default 4 per worker)")
+    p.add_argument("--kind", default="catmull-rom")
+    p.add_argument("--samples", type=int, default=8, help="samples per segment")
+    p.add_argument("--backend", default="auto", choices=["auto", "cpu", "gpu"])
+    a = p.parse_args(argv)
+    from dask.distributed import Client, LocalCluster
+
+    if a.scheduler:
+        client = Client(a.scheduler)
+        cluster = None
+    else:
+        # One thread per worker: each task already uses every core it is given.
+        cluster = LocalCluster(n_workers=a.workers, threads_per_worker=1, dashboard_address=None)
+        client = Client(cluster)
+    try:
+        workers = max(1, len(client.scheduler_info().get("workers", {})))
+        m = run(client, a.groom, a.out_dir, a.shards or 4 * workers, a.kind, a.samples, a.backend)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    print(f"{m['curves']} strands, {m['samples']} samples in {len(m['shards'])} shards: {a.out_dir}/manifest.json")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,366 @@
+"""splajn: tessellate interpolating cubic splines from NumPy arrays.
+
+Hermite (global C² spline), local Hermite, cardinal, Catmull–Rom and
+Kochanek–Bartels curves, evaluated by the Rust library on the CPU (all
+cores) or the GPU (wgpu), with the GIL released.
+
+Functions:
+
+- :func:`tessellate`: many curves as flat arrays (all points back to back,
+  a point count per curve), one spec for all of them.
+- :func:`evaluate`: the JSON contract of ``splajn eval`` (``{"curves": [...]}``).
+- :func:`read_hair`, :func:`write_hair`: Cem Yuksel's HAIR files.
+- :func:`read_bin`: the ``bin`` output of ``splajn eval --format bin``.
+
+Samples come in the crate's order: for each curve, for each segment ``i``,
+``t = j/n`` for ``j = 0 … n−1``, then one final sample at ``t = 1`` of the
+last segment (``m·n + 1`` samples for ``m`` segments). Output is float32.
+"""
+
+from __future__ import annotations
+
+import json
+import operator
+from typing import Any, NamedTuple, Optional, Sequence, Union
+
+import numpy as np
+
+from . import _splajn
+
+__all__ = [
+    "Tessellation",
+    "tessellate",
+    "evaluate",
+    "read_hair",
+    "write_hair",
+    "read_bin",
+    "write_bin",
+    "gpu_adapters",
+    "KINDS",
+    "SPEC_FIELDS",
+]
+
+#: The spline kinds of the contract.
+KINDS = ("hermite", "hermite-local", "cardinal", "catmull-rom", "kochanek-bartels")
+
+#: The JSON contract's fields that :func:`tessellate` takes as keywords
+#: (one value for every curve of the call).
+SPEC_FIELDS = ("start", "end", "periodic", "closed", "r0", "r1", "tension", "bias", "continuity", "ends")
+
+_BACKENDS = ("auto", "cpu", "gpu")
+
+
+class Tessellation(NamedTuple):
+    """What :func:`tessellate` returns.
+
+    - ``positions``: (S, D) float32, every curve's samples back to back.
+    - ``derivatives``: (S, D) float32 first derivatives in ``t``, or None.
+    - ``offsets``: (M + 1,) int64; curve ``i``'s samples are
+      ``positions[offsets[i]:offsets[i + 1]]``.
+    """
+
+    positions: np.ndarray
+    derivatives: Optional[np.ndarray]
+    offsets: np.ndarray
+
+
+def _counts(counts: Any) -> list:
+    c = np.asarray(counts)
+    if c.ndim != 1:
+        raise ValueError(f"counts must be 1-D (one point count per curve), not of shape {c.shape}")
+    if c.size == 0:
+        return []
+    if not np.issubdtype(c.dtype, np.integer):
+        raise TypeError(f"counts must be integers, not {c.dtype}")
+    if c.min() < 0:
+        i = int(np.argmax(c < 0))
+        raise ValueError(f"counts[{i}] is {int(c[i])}; point counts are >= 0")
+    if c.max() > 0xFFFFFFFF:
+        i = int(np.argmax(c > 0xFFFFFFFF))
+        raise ValueError(f"counts[{i}] is {int(c[i])}; a curve has at most 2**32 - 1 points")
+    return c.astype(np.uint32).tolist()
+
+
+def _points(points: Any) -> np.ndarray:
+    if not isinstance(points, np.ndarray):
+        points = np.asarray(points)
+        if points.dtype.kind in "iu":
+            # A Python list of integers: the numbers are exact in float64.
+            points = points.astype(np.float64)
+    if points.dtype.kind != "f" or points.dtype.itemsize not in (4, 8):
+        raise TypeError(f"points must be a float32 or float64 array, not {points.dtype} (convert it with points.astype(np.float32))")
+    if points.ndim != 2:
+        raise ValueError(f"points must be 2-D, (N, D) with D = 2, 3 or 4, not of shape {points.shape}")
+    if points.shape[1] not in (2, 3, 4):
+        raise ValueError(f"points have {points.shape[1]} components; splajn takes 2, 3 or 4")
+    # Non-contiguous (sliced, transposed) or byte-swapped arrays are copied once.
+    if not points.flags.c_contiguous or not points.dtype.isnative:
+        points = np.ascontiguousarray(points, dtype=points.dtype.newbyteorder("="))
+    return points
+
+
+def _plain(value: Any) -> Any:
+    """A spec value as JSON: NumPy scalars and arrays become numbers and lists."""
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value
+
+
+def tessellate(
+    points: Any,
+    counts: Any,
+    kind: str = "catmull-rom",
+    samples_per_segment: int = 8,
+    derivatives: bool = False,
+    out: Optional[np.ndarray] = None,
+    backend: str = "auto",
+    *,
+    out_derivatives: Optional[np.ndarray] = None,
+    **spec: Any,
+) -> Tessellation:
+    """Tessellates many curves given as flat arrays.
+
+    Args:
+        points: (N, D) float32 or float64 array, D = 2, 3 or 4: every
+            curve's points back to back. Non-contiguous arrays are copied
+            once; other dtypes (integers, float16) raise TypeError.
+        counts: points per curve (M integers summing to N).
+        kind: one of :data:`KINDS`.
+        samples_per_segment: n >= 1; a curve of m segments gives m·n + 1 samples.
+        derivatives: also return first derivatives in ``t``.
+        out: a preallocated C-contiguous float32 (S, D) array for the
+            positions (S = ``offsets[-1]``); ValueError when it does not fit.
+        backend: ``"auto"`` (the GPU only for a hardware adapter and at
+            least ``AUTO_GPU_MIN_SAMPLES`` samples, else the CPU), ``"cpu"``,
+            or ``"gpu"`` (any adapter, lavapipe included; RuntimeError
+            without one).
+        out_derivatives: like ``out``, for the derivatives.
+        **spec: the JSON contract's fields (:data:`SPEC_FIELDS`), the same
+            for every curve: ``tension=0.5``, ``ends="relaxed"``,
+            ``start="not-a-knot"``, ``end={"clamped": [1, 0, 0]}``,
+            ``periodic="cyclic"``, ``closed=True``, ``bias``, ``continuity``,
+            ``r0``/``r1`` (hermite-local). Per-point shape parameters
+            (lists) need :func:`evaluate`.
+
+    Returns:
+        :class:`Tessellation` ``(positions, derivatives, offsets)``.
+
+    Raises:
+        ValueError: an invalid curve (the message names the curve and the
+            point, e.g. ``curve 3: point 1 has a non-finite coordinate 2:
+            NaN``), counts that do not add up to N, a bad spec field or
+            ``out`` array.
+        TypeError: points or counts of an unsupported dtype.
+        RuntimeError: ``backend="gpu"`` without an adapter, or a GPU failure.
+    """
+    unknown = sorted(set(spec) - set(SPEC_FIELDS))
+    if unknown:
+        raise TypeError(f"unknown spec keyword(s) {', '.join(unknown)}; the spec fields are {', '.join(SPEC_FIELDS)}")
+    if kind not in KINDS:
+        raise ValueError(f"kind {kind!r} is not one of {', '.join(KINDS)}")
+    if backend not in _BACKENDS:
+        raise ValueError(f"backend {backend!r} is not one of {', '.join(_BACKENDS)}")
+    n = operator.index(samples_per_segment)
+    if not 1 <= n <= 0xFFFFFFFF:
+        raise ValueError(f"samples_per_segment is {n}; it must be at least 1")
+    for name, value in spec.items():
+        if name in ("tension", "bias", "continuity") and not np.isscalar(value):
+            raise ValueError(f"{name}: tessellate takes one value for every curve; per-point values need splajn.evaluate")
+    fields = {k: _plain(v) for k, v in spec.items() if v is not None and v is not False}
+    points = _points(points)
+    counts = _counts(counts)
+    pos, vel, offsets = _splajn.tessellate(
+        points, counts, kind, n, bool(derivatives), out, out_derivatives, backend, json.dumps(fields, allow_nan=True) if fields else None
+    )
+    return Tessellation(pos, vel, offsets)
+
+
+def evaluate(spec: Union[str, bytes, dict], derivatives: bool = False, backend: str = "auto") -> list:
+    """Evaluates the JSON contract of ``splajn eval``.
+
+    Args:
+        spec: ``{"curves": [CURVE, ...]}`` as a dict or a JSON string (the
+            README's contract: points, kind, samples_per_segment and the
+            kind's fields, per-point shape parameters included).
+        derivatives: also return first derivatives in ``t``.
+        backend: ``"auto"``, ``"cpu"`` or ``"gpu"``, as in :func:`tessellate`.
+
+    Returns:
+        One dict per curve, in input order: ``{"dim": D, "segments": m,
+        "positions": (m·n + 1, D) float32 array}``, plus ``"derivatives"``
+        (the same shape) when asked for: the samples of ``splajn eval``.
+
+    Raises:
+        ValueError: a contract violation (the message names the curve, and
+            the point or the field).
+    """
+    if backend not in _BACKENDS:
+        raise ValueError(f"backend {backend!r} is not one of {', '.join(_BACKENDS)}")
+    if isinstance(spec, bytes):
+        spec = spec.decode("utf-8")
+    if not isinstance(spec, str):
+        spec = json.dumps(_plain(spec))
+    curves = []
+    for dim, segments, pos, vel in _splajn.evaluate(spec, bool(derivatives), backend):
+        c = {"dim": dim, "segments": segments, "positions": pos}
+        if derivatives:
+            c["derivatives"] = vel
+        curves.append(c)
+    return curves
+
+
+def read_hair(path: Any) -> dict:
+    """Reads a HAIR file (Cem Yuksel's format).
+
+    Returns a dict: ``strand_points`` (M,) uint32 points per strand,
+    ``points`` (N, 3) float32, ``thickness`` and ``transparency`` (N,)
+    float32 or None, ``colors`` (N, 3) float32 or None, the header's
+    ``default_segments``, ``default_thickness``, ``default_transparency``,
+    ``default_color`` (3 floats) and ``info`` (88 bytes). ``points`` and
+    ``strand_points`` go straight into :func:`tessellate`.
+
+    Raises:
+        OSError: the file cannot be read.
+        ValueError: the file is not a valid HAIR file (the message says why).
+    """
+    return _splajn.read_hair(str(path))
+
+
+def write_hair(
+    path: Any,
+    strand_points: Any,
+    points: Any,
+    thickness: Any = None,
+    transparency: Any = None,
+    colors: Any = None,
+    default_segments: int = 0,
+    default_thickness: float = 1.0,
+    default_transparency: float = 0.0,
+    default_color: Sequence[float] = (1.0, 1.0, 1.0),
+    info: bytes = b"",
+) -> None:
+    """Writes a HAIR file: ``strand_points`` (M,) points per strand (1 to
+    65536 each), ``points`` (N, 3), optional per-point ``thickness``,
+    ``transparency`` (N,) and ``colors`` (N, 3); the header's defaults and
+    up to 88 bytes of ``info``. ``write_hair(path, **read_hair(other))``
+    writes the file back. Arrays are converted to float32.
+
+    Raises:
+        ValueError: lengths that do not match, or a strand of 0 or more
+            than 65536 points.
+        OSError: the file cannot be written.
+    """
+    sp = _counts(strand_points)
+    pts = np.ascontiguousarray(points, dtype=np.float32)
+    if pts.ndim != 2 or pts.shape[1] != 3:
+        raise ValueError(f"points must be (N, 3), not of shape {pts.shape}")
+    n = pts.shape[0]
+    if sum(sp) != n:
+        raise ValueError(f"strand_points add up to {sum(sp)} points; points has {n}")
+
+    def per_point(name: str, a: Any, width: int) -> Any:
+        if a is None:
+            return None
+        a = np.ascontiguousarray(a, dtype=np.float32)
+        want = (n,) if width == 1 else (n, width)
+        if a.shape != want:
+            raise ValueError(f"{name} has shape {a.shape}; this file needs {want}")
+        return a.tolist() if width == 1 else a
+
+    color = [float(c) for c in default_color]
+    if len(color) != 3:
+        raise ValueError("default_color takes 3 numbers")
+    _splajn.write_hair(
+        str(path),
+        sp,
+        pts,
+        per_point("thickness", thickness, 1),
+        per_point("transparency", transparency, 1),
+        per_point("colors", colors, 3),
+        int(default_segments),
+        float(default_thickness),
+        float(default_transparency),
+        color,
+        bytes(info),
+    )
+
+
+def read_bin(data: Union[bytes, "os.PathLike[str]", str]) -> list:
+    """Parses the ``bin`` output of ``splajn eval --format bin`` (layout in
+    ``src/io/encode.rs``): a path or the bytes. Returns one dict per curve,
+    ``{"positions": (s, D) float32}`` plus ``"derivatives"`` when the file
+    has them."""
+    if not isinstance(data, (bytes, bytearray, memoryview)):
+        with open(data, "rb") as f:
+            data = f.read()
+    data = bytes(data)
+    if data[:4] != b"SPLJ":
+        raise ValueError("not a splajn bin file (the magic is not SPLJ)")
+    version, curves, flags = np.frombuffer(data, "<u4", 3, 4)
+    if version != 1:
+        raise ValueError(f"bin version {version}; this reader knows version 1")
+    table = np.frombuffer(data, "<u4", 2 * int(curves), 16).reshape(-1, 2)
+    at = 16 + 8 * int(curves)
+    out = []
+    for dim, samples in table.tolist():
+        c = {}
+        for key in ("positions", "derivatives") if flags & 1 else ("positions",):
+            c[key] = np.frombuffer(data, "<f4", samples * dim, at).reshape(samples, dim)
+            at += 4 * samples * dim
+        out.append(c)
+    if at != len(data):
+        raise ValueError(f"bin file has {len(data) - at} bytes after its samples")
+    return out
+
+
+def write_bin(path: Any, t: Tessellation) -> dict:
+    """Writes a :class:`Tessellation` in the ``bin`` format of ``splajn eval
+    --format bin`` (the same bytes as the command for the same curves), and
+    returns ``{"bytes": n, "sha256": hex}`` of what was written (the
+    checksum of ``--manifest``, as ``sha256sum`` prints it)."""
+    import hashlib
+
+    pos = np.ascontiguousarray(t.positions, dtype="<f4")
+    der = None if t.derivatives is None else np.ascontiguousarray(t.derivatives, dtype="<f4")
+    off = np.asarray(t.offsets, dtype=np.int64)
+    curves = len(off) - 1
+    dim = pos.shape[1] if pos.ndim == 2 else 0
+    table = np.empty((curves, 2), "<u4")
+    table[:, 0] = dim
+    table[:, 1] = np.diff(off)
+    h = hashlib.sha256()
+    n = 0
+    with open(path, "wb") as f:
+
+        def put(b: Any) -> None:
+            nonlocal n
+            mv = memoryview(b).cast("B")
+            f.write(mv)
+            h.update(mv)
+            n += len(mv)
+
+        put(b"SPLJ" + np.array([1, curves, 0 if der is None else 1], "<u4").tobytes())
+        put(table.tobytes())
+        if der is None:
+            # Positions of every curve back to back: one write.
+            put(pos)
+        else:
+            for i in range(curves):
+                put(pos[off[i] : off[i + 1]])
+                put(der[off[i] : off[i + 1]])
+    return {"bytes": n, "sha256": h.hexdigest()}
+
+
+def gpu_adapters() -> list:
+    """The adapters wgpu finds: ``(name, device type, backend)`` each."""
+    return _splajn.gpu_adapters()
+
+
+#: ``backend="auto"`` uses the GPU only from this many samples on.
+AUTO_GPU_MIN_SAMPLES: int = _splajn.AUTO_GPU_MIN_SAMPLES

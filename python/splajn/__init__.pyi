@@ -1,0 +1,62 @@
+"""Type stubs of splajn (docstrings in splajn/__init__.py)."""
+
+import os
+from typing import Any, Dict, List, Literal, NamedTuple, Optional, Sequence, Tuple, Union
+
+import numpy as np
+import numpy.typing as npt
+
+Kind = Literal["hermite", "hermite-local", "cardinal", "catmull-rom", "kochanek-bartels"]
+Backend = Literal["auto", "cpu", "gpu"]
+End = Union[Literal["natural", "quadratic", "not-a-knot", "bessel"], Dict[Literal["clamped", "second", "third"], Sequence[float]]]
+Ends = Union[Literal["open", "duplicate", "relaxed", "bessel"], Dict[Literal["clamped"], Dict[Literal["start", "end"], Sequence[float]]]]
+PathLike = Union[str, "os.PathLike[str]"]
+
+KINDS: Tuple[str, ...]
+SPEC_FIELDS: Tuple[str, ...]
+AUTO_GPU_MIN_SAMPLES: int
+
+class Tessellation(NamedTuple):
+    positions: npt.NDArray[np.float32]
+    derivatives: Optional[npt.NDArray[np.float32]]
+    offsets: npt.NDArray[np.int64]
+
+def tessellate(
+    points: npt.ArrayLike,
+    counts: npt.ArrayLike,
+    kind: Kind = "catmull-rom",
+    samples_per_segment: int = 8,
+    derivatives: bool = False,
+    out: Optional[npt.NDArray[np.float32]] = None,
+    backend: Backend = "auto",
+    *,
+    out_derivatives: Optional[npt.NDArray[np.float32]] = None,
+    start: Optional[End] = None,
+    end: Optional[End] = None,
+    periodic: Optional[Literal["cyclic", "acyclic"]] = None,
+    closed: bool = False,
+    r0: Optional[Sequence[float]] = None,
+    r1: Optional[Sequence[float]] = None,
+    tension: Optional[float] = None,
+    bias: Optional[float] = None,
+    continuity: Optional[float] = None,
+    ends: Optional[Ends] = None,
+) -> Tessellation: ...
+def evaluate(spec: Union[str, bytes, Dict[str, Any]], derivatives: bool = False, backend: Backend = "auto") -> List[Dict[str, Any]]: ...
+def read_hair(path: PathLike) -> Dict[str, Any]: ...
+def write_hair(
+    path: PathLike,
+    strand_points: npt.ArrayLike,
+    points: npt.ArrayLike,
+    thickness: Optional[npt.ArrayLike] = None,
+    transparency: Optional[npt.ArrayLike] = None,
+    colors: Optional[npt.ArrayLike] = None,
+    default_segments: int = 0,
+    default_thickness: float = 1.0,
+    default_transparency: float = 0.0,
+    default_color: Sequence[float] = (1.0, 1.0, 1.0),
+    info: bytes = b"",
+) -> None: ...
+def read_bin(data: Union[bytes, PathLike]) -> List[Dict[str, npt.NDArray[np.float32]]]: ...
+def write_bin(path: PathLike, t: Tessellation) -> Dict[str, Any]: ...
+def gpu_adapters() -> List[Tuple[str, str, str]]: ...

@@ -1,0 +1,366 @@
+//! `splajn._splajn`: the extension module under the `splajn` Python package
+//! (`python/splajn/__init__.py` checks and converts the arguments, then
+//! calls these functions).
+//!
+//! Every evaluation streams the batch (`splajn::batch::Batch::stream`)
+//! with the GIL released: each chunk is evaluated into the pipeline's
+//! pooled, cache-resident buffers and packed from there straight into its
+//! part of the NumPy output array, so no sample is copied twice.
+
+use std::sync::Mutex;
+
+use glam::Vec4;
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
+use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyBytes, PyDict};
+
+use splajn::batch::{Batch, CurveSource, Engine, FlatCurves, Piece, Spec, Specs, StreamError, StreamOptions, CHUNK_SAMPLES};
+use splajn::gpu::{adapters, GpuContext, GpuOptions};
+use splajn::io::hair::HairFile;
+use splajn::io::spec::{self, CurveSpec, SpecCurves};
+
+/// Below this many samples the GPU's fixed costs outweigh what it saves
+/// (the command's `AUTO_GPU_MIN_SAMPLES`).
+const AUTO_GPU_MIN_SAMPLES: u64 = 1 << 17;
+/// Samples per chunk on the GPU (the command's `GPU_CHUNK_SAMPLES`).
+const GPU_CHUNK_SAMPLES: usize = 1 << 18;
+
+/// One GPU context for the process, created on first use: a device and
+/// its pipelines cost far more than a small call.
+static GPU: Mutex<Option<GpuContext>> = Mutex::new(None);
+
+fn value_error(e: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+/// Whether this machine may have a hardware GPU, judged without loading a
+/// driver, as the command judges it: a render node or `/dev/nvidia*` on
+/// Linux; elsewhere assume it may.
+fn may_have_hardware_gpu() -> bool {
+    if !cfg!(target_os = "linux") {
+        return true;
+    }
+    let has = |dir: &str, prefix: &str| std::fs::read_dir(dir).is_ok_and(|d| d.flatten().any(|e| e.file_name().to_string_lossy().starts_with(prefix)));
+    has("/dev/dri", "renderD") || has("/dev", "nvidia")
+}
+
+/// Whether `backend` evaluates `samples` samples on the GPU, creating the
+/// shared context when it does. `auto` picks the GPU only for a hardware
+/// adapter (or the one `WGPU_ADAPTER_NAME` names) and a large enough job,
+/// as `splajn eval --backend auto` does.
+fn use_gpu(backend: &str, samples: u64) -> PyResult<bool> {
+    let named = std::env::var("WGPU_ADAPTER_NAME").is_ok_and(|n| !n.is_empty());
+    let want = match backend {
+        "cpu" => return Ok(false),
+        "gpu" => true,
+        "auto" => {
+            if samples < AUTO_GPU_MIN_SAMPLES || (!named && !may_have_hardware_gpu()) {
+                return Ok(false);
+            }
+            named || adapters().iter().any(|a| a.device_type != wgpu::DeviceType::Cpu)
+        }
+        other => return Err(PyValueError::new_err(format!("backend {other:?} is not one of \"auto\", \"cpu\", \"gpu\""))),
+    };
+    if !want {
+        return Ok(false);
+    }
+    let mut gpu = GPU.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    if gpu.is_none() {
+        match GpuContext::new(GpuOptions::default()) {
+            Ok(ctx) => *gpu = Some(ctx),
+            Err(e) if backend == "gpu" => return Err(PyRuntimeError::new_err(format!("backend \"gpu\": {e}"))),
+            Err(_) => return Ok(false),
+        }
+    }
+    Ok(true)
+}
+
+/// A raw output pointer shared by the chunks, which write disjoint sample ranges.
+#[derive(Clone, Copy)]
+struct Out(*mut f32);
+// SAFETY: every piece of a stream covers its own range of samples, so no
+// two threads write the same element, and the array outlives the stream.
+unsafe impl Send for Out {}
+unsafe impl Sync for Out {}
+
+/// Packs the first `dim` components of `from` into `to`.
+fn pack(from: &[Vec4], to: &mut [f32], dim: usize) {
+    match dim {
+        2 => to.chunks_exact_mut(2).zip(from).for_each(|(t, v)| t.copy_from_slice(&v.to_array()[..2])),
+        3 => to.chunks_exact_mut(3).zip(from).for_each(|(t, v)| t.copy_from_slice(&v.to_array()[..3])),
+        _ => to.chunks_exact_mut(4).zip(from).for_each(|(t, v)| t.copy_from_slice(&v.to_array())),
+    }
+}
+
+/// Evaluates `batch` into `positions` (and `velocities`), `dim` floats per
+/// sample and `layout.samples` samples, with the GIL released.
+fn run(py: Python<'_>, batch: &Batch<'_>, gpu: bool, dim: usize, positions: &mut [f32], velocities: Option<&mut [f32]>) -> PyResult<()> {
+    let total = batch.layout().samples as usize;
+    assert!(positions.len() == total * dim && velocities.as_ref().is_none_or(|v| v.len() == total * dim));
+    let (pos, vel) = (Out(positions.as_mut_ptr()), velocities.map(|v| Out(v.as_mut_ptr())));
+    let result = py.detach(|| {
+        let mut guard;
+        let engine = if gpu {
+            guard = GPU.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+            Engine::Gpu(Mutex::new(guard.as_mut().expect("the GPU context was created")))
+        } else {
+            Engine::Cpu
+        };
+        let options = StreamOptions { evaluate: true, derivatives: vel.is_some(), sections: 1, chunk_samples: if gpu { GPU_CHUNK_SAMPLES } else { CHUNK_SAMPLES } };
+        let map = |piece: &Piece<'_>| -> Result<(), std::convert::Infallible> {
+            let at = piece.first_sample as usize * dim;
+            let n = piece.positions.len() * dim;
+            // SAFETY: `at..at + n` is this piece's own range of the output (see `Out`).
+            let to = |o: Out| unsafe { std::slice::from_raw_parts_mut(o.0.add(at), n) };
+            pack(piece.positions, to(pos), dim);
+            if let (Some(v), Some(o)) = (piece.velocities, vel) {
+                pack(v, to(o), dim);
+            }
+            Ok(())
+        };
+        batch.stream(&engine, options, map, |()| Ok(()))
+    });
+    result.map_err(|e| match e {
+        StreamError::Spline(e) => value_error(e),
+        StreamError::Gpu(e) => PyRuntimeError::new_err(e.to_string()),
+        StreamError::Sink(never) => match never {},
+    })
+}
+
+/// The spec shared by every curve of a `tessellate` call, from the JSON
+/// contract's fields (`fields`: a JSON object without points).
+fn template(kind: &str, samples_per_segment: u32, fields: Option<&str>) -> PyResult<Spec> {
+    let mut curve = match fields {
+        Some(f) => serde_json::from_str::<serde_json::Value>(f).map_err(value_error)?,
+        None => serde_json::Value::Object(Default::default()),
+    };
+    let obj = curve.as_object_mut().ok_or_else(|| PyValueError::new_err("the spec fields must be a JSON object"))?;
+    obj.insert("points".into(), serde_json::Value::Array(Vec::new()));
+    obj.insert("kind".into(), kind.into());
+    obj.insert("samples_per_segment".into(), samples_per_segment.into());
+    let curve: CurveSpec = match serde_json::from_value(curve.clone()) {
+        Ok(c) => c,
+        Err(e) => {
+            // Name the field: the first that fails on its own.
+            let base: serde_json::Map<String, serde_json::Value> = obj_base(&curve);
+            let bad = curve.as_object().into_iter().flatten().find(|(k, v)| {
+                let mut one = base.clone();
+                one.insert((*k).clone(), (*v).clone());
+                serde_json::from_value::<CurveSpec>(serde_json::Value::Object(one)).is_err()
+            });
+            return Err(PyValueError::new_err(match bad {
+                Some((k, _)) => format!("the spec field {k:?}: {e}"),
+                None => format!("the spec: {e}"),
+            }));
+        }
+    };
+    curve.spec(0).map_err(|e| PyValueError::new_err(format!("the spec: {}", e.to_string().trim_start_matches("curve 0: "))))
+}
+
+/// The points, kind and samples of a template, without its other fields.
+fn obj_base(curve: &serde_json::Value) -> serde_json::Map<String, serde_json::Value> {
+    let mut m = serde_json::Map::new();
+    for k in ["points", "kind", "samples_per_segment"] {
+        if let Some(v) = curve.get(k) {
+            m.insert(k.into(), v.clone());
+        }
+    }
+    m
+}
+
+/// Sample offsets per curve, then the total (M + 1 entries).
+fn offsets<'py>(py: Python<'py>, batch: &Batch<'_>) -> Bound<'py, PyArray1<i64>> {
+    let l = batch.layout();
+    let v: Vec<i64> = l.curves.iter().map(|c| c.first_sample as i64).chain([l.samples as i64]).collect();
+    PyArray1::from_vec(py, v)
+}
+
+/// A float32 (S, D) array to write into: `out` after checking it, or a new one.
+fn output<'py>(py: Python<'py>, out: Option<Bound<'py, PyAny>>, what: &str, samples: usize, dim: usize) -> PyResult<Bound<'py, PyArray2<f32>>> {
+    let Some(out) = out else { return Ok(PyArray2::<f32>::zeros(py, [samples, dim], false)) };
+    let a = out.cast::<PyArray2<f32>>().map_err(|_| PyValueError::new_err(format!("{what} must be a 2-D float32 NumPy array of shape ({samples}, {dim})")))?;
+    if a.shape() != [samples, dim] {
+        return Err(PyValueError::new_err(format!("{what} has shape {:?}; this call needs ({samples}, {dim})", a.shape())));
+    }
+    if !a.is_c_contiguous() {
+        return Err(PyValueError::new_err(format!("{what} must be C-contiguous")));
+    }
+    Ok(a.clone())
+}
+
+fn tessellate_flat<'py, T: splajn::batch::Coordinate + numpy::Element>(
+    py: Python<'py>,
+    points: &Bound<'py, PyArray2<T>>,
+    counts: &[u32],
+    spec: &Spec,
+    derivatives: bool,
+    out: Option<Bound<'py, PyAny>>,
+    out_derivatives: Option<Bound<'py, PyAny>>,
+    backend: &str,
+) -> PyResult<(Bound<'py, PyArray2<f32>>, Option<Bound<'py, PyArray2<f32>>>, Bound<'py, PyArray1<i64>>)> {
+    let ro: PyReadonlyArray2<'py, T> = points.try_readonly().map_err(value_error)?;
+    let flat = ro.as_slice().map_err(|_| PyValueError::new_err("points must be C-contiguous"))?;
+    let dim = points.shape()[1];
+    let source = FlatCurves::new(flat, dim, counts, Specs::One(spec)).map_err(value_error)?;
+    let batch = Batch::new(&source).map_err(value_error)?;
+    let samples = batch.layout().samples as usize;
+    let gpu = use_gpu(backend, samples as u64)?;
+    let pos = output(py, out, "out", samples, dim)?;
+    let vel = if derivatives { Some(output(py, out_derivatives, "out_derivatives", samples, dim)?) } else { None };
+    {
+        let mut p = pos.try_readwrite().map_err(|_| PyValueError::new_err("out is not writeable (or is borrowed elsewhere)"))?;
+        let mut v = vel.as_ref().map(|v| v.try_readwrite().map_err(|_| PyValueError::new_err("out_derivatives is not writeable (or is borrowed elsewhere)"))).transpose()?;
+        let ps = p.as_slice_mut().map_err(value_error)?;
+        let vs = v.as_mut().map(|v| v.as_slice_mut().map_err(value_error)).transpose()?;
+        run(py, &batch, gpu, dim, ps, vs)?;
+    }
+    Ok((pos, vel, offsets(py, &batch)))
+}
+
+/// Low-level `tessellate`: `points` a C-contiguous (N, D) float32 or
+/// float64 array, `counts` the points per curve, `fields` the JSON
+/// contract's other fields as a JSON object. See `splajn.tessellate`.
+#[pyfunction]
+#[pyo3(signature = (points, counts, kind, samples_per_segment, derivatives, out, out_derivatives, backend, fields))]
+#[allow(clippy::too_many_arguments)]
+fn tessellate<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    counts: Vec<u32>,
+    kind: &str,
+    samples_per_segment: u32,
+    derivatives: bool,
+    out: Option<Bound<'py, PyAny>>,
+    out_derivatives: Option<Bound<'py, PyAny>>,
+    backend: &str,
+    fields: Option<&str>,
+) -> PyResult<(Bound<'py, PyArray2<f32>>, Option<Bound<'py, PyArray2<f32>>>, Bound<'py, PyArray1<i64>>)> {
+    let spec = template(kind, samples_per_segment, fields)?;
+    if let Ok(p) = points.cast::<PyArray2<f32>>() {
+        tessellate_flat(py, p, &counts, &spec, derivatives, out, out_derivatives, backend)
+    } else if let Ok(p) = points.cast::<PyArray2<f64>>() {
+        tessellate_flat(py, p, &counts, &spec, derivatives, out, out_derivatives, backend)
+    } else {
+        Err(PyValueError::new_err("points must be a 2-D float32 or float64 NumPy array"))
+    }
+}
+
+/// Low-level `evaluate`: the JSON contract as a string; returns, per
+/// curve, `(dim, segments, positions, derivatives or None)`.
+#[pyfunction]
+#[pyo3(signature = (text, derivatives, backend))]
+#[allow(clippy::type_complexity)]
+fn evaluate<'py>(py: Python<'py>, text: &str, derivatives: bool, backend: &str) -> PyResult<Vec<(usize, usize, Bound<'py, PyArray2<f32>>, Option<Bound<'py, PyArray2<f32>>>)>> {
+    let input = spec::parse(text).map_err(value_error)?;
+    let source = SpecCurves::new(&input.curves).map_err(value_error)?;
+    let batch = Batch::new(&source).map_err(value_error)?;
+    let samples = batch.layout().samples as usize;
+    let gpu = use_gpu(backend, samples as u64)?;
+    let mut pos = vec![0f32; samples * 4];
+    let mut vel = derivatives.then(|| vec![0f32; samples * 4]);
+    run(py, &batch, gpu, 4, &mut pos, vel.as_deref_mut())?;
+    let cut = |buf: &[f32], c: &splajn::batch::CurveLayout| -> PyResult<Bound<'py, PyArray2<f32>>> {
+        let (a, n) = (c.first_sample as usize, c.samples as usize);
+        let packed: Vec<f32> = buf[a * 4..(a + n) * 4].chunks_exact(4).flat_map(|v| v[..c.dim].to_vec()).collect();
+        PyArray1::from_vec(py, packed).reshape([n, c.dim]).map_err(value_error)
+    };
+    batch
+        .layout()
+        .curves
+        .iter()
+        .enumerate()
+        .map(|(i, c)| Ok((source.dim(i), c.segments, cut(&pos, c)?, vel.as_ref().map(|v| cut(v, c)).transpose()?)))
+        .collect()
+}
+
+/// Reads a HAIR file into a dict of NumPy arrays (see `splajn.read_hair`).
+#[pyfunction]
+fn read_hair<'py>(py: Python<'py>, path: std::path::PathBuf) -> PyResult<Bound<'py, PyDict>> {
+    let bytes = std::fs::read(&path).map_err(|e| PyOSError::new_err(format!("{}: cannot read: {e}", path.display())))?;
+    let h = py.detach(|| HairFile::parse(&bytes)).map_err(|e| PyValueError::new_err(format!("{}: {e}", path.display())))?;
+    let d = PyDict::new(py);
+    let vec3 = |v: Vec<[f32; 3]>| -> PyResult<Bound<'py, PyArray2<f32>>> {
+        let n = v.len();
+        PyArray1::from_vec(py, bytemuck::cast_vec::<[f32; 3], f32>(v)).reshape([n, 3]).map_err(value_error)
+    };
+    d.set_item("strand_points", PyArray1::from_vec(py, h.strand_points))?;
+    d.set_item("points", vec3(h.points)?)?;
+    d.set_item("thickness", h.thickness.map(|v| PyArray1::from_vec(py, v)))?;
+    d.set_item("transparency", h.transparency.map(|v| PyArray1::from_vec(py, v)))?;
+    d.set_item("colors", h.colors.map(vec3).transpose()?)?;
+    d.set_item("default_segments", h.default_segments)?;
+    d.set_item("default_thickness", h.default_thickness)?;
+    d.set_item("default_transparency", h.default_transparency)?;
+    d.set_item("default_color", h.default_color.to_vec())?;
+    d.set_item("info", PyBytes::new(py, &h.info))?;
+    Ok(d)
+}
+
+/// Writes a HAIR file (see `splajn.write_hair`); the arrays are checked by
+/// the Python wrapper (contiguous float32, matching lengths).
+#[pyfunction]
+#[pyo3(signature = (path, strand_points, points, thickness, transparency, colors, default_segments, default_thickness, default_transparency, default_color, info))]
+#[allow(clippy::too_many_arguments)]
+fn write_hair(
+    py: Python<'_>,
+    path: std::path::PathBuf,
+    strand_points: Vec<u32>,
+    points: PyReadonlyArray2<'_, f32>,
+    thickness: Option<Vec<f32>>,
+    transparency: Option<Vec<f32>>,
+    colors: Option<PyReadonlyArray2<'_, f32>>,
+    default_segments: u32,
+    default_thickness: f32,
+    default_transparency: f32,
+    default_color: [f32; 3],
+    info: Vec<u8>,
+) -> PyResult<()> {
+    let vec3 = |a: &PyReadonlyArray2<'_, f32>| -> PyResult<Vec<[f32; 3]>> {
+        let s = a.as_slice().map_err(value_error)?;
+        Ok(bytemuck::cast_slice::<f32, [f32; 3]>(s).to_vec())
+    };
+    let mut text = [0u8; 88];
+    if info.len() > 88 {
+        return Err(PyValueError::new_err(format!("info has {} bytes; a HAIR header holds 88", info.len())));
+    }
+    text[..info.len()].copy_from_slice(&info);
+    let h = HairFile {
+        strand_points,
+        points: vec3(&points)?,
+        thickness,
+        transparency,
+        colors: colors.as_ref().map(vec3).transpose()?,
+        default_segments,
+        default_thickness,
+        default_transparency,
+        default_color,
+        info: text,
+    };
+    py.detach(|| -> std::io::Result<()> {
+        let mut w = std::io::BufWriter::new(std::fs::File::create(&path)?);
+        h.write(&mut w)?;
+        std::io::Write::flush(&mut w)
+    })
+    .map_err(|e| match e.kind() {
+        std::io::ErrorKind::InvalidInput => PyValueError::new_err(e.to_string()),
+        _ => PyOSError::new_err(format!("{}: {e}", path.display())),
+    })
+}
+
+/// The adapters wgpu finds, as `(name, device type, backend)`.
+#[pyfunction]
+fn gpu_adapters() -> Vec<(String, String, String)> {
+    adapters().into_iter().map(|a| (a.name, format!("{:?}", a.device_type), format!("{:?}", a.backend))).collect()
+}
+
+#[pymodule]
+fn _splajn(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(tessellate, m)?)?;
+    m.add_function(wrap_pyfunction!(evaluate, m)?)?;
+    m.add_function(wrap_pyfunction!(read_hair, m)?)?;
+    m.add_function(wrap_pyfunction!(write_hair, m)?)?;
+    m.add_function(wrap_pyfunction!(gpu_adapters, m)?)?;
+    m.add("AUTO_GPU_MIN_SAMPLES", AUTO_GPU_MIN_SAMPLES)?;
+    Ok(())
+}

@@ -1,0 +1,96 @@
+"""The package gives the same f32 samples as `splajn eval`, byte for byte,
+for every kind and its options, through `tessellate` and `evaluate`."""
+
+import numpy as np
+import pytest
+
+import splajn
+from conftest import walk
+
+# (kind, spec fields, width): every kind, with its end conditions and shape parameters.
+VARIANTS = [
+    ("hermite", {}, 2),
+    ("hermite", {"start": "not-a-knot", "end": "not-a-knot"}, 3),
+    ("hermite", {"start": "bessel", "end": "quadratic"}, 3),
+    ("hermite", {"start": {"clamped": [1.0, 0.0, 0.5]}, "end": {"second": [0.0, 0.0, 0.0]}}, 3),
+    ("hermite", {"start": {"third": [0.0, 1.0, 0.0]}, "end": "natural"}, 3),
+    ("hermite", {"periodic": "cyclic"}, 3),
+    ("hermite", {"periodic": "acyclic"}, 2),
+    ("hermite", {"closed": True}, 4),
+    ("hermite-local", {"r0": [1.0, 0.0, 0.0], "r1": [0.0, 1.0, 0.0]}, 3),
+    ("cardinal", {"tension": 0.5}, 3),
+    ("cardinal", {"tension": -0.5, "ends": "open"}, 2),
+    ("cardinal", {"tension": 0.2, "closed": True}, 3),
+    ("cardinal", {"ends": "relaxed"}, 4),
+    ("catmull-rom", {}, 3),
+    ("catmull-rom", {"ends": "bessel"}, 3),
+    ("catmull-rom", {"ends": {"clamped": {"start": [1.0, 0.0, 0.0], "end": [0.0, 1.0, 0.0]}}}, 3),
+    ("catmull-rom", {"closed": True}, 2),
+    ("kochanek-bartels", {"tension": 0.1, "bias": -0.2, "continuity": 0.3}, 3),
+    ("kochanek-bartels", {"ends": "relaxed", "bias": 0.5}, 2),
+]
+
+
+def curves_for(kind, fields, dim, seed, n=4):
+    counts = [4 + (seed + i) % 6 for i in range(n)]
+    points = walk(sum(counts), dim, seed)
+    return points, counts
+
+
+def as_json(points, counts, kind, fields, samples):
+    curves, at = [], 0
+    for c in counts:
+        curves.append({"points": points[at : at + c].tolist(), "kind": kind, "samples_per_segment": samples, **fields})
+        at += c
+    return {"curves": curves}
+
+
+@pytest.mark.parametrize("variant", range(len(VARIANTS)), ids=[f"{k}-{i}" for i, (k, _, _) in enumerate(VARIANTS)])
+@pytest.mark.parametrize("samples", [1, 7])
+def test_tessellate_and_evaluate_match_the_command_bytewise(run_eval, variant, samples):
+    kind, fields, dim = VARIANTS[variant]
+    points, counts = curves_for(kind, fields, dim, variant)
+    spec = as_json(points, counts, kind, fields, samples)
+    want = run_eval(spec, ["--derivatives"])
+    t = splajn.tessellate(points, counts, kind, samples, derivatives=True, backend="cpu", **fields)
+    assert len(t.offsets) == len(counts) + 1
+    got = splajn.evaluate(spec, derivatives=True, backend="cpu")
+    for i, w in enumerate(want):
+        a, b = t.offsets[i], t.offsets[i + 1]
+        assert t.positions[a:b].tobytes() == w["positions"].tobytes(), f"curve {i}: tessellate positions"
+        assert t.derivatives[a:b].tobytes() == w["derivatives"].tobytes(), f"curve {i}: tessellate derivatives"
+        assert got[i]["positions"].tobytes() == w["positions"].tobytes(), f"curve {i}: evaluate positions"
+        assert got[i]["derivatives"].tobytes() == w["derivatives"].tobytes(), f"curve {i}: evaluate derivatives"
+        assert got[i]["dim"] == dim
+
+
+def test_float32_input_matches_the_command(run_eval):
+    points = walk(40, 3, 3).astype(np.float32)
+    counts = [10, 12, 18]
+    # The command reads the JSON numbers as f64: the f32 values are exact in it.
+    want = run_eval(as_json(points.astype(np.float64), counts, "catmull-rom", {}, 8))
+    t = splajn.tessellate(points, counts, samples_per_segment=8, backend="cpu")
+    assert t.positions.tobytes() == b"".join(w["positions"].tobytes() for w in want)
+
+
+def test_evaluate_mixed_widths_and_per_point_parameters(run_eval):
+    spec = {
+        "curves": [
+            {"points": [[0, 0], [1, 2], [3, 1], [4, 4]], "kind": "kochanek-bartels", "samples_per_segment": 5, "tension": [0, 0.5, -0.5, 0], "bias": 0.2},
+            {"points": [[0, 0, 0, 1], [1, 2, 3, 0], [2, 0, 1, 1]], "kind": "hermite", "samples_per_segment": 3},
+        ]
+    }
+    want = run_eval(spec)
+    got = splajn.evaluate(spec, backend="cpu")
+    import json
+
+    assert [g["positions"].tobytes() for g in splajn.evaluate(json.dumps(spec))] == [w["positions"].tobytes() for w in want]
+    assert [g["positions"].shape for g in got] == [(16, 2), (7, 4)]
+    assert [g["segments"] for g in got] == [3, 2]
+
+
+def test_the_groom_matches_the_command(run_eval, groom_path):
+    want = run_eval(input_path=groom_path, args=["--kind", "catmull-rom", "--samples", "8"])
+    h = splajn.read_hair(groom_path)
+    t = splajn.tessellate(h["points"], h["strand_points"], "catmull-rom", 8, backend="cpu")
+    assert t.positions.tobytes() == b"".join(w["positions"].tobytes() for w in want)

@@ -1,0 +1,81 @@
+"""examples/dask_groom.py on a 2-worker LocalCluster: the shards
+concatenate to exactly the single-process output, each manifest checks
+its shard, and a shard is the same file the command writes for its range."""
+
+import hashlib
+import importlib.util
+import json
+import os
+import subprocess
+
+import numpy as np
+import pytest
+
+import splajn
+from conftest import ROOT, command_path
+
+distributed = pytest.importorskip("dask.distributed")
+
+
+def load_example():
+    spec = importlib.util.spec_from_file_location("dask_groom", ROOT / "examples" / "dask_groom.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.fixture(scope="module")
+def groom():
+    # scripts/test.sh makes a larger one with `cargo run --example make_groom`.
+    return os.environ.get("SPLAJN_TEST_GROOM", str(ROOT / "examples" / "groom.hair"))
+
+
+def payload(path):
+    """A bin file's samples: its bytes after the header and per-curve table."""
+    data = open(path, "rb").read()
+    curves = int(np.frombuffer(data, "<u4", 1, 8)[0])
+    return data[16 + 8 * curves :]
+
+
+def test_shards_concatenate_to_the_single_process_output(groom, tmp_path):
+    ex = load_example()
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+        m = ex.run(client, groom, str(tmp_path), shards=7, kind="catmull-rom", samples=8, backend="cpu")
+    h = splajn.read_hair(groom)
+    whole = splajn.tessellate(h["points"], h["strand_points"], "catmull-rom", 8, backend="cpu")
+    assert m["curves"] == len(h["strand_points"]) and m["samples"] == whole.offsets[-1]
+    assert len(m["shards"]) == 7
+    joined = b""
+    next_curve = next_sample = 0
+    for i, s in enumerate(m["shards"]):
+        path = tmp_path / s["output"]
+        data = path.read_bytes()
+        assert hashlib.sha256(data).hexdigest() == s["sha256"] and len(data) == s["bytes"]
+        assert s["curves"]["start"] == next_curve and s["samples"]["first"] == next_sample
+        assert json.loads((tmp_path / f"shard-{i:05d}.json").read_text())["sha256"] == s["sha256"]
+        next_curve += s["curves"]["count"]
+        next_sample += s["samples"]["count"]
+        joined += payload(path)
+    assert next_curve == len(h["strand_points"])
+    assert joined == whole.positions.tobytes(), "the shards differ from the single-process output"
+
+    cmd = command_path()
+    if cmd.exists():
+        # The whole command run, and one shard of it with its manifest.
+        out = tmp_path / "whole.bin"
+        subprocess.run([str(cmd), "eval", groom, "-q", "--backend", "cpu", "--kind", "catmull-rom", "--samples", "8", "-o", str(out)], check=True)
+        assert payload(out) == joined
+        s = m["shards"][3]
+        r = f'{s["curves"]["start"]}:{s["curves"]["count"]}'
+        shard, man = tmp_path / "cmd-shard.bin", tmp_path / "cmd-shard.json"
+        subprocess.run([str(cmd), "eval", groom, "-q", "--backend", "cpu", "--curves", r, "-o", str(shard), "--manifest", str(man)], check=True)
+        cm = json.loads(man.read_text())
+        assert cm["sha256"] == s["sha256"] and cm["samples"] == s["samples"] and cm["curves"] == s["curves"]
+
+
+def test_ranges_cover_every_strand():
+    ex = load_example()
+    for total, k in [(0, 3), (1, 4), (10, 3), (1000, 7), (5, 5)]:
+        r = ex.ranges(total, k)
+        assert sum(c for _, c in r) == total
+        assert all(r[i][0] + r[i][1] == r[i + 1][0] for i in range(len(r) - 1))

@@ -1,0 +1,189 @@
+"""Bad inputs raise clear Python exceptions; dtypes, layouts, `out=` and
+0 curves behave as documented."""
+
+import numpy as np
+import pytest
+
+import splajn
+from conftest import walk
+
+
+def grid(n=10, dim=3, dtype=np.float64):
+    return walk(n, dim, 0).astype(dtype)
+
+
+def test_nan_names_the_curve_and_the_point():
+    p = grid()
+    p[6, 2] = np.nan
+    with pytest.raises(ValueError, match=r"curve 1: point 2 has a non-finite coordinate 2: NaN"):
+        splajn.tessellate(p, [4, 6])
+    p[6, 2] = np.inf
+    with pytest.raises(ValueError, match=r"curve 1: point 2"):
+        splajn.tessellate(p, [4, 6])
+
+
+def test_too_few_points():
+    with pytest.raises(ValueError, match=r"curve 1: "):
+        splajn.tessellate(grid(5), [4, 1])
+    with pytest.raises(ValueError, match=r"curve 1: "):
+        splajn.tessellate(grid(3), [2, 1], "hermite", start="not-a-knot", end="not-a-knot", periodic=None)
+    with pytest.raises(ValueError, match=r"curve 0: "):
+        splajn.tessellate(grid(3), [0, 3], "kochanek-bartels")
+
+
+@pytest.mark.parametrize("dim", [1, 5])
+def test_wrong_widths(dim):
+    with pytest.raises(ValueError, match="2, 3 or 4"):
+        splajn.tessellate(np.zeros((8, dim)), [8])
+    with pytest.raises(ValueError, match="2-D"):
+        splajn.tessellate(np.zeros(8), [8])
+
+
+@pytest.mark.parametrize("dtype", [np.int32, np.int64, np.float16, np.complex64, object])
+def test_unsupported_dtypes_raise_type_error(dtype):
+    with pytest.raises(TypeError, match="float32 or float64"):
+        splajn.tessellate(np.zeros((8, 3), dtype=dtype), [8])
+
+
+def test_python_lists_are_converted():
+    want = splajn.tessellate(np.array([[0.0, 0], [1, 2], [3, 1]]), [3]).positions
+    assert splajn.tessellate([[0, 0], [1, 2], [3, 1]], [3]).positions.tobytes() == want.tobytes()
+    assert splajn.tessellate([[0.0, 0.0], [1.0, 2.0], [3.0, 1.0]], (3,)).positions.tobytes() == want.tobytes()
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_non_contiguous_arrays_are_copied_and_give_the_same_samples(dtype):
+    p = grid(20, 3, dtype)
+    want = splajn.tessellate(p, [8, 12]).positions
+    wide = np.zeros((20, 6), dtype)
+    wide[:, ::2] = p
+    assert not wide[:, ::2].flags.c_contiguous
+    assert splajn.tessellate(wide[:, ::2], [8, 12]).positions.tobytes() == want.tobytes()
+    fortran = np.asfortranarray(p)
+    assert splajn.tessellate(fortran, [8, 12]).positions.tobytes() == want.tobytes()
+    swapped = p.astype(p.dtype.newbyteorder(">"))
+    assert splajn.tessellate(swapped, [8, 12]).positions.tobytes() == want.tobytes()
+    backwards = p[::-1][::-1]
+    assert splajn.tessellate(backwards, [8, 12]).positions.tobytes() == want.tobytes()
+
+
+def test_counts_must_add_up():
+    with pytest.raises(ValueError, match="point counts"):
+        splajn.tessellate(grid(10), [4, 5])
+    with pytest.raises(ValueError, match="point counts"):
+        splajn.tessellate(grid(10), [4, 7])
+    with pytest.raises(ValueError, match=r"counts\[1\] is -1"):
+        splajn.tessellate(grid(10), [11, -1])
+    with pytest.raises(TypeError, match="integers"):
+        splajn.tessellate(grid(10), [4.0, 6.0])
+    with pytest.raises(ValueError, match="1-D"):
+        splajn.tessellate(grid(10), [[4, 6]])
+
+
+def test_zero_curves():
+    for dim in (2, 3, 4):
+        t = splajn.tessellate(np.zeros((0, dim)), [], derivatives=True)
+        assert t.positions.shape == (0, dim) and t.positions.dtype == np.float32
+        assert t.derivatives.shape == (0, dim)
+        assert t.offsets.tolist() == [0] and t.offsets.dtype == np.int64
+    assert splajn.evaluate({"curves": []}) == []
+
+
+def test_offsets_and_sample_counts():
+    counts = [2, 5, 3]
+    t = splajn.tessellate(grid(10), counts, "catmull-rom", 4)
+    # Catmull–Rom with duplicated ends: c points, c - 1 segments, 4(c - 1) + 1 samples.
+    assert t.offsets.tolist() == [0, 5, 5 + 17, 5 + 17 + 9]
+    assert t.derivatives is None
+    pos, der, off = t
+    assert pos is t.positions
+
+
+def test_out_is_filled_in_place():
+    p = grid(10)
+    want = splajn.tessellate(p, [4, 6], derivatives=True)
+    out = np.full(want.positions.shape, np.nan, np.float32)
+    dout = np.full(want.positions.shape, np.nan, np.float32)
+    got = splajn.tessellate(p, [4, 6], derivatives=True, out=out, out_derivatives=dout)
+    assert got.positions is out and got.derivatives is dout
+    assert out.tobytes() == want.positions.tobytes() and dout.tobytes() == want.derivatives.tobytes()
+
+
+def test_bad_out_arrays():
+    p = grid(10)
+    s = splajn.tessellate(p, [4, 6]).positions.shape
+    for bad in [np.zeros((s[0] + 1, 3), np.float32), np.zeros((s[0], 4), np.float32), np.zeros(s, np.float64), np.zeros(s[0] * 3, np.float32)]:
+        with pytest.raises(ValueError, match="out"):
+            splajn.tessellate(p, [4, 6], out=bad)
+    with pytest.raises(ValueError, match="C-contiguous"):
+        splajn.tessellate(p, [4, 6], out=np.zeros((s[0], 6), np.float32)[:, ::2])
+    ro = np.zeros(s, np.float32)
+    ro.flags.writeable = False
+    with pytest.raises(ValueError, match="writeable"):
+        splajn.tessellate(p, [4, 6], out=ro)
+
+
+def test_spec_errors():
+    p = grid(10)
+    with pytest.raises(ValueError, match=r'"tension" does not apply to kind "catmull-rom"'):
+        splajn.tessellate(p, [10], "catmull-rom", tension=0.5)
+    with pytest.raises(ValueError, match="kind"):
+        splajn.tessellate(p, [10], "bezier")
+    with pytest.raises(ValueError, match="samples_per_segment"):
+        splajn.tessellate(p, [10], samples_per_segment=0)
+    with pytest.raises(TypeError, match="unknown spec keyword"):
+        splajn.tessellate(p, [10], tensoin=0.5)
+    with pytest.raises(ValueError, match="ends"):
+        splajn.tessellate(p, [10], ends="sideways")
+    with pytest.raises(ValueError, match="per-point"):
+        splajn.tessellate(p, [10], "kochanek-bartels", tension=[0.1] * 10)
+    with pytest.raises(ValueError, match="backend"):
+        splajn.tessellate(p, [10], backend="tpu")
+    with pytest.raises(ValueError, match="curve 0"):
+        splajn.evaluate({"curves": [{"points": [[0, 0], [1, 1]], "kind": "catmull-rom", "samples_per_segment": 2, "bias": 1}]})
+    with pytest.raises(ValueError):
+        splajn.evaluate("{not json")
+
+
+def test_the_gpu_backend_agrees_with_the_cpu_or_fails_clearly():
+    p = walk(4000, 3, 5)
+    counts = [40] * 100
+    cpu = splajn.tessellate(p, counts, backend="cpu")
+    if not splajn.gpu_adapters():
+        with pytest.raises(RuntimeError, match="gpu"):
+            splajn.tessellate(p, counts, backend="gpu")
+        return
+    gpu = splajn.tessellate(p, counts, backend="gpu", derivatives=True)
+    assert gpu.offsets.tolist() == cpu.offsets.tolist()
+    # The GPU and the CPU path agree within 32 · 2⁻²⁴ of the control points' scale (README).
+    scale = np.abs(p).max() * 4
+    np.testing.assert_allclose(gpu.positions, cpu.positions, rtol=0, atol=32 * 2.0**-24 * scale)
+
+
+def test_the_gil_is_released():
+    import threading
+    import time
+
+    p = walk(200_000, 3, 2).astype(np.float32)
+    counts = [100] * 2000
+    ticks = []
+    stop = threading.Event()
+
+    def tick():
+        while not stop.is_set():
+            ticks.append(time.perf_counter())
+            time.sleep(0.0005)
+
+    th = threading.Thread(target=tick)
+    th.start()
+    try:
+        start = time.perf_counter()
+        for _ in range(3):
+            splajn.tessellate(p, counts, samples_per_segment=64, backend="cpu")
+        end = time.perf_counter()
+    finally:
+        stop.set()
+        th.join()
+    during = [t for t in ticks if start < t < end]
+    # The other thread ran while the evaluations did.
+    assert len(during) >= 3, (len(during), end - start)
