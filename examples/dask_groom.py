@@ -74,6 +74,19 @@ def evaluate_range(groom: str, start: int, count: int, out: str, kind: str, samp
     }
 
 
+def _task(client: Any) -> Any:
+    """`evaluate_range` as the workers import it: this file is sent to them
+    (`Client.upload_file`) and the task refers to it by module name, so it
+    pickles the same whether this file runs as a script or is imported."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    if here not in sys.path:
+        sys.path.insert(0, here)
+    import dask_groom
+
+    client.upload_file(os.path.join(here, "dask_groom.py"))
+    return dask_groom.evaluate_range
+
+
 def run(client: Any, groom: str, out_dir: str, shards: int, kind: str = "catmull-rom", samples: int = 8, backend: str = "auto", **spec: Any) -> Dict[str, Any]:
     """Submits one task per range to `client` (a `dask.distributed.Client`),
     waits for them, and writes each shard's manifest and `manifest.json`
@@ -83,8 +96,9 @@ def run(client: Any, groom: str, out_dir: str, shards: int, kind: str = "catmull
     groom = os.path.abspath(groom)
     total = len(splajn.read_hair(groom)["strand_points"])
     plan = ranges(total, shards)
+    task = _task(client)
     futures = [
-        client.submit(evaluate_range, groom, s, c, str(out / f"shard-{i:05d}.bin"), kind, samples, backend, spec, key=f"splajn-shard-{i}-{s}-{c}", pure=False)
+        client.submit(task, groom, s, c, str(out / f"shard-{i:05d}.bin"), kind, samples, backend, spec, key=f"splajn-shard-{i}-{s}-{c}", pure=False)
         for i, (s, c) in enumerate(plan)
     ]
     results = client.gather(futures)

@@ -3,7 +3,7 @@ concatenate to exactly the single-process output, each manifest checks
 its shard, and a shard is the same file the command writes for its range."""
 
 import hashlib
-import importlib.util
+import sys
 import json
 import os
 import subprocess
@@ -18,10 +18,12 @@ distributed = pytest.importorskip("dask.distributed")
 
 
 def load_example():
-    spec = importlib.util.spec_from_file_location("dask_groom", ROOT / "examples" / "dask_groom.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    sys.path.insert(0, str(ROOT / "examples"))
+    try:
+        import dask_groom
+    finally:
+        sys.path.pop(0)
+    return dask_groom
 
 
 @pytest.fixture(scope="module")
