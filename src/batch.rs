@@ -646,6 +646,79 @@ impl Batch<'_> {
         results.into_iter().collect()
     }
 
+    /// Evaluates every sample into packed arrays of `dim` floats per sample
+    /// (the first `dim` components: 2, 3 or 4; a NumPy `(S, dim)` array),
+    /// which must hold exactly `dim ·` [`Layout::samples`] floats. Chunks of
+    /// about [`CHUNK_SAMPLES`] run in parallel, each evaluated into pooled,
+    /// cache-resident buffers and packed from there into its part of the
+    /// output, so the samples cross memory once. Same samples as
+    /// [`Batch::evaluate`].
+    pub fn evaluate_packed(&self, dim: usize, positions: &mut [f32], velocities: Option<&mut [f32]>) -> Result<()> {
+        if !(2..=4).contains(&dim) {
+            return Err(SplineError::UnsupportedDimension(dim));
+        }
+        let total = usize::try_from(self.layout.samples).map_err(|_| SplineError::TooManySamples { samples: self.layout.samples, max: usize::MAX as u64 })?;
+        let need = total.checked_mul(dim).ok_or(SplineError::TooManySamples { samples: self.layout.samples, max: (usize::MAX / dim) as u64 })?;
+        cpu::check_len(need, positions.len())?;
+        if let Some(v) = &velocities {
+            cpu::check_len(need, v.len())?;
+        }
+        let groups = self.groups(CHUNK_SAMPLES);
+        let mut work = Vec::with_capacity(groups.len());
+        let (mut pos_rest, mut vel_rest) = (positions, velocities);
+        for group in groups {
+            let n = match &group {
+                Group::Curves(r) => self.layout.curves[r.clone()].iter().map(|c| c.samples as usize).sum(),
+                Group::Long(c) => self.layout.curves[*c].samples as usize,
+            } * dim;
+            let (p, rest) = std::mem::take(&mut pos_rest).split_at_mut(n);
+            pos_rest = rest;
+            let v = vel_rest.take().map(|v| {
+                let (a, b) = v.split_at_mut(n);
+                vel_rest = Some(b);
+                a
+            });
+            work.push((group, p, v));
+        }
+        let results: Vec<Result<()>> = work.into_par_iter().map(|(g, p, v)| self.evaluate_group_packed(&g, dim, p, v)).collect();
+        results.into_iter().collect()
+    }
+
+    fn evaluate_group_packed(&self, group: &Group, dim: usize, pos: &mut [f32], vel: Option<&mut [f32]>) -> Result<()> {
+        let mut s = self.pool.take();
+        let n = pos.len() / dim;
+        let r = (|| {
+            match group {
+                Group::Curves(range) => self.build(range.clone(), &mut s)?,
+                Group::Long(curve) => {
+                    s.builder.clear();
+                    self.build_curve(*curve, &mut s)?;
+                }
+            }
+            if s.positions.len() < n {
+                s.positions.resize(n, Vec4::ZERO);
+            }
+            if vel.is_some() && s.velocities.len() < n {
+                s.velocities.resize(n, Vec4::ZERO);
+            }
+            let Scratch { builder, positions, velocities, .. } = &mut s;
+            let t = &builder.table;
+            let v = if vel.is_some() { Some(&mut velocities[..n]) } else { None };
+            match group {
+                // Kept in cache for the packing that follows.
+                Group::Curves(_) => cpu::evaluate_rows(&t.segments, &t.bases, &mut positions[..n], v, false)?,
+                Group::Long(_) => cpu::evaluate(t, &mut positions[..n], v)?,
+            }
+            pack(&positions[..n], pos, dim);
+            if let Some(out) = vel {
+                pack(&velocities[..n], out, dim);
+            }
+            Ok(())
+        })();
+        self.pool.put(s);
+        r
+    }
+
     /// Streams the batch through `map` (in parallel, one call per piece,
     /// on pooled buffers) into `sink` (on the calling thread, in order).
     /// `map` must not itself run rayon work that could steal another
@@ -772,6 +845,16 @@ impl Batch<'_> {
         };
         let rows = Some(Rows { table, range: rows, first_curve });
         map(&Piece { layout, curves, whole, section, first, last, first_sample, rows, positions, velocities: vel.map(|v| &*v) }).map_err(StreamError::Sink)
+    }
+}
+
+/// Copies the first `dim` components (2, 3 or 4) of each sample of `from`
+/// into `to`, `dim` floats per sample.
+pub fn pack(from: &[Vec4], to: &mut [f32], dim: usize) {
+    match dim {
+        2 => to.chunks_exact_mut(2).zip(from).for_each(|(t, v)| t.copy_from_slice(&v.to_array()[..2])),
+        3 => to.chunks_exact_mut(3).zip(from).for_each(|(t, v)| t.copy_from_slice(&v.to_array()[..3])),
+        _ => to.chunks_exact_mut(4).zip(from).for_each(|(t, v)| t.copy_from_slice(&v.to_array())),
     }
 }
 
@@ -936,6 +1019,24 @@ mod tests {
         let mut got = vec![Vec4::ZERO; batch.layout().samples as usize];
         let e = sub.source_error(batch.evaluate(&mut got, None).unwrap_err());
         assert!(e.to_string().starts_with("curve 12: point 0"), "{e}");
+    }
+
+    #[test]
+    fn evaluate_packed_equals_evaluate() {
+        let (flat, counts, specs) = mixed();
+        let source = FlatCurves::new(&flat, 3, &counts, Specs::PerCurve(&specs)).unwrap();
+        let batch = Batch::new(&source).unwrap();
+        let n = batch.layout().samples as usize;
+        let (mut pos, mut vel) = (vec![Vec4::ZERO; n], vec![Vec4::ZERO; n]);
+        batch.evaluate(&mut pos, Some(&mut vel)).unwrap();
+        for dim in [2, 3, 4] {
+            let (mut p, mut v) = (vec![0f32; n * dim], vec![0f32; n * dim]);
+            batch.evaluate_packed(dim, &mut p, Some(&mut v)).unwrap();
+            for k in 0..n {
+                assert!(p[k * dim..(k + 1) * dim] == pos[k].to_array()[..dim] && v[k * dim..(k + 1) * dim] == vel[k].to_array()[..dim], "dim {dim}, sample {k}");
+            }
+        }
+        assert!(batch.evaluate_packed(3, &mut vec![0f32; n * 3 - 1], None).is_err());
     }
 
     #[test]

@@ -2,20 +2,20 @@
 //! (`python/splajn/__init__.py` checks and converts the arguments, then
 //! calls these functions).
 //!
-//! Every evaluation streams the batch (`splajn::batch::Batch::stream`)
-//! with the GIL released: each chunk is evaluated into the pipeline's
-//! pooled, cache-resident buffers and packed from there straight into its
-//! part of the NumPy output array, so no sample is copied twice.
+//! Every evaluation runs with the GIL released, and each chunk of the batch
+//! is evaluated into the pipeline's pooled, cache-resident buffers and
+//! packed from there straight into its part of the NumPy output array
+//! (`Batch::evaluate_packed` on the CPU, `Batch::stream` on the GPU), so
+//! the samples cross memory once.
 
 use std::sync::Mutex;
 
-use glam::Vec4;
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
 
-use splajn::batch::{Batch, CurveSource, Engine, FlatCurves, Piece, Spec, Specs, StreamError, StreamOptions, CHUNK_SAMPLES};
+use splajn::batch::{pack, Batch, CurveSource, Engine, FlatCurves, Piece, Spec, Specs, StreamError, StreamOptions, CHUNK_SAMPLES};
 use splajn::gpu::{adapters, GpuContext, GpuOptions};
 use splajn::io::hair::HairFile;
 use splajn::io::spec::{self, CurveSpec, SpecCurves};
@@ -84,20 +84,17 @@ struct Out(*mut f32);
 unsafe impl Send for Out {}
 unsafe impl Sync for Out {}
 
-/// Packs the first `dim` components of `from` into `to`.
-fn pack(from: &[Vec4], to: &mut [f32], dim: usize) {
-    match dim {
-        2 => to.chunks_exact_mut(2).zip(from).for_each(|(t, v)| t.copy_from_slice(&v.to_array()[..2])),
-        3 => to.chunks_exact_mut(3).zip(from).for_each(|(t, v)| t.copy_from_slice(&v.to_array()[..3])),
-        _ => to.chunks_exact_mut(4).zip(from).for_each(|(t, v)| t.copy_from_slice(&v.to_array())),
-    }
-}
-
 /// Evaluates `batch` into `positions` (and `velocities`), `dim` floats per
-/// sample and `layout.samples` samples, with the GIL released.
+/// sample and `layout.samples` samples, with the GIL released: on the CPU
+/// by `Batch::evaluate_packed`, on the GPU by streaming the chunks and
+/// packing each into its part of the output.
 fn run(py: Python<'_>, batch: &Batch<'_>, gpu: bool, dim: usize, positions: &mut [f32], velocities: Option<&mut [f32]>) -> PyResult<()> {
     let total = batch.layout().samples as usize;
     assert!(positions.len() == total * dim && velocities.as_ref().is_none_or(|v| v.len() == total * dim));
+    if !gpu {
+        // The CPU path packs each chunk from cache into the output.
+        return py.detach(|| batch.evaluate_packed(dim, positions, velocities)).map_err(value_error);
+    }
     let (pos, vel) = (Out(positions.as_mut_ptr()), velocities.map(|v| Out(v.as_mut_ptr())));
     let result = py.detach(|| {
         let mut guard;
