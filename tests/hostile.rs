@@ -202,9 +202,19 @@ fn wait_until_writing(pid: u32, d: &Path) {
     }
 }
 
+/// A job of `segments` × 1000 samples over many segments, so that the
+/// output streams out chunk by chunk (one segment's samples are one row,
+/// and a row is never split, so a one-segment job writes only at its end).
+fn streaming_job(d: &Path, segments: usize) -> PathBuf {
+    let p = d.join("big.json");
+    let points: Vec<String> = (0..=segments).map(|i| format!("[{i}, {}]", i % 7)).collect();
+    fs::write(&p, format!(r#"{{"curves": [{{"kind": "catmull-rom", "samples_per_segment": 1000, "points": [{}]}}]}}"#, points.join(", "))).unwrap();
+    p
+}
+
 /// Signals `eval` in the middle of a 10⁷-sample CSV; returns how it ended.
 fn interrupt(d: &Path, sig: i32, named: bool) -> std::process::ExitStatus {
-    let input = big_job(d, 10_000_000);
+    let input = streaming_job(d, 10_000);
     let out = d.join("out.csv");
     fs::write(&out, "old output\n").unwrap();
     let mut c = bin();

@@ -130,7 +130,7 @@ fn bad_ranges_are_refused_and_errors_name_the_inputs_curve() {
     let out = splajn(&["eval", g.to_str().unwrap(), "-q", "--curves", "1990:11", "-o", tmp("past.csv").to_str().unwrap()]);
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("--curves 1990:11 ends at curve 2001, past the input's 2000 strand curves"), "{err}");
+    assert!(err.contains("--curves 1990:11 ends at 2001, past the input's 2000 strands"), "{err}");
     for bad in ["12", "a:3", "3:-1", ":"] {
         let out = splajn(&["eval", g.to_str().unwrap(), "-q", "--curves", bad]);
         assert!(!out.status.success(), "{bad}");

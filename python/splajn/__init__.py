@@ -145,8 +145,9 @@ def tessellate(
             for every curve: ``tension=0.5``, ``ends="relaxed"``,
             ``start="not-a-knot"``, ``end={"clamped": [1, 0, 0]}``,
             ``periodic="cyclic"``, ``closed=True``, ``bias``, ``continuity``,
-            ``r0``/``r1`` (hermite-local). Per-point shape parameters
-            (lists) need :func:`evaluate`.
+            ``r0``/``r1`` (hermite-local). ``tension``, ``bias`` and
+            ``continuity`` may also be arrays of N values, one per point
+            (kochanek-bartels: per-point parameters).
 
     Returns:
         :class:`Tessellation` ``(positions, derivatives, offsets)``.
@@ -169,14 +170,18 @@ def tessellate(
     n = operator.index(samples_per_segment)
     if not 1 <= n <= 0xFFFFFFFF:
         raise ValueError(f"samples_per_segment is {n}; it must be at least 1")
-    for name, value in spec.items():
-        if name in ("tension", "bias", "continuity") and not np.isscalar(value):
-            raise ValueError(f"{name}: tessellate takes one value for every curve; per-point values need splajn.evaluate")
-    fields = {k: _plain(v) for k, v in spec.items() if v is not None and v is not False}
+    per_point = []
+    for name in ("tension", "bias", "continuity"):
+        value = spec.get(name)
+        if value is not None and not np.isscalar(value):
+            # One value per point, every curve's back to back (N values).
+            per_point.append((name, np.ascontiguousarray(value, dtype=np.float64).ravel()))
+    per = {name for name, _ in per_point}
+    fields = {k: _plain(v) for k, v in spec.items() if v is not None and v is not False and k not in per}
     points = _points(points)
     counts = _counts(counts)
     pos, vel, offsets = _splajn.tessellate(
-        points, counts, kind, n, bool(derivatives), out, out_derivatives, backend, json.dumps(fields, allow_nan=True) if fields else None
+        points, counts, kind, n, bool(derivatives), out, out_derivatives, backend, json.dumps(fields, allow_nan=True) if fields else None, per_point
     )
     return Tessellation(pos, vel, offsets)
 

@@ -37,9 +37,9 @@ def tessellate(
     closed: bool = False,
     r0: Optional[Sequence[float]] = None,
     r1: Optional[Sequence[float]] = None,
-    tension: Optional[float] = None,
-    bias: Optional[float] = None,
-    continuity: Optional[float] = None,
+    tension: Optional[Union[float, npt.ArrayLike]] = None,
+    bias: Optional[Union[float, npt.ArrayLike]] = None,
+    continuity: Optional[Union[float, npt.ArrayLike]] = None,
     ends: Optional[Ends] = None,
 ) -> Tessellation: ...
 def evaluate(spec: Union[str, bytes, Dict[str, Any]], derivatives: bool = False, backend: Backend = "auto") -> List[Dict[str, Any]]: ...

@@ -10,7 +10,7 @@
 
 use std::sync::Mutex;
 
-use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
@@ -18,7 +18,7 @@ use pyo3::types::{PyBytes, PyDict};
 use splajn::batch::{pack, Batch, CurveSource, Engine, FlatCurves, Piece, Spec, Specs, StreamError, StreamOptions, CHUNK_SAMPLES};
 use splajn::gpu::{adapters, GpuContext, GpuOptions};
 use splajn::io::hair::HairFile;
-use splajn::io::spec::{self, CurveSpec, SpecCurves};
+use splajn::io::spec::{self, CurveSpec, OneOrMany, SpecCurves};
 
 /// Below this many samples the GPU's fixed costs outweigh what it saves
 /// (the command's `AUTO_GPU_MIN_SAMPLES`).
@@ -128,6 +128,12 @@ fn run(py: Python<'_>, batch: &Batch<'_>, gpu: bool, dim: usize, positions: &mut
 /// The spec shared by every curve of a `tessellate` call, from the JSON
 /// contract's fields (`fields`: a JSON object without points).
 fn template(kind: &str, samples_per_segment: u32, fields: Option<&str>) -> PyResult<Spec> {
+    let curve = parse_template(kind, samples_per_segment, fields)?;
+    curve.spec(0).map_err(|e| PyValueError::new_err(format!("the spec: {}", e.to_string().trim_start_matches("curve 0: "))))
+}
+
+/// The contract's curve of a `tessellate` call, without points.
+fn parse_template(kind: &str, samples_per_segment: u32, fields: Option<&str>) -> PyResult<CurveSpec> {
     let mut curve = match fields {
         Some(f) => serde_json::from_str::<serde_json::Value>(f).map_err(value_error)?,
         None => serde_json::Value::Object(Default::default()),
@@ -152,7 +158,39 @@ fn template(kind: &str, samples_per_segment: u32, fields: Option<&str>) -> PyRes
             }));
         }
     };
-    curve.spec(0).map_err(|e| PyValueError::new_err(format!("the spec: {}", e.to_string().trim_start_matches("curve 0: "))))
+    Ok(curve)
+}
+
+/// One spec per curve, for per-point shape parameters: `per_point` gives
+/// each parameter's values for all N points, sliced by `counts`.
+fn per_curve_specs(base: &CurveSpec, counts: &[u32], per_point: &[(String, PyReadonlyArray1<'_, f64>)]) -> PyResult<Vec<Spec>> {
+    let total: usize = counts.iter().map(|&c| c as usize).sum();
+    let mut values = Vec::with_capacity(per_point.len());
+    for (name, a) in per_point {
+        let v = a.as_slice().map_err(value_error)?;
+        if v.len() != total {
+            return Err(PyValueError::new_err(format!("{name} has {} values for {total} points (one per point, all curves back to back)", v.len())));
+        }
+        values.push((name.as_str(), v));
+    }
+    let mut at = 0;
+    let mut specs = Vec::with_capacity(counts.len());
+    for (i, &c) in counts.iter().enumerate() {
+        let c = c as usize;
+        let mut curve = CurveSpec { points: vec![Vec::new(); c], ..base.clone() };
+        for (name, v) in &values {
+            let m = Some(OneOrMany::Many(v[at..at + c].to_vec()));
+            match *name {
+                "tension" => curve.tension = m,
+                "bias" => curve.bias = m,
+                "continuity" => curve.continuity = m,
+                other => return Err(PyValueError::new_err(format!("{other} is not a per-point parameter (tension, bias, continuity)"))),
+            }
+        }
+        specs.push(curve.spec(i).map_err(value_error)?);
+        at += c;
+    }
+    Ok(specs)
 }
 
 /// The points, kind and samples of a template, without its other fields.
@@ -190,7 +228,7 @@ fn tessellate_flat<'py, T: splajn::batch::Coordinate + numpy::Element>(
     py: Python<'py>,
     points: &Bound<'py, PyArray2<T>>,
     counts: &[u32],
-    spec: &Spec,
+    specs: Specs<'_>,
     derivatives: bool,
     out: Option<Bound<'py, PyAny>>,
     out_derivatives: Option<Bound<'py, PyAny>>,
@@ -199,7 +237,7 @@ fn tessellate_flat<'py, T: splajn::batch::Coordinate + numpy::Element>(
     let ro: PyReadonlyArray2<'py, T> = points.try_readonly().map_err(value_error)?;
     let flat = ro.as_slice().map_err(|_| PyValueError::new_err("points must be C-contiguous"))?;
     let dim = points.shape()[1];
-    let source = FlatCurves::new(flat, dim, counts, Specs::One(spec)).map_err(value_error)?;
+    let source = FlatCurves::new(flat, dim, counts, specs).map_err(value_error)?;
     let batch = Batch::new(&source).map_err(value_error)?;
     let samples = batch.layout().samples as usize;
     let gpu = use_gpu(backend, samples as u64)?;
@@ -217,9 +255,10 @@ fn tessellate_flat<'py, T: splajn::batch::Coordinate + numpy::Element>(
 
 /// Low-level `tessellate`: `points` a C-contiguous (N, D) float32 or
 /// float64 array, `counts` the points per curve, `fields` the JSON
-/// contract's other fields as a JSON object. See `splajn.tessellate`.
+/// contract's other fields as a JSON object, `per_point` shape parameters
+/// with one value per point (N each). See `splajn.tessellate`.
 #[pyfunction]
-#[pyo3(signature = (points, counts, kind, samples_per_segment, derivatives, out, out_derivatives, backend, fields))]
+#[pyo3(signature = (points, counts, kind, samples_per_segment, derivatives, out, out_derivatives, backend, fields, per_point))]
 #[allow(clippy::too_many_arguments)]
 fn tessellate<'py>(
     py: Python<'py>,
@@ -232,12 +271,20 @@ fn tessellate<'py>(
     out_derivatives: Option<Bound<'py, PyAny>>,
     backend: &str,
     fields: Option<&str>,
+    per_point: Vec<(String, PyReadonlyArray1<'py, f64>)>,
 ) -> PyResult<(Bound<'py, PyArray2<f32>>, Option<Bound<'py, PyArray2<f32>>>, Bound<'py, PyArray1<i64>>)> {
-    let spec = template(kind, samples_per_segment, fields)?;
+    let (one, many);
+    let specs = if per_point.is_empty() {
+        one = template(kind, samples_per_segment, fields)?;
+        Specs::One(&one)
+    } else {
+        many = per_curve_specs(&parse_template(kind, samples_per_segment, fields)?, &counts, &per_point)?;
+        Specs::PerCurve(&many)
+    };
     if let Ok(p) = points.cast::<PyArray2<f32>>() {
-        tessellate_flat(py, p, &counts, &spec, derivatives, out, out_derivatives, backend)
+        tessellate_flat(py, p, &counts, specs, derivatives, out, out_derivatives, backend)
     } else if let Ok(p) = points.cast::<PyArray2<f64>>() {
-        tessellate_flat(py, p, &counts, &spec, derivatives, out, out_derivatives, backend)
+        tessellate_flat(py, p, &counts, specs, derivatives, out, out_derivatives, backend)
     } else {
         Err(PyValueError::new_err("points must be a 2-D float32 or float64 NumPy array"))
     }

@@ -89,6 +89,20 @@ def test_evaluate_mixed_widths_and_per_point_parameters(run_eval):
     assert [g["segments"] for g in got] == [3, 2]
 
 
+def test_per_point_parameters_match_the_command(run_eval):
+    counts = [5, 7, 4]
+    points = walk(16, 3, 11)
+    rng = np.random.default_rng(1)
+    tension, bias = rng.uniform(-0.5, 0.5, 16), rng.uniform(-0.5, 0.5, 16)
+    spec, at = {"curves": []}, 0
+    for c in counts:
+        spec["curves"].append({"points": points[at : at + c].tolist(), "kind": "kochanek-bartels", "samples_per_segment": 6, "tension": tension[at : at + c].tolist(), "bias": bias[at : at + c].tolist(), "continuity": 0.25, "ends": "relaxed"})
+        at += c
+    want = run_eval(spec)
+    t = splajn.tessellate(points, counts, "kochanek-bartels", 6, tension=tension, bias=bias, continuity=0.25, ends="relaxed", backend="cpu")
+    assert t.positions.tobytes() == b"".join(w["positions"].tobytes() for w in want)
+
+
 def test_the_groom_matches_the_command(run_eval, groom_path):
     want = run_eval(input_path=groom_path, args=["--kind", "catmull-rom", "--samples", "8"])
     h = splajn.read_hair(groom_path)

@@ -135,8 +135,10 @@ def test_spec_errors():
         splajn.tessellate(p, [10], tensoin=0.5)
     with pytest.raises(ValueError, match="ends"):
         splajn.tessellate(p, [10], ends="sideways")
-    with pytest.raises(ValueError, match="per-point"):
-        splajn.tessellate(p, [10], "kochanek-bartels", tension=[0.1] * 10)
+    with pytest.raises(ValueError, match="tension has 9 values for 10 points"):
+        splajn.tessellate(p, [10], "kochanek-bartels", tension=[0.1] * 9)
+    with pytest.raises(ValueError, match="curve 0: a cardinal spline takes one"):
+        splajn.tessellate(p, [4, 6], "cardinal", tension=[0.1] * 10)
     with pytest.raises(ValueError, match="backend"):
         splajn.tessellate(p, [10], backend="tpu")
     with pytest.raises(ValueError, match="curve 0"):

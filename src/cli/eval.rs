@@ -347,7 +347,8 @@ pub fn run(a: EvalArgs) -> Result<(), Failure> {
     let total = whole.len();
     let range = match a.curves {
         Some(CurveRange { start, count }) if start + count > total => {
-            return Err(Failure(format!("{file}: --curves {start}:{count} ends at curve {}, past the input's {total} {what}curves", start + count)));
+            let unit = if hair.is_some() { "strands" } else { "curves" };
+            return Err(Failure(format!("{file}: --curves {start}:{count} ends at {}, past the input's {total} {unit}", start + count)));
         }
         Some(CurveRange { start, count }) => start..start + count,
         None => 0..total,
