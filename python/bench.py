@@ -71,6 +71,23 @@ def numpy_catmull_rom(points, strands, per_strand, n):
     return out.reshape(-1, 3)
 
 
+def numpy_catmull_rom_broadcast(points, strands, per_strand, n):
+    """The same as `numpy_catmull_rom` as four broadcast multiply-adds (no
+    einsum): the other usual way to write it; the benchmark keeps the faster."""
+    p = points.reshape(strands, per_strand, 3).astype(np.float32)
+    g = np.concatenate([p[:, :1], p, p[:, -1:]], axis=1)
+    t = (np.arange(n, dtype=np.float32) / n)[:, None]
+    w = [0.5 * (-t**3 + 2 * t**2 - t), 0.5 * (3 * t**3 - 5 * t**2 + 2), 0.5 * (-3 * t**3 + 4 * t**2 + t), 0.5 * (t**3 - t**2)]
+    segs = per_strand - 1
+    out = np.empty((strands, segs * n + 1, 3), np.float32)
+    body = out[:, : segs * n].reshape(strands, segs, n, 3)
+    np.multiply(g[:, 0:segs, None, :], w[0], out=body)
+    for k in range(1, 4):
+        body += g[:, k : k + segs, None, :] * w[k]
+    out[:, -1] = p[:, -1]
+    return out.reshape(-1, 3)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--strands", type=int, default=100_000)
@@ -107,7 +124,12 @@ def main():
     ref = numpy_catmull_rom(pts, len(counts), a.points, n)
     err = np.abs(ref - t.positions).max()
     assert err < 1e-4 * max(1.0, np.abs(pts).max()), f"the NumPy reference differs by {err}"
-    t_np, _ = best(lambda: numpy_catmull_rom(pts, len(counts), a.points, n), max(2, a.repeats // 3))
+    ref2 = numpy_catmull_rom_broadcast(pts, len(counts), a.points, n)
+    assert np.abs(ref2 - t.positions).max() < 1e-4 * max(1.0, np.abs(pts).max())
+    t_np = min(
+        best(lambda: numpy_catmull_rom(pts, len(counts), a.points, n), max(2, a.repeats // 3))[0],
+        best(lambda: numpy_catmull_rom_broadcast(pts, len(counts), a.points, n), max(2, a.repeats // 3))[0],
+    )
     np_rate = S / t_np
 
     # 3. The global spline: splajn on every strand, SciPy per strand on a subset.
@@ -132,7 +154,7 @@ def main():
     print(f"Rust library (profile_batch, Batch::evaluate into a reused buffer): {rust_rate / 1e9:.3f} G samples/s")
     print(f"splajn.tessellate(out=preallocated):                               {py_rate / 1e9:.3f} G samples/s  ratio to Rust {py_rate / rust_rate:.2f} (target >= 0.8)")
     print(f"splajn.tessellate (new output array):                              {py_new_rate / 1e9:.3f} G samples/s  ratio to Rust {py_new_rate / rust_rate:.2f}")
-    print(f"NumPy vectorised Catmull-Rom:                                      {np_rate / 1e9:.3f} G samples/s  splajn is {py_new_rate / np_rate:.1f}x (target >= 30x)")
+    print(f"NumPy vectorised Catmull-Rom (faster of einsum, broadcast):       {np_rate / 1e9:.3f} G samples/s  splajn is {py_new_rate / np_rate:.1f}x (target >= 30x)")
     print(f"splajn.tessellate, kind hermite (global, natural):                 {g_rate / 1e9:.3f} G samples/s")
     print(f"SciPy CubicSpline per strand ({k} strands):                        {sp_rate / 1e9:.4f} G samples/s  splajn is {g_rate / sp_rate:.0f}x (target >= 100x)")
 

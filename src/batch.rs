@@ -850,11 +850,56 @@ impl Batch<'_> {
 
 /// Copies the first `dim` components (2, 3 or 4) of each sample of `from`
 /// into `to`, `dim` floats per sample.
+///
+/// On x86-64 the output goes out with non-temporal stores (it is written
+/// once and not read back soon, as [`cpu::evaluate_rows`]' streaming mode):
+/// without them each output line is also read before it is written, which
+/// costs about a fifth of the hair workload's time.
 pub fn pack(from: &[Vec4], to: &mut [f32], dim: usize) {
     match dim {
-        2 => to.chunks_exact_mut(2).zip(from).for_each(|(t, v)| t.copy_from_slice(&v.to_array()[..2])),
-        3 => to.chunks_exact_mut(3).zip(from).for_each(|(t, v)| t.copy_from_slice(&v.to_array()[..3])),
-        _ => to.chunks_exact_mut(4).zip(from).for_each(|(t, v)| t.copy_from_slice(&v.to_array())),
+        2 => pack_dim::<2>(from, to),
+        3 => pack_dim::<3>(from, to),
+        _ => pack_dim::<4>(from, to),
+    }
+}
+
+fn pack_dim<const D: usize>(from: &[Vec4], to: &mut [f32]) {
+    let n = from.len().min(to.len() / D);
+    let scalar = |to: &mut [f32], k: usize| to[k * D..k * D + D].copy_from_slice(&from[k].to_array()[..D]);
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_loadu_ps, _mm_sfence, _mm_stream_ps};
+        // Scalar samples until the output is 16-byte aligned (at most 3).
+        let mut k = 0;
+        while k < n.min(4) && (to[k * D..].as_ptr() as usize) % 16 != 0 {
+            scalar(to, k);
+            k += 1;
+        }
+        if (to[(k * D).min(to.len())..].as_ptr() as usize) % 16 == 0 {
+            // Four samples are D whole 16-byte lines.
+            while k + 4 <= n {
+                let mut line = [0f32; 16];
+                for j in 0..4 {
+                    line[j * D..j * D + D].copy_from_slice(&from[k + j].to_array()[..D]);
+                }
+                let out = &mut to[k * D..k * D + 4 * D];
+                for q in 0..D {
+                    // SAFETY: `out` holds 4·D floats from a 16-byte aligned
+                    // start, so line q (4 floats at 4q) is in bounds and aligned.
+                    unsafe { _mm_stream_ps(out.as_mut_ptr().add(4 * q), _mm_loadu_ps(line.as_ptr().add(4 * q))) };
+                }
+                k += 4;
+            }
+            // SAFETY: orders the streaming stores before what follows.
+            unsafe { _mm_sfence() };
+        }
+        for k in k..n {
+            scalar(to, k);
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    for k in 0..n {
+        scalar(to, k);
     }
 }
 
@@ -1037,6 +1082,23 @@ mod tests {
             }
         }
         assert!(batch.evaluate_packed(3, &mut vec![0f32; n * 3 - 1], None).is_err());
+    }
+
+    /// Every width and every alignment of the output, short and long runs.
+    #[test]
+    fn pack_copies_the_first_components_at_any_alignment() {
+        let from: Vec<Vec4> = (0..37).map(|i| Vec4::new(i as f32, i as f32 + 0.25, i as f32 + 0.5, i as f32 + 0.75)).collect();
+        for dim in [2, 3, 4] {
+            for skip in 0..4 {
+                for n in [0, 1, 3, 4, 5, 8, 37] {
+                    let mut buf = vec![-1f32; skip + n * dim + 2];
+                    pack(&from[..n], &mut buf[skip..skip + n * dim], dim);
+                    let want: Vec<f32> = from[..n].iter().flat_map(|v| v.to_array()[..dim].to_vec()).collect();
+                    assert_eq!(&buf[skip..skip + n * dim], &want[..], "dim {dim}, skip {skip}, n {n}");
+                    assert!(buf[..skip].iter().chain(&buf[skip + n * dim..]).all(|&x| x == -1.0));
+                }
+            }
+        }
     }
 
     #[test]
