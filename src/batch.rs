@@ -178,6 +178,58 @@ impl<T: Coordinate> CurveSource for FlatCurves<'_, T> {
     }
 }
 
+/// A range of another source's curves, as a source of its own (curve `i`
+/// of the subset is curve `range.start + i` of the source): how a job
+/// evaluates one shard of a large input without copying it.
+pub struct Subset<'a> {
+    source: &'a dyn CurveSource,
+    range: Range<usize>,
+}
+
+impl<'a> Subset<'a> {
+    /// Curves `range` of `source`; fails when the range is not within it.
+    pub fn new(source: &'a dyn CurveSource, range: Range<usize>) -> Result<Self> {
+        if range.start > range.end || range.end > source.len() {
+            return Err(SplineError::ParameterCount { what: "the curves of the input (the end of the range)", expected: source.len(), given: range.end.max(range.start) });
+        }
+        Ok(Subset { source, range })
+    }
+
+    /// The index in the source of the subset's first curve.
+    #[must_use]
+    pub fn first(&self) -> usize {
+        self.range.start
+    }
+
+    /// Renames an error of the subset's curve `i` (as a batch reports it)
+    /// after curve `first + i` of the source.
+    #[must_use]
+    pub fn source_error(&self, e: SplineError) -> SplineError {
+        match e {
+            SplineError::Curve { curve, source } => SplineError::Curve { curve: curve + self.range.start, source },
+            e => e,
+        }
+    }
+}
+
+impl CurveSource for Subset<'_> {
+    fn len(&self) -> usize {
+        self.range.len()
+    }
+    fn dim(&self, i: usize) -> usize {
+        self.source.dim(self.range.start + i)
+    }
+    fn point_count(&self, i: usize) -> usize {
+        self.source.point_count(self.range.start + i)
+    }
+    fn points(&self, i: usize, points: &mut Points) -> Result<()> {
+        self.source.points(self.range.start + i, points)
+    }
+    fn spec(&self, i: usize) -> &Spec {
+        self.source.spec(self.range.start + i)
+    }
+}
+
 /// Where one curve's samples go in the whole batch.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct CurveLayout {
@@ -637,6 +689,79 @@ impl Batch<'_> {
         results.into_iter().collect()
     }
 
+    /// Evaluates every sample into packed arrays of `dim` floats per sample
+    /// (the first `dim` components: 2, 3 or 4; a NumPy `(S, dim)` array),
+    /// which must hold exactly `dim ·` [`Layout::samples`] floats. Chunks of
+    /// about [`CHUNK_SAMPLES`] run in parallel, each evaluated into pooled,
+    /// cache-resident buffers and packed from there into its part of the
+    /// output, so the samples cross memory once. Same samples as
+    /// [`Batch::evaluate`].
+    pub fn evaluate_packed(&self, dim: usize, positions: &mut [f32], velocities: Option<&mut [f32]>) -> Result<()> {
+        if !(2..=4).contains(&dim) {
+            return Err(SplineError::UnsupportedDimension(dim));
+        }
+        let total = usize::try_from(self.layout.samples).map_err(|_| SplineError::TooManySamples { samples: self.layout.samples, max: usize::MAX as u64 })?;
+        let need = total.checked_mul(dim).ok_or(SplineError::TooManySamples { samples: self.layout.samples, max: (usize::MAX / dim) as u64 })?;
+        cpu::check_len(need, positions.len())?;
+        if let Some(v) = &velocities {
+            cpu::check_len(need, v.len())?;
+        }
+        let groups = self.groups(CHUNK_SAMPLES);
+        let mut work = Vec::with_capacity(groups.len());
+        let (mut pos_rest, mut vel_rest) = (positions, velocities);
+        for group in groups {
+            let n = match &group {
+                Group::Curves(r) => self.layout.curves[r.clone()].iter().map(|c| c.samples as usize).sum(),
+                Group::Long(c) => self.layout.curves[*c].samples as usize,
+            } * dim;
+            let (p, rest) = std::mem::take(&mut pos_rest).split_at_mut(n);
+            pos_rest = rest;
+            let v = vel_rest.take().map(|v| {
+                let (a, b) = v.split_at_mut(n);
+                vel_rest = Some(b);
+                a
+            });
+            work.push((group, p, v));
+        }
+        let results: Vec<Result<()>> = work.into_par_iter().map(|(g, p, v)| self.evaluate_group_packed(&g, dim, p, v)).collect();
+        results.into_iter().collect()
+    }
+
+    fn evaluate_group_packed(&self, group: &Group, dim: usize, pos: &mut [f32], vel: Option<&mut [f32]>) -> Result<()> {
+        let mut s = self.pool.take();
+        let n = pos.len() / dim;
+        let r = (|| {
+            match group {
+                Group::Curves(range) => self.build(range.clone(), &mut s)?,
+                Group::Long(curve) => {
+                    s.builder.clear();
+                    self.build_curve(*curve, &mut s)?;
+                }
+            }
+            if s.positions.len() < n {
+                s.positions.resize(n, Vec4::ZERO);
+            }
+            if vel.is_some() && s.velocities.len() < n {
+                s.velocities.resize(n, Vec4::ZERO);
+            }
+            let Scratch { builder, positions, velocities, .. } = &mut s;
+            let t = &builder.table;
+            let v = if vel.is_some() { Some(&mut velocities[..n]) } else { None };
+            match group {
+                // Kept in cache for the packing that follows.
+                Group::Curves(_) => cpu::evaluate_rows(&t.segments, &t.bases, &mut positions[..n], v, false)?,
+                Group::Long(_) => cpu::evaluate(t, &mut positions[..n], v)?,
+            }
+            pack(&positions[..n], pos, dim);
+            if let Some(out) = vel {
+                pack(&velocities[..n], out, dim);
+            }
+            Ok(())
+        })();
+        self.pool.put(s);
+        r
+    }
+
     /// Streams the batch through `map` (in parallel, one call per piece,
     /// on pooled buffers) into `sink` (on the calling thread, in order).
     /// `map` must not itself run rayon work that could steal another
@@ -775,6 +900,61 @@ impl Batch<'_> {
         };
         let rows = Some(Rows { table, range: rows, first_curve, part });
         map(&Piece { layout, curves, whole, section, first, last, first_sample, rows, positions, velocities: vel.map(|v| &*v) }).map_err(StreamError::Sink)
+    }
+}
+
+/// Copies the first `dim` components (2, 3 or 4) of each sample of `from`
+/// into `to`, `dim` floats per sample.
+///
+/// On x86-64 the output goes out with non-temporal stores (it is written
+/// once and not read back soon, as [`cpu::evaluate_rows`]' streaming mode):
+/// without them each output line is also read before it is written, which
+/// costs about a fifth of the hair workload's time.
+pub fn pack(from: &[Vec4], to: &mut [f32], dim: usize) {
+    match dim {
+        2 => pack_dim::<2>(from, to),
+        3 => pack_dim::<3>(from, to),
+        _ => pack_dim::<4>(from, to),
+    }
+}
+
+fn pack_dim<const D: usize>(from: &[Vec4], to: &mut [f32]) {
+    let n = from.len().min(to.len() / D);
+    let scalar = |to: &mut [f32], k: usize| to[k * D..k * D + D].copy_from_slice(&from[k].to_array()[..D]);
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_loadu_ps, _mm_sfence, _mm_stream_ps};
+        // Scalar samples until the output is 16-byte aligned (at most 3).
+        let mut k = 0;
+        while k < n.min(4) && (to[k * D..].as_ptr() as usize) % 16 != 0 {
+            scalar(to, k);
+            k += 1;
+        }
+        if (to[(k * D).min(to.len())..].as_ptr() as usize) % 16 == 0 {
+            // Four samples are D whole 16-byte lines.
+            while k + 4 <= n {
+                let mut line = [0f32; 16];
+                for j in 0..4 {
+                    line[j * D..j * D + D].copy_from_slice(&from[k + j].to_array()[..D]);
+                }
+                let out = &mut to[k * D..k * D + 4 * D];
+                for q in 0..D {
+                    // SAFETY: `out` holds 4·D floats from a 16-byte aligned
+                    // start, so line q (4 floats at 4q) is in bounds and aligned.
+                    unsafe { _mm_stream_ps(out.as_mut_ptr().add(4 * q), _mm_loadu_ps(line.as_ptr().add(4 * q))) };
+                }
+                k += 4;
+            }
+            // SAFETY: orders the streaming stores before what follows.
+            unsafe { _mm_sfence() };
+        }
+        for k in k..n {
+            scalar(to, k);
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    for k in 0..n {
+        scalar(to, k);
     }
 }
 
@@ -944,6 +1124,69 @@ mod tests {
         let e = batch.evaluate(&mut pos, None).unwrap_err();
         let SplineError::Curve { curve: 1, source } = e else { panic!("{e}") };
         assert!(matches!(*source, SplineError::Overflow { segment: 29_998, .. }), "{source}");
+    }
+
+    /// A subset's samples are the whole batch's samples of its curves,
+    /// and its errors name the source's curve.
+    #[test]
+    fn subset_gives_the_whole_batchs_samples_of_its_range() {
+        let (mut flat, counts, specs) = mixed();
+        let source = FlatCurves::new(&flat, 3, &counts, Specs::PerCurve(&specs)).unwrap();
+        let whole = Batch::new(&source).unwrap();
+        let mut all = vec![Vec4::ZERO; whole.layout().samples as usize];
+        whole.evaluate(&mut all, None).unwrap();
+        for (a, b) in [(0, 60), (0, 0), (7, 13), (20, 40), (59, 60)] {
+            let sub = Subset::new(&source, a..b).unwrap();
+            let batch = Batch::new(&sub).unwrap();
+            let mut got = vec![Vec4::ZERO; batch.layout().samples as usize];
+            batch.evaluate(&mut got, None).unwrap();
+            let from = whole.layout().curves.get(a).map_or(all.len(), |c| c.first_sample as usize);
+            assert!(got[..] == all[from..from + got.len()], "{a}..{b}");
+        }
+        assert!(Subset::new(&source, 50..61).is_err());
+        let start: usize = counts[..12].iter().map(|&c| c as usize).sum();
+        flat[start * 3] = f64::NAN;
+        let source = FlatCurves::new(&flat, 3, &counts, Specs::PerCurve(&specs)).unwrap();
+        let sub = Subset::new(&source, 10..20).unwrap();
+        let batch = Batch::new(&sub).unwrap();
+        let mut got = vec![Vec4::ZERO; batch.layout().samples as usize];
+        let e = sub.source_error(batch.evaluate(&mut got, None).unwrap_err());
+        assert!(e.to_string().starts_with("curve 12: point 0"), "{e}");
+    }
+
+    #[test]
+    fn evaluate_packed_equals_evaluate() {
+        let (flat, counts, specs) = mixed();
+        let source = FlatCurves::new(&flat, 3, &counts, Specs::PerCurve(&specs)).unwrap();
+        let batch = Batch::new(&source).unwrap();
+        let n = batch.layout().samples as usize;
+        let (mut pos, mut vel) = (vec![Vec4::ZERO; n], vec![Vec4::ZERO; n]);
+        batch.evaluate(&mut pos, Some(&mut vel)).unwrap();
+        for dim in [2, 3, 4] {
+            let (mut p, mut v) = (vec![0f32; n * dim], vec![0f32; n * dim]);
+            batch.evaluate_packed(dim, &mut p, Some(&mut v)).unwrap();
+            for k in 0..n {
+                assert!(p[k * dim..(k + 1) * dim] == pos[k].to_array()[..dim] && v[k * dim..(k + 1) * dim] == vel[k].to_array()[..dim], "dim {dim}, sample {k}");
+            }
+        }
+        assert!(batch.evaluate_packed(3, &mut vec![0f32; n * 3 - 1], None).is_err());
+    }
+
+    /// Every width and every alignment of the output, short and long runs.
+    #[test]
+    fn pack_copies_the_first_components_at_any_alignment() {
+        let from: Vec<Vec4> = (0..37).map(|i| Vec4::new(i as f32, i as f32 + 0.25, i as f32 + 0.5, i as f32 + 0.75)).collect();
+        for dim in [2, 3, 4] {
+            for skip in 0..4 {
+                for n in [0, 1, 3, 4, 5, 8, 37] {
+                    let mut buf = vec![-1f32; skip + n * dim + 2];
+                    pack(&from[..n], &mut buf[skip..skip + n * dim], dim);
+                    let want: Vec<f32> = from[..n].iter().flat_map(|v| v.to_array()[..dim].to_vec()).collect();
+                    assert_eq!(&buf[skip..skip + n * dim], &want[..], "dim {dim}, skip {skip}, n {n}");
+                    assert!(buf[..skip].iter().chain(&buf[skip + n * dim..]).all(|&x| x == -1.0));
+                }
+            }
+        }
     }
 
     #[test]
