@@ -18,6 +18,7 @@ use pyo3::types::{PyBytes, PyDict};
 use splajn::batch::{pack, Batch, CurveSource, Engine, FlatCurves, Piece, Spec, Specs, StreamError, StreamOptions, CHUNK_SAMPLES};
 use splajn::gpu::{adapters, GpuContext, GpuOptions};
 use splajn::io::hair::HairFile;
+use splajn::io::rows::PointRows;
 use splajn::io::spec::{self, CurveSpec, OneOrMany, SpecCurves};
 
 /// Below this many samples the GPU's fixed costs outweigh what it saves
@@ -177,7 +178,8 @@ fn per_curve_specs(base: &CurveSpec, counts: &[u32], per_point: &[(String, PyRea
     let mut specs = Vec::with_capacity(counts.len());
     for (i, &c) in counts.iter().enumerate() {
         let c = c as usize;
-        let mut curve = CurveSpec { points: vec![Vec::new(); c], ..base.clone() };
+        // Only the point count matters to the per-point checks of `spec`.
+        let mut curve = CurveSpec { points: PointRows::from_flat(2, vec![0.0; 2 * c]), ..base.clone() };
         for (name, v) in &values {
             let m = Some(OneOrMany::Many(v[at..at + c].to_vec()));
             match *name {
