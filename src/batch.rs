@@ -667,14 +667,22 @@ impl Batch<'_> {
         if let Some(v) = &velocities {
             cpu::check_len(total, v.len())?;
         }
-        let groups = self.groups(SLICE_CHUNK_SAMPLES);
+        let work = self.split(self.groups(SLICE_CHUNK_SAMPLES), 1, positions, velocities);
+        // The first error in curve order wins, as a serial run would report.
+        let results: Vec<Result<()>> = work.into_par_iter().map(|(g, p, v)| self.evaluate_group(&g, p, v)).collect();
+        results.into_iter().collect()
+    }
+
+    /// Each group with its part of the outputs (`per_sample` values per sample).
+    fn split<'o, T>(&self, groups: Vec<Group>, per_sample: usize, positions: &'o mut [T], velocities: Option<&'o mut [T]>) -> Vec<(Group, &'o mut [T], Option<&'o mut [T]>)> {
         let mut work = Vec::with_capacity(groups.len());
         let (mut pos_rest, mut vel_rest) = (positions, velocities);
         for group in groups {
-            let n = match &group {
-                Group::Curves(r) => self.layout.curves[r.clone()].iter().map(|c| c.samples as usize).sum(),
-                Group::Long(c) => self.layout.curves[*c].samples as usize,
-            };
+            let n = per_sample
+                * match &group {
+                    Group::Curves(r) => self.layout.curves[r.clone()].iter().map(|c| c.samples as usize).sum(),
+                    Group::Long(c) => self.layout.curves[*c].samples as usize,
+                };
             let (p, rest) = std::mem::take(&mut pos_rest).split_at_mut(n);
             pos_rest = rest;
             let v = vel_rest.take().map(|v| {
@@ -684,9 +692,7 @@ impl Batch<'_> {
             });
             work.push((group, p, v));
         }
-        // The first error in curve order wins, as a serial run would report.
-        let results: Vec<Result<()>> = work.into_par_iter().map(|(g, p, v)| self.evaluate_group(&g, p, v)).collect();
-        results.into_iter().collect()
+        work
     }
 
     /// Evaluates every sample into packed arrays of `dim` floats per sample
@@ -706,23 +712,7 @@ impl Batch<'_> {
         if let Some(v) = &velocities {
             cpu::check_len(need, v.len())?;
         }
-        let groups = self.groups(CHUNK_SAMPLES);
-        let mut work = Vec::with_capacity(groups.len());
-        let (mut pos_rest, mut vel_rest) = (positions, velocities);
-        for group in groups {
-            let n = match &group {
-                Group::Curves(r) => self.layout.curves[r.clone()].iter().map(|c| c.samples as usize).sum(),
-                Group::Long(c) => self.layout.curves[*c].samples as usize,
-            } * dim;
-            let (p, rest) = std::mem::take(&mut pos_rest).split_at_mut(n);
-            pos_rest = rest;
-            let v = vel_rest.take().map(|v| {
-                let (a, b) = v.split_at_mut(n);
-                vel_rest = Some(b);
-                a
-            });
-            work.push((group, p, v));
-        }
+        let work = self.split(self.groups(CHUNK_SAMPLES), dim, positions, velocities);
         let results: Vec<Result<()>> = work.into_par_iter().map(|(g, p, v)| self.evaluate_group_packed(&g, dim, p, v)).collect();
         results.into_iter().collect()
     }
