@@ -298,39 +298,6 @@ impl HairFile {
         }
         w.write_all(&buf)
     }
-
-    /// A file with new strands (points per strand and points), carrying
-    /// over the header defaults and, resampled by `attribute_at`, the
-    /// per-point arrays. `attribute_at(strand, new_point)` gives the
-    /// fractional index into the old strand's points.
-    #[must_use]
-    pub fn resampled(&self, strand_points: Vec<u32>, points: Vec<[f32; 3]>, attribute_at: impl Fn(usize, usize) -> f64) -> HairFile {
-        let starts: Vec<usize> = self.strand_points.iter().scan(0usize, |acc, &n| {
-            let s = *acc;
-            *acc += n as usize;
-            Some(s)
-        }).collect();
-        let lerp_index = |strand: usize, j: usize| -> (usize, usize, f32) {
-            let n = self.strand_points[strand] as usize;
-            let x = attribute_at(strand, j).clamp(0.0, (n - 1) as f64);
-            let i = (x.floor() as usize).min(n - 1);
-            (starts[strand] + i, starts[strand] + (i + 1).min(n - 1), (x - i as f64) as f32)
-        };
-        let map = |f: &dyn Fn(usize, usize, f32) -> f32| -> Vec<f32> {
-            strand_points.iter().enumerate().flat_map(|(s, &n)| (0..n as usize).map(move |j| (s, j))).map(|(s, j)| {
-                let (a, b, w) = lerp_index(s, j);
-                f(a, b, w)
-            }).collect()
-        };
-        let thickness = self.thickness.as_ref().map(|t| map(&|a, b, w| t[a] + (t[b] - t[a]) * w));
-        let transparency = self.transparency.as_ref().map(|t| map(&|a, b, w| t[a] + (t[b] - t[a]) * w));
-        let colors = self.colors.as_ref().map(|c| {
-            let ch = |k: usize| map(&|a, b, w| c[a][k] + (c[b][k] - c[a][k]) * w);
-            let (r, g, b) = (ch(0), ch(1), ch(2));
-            (0..r.len()).map(|i| [r[i], g[i], b[i]]).collect()
-        });
-        HairFile { strand_points, points, thickness, transparency, colors, ..self.clone() }
-    }
 }
 
 #[cfg(test)]
