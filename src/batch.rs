@@ -287,6 +287,10 @@ pub struct Piece<'a> {
     /// The rows of the piece, their samples back to back from index 0 of
     /// `positions` (absent when the pass does not evaluate).
     pub rows: Option<Rows<'a>>,
+    /// The f64 segments of the rows' table, `segments[r]` for row `r`
+    /// (present when [`StreamOptions::segments`] asks for them): what
+    /// exact output (Bézier control points) and f64 evaluation start from.
+    pub segments: Option<&'a [Segment]>,
     /// Positions of the piece's samples (empty when not evaluated).
     pub positions: &'a [Vec4],
     /// First derivatives (in `t`), when asked for.
@@ -325,6 +329,15 @@ impl<'a> Piece<'a> {
                 c.iter().map(|c| c.samples as usize).sum()
             }
         }
+    }
+
+    /// Segment `segment` of curve `c`, in f64 (needs rows and
+    /// [`Piece::segments`]; `None` without them).
+    #[must_use]
+    pub fn segment(&self, c: usize, segment: usize) -> Option<&'a Segment> {
+        let rows = self.rows.as_ref()?;
+        let range = rows.table.curves.get(c.checked_sub(rows.first_curve)?)?;
+        self.segments?.get(range.first_segment + segment)
     }
 
     /// The part of a whole piece that is curve `c`.
@@ -446,11 +459,14 @@ pub struct StreamOptions {
     pub sections: usize,
     /// Target samples per chunk.
     pub chunk_samples: usize,
+    /// Keep each piece's f64 segments ([`Piece::segments`]); pieces then
+    /// have rows even when they are not evaluated.
+    pub segments: bool,
 }
 
 impl StreamOptions {
     /// Evaluated positions, one section, [`CHUNK_SAMPLES`] per chunk.
-    pub const DEFAULT: StreamOptions = StreamOptions { evaluate: true, derivatives: false, sections: 1, chunk_samples: CHUNK_SAMPLES };
+    pub const DEFAULT: StreamOptions = StreamOptions { evaluate: true, derivatives: false, sections: 1, chunk_samples: CHUNK_SAMPLES, segments: false };
 }
 
 impl Default for StreamOptions {
@@ -463,7 +479,7 @@ impl Default for StreamOptions {
 #[derive(Clone)]
 enum Task {
     Curves(Range<usize>),
-    Rows { curve: usize, table: Arc<SegmentTable>, rows: Range<usize>, part: Option<Range<u32>>, section: usize, first: bool, last: bool, first_sample: u64 },
+    Rows { curve: usize, table: Arc<Built>, rows: Range<usize>, part: Option<Range<u32>>, section: usize, first: bool, last: bool, first_sample: u64 },
 }
 
 /// A group of the chunk plan: consecutive whole curves, or one long curve.
@@ -473,14 +489,30 @@ enum Group {
     Long(usize),
 }
 
+/// A long curve's rows, built once for all its pieces, with its f64
+/// segments when the stream keeps them.
+struct Built {
+    table: SegmentTable,
+    segments: Vec<Segment>,
+}
+
 /// Buffers of one chunk in flight, reused through [`Pool`].
 struct Scratch {
     points: Points,
     workspace: Workspace,
+    /// The segments of every curve built since [`Scratch::clear`], row for row.
     segments: Vec<Segment>,
     builder: TableBuilder,
     positions: Vec<Vec4>,
     velocities: Vec<Vec4>,
+}
+
+impl Scratch {
+    /// Empties the table and its segments for the next chunk.
+    fn clear(&mut self) {
+        self.builder.clear();
+        self.segments.clear();
+    }
 }
 
 /// Scratch buffers handed out to chunks and returned after.
@@ -567,7 +599,7 @@ impl<'s> Batch<'s> {
 
     /// Builds the rows of curves `range` into `s.builder` (cleared first).
     fn build(&self, range: Range<usize>, s: &mut Scratch) -> Result<()> {
-        s.builder.clear();
+        s.clear();
         for i in range {
             self.build_curve(i, s)?;
         }
@@ -588,19 +620,21 @@ impl<'s> Batch<'s> {
         let spec = self.source.spec(i);
         let dim = self.source.dim(i);
         self.source.points(i, &mut s.points).map_err(|e| e.in_curve(i))?;
-        s.segments.clear();
+        let start = s.segments.len();
         spec.spline.segments_into(&s.points, &mut s.workspace, &mut s.segments).map_err(|e| e.in_curve(i))?;
-        push(&mut s.builder, dim, &s.segments, spec.sampling).map_err(|e| e.in_curve(i))
+        push(&mut s.builder, dim, &s.segments[start..], spec.sampling).map_err(|e| e.in_curve(i))
     }
 
-    /// The rows of one long curve, built once for all its pieces.
-    fn long_table(&self, curve: usize) -> Result<Arc<SegmentTable>> {
+    /// The rows of one long curve, built once for all its pieces, and its
+    /// segments if `keep_segments`.
+    fn long_table(&self, curve: usize, keep_segments: bool) -> Result<Arc<Built>> {
         let mut s = self.pool.take();
-        s.builder.clear();
+        s.clear();
         let r = self.build_long_curve(curve, &mut s);
         let table = std::mem::take(&mut s.builder.table);
+        let segments = if keep_segments { std::mem::take(&mut s.segments) } else { Vec::new() };
         self.pool.put(s);
-        r.map(|()| Arc::new(table))
+        r.map(|()| Arc::new(Built { table, segments }))
     }
 
     /// The pieces of a long curve's rows, each of at most `chunk` samples:
@@ -647,7 +681,7 @@ impl<'s> Batch<'s> {
             Group::Long(curve) => {
                 // Built into pooled buffers, so repeated calls reuse them.
                 let mut s = self.pool.take();
-                s.builder.clear();
+                s.clear();
                 let r = self.build_long_curve(*curve, &mut s).and_then(|()| cpu::evaluate(&s.builder.table, pos, vel));
                 self.pool.put(s);
                 r
@@ -724,7 +758,7 @@ impl Batch<'_> {
             match group {
                 Group::Curves(range) => self.build(range.clone(), &mut s)?,
                 Group::Long(curve) => {
-                    s.builder.clear();
+                    s.clear();
                     self.build_curve(*curve, &mut s)?;
                 }
             }
@@ -790,7 +824,7 @@ impl Batch<'_> {
                     match group {
                         Group::Curves(r) => tasks.push(Task::Curves(r)),
                         Group::Long(curve) => {
-                            let table = match self.long_table(curve) {
+                            let built = match self.long_table(curve, options.segments) {
                                 Ok(t) => t,
                                 Err(e) => {
                                     if flush(&mut tasks) {
@@ -799,17 +833,17 @@ impl Batch<'_> {
                                     return;
                                 }
                             };
-                            let pieces = Self::row_pieces(&table, chunk);
+                            let pieces = Self::row_pieces(&built.table, chunk);
                             let first_sample = self.layout.curves[curve].first_sample;
                             for section in 0..options.sections.max(1) {
                                 let mut at = first_sample;
                                 for (p, (rows, part)) in pieces.iter().enumerate() {
                                     let n: u64 = match part {
                                         Some(js) => js.len() as u64,
-                                        None => table.segments[rows.clone()].iter().map(|s| u64::from(s.count)).sum(),
+                                        None => built.table.segments[rows.clone()].iter().map(|s| u64::from(s.count)).sum(),
                                     };
                                     let (rows, part) = (rows.clone(), part.clone());
-                                    tasks.push(Task::Rows { curve, table: table.clone(), rows, part, section, first: p == 0, last: p + 1 == pieces.len(), first_sample: at });
+                                    tasks.push(Task::Rows { curve, table: built.clone(), rows, part, section, first: p == 0, last: p + 1 == pieces.len(), first_sample: at });
                                     at += n;
                                     if tasks.len() >= wave && !flush(&mut tasks) {
                                         return;
@@ -852,17 +886,18 @@ impl Batch<'_> {
             Task::Curves(r) => (r.clone(), true, 0, true, true, layout.curves.get(r.start).map_or(layout.samples, |c| c.first_sample)),
             Task::Rows { curve, section, first, last, first_sample, .. } => (*curve..*curve + 1, false, *section, *first, *last, *first_sample),
         };
-        if !options.evaluate && whole {
-            return map(&Piece { layout, curves, whole, section, first, last, first_sample, rows: None, positions: &[], velocities: None }).map_err(StreamError::Sink);
+        if !options.evaluate && !options.segments && whole {
+            return map(&Piece { layout, curves, whole, section, first, last, first_sample, rows: None, segments: None, positions: &[], velocities: None }).map_err(StreamError::Sink);
         }
         if let Task::Curves(r) = task {
             self.build(r.clone(), s)?;
         }
-        let Scratch { builder, positions, velocities, .. } = s;
-        let (table, rows, part): (&SegmentTable, Range<usize>, Option<Range<u32>>) = match task {
-            Task::Curves(_) => (&builder.table, 0..builder.table.segments.len(), None),
-            Task::Rows { table, rows, part, .. } => (table, rows.clone(), part.clone()),
+        let Scratch { builder, segments, positions, velocities, .. } = s;
+        let (table, segments, rows, part): (&SegmentTable, &[Segment], Range<usize>, Option<Range<u32>>) = match task {
+            Task::Curves(_) => (&builder.table, segments, 0..builder.table.segments.len(), None),
+            Task::Rows { table, rows, part, .. } => (&table.table, &table.segments, rows.clone(), part.clone()),
         };
+        let segments = options.segments.then_some(segments);
         let n: usize = match &part {
             Some(js) => js.len(),
             None => table.segments[rows.clone()].iter().map(|r| r.count as usize).sum(),
@@ -889,7 +924,7 @@ impl Batch<'_> {
             Task::Rows { curve, .. } => *curve,
         };
         let rows = Some(Rows { table, range: rows, first_curve, part });
-        map(&Piece { layout, curves, whole, section, first, last, first_sample, rows, positions, velocities: vel.map(|v| &*v) }).map_err(StreamError::Sink)
+        map(&Piece { layout, curves, whole, section, first, last, first_sample, rows, segments, positions, velocities: vel.map(|v| &*v) }).map_err(StreamError::Sink)
     }
 }
 
@@ -1043,7 +1078,7 @@ mod tests {
         let batch = Batch::new(&source).unwrap();
         for chunk in [1, 7, 100, 1000, CHUNK_SAMPLES] {
             for sections in [1, 2] {
-                let options = StreamOptions { evaluate: true, derivatives: true, sections, chunk_samples: chunk };
+                let options = StreamOptions { evaluate: true, derivatives: true, sections, chunk_samples: chunk, segments: false };
                 let mut got: Vec<Vec<(u64, Vec4, Vec4)>> = vec![Vec::new(); sections];
                 let mut whole = 0;
                 batch

@@ -23,6 +23,28 @@ pub enum Format {
     Ply,
     Obj,
     Hair,
+    /// USD ASCII `BasisCurves` (see `--usd`).
+    Usda,
+}
+
+/// What `--format usda` writes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum UsdArg {
+    /// `type = "linear"`: the tessellated samples.
+    Linear,
+    /// `type = "cubic"`, `basis = "bezier"`: each segment's exact Bézier control points.
+    Exact,
+    /// `basis = "catmullRom"`, `wrap = "pinned"`: the input points (Catmull–Rom with duplicated ends only).
+    CatmullRom,
+}
+
+/// Number type of `eval`'s samples.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum PrecisionArg {
+    /// The evaluators' f32 samples.
+    F32,
+    /// The f64 reference evaluation, on the CPU (csv, json, bin).
+    F64,
 }
 
 /// Where `eval` evaluates.

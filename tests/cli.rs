@@ -279,3 +279,100 @@ fn a_job_larger_than_memory_streams_under_an_address_space_cap() {
     let bytes: u64 = String::from_utf8_lossy(&out.stdout).trim().parse().unwrap();
     assert_eq!(bytes, 16 + 8 * curves + samples * 3 * 4);
 }
+
+/// `--precision f64` writes the f64 reference (`Curve::sample`) of every
+/// curve of examples/curves.json (every kind), in csv, json and bin.
+///
+/// Both sides evaluate the same f64 segments at the same `t`, and the
+/// text formats print f64 in shortest round-trip form, so they agree to
+/// the last bit; 1e-12 of the curve's scale allows for nothing but a
+/// different order of the same f64 operations.
+#[test]
+fn precision_f64_writes_the_f64_reference_in_csv_json_and_bin() {
+    const F64_REFERENCE_TOLERANCE: f64 = 1e-12;
+    let input = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/curves.json");
+    let i = input.to_str().unwrap();
+    let spec = splajn::io::spec::parse(&std::fs::read_to_string(&input).unwrap()).unwrap();
+    let reference: Vec<(usize, Vec<glam::DVec4>, Vec<glam::DVec4>)> = spec
+        .curves
+        .iter()
+        .enumerate()
+        .map(|(k, c)| {
+            let curve = c.build(k).unwrap();
+            let (p, v) = curve.sample(c.sampling().unwrap()).unwrap();
+            (curve.dim(), p, v)
+        })
+        .collect();
+    let check = |what: &str, c: usize, k: usize, got: &[f64], derivative: bool| {
+        let (dim, p, v) = &reference[c];
+        let want = if derivative { v[k] } else { p[k] };
+        let scale = if derivative { v.iter() } else { p.iter() }.map(|w| w.abs().max_element()).fold(1.0, f64::max);
+        assert_eq!(got.len(), *dim, "{what} curve {c} sample {k}");
+        for (d, g) in got.iter().enumerate() {
+            assert!((g - want[d]).abs() <= F64_REFERENCE_TOLERANCE * scale, "{what} curve {c} sample {k}: {g} vs {}", want[d]);
+        }
+    };
+
+    let bin_path = tmp("f64.bin");
+    ok(&splajn(&["eval", i, "--precision", "f64", "--derivatives", "-q", "-o", bin_path.to_str().unwrap()]));
+    let bin = std::fs::read(&bin_path).unwrap();
+    let u = |k: usize| u32::from_le_bytes(bin[4 * k..4 * k + 4].try_into().unwrap()) as usize;
+    assert_eq!(u(3), 3, "flags: derivatives and f64");
+    let mut at = 16 + 8 * u(2);
+    for c in 0..u(2) {
+        let (dim, samples) = (u(4 + 2 * c), u(5 + 2 * c));
+        assert_eq!(samples, reference[c].1.len());
+        for derivative in [false, true] {
+            for k in 0..samples {
+                let v: Vec<f64> = (0..dim).map(|d| f64::from_le_bytes(bin[at + 8 * d..at + 8 * d + 8].try_into().unwrap())).collect();
+                check("bin", c, k, &v, derivative);
+                at += 8 * dim;
+            }
+        }
+    }
+    assert_eq!(at, bin.len());
+
+    let csv = ok(&splajn(&["eval", i, "--precision", "f64", "--derivatives", "-q"]));
+    let mut seen = vec![0usize; reference.len()];
+    for line in csv.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        let c: usize = f[0].parse().unwrap();
+        let dim = reference[c].0;
+        let width = (f.len() - 3) / 2;
+        let num = |s: &[&str]| s[..dim].iter().map(|x| x.parse::<f64>().unwrap()).collect::<Vec<_>>();
+        check("csv", c, seen[c], &num(&f[3..3 + width]), false);
+        check("csv", c, seen[c], &num(&f[3 + width..]), true);
+        seen[c] += 1;
+    }
+    assert_eq!(seen, reference.iter().map(|r| r.1.len()).collect::<Vec<_>>());
+
+    let json: serde_json::Value = serde_json::from_str(&ok(&splajn(&["eval", i, "--precision", "f64", "--format", "json", "--derivatives", "-q"]))).unwrap();
+    for (c, curve) in json["curves"].as_array().unwrap().iter().enumerate() {
+        for (key, derivative) in [("positions", false), ("derivatives", true)] {
+            let rows = curve[key].as_array().unwrap();
+            assert_eq!(rows.len(), reference[c].1.len());
+            for (k, row) in rows.iter().enumerate() {
+                let v: Vec<f64> = row.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+                check("json", c, k, &v, derivative);
+            }
+        }
+    }
+}
+
+/// f64 is only for the formats that can hold it, on the CPU; `--usd` only
+/// for usda; pinned Catmull–Rom only for Catmull–Rom with duplicated ends.
+#[test]
+fn precision_and_usd_options_refuse_what_they_cannot_write() {
+    let input = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/curves.json");
+    let e = fails(&input, &["--precision", "f64", "--format", "ply"]);
+    assert!(e.contains("--precision f64 writes csv, json or bin; ply holds f32"), "{e}");
+    let e = fails(&input, &["--precision", "f64", "--backend", "gpu"]);
+    assert!(e.contains("computed on the CPU"), "{e}");
+    let e = fails(&input, &["--usd", "exact"]);
+    assert!(e.contains("--usd applies to usda output, not csv"), "{e}");
+    let e = fails(&input, &["--format", "usda", "--usd", "catmull-rom"]);
+    assert!(e.contains("curve 1 is not one"), "{e}");
+    let four = write("four.json", r#"{"curves": [{"kind": "catmull-rom", "samples_per_segment": 2, "points": [[0, 0, 0, 0], [1, 2, 3, 4], [2, 0, 1, 0]]}]}"#);
+    let e = fails(&four, &["--format", "usda"]);
+    assert!(e.contains("curve 0 is 4-D; USD points are 3-D"), "{e}");
+}

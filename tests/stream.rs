@@ -4,7 +4,7 @@
 
 use glam::Vec4;
 use splajn::batch::{Batch, Engine, FlatCurves, Spec, Specs, StreamOptions, CHUNK_SAMPLES};
-use splajn::io::encode::{self, Encoder};
+use splajn::io::encode::{self, Encoder, Precision, UsdCurves};
 use splajn::io::hair::HairFile;
 use splajn::io::output::Tessellation;
 use splajn::table::SegmentTable;
@@ -36,23 +36,36 @@ fn strands() -> (Vec<f32>, Vec<u32>, Vec<Spec>) {
 fn encoders<'a>(hair: &'a HairFile) -> Vec<(String, Box<dyn Encoder + 'a>, bool)> {
     let mut v: Vec<(String, Box<dyn Encoder>, bool)> = Vec::new();
     for d in [false, true] {
-        v.push((format!("csv {d}"), Box::new(encode::Csv { derivatives: d, first_curve: 0, columns: 0 }), d));
-        v.push((format!("json {d}"), Box::new(encode::Json { derivatives: d }), d));
-        v.push((format!("bin {d}"), Box::new(encode::Bin { derivatives: d }), d));
+        v.push((format!("csv {d}"), Box::new(encode::Csv { derivatives: d, first_curve: 0, columns: 0, precision: Precision::F32 }), d));
+        v.push((format!("json {d}"), Box::new(encode::Json { derivatives: d, precision: Precision::F32 }), d));
+        v.push((format!("bin {d}"), Box::new(encode::Bin { derivatives: d, precision: Precision::F32 }), d));
     }
     v.push(("ply".into(), Box::new(encode::Ply { ascii: false }), false));
     v.push(("ply ascii".into(), Box::new(encode::Ply { ascii: true }), false));
     v.push(("obj".into(), Box::new(encode::Obj), false));
     v.push(("hair".into(), Box::new(encode::Hair::new(Some(hair), (0, false))), false));
+    v.push(("usda".into(), Box::new(encode::Usda::new(UsdCurves::Linear, Some(encode::Hair::new(Some(hair), (0, false))))), false));
     v
 }
 
-#[test]
-fn every_format_streams_the_same_bytes_as_the_whole_batch() {
-    let (flat, counts, specs) = strands();
+/// The formats that work from the f64 segments: f64 numbers, exact USD curves.
+fn segment_encoders<'a>(hair: &'a HairFile) -> Vec<(String, Box<dyn Encoder + 'a>, bool)> {
+    let mut v: Vec<(String, Box<dyn Encoder>, bool)> = Vec::new();
+    for d in [false, true] {
+        v.push((format!("csv f64 {d}"), Box::new(encode::Csv { derivatives: d, first_curve: 0, columns: 0, precision: Precision::F64 }), d));
+        v.push((format!("json f64 {d}"), Box::new(encode::Json { derivatives: d, precision: Precision::F64 }), d));
+        v.push((format!("bin f64 {d}"), Box::new(encode::Bin { derivatives: d, precision: Precision::F64 }), d));
+    }
+    for curves in [UsdCurves::Bezier, UsdCurves::CatmullRom] {
+        v.push((format!("usda {curves:?}"), Box::new(encode::Usda::new(curves, Some(encode::Hair::new(Some(hair), (0, false))))), false));
+    }
+    v
+}
+
+fn hair_of(flat: &[f32], counts: &[u32]) -> HairFile {
     let n: usize = counts.iter().map(|&c| c as usize).sum();
-    let hair = HairFile {
-        strand_points: counts.clone(),
+    HairFile {
+        strand_points: counts.to_vec(),
         points: flat.chunks(3).map(|p| [p[0], p[1], p[2]]).collect(),
         thickness: Some((0..n).map(|i| 0.01 + (i % 17) as f32 * 0.001).collect()),
         transparency: Some((0..n).map(|i| (i % 5) as f32 * 0.2).collect()),
@@ -62,7 +75,13 @@ fn every_format_streams_the_same_bytes_as_the_whole_batch() {
         default_transparency: 0.0,
         default_color: [0.5, 0.4, 0.3],
         info: [7; 88],
-    };
+    }
+}
+
+#[test]
+fn every_format_streams_the_same_bytes_as_the_whole_batch() {
+    let (flat, counts, specs) = strands();
+    let hair = hair_of(&flat, &counts);
 
     // The whole batch through the per-curve API.
     let mut at = 0;
@@ -87,7 +106,7 @@ fn every_format_streams_the_same_bytes_as_the_whole_batch() {
         let mut whole = Vec::new();
         tess.write(encoder.as_ref(), &mut whole).unwrap();
         for chunk in [1, 7, 100, CHUNK_SAMPLES, usize::MAX] {
-            let options = StreamOptions { evaluate: true, derivatives: d, sections: 1, chunk_samples: chunk };
+            let options = StreamOptions { evaluate: true, derivatives: d, sections: 1, chunk_samples: chunk, segments: false };
             let mut streamed = Vec::new();
             encode::write(&batch, &Engine::Cpu, encoder.as_ref(), options, &mut streamed, &mut |_| {}).unwrap();
             assert!(streamed == whole, "{name}, chunks of {chunk}: {} bytes streamed, {} whole", streamed.len(), whole.len());
@@ -102,6 +121,39 @@ fn every_format_streams_the_same_bytes_as_the_whole_batch() {
     }
 }
 
+/// The formats built from the f64 segments give the same bytes whatever
+/// the chunks (long curves split into rows and parts of rows included),
+/// and their numbers are the f64 segments' (the f64 reference).
+#[test]
+fn segment_formats_stream_the_same_bytes_at_every_chunk_size() {
+    let (flat, counts, specs) = strands();
+    let hair = hair_of(&flat, &counts);
+    let source = FlatCurves::new(&flat, 3, &counts, Specs::PerCurve(&specs)).unwrap();
+    let batch = Batch::new(&source).unwrap();
+    for (name, encoder, d) in segment_encoders(&hair) {
+        let run = |chunk: usize| {
+            let options = StreamOptions { evaluate: true, derivatives: d, sections: 1, chunk_samples: chunk, segments: false };
+            let mut out = Vec::new();
+            encode::write(&batch, &Engine::Cpu, encoder.as_ref(), options, &mut out, &mut |_| {}).unwrap();
+            out
+        };
+        let whole = run(usize::MAX);
+        for chunk in [1, 7, 100, CHUNK_SAMPLES] {
+            assert!(run(chunk) == whole, "{name}, chunks of {chunk}");
+        }
+        if name == "bin f64 false" {
+            // The first curve's first and last samples: its end points, in f64.
+            let c0: Vec<f64> = flat[..3 * counts[0] as usize].iter().map(|&x| f64::from(x)).collect();
+            let first = specs[0].spline.build(&Points::from_rows(&c0.chunks(3).map(|p| p.to_vec()).collect::<Vec<_>>()).unwrap()).unwrap();
+            let (want, _) = first.sample(specs[0].sampling).unwrap();
+            let body = &whole[16 + 8 * counts.len()..];
+            let got: Vec<f64> = body[..24 * want.len()].chunks(8).map(|b| f64::from_le_bytes(b.try_into().unwrap())).collect();
+            let want: Vec<f64> = want.iter().flat_map(|p| p.to_array()[..3].to_vec()).collect();
+            assert_eq!(got, want);
+        }
+    }
+}
+
 /// The JSON output parses, and its numbers read back as the f32 samples.
 #[test]
 fn streamed_json_parses_and_holds_the_samples() {
@@ -112,7 +164,7 @@ fn streamed_json_parses_and_holds_the_samples() {
     batch.evaluate(&mut pos, None).unwrap();
     let mut out = Vec::new();
     let options = StreamOptions { chunk_samples: 50, ..StreamOptions::DEFAULT };
-    encode::write(&batch, &Engine::Cpu, &encode::Json { derivatives: false }, options, &mut out, &mut |_| {}).unwrap();
+    encode::write(&batch, &Engine::Cpu, &encode::Json { derivatives: false, precision: Precision::F32 }, options, &mut out, &mut |_| {}).unwrap();
     let v: serde_json::Value = serde_json::from_slice(&out).unwrap();
     let got: Vec<f32> = v["curves"].as_array().unwrap().iter().flat_map(|c| c["positions"].as_array().unwrap().iter().flat_map(|p| p.as_array().unwrap().iter().map(|x| x.as_f64().unwrap() as f32).collect::<Vec<_>>())).collect();
     let want: Vec<f32> = pos.iter().flat_map(|p| p.to_array()[..3].to_vec()).collect();

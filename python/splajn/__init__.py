@@ -300,24 +300,28 @@ def read_bin(data: Union[bytes, "os.PathLike[str]", str]) -> list:
     """Parses the ``bin`` output of ``splajn eval --format bin`` (layout in
     ``src/io/encode.rs``): a path or the bytes. Returns one dict per curve,
     ``{"positions": (s, D) float32}`` plus ``"derivatives"`` when the file
-    has them."""
+    has them; float64 arrays when the file is f64 (``--precision f64``,
+    flag bit 1)."""
     if not isinstance(data, (bytes, bytearray, memoryview)):
         with open(data, "rb") as f:
             data = f.read()
     data = bytes(data)
     if data[:4] != b"SPLJ":
         raise ValueError("not a splajn bin file (the magic is not SPLJ)")
-    version, curves, flags = np.frombuffer(data, "<u4", 3, 4)
+    version, curves, flags = (int(x) for x in np.frombuffer(data, "<u4", 3, 4))
     if version != 1:
         raise ValueError(f"bin version {version}; this reader knows version 1")
     table = np.frombuffer(data, "<u4", 2 * int(curves), 16).reshape(-1, 2)
     at = 16 + 8 * int(curves)
+    if flags & ~3:
+        raise ValueError(f"bin flags {flags:#x} have bits this reader does not know")
+    number, size = ("<f8", 8) if flags & 2 else ("<f4", 4)
     out = []
     for dim, samples in table.tolist():
         c = {}
         for key in ("positions", "derivatives") if flags & 1 else ("positions",):
-            c[key] = np.frombuffer(data, "<f4", samples * dim, at).reshape(samples, dim)
-            at += 4 * samples * dim
+            c[key] = np.frombuffer(data, number, samples * dim, at).reshape(samples, dim)
+            at += size * samples * dim
         out.append(c)
     if at != len(data):
         raise ValueError(f"bin file has {len(data) - at} bytes after its samples")

@@ -6,18 +6,18 @@ use std::path::{Path, PathBuf};
 use clap::Args;
 use splajn::batch::{Batch, CurveSource, Subset, Engine, FlatCurves, Spec, Specs, StreamError, StreamOptions, CHUNK_SAMPLES};
 use splajn::gpu::{adapters, GpuContext, GpuOptions};
-use splajn::io::encode::{self, Encoder};
+use splajn::io::encode::{self, Encoder, Precision, UsdCurves};
 use splajn::io::hair::HairFile;
 use splajn::io::rows::PointRows;
 use splajn::io::spec::{self, CurveSpec, EndSpec, EndsSpec, Kind, OneOrMany, Periodic, SpecCurves};
 use splajn::table::SegmentTable;
-use splajn::{cpu, Curve, Sampling};
+use splajn::{cpu, Curve, Sampling, Spline};
 use glam::Vec4;
 use sha2::{Digest, Sha256};
 
 use super::output_file::write_output;
 use super::progress::Progress;
-use crate::{Backend, Failure, Format, KindArg};
+use crate::{Backend, Failure, Format, KindArg, PrecisionArg, UsdArg};
 
 /// Below this many samples the GPU's fixed costs (device, upload,
 /// submit-and-wait) outweigh what it saves (docs/gpu.md#lavapipe).
@@ -43,6 +43,12 @@ pub struct EvalArgs {
     /// PLY: write ASCII instead of binary little-endian.
     #[arg(long)]
     pub ascii: bool,
+    /// usda: tessellated linear curves, exact cubic Bézier curves, or the input points as pinned Catmull–Rom.
+    #[arg(long, value_enum)]
+    pub usd: Option<UsdArg>,
+    /// f64: the f64 reference evaluation on the CPU, written as f64 (csv, json, bin).
+    #[arg(long, value_enum, default_value = "f32")]
+    pub precision: PrecisionArg,
     /// No progress bar and no backend note on stderr.
     #[arg(short, long)]
     pub quiet: bool,
@@ -236,6 +242,7 @@ fn format_of(a: &EvalArgs) -> Format {
             Some("ply") => Format::Ply,
             Some("obj") => Format::Obj,
             Some("hair") => Format::Hair,
+            Some("usda") => Format::Usda,
             _ => Format::Csv,
         }
     })
@@ -363,7 +370,32 @@ pub fn run(a: EvalArgs) -> Result<(), Failure> {
     } else {
         0
     };
-    let mut gpu = choose(a.backend, samples, a.quiet)?;
+    let format = format_of(&a);
+    let precision = match a.precision {
+        PrecisionArg::F32 => Precision::F32,
+        PrecisionArg::F64 => Precision::F64,
+    };
+    if precision == Precision::F64 && !matches!(format, Format::Csv | Format::Json | Format::Bin) {
+        return Err(Failure(format!("--precision f64 writes csv, json or bin; {} holds f32", format_name(format))));
+    }
+    let usd = match (a.usd, format) {
+        (Some(_), f) if f != Format::Usda => return Err(Failure(format!("--usd applies to usda output, not {}", format_name(f)))),
+        (Some(UsdArg::Exact), _) => UsdCurves::Bezier,
+        (Some(UsdArg::CatmullRom), _) => {
+            // USD's pinned Catmull–Rom is Catmull–Rom with duplicated ends.
+            if let Some(i) = (0..source.len()).find(|&i| source.spec(i).spline != Spline::CATMULL_ROM) {
+                return Err(Failure(format!("{file}: --usd catmull-rom writes Catmull–Rom curves with duplicated ends (USD's pinned Catmull–Rom); {} {} is not one (--usd exact writes any curve)", if hair.is_some() { "strand" } else { "curve" }, range.start + i)));
+            }
+            UsdCurves::CatmullRom
+        }
+        _ => UsdCurves::Linear,
+    };
+    // f64 and exact curves come from the segments, on the CPU.
+    let evaluates = precision == Precision::F32 && (format != Format::Usda || usd == UsdCurves::Linear);
+    if !evaluates && a.backend == Backend::Gpu {
+        return Err(Failure("--backend gpu evaluates f32 samples; --precision f64 and exact USD curves are computed on the CPU".into()));
+    }
+    let mut gpu = if evaluates { choose(a.backend, samples, a.quiet)? } else { None };
     let chunk_samples = if gpu.is_some() { GPU_CHUNK_SAMPLES } else { CHUNK_SAMPLES };
     let engine = match gpu.as_mut() {
         Some(ctx) => Engine::Gpu(std::sync::Mutex::new(ctx)),
@@ -374,27 +406,28 @@ pub fn run(a: EvalArgs) -> Result<(), Failure> {
         Input::Hair { template, .. } => template.point_offset(),
         Input::Json(_) => (0, false),
     };
-    let format = format_of(&a);
+    // The shard's strands read their attributes from the input's.
+    let strands = || {
+        let mut h = encode::Hair::new(hair, offset);
+        if hair.is_some() {
+            h.starts = h.starts[range.start..=range.end].to_vec();
+        }
+        h
+    };
     let encoder: Box<dyn Encoder> = match format {
         Format::Csv => {
             // A shard's header has the whole input's columns.
             let columns = if a.curves.is_some() { (0..total).map(|i| whole.dim(i)).max().unwrap_or(0) } else { 0 };
-            Box::new(encode::Csv { derivatives: d, first_curve: range.start, columns })
+            Box::new(encode::Csv { derivatives: d, first_curve: range.start, columns, precision })
         }
-        Format::Json => Box::new(encode::Json { derivatives: d }),
-        Format::Bin => Box::new(encode::Bin { derivatives: d }),
+        Format::Json => Box::new(encode::Json { derivatives: d, precision }),
+        Format::Bin => Box::new(encode::Bin { derivatives: d, precision }),
         Format::Ply => Box::new(encode::Ply { ascii: a.ascii }),
         Format::Obj => Box::new(encode::Obj),
-        Format::Hair => {
-            // The shard's strands read their attributes from the input's.
-            let mut h = encode::Hair::new(hair, offset);
-            if hair.is_some() {
-                h.starts = h.starts[range.start..=range.end].to_vec();
-            }
-            Box::new(h)
-        }
+        Format::Hair => Box::new(strands()),
+        Format::Usda => Box::new(encode::Usda::new(usd, Some(strands()))),
     };
-    let options = StreamOptions { evaluate: true, derivatives: d, sections: 1, chunk_samples };
+    let options = StreamOptions { evaluate: evaluates, derivatives: d, sections: 1, chunk_samples, segments: !evaluates };
     check_memory(&options).map_err(|Failure(m)| Failure(format!("{file}: {m}")))?;
     progress.stage("evaluating", samples);
     // An invalid curve stops the stream; it is reported against the input.
@@ -419,19 +452,12 @@ pub fn run(a: EvalArgs) -> Result<(), Failure> {
     }
     result?;
     if let (Some(path), Some(m)) = (&a.manifest, manifest) {
-        let format_name = match format {
-            Format::Csv => "csv",
-            Format::Json => "json",
-            Format::Bin => "bin",
-            Format::Ply => "ply",
-            Format::Obj => "obj",
-            Format::Hair => "hair",
-        };
         let json = serde_json::json!({
             "splajn_manifest": 1,
             "input": file,
             "output": a.output.as_ref().map(|p| p.display().to_string()),
-            "format": format_name,
+            "format": format_name(format),
+            "precision": if precision == Precision::F64 { "f64" } else { "f32" },
             "derivatives": d,
             "curves": {"start": range.start, "count": range.len(), "total": total},
             "samples": {"first": first_sample, "count": samples},
@@ -442,4 +468,17 @@ pub fn run(a: EvalArgs) -> Result<(), Failure> {
         write_output(Some(path), |w| w.write_all(text.as_bytes()))?;
     }
     Ok(())
+}
+
+/// The format's name, as `--format` spells it.
+fn format_name(format: Format) -> &'static str {
+    match format {
+        Format::Csv => "csv",
+        Format::Json => "json",
+        Format::Bin => "bin",
+        Format::Ply => "ply",
+        Format::Obj => "obj",
+        Format::Hair => "hair",
+        Format::Usda => "usda",
+    }
 }

@@ -106,6 +106,8 @@ pub fn curves_picture(input: &std::path::Path, title: Option<&str>) -> Result<St
         backend: Backend::Cpu,
         derivatives: false,
         ascii: false,
+        usd: None,
+        precision: crate::PrecisionArg::F32,
         quiet: true,
         kind: KindArg::CatmullRom,
         samples: 8,

@@ -15,23 +15,41 @@
 //! | 4 | magic `SPLJ` |
 //! | 4 | u32 version = 1 |
 //! | 4 | u32 number of curves `C` |
-//! | 4 | u32 flags: bit 0 = derivatives present |
+//! | 4 | u32 flags: bit 0 = derivatives present, bit 1 = f64 numbers |
 //! | 8·C | per curve: u32 width (2–4), u32 number of samples |
-//! | … | per curve: samples × width f32 positions, then (if flagged) samples × width f32 derivatives |
+//! | … | per curve: samples × width positions, then (if flagged) samples × width derivatives, each an f32 (an f64 with bit 1) |
 
 use std::io::{self, Write};
 use std::sync::Mutex;
 
-use glam::Vec4;
+use glam::{DVec4, Vec4};
 
 use super::hair::{HairFile, COLORS_BIT, POINTS_BIT, SEGMENTS_BIT, THICKNESS_BIT, TRANSPARENCY_BIT};
 use super::text::{push_f32, push_f64, push_uint};
 use crate::batch::{Batch, Engine, Layout, Piece, StreamError, StreamOptions};
+use crate::segment::Segment;
 
 /// The `bin` format's magic bytes.
 pub const BIN_MAGIC: &[u8; 4] = b"SPLJ";
 /// The `bin` format's version.
 pub const BIN_VERSION: u32 = 1;
+/// `bin` flag: derivatives follow each curve's positions.
+pub const BIN_DERIVATIVES: u32 = 1;
+/// `bin` flag: numbers are f64.
+pub const BIN_F64: u32 = 2;
+
+/// The numbers an encoder writes: the f32 samples of the evaluators, or
+/// the f64 reference evaluation of the same segments (`Segment::position`
+/// and `Segment::velocity` at the same `t`, what [`crate::Curve::sample`]
+/// gives), on the CPU.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Precision {
+    /// The evaluators' f32 samples (CPU or GPU).
+    #[default]
+    F32,
+    /// The f64 reference, from the pieces' f64 segments.
+    F64,
+}
 
 /// A format, as a streamed encoder.
 pub trait Encoder: Sync {
@@ -52,6 +70,15 @@ pub trait Encoder: Sync {
     fn trailer(&self, _pass: usize, _piece: &Piece<'_>, _out: &mut Vec<u8>) {}
     /// Bytes after everything else.
     fn footer(&self, _layout: &Layout, _out: &mut Vec<u8>) {}
+    /// Whether the pieces must carry the f32 samples (false: the encoder
+    /// works from the f64 segments alone).
+    fn evaluates(&self) -> bool {
+        true
+    }
+    /// Whether the pieces must carry their f64 segments ([`Piece::segments`]).
+    fn segments(&self) -> bool {
+        false
+    }
 }
 
 /// Streams `batch` through `encoder` into `w`: the pieces are evaluated
@@ -77,7 +104,8 @@ pub fn write(
             p.push(b);
         }
     };
-    let main = StreamOptions { evaluate: true, sections: encoder.sections(), ..options };
+    let options = StreamOptions { segments: encoder.segments(), ..options };
+    let main = StreamOptions { evaluate: encoder.evaluates(), sections: encoder.sections(), ..options };
     batch.stream(
         engine,
         main,
@@ -85,7 +113,7 @@ pub fn write(
             check_finite(piece)?;
             let mut buf = take();
             encoder.piece(piece, &mut buf);
-            Ok((buf, piece.positions.len() as u64))
+            Ok((buf, piece.samples() as u64))
         },
         |(buf, samples)| {
             w.write_all(&buf)?;
@@ -156,6 +184,8 @@ pub struct Csv {
     /// Coordinate columns at least (the whole input's widest curve, so that
     /// every shard of it has the same header); 0 for the batch's widest.
     pub columns: usize,
+    /// f32 samples or the f64 reference.
+    pub precision: Precision,
 }
 
 impl Encoder for Csv {
@@ -169,6 +199,14 @@ impl Encoder for Csv {
         out.extend_from_slice(header.join(",").as_bytes());
         out.push(b'\n');
         Ok(())
+    }
+
+    fn evaluates(&self) -> bool {
+        self.precision == Precision::F32
+    }
+
+    fn segments(&self) -> bool {
+        self.precision == Precision::F64
     }
 
     fn piece(&self, piece: &Piece<'_>, out: &mut Vec<u8>) {
@@ -191,12 +229,24 @@ impl Encoder for Csv {
             push_uint(&mut prefix, segment as u64);
             prefix.push(b',');
             let dim = piece.layout.curves[curve].dim;
+            let exact = (self.precision == Precision::F64).then(|| reference(piece, curve, segment));
             for (k, j) in (k0..).zip(js.start as usize..js.end as usize) {
                 out.extend_from_slice(&prefix);
                 out.extend_from_slice(&ts[t_at[j]..t_at[j + 1]]);
-                fields(out, piece.positions[k], dim, width);
-                if let Some(v) = piece.velocities {
-                    fields(out, v[k], dim, width);
+                match exact {
+                    None => {
+                        fields(out, piece.positions[k].to_array(), dim, width);
+                        if let Some(v) = piece.velocities {
+                            fields(out, v[k].to_array(), dim, width);
+                        }
+                    }
+                    Some(s) => {
+                        let t = j as f64 / f64::from(n);
+                        fields(out, s.position(t).to_array(), dim, width);
+                        if self.derivatives {
+                            fields(out, s.velocity(t).to_array(), dim, width);
+                        }
+                    }
                 }
                 out.push(b'\n');
             }
@@ -204,12 +254,32 @@ impl Encoder for Csv {
     }
 }
 
+/// The f64 segment behind a piece's row, for [`Precision::F64`].
+fn reference<'a>(piece: &Piece<'a>, curve: usize, segment: usize) -> &'a Segment {
+    piece.segment(curve, segment).expect("f64 output streams the segments")
+}
+
+/// A number of the text formats, in its shortest round-trip form.
+trait Number: Copy {
+    fn push(self, out: &mut Vec<u8>);
+}
+impl Number for f32 {
+    fn push(self, out: &mut Vec<u8>) {
+        push_f32(out, self);
+    }
+}
+impl Number for f64 {
+    fn push(self, out: &mut Vec<u8>) {
+        push_f64(out, self);
+    }
+}
+
 /// `,v0,v1,…` for `width` columns, the ones past `dim` empty.
-fn fields(out: &mut Vec<u8>, v: Vec4, dim: usize, width: usize) {
+fn fields<T: Number>(out: &mut Vec<u8>, v: [T; 4], dim: usize, width: usize) {
     for i in 0..width {
         out.push(b',');
         if i < dim {
-            push_f32(out, v[i]);
+            v[i].push(out);
         }
     }
 }
@@ -219,15 +289,17 @@ fn fields(out: &mut Vec<u8>, v: Vec4, dim: usize, width: usize) {
 pub struct Json {
     /// Whether the pieces carry derivatives.
     pub derivatives: bool,
+    /// f32 samples or the f64 reference.
+    pub precision: Precision,
 }
 
-fn json_vec(out: &mut Vec<u8>, v: Vec4, dim: usize) {
+fn json_vec<T: Number>(out: &mut Vec<u8>, v: [T; 4], dim: usize) {
     out.push(b'[');
-    for i in 0..dim {
+    for (i, x) in v.into_iter().take(dim).enumerate() {
         if i > 0 {
             out.push(b',');
         }
-        push_f32(out, v[i]);
+        x.push(out);
     }
     out.push(b']');
 }
@@ -254,18 +326,21 @@ impl Json {
 
     /// Writes list `section` (segment, t, positions, derivatives) of the
     /// piece's samples; `more` tells whether items precede them in the list.
-    fn list(piece: &Piece<'_>, section: usize, mut more: bool, out: &mut Vec<u8>) {
+    fn list(&self, piece: &Piece<'_>, section: usize, mut more: bool, out: &mut Vec<u8>) {
+        let exact = self.precision == Precision::F64;
         piece.for_each_sample(|c, segment, t, k| {
             if more {
                 out.push(b',');
             }
             more = true;
             let dim = piece.layout.curves[c].dim;
-            match section {
-                0 => push_uint(out, segment as u64),
-                1 => push_f64(out, t),
-                2 => json_vec(out, piece.positions[k], dim),
-                _ => json_vec(out, piece.velocities.expect("derivatives were evaluated")[k], dim),
+            match (section, exact) {
+                (0, _) => push_uint(out, segment as u64),
+                (1, _) => push_f64(out, t),
+                (2, false) => json_vec(out, piece.positions[k].to_array(), dim),
+                (_, false) => json_vec(out, piece.velocities.expect("derivatives were evaluated")[k].to_array(), dim),
+                (2, true) => json_vec(out, reference(piece, c, segment).position(t).to_array(), dim),
+                (_, true) => json_vec(out, reference(piece, c, segment).velocity(t).to_array(), dim),
             }
         });
     }
@@ -301,7 +376,7 @@ impl Encoder for Json {
                 let one = piece.curve(c);
                 Self::open(piece, c, out);
                 for section in 0..self.sections() {
-                    Self::list(&one, section, false, out);
+                    self.list(&one, section, false, out);
                     self.after(section, out);
                 }
                 Self::close(piece, c, out);
@@ -312,7 +387,7 @@ impl Encoder for Json {
         if piece.section == 0 && piece.first {
             Self::open(piece, c, out);
         }
-        Self::list(piece, piece.section, !piece.first, out);
+        self.list(piece, piece.section, !piece.first, out);
         if piece.last {
             self.after(piece.section, out);
             if piece.section + 1 == self.sections() {
@@ -324,12 +399,34 @@ impl Encoder for Json {
     fn footer(&self, _: &Layout, out: &mut Vec<u8>) {
         out.extend_from_slice(b"]}\n");
     }
+
+    fn evaluates(&self) -> bool {
+        self.precision == Precision::F32
+    }
+
+    fn segments(&self) -> bool {
+        self.precision == Precision::F64
+    }
 }
 
 /// The documented little-endian binary layout (module docs).
 pub struct Bin {
     /// Whether the pieces carry derivatives.
     pub derivatives: bool,
+    /// f32 samples or the f64 reference.
+    pub precision: Precision,
+}
+
+/// Appends the first `dim` components of the f64 reference positions (or
+/// derivatives) of the piece's samples as little-endian f64.
+fn push_reference(out: &mut Vec<u8>, piece: &Piece<'_>, derivatives: bool) {
+    piece.for_each_sample(|c, segment, t, _| {
+        let s = reference(piece, c, segment);
+        let v: DVec4 = if derivatives { s.velocity(t) } else { s.position(t) };
+        for x in v.to_array().into_iter().take(piece.layout.curves[c].dim) {
+            out.extend_from_slice(&x.to_le_bytes());
+        }
+    });
 }
 
 /// Appends the first `dim` components of every sample as little-endian f32.
@@ -365,7 +462,8 @@ impl Encoder for Bin {
         out.extend_from_slice(BIN_MAGIC);
         out.extend_from_slice(&BIN_VERSION.to_le_bytes());
         out.extend_from_slice(&count.to_le_bytes());
-        out.extend_from_slice(&u32::from(self.derivatives).to_le_bytes());
+        let flags = if self.derivatives { BIN_DERIVATIVES } else { 0 } | if self.precision == Precision::F64 { BIN_F64 } else { 0 };
+        out.extend_from_slice(&flags.to_le_bytes());
         for (i, c) in layout.curves.iter().enumerate() {
             let samples = u32::try_from(c.samples).map_err(|_| too_big(format!("curve {i} has {} samples; the bin format counts them in a u32", c.samples)))?;
             out.extend_from_slice(&(c.dim as u32).to_le_bytes());
@@ -379,6 +477,20 @@ impl Encoder for Bin {
     }
 
     fn piece(&self, piece: &Piece<'_>, out: &mut Vec<u8>) {
+        if self.precision == Precision::F64 {
+            if !piece.whole {
+                push_reference(out, piece, piece.section == 1);
+                return;
+            }
+            for c in piece.curves.clone() {
+                let one = piece.curve(c);
+                push_reference(out, &one, false);
+                if self.derivatives {
+                    push_reference(out, &one, true);
+                }
+            }
+            return;
+        }
         if !piece.whole {
             let dim = piece.layout.curves[piece.curves.start].dim;
             let data = if piece.section == 0 { piece.positions } else { piece.velocities.expect("derivatives were evaluated") };
@@ -393,6 +505,14 @@ impl Encoder for Bin {
                 push_packed(out, &v[start..start + n], dim);
             }
         }
+    }
+
+    fn evaluates(&self) -> bool {
+        self.precision == Precision::F32
+    }
+
+    fn segments(&self) -> bool {
+        self.precision == Precision::F64
     }
 }
 
@@ -560,6 +680,37 @@ impl<'a> Hair<'a> {
         Hair { input, starts, offset }
     }
 
+    /// Where the point at `(segment, t)` of curve `c` lies along its input
+    /// strand: between input points `a` and `b` (indices into the file's
+    /// arrays), at weight `w` toward `b`. Attributes are interpolated
+    /// linearly there.
+    fn place(&self, c: usize, segment: usize, t: f64) -> (usize, usize, f32) {
+        let (offset, wraps) = self.offset;
+        // The fractional index of the sample along the input strand.
+        let n = (self.starts[c + 1] - self.starts[c]) as f64;
+        let mut x = offset as f64 + segment as f64 + t;
+        if wraps && x >= n {
+            x -= n;
+        }
+        let x = x.clamp(0.0, n - 1.0);
+        let i = (x.floor() as usize).min(n as usize - 1);
+        let (a, b) = (self.starts[c] + i, self.starts[c] + (i + 1).min(n as usize - 1));
+        (a, b, (x - i as f64) as f32)
+    }
+
+    /// The strand's width (thickness) at `(segment, t)` of curve `c`:
+    /// interpolated per point, or the file's default.
+    fn width(&self, c: usize, segment: usize, t: f64) -> Option<f32> {
+        let h = self.input?;
+        Some(match &h.thickness {
+            Some(v) => {
+                let (a, b, w) = self.place(c, segment, t);
+                v[a] + (v[b] - v[a]) * w
+            }
+            None => h.default_thickness,
+        })
+    }
+
     /// The attributes present, in file order: (flag, components).
     fn attributes(&self) -> Vec<u32> {
         let Some(h) = self.input else { return Vec::new() };
@@ -613,19 +764,9 @@ impl Encoder for Hair<'_> {
 
     fn trailer(&self, pass: usize, piece: &Piece<'_>, out: &mut Vec<u8>) {
         let Some(h) = self.input else { return };
-        let (offset, wraps) = self.offset;
         let attribute = self.attributes()[pass];
         piece.for_each_sample(|c, segment, t, _| {
-            // The fractional index of the sample along the input strand.
-            let n = (self.starts[c + 1] - self.starts[c]) as f64;
-            let mut x = offset as f64 + segment as f64 + t;
-            if wraps && x >= n {
-                x -= n;
-            }
-            let x = x.clamp(0.0, n - 1.0);
-            let i = (x.floor() as usize).min(n as usize - 1);
-            let (a, b) = (self.starts[c] + i, self.starts[c] + (i + 1).min(n as usize - 1));
-            let w = (x - i as f64) as f32;
+            let (a, b, w) = self.place(c, segment, t);
             let lerp = |p: f32, q: f32| p + (q - p) * w;
             match attribute {
                 THICKNESS_BIT => out.extend_from_slice(&h.thickness.as_ref().map_or(0.0, |v| lerp(v[a], v[b])).to_le_bytes()),
@@ -639,5 +780,261 @@ impl Encoder for Hair<'_> {
                 }
             }
         });
+    }
+}
+
+/// What `usda` output holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum UsdCurves {
+    /// `type = "linear"`: the tessellated samples.
+    Linear,
+    /// `type = "cubic"`, `basis = "bezier"`: each segment's exact Bézier
+    /// control points, consecutive segments sharing their end point
+    /// (`3·segments + 1` per curve). Every kind of splajn is piecewise
+    /// cubic, so this is the curve itself, with no tessellation.
+    Bezier,
+    /// `basis = "catmullRom"`, `wrap = "pinned"`: the input points. Only for
+    /// Catmull–Rom with duplicated ends, which is what USD's pinned
+    /// Catmull–Rom means (each end point repeated once as its phantom).
+    CatmullRom,
+}
+
+/// USD ASCII: one `BasisCurves` prim `/curves` holding every curve, with
+/// `curveVertexCounts`, `points`, the widths of a `.hair` input (its
+/// thickness: per point, or the file's default) and the extent.
+///
+/// The extent bounds the curve itself: the points, and for Catmull–Rom
+/// also the segments' Bézier control points (the curve may leave the hull
+/// of its points), grown by half the largest width as USD does.
+pub struct Usda<'a> {
+    /// What the points are.
+    pub curves: UsdCurves,
+    /// The `.hair` input whose thickness gives the widths (none: no widths).
+    pub hair: Option<Hair<'a>>,
+    /// The bound of what the pieces wrote so far, and their largest width.
+    seen: Mutex<Bound>,
+}
+
+/// An axis-aligned box and the largest width seen.
+#[derive(Debug, Clone, Copy)]
+struct Bound {
+    min: [f32; 3],
+    max: [f32; 3],
+    width: f32,
+}
+
+impl Bound {
+    const EMPTY: Bound = Bound { min: [f32::INFINITY; 3], max: [f32::NEG_INFINITY; 3], width: 0.0 };
+
+    fn add(&mut self, p: [f32; 3]) {
+        for i in 0..3 {
+            self.min[i] = self.min[i].min(p[i]);
+            self.max[i] = self.max[i].max(p[i]);
+        }
+    }
+
+    fn merge(&mut self, o: &Bound) {
+        for i in 0..3 {
+            self.min[i] = self.min[i].min(o.min[i]);
+            self.max[i] = self.max[i].max(o.max[i]);
+        }
+        self.width = self.width.max(o.width);
+    }
+}
+
+/// The first three coordinates (z = 0 for 2-D curves) as f32.
+fn xyz(v: DVec4) -> [f32; 3] {
+    [v.x as f32, v.y as f32, v.z as f32]
+}
+
+/// Appends one array item: a new line for a curve's first, and no comma
+/// before the array's first.
+fn usd_item(out: &mut Vec<u8>, curve: usize, opens_curve: bool) {
+    match (opens_curve, curve) {
+        (true, 0) => out.extend_from_slice(b"\n        "),
+        (true, _) => out.extend_from_slice(b",\n        "),
+        _ => out.extend_from_slice(b", "),
+    }
+}
+
+fn usd_point(out: &mut Vec<u8>, p: [f32; 3]) {
+    out.push(b'(');
+    push_f32(out, p[0]);
+    out.extend_from_slice(b", ");
+    push_f32(out, p[1]);
+    out.extend_from_slice(b", ");
+    push_f32(out, p[2]);
+    out.push(b')');
+}
+
+impl<'a> Usda<'a> {
+    /// The encoder; `hair` gives the widths.
+    #[must_use]
+    pub fn new(curves: UsdCurves, hair: Option<Hair<'a>>) -> Self {
+        Usda { curves, hair: hair.filter(|h| h.input.is_some()), seen: Mutex::new(Bound::EMPTY) }
+    }
+
+    /// Whether the widths are one per point (a trailer pass) rather than
+    /// one for all.
+    fn per_point_widths(&self) -> bool {
+        self.hair.as_ref().and_then(|h| h.input).is_some_and(|h| h.thickness.is_some())
+    }
+
+    /// The points of curve `c`.
+    fn count(&self, layout: &Layout, c: usize) -> u64 {
+        let l = &layout.curves[c];
+        match self.curves {
+            UsdCurves::Linear => l.samples,
+            UsdCurves::Bezier => 3 * l.segments as u64 + 1,
+            UsdCurves::CatmullRom => l.segments as u64 + 1,
+        }
+    }
+
+    fn merge(&self, b: &Bound) {
+        if let Ok(mut seen) = self.seen.lock() {
+            seen.merge(b);
+        }
+    }
+}
+
+impl Encoder for Usda<'_> {
+    fn header(&self, layout: &Layout, out: &mut Vec<u8>) -> io::Result<()> {
+        if let Some(c) = layout.curves.iter().position(|c| c.dim > 3) {
+            return Err(too_big(format!("curve {c} is {}-D; USD points are 3-D", layout.curves[c].dim)));
+        }
+        let (kind, basis, wrap) = match self.curves {
+            UsdCurves::Linear => ("linear", None, "nonperiodic"),
+            UsdCurves::Bezier => ("cubic", Some("bezier"), "nonperiodic"),
+            UsdCurves::CatmullRom => ("cubic", Some("catmullRom"), "pinned"),
+        };
+        if let Ok(mut seen) = self.seen.lock() {
+            *seen = Bound::EMPTY;
+        }
+        out.extend_from_slice(b"#usda 1.0\n(\n    defaultPrim = \"curves\"\n    doc = \"splajn tessellation\"\n)\n\ndef BasisCurves \"curves\"\n{\n");
+        out.extend_from_slice(format!("    uniform token type = \"{kind}\"\n").as_bytes());
+        if let Some(b) = basis {
+            out.extend_from_slice(format!("    uniform token basis = \"{b}\"\n").as_bytes());
+        }
+        out.extend_from_slice(format!("    uniform token wrap = \"{wrap}\"\n    int[] curveVertexCounts = [").as_bytes());
+        for c in 0..layout.curves.len() {
+            let n = self.count(layout, c);
+            if n > i32::MAX as u64 {
+                return Err(too_big(format!("curve {c} has {n} points; USD counts them in an int")));
+            }
+            if c > 0 {
+                out.extend_from_slice(b", ");
+            }
+            push_uint(out, n);
+        }
+        out.extend_from_slice(b"]\n    point3f[] points = [");
+        Ok(())
+    }
+
+    fn piece(&self, piece: &Piece<'_>, out: &mut Vec<u8>) {
+        let mut bound = Bound::EMPTY;
+        let put = |out: &mut Vec<u8>, bound: &mut Bound, curve: usize, opens: bool, p: [f32; 3]| {
+            usd_item(out, curve, opens);
+            usd_point(out, p);
+            bound.add(p);
+        };
+        match self.curves {
+            UsdCurves::Linear => piece.for_each_sample(|c, segment, t, k| {
+                let p = piece.positions[k];
+                put(out, &mut bound, c, segment == 0 && t == 0.0, [p.x, p.y, p.z]);
+            }),
+            UsdCurves::Bezier | UsdCurves::CatmullRom => piece.for_each_row(|c, segment, js, _, _| {
+                // A segment split into parts is written with its first part.
+                if js.start != 0 {
+                    return;
+                }
+                let s = reference(piece, c, segment);
+                let last = segment + 1 == piece.layout.curves[c].segments;
+                let b = s.bezier();
+                if self.curves == UsdCurves::Bezier {
+                    for (i, p) in b.iter().enumerate().take(if last { 4 } else { 3 }) {
+                        put(out, &mut bound, c, segment == 0 && i == 0, xyz(*p));
+                    }
+                } else {
+                    // Segment i of Catmull–Rom is V_{i−1} … V_{i+2}.
+                    put(out, &mut bound, c, segment == 0, xyz(s.geometry[1]));
+                    if last {
+                        put(out, &mut bound, c, false, xyz(s.geometry[2]));
+                    }
+                    for p in b {
+                        bound.add(xyz(p));
+                    }
+                }
+            }),
+        }
+        self.merge(&bound);
+    }
+
+    fn trailers(&self) -> usize {
+        usize::from(self.per_point_widths())
+    }
+
+    fn trailer(&self, _: usize, piece: &Piece<'_>, out: &mut Vec<u8>) {
+        let Some(hair) = &self.hair else { return };
+        if piece.curves.start == 0 && piece.first {
+            out.extend_from_slice(b"\n    ]\n    float[] widths = [");
+        }
+        let mut widest = 0.0f32;
+        let mut put = |out: &mut Vec<u8>, c: usize, opens: bool, segment: usize, t: f64| {
+            let w = hair.width(c, segment, t).unwrap_or(0.0);
+            usd_item(out, c, opens);
+            push_f32(out, w);
+            widest = widest.max(w);
+        };
+        match self.curves {
+            // One per sample ("vertex").
+            UsdCurves::Linear => piece.for_each_sample(|c, segment, t, _| put(out, c, segment == 0 && t == 0.0, segment, t)),
+            // One per segment end ("varying"): at the input points.
+            UsdCurves::Bezier | UsdCurves::CatmullRom => piece.for_each_row(|c, segment, js, n, _| {
+                if js.start == 0 {
+                    put(out, c, segment == 0, segment, 0.0);
+                }
+                if segment + 1 == piece.layout.curves[c].segments && js.end > n {
+                    put(out, c, false, segment, 1.0);
+                }
+            }),
+        }
+        self.merge(&Bound { width: widest, ..Bound::EMPTY });
+    }
+
+    fn footer(&self, layout: &Layout, out: &mut Vec<u8>) {
+        let seen = self.seen.lock().map(|b| *b).unwrap_or(Bound::EMPTY);
+        let interpolation = if self.curves == UsdCurves::Linear { "vertex" } else { "varying" };
+        let mut widest = seen.width;
+        if self.per_point_widths() && !layout.curves.is_empty() {
+            // The first trailer piece closed the points and opened the widths.
+            out.extend_from_slice(format!("\n    ] (\n        interpolation = \"{interpolation}\"\n    )\n").as_bytes());
+        } else {
+            out.extend_from_slice(b"\n    ]\n");
+            if self.per_point_widths() {
+                out.extend_from_slice(b"    float[] widths = []\n");
+            } else if let Some(w) = self.hair.as_ref().and_then(|h| h.input).map(|h| h.default_thickness) {
+                out.extend_from_slice(b"    float[] widths = [");
+                push_f32(out, w);
+                out.extend_from_slice(b"] (\n        interpolation = \"constant\"\n    )\n");
+                widest = w;
+            }
+        }
+        if seen.min[0] <= seen.max[0] {
+            let r = widest / 2.0;
+            out.extend_from_slice(b"    float3[] extent = [");
+            usd_point(out, seen.min.map(|x| x - r));
+            out.extend_from_slice(b", ");
+            usd_point(out, seen.max.map(|x| x + r));
+            out.extend_from_slice(b"]\n");
+        }
+        out.extend_from_slice(b"}\n");
+    }
+
+    fn evaluates(&self) -> bool {
+        self.curves == UsdCurves::Linear
+    }
+
+    fn segments(&self) -> bool {
+        self.curves != UsdCurves::Linear
     }
 }

@@ -7,7 +7,7 @@ use std::io::{self, Write};
 
 use glam::Vec4;
 
-use super::encode::{Bin, Csv, Encoder, Json, Obj, Ply};
+use super::encode::{Bin, Csv, Encoder, Json, Obj, Ply, Precision};
 use crate::batch::{CurveLayout, Layout, Piece, Rows};
 use crate::table::SegmentTable;
 
@@ -68,6 +68,7 @@ impl Tessellation<'_> {
             last: true,
             first_sample: 0,
             rows: Some(rows),
+            segments: None,
             positions: self.positions,
             velocities: self.velocities,
         };
@@ -85,17 +86,17 @@ impl Tessellation<'_> {
 
 /// CSV: `curve,segment,t,x,y[,z[,w]]` and `dx,…` with derivatives.
 pub fn write_csv(w: &mut (impl Write + ?Sized), tess: &Tessellation) -> io::Result<()> {
-    tess.write(&Csv { derivatives: tess.velocities.is_some(), first_curve: 0, columns: 0 }, w)
+    tess.write(&Csv { derivatives: tess.velocities.is_some(), first_curve: 0, columns: 0, precision: Precision::F32 }, w)
 }
 
 /// JSON, one object per curve.
 pub fn write_json(w: &mut (impl Write + ?Sized), tess: &Tessellation) -> io::Result<()> {
-    tess.write(&Json { derivatives: tess.velocities.is_some() }, w)
+    tess.write(&Json { derivatives: tess.velocities.is_some(), precision: Precision::F32 }, w)
 }
 
 /// The documented little-endian binary layout (see [`super::encode`]).
 pub fn write_bin(w: &mut (impl Write + ?Sized), tess: &Tessellation) -> io::Result<()> {
-    tess.write(&Bin { derivatives: tess.velocities.is_some() }, w)
+    tess.write(&Bin { derivatives: tess.velocities.is_some(), precision: Precision::F32 }, w)
 }
 
 /// Binary little-endian PLY, a line strip per curve.
