@@ -33,12 +33,13 @@ RUSTDOCFLAGS="-D warnings" cargo doc --quiet --no-deps --lib
 
 # The Python package (python/): a virtualenv in target/pyenv, the package
 # built into it against this checkout (sharing the build above), then its
-# tests, which compare with the command built above and run
+# tests, which compare with the command built above, read its USD output
+# with the real USD library (usd-core), and run
 # examples/dask_groom.py on a 2-worker LocalCluster.
 TARGET="${CARGO_TARGET_DIR:-$PWD/target}"
 VENV="$TARGET/pyenv"
 [ -x "$VENV/bin/python" ] || "${PYTHON:-python3}" -m venv "$VENV"
-"$VENV/bin/python" -m pip install -q --disable-pip-version-check maturin numpy pytest scipy "dask[distributed]"
+"$VENV/bin/python" -m pip install -q --disable-pip-version-check maturin numpy pytest scipy "dask[distributed]" usd-core
 (cd python && VIRTUAL_ENV="$VENV" PATH="$VENV/bin:$PATH" CARGO_TARGET_DIR="$TARGET" maturin develop --release -q)
 cargo run --release -q --example make_groom -- 20000 16 "$TARGET/py-groom.hair" >/dev/null
 SPLAJN_BIN="$TARGET/release/splajn" SPLAJN_TEST_GROOM="$TARGET/py-groom.hair" "$VENV/bin/python" -m pytest -q -p no:cacheprovider python/tests

@@ -988,7 +988,8 @@ impl Encoder for Usda<'_> {
         match self.curves {
             // One per sample ("vertex").
             UsdCurves::Linear => piece.for_each_sample(|c, segment, t, _| put(out, c, segment == 0 && t == 0.0, segment, t)),
-            // One per segment end ("varying"): at the input points.
+            // One per segment end: at the input points (Catmull–Rom's
+            // vertices, the Bézier curves' varying values).
             UsdCurves::Bezier | UsdCurves::CatmullRom => piece.for_each_row(|c, segment, js, n, _| {
                 if js.start == 0 {
                     put(out, c, segment == 0, segment, 0.0);
@@ -1003,7 +1004,9 @@ impl Encoder for Usda<'_> {
 
     fn footer(&self, layout: &Layout, out: &mut Vec<u8>) {
         let seen = self.seen.lock().map(|b| *b).unwrap_or(Bound::EMPTY);
-        let interpolation = if self.curves == UsdCurves::Linear { "vertex" } else { "varying" };
+        // Widths at the samples or the input points are per vertex; the
+        // Bézier curves' at their segment ends, which USD calls varying.
+        let interpolation = if self.curves == UsdCurves::Bezier { "varying" } else { "vertex" };
         let mut widest = seen.width;
         if self.per_point_widths() && !layout.curves.is_empty() {
             // The first trailer piece closed the points and opened the widths.

@@ -1,0 +1,192 @@
+"""`splajn eval --format usda` read back by the real USD library (the PyPI
+package usd-core): the prim's topology, counts, points, widths and extent,
+for tessellated (linear), exact Bézier and pinned Catmull–Rom curves.
+
+USD's own checks do not compare counts with points, so these tests do,
+against USD's topology functions (`ComputeSegmentCounts`,
+`ComputeVaryingDataSize`) and against splajn's other outputs of the same
+input. The cubic curves are evaluated here, by the textbook Bézier and
+Catmull–Rom formulas, and must pass through splajn's samples.
+"""
+
+import subprocess
+
+import numpy as np
+import pytest
+
+import splajn
+
+# usd-core: a test dependency (pyproject's `test` extra; scripts/test.sh installs it).
+from pxr import Usd, UsdGeom
+
+# The f32 tessellation against cubics evaluated in f64 from f32 control
+# points: each side carries a few f32 roundings of values bounded by the
+# segment's scale (the CPU path's bound in docs/tolerance.md is 32 ulp of
+# the scale), so 64 · 2⁻²⁴ of the scale covers both with room and still
+# fails for any wrong control point or basis by orders of magnitude.
+CUBIC_TOLERANCE = 64 * 2.0**-24
+
+SAMPLES = 8  # `eval`'s default for .hair input
+
+
+def evaluate(splajn_bin, tmp_path, input_path, name, *args):
+    out = tmp_path / name
+    subprocess.run([str(splajn_bin), "eval", str(input_path), "-q", "--backend", "cpu", "-o", str(out), *args], check=True)
+    return out
+
+
+_open_stages = []  # a prim is valid only while its stage lives
+
+
+def open_curves(path):
+    stage = Usd.Stage.Open(str(path))
+    assert stage, f"USD cannot open {path}"
+    _open_stages.append(stage)
+    prim = stage.GetDefaultPrim()
+    assert str(prim.GetPath()) == "/curves"
+    curves = UsdGeom.BasisCurves(prim)
+    assert curves, "the default prim is not a BasisCurves"
+    return curves
+
+
+def topology(curves):
+    t = Usd.TimeCode.Default()
+    counts = np.array(curves.GetCurveVertexCountsAttr().Get())
+    points = np.array(curves.GetPointsAttr().Get(), dtype=np.float32).reshape(-1, 3)
+    # USD's own view of the topology must match the arrays.
+    assert curves.ComputeVertexDataSize(t) == len(points) == counts.sum()
+    return counts, points
+
+
+def widths_of(curves):
+    w = curves.GetWidthsAttr().Get()
+    return None if w is None else np.array(w, dtype=np.float32)
+
+
+def check_extent(curves, points, widths, contains=None):
+    """The authored extent is USD's ComputeExtent of points and widths, or
+    contains it and the box `contains` (for curves that leave the hull of
+    their points)."""
+    got = np.array(curves.GetExtentAttr().Get(), dtype=np.float64)
+    want = np.array(UsdGeom.Curves.ComputeExtent(points.tolist(), [] if widths is None else widths.tolist()), dtype=np.float64)
+    scale = np.abs(want).max()
+    if contains is None:
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-6 * scale)
+    else:
+        assert np.all(got[0] <= want[0] + 1e-6 * scale) and np.all(got[1] >= want[1] - 1e-6 * scale)
+        assert np.all(got[0] <= contains[0] + 1e-6 * scale) and np.all(got[1] >= contains[1] - 1e-6 * scale)
+
+
+@pytest.fixture(scope="module")
+def groom(splajn_bin, groom_path, tmp_path_factory):
+    """The example groom: its strands, and splajn's tessellation of it as
+    .bin (the samples) and .hair (the thickness at each sample)."""
+    tmp = tmp_path_factory.mktemp("usd")
+    hair = splajn.read_hair(groom_path)
+    assert hair["thickness"] is not None, "the example groom has per-point thickness"
+    samples = splajn.read_bin(evaluate(splajn_bin, tmp, groom_path, "groom.bin"))
+    resampled = splajn.read_hair(evaluate(splajn_bin, tmp, groom_path, "groom.hair"))
+    return {"tmp": tmp, "hair": hair, "samples": samples, "thickness": resampled["thickness"]}
+
+
+def test_linear_usda_holds_the_samples_and_the_thickness_as_widths(splajn_bin, groom_path, groom):
+    curves = open_curves(evaluate(splajn_bin, groom["tmp"], groom_path, "linear.usda"))
+    assert curves.GetTypeAttr().Get() == "linear"
+    assert curves.GetWrapAttr().Get() == "nonperiodic"
+    counts, points = topology(curves)
+    samples = groom["samples"]
+    assert counts.tolist() == [len(c["positions"]) for c in samples]
+    # Shortest round-trip text: USD reads back the very f32 samples.
+    assert np.array_equal(points, np.concatenate([c["positions"] for c in samples]))
+    widths = widths_of(curves)
+    assert curves.GetWidthsInterpolation() == "vertex"
+    assert np.array_equal(widths, groom["thickness"])
+    check_extent(curves, points, widths)
+
+
+def test_exact_usda_is_bezier_curves_through_the_samples(splajn_bin, groom_path, groom):
+    curves = open_curves(evaluate(splajn_bin, groom["tmp"], groom_path, "exact.usda", "--usd", "exact"))
+    assert (curves.GetTypeAttr().Get(), curves.GetBasisAttr().Get(), curves.GetWrapAttr().Get()) == ("cubic", "bezier", "nonperiodic")
+    counts, points = topology(curves)
+    samples = groom["samples"]
+    segments = np.array([(len(c["positions"]) - 1) // SAMPLES for c in samples])
+    assert counts.tolist() == (3 * segments + 1).tolist()
+    t = Usd.TimeCode.Default()
+    assert list(curves.ComputeSegmentCounts(t)) == segments.tolist()
+    # Widths at the segment ends: USD's varying size, and the thickness
+    # at those samples of the tessellation.
+    widths = widths_of(curves)
+    assert curves.GetWidthsInterpolation() == "varying"
+    assert len(widths) == curves.ComputeVaryingDataSize(t) == (segments + 1).sum()
+    ends = np.concatenate([np.arange(0, len(c["positions"]), SAMPLES) + start for c, start in zip(samples, np.cumsum([0] + [len(c["positions"]) for c in samples])[:-1])])
+    np.testing.assert_allclose(widths, groom["thickness"][ends], rtol=1e-6)
+    check_extent(curves, points, widths)
+
+    # Each Bézier segment, evaluated here, passes through splajn's samples.
+    u = np.arange(SAMPLES + 1) / SAMPLES
+    basis = np.stack([(1 - u) ** 3, 3 * u * (1 - u) ** 2, 3 * u**2 * (1 - u), u**3], axis=1)
+    at = 0
+    worst = 0.0
+    for c, n in zip(samples, segments):
+        control = points[at : at + 3 * n + 1].astype(np.float64)
+        at += 3 * n + 1
+        for s in range(n):
+            b = control[3 * s : 3 * s + 4]
+            got = basis @ b
+            want = c["positions"][s * SAMPLES : s * SAMPLES + SAMPLES + 1]
+            worst = max(worst, np.abs(got - want).max() / max(np.abs(b).max(), 1e-30))
+    assert worst <= CUBIC_TOLERANCE, worst
+
+
+def test_pinned_catmull_rom_usda_is_the_input_points(splajn_bin, groom_path, groom):
+    curves = open_curves(evaluate(splajn_bin, groom["tmp"], groom_path, "pinned.usda", "--usd", "catmull-rom"))
+    assert (curves.GetTypeAttr().Get(), curves.GetBasisAttr().Get(), curves.GetWrapAttr().Get()) == ("cubic", "catmullRom", "pinned")
+    counts, points = topology(curves)
+    hair = groom["hair"]
+    assert counts.tolist() == hair["strand_points"].tolist()
+    assert np.array_equal(points, hair["points"])
+    t = Usd.TimeCode.Default()
+    # Pinned: one segment between each pair of points.
+    assert list(curves.ComputeSegmentCounts(t)) == (counts - 1).tolist()
+    widths = widths_of(curves)
+    assert curves.GetWidthsInterpolation() == "vertex"
+    assert np.array_equal(widths, hair["thickness"])
+
+    # USD's pinned Catmull–Rom repeats each end point once as its phantom;
+    # evaluated so, the curve passes through splajn's samples.
+    u = np.arange(SAMPLES + 1) / SAMPLES
+    basis = 0.5 * np.stack([-u + 2 * u**2 - u**3, 2 - 5 * u**2 + 3 * u**3, u + 4 * u**2 - 3 * u**3, -(u**2) + u**3], axis=1)
+    at = 0
+    worst = 0.0
+    lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
+    for c, n in zip(groom["samples"], counts):
+        p = points[at : at + n].astype(np.float64)
+        at += n
+        padded = np.concatenate([p[:1], p, p[-1:]])
+        for s in range(n - 1):
+            g = padded[s : s + 4]
+            got = basis @ g
+            want = c["positions"][s * SAMPLES : s * SAMPLES + SAMPLES + 1]
+            worst = max(worst, np.abs(got - want).max() / np.abs(g).max())
+        lo, hi = np.minimum(lo, c["positions"].min(axis=0)), np.maximum(hi, c["positions"].max(axis=0))
+    assert worst <= CUBIC_TOLERANCE, worst
+    # The extent holds the curve, which may leave the hull of its points.
+    r = widths.max() / 2
+    check_extent(curves, points, widths, contains=np.array([lo - r, hi + r]))
+
+
+def test_usda_of_json_curves_has_flat_2d_points_and_no_widths(splajn_bin, tmp_path):
+    from conftest import ROOT
+
+    source = ROOT / "examples" / "curves.json"
+    curves = open_curves(evaluate(splajn_bin, tmp_path, source, "curves.usda"))
+    counts, points = topology(curves)
+    samples = splajn.read_bin(evaluate(splajn_bin, tmp_path, source, "curves.bin"))
+    assert counts.tolist() == [len(c["positions"]) for c in samples]
+    for c, start in zip(samples, np.cumsum([0] + counts.tolist())[:-1]):
+        dim = c["positions"].shape[1]
+        mine = points[start : start + len(c["positions"])]
+        assert np.array_equal(mine[:, :dim], c["positions"])
+        assert np.all(mine[:, dim:] == 0)
+    assert not curves.GetWidthsAttr().HasAuthoredValue()
+    check_extent(curves, points, None)
