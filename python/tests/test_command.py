@@ -108,3 +108,17 @@ def test_the_groom_matches_the_command(run_eval, groom_path):
     h = splajn.read_hair(groom_path)
     t = splajn.tessellate(h["points"], h["strand_points"], "catmull-rom", 8, backend="cpu")
     assert t.positions.tobytes() == b"".join(w["positions"].tobytes() for w in want)
+
+
+def test_read_bin_reads_f64_output_as_float64(run_eval):
+    """`--precision f64` bin files (flag bit 1) read back as float64 arrays
+    near the f32 samples of the same curves (f32's rounding apart)."""
+    spec = {"curves": [{"kind": "hermite", "samples_per_segment": 7, "points": walk(9, 3, 5).tolist()}]}
+    f32 = run_eval(spec, ["--derivatives"])
+    f64 = run_eval(spec, ["--derivatives", "--precision", "f64"])
+    for a, b in zip(f32, f64):
+        for key in ("positions", "derivatives"):
+            assert b[key].dtype == np.float64 and a[key].dtype == np.float32
+            scale = np.abs(b[key]).max()
+            np.testing.assert_allclose(a[key], b[key], rtol=0, atol=32 * 2.0**-24 * scale)
+            assert not np.array_equal(a[key].astype(np.float64), b[key]), "f64 output is not merely widened f32"
