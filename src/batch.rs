@@ -1009,6 +1009,7 @@ fn evaluate_rows<E>(engine: &Engine<'_>, table: &SegmentTable, rows: Range<usize
 mod tests {
     use super::*;
     use crate::cardinal::CardinalEnds;
+    use crate::parametrization::Parametrization;
     use crate::kochanek::{Tcb, TcbParams};
     use crate::tangents::{EndCondition, GlobalEnds};
     use crate::workload::walk;
@@ -1019,10 +1020,10 @@ mod tests {
         let kinds = [
             Spline::CATMULL_ROM,
             Spline::Global(GlobalEnds::both(EndCondition::NotAKnot)),
-            Spline::Cardinal { tension: 0.4, ends: CardinalEnds::Closed },
+            Spline::Cardinal { tension: 0.4, ends: CardinalEnds::Closed, parametrization: Parametrization::Uniform },
             Spline::KochanekBartels { params: TcbParams::Uniform(Tcb::new(0.1, -0.2, 0.3)), ends: CardinalEnds::Relaxed },
             Spline::Global(GlobalEnds::Closed),
-            Spline::Cardinal { tension: -0.5, ends: CardinalEnds::Open },
+            Spline::Cardinal { tension: -0.5, ends: CardinalEnds::Open, parametrization: Parametrization::Uniform },
         ];
         let (mut flat, mut counts, mut specs) = (Vec::new(), Vec::new(), Vec::new());
         for i in 0..60 {

@@ -4,6 +4,7 @@ use glam::DVec4;
 
 use crate::curve::Curve;
 use crate::error::{finite, Result, SplineError};
+use crate::parametrization::Parametrization;
 use crate::points::{Points, Vector};
 use crate::segment::Segment;
 use crate::tangents::global::bessel_tangent;
@@ -16,6 +17,10 @@ pub enum CardinalEnds {
     /// The end points are repeated: `V_{−1} = V_0`, `V_{n+1} = V_n`.
     #[default]
     Duplicate,
+    /// The end points' neighbours are mirrored through them:
+    /// `V_{−1} = 2V_0 − V_1`, `V_{n+1} = 2V_n − V_{n−1}` (three.js's open
+    /// curves); the default end of a non-uniform parametrization.
+    Reflected,
     /// Phantom points that give the end tangents `start` and `end`.
     Clamped {
         /// The tangent at the first point.
@@ -39,6 +44,7 @@ impl CardinalEnds {
         match self {
             CardinalEnds::Open => "open",
             CardinalEnds::Duplicate => "duplicate",
+            CardinalEnds::Reflected => "reflected",
             CardinalEnds::Clamped { .. } => "clamped",
             CardinalEnds::Bessel => "bessel",
             CardinalEnds::Relaxed => "relaxed",
@@ -92,6 +98,7 @@ fn phantom_points(v: &[DVec4], s: f64, tension: f64, ends: &CardinalEnds, dim: u
     Ok(Some(match ends {
         CardinalEnds::Open | CardinalEnds::Closed => return Ok(None),
         CardinalEnds::Duplicate => (v[0], v[n]),
+        CardinalEnds::Reflected => (v[0] * 2.0 - v[1], v[n] * 2.0 - v[n - 1]),
         CardinalEnds::Clamped { .. } | CardinalEnds::Bessel => {
             phantom(ends.name())?;
             let (q0, qn) = ends.end_tangents(v, dim)?.expect("clamped ends have tangents");
@@ -111,7 +118,10 @@ fn phantom_points(v: &[DVec4], s: f64, tension: f64, ends: &CardinalEnds, dim: u
 /// Appends the segments of the cardinal spline of tension `T` through
 /// `points` to `out`: the windows of four of `V_{−1} … V_{n+1}` (or of the
 /// wrapped list for closed ends), without building that list.
-pub(crate) fn cardinal_segments(points: &Points, tension: f64, ends: &CardinalEnds, out: &mut Vec<Segment>) -> Result<()> {
+pub(crate) fn cardinal_segments(points: &Points, tension: f64, ends: &CardinalEnds, parametrization: Parametrization, out: &mut Vec<Segment>) -> Result<()> {
+    if !parametrization.is_uniform() {
+        return nonuniform_segments(points, tension, ends, parametrization, out);
+    }
     let s = scale_of_tension(tension)?;
     points.require("a cardinal spline with these ends", ends.min_points())?;
     let v = points.as_slice();
@@ -128,6 +138,91 @@ pub(crate) fn cardinal_segments(points: &Points, tension: f64, ends: &CardinalEn
         }
     }
     Ok(())
+}
+
+/// The derivative in `u` at `V_i` of the non-uniform Catmull–Rom spline,
+/// from its neighbours and the knot spacings `Δ_{i−1}` (before) and `Δ_i`
+/// (after) (docs/math.md#non-uniform-parametrization); `(V_{i+1} − V_{i−1})/2`
+/// when both are 1.
+fn catmull_rom_derivative(prev: DVec4, v: DVec4, next: DVec4, before: f64, after: f64) -> DVec4 {
+    (v - prev) / before - (next - prev) / (before + after) + (next - v) / after
+}
+
+/// The cardinal spline of tension `T` under a non-uniform parametrization
+/// (docs/math.md#non-uniform-parametrization): segment `i` is the Hermite
+/// segment from `V_i` to `V_{i+1}` with tangents `Δ_i m_i` and
+/// `Δ_i m_{i+1}`, `m_i = (1 − T) d_i` in `u` at the interior points and the
+/// ends' derivative at the end points. With every `Δ = 1` it is the
+/// uniform spline of the same ends.
+fn nonuniform_segments(points: &Points, tension: f64, ends: &CardinalEnds, parametrization: Parametrization, out: &mut Vec<Segment>) -> Result<()> {
+    let k = 2.0 * scale_of_tension(tension)?;
+    if *ends == CardinalEnds::Duplicate {
+        return Err(SplineError::NonUniformEnds { ends: ends.name() });
+    }
+    points.require("a cardinal spline with these ends", ends.min_points())?;
+    let v = points.as_slice();
+    let len = v.len();
+    let closed = *ends == CardinalEnds::Closed;
+    // Δ_i of chord i (V_i → V_{i+1}, wrapping on closed curves).
+    let chords = if closed { len } else { len - 1 };
+    let mut delta = Vec::with_capacity(chords);
+    for i in 0..chords {
+        delta.push(parametrization.spacing(v[i], v[(i + 1) % len], i)?);
+    }
+    let interior = |i: usize| -> DVec4 {
+        let (p, b) = if i == 0 { (v[len - 1], delta[chords - 1]) } else { (v[i - 1], delta[i - 1]) };
+        let (q, a) = if i + 1 == len { (v[0], delta[len - 1]) } else { (v[i + 1], delta[i]) };
+        catmull_rom_derivative(p, v[i], q, b, a) * k
+    };
+    // The derivative in u at every point.
+    let mut d: Vec<DVec4> = (0..len).map(|i| if closed || (1..len - 1).contains(&i) { interior(i) } else { DVec4::ZERO }).collect();
+    let n = len - 1;
+    match ends {
+        CardinalEnds::Open | CardinalEnds::Closed => {}
+        CardinalEnds::Reflected => {
+            // The mirrored neighbour is as far from the end as the real one.
+            d[0] = catmull_rom_derivative(v[0] * 2.0 - v[1], v[0], v[1], delta[0], delta[0]) * k;
+            d[n] = catmull_rom_derivative(v[n - 1], v[n], v[n] * 2.0 - v[n - 1], delta[n - 1], delta[n - 1]) * k;
+        }
+        CardinalEnds::Clamped { .. } => {
+            let (q0, qn) = ends.end_tangents(v, points.dim())?.expect("clamped ends have tangents");
+            (d[0], d[n]) = (q0, qn);
+        }
+        CardinalEnds::Bessel => {
+            (d[0], d[n]) = (parabola_end_derivative(v, &delta, true), parabola_end_derivative(v, &delta, false));
+        }
+        CardinalEnds::Relaxed => {
+            // p'' = 0 at the ends: in t, m_0 = (3(V_1 − V_0) − m_1)/2.
+            d[0] = ((v[1] - v[0]) * 3.0 - d[1] * delta[0]) / (2.0 * delta[0]);
+            d[n] = ((v[n] - v[n - 1]) * 3.0 - d[n - 1] * delta[n - 1]) / (2.0 * delta[n - 1]);
+        }
+        CardinalEnds::Duplicate => unreachable!("refused above"),
+    }
+    let segment = |i: usize| {
+        let j = (i + 1) % len;
+        Segment::hermite(v[i], v[j], d[i] * delta[i], d[j] * delta[i])
+    };
+    match ends {
+        CardinalEnds::Open => out.extend((1..n - 1).map(segment)),
+        CardinalEnds::Closed => out.extend((0..len).map(segment)),
+        _ => out.extend((0..n).map(segment)),
+    }
+    Ok(())
+}
+
+/// The Bessel end derivative under non-uniform knots: the derivative in
+/// `u` at the end of the parabola through the three end points at their
+/// knots (the chord for two points).
+fn parabola_end_derivative(v: &[DVec4], delta: &[f64], start: bool) -> DVec4 {
+    let n = v.len() - 1;
+    if n == 1 {
+        return (v[1] - v[0]) / delta[0];
+    }
+    // Points a (the end), b, c moving inwards, spacings h0 = |ab|, h1 = |bc|;
+    // at the far end u runs the other way, which flips the sign.
+    let (a, b, c, h0, h1, sign) = if start { (v[0], v[1], v[2], delta[0], delta[1], 1.0) } else { (v[n], v[n - 1], v[n - 2], delta[n - 1], delta[n - 2], -1.0) };
+    let h = h0 + h1;
+    (a * (-(2.0 * h0 + h1) / (h0 * h)) + b * (h / (h0 * h1)) - c * (h0 / (h1 * h))) * sign
 }
 
 impl Curve {
@@ -152,8 +247,25 @@ impl Curve {
     /// # Ok::<(), splajn::SplineError>(())
     /// ```
     pub fn cardinal(points: &Points, tension: f64, ends: CardinalEnds) -> Result<Curve> {
+        Self::cardinal_with(points, tension, ends, Parametrization::Uniform)
+    }
+
+    /// The cardinal spline of tension `T` under `parametrization`
+    /// (docs/math.md#non-uniform-parametrization): centripetal or chordal
+    /// Catmull–Rom for `T = 0`. Non-uniform spacing refuses duplicated
+    /// ends (use [`CardinalEnds::Reflected`]) and coincident consecutive
+    /// points.
+    ///
+    /// ```
+    /// use splajn::{CardinalEnds, Curve, Parametrization, Points};
+    /// let p = Points::new(&[[0.0, 0.0], [1.0, 1.0], [1.1, 1.0], [3.0, 0.0]])?;
+    /// let c = Curve::cardinal_with(&p, 0.0, CardinalEnds::Reflected, Parametrization::CENTRIPETAL)?;
+    /// assert_eq!(c.segment_count(), 3);
+    /// # Ok::<(), splajn::SplineError>(())
+    /// ```
+    pub fn cardinal_with(points: &Points, tension: f64, ends: CardinalEnds, parametrization: Parametrization) -> Result<Curve> {
         let mut segments = Vec::new();
-        cardinal_segments(points, tension, &ends, &mut segments)?;
+        cardinal_segments(points, tension, &ends, parametrization, &mut segments)?;
         Curve::checked(points.dim(), segments)
     }
 
@@ -168,5 +280,35 @@ impl Curve {
     /// ```
     pub fn catmull_rom(points: &Points, ends: CardinalEnds) -> Result<Curve> {
         Self::cardinal(points, 0.0, ends)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The non-uniform construction with every `Δ = 1` (α = 0 forced
+    /// through it) is the uniform spline of the same ends and tension: one
+    /// formula for both, checked where the uniform path's phantom points
+    /// and the non-uniform path's end derivatives meet.
+    #[test]
+    fn nonuniform_construction_with_unit_spacing_is_the_uniform_spline() {
+        let p = Points::new(&[[0.0, 0.0], [1.0, 2.0], [3.0, 2.5], [4.0, 0.5], [6.0, 1.0], [7.0, 3.0]]).unwrap();
+        let clamped = CardinalEnds::Clamped { start: [1.0, -2.0].into(), end: [0.5, 3.0].into() };
+        for ends in [CardinalEnds::Open, CardinalEnds::Reflected, clamped, CardinalEnds::Bessel, CardinalEnds::Relaxed, CardinalEnds::Closed] {
+            for tension in [0.0, 0.4, -0.7] {
+                let mut uniform = Vec::new();
+                cardinal_segments(&p, tension, &ends, Parametrization::Uniform, &mut uniform).unwrap();
+                let mut unit = Vec::new();
+                nonuniform_segments(&p, tension, &ends, Parametrization::Alpha(0.0), &mut unit).unwrap();
+                assert_eq!(uniform.len(), unit.len(), "{ends:?}");
+                for (i, (a, b)) in uniform.iter().zip(&unit).enumerate() {
+                    for t in [0.0, 0.3, 0.5, 1.0] {
+                        assert!(a.position(t).abs_diff_eq(b.position(t), 1e-12), "{ends:?} T = {tension} segment {i} t = {t}");
+                        assert!(a.velocity(t).abs_diff_eq(b.velocity(t), 1e-12), "{ends:?} T = {tension} segment {i} t = {t}");
+                    }
+                }
+            }
+        }
     }
 }

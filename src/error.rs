@@ -66,6 +66,27 @@ pub enum SplineError {
         /// The scale coefficient `s = (1 − T)/2`.
         s: f64,
     },
+    /// A parametrization exponent outside `[0, 1]`.
+    #[error("the parametrization exponent alpha = {alpha} must lie in [0, 1] (0 uniform, 0.5 centripetal, 1 chordal)")]
+    BadAlpha {
+        /// The exponent.
+        alpha: f64,
+    },
+    /// Consecutive points with no distance between them, which a
+    /// non-uniform parametrization cannot space.
+    #[error("points {point} and {} coincide, so a non-uniform parametrization (alpha = {alpha}) gives them no parameter interval; remove the repeated point", point + 1)]
+    CoincidentPoints {
+        /// Index of the first of the two points (the second wraps to 0 on closed curves).
+        point: usize,
+        /// The exponent.
+        alpha: f64,
+    },
+    /// Ends that a non-uniform parametrization cannot space.
+    #[error("{ends} ends repeat the end points, which a non-uniform parametrization cannot space; use reflected ends")]
+    NonUniformEnds {
+        /// The ends.
+        ends: &'static str,
+    },
     /// The tangent system has no unique solution (docs/math.md#solving).
     #[error("the tangent system is singular: {reason}")]
     Singular {

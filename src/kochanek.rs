@@ -117,12 +117,24 @@ pub(crate) fn kochanek_segments(points: &Points, params: &TcbParams, ends: &Card
     let v = points.as_slice();
     let n = v.len() - 1;
     let len = v.len();
-    // Neighbours of V_i: wrapped for closed ends, duplicated otherwise
-    // (the duplicated neighbour of an end is replaced below for the
-    // clamped and relaxed ends, and never used for open ends).
+    // Neighbours of V_i: wrapped for closed ends, reflected for reflected
+    // ends, duplicated otherwise (the duplicated neighbour of an end is
+    // replaced below for the clamped and relaxed ends, and never used for
+    // open ends).
     let closed = *ends == CardinalEnds::Closed;
-    let prev = |i: usize| if i == 0 { if closed { v[n] } else { v[0] } } else { v[i - 1] };
-    let next = |i: usize| if i == n { if closed { v[0] } else { v[n] } } else { v[i + 1] };
+    let reflected = *ends == CardinalEnds::Reflected;
+    let prev = |i: usize| match i {
+        0 if closed => v[n],
+        0 if reflected => v[0] * 2.0 - v[1],
+        0 => v[0],
+        _ => v[i - 1],
+    };
+    let next = |i: usize| match i {
+        _ if i < n => v[i + 1],
+        _ if closed => v[0],
+        _ if reflected => v[n] * 2.0 - v[n - 1],
+        _ => v[n],
+    };
     let outgoing = |i: usize| params.at(i).outgoing(prev(i), v[i], next(i));
     let incoming = |i: usize| params.at(i).incoming(prev(i), v[i], next(i));
     let seg = |i: usize, j: usize| Segment::hermite(v[i], v[j], outgoing(i), incoming(j));

@@ -40,6 +40,7 @@ pub mod io;
 pub mod kochanek;
 #[cfg(feature = "cli")]
 pub mod plot;
+pub mod parametrization;
 pub mod points;
 pub mod sampling;
 pub mod segment;
@@ -55,6 +56,7 @@ pub use error::{Result, SplineError};
 #[cfg(feature = "gpu")]
 pub use evaluator::Evaluator;
 pub use kochanek::{Tcb, TcbParams};
+pub use parametrization::Parametrization;
 pub use points::{IntoPoint, Points, Vector};
 pub use sampling::Sampling;
 pub use segment::Segment;

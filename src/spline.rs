@@ -6,6 +6,7 @@ use crate::cardinal::{cardinal_segments, CardinalEnds};
 use crate::curve::{check_segments, Curve};
 use crate::error::Result;
 use crate::kochanek::{kochanek_segments, TcbParams};
+use crate::parametrization::Parametrization;
 use crate::points::{Points, Vector};
 use crate::segment::Segment;
 use crate::tangents::global::global_segments;
@@ -30,6 +31,8 @@ pub enum Spline {
         tension: f64,
         /// The ends.
         ends: CardinalEnds,
+        /// The knot spacing (docs/math.md#non-uniform-parametrization).
+        parametrization: Parametrization,
     },
     /// The Kochanek–Bartels spline ([`Curve::kochanek_bartels`]).
     KochanekBartels {
@@ -48,7 +51,10 @@ pub(crate) struct Workspace {
 
 impl Spline {
     /// Catmull–Rom with duplicated ends, the common choice for hair.
-    pub const CATMULL_ROM: Spline = Spline::Cardinal { tension: 0.0, ends: CardinalEnds::Duplicate };
+    pub const CATMULL_ROM: Spline = Spline::Cardinal { tension: 0.0, ends: CardinalEnds::Duplicate, parametrization: Parametrization::Uniform };
+
+    /// Centripetal Catmull–Rom with reflected ends, three.js's default.
+    pub const CENTRIPETAL_CATMULL_ROM: Spline = Spline::Cardinal { tension: 0.0, ends: CardinalEnds::Reflected, parametrization: Parametrization::CENTRIPETAL };
 
     /// The number of segments a curve of `points` points gets (0 where the
     /// construction needs more points; building such a curve fails).
@@ -81,7 +87,7 @@ impl Spline {
         match self {
             Spline::Global(ends) => global_segments(points, ends, &mut ws.tangents, out),
             Spline::Local { r0, r1 } => local_segments(points, *r0, *r1, LOCAL_GROWTH_LIMIT, out),
-            Spline::Cardinal { tension, ends } => cardinal_segments(points, *tension, ends, out),
+            Spline::Cardinal { tension, ends, parametrization } => cardinal_segments(points, *tension, ends, *parametrization, out),
             Spline::KochanekBartels { params, ends } => kochanek_segments(points, params, ends, out),
         }
     }
@@ -105,7 +111,7 @@ mod tests {
             Spline::Local { r0: [1.0, 0.0].into(), r1: [0.0, 1.0].into() },
         ];
         for e in ends {
-            kinds.push(Spline::Cardinal { tension: 0.3, ends: e });
+            kinds.push(Spline::Cardinal { tension: 0.3, ends: e, parametrization: Parametrization::Uniform });
             kinds.push(Spline::KochanekBartels { params: TcbParams::Uniform(Tcb::new(0.1, 0.2, 0.3)), ends: e });
         }
         for n in 4..9 {

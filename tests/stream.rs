@@ -9,16 +9,16 @@ use splajn::io::hair::HairFile;
 use splajn::io::output::Tessellation;
 use splajn::table::SegmentTable;
 use splajn::workload::walk;
-use splajn::{cpu, CardinalEnds, Curve, EndCondition, GlobalEnds, Points, Sampling, Spline, Tcb, TcbParams};
+use splajn::{cpu, CardinalEnds, Curve, EndCondition, GlobalEnds, Parametrization, Points, Sampling, Spline, Tcb, TcbParams};
 
 /// Strands of every kind, a few long, 3-D, with per-point attributes.
 fn strands() -> (Vec<f32>, Vec<u32>, Vec<Spec>) {
     let kinds = [
         Spline::CATMULL_ROM,
         Spline::Global(GlobalEnds::both(EndCondition::NotAKnot)),
-        Spline::Cardinal { tension: 0.4, ends: CardinalEnds::Closed },
+        Spline::Cardinal { tension: 0.4, ends: CardinalEnds::Closed, parametrization: Parametrization::Uniform },
         Spline::KochanekBartels { params: TcbParams::Uniform(Tcb::new(0.1, -0.2, 0.3)), ends: CardinalEnds::Relaxed },
-        Spline::Cardinal { tension: -0.5, ends: CardinalEnds::Open },
+        Spline::Cardinal { tension: -0.5, ends: CardinalEnds::Open, parametrization: Parametrization::Uniform },
     ];
     let (mut flat, mut counts, mut specs) = (Vec::new(), Vec::new(), Vec::new());
     for i in 0..40 {

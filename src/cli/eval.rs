@@ -9,7 +9,7 @@ use splajn::gpu::{adapters, GpuContext, GpuOptions};
 use splajn::io::encode::{self, Encoder, Precision, UsdCurves};
 use splajn::io::hair::HairFile;
 use splajn::io::rows::PointRows;
-use splajn::io::spec::{self, CurveSpec, EndSpec, EndsSpec, Kind, OneOrMany, Periodic, SpecCurves};
+use splajn::io::spec::{self, CurveSpec, EndSpec, EndsSpec, Kind, OneOrMany, ParametrizationSpec, Periodic, SpecCurves};
 use splajn::table::SegmentTable;
 use splajn::{cpu, Curve, Sampling, Spline};
 use glam::Vec4;
@@ -67,7 +67,10 @@ pub struct EvalArgs {
     /// HAIR input: continuity (kochanek-bartels).
     #[arg(long)]
     pub continuity: Option<f64>,
-    /// HAIR input: ends of cardinal, catmull-rom, kochanek-bartels (open, duplicate, relaxed, bessel).
+    /// HAIR input: knot spacing of cardinal and catmull-rom (uniform, centripetal, chordal, or the exponent alpha in [0, 1]).
+    #[arg(long)]
+    pub parametrization: Option<String>,
+    /// HAIR input: ends of cardinal, catmull-rom, kochanek-bartels (open, duplicate, reflected, relaxed, bessel).
     #[arg(long)]
     pub ends: Option<String>,
     /// HAIR input: start condition of hermite (natural, quadratic, not-a-knot, bessel).
@@ -150,6 +153,14 @@ fn named<T: serde::de::DeserializeOwned>(flag: &str, value: &str) -> Result<T, F
     serde_json::from_value(serde_json::Value::String(value.to_string())).map_err(|_| Failure(format!("--{flag} {value:?} is not one of the accepted values")))
 }
 
+/// `--parametrization`: a name, or the exponent alpha.
+fn parametrization(value: &str) -> Result<ParametrizationSpec, Failure> {
+    match value.parse::<f64>() {
+        Ok(alpha) => Ok(ParametrizationSpec::Alpha(alpha)),
+        Err(_) => named("parametrization", value),
+    }
+}
+
 fn hair_template(a: &EvalArgs) -> Result<CurveSpec, Failure> {
     let kind = match a.kind {
         KindArg::Hermite => Kind::Hermite,
@@ -172,6 +183,7 @@ fn hair_template(a: &EvalArgs) -> Result<CurveSpec, Failure> {
         bias: a.bias.map(OneOrMany::One),
         continuity: a.continuity.map(OneOrMany::One),
         ends: a.ends.as_deref().map(|s| named::<EndsSpec>("ends", s)).transpose()?,
+        parametrization: a.parametrization.as_deref().map(parametrization).transpose()?,
     })
 }
 

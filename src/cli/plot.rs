@@ -115,6 +115,7 @@ pub fn curves_picture(input: &std::path::Path, title: Option<&str>) -> Result<St
         bias: None,
         continuity: None,
         ends: None,
+        parametrization: None,
         start: None,
         end: None,
         closed: false,

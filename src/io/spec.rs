@@ -19,6 +19,7 @@ use crate::cardinal::CardinalEnds;
 use crate::curve::Curve;
 use crate::error::SplineError;
 use crate::kochanek::{Tcb, TcbParams};
+use crate::parametrization::Parametrization;
 use crate::points::{Points, Vector};
 use super::rows::PointRows;
 use crate::sampling::Sampling;
@@ -80,6 +81,8 @@ pub enum EndsSpec {
     Open,
     /// The end points are repeated as phantoms.
     Duplicate,
+    /// The end points' neighbours mirrored through them as phantoms.
+    Reflected,
     /// Phantom points that make the second derivative vanish at the ends.
     Relaxed,
     /// Phantom points that give the Bessel end tangents.
@@ -92,6 +95,34 @@ pub enum EndsSpec {
         /// The tangent at the last point.
         end: Vec<f64>,
     },
+}
+
+/// The knot spacing of cardinal and Catmull–Rom splines
+/// (docs/math.md#non-uniform-parametrization).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub enum ParametrizationSpec {
+    /// `Δ = 1`.
+    Uniform,
+    /// `Δ_i = |V_{i+1} − V_i|`.
+    Chordal,
+    /// `Δ_i = |V_{i+1} − V_i|^½`.
+    Centripetal,
+    /// `Δ_i = |V_{i+1} − V_i|^alpha`, `0 ≤ alpha ≤ 1`.
+    Alpha(f64),
+}
+
+impl ParametrizationSpec {
+    /// The math's parametrization.
+    #[must_use]
+    pub fn to_parametrization(&self) -> Parametrization {
+        match self {
+            ParametrizationSpec::Uniform => Parametrization::Uniform,
+            ParametrizationSpec::Chordal => Parametrization::CHORDAL,
+            ParametrizationSpec::Centripetal => Parametrization::CENTRIPETAL,
+            ParametrizationSpec::Alpha(a) => Parametrization::Alpha(*a),
+        }
+    }
 }
 
 /// The periodic conditions of the global spline.
@@ -151,9 +182,13 @@ pub struct CurveSpec {
     /// Kochanek–Bartels: continuity (default 0).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub continuity: Option<OneOrMany>,
-    /// Cardinal, Catmull–Rom and Kochanek–Bartels: the ends (default duplicate).
+    /// Cardinal, Catmull–Rom and Kochanek–Bartels: the ends (default
+    /// duplicate; reflected under a non-uniform parametrization).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ends: Option<EndsSpec>,
+    /// Cardinal and Catmull–Rom: the knot spacing (default uniform).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub parametrization: Option<ParametrizationSpec>,
 }
 
 /// A struct of the contract read from a JSON object's entries.
@@ -268,6 +303,7 @@ impl EndsSpec {
         Ok(match self {
             EndsSpec::Open => CardinalEnds::Open,
             EndsSpec::Duplicate => CardinalEnds::Duplicate,
+            EndsSpec::Reflected => CardinalEnds::Reflected,
             EndsSpec::Relaxed => CardinalEnds::Relaxed,
             EndsSpec::Bessel => CardinalEnds::Bessel,
             EndsSpec::Clamped { start, end } => CardinalEnds::Clamped { start: vector(start)?, end: vector(end)? },
@@ -322,7 +358,12 @@ impl CurveSpec {
             ("bias", self.bias.is_some() && self.kind != Kind::KochanekBartels),
             ("continuity", self.continuity.is_some() && self.kind != Kind::KochanekBartels),
             ("closed", self.closed && self.kind == Kind::HermiteLocal),
+            ("parametrization", self.parametrization.is_some() && !shaped),
         ];
+        if self.kind == Kind::KochanekBartels && self.parametrization.as_ref().is_some_and(|p| !p.to_parametrization().is_uniform()) {
+            // No standard non-uniform form of the TCB tangents to follow.
+            return Err(field("kochanek-bartels has no standard non-uniform form, so \"parametrization\" must be uniform; centripetal or chordal spacing is for catmull-rom and cardinal".into()));
+        }
         if let Some((name, _)) = misplaced.iter().find(|(_, bad)| *bad) {
             return Err(field(format!("\"{name}\" does not apply to kind {:?}", kind_name(self.kind))));
         }
@@ -334,7 +375,9 @@ impl CurveSpec {
                 }
             }
         }
-        let ends = || self.ends.clone().unwrap_or(EndsSpec::Duplicate).to_ends(self.closed);
+        let parametrization = self.parametrization.as_ref().map_or(Parametrization::Uniform, ParametrizationSpec::to_parametrization);
+        let default_ends = if parametrization.is_uniform() { EndsSpec::Duplicate } else { EndsSpec::Reflected };
+        let ends = || self.ends.clone().unwrap_or(default_ends.clone()).to_ends(self.closed);
         let spline = match self.kind {
             Kind::Hermite => Spline::Global(match (self.periodic, self.closed) {
                 (Some(_), true) => return Err(field("\"closed\" and \"periodic\" exclude each other".into())),
@@ -361,9 +404,9 @@ impl CurveSpec {
                     Some(OneOrMany::One(t)) => *t,
                     Some(OneOrMany::Many(_)) => return Err(field("a cardinal spline takes one \"tension\" (per-point values are for kochanek-bartels)".into())),
                 };
-                Spline::Cardinal { tension, ends: ends().map_err(wrap)? }
+                Spline::Cardinal { tension, ends: ends().map_err(wrap)?, parametrization }
             }
-            Kind::CatmullRom => Spline::Cardinal { tension: 0.0, ends: ends().map_err(wrap)? },
+            Kind::CatmullRom => Spline::Cardinal { tension: 0.0, ends: ends().map_err(wrap)?, parametrization },
             Kind::KochanekBartels => {
                 let zero = OneOrMany::One(0.0);
                 let (t, b, c) = (

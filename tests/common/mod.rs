@@ -43,7 +43,7 @@ pub fn scale_of(p: &[DVec4]) -> f64 {
     p.iter().map(|v| v.abs().max_element()).fold(1.0, f64::max)
 }
 
-use splajn::{CardinalEnds, Curve, EndCondition, GlobalEnds, Tcb, TcbParams, Vector};
+use splajn::{CardinalEnds, Curve, EndCondition, GlobalEnds, Parametrization, Tcb, TcbParams, Vector};
 
 /// One curve of every kind and end condition of docs/math.md, with random
 /// points of the given width and coordinate scale, offset by `center`.
@@ -86,12 +86,20 @@ pub fn every_kind(r: &mut Rng, dim: usize, n: usize, scale: f64, center: f64) ->
             CardinalEnds::Bessel,
             CardinalEnds::Relaxed,
             CardinalEnds::Closed,
+            CardinalEnds::Reflected,
         ]
     };
     for e in ends(r) {
         for tension in [0.0, 0.5, -0.8] {
             let p = shifted(r);
             out.push(Curve::cardinal(&p, tension, e).unwrap());
+        }
+        // Centripetal and chordal (every end but duplicate, which they refuse).
+        if e != CardinalEnds::Duplicate {
+            for (tension, alpha) in [(0.0, 0.5), (0.3, 1.0)] {
+                let p = shifted(r);
+                out.push(Curve::cardinal_with(&p, tension, e, Parametrization::Alpha(alpha)).unwrap());
+            }
         }
         let p = shifted(r);
         let tcb = TcbParams::PerPoint((0..n).map(|_| Tcb::new(r.range(-1.0, 1.0), r.range(-1.0, 1.0), r.range(-1.0, 1.0))).collect());

@@ -1,0 +1,71 @@
+//! How a curve's parameter `u` is spaced along its points
+//! (docs/math.md#non-uniform-parametrization): uniform, `u_{i+1} − u_i = 1`,
+//! or `Δ_i = |V_{i+1} − V_i|^α`, chordal for `α = 1` and centripetal for
+//! `α = ½` (centripetal Catmull–Rom has no cusps or self-intersections
+//! within a segment; Yuksel, Schaefer and Keyser 2011).
+//!
+//! A segment still runs on `t ∈ [0, 1]`: segment `i` is the Hermite
+//! segment whose tangents are `Δ_i` times the derivatives in `u` at its
+//! ends, so the GPU and CPU evaluators need nothing new.
+
+use glam::DVec4;
+
+use crate::error::{Result, SplineError};
+
+/// The spacing of a curve's knots.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum Parametrization {
+    /// `Δ_i = 1`.
+    #[default]
+    Uniform,
+    /// `Δ_i = |V_{i+1} − V_i|^α` with `0 ≤ α ≤ 1` (0 is uniform).
+    Alpha(f64),
+}
+
+impl Parametrization {
+    /// `α = ½`.
+    pub const CENTRIPETAL: Parametrization = Parametrization::Alpha(0.5);
+    /// `α = 1`: the knots are the chord lengths.
+    pub const CHORDAL: Parametrization = Parametrization::Alpha(1.0);
+
+    /// The exponent `α` (0 for uniform).
+    #[must_use]
+    pub fn alpha(&self) -> f64 {
+        match self {
+            Parametrization::Uniform => 0.0,
+            Parametrization::Alpha(a) => *a,
+        }
+    }
+
+    /// Whether every `Δ_i` is 1.
+    #[must_use]
+    pub fn is_uniform(&self) -> bool {
+        self.alpha() == 0.0
+    }
+
+    /// Checks `0 ≤ α ≤ 1`.
+    pub(crate) fn check(&self) -> Result<f64> {
+        let alpha = self.alpha();
+        if (0.0..=1.0).contains(&alpha) {
+            Ok(alpha)
+        } else {
+            Err(SplineError::BadAlpha { alpha })
+        }
+    }
+
+    /// The knot spacing `Δ` between point `i` at `a` and the next at `b`;
+    /// coincident points have none under a non-uniform parametrization.
+    pub(crate) fn spacing(&self, a: DVec4, b: DVec4, i: usize) -> Result<f64> {
+        let alpha = self.check()?;
+        if alpha == 0.0 {
+            return Ok(1.0);
+        }
+        let chord = (b - a).length();
+        let delta = chord.powf(alpha);
+        if delta > 0.0 && delta.is_finite() {
+            Ok(delta)
+        } else {
+            Err(SplineError::CoincidentPoints { point: i, alpha })
+        }
+    }
+}

@@ -1,0 +1,149 @@
+//! Non-uniform parametrization (docs/math.md#non-uniform-parametrization):
+//! centripetal, chordal and uniform Catmull–Rom against three.js's
+//! CatmullRomCurve3, the continuity it promises, and its refusals.
+
+use glam::DVec4;
+use splajn::io::spec;
+use splajn::{CardinalEnds, Curve, Parametrization, Points, Sampling, SplineError};
+
+/// three.js evaluates the same non-uniform Hermite form in f64 (JS
+/// numbers): the two sides differ only in the order of f64 operations, a
+/// few ulp of the curve's scale.
+const F64_TOLERANCE: f64 = 1e-12;
+
+fn points(rows: &[Vec<f64>]) -> Points {
+    Points::from_rows(rows).unwrap()
+}
+
+#[test]
+fn centripetal_chordal_and_uniform_catmull_rom_match_threejs() {
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/threejs_catmull_rom.json")).unwrap();
+    let fixture: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let cases = fixture["cases"].as_array().unwrap();
+    assert_eq!(cases.len(), 24);
+    for case in cases {
+        let rows: Vec<Vec<f64>> = serde_json::from_value(case["points"].clone()).unwrap();
+        let want: Vec<Vec<f64>> = serde_json::from_value(case["samples"].clone()).unwrap();
+        let closed = case["closed"].as_bool().unwrap();
+        // three.js's open curves extrapolate their ends: reflected.
+        let ends = if closed { CardinalEnds::Closed } else { CardinalEnds::Reflected };
+        // three.js's tension τ scales the chord: τ = s = (1 − T)/2.
+        let (tension, parametrization) = match case["type"].as_str().unwrap() {
+            "centripetal" => (0.0, Parametrization::CENTRIPETAL),
+            "chordal" => (0.0, Parametrization::CHORDAL),
+            _ => (1.0 - 2.0 * case["tension"].as_f64().unwrap(), Parametrization::Uniform),
+        };
+        let curve = Curve::cardinal_with(&points(&rows), tension, ends, parametrization).unwrap();
+        let (got, _) = curve.sample(Sampling::uniform(case["samples_per_segment"].as_u64().unwrap() as u32).unwrap()).unwrap();
+        assert_eq!(got.len(), want.len(), "{case:?}");
+        let scale = rows.iter().flatten().fold(1.0f64, |m, x| m.max(x.abs()));
+        for (k, (g, w)) in got.iter().zip(&want).enumerate() {
+            for d in 0..3 {
+                assert!((g[d] - w[d]).abs() <= F64_TOLERANCE * scale, "{} {} closed={closed} sample {k}: {g:?} vs {w:?}", case["name"], case["type"]);
+            }
+        }
+    }
+}
+
+/// The derivative in `u` is continuous at every joint: segment `i`'s
+/// tangents are `Δ_i` times it, so `p'(1)/Δ_i` of one segment is `p'(0)/Δ_{i+1}`
+/// of the next.
+#[test]
+fn nonuniform_segments_are_c1_in_u() {
+    let rows: Vec<Vec<f64>> = vec![vec![0.0, 0.0], vec![1.0, 0.1], vec![1.05, 1.3], vec![3.0, 1.0], vec![3.1, -2.0], vec![6.0, 0.0]];
+    for alpha in [0.25, 0.5, 1.0] {
+        for ends in [CardinalEnds::Reflected, CardinalEnds::Closed, CardinalEnds::Relaxed, CardinalEnds::Bessel] {
+            let p = points(&rows);
+            let c = Curve::cardinal_with(&p, 0.2, ends, Parametrization::Alpha(alpha)).unwrap();
+            let v = p.as_slice();
+            let delta = |i: usize| (v[(i + 1) % v.len()] - v[i]).length().powf(alpha);
+            let s = c.segments();
+            for i in 0..s.len() - 1 {
+                let (a, b) = (s[i].velocity(1.0) / delta(i), s[i + 1].velocity(0.0) / delta(i + 1));
+                assert!(a.abs_diff_eq(b, 1e-12 * a.abs().max_element().max(1.0)), "alpha {alpha} {ends:?} joint {i}: {a} vs {b}");
+            }
+        }
+    }
+}
+
+/// Whether a 2-D polyline crosses itself (segments that are not neighbours).
+fn self_intersects(p: &[DVec4]) -> bool {
+    let cross = |o: DVec4, a: DVec4, b: DVec4| (a.x - o.x) * (b.y - o.y) - (a.y - o.y) * (b.x - o.x);
+    let crosses = |a: DVec4, b: DVec4, c: DVec4, d: DVec4| cross(a, b, c) * cross(a, b, d) < 0.0 && cross(c, d, a) * cross(c, d, b) < 0.0;
+    (0..p.len() - 1).any(|i| (i + 2..p.len() - 1).any(|j| crosses(p[i], p[i + 1], p[j], p[j + 1])))
+}
+
+/// The reason to use centripetal spacing: on a short chord between two
+/// long ones uniform Catmull–Rom can loop over itself within the segment,
+/// centripetal never does (Yuksel, Schaefer and Keyser 2011), nor does
+/// chordal here.
+#[test]
+fn centripetal_does_not_loop_where_uniform_does() {
+    let rows: Vec<Vec<f64>> = vec![vec![-3.35, 2.84], vec![0.0, 0.0], vec![0.5, 0.0], vec![2.89, 3.01]];
+    let middle = |param: Parametrization| {
+        let c = Curve::cardinal_with(&points(&rows), 0.0, CardinalEnds::Reflected, param).unwrap();
+        let s = c.segments()[1];
+        (0..=400).map(|j| s.position(f64::from(j) / 400.0)).collect::<Vec<_>>()
+    };
+    assert!(self_intersects(&middle(Parametrization::Uniform)), "these points must make uniform Catmull–Rom loop");
+    assert!(!self_intersects(&middle(Parametrization::CENTRIPETAL)));
+    assert!(!self_intersects(&middle(Parametrization::CHORDAL)));
+}
+
+#[test]
+fn nonuniform_refuses_coincident_points_duplicate_ends_and_bad_exponents() {
+    let p = points(&[vec![0.0, 0.0], vec![1.0, 1.0], vec![1.0, 1.0], vec![2.0, 0.0]]);
+    let e = Curve::cardinal_with(&p, 0.0, CardinalEnds::Reflected, Parametrization::CENTRIPETAL).unwrap_err();
+    assert_eq!(e, SplineError::CoincidentPoints { point: 1, alpha: 0.5 });
+    assert!(e.to_string().contains("points 1 and 2 coincide"), "{e}");
+    // Uniform spacing takes the same points.
+    Curve::cardinal_with(&p, 0.0, CardinalEnds::Reflected, Parametrization::Uniform).unwrap();
+    let q = points(&[vec![0.0, 0.0], vec![1.0, 1.0], vec![2.0, 0.0]]);
+    let e = Curve::cardinal_with(&q, 0.0, CardinalEnds::Duplicate, Parametrization::CHORDAL).unwrap_err();
+    assert!(matches!(e, SplineError::NonUniformEnds { ends: "duplicate" }), "{e}");
+    let e = Curve::cardinal_with(&q, 0.0, CardinalEnds::Reflected, Parametrization::Alpha(1.5)).unwrap_err();
+    assert!(e.to_string().contains("alpha = 1.5 must lie in [0, 1]"), "{e}");
+    // A closed curve's closing chord counts too.
+    let r = points(&[vec![0.0, 0.0], vec![1.0, 1.0], vec![2.0, 0.0], vec![0.0, 0.0]]);
+    let e = Curve::cardinal_with(&r, 0.0, CardinalEnds::Closed, Parametrization::CENTRIPETAL).unwrap_err();
+    assert_eq!(e, SplineError::CoincidentPoints { point: 3, alpha: 0.5 });
+}
+
+/// The JSON contract: `"parametrization"` for catmull-rom and cardinal,
+/// reflected ends by default under it, and clear refusals elsewhere.
+#[test]
+fn json_parametrization_defaults_to_reflected_ends_and_is_refused_where_it_does_not_apply() {
+    let curve = |extra: &str| {
+        let text = format!(r#"{{"curves": [{{"kind": "catmull-rom", "samples_per_segment": 4, "points": [[0, 0], [1, 2], [3, 2.5], [4, 0]]{extra}}}]}}"#);
+        spec::parse(&text).unwrap().curves.remove(0)
+    };
+    let implicit = curve(r#", "parametrization": "centripetal""#).build(0).unwrap();
+    let explicit = curve(r#", "parametrization": {"alpha": 0.5}, "ends": "reflected""#).build(0).unwrap();
+    assert_eq!(implicit, explicit);
+    let chordal = curve(r#", "parametrization": "chordal""#).build(0).unwrap();
+    assert_ne!(chordal, implicit);
+    assert_eq!(curve(r#", "parametrization": "uniform""#).build(0).unwrap(), curve("").build(0).unwrap());
+    let e = curve(r#", "parametrization": "centripetal", "ends": "duplicate""#).build(0).unwrap_err();
+    assert!(e.to_string().contains("curve 0: duplicate ends repeat the end points"), "{e}");
+
+    let kb = r#"{"curves": [{"kind": "kochanek-bartels", "samples_per_segment": 4, "parametrization": "centripetal", "points": [[0, 0], [1, 2], [3, 2.5]]}]}"#;
+    let e = spec::parse(kb).unwrap().curves[0].spec(0).unwrap_err();
+    assert!(e.to_string().contains("kochanek-bartels has no standard non-uniform form"), "{e}");
+    let hermite = r#"{"curves": [{"kind": "hermite", "samples_per_segment": 4, "parametrization": "chordal", "points": [[0, 0], [1, 2], [3, 2.5]]}]}"#;
+    let e = spec::parse(hermite).unwrap().curves[0].spec(0).unwrap_err();
+    assert!(e.to_string().contains("\"parametrization\" does not apply to kind \"hermite\""), "{e}");
+    let bad = r#"{"curves": [{"kind": "cardinal", "samples_per_segment": 4, "parametrization": "zigzag", "points": [[0, 0], [1, 2], [3, 2.5]]}]}"#;
+    assert!(spec::parse(bad).unwrap_err().to_string().contains("zigzag"));
+}
+
+/// Reflected ends are the uniform spline's too: the tangent at an end is
+/// `s(V_1 − (2V_0 − V_1)) = 2s(V_1 − V_0)`, and the same under Δ = 1.
+#[test]
+fn reflected_ends_give_the_doubled_end_chord_tangent() {
+    let p = points(&[vec![0.0, 0.0], vec![1.0, 2.0], vec![3.0, 2.5], vec![4.0, 0.0]]);
+    let c = Curve::cardinal(&p, 0.4, CardinalEnds::Reflected).unwrap();
+    let s = (1.0 - 0.4) / 2.0;
+    let v = p.as_slice();
+    assert!(c.segments()[0].velocity(0.0).abs_diff_eq((v[1] - v[0]) * 2.0 * s, 1e-14));
+    assert!(c.segments()[2].velocity(1.0).abs_diff_eq((v[3] - v[2]) * 2.0 * s, 1e-14));
+}
