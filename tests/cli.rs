@@ -376,3 +376,35 @@ fn precision_and_usd_options_refuse_what_they_cannot_write() {
     let e = fails(&four, &["--format", "usda"]);
     assert!(e.contains("curve 0 is 4-D; USD points are 3-D"), "{e}");
 }
+
+/// `--parametrization` for `.hair` input: centripetal strands differ from
+/// uniform ones and end where the strand does; bad values are clear errors.
+#[test]
+fn hair_input_takes_a_parametrization() {
+    let groom = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/groom.hair");
+    let g = groom.to_str().unwrap();
+    let run = |extra: &[&str]| {
+        let out = tmp(&format!("param-{}.bin", extra.join("_")));
+        let mut args = vec!["eval", g, "-q", "--backend", "cpu", "-o", out.to_str().unwrap()];
+        args.extend_from_slice(extra);
+        ok(&splajn(&args));
+        std::fs::read(out).unwrap()
+    };
+    let uniform = run(&[]);
+    let centripetal = run(&["--parametrization", "centripetal"]);
+    assert_eq!(uniform.len(), centripetal.len());
+    assert_ne!(uniform, centripetal);
+    assert_eq!(run(&["--parametrization", "0.5"]), centripetal);
+    // Both interpolate the strand: the first sample is the root point.
+    let hair = HairFile::parse(&std::fs::read(&groom).unwrap()).unwrap();
+    let root = hair.points[0];
+    let at = 16 + 8 * hair.strand_points.len();
+    let first: Vec<f32> = (0..3).map(|d| f32::from_le_bytes(centripetal[at + 4 * d..at + 4 * d + 4].try_into().unwrap())).collect();
+    assert_eq!(first, root.to_vec());
+    let e = fails(&groom, &["--parametrization", "1.5"]);
+    assert!(e.contains("alpha = 1.5 must lie in [0, 1]"), "{e}");
+    let e = fails(&groom, &["--parametrization", "centripetal", "--ends", "duplicate"]);
+    assert!(e.contains("duplicate ends repeat the end points"), "{e}");
+    let e = fails(&groom, &["--parametrization", "sideways"]);
+    assert!(e.contains("--parametrization \"sideways\" is not one of the accepted values"), "{e}");
+}
