@@ -25,6 +25,12 @@ export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-/tmp}"
 
 cargo test --release --all-targets "$@"
 cargo test --release --doc
+TARGET="${CARGO_TARGET_DIR:-$PWD/target}"
+
+# A renderer's use of the library: the example tessellates the groom into
+# its own vertex buffers, draws it, and fails unless the picture shows hair
+# across the frame.
+cargo run --release -q --example render_groom -- "$TARGET/groom.png"
 
 # The lean feature sets build, without the command's crates, and the
 # library's docs build without a warning (every public item documented).
@@ -35,7 +41,6 @@ RUSTDOCFLAGS="-D warnings" cargo doc --quiet --no-deps --lib
 # built into it against this checkout (sharing the build above), then its
 # tests, which compare with the command built above and run
 # examples/dask_groom.py on a 2-worker LocalCluster.
-TARGET="${CARGO_TARGET_DIR:-$PWD/target}"
 VENV="$TARGET/pyenv"
 [ -x "$VENV/bin/python" ] || "${PYTHON:-python3}" -m venv "$VENV"
 "$VENV/bin/python" -m pip install -q --disable-pip-version-check maturin numpy pytest scipy "dask[distributed]"
