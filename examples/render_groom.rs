@@ -60,7 +60,7 @@ fn vs(@location(0) position: vec4<f32>, @location(1) velocity: vec4<f32>, @locat
     let specular = pow(sqrt(max(1.0 - th * th, 0.0)), 80.0);
     let base = pow(shading.rgb, vec3(2.2)) * mix(0.15, 1.6, smoothstep(0.0, 1.0, along));
     let depth = clamp((dot(position.xyz - camera.eye.xyz, camera.forward.xyz) - camera.depth.x) / camera.depth.y, 0.0, 1.0);
-    let lit = base * (0.2 + 0.8 * diffuse) + vec3(0.9, 0.75, 0.55) * (0.35 * specular * along);
+    let lit = base * (0.2 + 0.8 * diffuse) + vec3(0.9, 0.75, 0.55) * (0.8 * specular * along);
     var out: Out;
     out.clip = camera.view_proj * vec4(position.xyz, 1.0);
     out.color = lit * mix(1.0, 0.3, depth);
