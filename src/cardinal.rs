@@ -4,7 +4,7 @@ use glam::DVec4;
 
 use crate::curve::Curve;
 use crate::error::{finite, Result, SplineError};
-use crate::parametrization::Parametrization;
+use crate::parametrization::{parabola_end_derivative, Parametrization};
 use crate::points::{Points, Vector};
 use crate::segment::Segment;
 use crate::tangents::global::bessel_tangent;
@@ -208,21 +208,6 @@ fn nonuniform_segments(points: &Points, tension: f64, ends: &CardinalEnds, param
         _ => out.extend((0..n).map(segment)),
     }
     Ok(())
-}
-
-/// The Bessel end derivative under non-uniform knots: the derivative in
-/// `u` at the end of the parabola through the three end points at their
-/// knots (the chord for two points).
-fn parabola_end_derivative(v: &[DVec4], delta: &[f64], start: bool) -> DVec4 {
-    let n = v.len() - 1;
-    if n == 1 {
-        return (v[1] - v[0]) / delta[0];
-    }
-    // Points a (the end), b, c moving inwards, spacings h0 = |ab|, h1 = |bc|;
-    // at the far end u runs the other way, which flips the sign.
-    let (a, b, c, h0, h1, sign) = if start { (v[0], v[1], v[2], delta[0], delta[1], 1.0) } else { (v[n], v[n - 1], v[n - 2], delta[n - 1], delta[n - 2], -1.0) };
-    let h = h0 + h1;
-    (a * (-(2.0 * h0 + h1) / (h0 * h)) + b * (h / (h0 * h1)) - c * (h0 / (h1 * h))) * sign
 }
 
 impl Curve {

@@ -81,6 +81,24 @@ pub enum SplineError {
         /// The exponent.
         alpha: f64,
     },
+    /// Knots that are not strictly increasing (or not finite).
+    #[error("knot {knot} is {value}, not above knot {} = {previous}: knots must be finite and strictly increasing", knot - 1)]
+    KnotOrder {
+        /// Index of the knot.
+        knot: usize,
+        /// Its value.
+        value: f64,
+        /// The knot before it.
+        previous: f64,
+    },
+    /// A knot list whose length does not match the segments.
+    #[error("{given} knots were given, but the curve has {expected} segment ends (one knot per point, and one more for the return of a closed curve)")]
+    KnotCount {
+        /// One per segment end.
+        expected: usize,
+        /// What was given.
+        given: usize,
+    },
     /// Ends that a non-uniform parametrization cannot space.
     #[error("{ends} ends repeat the end points, which a non-uniform parametrization cannot space; use reflected ends")]
     NonUniformEnds {

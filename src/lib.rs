@@ -62,7 +62,7 @@ pub use sampling::Sampling;
 pub use segment::Segment;
 pub use spline::Spline;
 pub use batch::{Batch, FlatCurves, Spec, Specs};
-pub use tangents::{EndCondition, GlobalEnds};
+pub use tangents::{EndCondition, GlobalEnds, Knots};
 
 /// The README's code blocks, compiled and run as doctests.
 #[doc = include_str!("../README.md")]

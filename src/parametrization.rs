@@ -69,3 +69,18 @@ impl Parametrization {
         }
     }
 }
+
+/// The Bessel end derivative under non-uniform knots: the derivative in
+/// `u` at the end of the parabola through the three end points at their
+/// knots (the chord for two points).
+pub(crate) fn parabola_end_derivative(v: &[DVec4], delta: &[f64], start: bool) -> DVec4 {
+    let n = v.len() - 1;
+    if n == 1 {
+        return (v[1] - v[0]) / delta[0];
+    }
+    // Points a (the end), b, c moving inwards, spacings h0 = |ab|, h1 = |bc|;
+    // at the far end u runs the other way, which flips the sign.
+    let (a, b, c, h0, h1, sign) = if start { (v[0], v[1], v[2], delta[0], delta[1], 1.0) } else { (v[n], v[n - 1], v[n - 2], delta[n - 1], delta[n - 2], -1.0) };
+    let h = h0 + h1;
+    (a * (-(2.0 * h0 + h1) / (h0 * h)) + b * (h / (h0 * h1)) - c * (h0 / (h1 * h))) * sign
+}

@@ -11,6 +11,7 @@ use crate::points::{Points, Vector};
 use crate::segment::Segment;
 use crate::tangents::global::global_segments;
 use crate::tangents::local::{local_segments, LOCAL_GROWTH_LIMIT};
+use crate::tangents::knots::{global_knot_segments, Knots};
 use crate::tangents::GlobalEnds;
 
 /// A construction of docs/math.md and its parameters.
@@ -18,6 +19,13 @@ use crate::tangents::GlobalEnds;
 pub enum Spline {
     /// The global C² Hermite spline ([`Curve::global`]).
     Global(GlobalEnds),
+    /// The global C² Hermite spline on non-uniform knots ([`Curve::global_on`]).
+    GlobalKnots {
+        /// The ends.
+        ends: GlobalEnds,
+        /// The knots, given or spaced by the points.
+        knots: Knots,
+    },
     /// The local Hermite spline ([`Curve::local`]) from its first two tangents.
     Local {
         /// `r'_0`.
@@ -61,8 +69,8 @@ impl Spline {
     #[must_use]
     pub fn segment_count(&self, points: usize) -> usize {
         let ends = match self {
-            Spline::Global(GlobalEnds::Closed) => return points,
-            Spline::Global(_) | Spline::Local { .. } => return points.saturating_sub(1),
+            Spline::Global(GlobalEnds::Closed) | Spline::GlobalKnots { ends: GlobalEnds::Closed, .. } => return points,
+            Spline::Global(_) | Spline::GlobalKnots { .. } | Spline::Local { .. } => return points.saturating_sub(1),
             Spline::Cardinal { ends, .. } | Spline::KochanekBartels { ends, .. } => ends,
         };
         match ends {
@@ -86,6 +94,7 @@ impl Spline {
     pub(crate) fn segments_into(&self, points: &Points, ws: &mut Workspace, out: &mut Vec<Segment>) -> Result<()> {
         match self {
             Spline::Global(ends) => global_segments(points, ends, &mut ws.tangents, out),
+            Spline::GlobalKnots { ends, knots } => global_knot_segments(points, ends, knots, out),
             Spline::Local { r0, r1 } => local_segments(points, *r0, *r1, LOCAL_GROWTH_LIMIT, out),
             Spline::Cardinal { tension, ends, parametrization } => cardinal_segments(points, *tension, ends, *parametrization, out),
             Spline::KochanekBartels { params, ends } => kochanek_segments(points, params, ends, out),

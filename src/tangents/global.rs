@@ -85,6 +85,11 @@ impl Side {
     }
 }
 
+/// The name of a given end vector in messages.
+pub(crate) fn end_label(start: bool, what: &'static str) -> &'static str {
+    (if start { Side::Start } else { Side::End }).label(what)
+}
+
 /// One end row of docs/math.md#end-conditions as `(diagonal, off-diagonal, right-hand side)`:
 /// the diagonal multiplies the end tangent (`r'_0` or `r'_k`), the
 /// off-diagonal its neighbour (`r'_1` or `r'_{k−1}`).
@@ -343,6 +348,26 @@ impl Curve {
     pub fn global(points: &Points, ends: GlobalEnds) -> Result<Curve> {
         let mut segments = Vec::new();
         global_segments(points, &ends, &mut Vec::new(), &mut segments)?;
+        Curve::checked(points.dim(), segments)
+    }
+
+    /// The global C² Hermite spline through `points` on non-uniform
+    /// `knots` (docs/math.md#non-uniform-global-spline): given knot values,
+    /// as SciPy's `CubicSpline(x = knots)`, or knots spaced by the points
+    /// (chordal, centripetal). Segment `i` still runs over `t ∈ [0, 1]`;
+    /// clamped, second- and third-derivative end values are derivatives in
+    /// the knots' `u`.
+    ///
+    /// ```
+    /// use splajn::{Curve, GlobalEnds, Knots, Points};
+    /// let p = Points::new(&[[0.0, 0.0], [1.0, 2.0], [3.0, 1.0], [4.0, 3.0]])?;
+    /// let c = Curve::global_on(&p, GlobalEnds::NATURAL, &Knots::Values(vec![0.0, 0.5, 2.0, 2.5]))?;
+    /// assert_eq!(c.segment_count(), 3);
+    /// # Ok::<(), splajn::SplineError>(())
+    /// ```
+    pub fn global_on(points: &Points, ends: GlobalEnds, knots: &super::knots::Knots) -> Result<Curve> {
+        let mut segments = Vec::new();
+        crate::tangents::knots::global_knot_segments(points, &ends, knots, &mut segments)?;
         Curve::checked(points.dim(), segments)
     }
 }

@@ -2,8 +2,10 @@
 //! solved on the CPU in f64.
 
 pub mod global;
+pub mod knots;
 pub mod local;
 pub(crate) mod tridiag;
 
 pub use global::{EndCondition, GlobalEnds};
+pub use knots::Knots;
 pub use local::{local_growth, LOCAL_GROWTH_LIMIT};
