@@ -129,9 +129,9 @@ fn json_parametrization_defaults_to_reflected_ends_and_is_refused_where_it_does_
     let kb = r#"{"curves": [{"kind": "kochanek-bartels", "samples_per_segment": 4, "parametrization": "centripetal", "points": [[0, 0], [1, 2], [3, 2.5]]}]}"#;
     let e = spec::parse(kb).unwrap().curves[0].spec(0).unwrap_err();
     assert!(e.to_string().contains("kochanek-bartels has no standard non-uniform form"), "{e}");
-    let hermite = r#"{"curves": [{"kind": "hermite", "samples_per_segment": 4, "parametrization": "chordal", "points": [[0, 0], [1, 2], [3, 2.5]]}]}"#;
-    let e = spec::parse(hermite).unwrap().curves[0].spec(0).unwrap_err();
-    assert!(e.to_string().contains("\"parametrization\" does not apply to kind \"hermite\""), "{e}");
+    let local = r#"{"curves": [{"kind": "hermite-local", "samples_per_segment": 4, "r0": [1, 0], "r1": [0, 1], "parametrization": "chordal", "points": [[0, 0], [1, 2], [3, 2.5]]}]}"#;
+    let e = spec::parse(local).unwrap().curves[0].spec(0).unwrap_err();
+    assert!(e.to_string().contains("\"parametrization\" does not apply to kind \"hermite-local\""), "{e}");
     let bad = r#"{"curves": [{"kind": "cardinal", "samples_per_segment": 4, "parametrization": "zigzag", "points": [[0, 0], [1, 2], [3, 2.5]]}]}"#;
     assert!(spec::parse(bad).unwrap_err().to_string().contains("zigzag"));
 }

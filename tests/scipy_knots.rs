@@ -115,3 +115,29 @@ fn bad_knots_are_clear_errors() {
     let e = Curve::global_on(&p, GlobalEnds::NATURAL, &Knots::Values(vec![0.0, f64::NAN, 2.0])).unwrap_err();
     assert!(e.to_string().contains("knots must be finite and strictly increasing"), "{e}");
 }
+
+/// The JSON contract: `"knots"` or `"parametrization"` for hermite, not both,
+/// and `"knots"` for nothing else.
+#[test]
+fn json_hermite_takes_knots_or_a_parametrization() {
+    use splajn::io::spec;
+    use splajn::Parametrization;
+    let curve = |extra: &str| {
+        let text = format!(r#"{{"curves": [{{"kind": "hermite", "samples_per_segment": 4, "points": [[0, 0], [1, 2], [3, 2.5], [4, 0]]{extra}}}]}}"#);
+        spec::parse(&text).unwrap().curves.remove(0)
+    };
+    let p = Points::new(&[[0.0, 0.0], [1.0, 2.0], [3.0, 2.5], [4.0, 0.0]]).unwrap();
+    let clamped = GlobalEnds::Ends { start: EndCondition::Clamped(Vector::from_slice(&[1.0, 0.0]).unwrap()), end: EndCondition::NotAKnot };
+    let knots = Knots::Values(vec![0.0, 0.3, 2.0, 2.2]);
+    assert_eq!(curve(r#", "knots": [0, 0.3, 2, 2.2], "start": {"clamped": [1, 0]}, "end": "not-a-knot""#).build(0).unwrap(), Curve::global_on(&p, clamped, &knots).unwrap());
+    let chordal = Curve::global_on(&p, GlobalEnds::NATURAL, &Knots::Spacing(Parametrization::CHORDAL)).unwrap();
+    assert_eq!(curve(r#", "parametrization": "chordal""#).build(0).unwrap(), chordal);
+    assert_eq!(curve(r#", "parametrization": "uniform""#).build(0).unwrap(), Curve::global(&p, GlobalEnds::NATURAL).unwrap());
+    let e = curve(r#", "parametrization": "chordal", "knots": [0, 1, 2, 3]"#).spec(0).unwrap_err();
+    assert!(e.to_string().contains("\"knots\" and \"parametrization\" exclude each other"), "{e}");
+    let e = curve(r#", "knots": [0, 1, 2]"#).build(0).unwrap_err();
+    assert!(e.to_string().contains("curve 0: 3 knots were given, but the curve has 4 segment ends"), "{e}");
+    let cr = r#"{"curves": [{"kind": "catmull-rom", "samples_per_segment": 4, "knots": [0, 1, 2], "points": [[0, 0], [1, 2], [3, 2.5]]}]}"#;
+    let e = spec::parse(cr).unwrap().curves[0].spec(0).unwrap_err();
+    assert!(e.to_string().contains("\"knots\" does not apply to kind \"catmull-rom\""), "{e}");
+}

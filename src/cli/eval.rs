@@ -184,6 +184,7 @@ fn hair_template(a: &EvalArgs) -> Result<CurveSpec, Failure> {
         continuity: a.continuity.map(OneOrMany::One),
         ends: a.ends.as_deref().map(|s| named::<EndsSpec>("ends", s)).transpose()?,
         parametrization: a.parametrization.as_deref().map(parametrization).transpose()?,
+        knots: None,
     })
 }
 

@@ -24,7 +24,7 @@ use crate::points::{Points, Vector};
 use super::rows::PointRows;
 use crate::sampling::Sampling;
 use crate::spline::Spline;
-use crate::tangents::{EndCondition, GlobalEnds};
+use crate::tangents::{EndCondition, GlobalEnds, Knots};
 
 /// The whole input file.
 // `remote = "Self"`: the derived code becomes inherent functions, and the
@@ -186,9 +186,13 @@ pub struct CurveSpec {
     /// duplicate; reflected under a non-uniform parametrization).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ends: Option<EndsSpec>,
-    /// Cardinal and Catmull–Rom: the knot spacing (default uniform).
+    /// Cardinal, Catmull–Rom and the global spline: the knot spacing
+    /// (default uniform).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub parametrization: Option<ParametrizationSpec>,
+    /// Global spline: the knots, one per segment end, instead of a parametrization.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub knots: Option<Vec<f64>>,
 }
 
 /// A struct of the contract read from a JSON object's entries.
@@ -358,7 +362,8 @@ impl CurveSpec {
             ("bias", self.bias.is_some() && self.kind != Kind::KochanekBartels),
             ("continuity", self.continuity.is_some() && self.kind != Kind::KochanekBartels),
             ("closed", self.closed && self.kind == Kind::HermiteLocal),
-            ("parametrization", self.parametrization.is_some() && !shaped),
+            ("parametrization", self.parametrization.is_some() && !shaped && !global),
+            ("knots", self.knots.is_some() && !global),
         ];
         if self.kind == Kind::KochanekBartels && self.parametrization.as_ref().is_some_and(|p| !p.to_parametrization().is_uniform()) {
             // No standard non-uniform form of the TCB tangents to follow.
@@ -379,19 +384,15 @@ impl CurveSpec {
         let default_ends = if parametrization.is_uniform() { EndsSpec::Duplicate } else { EndsSpec::Reflected };
         let ends = || self.ends.clone().unwrap_or(default_ends.clone()).to_ends(self.closed);
         let spline = match self.kind {
-            Kind::Hermite => Spline::Global(match (self.periodic, self.closed) {
-                (Some(_), true) => return Err(field("\"closed\" and \"periodic\" exclude each other".into())),
-                (Some(_), false) | (None, true) if self.start.is_some() || self.end.is_some() => {
-                    return Err(field("\"start\"/\"end\" do not apply to periodic or closed curves".into()))
+            Kind::Hermite => {
+                let ends = self.global_ends(index)?;
+                match (&self.knots, parametrization) {
+                    (Some(_), _) if self.parametrization.is_some() => return Err(field("\"knots\" and \"parametrization\" exclude each other".into())),
+                    (Some(k), _) => Spline::GlobalKnots { ends, knots: Knots::Values(k.clone()) },
+                    (None, p) if !p.is_uniform() => Spline::GlobalKnots { ends, knots: Knots::Spacing(p) },
+                    (None, _) => Spline::Global(ends),
                 }
-                (Some(Periodic::Cyclic), false) => GlobalEnds::Cyclic,
-                (Some(Periodic::Acyclic), false) => GlobalEnds::Acyclic,
-                (None, true) => GlobalEnds::Closed,
-                (None, false) => GlobalEnds::Ends {
-                    start: self.start.as_ref().map_or(Ok(EndCondition::Natural), EndSpec::to_condition).map_err(wrap)?,
-                    end: self.end.as_ref().map_or(Ok(EndCondition::Natural), EndSpec::to_condition).map_err(wrap)?,
-                },
-            }),
+            }
             Kind::HermiteLocal => {
                 let (Some(r0), Some(r1)) = (&self.r0, &self.r1) else {
                     return Err(field("kind \"hermite-local\" needs \"r0\" and \"r1\"".into()));
@@ -423,6 +424,25 @@ impl CurveSpec {
             }
         };
         Ok(Spec { spline, sampling })
+    }
+
+    /// The global spline's ends: start/end conditions, periodic or closed.
+    fn global_ends(&self, index: usize) -> Result<GlobalEnds, SpecError> {
+        let field = |message: String| SpecError::Field { curve: index, message };
+        let wrap = |e: SplineError| SpecError::Spline(e.in_curve(index));
+        Ok(match (self.periodic, self.closed) {
+            (Some(_), true) => return Err(field("\"closed\" and \"periodic\" exclude each other".into())),
+            (Some(_), false) | (None, true) if self.start.is_some() || self.end.is_some() => {
+                return Err(field("\"start\"/\"end\" do not apply to periodic or closed curves".into()))
+            }
+            (Some(Periodic::Cyclic), false) => GlobalEnds::Cyclic,
+            (Some(Periodic::Acyclic), false) => GlobalEnds::Acyclic,
+            (None, true) => GlobalEnds::Closed,
+            (None, false) => GlobalEnds::Ends {
+                start: self.start.as_ref().map_or(Ok(EndCondition::Natural), EndSpec::to_condition).map_err(wrap)?,
+                end: self.end.as_ref().map_or(Ok(EndCondition::Natural), EndSpec::to_condition).map_err(wrap)?,
+            },
+        })
     }
 
     /// The input point index that the curve passes at `u = 0` (1 for open
