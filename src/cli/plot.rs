@@ -153,19 +153,25 @@ pub fn curves_picture(input: &std::path::Path, title: Option<&str>) -> Result<St
     Ok(plot::curves_svg(&curves, title.unwrap_or(&name)))
 }
 
+/// A legend label: the kind, then the curve's other fields in the order of
+/// the JSON contract (`start: natural, end: {clamped: [1.0, 0.0]}`). The
+/// legend wraps long labels; nothing is cut here.
 fn spec_label(s: &splajn::io::spec::CurveSpec) -> String {
-    let mut v = serde_json::to_value(s).unwrap_or_default();
-    if let Some(o) = v.as_object_mut() {
-        o.remove("points");
-        o.remove("samples_per_segment");
-    }
-    let text = v.to_string();
-    let text = text.trim_matches(|c| c == '{' || c == '}').replace('"', "").replace(',', ", ");
-    if text.chars().count() > 38 {
-        format!("{}…", text.chars().take(37).collect::<String>())
-    } else {
-        text
-    }
+    const ORDER: [&str; 11] = ["kind", "start", "end", "periodic", "closed", "r0", "r1", "tension", "bias", "continuity", "ends"];
+    let v = serde_json::to_value(s).unwrap_or_default();
+    let Some(o) = v.as_object() else { return String::new() };
+    let text = |v: &serde_json::Value| v.to_string().replace('"', "").replace(',', ", ").replace(':', ": ");
+    let rank = |k: &str| ORDER.iter().position(|o| *o == k).unwrap_or(ORDER.len());
+    let mut keys: Vec<&String> = o.keys().filter(|k| !matches!(k.as_str(), "points" | "samples_per_segment")).collect();
+    keys.sort_by_key(|k| (rank(k), k.as_str()));
+    keys.iter()
+        .map(|k| match (k.as_str(), &o[k.as_str()]) {
+            ("kind", v) => text(v),
+            ("closed", serde_json::Value::Bool(true)) => "closed".to_string(),
+            (k, v) => format!("{k}: {}", text(v)),
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// Writes SVG as it is, or PNG rasterised, by the output's extension.
