@@ -9,6 +9,48 @@ use crate::points::{Points, Vector};
 use crate::segment::Segment;
 use crate::tangents::global::bessel_tangent;
 
+/// One end of an open cardinal or Kochanek–Bartels spline (docs/math.md#cardinal-ends).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum End {
+    /// Free: the end segment is dropped, the curve starts (ends) at the
+    /// second (last but one) point.
+    Open,
+    /// The end point repeated as its own neighbour.
+    Duplicate,
+    /// The neighbour mirrored through the end point: `V_{−1} = 2V_0 − V_1`.
+    Reflected,
+    /// The end tangent (a derivative in `u`).
+    Clamped(Vector),
+    /// The tangent of the parabola through the three end points (the chord for two).
+    Bessel,
+    /// The second derivative vanishes at the end point.
+    Relaxed,
+}
+
+impl End {
+    /// The name used in messages and in the JSON contract.
+    #[must_use]
+    pub fn name(&self) -> &'static str {
+        match self {
+            End::Open => "open",
+            End::Duplicate => "duplicate",
+            End::Reflected => "reflected",
+            End::Clamped(_) => "clamped",
+            End::Bessel => "bessel",
+            End::Relaxed => "relaxed",
+        }
+    }
+
+    /// The given (clamped) or Bessel tangent at this end, checked.
+    pub(crate) fn tangent(&self, v: &[DVec4], start: bool, dim: usize) -> Result<Option<DVec4>> {
+        Ok(match self {
+            End::Clamped(q) => Some(q.checked(if start { "clamped start tangent" } else { "clamped end tangent" }, dim)?),
+            End::Bessel => Some(bessel_tangent(v, start)),
+            _ => None,
+        })
+    }
+}
+
 /// The ends of a cardinal or Kochanek–Bartels spline (docs/math.md#cardinal-ends).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub enum CardinalEnds {
@@ -35,6 +77,13 @@ pub enum CardinalEnds {
     Relaxed,
     /// The curve closes: indices wrap around, `n + 1` segments.
     Closed,
+    /// A different end at each end.
+    PerEnd {
+        /// The first point's end.
+        start: End,
+        /// The last point's end.
+        end: End,
+    },
 }
 
 impl CardinalEnds {
@@ -49,28 +98,45 @@ impl CardinalEnds {
             CardinalEnds::Bessel => "bessel",
             CardinalEnds::Relaxed => "relaxed",
             CardinalEnds::Closed => "closed",
+            CardinalEnds::PerEnd { .. } => "per-end",
         }
+    }
+
+    /// The first and last point's ends of an open curve; `None` for closed.
+    #[must_use]
+    pub fn sides(&self) -> Option<(End, End)> {
+        Some(match *self {
+            CardinalEnds::Open => (End::Open, End::Open),
+            CardinalEnds::Duplicate => (End::Duplicate, End::Duplicate),
+            CardinalEnds::Reflected => (End::Reflected, End::Reflected),
+            CardinalEnds::Clamped { start, end } => (End::Clamped(start), End::Clamped(end)),
+            CardinalEnds::Bessel => (End::Bessel, End::Bessel),
+            CardinalEnds::Relaxed => (End::Relaxed, End::Relaxed),
+            CardinalEnds::Closed => return None,
+            CardinalEnds::PerEnd { start, end } => (start, end),
+        })
+    }
+
+    /// How many of the two ends are open (0 for closed curves).
+    fn open_ends(&self) -> usize {
+        self.sides().map_or(0, |(a, b)| usize::from(a == End::Open) + usize::from(b == End::Open))
     }
 
     /// The fewest points these ends need.
     #[must_use]
     pub fn min_points(&self) -> usize {
-        match self {
-            CardinalEnds::Open => 4,
-            CardinalEnds::Relaxed => 3,
-            _ => 2,
-        }
+        let relaxed = self.sides().is_some_and(|(a, b)| a == End::Relaxed || b == End::Relaxed);
+        (2 + self.open_ends()).max(if relaxed { 3 } else { 2 })
     }
 
-    /// The end tangents of clamped and Bessel ends, checked.
-    pub(crate) fn end_tangents(&self, v: &[DVec4], dim: usize) -> Result<Option<(DVec4, DVec4)>> {
-        Ok(match self {
-            CardinalEnds::Clamped { start, end } => {
-                Some((start.checked("clamped start tangent", dim)?, end.checked("clamped end tangent", dim)?))
-            }
-            CardinalEnds::Bessel => Some((bessel_tangent(v, true), bessel_tangent(v, false))),
-            _ => None,
-        })
+    /// The segments of a curve of `points` points with these ends: one
+    /// per pair of neighbours, less one per open end; closed curves wrap.
+    #[must_use]
+    pub fn segment_count(&self, points: usize) -> usize {
+        match self.sides() {
+            None => points,
+            Some(_) => points.saturating_sub(1 + self.open_ends()),
+        }
     }
 }
 
@@ -84,40 +150,38 @@ pub fn scale_of_tension(tension: f64) -> Result<f64> {
     Ok(s)
 }
 
-/// The phantom points `V_{−1}` and `V_{n+1}` of the non-wrapping ends
-/// (docs/math.md#cardinal-ends); `None` for open and closed ends, which have none.
-fn phantom_points(v: &[DVec4], s: f64, tension: f64, ends: &CardinalEnds, dim: usize) -> Result<Option<(DVec4, DVec4)>> {
+/// The phantom point beyond one end of the uniform cardinal spline
+/// (docs/math.md#cardinal-ends): `V_{−1}` at the start, `V_{n+1}` at the
+/// end, chosen so that the end tangent `s(V_1 − V_{−1})` comes out as the
+/// end asks; `None` for an open end, which has none.
+fn phantom_point(end: &End, v: &[DVec4], start: bool, s: f64, tension: f64, dim: usize) -> Result<Option<DVec4>> {
     let n = v.len() - 1;
-    let phantom = |ends: &'static str| -> Result<()> {
-        if s == 0.0 {
-            Err(SplineError::ZeroScale { s, tension, ends })
-        } else {
-            Ok(())
+    let divides = |ends: &'static str| if s == 0.0 { Err(SplineError::ZeroScale { s, tension, ends }) } else { Ok(()) };
+    Ok(Some(match end {
+        End::Open => return Ok(None),
+        End::Duplicate => if start { v[0] } else { v[n] },
+        End::Reflected => if start { v[0] * 2.0 - v[1] } else { v[n] * 2.0 - v[n - 1] },
+        End::Clamped(_) | End::Bessel => {
+            divides(end.name())?;
+            let q = end.tangent(v, start, dim)?.expect("clamped and Bessel ends have tangents");
+            if start { v[1] - q / s } else { v[n - 1] + q / s }
         }
-    };
-    Ok(Some(match ends {
-        CardinalEnds::Open | CardinalEnds::Closed => return Ok(None),
-        CardinalEnds::Duplicate => (v[0], v[n]),
-        CardinalEnds::Reflected => (v[0] * 2.0 - v[1], v[n] * 2.0 - v[n - 1]),
-        CardinalEnds::Clamped { .. } | CardinalEnds::Bessel => {
-            phantom(ends.name())?;
-            let (q0, qn) = ends.end_tangents(v, dim)?.expect("clamped ends have tangents");
-            (v[1] - q0 / s, v[n - 1] + qn / s)
-        }
-        CardinalEnds::Relaxed => {
-            phantom("relaxed")?;
+        End::Relaxed => {
+            divides("relaxed")?;
             let k = 3.0 / (2.0 * s);
-            (
-                v[1] - (v[1] - v[0]) * k + (v[2] - v[0]) * 0.5,
-                v[n - 1] + (v[n] - v[n - 1]) * k - (v[n] - v[n - 2]) * 0.5,
-            )
+            if start {
+                v[1] - (v[1] - v[0]) * k + (v[2] - v[0]) * 0.5
+            } else {
+                v[n - 1] + (v[n] - v[n - 1]) * k - (v[n] - v[n - 2]) * 0.5
+            }
         }
     }))
 }
 
 /// Appends the segments of the cardinal spline of tension `T` through
-/// `points` to `out`: the windows of four of `V_{−1} … V_{n+1}` (or of the
-/// wrapped list for closed ends), without building that list.
+/// `points` to `out`: the windows of four of `V_{−1} … V_{n+1}` (the
+/// phantoms of the ends that have one; the wrapped list for closed ends),
+/// without building that list.
 pub(crate) fn cardinal_segments(points: &Points, tension: f64, ends: &CardinalEnds, parametrization: Parametrization, out: &mut Vec<Segment>) -> Result<()> {
     if !parametrization.is_uniform() {
         return nonuniform_segments(points, tension, ends, parametrization, out);
@@ -126,17 +190,22 @@ pub(crate) fn cardinal_segments(points: &Points, tension: f64, ends: &CardinalEn
     points.require("a cardinal spline with these ends", ends.min_points())?;
     let v = points.as_slice();
     let len = v.len();
-    match phantom_points(v, s, tension, ends, points.dim())? {
-        None if *ends == CardinalEnds::Closed => {
-            out.extend((0..len).map(|i| Segment::cardinal(s, [v[(i + len - 1) % len], v[i], v[(i + 1) % len], v[(i + 2) % len]])));
-        }
-        None => out.extend(v.windows(4).map(|w| Segment::cardinal(s, [w[0], w[1], w[2], w[3]]))),
-        Some((first, last)) => {
-            // V_{i−1} … V_{i+2} with the phantoms at both ends.
-            let at = |i: usize| if i == 0 { first } else if i > len { last } else { v[i - 1] };
-            out.extend((0..len - 1).map(|i| Segment::cardinal(s, [at(i), at(i + 1), at(i + 2), at(i + 3)])));
-        }
-    }
+    let Some((start, end)) = ends.sides() else {
+        out.extend((0..len).map(|i| Segment::cardinal(s, [v[(i + len - 1) % len], v[i], v[(i + 1) % len], v[(i + 2) % len]])));
+        return Ok(());
+    };
+    let first = phantom_point(&start, v, true, s, tension, points.dim())?;
+    let last = phantom_point(&end, v, false, s, tension, points.dim())?;
+    // V_{i−1} … V_{i+2}, with the phantoms that exist at either end.
+    let lead = usize::from(first.is_some());
+    let at = |i: usize| match (i.checked_sub(lead), first, last) {
+        (None, Some(p), _) => p,
+        (Some(j), _, _) if j < len => v[j],
+        (_, _, Some(p)) => p,
+        _ => unreachable!("indices stay within the phantoms"),
+    };
+    let extended = len + lead + usize::from(last.is_some());
+    out.extend((0..extended - 3).map(|i| Segment::cardinal(s, [at(i), at(i + 1), at(i + 2), at(i + 3)])));
     Ok(())
 }
 
@@ -156,57 +225,51 @@ fn catmull_rom_derivative(prev: DVec4, v: DVec4, next: DVec4, before: f64, after
 /// uniform spline of the same ends.
 fn nonuniform_segments(points: &Points, tension: f64, ends: &CardinalEnds, parametrization: Parametrization, out: &mut Vec<Segment>) -> Result<()> {
     let k = 2.0 * scale_of_tension(tension)?;
-    if *ends == CardinalEnds::Duplicate {
-        return Err(SplineError::NonUniformEnds { ends: ends.name() });
+    let sides = ends.sides();
+    if let Some((a, b)) = sides {
+        if a == End::Duplicate || b == End::Duplicate {
+            return Err(SplineError::NonUniformEnds { ends: End::Duplicate.name() });
+        }
     }
     points.require("a cardinal spline with these ends", ends.min_points())?;
     let v = points.as_slice();
     let len = v.len();
-    let closed = *ends == CardinalEnds::Closed;
+    let n = len - 1;
+    let closed = sides.is_none();
     // Δ_i of chord i (V_i → V_{i+1}, wrapping on closed curves).
-    let chords = if closed { len } else { len - 1 };
+    let chords = if closed { len } else { n };
     let mut delta = Vec::with_capacity(chords);
     for i in 0..chords {
         delta.push(parametrization.spacing(v[i], v[(i + 1) % len], i)?);
     }
     let interior = |i: usize| -> DVec4 {
-        let (p, b) = if i == 0 { (v[len - 1], delta[chords - 1]) } else { (v[i - 1], delta[i - 1]) };
-        let (q, a) = if i + 1 == len { (v[0], delta[len - 1]) } else { (v[i + 1], delta[i]) };
+        let (p, b) = if i == 0 { (v[n], delta[chords - 1]) } else { (v[i - 1], delta[i - 1]) };
+        let (q, a) = if i == n { (v[0], delta[n]) } else { (v[i + 1], delta[i]) };
         catmull_rom_derivative(p, v[i], q, b, a) * k
     };
     // The derivative in u at every point.
-    let mut d: Vec<DVec4> = (0..len).map(|i| if closed || (1..len - 1).contains(&i) { interior(i) } else { DVec4::ZERO }).collect();
-    let n = len - 1;
-    match ends {
-        CardinalEnds::Open | CardinalEnds::Closed => {}
-        CardinalEnds::Reflected => {
-            // The mirrored neighbour is as far from the end as the real one.
-            d[0] = catmull_rom_derivative(v[0] * 2.0 - v[1], v[0], v[1], delta[0], delta[0]) * k;
-            d[n] = catmull_rom_derivative(v[n - 1], v[n], v[n] * 2.0 - v[n - 1], delta[n - 1], delta[n - 1]) * k;
-        }
-        CardinalEnds::Clamped { .. } => {
-            let (q0, qn) = ends.end_tangents(v, points.dim())?.expect("clamped ends have tangents");
-            (d[0], d[n]) = (q0, qn);
-        }
-        CardinalEnds::Bessel => {
-            (d[0], d[n]) = (parabola_end_derivative(v, &delta, true), parabola_end_derivative(v, &delta, false));
-        }
-        CardinalEnds::Relaxed => {
-            // p'' = 0 at the ends: in t, m_0 = (3(V_1 − V_0) − m_1)/2.
-            d[0] = ((v[1] - v[0]) * 3.0 - d[1] * delta[0]) / (2.0 * delta[0]);
-            d[n] = ((v[n] - v[n - 1]) * 3.0 - d[n - 1] * delta[n - 1]) / (2.0 * delta[n - 1]);
-        }
-        CardinalEnds::Duplicate => unreachable!("refused above"),
-    }
-    let segment = |i: usize| {
-        let j = (i + 1) % len;
-        Segment::hermite(v[i], v[j], d[i] * delta[i], d[j] * delta[i])
+    let mut d: Vec<DVec4> = (0..len).map(|i| if closed || (1..n).contains(&i) { interior(i) } else { DVec4::ZERO }).collect();
+    let Some((start, end)) = sides else {
+        out.extend((0..len).map(|i| Segment::hermite(v[i], v[(i + 1) % len], d[i] * delta[i], d[(i + 1) % len] * delta[i])));
+        return Ok(());
     };
-    match ends {
-        CardinalEnds::Open => out.extend((1..n - 1).map(segment)),
-        CardinalEnds::Closed => out.extend((0..len).map(segment)),
-        _ => out.extend((0..n).map(segment)),
+    for (side, at_start) in [(start, true), (end, false)] {
+        // The end point, its neighbour and the chord's spacing, along the curve.
+        let (e, i, h) = if at_start { (0, 1, delta[0]) } else { (n, n - 1, delta[n - 1]) };
+        d[e] = match side {
+            End::Open => continue,
+            End::Duplicate => unreachable!("refused above"),
+            // The mirrored neighbour is as far from the end as the real one.
+            End::Reflected if at_start => catmull_rom_derivative(v[0] * 2.0 - v[1], v[0], v[1], h, h) * k,
+            End::Reflected => catmull_rom_derivative(v[n - 1], v[n], v[n] * 2.0 - v[n - 1], h, h) * k,
+            End::Clamped(_) => side.tangent(v, at_start, points.dim())?.expect("clamped"),
+            End::Bessel => parabola_end_derivative(v, &delta, at_start),
+            // p'' = 0 at the end: in t, m_e = (3(V_e − V_i)·(±1) − m_i)/2.
+            End::Relaxed => ((v[e] - v[i]) * (if at_start { -3.0 } else { 3.0 }) - d[i] * h) / (2.0 * h),
+        };
     }
+    let (first, last) = (usize::from(start == End::Open), n - usize::from(end == End::Open));
+    out.extend((first..last).map(|i| Segment::hermite(v[i], v[i + 1], d[i] * delta[i], d[i + 1] * delta[i])));
     Ok(())
 }
 

@@ -3,7 +3,7 @@
 
 use glam::DVec4;
 
-use crate::cardinal::CardinalEnds;
+use crate::cardinal::{CardinalEnds, End};
 use crate::curve::Curve;
 use crate::error::{finite, Result, SplineError};
 use crate::points::Points;
@@ -117,48 +117,49 @@ pub(crate) fn kochanek_segments(points: &Points, params: &TcbParams, ends: &Card
     let v = points.as_slice();
     let n = v.len() - 1;
     let len = v.len();
-    // Neighbours of V_i: wrapped for closed ends, reflected for reflected
-    // ends, duplicated otherwise (the duplicated neighbour of an end is
-    // replaced below for the clamped and relaxed ends, and never used for
-    // open ends).
-    let closed = *ends == CardinalEnds::Closed;
-    let reflected = *ends == CardinalEnds::Reflected;
-    let prev = |i: usize| match i {
-        0 if closed => v[n],
-        0 if reflected => v[0] * 2.0 - v[1],
-        0 => v[0],
+    // Neighbours of V_i: wrapped for closed ends, mirrored for reflected
+    // ends, duplicated otherwise (an end's duplicated neighbour only enters
+    // tangents that clamped and relaxed ends replace, and none for open ends).
+    let sides = ends.sides();
+    let prev = |i: usize| match (i, sides) {
+        (0, None) => v[n],
+        (0, Some((End::Reflected, _))) => v[0] * 2.0 - v[1],
+        (0, _) => v[0],
         _ => v[i - 1],
     };
-    let next = |i: usize| match i {
-        _ if i < n => v[i + 1],
-        _ if closed => v[0],
-        _ if reflected => v[n] * 2.0 - v[n - 1],
-        _ => v[n],
+    let next = |i: usize| match (i < n, sides) {
+        (true, _) => v[i + 1],
+        (false, None) => v[0],
+        (false, Some((_, End::Reflected))) => v[n] * 2.0 - v[n - 1],
+        (false, _) => v[n],
     };
     let outgoing = |i: usize| params.at(i).outgoing(prev(i), v[i], next(i));
     let incoming = |i: usize| params.at(i).incoming(prev(i), v[i], next(i));
     let seg = |i: usize, j: usize| Segment::hermite(v[i], v[j], outgoing(i), incoming(j));
-    match ends {
-        CardinalEnds::Open => out.extend((1..n - 1).map(|i| seg(i, i + 1))),
-        CardinalEnds::Closed => out.extend((0..=n).map(|i| seg(i, (i + 1) % len))),
-        _ => {
-            let first = out.len();
-            out.extend((0..n).map(|i| seg(i, i + 1)));
-            let s = &mut out[first..];
-            match ends.end_tangents(v, points.dim())? {
-                Some((q0, qn)) => {
-                    s[0].geometry[2] = q0;
-                    s[n - 1].geometry[3] = qn;
-                }
-                None if *ends == CardinalEnds::Relaxed => {
-                    // h'' = 0 at the end points: the natural rows of docs/math.md#end-conditions.
-                    let g0 = s[0].geometry;
-                    s[0].geometry[2] = ((g0[1] - g0[0]) * 3.0 - g0[3]) * 0.5;
-                    let gn = s[n - 1].geometry;
-                    s[n - 1].geometry[3] = ((gn[1] - gn[0]) * 3.0 - gn[2]) * 0.5;
-                }
-                None => {}
-            }
+    let Some((start, end)) = sides else {
+        out.extend((0..=n).map(|i| seg(i, (i + 1) % len)));
+        return Ok(());
+    };
+    let (first, last) = (usize::from(start == End::Open), n - usize::from(end == End::Open));
+    let at = out.len();
+    out.extend((first..last).map(|i| seg(i, i + 1)));
+    let s = &mut out[at..];
+    let m = s.len();
+    if start != End::Open {
+        if let Some(q0) = start.tangent(v, true, points.dim())? {
+            s[0].geometry[2] = q0;
+        } else if start == End::Relaxed {
+            // h'' = 0 at the end point: the natural row of docs/math.md#end-conditions.
+            let g = s[0].geometry;
+            s[0].geometry[2] = ((g[1] - g[0]) * 3.0 - g[3]) * 0.5;
+        }
+    }
+    if end != End::Open {
+        if let Some(qn) = end.tangent(v, false, points.dim())? {
+            s[m - 1].geometry[3] = qn;
+        } else if end == End::Relaxed {
+            let g = s[m - 1].geometry;
+            s[m - 1].geometry[3] = ((g[1] - g[0]) * 3.0 - g[2]) * 0.5;
         }
     }
     Ok(())

@@ -68,15 +68,10 @@ impl Spline {
     /// construction needs more points; building such a curve fails).
     #[must_use]
     pub fn segment_count(&self, points: usize) -> usize {
-        let ends = match self {
-            Spline::Global(GlobalEnds::Closed) | Spline::GlobalKnots { ends: GlobalEnds::Closed, .. } => return points,
-            Spline::Global(_) | Spline::GlobalKnots { .. } | Spline::Local { .. } => return points.saturating_sub(1),
-            Spline::Cardinal { ends, .. } | Spline::KochanekBartels { ends, .. } => ends,
-        };
-        match ends {
-            CardinalEnds::Open => points.saturating_sub(3),
-            CardinalEnds::Closed => points,
-            _ => points.saturating_sub(1),
+        match self {
+            Spline::Global(GlobalEnds::Closed) | Spline::GlobalKnots { ends: GlobalEnds::Closed, .. } => points,
+            Spline::Global(_) | Spline::GlobalKnots { .. } | Spline::Local { .. } => points.saturating_sub(1),
+            Spline::Cardinal { ends, .. } | Spline::KochanekBartels { ends, .. } => ends.segment_count(points),
         }
     }
 
@@ -111,7 +106,17 @@ mod tests {
     /// `segment_count` is what the builders produce, for every kind and end.
     #[test]
     fn spline_segment_count_matches_the_builders() {
-        let ends = [CardinalEnds::Open, CardinalEnds::Duplicate, CardinalEnds::Relaxed, CardinalEnds::Bessel, CardinalEnds::Closed];
+        use crate::cardinal::End;
+        let ends = [
+            CardinalEnds::Open,
+            CardinalEnds::Duplicate,
+            CardinalEnds::Reflected,
+            CardinalEnds::Relaxed,
+            CardinalEnds::Bessel,
+            CardinalEnds::Closed,
+            CardinalEnds::PerEnd { start: End::Open, end: End::Relaxed },
+            CardinalEnds::PerEnd { start: End::Reflected, end: End::Open },
+        ];
         let mut kinds: Vec<Spline> = vec![
             Spline::Global(GlobalEnds::NATURAL),
             Spline::Global(GlobalEnds::both(EndCondition::NotAKnot)),
@@ -122,6 +127,12 @@ mod tests {
         for e in ends {
             kinds.push(Spline::Cardinal { tension: 0.3, ends: e, parametrization: Parametrization::Uniform });
             kinds.push(Spline::KochanekBartels { params: TcbParams::Uniform(Tcb::new(0.1, 0.2, 0.3)), ends: e });
+            if e.sides().is_none_or(|(a, b)| a != End::Duplicate && b != End::Duplicate) {
+                kinds.push(Spline::Cardinal { tension: 0.3, ends: e, parametrization: Parametrization::CENTRIPETAL });
+            }
+        }
+        for ends in [GlobalEnds::NATURAL, GlobalEnds::Closed] {
+            kinds.push(Spline::GlobalKnots { ends, knots: crate::tangents::Knots::Spacing(Parametrization::CHORDAL) });
         }
         for n in 4..9 {
             let p = Points::new(&crate::workload::walk(n, 3).iter().map(|p| [p.x, p.y]).collect::<Vec<_>>()).unwrap();

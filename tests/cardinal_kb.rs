@@ -234,3 +234,90 @@ fn kochanek_bartels_rejects_a_wrong_number_of_triples() {
     let e = Curve::kochanek_bartels(&pts, &TcbParams::PerPoint(vec![Tcb::CATMULL_ROM; 2]), CardinalEnds::Duplicate).unwrap_err();
     assert_eq!(e, SplineError::ParameterCount { what: "the per-point TCB parameters", expected: 3, given: 2 });
 }
+
+/// Per-end ends: each end of `PerEnd { start, end }` is that end of the
+/// both-ends form. The first segment is the first of the form of `start`,
+/// the last the last of the form of `end`, the ones between are the same
+/// for every form; for cardinal (uniform and centripetal) and
+/// Kochanek–Bartels.
+#[test]
+fn per_end_ends_take_each_end_from_its_both_ends_form() {
+    use splajn::cardinal::End;
+    use splajn::Parametrization;
+    let mut rng = Rng::new(31);
+    let pts = rng.points(7, 3, 4.0);
+    let scale = scale_of(pts.as_slice()) * 100.0;
+    let (q0, q1) = (Vector { value: rng.point(3, 1.0), dim: 3 }, Vector { value: rng.point(3, 1.0), dim: 3 });
+    // Each end with the both-ends form it comes from.
+    let forms = [
+        (End::Open, CardinalEnds::Open),
+        (End::Duplicate, CardinalEnds::Duplicate),
+        (End::Reflected, CardinalEnds::Reflected),
+        (End::Relaxed, CardinalEnds::Relaxed),
+        (End::Bessel, CardinalEnds::Bessel),
+        (End::Clamped(q0), CardinalEnds::Clamped { start: q0, end: q0 }),
+    ];
+    let tcb = TcbParams::Uniform(Tcb::new(0.2, -0.3, 0.4));
+    let builders: [(&str, Box<dyn Fn(CardinalEnds) -> Result<Curve, SplineError>>); 3] = [
+        ("cardinal", Box::new(|e| Curve::cardinal(&pts, 0.3, e))),
+        ("centripetal", Box::new(|e| Curve::cardinal_with(&pts, 0.3, e, Parametrization::CENTRIPETAL))),
+        ("kochanek-bartels", Box::new(|e| Curve::kochanek_bartels(&pts, &tcb, e))),
+    ];
+    for (name, build) in &builders {
+        for (a, form_a) in forms {
+            for (b, form_b) in forms {
+                let form_b = match form_b {
+                    CardinalEnds::Clamped { .. } => CardinalEnds::Clamped { start: q1, end: q1 },
+                    f => f,
+                };
+                let b = if b == End::Clamped(q0) { End::Clamped(q1) } else { b };
+                let per_end = CardinalEnds::PerEnd { start: a, end: b };
+                let got = match build(per_end) {
+                    Ok(c) => c,
+                    // Centripetal refuses duplicated ends, in either place.
+                    Err(SplineError::NonUniformEnds { .. }) if *name == "centripetal" && (a == End::Duplicate || b == End::Duplicate) => continue,
+                    Err(e) => panic!("{name} {per_end:?}: {e}"),
+                };
+                let (sa, sb) = (build(form_a).unwrap(), build(form_b).unwrap());
+                assert_eq!(got.segment_count(), per_end.segment_count(7), "{name} {per_end:?}");
+                let same = |x: &splajn::Segment, y: &splajn::Segment| [0.0, 0.4, 1.0].iter().all(|&t| close(x.position(t), y.position(t), scale) && close(x.velocity(t), y.velocity(t), scale));
+                let g = got.segments();
+                assert!(same(&g[0], &sa.segments()[0]), "{name} {per_end:?}: first segment");
+                assert!(same(g.last().unwrap(), sb.segments().last().unwrap()), "{name} {per_end:?}: last segment");
+                // The inner segments: those of the uniform middle, shifted by an open start.
+                let shift = usize::from(a != End::Open);
+                let reference = build(CardinalEnds::Open).unwrap();
+                for i in 1..g.len() - 1 {
+                    assert!(same(&g[i], &reference.segments()[i - shift]), "{name} {per_end:?}: segment {i}");
+                }
+            }
+        }
+    }
+}
+
+/// The JSON form `"ends": {"start": END, "end": END}`, and clear errors for
+/// its mistakes.
+#[test]
+fn json_per_end_ends() {
+    use splajn::cardinal::End;
+    use splajn::io::spec;
+    let curve = |ends: &str| {
+        let text = format!(r#"{{"curves": [{{"kind": "kochanek-bartels", "samples_per_segment": 3, "ends": {ends}, "points": [[0, 0], [1, 2], [3, 2.5], [4, 0], [5, 1]]}}]}}"#);
+        spec::parse(&text)
+    };
+    let c = curve(r#"{"start": "open", "end": {"clamped": [1, -1]}}"#).unwrap().curves.remove(0);
+    let spline = c.spec(0).unwrap().spline;
+    let want = CardinalEnds::PerEnd { start: End::Open, end: End::Clamped(Vector::from_slice(&[1.0, -1.0]).unwrap()) };
+    assert!(matches!(spline, splajn::Spline::KochanekBartels { ends, .. } if ends == want), "{spline:?}");
+    // The open start skips the first point: .hair attributes start at point 1.
+    assert_eq!(c.point_offset(), (1, false));
+    assert_eq!(c.build(0).unwrap().segment_count(), 3);
+    let e = curve(r#"{"start": "open"}"#).unwrap_err().to_string();
+    assert!(e.contains("per-end \"ends\": missing field `end`"), "{e}");
+    let e = curve(r#"{"start": "open", "end": "loose"}"#).unwrap_err().to_string();
+    assert!(e.contains("unknown variant `loose`"), "{e}");
+    let e = curve(r#"{"start": "open", "end": "relaxed", "middle": "open"}"#).unwrap_err().to_string();
+    assert!(e.contains("unknown field `middle`"), "{e}");
+    let e = curve(r#""loose""#).unwrap_err().to_string();
+    assert!(e.contains("unknown variant `loose`, expected one of `open`"), "{e}");
+}

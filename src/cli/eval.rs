@@ -70,7 +70,7 @@ pub struct EvalArgs {
     /// HAIR input: knot spacing of cardinal and catmull-rom (uniform, centripetal, chordal, or the exponent alpha in [0, 1]).
     #[arg(long)]
     pub parametrization: Option<String>,
-    /// HAIR input: ends of cardinal, catmull-rom, kochanek-bartels (open, duplicate, reflected, relaxed, bessel).
+    /// HAIR input: ends of cardinal, catmull-rom, kochanek-bartels (open, duplicate, reflected, relaxed, bessel), or START,END for different ones.
     #[arg(long)]
     pub ends: Option<String>,
     /// HAIR input: start condition of hermite (natural, quadratic, not-a-knot, bessel).
@@ -153,6 +153,14 @@ fn named<T: serde::de::DeserializeOwned>(flag: &str, value: &str) -> Result<T, F
     serde_json::from_value(serde_json::Value::String(value.to_string())).map_err(|_| Failure(format!("--{flag} {value:?} is not one of the accepted values")))
 }
 
+/// `--ends`: one name for both ends, or `START,END`.
+fn ends(value: &str) -> Result<EndsSpec, Failure> {
+    match value.split_once(',') {
+        Some((start, end)) => Ok(EndsSpec::PerEnd { start: named("ends", start.trim())?, end: named("ends", end.trim())? }),
+        None => named("ends", value),
+    }
+}
+
 /// `--parametrization`: a name, or the exponent alpha.
 fn parametrization(value: &str) -> Result<ParametrizationSpec, Failure> {
     match value.parse::<f64>() {
@@ -182,7 +190,7 @@ fn hair_template(a: &EvalArgs) -> Result<CurveSpec, Failure> {
         tension: a.tension.map(OneOrMany::One),
         bias: a.bias.map(OneOrMany::One),
         continuity: a.continuity.map(OneOrMany::One),
-        ends: a.ends.as_deref().map(|s| named::<EndsSpec>("ends", s)).transpose()?,
+        ends: a.ends.as_deref().map(ends).transpose()?,
         parametrization: a.parametrization.as_deref().map(parametrization).transpose()?,
         knots: None,
     })

@@ -15,7 +15,7 @@ use serde::de::{MapAccess, Visitor};
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 use crate::batch::{CurveSource, Spec};
-use crate::cardinal::CardinalEnds;
+use crate::cardinal::{CardinalEnds, End};
 use crate::curve::Curve;
 use crate::error::SplineError;
 use crate::kochanek::{Tcb, TcbParams};
@@ -73,8 +73,9 @@ pub enum EndSpec {
     Third(Vec<f64>),
 }
 
-/// The ends of cardinal, Catmull–Rom and Kochanek–Bartels splines.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// The ends of cardinal, Catmull–Rom and Kochanek–Bartels splines: a name
+/// or `{"clamped": …}` for both ends, or `{"start": END, "end": END}`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum EndsSpec {
     /// Free ends: the curve runs from the second point to the last but one.
@@ -95,6 +96,88 @@ pub enum EndsSpec {
         /// The tangent at the last point.
         end: Vec<f64>,
     },
+    /// `{"start": END, "end": END}`: a different end at each end.
+    #[serde(untagged)]
+    PerEnd {
+        /// The first point's end.
+        start: OneEndSpec,
+        /// The last point's end.
+        end: OneEndSpec,
+    },
+}
+
+/// The forms of [`EndsSpec`] for both ends at once, as serde reads them
+/// (an untagged per-end variant among them would turn every mistake into
+/// "did not match any variant").
+#[derive(Deserialize)]
+#[serde(rename_all = "kebab-case")]
+enum BothEnds {
+    Open,
+    Duplicate,
+    Reflected,
+    Relaxed,
+    Bessel,
+    #[serde(deserialize_with = "clamped_ends")]
+    Clamped {
+        start: Vec<f64>,
+        end: Vec<f64>,
+    },
+}
+
+impl<'de> Deserialize<'de> for EndsSpec {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        let v = serde_json::Value::deserialize(d)?;
+        if v.as_object().is_some_and(|m| m.contains_key("start") || m.contains_key("end")) {
+            #[derive(Deserialize)]
+            #[serde(deny_unknown_fields)]
+            struct PerEnd {
+                start: OneEndSpec,
+                end: OneEndSpec,
+            }
+            let p: PerEnd = serde_json::from_value(v).map_err(|e| D::Error::custom(format!("per-end \"ends\": {e}")))?;
+            return Ok(EndsSpec::PerEnd { start: p.start, end: p.end });
+        }
+        Ok(match BothEnds::deserialize(v).map_err(D::Error::custom)? {
+            BothEnds::Open => EndsSpec::Open,
+            BothEnds::Duplicate => EndsSpec::Duplicate,
+            BothEnds::Reflected => EndsSpec::Reflected,
+            BothEnds::Relaxed => EndsSpec::Relaxed,
+            BothEnds::Bessel => EndsSpec::Bessel,
+            BothEnds::Clamped { start, end } => EndsSpec::Clamped { start, end },
+        })
+    }
+}
+
+/// One end of `{"start": END, "end": END}`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum OneEndSpec {
+    /// Free: the end segment is dropped.
+    Open,
+    /// The end point repeated.
+    Duplicate,
+    /// The neighbour mirrored through the end point.
+    Reflected,
+    /// The second derivative vanishes at the end.
+    Relaxed,
+    /// The tangent of the parabola through the three end points.
+    Bessel,
+    /// The end tangent.
+    Clamped(Vec<f64>),
+}
+
+impl OneEndSpec {
+    fn to_end(&self) -> Result<End, SplineError> {
+        Ok(match self {
+            OneEndSpec::Open => End::Open,
+            OneEndSpec::Duplicate => End::Duplicate,
+            OneEndSpec::Reflected => End::Reflected,
+            OneEndSpec::Relaxed => End::Relaxed,
+            OneEndSpec::Bessel => End::Bessel,
+            OneEndSpec::Clamped(v) => End::Clamped(vector(v)?),
+        })
+    }
 }
 
 /// The knot spacing of cardinal and Catmull–Rom splines
@@ -311,6 +394,7 @@ impl EndsSpec {
             EndsSpec::Relaxed => CardinalEnds::Relaxed,
             EndsSpec::Bessel => CardinalEnds::Bessel,
             EndsSpec::Clamped { start, end } => CardinalEnds::Clamped { start: vector(start)?, end: vector(end)? },
+            EndsSpec::PerEnd { start, end } => CardinalEnds::PerEnd { start: start.to_end()?, end: end.to_end()? },
         })
     }
 }
@@ -449,7 +533,7 @@ impl CurveSpec {
     /// ends, which skip the first point), and whether indices wrap around.
     #[must_use]
     pub fn point_offset(&self) -> (usize, bool) {
-        let open = matches!(self.ends, Some(EndsSpec::Open)) && !self.closed;
+        let open = matches!(self.ends, Some(EndsSpec::Open | EndsSpec::PerEnd { start: OneEndSpec::Open, .. })) && !self.closed;
         let wraps = self.closed || self.periodic.is_some();
         (usize::from(open), wraps)
     }

@@ -43,7 +43,8 @@ pub fn scale_of(p: &[DVec4]) -> f64 {
     p.iter().map(|v| v.abs().max_element()).fold(1.0, f64::max)
 }
 
-use splajn::{CardinalEnds, Curve, EndCondition, GlobalEnds, Parametrization, Tcb, TcbParams, Vector};
+use splajn::cardinal::End;
+use splajn::{CardinalEnds, Curve, EndCondition, GlobalEnds, Knots, Parametrization, Tcb, TcbParams, Vector};
 
 /// One curve of every kind and end condition of docs/math.md, with random
 /// points of the given width and coordinate scale, offset by `center`.
@@ -75,6 +76,11 @@ pub fn every_kind(r: &mut Rng, dim: usize, n: usize, scale: f64, center: f64) ->
         let p = shifted(r);
         out.push(Curve::global(&p, e).unwrap());
     }
+    // On knots spaced by the points.
+    for e in [GlobalEnds::NATURAL, GlobalEnds::both(EndCondition::NotAKnot), GlobalEnds::Closed] {
+        let p = shifted(r);
+        out.push(Curve::global_on(&p, e, &Knots::Spacing(Parametrization::CENTRIPETAL)).unwrap());
+    }
     let p = shifted(r);
     let few = Points::from_dvec4(dim, p.as_slice()[..n.min(6)].to_vec()).unwrap();
     out.push(Curve::local(&few, vector(r), vector(r)).unwrap());
@@ -87,6 +93,8 @@ pub fn every_kind(r: &mut Rng, dim: usize, n: usize, scale: f64, center: f64) ->
             CardinalEnds::Relaxed,
             CardinalEnds::Closed,
             CardinalEnds::Reflected,
+            CardinalEnds::PerEnd { start: End::Open, end: End::Relaxed },
+            CardinalEnds::PerEnd { start: End::Clamped(vector(r)), end: End::Reflected },
         ]
     };
     for e in ends(r) {
