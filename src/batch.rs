@@ -541,25 +541,81 @@ pub struct Batch<'s> {
     source: &'s dyn CurveSource,
     layout: Layout,
     pool: Pool,
+    /// Curves left out ([`Batch::keep_going`]): they keep their place in
+    /// the layout with no segments and no samples.
+    failed: Vec<bool>,
+}
+
+/// A curve that [`Batch::keep_going`] left out, and why.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CurveFailure {
+    /// Index of the curve in the source.
+    pub curve: usize,
+    /// What is wrong with it (the error names the curve).
+    pub error: SplineError,
 }
 
 impl<'s> Batch<'s> {
     /// The batch of `source`'s curves; computes the layout (fails on a
     /// curve of more than `u32::MAX` samples, or a batch beyond `u64`).
     pub fn new(source: &'s dyn CurveSource) -> Result<Self> {
+        Self::with_failed(source, Vec::new())
+    }
+
+    /// The batch of `source`'s valid curves, and the invalid ones: every
+    /// curve is built once up front, in parallel, and one that fails keeps
+    /// its place in the layout with no segments and no samples, so that the
+    /// output keeps the source's curve indices. Costs one more build of
+    /// every curve than [`Batch::new`].
+    pub fn keep_going(source: &'s dyn CurveSource) -> Result<(Self, Vec<CurveFailure>)> {
+        let probe = Self::new_unchecked(source);
+        let failures: Vec<CurveFailure> = (0..source.len())
+            .collect::<Vec<_>>()
+            .par_chunks(1024)
+            .flat_map_iter(|chunk| {
+                let mut s = probe.pool.take();
+                let bad: Vec<CurveFailure> = chunk
+                    .iter()
+                    .filter_map(|&i| {
+                        s.clear();
+                        let sampled = source.spec(i).sampling.count(source.spec(i).spline.segment_count(source.point_count(i))).map_err(|e| e.in_curve(i));
+                        sampled.and_then(|_| probe.build_curve(i, &mut s)).err().map(|error| CurveFailure { curve: i, error })
+                    })
+                    .collect();
+                probe.pool.put(s);
+                bad
+            })
+            .collect();
+        let mut failed = vec![false; source.len()];
+        for f in &failures {
+            failed[f.curve] = true;
+        }
+        Ok((Self::with_failed(source, failed)?, failures))
+    }
+
+    /// A batch for building curves only (no layout).
+    fn new_unchecked(source: &'s dyn CurveSource) -> Self {
+        Batch { source, layout: Layout::default(), pool: Pool(Mutex::new(Vec::new())), failed: Vec::new() }
+    }
+
+    fn with_failed(source: &'s dyn CurveSource, failed: Vec<bool>) -> Result<Self> {
         let mut curves = Vec::new();
         let bytes = (source.len() as u64).saturating_mul(std::mem::size_of::<CurveLayout>() as u64);
         curves.try_reserve_exact(source.len()).map_err(|_| SplineError::OutOfMemory { what: "the batch's layout", bytes })?;
         let mut next = 0u64;
         for i in 0..source.len() {
             let spec = source.spec(i);
+            if failed.get(i).copied().unwrap_or(false) {
+                curves.push(CurveLayout { dim: source.dim(i), segments: 0, per_segment: spec.sampling.per_segment(), first_sample: next, samples: 0 });
+                continue;
+            }
             let segments = spec.spline.segment_count(source.point_count(i));
             // One curve's samples are indexed in 32 bits (by a chunk's table).
             let samples = spec.sampling.count(segments).map_err(|e| e.in_curve(i))? as u64;
             curves.push(CurveLayout { dim: source.dim(i), segments, per_segment: spec.sampling.per_segment(), first_sample: next, samples });
             next = next.checked_add(samples).ok_or(SplineError::TooManySamples { samples: u64::MAX, max: u64::MAX })?;
         }
-        Ok(Batch { source, layout: Layout { curves, samples: next }, pool: Pool(Mutex::new(Vec::new())) })
+        Ok(Batch { source, layout: Layout { curves, samples: next }, pool: Pool(Mutex::new(Vec::new())), failed })
     }
 
     /// Where every sample goes.
@@ -619,6 +675,10 @@ impl<'s> Batch<'s> {
     fn build_curve_with(&self, i: usize, s: &mut Scratch, push: impl Fn(&mut TableBuilder, usize, &[Segment], Sampling) -> Result<()>) -> Result<()> {
         let spec = self.source.spec(i);
         let dim = self.source.dim(i);
+        if self.failed.get(i).copied().unwrap_or(false) {
+            s.builder.push_empty(dim);
+            return Ok(());
+        }
         self.source.points(i, &mut s.points).map_err(|e| e.in_curve(i))?;
         let start = s.segments.len();
         spec.spline.segments_into(&s.points, &mut s.workspace, &mut s.segments).map_err(|e| e.in_curve(i))?;

@@ -97,6 +97,10 @@ enum Command {
 #[derive(Debug)]
 pub struct Failure(pub String);
 
+/// The exit code of `eval --keep-going` when it left invalid curves out
+/// (the output holds every valid one).
+const SOME_CURVES_FAILED_EXIT: u8 = 3;
+
 /// The exit code of a broken pipe, as for a process that SIGPIPE ended.
 const BROKEN_PIPE_EXIT: u8 = 128 + 13;
 
@@ -117,7 +121,11 @@ impl<E: std::fmt::Display> From<E> for Failure {
 fn main() -> ExitCode {
     let args = Args::parse();
     let result = match args.command {
-        Command::Eval(a) => cli::eval::run(a),
+        Command::Eval(a) => match cli::eval::run(a) {
+            // Written, with some curves left out: say so in the exit code.
+            Ok(failed) if failed > 0 => return ExitCode::from(SOME_CURVES_FAILED_EXIT),
+            other => other.map(|_| ()),
+        },
         Command::Plot(a) => cli::plot::run(a),
         Command::Info => cli::info::run(),
         Command::Bench(a) => cli::bench::run(a),

@@ -170,6 +170,13 @@ impl TableBuilder {
         info
     }
 
+    /// Appends a curve with no rows and no samples: one left out of a
+    /// batch that keeps going past invalid curves.
+    pub fn push_empty(&mut self, dim: usize) {
+        let (first_segment, first_sample) = (self.table.segments.len(), self.table.samples);
+        self.table.curves.push(CurveRange { dim, first_segment, segments: 0, first_sample, samples: 0 });
+    }
+
     /// Appends the rows of one curve, sampled with `sampling`. Errors name
     /// the segment, not the curve (the caller knows which curve it is).
     /// Checks every segment: finite geometry whose f32 evaluation cannot

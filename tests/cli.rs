@@ -408,3 +408,56 @@ fn hair_input_takes_a_parametrization() {
     let e = fails(&groom, &["--parametrization", "sideways"]);
     assert!(e.contains("--parametrization \"sideways\" is not one of the accepted values"), "{e}");
 }
+
+/// `--keep-going`: invalid curves are left out in place (named on stderr,
+/// listed in `--report`, exit 3), the valid ones written with their input
+/// indices; without it the first invalid curve stops the run.
+#[test]
+fn keep_going_writes_the_valid_curves_and_reports_the_rest() {
+    let input = write(
+        "keep-going.json",
+        r#"{"curves": [
+  {"kind": "catmull-rom", "samples_per_segment": 2, "points": [[0, 0], [1, 2], [3, 1]]},
+  {"kind": "catmull-rom", "samples_per_segment": 2, "points": [[0, 0]]},
+  {"kind": "hermite", "samples_per_segment": 3, "points": [[0, 0, 0], [1, 1, 1], [2, 0, 1]]},
+  {"kind": "catmull-rom", "samples_per_segment": 2, "parametrization": "centripetal", "points": [[0, 0], [1, 1], [1, 1], [2, 0]]}
+]}"#,
+    );
+    let i = input.to_str().unwrap();
+    let e = fails(&input, &[]);
+    assert!(e.contains("curve 1: a cardinal spline with these ends needs at least 2 points"), "{e}");
+
+    let (csv, report) = (tmp("keep-going.csv"), tmp("keep-going-report.json"));
+    let out = splajn(&["eval", i, "-q", "--keep-going", "--report", report.to_str().unwrap(), "-o", csv.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(3), "{}", String::from_utf8_lossy(&out.stderr));
+    let stderr = String::from_utf8(out.stderr).unwrap();
+    assert!(stderr.contains("curve 1: a cardinal spline") && stderr.contains("(left out)"), "{stderr}");
+    assert!(stderr.contains("curve 3: points 1 and 2 coincide"), "{stderr}");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let curves: Vec<&str> = text.lines().skip(1).map(|l| l.split(',').next().unwrap()).collect();
+    assert_eq!(curves.iter().filter(|&&c| c == "0").count(), 5);
+    assert_eq!(curves.iter().filter(|&&c| c == "2").count(), 7);
+    assert_eq!(curves.len(), 12, "only curves 0 and 2: {text}");
+    let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let failed: Vec<u64> = report["failed"].as_array().unwrap().iter().map(|f| f["curve"].as_u64().unwrap()).collect();
+    assert_eq!(failed, vec![1, 3]);
+    assert!(report["failed"][1]["error"].as_str().unwrap().contains("coincide"));
+
+    // .bin keeps every curve's place: the left-out ones with no samples.
+    let bin = tmp("keep-going.bin");
+    let out = splajn(&["eval", i, "-q", "--keep-going", "-o", bin.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(3));
+    let b = std::fs::read(&bin).unwrap();
+    let u = |k: usize| u32::from_le_bytes(b[4 * k..4 * k + 4].try_into().unwrap());
+    assert_eq!(u(2), 4);
+    assert_eq!((u(5), u(7), u(9), u(11)), (5, 0, 7, 0));
+    // A shard reports its curves by their index in the whole input.
+    let out = splajn(&["eval", i, "-q", "--keep-going", "--curves", "2:2", "-o", tmp("keep-going-shard.csv").to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(3));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("curve 3: points 1 and 2 coincide"));
+    // All valid: exit 0.
+    let out = splajn(&["eval", i, "-q", "--keep-going", "--curves", "0:1", "-o", tmp("keep-going-ok.csv").to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(0));
+    let e = String::from_utf8(splajn(&["eval", i, "--report", "r.json"]).stderr).unwrap();
+    assert!(e.contains("--keep-going"), "{e}");
+}

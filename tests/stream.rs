@@ -170,3 +170,57 @@ fn streamed_json_parses_and_holds_the_samples() {
     let want: Vec<f32> = pos.iter().flat_map(|p| p.to_array()[..3].to_vec()).collect();
     assert_eq!(got, want);
 }
+
+/// `Batch::keep_going` leaves invalid curves out in place: they keep their
+/// index with no samples, every valid curve's samples are those of a
+/// batch of the valid curves alone, and every format still streams.
+#[test]
+fn keep_going_leaves_invalid_curves_out_in_place() {
+    let (mut flat, counts, specs) = strands();
+    // Curve 3: a NaN point; curve 17: one far too large for f32 samples.
+    let at = |c: usize| 3 * counts[..c].iter().map(|&n| n as usize).sum::<usize>();
+    flat[at(3) + 4] = f32::NAN;
+    flat[at(17)] = 3e38;
+    let source = FlatCurves::new(&flat, 3, &counts, Specs::PerCurve(&specs)).unwrap();
+    assert!(Batch::new(&source).is_ok(), "the layout alone does not see bad points");
+    let (batch, failures) = Batch::keep_going(&source).unwrap();
+    assert_eq!(failures.iter().map(|f| f.curve).collect::<Vec<_>>(), vec![3, 17]);
+    assert!(failures[0].error.to_string().starts_with("curve 3: point 1 has a non-finite coordinate"), "{}", failures[0].error);
+    assert!(failures[1].error.to_string().starts_with("curve 17: segment"), "{}", failures[1].error);
+    let layout = batch.layout();
+    assert_eq!(layout.curves.len(), counts.len());
+    assert!(layout.curves[3].samples == 0 && layout.curves[17].samples == 0);
+
+    // The valid curves alone, as their own batch.
+    let keep: Vec<usize> = (0..counts.len()).filter(|c| ![3, 17].contains(c)).collect();
+    let (mut flat_ok, mut counts_ok, mut specs_ok) = (Vec::new(), Vec::new(), Vec::new());
+    for &c in &keep {
+        flat_ok.extend_from_slice(&flat[at(c)..at(c + 1)]);
+        counts_ok.push(counts[c]);
+        specs_ok.push(specs[c].clone());
+    }
+    let alone = FlatCurves::new(&flat_ok, 3, &counts_ok, Specs::PerCurve(&specs_ok)).unwrap();
+    let alone = Batch::new(&alone).unwrap();
+    let mut want = vec![Vec4::ZERO; alone.layout().samples as usize];
+    alone.evaluate(&mut want, None).unwrap();
+    let mut got = vec![Vec4::ZERO; layout.samples as usize];
+    batch.evaluate(&mut got, None).unwrap();
+    assert!(got == want);
+
+    let hair = hair_of(&flat, &counts);
+    for (name, encoder, d) in encoders(&hair).into_iter().chain(segment_encoders(&hair)) {
+        let run = |chunk: usize| {
+            let options = StreamOptions { evaluate: true, derivatives: d, sections: 1, chunk_samples: chunk, segments: false };
+            let mut out = Vec::new();
+            encode::write(&batch, &Engine::Cpu, encoder.as_ref(), options, &mut out, &mut |_| {}).unwrap();
+            out
+        };
+        let whole = run(usize::MAX);
+        assert!(run(7) == whole, "{name}");
+        if name == "usda" {
+            let text = String::from_utf8(whole).unwrap();
+            assert!(text.contains("points = [\n        ("), "no comma before the first point");
+            assert_eq!(text.matches("\n        (").count(), keep.len(), "one line per written curve");
+        }
+    }
+}

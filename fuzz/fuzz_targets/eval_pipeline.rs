@@ -9,7 +9,7 @@ use libfuzzer_sys::fuzz_target;
 use splajn::io::hair::HairFile;
 use splajn::io::rows::PointRows;
 use splajn::io::output::{self, Tessellation};
-use splajn::io::spec::{self, CurveSpec, Kind};
+use splajn::io::spec::{self, CurveSpec, Kind, ParametrizationSpec};
 use splajn::table::SegmentTable;
 use splajn::cpu;
 
@@ -39,6 +39,9 @@ fn specs(data: &[u8]) -> Option<Vec<CurveSpec>> {
                 bias: None,
                 continuity: None,
                 ends: None,
+                // Every third file also takes the non-uniform (centripetal) path.
+                parametrization: (data.len() % 3 == 0).then_some(ParametrizationSpec::Centripetal),
+                knots: None,
             })
             .collect();
         Some(specs)

@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use clap::Args;
-use splajn::batch::{Batch, CurveSource, Subset, Engine, FlatCurves, Spec, Specs, StreamError, StreamOptions, CHUNK_SAMPLES};
+use splajn::batch::{Batch, CurveFailure, CurveSource, Subset, Engine, FlatCurves, Spec, Specs, StreamError, StreamOptions, CHUNK_SAMPLES};
 use splajn::gpu::{adapters, GpuContext, GpuOptions};
 use splajn::io::encode::{self, Encoder, Precision, UsdCurves};
 use splajn::io::hair::HairFile;
@@ -92,6 +92,14 @@ pub struct EvalArgs {
     /// counts, the bytes and the SHA-256 of what was written.
     #[arg(long, value_name = "FILE.json")]
     pub manifest: Option<PathBuf>,
+    /// Leave invalid curves out (each keeps its index, with no samples),
+    /// name them on stderr and exit 3 when any was; without it the first
+    /// invalid curve stops the run.
+    #[arg(long)]
+    pub keep_going: bool,
+    /// With --keep-going: write every invalid curve (index, reason) to this JSON file.
+    #[arg(long, value_name = "FILE.json", requires = "keep_going")]
+    pub report: Option<PathBuf>,
 }
 
 /// `--curves START:COUNT`.
@@ -353,7 +361,8 @@ fn check_memory(options: &StreamOptions) -> Result<(), Failure> {
     super::memory::check(need, &format!("{in_flight} chunks of {chunk} samples in flight")).map_err(Failure)
 }
 
-pub fn run(a: EvalArgs) -> Result<(), Failure> {
+/// Runs `eval`; returns the number of curves left out (by `--keep-going`).
+pub fn run(a: EvalArgs) -> Result<usize, Failure> {
     let mut progress = Progress::new(a.quiet);
     let input = read(&a.input, &a)?;
     let file = a.input.display().to_string();
@@ -382,12 +391,23 @@ pub fn run(a: EvalArgs) -> Result<(), Failure> {
     };
     let source = Subset::new(whole.as_ref(), range.clone()).map_err(|e| Failure(format!("{file}: {e}")))?;
     let global = |e: splajn::SplineError| source.source_error(e);
-    let batch = Batch::new(&source).map_err(|e| Failure(format!("{file}: {what}{}", global(e))))?;
+    // With --keep-going an invalid curve stays in the output's indices
+    // with no samples, and is reported; without it, it stops the run.
+    let keep_going = a.keep_going;
+    fn open<'s>(s: &'s dyn CurveSource, keep_going: bool) -> splajn::Result<(Batch<'s>, Vec<CurveFailure>)> {
+        if keep_going {
+            Batch::keep_going(s)
+        } else {
+            Batch::new(s).map(|b| (b, Vec::new()))
+        }
+    }
+    let (batch, failures) = open(&source, keep_going).map_err(|e| Failure(format!("{file}: {what}{}", global(e))))?;
+    report_failures(&a, &file, what, range.clone(), &failures, &global)?;
     let samples = batch.layout().samples;
     // Where the shard's samples start in the whole input's (its curves' layout alone).
     let first_sample = if a.manifest.is_some() && range.start > 0 {
         let before = Subset::new(whole.as_ref(), 0..range.start).map_err(|e| Failure(format!("{file}: {e}")))?;
-        Batch::new(&before).map_err(|e| Failure(format!("{file}: {what}{e}")))?.layout().samples
+        open(&before, keep_going).map_err(|e| Failure(format!("{file}: {what}{e}")))?.0.layout().samples
     } else {
         0
     };
@@ -488,7 +508,38 @@ pub fn run(a: EvalArgs) -> Result<(), Failure> {
         let text = serde_json::to_string_pretty(&json).map_err(|e| Failure(e.to_string()))? + "\n";
         write_output(Some(path), |w| w.write_all(text.as_bytes()))?;
     }
-    Ok(())
+    Ok(failures.len())
+}
+
+/// The most invalid curves `--keep-going` names on stderr (all are in `--report`).
+const NAMED_FAILURES: usize = 20;
+
+/// Says which curves `--keep-going` left out: on stderr (the first
+/// [`NAMED_FAILURES`]) and in `--report FILE.json` (every one, with the
+/// shard's curve range), with the input's curve indices.
+fn report_failures(a: &EvalArgs, file: &str, what: &str, range: std::ops::Range<usize>, failures: &[CurveFailure], global: &dyn Fn(splajn::SplineError) -> splajn::SplineError) -> Result<(), Failure> {
+    let unit = if what.is_empty() { "curve" } else { "strand" };
+    let messages: Vec<String> = failures.iter().map(|f| global(f.error.clone()).to_string()).collect();
+    for m in messages.iter().take(NAMED_FAILURES) {
+        super::note(format_args!("{file}: {what}{m} (left out)"));
+    }
+    if failures.len() > NAMED_FAILURES {
+        super::note(format_args!("{file}: … and {} more invalid {unit}s left out (--report FILE.json lists them all)", failures.len() - NAMED_FAILURES));
+    }
+    let Some(path) = &a.report else { return Ok(()) };
+    let failed: Vec<serde_json::Value> = failures
+        .iter()
+        .zip(&messages)
+        .map(|(f, m)| serde_json::json!({"curve": range.start + f.curve, "error": m}))
+        .collect();
+    let json = serde_json::json!({
+        "splajn_report": 1,
+        "input": file,
+        "curves": {"start": range.start, "count": range.len()},
+        "failed": failed,
+    });
+    let text = serde_json::to_string_pretty(&json).map_err(|e| Failure(e.to_string()))? + "\n";
+    write_output(Some(path), |w| w.write_all(text.as_bytes()))
 }
 
 /// The format's name, as `--format` spells it.

@@ -121,6 +121,8 @@ pub fn curves_picture(input: &std::path::Path, title: Option<&str>) -> Result<St
         closed: false,
         curves: None,
         manifest: None,
+        keep_going: false,
+        report: None,
     };
     let loaded = eval::load(input, &args)?;
     let table = splajn::table::SegmentTable::from_curves(loaded.curves.iter().zip(loaded.samplings.iter().copied()))?;

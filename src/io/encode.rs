@@ -640,7 +640,8 @@ impl Encoder for Obj {
             }
         };
         if piece.whole {
-            for c in piece.curves.clone() {
+            // A curve left out of the batch (no samples) gets no polyline.
+            for c in piece.curves.clone().filter(|&c| piece.layout.curves[c].samples > 0) {
                 let l = &piece.layout.curves[c];
                 line(c, l.first_sample, l.first_sample + l.samples, true, true);
             }
@@ -730,9 +731,11 @@ impl<'a> Hair<'a> {
 
 impl Encoder for Hair<'_> {
     fn header(&self, layout: &Layout, out: &mut Vec<u8>) -> io::Result<()> {
-        let strands = u32::try_from(layout.curves.len()).map_err(|_| too_big(format!("{} strands do not fit a HAIR header", layout.curves.len())))?;
+        // Strands left out of the batch (no samples) are not written.
+        let kept = layout.curves.iter().filter(|c| c.samples > 0).count();
+        let strands = u32::try_from(kept).map_err(|_| too_big(format!("{kept} strands do not fit a HAIR header")))?;
         let points = u32::try_from(layout.samples).map_err(|_| too_big(format!("{} points do not fit a HAIR header", layout.samples)))?;
-        if let Some(strand) = layout.curves.iter().position(|c| c.samples == 0 || c.samples > 65536) {
+        if let Some(strand) = layout.curves.iter().position(|c| c.samples > 65536) {
             return Err(too_big(format!("strand {strand} has {} points; a tessellated strand may have at most 65536", layout.curves[strand].samples)));
         }
         let flags = self.attributes().iter().fold(SEGMENTS_BIT | POINTS_BIT, |a, b| a | b);
@@ -748,7 +751,7 @@ impl Encoder for Hair<'_> {
             out.extend_from_slice(&v.to_le_bytes());
         }
         out.extend_from_slice(&info);
-        for c in &layout.curves {
+        for c in layout.curves.iter().filter(|c| c.samples > 0) {
             out.extend_from_slice(&((c.samples - 1) as u16).to_le_bytes());
         }
         Ok(())
@@ -813,6 +816,8 @@ pub struct Usda<'a> {
     pub hair: Option<Hair<'a>>,
     /// The bound of what the pieces wrote so far, and their largest width.
     seen: Mutex<Bound>,
+    /// The first curve with samples (whose first item has no comma).
+    first_curve: std::sync::atomic::AtomicUsize,
 }
 
 /// An axis-aligned box and the largest width seen.
@@ -849,10 +854,10 @@ fn xyz(v: DVec4) -> [f32; 3] {
 
 /// Appends one array item: a new line for a curve's first, and no comma
 /// before the array's first.
-fn usd_item(out: &mut Vec<u8>, curve: usize, opens_curve: bool) {
-    match (opens_curve, curve) {
-        (true, 0) => out.extend_from_slice(b"\n        "),
-        (true, _) => out.extend_from_slice(b",\n        "),
+fn usd_item(out: &mut Vec<u8>, curve: usize, opens_curve: bool, first_curve: usize) {
+    match (opens_curve, curve == first_curve) {
+        (true, true) => out.extend_from_slice(b"\n        "),
+        (true, false) => out.extend_from_slice(b",\n        "),
         _ => out.extend_from_slice(b", "),
     }
 }
@@ -871,7 +876,7 @@ impl<'a> Usda<'a> {
     /// The encoder; `hair` gives the widths.
     #[must_use]
     pub fn new(curves: UsdCurves, hair: Option<Hair<'a>>) -> Self {
-        Usda { curves, hair: hair.filter(|h| h.input.is_some()), seen: Mutex::new(Bound::EMPTY) }
+        Usda { curves, hair: hair.filter(|h| h.input.is_some()), seen: Mutex::new(Bound::EMPTY), first_curve: 0.into() }
     }
 
     /// Whether the widths are one per point (a trailer pass) rather than
@@ -910,18 +915,21 @@ impl Encoder for Usda<'_> {
         if let Ok(mut seen) = self.seen.lock() {
             *seen = Bound::EMPTY;
         }
+        let first = layout.curves.iter().position(|c| c.samples > 0).unwrap_or(0);
+        self.first_curve.store(first, std::sync::atomic::Ordering::Relaxed);
         out.extend_from_slice(b"#usda 1.0\n(\n    defaultPrim = \"curves\"\n    doc = \"splajn tessellation\"\n)\n\ndef BasisCurves \"curves\"\n{\n");
         out.extend_from_slice(format!("    uniform token type = \"{kind}\"\n").as_bytes());
         if let Some(b) = basis {
             out.extend_from_slice(format!("    uniform token basis = \"{b}\"\n").as_bytes());
         }
         out.extend_from_slice(format!("    uniform token wrap = \"{wrap}\"\n    int[] curveVertexCounts = [").as_bytes());
-        for c in 0..layout.curves.len() {
+        // Curves left out of the batch (no samples) are not written.
+        for (k, c) in (0..layout.curves.len()).filter(|&c| layout.curves[c].samples > 0).enumerate() {
             let n = self.count(layout, c);
             if n > i32::MAX as u64 {
                 return Err(too_big(format!("curve {c} has {n} points; USD counts them in an int")));
             }
-            if c > 0 {
+            if k > 0 {
                 out.extend_from_slice(b", ");
             }
             push_uint(out, n);
@@ -932,8 +940,9 @@ impl Encoder for Usda<'_> {
 
     fn piece(&self, piece: &Piece<'_>, out: &mut Vec<u8>) {
         let mut bound = Bound::EMPTY;
+        let first = self.first_curve.load(std::sync::atomic::Ordering::Relaxed);
         let put = |out: &mut Vec<u8>, bound: &mut Bound, curve: usize, opens: bool, p: [f32; 3]| {
-            usd_item(out, curve, opens);
+            usd_item(out, curve, opens, first);
             usd_point(out, p);
             bound.add(p);
         };
@@ -979,9 +988,10 @@ impl Encoder for Usda<'_> {
             out.extend_from_slice(b"\n    ]\n    float[] widths = [");
         }
         let mut widest = 0.0f32;
+        let first = self.first_curve.load(std::sync::atomic::Ordering::Relaxed);
         let mut put = |out: &mut Vec<u8>, c: usize, opens: bool, segment: usize, t: f64| {
             let w = hair.width(c, segment, t).unwrap_or(0.0);
-            usd_item(out, c, opens);
+            usd_item(out, c, opens, first);
             push_f32(out, w);
             widest = widest.max(w);
         };
