@@ -461,3 +461,26 @@ fn keep_going_writes_the_valid_curves_and_reports_the_rest() {
     let e = String::from_utf8(splajn(&["eval", i, "--report", "r.json"]).stderr).unwrap();
     assert!(e.contains("--keep-going"), "{e}");
 }
+
+/// The same f32 points given as `.hair` and as JSON (each f32 written as the
+/// shortest decimal of its f64 value) give byte-identical output: JSON
+/// numbers are read correctly rounded.
+#[test]
+fn the_same_points_as_hair_and_as_json_give_the_same_bytes() {
+    let groom = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/groom.hair");
+    let hair = HairFile::parse(&std::fs::read(&groom).unwrap()).unwrap();
+    let strands: Vec<String> = hair
+        .strands()
+        .map(|s| {
+            let points: Vec<String> = s.iter().map(|p| format!("[{}, {}, {}]", f64::from(p[0]), f64::from(p[1]), f64::from(p[2]))).collect();
+            format!(r#"{{"kind": "catmull-rom", "samples_per_segment": 8, "points": [{}]}}"#, points.join(", "))
+        })
+        .collect();
+    let json = write("groom-as.json", &format!("{{\"curves\": [\n{}\n]}}", strands.join(",\n")));
+    let (a, b) = (tmp("groom-from-hair.bin"), tmp("groom-from-json.bin"));
+    ok(&splajn(&["eval", groom.to_str().unwrap(), "-q", "--backend", "cpu", "-o", a.to_str().unwrap()]));
+    ok(&splajn(&["eval", json.to_str().unwrap(), "-q", "--backend", "cpu", "-o", b.to_str().unwrap()]));
+    let (a, b) = (std::fs::read(a).unwrap(), std::fs::read(b).unwrap());
+    assert_eq!(a.len(), b.len());
+    assert!(a == b, "the .hair and JSON outputs differ");
+}
