@@ -568,15 +568,15 @@ impl<'s> Batch<'s> {
     /// output keeps the source's curve indices. Costs one more build of
     /// every curve than [`Batch::new`].
     pub fn keep_going(source: &'s dyn CurveSource) -> Result<(Self, Vec<CurveFailure>)> {
+        const CURVES_PER_TASK: usize = 1024;
         let probe = Self::new_unchecked(source);
-        let failures: Vec<CurveFailure> = (0..source.len())
-            .collect::<Vec<_>>()
-            .par_chunks(1024)
-            .flat_map_iter(|chunk| {
+        let n = source.len();
+        let failures: Vec<CurveFailure> = (0..n.div_ceil(CURVES_PER_TASK))
+            .into_par_iter()
+            .flat_map_iter(|task| {
                 let mut s = probe.pool.take();
-                let bad: Vec<CurveFailure> = chunk
-                    .iter()
-                    .filter_map(|&i| {
+                let bad: Vec<CurveFailure> = (task * CURVES_PER_TASK..n.min((task + 1) * CURVES_PER_TASK))
+                    .filter_map(|i| {
                         s.clear();
                         let sampled = source.spec(i).sampling.count(source.spec(i).spline.segment_count(source.point_count(i))).map_err(|e| e.in_curve(i));
                         sampled.and_then(|_| probe.build_curve(i, &mut s)).err().map(|error| CurveFailure { curve: i, error })

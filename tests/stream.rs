@@ -121,6 +121,14 @@ fn every_format_streams_the_same_bytes_as_the_whole_batch() {
     }
 }
 
+/// The bytes of `batch` through `encoder` in chunks of `chunk` samples.
+fn streamed(batch: &Batch<'_>, encoder: &dyn Encoder, derivatives: bool, chunk: usize) -> Vec<u8> {
+    let options = StreamOptions { evaluate: true, derivatives, sections: 1, chunk_samples: chunk, segments: false };
+    let mut out = Vec::new();
+    encode::write(batch, &Engine::Cpu, encoder, options, &mut out, &mut |_| {}).unwrap();
+    out
+}
+
 /// The formats built from the f64 segments give the same bytes whatever
 /// the chunks (long curves split into rows and parts of rows included),
 /// and their numbers are the f64 segments' (the f64 reference).
@@ -131,12 +139,7 @@ fn segment_formats_stream_the_same_bytes_at_every_chunk_size() {
     let source = FlatCurves::new(&flat, 3, &counts, Specs::PerCurve(&specs)).unwrap();
     let batch = Batch::new(&source).unwrap();
     for (name, encoder, d) in segment_encoders(&hair) {
-        let run = |chunk: usize| {
-            let options = StreamOptions { evaluate: true, derivatives: d, sections: 1, chunk_samples: chunk, segments: false };
-            let mut out = Vec::new();
-            encode::write(&batch, &Engine::Cpu, encoder.as_ref(), options, &mut out, &mut |_| {}).unwrap();
-            out
-        };
+        let run = |chunk: usize| streamed(&batch, encoder.as_ref(), d, chunk);
         let whole = run(usize::MAX);
         for chunk in [1, 7, 100, CHUNK_SAMPLES] {
             assert!(run(chunk) == whole, "{name}, chunks of {chunk}");
@@ -209,12 +212,7 @@ fn keep_going_leaves_invalid_curves_out_in_place() {
 
     let hair = hair_of(&flat, &counts);
     for (name, encoder, d) in encoders(&hair).into_iter().chain(segment_encoders(&hair)) {
-        let run = |chunk: usize| {
-            let options = StreamOptions { evaluate: true, derivatives: d, sections: 1, chunk_samples: chunk, segments: false };
-            let mut out = Vec::new();
-            encode::write(&batch, &Engine::Cpu, encoder.as_ref(), options, &mut out, &mut |_| {}).unwrap();
-            out
-        };
+        let run = |chunk: usize| streamed(&batch, encoder.as_ref(), d, chunk);
         let whole = run(usize::MAX);
         assert!(run(7) == whole, "{name}");
         if name == "usda" {
