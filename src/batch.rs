@@ -500,8 +500,12 @@ struct Built {
 struct Scratch {
     points: Points,
     workspace: Workspace,
-    /// The segments of every curve built since [`Scratch::clear`], row for row.
+    /// The segments of the curve built last or, with `keep_segments`, of
+    /// every curve built since [`Scratch::clear`], row for row.
     segments: Vec<Segment>,
+    /// Keep every curve's segments (for [`Piece::segments`]); otherwise
+    /// each curve reuses the same few, cache-resident, entries.
+    keep_segments: bool,
     builder: TableBuilder,
     positions: Vec<Vec4>,
     velocities: Vec<Vec4>,
@@ -524,12 +528,14 @@ impl Pool {
             points: Points::empty(),
             workspace: Workspace::default(),
             segments: Vec::new(),
+            keep_segments: false,
             builder: TableBuilder::default(),
             positions: Vec::new(),
             velocities: Vec::new(),
         })
     }
-    fn put(&self, s: Scratch) {
+    fn put(&self, mut s: Scratch) {
+        s.keep_segments = false;
         if let Ok(mut v) = self.0.lock() {
             v.push(s);
         }
@@ -680,6 +686,9 @@ impl<'s> Batch<'s> {
             return Ok(());
         }
         self.source.points(i, &mut s.points).map_err(|e| e.in_curve(i))?;
+        if !s.keep_segments {
+            s.segments.clear();
+        }
         let start = s.segments.len();
         spec.spline.segments_into(&s.points, &mut s.workspace, &mut s.segments).map_err(|e| e.in_curve(i))?;
         push(&mut s.builder, dim, &s.segments[start..], spec.sampling).map_err(|e| e.in_curve(i))
@@ -690,6 +699,7 @@ impl<'s> Batch<'s> {
     fn long_table(&self, curve: usize, keep_segments: bool) -> Result<Arc<Built>> {
         let mut s = self.pool.take();
         s.clear();
+        s.keep_segments = keep_segments;
         let r = self.build_long_curve(curve, &mut s);
         let table = std::mem::take(&mut s.builder.table);
         let segments = if keep_segments { std::mem::take(&mut s.segments) } else { Vec::new() };
@@ -950,6 +960,7 @@ impl Batch<'_> {
             return map(&Piece { layout, curves, whole, section, first, last, first_sample, rows: None, segments: None, positions: &[], velocities: None }).map_err(StreamError::Sink);
         }
         if let Task::Curves(r) = task {
+            s.keep_segments = options.segments;
             self.build(r.clone(), s)?;
         }
         let Scratch { builder, segments, positions, velocities, .. } = s;
