@@ -276,10 +276,10 @@ impl Number for f64 {
 
 /// `,v0,v1,…` for `width` columns, the ones past `dim` empty.
 fn fields<T: Number>(out: &mut Vec<u8>, v: [T; 4], dim: usize, width: usize) {
-    for i in 0..width {
+    for (i, x) in v.into_iter().take(width).enumerate() {
         out.push(b',');
         if i < dim {
-            v[i].push(out);
+            x.push(out);
         }
     }
 }
@@ -832,17 +832,12 @@ impl Bound {
     const EMPTY: Bound = Bound { min: [f32::INFINITY; 3], max: [f32::NEG_INFINITY; 3], width: 0.0 };
 
     fn add(&mut self, p: [f32; 3]) {
-        for i in 0..3 {
-            self.min[i] = self.min[i].min(p[i]);
-            self.max[i] = self.max[i].max(p[i]);
-        }
+        self.merge(&Bound { min: p, max: p, width: 0.0 });
     }
 
     fn merge(&mut self, o: &Bound) {
-        for i in 0..3 {
-            self.min[i] = self.min[i].min(o.min[i]);
-            self.max[i] = self.max[i].max(o.max[i]);
-        }
+        self.min = std::array::from_fn(|i| self.min[i].min(o.min[i]));
+        self.max = std::array::from_fn(|i| self.max[i].max(o.max[i]));
         self.width = self.width.max(o.width);
     }
 }
