@@ -484,3 +484,35 @@ fn the_same_points_as_hair_and_as_json_give_the_same_bytes() {
     assert_eq!(a.len(), b.len());
     assert!(a == b, "the .hair and JSON outputs differ");
 }
+
+/// JSON `"widths"` (one number, or one per point) come out as the width
+/// column of csv with `--widths`, interpolated linearly between the points,
+/// and as the widths of usda; bad widths are clear errors.
+#[test]
+fn json_widths_become_columns_and_usd_widths() {
+    let text = r#"{"curves": [
+  {"kind": "catmull-rom", "samples_per_segment": 2, "widths": [1, 3, 2], "points": [[0, 0], [1, 2], [3, 1]]},
+  {"kind": "hermite", "samples_per_segment": 2, "widths": 0.5, "points": [[0, 0, 0], [1, 1, 1]]}
+]}"#;
+    let input = write("widths.json", text);
+    let i = input.to_str().unwrap();
+    let csv = ok(&splajn(&["eval", i, "-q", "--widths"]));
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines[0], "curve,segment,t,x,y,z,width");
+    let widths: Vec<&str> = lines[1..].iter().map(|l| l.rsplit(',').next().unwrap()).collect();
+    // Curve 0 at t = 0, ½ of two segments and the end; curve 1 constant.
+    assert_eq!(widths, ["1", "2", "3", "2.5", "2", "0.5", "0.5", "0.5"]);
+    let usda = ok(&splajn(&["eval", i, "-q", "--format", "usda"]));
+    assert!(usda.contains("float[] widths = [\n        1, 2, 3, 2.5, 2,\n        0.5, 0.5, 0.5\n    ] (\n        interpolation = \"vertex\""), "{usda}");
+
+    let bad = |widths: &str| {
+        let text = format!(r#"{{"curves": [{{"kind": "catmull-rom", "samples_per_segment": 2, {widths} "points": [[0, 0], [1, 2], [3, 1]]}}, {{"kind": "catmull-rom", "samples_per_segment": 2, "widths": 1, "points": [[0, 0], [1, 2]]}}]}}"#);
+        fails(&write("bad-widths.json", &text), &["--widths"])
+    };
+    assert!(bad("").contains("curve 0: has no \"widths\"; give them for every curve or for none"));
+    assert!(bad(r#""widths": [1, 2],"#).contains("curve 0: \"widths\" has 2 values for 3 points"));
+    assert!(bad(r#""widths": [1, -2, 1],"#).contains("curve 0: point 1: width -2 must be finite, at least 0"));
+    let none = write("no-widths.json", r#"{"curves": [{"kind": "catmull-rom", "samples_per_segment": 2, "points": [[0, 0], [1, 2]]}]}"#);
+    assert!(fails(&none, &["--widths"]).contains("--widths needs widths in the input"));
+    assert!(fails(&input, &["--widths", "--format", "obj"]).contains("--widths adds a column to csv, json, bin or ply; obj has none"));
+}

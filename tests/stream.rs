@@ -6,6 +6,7 @@ use glam::Vec4;
 use splajn::batch::{Batch, Engine, FlatCurves, Spec, Specs, StreamOptions, CHUNK_SAMPLES};
 use splajn::io::encode::{self, Encoder, Precision, UsdCurves};
 use splajn::io::hair::HairFile;
+use splajn::io::widths::Widths;
 use splajn::io::output::Tessellation;
 use splajn::table::SegmentTable;
 use splajn::workload::walk;
@@ -36,15 +37,24 @@ fn strands() -> (Vec<f32>, Vec<u32>, Vec<Spec>) {
 fn encoders<'a>(hair: &'a HairFile) -> Vec<(String, Box<dyn Encoder + 'a>, bool)> {
     let mut v: Vec<(String, Box<dyn Encoder>, bool)> = Vec::new();
     for d in [false, true] {
-        v.push((format!("csv {d}"), Box::new(encode::Csv { derivatives: d, first_curve: 0, columns: 0, precision: Precision::F32 }), d));
-        v.push((format!("json {d}"), Box::new(encode::Json { derivatives: d, precision: Precision::F32 }), d));
-        v.push((format!("bin {d}"), Box::new(encode::Bin { derivatives: d, precision: Precision::F32 }), d));
+        v.push((format!("csv {d}"), Box::new(encode::Csv { derivatives: d, widths: None, first_curve: 0, columns: 0, precision: Precision::F32 }), d));
+        v.push((format!("json {d}"), Box::new(encode::Json { derivatives: d, widths: None, precision: Precision::F32 }), d));
+        v.push((format!("bin {d}"), Box::new(encode::Bin { derivatives: d, widths: None, precision: Precision::F32 }), d));
     }
-    v.push(("ply".into(), Box::new(encode::Ply { ascii: false }), false));
-    v.push(("ply ascii".into(), Box::new(encode::Ply { ascii: true }), false));
+    v.push(("ply".into(), Box::new(encode::Ply { ascii: false, widths: None }), false));
+    v.push(("ply ascii".into(), Box::new(encode::Ply { ascii: true, widths: None }), false));
     v.push(("obj".into(), Box::new(encode::Obj), false));
     v.push(("hair".into(), Box::new(encode::Hair::new(Some(hair), (0, false))), false));
-    v.push(("usda".into(), Box::new(encode::Usda::new(UsdCurves::Linear, Some(encode::Hair::new(Some(hair), (0, false))))), false));
+    // The strands' thickness as widths, from an encoder that lives as long.
+    let widths: &'a dyn Widths = Box::leak(Box::new(encode::Hair::new(Some(hair), (0, false))));
+    v.push(("usda".into(), Box::new(encode::Usda::new(UsdCurves::Linear, Some(widths))), false));
+    for d in [false, true] {
+        v.push((format!("csv widths {d}"), Box::new(encode::Csv { derivatives: d, widths: Some(widths), first_curve: 0, columns: 0, precision: Precision::F32 }), d));
+        v.push((format!("json widths {d}"), Box::new(encode::Json { derivatives: d, widths: Some(widths), precision: Precision::F32 }), d));
+        v.push((format!("bin widths {d}"), Box::new(encode::Bin { derivatives: d, widths: Some(widths), precision: Precision::F32 }), d));
+    }
+    v.push(("ply widths".into(), Box::new(encode::Ply { ascii: false, widths: Some(widths) }), false));
+    v.push(("ply ascii widths".into(), Box::new(encode::Ply { ascii: true, widths: Some(widths) }), false));
     v
 }
 
@@ -52,13 +62,16 @@ fn encoders<'a>(hair: &'a HairFile) -> Vec<(String, Box<dyn Encoder + 'a>, bool)
 fn segment_encoders<'a>(hair: &'a HairFile) -> Vec<(String, Box<dyn Encoder + 'a>, bool)> {
     let mut v: Vec<(String, Box<dyn Encoder>, bool)> = Vec::new();
     for d in [false, true] {
-        v.push((format!("csv f64 {d}"), Box::new(encode::Csv { derivatives: d, first_curve: 0, columns: 0, precision: Precision::F64 }), d));
-        v.push((format!("json f64 {d}"), Box::new(encode::Json { derivatives: d, precision: Precision::F64 }), d));
-        v.push((format!("bin f64 {d}"), Box::new(encode::Bin { derivatives: d, precision: Precision::F64 }), d));
+        v.push((format!("csv f64 {d}"), Box::new(encode::Csv { derivatives: d, widths: None, first_curve: 0, columns: 0, precision: Precision::F64 }), d));
+        v.push((format!("json f64 {d}"), Box::new(encode::Json { derivatives: d, widths: None, precision: Precision::F64 }), d));
+        v.push((format!("bin f64 {d}"), Box::new(encode::Bin { derivatives: d, widths: None, precision: Precision::F64 }), d));
     }
+    let widths: &'a dyn Widths = Box::leak(Box::new(encode::Hair::new(Some(hair), (0, false))));
     for curves in [UsdCurves::Bezier, UsdCurves::CatmullRom] {
-        v.push((format!("usda {curves:?}"), Box::new(encode::Usda::new(curves, Some(encode::Hair::new(Some(hair), (0, false))))), false));
+        v.push((format!("usda {curves:?}"), Box::new(encode::Usda::new(curves, Some(widths))), false));
     }
+    v.push(("bin f64 widths".into(), Box::new(encode::Bin { derivatives: true, widths: Some(widths), precision: Precision::F64 }), true));
+    v.push(("csv f64 widths".into(), Box::new(encode::Csv { derivatives: false, widths: Some(widths), first_curve: 0, columns: 0, precision: Precision::F64 }), false));
     v
 }
 
@@ -167,7 +180,7 @@ fn streamed_json_parses_and_holds_the_samples() {
     batch.evaluate(&mut pos, None).unwrap();
     let mut out = Vec::new();
     let options = StreamOptions { chunk_samples: 50, ..StreamOptions::DEFAULT };
-    encode::write(&batch, &Engine::Cpu, &encode::Json { derivatives: false, precision: Precision::F32 }, options, &mut out, &mut |_| {}).unwrap();
+    encode::write(&batch, &Engine::Cpu, &encode::Json { derivatives: false, widths: None, precision: Precision::F32 }, options, &mut out, &mut |_| {}).unwrap();
     let v: serde_json::Value = serde_json::from_slice(&out).unwrap();
     let got: Vec<f32> = v["curves"].as_array().unwrap().iter().flat_map(|c| c["positions"].as_array().unwrap().iter().flat_map(|p| p.as_array().unwrap().iter().map(|x| x.as_f64().unwrap() as f32).collect::<Vec<_>>())).collect();
     let want: Vec<f32> = pos.iter().flat_map(|p| p.to_array()[..3].to_vec()).collect();

@@ -42,6 +42,7 @@ fn specs(data: &[u8]) -> Option<Vec<CurveSpec>> {
                 // Every third file also takes the non-uniform (centripetal) path.
                 parametrization: (data.len() % 3 == 0).then_some(ParametrizationSpec::Centripetal),
                 knots: None,
+                widths: None,
             })
             .collect();
         Some(specs)

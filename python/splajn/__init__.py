@@ -300,7 +300,8 @@ def read_bin(data: Union[bytes, "os.PathLike[str]", str]) -> list:
     """Parses the ``bin`` output of ``splajn eval --format bin`` (layout in
     ``src/io/encode.rs``): a path or the bytes. Returns one dict per curve,
     ``{"positions": (s, D) float32}`` plus ``"derivatives"`` when the file
-    has them; float64 arrays when the file is f64 (``--precision f64``,
+    has them, ``"widths"`` (s,) when it has widths (``--widths``, flag
+    bit 2); float64 arrays when the file is f64 (``--precision f64``,
     flag bit 1)."""
     if not isinstance(data, (bytes, bytearray, memoryview)):
         with open(data, "rb") as f:
@@ -313,7 +314,7 @@ def read_bin(data: Union[bytes, "os.PathLike[str]", str]) -> list:
         raise ValueError(f"bin version {version}; this reader knows version 1")
     table = np.frombuffer(data, "<u4", 2 * int(curves), 16).reshape(-1, 2)
     at = 16 + 8 * int(curves)
-    if flags & ~3:
+    if flags & ~7:
         raise ValueError(f"bin flags {flags:#x} have bits this reader does not know")
     number, size = ("<f8", 8) if flags & 2 else ("<f4", 4)
     out = []
@@ -322,6 +323,9 @@ def read_bin(data: Union[bytes, "os.PathLike[str]", str]) -> list:
         for key in ("positions", "derivatives") if flags & 1 else ("positions",):
             c[key] = np.frombuffer(data, number, samples * dim, at).reshape(samples, dim)
             at += size * samples * dim
+        if flags & 4:
+            c["widths"] = np.frombuffer(data, number, samples, at)
+            at += size * samples
         out.append(c)
     if at != len(data):
         raise ValueError(f"bin file has {len(data) - at} bytes after its samples")

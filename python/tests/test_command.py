@@ -122,3 +122,12 @@ def test_read_bin_reads_f64_output_as_float64(run_eval):
             scale = np.abs(b[key]).max()
             np.testing.assert_allclose(a[key], b[key], rtol=0, atol=32 * 2.0**-24 * scale)
             assert not np.array_equal(a[key].astype(np.float64), b[key]), "f64 output is not merely widened f32"
+
+
+def test_read_bin_reads_widths(run_eval):
+    """`--widths` bin files (flag bit 2) carry each curve's widths after its
+    positions and derivatives: the given widths at the points, linear between."""
+    spec = {"curves": [{"kind": "catmull-rom", "samples_per_segment": 4, "widths": [1.0, 3.0, 2.0], "points": walk(3, 2, 7).tolist()}]}
+    (curve,) = run_eval(spec, ["--widths", "--derivatives"])
+    assert curve["positions"].shape == (9, 2) and curve["derivatives"].shape == (9, 2)
+    np.testing.assert_allclose(curve["widths"], [1, 1.5, 2, 2.5, 3, 2.75, 2.5, 2.25, 2])

@@ -7,6 +7,7 @@ use clap::Args;
 use splajn::batch::{Batch, CurveFailure, CurveSource, Subset, Engine, FlatCurves, Spec, Specs, StreamError, StreamOptions, CHUNK_SAMPLES};
 use splajn::gpu::{adapters, GpuContext, GpuOptions};
 use splajn::io::encode::{self, Encoder, Precision, UsdCurves};
+use splajn::io::widths::{PointWidths, Widths};
 use splajn::io::hair::HairFile;
 use splajn::io::rows::PointRows;
 use splajn::io::spec::{self, CurveSpec, EndSpec, EndsSpec, Kind, OneOrMany, ParametrizationSpec, Periodic, SpecCurves};
@@ -46,6 +47,9 @@ pub struct EvalArgs {
     /// usda: tessellated linear curves, exact cubic Bézier curves, or the input points as pinned Catmull–Rom.
     #[arg(long, value_enum)]
     pub usd: Option<UsdArg>,
+    /// Add the input's widths (JSON "widths", .hair thickness) as a column of csv, json, bin or ply.
+    #[arg(long)]
+    pub widths: bool,
     /// f64: the f64 reference evaluation on the CPU, written as f64 (csv, json, bin).
     #[arg(long, value_enum, default_value = "f32")]
     pub precision: PrecisionArg,
@@ -201,6 +205,7 @@ fn hair_template(a: &EvalArgs) -> Result<CurveSpec, Failure> {
         ends: a.ends.as_deref().map(ends).transpose()?,
         parametrization: a.parametrization.as_deref().map(parametrization).transpose()?,
         knots: None,
+        widths: None,
     })
 }
 
@@ -455,18 +460,36 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
         }
         h
     };
+    // The input's widths: JSON "widths", or a .hair file's thickness.
+    let point_widths = match &input {
+        Input::Json(curves) => PointWidths::new(curves).map_err(|e| Failure(format!("{file}: {e}")))?.map(|w| w.shard(range.clone())),
+        Input::Hair { .. } => None,
+    };
+    let strand_widths = hair.map(|_| strands());
+    let widths: Option<&dyn Widths> = match (&point_widths, &strand_widths) {
+        (Some(w), _) => Some(w),
+        (None, Some(h)) => Some(h),
+        (None, None) => None,
+    };
+    if a.widths && widths.is_none() {
+        return Err(Failure(format!("{file}: --widths needs widths in the input (\"widths\" on every JSON curve, or a .hair file)")));
+    }
+    if a.widths && !matches!(format, Format::Csv | Format::Json | Format::Bin | Format::Ply) {
+        return Err(Failure(format!("--widths adds a column to csv, json, bin or ply; {} {}", format_name(format), if format == Format::Usda { "has its widths anyway" } else { "has none" })));
+    }
+    let columns_w = if a.widths { widths } else { None };
     let encoder: Box<dyn Encoder> = match format {
         Format::Csv => {
             // A shard's header has the whole input's columns.
             let columns = if a.curves.is_some() { (0..total).map(|i| whole.dim(i)).max().unwrap_or(0) } else { 0 };
-            Box::new(encode::Csv { derivatives: d, first_curve: range.start, columns, precision })
+            Box::new(encode::Csv { derivatives: d, widths: columns_w, first_curve: range.start, columns, precision })
         }
-        Format::Json => Box::new(encode::Json { derivatives: d, precision }),
-        Format::Bin => Box::new(encode::Bin { derivatives: d, precision }),
-        Format::Ply => Box::new(encode::Ply { ascii: a.ascii }),
+        Format::Json => Box::new(encode::Json { derivatives: d, widths: columns_w, precision }),
+        Format::Bin => Box::new(encode::Bin { derivatives: d, widths: columns_w, precision }),
+        Format::Ply => Box::new(encode::Ply { ascii: a.ascii, widths: columns_w }),
         Format::Obj => Box::new(encode::Obj),
         Format::Hair => Box::new(strands()),
-        Format::Usda => Box::new(encode::Usda::new(usd, Some(strands()))),
+        Format::Usda => Box::new(encode::Usda::new(usd, widths)),
     };
     let options = StreamOptions { evaluate: evaluates, derivatives: d, sections: 1, chunk_samples, segments: !evaluates };
     check_memory(&options).map_err(|Failure(m)| Failure(format!("{file}: {m}")))?;

@@ -107,6 +107,7 @@ pub fn curves_picture(input: &std::path::Path, title: Option<&str>) -> Result<St
         derivatives: false,
         ascii: false,
         usd: None,
+        widths: false,
         precision: crate::PrecisionArg::F32,
         quiet: true,
         kind: KindArg::CatmullRom,

@@ -15,9 +15,9 @@
 //! | 4 | magic `SPLJ` |
 //! | 4 | u32 version = 1 |
 //! | 4 | u32 number of curves `C` |
-//! | 4 | u32 flags: bit 0 = derivatives present, bit 1 = f64 numbers |
+//! | 4 | u32 flags: bit 0 = derivatives present, bit 1 = f64 numbers, bit 2 = widths present |
 //! | 8·C | per curve: u32 width (2–4), u32 number of samples |
-//! | … | per curve: samples × width positions, then (if flagged) samples × width derivatives, each an f32 (an f64 with bit 1) |
+//! | … | per curve: samples × width positions, then (if flagged) samples × width derivatives, then (if flagged) samples widths, each an f32 (an f64 with bit 1) |
 
 use std::io::{self, Write};
 use std::sync::Mutex;
@@ -26,6 +26,7 @@ use glam::{DVec4, Vec4};
 
 use super::hair::{HairFile, COLORS_BIT, POINTS_BIT, SEGMENTS_BIT, THICKNESS_BIT, TRANSPARENCY_BIT};
 use super::text::{push_f32, push_f64, push_uint};
+use super::widths::{place, Widths};
 use crate::batch::{Batch, Engine, Layout, Piece, StreamError, StreamOptions};
 use crate::segment::Segment;
 
@@ -37,6 +38,8 @@ pub const BIN_VERSION: u32 = 1;
 pub const BIN_DERIVATIVES: u32 = 1;
 /// `bin` flag: numbers are f64.
 pub const BIN_F64: u32 = 2;
+/// `bin` flag: widths follow each curve's positions (and derivatives).
+pub const BIN_WIDTHS: u32 = 4;
 
 /// The numbers an encoder writes: the f32 samples of the evaluators, or
 /// the f64 reference evaluation of the same segments (`Segment::position`
@@ -161,12 +164,6 @@ fn max_dim(layout: &Layout) -> usize {
     layout.curves.iter().map(|c| c.dim).max().unwrap_or(2)
 }
 
-/// The samples of curve `c` within a whole piece: `(start, len)` in its arrays.
-fn curve_span(piece: &Piece<'_>, c: usize) -> (usize, usize) {
-    let l = &piece.layout.curves[c];
-    ((l.first_sample - piece.first_sample) as usize, l.samples as usize)
-}
-
 fn too_big(what: String) -> io::Error {
     io::Error::new(io::ErrorKind::InvalidInput, what)
 }
@@ -175,9 +172,11 @@ const AXES: [&str; 4] = ["x", "y", "z", "w"];
 
 /// CSV: `curve,segment,t,x,y[,z[,w]]` and `dx,…` with derivatives; curves
 /// narrower than the widest leave their missing columns empty.
-pub struct Csv {
+pub struct Csv<'a> {
     /// Whether the pieces carry derivatives (their columns are in the header).
     pub derivatives: bool,
+    /// A `width` column, last.
+    pub widths: Option<&'a dyn Widths>,
     /// Added to every `curve` column: the index in the whole input of the
     /// batch's first curve, when the batch is one shard of it (0 otherwise).
     pub first_curve: usize,
@@ -188,13 +187,16 @@ pub struct Csv {
     pub precision: Precision,
 }
 
-impl Encoder for Csv {
+impl Encoder for Csv<'_> {
     fn header(&self, layout: &Layout, out: &mut Vec<u8>) -> io::Result<()> {
         let dim = max_dim(layout).max(self.columns);
         let mut header = vec!["curve".to_string(), "segment".into(), "t".into()];
         header.extend(AXES[..dim].iter().map(|a| a.to_string()));
         if self.derivatives {
             header.extend(AXES[..dim].iter().map(|a| format!("d{a}")));
+        }
+        if self.widths.is_some() {
+            header.push("width".into());
         }
         out.extend_from_slice(header.join(",").as_bytes());
         out.push(b'\n');
@@ -248,6 +250,10 @@ impl Encoder for Csv {
                         }
                     }
                 }
+                if let Some(w) = self.widths {
+                    out.push(b',');
+                    push_f32(out, w.width(curve, segment, j as f64 / f64::from(n)));
+                }
                 out.push(b'\n');
             }
         });
@@ -286,9 +292,11 @@ fn fields<T: Number>(out: &mut Vec<u8>, v: [T; 4], dim: usize, width: usize) {
 
 /// JSON: `{"curves": [{"dim", "segments", "segment": [...], "t": [...],
 /// "positions": [[...]], "derivatives": [[...]]}]}`, one curve a line.
-pub struct Json {
+pub struct Json<'a> {
     /// Whether the pieces carry derivatives.
     pub derivatives: bool,
+    /// A `"widths"` list per curve, last.
+    pub widths: Option<&'a dyn Widths>,
     /// f32 samples or the f64 reference.
     pub precision: Precision,
 }
@@ -304,7 +312,20 @@ fn json_vec<T: Number>(out: &mut Vec<u8>, v: [T; 4], dim: usize) {
     out.push(b']');
 }
 
-impl Json {
+/// The lists of a JSON curve object, in order; derivatives and widths only
+/// when asked for.
+const JSON_LISTS: [&str; 5] = ["segment", "t", "positions", "derivatives", "widths"];
+
+impl Json<'_> {
+    /// Which of [`JSON_LISTS`] section `section` writes.
+    fn list_of(&self, section: usize) -> usize {
+        if section == 3 && !self.derivatives {
+            4
+        } else {
+            section
+        }
+    }
+
     /// The opening of curve `c`'s object up to its first list.
     fn open(piece: &Piece<'_>, c: usize, out: &mut Vec<u8>) {
         let l = &piece.layout.curves[c];
@@ -334,7 +355,8 @@ impl Json {
             }
             more = true;
             let dim = piece.layout.curves[c].dim;
-            match (section, exact) {
+            match (self.list_of(section), exact) {
+                (4, _) => push_f32(out, self.widths.map_or(0.0, |w| w.width(c, segment, t))),
                 (0, _) => push_uint(out, segment as u64),
                 (1, _) => push_f64(out, t),
                 (2, false) => json_vec(out, piece.positions[k].to_array(), dim),
@@ -347,27 +369,22 @@ impl Json {
 
     /// What follows list `section` of a curve: the next list's opening or the end.
     fn after(&self, section: usize, out: &mut Vec<u8>) {
-        out.extend_from_slice(match (section, self.derivatives) {
-            (0, _) => b"], \"t\": [".as_slice(),
-            (1, _) => b"], \"positions\": [",
-            (2, true) => b"], \"derivatives\": [",
-            _ => b"]",
-        });
+        if section + 1 < self.sections() {
+            out.extend_from_slice(format!("], \"{}\": [", JSON_LISTS[self.list_of(section + 1)]).as_bytes());
+        } else {
+            out.push(b']');
+        }
     }
 }
 
-impl Encoder for Json {
+impl Encoder for Json<'_> {
     fn header(&self, _: &Layout, out: &mut Vec<u8>) -> io::Result<()> {
         out.extend_from_slice(b"{\"curves\": [\n");
         Ok(())
     }
 
     fn sections(&self) -> usize {
-        if self.derivatives {
-            4
-        } else {
-            3
-        }
+        3 + usize::from(self.derivatives) + usize::from(self.widths.is_some())
     }
 
     fn piece(&self, piece: &Piece<'_>, out: &mut Vec<u8>) {
@@ -410,9 +427,11 @@ impl Encoder for Json {
 }
 
 /// The documented little-endian binary layout (module docs).
-pub struct Bin {
+pub struct Bin<'a> {
     /// Whether the pieces carry derivatives.
     pub derivatives: bool,
+    /// Each curve's widths after its positions (and derivatives).
+    pub widths: Option<&'a dyn Widths>,
     /// f32 samples or the f64 reference.
     pub precision: Precision,
 }
@@ -456,13 +475,49 @@ fn pack<const B: usize>(dst: &mut [u8], samples: &[Vec4]) {
     }
 }
 
-impl Encoder for Bin {
+impl Bin<'_> {
+    /// What section `section` of a curve holds: 0 positions, 1
+    /// derivatives, 2 widths.
+    fn block_of(&self, section: usize) -> usize {
+        if section == 1 && !self.derivatives {
+            2
+        } else {
+            section
+        }
+    }
+
+    /// Writes block `block` of the piece's samples (one curve's, or a part of one).
+    fn block(&self, piece: &Piece<'_>, block: usize, out: &mut Vec<u8>) {
+        let f64 = self.precision == Precision::F64;
+        match (block, f64) {
+            (2, _) => {
+                let w = self.widths.expect("widths were asked for");
+                piece.for_each_sample(|c, segment, t, _| {
+                    let x = w.width(c, segment, t);
+                    if f64 {
+                        out.extend_from_slice(&f64::from(x).to_le_bytes());
+                    } else {
+                        out.extend_from_slice(&x.to_le_bytes());
+                    }
+                });
+            }
+            (_, true) => push_reference(out, piece, block == 1),
+            (_, false) => {
+                let dim = piece.layout.curves[piece.curves.start].dim;
+                let data = if block == 0 { piece.positions } else { piece.velocities.expect("derivatives were evaluated") };
+                push_packed(out, data, dim);
+            }
+        }
+    }
+}
+
+impl Encoder for Bin<'_> {
     fn header(&self, layout: &Layout, out: &mut Vec<u8>) -> io::Result<()> {
         let count = u32::try_from(layout.curves.len()).map_err(|_| too_big(format!("{} curves do not fit the bin format's u32 count", layout.curves.len())))?;
         out.extend_from_slice(BIN_MAGIC);
         out.extend_from_slice(&BIN_VERSION.to_le_bytes());
         out.extend_from_slice(&count.to_le_bytes());
-        let flags = if self.derivatives { BIN_DERIVATIVES } else { 0 } | if self.precision == Precision::F64 { BIN_F64 } else { 0 };
+        let flags = if self.derivatives { BIN_DERIVATIVES } else { 0 } | if self.precision == Precision::F64 { BIN_F64 } else { 0 } | if self.widths.is_some() { BIN_WIDTHS } else { 0 };
         out.extend_from_slice(&flags.to_le_bytes());
         for (i, c) in layout.curves.iter().enumerate() {
             let samples = u32::try_from(c.samples).map_err(|_| too_big(format!("curve {i} has {} samples; the bin format counts them in a u32", c.samples)))?;
@@ -473,36 +528,18 @@ impl Encoder for Bin {
     }
 
     fn sections(&self) -> usize {
-        1 + usize::from(self.derivatives)
+        1 + usize::from(self.derivatives) + usize::from(self.widths.is_some())
     }
 
     fn piece(&self, piece: &Piece<'_>, out: &mut Vec<u8>) {
-        if self.precision == Precision::F64 {
-            if !piece.whole {
-                push_reference(out, piece, piece.section == 1);
-                return;
-            }
-            for c in piece.curves.clone() {
-                let one = piece.curve(c);
-                push_reference(out, &one, false);
-                if self.derivatives {
-                    push_reference(out, &one, true);
-                }
-            }
-            return;
-        }
         if !piece.whole {
-            let dim = piece.layout.curves[piece.curves.start].dim;
-            let data = if piece.section == 0 { piece.positions } else { piece.velocities.expect("derivatives were evaluated") };
-            push_packed(out, data, dim);
+            self.block(piece, self.block_of(piece.section), out);
             return;
         }
         for c in piece.curves.clone() {
-            let (start, n) = curve_span(piece, c);
-            let dim = piece.layout.curves[c].dim;
-            push_packed(out, &piece.positions[start..start + n], dim);
-            if let Some(v) = piece.velocities {
-                push_packed(out, &v[start..start + n], dim);
+            let one = piece.curve(c);
+            for section in 0..self.sections() {
+                self.block(&one, self.block_of(section), out);
             }
         }
     }
@@ -557,21 +594,24 @@ fn for_each_edge(piece: &Piece<'_>, mut f: impl FnMut(u64)) {
 /// PLY: one vertex per sample (z = 0 for 2-D curves) and one edge per pair
 /// of consecutive samples of a curve (a line strip per curve), binary
 /// little-endian by default or ASCII.
-pub struct Ply {
+pub struct Ply<'a> {
     /// ASCII instead of binary.
     pub ascii: bool,
+    /// A `width` property per vertex.
+    pub widths: Option<&'a dyn Widths>,
 }
 
-impl Encoder for Ply {
+impl Encoder for Ply<'_> {
     fn header(&self, layout: &Layout, out: &mut Vec<u8>) -> io::Result<()> {
         // Edge indices are PLY `int`s.
         if layout.samples > i32::MAX as u64 {
             return Err(too_big(format!("{} samples do not fit PLY's int vertex indices", layout.samples)));
         }
         let format = if self.ascii { "ascii" } else { "binary_little_endian" };
+        let width = if self.widths.is_some() { "property float width\n" } else { "" };
         let text = format!(
             "ply\nformat {format} 1.0\ncomment splajn tessellation, one line strip per curve\n\
-             element vertex {}\nproperty float x\nproperty float y\nproperty float z\n\
+             element vertex {}\nproperty float x\nproperty float y\nproperty float z\n{width}\
              element edge {}\nproperty int vertex1\nproperty int vertex2\nend_header\n",
             layout.samples,
             edge_count(layout)
@@ -581,10 +621,25 @@ impl Encoder for Ply {
     }
 
     fn piece(&self, piece: &Piece<'_>, out: &mut Vec<u8>) {
-        if self.ascii {
-            push_xyz_lines(out, b"", piece.positions);
-        } else {
-            push_packed(out, piece.positions, 3);
+        match (self.widths, self.ascii) {
+            (None, true) => push_xyz_lines(out, b"", piece.positions),
+            (None, false) => push_packed(out, piece.positions, 3),
+            (Some(w), ascii) => piece.for_each_sample(|c, segment, t, k| {
+                let (p, width) = (piece.positions[k], w.width(c, segment, t));
+                if ascii {
+                    for (i, x) in [p.x, p.y, p.z, width].into_iter().enumerate() {
+                        if i > 0 {
+                            out.push(b' ');
+                        }
+                        push_f32(out, x);
+                    }
+                    out.push(b'\n');
+                } else {
+                    for x in [p.x, p.y, p.z, width] {
+                        out.extend_from_slice(&x.to_le_bytes());
+                    }
+                }
+            }),
         }
     }
 
@@ -682,34 +737,9 @@ impl<'a> Hair<'a> {
     }
 
     /// Where the point at `(segment, t)` of curve `c` lies along its input
-    /// strand: between input points `a` and `b` (indices into the file's
-    /// arrays), at weight `w` toward `b`. Attributes are interpolated
-    /// linearly there.
+    /// strand ([`place`]): attributes are interpolated linearly there.
     fn place(&self, c: usize, segment: usize, t: f64) -> (usize, usize, f32) {
-        let (offset, wraps) = self.offset;
-        // The fractional index of the sample along the input strand.
-        let n = (self.starts[c + 1] - self.starts[c]) as f64;
-        let mut x = offset as f64 + segment as f64 + t;
-        if wraps && x >= n {
-            x -= n;
-        }
-        let x = x.clamp(0.0, n - 1.0);
-        let i = (x.floor() as usize).min(n as usize - 1);
-        let (a, b) = (self.starts[c] + i, self.starts[c] + (i + 1).min(n as usize - 1));
-        (a, b, (x - i as f64) as f32)
-    }
-
-    /// The strand's width (thickness) at `(segment, t)` of curve `c`:
-    /// interpolated per point, or the file's default.
-    fn width(&self, c: usize, segment: usize, t: f64) -> Option<f32> {
-        let h = self.input?;
-        Some(match &h.thickness {
-            Some(v) => {
-                let (a, b, w) = self.place(c, segment, t);
-                v[a] + (v[b] - v[a]) * w
-            }
-            None => h.default_thickness,
-        })
+        place(self.starts[c], self.starts[c + 1] - self.starts[c], self.offset, segment, t)
     }
 
     /// The attributes present, in file order: (flag, components).
@@ -726,6 +756,28 @@ impl<'a> Hair<'a> {
             a.push(COLORS_BIT);
         }
         a
+    }
+}
+
+/// A `.hair` input's thickness as widths: per point, or the file's default.
+impl Widths for Hair<'_> {
+    fn width(&self, c: usize, segment: usize, t: f64) -> f32 {
+        match self.input {
+            Some(HairFile { thickness: Some(v), .. }) => {
+                let (a, b, w) = self.place(c, segment, t);
+                v[a] + (v[b] - v[a]) * w
+            }
+            Some(h) => h.default_thickness,
+            None => 1.0,
+        }
+    }
+
+    fn constant(&self) -> Option<f32> {
+        match self.input {
+            Some(HairFile { thickness: Some(_), .. }) => None,
+            Some(h) => Some(h.default_thickness),
+            None => Some(1.0),
+        }
     }
 }
 
@@ -812,8 +864,8 @@ pub enum UsdCurves {
 pub struct Usda<'a> {
     /// What the points are.
     pub curves: UsdCurves,
-    /// The `.hair` input whose thickness gives the widths (none: no widths).
-    pub hair: Option<Hair<'a>>,
+    /// The widths (none: no widths authored).
+    pub widths: Option<&'a dyn Widths>,
     /// The bound of what the pieces wrote so far, and their largest width.
     seen: Mutex<Bound>,
     /// The first curve with samples (whose first item has no comma).
@@ -868,16 +920,15 @@ fn usd_point(out: &mut Vec<u8>, p: [f32; 3]) {
 }
 
 impl<'a> Usda<'a> {
-    /// The encoder; `hair` gives the widths.
+    /// The encoder, with `widths` if any.
     #[must_use]
-    pub fn new(curves: UsdCurves, hair: Option<Hair<'a>>) -> Self {
-        Usda { curves, hair: hair.filter(|h| h.input.is_some()), seen: Mutex::new(Bound::EMPTY), first_curve: 0.into() }
+    pub fn new(curves: UsdCurves, widths: Option<&'a dyn Widths>) -> Self {
+        Usda { curves, widths, seen: Mutex::new(Bound::EMPTY), first_curve: 0.into() }
     }
 
-    /// Whether the widths are one per point (a trailer pass) rather than
-    /// one for all.
+    /// Whether the widths vary (a trailer pass) rather than one for all.
     fn per_point_widths(&self) -> bool {
-        self.hair.as_ref().and_then(|h| h.input).is_some_and(|h| h.thickness.is_some())
+        self.widths.is_some_and(|w| w.constant().is_none())
     }
 
     /// The points of curve `c`.
@@ -978,14 +1029,14 @@ impl Encoder for Usda<'_> {
     }
 
     fn trailer(&self, _: usize, piece: &Piece<'_>, out: &mut Vec<u8>) {
-        let Some(hair) = &self.hair else { return };
+        let Some(widths) = self.widths else { return };
         if piece.curves.start == 0 && piece.first {
             out.extend_from_slice(b"\n    ]\n    float[] widths = [");
         }
         let mut widest = 0.0f32;
         let first = self.first_curve.load(std::sync::atomic::Ordering::Relaxed);
         let mut put = |out: &mut Vec<u8>, c: usize, opens: bool, segment: usize, t: f64| {
-            let w = hair.width(c, segment, t).unwrap_or(0.0);
+            let w = widths.width(c, segment, t);
             usd_item(out, c, opens, first);
             push_f32(out, w);
             widest = widest.max(w);
@@ -1020,7 +1071,7 @@ impl Encoder for Usda<'_> {
             out.extend_from_slice(b"\n    ]\n");
             if self.per_point_widths() {
                 out.extend_from_slice(b"    float[] widths = []\n");
-            } else if let Some(w) = self.hair.as_ref().and_then(|h| h.input).map(|h| h.default_thickness) {
+            } else if let Some(w) = self.widths.and_then(|w| w.constant()) {
                 out.extend_from_slice(b"    float[] widths = [");
                 push_f32(out, w);
                 out.extend_from_slice(b"] (\n        interpolation = \"constant\"\n    )\n");

@@ -7,3 +7,4 @@ pub mod output;
 pub mod rows;
 pub mod spec;
 pub mod text;
+pub mod widths;

@@ -86,22 +86,22 @@ impl Tessellation<'_> {
 
 /// CSV: `curve,segment,t,x,y[,z[,w]]` and `dx,…` with derivatives.
 pub fn write_csv(w: &mut (impl Write + ?Sized), tess: &Tessellation) -> io::Result<()> {
-    tess.write(&Csv { derivatives: tess.velocities.is_some(), first_curve: 0, columns: 0, precision: Precision::F32 }, w)
+    tess.write(&Csv { derivatives: tess.velocities.is_some(), widths: None, first_curve: 0, columns: 0, precision: Precision::F32 }, w)
 }
 
 /// JSON, one object per curve.
 pub fn write_json(w: &mut (impl Write + ?Sized), tess: &Tessellation) -> io::Result<()> {
-    tess.write(&Json { derivatives: tess.velocities.is_some(), precision: Precision::F32 }, w)
+    tess.write(&Json { derivatives: tess.velocities.is_some(), widths: None, precision: Precision::F32 }, w)
 }
 
 /// The documented little-endian binary layout (see [`super::encode`]).
 pub fn write_bin(w: &mut (impl Write + ?Sized), tess: &Tessellation) -> io::Result<()> {
-    tess.write(&Bin { derivatives: tess.velocities.is_some(), precision: Precision::F32 }, w)
+    tess.write(&Bin { derivatives: tess.velocities.is_some(), widths: None, precision: Precision::F32 }, w)
 }
 
 /// Binary little-endian PLY, a line strip per curve.
 pub fn write_ply(w: &mut (impl Write + ?Sized), tess: &Tessellation) -> io::Result<()> {
-    tess.write(&Ply { ascii: false }, w)
+    tess.write(&Ply { ascii: false, widths: None }, w)
 }
 
 /// Wavefront OBJ: `v` per sample and one `l` polyline per curve.

@@ -276,6 +276,9 @@ pub struct CurveSpec {
     /// Global spline: the knots, one per segment end, instead of a parametrization.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub knots: Option<Vec<f64>>,
+    /// Widths: one for the curve, or one per point (docs/formats.md#widths).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub widths: Option<OneOrMany>,
 }
 
 /// A struct of the contract read from a JSON object's entries.
