@@ -190,3 +190,24 @@ def test_usda_of_json_curves_has_flat_2d_points_and_no_widths(splajn_bin, tmp_pa
         assert np.all(mine[:, dim:] == 0)
     assert not curves.GetWidthsAttr().HasAuthoredValue()
     check_extent(curves, points, None)
+
+
+def test_usda_of_json_curves_with_widths(splajn_bin, tmp_path):
+    """JSON "widths" become the prim's per-vertex widths, and the extent
+    grows by half the widest, as USD computes it."""
+    import json
+
+    spec = {"curves": [
+        {"kind": "catmull-rom", "samples_per_segment": 4, "widths": [0.1, 0.4, 0.2], "points": [[0, 0, 0], [1, 2, 0], [3, 1, 1]]},
+        {"kind": "hermite", "samples_per_segment": 4, "widths": 0.3, "points": [[0, 0], [2, 1], [4, 0]]},
+    ]}
+    source = tmp_path / "wide.json"
+    source.write_text(json.dumps(spec))
+    curves = open_curves(evaluate(splajn_bin, tmp_path, source, "wide.usda"))
+    counts, points = topology(curves)
+    assert counts.tolist() == [9, 9]
+    widths = widths_of(curves)
+    assert curves.GetWidthsInterpolation() == "vertex" and len(widths) == 18
+    np.testing.assert_allclose(widths[[0, 4, 8]], [0.1, 0.4, 0.2], rtol=1e-6)
+    assert np.all(widths[9:] == np.float32(0.3))
+    check_extent(curves, points, widths)
