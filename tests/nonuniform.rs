@@ -147,3 +147,36 @@ fn reflected_ends_give_the_doubled_end_chord_tangent() {
     assert!(c.segments()[0].velocity(0.0).abs_diff_eq((v[1] - v[0]) * 2.0 * s, 1e-14));
     assert!(c.segments()[2].velocity(1.0).abs_diff_eq((v[3] - v[2]) * 2.0 * s, 1e-14));
 }
+
+/// The Barry–Goldman pyramid (three levels of linear interpolation over
+/// the knots), an independent construction of non-uniform Catmull–Rom:
+/// every segment of `T = 0` with reflected ends (the phantom at the end
+/// chord's spacing) passes through its points at the same `u`.
+#[test]
+fn nonuniform_catmull_rom_is_the_barry_goldman_pyramid() {
+    let rows: Vec<Vec<f64>> = vec![vec![0.0, 0.0, 1.0], vec![1.0, 0.2, 0.0], vec![1.1, 1.5, 0.3], vec![4.0, 1.7, -0.5], vec![4.2, -0.3, 0.1], vec![7.0, 0.0, 1.0]];
+    let lerp = |a: DVec4, b: DVec4, ta: f64, tb: f64, t: f64| a * ((tb - t) / (tb - ta)) + b * ((t - ta) / (tb - ta));
+    for alpha in [0.25, 0.5, 1.0] {
+        let p = points(&rows);
+        let c = Curve::cardinal_with(&p, 0.0, CardinalEnds::Reflected, Parametrization::Alpha(alpha)).unwrap();
+        let v = p.as_slice();
+        let n = v.len() - 1;
+        // The points with their phantoms, and the knots.
+        let ext: Vec<DVec4> = std::iter::once(v[0] * 2.0 - v[1]).chain(v.iter().copied()).chain(std::iter::once(v[n] * 2.0 - v[n - 1])).collect();
+        let mut knots = vec![0.0];
+        for w in ext.windows(2) {
+            knots.push(knots.last().unwrap() + (w[1] - w[0]).length().powf(alpha));
+        }
+        for (i, seg) in c.segments().iter().enumerate() {
+            let (p, k) = (&ext[i..i + 4], &knots[i..i + 4]);
+            for j in 0..=10 {
+                let s = f64::from(j) / 10.0;
+                let t = k[1] + s * (k[2] - k[1]);
+                let a = [lerp(p[0], p[1], k[0], k[1], t), lerp(p[1], p[2], k[1], k[2], t), lerp(p[2], p[3], k[2], k[3], t)];
+                let b = [lerp(a[0], a[1], k[0], k[2], t), lerp(a[1], a[2], k[1], k[3], t)];
+                let want = lerp(b[0], b[1], k[1], k[2], t);
+                assert!(seg.position(s).abs_diff_eq(want, F64_TOLERANCE * 10.0), "alpha {alpha} segment {i} s {s}: {} vs {want}", seg.position(s));
+            }
+        }
+    }
+}
