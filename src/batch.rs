@@ -291,6 +291,11 @@ pub struct Piece<'a> {
     /// (present when [`StreamOptions::segments`] asks for them): what
     /// exact output (Bézier control points) and f64 evaluation start from.
     pub segments: Option<&'a [Segment]>,
+    /// Each row's span in its curve's parameter, `u_{i+1} − u_i` (1 for
+    /// uniform curves), `spans[r]` for row `r` (present when
+    /// [`StreamOptions::spans`] asks for them): divide a derivative in `t`
+    /// by it for the one in `u`.
+    pub spans: Option<&'a [f64]>,
     /// Positions of the piece's samples (empty when not evaluated).
     pub positions: &'a [Vec4],
     /// First derivatives (in `t`), when asked for.
@@ -338,6 +343,14 @@ impl<'a> Piece<'a> {
         let rows = self.rows.as_ref()?;
         let range = rows.table.curves.get(c.checked_sub(rows.first_curve)?)?;
         self.segments?.get(range.first_segment + segment)
+    }
+
+    /// The span in `u` of segment `segment` of curve `c` (1 without
+    /// [`Piece::spans`]).
+    #[must_use]
+    pub fn span(&self, c: usize, segment: usize) -> f64 {
+        let (Some(rows), Some(spans)) = (self.rows.as_ref(), self.spans) else { return 1.0 };
+        c.checked_sub(rows.first_curve).and_then(|i| rows.table.curves.get(i)).and_then(|r| spans.get(r.first_segment + segment)).copied().unwrap_or(1.0)
     }
 
     /// The part of a whole piece that is curve `c`.
@@ -462,11 +475,13 @@ pub struct StreamOptions {
     /// Keep each piece's f64 segments ([`Piece::segments`]); pieces then
     /// have rows even when they are not evaluated.
     pub segments: bool,
+    /// Give each piece its rows' spans in `u` ([`Piece::spans`]).
+    pub spans: bool,
 }
 
 impl StreamOptions {
     /// Evaluated positions, one section, [`CHUNK_SAMPLES`] per chunk.
-    pub const DEFAULT: StreamOptions = StreamOptions { evaluate: true, derivatives: false, sections: 1, chunk_samples: CHUNK_SAMPLES, segments: false };
+    pub const DEFAULT: StreamOptions = StreamOptions { evaluate: true, derivatives: false, sections: 1, chunk_samples: CHUNK_SAMPLES, segments: false, spans: false };
 }
 
 impl Default for StreamOptions {
@@ -494,6 +509,7 @@ enum Group {
 struct Built {
     table: SegmentTable,
     segments: Vec<Segment>,
+    spans: Vec<f64>,
 }
 
 /// Buffers of one chunk in flight, reused through [`Pool`].
@@ -506,6 +522,10 @@ struct Scratch {
     /// Keep every curve's segments (for [`Piece::segments`]); otherwise
     /// each curve reuses the same few, cache-resident, entries.
     keep_segments: bool,
+    /// With `keep_spans`, every built curve's segment spans, row for row
+    /// (for [`Piece::spans`]).
+    spans: Vec<f64>,
+    keep_spans: bool,
     builder: TableBuilder,
     positions: Vec<Vec4>,
     velocities: Vec<Vec4>,
@@ -516,6 +536,7 @@ impl Scratch {
     fn clear(&mut self) {
         self.builder.clear();
         self.segments.clear();
+        self.spans.clear();
     }
 }
 
@@ -529,6 +550,8 @@ impl Pool {
             workspace: Workspace::default(),
             segments: Vec::new(),
             keep_segments: false,
+            spans: Vec::new(),
+            keep_spans: false,
             builder: TableBuilder::default(),
             positions: Vec::new(),
             velocities: Vec::new(),
@@ -536,6 +559,7 @@ impl Pool {
     }
     fn put(&self, mut s: Scratch) {
         s.keep_segments = false;
+        s.keep_spans = false;
         if let Ok(mut v) = self.0.lock() {
             v.push(s);
         }
@@ -691,20 +715,24 @@ impl<'s> Batch<'s> {
         }
         let start = s.segments.len();
         spec.spline.segments_into(&s.points, &mut s.workspace, &mut s.segments).map_err(|e| e.in_curve(i))?;
+        if s.keep_spans {
+            spec.spline.spans_into(&s.points, &mut s.spans).map_err(|e| e.in_curve(i))?;
+        }
         push(&mut s.builder, dim, &s.segments[start..], spec.sampling).map_err(|e| e.in_curve(i))
     }
 
-    /// The rows of one long curve, built once for all its pieces, and its
-    /// segments if `keep_segments`.
-    fn long_table(&self, curve: usize, keep_segments: bool) -> Result<Arc<Built>> {
+    /// The rows of one long curve, built once for all its pieces, with
+    /// its segments and spans if `options` asks for them.
+    fn long_table(&self, curve: usize, options: &StreamOptions) -> Result<Arc<Built>> {
         let mut s = self.pool.take();
         s.clear();
-        s.keep_segments = keep_segments;
+        (s.keep_segments, s.keep_spans) = (options.segments, options.spans);
         let r = self.build_long_curve(curve, &mut s);
         let table = std::mem::take(&mut s.builder.table);
-        let segments = if keep_segments { std::mem::take(&mut s.segments) } else { Vec::new() };
+        let segments = if options.segments { std::mem::take(&mut s.segments) } else { Vec::new() };
+        let spans = std::mem::take(&mut s.spans);
         self.pool.put(s);
-        r.map(|()| Arc::new(Built { table, segments }))
+        r.map(|()| Arc::new(Built { table, segments, spans }))
     }
 
     /// The pieces of a long curve's rows, each of at most `chunk` samples:
@@ -894,7 +922,7 @@ impl Batch<'_> {
                     match group {
                         Group::Curves(r) => tasks.push(Task::Curves(r)),
                         Group::Long(curve) => {
-                            let built = match self.long_table(curve, options.segments) {
+                            let built = match self.long_table(curve, &options) {
                                 Ok(t) => t,
                                 Err(e) => {
                                     if flush(&mut tasks) {
@@ -956,19 +984,20 @@ impl Batch<'_> {
             Task::Curves(r) => (r.clone(), true, 0, true, true, layout.curves.get(r.start).map_or(layout.samples, |c| c.first_sample)),
             Task::Rows { curve, section, first, last, first_sample, .. } => (*curve..*curve + 1, false, *section, *first, *last, *first_sample),
         };
-        if !options.evaluate && !options.segments && whole {
-            return map(&Piece { layout, curves, whole, section, first, last, first_sample, rows: None, segments: None, positions: &[], velocities: None }).map_err(StreamError::Sink);
+        if !options.evaluate && !options.segments && !options.spans && whole {
+            return map(&Piece { layout, curves, whole, section, first, last, first_sample, rows: None, segments: None, spans: None, positions: &[], velocities: None }).map_err(StreamError::Sink);
         }
         if let Task::Curves(r) = task {
-            s.keep_segments = options.segments;
+            (s.keep_segments, s.keep_spans) = (options.segments, options.spans);
             self.build(r.clone(), s)?;
         }
-        let Scratch { builder, segments, positions, velocities, .. } = s;
-        let (table, segments, rows, part): (&SegmentTable, &[Segment], Range<usize>, Option<Range<u32>>) = match task {
-            Task::Curves(_) => (&builder.table, segments, 0..builder.table.segments.len(), None),
-            Task::Rows { table, rows, part, .. } => (&table.table, &table.segments, rows.clone(), part.clone()),
+        let Scratch { builder, segments, spans, positions, velocities, .. } = s;
+        let (table, segments, spans, rows, part): (&SegmentTable, &[Segment], &[f64], Range<usize>, Option<Range<u32>>) = match task {
+            Task::Curves(_) => (&builder.table, segments, spans, 0..builder.table.segments.len(), None),
+            Task::Rows { table, rows, part, .. } => (&table.table, &table.segments, &table.spans, rows.clone(), part.clone()),
         };
         let segments = options.segments.then_some(segments);
+        let spans = options.spans.then_some(spans);
         let n: usize = match &part {
             Some(js) => js.len(),
             None => table.segments[rows.clone()].iter().map(|r| r.count as usize).sum(),
@@ -995,7 +1024,7 @@ impl Batch<'_> {
             Task::Rows { curve, .. } => *curve,
         };
         let rows = Some(Rows { table, range: rows, first_curve, part });
-        map(&Piece { layout, curves, whole, section, first, last, first_sample, rows, segments, positions, velocities: vel.map(|v| &*v) }).map_err(StreamError::Sink)
+        map(&Piece { layout, curves, whole, section, first, last, first_sample, rows, segments, spans, positions, velocities: vel.map(|v| &*v) }).map_err(StreamError::Sink)
     }
 }
 
@@ -1150,7 +1179,7 @@ mod tests {
         let batch = Batch::new(&source).unwrap();
         for chunk in [1, 7, 100, 1000, CHUNK_SAMPLES] {
             for sections in [1, 2] {
-                let options = StreamOptions { evaluate: true, derivatives: true, sections, chunk_samples: chunk, segments: false };
+                let options = StreamOptions { evaluate: true, derivatives: true, sections, chunk_samples: chunk, segments: false, spans: false };
                 let mut got: Vec<Vec<(u64, Vec4, Vec4)>> = vec![Vec::new(); sections];
                 let mut whole = 0;
                 batch

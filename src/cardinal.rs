@@ -217,6 +217,21 @@ fn catmull_rom_derivative(prev: DVec4, v: DVec4, next: DVec4, before: f64, after
     (v - prev) / before - (next - prev) / (before + after) + (next - v) / after
 }
 
+/// Appends the knot spans `Δ_i` of the segments of the non-uniform
+/// cardinal spline through `points` (the chords the segments run over).
+pub(crate) fn spans(points: &Points, ends: &CardinalEnds, parametrization: Parametrization, out: &mut Vec<f64>) -> Result<()> {
+    let v = points.as_slice();
+    let len = v.len();
+    let chords = match ends.sides() {
+        None => 0..len,
+        Some((start, end)) => usize::from(start == End::Open)..(len - 1).saturating_sub(usize::from(end == End::Open)),
+    };
+    for i in chords {
+        out.push(parametrization.spacing(v[i], v[(i + 1) % len], i)?);
+    }
+    Ok(())
+}
+
 /// The cardinal spline of tension `T` under a non-uniform parametrization
 /// (docs/math.md#non-uniform-parametrization): segment `i` is the Hermite
 /// segment from `V_i` to `V_{i+1}` with tangents `Δ_i m_i` and

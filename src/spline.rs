@@ -95,6 +95,20 @@ impl Spline {
             Spline::KochanekBartels { params, ends } => kochanek_segments(points, params, ends, out),
         }
     }
+
+    /// Appends each segment's span in the curve's own parameter `u`
+    /// (`Δ_i = u_{i+1} − u_i`: 1 for uniform curves) to `out`: what turns
+    /// a derivative in `t` into one in `u` (divide by it).
+    pub(crate) fn spans_into(&self, points: &Points, out: &mut Vec<f64>) -> Result<()> {
+        match self {
+            Spline::GlobalKnots { ends, knots } => crate::tangents::knots::knot_spans(points, ends, knots, out),
+            Spline::Cardinal { ends, parametrization, .. } if !parametrization.is_uniform() => crate::cardinal::spans(points, ends, *parametrization, out),
+            _ => {
+                out.extend(std::iter::repeat_n(1.0, self.segment_count(points.len())));
+                Ok(())
+            }
+        }
+    }
 }
 
 #[cfg(test)]

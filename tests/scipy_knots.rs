@@ -141,3 +141,51 @@ fn json_hermite_takes_knots_or_a_parametrization() {
     let e = spec::parse(cr).unwrap().curves[0].spec(0).unwrap_err();
     assert!(e.to_string().contains("\"knots\" does not apply to kind \"catmull-rom\""), "{e}");
 }
+
+/// The command's `--derivatives` are in the curve's own parameter: on
+/// knots, `splajn eval --precision f64` gives SciPy's positions and
+/// derivatives themselves, for every case of the fixture that JSON can say.
+#[test]
+fn command_derivatives_on_knots_are_scipys() {
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/scipy_knots.json")).unwrap();
+    let fixture: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let n = fixture["samples_per_segment"].as_u64().unwrap();
+    let dir = std::env::temp_dir().join(format!("splajn-knots-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut checked = 0;
+    for (k, case) in fixture["cases"].as_array().unwrap().iter().enumerate() {
+        let ends = match case["bc"].as_str().unwrap() {
+            "natural" => serde_json::json!({}),
+            "not-a-knot" => serde_json::json!({"start": "not-a-knot", "end": "not-a-knot"}),
+            "clamped" => serde_json::json!({"start": {"clamped": case["q0"]}, "end": {"clamped": case["qk"]}}),
+            "second" => serde_json::json!({"start": {"second": case["m0"]}, "end": {"second": case["mk"]}}),
+            "clamped-second" => serde_json::json!({"start": {"clamped": case["q0"]}, "end": {"second": case["mk"]}}),
+            _ => serde_json::json!({"periodic": "cyclic"}),
+        };
+        let mut curve = serde_json::json!({"kind": "hermite", "samples_per_segment": n, "knots": case["knots"], "points": case["points"]});
+        curve.as_object_mut().unwrap().extend(ends.as_object().unwrap().clone());
+        let input = dir.join(format!("case{k}.json"));
+        std::fs::write(&input, serde_json::json!({"curves": [curve]}).to_string()).unwrap();
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_splajn"))
+            .args(["eval", input.to_str().unwrap(), "-q", "--precision", "f64", "--derivatives", "--format", "json"])
+            .env("XDG_RUNTIME_DIR", "/tmp")
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let got: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let scale = ["position", "velocity"].iter().flat_map(|key| case[*key].as_array().unwrap().iter().flat_map(|r| r.as_array().unwrap().iter().map(|x| x.as_f64().unwrap().abs()))).fold(1.0, f64::max);
+        for (key, want) in [("positions", "position"), ("derivatives", "velocity")] {
+            let g = got["curves"][0][key].as_array().unwrap();
+            let w = case[want].as_array().unwrap();
+            assert_eq!(g.len(), w.len());
+            for (s, (a, b)) in g.iter().zip(w).enumerate() {
+                for d in 0..3 {
+                    let (a, b) = (a[d].as_f64().unwrap(), b[d].as_f64().unwrap());
+                    assert!((a - b).abs() <= F64_TOLERANCE * scale, "case {k} ({}) {key} sample {s}: {a} vs {b}", case["bc"]);
+                }
+            }
+        }
+        checked += 1;
+    }
+    assert_eq!(checked, 28);
+}

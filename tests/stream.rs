@@ -119,7 +119,7 @@ fn every_format_streams_the_same_bytes_as_the_whole_batch() {
         let mut whole = Vec::new();
         tess.write(encoder.as_ref(), &mut whole).unwrap();
         for chunk in [1, 7, 100, CHUNK_SAMPLES, usize::MAX] {
-            let options = StreamOptions { evaluate: true, derivatives: d, sections: 1, chunk_samples: chunk, segments: false };
+            let options = StreamOptions { evaluate: true, derivatives: d, sections: 1, chunk_samples: chunk, segments: false, spans: false };
             let mut streamed = Vec::new();
             encode::write(&batch, &Engine::Cpu, encoder.as_ref(), options, &mut streamed, &mut |_| {}).unwrap();
             assert!(streamed == whole, "{name}, chunks of {chunk}: {} bytes streamed, {} whole", streamed.len(), whole.len());
@@ -136,7 +136,7 @@ fn every_format_streams_the_same_bytes_as_the_whole_batch() {
 
 /// The bytes of `batch` through `encoder` in chunks of `chunk` samples.
 fn streamed(batch: &Batch<'_>, encoder: &dyn Encoder, derivatives: bool, chunk: usize) -> Vec<u8> {
-    let options = StreamOptions { evaluate: true, derivatives, sections: 1, chunk_samples: chunk, segments: false };
+    let options = StreamOptions { evaluate: true, derivatives, sections: 1, chunk_samples: chunk, segments: false, spans: false };
     let mut out = Vec::new();
     encode::write(batch, &Engine::Cpu, encoder, options, &mut out, &mut |_| {}).unwrap();
     out
@@ -147,7 +147,15 @@ fn streamed(batch: &Batch<'_>, encoder: &dyn Encoder, derivatives: bool, chunk: 
 /// and their numbers are the f64 segments' (the f64 reference).
 #[test]
 fn segment_formats_stream_the_same_bytes_at_every_chunk_size() {
-    let (flat, counts, specs) = strands();
+    let (flat, counts, mut specs) = strands();
+    // Non-uniform curves too: their derivatives are divided by the spans.
+    for (i, s) in specs.iter_mut().enumerate() {
+        match i % 6 {
+            1 => s.spline = Spline::CENTRIPETAL_CATMULL_ROM,
+            3 => s.spline = Spline::GlobalKnots { ends: GlobalEnds::NATURAL, knots: splajn::Knots::Spacing(Parametrization::CHORDAL) },
+            _ => {}
+        }
+    }
     let hair = hair_of(&flat, &counts);
     let source = FlatCurves::new(&flat, 3, &counts, Specs::PerCurve(&specs)).unwrap();
     let batch = Batch::new(&source).unwrap();
@@ -166,6 +174,28 @@ fn segment_formats_stream_the_same_bytes_at_every_chunk_size() {
             let got: Vec<f64> = body[..24 * want.len()].chunks(8).map(|b| f64::from_le_bytes(b.try_into().unwrap())).collect();
             let want: Vec<f64> = want.iter().flat_map(|p| p.to_array()[..3].to_vec()).collect();
             assert_eq!(got, want);
+        }
+        if name == "bin f64 true" {
+            // Curve 1 is centripetal: its derivatives are in u, each segment's
+            // derivative in t over the segment's chord length to the ½.
+            let at = |c: usize| 3 * counts[..c].iter().map(|&n| n as usize).sum::<usize>();
+            let rows: Vec<Vec<f64>> = flat[at(1)..at(2)].chunks(3).map(|p| p.iter().map(|&x| f64::from(x)).collect()).collect();
+            let points = Points::from_rows(&rows).unwrap();
+            let curve = specs[1].spline.build(&points).unwrap();
+            let (_, vel) = curve.sample(specs[1].sampling).unwrap();
+            let n0 = batch.layout().curves[0].samples as usize;
+            let n1 = vel.len();
+            let start = 16 + 8 * counts.len() + 8 * 2 * 3 * n0 + 8 * 3 * n1;
+            let got: Vec<f64> = whole[start..start + 24 * n1].chunks(8).map(|b| f64::from_le_bytes(b.try_into().unwrap())).collect();
+            let v = points.as_slice();
+            let per = specs[1].sampling.per_segment() as usize;
+            for (k, d) in vel.iter().enumerate() {
+                let i = (k / per).min(curve.segment_count() - 1);
+                let span = (v[i + 1] - v[i]).length().sqrt();
+                for c in 0..3 {
+                    assert!((got[3 * k + c] - d[c] / span).abs() <= 1e-12 * d.abs().max_element().max(1.0), "sample {k}");
+                }
+            }
         }
     }
 }

@@ -491,7 +491,7 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
         Format::Hair => Box::new(strands()),
         Format::Usda => Box::new(encode::Usda::new(usd, widths)),
     };
-    let options = StreamOptions { evaluate: evaluates, derivatives: d, sections: 1, chunk_samples, segments: !evaluates };
+    let options = StreamOptions { evaluate: evaluates, derivatives: d, sections: 1, chunk_samples, segments: !evaluates, spans: false };
     check_memory(&options).map_err(|Failure(m)| Failure(format!("{file}: {m}")))?;
     progress.stage("evaluating", samples);
     // An invalid curve stops the stream; it is reported against the input.

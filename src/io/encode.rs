@@ -82,6 +82,11 @@ pub trait Encoder: Sync {
     fn segments(&self) -> bool {
         false
     }
+    /// Whether the pieces must carry their rows' spans in `u`
+    /// ([`Piece::spans`]): the formats whose derivatives are in `u`.
+    fn spans(&self) -> bool {
+        false
+    }
 }
 
 /// Streams `batch` through `encoder` into `w`: the pieces are evaluated
@@ -107,7 +112,7 @@ pub fn write(
             p.push(b);
         }
     };
-    let options = StreamOptions { segments: encoder.segments(), ..options };
+    let options = StreamOptions { segments: encoder.segments(), spans: encoder.spans(), ..options };
     let main = StreamOptions { evaluate: encoder.evaluates(), sections: encoder.sections(), ..options };
     batch.stream(
         engine,
@@ -211,6 +216,10 @@ impl Encoder for Csv<'_> {
         self.precision == Precision::F64
     }
 
+    fn spans(&self) -> bool {
+        self.derivatives
+    }
+
     fn piece(&self, piece: &Piece<'_>, out: &mut Vec<u8>) {
         let width = max_dim(piece.layout).max(self.columns);
         out.reserve(piece.positions.len() * 48);
@@ -232,6 +241,8 @@ impl Encoder for Csv<'_> {
             prefix.push(b',');
             let dim = piece.layout.curves[curve].dim;
             let exact = (self.precision == Precision::F64).then(|| reference(piece, curve, segment));
+            // Derivatives in the curve's u: those in t over the segment's span.
+            let span = piece.span(curve, segment);
             for (k, j) in (k0..).zip(js.start as usize..js.end as usize) {
                 out.extend_from_slice(&prefix);
                 out.extend_from_slice(&ts[t_at[j]..t_at[j + 1]]);
@@ -239,14 +250,14 @@ impl Encoder for Csv<'_> {
                     None => {
                         fields(out, piece.positions[k].to_array(), dim, width);
                         if let Some(v) = piece.velocities {
-                            fields(out, v[k].to_array(), dim, width);
+                            fields(out, (v[k] / span as f32).to_array(), dim, width);
                         }
                     }
                     Some(s) => {
                         let t = j as f64 / f64::from(n);
                         fields(out, s.position(t).to_array(), dim, width);
                         if self.derivatives {
-                            fields(out, s.velocity(t).to_array(), dim, width);
+                            fields(out, (s.velocity(t) / span).to_array(), dim, width);
                         }
                     }
                 }
@@ -360,9 +371,9 @@ impl Json<'_> {
                 (0, _) => push_uint(out, segment as u64),
                 (1, _) => push_f64(out, t),
                 (2, false) => json_vec(out, piece.positions[k].to_array(), dim),
-                (_, false) => json_vec(out, piece.velocities.expect("derivatives were evaluated")[k].to_array(), dim),
+                (_, false) => json_vec(out, (piece.velocities.expect("derivatives were evaluated")[k] / piece.span(c, segment) as f32).to_array(), dim),
                 (2, true) => json_vec(out, reference(piece, c, segment).position(t).to_array(), dim),
-                (_, true) => json_vec(out, reference(piece, c, segment).velocity(t).to_array(), dim),
+                (_, true) => json_vec(out, (reference(piece, c, segment).velocity(t) / piece.span(c, segment)).to_array(), dim),
             }
         });
     }
@@ -424,6 +435,10 @@ impl Encoder for Json<'_> {
     fn segments(&self) -> bool {
         self.precision == Precision::F64
     }
+
+    fn spans(&self) -> bool {
+        self.derivatives
+    }
 }
 
 /// The documented little-endian binary layout (module docs).
@@ -441,7 +456,7 @@ pub struct Bin<'a> {
 fn push_reference(out: &mut Vec<u8>, piece: &Piece<'_>, derivatives: bool) {
     piece.for_each_sample(|c, segment, t, _| {
         let s = reference(piece, c, segment);
-        let v: DVec4 = if derivatives { s.velocity(t) } else { s.position(t) };
+        let v: DVec4 = if derivatives { s.velocity(t) / piece.span(c, segment) } else { s.position(t) };
         for x in v.to_array().into_iter().take(piece.layout.curves[c].dim) {
             out.extend_from_slice(&x.to_le_bytes());
         }
@@ -502,6 +517,16 @@ impl Bin<'_> {
                 });
             }
             (_, true) => push_reference(out, piece, block == 1),
+            (1, false) if piece.spans.is_some_and(|s| s.iter().any(|&x| x != 1.0)) => {
+                // Derivatives in u: each over its segment's span.
+                let v = piece.velocities.expect("derivatives were evaluated");
+                piece.for_each_sample(|c, segment, _, k| {
+                    let d = v[k] / piece.span(c, segment) as f32;
+                    for x in d.to_array().into_iter().take(piece.layout.curves[c].dim) {
+                        out.extend_from_slice(&x.to_le_bytes());
+                    }
+                });
+            }
             (_, false) => {
                 let dim = piece.layout.curves[piece.curves.start].dim;
                 let data = if block == 0 { piece.positions } else { piece.velocities.expect("derivatives were evaluated") };
@@ -550,6 +575,10 @@ impl Encoder for Bin<'_> {
 
     fn segments(&self) -> bool {
         self.precision == Precision::F64
+    }
+
+    fn spans(&self) -> bool {
+        self.derivatives
     }
 }
 

@@ -69,6 +69,7 @@ impl Tessellation<'_> {
             first_sample: 0,
             rows: Some(rows),
             segments: None,
+            spans: None,
             positions: self.positions,
             velocities: self.velocities,
         };

@@ -146,18 +146,31 @@ fn solve_periodic(r: &[DVec4], h: &[f64], sign: f64) -> Result<Vec<DVec4>> {
     Ok(d)
 }
 
+/// The points the segments run through: a closed curve's first one again at the end.
+fn knot_points<'a>(points: &'a Points, ends: &GlobalEnds) -> std::borrow::Cow<'a, [DVec4]> {
+    let given = points.as_slice();
+    if *ends == GlobalEnds::Closed {
+        given.iter().copied().chain(std::iter::once(given[0])).collect::<Vec<_>>().into()
+    } else {
+        given.into()
+    }
+}
+
+/// Appends the knot spans `u_{i+1} − u_i` of the segments of the global
+/// spline through `points` on `knots`, in the knots' own units.
+pub(crate) fn knot_spans(points: &Points, ends: &GlobalEnds, knots: &Knots, out: &mut Vec<f64>) -> Result<()> {
+    points.require("a global C² Hermite spline", 2)?;
+    let r = &knot_points(points, ends)[..];
+    let (h, lambda) = spacings(r, r.len() - 1, knots)?;
+    out.extend(h.iter().map(|d| d * lambda));
+    Ok(())
+}
+
 /// Appends the segments of the global spline through `points` on `knots`.
 pub(crate) fn global_knot_segments(points: &Points, ends: &GlobalEnds, knots: &Knots, out: &mut Vec<Segment>) -> Result<()> {
     let dim = points.dim();
-    let given = points.as_slice();
-    let closed_points;
-    let r: &[DVec4] = if *ends == GlobalEnds::Closed {
-        closed_points = given.iter().copied().chain(std::iter::once(given[0])).collect::<Vec<_>>();
-        &closed_points
-    } else {
-        given
-    };
     points.require("a global C² Hermite spline", 2)?;
+    let r = &knot_points(points, ends)[..];
     let k = r.len() - 1;
     let (h, lambda) = spacings(r, k, knots)?;
     let d = match ends {
