@@ -133,7 +133,10 @@ def tessellate(
         counts: points per curve (M integers summing to N).
         kind: one of :data:`KINDS`.
         samples_per_segment: n >= 1; a curve of m segments gives m·n + 1 samples.
-        derivatives: also return first derivatives in ``t``.
+        derivatives: also return first derivatives in ``t`` (the segment's
+            own parameter; under knots or a non-uniform parametrization the
+            command's ``--derivatives`` divide them by each segment's span,
+            giving derivatives in ``u``).
         out: a preallocated C-contiguous float32 (S, D) array for the
             positions (S = ``offsets[-1]``); ValueError when it does not fit.
         backend: ``"auto"`` (the GPU only for a hardware adapter and at
@@ -193,7 +196,10 @@ def evaluate(spec: Union[str, bytes, dict], derivatives: bool = False, backend: 
         spec: ``{"curves": [CURVE, ...]}`` as a dict or a JSON string (the
             README's contract: points, kind, samples_per_segment and the
             kind's fields, per-point shape parameters included).
-        derivatives: also return first derivatives in ``t``.
+        derivatives: also return first derivatives in ``t`` (the segment's
+            own parameter; under knots or a non-uniform parametrization the
+            command's ``--derivatives`` divide them by each segment's span,
+            giving derivatives in ``u``).
         backend: ``"auto"``, ``"cpu"`` or ``"gpu"``, as in :func:`tessellate`.
 
     Returns:
