@@ -12,23 +12,49 @@
 /// Appends `x` in its shortest round-trip form, as plain decimal.
 #[inline]
 pub fn push_f32(out: &mut Vec<u8>, x: f32) {
-    push_float(out, x, x.is_finite());
+    if !x.is_finite() {
+        out.extend_from_slice(x.to_string().as_bytes());
+        return;
+    }
+    // SAFETY: ryu writes at most 16 bytes for an f32, and `push_digits` gives it 16.
+    push_digits::<16>(out, |at| unsafe { ryu::raw::format32(x, at) });
 }
 
 /// Appends `x` in its shortest round-trip form, as plain decimal.
 #[inline]
 pub fn push_f64(out: &mut Vec<u8>, x: f64) {
-    push_float(out, x, x.is_finite());
-}
-
-#[inline]
-fn push_float<F: ryu::Float + std::fmt::Display>(out: &mut Vec<u8>, x: F, finite: bool) {
-    if !finite {
+    if !x.is_finite() {
         out.extend_from_slice(x.to_string().as_bytes());
         return;
     }
-    let mut buf = ryu::Buffer::new();
-    push_plain(out, buf.format_finite(x).as_bytes());
+    // SAFETY: ryu writes at most 24 bytes for an f64, and `push_digits` gives it 24.
+    push_digits::<24>(out, |at| unsafe { ryu::raw::format64(x, at) });
+}
+
+/// Lets `write` put ryu's digits (at most `MAX` bytes) straight at the end
+/// of `out`, then makes them plain. Writing in place saves a copy per
+/// number, which the text formats spend a tenth of their time on otherwise.
+#[inline]
+fn push_digits<const MAX: usize>(out: &mut Vec<u8>, write: impl FnOnce(*mut u8) -> usize) {
+    out.reserve(MAX);
+    let start = out.len();
+    // SAFETY: `reserve` left at least MAX writable bytes after `start`, and
+    // `write` initialises the `n ≤ MAX` bytes that `set_len` then covers.
+    unsafe {
+        let n = write(out.as_mut_ptr().add(start));
+        debug_assert!(n <= MAX);
+        out.set_len(start + n);
+    }
+    let digits = &out[start..];
+    if digits.contains(&b'e') {
+        let mut copy = [0u8; MAX];
+        copy[..digits.len()].copy_from_slice(digits);
+        let n = digits.len();
+        out.truncate(start);
+        push_plain(out, &copy[..n]);
+    } else if digits.ends_with(b".0") {
+        out.truncate(out.len() - 2);
+    }
 }
 
 /// Appends an unsigned integer in decimal.
