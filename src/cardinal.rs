@@ -133,11 +133,29 @@ impl CardinalEnds {
     /// per pair of neighbours, less one per open end; closed curves wrap.
     #[must_use]
     pub fn segment_count(&self, points: usize) -> usize {
+        self.segment_range(points).len()
+    }
+
+    /// Which chords of a curve of `points` points are segments: segment
+    /// `k` runs from `V_i` to `V_{i+1}` (wrapping for closed curves) for the
+    /// `k`-th `i` of the range. An open end drops its end chord.
+    pub(crate) fn segment_range(&self, points: usize) -> std::ops::Range<usize> {
         match self.sides() {
-            None => points,
-            Some(_) => points.saturating_sub(1 + self.open_ends()),
+            None => 0..points,
+            Some((start, end)) => {
+                let first = usize::from(start == End::Open);
+                first..points.saturating_sub(1 + usize::from(end == End::Open)).max(first)
+            }
         }
     }
+}
+
+/// The knot spacing `Δ_i` of every chord `V_i → V_{i+1}` of `v`, the
+/// closing chord `V_n → V_0` included for closed curves.
+fn chord_spacings(v: &[DVec4], closed: bool, parametrization: Parametrization) -> Result<Vec<f64>> {
+    let len = v.len();
+    let chords = if closed { len } else { len.saturating_sub(1) };
+    (0..chords).map(|i| parametrization.spacing(v[i], v[(i + 1) % len], i)).collect()
 }
 
 /// The scale coefficient of a tension: `s = (1 − T)/2` (docs/math.md#cardinal-splines).
@@ -220,15 +238,8 @@ fn catmull_rom_derivative(prev: DVec4, v: DVec4, next: DVec4, before: f64, after
 /// Appends the knot spans `Δ_i` of the segments of the non-uniform
 /// cardinal spline through `points` (the chords the segments run over).
 pub(crate) fn spans(points: &Points, ends: &CardinalEnds, parametrization: Parametrization, out: &mut Vec<f64>) -> Result<()> {
-    let v = points.as_slice();
-    let len = v.len();
-    let chords = match ends.sides() {
-        None => 0..len,
-        Some((start, end)) => usize::from(start == End::Open)..(len - 1).saturating_sub(usize::from(end == End::Open)),
-    };
-    for i in chords {
-        out.push(parametrization.spacing(v[i], v[(i + 1) % len], i)?);
-    }
+    let delta = chord_spacings(points.as_slice(), ends.sides().is_none(), parametrization)?;
+    out.extend_from_slice(&delta[ends.segment_range(points.len())]);
     Ok(())
 }
 
@@ -252,11 +263,8 @@ fn nonuniform_segments(points: &Points, tension: f64, ends: &CardinalEnds, param
     let n = len - 1;
     let closed = sides.is_none();
     // Δ_i of chord i (V_i → V_{i+1}, wrapping on closed curves).
-    let chords = if closed { len } else { n };
-    let mut delta = Vec::with_capacity(chords);
-    for i in 0..chords {
-        delta.push(parametrization.spacing(v[i], v[(i + 1) % len], i)?);
-    }
+    let delta = chord_spacings(v, closed, parametrization)?;
+    let chords = delta.len();
     let interior = |i: usize| -> DVec4 {
         let (p, b) = if i == 0 { (v[n], delta[chords - 1]) } else { (v[i - 1], delta[i - 1]) };
         let (q, a) = if i == n { (v[0], delta[n]) } else { (v[i + 1], delta[i]) };
@@ -283,8 +291,7 @@ fn nonuniform_segments(points: &Points, tension: f64, ends: &CardinalEnds, param
             End::Relaxed => ((v[e] - v[i]) * (if at_start { -3.0 } else { 3.0 }) - d[i] * h) / (2.0 * h),
         };
     }
-    let (first, last) = (usize::from(start == End::Open), n - usize::from(end == End::Open));
-    out.extend((first..last).map(|i| Segment::hermite(v[i], v[i + 1], d[i] * delta[i], d[i + 1] * delta[i])));
+    out.extend(ends.segment_range(len).map(|i| Segment::hermite(v[i], v[i + 1], d[i] * delta[i], d[i + 1] * delta[i])));
     Ok(())
 }
 

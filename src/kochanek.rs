@@ -140,9 +140,8 @@ pub(crate) fn kochanek_segments(points: &Points, params: &TcbParams, ends: &Card
         out.extend((0..=n).map(|i| seg(i, (i + 1) % len)));
         return Ok(());
     };
-    let (first, last) = (usize::from(start == End::Open), n - usize::from(end == End::Open));
     let at = out.len();
-    out.extend((first..last).map(|i| seg(i, i + 1)));
+    out.extend(ends.segment_range(len).map(|i| seg(i, i + 1)));
     let s = &mut out[at..];
     let m = s.len();
     if start != End::Open {
