@@ -323,12 +323,21 @@ impl Rows<'_> {
     }
 }
 
+/// The samples of `rows` of `table`: those of `part` of the one row, or
+/// every sample of every row.
+fn rows_samples(table: &SegmentTable, rows: Range<usize>, part: Option<&Range<u32>>) -> usize {
+    match part {
+        Some(js) => js.len(),
+        None => table.segments[rows].iter().map(|r| r.count as usize).sum(),
+    }
+}
+
 impl<'a> Piece<'a> {
     /// Number of samples in the piece.
     #[must_use]
     pub fn samples(&self) -> usize {
         match &self.rows {
-            Some(r) => r.range.clone().map(|i| r.samples_of(i).len()).sum(),
+            Some(r) => rows_samples(r.table, r.range.clone(), r.part.as_ref()),
             None => {
                 let c = &self.layout.curves[self.curves.clone()];
                 c.iter().map(|c| c.samples as usize).sum()
@@ -336,21 +345,34 @@ impl<'a> Piece<'a> {
         }
     }
 
+    /// The table row of segment `segment` of curve `c` (needs rows).
+    fn row(&self, c: usize, segment: usize) -> Option<usize> {
+        let rows = self.rows.as_ref()?;
+        Some(rows.table.curves.get(c.checked_sub(rows.first_curve)?)?.first_segment + segment)
+    }
+
     /// Segment `segment` of curve `c`, in f64 (needs rows and
     /// [`Piece::segments`]; `None` without them).
     #[must_use]
     pub fn segment(&self, c: usize, segment: usize) -> Option<&'a Segment> {
-        let rows = self.rows.as_ref()?;
-        let range = rows.table.curves.get(c.checked_sub(rows.first_curve)?)?;
-        self.segments?.get(range.first_segment + segment)
+        self.segments?.get(self.row(c, segment)?)
     }
 
     /// The span in `u` of segment `segment` of curve `c` (1 without
     /// [`Piece::spans`]).
     #[must_use]
     pub fn span(&self, c: usize, segment: usize) -> f64 {
-        let (Some(rows), Some(spans)) = (self.rows.as_ref(), self.spans) else { return 1.0 };
-        c.checked_sub(rows.first_curve).and_then(|i| rows.table.curves.get(i)).and_then(|r| spans.get(r.first_segment + segment)).copied().unwrap_or(1.0)
+        self.spans.zip(self.row(c, segment)).and_then(|(s, r)| s.get(r).copied()).unwrap_or(1.0)
+    }
+
+    /// Whether every row of the piece spans 1 in `u` (uniform curves, or no
+    /// [`Piece::spans`]): derivatives in `t` are then those in `u`.
+    #[must_use]
+    pub fn unit_spans(&self) -> bool {
+        match (self.spans, &self.rows) {
+            (Some(s), Some(rows)) => s[rows.range.clone()].iter().all(|&x| x == 1.0),
+            _ => true,
+        }
     }
 
     /// The part of a whole piece that is curve `c`.
@@ -566,6 +588,16 @@ impl Pool {
     }
 }
 
+/// Where curve `i` of `source` goes, its first sample at `first_sample`,
+/// from its spec and point count alone (nothing is built).
+fn curve_layout(source: &dyn CurveSource, i: usize, first_sample: u64) -> Result<CurveLayout> {
+    let spec = source.spec(i);
+    let segments = spec.spline.segment_count(source.point_count(i));
+    // One curve's samples are indexed in 32 bits (by a chunk's table).
+    let samples = spec.sampling.count(segments).map_err(|e| e.in_curve(i))? as u64;
+    Ok(CurveLayout { dim: source.dim(i), segments, per_segment: spec.sampling.per_segment(), first_sample, samples })
+}
+
 /// A batch of curves, ready to stream.
 pub struct Batch<'s> {
     source: &'s dyn CurveSource,
@@ -608,8 +640,7 @@ impl<'s> Batch<'s> {
                 let bad: Vec<CurveFailure> = (task * CURVES_PER_TASK..n.min((task + 1) * CURVES_PER_TASK))
                     .filter_map(|i| {
                         s.clear();
-                        let sampled = source.spec(i).sampling.count(source.spec(i).spline.segment_count(source.point_count(i))).map_err(|e| e.in_curve(i));
-                        sampled.and_then(|_| probe.build_curve(i, &mut s)).err().map(|error| CurveFailure { curve: i, error })
+                        curve_layout(source, i, 0).and_then(|_| probe.build_curve(i, &mut s)).err().map(|error| CurveFailure { curve: i, error })
                     })
                     .collect();
                 probe.pool.put(s);
@@ -639,11 +670,9 @@ impl<'s> Batch<'s> {
                 curves.push(CurveLayout { dim: source.dim(i), segments: 0, per_segment: spec.sampling.per_segment(), first_sample: next, samples: 0 });
                 continue;
             }
-            let segments = spec.spline.segment_count(source.point_count(i));
-            // One curve's samples are indexed in 32 bits (by a chunk's table).
-            let samples = spec.sampling.count(segments).map_err(|e| e.in_curve(i))? as u64;
-            curves.push(CurveLayout { dim: source.dim(i), segments, per_segment: spec.sampling.per_segment(), first_sample: next, samples });
-            next = next.checked_add(samples).ok_or(SplineError::TooManySamples { samples: u64::MAX, max: u64::MAX })?;
+            let c = curve_layout(source, i, next)?;
+            curves.push(c);
+            next = next.checked_add(c.samples).ok_or(SplineError::TooManySamples { samples: u64::MAX, max: u64::MAX })?;
         }
         Ok(Batch { source, layout: Layout { curves, samples: next }, pool: Pool(Mutex::new(Vec::new())), failed })
     }
@@ -936,10 +965,7 @@ impl Batch<'_> {
                             for section in 0..options.sections.max(1) {
                                 let mut at = first_sample;
                                 for (p, (rows, part)) in pieces.iter().enumerate() {
-                                    let n: u64 = match part {
-                                        Some(js) => js.len() as u64,
-                                        None => built.table.segments[rows.clone()].iter().map(|s| u64::from(s.count)).sum(),
-                                    };
+                                    let n = rows_samples(&built.table, rows.clone(), part.as_ref()) as u64;
                                     let (rows, part) = (rows.clone(), part.clone());
                                     tasks.push(Task::Rows { curve, table: built.clone(), rows, part, section, first: p == 0, last: p + 1 == pieces.len(), first_sample: at });
                                     at += n;
@@ -998,10 +1024,7 @@ impl Batch<'_> {
         };
         let segments = options.segments.then_some(segments);
         let spans = options.spans.then_some(spans);
-        let n: usize = match &part {
-            Some(js) => js.len(),
-            None => table.segments[rows.clone()].iter().map(|r| r.count as usize).sum(),
-        };
+        let n = rows_samples(table, rows.clone(), part.as_ref());
         let mut vel = None;
         if options.evaluate {
             if positions.len() < n {

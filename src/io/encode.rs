@@ -517,7 +517,7 @@ impl Bin<'_> {
                 });
             }
             (_, true) => push_reference(out, piece, block == 1),
-            (1, false) if piece.spans.is_some_and(|s| s.iter().any(|&x| x != 1.0)) => {
+            (1, false) if !piece.unit_spans() => {
                 // Derivatives in u: each over its segment's span.
                 let v = piece.velocities.expect("derivatives were evaluated");
                 piece.for_each_sample(|c, segment, _, k| {
