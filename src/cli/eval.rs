@@ -436,17 +436,6 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
         }
         _ => UsdCurves::Linear,
     };
-    // f64 and exact curves come from the segments, on the CPU.
-    let evaluates = precision == Precision::F32 && (format != Format::Usda || usd == UsdCurves::Linear);
-    if !evaluates && a.backend == Backend::Gpu {
-        return Err(Failure("--backend gpu evaluates f32 samples; --precision f64 and exact USD curves are computed on the CPU".into()));
-    }
-    let mut gpu = if evaluates { choose(a.backend, samples, a.quiet)? } else { None };
-    let chunk_samples = if gpu.is_some() { GPU_CHUNK_SAMPLES } else { CHUNK_SAMPLES };
-    let engine = match gpu.as_mut() {
-        Some(ctx) => Engine::Gpu(std::sync::Mutex::new(ctx)),
-        None => Engine::Cpu,
-    };
     let d = a.derivatives;
     let offset = match &input {
         Input::Hair { template, .. } => template.point_offset(),
@@ -491,7 +480,19 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
         Format::Hair => Box::new(strands()),
         Format::Usda => Box::new(encode::Usda::new(usd, widths)),
     };
-    let options = StreamOptions { evaluate: evaluates, derivatives: d, sections: 1, chunk_samples, segments: !evaluates, spans: false };
+    // The GPU evaluates f32 samples; f64 and exact curves come from the
+    // segments, on the CPU.
+    let needs = encoder.needs();
+    if !needs.evaluate && a.backend == Backend::Gpu {
+        return Err(Failure("--backend gpu evaluates f32 samples; --precision f64 and exact USD curves are computed on the CPU".into()));
+    }
+    let mut gpu = if needs.evaluate { choose(a.backend, samples, a.quiet)? } else { None };
+    let chunk_samples = if gpu.is_some() { GPU_CHUNK_SAMPLES } else { CHUNK_SAMPLES };
+    let engine = match gpu.as_mut() {
+        Some(ctx) => Engine::Gpu(std::sync::Mutex::new(ctx)),
+        None => Engine::Cpu,
+    };
+    let options = StreamOptions { evaluate: needs.evaluate, derivatives: d, sections: 1, chunk_samples, segments: needs.segments, spans: needs.spans };
     check_memory(&options).map_err(|Failure(m)| Failure(format!("{file}: {m}")))?;
     progress.stage("evaluating", samples);
     // An invalid curve stops the stream; it is reported against the input.
@@ -528,8 +529,7 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
             "bytes": m.bytes,
             "sha256": m.sha256,
         });
-        let text = serde_json::to_string_pretty(&json).map_err(|e| Failure(e.to_string()))? + "\n";
-        write_output(Some(path), |w| w.write_all(text.as_bytes()))?;
+        write_json(path, &json)?;
     }
     Ok(failures.len())
 }
@@ -561,7 +561,12 @@ fn report_failures(a: &EvalArgs, file: &str, what: &str, range: std::ops::Range<
         "curves": {"start": range.start, "count": range.len()},
         "failed": failed,
     });
-    let text = serde_json::to_string_pretty(&json).map_err(|e| Failure(e.to_string()))? + "\n";
+    write_json(path, &json)
+}
+
+/// Writes `json`, pretty, to `path` (as every output file is written).
+fn write_json(path: &Path, json: &serde_json::Value) -> Result<(), Failure> {
+    let text = serde_json::to_string_pretty(json).map_err(|e| Failure(e.to_string()))? + "\n";
     write_output(Some(path), |w| w.write_all(text.as_bytes()))
 }
 

@@ -73,19 +73,33 @@ pub trait Encoder: Sync {
     fn trailer(&self, _pass: usize, _piece: &Piece<'_>, _out: &mut Vec<u8>) {}
     /// Bytes after everything else.
     fn footer(&self, _layout: &Layout, _out: &mut Vec<u8>) {}
-    /// Whether the pieces must carry the f32 samples (false: the encoder
-    /// works from the f64 segments alone).
-    fn evaluates(&self) -> bool {
-        true
+    /// What the pieces must carry (by default the f32 samples alone).
+    fn needs(&self) -> Needs {
+        Needs::SAMPLES
     }
-    /// Whether the pieces must carry their f64 segments ([`Piece::segments`]).
-    fn segments(&self) -> bool {
-        false
-    }
-    /// Whether the pieces must carry their rows' spans in `u`
-    /// ([`Piece::spans`]): the formats whose derivatives are in `u`.
-    fn spans(&self) -> bool {
-        false
+}
+
+/// What an encoder's pieces must carry.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Needs {
+    /// The f32 samples (false: the encoder works from the f64 segments alone).
+    pub evaluate: bool,
+    /// The f64 segments ([`Piece::segments`]).
+    pub segments: bool,
+    /// The rows' spans in `u` ([`Piece::spans`]): for derivatives in `u`.
+    pub spans: bool,
+}
+
+impl Needs {
+    /// The f32 samples alone.
+    pub const SAMPLES: Needs = Needs { evaluate: true, segments: false, spans: false };
+
+    /// The numbers of csv, json and bin: the f32 samples or the f64
+    /// segments, and the spans for derivatives in `u`.
+    #[must_use]
+    pub fn numbers(precision: Precision, derivatives: bool) -> Needs {
+        let f64 = precision == Precision::F64;
+        Needs { evaluate: !f64, segments: f64, spans: derivatives }
     }
 }
 
@@ -112,8 +126,9 @@ pub fn write(
             p.push(b);
         }
     };
-    let options = StreamOptions { segments: encoder.segments(), spans: encoder.spans(), ..options };
-    let main = StreamOptions { evaluate: encoder.evaluates(), sections: encoder.sections(), ..options };
+    let needs = encoder.needs();
+    let options = StreamOptions { segments: needs.segments, spans: needs.spans, ..options };
+    let main = StreamOptions { evaluate: needs.evaluate, sections: encoder.sections(), ..options };
     batch.stream(
         engine,
         main,
@@ -208,16 +223,8 @@ impl Encoder for Csv<'_> {
         Ok(())
     }
 
-    fn evaluates(&self) -> bool {
-        self.precision == Precision::F32
-    }
-
-    fn segments(&self) -> bool {
-        self.precision == Precision::F64
-    }
-
-    fn spans(&self) -> bool {
-        self.derivatives
+    fn needs(&self) -> Needs {
+        Needs::numbers(self.precision, self.derivatives)
     }
 
     fn piece(&self, piece: &Piece<'_>, out: &mut Vec<u8>) {
@@ -244,6 +251,7 @@ impl Encoder for Csv<'_> {
             // Derivatives in the curve's u: those in t over the segment's span.
             let span = piece.span(curve, segment);
             for (k, j) in (k0..).zip(js.start as usize..js.end as usize) {
+                let t = j as f64 / f64::from(n);
                 out.extend_from_slice(&prefix);
                 out.extend_from_slice(&ts[t_at[j]..t_at[j + 1]]);
                 match exact {
@@ -254,7 +262,6 @@ impl Encoder for Csv<'_> {
                         }
                     }
                     Some(s) => {
-                        let t = j as f64 / f64::from(n);
                         fields(out, s.position(t).to_array(), dim, width);
                         if self.derivatives {
                             fields(out, (s.velocity(t) / span).to_array(), dim, width);
@@ -263,7 +270,7 @@ impl Encoder for Csv<'_> {
                 }
                 if let Some(w) = self.widths {
                     out.push(b',');
-                    push_f32(out, w.width(curve, segment, j as f64 / f64::from(n)));
+                    push_f32(out, w.width(curve, segment, t));
                 }
                 out.push(b'\n');
             }
@@ -359,14 +366,14 @@ impl Json<'_> {
     /// Writes list `section` (segment, t, positions, derivatives) of the
     /// piece's samples; `more` tells whether items precede them in the list.
     fn list(&self, piece: &Piece<'_>, section: usize, mut more: bool, out: &mut Vec<u8>) {
-        let exact = self.precision == Precision::F64;
+        let (list, exact) = (self.list_of(section), self.precision == Precision::F64);
         piece.for_each_sample(|c, segment, t, k| {
             if more {
                 out.push(b',');
             }
             more = true;
             let dim = piece.layout.curves[c].dim;
-            match (self.list_of(section), exact) {
+            match (list, exact) {
                 (4, _) => push_f32(out, self.widths.map_or(0.0, |w| w.width(c, segment, t))),
                 (0, _) => push_uint(out, segment as u64),
                 (1, _) => push_f64(out, t),
@@ -381,7 +388,9 @@ impl Json<'_> {
     /// What follows list `section` of a curve: the next list's opening or the end.
     fn after(&self, section: usize, out: &mut Vec<u8>) {
         if section + 1 < self.sections() {
-            out.extend_from_slice(format!("], \"{}\": [", JSON_LISTS[self.list_of(section + 1)]).as_bytes());
+            out.extend_from_slice(b"], \"");
+            out.extend_from_slice(JSON_LISTS[self.list_of(section + 1)].as_bytes());
+            out.extend_from_slice(b"\": [");
         } else {
             out.push(b']');
         }
@@ -428,16 +437,8 @@ impl Encoder for Json<'_> {
         out.extend_from_slice(b"]}\n");
     }
 
-    fn evaluates(&self) -> bool {
-        self.precision == Precision::F32
-    }
-
-    fn segments(&self) -> bool {
-        self.precision == Precision::F64
-    }
-
-    fn spans(&self) -> bool {
-        self.derivatives
+    fn needs(&self) -> Needs {
+        Needs::numbers(self.precision, self.derivatives)
     }
 }
 
@@ -569,16 +570,8 @@ impl Encoder for Bin<'_> {
         }
     }
 
-    fn evaluates(&self) -> bool {
-        self.precision == Precision::F32
-    }
-
-    fn segments(&self) -> bool {
-        self.precision == Precision::F64
-    }
-
-    fn spans(&self) -> bool {
-        self.derivatives
+    fn needs(&self) -> Needs {
+        Needs::numbers(self.precision, self.derivatives)
     }
 }
 
@@ -1118,11 +1111,9 @@ impl Encoder for Usda<'_> {
         out.extend_from_slice(b"}\n");
     }
 
-    fn evaluates(&self) -> bool {
-        self.curves == UsdCurves::Linear
-    }
-
-    fn segments(&self) -> bool {
-        self.curves != UsdCurves::Linear
+    fn needs(&self) -> Needs {
+        // Exact curves come from the segments, with nothing evaluated.
+        let linear = self.curves == UsdCurves::Linear;
+        Needs { evaluate: linear, segments: !linear, spans: false }
     }
 }
