@@ -1,13 +1,27 @@
 // Evaluates a chunk of the segment table: every invocation writes
 // `samples_per_invocation` samples (positions, and first derivatives when
-// flag bit 0 is set) as vec4<f32>. Prefixed with
-// shared/segment.wgsl and shared/mapping.wgsl at load time. CPU mirror: `src/cpu.rs`.
+// flag bit 0 is set) as vec4<f32>, at each row's t = j / divisor or, with
+// plans (flag bit 1), at the t its plan gives. Prefixed with
+// shared/segment.wgsl, shared/mapping.wgsl and shared/arclength.wgsl at
+// load time. CPU mirror: `src/cpu.rs`.
 
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<storage, read> segments: array<Segment>;
 @group(0) @binding(2) var<storage, read> bases: array<Basis>;
 @group(0) @binding(3) var<storage, read_write> positions: array<vec4<f32>>;
 @group(0) @binding(4) var<storage, read_write> velocities: array<vec4<f32>>;
+@group(0) @binding(5) var<storage, read> plans: array<Plan>;
+
+// The t of sample j of a row with plan `p` and divisor `divisor`.
+fn sample_t(c: Coefficients, p: Plan, j: u32, divisor: u32) -> f32 {
+    if (p.kind == 1u) {
+        return p.a;
+    }
+    if (p.kind == 2u) {
+        return arc_t(c, p.a + f32(j) * p.b, p.length);
+    }
+    return param(j, divisor);
+}
 
 // The last bound row whose first sample is at or before `sample`.
 fn find_segment(sample: u32) -> u32 {
@@ -34,6 +48,7 @@ fn main(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) 
         return;
     }
     let with_velocity = (params.flags & 1u) != 0u;
+    let with_plans = (params.flags & 2u) != 0u;
 
     var s = find_segment(params.sample_base + first);
     // The current row, held in scalars and vectors rather than a struct
@@ -43,6 +58,10 @@ fn main(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) 
     var row_first = segments[s].first_sample;
     var row_count = segments[s].count;
     var divisor = segments[s].divisor;
+    var plan = Plan(0u, 0.0, 0.0, 0.0);
+    if (with_plans) {
+        plan = plans[s];
+    }
     for (var m = 0u; m < params.samples_per_invocation; m++) {
         let i = first + m * stride;
         if (i >= params.sample_count) {
@@ -61,8 +80,11 @@ fn main(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) 
             row_first = segments[s].first_sample;
             row_count = segments[s].count;
             divisor = segments[s].divisor;
+            if (with_plans) {
+                plan = plans[s];
+            }
         }
-        let t = param(sample - row_first, divisor);
+        let t = sample_t(c, plan, sample - row_first, divisor);
         positions[i] = position(c, origin, t);
         if (with_velocity) {
             velocities[i] = velocity(c, t);

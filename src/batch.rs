@@ -30,10 +30,11 @@ use crate::error::{Result, SplineError};
 #[cfg(feature = "gpu")]
 use crate::gpu::{GpuContext, GpuError};
 use crate::points::Points;
-use crate::sampling::Sampling;
+use crate::sampling::Plan;
 use crate::segment::Segment;
 use crate::spline::{Spline, Workspace};
-use crate::table::{CurveRange, SegmentTable, TableBuilder};
+pub use crate::table::RowParam;
+use crate::table::{Knots, SegmentTable, TableBuilder};
 
 /// Samples per chunk of the streaming pipeline: a chunk's positions
 /// (512 KiB), rows and encoded bytes stay within a core's 2 MiB L2 cache,
@@ -51,7 +52,7 @@ pub struct Spec {
     /// The construction and its parameters.
     pub spline: Spline,
     /// Where the curve is sampled.
-    pub sampling: Sampling,
+    pub sampling: Plan,
 }
 
 /// One spec for every curve, or one per curve.
@@ -237,7 +238,8 @@ pub struct CurveLayout {
     pub dim: usize,
     /// Number of segments.
     pub segments: usize,
-    /// Samples per segment (`t = j / per_segment`); the last segment has one more.
+    /// Samples per segment (`t = j / per_segment`); the last segment has
+    /// one more. 0 for the other plans, whose rows say where each sample is.
     pub per_segment: u32,
     /// Index of the curve's first sample in the batch.
     pub first_sample: u64,
@@ -264,6 +266,9 @@ pub struct Layout {
     pub curves: Vec<CurveLayout>,
     /// Samples of the whole batch.
     pub samples: u64,
+    /// Whether any curve has a plan other than [`Plan::PerSegment`]: its
+    /// pieces then always come with rows.
+    pub planned: bool,
 }
 
 /// One ordered part of a batch as a sink sees it: whole curves, or a run
@@ -287,15 +292,18 @@ pub struct Piece<'a> {
     /// The rows of the piece, their samples back to back from index 0 of
     /// `positions` (absent when the pass does not evaluate).
     pub rows: Option<Rows<'a>>,
-    /// The f64 segments of the rows' table, `segments[r]` for row `r`
-    /// (present when [`StreamOptions::segments`] asks for them): what
-    /// exact output (Bézier control points) and f64 evaluation start from.
+    /// The f64 segments of the rows' table, indexed by
+    /// [`CurveRange::first_segment`] plus the segment (present when
+    /// [`StreamOptions::segments`] asks for them): what exact output
+    /// (Bézier control points) and f64 evaluation start from.
     pub segments: Option<&'a [Segment]>,
-    /// Each row's span in its curve's parameter, `u_{i+1} − u_i` (1 for
-    /// uniform curves), `spans[r]` for row `r` (present when
+    /// Each segment's span in its curve's parameter, `u_{i+1} − u_i` (1
+    /// for uniform curves), indexed as [`Piece::segments`] (present when
     /// [`StreamOptions::spans`] asks for them): divide a derivative in `t`
     /// by it for the one in `u`.
     pub spans: Option<&'a [f64]>,
+    /// Each segment's first knot `u_i`, indexed as `spans` and present with them.
+    pub knots: Option<&'a [f64]>,
     /// Positions of the piece's samples (empty when not evaluated).
     pub positions: &'a [Vec4],
     /// First derivatives (in `t`), when asked for.
@@ -345,7 +353,8 @@ impl<'a> Piece<'a> {
         }
     }
 
-    /// The table row of segment `segment` of curve `c` (needs rows).
+    /// The index of segment `segment` of curve `c` in the per-segment
+    /// data (needs rows).
     fn row(&self, c: usize, segment: usize) -> Option<usize> {
         let rows = self.rows.as_ref()?;
         Some(rows.table.curves.get(c.checked_sub(rows.first_curve)?)?.first_segment + segment)
@@ -365,14 +374,35 @@ impl<'a> Piece<'a> {
         self.spans.zip(self.row(c, segment)).and_then(|(s, r)| s.get(r).copied()).unwrap_or(1.0)
     }
 
-    /// Whether every row of the piece spans 1 in `u` (uniform curves, or no
-    /// [`Piece::spans`]): derivatives in `t` are then those in `u`.
+    /// The curve's parameter `u` at `t` of segment `segment` of curve `c`
+    /// (`segment + t` without [`Piece::knots`]).
+    #[must_use]
+    pub fn u(&self, c: usize, segment: usize, t: f64) -> f64 {
+        match self.knots.zip(self.row(c, segment)).and_then(|(k, r)| k.get(r).copied()) {
+            Some(start) => start + t * self.span(c, segment),
+            None => segment as f64 + t,
+        }
+    }
+
+    /// Whether every segment of the piece spans 1 in `u` (uniform curves,
+    /// or no [`Piece::spans`]): derivatives in `t` are then those in `u`.
     #[must_use]
     pub fn unit_spans(&self) -> bool {
         match (self.spans, &self.rows) {
-            (Some(s), Some(rows)) => s[rows.range.clone()].iter().all(|&x| x == 1.0),
+            (Some(s), Some(rows)) => {
+                let curves = &rows.table.curves;
+                let c0 = curves.partition_point(|c| c.first_row + c.rows <= rows.range.start);
+                let c1 = curves.partition_point(|c| c.first_row < rows.range.end).max(c0);
+                curves[c0..c1].iter().all(|c| s[c.first_segment..c.first_segment + c.segments].iter().all(|&x| x == 1.0))
+            }
             _ => true,
         }
+    }
+
+    /// Whether sample `k` of the piece is the first of curve `c`.
+    #[must_use]
+    pub fn starts_curve(&self, c: usize, k: usize) -> bool {
+        self.first_sample + k as u64 == self.layout.curves[c].first_sample
     }
 
     /// The part of a whole piece that is curve `c`.
@@ -385,26 +415,29 @@ impl<'a> Piece<'a> {
         let span = |v: &'a [Vec4]| if evaluated { &v[start..start + l.samples as usize] } else { v };
         let rows = self.rows.as_ref().map(|r| {
             let range = &r.table.curves[c - r.first_curve];
-            Rows { table: r.table, range: range.first_segment..range.first_segment + range.segments, first_curve: r.first_curve, part: None }
+            Rows { table: r.table, range: range.first_row..range.first_row + range.rows, first_curve: r.first_curve, part: None }
         });
         Piece { curves: c..c + 1, first_sample: l.first_sample, rows, positions: span(self.positions), velocities: self.velocities.map(span), ..self.clone() }
     }
 
-    /// Every row of the piece in order: `(curve, segment, samples j,
-    /// divisor, index in the piece of its first sample)`; sample `j` of a
-    /// row is at `t = j / divisor`. Needs rows (evaluated pieces have them).
-    pub fn for_each_row(&self, mut f: impl FnMut(usize, usize, Range<u32>, u32, usize)) {
+    /// Every row of the piece in order: `(curve, segment, samples j, the
+    /// row's parameters, index in the piece of its first sample)`; sample
+    /// `j` of a row is at `t = param.t(j)`. Needs rows (evaluated pieces
+    /// have them).
+    pub fn for_each_row(&self, mut f: impl FnMut(usize, usize, Range<u32>, &mut RowParam, usize)) {
         let Some(part) = &self.rows else { return };
         let Rows { table, range: rows, first_curve, .. } = part;
         let mut k = 0;
-        let mut ci = table.curves.partition_point(|c| c.first_segment + c.segments <= rows.start);
+        let mut ci = table.curves.partition_point(|c| c.first_row + c.rows <= rows.start);
         for r in rows.clone() {
-            while table.curves[ci].first_segment + table.curves[ci].segments <= r {
+            while table.curves[ci].first_row + table.curves[ci].rows <= r {
                 ci += 1;
             }
             let js = part.samples_of(r);
             let n = js.len();
-            f(first_curve + ci, r - table.curves[ci].first_segment, js, table.segments[r].divisor, k);
+            let segment = table.row_segment(&table.curves[ci], r);
+            let mut param = RowParam::new(table, r, self.segment(first_curve + ci, segment));
+            f(first_curve + ci, segment, js, &mut param, k);
             k += n;
         }
     }
@@ -414,23 +447,12 @@ impl<'a> Piece<'a> {
     pub fn for_each_sample(&self, mut f: impl FnMut(usize, usize, f64, usize)) {
         let mut k = 0;
         match &self.rows {
-            Some(part @ Rows { table, range: rows, first_curve, .. }) => {
-                // The curve each row belongs to, walking the table's curves.
-                let mut ci = table.curves.partition_point(|c| c.first_segment + c.segments <= rows.start);
-                for r in rows.clone() {
-                    while table.curves[ci].first_segment + table.curves[ci].segments <= r {
-                        ci += 1;
-                    }
-                    let range: &CurveRange = &table.curves[ci];
-                    let row = &table.segments[r];
-                    let curve = first_curve + ci;
-                    let segment = r - range.first_segment;
-                    for j in part.samples_of(r) {
-                        f(curve, segment, f64::from(j) / f64::from(row.divisor), k);
-                        k += 1;
-                    }
+            Some(Rows { .. }) => self.for_each_row(|curve, segment, js, param, _| {
+                for j in js {
+                    f(curve, segment, param.t(j), k);
+                    k += 1;
                 }
-            }
+            }),
             None => {
                 for c in self.curves.clone() {
                     let l = &self.layout.curves[c];
@@ -532,6 +554,7 @@ struct Built {
     table: SegmentTable,
     segments: Vec<Segment>,
     spans: Vec<f64>,
+    knots: Vec<f64>,
 }
 
 /// Buffers of one chunk in flight, reused through [`Pool`].
@@ -544,9 +567,10 @@ struct Scratch {
     /// Keep every curve's segments (for [`Piece::segments`]); otherwise
     /// each curve reuses the same few, cache-resident, entries.
     keep_segments: bool,
-    /// With `keep_spans`, every built curve's segment spans, row for row
-    /// (for [`Piece::spans`]).
+    /// With `keep_spans`, every built curve's segment spans and first
+    /// knots, segment for segment (for [`Piece::spans`], [`Piece::knots`]).
     spans: Vec<f64>,
+    knots: Vec<f64>,
     keep_spans: bool,
     builder: TableBuilder,
     positions: Vec<Vec4>,
@@ -559,6 +583,7 @@ impl Scratch {
         self.builder.clear();
         self.segments.clear();
         self.spans.clear();
+        self.knots.clear();
     }
 }
 
@@ -573,6 +598,7 @@ impl Pool {
             segments: Vec::new(),
             keep_segments: false,
             spans: Vec::new(),
+            knots: Vec::new(),
             keep_spans: false,
             builder: TableBuilder::default(),
             positions: Vec::new(),
@@ -590,12 +616,41 @@ impl Pool {
 
 /// Where curve `i` of `source` goes, its first sample at `first_sample`,
 /// from its spec and point count alone (nothing is built).
-fn curve_layout(source: &dyn CurveSource, i: usize, first_sample: u64) -> Result<CurveLayout> {
+/// from its spec, its point count and, for plans whose count depends on
+/// it, its `length` (nothing is built).
+fn curve_layout(source: &dyn CurveSource, i: usize, first_sample: u64, length: f64) -> Result<CurveLayout> {
     let spec = source.spec(i);
     let segments = spec.spline.segment_count(source.point_count(i));
     // One curve's samples are indexed in 32 bits (by a chunk's table).
-    let samples = spec.sampling.count(segments).map_err(|e| e.in_curve(i))? as u64;
-    Ok(CurveLayout { dim: source.dim(i), segments, per_segment: spec.sampling.per_segment(), first_sample, samples })
+    let samples = spec.sampling.count(segments, length).map_err(|e| e.in_curve(i))? as u64;
+    Ok(CurveLayout { dim: source.dim(i), segments, per_segment: per_segment(&spec.sampling), first_sample, samples })
+}
+
+/// [`CurveLayout::per_segment`] of a plan.
+fn per_segment(plan: &Plan) -> u32 {
+    plan.uniform_sampling().map_or(0, |s| s.per_segment())
+}
+
+/// The arc length of curve `i` of `source` (0 for an empty curve), in f64,
+/// as the table builder sums it, with buffers to reuse.
+fn curve_length(source: &dyn CurveSource, i: usize, (points, workspace, segments): &mut (Points, Workspace, Vec<Segment>)) -> Result<f64> {
+    source.points(i, points).map_err(|e| e.in_curve(i))?;
+    segments.clear();
+    source.spec(i).spline.segments_into(points, workspace, segments).map_err(|e| e.in_curve(i))?;
+    Ok(segments.iter().map(crate::arclength::segment_length).sum())
+}
+
+/// The length of every curve of `source` whose plan needs it (the others
+/// 0), in parallel; empty when no plan does.
+fn curve_lengths(source: &dyn CurveSource, failed: &[bool]) -> Result<Vec<f64>> {
+    let needs = |i: usize| source.spec(i).sampling.needs_length() && !failed.get(i).copied().unwrap_or(false);
+    if !(0..source.len()).any(needs) {
+        return Ok(Vec::new());
+    }
+    (0..source.len())
+        .into_par_iter()
+        .map_init(|| (Points::empty(), Workspace::default(), Vec::new()), |buffers, i| if needs(i) { curve_length(source, i, buffers) } else { Ok(0.0) })
+        .collect()
 }
 
 /// A batch of curves, ready to stream.
@@ -640,7 +695,16 @@ impl<'s> Batch<'s> {
                 let bad: Vec<CurveFailure> = (task * CURVES_PER_TASK..n.min((task + 1) * CURVES_PER_TASK))
                     .filter_map(|i| {
                         s.clear();
-                        curve_layout(source, i, 0).and_then(|_| probe.build_curve(i, &mut s)).err().map(|error| CurveFailure { curve: i, error })
+                        let length = |s: &mut Scratch| -> Result<f64> {
+                            if !source.spec(i).sampling.needs_length() {
+                                return Ok(0.0);
+                            }
+                            let mut buffers = (std::mem::replace(&mut s.points, Points::empty()), Workspace::default(), Vec::new());
+                            let l = curve_length(source, i, &mut buffers);
+                            s.points = buffers.0;
+                            l
+                        };
+                        length(&mut s).and_then(|l| curve_layout(source, i, 0, l)).and_then(|_| probe.build_curve(i, &mut s)).err().map(|error| CurveFailure { curve: i, error })
                     })
                     .collect();
                 probe.pool.put(s);
@@ -663,18 +727,21 @@ impl<'s> Batch<'s> {
         let mut curves = Vec::new();
         let bytes = (source.len() as u64).saturating_mul(std::mem::size_of::<CurveLayout>() as u64);
         curves.try_reserve_exact(source.len()).map_err(|_| SplineError::OutOfMemory { what: "the batch's layout", bytes })?;
+        let lengths = curve_lengths(source, &failed)?;
         let mut next = 0u64;
+        let mut planned = false;
         for i in 0..source.len() {
             let spec = source.spec(i);
+            planned |= spec.sampling.uniform_sampling().is_none();
             if failed.get(i).copied().unwrap_or(false) {
-                curves.push(CurveLayout { dim: source.dim(i), segments: 0, per_segment: spec.sampling.per_segment(), first_sample: next, samples: 0 });
+                curves.push(CurveLayout { dim: source.dim(i), segments: 0, per_segment: per_segment(&spec.sampling), first_sample: next, samples: 0 });
                 continue;
             }
-            let c = curve_layout(source, i, next)?;
+            let c = curve_layout(source, i, next, lengths.get(i).copied().unwrap_or(0.0))?;
             curves.push(c);
             next = next.checked_add(c.samples).ok_or(SplineError::TooManySamples { samples: u64::MAX, max: u64::MAX })?;
         }
-        Ok(Batch { source, layout: Layout { curves, samples: next }, pool: Pool(Mutex::new(Vec::new())), failed })
+        Ok(Batch { source, layout: Layout { curves, samples: next, planned }, pool: Pool(Mutex::new(Vec::new())), failed })
     }
 
     /// Where every sample goes.
@@ -722,16 +789,16 @@ impl<'s> Batch<'s> {
     }
 
     fn build_curve(&self, i: usize, s: &mut Scratch) -> Result<()> {
-        self.build_curve_with(i, s, TableBuilder::push_curve)
+        self.build_curve_with(i, s, false)
     }
 
-    /// [`Batch::build_curve`] for a curve longer than a chunk: its rows
-    /// are built on all threads.
+    /// [`Batch::build_curve`] for a curve longer than a chunk: the rows of
+    /// a uniform plan are built on all threads.
     fn build_long_curve(&self, i: usize, s: &mut Scratch) -> Result<()> {
-        self.build_curve_with(i, s, TableBuilder::push_long_curve)
+        self.build_curve_with(i, s, true)
     }
 
-    fn build_curve_with(&self, i: usize, s: &mut Scratch, push: impl Fn(&mut TableBuilder, usize, &[Segment], Sampling) -> Result<()>) -> Result<()> {
+    fn build_curve_with(&self, i: usize, s: &mut Scratch, long: bool) -> Result<()> {
         let spec = self.source.spec(i);
         let dim = self.source.dim(i);
         if self.failed.get(i).copied().unwrap_or(false) {
@@ -744,10 +811,29 @@ impl<'s> Batch<'s> {
         }
         let start = s.segments.len();
         spec.spline.segments_into(&s.points, &mut s.workspace, &mut s.segments).map_err(|e| e.in_curve(i))?;
-        if s.keep_spans {
+        // The curve's knots: kept for the pieces, or needed to place `at` samples.
+        let knots_at = s.spans.len();
+        let at = matches!(spec.sampling, Plan::At(_));
+        if s.keep_spans || at {
             spec.spline.spans_into(&s.points, &mut s.spans).map_err(|e| e.in_curve(i))?;
+            if s.keep_spans {
+                let mut u = spec.spline.knot_start();
+                for &d in &s.spans[knots_at..] {
+                    s.knots.push(u);
+                    u += d;
+                }
+            }
         }
-        push(&mut s.builder, dim, &s.segments[start..], spec.sampling).map_err(|e| e.in_curve(i))
+        let segments = &s.segments[start..];
+        let r = match spec.sampling.uniform_sampling() {
+            Some(u) if long => s.builder.push_long_curve(dim, segments, u),
+            Some(u) => s.builder.push_curve(dim, segments, u),
+            None => s.builder.push_plan(dim, segments, &spec.sampling, Knots { start: spec.spline.knot_start(), spans: &s.spans[knots_at..] }),
+        };
+        if !s.keep_spans {
+            s.spans.truncate(knots_at);
+        }
+        r.map_err(|e| e.in_curve(i))
     }
 
     /// The rows of one long curve, built once for all its pieces, with
@@ -760,8 +846,9 @@ impl<'s> Batch<'s> {
         let table = std::mem::take(&mut s.builder.table);
         let segments = if options.segments { std::mem::take(&mut s.segments) } else { Vec::new() };
         let spans = std::mem::take(&mut s.spans);
+        let knots = std::mem::take(&mut s.knots);
         self.pool.put(s);
-        r.map(|()| Arc::new(Built { table, segments, spans }))
+        r.map(|()| Arc::new(Built { table, segments, spans, knots }))
     }
 
     /// The pieces of a long curve's rows, each of at most `chunk` samples:
@@ -800,7 +887,7 @@ impl<'s> Batch<'s> {
                 let mut s = self.pool.take();
                 let r = self.build(range.clone(), &mut s).and_then(|()| {
                     let t = &s.builder.table;
-                    cpu::evaluate_rows(&t.segments, &t.bases, pos, vel, true)
+                    cpu::evaluate_rows(t, 0..t.segments.len(), pos, vel, true)
                 });
                 self.pool.put(s);
                 r
@@ -900,7 +987,7 @@ impl Batch<'_> {
             let v = if vel.is_some() { Some(&mut velocities[..n]) } else { None };
             match group {
                 // Kept in cache for the packing that follows.
-                Group::Curves(_) => cpu::evaluate_rows(&t.segments, &t.bases, &mut positions[..n], v, false)?,
+                Group::Curves(_) => cpu::evaluate_rows(t, 0..t.segments.len(), &mut positions[..n], v, false)?,
                 Group::Long(_) => cpu::evaluate(t, &mut positions[..n], v)?,
             }
             pack(&positions[..n], pos, dim);
@@ -1010,20 +1097,20 @@ impl Batch<'_> {
             Task::Curves(r) => (r.clone(), true, 0, true, true, layout.curves.get(r.start).map_or(layout.samples, |c| c.first_sample)),
             Task::Rows { curve, section, first, last, first_sample, .. } => (*curve..*curve + 1, false, *section, *first, *last, *first_sample),
         };
-        if !options.evaluate && !options.segments && !options.spans && whole {
-            return map(&Piece { layout, curves, whole, section, first, last, first_sample, rows: None, segments: None, spans: None, positions: &[], velocities: None }).map_err(StreamError::Sink);
+        if !options.evaluate && !options.segments && !options.spans && whole && !layout.planned {
+            return map(&Piece { layout, curves, whole, section, first, last, first_sample, rows: None, segments: None, spans: None, knots: None, positions: &[], velocities: None }).map_err(StreamError::Sink);
         }
         if let Task::Curves(r) = task {
             (s.keep_segments, s.keep_spans) = (options.segments, options.spans);
             self.build(r.clone(), s)?;
         }
-        let Scratch { builder, segments, spans, positions, velocities, .. } = s;
-        let (table, segments, spans, rows, part): (&SegmentTable, &[Segment], &[f64], Range<usize>, Option<Range<u32>>) = match task {
-            Task::Curves(_) => (&builder.table, segments, spans, 0..builder.table.segments.len(), None),
-            Task::Rows { table, rows, part, .. } => (&table.table, &table.segments, &table.spans, rows.clone(), part.clone()),
+        let Scratch { builder, segments, spans, knots, positions, velocities, .. } = s;
+        let (table, segments, spans, knots, rows, part): (&SegmentTable, &[Segment], &[f64], &[f64], Range<usize>, Option<Range<u32>>) = match task {
+            Task::Curves(_) => (&builder.table, segments, spans, knots, 0..builder.table.segments.len(), None),
+            Task::Rows { table, rows, part, .. } => (&table.table, &table.segments, &table.spans, &table.knots, rows.clone(), part.clone()),
         };
         let segments = options.segments.then_some(segments);
-        let spans = options.spans.then_some(spans);
+        let (spans, knots) = if options.spans { (Some(spans), Some(knots)) } else { (None, None) };
         let n = rows_samples(table, rows.clone(), part.as_ref());
         let mut vel = None;
         if options.evaluate {
@@ -1037,7 +1124,7 @@ impl Batch<'_> {
             match &part {
                 // Part of one row: on the CPU whatever the engine (the GPU's
                 // rows start at j = 0; the CPU path gives the same bits).
-                Some(js) => cpu::evaluate_row_part(&table.segments[rows.start], &table.bases, js.clone(), &mut positions[..n], vel.as_deref_mut())?,
+                Some(js) => cpu::evaluate_row_part(&table.segments[rows.start], table.plans.get(rows.start), &table.bases, js.clone(), &mut positions[..n], vel.as_deref_mut())?,
                 None => evaluate_rows::<E>(engine, table, rows.clone(), &mut positions[..n], vel.as_deref_mut())?,
             }
         }
@@ -1047,7 +1134,7 @@ impl Batch<'_> {
             Task::Rows { curve, .. } => *curve,
         };
         let rows = Some(Rows { table, range: rows, first_curve, part });
-        map(&Piece { layout, curves, whole, section, first, last, first_sample, rows, segments, spans, positions, velocities: vel.map(|v| &*v) }).map_err(StreamError::Sink)
+        map(&Piece { layout, curves, whole, section, first, last, first_sample, rows, segments, spans, knots, positions, velocities: vel.map(|v| &*v) }).map_err(StreamError::Sink)
     }
 }
 
@@ -1109,7 +1196,7 @@ fn pack_dim<const D: usize>(from: &[Vec4], to: &mut [f32]) {
 /// Evaluates `rows` of `table` on the engine into `pos` (and `vel`).
 fn evaluate_rows<E>(engine: &Engine<'_>, table: &SegmentTable, rows: Range<usize>, pos: &mut [Vec4], vel: Option<&mut [Vec4]>) -> std::result::Result<(), StreamError<E>> {
     match engine {
-        Engine::Cpu => Ok(cpu::evaluate_rows(&table.segments[rows], &table.bases, pos, vel, false)?),
+        Engine::Cpu => Ok(cpu::evaluate_rows(table, rows, pos, vel, false)?),
         #[cfg(feature = "gpu")]
         Engine::Gpu(ctx) => {
             let sub;
@@ -1155,7 +1242,7 @@ mod tests {
                 flat.extend_from_slice(&p.to_array()[..3]);
             }
             counts.push(n as u32);
-            specs.push(Spec { spline: kinds[i % kinds.len()].clone(), sampling: Sampling::uniform(1 + (i % 5) as u32 * 3).unwrap() });
+            specs.push(Spec { spline: kinds[i % kinds.len()].clone(), sampling: Plan::uniform(1 + (i % 5) as u32 * 3).unwrap() });
         }
         (flat, counts, specs)
     }
@@ -1172,7 +1259,7 @@ mod tests {
                 s.spline.build(&Points::from_rows(&rows).unwrap()).unwrap()
             })
             .collect();
-        let table = SegmentTable::from_curves(curves.iter().zip(specs.iter().map(|s| s.sampling))).unwrap();
+        let table = SegmentTable::from_curves(curves.iter().zip(specs.iter().map(|s| s.sampling.uniform_sampling().unwrap()))).unwrap();
         let mut pos = vec![Vec4::ZERO; table.samples];
         let mut vel = vec![Vec4::ZERO; table.samples];
         cpu::evaluate(&table, &mut pos, Some(&mut vel)).unwrap();
@@ -1252,8 +1339,8 @@ mod tests {
         let n = 40_000;
         let mut flat: Vec<f64> = walk(n, 5).iter().flat_map(|p| p.to_array()[..3].to_vec()).collect();
         let specs = vec![
-            Spec { spline: Spline::Global(GlobalEnds::NATURAL), sampling: Sampling::uniform(2).unwrap() },
-            Spec { spline: Spline::CATMULL_ROM, sampling: Sampling::uniform(3).unwrap() },
+            Spec { spline: Spline::Global(GlobalEnds::NATURAL), sampling: Plan::uniform(2).unwrap() },
+            Spec { spline: Spline::CATMULL_ROM, sampling: Plan::uniform(3).unwrap() },
         ];
         flat.extend_from_within(..);
         let counts = [n as u32, n as u32];
@@ -1340,7 +1427,7 @@ mod tests {
 
     #[test]
     fn flat_curves_check_counts_widths_and_specs() {
-        let spec = Spec { spline: Spline::CATMULL_ROM, sampling: Sampling::uniform(2).unwrap() };
+        let spec = Spec { spline: Spline::CATMULL_ROM, sampling: Plan::uniform(2).unwrap() };
         let flat = [0.0f32; 12];
         assert!(FlatCurves::new(&flat, 3, &[2, 2], Specs::One(&spec)).is_ok());
         assert!(FlatCurves::new(&flat, 3, &[2, 3], Specs::One(&spec)).is_err());

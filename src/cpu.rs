@@ -15,7 +15,7 @@ use glam::Vec4;
 use rayon::prelude::*;
 
 use crate::error::{Result, SplineError};
-use crate::table::{GpuBasis, GpuSegment, SegmentTable};
+use crate::table::{GpuBasis, GpuPlan, GpuSegment, RowPlan, SegmentTable};
 
 /// Samples per parallel task: large enough to hide the scheduling cost.
 const TASK_SAMPLES: usize = 1 << 17;
@@ -33,6 +33,14 @@ pub fn coefficients(seg: &GpuSegment, basis: &GpuBasis) -> [Vec4; 4] {
 #[inline(always)]
 pub fn param(j: u32, divisor: u32) -> f32 {
     j as f32 / divisor as f32
+}
+
+/// The `t` of sample `j` of an arc-length row, as the shader's `arc_t`
+/// computes it: the target length `a + j·b` in f32, then
+/// [`crate::arclength::solve_f32`].
+#[inline]
+pub fn arc_t(c: &[Vec4; 4], plan: &GpuPlan, j: u32) -> f32 {
+    crate::arclength::solve_f32(c, plan.a + j as f32 * plan.b, plan.length)
 }
 
 #[inline(always)]
@@ -91,7 +99,8 @@ pub fn evaluate(table: &SegmentTable, positions: &mut [Vec4], velocities: Option
     let mut pos_rest = positions;
     let mut jobs = Vec::with_capacity(tasks.len());
     for (range, n) in tasks {
-        let segs = &table.segments[range];
+        let plans = if table.plans.is_empty() { &[][..] } else { &table.plans[range.clone()] };
+        let segs = (&table.segments[range], plans);
         let (p, rest) = std::mem::take(&mut pos_rest).split_at_mut(n);
         pos_rest = rest;
         let v = vel_rest.take().map(|v| {
@@ -101,28 +110,31 @@ pub fn evaluate(table: &SegmentTable, positions: &mut [Vec4], velocities: Option
         });
         jobs.push((segs, p, v));
     }
-    jobs.into_par_iter().for_each(|(segs, p, v)| {
-        eval_segments::<true>(segs, &table.bases, p, v);
+    jobs.into_par_iter().for_each(|((segs, plans), p, v)| {
+        eval_segments::<true>(segs, plans, &table.bases, p, v);
         fence();
     });
     Ok(())
 }
 
-/// Evaluates consecutive `rows` into `positions` (and `velocities`) on the
-/// calling thread, the samples of the rows back to back from index 0.
-/// `streaming` bypasses the cache (output not read again soon); without it
-/// the samples stay in cache for an encoder that reads them next.
-pub fn evaluate_rows(rows: &[GpuSegment], bases: &[GpuBasis], positions: &mut [Vec4], velocities: Option<&mut [Vec4]>, streaming: bool) -> Result<()> {
+/// Evaluates the consecutive `rows` of `table` into `positions` (and
+/// `velocities`) on the calling thread, the samples of the rows back to
+/// back from index 0. `streaming` bypasses the cache (output not read
+/// again soon); without it the samples stay in cache for an encoder that
+/// reads them next.
+pub fn evaluate_rows(table: &SegmentTable, rows: std::ops::Range<usize>, positions: &mut [Vec4], velocities: Option<&mut [Vec4]>, streaming: bool) -> Result<()> {
+    let plans = if table.plans.is_empty() { &[][..] } else { &table.plans[rows.clone()] };
+    let (rows, bases) = (&table.segments[rows], &table.bases[..]);
     let samples: usize = rows.iter().map(|r| r.count as usize).sum();
     check_len(samples, positions.len())?;
     if let Some(v) = &velocities {
         check_len(samples, v.len())?;
     }
     if streaming {
-        eval_segments::<true>(rows, bases, positions, velocities);
+        eval_segments::<true>(rows, plans, bases, positions, velocities);
         fence();
     } else {
-        eval_segments::<false>(rows, bases, positions, velocities);
+        eval_segments::<false>(rows, plans, bases, positions, velocities);
     }
     Ok(())
 }
@@ -130,7 +142,7 @@ pub fn evaluate_rows(rows: &[GpuSegment], bases: &[GpuBasis], positions: &mut [V
 /// Evaluates samples `j ∈ js` of one `row` into `positions` (and
 /// `velocities`), through cache: the same bits as the whole row gives
 /// (part of a segment that holds more samples than a chunk).
-pub fn evaluate_row_part(row: &GpuSegment, bases: &[GpuBasis], js: std::ops::Range<u32>, positions: &mut [Vec4], mut velocities: Option<&mut [Vec4]>) -> Result<()> {
+pub fn evaluate_row_part(row: &GpuSegment, plan: Option<&RowPlan>, bases: &[GpuBasis], js: std::ops::Range<u32>, positions: &mut [Vec4], mut velocities: Option<&mut [Vec4]>) -> Result<()> {
     check_len(js.len(), positions.len())?;
     if let Some(v) = &velocities {
         check_len(js.len(), v.len())?;
@@ -142,7 +154,7 @@ pub fn evaluate_row_part(row: &GpuSegment, bases: &[GpuBasis], js: std::ops::Ran
         let mut at = 0;
         while at < positions.len() {
             let len = (positions.len() - at).min(BLOCK);
-            let ts = params.get(kernel, row.divisor, js.start as usize + at, len);
+            let ts = params.row(kernel, row, plan, &c, js.start as usize + at, len);
             kernel.positions::<false>(&c, origin, ts, &mut positions[at..at + len]);
             if let Some(v) = velocities.as_deref_mut() {
                 kernel.velocities::<false>(&c, ts, &mut v[at..at + len]);
@@ -262,11 +274,12 @@ const BLOCK: usize = 1024;
 /// cost partial-line streaming stores (hair: 8–32 samples per row).
 const SCRATCH: usize = 2048;
 
-fn eval_segments<const NT: bool>(segs: &[GpuSegment], bases: &[GpuBasis], pos: &mut [Vec4], vel: Option<&mut [Vec4]>) {
-    PARAMS.with_borrow_mut(|params| eval_rows::<NT>(segs, bases, pos, vel, params));
+/// `plans`: one per row of `segs`, or empty when every row is uniform.
+fn eval_segments<const NT: bool>(segs: &[GpuSegment], plans: &[RowPlan], bases: &[GpuBasis], pos: &mut [Vec4], vel: Option<&mut [Vec4]>) {
+    PARAMS.with_borrow_mut(|params| eval_rows::<NT>(segs, plans, bases, pos, vel, params));
 }
 
-fn eval_rows<const NT: bool>(segs: &[GpuSegment], bases: &[GpuBasis], pos: &mut [Vec4], mut vel: Option<&mut [Vec4]>, params: &mut Params) {
+fn eval_rows<const NT: bool>(segs: &[GpuSegment], plans: &[RowPlan], bases: &[GpuBasis], pos: &mut [Vec4], mut vel: Option<&mut [Vec4]>, params: &mut Params) {
     let kernel = simd::Kernel::detect();
     let mut scratch = Scratch::new(vel.is_some());
     let mut k = 0;
@@ -274,7 +287,8 @@ fn eval_rows<const NT: bool>(segs: &[GpuSegment], bases: &[GpuBasis], pos: &mut 
     while r < segs.len() {
         // Four short rows of one basis and divisor, evaluated together into
         // the scratch buffer: lane group q of a vector is row q at one t.
-        if let Some(group) = segs.get(r..r + 4).filter(|g| kernel.has_row_groups() && same_short_rows(g)) {
+        let uniform = |r: usize| plans.get(r..r + 4).is_none_or(|p| p.iter().all(|p| p.kind == RowPlan::UNIFORM));
+        if let Some(group) = segs.get(r..r + 4).filter(|g| kernel.has_row_groups() && same_short_rows(g) && uniform(r)) {
             let n: usize = group.iter().map(|s| s.count as usize).sum();
             let l = scratch.reserve::<NT>(n, k, pos, vel.as_deref_mut());
             let longest = group.iter().map(|s| s.count as usize).max().unwrap_or(0);
@@ -287,13 +301,14 @@ fn eval_rows<const NT: bool>(segs: &[GpuSegment], bases: &[GpuBasis], pos: &mut 
             continue;
         }
         let seg = &segs[r];
+        let plan = plans.get(r);
         r += 1;
         let c = coefficients(seg, &bases[seg.basis as usize]);
         let origin = Vec4::from_array(seg.origin);
         let n = seg.count as usize;
         if n <= SCRATCH / 4 {
             let l = scratch.reserve::<NT>(n, k, pos, vel.as_deref_mut());
-            let ts = params.get(kernel, seg.divisor, 0, n);
+            let ts = params.row(kernel, seg, plan, &c, 0, n);
             kernel.positions::<false>(&c, origin, ts, &mut scratch.pos.0[l..l + n]);
             if let Some(v) = scratch.vel.as_mut() {
                 kernel.velocities::<false>(&c, ts, &mut v.0[l..l + n]);
@@ -306,7 +321,7 @@ fn eval_rows<const NT: bool>(segs: &[GpuSegment], bases: &[GpuBasis], pos: &mut 
         let mut j0 = 0;
         while j0 < n {
             let len = (n - j0).min(BLOCK);
-            let ts = params.get(kernel, seg.divisor, j0, len);
+            let ts = params.row(kernel, seg, plan, &c, j0, len);
             let out = &mut pos[k + j0..k + j0 + len];
             kernel.positions::<NT>(&c, origin, ts, out);
             if let Some(v) = vel.as_deref_mut() {
@@ -379,6 +394,8 @@ pub(crate) struct Params {
     divisor: u32,
     /// First `j` of `ts` (0 for the table, the block's start otherwise).
     j0: usize,
+    /// The parameters of the last planned row asked for.
+    planned: Vec<f32>,
 }
 
 /// The largest parameter table kept per thread (512 KiB).
@@ -386,7 +403,7 @@ const PARAM_TABLE: usize = 1 << 17;
 
 impl Default for Params {
     fn default() -> Self {
-        Params { ts: Vec::new(), divisor: 0, j0: usize::MAX }
+        Params { ts: Vec::new(), divisor: 0, j0: usize::MAX, planned: Vec::new() }
     }
 }
 
@@ -405,6 +422,18 @@ impl Params {
             (self.divisor, self.j0) = (divisor, start);
         }
         &self.ts[j0 - self.j0..j0 - self.j0 + len]
+    }
+
+    /// `t` for samples `j = j0 .. j0 + len` of `row` (coefficients `c`),
+    /// whatever its plan.
+    fn row(&mut self, kernel: simd::Kernel, row: &GpuSegment, plan: Option<&RowPlan>, c: &[Vec4; 4], j0: usize, len: usize) -> &[f32] {
+        let Some(plan) = plan.filter(|p| p.kind != RowPlan::UNIFORM) else {
+            return self.get(kernel, row.divisor, j0, len);
+        };
+        let gpu = plan.gpu();
+        self.planned.clear();
+        self.planned.extend((j0..j0 + len).map(|j| if plan.kind == RowPlan::AT { gpu.a } else { arc_t(c, &gpu, j as u32) }));
+        &self.planned
     }
 }
 

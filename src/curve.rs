@@ -5,7 +5,7 @@ use glam::DVec4;
 
 use crate::error::{finite, Result, SplineError};
 use crate::points::Points;
-use crate::sampling::Sampling;
+use crate::sampling::{Plan, Sampling};
 use crate::segment::Segment;
 
 /// A piecewise cubic curve of `k` segments, parameter `u ∈ [0, k]`,
@@ -116,6 +116,30 @@ impl Curve {
     pub fn acceleration(&self, u: f64) -> Result<DVec4> {
         let (i, t) = self.locate(u)?;
         Ok(self.segments[i].acceleration(t))
+    }
+
+    /// The segment and `t` of every sample of `plan`, in f64 (the
+    /// reference the evaluators are tested against); the parameter `u` of
+    /// [`Plan::At`] is that of [`Curve::locate`].
+    pub fn params(&self, plan: &Plan) -> Result<Vec<(usize, f64)>> {
+        // The rows the evaluators get, each sample's t solved exactly.
+        let mut b = crate::table::TableBuilder::default();
+        b.push_plan(self.dim, &self.segments, plan, crate::table::Knots::UNIFORM)?;
+        let table = &b.table;
+        let range = table.curves[0];
+        let mut out = Vec::with_capacity(table.samples);
+        for r in 0..table.segments.len() {
+            let segment = table.row_segment(&range, r);
+            let mut param = crate::table::RowParam::new(table, r, Some(&self.segments[segment]));
+            out.extend((0..table.segments[r].count).map(|j| (segment, param.t(j))));
+        }
+        Ok(out)
+    }
+
+    /// The f64 reference samples of `plan`: positions and first derivatives in `t`.
+    pub fn sample_plan(&self, plan: &Plan) -> Result<(Vec<DVec4>, Vec<DVec4>)> {
+        let params = self.params(plan)?;
+        Ok(params.iter().map(|&(i, t)| (self.segments[i].position(t), self.segments[i].velocity(t))).unzip())
     }
 
     /// The f64 reference samples in the crate's sample order (see

@@ -150,6 +150,26 @@ pub enum SplineError {
         /// The largest allowed.
         max: f64,
     },
+    /// A sampling plan's parameter out of its range (a count, a spacing).
+    #[error("{what}, not {value}")]
+    InvalidSampling {
+        /// What the plan requires, as the message names it.
+        what: &'static str,
+        /// The offending value.
+        value: f64,
+    },
+    /// A parameter of an `at` plan outside the curve's domain.
+    #[error("sampling parameter {index}, u = {u}, lies outside the curve's domain [{min}, {max}]")]
+    SampleOutOfRange {
+        /// Index of the parameter in the plan.
+        index: usize,
+        /// The parameter.
+        u: f64,
+        /// The curve's first knot.
+        min: f64,
+        /// The curve's last knot.
+        max: f64,
+    },
     /// Sampling needs at least one sample per segment.
     #[error("samples per segment must be at least 1, not {0}")]
     ZeroSamples(u64),

@@ -25,6 +25,7 @@
 
 #![warn(missing_docs)]
 
+pub mod arclength;
 pub mod basis;
 pub mod batch;
 pub mod cardinal;
@@ -58,7 +59,7 @@ pub use evaluator::Evaluator;
 pub use kochanek::{Tcb, TcbParams};
 pub use parametrization::Parametrization;
 pub use points::{IntoPoint, Points, Vector};
-pub use sampling::Sampling;
+pub use sampling::{Plan, Sampling};
 pub use segment::Segment;
 pub use spline::Spline;
 pub use batch::{Batch, FlatCurves, Spec, Specs};

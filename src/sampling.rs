@@ -56,3 +56,122 @@ impl Sampling {
         })
     }
 }
+
+/// Where a curve is sampled: uniformly in each segment's `t`, at given
+/// values of the curve's parameter, or evenly along its length
+/// (docs/math.md#sampling-plans). The sample order of each plan:
+///
+/// - [`Plan::PerSegment`]: the order of [`Sampling`];
+/// - [`Plan::At`]: the order given;
+/// - [`Plan::ArcLength`] and [`Plan::Spacing`]: along the curve from its
+///   start, the last sample at its end.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Plan {
+    /// `n` samples per segment, uniform in `t`.
+    PerSegment(Sampling),
+    /// At these values of the curve's parameter `u` (each within the
+    /// curve's domain: `[0, k]`, or the first to the last knot).
+    At(std::sync::Arc<[f64]>),
+    /// `N ≥ 2` samples equally spaced along the curve, both ends included.
+    ArcLength(u32),
+    /// A sample every `d > 0` along the curve from its start, and its end.
+    Spacing(f64),
+}
+
+impl From<Sampling> for Plan {
+    fn from(s: Sampling) -> Self {
+        Plan::PerSegment(s)
+    }
+}
+
+impl Plan {
+    /// `n ≥ 1` samples per segment.
+    pub fn uniform(per_segment: u32) -> Result<Self> {
+        Sampling::uniform(per_segment).map(Plan::PerSegment)
+    }
+
+    /// At the parameters `us`, checked finite (the range is checked
+    /// against each curve).
+    pub fn at(us: impl Into<std::sync::Arc<[f64]>>) -> Result<Self> {
+        let us = us.into();
+        if let Some(&u) = us.iter().find(|u| !u.is_finite()) {
+            return Err(SplineError::NonFiniteParameter { what: "a sampling parameter u", value: u });
+        }
+        Ok(Plan::At(us))
+    }
+
+    /// `n ≥ 2` samples evenly along the curve.
+    pub fn arc_length(n: u32) -> Result<Self> {
+        if n < 2 {
+            return Err(SplineError::InvalidSampling { what: "arc-length sampling needs at least 2 samples", value: f64::from(n) });
+        }
+        Ok(Plan::ArcLength(n))
+    }
+
+    /// A sample every `d` along the curve (`d` finite and positive).
+    pub fn spacing(d: f64) -> Result<Self> {
+        if !(d > 0.0 && d.is_finite()) {
+            return Err(SplineError::InvalidSampling { what: "the sample spacing must be finite and positive", value: d });
+        }
+        Ok(Plan::Spacing(d))
+    }
+
+    /// The uniform plan, if this is one.
+    #[must_use]
+    pub fn uniform_sampling(&self) -> Option<Sampling> {
+        match self {
+            Plan::PerSegment(s) => Some(*s),
+            _ => None,
+        }
+    }
+
+    /// Whether the sample count depends on the curve's length.
+    #[must_use]
+    pub fn needs_length(&self) -> bool {
+        matches!(self, Plan::Spacing(_))
+    }
+
+    /// Whether samples are placed by arc length.
+    #[must_use]
+    pub fn by_length(&self) -> bool {
+        matches!(self, Plan::ArcLength(_) | Plan::Spacing(_))
+    }
+
+    /// The number of samples of a curve of `segments` segments and (for
+    /// [`Plan::Spacing`]) length `length`.
+    pub fn count(&self, segments: usize, length: f64) -> Result<usize> {
+        let n = match self {
+            Plan::PerSegment(s) => return s.count(segments),
+            Plan::At(us) => us.len() as u64,
+            Plan::ArcLength(n) => u64::from(*n),
+            Plan::Spacing(d) => spacing_steps(length, *d).saturating_add(1),
+        };
+        if n > MAX_SAMPLES {
+            return Err(SplineError::TooManySamples { samples: n, max: MAX_SAMPLES });
+        }
+        Ok(n as usize)
+    }
+
+    /// The arc length of every sample of a by-length plan along a curve of
+    /// length `length`: `(step, count)` of the progression `k · step`,
+    /// `k < count`, which the end of the curve follows as one more sample.
+    pub(crate) fn progression(&self, length: f64) -> (f64, u64) {
+        match self {
+            Plan::ArcLength(n) => (length / f64::from(n - 1), u64::from(n - 1)),
+            Plan::Spacing(d) => (*d, spacing_steps(length, *d)),
+            _ => (0.0, 0),
+        }
+    }
+}
+
+/// Samples `k · d` strictly before the end of a curve of length `length`
+/// (at least the start): a sample within 10⁻⁹ of the length of the end is
+/// the end, not one more.
+fn spacing_steps(length: f64, d: f64) -> u64 {
+    let inner = (length * (1.0 - 1e-9) / d).ceil();
+    if inner.is_finite() && inner >= 1.0 {
+        (inner as u64).min(MAX_SAMPLES)
+    } else {
+        1
+    }
+}

@@ -99,6 +99,16 @@ impl Spline {
     /// Appends each segment's span in the curve's own parameter `u`
     /// (`Δ_i = u_{i+1} − u_i`: 1 for uniform curves) to `out`: what turns
     /// a derivative in `t` into one in `u` (divide by it).
+    /// The first knot `u_0` of the curve's parameter: the first of given
+    /// knots, else 0.
+    #[must_use]
+    pub fn knot_start(&self) -> f64 {
+        match self {
+            Spline::GlobalKnots { knots: Knots::Values(u), .. } => u.first().copied().unwrap_or(0.0),
+            _ => 0.0,
+        }
+    }
+
     pub(crate) fn spans_into(&self, points: &Points, out: &mut Vec<f64>) -> Result<()> {
         match self {
             Spline::GlobalKnots { ends, knots } => crate::tangents::knots::knot_spans(points, ends, knots, out),

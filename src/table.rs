@@ -5,8 +5,9 @@
 //! computed in f64 and rounded to f32 once, so that coordinates of 10⁶ keep
 //! their precision (docs/gpu.md#precision); the row's basis index into a
 //! table of matrices; and where its samples go (`first_sample`, `count`) and
-//! which `t` they take (`t = j / divisor`). Non-uniform or adaptive plans only
-//! change how these last fields are filled in.
+//! which `t` they take (`t = j / divisor`). Other sampling plans
+//! ([`Plan`]) add a [`RowPlan`] per row: the segment the row belongs to
+//! and how its samples' `t` are found (given, or by arc length).
 
 use bytemuck::{Pod, Zeroable};
 use std::collections::HashMap;
@@ -14,7 +15,7 @@ use std::collections::HashMap;
 use crate::basis::Basis;
 use crate::curve::Curve;
 use crate::error::{Result, SplineError};
-use crate::sampling::{Sampling, MAX_SAMPLES};
+use crate::sampling::{Plan, Sampling, MAX_SAMPLES};
 use crate::segment::Segment;
 
 /// One row of the segment table. Keep in sync with `Segment` in
@@ -36,6 +37,109 @@ pub struct GpuSegment {
     pub divisor: u32,
 }
 
+/// How a row's samples find their `t`, when the table has plans. Keep in
+/// sync with `Plan` in `shaders/shared/segment.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuPlan {
+    /// [`RowPlan::UNIFORM`], [`RowPlan::AT`] or [`RowPlan::ARC`].
+    pub kind: u32,
+    /// `t` (`AT`), or the arc length from the segment's start of the
+    /// row's first sample (`ARC`).
+    pub a: f32,
+    /// `ARC`: the arc length between consecutive samples.
+    pub b: f32,
+    /// `ARC`: the segment's length.
+    pub length: f32,
+}
+
+/// A row's plan as the CPU keeps it: the [`GpuPlan`] in f64, and the
+/// segment of its curve the row evaluates (rows and segments differ for
+/// plans other than [`Plan::PerSegment`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RowPlan {
+    /// Index of the segment in its curve.
+    pub segment: u32,
+    /// See [`GpuPlan::kind`].
+    pub kind: u32,
+    /// See [`GpuPlan::a`].
+    pub a: f64,
+    /// See [`GpuPlan::b`].
+    pub b: f64,
+    /// See [`GpuPlan::length`].
+    pub length: f64,
+}
+
+impl RowPlan {
+    /// Sample `j` at `t = j / divisor`.
+    pub const UNIFORM: u32 = 0;
+    /// One sample at `t = a`.
+    pub const AT: u32 = 1;
+    /// Sample `j` at the `t` where the length from the segment's start is `a + j·b`.
+    pub const ARC: u32 = 2;
+
+    /// A row of the uniform plan.
+    #[must_use]
+    pub fn uniform(segment: u32) -> Self {
+        RowPlan { segment, kind: Self::UNIFORM, a: 0.0, b: 0.0, length: 0.0 }
+    }
+
+    /// As the evaluators read it.
+    #[must_use]
+    pub fn gpu(&self) -> GpuPlan {
+        GpuPlan { kind: self.kind, a: self.a as f32, b: self.b as f32, length: self.length as f32 }
+    }
+
+    /// The f64 arc length from the segment's start of sample `j` (`ARC` rows).
+    #[must_use]
+    pub fn target(&self, j: u32) -> f64 {
+        self.a + f64::from(j) * self.b
+    }
+}
+
+/// Where a row's samples lie in its segment: `t = param.t(j)` for sample `j`.
+#[derive(Debug, Clone)]
+pub enum RowParam {
+    /// `t = j / divisor`.
+    Uniform(u32),
+    /// One sample at `t`.
+    At(f64),
+    /// By arc length, in f64 from the row's f64 segment: the exact `t` of
+    /// each sample's target length.
+    Exact(crate::arclength::Inverse, RowPlan),
+    /// By arc length without the f64 segment: the `t` the f32 evaluators
+    /// solve for (what the sample was evaluated at).
+    Evaluated([glam::Vec4; 4], GpuPlan),
+}
+
+impl RowParam {
+    /// The parameters of row `r` of `table`, exact when `segment` (the
+    /// row's f64 segment) is given.
+    #[must_use]
+    pub fn new(table: &SegmentTable, r: usize, segment: Option<&Segment>) -> Self {
+        let row = &table.segments[r];
+        let Some(plan) = table.plans.get(r) else { return RowParam::Uniform(row.divisor) };
+        match plan.kind {
+            RowPlan::AT => RowParam::At(plan.a),
+            RowPlan::ARC => match segment {
+                Some(s) => RowParam::Exact(crate::arclength::Inverse::new(s, plan.length), *plan),
+                None => RowParam::Evaluated(crate::cpu::coefficients(row, &table.bases[row.basis as usize]), plan.gpu()),
+            },
+            _ => RowParam::Uniform(row.divisor),
+        }
+    }
+
+    /// The `t` of sample `j`.
+    pub fn t(&mut self, j: u32) -> f64 {
+        match self {
+            RowParam::Uniform(n) => f64::from(j) / f64::from(*n),
+            RowParam::At(t) => *t,
+            RowParam::Exact(inverse, plan) => inverse.t_at(plan.target(j)),
+            RowParam::Evaluated(c, plan) => f64::from(crate::cpu::arc_t(c, plan, j)),
+        }
+    }
+}
+
 /// A basis matrix as the shader reads it, row by row. Keep in sync with
 /// `Basis` in `shaders/shared/segment.wgsl`.
 #[repr(C)]
@@ -45,12 +149,18 @@ pub struct GpuBasis {
     pub rows: [[f32; 4]; 4],
 }
 
-/// Where one curve's segments and samples lie in the table.
+/// Where one curve's rows, segments and samples lie in the table.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct CurveRange {
     /// Width of the curve's points.
     pub dim: usize,
-    /// Index of the curve's first segment row.
+    /// Index of the curve's first row.
+    pub first_row: usize,
+    /// Number of rows (one per segment for uniform plans).
+    pub rows: usize,
+    /// Index of the curve's first segment among the table's segments
+    /// (what per-segment data beside the table, such as f64 segments and
+    /// spans, is indexed by).
     pub first_segment: usize,
     /// Number of segments.
     pub segments: usize,
@@ -63,14 +173,19 @@ pub struct CurveRange {
 /// A batch of curves ready for evaluation.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct SegmentTable {
-    /// One row per segment, in curve order; samples are contiguous and in order.
+    /// The rows, in curve order; samples are contiguous and in order. One
+    /// row per segment for uniform plans.
     pub segments: Vec<GpuSegment>,
+    /// One plan per row, or none when every curve is sampled uniformly.
+    pub plans: Vec<RowPlan>,
     /// The distinct basis matrices; index 0 is always `M_H`.
     pub bases: Vec<GpuBasis>,
     /// One entry per curve.
     pub curves: Vec<CurveRange>,
     /// Total number of samples.
     pub samples: usize,
+    /// Total number of segments (see [`CurveRange::first_segment`]).
+    pub segment_total: usize,
 }
 
 /// The largest magnitude whose f32 evaluation cannot overflow (see its use).
@@ -86,13 +201,54 @@ impl SegmentTable {
         Self::from_curves(curves.iter().map(|c| (c, sampling)))
     }
 
-    /// The table of curves with a sampling plan each.
+    /// The table of curves with a uniform sampling each.
     pub fn from_curves<'a>(curves: impl IntoIterator<Item = (&'a Curve, Sampling)>) -> Result<Self> {
         let mut builder = TableBuilder::default();
         for (ci, (curve, sampling)) in curves.into_iter().enumerate() {
             builder.push_curve(curve.dim(), curve.segments(), sampling).map_err(|e| e.in_curve(ci))?;
         }
         Ok(builder.table)
+    }
+
+    /// The table of curves with any plan each; the parameter `u` of an
+    /// [`Plan::At`] plan is that of [`Curve::locate`] (`[0, k]`).
+    pub fn planned<'a>(curves: impl IntoIterator<Item = (&'a Curve, &'a Plan)>) -> Result<Self> {
+        let mut builder = TableBuilder::default();
+        for (ci, (curve, plan)) in curves.into_iter().enumerate() {
+            builder.push_plan(curve.dim(), curve.segments(), plan, Knots::UNIFORM).map_err(|e| e.in_curve(ci))?;
+        }
+        Ok(builder.table)
+    }
+
+    /// The segment of its curve that row `r` of curve `c` evaluates.
+    #[must_use]
+    pub fn row_segment(&self, c: &CurveRange, r: usize) -> usize {
+        self.plans.get(r).map_or(r - c.first_row, |p| p.segment as usize)
+    }
+
+    /// Whether row `r` is sampled uniformly (`t = j / divisor`).
+    #[must_use]
+    pub fn is_uniform_row(&self, r: usize) -> bool {
+        self.plans.get(r).is_none_or(|p| p.kind == RowPlan::UNIFORM)
+    }
+}
+
+/// A curve's parameter: `u_0` and each segment's span `u_{i+1} − u_i`
+/// (spans absent: all 1).
+#[derive(Debug, Clone, Copy)]
+pub struct Knots<'a> {
+    /// The first knot.
+    pub start: f64,
+    /// One span per segment, or empty for spans of 1.
+    pub spans: &'a [f64],
+}
+
+impl Knots<'_> {
+    /// `u_i = i`.
+    pub const UNIFORM: Knots<'static> = Knots { start: 0.0, spans: &[] };
+
+    fn span(&self, i: usize) -> f64 {
+        self.spans.get(i).copied().unwrap_or(1.0)
     }
 }
 
@@ -101,6 +257,7 @@ impl SegmentTable {
     /// from 0, as one curve (for evaluating part of a long curve).
     #[must_use]
     pub fn rows(&self, rows: std::ops::Range<usize>) -> SegmentTable {
+        let plans = if self.plans.is_empty() { Vec::new() } else { self.plans[rows.clone()].to_vec() };
         let mut segments = self.segments[rows].to_vec();
         let base = segments.first().map_or(0, |s| s.first_sample);
         let mut samples = 0usize;
@@ -109,8 +266,10 @@ impl SegmentTable {
             samples += s.count as usize;
         }
         let dim = self.curves.first().map_or(4, |c| c.dim);
-        let curves = vec![CurveRange { dim, first_segment: 0, segments: segments.len(), first_sample: 0, samples }];
-        SegmentTable { segments, bases: self.bases.clone(), curves, samples }
+        let n = segments.len();
+        let segment_total = self.curves.first().map_or(n, |c| c.segments);
+        let curves = vec![CurveRange { dim, first_row: 0, rows: n, first_segment: 0, segments: segment_total, first_sample: 0, samples }];
+        SegmentTable { segments, plans, bases: self.bases.clone(), curves, samples, segment_total }
     }
 }
 
@@ -124,6 +283,9 @@ pub struct TableBuilder {
     basis_index: HashMap<u64, u32>,
     /// The last basis looked up: consecutive segments nearly always share one.
     last: Option<(Basis, BasisInfo)>,
+    /// Per-segment scratch of planned curves: lengths and row templates.
+    lengths: Vec<f64>,
+    templates: Vec<GpuSegment>,
 }
 
 /// What the row checks need of a basis, computed once per basis.
@@ -139,8 +301,10 @@ impl TableBuilder {
     /// Empties the table, keeping its allocations.
     pub fn clear(&mut self) {
         self.table.segments.clear();
+        self.table.plans.clear();
         self.table.curves.clear();
         self.table.samples = 0;
+        self.table.segment_total = 0;
         self.table.bases.clear();
         self.basis_index.clear();
         self.last = None;
@@ -173,8 +337,26 @@ impl TableBuilder {
     /// Appends a curve with no rows and no samples: one left out of a
     /// batch that keeps going past invalid curves.
     pub fn push_empty(&mut self, dim: usize) {
-        let (first_segment, first_sample) = (self.table.segments.len(), self.table.samples);
-        self.table.curves.push(CurveRange { dim, first_segment, segments: 0, first_sample, samples: 0 });
+        let t = &mut self.table;
+        t.curves.push(CurveRange { dim, first_row: t.segments.len(), rows: 0, first_segment: t.segment_total, segments: 0, first_sample: t.samples, samples: 0 });
+    }
+
+    /// The range entry of a curve of `rows` rows and `segments` segments
+    /// whose samples start at `first_sample`.
+    fn range(&self, dim: usize, rows: usize, segments: usize, first_sample: u64, samples: u64) -> CurveRange {
+        let t = &self.table;
+        CurveRange { dim, first_row: t.segments.len(), rows, first_segment: t.segment_total, segments, first_sample: first_sample as usize, samples: samples as usize }
+    }
+
+    /// Gives every row without a plan the uniform one: the rows of uniform
+    /// curves pushed before the table's first planned curve, or after it.
+    fn fill_plans(&mut self) {
+        let t = &mut self.table;
+        while t.plans.len() < t.segments.len() {
+            let r = t.plans.len();
+            let c = t.curves[t.curves.partition_point(|c| c.first_row + c.rows <= r)];
+            t.plans.push(RowPlan::uniform((r - c.first_row) as u32));
+        }
     }
 
     /// Appends the rows of one curve, sampled with `sampling`. Errors name
@@ -192,7 +374,8 @@ impl TableBuilder {
             return Err(SplineError::TooManySamples { samples: next + samples, max: MAX_SAMPLES });
         }
         let first_segment = self.table.segments.len();
-        self.table.curves.push(CurveRange { dim, first_segment, segments: m, first_sample: next as usize, samples: samples as usize });
+        let range = self.range(dim, m, m, next, samples);
+        self.table.curves.push(range);
         self.table.segments.reserve(m);
         let mut next = next as u32;
         for (i, seg) in segments.iter().enumerate() {
@@ -215,6 +398,10 @@ impl TableBuilder {
             next += count;
         }
         self.table.samples = next as usize;
+        self.table.segment_total += m;
+        if !self.table.plans.is_empty() {
+            self.fill_plans();
+        }
         Ok(())
     }
 }
@@ -273,8 +460,13 @@ impl TableBuilder {
             self.table.segments.truncate(first_segment);
             return Err(SplineError::Overflow { segment, value });
         }
-        self.table.curves.push(CurveRange { dim, first_segment, segments: m, first_sample: next as usize, samples: samples as usize });
+        let range = CurveRange { first_row: first_segment, ..self.range(dim, m, m, next, samples) };
+        self.table.curves.push(range);
         self.table.samples = (next + samples) as usize;
+        self.table.segment_total += m;
+        if !self.table.plans.is_empty() {
+            self.fill_plans();
+        }
         Ok(())
     }
 }
@@ -325,4 +517,125 @@ fn check_f32_range(seg: &Segment, basis: &BasisInfo, origin: glam::DVec4, g: &[g
 
 fn to_rows(b: &Basis) -> [[f32; 4]; 4] {
     b.matrix().map(|r| r.map(|x| x as f32))
+}
+
+impl TableBuilder {
+    /// Appends one curve sampled with any `plan`; its parameter is given by
+    /// `knots` (for [`Plan::At`]). Uniform plans take [`TableBuilder::push_curve`].
+    pub fn push_plan(&mut self, dim: usize, segments: &[Segment], plan: &Plan, knots: Knots<'_>) -> Result<()> {
+        if let Some(sampling) = plan.uniform_sampling() {
+            return self.push_curve(dim, segments, sampling);
+        }
+        if self.table.bases.is_empty() {
+            self.basis(Basis::Hermite);
+        }
+        self.fill_plans();
+        let m = segments.len();
+        // One checked row per segment, the template of that segment's rows.
+        let mut templates = std::mem::take(&mut self.templates);
+        templates.clear();
+        for (i, seg) in segments.iter().enumerate() {
+            let info = self.basis(seg.basis);
+            let (origin, g) = seg.relative_geometry();
+            if let Err(value) = check_f32_range(seg, &info, origin, &g) {
+                self.templates = templates;
+                return Err(SplineError::Overflow { segment: i, value });
+            }
+            templates.push(GpuSegment { geometry: g.map(to_f32), origin: to_f32(origin), basis: info.index, first_sample: 0, count: 0, divisor: 1 });
+        }
+        let first_row = self.table.segments.len();
+        let first_sample = self.table.samples as u64;
+        let r = self.plan_rows(segments, &templates, plan, knots);
+        self.templates = templates;
+        let samples = match r {
+            Ok(n) => n,
+            Err(e) => {
+                self.table.segments.truncate(first_row);
+                self.table.plans.truncate(first_row);
+                self.table.samples = first_sample as usize;
+                return Err(e);
+            }
+        };
+        let rows = self.table.segments.len() - first_row;
+        let range = CurveRange { first_row, ..self.range(dim, rows, m, first_sample, samples) };
+        self.table.curves.push(range);
+        self.table.segment_total += m;
+        Ok(())
+    }
+
+    /// Pushes one row of `template` for segment `segment`; returns its count.
+    fn push_row(&mut self, template: &GpuSegment, segment: usize, count: u64, plan: RowPlan) -> Result<u64> {
+        let next = self.table.samples as u64;
+        if next + count > MAX_SAMPLES {
+            return Err(SplineError::TooManySamples { samples: next + count, max: MAX_SAMPLES });
+        }
+        self.table.segments.push(GpuSegment { first_sample: next as u32, count: count as u32, ..*template });
+        self.table.plans.push(RowPlan { segment: segment as u32, ..plan });
+        self.table.samples += count as usize;
+        Ok(count)
+    }
+
+    /// The rows of a planned curve; returns its sample count.
+    fn plan_rows(&mut self, segments: &[Segment], templates: &[GpuSegment], plan: &Plan, knots: Knots<'_>) -> Result<u64> {
+        let m = segments.len();
+        if m == 0 {
+            return Ok(0);
+        }
+        let mut total = 0;
+        match plan {
+            Plan::PerSegment(_) => unreachable!("uniform plans take push_curve"),
+            Plan::At(us) => {
+                // The knots u_i, to find each parameter's segment.
+                let mut u = Vec::with_capacity(m + 1);
+                u.push(knots.start);
+                for i in 0..m {
+                    u.push(u[i] + knots.span(i));
+                }
+                for (index, &x) in us.iter().enumerate() {
+                    if !(u[0]..=u[m]).contains(&x) {
+                        return Err(SplineError::SampleOutOfRange { index, u: x, min: u[0], max: u[m] });
+                    }
+                    let i = (u.partition_point(|&k| k <= x).max(1) - 1).min(m - 1);
+                    let t = ((x - u[i]) / (u[i + 1] - u[i])).clamp(0.0, 1.0);
+                    total += self.push_row(&templates[i], i, 1, RowPlan { kind: RowPlan::AT, a: t, ..RowPlan::uniform(0) })?;
+                }
+            }
+            Plan::ArcLength(_) | Plan::Spacing(_) => {
+                let mut lengths = std::mem::take(&mut self.lengths);
+                lengths.clear();
+                lengths.extend(segments.iter().map(crate::arclength::segment_length));
+                let length: f64 = lengths.iter().sum();
+                let (step, count) = plan.progression(length);
+                // Sample k of the progression lies in the segment whose
+                // span of arc length [start, start + length_i) holds k·step.
+                let before = |s: f64| -> u64 {
+                    // The number of k < count with k·step < s.
+                    if !(step > 0.0) {
+                        return if s > 0.0 { count } else { 0 };
+                    }
+                    let mut k = ((s / step).ceil().max(0.0) as u64).min(count);
+                    while k > 0 && (k - 1) as f64 * step >= s {
+                        k -= 1;
+                    }
+                    while k < count && (k as f64) * step < s {
+                        k += 1;
+                    }
+                    k
+                };
+                let mut start = 0.0;
+                let mut k0 = 0;
+                for i in 0..m {
+                    let end = start + lengths[i];
+                    let k1 = if i + 1 == m { count } else { before(end) };
+                    let row = RowPlan { kind: RowPlan::ARC, a: k0 as f64 * step - start, b: step, length: lengths[i], ..RowPlan::uniform(0) };
+                    total += self.push_row(&templates[i], i, k1 - k0, row)?;
+                    (start, k0) = (end, k1);
+                }
+                // The end of the curve, exactly.
+                total += self.push_row(&templates[m - 1], m - 1, 1, RowPlan { kind: RowPlan::AT, a: 1.0, ..RowPlan::uniform(0) })?;
+                self.lengths = lengths;
+            }
+        }
+        Ok(total)
+    }
 }

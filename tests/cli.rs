@@ -299,7 +299,7 @@ fn precision_f64_writes_the_f64_reference_in_csv_json_and_bin() {
         .enumerate()
         .map(|(k, c)| {
             let curve = c.build(k).unwrap();
-            let (p, v) = curve.sample(c.sampling().unwrap()).unwrap();
+            let (p, v) = curve.sample_plan(&c.sampling(0).unwrap()).unwrap();
             (curve.dim(), p, v)
         })
         .collect();

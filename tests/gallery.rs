@@ -33,7 +33,7 @@ fn evaluate(path: &Path) -> Vec<Vec<[f64; 4]>> {
         .enumerate()
         .map(|(i, s)| {
             let c = s.build(i).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-            let (pos, _) = c.sample(s.sampling().unwrap()).unwrap();
+            let (pos, _) = c.sample_plan(&s.sampling(0).unwrap()).unwrap();
             pos.iter().map(|p| p.to_array()).collect()
         })
         .collect()

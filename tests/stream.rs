@@ -10,7 +10,7 @@ use splajn::io::widths::Widths;
 use splajn::io::output::Tessellation;
 use splajn::table::SegmentTable;
 use splajn::workload::walk;
-use splajn::{cpu, CardinalEnds, Curve, EndCondition, GlobalEnds, Parametrization, Points, Sampling, Spline, Tcb, TcbParams};
+use splajn::{cpu, CardinalEnds, Curve, EndCondition, GlobalEnds, Parametrization, Plan, Points, Spline, Tcb, TcbParams};
 
 /// Strands of every kind, a few long, 3-D, with per-point attributes.
 fn strands() -> (Vec<f32>, Vec<u32>, Vec<Spec>) {
@@ -28,7 +28,7 @@ fn strands() -> (Vec<f32>, Vec<u32>, Vec<Spec>) {
             flat.extend(p.to_array()[..3].iter().map(|&x| x as f32));
         }
         counts.push(n as u32);
-        specs.push(Spec { spline: kinds[i % kinds.len()].clone(), sampling: Sampling::uniform(1 + (i % 4) as u32 * 5).unwrap() });
+        specs.push(Spec { spline: kinds[i % kinds.len()].clone(), sampling: Plan::uniform(1 + (i % 4) as u32 * 5).unwrap() });
     }
     (flat, counts, specs)
 }
@@ -107,7 +107,7 @@ fn every_format_streams_the_same_bytes_as_the_whole_batch() {
             s.spline.build(&Points::from_rows(&rows).unwrap()).unwrap()
         })
         .collect();
-    let table = SegmentTable::from_curves(curves.iter().zip(specs.iter().map(|s| s.sampling))).unwrap();
+    let table = SegmentTable::from_curves(curves.iter().zip(specs.iter().map(|s| s.sampling.uniform_sampling().unwrap()))).unwrap();
     let mut pos = vec![Vec4::ZERO; table.samples];
     let mut vel = vec![Vec4::ZERO; table.samples];
     cpu::evaluate(&table, &mut pos, Some(&mut vel)).unwrap();
@@ -169,7 +169,7 @@ fn segment_formats_stream_the_same_bytes_at_every_chunk_size() {
             // The first curve's first and last samples: its end points, in f64.
             let c0: Vec<f64> = flat[..3 * counts[0] as usize].iter().map(|&x| f64::from(x)).collect();
             let first = specs[0].spline.build(&Points::from_rows(&c0.chunks(3).map(|p| p.to_vec()).collect::<Vec<_>>()).unwrap()).unwrap();
-            let (want, _) = first.sample(specs[0].sampling).unwrap();
+            let (want, _) = first.sample_plan(&specs[0].sampling).unwrap();
             let body = &whole[16 + 8 * counts.len()..];
             let got: Vec<f64> = body[..24 * want.len()].chunks(8).map(|b| f64::from_le_bytes(b.try_into().unwrap())).collect();
             let want: Vec<f64> = want.iter().flat_map(|p| p.to_array()[..3].to_vec()).collect();
@@ -182,13 +182,13 @@ fn segment_formats_stream_the_same_bytes_at_every_chunk_size() {
             let rows: Vec<Vec<f64>> = flat[at(1)..at(2)].chunks(3).map(|p| p.iter().map(|&x| f64::from(x)).collect()).collect();
             let points = Points::from_rows(&rows).unwrap();
             let curve = specs[1].spline.build(&points).unwrap();
-            let (_, vel) = curve.sample(specs[1].sampling).unwrap();
+            let (_, vel) = curve.sample_plan(&specs[1].sampling).unwrap();
             let n0 = batch.layout().curves[0].samples as usize;
             let n1 = vel.len();
             let start = 16 + 8 * counts.len() + 8 * 2 * 3 * n0 + 8 * 3 * n1;
             let got: Vec<f64> = whole[start..start + 24 * n1].chunks(8).map(|b| f64::from_le_bytes(b.try_into().unwrap())).collect();
             let v = points.as_slice();
-            let per = specs[1].sampling.per_segment() as usize;
+            let per = specs[1].sampling.uniform_sampling().unwrap().per_segment() as usize;
             for (k, d) in vel.iter().enumerate() {
                 let i = (k / per).min(curve.segment_count() - 1);
                 let span = (v[i + 1] - v[i]).length().sqrt();

@@ -28,7 +28,8 @@ fn specs(data: &[u8]) -> Option<Vec<CurveSpec>> {
             .map(|s| CurveSpec {
                 points: PointRows::from_flat(3, s.iter().flatten().map(|&x| f64::from(x)).collect()),
                 kind,
-                samples_per_segment: 3,
+                samples_per_segment: Some(3),
+                sampling: None,
                 start: None,
                 end: None,
                 periodic: None,

@@ -142,7 +142,10 @@ fn parse_template(kind: &str, samples_per_segment: u32, fields: Option<&str>) ->
     let obj = curve.as_object_mut().ok_or_else(|| PyValueError::new_err("the spec fields must be a JSON object"))?;
     obj.insert("points".into(), serde_json::Value::Array(Vec::new()));
     obj.insert("kind".into(), kind.into());
-    obj.insert("samples_per_segment".into(), samples_per_segment.into());
+    // A plan in the fields replaces the samples per segment.
+    if !obj.contains_key("sampling") {
+        obj.insert("samples_per_segment".into(), samples_per_segment.into());
+    }
     let curve: CurveSpec = match serde_json::from_value(curve.clone()) {
         Ok(c) => c,
         Err(e) => {
@@ -198,7 +201,7 @@ fn per_curve_specs(base: &CurveSpec, counts: &[u32], per_point: &[(String, PyRea
 /// The points, kind and samples of a template, without its other fields.
 fn obj_base(curve: &serde_json::Value) -> serde_json::Map<String, serde_json::Value> {
     let mut m = serde_json::Map::new();
-    for k in ["points", "kind", "samples_per_segment"] {
+    for k in ["points", "kind", "samples_per_segment", "sampling"] {
         if let Some(v) = curve.get(k) {
             m.insert(k.into(), v.clone());
         }

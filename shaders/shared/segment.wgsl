@@ -14,6 +14,16 @@ struct Segment {
     divisor: u32,
 }
 
+// How a row's samples find their t when the table has plans (flag bit 1).
+// Keep in sync with `GpuPlan` in `src/table.rs`. kind 0: t = j / divisor;
+// 1: t = a; 2: the t where the length from the segment's start is a + j·b.
+struct Plan {
+    kind: u32,
+    a: f32,
+    b: f32,
+    length: f32,
+}
+
 // A basis matrix M, row by row: row r of M · G is the coefficient of t^r.
 struct Basis {
     rows: array<vec4<f32>, 4>,
@@ -31,7 +41,7 @@ struct Params {
     samples_per_invocation: u32,
     // Invocations per row of the 2-D grid (65535 workgroups per dimension).
     grid_width: u32,
-    // Bit 0: write first derivatives.
+    // Bit 0: write first derivatives; bit 1: binding 5 holds a plan per row.
     flags: u32,
     // Non-zero: neighbouring invocations write neighbouring samples.
     interleave: u32,

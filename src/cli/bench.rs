@@ -398,7 +398,8 @@ mod end_to_end {
     /// Flat strand points to samples in a reused buffer, against the
     /// per-curve API and the evaluation of a ready table alone.
     fn library_hair(b: &mut Bench, name: &str, groom: &splajn::io::hair::HairFile) -> Result<(), Failure> {
-        let spec = Spec { spline: Spline::CATMULL_ROM, sampling: Sampling::uniform(PER_SEGMENT)? };
+        let sampling = Sampling::uniform(PER_SEGMENT)?;
+        let spec = Spec { spline: Spline::CATMULL_ROM, sampling: sampling.into() };
         let flat: &[f32] = bytemuck::cast_slice(&groom.points);
         let source = FlatCurves::new(flat, 3, &groom.strand_points, Specs::One(&spec))?;
         let batch = Batch::new(&source)?;
@@ -411,11 +412,11 @@ mod end_to_end {
         };
         let t = best(b.reps, || {
             let curves = build();
-            let table = SegmentTable::new(&curves, spec.sampling).expect("valid");
+            let table = SegmentTable::new(&curves, sampling).expect("valid");
             cpu::evaluate(&table, &mut out, None).expect("sized");
         });
         b.add(name, "library points -> samples (per-curve API)", n as u64, t);
-        let table = SegmentTable::new(&build(), spec.sampling)?;
+        let table = SegmentTable::new(&build(), sampling)?;
         let t = best(b.reps, || cpu::evaluate(&table, &mut out, None).expect("sized"));
         b.add(name, "evaluation alone (ready table)", n as u64, t);
         Ok(())
@@ -426,7 +427,8 @@ mod end_to_end {
     fn library_global(b: &mut Bench, name: &str, k: usize) -> Result<(), Failure> {
         let walk = workload::walk(k, 9);
         let flat: Vec<f64> = walk.iter().flat_map(|p| p.to_array()[..3].to_vec()).collect();
-        let spec = Spec { spline: Spline::Global(GlobalEnds::NATURAL), sampling: Sampling::uniform(PER_SEGMENT)? };
+        let sampling = Sampling::uniform(PER_SEGMENT)?;
+        let spec = Spec { spline: Spline::Global(GlobalEnds::NATURAL), sampling: sampling.into() };
         let counts = [k as u32];
         let source = FlatCurves::new(&flat, 3, &counts, Specs::One(&spec))?;
         let batch = Batch::new(&source)?;
@@ -437,7 +439,7 @@ mod end_to_end {
         let t_solve = best(b.reps, || {
             std::hint::black_box(global_tangents(&points, &GlobalEnds::NATURAL).expect("solvable"));
         });
-        let table = SegmentTable::new(&[Curve::global(&points, GlobalEnds::NATURAL)?], spec.sampling)?;
+        let table = SegmentTable::new(&[Curve::global(&points, GlobalEnds::NATURAL)?], sampling)?;
         let t_eval = best(b.reps, || cpu::evaluate(&table, &mut out, None).expect("sized"));
         b.add(name, "library points -> samples (batch, reused buffer)", n as u64, t_all);
         b.add(name, "tangent solve alone + evaluation alone", n as u64, t_solve + t_eval);

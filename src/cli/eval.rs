@@ -10,9 +10,9 @@ use splajn::io::encode::{self, Encoder, Precision, UsdCurves};
 use splajn::io::widths::{PointWidths, Widths};
 use splajn::io::hair::HairFile;
 use splajn::io::rows::PointRows;
-use splajn::io::spec::{self, CurveSpec, EndSpec, EndsSpec, Kind, OneOrMany, ParametrizationSpec, Periodic, SpecCurves};
+use splajn::io::spec::{self, CurveSpec, EndSpec, EndsSpec, Kind, OneOrMany, ParametrizationSpec, Periodic, SamplingSpec, SpecCurves};
 use splajn::table::SegmentTable;
-use splajn::{cpu, Curve, Sampling, Spline};
+use splajn::{cpu, Curve, Plan, Spline};
 use glam::Vec4;
 use sha2::{Digest, Sha256};
 
@@ -62,6 +62,14 @@ pub struct EvalArgs {
     /// HAIR input: samples per segment.
     #[arg(long, default_value_t = 8)]
     pub samples: u32,
+    /// HAIR input: N samples equally spaced along each strand instead of
+    /// --samples per segment.
+    #[arg(long, value_name = "N", conflicts_with = "spacing")]
+    pub arc_length: Option<u32>,
+    /// HAIR input: a sample every D along each strand (and its end)
+    /// instead of --samples per segment.
+    #[arg(long, value_name = "D")]
+    pub spacing: Option<f64>,
     /// HAIR input: tension (cardinal, kochanek-bartels).
     #[arg(long)]
     pub tension: Option<f64>,
@@ -157,7 +165,7 @@ fn hex(bytes: &[u8]) -> String {
 /// sampling plans and the specs they came from.
 pub struct Loaded {
     pub curves: Vec<Curve>,
-    pub samplings: Vec<Sampling>,
+    pub samplings: Vec<Plan>,
     pub specs: Vec<CurveSpec>,
 }
 
@@ -192,7 +200,12 @@ fn hair_template(a: &EvalArgs) -> Result<CurveSpec, Failure> {
     Ok(CurveSpec {
         points: PointRows::default(),
         kind,
-        samples_per_segment: a.samples,
+        samples_per_segment: (a.arc_length.is_none() && a.spacing.is_none()).then_some(a.samples),
+        sampling: match (a.arc_length, a.spacing) {
+            (Some(n), _) => Some(SamplingSpec::ArcLength(n)),
+            (None, Some(d)) => Some(SamplingSpec::Spacing(d)),
+            (None, None) => None,
+        },
         start: a.start.as_deref().map(|s| named::<EndSpec>("start", s)).transpose()?,
         end: a.end.as_deref().map(|s| named::<EndSpec>("end", s)).transpose()?,
         periodic: None::<Periodic>,
@@ -223,7 +236,7 @@ pub fn load(path: &Path, a: &EvalArgs) -> Result<Loaded, Failure> {
     let mut samplings = Vec::with_capacity(specs.len());
     for (i, s) in specs.iter().enumerate() {
         curves.push(s.build(i).map_err(|e| Failure(format!("{file}: {e}")))?);
-        samplings.push(s.sampling().map_err(|e| Failure(format!("{file}: curve {i}: {e}")))?);
+        samplings.push(s.sampling(i).map_err(|e| Failure(format!("{file}: {e}")))?);
     }
     Ok(Loaded { curves, samplings, specs })
 }

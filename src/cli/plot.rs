@@ -112,6 +112,8 @@ pub fn curves_picture(input: &std::path::Path, title: Option<&str>) -> Result<St
         quiet: true,
         kind: KindArg::CatmullRom,
         samples: 8,
+        arc_length: None,
+        spacing: None,
         tension: None,
         bias: None,
         continuity: None,
@@ -126,7 +128,7 @@ pub fn curves_picture(input: &std::path::Path, title: Option<&str>) -> Result<St
         report: None,
     };
     let loaded = eval::load(input, &args)?;
-    let table = splajn::table::SegmentTable::from_curves(loaded.curves.iter().zip(loaded.samplings.iter().copied()))?;
+    let table = splajn::table::SegmentTable::planned(loaded.curves.iter().zip(loaded.samplings.iter()))?;
     // The samples are the picture's one large allocation: refuse what the
     // process may not allocate instead of aborting.
     super::memory::check(table.samples as u64 * 16, &format!("the picture's {} samples", table.samples))

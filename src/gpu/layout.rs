@@ -17,7 +17,7 @@ pub struct Params {
     pub samples_per_invocation: u32,
     /// Invocations per row of the 2-D dispatch grid.
     pub grid_width: u32,
-    /// Bit 0: write first derivatives.
+    /// Bit 0: write first derivatives; bit 1: the rows have plans.
     pub flags: u32,
     /// Non-zero: neighbouring invocations write neighbouring samples.
     pub interleave: u32,
@@ -27,3 +27,6 @@ pub struct Params {
 
 /// Flag bit: write first derivatives.
 pub const FLAG_VELOCITY: u32 = 1;
+
+/// Flag bit: binding 5 holds a plan per row.
+pub const FLAG_PLANS: u32 = 2;

@@ -18,8 +18,8 @@ use glam::Vec4;
 use thiserror::Error;
 
 use crate::error::SplineError;
-use crate::table::{GpuBasis, GpuSegment, SegmentTable};
-use layout::{Params, FLAG_VELOCITY};
+use crate::table::{GpuBasis, GpuPlan, GpuSegment, RowPlan, SegmentTable};
+use layout::{Params, FLAG_PLANS, FLAG_VELOCITY};
 
 /// What can go wrong on the GPU path.
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -172,6 +172,9 @@ pub struct GpuContext {
     last_kernel: Option<f64>,
     segments: Reused,
     bases: Reused,
+    /// The rows' plans of planned tables, and their staging copy.
+    plans: Reused,
+    plan_rows: Vec<GpuPlan>,
     positions: Reused,
     velocities: Reused,
     /// Two of each, so that one chunk is read back while the next runs.
@@ -281,6 +284,7 @@ impl GpuContext {
                 storage(2, true),
                 storage(3, false),
                 storage(4, false),
+                storage(5, true),
             ],
         });
         let pipeline = compute_pipeline(&device, "splajn eval", &module, &bind_layout);
@@ -292,6 +296,8 @@ impl GpuContext {
             last_kernel: None,
             segments: Reused::new("splajn segment table", U::STORAGE | U::COPY_DST),
             bases: Reused::new("splajn bases", U::STORAGE | U::COPY_DST),
+            plans: Reused::new("splajn row plans", U::STORAGE | U::COPY_DST),
+            plan_rows: Vec::new(),
             positions: Reused::new("splajn positions", U::STORAGE | U::COPY_SRC),
             velocities: Reused::new("splajn velocities", U::STORAGE | U::COPY_SRC),
             staging_positions: [0, 1].map(|_| Reused::new("splajn positions readback", U::MAP_READ | U::COPY_DST)),
@@ -463,6 +469,10 @@ impl GpuContext {
         let bases = self.bases.get(&self.device, std::mem::size_of_val(table.bases.as_slice()) as u64).clone();
         self.queue.write_buffer(&bases, 0, bytemuck::cast_slice::<GpuBasis, u8>(&table.bases));
         let segs = self.segments.get(&self.device, (largest_rows * std::mem::size_of::<GpuSegment>()) as u64).clone();
+        // The rows' plans, when the table has any (a placeholder otherwise).
+        let planned = !table.plans.is_empty();
+        let plan_size = std::mem::size_of::<GpuPlan>();
+        let plans = self.plans.get(&self.device, (if planned { largest_rows } else { 1 } * plan_size) as u64).clone();
         let own = targets.is_none();
         let (pos_own, vel_own) = if own {
             let bytes = (largest_samples * 16) as u64;
@@ -487,12 +497,18 @@ impl GpuContext {
                     sample_count: n as u32,
                     samples_per_invocation: spi,
                     grid_width: gx * chunk::WORKGROUP_SIZE,
-                    flags: if with_velocity { FLAG_VELOCITY } else { 0 },
+                    flags: if with_velocity { FLAG_VELOCITY } else { 0 } | if planned { FLAG_PLANS } else { 0 },
                     interleave: u32::from(interleave),
                     _pad: 0,
                 };
                 self.queue.write_buffer(&self.params, 0, bytemuck::bytes_of(&params));
                 self.queue.write_buffer(&segs, 0, bytemuck::cast_slice(&table.segments[c.segments.clone()]));
+                if planned {
+                    self.plan_rows.clear();
+                    self.plan_rows.extend(table.plans[c.segments.clone()].iter().map(RowPlan::gpu));
+                    self.queue.write_buffer(&plans, 0, bytemuck::cast_slice(&self.plan_rows));
+                }
+                let plan_bytes = (if planned { c.segments.len() } else { 1 } * plan_size) as u64;
                 let bytes = (n * 16) as u64;
                 let (offset, pos, vel) = match targets {
                     Some((p, v)) => ((c.samples.start * 16) as u64, p, v.or(dummy.as_ref())),
@@ -510,6 +526,7 @@ impl GpuContext {
                         wgpu::BindGroupEntry { binding: 2, resource: bases.as_entire_binding() },
                         wgpu::BindGroupEntry { binding: 3, resource: binding(pos, offset, bytes) },
                         wgpu::BindGroupEntry { binding: 4, resource: binding(vel, vel_offset, vel_size) },
+                        wgpu::BindGroupEntry { binding: 5, resource: binding(&plans, 0, plan_bytes) },
                     ],
                 });
                 let mut encoder = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("splajn eval") });

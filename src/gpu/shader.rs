@@ -6,6 +6,9 @@ pub const SHARED: &str = include_str!("../../shaders/shared/segment.wgsl");
 /// The evaluation entry point (vec4 output).
 pub const EVAL: &str = include_str!("../../shaders/eval.wgsl");
 
+/// Arc length and its inverse per sample (the arc-length plans).
+pub const ARCLENGTH: &str = include_str!("../../shaders/shared/arclength.wgsl");
+
 /// Which samples an invocation writes (evaluation and fill alike).
 pub const MAPPING: &str = include_str!("../../shaders/shared/mapping.wgsl");
 /// The fill kernel of the benchmarks' write ceiling.
@@ -14,7 +17,7 @@ pub const FILL: &str = include_str!("../../shaders/fill.wgsl");
 /// The full source of the evaluation shader.
 #[must_use]
 pub fn eval_source() -> String {
-    format!("{SHARED}\n{MAPPING}\n{EVAL}")
+    format!("{SHARED}\n{MAPPING}\n{ARCLENGTH}\n{EVAL}")
 }
 
 /// The full source of the fill shader.
@@ -74,6 +77,12 @@ mod tests {
             ("count", offset_of!(GpuSegment, count)),
             ("divisor", offset_of!(GpuSegment, divisor)),
         ];
+        assert_eq!(members, rust.map(|(n, o)| (n.to_string(), o as u32)).to_vec());
+
+        let (size, members) = wgsl_layout(&module, "Plan");
+        assert_eq!(size as usize, size_of::<crate::table::GpuPlan>());
+        use crate::table::GpuPlan;
+        let rust = [("kind", offset_of!(GpuPlan, kind)), ("a", offset_of!(GpuPlan, a)), ("b", offset_of!(GpuPlan, b)), ("length", offset_of!(GpuPlan, length))];
         assert_eq!(members, rust.map(|(n, o)| (n.to_string(), o as u32)).to_vec());
 
         let (size, members) = wgsl_layout(&module, "Basis");

@@ -27,7 +27,7 @@ use glam::{DVec4, Vec4};
 use super::hair::{HairFile, COLORS_BIT, POINTS_BIT, SEGMENTS_BIT, THICKNESS_BIT, TRANSPARENCY_BIT};
 use super::text::{push_f32, push_f64, push_uint};
 use super::widths::{place, Widths};
-use crate::batch::{Batch, Engine, Layout, Piece, StreamError, StreamOptions};
+use crate::batch::{Batch, Engine, Layout, Piece, RowParam, StreamError, StreamOptions};
 use crate::segment::Segment;
 
 /// The `bin` format's magic bytes.
@@ -190,7 +190,7 @@ fn too_big(what: String) -> io::Error {
 
 const AXES: [&str; 4] = ["x", "y", "z", "w"];
 
-/// CSV: `curve,segment,t,x,y[,z[,w]]` and `dx,…` with derivatives; curves
+/// CSV: `curve,segment,t,u,x,y[,z[,w]]` and `dx,…` with derivatives; curves
 /// narrower than the widest leave their missing columns empty.
 pub struct Csv<'a> {
     /// Whether the pieces carry derivatives (their columns are in the header).
@@ -210,7 +210,7 @@ pub struct Csv<'a> {
 impl Encoder for Csv<'_> {
     fn header(&self, layout: &Layout, out: &mut Vec<u8>) -> io::Result<()> {
         let dim = max_dim(layout).max(self.columns);
-        let mut header = vec!["curve".to_string(), "segment".into(), "t".into()];
+        let mut header = vec!["curve".to_string(), "segment".into(), "t".into(), "u".into()];
         header.extend(AXES[..dim].iter().map(|a| a.to_string()));
         if self.derivatives {
             header.extend(AXES[..dim].iter().map(|a| format!("d{a}")));
@@ -224,17 +224,22 @@ impl Encoder for Csv<'_> {
     }
 
     fn needs(&self) -> Needs {
-        Needs::numbers(self.precision, self.derivatives)
+        // The spans give the `u` column.
+        Needs { spans: true, ..Needs::numbers(self.precision, self.derivatives) }
     }
 
     fn piece(&self, piece: &Piece<'_>, out: &mut Vec<u8>) {
         let width = max_dim(piece.layout).max(self.columns);
         out.reserve(piece.positions.len() * 48);
-        // The text of `curve,segment,` once per row and of each `t = j/n`
-        // once per divisor: rows repeat them.
+        // The text of `curve,segment,` once per row and of each uniform
+        // `t = j/n` once per divisor: rows repeat them.
         let (mut prefix, mut ts, mut t_at, mut divisor) = (Vec::new(), Vec::new(), Vec::new(), 0);
-        piece.for_each_row(|curve, segment, js, n, k0| {
-            if n != divisor {
+        piece.for_each_row(|curve, segment, js, param, k0| {
+            let uniform = match param {
+                RowParam::Uniform(n) => Some(*n),
+                _ => None,
+            };
+            if let Some(n) = uniform.filter(|&n| n != divisor) {
                 (divisor, ts, t_at) = (n, Vec::new(), vec![0]);
                 for j in 0..=n {
                     push_f64(&mut ts, f64::from(j) / f64::from(n));
@@ -250,10 +255,15 @@ impl Encoder for Csv<'_> {
             let exact = (self.precision == Precision::F64).then(|| reference(piece, curve, segment));
             // Derivatives in the curve's u: those in t over the segment's span.
             let span = piece.span(curve, segment);
-            for (k, j) in (k0..).zip(js.start as usize..js.end as usize) {
-                let t = j as f64 / f64::from(n);
+            for (k, j) in (k0..).zip(js.start..js.end) {
+                let t = param.t(j);
                 out.extend_from_slice(&prefix);
-                out.extend_from_slice(&ts[t_at[j]..t_at[j + 1]]);
+                match uniform {
+                    Some(_) => out.extend_from_slice(&ts[t_at[j as usize]..t_at[j as usize + 1]]),
+                    None => push_f64(out, t),
+                }
+                out.push(b',');
+                push_f64(out, piece.u(curve, segment, t));
                 match exact {
                     None => {
                         fields(out, piece.positions[k].to_array(), dim, width);
@@ -332,13 +342,13 @@ fn json_vec<T: Number>(out: &mut Vec<u8>, v: [T; 4], dim: usize) {
 
 /// The lists of a JSON curve object, in order; derivatives and widths only
 /// when asked for.
-const JSON_LISTS: [&str; 5] = ["segment", "t", "positions", "derivatives", "widths"];
+const JSON_LISTS: [&str; 6] = ["segment", "t", "u", "positions", "derivatives", "widths"];
 
 impl Json<'_> {
     /// Which of [`JSON_LISTS`] section `section` writes.
     fn list_of(&self, section: usize) -> usize {
-        if section == 3 && !self.derivatives {
-            4
+        if section == 4 && !self.derivatives {
+            5
         } else {
             section
         }
@@ -374,12 +384,13 @@ impl Json<'_> {
             more = true;
             let dim = piece.layout.curves[c].dim;
             match (list, exact) {
-                (4, _) => push_f32(out, self.widths.map_or(0.0, |w| w.width(c, segment, t))),
+                (5, _) => push_f32(out, self.widths.map_or(0.0, |w| w.width(c, segment, t))),
                 (0, _) => push_uint(out, segment as u64),
                 (1, _) => push_f64(out, t),
-                (2, false) => json_vec(out, piece.positions[k].to_array(), dim),
+                (2, _) => push_f64(out, piece.u(c, segment, t)),
+                (3, false) => json_vec(out, piece.positions[k].to_array(), dim),
                 (_, false) => json_vec(out, (piece.velocities.expect("derivatives were evaluated")[k] / piece.span(c, segment) as f32).to_array(), dim),
-                (2, true) => json_vec(out, reference(piece, c, segment).position(t).to_array(), dim),
+                (3, true) => json_vec(out, reference(piece, c, segment).position(t).to_array(), dim),
                 (_, true) => json_vec(out, (reference(piece, c, segment).velocity(t) / piece.span(c, segment)).to_array(), dim),
             }
         });
@@ -404,7 +415,7 @@ impl Encoder for Json<'_> {
     }
 
     fn sections(&self) -> usize {
-        3 + usize::from(self.derivatives) + usize::from(self.widths.is_some())
+        4 + usize::from(self.derivatives) + usize::from(self.widths.is_some())
     }
 
     fn piece(&self, piece: &Piece<'_>, out: &mut Vec<u8>) {
@@ -438,7 +449,8 @@ impl Encoder for Json<'_> {
     }
 
     fn needs(&self) -> Needs {
-        Needs::numbers(self.precision, self.derivatives)
+        // The spans give the `u` column.
+        Needs { spans: true, ..Needs::numbers(self.precision, self.derivatives) }
     }
 }
 
@@ -1015,9 +1027,9 @@ impl Encoder for Usda<'_> {
             bound.add(p);
         };
         match self.curves {
-            UsdCurves::Linear => piece.for_each_sample(|c, segment, t, k| {
+            UsdCurves::Linear => piece.for_each_sample(|c, _, _, k| {
                 let p = piece.positions[k];
-                put(out, &mut bound, c, segment == 0 && t == 0.0, [p.x, p.y, p.z]);
+                put(out, &mut bound, c, piece.starts_curve(c, k), [p.x, p.y, p.z]);
             }),
             UsdCurves::Bezier | UsdCurves::CatmullRom => piece.for_each_row(|c, segment, js, _, _| {
                 // A segment split into parts is written with its first part.
@@ -1065,14 +1077,16 @@ impl Encoder for Usda<'_> {
         };
         match self.curves {
             // One per sample ("vertex").
-            UsdCurves::Linear => piece.for_each_sample(|c, segment, t, _| put(out, c, segment == 0 && t == 0.0, segment, t)),
+            UsdCurves::Linear => piece.for_each_sample(|c, segment, t, k| put(out, c, piece.starts_curve(c, k), segment, t)),
             // One per segment end: at the input points (Catmull–Rom's
             // vertices, the Bézier curves' varying values).
-            UsdCurves::Bezier | UsdCurves::CatmullRom => piece.for_each_row(|c, segment, js, n, _| {
+            // (Uniform plans only: the command refuses exact output of others.)
+            UsdCurves::Bezier | UsdCurves::CatmullRom => piece.for_each_row(|c, segment, js, param, _| {
                 if js.start == 0 {
                     put(out, c, segment == 0, segment, 0.0);
                 }
-                if segment + 1 == piece.layout.curves[c].segments && js.end > n {
+                let ends = matches!(param, RowParam::Uniform(n) if js.end > *n);
+                if segment + 1 == piece.layout.curves[c].segments && ends {
                     put(out, c, false, segment, 1.0);
                 }
             }),

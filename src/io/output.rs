@@ -35,12 +35,12 @@ impl Tessellation<'_> {
             .map(|c| CurveLayout {
                 dim: c.dim,
                 segments: c.segments,
-                per_segment: self.table.segments.get(c.first_segment).map_or(1, |s| s.divisor),
+                per_segment: if self.table.plans.is_empty() { self.table.segments.get(c.first_row).map_or(1, |s| s.divisor) } else { 0 },
                 first_sample: c.first_sample as u64,
                 samples: c.samples as u64,
             })
             .collect();
-        Layout { curves, samples: self.table.samples as u64 }
+        Layout { curves, samples: self.table.samples as u64, planned: !self.table.plans.is_empty() }
     }
 
     /// Fails if any sample is not finite (a bug upstream; never write NaN).
@@ -70,6 +70,7 @@ impl Tessellation<'_> {
             rows: Some(rows),
             segments: None,
             spans: None,
+            knots: None,
             positions: self.positions,
             velocities: self.velocities,
         };

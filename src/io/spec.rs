@@ -22,7 +22,7 @@ use crate::kochanek::{Tcb, TcbParams};
 use crate::parametrization::Parametrization;
 use crate::points::{Points, Vector};
 use super::rows::PointRows;
-use crate::sampling::Sampling;
+use crate::sampling::Plan;
 use crate::spline::Spline;
 use crate::tangents::{EndCondition, GlobalEnds, Knots};
 
@@ -208,6 +208,32 @@ impl ParametrizationSpec {
     }
 }
 
+/// A curve's sampling plan (docs/math.md#sampling-plans).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum SamplingSpec {
+    /// `n` samples per segment, uniform in `t` (as `samples_per_segment`).
+    PerSegment(u32),
+    /// At these values of the curve's parameter, in this order.
+    At(Vec<f64>),
+    /// `N ≥ 2` samples equally spaced along the curve, both ends included.
+    ArcLength(u32),
+    /// A sample every `d` along the curve from its start, and its end.
+    Spacing(f64),
+}
+
+impl SamplingSpec {
+    /// The math's plan.
+    pub fn to_plan(&self) -> Result<Plan, SplineError> {
+        match self {
+            SamplingSpec::PerSegment(n) => Plan::uniform(*n),
+            SamplingSpec::At(us) => Plan::at(us.clone()),
+            SamplingSpec::ArcLength(n) => Plan::arc_length(*n),
+            SamplingSpec::Spacing(d) => Plan::spacing(*d),
+        }
+    }
+}
+
 /// The periodic conditions of the global spline.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -236,8 +262,12 @@ pub struct CurveSpec {
     pub points: PointRows,
     /// The spline kind.
     pub kind: Kind,
-    /// Samples per segment, at least 1.
-    pub samples_per_segment: u32,
+    /// Samples per segment, at least 1 (or `sampling`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub samples_per_segment: Option<u32>,
+    /// The sampling plan, instead of `samples_per_segment`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sampling: Option<SamplingSpec>,
     /// Global spline: the start condition (default natural).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub start: Option<EndSpec>,
@@ -418,9 +448,16 @@ impl OneOrMany {
 }
 
 impl CurveSpec {
-    /// The sampling plan.
-    pub fn sampling(&self) -> Result<Sampling, SplineError> {
-        Sampling::uniform(self.samples_per_segment)
+    /// The sampling plan: `sampling`, else `samples_per_segment`.
+    pub fn sampling(&self, index: usize) -> Result<Plan, SpecError> {
+        let field = |message: &str| SpecError::Field { curve: index, message: message.into() };
+        let plan = match (&self.sampling, self.samples_per_segment) {
+            (Some(_), Some(_)) => return Err(field("\"sampling\" and \"samples_per_segment\" exclude each other")),
+            (Some(s), None) => s.to_plan(),
+            (None, Some(n)) => Plan::uniform(n),
+            (None, None) => return Err(field("needs \"samples_per_segment\" or \"sampling\"")),
+        };
+        plan.map_err(|e| SpecError::Spline(e.in_curve(index)))
     }
 
     /// Builds curve number `index` (used in messages).
@@ -435,7 +472,7 @@ impl CurveSpec {
     pub fn spec(&self, index: usize) -> Result<Spec, SpecError> {
         let field = |message: String| SpecError::Field { curve: index, message };
         let wrap = |e: SplineError| SpecError::Spline(e.in_curve(index));
-        let sampling = self.sampling().map_err(wrap)?;
+        let sampling = self.sampling(index)?;
         let global = matches!(self.kind, Kind::Hermite);
         let shaped = matches!(self.kind, Kind::Cardinal | Kind::CatmullRom | Kind::KochanekBartels);
         let misplaced = [
