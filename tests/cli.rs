@@ -68,16 +68,18 @@ fn csv_has_the_contract_header_and_m_n_plus_one_samples_per_curve() {
     let input = write("two.json", TWO);
     let csv = ok(&splajn(&["eval", input.to_str().unwrap(), "--derivatives", "--quiet"]));
     let lines: Vec<&str> = csv.lines().collect();
-    assert_eq!(lines[0], "curve,segment,t,x,y,z,dx,dy,dz");
+    assert_eq!(lines[0], "curve,segment,t,u,x,y,z,dx,dy,dz");
     // Curve 0: 2 segments × 4 + 1; curve 1: 3 segments × 3 + 1.
     assert_eq!(lines.iter().filter(|l| l.starts_with("0,")).count(), 9);
     assert_eq!(lines.iter().filter(|l| l.starts_with("1,")).count(), 10);
-    assert_eq!(lines[1], "0,0,0,0,0,,0.5,1,");
+    assert_eq!(lines[1], "0,0,0,0,0,0,,0.5,1,");
+    // u = segment + t on uniform curves.
+    assert!(lines[3].starts_with("0,0,0.5,0.5,"), "{}", lines[3]);
     // The last sample of a curve is t = 1 of its last segment: the last point.
-    assert!(lines[9].starts_with("0,1,1,"), "{}", lines[9]);
-    near(&lines[9].split(',').skip(3).collect::<Vec<_>>(), &[3.0, 1.0, f64::NAN, 1.0, -0.5, f64::NAN]);
-    assert!(lines[19].starts_with("1,2,1,"));
-    near(&lines[19].split(',').skip(3).take(3).collect::<Vec<_>>(), &[3.0, 1.0, 0.0]);
+    assert!(lines[9].starts_with("0,1,1,2,"), "{}", lines[9]);
+    near(&lines[9].split(',').skip(4).collect::<Vec<_>>(), &[3.0, 1.0, f64::NAN, 1.0, -0.5, f64::NAN]);
+    assert!(lines[19].starts_with("1,2,1,3,"));
+    near(&lines[19].split(',').skip(4).take(3).collect::<Vec<_>>(), &[3.0, 1.0, 0.0]);
 }
 
 #[test]
@@ -338,10 +340,10 @@ fn precision_f64_writes_the_f64_reference_in_csv_json_and_bin() {
         let f: Vec<&str> = line.split(',').collect();
         let c: usize = f[0].parse().unwrap();
         let dim = reference[c].0;
-        let width = (f.len() - 3) / 2;
+        let width = (f.len() - 4) / 2;
         let num = |s: &[&str]| s[..dim].iter().map(|x| x.parse::<f64>().unwrap()).collect::<Vec<_>>();
-        check("csv", c, seen[c], &num(&f[3..3 + width]), false);
-        check("csv", c, seen[c], &num(&f[3 + width..]), true);
+        check("csv", c, seen[c], &num(&f[4..4 + width]), false);
+        check("csv", c, seen[c], &num(&f[4 + width..]), true);
         seen[c] += 1;
     }
     assert_eq!(seen, reference.iter().map(|r| r.1.len()).collect::<Vec<_>>());
@@ -498,7 +500,7 @@ fn json_widths_become_columns_and_usd_widths() {
     let i = input.to_str().unwrap();
     let csv = ok(&splajn(&["eval", i, "-q", "--widths"]));
     let lines: Vec<&str> = csv.lines().collect();
-    assert_eq!(lines[0], "curve,segment,t,x,y,z,width");
+    assert_eq!(lines[0], "curve,segment,t,u,x,y,z,width");
     let widths: Vec<&str> = lines[1..].iter().map(|l| l.rsplit(',').next().unwrap()).collect();
     // Curve 0 at t = 0, ½ of two segments and the end; curve 1 constant.
     assert_eq!(widths, ["1", "2", "3", "2.5", "2", "0.5", "0.5", "0.5"]);

@@ -177,7 +177,7 @@ fn broken_pipe_is_a_quiet_non_zero_exit() {
     let mut stdout = child.stdout.take().unwrap();
     let mut head = [0u8; 100];
     stdout.read_exact(&mut head).unwrap();
-    assert!(head.starts_with(b"curve,segment,t,x,y\n"));
+    assert!(head.starts_with(b"curve,segment,t,u,x,y\n"));
     drop(stdout);
     let o = child.wait_with_output().unwrap();
     assert_eq!(o.status.code(), Some(141));

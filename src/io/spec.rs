@@ -694,8 +694,12 @@ mod tests {
         assert!(serde_json::from_value::<Input>(serde_json::json!([[]])).is_err());
         // Objects still work, and errors inside them keep their position.
         assert!(parse(r#"{"curves": []}"#).unwrap().curves.is_empty());
-        let e = parse("{\"curves\": [{\"points\": [[0,0]],\n \"kind\": \"hermite\"}]}").unwrap_err();
-        assert!(e.to_string().contains("missing field `samples_per_segment` at line 2"), "{e}");
+        let e = parse("{\"curves\": [{\"points\": [[0,0]],\n \"kind\": \"hermite\", \"samples_per_segment\": \"x\"}]}").unwrap_err();
+        assert!(e.to_string().contains("expected u32 at line 2"), "{e}");
+        // Neither plan: named when the curve is checked.
+        let input = parse("{\"curves\": [{\"points\": [[0,0]], \"kind\": \"hermite\"}]}").unwrap();
+        let e = input.curves[0].spec(0).unwrap_err();
+        assert_eq!(e.to_string(), "curve 0: needs \"samples_per_segment\" or \"sampling\"");
         let e = parse(r#"{"curves": [], "extra": 1}"#).unwrap_err();
         assert!(e.to_string().contains("unknown field `extra`"), "{e}");
     }
