@@ -11,6 +11,7 @@
 @group(0) @binding(3) var<storage, read_write> positions: array<vec4<f32>>;
 @group(0) @binding(4) var<storage, read_write> velocities: array<vec4<f32>>;
 @group(0) @binding(5) var<storage, read> plans: array<Plan>;
+@group(0) @binding(6) var<storage, read> panels: array<vec2<f32>>;
 
 // The t of sample j of a row with plan `p` and divisor `divisor`.
 fn sample_t(c: Coefficients, p: Plan, j: u32, divisor: u32) -> f32 {
@@ -18,7 +19,7 @@ fn sample_t(c: Coefficients, p: Plan, j: u32, divisor: u32) -> f32 {
         return p.a;
     }
     if (p.kind == 2u) {
-        return arc_t(c, p.a + f32(j) * p.b, p.length);
+        return arc_t(c, p.a + f32(j) * p.b, p.first_panel, p.panels);
     }
     return param(j, divisor);
 }
@@ -58,7 +59,7 @@ fn main(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) 
     var row_first = segments[s].first_sample;
     var row_count = segments[s].count;
     var divisor = segments[s].divisor;
-    var plan = Plan(0u, 0.0, 0.0, 0.0);
+    var plan = Plan(0u, 0.0, 0.0, 0u, 0u);
     if (with_plans) {
         plan = plans[s];
     }

@@ -1124,7 +1124,7 @@ impl Batch<'_> {
             match &part {
                 // Part of one row: on the CPU whatever the engine (the GPU's
                 // rows start at j = 0; the CPU path gives the same bits).
-                Some(js) => cpu::evaluate_row_part(&table.segments[rows.start], table.plans.get(rows.start), &table.bases, js.clone(), &mut positions[..n], vel.as_deref_mut())?,
+                Some(js) => cpu::evaluate_row_part(table, rows.start, js.clone(), &mut positions[..n], vel.as_deref_mut())?,
                 None => evaluate_rows::<E>(engine, table, rows.clone(), &mut positions[..n], vel.as_deref_mut())?,
             }
         }

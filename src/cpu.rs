@@ -35,12 +35,12 @@ pub fn param(j: u32, divisor: u32) -> f32 {
     j as f32 / divisor as f32
 }
 
-/// The `t` of sample `j` of an arc-length row, as the shader's `arc_t`
-/// computes it: the target length `a + j·b` in f32, then
-/// [`crate::arclength::solve_f32`].
+/// The `t` of sample `j` of an arc-length row (its panels `panels`), as
+/// the shader's `sample_t` computes it: the target length `a + j·b` in
+/// f32, then [`crate::arclength::solve_f32`].
 #[inline]
-pub fn arc_t(c: &[Vec4; 4], plan: &GpuPlan, j: u32) -> f32 {
-    crate::arclength::solve_f32(c, plan.a + j as f32 * plan.b, plan.length)
+pub fn arc_t(c: &[Vec4; 4], plan: &GpuPlan, panels: &[[f32; 2]], j: u32) -> f32 {
+    crate::arclength::solve_f32(c, plan.a + j as f32 * plan.b, panels)
 }
 
 #[inline(always)]
@@ -111,7 +111,7 @@ pub fn evaluate(table: &SegmentTable, positions: &mut [Vec4], velocities: Option
         jobs.push((segs, p, v));
     }
     jobs.into_par_iter().for_each(|((segs, plans), p, v)| {
-        eval_segments::<true>(segs, plans, &table.bases, p, v);
+        eval_segments::<true>(segs, (plans, &table.panels), &table.bases, p, v);
         fence();
     });
     Ok(())
@@ -131,10 +131,10 @@ pub fn evaluate_rows(table: &SegmentTable, rows: std::ops::Range<usize>, positio
         check_len(samples, v.len())?;
     }
     if streaming {
-        eval_segments::<true>(rows, plans, bases, positions, velocities);
+        eval_segments::<true>(rows, (plans, &table.panels), bases, positions, velocities);
         fence();
     } else {
-        eval_segments::<false>(rows, plans, bases, positions, velocities);
+        eval_segments::<false>(rows, (plans, &table.panels), bases, positions, velocities);
     }
     Ok(())
 }
@@ -142,7 +142,8 @@ pub fn evaluate_rows(table: &SegmentTable, rows: std::ops::Range<usize>, positio
 /// Evaluates samples `j ∈ js` of one `row` into `positions` (and
 /// `velocities`), through cache: the same bits as the whole row gives
 /// (part of a segment that holds more samples than a chunk).
-pub fn evaluate_row_part(row: &GpuSegment, plan: Option<&RowPlan>, bases: &[GpuBasis], js: std::ops::Range<u32>, positions: &mut [Vec4], mut velocities: Option<&mut [Vec4]>) -> Result<()> {
+pub fn evaluate_row_part(table: &SegmentTable, r: usize, js: std::ops::Range<u32>, positions: &mut [Vec4], mut velocities: Option<&mut [Vec4]>) -> Result<()> {
+    let (row, plan, bases) = (&table.segments[r], table.plans.get(r), &table.bases[..]);
     check_len(js.len(), positions.len())?;
     if let Some(v) = &velocities {
         check_len(js.len(), v.len())?;
@@ -154,7 +155,7 @@ pub fn evaluate_row_part(row: &GpuSegment, plan: Option<&RowPlan>, bases: &[GpuB
         let mut at = 0;
         while at < positions.len() {
             let len = (positions.len() - at).min(BLOCK);
-            let ts = params.row(kernel, row, plan, &c, js.start as usize + at, len);
+            let ts = params.row(kernel, row, plan, &table.panels, &c, js.start as usize + at, len);
             kernel.positions::<false>(&c, origin, ts, &mut positions[at..at + len]);
             if let Some(v) = velocities.as_deref_mut() {
                 kernel.velocities::<false>(&c, ts, &mut v[at..at + len]);
@@ -274,12 +275,15 @@ const BLOCK: usize = 1024;
 /// cost partial-line streaming stores (hair: 8–32 samples per row).
 const SCRATCH: usize = 2048;
 
-/// `plans`: one per row of `segs`, or empty when every row is uniform.
-fn eval_segments<const NT: bool>(segs: &[GpuSegment], plans: &[RowPlan], bases: &[GpuBasis], pos: &mut [Vec4], vel: Option<&mut [Vec4]>) {
+/// The plans of some rows: one per row (or none when every row is
+/// uniform), and the table's panels they index.
+type Plans<'a> = (&'a [RowPlan], &'a [[f32; 2]]);
+
+fn eval_segments<const NT: bool>(segs: &[GpuSegment], plans: Plans<'_>, bases: &[GpuBasis], pos: &mut [Vec4], vel: Option<&mut [Vec4]>) {
     PARAMS.with_borrow_mut(|params| eval_rows::<NT>(segs, plans, bases, pos, vel, params));
 }
 
-fn eval_rows<const NT: bool>(segs: &[GpuSegment], plans: &[RowPlan], bases: &[GpuBasis], pos: &mut [Vec4], mut vel: Option<&mut [Vec4]>, params: &mut Params) {
+fn eval_rows<const NT: bool>(segs: &[GpuSegment], (plans, panels): Plans<'_>, bases: &[GpuBasis], pos: &mut [Vec4], mut vel: Option<&mut [Vec4]>, params: &mut Params) {
     let kernel = simd::Kernel::detect();
     let mut scratch = Scratch::new(vel.is_some());
     let mut k = 0;
@@ -308,7 +312,7 @@ fn eval_rows<const NT: bool>(segs: &[GpuSegment], plans: &[RowPlan], bases: &[Gp
         let n = seg.count as usize;
         if n <= SCRATCH / 4 {
             let l = scratch.reserve::<NT>(n, k, pos, vel.as_deref_mut());
-            let ts = params.row(kernel, seg, plan, &c, 0, n);
+            let ts = params.row(kernel, seg, plan, panels, &c, 0, n);
             kernel.positions::<false>(&c, origin, ts, &mut scratch.pos.0[l..l + n]);
             if let Some(v) = scratch.vel.as_mut() {
                 kernel.velocities::<false>(&c, ts, &mut v.0[l..l + n]);
@@ -321,7 +325,7 @@ fn eval_rows<const NT: bool>(segs: &[GpuSegment], plans: &[RowPlan], bases: &[Gp
         let mut j0 = 0;
         while j0 < n {
             let len = (n - j0).min(BLOCK);
-            let ts = params.row(kernel, seg, plan, &c, j0, len);
+            let ts = params.row(kernel, seg, plan, panels, &c, j0, len);
             let out = &mut pos[k + j0..k + j0 + len];
             kernel.positions::<NT>(&c, origin, ts, out);
             if let Some(v) = vel.as_deref_mut() {
@@ -426,13 +430,19 @@ impl Params {
 
     /// `t` for samples `j = j0 .. j0 + len` of `row` (coefficients `c`),
     /// whatever its plan.
-    fn row(&mut self, kernel: simd::Kernel, row: &GpuSegment, plan: Option<&RowPlan>, c: &[Vec4; 4], j0: usize, len: usize) -> &[f32] {
+    #[allow(clippy::too_many_arguments)]
+    fn row(&mut self, kernel: simd::Kernel, row: &GpuSegment, plan: Option<&RowPlan>, panels: &[[f32; 2]], c: &[Vec4; 4], j0: usize, len: usize) -> &[f32] {
         let Some(plan) = plan.filter(|p| p.kind != RowPlan::UNIFORM) else {
             return self.get(kernel, row.divisor, j0, len);
         };
-        let gpu = plan.gpu();
+        let gpu = plan.gpu(0);
         self.planned.clear();
-        self.planned.extend((j0..j0 + len).map(|j| if plan.kind == RowPlan::AT { gpu.a } else { arc_t(c, &gpu, j as u32) }));
+        if plan.kind == RowPlan::AT {
+            self.planned.resize(len, gpu.a);
+        } else {
+            let panels = plan.panels_in(panels);
+            self.planned.extend((j0..j0 + len).map(|j| arc_t(c, &gpu, panels, j as u32)));
+        }
         &self.planned
     }
 }

@@ -49,8 +49,11 @@ pub struct GpuPlan {
     pub a: f32,
     /// `ARC`: the arc length between consecutive samples.
     pub b: f32,
-    /// `ARC`: the segment's length.
-    pub length: f32,
+    /// `ARC`: the index of the segment's first panel boundary in the
+    /// bound panels ([`SegmentTable::panels`], from the chunk's first).
+    pub first_panel: u32,
+    /// `ARC`: the number of its panel boundaries (panels + 1).
+    pub panels: u32,
 }
 
 /// A row's plan as the CPU keeps it: the [`GpuPlan`] in f64, and the
@@ -66,8 +69,12 @@ pub struct RowPlan {
     pub a: f64,
     /// See [`GpuPlan::b`].
     pub b: f64,
-    /// See [`GpuPlan::length`].
+    /// `ARC`: the segment's length.
     pub length: f64,
+    /// See [`GpuPlan::first_panel`] (in the whole table).
+    pub first_panel: u32,
+    /// See [`GpuPlan::panels`].
+    pub panels: u32,
 }
 
 impl RowPlan {
@@ -81,13 +88,19 @@ impl RowPlan {
     /// A row of the uniform plan.
     #[must_use]
     pub fn uniform(segment: u32) -> Self {
-        RowPlan { segment, kind: Self::UNIFORM, a: 0.0, b: 0.0, length: 0.0 }
+        RowPlan { segment, kind: Self::UNIFORM, a: 0.0, b: 0.0, length: 0.0, first_panel: 0, panels: 0 }
     }
 
-    /// As the evaluators read it.
+    /// As the evaluators read it, its panels counted from `panel_base`.
     #[must_use]
-    pub fn gpu(&self) -> GpuPlan {
-        GpuPlan { kind: self.kind, a: self.a as f32, b: self.b as f32, length: self.length as f32 }
+    pub fn gpu(&self, panel_base: u32) -> GpuPlan {
+        GpuPlan { kind: self.kind, a: self.a as f32, b: self.b as f32, first_panel: self.first_panel.saturating_sub(panel_base), panels: self.panels }
+    }
+
+    /// The row's panel boundaries in `panels` (the table's).
+    #[must_use]
+    pub fn panels_in<'a>(&self, panels: &'a [[f32; 2]]) -> &'a [[f32; 2]] {
+        &panels[self.first_panel as usize..(self.first_panel + self.panels) as usize]
     }
 
     /// The f64 arc length from the segment's start of sample `j` (`ARC` rows).
@@ -99,7 +112,7 @@ impl RowPlan {
 
 /// Where a row's samples lie in its segment: `t = param.t(j)` for sample `j`.
 #[derive(Debug, Clone)]
-pub enum RowParam {
+pub enum RowParam<'a> {
     /// `t = j / divisor`.
     Uniform(u32),
     /// One sample at `t`.
@@ -109,21 +122,21 @@ pub enum RowParam {
     Exact(crate::arclength::Inverse, RowPlan),
     /// By arc length without the f64 segment: the `t` the f32 evaluators
     /// solve for (what the sample was evaluated at).
-    Evaluated([glam::Vec4; 4], GpuPlan),
+    Evaluated([glam::Vec4; 4], GpuPlan, &'a [[f32; 2]]),
 }
 
-impl RowParam {
+impl<'a> RowParam<'a> {
     /// The parameters of row `r` of `table`, exact when `segment` (the
     /// row's f64 segment) is given.
     #[must_use]
-    pub fn new(table: &SegmentTable, r: usize, segment: Option<&Segment>) -> Self {
+    pub fn new(table: &'a SegmentTable, r: usize, segment: Option<&Segment>) -> Self {
         let row = &table.segments[r];
         let Some(plan) = table.plans.get(r) else { return RowParam::Uniform(row.divisor) };
         match plan.kind {
             RowPlan::AT => RowParam::At(plan.a),
             RowPlan::ARC => match segment {
                 Some(s) => RowParam::Exact(crate::arclength::Inverse::new(s, plan.length), *plan),
-                None => RowParam::Evaluated(crate::cpu::coefficients(row, &table.bases[row.basis as usize]), plan.gpu()),
+                None => RowParam::Evaluated(crate::cpu::coefficients(row, &table.bases[row.basis as usize]), plan.gpu(0), plan.panels_in(&table.panels)),
             },
             _ => RowParam::Uniform(row.divisor),
         }
@@ -135,7 +148,7 @@ impl RowParam {
             RowParam::Uniform(n) => f64::from(j) / f64::from(*n),
             RowParam::At(t) => *t,
             RowParam::Exact(inverse, plan) => inverse.t_at(plan.target(j)),
-            RowParam::Evaluated(c, plan) => f64::from(crate::cpu::arc_t(c, plan, j)),
+            RowParam::Evaluated(c, plan, panels) => f64::from(crate::cpu::arc_t(c, plan, panels, j)),
         }
     }
 }
@@ -178,6 +191,10 @@ pub struct SegmentTable {
     pub segments: Vec<GpuSegment>,
     /// One plan per row, or none when every curve is sampled uniformly.
     pub plans: Vec<RowPlan>,
+    /// The panel boundaries `(t, length from the segment's start)` of the
+    /// arc-length rows, each row's back to back
+    /// ([`crate::arclength::panels`]).
+    pub panels: Vec<[f32; 2]>,
     /// The distinct basis matrices; index 0 is always `M_H`.
     pub bases: Vec<GpuBasis>,
     /// One entry per curve.
@@ -257,7 +274,15 @@ impl SegmentTable {
     /// from 0, as one curve (for evaluating part of a long curve).
     #[must_use]
     pub fn rows(&self, rows: std::ops::Range<usize>) -> SegmentTable {
-        let plans = if self.plans.is_empty() { Vec::new() } else { self.plans[rows.clone()].to_vec() };
+        let mut plans = if self.plans.is_empty() { Vec::new() } else { self.plans[rows.clone()].to_vec() };
+        // The rows' panels, renumbered from 0.
+        let arc = plans.iter().filter(|p| p.kind == RowPlan::ARC);
+        let first = arc.clone().map(|p| p.first_panel).min().unwrap_or(0);
+        let end = arc.map(|p| p.first_panel + p.panels).max().unwrap_or(0);
+        let panels = self.panels.get(first as usize..end as usize).unwrap_or(&[]).to_vec();
+        for p in plans.iter_mut().filter(|p| p.kind == RowPlan::ARC) {
+            p.first_panel -= first;
+        }
         let mut segments = self.segments[rows].to_vec();
         let base = segments.first().map_or(0, |s| s.first_sample);
         let mut samples = 0usize;
@@ -269,7 +294,7 @@ impl SegmentTable {
         let n = segments.len();
         let segment_total = self.curves.first().map_or(n, |c| c.segments);
         let curves = vec![CurveRange { dim, first_row: 0, rows: n, first_segment: 0, segments: segment_total, first_sample: 0, samples }];
-        SegmentTable { segments, plans, bases: self.bases.clone(), curves, samples, segment_total }
+        SegmentTable { segments, plans, panels, bases: self.bases.clone(), curves, samples, segment_total }
     }
 }
 
@@ -283,7 +308,8 @@ pub struct TableBuilder {
     basis_index: HashMap<u64, u32>,
     /// The last basis looked up: consecutive segments nearly always share one.
     last: Option<(Basis, BasisInfo)>,
-    /// Per-segment scratch of planned curves: lengths and row templates.
+    /// Per-segment scratch of planned curves: panels, lengths and row templates.
+    panels: Vec<[f64; 2]>,
     lengths: Vec<f64>,
     templates: Vec<GpuSegment>,
 }
@@ -302,6 +328,7 @@ impl TableBuilder {
     pub fn clear(&mut self) {
         self.table.segments.clear();
         self.table.plans.clear();
+        self.table.panels.clear();
         self.table.curves.clear();
         self.table.samples = 0;
         self.table.segment_total = 0;
@@ -545,6 +572,7 @@ impl TableBuilder {
         }
         let first_row = self.table.segments.len();
         let first_sample = self.table.samples as u64;
+        let first_panels = self.table.panels.len();
         let r = self.plan_rows(segments, &templates, plan, knots);
         self.templates = templates;
         let samples = match r {
@@ -552,6 +580,7 @@ impl TableBuilder {
             Err(e) => {
                 self.table.segments.truncate(first_row);
                 self.table.plans.truncate(first_row);
+                self.table.panels.truncate(first_panels);
                 self.table.samples = first_sample as usize;
                 return Err(e);
             }
@@ -604,6 +633,7 @@ impl TableBuilder {
                 let mut lengths = std::mem::take(&mut self.lengths);
                 lengths.clear();
                 lengths.extend(segments.iter().map(crate::arclength::segment_length));
+                // Summed as `Batch` sums them for the layout (the same count).
                 let length: f64 = lengths.iter().sum();
                 let (step, count) = plan.progression(length);
                 // Sample k of the progression lies in the segment whose
@@ -627,7 +657,17 @@ impl TableBuilder {
                 for i in 0..m {
                     let end = start + lengths[i];
                     let k1 = if i + 1 == m { count } else { before(end) };
-                    let row = RowPlan { kind: RowPlan::ARC, a: k0 as f64 * step - start, b: step, length: lengths[i], ..RowPlan::uniform(0) };
+                    // The panels of rows with samples (empty rows need none).
+                    let (first_panel, panels) = if k1 > k0 {
+                        self.panels.clear();
+                        crate::arclength::panels(&segments[i], &mut self.panels);
+                        let first = self.table.panels.len() as u32;
+                        self.table.panels.extend(self.panels.iter().map(|b| b.map(|x| x as f32)));
+                        (first, self.panels.len() as u32)
+                    } else {
+                        (0, 0)
+                    };
+                    let row = RowPlan { kind: RowPlan::ARC, a: k0 as f64 * step - start, b: step, length: lengths[i], first_panel, panels, ..RowPlan::uniform(0) };
                     total += self.push_row(&templates[i], i, k1 - k0, row)?;
                     (start, k0) = (end, k1);
                 }

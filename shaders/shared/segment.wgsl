@@ -16,12 +16,14 @@ struct Segment {
 
 // How a row's samples find their t when the table has plans (flag bit 1).
 // Keep in sync with `GpuPlan` in `src/table.rs`. kind 0: t = j / divisor;
-// 1: t = a; 2: the t where the length from the segment's start is a + j·b.
+// 1: t = a; 2: the t where the length from the segment's start is a + j·b,
+// from the row's `panels` boundaries (t, length) at `first_panel`.
 struct Plan {
     kind: u32,
     a: f32,
     b: f32,
-    length: f32,
+    first_panel: u32,
+    panels: u32,
 }
 
 // A basis matrix M, row by row: row r of M · G is the coefficient of t^r.

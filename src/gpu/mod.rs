@@ -174,6 +174,7 @@ pub struct GpuContext {
     bases: Reused,
     /// The rows' plans of planned tables, and their staging copy.
     plans: Reused,
+    panels: Reused,
     plan_rows: Vec<GpuPlan>,
     positions: Reused,
     velocities: Reused,
@@ -285,6 +286,7 @@ impl GpuContext {
                 storage(3, false),
                 storage(4, false),
                 storage(5, true),
+                storage(6, true),
             ],
         });
         let pipeline = compute_pipeline(&device, "splajn eval", &module, &bind_layout);
@@ -297,6 +299,7 @@ impl GpuContext {
             segments: Reused::new("splajn segment table", U::STORAGE | U::COPY_DST),
             bases: Reused::new("splajn bases", U::STORAGE | U::COPY_DST),
             plans: Reused::new("splajn row plans", U::STORAGE | U::COPY_DST),
+            panels: Reused::new("splajn arc-length panels", U::STORAGE | U::COPY_DST),
             plan_rows: Vec::new(),
             positions: Reused::new("splajn positions", U::STORAGE | U::COPY_SRC),
             velocities: Reused::new("splajn velocities", U::STORAGE | U::COPY_SRC),
@@ -347,12 +350,14 @@ impl GpuContext {
         self.device.limits()
     }
 
-    /// The largest chunk, in samples and in rows, given options and limits.
-    fn chunk_limits(&self) -> (usize, usize) {
+    /// The largest chunk, in samples and in rows, given options and limits
+    /// (fewer rows when each may bring its arc-length panels).
+    fn chunk_limits(&self, planned: bool) -> (usize, usize) {
         let l = self.device.limits();
         let binding = l.max_storage_buffer_binding_size.min(l.max_buffer_size) as usize;
         let samples = (binding / std::mem::size_of::<Vec4>()).min(u32::MAX as usize);
-        let rows = binding / std::mem::size_of::<GpuSegment>();
+        let panels = if planned { crate::arclength::MAX_PANEL_BOUNDARIES * 8 } else { 0 };
+        let rows = binding / (std::mem::size_of::<GpuSegment>() + panels);
         (
             self.options.max_chunk_samples.map_or(samples, |m| m.min(samples)),
             self.options.max_chunk_segments.map_or(rows, |m| m.min(rows)),
@@ -461,7 +466,8 @@ impl GpuContext {
         if table.samples == 0 {
             return Ok(());
         }
-        let (max_samples, max_rows) = self.chunk_limits();
+        let planned = !table.plans.is_empty();
+        let (max_samples, max_rows) = self.chunk_limits(planned);
         let chunks = chunk::plan(&table.segments, table.samples, max_samples, max_rows);
         let largest_rows = chunks.iter().map(|c| c.segments.len()).max().unwrap_or(0);
         let largest_samples = chunks.iter().map(|c| c.samples.len()).max().unwrap_or(0);
@@ -469,10 +475,12 @@ impl GpuContext {
         let bases = self.bases.get(&self.device, std::mem::size_of_val(table.bases.as_slice()) as u64).clone();
         self.queue.write_buffer(&bases, 0, bytemuck::cast_slice::<GpuBasis, u8>(&table.bases));
         let segs = self.segments.get(&self.device, (largest_rows * std::mem::size_of::<GpuSegment>()) as u64).clone();
-        // The rows' plans, when the table has any (a placeholder otherwise).
-        let planned = !table.plans.is_empty();
+        // The rows' plans and panels, when the table has any (placeholders otherwise).
         let plan_size = std::mem::size_of::<GpuPlan>();
         let plans = self.plans.get(&self.device, (if planned { largest_rows } else { 1 } * plan_size) as u64).clone();
+        let panel_ranges: Vec<std::ops::Range<usize>> = chunks.iter().map(|c| if planned { panel_range(&table.plans[c.segments.clone()]) } else { 0..0 }).collect();
+        let largest_panels = panel_ranges.iter().map(|r| r.len()).max().unwrap_or(0).max(1);
+        let panels = self.panels.get(&self.device, (largest_panels * 8) as u64).clone();
         let own = targets.is_none();
         let (pos_own, vel_own) = if own {
             let bytes = (largest_samples * 16) as u64;
@@ -503,12 +511,17 @@ impl GpuContext {
                 };
                 self.queue.write_buffer(&self.params, 0, bytemuck::bytes_of(&params));
                 self.queue.write_buffer(&segs, 0, bytemuck::cast_slice(&table.segments[c.segments.clone()]));
+                let panel_range = panel_ranges[ci].clone();
                 if planned {
                     self.plan_rows.clear();
-                    self.plan_rows.extend(table.plans[c.segments.clone()].iter().map(RowPlan::gpu));
+                    self.plan_rows.extend(table.plans[c.segments.clone()].iter().map(|p| p.gpu(panel_range.start as u32)));
                     self.queue.write_buffer(&plans, 0, bytemuck::cast_slice(&self.plan_rows));
+                    if !panel_range.is_empty() {
+                        self.queue.write_buffer(&panels, 0, bytemuck::cast_slice(&table.panels[panel_range.clone()]));
+                    }
                 }
                 let plan_bytes = (if planned { c.segments.len() } else { 1 } * plan_size) as u64;
+                let panel_bytes = (panel_range.len().max(1) * 8) as u64;
                 let bytes = (n * 16) as u64;
                 let (offset, pos, vel) = match targets {
                     Some((p, v)) => ((c.samples.start * 16) as u64, p, v.or(dummy.as_ref())),
@@ -527,6 +540,7 @@ impl GpuContext {
                         wgpu::BindGroupEntry { binding: 3, resource: binding(pos, offset, bytes) },
                         wgpu::BindGroupEntry { binding: 4, resource: binding(vel, vel_offset, vel_size) },
                         wgpu::BindGroupEntry { binding: 5, resource: binding(&plans, 0, plan_bytes) },
+                        wgpu::BindGroupEntry { binding: 6, resource: binding(&panels, 0, panel_bytes) },
                     ],
                 });
                 let mut encoder = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("splajn eval") });
@@ -670,6 +684,14 @@ impl Timer {
 enum Out<'a> {
     Vec4(&'a mut [Vec4]),
     Packed(&'a mut [f32], usize),
+}
+
+/// The panels that the arc-length rows among `plans` use.
+fn panel_range(plans: &[RowPlan]) -> std::ops::Range<usize> {
+    let arc = plans.iter().filter(|p| p.kind == RowPlan::ARC && p.panels > 0);
+    let start = arc.clone().map(|p| p.first_panel as usize).min().unwrap_or(0);
+    let end = arc.map(|p| (p.first_panel + p.panels) as usize).max().unwrap_or(0);
+    start..end.max(start)
 }
 
 fn binding(buffer: &wgpu::Buffer, offset: u64, size: u64) -> wgpu::BindingResource<'_> {

@@ -82,7 +82,7 @@ mod tests {
         let (size, members) = wgsl_layout(&module, "Plan");
         assert_eq!(size as usize, size_of::<crate::table::GpuPlan>());
         use crate::table::GpuPlan;
-        let rust = [("kind", offset_of!(GpuPlan, kind)), ("a", offset_of!(GpuPlan, a)), ("b", offset_of!(GpuPlan, b)), ("length", offset_of!(GpuPlan, length))];
+        let rust = [("kind", offset_of!(GpuPlan, kind)), ("a", offset_of!(GpuPlan, a)), ("b", offset_of!(GpuPlan, b)), ("first_panel", offset_of!(GpuPlan, first_panel)), ("panels", offset_of!(GpuPlan, panels))];
         assert_eq!(members, rust.map(|(n, o)| (n.to_string(), o as u32)).to_vec());
 
         let (size, members) = wgsl_layout(&module, "Basis");
