@@ -287,3 +287,75 @@ fn wrong_sizes_and_usages_are_errors_not_panics() {
     let mut ok = vec![Vec4::ZERO; table.samples];
     ctx.evaluate(&table, &mut ok, None).unwrap();
 }
+
+/// The f32 arc-length placement bound, in units of 2⁻²⁴ times the
+/// segment's speed bound: the one `tests/sampling_plans.rs` measures on
+/// the CPU mirror of the same algorithm (the sample lies that far along
+/// the curve from its target, so its position is off by at most that).
+const F32_ARC_K: f64 = 16.0;
+
+/// The largest length of the Bézier control points of `p'` (a bound on
+/// the speed).
+fn speed_bound(s: &splajn::Segment) -> f64 {
+    let b = s.bezier();
+    (0..3).map(|j| ((b[j + 1] - b[j]) * 3.0).length()).fold(f64::MIN_POSITIVE, f64::max)
+}
+
+#[test]
+fn gpu_matches_the_f64_reference_for_every_sampling_plan() {
+    use splajn::Plan;
+    let Some(mut ctx) = context(GpuOptions::default()) else { return };
+    let mut rng = Rng::new(300);
+    let mut worst = 0.0f64;
+    // Long rows too (one segment with more samples than a chunk binds).
+    let small_chunks = GpuOptions { max_chunk_samples: Some(1000), ..GpuOptions::default() };
+    let Some(mut chunked) = context(small_chunks) else { return };
+    for (dim, n, scale, center) in [(2, 5, 1.0, 0.0), (3, 9, 100.0, 0.0), (4, 6, 1.0, 1e6), (3, 12, 1e-3, 0.0)] {
+        let curves = every_kind(&mut rng, dim, n, scale, center);
+        let plans: Vec<Plan> = curves
+            .iter()
+            .enumerate()
+            .map(|(i, c)| {
+                let length: f64 = c.segments().iter().map(splajn::arclength::segment_length).sum();
+                let k = c.segment_count() as f64;
+                match i % 4 {
+                    0 => Plan::arc_length(7 + 40 * (i as u32 % 3)).unwrap(),
+                    1 => Plan::spacing(length / 13.7).unwrap(),
+                    2 => Plan::at(vec![k, 0.0, 0.37 * k, 0.5, k - 1e-3]).unwrap(),
+                    _ => Plan::uniform(5).unwrap(),
+                }
+            })
+            .collect();
+        let table = SegmentTable::planned(curves.iter().zip(&plans)).unwrap();
+        let mut cpu_pos = vec![Vec4::NAN; table.samples];
+        cpu::evaluate(&table, &mut cpu_pos, None).unwrap();
+        for ctx in [&mut ctx, &mut chunked] {
+            let (pos, vel) = run(ctx, &table, true);
+            let (pos, vel) = (pos, vel.unwrap());
+            let mut k = 0;
+            for (ci, (c, plan)) in curves.iter().zip(&plans).enumerate() {
+                for (j, (i, t)) in c.params(plan).unwrap().into_iter().enumerate() {
+                    let seg = &c.segments()[i];
+                    let by_length = plan.by_length();
+                    // Evaluation error, plus the placement error along the
+                    // curve for the plans that solve for t.
+                    let tol = GPU_K * F32_UNIT * seg.scale() + if by_length { F32_ARC_K * F32_UNIT * speed_bound(seg) } else { 0.0 };
+                    // The GPU, and its CPU mirror on the same rows.
+                    for (what, got) in [("gpu", pos[k]), ("cpu", cpu_pos[k])] {
+                        let e = (got.as_dvec4() - seg.position(t)).abs().max_element();
+                        assert!(e <= tol, "{what}: curve {ci} sample {j} ({plan:?}, segment {i}, t {t}): error {e:e} > {tol:e}");
+                        worst = worst.max(e / tol);
+                    }
+                    if !by_length {
+                        // Exact t: the derivatives too.
+                        let ev = (vel[k].as_dvec4() - seg.velocity(t)).abs().max_element();
+                        assert!(ev <= GPU_K * F32_UNIT * seg.velocity_scale(), "curve {ci} sample {j}: velocity error {ev:e}");
+                    }
+                    k += 1;
+                }
+            }
+            assert_eq!(k, table.samples);
+        }
+    }
+    eprintln!("worst error {worst:.3} of the tolerance");
+}

@@ -99,21 +99,69 @@ fn the_f64_reference_spaces_samples_to_1e_9() {
     assert!(worst < 1e-9, "{worst}");
 }
 
-#[test]
-fn the_f32_evaluator_spaces_samples_within_its_bound() {
-    let mut r = Rng::new(8);
+/// The f32 evaluator's bound on each sample's arc length, in units of
+/// 2⁻²⁴ times its segment's speed bound ([`speed_bound`]): t itself is an f32, so a sample can only be placed to
+/// about half an ulp of t times the speed, and the target and the
+/// quadrature add a few roundings of the same size: at most 6 units on the
+/// random curves here, and 11.6 next to a cusp, where the panels stop
+/// halving at 1/128 of the segment (docs/math.md#arc-length).
+const F32_ARC_K: f64 = 16.0;
+
+/// The relative spacing error at up to 64 samples per segment: the bound
+/// gives 2 · F32_ARC_K · 2⁻²⁴ · 64 · (speed bound / length), below this
+/// wherever the speed bound is within 10 times the segment's length.
+const F32_SPACING: f64 = 1e-4;
+
+/// The largest length of the Bézier control points of `p'`, which bound
+/// the speed (the derivative lies in their convex hull).
+fn speed_bound(s: &splajn::Segment) -> f64 {
+    let b = s.bezier();
+    (0..3).map(|j| ((b[j + 1] - b[j]) * 3.0).length()).fold(f64::MIN_POSITIVE, f64::max)
+}
+
+/// Worst error of the arc length from the curve's start to each sample of
+/// `params` against `k · step` (the last at the end), in units of
+/// 2⁻²⁴ · the sample's segment's speed bound.
+fn arc_units(c: &Curve, params: &[(usize, f64)], step: f64) -> f64 {
     let mut worst = 0.0f64;
-    for c in curves(&mut r) {
-        let l = total(&c);
-        for n in [2, 9, 64] {
-            let plan = Plan::arc_length(n).unwrap();
-            let params = f32_params(&c, &plan);
-            let step = l / f64::from(n - 1);
-            worst = worst.max(params.windows(2).map(|w| (between(&c, w[0], w[1]) - step).abs() / step).fold(0.0, f64::max));
-        }
+    for (k, &p) in params.iter().enumerate() {
+        let want = if k + 1 == params.len() { total(c) } else { k as f64 * step };
+        let got = between(c, (0, 0.0), p);
+        worst = worst.max((got - want).abs() / (speed_bound(&c.segments()[p.0]) / (1u64 << 24) as f64));
     }
-    eprintln!("f32 evaluator: worst relative spacing error {worst:.2e}");
-    assert!(worst < 1e-4, "{worst}");
+    worst
+}
+
+#[test]
+fn the_f32_evaluator_places_samples_within_its_bound() {
+    let mut r = Rng::new(8);
+    let mut cs = curves(&mut r);
+    // Cusps: a Catmull–Rom curve that turns back on itself has zero speed
+    // inside a segment, and a point repeated makes a zero-length chord.
+    let back = Points::new(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.2, 0.0, 0.0], [2.0, 0.1, 0.0], [2.0, 0.1, 0.0], [3.0, 1.0, 0.0]]).unwrap();
+    cs.push(Curve::catmull_rom(&back, CardinalEnds::Duplicate).unwrap());
+    let (mut units, mut spacing) = (0.0f64, 0.0f64);
+    for c in &cs {
+        let l = total(c);
+        let m = c.segment_count() as u32;
+        for n in [2, 9, 64, 64 * m, 1024 * m] {
+            let plan = Plan::arc_length(n).unwrap();
+            let params = f32_params(c, &plan);
+            assert_eq!(params.len(), n as usize);
+            let step = l / f64::from(n - 1);
+            units = units.max(arc_units(c, &params, step));
+            if n <= 64 * m {
+                spacing = spacing.max(params.windows(2).map(|w| (between(c, w[0], w[1]) - step).abs() / step).fold(0.0, f64::max));
+            }
+        }
+        let d = l / 10.5;
+        let params = f32_params(c, &Plan::spacing(d).unwrap());
+        units = units.max(arc_units(c, &params, d));
+        spacing = spacing.max(spacing_error(c, &params, d));
+    }
+    eprintln!("f32 evaluator: worst arc-length error {units:.2} units, worst relative spacing error {spacing:.2e}");
+    assert!(units <= F32_ARC_K, "{units}");
+    assert!(spacing < F32_SPACING, "{spacing}");
 }
 
 #[test]
