@@ -518,3 +518,136 @@ fn json_widths_become_columns_and_usd_widths() {
     assert!(fails(&none, &["--widths"]).contains("--widths needs widths in the input"));
     assert!(fails(&input, &["--widths", "--format", "obj"]).contains("--widths adds a column to csv, json, bin or ply; obj has none"));
 }
+
+const PLANS: &str = r#"{"curves": [
+  {"kind": "catmull-rom", "sampling": {"arc_length": 9}, "points": [[0, 0], [1, 2], [3, 1], [4, 3]]},
+  {"kind": "hermite", "sampling": {"spacing": 0.5}, "knots": [0, 1, 3], "points": [[0, 0, 0], [1, 1, 1], [2, 0, 1]]},
+  {"kind": "catmull-rom", "sampling": {"at": [1.5, 0, 2, 0.25]}, "points": [[0, 0], [1, 2], [3, 1]]},
+  {"kind": "catmull-rom", "parametrization": "centripetal", "sampling": {"arc_length": 6}, "points": [[0, 0], [1, 2], [1.2, 2.1], [4, 3]]},
+  {"kind": "cardinal", "tension": 0.5, "sampling": {"per_segment": 3}, "points": [[0, 0], [1, 2], [3, 1]]}
+]}"#;
+
+/// Every plan through the command: the f64 reference in csv matches the
+/// library's (`Curve::params`), `u` is the curve's own parameter and the
+/// derivatives are in `u`; the f32 samples in bin are within the f32
+/// evaluator's bound of it.
+#[test]
+fn sampling_plans_write_the_reference_samples_and_u() {
+    let input = write("plans.json", PLANS);
+    let i = input.to_str().unwrap();
+    let spec = splajn::io::spec::parse(PLANS).unwrap();
+    let curves: Vec<splajn::Curve> = spec.curves.iter().enumerate().map(|(k, c)| c.build(k).unwrap()).collect();
+    let params: Vec<Vec<(usize, f64)>> = spec.curves.iter().zip(&curves).map(|(c, curve)| curve.params(&c.sampling(0).unwrap()).unwrap()).collect();
+    // Each segment's span in u: curve 1's knots, curve 3's centripetal
+    // chords |V_{i+1} − V_i|^½ (its Reflected ends add no segments), else 1.
+    let spans: Vec<Vec<f64>> = spec
+        .curves
+        .iter()
+        .enumerate()
+        .map(|(c, s)| match c {
+            1 => vec![1.0, 2.0],
+            3 => s.points.rows().collect::<Vec<_>>().windows(2).map(|w| ((w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1])).sqrt()).collect(),
+            _ => vec![1.0; curves[c].segment_count()],
+        })
+        .collect();
+    let u_of = |c: usize, segment: usize, t: f64| spans[c][..segment].iter().sum::<f64>() + t * spans[c][segment];
+    let csv = ok(&splajn(&["eval", i, "--precision", "f64", "--derivatives", "-q"]));
+    let mut seen = vec![0usize; curves.len()];
+    for line in csv.lines().skip(1) {
+        let f: Vec<f64> = line.split(',').map(|x| if x.is_empty() { 0.0 } else { x.parse().unwrap() }).collect();
+        let (c, segment, t, u) = (f[0] as usize, f[1] as usize, f[2], f[3]);
+        let (want_segment, want_t) = params[c][seen[c]];
+        assert_eq!(segment, want_segment, "curve {c} sample {}", seen[c]);
+        assert!((t - want_t).abs() < 1e-15, "curve {c} sample {}: t {t} vs {want_t}", seen[c]);
+        assert!((u - u_of(c, segment, t)).abs() < 1e-14, "curve {c}: u {u} vs {}", u_of(c, segment, t));
+        let seg = &curves[c].segments()[segment];
+        let span = spans[c][segment];
+        let dim = curves[c].dim();
+        for d in 0..dim {
+            assert!((f[4 + d] - seg.position(t)[d]).abs() < 1e-12, "curve {c}: position");
+            assert!((f[7 + d] - seg.velocity(t)[d] / span).abs() < 1e-12, "curve {c}: derivative in u");
+        }
+        seen[c] += 1;
+    }
+    // Spacing 0.5: the samples k · 0.5 before the end, and the end.
+    let length: f64 = curves[1].segments().iter().map(splajn::arclength::segment_length).sum();
+    assert_eq!(seen, [9, (length / 0.5).ceil() as usize + 1, 4, 6, 7]);
+    // The at plan keeps its order: u = 1.5, 0, 2, 0.25.
+    assert_eq!(params[2].iter().map(|&(s, t)| s as f64 + t).collect::<Vec<_>>(), [1.5, 0.0, 2.0, 0.25]);
+
+    // f32: every sample within the evaluation and placement bounds.
+    let bin = tmp("plans.bin");
+    ok(&splajn(&["eval", i, "-q", "-o", bin.to_str().unwrap()]));
+    let bytes = std::fs::read(&bin).unwrap();
+    let word = |k: usize| u32::from_le_bytes(bytes[4 * k..4 * k + 4].try_into().unwrap()) as usize;
+    let mut at = 16 + 8 * word(2);
+    for (c, curve) in curves.iter().enumerate() {
+        let dim = word(4 + 2 * c);
+        assert_eq!(word(5 + 2 * c), params[c].len());
+        for &(segment, t) in &params[c] {
+            let seg = &curve.segments()[segment];
+            let b = seg.bezier();
+            let speed = (0..3).map(|j| ((b[j + 1] - b[j]) * 3.0).length()).fold(0.0, f64::max);
+            // 32 units of evaluation (tests/gpu.rs) and 16 of placement (tests/sampling_plans.rs).
+            let tol = (32.0 * seg.scale() + 16.0 * speed) / (1u64 << 24) as f64;
+            for d in 0..dim {
+                let got = f32::from_le_bytes(bytes[at..at + 4].try_into().unwrap());
+                assert!((f64::from(got) - seg.position(t)[d]).abs() <= tol, "curve {c}: {got} vs {}", seg.position(t)[d]);
+                at += 4;
+            }
+        }
+    }
+    assert_eq!(at, bytes.len());
+}
+
+/// A plan of more samples than a chunk streams in parts, with the same
+/// samples as the library evaluating the curve's whole table.
+#[test]
+fn a_long_arc_length_curve_streams_in_parts() {
+    let text = r#"{"curves": [{"kind": "catmull-rom", "sampling": {"arc_length": 100000}, "points": [[0, 0, 0], [1, 2, 0], [3, 1, 1], [4, 3, 2]]}]}"#;
+    let input = write("long-arc.json", text);
+    let bin = tmp("long-arc.bin");
+    ok(&splajn(&["eval", input.to_str().unwrap(), "-q", "--backend", "cpu", "-o", bin.to_str().unwrap()]));
+    let spec = splajn::io::spec::parse(text).unwrap();
+    let curve = spec.curves[0].build(0).unwrap();
+    let plan = spec.curves[0].sampling(0).unwrap();
+    let table = splajn::table::SegmentTable::planned([(&curve, &plan)]).unwrap();
+    let mut pos = vec![glam::Vec4::ZERO; table.samples];
+    splajn::cpu::evaluate(&table, &mut pos, None).unwrap();
+    let bytes = std::fs::read(&bin).unwrap();
+    let samples: Vec<f32> = bytes[24..].chunks_exact(4).map(|b| f32::from_le_bytes(b.try_into().unwrap())).collect();
+    assert_eq!(samples.len(), 3 * 100_000);
+    for (k, p) in pos.iter().enumerate() {
+        assert_eq!(&samples[3 * k..3 * k + 3], &p.to_array()[..3], "sample {k}");
+    }
+}
+
+#[test]
+fn sampling_plans_refuse_bad_values_naming_the_curve() {
+    let e = fails(&write("plan-both.json", r#"{"curves": [{"kind": "catmull-rom", "samples_per_segment": 2, "sampling": {"arc_length": 4}, "points": [[0, 0], [1, 1]]}]}"#), &[]);
+    assert!(e.contains("curve 0: \"sampling\" and \"samples_per_segment\" exclude each other"), "{e}");
+    let e = fails(&write("plan-range.json", r#"{"curves": [{"kind": "catmull-rom", "samples_per_segment": 2, "points": [[0, 0], [1, 1]]}, {"kind": "catmull-rom", "sampling": {"at": [0.5, 1.5]}, "points": [[0, 0], [1, 1]]}]}"#), &[]);
+    assert!(e.contains("curve 1: sampling parameter 1, u = 1.5, lies outside the curve's domain [0, 1]"), "{e}");
+    let e = fails(&write("plan-one.json", r#"{"curves": [{"kind": "catmull-rom", "sampling": {"arc_length": 1}, "points": [[0, 0], [1, 1]]}]}"#), &[]);
+    assert!(e.contains("curve 0: arc-length sampling needs at least 2 samples, not 1"), "{e}");
+    let e = fails(&write("plan-spacing.json", r#"{"curves": [{"kind": "catmull-rom", "sampling": {"spacing": -1}, "points": [[0, 0], [1, 1]]}]}"#), &[]);
+    assert!(e.contains("curve 0: the sample spacing must be finite and positive, not -1"), "{e}");
+}
+
+#[test]
+fn hair_input_takes_arc_length_and_spacing() {
+    let groom = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/groom.hair");
+    let g = groom.to_str().unwrap();
+    let hair = HairFile::parse(&std::fs::read(&groom).unwrap()).unwrap();
+    let out = tmp("groom-arc.bin");
+    ok(&splajn(&["eval", g, "-q", "--arc-length", "10", "-o", out.to_str().unwrap()]));
+    let bytes = std::fs::read(&out).unwrap();
+    let word = |k: usize| u32::from_le_bytes(bytes[4 * k..4 * k + 4].try_into().unwrap()) as usize;
+    assert_eq!(word(2), hair.strand_points.len());
+    assert!((0..word(2)).all(|c| word(5 + 2 * c) == 10));
+    // A sample every 0.5 along each strand and its end.
+    let csv = ok(&splajn(&["eval", g, "-q", "--spacing", "0.5", "--curves", "0:3"]));
+    assert!(csv.lines().count() > 4);
+    let e = fails(&groom, &["--arc-length", "4", "--spacing", "1"]);
+    assert!(e.contains("cannot be used with"), "{e}");
+}

@@ -439,6 +439,10 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
     }
     let usd = match (a.usd, format) {
         (Some(_), f) if f != Format::Usda => return Err(Failure(format!("--usd applies to usda output, not {}", format_name(f)))),
+        (Some(_), _) if batch.layout().planned => {
+            let i = (0..source.len()).find(|&i| source.spec(i).sampling.uniform_sampling().is_none()).unwrap_or(0);
+            return Err(Failure(format!("{file}: --usd exact and catmull-rom write the curves themselves, which a sampling plan does not change; curve {} has one (give it samples_per_segment)", range.start + i)));
+        }
         (Some(UsdArg::Exact), _) => UsdCurves::Bezier,
         (Some(UsdArg::CatmullRom), _) => {
             // USD's pinned Catmull–Rom is Catmull–Rom with duplicated ends.
