@@ -16,10 +16,12 @@
 //!   intervals of `t` short enough that [`F32_NODES`]-node Gauss–Legendre
 //!   integrates the speed over any part of them to f32 round-off, with the
 //!   length from the segment's start at each boundary. The target's panel
-//!   by binary search, a start interpolated linearly within it, then
-//!   [`F32_ITERATIONS`] Newton steps, each kept inside the bracket the
-//!   residuals leave (bisecting when it would leave it). Its error bound is
-//!   in docs/math.md#arc-length and is tested.
+//!   by binary search, a start on the cubic Hermite interpolant of `t(s)`
+//!   over it (its slopes are 1 / speed), then Newton steps, each kept
+//!   inside the bracket the residuals leave (bisecting when it would leave
+//!   it), until one is shorter than [`CONVERGED`] of the panel (at most
+//!   [`F32_ITERATIONS`]). Its error bound is in docs/math.md#arc-length and
+//!   is tested.
 
 use glam::{DVec4, Vec4};
 
@@ -56,42 +58,43 @@ fn gl8(c: &[DVec4; 4], a: f64, b: f64) -> f64 {
 
 /// `∫ₐᵇ |p'|`, adaptively to `tolerance` (absolute); negative for `b < a`.
 fn integrate(c: &[DVec4; 4], a: f64, b: f64, tolerance: f64) -> f64 {
-    fn go(c: &[DVec4; 4], a: f64, b: f64, whole: f64, tolerance: f64, depth: u32) -> f64 {
-        let m = 0.5 * (a + b);
-        let (left, right) = (gl8(c, a, m), gl8(c, m, b));
-        if depth >= MAX_DEPTH || (left + right - whole).abs() <= tolerance {
-            return left + right;
-        }
-        go(c, a, m, left, 0.5 * tolerance, depth + 1) + go(c, m, b, right, 0.5 * tolerance, depth + 1)
-    }
     if a == b {
         return 0.0;
     }
-    go(c, a, b, gl8(c, a, b), tolerance, 0)
+    refine(c, a, b, gl8(c, a, b), tolerance, 0)
 }
 
-/// The length of `segment`, `∫₀¹ |p'(t)| dt`, in f64: the sum of its
-/// quarters' (so that every user of a curve's length gets the same bits).
+/// [`integrate`] from the 8-node rule's `whole` over `[a, b]`: halves
+/// until the halves agree with the whole to `tolerance`.
+fn refine(c: &[DVec4; 4], a: f64, b: f64, whole: f64, tolerance: f64, depth: u32) -> f64 {
+    let m = 0.5 * (a + b);
+    let (left, right) = (gl8(c, a, m), gl8(c, m, b));
+    if depth >= MAX_DEPTH || (left + right - whole).abs() <= tolerance {
+        return left + right;
+    }
+    refine(c, a, m, left, 0.5 * tolerance, depth + 1) + refine(c, m, b, right, 0.5 * tolerance, depth + 1)
+}
+
+/// The length of `segment`, `∫₀¹ |p'(t)| dt`, in f64: the last boundary
+/// of its [`panels`] (so that every user of a curve's length, the layout
+/// and the rows, gets the same bits).
 #[must_use]
 pub fn segment_length(segment: &Segment) -> f64 {
-    quarter_lengths(segment)[3]
+    let mut length = 0.0;
+    walk_panels(segment, &mut |_, s| length = s);
+    length
 }
 
-/// The lengths from `t = 0` to `t = ¼, ½, ¾, 1`, in f64.
-#[must_use]
-pub fn quarter_lengths(segment: &Segment) -> [f64; 4] {
-    let c = segment.coefficients();
-    let tolerance = F64_TOLERANCE * hull(segment);
-    let mut at = 0.0;
-    std::array::from_fn(|k| {
-        at += integrate(&c, 0.25 * k as f64, 0.25 * (k + 1) as f64, 0.25 * tolerance);
-        at
-    })
-}
-
-/// A panel's 5-node rule must agree with the adaptive integral to this
-/// fraction of the panel's length (below f32 round-off), or it is halved.
+/// A panel's 5-node rule must agree with the 8-node one to this fraction
+/// of the panel's length (below f32 round-off), or it is halved.
 const PANEL_TOLERANCE: f64 = 2e-8;
+
+/// Where the 5-node rule agrees with the 8-node one to this fraction, the
+/// 8-node rule is kept as the panel's f64 length without refining: its
+/// error is then orders of magnitude below the 5-node rule's (the f64
+/// reference's spacing stays at 6·10⁻¹² on the random curves of
+/// tests/sampling_plans.rs; at 10⁻⁹ it reaches 1.3·10⁻⁹).
+const KEEP_8_NODES: f64 = 1e-10;
 
 /// Halvings of a quarter at most: 32 panels, each 1/128 of the segment.
 const PANEL_DEPTH: u32 = 5;
@@ -101,38 +104,49 @@ pub const MAX_PANEL_BOUNDARIES: usize = 4 * (1 << PANEL_DEPTH) + 1;
 
 /// The boundaries `(t, length from t = 0)` of `segment`'s panels, from
 /// `(0, 0)` to `(1, segment_length)`, appended to `out`: its quarters,
-/// each halved until the f32 evaluator's rule is exact on every panel to
-/// [`PANEL_TOLERANCE`] (near a cusp, where the speed has a kink, that takes
-/// the most halvings). Agrees with [`quarter_lengths`] at the quarters.
+/// each halved until the f32 evaluator's 5-node rule agrees with the
+/// 8-node one to [`PANEL_TOLERANCE`] of the panel's length (near a cusp,
+/// where the speed has a kink, that takes the most halvings). A panel's
+/// length is the adaptive f64 integral's, from the 8-node rule (which it
+/// keeps where the 5-node rule already agrees with it to [`KEEP_8_NODES`]).
 pub fn panels(segment: &Segment, out: &mut Vec<[f64; 2]>) {
-    let c = segment.coefficients();
-    let floor = 1e-12 * hull(segment);
-    let tolerance = F64_TOLERANCE * hull(segment);
+    out.push([0.0, 0.0]);
+    walk_panels(segment, &mut |t, s| out.push([t, s]));
+}
+
+/// Calls `boundary(t, length from 0)` at the end of each panel, in order.
+fn walk_panels(segment: &Segment, boundary: &mut impl FnMut(f64, f64)) {
     fn gl5(c: &[DVec4; 4], a: f64, b: f64) -> f64 {
         let (mid, half) = (0.5 * (a + b), 0.5 * (b - a));
-        half * F32_NODES.iter().map(|&(x, w)| {
-            let (x, w) = (f64::from(x), f64::from(w));
-            if x == 0.0 { w * speed(c, mid) } else { w * (speed(c, mid - half * x) + speed(c, mid + half * x)) }
-        }).sum::<f64>()
+        let [(_, w0), (x1, w1), (x2, w2)] = F32_NODES.map(|(x, w)| (f64::from(x), f64::from(w)));
+        half * (w0 * speed(c, mid) + w1 * (speed(c, mid - half * x1) + speed(c, mid + half * x1)) + w2 * (speed(c, mid - half * x2) + speed(c, mid + half * x2)))
     }
-    #[allow(clippy::too_many_arguments)]
-    fn split(c: &[DVec4; 4], a: f64, b: f64, from: f64, to: f64, depth: u32, floor: f64, tolerance: f64, out: &mut Vec<[f64; 2]>) {
-        let exact = to - from;
-        if depth < PANEL_DEPTH && (gl5(c, a, b) - exact).abs() > PANEL_TOLERANCE * exact + floor {
-            let m = 0.5 * (a + b);
-            let mid = from + integrate(c, a, m, 0.5 * tolerance);
-            split(c, a, m, from, mid, depth + 1, floor, tolerance, out);
-            split(c, m, b, mid, to, depth + 1, floor, tolerance, out);
-        } else {
-            out.push([b, to]);
+    struct Walk<'a, F> {
+        c: [DVec4; 4],
+        floor: f64,
+        tolerance: f64,
+        at: f64,
+        boundary: &'a mut F,
+    }
+    impl<F: FnMut(f64, f64)> Walk<'_, F> {
+        fn split(&mut self, a: f64, b: f64, depth: u32) {
+            let g8 = gl8(&self.c, a, b);
+            let gap = (gl5(&self.c, a, b) - g8).abs();
+            if gap > PANEL_TOLERANCE * g8.abs() + self.floor && depth < PANEL_DEPTH {
+                let m = 0.5 * (a + b);
+                self.split(a, m, depth + 1);
+                self.split(m, b, depth + 1);
+                return;
+            }
+            let length = if gap <= KEEP_8_NODES * g8.abs() { g8 } else { refine(&self.c, a, b, g8, self.tolerance, 0) };
+            self.at += length;
+            (self.boundary)(b, self.at);
         }
     }
-    out.push([0.0, 0.0]);
-    let q = quarter_lengths(segment);
-    let mut from = 0.0;
-    for (k, &to) in q.iter().enumerate() {
-        split(&c, 0.25 * k as f64, 0.25 * (k + 1) as f64, from, to, 0, floor, tolerance, out);
-        from = to;
+    let scale = hull(segment);
+    let mut w = Walk { c: segment.coefficients(), floor: 1e-13 * scale, tolerance: F64_TOLERANCE * scale / 128.0, at: 0.0, boundary };
+    for k in 0..4 {
+        w.split(0.25 * k as f64, 0.25 * (k + 1) as f64, 0);
     }
 }
 
@@ -213,63 +227,174 @@ impl Inverse {
 /// `(node, weight)`; the middle node is 0.
 pub const F32_NODES: [(f32, f32); 3] = [(0.0, 0.568_888_9), (0.538_469_3, 0.478_628_67), (0.906_179_85, 0.236_926_88)];
 
-/// Newton steps of the f32 evaluator: from the start interpolated within
-/// the target's quarter, the error of each step is about the square of the
-/// last, so 3 reach f32 round-off wherever the speed varies smoothly
-/// within a quarter; bisection bounds the rest.
-pub const F32_ITERATIONS: u32 = 3;
+/// Newton steps of the f32 evaluator at most: from the Hermite start
+/// within the target's panel one or two reach f32 round-off wherever the
+/// speed varies smoothly (the solver stops there, [`CONVERGED`]); next to
+/// a cusp, where Newton's steps leave the bracket, bisections take over,
+/// and 8 bound the error there (tests/sampling_plans.rs).
+pub const F32_ITERATIONS: u32 = 8;
 
-/// `|p'(t)|` in f32, the shader's arithmetic.
-#[inline(always)]
-pub fn speed_f32(c: &[Vec4; 4], t: f32) -> f32 {
-    ((c[3] * (3.0 * t) + c[2] * 2.0) * t + c[1]).length()
-}
+/// A Newton step shorter than this fraction of its panel ends the search:
+/// the error after it is about its square (times the speed's relative
+/// change), below f32 round-off.
+pub const CONVERGED: f32 = 1e-4;
 
-/// The length from `t0` to `t` in f32, by the 5-node rule over `[t0, t]`.
-#[inline(always)]
-pub fn length_f32(c: &[Vec4; 4], t0: f32, t: f32) -> f32 {
-    let half = 0.5 * (t - t0);
-    let mid = t0 + half;
-    let mut sum = F32_NODES[0].1 * speed_f32(c, mid);
-    for &(x, w) in &F32_NODES[1..] {
-        sum += w * (speed_f32(c, mid - half * x) + speed_f32(c, mid + half * x));
+/// Samples solved together by the CPU's f32 evaluator: every step is the
+/// same arithmetic on each lane, which the compiler turns into vectors.
+pub const LANES: usize = 8;
+
+/// The coefficients of `p'(t) = d1 + t·(2·c2 + t·3·c3)` per component, as
+/// the lockstep solver reads them: `[c1, c2, c3]` for x, y, z, w.
+#[derive(Debug, Clone, Copy)]
+struct Derivative([[f32; 3]; 4]);
+
+impl Derivative {
+    fn new(c: &[Vec4; 4]) -> Self {
+        Derivative(std::array::from_fn(|d| [c[1][d], c[2][d], c[3][d]]))
     }
-    half * sum
+
+    /// `|p'(t)|` in each lane, with the shader's `velocity` arithmetic per
+    /// component (`(c3·(3t) + c2·2)·t + c1`) and the squares summed x, y,
+    /// z, w in order.
+    #[inline(always)]
+    fn speed(&self, t: &[f32; LANES]) -> [f32; LANES] {
+        let mut sum = [0.0f32; LANES];
+        for [c1, c2, c3] in self.0 {
+            for l in 0..LANES {
+                let v = (c3 * (3.0 * t[l]) + c2 * 2.0) * t[l] + c1;
+                sum[l] += v * v;
+            }
+        }
+        sum.map(f32::sqrt)
+    }
+
+    /// The length from `t0` to `t` in each lane, by the 5-node rule.
+    #[inline(always)]
+    fn length(&self, t0: &[f32; LANES], t: &[f32; LANES]) -> [f32; LANES] {
+        let half: [f32; LANES] = std::array::from_fn(|l| 0.5 * (t[l] - t0[l]));
+        let mid: [f32; LANES] = std::array::from_fn(|l| t0[l] + half[l]);
+        let centre = self.speed(&mid);
+        let mut sum: [f32; LANES] = std::array::from_fn(|l| F32_NODES[0].1 * centre[l]);
+        for &(x, w) in &F32_NODES[1..] {
+            let left = self.speed(&std::array::from_fn(|l| mid[l] - half[l] * x));
+            let right = self.speed(&std::array::from_fn(|l| mid[l] + half[l] * x));
+            for l in 0..LANES {
+                sum[l] += w * (left[l] + right[l]);
+            }
+        }
+        std::array::from_fn(|l| half[l] * sum[l])
+    }
 }
 
 /// The f32 evaluator's `t` at which the length from 0 is `s`, on a segment
 /// of coefficients `c` with panel boundaries `panels` (from [`panels`],
 /// rounded; at least two). Mirrors `arc_t` in
 /// `shaders/shared/arclength.wgsl` step for step.
-#[inline]
+#[must_use]
 pub fn solve_f32(c: &[Vec4; 4], s: f32, panels: &[[f32; 2]]) -> f32 {
+    let mut t = [0.0];
+    solve_block(c, &[s], panels, &mut t);
+    t[0]
+}
+
+/// [`solve_f32`] for each of `targets` into `out`, [`LANES`] at a time:
+/// the same bits as one at a time (separate multiplies and adds, correctly
+/// rounded square roots and divisions, in vectors or not).
+pub fn solve_block(c: &[Vec4; 4], targets: &[f32], panels: &[[f32; 2]], out: &mut [f32]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx") {
+        // SAFETY: the feature was detected at run time.
+        unsafe { solve_block_avx(c, targets, panels, out) };
+        return;
+    }
+    solve_block_any(c, targets, panels, out);
+}
+
+/// [`solve_block`] compiled for AVX: the lanes become 8-wide vectors.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+unsafe fn solve_block_avx(c: &[Vec4; 4], targets: &[f32], panels: &[[f32; 2]], out: &mut [f32]) {
+    solve_block_any(c, targets, panels, out);
+}
+
+#[inline(always)]
+fn solve_block_any(c: &[Vec4; 4], targets: &[f32], panels: &[[f32; 2]], out: &mut [f32]) {
+    // A row without samples has no panels; a segment of no length has t = 0.
+    if panels.len() < 2 || !(panels[panels.len() - 1][1] > 0.0) {
+        out.fill(0.0);
+        return;
+    }
+    let d = Derivative::new(c);
+    for (s, out) in targets.chunks(LANES).zip(out.chunks_mut(LANES)) {
+        let mut lanes = [0.0f32; LANES];
+        lanes[..s.len()].copy_from_slice(s);
+        let t = solve_lanes(&d, &lanes, panels);
+        out.copy_from_slice(&t[..out.len()]);
+    }
+}
+
+/// One block of [`LANES`] targets (see [`solve_f32`]).
+#[inline(always)]
+fn solve_lanes(d: &Derivative, s: &[f32; LANES], panels: &[[f32; 2]]) -> [f32; LANES] {
     let last = panels.len() - 1;
-    if !(panels[last][1] > 0.0) {
-        return 0.0;
-    }
-    // The last panel whose start is at or before s: [lo, hi] in t.
-    let (mut a, mut b) = (0usize, last - 1);
-    while a < b {
-        let m = (a + b).div_ceil(2);
-        if panels[m][1] <= s {
-            a = m;
-        } else {
-            b = m - 1;
+    let z = [0.0f32; LANES];
+    let (mut t0, mut from, mut lo, mut hi, mut t, mut t1, mut to) = (z, z, z, z, z, z, z);
+    for l in 0..LANES {
+        // The last panel whose start is at or before s.
+        let (mut a, mut b) = (0usize, last - 1);
+        while a < b {
+            let m = (a + b).div_ceil(2);
+            if panels[m][1] <= s[l] {
+                a = m;
+            } else {
+                b = m - 1;
+            }
         }
+        let ([p, q], [r, u]) = (panels[a], panels[a + 1]);
+        (t0[l], from[l], lo[l], hi[l], t1[l], to[l]) = (p, q, p, r, r, u);
     }
-    let ([t0, from], [t1, to]) = (panels[a], panels[a + 1]);
-    let (mut lo, mut hi) = (t0, t1);
-    let mut t = if to > from { t0 + (t1 - t0) * ((s - from) / (to - from)).clamp(0.0, 1.0) } else { t0 };
+    // The start: the cubic Hermite interpolant of t(s) over the panel,
+    // whose slopes dt/ds are 1 / speed at its ends; where a speed is too
+    // small for that (a cusp), the chord.
+    let (v0, v1) = (d.speed(&t0), d.speed(&t1));
+    for l in 0..LANES {
+        let h = to[l] - from[l];
+        let dt = t1[l] - t0[l];
+        let x = if h > 0.0 { ((s[l] - from[l]) / h).clamp(0.0, 1.0) } else { 0.0 };
+        let linear = t0[l] + dt * x;
+        let (m0, m1) = (h / v0[l], h / v1[l]);
+        let hermite = t0[l] * ((1.0 + 2.0 * x) * (1.0 - x) * (1.0 - x)) + m0 * (x * (1.0 - x) * (1.0 - x)) + t1[l] * (x * x * (3.0 - 2.0 * x)) - m1 * (x * x * (1.0 - x));
+        let usable = v0[l] > 0.0 && v1[l] > 0.0 && m0 <= 3.0 * dt && m1 <= 3.0 * dt;
+        t[l] = if usable && hermite >= t0[l] && hermite <= t1[l] { hermite } else { linear };
+    }
+    // A lane stops after a Newton step shorter than CONVERGED of its panel
+    // (the next would be below f32 round-off); the others go on, and a
+    // stopped lane is left as it is, so each lane's t is its own.
+    let mut done = [false; LANES];
     for _ in 0..F32_ITERATIONS {
-        let f = from + length_f32(c, t0, t) - s;
-        if f < 0.0 {
-            lo = t;
-        } else {
-            hi = t;
+        if done.iter().all(|&d| d) {
+            break;
         }
-        let v = speed_f32(c, t);
-        let newton = t - f / v;
-        t = if v > 0.0 && newton >= lo && newton <= hi { newton } else { 0.5 * (lo + hi) };
+        let length = d.length(&t0, &t);
+        let v = d.speed(&t);
+        for l in 0..LANES {
+            if done[l] {
+                continue;
+            }
+            let f = from[l] + length[l] - s[l];
+            if f < 0.0 {
+                lo[l] = t[l];
+            } else {
+                hi[l] = t[l];
+            }
+            let newton = t[l] - f / v[l];
+            if v[l] > 0.0 && newton >= lo[l] && newton <= hi[l] {
+                done[l] = (newton - t[l]).abs() <= CONVERGED * (t1[l] - t0[l]);
+                t[l] = newton;
+            } else {
+                t[l] = 0.5 * (lo[l] + hi[l]);
+            }
+        }
     }
     t
 }

@@ -40,7 +40,14 @@ pub fn param(j: u32, divisor: u32) -> f32 {
 /// f32, then [`crate::arclength::solve_f32`].
 #[inline]
 pub fn arc_t(c: &[Vec4; 4], plan: &GpuPlan, panels: &[[f32; 2]], j: u32) -> f32 {
-    crate::arclength::solve_f32(c, plan.a + j as f32 * plan.b, panels)
+    crate::arclength::solve_f32(c, arc_target(plan, j), panels)
+}
+
+/// The arc length from the segment's start that sample `j` of an
+/// arc-length row aims at, in f32 as the shader computes it.
+#[inline(always)]
+fn arc_target(plan: &GpuPlan, j: u32) -> f32 {
+    plan.a + j as f32 * plan.b
 }
 
 #[inline(always)]
@@ -398,8 +405,9 @@ pub(crate) struct Params {
     divisor: u32,
     /// First `j` of `ts` (0 for the table, the block's start otherwise).
     j0: usize,
-    /// The parameters of the last planned row asked for.
+    /// The parameters of the last planned row asked for, and its targets.
     planned: Vec<f32>,
+    targets: Vec<f32>,
 }
 
 /// The largest parameter table kept per thread (512 KiB).
@@ -407,7 +415,7 @@ const PARAM_TABLE: usize = 1 << 17;
 
 impl Default for Params {
     fn default() -> Self {
-        Params { ts: Vec::new(), divisor: 0, j0: usize::MAX, planned: Vec::new() }
+        Params { ts: Vec::new(), divisor: 0, j0: usize::MAX, planned: Vec::new(), targets: Vec::new() }
     }
 }
 
@@ -437,11 +445,12 @@ impl Params {
         };
         let gpu = plan.gpu(0);
         self.planned.clear();
-        if plan.kind == RowPlan::AT {
-            self.planned.resize(len, gpu.a);
-        } else {
-            let panels = plan.panels_in(panels);
-            self.planned.extend((j0..j0 + len).map(|j| arc_t(c, &gpu, panels, j as u32)));
+        self.planned.resize(len, gpu.a);
+        if plan.kind == RowPlan::ARC {
+            // The targets of `arc_t`, then every t in lockstep (the same bits).
+            self.targets.clear();
+            self.targets.extend((j0..j0 + len).map(|j| arc_target(&gpu, j as u32)));
+            crate::arclength::solve_block(c, &self.targets, plan.panels_in(panels), &mut self.planned);
         }
         &self.planned
     }

@@ -308,8 +308,10 @@ pub struct TableBuilder {
     basis_index: HashMap<u64, u32>,
     /// The last basis looked up: consecutive segments nearly always share one.
     last: Option<(Basis, BasisInfo)>,
-    /// Per-segment scratch of planned curves: panels, lengths and row templates.
+    /// Per-segment scratch of planned curves: panels (segment i's end at
+    /// `panel_ends[i]`), lengths and row templates.
     panels: Vec<[f64; 2]>,
+    panel_ends: Vec<usize>,
     lengths: Vec<f64>,
     templates: Vec<GpuSegment>,
 }
@@ -630,10 +632,16 @@ impl TableBuilder {
                 }
             }
             Plan::ArcLength(_) | Plan::Spacing(_) => {
-                let mut lengths = std::mem::take(&mut self.lengths);
-                lengths.clear();
-                lengths.extend(segments.iter().map(crate::arclength::segment_length));
-                // Summed as `Batch` sums them for the layout (the same count).
+                // Every segment's panels, and its length (its last boundary).
+                let (mut panels, mut ends, mut lengths) = (std::mem::take(&mut self.panels), std::mem::take(&mut self.panel_ends), std::mem::take(&mut self.lengths));
+                (panels.clear(), ends.clear(), lengths.clear());
+                for seg in segments {
+                    crate::arclength::panels(seg, &mut panels);
+                    ends.push(panels.len());
+                    lengths.push(panels.last().map_or(0.0, |b| b[1]));
+                }
+                let panels_of = |i: usize| &panels[if i == 0 { 0 } else { ends[i - 1] }..ends[i]];
+                // Summed as `Batch` sums `segment_length` for the layout (the same count).
                 let length: f64 = lengths.iter().sum();
                 let (step, count) = plan.progression(length);
                 // Sample k of the progression lies in the segment whose
@@ -658,22 +666,20 @@ impl TableBuilder {
                     let end = start + lengths[i];
                     let k1 = if i + 1 == m { count } else { before(end) };
                     // The panels of rows with samples (empty rows need none).
-                    let (first_panel, panels) = if k1 > k0 {
-                        self.panels.clear();
-                        crate::arclength::panels(&segments[i], &mut self.panels);
+                    let (first_panel, count) = if k1 > k0 {
                         let first = self.table.panels.len() as u32;
-                        self.table.panels.extend(self.panels.iter().map(|b| b.map(|x| x as f32)));
-                        (first, self.panels.len() as u32)
+                        self.table.panels.extend(panels_of(i).iter().map(|b| b.map(|x| x as f32)));
+                        (first, panels_of(i).len() as u32)
                     } else {
                         (0, 0)
                     };
-                    let row = RowPlan { kind: RowPlan::ARC, a: k0 as f64 * step - start, b: step, length: lengths[i], first_panel, panels, ..RowPlan::uniform(0) };
+                    let row = RowPlan { kind: RowPlan::ARC, a: k0 as f64 * step - start, b: step, length: lengths[i], first_panel, panels: count, ..RowPlan::uniform(0) };
                     total += self.push_row(&templates[i], i, k1 - k0, row)?;
                     (start, k0) = (end, k1);
                 }
                 // The end of the curve, exactly.
                 total += self.push_row(&templates[m - 1], m - 1, 1, RowPlan { kind: RowPlan::AT, a: 1.0, ..RowPlan::uniform(0) })?;
-                self.lengths = lengths;
+                (self.panels, self.panel_ends, self.lengths) = (panels, ends, lengths);
             }
         }
         Ok(total)

@@ -292,7 +292,7 @@ fn wrong_sizes_and_usages_are_errors_not_panics() {
 /// segment's speed bound: the one `tests/sampling_plans.rs` measures on
 /// the CPU mirror of the same algorithm (the sample lies that far along
 /// the curve from its target, so its position is off by at most that).
-const F32_ARC_K: f64 = 16.0;
+const F32_ARC_K: f64 = 8.0;
 
 /// The largest length of the Bézier control points of `p'` (a bound on
 /// the speed).

@@ -100,12 +100,12 @@ fn the_f64_reference_spaces_samples_to_1e_9() {
 }
 
 /// The f32 evaluator's bound on each sample's arc length, in units of
-/// 2⁻²⁴ times its segment's speed bound ([`speed_bound`]): t itself is an f32, so a sample can only be placed to
-/// about half an ulp of t times the speed, and the target and the
-/// quadrature add a few roundings of the same size: at most 6 units on the
-/// random curves here, and 11.6 next to a cusp, where the panels stop
-/// halving at 1/128 of the segment (docs/math.md#arc-length).
-const F32_ARC_K: f64 = 16.0;
+/// 2⁻²⁴ times its segment's speed bound ([`speed_bound`]): t itself is an
+/// f32, so a sample can only be placed to about half an ulp of t times the
+/// speed, and the target and the quadrature add a few roundings of the
+/// same size. 3.7 units at most on the random curves and the cusps here
+/// (docs/math.md#arc-length); 8 leaves room for other drivers' `length`.
+const F32_ARC_K: f64 = 8.0;
 
 /// The relative spacing error at up to 64 samples per segment: the bound
 /// gives 2 · F32_ARC_K · 2⁻²⁴ · 64 · (speed bound / length), below this

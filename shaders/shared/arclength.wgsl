@@ -3,8 +3,10 @@
 // `solve_f32` in `src/arclength.rs` step for step; needs shared/segment.wgsl and the
 // `panels` binding of eval.wgsl.
 
-// Newton steps (`F32_ITERATIONS`).
-const ARC_ITERATIONS: u32 = 3u;
+// Newton steps at most (`F32_ITERATIONS`), and the step, as a fraction
+// of the panel, that ends the search (`CONVERGED`).
+const ARC_ITERATIONS: u32 = 8u;
+const ARC_CONVERGED: f32 = 1e-4;
 
 // |p'(t)|.
 fn speed(c: Coefficients, t: f32) -> f32 {
@@ -24,12 +26,14 @@ fn length_from(c: Coefficients, t0: f32, t: f32) -> f32 {
 // The t at which the length from 0 is s, on a segment whose `count`
 // panel boundaries (t, length from its start) begin at `panels[first]`
 // (the eval shader's binding): the target's panel by binary search, a
-// start interpolated linearly within it, then Newton steps kept inside the
-// bracket the residuals leave (bisecting when a step would leave it, or
-// where the speed vanishes).
+// start on the cubic Hermite interpolant of t(s) over the panel (slopes
+// 1 / speed; the chord where a speed is too small), then Newton steps kept
+// inside the bracket the residuals leave (bisecting when a step would
+// leave it, or where the speed vanishes), until a step is shorter than
+// ARC_CONVERGED of the panel.
 fn arc_t(c: Coefficients, s: f32, first: u32, count: u32) -> f32 {
     let last = first + count - 1u;
-    if (!(panels[last].y > 0.0)) {
+    if (count < 2u || !(panels[last].y > 0.0)) {
         return 0.0;
     }
     var a = first;
@@ -42,15 +46,26 @@ fn arc_t(c: Coefficients, s: f32, first: u32, count: u32) -> f32 {
             b = m - 1u;
         }
     }
-    let p0 = panels[a];
-    let p1 = panels[a + 1u];
-    let t0 = p0.x;
-    let s0 = p0.y;
+    let t0 = panels[a].x;
+    let s0 = panels[a].y;
+    let t1 = panels[a + 1u].x;
+    let s1 = panels[a + 1u].y;
     var lo = t0;
-    var hi = p1.x;
-    var t = t0;
-    if (p1.y > s0) {
-        t = t0 + (p1.x - t0) * clamp((s - s0) / (p1.y - s0), 0.0, 1.0);
+    var hi = t1;
+    let v0 = speed(c, t0);
+    let v1 = speed(c, t1);
+    let h = s1 - s0;
+    let dt = t1 - t0;
+    var x = 0.0;
+    if (h > 0.0) {
+        x = clamp((s - s0) / h, 0.0, 1.0);
+    }
+    var t = t0 + dt * x;
+    let m0 = h / v0;
+    let m1 = h / v1;
+    let hermite = t0 * ((1.0 + 2.0 * x) * (1.0 - x) * (1.0 - x)) + m0 * (x * (1.0 - x) * (1.0 - x)) + t1 * (x * x * (3.0 - 2.0 * x)) - m1 * (x * x * (1.0 - x));
+    if (v0 > 0.0 && v1 > 0.0 && m0 <= 3.0 * dt && m1 <= 3.0 * dt && hermite >= t0 && hermite <= t1) {
+        t = hermite;
     }
     for (var i = 0u; i < ARC_ITERATIONS; i++) {
         let f = s0 + length_from(c, t0, t) - s;
@@ -62,7 +77,11 @@ fn arc_t(c: Coefficients, s: f32, first: u32, count: u32) -> f32 {
         let v = speed(c, t);
         let newton = t - f / v;
         if (v > 0.0 && newton >= lo && newton <= hi) {
+            let step = abs(newton - t);
             t = newton;
+            if (step <= ARC_CONVERGED * dt) {
+                break;
+            }
         } else {
             t = 0.5 * (lo + hi);
         }

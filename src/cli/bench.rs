@@ -279,6 +279,7 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
         b.evaluation(&format!("latency {total}"), &c, s, false)?;
     }
     let e2e = end_to_end::run(&mut b, a.quick)?;
+    let arc = plans::run(&mut b, a.quick)?;
     let scipy_json = if a.no_scipy { None } else { scipy(sizes, 1_000_000) };
     if let Some(v) = &scipy_json {
         for c in v["construction"].as_array().into_iter().flatten() {
@@ -309,7 +310,7 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
         ratio(format!("{w}: gpu kernel / gpu fill ceiling"), b.rate(w, "gpu kernel (output stays on GPU)"), b.rate(w, "gpu ceiling (fill kernel, same mapping)"), 0.0);
         ratio(format!("{w}: gpu end to end / cpu all threads"), b.rate(w, "gpu end to end (readback)"), b.rate(w, "cpu (all threads)"), 0.0);
     }
-    for (what, num, den, target) in e2e.ratios(&b) {
+    for (what, num, den, target) in e2e.ratios(&b).into_iter().chain(plans::ratios(&b, &arc)) {
         ratio(what, num, den, target);
     }
     for w in [&big, &hair_name] {
@@ -450,7 +451,7 @@ mod end_to_end {
     /// MiB). The peak is the child's `VmHWM`, read every millisecond until
     /// it exits: `getrusage` would count the bench's own pages, which the
     /// child shares between fork and exec.
-    fn timed(args: &[&str]) -> Result<(f64, f64), Failure> {
+    pub(super) fn timed(args: &[&str]) -> Result<(f64, f64), Failure> {
         let exe = std::env::current_exe()?;
         let start = Instant::now();
         let mut child = std::process::Command::new(exe).args(args).stdin(std::process::Stdio::null()).stdout(std::process::Stdio::null()).spawn()?;
@@ -550,5 +551,119 @@ mod end_to_end {
             let prefix = format!("I/O ceiling for .{ext} ");
             b.rows.iter().find(|r| r.workload == self.groom && r.path.starts_with(&prefix)).map(|r| r.path.clone()).unwrap_or_default()
         }
+    }
+}
+
+/// Arc-length sampling of the hair workload beside uniform sampling of the
+/// same strands with the same number of samples per strand: the batch from
+/// flat points, a ready table on the CPU, and on the GPU.
+mod plans {
+    use glam::Vec4;
+    use splajn::batch::{Batch, FlatCurves, Spec, Specs};
+    use splajn::table::SegmentTable;
+    use splajn::{cpu, workload, Plan, Spline};
+
+    use super::{best, Bench};
+    use crate::Failure;
+
+    /// Points per strand and uniform samples per segment.
+    const POINTS: usize = 32;
+    const PER_SEGMENT: u32 = 8;
+
+    pub fn run(b: &mut Bench, quick: bool) -> Result<String, Failure> {
+        let strands = if quick { 10_000 } else { 100_000 };
+        let groom = workload::groom(strands, POINTS);
+        let name = format!("plans hair {strands}x{POINTS}");
+        let samples = (POINTS as u32 - 1) * PER_SEGMENT + 1;
+        let flat: &[f32] = bytemuck::cast_slice(&groom.points);
+        let curves: Vec<splajn::Curve> = groom
+            .strands()
+            .map(|s| splajn::Curve::catmull_rom(&splajn::Points::new(s).expect("finite"), splajn::CardinalEnds::Duplicate).expect("enough points"))
+            .collect();
+        for (label, plan) in [("uniform", Plan::uniform(PER_SEGMENT)?), ("arc length", Plan::arc_length(samples)?)] {
+            let spec = Spec { spline: Spline::CATMULL_ROM, sampling: plan.clone() };
+            let source = FlatCurves::new(flat, 3, &groom.strand_points, Specs::One(&spec))?;
+            let batch = Batch::new(&source)?;
+            let n = batch.layout().samples as usize;
+            let mut out = vec![Vec4::ZERO; n];
+            let t = best(b.reps, || batch.evaluate(&mut out, None).expect("valid"));
+            b.add(&name, &format!("{label}: batch points -> samples (cpu)"), n as u64, t);
+            let plans = vec![plan; curves.len()];
+            let table = SegmentTable::planned(curves.iter().zip(&plans))?;
+            let t = best(b.reps, || cpu::evaluate(&table, &mut out, None).expect("sized"));
+            b.add(&name, &format!("{label}: evaluation alone (ready table, cpu)"), n as u64, t);
+            if let Some(mut gpu) = b.gpu.take() {
+                let mut err = None;
+                let t = best(b.reps, || {
+                    if let Err(e) = gpu.evaluate(&table, &mut out, None) {
+                        err = Some(e);
+                    }
+                });
+                let mut kernel = f64::INFINITY;
+                let buffer = gpu.device().create_buffer(&wgpu::BufferDescriptor { label: Some("splajn bench plans"), size: (n * 16) as u64, usage: wgpu::BufferUsages::STORAGE, mapped_at_creation: false });
+                let tk = best(b.reps, || {
+                    if gpu.evaluate_to_buffers(&table, &buffer, None).is_ok() {
+                        kernel = kernel.min(gpu.last_kernel_seconds().unwrap_or(f64::INFINITY));
+                    }
+                });
+                b.gpu = Some(gpu);
+                if let Some(e) = err {
+                    return Err(Failure(format!("gpu: {e}")));
+                }
+                b.add(&name, &format!("{label}: gpu end to end (ready table, readback)"), n as u64, t);
+                b.add(&name, &format!("{label}: gpu kernel (output stays on GPU)"), n as u64, if kernel.is_finite() { kernel } else { tk });
+            }
+        }
+        command(b, &name, &groom, samples)?;
+        Ok(name)
+    }
+
+    /// The command from a .hair file to .bin, uniform against arc length
+    /// (runs alternating), on the CPU and, with an adapter, the GPU.
+    fn command(b: &mut Bench, name: &str, groom: &splajn::io::hair::HairFile, per_strand: u32) -> Result<(), Failure> {
+        let dir = std::env::temp_dir().join(format!("splajn-bench-plans-{}", std::process::id()));
+        std::fs::create_dir_all(&dir)?;
+        let input = dir.join("groom.hair");
+        groom.write(&mut std::io::BufWriter::new(std::fs::File::create(&input)?))?;
+        let (i, o) = (input.to_string_lossy().into_owned(), dir.join("out.bin").to_string_lossy().into_owned());
+        let total = u64::from(per_strand) * groom.strand_points.len() as u64;
+        let (per, arc) = (PER_SEGMENT.to_string(), per_strand.to_string());
+        let backends: &[&str] = if b.gpu.is_some() { &["cpu", "gpu"] } else { &["cpu"] };
+        let result = (|| -> Result<(), Failure> {
+            for &backend in backends {
+                let cases = [("uniform", ["--samples", per.as_str()]), ("arc length", ["--arc-length", arc.as_str()])];
+                let mut best = [f64::INFINITY; 2];
+                for _ in 0..b.reps.min(3) {
+                    for (c, (_, plan)) in cases.iter().enumerate() {
+                        let (t, _) = super::end_to_end::timed(&["eval", &i, "--kind", "catmull-rom", plan[0], plan[1], "--backend", backend, "-q", "-o", &o])?;
+                        best[c] = best[c].min(t);
+                    }
+                }
+                for (c, (label, _)) in cases.iter().enumerate() {
+                    b.add(name, &format!("{label}: command -> .bin (--backend {backend})"), total, best[c]);
+                }
+            }
+            Ok(())
+        })();
+        let _ = std::fs::remove_dir_all(&dir);
+        result
+    }
+
+    /// The targets: arc length at least 0.3 of uniform's rate.
+    pub fn ratios(b: &Bench, name: &str) -> Vec<(String, Option<f64>, Option<f64>, f64)> {
+        let r = |path: &str| (b.rate(name, &format!("arc length: {path}")), b.rate(name, &format!("uniform: {path}")));
+        let mut out = Vec::new();
+        for (path, target) in [
+            ("batch points -> samples (cpu)", 0.3),
+            ("evaluation alone (ready table, cpu)", 0.0),
+            ("command -> .bin (--backend cpu)", 0.3),
+            ("gpu end to end (ready table, readback)", 0.3),
+            ("gpu kernel (output stays on GPU)", 0.0),
+            ("command -> .bin (--backend gpu)", 0.0),
+        ] {
+            let (arc, uniform) = r(path);
+            out.push((format!("{name}: arc length / uniform, {path}"), arc, uniform, target));
+        }
+        out
     }
 }
