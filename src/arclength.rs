@@ -85,42 +85,87 @@ pub fn segment_length(segment: &Segment) -> f64 {
     length
 }
 
-/// A panel's 5-node rule must agree with the 8-node one to this fraction
-/// of the panel's length (below f32 round-off), or it is halved.
-const PANEL_TOLERANCE: f64 = 2e-8;
+/// A panel is halved until its 5-node rule (the f32 evaluator's) agrees
+/// with its 8-node rule to this fraction of its length: the 5-node rule is
+/// then exact far below f32 round-off on any part of it, and the 8-node
+/// rule, kept as the panel's f64 length, is orders of magnitude closer
+/// still (the f64 reference's spacing stays at 6·10⁻¹² on the random
+/// curves of tests/sampling_plans.rs; at 10⁻¹⁰ it reaches 4·10⁻¹⁰, at
+/// 10⁻⁹ 1.3·10⁻⁹). Hair: 1.5 panels per segment.
+const KEEP_8_NODES: f64 = 1e-11;
 
-/// Where the 5-node rule agrees with the 8-node one to this fraction, the
-/// 8-node rule is kept as the panel's f64 length without refining: its
-/// error is then orders of magnitude below the 5-node rule's (the f64
-/// reference's spacing stays at 6·10⁻¹² on the random curves of
-/// tests/sampling_plans.rs; at 10⁻⁹ it reaches 1.3·10⁻⁹).
-const KEEP_8_NODES: f64 = 1e-10;
-
-/// Halvings of a quarter at most: 32 panels, each 1/128 of the segment.
-const PANEL_DEPTH: u32 = 5;
+/// Halvings of a segment at most: panels of 1/128 of it, at the finest.
+const PANEL_DEPTH: u32 = 7;
 
 /// The most boundaries [`panels`] gives a segment.
-pub const MAX_PANEL_BOUNDARIES: usize = 4 * (1 << PANEL_DEPTH) + 1;
+pub const MAX_PANEL_BOUNDARIES: usize = (1 << PANEL_DEPTH) + 1;
 
 /// The boundaries `(t, length from t = 0)` of `segment`'s panels, from
-/// `(0, 0)` to `(1, segment_length)`, appended to `out`: its quarters,
-/// each halved until the f32 evaluator's 5-node rule agrees with the
-/// 8-node one to [`PANEL_TOLERANCE`] of the panel's length (near a cusp,
-/// where the speed has a kink, that takes the most halvings). A panel's
-/// length is the adaptive f64 integral's, from the 8-node rule (which it
-/// keeps where the 5-node rule already agrees with it to [`KEEP_8_NODES`]).
+/// `(0, 0)` to `(1, segment_length)`, appended to `out`: the segment,
+/// halved until the f32 evaluator's 5-node rule agrees with the 8-node
+/// one to [`KEEP_8_NODES`] of the panel's length (near a cusp, where the
+/// speed has a kink, that takes the most halvings). A panel's length is
+/// the 8-node rule's; past the last halving, the adaptive integral's.
 pub fn panels(segment: &Segment, out: &mut Vec<[f64; 2]>) {
     out.push([0.0, 0.0]);
     walk_panels(segment, &mut |t, s| out.push([t, s]));
 }
 
+/// The 8-node and the 5-node rule over `[a, b]` together: their 13 speeds
+/// computed component by component over all nodes at once, which the
+/// compiler turns into vectors (a third of the panels' cost otherwise).
+#[inline]
+fn rules(c: &[DVec4; 4], a: f64, b: f64) -> (f64, f64) {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx") {
+        // SAFETY: the feature was detected at run time.
+        return unsafe { rules_avx(c, a, b) };
+    }
+    rules_any(c, a, b)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+unsafe fn rules_avx(c: &[DVec4; 4], a: f64, b: f64) -> (f64, f64) {
+    rules_any(c, a, b)
+}
+
+#[inline(always)]
+fn rules_any(c: &[DVec4; 4], a: f64, b: f64) -> (f64, f64) {
+    const N: usize = 16;
+    let (mid, half) = (0.5 * (a + b), 0.5 * (b - a));
+    // Nodes 0..8: the 8-node rule's; 8..13: the 5-node rule's; then padding.
+    let mut x = [0.0f64; N];
+    let mut w = [0.0f64; N];
+    for (k, &(node, weight)) in GL8.iter().enumerate() {
+        (x[2 * k], x[2 * k + 1], w[2 * k], w[2 * k + 1]) = (-node, node, weight, weight);
+    }
+    for (k, &(node, weight)) in F32_NODES.iter().enumerate() {
+        let (node, weight) = (f64::from(node), f64::from(weight));
+        if k == 0 {
+            (x[8], w[8]) = (0.0, weight);
+        } else {
+            (x[7 + 2 * k], x[8 + 2 * k], w[7 + 2 * k], w[8 + 2 * k]) = (-node, node, weight, weight);
+        }
+    }
+    let t: [f64; N] = std::array::from_fn(|i| mid + half * x[i]);
+    let mut sq = [0.0f64; N];
+    for d in 0..4 {
+        let (c1, c2, c3) = (c[1][d], c[2][d], c[3][d]);
+        for i in 0..N {
+            let v = (c3 * (3.0 * t[i]) + c2 * 2.0) * t[i] + c1;
+            sq[i] += v * v;
+        }
+    }
+    let mut sums = [0.0f64; 2];
+    for i in 0..13 {
+        sums[usize::from(i >= 8)] += w[i] * sq[i].sqrt();
+    }
+    (half * sums[0], half * sums[1])
+}
+
 /// Calls `boundary(t, length from 0)` at the end of each panel, in order.
 fn walk_panels(segment: &Segment, boundary: &mut impl FnMut(f64, f64)) {
-    fn gl5(c: &[DVec4; 4], a: f64, b: f64) -> f64 {
-        let (mid, half) = (0.5 * (a + b), 0.5 * (b - a));
-        let [(_, w0), (x1, w1), (x2, w2)] = F32_NODES.map(|(x, w)| (f64::from(x), f64::from(w)));
-        half * (w0 * speed(c, mid) + w1 * (speed(c, mid - half * x1) + speed(c, mid + half * x1)) + w2 * (speed(c, mid - half * x2) + speed(c, mid + half * x2)))
-    }
     struct Walk<'a, F> {
         c: [DVec4; 4],
         floor: f64,
@@ -130,24 +175,22 @@ fn walk_panels(segment: &Segment, boundary: &mut impl FnMut(f64, f64)) {
     }
     impl<F: FnMut(f64, f64)> Walk<'_, F> {
         fn split(&mut self, a: f64, b: f64, depth: u32) {
-            let g8 = gl8(&self.c, a, b);
-            let gap = (gl5(&self.c, a, b) - g8).abs();
-            if gap > PANEL_TOLERANCE * g8.abs() + self.floor && depth < PANEL_DEPTH {
+            let (g8, g5) = rules(&self.c, a, b);
+            let gap = (g5 - g8).abs();
+            if gap > KEEP_8_NODES * g8.abs() + self.floor && depth < PANEL_DEPTH {
                 let m = 0.5 * (a + b);
                 self.split(a, m, depth + 1);
                 self.split(m, b, depth + 1);
                 return;
             }
-            let length = if gap <= KEEP_8_NODES * g8.abs() { g8 } else { refine(&self.c, a, b, g8, self.tolerance, 0) };
+            let length = if gap <= KEEP_8_NODES * g8.abs() + self.floor { g8 } else { refine(&self.c, a, b, g8, self.tolerance, 0) };
             self.at += length;
             (self.boundary)(b, self.at);
         }
     }
     let scale = hull(segment);
     let mut w = Walk { c: segment.coefficients(), floor: 1e-13 * scale, tolerance: F64_TOLERANCE * scale / 128.0, at: 0.0, boundary };
-    for k in 0..4 {
-        w.split(0.25 * k as f64, 0.25 * (k + 1) as f64, 0);
-    }
+    w.split(0.0, 1.0, 0);
 }
 
 /// The chord polygon of the Bézier hull, which bounds the length from above.
