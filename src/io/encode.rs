@@ -190,6 +190,11 @@ fn too_big(what: String) -> io::Error {
 
 const AXES: [&str; 4] = ["x", "y", "z", "w"];
 
+/// Segment indices below this have their uniform `t,u` text cached by the
+/// CSV encoder (hair strands have tens of segments; a long curve's
+/// segments would each be written once).
+const CSV_CACHED_SEGMENTS: usize = 256;
+
 /// CSV: `curve,segment,t,u,x,y[,z[,w]]` and `dx,…` with derivatives; curves
 /// narrower than the widest leave their missing columns empty.
 pub struct Csv<'a> {
@@ -231,20 +236,36 @@ impl Encoder for Csv<'_> {
     fn piece(&self, piece: &Piece<'_>, out: &mut Vec<u8>) {
         let width = max_dim(piece.layout).max(self.columns);
         out.reserve(piece.positions.len() * 48);
-        // The text of `curve,segment,` once per row and of each uniform
-        // `t = j/n` once per divisor: rows repeat them.
-        let (mut prefix, mut ts, mut t_at, mut divisor) = (Vec::new(), Vec::new(), Vec::new(), 0);
+        // The text of `curve,segment,` once per row, and of each uniform
+        // `t = j/n, u = segment + t` once per segment index and divisor:
+        // the strands of a groom repeat them.
+        let (mut prefix, mut divisor) = (Vec::new(), 0);
+        let mut tu: Vec<Option<(Vec<u8>, Vec<usize>)>> = Vec::new();
         piece.for_each_row(|curve, segment, js, param, k0| {
             let uniform = match param {
                 RowParam::Uniform(n) => Some(*n),
                 _ => None,
             };
             if let Some(n) = uniform.filter(|&n| n != divisor) {
-                (divisor, ts, t_at) = (n, Vec::new(), vec![0]);
-                for j in 0..=n {
-                    push_f64(&mut ts, f64::from(j) / f64::from(n));
-                    t_at.push(ts.len());
+                (divisor, tu) = (n, Vec::new());
+            }
+            // Cached where u is segment + t (unit spans from the segment index).
+            let cached = uniform.is_some() && segment < CSV_CACHED_SEGMENTS && piece.span(curve, segment) == 1.0 && piece.u(curve, segment, 0.0) == segment as f64;
+            if cached {
+                if tu.len() <= segment {
+                    tu.resize(segment + 1, None);
                 }
+                tu[segment].get_or_insert_with(|| {
+                    let (mut text, mut at) = (Vec::new(), vec![0]);
+                    for j in 0..=divisor {
+                        let t = f64::from(j) / f64::from(divisor);
+                        push_f64(&mut text, t);
+                        text.push(b',');
+                        push_f64(&mut text, piece.u(curve, segment, t));
+                        at.push(text.len());
+                    }
+                    (text, at)
+                });
             }
             prefix.clear();
             push_uint(&mut prefix, (self.first_curve + curve) as u64);
@@ -258,12 +279,14 @@ impl Encoder for Csv<'_> {
             for (k, j) in (k0..).zip(js.start..js.end) {
                 let t = param.t(j);
                 out.extend_from_slice(&prefix);
-                match uniform {
-                    Some(_) => out.extend_from_slice(&ts[t_at[j as usize]..t_at[j as usize + 1]]),
-                    None => push_f64(out, t),
+                match tu.get(segment).and_then(Option::as_ref).filter(|_| cached) {
+                    Some((text, at)) => out.extend_from_slice(&text[at[j as usize]..at[j as usize + 1]]),
+                    None => {
+                        push_f64(out, t);
+                        out.push(b',');
+                        push_f64(out, piece.u(curve, segment, t));
+                    }
                 }
-                out.push(b',');
-                push_f64(out, piece.u(curve, segment, t));
                 match exact {
                     None => {
                         fields(out, piece.positions[k].to_array(), dim, width);
