@@ -206,18 +206,21 @@ pub fn length_between(segment: &Segment, t0: f64, t1: f64) -> f64 {
     integrate(&segment.coefficients(), t0, t1, F64_TOLERANCE * hull(segment))
 }
 
+/// Anchors of the f64 inverse: the lengths at `t = k/8`.
+const ANCHORS: usize = 8;
+
 /// The f64 inverse of a segment's arc length: the `t` at which the length
-/// from `t = 0` reaches a target, for targets asked in increasing order
-/// (each search starts from the previous answer, so a row of samples
-/// costs one pass over the segment).
+/// from `t = 0` reaches a target. Each search starts from the anchor
+/// (`t = k/8`, its length computed once) at or before the target, so the
+/// answer depends on the target alone, not on the searches before it: a
+/// row split across chunks gives the same bits as whole.
 #[derive(Debug, Clone)]
 pub struct Inverse {
     c: [DVec4; 4],
     length: f64,
     tolerance: f64,
-    /// The last answer and the length up to it.
-    t: f64,
-    s: f64,
+    /// The lengths from 0 to `t = k/8`, `k = 0 … 8`.
+    anchors: [f64; ANCHORS + 1],
 }
 
 impl Inverse {
@@ -225,22 +228,31 @@ impl Inverse {
     /// [`segment_length`]).
     #[must_use]
     pub fn new(segment: &Segment, length: f64) -> Self {
-        Inverse { c: segment.coefficients(), length, tolerance: F64_TOLERANCE * length, t: 0.0, s: 0.0 }
+        let c = segment.coefficients();
+        let tolerance = F64_TOLERANCE * length;
+        let mut anchors = [0.0; ANCHORS + 1];
+        for k in 0..ANCHORS {
+            let step = 1.0 / ANCHORS as f64;
+            anchors[k + 1] = anchors[k] + integrate(&c, k as f64 * step, (k + 1) as f64 * step, tolerance / ANCHORS as f64);
+        }
+        Inverse { c, length, tolerance, anchors }
     }
 
     /// The `t ∈ [0, 1]` at which the length from 0 is `s` (clamped to the
     /// segment): Newton's method inside a bracket, to about 10⁻¹³ of the
     /// segment's length.
-    pub fn t_at(&mut self, s: f64) -> f64 {
+    #[must_use]
+    pub fn t_at(&self, s: f64) -> f64 {
         if !(self.length > 0.0) || s <= 0.0 {
             return 0.0;
         }
         if s >= self.length {
             return 1.0;
         }
-        // Start from the last answer when the target is beyond it.
-        let (mut lo, mut hi) = if s >= self.s { (self.t, 1.0) } else { (0.0, self.t) };
-        let (mut t, mut at) = if s >= self.s { (self.t, self.s) } else { (0.0, 0.0) };
+        let k = self.anchors[1..ANCHORS].partition_point(|&a| a <= s);
+        let step = 1.0 / ANCHORS as f64;
+        let (mut lo, mut hi) = (k as f64 * step, (k + 1) as f64 * step);
+        let (mut t, mut at) = (lo, self.anchors[k]);
         let stop = 1e-13 * self.length;
         for _ in 0..100 {
             let f = at - s;
@@ -261,7 +273,6 @@ impl Inverse {
                 break;
             }
         }
-        (self.t, self.s) = (t, at);
         t
     }
 }
@@ -455,7 +466,7 @@ mod tests {
     fn a_straight_segment_has_the_length_of_its_chord() {
         let s = line(V::new(1.0, 2.0, 3.0, 0.0), V::new(4.0, 6.0, 3.0, 0.0));
         assert!((segment_length(&s) - 5.0).abs() < 1e-14);
-        let mut inv = Inverse::new(&s, 5.0);
+        let inv = Inverse::new(&s, 5.0);
         for k in 0..=10 {
             let t = inv.t_at(0.5 * k as f64);
             assert!((t - 0.1 * k as f64).abs() < 1e-13, "{k}: {t}");
@@ -479,7 +490,7 @@ mod tests {
         let s = Segment::hermite(V::ZERO, V::X, V::new(1.0, 1.0, 0.0, 0.0), V::new(1.0, -1.0, 0.0, 0.0));
         let c = s.coefficients();
         let l = segment_length(&s);
-        let mut inv = Inverse::new(&s, l);
+        let inv = Inverse::new(&s, l);
         for k in 1..20 {
             let target = l * k as f64 / 20.0;
             let t = inv.t_at(target);
@@ -497,7 +508,7 @@ mod tests {
         panels(&s, &mut p);
         let p32: Vec<[f32; 2]> = p.iter().map(|b| b.map(|x| x as f32)).collect();
         assert_eq!(p.last().unwrap()[1], l, "the panels end at the segment's length");
-        let mut inv = Inverse::new(&s, l);
+        let inv = Inverse::new(&s, l);
         for k in 0..=16 {
             let target = l * k as f64 / 16.0;
             let t32 = solve_f32(&c32, target as f32, &p32);

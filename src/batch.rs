@@ -308,6 +308,9 @@ pub struct Piece<'a> {
     pub positions: &'a [Vec4],
     /// First derivatives (in `t`), when asked for.
     pub velocities: Option<&'a [Vec4]>,
+    /// Second derivatives (in `t`), when asked for
+    /// ([`StreamOptions::second_derivatives`]).
+    pub accelerations: Option<&'a [Vec4]>,
 }
 
 /// Rows of a chunk's table.
@@ -417,7 +420,7 @@ impl<'a> Piece<'a> {
             let range = &r.table.curves[c - r.first_curve];
             Rows { table: r.table, range: range.first_row..range.first_row + range.rows, first_curve: r.first_curve, part: None }
         });
-        Piece { curves: c..c + 1, first_sample: l.first_sample, rows, positions: span(self.positions), velocities: self.velocities.map(span), ..self.clone() }
+        Piece { curves: c..c + 1, first_sample: l.first_sample, rows, positions: span(self.positions), velocities: self.velocities.map(span), accelerations: self.accelerations.map(span), ..self.clone() }
     }
 
     /// Every row of the piece in order: `(curve, segment, samples j, the
@@ -512,6 +515,9 @@ pub struct StreamOptions {
     pub evaluate: bool,
     /// Also first derivatives.
     pub derivatives: bool,
+    /// Also second derivatives: computed on the CPU from the chunk's rows
+    /// at the evaluators' f32 `t`, whatever the engine.
+    pub second_derivatives: bool,
     /// Passes over each long curve's pieces (see [`Piece::section`]).
     pub sections: usize,
     /// Target samples per chunk.
@@ -525,7 +531,7 @@ pub struct StreamOptions {
 
 impl StreamOptions {
     /// Evaluated positions, one section, [`CHUNK_SAMPLES`] per chunk.
-    pub const DEFAULT: StreamOptions = StreamOptions { evaluate: true, derivatives: false, sections: 1, chunk_samples: CHUNK_SAMPLES, segments: false, spans: false };
+    pub const DEFAULT: StreamOptions = StreamOptions { evaluate: true, derivatives: false, second_derivatives: false, sections: 1, chunk_samples: CHUNK_SAMPLES, segments: false, spans: false };
 }
 
 impl Default for StreamOptions {
@@ -575,6 +581,7 @@ struct Scratch {
     builder: TableBuilder,
     positions: Vec<Vec4>,
     velocities: Vec<Vec4>,
+    accelerations: Vec<Vec4>,
 }
 
 impl Scratch {
@@ -603,6 +610,7 @@ impl Pool {
             builder: TableBuilder::default(),
             positions: Vec::new(),
             velocities: Vec::new(),
+            accelerations: Vec::new(),
         })
     }
     fn put(&self, mut s: Scratch) {
@@ -1098,13 +1106,13 @@ impl Batch<'_> {
             Task::Rows { curve, section, first, last, first_sample, .. } => (*curve..*curve + 1, false, *section, *first, *last, *first_sample),
         };
         if !options.evaluate && !options.segments && !options.spans && whole && !layout.planned {
-            return map(&Piece { layout, curves, whole, section, first, last, first_sample, rows: None, segments: None, spans: None, knots: None, positions: &[], velocities: None }).map_err(StreamError::Sink);
+            return map(&Piece { layout, curves, whole, section, first, last, first_sample, rows: None, segments: None, spans: None, knots: None, positions: &[], velocities: None, accelerations: None }).map_err(StreamError::Sink);
         }
         if let Task::Curves(r) = task {
             (s.keep_segments, s.keep_spans) = (options.segments, options.spans);
             self.build(r.clone(), s)?;
         }
-        let Scratch { builder, segments, spans, knots, positions, velocities, .. } = s;
+        let Scratch { builder, segments, spans, knots, positions, velocities, accelerations, .. } = s;
         let (table, segments, spans, knots, rows, part): (&SegmentTable, &[Segment], &[f64], &[f64], Range<usize>, Option<Range<u32>>) = match task {
             Task::Curves(_) => (&builder.table, segments, spans, knots, 0..builder.table.segments.len(), None),
             Task::Rows { table, rows, part, .. } => (&table.table, &table.segments, &table.spans, &table.knots, rows.clone(), part.clone()),
@@ -1128,13 +1136,21 @@ impl Batch<'_> {
                 None => evaluate_rows::<E>(engine, table, rows.clone(), &mut positions[..n], vel.as_deref_mut())?,
             }
         }
+        let mut acc = None;
+        if options.evaluate && options.second_derivatives {
+            if accelerations.len() < n {
+                accelerations.resize(n, Vec4::ZERO);
+            }
+            cpu::accelerations(table, rows.clone(), part.clone(), &mut accelerations[..n])?;
+            acc = Some(&accelerations[..n]);
+        }
         let positions = if options.evaluate { &positions[..n] } else { &[][..] };
         let first_curve = match task {
             Task::Curves(r) => r.start,
             Task::Rows { curve, .. } => *curve,
         };
         let rows = Some(Rows { table, range: rows, first_curve, part });
-        map(&Piece { layout, curves, whole, section, first, last, first_sample, rows, segments, spans, knots, positions, velocities: vel.map(|v| &*v) }).map_err(StreamError::Sink)
+        map(&Piece { layout, curves, whole, section, first, last, first_sample, rows, segments, spans, knots, positions, velocities: vel.map(|v| &*v), accelerations: acc }).map_err(StreamError::Sink)
     }
 }
 
@@ -1289,7 +1305,7 @@ mod tests {
         let batch = Batch::new(&source).unwrap();
         for chunk in [1, 7, 100, 1000, CHUNK_SAMPLES] {
             for sections in [1, 2] {
-                let options = StreamOptions { evaluate: true, derivatives: true, sections, chunk_samples: chunk, segments: false, spans: false };
+                let options = StreamOptions { evaluate: true, derivatives: true, second_derivatives: false, sections, chunk_samples: chunk, segments: false, spans: false };
                 let mut got: Vec<Vec<(u64, Vec4, Vec4)>> = vec![Vec::new(); sections];
                 let mut whole = 0;
                 batch

@@ -60,6 +60,39 @@ fn velocity(c: &[Vec4; 4], t: f32) -> Vec4 {
     (c[3] * (3.0 * t) + c[2] * 2.0) * t + c[1]
 }
 
+/// The second derivative in `t` (the shader has no twin: second
+/// derivatives are computed here from the rows for every engine).
+#[inline(always)]
+fn acceleration(c: &[Vec4; 4], t: f32) -> Vec4 {
+    c[3] * (6.0 * t) + c[2] * 2.0
+}
+
+/// Second derivatives (in `t`) of the samples of `rows` of `table` (of
+/// samples `part` of its one row, if given) into `out`, back to back, at
+/// the evaluators' f32 `t` (the same parameters as the positions).
+pub fn accelerations(table: &SegmentTable, rows: std::ops::Range<usize>, part: Option<std::ops::Range<u32>>, out: &mut [Vec4]) -> Result<()> {
+    let samples: usize = match &part {
+        Some(js) => js.len(),
+        None => table.segments[rows.clone()].iter().map(|r| r.count as usize).sum(),
+    };
+    check_len(samples, out.len())?;
+    let kernel = simd::Kernel::detect();
+    PARAMS.with_borrow_mut(|params| {
+        let mut k = 0;
+        for r in rows {
+            let row = &table.segments[r];
+            let js = part.clone().unwrap_or(0..row.count);
+            let c = coefficients(row, &table.bases[row.basis as usize]);
+            let ts = params.row(kernel, row, table.plans.get(r), &table.panels, &c, js.start as usize, js.len());
+            for (o, &t) in out[k..k + ts.len()].iter_mut().zip(ts) {
+                *o = acceleration(&c, t);
+            }
+            k += ts.len();
+        }
+    });
+    Ok(())
+}
+
 /// Stores `v` at `dst` bypassing the cache where the target allows.
 #[inline(always)]
 fn store(dst: &mut Vec4, v: Vec4) {

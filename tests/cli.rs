@@ -651,3 +651,79 @@ fn hair_input_takes_arc_length_and_spacing() {
     let e = fails(&groom, &["--arc-length", "4", "--spacing", "1"]);
     assert!(e.contains("cannot be used with"), "{e}");
 }
+
+/// `--derivatives 2`: second derivatives in u (over the span squared) in
+/// csv, json and bin, the f64 reference's to 1e-12 and the f32 samples'
+/// within 32 units of 2⁻²⁴ times the size of their terms (`6|c₃| + 2|c₂|`,
+/// the coefficients rounded once to f32, as for positions in tests/gpu.rs).
+#[test]
+fn second_derivatives_are_in_u_in_csv_json_and_bin() {
+    let text = r#"{"curves": [
+  {"kind": "catmull-rom", "samples_per_segment": 4, "points": [[0, 0], [1, 2], [3, 1], [4, 3]]},
+  {"kind": "hermite", "samples_per_segment": 3, "knots": [0, 1, 3], "points": [[0, 0, 0], [1, 1, 1], [2, 0, 1]]},
+  {"kind": "catmull-rom", "sampling": {"arc_length": 7}, "points": [[0, 0], [1, 2], [3, 1]]}
+]}"#;
+    let input = write("second.json", text);
+    let i = input.to_str().unwrap();
+    let spec = splajn::io::spec::parse(text).unwrap();
+    let curves: Vec<splajn::Curve> = spec.curves.iter().enumerate().map(|(k, c)| c.build(k).unwrap()).collect();
+    let spans = [vec![1.0; 3], vec![1.0, 2.0], vec![1.0; 2]];
+    // f64: every format against Segment::acceleration / span².
+    let csv = ok(&splajn(&["eval", i, "--precision", "f64", "--derivatives", "2", "-q"]));
+    assert!(csv.starts_with("curve,segment,t,u,x,y,z,dx,dy,dz,ddx,ddy,ddz\n"), "{}", csv.lines().next().unwrap());
+    let mut rows = 0;
+    for line in csv.lines().skip(1) {
+        let f: Vec<f64> = line.split(',').map(|x| if x.is_empty() { 0.0 } else { x.parse().unwrap() }).collect();
+        let (c, segment, t) = (f[0] as usize, f[1] as usize, f[2]);
+        let want = curves[c].segments()[segment].acceleration(t) / (spans[c][segment] * spans[c][segment]);
+        for d in 0..curves[c].dim() {
+            assert!((f[10 + d] - want[d]).abs() < 1e-12, "curve {c}: {} vs {}", f[10 + d], want[d]);
+        }
+        rows += 1;
+    }
+    assert_eq!(rows, 13 + 7 + 7);
+    let json: serde_json::Value = serde_json::from_str(&ok(&splajn(&["eval", i, "--precision", "f64", "--derivatives", "2", "--format", "json", "-q"]))).unwrap();
+    for (c, curve) in json["curves"].as_array().unwrap().iter().enumerate() {
+        let second = curve["second_derivatives"].as_array().unwrap();
+        assert_eq!(second.len(), curve["positions"].as_array().unwrap().len());
+        for (k, v) in second.iter().enumerate() {
+            let (segment, t) = (curve["segment"][k].as_u64().unwrap() as usize, curve["t"][k].as_f64().unwrap());
+            let want = curves[c].segments()[segment].acceleration(t) / (spans[c][segment] * spans[c][segment]);
+            for d in 0..curves[c].dim() {
+                assert!((v[d].as_f64().unwrap() - want[d]).abs() < 1e-12);
+            }
+        }
+    }
+    // f32 bin: flag bit 3, the block after the derivatives.
+    let bin = tmp("second.bin");
+    ok(&splajn(&["eval", i, "--derivatives", "2", "-q", "-o", bin.to_str().unwrap()]));
+    let bytes = std::fs::read(&bin).unwrap();
+    let word = |k: usize| u32::from_le_bytes(bytes[4 * k..4 * k + 4].try_into().unwrap()) as usize;
+    assert_eq!(word(3), 1 | 8, "flags: derivatives and second derivatives");
+    let json: serde_json::Value = serde_json::from_str(&ok(&splajn(&["eval", i, "--derivatives", "2", "--format", "json", "-q"]))).unwrap();
+    let mut at = 16 + 8 * word(2);
+    for (c, curve) in curves.iter().enumerate() {
+        let (dim, n) = (word(4 + 2 * c), word(5 + 2 * c));
+        at += 2 * 4 * dim * n;
+        let j = &json["curves"][c];
+        for k in 0..n {
+            let (segment, t) = (j["segment"][k].as_u64().unwrap() as usize, j["t"][k].as_f64().unwrap());
+            let seg = &curve.segments()[segment];
+            let co = seg.coefficients();
+            let span2 = spans[c][segment] * spans[c][segment];
+            let want = seg.acceleration(t) / span2;
+            let tol = 32.0 / (1u64 << 24) as f64 * (6.0 * co[3].abs().max_element() + 2.0 * co[2].abs().max_element()) / span2;
+            for d in 0..dim {
+                let got = f64::from(f32::from_le_bytes(bytes[at..at + 4].try_into().unwrap()));
+                assert!((got - want[d]).abs() <= tol, "curve {c} sample {k}: {got} vs {}", want[d]);
+                assert_eq!(got as f32, j["second_derivatives"][k][d].as_f64().unwrap() as f32, "bin and json agree");
+                at += 4;
+            }
+        }
+    }
+    assert_eq!(at, bytes.len());
+    let e = fails(&input, &["--derivatives", "2", "--format", "ply"]);
+    assert!(e.contains("--derivatives 2 writes csv, json or bin"), "{e}");
+    let e = fails(&input, &["--derivatives", "3"]);
+    assert!(e.contains("3 is not in 1..=2"), "{e}");
+}

@@ -37,9 +37,9 @@ fn strands() -> (Vec<f32>, Vec<u32>, Vec<Spec>) {
 fn encoders<'a>(hair: &'a HairFile) -> Vec<(String, Box<dyn Encoder + 'a>, bool)> {
     let mut v: Vec<(String, Box<dyn Encoder>, bool)> = Vec::new();
     for d in [false, true] {
-        v.push((format!("csv {d}"), Box::new(encode::Csv { derivatives: d, widths: None, first_curve: 0, columns: 0, precision: Precision::F32 }), d));
-        v.push((format!("json {d}"), Box::new(encode::Json { derivatives: d, widths: None, precision: Precision::F32 }), d));
-        v.push((format!("bin {d}"), Box::new(encode::Bin { derivatives: d, widths: None, precision: Precision::F32 }), d));
+        v.push((format!("csv {d}"), Box::new(encode::Csv { derivatives: d, second_derivatives: false, widths: None, first_curve: 0, columns: 0, precision: Precision::F32 }), d));
+        v.push((format!("json {d}"), Box::new(encode::Json { derivatives: d, second_derivatives: false, widths: None, precision: Precision::F32 }), d));
+        v.push((format!("bin {d}"), Box::new(encode::Bin { derivatives: d, second_derivatives: false, widths: None, precision: Precision::F32 }), d));
     }
     v.push(("ply".into(), Box::new(encode::Ply { ascii: false, widths: None }), false));
     v.push(("ply ascii".into(), Box::new(encode::Ply { ascii: true, widths: None }), false));
@@ -49,9 +49,9 @@ fn encoders<'a>(hair: &'a HairFile) -> Vec<(String, Box<dyn Encoder + 'a>, bool)
     let widths: &'a dyn Widths = Box::leak(Box::new(encode::Hair::new(Some(hair), (0, false))));
     v.push(("usda".into(), Box::new(encode::Usda::new(UsdCurves::Linear, Some(widths))), false));
     for d in [false, true] {
-        v.push((format!("csv widths {d}"), Box::new(encode::Csv { derivatives: d, widths: Some(widths), first_curve: 0, columns: 0, precision: Precision::F32 }), d));
-        v.push((format!("json widths {d}"), Box::new(encode::Json { derivatives: d, widths: Some(widths), precision: Precision::F32 }), d));
-        v.push((format!("bin widths {d}"), Box::new(encode::Bin { derivatives: d, widths: Some(widths), precision: Precision::F32 }), d));
+        v.push((format!("csv widths {d}"), Box::new(encode::Csv { derivatives: d, second_derivatives: false, widths: Some(widths), first_curve: 0, columns: 0, precision: Precision::F32 }), d));
+        v.push((format!("json widths {d}"), Box::new(encode::Json { derivatives: d, second_derivatives: false, widths: Some(widths), precision: Precision::F32 }), d));
+        v.push((format!("bin widths {d}"), Box::new(encode::Bin { derivatives: d, second_derivatives: false, widths: Some(widths), precision: Precision::F32 }), d));
     }
     v.push(("ply widths".into(), Box::new(encode::Ply { ascii: false, widths: Some(widths) }), false));
     v.push(("ply ascii widths".into(), Box::new(encode::Ply { ascii: true, widths: Some(widths) }), false));
@@ -62,16 +62,16 @@ fn encoders<'a>(hair: &'a HairFile) -> Vec<(String, Box<dyn Encoder + 'a>, bool)
 fn segment_encoders<'a>(hair: &'a HairFile) -> Vec<(String, Box<dyn Encoder + 'a>, bool)> {
     let mut v: Vec<(String, Box<dyn Encoder>, bool)> = Vec::new();
     for d in [false, true] {
-        v.push((format!("csv f64 {d}"), Box::new(encode::Csv { derivatives: d, widths: None, first_curve: 0, columns: 0, precision: Precision::F64 }), d));
-        v.push((format!("json f64 {d}"), Box::new(encode::Json { derivatives: d, widths: None, precision: Precision::F64 }), d));
-        v.push((format!("bin f64 {d}"), Box::new(encode::Bin { derivatives: d, widths: None, precision: Precision::F64 }), d));
+        v.push((format!("csv f64 {d}"), Box::new(encode::Csv { derivatives: d, second_derivatives: false, widths: None, first_curve: 0, columns: 0, precision: Precision::F64 }), d));
+        v.push((format!("json f64 {d}"), Box::new(encode::Json { derivatives: d, second_derivatives: false, widths: None, precision: Precision::F64 }), d));
+        v.push((format!("bin f64 {d}"), Box::new(encode::Bin { derivatives: d, second_derivatives: false, widths: None, precision: Precision::F64 }), d));
     }
     let widths: &'a dyn Widths = Box::leak(Box::new(encode::Hair::new(Some(hair), (0, false))));
     for curves in [UsdCurves::Bezier, UsdCurves::CatmullRom] {
         v.push((format!("usda {curves:?}"), Box::new(encode::Usda::new(curves, Some(widths))), false));
     }
-    v.push(("bin f64 widths".into(), Box::new(encode::Bin { derivatives: true, widths: Some(widths), precision: Precision::F64 }), true));
-    v.push(("csv f64 widths".into(), Box::new(encode::Csv { derivatives: false, widths: Some(widths), first_curve: 0, columns: 0, precision: Precision::F64 }), false));
+    v.push(("bin f64 widths".into(), Box::new(encode::Bin { derivatives: true, second_derivatives: false, widths: Some(widths), precision: Precision::F64 }), true));
+    v.push(("csv f64 widths".into(), Box::new(encode::Csv { derivatives: false, second_derivatives: false, widths: Some(widths), first_curve: 0, columns: 0, precision: Precision::F64 }), false));
     v
 }
 
@@ -119,7 +119,7 @@ fn every_format_streams_the_same_bytes_as_the_whole_batch() {
         let mut whole = Vec::new();
         tess.write(encoder.as_ref(), &mut whole).unwrap();
         for chunk in [1, 7, 100, CHUNK_SAMPLES, usize::MAX] {
-            let options = StreamOptions { evaluate: true, derivatives: d, sections: 1, chunk_samples: chunk, segments: false, spans: false };
+            let options = StreamOptions { evaluate: true, derivatives: d, second_derivatives: false, sections: 1, chunk_samples: chunk, segments: false, spans: false };
             let mut streamed = Vec::new();
             encode::write(&batch, &Engine::Cpu, encoder.as_ref(), options, &mut streamed, &mut |_| {}).unwrap();
             assert!(streamed == whole, "{name}, chunks of {chunk}: {} bytes streamed, {} whole", streamed.len(), whole.len());
@@ -136,7 +136,7 @@ fn every_format_streams_the_same_bytes_as_the_whole_batch() {
 
 /// The bytes of `batch` through `encoder` in chunks of `chunk` samples.
 fn streamed(batch: &Batch<'_>, encoder: &dyn Encoder, derivatives: bool, chunk: usize) -> Vec<u8> {
-    let options = StreamOptions { evaluate: true, derivatives, sections: 1, chunk_samples: chunk, segments: false, spans: false };
+    let options = StreamOptions { evaluate: true, derivatives, second_derivatives: false, sections: 1, chunk_samples: chunk, segments: false, spans: false };
     let mut out = Vec::new();
     encode::write(batch, &Engine::Cpu, encoder, options, &mut out, &mut |_| {}).unwrap();
     out
@@ -210,7 +210,7 @@ fn streamed_json_parses_and_holds_the_samples() {
     batch.evaluate(&mut pos, None).unwrap();
     let mut out = Vec::new();
     let options = StreamOptions { chunk_samples: 50, ..StreamOptions::DEFAULT };
-    encode::write(&batch, &Engine::Cpu, &encode::Json { derivatives: false, widths: None, precision: Precision::F32 }, options, &mut out, &mut |_| {}).unwrap();
+    encode::write(&batch, &Engine::Cpu, &encode::Json { derivatives: false, second_derivatives: false, widths: None, precision: Precision::F32 }, options, &mut out, &mut |_| {}).unwrap();
     let v: serde_json::Value = serde_json::from_slice(&out).unwrap();
     let got: Vec<f32> = v["curves"].as_array().unwrap().iter().flat_map(|c| c["positions"].as_array().unwrap().iter().flat_map(|p| p.as_array().unwrap().iter().map(|x| x.as_f64().unwrap() as f32).collect::<Vec<_>>())).collect();
     let want: Vec<f32> = pos.iter().flat_map(|p| p.to_array()[..3].to_vec()).collect();
@@ -262,6 +262,38 @@ fn keep_going_leaves_invalid_curves_out_in_place() {
             let text = String::from_utf8(whole).unwrap();
             assert!(text.contains("points = [\n        ("), "no comma before the first point");
             assert_eq!(text.matches("\n        (").count(), keep.len(), "one line per written curve");
+        }
+    }
+}
+
+/// Every sampling plan, with first and second derivatives, streams the
+/// same bytes at every chunk size: rows of `at` samples, arc-length rows
+/// split into parts, and zero-sample rows crossing chunk boundaries.
+#[test]
+fn sampling_plans_stream_the_same_bytes_at_every_chunk_size() {
+    let (flat, counts, _) = strands();
+    let plans = [Plan::arc_length(40).unwrap(), Plan::spacing(0.3).unwrap(), Plan::at(vec![2.5, 0.0, 1.0, 1.75]).unwrap(), Plan::uniform(3).unwrap(), Plan::arc_length(2).unwrap()];
+    let specs: Vec<Spec> = (0..counts.len()).map(|i| Spec { spline: Spline::CATMULL_ROM, sampling: plans[i % plans.len()].clone() }).collect();
+    let source = FlatCurves::new(&flat, 3, &counts, Specs::PerCurve(&specs)).unwrap();
+    let batch = Batch::new(&source).unwrap();
+    let encoders: Vec<(&str, Box<dyn Encoder>)> = vec![
+        ("csv", Box::new(encode::Csv { derivatives: true, second_derivatives: true, widths: None, first_curve: 0, columns: 0, precision: Precision::F32 })),
+        ("json", Box::new(encode::Json { derivatives: true, second_derivatives: true, widths: None, precision: Precision::F32 })),
+        ("bin", Box::new(encode::Bin { derivatives: true, second_derivatives: true, widths: None, precision: Precision::F32 })),
+        ("csv f64", Box::new(encode::Csv { derivatives: true, second_derivatives: true, widths: None, first_curve: 0, columns: 0, precision: Precision::F64 })),
+        ("usda", Box::new(encode::Usda::new(UsdCurves::Linear, None))),
+    ];
+    for (name, encoder) in &encoders {
+        let mut first: Option<Vec<u8>> = None;
+        for chunk in [1, 7, 100, CHUNK_SAMPLES, usize::MAX] {
+            let needs = encoder.needs();
+            let options = StreamOptions { evaluate: needs.evaluate, derivatives: true, second_derivatives: needs.evaluate, sections: 1, chunk_samples: chunk, segments: needs.segments, spans: needs.spans };
+            let mut out = Vec::new();
+            encode::write(&batch, &Engine::Cpu, encoder.as_ref(), options, &mut out, &mut |_| {}).unwrap();
+            match &first {
+                None => first = Some(out),
+                Some(f) => assert!(f == &out, "{name}, chunks of {chunk}: {} bytes, {} at chunks of 1", out.len(), f.len()),
+            }
         }
     }
 }

@@ -45,7 +45,7 @@ KINDS = ("hermite", "hermite-local", "cardinal", "catmull-rom", "kochanek-bartel
 
 #: The JSON contract's fields that :func:`tessellate` takes as keywords
 #: (one value for every curve of the call).
-SPEC_FIELDS = ("start", "end", "periodic", "closed", "r0", "r1", "tension", "bias", "continuity", "ends")
+SPEC_FIELDS = ("start", "end", "periodic", "closed", "r0", "r1", "tension", "bias", "continuity", "ends", "parametrization", "knots", "sampling")
 
 _BACKENDS = ("auto", "cpu", "gpu")
 
@@ -148,7 +148,9 @@ def tessellate(
             for every curve: ``tension=0.5``, ``ends="relaxed"``,
             ``start="not-a-knot"``, ``end={"clamped": [1, 0, 0]}``,
             ``periodic="cyclic"``, ``closed=True``, ``bias``, ``continuity``,
-            ``r0``/``r1`` (hermite-local). ``tension``, ``bias`` and
+            ``r0``/``r1`` (hermite-local), ``parametrization="centripetal"``,
+            ``sampling={"arc_length": 32}`` (a sampling plan, which then
+            replaces ``samples_per_segment``). ``tension``, ``bias`` and
             ``continuity`` may also be arrays of N values, one per point
             (kochanek-bartels: per-point parameters).
 
@@ -306,7 +308,8 @@ def read_bin(data: Union[bytes, "os.PathLike[str]", str]) -> list:
     """Parses the ``bin`` output of ``splajn eval --format bin`` (layout in
     ``src/io/encode.rs``): a path or the bytes. Returns one dict per curve,
     ``{"positions": (s, D) float32}`` plus ``"derivatives"`` when the file
-    has them, ``"widths"`` (s,) when it has widths (``--widths``, flag
+    has them, ``"second_derivatives"`` with ``--derivatives 2`` (flag
+    bit 3), ``"widths"`` (s,) when it has widths (``--widths``, flag
     bit 2); float64 arrays when the file is f64 (``--precision f64``,
     flag bit 1)."""
     if not isinstance(data, (bytes, bytearray, memoryview)):
@@ -320,13 +323,14 @@ def read_bin(data: Union[bytes, "os.PathLike[str]", str]) -> list:
         raise ValueError(f"bin version {version}; this reader knows version 1")
     table = np.frombuffer(data, "<u4", 2 * int(curves), 16).reshape(-1, 2)
     at = 16 + 8 * int(curves)
-    if flags & ~7:
+    if flags & ~15:
         raise ValueError(f"bin flags {flags:#x} have bits this reader does not know")
     number, size = ("<f8", 8) if flags & 2 else ("<f4", 4)
     out = []
     for dim, samples in table.tolist():
         c = {}
-        for key in ("positions", "derivatives") if flags & 1 else ("positions",):
+        keys = ["positions"] + (["derivatives"] if flags & 1 else []) + (["second_derivatives"] if flags & 8 else [])
+        for key in keys:
             c[key] = np.frombuffer(data, number, samples * dim, at).reshape(samples, dim)
             at += size * samples * dim
         if flags & 4:

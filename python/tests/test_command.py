@@ -131,3 +131,27 @@ def test_read_bin_reads_widths(run_eval):
     (curve,) = run_eval(spec, ["--widths", "--derivatives"])
     assert curve["positions"].shape == (9, 2) and curve["derivatives"].shape == (9, 2)
     np.testing.assert_allclose(curve["widths"], [1, 1.5, 2, 2.5, 3, 2.75, 2.5, 2.25, 2])
+
+
+def test_read_bin_reads_second_derivatives(run_eval):
+    """`--derivatives 2` bin files (flag bit 3) carry second derivatives
+    after the derivatives: for a natural spline, zero at both ends."""
+    spec = {"curves": [{"kind": "hermite", "samples_per_segment": 5, "points": walk(6, 3, 9).tolist()}]}
+    (curve,) = run_eval(spec, ["--derivatives", "2"])
+    assert curve["second_derivatives"].shape == curve["positions"].shape == (26, 3)
+    scale = np.abs(curve["second_derivatives"]).max()
+    assert scale > 0
+    np.testing.assert_allclose(curve["second_derivatives"][[0, -1]], 0, atol=32 * 2.0**-24 * scale)
+
+
+def test_sampling_plans_through_the_spec_fields(run_eval):
+    """A `sampling` plan in the spec fields replaces samples_per_segment,
+    with the command's samples."""
+    points = walk(12, 3, 11)
+    counts = [5, 7]
+    fields = {"sampling": {"arc_length": 9}}
+    t = splajn.tessellate(points, counts, "catmull-rom", 8, backend="cpu", **fields)
+    assert list(t.offsets) == [0, 9, 18]
+    spec = {"curves": [{"points": points[0:5].tolist(), "kind": "catmull-rom", **fields}, {"points": points[5:].tolist(), "kind": "catmull-rom", **fields}]}
+    want = run_eval(spec)
+    assert t.positions.tobytes() == b"".join(w["positions"].tobytes() for w in want)

@@ -38,9 +38,11 @@ pub struct EvalArgs {
     /// Where to evaluate.
     #[arg(long, value_enum, default_value = "auto")]
     pub backend: Backend,
-    /// Also write first derivatives (in t).
-    #[arg(long)]
-    pub derivatives: bool,
+    /// Also write derivatives in the curve's parameter u: first
+    /// (`--derivatives`, or `--derivatives 1`), or first and second
+    /// (`--derivatives 2`; csv, json and bin).
+    #[arg(long, value_name = "ORDER", num_args = 0..=1, default_missing_value = "1", value_parser = clap::value_parser!(u8).range(1..=2))]
+    pub derivatives: Option<u8>,
     /// PLY: write ASCII instead of binary little-endian.
     #[arg(long)]
     pub ascii: bool,
@@ -375,7 +377,7 @@ fn check_memory(options: &StreamOptions) -> Result<(), Failure> {
     // chunk in flight: a wave of four per thread and as many queued.
     let in_flight = 8 * rayon::current_num_threads() as u64;
     let chunk = options.chunk_samples as u64;
-    let need = chunk.saturating_mul(16 * (1 + u64::from(options.derivatives)) + 64).saturating_mul(in_flight);
+    let need = chunk.saturating_mul(16 * (1 + u64::from(options.derivatives) + u64::from(options.second_derivatives)) + 64).saturating_mul(in_flight);
     super::memory::check(need, &format!("{in_flight} chunks of {chunk} samples in flight")).map_err(Failure)
 }
 
@@ -453,7 +455,11 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
         }
         _ => UsdCurves::Linear,
     };
-    let d = a.derivatives;
+    let d = a.derivatives.is_some();
+    let d2 = a.derivatives == Some(2);
+    if d2 && !matches!(format, Format::Csv | Format::Json | Format::Bin) {
+        return Err(Failure(format!("--derivatives 2 writes csv, json or bin; {} has no second derivatives", format_name(format))));
+    }
     let offset = match &input {
         Input::Hair { template, .. } => template.point_offset(),
         Input::Json(_) => (0, false),
@@ -488,10 +494,10 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
         Format::Csv => {
             // A shard's header has the whole input's columns.
             let columns = if a.curves.is_some() { (0..total).map(|i| whole.dim(i)).max().unwrap_or(0) } else { 0 };
-            Box::new(encode::Csv { derivatives: d, widths: columns_w, first_curve: range.start, columns, precision })
+            Box::new(encode::Csv { derivatives: d, second_derivatives: d2, widths: columns_w, first_curve: range.start, columns, precision })
         }
-        Format::Json => Box::new(encode::Json { derivatives: d, widths: columns_w, precision }),
-        Format::Bin => Box::new(encode::Bin { derivatives: d, widths: columns_w, precision }),
+        Format::Json => Box::new(encode::Json { derivatives: d, second_derivatives: d2, widths: columns_w, precision }),
+        Format::Bin => Box::new(encode::Bin { derivatives: d, second_derivatives: d2, widths: columns_w, precision }),
         Format::Ply => Box::new(encode::Ply { ascii: a.ascii, widths: columns_w }),
         Format::Obj => Box::new(encode::Obj),
         Format::Hair => Box::new(strands()),
@@ -509,7 +515,7 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
         Some(ctx) => Engine::Gpu(std::sync::Mutex::new(ctx)),
         None => Engine::Cpu,
     };
-    let options = StreamOptions { evaluate: needs.evaluate, derivatives: d, sections: 1, chunk_samples, segments: needs.segments, spans: needs.spans };
+    let options = StreamOptions { evaluate: needs.evaluate, derivatives: d, second_derivatives: d2 && needs.evaluate, sections: 1, chunk_samples, segments: needs.segments, spans: needs.spans };
     check_memory(&options).map_err(|Failure(m)| Failure(format!("{file}: {m}")))?;
     progress.stage("evaluating", samples);
     // An invalid curve stops the stream; it is reported against the input.
@@ -540,7 +546,7 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
             "output": a.output.as_ref().map(|p| p.display().to_string()),
             "format": format_name(format),
             "precision": if precision == Precision::F64 { "f64" } else { "f32" },
-            "derivatives": d,
+            "derivatives": a.derivatives.unwrap_or(0),
             "curves": {"start": range.start, "count": range.len(), "total": total},
             "samples": {"first": first_sample, "count": samples},
             "bytes": m.bytes,

@@ -104,7 +104,7 @@ pub fn curves_picture(input: &std::path::Path, title: Option<&str>) -> Result<St
         output: None,
         format: Some(Format::Csv),
         backend: Backend::Cpu,
-        derivatives: false,
+        derivatives: None,
         ascii: false,
         usd: None,
         widths: false,

@@ -40,6 +40,8 @@ pub const BIN_DERIVATIVES: u32 = 1;
 pub const BIN_F64: u32 = 2;
 /// `bin` flag: widths follow each curve's positions (and derivatives).
 pub const BIN_WIDTHS: u32 = 4;
+/// `bin` flag: second derivatives follow each curve's derivatives.
+pub const BIN_SECOND_DERIVATIVES: u32 = 8;
 
 /// The numbers an encoder writes: the f32 samples of the evaluators, or
 /// the f64 reference evaluation of the same segments (`Segment::position`
@@ -200,6 +202,8 @@ const CSV_CACHED_SEGMENTS: usize = 256;
 pub struct Csv<'a> {
     /// Whether the pieces carry derivatives (their columns are in the header).
     pub derivatives: bool,
+    /// Also second derivatives (`dd…` columns after the `d…` ones).
+    pub second_derivatives: bool,
     /// A `width` column, last.
     pub widths: Option<&'a dyn Widths>,
     /// Added to every `curve` column: the index in the whole input of the
@@ -220,6 +224,9 @@ impl Encoder for Csv<'_> {
         if self.derivatives {
             header.extend(AXES[..dim].iter().map(|a| format!("d{a}")));
         }
+        if self.second_derivatives {
+            header.extend(AXES[..dim].iter().map(|a| format!("dd{a}")));
+        }
         if self.widths.is_some() {
             header.push("width".into());
         }
@@ -230,7 +237,7 @@ impl Encoder for Csv<'_> {
 
     fn needs(&self) -> Needs {
         // The spans give the `u` column.
-        Needs { spans: true, ..Needs::numbers(self.precision, self.derivatives) }
+        Needs { spans: true, ..Needs::numbers(self.precision, self.derivatives || self.second_derivatives) }
     }
 
     fn piece(&self, piece: &Piece<'_>, out: &mut Vec<u8>) {
@@ -293,11 +300,17 @@ impl Encoder for Csv<'_> {
                         if let Some(v) = piece.velocities {
                             fields(out, (v[k] / span as f32).to_array(), dim, width);
                         }
+                        if let Some(a) = piece.accelerations {
+                            fields(out, (a[k] / (span * span) as f32).to_array(), dim, width);
+                        }
                     }
                     Some(s) => {
                         fields(out, s.position(t).to_array(), dim, width);
                         if self.derivatives {
                             fields(out, (s.velocity(t) / span).to_array(), dim, width);
+                        }
+                        if self.second_derivatives {
+                            fields(out, (s.acceleration(t) / (span * span)).to_array(), dim, width);
                         }
                     }
                 }
@@ -346,6 +359,8 @@ fn fields<T: Number>(out: &mut Vec<u8>, v: [T; 4], dim: usize, width: usize) {
 pub struct Json<'a> {
     /// Whether the pieces carry derivatives.
     pub derivatives: bool,
+    /// Also a `"second_derivatives"` list per curve.
+    pub second_derivatives: bool,
     /// A `"widths"` list per curve, last.
     pub widths: Option<&'a dyn Widths>,
     /// f32 samples or the f64 reference.
@@ -365,16 +380,14 @@ fn json_vec<T: Number>(out: &mut Vec<u8>, v: [T; 4], dim: usize) {
 
 /// The lists of a JSON curve object, in order; derivatives and widths only
 /// when asked for.
-const JSON_LISTS: [&str; 6] = ["segment", "t", "u", "positions", "derivatives", "widths"];
+const JSON_LISTS: [&str; 7] = ["segment", "t", "u", "positions", "derivatives", "second_derivatives", "widths"];
 
 impl Json<'_> {
-    /// Which of [`JSON_LISTS`] section `section` writes.
+    /// Which of [`JSON_LISTS`] section `section` writes: the lists asked
+    /// for, in order.
     fn list_of(&self, section: usize) -> usize {
-        if section == 4 && !self.derivatives {
-            5
-        } else {
-            section
-        }
+        let asked = [true, true, true, true, self.derivatives, self.second_derivatives, self.widths.is_some()];
+        (0..JSON_LISTS.len()).filter(|&l| asked[l]).nth(section).unwrap_or(JSON_LISTS.len() - 1)
     }
 
     /// The opening of curve `c`'s object up to its first list.
@@ -406,13 +419,16 @@ impl Json<'_> {
             }
             more = true;
             let dim = piece.layout.curves[c].dim;
+            let span = piece.span(c, segment);
             match (list, exact) {
-                (5, _) => push_f32(out, self.widths.map_or(0.0, |w| w.width(c, segment, t))),
+                (6, _) => push_f32(out, self.widths.map_or(0.0, |w| w.width(c, segment, t))),
                 (0, _) => push_uint(out, segment as u64),
                 (1, _) => push_f64(out, t),
                 (2, _) => push_f64(out, piece.u(c, segment, t)),
                 (3, false) => json_vec(out, piece.positions[k].to_array(), dim),
-                (_, false) => json_vec(out, (piece.velocities.expect("derivatives were evaluated")[k] / piece.span(c, segment) as f32).to_array(), dim),
+                (5, false) => json_vec(out, (piece.accelerations.expect("second derivatives were computed")[k] / (span * span) as f32).to_array(), dim),
+                (5, true) => json_vec(out, (reference(piece, c, segment).acceleration(t) / (span * span)).to_array(), dim),
+                (_, false) => json_vec(out, (piece.velocities.expect("derivatives were evaluated")[k] / span as f32).to_array(), dim),
                 (3, true) => json_vec(out, reference(piece, c, segment).position(t).to_array(), dim),
                 (_, true) => json_vec(out, (reference(piece, c, segment).velocity(t) / piece.span(c, segment)).to_array(), dim),
             }
@@ -438,7 +454,7 @@ impl Encoder for Json<'_> {
     }
 
     fn sections(&self) -> usize {
-        4 + usize::from(self.derivatives) + usize::from(self.widths.is_some())
+        4 + usize::from(self.derivatives) + usize::from(self.second_derivatives) + usize::from(self.widths.is_some())
     }
 
     fn piece(&self, piece: &Piece<'_>, out: &mut Vec<u8>) {
@@ -473,7 +489,7 @@ impl Encoder for Json<'_> {
 
     fn needs(&self) -> Needs {
         // The spans give the `u` column.
-        Needs { spans: true, ..Needs::numbers(self.precision, self.derivatives) }
+        Needs { spans: true, ..Needs::numbers(self.precision, self.derivatives || self.second_derivatives) }
     }
 }
 
@@ -481,18 +497,26 @@ impl Encoder for Json<'_> {
 pub struct Bin<'a> {
     /// Whether the pieces carry derivatives.
     pub derivatives: bool,
+    /// Each curve's second derivatives after its derivatives (flag bit 3).
+    pub second_derivatives: bool,
     /// Each curve's widths after its positions (and derivatives).
     pub widths: Option<&'a dyn Widths>,
     /// f32 samples or the f64 reference.
     pub precision: Precision,
 }
 
-/// Appends the first `dim` components of the f64 reference positions (or
-/// derivatives) of the piece's samples as little-endian f64.
-fn push_reference(out: &mut Vec<u8>, piece: &Piece<'_>, derivatives: bool) {
+/// Appends the first `dim` components of the f64 reference positions
+/// (`block` 0), derivatives (1) or second derivatives (3) of the piece's
+/// samples as little-endian f64, derivatives in `u`.
+fn push_reference(out: &mut Vec<u8>, piece: &Piece<'_>, block: usize) {
     piece.for_each_sample(|c, segment, t, _| {
         let s = reference(piece, c, segment);
-        let v: DVec4 = if derivatives { s.velocity(t) / piece.span(c, segment) } else { s.position(t) };
+        let span = piece.span(c, segment);
+        let v: DVec4 = match block {
+            0 => s.position(t),
+            1 => s.velocity(t) / span,
+            _ => s.acceleration(t) / (span * span),
+        };
         for x in v.to_array().into_iter().take(piece.layout.curves[c].dim) {
             out.extend_from_slice(&x.to_le_bytes());
         }
@@ -528,13 +552,11 @@ fn pack<const B: usize>(dst: &mut [u8], samples: &[Vec4]) {
 
 impl Bin<'_> {
     /// What section `section` of a curve holds: 0 positions, 1
-    /// derivatives, 2 widths.
+    /// derivatives, 3 second derivatives, 2 widths, in that order, those
+    /// asked for.
     fn block_of(&self, section: usize) -> usize {
-        if section == 1 && !self.derivatives {
-            2
-        } else {
-            section
-        }
+        let asked = [(0, true), (1, self.derivatives), (3, self.second_derivatives), (2, self.widths.is_some())];
+        asked.iter().filter(|(_, on)| *on).nth(section).map_or(2, |(b, _)| *b)
     }
 
     /// Writes block `block` of the piece's samples (one curve's, or a part of one).
@@ -552,7 +574,18 @@ impl Bin<'_> {
                     }
                 });
             }
-            (_, true) => push_reference(out, piece, block == 1),
+            (_, true) => push_reference(out, piece, block),
+            (3, false) => {
+                // In u: each over its segment's span squared.
+                let a = piece.accelerations.expect("second derivatives were computed");
+                piece.for_each_sample(|c, segment, _, k| {
+                    let span = piece.span(c, segment);
+                    let d = a[k] / (span * span) as f32;
+                    for x in d.to_array().into_iter().take(piece.layout.curves[c].dim) {
+                        out.extend_from_slice(&x.to_le_bytes());
+                    }
+                });
+            }
             (1, false) if !piece.unit_spans() => {
                 // Derivatives in u: each over its segment's span.
                 let v = piece.velocities.expect("derivatives were evaluated");
@@ -578,7 +611,10 @@ impl Encoder for Bin<'_> {
         out.extend_from_slice(BIN_MAGIC);
         out.extend_from_slice(&BIN_VERSION.to_le_bytes());
         out.extend_from_slice(&count.to_le_bytes());
-        let flags = if self.derivatives { BIN_DERIVATIVES } else { 0 } | if self.precision == Precision::F64 { BIN_F64 } else { 0 } | if self.widths.is_some() { BIN_WIDTHS } else { 0 };
+        let flags = if self.derivatives { BIN_DERIVATIVES } else { 0 }
+            | if self.precision == Precision::F64 { BIN_F64 } else { 0 }
+            | if self.widths.is_some() { BIN_WIDTHS } else { 0 }
+            | if self.second_derivatives { BIN_SECOND_DERIVATIVES } else { 0 };
         out.extend_from_slice(&flags.to_le_bytes());
         for (i, c) in layout.curves.iter().enumerate() {
             let samples = u32::try_from(c.samples).map_err(|_| too_big(format!("curve {i} has {} samples; the bin format counts them in a u32", c.samples)))?;
@@ -589,7 +625,7 @@ impl Encoder for Bin<'_> {
     }
 
     fn sections(&self) -> usize {
-        1 + usize::from(self.derivatives) + usize::from(self.widths.is_some())
+        1 + usize::from(self.derivatives) + usize::from(self.second_derivatives) + usize::from(self.widths.is_some())
     }
 
     fn piece(&self, piece: &Piece<'_>, out: &mut Vec<u8>) {
@@ -606,7 +642,7 @@ impl Encoder for Bin<'_> {
     }
 
     fn needs(&self) -> Needs {
-        Needs::numbers(self.precision, self.derivatives)
+        Needs::numbers(self.precision, self.derivatives || self.second_derivatives)
     }
 }
 
