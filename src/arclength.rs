@@ -30,10 +30,10 @@ use crate::segment::Segment;
 /// Gauss–Legendre on `[−1, 1]` with 8 nodes, as `(node, weight)` pairs of
 /// the positive half (the rule is symmetric).
 const GL8: [(f64, f64); 4] = [
-    (0.183_434_642_495_649_8, 0.362_683_783_378_362_0),
-    (0.525_532_409_916_329_0, 0.313_706_645_877_887_3),
-    (0.796_666_477_413_626_7, 0.222_381_034_453_374_5),
-    (0.960_289_856_497_536_3, 0.101_228_536_290_376_3),
+    (0.183_434_642_495_65, 0.362_683_783_378_362),
+    (0.525_532_409_916_329, 0.313_706_645_877_887),
+    (0.796_666_477_413_627, 0.222_381_034_453_374),
+    (0.960_289_856_497_536, 0.101_228_536_290_376),
 ];
 
 /// The f64 reference stops halving an interval when the 8-node rule and
@@ -150,8 +150,7 @@ fn rules_any(c: &[DVec4; 4], a: f64, b: f64) -> (f64, f64) {
     }
     let t: [f64; N] = std::array::from_fn(|i| mid + half * x[i]);
     let mut sq = [0.0f64; N];
-    for d in 0..4 {
-        let (c1, c2, c3) = (c[1][d], c[2][d], c[3][d]);
+    for ((c1, c2), c3) in c[1].to_array().into_iter().zip(c[2].to_array()).zip(c[3].to_array()) {
         for i in 0..N {
             let v = (c3 * (3.0 * t[i]) + c2 * 2.0) * t[i] + c1;
             sq[i] += v * v;

@@ -634,7 +634,9 @@ impl TableBuilder {
             Plan::ArcLength(_) | Plan::Spacing(_) => {
                 // Every segment's panels, and its length (its last boundary).
                 let (mut panels, mut ends, mut lengths) = (std::mem::take(&mut self.panels), std::mem::take(&mut self.panel_ends), std::mem::take(&mut self.lengths));
-                (panels.clear(), ends.clear(), lengths.clear());
+                panels.clear();
+                ends.clear();
+                lengths.clear();
                 for seg in segments {
                     crate::arclength::panels(seg, &mut panels);
                     ends.push(panels.len());
