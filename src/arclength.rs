@@ -302,8 +302,9 @@ pub const LANES: usize = 8;
 struct Derivative([[f32; 3]; 4]);
 
 impl Derivative {
-    fn new(c: &[Vec4; 4]) -> Self {
-        Derivative(std::array::from_fn(|d| [c[1][d], c[2][d], c[3][d]]))
+    /// `p'` times `scale`.
+    fn new(c: &[Vec4; 4], scale: f32) -> Self {
+        Derivative(std::array::from_fn(|d| [c[1][d] * scale, c[2][d] * scale, c[3][d] * scale]))
     }
 
     /// `|p'(t)|` in each lane, with the shader's `velocity` arithmetic per
@@ -373,22 +374,28 @@ unsafe fn solve_block_avx(c: &[Vec4; 4], targets: &[f32], panels: &[[f32; 2]], o
 #[inline(always)]
 fn solve_block_any(c: &[Vec4; 4], targets: &[f32], panels: &[[f32; 2]], out: &mut [f32]) {
     // A row without samples has no panels; a segment of no length has t = 0.
-    if panels.len() < 2 || !(panels[panels.len() - 1][1] > 0.0) {
+    let length = panels.last().map_or(0.0, |b| b[1]);
+    let unit = 1.0 / length;
+    if panels.len() < 2 || !(length > 0.0) || !unit.is_finite() {
         out.fill(0.0);
         return;
     }
-    let d = Derivative::new(c);
+    // Lengths in units of the segment's (speeds too): every square stays
+    // within f32 whatever the coordinates' scale.
+    let d = Derivative::new(c, unit);
     for (s, out) in targets.chunks(LANES).zip(out.chunks_mut(LANES)) {
         let mut lanes = [0.0f32; LANES];
-        lanes[..s.len()].copy_from_slice(s);
-        let t = solve_lanes(&d, &lanes, panels);
+        for (l, &x) in lanes.iter_mut().zip(s) {
+            *l = x * unit;
+        }
+        let t = solve_lanes(&d, &lanes, panels, unit);
         out.copy_from_slice(&t[..out.len()]);
     }
 }
 
 /// One block of [`LANES`] targets (see [`solve_f32`]).
 #[inline(always)]
-fn solve_lanes(d: &Derivative, s: &[f32; LANES], panels: &[[f32; 2]]) -> [f32; LANES] {
+fn solve_lanes(d: &Derivative, s: &[f32; LANES], panels: &[[f32; 2]], unit: f32) -> [f32; LANES] {
     let last = panels.len() - 1;
     let z = [0.0f32; LANES];
     let (mut t0, mut from, mut lo, mut hi, mut t, mut t1, mut to) = (z, z, z, z, z, z, z);
@@ -397,14 +404,14 @@ fn solve_lanes(d: &Derivative, s: &[f32; LANES], panels: &[[f32; 2]]) -> [f32; L
         let (mut a, mut b) = (0usize, last - 1);
         while a < b {
             let m = (a + b).div_ceil(2);
-            if panels[m][1] <= s[l] {
+            if panels[m][1] * unit <= s[l] {
                 a = m;
             } else {
                 b = m - 1;
             }
         }
         let ([p, q], [r, u]) = (panels[a], panels[a + 1]);
-        (t0[l], from[l], lo[l], hi[l], t1[l], to[l]) = (p, q, p, r, r, u);
+        (t0[l], from[l], lo[l], hi[l], t1[l], to[l]) = (p, q * unit, p, r, r, u * unit);
     }
     // The start: the cubic Hermite interpolant of t(s) over the panel,
     // whose slopes dt/ds are 1 / speed at its ends; where a speed is too

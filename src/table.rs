@@ -675,7 +675,10 @@ impl TableBuilder {
                     } else {
                         (0, 0)
                     };
-                    let row = RowPlan { kind: RowPlan::ARC, a: k0 as f64 * step - start, b: step, length: lengths[i], first_panel, panels: count, ..RowPlan::uniform(0) };
+                    // The step only between samples of the row: a lone sample's
+                    // may exceed f32 (a spacing far beyond the curve's length).
+                    let b = if k1 - k0 > 1 { step } else { 0.0 };
+                    let row = RowPlan { kind: RowPlan::ARC, a: k0 as f64 * step - start, b, length: lengths[i], first_panel, panels: count, ..RowPlan::uniform(0) };
                     total += self.push_row(&templates[i], i, k1 - k0, row)?;
                     (start, k0) = (end, k1);
                 }

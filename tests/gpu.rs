@@ -310,8 +310,11 @@ fn gpu_matches_the_f64_reference_for_every_sampling_plan() {
     // Long rows too (one segment with more samples than a chunk binds).
     let small_chunks = GpuOptions { max_chunk_samples: Some(1000), ..GpuOptions::default() };
     let Some(mut chunked) = context(small_chunks) else { return };
-    for (dim, n, scale, center) in [(2, 5, 1.0, 0.0), (3, 9, 100.0, 0.0), (4, 6, 1.0, 1e6), (3, 12, 1e-3, 0.0)] {
-        let curves = every_kind(&mut rng, dim, n, scale, center);
+    for (dim, n, scale, center) in [(2, 5, 1.0, 0.0), (3, 9, 100.0, 0.0), (4, 6, 1.0, 1e6), (3, 12, 1e-3, 0.0), (3, 6, 1e20, 0.0)] {
+        let mut curves = every_kind(&mut rng, dim, n, scale, center);
+        // At 10²⁰ (speeds whose squares overflow f32) some kinds' phantom
+        // points overflow f32 themselves: an error, tested elsewhere.
+        curves.retain(|c| SegmentTable::new(std::slice::from_ref(c), Sampling::uniform(1).unwrap()).is_ok());
         let plans: Vec<Plan> = curves
             .iter()
             .enumerate()

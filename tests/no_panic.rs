@@ -4,7 +4,7 @@
 
 use glam::{DVec4, Vec4};
 use proptest::prelude::*;
-use splajn::{cpu, table::SegmentTable, CardinalEnds, Curve, EndCondition, GlobalEnds, Points, Sampling, Tcb, TcbParams, Vector};
+use splajn::{cpu, table::SegmentTable, CardinalEnds, Curve, EndCondition, GlobalEnds, Plan, Points, Sampling, Tcb, TcbParams, Vector};
 
 fn coord() -> impl Strategy<Value = f64> {
     prop_oneof![
@@ -111,6 +111,35 @@ proptest! {
                 cpu::evaluate(&table, &mut out, Some(&mut d)).unwrap();
                 prop_assert!(out.iter().chain(&d).all(|v| v.is_finite()), "non-finite f32 sample");
                 prop_assert!(cpu::evaluate(&table, &mut out[1..], None).is_err());
+            }
+        }
+    }
+
+    /// The sampling plans: whatever the curve (cusps, zero-length chords,
+    /// huge or tiny scales) and the plan's values, an error or finite
+    /// samples, never a panic, in f64 and in f32.
+    #[test]
+    fn sampling_plans_never_panic_and_stay_finite(
+        (dim, pts) in points(), x in coord(), n in 0u32..300, d in prop_oneof![any::<f64>(), 1e-3..10.0f64], us in prop::collection::vec(prop_oneof![any::<f64>(), -1.0..8.0f64], 0..6),
+    ) {
+        let p = match Points::from_dvec4(dim, pts) {
+            Ok(p) => p,
+            Err(_) => return Ok(()),
+        };
+        let plans: Vec<Plan> = [Plan::arc_length(n), Plan::spacing(d), Plan::at(us)].into_iter().flatten().collect();
+        for c in all_curves(&p, x).into_iter().flatten() {
+            for plan in &plans {
+                // A spacing far below the curve's length is too many samples: an error.
+                let Ok(params) = c.params(plan) else { continue };
+                prop_assert!(params.iter().all(|&(i, t)| i < c.segment_count() && (0.0..=1.0).contains(&t)), "a sample outside its segment");
+                let (pos, _) = c.sample_plan(plan).unwrap();
+                prop_assert!(pos.iter().all(|v| v.is_finite()), "non-finite f64 sample");
+                let Ok(table) = SegmentTable::planned([(&c, plan)]) else { continue };
+                prop_assert_eq!(table.samples, params.len());
+                let mut out = vec![Vec4::ZERO; table.samples];
+                let mut v = vec![Vec4::ZERO; table.samples];
+                cpu::evaluate(&table, &mut out, Some(&mut v)).unwrap();
+                prop_assert!(out.iter().chain(&v).all(|v| v.is_finite()), "non-finite f32 sample");
             }
         }
     }

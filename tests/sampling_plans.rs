@@ -206,3 +206,25 @@ fn at_samples_come_in_the_order_given() {
     assert!(Plan::arc_length(1).is_err());
     assert!(Plan::spacing(0.0).is_err() && Plan::spacing(f64::INFINITY).is_err());
 }
+
+#[test]
+fn arc_length_works_at_any_coordinate_scale() {
+    // Speeds are squared in f32: coordinates of 10³⁰ would overflow them,
+    // and of 10⁻³⁰ underflow, but for the solver's unit lengths.
+    let base = [[0.0, 0.0, 0.0], [1.0, 2.0, 0.5], [3.0, 1.0, 1.0], [4.0, 3.0, 0.0]];
+    let unit = Curve::catmull_rom(&Points::new(&base).unwrap(), CardinalEnds::Duplicate).unwrap();
+    let want = f32_params(&unit, &Plan::arc_length(33).unwrap());
+    for scale in [1e30, 1e-30, 1e20] {
+        let p: Vec<[f64; 3]> = base.iter().map(|v| v.map(|x| x * scale)).collect();
+        let c = Curve::catmull_rom(&Points::new(&p).unwrap(), CardinalEnds::Duplicate).unwrap();
+        let got = f32_params(&c, &Plan::arc_length(33).unwrap());
+        let l = total(&c);
+        let step = l / 32.0;
+        let e = spacing_error(&c, &got, step);
+        assert!(e < F32_SPACING, "scale {scale}: spacing error {e}");
+        for ((i, t), (j, u)) in got.iter().zip(&want) {
+            assert_eq!(i, j);
+            assert!((t - u).abs() < 1e-6, "scale {scale}: t {t} against {u} at scale 1");
+        }
+    }
+}

@@ -9,7 +9,7 @@ use libfuzzer_sys::fuzz_target;
 use splajn::io::hair::HairFile;
 use splajn::io::rows::PointRows;
 use splajn::io::output::{self, Tessellation};
-use splajn::io::spec::{self, CurveSpec, Kind, ParametrizationSpec};
+use splajn::io::spec::{self, CurveSpec, Kind, ParametrizationSpec, SamplingSpec};
 use splajn::table::SegmentTable;
 use splajn::cpu;
 
@@ -28,8 +28,9 @@ fn specs(data: &[u8]) -> Option<Vec<CurveSpec>> {
             .map(|s| CurveSpec {
                 points: PointRows::from_flat(3, s.iter().flatten().map(|&x| f64::from(x)).collect()),
                 kind,
-                samples_per_segment: Some(3),
-                sampling: None,
+                // Every fourth file samples by arc length instead.
+                samples_per_segment: (data.len() % 4 != 0).then_some(3),
+                sampling: (data.len() % 4 == 0).then_some(SamplingSpec::ArcLength(17)),
                 start: None,
                 end: None,
                 periodic: None,
@@ -57,11 +58,11 @@ fuzz_target!(|data: &[u8]| {
     let mut curves = Vec::new();
     let mut samplings = Vec::new();
     for (i, s) in specs.iter().enumerate() {
-        let (Ok(c), Ok(sampling)) = (s.build(i), s.sampling()) else { return };
+        let (Ok(c), Ok(sampling)) = (s.build(i), s.sampling(i)) else { return };
         curves.push(c);
         samplings.push(sampling);
     }
-    let Ok(table) = SegmentTable::from_curves(curves.iter().zip(samplings.iter().copied())) else { return };
+    let Ok(table) = SegmentTable::planned(curves.iter().zip(samplings.iter())) else { return };
     if table.samples > MAX_SAMPLES {
         return;
     }

@@ -10,7 +10,7 @@ fuzz_target!(|data: &[u8]| {
     let Ok(input) = spec::parse(text) else { return };
     for (i, c) in input.curves.iter().enumerate() {
         let _ = c.build(i);
-        let _ = c.sampling();
+        let _ = c.sampling(0);
     }
     // Serialize writes every f64 in shortest round-trip form and parse reads
     // it correctly rounded, so the round trip is exact.

@@ -31,25 +31,37 @@ fn length_from(c: Coefficients, t0: f32, t: f32) -> f32 {
 // inside the bracket the residuals leave (bisecting when a step would
 // leave it, or where the speed vanishes), until a step is shorter than
 // ARC_CONVERGED of the panel.
-fn arc_t(c: Coefficients, s: f32, first: u32, count: u32) -> f32 {
-    let last = first + count - 1u;
-    if (count < 2u || !(panels[last].y > 0.0)) {
+fn arc_t(c_in: Coefficients, s_in: f32, first: u32, count: u32) -> f32 {
+    if (count < 2u) {
         return 0.0;
     }
+    let last = first + count - 1u;
+    let length = panels[last].y;
+    let unit = 1.0 / length;
+    if (!(length > 0.0) || !(unit < 3.0e38)) {
+        return 0.0;
+    }
+    // Lengths in units of the segment's (speeds too): every square stays
+    // within f32 whatever the coordinates' scale.
+    var c = c_in;
+    c.c1 = c.c1 * unit;
+    c.c2 = c.c2 * unit;
+    c.c3 = c.c3 * unit;
+    let s = s_in * unit;
     var a = first;
     var b = last - 1u;
     while (a < b) {
         let m = (a + b + 1u) / 2u;
-        if (panels[m].y <= s) {
+        if (panels[m].y * unit <= s) {
             a = m;
         } else {
             b = m - 1u;
         }
     }
     let t0 = panels[a].x;
-    let s0 = panels[a].y;
+    let s0 = panels[a].y * unit;
     let t1 = panels[a + 1u].x;
-    let s1 = panels[a + 1u].y;
+    let s1 = panels[a + 1u].y * unit;
     var lo = t0;
     var hi = t1;
     let v0 = speed(c, t0);
