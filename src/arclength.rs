@@ -92,7 +92,7 @@ pub fn segment_length(segment: &Segment) -> f64 {
 /// still (the f64 reference's spacing stays at 6·10⁻¹² on the random
 /// curves of tests/sampling_plans.rs; at 10⁻¹⁰ it reaches 4·10⁻¹⁰, at
 /// 10⁻⁹ 1.3·10⁻⁹). Hair: 1.5 panels per segment.
-const KEEP_8_NODES: f64 = 1e-11;
+pub const KEEP_8_NODES: f64 = 1e-11;
 
 /// Halvings of a segment at most: panels of 1/128 of it, at the finest.
 const PANEL_DEPTH: u32 = 7;

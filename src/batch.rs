@@ -293,7 +293,7 @@ pub struct Piece<'a> {
     /// `positions` (absent when the pass does not evaluate).
     pub rows: Option<Rows<'a>>,
     /// The f64 segments of the rows' table, indexed by
-    /// [`CurveRange::first_segment`] plus the segment (present when
+    /// [`CurveRange::first_segment`](crate::table::CurveRange::first_segment) plus the segment (present when
     /// [`StreamOptions::segments`] asks for them): what exact output
     /// (Bézier control points) and f64 evaluation start from.
     pub segments: Option<&'a [Segment]>,

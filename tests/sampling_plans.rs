@@ -228,3 +228,33 @@ fn arc_length_works_at_any_coordinate_scale() {
         }
     }
 }
+
+#[test]
+fn uniform_curves_keep_their_bits_beside_planned_ones() {
+    // A table with plans gives its uniform curves' rows a uniform plan:
+    // the same samples, bit for bit, as a table without plans.
+    let mut r = Rng::new(12);
+    let cs = curves(&mut r);
+    let uniform = Plan::uniform(6).unwrap();
+    let plans: Vec<Plan> = (0..cs.len()).map(|i| if i % 3 == 1 { Plan::arc_length(20).unwrap() } else { uniform.clone() }).collect();
+    let mixed = SegmentTable::planned(cs.iter().zip(&plans)).unwrap();
+    let alone = SegmentTable::new(&cs, uniform.uniform_sampling().unwrap()).unwrap();
+    let (mut a, mut b) = (vec![Vec4::NAN; mixed.samples], vec![Vec4::NAN; alone.samples]);
+    let (mut va, mut vb) = (a.clone(), b.clone());
+    cpu::evaluate(&mixed, &mut a, Some(&mut va)).unwrap();
+    cpu::evaluate(&alone, &mut b, Some(&mut vb)).unwrap();
+    let mut checked = 0;
+    for (i, plan) in plans.iter().enumerate() {
+        if plan.uniform_sampling().is_none() {
+            continue;
+        }
+        let (m, u) = (mixed.curves[i], alone.curves[i]);
+        assert_eq!(m.samples, u.samples);
+        assert_eq!(&a[m.first_sample..m.first_sample + m.samples], &b[u.first_sample..u.first_sample + u.samples], "curve {i}");
+        assert_eq!(&va[m.first_sample..m.first_sample + m.samples], &vb[u.first_sample..u.first_sample + u.samples], "curve {i}");
+        checked += 1;
+    }
+    assert!(checked > 10);
+    // And through the contract: {"per_segment": n} is samples_per_segment.
+    assert_eq!(Plan::uniform(6).unwrap(), splajn::io::spec::SamplingSpec::PerSegment(6).to_plan().unwrap());
+}
