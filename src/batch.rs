@@ -33,6 +33,7 @@ use crate::points::Points;
 use crate::sampling::Plan;
 use crate::segment::Segment;
 use crate::spline::{Spline, Workspace};
+use crate::tangents::GlobalEnds;
 pub use crate::table::RowParam;
 use crate::table::{Knots, SegmentTable, TableBuilder};
 
@@ -814,11 +815,6 @@ impl<'s> Batch<'s> {
             return Ok(());
         }
         self.source.points(i, &mut s.points).map_err(|e| e.in_curve(i))?;
-        if !s.keep_segments {
-            s.segments.clear();
-        }
-        let start = s.segments.len();
-        spec.spline.segments_into(&s.points, &mut s.workspace, &mut s.segments).map_err(|e| e.in_curve(i))?;
         // The curve's knots: kept for the pieces, or needed to place `at` samples.
         let knots_at = s.spans.len();
         let at = matches!(spec.sampling, Plan::At(_));
@@ -832,16 +828,38 @@ impl<'s> Batch<'s> {
                 }
             }
         }
-        let segments = &s.segments[start..];
-        let r = match spec.sampling.uniform_sampling() {
-            Some(u) if long => s.builder.push_long_curve(dim, segments, u),
-            Some(u) => s.builder.push_curve(dim, segments, u),
-            None => s.builder.push_plan(dim, segments, &spec.sampling, Knots { start: spec.spline.knot_start(), spans: &s.spans[knots_at..] }),
-        };
+        let r = self.push_rows(spec, dim, s, long, knots_at);
         if !s.keep_spans {
             s.spans.truncate(knots_at);
         }
         r.map_err(|e| e.in_curve(i))
+    }
+
+    /// The rows of the curve whose points `s` holds (its spans from
+    /// `knots_at`, for `at` plans).
+    fn push_rows(&self, spec: &Spec, dim: usize, s: &mut Scratch, long: bool, knots_at: usize) -> Result<()> {
+        let Scratch { points, workspace, segments, keep_segments, spans, builder, .. } = s;
+        // A long global spline's rows straight from its points and
+        // tangents, without its f64 segments in memory (unless kept).
+        if let (true, false, Spline::Global(ends @ GlobalEnds::Ends { .. }), Some(u)) = (long, *keep_segments, &spec.spline, spec.sampling.uniform_sampling()) {
+            let m = spec.spline.segment_count(points.len());
+            if m >= crate::table::PARALLEL_ROWS {
+                crate::tangents::global::global_tangents_into(points, ends, &mut workspace.tangents)?;
+                let (r, t) = (points.as_slice(), &workspace.tangents[..]);
+                return builder.push_long_with(dim, m, crate::basis::Basis::Hermite, |k| Segment::hermite(r[k], r[k + 1], t[k], t[k + 1]), u);
+            }
+        }
+        if !*keep_segments {
+            segments.clear();
+        }
+        let start = segments.len();
+        spec.spline.segments_into(points, workspace, segments)?;
+        let segments = &segments[start..];
+        match spec.sampling.uniform_sampling() {
+            Some(u) if long => builder.push_long_curve(dim, segments, u),
+            Some(u) => builder.push_curve(dim, segments, u),
+            None => builder.push_plan(dim, segments, &spec.sampling, Knots { start: spec.spline.knot_start(), spans: &spans[knots_at..] }),
+        }
     }
 
     /// The rows of one long curve, built once for all its pieces, with
@@ -1376,6 +1394,17 @@ mod tests {
         let e = batch.evaluate(&mut pos, None).unwrap_err();
         let SplineError::Curve { curve: 1, source } = e else { panic!("{e}") };
         assert!(matches!(*source, SplineError::Overflow { segment: 29_998, .. }), "{source}");
+        // In the global spline, whose long rows are built from its points
+        // and tangents without its f64 segments: the error of the path
+        // that keeps them (a stream with `segments`).
+        flat[20_000 * 3 + 1] = 1e300;
+        let source = FlatCurves::new(&flat, 3, &counts, Specs::PerCurve(&specs)).unwrap();
+        let batch = Batch::new(&source).unwrap();
+        let fused = batch.evaluate(&mut pos, None).unwrap_err();
+        let kept = StreamOptions { segments: true, ..StreamOptions::DEFAULT };
+        let Err(StreamError::Spline(with_segments)) = batch.stream(&Engine::Cpu, kept, |_| Ok::<_, ()>(()), |_| Ok(())) else { panic!("no error") };
+        assert_eq!(fused, with_segments);
+        assert!(matches!(fused, SplineError::Curve { curve: 0, .. }), "{fused}");
     }
 
     /// A subset's samples are the whole batch's samples of its curves,

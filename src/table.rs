@@ -437,22 +437,31 @@ impl TableBuilder {
 
 /// Curves of at least this many segments have their rows built in
 /// parallel (a long global spline, a dense path).
-const PARALLEL_ROWS: usize = 1 << 14;
+pub(crate) const PARALLEL_ROWS: usize = 1 << 14;
 
 impl TableBuilder {
     /// [`TableBuilder::push_curve`] for one long curve: the rows are built
     /// on all threads when the curve has one basis and at least
     /// `PARALLEL_ROWS` segments; the same rows and the same first error.
     pub fn push_long_curve(&mut self, dim: usize, segments: &[Segment], sampling: Sampling) -> Result<()> {
-        use rayon::prelude::*;
         let m = segments.len();
         if m < PARALLEL_ROWS || !segments.iter().all(|s| s.basis == segments[0].basis) {
             return self.push_curve(dim, segments, sampling);
         }
+        self.push_long_with(dim, m, segments[0].basis, |i| segments[i], sampling)
+    }
+
+    /// [`TableBuilder::push_long_curve`] for `m` segments of one `basis`
+    /// made on the fly by `segment(i)`, on all threads: a long curve's rows
+    /// without its f64 segments in memory (a global spline through 10⁶
+    /// points would otherwise write and read 136 MB of them).
+    pub fn push_long_with(&mut self, dim: usize, m: usize, basis: Basis, segment: impl Fn(usize) -> Segment + Sync, sampling: Sampling) -> Result<()> {
+        use rayon::prelude::*;
+        use std::sync::Mutex;
         if self.table.bases.is_empty() {
             self.basis(Basis::Hermite);
         }
-        let info = self.basis(segments[0].basis);
+        let info = self.basis(basis);
         let next = self.table.samples as u64;
         let samples = sampling.count(m)? as u64;
         if next + samples > MAX_SAMPLES {
@@ -460,32 +469,29 @@ impl TableBuilder {
         }
         let first_segment = self.table.segments.len();
         let divisor = sampling.per_segment();
-        self.table.segments.resize(first_segment + m, GpuSegment::zeroed());
-        const RUN: usize = 4096;
-        let first_error = self.table.segments[first_segment..]
-            .par_chunks_mut(RUN)
-            .enumerate()
-            .filter_map(|(c, rows)| {
-                for (k, row) in rows.iter_mut().enumerate() {
-                    let i = c * RUN + k;
-                    let seg = &segments[i];
-                    let (origin, g) = seg.relative_geometry();
-                    if let Err(value) = check_f32_range(seg, &info, origin, &g) {
-                        return Some((i, value));
+        // Written in place (no zeroed rows first); the first bad segment, in
+        // curve order, is the error.
+        let first_error: Mutex<Option<(usize, f64)>> = Mutex::new(None);
+        self.table.segments.par_extend((0..m).into_par_iter().map(|i| {
+            let seg = segment(i);
+            let (origin, g) = seg.relative_geometry();
+            if let Err(value) = check_f32_range(&seg, &info, origin, &g) {
+                if let Ok(mut e) = first_error.lock() {
+                    if e.is_none_or(|(j, _)| i < j) {
+                        *e = Some((i, value));
                     }
-                    *row = GpuSegment {
-                        geometry: g.map(to_f32),
-                        origin: to_f32(origin),
-                        basis: info.index,
-                        first_sample: (next + i as u64 * u64::from(divisor)) as u32,
-                        count: sampling.segment_count(i, m),
-                        divisor,
-                    };
                 }
-                None
-            })
-            .min_by_key(|(i, _)| *i);
-        if let Some((segment, value)) = first_error {
+            }
+            GpuSegment {
+                geometry: g.map(to_f32),
+                origin: to_f32(origin),
+                basis: info.index,
+                first_sample: (next + i as u64 * u64::from(divisor)) as u32,
+                count: sampling.segment_count(i, m),
+                divisor,
+            }
+        }));
+        if let Some((segment, value)) = first_error.into_inner().unwrap_or_else(std::sync::PoisonError::into_inner) {
             self.table.segments.truncate(first_segment);
             return Err(SplineError::Overflow { segment, value });
         }
