@@ -69,8 +69,13 @@ fn integrate(c: &[DVec4; 4], a: f64, b: f64, tolerance: f64) -> f64 {
 fn refine(c: &[DVec4; 4], a: f64, b: f64, whole: f64, tolerance: f64, depth: u32) -> f64 {
     let m = 0.5 * (a + b);
     let (left, right) = (gl8(c, a, m), gl8(c, m, b));
-    if depth >= MAX_DEPTH || (left + right - whole).abs() <= tolerance {
-        return left + right;
+    let sum = left + right;
+    // Done at the tolerance, at f64's own resolution of the sum (a smaller
+    // tolerance could never be met), or on non-finite values (an
+    // overflowing curve: never a search through every half).
+    let gap = (sum - whole).abs();
+    if depth >= MAX_DEPTH || !(gap > tolerance.max(8.0 * f64::EPSILON * sum.abs())) {
+        return sum;
     }
     refine(c, a, m, left, 0.5 * tolerance, depth + 1) + refine(c, m, b, right, 0.5 * tolerance, depth + 1)
 }
@@ -466,6 +471,19 @@ mod tests {
 
     fn line(a: V, b: V) -> Segment {
         Segment::hermite(a, b, b - a, b - a)
+    }
+
+    #[test]
+    fn an_overflowing_segment_ends_the_search_at_once() {
+        // Speeds of 1e300 square to infinity: every rule is inf or NaN, and
+        // the adaptive search must stop instead of halving 2⁴⁰ times.
+        let s = line(V::ZERO, V::new(1.0, 1e300, 0.0, 0.0));
+        assert!(!segment_length(&s).is_finite());
+        let mut p = Vec::new();
+        panels(&s, &mut p);
+        assert!(p.len() <= MAX_PANEL_BOUNDARIES);
+        let inv = Inverse::new(&s, f64::INFINITY);
+        let _ = inv.t_at(1.0);
     }
 
     #[test]

@@ -727,3 +727,32 @@ fn second_derivatives_are_in_u_in_csv_json_and_bin() {
     let e = fails(&input, &["--derivatives", "3"]);
     assert!(e.contains("3 is not in 1..=2"), "{e}");
 }
+
+/// `--keep-going` with plans: a spacing plan's length is computed for the
+/// layout, and a curve that overflows, repeats a point under a non-uniform
+/// parametrization or asks for a parameter outside its domain is left out
+/// and reported, promptly (an overflowing curve's length once made the
+/// adaptive quadrature halve without end).
+#[test]
+fn keep_going_reports_plan_failures_and_writes_the_rest() {
+    let text = r#"{"curves": [
+ {"kind": "catmull-rom", "sampling": {"spacing": 0.5}, "points": [[0, 0], [1, 2], [3, 1]]},
+ {"kind": "catmull-rom", "sampling": {"spacing": 0.5}, "points": [[0, 0], [1, 1e300]]},
+ {"kind": "catmull-rom", "sampling": {"spacing": 0.5}, "points": [[0, 0], [0, 0], [1, 1]], "parametrization": "centripetal"},
+ {"kind": "catmull-rom", "sampling": {"at": [0.5, 9]}, "points": [[0, 0], [1, 2], [3, 1]]},
+ {"kind": "catmull-rom", "sampling": {"arc_length": 3}, "points": [[0, 0], [1, 2], [3, 1]]}
+]}"#;
+    let input = write("keep-going-plans.json", text);
+    let report = tmp("keep-going-plans.report.json");
+    let out = splajn(&["eval", input.to_str().unwrap(), "-q", "--keep-going", "--report", report.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(3), "{}", String::from_utf8_lossy(&out.stderr));
+    let csv = String::from_utf8(out.stdout).unwrap();
+    let count = |c: &str| csv.lines().skip(1).filter(|l| l.split(',').next() == Some(c)).count();
+    let first = splajn::io::spec::parse(text).unwrap().curves[0].build(0).unwrap();
+    let length: f64 = first.segments().iter().map(splajn::arclength::segment_length).sum();
+    assert_eq!((count("0"), count("1"), count("2"), count("3"), count("4")), ((length / 0.5).ceil() as usize + 1, 0, 0, 0, 3));
+    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let failed: Vec<u64> = r["failed"].as_array().unwrap().iter().map(|f| f["curve"].as_u64().unwrap()).collect();
+    assert_eq!(failed, [1, 2, 3]);
+    assert!(r["failed"][2]["error"].as_str().unwrap().contains("u = 9, lies outside the curve's domain [0, 2]"));
+}
