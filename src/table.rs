@@ -622,6 +622,13 @@ impl TableBuilder {
         match plan {
             Plan::PerSegment(_) => unreachable!("uniform plans take push_curve"),
             Plan::At(us) => {
+                // A row per parameter: ask for them up front, so that a huge
+                // list is an error, not an abort.
+                let n = us.len();
+                let bytes = (n as u64).saturating_mul((std::mem::size_of::<GpuSegment>() + std::mem::size_of::<RowPlan>()) as u64);
+                let oom = |_| SplineError::OutOfMemory { what: "the rows of an \"at\" sampling plan", bytes };
+                self.table.segments.try_reserve(n).map_err(oom)?;
+                self.table.plans.try_reserve(n).map_err(oom)?;
                 // The knots u_i, to find each parameter's segment.
                 let mut u = Vec::with_capacity(m + 1);
                 u.push(knots.start);
