@@ -13,7 +13,8 @@
 //! 4. **evaluation**: [`table`] flattens a batch of curves into the segment
 //!    table, which [`cpu`] (multi-threaded f32) and [`gpu`] (a WGSL compute
 //!    shader) evaluate at the [`sampling`] plan's parameters;
-//! 5. **output**: positions and first derivatives in the crate's sample order.
+//! 5. **output**: positions and first derivatives in the crate's sample order;
+//!    [`frames`] turns samples into rotation-minimising frames.
 //!
 //! ## Conventions
 //!
@@ -34,6 +35,7 @@ pub mod curve;
 pub mod error;
 #[cfg(feature = "gpu")]
 pub mod evaluator;
+pub mod frames;
 #[cfg(feature = "gpu")]
 pub mod gpu;
 #[cfg(feature = "io")]
