@@ -280,6 +280,7 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
     }
     let e2e = end_to_end::run(&mut b, a.quick)?;
     let arc = plans::run(&mut b, a.quick)?;
+    let frames = frames::run(&mut b, a.quick)?;
     let scipy_json = if a.no_scipy { None } else { scipy(sizes, 1_000_000) };
     if let Some(v) = &scipy_json {
         for c in v["construction"].as_array().into_iter().flatten() {
@@ -310,7 +311,7 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
         ratio(format!("{w}: gpu kernel / gpu fill ceiling"), b.rate(w, "gpu kernel (output stays on GPU)"), b.rate(w, "gpu ceiling (fill kernel, same mapping)"), 0.0);
         ratio(format!("{w}: gpu end to end / cpu all threads"), b.rate(w, "gpu end to end (readback)"), b.rate(w, "cpu (all threads)"), 0.0);
     }
-    for (what, num, den, target) in e2e.ratios(&b).into_iter().chain(plans::ratios(&b, &arc)) {
+    for (what, num, den, target) in e2e.ratios(&b).into_iter().chain(plans::ratios(&b, &arc)).chain(frames::ratios(&b, &frames)) {
         ratio(what, num, den, target);
     }
     for w in [&big, &hair_name] {
@@ -665,5 +666,68 @@ mod plans {
             out.push((format!("{name}: arc length / uniform, {path}"), arc, uniform, target));
         }
         out
+    }
+}
+
+/// Rotation-minimising frames of the hair workload on the CPU: the samples
+/// with derivatives and every sample's frame (computed per strand, the
+/// strands in parallel, written to a reused buffer), against the
+/// positions alone, from a ready table.
+mod frames {
+    use glam::{Vec3, Vec4};
+    use rayon::prelude::*;
+    use splajn::frames::{rotation_minimizing_f32, Frame};
+    use splajn::table::SegmentTable;
+    use splajn::{cpu, workload, Sampling};
+
+    use super::{best, Bench};
+    use crate::Failure;
+
+    pub fn run(b: &mut Bench, quick: bool) -> Result<String, Failure> {
+        let strands = if quick { 10_000 } else { 100_000 };
+        let groom = workload::groom(strands, 32);
+        let name = format!("frames hair {strands}x32x8");
+        let curves: Vec<splajn::Curve> = groom
+            .strands()
+            .map(|s| splajn::Curve::catmull_rom(&splajn::Points::new(s).expect("finite"), splajn::CardinalEnds::Duplicate).expect("enough points"))
+            .collect();
+        let table = SegmentTable::new(&curves, Sampling::uniform(8)?)?;
+        let n = table.samples;
+        let (mut pos, mut vel) = (vec![Vec4::ZERO; n], vec![Vec4::ZERO; n]);
+        let t = best(b.reps, || cpu::evaluate(&table, &mut pos, None).expect("sized"));
+        b.add(&name, "positions alone (ready table, cpu)", n as u64, t);
+        let zero = Frame { tangent: Vec3::ZERO, normal: Vec3::ZERO, binormal: Vec3::ZERO };
+        let mut frames = vec![zero; n];
+        let t = best(b.reps, || {
+            cpu::evaluate(&table, &mut pos, Some(&mut vel)).expect("sized");
+            // Each strand's frames into its part of the output.
+            let mut parts = Vec::with_capacity(table.curves.len());
+            let mut rest = &mut frames[..];
+            for c in &table.curves {
+                let (part, tail) = std::mem::take(&mut rest).split_at_mut(c.samples);
+                parts.push((c.first_sample, part));
+                rest = tail;
+            }
+            parts.into_par_iter().for_each_init(
+                || (Vec::new(), Vec::new(), Vec::new()),
+                |(p, v, f), (first, out)| {
+                    p.clear();
+                    v.clear();
+                    f.clear();
+                    p.extend(pos[first..first + out.len()].iter().map(|q| q.truncate()));
+                    v.extend(vel[first..first + out.len()].iter().map(|q| q.truncate()));
+                    rotation_minimizing_f32(p, v, None, false, f);
+                    out.copy_from_slice(f);
+                },
+            );
+        });
+        b.add(&name, "positions, derivatives and frames (ready table, cpu)", n as u64, t);
+        std::hint::black_box(&frames);
+        Ok(name)
+    }
+
+    /// The target: frames at least half the positions-only rate.
+    pub fn ratios(b: &Bench, name: &str) -> Vec<(String, Option<f64>, Option<f64>, f64)> {
+        vec![(format!("{name}: with frames / positions alone (cpu)"), b.rate(name, "positions, derivatives and frames (ready table, cpu)"), b.rate(name, "positions alone (ready table, cpu)"), 0.5)]
     }
 }
