@@ -35,6 +35,7 @@ use crate::segment::Segment;
 use crate::spline::{Spline, Workspace};
 use crate::tangents::GlobalEnds;
 pub use crate::table::RowParam;
+use crate::frames::Frame;
 use crate::table::{Knots, SegmentTable, TableBuilder};
 
 /// Samples per chunk of the streaming pipeline: a chunk's positions
@@ -312,6 +313,9 @@ pub struct Piece<'a> {
     /// Second derivatives (in `t`), when asked for
     /// ([`StreamOptions::second_derivatives`]).
     pub accelerations: Option<&'a [Vec4]>,
+    /// Rotation-minimising frames of the f32 samples, when asked for
+    /// ([`StreamOptions::frames`]).
+    pub frames: Option<&'a [Frame<glam::Vec3>]>,
 }
 
 /// Rows of a chunk's table.
@@ -421,7 +425,8 @@ impl<'a> Piece<'a> {
             let range = &r.table.curves[c - r.first_curve];
             Rows { table: r.table, range: range.first_row..range.first_row + range.rows, first_curve: r.first_curve, part: None }
         });
-        Piece { curves: c..c + 1, first_sample: l.first_sample, rows, positions: span(self.positions), velocities: self.velocities.map(span), accelerations: self.accelerations.map(span), ..self.clone() }
+        let frames = self.frames.map(|f| if evaluated { &f[start..start + l.samples as usize] } else { f });
+        Piece { curves: c..c + 1, first_sample: l.first_sample, rows, positions: span(self.positions), velocities: self.velocities.map(span), accelerations: self.accelerations.map(span), frames, ..self.clone() }
     }
 
     /// Every row of the piece in order: `(curve, segment, samples j, the
@@ -519,6 +524,10 @@ pub struct StreamOptions {
     /// Also second derivatives: computed on the CPU from the chunk's rows
     /// at the evaluators' f32 `t`, whatever the engine.
     pub second_derivatives: bool,
+    /// Also each sample's rotation-minimising frame, from the f32 samples
+    /// and derivatives (which it evaluates), per curve on the CPU; every
+    /// curve must fit one chunk ([`SplineError::FramesOfLongCurve`]).
+    pub frames: bool,
     /// Passes over each long curve's pieces (see [`Piece::section`]).
     pub sections: usize,
     /// Target samples per chunk.
@@ -532,7 +541,7 @@ pub struct StreamOptions {
 
 impl StreamOptions {
     /// Evaluated positions, one section, [`CHUNK_SAMPLES`] per chunk.
-    pub const DEFAULT: StreamOptions = StreamOptions { evaluate: true, derivatives: false, second_derivatives: false, sections: 1, chunk_samples: CHUNK_SAMPLES, segments: false, spans: false };
+    pub const DEFAULT: StreamOptions = StreamOptions { evaluate: true, derivatives: false, second_derivatives: false, frames: false, sections: 1, chunk_samples: CHUNK_SAMPLES, segments: false, spans: false };
 }
 
 impl Default for StreamOptions {
@@ -583,6 +592,9 @@ struct Scratch {
     positions: Vec<Vec4>,
     velocities: Vec<Vec4>,
     accelerations: Vec<Vec4>,
+    /// The piece's frames, and one curve's samples for computing them.
+    frames: Vec<Frame<glam::Vec3>>,
+    frame_input: (Vec<glam::Vec3>, Vec<glam::Vec3>),
 }
 
 impl Scratch {
@@ -612,6 +624,8 @@ impl Pool {
             positions: Vec::new(),
             velocities: Vec::new(),
             accelerations: Vec::new(),
+            frames: Vec::new(),
+            frame_input: (Vec::new(), Vec::new()),
         })
     }
     fn put(&self, mut s: Scratch) {
@@ -1124,13 +1138,13 @@ impl Batch<'_> {
             Task::Rows { curve, section, first, last, first_sample, .. } => (*curve..*curve + 1, false, *section, *first, *last, *first_sample),
         };
         if !options.evaluate && !options.segments && !options.spans && whole && !layout.planned {
-            return map(&Piece { layout, curves, whole, section, first, last, first_sample, rows: None, segments: None, spans: None, knots: None, positions: &[], velocities: None, accelerations: None }).map_err(StreamError::Sink);
+            return map(&Piece { layout, curves, whole, section, first, last, first_sample, rows: None, segments: None, spans: None, knots: None, positions: &[], velocities: None, accelerations: None, frames: None }).map_err(StreamError::Sink);
         }
         if let Task::Curves(r) = task {
             (s.keep_segments, s.keep_spans) = (options.segments, options.spans);
             self.build(r.clone(), s)?;
         }
-        let Scratch { builder, segments, spans, knots, positions, velocities, accelerations, .. } = s;
+        let Scratch { builder, segments, spans, knots, positions, velocities, accelerations, frames, frame_input, .. } = s;
         let (table, segments, spans, knots, rows, part): (&SegmentTable, &[Segment], &[f64], &[f64], Range<usize>, Option<Range<u32>>) = match task {
             Task::Curves(_) => (&builder.table, segments, spans, knots, 0..builder.table.segments.len(), None),
             Task::Rows { table, rows, part, .. } => (&table.table, &table.segments, &table.spans, &table.knots, rows.clone(), part.clone()),
@@ -1143,10 +1157,12 @@ impl Batch<'_> {
             if positions.len() < n {
                 positions.resize(n, Vec4::ZERO);
             }
-            if options.derivatives && velocities.len() < n {
+            // Frames are made from the derivatives: evaluated for them too.
+            let derivatives = options.derivatives || options.frames;
+            if derivatives && velocities.len() < n {
                 velocities.resize(n, Vec4::ZERO);
             }
-            vel = options.derivatives.then(|| &mut velocities[..n]);
+            vel = derivatives.then(|| &mut velocities[..n]);
             match &part {
                 // Part of one row: on the CPU whatever the engine (the GPU's
                 // rows start at j = 0; the CPU path gives the same bits).
@@ -1162,13 +1178,34 @@ impl Batch<'_> {
             cpu::accelerations(table, rows.clone(), part.clone(), &mut accelerations[..n])?;
             acc = Some(&accelerations[..n]);
         }
+        let mut piece_frames = None;
+        if options.evaluate && options.frames {
+            if !whole {
+                let c = curves.start;
+                return Err(StreamError::Spline(SplineError::FramesOfLongCurve { samples: layout.curves[c].samples, max: options.chunk_samples }.in_curve(c)));
+            }
+            frames.clear();
+            let v = vel.as_deref().expect("frames evaluate derivatives");
+            for c in curves.clone() {
+                let l = &layout.curves[c];
+                let at = (l.first_sample - first_sample) as usize;
+                let (p, d) = frame_input;
+                p.clear();
+                d.clear();
+                p.extend(positions[at..at + l.samples as usize].iter().map(|q| q.truncate()));
+                d.extend(v[at..at + l.samples as usize].iter().map(|q| q.truncate()));
+                crate::frames::rotation_minimizing_f32(p, d, None, self.source.spec(c).spline.is_closed(), frames);
+            }
+            piece_frames = Some(&frames[..]);
+        }
         let positions = if options.evaluate { &positions[..n] } else { &[][..] };
         let first_curve = match task {
             Task::Curves(r) => r.start,
             Task::Rows { curve, .. } => *curve,
         };
         let rows = Some(Rows { table, range: rows, first_curve, part });
-        map(&Piece { layout, curves, whole, section, first, last, first_sample, rows, segments, spans, knots, positions, velocities: vel.map(|v| &*v), accelerations: acc }).map_err(StreamError::Sink)
+        let vel = if options.derivatives { vel.map(|v| &*v) } else { None };
+        map(&Piece { layout, curves, whole, section, first, last, first_sample, rows, segments, spans, knots, positions, velocities: vel, accelerations: acc, frames: piece_frames }).map_err(StreamError::Sink)
     }
 }
 
@@ -1323,7 +1360,7 @@ mod tests {
         let batch = Batch::new(&source).unwrap();
         for chunk in [1, 7, 100, 1000, CHUNK_SAMPLES] {
             for sections in [1, 2] {
-                let options = StreamOptions { evaluate: true, derivatives: true, second_derivatives: false, sections, chunk_samples: chunk, segments: false, spans: false };
+                let options = StreamOptions { evaluate: true, derivatives: true, second_derivatives: false, frames: false, sections, chunk_samples: chunk, segments: false, spans: false };
                 let mut got: Vec<Vec<(u64, Vec4, Vec4)>> = vec![Vec::new(); sections];
                 let mut whole = 0;
                 batch

@@ -150,6 +150,14 @@ pub enum SplineError {
         /// The largest allowed.
         max: f64,
     },
+    /// Frames are computed per curve within one chunk of a stream.
+    #[error("frames need each curve within one chunk of {max} samples; this curve has {samples}")]
+    FramesOfLongCurve {
+        /// The curve's samples.
+        samples: u64,
+        /// The chunk's.
+        max: usize,
+    },
     /// A sampling plan's parameter out of its range (a count, a spacing).
     #[error("{what}, not {value}")]
     InvalidSampling {

@@ -99,6 +99,16 @@ impl Spline {
     /// Appends each segment's span in the curve's own parameter `u`
     /// (`Δ_i = u_{i+1} − u_i`: 1 for uniform curves) to `out`: what turns
     /// a derivative in `t` into one in `u` (divide by it).
+    /// Whether the curve returns to its first point by construction (closed ends).
+    #[must_use]
+    pub fn is_closed(&self) -> bool {
+        match self {
+            Spline::Global(ends) | Spline::GlobalKnots { ends, .. } => *ends == GlobalEnds::Closed,
+            Spline::Cardinal { ends, .. } | Spline::KochanekBartels { ends, .. } => *ends == CardinalEnds::Closed,
+            Spline::Local { .. } => false,
+        }
+    }
+
     /// The first knot `u_0` of the curve's parameter: the first of given
     /// knots, else 0.
     #[must_use]

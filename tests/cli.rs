@@ -756,3 +756,58 @@ fn keep_going_reports_plan_failures_and_writes_the_rest() {
     assert_eq!(failed, [1, 2, 3]);
     assert!(r["failed"][2]["error"].as_str().unwrap().contains("u = 9, lies outside the curve's domain [0, 2]"));
 }
+
+/// `--frames`: each sample's rotation-minimising frame, the library's
+/// `rotation_minimizing_f32` of the curve's f32 samples and derivatives,
+/// bit for bit, in csv, json and bin; closed curves meet themselves; a
+/// curve longer than a chunk and other formats are refused.
+#[test]
+fn frames_are_the_librarys_of_the_f32_samples() {
+    let text = r#"{"curves": [
+  {"kind": "catmull-rom", "samples_per_segment": 8, "points": [[0, 0, 0], [1, 2, 0.5], [3, 1, 1], [4, 3, 0]]},
+  {"kind": "hermite", "samples_per_segment": 6, "points": [[0, 0, 0], [1, 1, 1], [2, 0, 1], [3, 1, 0]]},
+  {"kind": "catmull-rom", "closed": true, "samples_per_segment": 10, "points": [[0, 0, 0], [1, 0, 1], [1, 1, 0], [0, 1, 1]]},
+  {"kind": "cardinal", "tension": 0.2, "samples_per_segment": 5, "points": [[0, 0], [1, 2], [3, 1]]}
+]}"#;
+    let input = write("frames.json", text);
+    let i = input.to_str().unwrap();
+    let bin = tmp("frames.bin");
+    ok(&splajn(&["eval", i, "-q", "--derivatives", "--frames", "-o", bin.to_str().unwrap()]));
+    let bytes = std::fs::read(&bin).unwrap();
+    let word = |k: usize| u32::from_le_bytes(bytes[4 * k..4 * k + 4].try_into().unwrap()) as usize;
+    assert_eq!(word(3), 1 | 16, "flags: derivatives and frames");
+    let float = |at: usize| f32::from_le_bytes(bytes[at..at + 4].try_into().unwrap());
+    let csv = ok(&splajn(&["eval", i, "-q", "--frames"]));
+    let csv_frames: Vec<Vec<f32>> = csv.lines().skip(1).map(|l| l.split(',').skip(7).map(|x| x.parse().unwrap()).collect()).collect();
+    let json: serde_json::Value = serde_json::from_str(&ok(&splajn(&["eval", i, "-q", "--frames", "--format", "json"]))).unwrap();
+    let mut at = 16 + 8 * word(2);
+    let mut row = 0;
+    for c in 0..word(2) {
+        let (dim, n) = (word(4 + 2 * c), word(5 + 2 * c));
+        let vec3 = |at: usize| glam::Vec3::new(float(at), float(at + 4), if dim > 2 { float(at + 8) } else { 0.0 });
+        let p: Vec<glam::Vec3> = (0..n).map(|k| vec3(at + 4 * dim * k)).collect();
+        let d: Vec<glam::Vec3> = (0..n).map(|k| vec3(at + 4 * dim * (n + k))).collect();
+        at += 8 * dim * n;
+        let mut want = Vec::new();
+        splajn::frames::rotation_minimizing_f32(&p, &d, None, c == 2, &mut want);
+        for (k, w) in want.iter().enumerate() {
+            let w9: Vec<f32> = [w.tangent, w.normal, w.binormal].iter().flat_map(|v| v.to_array()).collect();
+            let b9: Vec<f32> = (0..9).map(|j| float(at + 4 * j)).collect();
+            assert_eq!(b9, w9, "bin curve {c} sample {k}");
+            assert_eq!(csv_frames[row], w9, "csv curve {c} sample {k}");
+            let j9: Vec<f32> = json["curves"][c]["frames"][k].as_array().unwrap().iter().flat_map(|v| v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap() as f32)).collect();
+            assert_eq!(j9, w9, "json curve {c} sample {k}");
+            at += 36;
+            row += 1;
+        }
+        if c == 2 {
+            assert!((want[0].normal - want[n - 1].normal).length() < 1e-5, "the closed curve's frame meets itself");
+        }
+    }
+    assert_eq!(at, bytes.len());
+    let e = fails(&input, &["--frames", "--format", "usda"]);
+    assert!(e.contains("--frames writes the f32 samples' frames to csv, json or bin"), "{e}");
+    let long = write("frames-long.json", r#"{"curves": [{"kind": "catmull-rom", "samples_per_segment": 40000, "points": [[0, 0], [1, 1], [2, 0]]}]}"#);
+    let e = fails(&long, &["--frames"]);
+    assert!(e.contains("--frames computes each curve's frames within one chunk of 32768 samples; curve 0 has 80001"), "{e}");
+}

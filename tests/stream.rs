@@ -37,9 +37,9 @@ fn strands() -> (Vec<f32>, Vec<u32>, Vec<Spec>) {
 fn encoders<'a>(hair: &'a HairFile) -> Vec<(String, Box<dyn Encoder + 'a>, bool)> {
     let mut v: Vec<(String, Box<dyn Encoder>, bool)> = Vec::new();
     for d in [false, true] {
-        v.push((format!("csv {d}"), Box::new(encode::Csv { derivatives: d, second_derivatives: false, widths: None, first_curve: 0, columns: 0, precision: Precision::F32 }), d));
-        v.push((format!("json {d}"), Box::new(encode::Json { derivatives: d, second_derivatives: false, widths: None, precision: Precision::F32 }), d));
-        v.push((format!("bin {d}"), Box::new(encode::Bin { derivatives: d, second_derivatives: false, widths: None, precision: Precision::F32 }), d));
+        v.push((format!("csv {d}"), Box::new(encode::Csv { derivatives: d, second_derivatives: false, frames: false, widths: None, first_curve: 0, columns: 0, precision: Precision::F32 }), d));
+        v.push((format!("json {d}"), Box::new(encode::Json { derivatives: d, second_derivatives: false, frames: false, widths: None, precision: Precision::F32 }), d));
+        v.push((format!("bin {d}"), Box::new(encode::Bin { derivatives: d, second_derivatives: false, frames: false, widths: None, precision: Precision::F32 }), d));
     }
     v.push(("ply".into(), Box::new(encode::Ply { ascii: false, widths: None }), false));
     v.push(("ply ascii".into(), Box::new(encode::Ply { ascii: true, widths: None }), false));
@@ -49,9 +49,9 @@ fn encoders<'a>(hair: &'a HairFile) -> Vec<(String, Box<dyn Encoder + 'a>, bool)
     let widths: &'a dyn Widths = Box::leak(Box::new(encode::Hair::new(Some(hair), (0, false))));
     v.push(("usda".into(), Box::new(encode::Usda::new(UsdCurves::Linear, Some(widths))), false));
     for d in [false, true] {
-        v.push((format!("csv widths {d}"), Box::new(encode::Csv { derivatives: d, second_derivatives: false, widths: Some(widths), first_curve: 0, columns: 0, precision: Precision::F32 }), d));
-        v.push((format!("json widths {d}"), Box::new(encode::Json { derivatives: d, second_derivatives: false, widths: Some(widths), precision: Precision::F32 }), d));
-        v.push((format!("bin widths {d}"), Box::new(encode::Bin { derivatives: d, second_derivatives: false, widths: Some(widths), precision: Precision::F32 }), d));
+        v.push((format!("csv widths {d}"), Box::new(encode::Csv { derivatives: d, second_derivatives: false, frames: false, widths: Some(widths), first_curve: 0, columns: 0, precision: Precision::F32 }), d));
+        v.push((format!("json widths {d}"), Box::new(encode::Json { derivatives: d, second_derivatives: false, frames: false, widths: Some(widths), precision: Precision::F32 }), d));
+        v.push((format!("bin widths {d}"), Box::new(encode::Bin { derivatives: d, second_derivatives: false, frames: false, widths: Some(widths), precision: Precision::F32 }), d));
     }
     v.push(("ply widths".into(), Box::new(encode::Ply { ascii: false, widths: Some(widths) }), false));
     v.push(("ply ascii widths".into(), Box::new(encode::Ply { ascii: true, widths: Some(widths) }), false));
@@ -62,16 +62,16 @@ fn encoders<'a>(hair: &'a HairFile) -> Vec<(String, Box<dyn Encoder + 'a>, bool)
 fn segment_encoders<'a>(hair: &'a HairFile) -> Vec<(String, Box<dyn Encoder + 'a>, bool)> {
     let mut v: Vec<(String, Box<dyn Encoder>, bool)> = Vec::new();
     for d in [false, true] {
-        v.push((format!("csv f64 {d}"), Box::new(encode::Csv { derivatives: d, second_derivatives: false, widths: None, first_curve: 0, columns: 0, precision: Precision::F64 }), d));
-        v.push((format!("json f64 {d}"), Box::new(encode::Json { derivatives: d, second_derivatives: false, widths: None, precision: Precision::F64 }), d));
-        v.push((format!("bin f64 {d}"), Box::new(encode::Bin { derivatives: d, second_derivatives: false, widths: None, precision: Precision::F64 }), d));
+        v.push((format!("csv f64 {d}"), Box::new(encode::Csv { derivatives: d, second_derivatives: false, frames: false, widths: None, first_curve: 0, columns: 0, precision: Precision::F64 }), d));
+        v.push((format!("json f64 {d}"), Box::new(encode::Json { derivatives: d, second_derivatives: false, frames: false, widths: None, precision: Precision::F64 }), d));
+        v.push((format!("bin f64 {d}"), Box::new(encode::Bin { derivatives: d, second_derivatives: false, frames: false, widths: None, precision: Precision::F64 }), d));
     }
     let widths: &'a dyn Widths = Box::leak(Box::new(encode::Hair::new(Some(hair), (0, false))));
     for curves in [UsdCurves::Bezier, UsdCurves::CatmullRom] {
         v.push((format!("usda {curves:?}"), Box::new(encode::Usda::new(curves, Some(widths))), false));
     }
-    v.push(("bin f64 widths".into(), Box::new(encode::Bin { derivatives: true, second_derivatives: false, widths: Some(widths), precision: Precision::F64 }), true));
-    v.push(("csv f64 widths".into(), Box::new(encode::Csv { derivatives: false, second_derivatives: false, widths: Some(widths), first_curve: 0, columns: 0, precision: Precision::F64 }), false));
+    v.push(("bin f64 widths".into(), Box::new(encode::Bin { derivatives: true, second_derivatives: false, frames: false, widths: Some(widths), precision: Precision::F64 }), true));
+    v.push(("csv f64 widths".into(), Box::new(encode::Csv { derivatives: false, second_derivatives: false, frames: false, widths: Some(widths), first_curve: 0, columns: 0, precision: Precision::F64 }), false));
     v
 }
 
@@ -119,7 +119,7 @@ fn every_format_streams_the_same_bytes_as_the_whole_batch() {
         let mut whole = Vec::new();
         tess.write(encoder.as_ref(), &mut whole).unwrap();
         for chunk in [1, 7, 100, CHUNK_SAMPLES, usize::MAX] {
-            let options = StreamOptions { evaluate: true, derivatives: d, second_derivatives: false, sections: 1, chunk_samples: chunk, segments: false, spans: false };
+            let options = StreamOptions { evaluate: true, derivatives: d, second_derivatives: false, frames: false, sections: 1, chunk_samples: chunk, segments: false, spans: false };
             let mut streamed = Vec::new();
             encode::write(&batch, &Engine::Cpu, encoder.as_ref(), options, &mut streamed, &mut |_| {}).unwrap();
             assert!(streamed == whole, "{name}, chunks of {chunk}: {} bytes streamed, {} whole", streamed.len(), whole.len());
@@ -136,7 +136,7 @@ fn every_format_streams_the_same_bytes_as_the_whole_batch() {
 
 /// The bytes of `batch` through `encoder` in chunks of `chunk` samples.
 fn streamed(batch: &Batch<'_>, encoder: &dyn Encoder, derivatives: bool, chunk: usize) -> Vec<u8> {
-    let options = StreamOptions { evaluate: true, derivatives, second_derivatives: false, sections: 1, chunk_samples: chunk, segments: false, spans: false };
+    let options = StreamOptions { evaluate: true, derivatives, second_derivatives: false, frames: false, sections: 1, chunk_samples: chunk, segments: false, spans: false };
     let mut out = Vec::new();
     encode::write(batch, &Engine::Cpu, encoder, options, &mut out, &mut |_| {}).unwrap();
     out
@@ -210,7 +210,7 @@ fn streamed_json_parses_and_holds_the_samples() {
     batch.evaluate(&mut pos, None).unwrap();
     let mut out = Vec::new();
     let options = StreamOptions { chunk_samples: 50, ..StreamOptions::DEFAULT };
-    encode::write(&batch, &Engine::Cpu, &encode::Json { derivatives: false, second_derivatives: false, widths: None, precision: Precision::F32 }, options, &mut out, &mut |_| {}).unwrap();
+    encode::write(&batch, &Engine::Cpu, &encode::Json { derivatives: false, second_derivatives: false, frames: false, widths: None, precision: Precision::F32 }, options, &mut out, &mut |_| {}).unwrap();
     let v: serde_json::Value = serde_json::from_slice(&out).unwrap();
     let got: Vec<f32> = v["curves"].as_array().unwrap().iter().flat_map(|c| c["positions"].as_array().unwrap().iter().flat_map(|p| p.as_array().unwrap().iter().map(|x| x.as_f64().unwrap() as f32).collect::<Vec<_>>())).collect();
     let want: Vec<f32> = pos.iter().flat_map(|p| p.to_array()[..3].to_vec()).collect();
@@ -277,17 +277,17 @@ fn sampling_plans_stream_the_same_bytes_at_every_chunk_size() {
     let source = FlatCurves::new(&flat, 3, &counts, Specs::PerCurve(&specs)).unwrap();
     let batch = Batch::new(&source).unwrap();
     let encoders: Vec<(&str, Box<dyn Encoder>)> = vec![
-        ("csv", Box::new(encode::Csv { derivatives: true, second_derivatives: true, widths: None, first_curve: 0, columns: 0, precision: Precision::F32 })),
-        ("json", Box::new(encode::Json { derivatives: true, second_derivatives: true, widths: None, precision: Precision::F32 })),
-        ("bin", Box::new(encode::Bin { derivatives: true, second_derivatives: true, widths: None, precision: Precision::F32 })),
-        ("csv f64", Box::new(encode::Csv { derivatives: true, second_derivatives: true, widths: None, first_curve: 0, columns: 0, precision: Precision::F64 })),
+        ("csv", Box::new(encode::Csv { derivatives: true, second_derivatives: true, frames: false, widths: None, first_curve: 0, columns: 0, precision: Precision::F32 })),
+        ("json", Box::new(encode::Json { derivatives: true, second_derivatives: true, frames: false, widths: None, precision: Precision::F32 })),
+        ("bin", Box::new(encode::Bin { derivatives: true, second_derivatives: true, frames: false, widths: None, precision: Precision::F32 })),
+        ("csv f64", Box::new(encode::Csv { derivatives: true, second_derivatives: true, frames: false, widths: None, first_curve: 0, columns: 0, precision: Precision::F64 })),
         ("usda", Box::new(encode::Usda::new(UsdCurves::Linear, None))),
     ];
     for (name, encoder) in &encoders {
         let mut first: Option<Vec<u8>> = None;
         for chunk in [1, 7, 100, CHUNK_SAMPLES, usize::MAX] {
             let needs = encoder.needs();
-            let options = StreamOptions { evaluate: needs.evaluate, derivatives: true, second_derivatives: needs.evaluate, sections: 1, chunk_samples: chunk, segments: needs.segments, spans: needs.spans };
+            let options = StreamOptions { evaluate: needs.evaluate, derivatives: true, second_derivatives: needs.evaluate, frames: false, sections: 1, chunk_samples: chunk, segments: needs.segments, spans: needs.spans };
             let mut out = Vec::new();
             encode::write(&batch, &Engine::Cpu, encoder.as_ref(), options, &mut out, &mut |_| {}).unwrap();
             match &first {
@@ -296,4 +296,26 @@ fn sampling_plans_stream_the_same_bytes_at_every_chunk_size() {
             }
         }
     }
+}
+
+/// Frames stream the same bytes at every chunk size that holds each
+/// curve, and a curve longer than the chunk is an error that names it.
+#[test]
+fn frames_stream_the_same_bytes_and_refuse_curves_beyond_a_chunk() {
+    let (flat, counts, specs) = strands();
+    let source = FlatCurves::new(&flat, 3, &counts, Specs::PerCurve(&specs)).unwrap();
+    let batch = Batch::new(&source).unwrap();
+    let longest = batch.layout().curves.iter().map(|c| c.samples as usize).max().unwrap();
+    let options = |chunk| StreamOptions { frames: true, chunk_samples: chunk, ..StreamOptions::DEFAULT };
+    let csv = encode::Csv { derivatives: false, second_derivatives: false, frames: true, widths: None, first_curve: 0, columns: 0, precision: Precision::F32 };
+    let run = |chunk| {
+        let mut out = Vec::new();
+        encode::write(&batch, &Engine::Cpu, &csv, options(chunk), &mut out, &mut |_| {}).map(|()| out)
+    };
+    let whole = run(usize::MAX).unwrap();
+    for chunk in [longest, 2 * longest + 1, CHUNK_SAMPLES] {
+        assert!(run(chunk).unwrap() == whole, "chunks of {chunk}");
+    }
+    let Err(e) = run(longest - 1) else { panic!("a curve longer than the chunk") };
+    assert!(e.to_string().contains("frames need each curve within one chunk"), "{e}");
 }

@@ -309,7 +309,8 @@ def read_bin(data: Union[bytes, "os.PathLike[str]", str]) -> list:
     ``src/io/encode.rs``): a path or the bytes. Returns one dict per curve,
     ``{"positions": (s, D) float32}`` plus ``"derivatives"`` when the file
     has them, ``"second_derivatives"`` with ``--derivatives 2`` (flag
-    bit 3), ``"widths"`` (s,) when it has widths (``--widths``, flag
+    bit 3), ``"frames"`` (s, 3, 3) with ``--frames`` (flag bit 4: tangent,
+    normal and binormal of each sample), ``"widths"`` (s,) when it has widths (``--widths``, flag
     bit 2); float64 arrays when the file is f64 (``--precision f64``,
     flag bit 1)."""
     if not isinstance(data, (bytes, bytearray, memoryview)):
@@ -323,7 +324,7 @@ def read_bin(data: Union[bytes, "os.PathLike[str]", str]) -> list:
         raise ValueError(f"bin version {version}; this reader knows version 1")
     table = np.frombuffer(data, "<u4", 2 * int(curves), 16).reshape(-1, 2)
     at = 16 + 8 * int(curves)
-    if flags & ~15:
+    if flags & ~31:
         raise ValueError(f"bin flags {flags:#x} have bits this reader does not know")
     number, size = ("<f8", 8) if flags & 2 else ("<f4", 4)
     out = []
@@ -333,6 +334,9 @@ def read_bin(data: Union[bytes, "os.PathLike[str]", str]) -> list:
         for key in keys:
             c[key] = np.frombuffer(data, number, samples * dim, at).reshape(samples, dim)
             at += size * samples * dim
+        if flags & 16:
+            c["frames"] = np.frombuffer(data, "<f4", samples * 9, at).reshape(samples, 3, 3)
+            at += 4 * samples * 9
         if flags & 4:
             c["widths"] = np.frombuffer(data, number, samples, at)
             at += size * samples

@@ -105,7 +105,7 @@ fn run(py: Python<'_>, batch: &Batch<'_>, gpu: bool, dim: usize, positions: &mut
         } else {
             Engine::Cpu
         };
-        let options = StreamOptions { evaluate: true, derivatives: vel.is_some(), second_derivatives: false, sections: 1, chunk_samples: if gpu { GPU_CHUNK_SAMPLES } else { CHUNK_SAMPLES }, segments: false, spans: false };
+        let options = StreamOptions { evaluate: true, derivatives: vel.is_some(), second_derivatives: false, frames: false, sections: 1, chunk_samples: if gpu { GPU_CHUNK_SAMPLES } else { CHUNK_SAMPLES }, segments: false, spans: false };
         let map = |piece: &Piece<'_>| -> Result<(), std::convert::Infallible> {
             let at = piece.first_sample as usize * dim;
             let n = piece.positions.len() * dim;

@@ -155,3 +155,16 @@ def test_sampling_plans_through_the_spec_fields(run_eval):
     spec = {"curves": [{"points": points[0:5].tolist(), "kind": "catmull-rom", **fields}, {"points": points[5:].tolist(), "kind": "catmull-rom", **fields}]}
     want = run_eval(spec)
     assert t.positions.tobytes() == b"".join(w["positions"].tobytes() for w in want)
+
+
+def test_read_bin_reads_frames(run_eval):
+    """`--frames` bin files (flag bit 4) carry each sample's tangent, normal
+    and binormal: orthonormal, the tangent along the derivative."""
+    spec = {"curves": [{"kind": "catmull-rom", "samples_per_segment": 6, "points": walk(5, 3, 13).tolist()}]}
+    (curve,) = run_eval(spec, ["--derivatives", "--frames"])
+    f = curve["frames"]
+    assert f.shape == (25, 3, 3)
+    gram = np.einsum("sij,skj->sik", f, f)
+    np.testing.assert_allclose(gram, np.broadcast_to(np.eye(3), gram.shape), atol=1e-6)
+    d = curve["derivatives"] / np.linalg.norm(curve["derivatives"], axis=1, keepdims=True)
+    np.testing.assert_allclose(f[:, 0], d, atol=1e-6)

@@ -43,6 +43,10 @@ pub struct EvalArgs {
     /// (`--derivatives 2`; csv, json and bin).
     #[arg(long, value_name = "ORDER", num_args = 0..=1, default_missing_value = "1", value_parser = clap::value_parser!(u8).range(1..=2))]
     pub derivatives: Option<u8>,
+    /// Also write each sample's rotation-minimising frame: unit tangent,
+    /// normal and binormal (csv, json and bin; docs/math.md#frames).
+    #[arg(long)]
+    pub frames: bool,
     /// PLY: write ASCII instead of binary little-endian.
     #[arg(long)]
     pub ascii: bool,
@@ -377,7 +381,7 @@ fn check_memory(options: &StreamOptions) -> Result<(), Failure> {
     // chunk in flight: a wave of four per thread and as many queued.
     let in_flight = 8 * rayon::current_num_threads() as u64;
     let chunk = options.chunk_samples as u64;
-    let need = chunk.saturating_mul(16 * (1 + u64::from(options.derivatives) + u64::from(options.second_derivatives)) + 64).saturating_mul(in_flight);
+    let need = chunk.saturating_mul(16 * (1 + u64::from(options.derivatives || options.frames) + u64::from(options.second_derivatives)) + 48 * u64::from(options.frames) + 64).saturating_mul(in_flight);
     super::memory::check(need, &format!("{in_flight} chunks of {chunk} samples in flight")).map_err(Failure)
 }
 
@@ -457,6 +461,9 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
     };
     let d = a.derivatives.is_some();
     let d2 = a.derivatives == Some(2);
+    if a.frames && (!matches!(format, Format::Csv | Format::Json | Format::Bin) || precision == Precision::F64) {
+        return Err(Failure(format!("--frames writes the f32 samples' frames to csv, json or bin; not {}{}", format_name(format), if precision == Precision::F64 { " with --precision f64" } else { "" })));
+    }
     if d2 && !matches!(format, Format::Csv | Format::Json | Format::Bin) {
         return Err(Failure(format!("--derivatives 2 writes csv, json or bin; {} has no second derivatives", format_name(format))));
     }
@@ -494,10 +501,10 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
         Format::Csv => {
             // A shard's header has the whole input's columns.
             let columns = if a.curves.is_some() { (0..total).map(|i| whole.dim(i)).max().unwrap_or(0) } else { 0 };
-            Box::new(encode::Csv { derivatives: d, second_derivatives: d2, widths: columns_w, first_curve: range.start, columns, precision })
+            Box::new(encode::Csv { derivatives: d, second_derivatives: d2, frames: a.frames, widths: columns_w, first_curve: range.start, columns, precision })
         }
-        Format::Json => Box::new(encode::Json { derivatives: d, second_derivatives: d2, widths: columns_w, precision }),
-        Format::Bin => Box::new(encode::Bin { derivatives: d, second_derivatives: d2, widths: columns_w, precision }),
+        Format::Json => Box::new(encode::Json { derivatives: d, second_derivatives: d2, frames: a.frames, widths: columns_w, precision }),
+        Format::Bin => Box::new(encode::Bin { derivatives: d, second_derivatives: d2, frames: a.frames, widths: columns_w, precision }),
         Format::Ply => Box::new(encode::Ply { ascii: a.ascii, widths: columns_w }),
         Format::Obj => Box::new(encode::Obj),
         Format::Hair => Box::new(strands()),
@@ -515,7 +522,13 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
         Some(ctx) => Engine::Gpu(std::sync::Mutex::new(ctx)),
         None => Engine::Cpu,
     };
-    let options = StreamOptions { evaluate: needs.evaluate, derivatives: d, second_derivatives: d2 && needs.evaluate, sections: 1, chunk_samples, segments: needs.segments, spans: needs.spans };
+    let options = StreamOptions { evaluate: needs.evaluate, derivatives: d, second_derivatives: d2 && needs.evaluate, frames: a.frames, sections: 1, chunk_samples, segments: needs.segments, spans: needs.spans };
+    if a.frames {
+        // Frames run per curve within a chunk.
+        if let Some((i, c)) = batch.layout().curves.iter().enumerate().find(|(_, c)| c.samples > chunk_samples as u64) {
+            return Err(Failure(format!("{file}: --frames computes each curve's frames within one chunk of {chunk_samples} samples; {} {} has {} (sample it less densely, or split it)", if hair.is_some() { "strand" } else { "curve" }, range.start + i, c.samples)));
+        }
+    }
     check_memory(&options).map_err(|Failure(m)| Failure(format!("{file}: {m}")))?;
     progress.stage("evaluating", samples);
     // An invalid curve stops the stream; it is reported against the input.

@@ -105,6 +105,7 @@ pub fn curves_picture(input: &std::path::Path, title: Option<&str>) -> Result<St
         format: Some(Format::Csv),
         backend: Backend::Cpu,
         derivatives: None,
+        frames: false,
         ascii: false,
         usd: None,
         widths: false,

@@ -42,6 +42,8 @@ pub const BIN_F64: u32 = 2;
 pub const BIN_WIDTHS: u32 = 4;
 /// `bin` flag: second derivatives follow each curve's derivatives.
 pub const BIN_SECOND_DERIVATIVES: u32 = 8;
+/// `bin` flag: frames (T, N, B: 9 f32 per sample) follow them.
+pub const BIN_FRAMES: u32 = 16;
 
 /// The numbers an encoder writes: the f32 samples of the evaluators, or
 /// the f64 reference evaluation of the same segments (`Segment::position`
@@ -204,6 +206,8 @@ pub struct Csv<'a> {
     pub derivatives: bool,
     /// Also second derivatives (`dd…` columns after the `d…` ones).
     pub second_derivatives: bool,
+    /// Also each sample's frame (`tx,ty,tz,nx,ny,nz,bx,by,bz`, after them).
+    pub frames: bool,
     /// A `width` column, last.
     pub widths: Option<&'a dyn Widths>,
     /// Added to every `curve` column: the index in the whole input of the
@@ -226,6 +230,9 @@ impl Encoder for Csv<'_> {
         }
         if self.second_derivatives {
             header.extend(AXES[..dim].iter().map(|a| format!("dd{a}")));
+        }
+        if self.frames {
+            header.extend(["t", "n", "b"].iter().flat_map(|v| AXES[..3].iter().map(move |a| format!("{v}{a}"))));
         }
         if self.widths.is_some() {
             header.push("width".into());
@@ -303,6 +310,14 @@ impl Encoder for Csv<'_> {
                         if let Some(a) = piece.accelerations {
                             fields(out, (a[k] / (span * span) as f32).to_array(), dim, width);
                         }
+                        if let Some(f) = piece.frames {
+                            for v in [f[k].tangent, f[k].normal, f[k].binormal] {
+                                for x in v.to_array() {
+                                    out.push(b',');
+                                    push_f32(out, x);
+                                }
+                            }
+                        }
                     }
                     Some(s) => {
                         fields(out, s.position(t).to_array(), dim, width);
@@ -361,6 +376,8 @@ pub struct Json<'a> {
     pub derivatives: bool,
     /// Also a `"second_derivatives"` list per curve.
     pub second_derivatives: bool,
+    /// Also a `"frames"` list per curve: `[[tx,ty,tz],[nx,ny,nz],[bx,by,bz]]` per sample.
+    pub frames: bool,
     /// A `"widths"` list per curve, last.
     pub widths: Option<&'a dyn Widths>,
     /// f32 samples or the f64 reference.
@@ -380,13 +397,13 @@ fn json_vec<T: Number>(out: &mut Vec<u8>, v: [T; 4], dim: usize) {
 
 /// The lists of a JSON curve object, in order; derivatives and widths only
 /// when asked for.
-const JSON_LISTS: [&str; 7] = ["segment", "t", "u", "positions", "derivatives", "second_derivatives", "widths"];
+const JSON_LISTS: [&str; 8] = ["segment", "t", "u", "positions", "derivatives", "second_derivatives", "frames", "widths"];
 
 impl Json<'_> {
     /// Which of [`JSON_LISTS`] section `section` writes: the lists asked
     /// for, in order.
     fn list_of(&self, section: usize) -> usize {
-        let asked = [true, true, true, true, self.derivatives, self.second_derivatives, self.widths.is_some()];
+        let asked = [true, true, true, true, self.derivatives, self.second_derivatives, self.frames, self.widths.is_some()];
         (0..JSON_LISTS.len()).filter(|&l| asked[l]).nth(section).unwrap_or(JSON_LISTS.len() - 1)
     }
 
@@ -421,7 +438,18 @@ impl Json<'_> {
             let dim = piece.layout.curves[c].dim;
             let span = piece.span(c, segment);
             match (list, exact) {
-                (6, _) => push_f32(out, self.widths.map_or(0.0, |w| w.width(c, segment, t))),
+                (7, _) => push_f32(out, self.widths.map_or(0.0, |w| w.width(c, segment, t))),
+                (6, _) => {
+                    let f = piece.frames.expect("frames were computed")[k];
+                    out.push(b'[');
+                    for (i, v) in [f.tangent, f.normal, f.binormal].into_iter().enumerate() {
+                        if i > 0 {
+                            out.push(b',');
+                        }
+                        json_vec(out, v.extend(0.0).to_array(), 3);
+                    }
+                    out.push(b']');
+                }
                 (0, _) => push_uint(out, segment as u64),
                 (1, _) => push_f64(out, t),
                 (2, _) => push_f64(out, piece.u(c, segment, t)),
@@ -454,7 +482,7 @@ impl Encoder for Json<'_> {
     }
 
     fn sections(&self) -> usize {
-        4 + usize::from(self.derivatives) + usize::from(self.second_derivatives) + usize::from(self.widths.is_some())
+        4 + usize::from(self.derivatives) + usize::from(self.second_derivatives) + usize::from(self.frames) + usize::from(self.widths.is_some())
     }
 
     fn piece(&self, piece: &Piece<'_>, out: &mut Vec<u8>) {
@@ -499,6 +527,8 @@ pub struct Bin<'a> {
     pub derivatives: bool,
     /// Each curve's second derivatives after its derivatives (flag bit 3).
     pub second_derivatives: bool,
+    /// Each curve's frames after those (flag bit 4): `T, N, B` per sample, 9 f32.
+    pub frames: bool,
     /// Each curve's widths after its positions (and derivatives).
     pub widths: Option<&'a dyn Widths>,
     /// f32 samples or the f64 reference.
@@ -552,10 +582,10 @@ fn pack<const B: usize>(dst: &mut [u8], samples: &[Vec4]) {
 
 impl Bin<'_> {
     /// What section `section` of a curve holds: 0 positions, 1
-    /// derivatives, 3 second derivatives, 2 widths, in that order, those
-    /// asked for.
+    /// derivatives, 3 second derivatives, 4 frames, 2 widths, in that
+    /// order, those asked for.
     fn block_of(&self, section: usize) -> usize {
-        let asked = [(0, true), (1, self.derivatives), (3, self.second_derivatives), (2, self.widths.is_some())];
+        let asked = [(0, true), (1, self.derivatives), (3, self.second_derivatives), (4, self.frames), (2, self.widths.is_some())];
         asked.iter().filter(|(_, on)| *on).nth(section).map_or(2, |(b, _)| *b)
     }
 
@@ -573,6 +603,15 @@ impl Bin<'_> {
                         out.extend_from_slice(&x.to_le_bytes());
                     }
                 });
+            }
+            (4, _) => {
+                for f in piece.frames.expect("frames were computed") {
+                    for v in [f.tangent, f.normal, f.binormal] {
+                        for x in v.to_array() {
+                            out.extend_from_slice(&x.to_le_bytes());
+                        }
+                    }
+                }
             }
             (_, true) => push_reference(out, piece, block),
             (3, false) => {
@@ -614,7 +653,8 @@ impl Encoder for Bin<'_> {
         let flags = if self.derivatives { BIN_DERIVATIVES } else { 0 }
             | if self.precision == Precision::F64 { BIN_F64 } else { 0 }
             | if self.widths.is_some() { BIN_WIDTHS } else { 0 }
-            | if self.second_derivatives { BIN_SECOND_DERIVATIVES } else { 0 };
+            | if self.second_derivatives { BIN_SECOND_DERIVATIVES } else { 0 }
+            | if self.frames { BIN_FRAMES } else { 0 };
         out.extend_from_slice(&flags.to_le_bytes());
         for (i, c) in layout.curves.iter().enumerate() {
             let samples = u32::try_from(c.samples).map_err(|_| too_big(format!("curve {i} has {} samples; the bin format counts them in a u32", c.samples)))?;
@@ -625,7 +665,7 @@ impl Encoder for Bin<'_> {
     }
 
     fn sections(&self) -> usize {
-        1 + usize::from(self.derivatives) + usize::from(self.second_derivatives) + usize::from(self.widths.is_some())
+        1 + usize::from(self.derivatives) + usize::from(self.second_derivatives) + usize::from(self.frames) + usize::from(self.widths.is_some())
     }
 
     fn piece(&self, piece: &Piece<'_>, out: &mut Vec<u8>) {

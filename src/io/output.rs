@@ -74,11 +74,12 @@ impl Tessellation<'_> {
             positions: self.positions,
             velocities: self.velocities,
             accelerations: None,
+            frames: None,
         };
         let mut out = Vec::new();
         encoder.header(&layout, &mut out)?;
         encoder.piece(&piece, &mut out);
-        let plan = Piece { positions: &[], velocities: None, accelerations: None, ..piece };
+        let plan = Piece { positions: &[], velocities: None, accelerations: None, frames: None, ..piece };
         for pass in 0..encoder.trailers() {
             encoder.trailer(pass, &plan, &mut out);
         }
@@ -89,17 +90,17 @@ impl Tessellation<'_> {
 
 /// CSV: `curve,segment,t,x,y[,z[,w]]` and `dx,…` with derivatives.
 pub fn write_csv(w: &mut (impl Write + ?Sized), tess: &Tessellation) -> io::Result<()> {
-    tess.write(&Csv { derivatives: tess.velocities.is_some(), second_derivatives: false, widths: None, first_curve: 0, columns: 0, precision: Precision::F32 }, w)
+    tess.write(&Csv { derivatives: tess.velocities.is_some(), second_derivatives: false, frames: false, widths: None, first_curve: 0, columns: 0, precision: Precision::F32 }, w)
 }
 
 /// JSON, one object per curve.
 pub fn write_json(w: &mut (impl Write + ?Sized), tess: &Tessellation) -> io::Result<()> {
-    tess.write(&Json { derivatives: tess.velocities.is_some(), second_derivatives: false, widths: None, precision: Precision::F32 }, w)
+    tess.write(&Json { derivatives: tess.velocities.is_some(), second_derivatives: false, frames: false, widths: None, precision: Precision::F32 }, w)
 }
 
 /// The documented little-endian binary layout (see [`super::encode`]).
 pub fn write_bin(w: &mut (impl Write + ?Sized), tess: &Tessellation) -> io::Result<()> {
-    tess.write(&Bin { derivatives: tess.velocities.is_some(), second_derivatives: false, widths: None, precision: Precision::F32 }, w)
+    tess.write(&Bin { derivatives: tess.velocities.is_some(), second_derivatives: false, frames: false, widths: None, precision: Precision::F32 }, w)
 }
 
 /// Binary little-endian PLY, a line strip per curve.
