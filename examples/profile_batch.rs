@@ -26,7 +26,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 
 fn hair(repeats: usize) -> Result<(), Box<dyn std::error::Error>> {
     let groom = workload::groom(100_000, 32);
-    let spec = Spec { spline: Spline::CATMULL_ROM, sampling: Plan::uniform(8)? };
+    let spec = Spec { spline: Spline::CATMULL_ROM, sampling: Plan::uniform(8)?, normal: None };
     let source = FlatCurves::new(bytemuck::cast_slice::<_, f32>(&groom.points), 3, &groom.strand_points, Specs::One(&spec))?;
     let batch = Batch::new(&source)?;
     let (samples, best) = best_of(&batch, repeats)?;
@@ -37,7 +37,7 @@ fn hair(repeats: usize) -> Result<(), Box<dyn std::error::Error>> {
 /// One global natural spline through 10⁶ points.
 fn global(repeats: usize) -> Result<(), Box<dyn std::error::Error>> {
     let walk: Vec<f64> = workload::walk(1_000_000, 9).iter().flat_map(|p| p.to_array()[..3].to_vec()).collect();
-    let spec = Spec { spline: Spline::Global(splajn::GlobalEnds::NATURAL), sampling: Plan::uniform(8)? };
+    let spec = Spec { spline: Spline::Global(splajn::GlobalEnds::NATURAL), sampling: Plan::uniform(8)?, normal: None };
     let source = FlatCurves::new(&walk, 3, &[1_000_000], Specs::One(&spec))?;
     let batch = Batch::new(&source)?;
     let (samples, best) = best_of(&batch, repeats)?;

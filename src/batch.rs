@@ -55,6 +55,9 @@ pub struct Spec {
     pub spline: Spline,
     /// Where the curve is sampled.
     pub sampling: Plan,
+    /// The first normal of the curve's frames (made perpendicular to the
+    /// first tangent); `None` for the default (docs/math.md#frames).
+    pub normal: Option<glam::DVec3>,
 }
 
 /// One spec for every curve, or one per curve.
@@ -1194,7 +1197,8 @@ impl Batch<'_> {
                 d.clear();
                 p.extend(positions[at..at + l.samples as usize].iter().map(|q| q.truncate()));
                 d.extend(v[at..at + l.samples as usize].iter().map(|q| q.truncate()));
-                crate::frames::rotation_minimizing_f32(p, d, None, self.source.spec(c).spline.is_closed(), frames);
+                let spec = self.source.spec(c);
+                crate::frames::rotation_minimizing_f32(p, d, spec.normal.map(|n| n.as_vec3()), spec.spline.is_closed(), frames);
             }
             piece_frames = Some(&frames[..]);
         }
@@ -1313,7 +1317,7 @@ mod tests {
                 flat.extend_from_slice(&p.to_array()[..3]);
             }
             counts.push(n as u32);
-            specs.push(Spec { spline: kinds[i % kinds.len()].clone(), sampling: Plan::uniform(1 + (i % 5) as u32 * 3).unwrap() });
+            specs.push(Spec { spline: kinds[i % kinds.len()].clone(), sampling: Plan::uniform(1 + (i % 5) as u32 * 3).unwrap(), normal: None });
         }
         (flat, counts, specs)
     }
@@ -1410,8 +1414,8 @@ mod tests {
         let n = 40_000;
         let mut flat: Vec<f64> = walk(n, 5).iter().flat_map(|p| p.to_array()[..3].to_vec()).collect();
         let specs = vec![
-            Spec { spline: Spline::Global(GlobalEnds::NATURAL), sampling: Plan::uniform(2).unwrap() },
-            Spec { spline: Spline::CATMULL_ROM, sampling: Plan::uniform(3).unwrap() },
+            Spec { spline: Spline::Global(GlobalEnds::NATURAL), sampling: Plan::uniform(2).unwrap(), normal: None },
+            Spec { spline: Spline::CATMULL_ROM, sampling: Plan::uniform(3).unwrap(), normal: None },
         ];
         flat.extend_from_within(..);
         let counts = [n as u32, n as u32];
@@ -1509,7 +1513,7 @@ mod tests {
 
     #[test]
     fn flat_curves_check_counts_widths_and_specs() {
-        let spec = Spec { spline: Spline::CATMULL_ROM, sampling: Plan::uniform(2).unwrap() };
+        let spec = Spec { spline: Spline::CATMULL_ROM, sampling: Plan::uniform(2).unwrap(), normal: None };
         let flat = [0.0f32; 12];
         assert!(FlatCurves::new(&flat, 3, &[2, 2], Specs::One(&spec)).is_ok());
         assert!(FlatCurves::new(&flat, 3, &[2, 3], Specs::One(&spec)).is_err());

@@ -811,3 +811,22 @@ fn frames_are_the_librarys_of_the_f32_samples() {
     let e = fails(&long, &["--frames"]);
     assert!(e.contains("--frames computes each curve's frames within one chunk of 32768 samples; curve 0 has 80001"), "{e}");
 }
+
+/// A curve's `"normal"` starts its frames: made perpendicular to the first
+/// tangent and of unit length; of the curve's width, and not zero.
+#[test]
+fn a_given_normal_starts_the_frames() {
+    let text = r#"{"curves": [{"kind": "catmull-rom", "samples_per_segment": 4, "normal": [1, 2, 3], "points": [[0, 0, 0], [1, 0, 0], [2, 0, 0]]}]}"#;
+    let input = write("normal.json", text);
+    let csv = ok(&splajn(&["eval", input.to_str().unwrap(), "-q", "--frames"]));
+    // Along x: the normal is (0, 2, 3) / |(0, 2, 3)|, all the way.
+    let want = glam::Vec3::new(0.0, 2.0, 3.0).normalize();
+    for line in csv.lines().skip(1) {
+        let f: Vec<f32> = line.split(',').skip(10).take(3).map(|x| x.parse().unwrap()).collect();
+        assert!((glam::Vec3::from_slice(&f) - want).length() < 1e-6, "{line}");
+    }
+    let e = fails(&write("normal-width.json", &text.replace("[1, 2, 3]", "[1, 2]")), &["--frames"]);
+    assert!(e.contains("curve 0: \"normal\" has 2 components, but the curve has 3"), "{e}");
+    let e = fails(&write("normal-zero.json", &text.replace("[1, 2, 3]", "[0, 0, 0]")), &["--frames"]);
+    assert!(e.contains("\"normal\" is zero"), "{e}");
+}

@@ -28,7 +28,7 @@ fn strands() -> (Vec<f32>, Vec<u32>, Vec<Spec>) {
             flat.extend(p.to_array()[..3].iter().map(|&x| x as f32));
         }
         counts.push(n as u32);
-        specs.push(Spec { spline: kinds[i % kinds.len()].clone(), sampling: Plan::uniform(1 + (i % 4) as u32 * 5).unwrap() });
+        specs.push(Spec { spline: kinds[i % kinds.len()].clone(), sampling: Plan::uniform(1 + (i % 4) as u32 * 5).unwrap(), normal: None });
     }
     (flat, counts, specs)
 }
@@ -273,7 +273,7 @@ fn keep_going_leaves_invalid_curves_out_in_place() {
 fn sampling_plans_stream_the_same_bytes_at_every_chunk_size() {
     let (flat, counts, _) = strands();
     let plans = [Plan::arc_length(40).unwrap(), Plan::spacing(0.3).unwrap(), Plan::at(vec![2.5, 0.0, 1.0, 1.75]).unwrap(), Plan::uniform(3).unwrap(), Plan::arc_length(2).unwrap()];
-    let specs: Vec<Spec> = (0..counts.len()).map(|i| Spec { spline: Spline::CATMULL_ROM, sampling: plans[i % plans.len()].clone() }).collect();
+    let specs: Vec<Spec> = (0..counts.len()).map(|i| Spec { spline: Spline::CATMULL_ROM, sampling: plans[i % plans.len()].clone(), normal: None }).collect();
     let source = FlatCurves::new(&flat, 3, &counts, Specs::PerCurve(&specs)).unwrap();
     let batch = Batch::new(&source).unwrap();
     let encoders: Vec<(&str, Box<dyn Encoder>)> = vec![

@@ -45,6 +45,7 @@ fn specs(data: &[u8]) -> Option<Vec<CurveSpec>> {
                 parametrization: (data.len() % 3 == 0).then_some(ParametrizationSpec::Centripetal),
                 knots: None,
                 widths: None,
+                normal: None,
             })
             .collect();
         Some(specs)

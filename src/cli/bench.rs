@@ -401,7 +401,7 @@ mod end_to_end {
     /// per-curve API and the evaluation of a ready table alone.
     fn library_hair(b: &mut Bench, name: &str, groom: &splajn::io::hair::HairFile) -> Result<(), Failure> {
         let sampling = Sampling::uniform(PER_SEGMENT)?;
-        let spec = Spec { spline: Spline::CATMULL_ROM, sampling: sampling.into() };
+        let spec = Spec { spline: Spline::CATMULL_ROM, sampling: sampling.into(), normal: None };
         let flat: &[f32] = bytemuck::cast_slice(&groom.points);
         let source = FlatCurves::new(flat, 3, &groom.strand_points, Specs::One(&spec))?;
         let batch = Batch::new(&source)?;
@@ -430,7 +430,7 @@ mod end_to_end {
         let walk = workload::walk(k, 9);
         let flat: Vec<f64> = walk.iter().flat_map(|p| p.to_array()[..3].to_vec()).collect();
         let sampling = Sampling::uniform(PER_SEGMENT)?;
-        let spec = Spec { spline: Spline::Global(GlobalEnds::NATURAL), sampling: sampling.into() };
+        let spec = Spec { spline: Spline::Global(GlobalEnds::NATURAL), sampling: sampling.into(), normal: None };
         let counts = [k as u32];
         let source = FlatCurves::new(&flat, 3, &counts, Specs::One(&spec))?;
         let batch = Batch::new(&source)?;
@@ -582,7 +582,7 @@ mod plans {
             .map(|s| splajn::Curve::catmull_rom(&splajn::Points::new(s).expect("finite"), splajn::CardinalEnds::Duplicate).expect("enough points"))
             .collect();
         for (label, plan) in [("uniform", Plan::uniform(PER_SEGMENT)?), ("arc length", Plan::arc_length(samples)?)] {
-            let spec = Spec { spline: Spline::CATMULL_ROM, sampling: plan.clone() };
+            let spec = Spec { spline: Spline::CATMULL_ROM, sampling: plan.clone(), normal: None };
             let source = FlatCurves::new(flat, 3, &groom.strand_points, Specs::One(&spec))?;
             let batch = Batch::new(&source)?;
             let n = batch.layout().samples as usize;

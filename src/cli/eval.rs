@@ -225,6 +225,7 @@ fn hair_template(a: &EvalArgs) -> Result<CurveSpec, Failure> {
         parametrization: a.parametrization.as_deref().map(parametrization).transpose()?,
         knots: None,
         widths: None,
+        normal: None,
     })
 }
 

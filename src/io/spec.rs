@@ -309,6 +309,10 @@ pub struct CurveSpec {
     /// Widths: one for the curve, or one per point (docs/formats.md#widths).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub widths: Option<OneOrMany>,
+    /// Every kind: the first normal of the curve's frames (`--frames`),
+    /// one number per component; made perpendicular to the first tangent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub normal: Option<Vec<f64>>,
 }
 
 /// A struct of the contract read from a JSON object's entries.
@@ -547,7 +551,21 @@ impl CurveSpec {
                 Spline::KochanekBartels { params, ends: ends().map_err(wrap)? }
             }
         };
-        Ok(Spec { spline, sampling })
+        let normal = match &self.normal {
+            None => None,
+            Some(v) => {
+                let n = vector(v).map_err(wrap)?;
+                let dim = self.points.width();
+                if n.dim != dim {
+                    return Err(field(format!("\"normal\" has {} components, but the curve has {dim}", n.dim)));
+                }
+                if n.value.truncate() == glam::DVec3::ZERO {
+                    return Err(field("\"normal\" is zero in x, y and z, so it gives the frames no direction".into()));
+                }
+                Some(n.value.truncate())
+            }
+        };
+        Ok(Spec { spline, sampling, normal })
     }
 
     /// The global spline's ends: start/end conditions, periodic or closed.
