@@ -60,6 +60,15 @@ pub struct Spec {
     pub normal: Option<glam::DVec3>,
 }
 
+impl Spec {
+    /// A curve built by `spline`, sampled by `sampling`, with the default
+    /// first normal for its frames.
+    #[must_use]
+    pub fn new(spline: Spline, sampling: Plan) -> Self {
+        Spec { spline, sampling, normal: None }
+    }
+}
+
 /// One spec for every curve, or one per curve.
 #[derive(Debug, Clone, Copy)]
 pub enum Specs<'a> {
