@@ -351,21 +351,13 @@ impl Rows<'_> {
     }
 }
 
-/// The samples of `rows` of `table`: those of `part` of the one row, or
-/// every sample of every row.
-fn rows_samples(table: &SegmentTable, rows: Range<usize>, part: Option<&Range<u32>>) -> usize {
-    match part {
-        Some(js) => js.len(),
-        None => table.segments[rows].iter().map(|r| r.count as usize).sum(),
-    }
-}
 
 impl<'a> Piece<'a> {
     /// Number of samples in the piece.
     #[must_use]
     pub fn samples(&self) -> usize {
         match &self.rows {
-            Some(r) => rows_samples(r.table, r.range.clone(), r.part.as_ref()),
+            Some(r) => r.table.rows_samples(r.range.clone(), r.part.as_ref()),
             None => {
                 let c = &self.layout.curves[self.curves.clone()];
                 c.iter().map(|c| c.samples as usize).sum()
@@ -668,7 +660,7 @@ fn per_segment(plan: &Plan) -> u32 {
 
 /// The arc length of curve `i` of `source` (0 for an empty curve), in f64,
 /// as the table builder sums it, with buffers to reuse.
-fn curve_length(source: &dyn CurveSource, i: usize, (points, workspace, segments): &mut (Points, Workspace, Vec<Segment>)) -> Result<f64> {
+fn curve_length(source: &dyn CurveSource, i: usize, points: &mut Points, workspace: &mut Workspace, segments: &mut Vec<Segment>) -> Result<f64> {
     source.points(i, points).map_err(|e| e.in_curve(i))?;
     segments.clear();
     source.spec(i).spline.segments_into(points, workspace, segments).map_err(|e| e.in_curve(i))?;
@@ -684,7 +676,7 @@ fn curve_lengths(source: &dyn CurveSource, failed: &[bool]) -> Result<Vec<f64>> 
     }
     (0..source.len())
         .into_par_iter()
-        .map_init(|| (Points::empty(), Workspace::default(), Vec::new()), |buffers, i| if needs(i) { curve_length(source, i, buffers) } else { Ok(0.0) })
+        .map_init(|| (Points::empty(), Workspace::default(), Vec::new()), |(p, w, v), i| if needs(i) { curve_length(source, i, p, w, v) } else { Ok(0.0) })
         .collect()
 }
 
@@ -730,16 +722,8 @@ impl<'s> Batch<'s> {
                 let bad: Vec<CurveFailure> = (task * CURVES_PER_TASK..n.min((task + 1) * CURVES_PER_TASK))
                     .filter_map(|i| {
                         s.clear();
-                        let length = |s: &mut Scratch| -> Result<f64> {
-                            if !source.spec(i).sampling.needs_length() {
-                                return Ok(0.0);
-                            }
-                            let mut buffers = (std::mem::replace(&mut s.points, Points::empty()), Workspace::default(), Vec::new());
-                            let l = curve_length(source, i, &mut buffers);
-                            s.points = buffers.0;
-                            l
-                        };
-                        length(&mut s).and_then(|l| curve_layout(source, i, 0, l)).and_then(|_| probe.build_curve(i, &mut s)).err().map(|error| CurveFailure { curve: i, error })
+                        let length = if source.spec(i).sampling.needs_length() { curve_length(source, i, &mut s.points, &mut s.workspace, &mut s.segments) } else { Ok(0.0) };
+                        length.and_then(|l| curve_layout(source, i, 0, l)).and_then(|_| probe.build_curve(i, &mut s)).err().map(|error| CurveFailure { curve: i, error })
                     })
                     .collect();
                 probe.pool.put(s);
@@ -1104,7 +1088,7 @@ impl Batch<'_> {
                             for section in 0..options.sections.max(1) {
                                 let mut at = first_sample;
                                 for (p, (rows, part)) in pieces.iter().enumerate() {
-                                    let n = rows_samples(&built.table, rows.clone(), part.as_ref()) as u64;
+                                    let n = built.table.rows_samples(rows.clone(), part.as_ref()) as u64;
                                     let (rows, part) = (rows.clone(), part.clone());
                                     tasks.push(Task::Rows { curve, table: built.clone(), rows, part, section, first: p == 0, last: p + 1 == pieces.len(), first_sample: at });
                                     at += n;
@@ -1163,7 +1147,7 @@ impl Batch<'_> {
         };
         let segments = options.segments.then_some(segments);
         let (spans, knots) = if options.spans { (Some(spans), Some(knots)) } else { (None, None) };
-        let n = rows_samples(table, rows.clone(), part.as_ref());
+        let n = table.rows_samples(rows.clone(), part.as_ref());
         let mut vel = None;
         if options.evaluate {
             if positions.len() < n {

@@ -71,11 +71,7 @@ fn acceleration(c: &[Vec4; 4], t: f32) -> Vec4 {
 /// samples `part` of its one row, if given) into `out`, back to back, at
 /// the evaluators' f32 `t` (the same parameters as the positions).
 pub fn accelerations(table: &SegmentTable, rows: std::ops::Range<usize>, part: Option<std::ops::Range<u32>>, out: &mut [Vec4]) -> Result<()> {
-    let samples: usize = match &part {
-        Some(js) => js.len(),
-        None => table.segments[rows.clone()].iter().map(|r| r.count as usize).sum(),
-    };
-    check_len(samples, out.len())?;
+    check_len(table.rows_samples(rows.clone(), part.as_ref()), out.len())?;
     let kernel = simd::Kernel::detect();
     PARAMS.with_borrow_mut(|params| {
         let mut k = 0;
@@ -139,7 +135,7 @@ pub fn evaluate(table: &SegmentTable, positions: &mut [Vec4], velocities: Option
     let mut pos_rest = positions;
     let mut jobs = Vec::with_capacity(tasks.len());
     for (range, n) in tasks {
-        let plans = if table.plans.is_empty() { &[][..] } else { &table.plans[range.clone()] };
+        let plans = table.row_plans(range.clone());
         let segs = (&table.segments[range], plans);
         let (p, rest) = std::mem::take(&mut pos_rest).split_at_mut(n);
         pos_rest = rest;
@@ -163,7 +159,7 @@ pub fn evaluate(table: &SegmentTable, positions: &mut [Vec4], velocities: Option
 /// again soon); without it the samples stay in cache for an encoder that
 /// reads them next.
 pub fn evaluate_rows(table: &SegmentTable, rows: std::ops::Range<usize>, positions: &mut [Vec4], velocities: Option<&mut [Vec4]>, streaming: bool) -> Result<()> {
-    let plans = if table.plans.is_empty() { &[][..] } else { &table.plans[rows.clone()] };
+    let plans = table.row_plans(rows.clone());
     let (rows, bases) = (&table.segments[rows], &table.bases[..]);
     let samples: usize = rows.iter().map(|r| r.count as usize).sum();
     check_len(samples, positions.len())?;

@@ -243,11 +243,40 @@ impl SegmentTable {
         self.plans.get(r).map_or(r - c.first_row, |p| p.segment as usize)
     }
 
+    /// The plans of `rows` (empty when the table has none).
+    #[must_use]
+    pub fn row_plans(&self, rows: std::ops::Range<usize>) -> &[RowPlan] {
+        if self.plans.is_empty() {
+            &[]
+        } else {
+            &self.plans[rows]
+        }
+    }
+
+    /// The samples of `rows`: those of `part` of the one row, or every
+    /// sample of every row.
+    #[must_use]
+    pub fn rows_samples(&self, rows: std::ops::Range<usize>, part: Option<&std::ops::Range<u32>>) -> usize {
+        match part {
+            Some(js) => js.len(),
+            None => self.segments[rows].iter().map(|r| r.count as usize).sum(),
+        }
+    }
+
     /// Whether row `r` is sampled uniformly (`t = j / divisor`).
     #[must_use]
     pub fn is_uniform_row(&self, r: usize) -> bool {
         self.plans.get(r).is_none_or(|p| p.kind == RowPlan::UNIFORM)
     }
+}
+
+/// The range of a table's panels that the arc-length rows among `plans`
+/// use (empty without any).
+pub(crate) fn panel_range(plans: &[RowPlan]) -> std::ops::Range<usize> {
+    let arc = plans.iter().filter(|p| p.kind == RowPlan::ARC && p.panels > 0);
+    let start = arc.clone().map(|p| p.first_panel as usize).min().unwrap_or(0);
+    let end = arc.map(|p| (p.first_panel + p.panels) as usize).max().unwrap_or(0);
+    start..end.max(start)
 }
 
 /// A curve's parameter: `u_0` and each segment's span `u_{i+1} − u_i`
@@ -274,14 +303,12 @@ impl SegmentTable {
     /// from 0, as one curve (for evaluating part of a long curve).
     #[must_use]
     pub fn rows(&self, rows: std::ops::Range<usize>) -> SegmentTable {
-        let mut plans = if self.plans.is_empty() { Vec::new() } else { self.plans[rows.clone()].to_vec() };
+        let mut plans = self.row_plans(rows.clone()).to_vec();
         // The rows' panels, renumbered from 0.
-        let arc = plans.iter().filter(|p| p.kind == RowPlan::ARC);
-        let first = arc.clone().map(|p| p.first_panel).min().unwrap_or(0);
-        let end = arc.map(|p| p.first_panel + p.panels).max().unwrap_or(0);
-        let panels = self.panels.get(first as usize..end as usize).unwrap_or(&[]).to_vec();
-        for p in plans.iter_mut().filter(|p| p.kind == RowPlan::ARC) {
-            p.first_panel -= first;
+        let used = panel_range(&plans);
+        let panels = self.panels.get(used.clone()).unwrap_or(&[]).to_vec();
+        for p in plans.iter_mut().filter(|p| p.kind == RowPlan::ARC && p.panels > 0) {
+            p.first_panel -= used.start as u32;
         }
         let mut segments = self.segments[rows].to_vec();
         let base = segments.first().map_or(0, |s| s.first_sample);
@@ -370,6 +397,19 @@ impl TableBuilder {
         t.curves.push(CurveRange { dim, first_row: t.segments.len(), rows: 0, first_segment: t.segment_total, segments: 0, first_sample: t.samples, samples: 0 });
     }
 
+    /// The batch index of the next curve's first sample, once its
+    /// `samples` are known to fit the table (whose bases start with `M_H`).
+    fn start_curve(&mut self, samples: u64) -> Result<u64> {
+        if self.table.bases.is_empty() {
+            self.basis(Basis::Hermite);
+        }
+        let next = self.table.samples as u64;
+        if next + samples > MAX_SAMPLES {
+            return Err(SplineError::TooManySamples { samples: next + samples, max: MAX_SAMPLES });
+        }
+        Ok(next)
+    }
+
     /// The range entry of a curve of `rows` rows and `segments` segments
     /// whose samples start at `first_sample`.
     fn range(&self, dim: usize, rows: usize, segments: usize, first_sample: u64, samples: u64) -> CurveRange {
@@ -393,15 +433,9 @@ impl TableBuilder {
     /// Checks every segment: finite geometry whose f32 evaluation cannot
     /// overflow.
     pub fn push_curve(&mut self, dim: usize, segments: &[Segment], sampling: Sampling) -> Result<()> {
-        if self.table.bases.is_empty() {
-            self.basis(Basis::Hermite);
-        }
         let m = segments.len();
-        let next = self.table.samples as u64;
         let samples = sampling.count(m)? as u64;
-        if next + samples > MAX_SAMPLES {
-            return Err(SplineError::TooManySamples { samples: next + samples, max: MAX_SAMPLES });
-        }
+        let next = self.start_curve(samples)?;
         let first_segment = self.table.segments.len();
         let range = self.range(dim, m, m, next, samples);
         self.table.curves.push(range);
@@ -409,21 +443,15 @@ impl TableBuilder {
         let mut next = next as u32;
         for (i, seg) in segments.iter().enumerate() {
             let info = self.basis(seg.basis);
-            let (origin, g) = seg.relative_geometry();
-            if let Err(value) = check_f32_range(seg, &info, origin, &g) {
-                self.table.curves.pop();
-                self.table.segments.truncate(first_segment);
-                return Err(SplineError::Overflow { segment: i, value });
-            }
             let count = sampling.segment_count(i, m);
-            self.table.segments.push(GpuSegment {
-                geometry: g.map(to_f32),
-                origin: to_f32(origin),
-                basis: info.index,
-                first_sample: next,
-                count,
-                divisor: sampling.per_segment(),
-            });
+            match checked_row(seg, &info, next, count, sampling.per_segment()) {
+                Ok(row) => self.table.segments.push(row),
+                Err(value) => {
+                    self.table.curves.pop();
+                    self.table.segments.truncate(first_segment);
+                    return Err(SplineError::Overflow { segment: i, value });
+                }
+            }
             next += count;
         }
         self.table.samples = next as usize;
@@ -458,38 +486,24 @@ impl TableBuilder {
     pub fn push_long_with(&mut self, dim: usize, m: usize, basis: Basis, segment: impl Fn(usize) -> Segment + Sync, sampling: Sampling) -> Result<()> {
         use rayon::prelude::*;
         use std::sync::Mutex;
-        if self.table.bases.is_empty() {
-            self.basis(Basis::Hermite);
-        }
-        let info = self.basis(basis);
-        let next = self.table.samples as u64;
         let samples = sampling.count(m)? as u64;
-        if next + samples > MAX_SAMPLES {
-            return Err(SplineError::TooManySamples { samples: next + samples, max: MAX_SAMPLES });
-        }
+        let next = self.start_curve(samples)?;
+        let info = self.basis(basis);
         let first_segment = self.table.segments.len();
         let divisor = sampling.per_segment();
         // Written in place (no zeroed rows first); the first bad segment, in
         // curve order, is the error.
         let first_error: Mutex<Option<(usize, f64)>> = Mutex::new(None);
         self.table.segments.par_extend((0..m).into_par_iter().map(|i| {
-            let seg = segment(i);
-            let (origin, g) = seg.relative_geometry();
-            if let Err(value) = check_f32_range(&seg, &info, origin, &g) {
+            let first = (next + i as u64 * u64::from(divisor)) as u32;
+            checked_row(&segment(i), &info, first, sampling.segment_count(i, m), divisor).unwrap_or_else(|value| {
                 if let Ok(mut e) = first_error.lock() {
                     if e.is_none_or(|(j, _)| i < j) {
                         *e = Some((i, value));
                     }
                 }
-            }
-            GpuSegment {
-                geometry: g.map(to_f32),
-                origin: to_f32(origin),
-                basis: info.index,
-                first_sample: (next + i as u64 * u64::from(divisor)) as u32,
-                count: sampling.segment_count(i, m),
-                divisor,
-            }
+                GpuSegment::zeroed()
+            })
         }));
         if let Some((segment, value)) = first_error.into_inner().unwrap_or_else(std::sync::PoisonError::into_inner) {
             self.table.segments.truncate(first_segment);
@@ -504,6 +518,17 @@ impl TableBuilder {
         }
         Ok(())
     }
+}
+
+/// The row of `seg` (basis `info`): its samples `count` from
+/// `first_sample`, at `t = j / divisor`, once the segment is checked
+/// ([`check_f32_range`]); the offending value otherwise. One home for every
+/// row builder.
+#[inline(always)]
+fn checked_row(seg: &Segment, info: &BasisInfo, first_sample: u32, count: u32, divisor: u32) -> std::result::Result<GpuSegment, f64> {
+    let (origin, g) = seg.relative_geometry();
+    check_f32_range(seg, info, origin, &g)?;
+    Ok(GpuSegment { geometry: g.map(to_f32), origin: to_f32(origin), basis: info.index, first_sample, count, divisor })
 }
 
 /// Checks that the segment is finite and that every f32 intermediate of
@@ -571,12 +596,13 @@ impl TableBuilder {
         templates.clear();
         for (i, seg) in segments.iter().enumerate() {
             let info = self.basis(seg.basis);
-            let (origin, g) = seg.relative_geometry();
-            if let Err(value) = check_f32_range(seg, &info, origin, &g) {
-                self.templates = templates;
-                return Err(SplineError::Overflow { segment: i, value });
+            match checked_row(seg, &info, 0, 0, 1) {
+                Ok(row) => templates.push(row),
+                Err(value) => {
+                    self.templates = templates;
+                    return Err(SplineError::Overflow { segment: i, value });
+                }
             }
-            templates.push(GpuSegment { geometry: g.map(to_f32), origin: to_f32(origin), basis: info.index, first_sample: 0, count: 0, divisor: 1 });
         }
         let first_row = self.table.segments.len();
         let first_sample = self.table.samples as u64;

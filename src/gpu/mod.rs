@@ -18,7 +18,7 @@ use glam::Vec4;
 use thiserror::Error;
 
 use crate::error::SplineError;
-use crate::table::{GpuBasis, GpuPlan, GpuSegment, RowPlan, SegmentTable};
+use crate::table::{panel_range, GpuBasis, GpuPlan, GpuSegment, SegmentTable};
 use layout::{Params, FLAG_PLANS, FLAG_VELOCITY};
 
 /// What can go wrong on the GPU path.
@@ -684,14 +684,6 @@ impl Timer {
 enum Out<'a> {
     Vec4(&'a mut [Vec4]),
     Packed(&'a mut [f32], usize),
-}
-
-/// The panels that the arc-length rows among `plans` use.
-fn panel_range(plans: &[RowPlan]) -> std::ops::Range<usize> {
-    let arc = plans.iter().filter(|p| p.kind == RowPlan::ARC && p.panels > 0);
-    let start = arc.clone().map(|p| p.first_panel as usize).min().unwrap_or(0);
-    let end = arc.map(|p| (p.first_panel + p.panels) as usize).max().unwrap_or(0);
-    start..end.max(start)
 }
 
 fn binding(buffer: &wgpu::Buffer, offset: u64, size: u64) -> wgpu::BindingResource<'_> {
