@@ -441,7 +441,9 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
         PrecisionArg::F32 => Precision::F32,
         PrecisionArg::F64 => Precision::F64,
     };
-    if precision == Precision::F64 && !matches!(format, Format::Csv | Format::Json | Format::Bin) {
+    // The formats that hold numbers: f64, second derivatives and frames.
+    let numbers = matches!(format, Format::Csv | Format::Json | Format::Bin);
+    if precision == Precision::F64 && !numbers {
         return Err(Failure(format!("--precision f64 writes csv, json or bin; {} holds f32", format_name(format))));
     }
     let usd = match (a.usd, format) {
@@ -462,10 +464,10 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
     };
     let d = a.derivatives.is_some();
     let d2 = a.derivatives == Some(2);
-    if a.frames && (!matches!(format, Format::Csv | Format::Json | Format::Bin) || precision == Precision::F64) {
+    if a.frames && (!numbers || precision == Precision::F64) {
         return Err(Failure(format!("--frames writes the f32 samples' frames to csv, json or bin; not {}{}", format_name(format), if precision == Precision::F64 { " with --precision f64" } else { "" })));
     }
-    if d2 && !matches!(format, Format::Csv | Format::Json | Format::Bin) {
+    if d2 && !numbers {
         return Err(Failure(format!("--derivatives 2 writes csv, json or bin; {} has no second derivatives", format_name(format))));
     }
     let offset = match &input {
