@@ -3,7 +3,7 @@
 //! from flat points to samples in a reused buffer, repeated; then one
 //! global natural spline through 10⁶ points.
 //!
-//! Run: `cargo run --release --example profile_batch [REPEATS [hair|global]]`, or under
+//! Run: `cargo run --release --example profile_batch [REPEATS [hair|global|arc]]`, or under
 //! `perf record` to see where the time goes.
 
 use std::time::Instant;
@@ -21,6 +21,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if run("global") {
         global(repeats)?;
     }
+    if run("arc") {
+        arc(repeats)?;
+    }
     Ok(())
 }
 
@@ -31,6 +34,18 @@ fn hair(repeats: usize) -> Result<(), Box<dyn std::error::Error>> {
     let batch = Batch::new(&source)?;
     let (samples, best) = best_of(&batch, repeats)?;
     println!("hair: {} samples, best {:.1} ms, {:.3} G samples/s", samples, best * 1e3, samples as f64 / best / 1e9);
+    Ok(())
+}
+
+/// The hair workload by arc length: 249 samples per strand (as many as
+/// 8 per segment).
+fn arc(repeats: usize) -> Result<(), Box<dyn std::error::Error>> {
+    let groom = workload::groom(100_000, 32);
+    let spec = Spec { spline: Spline::CATMULL_ROM, sampling: Plan::arc_length(31 * 8 + 1)?, normal: None };
+    let source = FlatCurves::new(bytemuck::cast_slice::<_, f32>(&groom.points), 3, &groom.strand_points, Specs::One(&spec))?;
+    let batch = Batch::new(&source)?;
+    let (samples, best) = best_of(&batch, repeats)?;
+    println!("arc: {} samples, best {:.1} ms, {:.3} G samples/s", samples, best * 1e3, samples as f64 / best / 1e9);
     Ok(())
 }
 

@@ -67,6 +67,14 @@ impl Spec {
     pub fn new(spline: Spline, sampling: Plan) -> Self {
         Spec { spline, sampling, normal: None }
     }
+
+    /// Whether the curve's samples end where they start: a closed spline
+    /// sampled to its end (every plan but given parameters, which may stop
+    /// anywhere). Its frames then meet themselves, and its meshes join.
+    #[must_use]
+    pub fn returns_to_start(&self) -> bool {
+        self.spline.is_closed() && !matches!(self.sampling, Plan::At(_))
+    }
 }
 
 /// One spec for every curve, or one per curve.
@@ -1191,7 +1199,7 @@ impl Batch<'_> {
                 p.extend(positions[at..at + l.samples as usize].iter().map(|q| q.truncate()));
                 d.extend(v[at..at + l.samples as usize].iter().map(|q| q.truncate()));
                 let spec = self.source.spec(c);
-                crate::frames::rotation_minimizing_f32(p, d, spec.normal.map(|n| n.as_vec3()), spec.spline.is_closed(), frames);
+                crate::frames::rotation_minimizing_f32(p, d, spec.normal.map(|n| n.as_vec3()), spec.returns_to_start(), frames);
             }
             piece_frames = Some(&frames[..]);
         }

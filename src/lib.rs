@@ -14,7 +14,8 @@
 //!    table, which [`cpu`] (multi-threaded f32) and [`gpu`] (a WGSL compute
 //!    shader) evaluate at the [`sampling`] plan's parameters;
 //! 5. **output**: positions and first derivatives in the crate's sample order;
-//!    [`frames`] turns samples into rotation-minimising frames.
+//!    [`frames`] turns samples into rotation-minimising frames, and [`mesh`]
+//!    sweeps ribbons and tubes along them.
 //!
 //! ## Conventions
 //!
@@ -41,6 +42,7 @@ pub mod gpu;
 #[cfg(feature = "io")]
 pub mod io;
 pub mod kochanek;
+pub mod mesh;
 #[cfg(feature = "cli")]
 pub mod plot;
 pub mod parametrization;

@@ -830,3 +830,61 @@ fn a_given_normal_starts_the_frames() {
     let e = fails(&write("normal-zero.json", &text.replace("[1, 2, 3]", "[0, 0, 0]")), &["--frames"]);
     assert!(e.contains("\"normal\" is zero"), "{e}");
 }
+
+/// `--mesh`: tubes and ribbons in PLY and OBJ, with the counts of
+/// docs/math.md#meshes, the input's widths or `--width`, and clear errors.
+#[test]
+fn meshes_are_written_as_ply_and_obj() {
+    let text = r#"{"curves": [
+  {"kind": "catmull-rom", "samples_per_segment": 8, "widths": [0.1, 0.2, 0.1, 0.05], "points": [[0, 0, 0], [1, 2, 0.5], [3, 1, 1], [4, 3, 0]]},
+  {"kind": "catmull-rom", "closed": true, "samples_per_segment": 10, "widths": 0.1, "points": [[0, 0, 0], [1, 0, 1], [1, 1, 0], [0, 1, 1]]}
+]}"#;
+    let input = write("mesh.json", text);
+    let i = input.to_str().unwrap();
+    // Tubes of 6 sides: the open curve's 25 rings and two end caps, the
+    // closed curve's 40 rings (its 41st sample repeats the first) joined.
+    let ply = tmp("mesh.ply");
+    ok(&splajn(&["eval", i, "-q", "--mesh", "tube:6", "-o", ply.to_str().unwrap()]));
+    let bytes = std::fs::read(&ply).unwrap();
+    let end = bytes.windows(11).position(|w| w == b"end_header\n").unwrap() + 11;
+    let header = std::str::from_utf8(&bytes[..end]).unwrap();
+    let (vertices, faces) = (25 * 6 + 2 + 40 * 6, 2 * 6 * 24 + 2 * 6 + 2 * 6 * 40);
+    assert!(header.contains(&format!("element vertex {vertices}\n")) && header.contains(&format!("element face {faces}\n")), "{header}");
+    assert_eq!(bytes.len(), end + 24 * vertices + 13 * faces);
+    // The first ring has the first point's width, 0.1, as its diameter.
+    let f = |at: usize| f32::from_le_bytes(bytes[at..at + 4].try_into().unwrap());
+    let ring: Vec<glam::Vec3> = (0..6).map(|j| glam::Vec3::new(f(end + 24 * j), f(end + 24 * j + 4), f(end + 24 * j + 8))).collect();
+    for p in &ring {
+        assert!((p.length() - 0.05).abs() < 1e-6, "radius {} at the origin's ring", p.length());
+    }
+    // Ribbons as OBJ: two vertices a sample, two triangles a quad.
+    let obj = tmp("mesh.obj");
+    ok(&splajn(&["eval", i, "-q", "--mesh", "ribbon", "--view", "0,0,1", "-o", obj.to_str().unwrap()]));
+    let text = std::fs::read_to_string(&obj).unwrap();
+    let count = |prefix: &str| text.lines().filter(|l| l.starts_with(prefix)).count();
+    assert_eq!((count("v "), count("vn "), count("f ")), (2 * 25 + 2 * 40, 2 * 25 + 2 * 40, 2 * 24 + 2 * 40));
+    // --width replaces the input's widths.
+    ok(&splajn(&["eval", i, "-q", "--mesh", "tube:6", "--width", "0.5", "-o", ply.to_str().unwrap()]));
+    let bytes = std::fs::read(&ply).unwrap();
+    assert!((glam::Vec3::new(f32::from_le_bytes(bytes[end..end + 4].try_into().unwrap()), f32::from_le_bytes(bytes[end + 4..end + 8].try_into().unwrap()), f32::from_le_bytes(bytes[end + 8..end + 12].try_into().unwrap())).length() - 0.25).abs() < 1e-6);
+    // Errors name what is wrong.
+    let bare = write("mesh-bare.json", r#"{"curves": [{"kind": "catmull-rom", "samples_per_segment": 4, "points": [[0, 0, 0], [1, 2, 0.5], [3, 1, 1]]}]}"#);
+    let out_ply = tmp("mesh-bad.ply");
+    let o = out_ply.to_str().unwrap();
+    for (args, message) in [
+        (vec![bare.to_str().unwrap(), "--mesh", "tube", "-o", o], "--mesh needs widths"),
+        (vec![i, "--mesh", "tube", "-o", tmp("mesh-bad.csv").to_str().unwrap()], "--mesh writes ply or obj, not csv"),
+        (vec![i, "--mesh", "tube", "--view", "0,0,1", "-o", o], "--view turns ribbons"),
+        (vec![i, "--mesh", "tube:2", "-o", o], "tube sides \"2\" must be an integer from 3"),
+        (vec![i, "--mesh", "ribbon", "--frames", "-o", o], "--frames, --derivatives, --widths and --precision f64 do not apply"),
+        (vec![i, "--mesh", "ribbon", "--view", "0,0,0", "-o", o], "must be finite and not zero"),
+        (vec![i, "--mesh", "ribbon", "--width", "-1", "-o", o], "--width -1 must be finite, at least 0"),
+    ] {
+        let mut all = vec!["eval"];
+        all.extend(args);
+        let out = splajn(&all);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success() && stderr.contains(message), "{all:?}: {stderr}");
+        assert!(!out_ply.exists(), "a failed run left its output");
+    }
+}

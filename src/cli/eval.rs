@@ -7,7 +7,9 @@ use clap::Args;
 use splajn::batch::{Batch, CurveFailure, CurveSource, Subset, Engine, FlatCurves, Spec, Specs, StreamError, StreamOptions, CHUNK_SAMPLES};
 use splajn::gpu::{adapters, GpuContext, GpuOptions};
 use splajn::io::encode::{self, Encoder, Precision, UsdCurves};
-use splajn::io::widths::{PointWidths, Widths};
+use splajn::io::meshes::{MeshFile, MeshFormat};
+use splajn::io::widths::{Constant, PointWidths, Widths};
+use splajn::mesh::Mesh;
 use splajn::io::hair::HairFile;
 use splajn::io::rows::PointRows;
 use splajn::io::spec::{self, CurveSpec, EndSpec, EndsSpec, Kind, OneOrMany, ParametrizationSpec, Periodic, SamplingSpec, SpecCurves};
@@ -47,6 +49,19 @@ pub struct EvalArgs {
     /// normal and binormal (csv, json and bin; docs/math.md#frames).
     #[arg(long)]
     pub frames: bool,
+    /// Write a mesh per curve instead of its samples, to ply or obj:
+    /// `ribbon` (a strip of the curve's width along its frames' normal, or
+    /// facing --view) or `tube[:SIDES]` (a swept circle of the width as
+    /// diameter, 8 sides by default; docs/math.md#meshes).
+    #[arg(long, value_name = "ribbon|tube[:SIDES]", value_parser = parse_mesh)]
+    pub mesh: Option<splajn::mesh::Mesh>,
+    /// --mesh ribbon: face this direction X,Y,Z instead of lying along the
+    /// frames' normal (camera-facing ribbons).
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_view, requires = "mesh")]
+    pub view: Option<glam::Vec3>,
+    /// --mesh: every curve's width W, instead of the input's widths.
+    #[arg(long, value_name = "W", requires = "mesh")]
+    pub width: Option<f64>,
     /// PLY: write ASCII instead of binary little-endian.
     #[arg(long)]
     pub ascii: bool,
@@ -118,6 +133,30 @@ pub struct EvalArgs {
     /// With --keep-going: write every invalid curve (index, reason) to this JSON file.
     #[arg(long, value_name = "FILE.json", requires = "keep_going")]
     pub report: Option<PathBuf>,
+}
+
+/// `--mesh ribbon` or `--mesh tube[:SIDES]`.
+fn parse_mesh(s: &str) -> Result<splajn::mesh::Mesh, String> {
+    use splajn::mesh::{Mesh, DEFAULT_SIDES, MAX_SIDES, MIN_SIDES};
+    match s.split_once(':') {
+        None if s == "ribbon" => Ok(Mesh::Ribbon { view: None }),
+        None if s == "tube" => Ok(Mesh::Tube { sides: DEFAULT_SIDES }),
+        Some(("tube", n)) => match n.trim().parse::<u32>() {
+            Ok(sides) if (MIN_SIDES..=MAX_SIDES).contains(&sides) => Ok(Mesh::Tube { sides }),
+            _ => Err(format!("tube sides {n:?} must be an integer from {MIN_SIDES} to {MAX_SIDES}")),
+        },
+        _ => Err(format!("{s:?} is not ribbon or tube[:SIDES]")),
+    }
+}
+
+/// `--view X,Y,Z`: three finite numbers, not all zero.
+fn parse_view(s: &str) -> Result<glam::Vec3, String> {
+    let v: Vec<f32> = s.split(',').map(|x| x.trim().parse::<f32>().map_err(|_| format!("{x:?} in {s:?} is not a number"))).collect::<Result<_, _>>()?;
+    match v[..] {
+        [x, y, z] if [x, y, z].iter().all(|c| c.is_finite()) && [x, y, z] != [0.0; 3] => Ok(glam::Vec3::new(x, y, z)),
+        [_, _, _] => Err(format!("{s:?} must be finite and not zero")),
+        _ => Err(format!("{s:?} is not X,Y,Z")),
+    }
 }
 
 /// `--curves START:COUNT`.
@@ -464,10 +503,10 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
     };
     let d = a.derivatives.is_some();
     let d2 = a.derivatives == Some(2);
-    if a.frames && (!numbers || precision == Precision::F64) {
+    if a.frames && a.mesh.is_none() && (!numbers || precision == Precision::F64) {
         return Err(Failure(format!("--frames writes the f32 samples' frames to csv, json or bin; not {}{}", format_name(format), if precision == Precision::F64 { " with --precision f64" } else { "" })));
     }
-    if d2 && !numbers {
+    if d2 && !numbers && a.mesh.is_none() {
         return Err(Failure(format!("--derivatives 2 writes csv, json or bin; {} has no second derivatives", format_name(format))));
     }
     let offset = match &input {
@@ -500,7 +539,32 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
         return Err(Failure(format!("--widths adds a column to csv, json, bin or ply; {} {}", format_name(format), if format == Format::Usda { "has its widths anyway" } else { "has none" })));
     }
     let columns_w = if a.widths { widths } else { None };
-    let encoder: Box<dyn Encoder> = match format {
+    // A mesh sweeps each curve's frames with its width: --width, or the input's.
+    let constant = match a.width {
+        Some(w) if !(w >= 0.0 && (w as f32).is_finite()) => return Err(Failure(format!("--width {w} must be finite, at least 0 and within f32 range"))),
+        w => w.map(|w| Constant(w as f32)),
+    };
+    let mesh = match a.mesh {
+        None => None,
+        Some(_) if !matches!(format, Format::Ply | Format::Obj) => return Err(Failure(format!("--mesh writes ply or obj, not {}", format_name(format)))),
+        Some(_) if a.frames || d || a.widths || precision == Precision::F64 => return Err(Failure("--mesh writes vertices with normals and triangles; --frames, --derivatives, --widths and --precision f64 do not apply to it".into())),
+        Some(Mesh::Tube { .. }) if a.view.is_some() => return Err(Failure("--view turns ribbons; a tube is round".into())),
+        Some(m) => {
+            let widths: &dyn Widths = match (&constant, widths) {
+                (Some(c), _) => c,
+                (None, Some(w)) => w,
+                (None, None) => return Err(Failure(format!("{file}: --mesh needs widths: --width W, \"widths\" on every JSON curve, or a .hair file"))),
+            };
+            let m = match m {
+                Mesh::Ribbon { .. } => Mesh::Ribbon { view: a.view },
+                tube => tube,
+            };
+            let format = if format == Format::Obj { MeshFormat::Obj } else { MeshFormat::Ply { ascii: a.ascii } };
+            Some(MeshFile::new(m, format, widths, batch.layout(), |i| source.spec(i).returns_to_start()))
+        }
+    };
+    let encoder: Box<dyn Encoder + '_> = match format {
+        Format::Ply | Format::Obj if mesh.is_some() => Box::new(mesh.expect("a mesh")),
         Format::Csv => {
             // A shard's header has the whole input's columns.
             let columns = if a.curves.is_some() { (0..total).map(|i| whole.dim(i)).max().unwrap_or(0) } else { 0 };
@@ -525,11 +589,12 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
         Some(ctx) => Engine::Gpu(std::sync::Mutex::new(ctx)),
         None => Engine::Cpu,
     };
-    let options = StreamOptions { evaluate: needs.evaluate, derivatives: d, second_derivatives: d2 && needs.evaluate, frames: a.frames, sections: 1, chunk_samples, segments: needs.segments, spans: needs.spans };
-    if a.frames {
+    let frames = a.frames || a.mesh.is_some();
+    let options = StreamOptions { evaluate: needs.evaluate, derivatives: d, second_derivatives: d2 && needs.evaluate, frames, sections: 1, chunk_samples, segments: needs.segments, spans: needs.spans };
+    if frames {
         // Frames run per curve within a chunk.
         if let Some((i, c)) = batch.layout().curves.iter().enumerate().find(|(_, c)| c.samples > chunk_samples as u64) {
-            return Err(Failure(format!("{file}: --frames computes each curve's frames within one chunk of {chunk_samples} samples; {} {} has {} (sample it less densely, or split it)", if hair.is_some() { "strand" } else { "curve" }, range.start + i, c.samples)));
+            return Err(Failure(format!("{file}: {} computes each curve's frames within one chunk of {chunk_samples} samples; {} {} has {} (sample it less densely, or split it)", if a.frames { "--frames" } else { "--mesh" }, if hair.is_some() { "strand" } else { "curve" }, range.start + i, c.samples)));
         }
     }
     check_memory(&options).map_err(|Failure(m)| Failure(format!("{file}: {m}")))?;

@@ -3,6 +3,7 @@
 
 pub mod hair;
 pub mod encode;
+pub mod meshes;
 pub mod output;
 pub mod rows;
 pub mod spec;

@@ -101,3 +101,17 @@ impl Widths for PointWidths {
         p + (q - p) * w
     }
 }
+
+/// One width everywhere.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Constant(pub f32);
+
+impl Widths for Constant {
+    fn width(&self, _: usize, _: usize, _: f64) -> f32 {
+        self.0
+    }
+
+    fn constant(&self) -> Option<f32> {
+        Some(self.0)
+    }
+}

@@ -1,0 +1,222 @@
+//! Ribbon and tube meshes ([`crate::mesh`]) as files (docs/formats.md#meshes):
+//! PLY (binary little-endian by default, or ASCII) with a vertex normal per
+//! vertex and triangle faces, and Wavefront OBJ with `v`, `vn` and `f`.
+//!
+//! Streamed like the other formats: every count comes from the layout, so
+//! PLY's header is written first, its vertices piece by piece and its
+//! faces in a trailer pass; OBJ writes each piece's vertices and then its
+//! faces, curve by curve (so that the bytes do not depend on the chunks).
+
+use std::io;
+
+use glam::Vec3;
+
+use super::encode::{Encoder, Needs};
+use super::text::{push_f32, push_uint};
+use super::widths::Widths;
+use crate::batch::{Layout, Piece};
+use crate::mesh::{Mesh, Vertex};
+
+/// A mesh file's format.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MeshFormat {
+    /// PLY, binary little-endian or ASCII.
+    Ply {
+        /// ASCII instead of binary.
+        ascii: bool,
+    },
+    /// Wavefront OBJ.
+    Obj,
+}
+
+/// A mesh per curve of a batch, as a file.
+pub struct MeshFile<'a> {
+    mesh: Mesh,
+    format: MeshFormat,
+    widths: &'a dyn Widths,
+    /// Whether each curve returns to its first sample.
+    closed: Vec<bool>,
+    /// Index of each curve's first vertex, and the total at the end.
+    bases: Vec<u64>,
+    /// Each curve's first triangle, and the total.
+    triangles: u64,
+}
+
+impl<'a> MeshFile<'a> {
+    /// The `mesh` of every curve of `layout` in `format`, with `widths`;
+    /// `closed(i)`: curve `i` returns to its first sample.
+    #[must_use]
+    pub fn new(mesh: Mesh, format: MeshFormat, widths: &'a dyn Widths, layout: &Layout, closed: impl Fn(usize) -> bool) -> Self {
+        let closed: Vec<bool> = (0..layout.curves.len()).map(closed).collect();
+        let mut bases = Vec::with_capacity(layout.curves.len() + 1);
+        let (mut vertices, mut triangles) = (0u64, 0u64);
+        for (c, &closed) in layout.curves.iter().zip(&closed) {
+            bases.push(vertices);
+            let n = usize::try_from(c.samples).unwrap_or(usize::MAX);
+            vertices = vertices.saturating_add(mesh.vertices(n, closed) as u64);
+            triangles = triangles.saturating_add(mesh.triangles(n, closed) as u64);
+        }
+        bases.push(vertices);
+        MeshFile { mesh, format, widths, closed, bases, triangles }
+    }
+
+    /// Vertices of the whole mesh.
+    #[must_use]
+    pub fn vertex_count(&self) -> u64 {
+        self.bases.last().copied().unwrap_or(0)
+    }
+
+    /// Triangles of the whole mesh.
+    #[must_use]
+    pub fn triangle_count(&self) -> u64 {
+        self.triangles
+    }
+
+    /// Each curve of the piece in order: `vertex` for each of its
+    /// vertices, then `done(curve)`.
+    fn for_each_curve(&self, piece: &Piece<'_>, mut vertex: impl FnMut(Vertex), mut done: impl FnMut(usize)) {
+        let frames = piece.frames.expect("meshes are built from frames");
+        let mut widths = Vec::with_capacity(piece.samples());
+        piece.for_each_sample(|c, segment, t, _| widths.push(self.widths.width(c, segment, t)));
+        let mut points = Vec::new();
+        for c in piece.curves.clone() {
+            let l = &piece.layout.curves[c];
+            let at = (l.first_sample - piece.first_sample) as usize;
+            let range = at..at + l.samples as usize;
+            points.clear();
+            points.extend(piece.positions[range.clone()].iter().map(|p| p.truncate()));
+            let w = &widths[range.clone()];
+            // A 2-D curve's ribbon lies in its plane.
+            let mesh = match self.mesh {
+                Mesh::Ribbon { view: None } if l.dim == 2 => Mesh::Ribbon { view: Some(PLANE_VIEW) },
+                m => m,
+            };
+            mesh.for_each_vertex(&points, &frames[range], |k| w[k], self.closed[c], &mut vertex);
+            done(c);
+        }
+    }
+
+    /// Each triangle of curve `c`, by index in the whole mesh.
+    fn for_each_triangle(&self, piece: &Piece<'_>, c: usize, mut f: impl FnMut([u64; 3])) {
+        let base = self.bases[c];
+        self.mesh.for_each_triangle(piece.layout.curves[c].samples as usize, self.closed[c], |t| f(t.map(|i| base + u64::from(i))));
+    }
+}
+
+/// `x y z` (then a newline or a space) as text.
+fn push_xyz(out: &mut Vec<u8>, v: [f32; 3], end: u8) {
+    push_f32(out, v[0]);
+    out.push(b' ');
+    push_f32(out, v[1]);
+    out.push(b' ');
+    push_f32(out, v[2]);
+    out.push(end);
+}
+
+impl Encoder for MeshFile<'_> {
+    fn header(&self, layout: &Layout, out: &mut Vec<u8>) -> io::Result<()> {
+        let _ = layout;
+        let (vertices, triangles) = (self.vertex_count(), self.triangle_count());
+        let what = match self.mesh {
+            Mesh::Ribbon { .. } => "a ribbon".to_string(),
+            Mesh::Tube { sides } => format!("a tube of {sides} sides"),
+        };
+        match self.format {
+            MeshFormat::Ply { ascii } => {
+                // Face indices are PLY `int`s.
+                if vertices > i32::MAX as u64 {
+                    return Err(io::Error::new(io::ErrorKind::InvalidInput, format!("{vertices} mesh vertices do not fit PLY's int vertex indices")));
+                }
+                let format = if ascii { "ascii" } else { "binary_little_endian" };
+                let text = format!(
+                    "ply\nformat {format} 1.0\ncomment splajn mesh, {what} per curve\n\
+                     element vertex {vertices}\nproperty float x\nproperty float y\nproperty float z\n\
+                     property float nx\nproperty float ny\nproperty float nz\n\
+                     element face {triangles}\nproperty list uchar int vertex_indices\nend_header\n"
+                );
+                out.extend_from_slice(text.as_bytes());
+            }
+            MeshFormat::Obj => {
+                out.extend_from_slice(format!("# splajn mesh, {what} per curve: {vertices} vertices, {triangles} triangles\no splajn\n").as_bytes());
+            }
+        }
+        Ok(())
+    }
+
+    fn piece(&self, piece: &Piece<'_>, out: &mut Vec<u8>) {
+        match self.format {
+            MeshFormat::Ply { ascii: false } => self.for_each_curve(piece, |v| out.extend_from_slice(bytemuck::bytes_of(&v)), |_| {}),
+            MeshFormat::Ply { ascii: true } => self.for_each_curve(
+                piece,
+                |v| {
+                    push_xyz(out, v.position, b' ');
+                    push_xyz(out, v.normal, b'\n');
+                },
+                |_| {},
+            ),
+            MeshFormat::Obj => {
+                // Each curve's vertices, then its faces (which the
+                // vertices' closure cannot write: both append to `out`).
+                let out = std::cell::RefCell::new(out);
+                self.for_each_curve(
+                    piece,
+                    |v| {
+                        let mut out = out.borrow_mut();
+                        out.extend_from_slice(b"v ");
+                        push_xyz(&mut out, v.position, b'\n');
+                        out.extend_from_slice(b"vn ");
+                        push_xyz(&mut out, v.normal, b'\n');
+                    },
+                    |c| {
+                        let mut out = out.borrow_mut();
+                        // OBJ counts from 1, vertices and normals alike.
+                        self.for_each_triangle(piece, c, |t| {
+                            out.push(b'f');
+                            for i in t {
+                                out.push(b' ');
+                                push_uint(&mut out, i + 1);
+                                out.extend_from_slice(b"//");
+                                push_uint(&mut out, i + 1);
+                            }
+                            out.push(b'\n');
+                        });
+                    },
+                );
+            }
+        }
+    }
+
+    fn trailers(&self) -> usize {
+        usize::from(matches!(self.format, MeshFormat::Ply { .. }))
+    }
+
+    fn trailer(&self, _: usize, piece: &Piece<'_>, out: &mut Vec<u8>) {
+        let ascii = self.format == MeshFormat::Ply { ascii: true };
+        for c in piece.curves.clone() {
+            self.for_each_triangle(piece, c, |t| {
+                if ascii {
+                    out.push(b'3');
+                    for i in t {
+                        out.push(b' ');
+                        push_uint(out, i);
+                    }
+                    out.push(b'\n');
+                } else {
+                    out.push(3);
+                    for i in t {
+                        out.extend_from_slice(&(i as i32).to_le_bytes());
+                    }
+                }
+            });
+        }
+    }
+
+    fn needs(&self) -> Needs {
+        Needs::SAMPLES
+    }
+}
+
+/// The direction a 2-D curve's ribbon faces when no view is given: +z,
+/// so that the strip lies in the curve's plane (along the frames' normal
+/// it could stand perpendicular to it).
+pub const PLANE_VIEW: Vec3 = Vec3::Z;

@@ -1,0 +1,230 @@
+//! Meshes swept along sampled curves (docs/math.md#meshes): a ribbon or a
+//! tube per curve, from each sample's position, rotation-minimising frame
+//! ([`crate::frames`]) and width.
+//!
+//! A mesh is a ring of vertices per sample (a *cross-section*), joined
+//! ring to ring by two triangles per side:
+//!
+//! - **Ribbon**: two vertices, `p ± (w/2)·S`, with the side `S` the frame's
+//!   normal `N` (the ribbon's own normal is then `B`), or, facing a view
+//!   direction `V`, perpendicular to the tangent and to `V` (its normal is
+//!   `V` made perpendicular to the tangent: the strip turns to face `V`, as
+//!   a renderer's camera-facing hair ribbons do).
+//! - **Tube**: `sides` vertices on the circle of diameter `w` about the
+//!   tangent, `p + (w/2)·(cos θ·N + sin θ·B)`, with that radial direction as
+//!   their normal, and a triangle fan across each end, so that the tube of
+//!   an open curve is a closed surface (a sphere's topology).
+//!
+//! A curve that returns to its first sample (`closed`: a closed spline
+//! sampled to its end) drops its last ring, which repeats the first, and
+//! joins the last ring to the first: a tube becomes a torus, with no ends.
+//! The frames of such a curve meet themselves (the closing twist is spread
+//! along it), so the join has no seam.
+//!
+//! Triangles wind counter-clockwise seen from the side their normals point
+//! to (outward for tubes). The vertex and triangle counts depend on the
+//! sample count alone ([`Mesh::vertices`], [`Mesh::triangles`]), so that a
+//! file's header can be written before anything is evaluated.
+
+use glam::Vec3;
+
+use crate::frames::Frame;
+
+/// Sides of a tube when none is given.
+pub const DEFAULT_SIDES: u32 = 8;
+/// Fewest sides of a tube: a triangle.
+pub const MIN_SIDES: u32 = 3;
+/// Most sides of a tube: beyond this a hair's circle has more vertices
+/// than a screen has pixels across it, and the counts grow without use.
+pub const MAX_SIDES: u32 = 1024;
+
+/// A mesh's vertex: position and unit normal.
+#[derive(Debug, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+#[repr(C)]
+pub struct Vertex {
+    /// Where the vertex is.
+    pub position: [f32; 3],
+    /// Its unit normal.
+    pub normal: [f32; 3],
+}
+
+/// The surface swept along each curve.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Mesh {
+    /// A flat strip of the curve's width.
+    Ribbon {
+        /// Face this direction (the strip's normal is `view` made
+        /// perpendicular to the tangent); `None`: lie along the frames'
+        /// normal `N`.
+        view: Option<Vec3>,
+    },
+    /// A swept circle of the curve's width as diameter.
+    Tube {
+        /// Vertices around the circle, [`MIN_SIDES`]..=[`MAX_SIDES`].
+        sides: u32,
+    },
+}
+
+impl Mesh {
+    /// Vertices per cross-section.
+    #[must_use]
+    pub fn ring(&self) -> usize {
+        match *self {
+            Mesh::Ribbon { .. } => 2,
+            Mesh::Tube { sides } => sides as usize,
+        }
+    }
+
+    /// Cross-sections of a curve of `samples` samples: one per sample, less
+    /// the repeated last one when the curve joins itself ([`Self::joins`]);
+    /// none below two samples (a point sweeps no surface).
+    #[must_use]
+    pub fn rings(samples: usize, closed: bool) -> usize {
+        match samples {
+            0 | 1 => 0,
+            n if Self::joins(n, closed) => n - 1,
+            n => n,
+        }
+    }
+
+    /// Whether the last cross-section joins the first: a closed curve with
+    /// at least three distinct samples (fewer would fold onto itself).
+    #[must_use]
+    pub fn joins(samples: usize, closed: bool) -> bool {
+        closed && samples >= 4
+    }
+
+    /// Whether the mesh of such a curve has end caps (an open tube).
+    fn caps(&self, samples: usize, closed: bool) -> bool {
+        matches!(self, Mesh::Tube { .. }) && samples >= 2 && !Self::joins(samples, closed)
+    }
+
+    /// The number of vertices of a curve of `samples` samples.
+    #[must_use]
+    pub fn vertices(&self, samples: usize, closed: bool) -> usize {
+        Self::rings(samples, closed) * self.ring() + 2 * usize::from(self.caps(samples, closed))
+    }
+
+    /// The number of triangles of a curve of `samples` samples.
+    #[must_use]
+    pub fn triangles(&self, samples: usize, closed: bool) -> usize {
+        let rings = Self::rings(samples, closed);
+        let joins = rings - usize::from(!Self::joins(samples, closed) && rings > 0);
+        let sides = match self {
+            // A strip has one quad per pair of rings.
+            Mesh::Ribbon { .. } => 1,
+            Mesh::Tube { sides } => *sides as usize,
+        };
+        2 * sides * joins + 2 * sides * usize::from(self.caps(samples, closed))
+    }
+
+    /// The vertices of one curve, in order, to `out`: its samples'
+    /// `positions`, `frames` and `width(k)` of sample `k` (a ribbon's
+    /// width, a tube's diameter). `closed`: the curve returns to its first
+    /// sample (see the module's docs).
+    pub fn for_each_vertex(&self, positions: &[Vec3], frames: &[Frame<Vec3>], mut width: impl FnMut(usize) -> f32, closed: bool, mut out: impl FnMut(Vertex)) {
+        let n = positions.len().min(frames.len());
+        let rings = Self::rings(n, closed);
+        let vertex = |p: Vec3, normal: Vec3| Vertex { position: p.to_array(), normal: normal.to_array() };
+        match *self {
+            Mesh::Ribbon { view } => {
+                for k in 0..rings {
+                    let (p, f, h) = (positions[k], frames[k], 0.5 * width(k));
+                    // The strip's normal, and its side S with T × S = normal.
+                    let normal = view.and_then(|v| (v - f.tangent * v.dot(f.tangent)).try_normalize()).unwrap_or(f.binormal);
+                    let side = normal.cross(f.tangent);
+                    out(vertex(p + side * h, normal));
+                    out(vertex(p - side * h, normal));
+                }
+            }
+            Mesh::Tube { sides } => {
+                // The circle's directions once per curve, not per sample.
+                let circle: Vec<(f32, f32)> = (0..sides).map(|j| (std::f32::consts::TAU * j as f32 / sides as f32).sin_cos()).collect();
+                for k in 0..rings {
+                    let (p, f, r) = (positions[k], frames[k], 0.5 * width(k));
+                    for &(sin, cos) in &circle {
+                        let d = f.normal * cos + f.binormal * sin;
+                        out(vertex(p + d * r, d));
+                    }
+                }
+                if self.caps(n, closed) {
+                    out(vertex(positions[0], -frames[0].tangent));
+                    out(vertex(positions[rings - 1], frames[rings - 1].tangent));
+                }
+            }
+        }
+    }
+
+    /// The triangles of a curve of `samples` samples, as indices among its
+    /// own vertices (those of [`Self::for_each_vertex`]), counter-clockwise
+    /// seen from where the normals point.
+    pub fn for_each_triangle(&self, samples: usize, closed: bool, mut out: impl FnMut([u32; 3])) {
+        let rings = Self::rings(samples, closed);
+        if rings == 0 {
+            return;
+        }
+        let joined = Self::joins(samples, closed);
+        let ring = self.ring();
+        // Quads between ring k and the next (the first again, when joined).
+        let pairs = if joined { rings } else { rings - 1 };
+        let at = |k: usize, j: usize| ((k % rings) * ring + j) as u32;
+        match self {
+            Mesh::Ribbon { .. } => {
+                for k in 0..pairs {
+                    let (a, b, c, d) = (at(k, 0), at(k, 1), at(k + 1, 1), at(k + 1, 0));
+                    out([a, b, d]);
+                    out([b, c, d]);
+                }
+            }
+            Mesh::Tube { .. } => {
+                for k in 0..pairs {
+                    for j in 0..ring {
+                        let next = (j + 1) % ring;
+                        let (a, b, c, d) = (at(k, j), at(k + 1, j), at(k + 1, next), at(k, next));
+                        out([a, d, c]);
+                        out([a, c, b]);
+                    }
+                }
+                if self.caps(samples, closed) {
+                    let (start, end) = ((rings * ring) as u32, (rings * ring + 1) as u32);
+                    for j in 0..ring {
+                        let next = (j + 1) % ring;
+                        out([start, at(0, next), at(0, j)]);
+                        out([end, at(rings - 1, j), at(rings - 1, next)]);
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn counts_follow_the_rings() {
+        let tube = Mesh::Tube { sides: 6 };
+        let ribbon = Mesh::Ribbon { view: None };
+        for (samples, closed) in [(0, false), (1, false), (2, false), (9, false), (3, true), (9, true)] {
+            for mesh in [tube, ribbon] {
+                let mut v = 0;
+                let zero = Frame { tangent: Vec3::X, normal: Vec3::Y, binormal: Vec3::Z };
+                mesh.for_each_vertex(&vec![Vec3::ZERO; samples], &vec![zero; samples], |_| 1.0, closed, |_| v += 1);
+                let mut t = 0;
+                let mut top = 0;
+                mesh.for_each_triangle(samples, closed, |tri| {
+                    t += 1;
+                    top = top.max(tri.into_iter().max().unwrap_or(0) as usize + 1);
+                });
+                assert_eq!((v, t), (mesh.vertices(samples, closed), mesh.triangles(samples, closed)), "{mesh:?} {samples} {closed}");
+                assert!(top <= v, "{mesh:?}: an index past the vertices");
+            }
+        }
+        assert_eq!(tube.vertices(9, false), 9 * 6 + 2);
+        assert_eq!(tube.triangles(9, false), 2 * 6 * 8 + 2 * 6);
+        assert_eq!(tube.vertices(9, true), 8 * 6);
+        assert_eq!(tube.triangles(9, true), 2 * 6 * 8);
+        assert_eq!(ribbon.triangles(9, false), 16);
+    }
+}
