@@ -3,16 +3,23 @@
 //! buffers on its own wgpu device, draws the strands as lines into an
 //! offscreen texture, and saves it as a PNG. The samples never leave the GPU.
 //!
+//! With `--tubes` it draws the strands as tube meshes instead: the samples
+//! with their derivatives, each strand's rotation-minimising frames
+//! (`splajn::frames`) and a tube of 8 sides swept along them with the
+//! file's thickness as diameter (`splajn::mesh`), lit by their normals.
+//!
 //! It then checks the picture: enough of it must be hair, spread over the
 //! frame, or it exits non-zero (`scripts/test.sh` runs it on lavapipe).
 //!
-//! Run: `cargo run --release --example render_groom [-- OUT.png [WIDTH HEIGHT]]`
+//! Run: `cargo run --release --example render_groom [-- [--tubes] OUT.png [WIDTH HEIGHT]]`
 
 use std::process::ExitCode;
 use std::time::Instant;
 
 use glam::{Mat4, Vec3, Vec4};
+use splajn::frames::rotation_minimizing_f32;
 use splajn::gpu::{GpuContext, GpuOptions};
+use splajn::mesh::Mesh;
 use splajn::io::hair::HairFile;
 use splajn::table::SegmentTable;
 use splajn::{CardinalEnds, Curve, Points, Sampling};
@@ -73,10 +80,54 @@ fn fs(in: Out) -> @location(0) vec4<f32> {
 }
 ";
 
+// Tubes: Blinn–Phong from the mesh's normals, with the same colours.
+const TUBE_SHADER: &str = r"
+struct Camera {
+    view_proj: mat4x4<f32>,
+    eye: vec4<f32>,
+    light: vec4<f32>,
+    forward: vec4<f32>,
+    depth: vec4<f32>,
+}
+@group(0) @binding(0) var<uniform> camera: Camera;
+
+struct Out {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) color: vec3<f32>,
+}
+
+@vertex
+fn vs(@location(0) position: vec3<f32>, @location(1) normal: vec3<f32>, @location(2) shading: vec4<f32>) -> Out {
+    let along = shading.w;
+    let n = normalize(normal);
+    let l = camera.light.xyz;
+    let v = normalize(camera.eye.xyz - position);
+    let h = normalize(l + v);
+    let diffuse = max(dot(n, l), 0.0);
+    let specular = pow(max(dot(n, h), 0.0), 40.0);
+    let base = pow(shading.rgb, vec3(2.2)) * mix(0.15, 1.6, smoothstep(0.0, 1.0, along));
+    let depth = clamp((dot(position - camera.eye.xyz, camera.forward.xyz) - camera.depth.x) / camera.depth.y, 0.0, 1.0);
+    let lit = base * (0.25 + 0.9 * diffuse) + vec3(0.9, 0.75, 0.55) * (0.5 * specular * along);
+    var out: Out;
+    out.clip = camera.view_proj * vec4(position, 1.0);
+    out.color = lit * mix(1.0, 0.3, depth);
+    return out;
+}
+
+@fragment
+fn fs(in: Out) -> @location(0) vec4<f32> {
+    return vec4(in.color, 1.0);
+}
+";
+
+/// Sides of the tubes of `--tubes`.
+const TUBE_SIDES: u32 = 8;
+
 struct Args {
     out: std::path::PathBuf,
     width: u32,
     height: u32,
+    tubes: bool,
 }
 
 fn main() -> ExitCode {
@@ -90,15 +141,19 @@ fn main() -> ExitCode {
 }
 
 fn parse_args() -> Result<Args, String> {
-    let usage = "usage: render_groom [OUT.png [WIDTH HEIGHT]]";
-    let args: Vec<String> = std::env::args().skip(1).collect();
+    let usage = "usage: render_groom [--tubes] [OUT.png [WIDTH HEIGHT]]";
+    let mut args: Vec<String> = std::env::args().skip(1).collect();
+    let tubes = args.first().is_some_and(|a| a == "--tubes");
+    if tubes {
+        args.remove(0);
+    }
     let size = |s: &str| s.parse::<u32>().ok().filter(|n| (16..=8192).contains(n)).ok_or(format!("{s:?} is not a size from 16 to 8192 pixels; {usage}"));
     let default_out = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("target/groom.png");
     match args.as_slice() {
-        [] => Ok(Args { out: default_out, width: 800, height: 600 }),
+        [] => Ok(Args { out: default_out, width: 800, height: 600, tubes }),
         [h] if h == "-h" || h == "--help" => Err(usage.into()),
-        [out] => Ok(Args { out: out.into(), width: 800, height: 600 }),
-        [out, w, h] => Ok(Args { out: out.into(), width: size(w)?, height: size(h)? }),
+        [out] => Ok(Args { out: out.into(), width: 800, height: 600, tubes }),
+        [out, w, h] => Ok(Args { out: out.into(), width: size(w)?, height: size(h)?, tubes }),
         _ => Err(usage.into()),
     }
 }
@@ -131,25 +186,33 @@ fn run(args: Args) -> Result<(), String> {
     }
     let mut splajn = GpuContext::from_device(device.clone(), queue.clone(), GpuOptions::default()).map_err(|e| e.to_string())?;
 
-    // Storage for the evaluator, vertex buffers for the draw.
-    let usage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::VERTEX;
-    let size = (table.samples * std::mem::size_of::<Vec4>()) as u64;
-    let positions = device.create_buffer(&wgpu::BufferDescriptor { label: Some("groom positions"), size, usage, mapped_at_creation: false });
-    let velocities = device.create_buffer(&wgpu::BufferDescriptor { label: Some("groom velocities"), size, usage, mapped_at_creation: false });
     let eval_start = Instant::now();
-    splajn.evaluate_to_buffers(&table, &positions, Some(&velocities)).map_err(|e| e.to_string())?;
-    let evaluated = eval_start.elapsed();
+    let (draw, evaluated, what) = if args.tubes {
+        // The samples come back to the CPU for their frames and meshes.
+        let (mut p, mut v) = (vec![Vec4::ZERO; table.samples], vec![Vec4::ZERO; table.samples]);
+        splajn.evaluate(&table, &mut p, Some(&mut v)).map_err(|e| e.to_string())?;
+        let evaluated = eval_start.elapsed();
+        (tubes(&device, &hair, &table, &p, &v), evaluated, format!("tubes of {TUBE_SIDES} sides"))
+    } else {
+        // Storage for the evaluator, vertex buffers for the draw.
+        let usage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::VERTEX;
+        let size = (table.samples * std::mem::size_of::<Vec4>()) as u64;
+        let positions = device.create_buffer(&wgpu::BufferDescriptor { label: Some("groom positions"), size, usage, mapped_at_creation: false });
+        let velocities = device.create_buffer(&wgpu::BufferDescriptor { label: Some("groom velocities"), size, usage, mapped_at_creation: false });
+        splajn.evaluate_to_buffers(&table, &positions, Some(&velocities)).map_err(|e| e.to_string())?;
+        let evaluated = eval_start.elapsed();
+        (lines(&device, &hair, &table, positions, velocities), evaluated, "lines".to_string())
+    };
 
     let render_start = Instant::now();
-    let strands = Strands { hair: &hair, table: &table, positions: &positions, velocities: &velocities };
-    let pixels = render(&device, &queue, &adapter, &strands, &args)?;
+    let pixels = render(&device, &queue, &adapter, &hair, &draw, &args)?;
     let rendered = render_start.elapsed();
     write_png(&args, &pixels)?;
 
     let kernel = splajn.last_kernel_seconds().map_or(String::new(), |s| format!(", kernel {:.2} ms", s * 1e3));
-    println!("{} on {:?}: {} strands, {} samples ({PER_SEGMENT} per segment, Catmull–Rom)", info.name, info.backend, curves.len(), table.samples);
+    println!("{} on {:?}: {} strands, {} samples ({PER_SEGMENT} per segment, Catmull–Rom) as {what}", info.name, info.backend, curves.len(), table.samples);
     println!(
-        "curves and table {:.1} ms, evaluate_to_buffers {:.1} ms{kernel}, draw and readback {:.1} ms, total {:.1} ms",
+        "curves and table {:.1} ms, evaluation {:.1} ms{kernel}, geometry, draw and readback {:.1} ms, total {:.1} ms",
         built.as_secs_f64() * 1e3,
         evaluated.as_secs_f64() * 1e3,
         rendered.as_secs_f64() * 1e3,
@@ -204,46 +267,111 @@ fn camera(hair: &HairFile, aspect: f32) -> Camera {
     }
 }
 
-/// The groom, its table, and the buffers the evaluator wrote.
-struct Strands<'a> {
-    hair: &'a HairFile,
-    table: &'a SegmentTable,
-    positions: &'a wgpu::Buffer,
-    velocities: &'a wgpu::Buffer,
+/// What to draw: a shader, its vertex buffers, and indexed primitives.
+struct Draw {
+    shader: &'static str,
+    topology: wgpu::PrimitiveTopology,
+    buffers: Vec<(wgpu::Buffer, wgpu::VertexBufferLayout<'static>)>,
+    indices: wgpu::Buffer,
+    count: u32,
 }
 
-/// Draws the strands and reads the picture back as RGB rows.
-fn render(device: &wgpu::Device, queue: &wgpu::Queue, adapter: &wgpu::Adapter, strands: &Strands, args: &Args) -> Result<Vec<u8>, String> {
-    let Strands { hair, table, positions, velocities } = *strands;
-    let (width, height) = (args.width, args.height);
-    let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+/// The colour of sample `k` of a strand of `n` points whose first is
+/// `first_point` (the file's, between the sample's two points), and in w
+/// how far along the strand it is (0 at the root, 1 at the tip).
+fn shading(hair: &HairFile, first_point: usize, n: usize, k: usize, samples: usize) -> Vec4 {
+    let color = |i: usize| hair.colors.as_ref().map_or(Vec3::from(hair.default_color), |c| Vec3::from(c[first_point + i]));
+    let u = k as f32 / PER_SEGMENT as f32;
+    let i = (u as usize).min(n - 1);
+    let rgb = color(i).lerp(color((i + 1).min(n - 1)), u - i as f32);
+    rgb.extend(k as f32 / (samples - 1).max(1) as f32)
+}
 
+/// The strands as lines, from the buffers the evaluator wrote.
+fn lines(device: &wgpu::Device, hair: &HairFile, table: &SegmentTable, positions: wgpu::Buffer, velocities: wgpu::Buffer) -> Draw {
     // A line list, not strips with restart indices: the GL backend ignores
-    // those on Mesa and joins every tip to the next root. Per sample: the
-    // file's colour between the sample's two points, and in w how far
-    // along the strand it is (0 at the root, 1 at the tip).
+    // those on Mesa and joins every tip to the next root.
     let mut indices = Vec::with_capacity(2 * table.samples);
-    let mut shading = Vec::with_capacity(table.samples);
+    let mut colors = Vec::with_capacity(table.samples);
     let mut first_point = 0;
     for (c, &n) in table.curves.iter().zip(&hair.strand_points) {
         let first = c.first_sample as u32;
         indices.extend((first + 1..first + c.samples as u32).flat_map(|k| [k - 1, k]));
-        let color = |i: usize| hair.colors.as_ref().map_or(Vec3::from(hair.default_color), |c| Vec3::from(c[first_point + i]));
-        shading.extend((0..c.samples).map(|k| {
-            let u = k as f32 / PER_SEGMENT as f32;
-            let i = (u as usize).min(n as usize - 1);
-            let rgb = color(i).lerp(color((i + 1).min(n as usize - 1)), u - i as f32);
-            rgb.extend(k as f32 / (c.samples - 1).max(1) as f32)
-        }));
+        colors.extend((0..c.samples).map(|k| shading(hair, first_point, n as usize, k, c.samples)));
         first_point += n as usize;
     }
     let index_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("groom lines"), contents: bytemuck::cast_slice(&indices), usage: wgpu::BufferUsages::INDEX });
-    let shading_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("groom shading"), contents: bytemuck::cast_slice(&shading), usage: wgpu::BufferUsages::VERTEX });
+    let shading_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("groom shading"), contents: bytemuck::cast_slice(&colors), usage: wgpu::BufferUsages::VERTEX });
+    const POSITION: [wgpu::VertexAttribute; 1] = wgpu::vertex_attr_array![0 => Float32x4];
+    const VELOCITY: [wgpu::VertexAttribute; 1] = wgpu::vertex_attr_array![1 => Float32x4];
+    const SHADING: [wgpu::VertexAttribute; 1] = wgpu::vertex_attr_array![2 => Float32x4];
+    let layout = |attributes: &'static [wgpu::VertexAttribute]| wgpu::VertexBufferLayout { array_stride: 16, step_mode: wgpu::VertexStepMode::Vertex, attributes };
+    Draw {
+        shader: SHADER,
+        topology: wgpu::PrimitiveTopology::LineList,
+        buffers: vec![(positions, layout(&POSITION)), (velocities, layout(&VELOCITY)), (shading_buffer, layout(&SHADING))],
+        count: indices.len() as u32,
+        indices: index_buffer,
+    }
+}
+
+/// A tube vertex: the mesh's position and normal, and the shading.
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct TubeVertex {
+    position: [f32; 3],
+    normal: [f32; 3],
+    shading: [f32; 4],
+}
+
+/// The strands as tubes: each strand's frames, and the tube swept along
+/// them with the file's thickness (linear between points) as diameter.
+fn tubes(device: &wgpu::Device, hair: &HairFile, table: &SegmentTable, positions: &[Vec4], velocities: &[Vec4]) -> Draw {
+    let mesh = Mesh::Tube { sides: TUBE_SIDES };
+    let (mut vertices, mut indices) = (Vec::new(), Vec::new());
+    let (mut p, mut d, mut frames) = (Vec::new(), Vec::new(), Vec::new());
+    let mut first_point = 0;
+    for (c, &n) in table.curves.iter().zip(&hair.strand_points) {
+        let (n, range) = (n as usize, c.first_sample..c.first_sample + c.samples);
+        p.clear();
+        d.clear();
+        frames.clear();
+        p.extend(positions[range.clone()].iter().map(|v| v.truncate()));
+        d.extend(velocities[range].iter().map(|v| v.truncate()));
+        rotation_minimizing_f32(&p, &d, None, false, &mut frames);
+        let thickness = |k: usize| {
+            let at = |i: usize| hair.thickness.as_ref().map_or(hair.default_thickness, |t| t[first_point + i]);
+            let u = k as f32 / PER_SEGMENT as f32;
+            let i = (u as usize).min(n - 1);
+            at(i) + (at((i + 1).min(n - 1)) - at(i)) * (u - i as f32)
+        };
+        let base = vertices.len() as u32;
+        // Cap centres share their ring's first or last sample's shading.
+        let mut k = 0;
+        mesh.for_each_vertex(&p, &frames, thickness, false, |v| {
+            let sample = if k < c.samples * TUBE_SIDES as usize { k / TUBE_SIDES as usize } else if k == c.samples * TUBE_SIDES as usize { 0 } else { c.samples - 1 };
+            vertices.push(TubeVertex { position: v.position, normal: v.normal, shading: shading(hair, first_point, n, sample, c.samples).to_array() });
+            k += 1;
+        });
+        mesh.for_each_triangle(c.samples, false, |t| indices.extend(t.map(|i| base + i)));
+        first_point += n;
+    }
+    let vertex_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("groom tubes"), contents: bytemuck::cast_slice(&vertices), usage: wgpu::BufferUsages::VERTEX });
+    let index_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("groom tube triangles"), contents: bytemuck::cast_slice(&indices), usage: wgpu::BufferUsages::INDEX });
+    const TUBE: [wgpu::VertexAttribute; 3] = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x4];
+    let layout = wgpu::VertexBufferLayout { array_stride: std::mem::size_of::<TubeVertex>() as u64, step_mode: wgpu::VertexStepMode::Vertex, attributes: &TUBE };
+    Draw { shader: TUBE_SHADER, topology: wgpu::PrimitiveTopology::TriangleList, buffers: vec![(vertex_buffer, layout)], count: indices.len() as u32, indices: index_buffer }
+}
+
+/// Draws `draw` and reads the picture back as RGB rows.
+fn render(device: &wgpu::Device, queue: &wgpu::Queue, adapter: &wgpu::Adapter, hair: &HairFile, draw: &Draw, args: &Args) -> Result<Vec<u8>, String> {
+    let (width, height) = (args.width, args.height);
+    let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
 
     let camera = camera(hair, width as f32 / height as f32);
     let uniform_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("camera"), contents: bytemuck::bytes_of(&camera), usage: wgpu::BufferUsages::UNIFORM });
 
-    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor { label: Some("render_groom"), source: wgpu::ShaderSource::Wgsl(SHADER.into()) });
+    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor { label: Some("render_groom"), source: wgpu::ShaderSource::Wgsl(draw.shader.into()) });
     let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
         label: Some("camera"),
         entries: &[wgpu::BindGroupLayoutEntry {
@@ -255,18 +383,14 @@ fn render(device: &wgpu::Device, queue: &wgpu::Queue, adapter: &wgpu::Adapter, s
     });
     let bind = device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("camera"), layout: &layout, entries: &[wgpu::BindGroupEntry { binding: 0, resource: uniform_buffer.as_entire_binding() }] });
     let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor { label: Some("render_groom"), bind_group_layouts: &[Some(&layout)], immediate_size: 0 });
-    const POSITION: [wgpu::VertexAttribute; 1] = wgpu::vertex_attr_array![0 => Float32x4];
-    const VELOCITY: [wgpu::VertexAttribute; 1] = wgpu::vertex_attr_array![1 => Float32x4];
-    const SHADING: [wgpu::VertexAttribute; 1] = wgpu::vertex_attr_array![2 => Float32x4];
-    let vertex_buffers = [&POSITION, &VELOCITY, &SHADING]
-        .map(|attributes| Some(wgpu::VertexBufferLayout { array_stride: 16, step_mode: wgpu::VertexStepMode::Vertex, attributes }));
+    let vertex_buffers: Vec<Option<wgpu::VertexBufferLayout>> = draw.buffers.iter().map(|(_, l)| Some(l.clone())).collect();
     // 4× MSAA smooths the one-pixel lines where the format allows it.
     let samples = if adapter.get_texture_format_features(COLOR).flags.sample_count_supported(4) && adapter.get_texture_format_features(DEPTH).flags.sample_count_supported(4) { 4 } else { 1 };
     let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
         label: Some("render_groom"),
         layout: Some(&pipeline_layout),
         vertex: wgpu::VertexState { module: &module, entry_point: Some("vs"), compilation_options: Default::default(), buffers: &vertex_buffers },
-        primitive: wgpu::PrimitiveState { topology: wgpu::PrimitiveTopology::LineList, ..Default::default() },
+        primitive: wgpu::PrimitiveState { topology: draw.topology, ..Default::default() },
         depth_stencil: Some(wgpu::DepthStencilState {
             format: DEPTH,
             depth_write_enabled: Some(true),
@@ -324,11 +448,11 @@ fn render(device: &wgpu::Device, queue: &wgpu::Queue, adapter: &wgpu::Adapter, s
         });
         pass.set_pipeline(&pipeline);
         pass.set_bind_group(0, &bind, &[]);
-        pass.set_vertex_buffer(0, positions.slice(..));
-        pass.set_vertex_buffer(1, velocities.slice(..));
-        pass.set_vertex_buffer(2, shading_buffer.slice(..));
-        pass.set_index_buffer(index_buffer.slice(..), wgpu::IndexFormat::Uint32);
-        pass.draw_indexed(0..indices.len() as u32, 0, 0..1);
+        for (slot, (buffer, _)) in draw.buffers.iter().enumerate() {
+            pass.set_vertex_buffer(slot as u32, buffer.slice(..));
+        }
+        pass.set_index_buffer(draw.indices.slice(..), wgpu::IndexFormat::Uint32);
+        pass.draw_indexed(0..draw.count, 0, 0..1);
     }
     encoder.copy_texture_to_buffer(
         target.as_image_copy(),

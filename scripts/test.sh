@@ -31,6 +31,8 @@ TARGET="${CARGO_TARGET_DIR:-$PWD/target}"
 # its own vertex buffers, draws it, and fails unless the picture shows hair
 # across the frame.
 cargo run --release -q --example render_groom -- "$TARGET/groom.png"
+# The same strands as tube meshes (frames and splajn::mesh), lit by their normals.
+cargo run --release -q --example render_groom -- --tubes "$TARGET/groom-tubes.png"
 
 # The lean feature sets build, without the command's crates, and the
 # library's docs build without a warning (every public item documented).
