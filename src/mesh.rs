@@ -65,7 +65,22 @@ pub enum Mesh {
     },
 }
 
+/// The direction a 2-D curve's ribbon faces when no view is given: +z,
+/// so that the strip lies in the curve's plane (along the frames' normal
+/// it could stand perpendicular to it).
+pub const PLANE_VIEW: Vec3 = Vec3::Z;
+
 impl Mesh {
+    /// The mesh for a curve of `dim` components: a 2-D curve's ribbon
+    /// without a view faces [`PLANE_VIEW`]; anything else is as it is.
+    #[must_use]
+    pub fn for_dim(self, dim: usize) -> Mesh {
+        match self {
+            Mesh::Ribbon { view: None } if dim == 2 => Mesh::Ribbon { view: Some(PLANE_VIEW) },
+            m => m,
+        }
+    }
+
     /// Vertices per cross-section.
     #[must_use]
     pub fn ring(&self) -> usize {

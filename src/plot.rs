@@ -25,6 +25,9 @@ pub struct PlotCurve<'a> {
     pub samples: &'a [Vec4],
     /// A label for the legend, if any.
     pub label: Option<String>,
+    /// A ribbon along the samples ([`crate::mesh::Mesh::Ribbon`]'s
+    /// vertices, two a sample), drawn filled under them; empty for none.
+    pub ribbon: &'a [crate::mesh::Vertex],
 }
 
 /// Bounds that keep the picture of a huge input small (10⁶ curves drew a
@@ -529,6 +532,22 @@ fn polyline(out: &mut String, pts: impl Iterator<Item = DVec2>, color: &str, wid
     let _ = writeln!(out, r#"<polyline points="{}" fill="none" stroke="{color}" stroke-width="{width}"{dash}/>"#, d.trim_end());
 }
 
+/// A ribbon's vertices (pairs across the strip) as one filled path of a
+/// quad per pair of cross-sections (every `step`-th, and the last), so that
+/// a strip that twists in the projection still covers what it covers.
+fn ribbon_path(out: &mut String, v: &[DVec4], step: usize, f: &impl Fn(DVec4) -> DVec2, color: &str) {
+    let pairs: Vec<(DVec2, DVec2)> = stepped(&v.chunks_exact(2).map(|p| (p[0], p[1])).collect::<Vec<_>>(), step).map(|(a, b)| (f(a), f(b))).collect();
+    if pairs.len() < 2 {
+        return;
+    }
+    let mut d = String::new();
+    for w in pairs.windows(2) {
+        let ((a, b), (c, e)) = (w[0], w[1]);
+        let _ = write!(d, "M{:.2},{:.2}L{:.2},{:.2}L{:.2},{:.2}L{:.2},{:.2}Z", a.x, a.y, b.x, b.y, e.x, e.y, c.x, c.y);
+    }
+    let _ = writeln!(out, r#"<path d="{d}" fill="{color}" fill-opacity="0.3" stroke="none"/>"#);
+}
+
 fn escape(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
 }
@@ -539,7 +558,8 @@ fn escape(s: &str) -> String {
 #[must_use]
 pub fn curves_svg(curves: &[PlotCurve], title: &str) -> String {
     let legend = Legend::new(curves.iter().enumerate().filter_map(|(i, c)| c.label.clone().map(|l| (l, PALETTE[i % PALETTE.len()]))));
-    let all = || curves.iter().flat_map(|c| c.control.iter().copied().chain(c.samples.iter().map(|p| p.as_dvec4())));
+    let ribbon = |c: &PlotCurve| c.ribbon.iter().map(|v| glam::Vec3::from(v.position).as_dvec3().extend(0.0)).collect::<Vec<_>>();
+    let all = || curves.iter().flat_map(|c| c.control.iter().copied().chain(c.samples.iter().map(|p| p.as_dvec4())).chain(ribbon(c)));
     let layout = curves_layout(all().map(project), legend.as_ref(), title);
     let names = if all().any(|p| p.z != 0.0) { ("x − 0.45 z", "y − 0.3 z") } else { ("x", "y") };
     let mut out = String::new();
@@ -550,6 +570,7 @@ pub fn curves_svg(curves: &[PlotCurve], title: &str) -> String {
     let d = Decimation::of(curves);
     for (i, c) in curves.iter().enumerate().step_by(d.curve_step) {
         let color = PALETTE[i % PALETTE.len()];
+        ribbon_path(&mut out, &ribbon(c), d.point_step, &f, color);
         polyline(&mut out, stepped(c.control, d.point_step).map(f), "#999999", 1.0, Some("4 3"));
         polyline(&mut out, stepped(c.samples, d.point_step).map(|p| f(p.as_dvec4())), color, 2.0, None);
         if !d.dots {
@@ -709,8 +730,8 @@ mod tests {
         let control = [DVec4::ZERO, DVec4::new(1.0, 0.5, 0.0, 0.0)];
         let samples: Vec<Vec4> = (0..9).map(|i| Vec4::new(i as f32 / 8.0, i as f32 / 16.0, 0.0, 0.0)).collect();
         let curves = [
-            PlotCurve { control: &control, samples: &samples, label: Some(long_label()) },
-            PlotCurve { control: &control, samples: &samples, label: Some("1: short".into()) },
+            PlotCurve { control: &control, samples: &samples, label: Some(long_label()), ribbon: &[] },
+            PlotCurve { control: &control, samples: &samples, label: Some("1: short".into()), ribbon: &[] },
         ];
         let legend = Legend::new(curves.iter().enumerate().map(|(i, c)| (c.label.clone().unwrap(), PALETTE[i]))).unwrap();
         assert!(legend.entries[0].lines.len() >= 3, "{:?}", legend.entries[0].lines);
@@ -763,7 +784,7 @@ mod tests {
     fn every_text_lies_on_the_canvas_in_the_real_font() {
         let control = [DVec4::new(-3.7, 1e3, 0.0, 0.0), DVec4::new(12345.6, -2e3, 0.0, 0.0)];
         let samples: Vec<Vec4> = control.iter().map(|p| p.as_vec4()).collect();
-        let curves = [PlotCurve { control: &control, samples: &samples, label: Some(long_label()) }];
+        let curves = [PlotCurve { control: &control, samples: &samples, label: Some(long_label()), ribbon: &[] }];
         let title = "Kochanek–Bartels blending functions, T = 0.3, b = 0.5, c = −0.5, and more";
         let basis = basis_svg(&crate::basis::kochanek_bartels([0.3, 0.5, -0.5], [0.3, 0.5, -0.5]), ["V_i-1", "V_i", "V_i+1", "V_i+2 with a long name"], title);
         for svg in [curves_svg(&curves, "wide numbers"), basis] {
@@ -791,7 +812,7 @@ mod tests {
     fn huge_inputs_are_decimated_to_a_bounded_picture() {
         let control = [DVec4::ZERO, DVec4::ONE];
         let samples: Vec<Vec4> = (0..9).map(|i| Vec4::splat(i as f32 / 8.0)).collect();
-        let many: Vec<PlotCurve> = (0..100_000).map(|_| PlotCurve { control: &control, samples: &samples, label: None }).collect();
+        let many: Vec<PlotCurve> = (0..100_000).map(|_| PlotCurve { control: &control, samples: &samples, label: None, ribbon: &[] }).collect();
         let d = Decimation::of(&many);
         assert_eq!(d, Decimation { curve_step: 50, curves: 2000, point_step: 1, dots: false });
         let svg = curves_svg(&many, "many");
@@ -799,10 +820,10 @@ mod tests {
         assert_eq!(svg.matches("<polyline").count(), 4000);
         assert!(!svg.contains("<circle"));
         let long: Vec<Vec4> = (0..1_000_001).map(|i| Vec4::splat(i as f32)).collect();
-        let one = [PlotCurve { control: &control, samples: &long, label: None }];
+        let one = [PlotCurve { control: &control, samples: &long, label: None, ribbon: &[] }];
         assert_eq!(Decimation::of(&one).point_step, 6);
         assert!(curves_svg(&one, "long").len() < 8 << 20);
-        let few = [PlotCurve { control: &control, samples: &samples, label: None }];
+        let few = [PlotCurve { control: &control, samples: &samples, label: None, ribbon: &[] }];
         assert!(Decimation::of(&few).is_complete());
     }
 }

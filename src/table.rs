@@ -243,6 +243,19 @@ impl SegmentTable {
         self.plans.get(r).map_or(r - c.first_row, |p| p.segment as usize)
     }
 
+    /// `f(segment, t)` for each sample of curve `curve`, in order (`t` as
+    /// the f32 evaluators compute it for arc-length rows).
+    pub fn for_each_param(&self, curve: usize, mut f: impl FnMut(usize, f64)) {
+        let c = &self.curves[curve];
+        for r in c.first_row..c.first_row + c.rows {
+            let segment = self.row_segment(c, r);
+            let mut param = RowParam::new(self, r, None);
+            for j in 0..self.segments[r].count {
+                f(segment, param.t(j));
+            }
+        }
+    }
+
     /// The plans of `rows` (empty when the table has none).
     #[must_use]
     pub fn row_plans(&self, rows: std::ops::Range<usize>) -> &[RowPlan] {

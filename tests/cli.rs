@@ -888,3 +888,28 @@ fn meshes_are_written_as_ply_and_obj() {
         assert!(!out_ply.exists(), "a failed run left its output");
     }
 }
+
+/// `plot --ribbon` draws each curve's ribbon, a quad per pair of samples
+/// (and the joining one of a closed curve), from the input's widths or
+/// `--width`, and says when there are none.
+#[test]
+fn plot_draws_ribbons() {
+    let text = r#"{"curves": [
+  {"kind": "catmull-rom", "samples_per_segment": 4, "widths": [0.1, 0.4, 0.2], "points": [[0, 0], [1, 2], [3, 1.5]]},
+  {"kind": "catmull-rom", "closed": true, "samples_per_segment": 3, "widths": 0.2, "points": [[0, -3], [2, -2], [3, -4], [1, -5]]}
+]}"#;
+    let input = write("ribbon.json", text);
+    let svg = tmp("ribbon.svg");
+    ok(&splajn(&["plot", input.to_str().unwrap(), "--ribbon", "-o", svg.to_str().unwrap()]));
+    let picture = std::fs::read_to_string(&svg).unwrap();
+    let quads: Vec<usize> = picture.lines().filter(|l| l.contains(r#"fill-opacity="0.3""#)).map(|l| l.matches('M').count()).collect();
+    // 9 samples: 8 quads; the closed curve's 13 samples: 12 cross-sections, joined.
+    assert_eq!(quads, [8, 12]);
+    ok(&splajn(&["plot", input.to_str().unwrap(), "--ribbon", "--width", "0.5", "-o", svg.to_str().unwrap()]));
+    let bare = write("ribbon-bare.json", r#"{"curves": [{"kind": "catmull-rom", "samples_per_segment": 4, "points": [[0, 0], [1, 2], [3, 1.5]]}]}"#);
+    let out = splajn(&["plot", bare.to_str().unwrap(), "--ribbon", "-o", tmp("ribbon-bare.svg").to_str().unwrap()]);
+    assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("--ribbon needs widths"), "{}", String::from_utf8_lossy(&out.stderr));
+    // Without --ribbon, no ribbon.
+    ok(&splajn(&["plot", input.to_str().unwrap(), "-o", svg.to_str().unwrap()]));
+    assert!(!std::fs::read_to_string(&svg).unwrap().contains(r#"fill-opacity="0.3""#));
+}

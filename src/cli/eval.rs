@@ -273,10 +273,20 @@ pub fn load(path: &Path, a: &EvalArgs) -> Result<Loaded, Failure> {
     let file = path.display();
     let specs = match read(path, a)? {
         Input::Json(specs) => specs,
-        Input::Hair { file: hair, template, .. } => hair
-            .strands()
-            .map(|s| CurveSpec { points: PointRows::from_flat(3, s.iter().flatten().map(|&x| f64::from(x)).collect()), ..template.clone() })
-            .collect(),
+        Input::Hair { file: hair, template, .. } => {
+            // Each strand with its points' thickness as its widths.
+            let mut first = 0;
+            hair.strands()
+                .map(|s| {
+                    let widths = match &hair.thickness {
+                        Some(t) => OneOrMany::Many(t[first..first + s.len()].iter().map(|&w| f64::from(w)).collect()),
+                        None => OneOrMany::One(f64::from(hair.default_thickness)),
+                    };
+                    first += s.len();
+                    CurveSpec { points: PointRows::from_flat(3, s.iter().flatten().map(|&x| f64::from(x)).collect()), widths: Some(widths), ..template.clone() }
+                })
+                .collect()
+        }
     };
     let mut curves = Vec::with_capacity(specs.len());
     let mut samplings = Vec::with_capacity(specs.len());

@@ -33,6 +33,14 @@ pub struct PlotArgs {
     /// A title; by default the input's name or the basis.
     #[arg(long)]
     pub title: Option<String>,
+    /// Draw each curve's ribbon (a strip of its width along its
+    /// rotation-minimising frames, in its plane for 2-D curves) under it,
+    /// as `eval --mesh ribbon` builds it.
+    #[arg(long)]
+    pub ribbon: bool,
+    /// --ribbon: every curve's width W, instead of the input's widths.
+    #[arg(long, value_name = "W", requires = "ribbon")]
+    pub width: Option<f64>,
 }
 
 /// The basis's matrix, labels and title; checks that the weights sum to
@@ -91,14 +99,15 @@ pub fn run(a: PlotArgs) -> Result<(), Failure> {
             let (m, names, title) = basis_picture(b, a.tension, a.bias, a.continuity)?;
             plot::basis_svg(&m, names, a.title.as_deref().unwrap_or(&title))
         }
-        (None, Some(input)) => curves_picture(input, a.title.as_deref())?,
+        (None, Some(input)) => curves_picture(input, a.title.as_deref(), a.ribbon.then_some(a.width))?,
         (None, None) => return Err(Failure("plot needs an INPUT file or --basis".into())),
     };
     write_picture(&a.output, &svg)
 }
 
-/// Evaluates an input on the CPU and draws it.
-pub fn curves_picture(input: &std::path::Path, title: Option<&str>) -> Result<String, Failure> {
+/// Evaluates an input on the CPU and draws it; `ribbon`: with each curve's
+/// ribbon, of this width or else the input's.
+pub fn curves_picture(input: &std::path::Path, title: Option<&str>, ribbon: Option<Option<f64>>) -> Result<String, Failure> {
     let args = EvalArgs {
         input: input.to_path_buf(),
         output: None,
@@ -137,9 +146,13 @@ pub fn curves_picture(input: &std::path::Path, title: Option<&str>) -> Result<St
     // process may not allocate instead of aborting.
     super::memory::check(table.samples as u64 * 16, &format!("the picture's {} samples", table.samples))
         .map_err(|m| Failure(format!("{}: {m}; lower samples_per_segment", input.display())))?;
-    let (pos, _) = eval::evaluate(&table, Backend::Cpu, false, true)?;
+    let (pos, vel) = eval::evaluate(&table, Backend::Cpu, ribbon.is_some(), true)?;
     // The specs built, so their rows are valid points.
     let controls: Vec<splajn::Points> = loaded.specs.iter().map(|s| s.points.points()).collect::<Result<_, _>>()?;
+    let ribbons = match (ribbon, vel) {
+        (Some(width), Some(vel)) => ribbons(input, &loaded, &table, &pos, &vel, width)?,
+        _ => vec![Vec::new(); table.curves.len()],
+    };
     let curves: Vec<PlotCurve> = table
         .curves
         .iter()
@@ -148,6 +161,7 @@ pub fn curves_picture(input: &std::path::Path, title: Option<&str>) -> Result<St
             control: controls[i].as_slice(),
             samples: &pos[c.first_sample..c.first_sample + c.samples],
             label: (table.curves.len() <= 12).then(|| format!("{i}: {}", spec_label(&loaded.specs[i]))),
+            ribbon: &ribbons[i],
         })
         .collect();
     let d = plot::Decimation::of(&curves);
@@ -165,6 +179,47 @@ pub fn curves_picture(input: &std::path::Path, title: Option<&str>) -> Result<St
     Ok(plot::curves_svg(&curves, title.unwrap_or(&name)))
 }
 
+/// Each curve's ribbon: its frames from the f32 samples and derivatives,
+/// and `splajn::mesh`'s ribbon of `width` or the input's widths.
+fn ribbons(input: &std::path::Path, loaded: &eval::Loaded, table: &splajn::table::SegmentTable, pos: &[glam::Vec4], vel: &[glam::Vec4], width: Option<f64>) -> Result<Vec<Vec<splajn::mesh::Vertex>>, Failure> {
+    use splajn::io::widths::{Constant, PointWidths, Widths};
+    let file = input.display();
+    let given = match width {
+        Some(w) if !(w >= 0.0 && (w as f32).is_finite()) => return Err(Failure(format!("--width {w} must be finite, at least 0 and within f32 range"))),
+        w => w.map(|w| Constant(w as f32)),
+    };
+    let from_input = PointWidths::new(&loaded.specs).map_err(|e| Failure(format!("{file}: {e}")))?;
+    let widths: &dyn Widths = match (&given, &from_input) {
+        (Some(c), _) => c,
+        (None, Some(w)) => w,
+        (None, None) => return Err(Failure(format!("{file}: --ribbon needs widths: --width W, \"widths\" on every JSON curve, or a .hair file's thickness"))),
+    };
+    let (mut p, mut d, mut frames) = (Vec::new(), Vec::new(), Vec::new());
+    let mut out = Vec::with_capacity(table.curves.len());
+    for (i, c) in table.curves.iter().enumerate() {
+        let range = c.first_sample..c.first_sample + c.samples;
+        p.clear();
+        d.clear();
+        frames.clear();
+        p.extend(pos[range.clone()].iter().map(|v| v.truncate()));
+        d.extend(vel[range].iter().map(|v| v.truncate()));
+        let spec = loaded.specs[i].spec(i).map_err(|e| Failure(format!("{file}: {e}")))?;
+        let closed = spec.returns_to_start();
+        splajn::frames::rotation_minimizing_f32(&p, &d, spec.normal.map(|n| n.as_vec3()), closed, &mut frames);
+        // Each sample's width at its place along the curve.
+        let mut w = Vec::with_capacity(c.samples);
+        table.for_each_param(i, |segment, t| w.push(widths.width(i, segment, t)));
+        let mut v = Vec::with_capacity(2 * c.samples);
+        splajn::mesh::Mesh::Ribbon { view: None }.for_dim(c.dim).for_each_vertex(&p, &frames, |k| w[k], closed, |x| v.push(x));
+        // A joined ribbon's last quad ends where it started.
+        if splajn::mesh::Mesh::joins(c.samples, closed) {
+            v.extend_from_within(..2);
+        }
+        out.push(v);
+    }
+    Ok(out)
+}
+
 /// A legend label: the kind, then the curve's other fields in the order of
 /// the JSON contract (`start: natural, end: {clamped: [1.0, 0.0]}`). The
 /// legend wraps long labels; nothing is cut here.
@@ -174,7 +229,7 @@ fn spec_label(s: &splajn::io::spec::CurveSpec) -> String {
     let Some(o) = v.as_object() else { return String::new() };
     let text = |v: &serde_json::Value| v.to_string().replace('"', "").replace(',', ", ").replace(':', ": ");
     let rank = |k: &str| ORDER.iter().position(|o| *o == k).unwrap_or(ORDER.len());
-    let mut keys: Vec<&String> = o.keys().filter(|k| !matches!(k.as_str(), "points" | "samples_per_segment")).collect();
+    let mut keys: Vec<&String> = o.keys().filter(|k| !matches!(k.as_str(), "points" | "samples_per_segment" | "widths")).collect();
     keys.sort_by_key(|k| (rank(k), k.as_str()));
     keys.iter()
         .map(|k| match (k.as_str(), &o[k.as_str()]) {

@@ -9,8 +9,6 @@
 
 use std::io;
 
-use glam::Vec3;
-
 use super::encode::{Encoder, Needs};
 use super::text::{push_f32, push_uint};
 use super::widths::Widths;
@@ -86,12 +84,7 @@ impl<'a> MeshFile<'a> {
             points.clear();
             points.extend(piece.positions[range.clone()].iter().map(|p| p.truncate()));
             let w = &widths[range.clone()];
-            // A 2-D curve's ribbon lies in its plane.
-            let mesh = match self.mesh {
-                Mesh::Ribbon { view: None } if l.dim == 2 => Mesh::Ribbon { view: Some(PLANE_VIEW) },
-                m => m,
-            };
-            mesh.for_each_vertex(&points, &frames[range], |k| w[k], self.closed[c], &mut vertex);
+            self.mesh.for_dim(l.dim).for_each_vertex(&points, &frames[range], |k| w[k], self.closed[c], &mut vertex);
             done(c);
         }
     }
@@ -215,8 +208,3 @@ impl Encoder for MeshFile<'_> {
         Needs::SAMPLES
     }
 }
-
-/// The direction a 2-D curve's ribbon faces when no view is given: +z,
-/// so that the strip lies in the curve's plane (along the frames' normal
-/// it could stand perpendicular to it).
-pub const PLANE_VIEW: Vec3 = Vec3::Z;
