@@ -666,25 +666,39 @@ fn per_segment(plan: &Plan) -> u32 {
     plan.uniform_sampling().map_or(0, |s| s.per_segment())
 }
 
-/// The arc length of curve `i` of `source` (0 for an empty curve), in f64,
-/// as the table builder sums it, with buffers to reuse.
-fn curve_length(source: &dyn CurveSource, i: usize, points: &mut Points, workspace: &mut Workspace, segments: &mut Vec<Segment>) -> Result<f64> {
-    source.points(i, points).map_err(|e| e.in_curve(i))?;
-    segments.clear();
-    source.spec(i).spline.segments_into(points, workspace, segments).map_err(|e| e.in_curve(i))?;
-    Ok(segments.iter().map(crate::arclength::segment_length).sum())
+/// What curve `i`'s sample count depends on besides its plan, with
+/// buffers to reuse: its arc length in f64 as the table builder sums it
+/// (0 for an empty curve) for spacing plans, its rows' sample count for
+/// tolerance plans (built as the stream builds them), else 0.
+fn curve_measure(source: &dyn CurveSource, i: usize, s: &mut Scratch) -> Result<f64> {
+    let plan = &source.spec(i).sampling;
+    if !(plan.needs_length() || plan.needs_rows()) {
+        return Ok(0.0);
+    }
+    source.points(i, &mut s.points).map_err(|e| e.in_curve(i))?;
+    s.segments.clear();
+    source.spec(i).spline.segments_into(&s.points, &mut s.workspace, &mut s.segments).map_err(|e| e.in_curve(i))?;
+    if plan.needs_rows() {
+        s.builder.clear();
+        s.builder.push_plan(source.dim(i), &s.segments, plan, Knots::UNIFORM).map_err(|e| e.in_curve(i))?;
+        return Ok(s.builder.table.samples as f64);
+    }
+    Ok(s.segments.iter().map(crate::arclength::segment_length).sum())
 }
 
-/// The length of every curve of `source` whose plan needs it (the others
-/// 0), in parallel; empty when no plan does.
-fn curve_lengths(source: &dyn CurveSource, failed: &[bool]) -> Result<Vec<f64>> {
-    let needs = |i: usize| source.spec(i).sampling.needs_length() && !failed.get(i).copied().unwrap_or(false);
+/// [`curve_measure`] of every curve of `source` not `failed`, in
+/// parallel; empty when no plan needs one.
+fn curve_measures(source: &dyn CurveSource, failed: &[bool], pool: &Pool) -> Result<Vec<f64>> {
+    let needs = |i: usize| {
+        let plan = &source.spec(i).sampling;
+        (plan.needs_length() || plan.needs_rows()) && !failed.get(i).copied().unwrap_or(false)
+    };
     if !(0..source.len()).any(needs) {
         return Ok(Vec::new());
     }
     (0..source.len())
         .into_par_iter()
-        .map_init(|| (Points::empty(), Workspace::default(), Vec::new()), |(p, w, v), i| if needs(i) { curve_length(source, i, p, w, v) } else { Ok(0.0) })
+        .map_init(|| pool.take(), |s, i| if needs(i) { curve_measure(source, i, s) } else { Ok(0.0) })
         .collect()
 }
 
@@ -730,7 +744,8 @@ impl<'s> Batch<'s> {
                 let bad: Vec<CurveFailure> = (task * CURVES_PER_TASK..n.min((task + 1) * CURVES_PER_TASK))
                     .filter_map(|i| {
                         s.clear();
-                        let length = if source.spec(i).sampling.needs_length() { curve_length(source, i, &mut s.points, &mut s.workspace, &mut s.segments) } else { Ok(0.0) };
+                        let length = curve_measure(source, i, &mut s);
+                        s.clear();
                         length.and_then(|l| curve_layout(source, i, 0, l)).and_then(|_| probe.build_curve(i, &mut s)).err().map(|error| CurveFailure { curve: i, error })
                     })
                     .collect();
@@ -754,7 +769,8 @@ impl<'s> Batch<'s> {
         let mut curves = Vec::new();
         let bytes = (source.len() as u64).saturating_mul(std::mem::size_of::<CurveLayout>() as u64);
         curves.try_reserve_exact(source.len()).map_err(|_| SplineError::OutOfMemory { what: "the batch's layout", bytes })?;
-        let lengths = curve_lengths(source, &failed)?;
+        let pool = Pool(Mutex::new(Vec::new()));
+        let lengths = curve_measures(source, &failed, &pool)?;
         let mut next = 0u64;
         let mut planned = false;
         for i in 0..source.len() {

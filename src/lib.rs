@@ -27,6 +27,7 @@
 
 #![warn(missing_docs)]
 
+pub mod adaptive;
 pub mod arclength;
 pub mod basis;
 pub mod batch;

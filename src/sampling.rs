@@ -64,7 +64,8 @@ impl Sampling {
 /// - [`Plan::PerSegment`]: the order of [`Sampling`];
 /// - [`Plan::At`]: the order given;
 /// - [`Plan::ArcLength`] and [`Plan::Spacing`]: along the curve from its
-///   start, the last sample at its end.
+///   start, the last sample at its end;
+/// - [`Plan::Tolerance`]: the order of [`Sampling`], with each segment's own count.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Plan {
     /// `n` samples per segment, uniform in `t`.
@@ -76,6 +77,10 @@ pub enum Plan {
     ArcLength(u32),
     /// A sample every `d > 0` along the curve from its start, and its end.
     Spacing(f64),
+    /// Uniform in each segment's `t`, as many as keep the chord error
+    /// within a tolerance ([`crate::adaptive`]): segment `i` gets `n_i`
+    /// samples, the last one more.
+    Tolerance(crate::adaptive::Tolerance),
 }
 
 impl From<Sampling> for Plan {
@@ -116,6 +121,12 @@ impl Plan {
         Ok(Plan::Spacing(d))
     }
 
+    /// Samples per segment for a chord error of at most `eps`, at most
+    /// `max_per_segment` ([`crate::adaptive::Tolerance::new`]).
+    pub fn tolerance(eps: f64, max_per_segment: u32) -> Result<Self> {
+        crate::adaptive::Tolerance::new(eps, max_per_segment).map(Plan::Tolerance)
+    }
+
     /// The uniform plan, if this is one.
     #[must_use]
     pub fn uniform_sampling(&self) -> Option<Sampling> {
@@ -131,20 +142,29 @@ impl Plan {
         matches!(self, Plan::Spacing(_))
     }
 
+    /// Whether the sample count depends on the curve's segments (their
+    /// rows' adaptive counts).
+    #[must_use]
+    pub fn needs_rows(&self) -> bool {
+        matches!(self, Plan::Tolerance(_))
+    }
+
     /// Whether samples are placed by arc length.
     #[must_use]
     pub fn by_length(&self) -> bool {
         matches!(self, Plan::ArcLength(_) | Plan::Spacing(_))
     }
 
-    /// The number of samples of a curve of `segments` segments and (for
-    /// [`Plan::Spacing`]) length `length`.
-    pub fn count(&self, segments: usize, length: f64) -> Result<usize> {
+    /// The number of samples of a curve of `segments` segments and `measure`:
+    /// for [`Plan::Spacing`] the curve's length, for [`Plan::Tolerance`]
+    /// its rows' sample count (what the table builder gives it).
+    pub fn count(&self, segments: usize, measure: f64) -> Result<usize> {
         let n = match self {
             Plan::PerSegment(s) => return s.count(segments),
             Plan::At(us) => us.len() as u64,
             Plan::ArcLength(n) => u64::from(*n),
-            Plan::Spacing(d) => spacing_steps(length, *d).saturating_add(1),
+            Plan::Spacing(d) => spacing_steps(measure, *d).saturating_add(1),
+            Plan::Tolerance(_) => measure as u64,
         };
         if n > MAX_SAMPLES {
             return Err(SplineError::TooManySamples { samples: n, max: MAX_SAMPLES });

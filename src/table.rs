@@ -683,6 +683,16 @@ impl TableBuilder {
                     total += self.push_row(&templates[i], i, 1, RowPlan { kind: RowPlan::AT, a: t, ..RowPlan::uniform(0) })?;
                 }
             }
+            Plan::Tolerance(tolerance) => {
+                // Each segment's own count from its row (what the GPU's count
+                // pass computes from the same row), the last one more.
+                let (scale, max) = (tolerance.scale(), tolerance.max_per_segment());
+                for (i, template) in templates.iter().enumerate() {
+                    let n = crate::adaptive::count(template, &self.table.bases[template.basis as usize], scale, max);
+                    let row = GpuSegment { divisor: n, ..*template };
+                    total += self.push_row(&row, i, u64::from(n) + u64::from(i + 1 == m), RowPlan::uniform(0))?;
+                }
+            }
             Plan::ArcLength(_) | Plan::Spacing(_) => {
                 // Every segment's panels, and its length (its last boundary).
                 let (mut panels, mut ends, mut lengths) = (std::mem::take(&mut self.panels), std::mem::take(&mut self.panel_ends), std::mem::take(&mut self.lengths));

@@ -321,10 +321,11 @@ fn gpu_matches_the_f64_reference_for_every_sampling_plan() {
             .map(|(i, c)| {
                 let length: f64 = c.segments().iter().map(splajn::arclength::segment_length).sum();
                 let k = c.segment_count() as f64;
-                match i % 4 {
+                match i % 5 {
                     0 => Plan::arc_length(7 + 40 * (i as u32 % 3)).unwrap(),
                     1 => Plan::spacing(length / 13.7).unwrap(),
                     2 => Plan::at(vec![k, 0.0, 0.37 * k, 0.5, k - 1e-3]).unwrap(),
+                    3 => Plan::tolerance(1e-3 * length, 64).unwrap(),
                     _ => Plan::uniform(5).unwrap(),
                 }
             })

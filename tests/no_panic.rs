@@ -126,7 +126,7 @@ proptest! {
             Ok(p) => p,
             Err(_) => return Ok(()),
         };
-        let plans: Vec<Plan> = [Plan::arc_length(n), Plan::spacing(d), Plan::at(us)].into_iter().flatten().collect();
+        let plans: Vec<Plan> = [Plan::arc_length(n), Plan::spacing(d), Plan::at(us), Plan::tolerance(d, 1 + n % 64)].into_iter().flatten().collect();
         for c in all_curves(&p, x).into_iter().flatten() {
             for plan in &plans {
                 // A spacing far below the curve's length is too many samples: an error.

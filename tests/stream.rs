@@ -272,7 +272,7 @@ fn keep_going_leaves_invalid_curves_out_in_place() {
 #[test]
 fn sampling_plans_stream_the_same_bytes_at_every_chunk_size() {
     let (flat, counts, _) = strands();
-    let plans = [Plan::arc_length(40).unwrap(), Plan::spacing(0.3).unwrap(), Plan::at(vec![2.5, 0.0, 1.0, 1.75]).unwrap(), Plan::uniform(3).unwrap(), Plan::arc_length(2).unwrap()];
+    let plans = [Plan::arc_length(40).unwrap(), Plan::spacing(0.3).unwrap(), Plan::at(vec![2.5, 0.0, 1.0, 1.75]).unwrap(), Plan::uniform(3).unwrap(), Plan::arc_length(2).unwrap(), Plan::tolerance(0.003, 64).unwrap()];
     let specs: Vec<Spec> = (0..counts.len()).map(|i| Spec { spline: Spline::CATMULL_ROM, sampling: plans[i % plans.len()].clone(), normal: None }).collect();
     let source = FlatCurves::new(&flat, 3, &counts, Specs::PerCurve(&specs)).unwrap();
     let batch = Batch::new(&source).unwrap();

@@ -85,12 +85,19 @@ pub struct EvalArgs {
     pub samples: u32,
     /// HAIR input: N samples equally spaced along each strand instead of
     /// --samples per segment.
-    #[arg(long, value_name = "N", conflicts_with = "spacing")]
+    #[arg(long, value_name = "N", conflicts_with_all = ["spacing", "tolerance"])]
     pub arc_length: Option<u32>,
     /// HAIR input: a sample every D along each strand (and its end)
     /// instead of --samples per segment.
-    #[arg(long, value_name = "D")]
+    #[arg(long, value_name = "D", conflicts_with = "tolerance")]
     pub spacing: Option<f64>,
+    /// HAIR input: each segment's samples for a chord error of at most EPS
+    /// (adaptive; docs/math.md#adaptive) instead of --samples per segment.
+    #[arg(long, value_name = "EPS")]
+    pub tolerance: Option<f64>,
+    /// HAIR input, with --tolerance: at most M samples per segment (default 256).
+    #[arg(long, value_name = "M", requires = "tolerance")]
+    pub max_per_segment: Option<u32>,
     /// HAIR input: tension (cardinal, kochanek-bartels).
     #[arg(long)]
     pub tension: Option<f64>,
@@ -245,11 +252,12 @@ fn hair_template(a: &EvalArgs) -> Result<CurveSpec, Failure> {
     Ok(CurveSpec {
         points: PointRows::default(),
         kind,
-        samples_per_segment: (a.arc_length.is_none() && a.spacing.is_none()).then_some(a.samples),
-        sampling: match (a.arc_length, a.spacing) {
-            (Some(n), _) => Some(SamplingSpec::ArcLength(n)),
-            (None, Some(d)) => Some(SamplingSpec::Spacing(d)),
-            (None, None) => None,
+        samples_per_segment: (a.arc_length.is_none() && a.spacing.is_none() && a.tolerance.is_none()).then_some(a.samples),
+        sampling: match (a.arc_length, a.spacing, a.tolerance) {
+            (Some(n), _, _) => Some(SamplingSpec::ArcLength(n)),
+            (None, Some(d), _) => Some(SamplingSpec::Spacing(d)),
+            (None, None, Some(eps)) => Some(SamplingSpec::Tolerance { eps, max_per_segment: a.max_per_segment }),
+            (None, None, None) => None,
         },
         start: a.start.as_deref().map(|s| named::<EndSpec>("start", s)).transpose()?,
         end: a.end.as_deref().map(|s| named::<EndSpec>("end", s)).transpose()?,

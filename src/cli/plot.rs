@@ -127,6 +127,8 @@ pub fn curves_picture(input: &std::path::Path, title: Option<&str>, ribbon: Opti
         samples: 8,
         arc_length: None,
         spacing: None,
+        tolerance: None,
+        max_per_segment: None,
         tension: None,
         bias: None,
         continuity: None,

@@ -208,9 +208,11 @@ impl ParametrizationSpec {
     }
 }
 
-/// A curve's sampling plan (docs/math.md#sampling-plans).
+/// A curve's sampling plan (docs/math.md#sampling-plans): in JSON an
+/// object with one of `per_segment`, `at`, `arc_length`, `spacing` or
+/// `tolerance` (with `max_per_segment` beside it, optional).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case", deny_unknown_fields)]
+#[serde(try_from = "SamplingFields", into = "SamplingFields")]
 pub enum SamplingSpec {
     /// `n` samples per segment, uniform in `t` (as `samples_per_segment`).
     PerSegment(u32),
@@ -220,6 +222,68 @@ pub enum SamplingSpec {
     ArcLength(u32),
     /// A sample every `d` along the curve from its start, and its end.
     Spacing(f64),
+    /// Each segment's samples for a chord error of at most `eps`, at most
+    /// `max_per_segment` ([`crate::adaptive::DEFAULT_MAX_PER_SEGMENT`] when absent).
+    Tolerance {
+        /// The chord-error tolerance.
+        eps: f64,
+        /// The cap on each segment's samples.
+        max_per_segment: Option<u32>,
+    },
+}
+
+/// [`SamplingSpec`] as its JSON object.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+#[doc(hidden)]
+pub struct SamplingFields {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    per_segment: Option<u32>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    at: Option<Vec<f64>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    arc_length: Option<u32>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    spacing: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    tolerance: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    max_per_segment: Option<u32>,
+}
+
+impl TryFrom<SamplingFields> for SamplingSpec {
+    type Error = String;
+
+    fn try_from(f: SamplingFields) -> Result<Self, String> {
+        if f.max_per_segment.is_some() && f.tolerance.is_none() {
+            return Err("\"max_per_segment\" caps a \"tolerance\" plan; give it beside \"tolerance\"".into());
+        }
+        let given = [f.per_segment.is_some(), f.at.is_some(), f.arc_length.is_some(), f.spacing.is_some(), f.tolerance.is_some()];
+        if given.iter().filter(|&&g| g).count() != 1 {
+            return Err("\"sampling\" needs exactly one of \"per_segment\", \"at\", \"arc_length\", \"spacing\", \"tolerance\"".into());
+        }
+        Ok(match f {
+            SamplingFields { per_segment: Some(n), .. } => SamplingSpec::PerSegment(n),
+            SamplingFields { at: Some(us), .. } => SamplingSpec::At(us),
+            SamplingFields { arc_length: Some(n), .. } => SamplingSpec::ArcLength(n),
+            SamplingFields { spacing: Some(d), .. } => SamplingSpec::Spacing(d),
+            SamplingFields { tolerance: Some(eps), max_per_segment, .. } => SamplingSpec::Tolerance { eps, max_per_segment },
+            _ => unreachable!("one field is given"),
+        })
+    }
+}
+
+impl From<SamplingSpec> for SamplingFields {
+    fn from(s: SamplingSpec) -> Self {
+        let none = SamplingFields::default();
+        match s {
+            SamplingSpec::PerSegment(n) => SamplingFields { per_segment: Some(n), ..none },
+            SamplingSpec::At(us) => SamplingFields { at: Some(us), ..none },
+            SamplingSpec::ArcLength(n) => SamplingFields { arc_length: Some(n), ..none },
+            SamplingSpec::Spacing(d) => SamplingFields { spacing: Some(d), ..none },
+            SamplingSpec::Tolerance { eps, max_per_segment } => SamplingFields { tolerance: Some(eps), max_per_segment, ..none },
+        }
+    }
 }
 
 impl SamplingSpec {
@@ -230,6 +294,7 @@ impl SamplingSpec {
             SamplingSpec::At(us) => Plan::at(us.clone()),
             SamplingSpec::ArcLength(n) => Plan::arc_length(*n),
             SamplingSpec::Spacing(d) => Plan::spacing(*d),
+            SamplingSpec::Tolerance { eps, max_per_segment } => Plan::tolerance(*eps, max_per_segment.unwrap_or(crate::adaptive::DEFAULT_MAX_PER_SEGMENT)),
         }
     }
 }
