@@ -363,3 +363,46 @@ fn gpu_matches_the_f64_reference_for_every_sampling_plan() {
     }
     eprintln!("worst error {worst:.3} of the tolerance");
 }
+
+/// Adaptive tessellation's count and prefix-sum passes on the GPU give
+/// the CPU twin's rows exactly (counts, divisors, first samples) on every
+/// kind at several scales and on a groom's 310 000 rows (over a thousand
+/// scan blocks, several tiles of block totals), in one chunk of rows or
+/// in many; the evaluation kernel then emits the f64 reference's samples
+/// at those rows' parameters.
+#[test]
+fn adaptive_counts_on_the_gpu_are_the_cpus() {
+    let Some(mut ctx) = context(GpuOptions::default()) else { return };
+    let Some(mut chunked) = context(GpuOptions { max_chunk_segments: Some(1000), ..GpuOptions::default() }) else { return };
+    let mut rng = Rng::new(77);
+    let mut curves: Vec<Curve> = Vec::new();
+    for (dim, scale, center) in [(2, 1.0, 0.0), (3, 100.0, 0.0), (4, 1.0, 1e6), (3, 1e-3, 0.0)] {
+        curves.extend(every_kind(&mut rng, dim, 9, scale, center));
+    }
+    curves.extend(splajn::workload::hair(10_000, 32));
+    let uniform = SegmentTable::new(&curves, Sampling::uniform(3).unwrap()).unwrap();
+    for eps in [1e-2, 1e-3, 3e-5] {
+        let plan = splajn::Plan::tolerance(eps, 64).unwrap();
+        let splajn::Plan::Tolerance(tolerance) = plan.clone() else { unreachable!() };
+        let twin = SegmentTable::planned(curves.iter().map(|c| (c, &plan))).unwrap();
+        for ctx in [&mut ctx, &mut chunked] {
+            let adapted = ctx.adapt(&uniform, &tolerance).unwrap();
+            let differ = adapted.segments.iter().zip(&twin.segments).filter(|(a, b)| a != b).count();
+            assert_eq!(differ, 0, "eps {eps}: {differ} of {} rows differ from the CPU twin's", twin.segments.len());
+            assert_eq!((adapted.samples, &adapted.curves), (twin.samples, &twin.curves));
+        }
+        // Emitted: the evaluation of the adapted rows, against the f64
+        // reference at the same parameters (the first 80 curves, every kind).
+        let adapted = ctx.adapt(&uniform, &tolerance).unwrap();
+        let (pos, _) = run(&mut ctx, &adapted, false);
+        for (ci, c) in curves.iter().enumerate().take(80) {
+            let r = adapted.curves[ci];
+            let (want, _) = c.sample_plan(&plan).unwrap();
+            for (j, (i, _)) in c.params(&plan).unwrap().into_iter().enumerate() {
+                let unit = F32_UNIT * c.segments()[i].scale().max(f64::MIN_POSITIVE);
+                let e = (pos[r.first_sample + j].as_dvec4() - want[j]).abs().max_element() / unit;
+                assert!(e <= GPU_K, "eps {eps}, curve {ci} sample {j}: {e:.1} units");
+            }
+        }
+    }
+}

@@ -6,6 +6,7 @@
 //! a [`GpuError`]: operations run inside error scopes, an uncaptured-error
 //! handler records what escapes them, and device loss is watched.
 
+mod adaptive;
 pub mod ceiling;
 pub mod chunk;
 pub mod layout;
@@ -181,6 +182,8 @@ pub struct GpuContext {
     /// Two of each, so that one chunk is read back while the next runs.
     staging_positions: [Reused; 2],
     staging_velocities: [Reused; 2],
+    /// The adaptive passes' pipelines, built on first use.
+    adaptive: Option<adaptive::Pipelines>,
 }
 
 /// Every adapter wgpu finds, for `splajn info`.
@@ -305,6 +308,7 @@ impl GpuContext {
             velocities: Reused::new("splajn velocities", U::STORAGE | U::COPY_SRC),
             staging_positions: [0, 1].map(|_| Reused::new("splajn positions readback", U::MAP_READ | U::COPY_DST)),
             staging_velocities: [0, 1].map(|_| Reused::new("splajn velocities readback", U::MAP_READ | U::COPY_DST)),
+            adaptive: None,
             device,
             queue,
             info,

@@ -11,6 +11,8 @@ pub const ARCLENGTH: &str = include_str!("../../shaders/shared/arclength.wgsl");
 
 /// Which samples an invocation writes (evaluation and fill alike).
 pub const MAPPING: &str = include_str!("../../shaders/shared/mapping.wgsl");
+/// Adaptive tessellation's count and prefix-sum passes.
+pub const ADAPTIVE: &str = include_str!("../../shaders/adaptive.wgsl");
 /// The fill kernel of the benchmarks' write ceiling.
 pub const FILL: &str = include_str!("../../shaders/fill.wgsl");
 
@@ -18,6 +20,12 @@ pub const FILL: &str = include_str!("../../shaders/fill.wgsl");
 #[must_use]
 pub fn eval_source() -> String {
     format!("{SHARED}\n{MAPPING}\n{ARCLENGTH}\n{EVAL}")
+}
+
+/// The full source of the adaptive passes.
+#[must_use]
+pub fn adaptive_source() -> String {
+    format!("{SHARED}\n{ADAPTIVE}")
 }
 
 /// The full source of the fill shader.
@@ -46,6 +54,9 @@ mod tests {
     #[test]
     fn every_shader_parses_and_validates_with_naga() {
         validate(&eval_source()).unwrap_or_else(|e| panic!("eval.wgsl:\n{e}"));
+        let (module, _) = validate(&adaptive_source()).unwrap_or_else(|e| panic!("adaptive.wgsl:\n{e}"));
+        let (size, _) = wgsl_layout(&module, "AdaptParams");
+        assert_eq!(size as usize, size_of::<crate::gpu::adaptive::AdaptParams>());
         let (module, _) = validate(&fill_source()).unwrap_or_else(|e| panic!("fill.wgsl:\n{e}"));
         let (size, members) = wgsl_layout(&module, "FillParams");
         assert_eq!(size as usize, size_of::<crate::gpu::ceiling::FillParams>());
