@@ -913,3 +913,40 @@ fn plot_draws_ribbons() {
     ok(&splajn(&["plot", input.to_str().unwrap(), "-o", svg.to_str().unwrap()]));
     assert!(!std::fs::read_to_string(&svg).unwrap().contains(r#"fill-opacity="0.3""#));
 }
+
+/// Adaptive sampling from JSON and `.hair`: fewer samples where the curve
+/// is straight, the counts the library gives, and errors for a bad plan.
+#[test]
+fn tolerance_sampling_from_json_and_hair() {
+    let text = r#"{"curves": [
+  {"kind": "hermite", "sampling": {"tolerance": 0.001, "max_per_segment": 64}, "points": [[0, 0], [1, 0], [2, 0], [3, 1], [3, 3]]},
+  {"kind": "hermite", "sampling": {"tolerance": 0.001}, "points": [[0, 0], [1, 0], [2, 0], [3, 0]]}
+]}"#;
+    let input = write("tolerance.json", text);
+    let csv = ok(&splajn(&["eval", input.to_str().unwrap(), "-q"]));
+    let rows: Vec<Vec<f64>> = csv.lines().skip(1).map(|l| l.split(',').map(|x| x.parse().unwrap()).collect()).collect();
+    let per = |curve: f64, segment: f64| rows.iter().filter(|r| r[0] == curve && r[1] == segment).count();
+    // The straight line (natural ends: constant speed) has one sample a segment and its end.
+    assert_eq!((per(1.0, 0.0), per(1.0, 1.0), per(1.0, 2.0)), (1, 1, 2));
+    // The bend has more than its straight start, and the library's counts.
+    let c = splajn::Curve::global(&splajn::Points::from_dvec4(2, [[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [3.0, 1.0], [3.0, 3.0]].iter().map(|p| glam::DVec4::new(p[0], p[1], 0.0, 0.0)).collect()).unwrap(), splajn::GlobalEnds::NATURAL).unwrap();
+    let want = c.params(&splajn::Plan::tolerance(0.001, 64).unwrap()).unwrap();
+    assert_eq!(rows.iter().filter(|r| r[0] == 0.0).count(), want.len());
+    assert!(per(0.0, 2.0) > per(0.0, 0.0));
+    // A .hair groom: --tolerance writes fewer samples than --samples 8.
+    let groom = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/groom.hair");
+    let (a, u) = (tmp("tolerance.bin"), tmp("uniform.bin"));
+    ok(&splajn(&["eval", groom.to_str().unwrap(), "-q", "--tolerance", "0.001", "-o", a.to_str().unwrap()]));
+    ok(&splajn(&["eval", groom.to_str().unwrap(), "-q", "-o", u.to_str().unwrap()]));
+    assert!(std::fs::metadata(&a).unwrap().len() < std::fs::metadata(&u).unwrap().len());
+    for (sampling, message) in [
+        (r#"{"tolerance": 0}"#, "the chord-error tolerance must be finite and positive"),
+        (r#"{"tolerance": 0.1, "max_per_segment": 5000}"#, "max_per_segment must be from 1 to 4096"),
+        (r#"{"max_per_segment": 5}"#, "\"max_per_segment\" caps a \"tolerance\" plan"),
+        (r#"{"tolerance": 0.1, "spacing": 0.2}"#, "exactly one of"),
+    ] {
+        let bad = write("tolerance-bad.json", &format!(r#"{{"curves": [{{"kind": "hermite", "sampling": {sampling}, "points": [[0, 0], [1, 1], [2, 0]]}}]}}"#));
+        let e = fails(&bad, &[]);
+        assert!(e.contains(message), "{sampling}: {e}");
+    }
+}

@@ -281,6 +281,7 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
     let e2e = end_to_end::run(&mut b, a.quick)?;
     let arc = plans::run(&mut b, a.quick)?;
     let frames = frames::run(&mut b, a.quick)?;
+    let adaptive = adaptive::run(&mut b, a.quick)?;
     let scipy_json = if a.no_scipy { None } else { scipy(sizes, 1_000_000) };
     if let Some(v) = &scipy_json {
         for c in v["construction"].as_array().into_iter().flatten() {
@@ -311,7 +312,7 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
         ratio(format!("{w}: gpu kernel / gpu fill ceiling"), b.rate(w, "gpu kernel (output stays on GPU)"), b.rate(w, "gpu ceiling (fill kernel, same mapping)"), 0.0);
         ratio(format!("{w}: gpu end to end / cpu all threads"), b.rate(w, "gpu end to end (readback)"), b.rate(w, "cpu (all threads)"), 0.0);
     }
-    for (what, num, den, target) in e2e.ratios(&b).into_iter().chain(plans::ratios(&b, &arc)).chain(frames::ratios(&b, &frames)) {
+    for (what, num, den, target) in e2e.ratios(&b).into_iter().chain(plans::ratios(&b, &arc)).chain(frames::ratios(&b, &frames)).chain(adaptive.ratios(&b)) {
         ratio(what, num, den, target);
     }
     for w in [&big, &hair_name] {
@@ -729,5 +730,140 @@ mod frames {
     /// The target: frames at least half the positions-only rate.
     pub fn ratios(b: &Bench, name: &str) -> Vec<(String, Option<f64>, Option<f64>, f64)> {
         vec![(format!("{name}: with frames / positions alone (cpu)"), b.rate(name, "positions, derivatives and frames (ready table, cpu)"), b.rate(name, "positions alone (ready table, cpu)"), 0.5)]
+    }
+}
+
+/// Adaptive tessellation on the hair workload, at the tolerance that the
+/// fixed 8 samples per segment guarantee (the worst segment's chord-error
+/// bound at n = 8): how many samples it saves, and its rates on the CPU
+/// (the batch, the evaluation alone) and the GPU (the count and scan
+/// passes, then the evaluation), against uniform 8.
+mod adaptive {
+    use glam::Vec4;
+    use splajn::batch::{Batch, FlatCurves, Spec, Specs};
+    use splajn::table::SegmentTable;
+    use splajn::{cpu, workload, Plan, Sampling, Spline};
+
+    use super::{best, Bench};
+    use crate::Failure;
+
+    const POINTS: usize = 32;
+    const PER_SEGMENT: u32 = 8;
+
+    /// The workloads' names and the sample counts.
+    pub struct Names {
+        samples: String,
+        strands: String,
+        uniform: usize,
+        adaptive: usize,
+        /// The tolerance, and the worst chord error measured on the first strands: uniform, adaptive.
+        errors: Option<(f64, f64, f64)>,
+    }
+
+    pub fn run(b: &mut Bench, quick: bool) -> Result<Names, Failure> {
+        let strands = if quick { 10_000 } else { 100_000 };
+        let groom = workload::groom(strands, POINTS);
+        let curves: Vec<splajn::Curve> = groom
+            .strands()
+            .map(|s| splajn::Curve::catmull_rom(&splajn::Points::new(s).expect("finite"), splajn::CardinalEnds::Duplicate).expect("enough points"))
+            .collect();
+        // The chord-error bound of 8 samples, max |p''| / (8·8²), at its worst segment.
+        let bound8 = curves
+            .iter()
+            .flat_map(|c| c.segments())
+            .map(|s| {
+                let [_, _, c2, c3] = s.coefficients();
+                (2.0 * c2).length().max((2.0 * c2 + 6.0 * c3).length()) / (8.0 * f64::from(PER_SEGMENT * PER_SEGMENT))
+            })
+            .fold(0.0, f64::max);
+        let tolerance = Plan::tolerance(bound8, splajn::adaptive::DEFAULT_MAX_PER_SEGMENT)?;
+        let uniform = Plan::uniform(PER_SEGMENT)?;
+        let samples = format!("adaptive hair {strands}x{POINTS}");
+        let per_strand = format!("adaptive hair {strands}x{POINTS}, strands");
+        let flat: &[f32] = bytemuck::cast_slice(&groom.points);
+        let mut counts = [0usize; 2];
+        for (k, (label, plan)) in [("uniform 8", &uniform), ("adaptive", &tolerance)].into_iter().enumerate() {
+            let spec = Spec::new(Spline::CATMULL_ROM, plan.clone());
+            let source = FlatCurves::new(flat, 3, &groom.strand_points, Specs::One(&spec))?;
+            let batch = Batch::new(&source)?;
+            let n = batch.layout().samples as usize;
+            counts[k] = n;
+            let mut out = vec![Vec4::ZERO; n];
+            let t = best(b.reps, || batch.evaluate(&mut out, None).expect("valid"));
+            b.add(&samples, &format!("{label}: batch points -> samples (cpu)"), n as u64, t);
+            b.add(&per_strand, &format!("{label}: batch points -> samples (cpu)"), strands as u64, t);
+            let table = SegmentTable::planned(curves.iter().map(|c| (c, plan)))?;
+            let t = best(b.reps, || cpu::evaluate(&table, &mut out, None).expect("sized"));
+            b.add(&samples, &format!("{label}: evaluation alone (ready table, cpu)"), n as u64, t);
+        }
+        if let Some(mut gpu) = b.gpu.take() {
+            let result = (|| -> Result<(), Failure> {
+                let rows = SegmentTable::new(&curves, Sampling::uniform(PER_SEGMENT)?)?;
+                let mut out = vec![Vec4::ZERO; rows.samples];
+                let t = best(b.reps, || gpu.evaluate(&rows, &mut out, None).expect("evaluates"));
+                b.add(&samples, "uniform 8: gpu evaluate (ready table, readback)", rows.samples as u64, t);
+                b.add(&per_strand, "uniform 8: gpu evaluate (ready table, readback)", strands as u64, t);
+                let Plan::Tolerance(tol) = tolerance else { unreachable!("a tolerance plan") };
+                let t = best(b.reps, || {
+                    std::hint::black_box(gpu.adapt(&rows, &tol).expect("counts"));
+                });
+                b.add(&per_strand, "adaptive: gpu count and scan (GpuContext::adapt)", strands as u64, t);
+                let adapted = gpu.adapt(&rows, &tol).map_err(|e| Failure(format!("gpu: {e}")))?;
+                let mut out = vec![Vec4::ZERO; adapted.samples];
+                let t = best(b.reps, || {
+                    let a = gpu.adapt(&rows, &tol).expect("counts");
+                    gpu.evaluate(&a, &mut out, None).expect("evaluates");
+                });
+                b.add(&samples, "adaptive: gpu count, scan and evaluate (readback)", adapted.samples as u64, t);
+                b.add(&per_strand, "adaptive: gpu count, scan and evaluate (readback)", strands as u64, t);
+                Ok(())
+            })();
+            b.gpu = Some(gpu);
+            result?;
+        }
+        // The worst chord error, measured against the f64 curve on the first strands.
+        let errors = {
+            let first = &curves[..curves.len().min(500)];
+            let worst = |plan: &Plan| -> Result<f64, Failure> {
+                let mut w = 0.0f64;
+                for c in first {
+                    let params = c.params(plan)?;
+                    for p in params.windows(2) {
+                        let ((i, t0), (k, t1)) = (p[0], p[1]);
+                        let end = if k == i { t1 } else { 1.0 };
+                        let s = &c.segments()[i];
+                        let (a, z) = (s.position(t0), s.position(end));
+                        for q in 1..16 {
+                            let t = t0 + (end - t0) * f64::from(q) / 16.0;
+                            let x = s.position(t);
+                            let ab = z - a;
+                            let u = if ab.length_squared() > 0.0 { ((x - a).dot(ab) / ab.length_squared()).clamp(0.0, 1.0) } else { 0.0 };
+                            w = w.max((x - (a + ab * u)).length());
+                        }
+                    }
+                }
+                Ok(w)
+            };
+            Some((bound8, worst(&uniform)?, worst(&tolerance)?))
+        };
+        Ok(Names { samples, strands: per_strand, uniform: counts[0], adaptive: counts[1], errors })
+    }
+
+    impl Names {
+        /// The samples saved, and the rates against uniform 8's.
+        pub fn ratios(&self, b: &Bench) -> Vec<(String, Option<f64>, Option<f64>, f64)> {
+            let mut v = vec![(format!("{}: samples, uniform 8 / adaptive at its worst bound", self.samples), Some(self.uniform as f64), Some(self.adaptive as f64), 1.0)];
+            if let Some((eps, u, a)) = self.errors {
+                v.push((format!("{}: tolerance {eps:.3e} / adaptive's measured worst chord error (first 500 strands)", self.samples), Some(eps), Some(a), 1.0));
+                v.push((format!("{}: uniform 8's measured worst chord error / adaptive's (first 500 strands)", self.samples), Some(u), Some(a), 0.0));
+            }
+            for path in ["batch points -> samples (cpu)"] {
+                v.push((format!("{}: adaptive / uniform 8, {path}", self.strands), b.rate(&self.strands, &format!("adaptive: {path}")), b.rate(&self.strands, &format!("uniform 8: {path}")), 0.0));
+                v.push((format!("{}: adaptive / uniform 8, {path}", self.samples), b.rate(&self.samples, &format!("adaptive: {path}")), b.rate(&self.samples, &format!("uniform 8: {path}")), 0.0));
+            }
+            v.push((format!("{}: adaptive / uniform 8, evaluation alone (cpu)", self.samples), b.rate(&self.samples, "adaptive: evaluation alone (ready table, cpu)"), b.rate(&self.samples, "uniform 8: evaluation alone (ready table, cpu)"), 0.0));
+            v.push((format!("{}: adaptive (count, scan, evaluate) / uniform 8 (evaluate), gpu", self.strands), b.rate(&self.strands, "adaptive: gpu count, scan and evaluate (readback)"), b.rate(&self.strands, "uniform 8: gpu evaluate (ready table, readback)"), 0.0));
+            v
+        }
     }
 }
