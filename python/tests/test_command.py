@@ -168,3 +168,16 @@ def test_read_bin_reads_frames(run_eval):
     np.testing.assert_allclose(gram, np.broadcast_to(np.eye(3), gram.shape), atol=1e-6)
     d = curve["derivatives"] / np.linalg.norm(curve["derivatives"], axis=1, keepdims=True)
     np.testing.assert_allclose(f[:, 0], d, atol=1e-6)
+
+
+def test_tolerance_sampling_through_the_spec_fields(run_eval):
+    """An adaptive plan: each segment's own count, the command's samples,
+    fewer than uniform 8 where the strands are gentle."""
+    points = walk(12, 3, 11)
+    counts = [5, 7]
+    fields = {"sampling": {"tolerance": 0.05, "max_per_segment": 32}}
+    t = splajn.tessellate(points, counts, "catmull-rom", 8, backend="cpu", **fields)
+    spec = {"curves": [{"points": points[0:5].tolist(), "kind": "catmull-rom", **fields}, {"points": points[5:].tolist(), "kind": "catmull-rom", **fields}]}
+    want = run_eval(spec)
+    assert list(t.offsets) == [0, len(want[0]["positions"]), len(want[0]["positions"]) + len(want[1]["positions"])]
+    assert t.positions.tobytes() == b"".join(w["positions"].tobytes() for w in want)
