@@ -606,7 +606,7 @@ struct Scratch {
     accelerations: Vec<Vec4>,
     /// The piece's frames, and one curve's samples for computing them.
     frames: Vec<Frame<glam::Vec3>>,
-    frame_input: (Vec<glam::Vec3>, Vec<glam::Vec3>),
+    frame_input: (Vec<glam::Vec3>, Vec<glam::Vec3>, Vec<Frame<glam::Vec3>>),
 }
 
 impl Scratch {
@@ -637,7 +637,7 @@ impl Pool {
             velocities: Vec::new(),
             accelerations: Vec::new(),
             frames: Vec::new(),
-            frame_input: (Vec::new(), Vec::new()),
+            frame_input: (Vec::new(), Vec::new(), Vec::new()),
         })
     }
     fn put(&self, mut s: Scratch) {
@@ -1204,18 +1204,43 @@ impl Batch<'_> {
                 let c = curves.start;
                 return Err(StreamError::Spline(SplineError::FramesOfLongCurve { samples: layout.curves[c].samples, max: options.chunk_samples }.in_curve(c)));
             }
-            frames.clear();
             let v = vel.as_deref().expect("frames evaluate derivatives");
-            for c in curves.clone() {
+            let zero = Frame { tangent: glam::Vec3::ZERO, normal: glam::Vec3::ZERO, binormal: glam::Vec3::ZERO };
+            frames.clear();
+            frames.resize(n, zero);
+            let mut c = curves.start;
+            while c < curves.end {
                 let l = &layout.curves[c];
                 let at = (l.first_sample - first_sample) as usize;
-                let (p, d) = frame_input;
+                let len = l.samples as usize;
+                let spec = self.source.spec(c);
+                // Open curves of one length, LANES at a time (the same bits).
+                let lanes = crate::frames::LANES;
+                let group = c + lanes <= curves.end && (c..c + lanes).all(|k| layout.curves[k].samples == l.samples && !self.source.spec(k).returns_to_start());
+                if group {
+                    let span = at..at + lanes * len;
+                    let mut rest = &mut frames[span.clone()];
+                    let out: [&mut [Frame<glam::Vec3>]; crate::frames::LANES] = std::array::from_fn(|_| {
+                        let (head, tail) = std::mem::take(&mut rest).split_at_mut(len);
+                        rest = tail;
+                        head
+                    });
+                    let normals = std::array::from_fn(|k| self.source.spec(c + k).normal.map(|n| n.as_vec3()));
+                    let p: [&[Vec4]; crate::frames::LANES] = std::array::from_fn(|k| &positions[at + k * len..at + (k + 1) * len]);
+                    let d: [&[Vec4]; crate::frames::LANES] = std::array::from_fn(|k| &v[at + k * len..at + (k + 1) * len]);
+                    crate::frames::rotation_minimizing_lanes(p, d, normals, out);
+                    c += lanes;
+                    continue;
+                }
+                let (p, d, one) = &mut *frame_input;
                 p.clear();
                 d.clear();
-                p.extend(positions[at..at + l.samples as usize].iter().map(|q| q.truncate()));
-                d.extend(v[at..at + l.samples as usize].iter().map(|q| q.truncate()));
-                let spec = self.source.spec(c);
-                crate::frames::rotation_minimizing_f32(p, d, spec.normal.map(|n| n.as_vec3()), spec.returns_to_start(), frames);
+                one.clear();
+                p.extend(positions[at..at + len].iter().map(|q| q.truncate()));
+                d.extend(v[at..at + len].iter().map(|q| q.truncate()));
+                crate::frames::rotation_minimizing_f32(p, d, spec.normal.map(|n| n.as_vec3()), spec.returns_to_start(), one);
+                frames[at..at + len].copy_from_slice(one);
+                c += 1;
             }
             piece_frames = Some(&frames[..]);
         }

@@ -129,3 +129,99 @@ macro_rules! frames {
 
 frames!(rotation_minimizing, default_normal, close_twist, DVec3, f64);
 frames!(rotation_minimizing_f32, default_normal_f32, close_twist_f32, Vec3, f32);
+
+/// Curves framed together by [`rotation_minimizing_lanes`].
+pub const LANES: usize = 8;
+
+/// [`rotation_minimizing_f32`] of [`LANES`] open curves of the same
+/// sample count at once, with the same bits as one at a time: the same
+/// operations in the same order in each lane, the degenerate cases chosen
+/// per lane, so the compiler turns the lanes into vectors and the curves'
+/// running products overlap instead of waiting on each other. The samples
+/// are the evaluators' (`w` ignored); `out[l]` must hold curve `l`'s frames.
+pub fn rotation_minimizing_lanes(points: [&[glam::Vec4]; LANES], derivatives: [&[glam::Vec4]; LANES], first_normals: [Option<Vec3>; LANES], out: [&mut [Frame<Vec3>]; LANES]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx") {
+        // SAFETY: the feature was detected at run time.
+        unsafe { lanes_avx(points, derivatives, first_normals, out) };
+        return;
+    }
+    lanes_any(points, derivatives, first_normals, out);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+unsafe fn lanes_avx(points: [&[glam::Vec4]; LANES], derivatives: [&[glam::Vec4]; LANES], first_normals: [Option<Vec3>; LANES], out: [&mut [Frame<Vec3>]; LANES]) {
+    lanes_any(points, derivatives, first_normals, out);
+}
+
+#[inline(always)]
+fn lanes_any(points: [&[glam::Vec4]; LANES], derivatives: [&[glam::Vec4]; LANES], first_normals: [Option<Vec3>; LANES], out: [&mut [Frame<Vec3>]; LANES]) {
+    let n = (0..LANES).map(|l| points[l].len().min(derivatives[l].len()).min(out[l].len())).min().unwrap_or(0);
+    if n == 0 {
+        return;
+    }
+    // The start, per lane, as the one-curve path takes it.
+    let start: [(Vec3, Vec3); LANES] = std::array::from_fn(|l| {
+        let (p, d) = (points[l], derivatives[l]);
+        let first_good = d[..n].iter().find_map(|&d| d.truncate().try_normalize());
+        let chord = (p[n - 1].truncate() - p[0].truncate()).try_normalize();
+        let t = first_good.or(chord).unwrap_or(Vec3::X);
+        let r = first_normals[l].and_then(|v| (v - t * v.dot(t)).try_normalize()).unwrap_or_else(|| default_normal_f32(t));
+        (t, r)
+    });
+    // The state of each lane, component by component; every step is one
+    // loop over the lanes with the degenerate cases as selects, which the
+    // compiler turns into vector instructions.
+    let (mut tx, mut ty, mut tz) = (start.map(|s| s.0.x), start.map(|s| s.0.y), start.map(|s| s.0.z));
+    let (mut rx, mut ry, mut rz) = (start.map(|s| s.1.x), start.map(|s| s.1.y), start.map(|s| s.1.z));
+    let load = |v: &[&[glam::Vec4]; LANES], i: usize| -> ([f32; LANES], [f32; LANES], [f32; LANES]) {
+        (std::array::from_fn(|l| v[l][i].x), std::array::from_fn(|l| v[l][i].y), std::array::from_fn(|l| v[l][i].z))
+    };
+    let (mut qx, mut qy, mut qz) = load(&points, 0);
+    let mut failed = [false; LANES];
+    for i in 0..n {
+        let (dx, dy, dz) = load(&derivatives, i);
+        let (px, py, pz) = load(&points, i);
+        let later = i > 0;
+        for l in 0..LANES {
+            // The unit tangent (glam's try_normalize), else the previous.
+            let rcp = 1.0 / ((dx[l] * dx[l]) + (dy[l] * dy[l]) + (dz[l] * dz[l])).sqrt();
+            let good = rcp.is_finite() && rcp > 0.0;
+            let (nx, ny, nz) = if good { (dx[l] * rcp, dy[l] * rcp, dz[l] * rcp) } else { (tx[l], ty[l], tz[l]) };
+            if later {
+                // Reflect in the plane bisecting the chord ...
+                let (v1x, v1y, v1z) = (px[l] - qx[l], py[l] - qy[l], pz[l] - qz[l]);
+                let c1 = (v1x * v1x) + (v1y * v1y) + (v1z * v1z);
+                let k1 = 2.0 / c1;
+                let a = k1 * ((v1x * rx[l]) + (v1y * ry[l]) + (v1z * rz[l]));
+                let b = k1 * ((v1x * tx[l]) + (v1y * ty[l]) + (v1z * tz[l]));
+                let reflect = c1 > 0.0 && c1.is_finite();
+                let (lx, ly, lz) = if reflect { (rx[l] - v1x * a, ry[l] - v1y * a, rz[l] - v1z * a) } else { (rx[l], ry[l], rz[l]) };
+                let (ux, uy, uz) = if reflect { (tx[l] - v1x * b, ty[l] - v1y * b, tz[l] - v1z * b) } else { (tx[l], ty[l], tz[l]) };
+                // ... then in the one taking the reflected tangent to the next.
+                let (v2x, v2y, v2z) = (nx - ux, ny - uy, nz - uz);
+                let c2 = (v2x * v2x) + (v2y * v2y) + (v2z * v2z);
+                let k = (2.0 / c2) * ((v2x * lx) + (v2y * ly) + (v2z * lz));
+                let (sx, sy, sz) = if c2 > 0.0 && c2.is_finite() { (lx - v2x * k, ly - v2y * k, lz - v2z * k) } else { (lx, ly, lz) };
+                // Perpendicular to the tangent and of unit length again.
+                let m = (sx * nx) + (sy * ny) + (sz * nz);
+                let (wx, wy, wz) = (sx - nx * m, sy - ny * m, sz - nz * m);
+                let rcp = 1.0 / ((wx * wx) + (wy * wy) + (wz * wz)).sqrt();
+                failed[l] = !(rcp.is_finite() && rcp > 0.0);
+                (rx[l], ry[l], rz[l]) = (wx * rcp, wy * rcp, wz * rcp);
+            }
+            (tx[l], ty[l], tz[l]) = (nx, ny, nz);
+        }
+        (qx, qy, qz) = (px, py, pz);
+        for l in 0..LANES {
+            let t = Vec3::new(tx[l], ty[l], tz[l]);
+            if later && failed[l] {
+                let d = default_normal_f32(t);
+                (rx[l], ry[l], rz[l]) = (d.x, d.y, d.z);
+            }
+            let r = Vec3::new(rx[l], ry[l], rz[l]);
+            out[l][i] = Frame { tangent: t, normal: r, binormal: t.cross(r) };
+        }
+    }
+}

@@ -221,3 +221,62 @@ fn degenerate_input_gives_defined_frames() {
     rotation_minimizing(&[DVec3::ONE; 3], &[DVec3::ZERO; 3], None, false, &mut f);
     assert!(f.iter().all(|g| g.tangent == DVec3::X && g.normal.is_finite()));
 }
+
+/// Eight curves framed together (`rotation_minimizing_lanes`, what the
+/// stream uses for runs of open curves of one length) give the bits of
+/// each framed alone, degenerate samples and given normals included.
+#[test]
+fn curves_framed_in_lanes_have_the_bits_of_one_at_a_time() {
+    let mut r = Rng::new(5);
+    let n = 41;
+    for round in 0..4 {
+        let mut pos: Vec<Vec<Vec4>> = Vec::new();
+        let mut der: Vec<Vec<Vec4>> = Vec::new();
+        for l in 0..splajn::frames::LANES {
+            let c = Curve::catmull_rom(&r.points(6, 3, 1.0), CardinalEnds::Duplicate).unwrap();
+            let table = SegmentTable::new(std::slice::from_ref(&c), Sampling::uniform(8).unwrap()).unwrap();
+            let (mut p, mut d) = (vec![Vec4::ZERO; n], vec![Vec4::ZERO; n]);
+            cpu::evaluate(&table, &mut p, Some(&mut d)).unwrap();
+            match (round + l) % 4 {
+                // Coincident samples and zero derivatives.
+                1 => {
+                    for k in 10..14 {
+                        (p[k], d[k]) = (p[10], Vec4::ZERO);
+                    }
+                }
+                // A straight line: no turn to reflect.
+                2 => {
+                    for k in 0..n {
+                        (p[k], d[k]) = (Vec4::new(k as f32, 0.5 * k as f32, 0.0, 0.0), Vec4::new(1.0, 0.5, 0.0, 0.0));
+                    }
+                }
+                _ => {}
+            }
+            pos.push(p);
+            der.push(d);
+        }
+        let normals: [Option<Vec3>; splajn::frames::LANES] = std::array::from_fn(|l| match (round + l) % 3 {
+            0 => None,
+            1 => Some(Vec3::new(0.3, -1.0, 0.2)),
+            // Parallel to the first tangent: the default instead.
+            _ => Some(der[l][0].truncate() * 2.0),
+        });
+        let zero = Frame { tangent: Vec3::ZERO, normal: Vec3::ZERO, binormal: Vec3::ZERO };
+        let mut lanes = vec![vec![zero; n]; splajn::frames::LANES];
+        {
+            let mut it = lanes.iter_mut();
+            let out: [&mut [Frame<Vec3>]; splajn::frames::LANES] = std::array::from_fn(|_| it.next().unwrap().as_mut_slice());
+            splajn::frames::rotation_minimizing_lanes(std::array::from_fn(|l| pos[l].as_slice()), std::array::from_fn(|l| der[l].as_slice()), normals, out);
+        }
+        for l in 0..splajn::frames::LANES {
+            let p: Vec<Vec3> = pos[l].iter().map(|v| v.truncate()).collect();
+            let d: Vec<Vec3> = der[l].iter().map(|v| v.truncate()).collect();
+            let mut one = Vec::new();
+            rotation_minimizing_f32(&p, &d, normals[l], false, &mut one);
+            let bits = |f: &Frame<Vec3>| [f.tangent, f.normal, f.binormal].map(|v| v.to_array().map(f32::to_bits));
+            for k in 0..n {
+                assert_eq!(bits(&lanes[l][k]), bits(&one[k]), "round {round}, lane {l}, sample {k}");
+            }
+        }
+    }
+}

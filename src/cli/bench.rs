@@ -671,13 +671,13 @@ mod plans {
 }
 
 /// Rotation-minimising frames of the hair workload on the CPU: the samples
-/// with derivatives and every sample's frame (computed per strand, the
-/// strands in parallel, written to a reused buffer), against the
-/// positions alone, from a ready table.
+/// with derivatives and every sample's frame (eight strands at a time in
+/// vector lanes, the groups in parallel, written to a reused buffer),
+/// against the positions alone, from a ready table.
 mod frames {
     use glam::{Vec3, Vec4};
     use rayon::prelude::*;
-    use splajn::frames::{rotation_minimizing_f32, Frame};
+    use splajn::frames::{rotation_minimizing_f32, rotation_minimizing_lanes, Frame, LANES};
     use splajn::table::SegmentTable;
     use splajn::{cpu, workload, Sampling};
 
@@ -701,26 +701,31 @@ mod frames {
         let mut frames = vec![zero; n];
         let t = best(b.reps, || {
             cpu::evaluate(&table, &mut pos, Some(&mut vel)).expect("sized");
-            // Each strand's frames into its part of the output.
-            let mut parts = Vec::with_capacity(table.curves.len());
-            let mut rest = &mut frames[..];
-            for c in &table.curves {
-                let (part, tail) = std::mem::take(&mut rest).split_at_mut(c.samples);
-                parts.push((c.first_sample, part));
-                rest = tail;
-            }
-            parts.into_par_iter().for_each_init(
-                || (Vec::new(), Vec::new(), Vec::new()),
-                |(p, v, f), (first, out)| {
-                    p.clear();
-                    v.clear();
-                    f.clear();
-                    p.extend(pos[first..first + out.len()].iter().map(|q| q.truncate()));
-                    v.extend(vel[first..first + out.len()].iter().map(|q| q.truncate()));
-                    rotation_minimizing_f32(p, v, None, false, f);
-                    out.copy_from_slice(f);
-                },
-            );
+            // The strands' frames, LANES strands of one length at a time
+            // (as the stream frames them), the groups in parallel.
+            let len = table.curves[0].samples;
+            let group = LANES * len;
+            frames.par_chunks_mut(group).zip(pos.par_chunks(group)).zip(vel.par_chunks(group)).for_each(|((f, p), v)| {
+                if f.len() == group {
+                    let mut rest = &mut f[..];
+                    let out: [&mut [Frame<Vec3>]; LANES] = std::array::from_fn(|_| {
+                        let (head, tail) = std::mem::take(&mut rest).split_at_mut(len);
+                        rest = tail;
+                        head
+                    });
+                    rotation_minimizing_lanes(std::array::from_fn(|k| &p[k * len..(k + 1) * len]), std::array::from_fn(|k| &v[k * len..(k + 1) * len]), [None; LANES], out);
+                } else {
+                    // The last strands, one at a time.
+                    let mut one = Vec::new();
+                    for ((f, p), v) in f.chunks_mut(len).zip(p.chunks(len)).zip(v.chunks(len)) {
+                        let p: Vec<Vec3> = p.iter().map(|q| q.truncate()).collect();
+                        let v: Vec<Vec3> = v.iter().map(|q| q.truncate()).collect();
+                        one.clear();
+                        rotation_minimizing_f32(&p, &v, None, false, &mut one);
+                        f.copy_from_slice(&one);
+                    }
+                }
+            });
         });
         b.add(&name, "positions, derivatives and frames (ready table, cpu)", n as u64, t);
         std::hint::black_box(&frames);
