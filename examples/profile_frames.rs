@@ -8,7 +8,7 @@ use std::time::Instant;
 
 use glam::{Vec3, Vec4};
 use rayon::prelude::*;
-use splajn::frames::{rotation_minimizing_lanes, Frame, LANES};
+use splajn::frames::{rotation_minimizing_runs, Frame, LANES};
 use splajn::table::SegmentTable;
 use splajn::{cpu, workload, Sampling};
 
@@ -24,17 +24,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let group = LANES * len;
     let best = |f: &mut dyn FnMut()| (0..repeats).map(|_| { let t = Instant::now(); f(); t.elapsed().as_secs_f64() }).fold(f64::INFINITY, f64::min);
     let e = best(&mut || cpu::evaluate(&table, &mut pos, Some(&mut vel)).unwrap());
-    let f = best(&mut || {
-        frames.par_chunks_mut(group).zip(pos.par_chunks(group)).zip(vel.par_chunks(group)).filter(|((f, _), _)| f.len() == group).for_each(|((f, p), v)| {
-            let mut rest = &mut f[..];
-            let out: [&mut [Frame<Vec3>]; LANES] = std::array::from_fn(|_| {
-                let (head, tail) = std::mem::take(&mut rest).split_at_mut(len);
-                rest = tail;
-                head
-            });
-            rotation_minimizing_lanes(std::array::from_fn(|k| &p[k * len..(k + 1) * len]), std::array::from_fn(|k| &v[k * len..(k + 1) * len]), [None; LANES], out);
-        })
-    });
+    let f = best(&mut || frames.par_chunks_mut(group).zip(pos.par_chunks(group)).zip(vel.par_chunks(group)).for_each(|((f, p), v)| rotation_minimizing_runs(p, v, len, f)));
     println!("{n} samples: evaluation with derivatives {:.1} ms, frames {:.1} ms ({:.0} M frames/s)", e * 1e3, f * 1e3, n as f64 / f / 1e6);
     Ok(())
 }

@@ -36,7 +36,8 @@ const MIN_COVERAGE: f64 = 0.05;
 /// ...and the hair spans at least this fraction of the width and the height.
 const MIN_EXTENT: f64 = 0.5;
 
-const SHADER: &str = r"
+// The camera and what the vertex shaders hand the fragment shader.
+const COMMON: &str = r"
 struct Camera {
     view_proj: mat4x4<f32>,
     eye: vec4<f32>,
@@ -52,6 +53,13 @@ struct Out {
     @location(0) color: vec3<f32>,
 }
 
+@fragment
+fn fs(in: Out) -> @location(0) vec4<f32> {
+    return vec4(in.color, 1.0);
+}
+";
+
+const SHADER: &str = r"
 // Kajiya-Kay shading from the spline's tangent (the evaluator's velocity)
 // of the file's sRGB colour, darker towards the root and with depth.
 @vertex
@@ -74,28 +82,10 @@ fn vs(@location(0) position: vec4<f32>, @location(1) velocity: vec4<f32>, @locat
     return out;
 }
 
-@fragment
-fn fs(in: Out) -> @location(0) vec4<f32> {
-    return vec4(in.color, 1.0);
-}
 ";
 
 // Tubes: Blinn–Phong from the mesh's normals, with the same colours.
 const TUBE_SHADER: &str = r"
-struct Camera {
-    view_proj: mat4x4<f32>,
-    eye: vec4<f32>,
-    light: vec4<f32>,
-    forward: vec4<f32>,
-    depth: vec4<f32>,
-}
-@group(0) @binding(0) var<uniform> camera: Camera;
-
-struct Out {
-    @builtin(position) clip: vec4<f32>,
-    @location(0) color: vec3<f32>,
-}
-
 @vertex
 fn vs(@location(0) position: vec3<f32>, @location(1) normal: vec3<f32>, @location(2) shading: vec4<f32>) -> Out {
     let along = shading.w;
@@ -114,10 +104,6 @@ fn vs(@location(0) position: vec3<f32>, @location(1) normal: vec3<f32>, @locatio
     return out;
 }
 
-@fragment
-fn fs(in: Out) -> @location(0) vec4<f32> {
-    return vec4(in.color, 1.0);
-}
 ";
 
 /// Sides of the tubes of `--tubes`.
@@ -371,7 +357,7 @@ fn render(device: &wgpu::Device, queue: &wgpu::Queue, adapter: &wgpu::Adapter, h
     let camera = camera(hair, width as f32 / height as f32);
     let uniform_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("camera"), contents: bytemuck::bytes_of(&camera), usage: wgpu::BufferUsages::UNIFORM });
 
-    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor { label: Some("render_groom"), source: wgpu::ShaderSource::Wgsl(draw.shader.into()) });
+    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor { label: Some("render_groom"), source: wgpu::ShaderSource::Wgsl(format!("{COMMON}{}", draw.shader).into()) });
     let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
         label: Some("camera"),
         entries: &[wgpu::BindGroupLayoutEntry {

@@ -1218,13 +1218,7 @@ impl Batch<'_> {
                 let lanes = crate::frames::LANES;
                 let group = c + lanes <= curves.end && (c..c + lanes).all(|k| layout.curves[k].samples == l.samples && !self.source.spec(k).returns_to_start());
                 if group {
-                    let span = at..at + lanes * len;
-                    let mut rest = &mut frames[span.clone()];
-                    let out: [&mut [Frame<glam::Vec3>]; crate::frames::LANES] = std::array::from_fn(|_| {
-                        let (head, tail) = std::mem::take(&mut rest).split_at_mut(len);
-                        rest = tail;
-                        head
-                    });
+                    let out = crate::frames::split_lanes(&mut frames[at..], len);
                     let normals = std::array::from_fn(|k| self.source.spec(c + k).normal.map(|n| n.as_vec3()));
                     let p: [&[Vec4]; crate::frames::LANES] = std::array::from_fn(|k| &positions[at + k * len..at + (k + 1) * len]);
                     let d: [&[Vec4]; crate::frames::LANES] = std::array::from_fn(|k| &v[at + k * len..at + (k + 1) * len]);

@@ -133,6 +133,48 @@ frames!(rotation_minimizing_f32, default_normal_f32, close_twist_f32, Vec3, f32)
 /// Curves framed together by [`rotation_minimizing_lanes`].
 pub const LANES: usize = 8;
 
+/// `s` as [`LANES`] consecutive slices of `len` items (the output of
+/// [`rotation_minimizing_lanes`] for curves stored back to back).
+///
+/// # Panics
+/// When `s` is shorter than `LANES · len`.
+pub fn split_lanes<T>(s: &mut [T], len: usize) -> [&mut [T]; LANES] {
+    let mut rest = &mut s[..LANES * len];
+    std::array::from_fn(|_| {
+        let (head, tail) = std::mem::take(&mut rest).split_at_mut(len);
+        rest = tail;
+        head
+    })
+}
+
+/// The frames of open curves of `len` samples each, stored back to back
+/// (`positions`, `derivatives` and `out` alike, a whole number of curves),
+/// with the default first normal: [`LANES`] curves at a time, the rest
+/// one at a time. The same bits as [`rotation_minimizing_f32`] of each.
+pub fn rotation_minimizing_runs(positions: &[glam::Vec4], derivatives: &[glam::Vec4], len: usize, out: &mut [Frame<Vec3>]) {
+    if len == 0 {
+        return;
+    }
+    let group = LANES * len;
+    let mut chunks = out.chunks_mut(group).zip(positions.chunks(group)).zip(derivatives.chunks(group));
+    for ((f, p), d) in &mut chunks {
+        if f.len() == group && p.len() == group && d.len() == group {
+            rotation_minimizing_lanes(std::array::from_fn(|k| &p[k * len..(k + 1) * len]), std::array::from_fn(|k| &d[k * len..(k + 1) * len]), [None; LANES], split_lanes(f, len));
+            continue;
+        }
+        let (mut x, mut v, mut one) = (Vec::new(), Vec::new(), Vec::new());
+        for ((f, p), d) in f.chunks_mut(len).zip(p.chunks(len)).zip(d.chunks(len)) {
+            x.clear();
+            v.clear();
+            one.clear();
+            x.extend(p.iter().map(|q| q.truncate()));
+            v.extend(d.iter().map(|q| q.truncate()));
+            rotation_minimizing_f32(&x, &v, None, false, &mut one);
+            f.copy_from_slice(&one);
+        }
+    }
+}
+
 /// [`rotation_minimizing_f32`] of [`LANES`] open curves of the same
 /// sample count at once, with the same bits as one at a time: the same
 /// operations in the same order in each lane, the degenerate cases chosen

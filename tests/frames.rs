@@ -280,3 +280,25 @@ fn curves_framed_in_lanes_have_the_bits_of_one_at_a_time() {
         }
     }
 }
+
+/// Curves back to back (`rotation_minimizing_runs`): whole groups in lanes
+/// and the rest one at a time, each with the bits of one at a time.
+#[test]
+fn runs_of_curves_have_the_bits_of_one_at_a_time() {
+    let curves = splajn::workload::hair(2 * splajn::frames::LANES + 3, 7);
+    let table = SegmentTable::new(&curves, Sampling::uniform(5).unwrap()).unwrap();
+    let (mut p, mut d) = (vec![Vec4::ZERO; table.samples], vec![Vec4::ZERO; table.samples]);
+    cpu::evaluate(&table, &mut p, Some(&mut d)).unwrap();
+    let len = table.curves[0].samples;
+    let zero = Frame { tangent: Vec3::ZERO, normal: Vec3::ZERO, binormal: Vec3::ZERO };
+    let mut runs = vec![zero; table.samples];
+    splajn::frames::rotation_minimizing_runs(&p, &d, len, &mut runs);
+    for (c, got) in runs.chunks(len).enumerate() {
+        let x: Vec<Vec3> = p[c * len..(c + 1) * len].iter().map(|v| v.truncate()).collect();
+        let v: Vec<Vec3> = d[c * len..(c + 1) * len].iter().map(|v| v.truncate()).collect();
+        let mut one = Vec::new();
+        rotation_minimizing_f32(&x, &v, None, false, &mut one);
+        let bits = |f: &Frame<Vec3>| [f.tangent, f.normal, f.binormal].map(|v| v.to_array().map(f32::to_bits));
+        assert!(got.iter().zip(&one).all(|(a, b)| bits(a) == bits(b)), "curve {c}");
+    }
+}

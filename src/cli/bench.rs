@@ -677,7 +677,7 @@ mod plans {
 mod frames {
     use glam::{Vec3, Vec4};
     use rayon::prelude::*;
-    use splajn::frames::{rotation_minimizing_f32, rotation_minimizing_lanes, Frame, LANES};
+    use splajn::frames::{rotation_minimizing_runs, Frame, LANES};
     use splajn::table::SegmentTable;
     use splajn::{cpu, workload, Sampling};
 
@@ -703,29 +703,8 @@ mod frames {
             cpu::evaluate(&table, &mut pos, Some(&mut vel)).expect("sized");
             // The strands' frames, LANES strands of one length at a time
             // (as the stream frames them), the groups in parallel.
-            let len = table.curves[0].samples;
-            let group = LANES * len;
-            frames.par_chunks_mut(group).zip(pos.par_chunks(group)).zip(vel.par_chunks(group)).for_each(|((f, p), v)| {
-                if f.len() == group {
-                    let mut rest = &mut f[..];
-                    let out: [&mut [Frame<Vec3>]; LANES] = std::array::from_fn(|_| {
-                        let (head, tail) = std::mem::take(&mut rest).split_at_mut(len);
-                        rest = tail;
-                        head
-                    });
-                    rotation_minimizing_lanes(std::array::from_fn(|k| &p[k * len..(k + 1) * len]), std::array::from_fn(|k| &v[k * len..(k + 1) * len]), [None; LANES], out);
-                } else {
-                    // The last strands, one at a time.
-                    let mut one = Vec::new();
-                    for ((f, p), v) in f.chunks_mut(len).zip(p.chunks(len)).zip(v.chunks(len)) {
-                        let p: Vec<Vec3> = p.iter().map(|q| q.truncate()).collect();
-                        let v: Vec<Vec3> = v.iter().map(|q| q.truncate()).collect();
-                        one.clear();
-                        rotation_minimizing_f32(&p, &v, None, false, &mut one);
-                        f.copy_from_slice(&one);
-                    }
-                }
-            });
+            let group = LANES * table.curves[0].samples;
+            frames.par_chunks_mut(group).zip(pos.par_chunks(group)).zip(vel.par_chunks(group)).for_each(|((f, p), v)| rotation_minimizing_runs(p, v, table.curves[0].samples, f));
         });
         b.add(&name, "positions, derivatives and frames (ready table, cpu)", n as u64, t);
         std::hint::black_box(&frames);
