@@ -488,6 +488,17 @@ impl<'a> Piece<'a> {
     }
 }
 
+/// Evaluates `rows` of `table` (or `part` of the one row) on `engine`
+/// into `positions` (and `velocities`).
+fn evaluate_piece<E>(engine: &Engine<'_>, table: &SegmentTable, rows: Range<usize>, part: Option<&Range<u32>>, positions: &mut [Vec4], velocities: Option<&mut [Vec4]>) -> std::result::Result<(), StreamError<E>> {
+    match part {
+        // Part of one row: on the CPU whatever the engine (the GPU's
+        // rows start at j = 0; the CPU path gives the same bits).
+        Some(js) => Ok(cpu::evaluate_row_part(table, rows.start, js.clone(), positions, velocities)?),
+        None => evaluate_rows::<E>(engine, table, rows, positions, velocities),
+    }
+}
+
 /// Where a stream's chunks are evaluated.
 pub enum Engine<'g> {
     /// The CPU path, chunks on all threads of the current rayon pool.
@@ -537,8 +548,9 @@ pub struct StreamOptions {
     /// at the evaluators' f32 `t`, whatever the engine.
     pub second_derivatives: bool,
     /// Also each sample's rotation-minimising frame, from the f32 samples
-    /// and derivatives (which it evaluates), per curve on the CPU; every
-    /// curve must fit one chunk ([`SplineError::FramesOfLongCurve`]).
+    /// and derivatives (which it evaluates), per curve on the CPU. A curve
+    /// longer than a chunk is evaluated once more, in order, for its
+    /// frames' state at each piece's start.
     pub frames: bool,
     /// Passes over each long curve's pieces (see [`Piece::section`]).
     pub sections: usize,
@@ -566,7 +578,17 @@ impl Default for StreamOptions {
 #[derive(Clone)]
 enum Task {
     Curves(Range<usize>),
-    Rows { curve: usize, table: Arc<Built>, rows: Range<usize>, part: Option<Range<u32>>, section: usize, first: bool, last: bool, first_sample: u64 },
+    Rows { curve: usize, table: Arc<Built>, rows: Range<usize>, part: Option<Range<u32>>, section: usize, first: bool, last: bool, first_sample: u64, piece: usize, frames: Option<Arc<LongFrames>> },
+}
+
+/// The frames of a long curve across its pieces: the running product's
+/// state before each piece, and the closing twist of a closed curve, from
+/// one pass over the curve in order before its pieces run in parallel.
+struct LongFrames {
+    /// Before piece `p`: the walk, and the chord length from the curve's
+    /// start to the piece's first sample.
+    starts: Vec<(crate::frames::WalkF32, f32)>,
+    twist: Option<crate::frames::TwistF32>,
 }
 
 /// A group of the chunk plan: consecutive whole curves, or one long curve.
@@ -911,6 +933,77 @@ impl<'s> Batch<'s> {
         r.map(|()| Arc::new(Built { table, segments, spans, knots }))
     }
 
+    /// The state of a long curve's frames before each of its `pieces`, and
+    /// its closing twist: the pieces evaluated in order (on `engine`, as
+    /// the stream evaluates them, so that the samples are the same), the
+    /// walk run through them. Frames cost a long curve two evaluations.
+    fn long_frames<E>(&self, curve: usize, built: &Built, pieces: &[(Range<usize>, Option<Range<u32>>)], engine: &Engine<'_>) -> std::result::Result<LongFrames, StreamError<E>> {
+        use crate::frames::{TwistF32, WalkF32};
+        let spec = self.source.spec(curve);
+        let table = &built.table;
+        let mut s = self.pool.take();
+        let result = (|| {
+            let each = |s: &mut Scratch, p: usize| -> std::result::Result<usize, StreamError<E>> {
+                let (rows, part) = &pieces[p];
+                let n = table.rows_samples(rows.clone(), part.as_ref());
+                if s.positions.len() < n {
+                    s.positions.resize(n, Vec4::ZERO);
+                }
+                if s.velocities.len() < n {
+                    s.velocities.resize(n, Vec4::ZERO);
+                }
+                evaluate_piece::<E>(engine, table, rows.clone(), part.as_ref(), &mut s.positions[..n], Some(&mut s.velocities[..n]))?;
+                Ok(n)
+            };
+            // The first tangent: the first derivative with a direction, else the chord's.
+            let (mut first_good, mut ends) = (None, (None, None));
+            for p in 0..pieces.len() {
+                let n = each(&mut s, p)?;
+                if n == 0 {
+                    continue;
+                }
+                ends = (ends.0.or(Some(s.positions[0].truncate())), Some(s.positions[n - 1].truncate()));
+                first_good = s.velocities[..n].iter().find_map(|d| d.truncate().try_normalize());
+                if first_good.is_some() {
+                    break;
+                }
+            }
+            let chord = match ends {
+                (Some(a), Some(b)) => (b - a).try_normalize(),
+                _ => None,
+            };
+            let mut walk = WalkF32::start(first_good.or(chord).unwrap_or(glam::Vec3::X), spec.normal.map(|n| n.as_vec3()));
+            let (mut along, mut first, mut last) = (0.0f32, None, None);
+            let mut starts = Vec::with_capacity(pieces.len());
+            for p in 0..pieces.len() {
+                let n = each(&mut s, p)?;
+                let mut previous = walk.last;
+                // The chord length at the piece's first sample.
+                if let (Some(a), true) = (previous, n > 0) {
+                    along += (s.positions[0].truncate() - a).length();
+                }
+                starts.push((walk, along));
+                for k in 0..n {
+                    let x = s.positions[k].truncate();
+                    if k > 0 {
+                        along += (x - previous.expect("a sample before")).length();
+                    }
+                    previous = Some(x);
+                    let f = walk.step(x, s.velocities[k].truncate());
+                    first.get_or_insert(f);
+                    last = Some(f);
+                }
+            }
+            let twist = match (spec.returns_to_start(), first, last) {
+                (true, Some(a), Some(b)) => Some(TwistF32::new(a, b, along)),
+                _ => None,
+            };
+            Ok(LongFrames { starts, twist })
+        })();
+        self.pool.put(s);
+        result
+    }
+
     /// The pieces of a long curve's rows, each of at most `chunk` samples:
     /// runs of whole rows, and a row of more samples than that in parts.
     fn row_pieces(table: &SegmentTable, chunk: usize) -> Vec<(Range<usize>, Option<Range<u32>>)> {
@@ -1109,12 +1202,27 @@ impl Batch<'_> {
                             };
                             let pieces = Self::row_pieces(&built.table, chunk);
                             let first_sample = self.layout.curves[curve].first_sample;
+                            // Frames run along the curve: their state at
+                            // each piece's start, from a pass in order.
+                            let frames = if options.frames && options.evaluate {
+                                match self.long_frames(curve, &built, &pieces, engine) {
+                                    Ok(f) => Some(Arc::new(f)),
+                                    Err(e) => {
+                                        if flush(&mut tasks) {
+                                            let _ = tx.send(Err(e));
+                                        }
+                                        return;
+                                    }
+                                }
+                            } else {
+                                None
+                            };
                             for section in 0..options.sections.max(1) {
                                 let mut at = first_sample;
                                 for (p, (rows, part)) in pieces.iter().enumerate() {
                                     let n = built.table.rows_samples(rows.clone(), part.as_ref()) as u64;
                                     let (rows, part) = (rows.clone(), part.clone());
-                                    tasks.push(Task::Rows { curve, table: built.clone(), rows, part, section, first: p == 0, last: p + 1 == pieces.len(), first_sample: at });
+                                    tasks.push(Task::Rows { curve, table: built.clone(), rows, part, section, first: p == 0, last: p + 1 == pieces.len(), first_sample: at, piece: p, frames: frames.clone() });
                                     at += n;
                                     if tasks.len() >= wave && !flush(&mut tasks) {
                                         return;
@@ -1183,12 +1291,7 @@ impl Batch<'_> {
                 velocities.resize(n, Vec4::ZERO);
             }
             vel = derivatives.then(|| &mut velocities[..n]);
-            match &part {
-                // Part of one row: on the CPU whatever the engine (the GPU's
-                // rows start at j = 0; the CPU path gives the same bits).
-                Some(js) => cpu::evaluate_row_part(table, rows.start, js.clone(), &mut positions[..n], vel.as_deref_mut())?,
-                None => evaluate_rows::<E>(engine, table, rows.clone(), &mut positions[..n], vel.as_deref_mut())?,
-            }
+            evaluate_piece::<E>(engine, table, rows.clone(), part.as_ref(), &mut positions[..n], vel.as_deref_mut())?;
         }
         let mut acc = None;
         if options.evaluate && options.second_derivatives {
@@ -1200,11 +1303,19 @@ impl Batch<'_> {
         }
         let mut piece_frames = None;
         if options.evaluate && options.frames {
-            if !whole {
-                let c = curves.start;
-                return Err(StreamError::Spline(SplineError::FramesOfLongCurve { samples: layout.curves[c].samples, max: options.chunk_samples }.in_curve(c)));
-            }
             let v = vel.as_deref().expect("frames evaluate derivatives");
+            if let Task::Rows { piece, frames: Some(long), .. } = task {
+                // A piece of a long curve: from the walk's state at its start.
+                let (p, _, _) = &mut *frame_input;
+                p.clear();
+                p.extend(positions[..n].iter().map(|q| q.truncate()));
+                let (mut walk, along) = long.starts[*piece];
+                frames.clear();
+                frames.extend(p.iter().zip(&v[..n]).map(|(&x, d)| walk.step(x, d.truncate())));
+                if let Some(twist) = long.twist {
+                    twist.turn(p, along, frames);
+                }
+            } else {
             let zero = Frame { tangent: glam::Vec3::ZERO, normal: glam::Vec3::ZERO, binormal: glam::Vec3::ZERO };
             frames.clear();
             frames.resize(n, zero);
@@ -1235,6 +1346,7 @@ impl Batch<'_> {
                 crate::frames::rotation_minimizing_f32(p, d, spec.normal.map(|n| n.as_vec3()), spec.returns_to_start(), one);
                 frames[at..at + len].copy_from_slice(one);
                 c += 1;
+            }
             }
             piece_frames = Some(&frames[..]);
         }

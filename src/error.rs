@@ -150,9 +150,9 @@ pub enum SplineError {
         /// The largest allowed.
         max: f64,
     },
-    /// Frames are computed per curve within one chunk of a stream.
-    #[error("frames need each curve within one chunk of {max} samples; this curve has {samples}")]
-    FramesOfLongCurve {
+    /// Meshes are built per curve within one chunk of a stream.
+    #[error("meshes need each curve within one chunk of {max} samples; this curve has {samples}")]
+    MeshOfLongCurve {
         /// The curve's samples.
         samples: u64,
         /// The chunk's.

@@ -39,7 +39,7 @@ pub struct Frame<V> {
 /// coordinate axis least aligned with it (x for a tangent along z, and
 /// the earlier axis on a tie).
 macro_rules! frames {
-    ($name:ident, $default_normal:ident, $twist:ident, $v:ty, $s:ty) => {
+    ($name:ident, $default_normal:ident, $walk:ident, $twist:ident, $v:ty, $s:ty) => {
         /// The default first normal for the unit tangent `t`.
         #[must_use]
         pub fn $default_normal(t: $v) -> $v {
@@ -52,6 +52,70 @@ macro_rules! frames {
                 <$v>::Z
             };
             (axis - t * axis.dot(t)).normalize()
+        }
+
+        /// The running product along one curve, a sample at a time: what
+        /// the frames of a curve evaluated in pieces carry from one piece
+        /// to the next.
+        #[derive(Debug, Clone, Copy, PartialEq)]
+        pub struct $walk {
+            /// The last tangent (the first, before any sample).
+            pub tangent: $v,
+            /// The last normal.
+            pub normal: $v,
+            /// The last sample; `None` before the first.
+            pub last: Option<$v>,
+        }
+
+        impl $walk {
+            /// The walk of a curve whose first tangent is `first_tangent`
+            /// (its first derivative that has a direction, else its
+            /// chord's, else x), from `first_normal` (see
+            /// [`rotation_minimizing`]).
+            #[must_use]
+            pub fn start(first_tangent: $v, first_normal: Option<$v>) -> Self {
+                let t = first_tangent;
+                let r = first_normal.and_then(|v| (v - t * v.dot(t)).try_normalize()).unwrap_or_else(|| $default_normal(t));
+                $walk { tangent: t, normal: r, last: None }
+            }
+
+            /// The walk of the curve through `points` with `derivatives`
+            /// (the first tangent from them, see [`Self::start`]).
+            #[must_use]
+            pub fn of(points: &[$v], derivatives: &[$v], first_normal: Option<$v>) -> Self {
+                let n = points.len().min(derivatives.len());
+                let first_good = derivatives[..n].iter().find_map(|&d| d.try_normalize());
+                let chord = if n > 0 { (points[n - 1] - points[0]).try_normalize() } else { None };
+                Self::start(first_good.or(chord).unwrap_or(<$v>::X), first_normal)
+            }
+
+            /// The frame of the next sample, at `point` with derivative
+            /// `derivative`.
+            pub fn step(&mut self, point: $v, derivative: $v) -> Frame<$v> {
+                // A zero (or non-finite) derivative keeps the previous tangent.
+                let (t, r) = (self.tangent, self.normal);
+                let next = derivative.try_normalize().unwrap_or(t);
+                if let Some(previous) = self.last {
+                    // Double reflection: in the plane bisecting the chord,
+                    // then in the one taking the reflected tangent to the next.
+                    let v1 = point - previous;
+                    let c1 = v1.dot(v1);
+                    let (r_l, t_l) = if c1 > 0.0 && c1.is_finite() {
+                        (r - v1 * ((2.0 as $s) / c1 * v1.dot(r)), t - v1 * ((2.0 as $s) / c1 * v1.dot(t)))
+                    } else {
+                        (r, t)
+                    };
+                    let v2 = next - t_l;
+                    let c2 = v2.dot(v2);
+                    let r = if c2 > 0.0 && c2.is_finite() { r_l - v2 * ((2.0 as $s) / c2 * v2.dot(r_l)) } else { r_l };
+                    // Against the drift of round-off: perpendicular to the
+                    // tangent and of unit length again.
+                    self.normal = (r - next * r.dot(next)).try_normalize().unwrap_or_else(|| $default_normal(next));
+                }
+                self.tangent = next;
+                self.last = Some(point);
+                Frame { tangent: next, normal: self.normal, binormal: next.cross(self.normal) }
+            }
         }
 
         /// The rotation-minimising frames of the samples `points` with
@@ -67,68 +131,66 @@ macro_rules! frames {
                 return;
             }
             let start = out.len();
-            // Unit tangents: a zero (or non-finite) derivative takes the
-            // previous tangent, and leading ones the first good one.
-            let unit = |d: $v| d.try_normalize();
-            let first_good = derivatives[..n].iter().find_map(|&d| unit(d));
-            let chord = (points[n - 1] - points[0]).try_normalize();
-            let mut t = first_good.or(chord).unwrap_or(<$v>::X);
-            let mut r = first_normal
-                .and_then(|v| (v - t * v.dot(t)).try_normalize())
-                .unwrap_or_else(|| $default_normal(t));
-            for i in 0..n {
-                let next = unit(derivatives[i]).unwrap_or(t);
-                if i > 0 {
-                    // Double reflection: in the plane bisecting the chord,
-                    // then in the one taking the reflected tangent to the next.
-                    let v1 = points[i] - points[i - 1];
-                    let c1 = v1.dot(v1);
-                    let (r_l, t_l) = if c1 > 0.0 && c1.is_finite() {
-                        (r - v1 * ((2.0 as $s) / c1 * v1.dot(r)), t - v1 * ((2.0 as $s) / c1 * v1.dot(t)))
-                    } else {
-                        (r, t)
-                    };
-                    let v2 = next - t_l;
-                    let c2 = v2.dot(v2);
-                    r = if c2 > 0.0 && c2.is_finite() { r_l - v2 * ((2.0 as $s) / c2 * v2.dot(r_l)) } else { r_l };
-                    // Against the drift of round-off: perpendicular to the
-                    // tangent and of unit length again.
-                    r = (r - next * r.dot(next)).try_normalize().unwrap_or_else(|| $default_normal(next));
-                }
-                t = next;
-                out.push(Frame { tangent: t, normal: r, binormal: t.cross(r) });
-            }
+            let mut walk = $walk::of(points, derivatives, first_normal);
+            out.extend((0..n).map(|i| walk.step(points[i], derivatives[i])));
             if closed && n > 1 {
-                $twist(points, &mut out[start..]);
+                let frames = &mut out[start..];
+                let twist = $twist::of(points, frames[0], frames[frames.len() - 1]);
+                twist.turn(points, 0.0, frames);
             }
         }
 
-        /// Turns the frames of a closed curve so that the last meets the
-        /// first: the angle from the last normal to the first, about the
-        /// first tangent, spread along the chord length.
-        fn $twist(points: &[$v], frames: &mut [Frame<$v>]) {
-            let (first, last) = (frames[0], frames[frames.len() - 1]);
-            let angle = last.normal.cross(first.normal).dot(first.tangent).atan2(last.normal.dot(first.normal));
-            let mut along: $s = 0.0;
-            let total: $s = points.windows(2).map(|w| (w[1] - w[0]).length()).sum();
-            if !(total > 0.0) || !angle.is_finite() {
-                return;
+        /// The turn that makes a closed curve's last frame meet its first:
+        /// the angle from the last normal to the first, about the first
+        /// tangent, spread along the chord length.
+        #[derive(Debug, Clone, Copy, PartialEq)]
+        pub struct $twist {
+            /// The closing angle.
+            pub angle: $s,
+            /// The curve's chord length, the sum over its samples in order.
+            pub total: $s,
+        }
+
+        impl $twist {
+            /// The twist of a closed curve through `points`, whose frames
+            /// (before the twist) start with `first` and end with `last`.
+            #[must_use]
+            pub fn of(points: &[$v], first: Frame<$v>, last: Frame<$v>) -> Self {
+                let total: $s = points.windows(2).map(|w| (w[1] - w[0]).length()).sum();
+                Self::new(first, last, total)
             }
-            for (i, f) in frames.iter_mut().enumerate() {
-                if i > 0 {
-                    along += (points[i] - points[i - 1]).length();
+
+            /// The twist from the first and last frames and the chord length.
+            #[must_use]
+            pub fn new(first: Frame<$v>, last: Frame<$v>, total: $s) -> Self {
+                let angle = last.normal.cross(first.normal).dot(first.tangent).atan2(last.normal.dot(first.normal));
+                $twist { angle, total }
+            }
+
+            /// Turns `frames`, those of `points`, the first of them
+            /// `along` from the curve's start; returns the chord length
+            /// at the last.
+            pub fn turn(&self, points: &[$v], mut along: $s, frames: &mut [Frame<$v>]) -> $s {
+                if !(self.total > 0.0) || !self.angle.is_finite() {
+                    return along;
                 }
-                let (sin, cos) = (angle * along / total).sin_cos();
-                // Rotate N about T (Rodrigues; N ⟂ T).
-                f.normal = f.normal * cos + f.tangent.cross(f.normal) * sin;
-                f.binormal = f.tangent.cross(f.normal);
+                for (i, f) in frames.iter_mut().enumerate() {
+                    if i > 0 {
+                        along += (points[i] - points[i - 1]).length();
+                    }
+                    let (sin, cos) = (self.angle * along / self.total).sin_cos();
+                    // Rotate N about T (Rodrigues; N ⟂ T).
+                    f.normal = f.normal * cos + f.tangent.cross(f.normal) * sin;
+                    f.binormal = f.tangent.cross(f.normal);
+                }
+                along
             }
         }
     };
 }
 
-frames!(rotation_minimizing, default_normal, close_twist, DVec3, f64);
-frames!(rotation_minimizing_f32, default_normal_f32, close_twist_f32, Vec3, f32);
+frames!(rotation_minimizing, default_normal, Walk, Twist, DVec3, f64);
+frames!(rotation_minimizing_f32, default_normal_f32, WalkF32, TwistF32, Vec3, f32);
 
 /// Curves framed together by [`rotation_minimizing_lanes`].
 pub const LANES: usize = 8;

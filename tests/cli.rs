@@ -807,9 +807,26 @@ fn frames_are_the_librarys_of_the_f32_samples() {
     assert_eq!(at, bytes.len());
     let e = fails(&input, &["--frames", "--format", "usda"]);
     assert!(e.contains("--frames writes the f32 samples' frames to csv, json or bin"), "{e}");
-    let long = write("frames-long.json", r#"{"curves": [{"kind": "catmull-rom", "samples_per_segment": 40000, "points": [[0, 0], [1, 1], [2, 0]]}]}"#);
-    let e = fails(&long, &["--frames"]);
-    assert!(e.contains("--frames computes each curve's frames within one chunk of 32768 samples; curve 0 has 80001"), "{e}");
+    // A curve longer than a chunk is framed across its pieces, as the
+    // library frames it whole; a mesh of it is refused, with its name.
+    let long = write("frames-long.json", r#"{"curves": [{"kind": "catmull-rom", "samples_per_segment": 40000, "points": [[0, 0, 0], [1, 1, 0.5], [2, 0, 1]]}]}"#);
+    let bin = tmp("frames-long.bin");
+    ok(&splajn(&["eval", long.to_str().unwrap(), "-q", "--backend", "cpu", "--derivatives", "--frames", "-o", bin.to_str().unwrap()]));
+    let bytes = std::fs::read(&bin).unwrap();
+    let n = 80001;
+    let floats: Vec<f32> = bytes[24..].chunks_exact(4).map(|b| f32::from_le_bytes(b.try_into().unwrap())).collect();
+    let (p, d) = (&floats[..3 * n], &floats[3 * n..6 * n]);
+    let v3 = |s: &[f32], k: usize| glam::Vec3::new(s[3 * k], s[3 * k + 1], s[3 * k + 2]);
+    let (p, d): (Vec<_>, Vec<_>) = (0..n).map(|k| (v3(p, k), v3(d, k))).unzip();
+    let mut want = Vec::new();
+    splajn::frames::rotation_minimizing_f32(&p, &d, None, false, &mut want);
+    let got = &floats[6 * n..];
+    for (k, w) in want.iter().enumerate() {
+        let w9: Vec<f32> = [w.tangent, w.normal, w.binormal].iter().flat_map(|v| v.to_array()).collect();
+        assert_eq!(&got[9 * k..9 * k + 9], &w9[..], "sample {k}");
+    }
+    let e = fails(&long, &["--mesh", "tube", "--width", "0.1", "--format", "ply"]);
+    assert!(e.contains("--mesh builds each curve's mesh within one chunk of 32768 samples; curve 0 has 80001"), "{e}");
 }
 
 /// A curve's `"normal"` starts its frames: made perpendicular to the first

@@ -298,24 +298,32 @@ fn sampling_plans_stream_the_same_bytes_at_every_chunk_size() {
     }
 }
 
-/// Frames stream the same bytes at every chunk size that holds each
-/// curve, and a curve longer than the chunk is an error that names it.
+/// Frames stream the same bytes at every chunk size: curves longer than
+/// a chunk (in pieces, down to one sample) carry their frames' state from
+/// piece to piece, closed ones their closing twist, in csv and in bin's
+/// sections. A mesh needs each curve within a chunk, and says so.
 #[test]
-fn frames_stream_the_same_bytes_and_refuse_curves_beyond_a_chunk() {
+fn frames_stream_the_same_bytes_at_every_chunk_size() {
     let (flat, counts, specs) = strands();
     let source = FlatCurves::new(&flat, 3, &counts, Specs::PerCurve(&specs)).unwrap();
     let batch = Batch::new(&source).unwrap();
     let longest = batch.layout().curves.iter().map(|c| c.samples as usize).max().unwrap();
-    let options = |chunk| StreamOptions { frames: true, chunk_samples: chunk, ..StreamOptions::DEFAULT };
+    assert!(specs.iter().zip(batch.layout().curves.iter()).any(|(s, c)| s.returns_to_start() && c.samples as usize > 100), "a long closed curve");
+    let options = |chunk, derivatives| StreamOptions { frames: true, derivatives, chunk_samples: chunk, ..StreamOptions::DEFAULT };
     let csv = encode::Csv { derivatives: false, second_derivatives: false, frames: true, widths: None, first_curve: 0, columns: 0, precision: Precision::F32 };
-    let run = |chunk| {
-        let mut out = Vec::new();
-        encode::write(&batch, &Engine::Cpu, &csv, options(chunk), &mut out, &mut |_| {}).map(|()| out)
-    };
-    let whole = run(usize::MAX).unwrap();
-    for chunk in [longest, 2 * longest + 1, CHUNK_SAMPLES] {
-        assert!(run(chunk).unwrap() == whole, "chunks of {chunk}");
+    let bin = encode::Bin { derivatives: true, second_derivatives: false, frames: true, widths: None, precision: Precision::F32 };
+    for (encoder, derivatives) in [(&csv as &dyn Encoder, false), (&bin, true)] {
+        let run = |chunk| {
+            let mut out = Vec::new();
+            encode::write(&batch, &Engine::Cpu, encoder, options(chunk, derivatives), &mut out, &mut |_| {}).map(|()| out)
+        };
+        let whole = run(usize::MAX).unwrap();
+        for chunk in [1, 7, 100, longest - 1, longest, 2 * longest + 1, CHUNK_SAMPLES] {
+            assert!(run(chunk).unwrap() == whole, "chunks of {chunk}");
+        }
     }
-    let Err(e) = run(longest - 1) else { panic!("a curve longer than the chunk") };
-    assert!(e.to_string().contains("frames need each curve within one chunk"), "{e}");
+    let widths = splajn::io::widths::Constant(0.01);
+    let mesh = splajn::io::meshes::MeshFile::new(splajn::mesh::Mesh::Tube { sides: 4 }, splajn::io::meshes::MeshFormat::Obj, &widths, batch.layout(), |i| specs[i].returns_to_start());
+    let Err(e) = encode::write(&batch, &Engine::Cpu, &mesh, options(longest - 1, false), &mut Vec::new(), &mut |_| {}) else { panic!("a curve longer than the chunk") };
+    assert!(e.to_string().contains("meshes need each curve within one chunk"), "{e}");
 }

@@ -205,6 +205,6 @@ impl Encoder for MeshFile<'_> {
     }
 
     fn needs(&self) -> Needs {
-        Needs::SAMPLES
+        Needs { whole_curves: true, ..Needs::SAMPLES }
     }
 }
