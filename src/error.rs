@@ -150,14 +150,6 @@ pub enum SplineError {
         /// The largest allowed.
         max: f64,
     },
-    /// Meshes are built per curve within one chunk of a stream.
-    #[error("meshes need each curve within one chunk of {max} samples; this curve has {samples}")]
-    MeshOfLongCurve {
-        /// The curve's samples.
-        samples: u64,
-        /// The chunk's.
-        max: usize,
-    },
     /// A sampling plan's parameter out of its range (a count, a spacing).
     #[error("{what}, not {value}")]
     InvalidSampling {

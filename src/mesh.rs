@@ -12,8 +12,9 @@
 //!   a renderer's camera-facing hair ribbons do).
 //! - **Tube**: `sides` vertices on the circle of diameter `w` about the
 //!   tangent, `p + (w/2)·(cos θ·N + sin θ·B)`, with that radial direction as
-//!   their normal, and a triangle fan across each end, so that the tube of
-//!   an open curve is a closed surface (a sphere's topology).
+//!   their normal, and a triangle fan across each end from a centre vertex
+//!   (the start's before the rings, the end's after them), so that the
+//!   tube of an open curve is a closed surface (a sphere's topology).
 //!
 //! A curve that returns to its first sample (`closed`: a closed spline
 //! sampled to its end) drops its last ring, which repeats the first, and
@@ -133,80 +134,120 @@ impl Mesh {
         2 * sides * joins + 2 * sides * usize::from(self.caps(samples, closed))
     }
 
+    /// Index of the first ring's first vertex: after a tube's start cap centre.
+    fn first_ring(&self, samples: usize, closed: bool) -> usize {
+        usize::from(self.caps(samples, closed))
+    }
+
     /// The vertices of one curve, in order, to `out`: its samples'
     /// `positions`, `frames` and `width(k)` of sample `k` (a ribbon's
     /// width, a tube's diameter). `closed`: the curve returns to its first
     /// sample (see the module's docs).
-    pub fn for_each_vertex(&self, positions: &[Vec3], frames: &[Frame<Vec3>], mut width: impl FnMut(usize) -> f32, closed: bool, mut out: impl FnMut(Vertex)) {
+    pub fn for_each_vertex(&self, positions: &[Vec3], frames: &[Frame<Vec3>], width: impl FnMut(usize) -> f32, closed: bool, out: impl FnMut(Vertex)) {
         let n = positions.len().min(frames.len());
-        let rings = Self::rings(n, closed);
+        let mut out = out;
+        self.for_each_vertex_of(n, 0, &positions[..n], &frames[..n], width, closed, |_, v| out(v));
+    }
+
+    /// The vertices that samples `first ..` of a curve of `samples`
+    /// samples contribute (`positions` and `frames` of those samples,
+    /// `width(k)` of the `k`-th of them), in the order of the whole curve's:
+    /// a tube's start cap centre with the first sample, each sample's ring
+    /// (but a joined curve's last), the end cap centre with the last; each
+    /// as `out(sample, vertex)`, the sample's index in the curve. Pieces of
+    /// a curve, each with its samples, give the whole curve's vertices.
+    #[allow(clippy::too_many_arguments)]
+    pub fn for_each_vertex_of(&self, samples: usize, first: usize, positions: &[Vec3], frames: &[Frame<Vec3>], mut width: impl FnMut(usize) -> f32, closed: bool, mut out: impl FnMut(usize, Vertex)) {
+        let rings = Self::rings(samples, closed);
+        let caps = self.caps(samples, closed);
+        let len = positions.len().min(frames.len());
         let vertex = |p: Vec3, normal: Vec3| Vertex { position: p.to_array(), normal: normal.to_array() };
-        match *self {
-            Mesh::Ribbon { view } => {
-                for k in 0..rings {
-                    let (p, f, h) = (positions[k], frames[k], 0.5 * width(k));
+        if caps && first == 0 && len > 0 {
+            out(0, vertex(positions[0], -frames[0].tangent));
+        }
+        // The circle's directions once per call, not per sample.
+        let circle: Vec<(f32, f32)> = match *self {
+            Mesh::Tube { sides } => (0..sides).map(|j| (std::f32::consts::TAU * j as f32 / sides as f32).sin_cos()).collect(),
+            Mesh::Ribbon { .. } => Vec::new(),
+        };
+        for i in 0..len.min(rings.saturating_sub(first)) {
+            let (p, f) = (positions[i], frames[i]);
+            match *self {
+                Mesh::Ribbon { view } => {
+                    let h = 0.5 * width(i);
                     // The strip's normal, and its side S with T × S = normal.
                     let normal = view.and_then(|v| (v - f.tangent * v.dot(f.tangent)).try_normalize()).unwrap_or(f.binormal);
                     let side = normal.cross(f.tangent);
-                    out(vertex(p + side * h, normal));
-                    out(vertex(p - side * h, normal));
+                    out(first + i, vertex(p + side * h, normal));
+                    out(first + i, vertex(p - side * h, normal));
                 }
-            }
-            Mesh::Tube { sides } => {
-                // The circle's directions once per curve, not per sample.
-                let circle: Vec<(f32, f32)> = (0..sides).map(|j| (std::f32::consts::TAU * j as f32 / sides as f32).sin_cos()).collect();
-                for k in 0..rings {
-                    let (p, f, r) = (positions[k], frames[k], 0.5 * width(k));
+                Mesh::Tube { .. } => {
+                    let r = 0.5 * width(i);
                     for &(sin, cos) in &circle {
                         let d = f.normal * cos + f.binormal * sin;
-                        out(vertex(p + d * r, d));
+                        out(first + i, vertex(p + d * r, d));
                     }
                 }
-                if self.caps(n, closed) {
-                    out(vertex(positions[0], -frames[0].tangent));
-                    out(vertex(positions[rings - 1], frames[rings - 1].tangent));
-                }
             }
+        }
+        if caps && len > 0 && first + len == samples {
+            out(samples - 1, vertex(positions[len - 1], frames[len - 1].tangent));
         }
     }
 
     /// The triangles of a curve of `samples` samples, as indices among its
     /// own vertices (those of [`Self::for_each_vertex`]), counter-clockwise
     /// seen from where the normals point.
-    pub fn for_each_triangle(&self, samples: usize, closed: bool, mut out: impl FnMut([u32; 3])) {
+    pub fn for_each_triangle(&self, samples: usize, closed: bool, out: impl FnMut([u32; 3])) {
+        self.for_each_triangle_of(samples, closed, 0..samples, out);
+    }
+
+    /// The triangles that samples `range` of a curve of `samples` samples
+    /// own: sample `k` the quads between ring `k − 1` and ring `k`, the
+    /// first sample the start cap, the last the end cap or, on a joined
+    /// curve, the quads back to the first ring; so every triangle comes
+    /// after its vertices, piece by piece.
+    pub fn for_each_triangle_of(&self, samples: usize, closed: bool, range: std::ops::Range<usize>, mut out: impl FnMut([u32; 3])) {
         let rings = Self::rings(samples, closed);
         if rings == 0 {
             return;
         }
         let joined = Self::joins(samples, closed);
         let ring = self.ring();
-        // Quads between ring k and the next (the first again, when joined).
-        let pairs = if joined { rings } else { rings - 1 };
-        let at = |k: usize, j: usize| ((k % rings) * ring + j) as u32;
-        match self {
-            Mesh::Ribbon { .. } => {
-                for k in 0..pairs {
-                    let (a, b, c, d) = (at(k, 0), at(k, 1), at(k + 1, 1), at(k + 1, 0));
-                    out([a, b, d]);
-                    out([b, c, d]);
+        let base = self.first_ring(samples, closed);
+        let at = |k: usize, j: usize| (base + (k % rings) * ring + j) as u32;
+        let caps = self.caps(samples, closed);
+        let (start, end) = (0u32, (base + rings * ring) as u32);
+        for k in range {
+            if caps && k == 0 {
+                for j in 0..ring {
+                    out([start, at(0, (j + 1) % ring), at(0, j)]);
                 }
             }
-            Mesh::Tube { .. } => {
-                for k in 0..pairs {
-                    for j in 0..ring {
-                        let next = (j + 1) % ring;
-                        let (a, b, c, d) = (at(k, j), at(k + 1, j), at(k + 1, next), at(k, next));
-                        out([a, d, c]);
-                        out([a, c, b]);
+            // The quads from the ring before: sample k's ring, or on a
+            // joined curve's last sample, the first ring again.
+            let quad = k >= 1 && (k < rings || (joined && k == rings));
+            if quad {
+                let (p, q) = (k - 1, k);
+                match self {
+                    Mesh::Ribbon { .. } => {
+                        let (a, b, c, d) = (at(p, 0), at(p, 1), at(q, 1), at(q, 0));
+                        out([a, b, d]);
+                        out([b, c, d]);
+                    }
+                    Mesh::Tube { .. } => {
+                        for j in 0..ring {
+                            let next = (j + 1) % ring;
+                            let (a, b, c, d) = (at(p, j), at(q, j), at(q, next), at(p, next));
+                            out([a, d, c]);
+                            out([a, c, b]);
+                        }
                     }
                 }
-                if self.caps(samples, closed) {
-                    let (start, end) = ((rings * ring) as u32, (rings * ring + 1) as u32);
-                    for j in 0..ring {
-                        let next = (j + 1) % ring;
-                        out([start, at(0, next), at(0, j)]);
-                        out([end, at(rings - 1, j), at(rings - 1, next)]);
-                    }
+            }
+            if caps && k + 1 == samples {
+                for j in 0..ring {
+                    out([end, at(rings - 1, j), at(rings - 1, (j + 1) % ring)]);
                 }
             }
         }

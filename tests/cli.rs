@@ -808,7 +808,7 @@ fn frames_are_the_librarys_of_the_f32_samples() {
     let e = fails(&input, &["--frames", "--format", "usda"]);
     assert!(e.contains("--frames writes the f32 samples' frames to csv, json or bin"), "{e}");
     // A curve longer than a chunk is framed across its pieces, as the
-    // library frames it whole; a mesh of it is refused, with its name.
+    // library frames it whole.
     let long = write("frames-long.json", r#"{"curves": [{"kind": "catmull-rom", "samples_per_segment": 40000, "points": [[0, 0, 0], [1, 1, 0.5], [2, 0, 1]]}]}"#);
     let bin = tmp("frames-long.bin");
     ok(&splajn(&["eval", long.to_str().unwrap(), "-q", "--backend", "cpu", "--derivatives", "--frames", "-o", bin.to_str().unwrap()]));
@@ -825,8 +825,11 @@ fn frames_are_the_librarys_of_the_f32_samples() {
         let w9: Vec<f32> = [w.tangent, w.normal, w.binormal].iter().flat_map(|v| v.to_array()).collect();
         assert_eq!(&got[9 * k..9 * k + 9], &w9[..], "sample {k}");
     }
-    let e = fails(&long, &["--mesh", "tube", "--width", "0.1", "--format", "ply"]);
-    assert!(e.contains("--mesh builds each curve's mesh within one chunk of 32768 samples; curve 0 has 80001"), "{e}");
+    // Its mesh too: 80001 rings of 3 and two caps.
+    let ply = tmp("frames-long.ply");
+    ok(&splajn(&["eval", long.to_str().unwrap(), "-q", "--mesh", "tube:3", "--width", "0.1", "-o", ply.to_str().unwrap()]));
+    let text = String::from_utf8_lossy(&std::fs::read(&ply).unwrap()[..400]).into_owned();
+    assert!(text.contains(&format!("element vertex {}\n", 3 * n + 2)) && text.contains(&format!("element face {}\n", 2 * 3 * (n - 1) + 2 * 3)), "{text}");
 }
 
 /// A curve's `"normal"` starts its frames: made perpendicular to the first
@@ -868,9 +871,11 @@ fn meshes_are_written_as_ply_and_obj() {
     let (vertices, faces) = (25 * 6 + 2 + 40 * 6, 2 * 6 * 24 + 2 * 6 + 2 * 6 * 40);
     assert!(header.contains(&format!("element vertex {vertices}\n")) && header.contains(&format!("element face {faces}\n")), "{header}");
     assert_eq!(bytes.len(), end + 24 * vertices + 13 * faces);
-    // The first ring has the first point's width, 0.1, as its diameter.
+    // The first ring (after the start cap's centre, at the first point)
+    // has the first point's width, 0.1, as its diameter.
     let f = |at: usize| f32::from_le_bytes(bytes[at..at + 4].try_into().unwrap());
-    let ring: Vec<glam::Vec3> = (0..6).map(|j| glam::Vec3::new(f(end + 24 * j), f(end + 24 * j + 4), f(end + 24 * j + 8))).collect();
+    assert_eq!([f(end), f(end + 4), f(end + 8)], [0.0; 3]);
+    let ring: Vec<glam::Vec3> = (1..7).map(|j| glam::Vec3::new(f(end + 24 * j), f(end + 24 * j + 4), f(end + 24 * j + 8))).collect();
     for p in &ring {
         assert!((p.length() - 0.05).abs() < 1e-6, "radius {} at the origin's ring", p.length());
     }
@@ -883,7 +888,8 @@ fn meshes_are_written_as_ply_and_obj() {
     // --width replaces the input's widths.
     ok(&splajn(&["eval", i, "-q", "--mesh", "tube:6", "--width", "0.5", "-o", ply.to_str().unwrap()]));
     let bytes = std::fs::read(&ply).unwrap();
-    assert!((glam::Vec3::new(f32::from_le_bytes(bytes[end..end + 4].try_into().unwrap()), f32::from_le_bytes(bytes[end + 4..end + 8].try_into().unwrap()), f32::from_le_bytes(bytes[end + 8..end + 12].try_into().unwrap())).length() - 0.25).abs() < 1e-6);
+    let at = end + 24;
+    assert!((glam::Vec3::new(f32::from_le_bytes(bytes[at..at + 4].try_into().unwrap()), f32::from_le_bytes(bytes[at + 4..at + 8].try_into().unwrap()), f32::from_le_bytes(bytes[at + 8..at + 12].try_into().unwrap())).length() - 0.25).abs() < 1e-6);
     // Errors name what is wrong.
     let bare = write("mesh-bare.json", r#"{"curves": [{"kind": "catmull-rom", "samples_per_segment": 4, "points": [[0, 0, 0], [1, 2, 0.5], [3, 1, 1]]}]}"#);
     let out_ply = tmp("mesh-bad.ply");

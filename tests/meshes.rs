@@ -148,12 +148,18 @@ fn tubes_are_closed_oriented_surfaces_with_outward_normals() {
         } else {
             open += 1;
         }
-        // The rings: vertices at the width's half from one centre.
+        // The rings (after the start cap's centre on an open tube):
+        // vertices at the width's half from one centre.
+        let first = usize::from(!joins);
         let rings = v.len() / sides as usize;
         let l = &batch.layout().curves[c];
+        if !joins {
+            let (a, z) = (positions[l.first_sample as usize], positions[(l.first_sample + l.samples - 1) as usize]);
+            assert!(v[0].0 == a && v[v.len() - 1].0 == z, "curve {c}: the caps' centres are the ends");
+        }
         for k in 0..rings {
             let (segment, t) = if l.per_segment > 0 { l.param(k as u64) } else { (0, f64::NAN) };
-            let ring = &v[k * sides as usize..(k + 1) * sides as usize];
+            let ring = &v[first + k * sides as usize..first + (k + 1) * sides as usize];
             let centre = ring.iter().map(|(p, _)| *p).sum::<Vec3>() / sides as f32;
             let sample = positions[(l.first_sample + k as u64) as usize];
             assert!((centre - sample).length() <= 1e-5 * (1.0 + sample.length()), "curve {c} ring {k}: centred at {centre}, not the sample {sample}");

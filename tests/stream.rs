@@ -301,7 +301,7 @@ fn sampling_plans_stream_the_same_bytes_at_every_chunk_size() {
 /// Frames stream the same bytes at every chunk size: curves longer than
 /// a chunk (in pieces, down to one sample) carry their frames' state from
 /// piece to piece, closed ones their closing twist, in csv and in bin's
-/// sections. A mesh needs each curve within a chunk, and says so.
+/// sections; and meshes, which are built from them.
 #[test]
 fn frames_stream_the_same_bytes_at_every_chunk_size() {
     let (flat, counts, specs) = strands();
@@ -322,8 +322,21 @@ fn frames_stream_the_same_bytes_at_every_chunk_size() {
             assert!(run(chunk).unwrap() == whole, "chunks of {chunk}");
         }
     }
+    // Meshes too, a long curve's piece by piece.
     let widths = splajn::io::widths::Constant(0.01);
-    let mesh = splajn::io::meshes::MeshFile::new(splajn::mesh::Mesh::Tube { sides: 4 }, splajn::io::meshes::MeshFormat::Obj, &widths, batch.layout(), |i| specs[i].returns_to_start());
-    let Err(e) = encode::write(&batch, &Engine::Cpu, &mesh, options(longest - 1, false), &mut Vec::new(), &mut |_| {}) else { panic!("a curve longer than the chunk") };
-    assert!(e.to_string().contains("meshes need each curve within one chunk"), "{e}");
+    for mesh in [splajn::mesh::Mesh::Tube { sides: 4 }, splajn::mesh::Mesh::Ribbon { view: None }] {
+        for format in [splajn::io::meshes::MeshFormat::Obj, splajn::io::meshes::MeshFormat::Ply { ascii: false }] {
+            let file = splajn::io::meshes::MeshFile::new(mesh, format, &widths, batch.layout(), |i| specs[i].returns_to_start());
+            let run = |chunk| {
+                let mut out = Vec::new();
+                encode::write(&batch, &Engine::Cpu, &file, options(chunk, false), &mut out, &mut |_| {}).unwrap();
+                out
+            };
+            let whole = run(usize::MAX);
+            for chunk in [1, 7, longest - 1, CHUNK_SAMPLES] {
+                let got = run(chunk);
+                assert!(got == whole, "{mesh:?} {format:?}: chunks of {chunk}");
+            }
+        }
+    }
 }

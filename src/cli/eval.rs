@@ -609,12 +609,6 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
     };
     let frames = a.frames || a.mesh.is_some();
     let options = StreamOptions { evaluate: needs.evaluate, derivatives: d, second_derivatives: d2 && needs.evaluate, frames, sections: 1, chunk_samples, segments: needs.segments, spans: needs.spans };
-    if a.mesh.is_some() {
-        // A mesh is built per curve within a chunk.
-        if let Some((i, c)) = batch.layout().curves.iter().enumerate().find(|(_, c)| c.samples > chunk_samples as u64) {
-            return Err(Failure(format!("{file}: --mesh builds each curve's mesh within one chunk of {chunk_samples} samples; {} {} has {} (sample it less densely, or split it)", if hair.is_some() { "strand" } else { "curve" }, range.start + i, c.samples)));
-        }
-    }
     check_memory(&options).map_err(|Failure(m)| Failure(format!("{file}: {m}")))?;
     progress.stage("evaluating", samples);
     // An invalid curve stops the stream; it is reported against the input.

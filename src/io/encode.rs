@@ -28,7 +28,6 @@ use super::hair::{HairFile, COLORS_BIT, POINTS_BIT, SEGMENTS_BIT, THICKNESS_BIT,
 use super::text::{push_f32, push_f64, push_uint};
 use super::widths::{place, Widths};
 use crate::batch::{Batch, Engine, Layout, Piece, RowParam, StreamError, StreamOptions};
-use crate::error::SplineError;
 use crate::segment::Segment;
 
 /// The `bin` format's magic bytes.
@@ -93,21 +92,18 @@ pub struct Needs {
     pub segments: bool,
     /// The rows' spans in `u` ([`Piece::spans`]): for derivatives in `u`.
     pub spans: bool,
-    /// Each curve within one piece (meshes): a curve longer than the
-    /// stream's chunk is an error ([`SplineError::MeshOfLongCurve`]).
-    pub whole_curves: bool,
 }
 
 impl Needs {
     /// The f32 samples alone.
-    pub const SAMPLES: Needs = Needs { evaluate: true, segments: false, spans: false, whole_curves: false };
+    pub const SAMPLES: Needs = Needs { evaluate: true, segments: false, spans: false };
 
     /// The numbers of csv, json and bin: the f32 samples or the f64
     /// segments, and the spans for derivatives in `u`.
     #[must_use]
     pub fn numbers(precision: Precision, derivatives: bool) -> Needs {
         let f64 = precision == Precision::F64;
-        Needs { evaluate: !f64, segments: f64, spans: derivatives, whole_curves: false }
+        Needs { evaluate: !f64, segments: f64, spans: derivatives }
     }
 }
 
@@ -135,11 +131,6 @@ pub fn write(
         }
     };
     let needs = encoder.needs();
-    if needs.whole_curves {
-        if let Some((c, l)) = layout.curves.iter().enumerate().find(|(_, l)| l.samples > options.chunk_samples as u64) {
-            return Err(StreamError::Spline(SplineError::MeshOfLongCurve { samples: l.samples, max: options.chunk_samples }.in_curve(c)));
-        }
-    }
     let options = StreamOptions { segments: needs.segments, spans: needs.spans, ..options };
     let main = StreamOptions { evaluate: needs.evaluate, sections: encoder.sections(), ..options };
     batch.stream(
@@ -1236,6 +1227,6 @@ impl Encoder for Usda<'_> {
     fn needs(&self) -> Needs {
         // Exact curves come from the segments, with nothing evaluated.
         let linear = self.curves == UsdCurves::Linear;
-        Needs { evaluate: linear, segments: !linear, spans: false, whole_curves: false }
+        Needs { evaluate: linear, segments: !linear, spans: false }
     }
 }

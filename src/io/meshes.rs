@@ -4,8 +4,10 @@
 //!
 //! Streamed like the other formats: every count comes from the layout, so
 //! PLY's header is written first, its vertices piece by piece and its
-//! faces in a trailer pass; OBJ writes each piece's vertices and then its
-//! faces, curve by curve (so that the bytes do not depend on the chunks).
+//! faces in a trailer pass; OBJ writes sample by sample each sample's
+//! vertices and then the faces it completes, so that a face follows its
+//! vertices and the bytes do not depend on the chunks. A curve longer than a chunk is meshed
+//! piece by piece, its frames carried across ([`crate::batch`]).
 
 use std::io;
 
@@ -70,29 +72,45 @@ impl<'a> MeshFile<'a> {
         self.triangles
     }
 
-    /// Each curve of the piece in order: `vertex` for each of its
-    /// vertices, then `done(curve)`.
-    fn for_each_curve(&self, piece: &Piece<'_>, mut vertex: impl FnMut(Vertex), mut done: impl FnMut(usize)) {
+    /// Each curve of the piece in order, or the piece's part of one long
+    /// curve: `vertex(curve, sample, vertex)` for each vertex its samples
+    /// contribute, then `done(curve, samples)` with the range of the
+    /// curve's samples.
+    fn for_each_curve(&self, piece: &Piece<'_>, mut vertex: impl FnMut(usize, usize, Vertex), mut done: impl FnMut(usize, std::ops::Range<usize>)) {
         let frames = piece.frames.expect("meshes are built from frames");
         let mut widths = Vec::with_capacity(piece.samples());
         piece.for_each_sample(|c, segment, t, _| widths.push(self.widths.width(c, segment, t)));
         let mut points = Vec::new();
         for c in piece.curves.clone() {
             let l = &piece.layout.curves[c];
-            let at = (l.first_sample - piece.first_sample) as usize;
-            let range = at..at + l.samples as usize;
+            // Where the piece's samples of this curve lie, in the piece and in the curve.
+            let (at, first, len) = if piece.whole { ((l.first_sample - piece.first_sample) as usize, 0, l.samples as usize) } else { (0, (piece.first_sample - l.first_sample) as usize, piece.samples()) };
+            let range = at..at + len;
             points.clear();
             points.extend(piece.positions[range.clone()].iter().map(|p| p.truncate()));
             let w = &widths[range.clone()];
-            self.mesh.for_dim(l.dim).for_each_vertex(&points, &frames[range], |k| w[k], self.closed[c], &mut vertex);
-            done(c);
+            self.mesh.for_dim(l.dim).for_each_vertex_of(l.samples as usize, first, &points, &frames[range], |k| w[k], self.closed[c], |k, v| vertex(c, k, v));
+            done(c, first..first + len);
         }
     }
 
-    /// Each triangle of curve `c`, by index in the whole mesh.
-    fn for_each_triangle(&self, piece: &Piece<'_>, c: usize, mut f: impl FnMut([u64; 3])) {
+    /// The triangles that samples `range` of curve `c` own, by index in the whole mesh.
+    fn for_each_triangle(&self, piece: &Piece<'_>, c: usize, range: std::ops::Range<usize>, mut f: impl FnMut([u64; 3])) {
         let base = self.bases[c];
-        self.mesh.for_each_triangle(piece.layout.curves[c].samples as usize, self.closed[c], |t| f(t.map(|i| base + u64::from(i))));
+        self.mesh.for_each_triangle_of(piece.layout.curves[c].samples as usize, self.closed[c], range, |t| f(t.map(|i| base + u64::from(i))));
+    }
+
+    /// The samples of each curve that `piece` covers.
+    fn ranges(piece: &Piece<'_>) -> Vec<(usize, std::ops::Range<usize>)> {
+        piece
+            .curves
+            .clone()
+            .map(|c| {
+                let l = &piece.layout.curves[c];
+                let r = if piece.whole { 0..l.samples as usize } else { let first = (piece.first_sample - l.first_sample) as usize; first..first + piece.samples() };
+                (c, r)
+            })
+            .collect()
     }
 }
 
@@ -138,41 +156,64 @@ impl Encoder for MeshFile<'_> {
 
     fn piece(&self, piece: &Piece<'_>, out: &mut Vec<u8>) {
         match self.format {
-            MeshFormat::Ply { ascii: false } => self.for_each_curve(piece, |v| out.extend_from_slice(bytemuck::bytes_of(&v)), |_| {}),
+            MeshFormat::Ply { ascii: false } => self.for_each_curve(piece, |_, _, v| out.extend_from_slice(bytemuck::bytes_of(&v)), |_, _| {}),
             MeshFormat::Ply { ascii: true } => self.for_each_curve(
                 piece,
-                |v| {
+                |_, _, v| {
                     push_xyz(out, v.position, b' ');
                     push_xyz(out, v.normal, b'\n');
                 },
-                |_| {},
+                |_, _| {},
             ),
             MeshFormat::Obj => {
-                // Each curve's vertices, then its faces (which the
-                // vertices' closure cannot write: both append to `out`).
+                // Sample by sample: its vertices, then the faces it
+                // completes (a face after its vertices; the same bytes
+                // whatever the pieces).
                 let out = std::cell::RefCell::new(out);
+                let face = |c: usize, k: usize| {
+                    let mut out = out.borrow_mut();
+                    self.for_each_triangle(piece, c, k..k + 1, |t| {
+                        out.push(b'f');
+                        for i in t {
+                            out.push(b' ');
+                            // OBJ counts from 1, vertices and normals alike.
+                            push_uint(&mut out, i + 1);
+                            out.extend_from_slice(b"//");
+                            push_uint(&mut out, i + 1);
+                        }
+                        out.push(b'\n');
+                    });
+                };
+                // The next sample whose faces are due, per curve in turn.
+                let next = std::cell::Cell::new(None::<(usize, usize)>);
                 self.for_each_curve(
                     piece,
-                    |v| {
+                    |c, k, v| {
+                        let mut due = match next.get() {
+                            Some((cc, d)) if cc == c => d,
+                            _ => k,
+                        };
+                        while due < k {
+                            face(c, due);
+                            due += 1;
+                        }
+                        next.set(Some((c, due)));
                         let mut out = out.borrow_mut();
                         out.extend_from_slice(b"v ");
                         push_xyz(&mut out, v.position, b'\n');
                         out.extend_from_slice(b"vn ");
                         push_xyz(&mut out, v.normal, b'\n');
                     },
-                    |c| {
-                        let mut out = out.borrow_mut();
-                        // OBJ counts from 1, vertices and normals alike.
-                        self.for_each_triangle(piece, c, |t| {
-                            out.push(b'f');
-                            for i in t {
-                                out.push(b' ');
-                                push_uint(&mut out, i + 1);
-                                out.extend_from_slice(b"//");
-                                push_uint(&mut out, i + 1);
-                            }
-                            out.push(b'\n');
-                        });
+                    |c, range| {
+                        let mut due = match next.get() {
+                            Some((cc, d)) if cc == c => d,
+                            _ => range.start,
+                        };
+                        while due < range.end {
+                            face(c, due);
+                            due += 1;
+                        }
+                        next.set(None);
                     },
                 );
             }
@@ -185,8 +226,8 @@ impl Encoder for MeshFile<'_> {
 
     fn trailer(&self, _: usize, piece: &Piece<'_>, out: &mut Vec<u8>) {
         let ascii = self.format == MeshFormat::Ply { ascii: true };
-        for c in piece.curves.clone() {
-            self.for_each_triangle(piece, c, |t| {
+        for (c, range) in Self::ranges(piece) {
+            self.for_each_triangle(piece, c, range, |t| {
                 if ascii {
                     out.push(b'3');
                     for i in t {
@@ -205,6 +246,6 @@ impl Encoder for MeshFile<'_> {
     }
 
     fn needs(&self) -> Needs {
-        Needs { whole_curves: true, ..Needs::SAMPLES }
+        Needs::SAMPLES
     }
 }
