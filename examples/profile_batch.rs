@@ -3,7 +3,7 @@
 //! from flat points to samples in a reused buffer, repeated; then one
 //! global natural spline through 10⁶ points.
 //!
-//! Run: `cargo run --release --example profile_batch [REPEATS [hair|global|arc]]`, or under
+//! Run: `cargo run --release --example profile_batch [REPEATS [hair|global|arc|adaptive]]`, or under
 //! `perf record` to see where the time goes.
 
 use std::time::Instant;
@@ -23,6 +23,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     if run("arc") {
         arc(repeats)?;
+    }
+    if run("adaptive") {
+        adaptive(repeats)?;
     }
     Ok(())
 }
@@ -46,6 +49,18 @@ fn arc(repeats: usize) -> Result<(), Box<dyn std::error::Error>> {
     let batch = Batch::new(&source)?;
     let (samples, best) = best_of(&batch, repeats)?;
     println!("arc: {} samples, best {:.1} ms, {:.3} G samples/s", samples, best * 1e3, samples as f64 / best / 1e9);
+    Ok(())
+}
+
+/// The hair workload with adaptive counts (a chord error of 1.3·10⁻⁴, what
+/// 8 samples per segment guarantee on its worst segment).
+fn adaptive(repeats: usize) -> Result<(), Box<dyn std::error::Error>> {
+    let groom = workload::groom(100_000, 32);
+    let spec = Spec { spline: Spline::CATMULL_ROM, sampling: Plan::tolerance(1.3e-4, 256)?, normal: None };
+    let source = FlatCurves::new(bytemuck::cast_slice::<_, f32>(&groom.points), 3, &groom.strand_points, Specs::One(&spec))?;
+    let batch = Batch::new(&source)?;
+    let (samples, best) = best_of(&batch, repeats)?;
+    println!("adaptive: {} samples, best {:.1} ms, {:.3} G samples/s", samples, best * 1e3, samples as f64 / best / 1e9);
     Ok(())
 }
 

@@ -77,7 +77,7 @@ fn adaptive_count(s: Segment, b: Basis) -> u32 {
     if (!(sq <= 3.40282347e38)) {
         return top;
     }
-    var n = u32(clamp(ceil(sqrt(sqrt(sq))), 1.0, f32(top)));
+    var n = max(u32(min(sqrt(sqrt(sq)), f32(top))), 1u);
     while (n > 1u && enough(n - 1u, sq)) {
         n -= 1u;
     }

@@ -89,12 +89,20 @@ const ROUNDING: f32 = 1.0 / (1u32 << 21) as f32;
 /// their sums, a dozen of 2⁻²⁴ at most), as a factor on the result.
 const SQUARES: f32 = 1.0 + 1.0 / (1u32 << 20) as f32;
 
-/// Row `m` of `M · G` in component `d`, and the sum of the magnitudes of
-/// its products (what its rounding is relative to).
+/// Row `m` of `M · G`, and the sum of the magnitudes of its products
+/// (what its rounding is relative to), every component at once (each
+/// component's operations as one at a time would do them).
 #[inline]
-fn coefficient(m: &[f32; 4], g: &[[f32; 4]; 4], d: usize) -> (f32, f32) {
-    let p = [m[0] * g[0][d], m[1] * g[1][d], m[2] * g[2][d], m[3] * g[3][d]];
+fn coefficient(m: &[f32; 4], g: &[glam::Vec4; 4]) -> (glam::Vec4, glam::Vec4) {
+    let p = [g[0] * m[0], g[1] * m[1], g[2] * m[2], g[3] * m[3]];
     (((p[0] + p[1]) + p[2]) + p[3], ((p[0].abs() + p[1].abs()) + p[2].abs()) + p[3].abs())
+}
+
+/// `x·x` summed over the components in order, x to w.
+#[inline]
+fn squares(x: glam::Vec4) -> f32 {
+    let q = x * x;
+    ((q.x + q.y) + q.z) + q.w
 }
 
 /// The samples of the row `row` (basis `basis`) for the chord error of
@@ -104,28 +112,23 @@ fn coefficient(m: &[f32; 4], g: &[[f32; 4]; 4], d: usize) -> (f32, f32) {
 /// `adaptive_count` in `shaders/adaptive.wgsl` operation for operation.
 #[must_use]
 pub fn count(row: &GpuSegment, basis: &GpuBasis, scale: f32, max: u32) -> u32 {
-    let (m2, m3, g) = (&basis.rows[2], &basis.rows[3], &row.geometry);
-    let (mut s0, mut s1) = (0.0f32, 0.0f32);
-    for d in 0..4 {
-        // The coefficients of t² and t³; p''(0) = 2·c2, p''(1) = 2·c2 + 6·c3.
-        let (c2, e2) = coefficient(m2, g, d);
-        let (c3, e3) = coefficient(m3, g, d);
-        let a = 2.0 * c2;
-        let b = a + 6.0 * c3;
-        // Each bounded from above by its rounding, then scaled by 1 / (8ε).
-        let ea = 2.0 * (ROUNDING * e2);
-        let eb = (ea + 6.0 * (ROUNDING * e3)) + ROUNDING * b.abs();
-        let x = (a.abs() + ea) * scale;
-        let y = (b.abs() + eb) * scale;
-        s0 += x * x;
-        s1 += y * y;
-    }
+    let g = row.geometry.map(glam::Vec4::from_array);
+    // The coefficients of t² and t³; p''(0) = 2·c2, p''(1) = 2·c2 + 6·c3.
+    let (c2, e2) = coefficient(&basis.rows[2], &g);
+    let (c3, e3) = coefficient(&basis.rows[3], &g);
+    let a = 2.0 * c2;
+    let b = a + 6.0 * c3;
+    // Each bounded from above by its rounding, then scaled by 1 / (8ε).
+    let ea = 2.0 * (ROUNDING * e2);
+    let eb = (ea + 6.0 * (ROUNDING * e3)) + ROUNDING * b.abs();
+    let (s0, s1) = (squares((a.abs() + ea) * scale), squares((b.abs() + eb) * scale));
     let s = s0.max(s1) * SQUARES;
     if !(s < f32::INFINITY) {
         return max;
     }
-    // A start near n = s^(1/4), then the least n that is enough.
-    let mut n = s.sqrt().sqrt().ceil().clamp(1.0, max as f32) as u32;
+    // A start at or below n = s^(1/4) (truncated: no call to ceil), then
+    // the least n that is enough.
+    let mut n = (s.sqrt().sqrt().min(max as f32) as u32).max(1);
     while n > 1 && enough(n - 1, s) {
         n -= 1;
     }
