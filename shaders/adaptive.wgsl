@@ -165,12 +165,15 @@ fn scan_totals(@builtin(local_invocation_index) lid: u32) {
     }
 }
 
-// Pass 2c: each row's first sample.
+// Pass 2c: each row's first sample, in the row and in `firsts` (what the
+// host reads back: the counts follow from consecutive first samples).
 @compute @workgroup_size(256)
 fn add_offsets(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
     let r = row_index(wid, lid);
     if (r >= params.rows) {
         return;
     }
-    rows[r].first_sample = firsts[r] + block_sums[wid.x + wid.y * params.grid_width];
+    let first = firsts[r] + block_sums[wid.x + wid.y * params.grid_width];
+    rows[r].first_sample = first;
+    firsts[r] = first;
 }

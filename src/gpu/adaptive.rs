@@ -92,8 +92,8 @@ impl GpuContext {
     /// `table` must be sampled uniformly in `t` (as [`SegmentTable::new`]
     /// builds it, any samples per segment): a curve's last row is the one
     /// with a sample more than its divisor. The rows go to the GPU in
-    /// chunks that fit a storage binding, and come back with their counts;
-    /// the samples do not exist until they are evaluated.
+    /// chunks that fit a storage binding; their first samples come back (4
+    /// bytes a row), and the samples do not exist until they are evaluated.
     pub fn adapt(&mut self, table: &SegmentTable, tolerance: &Tolerance) -> GpuResult<SegmentTable> {
         self.check_health()?;
         if !table.plans.is_empty() {
@@ -126,7 +126,7 @@ impl GpuContext {
             let blocks_most = largest.div_ceil(SCAN_BLOCK);
             let block_sums = buffer("splajn adaptive block sums", blocks_most * 4, usage);
             let total = buffer("splajn adaptive total", 16, usage);
-            let staging = buffer("splajn adaptive readback", largest * row_size + 16, wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST);
+            let staging = buffer("splajn adaptive readback", largest * 4 + 16, wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST);
             self.queue.write_buffer(&bases, 0, bytemuck::cast_slice::<GpuBasis, u8>(&table.bases));
             let mut carry: u64 = 0;
             for start in (0..table.segments.len()).step_by(per_chunk) {
@@ -161,10 +161,13 @@ impl GpuContext {
                         pass.dispatch_workgroups(grid.0 as u32, grid.1 as u32, 1);
                     }
                 }
-                encoder.copy_buffer_to_buffer(&rows, 0, &staging, 0, bytes);
-                encoder.copy_buffer_to_buffer(&total, 0, &staging, bytes, 4);
+                // Only the first samples come back (4 bytes a row, not the
+                // row's 96): each row's count is the gap to the next.
+                let firsts_bytes = (n * 4) as u64;
+                encoder.copy_buffer_to_buffer(&firsts, 0, &staging, 0, firsts_bytes);
+                encoder.copy_buffer_to_buffer(&total, 0, &staging, firsts_bytes, 4);
                 let index = self.queue.submit([encoder.finish()]);
-                let slice = staging.slice(..bytes + 4);
+                let slice = staging.slice(..firsts_bytes + 4);
                 let status: std::sync::Arc<std::sync::Mutex<Option<Result<(), wgpu::BufferAsyncError>>>> = Default::default();
                 let s = status.clone();
                 slice.map_async(wgpu::MapMode::Read, move |r| *s.lock().unwrap_or_else(|p| p.into_inner()) = Some(r));
@@ -176,12 +179,20 @@ impl GpuContext {
                 }
                 let chunk_total = {
                     let view = slice.get_mapped_range().map_err(|e| super::GpuError::Map(e.to_string()))?;
-                    let adapted: &[GpuSegment] = bytemuck::cast_slice(&view[..bytes as usize]);
-                    // The chunk's first samples follow the chunks before.
-                    for (o, a) in out.segments[start..start + n].iter_mut().zip(adapted) {
-                        *o = GpuSegment { first_sample: (carry + u64::from(a.first_sample)) as u32, ..*a };
+                    let firsts: &[u32] = bytemuck::cast_slice(&view[..firsts_bytes as usize]);
+                    let total = u32::from_le_bytes(view[firsts_bytes as usize..firsts_bytes as usize + 4].try_into().expect("4 bytes"));
+                    // Each row's count up to the next row's first sample (the
+                    // chunk's total after its last); a curve's last row keeps
+                    // its end sample beyond its divisor. The chunk's first
+                    // samples follow the chunks before.
+                    for (k, (o, i)) in out.segments[start..start + n].iter_mut().zip(chunk).enumerate() {
+                        let end = u32::from(i.count > i.divisor);
+                        // A count below 1 (or the end sample) would be a broken scan.
+                        let count = firsts.get(k + 1).copied().unwrap_or(total).checked_sub(firsts[k]).filter(|&c| c > end);
+                        let Some(count) = count else { return Err(super::GpuError::Internal(format!("the adaptive scan gave row {} no samples", start + k))) };
+                        *o = GpuSegment { first_sample: (carry + u64::from(firsts[k])) as u32, count, divisor: count - end, ..*i };
                     }
-                    u64::from(u32::from_le_bytes(view[bytes as usize..bytes as usize + 4].try_into().expect("4 bytes")))
+                    u64::from(total)
                 };
                 staging.unmap();
                 carry += chunk_total;
