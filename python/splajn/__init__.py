@@ -8,6 +8,7 @@ Functions:
 
 - :func:`tessellate`: many curves as flat arrays (all points back to back,
   a point count per curve), one spec for all of them.
+- :func:`frames`: the same, with every sample's rotation-minimising frame.
 - :func:`evaluate`: the JSON contract of ``splajn eval`` (``{"curves": [...]}``).
 - :func:`read_hair`, :func:`write_hair`: Cem Yuksel's HAIR files.
 - :func:`read_bin`: the ``bin`` output of ``splajn eval --format bin``.
@@ -30,6 +31,8 @@ from . import _splajn
 __all__ = [
     "Tessellation",
     "tessellate",
+    "Frames",
+    "frames",
     "evaluate",
     "read_hair",
     "write_hair",
@@ -45,7 +48,7 @@ KINDS = ("hermite", "hermite-local", "cardinal", "catmull-rom", "kochanek-bartel
 
 #: The JSON contract's fields that :func:`tessellate` takes as keywords
 #: (one value for every curve of the call).
-SPEC_FIELDS = ("start", "end", "periodic", "closed", "r0", "r1", "tension", "bias", "continuity", "ends", "parametrization", "knots", "sampling")
+SPEC_FIELDS = ("start", "end", "periodic", "closed", "r0", "r1", "tension", "bias", "continuity", "ends", "parametrization", "knots", "sampling", "normal")
 
 _BACKENDS = ("auto", "cpu", "gpu")
 
@@ -165,6 +168,15 @@ def tessellate(
         TypeError: points or counts of an unsupported dtype.
         RuntimeError: ``backend="gpu"`` without an adapter, or a GPU failure.
     """
+    points, counts, n, fields, per_point = _call(points, counts, kind, samples_per_segment, backend, spec)
+    pos, vel, offsets = _splajn.tessellate(points, counts, kind, n, bool(derivatives), out, out_derivatives, backend, fields, per_point)
+    return Tessellation(pos, vel, offsets)
+
+
+def _call(points: Any, counts: Any, kind: str, samples_per_segment: int, backend: str, spec: dict) -> tuple:
+    """The checked arguments of :func:`tessellate` and :func:`frames`:
+    points, counts, samples per segment, the spec fields as JSON, and the
+    per-point shape parameters."""
     unknown = sorted(set(spec) - set(SPEC_FIELDS))
     if unknown:
         raise TypeError(f"unknown spec keyword(s) {', '.join(unknown)}; the spec fields are {', '.join(SPEC_FIELDS)}")
@@ -183,12 +195,49 @@ def tessellate(
             per_point.append((name, np.ascontiguousarray(value, dtype=np.float64).ravel()))
     per = {name for name, _ in per_point}
     fields = {k: _plain(v) for k, v in spec.items() if v is not None and v is not False and k not in per}
-    points = _points(points)
-    counts = _counts(counts)
-    pos, vel, offsets = _splajn.tessellate(
-        points, counts, kind, n, bool(derivatives), out, out_derivatives, backend, json.dumps(fields, allow_nan=True) if fields else None, per_point
-    )
-    return Tessellation(pos, vel, offsets)
+    return _points(points), _counts(counts), n, json.dumps(fields, allow_nan=True) if fields else None, per_point
+
+
+class Frames(NamedTuple):
+    """What :func:`frames` returns.
+
+    - ``positions``: (S, D) float32, every curve's samples back to back.
+    - ``frames``: (S, 3, 3) float32: for each sample the unit tangent, the
+      rotation-minimising normal and the binormal (tangent × normal), as
+      rows; 2-D curves are framed in the plane z = 0.
+    - ``offsets``: (M + 1,) int64, as in :class:`Tessellation`.
+    """
+
+    positions: np.ndarray
+    frames: np.ndarray
+    offsets: np.ndarray
+
+
+def frames(
+    points: Any,
+    counts: Any,
+    kind: str = "catmull-rom",
+    samples_per_segment: int = 8,
+    backend: str = "auto",
+    **spec: Any,
+) -> Frames:
+    """Tessellates like :func:`tessellate`, with each sample's
+    rotation-minimising frame (double reflection, docs/math.md#frames) for
+    ribbons, tubes and hair shading: the frames of ``splajn eval
+    --frames``, computed on the CPU from the samples, whatever the backend.
+
+    Args:
+        points, counts, kind, samples_per_segment, backend: as for :func:`tessellate`.
+        **spec: as for :func:`tessellate`, and ``normal=[x, y, z]``: the
+            first normal of every curve (made perpendicular to its first
+            tangent; by default the axis least aligned with it).
+
+    Returns:
+        :class:`Frames` ``(positions, frames, offsets)``.
+    """
+    points, counts, n, fields, per_point = _call(points, counts, kind, samples_per_segment, backend, spec)
+    pos, fr, offsets = _splajn.frames(points, counts, kind, n, backend, fields, per_point)
+    return Frames(pos, fr.reshape(-1, 3, 3), offsets)
 
 
 def evaluate(spec: Union[str, bytes, dict], derivatives: bool = False, backend: str = "auto") -> list:

@@ -41,7 +41,39 @@ def tessellate(
     bias: Optional[Union[float, npt.ArrayLike]] = None,
     continuity: Optional[Union[float, npt.ArrayLike]] = None,
     ends: Optional[Ends] = None,
+    parametrization: Optional[Union[Literal["uniform", "centripetal", "chordal"], float]] = None,
+    knots: Optional[Sequence[float]] = None,
+    sampling: Optional[Dict[str, Any]] = None,
+    normal: Optional[Sequence[float]] = None,
 ) -> Tessellation: ...
+
+class Frames(NamedTuple):
+    positions: npt.NDArray[np.float32]
+    frames: npt.NDArray[np.float32]
+    offsets: npt.NDArray[np.int64]
+
+def frames(
+    points: npt.ArrayLike,
+    counts: npt.ArrayLike,
+    kind: Kind = "catmull-rom",
+    samples_per_segment: int = 8,
+    backend: Backend = "auto",
+    *,
+    start: Optional[End] = None,
+    end: Optional[End] = None,
+    periodic: Optional[Literal["cyclic", "acyclic"]] = None,
+    closed: bool = False,
+    r0: Optional[Sequence[float]] = None,
+    r1: Optional[Sequence[float]] = None,
+    tension: Optional[Union[float, npt.ArrayLike]] = None,
+    bias: Optional[Union[float, npt.ArrayLike]] = None,
+    continuity: Optional[Union[float, npt.ArrayLike]] = None,
+    ends: Optional[Ends] = None,
+    parametrization: Optional[Union[Literal["uniform", "centripetal", "chordal"], float]] = None,
+    knots: Optional[Sequence[float]] = None,
+    sampling: Optional[Dict[str, Any]] = None,
+    normal: Optional[Sequence[float]] = None,
+) -> Frames: ...
 def evaluate(spec: Union[str, bytes, Dict[str, Any]], derivatives: bool = False, backend: Backend = "auto") -> List[Dict[str, Any]]: ...
 def read_hair(path: PathLike) -> Dict[str, Any]: ...
 def write_hair(

@@ -85,18 +85,19 @@ struct Out(*mut f32);
 unsafe impl Send for Out {}
 unsafe impl Sync for Out {}
 
-/// Evaluates `batch` into `positions` (and `velocities`), `dim` floats per
-/// sample and `layout.samples` samples, with the GIL released: on the CPU
-/// by `Batch::evaluate_packed`, on the GPU by streaming the chunks and
-/// packing each into its part of the output.
-fn run(py: Python<'_>, batch: &Batch<'_>, gpu: bool, dim: usize, positions: &mut [f32], velocities: Option<&mut [f32]>) -> PyResult<()> {
+/// Evaluates `batch` into `positions` (and `velocities`, and `frames`: the
+/// tangent, normal and binormal of every sample, 9 floats), `dim` floats
+/// per sample and `layout.samples` samples, with the GIL released: on the
+/// CPU by `Batch::evaluate_packed`, on the GPU or with frames by streaming
+/// the chunks and packing each into its part of the output.
+fn run(py: Python<'_>, batch: &Batch<'_>, gpu: bool, dim: usize, positions: &mut [f32], velocities: Option<&mut [f32]>, frames: Option<&mut [f32]>) -> PyResult<()> {
     let total = batch.layout().samples as usize;
-    assert!(positions.len() == total * dim && velocities.as_ref().is_none_or(|v| v.len() == total * dim));
-    if !gpu {
+    assert!(positions.len() == total * dim && velocities.as_ref().is_none_or(|v| v.len() == total * dim) && frames.as_ref().is_none_or(|f| f.len() == total * 9));
+    if !gpu && frames.is_none() {
         // The CPU path packs each chunk from cache into the output.
         return py.detach(|| batch.evaluate_packed(dim, positions, velocities)).map_err(value_error);
     }
-    let (pos, vel) = (Out(positions.as_mut_ptr()), velocities.map(|v| Out(v.as_mut_ptr())));
+    let (pos, vel, fr) = (Out(positions.as_mut_ptr()), velocities.map(|v| Out(v.as_mut_ptr())), frames.map(|f| Out(f.as_mut_ptr())));
     let result = py.detach(|| {
         let mut guard;
         let engine = if gpu {
@@ -105,15 +106,23 @@ fn run(py: Python<'_>, batch: &Batch<'_>, gpu: bool, dim: usize, positions: &mut
         } else {
             Engine::Cpu
         };
-        let options = StreamOptions { evaluate: true, derivatives: vel.is_some(), second_derivatives: false, frames: false, sections: 1, chunk_samples: if gpu { GPU_CHUNK_SAMPLES } else { CHUNK_SAMPLES }, segments: false, spans: false };
+        let options = StreamOptions { evaluate: true, derivatives: vel.is_some(), second_derivatives: false, frames: fr.is_some(), sections: 1, chunk_samples: if gpu { GPU_CHUNK_SAMPLES } else { CHUNK_SAMPLES }, segments: false, spans: false };
         let map = |piece: &Piece<'_>| -> Result<(), std::convert::Infallible> {
-            let at = piece.first_sample as usize * dim;
-            let n = piece.positions.len() * dim;
-            // SAFETY: `at..at + n` is this piece's own range of the output (see `Out`).
-            let to = |o: Out| unsafe { std::slice::from_raw_parts_mut(o.0.add(at), n) };
-            pack(piece.positions, to(pos), dim);
+            let first = piece.first_sample as usize;
+            let n = piece.positions.len();
+            // SAFETY: `at..at + len` is this piece's own range of the output (see `Out`).
+            let to = |o: Out, at: usize, len: usize| unsafe { std::slice::from_raw_parts_mut(o.0.add(at), len) };
+            pack(piece.positions, to(pos, first * dim, n * dim), dim);
             if let (Some(v), Some(o)) = (piece.velocities, vel) {
-                pack(v, to(o), dim);
+                pack(v, to(o, first * dim, n * dim), dim);
+            }
+            if let (Some(f), Some(o)) = (piece.frames, fr) {
+                let out = to(o, first * 9, n * 9);
+                for (o, f) in out.chunks_exact_mut(9).zip(f) {
+                    for (k, v) in [f.tangent, f.normal, f.binormal].into_iter().enumerate() {
+                        o[3 * k..3 * k + 3].copy_from_slice(&v.to_array());
+                    }
+                }
             }
             Ok(())
         };
@@ -253,9 +262,31 @@ fn tessellate_flat<'py, T: splajn::batch::Coordinate + numpy::Element>(
         let mut v = vel.as_ref().map(|v| v.try_readwrite().map_err(|_| PyValueError::new_err("out_derivatives is not writeable (or is borrowed elsewhere)"))).transpose()?;
         let ps = p.as_slice_mut().map_err(value_error)?;
         let vs = v.as_mut().map(|v| v.as_slice_mut().map_err(value_error)).transpose()?;
-        run(py, &batch, gpu, dim, ps, vs)?;
+        run(py, &batch, gpu, dim, ps, vs, None)?;
     }
     Ok((pos, vel, offsets(py, &batch)))
+}
+
+/// [`tessellate_flat`] with frames instead of derivatives.
+fn frames_flat<'py, T: splajn::batch::Coordinate + numpy::Element>(
+    py: Python<'py>,
+    points: &Bound<'py, PyArray2<T>>,
+    counts: &[u32],
+    specs: Specs<'_>,
+    backend: &str,
+) -> PyResult<(Bound<'py, PyArray2<f32>>, Bound<'py, PyArray2<f32>>, Bound<'py, PyArray1<i64>>)> {
+    let ro: PyReadonlyArray2<'py, T> = points.try_readonly().map_err(value_error)?;
+    let flat = ro.as_slice().map_err(|_| PyValueError::new_err("points must be C-contiguous"))?;
+    let dim = points.shape()[1];
+    let source = FlatCurves::new(flat, dim, counts, specs).map_err(value_error)?;
+    let batch = Batch::new(&source).map_err(value_error)?;
+    let samples = batch.layout().samples as usize;
+    let gpu = use_gpu(backend, samples as u64)?;
+    let (mut pos, mut fr) = (vec![0f32; samples * dim], vec![0f32; samples * 9]);
+    run(py, &batch, gpu, dim, &mut pos, None, Some(&mut fr))?;
+    let pos = PyArray1::from_vec(py, pos).reshape([samples, dim]).map_err(value_error)?;
+    let fr = PyArray1::from_vec(py, fr).reshape([samples, 9]).map_err(value_error)?;
+    Ok((pos, fr, offsets(py, &batch)))
 }
 
 /// Low-level `tessellate`: `points` a C-contiguous (N, D) float32 or
@@ -278,18 +309,54 @@ fn tessellate<'py>(
     fields: Option<&str>,
     per_point: Vec<(String, PyReadonlyArray1<'py, f64>)>,
 ) -> PyResult<(Bound<'py, PyArray2<f32>>, Option<Bound<'py, PyArray2<f32>>>, Bound<'py, PyArray1<i64>>)> {
-    let (one, many);
-    let specs = if per_point.is_empty() {
-        one = template(kind, samples_per_segment, fields)?;
-        Specs::One(&one)
-    } else {
-        many = per_curve_specs(&parse_template(kind, samples_per_segment, fields)?, &counts, &per_point)?;
-        Specs::PerCurve(&many)
+    let specs = call_specs(kind, samples_per_segment, fields, &counts, &per_point)?;
+    let specs = match &specs {
+        Ok(one) => Specs::One(one),
+        Err(many) => Specs::PerCurve(many),
     };
     if let Ok(p) = points.cast::<PyArray2<f32>>() {
         tessellate_flat(py, p, &counts, specs, derivatives, out, out_derivatives, backend)
     } else if let Ok(p) = points.cast::<PyArray2<f64>>() {
         tessellate_flat(py, p, &counts, specs, derivatives, out, out_derivatives, backend)
+    } else {
+        Err(PyValueError::new_err("points must be a 2-D float32 or float64 NumPy array"))
+    }
+}
+
+/// The specs of a `tessellate` or `frames` call.
+fn call_specs(kind: &str, samples_per_segment: u32, fields: Option<&str>, counts: &[u32], per_point: &[(String, PyReadonlyArray1<'_, f64>)]) -> PyResult<Result<Spec, Vec<Spec>>> {
+    if per_point.is_empty() {
+        template(kind, samples_per_segment, fields).map(Ok)
+    } else {
+        per_curve_specs(&parse_template(kind, samples_per_segment, fields)?, counts, per_point).map(Err)
+    }
+}
+
+/// Low-level `frames`: as `tessellate`, with each sample's
+/// rotation-minimising frame (tangent, normal, binormal: 9 floats a
+/// sample) instead of derivatives. See `splajn.frames`.
+#[pyfunction]
+#[pyo3(signature = (points, counts, kind, samples_per_segment, backend, fields, per_point))]
+#[allow(clippy::type_complexity)]
+fn frames<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    counts: Vec<u32>,
+    kind: &str,
+    samples_per_segment: u32,
+    backend: &str,
+    fields: Option<&str>,
+    per_point: Vec<(String, PyReadonlyArray1<'py, f64>)>,
+) -> PyResult<(Bound<'py, PyArray2<f32>>, Bound<'py, PyArray2<f32>>, Bound<'py, PyArray1<i64>>)> {
+    let specs = call_specs(kind, samples_per_segment, fields, &counts, &per_point)?;
+    let specs = match &specs {
+        Ok(one) => Specs::One(one),
+        Err(many) => Specs::PerCurve(many),
+    };
+    if let Ok(p) = points.cast::<PyArray2<f32>>() {
+        frames_flat(py, p, &counts, specs, backend)
+    } else if let Ok(p) = points.cast::<PyArray2<f64>>() {
+        frames_flat(py, p, &counts, specs, backend)
     } else {
         Err(PyValueError::new_err("points must be a 2-D float32 or float64 NumPy array"))
     }
@@ -308,7 +375,7 @@ fn evaluate<'py>(py: Python<'py>, text: &str, derivatives: bool, backend: &str) 
     let gpu = use_gpu(backend, samples as u64)?;
     let mut pos = vec![0f32; samples * 4];
     let mut vel = derivatives.then(|| vec![0f32; samples * 4]);
-    run(py, &batch, gpu, 4, &mut pos, vel.as_deref_mut())?;
+    run(py, &batch, gpu, 4, &mut pos, vel.as_deref_mut(), None)?;
     let cut = |buf: &[f32], c: &splajn::batch::CurveLayout| -> PyResult<Bound<'py, PyArray2<f32>>> {
         let (a, n) = (c.first_sample as usize, c.samples as usize);
         let packed: Vec<f32> = buf[a * 4..(a + n) * 4].chunks_exact(4).flat_map(|v| v[..c.dim].to_vec()).collect();
@@ -406,6 +473,7 @@ fn gpu_adapters() -> Vec<(String, String, String)> {
 #[pymodule]
 fn _splajn(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(tessellate, m)?)?;
+    m.add_function(wrap_pyfunction!(frames, m)?)?;
     m.add_function(wrap_pyfunction!(evaluate, m)?)?;
     m.add_function(wrap_pyfunction!(read_hair, m)?)?;
     m.add_function(wrap_pyfunction!(write_hair, m)?)?;

@@ -181,3 +181,19 @@ def test_tolerance_sampling_through_the_spec_fields(run_eval):
     want = run_eval(spec)
     assert list(t.offsets) == [0, len(want[0]["positions"]), len(want[0]["positions"]) + len(want[1]["positions"])]
     assert t.positions.tobytes() == b"".join(w["positions"].tobytes() for w in want)
+
+
+def test_frames_are_the_commands(run_eval):
+    """`splajn.frames`: every sample's tangent, normal and binormal, the
+    bits of `splajn eval --frames`, with a given first normal too."""
+    points = walk(12, 3, 17)
+    counts = [5, 7]
+    for fields in ({}, {"normal": [0.0, 0.0, 1.0]}):
+        f = splajn.frames(points, counts, "catmull-rom", 6, backend="cpu", **fields)
+        assert f.frames.shape == (len(f.positions), 3, 3)
+        spec = {"curves": [{"points": points[0:5].tolist(), "kind": "catmull-rom", "samples_per_segment": 6, **fields}, {"points": points[5:].tolist(), "kind": "catmull-rom", "samples_per_segment": 6, **fields}]}
+        want = run_eval(spec, ["--frames"])
+        assert f.frames.tobytes() == b"".join(w["frames"].tobytes() for w in want)
+        assert f.positions.tobytes() == b"".join(w["positions"].tobytes() for w in want)
+    with pytest.raises(TypeError, match="unknown spec keyword"):
+        splajn.frames(points, counts, widths=1.0)
