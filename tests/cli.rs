@@ -805,8 +805,10 @@ fn frames_are_the_librarys_of_the_f32_samples() {
         }
     }
     assert_eq!(at, bytes.len());
-    let e = fails(&input, &["--frames", "--format", "usda"]);
-    assert!(e.contains("--frames writes the f32 samples' frames to csv, json or bin"), "{e}");
+    let e = fails(&input, &["--frames", "--format", "usda", "--usd", "exact"]);
+    assert!(e.contains("--frames writes the f32 samples' frames to csv, json or bin, or their normals to usda; not --usd exact"), "{e}");
+    let e = fails(&input, &["--frames", "--format", "ply"]);
+    assert!(e.contains("not ply"), "{e}");
     // A curve longer than a chunk is framed across its pieces, as the
     // library frames it whole.
     let long = write("frames-long.json", r#"{"curves": [{"kind": "catmull-rom", "samples_per_segment": 40000, "points": [[0, 0, 0], [1, 1, 0.5], [2, 0, 1]]}]}"#);

@@ -312,7 +312,10 @@ fn frames_stream_the_same_bytes_at_every_chunk_size() {
     let options = |chunk, derivatives| StreamOptions { frames: true, derivatives, chunk_samples: chunk, ..StreamOptions::DEFAULT };
     let csv = encode::Csv { derivatives: false, second_derivatives: false, frames: true, widths: None, first_curve: 0, columns: 0, precision: Precision::F32 };
     let bin = encode::Bin { derivatives: true, second_derivatives: false, frames: true, widths: None, precision: Precision::F32 };
-    for (encoder, derivatives) in [(&csv as &dyn Encoder, false), (&bin, true)] {
+    let hair = hair_of(&flat, &counts);
+    let thickness = encode::Hair::new(Some(&hair), (0, false));
+    let usda = encode::Usda::new(UsdCurves::Linear, Some(&thickness)).with_normals();
+    for (encoder, derivatives) in [(&csv as &dyn Encoder, false), (&bin, true), (&usda, false)] {
         let run = |chunk| {
             let mut out = Vec::new();
             encode::write(&batch, &Engine::Cpu, encoder, options(chunk, derivatives), &mut out, &mut |_| {}).map(|()| out)

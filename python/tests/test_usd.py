@@ -211,3 +211,28 @@ def test_usda_of_json_curves_with_widths(splajn_bin, tmp_path):
     np.testing.assert_allclose(widths[[0, 4, 8]], [0.1, 0.4, 0.2], rtol=1e-6)
     assert np.all(widths[9:] == np.float32(0.3))
     check_extent(curves, points, widths)
+
+
+def test_linear_usda_with_frames_has_the_frames_normals(splajn_bin, groom_path, tmp_path):
+    """`--frames` to usda authors each sample's rotation-minimising normal
+    as `normals`, one per point (vertex interpolation), after the widths:
+    the frames `--frames` writes to bin, unit vectors across the strands."""
+    usda = evaluate(splajn_bin, tmp_path, groom_path, "normals.usda", "--frames")
+    curves = open_curves(usda)
+    counts, points = topology(curves)
+    normals = np.array(curves.GetNormalsAttr().Get(), dtype=np.float32).reshape(-1, 3)
+    assert curves.GetNormalsInterpolation() == UsdGeom.Tokens.vertex
+    assert normals.shape == points.shape
+    assert len(curves.GetWidthsAttr().Get()) == len(points)
+    # The frames of the same run written as bin, bit for bit.
+    binary = evaluate(splajn_bin, tmp_path, groom_path, "normals.bin", "--frames")
+    want = np.concatenate([c["frames"][:, 1] for c in splajn.read_bin(binary)])
+    np.testing.assert_array_equal(normals, want)
+    np.testing.assert_allclose(np.linalg.norm(normals, axis=1), 1, atol=1e-6)
+    # Across each strand: perpendicular to its chords, within what a chord's
+    # direction differs from the tangent at 8 samples per segment.
+    chords = np.diff(points, axis=0)
+    inside = np.ones(len(points) - 1, bool)
+    inside[np.cumsum(counts)[:-1] - 1] = False  # the chords between strands
+    cos = np.abs(np.einsum("ij,ij->i", chords, normals[:-1]))[inside] / np.linalg.norm(chords, axis=1)[inside]
+    assert np.median(cos) < 0.1

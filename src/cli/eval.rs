@@ -521,8 +521,11 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
     };
     let d = a.derivatives.is_some();
     let d2 = a.derivatives == Some(2);
-    if a.frames && a.mesh.is_none() && (!numbers || precision == Precision::F64) {
-        return Err(Failure(format!("--frames writes the f32 samples' frames to csv, json or bin; not {}{}", format_name(format), if precision == Precision::F64 { " with --precision f64" } else { "" })));
+    // Frames go to the numbers' formats, and to usda as the linear curves' normals.
+    let usda_normals = a.frames && format == Format::Usda && usd == UsdCurves::Linear;
+    if a.frames && a.mesh.is_none() && !usda_normals && (!numbers || precision == Precision::F64) {
+        let why = if format == Format::Usda { "--usd exact or catmull-rom (usda gets the tessellated curves' normals)".to_string() } else if precision == Precision::F64 { format!("{} with --precision f64", format_name(format)) } else { format_name(format).to_string() };
+        return Err(Failure(format!("--frames writes the f32 samples' frames to csv, json or bin, or their normals to usda; not {why}")));
     }
     if d2 && !numbers && a.mesh.is_none() {
         return Err(Failure(format!("--derivatives 2 writes csv, json or bin; {} has no second derivatives", format_name(format))));
@@ -593,6 +596,7 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
         Format::Ply => Box::new(encode::Ply { ascii: a.ascii, widths: columns_w }),
         Format::Obj => Box::new(encode::Obj),
         Format::Hair => Box::new(strands()),
+        Format::Usda if usda_normals => Box::new(encode::Usda::new(usd, widths).with_normals()),
         Format::Usda => Box::new(encode::Usda::new(usd, widths)),
     };
     // The GPU evaluates f32 samples; f64 and exact curves come from the

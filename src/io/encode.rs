@@ -73,8 +73,14 @@ pub trait Encoder: Sync {
     fn trailers(&self) -> usize {
         0
     }
-    /// Encodes one piece of trailer pass `pass` (not evaluated).
+    /// Encodes one piece of trailer pass `pass` (not evaluated, unless
+    /// [`Encoder::trailer_evaluates`] says so).
     fn trailer(&self, _pass: usize, _piece: &Piece<'_>, _out: &mut Vec<u8>) {}
+    /// Whether trailer pass `pass` needs the samples (and the frames, when
+    /// the stream computes them) evaluated again.
+    fn trailer_evaluates(&self, _pass: usize) -> bool {
+        false
+    }
     /// Bytes after everything else.
     fn footer(&self, _layout: &Layout, _out: &mut Vec<u8>) {}
     /// What the pieces must carry (by default the f32 samples alone).
@@ -150,7 +156,8 @@ pub fn write(
         },
     )?;
     for pass in 0..encoder.trailers() {
-        let plan = StreamOptions { evaluate: false, derivatives: false, sections: 1, ..options };
+        let evaluate = encoder.trailer_evaluates(pass);
+        let plan = StreamOptions { evaluate, derivatives: false, second_derivatives: false, frames: evaluate && options.frames, sections: 1, ..options };
         batch.stream(
             engine,
             plan,
@@ -999,10 +1006,21 @@ pub struct Usda<'a> {
     pub curves: UsdCurves,
     /// The widths (none: no widths authored).
     pub widths: Option<&'a dyn Widths>,
+    /// Author each sample's frame normal as `normals` (linear curves; the
+    /// stream must compute frames): renderers draw such curves as ribbons
+    /// facing them.
+    pub normals: bool,
     /// The bound of what the pieces wrote so far, and their largest width.
     seen: Mutex<Bound>,
     /// The first curve with samples (whose first item has no comma).
     first_curve: std::sync::atomic::AtomicUsize,
+}
+
+/// The arrays a `Usda` encoder writes after the points.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum UsdArray {
+    Widths,
+    Normals,
 }
 
 /// An axis-aligned box and the largest width seen.
@@ -1056,7 +1074,26 @@ impl<'a> Usda<'a> {
     /// The encoder, with `widths` if any.
     #[must_use]
     pub fn new(curves: UsdCurves, widths: Option<&'a dyn Widths>) -> Self {
-        Usda { curves, widths, seen: Mutex::new(Bound::EMPTY), first_curve: 0.into() }
+        Usda { curves, widths, normals: false, seen: Mutex::new(Bound::EMPTY), first_curve: 0.into() }
+    }
+
+    /// The encoder with each sample's frame normal authored as `normals`
+    /// (linear curves; stream with [`StreamOptions::frames`]).
+    #[must_use]
+    pub fn with_normals(self) -> Self {
+        Usda { normals: true, ..self }
+    }
+
+    /// The trailer passes: per-point widths, then normals, as they apply.
+    fn passes(&self) -> Vec<UsdArray> {
+        let mut v = Vec::new();
+        if self.per_point_widths() {
+            v.push(UsdArray::Widths);
+        }
+        if self.normals && self.curves == UsdCurves::Linear {
+            v.push(UsdArray::Normals);
+        }
+        v
     }
 
     /// Whether the widths vary (a trailer pass) rather than one for all.
@@ -1158,16 +1195,31 @@ impl Encoder for Usda<'_> {
     }
 
     fn trailers(&self) -> usize {
-        usize::from(self.per_point_widths())
+        self.passes().len()
     }
 
-    fn trailer(&self, _: usize, piece: &Piece<'_>, out: &mut Vec<u8>) {
-        let Some(widths) = self.widths else { return };
-        if piece.curves.start == 0 && piece.first {
-            out.extend_from_slice(b"\n    ]\n    float[] widths = [");
-        }
-        let mut widest = 0.0f32;
+    fn trailer_evaluates(&self, pass: usize) -> bool {
+        self.passes().get(pass) == Some(&UsdArray::Normals)
+    }
+
+    fn trailer(&self, pass: usize, piece: &Piece<'_>, out: &mut Vec<u8>) {
+        let passes = self.passes();
         let first = self.first_curve.load(std::sync::atomic::Ordering::Relaxed);
+        if piece.curves.start == 0 && piece.first {
+            // Close the array before (the points, or the widths), open this one.
+            out.extend_from_slice(if pass == 0 { b"\n    ]\n".as_slice() } else { b"\n    ] (\n        interpolation = \"vertex\"\n    )\n".as_slice() });
+            out.extend_from_slice(if passes[pass] == UsdArray::Normals { b"    normal3f[] normals = [".as_slice() } else { b"    float[] widths = [".as_slice() });
+        }
+        if passes[pass] == UsdArray::Normals {
+            let frames = piece.frames.expect("normals are the frames'");
+            piece.for_each_sample(|c, _, _, k| {
+                usd_item(out, c, piece.starts_curve(c, k), first);
+                usd_point(out, frames[k].normal.to_array());
+            });
+            return;
+        }
+        let Some(widths) = self.widths else { return };
+        let mut widest = 0.0f32;
         let mut put = |out: &mut Vec<u8>, c: usize, opens: bool, segment: usize, t: f64| {
             let w = widths.width(c, segment, t);
             usd_item(out, c, opens, first);
@@ -1199,14 +1251,19 @@ impl Encoder for Usda<'_> {
         // Bézier curves' at their segment ends, which USD calls varying.
         let interpolation = if self.curves == UsdCurves::Bezier { "varying" } else { "vertex" };
         let mut widest = seen.width;
-        if self.per_point_widths() && !layout.curves.is_empty() {
-            // The first trailer piece closed the points and opened the widths.
+        let passes = self.passes();
+        if !passes.is_empty() && !layout.curves.is_empty() {
+            // The first trailer piece of each pass closed the array before and opened its own.
+            let interpolation = if passes.last() == Some(&UsdArray::Normals) { "vertex" } else { interpolation };
             out.extend_from_slice(format!("\n    ] (\n        interpolation = \"{interpolation}\"\n    )\n").as_bytes());
         } else {
             out.extend_from_slice(b"\n    ]\n");
-            if self.per_point_widths() {
-                out.extend_from_slice(b"    float[] widths = []\n");
-            } else if let Some(w) = self.widths.and_then(|w| w.constant()) {
+            for array in &passes {
+                out.extend_from_slice(if *array == UsdArray::Normals { b"    normal3f[] normals = []\n".as_slice() } else { b"    float[] widths = []\n".as_slice() });
+            }
+        }
+        if !self.per_point_widths() {
+            if let Some(w) = self.widths.and_then(|w| w.constant()) {
                 out.extend_from_slice(b"    float[] widths = [");
                 push_f32(out, w);
                 out.extend_from_slice(b"] (\n        interpolation = \"constant\"\n    )\n");
