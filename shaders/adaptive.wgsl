@@ -20,8 +20,9 @@ struct AdaptParams {
     blocks: u32,
     // Invocations per row of the 2-D grid.
     grid_width: u32,
-    _pad0: u32,
-    _pad1: u32,
+    // The most |p''| a count scales (`Tolerance::limit`).
+    limit: f32,
+    _pad: u32,
 }
 
 @group(0) @binding(0) var<uniform> params: AdaptParams;
@@ -66,8 +67,8 @@ fn adaptive_count(s: Segment, b: Basis) -> u32 {
         let bb = a + keep(6.0 * k3.x);
         let ea = 2.0 * keep(ROUNDING * k2.y);
         let eb = (ea + keep(6.0 * keep(ROUNDING * k3.y))) + keep(ROUNDING * abs(bb));
-        let x = keep((abs(a) + ea) * params.scale);
-        let y = keep((abs(bb) + eb) * params.scale);
+        let x = keep(min(abs(a) + ea, params.limit) * params.scale);
+        let y = keep(min(abs(bb) + eb, params.limit) * params.scale);
         s0 += keep(x * x);
         s1 += keep(y * y);
     }

@@ -37,7 +37,7 @@ impl Tolerance {
     /// Chord error at most `eps` (finite, positive), with at most
     /// `max_per_segment` (1..=[`MAX_PER_SEGMENT`]) samples per segment.
     pub fn new(eps: f64, max_per_segment: u32) -> Result<Self> {
-        if !(eps > 0.0 && eps.is_finite() && (1.0 / (8.0 * eps)).is_finite()) {
+        if !(eps > 0.0 && eps.is_finite() && ((1.0 / (8.0 * eps)) as f32).is_finite()) {
             return Err(SplineError::InvalidSampling { what: "the chord-error tolerance must be finite and positive", value: eps });
         }
         if !(1..=MAX_PER_SEGMENT).contains(&max_per_segment) {
@@ -56,6 +56,15 @@ impl Tolerance {
     #[must_use]
     pub fn max_per_segment(&self) -> u32 {
         self.max_per_segment
+    }
+
+    /// The most `|p''|` a count scales: above it, `|p''| / (8ε)` is
+    /// `2⁶⁰` or more, which would need `2³⁰` samples, far past the cap;
+    /// capping there keeps every square finite on every GPU.
+    #[must_use]
+    pub fn limit(&self) -> f32 {
+        let l = CAP / self.scale();
+        if l.is_finite() { l } else { f32::MAX }
     }
 
     /// `1 / (8ε)` in f32, rounded up: what [`count`] scales `p''` by.
@@ -85,6 +94,9 @@ fn enough(n: u32, s: f32) -> bool {
 /// `Σ |M·G|`); 2⁻²¹ bounds both with room.
 const ROUNDING: f32 = 1.0 / (1u32 << 21) as f32;
 
+/// Scaled second derivatives are capped here (see [`Tolerance::limit`]).
+const CAP: f32 = (1u64 << 60) as f32;
+
 /// The roundings after the coefficients (the scale, the squares and
 /// their sums, a dozen of 2⁻²⁴ at most), as a factor on the result.
 const SQUARES: f32 = 1.0 + 1.0 / (1u32 << 20) as f32;
@@ -105,13 +117,14 @@ fn squares(x: glam::Vec4) -> f32 {
     ((q.x + q.y) + q.z) + q.w
 }
 
-/// The samples of the row `row` (basis `basis`) for the chord error of
-/// `scale = 1 / (8ε)` ([`Tolerance::scale`]), from 1 to `max`: the least
-/// `n` with `(max |p''| + its rounding) · scale ≤ n²`, so that the f64
-/// segment the row was made from meets the tolerance too. Mirrors
+/// The samples of the row `row` (basis `basis`) for `tolerance`, from 1
+/// to its cap: the least `n` with `(max |p''| + its rounding) / (8ε) ≤ n²`
+/// ([`Tolerance::scale`]), so that the f64 segment the row was made from
+/// meets the tolerance too. Mirrors
 /// `adaptive_count` in `shaders/adaptive.wgsl` operation for operation.
 #[must_use]
-pub fn count(row: &GpuSegment, basis: &GpuBasis, scale: f32, max: u32) -> u32 {
+pub fn count(row: &GpuSegment, basis: &GpuBasis, tolerance: &Tolerance) -> u32 {
+    let (scale, limit, max) = (tolerance.scale(), tolerance.limit(), tolerance.max_per_segment());
     let g = row.geometry.map(glam::Vec4::from_array);
     // The coefficients of t² and t³; p''(0) = 2·c2, p''(1) = 2·c2 + 6·c3.
     let (c2, e2) = coefficient(&basis.rows[2], &g);
@@ -121,7 +134,7 @@ pub fn count(row: &GpuSegment, basis: &GpuBasis, scale: f32, max: u32) -> u32 {
     // Each bounded from above by its rounding, then scaled by 1 / (8ε).
     let ea = 2.0 * (ROUNDING * e2);
     let eb = (ea + 6.0 * (ROUNDING * e3)) + ROUNDING * b.abs();
-    let (s0, s1) = (squares((a.abs() + ea) * scale), squares((b.abs() + eb) * scale));
+    let (s0, s1) = (squares((a.abs() + ea).min(glam::Vec4::splat(limit)) * scale), squares((b.abs() + eb).min(glam::Vec4::splat(limit)) * scale));
     let s = s0.max(s1) * SQUARES;
     if !(s < f32::INFINITY) {
         return max;
@@ -160,7 +173,7 @@ mod tests {
         let row = GpuSegment { geometry: [[0.0; 4], [0.0; 4], [1.0, 0.0, 0.0, 0.0], [0.0; 4]], origin: [0.0; 4], basis: 0, first_sample: 0, count: 1, divisor: 1 };
         for eps in [1.0, 0.1, 0.01, 1e-4] {
             let t = Tolerance::new(eps, MAX_PER_SEGMENT).unwrap();
-            let n = count(&row, &hermite, t.scale(), MAX_PER_SEGMENT);
+            let n = count(&row, &hermite, &t);
             let bound = |n: u32| 6.0 / (8.0 * f64::from(n) * f64::from(n));
             assert!(bound(n) <= eps, "eps {eps}: {n} samples leave {}", bound(n));
             // The rounding margins (about 10⁻⁶) may add a sample, never more.
@@ -168,8 +181,11 @@ mod tests {
         }
         // Capped, and a straight row at constant speed costs one sample
         // (at tolerances above its f32 resolution, about 10⁻⁶ of its size).
-        assert_eq!(count(&row, &hermite, Tolerance::new(1e-9, 64).unwrap().scale(), 64), 64);
+        assert_eq!(count(&row, &hermite, &Tolerance::new(1e-9, 64).unwrap()), 64);
+        // Past f32 (a tolerance of 10⁻³⁸): the cap, not an overflow.
+        assert_eq!(count(&row, &hermite, &Tolerance::new(1e-38, 64).unwrap()), 64);
+        assert!(Tolerance::new(1e-41, 64).is_err(), "1 / (8ε) beyond f32");
         let line = GpuSegment { geometry: [[0.0; 4], [1.0, 0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0]], ..row };
-        assert_eq!(count(&line, &hermite, Tolerance::new(1e-5, 64).unwrap().scale(), 64), 1);
+        assert_eq!(count(&line, &hermite, &Tolerance::new(1e-5, 64).unwrap()), 1);
     }
 }

@@ -61,7 +61,8 @@ pub enum Mesh {
     },
     /// A swept circle of the curve's width as diameter.
     Tube {
-        /// Vertices around the circle, [`MIN_SIDES`]..=[`MAX_SIDES`].
+        /// Vertices around the circle, [`MIN_SIDES`]..=[`MAX_SIDES`] (a
+        /// value outside is taken as the nearest of them).
         sides: u32,
     },
 }
@@ -87,7 +88,7 @@ impl Mesh {
     pub fn ring(&self) -> usize {
         match *self {
             Mesh::Ribbon { .. } => 2,
-            Mesh::Tube { sides } => sides as usize,
+            Mesh::Tube { sides } => sides.clamp(MIN_SIDES, MAX_SIDES) as usize,
         }
     }
 
@@ -129,7 +130,7 @@ impl Mesh {
         let sides = match self {
             // A strip has one quad per pair of rings.
             Mesh::Ribbon { .. } => 1,
-            Mesh::Tube { sides } => *sides as usize,
+            Mesh::Tube { .. } => self.ring(),
         };
         2 * sides * joins + 2 * sides * usize::from(self.caps(samples, closed))
     }
@@ -167,7 +168,10 @@ impl Mesh {
         }
         // The circle's directions once per call, not per sample.
         let circle: Vec<(f32, f32)> = match *self {
-            Mesh::Tube { sides } => (0..sides).map(|j| (std::f32::consts::TAU * j as f32 / sides as f32).sin_cos()).collect(),
+            Mesh::Tube { .. } => {
+                let sides = self.ring();
+                (0..sides).map(|j| (std::f32::consts::TAU * j as f32 / sides as f32).sin_cos()).collect()
+            }
             Mesh::Ribbon { .. } => Vec::new(),
         };
         for i in 0..len.min(rings.saturating_sub(first)) {
@@ -282,5 +286,10 @@ mod tests {
         assert_eq!(tube.vertices(9, true), 8 * 6);
         assert_eq!(tube.triangles(9, true), 2 * 6 * 8);
         assert_eq!(ribbon.triangles(9, false), 16);
+        // Sides outside 3..=1024 are the nearest of them.
+        assert_eq!(Mesh::Tube { sides: 0 }.vertices(9, false), Mesh::Tube { sides: 3 }.vertices(9, false));
+        let mut t = 0;
+        Mesh::Tube { sides: 0 }.for_each_triangle(9, false, |_| t += 1);
+        assert_eq!(t, Mesh::Tube { sides: 3 }.triangles(9, false));
     }
 }

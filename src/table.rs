@@ -686,9 +686,8 @@ impl TableBuilder {
             Plan::Tolerance(tolerance) => {
                 // Each segment's own count from its row (what the GPU's count
                 // pass computes from the same row), the last one more.
-                let (scale, max) = (tolerance.scale(), tolerance.max_per_segment());
                 for (i, template) in templates.iter().enumerate() {
-                    let n = crate::adaptive::count(template, &self.table.bases[template.basis as usize], scale, max);
+                    let n = crate::adaptive::count(template, &self.table.bases[template.basis as usize], tolerance);
                     let row = GpuSegment { divisor: n, ..*template };
                     total += self.push_row(&row, i, u64::from(n) + u64::from(i + 1 == m), RowPlan::uniform(0))?;
                 }

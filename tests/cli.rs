@@ -975,3 +975,40 @@ fn tolerance_sampling_from_json_and_hair() {
         assert!(e.contains(message), "{sampling}: {e}");
     }
 }
+
+/// A mesh of a groom with a thousand-sided tube streams under a 1 GiB
+/// address-space cap (its chunks hold as many vertices as other formats'
+/// hold samples), and a `.hair` thickness that is not a width (NaN,
+/// negative) is an error that names the strand and point, not NaN output.
+#[test]
+fn meshes_stay_within_memory_and_refuse_bad_thickness() {
+    const CAP_KIB: u64 = 1 << 20;
+    // 25 curves of 1001 samples in tubes of 256 sides: one chunk of such
+    // samples would encode to about 1 GB of OBJ.
+    let curve = r#"{"kind": "catmull-rom", "samples_per_segment": 500, "widths": 0.1, "points": [[0,0,0],[1,2,0],[3,1,1]]}"#;
+    let input = write("big-mesh.json", &format!("{{\"curves\": [{}]}}", vec![curve; 25].join(",\n")));
+    let out = Command::new("sh")
+        .arg("-c")
+        .arg(format!("ulimit -v {CAP_KIB} && exec \"$0\" eval \"$1\" --mesh tube:256 --format obj --backend cpu -q | wc -c"))
+        .arg(env!("CARGO_BIN_EXE_splajn"))
+        .arg(&input)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let bytes: u64 = String::from_utf8_lossy(&out.stdout).trim().parse().unwrap();
+    // 25 025 rings of 256 vertices, each a v and a vn line of 20 bytes or more.
+    assert!(bytes > 25_025 * 256 * 2 * 20, "{bytes} bytes");
+    let groom = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/groom.hair");
+    let mut h = HairFile::parse(&std::fs::read(&groom).unwrap()).unwrap();
+    for (bad, message) in [(f32::NAN, "strand 1, point 2: thickness NaN must be finite and at least 0"), (-0.5, "strand 1, point 2: thickness -0.5")] {
+        h.thickness.as_mut().unwrap()[12 + 2] = bad;
+        let path = tmp("bad-thickness.hair");
+        h.write(&mut std::fs::File::create(&path).unwrap()).unwrap();
+        for args in [vec!["--mesh", "tube"], vec!["--format", "usda"], vec!["--widths"]] {
+            let e = fails(&path, &args);
+            assert!(e.contains(message), "{args:?}: {e}");
+        }
+        // --width replaces it.
+        ok(&splajn(&["eval", path.to_str().unwrap(), "-q", "--mesh", "ribbon", "--width", "0.01", "-o", tmp("bad-thickness.ply").to_str().unwrap()]));
+    }
+}

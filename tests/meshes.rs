@@ -261,6 +261,10 @@ fn mesh_files_stream_the_same_bytes_and_agree() {
             for chunk in [longest, 2 * longest + 3] {
                 assert!(streamed(&batch, &encoder, chunk) == bytes, "{mesh:?} {format:?}: chunks of {chunk}");
             }
+            // The encoder asks for the frames it needs: default options give the same bytes.
+            let mut default = Vec::new();
+            encode::write(&batch, &Engine::Cpu, &encoder, StreamOptions::DEFAULT, &mut default, &mut |_| {}).unwrap();
+            assert!(default == bytes, "{mesh:?} {format:?}: without frames asked for");
             whole.push(bytes);
         }
         let (vertices, faces) = read_ply(&whole[0]);

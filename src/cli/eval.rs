@@ -434,12 +434,12 @@ const GPU_CHUNK_SAMPLES: usize = 1 << 18;
 /// process may still allocate (MemAvailable, RLIMIT_AS, the cgroup's
 /// limit), instead of letting an allocation abort the process. Streaming
 /// keeps a few chunks per thread in flight, whatever the job's size.
-fn check_memory(options: &StreamOptions) -> Result<(), Failure> {
-    // Positions (and derivatives) as vec4, plus the encoded bytes, for each
-    // chunk in flight: a wave of four per thread and as many queued.
+fn check_memory(options: &StreamOptions, encoded_per_sample: u64) -> Result<(), Failure> {
+    // Positions (and derivatives) as vec4, frames, and the encoded bytes,
+    // for each chunk in flight: a wave of four per thread and as many queued.
     let in_flight = 8 * rayon::current_num_threads() as u64;
     let chunk = options.chunk_samples as u64;
-    let need = chunk.saturating_mul(16 * (1 + u64::from(options.derivatives || options.frames) + u64::from(options.second_derivatives)) + 48 * u64::from(options.frames) + 64).saturating_mul(in_flight);
+    let need = chunk.saturating_mul(16 * (1 + u64::from(options.derivatives || options.frames) + u64::from(options.second_derivatives)) + 48 * u64::from(options.frames) + encoded_per_sample).saturating_mul(in_flight);
     super::memory::check(need, &format!("{in_flight} chunks of {chunk} samples in flight")).map_err(Failure)
 }
 
@@ -547,6 +547,11 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
         Input::Json(curves) => PointWidths::new(curves).map_err(|e| Failure(format!("{file}: {e}")))?.map(|w| w.shard(range.clone())),
         Input::Hair { .. } => None,
     };
+    // A .hair file's thickness, where it becomes widths: checked, never NaN in the output.
+    let uses_widths = a.widths || a.mesh.is_some() && a.width.is_none() || format == Format::Usda;
+    if let (Some(h), true) = (hair, uses_widths) {
+        h.check_thickness().map_err(|e| Failure(format!("{file}: {e}")))?;
+    }
     let strand_widths = hair.map(|_| strands());
     let widths: Option<&dyn Widths> = match (&point_widths, &strand_widths) {
         (Some(w), _) => Some(w),
@@ -606,14 +611,20 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
         return Err(Failure("--backend gpu evaluates f32 samples; --precision f64 and exact USD curves are computed on the CPU".into()));
     }
     let mut gpu = if needs.evaluate { choose(a.backend, samples, a.quiet)? } else { None };
-    let chunk_samples = if gpu.is_some() { GPU_CHUNK_SAMPLES } else { CHUNK_SAMPLES };
+    // A mesh writes a ring of vertices (and their triangles) a sample: its
+    // chunks hold as many vertices as other formats' hold samples.
+    let ring = a.mesh.map_or(1, |m| m.ring());
+    let chunk_samples = (if gpu.is_some() { GPU_CHUNK_SAMPLES } else { CHUNK_SAMPLES } / ring).max(1);
+    // Encoded bytes a sample: text up to 64; a mesh's vertex as OBJ text
+    // (v and vn, about 90 bytes) and its two triangles (about 90).
+    let encoded_per_sample = if a.mesh.is_some() { 180 * ring as u64 } else { 64 };
     let engine = match gpu.as_mut() {
         Some(ctx) => Engine::Gpu(std::sync::Mutex::new(ctx)),
         None => Engine::Cpu,
     };
     let frames = a.frames || a.mesh.is_some();
     let options = StreamOptions { evaluate: needs.evaluate, derivatives: d, second_derivatives: d2 && needs.evaluate, frames, sections: 1, chunk_samples, segments: needs.segments, spans: needs.spans };
-    check_memory(&options).map_err(|Failure(m)| Failure(format!("{file}: {m}")))?;
+    check_memory(&options, encoded_per_sample).map_err(|Failure(m)| Failure(format!("{file}: {m}")))?;
     progress.stage("evaluating", samples);
     // An invalid curve stops the stream; it is reported against the input.
     let mut bad_curve = None;

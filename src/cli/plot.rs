@@ -146,7 +146,10 @@ pub fn curves_picture(input: &std::path::Path, title: Option<&str>, ribbon: Opti
     let table = splajn::table::SegmentTable::planned(loaded.curves.iter().zip(loaded.samplings.iter()))?;
     // The samples are the picture's one large allocation: refuse what the
     // process may not allocate instead of aborting.
-    super::memory::check(table.samples as u64 * 16, &format!("the picture's {} samples", table.samples))
+    // With ribbons: derivatives, frames, widths, two vertices and the
+    // picture's f64 copies of them, a sample.
+    let per_sample = if ribbon.is_some() { 16 + 16 + 36 + 4 + 48 + 64 } else { 16 };
+    super::memory::check(table.samples as u64 * per_sample, &format!("the picture's {} samples", table.samples))
         .map_err(|m| Failure(format!("{}: {m}; lower samples_per_segment", input.display())))?;
     let (pos, vel) = eval::evaluate(&table, Backend::Cpu, ribbon.is_some(), true)?;
     // The specs built, so their rows are valid points.

@@ -32,8 +32,10 @@ pub struct AdaptParams {
     pub blocks: u32,
     /// Workgroups per row of the 2-D grid.
     pub grid_width: u32,
+    /// [`Tolerance::limit`].
+    pub limit: f32,
     /// Padding to 16-byte uniform alignment.
-    pub _pad: [u32; 2],
+    pub _pad: u32,
 }
 
 /// The passes' pipelines, built on first use.
@@ -135,7 +137,7 @@ impl GpuContext {
                 let blocks = n.div_ceil(SCAN_BLOCK);
                 let gx = blocks.min(max_dim);
                 let gy = blocks.div_ceil(gx);
-                let params = AdaptParams { rows: n as u32, scale: tolerance.scale(), max_per_segment: tolerance.max_per_segment(), never: 0, blocks: blocks as u32, grid_width: gx as u32, _pad: [0; 2] };
+                let params = AdaptParams { rows: n as u32, scale: tolerance.scale(), max_per_segment: tolerance.max_per_segment(), never: 0, blocks: blocks as u32, grid_width: gx as u32, limit: tolerance.limit(), _pad: 0 };
                 self.queue.write_buffer(&pipelines.params, 0, bytemuck::bytes_of(&params));
                 self.queue.write_buffer(&rows, 0, bytemuck::cast_slice(chunk));
                 let bytes = (n * row_size) as u64;

@@ -98,18 +98,21 @@ pub struct Needs {
     pub segments: bool,
     /// The rows' spans in `u` ([`Piece::spans`]): for derivatives in `u`.
     pub spans: bool,
+    /// Each sample's frame ([`Piece::frames`]): [`write()`] turns
+    /// [`StreamOptions::frames`] on.
+    pub frames: bool,
 }
 
 impl Needs {
     /// The f32 samples alone.
-    pub const SAMPLES: Needs = Needs { evaluate: true, segments: false, spans: false };
+    pub const SAMPLES: Needs = Needs { evaluate: true, segments: false, spans: false, frames: false };
 
     /// The numbers of csv, json and bin: the f32 samples or the f64
     /// segments, and the spans for derivatives in `u`.
     #[must_use]
     pub fn numbers(precision: Precision, derivatives: bool) -> Needs {
         let f64 = precision == Precision::F64;
-        Needs { evaluate: !f64, segments: f64, spans: derivatives }
+        Needs { evaluate: !f64, segments: f64, spans: derivatives, frames: false }
     }
 }
 
@@ -137,7 +140,7 @@ pub fn write(
         }
     };
     let needs = encoder.needs();
-    let options = StreamOptions { segments: needs.segments, spans: needs.spans, ..options };
+    let options = StreamOptions { segments: needs.segments, spans: needs.spans, frames: options.frames || needs.frames, ..options };
     let main = StreamOptions { evaluate: needs.evaluate, sections: encoder.sections(), ..options };
     batch.stream(
         engine,
@@ -251,7 +254,7 @@ impl Encoder for Csv<'_> {
 
     fn needs(&self) -> Needs {
         // The spans give the `u` column.
-        Needs { spans: true, ..Needs::numbers(self.precision, self.derivatives || self.second_derivatives) }
+        Needs { spans: true, frames: self.frames, ..Needs::numbers(self.precision, self.derivatives || self.second_derivatives) }
     }
 
     fn piece(&self, piece: &Piece<'_>, out: &mut Vec<u8>) {
@@ -524,7 +527,7 @@ impl Encoder for Json<'_> {
 
     fn needs(&self) -> Needs {
         // The spans give the `u` column.
-        Needs { spans: true, ..Needs::numbers(self.precision, self.derivatives || self.second_derivatives) }
+        Needs { spans: true, frames: self.frames, ..Needs::numbers(self.precision, self.derivatives || self.second_derivatives) }
     }
 }
 
@@ -689,7 +692,7 @@ impl Encoder for Bin<'_> {
     }
 
     fn needs(&self) -> Needs {
-        Needs::numbers(self.precision, self.derivatives || self.second_derivatives)
+        Needs { frames: self.frames, ..Needs::numbers(self.precision, self.derivatives || self.second_derivatives) }
     }
 }
 
@@ -1284,6 +1287,6 @@ impl Encoder for Usda<'_> {
     fn needs(&self) -> Needs {
         // Exact curves come from the segments, with nothing evaluated.
         let linear = self.curves == UsdCurves::Linear;
-        Needs { evaluate: linear, segments: !linear, spans: false }
+        Needs { evaluate: linear, segments: !linear, spans: false, frames: self.normals && linear }
     }
 }

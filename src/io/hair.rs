@@ -255,6 +255,25 @@ impl HairFile {
         Ok(())
     }
 
+    /// Checks the thickness used as widths: finite and not negative, the
+    /// header's default and every point's. Names the strand and point.
+    pub fn check_thickness(&self) -> Result<(), String> {
+        let ok = |w: f32| w.is_finite() && w >= 0.0;
+        let Some(t) = &self.thickness else {
+            return if ok(self.default_thickness) { Ok(()) } else { Err(format!("the header's default thickness {} must be finite and at least 0", self.default_thickness)) };
+        };
+        let mut k = 0;
+        for (strand, &n) in self.strand_points.iter().enumerate() {
+            for point in 0..n as usize {
+                if !ok(t[k]) {
+                    return Err(format!("strand {strand}, point {point}: thickness {} must be finite and at least 0", t[k]));
+                }
+                k += 1;
+            }
+        }
+        Ok(())
+    }
+
     /// The points of each strand.
     pub fn strands(&self) -> impl Iterator<Item = &[[f32; 3]]> {
         let mut at = 0;

@@ -130,8 +130,12 @@ impl Encoder for MeshFile<'_> {
         let (vertices, triangles) = (self.vertex_count(), self.triangle_count());
         let what = match self.mesh {
             Mesh::Ribbon { .. } => "a ribbon".to_string(),
-            Mesh::Tube { sides } => format!("a tube of {sides} sides"),
+            Mesh::Tube { .. } => format!("a tube of {} sides", self.mesh.ring()),
         };
+        // A curve's own vertices are indexed in u32.
+        if let Some(c) = self.bases.windows(2).position(|w| w[1] - w[0] > u64::from(u32::MAX)) {
+            return Err(io::Error::new(io::ErrorKind::InvalidInput, format!("curve {c}'s mesh has {} vertices, more than a curve's u32 indices hold", self.bases[c + 1] - self.bases[c])));
+        }
         match self.format {
             MeshFormat::Ply { ascii } => {
                 // Face indices are PLY `int`s.
@@ -246,6 +250,6 @@ impl Encoder for MeshFile<'_> {
     }
 
     fn needs(&self) -> Needs {
-        Needs::SAMPLES
+        Needs { frames: true, ..Needs::SAMPLES }
     }
 }
