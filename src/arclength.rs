@@ -398,15 +398,30 @@ fn solve_block_any(c: &[Vec4; 4], targets: &[f32], panels: &[[f32; 2]], out: &mu
     }
 }
 
-/// One block of [`LANES`] targets (see [`solve_f32`]).
+/// Panels up to this many are searched by counting, every lane at once;
+/// more (near a cusp) by bisection, lane by lane.
+const COUNTED_PANELS: usize = 16;
+
+/// In each lane, the last panel whose start (in units of the segment's
+/// length) is at or before `s`: the boundaries are in order, so it is the
+/// number of later starts at or before `s`, counted in every lane at once.
 #[inline(always)]
-fn solve_lanes(d: &Derivative, s: &[f32; LANES], panels: &[[f32; 2]], unit: f32) -> [f32; LANES] {
-    let last = panels.len() - 1;
-    let z = [0.0f32; LANES];
-    let (mut t0, mut from, mut lo, mut hi, mut t, mut t1, mut to) = (z, z, z, z, z, z, z);
-    for l in 0..LANES {
-        // The last panel whose start is at or before s.
-        let (mut a, mut b) = (0usize, last - 1);
+fn panel_by_count(panels: &[[f32; 2]], unit: f32, s: &[f32; LANES]) -> [usize; LANES] {
+    let mut index = [0usize; LANES];
+    for p in &panels[1..panels.len() - 1] {
+        let start = p[1] * unit;
+        for l in 0..LANES {
+            index[l] += usize::from(start <= s[l]);
+        }
+    }
+    index
+}
+
+/// [`panel_by_count`] by bisection, lane by lane (for many panels).
+#[inline(always)]
+fn panel_by_bisection(panels: &[[f32; 2]], unit: f32, s: &[f32; LANES]) -> [usize; LANES] {
+    std::array::from_fn(|l| {
+        let (mut a, mut b) = (0usize, panels.len() - 2);
         while a < b {
             let m = (a + b).div_ceil(2);
             if panels[m][1] * unit <= s[l] {
@@ -415,13 +430,27 @@ fn solve_lanes(d: &Derivative, s: &[f32; LANES], panels: &[[f32; 2]], unit: f32)
                 b = m - 1;
             }
         }
-        let ([p, q], [r, u]) = (panels[a], panels[a + 1]);
-        (t0[l], from[l], lo[l], hi[l], t1[l], to[l]) = (p, q * unit, p, r, r, u * unit);
-    }
+        a
+    })
+}
+
+/// One block of [`LANES`] targets (see [`solve_f32`]). Every step is the
+/// same arithmetic in each lane, the branches chosen per lane by selects,
+/// so the compiler turns the lanes into vectors; each lane's numbers are
+/// those of a block of one.
+#[inline(always)]
+fn solve_lanes(d: &Derivative, s: &[f32; LANES], panels: &[[f32; 2]], unit: f32) -> [f32; LANES] {
+    let index = if panels.len() - 1 <= COUNTED_PANELS { panel_by_count(panels, unit, s) } else { panel_by_bisection(panels, unit, s) };
+    let t0: [f32; LANES] = std::array::from_fn(|l| panels[index[l]][0]);
+    let from: [f32; LANES] = std::array::from_fn(|l| panels[index[l]][1] * unit);
+    let t1: [f32; LANES] = std::array::from_fn(|l| panels[index[l] + 1][0]);
+    let to: [f32; LANES] = std::array::from_fn(|l| panels[index[l] + 1][1] * unit);
+    let (mut lo, mut hi) = (t0, t1);
     // The start: the cubic Hermite interpolant of t(s) over the panel,
     // whose slopes dt/ds are 1 / speed at its ends; where a speed is too
     // small for that (a cusp), the chord.
     let (v0, v1) = (d.speed(&t0), d.speed(&t1));
+    let mut t = [0.0f32; LANES];
     for l in 0..LANES {
         let h = to[l] - from[l];
         let dt = t1[l] - t0[l];
@@ -435,30 +464,29 @@ fn solve_lanes(d: &Derivative, s: &[f32; LANES], panels: &[[f32; 2]], unit: f32)
     // A lane stops after a Newton step shorter than CONVERGED of its panel
     // (the next would be below f32 round-off); the others go on, and a
     // stopped lane is left as it is, so each lane's t is its own.
-    let mut done = [false; LANES];
+    // Lane masks as 32-bit integers (all ones: done), the width of the
+    // lanes' floats, so that the selects stay in vectors.
+    let mut done = [0u32; LANES];
     for _ in 0..F32_ITERATIONS {
-        if done.iter().all(|&d| d) {
+        if done.iter().all(|&d| d != 0) {
             break;
         }
         let length = d.length(&t0, &t);
         let v = d.speed(&t);
         for l in 0..LANES {
-            if done[l] {
-                continue;
-            }
             let f = from[l] + length[l] - s[l];
-            if f < 0.0 {
-                lo[l] = t[l];
-            } else {
-                hi[l] = t[l];
-            }
+            let below = f < 0.0;
+            let nlo = if below { t[l] } else { lo[l] };
+            let nhi = if below { hi[l] } else { t[l] };
             let newton = t[l] - f / v[l];
-            if v[l] > 0.0 && newton >= lo[l] && newton <= hi[l] {
-                done[l] = (newton - t[l]).abs() <= CONVERGED * (t1[l] - t0[l]);
-                t[l] = newton;
-            } else {
-                t[l] = 0.5 * (lo[l] + hi[l]);
-            }
+            let inside = v[l] > 0.0 && newton >= nlo && newton <= nhi;
+            let converged = inside && (newton - t[l]).abs() <= CONVERGED * (t1[l] - t0[l]);
+            let next = if inside { newton } else { 0.5 * (nlo + nhi) };
+            let keep = done[l] != 0;
+            lo[l] = if keep { lo[l] } else { nlo };
+            hi[l] = if keep { hi[l] } else { nhi };
+            t[l] = if keep { t[l] } else { next };
+            done[l] = if keep || converged { u32::MAX } else { 0 };
         }
     }
     t
@@ -520,6 +548,53 @@ mod tests {
             let t = inv.t_at(target);
             let got = integrate(&c, 0.0, t, 1e-15);
             assert!((got - target).abs() < 1e-12 * l, "{k}: {got} vs {target}");
+        }
+    }
+
+    #[test]
+    fn a_block_of_targets_has_the_bits_of_one_at_a_time() {
+        let smooth = Segment::hermite(V::ZERO, V::new(1.0, 0.3, 0.2, 0.0), V::new(0.5, 1.0, 0.0, 0.0), V::new(1.0, -0.5, 0.3, 0.0));
+        let cusp = Segment::hermite(V::ZERO, V::X, V::new(1.0, 1.0, 0.0, 0.0), V::new(1.0, -1.0, 0.0, 0.0));
+        for s in [smooth, cusp] {
+            let l = segment_length(&s);
+            let c32 = s.coefficients().map(|v| v.as_vec4());
+            let mut p = Vec::new();
+            panels(&s, &mut p);
+            let p32: Vec<[f32; 2]> = p.iter().map(|b| b.map(|x| x as f32)).collect();
+            let targets: Vec<f32> = (0..37).map(|k| (l * f64::from(k) / 36.0) as f32).collect();
+            let mut block = vec![0.0f32; targets.len()];
+            solve_block(&c32, &targets, &p32, &mut block);
+            for (k, (&target, &t)) in targets.iter().zip(&block).enumerate() {
+                assert_eq!(t.to_bits(), solve_f32(&c32, target, &p32).to_bits(), "target {k}");
+            }
+        }
+    }
+
+    #[test]
+    fn counting_finds_the_panel_that_bisection_finds() {
+        // Boundaries in order, some equal (empty panels), few and many.
+        let mut x = 7u32;
+        let mut next = || {
+            x ^= x << 13;
+            x ^= x >> 17;
+            x ^= x << 5;
+            x
+        };
+        for n in [2usize, 3, 5, 17, 40, 129] {
+            let mut s = 0.0f32;
+            let panels: Vec<[f32; 2]> = (0..n)
+                .map(|k| {
+                    if k > 0 && next() % 4 != 0 {
+                        s += (next() % 1000) as f32 / 997.0;
+                    }
+                    [k as f32 / (n - 1) as f32, s]
+                })
+                .collect();
+            let unit = 1.0 / s.max(1.0);
+            for _ in 0..50 {
+                let targets: [f32; LANES] = std::array::from_fn(|_| (next() % 1200) as f32 / 1000.0 * s * unit);
+                assert_eq!(panel_by_count(&panels, unit, &targets), panel_by_bisection(&panels, unit, &targets), "{n} boundaries");
+            }
         }
     }
 
