@@ -192,22 +192,28 @@ fn walk_panels(segment: &Segment, boundary: &mut impl FnMut(f64, f64)) {
             (self.boundary)(b, self.at);
         }
     }
-    let scale = hull(segment);
-    let mut w = Walk { c: segment.coefficients(), floor: 1e-13 * scale, tolerance: F64_TOLERANCE * scale / 128.0, at: 0.0, boundary };
+    let c = segment.coefficients();
+    let scale = hull(&c);
+    let mut w = Walk { c, floor: 1e-13 * scale, tolerance: F64_TOLERANCE * scale / 128.0, at: 0.0, boundary };
     w.split(0.0, 1.0, 0);
 }
 
-/// The chord polygon of the Bézier hull, which bounds the length from above.
-fn hull(segment: &Segment) -> f64 {
-    let b = segment.bezier();
-    (b[1] - b[0]).length() + (b[2] - b[1]).length() + (b[3] - b[2]).length()
+/// The length of the Bézier control polygon, which bounds the segment's
+/// from above, from the coefficients `c` of `1, t, t², t³` (one matrix
+/// product, not four evaluations): the points `p(0)`, `p(0) + p'(0)/3`,
+/// `p(1) − p'(1)/3`, `p(1)`.
+fn hull(c: &[DVec4; 4]) -> f64 {
+    let (p0, p1) = (c[0], c[0] + c[1] + c[2] + c[3]);
+    let (d0, d1) = (c[1] / 3.0, (c[1] + c[2] * 2.0 + c[3] * 3.0) / 3.0);
+    d0.length() + ((p1 - d1) - (p0 + d0)).length() + d1.length()
 }
 
 /// The length of `segment` between `t0` and `t1` (negative for `t1 < t0`),
 /// in f64, to about 10⁻¹⁴ of the segment's length.
 #[must_use]
 pub fn length_between(segment: &Segment, t0: f64, t1: f64) -> f64 {
-    integrate(&segment.coefficients(), t0, t1, F64_TOLERANCE * hull(segment))
+    let c = segment.coefficients();
+    integrate(&c, t0, t1, F64_TOLERANCE * hull(&c))
 }
 
 /// Anchors of the f64 inverse: the lengths at `t = k/8`.
