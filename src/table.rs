@@ -476,6 +476,47 @@ impl TableBuilder {
     }
 }
 
+impl TableBuilder {
+    /// Appends the rows of one curve with adaptive counts for `tolerance`
+    /// ([`Plan::Tolerance`]): each row uniform in `t` with its own count
+    /// ([`crate::adaptive::count`] of the checked row), the last one more,
+    /// and no plans (the rows' divisors say where the samples are).
+    pub fn push_tolerance(&mut self, dim: usize, segments: &[Segment], tolerance: &crate::adaptive::Tolerance) -> Result<()> {
+        let m = segments.len();
+        let first = self.start_curve(0)?;
+        let first_segment = self.table.segments.len();
+        let mut range = self.range(dim, m, m, first, 0);
+        self.table.segments.reserve(m);
+        let mut next = first;
+        for (i, seg) in segments.iter().enumerate() {
+            let info = self.basis(seg.basis);
+            let row = match checked_row(seg, &info, 0, 0, 1) {
+                Ok(row) => row,
+                Err(value) => {
+                    self.table.segments.truncate(first_segment);
+                    return Err(SplineError::Overflow { segment: i, value });
+                }
+            };
+            let n = crate::adaptive::count(&row, &self.table.bases[info.index as usize], tolerance);
+            let count = n + u32::from(i + 1 == m);
+            if next + u64::from(count) > MAX_SAMPLES {
+                self.table.segments.truncate(first_segment);
+                return Err(SplineError::TooManySamples { samples: next + u64::from(count), max: MAX_SAMPLES });
+            }
+            self.table.segments.push(GpuSegment { first_sample: next as u32, count, divisor: n, ..row });
+            next += u64::from(count);
+        }
+        range.samples = (next - first) as usize;
+        self.table.curves.push(range);
+        self.table.samples = next as usize;
+        self.table.segment_total += m;
+        if !self.table.plans.is_empty() {
+            self.fill_plans();
+        }
+        Ok(())
+    }
+}
+
 /// Curves of at least this many segments have their rows built in
 /// parallel (a long global spline, a dense path).
 pub(crate) const PARALLEL_ROWS: usize = 1 << 14;
@@ -599,6 +640,9 @@ impl TableBuilder {
         if let Some(sampling) = plan.uniform_sampling() {
             return self.push_curve(dim, segments, sampling);
         }
+        if let Plan::Tolerance(tolerance) = plan {
+            return self.push_tolerance(dim, segments, tolerance);
+        }
         if self.table.bases.is_empty() {
             self.basis(Basis::Hermite);
         }
@@ -659,7 +703,7 @@ impl TableBuilder {
         }
         let mut total = 0;
         match plan {
-            Plan::PerSegment(_) => unreachable!("uniform plans take push_curve"),
+            Plan::PerSegment(_) | Plan::Tolerance(_) => unreachable!("uniform and tolerance plans take push_curve and push_tolerance"),
             Plan::At(us) => {
                 // A row per parameter: ask for them up front, so that a huge
                 // list is an error, not an abort.
@@ -681,15 +725,6 @@ impl TableBuilder {
                     let i = (u.partition_point(|&k| k <= x).max(1) - 1).min(m - 1);
                     let t = ((x - u[i]) / (u[i + 1] - u[i])).clamp(0.0, 1.0);
                     total += self.push_row(&templates[i], i, 1, RowPlan { kind: RowPlan::AT, a: t, ..RowPlan::uniform(0) })?;
-                }
-            }
-            Plan::Tolerance(tolerance) => {
-                // Each segment's own count from its row (what the GPU's count
-                // pass computes from the same row), the last one more.
-                for (i, template) in templates.iter().enumerate() {
-                    let n = crate::adaptive::count(template, &self.table.bases[template.basis as usize], tolerance);
-                    let row = GpuSegment { divisor: n, ..*template };
-                    total += self.push_row(&row, i, u64::from(n) + u64::from(i + 1 == m), RowPlan::uniform(0))?;
                 }
             }
             Plan::ArcLength(_) | Plan::Spacing(_) => {
