@@ -258,6 +258,20 @@ fn plot_writes_svg_and_png_of_curves_and_bases() {
     assert!(!splajn(&["plot", "-o", tmp("x.svg").to_str().unwrap()]).status.success());
 }
 
+/// Runs `splajn eval INPUT ARGS --backend cpu -q` to stdout under an
+/// address-space cap of `cap_kib` KiB; returns the bytes it wrote.
+fn bytes_under_cap(cap_kib: u64, input: &Path, args: &str) -> u64 {
+    let out = Command::new("sh")
+        .arg("-c")
+        .arg(format!("ulimit -v {cap_kib} && exec \"$0\" eval \"$1\" {args} --backend cpu -q | wc -c"))
+        .arg(env!("CARGO_BIN_EXE_splajn"))
+        .arg(input)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    String::from_utf8_lossy(&out.stdout).trim().parse().unwrap()
+}
+
 /// A job of 10⁸ samples runs under a 1 GiB address-space cap: its
 /// positions alone would take 1.6 GB unstreamed, so memory must not grow
 /// with the samples.
@@ -270,15 +284,7 @@ fn a_job_larger_than_memory_streams_under_an_address_space_cap() {
     let curve = format!(r#"{{"kind": "catmull-rom", "samples_per_segment": {per_segment}, "points": [[0,0,0],[1,2,0],[3,1,1]]}}"#);
     let text = format!("{{\"curves\": [{}]}}", vec![curve; curves as usize].join(",\n"));
     let input = write("huge-job.json", &text);
-    let out = Command::new("sh")
-        .arg("-c")
-        .arg(format!("ulimit -v {CAP_KIB} && exec \"$0\" eval \"$1\" --format bin --backend cpu -q | wc -c"))
-        .arg(env!("CARGO_BIN_EXE_splajn"))
-        .arg(&input)
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let bytes: u64 = String::from_utf8_lossy(&out.stdout).trim().parse().unwrap();
+    let bytes = bytes_under_cap(CAP_KIB, &input, "--format bin");
     assert_eq!(bytes, 16 + 8 * curves + samples * 3 * 4);
 }
 
@@ -987,15 +993,7 @@ fn meshes_stay_within_memory_and_refuse_bad_thickness() {
     // samples would encode to about 1 GB of OBJ.
     let curve = r#"{"kind": "catmull-rom", "samples_per_segment": 500, "widths": 0.1, "points": [[0,0,0],[1,2,0],[3,1,1]]}"#;
     let input = write("big-mesh.json", &format!("{{\"curves\": [{}]}}", vec![curve; 25].join(",\n")));
-    let out = Command::new("sh")
-        .arg("-c")
-        .arg(format!("ulimit -v {CAP_KIB} && exec \"$0\" eval \"$1\" --mesh tube:256 --format obj --backend cpu -q | wc -c"))
-        .arg(env!("CARGO_BIN_EXE_splajn"))
-        .arg(&input)
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let bytes: u64 = String::from_utf8_lossy(&out.stdout).trim().parse().unwrap();
+    let bytes = bytes_under_cap(CAP_KIB, &input, "--mesh tube:256 --format obj");
     // 25 025 rings of 256 vertices, each a v and a vn line of 20 bytes or more.
     assert!(bytes > 25_025 * 256 * 2 * 20, "{bytes} bytes");
     let groom = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/groom.hair");
