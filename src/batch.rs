@@ -1244,6 +1244,100 @@ impl Batch<'_> {
         })
     }
 
+    /// The frames of whole curves `curves`, whose samples (from batch
+    /// sample `first_sample`) are `positions` with derivatives `v`, into
+    /// `out`: runs of [`crate::frames::LANES`] open curves of one length
+    /// in vector lanes, the others one at a time (the same bits), with
+    /// `scratch` for those.
+    fn frame_curves(&self, curves: Range<usize>, first_sample: u64, positions: &[Vec4], v: &[Vec4], out: &mut [Frame<glam::Vec3>], scratch: &mut (Vec<glam::Vec3>, Vec<glam::Vec3>, Vec<Frame<glam::Vec3>>)) {
+        let layout = &self.layout;
+        let lanes = crate::frames::LANES;
+        let mut c = curves.start;
+        while c < curves.end {
+            let l = &layout.curves[c];
+            let at = (l.first_sample - first_sample) as usize;
+            let len = l.samples as usize;
+            let spec = self.source.spec(c);
+            // Open curves of one length, LANES at a time (the same bits).
+            let group = c + lanes <= curves.end && (c..c + lanes).all(|k| layout.curves[k].samples == l.samples && !self.source.spec(k).returns_to_start());
+            if group {
+                let normals = std::array::from_fn(|k| self.source.spec(c + k).normal.map(|n| n.as_vec3()));
+                let p: [&[Vec4]; crate::frames::LANES] = std::array::from_fn(|k| &positions[at + k * len..at + (k + 1) * len]);
+                let d: [&[Vec4]; crate::frames::LANES] = std::array::from_fn(|k| &v[at + k * len..at + (k + 1) * len]);
+                crate::frames::rotation_minimizing_lanes(p, d, normals, crate::frames::split_lanes(&mut out[at..], len));
+                c += lanes;
+                continue;
+            }
+            let (p, d, one) = scratch;
+            p.clear();
+            d.clear();
+            one.clear();
+            p.extend(positions[at..at + len].iter().map(|q| q.truncate()));
+            d.extend(v[at..at + len].iter().map(|q| q.truncate()));
+            crate::frames::rotation_minimizing_f32(p, d, spec.normal.map(|n| n.as_vec3()), spec.returns_to_start(), one);
+            out[at..at + len].copy_from_slice(one);
+            c += 1;
+        }
+    }
+
+    /// Evaluates every sample's position and rotation-minimising frame
+    /// (docs/math.md#frames) into `positions` and `frames`, which must each
+    /// hold [`Layout::samples`]: chunks of about [`CHUNK_SAMPLES`] in
+    /// parallel, each evaluated and framed in pooled, cache-resident
+    /// buffers and copied from there into its part of the outputs. The
+    /// frames of [`StreamOptions::frames`], bit for bit.
+    pub fn evaluate_frames(&self, positions: &mut [Vec4], frames: &mut [Frame<glam::Vec3>]) -> Result<()> {
+        let total = usize::try_from(self.layout.samples).map_err(|_| SplineError::TooManySamples { samples: self.layout.samples, max: usize::MAX as u64 })?;
+        cpu::check_len(total, positions.len())?;
+        cpu::check_len(total, frames.len())?;
+        let groups = self.groups(CHUNK_SAMPLES);
+        let mut work = Vec::with_capacity(groups.len());
+        let (mut p_rest, mut f_rest) = (positions, frames);
+        for g in groups {
+            let range = match &g {
+                Group::Curves(r) => r.clone(),
+                Group::Long(c) => *c..*c + 1,
+            };
+            let n: usize = self.layout.curves[range.clone()].iter().map(|c| c.samples as usize).sum();
+            let (p, pr) = std::mem::take(&mut p_rest).split_at_mut(n);
+            let (f, fr) = std::mem::take(&mut f_rest).split_at_mut(n);
+            (p_rest, f_rest) = (pr, fr);
+            work.push((g, range, p, f));
+        }
+        let results: Vec<Result<()>> = work
+            .into_par_iter()
+            .map(|(g, range, p, f)| {
+                let mut s = self.pool.take();
+                let r = (|| {
+                    let n = p.len();
+                    match g {
+                        Group::Curves(r) => self.build(r, &mut s)?,
+                        Group::Long(curve) => {
+                            s.clear();
+                            self.build_curve(curve, &mut s)?;
+                        }
+                    }
+                    if s.positions.len() < n {
+                        s.positions.resize(n, Vec4::ZERO);
+                    }
+                    if s.velocities.len() < n {
+                        s.velocities.resize(n, Vec4::ZERO);
+                    }
+                    let Scratch { builder, positions, velocities, frame_input, .. } = &mut s;
+                    let t = &builder.table;
+                    cpu::evaluate_rows(t, 0..t.segments.len(), &mut positions[..n], Some(&mut velocities[..n]), false)?;
+                    let first = self.layout.curves.get(range.start).map_or(0, |c| c.first_sample);
+                    self.frame_curves(range, first, &positions[..n], &velocities[..n], f, frame_input);
+                    p.copy_from_slice(&positions[..n]);
+                    Ok(())
+                })();
+                self.pool.put(s);
+                r
+            })
+            .collect();
+        results.into_iter().collect()
+    }
+
     /// Builds, evaluates and maps one task on pooled buffers.
     fn run<T, E>(&self, task: &Task, engine: &Engine<'_>, options: StreamOptions, map: &(impl Fn(&Piece<'_>) -> std::result::Result<T, E> + Sync)) -> std::result::Result<T, StreamError<E>> {
         let mut s = self.pool.take();
@@ -1316,37 +1410,10 @@ impl Batch<'_> {
                     twist.turn(p, along, frames);
                 }
             } else {
-            let zero = Frame { tangent: glam::Vec3::ZERO, normal: glam::Vec3::ZERO, binormal: glam::Vec3::ZERO };
-            frames.clear();
-            frames.resize(n, zero);
-            let mut c = curves.start;
-            while c < curves.end {
-                let l = &layout.curves[c];
-                let at = (l.first_sample - first_sample) as usize;
-                let len = l.samples as usize;
-                let spec = self.source.spec(c);
-                // Open curves of one length, LANES at a time (the same bits).
-                let lanes = crate::frames::LANES;
-                let group = c + lanes <= curves.end && (c..c + lanes).all(|k| layout.curves[k].samples == l.samples && !self.source.spec(k).returns_to_start());
-                if group {
-                    let out = crate::frames::split_lanes(&mut frames[at..], len);
-                    let normals = std::array::from_fn(|k| self.source.spec(c + k).normal.map(|n| n.as_vec3()));
-                    let p: [&[Vec4]; crate::frames::LANES] = std::array::from_fn(|k| &positions[at + k * len..at + (k + 1) * len]);
-                    let d: [&[Vec4]; crate::frames::LANES] = std::array::from_fn(|k| &v[at + k * len..at + (k + 1) * len]);
-                    crate::frames::rotation_minimizing_lanes(p, d, normals, out);
-                    c += lanes;
-                    continue;
-                }
-                let (p, d, one) = &mut *frame_input;
-                p.clear();
-                d.clear();
-                one.clear();
-                p.extend(positions[at..at + len].iter().map(|q| q.truncate()));
-                d.extend(v[at..at + len].iter().map(|q| q.truncate()));
-                crate::frames::rotation_minimizing_f32(p, d, spec.normal.map(|n| n.as_vec3()), spec.returns_to_start(), one);
-                frames[at..at + len].copy_from_slice(one);
-                c += 1;
-            }
+                let zero = Frame { tangent: glam::Vec3::ZERO, normal: glam::Vec3::ZERO, binormal: glam::Vec3::ZERO };
+                frames.clear();
+                frames.resize(n, zero);
+                self.frame_curves(curves.clone(), first_sample, &positions[..n], &v[..n], frames, frame_input);
             }
             piece_frames = Some(&frames[..]);
         }

@@ -343,3 +343,33 @@ fn frames_stream_the_same_bytes_at_every_chunk_size() {
         }
     }
 }
+
+/// `Batch::evaluate_frames` writes the positions `Batch::evaluate` writes
+/// and the frames the stream gives, bit for bit: whole curves in chunks,
+/// long ones whole, closed ones turned.
+#[test]
+fn evaluate_frames_has_the_streams_frames() {
+    let (flat, counts, specs) = strands();
+    let source = FlatCurves::new(&flat, 3, &counts, Specs::PerCurve(&specs)).unwrap();
+    let batch = Batch::new(&source).unwrap();
+    let n = batch.layout().samples as usize;
+    let zero = splajn::frames::Frame { tangent: glam::Vec3::ZERO, normal: glam::Vec3::ZERO, binormal: glam::Vec3::ZERO };
+    let (mut pos, mut frames) = (vec![Vec4::ZERO; n], vec![zero; n]);
+    batch.evaluate_frames(&mut pos, &mut frames).unwrap();
+    let mut want_pos = vec![Vec4::ZERO; n];
+    batch.evaluate(&mut want_pos, None).unwrap();
+    assert!(pos == want_pos, "positions");
+    let mut want = Vec::new();
+    let options = StreamOptions { frames: true, ..StreamOptions::DEFAULT };
+    batch.stream(&Engine::Cpu, options, |p| Ok::<_, std::convert::Infallible>(p.frames.unwrap().to_vec()), |f| {
+        want.extend(f);
+        Ok(())
+    }).unwrap();
+    let bits = |f: &splajn::frames::Frame<glam::Vec3>| [f.tangent, f.normal, f.binormal].map(|v| v.to_array().map(f32::to_bits));
+    assert_eq!(want.len(), n);
+    for (k, (a, b)) in frames.iter().zip(&want).enumerate() {
+        assert_eq!(bits(a), bits(b), "sample {k}");
+    }
+    let mut short = vec![zero; n - 1];
+    assert!(batch.evaluate_frames(&mut pos, &mut short).is_err(), "a frames slice of the wrong size");
+}

@@ -677,9 +677,10 @@ mod plans {
 mod frames {
     use glam::{Vec3, Vec4};
     use rayon::prelude::*;
+    use splajn::batch::{Batch, FlatCurves, Spec, Specs};
     use splajn::frames::{rotation_minimizing_runs, Frame, LANES};
     use splajn::table::SegmentTable;
-    use splajn::{cpu, workload, Sampling};
+    use splajn::{cpu, workload, Plan, Sampling, Spline};
 
     use super::{best, Bench};
     use crate::Failure;
@@ -707,13 +708,26 @@ mod frames {
             frames.par_chunks_mut(group).zip(pos.par_chunks(group)).zip(vel.par_chunks(group)).for_each(|((f, p), v)| rotation_minimizing_runs(p, v, table.curves[0].samples, f));
         });
         b.add(&name, "positions, derivatives and frames (ready table, cpu)", n as u64, t);
+        // From the points, as the library's batch runs: positions alone
+        // (Batch::evaluate) against positions and frames, evaluated and
+        // framed in cache chunk by chunk (Batch::evaluate_frames).
+        let spec = Spec::new(Spline::CATMULL_ROM, Plan::uniform(8)?);
+        let source = FlatCurves::new(bytemuck::cast_slice::<[f32; 3], f32>(&groom.points), 3, &groom.strand_points, Specs::One(&spec))?;
+        let batch = Batch::new(&source)?;
+        let t = best(b.reps, || batch.evaluate(&mut pos, None).expect("valid"));
+        b.add(&name, "batch points -> positions (cpu)", n as u64, t);
+        let t = best(b.reps, || batch.evaluate_frames(&mut pos, &mut frames).expect("valid"));
+        b.add(&name, "batch points -> positions and frames (cpu, in cache)", n as u64, t);
         std::hint::black_box(&frames);
         Ok(name)
     }
 
     /// The target: frames at least half the positions-only rate.
     pub fn ratios(b: &Bench, name: &str) -> Vec<(String, Option<f64>, Option<f64>, f64)> {
-        vec![(format!("{name}: with frames / positions alone (cpu)"), b.rate(name, "positions, derivatives and frames (ready table, cpu)"), b.rate(name, "positions alone (ready table, cpu)"), 0.5)]
+        vec![
+            (format!("{name}: with frames / positions alone (cpu)"), b.rate(name, "positions, derivatives and frames (ready table, cpu)"), b.rate(name, "positions alone (ready table, cpu)"), 0.5),
+            (format!("{name}: batch with frames in cache / batch positions alone (cpu)"), b.rate(name, "batch points -> positions and frames (cpu, in cache)"), b.rate(name, "batch points -> positions (cpu)"), 0.5),
+        ]
     }
 }
 
