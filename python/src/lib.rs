@@ -248,6 +248,23 @@ fn tessellate_flat<'py, T: splajn::batch::Coordinate + numpy::Element>(
     out_derivatives: Option<Bound<'py, PyAny>>,
     backend: &str,
 ) -> PyResult<(Bound<'py, PyArray2<f32>>, Option<Bound<'py, PyArray2<f32>>>, Bound<'py, PyArray1<i64>>)> {
+    with_batch(points, counts, specs, backend, |batch, dim, samples, gpu| {
+        let pos = output(py, out, "out", samples, dim)?;
+        let vel = if derivatives { Some(output(py, out_derivatives, "out_derivatives", samples, dim)?) } else { None };
+        {
+            let mut p = pos.try_readwrite().map_err(|_| PyValueError::new_err("out is not writeable (or is borrowed elsewhere)"))?;
+            let mut v = vel.as_ref().map(|v| v.try_readwrite().map_err(|_| PyValueError::new_err("out_derivatives is not writeable (or is borrowed elsewhere)"))).transpose()?;
+            let ps = p.as_slice_mut().map_err(value_error)?;
+            let vs = v.as_mut().map(|v| v.as_slice_mut().map_err(value_error)).transpose()?;
+            run(py, batch, gpu, dim, ps, vs, None)?;
+        }
+        Ok((pos, vel, offsets(py, batch)))
+    })
+}
+
+/// Calls `f(batch, dim, samples, gpu)` with the batch of `points` (C-contiguous
+/// (N, D)), `counts` and `specs`, and whether `backend` puts it on the GPU.
+fn with_batch<'py, T: splajn::batch::Coordinate + numpy::Element, R>(points: &Bound<'py, PyArray2<T>>, counts: &[u32], specs: Specs<'_>, backend: &str, f: impl FnOnce(&Batch<'_>, usize, usize, bool) -> PyResult<R>) -> PyResult<R> {
     let ro: PyReadonlyArray2<'py, T> = points.try_readonly().map_err(value_error)?;
     let flat = ro.as_slice().map_err(|_| PyValueError::new_err("points must be C-contiguous"))?;
     let dim = points.shape()[1];
@@ -255,16 +272,7 @@ fn tessellate_flat<'py, T: splajn::batch::Coordinate + numpy::Element>(
     let batch = Batch::new(&source).map_err(value_error)?;
     let samples = batch.layout().samples as usize;
     let gpu = use_gpu(backend, samples as u64)?;
-    let pos = output(py, out, "out", samples, dim)?;
-    let vel = if derivatives { Some(output(py, out_derivatives, "out_derivatives", samples, dim)?) } else { None };
-    {
-        let mut p = pos.try_readwrite().map_err(|_| PyValueError::new_err("out is not writeable (or is borrowed elsewhere)"))?;
-        let mut v = vel.as_ref().map(|v| v.try_readwrite().map_err(|_| PyValueError::new_err("out_derivatives is not writeable (or is borrowed elsewhere)"))).transpose()?;
-        let ps = p.as_slice_mut().map_err(value_error)?;
-        let vs = v.as_mut().map(|v| v.as_slice_mut().map_err(value_error)).transpose()?;
-        run(py, &batch, gpu, dim, ps, vs, None)?;
-    }
-    Ok((pos, vel, offsets(py, &batch)))
+    f(&batch, dim, samples, gpu)
 }
 
 /// [`tessellate_flat`] with frames instead of derivatives.
@@ -275,18 +283,13 @@ fn frames_flat<'py, T: splajn::batch::Coordinate + numpy::Element>(
     specs: Specs<'_>,
     backend: &str,
 ) -> PyResult<(Bound<'py, PyArray2<f32>>, Bound<'py, PyArray2<f32>>, Bound<'py, PyArray1<i64>>)> {
-    let ro: PyReadonlyArray2<'py, T> = points.try_readonly().map_err(value_error)?;
-    let flat = ro.as_slice().map_err(|_| PyValueError::new_err("points must be C-contiguous"))?;
-    let dim = points.shape()[1];
-    let source = FlatCurves::new(flat, dim, counts, specs).map_err(value_error)?;
-    let batch = Batch::new(&source).map_err(value_error)?;
-    let samples = batch.layout().samples as usize;
-    let gpu = use_gpu(backend, samples as u64)?;
-    let (mut pos, mut fr) = (vec![0f32; samples * dim], vec![0f32; samples * 9]);
-    run(py, &batch, gpu, dim, &mut pos, None, Some(&mut fr))?;
-    let pos = PyArray1::from_vec(py, pos).reshape([samples, dim]).map_err(value_error)?;
-    let fr = PyArray1::from_vec(py, fr).reshape([samples, 9]).map_err(value_error)?;
-    Ok((pos, fr, offsets(py, &batch)))
+    with_batch(points, counts, specs, backend, |batch, dim, samples, gpu| {
+        let (mut pos, mut fr) = (vec![0f32; samples * dim], vec![0f32; samples * 9]);
+        run(py, batch, gpu, dim, &mut pos, None, Some(&mut fr))?;
+        let pos = PyArray1::from_vec(py, pos).reshape([samples, dim]).map_err(value_error)?;
+        let fr = PyArray1::from_vec(py, fr).reshape([samples, 9]).map_err(value_error)?;
+        Ok((pos, fr, offsets(py, batch)))
+    })
 }
 
 /// Low-level `tessellate`: `points` a C-contiguous (N, D) float32 or
