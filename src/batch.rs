@@ -977,21 +977,22 @@ impl<'s> Batch<'s> {
             let mut starts = Vec::with_capacity(pieces.len());
             for p in 0..pieces.len() {
                 let n = each(&mut s, p)?;
-                let mut previous = walk.last;
-                // The chord length at the piece's first sample.
-                if let (Some(a), true) = (previous, n > 0) {
-                    along += (s.positions[0].truncate() - a).length();
-                }
-                starts.push((walk, along));
                 for k in 0..n {
+                    // The chord length to this sample from the last (the
+                    // walk's), recorded with the state at the piece's first.
                     let x = s.positions[k].truncate();
-                    if k > 0 {
-                        along += (x - previous.expect("a sample before")).length();
+                    if let Some(a) = walk.last {
+                        along += (x - a).length();
                     }
-                    previous = Some(x);
+                    if k == 0 {
+                        starts.push((walk, along));
+                    }
                     let f = walk.step(x, s.velocities[k].truncate());
                     first.get_or_insert(f);
                     last = Some(f);
+                }
+                if n == 0 {
+                    starts.push((walk, along));
                 }
             }
             let twist = match (spec.returns_to_start(), first, last) {
@@ -1074,8 +1075,9 @@ impl Batch<'_> {
         results.into_iter().collect()
     }
 
-    /// Each group with its part of the outputs (`per_sample` values per sample).
-    fn split<'o, T>(&self, groups: Vec<Group>, per_sample: usize, positions: &'o mut [T], velocities: Option<&'o mut [T]>) -> Vec<(Group, &'o mut [T], Option<&'o mut [T]>)> {
+    /// Each group with its part of the outputs (`per_sample` values per
+    /// sample of each): the positions, and the derivatives or frames.
+    fn split<'o, T, U>(&self, groups: Vec<Group>, per_sample: usize, positions: &'o mut [T], velocities: Option<&'o mut [U]>) -> Vec<(Group, &'o mut [T], Option<&'o mut [U]>)> {
         let mut work = Vec::with_capacity(groups.len());
         let (mut pos_rest, mut vel_rest) = (positions, velocities);
         for group in groups {
@@ -1120,37 +1122,41 @@ impl Batch<'_> {
 
     fn evaluate_group_packed(&self, group: &Group, dim: usize, pos: &mut [f32], vel: Option<&mut [f32]>) -> Result<()> {
         let mut s = self.pool.take();
-        let n = pos.len() / dim;
-        let r = (|| {
-            match group {
-                Group::Curves(range) => self.build(range.clone(), &mut s)?,
-                Group::Long(curve) => {
-                    s.clear();
-                    self.build_curve(*curve, &mut s)?;
-                }
-            }
-            if s.positions.len() < n {
-                s.positions.resize(n, Vec4::ZERO);
-            }
-            if vel.is_some() && s.velocities.len() < n {
-                s.velocities.resize(n, Vec4::ZERO);
-            }
-            let Scratch { builder, positions, velocities, .. } = &mut s;
-            let t = &builder.table;
-            let v = if vel.is_some() { Some(&mut velocities[..n]) } else { None };
-            match group {
-                // Kept in cache for the packing that follows.
-                Group::Curves(_) => cpu::evaluate_rows(t, 0..t.segments.len(), &mut positions[..n], v, false)?,
-                Group::Long(_) => cpu::evaluate(t, &mut positions[..n], v)?,
-            }
-            pack(&positions[..n], pos, dim);
+        let r = self.evaluate_in_scratch(group, pos.len() / dim, vel.is_some(), &mut s).map(|n| {
+            pack(&s.positions[..n], pos, dim);
             if let Some(out) = vel {
-                pack(&velocities[..n], out, dim);
+                pack(&s.velocities[..n], out, dim);
             }
-            Ok(())
-        })();
+        });
         self.pool.put(s);
         r
+    }
+
+    /// Builds `group` and evaluates its `n` samples into the scratch
+    /// buffers `s.positions` (and `s.velocities`), kept in cache for what
+    /// follows; returns `n`.
+    fn evaluate_in_scratch(&self, group: &Group, n: usize, derivatives: bool, s: &mut Scratch) -> Result<usize> {
+        match group {
+            Group::Curves(range) => self.build(range.clone(), s)?,
+            Group::Long(curve) => {
+                s.clear();
+                self.build_curve(*curve, s)?;
+            }
+        }
+        if s.positions.len() < n {
+            s.positions.resize(n, Vec4::ZERO);
+        }
+        if derivatives && s.velocities.len() < n {
+            s.velocities.resize(n, Vec4::ZERO);
+        }
+        let Scratch { builder, positions, velocities, .. } = s;
+        let t = &builder.table;
+        let v = if derivatives { Some(&mut velocities[..n]) } else { None };
+        match group {
+            Group::Curves(_) => cpu::evaluate_rows(t, 0..t.segments.len(), &mut positions[..n], v, false)?,
+            Group::Long(_) => cpu::evaluate(t, &mut positions[..n], v)?,
+        }
+        Ok(n)
     }
 
     /// Streams the batch through `map` (in parallel, one call per piece,
@@ -1290,47 +1296,21 @@ impl Batch<'_> {
         let total = usize::try_from(self.layout.samples).map_err(|_| SplineError::TooManySamples { samples: self.layout.samples, max: usize::MAX as u64 })?;
         cpu::check_len(total, positions.len())?;
         cpu::check_len(total, frames.len())?;
-        let groups = self.groups(CHUNK_SAMPLES);
-        let mut work = Vec::with_capacity(groups.len());
-        let (mut p_rest, mut f_rest) = (positions, frames);
-        for g in groups {
-            let range = match &g {
-                Group::Curves(r) => r.clone(),
-                Group::Long(c) => *c..*c + 1,
-            };
-            let n: usize = self.layout.curves[range.clone()].iter().map(|c| c.samples as usize).sum();
-            let (p, pr) = std::mem::take(&mut p_rest).split_at_mut(n);
-            let (f, fr) = std::mem::take(&mut f_rest).split_at_mut(n);
-            (p_rest, f_rest) = (pr, fr);
-            work.push((g, range, p, f));
-        }
+        let work = self.split(self.groups(CHUNK_SAMPLES), 1, positions, Some(frames));
         let results: Vec<Result<()>> = work
             .into_par_iter()
-            .map(|(g, range, p, f)| {
+            .map(|(g, p, f)| {
                 let mut s = self.pool.take();
-                let r = (|| {
-                    let n = p.len();
-                    match g {
-                        Group::Curves(r) => self.build(r, &mut s)?,
-                        Group::Long(curve) => {
-                            s.clear();
-                            self.build_curve(curve, &mut s)?;
-                        }
-                    }
-                    if s.positions.len() < n {
-                        s.positions.resize(n, Vec4::ZERO);
-                    }
-                    if s.velocities.len() < n {
-                        s.velocities.resize(n, Vec4::ZERO);
-                    }
-                    let Scratch { builder, positions, velocities, frame_input, .. } = &mut s;
-                    let t = &builder.table;
-                    cpu::evaluate_rows(t, 0..t.segments.len(), &mut positions[..n], Some(&mut velocities[..n]), false)?;
-                    let first = self.layout.curves.get(range.start).map_or(0, |c| c.first_sample);
-                    self.frame_curves(range, first, &positions[..n], &velocities[..n], f, frame_input);
+                let r = self.evaluate_in_scratch(&g, p.len(), true, &mut s).map(|n| {
+                    let curves = match g {
+                        Group::Curves(r) => r,
+                        Group::Long(c) => c..c + 1,
+                    };
+                    let first = self.layout.curves.get(curves.start).map_or(0, |c| c.first_sample);
+                    let Scratch { positions, velocities, frame_input, .. } = &mut s;
+                    self.frame_curves(curves, first, &positions[..n], &velocities[..n], f.expect("frames"), frame_input);
                     p.copy_from_slice(&positions[..n]);
-                    Ok(())
-                })();
+                });
                 self.pool.put(s);
                 r
             })
