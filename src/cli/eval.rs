@@ -566,10 +566,7 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
     }
     let columns_w = if a.widths { widths } else { None };
     // A mesh sweeps each curve's frames with its width: --width, or the input's.
-    let constant = match a.width {
-        Some(w) if !(w >= 0.0 && (w as f32).is_finite()) => return Err(Failure(format!("--width {w} must be finite, at least 0 and within f32 range"))),
-        w => w.map(|w| Constant(w as f32)),
-    };
+    let constant = a.width.map(Constant::new).transpose().map_err(|e| Failure(format!("--{e}")))?;
     let mesh = match a.mesh {
         None => None,
         Some(_) if !matches!(format, Format::Ply | Format::Obj) => return Err(Failure(format!("--mesh writes ply or obj, not {}", format_name(format)))),
@@ -622,8 +619,7 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
         Some(ctx) => Engine::Gpu(std::sync::Mutex::new(ctx)),
         None => Engine::Cpu,
     };
-    let frames = a.frames || a.mesh.is_some();
-    let options = StreamOptions { evaluate: needs.evaluate, derivatives: d, second_derivatives: d2 && needs.evaluate, frames, sections: 1, chunk_samples, segments: needs.segments, spans: needs.spans };
+    let options = StreamOptions { evaluate: needs.evaluate, derivatives: d, second_derivatives: d2 && needs.evaluate, frames: needs.frames, sections: 1, chunk_samples, segments: needs.segments, spans: needs.spans };
     check_memory(&options, encoded_per_sample).map_err(|Failure(m)| Failure(format!("{file}: {m}")))?;
     progress.stage("evaluating", samples);
     // An invalid curve stops the stream; it is reported against the input.

@@ -189,10 +189,7 @@ pub fn curves_picture(input: &std::path::Path, title: Option<&str>, ribbon: Opti
 fn ribbons(input: &std::path::Path, loaded: &eval::Loaded, table: &splajn::table::SegmentTable, pos: &[glam::Vec4], vel: &[glam::Vec4], width: Option<f64>) -> Result<Vec<Vec<splajn::mesh::Vertex>>, Failure> {
     use splajn::io::widths::{Constant, PointWidths, Widths};
     let file = input.display();
-    let given = match width {
-        Some(w) if !(w >= 0.0 && (w as f32).is_finite()) => return Err(Failure(format!("--width {w} must be finite, at least 0 and within f32 range"))),
-        w => w.map(|w| Constant(w as f32)),
-    };
+    let given = width.map(Constant::new).transpose().map_err(|e| Failure(format!("--{e}")))?;
     let from_input = PointWidths::new(&loaded.specs).map_err(|e| Failure(format!("{file}: {e}")))?;
     let widths: &dyn Widths = match (&given, &from_input) {
         (Some(c), _) => c,

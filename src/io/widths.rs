@@ -106,6 +106,14 @@ impl Widths for PointWidths {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Constant(pub f32);
 
+impl Constant {
+    /// The width `w`, checked as every width is: finite, at least 0, within
+    /// f32 range.
+    pub fn new(w: f64) -> Result<Self, String> {
+        checked(w).map(Constant)
+    }
+}
+
 impl Widths for Constant {
     fn width(&self, _: usize, _: usize, _: f64) -> f32 {
         self.0
