@@ -413,8 +413,13 @@ impl Json<'_> {
     /// Which of [`JSON_LISTS`] section `section` writes: the lists asked
     /// for, in order.
     fn list_of(&self, section: usize) -> usize {
-        let asked = [true, true, true, true, self.derivatives, self.second_derivatives, self.frames, self.widths.is_some()];
+        let asked = self.asked();
         (0..JSON_LISTS.len()).filter(|&l| asked[l]).nth(section).unwrap_or(JSON_LISTS.len() - 1)
+    }
+
+    /// Which of [`JSON_LISTS`] the curves hold.
+    fn asked(&self) -> [bool; JSON_LISTS.len()] {
+        [true, true, true, true, self.derivatives, self.second_derivatives, self.frames, self.widths.is_some()]
     }
 
     /// The opening of curve `c`'s object up to its first list.
@@ -492,7 +497,7 @@ impl Encoder for Json<'_> {
     }
 
     fn sections(&self) -> usize {
-        4 + usize::from(self.derivatives) + usize::from(self.second_derivatives) + usize::from(self.frames) + usize::from(self.widths.is_some())
+        self.asked().iter().filter(|&&on| on).count()
     }
 
     fn piece(&self, piece: &Piece<'_>, out: &mut Vec<u8>) {
@@ -595,8 +600,12 @@ impl Bin<'_> {
     /// derivatives, 3 second derivatives, 4 frames, 2 widths, in that
     /// order, those asked for.
     fn block_of(&self, section: usize) -> usize {
-        let asked = [(0, true), (1, self.derivatives), (3, self.second_derivatives), (4, self.frames), (2, self.widths.is_some())];
-        asked.iter().filter(|(_, on)| *on).nth(section).map_or(2, |(b, _)| *b)
+        self.asked().iter().filter(|(_, on)| *on).nth(section).map_or(2, |(b, _)| *b)
+    }
+
+    /// The blocks of a curve in order, each with whether it is written.
+    fn asked(&self) -> [(usize, bool); 5] {
+        [(0, true), (1, self.derivatives), (3, self.second_derivatives), (4, self.frames), (2, self.widths.is_some())]
     }
 
     /// Writes block `block` of the piece's samples (one curve's, or a part of one).
@@ -675,7 +684,7 @@ impl Encoder for Bin<'_> {
     }
 
     fn sections(&self) -> usize {
-        1 + usize::from(self.derivatives) + usize::from(self.second_derivatives) + usize::from(self.frames) + usize::from(self.widths.is_some())
+        self.asked().iter().filter(|(_, on)| *on).count()
     }
 
     fn piece(&self, piece: &Piece<'_>, out: &mut Vec<u8>) {
