@@ -238,6 +238,20 @@ fn output<'py>(py: Python<'py>, out: Option<Bound<'py, PyAny>>, what: &str, samp
     Ok(a.clone())
 }
 
+/// `body` with `p` the points as a float32 or a float64 array (the two
+/// dtypes a call takes), or a ValueError.
+macro_rules! by_dtype {
+    ($points:expr, $p:ident => $body:expr) => {
+        if let Ok($p) = $points.cast::<PyArray2<f32>>() {
+            $body
+        } else if let Ok($p) = $points.cast::<PyArray2<f64>>() {
+            $body
+        } else {
+            Err(PyValueError::new_err("points must be a 2-D float32 or float64 NumPy array"))
+        }
+    };
+}
+
 fn tessellate_flat<'py, T: splajn::batch::Coordinate + numpy::Element>(
     py: Python<'py>,
     points: &Bound<'py, PyArray2<T>>,
@@ -317,13 +331,7 @@ fn tessellate<'py>(
         Ok(one) => Specs::One(one),
         Err(many) => Specs::PerCurve(many),
     };
-    if let Ok(p) = points.cast::<PyArray2<f32>>() {
-        tessellate_flat(py, p, &counts, specs, derivatives, out, out_derivatives, backend)
-    } else if let Ok(p) = points.cast::<PyArray2<f64>>() {
-        tessellate_flat(py, p, &counts, specs, derivatives, out, out_derivatives, backend)
-    } else {
-        Err(PyValueError::new_err("points must be a 2-D float32 or float64 NumPy array"))
-    }
+    by_dtype!(points, p => tessellate_flat(py, p, &counts, specs, derivatives, out, out_derivatives, backend))
 }
 
 /// The specs of a `tessellate` or `frames` call.
@@ -356,13 +364,7 @@ fn frames<'py>(
         Ok(one) => Specs::One(one),
         Err(many) => Specs::PerCurve(many),
     };
-    if let Ok(p) = points.cast::<PyArray2<f32>>() {
-        frames_flat(py, p, &counts, specs, backend)
-    } else if let Ok(p) = points.cast::<PyArray2<f64>>() {
-        frames_flat(py, p, &counts, specs, backend)
-    } else {
-        Err(PyValueError::new_err("points must be a 2-D float32 or float64 NumPy array"))
-    }
+    by_dtype!(points, p => frames_flat(py, p, &counts, specs, backend))
 }
 
 /// Low-level `evaluate`: the JSON contract as a string; returns, per
