@@ -170,15 +170,7 @@ impl GpuContext {
                 encoder.copy_buffer_to_buffer(&total, 0, &staging, firsts_bytes, 4);
                 let index = self.queue.submit([encoder.finish()]);
                 let slice = staging.slice(..firsts_bytes + 4);
-                let status: std::sync::Arc<std::sync::Mutex<Option<Result<(), wgpu::BufferAsyncError>>>> = Default::default();
-                let s = status.clone();
-                slice.map_async(wgpu::MapMode::Read, move |r| *s.lock().unwrap_or_else(|p| p.into_inner()) = Some(r));
-                self.wait(Some(index))?;
-                match status.lock().unwrap_or_else(|p| p.into_inner()).take() {
-                    Some(Ok(())) => {}
-                    Some(Err(e)) => return Err(super::GpuError::Map(e.to_string())),
-                    None => return Err(super::GpuError::Map("the map callback never ran".into())),
-                }
+                self.map_read(&slice, Some(index))?;
                 let chunk_total = {
                     let view = slice.get_mapped_range().map_err(|e| super::GpuError::Map(e.to_string()))?;
                     let firsts: &[u32] = bytemuck::cast_slice(&view[..firsts_bytes as usize]);

@@ -613,22 +613,29 @@ impl GpuContext {
             })
     }
 
-    /// Maps `staging`, copies `bytes` of it into samples `range` of `out`,
-    /// unmaps. Waits for submission `after` (the copy into `staging`) only,
-    /// so later submissions keep running; `None` waits for all.
-    fn read_back(&self, staging: &wgpu::Buffer, bytes: u64, out: &mut Out, range: std::ops::Range<usize>, after: Option<wgpu::SubmissionIndex>) -> GpuResult<()> {
-        let slice = staging.slice(..bytes);
+    /// Maps `slice` for reading, waiting for submission `after` only
+    /// (`None`: for all); an error if the mapping failed or never ran.
+    pub(crate) fn map_read(&self, slice: &wgpu::BufferSlice<'_>, after: Option<wgpu::SubmissionIndex>) -> GpuResult<()> {
         let status: Arc<Mutex<Option<Result<(), wgpu::BufferAsyncError>>>> = Arc::default();
         let s = status.clone();
         slice.map_async(wgpu::MapMode::Read, move |r| {
             *s.lock().unwrap_or_else(|p| p.into_inner()) = Some(r);
         });
         self.wait(after)?;
-        match status.lock().unwrap_or_else(|p| p.into_inner()).take() {
-            Some(Ok(())) => {}
-            Some(Err(e)) => return Err(GpuError::Map(e.to_string())),
-            None => return Err(GpuError::Map("the map callback never ran".into())),
+        let result = status.lock().unwrap_or_else(|p| p.into_inner()).take();
+        match result {
+            Some(Ok(())) => Ok(()),
+            Some(Err(e)) => Err(GpuError::Map(e.to_string())),
+            None => Err(GpuError::Map("the map callback never ran".into())),
         }
+    }
+
+    /// Maps `staging`, copies `bytes` of it into samples `range` of `out`,
+    /// unmaps. Waits for submission `after` (the copy into `staging`) only,
+    /// so later submissions keep running; `None` waits for all.
+    fn read_back(&self, staging: &wgpu::Buffer, bytes: u64, out: &mut Out, range: std::ops::Range<usize>, after: Option<wgpu::SubmissionIndex>) -> GpuResult<()> {
+        let slice = staging.slice(..bytes);
+        self.map_read(&slice, after)?;
         {
             let view = slice.get_mapped_range().map_err(|e| GpuError::Map(e.to_string()))?;
             match out {
