@@ -1,15 +1,14 @@
 // Evaluates a chunk of the segment table: every invocation writes
 // `samples_per_invocation` samples (positions, and first derivatives when
-// flag bit 0 is set) as vec4<f32>, at each row's t = j / divisor or, with
-// plans (flag bit 1), at the t its plan gives. Prefixed with
-// shared/segment.wgsl, shared/mapping.wgsl and shared/arclength.wgsl at
-// load time. CPU mirror: `src/cpu.rs`.
+// flag bit 0 is set), at each row's t = j / divisor or, with plans (flag
+// bit 1), at the t its plan gives. Prefixed with shared/segment.wgsl,
+// shared/mapping.wgsl, shared/arclength.wgsl and the outputs (bindings 3
+// and 4: shared/out_vec4.wgsl or shared/out_packed.wgsl) at load time.
+// CPU mirror: `src/cpu.rs`.
 
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<storage, read> segments: array<Segment>;
 @group(0) @binding(2) var<storage, read> bases: array<Basis>;
-@group(0) @binding(3) var<storage, read_write> positions: array<vec4<f32>>;
-@group(0) @binding(4) var<storage, read_write> velocities: array<vec4<f32>>;
 @group(0) @binding(5) var<storage, read> plans: array<Plan>;
 @group(0) @binding(6) var<storage, read> panels: array<vec2<f32>>;
 
@@ -86,9 +85,9 @@ fn main(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) 
             }
         }
         let t = sample_t(c, plan, sample - row_first, divisor);
-        positions[i] = position(c, origin, t);
+        store_position(i, position(c, origin, t));
         if (with_velocity) {
-            velocities[i] = velocity(c, t);
+            store_velocity(i, velocity(c, t));
         }
     }
 }

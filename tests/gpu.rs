@@ -81,6 +81,50 @@ fn gpu_matches_the_f64_reference_for_every_kind_and_end() {
     }
 }
 
+/// Where the host maps the outputs themselves (lavapipe), chunks are read
+/// straight out of two alternating output pairs; elsewhere through staging
+/// copies. Both give the same bits, whole or in chunks, as vec4 or packed
+/// (by the shader or while copying out), with plans' rows too.
+#[test]
+fn mapped_and_staged_readback_give_the_same_bits() {
+    let mut rng = Rng::new(103);
+    let curves = every_kind(&mut rng, 3, 7, 2.0, 0.0);
+    let uniform = SegmentTable::new(&curves, Sampling::uniform(9).unwrap()).unwrap();
+    let plan = splajn::Plan::arc_length(40).unwrap();
+    let planned = SegmentTable::planned(curves.iter().map(|c| (c, &plan))).unwrap();
+    let mut outputs = Vec::new();
+    for map_outputs in [None, Some(false)] {
+        for max_chunk_samples in [None, Some(1000)] {
+            let Some(mut ctx) = context(GpuOptions { map_outputs, max_chunk_samples, max_chunk_segments: max_chunk_samples.map(|_| 37), ..GpuOptions::default() }) else { return };
+            if map_outputs == Some(false) {
+                assert!(!ctx.unified());
+            }
+            let mut got = Vec::new();
+            for table in [&uniform, &planned] {
+                let (p, v) = run(&mut ctx, table, true);
+                let v = v.unwrap();
+                let bits = |v: &[Vec4]| v.iter().flat_map(|x| x.to_array().map(f32::to_bits)).collect::<Vec<_>>();
+                // Packed by the shader (2 and 3) or while copying (4): the
+                // vec4 samples' first components, bit for bit.
+                for stride in [2, 3, 4] {
+                    let mut packed = vec![f32::NAN; table.samples * stride];
+                    let mut packed_v = vec![f32::NAN; table.samples * stride];
+                    ctx.evaluate_packed(table, stride, &mut packed, Some(&mut packed_v)).unwrap();
+                    let first = |v: &[Vec4]| v.iter().flat_map(|x| x.to_array()[..stride].iter().map(|c| c.to_bits()).collect::<Vec<_>>()).collect::<Vec<_>>();
+                    assert_eq!(packed.iter().map(|x| x.to_bits()).collect::<Vec<_>>(), first(&p), "positions, stride {stride}");
+                    assert_eq!(packed_v.iter().map(|x| x.to_bits()).collect::<Vec<_>>(), first(&v), "velocities, stride {stride}");
+                }
+                got.push((bits(&p), bits(&v)));
+            }
+            eprintln!("map_outputs {map_outputs:?}, chunks of {max_chunk_samples:?}: mapped directly: {}", ctx.unified());
+            outputs.push(got);
+        }
+    }
+    for o in &outputs[1..] {
+        assert!(o == &outputs[0], "a readback path changed the output");
+    }
+}
+
 #[test]
 fn gpu_and_its_cpu_mirror_agree() {
     let Some(mut ctx) = context(GpuOptions::default()) else { return };

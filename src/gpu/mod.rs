@@ -95,6 +95,11 @@ pub struct GpuOptions {
     pub order: SampleOrder,
     /// How long to wait for one chunk. Default value: 60 s.
     pub timeout: Duration,
+    /// Whether the host maps the outputs directly, with no staging copy
+    /// ([`GpuContext::unified`]): `None` where the adapter's memory is the
+    /// host's, `Some(false)` never (tests compare the two paths). Default
+    /// value: `None`.
+    pub map_outputs: Option<bool>,
 }
 
 /// Which samples an invocation writes.
@@ -117,6 +122,7 @@ impl GpuOptions {
         max_workgroups_per_dimension: None,
         order: SampleOrder::Auto,
         timeout: Duration::from_secs(60),
+        map_outputs: None,
     };
 }
 
@@ -166,19 +172,30 @@ pub struct GpuContext {
     info: wgpu::AdapterInfo,
     options: GpuOptions,
     pipeline: wgpu::ComputePipeline,
+    /// The pipelines writing 2 and 3 floats per sample, built on first use.
+    packed: [Option<wgpu::ComputePipeline>; 2],
     bind_layout: wgpu::BindGroupLayout,
     errors: Arc<ErrorSink>,
     params: wgpu::Buffer,
     timer: Option<Timer>,
     last_kernel: Option<f64>,
-    segments: Reused,
     bases: Reused,
-    /// The rows' plans of planned tables, and their staging copy.
-    plans: Reused,
-    panels: Reused,
+    /// Two of each, so that chunk k + 1 goes up while chunk k runs: the
+    /// mapped buffers its rows, plans and panels are written into, and the
+    /// bindings they are copied to.
+    uploads: [Reused; 2],
+    segments: [Reused; 2],
+    plans: [Reused; 2],
+    panels: [Reused; 2],
+    /// The chunk's rows' plans, as the shader reads them.
     plan_rows: Vec<GpuPlan>,
-    positions: Reused,
-    velocities: Reused,
+    /// The outputs of chunks evaluated into the context's own buffers: two
+    /// of each where the device maps them itself ([`GpuContext::unified`]),
+    /// one chunk read back while the next runs; else the first of each.
+    positions: [Reused; 2],
+    velocities: [Reused; 2],
+    /// Whether the host maps storage buffers directly.
+    unified: bool,
     /// Two of each, so that one chunk is read back while the next runs.
     staging_positions: [Reused; 2],
     staging_velocities: [Reused; 2],
@@ -191,6 +208,12 @@ pub struct GpuContext {
 pub fn adapters() -> Vec<wgpu::AdapterInfo> {
     let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle());
     pollster::block_on(instance.enumerate_adapters(wgpu::Backends::all())).iter().map(|a| a.get_info()).collect()
+}
+
+/// Whether an adapter's buffers are host memory that the host may map
+/// while they are bound as storage (see [`GpuContext::unified`]).
+fn unified_memory(info: &wgpu::AdapterInfo, features: wgpu::Features) -> bool {
+    matches!(info.device_type, wgpu::DeviceType::Cpu | wgpu::DeviceType::IntegratedGpu) && features.contains(wgpu::Features::MAPPABLE_PRIMARY_BUFFERS)
 }
 
 /// Hardware first, then virtual, then CPU adapters such as lavapipe.
@@ -229,8 +252,9 @@ impl GpuContext {
         let info = adapter.get_info();
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("splajn device"),
-            // Timestamps, where the adapter has them, time the kernel alone.
-            required_features: adapter.features() & wgpu::Features::TIMESTAMP_QUERY,
+            // Timestamps, where the adapter has them, time the kernel alone;
+            // where host and device share memory, outputs the host maps.
+            required_features: adapter.features() & (wgpu::Features::TIMESTAMP_QUERY | if unified_memory(&adapter.get_info(), adapter.features()) { wgpu::Features::MAPPABLE_PRIMARY_BUFFERS } else { wgpu::Features::empty() }),
             required_limits: adapter.limits(),
             ..Default::default()
         }))
@@ -257,10 +281,6 @@ impl GpuContext {
             *slot = Some(format!("{reason:?}: {message}"));
         });
         let scopes = Scopes::push(&device);
-        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("splajn eval.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(shader::eval_source().into()),
-        });
         let storage = |binding: u32, read_only: bool| wgpu::BindGroupLayoutEntry {
             binding,
             visibility: wgpu::ShaderStages::COMPUTE,
@@ -292,20 +312,25 @@ impl GpuContext {
                 storage(6, true),
             ],
         });
-        let pipeline = compute_pipeline(&device, "splajn eval", &module, &bind_layout);
+        let pipeline = eval_pipeline(&device, &bind_layout, 4);
         let params = uniform_buffer(&device, "splajn params", std::mem::size_of::<Params>());
         use wgpu::BufferUsages as U;
+        let unified = options.map_outputs != Some(false) && unified_memory(&info, device.features());
+        // Where the host maps the outputs themselves, no staging copy.
+        let output_usage = if unified { U::STORAGE | U::COPY_SRC | U::MAP_READ } else { U::STORAGE | U::COPY_SRC };
         let timer = device.features().contains(wgpu::Features::TIMESTAMP_QUERY).then(|| Timer::new(&device));
         let ctx = GpuContext {
             timer,
             last_kernel: None,
-            segments: Reused::new("splajn segment table", U::STORAGE | U::COPY_DST),
             bases: Reused::new("splajn bases", U::STORAGE | U::COPY_DST),
-            plans: Reused::new("splajn row plans", U::STORAGE | U::COPY_DST),
-            panels: Reused::new("splajn arc-length panels", U::STORAGE | U::COPY_DST),
+            uploads: [0, 1].map(|_| Reused::new("splajn upload", U::MAP_WRITE | U::COPY_SRC)),
+            segments: [0, 1].map(|_| Reused::new("splajn segment table", U::STORAGE | U::COPY_DST)),
+            plans: [0, 1].map(|_| Reused::new("splajn row plans", U::STORAGE | U::COPY_DST)),
+            panels: [0, 1].map(|_| Reused::new("splajn arc-length panels", U::STORAGE | U::COPY_DST)),
             plan_rows: Vec::new(),
-            positions: Reused::new("splajn positions", U::STORAGE | U::COPY_SRC),
-            velocities: Reused::new("splajn velocities", U::STORAGE | U::COPY_SRC),
+            positions: [0, 1].map(|_| Reused::new("splajn positions", output_usage)),
+            velocities: [0, 1].map(|_| Reused::new("splajn velocities", output_usage)),
+            unified,
             staging_positions: [0, 1].map(|_| Reused::new("splajn positions readback", U::MAP_READ | U::COPY_DST)),
             staging_velocities: [0, 1].map(|_| Reused::new("splajn velocities readback", U::MAP_READ | U::COPY_DST)),
             adaptive: None,
@@ -314,12 +339,23 @@ impl GpuContext {
             info,
             options,
             pipeline,
+            packed: [None, None],
             bind_layout,
             errors,
             params,
         };
         scopes.pop()?;
         Ok(ctx)
+    }
+
+    /// Whether the host reads the outputs by mapping them, with no staging
+    /// copy: on CPU adapters (lavapipe) and integrated GPUs, whose buffers
+    /// are host memory, when the device has `MAPPABLE_PRIMARY_BUFFERS`
+    /// ([`GpuContext::new`] asks for it there). On a discrete GPU a copy
+    /// to mappable memory is the faster way.
+    #[must_use]
+    pub fn unified(&self) -> bool {
+        self.unified
     }
 
     /// The adapter in use.
@@ -407,6 +443,11 @@ impl GpuContext {
     /// mapped and copied out of the other one.
     fn evaluate_into(&mut self, table: &SegmentTable, mut positions: Out, mut velocities: Option<Out>) -> GpuResult<()> {
         let with_velocity = velocities.is_some();
+        // Packed outputs come packed from the shader.
+        let stride = match positions {
+            Out::Packed(_, s @ (2 | 3)) => s,
+            _ => 4,
+        };
         let mut pending: Option<Readback> = None;
         let mut k = 0usize;
         let mut finish = |ctx: &GpuContext, r: Readback| -> GpuResult<()> {
@@ -416,11 +457,20 @@ impl GpuContext {
             }
             Ok(())
         };
-        self.dispatch(table, None, with_velocity, &mut |ctx, chunk, pos, vel| {
+        self.dispatch(table, None, with_velocity, stride, &mut |ctx, chunk, pos, vel, dispatched| {
             let range = chunk.samples.clone();
-            let bytes = (range.len() * 16) as u64;
+            let bytes = (range.len() * stride * 4) as u64;
             let slot = k % 2;
             k += 1;
+            if ctx.unified {
+                // The chunk's own outputs are mapped once it has run; the
+                // next chunk runs into the other pair meanwhile.
+                if let Some(previous) = pending.take() {
+                    finish(ctx, previous)?;
+                }
+                pending = Some(Readback { positions: pos.clone(), velocities: vel.cloned(), bytes, range, index: dispatched });
+                return Ok(());
+            }
             let staging_p = ctx.staging_positions[slot].get(&ctx.device, bytes).clone();
             let staging_v = vel.map(|_| ctx.staging_velocities[slot].get(&ctx.device, bytes).clone());
             let mut encoder = ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("splajn readback") });
@@ -454,18 +504,22 @@ impl GpuContext {
                 return Err(GpuError::Buffer("needs STORAGE usage".into()));
             }
         }
-        self.dispatch(table, Some((positions, velocities)), velocities.is_some(), &mut |_, _, _, _| Ok(()))
+        self.dispatch(table, Some((positions, velocities)), velocities.is_some(), 4, &mut |_, _, _, _, _| Ok(()))
     }
 
     /// Dispatches every chunk, into `targets` or, when `None`, into the
     /// context's own output buffers followed by `after` (the readback).
+    /// The outputs hold `stride` floats per sample: 4 (vec4, the only
+    /// choice for `targets`), or 2 or 3 (packed).
     fn dispatch(
         &mut self,
         table: &SegmentTable,
         targets: Option<(&wgpu::Buffer, Option<&wgpu::Buffer>)>,
         with_velocity: bool,
+        stride: usize,
         after: &mut AfterChunk,
     ) -> GpuResult<()> {
+        debug_assert!(matches!(stride, 2..=4) && (stride == 4 || targets.is_none()));
         self.check_health()?;
         if table.samples == 0 {
             return Ok(());
@@ -476,24 +530,32 @@ impl GpuContext {
         let largest_rows = chunks.iter().map(|c| c.segments.len()).max().unwrap_or(0);
         let largest_samples = chunks.iter().map(|c| c.samples.len()).max().unwrap_or(0);
         let scopes = Scopes::push(&self.device);
+        let pipeline = match stride {
+            2 | 3 => self.packed[stride - 2].get_or_insert_with(|| eval_pipeline(&self.device, &self.bind_layout, stride as u32)).clone(),
+            _ => self.pipeline.clone(),
+        };
         let bases = self.bases.get(&self.device, std::mem::size_of_val(table.bases.as_slice()) as u64).clone();
         self.queue.write_buffer(&bases, 0, bytemuck::cast_slice::<GpuBasis, u8>(&table.bases));
-        let segs = self.segments.get(&self.device, (largest_rows * std::mem::size_of::<GpuSegment>()) as u64).clone();
+        let segs = self.segments.each_mut().map(|b| b.get(&self.device, (largest_rows * std::mem::size_of::<GpuSegment>()) as u64).clone());
         // The rows' plans and panels, when the table has any (placeholders otherwise).
         let plan_size = std::mem::size_of::<GpuPlan>();
-        let plans = self.plans.get(&self.device, (if planned { largest_rows } else { 1 } * plan_size) as u64).clone();
+        let plans = self.plans.each_mut().map(|b| b.get(&self.device, (if planned { largest_rows } else { 1 } * plan_size) as u64).clone());
         let panel_ranges: Vec<std::ops::Range<usize>> = chunks.iter().map(|c| if planned { panel_range(&table.plans[c.segments.clone()]) } else { 0..0 }).collect();
         let largest_panels = panel_ranges.iter().map(|r| r.len()).max().unwrap_or(0).max(1);
-        let panels = self.panels.get(&self.device, (largest_panels * 8) as u64).clone();
+        let panels = self.panels.each_mut().map(|b| b.get(&self.device, (largest_panels * 8) as u64).clone());
+        // The submission that last read each upload buffer.
+        let mut uploaded: [Option<wgpu::SubmissionIndex>; 2] = [None, None];
+        let mut last = None;
         let own = targets.is_none();
-        let (pos_own, vel_own) = if own {
-            let bytes = (largest_samples * 16) as u64;
-            (Some(self.positions.get(&self.device, bytes).clone()), with_velocity.then(|| self.velocities.get(&self.device, bytes).clone()))
-        } else {
-            (None, None)
-        };
+        // The context's own outputs: one pair, or two where they are mapped
+        // directly (chunk k + 1 runs into one while chunk k is read out of
+        // the other).
+        let pairs = if self.unified && chunks.len() > 1 { 2 } else { 1 };
+        let bytes = (largest_samples * stride * 4) as u64;
+        let pos_own: Vec<wgpu::Buffer> = if own { self.positions[..pairs].iter_mut().map(|b| b.get(&self.device, bytes).clone()).collect() } else { Vec::new() };
+        let vel_own: Vec<wgpu::Buffer> = if own && with_velocity { self.velocities[..pairs].iter_mut().map(|b| b.get(&self.device, bytes).clone()).collect() } else { Vec::new() };
         // A placeholder for binding 4 when no derivatives are written.
-        let dummy = (!with_velocity).then(|| self.velocities.get(&self.device, 16).clone());
+        let dummy = (!with_velocity).then(|| self.velocities[0].get(&self.device, 16).clone());
         let max_dim = self.options.max_workgroups_per_dimension.unwrap_or(u32::MAX).min(self.device.limits().max_compute_workgroups_per_dimension);
         let (spi, interleave) = self.sample_mapping();
         self.last_kernel = None;
@@ -514,22 +576,29 @@ impl GpuContext {
                     _pad: 0,
                 };
                 self.queue.write_buffer(&self.params, 0, bytemuck::bytes_of(&params));
-                self.queue.write_buffer(&segs, 0, bytemuck::cast_slice(&table.segments[c.segments.clone()]));
+                let slot = ci % 2;
+                let (segs, plans, panels) = (&segs[slot], &plans[slot], &panels[slot]);
                 let panel_range = panel_ranges[ci].clone();
+                let mut plan_rows = std::mem::take(&mut self.plan_rows);
+                plan_rows.clear();
                 if planned {
-                    self.plan_rows.clear();
-                    self.plan_rows.extend(table.plans[c.segments.clone()].iter().map(|p| p.gpu(panel_range.start as u32)));
-                    self.queue.write_buffer(&plans, 0, bytemuck::cast_slice(&self.plan_rows));
-                    if !panel_range.is_empty() {
-                        self.queue.write_buffer(&panels, 0, bytemuck::cast_slice(&table.panels[panel_range.clone()]));
-                    }
+                    plan_rows.extend(table.plans[c.segments.clone()].iter().map(|p| p.gpu(panel_range.start as u32)));
                 }
+                let mut encoder = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("splajn eval") });
+                let parts: [(&[u8], &wgpu::Buffer); 3] = [
+                    (bytemuck::cast_slice(&table.segments[c.segments.clone()]), segs),
+                    (bytemuck::cast_slice(&plan_rows), plans),
+                    (bytemuck::cast_slice(&table.panels[panel_range.clone()]), panels),
+                ];
+                let staged = self.upload(slot, &parts, uploaded[slot].take(), &mut encoder);
+                self.plan_rows = plan_rows;
+                staged?;
                 let plan_bytes = (if planned { c.segments.len() } else { 1 } * plan_size) as u64;
                 let panel_bytes = (panel_range.len().max(1) * 8) as u64;
-                let bytes = (n * 16) as u64;
+                let bytes = (n * stride * 4) as u64;
                 let (offset, pos, vel) = match targets {
                     Some((p, v)) => ((c.samples.start * 16) as u64, p, v.or(dummy.as_ref())),
-                    None => (0, pos_own.as_ref().expect("own"), vel_own.as_ref().or(dummy.as_ref())),
+                    None => (0, &pos_own[ci % pairs], vel_own.get(ci % pairs).or(dummy.as_ref())),
                 };
                 let vel = vel.expect("a velocity binding");
                 let vel_size = if with_velocity { bytes } else { 16 };
@@ -539,15 +608,14 @@ impl GpuContext {
                     layout: &self.bind_layout,
                     entries: &[
                         wgpu::BindGroupEntry { binding: 0, resource: self.params.as_entire_binding() },
-                        wgpu::BindGroupEntry { binding: 1, resource: binding(&segs, 0, (c.segments.len() * std::mem::size_of::<GpuSegment>()) as u64) },
+                        wgpu::BindGroupEntry { binding: 1, resource: binding(segs, 0, (c.segments.len() * std::mem::size_of::<GpuSegment>()) as u64) },
                         wgpu::BindGroupEntry { binding: 2, resource: bases.as_entire_binding() },
                         wgpu::BindGroupEntry { binding: 3, resource: binding(pos, offset, bytes) },
                         wgpu::BindGroupEntry { binding: 4, resource: binding(vel, vel_offset, vel_size) },
-                        wgpu::BindGroupEntry { binding: 5, resource: binding(&plans, 0, plan_bytes) },
-                        wgpu::BindGroupEntry { binding: 6, resource: binding(&panels, 0, panel_bytes) },
+                        wgpu::BindGroupEntry { binding: 5, resource: binding(plans, 0, plan_bytes) },
+                        wgpu::BindGroupEntry { binding: 6, resource: binding(panels, 0, panel_bytes) },
                     ],
                 });
-                let mut encoder = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("splajn eval") });
                 {
                     let timestamp_writes = self.timer.as_ref().filter(|_| timed).map(|t| wgpu::ComputePassTimestampWrites {
                         query_set: &t.queries,
@@ -555,17 +623,21 @@ impl GpuContext {
                         end_of_pass_write_index: Some(2 * ci as u32 + 1),
                     });
                     let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("splajn eval pass"), timestamp_writes });
-                    pass.set_pipeline(&self.pipeline);
+                    pass.set_pipeline(&pipeline);
                     pass.set_bind_group(0, &bind, &[]);
                     pass.dispatch_workgroups(gx, gy, 1);
                 }
                 let index = self.queue.submit([encoder.finish()]);
+                uploaded[slot] = Some(index.clone());
+                last = Some(index.clone());
                 if own {
-                    after(self, c, pos, with_velocity.then_some(vel))?;
-                } else {
-                    self.wait(Some(index))?;
+                    after(self, c, pos, with_velocity.then_some(vel), index)?;
                 }
                 self.check_health()?;
+            }
+            // The caller's buffers are complete when this returns.
+            if !own {
+                self.wait(last)?;
             }
             if timed {
                 self.last_kernel = Some(self.read_timestamps(chunks.len())?);
@@ -616,9 +688,52 @@ impl GpuContext {
     /// Maps `slice` for reading, waiting for submission `after` only
     /// (`None`: for all); an error if the mapping failed or never ran.
     pub(crate) fn map_read(&self, slice: &wgpu::BufferSlice<'_>, after: Option<wgpu::SubmissionIndex>) -> GpuResult<()> {
+        self.map(slice, wgpu::MapMode::Read, after)
+    }
+
+    /// Writes `parts` back to back (each at a multiple of 16 bytes) into
+    /// upload buffer `slot`, mapped and reused across chunks, and records the
+    /// copy of each into its binding in `encoder`: one copy of the bytes on
+    /// the host, into pages touched before (`queue.write_buffer` takes a
+    /// fresh staging allocation per call). `after` is the submission that
+    /// last read that buffer: mapping waits for it alone.
+    fn upload(&mut self, slot: usize, parts: &[(&[u8], &wgpu::Buffer)], after: Option<wgpu::SubmissionIndex>, encoder: &mut wgpu::CommandEncoder) -> GpuResult<()> {
+        let offsets: Vec<u64> = parts
+            .iter()
+            .scan(0u64, |at, (bytes, _)| {
+                let here = *at;
+                *at += (bytes.len() as u64).next_multiple_of(16);
+                Some(here)
+            })
+            .collect();
+        let total = offsets.last().copied().unwrap_or(0) + parts.last().map_or(0, |p| p.0.len() as u64).next_multiple_of(16);
+        if total == 0 {
+            return Ok(());
+        }
+        let buffer = self.uploads[slot].get(&self.device, total).clone();
+        let slice = buffer.slice(..total);
+        self.map(&slice, wgpu::MapMode::Write, after)?;
+        {
+            let mut view = slice.get_mapped_range_mut().map_err(|e| GpuError::Map(e.to_string()))?;
+            for ((bytes, _), &at) in parts.iter().zip(&offsets) {
+                view.slice(at as usize..at as usize + bytes.len()).copy_from_slice(bytes);
+            }
+        }
+        buffer.unmap();
+        for ((bytes, target), &at) in parts.iter().zip(&offsets) {
+            if !bytes.is_empty() {
+                encoder.copy_buffer_to_buffer(&buffer, at, target, 0, bytes.len() as u64);
+            }
+        }
+        Ok(())
+    }
+
+    /// Maps `slice` for `mode`, waiting for submission `after` only
+    /// (`None`: for all); an error if the mapping failed or never ran.
+    fn map(&self, slice: &wgpu::BufferSlice<'_>, mode: wgpu::MapMode, after: Option<wgpu::SubmissionIndex>) -> GpuResult<()> {
         let status: Arc<Mutex<Option<Result<(), wgpu::BufferAsyncError>>>> = Arc::default();
         let s = status.clone();
-        slice.map_async(wgpu::MapMode::Read, move |r| {
+        slice.map_async(mode, move |r| {
             *s.lock().unwrap_or_else(|p| p.into_inner()) = Some(r);
         });
         self.wait(after)?;
@@ -641,8 +756,13 @@ impl GpuContext {
             match out {
                 Out::Vec4(o) => bytemuck::cast_slice_mut::<Vec4, u8>(&mut o[range]).copy_from_slice(&view),
                 Out::Packed(o, stride) => {
-                    let from: &[Vec4] = bytemuck::cast_slice(&view);
-                    crate::cpu::pack(from, *stride, &mut o[range.start * *stride..range.end * *stride]);
+                    let to = &mut o[range.start * *stride..range.end * *stride];
+                    if view.len() == std::mem::size_of_val(to) {
+                        // Packed by the shader.
+                        bytemuck::cast_slice_mut::<f32, u8>(to).copy_from_slice(&view);
+                    } else {
+                        crate::cpu::pack(bytemuck::cast_slice(&view), *stride, to);
+                    }
                 }
             }
         }
@@ -662,8 +782,9 @@ struct Readback {
 }
 
 /// What runs after each chunk's dispatch into the context's own buffers
-/// (the readback): the chunk, its positions and its velocities.
-type AfterChunk<'a> = dyn FnMut(&mut GpuContext, &chunk::Chunk, &wgpu::Buffer, Option<&wgpu::Buffer>) -> GpuResult<()> + 'a;
+/// (the readback): the chunk, its positions and its velocities, and the
+/// submission of its dispatch.
+type AfterChunk<'a> = dyn FnMut(&mut GpuContext, &chunk::Chunk, &wgpu::Buffer, Option<&wgpu::Buffer>, wgpu::SubmissionIndex) -> GpuResult<()> + 'a;
 
 /// The most chunks whose passes are timed with timestamp queries.
 pub const TIMED_CHUNKS: usize = 256;
@@ -703,6 +824,16 @@ fn binding(buffer: &wgpu::Buffer, offset: u64, size: u64) -> wgpu::BindingResour
 
 fn check_len(expected: usize, given: usize) -> GpuResult<()> {
     Ok(crate::cpu::check_len(expected, given)?)
+}
+
+/// The evaluation pipeline writing `stride` floats per sample (4: vec4).
+fn eval_pipeline(device: &wgpu::Device, layout: &wgpu::BindGroupLayout, stride: u32) -> wgpu::ComputePipeline {
+    let (label, source) = match stride {
+        4 => ("splajn eval", shader::eval_source()),
+        s => (if s == 2 { "splajn eval packed 2" } else { "splajn eval packed 3" }, shader::eval_packed_source(s)),
+    };
+    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor { label: Some(label), source: wgpu::ShaderSource::Wgsl(source.into()) });
+    compute_pipeline(device, label, &module, layout)
 }
 
 /// The compute pipeline of `module`'s `main` with one bind group of `layout`.

@@ -3,8 +3,13 @@
 
 /// The shared structs and `T · M · G` functions.
 pub const SHARED: &str = include_str!("../../shaders/shared/segment.wgsl");
-/// The evaluation entry point (vec4 output).
+/// The evaluation entry point.
 pub const EVAL: &str = include_str!("../../shaders/eval.wgsl");
+
+/// The evaluation's outputs as vec4 per sample.
+pub const OUT_VEC4: &str = include_str!("../../shaders/shared/out_vec4.wgsl");
+/// The evaluation's outputs packed, `STRIDE` floats per sample.
+pub const OUT_PACKED: &str = include_str!("../../shaders/shared/out_packed.wgsl");
 
 /// Arc length and its inverse per sample (the arc-length plans).
 pub const ARCLENGTH: &str = include_str!("../../shaders/shared/arclength.wgsl");
@@ -16,10 +21,17 @@ pub const ADAPTIVE: &str = include_str!("../../shaders/adaptive.wgsl");
 /// The fill kernel of the benchmarks' write ceiling.
 pub const FILL: &str = include_str!("../../shaders/fill.wgsl");
 
-/// The full source of the evaluation shader.
+/// The full source of the evaluation shader, writing vec4 per sample.
 #[must_use]
 pub fn eval_source() -> String {
-    format!("{SHARED}\n{MAPPING}\n{ARCLENGTH}\n{EVAL}")
+    format!("{SHARED}\n{MAPPING}\n{ARCLENGTH}\n{OUT_VEC4}\n{EVAL}")
+}
+
+/// The full source of the evaluation shader writing `stride` (2 or 3)
+/// floats per sample.
+#[must_use]
+pub fn eval_packed_source(stride: u32) -> String {
+    format!("{SHARED}\n{MAPPING}\n{ARCLENGTH}\nconst STRIDE: u32 = {stride}u;\n{OUT_PACKED}\n{EVAL}")
 }
 
 /// The full source of the adaptive passes.
@@ -54,6 +66,9 @@ mod tests {
     #[test]
     fn every_shader_parses_and_validates_with_naga() {
         validate(&eval_source()).unwrap_or_else(|e| panic!("eval.wgsl:\n{e}"));
+        for stride in [2, 3] {
+            validate(&eval_packed_source(stride)).unwrap_or_else(|e| panic!("eval.wgsl packed {stride}:\n{e}"));
+        }
         let (module, _) = validate(&adaptive_source()).unwrap_or_else(|e| panic!("adaptive.wgsl:\n{e}"));
         let (size, _) = wgsl_layout(&module, "AdaptParams");
         assert_eq!(size as usize, size_of::<crate::gpu::adaptive::AdaptParams>());
