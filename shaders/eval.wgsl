@@ -2,15 +2,25 @@
 // `samples_per_invocation` samples (positions, and first derivatives when
 // flag bit 0 is set), at each row's t = j / divisor or, with plans (flag
 // bit 1), at the t its plan gives. Prefixed with shared/segment.wgsl,
-// shared/mapping.wgsl, shared/arclength.wgsl and the outputs (bindings 3
-// and 4: shared/out_vec4.wgsl or shared/out_packed.wgsl) at load time.
-// CPU mirror: `src/cpu.rs`.
+// shared/mapping.wgsl, shared/arclength.wgsl, the rows (binding 1:
+// shared/rows_full.wgsl or shared/rows_compact.wgsl) and the outputs
+// (bindings 3 and 4: shared/out_vec4.wgsl or shared/out_packed.wgsl) at
+// load time. CPU mirror: `src/cpu.rs`.
 
 @group(0) @binding(0) var<uniform> params: Params;
-@group(0) @binding(1) var<storage, read> segments: array<Segment>;
 @group(0) @binding(2) var<storage, read> bases: array<Basis>;
 @group(0) @binding(5) var<storage, read> plans: array<Plan>;
 @group(0) @binding(6) var<storage, read> panels: array<vec2<f32>>;
+
+// A row ready to evaluate, held in scalars and vectors rather than a
+// struct with an array, so that nothing is indexed at run time.
+struct Row {
+    c: Coefficients,
+    origin: vec4<f32>,
+    first: u32,
+    count: u32,
+    divisor: u32,
+}
 
 // The t of sample j of a row with plan `p` and divisor `divisor`.
 fn sample_t(c: Coefficients, p: Plan, j: u32, divisor: u32) -> f32 {
@@ -29,7 +39,7 @@ fn find_segment(sample: u32) -> u32 {
     var hi = params.segment_count - 1u;
     while (lo < hi) {
         let mid = (lo + hi + 1u) / 2u;
-        if (segments[mid].first_sample <= sample) {
+        if (row_first(mid) <= sample) {
             lo = mid;
         } else {
             hi = mid - 1u;
@@ -51,13 +61,7 @@ fn main(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) 
     let with_plans = (params.flags & 2u) != 0u;
 
     var s = find_segment(params.sample_base + first);
-    // The current row, held in scalars and vectors rather than a struct
-    // with an array, so that nothing is indexed at run time.
-    var c = coefficients(segments[s], bases[segments[s].basis]);
-    var origin = segments[s].origin;
-    var row_first = segments[s].first_sample;
-    var row_count = segments[s].count;
-    var divisor = segments[s].divisor;
+    var row = load_row(s);
     var plan = Plan(0u, 0.0, 0.0, 0u, 0u);
     if (with_plans) {
         plan = plans[s];
@@ -68,26 +72,22 @@ fn main(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) 
             break;
         }
         let sample = params.sample_base + i;
-        if (sample - row_first >= row_count) {
+        if (sample - row.first >= row.count) {
             // Step to the row that holds this sample (rows may emit none),
             // reading only the sample range of the rows passed over.
             s += 1u;
-            while (sample - segments[s].first_sample >= segments[s].count) {
+            while (sample - row_first(s) >= row_count(s)) {
                 s += 1u;
             }
-            c = coefficients(segments[s], bases[segments[s].basis]);
-            origin = segments[s].origin;
-            row_first = segments[s].first_sample;
-            row_count = segments[s].count;
-            divisor = segments[s].divisor;
+            row = load_row(s);
             if (with_plans) {
                 plan = plans[s];
             }
         }
-        let t = sample_t(c, plan, sample - row_first, divisor);
-        store_position(i, position(c, origin, t));
+        let t = sample_t(row.c, plan, sample - row.first, row.divisor);
+        store_position(i, position(row.c, row.origin, t));
         if (with_velocity) {
-            store_velocity(i, velocity(c, t));
+            store_velocity(i, velocity(row.c, t));
         }
     }
 }

@@ -125,6 +125,52 @@ fn mapped_and_staged_readback_give_the_same_bits() {
     }
 }
 
+/// Rows uploaded compactly (half the bytes where neighbouring rows share
+/// a vector) give the samples of full rows: the same numbers (a result of
+/// exactly zero may change sign, see src/gpu/compact.rs), on every kind
+/// and end, 2-D and 3-D (4-D tables fall back to full rows), far from the
+/// origin too, whole and in small chunks (each chunk's rows start afresh).
+#[test]
+fn compact_and_full_rows_give_the_same_bits() {
+    let mut rng = Rng::new(104);
+    for (dim, scale, center) in [(2, 1.0, 0.0), (3, 100.0, 0.0), (3, 1.0, 1e6), (4, 1.0, 0.0)] {
+        let curves = every_kind(&mut rng, dim, 7, scale, center);
+        let table = SegmentTable::new(&curves, Sampling::uniform(5).unwrap()).unwrap();
+        let full_bytes = std::mem::size_of_val(table.segments.as_slice()) + std::mem::size_of_val(table.bases.as_slice());
+        let mut outputs = Vec::new();
+        for compact_rows in [None, Some(false)] {
+            for small in [false, true] {
+                let options = GpuOptions {
+                    compact_rows,
+                    max_chunk_samples: small.then_some(1000),
+                    max_chunk_segments: small.then_some(37),
+                    ..GpuOptions::default()
+                };
+                let Some(mut ctx) = context(options) else { return };
+                let (p, v) = run(&mut ctx, &table, true);
+                let up = ctx.last_upload_bytes() as usize;
+                let mut packed = vec![f32::NAN; table.samples * 3];
+                ctx.evaluate_packed(&table, 3, &mut packed, None).unwrap();
+                // Numbers, as f32 compares them (-0 == 0); never NaN here.
+                let bits = |v: &[Vec4]| v.iter().flat_map(|x| x.to_array()).inspect(|x| assert!(!x.is_nan())).collect::<Vec<_>>();
+                eprintln!("dim {dim}, compact {compact_rows:?}, small chunks {small}: {up} bytes up, full rows {full_bytes}");
+                if compact_rows == Some(false) || dim == 4 {
+                    // (A row that two chunks share goes up with each.)
+                    assert!(up == full_bytes || small && up > full_bytes, "{up} bytes up against {full_bytes}");
+                } else {
+                    // Kochanek-Bartels' and non-uniform rows need carriers;
+                    // Catmull-Rom hair takes half (src/gpu/compact.rs).
+                    assert!(up < full_bytes, "{up} bytes up against {full_bytes}");
+                }
+                outputs.push((bits(&p), bits(&v.unwrap()), packed));
+            }
+        }
+        for o in &outputs[1..] {
+            assert!(o == &outputs[0], "dim {dim}: compact rows changed the output");
+        }
+    }
+}
+
 #[test]
 fn gpu_and_its_cpu_mirror_agree() {
     let Some(mut ctx) = context(GpuOptions::default()) else { return };

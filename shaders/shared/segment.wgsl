@@ -66,8 +66,13 @@ fn row(g: array<vec4<f32>, 4>, m: vec4<f32>) -> vec4<f32> {
 }
 
 // M · G.
+fn coefficients_of(g: array<vec4<f32>, 4>, m: Basis) -> Coefficients {
+    return Coefficients(row(g, m.rows[0]), row(g, m.rows[1]), row(g, m.rows[2]), row(g, m.rows[3]));
+}
+
+// M · G of a full row.
 fn coefficients(seg: Segment, m: Basis) -> Coefficients {
-    return Coefficients(row(seg.geometry, m.rows[0]), row(seg.geometry, m.rows[1]), row(seg.geometry, m.rows[2]), row(seg.geometry, m.rows[3]));
+    return coefficients_of(seg.geometry, m);
 }
 
 // Sample j of a row lies at t = j / divisor, in integer-exact arithmetic

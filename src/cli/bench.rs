@@ -119,9 +119,23 @@ impl Bench {
                 return Err(Failure(format!("gpu: {e}")));
             }
             self.add(name, "gpu end to end (readback)", n as u64, t);
-            // The rows and bases go up, the vec4 positions come back.
-            let up = std::mem::size_of_val(table.segments.as_slice()) + std::mem::size_of_val(table.bases.as_slice());
-            self.gpu_bytes.push((name.to_string(), up as f64 / n as f64, 16.0));
+            // The rows (compact where they can be) and bases go up, the vec4
+            // positions come back.
+            let up = gpu.last_upload_bytes();
+            self.gpu_bytes.push((format!("{name}, vec4"), up as f64 / n as f64, 16.0));
+            // Packed by the shader, as host formats want them: xyz.
+            let mut packed = vec![0.0f32; n * 3];
+            let t = best(reps, || {
+                if let Err(e) = gpu.evaluate_packed(&table, 3, &mut packed, None) {
+                    err = Some(e);
+                }
+            });
+            if let Some(e) = err {
+                self.gpu = Some(gpu);
+                return Err(Failure(format!("gpu: {e}")));
+            }
+            self.add(name, "gpu end to end (packed xyz readback)", n as u64, t);
+            self.gpu_bytes.push((format!("{name}, packed xyz"), gpu.last_upload_bytes() as f64 / n as f64, 12.0));
             let buffer = gpu.device().create_buffer(&wgpu::BufferDescriptor {
                 label: Some("splajn bench output"),
                 size: (n * 16) as u64,
@@ -317,6 +331,7 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
     }
     for w in [&big, &hair_name] {
         ratio(format!("{w}: gpu end to end / gpu dispatches alone"), b.rate(w, "gpu end to end (readback)"), b.rate(w, "gpu dispatches alone (timestamp queries)"), 0.85);
+        ratio(format!("{w}: gpu end to end, packed xyz / gpu dispatches alone"), b.rate(w, "gpu end to end (packed xyz readback)"), b.rate(w, "gpu dispatches alone (timestamp queries)"), 0.0);
     }
     for &k in sizes {
         let w = format!("solve k={k}");

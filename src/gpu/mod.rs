@@ -9,6 +9,7 @@
 mod adaptive;
 pub mod ceiling;
 pub mod chunk;
+pub mod compact;
 pub mod layout;
 pub mod shader;
 
@@ -100,6 +101,10 @@ pub struct GpuOptions {
     /// host's, `Some(false)` never (tests compare the two paths). Default
     /// value: `None`.
     pub map_outputs: Option<bool>,
+    /// Whether rows go up compactly where they fit ([`compact`]): `None`
+    /// yes, `Some(false)` never (tests compare the two). Default value:
+    /// `None`.
+    pub compact_rows: Option<bool>,
 }
 
 /// Which samples an invocation writes.
@@ -123,6 +128,7 @@ impl GpuOptions {
         order: SampleOrder::Auto,
         timeout: Duration::from_secs(60),
         map_outputs: None,
+        compact_rows: None,
     };
 }
 
@@ -171,9 +177,14 @@ pub struct GpuContext {
     queue: wgpu::Queue,
     info: wgpu::AdapterInfo,
     options: GpuOptions,
-    pipeline: wgpu::ComputePipeline,
-    /// The pipelines writing 2 and 3 floats per sample, built on first use.
-    packed: [Option<wgpu::ComputePipeline>; 2],
+    /// The evaluation pipelines by rows (full, compact) and floats per
+    /// sample (2, 3, 4); the vec4 ones built with the context, the packed
+    /// ones on first use.
+    pipelines: [[Option<wgpu::ComputePipeline>; 3]; 2],
+    /// The chunk's rows in compact form, before they go up.
+    compact_rows: Vec<compact::CompactRow>,
+    /// Bytes uploaded by the last evaluation (rows, plans, panels, bases).
+    last_upload: u64,
     bind_layout: wgpu::BindGroupLayout,
     errors: Arc<ErrorSink>,
     params: wgpu::Buffer,
@@ -312,7 +323,7 @@ impl GpuContext {
                 storage(6, true),
             ],
         });
-        let pipeline = eval_pipeline(&device, &bind_layout, 4);
+        let pipelines = [false, true].map(|compact| [None, None, Some(eval_pipeline(&device, &bind_layout, compact, 4))]);
         let params = uniform_buffer(&device, "splajn params", std::mem::size_of::<Params>());
         use wgpu::BufferUsages as U;
         let unified = options.map_outputs != Some(false) && unified_memory(&info, device.features());
@@ -338,8 +349,9 @@ impl GpuContext {
             queue,
             info,
             options,
-            pipeline,
-            packed: [None, None],
+            pipelines,
+            compact_rows: Vec::new(),
+            last_upload: 0,
             bind_layout,
             errors,
             params,
@@ -382,6 +394,13 @@ impl GpuContext {
     #[must_use]
     pub fn last_kernel_seconds(&self) -> Option<f64> {
         self.last_kernel
+    }
+
+    /// Bytes the last evaluation uploaded (rows, plans, panels and bases):
+    /// 96 per segment as full rows, about half that as compact rows.
+    #[must_use]
+    pub fn last_upload_bytes(&self) -> u64 {
+        self.last_upload
     }
 
     /// The device's limits.
@@ -530,13 +549,15 @@ impl GpuContext {
         let largest_rows = chunks.iter().map(|c| c.segments.len()).max().unwrap_or(0);
         let largest_samples = chunks.iter().map(|c| c.samples.len()).max().unwrap_or(0);
         let scopes = Scopes::push(&self.device);
-        let pipeline = match stride {
-            2 | 3 => self.packed[stride - 2].get_or_insert_with(|| eval_pipeline(&self.device, &self.bind_layout, stride as u32)).clone(),
-            _ => self.pipeline.clone(),
-        };
+        // Compact rows where the table can have them (plans are per row).
+        let compact = !planned && self.options.compact_rows != Some(false);
+        let mut compact_rows = std::mem::take(&mut self.compact_rows);
+        self.last_upload = std::mem::size_of_val(table.bases.as_slice()) as u64;
         let bases = self.bases.get(&self.device, std::mem::size_of_val(table.bases.as_slice()) as u64).clone();
         self.queue.write_buffer(&bases, 0, bytemuck::cast_slice::<GpuBasis, u8>(&table.bases));
-        let segs = self.segments.each_mut().map(|b| b.get(&self.device, (largest_rows * std::mem::size_of::<GpuSegment>()) as u64).clone());
+        // Room for the full rows, or as much as their compact form can take.
+        let row_room = (largest_rows * std::mem::size_of::<GpuSegment>()).max(compact::max_rows(largest_rows) * std::mem::size_of::<compact::CompactRow>());
+        let segs = self.segments.each_mut().map(|b| b.get(&self.device, row_room as u64).clone());
         // The rows' plans and panels, when the table has any (placeholders otherwise).
         let plan_size = std::mem::size_of::<GpuPlan>();
         let plans = self.plans.each_mut().map(|b| b.get(&self.device, (if planned { largest_rows } else { 1 } * plan_size) as u64).clone());
@@ -562,11 +583,15 @@ impl GpuContext {
         let timed = self.timer.is_some() && chunks.len() <= TIMED_CHUNKS;
         let result = (|| {
             for (ci, c) in chunks.iter().enumerate() {
+                let rows = &table.segments[c.segments.clone()];
+                let compacted = compact && compact::encode(rows, &mut compact_rows);
+                let (row_bytes, bound_rows): (&[u8], usize) = if compacted { (bytemuck::cast_slice(&compact_rows), compact_rows.len()) } else { (bytemuck::cast_slice(rows), rows.len()) };
+                let pipeline = self.pipeline(compacted, stride);
                 let n = c.samples.len();
                 let invocations = n.div_ceil(spi as usize) as u32;
                 let (gx, gy) = chunk::grid(invocations, max_dim);
                 let params = Params {
-                    segment_count: c.segments.len() as u32,
+                    segment_count: bound_rows as u32,
                     sample_base: c.samples.start as u32,
                     sample_count: n as u32,
                     samples_per_invocation: spi,
@@ -586,10 +611,11 @@ impl GpuContext {
                 }
                 let mut encoder = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("splajn eval") });
                 let parts: [(&[u8], &wgpu::Buffer); 3] = [
-                    (bytemuck::cast_slice(&table.segments[c.segments.clone()]), segs),
+                    (row_bytes, segs),
                     (bytemuck::cast_slice(&plan_rows), plans),
                     (bytemuck::cast_slice(&table.panels[panel_range.clone()]), panels),
                 ];
+                self.last_upload += parts.iter().map(|p| p.0.len() as u64).sum::<u64>();
                 let staged = self.upload(slot, &parts, uploaded[slot].take(), &mut encoder);
                 self.plan_rows = plan_rows;
                 staged?;
@@ -608,7 +634,7 @@ impl GpuContext {
                     layout: &self.bind_layout,
                     entries: &[
                         wgpu::BindGroupEntry { binding: 0, resource: self.params.as_entire_binding() },
-                        wgpu::BindGroupEntry { binding: 1, resource: binding(segs, 0, (c.segments.len() * std::mem::size_of::<GpuSegment>()) as u64) },
+                        wgpu::BindGroupEntry { binding: 1, resource: binding(segs, 0, row_bytes.len() as u64) },
                         wgpu::BindGroupEntry { binding: 2, resource: bases.as_entire_binding() },
                         wgpu::BindGroupEntry { binding: 3, resource: binding(pos, offset, bytes) },
                         wgpu::BindGroupEntry { binding: 4, resource: binding(vel, vel_offset, vel_size) },
@@ -644,8 +670,16 @@ impl GpuContext {
             }
             Ok(())
         })();
+        self.compact_rows = compact_rows;
         let popped = scopes.pop();
         result.and(popped)
+    }
+
+    /// The evaluation pipeline for full or `compact` rows and `stride`
+    /// floats per sample, built on first use.
+    fn pipeline(&mut self, compact: bool, stride: usize) -> wgpu::ComputePipeline {
+        let (device, layout) = (&self.device, &self.bind_layout);
+        self.pipelines[usize::from(compact)][stride - 2].get_or_insert_with(|| eval_pipeline(device, layout, compact, stride as u32)).clone()
     }
 
     /// Sums the end-minus-start timestamps of `chunks` passes, in seconds.
@@ -826,14 +860,12 @@ fn check_len(expected: usize, given: usize) -> GpuResult<()> {
     Ok(crate::cpu::check_len(expected, given)?)
 }
 
-/// The evaluation pipeline writing `stride` floats per sample (4: vec4).
-fn eval_pipeline(device: &wgpu::Device, layout: &wgpu::BindGroupLayout, stride: u32) -> wgpu::ComputePipeline {
-    let (label, source) = match stride {
-        4 => ("splajn eval", shader::eval_source()),
-        s => (if s == 2 { "splajn eval packed 2" } else { "splajn eval packed 3" }, shader::eval_packed_source(s)),
-    };
-    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor { label: Some(label), source: wgpu::ShaderSource::Wgsl(source.into()) });
-    compute_pipeline(device, label, &module, layout)
+/// The evaluation pipeline reading full or `compact` rows and writing
+/// `stride` floats per sample (4: vec4).
+fn eval_pipeline(device: &wgpu::Device, layout: &wgpu::BindGroupLayout, compact: bool, stride: u32) -> wgpu::ComputePipeline {
+    let label = format!("splajn eval ({} rows, {stride} floats per sample)", if compact { "compact" } else { "full" });
+    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor { label: Some(&label), source: wgpu::ShaderSource::Wgsl(shader::eval_variant(compact, stride).into()) });
+    compute_pipeline(device, &label, &module, layout)
 }
 
 /// The compute pipeline of `module`'s `main` with one bind group of `layout`.

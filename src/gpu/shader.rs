@@ -6,6 +6,11 @@ pub const SHARED: &str = include_str!("../../shaders/shared/segment.wgsl");
 /// The evaluation entry point.
 pub const EVAL: &str = include_str!("../../shaders/eval.wgsl");
 
+/// The evaluation's rows as the segment table holds them.
+pub const ROWS_FULL: &str = include_str!("../../shaders/shared/rows_full.wgsl");
+/// The evaluation's rows uploaded compactly (`crate::gpu::compact`).
+pub const ROWS_COMPACT: &str = include_str!("../../shaders/shared/rows_compact.wgsl");
+
 /// The evaluation's outputs as vec4 per sample.
 pub const OUT_VEC4: &str = include_str!("../../shaders/shared/out_vec4.wgsl");
 /// The evaluation's outputs packed, `STRIDE` floats per sample.
@@ -21,17 +26,20 @@ pub const ADAPTIVE: &str = include_str!("../../shaders/adaptive.wgsl");
 /// The fill kernel of the benchmarks' write ceiling.
 pub const FILL: &str = include_str!("../../shaders/fill.wgsl");
 
-/// The full source of the evaluation shader, writing vec4 per sample.
+/// The full source of the evaluation shader, reading full rows and
+/// writing vec4 per sample.
 #[must_use]
 pub fn eval_source() -> String {
-    format!("{SHARED}\n{MAPPING}\n{ARCLENGTH}\n{OUT_VEC4}\n{EVAL}")
+    eval_variant(false, 4)
 }
 
-/// The full source of the evaluation shader writing `stride` (2 or 3)
-/// floats per sample.
+/// The full source of the evaluation shader reading full or `compact`
+/// rows and writing `stride` floats per sample (4: vec4; 2 or 3: packed).
 #[must_use]
-pub fn eval_packed_source(stride: u32) -> String {
-    format!("{SHARED}\n{MAPPING}\n{ARCLENGTH}\nconst STRIDE: u32 = {stride}u;\n{OUT_PACKED}\n{EVAL}")
+pub fn eval_variant(compact: bool, stride: u32) -> String {
+    let rows = if compact { ROWS_COMPACT } else { ROWS_FULL };
+    let out = if stride == 4 { OUT_VEC4.to_string() } else { format!("const STRIDE: u32 = {stride}u;\n{OUT_PACKED}") };
+    format!("{SHARED}\n{MAPPING}\n{ARCLENGTH}\n{rows}\n{out}\n{EVAL}")
 }
 
 /// The full source of the adaptive passes.
@@ -66,8 +74,24 @@ mod tests {
     #[test]
     fn every_shader_parses_and_validates_with_naga() {
         validate(&eval_source()).unwrap_or_else(|e| panic!("eval.wgsl:\n{e}"));
-        for stride in [2, 3] {
-            validate(&eval_packed_source(stride)).unwrap_or_else(|e| panic!("eval.wgsl packed {stride}:\n{e}"));
+        for compact in [false, true] {
+            for stride in [2, 3, 4] {
+                let (module, _) = validate(&eval_variant(compact, stride)).unwrap_or_else(|e| panic!("eval.wgsl, compact {compact}, stride {stride}:\n{e}"));
+                if compact {
+                    let (size, members) = wgsl_layout(&module, "CompactRow");
+                    use crate::gpu::compact::CompactRow;
+                    assert_eq!(size as usize, size_of::<CompactRow>());
+                    let rust = [
+                        ("origin", offset_of!(CompactRow, origin)),
+                        ("first_sample", offset_of!(CompactRow, first_sample)),
+                        ("a", offset_of!(CompactRow, a)),
+                        ("count", offset_of!(CompactRow, count)),
+                        ("b", offset_of!(CompactRow, b)),
+                        ("basis", offset_of!(CompactRow, basis)),
+                    ];
+                    assert_eq!(members, rust.map(|(n, o)| (n.to_string(), o as u32)).to_vec());
+                }
+            }
         }
         let (module, _) = validate(&adaptive_source()).unwrap_or_else(|e| panic!("adaptive.wgsl:\n{e}"));
         let (size, _) = wgsl_layout(&module, "AdaptParams");
