@@ -98,14 +98,17 @@ fn mapped_and_staged_readback_give_the_same_bits() {
             let Some(mut ctx) = context(GpuOptions { map_outputs, max_chunk_samples, max_chunk_segments: max_chunk_samples.map(|_| 37), ..GpuOptions::default() }) else { return };
             if map_outputs == Some(false) {
                 assert!(!ctx.unified());
+            } else if ctx.adapter_info().device_type == wgpu::DeviceType::Cpu {
+                // Lavapipe has MAPPABLE_PRIMARY_BUFFERS: the mapped path runs.
+                assert!(ctx.unified(), "a CPU adapter should map its outputs");
             }
             let mut got = Vec::new();
             for table in [&uniform, &planned] {
                 let (p, v) = run(&mut ctx, table, true);
                 let v = v.unwrap();
                 let bits = |v: &[Vec4]| v.iter().flat_map(|x| x.to_array().map(f32::to_bits)).collect::<Vec<_>>();
-                // Packed by the shader (2 and 3) or while copying (4): the
-                // vec4 samples' first components, bit for bit.
+                // Packed by the shader (2 and 3), or vec4 copied as they are
+                // (4): the vec4 samples' first components, bit for bit.
                 for stride in [2, 3, 4] {
                     let mut packed = vec![f32::NAN; table.samples * stride];
                     let mut packed_v = vec![f32::NAN; table.samples * stride];

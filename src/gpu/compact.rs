@@ -17,8 +17,9 @@
 //! a zero's sign may differ: a coordinate difference of exactly zero is
 //! rebuilt as `−0` or `+0`, and so is the padding below four dimensions,
 //! which changes nothing but the sign of a result that is exactly zero.
-//! A table whose rows do not fit the form (4-D points, plans, a divisor
-//! other than the count or the count less one) goes up as full rows.
+//! Each chunk is encoded as it goes up; a chunk with a row that does not
+//! fit the form (4-D points, a divisor other than the count or the count
+//! less one) goes up as full rows, and so does a table with plans.
 
 use bytemuck::{Pod, Zeroable};
 
@@ -118,7 +119,10 @@ mod tests {
         GpuSegment { geometry, origin: v(r.origin), basis: r.basis, first_sample: r.first_sample, count, divisor }
     }
 
+    /// Encodes and rebuilds every row of `table`, whose rows all emit
+    /// samples (so that the rows of no samples are the carriers).
     fn round_trip(table: &SegmentTable) -> usize {
+        assert!(table.segments.iter().all(|r| r.count > 0));
         let mut out = Vec::new();
         assert!(encode(&table.segments, &mut out));
         let real: Vec<usize> = (0..out.len()).filter(|&s| out[s].count != 0).collect();
@@ -176,5 +180,16 @@ mod tests {
         let mut rows = table.segments.clone();
         rows[3].origin[3] = 2.0;
         assert!(!encode(&rows, &mut out));
+        // A count that needs bit 31, which marks the divisor.
+        let mut rows = table.segments.clone();
+        (rows[1].count, rows[1].divisor) = (LAST_ROW | 4, LAST_ROW | 4);
+        assert!(!encode(&rows, &mut out));
+        // A divisor one less than the count in the middle of a curve is
+        // kept as such.
+        let mut rows = table.segments.clone();
+        rows[1].divisor -= 1;
+        assert!(encode(&rows, &mut out));
+        let t = SegmentTable { segments: rows, ..table.clone() };
+        round_trip(&t);
     }
 }

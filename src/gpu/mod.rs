@@ -97,13 +97,13 @@ pub struct GpuOptions {
     /// How long to wait for one chunk. Default value: 60 s.
     pub timeout: Duration,
     /// Whether the host maps the outputs directly, with no staging copy
-    /// ([`GpuContext::unified`]): `None` where the adapter's memory is the
-    /// host's, `Some(false)` never (tests compare the two paths). Default
-    /// value: `None`.
+    /// ([`GpuContext::unified`]): `None` (or `Some(true)`) where the
+    /// adapter's memory is the host's, `Some(false)` never (tests compare
+    /// the two paths). Default value: `None`.
     pub map_outputs: Option<bool>,
     /// Whether rows go up compactly where they fit ([`compact`]): `None`
-    /// yes, `Some(false)` never (tests compare the two). Default value:
-    /// `None`.
+    /// (or `Some(true)`) chunk by chunk where the rows fit, `Some(false)`
+    /// never (tests compare the two). Default value: `None`.
     pub compact_rows: Option<bool>,
 }
 
@@ -415,8 +415,9 @@ impl GpuContext {
         let l = self.device.limits();
         let binding = l.max_storage_buffer_binding_size.min(l.max_buffer_size) as usize;
         let samples = (binding / std::mem::size_of::<Vec4>()).min(u32::MAX as usize);
-        let panels = if planned { crate::arclength::MAX_PANEL_BOUNDARIES * 8 } else { 0 };
-        let rows = binding / (std::mem::size_of::<GpuSegment>() + panels);
+        // A planned row brings its plan and its panels into the upload too.
+        let per_plan = if planned { std::mem::size_of::<GpuPlan>() + crate::arclength::MAX_PANEL_BOUNDARIES * 8 } else { 0 };
+        let rows = binding / (std::mem::size_of::<GpuSegment>() + per_plan);
         (
             self.options.max_chunk_samples.map_or(samples, |m| m.min(samples)),
             self.options.max_chunk_segments.map_or(rows, |m| m.min(rows)),
@@ -457,9 +458,10 @@ impl GpuContext {
         self.evaluate_into(table, Out::Packed(positions, stride), velocities.map(|v| Out::Packed(v, stride)))
     }
 
-    /// Dispatches every chunk and reads it back, double-buffered: chunk
-    /// `k` is copied to a staging buffer and runs while chunk `k − 1` is
-    /// mapped and copied out of the other one.
+    /// Dispatches every chunk and reads it back, double-buffered: while
+    /// chunk `k` runs, chunk `k − 1` is mapped and copied out of the other
+    /// staging buffer, or of the other pair of outputs where the host maps
+    /// them ([`GpuContext::unified`]).
     fn evaluate_into(&mut self, table: &SegmentTable, mut positions: Out, mut velocities: Option<Out>) -> GpuResult<()> {
         let with_velocity = velocities.is_some();
         // Packed outputs come packed from the shader.
@@ -586,7 +588,7 @@ impl GpuContext {
                 let rows = &table.segments[c.segments.clone()];
                 let compacted = compact && compact::encode(rows, &mut compact_rows);
                 let (row_bytes, bound_rows): (&[u8], usize) = if compacted { (bytemuck::cast_slice(&compact_rows), compact_rows.len()) } else { (bytemuck::cast_slice(rows), rows.len()) };
-                let pipeline = self.pipeline(compacted, stride);
+                let pipeline = self.pipeline(compacted, stride)?;
                 let n = c.samples.len();
                 let invocations = n.div_ceil(spi as usize) as u32;
                 let (gx, gy) = chunk::grid(invocations, max_dim);
@@ -676,10 +678,16 @@ impl GpuContext {
     }
 
     /// The evaluation pipeline for full or `compact` rows and `stride`
-    /// floats per sample, built on first use.
-    fn pipeline(&mut self, compact: bool, stride: usize) -> wgpu::ComputePipeline {
-        let (device, layout) = (&self.device, &self.bind_layout);
-        self.pipelines[usize::from(compact)][stride - 2].get_or_insert_with(|| eval_pipeline(device, layout, compact, stride as u32)).clone()
+    /// floats per sample, built on first use (and kept only if it built).
+    fn pipeline(&mut self, compact: bool, stride: usize) -> GpuResult<wgpu::ComputePipeline> {
+        let slot = &mut self.pipelines[usize::from(compact)][stride - 2];
+        if let Some(p) = slot {
+            return Ok(p.clone());
+        }
+        let scopes = Scopes::push(&self.device);
+        let built = eval_pipeline(&self.device, &self.bind_layout, compact, stride as u32);
+        scopes.pop()?;
+        Ok(slot.insert(built).clone())
     }
 
     /// Sums the end-minus-start timestamps of `chunks` passes, in seconds.
@@ -748,12 +756,12 @@ impl GpuContext {
         let slice = buffer.slice(..total);
         self.map(&slice, wgpu::MapMode::Write, after)?;
         {
+            let _unmap = Unmap(&buffer);
             let mut view = slice.get_mapped_range_mut().map_err(|e| GpuError::Map(e.to_string()))?;
             for ((bytes, _), &at) in parts.iter().zip(&offsets) {
                 view.slice(at as usize..at as usize + bytes.len()).copy_from_slice(bytes);
             }
         }
-        buffer.unmap();
         for ((bytes, target), &at) in parts.iter().zip(&offsets) {
             if !bytes.is_empty() {
                 encoder.copy_buffer_to_buffer(&buffer, at, target, 0, bytes.len() as u64);
@@ -764,19 +772,36 @@ impl GpuContext {
 
     /// Maps `slice` for `mode`, waiting for submission `after` only
     /// (`None`: for all); an error if the mapping failed or never ran.
+    /// A buffer no submission uses maps at the first poll, so `None`
+    /// polls once before it waits for all. On an error the buffer is
+    /// unmapped, so that the next call can map it again.
     fn map(&self, slice: &wgpu::BufferSlice<'_>, mode: wgpu::MapMode, after: Option<wgpu::SubmissionIndex>) -> GpuResult<()> {
         let status: Arc<Mutex<Option<Result<(), wgpu::BufferAsyncError>>>> = Arc::default();
         let s = status.clone();
         slice.map_async(mode, move |r| {
             *s.lock().unwrap_or_else(|p| p.into_inner()) = Some(r);
         });
-        self.wait(after)?;
-        let result = status.lock().unwrap_or_else(|p| p.into_inner()).take();
-        match result {
-            Some(Ok(())) => Ok(()),
-            Some(Err(e)) => Err(GpuError::Map(e.to_string())),
-            None => Err(GpuError::Map("the map callback never ran".into())),
+        let take = || status.lock().unwrap_or_else(|p| p.into_inner()).take();
+        let mapped = (|| {
+            let mut result = None;
+            if after.is_none() {
+                self.device.poll(wgpu::PollType::Poll).map_err(|e| GpuError::DeviceLost(e.to_string()))?;
+                result = take();
+            }
+            if result.is_none() {
+                self.wait(after)?;
+                result = take();
+            }
+            match result {
+                Some(Ok(())) => Ok(()),
+                Some(Err(e)) => Err(GpuError::Map(e.to_string())),
+                None => Err(GpuError::Map("the map callback never ran".into())),
+            }
+        })();
+        if mapped.is_err() {
+            slice.buffer().unmap();
         }
+        mapped
     }
 
     /// Maps `staging`, copies `bytes` of it into samples `range` of `out`,
@@ -785,33 +810,35 @@ impl GpuContext {
     fn read_back(&self, staging: &wgpu::Buffer, bytes: u64, out: &mut Out, range: std::ops::Range<usize>, after: Option<wgpu::SubmissionIndex>) -> GpuResult<()> {
         let slice = staging.slice(..bytes);
         self.map_read(&slice, after)?;
-        {
-            let view = slice.get_mapped_range().map_err(|e| GpuError::Map(e.to_string()))?;
-            match out {
-                Out::Vec4(o) => bytemuck::cast_slice_mut::<Vec4, u8>(&mut o[range]).copy_from_slice(&view),
-                Out::Packed(o, stride) => {
-                    let to = &mut o[range.start * *stride..range.end * *stride];
-                    if view.len() == std::mem::size_of_val(to) {
-                        // Packed by the shader.
-                        bytemuck::cast_slice_mut::<f32, u8>(to).copy_from_slice(&view);
-                    } else {
-                        crate::cpu::pack(bytemuck::cast_slice(&view), *stride, to);
-                    }
-                }
-            }
+        let _unmap = Unmap(staging);
+        let view = slice.get_mapped_range().map_err(|e| GpuError::Map(e.to_string()))?;
+        // Vec4, or packed by the shader as `out` wants it (stride 4: vec4).
+        match out {
+            Out::Vec4(o) => bytemuck::cast_slice_mut::<Vec4, u8>(&mut o[range]).copy_from_slice(&view),
+            Out::Packed(o, stride) => bytemuck::cast_slice_mut::<f32, u8>(&mut o[range.start * *stride..range.end * *stride]).copy_from_slice(&view),
         }
-        staging.unmap();
         Ok(())
     }
 }
 
-/// A chunk copied into staging buffers, waiting to be read back.
+/// Unmaps a mapped buffer when dropped (after its mapped views): on every
+/// way out, so that an error leaves nothing mapped.
+struct Unmap<'a>(&'a wgpu::Buffer);
+
+impl Drop for Unmap<'_> {
+    fn drop(&mut self) {
+        self.0.unmap();
+    }
+}
+
+/// A chunk waiting to be read back: in staging buffers, or in the
+/// outputs themselves where the host maps them.
 struct Readback {
     positions: wgpu::Buffer,
     velocities: Option<wgpu::Buffer>,
     bytes: u64,
     range: std::ops::Range<usize>,
-    /// The submission of the copy.
+    /// The submission that wrote them (the copy, or the dispatch).
     index: wgpu::SubmissionIndex,
 }
 
