@@ -536,7 +536,9 @@ mod end_to_end {
                 b.add(name, &format!("command -> .{ext} (--backend {backend})"), samples, t);
                 b.peaks.push((format!("{name} -> .{ext} (--backend {backend})"), peak));
             }
-            for ext in ["bin", "hair"] {
+            // The .csv ceiling says how many rows per second this disk can
+            // take at all (the 8 M rows/s target is absolute).
+            for ext in ["bin", "hair", "csv"] {
                 let bytes = std::fs::metadata(dir.join(format!("out-cpu.{ext}")))?.len() as usize;
                 let t = (0..b.reps.min(3)).map(|_| io_ceiling(&input, &dir.join("ceiling.out"), bytes)).collect::<Result<Vec<_>, _>>()?;
                 b.add(name, &format!("I/O ceiling for .{ext} (read input, write {bytes} bytes)"), samples, t.into_iter().fold(f64::INFINITY, f64::min));
@@ -561,6 +563,8 @@ mod end_to_end {
                 // "auto at most 1.15× the time of cpu", as a rate: at least 1/1.15.
                 (format!("{c}: --backend auto / --backend cpu (.bin)"), b.rate(c, "command -> .bin (--backend auto)"), b.rate(c, "command -> .bin (--backend cpu)"), 1.0 / 1.15),
                 (format!("{c}: command -> .csv rows per second / 8 M"), b.rate(c, "command -> .csv (--backend cpu)"), Some(8e6), 1.0),
+                (format!("{c}: command -> .csv / I/O ceiling"), b.rate(c, "command -> .csv (--backend cpu)"), b.rate(c, &self.ceiling(b, "csv")), 0.0),
+                (format!("{c}: I/O ceiling for .csv, rows per second / 8 M"), b.rate(c, &self.ceiling(b, "csv")), Some(8e6), 0.0),
             ]
         }
 
