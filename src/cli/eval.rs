@@ -316,8 +316,8 @@ pub fn evaluate(table: &SegmentTable, backend: Backend, derivatives: bool, quiet
     Ok((pos, vel))
 }
 
-fn is_hair(path: &Path, bytes: &[u8]) -> bool {
-    path.extension().is_some_and(|e| e.eq_ignore_ascii_case("hair")) || bytes.starts_with(b"HAIR")
+fn is_hair_name(path: &Path) -> bool {
+    path.extension().is_some_and(|e| e.eq_ignore_ascii_case("hair"))
 }
 
 /// A read input: the curves as a batch source, in flat arrays where the
@@ -332,9 +332,24 @@ pub enum Input {
 /// Reads `path`, naming the file in every error.
 pub fn read(path: &Path, a: &EvalArgs) -> Result<Input, Failure> {
     let file = path.display();
-    let bytes = std::fs::read(path).map_err(|e| Failure(format!("{file}: cannot read: {e}")))?;
-    if is_hair(path, &bytes) {
-        let hair = HairFile::parse(&bytes).map_err(|e| Failure(format!("{file}: {e}")))?;
+    let cannot = |e: std::io::Error| Failure(format!("{file}: cannot read: {e}"));
+    // A .hair file (by name, or by its magic) is read straight into its
+    // arrays; anything else whole, as JSON.
+    let mut hair = None;
+    let mut bytes = Vec::new();
+    let regular = std::fs::metadata(path).map_err(cannot)?.is_file();
+    if is_hair_name(path) && regular {
+        let mut f = std::fs::File::open(path).map_err(cannot)?;
+        let len = f.metadata().map_err(cannot)?.len();
+        hair = Some(HairFile::read(&mut f, len));
+    } else {
+        bytes = std::fs::read(path).map_err(cannot)?;
+        if bytes.starts_with(b"HAIR") || is_hair_name(path) {
+            hair = Some(HairFile::parse(&bytes));
+        }
+    }
+    if let Some(hair) = hair {
+        let hair = hair.map_err(|e| Failure(format!("{file}: {e}")))?;
         let template = hair_template(a)?;
         let spec = template.spec(0).map_err(|e| Failure(format!("{file}: strand {e}")))?;
         Ok(Input::Hair { file: hair, spec, template })

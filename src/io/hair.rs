@@ -108,26 +108,78 @@ pub enum HairError {
         /// Bytes it needs.
         bytes: u64,
     },
+    /// Reading the file failed (or it ended before the length it was
+    /// said to have: it changed while it was read).
+    #[error("reading the {what}: {reason}")]
+    Read {
+        /// The part being read.
+        what: &'static str,
+        /// Why.
+        reason: String,
+    },
 }
 
-struct Reader<'a> {
+/// Where a HAIR file's bytes come from, `len` of them in all, in order:
+/// a slice, or a reader that fills the arrays in place.
+trait Source {
+    /// The file's length.
+    fn len(&self) -> usize;
+    /// Bytes read so far.
+    fn at(&self) -> usize;
+    /// The next `dst.len()` bytes, into `dst`; the caller has checked
+    /// that they are within `len`.
+    fn fill(&mut self, what: &'static str, dst: &mut [u8]) -> Result<(), HairError>;
+
+    /// The next `n` bytes (the header, the segments array), or a
+    /// `Truncated` error naming `what` if the file ends first.
+    fn take(&mut self, what: &'static str, n: usize) -> Result<Vec<u8>, HairError> {
+        let (at, len) = (self.at(), self.len());
+        if at.checked_add(n).is_none_or(|end| end > len) {
+            return Err(HairError::Truncated { what, offset: at, needed: n, len });
+        }
+        let mut v = reserved(what, n)?;
+        v.resize(n, 0);
+        self.fill(what, &mut v)?;
+        Ok(v)
+    }
+}
+
+struct Slice<'a> {
     bytes: &'a [u8],
     at: usize,
 }
 
-impl<'a> Reader<'a> {
-    fn take(&mut self, what: &'static str, n: usize) -> Result<&'a [u8], HairError> {
-        let len = self.bytes.len();
-        let end = self.at.checked_add(n).filter(|e| *e <= len).ok_or(HairError::Truncated { what, offset: self.at, needed: n, len })?;
-        let s = &self.bytes[self.at..end];
-        self.at = end;
-        Ok(s)
+impl Source for Slice<'_> {
+    fn len(&self) -> usize {
+        self.bytes.len()
     }
-    fn f32s(&mut self, what: &'static str, n: usize) -> Result<Vec<f32>, HairError> {
-        let raw = self.take(what, n.saturating_mul(4))?;
-        let mut v = reserved(what, raw.len() / 4)?;
-        v.extend(raw.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])));
-        Ok(v)
+    fn at(&self) -> usize {
+        self.at
+    }
+    fn fill(&mut self, _: &'static str, dst: &mut [u8]) -> Result<(), HairError> {
+        dst.copy_from_slice(&self.bytes[self.at..self.at + dst.len()]);
+        self.at += dst.len();
+        Ok(())
+    }
+}
+
+struct Stream<'r, R> {
+    reader: &'r mut R,
+    len: usize,
+    at: usize,
+}
+
+impl<R: io::Read> Source for Stream<'_, R> {
+    fn len(&self) -> usize {
+        self.len
+    }
+    fn at(&self) -> usize {
+        self.at
+    }
+    fn fill(&mut self, what: &'static str, dst: &mut [u8]) -> Result<(), HairError> {
+        self.reader.read_exact(dst).map_err(|e| HairError::Read { what, reason: e.to_string() })?;
+        self.at += dst.len();
+        Ok(())
     }
 }
 
@@ -152,17 +204,36 @@ fn f32_at(b: &[u8], at: usize) -> f32 {
     f32::from_bits(u32_at(b, at))
 }
 
-fn triples(what: &'static str, v: Vec<f32>) -> Result<Vec<[f32; 3]>, HairError> {
-    let mut out = reserved(what, v.len() / 3)?;
-    out.extend(v.chunks_exact(3).map(|c| [c[0], c[1], c[2]]));
-    Ok(out)
+/// `n` items of little-endian f32s (`f32` or `[f32; 3]`) from `src`,
+/// copied straight into the array's memory: zeroed pages from the
+/// allocator (no pass to clear them), one copy of the bytes.
+fn array<T: bytemuck::Pod>(src: &mut impl Source, what: &'static str, n: usize) -> Result<Vec<T>, HairError> {
+    let mut v: Vec<T> = bytemuck::allocation::try_zeroed_vec(n).map_err(|()| HairError::OutOfMemory { what, bytes: (n as u64).saturating_mul(std::mem::size_of::<T>() as u64) })?;
+    src.fill(what, bytemuck::cast_slice_mut(&mut v))?;
+    #[cfg(target_endian = "big")]
+    for x in bytemuck::cast_slice_mut::<T, u32>(&mut v) {
+        *x = u32::from_le(*x);
+    }
+    Ok(v)
 }
 
 impl HairFile {
     /// Parses a HAIR file, checking sizes and that every coordinate is finite.
     pub fn parse(bytes: &[u8]) -> Result<Self, HairError> {
-        let mut r = Reader { bytes, at: 0 };
-        let h = r.take("header", HEADER)?;
+        Self::decode(&mut Slice { bytes, at: 0 })
+    }
+
+    /// [`HairFile::parse`] of the `len` bytes that `reader` gives, read
+    /// straight into the arrays: no copy of the whole file is held, so a
+    /// large file costs its arrays' memory alone. A reader that ends
+    /// before `len` bytes is a [`HairError::Read`].
+    pub fn read(reader: &mut impl io::Read, len: u64) -> Result<Self, HairError> {
+        let len = usize::try_from(len).unwrap_or(usize::MAX);
+        Self::decode(&mut Stream { reader, len, at: 0 })
+    }
+
+    fn decode(r: &mut impl Source) -> Result<Self, HairError> {
+        let h = &r.take("header", HEADER)?[..];
         let magic = [h[0], h[1], h[2], h[3]];
         if &magic != b"HAIR" {
             return Err(HairError::BadMagic(magic));
@@ -175,7 +246,7 @@ impl HairFile {
         // file's length before anything is allocated: a 128-byte file may
         // claim 2^31 strands.
         let segments_raw = if arrays & SEGMENTS_BIT != 0 { Some(r.take("segments array", bytes_of(u64::from(strands), 2))?) } else { None };
-        let counted: u64 = match segments_raw {
+        let counted: u64 = match &segments_raw {
             Some(raw) => raw.chunks_exact(2).map(|c| u64::from(u16::from_le_bytes([c[0], c[1]])) + 1).sum(),
             None => {
                 // In u64: 0xFFFFFFFF + 1 must not wrap to 0 points per strand.
@@ -198,32 +269,33 @@ impl HairFile {
             .iter()
             .filter(|(bit, _)| arrays & bit != 0)
             .fold(0u64, |acc, (_, size)| acc.saturating_add(n.saturating_mul(*size)));
-        let rest = (bytes.len() - r.at) as u64;
+        let rest = (r.len() - r.at()) as u64;
         if arrays_len > rest {
             // Name the first array that does not fit, as a sequential read would.
-            let mut at = r.at as u64;
+            let mut at = r.at() as u64;
             for (bit, size, what) in [(POINTS_BIT, 12, "points array"), (THICKNESS_BIT, 4, "thickness array"), (TRANSPARENCY_BIT, 4, "transparency array"), (COLORS_BIT, 12, "color array")] {
                 if arrays & bit == 0 {
                     continue;
                 }
                 let needed = n.saturating_mul(size);
-                if at.saturating_add(needed) > bytes.len() as u64 {
-                    return Err(HairError::Truncated { what, offset: at as usize, needed: bytes_of(n, size), len: bytes.len() });
+                if at.saturating_add(needed) > r.len() as u64 {
+                    return Err(HairError::Truncated { what, offset: at as usize, needed: bytes_of(n, size), len: r.len() });
                 }
                 at += needed;
             }
         }
         // Bounded now: every strand has at least one point, 12 bytes each.
         let mut strand_points: Vec<u32> = reserved("strand list", strands as usize)?;
-        match segments_raw {
+        match &segments_raw {
             Some(raw) => strand_points.extend(raw.chunks_exact(2).map(|c| u32::from(u16::from_le_bytes([c[0], c[1]])) + 1)),
             None => strand_points.resize(strands as usize, default_segments + 1),
         }
+        // Checked above: every flagged array fits in the rest of the file.
         let n = point_count as usize;
-        let points = triples("points array", r.f32s("points array", n.saturating_mul(3))?)?;
-        let thickness = (arrays & THICKNESS_BIT != 0).then(|| r.f32s("thickness array", n)).transpose()?;
-        let transparency = (arrays & TRANSPARENCY_BIT != 0).then(|| r.f32s("transparency array", n)).transpose()?;
-        let colors = (arrays & COLORS_BIT != 0).then(|| r.f32s("color array", n.saturating_mul(3)).and_then(|v| triples("color array", v))).transpose()?;
+        let points = array::<[f32; 3]>(r, "points array", n)?;
+        let thickness = (arrays & THICKNESS_BIT != 0).then(|| array::<f32>(r, "thickness array", n)).transpose()?;
+        let transparency = (arrays & TRANSPARENCY_BIT != 0).then(|| array::<f32>(r, "transparency array", n)).transpose()?;
+        let colors = (arrays & COLORS_BIT != 0).then(|| array::<[f32; 3]>(r, "color array", n)).transpose()?;
         let file = HairFile {
             strand_points,
             points,
@@ -241,6 +313,11 @@ impl HairFile {
     }
 
     fn check_finite(&self) -> Result<(), HairError> {
+        // One pass without an early exit, which vectorises; the point is
+        // looked for only if one is not finite.
+        if self.points.iter().fold(true, |ok, p| ok & p[0].is_finite() & p[1].is_finite() & p[2].is_finite()) {
+            return Ok(());
+        }
         let mut k = 0;
         for (strand, &n) in self.strand_points.iter().enumerate() {
             for point in 0..n as usize {
@@ -345,6 +422,8 @@ mod tests {
         f.write(&mut bytes).unwrap();
         assert_eq!(bytes.len(), 128 + 2 * 2 + 5 * 12 + 5 * 4 + 5 * 12);
         assert_eq!(HairFile::parse(&bytes).unwrap(), f);
+        // Read from a stream of the file's length: the same file.
+        assert_eq!(HairFile::read(&mut &bytes[..], bytes.len() as u64).unwrap(), f);
     }
 
     #[test]
@@ -354,6 +433,12 @@ mod tests {
         let e = HairFile::parse(&bytes[..bytes.len() - 7]).unwrap_err();
         assert!(matches!(e, HairError::Truncated { what: "color array", .. }), "{e}");
         assert!(matches!(HairFile::parse(&bytes[..100]), Err(HairError::Truncated { what: "header", .. })));
+        // A stream said to be shorter is refused as the shorter file is;
+        // one that ends before its said length is a read error.
+        let short = bytes.len() - 7;
+        assert_eq!(HairFile::read(&mut &bytes[..], short as u64).unwrap_err(), HairFile::parse(&bytes[..short]).unwrap_err());
+        let e = HairFile::read(&mut &bytes[..short], bytes.len() as u64).unwrap_err();
+        assert!(matches!(e, HairError::Read { what: "color array", .. }), "{e}");
     }
 
     #[test]
