@@ -167,6 +167,23 @@ fn hair_round_trip_keeps_strands_and_resamples_attributes() {
     // And the tessellated file reads back in as input.
     let again = tmp("again.csv");
     ok(&splajn(&["eval", out.to_str().unwrap(), "--kind", "hermite", "--samples", "1", "-o", again.to_str().unwrap(), "-q"]));
+    // Read from the file by its name, from its bytes by its magic under
+    // another name, and through a pipe: the same samples.
+    let renamed = tmp("groom-by-magic.dat");
+    std::fs::copy(&groom, &renamed).unwrap();
+    let eval = |input: &str| ok(&splajn(&["eval", input, "--kind", "catmull-rom", "--samples", "3", "--format", "csv", "-q"]));
+    let by_name = eval(groom.to_str().unwrap());
+    assert_eq!(eval(renamed.to_str().unwrap()), by_name);
+    #[cfg(unix)]
+    {
+        let fifo = tmp("groom-fifo.hair");
+        let _ = std::fs::remove_file(&fifo);
+        assert!(Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+        let (from, to) = (groom.clone(), fifo.clone());
+        let writer = std::thread::spawn(move || std::fs::write(&to, std::fs::read(&from).unwrap()).unwrap());
+        assert_eq!(eval(fifo.to_str().unwrap()), by_name);
+        writer.join().unwrap();
+    }
 }
 
 #[test]

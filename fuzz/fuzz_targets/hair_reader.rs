@@ -1,12 +1,16 @@
 //! The .hair reader: never panics or allocates beyond the file's length,
-//! and whatever it reads writes back to bytes that read back the same.
+//! reads the same from a slice and from a stream, and whatever it reads
+//! writes back to bytes that read back the same.
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
 use splajn::io::hair::HairFile;
 
 fuzz_target!(|data: &[u8]| {
-    let Ok(hair) = HairFile::parse(data) else { return };
+    // The stream reader gives what the slice parser gives, error or file.
+    let parsed = HairFile::parse(data);
+    assert_eq!(HairFile::read(&mut &data[..], data.len() as u64).map_err(|e| e.to_string()), parsed.clone().map_err(|e| e.to_string()));
+    let Ok(hair) = parsed else { return };
     assert_eq!(hair.strands().map(<[_]>::len).sum::<usize>(), hair.points.len());
     let mut first = Vec::new();
     // Strands longer than 65536 points cannot be written: an error, fine.

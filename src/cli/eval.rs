@@ -337,8 +337,9 @@ pub fn read(path: &Path, a: &EvalArgs) -> Result<Input, Failure> {
     // arrays; anything else whole, as JSON.
     let mut hair = None;
     let mut bytes = Vec::new();
-    let regular = std::fs::metadata(path).map_err(cannot)?.is_file();
-    if is_hair_name(path) && regular {
+    // (A size of 0 may be a file the kernel makes as it is read, /proc's.)
+    let meta = std::fs::metadata(path).map_err(cannot)?;
+    if is_hair_name(path) && meta.is_file() && meta.len() > 0 {
         let mut f = std::fs::File::open(path).map_err(cannot)?;
         let len = f.metadata().map_err(cannot)?.len();
         hair = Some(HairFile::read(&mut f, len));

@@ -47,6 +47,7 @@ pub struct HairFile {
 
 /// What is wrong with a HAIR file.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum HairError {
     /// The file does not start with `HAIR`.
     #[error("not a HAIR file: the first bytes are {0:?}, not \"HAIR\"")]
@@ -177,9 +178,37 @@ impl<R: io::Read> Source for Stream<'_, R> {
         self.at
     }
     fn fill(&mut self, what: &'static str, dst: &mut [u8]) -> Result<(), HairError> {
-        self.reader.read_exact(dst).map_err(|e| HairError::Read { what, reason: e.to_string() })?;
+        self.reader.read_exact(dst).map_err(|e| self.failed(what, e))?;
         self.at += dst.len();
         Ok(())
+    }
+
+    /// Grows with the bytes that arrive, so that a length said too large
+    /// cannot make a header's claimed sizes allocate before they fail.
+    fn take(&mut self, what: &'static str, n: usize) -> Result<Vec<u8>, HairError> {
+        let (at, len) = (self.at, self.len);
+        if at.checked_add(n).is_none_or(|end| end > len) {
+            return Err(HairError::Truncated { what, offset: at, needed: n, len });
+        }
+        let mut v = Vec::new();
+        let read = io::Read::read_to_end(&mut io::Read::take(&mut *self.reader, n as u64), &mut v);
+        read.map_err(|e| self.failed(what, e))?;
+        if v.len() < n {
+            return Err(self.failed(what, io::ErrorKind::UnexpectedEof.into()));
+        }
+        self.at += n;
+        Ok(v)
+    }
+}
+
+impl<R> Stream<'_, R> {
+    fn failed(&self, what: &'static str, e: io::Error) -> HairError {
+        let reason = if e.kind() == io::ErrorKind::UnexpectedEof {
+            format!("the file ended before its {} bytes (it changed while it was read)", self.len)
+        } else {
+            e.to_string()
+        };
+        HairError::Read { what, reason }
     }
 }
 
@@ -225,10 +254,12 @@ impl HairFile {
 
     /// [`HairFile::parse`] of the `len` bytes that `reader` gives, read
     /// straight into the arrays: no copy of the whole file is held, so a
-    /// large file costs its arrays' memory alone. A reader that ends
-    /// before `len` bytes is a [`HairError::Read`].
+    /// large file costs its arrays' memory alone. `len` is the file's true
+    /// length (its metadata's): the header's sizes are checked against it
+    /// before the arrays are allocated. A reader that ends before `len`
+    /// bytes is a [`HairError::Read`].
     pub fn read(reader: &mut impl io::Read, len: u64) -> Result<Self, HairError> {
-        let len = usize::try_from(len).unwrap_or(usize::MAX);
+        let len = usize::try_from(len).map_err(|_| HairError::Read { what: "file", reason: format!("its {len} bytes do not fit this machine's address space") })?;
         Self::decode(&mut Stream { reader, len, at: 0 })
     }
 
@@ -439,6 +470,37 @@ mod tests {
         assert_eq!(HairFile::read(&mut &bytes[..], short as u64).unwrap_err(), HairFile::parse(&bytes[..short]).unwrap_err());
         let e = HairFile::read(&mut &bytes[..short], bytes.len() as u64).unwrap_err();
         assert!(matches!(e, HairError::Read { what: "color array", .. }), "{e}");
+        assert!(e.to_string().contains("changed while it was read"), "{e}");
+        // Ending inside the header or the segments array.
+        let e = HairFile::read(&mut &bytes[..100], bytes.len() as u64).unwrap_err();
+        assert!(matches!(e, HairError::Read { what: "header", .. }), "{e}");
+        let e = HairFile::read(&mut &bytes[..129], bytes.len() as u64).unwrap_err();
+        assert!(matches!(e, HairError::Read { what: "segments array", .. }), "{e}");
+    }
+
+    /// The stream reader gives every error the slice parser gives, on the
+    /// same files; and a header bomb with a length said far too large
+    /// allocates nothing before it fails.
+    #[test]
+    fn hair_read_and_parse_agree_on_bad_files() {
+        let mut nan = sample();
+        nan.points[4][2] = f32::NAN;
+        let mut nan_bytes = Vec::new();
+        nan.write(&mut nan_bytes).unwrap();
+        let mut good = Vec::new();
+        sample().write(&mut good).unwrap();
+        let mut count = good.clone();
+        count[8..12].copy_from_slice(&9u32.to_le_bytes());
+        let files = [nan_bytes, count, header(1, 0, POINTS_BIT, u32::MAX), header(2, 4, 0, 1), header(1 << 31, 1 << 31, POINTS_BIT, 0)];
+        // (As text: a NaN in an error is not equal to itself.)
+        for f in &files {
+            assert_eq!(HairFile::read(&mut &f[..], f.len() as u64).unwrap_err().to_string(), HairFile::parse(f).unwrap_err().to_string());
+        }
+        // Segments claimed for 2^31 strands, the length said to be 2^40:
+        // refused when the stream ends, with nothing allocated for them.
+        let bomb = header(u32::MAX, u32::MAX, 0x1f, 0);
+        let e = HairFile::read(&mut &bomb[..], 1 << 40).unwrap_err();
+        assert!(matches!(e, HairError::Read { what: "segments array", .. }), "{e}");
     }
 
     #[test]
