@@ -7,9 +7,19 @@ use libfuzzer_sys::fuzz_target;
 use splajn::io::hair::HairFile;
 
 fuzz_target!(|data: &[u8]| {
-    // The stream reader gives what the slice parser gives, error or file.
+    // The stream reader gives what the slice parser gives: the same error,
+    // or a file that writes the same bytes (NaN attributes are not equal
+    // to themselves, so bytes, not values).
     let parsed = HairFile::parse(data);
-    assert_eq!(HairFile::read(&mut &data[..], data.len() as u64).map_err(|e| e.to_string()), parsed.clone().map_err(|e| e.to_string()));
+    match (&parsed, HairFile::read(&mut &data[..], data.len() as u64)) {
+        (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string()),
+        (Ok(a), Ok(b)) => {
+            let (mut x, mut y) = (Vec::new(), Vec::new());
+            assert_eq!(a.write(&mut x).is_ok(), b.write(&mut y).is_ok());
+            assert!(x == y, "parse and read gave different files");
+        }
+        (a, b) => panic!("parse gave {:?}, read {:?}", a.as_ref().err(), b.err()),
+    }
     let Ok(hair) = parsed else { return };
     assert_eq!(hair.strands().map(<[_]>::len).sum::<usize>(), hair.points.len());
     let mut first = Vec::new();
