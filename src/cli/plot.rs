@@ -171,17 +171,29 @@ pub fn curves_picture(input: &std::path::Path, title: Option<&str>, ribbon: Opti
         .collect();
     let d = plot::Decimation::of(&curves);
     if !d.is_complete() {
-        let mut drawn = format!("every {}th curve ({} of {})", d.curve_step, d.curves, curves.len());
+        let mut drawn = format!("every {} curve ({} of {})", ordinal(d.curve_step), d.curves, curves.len());
         if d.curve_step == 1 {
             drawn = format!("all {} curves", curves.len());
         }
         if d.point_step > 1 {
-            drawn += &format!(", every {}th point of each line", d.point_step);
+            drawn += &format!(", every {} point of each line", ordinal(d.point_step));
         }
         super::note(format_args!("plot: {} curves with {} samples are too many to draw in full; drawing {drawn}, without dots", curves.len(), table.samples));
     }
     let name = input.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     Ok(plot::curves_svg(&curves, title.unwrap_or(&name)))
+}
+
+/// `n` as an English ordinal: 2nd, 3rd, 11th, 21st.
+fn ordinal(n: usize) -> String {
+    let suffix = match (n % 10, n % 100) {
+        (_, 11..=13) => "th",
+        (1, _) => "st",
+        (2, _) => "nd",
+        (3, _) => "rd",
+        _ => "th",
+    };
+    format!("{n}{suffix}")
 }
 
 /// Each curve's ribbon: its frames from the f32 samples and derivatives,
@@ -248,4 +260,13 @@ pub fn write_picture(path: &std::path::Path, svg: &str) -> Result<(), Failure> {
     let png = picture_format(path)? == Picture::Png;
     let bytes = if png { plot::svg_to_png(svg).map_err(|e| Failure(format!("rendering PNG: {e}")))? } else { svg.as_bytes().to_vec() };
     write_output(Some(path), |w| w.write_all(&bytes))
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn ordinals_read_as_english() {
+        let got: Vec<String> = [1, 2, 3, 4, 11, 12, 13, 21, 22, 102, 111, 1000].into_iter().map(super::ordinal).collect();
+        assert_eq!(got, ["1st", "2nd", "3rd", "4th", "11th", "12th", "13th", "21st", "22nd", "102nd", "111th", "1000th"]);
+    }
 }
