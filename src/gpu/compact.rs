@@ -76,18 +76,16 @@ pub fn encode(rows: &[GpuSegment], out: &mut Vec<CompactRow>) -> bool {
         // compare as numbers here: -0 is 0.)
         let at_origin = if row.basis == 0 { g[0] } else { g[1] };
         let zero = row.origin[3] == 0.0 && g.iter().all(|v| v[3] == 0.0) && xyz(at_origin) == [0.0; 3];
+        // The divisor is the count, or one less (bit 31 says which).
         let flag = if row.divisor == row.count || row.count == 0 {
-            0
-        } else if row.divisor.checked_add(1) == Some(row.count) {
-            LAST_ROW
+            Some(0)
         } else {
+            (row.divisor.checked_add(1) == Some(row.count)).then_some(LAST_ROW)
+        };
+        let Some(flag) = flag.filter(|_| zero && row.count & LAST_ROW == 0) else {
             out.clear();
             return false;
         };
-        if !zero || row.count & LAST_ROW != 0 {
-            out.clear();
-            return false;
-        }
         // What the row takes from the one before: -a (cardinal) or b (Hermite).
         let (from_a, from_b) = (neg(xyz(g[0])), xyz(g[2]));
         let linked = previous.is_some_and(|(a, b)| if row.basis == 0 { b == from_b } else { a == from_a });

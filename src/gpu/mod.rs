@@ -553,7 +553,9 @@ impl GpuContext {
         let scopes = Scopes::push(&self.device);
         // Compact rows where the table can have them (plans are per row).
         let compact = !planned && self.options.compact_rows != Some(false);
-        let mut compact_rows = std::mem::take(&mut self.compact_rows);
+        // The context's scratch for the chunks' compact rows and plans, out
+        // of `self` while the loop borrows it.
+        let (mut compact_rows, mut plan_rows) = (std::mem::take(&mut self.compact_rows), std::mem::take(&mut self.plan_rows));
         self.last_upload = std::mem::size_of_val(table.bases.as_slice()) as u64;
         let bases = self.bases.get(&self.device, std::mem::size_of_val(table.bases.as_slice()) as u64).clone();
         self.queue.write_buffer(&bases, 0, bytemuck::cast_slice::<GpuBasis, u8>(&table.bases));
@@ -606,7 +608,6 @@ impl GpuContext {
                 let slot = ci % 2;
                 let (segs, plans, panels) = (&segs[slot], &plans[slot], &panels[slot]);
                 let panel_range = panel_ranges[ci].clone();
-                let mut plan_rows = std::mem::take(&mut self.plan_rows);
                 plan_rows.clear();
                 if planned {
                     plan_rows.extend(table.plans[c.segments.clone()].iter().map(|p| p.gpu(panel_range.start as u32)));
@@ -618,9 +619,7 @@ impl GpuContext {
                     (bytemuck::cast_slice(&table.panels[panel_range.clone()]), panels),
                 ];
                 self.last_upload += parts.iter().map(|p| p.0.len() as u64).sum::<u64>();
-                let staged = self.upload(slot, &parts, uploaded[slot].take(), &mut encoder);
-                self.plan_rows = plan_rows;
-                staged?;
+                self.upload(slot, &parts, uploaded[slot].take(), &mut encoder)?;
                 let plan_bytes = (if planned { c.segments.len() } else { 1 } * plan_size) as u64;
                 let panel_bytes = (panel_range.len().max(1) * 8) as u64;
                 let bytes = (n * stride * 4) as u64;
@@ -672,7 +671,7 @@ impl GpuContext {
             }
             Ok(())
         })();
-        self.compact_rows = compact_rows;
+        (self.compact_rows, self.plan_rows) = (compact_rows, plan_rows);
         let popped = scopes.pop();
         result.and(popped)
     }
@@ -740,15 +739,15 @@ impl GpuContext {
     /// fresh staging allocation per call). `after` is the submission that
     /// last read that buffer: mapping waits for it alone.
     fn upload(&mut self, slot: usize, parts: &[(&[u8], &wgpu::Buffer)], after: Option<wgpu::SubmissionIndex>, encoder: &mut wgpu::CommandEncoder) -> GpuResult<()> {
+        let mut total = 0u64;
         let offsets: Vec<u64> = parts
             .iter()
-            .scan(0u64, |at, (bytes, _)| {
-                let here = *at;
-                *at += (bytes.len() as u64).next_multiple_of(16);
-                Some(here)
+            .map(|(bytes, _)| {
+                let here = total;
+                total += (bytes.len() as u64).next_multiple_of(16);
+                here
             })
             .collect();
-        let total = offsets.last().copied().unwrap_or(0) + parts.last().map_or(0, |p| p.0.len() as u64).next_multiple_of(16);
         if total == 0 {
             return Ok(());
         }
