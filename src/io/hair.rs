@@ -131,13 +131,20 @@ trait Source {
     /// that they are within `len`.
     fn fill(&mut self, what: &'static str, dst: &mut [u8]) -> Result<(), HairError>;
 
+    /// A `Truncated` error naming `what` unless the next `n` bytes are
+    /// within the file.
+    fn within(&self, what: &'static str, n: usize) -> Result<(), HairError> {
+        let (at, len) = (self.at(), self.len());
+        match at.checked_add(n) {
+            Some(end) if end <= len => Ok(()),
+            _ => Err(HairError::Truncated { what, offset: at, needed: n, len }),
+        }
+    }
+
     /// The next `n` bytes (the header, the segments array), or a
     /// `Truncated` error naming `what` if the file ends first.
     fn take(&mut self, what: &'static str, n: usize) -> Result<Vec<u8>, HairError> {
-        let (at, len) = (self.at(), self.len());
-        if at.checked_add(n).is_none_or(|end| end > len) {
-            return Err(HairError::Truncated { what, offset: at, needed: n, len });
-        }
+        self.within(what, n)?;
         let mut v = reserved(what, n)?;
         v.resize(n, 0);
         self.fill(what, &mut v)?;
@@ -186,10 +193,7 @@ impl<R: io::Read> Source for Stream<'_, R> {
     /// Grows with the bytes that arrive, so that a length said too large
     /// cannot make a header's claimed sizes allocate before they fail.
     fn take(&mut self, what: &'static str, n: usize) -> Result<Vec<u8>, HairError> {
-        let (at, len) = (self.at, self.len);
-        if at.checked_add(n).is_none_or(|end| end > len) {
-            return Err(HairError::Truncated { what, offset: at, needed: n, len });
-        }
+        self.within(what, n)?;
         let mut v = Vec::new();
         let read = io::Read::read_to_end(&mut io::Read::take(&mut *self.reader, n as u64), &mut v);
         read.map_err(|e| self.failed(what, e))?;
