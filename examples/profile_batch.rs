@@ -9,7 +9,8 @@
 use std::time::Instant;
 
 use splajn::batch::{Batch, FlatCurves, Spec, Specs};
-use splajn::{workload, Plan, Spline};
+use splajn::table::SegmentTable;
+use splajn::{cpu, workload, CardinalEnds, Curve, Plan, Points, Sampling, Spline};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let repeats: usize = std::env::args().nth(1).map_or(Ok(20), |s| s.parse())?;
@@ -37,6 +38,21 @@ fn hair(repeats: usize) -> Result<(), Box<dyn std::error::Error>> {
     let batch = Batch::new(&source)?;
     let (samples, best) = best_of(&batch, repeats)?;
     println!("hair: {} samples, best {:.1} ms, {:.3} G samples/s", samples, best * 1e3, samples as f64 / best / 1e9);
+    // The evaluation of a ready table alone, as `splajn bench` measures it,
+    // interleaved with the batch so that both see the same machine.
+    let curves: Vec<Curve> = groom.strands().map(|s| Curve::catmull_rom(&Points::new(s).expect("finite"), CardinalEnds::Duplicate)).collect::<Result<_, _>>()?;
+    let table = SegmentTable::new(&curves, Sampling::uniform(8)?)?;
+    let mut out = vec![glam::Vec4::ZERO; samples];
+    let (mut eval, mut batch_best) = (f64::INFINITY, f64::INFINITY);
+    for _ in 0..repeats {
+        let t = Instant::now();
+        cpu::evaluate(&table, &mut out, None)?;
+        eval = eval.min(t.elapsed().as_secs_f64());
+        let t = Instant::now();
+        batch.evaluate(&mut out, None)?;
+        batch_best = batch_best.min(t.elapsed().as_secs_f64());
+    }
+    println!("hair: evaluation alone best {:.1} ms; batch / evaluation alone (rates) {:.3}", eval * 1e3, eval / batch_best);
     Ok(())
 }
 

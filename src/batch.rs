@@ -905,6 +905,19 @@ impl<'s> Batch<'s> {
                 return builder.push_long_with(dim, m, crate::basis::Basis::Hermite, |k| Segment::hermite(r[k], r[k + 1], t[k], t[k + 1]), u);
             }
         }
+        // A uniform cardinal spline's rows straight from its windows of
+        // points: writing its f64 segments and reading them back cost the
+        // hair workload a sixth of its time.
+        if let (false, Spline::Cardinal { tension, ends, parametrization }, Some(u)) = (*keep_segments, &spec.spline, spec.sampling.uniform_sampling()) {
+            if parametrization.is_uniform() {
+                let w = crate::cardinal::Windows::new(points, *tension, ends)?;
+                return if long && w.count >= crate::table::PARALLEL_ROWS {
+                    builder.push_long_with(dim, w.count, crate::basis::Basis::Cardinal { s: w.s }, |i| w.segment(i), u)
+                } else {
+                    builder.push_with(dim, w.count, |i| w.segment(i), u)
+                };
+            }
+        }
         if !*keep_segments {
             segments.clear();
         }
@@ -1488,7 +1501,7 @@ fn evaluate_rows<E>(engine: &Engine<'_>, table: &SegmentTable, rows: Range<usize
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cardinal::CardinalEnds;
+    use crate::cardinal::{CardinalEnds, End};
     use crate::parametrization::Parametrization;
     use crate::kochanek::{Tcb, TcbParams};
     use crate::tangents::{EndCondition, GlobalEnds};
@@ -1504,6 +1517,7 @@ mod tests {
             Spline::KochanekBartels { params: TcbParams::Uniform(Tcb::new(0.1, -0.2, 0.3)), ends: CardinalEnds::Relaxed },
             Spline::Global(GlobalEnds::Closed),
             Spline::Cardinal { tension: -0.5, ends: CardinalEnds::Open, parametrization: Parametrization::Uniform },
+            Spline::Cardinal { tension: 0.2, ends: CardinalEnds::PerEnd { start: End::Reflected, end: End::Relaxed }, parametrization: Parametrization::Uniform },
         ];
         let (mut flat, mut counts, mut specs) = (Vec::new(), Vec::new(), Vec::new());
         for i in 0..60 {

@@ -204,27 +204,63 @@ pub(crate) fn cardinal_segments(points: &Points, tension: f64, ends: &CardinalEn
     if !parametrization.is_uniform() {
         return nonuniform_segments(points, tension, ends, parametrization, out);
     }
-    let s = scale_of_tension(tension)?;
-    points.require("a cardinal spline with these ends", ends.min_points())?;
-    let v = points.as_slice();
-    let len = v.len();
-    let Some((start, end)) = ends.sides() else {
-        out.extend((0..len).map(|i| Segment::cardinal(s, [v[(i + len - 1) % len], v[i], v[(i + 1) % len], v[(i + 2) % len]])));
-        return Ok(());
-    };
-    let first = phantom_point(&start, v, true, s, tension, points.dim())?;
-    let last = phantom_point(&end, v, false, s, tension, points.dim())?;
-    // V_{i−1} … V_{i+2}, with the phantoms that exist at either end.
-    let lead = usize::from(first.is_some());
-    let at = |i: usize| match (i.checked_sub(lead), first, last) {
-        (None, Some(p), _) => p,
-        (Some(j), _, _) if j < len => v[j],
-        (_, _, Some(p)) => p,
-        _ => unreachable!("indices stay within the phantoms"),
-    };
-    let extended = len + lead + usize::from(last.is_some());
-    out.extend((0..extended - 3).map(|i| Segment::cardinal(s, [at(i), at(i + 1), at(i + 2), at(i + 3)])));
+    let w = Windows::new(points, tension, ends)?;
+    out.extend((0..w.count).map(|i| w.segment(i)));
     Ok(())
+}
+
+/// The segments of a uniform cardinal spline as the windows of four of
+/// `V_{−1} … V_{n+1}` (the phantoms of the ends that have one; the wrapped
+/// list for closed ends), without building that list: segment `i` made on
+/// demand, so that the batch builds rows without the segments in memory.
+pub(crate) struct Windows<'a> {
+    v: &'a [DVec4],
+    /// The scale `s` of the tension.
+    pub s: f64,
+    first: Option<DVec4>,
+    last: Option<DVec4>,
+    closed: bool,
+    /// How many segments.
+    pub count: usize,
+}
+
+impl<'a> Windows<'a> {
+    /// The windows of the uniform cardinal spline of tension `T` through `points`.
+    pub fn new(points: &'a Points, tension: f64, ends: &CardinalEnds) -> Result<Self> {
+        let s = scale_of_tension(tension)?;
+        points.require("a cardinal spline with these ends", ends.min_points())?;
+        let v = points.as_slice();
+        let len = v.len();
+        let Some((start, end)) = ends.sides() else {
+            return Ok(Windows { v, s, first: None, last: None, closed: true, count: len });
+        };
+        let first = phantom_point(&start, v, true, s, tension, points.dim())?;
+        let last = phantom_point(&end, v, false, s, tension, points.dim())?;
+        let count = len + usize::from(first.is_some()) + usize::from(last.is_some()) - 3;
+        Ok(Windows { v, s, first, last, closed: false, count })
+    }
+
+    /// Segment `i`: the window from `V_{i−1}` (counting from the first phantom).
+    #[inline]
+    pub fn segment(&self, i: usize) -> Segment {
+        let v = self.v;
+        let len = v.len();
+        if self.closed {
+            return Segment::cardinal(self.s, [v[(i + len - 1) % len], v[i], v[(i + 1) % len], v[(i + 2) % len]]);
+        }
+        let lead = usize::from(self.first.is_some());
+        // Most windows lie within the points; at most two reach a phantom.
+        if let Some(w) = i.checked_sub(lead).and_then(|j| v.get(j..j + 4)) {
+            return Segment::cardinal(self.s, [w[0], w[1], w[2], w[3]]);
+        }
+        let at = |k: usize| match (k.checked_sub(lead), self.first, self.last) {
+            (None, Some(p), _) => p,
+            (Some(j), _, _) if j < len => v[j],
+            (_, _, Some(p)) => p,
+            _ => unreachable!("indices stay within the phantoms"),
+        };
+        Segment::cardinal(self.s, [at(i), at(i + 1), at(i + 2), at(i + 3)])
+    }
 }
 
 /// The derivative in `u` at `V_i` of the non-uniform Catmull–Rom spline,

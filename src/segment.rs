@@ -37,6 +37,7 @@ impl Segment {
     /// The geometry relative to the start point: `(origin, G − origin on the point rows)`.
     /// This is what the GPU receives, so that large coordinates keep their precision.
     #[must_use]
+    #[inline]
     pub fn relative_geometry(&self) -> (DVec4, [DVec4; 4]) {
         let origin = self.geometry[self.basis.start_row()];
         let rows = self.basis.point_rows();

@@ -208,6 +208,7 @@ pub struct SegmentTable {
 /// The largest magnitude whose f32 evaluation cannot overflow (see its use).
 const F32_SAFE: f64 = f32::MAX as f64 / 64.0;
 
+#[inline(always)]
 fn to_f32(v: glam::DVec4) -> [f32; 4] {
     v.as_vec4().to_array()
 }
@@ -446,7 +447,13 @@ impl TableBuilder {
     /// Checks every segment: finite geometry whose f32 evaluation cannot
     /// overflow.
     pub fn push_curve(&mut self, dim: usize, segments: &[Segment], sampling: Sampling) -> Result<()> {
-        let m = segments.len();
+        self.push_with(dim, segments.len(), |i| segments[i], sampling)
+    }
+
+    /// [`TableBuilder::push_curve`] for `m` segments made on the fly by
+    /// `segment(i)`: a curve's rows without its f64 segments in memory.
+    #[inline]
+    pub(crate) fn push_with(&mut self, dim: usize, m: usize, segment: impl Fn(usize) -> Segment, sampling: Sampling) -> Result<()> {
         let samples = sampling.count(m)? as u64;
         let next = self.start_curve(samples)?;
         let first_segment = self.table.segments.len();
@@ -454,10 +461,18 @@ impl TableBuilder {
         self.table.curves.push(range);
         self.table.segments.reserve(m);
         let mut next = next as u32;
-        for (i, seg) in segments.iter().enumerate() {
-            let info = self.basis(seg.basis);
+        // Looked up again only where the basis changes (a call per segment,
+        // copying the matrix out, cost a twentieth of the batch).
+        // Held by reference: a copy per segment was a call to memcpy.
+        let mut basis: Option<(Basis, BasisInfo)> = None;
+        for i in 0..m {
+            let seg = segment(i);
+            let info = match &basis {
+                Some((b, info)) if *b == seg.basis => info,
+                _ => &basis.insert((seg.basis, self.basis(seg.basis))).1,
+            };
             let count = sampling.segment_count(i, m);
-            match checked_row(seg, &info, next, count, sampling.per_segment()) {
+            match checked_row(&seg, info, next, count, sampling.per_segment()) {
                 Ok(row) => self.table.segments.push(row),
                 Err(value) => {
                     self.table.curves.pop();
@@ -582,7 +597,10 @@ impl TableBuilder {
 fn checked_row(seg: &Segment, info: &BasisInfo, first_sample: u32, count: u32, divisor: u32) -> std::result::Result<GpuSegment, f64> {
     let (origin, g) = seg.relative_geometry();
     check_f32_range(seg, info, origin, &g)?;
-    Ok(GpuSegment { geometry: g.map(to_f32), origin: to_f32(origin), basis: info.index, first_sample, count, divisor })
+    // Written out, not `g.map(to_f32)`: that call went through memory and
+    // stalled on the reload (a sixth of the batch's time).
+    let geometry = [to_f32(g[0]), to_f32(g[1]), to_f32(g[2]), to_f32(g[3])];
+    Ok(GpuSegment { geometry, origin: to_f32(origin), basis: info.index, first_sample, count, divisor })
 }
 
 /// Checks that the segment is finite and that every f32 intermediate of
@@ -600,17 +618,9 @@ fn check_f32_range(seg: &Segment, basis: &BasisInfo, origin: glam::DVec4, g: &[g
     // 16 · |G| · max(|M|, 1) (four products per row, four rows), |origin|,
     // or an entry. Written as comparisons that NaN fails, without the
     // NaN-aware `max`, so that it compiles to a few vector compares.
-    let limit = F32_SAFE / (16.0 * entries.max(1.0));
-    let mut ok = entries <= F32_SAFE;
-    for v in g {
-        for x in v.to_array() {
-            ok &= x.abs() <= limit;
-        }
-    }
-    for x in origin.to_array() {
-        ok &= x.abs() <= F32_SAFE;
-    }
-    if ok {
+    let limit = glam::DVec4::splat(F32_SAFE / (16.0 * entries.max(1.0)));
+    let within = g.iter().fold(origin.abs().cmple(glam::DVec4::splat(F32_SAFE)), |ok, v| ok & v.abs().cmple(limit));
+    if entries <= F32_SAFE && within.all() {
         return Ok(());
     }
     if let Some(v) = seg.geometry.iter().find(|v| !v.is_finite()) {
