@@ -491,21 +491,22 @@ mod end_to_end {
     }
 
     /// Reading the input and writing `bytes` from a ready buffer (8 MiB
-    /// writes, fsync and rename, as the command does): the I/O ceiling.
+    /// writes with the command's early write-back, fsync and rename, as
+    /// the command does): the I/O ceiling.
     fn io_ceiling(input: &Path, out: &Path, bytes: usize) -> Result<f64, Failure> {
         use std::io::Write;
         let buffer = vec![0x5au8; 8 << 20];
         let start = Instant::now();
         std::hint::black_box(std::fs::read(input)?);
         let tmp = out.with_extension("ceiling.tmp");
-        let mut f = std::fs::File::create(&tmp)?;
+        let mut f = crate::cli::output_file::Writeback::new(std::fs::File::create(&tmp)?);
         let mut left = bytes;
         while left > 0 {
             let n = left.min(buffer.len());
             f.write_all(&buffer[..n])?;
             left -= n;
         }
-        f.sync_all()?;
+        f.into_inner().sync_all()?;
         std::fs::rename(&tmp, out)?;
         Ok(start.elapsed().as_secs_f64())
     }

@@ -68,9 +68,9 @@ fn write_named(path: &Path, f: impl FnOnce(&mut dyn Write) -> io::Result<()>) ->
     let _guard = signals::remove_on_signal(&tmp);
     let result = (|| {
         let file = File::create(&tmp)?;
-        let mut w = BufWriter::with_capacity(1 << 20, file);
+        let mut w = BufWriter::with_capacity(1 << 20, Writeback::new(file));
         f(&mut w)?;
-        let file = w.into_inner().map_err(|e| e.into_error())?;
+        let file = w.into_inner().map_err(|e| e.into_error())?.into_inner();
         file.sync_all()?;
         fs::rename(&tmp, path)
     })();
@@ -78,6 +78,63 @@ fn write_named(path: &Path, f: impl FnOnce(&mut dyn Write) -> io::Result<()>) ->
         let _ = fs::remove_file(&tmp);
     }
     result
+}
+
+/// A file's bytes go to disk once written: the kernel is asked to start
+/// writing back each `WRITEBACK_WINDOW` as soon as it is in the page
+/// cache, so that the disk works while the samples are encoded and the
+/// final fsync waits for the last window only. Without it, a machine with
+/// memory to spare keeps the whole output dirty until that fsync: a
+/// 1.3 GB CSV spent a quarter of its run waiting on it.
+pub struct Writeback {
+    file: File,
+    written: u64,
+    started: u64,
+}
+
+/// Bytes between two write-back requests: large enough that the requests
+/// cost nothing, small against the outputs that gain.
+const WRITEBACK_WINDOW: u64 = 16 << 20;
+
+impl Writeback {
+    /// Writes to `file` from its current end (a new file: offset 0).
+    pub fn new(file: File) -> Self {
+        Writeback { file, written: 0, started: 0 }
+    }
+
+    /// The file, all written; its sync is the caller's.
+    pub fn into_inner(self) -> File {
+        self.file
+    }
+
+    /// Asks for the write-back of the bytes since the last request. Only
+    /// advice: an error here shows in the final fsync, which is checked.
+    fn start_writeback(&mut self) {
+        #[cfg(target_os = "linux")]
+        {
+            use std::os::unix::io::AsRawFd;
+            let (offset, len) = (self.started as libc::off64_t, (self.written - self.started) as libc::off64_t);
+            // SAFETY: the call only reads its integer arguments; the
+            // descriptor is this open file's.
+            unsafe { libc::sync_file_range(self.file.as_raw_fd(), offset, len, libc::SYNC_FILE_RANGE_WRITE) };
+        }
+        self.started = self.written;
+    }
+}
+
+impl Write for Writeback {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        let n = self.file.write(buf)?;
+        self.written += n as u64;
+        if self.written - self.started >= WRITEBACK_WINDOW {
+            self.start_writeback();
+        }
+        Ok(n)
+    }
+
+    fn flush(&mut self) -> io::Result<()> {
+        self.file.flush()
+    }
 }
 
 fn temp_path(path: &Path) -> PathBuf {
@@ -137,9 +194,9 @@ mod tmpfile {
     }
 
     pub fn write(file: File, path: &Path, f: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> io::Result<()> {
-        let mut w = BufWriter::with_capacity(1 << 20, file);
+        let mut w = BufWriter::with_capacity(1 << 20, super::Writeback::new(file));
         f(&mut w)?;
-        let file = w.into_inner().map_err(|e| e.into_error())?;
+        let file = w.into_inner().map_err(|e| e.into_error())?.into_inner();
         file.sync_all()?;
         // The file gets a name only now, and only for the instant before the
         // rename; a signal then removes it, and a SIGKILL leaves a temp file
