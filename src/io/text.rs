@@ -16,8 +16,11 @@ pub fn push_f32(out: &mut Vec<u8>, x: f32) {
         out.extend_from_slice(x.to_string().as_bytes());
         return;
     }
+    // ryu writes an exponent only outside 10^-6 ≤ |x| < 10^13 (its
+    // `pretty::format32`): inside, where samples are, no scan for one.
+    let exponent = !(1e-5..1e12).contains(&x.abs());
     // SAFETY: ryu writes at most 16 bytes for an f32, and `push_digits` gives it 16.
-    push_digits::<16>(out, |at| unsafe { ryu::raw::format32(x, at) });
+    push_digits::<16>(out, exponent, |at| unsafe { ryu::raw::format32(x, at) });
 }
 
 /// Appends `x` in its shortest round-trip form, as plain decimal.
@@ -28,14 +31,15 @@ pub fn push_f64(out: &mut Vec<u8>, x: f64) {
         return;
     }
     // SAFETY: ryu writes at most 24 bytes for an f64, and `push_digits` gives it 24.
-    push_digits::<24>(out, |at| unsafe { ryu::raw::format64(x, at) });
+    push_digits::<24>(out, true, |at| unsafe { ryu::raw::format64(x, at) });
 }
 
 /// Lets `write` put ryu's digits (at most `MAX` bytes) straight at the end
-/// of `out`, then makes them plain. Writing in place saves a copy per
-/// number, which the text formats spend a tenth of their time on otherwise.
+/// of `out`, then makes them plain (looking for an exponent if they may
+/// have one). Writing in place saves a copy per number, which the text
+/// formats spend a tenth of their time on otherwise.
 #[inline]
-fn push_digits<const MAX: usize>(out: &mut Vec<u8>, write: impl FnOnce(*mut u8) -> usize) {
+fn push_digits<const MAX: usize>(out: &mut Vec<u8>, may_have_exponent: bool, write: impl FnOnce(*mut u8) -> usize) {
     out.reserve(MAX);
     let start = out.len();
     // SAFETY: `reserve` left at least MAX writable bytes after `start`, and
@@ -46,7 +50,7 @@ fn push_digits<const MAX: usize>(out: &mut Vec<u8>, write: impl FnOnce(*mut u8) 
         out.set_len(start + n);
     }
     let digits = &out[start..];
-    if digits.contains(&b'e') {
+    if may_have_exponent && digits.contains(&b'e') {
         let mut copy = [0u8; MAX];
         copy[..digits.len()].copy_from_slice(digits);
         let n = digits.len();
@@ -164,6 +168,21 @@ mod tests {
             check_f32(((r.unit() - 0.5) * 200.0) as f32, &mut ties);
         }
         assert!(ties < 2000, "{ties} ties");
+    }
+
+    /// Around the magnitudes where ryu switches to an exponent and where
+    /// `push_f32` stops looking for one, and every power of ten.
+    #[test]
+    fn text_f32_is_plain_around_the_exponent_thresholds() {
+        let mut ties = 0;
+        for p in -45..=38 {
+            let at = format!("1e{p}").parse::<f32>().unwrap().to_bits();
+            for bits in at.saturating_sub(3000)..=at.saturating_add(3000).min(f32::MAX.to_bits()) {
+                check_f32(f32::from_bits(bits), &mut ties);
+                check_f32(-f32::from_bits(bits), &mut ties);
+            }
+        }
+        assert!(ties < 1000, "{ties} ties");
     }
 
     #[test]
