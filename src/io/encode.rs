@@ -25,7 +25,7 @@ use std::sync::Mutex;
 use glam::{DVec4, Vec4};
 
 use super::hair::{HairFile, COLORS_BIT, POINTS_BIT, SEGMENTS_BIT, THICKNESS_BIT, TRANSPARENCY_BIT};
-use super::text::{push_f32, push_f64, push_uint};
+use super::text::{push_f32, push_f64, push_uint, Short};
 use super::widths::{place, Widths};
 use crate::batch::{Batch, Engine, Layout, Piece, RowParam, StreamError, StreamOptions};
 use crate::segment::Segment;
@@ -209,6 +209,10 @@ const AXES: [&str; 4] = ["x", "y", "z", "w"];
 /// segments would each be written once).
 const CSV_CACHED_SEGMENTS: usize = 256;
 
+/// Room for a CSV row's `curve,segment,` and for a cached `t,u`: 42 and
+/// about 45 bytes at most (the longer `t,u` of huge divisors go uncached).
+const CSV_SHORT: usize = 64;
+
 /// CSV: `curve,segment,t,u,x,y[,z[,w]]` and `dx,…` with derivatives; curves
 /// narrower than the widest leave their missing columns empty.
 pub struct Csv<'a> {
@@ -264,7 +268,8 @@ impl Encoder for Csv<'_> {
         // `t = j/n, u = segment + t` once per segment index and divisor:
         // the strands of a groom repeat them.
         let (mut prefix, mut divisor) = (Vec::new(), 0);
-        let mut tu: Vec<Option<(Vec<u8>, Vec<usize>)>> = Vec::new();
+        // Per segment index, once built: the text of each j (None where too long).
+        let mut tu: Vec<Option<Vec<Option<Short<CSV_SHORT>>>>> = Vec::new();
         piece.for_each_row(|curve, segment, js, param, k0| {
             let uniform = match param {
                 RowParam::Uniform(n) => Some(*n),
@@ -280,15 +285,17 @@ impl Encoder for Csv<'_> {
                     tu.resize(segment + 1, None);
                 }
                 tu[segment].get_or_insert_with(|| {
-                    let (mut text, mut at) = (Vec::new(), vec![0]);
-                    for j in 0..=divisor {
-                        let t = f64::from(j) / f64::from(divisor);
-                        push_f64(&mut text, t);
-                        text.push(b',');
-                        push_f64(&mut text, piece.u(curve, segment, t));
-                        at.push(text.len());
-                    }
-                    (text, at)
+                    let mut text = Vec::new();
+                    (0..=divisor)
+                        .map(|j| {
+                            let t = f64::from(j) / f64::from(divisor);
+                            text.clear();
+                            push_f64(&mut text, t);
+                            text.push(b',');
+                            push_f64(&mut text, piece.u(curve, segment, t));
+                            Short::new(&text)
+                        })
+                        .collect()
                 });
             }
             prefix.clear();
@@ -296,15 +303,20 @@ impl Encoder for Csv<'_> {
             prefix.push(b',');
             push_uint(&mut prefix, segment as u64);
             prefix.push(b',');
+            // At most 42 bytes: two u64 and two commas.
+            let short_prefix = Short::<CSV_SHORT>::new(&prefix);
             let dim = piece.layout.curves[curve].dim;
             let exact = (self.precision == Precision::F64).then(|| reference(piece, curve, segment));
             // Derivatives in the curve's u: those in t over the segment's span.
             let span = piece.span(curve, segment);
             for (k, j) in (k0..).zip(js.start..js.end) {
                 let t = param.t(j);
-                out.extend_from_slice(&prefix);
-                match tu.get(segment).and_then(Option::as_ref).filter(|_| cached) {
-                    Some((text, at)) => out.extend_from_slice(&text[at[j as usize]..at[j as usize + 1]]),
+                match &short_prefix {
+                    Some(p) => p.push_to(out),
+                    None => out.extend_from_slice(&prefix),
+                }
+                match tu.get(segment).and_then(Option::as_ref).filter(|_| cached).and_then(|texts| texts[j as usize].as_ref()) {
+                    Some(text) => text.push_to(out),
                     None => {
                         push_f64(out, t);
                         out.push(b',');

@@ -61,6 +61,37 @@ fn push_digits<const MAX: usize>(out: &mut Vec<u8>, may_have_exponent: bool, wri
     }
 }
 
+/// A text of at most `N` bytes in a fixed array, appended with one copy of
+/// all `N`: a copy of the text's own length is a call to memmove, and the
+/// CSV rows' two short copies spent a tenth of their time in it.
+#[derive(Debug, Clone, Copy)]
+pub struct Short<const N: usize> {
+    bytes: [u8; N],
+    len: usize,
+}
+
+impl<const N: usize> Short<N> {
+    /// `text`, if it has at most `N` bytes.
+    #[must_use]
+    pub fn new(text: &[u8]) -> Option<Self> {
+        let mut bytes = [0; N];
+        bytes.get_mut(..text.len())?.copy_from_slice(text);
+        Some(Short { bytes, len: text.len() })
+    }
+
+    /// Appends the text to `out`.
+    #[inline]
+    pub fn push_to(&self, out: &mut Vec<u8>) {
+        out.reserve(N);
+        // SAFETY: `reserve` left N writable bytes after the end, which the
+        // copy fills; `set_len` covers the first len ≤ N of them.
+        unsafe {
+            std::ptr::copy_nonoverlapping(self.bytes.as_ptr(), out.as_mut_ptr().add(out.len()), N);
+            out.set_len(out.len() + self.len);
+        }
+    }
+}
+
 /// Appends an unsigned integer in decimal.
 #[inline]
 pub fn push_uint(out: &mut Vec<u8>, x: u64) {
@@ -183,6 +214,16 @@ mod tests {
             }
         }
         assert!(ties < 1000, "{ties} ties");
+    }
+
+    #[test]
+    fn short_texts_append_their_own_bytes_only() {
+        let mut out = b"ab".to_vec();
+        Short::<8>::new(b"cdefgh").unwrap().push_to(&mut out);
+        Short::<8>::new(b"").unwrap().push_to(&mut out);
+        Short::<8>::new(b"12345678").unwrap().push_to(&mut out);
+        assert_eq!(out, b"abcdefgh12345678");
+        assert!(Short::<8>::new(b"123456789").is_none());
     }
 
     #[test]
