@@ -906,8 +906,8 @@ impl<'s> Batch<'s> {
             }
         }
         // A uniform cardinal spline's rows straight from its windows of
-        // points: writing its f64 segments and reading them back cost the
-        // hair workload a sixth of its time.
+        // points: making its f64 segments was 15 % of the hair batch's
+        // profile, and writing and reading them back more.
         if let (false, Spline::Cardinal { tension, ends, parametrization }, Some(u)) = (*keep_segments, &spec.spline, spec.sampling.uniform_sampling()) {
             if parametrization.is_uniform() {
                 let w = crate::cardinal::Windows::new(points, *tension, ends)?;

@@ -67,6 +67,21 @@ fn run(ctx: &mut GpuContext, table: &SegmentTable, derivatives: bool) -> (Vec<Ve
     (pos, vel)
 }
 
+/// wgpu's OpenGL backend is searched only when `WGPU_BACKEND` asks for it:
+/// with Mesa's GL driver installed it offers llvmpipe, which computes
+/// wrong samples there (docs/gpu.md#adapter-choice).
+#[test]
+fn the_opengl_backend_is_left_out_unless_asked_for() {
+    use splajn::gpu::{adapters, backends, DEFAULT_BACKENDS};
+    assert!(!DEFAULT_BACKENDS.contains(wgpu::Backends::GL));
+    let asked = wgpu::Backends::from_env();
+    assert_eq!(backends(), asked.unwrap_or(DEFAULT_BACKENDS));
+    if !backends().contains(wgpu::Backends::GL) {
+        let gl: Vec<String> = adapters().into_iter().filter(|a| a.backend == wgpu::Backend::Gl).map(|a| a.name).collect();
+        assert!(gl.is_empty(), "OpenGL adapters offered: {gl:?}");
+    }
+}
+
 #[test]
 fn gpu_matches_the_f64_reference_for_every_kind_and_end() {
     let Some(mut ctx) = context(GpuOptions::default()) else { return };

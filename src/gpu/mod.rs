@@ -214,12 +214,26 @@ pub struct GpuContext {
     adaptive: Option<adaptive::Pipelines>,
 }
 
-/// Every adapter wgpu finds, for `splajn info`.
+/// Every adapter wgpu finds on the [`backends`], for `splajn info`.
 #[must_use]
 pub fn adapters() -> Vec<wgpu::AdapterInfo> {
     let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle());
-    pollster::block_on(instance.enumerate_adapters(wgpu::Backends::all())).iter().map(|a| a.get_info()).collect()
+    pollster::block_on(instance.enumerate_adapters(backends())).iter().map(|a| a.get_info()).collect()
 }
+
+/// The backends searched for adapters: those that `WGPU_BACKEND` names
+/// (`vulkan`, `metal`, `dx12`, `gl`, comma-separated) if it is set, else
+/// [`DEFAULT_BACKENDS`].
+#[must_use]
+pub fn backends() -> wgpu::Backends {
+    wgpu::Backends::from_env().unwrap_or(DEFAULT_BACKENDS)
+}
+
+/// Vulkan, Metal, DX12 and WebGPU: not wgpu's OpenGL backend, on which
+/// Mesa's llvmpipe (the GL twin of lavapipe) runs the compact-row shader
+/// wrong (tests/gpu.rs fails there, positions off by as much as the
+/// curve's size); it is used only when `WGPU_BACKEND` asks for it.
+pub const DEFAULT_BACKENDS: wgpu::Backends = wgpu::Backends::PRIMARY;
 
 /// Whether an adapter's buffers are host memory that the host may map
 /// while they are bound as storage (see [`GpuContext::unified`]).
@@ -244,7 +258,7 @@ impl GpuContext {
     /// before lavapipe.
     pub fn new(options: GpuOptions) -> GpuResult<Self> {
         let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle());
-        let mut found = pollster::block_on(instance.enumerate_adapters(wgpu::Backends::all()));
+        let mut found = pollster::block_on(instance.enumerate_adapters(backends()));
         if found.is_empty() {
             return Err(GpuError::NoAdapter);
         }
