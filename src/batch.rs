@@ -39,14 +39,17 @@ use crate::frames::Frame;
 use crate::table::{Knots, SegmentTable, TableBuilder};
 
 /// Samples per chunk of the streaming pipeline: a chunk's positions
-/// (512 KiB), rows and encoded bytes stay within a core's 2 MiB L2 cache,
+/// (512 KiB), rows and encoded bytes stay near a core's L2 cache (1 to 2 MiB),
 /// and a chunk is still long enough (hundreds of curves of hair) that
 /// the per-chunk cost is small.
 pub const CHUNK_SAMPLES: usize = 1 << 15;
 
-/// Samples per chunk when evaluating straight into a caller's slice: the
-/// output is not read back, so chunks only need to amortise their set-up.
-pub const SLICE_CHUNK_SAMPLES: usize = 1 << 17;
+/// Samples per chunk when evaluating straight into a caller's slice. The
+/// output is not read back, but the chunk's rows are (96 bytes a segment):
+/// at 2^17 samples they outgrew this machine's 1 MiB L2, and 2^15 runs the
+/// hair batch 2 % faster (0.503–0.508 of the evaluation alone against
+/// 0.494–0.496 in alternating runs of `examples/profile_batch.rs`).
+pub const SLICE_CHUNK_SAMPLES: usize = 1 << 15;
 
 /// How one curve is built and sampled.
 #[derive(Debug, Clone, PartialEq)]
