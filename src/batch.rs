@@ -914,7 +914,7 @@ impl<'s> Batch<'s> {
         if let (false, Spline::Cardinal { tension, ends, parametrization }, Some(u)) = (*keep_segments, &spec.spline, spec.sampling.uniform_sampling()) {
             if parametrization.is_uniform() {
                 let w = crate::cardinal::Windows::new(points, *tension, ends)?;
-                return if long && w.count >= crate::table::PARALLEL_ROWS {
+                return if long {
                     builder.push_long_with(dim, w.count, crate::basis::Basis::Cardinal { s: w.s }, |i| w.segment(i), u)
                 } else {
                     builder.push_with(dim, w.count, |i| w.segment(i), u)

@@ -461,9 +461,9 @@ impl TableBuilder {
         self.table.curves.push(range);
         self.table.segments.reserve(m);
         let mut next = next as u32;
-        // Looked up again only where the basis changes (a call per segment,
-        // copying the matrix out, cost a twentieth of the batch).
-        // Held by reference: a copy per segment was a call to memcpy.
+        // Looked up again only where the basis changes, and held by
+        // reference: a lookup per segment cost a twentieth of the batch,
+        // and a copy of it per segment was a call to memcpy.
         let mut basis: Option<(Basis, BasisInfo)> = None;
         for i in 0..m {
             let seg = segment(i);
@@ -542,19 +542,23 @@ impl TableBuilder {
     /// `PARALLEL_ROWS` segments; the same rows and the same first error.
     pub fn push_long_curve(&mut self, dim: usize, segments: &[Segment], sampling: Sampling) -> Result<()> {
         let m = segments.len();
-        if m < PARALLEL_ROWS || !segments.iter().all(|s| s.basis == segments[0].basis) {
+        if m == 0 || !segments.iter().all(|s| s.basis == segments[0].basis) {
             return self.push_curve(dim, segments, sampling);
         }
         self.push_long_with(dim, m, segments[0].basis, |i| segments[i], sampling)
     }
 
     /// [`TableBuilder::push_long_curve`] for `m` segments of one `basis`
-    /// made on the fly by `segment(i)`, on all threads: a long curve's rows
-    /// without its f64 segments in memory (a global spline through 10⁶
-    /// points would otherwise write and read 136 MB of them).
+    /// made on the fly by `segment(i)`, on all threads from `PARALLEL_ROWS`
+    /// segments on: a long curve's rows without its f64 segments in memory
+    /// (a global spline through 10⁶ points would otherwise write and read
+    /// 136 MB of them).
     pub fn push_long_with(&mut self, dim: usize, m: usize, basis: Basis, segment: impl Fn(usize) -> Segment + Sync, sampling: Sampling) -> Result<()> {
         use rayon::prelude::*;
         use std::sync::Mutex;
+        if m < PARALLEL_ROWS {
+            return self.push_with(dim, m, segment, sampling);
+        }
         let samples = sampling.count(m)? as u64;
         let next = self.start_curve(samples)?;
         let info = self.basis(basis);

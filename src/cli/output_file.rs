@@ -67,17 +67,23 @@ fn write_named(path: &Path, f: impl FnOnce(&mut dyn Write) -> io::Result<()>) ->
     let tmp = temp_path(path);
     let _guard = signals::remove_on_signal(&tmp);
     let result = (|| {
-        let file = File::create(&tmp)?;
-        let mut w = BufWriter::with_capacity(1 << 20, Writeback::new(file));
-        f(&mut w)?;
-        let file = w.into_inner().map_err(|e| e.into_error())?.into_inner();
-        file.sync_all()?;
+        write_synced(File::create(&tmp)?, f)?;
         fs::rename(&tmp, path)
     })();
     if result.is_err() {
         let _ = fs::remove_file(&tmp);
     }
     result
+}
+
+/// Writes with `f` into `file` through a buffer and [`Writeback`], then
+/// syncs it: the file, whole on disk, for the caller to name.
+fn write_synced(file: File, f: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> io::Result<File> {
+    let mut w = BufWriter::with_capacity(1 << 20, Writeback::new(file));
+    f(&mut w)?;
+    let file = w.into_inner().map_err(|e| e.into_error())?.into_inner();
+    file.sync_all()?;
+    Ok(file)
 }
 
 /// A file's bytes go to disk once written: the kernel is asked to start
@@ -181,7 +187,7 @@ fn process_alive(_pid: u32) -> bool {
 mod tmpfile {
     use std::ffi::CString;
     use std::fs::{self, File, OpenOptions};
-    use std::io::{self, BufWriter, Seek, Write};
+    use std::io::{self, Seek, Write};
     use std::os::unix::ffi::OsStrExt;
     use std::os::unix::fs::OpenOptionsExt;
     use std::os::unix::io::AsRawFd;
@@ -194,10 +200,7 @@ mod tmpfile {
     }
 
     pub fn write(file: File, path: &Path, f: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> io::Result<()> {
-        let mut w = BufWriter::with_capacity(1 << 20, super::Writeback::new(file));
-        f(&mut w)?;
-        let file = w.into_inner().map_err(|e| e.into_error())?.into_inner();
-        file.sync_all()?;
+        let file = super::write_synced(file, f)?;
         // The file gets a name only now, and only for the instant before the
         // rename; a signal then removes it, and a SIGKILL leaves a temp file
         // that the next run removes.

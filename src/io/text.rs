@@ -17,7 +17,8 @@ pub fn push_f32(out: &mut Vec<u8>, x: f32) {
         return;
     }
     // ryu writes an exponent only outside 10^-6 ≤ |x| < 10^13 (its
-    // `pretty::format32`): inside, where samples are, no scan for one.
+    // `pretty::format32`): inside, where samples are, no scan for one
+    // (the range checked keeps a decade of margin at each end).
     let exponent = !(1e-5..1e12).contains(&x.abs());
     // SAFETY: ryu writes at most 16 bytes for an f32, and `push_digits` gives it 16.
     push_digits::<16>(out, exponent, |at| unsafe { ryu::raw::format32(x, at) });
