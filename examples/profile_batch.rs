@@ -3,7 +3,7 @@
 //! from flat points to samples in a reused buffer, repeated; then one
 //! global natural spline through 10⁶ points.
 //!
-//! Run: `cargo run --release --example profile_batch [REPEATS [hair|global|arc|adaptive]]`, or under
+//! Run: `cargo run --release --example profile_batch [REPEATS [hair|frames|global|arc|adaptive]]`, or under
 //! `perf record` to see where the time goes.
 
 use std::time::Instant;
@@ -18,6 +18,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let run = |name: &str| only.as_deref().is_none_or(|o| o == name);
     if run("hair") {
         hair(repeats)?;
+    }
+    if run("frames") {
+        frames(repeats)?;
     }
     if run("global") {
         global(repeats)?;
@@ -53,6 +56,30 @@ fn hair(repeats: usize) -> Result<(), Box<dyn std::error::Error>> {
         batch_best = batch_best.min(t.elapsed().as_secs_f64());
     }
     println!("hair: evaluation alone best {:.1} ms; batch / evaluation alone (rates) {:.3}", eval * 1e3, eval / batch_best);
+    Ok(())
+}
+
+/// The hair workload with every sample's rotation-minimising frame
+/// (`Batch::evaluate_frames`), against positions alone, alternating.
+fn frames(repeats: usize) -> Result<(), Box<dyn std::error::Error>> {
+    let groom = workload::groom(100_000, 32);
+    let spec = Spec { spline: Spline::CATMULL_ROM, sampling: Plan::uniform(8)?, normal: None };
+    let source = FlatCurves::new(bytemuck::cast_slice::<_, f32>(&groom.points), 3, &groom.strand_points, Specs::One(&spec))?;
+    let batch = Batch::new(&source)?;
+    let samples = batch.layout().samples as usize;
+    let mut out = vec![glam::Vec4::ZERO; samples];
+    let zero = splajn::frames::Frame { tangent: glam::Vec3::ZERO, normal: glam::Vec3::ZERO, binormal: glam::Vec3::ZERO };
+    let mut frames = vec![zero; samples];
+    let (mut positions, mut with_frames) = (f64::INFINITY, f64::INFINITY);
+    for _ in 0..repeats {
+        let t = Instant::now();
+        batch.evaluate(&mut out, None)?;
+        positions = positions.min(t.elapsed().as_secs_f64());
+        let t = Instant::now();
+        batch.evaluate_frames(&mut out, &mut frames)?;
+        with_frames = with_frames.min(t.elapsed().as_secs_f64());
+    }
+    println!("frames: positions best {:.1} ms, with frames {:.1} ms; with frames / positions (rates) {:.3}", positions * 1e3, with_frames * 1e3, positions / with_frames);
     Ok(())
 }
 

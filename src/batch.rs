@@ -1280,14 +1280,24 @@ impl Batch<'_> {
             let at = (l.first_sample - first_sample) as usize;
             let len = l.samples as usize;
             let spec = self.source.spec(c);
-            // Open curves of one length, LANES at a time (the same bits).
-            let group = c + lanes <= curves.end && (c..c + lanes).all(|k| layout.curves[k].samples == l.samples && !self.source.spec(k).returns_to_start());
-            if group {
-                let normals = std::array::from_fn(|k| self.source.spec(c + k).normal.map(|n| n.as_vec3()));
-                let p: [&[Vec4]; crate::frames::LANES] = std::array::from_fn(|k| &positions[at + k * len..at + (k + 1) * len]);
-                let d: [&[Vec4]; crate::frames::LANES] = std::array::from_fn(|k| &v[at + k * len..at + (k + 1) * len]);
-                crate::frames::rotation_minimizing_lanes(p, d, normals, crate::frames::split_lanes(&mut out[at..], len));
-                c += lanes;
+            // Open curves of one length, LANES at a time (the same bits);
+            // a run shorter than that (the end of a chunk) fills the other
+            // lanes with its first curve again, framed into scratch.
+            let run = (c..curves.end.min(c + lanes)).take_while(|&k| layout.curves[k].samples == l.samples && !self.source.spec(k).returns_to_start()).count();
+            if run >= 2 {
+                let normals = std::array::from_fn(|k| if k < run { self.source.spec(c + k).normal.map(|n| n.as_vec3()) } else { None });
+                let curve = |k: usize| {
+                    let start = at + if k < run { k * len } else { 0 };
+                    start..start + len
+                };
+                let p: [&[Vec4]; crate::frames::LANES] = std::array::from_fn(|k| &positions[curve(k)]);
+                let d: [&[Vec4]; crate::frames::LANES] = std::array::from_fn(|k| &v[curve(k)]);
+                let pad = &mut scratch.2;
+                pad.resize((lanes - run) * len, Frame { tangent: glam::Vec3::ZERO, normal: glam::Vec3::ZERO, binormal: glam::Vec3::ZERO });
+                let (mut real, mut extra) = (out[at..at + run * len].chunks_mut(len), pad.chunks_mut(len));
+                let outs: [&mut [Frame<glam::Vec3>]; crate::frames::LANES] = std::array::from_fn(|k| if k < run { real.next() } else { extra.next() }.expect("one per lane"));
+                crate::frames::rotation_minimizing_lanes(p, d, normals, outs);
+                c += run;
                 continue;
             }
             let (p, d, one) = scratch;

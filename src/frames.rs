@@ -25,7 +25,10 @@
 use glam::{DVec3, Vec3};
 
 /// One sample's frame: orthonormal, right-handed (`binormal = tangent × normal`).
+/// Laid out as its three vectors in order (`Frame<Vec3>` is nine `f32`),
+/// which the vector path of [`rotation_minimizing_lanes`] writes whole.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C)]
 pub struct Frame<V> {
     /// The unit tangent `T`.
     pub tangent: V,
@@ -256,11 +259,18 @@ pub fn rotation_minimizing_lanes(points: [&[glam::Vec4]; LANES], derivatives: [&
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx")]
 unsafe fn lanes_avx(points: [&[glam::Vec4]; LANES], derivatives: [&[glam::Vec4]; LANES], first_normals: [Option<Vec3>; LANES], out: [&mut [Frame<Vec3>]; LANES]) {
-    lanes_any(points, derivatives, first_normals, out);
+    lanes_with::<true>(points, derivatives, first_normals, out);
 }
 
-#[inline(always)]
 fn lanes_any(points: [&[glam::Vec4]; LANES], derivatives: [&[glam::Vec4]; LANES], first_normals: [Option<Vec3>; LANES], out: [&mut [Frame<Vec3>]; LANES]) {
+    lanes_with::<false>(points, derivatives, first_normals, out);
+}
+
+/// The body of [`rotation_minimizing_lanes`]; `AVX`: the samples are read
+/// and the frames written by [`x86`]'s transposes (the same values), which
+/// only a caller compiled for AVX may ask for.
+#[inline(always)]
+fn lanes_with<const AVX: bool>(points: [&[glam::Vec4]; LANES], derivatives: [&[glam::Vec4]; LANES], first_normals: [Option<Vec3>; LANES], mut out: [&mut [Frame<Vec3>]; LANES]) {
     let n = (0..LANES).map(|l| points[l].len().min(derivatives[l].len()).min(out[l].len())).min().unwrap_or(0);
     if n == 0 {
         return;
@@ -279,14 +289,16 @@ fn lanes_any(points: [&[glam::Vec4]; LANES], derivatives: [&[glam::Vec4]; LANES]
     // compiler turns into vector instructions.
     let (mut tx, mut ty, mut tz) = (start.map(|s| s.0.x), start.map(|s| s.0.y), start.map(|s| s.0.z));
     let (mut rx, mut ry, mut rz) = (start.map(|s| s.1.x), start.map(|s| s.1.y), start.map(|s| s.1.z));
-    let load = |v: &[&[glam::Vec4]; LANES], i: usize| -> ([f32; LANES], [f32; LANES], [f32; LANES]) {
-        (std::array::from_fn(|l| v[l][i].x), std::array::from_fn(|l| v[l][i].y), std::array::from_fn(|l| v[l][i].z))
-    };
-    let (mut qx, mut qy, mut qz) = load(&points, 0);
-    let mut failed = [false; LANES];
+    let [mut qx, mut qy, mut qz] = load::<AVX>(&points, 0);
+    let mut failed = [0u32; LANES];
+    // Each step's frames are scattered to the curves one step late, from a
+    // copy of the lanes made at the end of the step: read back at once,
+    // the lanes' vector stores stall the scalar loads that scatter them
+    // (a store does not forward to loads of its parts), which cost more
+    // than all the frames' arithmetic.
+    let mut staged = [[0.0f32; LANES]; 9];
     for i in 0..n {
-        let (dx, dy, dz) = load(&derivatives, i);
-        let (px, py, pz) = load(&points, i);
+        let ([dx, dy, dz], [px, py, pz]) = (load::<AVX>(&derivatives, i), load::<AVX>(&points, i));
         let later = i > 0;
         for l in 0..LANES {
             // The unit tangent (glam's try_normalize), else the previous.
@@ -312,20 +324,162 @@ fn lanes_any(points: [&[glam::Vec4]; LANES], derivatives: [&[glam::Vec4]; LANES]
                 let m = (sx * nx) + (sy * ny) + (sz * nz);
                 let (wx, wy, wz) = (sx - nx * m, sy - ny * m, sz - nz * m);
                 let rcp = 1.0 / ((wx * wx) + (wy * wy) + (wz * wz)).sqrt();
-                failed[l] = !(rcp.is_finite() && rcp > 0.0);
+                failed[l] = if rcp.is_finite() && rcp > 0.0 { 0 } else { u32::MAX };
                 (rx[l], ry[l], rz[l]) = (wx * rcp, wy * rcp, wz * rcp);
             }
             (tx[l], ty[l], tz[l]) = (nx, ny, nz);
         }
         (qx, qy, qz) = (px, py, pz);
-        for l in 0..LANES {
-            let t = Vec3::new(tx[l], ty[l], tz[l]);
-            if later && failed[l] {
-                let d = default_normal_f32(t);
+        if later && failed.iter().fold(0, |a, &f| a | f) != 0 {
+            for l in (0..LANES).filter(|&l| failed[l] != 0) {
+                let d = default_normal_f32(Vec3::new(tx[l], ty[l], tz[l]));
                 (rx[l], ry[l], rz[l]) = (d.x, d.y, d.z);
             }
-            let r = Vec3::new(rx[l], ry[l], rz[l]);
-            out[l][i] = Frame { tangent: t, normal: r, binormal: t.cross(r) };
         }
+        if later {
+            scatter::<AVX>(&staged, &mut out, i - 1);
+        }
+        for l in 0..LANES {
+            // B = T × N, as Vec3::cross computes it.
+            let (bx, by, bz) = ((ty[l] * rz[l]) - (ry[l] * tz[l]), (tz[l] * rx[l]) - (rz[l] * tx[l]), (tx[l] * ry[l]) - (rx[l] * ty[l]));
+            for (k, x) in [tx[l], ty[l], tz[l], rx[l], ry[l], rz[l], bx, by, bz].into_iter().enumerate() {
+                staged[k][l] = x;
+            }
+        }
+    }
+    scatter::<AVX>(&staged, &mut out, n - 1);
+}
+
+/// Sample `i` of each lane's curve, component by component.
+#[inline(always)]
+fn load<const AVX: bool>(v: &[&[glam::Vec4]; LANES], i: usize) -> [[f32; LANES]; 3] {
+    #[cfg(target_arch = "x86_64")]
+    if AVX {
+        // SAFETY: AVX is asked for only by a caller compiled for it.
+        return unsafe { x86::load(v, i) };
+    }
+    [std::array::from_fn(|l| v[l][i].x), std::array::from_fn(|l| v[l][i].y), std::array::from_fn(|l| v[l][i].z)]
+}
+
+/// Writes the staged frames of [`lanes_with`] (`T`, `N`, `B` component by
+/// component, each a row of lanes) as frame `i` of each lane's curve.
+#[inline(always)]
+fn scatter<const AVX: bool>(staged: &[[f32; LANES]; 9], out: &mut [&mut [Frame<Vec3>]; LANES], i: usize) {
+    #[cfg(target_arch = "x86_64")]
+    if AVX {
+        // SAFETY: AVX is asked for only by a caller compiled for it.
+        unsafe { x86::scatter(staged, out, i) };
+        return;
+    }
+    for (l, out) in out.iter_mut().enumerate() {
+        let v = |k: usize| Vec3::new(staged[k][l], staged[k + 1][l], staged[k + 2][l]);
+        out[i] = Frame { tangent: v(0), normal: v(3), binormal: v(6) };
+    }
+}
+
+/// The lanes' samples in and frames out by vector transposes: a lane's
+/// sample is one 16-byte load, its frame one 32-byte store and one 4-byte
+/// store, where one float at a time had cost more than the arithmetic.
+/// Without a target feature of their own, so that they inline into the
+/// AVX caller (whose feature the intrinsics then inline under); callers
+/// must be compiled for AVX.
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    use super::{Frame, LANES};
+    use glam::{Vec3, Vec4};
+    use std::arch::x86_64::*;
+
+    const _: () = assert!(std::mem::size_of::<Frame<Vec3>>() == 9 * 4 && LANES == 8);
+
+    /// Sample `i` of each lane as rows of x, y and z: lanes `l` and
+    /// `l + 4` share a register, then a 4 × 4 transpose in each half.
+    #[inline(always)]
+    pub unsafe fn load(v: &[&[Vec4]; LANES], i: usize) -> [[f32; LANES]; 3] {
+        let mut a = [_mm256_setzero_ps(); 4];
+        for (l, a) in a.iter_mut().enumerate() {
+            let (lo, hi): (*const Vec4, *const Vec4) = (&v[l][i], &v[l + 4][i]);
+            *a = _mm256_insertf128_ps::<1>(_mm256_castps128_ps256(_mm_loadu_ps(lo.cast())), _mm_loadu_ps(hi.cast()));
+        }
+        // [x0 x1 y0 y1 | x4 x5 y4 y5], [z0 z1 w0 w1 | …], and lanes 2, 3 (6, 7).
+        let (t0, t1) = (_mm256_unpacklo_ps(a[0], a[1]), _mm256_unpackhi_ps(a[0], a[1]));
+        let (t2, t3) = (_mm256_unpacklo_ps(a[2], a[3]), _mm256_unpackhi_ps(a[2], a[3]));
+        let rows = [_mm256_shuffle_ps::<0x44>(t0, t2), _mm256_shuffle_ps::<0xEE>(t0, t2), _mm256_shuffle_ps::<0x44>(t1, t3)];
+        rows.map(|r| std::mem::transmute::<__m256, [f32; LANES]>(r))
+    }
+
+    /// Frame `i` of each lane from the staged rows (`T.x … B.z`): an 8 × 8
+    /// transpose of the first eight rows, stored whole per lane, then each
+    /// lane's `B.z`.
+    #[inline(always)]
+    pub unsafe fn scatter(staged: &[[f32; LANES]; 9], out: &mut [&mut [Frame<Vec3>]; LANES], i: usize) {
+        let r: [__m256; 9] = std::array::from_fn(|k| _mm256_loadu_ps(staged[k].as_ptr()));
+        let t: [__m256; 8] = std::array::from_fn(|k| if k % 2 == 0 { _mm256_unpacklo_ps(r[k], r[k + 1]) } else { _mm256_unpackhi_ps(r[k - 1], r[k]) });
+        // s[0]: rows 0–3 of lanes 0 | 4; s[1]: lanes 1 | 5; s[2]: 2 | 6;
+        // s[3]: 3 | 7; s[4..8]: the same of rows 4–7.
+        let s = [
+            _mm256_shuffle_ps::<0x44>(t[0], t[2]),
+            _mm256_shuffle_ps::<0xEE>(t[0], t[2]),
+            _mm256_shuffle_ps::<0x44>(t[1], t[3]),
+            _mm256_shuffle_ps::<0xEE>(t[1], t[3]),
+            _mm256_shuffle_ps::<0x44>(t[4], t[6]),
+            _mm256_shuffle_ps::<0xEE>(t[4], t[6]),
+            _mm256_shuffle_ps::<0x44>(t[5], t[7]),
+            _mm256_shuffle_ps::<0xEE>(t[5], t[7]),
+        ];
+        let (lo, hi) = (_mm256_castps256_ps128(r[8]), _mm256_extractf128_ps::<1>(r[8]));
+        for q in 0..4 {
+            let (a, b): (*mut Frame<Vec3>, *mut Frame<Vec3>) = (&mut out[q][i], &mut out[q + 4][i]);
+            let (a, b) = (a.cast::<f32>(), b.cast::<f32>());
+            _mm256_storeu_ps(a, _mm256_permute2f128_ps::<0x20>(s[q], s[q + 4]));
+            _mm256_storeu_ps(b, _mm256_permute2f128_ps::<0x31>(s[q], s[q + 4]));
+            let (za, zb) = match q {
+                0 => (_mm_extract_ps::<0>(lo), _mm_extract_ps::<0>(hi)),
+                1 => (_mm_extract_ps::<1>(lo), _mm_extract_ps::<1>(hi)),
+                2 => (_mm_extract_ps::<2>(lo), _mm_extract_ps::<2>(hi)),
+                _ => (_mm_extract_ps::<3>(lo), _mm_extract_ps::<3>(hi)),
+            };
+            a.add(8).cast::<i32>().write_unaligned(za);
+            b.add(8).cast::<i32>().write_unaligned(zb);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Vec4;
+
+    /// The portable body of the lanes gives the bits of the AVX one (which
+    /// the tests of tests/frames.rs check against one curve at a time).
+    #[test]
+    fn the_portable_lanes_give_the_bits_of_the_vector_ones() {
+        let n = 37;
+        let curve = |l: usize| -> (Vec<Vec4>, Vec<Vec4>) {
+            let a = 0.3 + l as f32 * 0.17;
+            let p = (0..n).map(|k| Vec4::new((a * k as f32).cos(), (a * k as f32).sin(), 0.1 * k as f32, 0.0)).collect();
+            let mut d: Vec<Vec4> = (0..n).map(|k| Vec4::new(-(a * k as f32).sin(), (a * k as f32).cos(), 0.1 / a, 0.0)).collect();
+            if l == 3 {
+                d[5] = Vec4::ZERO;
+            }
+            (p, d)
+        };
+        let (p, d): (Vec<_>, Vec<_>) = (0..LANES).map(curve).unzip();
+        let zero = Frame { tangent: Vec3::ZERO, normal: Vec3::ZERO, binormal: Vec3::ZERO };
+        let run = |vector: bool| {
+            let mut f = vec![vec![zero; n]; LANES];
+            let mut it = f.iter_mut();
+            let out: [&mut [Frame<Vec3>]; LANES] = std::array::from_fn(|_| it.next().unwrap().as_mut_slice());
+            let (p, d) = (std::array::from_fn(|l| p[l].as_slice()), std::array::from_fn(|l| d[l].as_slice()));
+            if vector {
+                rotation_minimizing_lanes(p, d, [None; LANES], out);
+            } else {
+                lanes_any(p, d, [None; LANES], out);
+            }
+            f
+        };
+        let bits = |f: &Vec<Vec<Frame<Vec3>>>| f.iter().flatten().flat_map(|g| [g.tangent, g.normal, g.binormal]).flat_map(|v| v.to_array().map(f32::to_bits)).collect::<Vec<_>>();
+        let (portable, vector) = (run(false), run(true));
+        assert!(portable.iter().flatten().all(|g| (g.normal.length() - 1.0).abs() < 1e-5));
+        assert_eq!(bits(&portable), bits(&vector));
     }
 }

@@ -373,3 +373,37 @@ fn evaluate_frames_has_the_streams_frames() {
     let mut short = vec![zero; n - 1];
     assert!(batch.evaluate_frames(&mut pos, &mut short).is_err(), "a frames slice of the wrong size");
 }
+
+/// Open curves of one length are framed in vector lanes, eight at a time;
+/// a shorter run (the end of a chunk or of the batch) fills the other
+/// lanes with its first curve. Each curve's frames are the bits of it
+/// framed alone, given normals included.
+#[test]
+fn frames_of_runs_of_curves_have_the_bits_of_one_curve_at_a_time() {
+    // 8 + 3 curves of one length, then one of another, then 2 more.
+    let counts: Vec<u32> = [6u32; 11].into_iter().chain([9]).chain([6, 6]).collect();
+    let mut flat = Vec::new();
+    for (i, &n) in counts.iter().enumerate() {
+        flat.extend(walk(n as usize, 7 + i as u64).iter().flat_map(|p| p.to_array()[..3].to_vec()).map(|x| x as f32));
+    }
+    let specs: Vec<Spec> = (0..counts.len()).map(|i| Spec { spline: Spline::CATMULL_ROM, sampling: Plan::uniform(4).unwrap(), normal: (i % 5 == 4).then_some(glam::DVec3::new(0.2, -1.0, 0.4)) }).collect();
+    let source = FlatCurves::new(&flat, 3, &counts, Specs::PerCurve(&specs)).unwrap();
+    let batch = Batch::new(&source).unwrap();
+    let n = batch.layout().samples as usize;
+    let zero = splajn::frames::Frame { tangent: glam::Vec3::ZERO, normal: glam::Vec3::ZERO, binormal: glam::Vec3::ZERO };
+    let (mut pos, mut frames) = (vec![Vec4::ZERO; n], vec![zero; n]);
+    batch.evaluate_frames(&mut pos, &mut frames).unwrap();
+    let (mut p, mut v) = (vec![Vec4::ZERO; n], vec![Vec4::ZERO; n]);
+    batch.evaluate(&mut p, Some(&mut v)).unwrap();
+    let bits = |f: &splajn::frames::Frame<glam::Vec3>| [f.tangent, f.normal, f.binormal].map(|v| v.to_array().map(f32::to_bits));
+    for (c, l) in batch.layout().curves.iter().enumerate() {
+        let r = l.first_sample as usize..(l.first_sample + u64::from(l.samples)) as usize;
+        let x: Vec<glam::Vec3> = p[r.clone()].iter().map(|q| q.truncate()).collect();
+        let d: Vec<glam::Vec3> = v[r.clone()].iter().map(|q| q.truncate()).collect();
+        let mut one = Vec::new();
+        splajn::frames::rotation_minimizing_f32(&x, &d, specs[c].normal.map(|n| n.as_vec3()), false, &mut one);
+        for (k, (a, b)) in frames[r].iter().zip(&one).enumerate() {
+            assert_eq!(bits(a), bits(b), "curve {c}, sample {k}");
+        }
+    }
+}
