@@ -195,7 +195,8 @@ macro_rules! frames {
 frames!(rotation_minimizing, default_normal, Walk, Twist, DVec3, f64);
 frames!(rotation_minimizing_f32, default_normal_f32, WalkF32, TwistF32, Vec3, f32);
 
-/// Curves framed together by [`rotation_minimizing_lanes`].
+/// Curves framed together by [`rotation_minimizing_lanes`] (sixteen, two
+/// vectors' worth, ran slower on the project's machine).
 pub const LANES: usize = 8;
 
 /// `s` as [`LANES`] consecutive slices of `len` items (the output of
@@ -290,64 +291,79 @@ fn lanes_with<const AVX: bool>(points: [&[glam::Vec4]; LANES], derivatives: [&[g
     let (mut tx, mut ty, mut tz) = (start.map(|s| s.0.x), start.map(|s| s.0.y), start.map(|s| s.0.z));
     let (mut rx, mut ry, mut rz) = (start.map(|s| s.1.x), start.map(|s| s.1.y), start.map(|s| s.1.z));
     let [mut qx, mut qy, mut qz] = load::<AVX>(&points, 0);
-    let mut failed = [0u32; LANES];
     // Each step's frames are scattered to the curves one step late, from a
     // copy of the lanes made at the end of the step: read back at once,
     // the lanes' vector stores stall the scalar loads that scatter them
     // (a store does not forward to loads of its parts), which cost more
-    // than all the frames' arithmetic.
+    // than all the frames' arithmetic. For the same reason the first
+    // sample is taken apart, so that no step's stores are masked by it.
     let mut staged = [[0.0f32; LANES]; 9];
-    for i in 0..n {
+    let [dx, dy, dz] = load::<AVX>(&derivatives, 0);
+    for l in 0..LANES {
+        (tx[l], ty[l], tz[l]) = unit_or(dx[l], dy[l], dz[l], (tx[l], ty[l], tz[l]));
+    }
+    stage(&mut staged, [&tx, &ty, &tz, &rx, &ry, &rz]);
+    for i in 1..n {
         let ([dx, dy, dz], [px, py, pz]) = (load::<AVX>(&derivatives, i), load::<AVX>(&points, i));
-        let later = i > 0;
+        let mut failed = [0u32; LANES];
         for l in 0..LANES {
-            // The unit tangent (glam's try_normalize), else the previous.
-            let rcp = 1.0 / ((dx[l] * dx[l]) + (dy[l] * dy[l]) + (dz[l] * dz[l])).sqrt();
-            let good = rcp.is_finite() && rcp > 0.0;
-            let (nx, ny, nz) = if good { (dx[l] * rcp, dy[l] * rcp, dz[l] * rcp) } else { (tx[l], ty[l], tz[l]) };
-            if later {
-                // Reflect in the plane bisecting the chord ...
-                let (v1x, v1y, v1z) = (px[l] - qx[l], py[l] - qy[l], pz[l] - qz[l]);
-                let c1 = (v1x * v1x) + (v1y * v1y) + (v1z * v1z);
-                let k1 = 2.0 / c1;
-                let a = k1 * ((v1x * rx[l]) + (v1y * ry[l]) + (v1z * rz[l]));
-                let b = k1 * ((v1x * tx[l]) + (v1y * ty[l]) + (v1z * tz[l]));
-                let reflect = c1 > 0.0 && c1.is_finite();
-                let (lx, ly, lz) = if reflect { (rx[l] - v1x * a, ry[l] - v1y * a, rz[l] - v1z * a) } else { (rx[l], ry[l], rz[l]) };
-                let (ux, uy, uz) = if reflect { (tx[l] - v1x * b, ty[l] - v1y * b, tz[l] - v1z * b) } else { (tx[l], ty[l], tz[l]) };
-                // ... then in the one taking the reflected tangent to the next.
-                let (v2x, v2y, v2z) = (nx - ux, ny - uy, nz - uz);
-                let c2 = (v2x * v2x) + (v2y * v2y) + (v2z * v2z);
-                let k = (2.0 / c2) * ((v2x * lx) + (v2y * ly) + (v2z * lz));
-                let (sx, sy, sz) = if c2 > 0.0 && c2.is_finite() { (lx - v2x * k, ly - v2y * k, lz - v2z * k) } else { (lx, ly, lz) };
-                // Perpendicular to the tangent and of unit length again.
-                let m = (sx * nx) + (sy * ny) + (sz * nz);
-                let (wx, wy, wz) = (sx - nx * m, sy - ny * m, sz - nz * m);
-                let rcp = 1.0 / ((wx * wx) + (wy * wy) + (wz * wz)).sqrt();
-                failed[l] = if rcp.is_finite() && rcp > 0.0 { 0 } else { u32::MAX };
-                (rx[l], ry[l], rz[l]) = (wx * rcp, wy * rcp, wz * rcp);
-            }
+            let (nx, ny, nz) = unit_or(dx[l], dy[l], dz[l], (tx[l], ty[l], tz[l]));
+            // Reflect in the plane bisecting the chord ...
+            let (v1x, v1y, v1z) = (px[l] - qx[l], py[l] - qy[l], pz[l] - qz[l]);
+            let c1 = (v1x * v1x) + (v1y * v1y) + (v1z * v1z);
+            let k1 = 2.0 / c1;
+            let a = k1 * ((v1x * rx[l]) + (v1y * ry[l]) + (v1z * rz[l]));
+            let b = k1 * ((v1x * tx[l]) + (v1y * ty[l]) + (v1z * tz[l]));
+            let reflect = c1 > 0.0 && c1.is_finite();
+            let (lx, ly, lz) = if reflect { (rx[l] - v1x * a, ry[l] - v1y * a, rz[l] - v1z * a) } else { (rx[l], ry[l], rz[l]) };
+            let (ux, uy, uz) = if reflect { (tx[l] - v1x * b, ty[l] - v1y * b, tz[l] - v1z * b) } else { (tx[l], ty[l], tz[l]) };
+            // ... then in the one taking the reflected tangent to the next.
+            let (v2x, v2y, v2z) = (nx - ux, ny - uy, nz - uz);
+            let c2 = (v2x * v2x) + (v2y * v2y) + (v2z * v2z);
+            let k = (2.0 / c2) * ((v2x * lx) + (v2y * ly) + (v2z * lz));
+            let (sx, sy, sz) = if c2 > 0.0 && c2.is_finite() { (lx - v2x * k, ly - v2y * k, lz - v2z * k) } else { (lx, ly, lz) };
+            // Perpendicular to the tangent and of unit length again.
+            let m = (sx * nx) + (sy * ny) + (sz * nz);
+            let (wx, wy, wz) = (sx - nx * m, sy - ny * m, sz - nz * m);
+            let rcp = 1.0 / ((wx * wx) + (wy * wy) + (wz * wz)).sqrt();
+            failed[l] = if rcp.is_finite() && rcp > 0.0 { 0 } else { u32::MAX };
+            (rx[l], ry[l], rz[l]) = (wx * rcp, wy * rcp, wz * rcp);
             (tx[l], ty[l], tz[l]) = (nx, ny, nz);
         }
         (qx, qy, qz) = (px, py, pz);
-        if later && failed.iter().fold(0, |a, &f| a | f) != 0 {
+        if failed.iter().fold(0, |a, &f| a | f) != 0 {
             for l in (0..LANES).filter(|&l| failed[l] != 0) {
                 let d = default_normal_f32(Vec3::new(tx[l], ty[l], tz[l]));
                 (rx[l], ry[l], rz[l]) = (d.x, d.y, d.z);
             }
         }
-        if later {
-            scatter::<AVX>(&staged, &mut out, i - 1);
-        }
-        for l in 0..LANES {
-            // B = T × N, as Vec3::cross computes it.
-            let (bx, by, bz) = ((ty[l] * rz[l]) - (ry[l] * tz[l]), (tz[l] * rx[l]) - (rz[l] * tx[l]), (tx[l] * ry[l]) - (rx[l] * ty[l]));
-            for (k, x) in [tx[l], ty[l], tz[l], rx[l], ry[l], rz[l], bx, by, bz].into_iter().enumerate() {
-                staged[k][l] = x;
-            }
-        }
+        scatter::<AVX>(&staged, &mut out, i - 1);
+        stage(&mut staged, [&tx, &ty, &tz, &rx, &ry, &rz]);
     }
     scatter::<AVX>(&staged, &mut out, n - 1);
+}
+
+/// The unit vector along `(x, y, z)` (glam's `try_normalize`), else `keep`.
+#[inline(always)]
+fn unit_or(x: f32, y: f32, z: f32, keep: (f32, f32, f32)) -> (f32, f32, f32) {
+    let rcp = 1.0 / ((x * x) + (y * y) + (z * z)).sqrt();
+    if rcp.is_finite() && rcp > 0.0 {
+        (x * rcp, y * rcp, z * rcp)
+    } else {
+        keep
+    }
+}
+
+/// The lanes' frames, `T` and `N` component by component with `B = T × N`
+/// (as `Vec3::cross` computes it), as the rows [`scatter`] writes.
+#[inline(always)]
+fn stage(staged: &mut [[f32; LANES]; 9], [tx, ty, tz, rx, ry, rz]: [&[f32; LANES]; 6]) {
+    for l in 0..LANES {
+        let (bx, by, bz) = ((ty[l] * rz[l]) - (ry[l] * tz[l]), (tz[l] * rx[l]) - (rz[l] * tx[l]), (tx[l] * ry[l]) - (rx[l] * ty[l]));
+        for (k, x) in [tx[l], ty[l], tz[l], rx[l], ry[l], rz[l], bx, by, bz].into_iter().enumerate() {
+            staged[k][l] = x;
+        }
+    }
 }
 
 /// Sample `i` of each lane's curve, component by component.
