@@ -249,7 +249,7 @@ pub fn rotation_minimizing_runs(positions: &[glam::Vec4], derivatives: &[glam::V
 /// are the evaluators' (`w` ignored); `out[l]` must hold curve `l`'s frames.
 pub fn rotation_minimizing_lanes(points: [&[glam::Vec4]; LANES], derivatives: [&[glam::Vec4]; LANES], first_normals: [Option<Vec3>; LANES], out: [&mut [Frame<Vec3>]; LANES]) {
     #[cfg(target_arch = "x86_64")]
-    if std::is_x86_feature_detected!("avx") {
+    if std::is_x86_feature_detected!("avx2") {
         // SAFETY: the feature was detected at run time.
         unsafe { lanes_avx(points, derivatives, first_normals, out) };
         return;
@@ -257,8 +257,10 @@ pub fn rotation_minimizing_lanes(points: [&[glam::Vec4]; LANES], derivatives: [&
     lanes_any(points, derivatives, first_normals, out);
 }
 
+/// The lanes compiled for AVX2: its 256-bit integer compares test the
+/// lanes' floats for finiteness in one instruction (AVX's take four).
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx")]
+#[target_feature(enable = "avx2")]
 unsafe fn lanes_avx(points: [&[glam::Vec4]; LANES], derivatives: [&[glam::Vec4]; LANES], first_normals: [Option<Vec3>; LANES], out: [&mut [Frame<Vec3>]; LANES]) {
     lanes_with::<true>(points, derivatives, first_normals, out);
 }
@@ -271,11 +273,15 @@ fn lanes_any(points: [&[glam::Vec4]; LANES], derivatives: [&[glam::Vec4]; LANES]
 /// and the frames written by [`x86`]'s transposes (the same values), which
 /// only a caller compiled for AVX may ask for.
 #[inline(always)]
-fn lanes_with<const AVX: bool>(points: [&[glam::Vec4]; LANES], derivatives: [&[glam::Vec4]; LANES], first_normals: [Option<Vec3>; LANES], mut out: [&mut [Frame<Vec3>]; LANES]) {
+fn lanes_with<const AVX: bool>(points: [&[glam::Vec4]; LANES], derivatives: [&[glam::Vec4]; LANES], first_normals: [Option<Vec3>; LANES], out: [&mut [Frame<Vec3>]; LANES]) {
     let n = (0..LANES).map(|l| points[l].len().min(derivatives[l].len()).min(out[l].len())).min().unwrap_or(0);
     if n == 0 {
         return;
     }
+    // Every lane exactly `n` long, which lets the compiler drop the bounds
+    // checks of the loop over the samples (a fifth of its instructions).
+    let (points, derivatives) = (points.map(|p| &p[..n]), derivatives.map(|d| &d[..n]));
+    let mut out = out.map(|o| &mut o[..n]);
     // The start, per lane, as the one-curve path takes it.
     let start: [(Vec3, Vec3); LANES] = std::array::from_fn(|l| {
         let (p, d) = (points[l], derivatives[l]);
