@@ -397,7 +397,7 @@ fn frames_of_runs_of_curves_have_the_bits_of_one_curve_at_a_time() {
     batch.evaluate(&mut p, Some(&mut v)).unwrap();
     let bits = |f: &splajn::frames::Frame<glam::Vec3>| [f.tangent, f.normal, f.binormal].map(|v| v.to_array().map(f32::to_bits));
     for (c, l) in batch.layout().curves.iter().enumerate() {
-        let r = l.first_sample as usize..(l.first_sample + u64::from(l.samples)) as usize;
+        let r = l.first_sample as usize..(l.first_sample + l.samples) as usize;
         let x: Vec<glam::Vec3> = p[r.clone()].iter().map(|q| q.truncate()).collect();
         let d: Vec<glam::Vec3> = v[r.clone()].iter().map(|q| q.truncate()).collect();
         let mut one = Vec::new();
