@@ -75,6 +75,20 @@ fn best(reps: usize, mut f: impl FnMut()) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
+/// The best times of `f` and of `g`, `reps` runs each after one warm-up,
+/// alternating: the two sides of a ratio see the same moments of a shared,
+/// noisy machine.
+fn best_pair(reps: usize, mut f: impl FnMut(), mut g: impl FnMut()) -> (f64, f64) {
+    f();
+    g();
+    let time = |h: &mut dyn FnMut()| {
+        let t = Instant::now();
+        h();
+        t.elapsed().as_secs_f64()
+    };
+    (0..reps).fold((f64::INFINITY, f64::INFINITY), |(a, b), _| (a.min(time(&mut f)), b.min(time(&mut g))))
+}
+
 struct Bench {
     reps: usize,
     rows: Vec<Row>,
@@ -387,7 +401,7 @@ mod end_to_end {
     use splajn::tangents::global::global_tangents;
     use splajn::{cpu, workload, CardinalEnds, Curve, GlobalEnds, Points, Sampling, Spline};
 
-    use super::{best, Bench};
+    use super::{best, best_pair, Bench};
     use crate::Failure;
 
     /// The names of the rows the ratios compare.
@@ -423,8 +437,6 @@ mod end_to_end {
         let batch = Batch::new(&source)?;
         let n = batch.layout().samples as usize;
         let mut out = vec![Vec4::ZERO; n];
-        let t = best(b.reps, || batch.evaluate(&mut out, None).expect("valid"));
-        b.add(name, "library points -> samples (batch, reused buffer)", n as u64, t);
         let build = || -> Vec<Curve> {
             groom.strands().map(|s| Curve::catmull_rom(&Points::new(s).expect("finite"), CardinalEnds::Duplicate).expect("enough points")).collect()
         };
@@ -434,9 +446,12 @@ mod end_to_end {
             cpu::evaluate(&table, &mut out, None).expect("sized");
         });
         b.add(name, "library points -> samples (per-curve API)", n as u64, t);
+        // The target's two sides, alternating.
         let table = SegmentTable::new(&build(), sampling)?;
-        let t = best(b.reps, || cpu::evaluate(&table, &mut out, None).expect("sized"));
-        b.add(name, "evaluation alone (ready table)", n as u64, t);
+        let mut other = vec![Vec4::ZERO; n];
+        let (t_batch, t_eval) = best_pair(b.reps, || batch.evaluate(&mut out, None).expect("valid"), || cpu::evaluate(&table, &mut other, None).expect("sized"));
+        b.add(name, "library points -> samples (batch, reused buffer)", n as u64, t_batch);
+        b.add(name, "evaluation alone (ready table)", n as u64, t_eval);
         Ok(())
     }
 
@@ -525,7 +540,7 @@ mod end_to_end {
             // (write-back) during the run right after it.
             let cases = [("bin", "cpu"), ("bin", "auto"), ("hair", "cpu"), ("csv", "cpu")];
             let mut runs: Vec<Vec<(f64, f64)>> = vec![Vec::new(); cases.len()];
-            for _ in 0..b.reps.min(3) {
+            for _ in 0..b.reps {
                 for (c, (ext, backend)) in cases.iter().enumerate() {
                     let out = dir.join(format!("out-{backend}.{ext}"));
                     let o = out.to_str().unwrap_or_default();
@@ -541,7 +556,7 @@ mod end_to_end {
             // take at all (the 8 M rows/s target is absolute).
             for ext in ["bin", "hair", "csv"] {
                 let bytes = std::fs::metadata(dir.join(format!("out-cpu.{ext}")))?.len() as usize;
-                let t = (0..b.reps.min(3)).map(|_| io_ceiling(&input, &dir.join("ceiling.out"), bytes)).collect::<Result<Vec<_>, _>>()?;
+                let t = (0..b.reps).map(|_| io_ceiling(&input, &dir.join("ceiling.out"), bytes)).collect::<Result<Vec<_>, _>>()?;
                 b.add(name, &format!("I/O ceiling for .{ext} (read input, write {bytes} bytes)"), samples, t.into_iter().fold(f64::INFINITY, f64::min));
             }
             Ok(())
@@ -702,7 +717,7 @@ mod frames {
     use splajn::table::SegmentTable;
     use splajn::{cpu, workload, Plan, Sampling, Spline};
 
-    use super::{best, Bench};
+    use super::{best_pair, Bench};
     use crate::Failure;
 
     pub fn run(b: &mut Bench, quick: bool) -> Result<String, Failure> {
@@ -716,28 +731,32 @@ mod frames {
         let table = SegmentTable::new(&curves, Sampling::uniform(8)?)?;
         let n = table.samples;
         let (mut pos, mut vel) = (vec![Vec4::ZERO; n], vec![Vec4::ZERO; n]);
-        let t = best(b.reps, || cpu::evaluate(&table, &mut pos, None).expect("sized"));
-        b.add(&name, "positions alone (ready table, cpu)", n as u64, t);
         let zero = Frame { tangent: Vec3::ZERO, normal: Vec3::ZERO, binormal: Vec3::ZERO };
         let mut frames = vec![zero; n];
-        let t = best(b.reps, || {
-            cpu::evaluate(&table, &mut pos, Some(&mut vel)).expect("sized");
-            // The strands' frames, LANES strands of one length at a time
-            // (as the stream frames them), the groups in parallel.
-            let group = LANES * table.curves[0].samples;
-            frames.par_chunks_mut(group).zip(pos.par_chunks(group)).zip(vel.par_chunks(group)).for_each(|((f, p), v)| rotation_minimizing_runs(p, v, table.curves[0].samples, f));
-        });
-        b.add(&name, "positions, derivatives and frames (ready table, cpu)", n as u64, t);
+        // Each ratio's two sides alternate.
+        let mut alone = vec![Vec4::ZERO; n];
+        let (t_pos, t_frames) = best_pair(
+            b.reps,
+            || cpu::evaluate(&table, &mut alone, None).expect("sized"),
+            || {
+                cpu::evaluate(&table, &mut pos, Some(&mut vel)).expect("sized");
+                // The strands' frames, LANES strands of one length at a time
+                // (as the stream frames them), the groups in parallel.
+                let group = LANES * table.curves[0].samples;
+                frames.par_chunks_mut(group).zip(pos.par_chunks(group)).zip(vel.par_chunks(group)).for_each(|((f, p), v)| rotation_minimizing_runs(p, v, table.curves[0].samples, f));
+            },
+        );
+        b.add(&name, "positions alone (ready table, cpu)", n as u64, t_pos);
+        b.add(&name, "positions, derivatives and frames (ready table, cpu)", n as u64, t_frames);
         // From the points, as the library's batch runs: positions alone
         // (Batch::evaluate) against positions and frames, evaluated and
         // framed in cache chunk by chunk (Batch::evaluate_frames).
         let spec = Spec::new(Spline::CATMULL_ROM, Plan::uniform(8)?);
         let source = FlatCurves::new(bytemuck::cast_slice::<[f32; 3], f32>(&groom.points), 3, &groom.strand_points, Specs::One(&spec))?;
         let batch = Batch::new(&source)?;
-        let t = best(b.reps, || batch.evaluate(&mut pos, None).expect("valid"));
-        b.add(&name, "batch points -> positions (cpu)", n as u64, t);
-        let t = best(b.reps, || batch.evaluate_frames(&mut pos, &mut frames).expect("valid"));
-        b.add(&name, "batch points -> positions and frames (cpu, in cache)", n as u64, t);
+        let (t_pos, t_frames) = best_pair(b.reps, || batch.evaluate(&mut alone, None).expect("valid"), || batch.evaluate_frames(&mut pos, &mut frames).expect("valid"));
+        b.add(&name, "batch points -> positions (cpu)", n as u64, t_pos);
+        b.add(&name, "batch points -> positions and frames (cpu, in cache)", n as u64, t_frames);
         std::hint::black_box(&frames);
         Ok(name)
     }
