@@ -119,24 +119,31 @@ pub fn panels(segment: &Segment, out: &mut Vec<[f64; 2]>) {
 /// The 8-node and the 5-node rule over `[a, b]` together: their 13 speeds
 /// computed component by component over all nodes at once, which the
 /// compiler turns into vectors (a third of the panels' cost otherwise).
+/// A 3-D curve's (`w` coefficients zero) skips `w`, which adds `+0` to each
+/// sum of squares and so leaves its bits as they are.
 #[inline]
 fn rules(c: &[DVec4; 4], a: f64, b: f64) -> (f64, f64) {
+    let planar_w = c[1..].iter().all(|v| v.w == 0.0);
     #[cfg(target_arch = "x86_64")]
     if std::is_x86_feature_detected!("avx") {
         // SAFETY: the feature was detected at run time.
-        return unsafe { rules_avx(c, a, b) };
+        return unsafe { if planar_w { rules_avx::<3>(c, a, b) } else { rules_avx::<4>(c, a, b) } };
     }
-    rules_any(c, a, b)
+    if planar_w {
+        rules_any::<3>(c, a, b)
+    } else {
+        rules_any::<4>(c, a, b)
+    }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx")]
-unsafe fn rules_avx(c: &[DVec4; 4], a: f64, b: f64) -> (f64, f64) {
-    rules_any(c, a, b)
+unsafe fn rules_avx<const D: usize>(c: &[DVec4; 4], a: f64, b: f64) -> (f64, f64) {
+    rules_any::<D>(c, a, b)
 }
 
 #[inline(always)]
-fn rules_any(c: &[DVec4; 4], a: f64, b: f64) -> (f64, f64) {
+fn rules_any<const D: usize>(c: &[DVec4; 4], a: f64, b: f64) -> (f64, f64) {
     const N: usize = 16;
     let (mid, half) = (0.5 * (a + b), 0.5 * (b - a));
     // Nodes 0..8: the 8-node rule's; 8..13: the 5-node rule's; then padding.
@@ -155,7 +162,7 @@ fn rules_any(c: &[DVec4; 4], a: f64, b: f64) -> (f64, f64) {
     }
     let t: [f64; N] = std::array::from_fn(|i| mid + half * x[i]);
     let mut sq = [0.0f64; N];
-    for ((c1, c2), c3) in c[1].to_array().into_iter().zip(c[2].to_array()).zip(c[3].to_array()) {
+    for ((c1, c2), c3) in c[1].to_array().into_iter().zip(c[2].to_array()).zip(c[3].to_array()).take(D) {
         for i in 0..N {
             let v = (c3 * (3.0 * t[i]) + c2 * 2.0) * t[i] + c1;
             sq[i] += v * v;
@@ -321,10 +328,13 @@ impl Derivative {
     /// `|p'(t)|` in each lane, with the shader's `velocity` arithmetic per
     /// component (`(c3·(3t) + c2·2)·t + c1`) and the squares summed x, y,
     /// z, w in order.
+    /// Only the first `D` components: a component whose coefficients are
+    /// all zero adds `+0` to the sum of squares, which leaves its bits as
+    /// they are, so a 3-D curve's (`w = 0`) may skip it.
     #[inline(always)]
-    fn speed(&self, t: &[f32; LANES]) -> [f32; LANES] {
+    fn speed<const D: usize>(&self, t: &[f32; LANES]) -> [f32; LANES] {
         let mut sum = [0.0f32; LANES];
-        for [c1, c2, c3] in self.0 {
+        for &[c1, c2, c3] in &self.0[..D] {
             for l in 0..LANES {
                 let v = (c3 * (3.0 * t[l]) + c2 * 2.0) * t[l] + c1;
                 sum[l] += v * v;
@@ -335,14 +345,14 @@ impl Derivative {
 
     /// The length from `t0` to `t` in each lane, by the 5-node rule.
     #[inline(always)]
-    fn length(&self, t0: &[f32; LANES], t: &[f32; LANES]) -> [f32; LANES] {
+    fn length<const D: usize>(&self, t0: &[f32; LANES], t: &[f32; LANES]) -> [f32; LANES] {
         let half: [f32; LANES] = std::array::from_fn(|l| 0.5 * (t[l] - t0[l]));
         let mid: [f32; LANES] = std::array::from_fn(|l| t0[l] + half[l]);
-        let centre = self.speed(&mid);
+        let centre = self.speed::<D>(&mid);
         let mut sum: [f32; LANES] = std::array::from_fn(|l| F32_NODES[0].1 * centre[l]);
         for &(x, w) in &F32_NODES[1..] {
-            let left = self.speed(&std::array::from_fn(|l| mid[l] - half[l] * x));
-            let right = self.speed(&std::array::from_fn(|l| mid[l] + half[l] * x));
+            let left = self.speed::<D>(&std::array::from_fn(|l| mid[l] - half[l] * x));
+            let right = self.speed::<D>(&std::array::from_fn(|l| mid[l] + half[l] * x));
             for l in 0..LANES {
                 sum[l] += w * (left[l] + right[l]);
             }
@@ -394,12 +404,14 @@ fn solve_block_any(c: &[Vec4; 4], targets: &[f32], panels: &[[f32; 2]], out: &mu
     // Lengths in units of the segment's (speeds too): every square stays
     // within f32 whatever the coordinates' scale.
     let d = Derivative::new(c, unit);
+    // A 3-D curve's derivative has no w (see `Derivative::speed`).
+    let planar_w = c[1..].iter().all(|v| v.w == 0.0);
     for (s, out) in targets.chunks(LANES).zip(out.chunks_mut(LANES)) {
         let mut lanes = [0.0f32; LANES];
         for (l, &x) in lanes.iter_mut().zip(s) {
             *l = x * unit;
         }
-        let t = solve_lanes(&d, &lanes, panels, unit);
+        let t = if planar_w { solve_lanes::<3>(&d, &lanes, panels, unit) } else { solve_lanes::<4>(&d, &lanes, panels, unit) };
         out.copy_from_slice(&t[..out.len()]);
     }
 }
@@ -445,7 +457,7 @@ fn panel_by_bisection(panels: &[[f32; 2]], unit: f32, s: &[f32; LANES]) -> [usiz
 /// so the compiler turns the lanes into vectors; each lane's numbers are
 /// those of a block of one.
 #[inline(always)]
-fn solve_lanes(d: &Derivative, s: &[f32; LANES], panels: &[[f32; 2]], unit: f32) -> [f32; LANES] {
+fn solve_lanes<const D: usize>(d: &Derivative, s: &[f32; LANES], panels: &[[f32; 2]], unit: f32) -> [f32; LANES] {
     let index = if panels.len() - 1 <= COUNTED_PANELS { panel_by_count(panels, unit, s) } else { panel_by_bisection(panels, unit, s) };
     let t0: [f32; LANES] = std::array::from_fn(|l| panels[index[l]][0]);
     let from: [f32; LANES] = std::array::from_fn(|l| panels[index[l]][1] * unit);
@@ -455,7 +467,7 @@ fn solve_lanes(d: &Derivative, s: &[f32; LANES], panels: &[[f32; 2]], unit: f32)
     // The start: the cubic Hermite interpolant of t(s) over the panel,
     // whose slopes dt/ds are 1 / speed at its ends; where a speed is too
     // small for that (a cusp), the chord.
-    let (v0, v1) = (d.speed(&t0), d.speed(&t1));
+    let (v0, v1) = (d.speed::<D>(&t0), d.speed::<D>(&t1));
     let mut t = [0.0f32; LANES];
     for l in 0..LANES {
         let h = to[l] - from[l];
@@ -477,8 +489,8 @@ fn solve_lanes(d: &Derivative, s: &[f32; LANES], panels: &[[f32; 2]], unit: f32)
         if done.iter().all(|&d| d != 0) {
             break;
         }
-        let length = d.length(&t0, &t);
-        let v = d.speed(&t);
+        let length = d.length::<D>(&t0, &t);
+        let v = d.speed::<D>(&t);
         for l in 0..LANES {
             let f = from[l] + length[l] - s[l];
             let below = f < 0.0;

@@ -123,16 +123,37 @@ impl Bench {
         self.add(name, "cpu (1 thread)", n as u64, t);
         if let Some(mut gpu) = self.gpu.take() {
             let mut err = None;
-            let t = best(reps, || {
+            let buffer = gpu.device().create_buffer(&wgpu::BufferDescriptor {
+                label: Some("splajn bench output"),
+                size: (n * 16) as u64,
+                usage: wgpu::BufferUsages::STORAGE,
+                mapped_at_creation: false,
+            });
+            // End to end and the kernel alone (the output left on the GPU)
+            // alternate: the target is their ratio.
+            let (mut t_e2e, mut t_kernel, mut kernel) = (f64::INFINITY, f64::INFINITY, f64::INFINITY);
+            for rep in 0..=reps {
+                let t = Instant::now();
                 if let Err(e) = gpu.evaluate(&table, &mut out, None) {
                     err = Some(e);
                 }
-            });
+                let e2e = t.elapsed().as_secs_f64();
+                let t = Instant::now();
+                if let Err(e) = gpu.evaluate_to_buffers(&table, &buffer, None) {
+                    err = Some(e);
+                }
+                let alone = t.elapsed().as_secs_f64();
+                // The first round warms up, as `best` does.
+                if rep > 0 {
+                    (t_e2e, t_kernel) = (t_e2e.min(e2e), t_kernel.min(alone));
+                    kernel = kernel.min(gpu.last_kernel_seconds().unwrap_or(f64::INFINITY));
+                }
+            }
             if let Some(e) = err {
                 self.gpu = Some(gpu);
                 return Err(Failure(format!("gpu: {e}")));
             }
-            self.add(name, "gpu end to end (readback)", n as u64, t);
+            self.add(name, "gpu end to end (readback)", n as u64, t_e2e);
             // The rows (compact where they can be) and bases go up, the vec4
             // positions come back.
             let up = gpu.last_upload_bytes();
@@ -150,12 +171,6 @@ impl Bench {
             }
             self.add(name, "gpu end to end (packed xyz readback)", n as u64, t);
             self.gpu_bytes.push((format!("{name}, packed xyz"), gpu.last_upload_bytes() as f64 / n as f64, 12.0));
-            let buffer = gpu.device().create_buffer(&wgpu::BufferDescriptor {
-                label: Some("splajn bench output"),
-                size: (n * 16) as u64,
-                usage: wgpu::BufferUsages::STORAGE,
-                mapped_at_creation: false,
-            });
             let fill = splajn::gpu::ceiling::FillKernel::new(&gpu);
             let mut fill_err = None;
             let t = best(reps, || {
@@ -166,12 +181,7 @@ impl Bench {
             if fill_err.is_none() {
                 self.add(name, "gpu ceiling (fill kernel, same mapping)", n as u64, t);
             }
-            let mut kernel = f64::INFINITY;
-            let t = best(reps, || {
-                gpu.evaluate_to_buffers(&table, &buffer, None).expect("sized buffer");
-                kernel = kernel.min(gpu.last_kernel_seconds().unwrap_or(f64::INFINITY));
-            });
-            self.add(name, "gpu kernel (output stays on GPU)", n as u64, t);
+            self.add(name, "gpu kernel (output stays on GPU)", n as u64, t_kernel);
             if kernel.is_finite() {
                 self.add(name, "gpu dispatches alone (timestamp queries)", n as u64, kernel);
             }
