@@ -344,6 +344,15 @@ fn frames_stream_the_same_bytes_at_every_chunk_size() {
     }
 }
 
+/// The batch's sample count, positions and frames by `Batch::evaluate_frames`.
+fn evaluate_frames(batch: &Batch<'_>) -> (usize, Vec<Vec4>, Vec<splajn::frames::Frame<glam::Vec3>>) {
+    let n = batch.layout().samples as usize;
+    let zero = splajn::frames::Frame { tangent: glam::Vec3::ZERO, normal: glam::Vec3::ZERO, binormal: glam::Vec3::ZERO };
+    let (mut pos, mut frames) = (vec![Vec4::ZERO; n], vec![zero; n]);
+    batch.evaluate_frames(&mut pos, &mut frames).unwrap();
+    (n, pos, frames)
+}
+
 /// `Batch::evaluate_frames` writes the positions `Batch::evaluate` writes
 /// and the frames the stream gives, bit for bit: whole curves in chunks,
 /// long ones whole, closed ones turned.
@@ -352,10 +361,7 @@ fn evaluate_frames_has_the_streams_frames() {
     let (flat, counts, specs) = strands();
     let source = FlatCurves::new(&flat, 3, &counts, Specs::PerCurve(&specs)).unwrap();
     let batch = Batch::new(&source).unwrap();
-    let n = batch.layout().samples as usize;
-    let zero = splajn::frames::Frame { tangent: glam::Vec3::ZERO, normal: glam::Vec3::ZERO, binormal: glam::Vec3::ZERO };
-    let (mut pos, mut frames) = (vec![Vec4::ZERO; n], vec![zero; n]);
-    batch.evaluate_frames(&mut pos, &mut frames).unwrap();
+    let (n, mut pos, frames) = evaluate_frames(&batch);
     let mut want_pos = vec![Vec4::ZERO; n];
     batch.evaluate(&mut want_pos, None).unwrap();
     assert!(pos == want_pos, "positions");
@@ -370,7 +376,7 @@ fn evaluate_frames_has_the_streams_frames() {
     for (k, (a, b)) in frames.iter().zip(&want).enumerate() {
         assert_eq!(bits(a), bits(b), "sample {k}");
     }
-    let mut short = vec![zero; n - 1];
+    let mut short = frames[..n - 1].to_vec();
     assert!(batch.evaluate_frames(&mut pos, &mut short).is_err(), "a frames slice of the wrong size");
 }
 
@@ -389,10 +395,7 @@ fn frames_of_runs_of_curves_have_the_bits_of_one_curve_at_a_time() {
     let specs: Vec<Spec> = (0..counts.len()).map(|i| Spec { spline: Spline::CATMULL_ROM, sampling: Plan::uniform(4).unwrap(), normal: (i % 5 == 4).then_some(glam::DVec3::new(0.2, -1.0, 0.4)) }).collect();
     let source = FlatCurves::new(&flat, 3, &counts, Specs::PerCurve(&specs)).unwrap();
     let batch = Batch::new(&source).unwrap();
-    let n = batch.layout().samples as usize;
-    let zero = splajn::frames::Frame { tangent: glam::Vec3::ZERO, normal: glam::Vec3::ZERO, binormal: glam::Vec3::ZERO };
-    let (mut pos, mut frames) = (vec![Vec4::ZERO; n], vec![zero; n]);
-    batch.evaluate_frames(&mut pos, &mut frames).unwrap();
+    let (n, _, frames) = evaluate_frames(&batch);
     let (mut p, mut v) = (vec![Vec4::ZERO; n], vec![Vec4::ZERO; n]);
     batch.evaluate(&mut p, Some(&mut v)).unwrap();
     let bits = |f: &splajn::frames::Frame<glam::Vec3>| [f.tangent, f.normal, f.binormal].map(|v| v.to_array().map(f32::to_bits));

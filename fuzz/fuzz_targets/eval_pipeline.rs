@@ -72,6 +72,16 @@ fuzz_target!(|data: &[u8]| {
     cpu::evaluate(&table, &mut pos, Some(&mut vel)).expect("a table of the right length evaluates");
     let tess = Tessellation { table: &table, positions: &pos, velocities: Some(&vel) };
     tess.check_finite().expect("curves that build give finite samples");
+    // Curves of one sample count (a groom's) are framed eight at a time in
+    // vector lanes: every frame defined, whatever the samples.
+    if let Some(len) = table.curves.first().map(|c| c.samples) {
+        if len > 0 && table.curves.iter().all(|c| c.samples == len) {
+            let zero = splajn::frames::Frame { tangent: glam::Vec3::ZERO, normal: glam::Vec3::ZERO, binormal: glam::Vec3::ZERO };
+            let mut frames = vec![zero; table.samples];
+            splajn::frames::rotation_minimizing_runs(&pos, &vel, len, &mut frames);
+            assert!(frames.iter().all(|f| f.tangent.is_finite() && f.normal.is_finite() && f.binormal.is_finite()), "frames are finite");
+        }
+    }
     let mut out = Vec::new();
     output::write_csv(&mut out, &tess).expect("csv");
     output::write_json(&mut out, &tess).expect("json");
