@@ -480,10 +480,23 @@ impl<'a> Piece<'a> {
             None => {
                 for c in self.curves.clone() {
                     let l = &self.layout.curves[c];
-                    for s in 0..l.samples {
-                        let (segment, t) = l.param(s);
-                        f(c, segment, t, k);
-                        k += 1;
+                    let n = u64::from(l.per_segment);
+                    if n > 0 && l.segments > 0 && l.samples == l.segments as u64 * n + 1 {
+                        // Segment by segment, the places `CurveLayout::param`
+                        // gives (the last segment has one more), without its
+                        // division per sample.
+                        for segment in 0..l.segments {
+                            for j in 0..n + u64::from(segment + 1 == l.segments) {
+                                f(c, segment, j as f64 / n as f64, k);
+                                k += 1;
+                            }
+                        }
+                    } else {
+                        for s in 0..l.samples {
+                            let (segment, t) = l.param(s);
+                            f(c, segment, t, k);
+                            k += 1;
+                        }
                     }
                 }
             }

@@ -26,7 +26,7 @@ use glam::{DVec4, Vec4};
 
 use super::hair::{HairFile, COLORS_BIT, POINTS_BIT, SEGMENTS_BIT, THICKNESS_BIT, TRANSPARENCY_BIT};
 use super::text::{push_f32, push_f64, push_uint, Short};
-use super::widths::{place, Widths};
+use super::widths::{place, Places, Widths};
 use crate::batch::{Batch, Engine, Layout, Piece, RowParam, StreamError, StreamOptions};
 use crate::segment::Segment;
 
@@ -902,6 +902,7 @@ impl<'a> Hair<'a> {
 
     /// Where the point at `(segment, t)` of curve `c` lies along its input
     /// strand ([`place`]): attributes are interpolated linearly there.
+    #[inline(always)]
     fn place(&self, c: usize, segment: usize, t: f64) -> (usize, usize, f32) {
         place(self.starts[c], self.starts[c + 1] - self.starts[c], self.offset, segment, t)
     }
@@ -984,8 +985,9 @@ impl Encoder for Hair<'_> {
     fn trailer(&self, pass: usize, piece: &Piece<'_>, out: &mut Vec<u8>) {
         let Some(h) = self.input else { return };
         let attribute = self.attributes()[pass];
+        let mut places = Places::default();
         piece.for_each_sample(|c, segment, t, _| {
-            let (a, b, w) = self.place(c, segment, t);
+            let (a, b, w) = places.place(c, self.starts[c], self.starts[c + 1] - self.starts[c], self.offset, segment, t);
             let lerp = |p: f32, q: f32| p + (q - p) * w;
             match attribute {
                 THICKNESS_BIT => out.extend_from_slice(&h.thickness.as_ref().map_or(0.0, |v| lerp(v[a], v[b])).to_le_bytes()),

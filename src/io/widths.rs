@@ -20,17 +20,66 @@ pub trait Widths: Sync {
 /// indices `a` and `b`, at weight `w` toward `b`. `offset` is the point the
 /// curve passes at `u = 0` (1 for an open start), and `wraps` says that the
 /// indices wrap around (closed curves).
+///
+/// Called for every sample of the formats that carry attributes, so its
+/// integers go through `i64` (one instruction each way, where `usize`
+/// takes a dozen on x86-64): an index is far below `i64::MAX`, and the
+/// values are the same.
 #[must_use]
+#[inline(always)]
 pub fn place(first: usize, points: usize, (offset, wraps): (usize, bool), segment: usize, t: f64) -> (usize, usize, f32) {
-    let n = points as f64;
-    let mut x = offset as f64 + segment as f64 + t;
+    let n = points as i64 as f64;
+    // One conversion: the sum of two indices is exact in f64 either way.
+    let mut x = (offset + segment) as i64 as f64 + t;
     if wraps && x >= n {
         x -= n;
     }
     let x = x.clamp(0.0, n - 1.0);
-    let i = (x.floor() as usize).min(points - 1);
+    // `x ≥ 0` (or NaN, which gives 0 either way): truncation is its floor,
+    // without the call to `floor` that baseline x86-64 makes.
+    let i = (x as i64 as usize).min(points - 1);
     let next = if wraps && i + 1 == points { 0 } else { (i + 1).min(points - 1) };
-    (first + i, first + next, (x - i as f64) as f32)
+    (first + i, first + next, (x - i as i64 as f64) as f32)
+}
+
+/// [`place`] for samples in order, segment by segment: a segment's start
+/// is kept, so that a sample inside its span of points (no wrap, no clamp)
+/// costs an addition and a subtraction, with the same result; the others
+/// (a segment's end, wraps, clamps) take [`place`].
+#[derive(Debug, Clone, Copy)]
+pub struct Places {
+    /// The curve and segment of `x0`.
+    key: (usize, usize),
+    /// The segment's start among the curve's points, and as f64.
+    i: usize,
+    x0: f64,
+    /// Whether `[i, i + 1]` lies inside the points (no clamp, no wrap).
+    inside: bool,
+}
+
+impl Default for Places {
+    fn default() -> Self {
+        Places { key: (usize::MAX, usize::MAX), i: 0, x0: 0.0, inside: false }
+    }
+}
+
+impl Places {
+    /// [`place`] of `(segment, t)` of curve `curve`, whose points are
+    /// `first..first + points` with `offset_wraps`.
+    #[inline(always)]
+    pub fn place(&mut self, curve: usize, first: usize, points: usize, offset_wraps: (usize, bool), segment: usize, t: f64) -> (usize, usize, f32) {
+        if self.key != (curve, segment) {
+            let i = offset_wraps.0 + segment;
+            *self = Places { key: (curve, segment), i, x0: i as i64 as f64, inside: i + 2 <= points };
+        }
+        // `place`'s x, within [i, i + 1): its floor is i, and i + 1 ≤ the
+        // last point, so there is nothing to wrap or clamp.
+        let x = self.x0 + t;
+        if self.inside && x >= self.x0 && x < self.x0 + 1.0 {
+            return (first + self.i, first + self.i + 1, (x - self.x0) as f32);
+        }
+        place(first, points, offset_wraps, segment, t)
+    }
 }
 
 /// The `"widths"` of JSON curves: one per point, or one for the curve.
@@ -121,5 +170,39 @@ impl Widths for Constant {
 
     fn constant(&self) -> Option<f32> {
         Some(self.0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `Places` gives `place`'s answer for every sample of open and closed
+    /// curves, in order and out of it: inside a segment, at its ends, past
+    /// the points (clamped) and around a closed curve's wrap.
+    #[test]
+    fn places_in_order_give_what_place_gives() {
+        for points in [1usize, 2, 3, 7] {
+            for offset_wraps in [(0, false), (1, false), (0, true), (1, true)] {
+                let mut places = Places::default();
+                let mut check = |curve: usize, segment: usize, t: f64| {
+                    let got = places.place(curve, 5, points, offset_wraps, segment, t);
+                    let want = place(5, points, offset_wraps, segment, t);
+                    assert_eq!((got.0, got.1, got.2.to_bits()), (want.0, want.1, want.2.to_bits()), "{points} points, {offset_wraps:?}, curve {curve}, ({segment}, {t})");
+                };
+                for curve in 0..2 {
+                    for segment in 0..points + 1 {
+                        for j in 0..=8 {
+                            check(curve, segment, f64::from(j) / 8.0);
+                        }
+                        check(curve, segment, 1.0 - f64::EPSILON / 2.0);
+                    }
+                }
+                // Out of order: back to an earlier segment, and another curve.
+                check(0, 1, 0.3);
+                check(1, 0, 0.9);
+                check(0, 1, 0.0);
+            }
+        }
     }
 }
