@@ -270,6 +270,7 @@ impl Encoder for Csv<'_> {
         let (mut prefix, mut divisor) = (Vec::new(), 0);
         // Per segment index, once built: the text of each j (None where too long).
         let mut tu: Vec<Option<Vec<Option<Short<CSV_SHORT>>>>> = Vec::new();
+        let mut places = Places::default();
         piece.for_each_row(|curve, segment, js, param, k0| {
             let uniform = match param {
                 RowParam::Uniform(n) => Some(*n),
@@ -353,7 +354,7 @@ impl Encoder for Csv<'_> {
                 }
                 if let Some(w) = self.widths {
                     out.push(b',');
-                    push_f32(out, w.width(curve, segment, t));
+                    push_f32(out, w.width_in_order(&mut places, curve, segment, t));
                 }
                 out.push(b'\n');
             }
@@ -457,6 +458,7 @@ impl Json<'_> {
     /// piece's samples; `more` tells whether items precede them in the list.
     fn list(&self, piece: &Piece<'_>, section: usize, mut more: bool, out: &mut Vec<u8>) {
         let (list, exact) = (self.list_of(section), self.precision == Precision::F64);
+        let mut places = Places::default();
         piece.for_each_sample(|c, segment, t, k| {
             if more {
                 out.push(b',');
@@ -465,7 +467,7 @@ impl Json<'_> {
             let dim = piece.layout.curves[c].dim;
             let span = piece.span(c, segment);
             match (list, exact) {
-                (7, _) => push_f32(out, self.widths.map_or(0.0, |w| w.width(c, segment, t))),
+                (7, _) => push_f32(out, self.widths.map_or(0.0, |w| w.width_in_order(&mut places, c, segment, t))),
                 (6, _) => {
                     let f = piece.frames.expect("frames were computed")[k];
                     out.push(b'[');
@@ -626,8 +628,9 @@ impl Bin<'_> {
         match (block, f64) {
             (2, _) => {
                 let w = self.widths.expect("widths were asked for");
+                let mut places = Places::default();
                 piece.for_each_sample(|c, segment, t, _| {
-                    let x = w.width(c, segment, t);
+                    let x = w.width_in_order(&mut places, c, segment, t);
                     if f64 {
                         out.extend_from_slice(&f64::from(x).to_le_bytes());
                     } else {
@@ -788,22 +791,25 @@ impl Encoder for Ply<'_> {
         match (self.widths, self.ascii) {
             (None, true) => push_xyz_lines(out, b"", piece.positions),
             (None, false) => push_packed(out, piece.positions, 3),
-            (Some(w), ascii) => piece.for_each_sample(|c, segment, t, k| {
-                let (p, width) = (piece.positions[k], w.width(c, segment, t));
-                if ascii {
-                    for (i, x) in [p.x, p.y, p.z, width].into_iter().enumerate() {
-                        if i > 0 {
-                            out.push(b' ');
+            (Some(w), ascii) => {
+                let mut places = Places::default();
+                piece.for_each_sample(|c, segment, t, k| {
+                    let (p, width) = (piece.positions[k], w.width_in_order(&mut places, c, segment, t));
+                    if ascii {
+                        for (i, x) in [p.x, p.y, p.z, width].into_iter().enumerate() {
+                            if i > 0 {
+                                out.push(b' ');
+                            }
+                            push_f32(out, x);
                         }
-                        push_f32(out, x);
+                        out.push(b'\n');
+                    } else {
+                        for x in [p.x, p.y, p.z, width] {
+                            out.extend_from_slice(&x.to_le_bytes());
+                        }
                     }
-                    out.push(b'\n');
-                } else {
-                    for x in [p.x, p.y, p.z, width] {
-                        out.extend_from_slice(&x.to_le_bytes());
-                    }
-                }
-            }),
+                });
+            }
         }
     }
 
@@ -934,6 +940,16 @@ impl Widths for Hair<'_> {
             }
             Some(h) => h.default_thickness,
             None => 1.0,
+        }
+    }
+
+    fn width_in_order(&self, places: &mut Places, c: usize, segment: usize, t: f64) -> f32 {
+        match self.input {
+            Some(HairFile { thickness: Some(v), .. }) => {
+                let (a, b, w) = places.place(c, self.starts[c], self.starts[c + 1] - self.starts[c], self.offset, segment, t);
+                v[a] + (v[b] - v[a]) * w
+            }
+            _ => self.width(c, segment, t),
         }
     }
 
@@ -1246,8 +1262,9 @@ impl Encoder for Usda<'_> {
         }
         let Some(widths) = self.widths else { return };
         let mut widest = 0.0f32;
+        let mut places = Places::default();
         let mut put = |out: &mut Vec<u8>, c: usize, opens: bool, segment: usize, t: f64| {
-            let w = widths.width(c, segment, t);
+            let w = widths.width_in_order(&mut places, c, segment, t);
             usd_item(out, c, opens, first);
             push_f32(out, w);
             widest = widest.max(w);

@@ -79,7 +79,8 @@ impl<'a> MeshFile<'a> {
     fn for_each_curve(&self, piece: &Piece<'_>, mut vertex: impl FnMut(usize, usize, Vertex), mut done: impl FnMut(usize, std::ops::Range<usize>)) {
         let frames = piece.frames.expect("meshes are built from frames");
         let mut widths = Vec::with_capacity(piece.samples());
-        piece.for_each_sample(|c, segment, t, _| widths.push(self.widths.width(c, segment, t)));
+        let mut places = crate::io::widths::Places::default();
+        piece.for_each_sample(|c, segment, t, _| widths.push(self.widths.width_in_order(&mut places, c, segment, t)));
         let mut points = Vec::new();
         for c in piece.curves.clone() {
             let l = &piece.layout.curves[c];

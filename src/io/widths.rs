@@ -9,6 +9,13 @@ use super::spec::{CurveSpec, OneOrMany, SpecError};
 pub trait Widths: Sync {
     /// The width at `(segment, t)` of curve `curve`.
     fn width(&self, curve: usize, segment: usize, t: f64) -> f32;
+    /// [`Widths::width`], for samples that come segment by segment:
+    /// `places` keeps the last segment's place (see [`Places`]); the same
+    /// value.
+    fn width_in_order(&self, places: &mut Places, curve: usize, segment: usize, t: f64) -> f32 {
+        let _ = places;
+        self.width(curve, segment, t)
+    }
     /// The one width of every curve, when there are no per-point values.
     fn constant(&self) -> Option<f32> {
         None
@@ -145,7 +152,18 @@ fn checked(x: f64) -> Result<f32, String> {
 impl Widths for PointWidths {
     fn width(&self, curve: usize, segment: usize, t: f64) -> f32 {
         let first = self.starts[curve];
-        let (a, b, w) = place(first, self.starts[curve + 1] - first, self.places[curve], segment, t);
+        self.lerp(place(first, self.starts[curve + 1] - first, self.places[curve], segment, t))
+    }
+
+    fn width_in_order(&self, places: &mut Places, curve: usize, segment: usize, t: f64) -> f32 {
+        let first = self.starts[curve];
+        self.lerp(places.place(curve, first, self.starts[curve + 1] - first, self.places[curve], segment, t))
+    }
+}
+
+impl PointWidths {
+    /// The width at weight `w` from point `a` toward point `b`.
+    fn lerp(&self, (a, b, w): (usize, usize, f32)) -> f32 {
         let (p, q) = (self.values[a], self.values[b]);
         p + (q - p) * w
     }
