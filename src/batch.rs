@@ -1328,9 +1328,11 @@ impl Batch<'_> {
     /// Evaluates every sample's position and rotation-minimising frame
     /// (docs/math.md#frames) into `positions` and `frames`, which must each
     /// hold [`Layout::samples`]: chunks of about [`CHUNK_SAMPLES`] in
-    /// parallel, each evaluated and framed in pooled, cache-resident
-    /// buffers and copied from there into its part of the outputs. The
-    /// frames of [`StreamOptions::frames`], bit for bit.
+    /// parallel, each evaluated into its part of the positions (through
+    /// the cache) and a pooled buffer of derivatives, and framed from
+    /// there while both are in cache (a curve longer than a chunk is
+    /// evaluated whole in pooled buffers, then copied). The frames of
+    /// [`StreamOptions::frames`], bit for bit.
     pub fn evaluate_frames(&self, positions: &mut [Vec4], frames: &mut [Frame<glam::Vec3>]) -> Result<()> {
         let total = usize::try_from(self.layout.samples).map_err(|_| SplineError::TooManySamples { samples: self.layout.samples, max: usize::MAX as u64 })?;
         cpu::check_len(total, positions.len())?;
@@ -1340,16 +1342,28 @@ impl Batch<'_> {
             .into_par_iter()
             .map(|(g, p, f)| {
                 let mut s = self.pool.take();
-                let r = self.evaluate_in_scratch(&g, p.len(), true, &mut s).map(|n| {
-                    let curves = match g {
-                        Group::Curves(r) => r,
-                        Group::Long(c) => c..c + 1,
-                    };
-                    let first = self.layout.curves.get(curves.start).map_or(0, |c| c.first_sample);
-                    let Scratch { positions, velocities, frame_input, .. } = &mut s;
-                    self.frame_curves(curves, first, &positions[..n], &velocities[..n], f.expect("frames"), frame_input);
-                    p.copy_from_slice(&positions[..n]);
-                });
+                let f = f.expect("frames");
+                let r = match g {
+                    // The positions straight into the output, through the
+                    // cache, where the frames read them back at once.
+                    Group::Curves(curves) => self.build(curves.clone(), &mut s).and_then(|()| {
+                        let n = p.len();
+                        if s.velocities.len() < n {
+                            s.velocities.resize(n, Vec4::ZERO);
+                        }
+                        let Scratch { builder, velocities, frame_input, .. } = &mut s;
+                        let t = &builder.table;
+                        cpu::evaluate_rows(t, 0..t.segments.len(), p, Some(&mut velocities[..n]), false)?;
+                        let first = self.layout.curves.get(curves.start).map_or(0, |c| c.first_sample);
+                        self.frame_curves(curves, first, p, &velocities[..n], f, frame_input);
+                        Ok(())
+                    }),
+                    Group::Long(c) => self.evaluate_in_scratch(&g, p.len(), true, &mut s).map(|n| {
+                        let Scratch { positions, velocities, frame_input, .. } = &mut s;
+                        self.frame_curves(c..c + 1, self.layout.curves[c].first_sample, &positions[..n], &velocities[..n], f, frame_input);
+                        p.copy_from_slice(&positions[..n]);
+                    }),
+                };
                 self.pool.put(s);
                 r
             })
