@@ -913,6 +913,12 @@ impl<'a> Hair<'a> {
         place(self.starts[c], self.starts[c + 1] - self.starts[c], self.offset, segment, t)
     }
 
+    /// [`Hair::place`] for samples in order, through `places`.
+    #[inline(always)]
+    fn place_in_order(&self, places: &mut Places, c: usize, segment: usize, t: f64) -> (usize, usize, f32) {
+        places.place(c, self.starts[c], self.starts[c + 1] - self.starts[c], self.offset, segment, t)
+    }
+
     /// The attributes present, in file order: (flag, components).
     fn attributes(&self) -> Vec<u32> {
         let Some(h) = self.input else { return Vec::new() };
@@ -946,7 +952,7 @@ impl Widths for Hair<'_> {
     fn width_in_order(&self, places: &mut Places, c: usize, segment: usize, t: f64) -> f32 {
         match self.input {
             Some(HairFile { thickness: Some(v), .. }) => {
-                let (a, b, w) = places.place(c, self.starts[c], self.starts[c + 1] - self.starts[c], self.offset, segment, t);
+                let (a, b, w) = self.place_in_order(places, c, segment, t);
                 v[a] + (v[b] - v[a]) * w
             }
             _ => self.width(c, segment, t),
@@ -1003,7 +1009,7 @@ impl Encoder for Hair<'_> {
         let attribute = self.attributes()[pass];
         let mut places = Places::default();
         piece.for_each_sample(|c, segment, t, _| {
-            let (a, b, w) = places.place(c, self.starts[c], self.starts[c + 1] - self.starts[c], self.offset, segment, t);
+            let (a, b, w) = self.place_in_order(&mut places, c, segment, t);
             let lerp = |p: f32, q: f32| p + (q - p) * w;
             match attribute {
                 THICKNESS_BIT => out.extend_from_slice(&h.thickness.as_ref().map_or(0.0, |v| lerp(v[a], v[b])).to_le_bytes()),

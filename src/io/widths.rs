@@ -151,17 +151,24 @@ fn checked(x: f64) -> Result<f32, String> {
 
 impl Widths for PointWidths {
     fn width(&self, curve: usize, segment: usize, t: f64) -> f32 {
-        let first = self.starts[curve];
-        self.lerp(place(first, self.starts[curve + 1] - first, self.places[curve], segment, t))
+        let (first, points, offset_wraps) = self.points_of(curve);
+        self.lerp(place(first, points, offset_wraps, segment, t))
     }
 
     fn width_in_order(&self, places: &mut Places, curve: usize, segment: usize, t: f64) -> f32 {
-        let first = self.starts[curve];
-        self.lerp(places.place(curve, first, self.starts[curve + 1] - first, self.places[curve], segment, t))
+        let (first, points, offset_wraps) = self.points_of(curve);
+        self.lerp(places.place(curve, first, points, offset_wraps, segment, t))
     }
 }
 
 impl PointWidths {
+    /// Curve `curve`'s first index in `values`, its point count, and its
+    /// `(offset, wraps)`: what [`place`] takes.
+    fn points_of(&self, curve: usize) -> (usize, usize, (usize, bool)) {
+        let first = self.starts[curve];
+        (first, self.starts[curve + 1] - first, self.places[curve])
+    }
+
     /// The width at weight `w` from point `a` toward point `b`.
     fn lerp(&self, (a, b, w): (usize, usize, f32)) -> f32 {
         let (p, q) = (self.values[a], self.values[b]);
