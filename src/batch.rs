@@ -281,6 +281,26 @@ impl CurveLayout {
         let j = k - segment * n;
         (segment as usize, j as f64 / n as f64)
     }
+
+    /// Calls `f(segment, t)` for each of the curve's samples in order, with
+    /// the values of [`CurveLayout::param`]: segment by segment (the last
+    /// has one more), without its division per sample, where the count is
+    /// the usual `segments · per_segment + 1`.
+    pub fn for_each_param(&self, mut f: impl FnMut(usize, f64)) {
+        let n = u64::from(self.per_segment);
+        if n > 0 && self.segments > 0 && self.samples == self.segments as u64 * n + 1 {
+            for segment in 0..self.segments {
+                for j in 0..n + u64::from(segment + 1 == self.segments) {
+                    f(segment, j as f64 / n as f64);
+                }
+            }
+        } else {
+            for k in 0..self.samples {
+                let (segment, t) = self.param(k);
+                f(segment, t);
+            }
+        }
+    }
 }
 
 /// Where every curve's samples go: known before anything is evaluated, so
@@ -479,25 +499,10 @@ impl<'a> Piece<'a> {
             }),
             None => {
                 for c in self.curves.clone() {
-                    let l = &self.layout.curves[c];
-                    let n = u64::from(l.per_segment);
-                    if n > 0 && l.segments > 0 && l.samples == l.segments as u64 * n + 1 {
-                        // Segment by segment, the places `CurveLayout::param`
-                        // gives (the last segment has one more), without its
-                        // division per sample.
-                        for segment in 0..l.segments {
-                            for j in 0..n + u64::from(segment + 1 == l.segments) {
-                                f(c, segment, j as f64 / n as f64, k);
-                                k += 1;
-                            }
-                        }
-                    } else {
-                        for s in 0..l.samples {
-                            let (segment, t) = l.param(s);
-                            f(c, segment, t, k);
-                            k += 1;
-                        }
-                    }
+                    self.layout.curves[c].for_each_param(|segment, t| {
+                        f(c, segment, t, k);
+                        k += 1;
+                    });
                 }
             }
         }
@@ -1151,7 +1156,7 @@ impl Batch<'_> {
 
     fn evaluate_group_packed(&self, group: &Group, dim: usize, pos: &mut [f32], vel: Option<&mut [f32]>) -> Result<()> {
         let mut s = self.pool.take();
-        let r = self.evaluate_in_scratch(group, pos.len() / dim, vel.is_some(), &mut s).map(|n| {
+        let r = self.evaluate_in_scratch(group, pos.len() / dim, vel.is_some(), None, &mut s).map(|n| {
             pack(&s.positions[..n], pos, dim);
             if let Some(out) = vel {
                 pack(&s.velocities[..n], out, dim);
@@ -1161,10 +1166,11 @@ impl Batch<'_> {
         r
     }
 
-    /// Builds `group` and evaluates its `n` samples into the scratch
-    /// buffers `s.positions` (and `s.velocities`), kept in cache for what
-    /// follows; returns `n`.
-    fn evaluate_in_scratch(&self, group: &Group, n: usize, derivatives: bool, s: &mut Scratch) -> Result<usize> {
+    /// Builds `group` and evaluates its `n` samples: the positions into
+    /// `into` when given, else into the scratch buffer `s.positions`, and
+    /// the derivatives (when asked for) into `s.velocities`, through the
+    /// cache for what follows; returns `n`.
+    fn evaluate_in_scratch(&self, group: &Group, n: usize, derivatives: bool, into: Option<&mut [Vec4]>, s: &mut Scratch) -> Result<usize> {
         match group {
             Group::Curves(range) => self.build(range.clone(), s)?,
             Group::Long(curve) => {
@@ -1172,7 +1178,7 @@ impl Batch<'_> {
                 self.build_curve(*curve, s)?;
             }
         }
-        if s.positions.len() < n {
+        if into.is_none() && s.positions.len() < n {
             s.positions.resize(n, Vec4::ZERO);
         }
         if derivatives && s.velocities.len() < n {
@@ -1180,10 +1186,14 @@ impl Batch<'_> {
         }
         let Scratch { builder, positions, velocities, .. } = s;
         let t = &builder.table;
+        let p = match into {
+            Some(p) => &mut p[..n],
+            None => &mut positions[..n],
+        };
         let v = if derivatives { Some(&mut velocities[..n]) } else { None };
         match group {
-            Group::Curves(_) => cpu::evaluate_rows(t, 0..t.segments.len(), &mut positions[..n], v, false)?,
-            Group::Long(_) => cpu::evaluate(t, &mut positions[..n], v)?,
+            Group::Curves(_) => cpu::evaluate_rows(t, 0..t.segments.len(), p, v, false)?,
+            Group::Long(_) => cpu::evaluate(t, p, v)?,
         }
         Ok(n)
     }
@@ -1330,8 +1340,7 @@ impl Batch<'_> {
     /// hold [`Layout::samples`]: chunks of about [`CHUNK_SAMPLES`] in
     /// parallel, each evaluated into its part of the positions (through
     /// the cache) and a pooled buffer of derivatives, and framed from
-    /// there while both are in cache (a curve longer than a chunk is
-    /// evaluated whole in pooled buffers, then copied). The frames of
+    /// there while both are in cache. The frames of
     /// [`StreamOptions::frames`], bit for bit.
     pub fn evaluate_frames(&self, positions: &mut [Vec4], frames: &mut [Frame<glam::Vec3>]) -> Result<()> {
         let total = usize::try_from(self.layout.samples).map_err(|_| SplineError::TooManySamples { samples: self.layout.samples, max: usize::MAX as u64 })?;
@@ -1343,27 +1352,17 @@ impl Batch<'_> {
             .map(|(g, p, f)| {
                 let mut s = self.pool.take();
                 let f = f.expect("frames");
-                let r = match g {
-                    // The positions straight into the output, through the
-                    // cache, where the frames read them back at once.
-                    Group::Curves(curves) => self.build(curves.clone(), &mut s).and_then(|()| {
-                        let n = p.len();
-                        if s.velocities.len() < n {
-                            s.velocities.resize(n, Vec4::ZERO);
-                        }
-                        let Scratch { builder, velocities, frame_input, .. } = &mut s;
-                        let t = &builder.table;
-                        cpu::evaluate_rows(t, 0..t.segments.len(), p, Some(&mut velocities[..n]), false)?;
-                        let first = self.layout.curves.get(curves.start).map_or(0, |c| c.first_sample);
-                        self.frame_curves(curves, first, p, &velocities[..n], f, frame_input);
-                        Ok(())
-                    }),
-                    Group::Long(c) => self.evaluate_in_scratch(&g, p.len(), true, &mut s).map(|n| {
-                        let Scratch { positions, velocities, frame_input, .. } = &mut s;
-                        self.frame_curves(c..c + 1, self.layout.curves[c].first_sample, &positions[..n], &velocities[..n], f, frame_input);
-                        p.copy_from_slice(&positions[..n]);
-                    }),
-                };
+                // The positions straight into the output, through the cache,
+                // where the frames read them back at once.
+                let r = self.evaluate_in_scratch(&g, p.len(), true, Some(&mut *p), &mut s).map(|n| {
+                    let curves = match g {
+                        Group::Curves(r) => r,
+                        Group::Long(c) => c..c + 1,
+                    };
+                    let first = self.layout.curves.get(curves.start).map_or(0, |c| c.first_sample);
+                    let Scratch { velocities, frame_input, .. } = &mut s;
+                    self.frame_curves(curves, first, p, &velocities[..n], f, frame_input);
+                });
                 self.pool.put(s);
                 r
             })

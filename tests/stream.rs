@@ -386,8 +386,9 @@ fn evaluate_frames_has_the_streams_frames() {
 /// framed alone, given normals included.
 #[test]
 fn frames_of_runs_of_curves_have_the_bits_of_one_curve_at_a_time() {
-    // 8 + 3 curves of one length, then one of another, then 2 more.
-    let counts: Vec<u32> = [6u32; 11].into_iter().chain([9]).chain([6, 6]).collect();
+    // 8 + 3 curves of one length, then one of another, then 2 more, then
+    // one longer than a chunk (evaluated and framed whole).
+    let counts: Vec<u32> = [6u32; 11].into_iter().chain([9]).chain([6, 6]).chain([(CHUNK_SAMPLES / 4 + 100) as u32]).collect();
     let mut flat = Vec::new();
     for (i, &n) in counts.iter().enumerate() {
         flat.extend(walk(n as usize, 7 + i as u64).iter().flat_map(|p| p.to_array()[..3].to_vec()).map(|x| x as f32));
@@ -395,9 +396,10 @@ fn frames_of_runs_of_curves_have_the_bits_of_one_curve_at_a_time() {
     let specs: Vec<Spec> = (0..counts.len()).map(|i| Spec { spline: Spline::CATMULL_ROM, sampling: Plan::uniform(4).unwrap(), normal: (i % 5 == 4).then_some(glam::DVec3::new(0.2, -1.0, 0.4)) }).collect();
     let source = FlatCurves::new(&flat, 3, &counts, Specs::PerCurve(&specs)).unwrap();
     let batch = Batch::new(&source).unwrap();
-    let (n, _, frames) = evaluate_frames(&batch);
+    let (n, pos, frames) = evaluate_frames(&batch);
     let (mut p, mut v) = (vec![Vec4::ZERO; n], vec![Vec4::ZERO; n]);
     batch.evaluate(&mut p, Some(&mut v)).unwrap();
+    assert!(pos == p, "positions");
     let bits = |f: &splajn::frames::Frame<glam::Vec3>| [f.tangent, f.normal, f.binormal].map(|v| v.to_array().map(f32::to_bits));
     for (c, l) in batch.layout().curves.iter().enumerate() {
         let r = l.first_sample as usize..(l.first_sample + l.samples) as usize;
