@@ -64,8 +64,15 @@ macro_rules! frames {
         pub struct $walk {
             /// The last tangent (the first, before any sample).
             pub tangent: $v,
-            /// The last normal.
+            /// The running normal, as the reflections leave it: not made
+            /// unit or perpendicular to the tangent again at each step, since
+            /// reflections are linear and keep both up to round-off, and
+            /// doing so in the running product would put a square root and
+            /// a division into every step's wait on the one before.
             pub normal: $v,
+            /// The last frame's normal: [`Self::normal`] made perpendicular
+            /// to the tangent and of unit length.
+            pub output: $v,
             /// The last sample; `None` before the first.
             pub last: Option<$v>,
         }
@@ -79,7 +86,7 @@ macro_rules! frames {
             pub fn start(first_tangent: $v, first_normal: Option<$v>) -> Self {
                 let t = first_tangent;
                 let r = first_normal.and_then(|v| (v - t * v.dot(t)).try_normalize()).unwrap_or_else(|| $default_normal(t));
-                $walk { tangent: t, normal: r, last: None }
+                $walk { tangent: t, normal: r, output: r, last: None }
             }
 
             /// The walk of the curve through `points` with `derivatives`
@@ -111,13 +118,19 @@ macro_rules! frames {
                     let v2 = next - t_l;
                     let c2 = v2.dot(v2);
                     let r = if c2 > 0.0 && c2.is_finite() { r_l - v2 * ((2.0 as $s) / c2 * v2.dot(r_l)) } else { r_l };
-                    // Against the drift of round-off: perpendicular to the
-                    // tangent and of unit length again.
-                    self.normal = (r - next * r.dot(next)).try_normalize().unwrap_or_else(|| $default_normal(next));
+                    // The frame's normal: perpendicular to the tangent and
+                    // of unit length again, against round-off's drift. The
+                    // walk goes on from `r` as it is (see the field), and
+                    // from the default only where `r` has no direction
+                    // across the tangent.
+                    match (r - next * r.dot(next)).try_normalize() {
+                        Some(n) => (self.normal, self.output) = (r, n),
+                        None => (self.normal, self.output) = ($default_normal(next), $default_normal(next)),
+                    }
                 }
                 self.tangent = next;
                 self.last = Some(point);
-                Frame { tangent: next, normal: self.normal, binormal: next.cross(self.normal) }
+                Frame { tangent: next, normal: self.output, binormal: next.cross(self.output) }
             }
         }
 
@@ -296,6 +309,8 @@ fn lanes_with<const AVX: bool>(points: [&[glam::Vec4]; LANES], derivatives: [&[g
     // compiler turns into vector instructions.
     let (mut tx, mut ty, mut tz) = (start.map(|s| s.0.x), start.map(|s| s.0.y), start.map(|s| s.0.z));
     let (mut rx, mut ry, mut rz) = (start.map(|s| s.1.x), start.map(|s| s.1.y), start.map(|s| s.1.z));
+    // Each step's frame normal (the running one made unit and perpendicular).
+    let (mut ox, mut oy, mut oz) = (rx, ry, rz);
     let [mut qx, mut qy, mut qz] = load::<AVX>(&points, 0);
     // Each step's frames are scattered to the curves one step late, from a
     // copy of the lanes made at the end of the step: read back at once,
@@ -308,7 +323,7 @@ fn lanes_with<const AVX: bool>(points: [&[glam::Vec4]; LANES], derivatives: [&[g
     for l in 0..LANES {
         (tx[l], ty[l], tz[l]) = unit_or(dx[l], dy[l], dz[l], (tx[l], ty[l], tz[l]));
     }
-    stage(&mut staged, [&tx, &ty, &tz, &rx, &ry, &rz]);
+    stage(&mut staged, [&tx, &ty, &tz, &ox, &oy, &oz]);
     for i in 1..n {
         let ([dx, dy, dz], [px, py, pz]) = (load::<AVX>(&derivatives, i), load::<AVX>(&points, i));
         let mut failed = [0u32; LANES];
@@ -328,12 +343,15 @@ fn lanes_with<const AVX: bool>(points: [&[glam::Vec4]; LANES], derivatives: [&[g
             let c2 = (v2x * v2x) + (v2y * v2y) + (v2z * v2z);
             let k = (2.0 / c2) * ((v2x * lx) + (v2y * ly) + (v2z * lz));
             let (sx, sy, sz) = if c2 > 0.0 && c2.is_finite() { (lx - v2x * k, ly - v2y * k, lz - v2z * k) } else { (lx, ly, lz) };
-            // Perpendicular to the tangent and of unit length again.
+            // The frame's normal: perpendicular to the tangent and of unit
+            // length again. The running normal goes on as it is (see
+            // `WalkF32::normal`), so this is off the chain of steps.
             let m = (sx * nx) + (sy * ny) + (sz * nz);
             let (wx, wy, wz) = (sx - nx * m, sy - ny * m, sz - nz * m);
             let rcp = 1.0 / ((wx * wx) + (wy * wy) + (wz * wz)).sqrt();
             failed[l] = if rcp.is_finite() && rcp > 0.0 { 0 } else { u32::MAX };
-            (rx[l], ry[l], rz[l]) = (wx * rcp, wy * rcp, wz * rcp);
+            (rx[l], ry[l], rz[l]) = (sx, sy, sz);
+            (ox[l], oy[l], oz[l]) = (wx * rcp, wy * rcp, wz * rcp);
             (tx[l], ty[l], tz[l]) = (nx, ny, nz);
         }
         (qx, qy, qz) = (px, py, pz);
@@ -341,10 +359,11 @@ fn lanes_with<const AVX: bool>(points: [&[glam::Vec4]; LANES], derivatives: [&[g
             for l in (0..LANES).filter(|&l| failed[l] != 0) {
                 let d = default_normal_f32(Vec3::new(tx[l], ty[l], tz[l]));
                 (rx[l], ry[l], rz[l]) = (d.x, d.y, d.z);
+                (ox[l], oy[l], oz[l]) = (d.x, d.y, d.z);
             }
         }
         scatter::<AVX>(&staged, &mut out, i - 1);
-        stage(&mut staged, [&tx, &ty, &tz, &rx, &ry, &rz]);
+        stage(&mut staged, [&tx, &ty, &tz, &ox, &oy, &oz]);
     }
     scatter::<AVX>(&staged, &mut out, n - 1);
 }

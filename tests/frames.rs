@@ -222,6 +222,38 @@ fn degenerate_input_gives_defined_frames() {
     assert!(f.iter().all(|g| g.tangent == DVec3::X && g.normal.is_finite()));
 }
 
+/// The running normal is carried from step to step as the reflections
+/// leave it, without being made unit and perpendicular to the tangent
+/// again (only each frame's normal is): reflections keep both up to
+/// round-off, so over a million steps of a helix (a turn every 1000) it
+/// stays unit and perpendicular to far better than 10⁻³, and the frames
+/// stay orthonormal to 10⁻⁶. Each step's rounding is about 2⁻²⁴ and
+/// random in sign, so a million add up to about 10⁻⁴ at worst; 10⁻³
+/// leaves room for a systematic bias of a tenth of that.
+#[test]
+fn the_running_normal_does_not_drift_on_a_long_curve() {
+    const STEPS: usize = 1_000_000;
+    let helix = |i: usize| {
+        let a = i as f32 * (std::f32::consts::TAU / 1000.0);
+        let (s, c) = a.sin_cos();
+        (Vec3::new(c, s, 0.3 * a), Vec3::new(-s, c, 0.3))
+    };
+    let (x0, d0) = helix(0);
+    let mut walk = splajn::frames::WalkF32::start(d0.normalize(), None);
+    let (mut worst_frame, mut worst_walk) = (0.0f32, 0.0f32);
+    for i in 0..STEPS {
+        let (x, d) = if i == 0 { (x0, d0) } else { helix(i) };
+        let f = walk.step(x, d);
+        let e = [f.normal.length() - 1.0, f.normal.dot(f.tangent), f.binormal.length() - 1.0].map(f32::abs);
+        worst_frame = e.iter().fold(worst_frame, |m, &v| m.max(v));
+        let w = [walk.normal.length() - 1.0, walk.normal.dot(f.tangent)].map(f32::abs);
+        worst_walk = w.iter().fold(worst_walk, |m, &v| m.max(v));
+    }
+    eprintln!("{STEPS} steps: frames orthonormal to {worst_frame:.1e}, running normal within {worst_walk:.1e}");
+    assert!(worst_frame <= 1e-6, "{worst_frame}");
+    assert!(worst_walk <= 1e-3, "{worst_walk}");
+}
+
 /// Eight curves framed together (`rotation_minimizing_lanes`, what the
 /// stream uses for runs of open curves of one length) give the bits of
 /// each framed alone, degenerate samples and given normals included.
