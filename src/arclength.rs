@@ -452,6 +452,18 @@ fn panel_by_bisection(panels: &[[f32; 2]], unit: f32, s: &[f32; LANES]) -> [usiz
     })
 }
 
+/// All ones where `c` holds, else zero: a lane mask for [`select`].
+#[inline(always)]
+fn mask(c: bool) -> u32 {
+    0u32.wrapping_sub(u32::from(c))
+}
+
+/// `a` where `m` is all ones, `b` where it is zero, bit for bit.
+#[inline(always)]
+fn select(m: u32, a: f32, b: f32) -> f32 {
+    f32::from_bits((a.to_bits() & m) | (b.to_bits() & !m))
+}
+
 /// One block of [`LANES`] targets (see [`solve_f32`]). Every step is the
 /// same arithmetic in each lane, the branches chosen per lane by selects,
 /// so the compiler turns the lanes into vectors; each lane's numbers are
@@ -491,20 +503,23 @@ fn solve_lanes<const D: usize>(d: &Derivative, s: &[f32; LANES], panels: &[[f32;
         }
         let length = d.length::<D>(&t0, &t);
         let v = d.speed::<D>(&t);
+        // Conditions as masks and `select`s, not `if`s and `&&`: written
+        // with branches, the compiler kept this loop scalar (a division
+        // and four branches per lane, a third of the solve).
         for l in 0..LANES {
             let f = from[l] + length[l] - s[l];
-            let below = f < 0.0;
-            let nlo = if below { t[l] } else { lo[l] };
-            let nhi = if below { hi[l] } else { t[l] };
+            let below = mask(f < 0.0);
+            let nlo = select(below, t[l], lo[l]);
+            let nhi = select(below, hi[l], t[l]);
             let newton = t[l] - f / v[l];
-            let inside = v[l] > 0.0 && newton >= nlo && newton <= nhi;
-            let converged = inside && (newton - t[l]).abs() <= CONVERGED * (t1[l] - t0[l]);
-            let next = if inside { newton } else { 0.5 * (nlo + nhi) };
-            let keep = done[l] != 0;
-            lo[l] = if keep { lo[l] } else { nlo };
-            hi[l] = if keep { hi[l] } else { nhi };
-            t[l] = if keep { t[l] } else { next };
-            done[l] = if keep || converged { u32::MAX } else { 0 };
+            let inside = mask(v[l] > 0.0) & mask(newton >= nlo) & mask(newton <= nhi);
+            let converged = inside & mask((newton - t[l]).abs() <= CONVERGED * (t1[l] - t0[l]));
+            let next = select(inside, newton, 0.5 * (nlo + nhi));
+            let keep = done[l];
+            lo[l] = select(keep, lo[l], nlo);
+            hi[l] = select(keep, hi[l], nhi);
+            t[l] = select(keep, t[l], next);
+            done[l] = keep | converged;
         }
     }
     t
