@@ -70,9 +70,6 @@ macro_rules! frames {
             /// doing so in the running product would put a square root and
             /// a division into every step's wait on the one before.
             pub normal: $v,
-            /// The last frame's normal: [`Self::normal`] made perpendicular
-            /// to the tangent and of unit length.
-            pub output: $v,
             /// The last sample; `None` before the first.
             pub last: Option<$v>,
         }
@@ -86,7 +83,7 @@ macro_rules! frames {
             pub fn start(first_tangent: $v, first_normal: Option<$v>) -> Self {
                 let t = first_tangent;
                 let r = first_normal.and_then(|v| (v - t * v.dot(t)).try_normalize()).unwrap_or_else(|| $default_normal(t));
-                $walk { tangent: t, normal: r, output: r, last: None }
+                $walk { tangent: t, normal: r, last: None }
             }
 
             /// The walk of the curve through `points` with `derivatives`
@@ -105,6 +102,9 @@ macro_rules! frames {
                 // A zero (or non-finite) derivative keeps the previous tangent.
                 let (t, r) = (self.tangent, self.normal);
                 let next = derivative.try_normalize().unwrap_or(t);
+                // The first sample's normal is the start's, unit and
+                // perpendicular already.
+                let mut normal = r;
                 if let Some(previous) = self.last {
                     // Double reflection: in the plane bisecting the chord,
                     // then in the one taking the reflected tangent to the next.
@@ -123,14 +123,17 @@ macro_rules! frames {
                     // walk goes on from `r` as it is (see the field), and
                     // from the default only where `r` has no direction
                     // across the tangent.
-                    match (r - next * r.dot(next)).try_normalize() {
-                        Some(n) => (self.normal, self.output) = (r, n),
-                        None => (self.normal, self.output) = ($default_normal(next), $default_normal(next)),
-                    }
+                    (self.normal, normal) = match (r - next * r.dot(next)).try_normalize() {
+                        Some(n) => (r, n),
+                        None => {
+                            let d = $default_normal(next);
+                            (d, d)
+                        }
+                    };
                 }
                 self.tangent = next;
                 self.last = Some(point);
-                Frame { tangent: next, normal: self.output, binormal: next.cross(self.output) }
+                Frame { tangent: next, normal, binormal: next.cross(normal) }
             }
         }
 

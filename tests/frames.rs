@@ -238,11 +238,10 @@ fn the_running_normal_does_not_drift_on_a_long_curve() {
         let (s, c) = a.sin_cos();
         (Vec3::new(c, s, 0.3 * a), Vec3::new(-s, c, 0.3))
     };
-    let (x0, d0) = helix(0);
-    let mut walk = splajn::frames::WalkF32::start(d0.normalize(), None);
+    let mut walk = splajn::frames::WalkF32::start(helix(0).1.normalize(), None);
     let (mut worst_frame, mut worst_walk) = (0.0f32, 0.0f32);
     for i in 0..STEPS {
-        let (x, d) = if i == 0 { (x0, d0) } else { helix(i) };
+        let (x, d) = helix(i);
         let f = walk.step(x, d);
         let e = [f.normal.length() - 1.0, f.normal.dot(f.tangent), f.binormal.length() - 1.0].map(f32::abs);
         worst_frame = e.iter().fold(worst_frame, |m, &v| m.max(v));
