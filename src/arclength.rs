@@ -116,11 +116,19 @@ pub fn panels(segment: &Segment, out: &mut Vec<[f64; 2]>) {
     walk_panels(segment, &mut |t, s| out.push([t, s]));
 }
 
-/// The 8-node and the 5-node rule over `[a, b]` together: their 13 speeds
-/// computed component by component over all nodes at once, which the
-/// compiler turns into vectors (a third of the panels' cost otherwise).
-/// A 3-D curve's (`w` coefficients zero) skips `w`, which adds `+0` to each
-/// sum of squares and so leaves its bits as they are.
+/// The 8-node and the 5-node rule over `[a, b]` together, from the
+/// panel's quartic `|p'(mid + half·x)|² = Q₀ + Q₁x + Q₂x² + Q₃x³ + Q₄x⁴`:
+/// the nodes come in pairs `±x`, whose squared speeds are `E ± O` with
+/// `E = Q₀ + x²(Q₂ + x²Q₄)` and `O = x(Q₁ + x²Q₃)`, a few products per
+/// pair instead of the derivative's three components at each node (the
+/// rules were a quarter of the arc-length batch's time, and half as much
+/// after). The expansion rounds to a few `ε·V²` in the squared speed
+/// (`V` the panel's speed scale), so the speed `v` has a relative error
+/// of about `ε·V²/v²`, large only where `v` is small: next to a cusp,
+/// where `v` grows linearly from 0, `∫ ε·V²/v` over the panel is `ε·V`
+/// times a logarithm, a few tens of `ε·V`, far below the panel
+/// criterion's floor of `10⁻¹³` of the segment's control polygon.
+/// A 3-D curve's (`w` coefficients zero) skips `w`.
 #[inline]
 fn rules(c: &[DVec4; 4], a: f64, b: f64) -> (f64, f64) {
     let planar_w = c[1..].iter().all(|v| v.w == 0.0);
@@ -142,37 +150,48 @@ unsafe fn rules_avx<const D: usize>(c: &[DVec4; 4], a: f64, b: f64) -> (f64, f64
     rules_any::<D>(c, a, b)
 }
 
+/// The positive nodes of both rules on `[−1, 1]`: the 8-node rule's four,
+/// then the 5-node rule's two, then its middle node 0, then padding.
+const PAIR_NODES: [f64; 8] = [GL8[0].0, GL8[1].0, GL8[2].0, GL8[3].0, F32_NODES[1].0 as f64, F32_NODES[2].0 as f64, 0.0, 0.0];
+
 #[inline(always)]
 fn rules_any<const D: usize>(c: &[DVec4; 4], a: f64, b: f64) -> (f64, f64) {
-    const N: usize = 16;
     let (mid, half) = (0.5 * (a + b), 0.5 * (b - a));
-    // Nodes 0..8: the 8-node rule's; 8..13: the 5-node rule's; then padding.
-    let mut x = [0.0f64; N];
-    let mut w = [0.0f64; N];
-    for (k, &(node, weight)) in GL8.iter().enumerate() {
-        (x[2 * k], x[2 * k + 1], w[2 * k], w[2 * k + 1]) = (-node, node, weight, weight);
-    }
-    for (k, &(node, weight)) in F32_NODES.iter().enumerate() {
-        let (node, weight) = (f64::from(node), f64::from(weight));
-        if k == 0 {
-            (x[8], w[8]) = (0.0, weight);
-        } else {
-            (x[7 + 2 * k], x[8 + 2 * k], w[7 + 2 * k], w[8 + 2 * k]) = (-node, node, weight, weight);
-        }
-    }
-    let t: [f64; N] = std::array::from_fn(|i| mid + half * x[i]);
-    let mut sq = [0.0f64; N];
+    // p'(mid + half·x) = d0 + d1·x + d2·x² per component, and its square's
+    // coefficients summed over the components.
+    let mut q = [0.0f64; 5];
     for ((c1, c2), c3) in c[1].to_array().into_iter().zip(c[2].to_array()).zip(c[3].to_array()).take(D) {
-        for i in 0..N {
-            let v = (c3 * (3.0 * t[i]) + c2 * 2.0) * t[i] + c1;
-            sq[i] += v * v;
-        }
+        let d0 = (c3 * (3.0 * mid) + c2 * 2.0) * mid + c1;
+        let d1 = (c3 * (6.0 * mid) + c2 * 2.0) * half;
+        let d2 = c3 * 3.0 * half * half;
+        q[0] += d0 * d0;
+        q[1] += 2.0 * d0 * d1;
+        q[2] += d1 * d1 + 2.0 * d0 * d2;
+        q[3] += 2.0 * d1 * d2;
+        q[4] += d2 * d2;
     }
-    let mut sums = [0.0f64; 2];
-    for i in 0..13 {
-        sums[usize::from(i >= 8)] += w[i] * sq[i].sqrt();
+    let mut plus = [0.0f64; 8];
+    let mut minus = [0.0f64; 8];
+    for i in 0..8 {
+        let x = PAIR_NODES[i];
+        let xx = x * x;
+        let even = q[0] + xx * (q[2] + xx * q[4]);
+        let odd = x * (q[1] + xx * q[3]);
+        // Rounding can leave a square just below zero at a cusp; NaN (an
+        // overflowing curve) stays NaN.
+        let (p, m) = (even + odd, even - odd);
+        plus[i] = (if p < 0.0 { 0.0 } else { p }).sqrt();
+        minus[i] = (if m < 0.0 { 0.0 } else { m }).sqrt();
     }
-    (half * sums[0], half * sums[1])
+    let mut g8 = 0.0;
+    for k in 0..4 {
+        g8 += GL8[k].1 * (plus[k] + minus[k]);
+    }
+    let mut g5 = f64::from(F32_NODES[0].1) * plus[6];
+    for k in 1..3 {
+        g5 += f64::from(F32_NODES[k].1) * (plus[3 + k] + minus[3 + k]);
+    }
+    (half * g8, half * g5)
 }
 
 /// Calls `boundary(t, length from 0)` at the end of each panel, in order.
@@ -581,6 +600,31 @@ mod tests {
             let t = inv.t_at(target);
             let got = integrate(&c, 0.0, t, 1e-15);
             assert!((got - target).abs() < 1e-12 * l, "{k}: {got} vs {target}");
+        }
+    }
+
+    #[test]
+    fn the_quartic_rules_match_the_speed_at_each_node() {
+        // `rules` evaluates |p'|² as a quartic of the panel's variable; here
+        // |p'| is taken component by component at the same nodes. They must
+        // agree to round-off of the speed's scale, next to a cusp too (where
+        // the quartic's rounding is largest relative to the speed) and far
+        // from the origin.
+        let smooth = Segment::hermite(V::ZERO, V::new(1.0, 0.3, 0.2, 0.0), V::new(0.5, 1.0, 0.0, 0.0), V::new(1.0, -0.5, 0.3, 0.0));
+        let cusp = Segment::hermite(V::ZERO, V::X, V::new(1.0, 1.0, 0.0, 0.0), V::new(1.0, -1.0, 0.0, 0.0));
+        let far = Segment::hermite(V::new(1e6, -2e6, 3e6, 1.0), V::new(1e6 + 3.0, -2e6, 3e6 + 1.0, 2.0), V::new(2.0, 1.0, 0.0, 0.5), V::new(1.0, -1.0, 2.0, 0.0));
+        for s in [smooth, cusp, far] {
+            let c = s.coefficients();
+            let scale = hull(&c);
+            for (a, b) in [(0.0, 1.0), (0.0, 0.5), (0.25, 0.5), (0.49, 0.51), (0.5, 1.0), (0.123, 0.987)] {
+                let (g8, g5) = rules(&c, a, b);
+                let direct8 = gl8(&c, a, b);
+                assert!((g8 - direct8).abs() <= 1e-14 * scale, "[{a}, {b}]: 8 nodes {g8} vs {direct8}");
+                let (mid, half) = (0.5 * (a + b), 0.5 * (b - a));
+                let pair = |x: f64| speed(&c, mid - half * x) + speed(&c, mid + half * x);
+                let direct5 = half * (f64::from(F32_NODES[0].1) * speed(&c, mid) + F32_NODES[1..].iter().map(|&(x, w)| f64::from(w) * pair(f64::from(x))).sum::<f64>());
+                assert!((g5 - direct5).abs() <= 1e-14 * scale, "[{a}, {b}]: 5 nodes {g5} vs {direct5}");
+            }
         }
     }
 

@@ -763,14 +763,28 @@ impl TableBuilder {
                     if !(step > 0.0) {
                         return if s > 0.0 { count } else { 0 };
                     }
-                    let mut k = ((s / step).ceil().max(0.0) as u64).min(count);
+                    // In i64, whose conversions to and from f64 are one
+                    // instruction each (u64's are a sequence, and `ceil`
+                    // a call into libm on x86-64's baseline): the guess
+                    // rounds `s / step` up by hand, then steps to the exact
+                    // count (k·step rounds, so the quotient may be off by one).
+                    let count = count as i64;
+                    let q = s / step;
+                    let mut k = if q >= count as f64 {
+                        count
+                    } else if q > 0.0 {
+                        let k = q as i64;
+                        k + i64::from((k as f64) < q)
+                    } else {
+                        0
+                    };
                     while k > 0 && (k - 1) as f64 * step >= s {
                         k -= 1;
                     }
                     while k < count && (k as f64) * step < s {
                         k += 1;
                     }
-                    k
+                    k as u64
                 };
                 let mut start = 0.0;
                 let mut k0 = 0;
