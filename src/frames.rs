@@ -422,7 +422,7 @@ fn scatter<const AVX: bool>(staged: &[[f32; LANES]; 9], out: &mut [&mut [Frame<V
 }
 
 /// The lanes' samples in and frames out by vector transposes: a lane's
-/// sample is one 16-byte load, its frame one 32-byte store and one 4-byte
+/// sample is one 16-byte load, its frame two 16-byte stores and one 4-byte
 /// store, where one float at a time had cost more than the arithmetic.
 /// Without a target feature of their own, so that they inline into the
 /// AVX caller (whose feature the intrinsics then inline under); callers
@@ -452,8 +452,8 @@ mod x86 {
     }
 
     /// Frame `i` of each lane from the staged rows (`T.x … B.z`): an 8 × 8
-    /// transpose of the first eight rows, stored whole per lane, then each
-    /// lane's `B.z`.
+    /// transpose of the first eight rows, stored per lane, then each lane's
+    /// `B.z`.
     #[inline(always)]
     pub unsafe fn scatter(staged: &[[f32; LANES]; 9], out: &mut [&mut [Frame<Vec3>]; LANES], i: usize) {
         let r: [__m256; 9] = std::array::from_fn(|k| _mm256_loadu_ps(staged[k].as_ptr()));
@@ -474,8 +474,16 @@ mod x86 {
         for q in 0..4 {
             let (a, b): (*mut Frame<Vec3>, *mut Frame<Vec3>) = (&mut out[q][i], &mut out[q + 4][i]);
             let (a, b) = (a.cast::<f32>(), b.cast::<f32>());
-            _mm256_storeu_ps(a, _mm256_permute2f128_ps::<0x20>(s[q], s[q + 4]));
-            _mm256_storeu_ps(b, _mm256_permute2f128_ps::<0x31>(s[q], s[q + 4]));
+            // Each frame's first eight floats as two 16-byte halves, not
+            // one 32-byte store of a cross-half permute: `vperm2f128` is
+            // 8 micro-ops on the first Zen, an extract to memory 2. The
+            // fence only keeps the compiler from merging the halves back
+            // into the permute.
+            _mm_storeu_ps(a, _mm256_castps256_ps128(s[q]));
+            _mm_storeu_ps(a.add(4), _mm256_castps256_ps128(s[q + 4]));
+            _mm_storeu_ps(b, _mm256_extractf128_ps::<1>(s[q]));
+            std::sync::atomic::compiler_fence(std::sync::atomic::Ordering::Release);
+            _mm_storeu_ps(b.add(4), _mm256_extractf128_ps::<1>(s[q + 4]));
             let (za, zb) = match q {
                 0 => (_mm_extract_ps::<0>(lo), _mm_extract_ps::<0>(hi)),
                 1 => (_mm_extract_ps::<1>(lo), _mm_extract_ps::<1>(hi)),
