@@ -610,7 +610,7 @@ mod plans {
     use splajn::table::SegmentTable;
     use splajn::{cpu, workload, Plan, Spline};
 
-    use super::{best, Bench};
+    use super::{best, best_pair, Bench};
     use crate::Failure;
 
     /// Points per strand and uniform samples per segment.
@@ -627,14 +627,19 @@ mod plans {
             .strands()
             .map(|s| splajn::Curve::catmull_rom(&splajn::Points::new(s).expect("finite"), splajn::CardinalEnds::Duplicate).expect("enough points"))
             .collect();
-        for (label, plan) in [("uniform", Plan::uniform(PER_SEGMENT)?), ("arc length", Plan::arc_length(samples)?)] {
-            let spec = Spec { spline: Spline::CATMULL_ROM, sampling: plan.clone(), normal: None };
-            let source = FlatCurves::new(flat, 3, &groom.strand_points, Specs::One(&spec))?;
-            let batch = Batch::new(&source)?;
-            let n = batch.layout().samples as usize;
+        let plans = [("uniform", Plan::uniform(PER_SEGMENT)?), ("arc length", Plan::arc_length(samples)?)];
+        // The target's two sides, the batches, alternating.
+        let specs = plans.clone().map(|(_, plan)| Spec { spline: Spline::CATMULL_ROM, sampling: plan, normal: None });
+        let sources = [FlatCurves::new(flat, 3, &groom.strand_points, Specs::One(&specs[0]))?, FlatCurves::new(flat, 3, &groom.strand_points, Specs::One(&specs[1]))?];
+        let batches = [Batch::new(&sources[0])?, Batch::new(&sources[1])?];
+        let sizes = batches.each_ref().map(|batch| batch.layout().samples as usize);
+        let (mut first, mut second) = (vec![Vec4::ZERO; sizes[0]], vec![Vec4::ZERO; sizes[1]]);
+        let times = best_pair(b.reps, || batches[0].evaluate(&mut first, None).expect("valid"), || batches[1].evaluate(&mut second, None).expect("valid"));
+        drop((first, second));
+        for (k, (label, plan)) in plans.into_iter().enumerate() {
+            let n = sizes[k];
             let mut out = vec![Vec4::ZERO; n];
-            let t = best(b.reps, || batch.evaluate(&mut out, None).expect("valid"));
-            b.add(&name, &format!("{label}: batch points -> samples (cpu)"), n as u64, t);
+            b.add(&name, &format!("{label}: batch points -> samples (cpu)"), n as u64, if k == 0 { times.0 } else { times.1 });
             let plans = vec![plan; curves.len()];
             let table = SegmentTable::planned(curves.iter().zip(&plans))?;
             let t = best(b.reps, || cpu::evaluate(&table, &mut out, None).expect("sized"));
