@@ -89,14 +89,6 @@ fn arc(repeats: usize) -> Result<(), Box<dyn std::error::Error>> {
     let groom = workload::groom(100_000, 32);
     let spec = Spec { spline: Spline::CATMULL_ROM, sampling: Plan::arc_length(31 * 8 + 1)?, normal: None };
     let source = FlatCurves::new(bytemuck::cast_slice::<_, f32>(&groom.points), 3, &groom.strand_points, Specs::One(&spec))?;
-    // The layout, which for spacing plans needs every curve's length, apart.
-    let mut layout = f64::INFINITY;
-    for _ in 0..repeats.min(3) {
-        let t = Instant::now();
-        let _ = Batch::new(&source)?;
-        layout = layout.min(t.elapsed().as_secs_f64());
-    }
-    println!("arc: Batch::new (the layout) best {:.1} ms", layout * 1e3);
     let batch = Batch::new(&source)?;
     let (samples, best) = best_of(&batch, repeats)?;
     println!("arc: {} samples, best {:.1} ms, {:.3} G samples/s", samples, best * 1e3, samples as f64 / best / 1e9);

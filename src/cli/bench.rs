@@ -630,24 +630,24 @@ mod plans {
         let plans = [("uniform", Plan::uniform(PER_SEGMENT)?), ("arc length", Plan::arc_length(samples)?)];
         // The target's two sides, the batches, alternating.
         let specs = plans.clone().map(|(_, plan)| Spec { spline: Spline::CATMULL_ROM, sampling: plan, normal: None });
-        let sources = [FlatCurves::new(flat, 3, &groom.strand_points, Specs::One(&specs[0]))?, FlatCurves::new(flat, 3, &groom.strand_points, Specs::One(&specs[1]))?];
+        let [uniform, arc] = specs.each_ref().map(|spec| FlatCurves::new(flat, 3, &groom.strand_points, Specs::One(spec)));
+        let sources = [uniform?, arc?];
         let batches = [Batch::new(&sources[0])?, Batch::new(&sources[1])?];
-        let sizes = batches.each_ref().map(|batch| batch.layout().samples as usize);
-        let (mut first, mut second) = (vec![Vec4::ZERO; sizes[0]], vec![Vec4::ZERO; sizes[1]]);
-        let times = best_pair(b.reps, || batches[0].evaluate(&mut first, None).expect("valid"), || batches[1].evaluate(&mut second, None).expect("valid"));
-        drop((first, second));
-        for (k, (label, plan)) in plans.into_iter().enumerate() {
-            let n = sizes[k];
-            let mut out = vec![Vec4::ZERO; n];
-            b.add(&name, &format!("{label}: batch points -> samples (cpu)"), n as u64, if k == 0 { times.0 } else { times.1 });
+        // Each side's output, reused by its ready-table and GPU runs below.
+        let mut outs = batches.each_ref().map(|batch| vec![Vec4::ZERO; batch.layout().samples as usize]);
+        let [first, second] = &mut outs;
+        let (tu, ta) = best_pair(b.reps, || batches[0].evaluate(first, None).expect("valid"), || batches[1].evaluate(second, None).expect("valid"));
+        for (((label, plan), out), t) in plans.into_iter().zip(&mut outs).zip([tu, ta]) {
+            let n = out.len();
+            b.add(&name, &format!("{label}: batch points -> samples (cpu)"), n as u64, t);
             let plans = vec![plan; curves.len()];
             let table = SegmentTable::planned(curves.iter().zip(&plans))?;
-            let t = best(b.reps, || cpu::evaluate(&table, &mut out, None).expect("sized"));
+            let t = best(b.reps, || cpu::evaluate(&table, &mut out[..], None).expect("sized"));
             b.add(&name, &format!("{label}: evaluation alone (ready table, cpu)"), n as u64, t);
             if let Some(mut gpu) = b.gpu.take() {
                 let mut err = None;
                 let t = best(b.reps, || {
-                    if let Err(e) = gpu.evaluate(&table, &mut out, None) {
+                    if let Err(e) = gpu.evaluate(&table, &mut out[..], None) {
                         err = Some(e);
                     }
                 });
