@@ -362,6 +362,17 @@ impl Derivative {
         sum.map(f32::sqrt)
     }
 
+    /// [`Self::speed`] at one `t`, with the same arithmetic (so the same bits).
+    #[inline(always)]
+    fn speed_at<const D: usize>(&self, t: f32) -> f32 {
+        let mut sum = 0.0f32;
+        for &[c1, c2, c3] in &self.0[..D] {
+            let v = (c3 * (3.0 * t) + c2 * 2.0) * t + c1;
+            sum += v * v;
+        }
+        sum.sqrt()
+    }
+
     /// The length from `t0` to `t` in each lane, by the 5-node rule.
     #[inline(always)]
     fn length<const D: usize>(&self, t0: &[f32; LANES], t: &[f32; LANES]) -> [f32; LANES] {
@@ -425,12 +436,20 @@ fn solve_block_any(c: &[Vec4; 4], targets: &[f32], panels: &[[f32; 2]], out: &mu
     let d = Derivative::new(c, unit);
     // A 3-D curve's derivative has no w (see `Derivative::speed`).
     let planar_w = c[1..].iter().all(|v| v.w == 0.0);
+    // The speed at each panel boundary, once for all the row's lanes (the
+    // starts' slopes), where the panels are few enough to be counted.
+    let mut speeds = [0.0f32; COUNTED_PANELS + 1];
+    if panels.len() <= speeds.len() {
+        for (v, b) in speeds.iter_mut().zip(panels) {
+            *v = if planar_w { d.speed_at::<3>(b[0]) } else { d.speed_at::<4>(b[0]) };
+        }
+    }
     for (s, out) in targets.chunks(LANES).zip(out.chunks_mut(LANES)) {
         let mut lanes = [0.0f32; LANES];
         for (l, &x) in lanes.iter_mut().zip(s) {
             *l = x * unit;
         }
-        let t = if planar_w { solve_lanes::<3>(&d, &lanes, panels, unit) } else { solve_lanes::<4>(&d, &lanes, panels, unit) };
+        let t = if planar_w { solve_lanes::<3>(&d, &lanes, panels, unit, &speeds) } else { solve_lanes::<4>(&d, &lanes, panels, unit, &speeds) };
         out.copy_from_slice(&t[..out.len()]);
     }
 }
@@ -488,8 +507,9 @@ fn select(m: u32, a: f32, b: f32) -> f32 {
 /// so the compiler turns the lanes into vectors; each lane's numbers are
 /// those of a block of one.
 #[inline(always)]
-fn solve_lanes<const D: usize>(d: &Derivative, s: &[f32; LANES], panels: &[[f32; 2]], unit: f32) -> [f32; LANES] {
-    let index = if panels.len() - 1 <= COUNTED_PANELS { panel_by_count(panels, unit, s) } else { panel_by_bisection(panels, unit, s) };
+fn solve_lanes<const D: usize>(d: &Derivative, s: &[f32; LANES], panels: &[[f32; 2]], unit: f32, speeds: &[f32; COUNTED_PANELS + 1]) -> [f32; LANES] {
+    let counted = panels.len() - 1 <= COUNTED_PANELS;
+    let index = if counted { panel_by_count(panels, unit, s) } else { panel_by_bisection(panels, unit, s) };
     let t0: [f32; LANES] = std::array::from_fn(|l| panels[index[l]][0]);
     let from: [f32; LANES] = std::array::from_fn(|l| panels[index[l]][1] * unit);
     let t1: [f32; LANES] = std::array::from_fn(|l| panels[index[l] + 1][0]);
@@ -498,7 +518,7 @@ fn solve_lanes<const D: usize>(d: &Derivative, s: &[f32; LANES], panels: &[[f32;
     // The start: the cubic Hermite interpolant of t(s) over the panel,
     // whose slopes dt/ds are 1 / speed at its ends; where a speed is too
     // small for that (a cusp), the chord.
-    let (v0, v1) = (d.speed::<D>(&t0), d.speed::<D>(&t1));
+    let (v0, v1) = if counted { (std::array::from_fn(|l| speeds[index[l]]), std::array::from_fn(|l| speeds[index[l] + 1])) } else { (d.speed::<D>(&t0), d.speed::<D>(&t1)) };
     let mut t = [0.0f32; LANES];
     for l in 0..LANES {
         let h = to[l] - from[l];
@@ -624,6 +644,29 @@ mod tests {
                 let pair = |x: f64| speed(&c, mid - half * x) + speed(&c, mid + half * x);
                 let direct5 = half * (f64::from(F32_NODES[0].1) * speed(&c, mid) + F32_NODES[1..].iter().map(|&(x, w)| f64::from(w) * pair(f64::from(x))).sum::<f64>());
                 assert!((g5 - direct5).abs() <= 1e-14 * scale, "[{a}, {b}]: 5 nodes {g5} vs {direct5}");
+            }
+        }
+    }
+
+    /// The solve takes the speeds at a row's panel boundaries once
+    /// (`Derivative::speed_at`) instead of in each lane: the same bits.
+    #[test]
+    fn the_speed_at_one_t_has_the_bits_of_the_lanes() {
+        let mut x = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
+        };
+        for _ in 0..10_000 {
+            let c: [Vec4; 4] = std::array::from_fn(|_| Vec4::new(next(), next(), next(), next()) * 10.0 * next());
+            let d = Derivative::new(&c, next().abs() + 0.01);
+            let t = next().abs();
+            let lanes = [t; LANES];
+            for l in 0..LANES {
+                assert_eq!(d.speed_at::<3>(t).to_bits(), d.speed::<3>(&lanes)[l].to_bits());
+                assert_eq!(d.speed_at::<4>(t).to_bits(), d.speed::<4>(&lanes)[l].to_bits());
             }
         }
     }
