@@ -648,17 +648,23 @@ mod tests {
         }
     }
 
+    /// Marsaglia's 32-bit xorshift from `seed` (not 0): the tests' inputs.
+    fn xorshift(seed: u32) -> impl FnMut() -> u32 {
+        let mut x = seed;
+        move || {
+            x ^= x << 13;
+            x ^= x >> 17;
+            x ^= x << 5;
+            x
+        }
+    }
+
     /// The solve takes the speeds at a row's panel boundaries once
     /// (`Derivative::speed_at`) instead of in each lane: the same bits.
     #[test]
     fn the_speed_at_one_t_has_the_bits_of_the_lanes() {
-        let mut x = 0x2545_f491_4f6c_dd1du64;
-        let mut next = || {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            (x >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
-        };
+        let mut bits = xorshift(0x4f6c_dd1d);
+        let mut next = || (bits() >> 8) as f32 / (1u32 << 24) as f32 * 2.0 - 1.0;
         for _ in 0..10_000 {
             let c: [Vec4; 4] = std::array::from_fn(|_| Vec4::new(next(), next(), next(), next()) * 10.0 * next());
             let d = Derivative::new(&c, next().abs() + 0.01);
@@ -693,13 +699,7 @@ mod tests {
     #[test]
     fn counting_finds_the_panel_that_bisection_finds() {
         // Boundaries in order, some equal (empty panels), few and many.
-        let mut x = 7u32;
-        let mut next = || {
-            x ^= x << 13;
-            x ^= x >> 17;
-            x ^= x << 5;
-            x
-        };
+        let mut next = xorshift(7);
         for n in [2usize, 3, 5, 17, 40, 129] {
             let mut s = 0.0f32;
             let panels: Vec<[f32; 2]> = (0..n)
