@@ -338,6 +338,13 @@ pub const LANES: usize = 8;
 #[derive(Debug, Clone, Copy)]
 struct Derivative([[f32; 3]; 4]);
 
+/// One component of `p'(t)` from its `[c1, c2, c3]`, as the shader's
+/// `velocity` computes it.
+#[inline(always)]
+fn velocity(&[c1, c2, c3]: &[f32; 3], t: f32) -> f32 {
+    (c3 * (3.0 * t) + c2 * 2.0) * t + c1
+}
+
 impl Derivative {
     /// `p'` times `scale`.
     fn new(c: &[Vec4; 4], scale: f32) -> Self {
@@ -353,9 +360,9 @@ impl Derivative {
     #[inline(always)]
     fn speed<const D: usize>(&self, t: &[f32; LANES]) -> [f32; LANES] {
         let mut sum = [0.0f32; LANES];
-        for &[c1, c2, c3] in &self.0[..D] {
+        for c in &self.0[..D] {
             for l in 0..LANES {
-                let v = (c3 * (3.0 * t[l]) + c2 * 2.0) * t[l] + c1;
+                let v = velocity(c, t[l]);
                 sum[l] += v * v;
             }
         }
@@ -366,8 +373,8 @@ impl Derivative {
     #[inline(always)]
     fn speed_at<const D: usize>(&self, t: f32) -> f32 {
         let mut sum = 0.0f32;
-        for &[c1, c2, c3] in &self.0[..D] {
-            let v = (c3 * (3.0 * t) + c2 * 2.0) * t + c1;
+        for c in &self.0[..D] {
+            let v = velocity(c, t);
             sum += v * v;
         }
         sum.sqrt()
@@ -436,20 +443,22 @@ fn solve_block_any(c: &[Vec4; 4], targets: &[f32], panels: &[[f32; 2]], out: &mu
     let d = Derivative::new(c, unit);
     // A 3-D curve's derivative has no w (see `Derivative::speed`).
     let planar_w = c[1..].iter().all(|v| v.w == 0.0);
-    // The speed at each panel boundary, once for all the row's lanes (the
-    // starts' slopes), where the panels are few enough to be counted.
+    // Where the panels are few enough to be counted, the speed at each
+    // boundary, once for all the row's lanes (the starts' slopes).
     let mut speeds = [0.0f32; COUNTED_PANELS + 1];
-    if panels.len() <= speeds.len() {
+    let few = panels.len() - 1 <= COUNTED_PANELS;
+    if few {
         for (v, b) in speeds.iter_mut().zip(panels) {
             *v = if planar_w { d.speed_at::<3>(b[0]) } else { d.speed_at::<4>(b[0]) };
         }
     }
+    let speeds = few.then_some(&speeds);
     for (s, out) in targets.chunks(LANES).zip(out.chunks_mut(LANES)) {
         let mut lanes = [0.0f32; LANES];
         for (l, &x) in lanes.iter_mut().zip(s) {
             *l = x * unit;
         }
-        let t = if planar_w { solve_lanes::<3>(&d, &lanes, panels, unit, &speeds) } else { solve_lanes::<4>(&d, &lanes, panels, unit, &speeds) };
+        let t = if planar_w { solve_lanes::<3>(&d, &lanes, panels, unit, speeds) } else { solve_lanes::<4>(&d, &lanes, panels, unit, speeds) };
         out.copy_from_slice(&t[..out.len()]);
     }
 }
@@ -507,9 +516,9 @@ fn select(m: u32, a: f32, b: f32) -> f32 {
 /// so the compiler turns the lanes into vectors; each lane's numbers are
 /// those of a block of one.
 #[inline(always)]
-fn solve_lanes<const D: usize>(d: &Derivative, s: &[f32; LANES], panels: &[[f32; 2]], unit: f32, speeds: &[f32; COUNTED_PANELS + 1]) -> [f32; LANES] {
-    let counted = panels.len() - 1 <= COUNTED_PANELS;
-    let index = if counted { panel_by_count(panels, unit, s) } else { panel_by_bisection(panels, unit, s) };
+fn solve_lanes<const D: usize>(d: &Derivative, s: &[f32; LANES], panels: &[[f32; 2]], unit: f32, speeds: Option<&[f32; COUNTED_PANELS + 1]>) -> [f32; LANES] {
+    // `speeds`, the boundaries' speeds, come with few panels, which are counted.
+    let index = if speeds.is_some() { panel_by_count(panels, unit, s) } else { panel_by_bisection(panels, unit, s) };
     let t0: [f32; LANES] = std::array::from_fn(|l| panels[index[l]][0]);
     let from: [f32; LANES] = std::array::from_fn(|l| panels[index[l]][1] * unit);
     let t1: [f32; LANES] = std::array::from_fn(|l| panels[index[l] + 1][0]);
@@ -518,7 +527,10 @@ fn solve_lanes<const D: usize>(d: &Derivative, s: &[f32; LANES], panels: &[[f32;
     // The start: the cubic Hermite interpolant of t(s) over the panel,
     // whose slopes dt/ds are 1 / speed at its ends; where a speed is too
     // small for that (a cusp), the chord.
-    let (v0, v1) = if counted { (std::array::from_fn(|l| speeds[index[l]]), std::array::from_fn(|l| speeds[index[l] + 1])) } else { (d.speed::<D>(&t0), d.speed::<D>(&t1)) };
+    let (v0, v1) = match speeds {
+        Some(v) => (std::array::from_fn(|l| v[index[l]]), std::array::from_fn(|l| v[index[l] + 1])),
+        None => (d.speed::<D>(&t0), d.speed::<D>(&t1)),
+    };
     let mut t = [0.0f32; LANES];
     for l in 0..LANES {
         let h = to[l] - from[l];

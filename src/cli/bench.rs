@@ -630,8 +630,8 @@ mod plans {
         let plans = [("uniform", Plan::uniform(PER_SEGMENT)?), ("arc length", Plan::arc_length(samples)?)];
         // The target's two sides, the batches, alternating.
         let specs = plans.clone().map(|(_, plan)| Spec { spline: Spline::CATMULL_ROM, sampling: plan, normal: None });
-        let [uniform, arc] = specs.each_ref().map(|spec| FlatCurves::new(flat, 3, &groom.strand_points, Specs::One(spec)));
-        let sources = [uniform?, arc?];
+        let source = |spec| FlatCurves::new(flat, 3, &groom.strand_points, Specs::One(spec));
+        let sources = [source(&specs[0])?, source(&specs[1])?];
         let batches = [Batch::new(&sources[0])?, Batch::new(&sources[1])?];
         // Each side's output, reused by its ready-table and GPU runs below.
         let mut outs = batches.each_ref().map(|batch| vec![Vec4::ZERO; batch.layout().samples as usize]);
