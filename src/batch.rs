@@ -122,6 +122,12 @@ pub trait CurveSource: Sync {
     fn points(&self, i: usize, points: &mut Points) -> Result<()>;
     /// Curve `i`'s spec.
     fn spec(&self, i: usize) -> &Spec;
+    /// Why curve `i` cannot be built, where the source knows it already
+    /// (a field it could not read; its [`Self::spec`] is then a stand-in):
+    /// [`Batch::keep_going`] leaves the curve out, [`Batch::new`] fails.
+    fn invalid(&self, _i: usize) -> Option<SplineError> {
+        None
+    }
 }
 
 /// Curves as flat arrays: `points` holds `dim` numbers per point, the
@@ -253,6 +259,9 @@ impl CurveSource for Subset<'_> {
     }
     fn spec(&self, i: usize) -> &Spec {
         self.source.spec(self.range.start + i)
+    }
+    fn invalid(&self, i: usize) -> Option<SplineError> {
+        self.source.invalid(self.range.start + i)
     }
 }
 
@@ -697,11 +706,17 @@ impl Pool {
 /// from its spec, its point count and, for plans whose count depends on
 /// it, its `length` (nothing is built).
 fn curve_layout(source: &dyn CurveSource, i: usize, first_sample: u64, length: f64) -> Result<CurveLayout> {
+    // Checked here, before anything is written: the encoders size their
+    // columns from the layout's widths.
+    let dim = source.dim(i);
+    if !(2..=4).contains(&dim) {
+        return Err(SplineError::UnsupportedDimension(dim).in_curve(i));
+    }
     let spec = source.spec(i);
     let segments = spec.spline.segment_count(source.point_count(i));
     // One curve's samples are indexed in 32 bits (by a chunk's table).
     let samples = spec.sampling.count(segments, length).map_err(|e| e.in_curve(i))? as u64;
-    Ok(CurveLayout { dim: source.dim(i), segments, per_segment: per_segment(&spec.sampling), first_sample, samples })
+    Ok(CurveLayout { dim, segments, per_segment: per_segment(&spec.sampling), first_sample, samples })
 }
 
 /// [`CurveLayout::per_segment`] of a plan.
@@ -786,6 +801,9 @@ impl<'s> Batch<'s> {
                 let mut s = probe.pool.take();
                 let bad: Vec<CurveFailure> = (task * CURVES_PER_TASK..n.min((task + 1) * CURVES_PER_TASK))
                     .filter_map(|i| {
+                        if let Some(e) = source.invalid(i) {
+                            return Some(CurveFailure { curve: i, error: e.in_curve(i) });
+                        }
                         s.clear();
                         let length = curve_measure(source, i, &mut s);
                         s.clear();
@@ -820,8 +838,15 @@ impl<'s> Batch<'s> {
             let spec = source.spec(i);
             planned |= spec.sampling.uniform_sampling().is_none();
             if failed.get(i).copied().unwrap_or(false) {
-                curves.push(CurveLayout { dim: source.dim(i), segments: 0, per_segment: per_segment(&spec.sampling), first_sample: next, samples: 0 });
+                // A left-out curve keeps its width where the formats allow
+                // it (where not, that may be why it failed): the narrowest,
+                // which widens no output's columns.
+                let dim = Some(source.dim(i)).filter(|d| (2..=4).contains(d)).unwrap_or(2);
+                curves.push(CurveLayout { dim, segments: 0, per_segment: per_segment(&spec.sampling), first_sample: next, samples: 0 });
                 continue;
+            }
+            if let Some(e) = source.invalid(i) {
+                return Err(e.in_curve(i));
             }
             let c = curve_layout(source, i, next, lengths.get(i).copied().unwrap_or(0.0))?;
             curves.push(c);

@@ -197,6 +197,10 @@ pub enum SplineError {
         /// How much.
         bytes: u64,
     },
+    /// A field of the curve's description that its source could not take
+    /// (a file format's own rules, beyond the math's).
+    #[error("{0}")]
+    InvalidSpec(String),
     /// An error in one curve of a batch.
     #[error("curve {curve}: {source}")]
     Curve {

@@ -18,6 +18,9 @@ pub struct Sampling {
 }
 
 impl Sampling {
+    /// One sample per segment (and the end): the sparsest sampling.
+    pub const ONE: Sampling = Sampling { per_segment: 1 };
+
     /// `n ≥ 1` samples per segment.
     pub fn uniform(per_segment: u32) -> Result<Self> {
         if per_segment == 0 {

@@ -398,3 +398,165 @@ fn kochanek_bartels_refuses_tension_above_one() {
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("negative scale"), "{}", stderr(&o));
 }
+
+/// `-o` renamed a new file over whatever was there: `-o /dev/null` (as
+/// root) replaced the device, a FIFO's reader waited forever, a link was
+/// replaced instead of its file, and a private file became world-readable.
+#[test]
+fn outputs_into_pipes_links_and_private_files_keep_what_is_there() {
+    use std::os::unix::fs::{FileTypeExt, PermissionsExt};
+    let d = dir("special");
+    let small = d.join("small.json");
+    fs::write(&small, SMALL).unwrap();
+    let eval_to = |out: &Path| splajn(&["eval", small.to_str().unwrap(), "-o", out.to_str().unwrap(), "-q"]);
+    let want = {
+        let o = splajn(&["eval", small.to_str().unwrap(), "-q"]);
+        assert!(o.status.success());
+        o.stdout
+    };
+    // A named pipe is written into, and stays a pipe.
+    let fifo = d.join("pipe");
+    let c = std::ffi::CString::new(fifo.to_str().unwrap()).unwrap();
+    // SAFETY: a NUL-terminated path that lives across the call.
+    assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o644) }, 0);
+    let reader = {
+        let fifo = fifo.clone();
+        std::thread::spawn(move || fs::read(fifo).unwrap())
+    };
+    let o = eval_to(&fifo);
+    if !o.status.success() {
+        // Releases the reader, which would otherwise wait for a writer.
+        drop(fs::OpenOptions::new().write(true).open(&fifo));
+        panic!("{}", stderr(&o));
+    }
+    assert_eq!(reader.join().unwrap(), want);
+    assert!(fs::symlink_metadata(&fifo).unwrap().file_type().is_fifo());
+    // /dev/null is written, not replaced.
+    assert!(eval_to(Path::new("/dev/null")).status.success());
+    assert!(fs::metadata("/dev/null").unwrap().file_type().is_char_device());
+    // A link stays a link, and its file gets the samples.
+    let target = d.join("target.csv");
+    fs::write(&target, "old\n").unwrap();
+    let link = d.join("link.csv");
+    std::os::unix::fs::symlink("target.csv", &link).unwrap();
+    assert!(eval_to(&link).status.success());
+    assert!(fs::symlink_metadata(&link).unwrap().file_type().is_symlink());
+    assert_eq!(fs::read(&target).unwrap(), want);
+    // A replaced file keeps its permissions.
+    let private = d.join("private.csv");
+    fs::write(&private, "old\n").unwrap();
+    fs::set_permissions(&private, fs::Permissions::from_mode(0o600)).unwrap();
+    assert!(eval_to(&private).status.success());
+    assert_eq!(fs::metadata(&private).unwrap().permissions().mode() & 0o777, 0o600);
+    assert_eq!(fs::read(&private).unwrap(), want);
+    // A directory is an error that says so.
+    let o = eval_to(&d);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("is a directory"), "{}", stderr(&o));
+    assert!(leftovers(&d).is_empty(), "{:?}", leftovers(&d));
+}
+
+/// `-o` over the input, or the output and the manifest (or report) at
+/// one path, lost one of them with exit 0; a manifest in a missing
+/// directory failed only after the job, saying "nothing was written".
+#[test]
+fn outputs_that_would_destroy_the_input_or_each_other_are_refused_up_front() {
+    let d = dir("collide");
+    let small = d.join("small.json");
+    fs::write(&small, SMALL).unwrap();
+    let (s, out, m) = (small.to_str().unwrap(), d.join("out.csv"), d.join("m.json"));
+    let (out, m) = (out.to_str().unwrap(), m.to_str().unwrap());
+    for (args, says) in [
+        (vec!["-o", s], "is the input file"),
+        (vec!["-o", out, "--manifest", out], "both name"),
+        (vec!["-o", m, "--manifest", m], "both name"),
+        (vec!["-o", out, "--keep-going", "--report", out], "both name"),
+        (vec!["-o", out, "--manifest", "/nonexistent-dir/m.json"], "there is no directory /nonexistent-dir"),
+    ] {
+        let o = splajn(&[&["eval", s, "-q"][..], &args].concat());
+        assert_eq!(o.status.code(), Some(1), "{args:?}");
+        assert!(stderr(&o).contains(says), "{args:?}: {}", stderr(&o));
+        assert_eq!(fs::read_to_string(&small).unwrap(), SMALL);
+        assert!(!Path::new(out).exists() && !Path::new(m).exists(), "{args:?} wrote");
+    }
+}
+
+/// Points of five components panicked in the CSV header (the default
+/// format), with and without --keep-going.
+#[test]
+fn points_of_five_components_are_an_error_in_every_format() {
+    let d = dir("five");
+    let input = d.join("five.json");
+    fs::write(&input, r#"{"curves": [{"kind": "catmull-rom", "samples_per_segment": 2, "points": [[0,0],[1,1]]}, {"kind": "hermite", "samples_per_segment": 2, "points": [[0,1,2,3,4],[1,1,1,1,1]]}]}"#).unwrap();
+    let i = input.to_str().unwrap();
+    for format in ["csv", "json", "bin", "ply", "obj", "hair"] {
+        let o = splajn(&["eval", i, "--format", format, "-q"]);
+        assert_eq!(o.status.code(), Some(1), "{format}: {}", stderr(&o));
+        assert!(stderr(&o).contains("curve 1: points must have 2, 3 or 4 components, not 5"), "{format}: {}", stderr(&o));
+    }
+    for args in [vec![], vec!["--curves", "0:1"]] {
+        let o = splajn(&[&["eval", i, "-q", "--keep-going"][..], &args].concat());
+        assert_eq!(o.status.code(), Some(if args.is_empty() { 3 } else { 0 }), "{args:?}: {}", stderr(&o));
+        let csv = String::from_utf8(o.stdout).unwrap();
+        assert!(csv.starts_with("curve,segment,t,u,x,y\n") && csv.lines().count() == 4, "{args:?}: {csv}");
+    }
+}
+
+/// `--kind`, `--samples` and the other HAIR options were ignored on JSON
+/// input with exit 0, `--samples` beside `--arc-length` too, and
+/// `--ascii` with a format it does not apply to.
+#[test]
+fn options_that_would_do_nothing_are_refused() {
+    let d = dir("ignored");
+    let small = d.join("small.json");
+    fs::write(&small, SMALL).unwrap();
+    let s = small.to_str().unwrap();
+    let o = splajn(&["eval", s, "--kind", "hermite", "--samples", "3", "--closed"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("--kind, --samples, --closed apply to .hair input"), "{}", stderr(&o));
+    let o = splajn(&["eval", s, "--ascii", "-o", d.join("x.csv").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("--ascii applies to ply output, not csv"), "{}", stderr(&o));
+    let groom = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/groom.hair");
+    for plan in [["--arc-length", "5"], ["--spacing", "0.1"], ["--tolerance", "0.01"]] {
+        let o = splajn(&["eval", groom.to_str().unwrap(), plan[0], plan[1], "--samples", "3"]);
+        assert_eq!(o.status.code(), Some(2), "{plan:?}");
+        assert!(stderr(&o).contains("cannot be used with"), "{plan:?}: {}", stderr(&o));
+    }
+    // The same options on the .hair file they apply to still work.
+    let o = splajn(&["eval", groom.to_str().unwrap(), "--kind", "hermite", "--samples", "3", "--curves", "0:2", "-q"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+/// `--keep-going` stopped the whole run at a curve whose fields were
+/// invalid (`samples_per_segment` 0, a negative width) instead of leaving
+/// it out.
+#[test]
+fn keep_going_leaves_out_curves_with_invalid_fields() {
+    let d = dir("fields");
+    let input = d.join("fields.json");
+    fs::write(
+        &input,
+        r#"{"curves": [
+            {"kind": "catmull-rom", "samples_per_segment": 2, "widths": 1, "points": [[0,0],[1,1],[2,0]]},
+            {"kind": "catmull-rom", "samples_per_segment": 0, "widths": 1, "points": [[0,0],[1,1]]},
+            {"kind": "catmull-rom", "samples_per_segment": 2, "widths": [1, -2], "points": [[0,0],[1,1]]},
+            {"kind": "catmull-rom", "samples_per_segment": 1, "widths": [3, 4], "points": [[0,0],[1,1]]}
+        ]}"#,
+    )
+    .unwrap();
+    let (i, report) = (input.to_str().unwrap(), d.join("report.json"));
+    let o = splajn(&["eval", i, "--widths", "--keep-going", "--report", report.to_str().unwrap(), "-q"]);
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    let csv = String::from_utf8(o.stdout).unwrap();
+    let curves: Vec<&str> = csv.lines().skip(1).map(|l| l.split(',').next().unwrap()).collect();
+    assert_eq!(curves, ["0", "0", "0", "0", "0", "3", "3"], "{csv}");
+    assert!(csv.ends_with("3,0,1,1,1,1,4\n"), "{csv}");
+    let r: serde_json::Value = serde_json::from_str(&fs::read_to_string(&report).unwrap()).unwrap();
+    let failed: Vec<(u64, String)> = r["failed"].as_array().unwrap().iter().map(|f| (f["curve"].as_u64().unwrap(), f["error"].as_str().unwrap().to_string())).collect();
+    assert_eq!(failed, [(1, "curve 1: samples per segment must be at least 1, not 0".to_string()), (2, "curve 2: point 1: width -2 must be finite, at least 0 and within f32 range".to_string())]);
+    // Without it, the first stops the run, as before.
+    let o = splajn(&["eval", i, "-q"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("curve 1: samples per segment must be at least 1, not 0"), "{}", stderr(&o));
+}

@@ -77,12 +77,12 @@ pub struct EvalArgs {
     /// No progress bar and no backend note on stderr.
     #[arg(short, long)]
     pub quiet: bool,
-    /// HAIR input: the spline kind of every strand.
-    #[arg(long, value_enum, default_value = "catmull-rom")]
-    pub kind: KindArg,
-    /// HAIR input: samples per segment.
-    #[arg(long, default_value_t = 8)]
-    pub samples: u32,
+    /// HAIR input: the spline kind of every strand [default: catmull-rom].
+    #[arg(long, value_enum)]
+    pub kind: Option<KindArg>,
+    /// HAIR input: samples per segment [default: 8].
+    #[arg(long, conflicts_with_all = ["arc_length", "spacing", "tolerance"])]
+    pub samples: Option<u32>,
     /// HAIR input: N samples equally spaced along each strand instead of
     /// --samples per segment.
     #[arg(long, value_name = "N", conflicts_with_all = ["spacing", "tolerance"])]
@@ -241,8 +241,33 @@ fn parametrization(value: &str) -> Result<ParametrizationSpec, Failure> {
     }
 }
 
+/// `--samples` of HAIR input when none is given.
+const HAIR_SAMPLES: u32 = 8;
+
+/// The options that say how to read a HAIR file's strands, by name, where
+/// given: a JSON file's curves carry their own, so there they are errors.
+fn hair_options(a: &EvalArgs) -> Vec<&'static str> {
+    let given = [
+        ("--kind", a.kind.is_some()),
+        ("--samples", a.samples.is_some()),
+        ("--arc-length", a.arc_length.is_some()),
+        ("--spacing", a.spacing.is_some()),
+        ("--tolerance", a.tolerance.is_some()),
+        ("--max-per-segment", a.max_per_segment.is_some()),
+        ("--tension", a.tension.is_some()),
+        ("--bias", a.bias.is_some()),
+        ("--continuity", a.continuity.is_some()),
+        ("--parametrization", a.parametrization.is_some()),
+        ("--ends", a.ends.is_some()),
+        ("--start", a.start.is_some()),
+        ("--end", a.end.is_some()),
+        ("--closed", a.closed),
+    ];
+    given.into_iter().filter(|g| g.1).map(|g| g.0).collect()
+}
+
 fn hair_template(a: &EvalArgs) -> Result<CurveSpec, Failure> {
-    let kind = match a.kind {
+    let kind = match a.kind.unwrap_or(KindArg::CatmullRom) {
         KindArg::Hermite => Kind::Hermite,
         KindArg::HermiteLocal => return Err(Failure("--kind hermite-local needs r0 and r1 per curve; use JSON input for it".into())),
         KindArg::Cardinal => Kind::Cardinal,
@@ -252,7 +277,7 @@ fn hair_template(a: &EvalArgs) -> Result<CurveSpec, Failure> {
     Ok(CurveSpec {
         points: PointRows::default(),
         kind,
-        samples_per_segment: (a.arc_length.is_none() && a.spacing.is_none() && a.tolerance.is_none()).then_some(a.samples),
+        samples_per_segment: (a.arc_length.is_none() && a.spacing.is_none() && a.tolerance.is_none()).then_some(a.samples.unwrap_or(HAIR_SAMPLES)),
         sampling: match (a.arc_length, a.spacing, a.tolerance) {
             (Some(n), _, _) => Some(SamplingSpec::ArcLength(n)),
             (None, Some(d), _) => Some(SamplingSpec::Spacing(d)),
@@ -355,6 +380,14 @@ pub fn read(path: &Path, a: &EvalArgs) -> Result<Input, Failure> {
         let spec = template.spec(0).map_err(|e| Failure(format!("{file}: strand {e}")))?;
         Ok(Input::Hair { file: hair, spec, template })
     } else {
+        let given = hair_options(a);
+        if !given.is_empty() {
+            return Err(Failure(format!(
+                "{file}: {} {} to .hair input; a JSON file's curves carry their own (\"kind\", \"samples_per_segment\", \"sampling\", … per curve)",
+                given.join(", "),
+                if given.len() == 1 { "applies" } else { "apply" }
+            )));
+        }
         let text = std::str::from_utf8(&bytes).map_err(|e| Failure(format!("{file}: not UTF-8 JSON: {e}")))?;
         Ok(Input::Json(spec::parse(text).map_err(|e| Failure(format!("{file}: {e}")))?.curves))
     }
@@ -461,6 +494,7 @@ fn check_memory(options: &StreamOptions, encoded_per_sample: u64) -> Result<(), 
 
 /// Runs `eval`; returns the number of curves left out (by `--keep-going`).
 pub fn run(a: EvalArgs) -> Result<usize, Failure> {
+    check_paths(&a)?;
     let mut progress = Progress::new(a.quiet);
     let input = read(&a.input, &a)?;
     let file = a.input.display().to_string();
@@ -473,7 +507,9 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
             (Box::new(curves), "strand ", Some(h))
         }
         Input::Json(curves) => {
-            json_specs = SpecCurves::new(curves).map_err(|e| Failure(format!("{file}: {e}")))?;
+            // With --keep-going a curve whose fields are invalid is left
+            // out like one whose math fails.
+            json_specs = if a.keep_going { SpecCurves::keep_going(curves) } else { SpecCurves::new(curves).map_err(|e| Failure(format!("{file}: {e}")))? };
             (Box::new(json_specs), "", None)
         }
     };
@@ -519,6 +555,9 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
     if precision == Precision::F64 && !numbers {
         return Err(Failure(format!("--precision f64 writes csv, json or bin; {} holds f32", format_name(format))));
     }
+    if a.ascii && format != Format::Ply {
+        return Err(Failure(format!("--ascii applies to ply output, not {}", format_name(format))));
+    }
     let usd = match (a.usd, format) {
         (Some(_), f) if f != Format::Usda => return Err(Failure(format!("--usd applies to usda output, not {}", format_name(f)))),
         (Some(_), _) if batch.layout().planned => {
@@ -560,7 +599,7 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
     };
     // The input's widths: JSON "widths", or a .hair file's thickness.
     let point_widths = match &input {
-        Input::Json(curves) => PointWidths::new(curves).map_err(|e| Failure(format!("{file}: {e}")))?.map(|w| w.shard(range.clone())),
+        Input::Json(curves) => PointWidths::skipping(curves, |i| whole.invalid(i).is_some()).map_err(|e| Failure(format!("{file}: {e}")))?.map(|w| w.shard(range.clone())),
         Input::Hair { .. } => None,
     };
     // A .hair file's thickness, where it becomes widths: checked, never NaN in the output.
@@ -606,7 +645,8 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
         Format::Ply | Format::Obj if mesh.is_some() => Box::new(mesh.expect("a mesh")),
         Format::Csv => {
             // A shard's header has the whole input's columns.
-            let columns = if a.curves.is_some() { (0..total).map(|i| whole.dim(i)).max().unwrap_or(0) } else { 0 };
+            // (Of the widths a curve may have: another is that curve's error.)
+            let columns = if a.curves.is_some() { (0..total).map(|i| whole.dim(i)).filter(|d| (2..=4).contains(d)).max().unwrap_or(0) } else { 0 };
             Box::new(encode::Csv { derivatives: d, second_derivatives: d2, frames: a.frames, widths: columns_w, first_curve: range.start, columns, precision })
         }
         Format::Json => Box::new(encode::Json { derivatives: d, second_derivatives: d2, frames: a.frames, widths: columns_w, precision }),
@@ -672,9 +712,42 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
             "bytes": m.bytes,
             "sha256": m.sha256,
         });
-        write_json(path, &json)?;
+        let written = a.output.as_ref().map_or("stdout".to_string(), |p| p.display().to_string());
+        write_json(path, &json).map_err(|Failure(m)| Failure(format!("{}; the output {written} was written, without its manifest", m.replace(" (nothing was written)", ""))))?;
     }
     Ok(failures.len())
+}
+
+/// Refuses, before any work, files that the run could not write or that
+/// would destroy each other: the output, manifest and report are each
+/// replaced whole, so one over another, or over the input, would lose it;
+/// and a missing directory would otherwise be found only when the job is
+/// done. Devices and pipes (`/dev/null` twice) are streams, not files to
+/// lose.
+fn check_paths(a: &EvalArgs) -> Result<(), Failure> {
+    use super::output_file::same_file;
+    let named = [("-o", a.output.as_deref()), ("--manifest", a.manifest.as_deref()), ("--report", a.report.as_deref())];
+    let stream = |p: &Path| std::fs::metadata(p).is_ok_and(|m| !m.is_file() && !m.is_dir());
+    for (i, &(flag, path)) in named.iter().enumerate() {
+        let Some(path) = path else { continue };
+        let shown = path.display();
+        if !stream(path) && same_file(path, &a.input) {
+            return Err(Failure(format!("{flag} {shown} is the input file; write to another file (nothing was written)")));
+        }
+        for &(other, earlier) in &named[..i] {
+            if earlier.is_some_and(|q| !stream(path) && same_file(path, q)) {
+                return Err(Failure(format!("{other} and {flag} both name {shown}; give each its own file (nothing was written)")));
+            }
+        }
+        let dir = match path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d,
+            _ => Path::new("."),
+        };
+        if !dir.is_dir() {
+            return Err(Failure(format!("{flag} {shown}: there is no directory {} to write it in (nothing was written)", dir.display())));
+        }
+    }
+    Ok(())
 }
 
 /// The most invalid curves `--keep-going` names on stderr (all are in `--report`).

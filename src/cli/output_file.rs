@@ -9,6 +9,15 @@
 //! systems) a named temp file `.NAME.splajn-PID.tmp` is used instead; it is
 //! removed on every error and on SIGINT, SIGTERM and SIGHUP, and stale ones
 //! of dead processes are removed by the next write to the directory.
+//!
+//! What is at the destination decides how it is written:
+//! - a symbolic link: the file it points to is replaced, and the link stays;
+//! - an existing file: replaced by one with its permissions (and, where
+//!   the process may, its owner and group); its other hard links keep the
+//!   old contents, as with any replacement by rename;
+//! - a device, named pipe or socket (`-o /dev/null`, a FIFO): written
+//!   into as a stream, not replaced, which cannot be atomic;
+//! - a directory: an error.
 
 use std::fs::{self, File};
 use std::io::{self, BufWriter, Write};
@@ -26,10 +35,78 @@ const STALE_AFTER: std::time::Duration = std::time::Duration::from_secs(10);
 
 /// Writes with `f` to `path`, or to stdout when `path` is `None`.
 pub fn write_output(path: Option<&Path>, f: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> Result<(), Failure> {
-    match path {
-        None => write_stdout(f),
-        Some(path) => write_file(path, f).map_err(|e| Failure(format!("{}: {e} (nothing was written)", path.display()))),
+    let Some(path) = path else { return write_stdout(f) };
+    let nothing = |e: io::Error| Failure(format!("{}: {e} (nothing was written)", path.display()));
+    let target = resolve_links(path).map_err(nothing)?;
+    match fs::metadata(&target) {
+        Ok(m) if m.is_dir() => Err(Failure(format!("{}: is a directory; give the name of a file in it (nothing was written)", path.display()))),
+        // What went into a stream may have been read: no "nothing".
+        Ok(m) if !m.is_file() => write_stream(&target, f).map_err(|e| Failure(format!("{}: {e}", path.display()))),
+        existing => write_file(&target, existing.ok().as_ref(), f).map_err(nothing),
     }
+}
+
+/// Links at most this deep are followed (the kernel's own limit).
+const MAX_LINKS: usize = 40;
+
+/// `path` with its symbolic links followed, to the file they name, which
+/// need not exist (a dangling link's target is created).
+fn resolve_links(path: &Path) -> io::Result<PathBuf> {
+    let mut p = path.to_path_buf();
+    for _ in 0..MAX_LINKS {
+        match fs::symlink_metadata(&p) {
+            Ok(m) if m.file_type().is_symlink() => {
+                let to = fs::read_link(&p)?;
+                p = match p.parent() {
+                    Some(dir) if to.is_relative() => dir.join(to),
+                    _ => to,
+                };
+            }
+            _ => return Ok(p),
+        }
+    }
+    Err(io::Error::other("too many levels of symbolic links"))
+}
+
+/// Writes into a device, named pipe or socket as it is.
+fn write_stream(path: &Path, f: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> io::Result<()> {
+    let mut w = BufWriter::with_capacity(1 << 20, fs::OpenOptions::new().write(true).open(path)?);
+    f(&mut w)?;
+    w.flush()
+}
+
+/// Whether `a` and `b` name the same file: the same device and inode
+/// where both exist, else the same path once links and `..` are resolved.
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        if let (Ok(x), Ok(y)) = (fs::metadata(a), fs::metadata(b)) {
+            return x.dev() == y.dev() && x.ino() == y.ino();
+        }
+    }
+    let full = |p: &Path| -> Option<PathBuf> {
+        let p = resolve_links(p).ok()?;
+        let dir = match p.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d,
+            _ => Path::new("."),
+        };
+        Some(fs::canonicalize(dir).ok()?.join(p.file_name()?))
+    };
+    matches!((full(a), full(b)), (Some(x), Some(y)) if x == y)
+}
+
+/// Gives the file about to replace an existing one that file's
+/// permissions, owner and group: best effort, since only some processes
+/// may give a file away (the permissions alone still apply then).
+fn keep_attributes(file: &File, existing: Option<&fs::Metadata>) -> io::Result<()> {
+    let Some(m) = existing else { return Ok(()) };
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        let _ = std::os::unix::fs::fchown(file, Some(m.uid()), Some(m.gid()));
+    }
+    file.set_permissions(m.permissions())
 }
 
 fn write_stdout(f: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> Result<(), Failure> {
@@ -46,7 +123,8 @@ fn write_stdout(f: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> Result<(), 
     }
 }
 
-fn write_file(path: &Path, f: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> io::Result<()> {
+/// Replaces the regular file `path` (none, or `existing`) atomically.
+fn write_file(path: &Path, existing: Option<&fs::Metadata>, f: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> io::Result<()> {
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
@@ -55,19 +133,20 @@ fn write_file(path: &Path, f: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> 
     #[cfg(target_os = "linux")]
     if std::env::var_os(NO_TMPFILE_ENV).is_none() {
         if let Ok(file) = tmpfile::open(dir) {
-            return tmpfile::write(file, path, f);
+            return tmpfile::write(file, path, existing, f);
         }
     }
-    write_named(path, |w| f(w))
+    write_named(path, existing, |w| f(w))
 }
 
 /// The named-temp-file path: written beside the destination, renamed into
 /// place on success, removed on error or signal.
-fn write_named(path: &Path, f: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> io::Result<()> {
+fn write_named(path: &Path, existing: Option<&fs::Metadata>, f: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> io::Result<()> {
     let tmp = temp_path(path);
     let _guard = signals::remove_on_signal(&tmp);
     let result = (|| {
-        write_synced(File::create(&tmp)?, f)?;
+        let file = write_synced(File::create(&tmp)?, f)?;
+        keep_attributes(&file, existing)?;
         fs::rename(&tmp, path)
     })();
     if result.is_err() {
@@ -199,8 +278,9 @@ mod tmpfile {
         OpenOptions::new().read(true).write(true).custom_flags(libc::O_TMPFILE).mode(0o666).open(dir)
     }
 
-    pub fn write(file: File, path: &Path, f: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> io::Result<()> {
+    pub fn write(file: File, path: &Path, existing: Option<&fs::Metadata>, f: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> io::Result<()> {
         let file = super::write_synced(file, f)?;
+        super::keep_attributes(&file, existing)?;
         // The file gets a name only now, and only for the instant before the
         // rename; a signal then removes it, and a SIGKILL leaves a temp file
         // that the next run removes.
@@ -209,7 +289,7 @@ mod tmpfile {
         let _ = fs::remove_file(&tmp);
         if let Err(e) = link(&file, &tmp) {
             // No /proc, or linkat refused: copy into a named temp file.
-            return copy_named(file, path).map_err(|c| io::Error::new(c.kind(), format!("{c} (after linkat failed: {e})")));
+            return copy_named(file, path, existing).map_err(|c| io::Error::new(c.kind(), format!("{c} (after linkat failed: {e})")));
         }
         fs::rename(&tmp, path).inspect_err(|_| {
             let _ = fs::remove_file(&tmp);
@@ -228,9 +308,9 @@ mod tmpfile {
         }
     }
 
-    fn copy_named(mut file: File, path: &Path) -> io::Result<()> {
+    fn copy_named(mut file: File, path: &Path, existing: Option<&fs::Metadata>) -> io::Result<()> {
         file.rewind()?;
-        super::write_named(path, |w| io::copy(&mut file, w).map(drop))
+        super::write_named(path, existing, |w| io::copy(&mut file, w).map(drop))
     }
 }
 

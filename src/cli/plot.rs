@@ -9,7 +9,7 @@ use splajn::plot::{self, PlotCurve};
 
 use super::eval::{self, EvalArgs};
 use super::output_file::write_output;
-use crate::{Backend, BasisArg, Failure, Format, KindArg};
+use crate::{Backend, BasisArg, Failure, Format};
 
 #[derive(Args)]
 pub struct PlotArgs {
@@ -123,8 +123,9 @@ pub fn curves_picture(input: &std::path::Path, title: Option<&str>, ribbon: Opti
         widths: false,
         precision: crate::PrecisionArg::F32,
         quiet: true,
-        kind: KindArg::CatmullRom,
-        samples: 8,
+        // A HAIR file's strands as eval reads them by default.
+        kind: None,
+        samples: None,
         arc_length: None,
         spacing: None,
         tolerance: None,

@@ -679,13 +679,46 @@ pub fn kind_name(k: Kind) -> &'static str {
 pub struct SpecCurves<'a> {
     curves: &'a [CurveSpec],
     specs: Vec<Spec>,
+    /// Why each curve that [`Self::keep_going`] found invalid is (its
+    /// spec a stand-in); empty from [`Self::new`].
+    invalid: Vec<Option<SplineError>>,
 }
 
 impl<'a> SpecCurves<'a> {
-    /// Checks every curve's fields.
+    /// Checks every curve's fields; fails on the first invalid one.
     pub fn new(curves: &'a [CurveSpec]) -> Result<Self, SpecError> {
         let specs = curves.iter().enumerate().map(|(i, c)| c.spec(i)).collect::<Result<_, _>>()?;
-        Ok(SpecCurves { curves, specs })
+        Ok(SpecCurves { curves, specs, invalid: Vec::new() })
+    }
+
+    /// Checks every curve's fields, and its widths (see
+    /// [`super::widths::check`]), keeping each invalid curve as
+    /// [`CurveSource::invalid`], for [`crate::batch::Batch::keep_going`] to
+    /// leave out.
+    #[must_use]
+    pub fn keep_going(curves: &'a [CurveSpec]) -> Self {
+        let any_widths = curves.iter().any(|c| c.widths.is_some());
+        let stand_in = || Spec { spline: crate::Spline::CATMULL_ROM, sampling: crate::Plan::PerSegment(crate::Sampling::ONE), normal: None };
+        let (mut specs, mut invalid) = (Vec::with_capacity(curves.len()), Vec::with_capacity(curves.len()));
+        for (i, c) in curves.iter().enumerate() {
+            let checked = c.spec(i).and_then(|s| super::widths::check(c, any_widths).map(|()| s).map_err(|message| SpecError::Field { curve: i, message }));
+            match checked {
+                Ok(s) => {
+                    specs.push(s);
+                    invalid.push(None);
+                }
+                Err(e) => {
+                    specs.push(stand_in());
+                    // The reason alone: the batch names the curve.
+                    invalid.push(Some(match e {
+                        SpecError::Field { message, .. } => SplineError::InvalidSpec(message),
+                        SpecError::Spline(SplineError::Curve { source, .. }) => *source,
+                        SpecError::Spline(e) => e,
+                    }));
+                }
+            }
+        }
+        SpecCurves { curves, specs, invalid }
     }
 }
 
@@ -704,6 +737,9 @@ impl CurveSource for SpecCurves<'_> {
     }
     fn spec(&self, i: usize) -> &Spec {
         &self.specs[i]
+    }
+    fn invalid(&self, i: usize) -> Option<SplineError> {
+        self.invalid.get(i).cloned().flatten()
     }
 }
 

@@ -104,22 +104,26 @@ impl PointWidths {
     /// The widths of `curves`, or `None` when none has any; every curve
     /// must have them if one does, one per point or one number.
     pub fn new(curves: &[CurveSpec]) -> Result<Option<Self>, SpecError> {
-        if curves.iter().all(|c| c.widths.is_none()) {
+        Self::skipping(curves, |_| false)
+    }
+
+    /// [`Self::new`] of the curves but those `left_out` (by `--keep-going`,
+    /// for [`check`]'s reasons among others): theirs are zero, one per
+    /// point, and never read, since such a curve has no samples.
+    pub fn skipping(curves: &[CurveSpec], left_out: impl Fn(usize) -> bool) -> Result<Option<Self>, SpecError> {
+        let any = curves.iter().any(|c| c.widths.is_some());
+        if !any {
             return Ok(None);
         }
         let mut w = PointWidths { values: Vec::new(), starts: vec![0], places: Vec::with_capacity(curves.len()) };
         for (i, c) in curves.iter().enumerate() {
-            let field = |message: String| SpecError::Field { curve: i, message };
             let n = c.points.len();
-            match &c.widths {
-                None => return Err(field("has no \"widths\"; give them for every curve or for none".into())),
-                Some(OneOrMany::One(x)) => w.values.extend(std::iter::repeat_n(checked(*x).map_err(field)?, n)),
-                Some(OneOrMany::Many(v)) if v.len() != n => return Err(field(format!("\"widths\" has {} values for {n} points", v.len()))),
-                Some(OneOrMany::Many(v)) => {
-                    for (k, x) in v.iter().enumerate() {
-                        w.values.push(checked(*x).map_err(|m| field(format!("point {k}: {m}")))?);
-                    }
-                }
+            if left_out(i) {
+                w.values.extend(std::iter::repeat_n(0.0, n));
+            } else {
+                let start = w.values.len();
+                each(c, any, &mut |x| w.values.push(x)).map_err(|message| SpecError::Field { curve: i, message })?;
+                debug_assert_eq!(w.values.len() - start, n);
             }
             w.starts.push(w.values.len());
             w.places.push(c.point_offset());
@@ -137,6 +141,38 @@ impl PointWidths {
             places: self.places[range].to_vec(),
         }
     }
+}
+
+/// Whether curve `c`'s widths are valid, where `any` curve of its input
+/// has widths (then every one must): what [`PointWidths::new`] refuses.
+///
+/// # Errors
+/// What is wrong, without the curve's index.
+pub fn check(c: &CurveSpec, any: bool) -> Result<(), String> {
+    if any {
+        each(c, true, &mut |_| ())?;
+    }
+    Ok(())
+}
+
+/// Calls `f` with each of curve `c`'s widths, one per point, checked.
+fn each(c: &CurveSpec, any: bool, f: &mut dyn FnMut(f32)) -> Result<(), String> {
+    let n = c.points.len();
+    match &c.widths {
+        None if any => return Err("has no \"widths\"; give them for every curve or for none".into()),
+        None => {}
+        Some(OneOrMany::One(x)) => {
+            let x = checked(*x)?;
+            (0..n).for_each(|_| f(x));
+        }
+        Some(OneOrMany::Many(v)) if v.len() != n => return Err(format!("\"widths\" has {} values for {n} points", v.len())),
+        Some(OneOrMany::Many(v)) => {
+            for (k, x) in v.iter().enumerate() {
+                f(checked(*x).map_err(|m| format!("point {k}: {m}"))?);
+            }
+        }
+    }
+    Ok(())
 }
 
 /// A width must be a finite number of f32 range, not negative.
