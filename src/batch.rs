@@ -1327,6 +1327,11 @@ impl Batch<'_> {
             let l = &layout.curves[c];
             let at = (l.first_sample - first_sample) as usize;
             let len = l.samples as usize;
+            if len == 0 {
+                // A curve left out (Batch::keep_going): no frames to make.
+                c += 1;
+                continue;
+            }
             let spec = self.source.spec(c);
             // Open curves of one length, LANES at a time (the same bits);
             // a run shorter than that (the end of a chunk) fills the other

@@ -555,6 +555,10 @@ fn keep_going_leaves_out_curves_with_invalid_fields() {
     let r: serde_json::Value = serde_json::from_str(&fs::read_to_string(&report).unwrap()).unwrap();
     let failed: Vec<(u64, String)> = r["failed"].as_array().unwrap().iter().map(|f| (f["curve"].as_u64().unwrap(), f["error"].as_str().unwrap().to_string())).collect();
     assert_eq!(failed, [(1, "curve 1: samples per segment must be at least 1, not 0".to_string()), (2, "curve 2: point 1: width -2 must be finite, at least 0 and within f32 range".to_string())]);
+    // Two left-out curves side by side made the frames' lanes panic.
+    let o = splajn(&["eval", i, "--keep-going", "--frames", "-q"]);
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    assert_eq!(String::from_utf8(o.stdout).unwrap().lines().count(), 8);
     // Without it, the first stops the run, as before.
     let o = splajn(&["eval", i, "-q"]);
     assert_eq!(o.status.code(), Some(1));
