@@ -135,7 +135,7 @@ pub enum SplineError {
         limit: f64,
     },
     /// Finite input whose tangents or phantom points overflow f64.
-    #[error("segment {segment} overflows: its geometry holds {value} (coordinates too large?)")]
+    #[error("segment {segment} overflows: its geometry holds {value:e} (coordinates too large?)")]
     Overflow {
         /// Index of the segment in its curve.
         segment: usize,
@@ -201,6 +201,14 @@ pub enum SplineError {
     /// (a file format's own rules, beyond the math's).
     #[error("{0}")]
     InvalidSpec(String),
+    /// An error in one point's parameters (a per-point list).
+    #[error("point {point}: {source}")]
+    AtPoint {
+        /// Index of the point in its curve.
+        point: usize,
+        /// The error in its parameters.
+        source: Box<SplineError>,
+    },
     /// An error in one curve of a batch.
     #[error("curve {curve}: {source}")]
     Curve {

@@ -76,7 +76,7 @@ impl TcbParams {
                 if v.len() != points {
                     return Err(SplineError::ParameterCount { what: "the per-point TCB parameters", expected: points, given: v.len() });
                 }
-                v.iter().try_for_each(Tcb::check)
+                v.iter().enumerate().try_for_each(|(point, p)| p.check().map_err(|e| SplineError::AtPoint { point, source: Box::new(e) }))
             }
         }
     }
@@ -178,7 +178,8 @@ mod tests {
         assert_eq!(kb, cardinal);
         assert_eq!(kb, SplineError::NegativeScale { tension: 1.5, s: -0.25 });
         let per_point = TcbParams::PerPoint(vec![Tcb::CATMULL_ROM, Tcb::new(1.0 + 1e-12, 0.0, 0.0), Tcb::CATMULL_ROM, Tcb::CATMULL_ROM]);
-        assert!(matches!(Curve::kochanek_bartels(&p, &per_point, CardinalEnds::Open), Err(SplineError::NegativeScale { .. })));
+        let e = Curve::kochanek_bartels(&p, &per_point, CardinalEnds::Open).unwrap_err();
+        assert!(matches!(e, SplineError::AtPoint { point: 1, ref source } if matches!(**source, SplineError::NegativeScale { .. })), "{e:?}");
         // T = 1 (zero tangents) and T < 0 stay allowed, as for cardinal.
         for t in [1.0, -3.0] {
             Curve::kochanek_bartels(&p, &TcbParams::Uniform(Tcb::new(t, 0.2, -0.1)), CardinalEnds::Relaxed).unwrap();

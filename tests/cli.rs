@@ -225,7 +225,7 @@ fn bad_hair_files_are_clear_errors() {
     assert!(err.contains("strand 0, point 3: coordinate 1 is NaN"), "{err}");
     let groom_path = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/groom.hair");
     let err = fails(&groom_path, &["--kind", "cardinal", "--tension", "1", "--ends", "relaxed"]);
-    assert!(err.contains("strand curve 0: phantom ends divide by s") || err.contains("phantom ends"), "{err}");
+    assert!(err.contains("groom.hair: strand 0: phantom ends divide by s"), "{err}");
     let err = fails(&groom_path, &["--ends", "sideways"]);
     assert!(err.contains("--ends \"sideways\""), "{err}");
 }

@@ -564,3 +564,50 @@ fn keep_going_leaves_out_curves_with_invalid_fields() {
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("curve 1: samples per segment must be at least 1, not 0"), "{}", stderr(&o));
 }
+
+/// `-o -` wrote a file named `-`, `-` was no input, a byte-order mark
+/// made JSON unreadable, and messages said "strand curve 0", printed an
+/// overflow in 300 digits, took `--ends a,b,c` as two ends, and left the
+/// point of a per-point tension out.
+#[test]
+fn dashes_boms_and_messages_are_what_users_expect() {
+    let d = dir("dash");
+    let small = d.join("small.json");
+    fs::write(&small, SMALL).unwrap();
+    let want = splajn(&["eval", small.to_str().unwrap(), "-q"]).stdout;
+    let o = bin().current_dir(&d).args(["eval", "small.json", "-o", "-", "-q"]).output().unwrap();
+    assert_eq!(o.stdout, want);
+    assert!(!d.join("-").exists());
+    let mut child = bin().args(["eval", "-", "-q"]).stdin(Stdio::piped()).stdout(Stdio::piped()).spawn().unwrap();
+    std::io::Write::write_all(&mut child.stdin.take().unwrap(), SMALL.as_bytes()).unwrap();
+    assert_eq!(child.wait_with_output().unwrap().stdout, want);
+    let o = splajn(&["eval", small.to_str().unwrap(), "--manifest", "-"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("-o and --manifest would share stdout"), "{}", stderr(&o));
+    let bom = d.join("bom.json");
+    fs::write(&bom, [&b"\xef\xbb\xbf"[..], SMALL.as_bytes()].concat()).unwrap();
+    assert_eq!(splajn(&["eval", bom.to_str().unwrap(), "-q"]).stdout, want);
+
+    let groom = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/groom.hair");
+    let g = groom.to_str().unwrap();
+    for (args, says) in [
+        (vec![g, "--kind", "kochanek-bartels", "--tension", "1.5"], "groom.hair: strand 0: tension 1.5 gives a negative scale"),
+        (vec![g, "--kind", "hermite", "--tension", "1"], "groom.hair: the options for its strands: \"tension\" does not apply to kind \"hermite\""),
+        (vec![g, "--ends", "open,relaxed,bessel"], "--ends takes one end, or START,END; not \"open,relaxed,bessel\""),
+    ] {
+        let o = splajn(&[&["eval"][..], &args].concat());
+        assert_eq!(o.status.code(), Some(1), "{args:?}");
+        assert!(stderr(&o).contains(says), "{args:?}: {}", stderr(&o));
+        assert!(!stderr(&o).contains("strand curve"), "{}", stderr(&o));
+    }
+    for (json, says) in [
+        (r#"{"curves": [{"kind": "hermite", "samples_per_segment": 2, "points": [[0, 0], [1e300, 1e300], [2e300, 0]]}]}"#, "curve 0: segment 0 overflows: its geometry holds 6e300"),
+        (r#"{"curves": [{"kind": "kochanek-bartels", "samples_per_segment": 2, "tension": [0, 0, 2], "points": [[0, 0], [1, 1], [2, 0]]}]}"#, "curve 0: point 2: tension 2 gives a negative scale"),
+    ] {
+        let input = d.join("bad.json");
+        fs::write(&input, json).unwrap();
+        let o = splajn(&["eval", input.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(1));
+        assert!(stderr(&o).contains(says), "{}", stderr(&o));
+    }
+}

@@ -12,7 +12,7 @@ use splajn::io::widths::{Constant, PointWidths, Widths};
 use splajn::mesh::Mesh;
 use splajn::io::hair::HairFile;
 use splajn::io::rows::PointRows;
-use splajn::io::spec::{self, CurveSpec, EndSpec, EndsSpec, Kind, OneOrMany, ParametrizationSpec, Periodic, SamplingSpec, SpecCurves};
+use splajn::io::spec::{self, CurveSpec, EndSpec, EndsSpec, Kind, OneOrMany, ParametrizationSpec, Periodic, SamplingSpec, SpecCurves, SpecError};
 use splajn::table::SegmentTable;
 use splajn::{cpu, Curve, Plan, Spline};
 use glam::Vec4;
@@ -29,9 +29,10 @@ pub const AUTO_GPU_MIN_SAMPLES: usize = 1 << 17;
 #[derive(Args)]
 #[command(allow_negative_numbers = true)]
 pub struct EvalArgs {
-    /// Input: a JSON file of the contract (see the README) or a .hair file.
+    /// Input: a JSON file of the contract (see the README) or a .hair
+    /// file; `-` reads stdin (HAIR by its magic, else JSON).
     pub input: PathBuf,
-    /// Output file; stdout when absent.
+    /// Output file; stdout when absent or `-`.
     #[arg(short, long)]
     pub output: Option<PathBuf>,
     /// Output format; by default from the output's extension, else csv.
@@ -227,9 +228,10 @@ fn named<T: serde::de::DeserializeOwned>(flag: &str, value: &str) -> Result<T, F
 
 /// `--ends`: one name for both ends, or `START,END`.
 fn ends(value: &str) -> Result<EndsSpec, Failure> {
-    match value.split_once(',') {
-        Some((start, end)) => Ok(EndsSpec::PerEnd { start: named("ends", start.trim())?, end: named("ends", end.trim())? }),
-        None => named("ends", value),
+    match value.split(',').collect::<Vec<_>>()[..] {
+        [both] => named("ends", both),
+        [start, end] => Ok(EndsSpec::PerEnd { start: named("ends", start.trim())?, end: named("ends", end.trim())? }),
+        _ => Err(Failure(format!("--ends takes one end, or START,END; not {value:?}"))),
     }
 }
 
@@ -354,17 +356,38 @@ pub enum Input {
     Json(Vec<CurveSpec>),
 }
 
+/// The input's name in messages: its path, or `stdin` for `-`.
+fn input_name(path: &Path) -> String {
+    if is_stdio(path) {
+        "stdin".into()
+    } else {
+        path.display().to_string()
+    }
+}
+
+/// `-`: stdin as the input, stdout as an output.
+pub fn is_stdio(path: &Path) -> bool {
+    path.as_os_str() == "-"
+}
+
 /// Reads `path`, naming the file in every error.
 pub fn read(path: &Path, a: &EvalArgs) -> Result<Input, Failure> {
-    let file = path.display();
+    let file = input_name(path);
     let cannot = |e: std::io::Error| Failure(format!("{file}: cannot read: {e}"));
     // A .hair file (by name, or by its magic) is read straight into its
     // arrays; anything else whole, as JSON.
     let mut hair = None;
     let mut bytes = Vec::new();
-    // (A size of 0 may be a file the kernel makes as it is read, /proc's.)
-    let meta = std::fs::metadata(path).map_err(cannot)?;
-    if is_hair_name(path) && meta.is_file() && meta.len() > 0 {
+    if is_stdio(path) {
+        std::io::Read::read_to_end(&mut std::io::stdin().lock(), &mut bytes).map_err(cannot)?;
+        if bytes.starts_with(b"HAIR") {
+            hair = Some(HairFile::parse(&bytes));
+        }
+    } else if is_hair_name(path) && {
+        // (A size of 0 may be a file the kernel makes as it is read, /proc's.)
+        let meta = std::fs::metadata(path).map_err(cannot)?;
+        meta.is_file() && meta.len() > 0
+    } {
         let mut f = std::fs::File::open(path).map_err(cannot)?;
         let len = f.metadata().map_err(cannot)?.len();
         hair = Some(HairFile::read(&mut f, len));
@@ -377,7 +400,15 @@ pub fn read(path: &Path, a: &EvalArgs) -> Result<Input, Failure> {
     if let Some(hair) = hair {
         let hair = hair.map_err(|e| Failure(format!("{file}: {e}")))?;
         let template = hair_template(a)?;
-        let spec = template.spec(0).map_err(|e| Failure(format!("{file}: strand {e}")))?;
+        // The options, not a strand, are at fault: the reason alone.
+        let spec = template.spec(0).map_err(|e| {
+            let reason = match e {
+                SpecError::Field { message, .. } => message,
+                SpecError::Spline(splajn::SplineError::Curve { source, .. }) => source.to_string(),
+                SpecError::Spline(e) => e.to_string(),
+            };
+            Failure(format!("{file}: the options for its strands: {reason}"))
+        })?;
         Ok(Input::Hair { file: hair, spec, template })
     } else {
         let given = hair_options(a);
@@ -389,6 +420,8 @@ pub fn read(path: &Path, a: &EvalArgs) -> Result<Input, Failure> {
             )));
         }
         let text = std::str::from_utf8(&bytes).map_err(|e| Failure(format!("{file}: not UTF-8 JSON: {e}")))?;
+        // A byte-order mark, which some editors write, is not JSON's.
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         Ok(Input::Json(spec::parse(text).map_err(|e| Failure(format!("{file}: {e}")))?.curves))
     }
 }
@@ -497,7 +530,7 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
     check_paths(&a)?;
     let mut progress = Progress::new(a.quiet);
     let input = read(&a.input, &a)?;
-    let file = a.input.display().to_string();
+    let file = input_name(&a.input);
     let json_specs;
     let hair_flat;
     let (whole, what, hair): (Box<dyn CurveSource + '_>, &str, Option<&HairFile>) = match &input {
@@ -535,13 +568,13 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
             Batch::new(s).map(|b| (b, Vec::new()))
         }
     }
-    let (batch, failures) = open(&source, keep_going).map_err(|e| Failure(format!("{file}: {what}{}", global(e))))?;
+    let (batch, failures) = open(&source, keep_going).map_err(|e| Failure(format!("{file}: {}", in_unit(what, &global(e).to_string()))))?;
     report_failures(&a, &file, what, range.clone(), &failures, &global)?;
     let samples = batch.layout().samples;
     // Where the shard's samples start in the whole input's (its curves' layout alone).
     let first_sample = if a.manifest.is_some() && range.start > 0 {
         let before = Subset::new(whole.as_ref(), 0..range.start).map_err(|e| Failure(format!("{file}: {e}")))?;
-        open(&before, keep_going).map_err(|e| Failure(format!("{file}: {what}{e}")))?.0.layout().samples
+        open(&before, keep_going).map_err(|e| Failure(format!("{file}: {}", in_unit(what, &e.to_string()))))?.0.layout().samples
     } else {
         0
     };
@@ -696,7 +729,7 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
     });
     progress.finish();
     if let Some(e) = bad_curve {
-        return Err(Failure(format!("{file}: {what}{e}")));
+        return Err(Failure(format!("{file}: {}", in_unit(what, &e))));
     }
     result?;
     if let (Some(path), Some(m)) = (&a.manifest, manifest) {
@@ -727,11 +760,16 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
 fn check_paths(a: &EvalArgs) -> Result<(), Failure> {
     use super::output_file::same_file;
     let named = [("-o", a.output.as_deref()), ("--manifest", a.manifest.as_deref()), ("--report", a.report.as_deref())];
+    // Stdout takes the samples without -o, and whatever is given `-`.
+    let to_stdout: Vec<&str> = named.iter().filter(|(flag, p)| p.map_or(*flag == "-o", is_stdio)).map(|n| n.0).collect();
+    if to_stdout.len() > 1 {
+        return Err(Failure(format!("{} would share stdout; give all but one of them a file (nothing was written)", to_stdout.join(" and "))));
+    }
     let stream = |p: &Path| std::fs::metadata(p).is_ok_and(|m| !m.is_file() && !m.is_dir());
     for (i, &(flag, path)) in named.iter().enumerate() {
-        let Some(path) = path else { continue };
+        let Some(path) = path.filter(|p| !is_stdio(p)) else { continue };
         let shown = path.display();
-        if !stream(path) && same_file(path, &a.input) {
+        if !stream(path) && !is_stdio(&a.input) && same_file(path, &a.input) {
             return Err(Failure(format!("{flag} {shown} is the input file; write to another file (nothing was written)")));
         }
         for &(other, earlier) in &named[..i] {
@@ -750,6 +788,15 @@ fn check_paths(a: &EvalArgs) -> Result<(), Failure> {
     Ok(())
 }
 
+/// A batch error in the input's words: `what` is "strand " for a HAIR
+/// file, whose curves are strands ("strand 7: …", not "curve 7: …").
+fn in_unit(what: &str, message: &str) -> String {
+    match message.strip_prefix("curve ") {
+        Some(rest) if !what.is_empty() => format!("{what}{rest}"),
+        _ => message.to_string(),
+    }
+}
+
 /// The most invalid curves `--keep-going` names on stderr (all are in `--report`).
 const NAMED_FAILURES: usize = 20;
 
@@ -760,7 +807,7 @@ fn report_failures(a: &EvalArgs, file: &str, what: &str, range: std::ops::Range<
     let unit = if what.is_empty() { "curve" } else { "strand" };
     let messages: Vec<String> = failures.iter().map(|f| global(f.error.clone()).to_string()).collect();
     for m in messages.iter().take(NAMED_FAILURES) {
-        super::note(format_args!("{file}: {what}{m} (left out)"));
+        super::note(format_args!("{file}: {} (left out)", in_unit(what, m)));
     }
     if failures.len() > NAMED_FAILURES {
         super::note(format_args!("{file}: … and {} more invalid {unit}s left out (--report FILE.json lists them all)", failures.len() - NAMED_FAILURES));

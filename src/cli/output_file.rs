@@ -33,9 +33,9 @@ pub const NO_TMPFILE_ENV: &str = "SPLAJN_TEST_NO_O_TMPFILE";
 /// written for this long (a PID of another PID namespace may look dead).
 const STALE_AFTER: std::time::Duration = std::time::Duration::from_secs(10);
 
-/// Writes with `f` to `path`, or to stdout when `path` is `None`.
+/// Writes with `f` to `path`, or to stdout when `path` is `None` or `-`.
 pub fn write_output(path: Option<&Path>, f: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> Result<(), Failure> {
-    let Some(path) = path else { return write_stdout(f) };
+    let Some(path) = path.filter(|p| p.as_os_str() != "-") else { return write_stdout(f) };
     let nothing = |e: io::Error| Failure(format!("{}: {e} (nothing was written)", path.display()));
     let target = resolve_links(path).map_err(nothing)?;
     match fs::metadata(&target) {
