@@ -760,8 +760,10 @@ impl TableBuilder {
                 // span of arc length [start, start + length_i) holds k·step.
                 let before = |s: f64| -> u64 {
                     // The number of k < count with k·step < s.
+                    // A curve of zero length (its only zero step): every
+                    // sample at its start, in its first segment.
                     if !(step > 0.0) {
-                        return if s > 0.0 { count } else { 0 };
+                        return count;
                     }
                     // In i64, whose conversions to and from f64 are one
                     // instruction each (u64's are a sequence, and `ceil`

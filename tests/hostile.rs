@@ -611,3 +611,17 @@ fn dashes_boms_and_messages_are_what_users_expect() {
         assert!(stderr(&o).contains(says), "{}", stderr(&o));
     }
 }
+
+/// A curve of zero length put its first arc-length samples at the start
+/// of its last segment (segment 1, u = 1), not of its first.
+#[test]
+fn a_zero_length_curve_samples_its_start_in_its_first_segment() {
+    let d = dir("zero-length");
+    let input = d.join("z.json");
+    fs::write(&input, r#"{"curves": [{"kind": "catmull-rom", "sampling": {"arc_length": 3}, "points": [[0, 0], [0, 0], [0, 0]]}]}"#).unwrap();
+    for precision in ["f32", "f64"] {
+        let o = splajn(&["eval", input.to_str().unwrap(), "-q", "--backend", "cpu", "--precision", precision]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert_eq!(String::from_utf8(o.stdout).unwrap(), "curve,segment,t,u,x,y\n0,0,0,0,0,0\n0,0,0,0,0,0\n0,1,1,2,0,0\n", "{precision}");
+    }
+}
