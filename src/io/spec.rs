@@ -745,13 +745,57 @@ impl CurveSource for SpecCurves<'_> {
 
 /// Parses the contract; serde's message carries the line and column.
 /// Every struct of the contract must be a JSON object.
-pub fn parse(text: &str) -> Result<Input, serde_json::Error> {
-    serde_json::from_str(text)
+pub fn parse(text: &str) -> Result<Input, ParseError> {
+    serde_json::from_str(text).map_err(|source| {
+        // Only on error, parsed again to find where: a tracked path costs
+        // every value of a valid input time.
+        let mut de = serde_json::Deserializer::from_str(text);
+        let curve = serde_path_to_error::deserialize::<_, Input>(&mut de).err().and_then(|e| {
+            let mut segments = e.path().iter();
+            match (segments.next(), segments.next()) {
+                (Some(serde_path_to_error::Segment::Map { key }), Some(serde_path_to_error::Segment::Seq { index })) if key == "curves" => Some(*index),
+                _ => None,
+            }
+        });
+        ParseError { curve, source }
+    })
+}
+
+/// A JSON input that does not parse: serde_json's error, which gives the
+/// line and column, and the curve it lies in where it lies in one.
+#[derive(Debug, thiserror::Error)]
+#[error("{}{source}", curve.map(|c| format!("curve {c}: ")).unwrap_or_default())]
+pub struct ParseError {
+    /// Index of the curve in the file's `"curves"`.
+    pub curve: Option<usize>,
+    /// What serde_json says, with the line and column.
+    pub source: serde_json::Error,
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A parse error inside a curve names it, beside serde_json's line and
+    /// column; one outside the curves does not.
+    #[test]
+    fn parse_errors_name_the_curve() {
+        let good = r#"{"kind": "catmull-rom", "samples_per_segment": 2, "points": [[0, 0], [1, 1]]}"#;
+        for (bad, says) in [
+            (r#"{"kind": "catmull-rom", "dim": 3, "samples_per_segment": 2, "points": [[0, 0], [1, 1]]}"#, "curve 2: unknown field `dim`"),
+            (r#"{"kind": "catmull-rom", "samples_per_segment": "x", "points": [[0, 0], [1, 1]]}"#, "curve 2: invalid type: string \"x\", expected u32 at line 1"),
+            (r#"{"kind": "catmull-rom", "samples_per_segment": 2, "points": [[0, 0], [1, "a"]]}"#, "curve 2: invalid type: string \"a\""),
+        ] {
+            let e = parse(&format!("{{\"curves\": [{good}, {good}, {bad}]}}")).unwrap_err();
+            assert_eq!(e.curve, Some(2));
+            assert!(e.to_string().starts_with(says), "{e}");
+        }
+        for outside in [r#"{"curves": []} x"#, r#"{"curvez": []}"#, "["] {
+            let e = parse(outside).unwrap_err();
+            assert_eq!(e.curve, None, "{e}");
+            assert_eq!(e.to_string(), e.source.to_string());
+        }
+    }
 
     fn one(json: &str) -> Result<Curve, SpecError> {
         let input = parse(&format!("{{\"curves\": [{json}]}}")).unwrap();
