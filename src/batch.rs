@@ -1041,7 +1041,7 @@ impl<'s> Batch<'s> {
                     // walk's), recorded with the state at the piece's first.
                     let x = s.positions[k].truncate();
                     if let Some(a) = walk.last {
-                        along += (x - a).length();
+                        along += TwistF32::chord(x - a);
                     }
                     if k == 0 {
                         starts.push((walk, along));

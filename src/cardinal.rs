@@ -274,6 +274,8 @@ fn catmull_rom_derivative(prev: DVec4, v: DVec4, next: DVec4, before: f64, after
 /// Appends the knot spans `Δ_i` of the segments of the non-uniform
 /// cardinal spline through `points` (the chords the segments run over).
 pub(crate) fn spans(points: &Points, ends: &CardinalEnds, parametrization: Parametrization, out: &mut Vec<f64>) -> Result<()> {
+    // The curve's own check, first: fewer points have no segment range.
+    points.require("a cardinal spline with these ends", ends.min_points())?;
     let delta = chord_spacings(points.as_slice(), ends.sides().is_none(), parametrization)?;
     out.extend_from_slice(&delta[ends.segment_range(points.len())]);
     Ok(())

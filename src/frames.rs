@@ -175,8 +175,21 @@ macro_rules! frames {
             /// (before the twist) start with `first` and end with `last`.
             #[must_use]
             pub fn of(points: &[$v], first: Frame<$v>, last: Frame<$v>) -> Self {
-                let total: $s = points.windows(2).map(|w| (w[1] - w[0]).length()).sum();
+                let total: $s = points.windows(2).map(|w| Self::chord(w[1] - w[0])).sum();
                 Self::new(first, last, total)
+            }
+
+            /// `|d|`, also where its square overflows (coordinates beyond
+            /// about 10¹⁹ in f32): there scaled by its largest component.
+            #[must_use]
+            pub fn chord(d: $v) -> $s {
+                let l = d.length();
+                let m = d.abs().max_element();
+                if l.is_finite() || !(m > 0.0) || !m.is_finite() {
+                    l
+                } else {
+                    m * (d / m).length()
+                }
             }
 
             /// The twist from the first and last frames and the chord length.
@@ -190,12 +203,14 @@ macro_rules! frames {
             /// `along` from the curve's start; returns the chord length
             /// at the last.
             pub fn turn(&self, points: &[$v], mut along: $s, frames: &mut [Frame<$v>]) -> $s {
-                if !(self.total > 0.0) || !self.angle.is_finite() {
+                // A length beyond the number type (chords of infinite
+                // length) has no fraction to spread the twist by.
+                if !(self.total > 0.0) || !self.total.is_finite() || !self.angle.is_finite() {
                     return along;
                 }
                 for (i, f) in frames.iter_mut().enumerate() {
                     if i > 0 {
-                        along += (points[i] - points[i - 1]).length();
+                        along += Self::chord(points[i] - points[i - 1]);
                     }
                     let (sin, cos) = (self.angle * along / self.total).sin_cos();
                     // Rotate N about T (Rodrigues; N ⟂ T).

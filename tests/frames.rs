@@ -220,6 +220,16 @@ fn degenerate_input_gives_defined_frames() {
     f.clear();
     rotation_minimizing(&[DVec3::ONE; 3], &[DVec3::ZERO; 3], None, false, &mut f);
     assert!(f.iter().all(|g| g.tangent == DVec3::X && g.normal.is_finite()));
+    // A closed curve whose chords' squares overflow f32 (coordinates of
+    // 10²⁰): its closing twist made every normal NaN; its chord length is
+    // finite and so are the frames, and they still meet themselves.
+    let ring: Vec<Vec3> = (0..=16).map(|k| 1e20 * Vec3::new((k as f32 * std::f32::consts::TAU / 16.0).cos(), (k as f32 * std::f32::consts::TAU / 16.0).sin(), 0.1 * (k % 2) as f32)).collect();
+    let tangents: Vec<Vec3> = ring.iter().map(|p| Vec3::new(-p.y, p.x, 0.5e20)).collect();
+    let mut g = Vec::new();
+    rotation_minimizing_f32(&ring, &tangents, None, true, &mut g);
+    assert!(g.iter().all(|h| h.tangent.is_finite() && h.normal.is_finite() && h.binormal.is_finite()), "{g:?}");
+    assert!(g.iter().all(|h| (h.normal.length() - 1.0).abs() < 1e-5 && h.normal.dot(h.tangent).abs() < 1e-5));
+    assert!((g[0].normal - g[16].normal).length() < 1e-4, "{:?} {:?}", g[0].normal, g[16].normal);
 }
 
 /// The running normal is carried from step to step as the reflections

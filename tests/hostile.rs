@@ -369,16 +369,16 @@ fn plot_of_a_huge_input_is_bounded_and_says_so() {
 fn json_objects_given_as_arrays_are_refused() {
     let d = dir("arrays");
     for (name, text, want) in [
-        ("top.json", r#"[[[[[0,0],[1,1]],"hermite",2]]]"#, "expected the input as a JSON object at line 1 column 0"),
-        ("curve.json", r#"{"curves": [[[[0,0],[1,1]],"hermite",2]]}"#, "expected a curve as a JSON object at line 1 column 12"),
-        ("ends.json", r#"{"curves": [{"kind": "cardinal", "samples_per_segment": 2, "points": [[0,0],[1,1]], "ends": {"clamped": [[1,0],[0,1]]}}]}"#, "expected clamped ends as a JSON object"),
+        ("top.json", r#"[[[[[0,0],[1,1]],"hermite",2]]]"#, "invalid type: sequence, expected the input as a JSON object at line 1 column 0"),
+        ("curve.json", r#"{"curves": [[[[0,0],[1,1]],"hermite",2]]}"#, "curve 0: invalid type: sequence, expected a curve as a JSON object at line 1 column 12"),
+        ("ends.json", r#"{"curves": [{"kind": "cardinal", "samples_per_segment": 2, "points": [[0,0],[1,1]], "ends": {"clamped": [[1,0],[0,1]]}}]}"#, "curve 0: invalid type: sequence, expected clamped ends as a JSON object"),
     ] {
         let input = d.join(name);
         fs::write(&input, text).unwrap();
         let o = splajn(&["eval", input.to_str().unwrap()]);
         assert_eq!(o.status.code(), Some(1), "{name}");
         assert!(o.stdout.is_empty(), "{name}");
-        assert!(stderr(&o).contains(&format!("{name}: invalid type: sequence, {want}")), "{name}: {}", stderr(&o));
+        assert!(stderr(&o).contains(&format!("{name}: {want}")), "{name}: {}", stderr(&o));
     }
 }
 
@@ -623,5 +623,20 @@ fn a_zero_length_curve_samples_its_start_in_its_first_segment() {
         let o = splajn(&["eval", input.to_str().unwrap(), "-q", "--backend", "cpu", "--precision", precision]);
         assert!(o.status.success(), "{}", stderr(&o));
         assert_eq!(String::from_utf8(o.stdout).unwrap(), "curve,segment,t,u,x,y\n0,0,0,0,0,0\n0,0,0,0,0,0\n0,1,1,2,0,0\n", "{precision}");
+    }
+}
+
+/// A cardinal curve under a non-uniform parametrization with too few
+/// points for its ends panicked (its knot spans were taken before the
+/// count was checked); it is the count's error, as for a uniform one.
+#[test]
+fn too_few_points_under_a_parametrization_is_an_error() {
+    let d = dir("few");
+    for (kind, ends, points) in [("cardinal", "open", "[[0, 0]]"), ("catmull-rom", "open", "[[0, 0], [1, 1], [2, 0]]"), ("catmull-rom", "reflected", "[[0, 0]]")] {
+        let input = d.join("few.json");
+        fs::write(&input, format!(r#"{{"curves": [{{"kind": "{kind}", "ends": "{ends}", "parametrization": "chordal", "samples_per_segment": 2, "points": {points}}}]}}"#)).unwrap();
+        let o = splajn(&["eval", input.to_str().unwrap(), "--backend", "cpu"]);
+        assert_eq!(o.status.code(), Some(1), "{kind} {ends}: {}", stderr(&o));
+        assert!(stderr(&o).contains("curve 0: a cardinal spline with these ends needs at least"), "{kind} {ends}: {}", stderr(&o));
     }
 }

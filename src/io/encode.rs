@@ -183,11 +183,18 @@ pub fn write(
 
 /// Never write NaN: a non-finite sample is a bug upstream.
 fn check_finite(piece: &Piece<'_>) -> io::Result<()> {
-    for data in std::iter::once(piece.positions).chain(piece.velocities) {
-        // A flat pass the compiler vectorises; the search only on failure.
-        if !bytemuck::cast_slice::<Vec4, f32>(data).iter().fold(true, |ok, x| ok & x.is_finite()) {
-            let i = data.iter().position(|v| !v.is_finite()).unwrap_or(0);
-            return Err(io::Error::new(io::ErrorKind::InvalidData, format!("sample {} is not finite", piece.first_sample + i as u64)));
+    // A flat pass the compiler vectorises; the search only on failure.
+    let all_finite = |x: &[f32]| x.iter().fold(true, |ok, x| ok & x.is_finite());
+    let not_finite = |i: usize, what: &str| Err(io::Error::new(io::ErrorKind::InvalidData, format!("sample {}{what} is not finite", piece.first_sample + i as u64)));
+    for (data, what) in std::iter::once((piece.positions, "")).chain(piece.velocities.map(|v| (v, "'s derivative"))).chain(piece.accelerations.map(|a| (a, "'s second derivative"))) {
+        if !all_finite(bytemuck::cast_slice::<Vec4, f32>(data)) {
+            return not_finite(data.iter().position(|v| !v.is_finite()).unwrap_or(0), what);
+        }
+    }
+    if let Some(frames) = piece.frames {
+        let numbers = |f: &crate::frames::Frame<glam::Vec3>| [f.tangent, f.normal, f.binormal].map(|v| v.to_array());
+        if !frames.iter().all(|f| all_finite(numbers(f).as_flattened())) {
+            return not_finite(frames.iter().position(|f| !all_finite(numbers(f).as_flattened())).unwrap_or(0), "'s frame");
         }
     }
     Ok(())

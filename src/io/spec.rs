@@ -847,11 +847,11 @@ mod tests {
         let e = parse(r#"[[[[[0,0],[1,1]],"hermite",2]]]"#).unwrap_err();
         assert_eq!(e.to_string(), "invalid type: sequence, expected the input as a JSON object at line 1 column 0");
         let e = parse(r#"{"curves": [[[[0,0],[1,1]],"hermite",2]]}"#).unwrap_err();
-        assert_eq!(e.to_string(), "invalid type: sequence, expected a curve as a JSON object at line 1 column 12");
+        assert_eq!(e.to_string(), "curve 0: invalid type: sequence, expected a curve as a JSON object at line 1 column 12");
         let e = parse(r#"{"curves": [{"points": [[0,0],[1,1]], "kind": "cardinal", "samples_per_segment": 2,
                           "ends": {"clamped": [[1, 0], [0, 1]]}}]}"#)
         .unwrap_err();
-        assert!(e.to_string().starts_with("invalid type: sequence, expected clamped ends as a JSON object at line 2"), "{e}");
+        assert!(e.to_string().starts_with("curve 0: invalid type: sequence, expected clamped ends as a JSON object at line 2"), "{e}");
         // Through the trait too, not only through `parse`.
         assert!(serde_json::from_str::<CurveSpec>(r#"[[[0,0],[1,1]],"hermite",2]"#).is_err());
         assert!(serde_json::from_value::<Input>(serde_json::json!([[]])).is_err());
