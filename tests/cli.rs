@@ -1026,4 +1026,28 @@ fn meshes_stay_within_memory_and_refuse_bad_thickness() {
         // --width replaces it.
         ok(&splajn(&["eval", path.to_str().unwrap(), "-q", "--mesh", "ribbon", "--width", "0.01", "-o", tmp("bad-thickness.ply").to_str().unwrap()]));
     }
+    // .hair output resamples every attribute: a non-finite one was copied
+    // into it with exit 0.
+    let good = HairFile::parse(&std::fs::read(&groom).unwrap()).unwrap();
+    let mut thick = good.clone();
+    thick.thickness.as_mut().unwrap()[12 + 2] = f32::NAN;
+    let mut clear = good.clone();
+    clear.transparency = Some(vec![0.5; good.points.len()]);
+    clear.transparency.as_mut().unwrap()[12 + 2] = f32::INFINITY;
+    let mut colour = good.clone();
+    colour.colors = Some(vec![[0.5; 3]; good.points.len()]);
+    colour.colors.as_mut().unwrap()[12 + 2][1] = f32::NAN;
+    let mut default = good.clone();
+    default.default_transparency = f32::NAN;
+    for (h, message) in [
+        (thick, "strand 1, point 2: thickness NaN must be finite and at least 0"),
+        (clear, "strand 1, point 2: transparency inf must be finite"),
+        (colour, "strand 1, point 2: colour NaN must be finite"),
+        (default, "the header's default transparency NaN must be finite"),
+    ] {
+        let path = tmp("bad-attribute.hair");
+        h.write(&mut std::fs::File::create(&path).unwrap()).unwrap();
+        let e = fails(&path, &["--format", "hair"]);
+        assert!(e.contains(message), "{message}: {e}");
+    }
 }

@@ -640,6 +640,10 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
     if let (Some(h), true) = (hair, uses_widths) {
         h.check_thickness().map_err(|e| Failure(format!("{file}: {e}")))?;
     }
+    // .hair output resamples all of a .hair input's attributes: checked too.
+    if let (Some(h), Format::Hair) = (hair, format) {
+        h.check_attributes().map_err(|e| Failure(format!("{file}: {e}")))?;
+    }
     let strand_widths = hair.map(|_| strands());
     let widths: Option<&dyn Widths> = match (&point_widths, &strand_widths) {
         (Some(w), _) => Some(w),

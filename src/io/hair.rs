@@ -386,6 +386,40 @@ impl HairFile {
         Ok(())
     }
 
+    /// Checks every attribute that `.hair` output resamples: the
+    /// thickness (see [`Self::check_thickness`]), and the transparency and
+    /// colour finite, the header's defaults and every point's. Names the
+    /// strand and point.
+    pub fn check_attributes(&self) -> Result<(), String> {
+        self.check_thickness()?;
+        for (what, default) in [("transparency", &[self.default_transparency][..]), ("colour", &self.default_color[..])] {
+            if let Some(x) = default.iter().find(|x| !x.is_finite()) {
+                return Err(format!("the header's default {what} {x} must be finite"));
+            }
+        }
+        let per_point = [("transparency", self.transparency.as_deref(), 1), ("colour", self.colors.as_deref().map(<[[f32; 3]]>::as_flattened), 3)];
+        for (what, values, width) in per_point {
+            let Some(values) = values else { continue };
+            if let Some(i) = values.iter().position(|x| !x.is_finite()) {
+                let (strand, point) = self.strand_and_point(i / width);
+                return Err(format!("strand {strand}, point {point}: {what} {} must be finite", values[i]));
+            }
+        }
+        Ok(())
+    }
+
+    /// The strand of the file's `k`-th point, and the point's index in it.
+    fn strand_and_point(&self, k: usize) -> (usize, usize) {
+        let mut first = 0;
+        for (strand, &n) in self.strand_points.iter().enumerate() {
+            if k < first + n as usize {
+                return (strand, k - first);
+            }
+            first += n as usize;
+        }
+        (self.strand_points.len(), k - first)
+    }
+
     /// The points of each strand.
     pub fn strands(&self) -> impl Iterator<Item = &[[f32; 3]]> {
         let mut at = 0;
