@@ -185,7 +185,7 @@ macro_rules! frames {
             pub fn chord(d: $v) -> $s {
                 let l = d.length();
                 let m = d.abs().max_element();
-                if l.is_finite() || !(m > 0.0) || !m.is_finite() {
+                if l.is_finite() || m == 0.0 || !m.is_finite() {
                     l
                 } else {
                     m * (d / m).length()
