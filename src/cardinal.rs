@@ -150,6 +150,12 @@ impl CardinalEnds {
     }
 }
 
+/// Enough points for `ends` (their [`CardinalEnds::min_points`]), the
+/// check of every builder of the cardinal spline.
+fn require_points(points: &Points, ends: &CardinalEnds) -> Result<()> {
+    points.require("a cardinal spline with these ends", ends.min_points())
+}
+
 /// The knot spacing `Δ_i` of every chord `V_i → V_{i+1}` of `v`, the
 /// closing chord `V_n → V_0` included for closed curves.
 fn chord_spacings(v: &[DVec4], closed: bool, parametrization: Parametrization) -> Result<Vec<f64>> {
@@ -228,7 +234,7 @@ impl<'a> Windows<'a> {
     /// The windows of the uniform cardinal spline of tension `T` through `points`.
     pub fn new(points: &'a Points, tension: f64, ends: &CardinalEnds) -> Result<Self> {
         let s = scale_of_tension(tension)?;
-        points.require("a cardinal spline with these ends", ends.min_points())?;
+        require_points(points, ends)?;
         let v = points.as_slice();
         let len = v.len();
         let Some((start, end)) = ends.sides() else {
@@ -275,7 +281,7 @@ fn catmull_rom_derivative(prev: DVec4, v: DVec4, next: DVec4, before: f64, after
 /// cardinal spline through `points` (the chords the segments run over).
 pub(crate) fn spans(points: &Points, ends: &CardinalEnds, parametrization: Parametrization, out: &mut Vec<f64>) -> Result<()> {
     // The curve's own check, first: fewer points have no segment range.
-    points.require("a cardinal spline with these ends", ends.min_points())?;
+    require_points(points, ends)?;
     let delta = chord_spacings(points.as_slice(), ends.sides().is_none(), parametrization)?;
     out.extend_from_slice(&delta[ends.segment_range(points.len())]);
     Ok(())
@@ -295,7 +301,7 @@ fn nonuniform_segments(points: &Points, tension: f64, ends: &CardinalEnds, param
             return Err(SplineError::NonUniformEnds { ends: End::Duplicate.name() });
         }
     }
-    points.require("a cardinal spline with these ends", ends.min_points())?;
+    require_points(points, ends)?;
     let v = points.as_slice();
     let len = v.len();
     let n = len - 1;

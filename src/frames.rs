@@ -184,11 +184,15 @@ macro_rules! frames {
             #[must_use]
             pub fn chord(d: $v) -> $s {
                 let l = d.length();
+                if l.is_finite() {
+                    return l;
+                }
+                // (An infinite length has a largest component above 0.)
                 let m = d.abs().max_element();
-                if l.is_finite() || m == 0.0 || !m.is_finite() {
-                    l
-                } else {
+                if m.is_finite() {
                     m * (d / m).length()
+                } else {
+                    l
                 }
             }
 

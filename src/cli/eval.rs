@@ -12,13 +12,13 @@ use splajn::io::widths::{Constant, PointWidths, Widths};
 use splajn::mesh::Mesh;
 use splajn::io::hair::HairFile;
 use splajn::io::rows::PointRows;
-use splajn::io::spec::{self, CurveSpec, EndSpec, EndsSpec, Kind, OneOrMany, ParametrizationSpec, Periodic, SamplingSpec, SpecCurves, SpecError};
+use splajn::io::spec::{self, CurveSpec, EndSpec, EndsSpec, Kind, OneOrMany, ParametrizationSpec, Periodic, SamplingSpec, SpecCurves};
 use splajn::table::SegmentTable;
 use splajn::{cpu, Curve, Plan, Spline};
 use glam::Vec4;
 use sha2::{Digest, Sha256};
 
-use super::output_file::write_output;
+use super::output_file::{is_stdio, write_output};
 use super::progress::Progress;
 use crate::{Backend, Failure, Format, KindArg, PrecisionArg, UsdArg};
 
@@ -365,11 +365,6 @@ fn input_name(path: &Path) -> String {
     }
 }
 
-/// `-`: stdin as the input, stdout as an output.
-pub fn is_stdio(path: &Path) -> bool {
-    path.as_os_str() == "-"
-}
-
 /// Reads `path`, naming the file in every error.
 pub fn read(path: &Path, a: &EvalArgs) -> Result<Input, Failure> {
     let file = input_name(path);
@@ -401,14 +396,7 @@ pub fn read(path: &Path, a: &EvalArgs) -> Result<Input, Failure> {
         let hair = hair.map_err(|e| Failure(format!("{file}: {e}")))?;
         let template = hair_template(a)?;
         // The options, not a strand, are at fault: the reason alone.
-        let spec = template.spec(0).map_err(|e| {
-            let reason = match e {
-                SpecError::Field { message, .. } => message,
-                SpecError::Spline(splajn::SplineError::Curve { source, .. }) => source.to_string(),
-                SpecError::Spline(e) => e.to_string(),
-            };
-            Failure(format!("{file}: the options for its strands: {reason}"))
-        })?;
+        let spec = template.spec(0).map_err(|e| Failure(format!("{file}: the options for its strands: {}", e.reason())))?;
         Ok(Input::Hair { file: hair, spec, template })
     } else {
         let given = hair_options(a);
@@ -533,25 +521,25 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
     let file = input_name(&a.input);
     let json_specs;
     let hair_flat;
-    let (whole, what, hair): (Box<dyn CurveSource + '_>, &str, Option<&HairFile>) = match &input {
+    // What the input calls its curves: a HAIR file's are strands.
+    let (whole, unit, hair): (Box<dyn CurveSource + '_>, &str, Option<&HairFile>) = match &input {
         Input::Hair { file: h, spec, .. } => {
             hair_flat = bytemuck::cast_slice::<[f32; 3], f32>(&h.points);
             let curves = FlatCurves::new(hair_flat, 3, &h.strand_points, Specs::One(spec)).map_err(|e| Failure(format!("{file}: {e}")))?;
-            (Box::new(curves), "strand ", Some(h))
+            (Box::new(curves), "strand", Some(h))
         }
         Input::Json(curves) => {
             // With --keep-going a curve whose fields are invalid is left
             // out like one whose math fails.
             json_specs = if a.keep_going { SpecCurves::keep_going(curves) } else { SpecCurves::new(curves).map_err(|e| Failure(format!("{file}: {e}")))? };
-            (Box::new(json_specs), "", None)
+            (Box::new(json_specs), "curve", None)
         }
     };
     // The shard: a range of the input's curves, evaluated as a batch of its own.
     let total = whole.len();
     let range = match a.curves {
         Some(CurveRange { start, count }) if start + count > total => {
-            let unit = if hair.is_some() { "strands" } else { "curves" };
-            return Err(Failure(format!("{file}: --curves {start}:{count} ends at {}, past the input's {total} {unit}", start + count)));
+            return Err(Failure(format!("{file}: --curves {start}:{count} ends at {}, past the input's {total} {unit}s", start + count)));
         }
         Some(CurveRange { start, count }) => start..start + count,
         None => 0..total,
@@ -568,13 +556,13 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
             Batch::new(s).map(|b| (b, Vec::new()))
         }
     }
-    let (batch, failures) = open(&source, keep_going).map_err(|e| Failure(format!("{file}: {}", in_unit(what, &global(e).to_string()))))?;
-    report_failures(&a, &file, what, range.clone(), &failures, &global)?;
+    let (batch, failures) = open(&source, keep_going).map_err(|e| Failure(format!("{file}: {}", in_unit(unit, &global(e).to_string()))))?;
+    report_failures(&a, &file, unit, range.clone(), &failures, &global)?;
     let samples = batch.layout().samples;
     // Where the shard's samples start in the whole input's (its curves' layout alone).
     let first_sample = if a.manifest.is_some() && range.start > 0 {
         let before = Subset::new(whole.as_ref(), 0..range.start).map_err(|e| Failure(format!("{file}: {e}")))?;
-        open(&before, keep_going).map_err(|e| Failure(format!("{file}: {}", in_unit(what, &e.to_string()))))?.0.layout().samples
+        open(&before, keep_going).map_err(|e| Failure(format!("{file}: {}", in_unit(unit, &e.to_string()))))?.0.layout().samples
     } else {
         0
     };
@@ -601,7 +589,7 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
         (Some(UsdArg::CatmullRom), _) => {
             // USD's pinned Catmull–Rom is Catmull–Rom with duplicated ends.
             if let Some(i) = (0..source.len()).find(|&i| source.spec(i).spline != Spline::CATMULL_ROM) {
-                return Err(Failure(format!("{file}: --usd catmull-rom writes Catmull–Rom curves with duplicated ends (USD's pinned Catmull–Rom); {} {} is not one (--usd exact writes any curve)", if hair.is_some() { "strand" } else { "curve" }, range.start + i)));
+                return Err(Failure(format!("{file}: --usd catmull-rom writes Catmull–Rom curves with duplicated ends (USD's pinned Catmull–Rom); {unit} {} is not one (--usd exact writes any curve)", range.start + i)));
             }
             UsdCurves::CatmullRom
         }
@@ -733,7 +721,7 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
     });
     progress.finish();
     if let Some(e) = bad_curve {
-        return Err(Failure(format!("{file}: {}", in_unit(what, &e))));
+        return Err(Failure(format!("{file}: {}", in_unit(unit, &e))));
     }
     result?;
     if let (Some(path), Some(m)) = (&a.manifest, manifest) {
@@ -762,7 +750,7 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
 /// done. Devices and pipes (`/dev/null` twice) are streams, not files to
 /// lose.
 fn check_paths(a: &EvalArgs) -> Result<(), Failure> {
-    use super::output_file::same_file;
+    use super::output_file::{directory_of, same_file};
     let named = [("-o", a.output.as_deref()), ("--manifest", a.manifest.as_deref()), ("--report", a.report.as_deref())];
     // Stdout takes the samples without -o, and whatever is given `-`.
     let to_stdout: Vec<&str> = named.iter().filter(|(flag, p)| p.map_or(*flag == "-o", is_stdio)).map(|n| n.0).collect();
@@ -781,10 +769,7 @@ fn check_paths(a: &EvalArgs) -> Result<(), Failure> {
                 return Err(Failure(format!("{other} and {flag} both name {shown}; give each its own file (nothing was written)")));
             }
         }
-        let dir = match path.parent() {
-            Some(d) if !d.as_os_str().is_empty() => d,
-            _ => Path::new("."),
-        };
+        let dir = directory_of(path);
         if !dir.is_dir() {
             return Err(Failure(format!("{flag} {shown}: there is no directory {} to write it in (nothing was written)", dir.display())));
         }
@@ -792,12 +777,12 @@ fn check_paths(a: &EvalArgs) -> Result<(), Failure> {
     Ok(())
 }
 
-/// A batch error in the input's words: `what` is "strand " for a HAIR
+/// A batch error in the input's words: `unit` is "strand" for a HAIR
 /// file, whose curves are strands ("strand 7: …", not "curve 7: …").
-fn in_unit(what: &str, message: &str) -> String {
+fn in_unit(unit: &str, message: &str) -> String {
     match message.strip_prefix("curve ") {
-        Some(rest) if !what.is_empty() => format!("{what}{rest}"),
-        _ => message.to_string(),
+        Some(rest) => format!("{unit} {rest}"),
+        None => message.to_string(),
     }
 }
 
@@ -807,11 +792,10 @@ const NAMED_FAILURES: usize = 20;
 /// Says which curves `--keep-going` left out: on stderr (the first
 /// [`NAMED_FAILURES`]) and in `--report FILE.json` (every one, with the
 /// shard's curve range), with the input's curve indices.
-fn report_failures(a: &EvalArgs, file: &str, what: &str, range: std::ops::Range<usize>, failures: &[CurveFailure], global: &dyn Fn(splajn::SplineError) -> splajn::SplineError) -> Result<(), Failure> {
-    let unit = if what.is_empty() { "curve" } else { "strand" };
+fn report_failures(a: &EvalArgs, file: &str, unit: &str, range: std::ops::Range<usize>, failures: &[CurveFailure], global: &dyn Fn(splajn::SplineError) -> splajn::SplineError) -> Result<(), Failure> {
     let messages: Vec<String> = failures.iter().map(|f| global(f.error.clone()).to_string()).collect();
     for m in messages.iter().take(NAMED_FAILURES) {
-        super::note(format_args!("{file}: {} (left out)", in_unit(what, m)));
+        super::note(format_args!("{file}: {} (left out)", in_unit(unit, m)));
     }
     if failures.len() > NAMED_FAILURES {
         super::note(format_args!("{file}: … and {} more invalid {unit}s left out (--report FILE.json lists them all)", failures.len() - NAMED_FAILURES));

@@ -35,7 +35,7 @@ const STALE_AFTER: std::time::Duration = std::time::Duration::from_secs(10);
 
 /// Writes with `f` to `path`, or to stdout when `path` is `None` or `-`.
 pub fn write_output(path: Option<&Path>, f: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> Result<(), Failure> {
-    let Some(path) = path.filter(|p| p.as_os_str() != "-") else { return write_stdout(f) };
+    let Some(path) = path.filter(|p| !is_stdio(p)) else { return write_stdout(f) };
     let nothing = |e: io::Error| Failure(format!("{}: {e} (nothing was written)", path.display()));
     let target = resolve_links(path).map_err(nothing)?;
     match fs::metadata(&target) {
@@ -43,6 +43,19 @@ pub fn write_output(path: Option<&Path>, f: impl FnOnce(&mut dyn Write) -> io::R
         // What went into a stream may have been read: no "nothing".
         Ok(m) if !m.is_file() => write_stream(&target, f).map_err(|e| Failure(format!("{}: {e}", path.display()))),
         existing => write_file(&target, existing.ok().as_ref(), f).map_err(nothing),
+    }
+}
+
+/// `-`: stdin as the input, stdout as an output.
+pub fn is_stdio(path: &Path) -> bool {
+    path.as_os_str() == "-"
+}
+
+/// The directory `path` is in (`.` for a bare file name).
+pub fn directory_of(path: &Path) -> &Path {
+    match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
     }
 }
 
@@ -87,11 +100,7 @@ pub fn same_file(a: &Path, b: &Path) -> bool {
     }
     let full = |p: &Path| -> Option<PathBuf> {
         let p = resolve_links(p).ok()?;
-        let dir = match p.parent() {
-            Some(d) if !d.as_os_str().is_empty() => d,
-            _ => Path::new("."),
-        };
-        Some(fs::canonicalize(dir).ok()?.join(p.file_name()?))
+        Some(fs::canonicalize(directory_of(&p)).ok()?.join(p.file_name()?))
     };
     matches!((full(a), full(b)), (Some(x), Some(y)) if x == y)
 }
@@ -125,10 +134,7 @@ fn write_stdout(f: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> Result<(), 
 
 /// Replaces the regular file `path` (none, or `existing`) atomically.
 fn write_file(path: &Path, existing: Option<&fs::Metadata>, f: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> io::Result<()> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
+    let dir = directory_of(path);
     remove_stale_temps(dir);
     #[cfg(target_os = "linux")]
     if std::env::var_os(NO_TMPFILE_ENV).is_none() {

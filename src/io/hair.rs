@@ -368,22 +368,11 @@ impl HairFile {
     }
 
     /// Checks the thickness used as widths: finite and not negative, the
-    /// header's default and every point's. Names the strand and point.
+    /// header's default (where it is used: the file has no per-point
+    /// thickness) or every point's. Names the strand and point.
     pub fn check_thickness(&self) -> Result<(), String> {
-        let ok = |w: f32| w.is_finite() && w >= 0.0;
-        let Some(t) = &self.thickness else {
-            return if ok(self.default_thickness) { Ok(()) } else { Err(format!("the header's default thickness {} must be finite and at least 0", self.default_thickness)) };
-        };
-        let mut k = 0;
-        for (strand, &n) in self.strand_points.iter().enumerate() {
-            for point in 0..n as usize {
-                if !ok(t[k]) {
-                    return Err(format!("strand {strand}, point {point}: thickness {} must be finite and at least 0", t[k]));
-                }
-                k += 1;
-            }
-        }
-        Ok(())
+        let default: &[f32] = if self.thickness.is_none() { &[self.default_thickness] } else { &[] };
+        self.check("thickness", default, self.thickness.as_deref(), 1, "finite and at least 0", |w| w.is_finite() && w >= 0.0)
     }
 
     /// Checks every attribute that `.hair` output resamples: the
@@ -392,20 +381,24 @@ impl HairFile {
     /// strand and point.
     pub fn check_attributes(&self) -> Result<(), String> {
         self.check_thickness()?;
-        for (what, default) in [("transparency", &[self.default_transparency][..]), ("colour", &self.default_color[..])] {
-            if let Some(x) = default.iter().find(|x| !x.is_finite()) {
-                return Err(format!("the header's default {what} {x} must be finite"));
-            }
+        self.check("transparency", &[self.default_transparency], self.transparency.as_deref(), 1, "finite", f32::is_finite)?;
+        self.check("colour", &self.default_color, self.colors.as_deref().map(<[[f32; 3]]>::as_flattened), 3, "finite", f32::is_finite)
+    }
+
+    /// Checks that `ok` holds for an attribute's header `default` and its
+    /// `values`, `width` numbers per point where the file has them; the
+    /// error says it `must be` so, naming the strand and point.
+    fn check(&self, what: &str, default: &[f32], values: Option<&[f32]>, width: usize, must_be: &str, ok: impl Fn(f32) -> bool) -> Result<(), String> {
+        if let Some(x) = default.iter().find(|&&x| !ok(x)) {
+            return Err(format!("the header's default {what} {x} must be {must_be}"));
         }
-        let per_point = [("transparency", self.transparency.as_deref(), 1), ("colour", self.colors.as_deref().map(<[[f32; 3]]>::as_flattened), 3)];
-        for (what, values, width) in per_point {
-            let Some(values) = values else { continue };
-            if let Some(i) = values.iter().position(|x| !x.is_finite()) {
+        match values.and_then(|v| v.iter().position(|&x| !ok(x)).map(|i| (i, v[i]))) {
+            Some((i, x)) => {
                 let (strand, point) = self.strand_and_point(i / width);
-                return Err(format!("strand {strand}, point {point}: {what} {} must be finite", values[i]));
+                Err(format!("strand {strand}, point {point}: {what} {x} must be {must_be}"))
             }
+            None => Ok(()),
         }
-        Ok(())
     }
 
     /// The strand of the file's `k`-th point, and the point's index in it.

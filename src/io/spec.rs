@@ -465,6 +465,19 @@ pub enum SpecError {
     Spline(#[from] SplineError),
 }
 
+impl SpecError {
+    /// What is wrong, without the curve's index: for a caller that names
+    /// the curve itself (a batch), or where no one curve is at fault.
+    #[must_use]
+    pub fn reason(self) -> SplineError {
+        match self {
+            SpecError::Field { message, .. } => SplineError::InvalidSpec(message),
+            SpecError::Spline(SplineError::Curve { source, .. }) => *source,
+            SpecError::Spline(e) => e,
+        }
+    }
+}
+
 fn vector(v: &[f64]) -> Result<Vector, SplineError> {
     Vector::from_slice(v)
 }
@@ -709,12 +722,8 @@ impl<'a> SpecCurves<'a> {
                 }
                 Err(e) => {
                     specs.push(stand_in());
-                    // The reason alone: the batch names the curve.
-                    invalid.push(Some(match e {
-                        SpecError::Field { message, .. } => SplineError::InvalidSpec(message),
-                        SpecError::Spline(SplineError::Curve { source, .. }) => *source,
-                        SpecError::Spline(e) => e,
-                    }));
+                    // The batch names the curve.
+                    invalid.push(Some(e.reason()));
                 }
             }
         }

@@ -111,8 +111,7 @@ impl PointWidths {
     /// for [`check`]'s reasons among others): theirs are zero, one per
     /// point, and never read, since such a curve has no samples.
     pub fn skipping(curves: &[CurveSpec], left_out: impl Fn(usize) -> bool) -> Result<Option<Self>, SpecError> {
-        let any = curves.iter().any(|c| c.widths.is_some());
-        if !any {
+        if curves.iter().all(|c| c.widths.is_none()) {
             return Ok(None);
         }
         let mut w = PointWidths { values: Vec::new(), starts: vec![0], places: Vec::with_capacity(curves.len()) };
@@ -122,7 +121,7 @@ impl PointWidths {
                 w.values.extend(std::iter::repeat_n(0.0, n));
             } else {
                 let start = w.values.len();
-                each(c, any, &mut |x| w.values.push(x)).map_err(|message| SpecError::Field { curve: i, message })?;
+                each(c, &mut |x| w.values.push(x)).map_err(|message| SpecError::Field { curve: i, message })?;
                 debug_assert_eq!(w.values.len() - start, n);
             }
             w.starts.push(w.values.len());
@@ -150,17 +149,17 @@ impl PointWidths {
 /// What is wrong, without the curve's index.
 pub fn check(c: &CurveSpec, any: bool) -> Result<(), String> {
     if any {
-        each(c, true, &mut |_| ())?;
+        each(c, &mut |_| ())?;
     }
     Ok(())
 }
 
-/// Calls `f` with each of curve `c`'s widths, one per point, checked.
-fn each(c: &CurveSpec, any: bool, f: &mut dyn FnMut(f32)) -> Result<(), String> {
+/// Calls `f` with each of curve `c`'s widths, one per point, checked, in
+/// an input where some curve has widths (so this one must).
+fn each(c: &CurveSpec, f: &mut dyn FnMut(f32)) -> Result<(), String> {
     let n = c.points.len();
     match &c.widths {
-        None if any => return Err("has no \"widths\"; give them for every curve or for none".into()),
-        None => {}
+        None => return Err("has no \"widths\"; give them for every curve or for none".into()),
         Some(OneOrMany::One(x)) => {
             let x = checked(*x)?;
             (0..n).for_each(|_| f(x));
