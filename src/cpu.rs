@@ -305,10 +305,13 @@ fn split_tasks(table: &SegmentTable) -> Vec<(std::ops::Range<usize>, usize)> {
 /// Samples per block of parameters handed to a kernel.
 const BLOCK: usize = 1024;
 
-/// Rows of at most this many samples are evaluated into a cache-resident
-/// scratch buffer with ordinary stores and copied out in whole 64-byte
-/// lines: a short row's unaligned first and last samples would otherwise
-/// cost partial-line streaming stores (hair: 8–32 samples per row).
+/// With streaming stores, rows of at most this many samples are evaluated
+/// into a cache-resident scratch buffer with ordinary stores and copied
+/// out in whole 64-byte lines: a short row's unaligned first and last
+/// samples would otherwise cost partial-line streaming stores (hair: 8–32
+/// samples per row). Output through the cache takes no scratch: the copy
+/// would be all it adds (a fifth of the frames' batch, which reads its
+/// positions back at once).
 const SCRATCH: usize = 2048;
 
 /// The plans of some rows: one per row (or none when every row is
@@ -330,12 +333,16 @@ fn eval_rows<const NT: bool>(segs: &[GpuSegment], (plans, panels): Plans<'_>, ba
         let uniform = |r: usize| plans.get(r..r + 4).is_none_or(|p| p.iter().all(|p| p.kind == RowPlan::UNIFORM));
         if let Some(group) = segs.get(r..r + 4).filter(|g| kernel.has_row_groups() && same_short_rows(g) && uniform(r)) {
             let n: usize = group.iter().map(|s| s.count as usize).sum();
-            let l = scratch.reserve::<NT>(n, k, pos, vel.as_deref_mut());
             let longest = group.iter().map(|s| s.count as usize).max().unwrap_or(0);
             let ts = params.get(kernel, group[0].divisor, 0, longest);
             let basis = &bases[group[0].basis as usize];
-            kernel.row_group(group, basis, ts, &mut scratch.pos.0[l..l + n], scratch.vel.as_mut().map(|v| &mut v.0[l..l + n]));
-            scratch.len += n;
+            if NT {
+                let l = scratch.reserve::<NT>(n, k, pos, vel.as_deref_mut());
+                kernel.row_group(group, basis, ts, &mut scratch.pos.0[l..l + n], scratch.vel.as_mut().map(|v| &mut v.0[l..l + n]));
+                scratch.len += n;
+            } else {
+                kernel.row_group(group, basis, ts, &mut pos[k..k + n], vel.as_deref_mut().map(|v| &mut v[k..k + n]));
+            }
             k += n;
             r += 4;
             continue;
@@ -346,7 +353,7 @@ fn eval_rows<const NT: bool>(segs: &[GpuSegment], (plans, panels): Plans<'_>, ba
         let c = coefficients(seg, &bases[seg.basis as usize]);
         let origin = Vec4::from_array(seg.origin);
         let n = seg.count as usize;
-        if n <= SCRATCH / 4 {
+        if NT && n <= SCRATCH / 4 {
             let l = scratch.reserve::<NT>(n, k, pos, vel.as_deref_mut());
             let ts = params.row(kernel, seg, plan, panels, &c, 0, n);
             kernel.positions::<false>(&c, origin, ts, &mut scratch.pos.0[l..l + n]);
