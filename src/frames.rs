@@ -42,7 +42,7 @@ pub struct Frame<V> {
 /// coordinate axis least aligned with it (x for a tangent along z, and
 /// the earlier axis on a tie).
 macro_rules! frames {
-    ($name:ident, $default_normal:ident, $walk:ident, $twist:ident, $v:ty, $s:ty) => {
+    ($name:ident, $default_normal:ident, $near_unit:ident, $near:ident, $walk:ident, $twist:ident, $v:ty, $s:ty, $tolerance:expr) => {
         /// The default first normal for the unit tangent `t`.
         #[must_use]
         pub fn $default_normal(t: $v) -> $v {
@@ -55,6 +55,26 @@ macro_rules! frames {
                 <$v>::Z
             };
             (axis - t * axis.dot(t)).normalize()
+        }
+
+        /// `w` of unit length, where its squared length `1 + δ` is within
+        /// `|δ| <` this of 1 already, by one Newton step of `1/√x` from 1:
+        /// `w·(3 − |w|²)/2`, off the exact quotient by `(3/8)·δ²`, below
+        /// the type's round-off. The frames' normal is nearly unit at
+        /// every step (reflections drift from unit length by round-off
+        /// alone), so the step spares each sample a square root and a
+        /// division; further off, `try_normalize`.
+        const $near: $s = $tolerance;
+
+        /// `w` made unit (see the tolerance above); `None` where it has no direction.
+        #[inline(always)]
+        fn $near_unit(w: $v) -> Option<$v> {
+            let ww = w.dot(w);
+            if (ww - 1.0).abs() < $near {
+                Some(w * (1.5 - 0.5 * ww))
+            } else {
+                w.try_normalize()
+            }
         }
 
         /// The running product along one curve, a sample at a time: what
@@ -123,7 +143,7 @@ macro_rules! frames {
                     // walk goes on from `r` as it is (see the field), and
                     // from the default only where `r` has no direction
                     // across the tangent.
-                    (self.normal, normal) = match (r - next * r.dot(next)).try_normalize() {
+                    (self.normal, normal) = match $near_unit(r - next * r.dot(next)) {
                         Some(n) => (r, n),
                         None => {
                             let d = $default_normal(next);
@@ -227,8 +247,10 @@ macro_rules! frames {
     };
 }
 
-frames!(rotation_minimizing, default_normal, Walk, Twist, DVec3, f64);
-frames!(rotation_minimizing_f32, default_normal_f32, WalkF32, TwistF32, Vec3, f32);
+// Nearly unit within 2⁻²⁷ in f64 and 2⁻¹² in f32, where (3/8)·δ² is a
+// fifth and a third of half an ulp of 1.
+frames!(rotation_minimizing, default_normal, near_unit, NEAR_UNIT, Walk, Twist, DVec3, f64, 1.0 / (1u64 << 27) as f64);
+frames!(rotation_minimizing_f32, default_normal_f32, near_unit_f32, NEAR_UNIT_F32, WalkF32, TwistF32, Vec3, f32, 1.0 / (1u32 << 12) as f32);
 
 /// Curves framed together by [`rotation_minimizing_lanes`] (sixteen, two
 /// vectors' worth, ran slower on the project's machine).
@@ -348,7 +370,7 @@ fn lanes_with<const AVX: bool>(points: [&[glam::Vec4]; LANES], derivatives: [&[g
     stage(&mut staged, [&tx, &ty, &tz, &ox, &oy, &oz]);
     for i in 1..n {
         let ([dx, dy, dz], [px, py, pz]) = (load::<AVX>(&derivatives, i), load::<AVX>(&points, i));
-        let mut failed = [0u32; LANES];
+        let mut far = [0u32; LANES];
         for l in 0..LANES {
             let (nx, ny, nz) = unit_or(dx[l], dy[l], dz[l], (tx[l], ty[l], tz[l]));
             // Reflect in the plane bisecting the chord ...
@@ -370,18 +392,29 @@ fn lanes_with<const AVX: bool>(points: [&[glam::Vec4]; LANES], derivatives: [&[g
             // `WalkF32::normal`), so this is off the chain of steps.
             let m = (sx * nx) + (sy * ny) + (sz * nz);
             let (wx, wy, wz) = (sx - nx * m, sy - ny * m, sz - nz * m);
-            let rcp = 1.0 / ((wx * wx) + (wy * wy) + (wz * wz)).sqrt();
-            failed[l] = if rcp.is_finite() && rcp > 0.0 { 0 } else { u32::MAX };
+            // Nearly unit already (`near_unit_f32`); the rest, rare, below.
+            let ww = (wx * wx) + (wy * wy) + (wz * wz);
+            let newton = 1.5 - 0.5 * ww;
+            far[l] = if (ww - 1.0).abs() < NEAR_UNIT_F32 { 0 } else { u32::MAX };
             (rx[l], ry[l], rz[l]) = (sx, sy, sz);
-            (ox[l], oy[l], oz[l]) = (wx * rcp, wy * rcp, wz * rcp);
+            (ox[l], oy[l], oz[l]) = (wx * newton, wy * newton, wz * newton);
             (tx[l], ty[l], tz[l]) = (nx, ny, nz);
         }
         (qx, qy, qz) = (px, py, pz);
-        if failed.iter().fold(0, |a, &f| a | f) != 0 {
-            for l in (0..LANES).filter(|&l| failed[l] != 0) {
-                let d = default_normal_f32(Vec3::new(tx[l], ty[l], tz[l]));
-                (rx[l], ry[l], rz[l]) = (d.x, d.y, d.z);
-                (ox[l], oy[l], oz[l]) = (d.x, d.y, d.z);
+        if far.iter().fold(0, |a, &f| a | f) != 0 {
+            for l in (0..LANES).filter(|&l| far[l] != 0) {
+                // The frame's normal from the running one as `step` makes it
+                // there (`r` and the tangent are this step's already).
+                let (r, t) = (Vec3::new(rx[l], ry[l], rz[l]), Vec3::new(tx[l], ty[l], tz[l]));
+                let o = match near_unit_f32(r - t * r.dot(t)) {
+                    Some(o) => o,
+                    None => {
+                        let d = default_normal_f32(t);
+                        (rx[l], ry[l], rz[l]) = (d.x, d.y, d.z);
+                        d
+                    }
+                };
+                (ox[l], oy[l], oz[l]) = (o.x, o.y, o.z);
             }
         }
         scatter::<AVX>(&staged, &mut out, i - 1);
@@ -519,6 +552,33 @@ mod x86 {
 mod tests {
     use super::*;
     use glam::Vec4;
+
+    /// The Newton step makes a nearly unit vector unit as closely as the
+    /// quotient by its length does (two ulps of 1, in each type), and
+    /// leaves the rest to `try_normalize`, bit for bit.
+    #[test]
+    fn a_nearly_unit_normal_is_made_unit_to_round_off() {
+        let mut x = 0x9e37_79b9u32;
+        let mut next = move || {
+            x ^= x << 13;
+            x ^= x >> 17;
+            x ^= x << 5;
+            f64::from(x) / f64::from(u32::MAX) * 2.0 - 1.0
+        };
+        for _ in 0..100_000 {
+            let dir = DVec3::new(next(), next(), next()).normalize();
+            // Squared lengths across each type's nearly-unit range.
+            let w = (dir * (1.0 + f64::from(NEAR_UNIT_F32) * next() * 0.999).sqrt()).as_vec3();
+            let got = near_unit_f32(w).expect("nearly unit").as_dvec3();
+            assert!((got - w.as_dvec3().normalize()).abs().max_element() <= 2.0 * f64::from(f32::EPSILON), "{w}: {got}");
+            let v = dir * (1.0 + NEAR_UNIT * next() * 0.999).sqrt();
+            let got = near_unit(v).expect("nearly unit");
+            assert!((got - v.normalize()).abs().max_element() <= 2.0 * f64::EPSILON, "{v}: {got}");
+        }
+        for w in [Vec3::new(2.0, 0.0, 0.0), Vec3::new(0.3, -0.1, 0.2), Vec3::splat(1e-30), Vec3::ZERO, Vec3::new(f32::NAN, 0.0, 1.0), Vec3::new(f32::INFINITY, 0.0, 0.0)] {
+            assert_eq!(near_unit_f32(w).map(|v| v.to_array().map(f32::to_bits)), w.try_normalize().map(|v| v.to_array().map(f32::to_bits)), "{w}");
+        }
+    }
 
     /// The portable body of the lanes gives the bits of the AVX one (which
     /// the tests of tests/frames.rs check against one curve at a time).
