@@ -700,7 +700,8 @@ mod simd {
             scalar_row_group_from(rows, basis, ts, pos, vel, common);
         }
 
-        /// Samples before `out` reaches an `align`-byte boundary.
+        /// Samples before `out`'s first `align`-byte boundary: the
+        /// streaming stores' (stores through the cache take any address).
         fn head(out: &[Vec4], align: usize) -> usize {
             let misalign = (out.as_ptr() as usize) % align;
             if misalign == 0 { 0 } else { ((align - misalign) / 16).min(out.len()) }
@@ -735,7 +736,7 @@ mod simd {
         /// Four samples per 512-bit vector: lane group `k` holds sample `k`.
         #[target_feature(enable = "avx512f")]
         pub unsafe fn positions_avx512<const NT: bool>(c: &[Vec4; 4], origin: Vec4, ts: &[f32], out: &mut [Vec4]) {
-            let h = head(out, 64);
+            let h = if NT { head(out, 64) } else { 0 };
             scalar_positions::<NT>(c, origin, &ts[..h], &mut out[..h]);
             let (ts, out) = (&ts[h..], &mut out[h..]);
             let b = |v: Vec4| _mm512_broadcast_f32x4(v.into());
@@ -750,7 +751,7 @@ mod simd {
                 if NT {
                     _mm512_stream_ps(out.as_mut_ptr().add(i) as *mut f32, p);
                 } else {
-                    _mm512_store_ps(out.as_mut_ptr().add(i) as *mut f32, p);
+                    _mm512_storeu_ps(out.as_mut_ptr().add(i) as *mut f32, p);
                 }
             }
             scalar_positions::<NT>(c, origin, &ts[body..], &mut out[body..]);
@@ -758,7 +759,7 @@ mod simd {
 
         #[target_feature(enable = "avx512f")]
         pub unsafe fn velocities_avx512<const NT: bool>(c: &[Vec4; 4], ts: &[f32], out: &mut [Vec4]) {
-            let h = head(out, 64);
+            let h = if NT { head(out, 64) } else { 0 };
             scalar_velocities::<NT>(c, &ts[..h], &mut out[..h]);
             let (ts, out) = (&ts[h..], &mut out[h..]);
             let b = |v: Vec4| _mm512_broadcast_f32x4(v.into());
@@ -773,7 +774,7 @@ mod simd {
                 if NT {
                     _mm512_stream_ps(out.as_mut_ptr().add(i) as *mut f32, v);
                 } else {
-                    _mm512_store_ps(out.as_mut_ptr().add(i) as *mut f32, v);
+                    _mm512_storeu_ps(out.as_mut_ptr().add(i) as *mut f32, v);
                 }
             }
             scalar_velocities::<NT>(c, &ts[body..], &mut out[body..]);
@@ -782,7 +783,7 @@ mod simd {
         /// Two samples per 256-bit vector.
         #[target_feature(enable = "avx")]
         pub unsafe fn positions_avx<const NT: bool>(c: &[Vec4; 4], origin: Vec4, ts: &[f32], out: &mut [Vec4]) {
-            let h = head(out, 32);
+            let h = if NT { head(out, 32) } else { 0 };
             scalar_positions::<NT>(c, origin, &ts[..h], &mut out[..h]);
             let (ts, out) = (&ts[h..], &mut out[h..]);
             let b = |v: Vec4| {
@@ -799,7 +800,7 @@ mod simd {
                 if NT {
                     _mm256_stream_ps(out.as_mut_ptr().add(i) as *mut f32, p);
                 } else {
-                    _mm256_store_ps(out.as_mut_ptr().add(i) as *mut f32, p);
+                    _mm256_storeu_ps(out.as_mut_ptr().add(i) as *mut f32, p);
                 }
             }
             scalar_positions::<NT>(c, origin, &ts[body..], &mut out[body..]);
@@ -807,7 +808,7 @@ mod simd {
 
         #[target_feature(enable = "avx")]
         pub unsafe fn velocities_avx<const NT: bool>(c: &[Vec4; 4], ts: &[f32], out: &mut [Vec4]) {
-            let h = head(out, 32);
+            let h = if NT { head(out, 32) } else { 0 };
             scalar_velocities::<NT>(c, &ts[..h], &mut out[..h]);
             let (ts, out) = (&ts[h..], &mut out[h..]);
             let b = |v: Vec4| {
@@ -824,7 +825,7 @@ mod simd {
                 if NT {
                     _mm256_stream_ps(out.as_mut_ptr().add(i) as *mut f32, v);
                 } else {
-                    _mm256_store_ps(out.as_mut_ptr().add(i) as *mut f32, v);
+                    _mm256_storeu_ps(out.as_mut_ptr().add(i) as *mut f32, v);
                 }
             }
             scalar_velocities::<NT>(c, &ts[body..], &mut out[body..]);
