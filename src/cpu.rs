@@ -852,6 +852,10 @@ mod tests {
             simd::Kernel::detect().positions::<true>(&c, origin, &ts[skip..], &mut got[skip..skip + 37 - skip]);
             fence();
             assert_eq!(want.iter().map(|v| v.to_array().map(f32::to_bits)).collect::<Vec<_>>(), got.iter().map(|v| v.to_array().map(f32::to_bits)).collect::<Vec<_>>());
+            // Through the cache, where the vectors start at any address.
+            simd::scalar_positions::<false>(&c, origin, &ts[skip..], &mut want[skip..skip + 37 - skip]);
+            simd::Kernel::detect().positions::<false>(&c, origin, &ts[skip..], &mut got[skip..skip + 37 - skip]);
+            assert_eq!(want, got);
             simd::scalar_velocities::<false>(&c, &ts[skip..], &mut want[skip..skip + 37 - skip]);
             simd::Kernel::detect().velocities::<false>(&c, &ts[skip..], &mut got[skip..skip + 37 - skip]);
             fence();
