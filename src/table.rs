@@ -780,11 +780,19 @@ impl TableBuilder {
                     } else {
                         0
                     };
-                    while k > 0 && (k - 1) as f64 * step >= s {
-                        k -= 1;
-                    }
-                    while k < count && (k as f64) * step < s {
-                        k += 1;
+                    // One loop stepping either way (the guess is seldom off,
+                    // and never by more than one): written as two loops, the
+                    // second was vectorised, sixteen products at a time,
+                    // which cost each segment a tenth of the arc-length
+                    // batch to find that the guess was right.
+                    loop {
+                        if k > 0 && (k - 1) as f64 * step >= s {
+                            k -= 1;
+                        } else if k < count && (k as f64) * step < s {
+                            k += 1;
+                        } else {
+                            break;
+                        }
                     }
                     k as u64
                 };
