@@ -247,8 +247,8 @@ macro_rules! frames {
     };
 }
 
-// Nearly unit within 2⁻²⁷ in f64 and 2⁻¹² in f32, where (3/8)·δ² is a
-// fifth and a third of half an ulp of 1.
+// Nearly unit within 2⁻²⁷ in f64 and 2⁻¹² in f32, where (3/8)·δ² is 3/16
+// and 3/8 of half an ulp of 1.
 frames!(rotation_minimizing, default_normal, near_unit, NEAR_UNIT, Walk, Twist, DVec3, f64, 1.0 / (1u64 << 27) as f64);
 frames!(rotation_minimizing_f32, default_normal_f32, near_unit_f32, NEAR_UNIT_F32, WalkF32, TwistF32, Vec3, f32, 1.0 / (1u32 << 12) as f32);
 
