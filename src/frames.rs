@@ -402,25 +402,37 @@ fn lanes_with<const AVX: bool>(points: [&[glam::Vec4]; LANES], derivatives: [&[g
         }
         (qx, qy, qz) = (px, py, pz);
         if far.iter().fold(0, |a, &f| a | f) != 0 {
-            for l in (0..LANES).filter(|&l| far[l] != 0) {
-                // The frame's normal from the running one as `step` makes it
-                // there (`r` and the tangent are this step's already).
-                let (r, t) = (Vec3::new(rx[l], ry[l], rz[l]), Vec3::new(tx[l], ty[l], tz[l]));
-                let o = match near_unit_f32(r - t * r.dot(t)) {
-                    Some(o) => o,
-                    None => {
-                        let d = default_normal_f32(t);
-                        (rx[l], ry[l], rz[l]) = (d.x, d.y, d.z);
-                        d
-                    }
-                };
-                (ox[l], oy[l], oz[l]) = (o.x, o.y, o.z);
-            }
+            // On copies: the lanes' own arrays, indexed by constants only,
+            // stay in registers.
+            let (mut r, mut o) = ([rx, ry, rz], [ox, oy, oz]);
+            far_lanes(&far, &[tx, ty, tz], &mut r, &mut o);
+            ([rx, ry, rz], [ox, oy, oz]) = (r, o);
         }
         scatter::<AVX>(&staged, &mut out, i - 1);
         stage(&mut staged, [&tx, &ty, &tz, &ox, &oy, &oz]);
     }
     scatter::<AVX>(&staged, &mut out, n - 1);
+}
+
+/// The lanes of [`lanes_with`] whose frame normal is not nearly unit
+/// (`far`, degenerate cases only): that normal, and the running one, as
+/// [`WalkF32::step`] makes them, from the running normal `r` and tangent
+/// `t` (component by component) of this step.
+#[cold]
+#[inline(never)]
+fn far_lanes(far: &[u32; LANES], t: &[[f32; LANES]; 3], r: &mut [[f32; LANES]; 3], o: &mut [[f32; LANES]; 3]) {
+    for l in (0..LANES).filter(|&l| far[l] != 0) {
+        let (rl, tl) = (Vec3::new(r[0][l], r[1][l], r[2][l]), Vec3::new(t[0][l], t[1][l], t[2][l]));
+        let ol = match near_unit_f32(rl - tl * rl.dot(tl)) {
+            Some(ol) => ol,
+            None => {
+                let d = default_normal_f32(tl);
+                (r[0][l], r[1][l], r[2][l]) = (d.x, d.y, d.z);
+                d
+            }
+        };
+        (o[0][l], o[1][l], o[2][l]) = (ol.x, ol.y, ol.z);
+    }
 }
 
 /// The unit vector along `(x, y, z)` (glam's `try_normalize`), else `keep`.
@@ -552,6 +564,39 @@ mod x86 {
 mod tests {
     use super::*;
     use glam::Vec4;
+
+    /// A chord so short that its square is subnormal overflows the
+    /// reflection's factor `2/c1`: the normal has no direction there, and
+    /// the lanes (`far_lanes`) restart it from the default as one curve at
+    /// a time does, bit for bit, with finite unit frames.
+    #[test]
+    fn a_degenerate_step_restarts_the_normal_in_the_lanes_as_in_one_curve() {
+        let n = 29;
+        let curve = |l: usize| -> (Vec<Vec4>, Vec<Vec4>) {
+            let a = 0.2 + l as f32 * 0.11;
+            let mut p: Vec<Vec4> = (0..n).map(|k| Vec4::new((a * k as f32).cos(), (a * k as f32).sin(), 0.2 * k as f32, 0.0)).collect();
+            let d = (0..n).map(|k| Vec4::new(-(a * k as f32).sin(), (a * k as f32).cos(), 0.2 / a, 0.0)).collect();
+            if l % 3 == 1 {
+                (p[6], p[7]) = (Vec4::ZERO, Vec4::new(1e-20, 0.0, 0.0, 0.0));
+            }
+            (p, d)
+        };
+        let (p, d): (Vec<_>, Vec<_>) = (0..LANES).map(curve).unzip();
+        let zero = Frame { tangent: Vec3::ZERO, normal: Vec3::ZERO, binormal: Vec3::ZERO };
+        let mut f = vec![vec![zero; n]; LANES];
+        let mut it = f.iter_mut();
+        rotation_minimizing_lanes(std::array::from_fn(|l| p[l].as_slice()), std::array::from_fn(|l| d[l].as_slice()), [None; LANES], std::array::from_fn(|_| it.next().unwrap().as_mut_slice()));
+        let bits = |f: &[Frame<Vec3>]| f.iter().flat_map(|g| [g.tangent, g.normal, g.binormal]).flat_map(|v| v.to_array().map(f32::to_bits)).collect::<Vec<_>>();
+        for l in 0..LANES {
+            let (x, v): (Vec<Vec3>, Vec<Vec3>) = (p[l].iter().map(|q| q.truncate()).collect(), d[l].iter().map(|q| q.truncate()).collect());
+            let mut one = Vec::new();
+            rotation_minimizing_f32(&x, &v, None, false, &mut one);
+            assert_eq!(bits(&f[l]), bits(&one), "lane {l}");
+            assert!(one.iter().all(|g| (g.normal.length() - 1.0).abs() < 1e-6 && g.normal.dot(g.tangent).abs() < 1e-6), "lane {l}");
+        }
+        // The restart happened: the step after the short chord has the default normal.
+        assert_eq!(f[1][7].normal, default_normal_f32(f[1][7].tangent));
+    }
 
     /// The Newton step makes a nearly unit vector unit as closely as the
     /// quotient by its length does (two ulps of 1, in each type), and
