@@ -700,9 +700,13 @@ mod simd {
             scalar_row_group_from(rows, basis, ts, pos, vel, common);
         }
 
-        /// Samples before `out`'s first `align`-byte boundary: the
-        /// streaming stores' (stores through the cache take any address).
-        fn head(out: &[Vec4], align: usize) -> usize {
+        /// Samples written one at a time before the vectors: with streaming
+        /// stores (`NT`), those before `out`'s first `align`-byte boundary;
+        /// none through the cache, whose stores take any address.
+        fn head<const NT: bool>(out: &[Vec4], align: usize) -> usize {
+            if !NT {
+                return 0;
+            }
             let misalign = (out.as_ptr() as usize) % align;
             if misalign == 0 { 0 } else { ((align - misalign) / 16).min(out.len()) }
         }
@@ -720,7 +724,7 @@ mod simd {
         #[target_feature(enable = "avx512f")]
         pub unsafe fn stream_copy_avx512(src: &[Vec4], dst: &mut [Vec4]) {
             let n = dst.len().min(src.len());
-            let h = head(dst, 64).min(n);
+            let h = head::<true>(dst, 64).min(n);
             for i in 0..h {
                 crate::cpu::store(&mut dst[i], src[i]);
             }
@@ -736,7 +740,7 @@ mod simd {
         /// Four samples per 512-bit vector: lane group `k` holds sample `k`.
         #[target_feature(enable = "avx512f")]
         pub unsafe fn positions_avx512<const NT: bool>(c: &[Vec4; 4], origin: Vec4, ts: &[f32], out: &mut [Vec4]) {
-            let h = if NT { head(out, 64) } else { 0 };
+            let h = head::<NT>(out, 64);
             scalar_positions::<NT>(c, origin, &ts[..h], &mut out[..h]);
             let (ts, out) = (&ts[h..], &mut out[h..]);
             let b = |v: Vec4| _mm512_broadcast_f32x4(v.into());
@@ -759,7 +763,7 @@ mod simd {
 
         #[target_feature(enable = "avx512f")]
         pub unsafe fn velocities_avx512<const NT: bool>(c: &[Vec4; 4], ts: &[f32], out: &mut [Vec4]) {
-            let h = if NT { head(out, 64) } else { 0 };
+            let h = head::<NT>(out, 64);
             scalar_velocities::<NT>(c, &ts[..h], &mut out[..h]);
             let (ts, out) = (&ts[h..], &mut out[h..]);
             let b = |v: Vec4| _mm512_broadcast_f32x4(v.into());
@@ -783,7 +787,7 @@ mod simd {
         /// Two samples per 256-bit vector.
         #[target_feature(enable = "avx")]
         pub unsafe fn positions_avx<const NT: bool>(c: &[Vec4; 4], origin: Vec4, ts: &[f32], out: &mut [Vec4]) {
-            let h = if NT { head(out, 32) } else { 0 };
+            let h = head::<NT>(out, 32);
             scalar_positions::<NT>(c, origin, &ts[..h], &mut out[..h]);
             let (ts, out) = (&ts[h..], &mut out[h..]);
             let b = |v: Vec4| {
@@ -808,7 +812,7 @@ mod simd {
 
         #[target_feature(enable = "avx")]
         pub unsafe fn velocities_avx<const NT: bool>(c: &[Vec4; 4], ts: &[f32], out: &mut [Vec4]) {
-            let h = if NT { head(out, 32) } else { 0 };
+            let h = head::<NT>(out, 32);
             scalar_velocities::<NT>(c, &ts[..h], &mut out[..h]);
             let (ts, out) = (&ts[h..], &mut out[h..]);
             let b = |v: Vec4| {

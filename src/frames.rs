@@ -42,7 +42,7 @@ pub struct Frame<V> {
 /// coordinate axis least aligned with it (x for a tangent along z, and
 /// the earlier axis on a tie).
 macro_rules! frames {
-    ($name:ident, $default_normal:ident, $near_unit:ident, $near:ident, $walk:ident, $twist:ident, $v:ty, $s:ty, $tolerance:expr) => {
+    ($name:ident, $default_normal:ident, $near_unit:ident, $near_factor:ident, $near:ident, $walk:ident, $twist:ident, $v:ty, $s:ty, $tolerance:expr) => {
         /// The default first normal for the unit tangent `t`.
         #[must_use]
         pub fn $default_normal(t: $v) -> $v {
@@ -66,14 +66,20 @@ macro_rules! frames {
         /// division; further off, `try_normalize`.
         const $near: $s = $tolerance;
 
+        /// For a squared length `ww`, the Newton step's factor and whether
+        /// it applies (`ww` within the tolerance above of 1): the one home
+        /// of the step, for one curve at a time and the lanes alike.
+        #[inline(always)]
+        fn $near_factor(ww: $s) -> ($s, bool) {
+            (1.5 - 0.5 * ww, (ww - 1.0).abs() < $near)
+        }
+
         /// `w` made unit (see the tolerance above); `None` where it has no direction.
         #[inline(always)]
         fn $near_unit(w: $v) -> Option<$v> {
-            let ww = w.dot(w);
-            if (ww - 1.0).abs() < $near {
-                Some(w * (1.5 - 0.5 * ww))
-            } else {
-                w.try_normalize()
+            match $near_factor(w.dot(w)) {
+                (factor, true) => Some(w * factor),
+                _ => w.try_normalize(),
             }
         }
 
@@ -249,8 +255,8 @@ macro_rules! frames {
 
 // Nearly unit within 2⁻²⁷ in f64 and 2⁻¹² in f32, where (3/8)·δ² is 3/16
 // and 3/8 of half an ulp of 1.
-frames!(rotation_minimizing, default_normal, near_unit, NEAR_UNIT, Walk, Twist, DVec3, f64, 1.0 / (1u64 << 27) as f64);
-frames!(rotation_minimizing_f32, default_normal_f32, near_unit_f32, NEAR_UNIT_F32, WalkF32, TwistF32, Vec3, f32, 1.0 / (1u32 << 12) as f32);
+frames!(rotation_minimizing, default_normal, near_unit, near_factor, NEAR_UNIT, Walk, Twist, DVec3, f64, 1.0 / (1u64 << 27) as f64);
+frames!(rotation_minimizing_f32, default_normal_f32, near_unit_f32, near_factor_f32, NEAR_UNIT_F32, WalkF32, TwistF32, Vec3, f32, 1.0 / (1u32 << 12) as f32);
 
 /// Curves framed together by [`rotation_minimizing_lanes`] (sixteen, two
 /// vectors' worth, ran slower on the project's machine).
@@ -393,9 +399,8 @@ fn lanes_with<const AVX: bool>(points: [&[glam::Vec4]; LANES], derivatives: [&[g
             let m = (sx * nx) + (sy * ny) + (sz * nz);
             let (wx, wy, wz) = (sx - nx * m, sy - ny * m, sz - nz * m);
             // Nearly unit already (`near_unit_f32`); the rest, rare, below.
-            let ww = (wx * wx) + (wy * wy) + (wz * wz);
-            let newton = 1.5 - 0.5 * ww;
-            far[l] = if (ww - 1.0).abs() < NEAR_UNIT_F32 { 0 } else { u32::MAX };
+            let (newton, near) = near_factor_f32((wx * wx) + (wy * wy) + (wz * wz));
+            far[l] = if near { 0 } else { u32::MAX };
             (rx[l], ry[l], rz[l]) = (sx, sy, sz);
             (ox[l], oy[l], oz[l]) = (wx * newton, wy * newton, wz * newton);
             (tx[l], ty[l], tz[l]) = (nx, ny, nz);
