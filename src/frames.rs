@@ -385,14 +385,14 @@ fn lanes_with<const AVX: bool>(points: [&[glam::Vec4]; LANES], derivatives: [&[g
             let k1 = 2.0 / c1;
             let a = k1 * ((v1x * rx[l]) + (v1y * ry[l]) + (v1z * rz[l]));
             let b = k1 * ((v1x * tx[l]) + (v1y * ty[l]) + (v1z * tz[l]));
-            let reflect = c1 > 0.0 && c1.is_finite();
+            let reflect = positive_finite(c1);
             let (lx, ly, lz) = if reflect { (rx[l] - v1x * a, ry[l] - v1y * a, rz[l] - v1z * a) } else { (rx[l], ry[l], rz[l]) };
             let (ux, uy, uz) = if reflect { (tx[l] - v1x * b, ty[l] - v1y * b, tz[l] - v1z * b) } else { (tx[l], ty[l], tz[l]) };
             // ... then in the one taking the reflected tangent to the next.
             let (v2x, v2y, v2z) = (nx - ux, ny - uy, nz - uz);
             let c2 = (v2x * v2x) + (v2y * v2y) + (v2z * v2z);
             let k = (2.0 / c2) * ((v2x * lx) + (v2y * ly) + (v2z * lz));
-            let (sx, sy, sz) = if c2 > 0.0 && c2.is_finite() { (lx - v2x * k, ly - v2y * k, lz - v2z * k) } else { (lx, ly, lz) };
+            let (sx, sy, sz) = if positive_finite(c2) { (lx - v2x * k, ly - v2y * k, lz - v2z * k) } else { (lx, ly, lz) };
             // The frame's normal: perpendicular to the tangent and of unit
             // length again. The running normal goes on as it is (see
             // `WalkF32::normal`), so this is off the chain of steps.
@@ -440,11 +440,22 @@ fn far_lanes(far: &[u32; LANES], t: &[[f32; LANES]; 3], r: &mut [[f32; LANES]; 3
     }
 }
 
+/// `x > 0 && x.is_finite()`, as one test of the bits: those of the
+/// positive finite floats, less one, are exactly the integers below
+/// `0x7F7F_FFFF` (0, infinity, NaN and the negative floats fall outside).
+/// Written with the two tests, the lanes compiled each to five integer
+/// instructions; this is two (and a fifth of a step's instructions were
+/// these tests).
+#[inline(always)]
+fn positive_finite(x: f32) -> bool {
+    x.to_bits().wrapping_sub(1) < 0x7F7F_FFFF
+}
+
 /// The unit vector along `(x, y, z)` (glam's `try_normalize`), else `keep`.
 #[inline(always)]
 fn unit_or(x: f32, y: f32, z: f32, keep: (f32, f32, f32)) -> (f32, f32, f32) {
     let rcp = 1.0 / ((x * x) + (y * y) + (z * z)).sqrt();
-    if rcp.is_finite() && rcp > 0.0 {
+    if positive_finite(rcp) {
         (x * rcp, y * rcp, z * rcp)
     } else {
         keep
@@ -569,6 +580,17 @@ mod x86 {
 mod tests {
     use super::*;
     use glam::Vec4;
+
+    #[test]
+    fn the_bit_test_of_positive_finite_floats_is_the_two_tests() {
+        let specials = [0.0, -0.0, f32::MIN_POSITIVE, -f32::MIN_POSITIVE, f32::from_bits(1), -f32::from_bits(1), 1.0, -1.0, f32::MAX, f32::MIN, f32::INFINITY, f32::NEG_INFINITY, f32::NAN, -f32::NAN];
+        // Every special value, and a sweep of every bit pattern in steps
+        // of a prime (both ends of each sign's range included).
+        let sweep = (0..=u32::MAX / 65_521).map(|k| f32::from_bits(k * 65_521));
+        for x in specials.into_iter().chain(sweep).chain([f32::from_bits(0x7F7F_FFFF), f32::from_bits(0x7F80_0001), f32::from_bits(u32::MAX)]) {
+            assert_eq!(positive_finite(x), x > 0.0 && x.is_finite(), "{x:e} ({:#010x})", x.to_bits());
+        }
+    }
 
     /// A chord so short that its square is subnormal overflows the
     /// reflection's factor `2/c1`: the normal has no direction there, and
