@@ -227,11 +227,11 @@ fn walk_panels(segment: &Segment, boundary: &mut impl FnMut(f64, f64)) {
 /// The length of the Bézier control polygon, which bounds the segment's
 /// from above, from the coefficients `c` of `1, t, t², t³` (one matrix
 /// product, not four evaluations): the points `p(0)`, `p(0) + p'(0)/3`,
-/// `p(1) − p'(1)/3`, `p(1)`.
+/// `p(1) − p'(1)/3`, `p(1)`, whose legs are `p'(0)/3 = c₁/3`,
+/// `(c₁ + c₂)/3` and `p'(1)/3 = (c₁ + 2c₂ + 3c₃)/3`.
 fn hull(c: &[DVec4; 4]) -> f64 {
-    let (p0, p1) = (c[0], c[0] + c[1] + c[2] + c[3]);
-    let (d0, d1) = (c[1] / 3.0, (c[1] + c[2] * 2.0 + c[3] * 3.0) / 3.0);
-    d0.length() + ((p1 - d1) - (p0 + d0)).length() + d1.length()
+    let legs = c[1].length() + (c[1] + c[2]).length() + (c[1] + c[2] * 2.0 + c[3] * 3.0).length();
+    legs * (1.0 / 3.0)
 }
 
 /// The length of `segment` between `t0` and `t1` (negative for `t1 < t0`),

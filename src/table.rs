@@ -756,6 +756,10 @@ impl TableBuilder {
                 // Summed as `Batch` sums `segment_length` for the layout (the same count).
                 let length: f64 = lengths.iter().sum();
                 let (step, count) = plan.progression(length);
+                // The guess below multiplies by the reciprocal (a division
+                // per segment was a fifth of the rows' time); the loop after
+                // it makes the count exact whatever the guess's rounding.
+                let per_step = 1.0 / step;
                 // Sample k of the progression lies in the segment whose
                 // span of arc length [start, start + length_i) holds k·step.
                 let before = |s: f64| -> u64 {
@@ -771,7 +775,7 @@ impl TableBuilder {
                     // rounds `s / step` up by hand, then steps to the exact
                     // count (k·step rounds, so the quotient may be off by one).
                     let count = count as i64;
-                    let q = s / step;
+                    let q = s * per_step;
                     let mut k = if q >= count as f64 {
                         count
                     } else if q > 0.0 {
@@ -781,7 +785,7 @@ impl TableBuilder {
                         0
                     };
                     // One loop stepping either way (the guess is seldom off,
-                    // and never by more than one): written as two loops, the
+                    // and then by one): written as two loops, the
                     // second was vectorised, sixteen products at a time,
                     // which cost each segment a tenth of the arc-length
                     // batch to find that the guess was right.
