@@ -1,0 +1,37 @@
+//! Profiling harness for the frames' vector lanes alone: 64 strands of the
+//! hair workload (32 points, 8 samples per segment), evaluated once, then
+//! framed eight strands at a time 3000 times in cache, on one thread. The
+//! best repetition is the steadiest measure of the lanes on a shared
+//! machine (the batch's figures move by a tenth from run to run); it
+//! prints a checksum of the frames, so that two builds that should give
+//! the same bits can be compared.
+//!
+//! Run: `cargo run --release --example profile_lanes`, pinned to a core
+//! (`taskset -c 1`) and alternating with the build compared against.
+
+use std::time::Instant;
+
+use glam::{Vec3, Vec4};
+use splajn::frames::{rotation_minimizing_runs, Frame};
+use splajn::table::SegmentTable;
+use splajn::{cpu, workload, Sampling};
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let curves = workload::hair(64, 32);
+    let table = SegmentTable::new(&curves, Sampling::uniform(8)?)?;
+    let n = table.samples;
+    let (mut pos, mut vel) = (vec![Vec4::ZERO; n], vec![Vec4::ZERO; n]);
+    cpu::evaluate(&table, &mut pos, Some(&mut vel))?;
+    let zero = Frame { tangent: Vec3::ZERO, normal: Vec3::ZERO, binormal: Vec3::ZERO };
+    let mut frames = vec![zero; n];
+    let len = table.curves[0].samples;
+    let mut best = f64::INFINITY;
+    for _ in 0..3000 {
+        let t = Instant::now();
+        rotation_minimizing_runs(&pos, &vel, len, &mut frames);
+        best = best.min(t.elapsed().as_secs_f64());
+    }
+    let bits = frames.iter().flat_map(|f| [f.tangent, f.normal, f.binormal]).flat_map(|v| v.to_array()).fold(0u64, |h, x| (h ^ u64::from(x.to_bits())).wrapping_mul(0x100_0000_01b3));
+    println!("lanes: {n} frames, best {:.3} ns a frame, checksum {bits:016x}", best * 1e9 / n as f64);
+    Ok(())
+}
