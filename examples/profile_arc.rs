@@ -4,7 +4,9 @@
 //!
 //! Run: `cargo run --release --example profile_arc [REPEATS]`. It prints a
 //! checksum of the solved parameters, so that two builds can be compared
-//! bit for bit.
+//! bit for bit. `PER=n` samples each strand as `31·n + 1` points (about
+//! `n` a segment, 8 by default): the solve's cost a sample at 8 and at 16
+//! tells its cost a row from its cost a block of eight samples.
 
 use std::time::Instant;
 
@@ -33,7 +35,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
     });
     println!("panels: {} segments, {:.2} boundaries each, {:.1} ns per segment", segments.len(), panels.len() as f64 / segments.len() as f64, best * 1e9 / segments.len() as f64);
-    let plan = Plan::arc_length(31 * 8 + 1)?;
+    let per: u32 = std::env::var("PER").map_or(Ok(8), |s| s.parse())?;
+    let plan = Plan::arc_length(31 * per + 1)?;
     let table = SegmentTable::planned(curves.iter().map(|c| (c, &plan)))?;
     let mut out = vec![0.0f32; table.samples];
     let best = best_of(repeats, || solve_all(&table, &mut out));
