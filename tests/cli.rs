@@ -10,10 +10,10 @@ fn splajn(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_splajn")).args(args).env("XDG_RUNTIME_DIR", "/tmp").output().expect("runs")
 }
 
+mod scratch;
+
 fn tmp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("splajn-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
+    scratch::dir("cli").join(name)
 }
 
 fn write(name: &str, text: &str) -> PathBuf {

@@ -11,6 +11,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
+mod scratch;
+
 fn bin() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_splajn"));
     c.env("XDG_RUNTIME_DIR", "/tmp").env_remove("SPLAJN_TEST_NO_O_TMPFILE");
@@ -24,10 +26,7 @@ fn splajn(args: &[&str]) -> Output {
 /// A fresh directory per test, so that "no temp file left" looks only at
 /// what that test did.
 fn dir(test: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("splajn-hostile-{}-{test}", std::process::id()));
-    let _ = fs::remove_dir_all(&d);
-    fs::create_dir_all(&d).unwrap();
-    d
+    scratch::fresh("hostile", test)
 }
 
 fn stderr(o: &Output) -> String {

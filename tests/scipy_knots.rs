@@ -6,6 +6,8 @@
 use glam::DVec4;
 use splajn::{Curve, EndCondition, GlobalEnds, Knots, Points, Sampling, Vector};
 
+mod scratch;
+
 /// Both sides solve the same tridiagonal system in f64 and evaluate the
 /// same cubics; they differ in the order of operations and in SciPy's
 /// evaluation at `u` rounded once more, a few ulp of the values (and of
@@ -150,8 +152,7 @@ fn command_derivatives_on_knots_are_scipys() {
     let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/scipy_knots.json")).unwrap();
     let fixture: serde_json::Value = serde_json::from_str(&text).unwrap();
     let n = fixture["samples_per_segment"].as_u64().unwrap();
-    let dir = std::env::temp_dir().join(format!("splajn-knots-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = scratch::dir("knots");
     let mut checked = 0;
     for (k, case) in fixture["cases"].as_array().unwrap().iter().enumerate() {
         let ends = match case["bc"].as_str().unwrap() {

@@ -15,10 +15,10 @@ fn ok(out: Output) -> Output {
     out
 }
 
+mod scratch;
+
 fn tmp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("splajn-shards-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
+    scratch::dir("shards").join(name)
 }
 
 fn groom() -> PathBuf {
