@@ -757,8 +757,9 @@ impl TableBuilder {
                 let length: f64 = lengths.iter().sum();
                 let (step, count) = plan.progression(length);
                 // The guess below multiplies by the reciprocal (a division
-                // per segment was a fifth of the rows' time); the loop after
-                // it makes the count exact whatever the guess's rounding.
+                // per segment, and the compare waiting on it, were a tenth
+                // of the row builder's profile); the loop after it makes
+                // the count exact whatever the guess's rounding.
                 let per_step = 1.0 / step;
                 // Sample k of the progression lies in the segment whose
                 // span of arc length [start, start + length_i) holds k·step.
