@@ -324,7 +324,8 @@ fn eval_segments<const NT: bool>(segs: &[GpuSegment], plans: Plans<'_>, bases: &
 
 fn eval_rows<const NT: bool>(segs: &[GpuSegment], (plans, panels): Plans<'_>, bases: &[GpuBasis], pos: &mut [Vec4], mut vel: Option<&mut [Vec4]>, params: &mut Params) {
     let kernel = simd::Kernel::detect();
-    let mut scratch = Scratch::new(vel.is_some());
+    // With streaming stores only (see SCRATCH).
+    let mut scratch = NT.then(|| Scratch::new(vel.is_some()));
     let mut k = 0;
     let mut r = 0;
     while r < segs.len() {
@@ -336,8 +337,8 @@ fn eval_rows<const NT: bool>(segs: &[GpuSegment], (plans, panels): Plans<'_>, ba
             let longest = group.iter().map(|s| s.count as usize).max().unwrap_or(0);
             let ts = params.get(kernel, group[0].divisor, 0, longest);
             let basis = &bases[group[0].basis as usize];
-            if NT {
-                let l = scratch.reserve::<NT>(n, k, pos, vel.as_deref_mut());
+            if let Some(scratch) = scratch.as_mut() {
+                let l = scratch.reserve(n, k, pos, vel.as_deref_mut());
                 kernel.row_group(group, basis, ts, &mut scratch.pos.0[l..l + n], scratch.vel.as_mut().map(|v| &mut v.0[l..l + n]));
                 scratch.len += n;
             } else {
@@ -353,8 +354,8 @@ fn eval_rows<const NT: bool>(segs: &[GpuSegment], (plans, panels): Plans<'_>, ba
         let c = coefficients(seg, &bases[seg.basis as usize]);
         let origin = Vec4::from_array(seg.origin);
         let n = seg.count as usize;
-        if NT && n <= SCRATCH / 4 {
-            let l = scratch.reserve::<NT>(n, k, pos, vel.as_deref_mut());
+        if let Some(scratch) = scratch.as_mut().filter(|_| n <= SCRATCH / 4) {
+            let l = scratch.reserve(n, k, pos, vel.as_deref_mut());
             let ts = params.row(kernel, seg, plan, panels, &c, 0, n);
             kernel.positions::<false>(&c, origin, ts, &mut scratch.pos.0[l..l + n]);
             if let Some(v) = scratch.vel.as_mut() {
@@ -364,7 +365,9 @@ fn eval_rows<const NT: bool>(segs: &[GpuSegment], (plans, panels): Plans<'_>, ba
             k += n;
             continue;
         }
-        scratch.flush::<NT>(pos, vel.as_deref_mut());
+        if let Some(scratch) = scratch.as_mut() {
+            scratch.flush(pos, vel.as_deref_mut());
+        }
         let mut j0 = 0;
         while j0 < n {
             let len = (n - j0).min(BLOCK);
@@ -378,7 +381,9 @@ fn eval_rows<const NT: bool>(segs: &[GpuSegment], (plans, panels): Plans<'_>, ba
         }
         k += n;
     }
-    scratch.flush::<NT>(pos, vel);
+    if let Some(scratch) = scratch.as_mut() {
+        scratch.flush(pos, vel);
+    }
 }
 
 /// Four rows the row-group kernel can take together.
@@ -390,7 +395,8 @@ fn same_short_rows(g: &[GpuSegment]) -> bool {
 #[repr(C, align(64))]
 struct Lines([Vec4; SCRATCH]);
 
-/// Samples of short rows waiting to be copied to `out[at..at + len]`.
+/// Samples of short rows waiting to be copied to `out[at..at + len]` with
+/// streaming stores.
 struct Scratch {
     pos: Box<Lines>,
     vel: Option<Box<Lines>>,
@@ -406,9 +412,9 @@ impl Scratch {
 
     /// Room for `n` more samples, destined for `out[k..]`: flushes first
     /// when full. Returns where in the scratch buffer they go.
-    fn reserve<const NT: bool>(&mut self, n: usize, k: usize, pos: &mut [Vec4], vel: Option<&mut [Vec4]>) -> usize {
+    fn reserve(&mut self, n: usize, k: usize, pos: &mut [Vec4], vel: Option<&mut [Vec4]>) -> usize {
         if self.len + n > SCRATCH {
-            self.flush::<NT>(pos, vel);
+            self.flush(pos, vel);
         }
         if self.len == 0 {
             self.at = k;
@@ -416,17 +422,15 @@ impl Scratch {
         self.len
     }
 
-    /// Copies the waiting samples out: streaming stores when `NT`, else
-    /// through the cache (for output that is read again soon).
-    fn flush<const NT: bool>(&mut self, pos: &mut [Vec4], vel: Option<&mut [Vec4]>) {
+    /// Copies the waiting samples out with streaming stores.
+    fn flush(&mut self, pos: &mut [Vec4], vel: Option<&mut [Vec4]>) {
         if self.len == 0 {
             return;
         }
         let range = self.at..self.at + self.len;
-        let copy = |src: &[Vec4], dst: &mut [Vec4]| if NT { simd::stream_copy(src, dst) } else { dst.copy_from_slice(src) };
-        copy(&self.pos.0[..self.len], &mut pos[range.clone()]);
+        simd::stream_copy(&self.pos.0[..self.len], &mut pos[range.clone()]);
         if let (Some(s), Some(v)) = (&self.vel, vel) {
-            copy(&s.0[..self.len], &mut v[range]);
+            simd::stream_copy(&s.0[..self.len], &mut v[range]);
         }
         self.len = 0;
     }
