@@ -144,22 +144,27 @@ macro_rules! frames {
                     let v2 = next - t_l;
                     let c2 = v2.dot(v2);
                     let r = if c2 > 0.0 && c2.is_finite() { r_l - v2 * ((2.0 as $s) / c2 * v2.dot(r_l)) } else { r_l };
-                    // The frame's normal: perpendicular to the tangent and
-                    // of unit length again, against round-off's drift. The
-                    // walk goes on from `r` as it is (see the field), and
-                    // from the default only where `r` has no direction
-                    // across the tangent.
-                    (self.normal, normal) = match $near_unit(r - next * r.dot(next)) {
-                        Some(n) => (r, n),
-                        None => {
-                            let d = $default_normal(next);
-                            (d, d)
-                        }
-                    };
+                    (self.normal, normal) = Self::frame_normal(r, next);
                 }
                 self.tangent = next;
                 self.last = Some(point);
                 Frame { tangent: next, normal, binormal: next.cross(normal) }
+            }
+
+            /// The frame's normal at tangent `t` from the running normal
+            /// `r`: perpendicular to `t` and of unit length again, against
+            /// round-off's drift; and the running normal to go on from,
+            /// `r` as it is (see the field), or the default where `r` has
+            /// no direction across `t` (then the frame's normal too).
+            #[inline(always)]
+            fn frame_normal(r: $v, t: $v) -> ($v, $v) {
+                match $near_unit(r - t * r.dot(t)) {
+                    Some(n) => (r, n),
+                    None => {
+                        let d = $default_normal(t);
+                        (d, d)
+                    }
+                }
             }
         }
 
@@ -420,22 +425,17 @@ fn lanes_with<const AVX: bool>(points: [&[glam::Vec4]; LANES], derivatives: [&[g
 }
 
 /// The lanes of [`lanes_with`] whose frame normal is not nearly unit
-/// (`far`, degenerate cases only): that normal, and the running one, as
-/// [`WalkF32::step`] makes them, from the running normal `r` and tangent
-/// `t` (component by component) of this step.
+/// (`far`, degenerate cases only): that normal, and the running one, by
+/// the rule that one curve at a time follows (`WalkF32::frame_normal`),
+/// from the running normal `r` and tangent `t` (component by component)
+/// of this step.
 #[cold]
 #[inline(never)]
 fn far_lanes(far: &[u32; LANES], t: &[[f32; LANES]; 3], r: &mut [[f32; LANES]; 3], o: &mut [[f32; LANES]; 3]) {
     for l in (0..LANES).filter(|&l| far[l] != 0) {
         let (rl, tl) = (Vec3::new(r[0][l], r[1][l], r[2][l]), Vec3::new(t[0][l], t[1][l], t[2][l]));
-        let ol = match near_unit_f32(rl - tl * rl.dot(tl)) {
-            Some(ol) => ol,
-            None => {
-                let d = default_normal_f32(tl);
-                (r[0][l], r[1][l], r[2][l]) = (d.x, d.y, d.z);
-                d
-            }
-        };
+        let (rn, ol) = WalkF32::frame_normal(rl, tl);
+        (r[0][l], r[1][l], r[2][l]) = (rn.x, rn.y, rn.z);
         (o[0][l], o[1][l], o[2][l]) = (ol.x, ol.y, ol.z);
     }
 }

@@ -773,8 +773,9 @@ impl TableBuilder {
                     // In i64, whose conversions to and from f64 are one
                     // instruction each (u64's are a sequence, and `ceil`
                     // a call into libm on x86-64's baseline): the guess
-                    // rounds `s / step` up by hand, then steps to the exact
-                    // count (k·step rounds, so the quotient may be off by one).
+                    // rounds the quotient `s · (1/step)` up by hand, then
+                    // steps to the exact count (k·step and the quotient
+                    // round, so the guess may be off by one).
                     let count = count as i64;
                     let q = s * per_step;
                     let mut k = if q >= count as f64 {
