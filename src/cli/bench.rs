@@ -783,7 +783,7 @@ mod frames {
     /// the same way) against `Batch::evaluate`.
     /// Beside it, for reference, the kernel alone against the derivatives
     /// written to memory and framed from there, which no path of the
-    /// library takes (README, performance: frames).
+    /// library takes (docs/benchmarks.md, sampling plans: frames).
     pub fn ratios(b: &Bench, name: &str) -> Vec<(String, Option<f64>, Option<f64>, f64)> {
         vec![
             (format!("{name}: with frames through memory / positions alone (ready table, cpu)"), b.rate(name, "positions, derivatives and frames (ready table, cpu)"), b.rate(name, "positions alone (ready table, cpu)"), 0.0),
