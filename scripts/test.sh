@@ -38,6 +38,10 @@ cargo run --release -q --example render_groom -- --tubes "$TARGET/groom-tubes.pn
 # library's docs build without a warning (every public item documented).
 ./scripts/features.sh
 RUSTDOCFLAGS="-D warnings" cargo doc --quiet --no-deps --lib
+# No clippy warning in any target (where the toolchain has clippy).
+if cargo clippy --version >/dev/null 2>&1; then
+    cargo clippy --quiet --release --all-targets -- -D warnings
+fi
 
 # The Python package (python/): a virtualenv in target/pyenv, the package
 # built into it against this checkout (sharing the build above), then its

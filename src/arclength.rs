@@ -716,7 +716,7 @@ mod tests {
             let mut s = 0.0f32;
             let panels: Vec<[f32; 2]> = (0..n)
                 .map(|k| {
-                    if k > 0 && next() % 4 != 0 {
+                    if k > 0 && !next().is_multiple_of(4) {
                         s += (next() % 1000) as f32 / 997.0;
                     }
                     [k as f32 / (n - 1) as f32, s]

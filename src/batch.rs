@@ -148,7 +148,7 @@ impl<'a, T: Coordinate> FlatCurves<'a, T> {
         if !(2..=4).contains(&dim) {
             return Err(SplineError::UnsupportedDimension(dim));
         }
-        if points.len() % dim != 0 {
+        if !points.len().is_multiple_of(dim) {
             return Err(SplineError::ParameterCount { what: "the flat coordinates (a multiple of the width)", expected: points.len() / dim * dim, given: points.len() });
         }
         let mut offsets = Vec::with_capacity(counts.len() + 1);
@@ -760,6 +760,13 @@ fn curve_measures(source: &dyn CurveSource, failed: &[bool], pool: &Pool) -> Res
         .collect()
 }
 
+/// A group of rows with its part of the outputs ([`Batch`]'s `split`).
+type GroupWork<'o, T, U> = (Group, &'o mut [T], Option<&'o mut [U]>);
+
+/// What a task evaluates: the table, its segments, spans and knots, the
+/// rows, and the part of a row.
+type TaskView<'a> = (&'a SegmentTable, &'a [Segment], &'a [f64], &'a [f64], Range<usize>, Option<Range<u32>>);
+
 /// A batch of curves, ready to stream.
 pub struct Batch<'s> {
     source: &'s dyn CurveSource,
@@ -1136,7 +1143,7 @@ impl Batch<'_> {
 
     /// Each group with its part of the outputs (`per_sample` values per
     /// sample of each): the positions, and the derivatives or frames.
-    fn split<'o, T, U>(&self, groups: Vec<Group>, per_sample: usize, positions: &'o mut [T], velocities: Option<&'o mut [U]>) -> Vec<(Group, &'o mut [T], Option<&'o mut [U]>)> {
+    fn split<'o, T, U>(&self, groups: Vec<Group>, per_sample: usize, positions: &'o mut [T], velocities: Option<&'o mut [U]>) -> Vec<GroupWork<'o, T, U>> {
         let mut work = Vec::with_capacity(groups.len());
         let (mut pos_rest, mut vel_rest) = (positions, velocities);
         for group in groups {
@@ -1429,7 +1436,7 @@ impl Batch<'_> {
             self.build(r.clone(), s)?;
         }
         let Scratch { builder, segments, spans, knots, positions, velocities, accelerations, frames, frame_input, .. } = s;
-        let (table, segments, spans, knots, rows, part): (&SegmentTable, &[Segment], &[f64], &[f64], Range<usize>, Option<Range<u32>>) = match task {
+        let (table, segments, spans, knots, rows, part): TaskView<'_> = match task {
             Task::Curves(_) => (&builder.table, segments, spans, knots, 0..builder.table.segments.len(), None),
             Task::Rows { table, rows, part, .. } => (&table.table, &table.segments, &table.spans, &table.knots, rows.clone(), part.clone()),
         };
@@ -1513,11 +1520,11 @@ fn pack_dim<const D: usize>(from: &[Vec4], to: &mut [f32]) {
         use std::arch::x86_64::{_mm_loadu_ps, _mm_sfence, _mm_stream_ps};
         // Scalar samples until the output is 16-byte aligned (at most 3).
         let mut k = 0;
-        while k < n.min(4) && (to[k * D..].as_ptr() as usize) % 16 != 0 {
+        while k < n.min(4) && !(to[k * D..].as_ptr() as usize).is_multiple_of(16) {
             scalar(to, k);
             k += 1;
         }
-        if (to[(k * D).min(to.len())..].as_ptr() as usize) % 16 == 0 {
+        if (to[(k * D).min(to.len())..].as_ptr() as usize).is_multiple_of(16) {
             // Four samples are D whole 16-byte lines.
             while k + 4 <= n {
                 let mut line = [0f32; 16];

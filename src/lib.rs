@@ -26,6 +26,9 @@
 //!   segment; `m·n + 1` samples for `m` segments.
 
 #![warn(missing_docs)]
+// `!(x > 0.0)` is how this crate says "not positive, NaN included": its
+// NaN-aware comparisons are deliberate, and `partial_cmp` would hide them.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod adaptive;
 pub mod arclength;

@@ -76,6 +76,8 @@ pub enum BasisArg {
     KochanekBartels,
 }
 
+// One value a run: the size of its largest variant costs nothing.
+#[allow(clippy::large_enum_variant)]
 #[derive(Subcommand)]
 enum Command {
     /// Tessellate the curves of a JSON (or HAIR) file into samples.

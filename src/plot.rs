@@ -751,9 +751,12 @@ mod tests {
         assert!(svg.contains(&format!(r#"width="{}" height="{}""#, l.canvas.w.ceil(), l.canvas.h.ceil())), "{}", &svg[..200]);
     }
 
+    /// A text node's box: left, top, right, bottom.
+    type TextBox = (f32, f32, f32, f32);
+
     /// Every text node's box in `svg`, as the PNG renderer lays it out with
     /// the system's fonts, and the canvas; `None` without DejaVu Sans.
-    fn text_boxes(svg: &str) -> Option<(Vec<(f32, f32, f32, f32)>, (f32, f32))> {
+    fn text_boxes(svg: &str) -> Option<(Vec<TextBox>, (f32, f32))> {
         let mut opt = resvg::usvg::Options::default();
         opt.fontdb_mut().load_system_fonts();
         if !opt.fontdb.faces().any(|f| f.families.iter().any(|(n, _)| n == "DejaVu Sans")) {

@@ -258,7 +258,8 @@ fn per_end_ends_take_each_end_from_its_both_ends_form() {
         (End::Clamped(q0), CardinalEnds::Clamped { start: q0, end: q0 }),
     ];
     let tcb = TcbParams::Uniform(Tcb::new(0.2, -0.3, 0.4));
-    let builders: [(&str, Box<dyn Fn(CardinalEnds) -> Result<Curve, SplineError>>); 3] = [
+    type Build<'a> = Box<dyn Fn(CardinalEnds) -> Result<Curve, SplineError> + 'a>;
+    let builders: [(&str, Build<'_>); 3] = [
         ("cardinal", Box::new(|e| Curve::cardinal(&pts, 0.3, e))),
         ("centripetal", Box::new(|e| Curve::cardinal_with(&pts, 0.3, e, Parametrization::CENTRIPETAL))),
         ("kochanek-bartels", Box::new(|e| Curve::kochanek_bartels(&pts, &tcb, e))),
@@ -287,8 +288,8 @@ fn per_end_ends_take_each_end_from_its_both_ends_form() {
                 // The inner segments: those of the uniform middle, shifted by an open start.
                 let shift = usize::from(a != End::Open);
                 let reference = build(CardinalEnds::Open).unwrap();
-                for i in 1..g.len() - 1 {
-                    assert!(same(&g[i], &reference.segments()[i - shift]), "{name} {per_end:?}: segment {i}");
+                for (i, gi) in g.iter().enumerate().take(g.len() - 1).skip(1) {
+                    assert!(same(gi, &reference.segments()[i - shift]), "{name} {per_end:?}: segment {i}");
                 }
             }
         }

@@ -344,9 +344,10 @@ fn precision_f64_writes_the_f64_reference_in_csv_json_and_bin() {
     let u = |k: usize| u32::from_le_bytes(bin[4 * k..4 * k + 4].try_into().unwrap()) as usize;
     assert_eq!(u(3), 3, "flags: derivatives and f64");
     let mut at = 16 + 8 * u(2);
-    for c in 0..u(2) {
+    assert_eq!(u(2), reference.len(), "the curve count");
+    for (c, r) in reference.iter().enumerate() {
         let (dim, samples) = (u(4 + 2 * c), u(5 + 2 * c));
-        assert_eq!(samples, reference[c].1.len());
+        assert_eq!(samples, r.1.len());
         for derivative in [false, true] {
             for k in 0..samples {
                 let v: Vec<f64> = (0..dim).map(|d| f64::from_le_bytes(bin[at + 8 * d..at + 8 * d + 8].try_into().unwrap())).collect();

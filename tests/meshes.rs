@@ -90,9 +90,13 @@ fn read_ply(bytes: &[u8]) -> (Vec<(Vec3, Vec3)>, Vec<[u32; 3]>) {
     (vertices, faces)
 }
 
+/// One curve's vertices (position, normal), its triangles, and whether
+/// its last cross-section joins its first (`Mesh::joins`).
+type CurveMesh = (Vec<(Vec3, Vec3)>, Vec<[u32; 3]>, bool);
+
 /// Each curve's vertices and triangles (the latter by index among the
 /// former), split by the counts of its samples.
-fn per_curve(mesh: Mesh, layout: &Layout, specs: &[Spec], vertices: &[(Vec3, Vec3)], faces: &[[u32; 3]]) -> Vec<(Vec<(Vec3, Vec3)>, Vec<[u32; 3]>, bool)> {
+fn per_curve(mesh: Mesh, layout: &Layout, specs: &[Spec], vertices: &[(Vec3, Vec3)], faces: &[[u32; 3]]) -> Vec<CurveMesh> {
     let (mut v0, mut f0) = (0, 0);
     let mut out = Vec::new();
     for (c, spec) in layout.curves.iter().zip(specs) {

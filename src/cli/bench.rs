@@ -916,10 +916,9 @@ mod adaptive {
                 v.push((format!("{}: tolerance {eps:.3e} / adaptive's measured worst chord error (first 500 strands)", self.samples), Some(eps), Some(a), 1.0));
                 v.push((format!("{}: uniform 8's measured worst chord error / adaptive's (first 500 strands)", self.samples), Some(u), Some(a), 0.0));
             }
-            for path in ["batch points -> samples (cpu)"] {
-                v.push((format!("{}: adaptive / uniform 8, {path}", self.strands), b.rate(&self.strands, &format!("adaptive: {path}")), b.rate(&self.strands, &format!("uniform 8: {path}")), 0.0));
-                v.push((format!("{}: adaptive / uniform 8, {path}", self.samples), b.rate(&self.samples, &format!("adaptive: {path}")), b.rate(&self.samples, &format!("uniform 8: {path}")), 0.0));
-            }
+            let path = "batch points -> samples (cpu)";
+            v.push((format!("{}: adaptive / uniform 8, {path}", self.strands), b.rate(&self.strands, &format!("adaptive: {path}")), b.rate(&self.strands, &format!("uniform 8: {path}")), 0.0));
+            v.push((format!("{}: adaptive / uniform 8, {path}", self.samples), b.rate(&self.samples, &format!("adaptive: {path}")), b.rate(&self.samples, &format!("uniform 8: {path}")), 0.0));
             v.push((format!("{}: adaptive / uniform 8, evaluation alone (cpu)", self.samples), b.rate(&self.samples, "adaptive: evaluation alone (ready table, cpu)"), b.rate(&self.samples, "uniform 8: evaluation alone (ready table, cpu)"), 0.0));
             v.push((format!("{}: adaptive (count, scan, evaluate) / uniform 8 (evaluate), gpu", self.strands), b.rate(&self.strands, "adaptive: gpu count, scan and evaluate (readback)"), b.rate(&self.strands, "uniform 8: gpu evaluate (ready table, readback)"), 0.0));
             v

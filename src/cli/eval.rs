@@ -349,6 +349,8 @@ fn is_hair_name(path: &Path) -> bool {
 
 /// A read input: the curves as a batch source, in flat arrays where the
 /// format has them (`.hair`), and what output formats need from it.
+// One value a run: the size of its largest variant costs nothing.
+#[allow(clippy::large_enum_variant)]
 pub enum Input {
     /// A `.hair` file: one spec for every strand.
     Hair { file: HairFile, spec: Spec, template: CurveSpec },

@@ -140,7 +140,7 @@ impl GpuContext {
                 let params = AdaptParams { rows: n as u32, scale: tolerance.scale(), max_per_segment: tolerance.max_per_segment(), never: 0, blocks: blocks as u32, grid_width: gx as u32, limit: tolerance.limit(), _pad: 0 };
                 self.queue.write_buffer(&pipelines.params, 0, bytemuck::bytes_of(&params));
                 self.queue.write_buffer(&rows, 0, bytemuck::cast_slice(chunk));
-                let bytes = (n * row_size) as u64;
+                let bytes = std::mem::size_of_val(chunk) as u64;
                 let bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
                     label: Some("splajn adaptive bind group"),
                     layout: &pipelines.layout,

@@ -1023,8 +1023,8 @@ impl Encoder for Hair<'_> {
                 TRANSPARENCY_BIT => out.extend_from_slice(&h.transparency.as_ref().map_or(0.0, |v| lerp(v[a], v[b])).to_le_bytes()),
                 _ => {
                     if let Some(col) = &h.colors {
-                        for k in 0..3 {
-                            out.extend_from_slice(&lerp(col[a][k], col[b][k]).to_le_bytes());
+                        for (&x, &y) in col[a].iter().zip(&col[b]) {
+                            out.extend_from_slice(&lerp(x, y).to_le_bytes());
                         }
                     }
                 }

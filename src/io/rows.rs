@@ -27,7 +27,7 @@ impl PointRows {
     /// Rows of `width` numbers from a flat array (its length a multiple of `width`).
     #[must_use]
     pub fn from_flat(width: usize, values: Vec<f64>) -> Self {
-        let rows = if width == 0 { 0 } else { values.len() / width };
+        let rows = values.len().checked_div(width).unwrap_or(0);
         PointRows { values, width, rows, widths: Vec::new() }
     }
 
