@@ -305,13 +305,19 @@ fn split_tasks(table: &SegmentTable) -> Vec<(std::ops::Range<usize>, usize)> {
 /// Samples per block of parameters handed to a kernel.
 const BLOCK: usize = 1024;
 
-/// With streaming stores, rows of at most this many samples are evaluated
-/// into a cache-resident scratch buffer with ordinary stores and copied
-/// out in whole 64-byte lines: a short row's unaligned first and last
-/// samples would otherwise cost partial-line streaming stores (hair: 8–32
-/// samples per row). Output through the cache takes no scratch: the copy
-/// would be all it adds (a fifth of the frames' batch, which reads its
-/// positions back at once).
+/// With streaming stores and AVX-512's row groups, rows of at most this
+/// many samples are evaluated into a cache-resident scratch buffer with
+/// ordinary stores and copied out in whole 64-byte lines: the row groups
+/// interleave four rows' samples, and the copy avoids partial-line
+/// streaming stores at each short row's ends (hair: 8–32 samples per row;
+/// measured on the AVX-512 machine of runs 1–16). Without row groups (AVX
+/// or less) short rows stream straight out: consecutive rows fill each
+/// line in order, and on the first-generation Zen of runs 17–28 that took
+/// 0.51 against 0.37 G samples/s on one thread, 31–47 against 54–69 ms
+/// for the kernels' hair on two, the copy having been a fifth of the
+/// time. Output through the cache takes no scratch: the copy would be all
+/// it adds (a fifth of the frames' batch, which reads its positions back
+/// at once).
 const SCRATCH: usize = 2048;
 
 /// The plans of some rows: one per row (or none when every row is
@@ -324,8 +330,8 @@ fn eval_segments<const NT: bool>(segs: &[GpuSegment], plans: Plans<'_>, bases: &
 
 fn eval_rows<const NT: bool>(segs: &[GpuSegment], (plans, panels): Plans<'_>, bases: &[GpuBasis], pos: &mut [Vec4], mut vel: Option<&mut [Vec4]>, params: &mut Params) {
     let kernel = simd::Kernel::detect();
-    // With streaming stores only (see SCRATCH).
-    let mut scratch = NT.then(|| Scratch::new(vel.is_some()));
+    // With streaming stores and row groups only (see SCRATCH).
+    let mut scratch = (NT && kernel.has_row_groups()).then(|| Scratch::new(vel.is_some()));
     let mut k = 0;
     let mut r = 0;
     while r < segs.len() {
