@@ -312,12 +312,11 @@ const BLOCK: usize = 1024;
 /// streaming stores at each short row's ends (hair: 8–32 samples per row;
 /// measured on the AVX-512 machine of runs 1–16). Without row groups (AVX
 /// or less) short rows stream straight out: consecutive rows fill each
-/// line in order, and on the first-generation Zen of runs 17–28 that took
-/// 0.51 against 0.37 G samples/s on one thread, 31–47 against 54–69 ms
-/// for the kernels' hair on two, the copy having been a fifth of the
-/// time. Output through the cache takes no scratch: the copy would be all
-/// it adds (a fifth of the frames' batch, which reads its positions back
-/// at once).
+/// line in order, and on the first-generation Zen of runs 17–31, where
+/// the copy was a fifth of the kernels' hair, that ran 1.2–1.8× faster
+/// in alternating pairs (docs/benchmarks.md, the kernels). Output through the
+/// cache takes no scratch: the copy would be all it adds (a fifth of the
+/// frames' batch, which reads its positions back at once).
 const SCRATCH: usize = 2048;
 
 /// The plans of some rows: one per row (or none when every row is
