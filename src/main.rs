@@ -50,7 +50,7 @@ pub enum PrecisionArg {
 /// Where `eval` evaluates.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum Backend {
-    /// The GPU when an adapter exists and the job is large enough, else the CPU.
+    /// The GPU on a hardware adapter (or the one WGPU_ADAPTER_NAME names) when the job is large enough, else the CPU.
     Auto,
     /// The GPU (lavapipe counts); fails when there is no adapter.
     Gpu,

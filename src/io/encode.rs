@@ -15,9 +15,9 @@
 //! | 4 | magic `SPLJ` |
 //! | 4 | u32 version = 1 |
 //! | 4 | u32 number of curves `C` |
-//! | 4 | u32 flags: bit 0 = derivatives present, bit 1 = f64 numbers, bit 2 = widths present |
+//! | 4 | u32 flags: bit 0 = derivatives present, bit 1 = f64 numbers, bit 2 = widths present, bit 3 = second derivatives present, bit 4 = frames present |
 //! | 8·C | per curve: u32 width (2–4), u32 number of samples |
-//! | … | per curve: samples × width positions, then (if flagged) samples × width derivatives, then (if flagged) samples widths, each an f32 (an f64 with bit 1) |
+//! | … | per curve: samples × width positions, then (if flagged) samples × width derivatives, samples × width second derivatives, samples × 9 frame numbers (tangent, normal, binormal), samples widths, each an f32 (an f64 with bit 1; frames always f32) |
 
 use std::io::{self, Write};
 use std::sync::Mutex;
