@@ -4,11 +4,13 @@
 //! The length of a segment is `∫₀¹ |p'(t)| dt`, the integral of the square
 //! root of a quartic, with no closed form. Two implementations:
 //!
-//! - **f64 reference** ([`segment_length`], [`Inverse`]): adaptive
-//!   Gauss–Legendre (8 nodes per interval, halved until two levels agree to
-//!   [`F64_TOLERANCE`] of the segment's length), inverted by Newton's method
-//!   kept inside a shrinking bracket. Accurate to about 10⁻¹³ of the
-//!   segment's length, cusps included.
+//! - **f64 reference** ([`segment_length`], [`Inverse`]): the segment's
+//!   length is the sum of its panels' 8-node Gauss–Legendre rules (below);
+//!   lengths between other `t`s are adaptive Gauss–Legendre (8 nodes per
+//!   interval, halved until two levels agree to [`F64_TOLERANCE`] of the
+//!   segment's length), inverted by Newton's method kept inside a shrinking
+//!   bracket. Accurate to about 10⁻¹³ of the segment's length, cusps
+//!   included, at any coordinate scale (see `normalized`).
 //! - **f32 evaluator** ([`solve_f32`]): what `shaders/shared/arclength.wgsl`
 //!   does per sample on the GPU and what the CPU evaluator mirrors. Each
 //!   sample alone (GPU invocations share nothing), from the segment's
@@ -218,10 +220,42 @@ fn walk_panels(segment: &Segment, boundary: &mut impl FnMut(f64, f64)) {
             (self.boundary)(b, self.at);
         }
     }
-    let c = segment.coefficients();
+    let (c, unit) = normalized(&segment.coefficients());
     let scale = hull(&c);
-    let mut w = Walk { c, floor: 1e-13 * scale, tolerance: F64_TOLERANCE * scale / 128.0, at: 0.0, boundary };
+    let mut scaled = |t: f64, s: f64| boundary(t, s * unit);
+    let mut w = Walk { c, floor: 1e-13 * scale, tolerance: F64_TOLERANCE * scale / 128.0, at: 0.0, boundary: &mut scaled };
     w.split(0.0, 1.0, 0);
+}
+
+/// The coefficients `c` divided by a power of two `u` near their largest
+/// derivative coefficient, and `u`: the speeds are then within a few
+/// orders of 1, so their squares neither overflow nor sink into f64's
+/// subnormals. (With coordinates near 10⁻¹⁵⁷ the squares were subnormal,
+/// their rounding noise above every tolerance, and the adaptive search
+/// halved each interval 40 times: it never ended.) A power of two scales
+/// every product, sum and square root exactly, so the lengths (times `u`)
+/// and the `t`s found are the bits of the unscaled arithmetic wherever that
+/// did not under- or overflow. Non-finite coefficients are left as they
+/// are (the searches stop on non-finite values), and so are coefficients
+/// between 2⁻⁴⁰⁰ and 2⁴⁰⁰, whose squares are safe as they are (the same
+/// bits either way, and no cost for every ordinary curve).
+#[inline]
+fn normalized(c: &[DVec4; 4]) -> ([DVec4; 4], f64) {
+    const SAFE: (f64, f64) = (power_of_two(-400), power_of_two(400));
+    let largest = c[1..].iter().map(|v| v.abs().max_element()).fold(0.0, f64::max);
+    if (SAFE.0..=SAFE.1).contains(&largest) || !(largest > 0.0 && largest.is_finite() && c.iter().all(|v| v.is_finite())) {
+        return (*c, 1.0);
+    }
+    // 2^e, e the exponent of `largest` (a subnormal's reads as −1023), kept
+    // within f64's normal exponents; its reciprocal is a power of two too.
+    let e = (((largest.to_bits() >> 52) & 0x7ff) as i32 - 1023).clamp(-1000, 1000);
+    let inverse = power_of_two(-e);
+    (c.map(|v| v * inverse), power_of_two(e))
+}
+
+/// `2^k` for a normal exponent `k` (−1022 ≤ k ≤ 1023), exactly.
+const fn power_of_two(k: i32) -> f64 {
+    f64::from_bits(((k + 1023) as u64) << 52)
 }
 
 /// The length of the Bézier control polygon, which bounds the segment's
@@ -238,8 +272,8 @@ fn hull(c: &[DVec4; 4]) -> f64 {
 /// in f64, to about 10⁻¹⁴ of the segment's length.
 #[must_use]
 pub fn length_between(segment: &Segment, t0: f64, t1: f64) -> f64 {
-    let c = segment.coefficients();
-    integrate(&c, t0, t1, F64_TOLERANCE * hull(&c))
+    let (c, unit) = normalized(&segment.coefficients());
+    integrate(&c, t0, t1, F64_TOLERANCE * hull(&c)) * unit
 }
 
 /// Anchors of the f64 inverse: the lengths at `t = k/8`.
@@ -250,9 +284,12 @@ const ANCHORS: usize = 8;
 /// (`t = k/8`, its length computed once) at or before the target, so the
 /// answer depends on the target alone, not on the searches before it: a
 /// row split across chunks gives the same bits as whole.
+/// Lengths inside are in units of `unit`, a power of two near the
+/// coefficients (see `normalized`).
 #[derive(Debug, Clone)]
 pub struct Inverse {
     c: [DVec4; 4],
+    unit: f64,
     length: f64,
     tolerance: f64,
     /// The lengths from 0 to `t = k/8`, `k = 0 … 8`.
@@ -264,14 +301,15 @@ impl Inverse {
     /// [`segment_length`]).
     #[must_use]
     pub fn new(segment: &Segment, length: f64) -> Self {
-        let c = segment.coefficients();
+        let (c, unit) = normalized(&segment.coefficients());
+        let length = length / unit;
         let tolerance = F64_TOLERANCE * length;
         let mut anchors = [0.0; ANCHORS + 1];
         for k in 0..ANCHORS {
             let step = 1.0 / ANCHORS as f64;
             anchors[k + 1] = anchors[k] + integrate(&c, k as f64 * step, (k + 1) as f64 * step, tolerance / ANCHORS as f64);
         }
-        Inverse { c, length, tolerance, anchors }
+        Inverse { c, unit, length, tolerance, anchors }
     }
 
     /// The `t ∈ [0, 1]` at which the length from 0 is `s` (clamped to the
@@ -279,6 +317,7 @@ impl Inverse {
     /// segment's length.
     #[must_use]
     pub fn t_at(&self, s: f64) -> f64 {
+        let s = s / self.unit;
         if !(self.length > 0.0) || s <= 0.0 {
             return 0.0;
         }
@@ -431,10 +470,13 @@ unsafe fn solve_block_avx(c: &[Vec4; 4], targets: &[f32], panels: &[[f32; 2]], o
 
 #[inline(always)]
 fn solve_block_any(c: &[Vec4; 4], targets: &[f32], panels: &[[f32; 2]], out: &mut [f32]) {
-    // A row without samples has no panels; a segment of no length has t = 0.
+    // A row without samples has no panels; a segment of no length has t = 0,
+    // and so has one whose reciprocal length reaches 3·10³⁸, as the shader
+    // tests it (WGSL has no test for infinity; a length of about 3·10⁻³⁹,
+    // below f32's normal range, gave t = 0 there and a solve here).
     let length = panels.last().map_or(0.0, |b| b[1]);
     let unit = 1.0 / length;
-    if panels.len() < 2 || !(length > 0.0) || !unit.is_finite() {
+    if panels.len() < 2 || !(length > 0.0) || !(unit < 3.0e38) {
         out.fill(0.0);
         return;
     }
@@ -587,15 +629,45 @@ mod tests {
 
     #[test]
     fn an_overflowing_segment_ends_the_search_at_once() {
-        // Speeds of 1e300 square to infinity: every rule is inf or NaN, and
+        // A chord of 2e308 is infinite in f64: every rule is inf or NaN, and
         // the adaptive search must stop instead of halving 2⁴⁰ times.
-        let s = line(V::ZERO, V::new(1.0, 1e300, 0.0, 0.0));
+        let s = line(V::new(-1e308, 0.0, 0.0, 0.0), V::new(1e308, 1.0, 0.0, 0.0));
         assert!(!segment_length(&s).is_finite());
         let mut p = Vec::new();
         panels(&s, &mut p);
         assert!(p.len() <= MAX_PANEL_BOUNDARIES);
         let inv = Inverse::new(&s, f64::INFINITY);
         let _ = inv.t_at(1.0);
+        // Speeds of 1e300, whose squares overflow, are measured scaled.
+        let s = line(V::ZERO, V::new(1.0, 1e300, 0.0, 0.0));
+        assert!((segment_length(&s) / 1e300 - 1.0).abs() < 1e-15, "{}", segment_length(&s));
+    }
+
+    /// Lengths and inverses are computed on coefficients scaled by a power
+    /// of two (`normalized`): scaling a curve by one gives the same bits,
+    /// scaled, where the squares of its speeds would overflow or sink into
+    /// subnormals (about 10⁻¹⁵⁷, where the adaptive search never ended).
+    #[test]
+    fn lengths_scale_by_powers_of_two_exactly() {
+        let smooth = [V::ZERO, V::new(1.0, 0.3, 0.2, 0.0), V::new(0.5, 1.0, 0.0, 0.0), V::new(1.0, -0.5, 0.3, 0.0)];
+        let cusp = [V::ZERO, V::X, V::new(1.0, 1.0, 0.0, 0.0), V::new(1.0, -1.0, 0.0, 0.0)];
+        for g in [smooth, cusp] {
+            let at = |k: i32| {
+                let s = power_of_two(k);
+                Segment::hermite(g[0] * s, g[1] * s, g[2] * s, g[3] * s)
+            };
+            let unit = at(0);
+            let (length, inverse) = (segment_length(&unit), Inverse::new(&unit, segment_length(&unit)));
+            let ts: Vec<u64> = (1..10).map(|j| inverse.t_at(length * f64::from(j) / 10.0).to_bits()).collect();
+            for k in [-1000, -600, -520, -300, 300, 520, 600, 1000] {
+                let (scaled, s) = (at(k), power_of_two(k));
+                assert_eq!(segment_length(&scaled).to_bits(), (length * s).to_bits(), "2^{k}");
+                assert_eq!(length_between(&scaled, 0.2, 0.7).to_bits(), (length_between(&unit, 0.2, 0.7) * s).to_bits(), "2^{k}");
+                let inv = Inverse::new(&scaled, length * s);
+                let got: Vec<u64> = (1..10).map(|j| inv.t_at(length * s * f64::from(j) / 10.0).to_bits()).collect();
+                assert_eq!(got, ts, "2^{k}");
+            }
+        }
     }
 
     #[test]

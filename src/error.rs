@@ -189,6 +189,17 @@ pub enum SplineError {
         /// The largest allowed.
         max: u64,
     },
+    /// A `spacing` plan whose spacing is so far below the curve's length
+    /// that its samples would not fit in one batch.
+    #[error("a spacing of {spacing:e} along a curve of length {length:.3e} gives more than {max} samples, the most that fit in one batch")]
+    SpacingTooFine {
+        /// The plan's spacing.
+        spacing: f64,
+        /// The curve's arc length.
+        length: f64,
+        /// The largest allowed sample count.
+        max: u64,
+    },
     /// Memory for something sized by the input could not be had.
     #[error("{what} needs {bytes} bytes of memory, which could not be allocated")]
     OutOfMemory {

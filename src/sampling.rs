@@ -166,7 +166,15 @@ impl Plan {
             Plan::PerSegment(s) => return s.count(segments),
             Plan::At(us) => us.len() as u64,
             Plan::ArcLength(n) => u64::from(*n),
-            Plan::Spacing(d) => spacing_steps(measure, *d).saturating_add(1),
+            Plan::Spacing(d) => {
+                let steps = spacing_steps(measure, *d);
+                // The steps are clamped (an infinite quotient among them):
+                // the true count is not a number worth printing.
+                if steps >= MAX_SAMPLES {
+                    return Err(SplineError::SpacingTooFine { spacing: *d, length: measure, max: MAX_SAMPLES });
+                }
+                steps + 1
+            }
             Plan::Tolerance(_) => measure as u64,
         };
         if n > MAX_SAMPLES {
@@ -188,11 +196,14 @@ impl Plan {
 }
 
 /// Samples `k · d` strictly before the end of a curve of length `length`
-/// (at least the start): a sample within 10⁻⁹ of the length of the end is
-/// the end, not one more.
+/// (at least the start), at most [`MAX_SAMPLES`]: a sample within 10⁻⁹
+/// of the length of the end is the end, not one more. A quotient that
+/// overflows (a spacing far below the length) is more than that limit,
+/// not the start alone; a zero or NaN length gives the start alone.
 fn spacing_steps(length: f64, d: f64) -> u64 {
     let inner = (length * (1.0 - 1e-9) / d).ceil();
-    if inner.is_finite() && inner >= 1.0 {
+    // `as` saturates: infinity becomes u64::MAX, then the limit.
+    if inner >= 1.0 {
         (inner as u64).min(MAX_SAMPLES)
     } else {
         1

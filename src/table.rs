@@ -765,9 +765,10 @@ impl TableBuilder {
                 // span of arc length [start, start + length_i) holds k·step.
                 let before = |s: f64| -> u64 {
                     // The number of k < count with k·step < s.
-                    // A curve of zero length (its only zero step): every
-                    // sample at its start, in its first segment.
-                    if !(step > 0.0) {
+                    // A curve of zero length (an arc-length plan's step is
+                    // then zero too): every sample at its start, in its
+                    // first segment, whatever the plan.
+                    if !(step > 0.0) || !(length > 0.0) {
                         return count;
                     }
                     // In i64, whose conversions to and from f64 are one

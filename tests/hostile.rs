@@ -612,17 +612,42 @@ fn dashes_boms_and_messages_are_what_users_expect() {
 }
 
 /// A curve of zero length put its first arc-length samples at the start
-/// of its last segment (segment 1, u = 1), not of its first.
+/// of its last segment (segment 1, u = 1), not of its first; so did a
+/// `spacing` plan after that was mended for `arc_length`.
 #[test]
 fn a_zero_length_curve_samples_its_start_in_its_first_segment() {
     let d = dir("zero-length");
     let input = d.join("z.json");
-    fs::write(&input, r#"{"curves": [{"kind": "catmull-rom", "sampling": {"arc_length": 3}, "points": [[0, 0], [0, 0], [0, 0]]}]}"#).unwrap();
+    for (plan, rows) in [(r#"{"arc_length": 3}"#, "0,0,0,0,0,0\n0,0,0,0,0,0\n0,1,1,2,0,0\n"), (r#"{"spacing": 0.5}"#, "0,0,0,0,0,0\n0,1,1,2,0,0\n")] {
+        fs::write(&input, format!(r#"{{"curves": [{{"kind": "catmull-rom", "sampling": {plan}, "points": [[0, 0], [0, 0], [0, 0]]}}]}}"#)).unwrap();
+        for precision in ["f32", "f64"] {
+            let o = splajn(&["eval", input.to_str().unwrap(), "-q", "--backend", "cpu", "--precision", precision]);
+            assert!(o.status.success(), "{}", stderr(&o));
+            assert_eq!(String::from_utf8(o.stdout).unwrap(), format!("curve,segment,t,u,x,y\n{rows}"), "{plan} {precision}");
+        }
+    }
+}
+
+/// Coordinates near 10⁻¹⁵⁷ square into f64's subnormals, whose rounding
+/// noise no tolerance met: the arc-length search halved every interval
+/// 40 times and the command never ended. A spacing far below a curve's
+/// length overflowed its sample count to infinity, read as the start
+/// alone: two samples and exit 0.
+#[test]
+fn arc_length_at_extreme_scales_ends_with_samples_or_an_error() {
+    let d = dir("arc-scales");
+    let input = d.join("tiny.json");
+    fs::write(&input, r#"{"curves": [{"kind": "catmull-rom", "sampling": {"arc_length": 5}, "points": [[0, 0], [1e-157, 0], [2e-157, 1e-157]]}]}"#).unwrap();
     for precision in ["f32", "f64"] {
         let o = splajn(&["eval", input.to_str().unwrap(), "-q", "--backend", "cpu", "--precision", precision]);
-        assert!(o.status.success(), "{}", stderr(&o));
-        assert_eq!(String::from_utf8(o.stdout).unwrap(), "curve,segment,t,u,x,y\n0,0,0,0,0,0\n0,0,0,0,0,0\n0,1,1,2,0,0\n", "{precision}");
+        assert!(o.status.success(), "{precision}: {}", stderr(&o));
+        assert_eq!(String::from_utf8(o.stdout).unwrap().lines().count(), 6, "{precision}: a header and 5 samples");
     }
+    let input = d.join("fine.json");
+    fs::write(&input, r#"{"curves": [{"kind": "catmull-rom", "samples_per_segment": 2, "points": [[0, 0], [1, 0]]}, {"kind": "catmull-rom", "sampling": {"spacing": 1e-310}, "points": [[0, 0], [1, 0]]}]}"#).unwrap();
+    let o = splajn(&["eval", input.to_str().unwrap(), "-q", "--backend", "cpu"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("curve 1: a spacing of 1e-310 along a curve of length 1.000e0 gives more than 4294967295 samples"), "{}", stderr(&o));
 }
 
 /// A cardinal curve under a non-uniform parametrization with too few
