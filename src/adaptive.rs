@@ -37,8 +37,12 @@ impl Tolerance {
     /// Chord error at most `eps` (finite, positive), with at most
     /// `max_per_segment` (1..=[`MAX_PER_SEGMENT`]) samples per segment.
     pub fn new(eps: f64, max_per_segment: u32) -> Result<Self> {
-        if !(eps > 0.0 && eps.is_finite() && ((1.0 / (8.0 * eps)) as f32).is_finite()) {
+        if !(eps > 0.0 && eps.is_finite()) {
             return Err(SplineError::InvalidSampling { what: "the chord-error tolerance must be finite and positive", value: eps });
+        }
+        // The evaluators count each segment's samples from 1/(8ε) in f32.
+        if !((1.0 / (8.0 * eps)) as f32).is_finite() {
+            return Err(SplineError::InvalidSampling { what: "the chord-error tolerance must be at least 3.7e-40 (1/(8ε) must fit in an f32)", value: eps });
         }
         if !(1..=MAX_PER_SEGMENT).contains(&max_per_segment) {
             return Err(SplineError::InvalidSampling { what: "max_per_segment must be from 1 to 4096", value: f64::from(max_per_segment) });

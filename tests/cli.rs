@@ -990,6 +990,8 @@ fn tolerance_sampling_from_json_and_hair() {
     assert!(std::fs::metadata(&a).unwrap().len() < std::fs::metadata(&u).unwrap().len());
     for (sampling, message) in [
         (r#"{"tolerance": 0}"#, "the chord-error tolerance must be finite and positive"),
+        // Positive, but 1/(8ε) overflows f32 (it said "finite and positive").
+        (r#"{"tolerance": 1e-40}"#, "the chord-error tolerance must be at least 3.7e-40"),
         (r#"{"tolerance": 0.1, "max_per_segment": 5000}"#, "max_per_segment must be from 1 to 4096"),
         (r#"{"max_per_segment": 5}"#, "\"max_per_segment\" caps a \"tolerance\" plan"),
         (r#"{"tolerance": 0.1, "spacing": 0.2}"#, "exactly one of"),

@@ -41,7 +41,11 @@ pub fn place(first: usize, points: usize, (offset, wraps): (usize, bool), segmen
     if wraps && x >= n {
         x -= n;
     }
-    let x = x.clamp(0.0, n - 1.0);
+    // A closed curve's last segment runs from the last point back to the
+    // first: there `x ∈ [n − 1, n)` weighs toward the first (clamped to
+    // the last point, its samples all had the last point's width, and the
+    // width jumped at the join). An open curve stays within its points.
+    let x = x.clamp(0.0, if wraps { n } else { n - 1.0 });
     // `x ≥ 0` (or NaN, which gives 0 either way): truncation is its floor,
     // without the call to `floor` that baseline x86-64 makes.
     let i = (x as i64 as usize).min(points - 1);
@@ -264,5 +268,24 @@ mod tests {
                 check(0, 1, 0.0);
             }
         }
+    }
+
+    /// A closed curve's last segment goes from the last point back to the
+    /// first, and its widths with it (they stayed at the last point's and
+    /// jumped at the join).
+    #[test]
+    fn a_closed_curve_interpolates_its_closing_segment() {
+        let width = |(a, b, w): (usize, usize, f32)| {
+            let v = [0.1f32, 0.1, 0.1, 0.9];
+            v[a] + w * (v[b] - v[a])
+        };
+        let mut places = Places::default();
+        for (t, want) in [(0.0, 0.9f32), (0.25, 0.7), (0.5, 0.5), (0.75, 0.3), (1.0, 0.1)] {
+            for got in [width(place(0, 4, (0, true), 3, t)), width(places.place(0, 0, 4, (0, true), 3, t))] {
+                assert!((got - want).abs() < 1e-6, "t {t}: {got} against {want}");
+            }
+        }
+        // An open curve's last point still ends it.
+        assert_eq!(place(0, 4, (0, false), 3, 0.5), (3, 3, 0.0));
     }
 }
