@@ -145,3 +145,36 @@ fn bad_ranges_are_refused_and_errors_name_the_inputs_curve() {
     assert!(!out.status.success());
     assert!(err.contains("curve 3:"), "{err}");
 }
+
+/// The format's own checks and OBJ's polyline names use the curve's index
+/// in the whole input, as the other errors and csv do; they used its index
+/// in the shard.
+#[test]
+fn obj_names_and_format_errors_use_the_inputs_curve_index() {
+    let json = tmp("formats.json");
+    let curve = |points: &str, n: u32| format!(r#"{{"points": {points}, "kind": "catmull-rom", "samples_per_segment": {n}}}"#);
+    let flat = curve("[[0, 0, 0], [1, 1, 0], [2, 0, 0]]", 2);
+    std::fs::write(&json, format!(r#"{{"curves": [{flat}, {flat}, {flat}, {}, {}]}}"#, curve("[[0, 0, 0, 0], [1, 1, 0, 1], [2, 0, 0, 2]]", 2), curve("[[0, 0, 0], [1, 1, 0], [2, 0, 0]]", 40000))).unwrap();
+    let j = json.to_str().unwrap();
+    let obj = String::from_utf8(ok(splajn(&["eval", j, "-q", "--backend", "cpu", "--format", "obj", "--curves", "1:2"])).stdout).unwrap();
+    let names: Vec<&str> = obj.lines().filter(|l| l.starts_with("o ")).collect();
+    assert_eq!(names, ["o curve1", "o curve2"]);
+    let out = splajn(&["eval", j, "-q", "--backend", "cpu", "--format", "usda", "--curves", "2:2", "-o", tmp("four.usda").to_str().unwrap()]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("curve 3 is 4-D"), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = splajn(&["eval", j, "-q", "--backend", "cpu", "--format", "hair", "--curves", "4:1", "-o", tmp("long.hair").to_str().unwrap()]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("curve 4 has 80001 points"), "{}", String::from_utf8_lossy(&out.stderr));
+}
+
+/// `-o` naming a directory (or ending in `/`) was refused only at the
+/// final rename, after the whole job.
+#[test]
+fn an_output_naming_a_directory_is_refused_before_the_job() {
+    let g = groom();
+    let dir = scratch::dir("shards");
+    for bad in [dir.to_str().unwrap().to_string(), format!("{}/new/", dir.display()), format!("{}/", tmp("file.csv").display())] {
+        let out = splajn(&["eval", g.to_str().unwrap(), "-q", "--backend", "cpu", "-o", &bad]);
+        assert_eq!(out.status.code(), Some(1), "{bad}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("directory; give a file's name (nothing was written)"), "{bad}: {err}");
+    }
+}

@@ -43,7 +43,7 @@ fn encoders<'a>(hair: &'a HairFile) -> Vec<(String, Box<dyn Encoder + 'a>, bool)
     }
     v.push(("ply".into(), Box::new(encode::Ply { ascii: false, widths: None }), false));
     v.push(("ply ascii".into(), Box::new(encode::Ply { ascii: true, widths: None }), false));
-    v.push(("obj".into(), Box::new(encode::Obj), false));
+    v.push(("obj".into(), Box::new(encode::Obj::default()), false));
     v.push(("hair".into(), Box::new(encode::Hair::new(Some(hair), (0, false))), false));
     // The strands' thickness as widths, from an encoder that lives as long.
     let widths: &'a dyn Widths = Box::leak(Box::new(encode::Hair::new(Some(hair), (0, false))));

@@ -615,6 +615,7 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
     // The shard's strands read their attributes from the input's.
     let strands = || {
         let mut h = encode::Hair::new(hair, offset);
+        h.first_curve = range.start;
         if hair.is_some() {
             h.starts = h.starts[range.start..=range.end].to_vec();
         }
@@ -679,10 +680,10 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
         Format::Json => Box::new(encode::Json { derivatives: d, second_derivatives: d2, frames: a.frames, widths: columns_w, precision }),
         Format::Bin => Box::new(encode::Bin { derivatives: d, second_derivatives: d2, frames: a.frames, widths: columns_w, precision }),
         Format::Ply => Box::new(encode::Ply { ascii: a.ascii, widths: columns_w }),
-        Format::Obj => Box::new(encode::Obj),
+        Format::Obj => Box::new(encode::Obj { first_curve: range.start }),
         Format::Hair => Box::new(strands()),
-        Format::Usda if usda_normals => Box::new(encode::Usda::new(usd, widths).with_normals()),
-        Format::Usda => Box::new(encode::Usda::new(usd, widths)),
+        Format::Usda if usda_normals => Box::new(encode::Usda::new(usd, widths).with_normals().in_shard(range.start)),
+        Format::Usda => Box::new(encode::Usda::new(usd, widths).in_shard(range.start)),
     };
     // The GPU evaluates f32 samples; f64 and exact curves come from the
     // segments, on the CPU.
@@ -770,6 +771,14 @@ fn check_paths(a: &EvalArgs) -> Result<(), Failure> {
             if earlier.is_some_and(|q| !stream(path) && same_file(path, q)) {
                 return Err(Failure(format!("{other} and {flag} both name {shown}; give each its own file (nothing was written)")));
             }
+        }
+        // A name ending in `/`, or a directory, cannot be the file: found
+        // only at the final rename, after the whole job, before this.
+        if path.is_dir() {
+            return Err(Failure(format!("{flag} {shown} is a directory; give a file's name (nothing was written)")));
+        }
+        if path.as_os_str().as_encoded_bytes().ends_with(b"/") {
+            return Err(Failure(format!("{flag} {shown} ends in /, so it names a directory; give a file's name (nothing was written)")));
         }
         let dir = directory_of(path);
         if !dir.is_dir() {

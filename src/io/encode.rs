@@ -839,8 +839,15 @@ impl Encoder for Ply<'_> {
     }
 }
 
-/// Wavefront OBJ: `v` per sample and one `l` polyline per curve.
-pub struct Obj;
+/// Wavefront OBJ: `v` per sample and one `l` polyline per curve, named
+/// `curveN` by its index.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Obj {
+    /// Added to every polyline's curve index: the index in the whole input
+    /// of the batch's first curve, when the batch is one shard of it (0
+    /// otherwise), so that a curve keeps its name in every shard.
+    pub first_curve: usize,
+}
 
 impl Encoder for Obj {
     fn header(&self, _: &Layout, out: &mut Vec<u8>) -> io::Result<()> {
@@ -860,7 +867,7 @@ impl Encoder for Obj {
         let mut line = |c: usize, from: u64, to: u64, open: bool, close: bool| {
             if open {
                 out.extend_from_slice(b"o curve");
-                push_uint(out, c as u64);
+                push_uint(out, (self.first_curve + c) as u64);
                 out.extend_from_slice(b"\nl");
             }
             for k in from..to {
@@ -895,6 +902,9 @@ pub struct Hair<'a> {
     /// The input point each curve passes at `u = 0` (1 for open ends), and
     /// whether indices wrap around (closed curves).
     pub offset: (usize, bool),
+    /// Added to the strand index an error names: the index in the whole
+    /// input of the batch's first curve, for a shard of it (0 otherwise).
+    pub first_curve: usize,
 }
 
 impl<'a> Hair<'a> {
@@ -910,7 +920,7 @@ impl<'a> Hair<'a> {
                 starts.push(at);
             }
         }
-        Hair { input, starts, offset }
+        Hair { input, starts, offset, first_curve: 0 }
     }
 
     /// Where the point at `(segment, t)` of curve `c` lies along its input
@@ -982,7 +992,9 @@ impl Encoder for Hair<'_> {
         let strands = u32::try_from(kept).map_err(|_| too_big(format!("{kept} strands do not fit a HAIR header")))?;
         let points = u32::try_from(layout.samples).map_err(|_| too_big(format!("{} points do not fit a HAIR header", layout.samples)))?;
         if let Some(strand) = layout.curves.iter().position(|c| c.samples > 65536) {
-            return Err(too_big(format!("strand {strand} has {} points; a tessellated strand may have at most 65536", layout.curves[strand].samples)));
+            // The input's index and word: a .hair input's strand, a JSON curve.
+            let unit = if self.input.is_some() { "strand" } else { "curve" };
+            return Err(too_big(format!("{unit} {} has {} points; a tessellated strand may have at most 65536", self.first_curve + strand, layout.curves[strand].samples)));
         }
         let flags = self.attributes().iter().fold(SEGMENTS_BIT | POINTS_BIT, |a, b| a | b);
         let (segments, thickness, transparency, color, info) = match self.input {
@@ -1069,6 +1081,9 @@ pub struct Usda<'a> {
     seen: Mutex<Bound>,
     /// The first curve with samples (whose first item has no comma).
     first_curve: std::sync::atomic::AtomicUsize,
+    /// The index in the whole input of the batch's first curve, for a shard
+    /// of it (0 otherwise): what the errors name.
+    first_input: usize,
 }
 
 /// The arrays a `Usda` encoder writes after the points.
@@ -1129,7 +1144,14 @@ impl<'a> Usda<'a> {
     /// The encoder, with `widths` if any.
     #[must_use]
     pub fn new(curves: UsdCurves, widths: Option<&'a dyn Widths>) -> Self {
-        Usda { curves, widths, normals: false, seen: Mutex::new(Bound::EMPTY), first_curve: 0.into() }
+        Usda { curves, widths, normals: false, seen: Mutex::new(Bound::EMPTY), first_curve: 0.into(), first_input: 0 }
+    }
+
+    /// The encoder for one shard of an input, whose first curve is curve
+    /// `first` of the whole input (what its errors name).
+    #[must_use]
+    pub fn in_shard(self, first: usize) -> Self {
+        Usda { first_input: first, ..self }
     }
 
     /// The encoder with each sample's frame normal authored as `normals`
@@ -1176,7 +1198,7 @@ impl<'a> Usda<'a> {
 impl Encoder for Usda<'_> {
     fn header(&self, layout: &Layout, out: &mut Vec<u8>) -> io::Result<()> {
         if let Some(c) = layout.curves.iter().position(|c| c.dim > 3) {
-            return Err(too_big(format!("curve {c} is {}-D; USD points are 3-D", layout.curves[c].dim)));
+            return Err(too_big(format!("curve {} is {}-D; USD points are 3-D", self.first_input + c, layout.curves[c].dim)));
         }
         let (kind, basis, wrap) = match self.curves {
             UsdCurves::Linear => ("linear", None, "nonperiodic"),

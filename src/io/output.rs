@@ -110,5 +110,5 @@ pub fn write_ply(w: &mut (impl Write + ?Sized), tess: &Tessellation) -> io::Resu
 
 /// Wavefront OBJ: `v` per sample and one `l` polyline per curve.
 pub fn write_obj(w: &mut (impl Write + ?Sized), tess: &Tessellation) -> io::Result<()> {
-    tess.write(&Obj, w)
+    tess.write(&Obj::default(), w)
 }
