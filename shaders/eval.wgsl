@@ -33,6 +33,9 @@ fn sample_t(c: Coefficients, p: Plan, j: u32, divisor: u32) -> f32 {
     return param(j, divisor);
 }
 
+// Rows an invocation steps over one by one before it bisects.
+const ROW_STEPS: u32 = 16u;
+
 // The last bound row whose first sample is at or before `sample`.
 fn find_segment(sample: u32) -> u32 {
     var lo = 0u;
@@ -74,9 +77,19 @@ fn main(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) 
         let sample = params.sample_base + i;
         if (sample - row.first >= row.count) {
             // Step to the row that holds this sample (rows may emit none),
-            // reading only the sample range of the rows passed over.
+            // reading only the sample range of the rows passed over: a few
+            // rows one by one, then by bisection. (An arc-length plan
+            // leaves thousands of empty rows between samples; an
+            // invocation that stepped through about 65536 of them in all
+            // lost its later samples on lavapipe.)
             s += 1u;
+            var stepped = 0u;
             while (sample - row_first(s) >= row_count(s)) {
+                stepped += 1u;
+                if (stepped == ROW_STEPS) {
+                    s = find_segment(sample);
+                    break;
+                }
                 s += 1u;
             }
             row = load_row(s);

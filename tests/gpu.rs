@@ -472,6 +472,33 @@ fn gpu_matches_the_f64_reference_for_every_sampling_plan() {
     eprintln!("worst error {worst:.3} of the tolerance");
 }
 
+/// Arc-length plans with few samples on long curves leave thousands of
+/// empty rows between samples. An invocation stepped over them one by
+/// one, and on lavapipe one that stepped over about 65536 in all wrote
+/// nothing for its later samples (zeros, or another row's positions,
+/// silently): 10 curves of 7000 segments with 5 samples each lost them.
+#[test]
+fn sparse_arc_length_samples_across_many_empty_rows() {
+    use splajn::{CardinalEnds, Plan};
+    let Some(mut ctx) = context(GpuOptions::default()) else { return };
+    let mut rng = Rng::new(77);
+    let curves: Vec<Curve> = (0..10).map(|_| Curve::catmull_rom(&rng.points(7001, 3, 1.0), CardinalEnds::Duplicate).unwrap()).collect();
+    let plan = Plan::arc_length(5).unwrap();
+    let table = SegmentTable::planned(curves.iter().map(|c| (c, &plan))).unwrap();
+    assert!(table.segments.len() > 65536 && table.samples == 50);
+    let (pos, _) = run(&mut ctx, &table, false);
+    let mut k = 0;
+    for (ci, c) in curves.iter().enumerate() {
+        for (j, (i, t)) in c.params(&plan).unwrap().into_iter().enumerate() {
+            let seg = &c.segments()[i];
+            let tol = GPU_K * F32_UNIT * seg.scale() + F32_ARC_K * F32_UNIT * speed_bound(seg);
+            let e = (pos[k].as_dvec4() - seg.position(t)).abs().max_element();
+            assert!(e <= tol, "curve {ci} sample {j} (segment {i}, t {t}): error {e:e} > {tol:e}; got {}", pos[k]);
+            k += 1;
+        }
+    }
+}
+
 /// Adaptive tessellation's count and prefix-sum passes on the GPU give
 /// the CPU twin's rows exactly (counts, divisors, first samples) on every
 /// kind at several scales and on a groom's 310 000 rows (over a thousand
