@@ -409,6 +409,12 @@ fn speed_bound(s: &splajn::Segment) -> f64 {
     (0..3).map(|j| ((b[j + 1] - b[j]) * 3.0).length()).fold(f64::MIN_POSITIVE, f64::max)
 }
 
+/// A planned sample's position tolerance on `seg`: the evaluation's, plus
+/// the placement error along the curve for the plans that solve for t.
+fn plan_tolerance(seg: &splajn::Segment, by_length: bool) -> f64 {
+    GPU_K * F32_UNIT * seg.scale() + if by_length { F32_ARC_K * F32_UNIT * speed_bound(seg) } else { 0.0 }
+}
+
 #[test]
 fn gpu_matches_the_f64_reference_for_every_sampling_plan() {
     use splajn::Plan;
@@ -449,9 +455,7 @@ fn gpu_matches_the_f64_reference_for_every_sampling_plan() {
                 for (j, (i, t)) in c.params(plan).unwrap().into_iter().enumerate() {
                     let seg = &c.segments()[i];
                     let by_length = plan.by_length();
-                    // Evaluation error, plus the placement error along the
-                    // curve for the plans that solve for t.
-                    let tol = GPU_K * F32_UNIT * seg.scale() + if by_length { F32_ARC_K * F32_UNIT * speed_bound(seg) } else { 0.0 };
+                    let tol = plan_tolerance(seg, by_length);
                     // The GPU, and its CPU mirror on the same rows.
                     for (what, got) in [("gpu", pos[k]), ("cpu", cpu_pos[k])] {
                         let e = (got.as_dvec4() - seg.position(t)).abs().max_element();
@@ -491,7 +495,7 @@ fn sparse_arc_length_samples_across_many_empty_rows() {
     for (ci, c) in curves.iter().enumerate() {
         for (j, (i, t)) in c.params(&plan).unwrap().into_iter().enumerate() {
             let seg = &c.segments()[i];
-            let tol = GPU_K * F32_UNIT * seg.scale() + F32_ARC_K * F32_UNIT * speed_bound(seg);
+            let tol = plan_tolerance(seg, true);
             let e = (pos[k].as_dvec4() - seg.position(t)).abs().max_element();
             assert!(e <= tol, "curve {ci} sample {j} (segment {i}, t {t}): error {e:e} > {tol:e}; got {}", pos[k]);
             k += 1;

@@ -1080,10 +1080,11 @@ pub struct Usda<'a> {
     /// The bound of what the pieces wrote so far, and their largest width.
     seen: Mutex<Bound>,
     /// The first curve with samples (whose first item has no comma).
-    first_curve: std::sync::atomic::AtomicUsize,
-    /// The index in the whole input of the batch's first curve, for a shard
-    /// of it (0 otherwise): what the errors name.
-    first_input: usize,
+    first_written: std::sync::atomic::AtomicUsize,
+    /// Added to the curve index an error names: the index in the whole
+    /// input of the batch's first curve, for a shard of it (0 otherwise),
+    /// as [`Csv::first_curve`].
+    first_curve: usize,
 }
 
 /// The arrays a `Usda` encoder writes after the points.
@@ -1144,14 +1145,14 @@ impl<'a> Usda<'a> {
     /// The encoder, with `widths` if any.
     #[must_use]
     pub fn new(curves: UsdCurves, widths: Option<&'a dyn Widths>) -> Self {
-        Usda { curves, widths, normals: false, seen: Mutex::new(Bound::EMPTY), first_curve: 0.into(), first_input: 0 }
+        Usda { curves, widths, normals: false, seen: Mutex::new(Bound::EMPTY), first_written: 0.into(), first_curve: 0 }
     }
 
     /// The encoder for one shard of an input, whose first curve is curve
     /// `first` of the whole input (what its errors name).
     #[must_use]
     pub fn in_shard(self, first: usize) -> Self {
-        Usda { first_input: first, ..self }
+        Usda { first_curve: first, ..self }
     }
 
     /// The encoder with each sample's frame normal authored as `normals`
@@ -1198,7 +1199,7 @@ impl<'a> Usda<'a> {
 impl Encoder for Usda<'_> {
     fn header(&self, layout: &Layout, out: &mut Vec<u8>) -> io::Result<()> {
         if let Some(c) = layout.curves.iter().position(|c| c.dim > 3) {
-            return Err(too_big(format!("curve {} is {}-D; USD points are 3-D", self.first_input + c, layout.curves[c].dim)));
+            return Err(too_big(format!("curve {} is {}-D; USD points are 3-D", self.first_curve + c, layout.curves[c].dim)));
         }
         let (kind, basis, wrap) = match self.curves {
             UsdCurves::Linear => ("linear", None, "nonperiodic"),
@@ -1209,7 +1210,7 @@ impl Encoder for Usda<'_> {
             *seen = Bound::EMPTY;
         }
         let first = layout.curves.iter().position(|c| c.samples > 0).unwrap_or(0);
-        self.first_curve.store(first, std::sync::atomic::Ordering::Relaxed);
+        self.first_written.store(first, std::sync::atomic::Ordering::Relaxed);
         out.extend_from_slice(b"#usda 1.0\n(\n    defaultPrim = \"curves\"\n    doc = \"splajn tessellation\"\n)\n\ndef BasisCurves \"curves\"\n{\n");
         out.extend_from_slice(format!("    uniform token type = \"{kind}\"\n").as_bytes());
         if let Some(b) = basis {
@@ -1233,7 +1234,7 @@ impl Encoder for Usda<'_> {
 
     fn piece(&self, piece: &Piece<'_>, out: &mut Vec<u8>) {
         let mut bound = Bound::EMPTY;
-        let first = self.first_curve.load(std::sync::atomic::Ordering::Relaxed);
+        let first = self.first_written.load(std::sync::atomic::Ordering::Relaxed);
         let put = |out: &mut Vec<u8>, bound: &mut Bound, curve: usize, opens: bool, p: [f32; 3]| {
             usd_item(out, curve, opens, first);
             usd_point(out, p);
@@ -1281,7 +1282,7 @@ impl Encoder for Usda<'_> {
 
     fn trailer(&self, pass: usize, piece: &Piece<'_>, out: &mut Vec<u8>) {
         let passes = self.passes();
-        let first = self.first_curve.load(std::sync::atomic::Ordering::Relaxed);
+        let first = self.first_written.load(std::sync::atomic::Ordering::Relaxed);
         if piece.curves.start == 0 && piece.first {
             // Close the array before (the points, or the widths), open this one.
             out.extend_from_slice(if pass == 0 { b"\n    ]\n".as_slice() } else { b"\n    ] (\n        interpolation = \"vertex\"\n    )\n".as_slice() });
