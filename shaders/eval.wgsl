@@ -98,9 +98,9 @@ fn main(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) 
             }
         }
         let t = sample_t(row.c, plan, sample - row.first, row.divisor);
-        store_position(i, position(row.c, row.origin, t));
+        store_position(params.store_skip + i, position(row.c, row.origin, t));
         if (with_velocity) {
-            store_velocity(i, velocity(row.c, t));
+            store_velocity(params.store_skip + i, velocity(row.c, t));
         }
     }
 }

@@ -355,6 +355,43 @@ fn outputs_can_stay_on_the_gpu_in_caller_buffers() {
     assert_eq!(got, want);
 }
 
+/// Caller buffers with a chunk whose rows end off the 256-byte alignment:
+/// an arc-length plan leaves most rows empty, so 16 rows can hold fewer
+/// than 16 samples and the row limit cuts a chunk after 3 samples. The
+/// next chunk's binding starts on the alignment below it and the shader
+/// writes past the samples before it.
+#[test]
+fn caller_buffers_take_chunks_that_end_off_the_alignment() {
+    use splajn::{CardinalEnds, Plan};
+    let Some(mut ctx) = context(GpuOptions { max_chunk_segments: Some(16), ..GpuOptions::default() }) else { return };
+    let mut rng = Rng::new(109);
+    let curves: Vec<Curve> = (0..9).map(|_| Curve::catmull_rom(&rng.points(41, 3, 1.0), CardinalEnds::Duplicate).unwrap()).collect();
+    let plan = Plan::arc_length(5).unwrap();
+    let table = SegmentTable::planned(curves.iter().map(|c| (c, &plan))).unwrap();
+    // The chunks the context makes of it (its sample limit is far above).
+    let chunks = splajn::gpu::chunk::plan(&table.segments, table.samples, 1 << 20, 16);
+    assert!(chunks.iter().any(|c| c.samples.start % 16 != 0), "some chunk must start off the alignment: {chunks:?}");
+    let (want, want_v) = run(&mut ctx, &table, true);
+    let bytes = (table.samples * 16) as u64;
+    let device = ctx.device().clone();
+    let buffer = |label| {
+        device.create_buffer(&wgpu::BufferDescriptor { label: Some(label), size: bytes, usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC, mapped_at_creation: false })
+    };
+    let (target, target_v) = (buffer("test positions"), buffer("test velocities"));
+    ctx.evaluate_to_buffers(&table, &target, Some(&target_v)).unwrap();
+    let read = |b: &wgpu::Buffer| -> Vec<Vec4> {
+        let staging = device.create_buffer(&wgpu::BufferDescriptor { label: Some("test readback"), size: bytes, usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST, mapped_at_creation: false });
+        let mut enc = device.create_command_encoder(&Default::default());
+        enc.copy_buffer_to_buffer(b, 0, &staging, 0, bytes);
+        ctx.queue().submit([enc.finish()]);
+        staging.slice(..).map_async(wgpu::MapMode::Read, |r| r.unwrap());
+        device.poll(wgpu::PollType::wait_indefinitely()).unwrap();
+        bytemuck::cast_slice(&staging.slice(..).get_mapped_range().unwrap()).to_vec()
+    };
+    assert_eq!(read(&target), want);
+    assert_eq!(read(&target_v), want_v.unwrap());
+}
+
 #[test]
 fn packed_readback_holds_the_vec4_components() {
     let Some(mut ctx) = context(GpuOptions { max_chunk_samples: Some(1000), ..GpuOptions::default() }) else { return };

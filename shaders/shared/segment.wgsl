@@ -47,7 +47,9 @@ struct Params {
     flags: u32,
     // Non-zero: neighbouring invocations write neighbouring samples.
     interleave: u32,
-    _pad: u32,
+    // Output slots bound before the chunk's first sample (a caller's
+    // buffer is bound from the 256-byte alignment at or below the chunk).
+    store_skip: u32,
 }
 
 // The coefficients of 1, t, t², t³ relative to the origin, as four named

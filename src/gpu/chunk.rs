@@ -7,8 +7,9 @@ use std::ops::Range;
 use crate::table::GpuSegment;
 
 /// Chunk boundaries fall on multiples of this many samples (16 × 16 bytes =
-/// 256, the storage-buffer offset alignment), so a caller's output buffer
-/// can be bound at the chunk's offset.
+/// 256, the storage-buffer offset alignment) unless the row limit cuts a
+/// chunk whose rows hold fewer; a caller's output buffer is bound from the
+/// multiple at or below the chunk's start.
 pub const SAMPLE_ALIGN: usize = 16;
 
 /// The invocations of one workgroup; keep in sync with `@workgroup_size` in

@@ -21,8 +21,10 @@ pub struct Params {
     pub flags: u32,
     /// Non-zero: neighbouring invocations write neighbouring samples.
     pub interleave: u32,
-    /// Padding to 16-byte uniform alignment.
-    pub _pad: u32,
+    /// Output slots bound before the chunk's first sample: a caller's
+    /// buffer is bound from the storage-offset alignment (256 bytes, 16
+    /// samples) at or below the chunk, which may start between two.
+    pub store_skip: u32,
 }
 
 /// Flag bit: write first derivatives.

@@ -606,6 +606,11 @@ impl GpuContext {
                 let (row_bytes, bound_rows): (&[u8], usize) = if compacted { (bytemuck::cast_slice(&compact_rows), compact_rows.len()) } else { (bytemuck::cast_slice(rows), rows.len()) };
                 let pipeline = self.pipeline(compacted, stride)?;
                 let n = c.samples.len();
+                // A caller's buffers are bound from the alignment at or
+                // below the chunk's first sample (a chunk ends off it where
+                // its rows hold fewer than 16 samples); the shader skips
+                // the slots before it.
+                let skip = if own { 0 } else { c.samples.start % chunk::SAMPLE_ALIGN };
                 let invocations = n.div_ceil(spi as usize) as u32;
                 let (gx, gy) = chunk::grid(invocations, max_dim);
                 let params = Params {
@@ -616,7 +621,7 @@ impl GpuContext {
                     grid_width: gx * chunk::WORKGROUP_SIZE,
                     flags: if with_velocity { FLAG_VELOCITY } else { 0 } | if planned { FLAG_PLANS } else { 0 },
                     interleave: u32::from(interleave),
-                    _pad: 0,
+                    store_skip: skip as u32,
                 };
                 self.queue.write_buffer(&self.params, 0, bytemuck::bytes_of(&params));
                 let slot = ci % 2;
@@ -636,9 +641,9 @@ impl GpuContext {
                 self.upload(slot, &parts, uploaded[slot].take(), &mut encoder)?;
                 let plan_bytes = (if planned { c.segments.len() } else { 1 } * plan_size) as u64;
                 let panel_bytes = (panel_range.len().max(1) * 8) as u64;
-                let bytes = (n * stride * 4) as u64;
+                let bytes = ((skip + n) * stride * 4) as u64;
                 let (offset, pos, vel) = match targets {
-                    Some((p, v)) => ((c.samples.start * 16) as u64, p, v.or(dummy.as_ref())),
+                    Some((p, v)) => (((c.samples.start - skip) * 16) as u64, p, v.or(dummy.as_ref())),
                     None => (0, &pos_own[ci % pairs], vel_own.get(ci % pairs).or(dummy.as_ref())),
                 };
                 let vel = vel.expect("a velocity binding");

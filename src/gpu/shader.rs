@@ -149,7 +149,7 @@ mod tests {
             ("grid_width", offset_of!(Params, grid_width)),
             ("flags", offset_of!(Params, flags)),
             ("interleave", offset_of!(Params, interleave)),
-            ("_pad", offset_of!(Params, _pad)),
+            ("store_skip", offset_of!(Params, store_skip)),
         ];
         assert_eq!(members, rust.map(|(n, o)| (n.to_string(), o as u32)).to_vec());
     }
