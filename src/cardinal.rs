@@ -151,9 +151,11 @@ impl CardinalEnds {
 }
 
 /// Enough points for `ends` (their [`CardinalEnds::min_points`]), the
-/// check of every builder of the cardinal spline.
-fn require_points(points: &Points, ends: &CardinalEnds) -> Result<()> {
-    points.require("a cardinal spline with these ends", ends.min_points())
+/// check of every builder of the cardinal spline of tension `T` (named as
+/// the Catmull–Rom spline at `T = 0`, as the user most likely asked).
+fn require_points(points: &Points, tension: f64, ends: &CardinalEnds) -> Result<()> {
+    let what = if tension == 0.0 { "a Catmull–Rom spline with these ends" } else { "a cardinal spline with these ends" };
+    points.require(what, ends.min_points())
 }
 
 /// The knot spacing `Δ_i` of every chord `V_i → V_{i+1}` of `v`, the
@@ -234,7 +236,7 @@ impl<'a> Windows<'a> {
     /// The windows of the uniform cardinal spline of tension `T` through `points`.
     pub fn new(points: &'a Points, tension: f64, ends: &CardinalEnds) -> Result<Self> {
         let s = scale_of_tension(tension)?;
-        require_points(points, ends)?;
+        require_points(points, tension, ends)?;
         let v = points.as_slice();
         let len = v.len();
         let Some((start, end)) = ends.sides() else {
@@ -279,9 +281,9 @@ fn catmull_rom_derivative(prev: DVec4, v: DVec4, next: DVec4, before: f64, after
 
 /// Appends the knot spans `Δ_i` of the segments of the non-uniform
 /// cardinal spline through `points` (the chords the segments run over).
-pub(crate) fn spans(points: &Points, ends: &CardinalEnds, parametrization: Parametrization, out: &mut Vec<f64>) -> Result<()> {
+pub(crate) fn spans(points: &Points, tension: f64, ends: &CardinalEnds, parametrization: Parametrization, out: &mut Vec<f64>) -> Result<()> {
     // The curve's own check, first: fewer points have no segment range.
-    require_points(points, ends)?;
+    require_points(points, tension, ends)?;
     let delta = chord_spacings(points.as_slice(), ends.sides().is_none(), parametrization)?;
     out.extend_from_slice(&delta[ends.segment_range(points.len())]);
     Ok(())
@@ -301,7 +303,7 @@ fn nonuniform_segments(points: &Points, tension: f64, ends: &CardinalEnds, param
             return Err(SplineError::NonUniformEnds { ends: End::Duplicate.name() });
         }
     }
-    require_points(points, ends)?;
+    require_points(points, tension, ends)?;
     let v = points.as_slice();
     let len = v.len();
     let n = len - 1;

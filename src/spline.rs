@@ -122,7 +122,7 @@ impl Spline {
     pub(crate) fn spans_into(&self, points: &Points, out: &mut Vec<f64>) -> Result<()> {
         match self {
             Spline::GlobalKnots { ends, knots } => crate::tangents::knots::knot_spans(points, ends, knots, out),
-            Spline::Cardinal { ends, parametrization, .. } if !parametrization.is_uniform() => crate::cardinal::spans(points, ends, *parametrization, out),
+            Spline::Cardinal { tension, ends, parametrization } if !parametrization.is_uniform() => crate::cardinal::spans(points, *tension, ends, *parametrization, out),
             _ => {
                 out.extend(std::iter::repeat_n(1.0, self.segment_count(points.len())));
                 Ok(())

@@ -155,6 +155,10 @@ fn too_few_points_name_the_count_needed() {
     let three = Points::new(&[[0.0, 0.0], [1.0, 2.0], [3.0, 1.0]]).unwrap();
     assert_eq!(
         Curve::catmull_rom(&three, CardinalEnds::Open).unwrap_err(),
+        SplineError::TooFewPoints { what: "a Catmull–Rom spline with these ends", expected: 4, given: 3 }
+    );
+    assert_eq!(
+        Curve::cardinal(&three, 0.5, CardinalEnds::Open).unwrap_err(),
         SplineError::TooFewPoints { what: "a cardinal spline with these ends", expected: 4, given: 3 }
     );
 }

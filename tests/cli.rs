@@ -191,7 +191,7 @@ fn bad_input_names_the_file_curve_and_point() {
     let cases: &[(&str, &str, &str)] = &[
         ("malformed.json", r#"{"curves": [ {"kind": "hermite", "#, "line 1 column"),
         ("unknown-kind.json", r#"{"curves": [{"kind": "bezier", "samples_per_segment": 2, "points": [[0,0],[1,1]]}]}"#, "unknown variant `bezier`"),
-        ("too-few.json", r#"{"curves": [{"kind": "catmull-rom", "samples_per_segment": 2, "points": [[0,0],[1,1]]}, {"kind": "catmull-rom", "ends": "open", "samples_per_segment": 2, "points": [[0,0],[1,1],[2,2]]}]}"#, "curve 1: a cardinal spline with these ends needs at least 4 points, but was given 3"),
+        ("too-few.json", r#"{"curves": [{"kind": "catmull-rom", "samples_per_segment": 2, "points": [[0,0],[1,1]]}, {"kind": "catmull-rom", "ends": "open", "samples_per_segment": 2, "points": [[0,0],[1,1],[2,2]]}]}"#, "curve 1: a Catmull–Rom spline with these ends needs at least 4 points, but was given 3"),
         ("mixed.json", r#"{"curves": [{"kind": "hermite", "samples_per_segment": 2, "points": [[0,0],[1,1],[2,2,2]]}]}"#, "curve 0: point 2 has 3 components, but the curve has 2"),
         ("zero.json", r#"{"curves": [{"kind": "hermite", "samples_per_segment": 0, "points": [[0,0],[1,1]]}]}"#, "curve 0: samples per segment must be at least 1"),
         ("phantom.json", r#"{"curves": [{"kind": "cardinal", "tension": 1, "ends": "relaxed", "samples_per_segment": 2, "points": [[0,0],[1,1],[2,0]]}]}"#, "curve 0: phantom ends divide by s"),
@@ -451,13 +451,13 @@ fn keep_going_writes_the_valid_curves_and_reports_the_rest() {
     );
     let i = input.to_str().unwrap();
     let e = fails(&input, &[]);
-    assert!(e.contains("curve 1: a cardinal spline with these ends needs at least 2 points"), "{e}");
+    assert!(e.contains("curve 1: a Catmull–Rom spline with these ends needs at least 2 points"), "{e}");
 
     let (csv, report) = (tmp("keep-going.csv"), tmp("keep-going-report.json"));
     let out = splajn(&["eval", i, "-q", "--keep-going", "--report", report.to_str().unwrap(), "-o", csv.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(3), "{}", String::from_utf8_lossy(&out.stderr));
     let stderr = String::from_utf8(out.stderr).unwrap();
-    assert!(stderr.contains("curve 1: a cardinal spline") && stderr.contains("(left out)"), "{stderr}");
+    assert!(stderr.contains("curve 1: a Catmull–Rom spline") && stderr.contains("(left out)"), "{stderr}");
     assert!(stderr.contains("curve 3: points 1 and 2 coincide"), "{stderr}");
     let text = std::fs::read_to_string(&csv).unwrap();
     let curves: Vec<&str> = text.lines().skip(1).map(|l| l.split(',').next().unwrap()).collect();

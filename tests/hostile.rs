@@ -656,11 +656,15 @@ fn arc_length_at_extreme_scales_ends_with_samples_or_an_error() {
 #[test]
 fn too_few_points_under_a_parametrization_is_an_error() {
     let d = dir("few");
-    for (kind, ends, points) in [("cardinal", "open", "[[0, 0]]"), ("catmull-rom", "open", "[[0, 0], [1, 1], [2, 0]]"), ("catmull-rom", "reflected", "[[0, 0]]")] {
+    for (kind, ends, points, named) in [
+        (r#""cardinal", "tension": 0.5"#, "open", "[[0, 0]]", "a cardinal spline"),
+        (r#""catmull-rom""#, "open", "[[0, 0], [1, 1], [2, 0]]", "a Catmull–Rom spline"),
+        (r#""catmull-rom""#, "reflected", "[[0, 0]]", "a Catmull–Rom spline"),
+    ] {
         let input = d.join("few.json");
-        fs::write(&input, format!(r#"{{"curves": [{{"kind": "{kind}", "ends": "{ends}", "parametrization": "chordal", "samples_per_segment": 2, "points": {points}}}]}}"#)).unwrap();
+        fs::write(&input, format!(r#"{{"curves": [{{"kind": {kind}, "ends": "{ends}", "parametrization": "chordal", "samples_per_segment": 2, "points": {points}}}]}}"#)).unwrap();
         let o = splajn(&["eval", input.to_str().unwrap(), "--backend", "cpu"]);
         assert_eq!(o.status.code(), Some(1), "{kind} {ends}: {}", stderr(&o));
-        assert!(stderr(&o).contains("curve 0: a cardinal spline with these ends needs at least"), "{kind} {ends}: {}", stderr(&o));
+        assert!(stderr(&o).contains(&format!("curve 0: {named} with these ends needs at least")), "{kind} {ends}: {}", stderr(&o));
     }
 }
