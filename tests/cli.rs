@@ -486,6 +486,16 @@ fn keep_going_writes_the_valid_curves_and_reports_the_rest() {
     assert_eq!(out.status.code(), Some(0));
     let e = String::from_utf8(splajn(&["eval", i, "--report", "r.json"]).stderr).unwrap();
     assert!(e.contains("--keep-going"), "{e}");
+    // No report of an output that was never written: refused options, or
+    // an output that fails as it is written (a full device).
+    let lost = tmp("keep-going-lost-report.json");
+    let _ = std::fs::remove_file(&lost);
+    let out = splajn(&["eval", i, "-q", "--keep-going", "--report", lost.to_str().unwrap(), "--precision", "f64", "-o", tmp("keep-going.ply").to_str().unwrap()]);
+    assert_ne!(out.status.code(), Some(0));
+    assert!(!lost.exists(), "a report beside a refused output: {}", String::from_utf8_lossy(&out.stderr));
+    let out = splajn(&["eval", i, "-q", "--keep-going", "--report", lost.to_str().unwrap(), "-o", "/dev/full"]);
+    assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(!lost.exists(), "a report beside a failed output: {}", String::from_utf8_lossy(&out.stderr));
 }
 
 /// The same f32 points given as `.hair` and as JSON (each f32 written as the

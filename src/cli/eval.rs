@@ -559,7 +559,8 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
         }
     }
     let (batch, failures) = open(&source, keep_going).map_err(|e| Failure(format!("{file}: {}", in_unit(unit, &global(e).to_string()))))?;
-    report_failures(&a, &file, unit, range.clone(), &failures, &global)?;
+    // Named on stderr now; the report is written once the output is.
+    let report = report_failures(&a, &file, unit, range.clone(), &failures, &global);
     let samples = batch.layout().samples;
     // Where the shard's samples start in the whole input's (its curves' layout alone).
     let first_sample = if a.manifest.is_some() && range.start > 0 {
@@ -727,6 +728,10 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
         return Err(Failure(format!("{file}: {}", in_unit(unit, &e))));
     }
     result?;
+    let written = a.output.as_ref().map_or("stdout".to_string(), |p| p.display().to_string());
+    if let (Some(path), Some(json)) = (&a.report, report) {
+        write_json(path, &json).map_err(|Failure(m)| Failure(format!("{}; the output {written} was written, without its report", m.replace(" (nothing was written)", ""))))?;
+    }
     if let (Some(path), Some(m)) = (&a.manifest, manifest) {
         let json = serde_json::json!({
             "splajn_manifest": 1,
@@ -740,7 +745,6 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
             "bytes": m.bytes,
             "sha256": m.sha256,
         });
-        let written = a.output.as_ref().map_or("stdout".to_string(), |p| p.display().to_string());
         write_json(path, &json).map_err(|Failure(m)| Failure(format!("{}; the output {written} was written, without its manifest", m.replace(" (nothing was written)", ""))))?;
     }
     Ok(failures.len())
@@ -800,10 +804,11 @@ fn in_unit(unit: &str, message: &str) -> String {
 /// The most invalid curves `--keep-going` names on stderr (all are in `--report`).
 const NAMED_FAILURES: usize = 20;
 
-/// Says which curves `--keep-going` left out: on stderr (the first
-/// [`NAMED_FAILURES`]) and in `--report FILE.json` (every one, with the
-/// shard's curve range), with the input's curve indices.
-fn report_failures(a: &EvalArgs, file: &str, unit: &str, range: std::ops::Range<usize>, failures: &[CurveFailure], global: &dyn Fn(splajn::SplineError) -> splajn::SplineError) -> Result<(), Failure> {
+/// Says which curves `--keep-going` left out, with the input's curve
+/// indices: on stderr (the first [`NAMED_FAILURES`]), and as the JSON of
+/// `--report FILE.json` (every one, with the shard's curve range), which
+/// is written only after the output (no report of an output that failed).
+fn report_failures(a: &EvalArgs, file: &str, unit: &str, range: std::ops::Range<usize>, failures: &[CurveFailure], global: &dyn Fn(splajn::SplineError) -> splajn::SplineError) -> Option<serde_json::Value> {
     let messages: Vec<String> = failures.iter().map(|f| global(f.error.clone()).to_string()).collect();
     for m in messages.iter().take(NAMED_FAILURES) {
         super::note(format_args!("{file}: {} (left out)", in_unit(unit, m)));
@@ -811,19 +816,18 @@ fn report_failures(a: &EvalArgs, file: &str, unit: &str, range: std::ops::Range<
     if failures.len() > NAMED_FAILURES {
         super::note(format_args!("{file}: … and {} more invalid {unit}s left out (--report FILE.json lists them all)", failures.len() - NAMED_FAILURES));
     }
-    let Some(path) = &a.report else { return Ok(()) };
+    a.report.as_ref()?;
     let failed: Vec<serde_json::Value> = failures
         .iter()
         .zip(&messages)
         .map(|(f, m)| serde_json::json!({"curve": range.start + f.curve, "error": m}))
         .collect();
-    let json = serde_json::json!({
+    Some(serde_json::json!({
         "splajn_report": 1,
         "input": file,
         "curves": {"start": range.start, "count": range.len()},
         "failed": failed,
-    });
-    write_json(path, &json)
+    }))
 }
 
 /// Writes `json`, pretty, to `path` (as every output file is written).
