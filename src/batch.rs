@@ -159,7 +159,7 @@ impl<'a, T: Coordinate> FlatCurves<'a, T> {
             offsets.push(total);
         }
         if total != points.len() / dim {
-            return Err(SplineError::ParameterCount { what: "the point counts (their sum)", expected: points.len() / dim, given: total });
+            return Err(SplineError::PointCounts { counted: total, points: points.len() / dim });
         }
         if let Specs::PerCurve(s) = specs {
             if s.len() != counts.len() {

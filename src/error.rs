@@ -111,6 +111,14 @@ pub enum SplineError {
         /// Why.
         reason: String,
     },
+    /// Flat arrays whose per-curve point counts do not add up to the points given.
+    #[error("the point counts add up to {counted} points, but {points} points were given")]
+    PointCounts {
+        /// The sum of the counts.
+        counted: usize,
+        /// The points in the flat array.
+        points: usize,
+    },
     /// A per-point parameter list of the wrong length.
     #[error("{what} has {given} entries, but the curve has {expected} points")]
     ParameterCount {

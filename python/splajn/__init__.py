@@ -21,7 +21,10 @@ last segment (``m·n + 1`` samples for ``m`` segments). Output is float32.
 from __future__ import annotations
 
 import json
+import math
 import operator
+import os
+import tempfile
 from typing import Any, NamedTuple, Optional, Sequence, Union
 
 import numpy as np
@@ -102,17 +105,48 @@ def _points(points: Any) -> np.ndarray:
     return points
 
 
-def _plain(value: Any) -> Any:
-    """A spec value as JSON: NumPy scalars and arrays become numbers and lists."""
+def _plain(value: Any, where: str) -> Any:
+    """A spec value as JSON: NumPy scalars and arrays become numbers and
+    lists; a NaN or an infinity (which JSON cannot hold) is a ValueError
+    naming where it is (``where``, e.g. ``"end"`` gives ``"end"["clamped"][1]``)."""
     if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, np.generic):
-        return value.item()
+        value = value.tolist()
+    elif isinstance(value, np.generic):
+        value = value.item()
     if isinstance(value, dict):
-        return {k: _plain(v) for k, v in value.items()}
+        return {k: _plain(v, f'{where}["{k}"]') for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
+        return [_plain(v, f"{where}[{i}]") for i, v in enumerate(value)]
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ValueError(f"{where} is not finite: {value}")
     return value
+
+
+def _contract(spec: Any) -> Any:
+    """The contract ``{"curves": [...]}`` as JSON values, a non-finite
+    number named as the command names it: ``curve 2: point 1 has a
+    non-finite coordinate 0: nan``, or ``curve 2: "tension"[3] is not
+    finite: nan``."""
+    curves = spec.get("curves") if isinstance(spec, dict) else None
+    if not isinstance(curves, (list, tuple)):
+        return _plain(spec, "the spec")
+    out = dict(spec)
+    out["curves"] = []
+    for i, curve in enumerate(curves):
+        if not isinstance(curve, dict):
+            out["curves"].append(_plain(curve, f"curve {i}"))
+            continue
+        points = curve.get("points")
+        if points is not None:
+            try:
+                p = np.asarray(points, dtype=np.float64)
+            except (TypeError, ValueError):
+                p = None  # ragged or not numbers: the contract's parser says why
+            if p is not None and p.ndim == 2 and not np.isfinite(p).all():
+                row, axis = (int(x) for x in np.argwhere(~np.isfinite(p))[0])
+                raise ValueError(f"curve {i}: point {row} has a non-finite coordinate {axis}: {p[row, axis]}")
+        out["curves"].append({k: _plain(v, f'curve {i}: "{k}"') for k, v in curve.items()})
+    return out
 
 
 def tessellate(
@@ -186,16 +220,20 @@ def _call(points: Any, counts: Any, kind: str, samples_per_segment: int, backend
         raise ValueError(f"backend {backend!r} is not one of {', '.join(_BACKENDS)}")
     n = operator.index(samples_per_segment)
     if not 1 <= n <= 0xFFFFFFFF:
-        raise ValueError(f"samples_per_segment is {n}; it must be at least 1")
+        raise ValueError(f"samples_per_segment is {n}; it must be from 1 to 2**32 - 1")
     per_point = []
     for name in ("tension", "bias", "continuity"):
         value = spec.get(name)
-        if value is not None and not np.isscalar(value):
+        if value is not None and np.ndim(value) > 0:
             # One value per point, every curve's back to back (N values).
             per_point.append((name, np.ascontiguousarray(value, dtype=np.float64).ravel()))
     per = {name for name, _ in per_point}
-    fields = {k: _plain(v) for k, v in spec.items() if v is not None and v is not False and k not in per}
-    return _points(points), _counts(counts), n, json.dumps(fields, allow_nan=True) if fields else None, per_point
+    for name, values in per_point:
+        if not np.isfinite(values).all():
+            k = int(np.argmax(~np.isfinite(values)))
+            raise ValueError(f"{name}[{k}] (point {k} of all the curves' points) is not finite: {values[k]}")
+    fields = {k: _plain(v, f'"{k}"') for k, v in spec.items() if v is not None and v is not False and k not in per}
+    return _points(points), _counts(counts), n, json.dumps(fields, allow_nan=False) if fields else None, per_point
 
 
 class Frames(NamedTuple):
@@ -228,9 +266,10 @@ def frames(
 
     Args:
         points, counts, kind, samples_per_segment, backend: as for :func:`tessellate`.
-        **spec: as for :func:`tessellate`, and ``normal=[x, y, z]``: the
-            first normal of every curve (made perpendicular to its first
-            tangent; by default the axis least aligned with it).
+        **spec: as for :func:`tessellate`, and ``normal``: the first
+            normal of every curve, with as many components as the points
+            (made perpendicular to its first tangent; by default the axis
+            least aligned with it).
 
     Returns:
         :class:`Frames` ``(positions, frames, offsets)``.
@@ -267,7 +306,7 @@ def evaluate(spec: Union[str, bytes, dict], derivatives: bool = False, backend: 
     if isinstance(spec, bytes):
         spec = spec.decode("utf-8")
     if not isinstance(spec, str):
-        spec = json.dumps(_plain(spec))
+        spec = json.dumps(_contract(spec), allow_nan=False)
     curves = []
     for dim, segments, pos, vel in _splajn.evaluate(spec, bool(derivatives), backend):
         c = {"dim": dim, "segments": segments, "positions": pos}
@@ -291,7 +330,7 @@ def read_hair(path: Any) -> dict:
         OSError: the file cannot be read.
         ValueError: the file is not a valid HAIR file (the message says why).
     """
-    return _splajn.read_hair(str(path))
+    return _splajn.read_hair(os.fsdecode(path))
 
 
 def write_hair(
@@ -314,17 +353,26 @@ def write_hair(
     writes the file back. Arrays are converted to float32.
 
     Raises:
-        ValueError: lengths that do not match, or a strand of 0 or more
-            than 65536 points.
+        ValueError: lengths that do not match, a strand of 0 or more
+            than 65536 points, or a point that is not a finite float32.
         OSError: the file cannot be written.
+
+    The file is written whole or not at all (a hidden file beside it,
+    renamed over it when complete): a failure leaves an existing file as
+    it was.
     """
     sp = _counts(strand_points)
-    pts = np.ascontiguousarray(points, dtype=np.float32)
+    with np.errstate(over="ignore"):  # (values beyond float32 are refused below)
+        pts = np.ascontiguousarray(points, dtype=np.float32)
     if pts.ndim != 2 or pts.shape[1] != 3:
         raise ValueError(f"points must be (N, 3), not of shape {pts.shape}")
     n = pts.shape[0]
     if sum(sp) != n:
         raise ValueError(f"strand_points add up to {sum(sp)} points; points has {n}")
+    if not np.isfinite(pts).all():
+        # (float64 values beyond float32's range become infinities here.)
+        row, axis = (int(x) for x in np.argwhere(~np.isfinite(pts))[0])
+        raise ValueError(f"point {row} has a coordinate {axis} that is not a finite float32: {np.asarray(points)[row, axis]}")
 
     def per_point(name: str, a: Any, width: int) -> Any:
         if a is None:
@@ -333,13 +381,13 @@ def write_hair(
         want = (n,) if width == 1 else (n, width)
         if a.shape != want:
             raise ValueError(f"{name} has shape {a.shape}; this file needs {want}")
-        return a.tolist() if width == 1 else a
+        return a
 
     color = [float(c) for c in default_color]
     if len(color) != 3:
         raise ValueError("default_color takes 3 numbers")
     _splajn.write_hair(
-        str(path),
+        os.fsdecode(path),
         sp,
         pts,
         per_point("thickness", thickness, 1),
@@ -397,9 +445,20 @@ def read_bin(data: Union[bytes, "os.PathLike[str]", str]) -> list:
 
 def write_bin(path: Any, t: Tessellation) -> dict:
     """Writes a :class:`Tessellation` in the ``bin`` format of ``splajn eval
-    --format bin`` (the same bytes as the command for the same curves), and
-    returns ``{"bytes": n, "sha256": hex}`` of what was written (the
-    checksum of ``--manifest``, as ``sha256sum`` prints it)."""
+    --format bin``, and returns ``{"bytes": n, "sha256": hex}`` of what was
+    written (the checksum of ``--manifest``, as ``sha256sum`` prints it).
+
+    The positions are the command's bytes for the same curves. Derivatives
+    are written as the tessellation holds them, in ``t``: the command's
+    bytes for uniform curves, but under knots or a non-uniform
+    parametrization the command writes them in ``u`` (divided by each
+    segment's span), so the bytes differ there.
+
+    The file is written whole or not at all: into a hidden file beside
+    ``path``, renamed over it when complete (as the command writes its
+    output), so a reader never sees part of it and a failure leaves an
+    existing file as it was.
+    """
     import hashlib
 
     pos = np.ascontiguousarray(t.positions, dtype="<f4")
@@ -412,25 +471,54 @@ def write_bin(path: Any, t: Tessellation) -> dict:
     table[:, 1] = np.diff(off)
     h = hashlib.sha256()
     n = 0
-    with open(path, "wb") as f:
+    path = os.fsdecode(path)
+    fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(path) + ".", suffix=".tmp", dir=os.path.dirname(path) or ".")
+    try:
+        with os.fdopen(fd, "wb") as f:
 
-        def put(b: Any) -> None:
-            nonlocal n
-            mv = memoryview(b).cast("B")
-            f.write(mv)
-            h.update(mv)
-            n += len(mv)
+            def put(b: Any) -> None:
+                nonlocal n
+                if b.size == 0 if isinstance(b, np.ndarray) else len(b) == 0:
+                    return  # (an empty array has no byte view)
+                mv = memoryview(b).cast("B")
+                f.write(mv)
+                h.update(mv)
+                n += len(mv)
 
-        put(b"SPLJ" + np.array([1, curves, 0 if der is None else 1], "<u4").tobytes())
-        put(table.tobytes())
-        if der is None:
-            # Positions of every curve back to back: one write.
-            put(pos)
-        else:
-            for i in range(curves):
-                put(pos[off[i] : off[i + 1]])
-                put(der[off[i] : off[i + 1]])
+            put(b"SPLJ" + np.array([1, curves, 0 if der is None else 1], "<u4").tobytes())
+            put(table.tobytes())
+            if der is None:
+                # Positions of every curve back to back: one write.
+                put(pos)
+            else:
+                for i in range(curves):
+                    put(pos[off[i] : off[i + 1]])
+                    put(der[off[i] : off[i + 1]])
+            f.flush()
+            os.fsync(f.fileno())
+        # mkstemp's file is private (0600); the output gets the usual mode.
+        os.chmod(tmp, 0o666 & ~_umask())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
     return {"bytes": n, "sha256": h.hexdigest()}
+
+
+def _umask() -> int:
+    """The process's umask, read without changing it (``os.umask`` sets it,
+    which would race with other threads creating files)."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except OSError:
+        pass
+    return 0o022
 
 
 def gpu_adapters() -> list:

@@ -11,7 +11,7 @@
 use std::sync::Mutex;
 
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
-use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
+use pyo3::exceptions::{PyMemoryError, PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
 
@@ -50,7 +50,10 @@ fn may_have_hardware_gpu() -> bool {
 /// shared context when it does. `auto` picks the GPU only for a hardware
 /// adapter (or the one `WGPU_ADAPTER_NAME` names) and a large enough job,
 /// as `splajn eval --backend auto` does.
-fn use_gpu(backend: &str, samples: u64) -> PyResult<bool> {
+/// The adapters' enumeration, the context's creation and the wait for
+/// another thread's evaluation (which holds the context) all run without
+/// the GIL, so other Python threads go on meanwhile.
+fn use_gpu(py: Python<'_>, backend: &str, samples: u64) -> PyResult<bool> {
     let named = std::env::var("WGPU_ADAPTER_NAME").is_ok_and(|n| !n.is_empty());
     let want = match backend {
         "cpu" => return Ok(false),
@@ -59,22 +62,40 @@ fn use_gpu(backend: &str, samples: u64) -> PyResult<bool> {
             if samples < AUTO_GPU_MIN_SAMPLES || (!named && !may_have_hardware_gpu()) {
                 return Ok(false);
             }
-            named || adapters().iter().any(|a| a.device_type != wgpu::DeviceType::Cpu)
+            named || py.detach(|| adapters().iter().any(|a| a.device_type != wgpu::DeviceType::Cpu))
         }
         other => return Err(PyValueError::new_err(format!("backend {other:?} is not one of \"auto\", \"cpu\", \"gpu\""))),
     };
     if !want {
         return Ok(false);
     }
-    let mut gpu = GPU.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-    if gpu.is_none() {
-        match GpuContext::new(GpuOptions::default()) {
-            Ok(ctx) => *gpu = Some(ctx),
-            Err(e) if backend == "gpu" => return Err(PyRuntimeError::new_err(format!("backend \"gpu\": {e}"))),
-            Err(_) => return Ok(false),
+    py.detach(|| {
+        let mut gpu = GPU.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        if gpu.is_none() {
+            match GpuContext::new(GpuOptions::default()) {
+                Ok(ctx) => *gpu = Some(ctx),
+                Err(e) if backend == "gpu" => return Err(format!("backend \"gpu\": {e}")),
+                Err(_) => return Ok(false),
+            }
         }
-    }
-    Ok(true)
+        Ok(true)
+    })
+    .map_err(PyRuntimeError::new_err)
+}
+
+/// A new float32 `(rows, cols)` array of zeros, made by NumPy: an
+/// allocation it cannot make is its `MemoryError`, not a panic.
+fn zeros<'py>(py: Python<'py>, rows: usize, cols: usize) -> PyResult<Bound<'py, PyArray2<f32>>> {
+    let a = py.import("numpy")?.call_method1("zeros", ((rows, cols), "float32"))?;
+    a.cast_into::<PyArray2<f32>>().map_err(|e| PyRuntimeError::new_err(e.to_string()))
+}
+
+/// A zeroed `Vec` of `n` floats, or a `MemoryError` where it cannot be had.
+fn zeroed_vec(n: usize) -> PyResult<Vec<f32>> {
+    let mut v = Vec::new();
+    v.try_reserve_exact(n).map_err(|_| PyMemoryError::new_err(format!("{n} floats ({} bytes) could not be allocated", n.saturating_mul(4))))?;
+    v.resize(n, 0.0);
+    Ok(v)
 }
 
 /// A raw output pointer shared by the chunks, which write disjoint sample ranges.
@@ -136,9 +157,11 @@ fn run(py: Python<'_>, batch: &Batch<'_>, gpu: bool, dim: usize, positions: &mut
 }
 
 /// The spec shared by every curve of a `tessellate` call, from the JSON
-/// contract's fields (`fields`: a JSON object without points).
-fn template(kind: &str, samples_per_segment: u32, fields: Option<&str>) -> PyResult<Spec> {
-    let curve = parse_template(kind, samples_per_segment, fields)?;
+/// contract's fields (`fields`: a JSON object without points), checked
+/// against points of `dim` coordinates (a `normal` must have as many).
+fn template(kind: &str, samples_per_segment: u32, fields: Option<&str>, dim: usize) -> PyResult<Spec> {
+    let mut curve = parse_template(kind, samples_per_segment, fields)?;
+    curve.points = PointRows::from_flat(dim, vec![0.0; dim]);
     curve.spec(0).map_err(|e| PyValueError::new_err(format!("the spec: {}", e.to_string().trim_start_matches("curve 0: "))))
 }
 
@@ -158,10 +181,14 @@ fn parse_template(kind: &str, samples_per_segment: u32, fields: Option<&str>) ->
     let curve: CurveSpec = match serde_json::from_value(curve.clone()) {
         Ok(c) => c,
         Err(e) => {
-            // Name the field: the first that fails on its own.
+            // Name the field: the first that fails on its own (a plan
+            // on its own replaces the base's samples per segment).
             let base: serde_json::Map<String, serde_json::Value> = obj_base(&curve);
             let bad = curve.as_object().into_iter().flatten().find(|(k, v)| {
                 let mut one = base.clone();
+                if *k == "sampling" {
+                    one.remove("samples_per_segment");
+                }
                 one.insert((*k).clone(), (*v).clone());
                 serde_json::from_value::<CurveSpec>(serde_json::Value::Object(one)).is_err()
             });
@@ -176,7 +203,7 @@ fn parse_template(kind: &str, samples_per_segment: u32, fields: Option<&str>) ->
 
 /// One spec per curve, for per-point shape parameters: `per_point` gives
 /// each parameter's values for all N points, sliced by `counts`.
-fn per_curve_specs(base: &CurveSpec, counts: &[u32], per_point: &[(String, PyReadonlyArray1<'_, f64>)]) -> PyResult<Vec<Spec>> {
+fn per_curve_specs(base: &CurveSpec, counts: &[u32], dim: usize, per_point: &[(String, PyReadonlyArray1<'_, f64>)]) -> PyResult<Vec<Spec>> {
     let total: usize = counts.iter().map(|&c| c as usize).sum();
     let mut values = Vec::with_capacity(per_point.len());
     for (name, a) in per_point {
@@ -190,8 +217,8 @@ fn per_curve_specs(base: &CurveSpec, counts: &[u32], per_point: &[(String, PyRea
     let mut specs = Vec::with_capacity(counts.len());
     for (i, &c) in counts.iter().enumerate() {
         let c = c as usize;
-        // Only the point count matters to the per-point checks of `spec`.
-        let mut curve = CurveSpec { points: PointRows::from_flat(2, vec![0.0; 2 * c]), ..base.clone() };
+        // Only the points' count and width matter to the checks of `spec`.
+        let mut curve = CurveSpec { points: PointRows::from_flat(dim, vec![0.0; dim * c]), ..base.clone() };
         for (name, v) in &values {
             let m = Some(OneOrMany::Many(v[at..at + c].to_vec()));
             match *name {
@@ -207,14 +234,16 @@ fn per_curve_specs(base: &CurveSpec, counts: &[u32], per_point: &[(String, PyRea
     Ok(specs)
 }
 
-/// The points, kind and samples of a template, without its other fields.
+/// The points and kind of a template with one sample per segment, without
+/// its other fields (each is tried on this base alone).
 fn obj_base(curve: &serde_json::Value) -> serde_json::Map<String, serde_json::Value> {
     let mut m = serde_json::Map::new();
-    for k in ["points", "kind", "samples_per_segment", "sampling"] {
+    for k in ["points", "kind"] {
         if let Some(v) = curve.get(k) {
             m.insert(k.into(), v.clone());
         }
     }
+    m.insert("samples_per_segment".into(), 1.into());
     m
 }
 
@@ -227,7 +256,7 @@ fn offsets<'py>(py: Python<'py>, batch: &Batch<'_>) -> Bound<'py, PyArray1<i64>>
 
 /// A float32 (S, D) array to write into: `out` after checking it, or a new one.
 fn output<'py>(py: Python<'py>, out: Option<Bound<'py, PyAny>>, what: &str, samples: usize, dim: usize) -> PyResult<Bound<'py, PyArray2<f32>>> {
-    let Some(out) = out else { return Ok(PyArray2::<f32>::zeros(py, [samples, dim], false)) };
+    let Some(out) = out else { return zeros(py, samples, dim) };
     let a = out.cast::<PyArray2<f32>>().map_err(|_| PyValueError::new_err(format!("{what} must be a 2-D float32 NumPy array of shape ({samples}, {dim})")))?;
     if a.shape() != [samples, dim] {
         return Err(PyValueError::new_err(format!("{what} has shape {:?}; this call needs ({samples}, {dim})", a.shape())));
@@ -262,7 +291,7 @@ fn tessellate_flat<'py, T: splajn::batch::Coordinate + numpy::Element>(
     out_derivatives: Option<Bound<'py, PyAny>>,
     backend: &str,
 ) -> PyResult<(Bound<'py, PyArray2<f32>>, Option<Bound<'py, PyArray2<f32>>>, Bound<'py, PyArray1<i64>>)> {
-    with_batch(points, counts, specs, backend, |batch, dim, samples, gpu| {
+    with_batch(py, points, counts, specs, backend, |batch, dim, samples, gpu| {
         let pos = output(py, out, "out", samples, dim)?;
         let vel = if derivatives { Some(output(py, out_derivatives, "out_derivatives", samples, dim)?) } else { None };
         {
@@ -278,14 +307,16 @@ fn tessellate_flat<'py, T: splajn::batch::Coordinate + numpy::Element>(
 
 /// Calls `f(batch, dim, samples, gpu)` with the batch of `points` (C-contiguous
 /// (N, D)), `counts` and `specs`, and whether `backend` puts it on the GPU.
-fn with_batch<'py, T: splajn::batch::Coordinate + numpy::Element, R>(points: &Bound<'py, PyArray2<T>>, counts: &[u32], specs: Specs<'_>, backend: &str, f: impl FnOnce(&Batch<'_>, usize, usize, bool) -> PyResult<R>) -> PyResult<R> {
+/// The batch is built without the GIL (its lengths, for `spacing` and
+/// `tolerance` plans, are most of a call's work).
+fn with_batch<'py, T: splajn::batch::Coordinate + numpy::Element, R>(py: Python<'py>, points: &Bound<'py, PyArray2<T>>, counts: &[u32], specs: Specs<'_>, backend: &str, f: impl FnOnce(&Batch<'_>, usize, usize, bool) -> PyResult<R>) -> PyResult<R> {
     let ro: PyReadonlyArray2<'py, T> = points.try_readonly().map_err(value_error)?;
     let flat = ro.as_slice().map_err(|_| PyValueError::new_err("points must be C-contiguous"))?;
     let dim = points.shape()[1];
     let source = FlatCurves::new(flat, dim, counts, specs).map_err(value_error)?;
-    let batch = Batch::new(&source).map_err(value_error)?;
+    let batch = py.detach(|| Batch::new(&source)).map_err(value_error)?;
     let samples = batch.layout().samples as usize;
-    let gpu = use_gpu(backend, samples as u64)?;
+    let gpu = use_gpu(py, backend, samples as u64)?;
     f(&batch, dim, samples, gpu)
 }
 
@@ -297,11 +328,12 @@ fn frames_flat<'py, T: splajn::batch::Coordinate + numpy::Element>(
     specs: Specs<'_>,
     backend: &str,
 ) -> PyResult<(Bound<'py, PyArray2<f32>>, Bound<'py, PyArray2<f32>>, Bound<'py, PyArray1<i64>>)> {
-    with_batch(points, counts, specs, backend, |batch, dim, samples, gpu| {
-        let (mut pos, mut fr) = (vec![0f32; samples * dim], vec![0f32; samples * 9]);
-        run(py, batch, gpu, dim, &mut pos, None, Some(&mut fr))?;
-        let pos = PyArray1::from_vec(py, pos).reshape([samples, dim]).map_err(value_error)?;
-        let fr = PyArray1::from_vec(py, fr).reshape([samples, 9]).map_err(value_error)?;
+    with_batch(py, points, counts, specs, backend, |batch, dim, samples, gpu| {
+        let (pos, fr) = (zeros(py, samples, dim)?, zeros(py, samples, 9)?);
+        {
+            let (mut p, mut f) = (pos.readwrite(), fr.readwrite());
+            run(py, batch, gpu, dim, p.as_slice_mut().map_err(value_error)?, None, Some(f.as_slice_mut().map_err(value_error)?))?;
+        }
         Ok((pos, fr, offsets(py, batch)))
     })
 }
@@ -326,7 +358,7 @@ fn tessellate<'py>(
     fields: Option<&str>,
     per_point: Vec<(String, PyReadonlyArray1<'py, f64>)>,
 ) -> PyResult<(Bound<'py, PyArray2<f32>>, Option<Bound<'py, PyArray2<f32>>>, Bound<'py, PyArray1<i64>>)> {
-    let specs = call_specs(kind, samples_per_segment, fields, &counts, &per_point)?;
+    let specs = call_specs(kind, samples_per_segment, fields, &counts, points, &per_point)?;
     let specs = match &specs {
         Ok(one) => Specs::One(one),
         Err(many) => Specs::PerCurve(many),
@@ -335,11 +367,14 @@ fn tessellate<'py>(
 }
 
 /// The specs of a `tessellate` or `frames` call.
-fn call_specs(kind: &str, samples_per_segment: u32, fields: Option<&str>, counts: &[u32], per_point: &[(String, PyReadonlyArray1<'_, f64>)]) -> PyResult<Result<Spec, Vec<Spec>>> {
+fn call_specs(kind: &str, samples_per_segment: u32, fields: Option<&str>, counts: &[u32], points: &Bound<'_, PyAny>, per_point: &[(String, PyReadonlyArray1<'_, f64>)]) -> PyResult<Result<Spec, Vec<Spec>>> {
+    // The points' width (the wrapper gives a 2-D array; a wrong one is
+    // refused by `by_dtype!` after this).
+    let dim = points.cast::<numpy::PyUntypedArray>().ok().and_then(|a| a.shape().get(1).copied()).unwrap_or(3);
     if per_point.is_empty() {
-        template(kind, samples_per_segment, fields).map(Ok)
+        template(kind, samples_per_segment, fields, dim).map(Ok)
     } else {
-        per_curve_specs(&parse_template(kind, samples_per_segment, fields)?, counts, per_point).map(Err)
+        per_curve_specs(&parse_template(kind, samples_per_segment, fields)?, counts, dim, per_point).map(Err)
     }
 }
 
@@ -359,7 +394,7 @@ fn frames<'py>(
     fields: Option<&str>,
     per_point: Vec<(String, PyReadonlyArray1<'py, f64>)>,
 ) -> PyResult<(Bound<'py, PyArray2<f32>>, Bound<'py, PyArray2<f32>>, Bound<'py, PyArray1<i64>>)> {
-    let specs = call_specs(kind, samples_per_segment, fields, &counts, &per_point)?;
+    let specs = call_specs(kind, samples_per_segment, fields, &counts, points, &per_point)?;
     let specs = match &specs {
         Ok(one) => Specs::One(one),
         Err(many) => Specs::PerCurve(many),
@@ -373,13 +408,13 @@ fn frames<'py>(
 #[pyo3(signature = (text, derivatives, backend))]
 #[allow(clippy::type_complexity)]
 fn evaluate<'py>(py: Python<'py>, text: &str, derivatives: bool, backend: &str) -> PyResult<Vec<(usize, usize, Bound<'py, PyArray2<f32>>, Option<Bound<'py, PyArray2<f32>>>)>> {
-    let input = spec::parse(text).map_err(value_error)?;
+    let input = py.detach(|| spec::parse(text)).map_err(value_error)?;
     let source = SpecCurves::new(&input.curves).map_err(value_error)?;
-    let batch = Batch::new(&source).map_err(value_error)?;
+    let batch = py.detach(|| Batch::new(&source)).map_err(value_error)?;
     let samples = batch.layout().samples as usize;
-    let gpu = use_gpu(backend, samples as u64)?;
-    let mut pos = vec![0f32; samples * 4];
-    let mut vel = derivatives.then(|| vec![0f32; samples * 4]);
+    let gpu = use_gpu(py, backend, samples as u64)?;
+    let mut pos = zeroed_vec(samples * 4)?;
+    let mut vel = if derivatives { Some(zeroed_vec(samples * 4)?) } else { None };
     run(py, &batch, gpu, 4, &mut pos, vel.as_deref_mut(), None)?;
     let cut = |buf: &[f32], c: &splajn::batch::CurveLayout| -> PyResult<Bound<'py, PyArray2<f32>>> {
         let (a, n) = (c.first_sample as usize, c.samples as usize);
@@ -398,7 +433,7 @@ fn evaluate<'py>(py: Python<'py>, text: &str, derivatives: bool, backend: &str) 
 /// Reads a HAIR file into a dict of NumPy arrays (see `splajn.read_hair`).
 #[pyfunction]
 fn read_hair<'py>(py: Python<'py>, path: std::path::PathBuf) -> PyResult<Bound<'py, PyDict>> {
-    let bytes = std::fs::read(&path).map_err(|e| PyOSError::new_err(format!("{}: cannot read: {e}", path.display())))?;
+    let bytes = py.detach(|| std::fs::read(&path)).map_err(|e| PyOSError::new_err(format!("{}: cannot read: {e}", path.display())))?;
     let h = py.detach(|| HairFile::parse(&bytes)).map_err(|e| PyValueError::new_err(format!("{}: {e}", path.display())))?;
     let d = PyDict::new(py);
     let vec3 = |v: Vec<[f32; 3]>| -> PyResult<Bound<'py, PyArray2<f32>>> {
@@ -428,8 +463,8 @@ fn write_hair(
     path: std::path::PathBuf,
     strand_points: Vec<u32>,
     points: PyReadonlyArray2<'_, f32>,
-    thickness: Option<Vec<f32>>,
-    transparency: Option<Vec<f32>>,
+    thickness: Option<PyReadonlyArray1<'_, f32>>,
+    transparency: Option<PyReadonlyArray1<'_, f32>>,
     colors: Option<PyReadonlyArray2<'_, f32>>,
     default_segments: u32,
     default_thickness: f32,
@@ -446,11 +481,12 @@ fn write_hair(
         return Err(PyValueError::new_err(format!("info has {} bytes; a HAIR header holds 88", info.len())));
     }
     text[..info.len()].copy_from_slice(&info);
+    let vec1 = |a: &PyReadonlyArray1<'_, f32>| -> PyResult<Vec<f32>> { Ok(a.as_slice().map_err(value_error)?.to_vec()) };
     let h = HairFile {
         strand_points,
         points: vec3(&points)?,
-        thickness,
-        transparency,
+        thickness: thickness.as_ref().map(vec1).transpose()?,
+        transparency: transparency.as_ref().map(vec1).transpose()?,
         colors: colors.as_ref().map(vec3).transpose()?,
         default_segments,
         default_thickness,
@@ -458,15 +494,33 @@ fn write_hair(
         default_color,
         info: text,
     };
-    py.detach(|| -> std::io::Result<()> {
-        let mut w = std::io::BufWriter::new(std::fs::File::create(&path)?);
-        h.write(&mut w)?;
-        std::io::Write::flush(&mut w)
-    })
+    py.detach(|| replace_atomically(&path, |w| h.write(w)))
     .map_err(|e| match e.kind() {
         std::io::ErrorKind::InvalidInput => PyValueError::new_err(e.to_string()),
         _ => PyOSError::new_err(format!("{}: {e}", path.display())),
     })
+}
+
+/// Writes `path` as a whole or not at all (the command's rule): into a
+/// hidden file beside it, renamed over it once complete, so that a failed
+/// write (a strand the format cannot hold, a full disk) leaves an existing
+/// file as it was and no reader sees a part.
+fn replace_atomically(path: &std::path::Path, write: impl FnOnce(&mut dyn std::io::Write) -> std::io::Result<()>) -> std::io::Result<()> {
+    let name = path.file_name().ok_or_else(|| std::io::Error::new(std::io::ErrorKind::InvalidInput, "the path names no file"))?;
+    let mut hidden = std::ffi::OsString::from(".");
+    hidden.push(name);
+    hidden.push(format!(".splajn-{}.tmp", std::process::id()));
+    let tmp = path.with_file_name(hidden);
+    let result = (|| {
+        let mut w = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
+        write(&mut w)?;
+        w.into_inner().map_err(std::io::IntoInnerError::into_error)?.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
 }
 
 /// The adapters wgpu finds, as `(name, device type, backend)`.

@@ -39,3 +39,35 @@ def test_bad_hair(tmp_path):
         splajn.write_hair(tmp_path / "x.hair", [3], np.zeros((3, 3)), thickness=np.zeros(2))
     with pytest.raises(ValueError, match="65536"):
         splajn.write_hair(tmp_path / "x.hair", [70000], np.zeros((70000, 3)))
+
+
+def test_a_failed_write_leaves_the_existing_file_as_it_was(groom_path, tmp_path):
+    out = tmp_path / "g.hair"
+    out.write_bytes(groom_path.read_bytes())
+    for counts, points, why in [([70000], np.zeros((70000, 3)), "65536"), ([1, 0, 1], np.zeros((2, 3)), "strand 1 has no points")]:
+        with pytest.raises(ValueError, match=why):
+            splajn.write_hair(out, counts, points)
+        assert out.read_bytes() == groom_path.read_bytes()
+    with pytest.raises(ValueError, match="point 1 has a coordinate 2 that is not a finite float32"):
+        splajn.write_hair(out, [2], np.array([[0, 0, 0], [0, 0, 1e39]]))
+    assert out.read_bytes() == groom_path.read_bytes()
+    # Nothing is left beside it.
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["g.hair"]
+
+
+def test_paths_may_be_bytes(groom_path, tmp_path):
+    h = splajn.read_hair(bytes(groom_path))
+    out = tmp_path / "b.hair"
+    splajn.write_hair(bytes(out), **h)
+    assert out.read_bytes() == groom_path.read_bytes()
+
+
+def test_write_bin_of_no_samples_is_the_commands_empty_file(tmp_path):
+    out = tmp_path / "z.bin"
+    for t in (splajn.tessellate(np.zeros((0, 3)), []), splajn.tessellate(np.eye(3), [3], sampling={"at": []})):
+        info = splajn.write_bin(out, t)
+        data = out.read_bytes()
+        assert info["bytes"] == len(data)
+        assert data[:4] == b"SPLJ" and [c["positions"].shape[0] for c in splajn.read_bin(data)] == [0] * (len(t.offsets) - 1)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["z.bin"]
+    assert (out.stat().st_mode & 0o777) == 0o666 & ~splajn._umask()

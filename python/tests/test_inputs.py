@@ -189,3 +189,114 @@ def test_the_gil_is_released():
     during = [t for t in ticks if start < t < end]
     # The other thread ran while the evaluations did.
     assert len(during) >= 3, (len(during), end - start)
+
+
+def test_counts_that_do_not_add_up_name_both_sums():
+    with pytest.raises(ValueError, match="the point counts add up to 9 points, but 10 points were given"):
+        splajn.tessellate(grid(10), [4, 5])
+
+
+def test_non_finite_spec_values_name_the_field():
+    p = grid(10)
+    with pytest.raises(ValueError, match=r'"tension" is not finite: nan'):
+        splajn.tessellate(p, [10], "cardinal", tension=float("nan"))
+    with pytest.raises(ValueError, match=r'"end"\["clamped"\]\[1\] is not finite: inf'):
+        splajn.tessellate(p, [10], "hermite", end={"clamped": [0.0, np.inf, 0.0]})
+    with pytest.raises(ValueError, match=r"tension\[3\] \(point 3 of all the curves' points\) is not finite"):
+        splajn.tessellate(p, [10], "kochanek-bartels", tension=[0.0, 0.0, 0.0, np.nan] + [0.0] * 6)
+    curve = {"points": [[0, 0], [1, float("nan")], [2, 0]], "kind": "hermite", "samples_per_segment": 2}
+    with pytest.raises(ValueError, match=r"curve 1: point 1 has a non-finite coordinate 1: nan"):
+        splajn.evaluate({"curves": [dict(curve, points=[[0, 0], [1, 1]]), curve]})
+    with pytest.raises(ValueError, match=r'curve 0: "sampling"\["at"\]\[1\] is not finite: nan'):
+        splajn.evaluate({"curves": [dict(curve, points=[[0, 0], [1, 1], [2, 0]], sampling={"at": [0.5, float("nan")]})]})
+
+
+def test_a_bad_sampling_plan_is_named_as_the_sampling():
+    p = grid(6)
+    with pytest.raises(ValueError, match=r'the spec field "sampling"'):
+        splajn.tessellate(p, [6], sampling={"arc_lenght": 9})
+    with pytest.raises(ValueError, match=r'the spec field "sampling"'):
+        splajn.tessellate(p, [6], ends="open", sampling={"at": "x"})
+
+
+def test_zero_dimensional_arrays_are_scalars():
+    p = grid(10)
+    a = splajn.tessellate(p, [10], "cardinal", tension=np.array(0.5))
+    b = splajn.tessellate(p, [10], "cardinal", tension=0.5)
+    assert a.positions.tobytes() == b.positions.tobytes()
+
+
+def test_samples_per_segment_beyond_u32_says_the_range():
+    with pytest.raises(ValueError, match=r"from 1 to 2\*\*32 - 1"):
+        splajn.tessellate(grid(10), [10], samples_per_segment=2**32)
+
+
+@pytest.mark.parametrize("dim", [2, 3, 4])
+def test_the_normal_has_the_points_width(dim):
+    p = walk(6, dim, 7)
+    normal = [0.0] * dim
+    normal[1] = 1.0
+    # One spec for every curve, or one per curve (per-point parameters).
+    for extra in ({}, {"tension": np.zeros(6)}):
+        kind = "kochanek-bartels" if extra else "catmull-rom"
+        f = splajn.frames(p, [6], kind, 4, backend="cpu", normal=normal, **extra)
+        assert np.isfinite(f.frames).all()
+        wrong = normal + [0.0] if dim < 4 else normal[:3]
+        with pytest.raises(ValueError, match=rf'"normal" has {len(wrong)} components, but the curve has {dim}'):
+            splajn.frames(p, [6], kind, 4, backend="cpu", normal=wrong, **extra)
+
+
+def test_an_output_too_large_to_allocate_is_a_memory_error():
+    # 8 curves of 2**32 - 2 samples a segment: far beyond any memory here,
+    # and far below the sample count's own limit (the batch's u64).
+    p = np.tile([[0, 0, 0], [1, 1, 1.0]], (8, 1))
+    with pytest.raises(MemoryError):
+        splajn.tessellate(p, [2] * 8, "catmull-rom", 2**32 - 2, backend="cpu")
+    with pytest.raises(MemoryError):
+        splajn.frames(p, [2] * 8, "catmull-rom", 2**32 - 2, backend="cpu")
+    curve = {"points": [[0, 0], [1, 1]], "kind": "catmull-rom", "samples_per_segment": 2**32 - 2}
+    with pytest.raises(MemoryError):
+        splajn.evaluate({"curves": [curve] * 8}, backend="cpu")
+
+
+def test_waiting_for_the_gpu_releases_the_gil():
+    """A call that waits for another thread's GPU evaluation (one context
+    per process) lets other Python threads run meanwhile."""
+    import os
+    import threading
+    import time
+
+    if not splajn.gpu_adapters():
+        assert not os.environ.get("SPLAJN_REQUIRE_GPU"), "SPLAJN_REQUIRE_GPU is set, but wgpu finds no adapter"
+        pytest.skip("no GPU adapter")
+    p = walk(200_000, 3, 2).astype(np.float32)
+    counts = [100] * 2000
+    small = walk(10, 3, 1)
+    splajn.tessellate(small, [10], backend="gpu")  # the context, made once
+    ticks = []
+    stop = threading.Event()
+
+    def tick():
+        while not stop.is_set():
+            ticks.append(time.perf_counter())
+            time.sleep(0.001)
+
+    def big():
+        splajn.tessellate(p, counts, samples_per_segment=96, backend="gpu")
+
+    th, a = threading.Thread(target=tick), threading.Thread(target=big)
+    th.start()
+    a.start()
+    time.sleep(0.3)
+    t1 = time.perf_counter()
+    splajn.tessellate(small, [10], backend="gpu")
+    t2 = time.perf_counter()
+    a.join()
+    stop.set()
+    th.join()
+    if t2 - t1 < 0.2:
+        pytest.skip(f"the big call ended before the small one waited long ({t2 - t1:.3f} s): this GPU is too fast to show the wait")
+    during = np.array([t for t in ticks if t1 <= t <= t2])
+    gaps = np.diff(np.concatenate([[t1], during, [t2]]))
+    # The GIL held over the wait would stop the ticks for all of it.
+    assert gaps.max() < 0.1, (gaps.max(), t2 - t1)

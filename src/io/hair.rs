@@ -87,6 +87,13 @@ pub enum HairError {
         /// The value.
         value: f32,
     },
+    /// A strand with no points, which the segments array cannot count
+    /// (it holds each strand's segments, its points less one).
+    #[error("strand {strand} has no points; a strand of a HAIR file has 1 to 65536")]
+    EmptyStrand {
+        /// Index of the strand.
+        strand: usize,
+    },
     /// A strand too long for the segments array's u16 counts.
     #[error("strand {strand} has {points} points; a tessellated strand may have at most 65536")]
     StrandTooLong {
@@ -425,8 +432,10 @@ impl HairFile {
 
     /// Writes the file; arrays present in `self` are written and flagged.
     pub fn write(&self, w: &mut (impl Write + ?Sized)) -> io::Result<()> {
-        let too_long = self.strand_points.iter().position(|&p| p == 0 || p > 65536);
-        if let Some(strand) = too_long {
+        if let Some(strand) = self.strand_points.iter().position(|&p| p == 0) {
+            return Err(io::Error::new(io::ErrorKind::InvalidInput, HairError::EmptyStrand { strand }));
+        }
+        if let Some(strand) = self.strand_points.iter().position(|&p| p > 65536) {
             return Err(io::Error::new(io::ErrorKind::InvalidInput, HairError::StrandTooLong { strand, points: self.strand_points[strand] as usize }));
         }
         let mut arrays = SEGMENTS_BIT | POINTS_BIT;
