@@ -392,6 +392,37 @@ fn caller_buffers_take_chunks_that_end_off_the_alignment() {
     assert_eq!(read(&target_v), want_v.unwrap());
 }
 
+/// The same, where the chunk after one that the row limit cut off the
+/// alignment is as long as a binding may be (8 M samples on lavapipe):
+/// bound from the alignment below its start, it must still fit. An
+/// arc-length curve of 130 002 segments (more rows than a chunk binds)
+/// and one of 90 000 samples a segment (found by review).
+#[test]
+fn caller_buffers_take_a_full_chunk_after_an_unaligned_one() {
+    use splajn::{CardinalEnds, Plan};
+    let Some(mut ctx) = context(GpuOptions::default()) else { return };
+    let mut rng = Rng::new(110);
+    let curves = [Curve::catmull_rom(&rng.points(130_003, 3, 1.0), CardinalEnds::Duplicate).unwrap(), Curve::catmull_rom(&rng.points(103, 3, 1.0), CardinalEnds::Duplicate).unwrap()];
+    let plans = [Plan::arc_length(5).unwrap(), Plan::uniform(90_000).unwrap()];
+    let table = SegmentTable::planned(curves.iter().zip(&plans)).unwrap();
+    let binding = ctx.limits().max_storage_buffer_binding_size as usize / 16;
+    assert!(table.samples > binding && table.segments.len() > 130_000);
+    let (want, _) = run(&mut ctx, &table, false);
+    let bytes = (table.samples * 16) as u64;
+    let device = ctx.device().clone();
+    let target = device.create_buffer(&wgpu::BufferDescriptor { label: Some("test positions"), size: bytes, usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC, mapped_at_creation: false });
+    ctx.evaluate_to_buffers(&table, &target, None).unwrap();
+    let staging = device.create_buffer(&wgpu::BufferDescriptor { label: Some("test readback"), size: bytes, usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST, mapped_at_creation: false });
+    let mut enc = device.create_command_encoder(&Default::default());
+    enc.copy_buffer_to_buffer(&target, 0, &staging, 0, bytes);
+    ctx.queue().submit([enc.finish()]);
+    staging.slice(..).map_async(wgpu::MapMode::Read, |r| r.unwrap());
+    device.poll(wgpu::PollType::wait_indefinitely()).unwrap();
+    let got: Vec<Vec4> = bytemuck::cast_slice(&staging.slice(..).get_mapped_range().unwrap()).to_vec();
+    // (Not assert_eq: a failure would print millions of samples.)
+    assert!(got == want, "the caller's buffer differs from the readback");
+}
+
 #[test]
 fn packed_readback_holds_the_vec4_components() {
     let Some(mut ctx) = context(GpuOptions { max_chunk_samples: Some(1000), ..GpuOptions::default() }) else { return };

@@ -561,6 +561,9 @@ impl GpuContext {
         }
         let planned = !table.plans.is_empty();
         let (max_samples, max_rows) = self.chunk_limits(planned);
+        // A caller's buffer is bound from up to 15 samples before a chunk
+        // (see `skip` below), and the binding must still fit the limit.
+        let max_samples = if targets.is_some() { max_samples.saturating_sub(chunk::SAMPLE_ALIGN).max(chunk::SAMPLE_ALIGN) } else { max_samples };
         let chunks = chunk::plan(&table.segments, table.samples, max_samples, max_rows);
         let largest_rows = chunks.iter().map(|c| c.segments.len()).max().unwrap_or(0);
         let largest_samples = chunks.iter().map(|c| c.samples.len()).max().unwrap_or(0);
