@@ -26,12 +26,21 @@ impl Segment {
         Segment { basis: Basis::Cardinal { s }, geometry: v }
     }
 
-    /// `M · G`: row `r` is the coefficient of `t^r`.
+    /// `M · G`: row `r` is the coefficient of `t^r`. Formed from the
+    /// [`relative_geometry`](Self::relative_geometry), the start point
+    /// added back to the constant term alone (the point rows' basis
+    /// functions sum to 1, so this is `M · G` exactly in real arithmetic):
+    /// from the absolute points, the higher coefficients of a curve far
+    /// from the origin (points near 10⁹, say) would cancel to `ε` of the
+    /// coordinates instead of the curve's size, and so would every
+    /// derivative, the end tangents of a clamped spline included.
     #[must_use]
     pub fn coefficients(&self) -> [DVec4; 4] {
         let m = self.basis.matrix();
-        let g = &self.geometry;
-        std::array::from_fn(|r| g[0] * m[r][0] + g[1] * m[r][1] + g[2] * m[r][2] + g[3] * m[r][3])
+        let (origin, g) = self.relative_geometry();
+        let mut c: [DVec4; 4] = std::array::from_fn(|r| g[0] * m[r][0] + g[1] * m[r][1] + g[2] * m[r][2] + g[3] * m[r][3]);
+        c[0] += origin;
+        c
     }
 
     /// The geometry relative to the start point: `(origin, G − origin on the point rows)`.
@@ -105,6 +114,26 @@ mod tests {
 
     fn v(x: f64, y: f64) -> DVec4 {
         DVec4::new(x, y, 0.0, 0.0)
+    }
+
+    /// Moving a segment far from the origin moves its constant term alone:
+    /// the other coefficients (so every derivative) keep their bits where
+    /// the moved points are exact (offsets of 2⁻² at 10⁹ are), for every
+    /// basis. From the absolute points, the tangents of a clamped spline
+    /// near 10⁹ came back as 1.0000007 (found by review).
+    #[test]
+    fn coefficients_do_not_depend_on_where_the_segment_is() {
+        let o = v(1e9, -2e9);
+        let local = [v(0.5, 0.25), v(1.25, 0.75), v(2.0, -0.5), v(-1.0, 3.0)];
+        for basis in [Basis::Hermite, Basis::Cardinal { s: 0.5 }, Basis::Cardinal { s: 0.3 }] {
+            let rows = basis.point_rows();
+            let here = Segment { basis, geometry: local };
+            let there = Segment { basis, geometry: std::array::from_fn(|j| if rows[j] { local[j] + o } else { local[j] }) };
+            let (a, b) = (here.coefficients(), there.coefficients());
+            assert_eq!(a[1..], b[1..], "{basis:?}");
+            assert_eq!(b[0], a[0] + o, "{basis:?}");
+            assert_eq!(there.velocity(1.0), here.velocity(1.0), "{basis:?}");
+        }
     }
 
     #[test]
