@@ -930,10 +930,16 @@ impl<'s> Batch<'s> {
         if s.keep_spans || at {
             spec.spline.spans_into(&s.points, &mut s.spans).map_err(|e| e.in_curve(i))?;
             if s.keep_spans {
-                let mut u = spec.spline.knot_start();
-                for &d in &s.spans[knots_at..] {
-                    s.knots.push(u);
-                    u += d;
+                let m = s.spans.len() - knots_at;
+                match spec.spline.knot_values() {
+                    Some(v) if v.len() == m + 1 => s.knots.extend_from_slice(&v[..m]),
+                    _ => {
+                        let mut u = spec.spline.knot_start();
+                        for &d in &s.spans[knots_at..] {
+                            s.knots.push(u);
+                            u += d;
+                        }
+                    }
                 }
             }
         }
@@ -980,7 +986,7 @@ impl<'s> Batch<'s> {
         match spec.sampling.uniform_sampling() {
             Some(u) if long => builder.push_long_curve(dim, segments, u),
             Some(u) => builder.push_curve(dim, segments, u),
-            None => builder.push_plan(dim, segments, &spec.sampling, Knots { start: spec.spline.knot_start(), spans: &spans[knots_at..] }),
+            None => builder.push_plan(dim, segments, &spec.sampling, Knots { start: spec.spline.knot_start(), spans: &spans[knots_at..], values: spec.spline.knot_values() }),
         }
     }
 

@@ -119,6 +119,17 @@ impl Spline {
         }
     }
 
+    /// The knots themselves where they were given (`"knots"`): the sums
+    /// of their spans may round off them, and a parameter on the last
+    /// knot must still lie on the curve.
+    #[must_use]
+    pub fn knot_values(&self) -> Option<&[f64]> {
+        match self {
+            Spline::GlobalKnots { knots: Knots::Values(u), .. } => Some(u),
+            _ => None,
+        }
+    }
+
     pub(crate) fn spans_into(&self, points: &Points, out: &mut Vec<f64>) -> Result<()> {
         match self {
             Spline::GlobalKnots { ends, knots } => crate::tangents::knots::knot_spans(points, ends, knots, out),

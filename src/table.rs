@@ -294,18 +294,20 @@ pub(crate) fn panel_range(plans: &[RowPlan]) -> std::ops::Range<usize> {
 }
 
 /// A curve's parameter: `u_0` and each segment's span `u_{i+1} − u_i`
-/// (spans absent: all 1).
+/// (spans absent: all 1), and the knots themselves where they were given.
 #[derive(Debug, Clone, Copy)]
 pub struct Knots<'a> {
     /// The first knot.
     pub start: f64,
     /// One span per segment, or empty for spans of 1.
     pub spans: &'a [f64],
+    /// The given knots `u_0 … u_m` (the spans' sums may round off them).
+    pub values: Option<&'a [f64]>,
 }
 
 impl Knots<'_> {
     /// `u_i = i`.
-    pub const UNIFORM: Knots<'static> = Knots { start: 0.0, spans: &[] };
+    pub const UNIFORM: Knots<'static> = Knots { start: 0.0, spans: &[], values: None };
 
     fn span(&self, i: usize) -> f64 {
         self.spans.get(i).copied().unwrap_or(1.0)
@@ -727,11 +729,17 @@ impl TableBuilder {
                 self.table.segments.try_reserve(n).map_err(oom)?;
                 self.table.plans.try_reserve(n).map_err(oom)?;
                 // The knots u_i, to find each parameter's segment.
-                let mut u = Vec::with_capacity(m + 1);
-                u.push(knots.start);
-                for i in 0..m {
-                    u.push(u[i] + knots.span(i));
-                }
+                let u = match knots.values {
+                    Some(v) if v.len() == m + 1 => v.to_vec(),
+                    _ => {
+                        let mut u = Vec::with_capacity(m + 1);
+                        u.push(knots.start);
+                        for i in 0..m {
+                            u.push(u[i] + knots.span(i));
+                        }
+                        u
+                    }
+                };
                 for (index, &x) in us.iter().enumerate() {
                     if !(u[0]..=u[m]).contains(&x) {
                         return Err(SplineError::SampleOutOfRange { index, u: x, min: u[0], max: u[m] });

@@ -190,3 +190,37 @@ fn command_derivatives_on_knots_are_scipys() {
     }
     assert_eq!(checked, 28);
 }
+
+/// A parameter on the given last knot lies on the curve: its knots are the
+/// given ones, not their spans summed again (0.2 + (0.9 − 0.2) is
+/// 0.8999999999999999, and `{"at": [0.9]}` was refused; found by review).
+#[test]
+fn sampling_at_the_given_knots_is_on_the_curve() {
+    let dir = scratch::dir("knots-at");
+    // (Spans of 1e-6 beside one of 1e6 make tangents of 1e12 on the last
+    // segment, whose end is then within f32's, or f64's, round-off of
+    // that size only: its count is checked, not its point.)
+    for (knots, exact) in [("[0, 0.2, 0.9]", true), ("[0, 1e-6, 2e-6, 1e6]", false), ("[0.1, 0.7, 1.3, 2.9]", true)] {
+        let values: Vec<f64> = serde_json::from_str(knots).unwrap();
+        let points: Vec<[f64; 2]> = (0..values.len()).map(|i| [i as f64, (i % 2) as f64]).collect();
+        let curve = serde_json::json!({"kind": "hermite", "knots": values, "points": points, "sampling": {"at": values}});
+        let input = dir.join("at.json");
+        std::fs::write(&input, serde_json::json!({"curves": [curve]}).to_string()).unwrap();
+        for precision in ["f32", "f64"] {
+            let out = std::process::Command::new(env!("CARGO_BIN_EXE_splajn"))
+                .args(["eval", input.to_str().unwrap(), "-q", "--backend", "cpu", "--precision", precision, "--format", "json"])
+                .env("XDG_RUNTIME_DIR", "/tmp")
+                .output()
+                .unwrap();
+            assert!(out.status.success(), "{knots} {precision}: {}", String::from_utf8_lossy(&out.stderr));
+            let got: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+            let positions = got["curves"][0]["positions"].as_array().unwrap();
+            assert_eq!(positions.len(), values.len(), "{knots} {precision}");
+            // Each knot's sample is its point.
+            for (p, want) in positions.iter().zip(&points).filter(|_| exact) {
+                let p: Vec<f64> = serde_json::from_value(p.clone()).unwrap();
+                assert!((p[0] - want[0]).abs() < 1e-6 && (p[1] - want[1]).abs() < 1e-6, "{knots} {precision}: {p:?} vs {want:?}");
+            }
+        }
+    }
+}

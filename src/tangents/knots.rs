@@ -157,12 +157,16 @@ fn knot_points<'a>(points: &'a Points, ends: &GlobalEnds) -> std::borrow::Cow<'a
 }
 
 /// Appends the knot spans `u_{i+1} − u_i` of the segments of the global
-/// spline through `points` on `knots`, in the knots' own units.
+/// spline through `points` on `knots`, in the knots' own units (given
+/// knots' differences as they are, not rescaled by the mean and back).
 pub(crate) fn knot_spans(points: &Points, ends: &GlobalEnds, knots: &Knots, out: &mut Vec<f64>) -> Result<()> {
     points.require("a global C² Hermite spline", 2)?;
     let r = &knot_points(points, ends)[..];
     let (h, lambda) = spacings(r, r.len() - 1, knots)?;
-    out.extend(h.iter().map(|d| d * lambda));
+    match knots {
+        Knots::Values(u) => out.extend(u.windows(2).map(|w| w[1] - w[0])),
+        Knots::Spacing(_) => out.extend(h.iter().map(|d| d * lambda)),
+    }
     Ok(())
 }
 
