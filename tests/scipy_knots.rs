@@ -224,3 +224,28 @@ fn sampling_at_the_given_knots_is_on_the_curve() {
         }
     }
 }
+
+/// Clustered but distinct knots make tiny, well-conditioned rows: the
+/// solve judges a pivot against its row's size, not against an absolute
+/// 10⁻¹². Points on a line at their knots have every derivative 1; knots
+/// 10⁻¹⁴ apart were refused as "singular" (found by review). (Not-a-knot
+/// beside a span 10⁻¹² of the others stays refused: its first row's
+/// pivot is then that small against the row, and Thomas' algorithm does
+/// not pivot.)
+#[test]
+fn clustered_knots_are_solved() {
+    for (knots, ends) in [
+        (vec![0.0, 1e-14, 2e-14, 1.0], GlobalEnds::NATURAL),
+        (vec![0.0, 1e-13, 2e-13, 3e-13, 1.0], GlobalEnds::Ends { start: EndCondition::NotAKnot, end: EndCondition::Natural }),
+    ] {
+        let points: Vec<[f64; 2]> = knots.iter().map(|&u| [u, 2.0 * u]).collect();
+        let c = Curve::global_on(&Points::new(&points).unwrap(), ends.clone(), &Knots::Values(knots.clone())).unwrap();
+        for (i, s) in c.segments().iter().enumerate() {
+            let span = knots[i + 1] - knots[i];
+            for t in [0.0, 0.5, 1.0] {
+                let d = s.velocity(t) / span;
+                assert!((d.x - 1.0).abs() < 1e-9 && (d.y - 2.0).abs() < 1e-9, "{knots:?} {ends:?}: segment {i} t {t}: d/du {d}");
+            }
+        }
+    }
+}

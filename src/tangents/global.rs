@@ -233,7 +233,7 @@ fn solve_ends(r: &[DVec4], start: &EndCondition, end: &EndCondition, dim: usize,
 /// numbers Thomas' algorithm computes, without its serial division).
 fn thomas_interior(r: &[DVec4], (b0, c0, d0): (f64, f64, DVec4), (ak, bk, dk): (f64, f64, DVec4), x: &mut Vec<DVec4>) -> Result<(), Singular> {
     let k = r.len() - 1;
-    if b0.abs() <= 1e-12 {
+    if super::tridiag::vanishes(b0, b0.abs() + c0.abs()) {
         return Err(Singular { row: 0 });
     }
     // The factors until they reach their fixed point; `fixed` after that.
@@ -253,7 +253,7 @@ fn thomas_interior(r: &[DVec4], (b0, c0, d0): (f64, f64, DVec4), (ak, bk, dk): (
     }
     let factor = |i: usize| if i < cp.len() { cp[i] } else { fixed.expect("converged past the stored factors") };
     let pivot = bk - ak * factor(k - 1);
-    if pivot.abs() <= 1e-12 {
+    if super::tridiag::vanishes(pivot, bk.abs() + (ak * factor(k - 1)).abs()) {
         return Err(Singular { row: k });
     }
     x.clear();

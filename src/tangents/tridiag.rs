@@ -4,9 +4,16 @@
 
 use glam::DVec4;
 
-/// A pivot this small (the coefficients are small integers) means the
-/// system has no unique solution.
+/// A pivot this small, relative to the terms it was formed from (its row's
+/// size), means the system has no unique solution. Relative, not absolute:
+/// the rows of a spline on knots scale with the knot spacings, and knots
+/// 10⁻¹⁴ apart make a well-conditioned system of tiny rows.
 const PIVOT_EPS: f64 = 1e-12;
+
+/// Whether `pivot`, formed from terms of total size `scale`, vanished.
+pub(crate) fn vanishes(pivot: f64, scale: f64) -> bool {
+    pivot.abs() <= PIVOT_EPS * scale
+}
 
 /// Rows `a[i]·x[i−1] + b[i]·x[i] + c[i]·x[i+1] = d[i]` (`a[0]` and `c[n−1]` unused).
 #[derive(Debug, Clone, Default)]
@@ -59,7 +66,7 @@ impl Tridiagonal {
             0 => Ok(Vec::new()),
             1 => {
                 let p = self.b[0] + top_right + bottom_left;
-                if p.abs() <= PIVOT_EPS {
+                if vanishes(p, self.b[0].abs() + top_right.abs() + bottom_left.abs()) {
                     return Err(Singular { row: 0 });
                 }
                 Ok(vec![self.d[0] / p])
@@ -83,8 +90,8 @@ where
     let mut cp = vec![0.0; n];
     let mut x: Vec<V> = Vec::with_capacity(n);
     for i in 0..n {
-        let pivot = if i == 0 { b[0] } else { b[i] - a[i] * cp[i - 1] };
-        if pivot.abs() <= PIVOT_EPS {
+        let (pivot, scale) = if i == 0 { (b[0], b[0].abs() + c.first().map_or(0.0, |c| c.abs())) } else { (b[i] - a[i] * cp[i - 1], b[i].abs() + (a[i] * cp[i - 1]).abs()) };
+        if vanishes(pivot, scale) {
             return Err(Singular { row: i });
         }
         let inv = 1.0 / pivot;
@@ -114,7 +121,7 @@ fn sherman_morrison(sys: &Tridiagonal, beta: f64, alpha: f64) -> Result<Vec<DVec
     u[n - 1] = alpha;
     let z = thomas(&sys.a, &bb, &sys.c, &u)?;
     let denom = 1.0 + z[0] + beta * z[n - 1] / gamma;
-    if denom.abs() <= PIVOT_EPS {
+    if vanishes(denom, 1.0 + z[0].abs() + (beta * z[n - 1] / gamma).abs()) {
         return Err(Singular { row: n - 1 });
     }
     let fact = (x[0] + x[n - 1] * (beta / gamma)) / denom;
