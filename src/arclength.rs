@@ -254,7 +254,7 @@ fn normalized(c: &[DVec4; 4]) -> ([DVec4; 4], f64) {
 }
 
 /// `2^k` for a normal exponent `k` (−1022 ≤ k ≤ 1023), exactly.
-const fn power_of_two(k: i32) -> f64 {
+pub(crate) const fn power_of_two(k: i32) -> f64 {
     f64::from_bits(((k + 1023) as u64) << 52)
 }
 

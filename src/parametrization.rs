@@ -60,7 +60,7 @@ impl Parametrization {
         if alpha == 0.0 {
             return Ok(1.0);
         }
-        let chord = (b - a).length();
+        let chord = chord_length(b - a);
         let delta = chord.powf(alpha);
         if delta > 0.0 && delta.is_finite() {
             Ok(delta)
@@ -68,6 +68,24 @@ impl Parametrization {
             Err(SplineError::CoincidentPoints { point: i, alpha })
         }
     }
+}
+
+/// `|d|` at any scale: where the squares of its components would overflow
+/// or sink below f64's normal numbers (chords beyond about 10^±150), the
+/// length of `d` divided by a power of two near its largest component,
+/// times that power (exact scalings, so the same bits where nothing under-
+/// or overflows); elsewhere `d.length()` itself.
+fn chord_length(d: DVec4) -> f64 {
+    let plain = d.length();
+    if plain > 1e-140 && plain < 1e140 {
+        return plain;
+    }
+    let largest = d.abs().max_element();
+    if !(largest > 0.0 && largest.is_finite()) {
+        return plain;
+    }
+    let e = (((largest.to_bits() >> 52) & 0x7ff) as i32 - 1023).clamp(-1000, 1000);
+    (d * crate::arclength::power_of_two(-e)).length() * crate::arclength::power_of_two(e)
 }
 
 /// The Bessel end derivative under non-uniform knots: the derivative in
@@ -83,4 +101,26 @@ pub(crate) fn parabola_end_derivative(v: &[DVec4], delta: &[f64], start: bool) -
     let (a, b, c, h0, h1, sign) = if start { (v[0], v[1], v[2], delta[0], delta[1], 1.0) } else { (v[n], v[n - 1], v[n - 2], delta[n - 1], delta[n - 2], -1.0) };
     let h = h0 + h1;
     (a * (-(2.0 * h0 + h1) / (h0 * h)) + b * (h / (h0 * h1)) - c * (h0 / (h1 * h))) * sign
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::arclength::power_of_two;
+
+    /// Chords of 10^±170 are lengths, not coincident points: a chord scaled
+    /// by a power of two has the same bits, scaled. (Their squares, 10^±340,
+    /// overflowed or vanished, and the points were called coincident; found
+    /// by review.)
+    #[test]
+    fn chords_at_any_scale_are_their_lengths() {
+        let (a, b) = (DVec4::new(0.5, -1.25, 2.0, 0.0), DVec4::new(3.0, 0.75, -1.0, 0.0));
+        let unit = Parametrization::CHORDAL.spacing(a, b, 0).unwrap();
+        for k in [-1000, -600, -565, -300, 0, 300, 565, 600, 1000] {
+            let s = power_of_two(k);
+            assert_eq!(Parametrization::CHORDAL.spacing(a * s, b * s, 0).unwrap(), unit * s, "2^{k}");
+            let centripetal = Parametrization::CENTRIPETAL.spacing(a * s, b * s, 0).unwrap();
+            assert!(centripetal > 0.0 && centripetal.is_finite(), "2^{k}: {centripetal}");
+        }
+    }
 }
