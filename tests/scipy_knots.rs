@@ -249,3 +249,38 @@ fn clustered_knots_are_solved() {
         }
     }
 }
+
+/// Derivatives in `u` on spans of 10⁻²³ (second derivatives near 10³⁴,
+/// which f32 holds) are finite: each is divided by the span once per
+/// order, not by the span's square, which f32 cannot hold (they were NaN
+/// and infinite; found by review). The first derivatives are the same
+/// curve's on knots 0, 1, 2, 3, times 10²³ / 10¹² (its points' scale).
+#[test]
+fn derivatives_on_tiny_spans_are_finite() {
+    let dir = scratch::dir("knots-tiny");
+    let points = [[0.0, 0.0], [1.0, 1.0], [2.0, 0.0], [3.0, 1.0]];
+    let run = |scale: f64, span: f64, precision: &str| -> Vec<Vec<f64>> {
+        let p: Vec<[f64; 2]> = points.iter().map(|q| [q[0] * scale, q[1] * scale]).collect();
+        let curve = serde_json::json!({"kind": "hermite", "knots": [0.0, span, 2.0 * span, 3.0 * span], "points": p, "samples_per_segment": 3});
+        let input = dir.join("tiny.json");
+        std::fs::write(&input, serde_json::json!({"curves": [curve]}).to_string()).unwrap();
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_splajn"))
+            .args(["eval", input.to_str().unwrap(), "-q", "--backend", "cpu", "--precision", precision, "--derivatives", "2", "-o", "-"])
+            .env("XDG_RUNTIME_DIR", "/tmp")
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        String::from_utf8(out.stdout).unwrap().lines().skip(1).map(|l| l.split(',').skip(4).map(|x| x.parse().unwrap()).collect()).collect()
+    };
+    for precision in ["f32", "f64"] {
+        let reference = run(1.0, 1.0, precision);
+        let tiny = run(1e-12, 1e-23, precision);
+        for (row, (a, b)) in tiny.iter().zip(&reference).enumerate() {
+            assert!(a.iter().all(|x| x.is_finite()), "{precision} sample {row}: {a:?}");
+            for axis in [2, 3] {
+                let want = b[axis] * 1e11;
+                assert!((a[axis] - want).abs() <= 1e-5 * 1e11 * 3.0, "{precision} sample {row}: d/du {} vs {want}", a[axis]);
+            }
+        }
+    }
+}

@@ -335,10 +335,10 @@ impl Encoder for Csv<'_> {
                     None => {
                         fields(out, piece.positions[k].to_array(), dim, width);
                         if let Some(v) = piece.velocities {
-                            fields(out, (v[k] / span as f32).to_array(), dim, width);
+                            fields(out, in_u32(v[k], span, 1).to_array(), dim, width);
                         }
                         if let Some(a) = piece.accelerations {
-                            fields(out, (a[k] / (span * span) as f32).to_array(), dim, width);
+                            fields(out, in_u32(a[k], span, 2).to_array(), dim, width);
                         }
                         if let Some(f) = piece.frames {
                             for v in [f[k].tangent, f[k].normal, f[k].binormal] {
@@ -352,10 +352,10 @@ impl Encoder for Csv<'_> {
                     Some(s) => {
                         fields(out, s.position(t).to_array(), dim, width);
                         if self.derivatives {
-                            fields(out, (s.velocity(t) / span).to_array(), dim, width);
+                            fields(out, in_u(s.velocity(t), span, 1).to_array(), dim, width);
                         }
                         if self.second_derivatives {
-                            fields(out, (s.acceleration(t) / (span * span)).to_array(), dim, width);
+                            fields(out, in_u(s.acceleration(t), span, 2).to_array(), dim, width);
                         }
                     }
                 }
@@ -490,11 +490,11 @@ impl Json<'_> {
                 (1, _) => push_f64(out, t),
                 (2, _) => push_f64(out, piece.u(c, segment, t)),
                 (3, false) => json_vec(out, piece.positions[k].to_array(), dim),
-                (5, false) => json_vec(out, (piece.accelerations.expect("second derivatives were computed")[k] / (span * span) as f32).to_array(), dim),
-                (5, true) => json_vec(out, (reference(piece, c, segment).acceleration(t) / (span * span)).to_array(), dim),
-                (_, false) => json_vec(out, (piece.velocities.expect("derivatives were evaluated")[k] / span as f32).to_array(), dim),
+                (5, false) => json_vec(out, in_u32(piece.accelerations.expect("second derivatives were computed")[k], span, 2).to_array(), dim),
+                (5, true) => json_vec(out, in_u(reference(piece, c, segment).acceleration(t), span, 2).to_array(), dim),
+                (_, false) => json_vec(out, in_u32(piece.velocities.expect("derivatives were evaluated")[k], span, 1).to_array(), dim),
                 (3, true) => json_vec(out, reference(piece, c, segment).position(t).to_array(), dim),
-                (_, true) => json_vec(out, (reference(piece, c, segment).velocity(t) / piece.span(c, segment)).to_array(), dim),
+                (_, true) => json_vec(out, in_u(reference(piece, c, segment).velocity(t), piece.span(c, segment), 1).to_array(), dim),
             }
         });
     }
@@ -571,6 +571,26 @@ pub struct Bin<'a> {
     pub precision: Precision,
 }
 
+/// A derivative of `order` (1 or 2) in the segment's `t` as one in the
+/// curve's `u`: divided by the segment's `span` once per order, one
+/// division at a time (a span of 10⁻²³ or 10²⁰ has a square beyond f32,
+/// and one of 10⁻¹⁶² beyond f64, where the quotients are not).
+fn in_u(d: DVec4, span: f64, order: i32) -> DVec4 {
+    if order == 1 {
+        d / span
+    } else {
+        d / span / span
+    }
+}
+
+/// [`in_u`] of an f32 sample, in f64 (a span below f32's range is not 0).
+fn in_u32(d: glam::Vec4, span: f64, order: i32) -> glam::Vec4 {
+    if span == 1.0 {
+        return d;
+    }
+    in_u(d.as_dvec4(), span, order).as_vec4()
+}
+
 /// Appends the first `dim` components of the f64 reference positions
 /// (`block` 0), derivatives (1) or second derivatives (3) of the piece's
 /// samples as little-endian f64, derivatives in `u`.
@@ -580,8 +600,8 @@ fn push_reference(out: &mut Vec<u8>, piece: &Piece<'_>, block: usize) {
         let span = piece.span(c, segment);
         let v: DVec4 = match block {
             0 => s.position(t),
-            1 => s.velocity(t) / span,
-            _ => s.acceleration(t) / (span * span),
+            1 => in_u(s.velocity(t), span, 1),
+            _ => in_u(s.acceleration(t), span, 2),
         };
         for x in v.to_array().into_iter().take(piece.layout.curves[c].dim) {
             out.extend_from_slice(&x.to_le_bytes());
@@ -660,7 +680,7 @@ impl Bin<'_> {
                 let a = piece.accelerations.expect("second derivatives were computed");
                 piece.for_each_sample(|c, segment, _, k| {
                     let span = piece.span(c, segment);
-                    let d = a[k] / (span * span) as f32;
+                    let d = in_u32(a[k], span, 2);
                     for x in d.to_array().into_iter().take(piece.layout.curves[c].dim) {
                         out.extend_from_slice(&x.to_le_bytes());
                     }
@@ -670,7 +690,7 @@ impl Bin<'_> {
                 // Derivatives in u: each over its segment's span.
                 let v = piece.velocities.expect("derivatives were evaluated");
                 piece.for_each_sample(|c, segment, _, k| {
-                    let d = v[k] / piece.span(c, segment) as f32;
+                    let d = in_u32(v[k], piece.span(c, segment), 1);
                     for x in d.to_array().into_iter().take(piece.layout.curves[c].dim) {
                         out.extend_from_slice(&x.to_le_bytes());
                     }
