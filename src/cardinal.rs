@@ -163,7 +163,7 @@ fn require_points(points: &Points, tension: f64, ends: &CardinalEnds) -> Result<
 fn chord_spacings(v: &[DVec4], closed: bool, parametrization: Parametrization) -> Result<Vec<f64>> {
     let len = v.len();
     let chords = if closed { len } else { len.saturating_sub(1) };
-    (0..chords).map(|i| parametrization.spacing(v[i], v[(i + 1) % len], i)).collect()
+    (0..chords).map(|i| parametrization.spacing(v[i], v[(i + 1) % len], (i, (i + 1) % len))).collect()
 }
 
 /// The scale coefficient of a tension: `s = (1 − T)/2` (docs/math.md#cardinal-splines).

@@ -74,10 +74,12 @@ pub enum SplineError {
     },
     /// Consecutive points with no distance between them, which a
     /// non-uniform parametrization cannot space.
-    #[error("points {point} and {} coincide, so a non-uniform parametrization (alpha = {alpha}) gives them no parameter interval; remove the repeated point", point + 1)]
+    #[error("points {point} and {next} coincide, so a non-uniform parametrization (alpha = {alpha}) gives them no parameter interval; remove the repeated point")]
     CoincidentPoints {
-        /// Index of the first of the two points (the second wraps to 0 on closed curves).
+        /// Index of the first of the two points.
         point: usize,
+        /// Index of the second: `point + 1`, or 0 for the return of a closed curve.
+        next: usize,
         /// The exponent.
         alpha: f64,
     },

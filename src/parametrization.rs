@@ -53,9 +53,10 @@ impl Parametrization {
         }
     }
 
-    /// The knot spacing `Δ` between point `i` at `a` and the next at `b`;
-    /// coincident points have none under a non-uniform parametrization.
-    pub(crate) fn spacing(&self, a: DVec4, b: DVec4, i: usize) -> Result<f64> {
+    /// The knot spacing `Δ` between point `i` at `a` and point `next` at
+    /// `b` (`i + 1`, or 0 closing a curve); coincident points have none
+    /// under a non-uniform parametrization.
+    pub(crate) fn spacing(&self, a: DVec4, b: DVec4, (i, next): (usize, usize)) -> Result<f64> {
         let alpha = self.check()?;
         if alpha == 0.0 {
             return Ok(1.0);
@@ -65,7 +66,7 @@ impl Parametrization {
         if delta > 0.0 && delta.is_finite() {
             Ok(delta)
         } else {
-            Err(SplineError::CoincidentPoints { point: i, alpha })
+            Err(SplineError::CoincidentPoints { point: i, next, alpha })
         }
     }
 }
@@ -115,11 +116,11 @@ mod tests {
     #[test]
     fn chords_at_any_scale_are_their_lengths() {
         let (a, b) = (DVec4::new(0.5, -1.25, 2.0, 0.0), DVec4::new(3.0, 0.75, -1.0, 0.0));
-        let unit = Parametrization::CHORDAL.spacing(a, b, 0).unwrap();
+        let unit = Parametrization::CHORDAL.spacing(a, b, (0, 1)).unwrap();
         for k in [-1000, -600, -565, -300, 0, 300, 565, 600, 1000] {
             let s = power_of_two(k);
-            assert_eq!(Parametrization::CHORDAL.spacing(a * s, b * s, 0).unwrap(), unit * s, "2^{k}");
-            let centripetal = Parametrization::CENTRIPETAL.spacing(a * s, b * s, 0).unwrap();
+            assert_eq!(Parametrization::CHORDAL.spacing(a * s, b * s, (0, 1)).unwrap(), unit * s, "2^{k}");
+            let centripetal = Parametrization::CENTRIPETAL.spacing(a * s, b * s, (0, 1)).unwrap();
             assert!(centripetal > 0.0 && centripetal.is_finite(), "2^{k}: {centripetal}");
         }
     }

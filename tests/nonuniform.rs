@@ -94,7 +94,7 @@ fn centripetal_does_not_loop_where_uniform_does() {
 fn nonuniform_refuses_coincident_points_duplicate_ends_and_bad_exponents() {
     let p = points(&[vec![0.0, 0.0], vec![1.0, 1.0], vec![1.0, 1.0], vec![2.0, 0.0]]);
     let e = Curve::cardinal_with(&p, 0.0, CardinalEnds::Reflected, Parametrization::CENTRIPETAL).unwrap_err();
-    assert_eq!(e, SplineError::CoincidentPoints { point: 1, alpha: 0.5 });
+    assert_eq!(e, SplineError::CoincidentPoints { point: 1, next: 2, alpha: 0.5 });
     assert!(e.to_string().contains("points 1 and 2 coincide"), "{e}");
     // Uniform spacing takes the same points.
     Curve::cardinal_with(&p, 0.0, CardinalEnds::Reflected, Parametrization::Uniform).unwrap();
@@ -103,10 +103,15 @@ fn nonuniform_refuses_coincident_points_duplicate_ends_and_bad_exponents() {
     assert!(matches!(e, SplineError::NonUniformEnds { ends: "duplicate" }), "{e}");
     let e = Curve::cardinal_with(&q, 0.0, CardinalEnds::Reflected, Parametrization::Alpha(1.5)).unwrap_err();
     assert!(e.to_string().contains("alpha = 1.5 must lie in [0, 1]"), "{e}");
-    // A closed curve's closing chord counts too.
+    // A closed curve's closing chord counts too, and is named as points 3
+    // and 0 (not a point 4 that is not there), for cardinal curves and on
+    // the global spline's spaced knots.
     let r = points(&[vec![0.0, 0.0], vec![1.0, 1.0], vec![2.0, 0.0], vec![0.0, 0.0]]);
     let e = Curve::cardinal_with(&r, 0.0, CardinalEnds::Closed, Parametrization::CENTRIPETAL).unwrap_err();
-    assert_eq!(e, SplineError::CoincidentPoints { point: 3, alpha: 0.5 });
+    assert_eq!(e, SplineError::CoincidentPoints { point: 3, next: 0, alpha: 0.5 });
+    assert!(e.to_string().contains("points 3 and 0 coincide"), "{e}");
+    let e = Curve::global_on(&r, splajn::GlobalEnds::Closed, &splajn::Knots::Spacing(Parametrization::CHORDAL)).unwrap_err();
+    assert_eq!(e, SplineError::CoincidentPoints { point: 3, next: 0, alpha: 1.0 });
 }
 
 /// The JSON contract: `"parametrization"` for catmull-rom and cardinal,

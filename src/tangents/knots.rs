@@ -28,12 +28,13 @@ pub enum Knots {
 /// `λu` (only `Δ_i d_i` enters a segment), and spacings near 1 keep the
 /// rows' pivots away from the solver's vanishing-pivot bound whatever the
 /// units. Returns the spacings and the mean `λ`.
-fn spacings(r: &[DVec4], chords: usize, knots: &Knots) -> Result<(Vec<f64>, f64)> {
+fn spacings(r: &[DVec4], chords: usize, knots: &Knots, points: usize) -> Result<(Vec<f64>, f64)> {
     let mut delta = Vec::with_capacity(chords);
     match knots {
         Knots::Spacing(p) => {
             for i in 0..chords {
-                delta.push(p.spacing(r[i], r[(i + 1) % r.len()], i)?);
+                // (A closed curve's `r` repeats its first point last.)
+                delta.push(p.spacing(r[i], r[(i + 1) % r.len()], (i, (i + 1) % points))?);
             }
         }
         Knots::Values(u) => {
@@ -162,7 +163,7 @@ fn knot_points<'a>(points: &'a Points, ends: &GlobalEnds) -> std::borrow::Cow<'a
 pub(crate) fn knot_spans(points: &Points, ends: &GlobalEnds, knots: &Knots, out: &mut Vec<f64>) -> Result<()> {
     points.require("a global C² Hermite spline", 2)?;
     let r = &knot_points(points, ends)[..];
-    let (h, lambda) = spacings(r, r.len() - 1, knots)?;
+    let (h, lambda) = spacings(r, r.len() - 1, knots, points.len())?;
     match knots {
         Knots::Values(u) => out.extend(u.windows(2).map(|w| w[1] - w[0])),
         Knots::Spacing(_) => out.extend(h.iter().map(|d| d * lambda)),
@@ -176,7 +177,7 @@ pub(crate) fn global_knot_segments(points: &Points, ends: &GlobalEnds, knots: &K
     points.require("a global C² Hermite spline", 2)?;
     let r = &knot_points(points, ends)[..];
     let k = r.len() - 1;
-    let (h, lambda) = spacings(r, k, knots)?;
+    let (h, lambda) = spacings(r, k, knots, points.len())?;
     let d = match ends {
         GlobalEnds::Ends { start, end } => solve_ends(r, &h, lambda, start, end, dim)?,
         GlobalEnds::Cyclic => solve_periodic(r, &h, 1.0)?,
