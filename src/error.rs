@@ -93,6 +93,16 @@ pub enum SplineError {
         /// The knot before it.
         previous: f64,
     },
+    /// Increasing knots too far apart for their difference to be an f64.
+    #[error("knot {knot} = {value:e} is so far above knot {} = {previous:e} that their difference overflows", knot - 1)]
+    KnotSpan {
+        /// Index of the knot.
+        knot: usize,
+        /// Its value.
+        value: f64,
+        /// The knot before it.
+        previous: f64,
+    },
     /// A knot list whose length does not match the segments.
     #[error("{given} knots were given, but the curve has {expected} segment ends (one knot per point, and one more for the return of a closed curve)")]
     KnotCount {

@@ -191,6 +191,14 @@ fn command_derivatives_on_knots_are_scipys() {
     assert_eq!(checked, 28);
 }
 
+/// Knots whose difference overflows say so (they are increasing).
+#[test]
+fn knots_too_far_apart_say_so() {
+    let p = Points::new(&[[0.0, 0.0], [1.0, 1.0], [2.0, 0.0]]).unwrap();
+    let e = Curve::global_on(&p, GlobalEnds::NATURAL, &Knots::Values(vec![-1e308, 1e308, 1.5e308])).unwrap_err();
+    assert!(e.to_string().contains("knot 1 = 1e308 is so far above knot 0 = -1e308 that their difference overflows"), "{e}");
+}
+
 /// A parameter on the given last knot lies on the curve: its knots are the
 /// given ones, not their spans summed again (0.2 + (0.9 − 0.2) is
 /// 0.8999999999999999, and `{"at": [0.9]}` was refused; found by review).

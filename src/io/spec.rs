@@ -175,7 +175,7 @@ impl OneEndSpec {
             OneEndSpec::Reflected => End::Reflected,
             OneEndSpec::Relaxed => End::Relaxed,
             OneEndSpec::Bessel => End::Bessel,
-            OneEndSpec::Clamped(v) => End::Clamped(vector(v)?),
+            OneEndSpec::Clamped(v) => End::Clamped(vector(v, "a clamped end's tangent")?),
         })
     }
 }
@@ -478,7 +478,12 @@ impl SpecError {
     }
 }
 
-fn vector(v: &[f64]) -> Result<Vector, SplineError> {
+/// The vector of field `what` (named in the error: a length that no
+/// curve has is the field's fault, not the points').
+fn vector(v: &[f64], what: &str) -> Result<Vector, SplineError> {
+    if !(2..=4).contains(&v.len()) {
+        return Err(SplineError::InvalidSpec(format!("{what} has {} numbers; it takes one per coordinate of the points (2, 3 or 4)", v.len())));
+    }
     Vector::from_slice(v)
 }
 
@@ -489,9 +494,9 @@ impl EndSpec {
             EndSpec::Quadratic => EndCondition::Quadratic,
             EndSpec::NotAKnot => EndCondition::NotAKnot,
             EndSpec::Bessel => EndCondition::Bessel,
-            EndSpec::Clamped(v) => EndCondition::Clamped(vector(v)?),
-            EndSpec::Second(v) => EndCondition::Second(vector(v)?),
-            EndSpec::Third(v) => EndCondition::Third(vector(v)?),
+            EndSpec::Clamped(v) => EndCondition::Clamped(vector(v, "a clamped end's tangent")?),
+            EndSpec::Second(v) => EndCondition::Second(vector(v, "a second-derivative end's value")?),
+            EndSpec::Third(v) => EndCondition::Third(vector(v, "a third-derivative end's value")?),
         })
     }
 }
@@ -508,7 +513,7 @@ impl EndsSpec {
             EndsSpec::Reflected => CardinalEnds::Reflected,
             EndsSpec::Relaxed => CardinalEnds::Relaxed,
             EndsSpec::Bessel => CardinalEnds::Bessel,
-            EndsSpec::Clamped { start, end } => CardinalEnds::Clamped { start: vector(start)?, end: vector(end)? },
+            EndsSpec::Clamped { start, end } => CardinalEnds::Clamped { start: vector(start, "the clamped start's tangent")?, end: vector(end, "the clamped end's tangent")? },
             EndsSpec::PerEnd { start, end } => CardinalEnds::PerEnd { start: start.to_end()?, end: end.to_end()? },
         })
     }
@@ -603,7 +608,7 @@ impl CurveSpec {
                 let (Some(r0), Some(r1)) = (&self.r0, &self.r1) else {
                     return Err(field("kind \"hermite-local\" needs \"r0\" and \"r1\"".into()));
                 };
-                Spline::Local { r0: vector(r0).map_err(wrap)?, r1: vector(r1).map_err(wrap)? }
+                Spline::Local { r0: vector(r0, "\"r0\"").map_err(wrap)?, r1: vector(r1, "\"r1\"").map_err(wrap)? }
             }
             Kind::Cardinal => {
                 let tension = match &self.tension {
@@ -632,7 +637,7 @@ impl CurveSpec {
         let normal = match &self.normal {
             None => None,
             Some(v) => {
-                let n = vector(v).map_err(wrap)?;
+                let n = vector(v, "\"normal\"").map_err(wrap)?;
                 let dim = self.points.width();
                 if n.dim != dim {
                     return Err(field(format!("\"normal\" has {} components, but the curve has {dim}", n.dim)));
@@ -839,6 +844,11 @@ mod tests {
         assert!(e.to_string().contains("s = 0"), "{e}");
         let e = one(r#"{"points": [[0,0],[1,0]], "kind": "catmull-rom", "bias": 1, "samples_per_segment": 2}"#).unwrap_err();
         assert!(e.to_string().contains("\"bias\" does not apply"), "{e}");
+        // A vector no curve could take names its field, not the points.
+        let e = one(r#"{"points": [[0,0],[1,1]], "kind": "hermite", "start": {"clamped": [1]}, "samples_per_segment": 1}"#).unwrap_err();
+        assert!(e.to_string().contains("a clamped end's tangent has 1 numbers"), "{e}");
+        let e = one(r#"{"points": [[0,0],[1,1]], "kind": "hermite-local", "r0": [1, 0, 0, 0, 0], "r1": [1, 0], "samples_per_segment": 1}"#).unwrap_err();
+        assert!(e.to_string().contains("\"r0\" has 5 numbers"), "{e}");
     }
 
     #[test]

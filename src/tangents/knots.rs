@@ -43,6 +43,9 @@ fn spacings(r: &[DVec4], chords: usize, knots: &Knots, points: usize) -> Result<
             }
             for (i, w) in u.windows(2).enumerate() {
                 let d = w[1] - w[0];
+                if w[0].is_finite() && w[1].is_finite() && d == f64::INFINITY {
+                    return Err(SplineError::KnotSpan { knot: i + 1, value: w[1], previous: w[0] });
+                }
                 if !(w[0].is_finite() && w[1].is_finite() && d > 0.0 && d.is_finite()) {
                     return Err(SplineError::KnotOrder { knot: i + 1, value: w[1], previous: w[0] });
                 }
