@@ -247,7 +247,7 @@ fn clustered_knots_are_solved() {
         (vec![0.0, 1e-13, 2e-13, 3e-13, 1.0], GlobalEnds::Ends { start: EndCondition::NotAKnot, end: EndCondition::Natural }),
     ] {
         let points: Vec<[f64; 2]> = knots.iter().map(|&u| [u, 2.0 * u]).collect();
-        let c = Curve::global_on(&Points::new(&points).unwrap(), ends.clone(), &Knots::Values(knots.clone())).unwrap();
+        let c = Curve::global_on(&Points::new(&points).unwrap(), ends, &Knots::Values(knots.clone())).unwrap();
         for (i, s) in c.segments().iter().enumerate() {
             let span = knots[i + 1] - knots[i];
             for t in [0.0, 0.5, 1.0] {
