@@ -324,6 +324,25 @@ fn a_batch_beyond_two_to_the_24_samples_is_exact_in_t_and_chunked() {
     assert!(worst < 1e-3, "GPU vs mirror {worst}");
 }
 
+/// A caller's storage buffer for `samples` vec4 samples (`extra` usages besides).
+fn storage_buffer(ctx: &GpuContext, label: &str, samples: usize, extra: wgpu::BufferUsages) -> wgpu::Buffer {
+    let usage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | extra;
+    ctx.device().create_buffer(&wgpu::BufferDescriptor { label: Some(label), size: (samples * 16) as u64, usage, mapped_at_creation: false })
+}
+
+/// The vec4 samples a caller's buffer holds, read back.
+fn read_back(ctx: &GpuContext, buffer: &wgpu::Buffer) -> Vec<Vec4> {
+    let (device, bytes) = (ctx.device(), buffer.size());
+    let staging = device.create_buffer(&wgpu::BufferDescriptor { label: Some("test readback"), size: bytes, usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST, mapped_at_creation: false });
+    let mut enc = device.create_command_encoder(&Default::default());
+    enc.copy_buffer_to_buffer(buffer, 0, &staging, 0, bytes);
+    ctx.queue().submit([enc.finish()]);
+    staging.slice(..).map_async(wgpu::MapMode::Read, |r| r.unwrap());
+    device.poll(wgpu::PollType::wait_indefinitely()).unwrap();
+    let samples = bytemuck::cast_slice(&staging.slice(..).get_mapped_range().unwrap()).to_vec();
+    samples
+}
+
 #[test]
 fn outputs_can_stay_on_the_gpu_in_caller_buffers() {
     let Some(mut ctx) = context(GpuOptions { max_chunk_samples: Some(512), ..GpuOptions::default() }) else { return };
@@ -331,28 +350,9 @@ fn outputs_can_stay_on_the_gpu_in_caller_buffers() {
     let curves = every_kind(&mut rng, 3, 5, 1.0, 0.0);
     let table = SegmentTable::new(&curves, Sampling::uniform(11).unwrap()).unwrap();
     let (want, _) = run(&mut ctx, &table, false);
-    let bytes = (table.samples * 16) as u64;
-    let device = ctx.device().clone();
-    let target = device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("test vertex buffer"),
-        size: bytes,
-        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_SRC,
-        mapped_at_creation: false,
-    });
+    let target = storage_buffer(&ctx, "test vertex buffer", table.samples, wgpu::BufferUsages::VERTEX);
     ctx.evaluate_to_buffers(&table, &target, None).unwrap();
-    let staging = device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("test readback"),
-        size: bytes,
-        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-        mapped_at_creation: false,
-    });
-    let mut enc = device.create_command_encoder(&Default::default());
-    enc.copy_buffer_to_buffer(&target, 0, &staging, 0, bytes);
-    ctx.queue().submit([enc.finish()]);
-    staging.slice(..).map_async(wgpu::MapMode::Read, |r| r.unwrap());
-    device.poll(wgpu::PollType::wait_indefinitely()).unwrap();
-    let got: Vec<Vec4> = bytemuck::cast_slice(&staging.slice(..).get_mapped_range().unwrap()).to_vec();
-    assert_eq!(got, want);
+    assert_eq!(read_back(&ctx, &target), want);
 }
 
 /// Caller buffers with a chunk whose rows end off the 256-byte alignment:
@@ -372,24 +372,11 @@ fn caller_buffers_take_chunks_that_end_off_the_alignment() {
     let chunks = splajn::gpu::chunk::plan(&table.segments, table.samples, 1 << 20, 16);
     assert!(chunks.iter().any(|c| c.samples.start % 16 != 0), "some chunk must start off the alignment: {chunks:?}");
     let (want, want_v) = run(&mut ctx, &table, true);
-    let bytes = (table.samples * 16) as u64;
-    let device = ctx.device().clone();
-    let buffer = |label| {
-        device.create_buffer(&wgpu::BufferDescriptor { label: Some(label), size: bytes, usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC, mapped_at_creation: false })
-    };
-    let (target, target_v) = (buffer("test positions"), buffer("test velocities"));
+    let empty = wgpu::BufferUsages::empty();
+    let (target, target_v) = (storage_buffer(&ctx, "test positions", table.samples, empty), storage_buffer(&ctx, "test velocities", table.samples, empty));
     ctx.evaluate_to_buffers(&table, &target, Some(&target_v)).unwrap();
-    let read = |b: &wgpu::Buffer| -> Vec<Vec4> {
-        let staging = device.create_buffer(&wgpu::BufferDescriptor { label: Some("test readback"), size: bytes, usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST, mapped_at_creation: false });
-        let mut enc = device.create_command_encoder(&Default::default());
-        enc.copy_buffer_to_buffer(b, 0, &staging, 0, bytes);
-        ctx.queue().submit([enc.finish()]);
-        staging.slice(..).map_async(wgpu::MapMode::Read, |r| r.unwrap());
-        device.poll(wgpu::PollType::wait_indefinitely()).unwrap();
-        bytemuck::cast_slice(&staging.slice(..).get_mapped_range().unwrap()).to_vec()
-    };
-    assert_eq!(read(&target), want);
-    assert_eq!(read(&target_v), want_v.unwrap());
+    assert_eq!(read_back(&ctx, &target), want);
+    assert_eq!(read_back(&ctx, &target_v), want_v.unwrap());
 }
 
 /// The same, where the chunk after one that the row limit cut off the
@@ -408,19 +395,10 @@ fn caller_buffers_take_a_full_chunk_after_an_unaligned_one() {
     let binding = ctx.limits().max_storage_buffer_binding_size as usize / 16;
     assert!(table.samples > binding && table.segments.len() > 130_000);
     let (want, _) = run(&mut ctx, &table, false);
-    let bytes = (table.samples * 16) as u64;
-    let device = ctx.device().clone();
-    let target = device.create_buffer(&wgpu::BufferDescriptor { label: Some("test positions"), size: bytes, usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC, mapped_at_creation: false });
+    let target = storage_buffer(&ctx, "test positions", table.samples, wgpu::BufferUsages::empty());
     ctx.evaluate_to_buffers(&table, &target, None).unwrap();
-    let staging = device.create_buffer(&wgpu::BufferDescriptor { label: Some("test readback"), size: bytes, usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST, mapped_at_creation: false });
-    let mut enc = device.create_command_encoder(&Default::default());
-    enc.copy_buffer_to_buffer(&target, 0, &staging, 0, bytes);
-    ctx.queue().submit([enc.finish()]);
-    staging.slice(..).map_async(wgpu::MapMode::Read, |r| r.unwrap());
-    device.poll(wgpu::PollType::wait_indefinitely()).unwrap();
-    let got: Vec<Vec4> = bytemuck::cast_slice(&staging.slice(..).get_mapped_range().unwrap()).to_vec();
     // (Not assert_eq: a failure would print millions of samples.)
-    assert!(got == want, "the caller's buffer differs from the readback");
+    assert!(read_back(&ctx, &target) == want, "the caller's buffer differs from the readback");
 }
 
 #[test]
