@@ -91,7 +91,11 @@ fn chord_length(d: DVec4) -> f64 {
 
 /// The Bessel end derivative under non-uniform knots: the derivative in
 /// `u` at the end of the parabola through the three end points at their
-/// knots (the chord for two points).
+/// knots (the chord for two points). In divided differences,
+/// `s₀ − h₀ (s₁ − s₀)/(h₀ + h₁)` with `s₀`, `s₁` the chords' slopes: from
+/// the points' differences, so it neither depends on where the curve lies
+/// (weights on the points themselves cancelled to `ε` of the coordinates)
+/// nor forms products of spacings (which underflowed for chords near 10⁻¹⁶⁵).
 pub(crate) fn parabola_end_derivative(v: &[DVec4], delta: &[f64], start: bool) -> DVec4 {
     let n = v.len() - 1;
     if n == 1 {
@@ -100,8 +104,8 @@ pub(crate) fn parabola_end_derivative(v: &[DVec4], delta: &[f64], start: bool) -
     // Points a (the end), b, c moving inwards, spacings h0 = |ab|, h1 = |bc|;
     // at the far end u runs the other way, which flips the sign.
     let (a, b, c, h0, h1, sign) = if start { (v[0], v[1], v[2], delta[0], delta[1], 1.0) } else { (v[n], v[n - 1], v[n - 2], delta[n - 1], delta[n - 2], -1.0) };
-    let h = h0 + h1;
-    (a * (-(2.0 * h0 + h1) / (h0 * h)) + b * (h / (h0 * h1)) - c * (h0 / (h1 * h))) * sign
+    let (s0, s1) = ((b - a) / h0, (c - b) / h1);
+    (s0 - (s1 - s0) * (h0 / (h0 + h1))) * sign
 }
 
 #[cfg(test)]

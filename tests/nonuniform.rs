@@ -185,3 +185,29 @@ fn nonuniform_catmull_rom_is_the_barry_goldman_pyramid() {
         }
     }
 }
+
+/// The Bessel end under a non-uniform parametrization depends on the
+/// points' differences alone: the same curve scaled to 10⁻¹⁶⁵ (its spacings'
+/// products underflowed to NaN) or moved by 2³⁰ (weights on the points
+/// themselves cancelled to 10⁻⁵ of the tangent) has the same end tangents,
+/// scaled (found by review).
+#[test]
+fn bessel_ends_do_not_depend_on_scale_or_place() {
+    let base = [[0.0, 0.0], [0.0009765625, 0.0009765625], [2.0, 1.0], [3.0, 0.0], [4.0, 1.0]];
+    let tangents = |scale: f64, offset: f64, parametrization: Parametrization| {
+        let p: Vec<Vec<f64>> = base.iter().map(|q| vec![q[0] * scale + offset, q[1] * scale + offset]).collect();
+        let c = Curve::cardinal_with(&points(&p), 0.0, CardinalEnds::Bessel, parametrization).unwrap();
+        let s = c.segments();
+        [s[0].velocity(0.0) / scale, s[s.len() - 1].velocity(1.0) / scale]
+    };
+    for parametrization in [Parametrization::CHORDAL, Parametrization::CENTRIPETAL] {
+        let unit = tangents(1.0, 0.0, parametrization);
+        // (A segment's tangent in its own t scales with the points, whatever
+        // the spacings do.)
+        for (what, got) in [("1e-165", tangents(1e-165, 0.0, parametrization)), ("moved by 2^30", tangents(1.0, 1073741824.0, parametrization))] {
+            for (g, want) in got.iter().zip(&unit) {
+                assert!(g.is_finite() && (*g - want).abs().max_element() <= 1e-12 * want.abs().max_element(), "{parametrization:?} {what}: {g} vs {want}");
+            }
+        }
+    }
+}

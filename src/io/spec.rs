@@ -593,6 +593,9 @@ impl CurveSpec {
         }
         let parametrization = self.parametrization.as_ref().map_or(Parametrization::Uniform, ParametrizationSpec::to_parametrization);
         let default_ends = if parametrization.is_uniform() { EndsSpec::Duplicate } else { EndsSpec::Reflected };
+        if self.closed && self.ends.is_some() {
+            return Err(field("\"ends\" does not apply to closed curves, which have none".into()));
+        }
         let ends = || self.ends.clone().unwrap_or(default_ends.clone()).to_ends(self.closed);
         let spline = match self.kind {
             Kind::Hermite => {
@@ -844,6 +847,9 @@ mod tests {
         assert!(e.to_string().contains("s = 0"), "{e}");
         let e = one(r#"{"points": [[0,0],[1,0]], "kind": "catmull-rom", "bias": 1, "samples_per_segment": 2}"#).unwrap_err();
         assert!(e.to_string().contains("\"bias\" does not apply"), "{e}");
+        // A closed curve has no ends to give.
+        let e = one(r#"{"points": [[0,0],[1,1],[2,0]], "kind": "catmull-rom", "closed": true, "ends": "open", "samples_per_segment": 1}"#).unwrap_err();
+        assert!(e.to_string().contains("\"ends\" does not apply to closed curves"), "{e}");
         // A vector no curve could take names its field, not the points.
         let e = one(r#"{"points": [[0,0],[1,1]], "kind": "hermite", "start": {"clamped": [1]}, "samples_per_segment": 1}"#).unwrap_err();
         assert!(e.to_string().contains("a clamped end's tangent has 1 numbers"), "{e}");
