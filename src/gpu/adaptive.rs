@@ -198,8 +198,9 @@ impl GpuContext {
             out.samples = carry as usize;
             Ok(())
         })();
+        // The scopes' error first: it causes any failure after it.
         let popped = scopes.pop();
-        result.and(popped)?;
+        popped.and(result)?;
         // Each curve's samples: its rows' (a curve without rows has none).
         let mut next = 0;
         for c in &mut out.curves {

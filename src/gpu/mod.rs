@@ -694,8 +694,11 @@ impl GpuContext {
             Ok(())
         })();
         (self.compact_rows, self.plan_rows) = (compact_rows, plan_rows);
+        // A validation error caught by the scopes is the cause of any
+        // failure after it (a submission that never ran reads as a lost
+        // device to the wait), so it is the one reported.
         let popped = scopes.pop();
-        result.and(popped)
+        popped.and(result)
     }
 
     /// The evaluation pipeline for full or `compact` rows and `stride`
