@@ -225,7 +225,7 @@ fn bad_hair_files_are_clear_errors() {
     assert!(err.contains("strand 0, point 3: coordinate 1 is NaN"), "{err}");
     let groom_path = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/groom.hair");
     let err = fails(&groom_path, &["--kind", "cardinal", "--tension", "1", "--ends", "relaxed"]);
-    assert!(err.contains("groom.hair: strand 0: phantom ends divide by s"), "{err}");
+    assert!(err.contains("groom.hair: the options for its strands: phantom ends divide by s"), "{err}");
     let err = fails(&groom_path, &["--ends", "sideways"]);
     assert!(err.contains("--ends \"sideways\""), "{err}");
 }
@@ -1062,5 +1062,31 @@ fn meshes_stay_within_memory_and_refuse_bad_thickness() {
         h.write(&mut std::fs::File::create(&path).unwrap()).unwrap();
         let e = fails(&path, &["--format", "hair"]);
         assert!(e.contains(message), "{message}: {e}");
+    }
+}
+
+/// `--usd linear` (the default, given) writes planned curves as the
+/// default does; a bad HAIR option is one error naming the options, not
+/// every strand's (with --keep-going, every strand left out, exit 3; found
+/// by review).
+#[test]
+fn usd_linear_takes_plans_and_bad_hair_options_are_the_options() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let ribbons = root.join("examples/ribbons.json");
+    let (given, default) = (tmp("linear-given.usda"), tmp("linear-default.usda"));
+    let out = splajn(&["eval", ribbons.to_str().unwrap(), "-q", "--usd", "linear", "-o", given.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(splajn(&["eval", ribbons.to_str().unwrap(), "-q", "-o", default.to_str().unwrap()]).status.success());
+    assert_eq!(std::fs::read(&given).unwrap(), std::fs::read(&default).unwrap());
+    let groom = root.join("examples/groom.hair");
+    for (option, value, why) in [("--tension", "2", "tension 2 gives a negative scale"), ("--parametrization", "2", "alpha = 2 must lie in [0, 1]")] {
+        let mut args = vec!["eval", groom.to_str().unwrap(), "-q", "--keep-going", option, value, "-o", "/dev/null"];
+        if option == "--tension" {
+            args.extend(["--kind", "cardinal"]);
+        }
+        let out = splajn(&args);
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{option} {value}: {e}");
+        assert!(e.contains("the options for its strands:") && e.contains(why) && !e.contains("strand 0"), "{option} {value}: {e}");
     }
 }

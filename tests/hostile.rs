@@ -590,7 +590,7 @@ fn dashes_boms_and_messages_are_what_users_expect() {
     let groom = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/groom.hair");
     let g = groom.to_str().unwrap();
     for (args, says) in [
-        (vec![g, "--kind", "kochanek-bartels", "--tension", "1.5"], "groom.hair: strand 0: tension 1.5 gives a negative scale"),
+        (vec![g, "--kind", "kochanek-bartels", "--tension", "1.5"], "groom.hair: the options for its strands: tension 1.5 gives a negative scale"),
         (vec![g, "--kind", "hermite", "--tension", "1"], "groom.hair: the options for its strands: \"tension\" does not apply to kind \"hermite\""),
         (vec![g, "--ends", "open,relaxed,bessel"], "--ends takes one end, or START,END; not \"open,relaxed,bessel\""),
     ] {

@@ -108,7 +108,7 @@ pub struct EvalArgs {
     /// HAIR input: continuity (kochanek-bartels).
     #[arg(long)]
     pub continuity: Option<f64>,
-    /// HAIR input: knot spacing of cardinal and catmull-rom (uniform, centripetal, chordal, or the exponent alpha in [0, 1]).
+    /// HAIR input: knot spacing of hermite, cardinal and catmull-rom (uniform, centripetal, chordal, or the exponent alpha in [0, 1]).
     #[arg(long)]
     pub parametrization: Option<String>,
     /// HAIR input: ends of cardinal, catmull-rom, kochanek-bartels (open, duplicate, reflected, relaxed, bessel), or START,END for different ones.
@@ -399,6 +399,11 @@ pub fn read(path: &Path, a: &EvalArgs) -> Result<Input, Failure> {
         let template = hair_template(a)?;
         // The options, not a strand, are at fault: the reason alone.
         let spec = template.spec(0).map_err(|e| Failure(format!("{file}: the options for its strands: {}", e.reason())))?;
+        // The checks only a curve makes (a tension's scale, alpha's range)
+        // on a strand of the options' own: a bad option is one error, not
+        // every strand's (with --keep-going, every strand left out).
+        let probe: Vec<[f64; 3]> = (0..8).map(|i| { let a = f64::from(i); [a.cos(), a.sin(), 0.3 * a] }).collect();
+        spec.spline.build(&splajn::Points::new(&probe).expect("finite")).map_err(|e| Failure(format!("{file}: the options for its strands: {e}")))?;
         Ok(Input::Hair { file: hair, spec, template })
     } else {
         let given = hair_options(a);
@@ -584,9 +589,9 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
     }
     let usd = match (a.usd, format) {
         (Some(_), f) if f != Format::Usda => return Err(Failure(format!("--usd applies to usda output, not {}", format_name(f)))),
-        (Some(_), _) if batch.layout().planned => {
+        (Some(UsdArg::Exact | UsdArg::CatmullRom), _) if batch.layout().planned => {
             let i = (0..source.len()).find(|&i| source.spec(i).sampling.uniform_sampling().is_none()).unwrap_or(0);
-            return Err(Failure(format!("{file}: --usd exact and catmull-rom write the curves themselves, which a sampling plan does not change; curve {} has one (give it samples_per_segment)", range.start + i)));
+            return Err(Failure(format!("{file}: --usd exact and catmull-rom write the curves themselves, which a sampling plan does not change; {unit} {} has one ({})", range.start + i, if unit == "strand" { "use --samples instead, or --usd linear" } else { "give it samples_per_segment, or use --usd linear" })));
         }
         (Some(UsdArg::Exact), _) => UsdCurves::Bezier,
         (Some(UsdArg::CatmullRom), _) => {

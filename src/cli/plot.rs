@@ -39,7 +39,7 @@ pub struct PlotArgs {
     #[arg(long)]
     pub ribbon: bool,
     /// --ribbon: every curve's width W, instead of the input's widths.
-    #[arg(long, value_name = "W", requires = "ribbon")]
+    #[arg(long, value_name = "W", requires = "ribbon", allow_negative_numbers = true)]
     pub width: Option<f64>,
 }
 
