@@ -273,6 +273,16 @@ fn plot_writes_svg_and_png_of_curves_and_bases() {
         assert_eq!(&std::fs::read(&png).unwrap()[1..4], b"PNG");
     }
     assert!(!splajn(&["plot", "-o", tmp("x.svg").to_str().unwrap()]).status.success());
+    // Options that do not apply are refused, not ignored: the basis's
+    // parameters with an input (its curves carry their own), an input or
+    // a ribbon with a basis (found by review).
+    let x = tmp("x.svg");
+    let (i, x) = (input.to_str().unwrap(), x.to_str().unwrap());
+    for args in [vec!["plot", i, "--tension", "0.5", "-o", x], vec!["plot", i, "--basis", "hermite", "-o", x], vec!["plot", "--basis", "hermite", "--ribbon", "-o", x]] {
+        let out = splajn(&args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+        assert!(String::from_utf8_lossy(&out.stderr).contains("cannot be used with"), "{args:?}");
+    }
 }
 
 /// Runs `splajn eval INPUT ARGS --backend cpu -q` to stdout under an

@@ -13,7 +13,8 @@ use crate::{Backend, BasisArg, Failure, Format};
 
 #[derive(Args)]
 pub struct PlotArgs {
-    /// A JSON or HAIR input (not needed with --basis).
+    /// A JSON or HAIR input (not with --basis).
+    #[arg(conflicts_with = "basis")]
     pub input: Option<PathBuf>,
     /// The picture: .svg or .png.
     #[arg(short, long)]
@@ -21,22 +22,23 @@ pub struct PlotArgs {
     /// Draw the four blending functions of this basis instead of curves.
     #[arg(long, value_enum)]
     pub basis: Option<BasisArg>,
-    /// Tension T of the cardinal or Kochanek–Bartels basis.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    pub tension: f64,
+    /// Tension T of the cardinal or Kochanek–Bartels basis (--basis only:
+    /// an input's curves carry their own).
+    #[arg(long, allow_negative_numbers = true, conflicts_with = "input")]
+    pub tension: Option<f64>,
     /// Bias b of the Kochanek–Bartels basis.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    pub bias: f64,
+    #[arg(long, allow_negative_numbers = true, conflicts_with = "input")]
+    pub bias: Option<f64>,
     /// Continuity c of the Kochanek–Bartels basis.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    pub continuity: f64,
+    #[arg(long, allow_negative_numbers = true, conflicts_with = "input")]
+    pub continuity: Option<f64>,
     /// A title; by default the input's name or the basis.
     #[arg(long)]
     pub title: Option<String>,
     /// Draw each curve's ribbon (a strip of its width along its
     /// rotation-minimising frames, in its plane for 2-D curves) under it,
     /// as `eval --mesh ribbon` builds it.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "basis")]
     pub ribbon: bool,
     /// --ribbon: every curve's width W, instead of the input's widths.
     #[arg(long, value_name = "W", requires = "ribbon", allow_negative_numbers = true)]
@@ -96,7 +98,7 @@ pub fn run(a: PlotArgs) -> Result<(), Failure> {
     picture_format(&a.output)?;
     let svg = match (a.basis, &a.input) {
         (Some(b), _) => {
-            let (m, names, title) = basis_picture(b, a.tension, a.bias, a.continuity)?;
+            let (m, names, title) = basis_picture(b, a.tension.unwrap_or(0.0), a.bias.unwrap_or(0.0), a.continuity.unwrap_or(0.0))?;
             plot::basis_svg(&m, names, a.title.as_deref().unwrap_or(&title))
         }
         (None, Some(input)) => curves_picture(input, a.title.as_deref(), a.ribbon.then_some(a.width))?,
