@@ -409,8 +409,10 @@ fn precision_and_usd_options_refuse_what_they_cannot_write() {
     let e = fails(&input, &["--format", "usda", "--usd", "catmull-rom"]);
     assert!(e.contains("curve 1 is not one"), "{e}");
     let four = write("four.json", r#"{"curves": [{"kind": "catmull-rom", "samples_per_segment": 2, "points": [[0, 0, 0, 0], [1, 2, 3, 4], [2, 0, 1, 0]]}]}"#);
+    // The input's fault, named against the input (it was named against
+    // the output, "writing to stdout: …"; found by review).
     let e = fails(&four, &["--format", "usda"]);
-    assert!(e.contains("curve 0 is 4-D; USD points are 3-D"), "{e}");
+    assert!(e.contains(&format!("{}: curve 0 is 4-D; USD points are 3-D", four.display())) && !e.contains("stdout"), "{e}");
 }
 
 /// `--parametrization` for `.hair` input: centripetal strands differ from

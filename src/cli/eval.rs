@@ -718,6 +718,12 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
     let result = write_output(a.output.as_deref(), |w| {
         let mut hw = Hashing { inner: w, hasher: a.manifest.is_some().then(Sha256::new), bytes: 0 };
         encode::write(&batch, &engine, encoder.as_ref(), options, &mut hw, &mut |n| progress.inc(n)).map_err(|e| match e {
+            // The input's curves that the format cannot hold: named
+            // against the input, as an invalid curve is.
+            StreamError::Sink(e) if e.get_ref().is_some_and(|r| r.is::<encode::FormatLimit>()) => {
+                bad_curve = Some(e.to_string());
+                std::io::Error::other("a curve the format cannot hold")
+            }
             StreamError::Sink(e) => e,
             StreamError::Spline(e) => {
                 bad_curve = Some(global(e).to_string());

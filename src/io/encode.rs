@@ -205,8 +205,24 @@ fn max_dim(layout: &Layout) -> usize {
     layout.curves.iter().map(|c| c.dim).max().unwrap_or(2)
 }
 
+/// What the input asks that the output format cannot hold (a 4-D curve
+/// in USD, a strand too long for `.hair`, counts beyond a format's
+/// integers): the input's fault, not the output's. Carried inside the
+/// `io::Error` of the sink (kind `InvalidInput`), where the command finds
+/// it to name the input file.
+#[derive(Debug)]
+pub struct FormatLimit(pub String);
+
+impl std::fmt::Display for FormatLimit {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for FormatLimit {}
+
 fn too_big(what: String) -> io::Error {
-    io::Error::new(io::ErrorKind::InvalidInput, what)
+    io::Error::new(io::ErrorKind::InvalidInput, FormatLimit(what))
 }
 
 const AXES: [&str; 4] = ["x", "y", "z", "w"];
