@@ -246,11 +246,16 @@ fn normalized(c: &[DVec4; 4]) -> ([DVec4; 4], f64) {
     if (SAFE.0..=SAFE.1).contains(&largest) || !(largest > 0.0 && largest.is_finite() && c.iter().all(|v| v.is_finite())) {
         return (*c, 1.0);
     }
-    // 2^e, e the exponent of `largest` (a subnormal's reads as −1023), kept
-    // within f64's normal exponents; its reciprocal is a power of two too.
+    let (inverse, unit) = binary_scale(largest);
+    (c.map(|v| v * inverse), unit)
+}
+
+/// `(2^−e, 2^e)`, `e` the binary exponent of `largest` (a subnormal's
+/// reads as −1023), kept within f64's normal exponents: exact scalings
+/// that bring `largest` near 1 and back.
+pub(crate) fn binary_scale(largest: f64) -> (f64, f64) {
     let e = (((largest.to_bits() >> 52) & 0x7ff) as i32 - 1023).clamp(-1000, 1000);
-    let inverse = power_of_two(-e);
-    (c.map(|v| v * inverse), power_of_two(e))
+    (power_of_two(-e), power_of_two(e))
 }
 
 /// `2^k` for a normal exponent `k` (−1022 ≤ k ≤ 1023), exactly.

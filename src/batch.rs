@@ -930,17 +930,10 @@ impl<'s> Batch<'s> {
         if s.keep_spans || at {
             spec.spline.spans_into(&s.points, &mut s.spans).map_err(|e| e.in_curve(i))?;
             if s.keep_spans {
-                let m = s.spans.len() - knots_at;
-                match spec.spline.knot_values() {
-                    Some(v) if v.len() == m + 1 => s.knots.extend_from_slice(&v[..m]),
-                    _ => {
-                        let mut u = spec.spline.knot_start();
-                        for &d in &s.spans[knots_at..] {
-                            s.knots.push(u);
-                            u += d;
-                        }
-                    }
-                }
+                // Each segment's start knot (the last knot is no segment's).
+                let spans = &s.spans[knots_at..];
+                Knots { start: spec.spline.knot_start(), spans, values: spec.spline.knot_values() }.push_knots(spans.len(), &mut s.knots);
+                s.knots.pop();
             }
         }
         let r = self.push_rows(spec, dim, s, long, knots_at);

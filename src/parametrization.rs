@@ -85,8 +85,8 @@ fn chord_length(d: DVec4) -> f64 {
     if !(largest > 0.0 && largest.is_finite()) {
         return plain;
     }
-    let e = (((largest.to_bits() >> 52) & 0x7ff) as i32 - 1023).clamp(-1000, 1000);
-    (d * crate::arclength::power_of_two(-e)).length() * crate::arclength::power_of_two(e)
+    let (inverse, unit) = crate::arclength::binary_scale(largest);
+    (d * inverse).length() * unit
 }
 
 /// The Bessel end derivative under non-uniform knots: the derivative in

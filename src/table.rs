@@ -312,6 +312,22 @@ impl Knots<'_> {
     fn span(&self, i: usize) -> f64 {
         self.spans.get(i).copied().unwrap_or(1.0)
     }
+
+    /// Appends `u_0 … u_m` of `m` segments: the given knots, or the
+    /// spans summed from the first.
+    pub fn push_knots(&self, m: usize, out: &mut Vec<f64>) {
+        match self.values {
+            Some(v) if v.len() == m + 1 => out.extend_from_slice(v),
+            _ => {
+                let mut u = self.start;
+                out.push(u);
+                for i in 0..m {
+                    u += self.span(i);
+                    out.push(u);
+                }
+            }
+        }
+    }
 }
 
 impl SegmentTable {
@@ -729,17 +745,8 @@ impl TableBuilder {
                 self.table.segments.try_reserve(n).map_err(oom)?;
                 self.table.plans.try_reserve(n).map_err(oom)?;
                 // The knots u_i, to find each parameter's segment.
-                let u = match knots.values {
-                    Some(v) if v.len() == m + 1 => v.to_vec(),
-                    _ => {
-                        let mut u = Vec::with_capacity(m + 1);
-                        u.push(knots.start);
-                        for i in 0..m {
-                            u.push(u[i] + knots.span(i));
-                        }
-                        u
-                    }
-                };
+                let mut u = Vec::with_capacity(m + 1);
+                knots.push_knots(m, &mut u);
                 for (index, &x) in us.iter().enumerate() {
                     if !(u[0]..=u[m]).contains(&x) {
                         return Err(SplineError::SampleOutOfRange { index, u: x, min: u[0], max: u[m] });
