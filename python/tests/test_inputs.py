@@ -1,6 +1,10 @@
 """Bad inputs raise clear Python exceptions; dtypes, layouts, `out=` and
 0 curves behave as documented."""
 
+import contextlib
+import threading
+import time
+
 import numpy as np
 import pytest
 
@@ -162,30 +166,35 @@ def test_the_gpu_backend_agrees_with_the_cpu_or_fails_clearly():
     np.testing.assert_allclose(gpu.positions, cpu.positions, rtol=0, atol=32 * 2.0**-24 * scale)
 
 
-def test_the_gil_is_released():
-    import threading
-    import time
-
-    p = walk(200_000, 3, 2).astype(np.float32)
-    counts = [100] * 2000
+@contextlib.contextmanager
+def ticking(period):
+    """A thread that notes the time every `period` seconds while the block
+    runs; yields the list of its ticks (it needs the GIL for each)."""
     ticks = []
     stop = threading.Event()
 
     def tick():
         while not stop.is_set():
             ticks.append(time.perf_counter())
-            time.sleep(0.0005)
+            time.sleep(period)
 
     th = threading.Thread(target=tick)
     th.start()
     try:
+        yield ticks
+    finally:
+        stop.set()
+        th.join()
+
+
+def test_the_gil_is_released():
+    p = walk(200_000, 3, 2).astype(np.float32)
+    counts = [100] * 2000
+    with ticking(0.0005) as ticks:
         start = time.perf_counter()
         for _ in range(3):
             splajn.tessellate(p, counts, samples_per_segment=64, backend="cpu")
         end = time.perf_counter()
-    finally:
-        stop.set()
-        th.join()
     during = [t for t in ticks if start < t < end]
     # The other thread ran while the evaluations did.
     assert len(during) >= 3, (len(during), end - start)
@@ -263,8 +272,6 @@ def test_waiting_for_the_gpu_releases_the_gil():
     """A call that waits for another thread's GPU evaluation (one context
     per process) lets other Python threads run meanwhile."""
     import os
-    import threading
-    import time
 
     if not splajn.gpu_adapters():
         assert not os.environ.get("SPLAJN_REQUIRE_GPU"), "SPLAJN_REQUIRE_GPU is set, but wgpu finds no adapter"
@@ -273,27 +280,18 @@ def test_waiting_for_the_gpu_releases_the_gil():
     counts = [100] * 2000
     small = walk(10, 3, 1)
     splajn.tessellate(small, [10], backend="gpu")  # the context, made once
-    ticks = []
-    stop = threading.Event()
-
-    def tick():
-        while not stop.is_set():
-            ticks.append(time.perf_counter())
-            time.sleep(0.001)
 
     def big():
         splajn.tessellate(p, counts, samples_per_segment=96, backend="gpu")
 
-    th, a = threading.Thread(target=tick), threading.Thread(target=big)
-    th.start()
-    a.start()
-    time.sleep(0.3)
-    t1 = time.perf_counter()
-    splajn.tessellate(small, [10], backend="gpu")
-    t2 = time.perf_counter()
-    a.join()
-    stop.set()
-    th.join()
+    with ticking(0.001) as ticks:
+        a = threading.Thread(target=big)
+        a.start()
+        time.sleep(0.3)
+        t1 = time.perf_counter()
+        splajn.tessellate(small, [10], backend="gpu")
+        t2 = time.perf_counter()
+        a.join()
     if t2 - t1 < 0.2:
         pytest.skip(f"the big call ended before the small one waited long ({t2 - t1:.3f} s): this GPU is too fast to show the wait")
     during = np.array([t for t in ticks if t1 <= t <= t2])
