@@ -17,7 +17,7 @@
 # `run` unpacks the loader, points it at NVIDIA's Vulkan driver when no
 # other driver is registered, and writes into DIR ($OUT when set, else
 # /tmp/splajn-device): machine.txt (nvidia-smi, the processor), info.txt
-# (`splajn info`: the adapters and the one chosen), gpu-tests.txt (the GPU
+# (`splajn info`: the adapters and the one each backend uses), gpu-tests.txt (the GPU
 # tests with SPLAJN_REQUIRE_GPU=1, so no adapter is a failure) and
 # bench.json (`splajn bench --json`, the full run; if it does not finish
 # within SPLAJN_BENCH_SECONDS, default 330, bench-quick.json from

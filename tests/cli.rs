@@ -251,6 +251,25 @@ fn gpu_backend_fails_clearly_without_an_adapter() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("backend cpu"));
 }
 
+/// `info` says what `--backend auto` does here, and `eval` of a job large
+/// enough for the GPU does just that (`info` once named the adapter that
+/// `--backend gpu` takes as "chosen", lavapipe, which auto never picks).
+#[test]
+fn info_says_which_path_auto_takes() {
+    let info = ok(&splajn(&["info"]));
+    let auto = info.lines().find_map(|l| l.strip_prefix("--backend auto uses: ")).unwrap_or_else(|| panic!("{info}"));
+    let input = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/groom.hair");
+    let out = tmp("auto.bin");
+    let run = splajn(&["eval", input.to_str().unwrap(), "--samples", "40", "-o", out.to_str().unwrap()]);
+    assert!(run.status.success());
+    let err = String::from_utf8_lossy(&run.stderr);
+    let eval_cpu = err.contains("backend cpu");
+    assert_eq!(auto.starts_with("the CPU path"), eval_cpu, "info: {auto}; eval: {err}");
+    if eval_cpu {
+        assert!(err.contains(auto.trim_start_matches("the CPU path; ")), "info: {auto}; eval: {err}");
+    }
+}
+
 #[test]
 fn every_command_has_help_with_an_example() {
     for cmd in ["eval", "plot", "info", "bench"] {

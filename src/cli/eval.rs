@@ -464,7 +464,6 @@ pub fn choose(backend: Backend, samples: u64, quiet: bool) -> Result<Option<GpuC
         let hint = if i.device_type == wgpu::DeviceType::Cpu { "; it is a CPU rasterizer, so --backend cpu is faster here" } else { "" };
         note(format!("backend gpu: {} ({:?}, {:?}) for {samples} samples{hint}", i.name, i.device_type, i.backend));
     };
-    let named = std::env::var("WGPU_ADAPTER_NAME").is_ok_and(|n| !n.is_empty());
     match backend {
         Backend::Cpu => {
             note(format!("backend cpu ({} threads) for {samples} samples", rayon::current_num_threads()));
@@ -479,14 +478,9 @@ pub fn choose(backend: Backend, samples: u64, quiet: bool) -> Result<Option<GpuC
             note(format!("backend cpu: {samples} samples are too few to gain from the GPU (below {AUTO_GPU_MIN_SAMPLES})"));
             Ok(None)
         }
-        Backend::Auto if !named && !may_have_hardware_gpu() => {
-            note("backend cpu: no hardware GPU here (lavapipe, if installed, is slower than the CPU path; --backend gpu uses it)".into());
-            Ok(None)
-        }
         Backend::Auto => {
-            let hardware = named || adapters().iter().any(|a| a.device_type != wgpu::DeviceType::Cpu);
-            if !hardware {
-                note("backend cpu: only CPU rasterizers found, which are slower than the CPU path (--backend gpu uses them)".into());
+            if let Some(why) = auto_refuses_gpu() {
+                note(format!("backend cpu: {why}"));
                 return Ok(None);
             }
             match GpuContext::new(GpuOptions::default()) {
@@ -501,6 +495,18 @@ pub fn choose(backend: Backend, samples: u64, quiet: bool) -> Result<Option<GpuC
             }
         }
     }
+}
+
+/// Why `--backend auto` would use the CPU path for a job of any size, or
+/// `None` if it tries the GPU from [`AUTO_GPU_MIN_SAMPLES`] samples (for
+/// `eval` and for `info`, which says what `eval` would do).
+pub fn auto_refuses_gpu() -> Option<String> {
+    let named = std::env::var("WGPU_ADAPTER_NAME").is_ok_and(|n| !n.is_empty());
+    if !named && !may_have_hardware_gpu() {
+        return Some("no hardware GPU here (lavapipe, if installed, is slower than the CPU path; --backend gpu uses it)".into());
+    }
+    let hardware = named || adapters().iter().any(|a| a.device_type != wgpu::DeviceType::Cpu);
+    (!hardware).then(|| "only CPU rasterizers found, which are slower than the CPU path (--backend gpu uses them)".into())
 }
 
 /// Samples per chunk on the GPU: large enough that each submit-and-wait

@@ -1,4 +1,4 @@
-//! `splajn info`: the adapters, the one chosen, its limits.
+//! `splajn info`: the adapters, the one each backend would use, its limits.
 
 use splajn::gpu::{self, GpuContext, GpuOptions};
 
@@ -22,7 +22,11 @@ pub fn run() -> Result<(), Failure> {
         Ok(ctx) => {
             let i = ctx.adapter_info();
             let l = ctx.limits();
-            let _ = writeln!(out, "chosen: {} ({:?}, {:?})", i.name, i.device_type, i.backend);
+            let _ = writeln!(out, "--backend gpu uses: {} ({:?}, {:?})", i.name, i.device_type, i.backend);
+            let _ = match super::eval::auto_refuses_gpu() {
+                Some(why) => writeln!(out, "--backend auto uses: the CPU path; {why}"),
+                None => writeln!(out, "--backend auto uses: this adapter from {} samples, the CPU path below", super::eval::AUTO_GPU_MIN_SAMPLES),
+            };
             let _ = writeln!(out, "limits:");
             let _ = writeln!(out, "  max_storage_buffer_binding_size: {} MiB", l.max_storage_buffer_binding_size >> 20);
             let _ = writeln!(out, "  max_buffer_size: {} MiB", l.max_buffer_size >> 20);
@@ -32,7 +36,7 @@ pub fn run() -> Result<(), Failure> {
             let _ = writeln!(out, "timestamp queries: {}", if ctx.device().features().contains(wgpu::Features::TIMESTAMP_QUERY) { "yes" } else { "no" });
         }
         Err(e) => {
-            let _ = writeln!(out, "chosen: none ({e}); `splajn eval` will use the CPU path");
+            let _ = writeln!(out, "--backend gpu uses: none ({e}); `splajn eval` will use the CPU path");
         }
     }
     super::print(&out)
