@@ -310,13 +310,45 @@ pub enum Periodic {
 }
 
 /// A shape parameter: one number for the curve or one per point.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(untagged)]
 pub enum OneOrMany {
     /// The same value at every point.
     One(f64),
     /// One value per point.
     Many(Vec<f64>),
+}
+
+/// Read by a visitor, not serde's untagged derive, whose only message for
+/// any mistake was "data did not match any variant of untagged enum
+/// OneOrMany": this one says what it found and what it expected.
+impl<'de> Deserialize<'de> for OneOrMany {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Numbers;
+        impl<'de> Visitor<'de> for Numbers {
+            type Value = OneOrMany;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a number, or an array of numbers (one per point)")
+            }
+            fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<OneOrMany, E> {
+                Ok(OneOrMany::One(v))
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<OneOrMany, E> {
+                Ok(OneOrMany::One(v as f64))
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<OneOrMany, E> {
+                Ok(OneOrMany::One(v as f64))
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<OneOrMany, A::Error> {
+                let mut v = Vec::with_capacity(seq.size_hint().unwrap_or(0).min(1 << 16));
+                while let Some(x) = seq.next_element::<f64>()? {
+                    v.push(x);
+                }
+                Ok(OneOrMany::Many(v))
+            }
+        }
+        d.deserialize_any(Numbers)
+    }
 }
 
 /// One curve of the contract.
@@ -802,6 +834,8 @@ mod tests {
             (r#"{"kind": "catmull-rom", "dim": 3, "samples_per_segment": 2, "points": [[0, 0], [1, 1]]}"#, "curve 2: unknown field `dim`"),
             (r#"{"kind": "catmull-rom", "samples_per_segment": "x", "points": [[0, 0], [1, 1]]}"#, "curve 2: invalid type: string \"x\", expected u32 at line 1"),
             (r#"{"kind": "catmull-rom", "samples_per_segment": 2, "points": [[0, 0], [1, "a"]]}"#, "curve 2: invalid type: string \"a\""),
+            (r#"{"kind": "cardinal", "tension": "x", "samples_per_segment": 2, "points": [[0, 0], [1, 1]]}"#, "curve 2: invalid type: string \"x\", expected a number, or an array of numbers (one per point) at line 1"),
+            (r#"{"kind": "cardinal", "tension": [0.5, true], "samples_per_segment": 2, "points": [[0, 0], [1, 1]]}"#, "curve 2: invalid type: boolean `true`, expected f64 at line 1"),
         ] {
             let e = parse(&format!("{{\"curves\": [{good}, {good}, {bad}]}}")).unwrap_err();
             assert_eq!(e.curve, Some(2));
