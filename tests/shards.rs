@@ -146,6 +146,37 @@ fn bad_ranges_are_refused_and_errors_name_the_inputs_curve() {
     assert!(err.contains("curve 3:"), "{err}");
 }
 
+/// A curve whose fields are invalid fails the shards that read it, not
+/// the others: every shard checked every curve's fields, so one bad curve
+/// stopped all the shards of a job. With `--manifest` the curves before
+/// the shard are read too (their samples place the shard's).
+#[test]
+fn a_curve_with_invalid_fields_fails_only_the_shards_that_read_it() {
+    let json = tmp("field.json");
+    let good = r#"{"points": [[0, 0], [1, 1], [2, 0]], "kind": "catmull-rom", "samples_per_segment": 2}"#;
+    let bad = r#"{"points": [[0, 0], [1, 1], [2, 0]], "kind": "catmull-rom", "tension": 0.5, "samples_per_segment": 2}"#;
+    std::fs::write(&json, format!(r#"{{"curves": [{good}, {bad}, {good}]}}"#)).unwrap();
+    let run = |range: &str, manifest: bool| {
+        let (out, m) = (tmp(&format!("field-{range}.csv")), tmp(&format!("field-{range}.json")));
+        let mut args = vec!["eval", json.to_str().unwrap(), "-q", "--curves", range, "-o", out.to_str().unwrap()];
+        if manifest {
+            args.extend(["--manifest", m.to_str().unwrap()]);
+        }
+        splajn(&args)
+    };
+    for (range, manifest) in [("0:1", false), ("0:1", true), ("2:1", false)] {
+        ok(run(range, manifest));
+    }
+    for (range, manifest) in [("1:1", false), ("0:3", false), ("2:1", true)] {
+        let out = run(range, manifest);
+        assert!(!out.status.success(), "{range}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(r#"curve 1: "tension" does not apply to kind "catmull-rom""#), "{range}: {err}");
+    }
+    let csv = std::fs::read_to_string(tmp("field-2:1.csv")).unwrap();
+    assert!(csv.lines().nth(1).is_some_and(|l| l.starts_with("2,")), "the shard keeps the input's curve index: {csv}");
+}
+
 /// The format's own checks and OBJ's polyline names use the curve's index
 /// in the whole input, as the other errors and csv do; they used its index
 /// in the shard.

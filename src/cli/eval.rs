@@ -526,6 +526,19 @@ fn check_memory(options: &StreamOptions, encoded_per_sample: u64) -> Result<(), 
     super::memory::check(need, &format!("{in_flight} chunks of {chunk} samples in flight")).map_err(Failure)
 }
 
+/// The curves of an input of `total` that a run reads: the shard's
+/// (`--curves`, clamped: a shard past the end is refused later), from the
+/// first with `--manifest`, which counts the samples before the shard.
+fn read_curves(a: &EvalArgs, total: usize) -> std::ops::Range<usize> {
+    match a.curves {
+        Some(CurveRange { start, count }) => {
+            let end = start.saturating_add(count).min(total);
+            (if a.manifest.is_some() { 0 } else { start.min(end) })..end
+        }
+        None => 0..total,
+    }
+}
+
 /// Runs `eval`; returns the number of curves left out (by `--keep-going`).
 pub fn run(a: EvalArgs) -> Result<usize, Failure> {
     check_paths(&a)?;
@@ -544,7 +557,12 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
         Input::Json(curves) => {
             // With --keep-going a curve whose fields are invalid is left
             // out like one whose math fails.
-            json_specs = if a.keep_going { SpecCurves::keep_going(curves) } else { SpecCurves::new(curves).map_err(|e| Failure(format!("{file}: {e}")))? };
+            // Without it, the curves this run reads must be valid: a
+            // shard's, and with --manifest those before it too (their
+            // samples come first); an error elsewhere fails the shards that
+            // hold it, not every shard.
+            let checked = read_curves(&a, curves.len());
+            json_specs = if a.keep_going { SpecCurves::keep_going(curves) } else { SpecCurves::checking(curves, checked).map_err(|e| Failure(format!("{file}: {e}")))? };
             (Box::new(json_specs), "curve", None)
         }
     };
@@ -635,7 +653,7 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
     };
     // The input's widths: JSON "widths", or a .hair file's thickness.
     let point_widths = match &input {
-        Input::Json(curves) => PointWidths::skipping(curves, |i| whole.invalid(i).is_some()).map_err(|e| Failure(format!("{file}: {e}")))?.map(|w| w.shard(range.clone())),
+        Input::Json(curves) => PointWidths::skipping(curves, |i| whole.invalid(i).is_some() || !read_curves(&a, curves.len()).contains(&i)).map_err(|e| Failure(format!("{file}: {e}")))?.map(|w| w.shard(range.clone())),
         Input::Hair { .. } => None,
     };
     // A .hair file's thickness, where it becomes widths: checked, never NaN in the output.

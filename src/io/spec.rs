@@ -740,8 +740,21 @@ pub struct SpecCurves<'a> {
 impl<'a> SpecCurves<'a> {
     /// Checks every curve's fields; fails on the first invalid one.
     pub fn new(curves: &'a [CurveSpec]) -> Result<Self, SpecError> {
-        let specs = curves.iter().enumerate().map(|(i, c)| c.spec(i)).collect::<Result<_, _>>()?;
+        Self::checking(curves, 0..curves.len())
+    }
+
+    /// Checks the fields of curves `range` alone (those a run reads, such
+    /// as a shard's), failing on the first invalid one; every other curve
+    /// gets a stand-in spec, which nothing may read (so that an error in
+    /// one curve does not fail the shards that leave it out).
+    pub fn checking(curves: &'a [CurveSpec], range: std::ops::Range<usize>) -> Result<Self, SpecError> {
+        let specs = curves.iter().enumerate().map(|(i, c)| if range.contains(&i) { c.spec(i) } else { Ok(Self::stand_in()) }).collect::<Result<_, _>>()?;
         Ok(SpecCurves { curves, specs, invalid: Vec::new() })
+    }
+
+    /// The spec of a curve that is not read.
+    fn stand_in() -> Spec {
+        Spec { spline: crate::Spline::CATMULL_ROM, sampling: crate::Plan::PerSegment(crate::Sampling::ONE), normal: None }
     }
 
     /// Checks every curve's fields, and its widths (see
@@ -751,7 +764,6 @@ impl<'a> SpecCurves<'a> {
     #[must_use]
     pub fn keep_going(curves: &'a [CurveSpec]) -> Self {
         let any_widths = curves.iter().any(|c| c.widths.is_some());
-        let stand_in = || Spec { spline: crate::Spline::CATMULL_ROM, sampling: crate::Plan::PerSegment(crate::Sampling::ONE), normal: None };
         let (mut specs, mut invalid) = (Vec::with_capacity(curves.len()), Vec::with_capacity(curves.len()));
         for (i, c) in curves.iter().enumerate() {
             let checked = c.spec(i).and_then(|s| super::widths::check(c, any_widths).map(|()| s).map_err(|message| SpecError::Field { curve: i, message }));
@@ -761,7 +773,7 @@ impl<'a> SpecCurves<'a> {
                     invalid.push(None);
                 }
                 Err(e) => {
-                    specs.push(stand_in());
+                    specs.push(Self::stand_in());
                     // The batch names the curve.
                     invalid.push(Some(e.reason()));
                 }
