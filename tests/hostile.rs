@@ -457,7 +457,8 @@ fn outputs_into_pipes_links_and_private_files_keep_what_is_there() {
 
 /// `-o` over the input, or the output and the manifest (or report) at
 /// one path, lost one of them with exit 0; a manifest in a missing
-/// directory failed only after the job, saying "nothing was written".
+/// directory, or a link into one, failed only after the job, saying
+/// "nothing was written".
 #[test]
 fn outputs_that_would_destroy_the_input_or_each_other_are_refused_up_front() {
     let d = dir("collide");
@@ -465,7 +466,15 @@ fn outputs_that_would_destroy_the_input_or_each_other_are_refused_up_front() {
     fs::write(&small, SMALL).unwrap();
     let (s, out, m) = (small.to_str().unwrap(), d.join("out.csv"), d.join("m.json"));
     let (out, m) = (out.to_str().unwrap(), m.to_str().unwrap());
+    // A link into a directory that does not exist (found only at the end
+    // too), and a loop of links.
+    let (dangling, looped) = (d.join("dangling.csv"), d.join("loop.csv"));
+    std::os::unix::fs::symlink("/nonexistent-dir/x.csv", &dangling).unwrap();
+    std::os::unix::fs::symlink("loop.csv", &looped).unwrap();
+    let (dangling, looped) = (dangling.to_str().unwrap(), looped.to_str().unwrap());
     for (args, says) in [
+        (vec!["-o", dangling], "there is no directory /nonexistent-dir to write it in (it links to /nonexistent-dir/x.csv)"),
+        (vec!["-o", out, "--manifest", looped], "too many levels of symbolic links"),
         (vec!["-o", s], "is the input file"),
         (vec!["-o", out, "--manifest", out], "both name"),
         (vec!["-o", m, "--manifest", m], "both name"),

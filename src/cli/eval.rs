@@ -792,7 +792,7 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
 /// done. Devices and pipes (`/dev/null` twice) are streams, not files to
 /// lose.
 fn check_paths(a: &EvalArgs) -> Result<(), Failure> {
-    use super::output_file::{directory_of, same_file};
+    use super::output_file::{directory_of, resolve_links, same_file};
     let named = [("-o", a.output.as_deref()), ("--manifest", a.manifest.as_deref()), ("--report", a.report.as_deref())];
     // Stdout takes the samples without -o, and whatever is given `-`.
     let to_stdout: Vec<&str> = named.iter().filter(|(flag, p)| p.map_or(*flag == "-o", is_stdio)).map(|n| n.0).collect();
@@ -819,9 +819,13 @@ fn check_paths(a: &EvalArgs) -> Result<(), Failure> {
         if path.as_os_str().as_encoded_bytes().ends_with(b"/") {
             return Err(Failure(format!("{flag} {shown} ends in /, so it names a directory; give a file's name (nothing was written)")));
         }
-        let dir = directory_of(path);
+        // The file is written where its links lead: a dangling link into
+        // a directory that does not exist was found only at the end too.
+        let target = resolve_links(path).map_err(|e| Failure(format!("{flag} {shown}: {e} (nothing was written)")))?;
+        let dir = directory_of(&target);
         if !dir.is_dir() {
-            return Err(Failure(format!("{flag} {shown}: there is no directory {} to write it in (nothing was written)", dir.display())));
+            let via = if target.as_path() == path { String::new() } else { format!(" (it links to {})", target.display()) };
+            return Err(Failure(format!("{flag} {shown}: there is no directory {} to write it in{via} (nothing was written)", dir.display())));
         }
     }
     Ok(())

@@ -64,7 +64,7 @@ const MAX_LINKS: usize = 40;
 
 /// `path` with its symbolic links followed, to the file they name, which
 /// need not exist (a dangling link's target is created).
-fn resolve_links(path: &Path) -> io::Result<PathBuf> {
+pub fn resolve_links(path: &Path) -> io::Result<PathBuf> {
     let mut p = path.to_path_buf();
     for _ in 0..MAX_LINKS {
         match fs::symlink_metadata(&p) {
