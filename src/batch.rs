@@ -71,6 +71,27 @@ impl Spec {
         Spec { spline, sampling, normal: None }
     }
 
+    /// The table of curves given by their specs and points: the rows a
+    /// [`Batch`] builds for them, each curve with its own knots (where
+    /// [`SegmentTable::planned`] takes `u` uniform), for evaluating small
+    /// inputs whole (`splajn plot`).
+    pub fn table<'a>(curves: impl IntoIterator<Item = (&'a Spec, &'a Points)>) -> Result<SegmentTable> {
+        let mut builder = TableBuilder::default();
+        let (mut workspace, mut segments, mut spans) = (Workspace::default(), Vec::new(), Vec::new());
+        for (i, (spec, points)) in curves.into_iter().enumerate() {
+            segments.clear();
+            spans.clear();
+            let mut push = || {
+                spec.spline.segments_into(points, &mut workspace, &mut segments)?;
+                spec.spline.spans_into(points, &mut spans)?;
+                let knots = Knots { start: spec.spline.knot_start(), spans: &spans, values: spec.spline.knot_values() };
+                builder.push_plan(points.dim(), &segments, &spec.sampling, knots)
+            };
+            push().map_err(|e| e.in_curve(i))?;
+        }
+        Ok(builder.table)
+    }
+
     /// Whether the curve's samples end where they start: a closed spline
     /// sampled to its end (every plan but given parameters, which may stop
     /// anywhere). Its frames then meet themselves, and its meshes join.

@@ -509,9 +509,18 @@ fn curves_layout(points: impl Iterator<Item = DVec2>, legend: Option<&Legend>, t
     let ticks_along = |lo: f64, hi: f64, px: f64, per: f64| Ticks::covering(lo, hi, ((px / per) as usize).max(3));
     let mut per_x = 60.0;
     let mut tx = ticks_along(lo.x, hi.x, size.x, per_x);
-    while tx.labels.iter().map(|l| text_width(l, TICK_SIZE) + 16.0).fold(0.0, f64::max) > size.x * tx.step.value() / (hi.x - lo.x) {
-        per_x *= 1.5;
-        tx = ticks_along(lo.x, hi.x, size.x, per_x);
+    let too_wide = |t: &Ticks| t.labels.iter().map(|l| text_width(l, TICK_SIZE) + 16.0).fold(0.0, f64::max) > size.x * t.step.value() / (hi.x - lo.x);
+    while too_wide(&tx) {
+        if size.x / per_x >= 4.0 {
+            per_x *= 1.5;
+            tx = ticks_along(lo.x, hi.x, size.x, per_x);
+        } else if tx.values.len() > 3 {
+            // Past the 3 intervals `ticks_along` keeps: fewer, down to 2
+            // (long labels on a narrow frame looped here for ever).
+            tx = Ticks::covering(lo.x, hi.x, tx.values.len() - 2);
+        } else {
+            break;
+        }
     }
     let ticks = (tx, ticks_along(lo.y, hi.y, size.y, 40.0));
     Layout::around(size.x, size.y, (lo, hi), ticks, legend, title)
@@ -548,8 +557,22 @@ fn ribbon_path(out: &mut String, v: &[DVec4], step: usize, f: &impl Fn(DVec4) ->
     let _ = writeln!(out, r#"<path d="{d}" fill="{color}" fill-opacity="0.3" stroke="none"/>"#);
 }
 
+/// Text as SVG's XML holds it: markup characters escaped, and control
+/// characters, which XML 1.0 does not allow at all (a title with one made
+/// a file no viewer opens), as U+FFFD.
 fn escape(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+    let mut out = String::with_capacity(s.len());
+    for c in s.chars() {
+        match c {
+            '&' => out.push_str("&amp;"),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '\t' | '\n' | '\r' => out.push(c),
+            c if (c as u32) < 0x20 => out.push('\u{fffd}'),
+            c => out.push(c),
+        }
+    }
+    out
 }
 
 /// The curves, their control polygons and points, and their samples, on

@@ -288,7 +288,8 @@ fn plot_writes_svg_and_png_of_curves_and_bases() {
     assert!(text.starts_with("<svg") && text.matches("<polyline").count() == 12, "6 curves and 6 control polygons");
     for basis in ["hermite", "cardinal", "kochanek-bartels"] {
         let png = tmp(&format!("{basis}.png"));
-        ok(&splajn(&["plot", "--basis", basis, "--tension", "0.3", "-o", png.to_str().unwrap()]));
+        let tension: &[&str] = if basis == "hermite" { &[] } else { &["--tension", "0.3"] };
+        ok(&splajn(&[&["plot", "--basis", basis][..], tension, &["-o", png.to_str().unwrap()]].concat()));
         assert_eq!(&std::fs::read(&png).unwrap()[1..4], b"PNG");
     }
     assert!(!splajn(&["plot", "-o", tmp("x.svg").to_str().unwrap()]).status.success());
@@ -301,6 +302,89 @@ fn plot_writes_svg_and_png_of_curves_and_bases() {
         let out = splajn(&args);
         assert_eq!(out.status.code(), Some(2), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
         assert!(String::from_utf8_lossy(&out.stderr).contains("cannot be used with"), "{args:?}");
+    }
+}
+
+/// The vertices of an SVG polyline, in pixels.
+fn polyline_points(svg: &str, k: usize) -> Vec<[f64; 2]> {
+    let line = svg.split("<polyline points=\"").nth(k + 1).unwrap_or_else(|| panic!("no polyline {k}: {svg}"));
+    line.split('"').next().unwrap().split_whitespace().map(|p| {
+        let (x, y) = p.split_once(',').unwrap();
+        [x.parse().unwrap(), y.parse().unwrap()]
+    }).collect()
+}
+
+/// `plot` draws the samples `eval` gives, under knots and a non-uniform
+/// parametrization too (found by review: it built its rows with u
+/// uniform, so "at" samples were drawn at other places, or refused), and
+/// takes "at" samples in the order of u (given in any order, their line
+/// zig-zagged).
+#[test]
+fn plot_draws_the_samples_eval_gives() {
+    let curves = [
+        (r#"{"kind": "hermite", "knots": [0, 0.5, 2], "sampling": {"at": [0, 0.25, 0.5, 1, 1.5, 2]}, "points": [[0, 0], [1, 1], [2, 0]]}"#, false),
+        (r#"{"kind": "hermite", "knots": [0, 1, 3], "sampling": {"at": [2.5, 0, 1.25, 3]}, "points": [[0, 0], [1, 1], [2, 0]]}"#, true),
+        (r#"{"kind": "catmull-rom", "parametrization": "chordal", "sampling": {"at": [0, 0.5, 1, 1.5, 2]}, "points": [[0, 0], [1, 0], [1, 3], [1.5, 3]]}"#, false),
+    ];
+    for (k, (curve, unordered)) in curves.into_iter().enumerate() {
+        let input = write(&format!("plot-at-{k}.json"), &format!(r#"{{"curves": [{curve}]}}"#));
+        let svg = tmp(&format!("plot-at-{k}.svg"));
+        ok(&splajn(&["plot", input.to_str().unwrap(), "-o", svg.to_str().unwrap()]));
+        let svg = std::fs::read_to_string(&svg).unwrap();
+        let csv = ok(&splajn(&["eval", input.to_str().unwrap(), "-q"]));
+        // (u, x, y) of each sample, in the order of u.
+        let mut samples: Vec<[f64; 3]> = csv.lines().skip(1).map(|l| {
+            let f: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+            [f[3], f[4], f[5]]
+        }).collect();
+        let given: Vec<f64> = samples.iter().map(|s| s[0]).collect();
+        samples.sort_by(|a, b| a[0].total_cmp(&b[0]));
+        assert_eq!(unordered, given != samples.iter().map(|s| s[0]).collect::<Vec<_>>());
+        // The pixels of a point, from the control polygon's first two
+        // vertices (equal scales along x and y, y downwards).
+        let control = polyline_points(&svg, 0);
+        let points: Vec<[f64; 2]> = serde_json::from_str::<serde_json::Value>(curve).unwrap()["points"].as_array().unwrap().iter().map(|p| [p[0].as_f64().unwrap(), p[1].as_f64().unwrap()]).collect();
+        let scale = (control[1][0] - control[0][0]) / (points[1][0] - points[0][0]);
+        let pixel = |x: f64, y: f64| [control[0][0] + scale * (x - points[0][0]), control[0][1] - scale * (y - points[0][1])];
+        let drawn = polyline_points(&svg, 1);
+        assert_eq!(drawn.len(), samples.len(), "{curve}");
+        for (d, s) in drawn.iter().zip(&samples) {
+            let want = pixel(s[1], s[2]);
+            // The SVG writes two decimals: the sample's pixel and the
+            // control vertices that place it round by 0.005 each, and the
+            // scale from them by 0.01 over a few hundred pixels.
+            assert!((d[0] - want[0]).abs() < 0.03 && (d[1] - want[1]).abs() < 0.03, "{curve}: u = {} drawn at {d:?}, eval's at {want:?}", s[0]);
+        }
+    }
+}
+
+/// A narrow picture whose x labels are long looped for ever looking for
+/// fewer ticks (found by review); `--basis` options that do not apply are
+/// refused, a Kochanek–Bartels tension above 1 too (as the spline refuses
+/// it), and a large tension is no "bug in the basis" (its weights' sum
+/// rounds off 1 in proportion to its entries); a title's control
+/// characters do not make the SVG invalid XML.
+#[test]
+fn plot_refuses_what_does_not_apply_and_ends() {
+    let input = write("narrow.json", r#"{"curves": [{"kind": "catmull-rom", "samples_per_segment": 2, "points": [[-1234567.875, 0], [-1234567.875, 0.046]]}]}"#);
+    let svg = tmp("narrow.svg");
+    let out = Command::new("timeout").args(["20", env!("CARGO_BIN_EXE_splajn"), "plot", input.to_str().unwrap(), "--title", "a\u{1}b", "-o", svg.to_str().unwrap()]).env("XDG_RUNTIME_DIR", "/tmp").output().unwrap();
+    ok(&out);
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.contains(">a\u{fffd}b<") && !text.contains('\u{1}'), "{text}");
+    let x = tmp("basis.svg");
+    let x = x.to_str().unwrap();
+    for (args, says) in [
+        (vec!["--basis", "hermite", "--tension", "0.5"], "--tension does not apply to --basis hermite"),
+        (vec!["--basis", "cardinal", "--bias", "0.5", "--continuity", "1"], "--bias and --continuity do not apply to --basis cardinal"),
+        (vec!["--basis", "kochanek-bartels", "--tension", "5"], "tension 5 gives a negative scale s = -2"),
+    ] {
+        let out = splajn(&[&["plot"][..], &args, &["-o", x]].concat());
+        assert_eq!(out.status.code(), Some(1), "{args:?}");
+        assert!(String::from_utf8_lossy(&out.stderr).contains(says), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    }
+    for basis in ["cardinal", "kochanek-bartels"] {
+        ok(&splajn(&["plot", "--basis", basis, "--tension=-30000", "-o", x]));
     }
 }
 

@@ -14,7 +14,7 @@ use splajn::io::hair::HairFile;
 use splajn::io::rows::PointRows;
 use splajn::io::spec::{self, CurveSpec, EndSpec, EndsSpec, Kind, OneOrMany, ParametrizationSpec, Periodic, SamplingSpec, SpecCurves};
 use splajn::table::SegmentTable;
-use splajn::{cpu, Curve, Plan, Spline};
+use splajn::{cpu, Points, Spline};
 use glam::Vec4;
 use sha2::{Digest, Sha256};
 
@@ -214,12 +214,12 @@ fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
 
-/// The curves of a small input, built whole (for `plot`), with their
-/// sampling plans and the specs they came from.
+/// The curves of a small input (for `plot`): their specs, a .hair file's
+/// strands as JSON curves, and each curve's construction and plan, checked.
 pub struct Loaded {
-    pub curves: Vec<Curve>,
-    pub samplings: Vec<Plan>,
     pub specs: Vec<CurveSpec>,
+    pub built: Vec<Spec>,
+    pub points: Vec<Points>,
 }
 
 fn named<T: serde::de::DeserializeOwned>(flag: &str, value: &str) -> Result<T, Failure> {
@@ -323,13 +323,13 @@ pub fn load(path: &Path, a: &EvalArgs) -> Result<Loaded, Failure> {
                 .collect()
         }
     };
-    let mut curves = Vec::with_capacity(specs.len());
-    let mut samplings = Vec::with_capacity(specs.len());
+    let mut built = Vec::with_capacity(specs.len());
+    let mut points = Vec::with_capacity(specs.len());
     for (i, s) in specs.iter().enumerate() {
-        curves.push(s.build(i).map_err(|e| Failure(format!("{file}: {e}")))?);
-        samplings.push(s.sampling(i).map_err(|e| Failure(format!("{file}: {e}")))?);
+        built.push(s.spec(i).map_err(|e| Failure(format!("{file}: {e}")))?);
+        points.push(s.points.points().map_err(|e| Failure(format!("{file}: {}", e.in_curve(i))))?);
     }
-    Ok(Loaded { curves, samplings, specs })
+    Ok(Loaded { specs, built, points })
 }
 
 /// Evaluates a whole table on the chosen backend (for `plot`).

@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use clap::Args;
+use clap::{Args, ValueEnum};
 use splajn::basis::{self, Matrix4};
 use splajn::plot::{self, PlotCurve};
 
@@ -60,6 +60,8 @@ pub fn basis_picture(b: BasisArg, tension: f64, bias: f64, continuity: f64) -> R
             (basis::cardinal(s), ["C_-1 (V_i-1)", "C_0 (V_i)", "C_1 (V_i+1)", "C_2 (V_i+2)"], format!("Cardinal blending functions, T = {tension}, s = {s}"), &[0, 1, 2, 3])
         }
         BasisArg::KochanekBartels => {
+            // The spline's own rule for its tension (s ≥ 0).
+            splajn::cardinal::scale_of_tension(tension)?;
             let p = [tension, bias, continuity];
             (basis::kochanek_bartels(p, p), ["V_i-1", "V_i", "V_i+1", "V_i+2"], format!("Kochanek–Bartels blending functions, T = {tension}, b = {bias}, c = {continuity}"), &[0, 1, 2, 3])
         }
@@ -68,7 +70,10 @@ pub fn basis_picture(b: BasisArg, tension: f64, bias: f64, continuity: f64) -> R
         let t = f64::from(i) / 100.0;
         let w = basis::blend(&m, t);
         let sum: f64 = sums.iter().map(|&k| w[k]).sum();
-        if (sum - 1.0).abs() > 1e-12 {
+        // Relative to the terms summed: at tension −30000 the matrix's
+        // entries are about 10⁴, and the sum rounds off 1 by 10⁻¹², no bug.
+        let size: f64 = sums.iter().map(|&k| m.iter().map(|row| row[k].abs()).sum::<f64>()).sum::<f64>().max(1.0);
+        if (sum - 1.0).abs() > 1e-12 * size {
             return Err(Failure(format!("the point weights sum to {sum} at t = {t}, not 1: a bug in the basis")));
         }
     }
@@ -98,6 +103,20 @@ pub fn run(a: PlotArgs) -> Result<(), Failure> {
     picture_format(&a.output)?;
     let svg = match (a.basis, &a.input) {
         (Some(b), _) => {
+            // Options the basis has no use for are refused, as with an input.
+            let unused: Vec<&str> = match b {
+                BasisArg::Hermite => vec![("--tension", a.tension), ("--bias", a.bias), ("--continuity", a.continuity)],
+                BasisArg::Cardinal => vec![("--bias", a.bias), ("--continuity", a.continuity)],
+                BasisArg::KochanekBartels => Vec::new(),
+            }
+            .into_iter()
+            .filter_map(|(flag, v)| v.map(|_| flag))
+            .collect();
+            if !unused.is_empty() {
+                let name = b.to_possible_value().map(|v| v.get_name().to_string()).unwrap_or_default();
+                let verb = if unused.len() == 1 { "does" } else { "do" };
+                return Err(Failure(format!("{} {verb} not apply to --basis {name}", unused.join(" and "))));
+            }
             let (m, names, title) = basis_picture(b, a.tension.unwrap_or(0.0), a.bias.unwrap_or(0.0), a.continuity.unwrap_or(0.0))?;
             plot::basis_svg(&m, names, a.title.as_deref().unwrap_or(&title))
         }
@@ -145,18 +164,29 @@ pub fn curves_picture(input: &std::path::Path, title: Option<&str>, ribbon: Opti
         keep_going: false,
         report: None,
     };
-    let loaded = eval::load(input, &args)?;
-    let table = splajn::table::SegmentTable::planned(loaded.curves.iter().zip(loaded.samplings.iter()))?;
+    let mut loaded = eval::load(input, &args)?;
+    let file = input.display();
+    // A line through "at" samples in the order given zig-zags: the picture
+    // takes them in the order of u, the same samples.
+    for spec in &mut loaded.built {
+        if let splajn::Plan::At(us) = &spec.sampling {
+            let mut sorted = us.to_vec();
+            sorted.sort_by(f64::total_cmp);
+            spec.sampling = splajn::Plan::At(sorted.into());
+        }
+    }
+    // Each curve with its own knots, as eval builds it (plot built them
+    // with u uniform: "at" samples under knots were drawn elsewhere).
+    let table = splajn::batch::Spec::table(loaded.built.iter().zip(&loaded.points)).map_err(|e| Failure(format!("{file}: {e}")))?;
+    let controls = &loaded.points;
     // The samples are the picture's one large allocation: refuse what the
     // process may not allocate instead of aborting.
     // With ribbons: derivatives, frames, widths, two vertices and the
     // picture's f64 copies of them, a sample.
     let per_sample = if ribbon.is_some() { 16 + 16 + 36 + 4 + 48 + 64 } else { 16 };
     super::memory::check(table.samples as u64 * per_sample, &format!("the picture's {} samples", table.samples))
-        .map_err(|m| Failure(format!("{}: {m}; lower samples_per_segment", input.display())))?;
+        .map_err(|m| Failure(format!("{file}: {m}; lower samples_per_segment")))?;
     let (pos, vel) = eval::evaluate(&table, Backend::Cpu, ribbon.is_some(), true)?;
-    // The specs built, so their rows are valid points.
-    let controls: Vec<splajn::Points> = loaded.specs.iter().map(|s| s.points.points()).collect::<Result<_, _>>()?;
     let ribbons = match (ribbon, vel) {
         (Some(width), Some(vel)) => ribbons(input, &loaded, &table, &pos, &vel, width)?,
         _ => vec![Vec::new(); table.curves.len()],
@@ -220,7 +250,7 @@ fn ribbons(input: &std::path::Path, loaded: &eval::Loaded, table: &splajn::table
         frames.clear();
         p.extend(pos[range.clone()].iter().map(|v| v.truncate()));
         d.extend(vel[range].iter().map(|v| v.truncate()));
-        let spec = loaded.specs[i].spec(i).map_err(|e| Failure(format!("{file}: {e}")))?;
+        let spec = &loaded.built[i];
         let closed = spec.returns_to_start();
         splajn::frames::rotation_minimizing_f32(&p, &d, spec.normal.map(|n| n.as_vec3()), closed, &mut frames);
         // Each sample's width at its place along the curve.
