@@ -377,7 +377,8 @@ pub struct Piece<'a> {
     /// [`StreamOptions::spans`] asks for them): divide a derivative in `t`
     /// by it for the one in `u`.
     pub spans: Option<&'a [f64]>,
-    /// Each segment's first knot `u_i`, indexed as `spans` and present with them.
+    /// Each curve's knots `u_0 … u_m` (one more than its segments), curve
+    /// after curve from the piece's table's first, present with `spans`.
     pub knots: Option<&'a [f64]>,
     /// Positions of the piece's samples (empty when not evaluated).
     pub positions: &'a [Vec4],
@@ -451,8 +452,13 @@ impl<'a> Piece<'a> {
     /// (`segment + t` without [`Piece::knots`]).
     #[must_use]
     pub fn u(&self, c: usize, segment: usize, t: f64) -> f64 {
-        match self.knots.zip(self.row(c, segment)).and_then(|(k, r)| k.get(r).copied()) {
-            Some(start) => start + t * self.span(c, segment),
+        // Curve c's knots follow the m + 1 of each curve before it in the table.
+        let at = self.rows.as_ref().zip(self.row(c, segment)).map(|(rows, r)| r + (c - rows.first_curve));
+        match self.knots.zip(at).and_then(|(k, i)| Some((*k.get(i)?, *k.get(i + 1)?))) {
+            // The end is the next knot itself (given knots: start + span
+            // may round off it, 0.8999999999999999 for 0.9).
+            Some((_, end)) if t == 1.0 => end,
+            Some((start, _)) => start + t * self.span(c, segment),
             None => segment as f64 + t,
         }
     }
@@ -668,8 +674,9 @@ struct Scratch {
     /// Keep every curve's segments (for [`Piece::segments`]); otherwise
     /// each curve reuses the same few, cache-resident, entries.
     keep_segments: bool,
-    /// With `keep_spans`, every built curve's segment spans and first
-    /// knots, segment for segment (for [`Piece::spans`], [`Piece::knots`]).
+    /// With `keep_spans`, every built curve's segment spans, segment for
+    /// segment, and its knots `u_0 … u_m`, curve after curve (for
+    /// [`Piece::spans`], [`Piece::knots`]).
     spans: Vec<f64>,
     knots: Vec<f64>,
     keep_spans: bool,
@@ -942,6 +949,10 @@ impl<'s> Batch<'s> {
         let dim = self.source.dim(i);
         if self.failed.get(i).copied().unwrap_or(false) {
             s.builder.push_empty(dim);
+            if s.keep_spans {
+                // A curve of no segments has one knot.
+                s.knots.push(0.0);
+            }
             return Ok(());
         }
         self.source.points(i, &mut s.points).map_err(|e| e.in_curve(i))?;
@@ -951,10 +962,10 @@ impl<'s> Batch<'s> {
         if s.keep_spans || at {
             spec.spline.spans_into(&s.points, &mut s.spans).map_err(|e| e.in_curve(i))?;
             if s.keep_spans {
-                // Each segment's start knot (the last knot is no segment's).
+                // Every knot, the last too: a given last knot is the u of
+                // the curve's end, which start + span may round off.
                 let spans = &s.spans[knots_at..];
                 Knots { start: spec.spline.knot_start(), spans, values: spec.spline.knot_values() }.push_knots(spans.len(), &mut s.knots);
-                s.knots.pop();
             }
         }
         let r = self.push_rows(spec, dim, s, long, knots_at);

@@ -230,6 +230,16 @@ fn sampling_at_the_given_knots_is_on_the_curve() {
                 assert!((p[0] - want[0]).abs() < 1e-6 && (p[1] - want[1]).abs() < 1e-6, "{knots} {precision}: {p:?} vs {want:?}");
             }
         }
+        // The u column at the segments' ends is the given knots exactly:
+        // the last one was the first knot plus the spans, 0.8999999999999999
+        // for 0.9 (found by review).
+        let curve = serde_json::json!({"kind": "hermite", "knots": values, "points": points, "samples_per_segment": 2});
+        std::fs::write(&input, serde_json::json!({"curves": [curve]}).to_string()).unwrap();
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_splajn")).args(["eval", input.to_str().unwrap(), "-q"]).env("XDG_RUNTIME_DIR", "/tmp").output().unwrap();
+        assert!(out.status.success());
+        let csv = String::from_utf8(out.stdout).unwrap();
+        let ends: Vec<f64> = csv.lines().skip(1).filter(|l| matches!(l.split(',').nth(2), Some("0" | "1"))).map(|l| l.split(',').nth(3).unwrap().parse().unwrap()).collect();
+        assert_eq!(ends, values, "{knots}: {csv}");
     }
 }
 
