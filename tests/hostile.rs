@@ -573,6 +573,60 @@ fn keep_going_leaves_out_curves_with_invalid_fields() {
     assert!(stderr(&o).contains("curve 1: samples per segment must be at least 1, not 0"), "{}", stderr(&o));
 }
 
+/// `--keep-going` stopped the whole run at a curve that did not parse (an
+/// unknown kind or field, a value of the wrong type; found by review):
+/// each is left out in its place, its error placed in the file; what is
+/// wrong outside the curves still stops the run.
+#[test]
+fn keep_going_leaves_out_curves_that_do_not_parse() {
+    let d = dir("unparsed");
+    let input = d.join("unparsed.json");
+    let good = r#"{"kind": "catmull-rom", "samples_per_segment": 1, "points": [[0,0],[1,1]]}"#;
+    fs::write(
+        &input,
+        format!(
+            r#"{{"curves": [
+  {good},
+  {{"kind": "foo", "points": [[0,0],[1,1]], "samples_per_segment": 1}},
+  {{"kind": "catmull-rom", "points": [[0,0],[1,1]], "samples_per_segment": 1, "foo": 1}},
+  {{"kind": "catmull-rom", "points": [[0,0],[1,1]], "samples_per_segment": -1}},
+  {{"kind": "cardinal", "points": [[0,0],[1,1]], "samples_per_segment": 1, "tension": "x"}},
+  {good}
+]}}"#
+        ),
+    )
+    .unwrap();
+    let (i, report) = (input.to_str().unwrap(), d.join("report.json"));
+    let o = splajn(&["eval", i, "--keep-going", "--report", report.to_str().unwrap(), "-q"]);
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    let csv = String::from_utf8(o.stdout).unwrap();
+    let curves: Vec<&str> = csv.lines().skip(1).map(|l| l.split(',').next().unwrap()).collect();
+    assert_eq!(curves, ["0", "0", "5", "5"], "{csv}");
+    let r: serde_json::Value = serde_json::from_str(&fs::read_to_string(&report).unwrap()).unwrap();
+    let failed: Vec<(u64, String)> = r["failed"].as_array().unwrap().iter().map(|f| (f["curve"].as_u64().unwrap(), f["error"].as_str().unwrap().to_string())).collect();
+    let says = [(1, "unknown variant `foo`", 3, 16), (2, "unknown field `foo`", 4, 0), (3, "invalid value: integer `-1`, expected u32", 5, 0), (4, "invalid type: string \"x\", expected a number, or an array of numbers (one per point)", 6, 0)];
+    assert_eq!(failed.len(), says.len(), "{failed:?}");
+    for ((curve, error), (want, what, line, column)) in failed.iter().zip(says) {
+        assert_eq!(*curve, want);
+        assert!(error.starts_with(&format!("curve {want}: {what}")), "{error}");
+        // The place is the file's, not the curve's text's.
+        let at = error.rsplit_once(" at line ").unwrap().1;
+        let (l, c): (usize, usize) = at.split_once(" column ").map(|(l, c)| (l.parse().unwrap(), c.parse().unwrap())).unwrap();
+        assert_eq!(l, line, "{error}");
+        assert!(column == 0 || c == column, "{error}");
+    }
+    // Without it, the first stops the run, as before; so does an error
+    // outside the curves, with it.
+    let o = splajn(&["eval", i, "-q"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("curve 1: unknown variant `foo`"), "{}", stderr(&o));
+    let beside = d.join("beside.json");
+    fs::write(&beside, r#"{"curves": [{"kind": "foo", "points": [[0,0]]}], "x": 1}"#).unwrap();
+    let o = splajn(&["eval", beside.to_str().unwrap(), "--keep-going", "-q"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("unknown field `x`, expected `curves`"), "{}", stderr(&o));
+}
+
 /// `-o -` wrote a file named `-`, `-` was no input, a byte-order mark
 /// made JSON unreadable, and messages said "strand curve 0", printed an
 /// overflow in 300 digits, took `--ends a,b,c` as two ends, and left the

@@ -307,7 +307,7 @@ fn hair_template(a: &EvalArgs) -> Result<CurveSpec, Failure> {
 pub fn load(path: &Path, a: &EvalArgs) -> Result<Loaded, Failure> {
     let file = path.display();
     let specs = match read(path, a)? {
-        Input::Json(specs) => specs,
+        Input::Json(specs, _) => specs,
         Input::Hair { file: hair, template, .. } => {
             // Each strand with its points' thickness as its widths.
             let mut first = 0;
@@ -354,8 +354,9 @@ fn is_hair_name(path: &Path) -> bool {
 pub enum Input {
     /// A `.hair` file: one spec for every strand.
     Hair { file: HairFile, spec: Spec, template: CurveSpec },
-    /// The JSON contract.
-    Json(Vec<CurveSpec>),
+    /// The JSON contract, and with `--keep-going` the error of each curve
+    /// that did not parse, in its place (a stand-in curve there).
+    Json(Vec<CurveSpec>, Vec<Option<String>>),
 }
 
 /// The input's name in messages: its path, or `stdin` for `-`.
@@ -417,7 +418,12 @@ pub fn read(path: &Path, a: &EvalArgs) -> Result<Input, Failure> {
         let text = std::str::from_utf8(&bytes).map_err(|e| Failure(format!("{file}: not UTF-8 JSON: {e}")))?;
         // A byte-order mark, which some editors write, is not JSON's.
         let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-        Ok(Input::Json(spec::parse(text).map_err(|e| Failure(format!("{file}: {e}")))?.curves))
+        if a.keep_going {
+            let each = spec::parse_each(text).map_err(|e| Failure(format!("{file}: {e}")))?;
+            let unparsed = each.iter().map(|c| c.as_ref().err().cloned()).collect();
+            return Ok(Input::Json(each.into_iter().map(|c| c.unwrap_or_else(|_| CurveSpec::stand_in())).collect(), unparsed));
+        }
+        Ok(Input::Json(spec::parse(text).map_err(|e| Failure(format!("{file}: {e}")))?.curves, Vec::new()))
     }
 }
 
@@ -554,7 +560,7 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
             let curves = FlatCurves::new(hair_flat, 3, &h.strand_points, Specs::One(spec)).map_err(|e| Failure(format!("{file}: {e}")))?;
             (Box::new(curves), "strand", Some(h))
         }
-        Input::Json(curves) => {
+        Input::Json(curves, unparsed) => {
             // With --keep-going a curve whose fields are invalid is left
             // out like one whose math fails.
             // Without it, the curves this run reads must be valid: a
@@ -562,7 +568,7 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
             // samples come first); an error elsewhere fails the shards that
             // hold it, not every shard.
             let checked = read_curves(&a, curves.len());
-            json_specs = if a.keep_going { SpecCurves::keep_going(curves) } else { SpecCurves::checking(curves, checked).map_err(|e| Failure(format!("{file}: {e}")))? };
+            json_specs = if a.keep_going { SpecCurves::keep_going_after(curves, unparsed) } else { SpecCurves::checking(curves, checked).map_err(|e| Failure(format!("{file}: {e}")))? };
             (Box::new(json_specs), "curve", None)
         }
     };
@@ -640,7 +646,7 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
     }
     let offset = match &input {
         Input::Hair { template, .. } => template.point_offset(),
-        Input::Json(_) => (0, false),
+        Input::Json(..) => (0, false),
     };
     // The shard's strands read their attributes from the input's.
     let strands = || {
@@ -653,7 +659,7 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
     };
     // The input's widths: JSON "widths", or a .hair file's thickness.
     let point_widths = match &input {
-        Input::Json(curves) => PointWidths::skipping(curves, |i| whole.invalid(i).is_some() || !read_curves(&a, curves.len()).contains(&i)).map_err(|e| Failure(format!("{file}: {e}")))?.map(|w| w.shard(range.clone())),
+        Input::Json(curves, _) => PointWidths::skipping(curves, |i| whole.invalid(i).is_some() || !read_curves(&a, curves.len()).contains(&i)).map_err(|e| Failure(format!("{file}: {e}")))?.map(|w| w.shard(range.clone())),
         Input::Hair { .. } => None,
     };
     // A .hair file's thickness, where it becomes widths: checked, never NaN in the output.

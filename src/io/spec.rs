@@ -567,6 +567,13 @@ impl OneOrMany {
 }
 
 impl CurveSpec {
+    /// A curve of no points, in the place of one that did not parse
+    /// ([`parse_each`]).
+    #[must_use]
+    pub fn stand_in() -> Self {
+        serde_json::from_str(r#"{"kind": "catmull-rom", "points": [], "samples_per_segment": 1}"#).expect("a valid curve")
+    }
+
     /// The sampling plan: `sampling`, else `samples_per_segment`.
     pub fn sampling(&self, index: usize) -> Result<Plan, SpecError> {
         let field = |message: &str| SpecError::Field { curve: index, message: message.into() };
@@ -763,9 +770,22 @@ impl<'a> SpecCurves<'a> {
     /// leave out.
     #[must_use]
     pub fn keep_going(curves: &'a [CurveSpec]) -> Self {
-        let any_widths = curves.iter().any(|c| c.widths.is_some());
+        Self::keep_going_after(curves, &[])
+    }
+
+    /// [`Self::keep_going`] of curves read by [`parse_each`]: `unparsed`
+    /// holds, in the place of each curve that did not parse, its error
+    /// (and `curves` a [`CurveSpec::stand_in`] there).
+    #[must_use]
+    pub fn keep_going_after(curves: &'a [CurveSpec], unparsed: &[Option<String>]) -> Self {
+        let any_widths = curves.iter().zip(unparsed.iter().map(Some).chain(std::iter::repeat(None))).any(|(c, u)| c.widths.is_some() && u.is_none_or(Option::is_none));
         let (mut specs, mut invalid) = (Vec::with_capacity(curves.len()), Vec::with_capacity(curves.len()));
         for (i, c) in curves.iter().enumerate() {
+            if let Some(Some(message)) = unparsed.get(i) {
+                specs.push(Self::stand_in());
+                invalid.push(Some(SplineError::InvalidSpec(message.clone())));
+                continue;
+            }
             let checked = c.spec(i).and_then(|s| super::widths::check(c, any_widths).map(|()| s).map_err(|message| SpecError::Field { curve: i, message }));
             match checked {
                 Ok(s) => {
@@ -820,6 +840,45 @@ pub fn parse(text: &str) -> Result<Input, ParseError> {
         });
         ParseError { curve, source }
     })
+}
+
+/// The contract read curve by curve, for `--keep-going`: a curve that
+/// does not parse (an unknown field or kind, a value of the wrong type)
+/// is an error in its place, `Err(message)` with its line and column in
+/// `text`, and the other curves are read. A document that is not JSON, or
+/// whose top level is wrong, fails whole, as with [`parse`].
+pub fn parse_each(text: &str) -> Result<Vec<Result<CurveSpec, String>>, ParseError> {
+    match parse(text) {
+        Ok(input) => return Ok(input.curves.into_iter().map(Ok).collect()),
+        // The error lies inside a curve: the curves are read one by one.
+        Err(e) if e.curve.is_some() => {}
+        Err(e) => return Err(e),
+    }
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct Raw<'a> {
+        #[serde(borrow)]
+        curves: Vec<&'a serde_json::value::RawValue>,
+    }
+    // What is wrong outside the curves (a field beside them, the text
+    // ending early) stops the run, as it would have.
+    let raw = serde_json::from_str::<Raw<'_>>(text).map_err(|source| ParseError { curve: None, source })?;
+    Ok(raw
+        .curves
+        .iter()
+        .map(|curve| {
+            serde_json::from_str::<CurveSpec>(curve.get()).map_err(|e| {
+                // serde_json places the error in the curve's text: placed in the file's.
+                let offset = curve.get().as_ptr() as usize - text.as_ptr() as usize;
+                let before = &text[..offset];
+                let line = before.matches('\n').count() + e.line();
+                let column = if e.line() == 1 { before.len() - before.rfind('\n').map_or(0, |n| n + 1) + e.column() } else { e.column() };
+                let message = e.to_string();
+                let message = message.strip_suffix(&format!(" at line {} column {}", e.line(), e.column())).unwrap_or(&message);
+                format!("{message} at line {line} column {column}")
+            })
+        })
+        .collect())
 }
 
 /// A JSON input that does not parse: serde_json's error, which gives the
