@@ -872,7 +872,13 @@ fn second_derivatives_are_in_u_in_csv_json_and_bin() {
     }
     assert_eq!(at, bytes.len());
     let e = fails(&input, &["--derivatives", "2", "--format", "ply"]);
-    assert!(e.contains("--derivatives 2 writes csv, json or bin"), "{e}");
+    assert!(e.contains("--derivatives writes csv, json or bin; ply has no second derivatives"), "{e}");
+    // First derivatives too: ply, obj, hair and usda have none, and they
+    // were ignored (found by review), while the manifest said 1.
+    for format in ["ply", "obj", "usda"] {
+        let e = fails(&input, &["--derivatives", "--format", format]);
+        assert!(e.contains(&format!("--derivatives writes csv, json or bin; {format} has no derivatives")), "{e}");
+    }
     let e = fails(&input, &["--derivatives", "3"]);
     assert!(e.contains("3 is not in 1..=2"), "{e}");
 }

@@ -641,8 +641,11 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
         let why = if format == Format::Usda { "--usd exact or catmull-rom (usda gets the tessellated curves' normals)".to_string() } else if precision == Precision::F64 { format!("{} with --precision f64", format_name(format)) } else { format_name(format).to_string() };
         return Err(Failure(format!("--frames writes the f32 samples' frames to csv, json or bin, or their normals to usda; not {why}")));
     }
-    if d2 && !numbers && a.mesh.is_none() {
-        return Err(Failure(format!("--derivatives 2 writes csv, json or bin; {} has no second derivatives", format_name(format))));
+    // (A mesh refuses them below, with its other options.) Ignored, they
+    // were recorded in the manifest all the same.
+    if d && !numbers && a.mesh.is_none() {
+        let which = if d2 { "second derivatives" } else { "derivatives" };
+        return Err(Failure(format!("--derivatives writes csv, json or bin; {} has no {which}", format_name(format))));
     }
     let offset = match &input {
         Input::Hair { template, .. } => template.point_offset(),
