@@ -227,7 +227,7 @@ fn bad_hair_files_are_clear_errors() {
     let err = fails(&groom_path, &["--kind", "cardinal", "--tension", "1", "--ends", "relaxed"]);
     assert!(err.contains("groom.hair: the options for its strands: phantom ends divide by s"), "{err}");
     let err = fails(&groom_path, &["--ends", "sideways"]);
-    assert!(err.contains("--ends \"sideways\""), "{err}");
+    assert!(err.contains("invalid value 'sideways' for '--ends <ENDS>'"), "{err}");
 }
 
 #[test]
@@ -547,7 +547,15 @@ fn hair_input_takes_a_parametrization() {
     let e = fails(&groom, &["--parametrization", "centripetal", "--ends", "duplicate"]);
     assert!(e.contains("duplicate ends repeat the end points"), "{e}");
     let e = fails(&groom, &["--parametrization", "sideways"]);
-    assert!(e.contains("--parametrization \"sideways\" is not one of the accepted values"), "{e}");
+    assert!(e.contains("invalid value 'sideways' for '--parametrization <PARAMETRIZATION>': \"sideways\" is not one of the accepted values"), "{e}");
+    // Refused by the argument parser (exit 2) before the input is read, as
+    // --kind's values are: a missing input is not what is reported.
+    for (flag, value) in [("--ends", "sideways"), ("--ends", "open,clamped"), ("--start", "sideways"), ("--end", "x"), ("--parametrization", "sideways")] {
+        let out = splajn(&["eval", "no-such-input.hair", flag, value]);
+        assert_eq!(out.status.code(), Some(2), "{flag} {value}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(&format!("invalid value '{value}' for '{flag}")) && !err.contains("no-such-input"), "{flag} {value}: {err}");
+    }
 }
 
 /// `--keep-going`: invalid curves are left out in place (named on stderr,

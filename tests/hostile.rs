@@ -655,10 +655,11 @@ fn dashes_boms_and_messages_are_what_users_expect() {
     for (args, says) in [
         (vec![g, "--kind", "kochanek-bartels", "--tension", "1.5"], "groom.hair: the options for its strands: tension 1.5 gives a negative scale"),
         (vec![g, "--kind", "hermite", "--tension", "1"], "groom.hair: the options for its strands: \"tension\" does not apply to kind \"hermite\""),
-        (vec![g, "--ends", "open,relaxed,bessel"], "--ends takes one end, or START,END; not \"open,relaxed,bessel\""),
+        (vec![g, "--ends", "open,relaxed,bessel"], "invalid value 'open,relaxed,bessel' for '--ends <ENDS>': takes one end, or START,END"),
     ] {
         let o = splajn(&[&["eval"][..], &args].concat());
-        assert_eq!(o.status.code(), Some(1), "{args:?}");
+        // A value no end has is a usage error, before the input is read.
+        assert_eq!(o.status.code(), Some(if args[1] == "--ends" { 2 } else { 1 }), "{args:?}");
         assert!(stderr(&o).contains(says), "{args:?}: {}", stderr(&o));
         assert!(!stderr(&o).contains("strand curve"), "{}", stderr(&o));
     }

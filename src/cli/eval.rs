@@ -109,17 +109,17 @@ pub struct EvalArgs {
     #[arg(long)]
     pub continuity: Option<f64>,
     /// HAIR input: knot spacing of hermite, cardinal and catmull-rom (uniform, centripetal, chordal, or the exponent alpha in [0, 1]).
-    #[arg(long)]
-    pub parametrization: Option<String>,
+    #[arg(long, value_parser = parametrization)]
+    pub parametrization: Option<ParametrizationSpec>,
     /// HAIR input: ends of cardinal, catmull-rom, kochanek-bartels (open, duplicate, reflected, relaxed, bessel), or START,END for different ones.
-    #[arg(long)]
-    pub ends: Option<String>,
+    #[arg(long, value_parser = ends)]
+    pub ends: Option<EndsSpec>,
     /// HAIR input: start condition of hermite (natural, quadratic, not-a-knot, bessel).
-    #[arg(long)]
-    pub start: Option<String>,
+    #[arg(long, value_parser = named::<EndSpec>)]
+    pub start: Option<EndSpec>,
     /// HAIR input: end condition of hermite.
-    #[arg(long)]
-    pub end: Option<String>,
+    #[arg(long, value_parser = named::<EndSpec>)]
+    pub end: Option<EndSpec>,
     /// HAIR input: close every strand.
     #[arg(long)]
     pub closed: bool,
@@ -222,24 +222,29 @@ pub struct Loaded {
     pub points: Vec<Points>,
 }
 
-fn named<T: serde::de::DeserializeOwned>(flag: &str, value: &str) -> Result<T, Failure> {
-    serde_json::from_value(serde_json::Value::String(value.to_string())).map_err(|_| Failure(format!("--{flag} {value:?} is not one of the accepted values")))
+// The HAIR options' parsers, for clap: a bad value is a usage error
+// (exit 2) before the input is read, as for the options clap knows the
+// values of, and clap names the option.
+
+/// A name of the JSON contract's (`--start`, `--end`).
+fn named<T: serde::de::DeserializeOwned>(value: &str) -> Result<T, String> {
+    serde_json::from_value(serde_json::Value::String(value.to_string())).map_err(|_| format!("{value:?} is not one of the accepted values (see --help)"))
 }
 
 /// `--ends`: one name for both ends, or `START,END`.
-fn ends(value: &str) -> Result<EndsSpec, Failure> {
+fn ends(value: &str) -> Result<EndsSpec, String> {
     match value.split(',').collect::<Vec<_>>()[..] {
-        [both] => named("ends", both),
-        [start, end] => Ok(EndsSpec::PerEnd { start: named("ends", start.trim())?, end: named("ends", end.trim())? }),
-        _ => Err(Failure(format!("--ends takes one end, or START,END; not {value:?}"))),
+        [both] => named(both),
+        [start, end] => Ok(EndsSpec::PerEnd { start: named(start.trim())?, end: named(end.trim())? }),
+        _ => Err(format!("takes one end, or START,END; not {value:?}")),
     }
 }
 
 /// `--parametrization`: a name, or the exponent alpha.
-fn parametrization(value: &str) -> Result<ParametrizationSpec, Failure> {
+fn parametrization(value: &str) -> Result<ParametrizationSpec, String> {
     match value.parse::<f64>() {
         Ok(alpha) => Ok(ParametrizationSpec::Alpha(alpha)),
-        Err(_) => named("parametrization", value),
+        Err(_) => named(value),
     }
 }
 
@@ -286,8 +291,8 @@ fn hair_template(a: &EvalArgs) -> Result<CurveSpec, Failure> {
             (None, None, Some(eps)) => Some(SamplingSpec::Tolerance { eps, max_per_segment: a.max_per_segment }),
             (None, None, None) => None,
         },
-        start: a.start.as_deref().map(|s| named::<EndSpec>("start", s)).transpose()?,
-        end: a.end.as_deref().map(|s| named::<EndSpec>("end", s)).transpose()?,
+        start: a.start.clone(),
+        end: a.end.clone(),
         periodic: None::<Periodic>,
         closed: a.closed,
         r0: None,
@@ -295,8 +300,8 @@ fn hair_template(a: &EvalArgs) -> Result<CurveSpec, Failure> {
         tension: a.tension.map(OneOrMany::One),
         bias: a.bias.map(OneOrMany::One),
         continuity: a.continuity.map(OneOrMany::One),
-        ends: a.ends.as_deref().map(ends).transpose()?,
-        parametrization: a.parametrization.as_deref().map(parametrization).transpose()?,
+        ends: a.ends.clone(),
+        parametrization: a.parametrization.clone(),
         knots: None,
         widths: None,
         normal: None,
