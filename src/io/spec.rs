@@ -182,8 +182,8 @@ impl OneEndSpec {
 
 /// The knot spacing of cardinal and Catmull–Rom splines
 /// (docs/math.md#non-uniform-parametrization).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum ParametrizationSpec {
     /// `Δ = 1`.
     Uniform,
@@ -193,6 +193,29 @@ pub enum ParametrizationSpec {
     Centripetal,
     /// `Δ_i = |V_{i+1} − V_i|^alpha`, `0 ≤ alpha ≤ 1`.
     Alpha(f64),
+}
+
+/// Read from its JSON value, so that a mistake says what is accepted
+/// (serde's derive answered `{"alpha": 0.5, "beta": 1}` with "expected value").
+impl<'de> Deserialize<'de> for ParametrizationSpec {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        let expected = "\"uniform\", \"chordal\", \"centripetal\" or {\"alpha\": a}";
+        let v = serde_json::Value::deserialize(d)?;
+        match &v {
+            serde_json::Value::String(name) => match name.as_str() {
+                "uniform" => Ok(ParametrizationSpec::Uniform),
+                "chordal" => Ok(ParametrizationSpec::Chordal),
+                "centripetal" => Ok(ParametrizationSpec::Centripetal),
+                other => Err(D::Error::custom(format!("unknown parametrization {other:?}, expected {expected}"))),
+            },
+            serde_json::Value::Object(o) if o.len() == 1 && o.contains_key("alpha") => match o["alpha"].as_f64() {
+                Some(alpha) => Ok(ParametrizationSpec::Alpha(alpha)),
+                None => Err(D::Error::custom(format!("\"alpha\" must be a number, not {}", o["alpha"]))),
+            },
+            other => Err(D::Error::custom(format!("parametrization {other} is not one of {expected}"))),
+        }
+    }
 }
 
 impl ParametrizationSpec {
@@ -907,6 +930,9 @@ mod tests {
             (r#"{"kind": "catmull-rom", "samples_per_segment": 2, "points": [[0, 0], [1, "a"]]}"#, "curve 2: invalid type: string \"a\""),
             (r#"{"kind": "cardinal", "tension": "x", "samples_per_segment": 2, "points": [[0, 0], [1, 1]]}"#, "curve 2: invalid type: string \"x\", expected a number, or an array of numbers (one per point) at line 1"),
             (r#"{"kind": "cardinal", "tension": [0.5, true], "samples_per_segment": 2, "points": [[0, 0], [1, 1]]}"#, "curve 2: invalid type: boolean `true`, expected f64 at line 1"),
+            (r#"{"kind": "cardinal", "parametrization": {"alpha": 0.5, "beta": 1}, "samples_per_segment": 2, "points": [[0, 0], [1, 1]]}"#, "curve 2: parametrization {\"alpha\":0.5,\"beta\":1} is not one of \"uniform\", \"chordal\", \"centripetal\" or {\"alpha\": a}"),
+            (r#"{"kind": "cardinal", "parametrization": "foo", "samples_per_segment": 2, "points": [[0, 0], [1, 1]]}"#, "curve 2: unknown parametrization \"foo\", expected"),
+            (r#"{"kind": "cardinal", "parametrization": {"alpha": "x"}, "samples_per_segment": 2, "points": [[0, 0], [1, 1]]}"#, "curve 2: \"alpha\" must be a number, not \"x\""),
         ] {
             let e = parse(&format!("{{\"curves\": [{good}, {good}, {bad}]}}")).unwrap_err();
             assert_eq!(e.curve, Some(2));
