@@ -236,3 +236,59 @@ def test_linear_usda_with_frames_has_the_frames_normals(splajn_bin, groom_path, 
     inside[np.cumsum(counts)[:-1] - 1] = False  # the chords between strands
     cos = np.abs(np.einsum("ij,ij->i", chords, normals[:-1]))[inside] / np.linalg.norm(chords, axis=1)[inside]
     assert np.median(cos) < 0.1
+
+
+@pytest.mark.parametrize("args", [[], ["--usd", "exact"], ["--frames"], ["--keep-going"]])
+def test_usda_without_samples_opens(splajn_bin, tmp_path, args):
+    """No curve with samples (no curves, every curve left out, or no "at"
+    values) gives empty arrays that USD opens: they were written as `[`,
+    a line break and `]`, which USD's parser refuses (found by review)."""
+    inputs = {
+        "none.json": '{"curves": []}',
+        "no-at.json": '{"curves": [{"kind": "catmull-rom", "points": [[0, 0, 0], [1, 1, 1]], "sampling": {"at": []}, "widths": [1, 2]}]}',
+    }
+    if "--keep-going" in args:
+        inputs = {"left-out.json": '{"curves": [{"kind": "catmull-rom", "points": [[0, 0, 0]], "samples_per_segment": 2, "widths": [1]}]}'}
+    if "--usd" in args:
+        inputs.pop("no-at.json")  # exact output of a sampling plan is refused
+    for name, text in inputs.items():
+        path = tmp_path / name
+        path.write_text(text)
+        out = tmp_path / (name + ".usda")
+        run = subprocess.run([str(splajn_bin), "eval", str(path), "-q", "--backend", "cpu", "-o", str(out), *args])
+        assert run.returncode == (3 if "--keep-going" in args else 0), name
+        curves = open_curves(out)
+        counts, points = topology(curves)
+        assert len(counts) == 0 and len(points) == 0, name
+        widths = widths_of(curves)
+        assert widths is None or len(widths) == 0, name
+
+
+def test_a_curve_of_one_sample_is_refused_in_usda_and_a_point_in_obj(splajn_bin, tmp_path):
+    """USD's linear curves need 2 vertices or more and OBJ's lines 2: a
+    curve of one sample made an invalid file of each (found by review)."""
+    path = tmp_path / "one.json"
+    path.write_text('{"curves": [{"kind": "catmull-rom", "points": [[0, 0], [1, 1]], "sampling": {"at": [0.5]}}, {"kind": "catmull-rom", "points": [[0, 0], [1, 1]], "samples_per_segment": 2}]}')
+    run = subprocess.run([str(splajn_bin), "eval", str(path), "-q", "-o", str(tmp_path / "one.usda")], capture_output=True, text=True)
+    assert run.returncode == 1 and "curve 0 has 1 sample; a USD curve needs at least 2 vertices" in run.stderr, run.stderr
+    assert not (tmp_path / "one.usda").exists()
+    obj = evaluate(splajn_bin, tmp_path, path, "one.obj").read_text().splitlines()
+    assert obj[-4:] == ["o curve0", "p 1", "o curve1", "l 2 3 4"], obj
+
+
+def test_large_coordinates_read_without_warnings(splajn_bin, tmp_path):
+    """Whole numbers beyond a 64-bit integer are written with a `.0`: as
+    plain integers, USD warned about each one before reading it as a
+    double (found by review)."""
+    import sys
+
+    path = tmp_path / "huge.json"
+    path.write_text('{"curves": [{"kind": "hermite", "points": [[1e20, 0, 0], [3e20, 1e-30, -1e25]], "samples_per_segment": 1, "widths": 1e19}]}')
+    out = evaluate(splajn_bin, tmp_path, path, "huge.usda")
+    read = "from pxr import Usd, UsdGeom; import sys; s = Usd.Stage.Open(sys.argv[1]); c = UsdGeom.BasisCurves(s.GetDefaultPrim()); print([list(p) for p in c.GetPointsAttr().Get()])"
+    run = subprocess.run([sys.executable, "-c", read, str(out)], capture_output=True, text=True, check=True)
+    assert "out of range" not in run.stderr, run.stderr
+    got = np.array(eval(run.stdout), dtype=np.float32)
+    # The samples themselves, bit for bit.
+    samples = splajn.read_bin(evaluate(splajn_bin, tmp_path, path, "huge.bin"))
+    np.testing.assert_array_equal(got, samples[0]["positions"])

@@ -904,7 +904,8 @@ impl Encoder for Obj {
             if open {
                 out.extend_from_slice(b"o curve");
                 push_uint(out, (self.first_curve + c) as u64);
-                out.extend_from_slice(b"\nl");
+                // A line needs two vertices: a curve of one sample is a point.
+                out.extend_from_slice(if piece.layout.curves[c].samples == 1 { b"\np" } else { b"\nl" });
             }
             for k in from..to {
                 out.push(b' ');
@@ -1169,12 +1170,24 @@ fn usd_item(out: &mut Vec<u8>, curve: usize, opens_curve: bool, first_curve: usi
 
 fn usd_point(out: &mut Vec<u8>, p: [f32; 3]) {
     out.push(b'(');
-    push_f32(out, p[0]);
+    usd_f32(out, p[0]);
     out.extend_from_slice(b", ");
-    push_f32(out, p[1]);
+    usd_f32(out, p[1]);
     out.extend_from_slice(b", ");
-    push_f32(out, p[2]);
+    usd_f32(out, p[2]);
     out.push(b')');
+}
+
+/// A number as USD reads it without complaint: plain decimals, as the
+/// other formats write them, but a whole number beyond a 64-bit integer
+/// with a `.0` (USD warns, once per number, about integer literals out of
+/// range before it reads them as doubles).
+fn usd_f32(out: &mut Vec<u8>, x: f32) {
+    let start = out.len();
+    push_f32(out, x);
+    if x.abs() >= 9.2e18 && !out[start..].contains(&b'.') {
+        out.extend_from_slice(b".0");
+    }
 }
 
 impl<'a> Usda<'a> {
@@ -1232,6 +1245,17 @@ impl<'a> Usda<'a> {
     }
 }
 
+/// The end of an array of items, each written on a line of its own; an
+/// empty one closes on its opening line (USD's parser refuses `[` and `]`
+/// with only a line break between them).
+fn usd_close(layout: &Layout) -> &'static [u8] {
+    if layout.curves.iter().all(|c| c.samples == 0) {
+        b"]"
+    } else {
+        b"\n    ]"
+    }
+}
+
 impl Encoder for Usda<'_> {
     fn header(&self, layout: &Layout, out: &mut Vec<u8>) -> io::Result<()> {
         if let Some(c) = layout.curves.iter().position(|c| c.dim > 3) {
@@ -1256,6 +1280,9 @@ impl Encoder for Usda<'_> {
         // Curves left out of the batch (no samples) are not written.
         for (k, c) in (0..layout.curves.len()).filter(|&c| layout.curves[c].samples > 0).enumerate() {
             let n = self.count(layout, c);
+            if n < 2 {
+                return Err(too_big(format!("curve {} has 1 sample; a USD curve needs at least 2 vertices (csv, json, bin, ply and obj hold a point)", self.first_curve + c)));
+            }
             if n > i32::MAX as u64 {
                 return Err(too_big(format!("curve {c} has {n} points; USD counts them in an int")));
             }
@@ -1321,7 +1348,8 @@ impl Encoder for Usda<'_> {
         let first = self.first_written.load(std::sync::atomic::Ordering::Relaxed);
         if piece.curves.start == 0 && piece.first {
             // Close the array before (the points, or the widths), open this one.
-            out.extend_from_slice(if pass == 0 { b"\n    ]\n".as_slice() } else { b"\n    ] (\n        interpolation = \"vertex\"\n    )\n".as_slice() });
+            out.extend_from_slice(usd_close(piece.layout));
+            out.extend_from_slice(if pass == 0 { b"\n".as_slice() } else { b" (\n        interpolation = \"vertex\"\n    )\n".as_slice() });
             out.extend_from_slice(if passes[pass] == UsdArray::Normals { b"    normal3f[] normals = [".as_slice() } else { b"    float[] widths = [".as_slice() });
         }
         if passes[pass] == UsdArray::Normals {
@@ -1338,7 +1366,7 @@ impl Encoder for Usda<'_> {
         let mut put = |out: &mut Vec<u8>, c: usize, opens: bool, segment: usize, t: f64| {
             let w = widths.width_in_order(&mut places, c, segment, t);
             usd_item(out, c, opens, first);
-            push_f32(out, w);
+            usd_f32(out, w);
             widest = widest.max(w);
         };
         match self.curves {
@@ -1370,9 +1398,11 @@ impl Encoder for Usda<'_> {
         if !passes.is_empty() && !layout.curves.is_empty() {
             // The first trailer piece of each pass closed the array before and opened its own.
             let interpolation = if passes.last() == Some(&UsdArray::Normals) { "vertex" } else { interpolation };
-            out.extend_from_slice(format!("\n    ] (\n        interpolation = \"{interpolation}\"\n    )\n").as_bytes());
+            out.extend_from_slice(usd_close(layout));
+            out.extend_from_slice(format!(" (\n        interpolation = \"{interpolation}\"\n    )\n").as_bytes());
         } else {
-            out.extend_from_slice(b"\n    ]\n");
+            out.extend_from_slice(usd_close(layout));
+            out.push(b'\n');
             for array in &passes {
                 out.extend_from_slice(if *array == UsdArray::Normals { b"    normal3f[] normals = []\n".as_slice() } else { b"    float[] widths = []\n".as_slice() });
             }
@@ -1380,7 +1410,7 @@ impl Encoder for Usda<'_> {
         if !self.per_point_widths() {
             if let Some(w) = self.widths.and_then(|w| w.constant()) {
                 out.extend_from_slice(b"    float[] widths = [");
-                push_f32(out, w);
+                usd_f32(out, w);
                 out.extend_from_slice(b"] (\n        interpolation = \"constant\"\n    )\n");
                 widest = w;
             }
