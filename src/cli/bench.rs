@@ -47,8 +47,10 @@ struct Row {
 struct Ratio {
     what: String,
     ratio: f64,
-    target: f64,
-    met: bool,
+    /// `None` for a ratio measured for information, with no target (it
+    /// read as a target of 0, always met).
+    target: Option<f64>,
+    met: Option<bool>,
 }
 
 #[derive(Serialize)]
@@ -79,14 +81,24 @@ fn best(reps: usize, mut f: impl FnMut()) -> f64 {
 /// alternating: the two sides of a ratio see the same moments of a shared,
 /// noisy machine.
 fn best_pair(reps: usize, mut f: impl FnMut(), mut g: impl FnMut()) -> (f64, f64) {
-    f();
-    g();
-    let time = |h: &mut dyn FnMut()| {
-        let t = Instant::now();
-        h();
-        t.elapsed().as_secs_f64()
-    };
-    (0..reps).fold((f64::INFINITY, f64::INFINITY), |(a, b), _| (a.min(time(&mut f)), b.min(time(&mut g))))
+    let [a, b] = best_each(reps, [&mut f, &mut g]);
+    (a, b)
+}
+
+/// [`best_pair`] of any number of sides, each run in turn.
+fn best_each<const N: usize>(reps: usize, mut fs: [&mut dyn FnMut(); N]) -> [f64; N] {
+    for f in &mut fs {
+        f();
+    }
+    let mut best = [f64::INFINITY; N];
+    for _ in 0..reps {
+        for (f, b) in fs.iter_mut().zip(&mut best) {
+            let t = Instant::now();
+            f();
+            *b = b.min(t.elapsed().as_secs_f64());
+        }
+    }
+    best
 }
 
 struct Bench {
@@ -113,14 +125,19 @@ impl Bench {
         let n = table.samples;
         let mut out = vec![Vec4::ZERO; n];
         let reps = self.reps;
-        let t = best(reps, || cpu::stream_fill(&mut out, Vec4::ONE));
-        self.add(name, "ceiling (stream write, all threads)", n as u64, t);
-        let t = self.one.install(|| best(reps, || cpu::stream_fill(&mut out, Vec4::ONE)));
-        self.add(name, "ceiling (stream write, 1 thread)", n as u64, t);
-        let t = best(reps, || cpu::evaluate(&table, &mut out, None).expect("sized"));
-        self.add(name, "cpu (all threads)", n as u64, t);
-        let t = self.one.install(|| best(reps, || cpu::evaluate(&table, &mut out, None).expect("sized")));
-        self.add(name, "cpu (1 thread)", n as u64, t);
+        // Each ceiling alternates with the evaluation it is compared with,
+        // into the same buffer.
+        let shared = std::sync::Mutex::new(std::mem::take(&mut out));
+        let buffer = || shared.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        let fill = || cpu::stream_fill(&mut buffer(), Vec4::ONE);
+        let eval = || cpu::evaluate(&table, &mut buffer(), None).expect("sized");
+        let (t_fill, t_eval) = best_pair(reps, fill, eval);
+        let (t_fill_1, t_eval_1) = self.one.install(|| best_pair(reps, fill, eval));
+        let mut out = shared.into_inner().unwrap_or_else(std::sync::PoisonError::into_inner);
+        self.add(name, "ceiling (stream write, all threads)", n as u64, t_fill);
+        self.add(name, "ceiling (stream write, 1 thread)", n as u64, t_fill_1);
+        self.add(name, "cpu (all threads)", n as u64, t_eval);
+        self.add(name, "cpu (1 thread)", n as u64, t_eval_1);
         if let Some(mut gpu) = self.gpu.take() {
             let mut err = None;
             let buffer = gpu.device().create_buffer(&wgpu::BufferDescriptor {
@@ -336,7 +353,8 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
     let mut ratio = |what: String, num: Option<f64>, den: Option<f64>, target: f64| {
         if let (Some(n), Some(d)) = (num, den) {
             let r = n / d;
-            ratios.push(Ratio { what, ratio: r, target, met: r >= target });
+            let target = (target > 0.0).then_some(target);
+            ratios.push(Ratio { what, ratio: r, target, met: target.map(|t| r >= t) });
         }
     };
     let big = format!("dense {}", totals.last().expect("sizes"));
@@ -392,8 +410,10 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
     }
     let _ = writeln!(out, "\nratios measured in this run (target):");
     for r in &report.ratios {
-        let mark = if r.target == 0.0 { "" } else if r.met { "  met" } else { "  MISSED" };
-        let _ = writeln!(out, "  {:<64} {:>8.3} (≥ {}){mark}", r.what, r.ratio, r.target);
+        let _ = match (r.target, r.met) {
+            (Some(target), Some(met)) => writeln!(out, "  {:<64} {:>8.3} (≥ {target}){}", r.what, r.ratio, if met { "  met" } else { "  MISSED" }),
+            _ => writeln!(out, "  {:<64} {:>8.3}", r.what, r.ratio),
+        };
     }
     super::print(&out)
 }
@@ -476,14 +496,18 @@ mod end_to_end {
         let source = FlatCurves::new(&flat, 3, &counts, Specs::One(&spec))?;
         let batch = Batch::new(&source)?;
         let n = batch.layout().samples as usize;
-        let mut out = vec![Vec4::ZERO; n];
-        let t_all = best(b.reps, || batch.evaluate(&mut out, None).expect("valid"));
+        let out = std::cell::RefCell::new(vec![Vec4::ZERO; n]);
         let points = Points::from_dvec4(3, walk)?;
-        let t_solve = best(b.reps, || {
-            std::hint::black_box(global_tangents(&points, &GlobalEnds::NATURAL).expect("solvable"));
-        });
         let table = SegmentTable::new(&[Curve::global(&points, GlobalEnds::NATURAL)?], sampling)?;
-        let t_eval = best(b.reps, || cpu::evaluate(&table, &mut out, None).expect("sized"));
+        // The three alternate: the batch against the sum of the other two.
+        let sides: [&mut dyn FnMut(); 3] = [
+            &mut || batch.evaluate(&mut out.borrow_mut(), None).expect("valid"),
+            &mut || {
+                std::hint::black_box(global_tangents(&points, &GlobalEnds::NATURAL).expect("solvable"));
+            },
+            &mut || cpu::evaluate(&table, &mut out.borrow_mut(), None).expect("sized"),
+        ];
+        let [t_all, t_solve, t_eval] = super::best_each(b.reps, sides);
         b.add(name, "library points -> samples (batch, reused buffer)", n as u64, t_all);
         b.add(name, "tangent solve alone + evaluation alone", n as u64, t_solve + t_eval);
         Ok(())
@@ -550,11 +574,15 @@ mod end_to_end {
             // (write-back) during the run right after it.
             let cases = [("bin", "cpu"), ("bin", "auto"), ("hair", "cpu"), ("csv", "cpu")];
             let mut runs: Vec<Vec<(f64, f64)>> = vec![Vec::new(); cases.len()];
-            for _ in 0..b.reps {
+            // A warm-up round first, not counted, as for the library's timings.
+            for round in 0..=b.reps {
                 for (c, (ext, backend)) in cases.iter().enumerate() {
                     let out = dir.join(format!("out-{backend}.{ext}"));
                     let o = out.to_str().unwrap_or_default();
-                    runs[c].push(timed(&["eval", i, "--kind", "catmull-rom", "--samples", &per, "--backend", backend, "-q", "-o", o])?);
+                    let run = timed(&["eval", i, "--kind", "catmull-rom", "--samples", &per, "--backend", backend, "-q", "-o", o])?;
+                    if round > 0 {
+                        runs[c].push(run);
+                    }
                 }
             }
             for (c, (ext, backend)) in cases.iter().enumerate() {
@@ -566,6 +594,7 @@ mod end_to_end {
             // take at all (the 8 M rows/s target is absolute).
             for ext in ["bin", "hair", "csv"] {
                 let bytes = std::fs::metadata(dir.join(format!("out-cpu.{ext}")))?.len() as usize;
+                io_ceiling(&input, &dir.join("ceiling.out"), bytes)?; // warm-up
                 let t = (0..b.reps).map(|_| io_ceiling(&input, &dir.join("ceiling.out"), bytes)).collect::<Result<Vec<_>, _>>()?;
                 b.add(name, &format!("I/O ceiling for .{ext} (read input, write {bytes} bytes)"), samples, t.into_iter().fold(f64::INFINITY, f64::min));
             }
@@ -610,7 +639,7 @@ mod plans {
     use splajn::table::SegmentTable;
     use splajn::{cpu, workload, Plan, Spline};
 
-    use super::{best, best_pair, Bench};
+    use super::{best_pair, Bench};
     use crate::Failure;
 
     /// Points per strand and uniform samples per segment.
@@ -637,33 +666,55 @@ mod plans {
         let mut outs = batches.each_ref().map(|batch| vec![Vec4::ZERO; batch.layout().samples as usize]);
         let [first, second] = &mut outs;
         let (tu, ta) = best_pair(b.reps, || batches[0].evaluate(first, None).expect("valid"), || batches[1].evaluate(second, None).expect("valid"));
-        for (((label, plan), out), t) in plans.into_iter().zip(&mut outs).zip([tu, ta]) {
-            let n = out.len();
-            b.add(&name, &format!("{label}: batch points -> samples (cpu)"), n as u64, t);
-            let plans = vec![plan; curves.len()];
-            let table = SegmentTable::planned(curves.iter().zip(&plans))?;
-            let t = best(b.reps, || cpu::evaluate(&table, &mut out[..], None).expect("sized"));
-            b.add(&name, &format!("{label}: evaluation alone (ready table, cpu)"), n as u64, t);
-            if let Some(mut gpu) = b.gpu.take() {
-                let mut err = None;
-                let t = best(b.reps, || {
-                    if let Err(e) = gpu.evaluate(&table, &mut out[..], None) {
-                        err = Some(e);
+        let labels = plans.each_ref().map(|(label, _)| *label);
+        let tables = plans.each_ref().map(|(_, plan)| SegmentTable::planned(curves.iter().map(|c| (c, plan))));
+        let [uniform, arc] = tables;
+        let tables = [uniform?, arc?];
+        // Every pair below alternates its two sides too.
+        let outs = outs.map(std::cell::RefCell::new);
+        let ready = |k: usize| {
+            let (tables, outs) = (&tables, &outs);
+            move || cpu::evaluate(&tables[k], &mut outs[k].borrow_mut()[..], None).expect("sized")
+        };
+        let ready_t = best_pair(b.reps, ready(0), ready(1));
+        let n = outs.each_ref().map(|o| o.borrow().len() as u64);
+        for (k, label) in labels.iter().enumerate() {
+            b.add(&name, &format!("{label}: batch points -> samples (cpu)"), n[k], [tu, ta][k]);
+            b.add(&name, &format!("{label}: evaluation alone (ready table, cpu)"), n[k], [ready_t.0, ready_t.1][k]);
+        }
+        if let Some(gpu) = b.gpu.take() {
+            let gpu = std::cell::RefCell::new(gpu);
+            let err = std::cell::RefCell::new(None);
+            let end_to_end = |k: usize| {
+                let (gpu, err, tables, outs) = (&gpu, &err, &tables, &outs);
+                move || {
+                    if let Err(e) = gpu.borrow_mut().evaluate(&tables[k], &mut outs[k].borrow_mut()[..], None) {
+                        *err.borrow_mut() = Some(e);
                     }
-                });
-                let mut kernel = f64::INFINITY;
-                let buffer = gpu.device().create_buffer(&wgpu::BufferDescriptor { label: Some("splajn bench plans"), size: (n * 16) as u64, usage: wgpu::BufferUsages::STORAGE, mapped_at_creation: false });
-                let tk = best(b.reps, || {
-                    if gpu.evaluate_to_buffers(&table, &buffer, None).is_ok() {
-                        kernel = kernel.min(gpu.last_kernel_seconds().unwrap_or(f64::INFINITY));
-                    }
-                });
-                b.gpu = Some(gpu);
-                if let Some(e) = err {
-                    return Err(Failure(format!("gpu: {e}")));
                 }
-                b.add(&name, &format!("{label}: gpu end to end (ready table, readback)"), n as u64, t);
-                b.add(&name, &format!("{label}: gpu kernel (output stays on GPU)"), n as u64, if kernel.is_finite() { kernel } else { tk });
+            };
+            let t = best_pair(b.reps, end_to_end(0), end_to_end(1));
+            let buffers = n.map(|n| gpu.borrow().device().create_buffer(&wgpu::BufferDescriptor { label: Some("splajn bench plans"), size: n * 16, usage: wgpu::BufferUsages::STORAGE, mapped_at_creation: false }));
+            let kernels = [std::cell::Cell::new(f64::INFINITY), std::cell::Cell::new(f64::INFINITY)];
+            let kernel = |k: usize| {
+                let (gpu, tables, buffers, kernels) = (&gpu, &tables, &buffers, &kernels);
+                move || {
+                    let mut gpu = gpu.borrow_mut();
+                    if gpu.evaluate_to_buffers(&tables[k], &buffers[k], None).is_ok() {
+                        kernels[k].set(kernels[k].get().min(gpu.last_kernel_seconds().unwrap_or(f64::INFINITY)));
+                    }
+                }
+            };
+            let tk = best_pair(b.reps, kernel(0), kernel(1));
+            b.gpu = Some(gpu.into_inner());
+            if let Some(e) = err.into_inner() {
+                return Err(Failure(format!("gpu: {e}")));
+            }
+            for (k, label) in labels.iter().enumerate() {
+                b.add(&name, &format!("{label}: gpu end to end (ready table, readback)"), n[k], [t.0, t.1][k]);
+                // The kernel's own time where the adapter has timestamps.
+                let kernel = kernels[k].get();
+                b.add(&name, &format!("{label}: gpu kernel (output stays on GPU)"), n[k], if kernel.is_finite() { kernel } else { [tk.0, tk.1][k] });
             }
         }
         command(b, &name, &groom, samples)?;
@@ -685,10 +736,13 @@ mod plans {
             for &backend in backends {
                 let cases = [("uniform", ["--samples", per.as_str()]), ("arc length", ["--arc-length", arc.as_str()])];
                 let mut best = [f64::INFINITY; 2];
-                for _ in 0..b.reps.min(3) {
+                // A warm-up round first, not counted.
+                for round in 0..=b.reps.min(3) {
                     for (c, (_, plan)) in cases.iter().enumerate() {
                         let (t, _) = super::end_to_end::timed(&["eval", &i, "--kind", "catmull-rom", plan[0], plan[1], "--backend", backend, "-q", "-o", &o])?;
-                        best[c] = best[c].min(t);
+                        if round > 0 {
+                            best[c] = best[c].min(t);
+                        }
                     }
                 }
                 for (c, (label, _)) in cases.iter().enumerate() {
@@ -840,20 +894,22 @@ mod adaptive {
         let samples = format!("adaptive hair {strands}x{POINTS}");
         let per_strand = format!("adaptive hair {strands}x{POINTS}, strands");
         let flat: &[f32] = bytemuck::cast_slice(&groom.points);
-        let mut counts = [0usize; 2];
-        for (k, (label, plan)) in [("uniform 8", &uniform), ("adaptive", &tolerance)].into_iter().enumerate() {
-            let spec = Spec::new(Spline::CATMULL_ROM, plan.clone());
-            let source = FlatCurves::new(flat, 3, &groom.strand_points, Specs::One(&spec))?;
-            let batch = Batch::new(&source)?;
-            let n = batch.layout().samples as usize;
-            counts[k] = n;
-            let mut out = vec![Vec4::ZERO; n];
-            let t = best(b.reps, || batch.evaluate(&mut out, None).expect("valid"));
-            b.add(&samples, &format!("{label}: batch points -> samples (cpu)"), n as u64, t);
-            b.add(&per_strand, &format!("{label}: batch points -> samples (cpu)"), strands as u64, t);
-            let table = SegmentTable::planned(curves.iter().map(|c| (c, plan)))?;
-            let t = best(b.reps, || cpu::evaluate(&table, &mut out, None).expect("sized"));
-            b.add(&samples, &format!("{label}: evaluation alone (ready table, cpu)"), n as u64, t);
+        let cases = [("uniform 8", &uniform), ("adaptive", &tolerance)];
+        let specs = cases.map(|(_, plan)| Spec::new(Spline::CATMULL_ROM, plan.clone()));
+        let sources = [FlatCurves::new(flat, 3, &groom.strand_points, Specs::One(&specs[0]))?, FlatCurves::new(flat, 3, &groom.strand_points, Specs::One(&specs[1]))?];
+        let batches = [Batch::new(&sources[0])?, Batch::new(&sources[1])?];
+        let counts = batches.each_ref().map(|batch| batch.layout().samples as usize);
+        let [mut first, mut second] = counts.map(|n| vec![Vec4::ZERO; n]);
+        // The two sides of each ratio alternate.
+        let (tu, ta) = super::best_pair(b.reps, || batches[0].evaluate(&mut first, None).expect("valid"), || batches[1].evaluate(&mut second, None).expect("valid"));
+        let [uniform_table, adaptive_table] = cases.map(|(_, plan)| SegmentTable::planned(curves.iter().map(|c| (c, plan))));
+        let (uniform_table, adaptive_table) = (uniform_table?, adaptive_table?);
+        let (eu, ea) = super::best_pair(b.reps, || cpu::evaluate(&uniform_table, &mut first, None).expect("sized"), || cpu::evaluate(&adaptive_table, &mut second, None).expect("sized"));
+        for (k, (label, _)) in cases.iter().enumerate() {
+            let n = counts[k];
+            b.add(&samples, &format!("{label}: batch points -> samples (cpu)"), n as u64, [tu, ta][k]);
+            b.add(&per_strand, &format!("{label}: batch points -> samples (cpu)"), strands as u64, [tu, ta][k]);
+            b.add(&samples, &format!("{label}: evaluation alone (ready table, cpu)"), n as u64, [eu, ea][k]);
         }
         if let Some(mut gpu) = b.gpu.take() {
             let result = (|| -> Result<(), Failure> {
