@@ -278,15 +278,33 @@ mod peers {
     pub fn run(_: &mut Bench, _: &str, _: &[Curve], _: Sampling, _: &mut [Vec4]) {}
 }
 
-/// Runs `benches/scipy_peer.py` if python3 with SciPy is there.
+/// Runs `benches/scipy_peer.py` (built into the binary, so that it runs
+/// from anywhere) if python3 with SciPy is there; says on stderr why not.
 fn scipy(sizes: &[usize], samples: usize) -> Option<serde_json::Value> {
-    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/scipy_peer.py");
+    use std::io::Write;
+    const SCRIPT: &str = include_str!("../../benches/scipy_peer.py");
     let sizes: Vec<String> = sizes.iter().map(|s| s.to_string()).collect();
-    let out = std::process::Command::new("python3").arg(script).arg("--samples").arg(samples.to_string()).args(&sizes).output().ok()?;
-    if !out.status.success() {
-        return None;
+    let missing = |why: String| -> Option<serde_json::Value> {
+        super::note(format_args!("bench: no SciPy rows: {why}"));
+        None
+    };
+    let child = std::process::Command::new("python3").arg("-").arg("--samples").arg(samples.to_string()).args(&sizes).stdin(std::process::Stdio::piped()).stdout(std::process::Stdio::piped()).stderr(std::process::Stdio::piped()).spawn();
+    let mut child = match child {
+        Ok(c) => c,
+        Err(e) => return missing(format!("python3: {e}")),
+    };
+    if let Some(mut stdin) = child.stdin.take() {
+        let _ = stdin.write_all(SCRIPT.as_bytes());
     }
-    serde_json::from_slice(&out.stdout).ok()
+    let out = match child.wait_with_output() {
+        Ok(o) => o,
+        Err(e) => return missing(format!("python3: {e}")),
+    };
+    if !out.status.success() {
+        let err = String::from_utf8_lossy(&out.stderr);
+        return missing(err.lines().last().unwrap_or("python3 failed").to_string());
+    }
+    serde_json::from_slice(&out.stdout).or_else(|e| missing(format!("its output: {e}")).ok_or(())).ok()
 }
 
 pub fn run(a: BenchArgs) -> Result<(), Failure> {
