@@ -20,7 +20,7 @@ cd "$(dirname "$0")/.."
 secs="${1:-60}"
 shift || true
 targets=("$@")
-[ ${#targets[@]} -gt 0 ] || targets=(json_contract hair_reader eval_pipeline)
+[ ${#targets[@]} -gt 0 ] || targets=(json_contract hair_reader eval_pipeline command_stream)
 
 host=$(rustc -vV | sed -n 's/^host: //p')
 # Only the target crates get the flags (--target keeps them off build
@@ -34,9 +34,10 @@ status=0
 for t in "${targets[@]}"; do
     mkdir -p "fuzz/corpus/$t" "fuzz/artifacts/$t"
     echo "fuzz.sh: $t for ${secs}s" >&2
-    # 2 GiB RSS and 10 s per input: beyond either is a finding.
+    # 2 GiB RSS, one allocation of 256 MiB (from inputs of 64 KiB: a size
+    # read from a header, not the data) and 10 s per input: beyond any is a finding.
     if ! "fuzz/target/$host/release/$t" "fuzz/corpus/$t" "fuzz/seeds/$t" \
-        -max_total_time="$secs" -rss_limit_mb=2048 -timeout=10 -max_len=65536 \
+        -max_total_time="$secs" -rss_limit_mb=2048 -malloc_limit_mb=256 -timeout=10 -max_len=65536 \
         -artifact_prefix="fuzz/artifacts/$t/" -print_final_stats=1; then
         echo "fuzz.sh: $t found a problem; see fuzz/artifacts/$t/" >&2
         status=1

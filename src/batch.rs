@@ -874,9 +874,10 @@ impl<'s> Batch<'s> {
             planned |= spec.sampling.uniform_sampling().is_none();
             if failed.get(i).copied().unwrap_or(false) {
                 // A left-out curve keeps its width where the formats allow
-                // it (where not, that may be why it failed): the narrowest,
-                // which widens no output's columns.
-                let dim = Some(source.dim(i)).filter(|d| (2..=4).contains(d)).unwrap_or(2);
+                // it (where not, that may be why it failed, and where it has
+                // no points, one that did not parse, it has none): the
+                // narrowest, which widens no output's columns.
+                let dim = Some(source.dim(i)).filter(|d| (2..=4).contains(d) && source.point_count(i) > 0).unwrap_or(2);
                 curves.push(CurveLayout { dim, segments: 0, per_segment: per_segment(&spec.sampling), first_sample: next, samples: 0 });
                 continue;
             }

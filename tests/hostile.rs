@@ -602,6 +602,8 @@ fn keep_going_leaves_out_curves_that_do_not_parse() {
     let csv = String::from_utf8(o.stdout).unwrap();
     let curves: Vec<&str> = csv.lines().skip(1).map(|l| l.split(',').next().unwrap()).collect();
     assert_eq!(curves, ["0", "0", "5", "5"], "{csv}");
+    // The curves left out widen no column: every valid one is 2-D.
+    assert!(csv.starts_with("curve,segment,t,u,x,y\n"), "{csv}");
     let r: serde_json::Value = serde_json::from_str(&fs::read_to_string(&report).unwrap()).unwrap();
     let failed: Vec<(u64, String)> = r["failed"].as_array().unwrap().iter().map(|f| (f["curve"].as_u64().unwrap(), f["error"].as_str().unwrap().to_string())).collect();
     let says = [(1, "unknown variant `foo`", 3, 16), (2, "unknown field `foo`", 4, 0), (3, "invalid value: integer `-1`, expected u32", 5, 0), (4, "invalid type: string \"x\", expected a number, or an array of numbers (one per point)", 6, 0)];

@@ -1,7 +1,8 @@
-//! The whole `eval` pipeline as the command runs it: JSON or HAIR input →
-//! curves → segment table → CPU evaluation → every output format, into
-//! memory. A curve that builds must give finite samples (the no-panic
-//! property test's promise).
+//! The library's whole-table path: JSON or HAIR input → curves → segment
+//! table → CPU evaluation → every `io::output` writer, into memory. A
+//! curve that builds must give finite samples (the no-panic property
+//! test's promise). The command's own streaming path (curve by curve,
+//! invalid curves left out, chunked encoders) is `command_stream`'s.
 #![no_main]
 
 use glam::Vec4;
