@@ -573,6 +573,34 @@ fn keep_going_leaves_out_curves_with_invalid_fields() {
     assert!(stderr(&o).contains("curve 1: samples per segment must be at least 1, not 0"), "{}", stderr(&o));
 }
 
+/// `-o /dev/stdout` (or `/dev/fd/N`) is the open descriptor, written into
+/// as it is: it was taken for the file its link shows and replaced by
+/// rename, so three runs appended by a shell's `>>` left the last one
+/// alone, and into a pipe it failed ("No such file"; found by review).
+#[test]
+fn descriptor_paths_are_written_into_as_they_are() {
+    let d = dir("descriptors");
+    let small = d.join("small.json");
+    fs::write(&small, SMALL).unwrap();
+    let want = splajn(&["eval", small.to_str().unwrap(), "-q"]).stdout;
+    let sh = |script: &str| {
+        let o = Command::new("sh").arg("-c").arg(script).arg(env!("CARGO_BIN_EXE_splajn")).arg(&small).current_dir(&d).env("XDG_RUNTIME_DIR", "/tmp").output().unwrap();
+        assert!(o.status.success(), "{script}: {}", stderr(&o));
+        o.stdout
+    };
+    sh(r#"for i in 1 2 3; do "$0" eval "$1" -q -o /dev/stdout >> all.csv; done"#);
+    assert_eq!(fs::read(d.join("all.csv")).unwrap(), [&want[..], &want[..], &want[..]].concat());
+    assert_eq!(sh(r#""$0" eval "$1" -q -o /dev/stdout | cat"#), want);
+    sh(r#"exec 3> three.csv; "$0" eval "$1" -q -o /dev/fd/3; echo end >&3"#);
+    assert_eq!(fs::read(d.join("three.csv")).unwrap(), [&want[..], b"end\n"].concat());
+    // Shared with another output, or not open: refused, nothing written.
+    let o = splajn(&["eval", small.to_str().unwrap(), "-q", "-o", "/dev/stdout", "--manifest", "-"]);
+    assert!(stderr(&o).contains("-o and --manifest would share stdout"), "{}", stderr(&o));
+    let o = splajn(&["eval", small.to_str().unwrap(), "-q", "-o", "/dev/fd/9"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("/dev/fd/9: descriptor 9 is not open"), "{}", stderr(&o));
+}
+
 /// `--keep-going` stopped the whole run at a curve that did not parse (an
 /// unknown kind or field, a value of the wrong type; found by review):
 /// each is left out in its place, its error placed in the file; what is

@@ -806,16 +806,17 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
 /// done. Devices and pipes (`/dev/null` twice) are streams, not files to
 /// lose.
 fn check_paths(a: &EvalArgs) -> Result<(), Failure> {
-    use super::output_file::{directory_of, resolve_links, same_file};
+    use super::output_file::{descriptor, directory_of, resolve_links, same_file};
     let named = [("-o", a.output.as_deref()), ("--manifest", a.manifest.as_deref()), ("--report", a.report.as_deref())];
     // Stdout takes the samples without -o, and whatever is given `-`.
-    let to_stdout: Vec<&str> = named.iter().filter(|(flag, p)| p.map_or(*flag == "-o", is_stdio)).map(|n| n.0).collect();
+    let to_stdout: Vec<&str> = named.iter().filter(|(flag, p)| p.map_or(*flag == "-o", |p| is_stdio(p) || descriptor(p) == Some(1))).map(|n| n.0).collect();
     if to_stdout.len() > 1 {
         return Err(Failure(format!("{} would share stdout; give all but one of them a file (nothing was written)", to_stdout.join(" and "))));
     }
     let stream = |p: &Path| std::fs::metadata(p).is_ok_and(|m| !m.is_file() && !m.is_dir());
     for (i, &(flag, path)) in named.iter().enumerate() {
-        let Some(path) = path.filter(|p| !is_stdio(p)) else { continue };
+        // A descriptor is written into as it is (see output_file::descriptor).
+        let Some(path) = path.filter(|p| !is_stdio(p) && descriptor(p).is_none()) else { continue };
         let shown = path.display();
         if !stream(path) && !is_stdio(&a.input) && same_file(path, &a.input) {
             return Err(Failure(format!("{flag} {shown} is the input file; write to another file (nothing was written)")));

@@ -15,8 +15,9 @@
 //! - an existing file: replaced by one with its permissions (and, where
 //!   the process may, its owner and group); its other hard links keep the
 //!   old contents, as with any replacement by rename;
-//! - a device, named pipe or socket (`-o /dev/null`, a FIFO): written
-//!   into as a stream, not replaced, which cannot be atomic;
+//! - a device, named pipe or socket (`-o /dev/null`, a FIFO), or one of
+//!   the process's descriptors (`/dev/stdout`, `/dev/fd/N`): written into
+//!   as a stream, not replaced, which cannot be atomic;
 //! - a directory: an error.
 
 use std::fs::{self, File};
@@ -33,9 +34,13 @@ pub const NO_TMPFILE_ENV: &str = "SPLAJN_TEST_NO_O_TMPFILE";
 /// written for this long (a PID of another PID namespace may look dead).
 const STALE_AFTER: std::time::Duration = std::time::Duration::from_secs(10);
 
-/// Writes with `f` to `path`, or to stdout when `path` is `None` or `-`.
+/// Writes with `f` to `path`, or to stdout when `path` is `None` or `-`
+/// (or names stdout, `/dev/stdout`).
 pub fn write_output(path: Option<&Path>, f: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> Result<(), Failure> {
-    let Some(path) = path.filter(|p| !is_stdio(p)) else { return write_stdout(f) };
+    let Some(path) = path.filter(|p| !is_stdio(p) && descriptor(p) != Some(1)) else { return write_stdout(f) };
+    if let Some(fd) = descriptor(path) {
+        return write_descriptor(fd, f).map_err(|e| Failure(format!("{}: {e}", path.display())));
+    }
     let nothing = |e: io::Error| Failure(format!("{}: {e} (nothing was written)", path.display()));
     let target = resolve_links(path).map_err(nothing)?;
     match fs::metadata(&target) {
@@ -49,6 +54,46 @@ pub fn write_output(path: Option<&Path>, f: impl FnOnce(&mut dyn Write) -> io::R
 /// `-`: stdin as the input, stdout as an output.
 pub fn is_stdio(path: &Path) -> bool {
     path.as_os_str() == "-"
+}
+
+/// The descriptor of this process that `path` names (`/dev/stdout`,
+/// `/dev/stderr`, `/dev/fd/N`, `/proc/self/fd/N`): an output written into
+/// as the descriptor it is. Its link shows the file behind it, which a
+/// rename would replace (losing what a shell's `>>` had there), or a pipe,
+/// which is no file at all.
+pub fn descriptor(path: &Path) -> Option<i32> {
+    if !cfg!(unix) {
+        return None;
+    }
+    let s = path.to_str()?;
+    match s {
+        "/dev/stdout" => return Some(1),
+        "/dev/stderr" => return Some(2),
+        _ => {}
+    }
+    let own = format!("/proc/{}/fd/", std::process::id());
+    let n = s.strip_prefix("/dev/fd/").or_else(|| s.strip_prefix("/proc/self/fd/")).or_else(|| s.strip_prefix(own.as_str()))?;
+    n.parse().ok().filter(|&fd: &i32| fd >= 0)
+}
+
+/// Writes into the open descriptor `fd` (not stdout) as a stream.
+#[cfg(unix)]
+fn write_descriptor(fd: i32, f: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> io::Result<()> {
+    use std::os::fd::FromRawFd;
+    // SAFETY: F_GETFD only asks whether the descriptor is open.
+    if unsafe { libc::fcntl(fd, libc::F_GETFD) } < 0 {
+        return Err(io::Error::other(format!("descriptor {fd} is not open")));
+    }
+    // SAFETY: the descriptor is open; ManuallyDrop leaves it open for its owner.
+    let file = std::mem::ManuallyDrop::new(unsafe { File::from_raw_fd(fd) });
+    let mut w = BufWriter::with_capacity(1 << 20, &*file);
+    f(&mut w)?;
+    w.flush()
+}
+
+#[cfg(not(unix))]
+fn write_descriptor(_: i32, _: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> io::Result<()> {
+    Err(io::Error::other("descriptors are written only on Unix"))
 }
 
 /// The directory `path` is in (`.` for a bare file name).
