@@ -121,6 +121,14 @@ impl<E: std::fmt::Display> From<E> for Failure {
 }
 
 fn main() -> ExitCode {
+    // A file-size limit (`ulimit -f`) makes a write fail with EFBIG, which
+    // the output's error path reports and cleans up after, instead of
+    // SIGXFSZ ending the process silently with a temp file left.
+    #[cfg(unix)]
+    // SAFETY: setting a signal to ignored, before any thread starts.
+    unsafe {
+        libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
+    }
     let args = Args::parse();
     let result = match args.command {
         Command::Eval(a) => match cli::eval::run(a) {

@@ -239,7 +239,7 @@ fn interrupt(d: &Path, sig: i32, named: bool) -> std::process::ExitStatus {
 /// `.NAME.splajn-PID.tmp` behind (up to 109 MB).
 #[test]
 fn signals_leave_nothing_behind_and_the_old_output_intact() {
-    for sig in [libc::SIGINT, libc::SIGTERM, libc::SIGHUP, libc::SIGKILL] {
+    for sig in [libc::SIGINT, libc::SIGTERM, libc::SIGHUP, libc::SIGQUIT, libc::SIGKILL] {
         let d = dir(&format!("signal-{sig}"));
         let status = interrupt(&d, sig, false);
         assert_eq!(status.signal(), Some(sig), "{status:?}");
@@ -248,10 +248,11 @@ fn signals_leave_nothing_behind_and_the_old_output_intact() {
 }
 
 /// The same where O_TMPFILE is not used: the named temp file is removed
-/// on SIGINT, SIGTERM and SIGHUP, and the next run removes what SIGKILL left.
+/// on SIGINT, SIGTERM, SIGHUP and SIGQUIT (which left it; found by
+/// review), and the next run removes what SIGKILL left.
 #[test]
 fn named_temp_files_are_removed_on_signals_and_after_sigkill() {
-    for sig in [libc::SIGINT, libc::SIGTERM, libc::SIGHUP] {
+    for sig in [libc::SIGINT, libc::SIGTERM, libc::SIGHUP, libc::SIGQUIT] {
         let d = dir(&format!("named-{sig}"));
         let status = interrupt(&d, sig, true);
         assert_eq!(status.signal(), Some(sig), "{status:?}");
@@ -271,6 +272,61 @@ fn named_temp_files_are_removed_on_signals_and_after_sigkill() {
     let o = splajn(&["eval", small.to_str().unwrap(), "-o", d.join("other.csv").to_str().unwrap(), "-q"]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(leftovers(&d).is_empty(), "the dead process's temp file stayed: {:?}", leftovers(&d));
+}
+
+/// A signal ignored from the start (`nohup`, `trap '' INT`) stays
+/// ignored: the handlers that remove the temp file made it end the run
+/// (found by review). And a file-size limit (`ulimit -f`) is an error
+/// that cleans up, not SIGXFSZ ending the process with the named temp
+/// file left behind.
+#[test]
+fn ignored_signals_stay_ignored_and_a_file_size_limit_is_an_error() {
+    for named in [false, true] {
+        let d = dir(&format!("nohup-{named}"));
+        let input = streaming_job(&d, 10_000);
+        let out = d.join("out.csv");
+        let mut c = bin();
+        c.args(["eval", input.to_str().unwrap(), "-o", out.to_str().unwrap(), "--backend", "cpu", "-q"]);
+        if named {
+            c.env("SPLAJN_TEST_NO_O_TMPFILE", "1");
+        }
+        // SAFETY: signal is async-signal-safe.
+        unsafe {
+            c.pre_exec(|| {
+                libc::signal(libc::SIGHUP, libc::SIG_IGN);
+                Ok(())
+            });
+        }
+        let mut child = c.spawn().unwrap();
+        wait_until_writing(child.id(), &d);
+        // SAFETY: signals our own child.
+        assert_eq!(unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGHUP) }, 0);
+        let status = child.wait().unwrap();
+        assert!(status.success(), "named {named}: {status:?}");
+        assert_eq!(fs::read_to_string(&out).unwrap().lines().count(), 10_000 * 1000 + 2, "named {named}");
+        assert!(leftovers(&d).is_empty(), "{:?}", leftovers(&d));
+
+        let limited = d.join("limited.csv");
+        fs::write(&limited, "old output\n").unwrap();
+        let mut c = bin();
+        c.args(["eval", input.to_str().unwrap(), "-o", limited.to_str().unwrap(), "--backend", "cpu", "-q"]).stderr(Stdio::piped());
+        if named {
+            c.env("SPLAJN_TEST_NO_O_TMPFILE", "1");
+        }
+        // SAFETY: setrlimit is async-signal-safe.
+        unsafe {
+            c.pre_exec(|| {
+                let limit = libc::rlimit { rlim_cur: 1 << 20, rlim_max: 1 << 20 };
+                libc::setrlimit(libc::RLIMIT_FSIZE, &limit);
+                Ok(())
+            });
+        }
+        let o = c.output().unwrap();
+        assert_eq!(o.status.code(), Some(1), "named {named}: {:?} {}", o.status, stderr(&o));
+        assert!(stderr(&o).contains("limited.csv: File too large"), "{}", stderr(&o));
+        assert_eq!(fs::read_to_string(&limited).unwrap(), "old output\n");
+        assert!(leftovers(&d).is_empty(), "named {named}: {:?}", leftovers(&d));
+    }
 }
 
 /// A temp file of a live process, or a fresh one, is not touched.

@@ -7,7 +7,8 @@
 //! destination, so an existing output is replaced atomically and never
 //! damaged. Where `O_TMPFILE` is not supported (some filesystems, other
 //! systems) a named temp file `.NAME.splajn-PID.tmp` is used instead; it is
-//! removed on every error and on SIGINT, SIGTERM and SIGHUP, and stale ones
+//! removed on every error and on SIGINT, SIGTERM, SIGHUP and SIGQUIT (those
+//! not ignored from the start, as `nohup` ignores SIGHUP), and stale ones
 //! of dead processes are removed by the next write to the directory.
 //!
 //! What is at the destination decides how it is written:
@@ -394,12 +395,22 @@ mod signals {
 
     #[cfg(unix)]
     fn start() {
-        use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
+        use signal_hook::consts::{SIGHUP, SIGINT, SIGQUIT, SIGTERM};
         static STARTED: OnceLock<()> = OnceLock::new();
         STARTED.get_or_init(|| {
+            // A signal the process was started ignoring (`nohup`, a shell's
+            // `trap '' INT`) stays ignored: handling it would make it end
+            // the run, which it would not have.
+            let ignored = |sig: i32| {
+                // SAFETY: with a null new action, sigaction only reads the current one.
+                let mut old: libc::sigaction = unsafe { std::mem::zeroed() };
+                let read = unsafe { libc::sigaction(sig, std::ptr::null(), &mut old) };
+                read == 0 && old.sa_sigaction == libc::SIG_IGN
+            };
+            let handled: Vec<i32> = [SIGINT, SIGTERM, SIGHUP, SIGQUIT].into_iter().filter(|&s| !ignored(s)).collect();
             // Without handlers the default action still ends the process;
             // only the temp file would stay, as before.
-            let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP]) else { return };
+            let Ok(mut signals) = signal_hook::iterator::Signals::new(handled) else { return };
             let _ = std::thread::Builder::new().name("splajn-signals".into()).spawn(move || {
                 if let Some(sig) = signals.forever().next() {
                     // Held to the end: no new temp file appears meanwhile.
