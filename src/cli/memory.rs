@@ -43,15 +43,20 @@ pub fn bounds() -> Vec<Bound> {
         out.push(Bound { bytes: limit.saturating_sub(used), source: "the address-space limit (RLIMIT_AS, ulimit -v) less what is mapped" });
     }
     let cgroup = read(Path::new("/proc/self/cgroup")).unwrap_or_default();
-    if let Some(bytes) = cgroup_v2_dirs(&cgroup).into_iter().filter_map(|d| cgroup_v2_left(&read(&d.join("memory.max"))?, &read(&d.join("memory.current"))?)).min() {
-        out.push(Bound { bytes, source: "the cgroup's memory.max less memory.current" });
+    // The cgroups' usage counts the page cache, which the kernel reclaims
+    // before it fails an allocation: its inactive part (memory.stat's
+    // inactive_file) is not counted as used. (Counted, an earlier run's
+    // output still in the cache refused the next job.)
+    let reclaimable = |d: &Path, field: &str| read(&d.join("memory.stat")).as_deref().and_then(|t| stat_field(t, field)).unwrap_or(0);
+    if let Some(bytes) = cgroup_v2_dirs(&cgroup).into_iter().filter_map(|d| cgroup_v2_left(&read(&d.join("memory.max"))?, &read(&d.join("memory.current"))?, reclaimable(&d, "inactive_file"))).min() {
+        out.push(Bound { bytes, source: "the cgroup's memory.max less memory.current, its inactive page cache not counted" });
     }
     if let Some(bytes) = cgroup_v1_dirs(&cgroup)
         .into_iter()
-        .filter_map(|d| cgroup_v1_left(&read(&d.join("memory.limit_in_bytes"))?, &read(&d.join("memory.usage_in_bytes"))?))
+        .filter_map(|d| cgroup_v1_left(&read(&d.join("memory.limit_in_bytes"))?, &read(&d.join("memory.usage_in_bytes"))?, reclaimable(&d, "total_inactive_file")))
         .min()
     {
-        out.push(Bound { bytes, source: "the cgroup's memory.limit_in_bytes less memory.usage_in_bytes" });
+        out.push(Bound { bytes, source: "the cgroup's memory.limit_in_bytes less memory.usage_in_bytes, its inactive page cache not counted" });
     }
     out
 }
@@ -124,11 +129,16 @@ pub fn cgroup_v2_dirs(cgroup: &str) -> Vec<PathBuf> {
     dirs
 }
 
-/// `memory.max − memory.current`; `None` for `max` (no limit).
-pub fn cgroup_v2_left(max: &str, current: &str) -> Option<u64> {
+/// A `name value` line of a cgroup's memory.stat.
+pub fn stat_field(stat: &str, name: &str) -> Option<u64> {
+    stat.lines().find_map(|l| l.strip_prefix(name)?.strip_prefix(' ')?.trim().parse().ok())
+}
+
+/// `memory.max − (memory.current − reclaimable)`; `None` for `max` (no limit).
+pub fn cgroup_v2_left(max: &str, current: &str, reclaimable: u64) -> Option<u64> {
     let max: u64 = max.trim().parse().ok()?;
     let current: u64 = current.trim().parse().ok()?;
-    Some(max.saturating_sub(current))
+    Some(max.saturating_sub(current.saturating_sub(reclaimable)))
 }
 
 /// The cgroup v1 memory controller's directories of this process (the
@@ -147,12 +157,12 @@ pub fn cgroup_v1_dirs(cgroup: &str) -> Vec<PathBuf> {
     }
 }
 
-/// `memory.limit_in_bytes − memory.usage_in_bytes`; v1 spells "no limit"
-/// as a number near 2⁶³, so anything beyond 2⁶⁰ is none.
-pub fn cgroup_v1_left(limit: &str, usage: &str) -> Option<u64> {
+/// `memory.limit_in_bytes − (memory.usage_in_bytes − reclaimable)`; v1
+/// spells "no limit" as a number near 2⁶³, so anything beyond 2⁶⁰ is none.
+pub fn cgroup_v1_left(limit: &str, usage: &str, reclaimable: u64) -> Option<u64> {
     let limit: u64 = limit.trim().parse().ok()?;
     let usage: u64 = usage.trim().parse().ok()?;
-    (limit < 1 << 60).then(|| limit.saturating_sub(usage))
+    (limit < 1 << 60).then(|| limit.saturating_sub(usage.saturating_sub(reclaimable)))
 }
 
 #[cfg(test)]
@@ -183,9 +193,17 @@ mod tests {
 
     #[test]
     fn cgroup_v2_limit_is_max_less_current_in_each_ancestor() {
-        assert_eq!(cgroup_v2_left("2147483648\n", "1073741824\n"), Some(1 << 30));
-        assert_eq!(cgroup_v2_left("max\n", "1073741824\n"), None);
-        assert_eq!(cgroup_v2_left("100\n", "200\n"), Some(0));
+        assert_eq!(cgroup_v2_left("2147483648\n", "1073741824\n", 0), Some(1 << 30));
+        assert_eq!(cgroup_v2_left("max\n", "1073741824\n", 0), None);
+        assert_eq!(cgroup_v2_left("100\n", "200\n", 0), Some(0));
+        // The inactive page cache is not counted as used (found by review:
+        // an earlier run's output in the cache refused the next job).
+        let stat = "anon 1048576\nfile 805306368\nactive_file 268435456\ninactive_file 536870912\n";
+        assert_eq!(stat_field(stat, "inactive_file"), Some(1 << 29));
+        assert_eq!(stat_field(stat, "file"), Some(805_306_368));
+        assert_eq!(stat_field(stat, "active"), None);
+        assert_eq!(cgroup_v2_left("1073741824\n", "1073741824\n", 1 << 29), Some(1 << 29));
+        assert_eq!(cgroup_v2_left("100\n", "200\n", 1000), Some(100));
         let dirs = cgroup_v2_dirs("0::/user.slice/session-1.scope\n");
         assert_eq!(dirs, [Path::new("/sys/fs/cgroup/user.slice/session-1.scope"), Path::new("/sys/fs/cgroup/user.slice"), Path::new("/sys/fs/cgroup")]);
         assert_eq!(cgroup_v2_dirs("0::/\n"), [Path::new("/sys/fs/cgroup")]);
@@ -194,8 +212,11 @@ mod tests {
 
     #[test]
     fn cgroup_v1_limit_ignores_the_no_limit_value() {
-        assert_eq!(cgroup_v1_left("536870912\n", "268435456\n"), Some(1 << 28));
-        assert_eq!(cgroup_v1_left("9223372036854771712\n", "268435456\n"), None);
+        assert_eq!(cgroup_v1_left("536870912\n", "268435456\n", 0), Some(1 << 28));
+        assert_eq!(cgroup_v1_left("9223372036854771712\n", "268435456\n", 0), None);
+        let stat = "cache 183500800\nrss 262144\ninactive_file 1\ntotal_inactive_file 183238656\n";
+        assert_eq!(stat_field(stat, "total_inactive_file"), Some(183_238_656));
+        assert_eq!(cgroup_v1_left("209715200\n", "192020480\n", 183_238_656), Some(209_715_200 - (192_020_480 - 183_238_656)));
         let dirs = cgroup_v1_dirs("12:pids:/docker/abc\n4:memory:/docker/abc\n0::/\n");
         assert_eq!(dirs, [Path::new("/sys/fs/cgroup/memory/docker/abc"), Path::new("/sys/fs/cgroup/memory")]);
         assert_eq!(cgroup_v1_dirs("4:cpu,memory:/\n"), [Path::new("/sys/fs/cgroup/memory")]);
