@@ -120,6 +120,29 @@ impl<E: std::fmt::Display> From<E> for Failure {
     }
 }
 
+/// Starts the worker threads up front: one that cannot start (under an
+/// address-space limit, `ulimit -v`, with many threads) is an error here,
+/// not a panic in the first parallel loop. Under such a limit glibc's
+/// malloc keeps to a few arenas: each reserves 64 MiB of address space
+/// per thread that allocates, which the memory check cannot see coming
+/// (many threads then aborted on an allocation instead of being refused).
+fn start_threads() -> Result<(), Failure> {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    {
+        let limits = std::fs::read_to_string("/proc/self/limits").unwrap_or_default();
+        if cli::memory::address_space_limit(&limits).is_some() {
+            // SAFETY: a malloc tunable, set before any thread is started.
+            unsafe {
+                libc::mallopt(libc::M_ARENA_MAX, 4);
+            }
+        }
+    }
+    rayon::ThreadPoolBuilder::new().build_global().map_err(|e| {
+        let threads = std::env::var("RAYON_NUM_THREADS").unwrap_or_else(|_| "one per core".into());
+        Failure(format!("cannot start the worker threads ({threads}): {e}; under an address-space limit (ulimit -v), set RAYON_NUM_THREADS lower"))
+    })
+}
+
 fn main() -> ExitCode {
     // A file-size limit (`ulimit -f`) makes a write fail with EFBIG, which
     // the output's error path reports and cleans up after, instead of
@@ -130,6 +153,10 @@ fn main() -> ExitCode {
         libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
     }
     let args = Args::parse();
+    if let Err(Failure(message)) = start_threads() {
+        cli::note(format_args!("error: {message}"));
+        return ExitCode::FAILURE;
+    }
     let result = match args.command {
         Command::Eval(a) => match cli::eval::run(a) {
             // Written, with some curves left out: say so in the exit code.

@@ -123,6 +123,38 @@ fn a_job_beyond_the_address_space_limit_streams_within_it() {
     assert!(leftovers(&d).is_empty());
 }
 
+/// Many worker threads under an address-space cap panicked in the thread
+/// pool (exit 101) or aborted on an allocation (glibc's per-thread arenas
+/// reserve address space the memory check did not see; found by review):
+/// threads that cannot start are an error, few arenas are used under the
+/// cap, and a job that does not fit is refused. Exit 1 each time.
+#[test]
+fn many_threads_under_an_address_space_cap_are_refused_or_run() {
+    let d = dir("threads");
+    let groom = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/groom.hair");
+    let args = ["eval", groom.to_str().unwrap(), "--samples", "64", "-q", "-o", "/dev/null"];
+    for (threads, cap, says) in [("96", GIB / 8, "cannot start the worker threads (96)"), ("96", GIB, "chunks of 32768 samples in flight need"), ("24", GIB, "")] {
+        let mut c = bin();
+        c.args(args).env("RAYON_NUM_THREADS", threads).stderr(Stdio::piped()).current_dir(&d);
+        // SAFETY: setrlimit is async-signal-safe.
+        unsafe {
+            c.pre_exec(move || {
+                let r = libc::rlimit { rlim_cur: cap, rlim_max: cap };
+                libc::setrlimit(libc::RLIMIT_AS, &r);
+                Ok(())
+            });
+        }
+        let o = c.output().unwrap();
+        assert!(!stderr(&o).contains("panicked") && o.status.code().is_some(), "{threads} threads: {:?} {}", o.status, stderr(&o));
+        if says.is_empty() {
+            assert!(o.status.success(), "{threads} threads: {}", stderr(&o));
+        } else {
+            assert_eq!(o.status.code(), Some(1), "{threads} threads: {}", stderr(&o));
+            assert!(stderr(&o).contains(says), "{threads} threads: {}", stderr(&o));
+        }
+    }
+}
+
 /// `2>/dev/full` panicked (exit 101) on a valid job.
 #[test]
 fn unwritable_stderr_does_not_fail_a_valid_job() {
