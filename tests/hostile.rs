@@ -301,7 +301,12 @@ fn named_temp_files_are_removed_on_signals_and_after_sigkill() {
     File::options().write(true).open(&stale).unwrap().set_modified(std::time::SystemTime::now() - Duration::from_secs(60)).unwrap();
     let small = d.join("small.json");
     fs::write(&small, SMALL).unwrap();
+    // Another output's run leaves it (its PID may be a live process of
+    // another PID namespace); the next run of the same output removes it.
     let o = splajn(&["eval", small.to_str().unwrap(), "-o", d.join("other.csv").to_str().unwrap(), "-q"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(leftovers(&d), left, "another output's run removed it");
+    let o = splajn(&["eval", small.to_str().unwrap(), "-o", d.join("out.csv").to_str().unwrap(), "-q"]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(leftovers(&d).is_empty(), "the dead process's temp file stayed: {:?}", leftovers(&d));
 }

@@ -9,7 +9,7 @@
 //! systems) a named temp file `.NAME.splajn-PID.tmp` is used instead; it is
 //! removed on every error and on SIGINT, SIGTERM, SIGHUP and SIGQUIT (those
 //! not ignored from the start, as `nohup` ignores SIGHUP), and stale ones
-//! of dead processes are removed by the next write to the directory.
+//! of dead processes are removed by the next write of the same output.
 //!
 //! What is at the destination decides how it is written:
 //! - a symbolic link: the file it points to is replaced, and the link stays;
@@ -181,7 +181,7 @@ fn write_stdout(f: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> Result<(), 
 /// Replaces the regular file `path` (none, or `existing`) atomically.
 fn write_file(path: &Path, existing: Option<&fs::Metadata>, f: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> io::Result<()> {
     let dir = directory_of(path);
-    remove_stale_temps(dir);
+    remove_stale_temps(path);
     #[cfg(target_os = "linux")]
     if std::env::var_os(NO_TMPFILE_ENV).is_none() {
         if let Ok(file) = tmpfile::open(dir) {
@@ -286,13 +286,17 @@ fn temp_pid(file_name: &str) -> Option<u32> {
     pid.parse().ok()
 }
 
-/// Removes the temp files in `dir` that dead processes left (SIGKILL or an
-/// abort during the named-temp-file path). Best effort: errors are ignored.
-fn remove_stale_temps(dir: &Path) {
-    let Ok(entries) = fs::read_dir(dir) else { return };
+/// Removes the temp files for `path` that dead processes left (SIGKILL or
+/// an abort during the named-temp-file path). Only this output's: a PID of
+/// another PID namespace (a container writing to shared storage) may look
+/// dead while its process writes, and another output's temp file could be
+/// such a live one (found by review). Best effort: errors are ignored.
+fn remove_stale_temps(path: &Path) {
+    let Some(own) = path.file_name().and_then(|n| n.to_str()).map(|n| format!(".{n}.splajn-")) else { return };
+    let Ok(entries) = fs::read_dir(directory_of(path)) else { return };
     for e in entries.flatten() {
         let name = e.file_name();
-        let Some(pid) = name.to_str().and_then(temp_pid) else { continue };
+        let Some(pid) = name.to_str().filter(|n| n.starts_with(&own)).and_then(temp_pid) else { continue };
         let old = e.metadata().ok().and_then(|m| m.modified().ok()).and_then(|t| t.elapsed().ok()).is_some_and(|age| age >= STALE_AFTER);
         if old && pid != std::process::id() && !process_alive(pid) {
             let _ = fs::remove_file(e.path());
