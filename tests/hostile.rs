@@ -155,6 +155,51 @@ fn many_threads_under_an_address_space_cap_are_refused_or_run() {
     }
 }
 
+/// A manifest that cannot be written once the output is: the earlier
+/// run's at its path described another output and stayed (found by
+/// review); it is removed and the message says so. A manifest to a
+/// closed stdout is refused before the job (it was found after it).
+#[test]
+fn a_manifest_that_cannot_be_written_takes_the_stale_one_away() {
+    let d = dir("stale-manifest");
+    let small = d.join("small.json");
+    fs::write(&small, SMALL).unwrap();
+    let manifest = d.join("m.json");
+    fs::write(&manifest, "an earlier run's\n").unwrap();
+    let mut c = bin();
+    // Samples to stdout (a pipe: no file-size limit), the manifest to a file of at most 64 bytes.
+    c.args(["eval", small.to_str().unwrap(), "-q", "--manifest", manifest.to_str().unwrap()]).stdout(Stdio::piped()).stderr(Stdio::piped());
+    // SAFETY: setrlimit is async-signal-safe.
+    unsafe {
+        c.pre_exec(|| {
+            let limit = libc::rlimit { rlim_cur: 64, rlim_max: 64 };
+            libc::setrlimit(libc::RLIMIT_FSIZE, &limit);
+            Ok(())
+        });
+    }
+    let o = c.output().unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(o.stdout.starts_with(b"curve,segment,t,u,x,y\n"), "the samples were written");
+    assert!(stderr(&o).contains("the output stdout was written, without its manifest (the earlier one at"), "{}", stderr(&o));
+    assert!(!manifest.exists(), "the stale manifest stayed");
+    assert!(leftovers(&d).is_empty(), "{:?}", leftovers(&d));
+
+    let out = d.join("out.csv");
+    let mut c = bin();
+    c.args(["eval", small.to_str().unwrap(), "-q", "-o", out.to_str().unwrap(), "--manifest", "-"]).stderr(Stdio::piped());
+    // SAFETY: close is async-signal-safe.
+    unsafe {
+        c.pre_exec(|| {
+            libc::close(1);
+            Ok(())
+        });
+    }
+    let o = c.output().unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("stdout is closed, so the manifest would be lost; give --manifest a FILE"), "{}", stderr(&o));
+    assert!(!out.exists(), "the job ran");
+}
+
 /// `2>/dev/full` panicked (exit 101) on a valid job.
 #[test]
 fn unwritable_stderr_does_not_fail_a_valid_job() {

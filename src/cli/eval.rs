@@ -778,8 +778,14 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
     }
     result?;
     let written = a.output.as_ref().map_or("stdout".to_string(), |p| p.display().to_string());
+    // The output is in place: the report and the manifest are each tried,
+    // and one that cannot be written takes away the earlier run's at its
+    // path, which describes another output (found by review: it stayed).
+    let mut missing = Vec::new();
     if let (Some(path), Some(json)) = (&a.report, report) {
-        write_json(path, &json).map_err(|Failure(m)| Failure(format!("{}; the output {written} was written, without its report", m.replace(" (nothing was written)", ""))))?;
+        if let Err(Failure(m)) = write_json(path, &json) {
+            missing.push(format!("{}; the output {written} was written, without its report{}", m.replace(" (nothing was written)", ""), drop_stale(path)));
+        }
     }
     if let (Some(path), Some(m)) = (&a.manifest, manifest) {
         let json = serde_json::json!({
@@ -794,9 +800,27 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
             "bytes": m.bytes,
             "sha256": m.sha256,
         });
-        write_json(path, &json).map_err(|Failure(m)| Failure(format!("{}; the output {written} was written, without its manifest", m.replace(" (nothing was written)", ""))))?;
+        if let Err(Failure(m)) = write_json(path, &json) {
+            missing.push(format!("{}; the output {written} was written, without its manifest{}", m.replace(" (nothing was written)", ""), drop_stale(path)));
+        }
+    }
+    if !missing.is_empty() {
+        return Err(Failure(missing.join("\nsplajn: error: ")));
     }
     Ok(failures.len())
+}
+
+/// Removes the file at `path`, a manifest or report of an earlier run that
+/// this one could not replace; says what became of it.
+fn drop_stale(path: &Path) -> String {
+    use super::output_file::descriptor;
+    if is_stdio(path) || descriptor(path).is_some() || !std::fs::symlink_metadata(path).is_ok_and(|m| m.is_file()) {
+        return String::new();
+    }
+    match std::fs::remove_file(path) {
+        Ok(()) => format!(" (the earlier one at {} was removed: it described another output)", path.display()),
+        Err(e) => format!(" (the earlier one at {} describes another output, and could not be removed: {e})", path.display()),
+    }
 }
 
 /// Refuses, before any work, files that the run could not write or that
@@ -810,6 +834,12 @@ fn check_paths(a: &EvalArgs) -> Result<(), Failure> {
     let named = [("-o", a.output.as_deref()), ("--manifest", a.manifest.as_deref()), ("--report", a.report.as_deref())];
     // Stdout takes the samples without -o, and whatever is given `-`.
     let to_stdout: Vec<&str> = named.iter().filter(|(flag, p)| p.map_or(*flag == "-o", |p| is_stdio(p) || descriptor(p) == Some(1))).map(|n| n.0).collect();
+    // What goes to a closed stdout would be lost: the samples' own check
+    // comes as they are written (before the job); the manifest's and the
+    // report's came after it.
+    if let Some(flag) = to_stdout.iter().find(|f| **f != "-o").filter(|_| super::stdout_was_closed()) {
+        return Err(Failure(format!("stdout is closed, so {} would be lost; give {flag} a FILE or an open stdout (nothing was written)", if *flag == "--manifest" { "the manifest" } else { "the report" })));
+    }
     if to_stdout.len() > 1 {
         return Err(Failure(format!("{} would share stdout; give all but one of them a file (nothing was written)", to_stdout.join(" and "))));
     }
