@@ -139,7 +139,10 @@ pub trait CurveSource: Sync {
     fn dim(&self, i: usize) -> usize;
     /// Number of points of curve `i`.
     fn point_count(&self, i: usize) -> usize;
-    /// Fills `points` with curve `i`'s points (checked: width, finite).
+    /// Fills `points` with curve `i`'s points (checked: width, finite):
+    /// [`Self::point_count`] of them, [`Self::dim`] wide, which the layout
+    /// is made from (the batch checks it: a source that filled more made
+    /// a stream longer than its layout).
     fn points(&self, i: usize, points: &mut Points) -> Result<()>;
     /// Curve `i`'s spec.
     fn spec(&self, i: usize) -> &Spec;
@@ -170,7 +173,7 @@ impl<'a, T: Coordinate> FlatCurves<'a, T> {
             return Err(SplineError::UnsupportedDimension(dim));
         }
         if !points.len().is_multiple_of(dim) {
-            return Err(SplineError::ParameterCount { what: "the flat coordinates (a multiple of the width)", expected: points.len() / dim * dim, given: points.len() });
+            return Err(SplineError::InvalidSpec(format!("the flat coordinates are {} numbers, not a multiple of the width {dim}", points.len())));
         }
         let mut offsets = Vec::with_capacity(counts.len() + 1);
         offsets.push(0usize);
@@ -243,7 +246,7 @@ impl<'a> Subset<'a> {
     /// Curves `range` of `source`; fails when the range is not within it.
     pub fn new(source: &'a dyn CurveSource, range: Range<usize>) -> Result<Self> {
         if range.start > range.end || range.end > source.len() {
-            return Err(SplineError::ParameterCount { what: "the curves of the input (the end of the range)", expected: source.len(), given: range.end.max(range.start) });
+            return Err(SplineError::InvalidSpec(format!("the curves {}..{} are not a range within the input's {}", range.start, range.end, source.len())));
         }
         Ok(Subset { source, range })
     }
@@ -303,19 +306,25 @@ pub struct CurveLayout {
 }
 
 impl CurveLayout {
-    /// The segment and `t` of the curve's sample `k`.
+    /// The segment and `t` of the curve's sample `k`, for a uniform plan;
+    /// `None` for the others (`per_segment` 0), whose rows say where each
+    /// sample is ([`Piece::for_each_sample`]). (It divided by zero there.)
     #[must_use]
-    pub fn param(&self, k: u64) -> (usize, f64) {
+    pub fn param(&self, k: u64) -> Option<(usize, f64)> {
         let n = u64::from(self.per_segment);
+        if n == 0 {
+            return None;
+        }
         let segment = (k / n).min(self.segments.saturating_sub(1) as u64);
         let j = k - segment * n;
-        (segment as usize, j as f64 / n as f64)
+        Some((segment as usize, j as f64 / n as f64))
     }
 
     /// Calls `f(segment, t)` for each of the curve's samples in order, with
     /// the values of [`CurveLayout::param`]: segment by segment (the last
     /// has one more), without its division per sample, where the count is
-    /// the usual `segments · per_segment + 1`.
+    /// the usual `segments · per_segment + 1`. A uniform plan's only: for
+    /// the others (`per_segment` 0) it calls `f` for no sample.
     pub fn for_each_param(&self, mut f: impl FnMut(usize, f64)) {
         let n = u64::from(self.per_segment);
         if n > 0 && self.segments > 0 && self.samples == self.segments as u64 * n + 1 {
@@ -325,8 +334,7 @@ impl CurveLayout {
                 }
             }
         } else {
-            for k in 0..self.samples {
-                let (segment, t) = self.param(k);
+            for (segment, t) in (0..self.samples).map_while(|k| self.param(k)) {
                 f(segment, t);
             }
         }
@@ -485,9 +493,13 @@ impl<'a> Piece<'a> {
     }
 
     /// The part of a whole piece that is curve `c`.
+    ///
+    /// # Panics
+    /// If the piece is part of a long curve (not [`Piece::whole`]) or does
+    /// not hold curve `c`: there is no such part (it read past its slices).
     #[must_use]
     pub fn curve(&self, c: usize) -> Piece<'a> {
-        debug_assert!(self.whole && self.curves.contains(&c));
+        assert!(self.whole && self.curves.contains(&c), "Piece::curve({c}) of a piece that is not whole or holds curves {:?} only", self.curves);
         let l = &self.layout.curves[c];
         let start = (l.first_sample - self.first_sample) as usize;
         let evaluated = !self.positions.is_empty();
@@ -762,6 +774,7 @@ fn curve_measure(source: &dyn CurveSource, i: usize, s: &mut Scratch) -> Result<
         return Ok(0.0);
     }
     source.points(i, &mut s.points).map_err(|e| e.in_curve(i))?;
+    check_source(source, i, &s.points)?;
     s.segments.clear();
     source.spec(i).spline.segments_into(&s.points, &mut s.workspace, &mut s.segments).map_err(|e| e.in_curve(i))?;
     if plan.needs_rows() {
@@ -770,6 +783,18 @@ fn curve_measure(source: &dyn CurveSource, i: usize, s: &mut Scratch) -> Result<
         return Ok(s.builder.table.samples as f64);
     }
     Ok(s.segments.iter().map(crate::arclength::segment_length).sum())
+}
+
+/// Curve `i`'s points as `source` filled them agree with the counts the
+/// layout took from it ([`CurveSource::points`]).
+fn check_source(source: &dyn CurveSource, i: usize, points: &Points) -> Result<()> {
+    if points.len() != source.point_count(i) {
+        return Err(SplineError::PointCounts { counted: source.point_count(i), points: points.len() }.in_curve(i));
+    }
+    if points.dim() != source.dim(i) {
+        return Err(SplineError::DimensionMismatch { what: "the points the source filled".into(), expected: source.dim(i), given: points.dim() }.in_curve(i));
+    }
+    Ok(())
 }
 
 /// [`curve_measure`] of every curve of `source` not `failed`, in
@@ -817,6 +842,10 @@ pub struct CurveFailure {
 impl<'s> Batch<'s> {
     /// The batch of `source`'s curves; computes the layout (fails on a
     /// curve of more than `u32::MAX` samples, or a batch beyond `u64`).
+    /// Only curves whose sample count depends on them are built here
+    /// (`spacing` plans need the length, `tolerance` plans the rows), and
+    /// fail here if invalid; the others fail when they are evaluated, and
+    /// [`Batch::keep_going`] builds every curve up front.
     pub fn new(source: &'s dyn CurveSource) -> Result<Self> {
         Self::with_failed(source, Vec::new())
     }
@@ -957,6 +986,7 @@ impl<'s> Batch<'s> {
             return Ok(());
         }
         self.source.points(i, &mut s.points).map_err(|e| e.in_curve(i))?;
+        check_source(self.source, i, &s.points)?;
         // The curve's knots: kept for the pieces, or needed to place `at` samples.
         let knots_at = s.spans.len();
         let at = matches!(spec.sampling, Plan::At(_));
@@ -1283,7 +1313,7 @@ impl Batch<'_> {
         std::thread::scope(|scope| {
             let (tx, rx) = sync_channel::<std::result::Result<T, StreamError<E>>>(wave);
             let map = &map;
-            scope.spawn(move || {
+            let producer = scope.spawn(move || {
                 let mut tasks: Vec<Task> = Vec::with_capacity(wave);
                 let flush = |tasks: &mut Vec<Task>| -> bool {
                     let results: Vec<std::result::Result<T, StreamError<E>>> = tasks.par_iter().map(|t| self.run(t, engine, options, map)).collect();
@@ -1346,10 +1376,20 @@ impl Batch<'_> {
                 }
                 flush(&mut tasks);
             });
+            let mut result = Ok(());
             for r in rx.iter() {
-                r.and_then(|t| sink(t).map_err(StreamError::Sink))?;
+                if let Err(e) = r.and_then(|t| sink(t).map_err(StreamError::Sink)) {
+                    result = Err(e);
+                    break;
+                }
             }
-            Ok(())
+            // A panic in `map` (or here) reaches the caller as itself, not
+            // as the scope's "a scoped thread panicked", which lost it.
+            drop(rx);
+            if let Err(payload) = producer.join() {
+                std::panic::resume_unwind(payload);
+            }
+            result
         })
     }
 

@@ -159,6 +159,9 @@ pub fn evaluate(table: &SegmentTable, positions: &mut [Vec4], velocities: Option
 /// again soon); without it the samples stay in cache for an encoder that
 /// reads them next.
 pub fn evaluate_rows(table: &SegmentTable, rows: std::ops::Range<usize>, positions: &mut [Vec4], velocities: Option<&mut [Vec4]>, streaming: bool) -> Result<()> {
+    if rows.start > rows.end || rows.end > table.segments.len() {
+        return Err(SplineError::OutOfTable { what: "rows", start: rows.start, end: rows.end, len: table.segments.len() });
+    }
     let plans = table.row_plans(rows.clone());
     let (rows, bases) = (&table.segments[rows], &table.bases[..]);
     let samples: usize = rows.iter().map(|r| r.count as usize).sum();
@@ -179,7 +182,12 @@ pub fn evaluate_rows(table: &SegmentTable, rows: std::ops::Range<usize>, positio
 /// `velocities`), through cache: the same bits as the whole row gives
 /// (part of a segment that holds more samples than a chunk).
 pub fn evaluate_row_part(table: &SegmentTable, r: usize, js: std::ops::Range<u32>, positions: &mut [Vec4], mut velocities: Option<&mut [Vec4]>) -> Result<()> {
-    let (row, plan, bases) = (&table.segments[r], table.plans.get(r), &table.bases[..]);
+    let Some(row) = table.segments.get(r) else { return Err(SplineError::OutOfTable { what: "rows", start: r, end: r + 1, len: table.segments.len() }) };
+    // Past the row's count the samples would be extrapolated (t beyond 1).
+    if js.start > js.end || js.end > row.count {
+        return Err(SplineError::OutOfTable { what: "samples of the row", start: js.start as usize, end: js.end as usize, len: row.count as usize });
+    }
+    let (plan, bases) = (table.plans.get(r), &table.bases[..]);
     check_len(js.len(), positions.len())?;
     if let Some(v) = &velocities {
         check_len(js.len(), v.len())?;

@@ -93,7 +93,8 @@ impl Curve {
     pub fn locate(&self, u: f64) -> Result<(usize, f64)> {
         let u = finite("the parameter u", u)?;
         let k = self.segments.len();
-        if !(0.0..=k as f64).contains(&u) {
+        // A curve of no segments (from_segments) has no parameter at all.
+        if k == 0 || !(0.0..=k as f64).contains(&u) {
             return Err(SplineError::ParameterOutOfRange { u, max: k as f64 });
         }
         let i = (u.floor() as usize).min(k - 1);
@@ -106,7 +107,10 @@ impl Curve {
         Ok(self.segments[i].position(t))
     }
 
-    /// First derivative at `u` (in `u`, which is the derivative in `t`).
+    /// First derivative at `u`, in the segment's `t` (the curve's `u` here
+    /// is `segment + t`: a curve built with knots or a non-uniform
+    /// parametrization has lost them, and its derivative in the knots' `u`
+    /// is this over the segment's span).
     pub fn velocity(&self, u: f64) -> Result<DVec4> {
         let (i, t) = self.locate(u)?;
         Ok(self.segments[i].velocity(t))

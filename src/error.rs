@@ -228,6 +228,19 @@ pub enum SplineError {
         /// How much.
         bytes: u64,
     },
+    /// Rows or samples asked of a table beyond what it holds (the
+    /// low-level evaluators of [`crate::cpu`]).
+    #[error("{what} {start}..{end} lie beyond the {len} there are")]
+    OutOfTable {
+        /// What was asked for: rows, or samples of a row.
+        what: &'static str,
+        /// The first asked for.
+        start: usize,
+        /// One past the last asked for.
+        end: usize,
+        /// How many there are.
+        len: usize,
+    },
     /// A field of the curve's description that its source could not take
     /// (a file format's own rules, beyond the math's).
     #[error("{0}")]

@@ -130,6 +130,19 @@ impl Plan {
         crate::adaptive::Tolerance::new(eps, max_per_segment).map(Plan::Tolerance)
     }
 
+    /// The constructors' checks again, for a plan built from its variants
+    /// (`Plan::Spacing(f64::NAN)` gave NaN samples and `Ok`; found by
+    /// review): every user of a plan's count calls it.
+    pub fn check(&self) -> Result<()> {
+        match self {
+            Plan::At(us) => Plan::at(us.clone()).map(|_| ()),
+            Plan::ArcLength(n) => Plan::arc_length(*n).map(|_| ()),
+            Plan::Spacing(d) => Plan::spacing(*d).map(|_| ()),
+            // Their fields are private: made by their checked constructors.
+            Plan::PerSegment(_) | Plan::Tolerance(_) => Ok(()),
+        }
+    }
+
     /// The uniform plan, if this is one.
     #[must_use]
     pub fn uniform_sampling(&self) -> Option<Sampling> {
@@ -162,6 +175,7 @@ impl Plan {
     /// for [`Plan::Spacing`] the curve's length, for [`Plan::Tolerance`]
     /// its rows' sample count (what the table builder gives it).
     pub fn count(&self, segments: usize, measure: f64) -> Result<usize> {
+        self.check()?;
         let n = match self {
             Plan::PerSegment(s) => return s.count(segments),
             Plan::At(us) => us.len() as u64,

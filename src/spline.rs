@@ -96,9 +96,6 @@ impl Spline {
         }
     }
 
-    /// Appends each segment's span in the curve's own parameter `u`
-    /// (`Δ_i = u_{i+1} − u_i`: 1 for uniform curves) to `out`: what turns
-    /// a derivative in `t` into one in `u` (divide by it).
     /// Whether the curve returns to its first point by construction (closed ends).
     #[must_use]
     pub fn is_closed(&self) -> bool {
@@ -130,6 +127,9 @@ impl Spline {
         }
     }
 
+    /// Appends each segment's span in the curve's own parameter `u`
+    /// (`Δ_i = u_{i+1} − u_i`: 1 for uniform curves) to `out`: what turns
+    /// a derivative in `t` into one in `u` (divide by it).
     pub(crate) fn spans_into(&self, points: &Points, out: &mut Vec<f64>) -> Result<()> {
         match self {
             Spline::GlobalKnots { ends, knots } => crate::tangents::knots::knot_spans(points, ends, knots, out),

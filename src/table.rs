@@ -472,6 +472,7 @@ impl TableBuilder {
     /// `segment(i)`: a curve's rows without its f64 segments in memory.
     #[inline]
     pub(crate) fn push_with(&mut self, dim: usize, m: usize, segment: impl Fn(usize) -> Segment, sampling: Sampling) -> Result<()> {
+        check_dim(dim)?;
         let samples = sampling.count(m)? as u64;
         let next = self.start_curve(samples)?;
         let first_segment = self.table.segments.len();
@@ -515,6 +516,7 @@ impl TableBuilder {
     /// ([`crate::adaptive::count`] of the checked row), the last one more,
     /// and no plans (the rows' divisors say where the samples are).
     pub fn push_tolerance(&mut self, dim: usize, segments: &[Segment], tolerance: &crate::adaptive::Tolerance) -> Result<()> {
+        check_dim(dim)?;
         let m = segments.len();
         let first = self.start_curve(0)?;
         let first_segment = self.table.segments.len();
@@ -572,6 +574,7 @@ impl TableBuilder {
     /// (a global spline through 10⁶ points would otherwise write and read
     /// 136 MB of them).
     pub fn push_long_with(&mut self, dim: usize, m: usize, basis: Basis, segment: impl Fn(usize) -> Segment + Sync, sampling: Sampling) -> Result<()> {
+        check_dim(dim)?;
         use rayon::prelude::*;
         use std::sync::Mutex;
         if m < PARALLEL_ROWS {
@@ -661,6 +664,17 @@ fn check_f32_range(seg: &Segment, basis: &BasisInfo, origin: glam::DVec4, g: &[g
     Ok(())
 }
 
+/// A curve's width as every evaluator and writer takes it: 2, 3 or 4 (a
+/// curve from `Curve::from_segments` may say anything; a width of 7 made
+/// the writers panic).
+fn check_dim(dim: usize) -> Result<()> {
+    if (2..=4).contains(&dim) {
+        Ok(())
+    } else {
+        Err(SplineError::UnsupportedDimension(dim))
+    }
+}
+
 fn to_rows(b: &Basis) -> [[f32; 4]; 4] {
     b.matrix().map(|r| r.map(|x| x as f32))
 }
@@ -669,6 +683,8 @@ impl TableBuilder {
     /// Appends one curve sampled with any `plan`; its parameter is given by
     /// `knots` (for [`Plan::At`]). Uniform plans take [`TableBuilder::push_curve`].
     pub fn push_plan(&mut self, dim: usize, segments: &[Segment], plan: &Plan, knots: Knots<'_>) -> Result<()> {
+        check_dim(dim)?;
+        plan.check()?;
         if let Some(sampling) = plan.uniform_sampling() {
             return self.push_curve(dim, segments, sampling);
         }

@@ -162,7 +162,7 @@ fn tubes_are_closed_oriented_surfaces_with_outward_normals() {
             assert!(v[0].0 == a && v[v.len() - 1].0 == z, "curve {c}: the caps' centres are the ends");
         }
         for k in 0..rings {
-            let (segment, t) = if l.per_segment > 0 { l.param(k as u64) } else { (0, f64::NAN) };
+            let (segment, t) = l.param(k as u64).unwrap_or((0, f64::NAN));
             let ring = &v[first + k * sides as usize..first + (k + 1) * sides as usize];
             let centre = ring.iter().map(|(p, _)| *p).sum::<Vec3>() / sides as f32;
             let sample = positions[(l.first_sample + k as u64) as usize];
@@ -208,8 +208,7 @@ fn ribbons_have_the_width_and_face_the_view() {
                 let ((a, n), (b, m)) = (v[2 * k], v[2 * k + 1]);
                 assert_eq!(n, m, "one normal across the strip");
                 let side = a - b;
-                if l.per_segment > 0 {
-                    let (segment, t) = l.param(k as u64);
+                if let Some((segment, t)) = l.param(k as u64) {
                     let w = Varying.width(c, segment, t);
                     assert!((side.length() - w).abs() <= 1e-5 * (1.0 + w), "curve {c} ring {k}: {} wide, not {w}", side.length());
                 }

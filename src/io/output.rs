@@ -43,7 +43,8 @@ impl Tessellation<'_> {
         Layout { curves, samples: self.table.samples as u64, planned: !self.table.plans.is_empty() }
     }
 
-    /// Fails if any sample is not finite (a bug upstream; never write NaN).
+    /// Fails if any sample is not finite (a bug upstream). The writers
+    /// write what they are given; call this first to never write NaN.
     pub fn check_finite(&self) -> io::Result<()> {
         let bad = self.positions.iter().chain(self.velocities.unwrap_or(&[])).position(|v| !v.is_finite());
         match bad {
@@ -88,7 +89,7 @@ impl Tessellation<'_> {
     }
 }
 
-/// CSV: `curve,segment,t,x,y[,z[,w]]` and `dx,…` with derivatives.
+/// CSV: `curve,segment,t,u,x,y[,z[,w]]` and `dx,…` with derivatives (in `t`).
 pub fn write_csv(w: &mut (impl Write + ?Sized), tess: &Tessellation) -> io::Result<()> {
     tess.write(&Csv { derivatives: tess.velocities.is_some(), second_derivatives: false, frames: false, widths: None, first_curve: 0, columns: 0, precision: Precision::F32 }, w)
 }

@@ -33,7 +33,8 @@ pub fn local_tangents(points: &Points, r0: Vector, r1: Vector, max_growth: f64) 
     let r = points.as_slice();
     let k = r.len() - 1;
     let growth = local_growth(k);
-    if growth > max_growth {
+    // `!(growth <= max)`: a NaN limit bounds nothing, and was no bound at all.
+    if !(growth <= max_growth) {
         return Err(SplineError::LocalGrowth { segments: k, growth, limit: max_growth });
     }
     let mut t = Vec::with_capacity(k + 1);

@@ -1,0 +1,128 @@
+//! The library's public pieces used the wrong way give errors, not panics
+//! or garbage (found by review): plans built from their variants, a curve
+//! of no segments or of any width, a source whose points disagree with its
+//! counts, rows and samples beyond a table, a NaN growth limit, and a
+//! panic in a stream's `map`, which reaches the caller as itself.
+
+use glam::Vec4;
+use splajn::batch::{Batch, CurveSource, Engine, FlatCurves, Spec, Specs, StreamOptions};
+use splajn::table::SegmentTable;
+use splajn::{cpu, CardinalEnds, Curve, Plan, Points, Sampling, Spline, SplineError};
+
+const FLAT: [f64; 12] = [0.0, 0.0, 0.0, 1.0, 2.0, 0.0, 3.0, 1.0, 0.0, 4.0, 3.0, 1.0];
+
+fn batch_error(plan: Plan) -> SplineError {
+    let spec = Spec::new(Spline::CATMULL_ROM, plan);
+    let source = FlatCurves::new(&FLAT, 3, &[4], Specs::One(&spec)).unwrap();
+    match Batch::new(&source) {
+        Err(e) => e,
+        Ok(batch) => batch.evaluate(&mut vec![Vec4::ZERO; batch.layout().samples as usize], None).unwrap_err(),
+    }
+}
+
+#[test]
+fn plans_built_from_their_variants_are_checked() {
+    // Spacing(NaN) gave NaN samples and Ok; ArcLength(0) "too many samples".
+    for (plan, says) in [
+        (Plan::Spacing(f64::NAN), "the sample spacing must be finite and positive"),
+        (Plan::Spacing(f64::INFINITY), "the sample spacing must be finite and positive"),
+        (Plan::ArcLength(1), "arc-length sampling needs at least 2 samples"),
+        (Plan::ArcLength(0), "arc-length sampling needs at least 2 samples"),
+        (Plan::At(vec![0.5, f64::NAN].into()), "a sampling parameter u"),
+    ] {
+        let e = batch_error(plan.clone());
+        assert!(e.to_string().contains(says), "{plan:?}: {e}");
+        let curve = Curve::catmull_rom(&Points::new(&[[0.0, 0.0], [1.0, 2.0], [3.0, 1.0]]).unwrap(), CardinalEnds::Duplicate).unwrap();
+        let e = SegmentTable::planned([(&curve, &plan)]).unwrap_err();
+        assert!(e.to_string().contains(says), "{plan:?}: {e}");
+    }
+    // A uniform plan's layout knows each sample's place; the others' do not.
+    let spec = Spec::new(Spline::CATMULL_ROM, Plan::arc_length(5).unwrap());
+    let source = FlatCurves::new(&FLAT, 3, &[4], Specs::One(&spec)).unwrap();
+    let batch = Batch::new(&source).unwrap();
+    assert_eq!(batch.layout().curves[0].param(2), None, "it divided by zero");
+    let mut n = 0;
+    batch.layout().curves[0].for_each_param(|_, _| n += 1);
+    assert_eq!(n, 0);
+}
+
+#[test]
+fn curves_from_segments_of_no_segments_or_any_width_are_errors() {
+    let empty = Curve::from_segments(3, vec![]);
+    assert!(matches!(empty.position(0.0), Err(SplineError::ParameterOutOfRange { .. })), "it indexed segment 0");
+    let mut out = [Vec4::ZERO];
+    assert!(cpu::evaluate_at(&empty, &[0.0], &mut out, None).is_err());
+    let cr = Curve::catmull_rom(&Points::new(&[[0.0, 0.0], [1.0, 2.0], [3.0, 1.0]]).unwrap(), CardinalEnds::Duplicate).unwrap();
+    for dim in [0, 1, 5, 7] {
+        let wide = Curve::from_segments(dim, cr.segments().to_vec());
+        // The writers indexed the width's columns and panicked.
+        assert_eq!(SegmentTable::new(&[wide], Sampling::ONE).unwrap_err(), SplineError::UnsupportedDimension(dim).in_curve(0));
+    }
+}
+
+#[test]
+fn rows_and_samples_beyond_a_table_are_errors() {
+    let cr = Curve::catmull_rom(&Points::new(&[[0.0, 0.0], [1.0, 2.0], [3.0, 1.0]]).unwrap(), CardinalEnds::Duplicate).unwrap();
+    let table = SegmentTable::new(&[cr], Sampling::uniform(4).unwrap()).unwrap();
+    let mut out = vec![Vec4::ZERO; 100];
+    // Samples past the row's 4 were extrapolated (t up to 25) with Ok.
+    let e = cpu::evaluate_row_part(&table, 0, 0..100, &mut out, None).unwrap_err();
+    assert_eq!(e.to_string(), "samples of the row 0..100 lie beyond the 4 there are");
+    assert!(cpu::evaluate_row_part(&table, 9, 0..1, &mut out[..1], None).is_err());
+    assert!(cpu::evaluate_rows(&table, 1..5, &mut out, None, false).is_err(), "it panicked");
+    cpu::evaluate_row_part(&table, 0, 1..3, &mut out[..2], None).unwrap();
+}
+
+#[test]
+fn a_nan_growth_limit_bounds_the_local_spline() {
+    let points: Vec<[f64; 2]> = (0..40).map(|i| [f64::from(i), f64::from(i % 3)]).collect();
+    let p = Points::new(&points).unwrap();
+    let r = splajn::Vector::from([1.0, 0.0]);
+    assert!(matches!(Curve::local_with_limit(&p, r.clone(), r, f64::NAN), Err(SplineError::LocalGrowth { .. })), "NaN turned the bound off");
+}
+
+/// Says it has two points of width 2, fills four of width 3.
+struct Liar(Spec);
+
+impl CurveSource for Liar {
+    fn len(&self) -> usize {
+        1
+    }
+    fn dim(&self, _: usize) -> usize {
+        2
+    }
+    fn point_count(&self, _: usize) -> usize {
+        2
+    }
+    fn points(&self, _: usize, points: &mut Points) -> splajn::Result<()> {
+        *points = Points::new(&[[0.0, 0.0, 0.0], [1.0, 1.0, 0.0], [2.0, 0.0, 0.0], [3.0, 1.0, 0.0]])?;
+        Ok(())
+    }
+    fn spec(&self, _: usize) -> &Spec {
+        &self.0
+    }
+}
+
+#[test]
+fn a_source_whose_points_disagree_with_its_counts_is_an_error() {
+    let liar = Liar(Spec::new(Spline::CATMULL_ROM, Plan::uniform(4).unwrap()));
+    let batch = Batch::new(&liar).unwrap();
+    let n = batch.layout().samples as usize;
+    // The layout's length was refused as the wrong length, and a stream
+    // ran longer than the layout with Ok.
+    let e = batch.evaluate(&mut vec![Vec4::ZERO; n], None).unwrap_err();
+    assert!(e.to_string().starts_with("curve 0: the point counts add up to 2 points, but 4 points were given"), "{e}");
+    let streamed = batch.stream(&Engine::Cpu, StreamOptions::DEFAULT, |p| Ok::<_, ()>(p.positions.len()), |_| Ok(()));
+    assert!(streamed.is_err());
+}
+
+#[test]
+fn a_panic_in_a_streams_map_reaches_the_caller_as_itself() {
+    let spec = Spec::new(Spline::CATMULL_ROM, Plan::uniform(4).unwrap());
+    let source = FlatCurves::new(&FLAT, 3, &[4], Specs::One(&spec)).unwrap();
+    let batch = Batch::new(&source).unwrap();
+    let caught = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| batch.stream(&Engine::Cpu, StreamOptions::DEFAULT, |_| -> Result<(), ()> { panic!("the user's own panic") }, |_| Ok(()))));
+    let payload = caught.unwrap_err();
+    let message = payload.downcast_ref::<&str>().copied().or_else(|| payload.downcast_ref::<String>().map(String::as_str));
+    assert_eq!(message, Some("the user's own panic"), "the scope's 'a scoped thread panicked' replaced it");
+}
