@@ -201,8 +201,9 @@ pub enum SplineError {
         /// What was given.
         given: usize,
     },
-    /// A job larger than the 32-bit sample indices allow.
-    #[error("the job has {samples} samples; at most {max} fit in one batch")]
+    /// More samples than their indices allow: one curve's are indexed in
+    /// 32 bits (by a chunk's table of rows), a batch's in 64.
+    #[error("{samples} samples are more than the {max} that can be indexed (one curve's samples in 32 bits)")]
     TooManySamples {
         /// Samples of the job.
         samples: u64,

@@ -73,8 +73,13 @@ impl Sampling {
 pub enum Plan {
     /// `n` samples per segment, uniform in `t`.
     PerSegment(Sampling),
-    /// At these values of the curve's parameter `u` (each within the
-    /// curve's domain: `[0, k]`, or the first to the last knot).
+    /// At these values of the curve's parameter `u`, each within its
+    /// domain. Where the curve's knots are known (a [`crate::batch::Batch`],
+    /// [`crate::batch::Spec::table`], the command) `u` is the knots' (given
+    /// knots, or a non-uniform parametrization's): from the first to the
+    /// last. A [`crate::Curve`] keeps no knots, so [`crate::Curve::params`],
+    /// [`crate::Curve::sample_plan`] and [`crate::table::SegmentTable::planned`]
+    /// read `u` as `segment + t`, in `[0, k]`: the same for uniform curves.
     At(std::sync::Arc<[f64]>),
     /// `N ≥ 2` samples equally spaced along the curve, both ends included.
     ArcLength(u32),

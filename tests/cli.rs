@@ -196,7 +196,7 @@ fn bad_input_names_the_file_curve_and_point() {
         ("zero.json", r#"{"curves": [{"kind": "hermite", "samples_per_segment": 0, "points": [[0,0],[1,1]]}]}"#, "curve 0: samples per segment must be at least 1"),
         ("phantom.json", r#"{"curves": [{"kind": "cardinal", "tension": 1, "ends": "relaxed", "samples_per_segment": 2, "points": [[0,0],[1,1],[2,0]]}]}"#, "curve 0: phantom ends divide by s"),
         ("huge.json", r#"{"curves": [{"kind": "hermite", "samples_per_segment": 2, "points": [[0,0],[1e400,1]]}]}"#, "number out of range"),
-        ("too-many.json", r#"{"curves": [{"kind": "hermite", "samples_per_segment": 4000000000, "points": [[0,0],[1,1],[2,0]]}]}"#, "at most 4294967295 fit in one batch"),
+        ("too-many.json", r#"{"curves": [{"kind": "hermite", "samples_per_segment": 4000000000, "points": [[0,0],[1,1],[2,0]]}]}"#, "samples are more than the 4294967295 that can be indexed"),
     ];
     for (name, text, expect) in cases {
         let input = write(name, text);

@@ -808,6 +808,11 @@ fn dashes_boms_and_messages_are_what_users_expect() {
     let o = bin().current_dir(&d).args(["eval", "small.json", "-o", "-", "-q"]).output().unwrap();
     assert_eq!(o.stdout, want);
     assert!(!d.join("-").exists());
+    // An empty stdin is said to be one (it was taken for JSON, and the
+    // HAIR options' error came instead).
+    let o = bin().args(["eval", "-", "--samples", "8", "-q"]).stdin(Stdio::null()).output().unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("stdin: nothing to read (stdin is closed or empty)"), "{}", stderr(&o));
     let mut child = bin().args(["eval", "-", "-q"]).stdin(Stdio::piped()).stdout(Stdio::piped()).spawn().unwrap();
     std::io::Write::write_all(&mut child.stdin.take().unwrap(), SMALL.as_bytes()).unwrap();
     assert_eq!(child.wait_with_output().unwrap().stdout, want);

@@ -78,7 +78,7 @@ fn a_nan_growth_limit_bounds_the_local_spline() {
     let points: Vec<[f64; 2]> = (0..40).map(|i| [f64::from(i), f64::from(i % 3)]).collect();
     let p = Points::new(&points).unwrap();
     let r = splajn::Vector::from([1.0, 0.0]);
-    assert!(matches!(Curve::local_with_limit(&p, r.clone(), r, f64::NAN), Err(SplineError::LocalGrowth { .. })), "NaN turned the bound off");
+    assert!(matches!(Curve::local_with_limit(&p, r, r, f64::NAN), Err(SplineError::LocalGrowth { .. })), "NaN turned the bound off");
 }
 
 /// Says it has two points of width 2, fills four of width 3.

@@ -383,6 +383,11 @@ pub fn read(path: &Path, a: &EvalArgs) -> Result<Input, Failure> {
     let mut bytes = Vec::new();
     if is_stdio(path) {
         std::io::Read::read_to_end(&mut std::io::stdin().lock(), &mut bytes).map_err(cannot)?;
+        // Closed or empty: said so, not taken for JSON (whose errors then
+        // spoke of the options or of an early end).
+        if bytes.is_empty() {
+            return Err(Failure(format!("{file}: nothing to read (stdin is closed or empty)")));
+        }
         if bytes.starts_with(b"HAIR") {
             hair = Some(HairFile::parse(&bytes));
         }
