@@ -568,6 +568,17 @@ fn evaluate_piece<E>(engine: &Engine<'_>, table: &SegmentTable, rows: Range<usiz
     }
 }
 
+/// Which engine, not the GPU context's state.
+impl std::fmt::Debug for Engine<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Engine::Cpu => f.write_str("Engine::Cpu"),
+            #[allow(unreachable_patterns)]
+            _ => f.write_str("Engine::Gpu"),
+        }
+    }
+}
+
 /// Where a stream's chunks are evaluated.
 pub enum Engine<'g> {
     /// The CPU path, chunks on all threads of the current rayon pool.
@@ -819,6 +830,25 @@ type GroupWork<'o, T, U> = (Group, &'o mut [T], Option<&'o mut [U]>);
 /// What a task evaluates: the table, its segments, spans and knots, the
 /// rows, and the part of a row.
 type TaskView<'a> = (&'a SegmentTable, &'a [Segment], &'a [f64], &'a [f64], Range<usize>, Option<Range<u32>>);
+
+/// Its layout's size and the curves left out (its source is a trait object).
+impl std::fmt::Debug for Batch<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Batch")
+            .field("curves", &self.layout.curves.len())
+            .field("samples", &self.layout.samples)
+            .field("planned", &self.layout.planned)
+            .field("left_out", &self.failed.iter().filter(|&&f| f).count())
+            .finish_non_exhaustive()
+    }
+}
+
+/// Its range (its source is a trait object).
+impl std::fmt::Debug for Subset<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Subset").field("range", &self.range).finish_non_exhaustive()
+    }
+}
 
 /// A batch of curves, ready to stream.
 pub struct Batch<'s> {

@@ -266,12 +266,16 @@ pub fn evaluate_packed(table: &SegmentTable, stride: usize, positions: &mut [f32
         return Err(SplineError::UnsupportedDimension(stride));
     }
     check_len(table.samples * stride, positions.len())?;
+    // Both lengths before anything is written (a short velocities buffer
+    // was found only after the positions were).
+    if let Some(v) = &velocities {
+        check_len(table.samples * stride, v.len())?;
+    }
     let mut pos = vec![Vec4::ZERO; table.samples];
     let mut vel = velocities.as_ref().map(|_| vec![Vec4::ZERO; table.samples]);
     evaluate(table, &mut pos, vel.as_deref_mut())?;
     pack(&pos, stride, positions);
     if let (Some(v), Some(out)) = (vel, velocities) {
-        check_len(table.samples * stride, out.len())?;
         pack(&v, stride, out);
     }
     Ok(())

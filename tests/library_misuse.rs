@@ -126,3 +126,17 @@ fn a_panic_in_a_streams_map_reaches_the_caller_as_itself() {
     let message = payload.downcast_ref::<&str>().copied().or_else(|| payload.downcast_ref::<String>().map(String::as_str));
     assert_eq!(message, Some("the user's own panic"), "the scope's 'a scoped thread panicked' replaced it");
 }
+
+#[test]
+fn batches_print_and_packed_lengths_are_checked_before_writing() {
+    let spec = Spec::new(Spline::CATMULL_ROM, Plan::uniform(4).unwrap());
+    let source = FlatCurves::new(&FLAT, 3, &[4], Specs::One(&spec)).unwrap();
+    let batch = Batch::new(&source).unwrap();
+    assert_eq!(format!("{batch:?}"), "Batch { curves: 1, samples: 13, planned: false, left_out: 0, .. }");
+    assert_eq!(format!("{:?}", Engine::Cpu), "Engine::Cpu");
+    let curve = Curve::catmull_rom(&Points::new(&[[0.0, 0.0], [1.0, 2.0], [3.0, 1.0]]).unwrap(), CardinalEnds::Duplicate).unwrap();
+    let table = SegmentTable::new(&[curve], Sampling::uniform(4).unwrap()).unwrap();
+    let (mut pos, mut vel) = (vec![f32::NAN; table.samples * 2], vec![0.0f32; 3]);
+    assert!(cpu::evaluate_packed(&table, 2, &mut pos, Some(&mut vel)).is_err());
+    assert!(pos.iter().all(|x| x.is_nan()), "the positions were written before the velocities' length was checked");
+}
