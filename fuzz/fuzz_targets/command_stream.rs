@@ -3,7 +3,8 @@
 //! out in place (`SpecCurves::keep_going_after`, `Batch::keep_going`),
 //! then streamed through every encoder in chunks. The command promises
 //! the same bytes whatever the chunking: each encoder runs with the
-//! default chunk and with one of 1 to 97 samples that the input picks, in
+//! default chunk and with one of 1 to 97 samples that the input picks (more
+//! where that would be more than about 256 chunks), in
 //! f32 and f64, and both runs must agree, bytes or error. A left-out
 //! curve never stops the run.
 #![no_main]
@@ -40,7 +41,10 @@ fuzz_target!(|data: &[u8]| {
     }
     let widths = PointWidths::skipping(&curves, |i| source.invalid(i).is_some()).ok().flatten();
     let widths = widths.as_ref().map(|w| w as &dyn Widths);
-    let small = 1 + data.len() % 97;
+    // At most about 256 chunks a run: a few thousand chunks of one input,
+    // 36 runs of it under instrumentation, passed the fuzzer's 10 s (the
+    // command itself takes chunks of 32 768).
+    let small = (1 + data.len() % 97).max(batch.layout().samples as usize / 256);
     for precision in [Precision::F32, Precision::F64] {
         let f32_only = precision == Precision::F32;
         let mut encoders: Vec<Box<dyn Encoder + '_>> = vec![
