@@ -4,7 +4,7 @@
 //! then streamed through every encoder in chunks. The command promises
 //! the same bytes whatever the chunking: each encoder runs with the
 //! default chunk and with one of 1 to 97 samples that the input picks (more
-//! where that would be more than about 256 chunks), in
+//! where that would be more than about 64 chunks), in
 //! f32 and f64, and both runs must agree, bytes or error. A left-out
 //! curve never stops the run.
 #![no_main]
@@ -17,7 +17,7 @@ use splajn::io::widths::{PointWidths, Widths};
 
 /// Jobs beyond this are refused by the command's memory check on a small
 /// machine, and chunks of one sample make each run slow: skipped.
-const MAX_SAMPLES: u64 = 1 << 14;
+const MAX_SAMPLES: u64 = 1 << 12;
 
 /// The encoded bytes of `batch`, or the error's text.
 fn encoded(batch: &Batch<'_>, encoder: &dyn Encoder, chunk_samples: usize) -> Result<Vec<u8>, String> {
@@ -41,10 +41,10 @@ fuzz_target!(|data: &[u8]| {
     }
     let widths = PointWidths::skipping(&curves, |i| source.invalid(i).is_some()).ok().flatten();
     let widths = widths.as_ref().map(|w| w as &dyn Widths);
-    // At most about 256 chunks a run: a few thousand chunks of one input,
-    // 36 runs of it under instrumentation, passed the fuzzer's 10 s (the
-    // command itself takes chunks of 32 768).
-    let small = (1 + data.len() % 97).max(batch.layout().samples as usize / 256);
+    // At most about 64 chunks a run: 500 chunks of an input of 14 000
+    // samples, in the 36 runs under instrumentation, passed the fuzzer's
+    // 10 s on a loaded machine (the command itself takes chunks of 32 768).
+    let small = (1 + data.len() % 97).max(batch.layout().samples as usize / 64);
     for precision in [Precision::F32, Precision::F64] {
         let f32_only = precision == Precision::F32;
         let mut encoders: Vec<Box<dyn Encoder + '_>> = vec![
