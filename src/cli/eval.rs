@@ -672,7 +672,10 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
     };
     // The input's widths: JSON "widths", or a .hair file's thickness.
     let point_widths = match &input {
-        Input::Json(curves, _) => PointWidths::skipping(curves, |i| whole.invalid(i).is_some() || !read_curves(&a, curves.len()).contains(&i)).map_err(|e| Failure(format!("{file}: {e}")))?.map(|w| w.shard(range.clone())),
+        Input::Json(curves, _) => {
+            let read = read_curves(&a, curves.len());
+            PointWidths::skipping(curves, |i| whole.invalid(i).is_some() || !read.contains(&i)).map_err(|e| Failure(format!("{file}: {e}")))?.map(|w| w.shard(range.clone()))
+        }
         Input::Hair { .. } => None,
     };
     // A .hair file's thickness, where it becomes widths: checked, never NaN in the output.
