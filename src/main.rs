@@ -130,10 +130,25 @@ fn start_threads() -> Result<(), Failure> {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     {
         let limits = std::fs::read_to_string("/proc/self/limits").unwrap_or_default();
-        if cli::memory::address_space_limit(&limits).is_some() {
+        if let Some(limit) = cli::memory::address_space_limit(&limits) {
             // SAFETY: a malloc tunable, set before any thread is started.
             unsafe {
                 libc::mallopt(libc::M_ARENA_MAX, 4);
+            }
+            // Refused before any thread starts: one whose signal stack
+            // could not be mapped panicked inside std (found in CI).
+            let threads = worker_threads() as u64;
+            // std's default thread stack, which rayon keeps, unless RUST_MIN_STACK sets another.
+            let stack = std::env::var("RUST_MIN_STACK").ok().and_then(|s| s.parse().ok()).unwrap_or(2 << 20);
+            let need = cli::memory::thread_reservation(threads, stack);
+            let used = std::fs::read_to_string("/proc/self/status").ok().as_deref().and_then(cli::memory::vm_size).unwrap_or(0);
+            let left = limit.saturating_sub(used);
+            if need > left {
+                return Err(Failure(format!(
+                    "cannot start the worker threads ({threads}): their stacks need {} of address space, {} is left under the address-space limit (ulimit -v); set RAYON_NUM_THREADS lower",
+                    cli::memory::size(need),
+                    cli::memory::size(left)
+                )));
             }
         }
     }
@@ -141,6 +156,16 @@ fn start_threads() -> Result<(), Failure> {
         let threads = std::env::var("RAYON_NUM_THREADS").unwrap_or_else(|_| "one per core".into());
         Failure(format!("cannot start the worker threads ({threads}): {e}; under an address-space limit (ulimit -v), set RAYON_NUM_THREADS lower"))
     })
+}
+
+/// The number of threads rayon's global pool starts: RAYON_NUM_THREADS
+/// when it is a positive number, else one per core.
+#[cfg(all(target_os = "linux", target_env = "gnu"))]
+fn worker_threads() -> usize {
+    match std::env::var("RAYON_NUM_THREADS").ok().and_then(|s| s.parse::<usize>().ok()) {
+        Some(n) if n > 0 => n,
+        _ => std::thread::available_parallelism().map_or(1, |n| n.get()),
+    }
 }
 
 fn main() -> ExitCode {

@@ -126,14 +126,16 @@ fn a_job_beyond_the_address_space_limit_streams_within_it() {
 /// Many worker threads under an address-space cap panicked in the thread
 /// pool (exit 101) or aborted on an allocation (glibc's per-thread arenas
 /// reserve address space the memory check did not see; found by review):
-/// threads that cannot start are an error, few arenas are used under the
-/// cap, and a job that does not fit is refused. Exit 1 each time.
+/// threads whose stacks do not fit are refused before any starts (one
+/// whose signal stack could not be mapped panicked inside std, seen in
+/// CI), few arenas are used under the cap, and a job that does not fit is
+/// refused. Exit 1 each time.
 #[test]
 fn many_threads_under_an_address_space_cap_are_refused_or_run() {
     let d = dir("threads");
     let groom = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/groom.hair");
     let args = ["eval", groom.to_str().unwrap(), "--samples", "64", "-q", "-o", "/dev/null"];
-    for (threads, cap, says) in [("96", GIB / 8, "cannot start the worker threads (96)"), ("96", GIB, "chunks of 32768 samples in flight need"), ("24", GIB, "")] {
+    for (threads, cap, says) in [("96", GIB / 8, "cannot start the worker threads (96): their stacks need"), ("96", GIB, "chunks of 32768 samples in flight need"), ("24", GIB, "")] {
         let mut c = bin();
         c.args(args).env("RAYON_NUM_THREADS", threads).stderr(Stdio::piped()).current_dir(&d);
         // SAFETY: setrlimit is async-signal-safe.

@@ -112,6 +112,16 @@ pub fn address_space_limit(limits: &str) -> Option<u64> {
     line["Max address space".len()..].split_whitespace().next()?.parse().ok()
 }
 
+/// Address space that `threads` worker threads reserve as they start: each
+/// a stack of `stack` bytes with its guard page, plus its signal stack and
+/// thread-local storage, for which 64 KiB is a generous figure (glibc's
+/// signal stack is a few pages). Under `ulimit -v` a thread whose signal
+/// stack cannot be mapped panics inside std, so this is checked first.
+pub fn thread_reservation(threads: u64, stack: u64) -> u64 {
+    const PER_THREAD_EXTRA: u64 = 64 << 10;
+    threads.saturating_mul(stack.saturating_add(PER_THREAD_EXTRA))
+}
+
 /// The cgroup v2 directories of this process, its own first, then each
 /// parent (a parent's limit binds its children too).
 pub fn cgroup_v2_dirs(cgroup: &str) -> Vec<PathBuf> {
