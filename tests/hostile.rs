@@ -46,6 +46,21 @@ fn big_job(d: &Path, n: u64) -> PathBuf {
     p
 }
 
+/// Sets the child's soft and hard `resource` limit to `value` before it
+/// runs; a limit that cannot be set fails the spawn.
+fn set_limit(c: &mut Command, resource: libc::__rlimit_resource_t, value: u64) {
+    // SAFETY: setrlimit is async-signal-safe; nothing else runs between fork and exec.
+    unsafe {
+        c.pre_exec(move || {
+            let r = libc::rlimit { rlim_cur: value, rlim_max: value };
+            if libc::setrlimit(resource, &r) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            Ok(())
+        });
+    }
+}
+
 /// Runs with an address-space limit; returns the status, stderr and the
 /// child's peak RSS in KiB (from wait4, so only this child counts).
 // wait4 reaps the child, which clippy cannot see.
@@ -53,16 +68,7 @@ fn big_job(d: &Path, n: u64) -> PathBuf {
 fn run_limited(args: &[&str], limit: u64) -> (std::process::ExitStatus, String, i64) {
     let mut c = bin();
     c.args(args).stdout(Stdio::null()).stderr(Stdio::piped());
-    // SAFETY: setrlimit is async-signal-safe; nothing else runs between fork and exec.
-    unsafe {
-        c.pre_exec(move || {
-            let r = libc::rlimit { rlim_cur: limit, rlim_max: limit };
-            if libc::setrlimit(libc::RLIMIT_AS, &r) != 0 {
-                return Err(std::io::Error::last_os_error());
-            }
-            Ok(())
-        });
-    }
+    set_limit(&mut c, libc::RLIMIT_AS, limit);
     let mut child = c.spawn().unwrap();
     let mut err = String::new();
     child.stderr.take().unwrap().read_to_string(&mut err).unwrap();
@@ -138,14 +144,7 @@ fn many_threads_under_an_address_space_cap_are_refused_or_run() {
     for (threads, cap, says) in [("96", GIB / 8, "cannot start the worker threads (96): their stacks need"), ("96", GIB, "chunks of 32768 samples in flight need"), ("24", GIB, "")] {
         let mut c = bin();
         c.args(args).env("RAYON_NUM_THREADS", threads).stderr(Stdio::piped()).current_dir(&d);
-        // SAFETY: setrlimit is async-signal-safe.
-        unsafe {
-            c.pre_exec(move || {
-                let r = libc::rlimit { rlim_cur: cap, rlim_max: cap };
-                libc::setrlimit(libc::RLIMIT_AS, &r);
-                Ok(())
-            });
-        }
+        set_limit(&mut c, libc::RLIMIT_AS, cap);
         let o = c.output().unwrap();
         assert!(!stderr(&o).contains("panicked") && o.status.code().is_some(), "{threads} threads: {:?} {}", o.status, stderr(&o));
         if says.is_empty() {
@@ -171,14 +170,7 @@ fn a_manifest_that_cannot_be_written_takes_the_stale_one_away() {
     let mut c = bin();
     // Samples to stdout (a pipe: no file-size limit), the manifest to a file of at most 64 bytes.
     c.args(["eval", small.to_str().unwrap(), "-q", "--manifest", manifest.to_str().unwrap()]).stdout(Stdio::piped()).stderr(Stdio::piped());
-    // SAFETY: setrlimit is async-signal-safe.
-    unsafe {
-        c.pre_exec(|| {
-            let limit = libc::rlimit { rlim_cur: 64, rlim_max: 64 };
-            libc::setrlimit(libc::RLIMIT_FSIZE, &limit);
-            Ok(())
-        });
-    }
+    set_limit(&mut c, libc::RLIMIT_FSIZE, 64);
     let o = c.output().unwrap();
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(o.stdout.starts_with(b"curve,segment,t,u,x,y\n"), "the samples were written");
@@ -397,14 +389,7 @@ fn ignored_signals_stay_ignored_and_a_file_size_limit_is_an_error() {
         if named {
             c.env("SPLAJN_TEST_NO_O_TMPFILE", "1");
         }
-        // SAFETY: setrlimit is async-signal-safe.
-        unsafe {
-            c.pre_exec(|| {
-                let limit = libc::rlimit { rlim_cur: 1 << 20, rlim_max: 1 << 20 };
-                libc::setrlimit(libc::RLIMIT_FSIZE, &limit);
-                Ok(())
-            });
-        }
+        set_limit(&mut c, libc::RLIMIT_FSIZE, 1 << 20);
         let o = c.output().unwrap();
         assert_eq!(o.status.code(), Some(1), "named {named}: {:?} {}", o.status, stderr(&o));
         assert!(stderr(&o).contains("limited.csv: File too large"), "{}", stderr(&o));
