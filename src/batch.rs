@@ -1033,7 +1033,17 @@ impl<'s> Batch<'s> {
         if !s.keep_spans {
             s.spans.truncate(knots_at);
         }
-        r.map_err(|e| e.in_curve(i))
+        r.map_err(|e| e.in_curve(i))?;
+        // The layout sized the outputs: rows that disagree with it (points
+        // changed since, in a source that reads live memory) would write
+        // past a piece's part of the output.
+        if let Some(c) = self.layout.curves.get(i) {
+            let now = s.builder.table.curves.last().map_or(0, |built| built.samples as u64);
+            if now != c.samples {
+                return Err(SplineError::SourceChanged { laid_out: c.samples, now }.in_curve(i));
+            }
+        }
+        Ok(())
     }
 
     /// The rows of the curve whose points `s` holds (its spans from
@@ -1279,6 +1289,9 @@ impl Batch<'_> {
     }
 
     fn evaluate_group_packed(&self, group: &Group, dim: usize, pos: &mut [f32], vel: Option<&mut [f32]>) -> Result<()> {
+        if let Group::Long(curve) = group {
+            return self.evaluate_long_packed(*curve, dim, pos, vel);
+        }
         let mut s = self.pool.take();
         let r = self.evaluate_in_scratch(group, pos.len() / dim, vel.is_some(), None, &mut s).map(|n| {
             pack(&s.positions[..n], pos, dim);
@@ -1288,6 +1301,57 @@ impl Batch<'_> {
         });
         self.pool.put(s);
         r
+    }
+
+    /// A long curve's samples packed: its rows built once, then evaluated
+    /// in pieces of at most [`CHUNK_SAMPLES`] in parallel, each through
+    /// pooled scratch, so that the scratch stays the size of a chunk
+    /// whatever the curve's (evaluated whole, a curve of 4·10⁷ samples
+    /// took 640 MB of scratch beside its output, and aborted when that
+    /// could not be had). The same bits as the whole curve's evaluation.
+    fn evaluate_long_packed(&self, curve: usize, dim: usize, pos: &mut [f32], vel: Option<&mut [f32]>) -> Result<()> {
+        let built = self.long_table(curve, &StreamOptions { evaluate: true, ..StreamOptions::DEFAULT })?;
+        let table = &built.table;
+        let pieces = Self::row_pieces(table, CHUNK_SAMPLES);
+        let mut work = Vec::with_capacity(pieces.len());
+        let (mut pos_rest, mut vel_rest) = (pos, vel);
+        for (rows, part) in &pieces {
+            let n = table.rows_samples(rows.clone(), part.as_ref());
+            let (p, rest) = std::mem::take(&mut pos_rest).split_at_mut(n * dim);
+            pos_rest = rest;
+            let v = vel_rest.take().map(|v| {
+                let (a, b) = v.split_at_mut(n * dim);
+                vel_rest = Some(b);
+                a
+            });
+            work.push((rows.clone(), part.clone(), n, p, v));
+        }
+        let results: Vec<Result<()>> = work
+            .into_par_iter()
+            .map(|(rows, part, n, p, v)| {
+                let mut s = self.pool.take();
+                if s.positions.len() < n {
+                    s.positions.resize(n, Vec4::ZERO);
+                }
+                if v.is_some() && s.velocities.len() < n {
+                    s.velocities.resize(n, Vec4::ZERO);
+                }
+                let derivatives = v.is_some().then(|| &mut s.velocities[..n]);
+                let r = match &part {
+                    Some(js) => cpu::evaluate_row_part(table, rows.start, js.clone(), &mut s.positions[..n], derivatives),
+                    None => cpu::evaluate_rows(table, rows, &mut s.positions[..n], derivatives, false),
+                }
+                .map(|()| {
+                    pack(&s.positions[..n], p, dim);
+                    if let Some(out) = v {
+                        pack(&s.velocities[..n], out, dim);
+                    }
+                });
+                self.pool.put(s);
+                r
+            })
+            .collect();
+        results.into_iter().collect()
     }
 
     /// Builds `group` and evaluates its `n` samples: the positions into
@@ -1879,6 +1943,33 @@ mod tests {
             }
         }
         assert!(batch.evaluate_packed(3, &mut vec![0f32; n * 3 - 1], None).is_err());
+    }
+
+    /// Curves longer than a chunk are packed piece by piece: many rows,
+    /// one row of more samples than a chunk, and an arc-length plan, each
+    /// with the bits of `evaluate`.
+    #[test]
+    fn long_curves_are_packed_in_pieces_with_the_same_bits() {
+        let mut flat = Vec::new();
+        for p in walk(3000, 7).into_iter().chain(walk(2, 8)).chain(walk(40, 9)) {
+            flat.extend_from_slice(&p.to_array()[..3]);
+        }
+        let specs = [
+            Spec::new(Spline::CATMULL_ROM, Plan::uniform(16).unwrap()),
+            Spec::new(Spline::CATMULL_ROM, Plan::uniform(100_000).unwrap()),
+            Spec::new(Spline::CATMULL_ROM, Plan::ArcLength(70_001)),
+        ];
+        let source = FlatCurves::new(&flat, 3, &[3000, 2, 40], Specs::PerCurve(&specs)).unwrap();
+        let batch = Batch::new(&source).unwrap();
+        assert!(batch.layout().curves.iter().all(|c| c.samples as usize > CHUNK_SAMPLES));
+        let n = batch.layout().samples as usize;
+        let (mut pos, mut vel) = (vec![Vec4::ZERO; n], vec![Vec4::ZERO; n]);
+        batch.evaluate(&mut pos, Some(&mut vel)).unwrap();
+        let (mut p, mut v) = (vec![0f32; n * 3], vec![0f32; n * 3]);
+        batch.evaluate_packed(3, &mut p, Some(&mut v)).unwrap();
+        for k in 0..n {
+            assert!(p[k * 3..k * 3 + 3] == pos[k].to_array()[..3] && v[k * 3..k * 3 + 3] == vel[k].to_array()[..3], "sample {k}");
+        }
     }
 
     /// Every width and every alignment of the output, short and long runs.

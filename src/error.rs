@@ -242,6 +242,16 @@ pub enum SplineError {
         /// How many there are.
         len: usize,
     },
+    /// A curve that gives another number of samples than it gave when its
+    /// batch was laid out: its source's points changed in between (for
+    /// example a NumPy array written by another thread during a call).
+    #[error("its points give {now} samples now but gave {laid_out} when the batch was laid out; were they changed during the call?")]
+    SourceChanged {
+        /// The samples of the batch's layout.
+        laid_out: u64,
+        /// The samples its points give now.
+        now: u64,
+    },
     /// A field of the curve's description that its source could not take
     /// (a file format's own rules, beyond the math's).
     #[error("{0}")]

@@ -1,7 +1,7 @@
 //! The library's public pieces used the wrong way give errors, not panics
 //! or garbage (found by review): plans built from their variants, a curve
 //! of no segments or of any width, a source whose points disagree with its
-//! counts, rows and samples beyond a table, a NaN growth limit, and a
+//! counts or that change after the layout, rows and samples beyond a table, a NaN growth limit, and a
 //! panic in a stream's `map`, which reaches the caller as itself.
 
 use glam::Vec4;
@@ -114,6 +114,54 @@ fn a_source_whose_points_disagree_with_its_counts_is_an_error() {
     assert!(e.to_string().starts_with("curve 0: the point counts add up to 2 points, but 4 points were given"), "{e}");
     let streamed = batch.stream(&Engine::Cpu, StreamOptions::DEFAULT, |p| Ok::<_, ()>(p.positions.len()), |_| Ok(()));
     assert!(streamed.is_err());
+}
+
+/// A source that reads live memory, its points scaled by 4 once `grown`
+/// is set: under a `spacing` plan they give other sample counts than the
+/// layout's. (A NumPy array written by another thread during a call made
+/// the Python binding write past its output, found by review.)
+struct Growing {
+    spec: Spec,
+    grown: std::sync::atomic::AtomicBool,
+}
+
+impl CurveSource for Growing {
+    fn len(&self) -> usize {
+        3
+    }
+    fn dim(&self, _: usize) -> usize {
+        3
+    }
+    fn point_count(&self, _: usize) -> usize {
+        4
+    }
+    fn points(&self, _: usize, points: &mut Points) -> splajn::Result<()> {
+        let scale = if self.grown.load(std::sync::atomic::Ordering::Relaxed) { 4.0 } else { 1.0 };
+        let rows: Vec<[f64; 3]> = FLAT.chunks_exact(3).map(|p| [p[0] * scale, p[1] * scale, p[2] * scale]).collect();
+        *points = Points::new(&rows)?;
+        Ok(())
+    }
+    fn spec(&self, _: usize) -> &Spec {
+        &self.spec
+    }
+}
+
+#[test]
+fn points_that_change_after_the_layout_are_an_error() {
+    let source = Growing { spec: Spec::new(Spline::CATMULL_ROM, Plan::Spacing(0.05)), grown: false.into() };
+    let batch = Batch::new(&source).unwrap();
+    let n = batch.layout().samples as usize;
+    let mut same = vec![Vec4::ZERO; n];
+    batch.evaluate(&mut same, None).unwrap();
+    source.grown.store(true, std::sync::atomic::Ordering::Relaxed);
+    let says = "curve 0: its points give";
+    let e = batch.evaluate(&mut vec![Vec4::ZERO; n], None).unwrap_err();
+    assert!(e.to_string().starts_with(says) && e.to_string().contains("were they changed during the call?"), "{e}");
+    let e = batch.evaluate_packed(3, &mut vec![0.0; 3 * n], None).unwrap_err();
+    assert!(e.to_string().starts_with(says), "{e}");
+    // A stream's pieces are sized by the rows: they would have run past the layout.
+    let streamed = batch.stream(&Engine::Cpu, StreamOptions::DEFAULT, |p| Ok::<_, ()>(p.positions.len()), |_| Ok(()));
+    assert!(matches!(streamed, Err(splajn::batch::StreamError::Spline(SplineError::Curve { curve: 0, ref source })) if matches!(**source, SplineError::SourceChanged { .. })), "{streamed:?}");
 }
 
 #[test]
