@@ -4,11 +4,16 @@ range of strands, plus a manifest.
 
 Each task evaluates strands START … START+COUNT−1 with ``splajn.tessellate``
 and writes them as one ``bin`` shard, the same bytes that ``splajn eval
-GROOM --curves START:COUNT --format bin`` writes, with a per-shard manifest
-of the command's schema (range, sample counts, bytes, SHA-256). The driver
-writes ``manifest.json``: every shard in order. Concatenating the shards'
-samples (each file's bytes after its header and per-curve table) gives
-exactly the single-process output.
+GROOM --curves START:COUNT --format bin --backend B`` writes, with a
+per-shard manifest of the command's schema (range, sample counts, bytes,
+SHA-256). The driver writes ``manifest.json``: every shard in order.
+Concatenating the shards' samples (each file's bytes after its header and
+per-curve table) gives exactly the single-process output of the same
+backend. The default backend is ``cpu``, whose samples are the same
+whatever the shards; ``auto`` uses a hardware GPU only from
+``splajn.AUTO_GPU_MIN_SAMPLES`` samples, so a shard may be evaluated on the
+CPU where the whole groom would go to the GPU, and a GPU's samples may
+differ from the CPU's in the last bits (fused multiply-adds).
 
 The same code runs on a ``LocalCluster`` or on any Dask cluster:
 
@@ -29,6 +34,8 @@ import json
 import os
 import pathlib
 import sys
+import threading
+import weakref
 from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
@@ -67,30 +74,40 @@ def evaluate_range(groom: str, start: int, count: int, out: str, kind: str, samp
         "input": groom,
         "output": out,
         "format": "bin",
-        "derivatives": False,
+        "precision": "f32",
+        "derivatives": 0,
         "curves": {"start": start, "count": count, "total": total},
         "samples": {"first": None, "count": int(t.offsets[-1])},
         **written,
     }
 
 
+_UPLOADED: "weakref.WeakSet[Any]" = weakref.WeakSet()
+_UPLOADING = threading.Lock()
+
+
 def _task(client: Any) -> Any:
     """`evaluate_range` as the workers import it: this file is sent to them
-    (`Client.upload_file`) and the task refers to it by module name, so it
-    pickles the same whether this file runs as a script or is imported."""
+    (`Client.upload_file`, once per client: two uploads at once race in
+    the workers) and the task refers to it by module name, so it pickles
+    the same whether this file runs as a script or is imported."""
     here = os.path.dirname(os.path.abspath(__file__))
     if here not in sys.path:
         sys.path.insert(0, here)
     import dask_groom
 
-    client.upload_file(os.path.join(here, "dask_groom.py"))
+    with _UPLOADING:
+        if client not in _UPLOADED:
+            client.upload_file(os.path.join(here, "dask_groom.py"))
+            _UPLOADED.add(client)
     return dask_groom.evaluate_range
 
 
-def run(client: Any, groom: str, out_dir: str, shards: int, kind: str = "catmull-rom", samples: int = 8, backend: str = "auto", **spec: Any) -> Dict[str, Any]:
+def run(client: Any, groom: str, out_dir: str, shards: int, kind: str = "catmull-rom", samples: int = 8, backend: str = "cpu", **spec: Any) -> Dict[str, Any]:
     """Submits one task per range to `client` (a `dask.distributed.Client`),
     waits for them, and writes each shard's manifest and `manifest.json`
-    into `out_dir`. Returns the top-level manifest."""
+    into `out_dir`. Returns the top-level manifest. Calls may share a
+    client: each task has a key of its own (`pure=False`)."""
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     groom = os.path.abspath(groom)
@@ -98,7 +115,7 @@ def run(client: Any, groom: str, out_dir: str, shards: int, kind: str = "catmull
     plan = ranges(total, shards)
     task = _task(client)
     futures = [
-        client.submit(task, groom, s, c, str(out / f"shard-{i:05d}.bin"), kind, samples, backend, spec, key=f"splajn-shard-{i}-{s}-{c}", pure=False)
+        client.submit(task, groom, s, c, str(out / f"shard-{i:05d}.bin"), kind, samples, backend, spec, pure=False)
         for i, (s, c) in enumerate(plan)
     ]
     results = client.gather(futures)
@@ -121,16 +138,23 @@ def run(client: Any, groom: str, out_dir: str, shards: int, kind: str = "catmull
     return manifest
 
 
+def _positive(text: str) -> int:
+    n = int(text)
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"{n} is not a positive number")
+    return n
+
+
 def main(argv: Optional[List[str]] = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("groom", help="the .hair input")
     p.add_argument("out_dir", help="where the shards and manifest.json go")
     p.add_argument("--scheduler", help="a Dask scheduler's address (tcp://host:8786); a LocalCluster when absent")
-    p.add_argument("--workers", type=int, default=2, help="LocalCluster workers (default 2)")
-    p.add_argument("--shards", type=int, default=None, help="number of ranges (default 4 per worker)")
-    p.add_argument("--kind", default="catmull-rom")
-    p.add_argument("--samples", type=int, default=8, help="samples per segment")
-    p.add_argument("--backend", default="auto", choices=["auto", "cpu", "gpu"])
+    p.add_argument("--workers", type=_positive, default=2, help="LocalCluster workers (default 2)")
+    p.add_argument("--shards", type=_positive, default=None, help="number of ranges (default 4 per worker)")
+    p.add_argument("--kind", default="catmull-rom", choices=splajn.KINDS)
+    p.add_argument("--samples", type=_positive, default=8, help="samples per segment")
+    p.add_argument("--backend", default="cpu", choices=["auto", "cpu", "gpu"], help="default cpu: the same samples whatever the shards")
     a = p.parse_args(argv)
     from dask.distributed import Client, LocalCluster
 

@@ -60,7 +60,8 @@ class Tessellation(NamedTuple):
     """What :func:`tessellate` returns.
 
     - ``positions``: (S, D) float32, every curve's samples back to back.
-    - ``derivatives``: (S, D) float32 first derivatives in ``t``, or None.
+    - ``derivatives``: (S, D) float32 first derivatives (in ``t``, or in
+      ``u`` with ``derivatives="u"``), or None.
     - ``offsets``: (M + 1,) int64; curve ``i``'s samples are
       ``positions[offsets[i]:offsets[i + 1]]``.
     """
@@ -87,7 +88,21 @@ def _counts(counts: Any) -> list:
     return c.astype(np.uint32).tolist()
 
 
+def _derivatives(derivatives: Any) -> tuple:
+    """``(wanted, in_u)`` of a ``derivatives`` argument: False, True or
+    ``"t"`` (in the segment's ``t``), or ``"u"`` (in the curve's ``u``)."""
+    if isinstance(derivatives, str):
+        if derivatives not in ("t", "u"):
+            raise ValueError(f'derivatives is {derivatives!r}; it is False, True, "t" or "u"')
+        return True, derivatives == "u"
+    if not isinstance(derivatives, (bool, np.bool_)):
+        raise TypeError(f'derivatives is {derivatives!r}; it is False, True, "t" or "u"')
+    return bool(derivatives), False
+
+
 def _points(points: Any) -> np.ndarray:
+    if isinstance(points, np.ma.MaskedArray):
+        raise TypeError("points is a masked array, whose mask splajn would ignore; pass points.compressed() or points.filled(...) with the counts to match")
     if not isinstance(points, np.ndarray):
         points = np.asarray(points)
         if points.dtype.kind in "iu":
@@ -99,9 +114,9 @@ def _points(points: Any) -> np.ndarray:
         raise ValueError(f"points must be 2-D, (N, D) with D = 2, 3 or 4, not of shape {points.shape}")
     if points.shape[1] not in (2, 3, 4):
         raise ValueError(f"points have {points.shape[1]} components; splajn takes 2, 3 or 4")
-    # Non-contiguous (sliced, transposed) or byte-swapped arrays are copied once.
-    if not points.flags.c_contiguous or not points.dtype.isnative:
-        points = np.ascontiguousarray(points, dtype=points.dtype.newbyteorder("="))
+    # Non-contiguous (sliced, transposed), misaligned or byte-swapped arrays are copied once.
+    if not points.flags.c_contiguous or not points.flags.aligned or not points.dtype.isnative:
+        points = np.require(points, dtype=points.dtype.newbyteorder("="), requirements=["C_CONTIGUOUS", "ALIGNED"])
     return points
 
 
@@ -154,7 +169,7 @@ def tessellate(
     counts: Any,
     kind: str = "catmull-rom",
     samples_per_segment: int = 8,
-    derivatives: bool = False,
+    derivatives: Union[bool, str] = False,
     out: Optional[np.ndarray] = None,
     backend: str = "auto",
     *,
@@ -170,17 +185,19 @@ def tessellate(
         counts: points per curve (M integers summing to N).
         kind: one of :data:`KINDS`.
         samples_per_segment: n >= 1; a curve of m segments gives m·n + 1 samples.
-        derivatives: also return first derivatives in ``t`` (the segment's
-            own parameter; under knots or a non-uniform parametrization the
-            command's ``--derivatives`` divide them by each segment's span,
-            giving derivatives in ``u``).
+        derivatives: also return first derivatives: ``True`` or ``"t"`` in
+            ``t`` (the segment's own parameter), ``"u"`` in the curve's
+            parameter ``u``, the command's ``--derivatives`` (each divided
+            by its segment's span; the same as ``t`` where the spans are 1:
+            uniform parametrization without knots).
         out: a preallocated C-contiguous float32 (S, D) array for the
             positions (S = ``offsets[-1]``); ValueError when it does not fit.
         backend: ``"auto"`` (the GPU only for a hardware adapter and at
             least ``AUTO_GPU_MIN_SAMPLES`` samples, else the CPU), ``"cpu"``,
             or ``"gpu"`` (any adapter, lavapipe included; RuntimeError
             without one).
-        out_derivatives: like ``out``, for the derivatives.
+        out_derivatives: like ``out``, for the derivatives (only with
+            ``derivatives``; TypeError otherwise).
         **spec: the JSON contract's fields (:data:`SPEC_FIELDS`), the same
             for every curve: ``tension=0.5``, ``ends="relaxed"``,
             ``start="not-a-knot"``, ``end={"clamped": [1, 0, 0]}``,
@@ -202,8 +219,11 @@ def tessellate(
         TypeError: points or counts of an unsupported dtype.
         RuntimeError: ``backend="gpu"`` without an adapter, or a GPU failure.
     """
+    wanted, in_u = _derivatives(derivatives)
+    if out_derivatives is not None and not wanted:
+        raise TypeError("out_derivatives was given without derivatives=True (or \"t\" or \"u\")")
     points, counts, n, fields, per_point = _call(points, counts, kind, samples_per_segment, backend, spec)
-    pos, vel, offsets = _splajn.tessellate(points, counts, kind, n, bool(derivatives), out, out_derivatives, backend, fields, per_point)
+    pos, vel, offsets = _splajn.tessellate(points, counts, kind, n, wanted, in_u, out, out_derivatives, backend, fields, per_point)
     return Tessellation(pos, vel, offsets)
 
 
@@ -218,6 +238,8 @@ def _call(points: Any, counts: Any, kind: str, samples_per_segment: int, backend
         raise ValueError(f"kind {kind!r} is not one of {', '.join(KINDS)}")
     if backend not in _BACKENDS:
         raise ValueError(f"backend {backend!r} is not one of {', '.join(_BACKENDS)}")
+    if isinstance(samples_per_segment, (bool, np.bool_)):
+        raise TypeError(f"samples_per_segment is {samples_per_segment!r}; it is an integer")
     n = operator.index(samples_per_segment)
     if not 1 <= n <= 0xFFFFFFFF:
         raise ValueError(f"samples_per_segment is {n}; it must be from 1 to 2**32 - 1")
@@ -279,23 +301,25 @@ def frames(
     return Frames(pos, fr.reshape(-1, 3, 3), offsets)
 
 
-def evaluate(spec: Union[str, bytes, dict], derivatives: bool = False, backend: str = "auto") -> list:
+def evaluate(spec: Union[str, bytes, dict], derivatives: Union[bool, str] = False, backend: str = "auto") -> list:
     """Evaluates the JSON contract of ``splajn eval``.
 
     Args:
         spec: ``{"curves": [CURVE, ...]}`` as a dict or a JSON string (the
             README's contract: points, kind, samples_per_segment and the
             kind's fields, per-point shape parameters included).
-        derivatives: also return first derivatives in ``t`` (the segment's
-            own parameter; under knots or a non-uniform parametrization the
-            command's ``--derivatives`` divide them by each segment's span,
-            giving derivatives in ``u``).
+        derivatives: also return first derivatives, as in :func:`tessellate`:
+            ``True`` or ``"t"`` in ``t``, ``"u"`` in ``u`` (those of
+            ``splajn eval --derivatives``).
         backend: ``"auto"``, ``"cpu"`` or ``"gpu"``, as in :func:`tessellate`.
 
     Returns:
         One dict per curve, in input order: ``{"dim": D, "segments": m,
-        "positions": (m·n + 1, D) float32 array}``, plus ``"derivatives"``
-        (the same shape) when asked for: the samples of ``splajn eval``.
+        "positions": (S, D) float32 array}`` (S = m·n + 1 for
+        ``samples_per_segment`` n; a sampling plan's own count), plus
+        ``"derivatives"`` (the same shape) when asked for: the positions of
+        ``splajn eval``, and with ``"u"`` its derivatives. Curves of one
+        width are views of one array.
 
     Raises:
         ValueError: a contract violation (the message names the curve, and
@@ -307,10 +331,11 @@ def evaluate(spec: Union[str, bytes, dict], derivatives: bool = False, backend: 
         spec = spec.decode("utf-8")
     if not isinstance(spec, str):
         spec = json.dumps(_contract(spec), allow_nan=False)
+    wanted, in_u = _derivatives(derivatives)
     curves = []
-    for dim, segments, pos, vel in _splajn.evaluate(spec, bool(derivatives), backend):
+    for dim, segments, pos, vel in _splajn.evaluate(spec, wanted, in_u, backend):
         c = {"dim": dim, "segments": segments, "positions": pos}
-        if derivatives:
+        if wanted:
             c["derivatives"] = vel
         curves.append(c)
     return curves

@@ -9,8 +9,12 @@ import numpy.typing as npt
 Kind = Literal["hermite", "hermite-local", "cardinal", "catmull-rom", "kochanek-bartels"]
 Backend = Literal["auto", "cpu", "gpu"]
 End = Union[Literal["natural", "quadratic", "not-a-knot", "bessel"], Dict[Literal["clamped", "second", "third"], Sequence[float]]]
-Ends = Union[Literal["open", "duplicate", "relaxed", "bessel"], Dict[Literal["clamped"], Dict[Literal["start", "end"], Sequence[float]]]]
-PathLike = Union[str, "os.PathLike[str]"]
+End1 = Union[Literal["open", "duplicate", "reflected", "relaxed", "bessel"], Dict[Literal["clamped"], Sequence[float]]]
+# The ends of cardinal, Catmull–Rom and Kochanek–Bartels curves: one for
+# both, the clamped tangents of both, or each end its own.
+Ends = Union[Literal["open", "duplicate", "reflected", "relaxed", "bessel"], Dict[Literal["clamped"], Dict[Literal["start", "end"], Sequence[float]]], Dict[Literal["start", "end"], End1]]
+Derivatives = Union[bool, Literal["t", "u"]]
+PathLike = Union[str, bytes, "os.PathLike[str]", "os.PathLike[bytes]"]
 
 KINDS: Tuple[str, ...]
 SPEC_FIELDS: Tuple[str, ...]
@@ -26,7 +30,7 @@ def tessellate(
     counts: npt.ArrayLike,
     kind: Kind = "catmull-rom",
     samples_per_segment: int = 8,
-    derivatives: bool = False,
+    derivatives: Derivatives = False,
     out: Optional[npt.NDArray[np.float32]] = None,
     backend: Backend = "auto",
     *,
@@ -74,7 +78,7 @@ def frames(
     sampling: Optional[Dict[str, Any]] = None,
     normal: Optional[Sequence[float]] = None,
 ) -> Frames: ...
-def evaluate(spec: Union[str, bytes, Dict[str, Any]], derivatives: bool = False, backend: Backend = "auto") -> List[Dict[str, Any]]: ...
+def evaluate(spec: Union[str, bytes, Dict[str, Any]], derivatives: Derivatives = False, backend: Backend = "auto") -> List[Dict[str, Any]]: ...
 def read_hair(path: PathLike) -> Dict[str, Any]: ...
 def write_hair(
     path: PathLike,
@@ -89,6 +93,7 @@ def write_hair(
     default_color: Sequence[float] = (1.0, 1.0, 1.0),
     info: bytes = b"",
 ) -> None: ...
-def read_bin(data: Union[bytes, PathLike]) -> List[Dict[str, npt.NDArray[np.float32]]]: ...
+# bytes are the file's contents here, not a path. f64 files give float64 arrays.
+def read_bin(data: Union[bytes, str, "os.PathLike[str]"]) -> List[Dict[str, Union[npt.NDArray[np.float32], npt.NDArray[np.float64]]]]: ...
 def write_bin(path: PathLike, t: Tessellation) -> Dict[str, Any]: ...
 def gpu_adapters() -> List[Tuple[str, str, str]]: ...

@@ -17,6 +17,7 @@ use pyo3::types::{PyBytes, PyDict};
 
 use splajn::batch::{pack, Batch, CurveSource, Engine, FlatCurves, Piece, Spec, Specs, StreamError, StreamOptions, CHUNK_SAMPLES};
 use splajn::gpu::{adapters, GpuContext, GpuOptions};
+use splajn::io::encode;
 use splajn::io::hair::HairFile;
 use splajn::io::rows::PointRows;
 use splajn::io::spec::{self, CurveSpec, OneOrMany, SpecCurves};
@@ -111,10 +112,12 @@ unsafe impl Sync for Out {}
 /// per sample and `layout.samples` samples, with the GIL released: on the
 /// CPU by `Batch::evaluate_packed`, on the GPU or with frames by streaming
 /// the chunks and packing each into its part of the output.
-fn run(py: Python<'_>, batch: &Batch<'_>, gpu: bool, dim: usize, positions: &mut [f32], velocities: Option<&mut [f32]>, frames: Option<&mut [f32]>) -> PyResult<()> {
+fn run(py: Python<'_>, batch: &Batch<'_>, gpu: bool, dim: usize, positions: &mut [f32], velocities: Option<&mut [f32]>, in_u: bool, frames: Option<&mut [f32]>) -> PyResult<()> {
     let total = batch.layout().samples as usize;
     assert!(positions.len() == total * dim && velocities.as_ref().is_none_or(|v| v.len() == total * dim) && frames.as_ref().is_none_or(|f| f.len() == total * 9));
-    if !gpu && frames.is_none() {
+    // Derivatives in u need each sample's span: the stream's pieces carry them.
+    let in_u = in_u && velocities.is_some();
+    if !gpu && frames.is_none() && !in_u {
         // The CPU path packs each chunk from cache into the output.
         return py.detach(|| batch.evaluate_packed(dim, positions, velocities)).map_err(value_error);
     }
@@ -127,7 +130,7 @@ fn run(py: Python<'_>, batch: &Batch<'_>, gpu: bool, dim: usize, positions: &mut
         } else {
             Engine::Cpu
         };
-        let options = StreamOptions { evaluate: true, derivatives: vel.is_some(), second_derivatives: false, frames: fr.is_some(), sections: 1, chunk_samples: if gpu { GPU_CHUNK_SAMPLES } else { CHUNK_SAMPLES }, segments: false, spans: false };
+        let options = StreamOptions { evaluate: true, derivatives: vel.is_some(), second_derivatives: false, frames: fr.is_some(), sections: 1, chunk_samples: if gpu { GPU_CHUNK_SAMPLES } else { CHUNK_SAMPLES }, segments: false, spans: in_u };
         let map = |piece: &Piece<'_>| -> Result<(), std::convert::Infallible> {
             let first = piece.first_sample as usize;
             let n = piece.positions.len();
@@ -135,7 +138,16 @@ fn run(py: Python<'_>, batch: &Batch<'_>, gpu: bool, dim: usize, positions: &mut
             let to = |o: Out, at: usize, len: usize| unsafe { std::slice::from_raw_parts_mut(o.0.add(at), len) };
             pack(piece.positions, to(pos, first * dim, n * dim), dim);
             if let (Some(v), Some(o)) = (piece.velocities, vel) {
-                pack(v, to(o, first * dim, n * dim), dim);
+                let out = to(o, first * dim, n * dim);
+                if in_u && !piece.unit_spans() {
+                    // The command's derivatives: each over its segment's span.
+                    piece.for_each_sample(|c, segment, _, k| {
+                        let d = encode::in_u32(v[k], piece.span(c, segment), 1);
+                        out[k * dim..(k + 1) * dim].copy_from_slice(&d.to_array()[..dim]);
+                    });
+                } else {
+                    pack(v, out, dim);
+                }
             }
             if let (Some(f), Some(o)) = (piece.frames, fr) {
                 let out = to(o, first * 9, n * 9);
@@ -287,6 +299,7 @@ fn tessellate_flat<'py, T: splajn::batch::Coordinate + numpy::Element>(
     counts: &[u32],
     specs: Specs<'_>,
     derivatives: bool,
+    in_u: bool,
     out: Option<Bound<'py, PyAny>>,
     out_derivatives: Option<Bound<'py, PyAny>>,
     backend: &str,
@@ -299,7 +312,7 @@ fn tessellate_flat<'py, T: splajn::batch::Coordinate + numpy::Element>(
             let mut v = vel.as_ref().map(|v| v.try_readwrite().map_err(|_| PyValueError::new_err("out_derivatives is not writeable (or is borrowed elsewhere)"))).transpose()?;
             let ps = p.as_slice_mut().map_err(value_error)?;
             let vs = v.as_mut().map(|v| v.as_slice_mut().map_err(value_error)).transpose()?;
-            run(py, batch, gpu, dim, ps, vs, None)?;
+            run(py, batch, gpu, dim, ps, vs, in_u, None)?;
         }
         Ok((pos, vel, offsets(py, batch)))
     })
@@ -332,7 +345,7 @@ fn frames_flat<'py, T: splajn::batch::Coordinate + numpy::Element>(
         let (pos, fr) = (zeros(py, samples, dim)?, zeros(py, samples, 9)?);
         {
             let (mut p, mut f) = (pos.readwrite(), fr.readwrite());
-            run(py, batch, gpu, dim, p.as_slice_mut().map_err(value_error)?, None, Some(f.as_slice_mut().map_err(value_error)?))?;
+            run(py, batch, gpu, dim, p.as_slice_mut().map_err(value_error)?, None, false, Some(f.as_slice_mut().map_err(value_error)?))?;
         }
         Ok((pos, fr, offsets(py, batch)))
     })
@@ -341,9 +354,10 @@ fn frames_flat<'py, T: splajn::batch::Coordinate + numpy::Element>(
 /// Low-level `tessellate`: `points` a C-contiguous (N, D) float32 or
 /// float64 array, `counts` the points per curve, `fields` the JSON
 /// contract's other fields as a JSON object, `per_point` shape parameters
-/// with one value per point (N each). See `splajn.tessellate`.
+/// with one value per point (N each), `in_u` the derivatives in the
+/// curve's `u` instead of `t`. See `splajn.tessellate`.
 #[pyfunction]
-#[pyo3(signature = (points, counts, kind, samples_per_segment, derivatives, out, out_derivatives, backend, fields, per_point))]
+#[pyo3(signature = (points, counts, kind, samples_per_segment, derivatives, in_u, out, out_derivatives, backend, fields, per_point))]
 #[allow(clippy::too_many_arguments)]
 fn tessellate<'py>(
     py: Python<'py>,
@@ -352,6 +366,7 @@ fn tessellate<'py>(
     kind: &str,
     samples_per_segment: u32,
     derivatives: bool,
+    in_u: bool,
     out: Option<Bound<'py, PyAny>>,
     out_derivatives: Option<Bound<'py, PyAny>>,
     backend: &str,
@@ -363,7 +378,7 @@ fn tessellate<'py>(
         Ok(one) => Specs::One(one),
         Err(many) => Specs::PerCurve(many),
     };
-    by_dtype!(points, p => tessellate_flat(py, p, &counts, specs, derivatives, out, out_derivatives, backend))
+    by_dtype!(points, p => tessellate_flat(py, p, &counts, specs, derivatives, in_u, out, out_derivatives, backend))
 }
 
 /// The specs of a `tessellate` or `frames` call.
@@ -403,30 +418,46 @@ fn frames<'py>(
 }
 
 /// Low-level `evaluate`: the JSON contract as a string; returns, per
-/// curve, `(dim, segments, positions, derivatives or None)`.
+/// curve, `(dim, segments, positions, derivatives or None)`, derivatives
+/// in `u` when `in_u`.
 #[pyfunction]
-#[pyo3(signature = (text, derivatives, backend))]
+#[pyo3(signature = (text, derivatives, in_u, backend))]
 #[allow(clippy::type_complexity)]
-fn evaluate<'py>(py: Python<'py>, text: &str, derivatives: bool, backend: &str) -> PyResult<Vec<(usize, usize, Bound<'py, PyArray2<f32>>, Option<Bound<'py, PyArray2<f32>>>)>> {
+fn evaluate<'py>(py: Python<'py>, text: &str, derivatives: bool, in_u: bool, backend: &str) -> PyResult<Vec<(usize, usize, Bound<'py, PyArray2<f32>>, Option<Bound<'py, PyArray2<f32>>>)>> {
     let input = py.detach(|| spec::parse(text)).map_err(value_error)?;
     let source = SpecCurves::new(&input.curves).map_err(value_error)?;
     let batch = py.detach(|| Batch::new(&source)).map_err(value_error)?;
-    let samples = batch.layout().samples as usize;
+    let layout = batch.layout();
+    let samples = layout.samples as usize;
     let gpu = use_gpu(py, backend, samples as u64)?;
-    let mut pos = zeroed_vec(samples * 4)?;
-    let mut vel = if derivatives { Some(zeroed_vec(samples * 4)?) } else { None };
-    run(py, &batch, gpu, 4, &mut pos, vel.as_deref_mut(), None)?;
-    let cut = |buf: &[f32], c: &splajn::batch::CurveLayout| -> PyResult<Bound<'py, PyArray2<f32>>> {
-        let (a, n) = (c.first_sample as usize, c.samples as usize);
-        let packed: Vec<f32> = buf[a * 4..(a + n) * 4].chunks_exact(4).flat_map(|v| v[..c.dim].to_vec()).collect();
-        PyArray1::from_vec(py, packed).reshape([n, c.dim]).map_err(value_error)
+    // Curves of one width (the usual case) are evaluated packed into one
+    // array and returned as views of it; mixed widths through vec4s, each
+    // curve's packed without the GIL.
+    let dims: Vec<usize> = (0..source.len()).map(|i| source.dim(i)).collect();
+    let one_dim = dims.first().copied().filter(|&d| dims.iter().all(|&x| x == d));
+    let (width, stride) = match one_dim {
+        Some(d) => (d, d),
+        None => (4, 4),
     };
-    batch
-        .layout()
+    let mut pos = zeroed_vec(samples * stride)?;
+    let mut vel = if derivatives { Some(zeroed_vec(samples * stride)?) } else { None };
+    run(py, &batch, gpu, stride, &mut pos, vel.as_deref_mut(), in_u, None)?;
+    let whole = |buf: Vec<f32>| PyArray1::from_vec(py, buf).reshape([samples, stride]).map_err(value_error);
+    let (pos, vel) = (whole(pos)?, vel.map(whole).transpose()?);
+    let cut = |a: &Bound<'py, PyArray2<f32>>, c: &splajn::batch::CurveLayout, dim: usize| -> PyResult<Bound<'py, PyArray2<f32>>> {
+        let (first, n) = (c.first_sample as usize, c.samples as usize);
+        let rows = pyo3::types::PySlice::new(py, first as isize, (first + n) as isize, 1);
+        let columns = pyo3::types::PySlice::new(py, 0, dim as isize, 1);
+        let view = a.get_item((rows, columns))?;
+        // A view of the whole: sharing its memory, no copy (mixed widths: a copy of its columns).
+        let view = if dim == width { view } else { view.call_method0("copy")? };
+        Ok(view.cast_into::<PyArray2<f32>>()?)
+    };
+    layout
         .curves
         .iter()
-        .enumerate()
-        .map(|(i, c)| Ok((source.dim(i), c.segments, cut(&pos, c)?, vel.as_ref().map(|v| cut(v, c)).transpose()?)))
+        .zip(&dims)
+        .map(|(c, &dim)| Ok((dim, c.segments, cut(&pos, c, dim)?, vel.as_ref().map(|v| cut(v, c, dim)).transpose()?)))
         .collect()
 }
 
@@ -509,7 +540,11 @@ fn replace_atomically(path: &std::path::Path, write: impl FnOnce(&mut dyn std::i
     let name = path.file_name().ok_or_else(|| std::io::Error::new(std::io::ErrorKind::InvalidInput, "the path names no file"))?;
     let mut hidden = std::ffi::OsString::from(".");
     hidden.push(name);
-    hidden.push(format!(".splajn-{}.tmp", std::process::id()));
+    // The process, the thread and a count: two threads writing one path
+    // must not share a temp file.
+    static WRITES: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let n = WRITES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    hidden.push(format!(".splajn-{}-{n}.tmp", std::process::id()));
     let tmp = path.with_file_name(hidden);
     let result = (|| {
         let mut w = std::io::BufWriter::new(std::fs::File::create(&tmp)?);

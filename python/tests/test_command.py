@@ -197,3 +197,21 @@ def test_frames_are_the_commands(run_eval):
         assert f.positions.tobytes() == b"".join(w["positions"].tobytes() for w in want)
     with pytest.raises(TypeError, match="unknown spec keyword"):
         splajn.frames(points, counts, widths=1.0)
+
+
+@pytest.mark.parametrize("fields", [{"parametrization": "centripetal"}, {"parametrization": "chordal", "sampling": {"spacing": 0.3}}, {"knots": [0, 0.5, 2, 2.25, 5]}])
+def test_derivatives_in_u_are_the_commands(run_eval, fields):
+    """derivatives="u": the command's --derivatives (each over its segment's
+    span), for uniform t, plans and knots alike; True keeps them in t."""
+    kind = "hermite" if "knots" in fields else "catmull-rom"
+    points = walk(10, 3, 12)
+    counts = [5, 5]
+    t = splajn.tessellate(points, counts, kind, 4, derivatives="u", backend="cpu", **fields)
+    spec = {"curves": [{"points": points[a:a + 5].tolist(), "kind": kind, **({"samples_per_segment": 4} if "sampling" not in fields else {}), **fields} for a in (0, 5)]}
+    want = run_eval(spec, ["--derivatives"])
+    assert t.positions.tobytes() == b"".join(w["positions"].tobytes() for w in want)
+    assert t.derivatives.tobytes() == b"".join(w["derivatives"].tobytes() for w in want)
+    in_t = splajn.tessellate(points, counts, kind, 4, derivatives=True, backend="cpu", **fields)
+    assert not np.array_equal(in_t.derivatives, t.derivatives), "the spans are not 1 here: t and u differ"
+    e = splajn.evaluate(spec, derivatives="u", backend="cpu")
+    assert b"".join(c["derivatives"].tobytes() for c in e) == t.derivatives.tobytes()

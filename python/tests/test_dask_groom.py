@@ -14,10 +14,14 @@ import pytest
 import splajn
 from conftest import ROOT, command_path
 
-distributed = pytest.importorskip("dask.distributed")
+# Installed by scripts/test.sh: a broken install is a failure, not a skip.
+import dask.distributed as distributed
 
 
 def load_example():
+    # In-process workers import the uploaded copy in their scratch
+    # directory under the same name, which a later test would find.
+    sys.modules.pop("dask_groom", None)
     sys.path.insert(0, str(ROOT / "examples"))
     try:
         import dask_groom
@@ -61,18 +65,54 @@ def test_shards_concatenate_to_the_single_process_output(groom, tmp_path):
     assert next_curve == len(h["strand_points"])
     assert joined == whole.positions.tobytes(), "the shards differ from the single-process output"
 
-    cmd = command_path()
-    if cmd.exists():
-        # The whole command run, and one shard of it with its manifest.
-        out = tmp_path / "whole.bin"
-        subprocess.run([str(cmd), "eval", groom, "-q", "--backend", "cpu", "--kind", "catmull-rom", "--samples", "8", "-o", str(out)], check=True)
-        assert payload(out) == joined
-        s = m["shards"][3]
-        r = f'{s["curves"]["start"]}:{s["curves"]["count"]}'
-        shard, man = tmp_path / "cmd-shard.bin", tmp_path / "cmd-shard.json"
-        subprocess.run([str(cmd), "eval", groom, "-q", "--backend", "cpu", "--curves", r, "-o", str(shard), "--manifest", str(man)], check=True)
-        cm = json.loads(man.read_text())
-        assert cm["sha256"] == s["sha256"] and cm["samples"] == s["samples"] and cm["curves"] == s["curves"]
+
+def test_the_shards_are_the_commands(groom, tmp_path, splajn_bin):
+    ex = load_example()
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+        m = ex.run(client, groom, str(tmp_path), shards=7)
+    joined = b"".join(payload(tmp_path / s["output"]) for s in m["shards"])
+    # The whole command run, and one shard of it with its manifest.
+    out = tmp_path / "whole.bin"
+    subprocess.run([str(splajn_bin), "eval", groom, "-q", "--backend", "cpu", "--kind", "catmull-rom", "--samples", "8", "-o", str(out)], check=True)
+    assert payload(out) == joined
+    s = m["shards"][3]
+    r = f'{s["curves"]["start"]}:{s["curves"]["count"]}'
+    shard, man = tmp_path / "cmd-shard.bin", tmp_path / "cmd-shard.json"
+    subprocess.run([str(splajn_bin), "eval", groom, "-q", "--backend", "cpu", "--curves", r, "-o", str(shard), "--manifest", str(man)], check=True)
+    cm = json.loads(man.read_text())
+    assert cm["sha256"] == s["sha256"] and cm["samples"] == s["samples"] and cm["curves"] == s["curves"]
+    # The example's shard manifest has the command's fields, with its values
+    # wherever they do not name a file.
+    em = json.loads((tmp_path / "shard-00003.json").read_text())
+    assert sorted(em) == sorted(cm), (sorted(em), sorted(cm))
+    assert {k: v for k, v in em.items() if k not in ("input", "output")} == {k: v for k, v in cm.items() if k not in ("input", "output")}
+
+
+def test_two_runs_on_one_client_keep_their_own_tasks(groom, tmp_path):
+    # The tasks' keys named only the shard and its range, so a second run's
+    # futures were the first run's: its manifest had the first run's counts
+    # and pointed at its files (found by review). Worker processes, as the
+    # example runs by default: the file is uploaded to them and pickled by
+    # module name (in-process workers, as above, skip that path).
+    import threading
+
+    ex = load_example()
+    results = {}
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+        def job(name, samples):
+            results[name] = ex.run(client, groom, str(tmp_path / name), 4, samples=samples)
+
+        threads = [threading.Thread(target=job, args=(name, n)) for name, n in (("eight", 8), ("two", 2))]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+    h = splajn.read_hair(groom)
+    for name, n in (("eight", 8), ("two", 2)):
+        m = results[name]
+        assert m["samples"] == splajn.tessellate(h["points"], h["strand_points"], "catmull-rom", n, backend="cpu").offsets[-1], name
+        assert all((tmp_path / name / s["output"]).exists() for s in m["shards"]), name
+        assert all(json.loads((tmp_path / name / f"shard-{i:05d}.json").read_text())["output"].startswith(str(tmp_path / name)) for i in range(4)), name
 
 
 def test_ranges_cover_every_strand():

@@ -29,7 +29,9 @@ def test_nan_names_the_curve_and_the_point():
 def test_too_few_points():
     with pytest.raises(ValueError, match=r"curve 1: "):
         splajn.tessellate(grid(5), [4, 1])
-    with pytest.raises(ValueError, match=r"curve 1: "):
+    # The global spline takes 2 points (not-a-knot at both ends: a line), not 1.
+    splajn.tessellate(grid(2), [2], "hermite", start="not-a-knot", end="not-a-knot", periodic=None)
+    with pytest.raises(ValueError, match=r"curve 1: a global C² Hermite spline needs at least 2 points, but was given 1"):
         splajn.tessellate(grid(3), [2, 1], "hermite", start="not-a-knot", end="not-a-knot", periodic=None)
     with pytest.raises(ValueError, match=r"curve 0: "):
         splajn.tessellate(grid(3), [0, 3], "kochanek-bartels")
@@ -160,10 +162,13 @@ def test_the_gpu_backend_agrees_with_the_cpu_or_fails_clearly():
             splajn.tessellate(p, counts, backend="gpu")
         return
     gpu = splajn.tessellate(p, counts, backend="gpu", derivatives=True)
+    cpu = splajn.tessellate(p, counts, backend="cpu", derivatives=True)
     assert gpu.offsets.tolist() == cpu.offsets.tolist()
     # The GPU and the CPU path agree within 32 · 2⁻²⁴ of the control points' scale (README).
     scale = np.abs(p).max() * 4
     np.testing.assert_allclose(gpu.positions, cpu.positions, rtol=0, atol=32 * 2.0**-24 * scale)
+    # Derivatives: the same bound, on the scale of the derivatives' (3× the control polygon's).
+    np.testing.assert_allclose(gpu.derivatives, cpu.derivatives, rtol=0, atol=32 * 2.0**-24 * 3 * scale)
 
 
 @contextlib.contextmanager
@@ -190,14 +195,20 @@ def ticking(period):
 def test_the_gil_is_released():
     p = walk(200_000, 3, 2).astype(np.float32)
     counts = [100] * 2000
+    calls = []
     with ticking(0.0005) as ticks:
-        start = time.perf_counter()
         for _ in range(3):
+            start = time.perf_counter()
             splajn.tessellate(p, counts, samples_per_segment=64, backend="cpu")
-        end = time.perf_counter()
-    during = [t for t in ticks if start < t < end]
-    # The other thread ran while the evaluations did.
-    assert len(during) >= 3, (len(during), end - start)
+            calls.append((start, time.perf_counter()))
+    # The other thread ran throughout each evaluation: a call that held the
+    # GIL would leave a gap as long as itself between two ticks (a count of
+    # ticks alone passed for one, a tick at each call's boundaries; found by
+    # review). Half a call is far above the scheduler's slices.
+    for start, end in calls:
+        during = [t for t in ticks if start < t < end]
+        gaps = np.diff(np.concatenate([[start], during, [end]]))
+        assert gaps.max() < 0.5 * (end - start), (gaps.max(), end - start)
 
 
 def test_counts_that_do_not_add_up_name_both_sums():
@@ -298,3 +309,60 @@ def test_waiting_for_the_gpu_releases_the_gil():
     gaps = np.diff(np.concatenate([[t1], during, [t2]]))
     # The GIL held over the wait would stop the ticks for all of it.
     assert gaps.max() < 0.1, (gaps.max(), t2 - t1)
+
+
+def test_arguments_that_would_be_ignored_or_misread_are_refused():
+    p = grid()
+    # A masked array's mask was ignored.
+    with pytest.raises(TypeError, match="masked array"):
+        splajn.tessellate(np.ma.masked_array(p, mask=np.zeros_like(p, bool)), [10])
+    # True was taken as 1 sample per segment.
+    with pytest.raises(TypeError, match="samples_per_segment is True"):
+        splajn.tessellate(p, [10], samples_per_segment=True)
+    # out_derivatives without derivatives was ignored.
+    with pytest.raises(TypeError, match="out_derivatives was given without derivatives"):
+        splajn.tessellate(p, [10], out_derivatives=np.zeros((73, 3), np.float32))
+    with pytest.raises(ValueError, match='derivatives is \'x\'; it is False, True, "t" or "u"'):
+        splajn.tessellate(p, [10], derivatives="x")
+
+
+def test_misaligned_points_are_copied_not_refused():
+    p = grid()
+    raw = bytearray(p.nbytes + 1)
+    m = np.frombuffer(raw, np.float64, p.size, 1).reshape(p.shape)
+    m[...] = p
+    assert not m.flags.aligned and m.flags.c_contiguous
+    assert splajn.tessellate(m, [10]).positions.tobytes() == splajn.tessellate(p, [10]).positions.tobytes()
+
+
+def test_evaluate_returns_views_of_one_array_for_one_width():
+    spec = {"curves": [{"kind": "catmull-rom", "samples_per_segment": 3, "points": grid(5 + i).tolist()} for i in range(3)]}
+    curves = splajn.evaluate(spec, derivatives=True, backend="cpu")
+    assert all(c["positions"].base is curves[0]["positions"].base is not None for c in curves)
+    t = splajn.tessellate(np.vstack([grid(5 + i) for i in range(3)]), [5, 6, 7], samples_per_segment=3, derivatives=True, backend="cpu")
+    assert b"".join(c["positions"].tobytes() for c in curves) == t.positions.tobytes()
+    assert b"".join(c["derivatives"].tobytes() for c in curves) == t.derivatives.tobytes()
+
+
+def test_two_threads_writing_one_hair_file_do_not_share_a_temp_file(tmp_path):
+    # Both wrote one `.NAME.splajn-PID.tmp`, and one failed with "No such file".
+    path = tmp_path / "race.hair"
+    p = grid(30).astype(np.float32)
+    errors = []
+
+    def write(k):
+        try:
+            for _ in range(20):
+                splajn.write_hair(path, [10, 20], p + k)
+        except Exception as e:  # noqa: BLE001 - reported below
+            errors.append(e)
+
+    threads = [threading.Thread(target=write, args=(k,)) for k in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert not errors, errors
+    h = splajn.read_hair(path)
+    assert any(np.array_equal(h["points"], p + k) for k in range(2))
+    assert [f.name for f in tmp_path.iterdir()] == ["race.hair"]

@@ -591,7 +591,7 @@ pub struct Bin<'a> {
 /// curve's `u`: divided by the segment's `span` once per order, one
 /// division at a time (a span of 10⁻²³ or 10²⁰ has a square beyond f32,
 /// and one of 10⁻¹⁶² beyond f64, where the quotients are not).
-fn in_u(d: DVec4, span: f64, order: i32) -> DVec4 {
+pub fn in_u(d: DVec4, span: f64, order: i32) -> DVec4 {
     if order == 1 {
         d / span
     } else {
@@ -600,7 +600,7 @@ fn in_u(d: DVec4, span: f64, order: i32) -> DVec4 {
 }
 
 /// [`in_u`] of an f32 sample, in f64 (a span below f32's range is not 0).
-fn in_u32(d: glam::Vec4, span: f64, order: i32) -> glam::Vec4 {
+pub fn in_u32(d: glam::Vec4, span: f64, order: i32) -> glam::Vec4 {
     if span == 1.0 {
         return d;
     }
