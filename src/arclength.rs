@@ -59,11 +59,130 @@ fn gl8(c: &[DVec4; 4], a: f64, b: f64) -> f64 {
 }
 
 /// `∫ₐᵇ |p'|`, adaptively to `tolerance` (absolute); negative for `b < a`.
-fn integrate(c: &[DVec4; 4], a: f64, b: f64, tolerance: f64) -> f64 {
+/// Split at the segment's `kinks` inside `(a, b)`: no
+/// interval that a rule integrates holds one.
+fn integrate(c: &[DVec4; 4], kinks: &Kinks, a: f64, b: f64, tolerance: f64) -> f64 {
     if a == b {
         return 0.0;
     }
-    refine(c, a, b, gl8(c, a, b), tolerance, 0)
+    if b < a {
+        return -integrate(c, kinks, b, a, tolerance);
+    }
+    let mut sum = 0.0;
+    let mut from = a;
+    for &k in kinks.inside(a, b) {
+        sum += refine(c, from, k, gl8(c, from, k), tolerance, 0);
+        from = k;
+    }
+    sum + refine(c, from, b, gl8(c, from, b), tolerance, 0)
+}
+
+/// Where a rule of Gauss nodes cannot see the speed's shape: interior
+/// minima of `|p'|` narrower than [`KINK_WIDTH`] of the segment (a cusp,
+/// or a straight path that turns back, where the speed is `|linear|`).
+/// A kink within about 2 % of an interval's end lies outside every node
+/// of both rules, which then integrate the smooth branch on its other side
+/// and agree, the turn's length missing: a segment turning back at
+/// `t = 1/70` had 1.7 for its length of 1.7007 (found by review). Every
+/// integral is split at the kinks, so no interval a rule sees holds one;
+/// beside an end, the speed's rounded bottom is what the adaptive halving
+/// resolves.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+struct Kinks {
+    at: [f64; 2],
+    count: usize,
+}
+
+/// A speed minimum of `|p'| = v` with `|p'|² ≈ v² + a²(t − t*)²` is a kink
+/// where `v / a`, the width of its rounded bottom, is below this fraction
+/// of the segment: wider, the nodes of the panels around it see it and the
+/// rules disagree until their halving resolves it.
+const KINK_WIDTH: f64 = 0.05;
+
+impl Kinks {
+    /// The kinks of the segment with coefficients `c` (of `1, t, t², t³`).
+    fn of(c: &[DVec4; 4]) -> Kinks {
+        // p' = A + B t + C t², |p'|² = q(t) = Σ qₖ tᵏ, q' and q''.
+        let (a, b, cc) = (c[1], c[2] * 2.0, c[3] * 3.0);
+        let mut out = Kinks::default();
+        // Cheap refusal, for nearly every segment (a few vector operations,
+        // no branch on components): a component of p' that stays above
+        // KINK_WIDTH · (a bound on a) keeps the speed above it, so no
+        // minimum is narrow. About t = ½, p'ₖ = Pₖ + Qₖs + Cₖs² with
+        // |s| ≤ ½; on [0, 1], a² = q''/2 = q₂ + 3q₃t + 6q₄t² ≤ |q₂| + 3|q₃| + 6q₄.
+        let (q2, q3, q4) = (b.dot(b) + 2.0 * a.dot(cc), 2.0 * b.dot(cc), cc.dot(cc));
+        let (mid, slope) = (a + b * 0.5 + cc * 0.25, b + cc);
+        let floor = (mid.abs() - slope.abs() * 0.5 - cc.abs() * 0.25).max_element();
+        let a2_bound = q2.abs() + 3.0 * q3.abs() + 6.0 * q4;
+        if floor > 0.0 && floor * floor >= KINK_WIDTH * KINK_WIDTH * a2_bound {
+            return out;
+        }
+        let q = [a.dot(a), 2.0 * a.dot(b), q2, q3, q4];
+        if !q.iter().all(|x| x.is_finite()) {
+            return out;
+        }
+        let dq = |t: f64| ((4.0 * q[4] * t + 3.0 * q[3]) * t + 2.0 * q[2]) * t + q[1];
+        let ddq = |t: f64| (12.0 * q[4] * t + 6.0 * q[3]) * t + 2.0 * q[2];
+        let value = |t: f64| (((q[4] * t + q[3]) * t + q[2]) * t + q[1]) * t + q[0];
+        // q' is monotone between the roots of q'': bracket its sign changes.
+        let mut cuts = [0.0, 1.0, 1.0, 1.0];
+        let mut n = 1;
+        let (qa, qb, qc) = (12.0 * q[4], 6.0 * q[3], 2.0 * q[2]);
+        if qa != 0.0 {
+            let disc = qb * qb - 4.0 * qa * qc;
+            if disc > 0.0 {
+                let r = disc.sqrt();
+                let (r1, r2) = ((-qb - r) / (2.0 * qa), (-qb + r) / (2.0 * qa));
+                for t in if r1 < r2 { [r1, r2] } else { [r2, r1] } {
+                    if t > 0.0 && t < 1.0 {
+                        cuts[n] = t;
+                        n += 1;
+                    }
+                }
+            }
+        } else if qb != 0.0 {
+            let t = -qc / qb;
+            if t > 0.0 && t < 1.0 {
+                cuts[n] = t;
+                n += 1;
+            }
+        }
+        cuts[n] = 1.0;
+        for w in cuts[..=n].windows(2) {
+            let (mut lo, mut hi) = (w[0], w[1]);
+            // A minimum: q' from negative to positive.
+            if !(dq(lo) < 0.0 && dq(hi) > 0.0) {
+                continue;
+            }
+            for _ in 0..64 {
+                let m = 0.5 * (lo + hi);
+                if m <= lo || m >= hi {
+                    break;
+                }
+                if dq(m) < 0.0 {
+                    lo = m;
+                } else {
+                    hi = m;
+                }
+            }
+            let t = 0.5 * (lo + hi);
+            let (v2, a2) = (value(t).max(0.0), 0.5 * ddq(t));
+            // Narrow: v < KINK_WIDTH · a (a² = q''/2 at the minimum).
+            if t > 0.0 && t < 1.0 && v2 < KINK_WIDTH * KINK_WIDTH * a2 && out.count < out.at.len() {
+                out.at[out.count] = t;
+                out.count += 1;
+            }
+        }
+        out
+    }
+
+    /// The kinks strictly inside `(a, b)`, `a ≤ b`, in order.
+    fn inside(&self, a: f64, b: f64) -> &[f64] {
+        let all = &self.at[..self.count];
+        let start = all.partition_point(|&k| k <= a);
+        let end = all.partition_point(|&k| k < b);
+        &all[start..end.max(start)]
+    }
 }
 
 /// [`integrate`] from the 8-node rule's `whole` over `[a, b]`: halves
@@ -94,7 +213,8 @@ pub fn segment_length(segment: &Segment) -> f64 {
 
 /// A panel is halved until its 5-node rule (the f32 evaluator's) agrees
 /// with its 8-node rule to this fraction of its length: the 5-node rule is
-/// then exact far below f32 round-off on any part of it, and the 8-node
+/// then exact far below f32 round-off on any part of it (no panel holds a
+/// kink, where agreement would prove nothing: see `Kinks`), and the 8-node
 /// rule, kept as the panel's f64 length, is orders of magnitude closer
 /// still (the f64 reference's spacing stays at 6·10⁻¹² on the random
 /// curves of tests/sampling_plans.rs; at 10⁻¹⁰ it reaches 4·10⁻¹⁰, at
@@ -108,8 +228,8 @@ const PANEL_DEPTH: u32 = 7;
 pub const MAX_PANEL_BOUNDARIES: usize = (1 << PANEL_DEPTH) + 1;
 
 /// The boundaries `(t, length from t = 0)` of `segment`'s panels, from
-/// `(0, 0)` to `(1, segment_length)`, appended to `out`: the segment,
-/// halved until the f32 evaluator's 5-node rule agrees with the 8-node
+/// `(0, 0)` to `(1, segment_length)`, appended to `out`: the segment, cut
+/// at its kinks (narrow minima of the speed, docs/math.md#arc-length) and halved until the f32 evaluator's 5-node rule agrees with the 8-node
 /// one to [`KEEP_8_NODES`] of the panel's length (near a cusp, where the
 /// speed has a kink, that takes the most halvings). A panel's length is
 /// the 8-node rule's; past the last halving, the adaptive integral's.
@@ -222,9 +342,20 @@ fn walk_panels(segment: &Segment, boundary: &mut impl FnMut(f64, f64)) {
     }
     let (c, unit) = normalized(&segment.coefficients());
     let scale = hull(&c);
+    let kinks = Kinks::of(&c);
     let mut scaled = |t: f64, s: f64| boundary(t, s * unit);
     let mut w = Walk { c, floor: 1e-13 * scale, tolerance: F64_TOLERANCE * scale / 128.0, at: 0.0, boundary: &mut scaled };
-    w.split(0.0, 1.0, 0);
+    // Split at the kinks first, each piece starting deeper, so that the
+    // segment keeps to MAX_PANEL_BOUNDARIES (two kinks: three pieces of
+    // at most 32 panels).
+    let cuts = kinks.inside(0.0, 1.0);
+    let depth = if cuts.is_empty() { 0 } else { 2 };
+    let mut from = 0.0;
+    for &k in cuts {
+        w.split(from, k, depth);
+        from = k;
+    }
+    w.split(from, 1.0, depth);
 }
 
 /// The coefficients `c` divided by a power of two `u` near their largest
@@ -278,7 +409,7 @@ fn hull(c: &[DVec4; 4]) -> f64 {
 #[must_use]
 pub fn length_between(segment: &Segment, t0: f64, t1: f64) -> f64 {
     let (c, unit) = normalized(&segment.coefficients());
-    integrate(&c, t0, t1, F64_TOLERANCE * hull(&c)) * unit
+    integrate(&c, &Kinks::of(&c), t0, t1, F64_TOLERANCE * hull(&c)) * unit
 }
 
 /// Anchors of the f64 inverse: the lengths at `t = k/8`.
@@ -294,6 +425,7 @@ const ANCHORS: usize = 8;
 #[derive(Debug, Clone)]
 pub struct Inverse {
     c: [DVec4; 4],
+    kinks: Kinks,
     unit: f64,
     length: f64,
     tolerance: f64,
@@ -309,12 +441,13 @@ impl Inverse {
         let (c, unit) = normalized(&segment.coefficients());
         let length = length / unit;
         let tolerance = F64_TOLERANCE * length;
+        let kinks = Kinks::of(&c);
         let mut anchors = [0.0; ANCHORS + 1];
         for k in 0..ANCHORS {
             let step = 1.0 / ANCHORS as f64;
-            anchors[k + 1] = anchors[k] + integrate(&c, k as f64 * step, (k + 1) as f64 * step, tolerance / ANCHORS as f64);
+            anchors[k + 1] = anchors[k] + integrate(&c, &kinks, k as f64 * step, (k + 1) as f64 * step, tolerance / ANCHORS as f64);
         }
-        Inverse { c, unit, length, tolerance, anchors }
+        Inverse { c, kinks, unit, length, tolerance, anchors }
     }
 
     /// The `t ∈ [0, 1]` at which the length from 0 is `s` (clamped to the
@@ -347,7 +480,7 @@ impl Inverse {
             let v = speed(&self.c, t);
             let newton = t - f / v;
             let next = if v > 0.0 && newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
-            at += integrate(&self.c, t, next, self.tolerance);
+            at += integrate(&self.c, &self.kinks, t, next, self.tolerance);
             t = next;
             if hi - lo <= f64::EPSILON {
                 break;
@@ -707,7 +840,7 @@ mod tests {
         for k in 1..20 {
             let target = l * k as f64 / 20.0;
             let t = inv.t_at(target);
-            let got = integrate(&c, 0.0, t, 1e-15);
+            let got = integrate(&c, &Kinks::of(&c), 0.0, t, 1e-15);
             assert!((got - target).abs() < 1e-12 * l, "{k}: {got} vs {target}");
         }
     }

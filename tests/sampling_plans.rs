@@ -259,3 +259,117 @@ fn uniform_curves_keep_their_bits_beside_planned_ones() {
     // And through the contract: {"per_segment": n} is samples_per_segment.
     assert_eq!(Plan::uniform(6).unwrap(), splajn::io::spec::SamplingSpec::PerSegment(6).to_plan().unwrap());
 }
+
+/// The exact arc length of segment `s` of a curve on the x axis between
+/// `t0 ≤ t1`: the sum of |Δx| between the zeros of x' (a quadratic).
+fn exact_on_a_line(s: &splajn::Segment, t0: f64, t1: f64) -> f64 {
+    let c = s.coefficients();
+    let x = |t: f64| ((c[3].x * t + c[2].x) * t + c[1].x) * t + c[0].x;
+    // x' = c1 + 2 c2 t + 3 c3 t².
+    let (a, b, cc) = (3.0 * c[3].x, 2.0 * c[2].x, c[1].x);
+    let mut cuts = vec![t0];
+    // The roots without cancellation (a is often a rounding's 10⁻¹⁵).
+    let d = b * b - 4.0 * a * cc;
+    if d >= 0.0 && (a != 0.0 || b != 0.0) {
+        let q = -0.5 * (b + b.signum() * d.sqrt());
+        let mut roots = [if a != 0.0 { q / a } else { f64::NAN }, if q != 0.0 { cc / q } else { f64::NAN }];
+        roots.sort_by(f64::total_cmp);
+        cuts.extend(roots.into_iter().filter(|&t| t > t0 && t < t1));
+    }
+    cuts.push(t1);
+    cuts.windows(2).map(|w| (x(w[1]) - x(w[0])).abs()).sum()
+}
+
+fn exact_between(c: &Curve, (i, t): (usize, f64), (j, u): (usize, f64)) -> f64 {
+    let s = c.segments();
+    if i == j {
+        return exact_on_a_line(&s[i], t, u);
+    }
+    exact_on_a_line(&s[i], t, 1.0) + (i + 1..j).map(|k| exact_on_a_line(&s[k], 0.0, 1.0)).sum::<f64>() + exact_on_a_line(&s[j], 0.0, u)
+}
+
+/// Paths on a line that turn back (1-D animation channels, axis-aligned
+/// paths) have exact zeros of the speed: a kink, which a Gauss rule does
+/// not see when it lies within about 2 % of an interval's end. Their
+/// segments had lengths short by up to 4·10⁻⁴ and spacings off by 8·10⁻³,
+/// in the f64 reference too (found by review). Against the exact length.
+#[test]
+fn paths_that_turn_back_on_a_line_keep_the_bounds() {
+    let mut r = Rng::new(21);
+    let (mut length, mut f64_spacing, mut f32_spacing) = (0.0f64, 0.0f64, 0.0f64);
+    let mut cases: Vec<Vec<[f64; 3]>> = vec![vec![[6.9, 0.0, 0.0], [8.7, 0.0, 0.0], [7.0, 0.0, 0.0], [1.8, 0.0, 0.0]]];
+    for _ in 0..300 {
+        // On a grid of 0.1, as hand-made key values are.
+        cases.push((0..4).map(|_| [(r.range(0.0, 100.0).round()) / 10.0, 0.0, 0.0]).collect());
+    }
+    for p in &cases {
+        let c = Curve::catmull_rom(&Points::new(p).unwrap(), CardinalEnds::Duplicate).unwrap();
+        let exact: f64 = c.segments().iter().map(|s| exact_on_a_line(s, 0.0, 1.0)).sum();
+        if exact == 0.0 {
+            continue;
+        }
+        let e = (total(&c) - exact).abs() / exact;
+        length = length.max(e);
+        let n = 100;
+        let step = exact / f64::from(n - 1);
+        let plan = Plan::arc_length(n).unwrap();
+        let spacing = |params: &[(usize, f64)]| params.windows(2).map(|w| (exact_between(&c, w[0], w[1]) - step).abs() / step).fold(0.0, f64::max);
+        f64_spacing = f64_spacing.max(spacing(&c.params(&plan).unwrap()));
+        f32_spacing = f32_spacing.max(spacing(&f32_params(&c, &plan)));
+    }
+    eprintln!("turning back on a line: lengths within {length:.2e}, f64 spacing {f64_spacing:.2e}, f32 spacing {f32_spacing:.2e}");
+    assert!(length < 1e-12, "{length}");
+    assert!(f64_spacing < 1e-9, "{f64_spacing}");
+    assert!(f32_spacing < F32_SPACING, "{f32_spacing}");
+}
+
+/// `∫ₐᵇ |p'|` of `s` by composite Simpson, split at the known zero `cusp`
+/// of the speed (smooth on each side of it): a reference that does not
+/// depend on the crate's own search for kinks.
+fn reference_length(s: &splajn::Segment, cusp: f64, a: f64, b: f64) -> f64 {
+    let c = s.coefficients();
+    let v = |t: f64| ((c[3] * (3.0 * t) + c[2] * 2.0) * t + c[1]).length();
+    let simpson = |a: f64, b: f64| {
+        let n = 2000;
+        let h = (b - a) / n as f64;
+        (0..=n).map(|k| v(a + k as f64 * h) * if k == 0 || k == n { 1.0 } else if k % 2 == 1 { 4.0 } else { 2.0 }).sum::<f64>() * h / 3.0
+    };
+    if cusp > a && cusp < b {
+        simpson(a, cusp) + simpson(cusp, b)
+    } else {
+        simpson(a, b)
+    }
+}
+
+/// Segments with an exact cusp, `p'(t) = (t − t*)(u + v t)`, at any `t*`,
+/// the ends' neighbourhoods included: the f32 evaluator within its bound
+/// (a cusp inside a finest panel gave 14.9 units against 8) and the f64
+/// reference to 10⁻⁹, against a reference that knows where the cusp is.
+#[test]
+fn exact_cusps_anywhere_keep_the_bounds() {
+    let mut r = Rng::new(22);
+    let (mut units, mut f64_spacing) = (0.0f64, 0.0f64);
+    for k in 0..150 {
+        let star = if k % 3 == 0 { r.range(0.0, 0.03) } else if k % 3 == 1 { r.range(0.97, 1.0) } else { r.range(0.0, 1.0) };
+        let (u, v, p0) = (r.point(3, 1.0), r.point(3, 1.0), r.point(3, 1.0));
+        // p' = −t* u + (u − t* v) t + v t²: c₁, 2c₂ and 3c₃.
+        let (c1, c2, c3) = (-star * u, (u - star * v) * 0.5, v / 3.0);
+        let p1 = p0 + c1 + c2 + c3;
+        let (m0, m1) = (c1, c1 + c2 * 2.0 + c3 * 3.0);
+        let c = Curve::hermite(&Points::from_dvec4(3, vec![p0, p1]).unwrap(), &Points::from_dvec4(3, vec![m0, m1]).unwrap()).unwrap();
+        let s = &c.segments()[0];
+        let length = reference_length(s, star, 0.0, 1.0);
+        let n = 65;
+        let step = length / f64::from(n - 1);
+        let plan = Plan::arc_length(n).unwrap();
+        let params = c.params(&plan).unwrap();
+        f64_spacing = f64_spacing.max(params.windows(2).map(|w| (reference_length(s, star, w[0].1, w[1].1) - step).abs() / step).fold(0.0, f64::max));
+        let unit = speed_bound(s) / (1u64 << 24) as f64;
+        for (j, (_, t)) in f32_params(&c, &plan).into_iter().enumerate() {
+            units = units.max((reference_length(s, star, 0.0, t) - j as f64 * step).abs() / unit);
+        }
+    }
+    eprintln!("exact cusps: f32 within {units:.2} units, f64 spacing {f64_spacing:.2e}");
+    assert!(units <= F32_ARC_K, "{units}");
+    assert!(f64_spacing < 1e-9, "{f64_spacing}");
+}
