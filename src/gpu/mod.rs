@@ -428,7 +428,13 @@ impl GpuContext {
     fn chunk_limits(&self, planned: bool) -> (usize, usize) {
         let l = self.device.limits();
         let binding = l.max_storage_buffer_binding_size.min(l.max_buffer_size) as usize;
-        let samples = (binding / std::mem::size_of::<Vec4>()).min(u32::MAX as usize);
+        // The grid of a chunk is at most max_dim × max_dim workgroups (a
+        // smaller `max_workgroups_per_dimension` made its y too large: a
+        // validation error, found by review).
+        let max_dim = self.options.max_workgroups_per_dimension.unwrap_or(u32::MAX).min(l.max_compute_workgroups_per_dimension).max(1) as usize;
+        let (spi, _) = self.sample_mapping();
+        let grid = max_dim.saturating_mul(max_dim).saturating_mul(chunk::WORKGROUP_SIZE as usize).saturating_mul(spi as usize);
+        let samples = (binding / std::mem::size_of::<Vec4>()).min(u32::MAX as usize).min(grid);
         // A planned row brings its plan and its panels into the upload too.
         let per_plan = if planned { std::mem::size_of::<GpuPlan>() + crate::arclength::MAX_PANEL_BOUNDARIES * 8 } else { 0 };
         let rows = binding / (std::mem::size_of::<GpuSegment>() + per_plan);
