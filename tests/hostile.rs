@@ -495,7 +495,7 @@ fn json_objects_given_as_arrays_are_refused() {
     for (name, text, want) in [
         ("top.json", r#"[[[[[0,0],[1,1]],"hermite",2]]]"#, "invalid type: sequence, expected the input as a JSON object at line 1 column 0"),
         ("curve.json", r#"{"curves": [[[[0,0],[1,1]],"hermite",2]]}"#, "curve 0: invalid type: sequence, expected a curve as a JSON object at line 1 column 12"),
-        ("ends.json", r#"{"curves": [{"kind": "cardinal", "samples_per_segment": 2, "points": [[0,0],[1,1]], "ends": {"clamped": [[1,0],[0,1]]}}]}"#, "curve 0: invalid type: sequence, expected clamped ends as a JSON object"),
+        ("ends.json", r#"{"curves": [{"kind": "cardinal", "samples_per_segment": 2, "points": [[0,0],[1,1]], "ends": {"clamped": [[1,0],[0,1]]}}]}"#, "curve 0: ends: invalid type: sequence, expected clamped ends as a JSON object"),
     ] {
         let input = d.join(name);
         fs::write(&input, text).unwrap();
@@ -759,7 +759,7 @@ fn keep_going_leaves_out_curves_that_do_not_parse() {
     assert!(csv.starts_with("curve,segment,t,u,x,y\n"), "{csv}");
     let r: serde_json::Value = serde_json::from_str(&fs::read_to_string(&report).unwrap()).unwrap();
     let failed: Vec<(u64, String)> = r["failed"].as_array().unwrap().iter().map(|f| (f["curve"].as_u64().unwrap(), f["error"].as_str().unwrap().to_string())).collect();
-    let says = [(1, "unknown variant `foo`", 3, 16), (2, "unknown field `foo`", 4, 0), (3, "invalid value: integer `-1`, expected u32", 5, 0), (4, "invalid type: string \"x\", expected a number, or an array of numbers (one per point)", 6, 0)];
+    let says = [(1, "kind: unknown variant `foo`", 3, 16), (2, "unknown field `foo`", 4, 0), (3, "samples_per_segment: invalid value: integer `-1`, expected u32", 5, 0), (4, "tension: invalid type: string \"x\", expected a number, or an array of numbers (one per point)", 6, 0)];
     assert_eq!(failed.len(), says.len(), "{failed:?}");
     for ((curve, error), (want, what, line, column)) in failed.iter().zip(says) {
         assert_eq!(*curve, want);
@@ -774,7 +774,7 @@ fn keep_going_leaves_out_curves_that_do_not_parse() {
     // outside the curves, with it.
     let o = splajn(&["eval", i, "-q"]);
     assert_eq!(o.status.code(), Some(1));
-    assert!(stderr(&o).contains("curve 1: unknown variant `foo`"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("curve 1: kind: unknown variant `foo`"), "{}", stderr(&o));
     let beside = d.join("beside.json");
     fs::write(&beside, r#"{"curves": [{"kind": "foo", "points": [[0,0]]}], "x": 1}"#).unwrap();
     let o = splajn(&["eval", beside.to_str().unwrap(), "--keep-going", "-q"]);

@@ -207,13 +207,13 @@ impl<'de> Deserialize<'de> for ParametrizationSpec {
                 "uniform" => Ok(ParametrizationSpec::Uniform),
                 "chordal" => Ok(ParametrizationSpec::Chordal),
                 "centripetal" => Ok(ParametrizationSpec::Centripetal),
-                other => Err(D::Error::custom(format!("unknown parametrization {other:?}, expected {expected}"))),
+                other => Err(D::Error::custom(format!("unknown {other:?}, expected {expected}"))),
             },
             serde_json::Value::Object(o) if o.len() == 1 && o.contains_key("alpha") => match o["alpha"].as_f64() {
                 Some(alpha) => Ok(ParametrizationSpec::Alpha(alpha)),
                 None => Err(D::Error::custom(format!("\"alpha\" must be a number, not {}", o["alpha"]))),
             },
-            other => Err(D::Error::custom(format!("parametrization {other} is not one of {expected}"))),
+            other => Err(D::Error::custom(format!("{other} is not one of {expected}"))),
         }
     }
 }
@@ -854,15 +854,51 @@ pub fn parse(text: &str) -> Result<Input, ParseError> {
         // Only on error, parsed again to find where: a tracked path costs
         // every value of a valid input time.
         let mut de = serde_json::Deserializer::from_str(text);
-        let curve = serde_path_to_error::deserialize::<_, Input>(&mut de).err().and_then(|e| {
+        let (curve, field) = serde_path_to_error::deserialize::<_, Input>(&mut de).err().map_or((None, None), |e| {
             let mut segments = e.path().iter();
             match (segments.next(), segments.next()) {
-                (Some(serde_path_to_error::Segment::Map { key }), Some(serde_path_to_error::Segment::Seq { index })) if key == "curves" => Some(*index),
-                _ => None,
+                (Some(serde_path_to_error::Segment::Map { key }), Some(serde_path_to_error::Segment::Seq { index })) if key == "curves" => (Some(*index), field_of(segments)),
+                _ => (None, None),
             }
         });
-        ParseError { curve, source }
+        ParseError { curve, field, source }
     })
+}
+
+/// The field a curve's parse error lies in, as `start` or `points[3][1]`
+/// (`None` for the curve itself: an unknown field, a missing one).
+fn field_of<'a>(rest: impl Iterator<Item = &'a serde_path_to_error::Segment>) -> Option<String> {
+    let mut out = String::new();
+    for segment in rest {
+        match segment {
+            serde_path_to_error::Segment::Map { key } if out.is_empty() => out.push_str(key),
+            serde_path_to_error::Segment::Map { key } => {
+                out.push('.');
+                out.push_str(key);
+            }
+            serde_path_to_error::Segment::Seq { index } => out.push_str(&format!("[{index}]")),
+            // Enum variants and unknown segments add nothing a user wrote.
+            _ => {}
+        }
+    }
+    (!out.is_empty()).then_some(out)
+}
+
+/// serde's message after the field it lies in (but an unknown field,
+/// which it names), with what a unit variant given for a variant with a
+/// value means in the contract (`"start": "clamped"`).
+fn plain_message(message: &str, field: Option<&str>) -> String {
+    let at = match field {
+        Some(f) if !message.starts_with("unknown field") => format!("{f}: "),
+        _ => String::new(),
+    };
+    match message.strip_prefix("invalid type: unit variant, expected newtype variant") {
+        Some(rest) => {
+            let example = if field == Some("ends") { r#"{"clamped": {"start": [x, y, …], "end": [x, y, …]}}"# } else { r#"{"clamped": [x, y, …]}"# };
+            format!("{at}this option takes a value, as {example}, not a bare name{rest}")
+        }
+        None => format!("{at}{message}"),
+    }
 }
 
 /// The contract read curve by curve, for `--keep-going`: a curve that
@@ -885,19 +921,21 @@ pub fn parse_each(text: &str) -> Result<Vec<Result<CurveSpec, String>>, ParseErr
     }
     // What is wrong outside the curves (a field beside them, the text
     // ending early) stops the run, as it would have.
-    let raw = serde_json::from_str::<Raw<'_>>(text).map_err(|source| ParseError { curve: None, source })?;
+    let raw = serde_json::from_str::<Raw<'_>>(text).map_err(|source| ParseError { curve: None, field: None, source })?;
     Ok(raw
         .curves
         .iter()
         .map(|curve| {
-            serde_json::from_str::<CurveSpec>(curve.get()).map_err(|e| {
+            serde_path_to_error::deserialize::<_, CurveSpec>(&mut serde_json::Deserializer::from_str(curve.get())).map_err(|e| {
+                let field = field_of(e.path().iter());
+                let e = e.into_inner();
                 // serde_json places the error in the curve's text: placed in the file's.
                 let offset = curve.get().as_ptr() as usize - text.as_ptr() as usize;
                 let before = &text[..offset];
                 let line = before.matches('\n').count() + e.line();
                 let column = if e.line() == 1 { before.len() - before.rfind('\n').map_or(0, |n| n + 1) + e.column() } else { e.column() };
                 let message = e.to_string();
-                let message = message.strip_suffix(&format!(" at line {} column {}", e.line(), e.column())).unwrap_or(&message);
+                let message = plain_message(message.strip_suffix(&format!(" at line {} column {}", e.line(), e.column())).unwrap_or(&message), field.as_deref());
                 format!("{message} at line {line} column {column}")
             })
         })
@@ -907,10 +945,12 @@ pub fn parse_each(text: &str) -> Result<Vec<Result<CurveSpec, String>>, ParseErr
 /// A JSON input that does not parse: serde_json's error, which gives the
 /// line and column, and the curve it lies in where it lies in one.
 #[derive(Debug, thiserror::Error)]
-#[error("{}{source}", curve.map(|c| format!("curve {c}: ")).unwrap_or_default())]
+#[error("{}{}", curve.map(|c| format!("curve {c}: ")).unwrap_or_default(), plain_message(&source.to_string(), field.as_deref()))]
 pub struct ParseError {
     /// Index of the curve in the file's `"curves"`.
     pub curve: Option<usize>,
+    /// The curve's field the error lies in (`start`, `points[3][1]`).
+    pub field: Option<String>,
     /// What serde_json says, with the line and column.
     pub source: serde_json::Error,
 }
@@ -926,13 +966,13 @@ mod tests {
         let good = r#"{"kind": "catmull-rom", "samples_per_segment": 2, "points": [[0, 0], [1, 1]]}"#;
         for (bad, says) in [
             (r#"{"kind": "catmull-rom", "dim": 3, "samples_per_segment": 2, "points": [[0, 0], [1, 1]]}"#, "curve 2: unknown field `dim`"),
-            (r#"{"kind": "catmull-rom", "samples_per_segment": "x", "points": [[0, 0], [1, 1]]}"#, "curve 2: invalid type: string \"x\", expected u32 at line 1"),
-            (r#"{"kind": "catmull-rom", "samples_per_segment": 2, "points": [[0, 0], [1, "a"]]}"#, "curve 2: invalid type: string \"a\""),
-            (r#"{"kind": "cardinal", "tension": "x", "samples_per_segment": 2, "points": [[0, 0], [1, 1]]}"#, "curve 2: invalid type: string \"x\", expected a number, or an array of numbers (one per point) at line 1"),
-            (r#"{"kind": "cardinal", "tension": [0.5, true], "samples_per_segment": 2, "points": [[0, 0], [1, 1]]}"#, "curve 2: invalid type: boolean `true`, expected f64 at line 1"),
-            (r#"{"kind": "cardinal", "parametrization": {"alpha": 0.5, "beta": 1}, "samples_per_segment": 2, "points": [[0, 0], [1, 1]]}"#, "curve 2: parametrization {\"alpha\":0.5,\"beta\":1} is not one of \"uniform\", \"chordal\", \"centripetal\" or {\"alpha\": a}"),
-            (r#"{"kind": "cardinal", "parametrization": "foo", "samples_per_segment": 2, "points": [[0, 0], [1, 1]]}"#, "curve 2: unknown parametrization \"foo\", expected"),
-            (r#"{"kind": "cardinal", "parametrization": {"alpha": "x"}, "samples_per_segment": 2, "points": [[0, 0], [1, 1]]}"#, "curve 2: \"alpha\" must be a number, not \"x\""),
+            (r#"{"kind": "catmull-rom", "samples_per_segment": "x", "points": [[0, 0], [1, 1]]}"#, "curve 2: samples_per_segment: invalid type: string \"x\", expected u32 at line 1"),
+            (r#"{"kind": "catmull-rom", "samples_per_segment": 2, "points": [[0, 0], [1, "a"]]}"#, "curve 2: points[1][1]: invalid type: string \"a\""),
+            (r#"{"kind": "cardinal", "tension": "x", "samples_per_segment": 2, "points": [[0, 0], [1, 1]]}"#, "curve 2: tension: invalid type: string \"x\", expected a number, or an array of numbers (one per point) at line 1"),
+            (r#"{"kind": "cardinal", "tension": [0.5, true], "samples_per_segment": 2, "points": [[0, 0], [1, 1]]}"#, "curve 2: tension[1]: invalid type: boolean `true`, expected f64 at line 1"),
+            (r#"{"kind": "cardinal", "parametrization": {"alpha": 0.5, "beta": 1}, "samples_per_segment": 2, "points": [[0, 0], [1, 1]]}"#, "curve 2: parametrization: {\"alpha\":0.5,\"beta\":1} is not one of \"uniform\", \"chordal\", \"centripetal\" or {\"alpha\": a}"),
+            (r#"{"kind": "cardinal", "parametrization": "foo", "samples_per_segment": 2, "points": [[0, 0], [1, 1]]}"#, "curve 2: parametrization: unknown \"foo\", expected"),
+            (r#"{"kind": "cardinal", "parametrization": {"alpha": "x"}, "samples_per_segment": 2, "points": [[0, 0], [1, 1]]}"#, "curve 2: parametrization: \"alpha\" must be a number, not \"x\""),
         ] {
             let e = parse(&format!("{{\"curves\": [{good}, {good}, {bad}]}}")).unwrap_err();
             assert_eq!(e.curve, Some(2));
@@ -1007,7 +1047,7 @@ mod tests {
         let e = parse(r#"{"curves": [{"points": [[0,0],[1,1]], "kind": "cardinal", "samples_per_segment": 2,
                           "ends": {"clamped": [[1, 0], [0, 1]]}}]}"#)
         .unwrap_err();
-        assert!(e.to_string().starts_with("curve 0: invalid type: sequence, expected clamped ends as a JSON object at line 2"), "{e}");
+        assert!(e.to_string().starts_with("curve 0: ends: invalid type: sequence, expected clamped ends as a JSON object at line 2"), "{e}");
         // Through the trait too, not only through `parse`.
         assert!(serde_json::from_str::<CurveSpec>(r#"[[[0,0],[1,1]],"hermite",2]"#).is_err());
         assert!(serde_json::from_value::<Input>(serde_json::json!([[]])).is_err());
