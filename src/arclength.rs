@@ -221,7 +221,8 @@ pub fn segment_length(segment: &Segment) -> f64 {
 /// 10⁻⁹ 1.3·10⁻⁹). Hair: 1.5 panels per segment.
 pub const KEEP_8_NODES: f64 = 1e-11;
 
-/// Halvings of a segment at most: panels of 1/128 of it, at the finest.
+/// Halvings of a segment at most: panels of 1/128 of it, at the finest
+/// (of a piece between kinks, two of the halvings are spent on the cut).
 const PANEL_DEPTH: u32 = 7;
 
 /// The most boundaries [`panels`] gives a segment.
@@ -229,10 +230,11 @@ pub const MAX_PANEL_BOUNDARIES: usize = (1 << PANEL_DEPTH) + 1;
 
 /// The boundaries `(t, length from t = 0)` of `segment`'s panels, from
 /// `(0, 0)` to `(1, segment_length)`, appended to `out`: the segment, cut
-/// at its kinks (narrow minima of the speed, docs/math.md#arc-length) and halved until the f32 evaluator's 5-node rule agrees with the 8-node
-/// one to [`KEEP_8_NODES`] of the panel's length (near a cusp, where the
-/// speed has a kink, that takes the most halvings). A panel's length is
-/// the 8-node rule's; past the last halving, the adaptive integral's.
+/// at its kinks (narrow minima of the speed, docs/math.md#arc-length) and
+/// halved until the f32 evaluator's 5-node rule agrees with the 8-node one
+/// to [`KEEP_8_NODES`] of the panel's length; a panel that ends at a kink
+/// is halved to the last depth. A panel's length is the 8-node rule's;
+/// past the last halving, or beside a kink, the adaptive integral's.
 pub fn panels(segment: &Segment, out: &mut Vec<[f64; 2]>) {
     out.push([0.0, 0.0]);
     walk_panels(segment, &mut |t, s| out.push([t, s]));
@@ -320,6 +322,7 @@ fn rules_any<const D: usize>(c: &[DVec4; 4], a: f64, b: f64) -> (f64, f64) {
 fn walk_panels(segment: &Segment, boundary: &mut impl FnMut(f64, f64)) {
     struct Walk<'a, F> {
         c: [DVec4; 4],
+        kinks: Kinks,
         floor: f64,
         tolerance: f64,
         at: f64,
@@ -329,13 +332,22 @@ fn walk_panels(segment: &Segment, boundary: &mut impl FnMut(f64, f64)) {
         fn split(&mut self, a: f64, b: f64, depth: u32) {
             let (g8, g5) = rules(&self.c, a, b);
             let gap = (g5 - g8).abs();
-            if gap > KEEP_8_NODES * g8.abs() + self.floor && depth < PANEL_DEPTH {
+            // A panel that ends at a kink is halved to the last depth and
+            // its length is the adaptive integral's. Beside a kink the
+            // speed is about linear from (nearly) 0: the rules agree on it
+            // while missing a rounded bottom narrower than their nodes
+            // (7.6·10⁻¹¹ of a segment's length), and the f32 solve, whose
+            // Newton steps start there from a speed near 0, can take its 8
+            // steps before it meets the target unless the panel is short
+            // (170 units of 2⁻²⁴·V; both found by a review).
+            let at_kink = self.kinks.at[..self.kinks.count].iter().any(|&k| k == a || k == b);
+            if (at_kink || gap > KEEP_8_NODES * g8.abs() + self.floor) && depth < PANEL_DEPTH {
                 let m = 0.5 * (a + b);
                 self.split(a, m, depth + 1);
                 self.split(m, b, depth + 1);
                 return;
             }
-            let length = if gap <= KEEP_8_NODES * g8.abs() + self.floor { g8 } else { refine(&self.c, a, b, g8, self.tolerance, 0) };
+            let length = if gap <= KEEP_8_NODES * g8.abs() + self.floor && !at_kink { g8 } else { refine(&self.c, a, b, g8, self.tolerance, 0) };
             self.at += length;
             (self.boundary)(b, self.at);
         }
@@ -344,7 +356,7 @@ fn walk_panels(segment: &Segment, boundary: &mut impl FnMut(f64, f64)) {
     let scale = hull(&c);
     let kinks = Kinks::of(&c);
     let mut scaled = |t: f64, s: f64| boundary(t, s * unit);
-    let mut w = Walk { c, floor: 1e-13 * scale, tolerance: F64_TOLERANCE * scale / 128.0, at: 0.0, boundary: &mut scaled };
+    let mut w = Walk { c, kinks, floor: 1e-13 * scale, tolerance: F64_TOLERANCE * scale / 128.0, at: 0.0, boundary: &mut scaled };
     // Split at the kinks first, each piece starting deeper, so that the
     // segment keeps to MAX_PANEL_BOUNDARIES (two kinks: three pieces of
     // at most 32 panels).

@@ -373,3 +373,43 @@ fn exact_cusps_anywhere_keep_the_bounds() {
     assert!(units <= F32_ARC_K, "{units}");
     assert!(f64_spacing < 1e-9, "{f64_spacing}");
 }
+
+/// Samples that land just past a kink, at the end of a panel where the
+/// speed falls to 0: the f32 solve's Newton steps started from a speed
+/// near 0 and took their 8 steps before they met the target (170 units
+/// of 2⁻²⁴·V on one spacing, 82 on this curve at N = 891), and the f64
+/// rules agreed on a panel that missed a rounded bottom of width 1.5·10⁻⁶
+/// (found by a numerical review). Against exact lengths.
+#[test]
+fn samples_next_to_a_kink_keep_the_bounds() {
+    let p = Points::new(&[[1.0, 0.0, 0.0], [-5.0, 0.0, 0.0], [-4.0, 0.0, 0.0], [4.0, 0.0, 0.0]]).unwrap();
+    let c = Curve::catmull_rom(&p, CardinalEnds::Duplicate).unwrap();
+    let exact: f64 = c.segments().iter().map(|s| exact_on_a_line(s, 0.0, 1.0)).sum();
+    let (mut f32_units, mut f64_units) = (0.0f64, 0.0f64);
+    for n in (2..1500).step_by(7) {
+        let plan = Plan::arc_length(n).unwrap();
+        let step = exact / f64::from(n - 1);
+        let units = |params: &[(usize, f64)]| {
+            params
+                .iter()
+                .enumerate()
+                .map(|(k, &q)| {
+                    let want = if k + 1 == params.len() { exact } else { k as f64 * step };
+                    (exact_between(&c, (0, 0.0), q) - want).abs() / (speed_bound(&c.segments()[q.0]) / (1u64 << 24) as f64)
+                })
+                .fold(0.0, f64::max)
+        };
+        f32_units = f32_units.max(units(&f32_params(&c, &plan)));
+        f64_units = f64_units.max(units(&c.params(&plan).unwrap()));
+    }
+    eprintln!("next to a kink: f32 within {f32_units:.2} units, f64 within {f64_units:.2e}");
+    assert!(f32_units <= F32_ARC_K, "{f32_units}");
+    assert!(f64_units < 1e-4, "{f64_units}");
+    // p' = (2t − 1, e): a rounded bottom of width e/2, whose length is
+    // ½ (√(1 + e²) + e² asinh(1/e)).
+    let e: f64 = 3e-6;
+    let near = Curve::hermite(&Points::new(&[[0.0, 0.0], [0.0, e]]).unwrap(), &Points::new(&[[-1.0, e], [1.0, e]]).unwrap()).unwrap();
+    let want = 0.5 * ((1.0 + e * e).sqrt() + e * e * (1.0 / e).asinh());
+    let got = splajn::arclength::segment_length(&near.segments()[0]);
+    assert!((got - want).abs() < 1e-13 * want, "{got} vs {want}");
+}
