@@ -10,19 +10,22 @@
 # `carry: [".device"]` and the command `scripts/device.sh run`.)
 #
 # `prepare` builds the command and the GPU test binary (tests/gpu.rs) in
-# release mode, strips them (about 20 MB together), and downloads the
-# Vulkan loader's package (libvulkan1), which GPU images without a
-# display often lack; .device/ is ignored by git.
+# release mode, strips them (about 20 MB together), and unpacks the
+# Vulkan loader (Debian's libvulkan1) into .device/lib, for GPU images
+# without a display, which often lack it; .device/ is ignored by git.
 #
-# `run` unpacks the loader, points it at NVIDIA's Vulkan driver when no
-# other driver is registered, and writes into DIR ($OUT when set, else
+# `run` puts that loader on LD_LIBRARY_PATH where the machine has none,
+# points it at NVIDIA's Vulkan driver unless a registered driver is
+# NVIDIA's, and writes into DIR (else $OUT when set, else
 # /tmp/splajn-device): machine.txt (nvidia-smi, the processor), info.txt
 # (`splajn info`: the adapters and the one each backend uses), gpu-tests.txt (the GPU
 # tests with SPLAJN_REQUIRE_GPU=1, so no adapter is a failure) and
 # bench.json (`splajn bench --json`, the full run; if it does not finish
 # within SPLAJN_BENCH_SECONDS, default 330, bench-quick.json from
 # `--quick` instead). Under 10 minutes in all (one command's limit there). Record
-# bench.json in benches/ as results-device-<card>.json.
+# bench.json in benches/ as results-device-<card>.json. It exits 3 without
+# a benchmark when `--backend gpu` would not use an NVIDIA adapter (unless
+# SPLAJN_DEVICE_QUICK=1), and 1 when the GPU tests or the bench fail.
 #
 # SPLAJN_DEVICE_QUICK=1 runs only the quick bench (to try the script on
 # lavapipe here: `scripts/device.sh run /tmp/device-try`).
@@ -67,7 +70,7 @@ run() {
     mkdir -p "$out"
     [ -x "$dir/splajn" ] && [ -x "$dir/gpu-tests" ] || { echo "device.sh: run 'scripts/device.sh prepare' first (no $dir/splajn)" >&2; exit 1; }
     # The Vulkan loader, where the image has none (no SIGPIPE race: see test.sh).
-    if ! grep -q 'libvulkan\.so\.1 ' <<<"$(ldconfig -p 2>/dev/null)"; then
+    if ! grep -q 'libvulkan\.so\.1 ' <<<"$(PATH="$PATH:/sbin:/usr/sbin" ldconfig -p 2>/dev/null)"; then
         export LD_LIBRARY_PATH="$PWD/$dir/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
     fi
     # NVIDIA's driver registers its Vulkan ICD outside the loader's search

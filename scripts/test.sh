@@ -9,7 +9,8 @@ cd "$(dirname "$0")/.."
 # (grep -q on a here-string: `ldconfig -p | grep -q` under pipefail fails
 # whenever grep exits before ldconfig has written everything: SIGPIPE, 141.)
 have_lavapipe() {
-    compgen -G '/usr/share/vulkan/icd.d/lvp_icd*.json' >/dev/null && grep -q 'libvulkan\.so\.1 ' <<<"$(ldconfig -p)"
+    # (ldconfig is in /usr/sbin, not on a Debian user's PATH.)
+    compgen -G '/usr/share/vulkan/icd.d/lvp_icd*.json' >/dev/null && grep -q 'libvulkan\.so\.1 ' <<<"$(PATH="$PATH:/sbin:/usr/sbin" ldconfig -p)"
 }
 have_venv() { "${PYTHON:-python3}" -c 'import ensurepip, venv' 2>/dev/null; }
 
@@ -53,7 +54,7 @@ RUSTDOCFLAGS="-D warnings" cargo doc --quiet --no-deps --lib
 # No clippy warning in any target (where the toolchain has clippy).
 if cargo clippy --version >/dev/null 2>&1; then
     cargo clippy --quiet --release --all-targets -- -D warnings
-elif [ -n "${CI:-}${SPLAJN_REQUIRE_GPU:-}" ] && [ "${SPLAJN_REQUIRE_CLIPPY:-1}" = 1 ]; then
+elif [ -n "${CI:-}" ] && [ "${SPLAJN_REQUIRE_CLIPPY:-1}" = 1 ]; then
     echo "test.sh: no clippy (rustup component add clippy)" >&2; exit 1
 fi
 

@@ -234,10 +234,13 @@ fn chunk_boundaries_and_grid_limits_do_not_change_the_output() {
     assert_eq!(v, want_v);
     // One workgroup a dimension: chunks of at most 1 × 1 workgroups of
     // one sample per invocation (a chunk's grid had no bound on y).
-    let Some(mut one) = context(GpuOptions { max_workgroups_per_dimension: Some(1), samples_per_invocation: Some(1), ..GpuOptions::default() }) else { return };
-    let (p1, v1) = run(&mut one, &table, true);
-    assert_eq!(p1, want_p);
-    assert_eq!(v1, want_v);
+    // (0 is taken as 1: it divided the grid by zero.)
+    for dim in [1, 0] {
+        let Some(mut one) = context(GpuOptions { max_workgroups_per_dimension: Some(dim), samples_per_invocation: Some(1), ..GpuOptions::default() }) else { return };
+        let (p1, v1) = run(&mut one, &table, true);
+        assert_eq!(p1, want_p, "{dim}");
+        assert_eq!(v1, want_v, "{dim}");
+    }
     for order in [SampleOrder::Interleaved, SampleOrder::Runs] {
         let Some(mut other) = context(GpuOptions { order, max_chunk_samples: Some(4000), samples_per_invocation: Some(7), ..GpuOptions::default() }) else { return };
         let (p, v) = run(&mut other, &table, true);

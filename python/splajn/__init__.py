@@ -95,9 +95,9 @@ def _derivatives(derivatives: Any) -> tuple:
         if derivatives not in ("t", "u"):
             raise ValueError(f'derivatives is {derivatives!r}; it is False, True, "t" or "u"')
         return True, derivatives == "u"
-    if not isinstance(derivatives, (bool, np.bool_)):
-        raise TypeError(f'derivatives is {derivatives!r}; it is False, True, "t" or "u"')
-    return bool(derivatives), False
+    if isinstance(derivatives, (bool, np.bool_)) or (isinstance(derivatives, (int, np.integer)) and derivatives in (0, 1)):
+        return bool(derivatives), False
+    raise TypeError(f'derivatives is {derivatives!r}; it is False, True, "t" or "u"')
 
 
 def _points(points: Any) -> np.ndarray:
@@ -474,10 +474,10 @@ def write_bin(path: Any, t: Tessellation) -> dict:
     written (the checksum of ``--manifest``, as ``sha256sum`` prints it).
 
     The positions are the command's bytes for the same curves. Derivatives
-    are written as the tessellation holds them, in ``t``: the command's
-    bytes for uniform curves, but under knots or a non-uniform
-    parametrization the command writes them in ``u`` (divided by each
-    segment's span), so the bytes differ there.
+    are written as the tessellation holds them: those of
+    ``derivatives="u"`` are the command's bytes; those in ``t``
+    (``derivatives=True``) are too for uniform curves, but not under knots
+    or a non-uniform parametrization, where the command's are in ``u``.
 
     The file is written whole or not at all: into a hidden file beside
     ``path``, renamed over it when complete (as the command writes its

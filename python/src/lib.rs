@@ -205,8 +205,12 @@ fn parse_template(kind: &str, samples_per_segment: u32, fields: Option<&str>) ->
                 serde_json::from_value::<CurveSpec>(serde_json::Value::Object(one)).is_err()
             });
             return Err(PyValueError::new_err(match bad {
-                Some((k, _)) => format!("the spec field {k:?}: {e}"),
-                None => format!("the spec: {e}"),
+                Some((k, _)) => {
+                    // The command's wording (a bare "clamped" says it takes a value), after the field's name.
+                    let plain = spec::plain_message(&e.to_string(), Some(k));
+                    format!("the spec field {k:?}: {}", plain.strip_prefix(&format!("{k}: ")).unwrap_or(&plain))
+                }
+                None => format!("the spec: {}", spec::plain_message(&e.to_string(), None)),
             }));
         }
     };
@@ -431,8 +435,8 @@ fn evaluate<'py>(py: Python<'py>, text: &str, derivatives: bool, in_u: bool, bac
     let samples = layout.samples as usize;
     let gpu = use_gpu(py, backend, samples as u64)?;
     // Curves of one width (the usual case) are evaluated packed into one
-    // array and returned as views of it; mixed widths through vec4s, each
-    // curve's packed without the GIL.
+    // array and returned as views of it; mixed widths into vec4s, each
+    // curve narrower than 4 a copy of its columns (NumPy's, under the GIL).
     let dims: Vec<usize> = (0..source.len()).map(|i| source.dim(i)).collect();
     let one_dim = dims.first().copied().filter(|&d| dims.iter().all(|&x| x == d));
     let (width, stride) = match one_dim {
@@ -540,14 +544,15 @@ fn replace_atomically(path: &std::path::Path, write: impl FnOnce(&mut dyn std::i
     let name = path.file_name().ok_or_else(|| std::io::Error::new(std::io::ErrorKind::InvalidInput, "the path names no file"))?;
     let mut hidden = std::ffi::OsString::from(".");
     hidden.push(name);
-    // The process, the thread and a count: two threads writing one path
-    // must not share a temp file.
+    // The process and a count: two threads writing one path must not
+    // share a temp file (and it is created new, never truncating one
+    // another process holds).
     static WRITES: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
     let n = WRITES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     hidden.push(format!(".splajn-{}-{n}.tmp", std::process::id()));
     let tmp = path.with_file_name(hidden);
     let result = (|| {
-        let mut w = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
+        let mut w = std::io::BufWriter::new(std::fs::OpenOptions::new().write(true).create_new(true).open(&tmp)?);
         write(&mut w)?;
         w.into_inner().map_err(std::io::IntoInnerError::into_error)?.sync_all()?;
         std::fs::rename(&tmp, path)

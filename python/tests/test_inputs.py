@@ -366,3 +366,10 @@ def test_two_threads_writing_one_hair_file_do_not_share_a_temp_file(tmp_path):
     h = splajn.read_hair(path)
     assert any(np.array_equal(h["points"], p + k) for k in range(2))
     assert [f.name for f in tmp_path.iterdir()] == ["race.hair"]
+
+
+def test_a_bare_end_that_takes_a_value_says_so():
+    # serde's "invalid type: unit variant, expected newtype variant" before.
+    with pytest.raises(ValueError, match=r'the spec field "start": this option takes a value, as \{"clamped": \[x, y, …\]\}'):
+        splajn.tessellate(grid(), [10], "hermite", start="clamped")
+    assert splajn.tessellate(grid(), [10], derivatives=1).derivatives is not None

@@ -115,7 +115,7 @@ impl GpuContext {
         let binding_rows = (limits.max_storage_buffer_binding_size.min(limits.max_buffer_size) as usize / row_size).max(1);
         // Each chunk's counts sum in u32.
         let sum_rows = (u32::MAX / (tolerance.max_per_segment() + 1)) as usize;
-        let max_dim = self.options.max_workgroups_per_dimension.unwrap_or(u32::MAX).min(limits.max_compute_workgroups_per_dimension) as usize;
+        let max_dim = self.max_dim() as usize;
         let per_chunk = binding_rows.min(sum_rows).min(self.options.max_chunk_segments.unwrap_or(usize::MAX)).min(max_dim * max_dim * SCAN_BLOCK).max(1);
         let scopes = Scopes::push(&device);
         let result = (|| -> GpuResult<()> {

@@ -89,8 +89,8 @@ pub struct GpuOptions {
     /// Largest chunk in segment rows; `None` uses the binding limit.
     /// Default value: `None`.
     pub max_chunk_segments: Option<usize>,
-    /// Workgroups per grid dimension; `None` uses the device's limit.
-    /// Default value: `None`.
+    /// Workgroups per grid dimension; `None` uses the device's limit (and 0
+    /// is taken as 1). Default value: `None`.
     pub max_workgroups_per_dimension: Option<u32>,
     /// How invocations share out their samples. Default value: `Auto`.
     pub order: SampleOrder,
@@ -431,7 +431,7 @@ impl GpuContext {
         // The grid of a chunk is at most max_dim × max_dim workgroups (a
         // smaller `max_workgroups_per_dimension` made its y too large: a
         // validation error, found by review).
-        let max_dim = self.options.max_workgroups_per_dimension.unwrap_or(u32::MAX).min(l.max_compute_workgroups_per_dimension).max(1) as usize;
+        let max_dim = self.max_dim() as usize;
         let (spi, _) = self.sample_mapping();
         let grid = max_dim.saturating_mul(max_dim).saturating_mul(chunk::WORKGROUP_SIZE as usize).saturating_mul(spi as usize);
         let samples = (binding / std::mem::size_of::<Vec4>()).min(u32::MAX as usize).min(grid);
@@ -604,7 +604,7 @@ impl GpuContext {
         let vel_own: Vec<wgpu::Buffer> = if own && with_velocity { self.velocities[..pairs].iter_mut().map(|b| b.get(&self.device, bytes).clone()).collect() } else { Vec::new() };
         // A placeholder for binding 4 when no derivatives are written.
         let dummy = (!with_velocity).then(|| self.velocities[0].get(&self.device, 16).clone());
-        let max_dim = self.options.max_workgroups_per_dimension.unwrap_or(u32::MAX).min(self.device.limits().max_compute_workgroups_per_dimension);
+        let max_dim = self.max_dim();
         let (spi, interleave) = self.sample_mapping();
         self.last_kernel = None;
         let timed = self.timer.is_some() && chunks.len() <= TIMED_CHUNKS;
@@ -733,6 +733,12 @@ impl GpuContext {
         let raw: &[u64] = bytemuck::cast_slice(&ticks);
         let period = f64::from(self.queue.get_timestamp_period());
         Ok(raw.chunks_exact(2).map(|p| p[1].saturating_sub(p[0]) as f64).sum::<f64>() * period * 1e-9)
+    }
+
+    /// Workgroups per grid dimension: the option's, within the device's
+    /// limit, and at least 1 (0 divided a grid by zero).
+    pub(crate) fn max_dim(&self) -> u32 {
+        self.options.max_workgroups_per_dimension.unwrap_or(u32::MAX).min(self.device.limits().max_compute_workgroups_per_dimension).max(1)
     }
 
     /// Samples per invocation and whether they interleave, for this adapter.

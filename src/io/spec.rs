@@ -887,18 +887,20 @@ fn field_of<'a>(rest: impl Iterator<Item = &'a serde_path_to_error::Segment>) ->
 /// serde's message after the field it lies in (but an unknown field,
 /// which it names), with what a unit variant given for a variant with a
 /// value means in the contract (`"start": "clamped"`).
-fn plain_message(message: &str, field: Option<&str>) -> String {
+pub fn plain_message(message: &str, field: Option<&str>) -> String {
+    const BARE: &str = "invalid type: unit variant, expected newtype variant";
     let at = match field {
         Some(f) if !message.starts_with("unknown field") => format!("{f}: "),
         _ => String::new(),
     };
-    match message.strip_prefix("invalid type: unit variant, expected newtype variant") {
-        Some(rest) => {
-            let example = if field == Some("ends") { r#"{"clamped": {"start": [x, y, …], "end": [x, y, …]}}"# } else { r#"{"clamped": [x, y, …]}"# };
-            format!("{at}this option takes a value, as {example}, not a bare name{rest}")
-        }
-        None => format!("{at}{message}"),
-    }
+    let Some(i) = message.find(BARE) else { return format!("{at}{message}") };
+    let example = match field {
+        Some("ends") => r#"{"clamped": {"start": [x, y, …], "end": [x, y, …]}}, or per end {"start": {"clamped": [x, y, …]}, "end": "open"}"#,
+        _ => r#"{"clamped": [x, y, …]} (or "second" or "third", each with its vector)"#,
+    };
+    // A per-end form's own prefix ("per-end \"ends\": ") says nothing more.
+    let before = message[..i].trim_start_matches("per-end \"ends\": ");
+    format!("{at}{before}this option takes a value, as {example}, not a bare name{}", &message[i + BARE.len()..])
 }
 
 /// The contract read curve by curve, for `--keep-going`: a curve that
