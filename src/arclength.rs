@@ -91,6 +91,11 @@ fn integrate(c: &[DVec4; 4], kinks: &Kinks, a: f64, b: f64, tolerance: f64) -> f
 struct Kinks {
     at: [f64; 2],
     count: usize,
+    /// Whether the speed at `t = 0` and at `t = 1` is a narrow bottom of
+    /// its own (a minimum just outside the segment, `|p'(0)|` tiny): the
+    /// panels there are treated as beside a kink. (A speed of 2·10⁻⁴
+    /// at `t = 0` left a segment 2.6·10⁻¹⁰ short, found by a review.)
+    ends: [bool; 2],
 }
 
 /// A speed minimum of `|p'| = v` with `|p'|² ≈ v² + a²(t − t*)²` is a kink
@@ -124,6 +129,9 @@ impl Kinks {
         let dq = |t: f64| ((4.0 * q[4] * t + 3.0 * q[3]) * t + 2.0 * q[2]) * t + q[1];
         let ddq = |t: f64| (12.0 * q[4] * t + 6.0 * q[3]) * t + 2.0 * q[2];
         let value = |t: f64| (((q[4] * t + q[3]) * t + q[2]) * t + q[1]) * t + q[0];
+        // At the ends: v² = q, a² ≈ q''/2 (the bottom's width as inside).
+        let narrow = |v2: f64, a2: f64| v2 < KINK_WIDTH * KINK_WIDTH * a2;
+        out.ends = [narrow(q[0].max(0.0), 0.5 * ddq(0.0)), narrow(value(1.0).max(0.0), 0.5 * ddq(1.0))];
         // q' is monotone between the roots of q'': bracket its sign changes.
         let mut cuts = [0.0, 1.0, 1.0, 1.0];
         let mut n = 1;
@@ -340,7 +348,7 @@ fn walk_panels(segment: &Segment, boundary: &mut impl FnMut(f64, f64)) {
             // Newton steps start there from a speed near 0, can take its 8
             // steps before it meets the target unless the panel is short
             // (170 units of 2⁻²⁴·V; both found by a review).
-            let at_kink = self.kinks.at[..self.kinks.count].iter().any(|&k| k == a || k == b);
+            let at_kink = self.kinks.at[..self.kinks.count].iter().any(|&k| k == a || k == b) || (self.kinks.ends[0] && a == 0.0) || (self.kinks.ends[1] && b == 1.0);
             if (at_kink || gap > KEEP_8_NODES * g8.abs() + self.floor) && depth < PANEL_DEPTH {
                 let m = 0.5 * (a + b);
                 self.split(a, m, depth + 1);

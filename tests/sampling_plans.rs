@@ -413,3 +413,21 @@ fn samples_next_to_a_kink_keep_the_bounds() {
     let got = splajn::arclength::segment_length(&near.segments()[0]);
     assert!((got - want).abs() < 1e-13 * want, "{got} vs {want}");
 }
+
+/// A speed of 2·10⁻⁴ at `t = 0` (its minimum just before the segment):
+/// the first panel, half the segment, missed that narrow bottom and the
+/// segment came out 2.6·10⁻¹⁰ short (found by a numerical review). Against
+/// composite Simpson on 2·10⁵ intervals, fine enough for a bottom 7·10⁻⁴
+/// wide.
+#[test]
+fn a_narrow_bottom_at_a_segment_end_is_measured() {
+    let d = |x: f64, y: f64| DVec4::new(x, y, 0.0, 0.0);
+    let s = splajn::Segment::hermite(d(0.0, 0.0), d(0.005257, 0.1667), d(0.0, 0.0002329), d(0.02922, -0.008976));
+    let c = s.coefficients();
+    let v = |t: f64| ((c[3] * (3.0 * t) + c[2] * 2.0) * t + c[1]).length();
+    let n = 200_000;
+    let h = 1.0 / n as f64;
+    let want = (0..=n).map(|k| v(k as f64 * h) * if k == 0 || k == n { 1.0 } else if k % 2 == 1 { 4.0 } else { 2.0 }).sum::<f64>() * h / 3.0;
+    let got = splajn::arclength::segment_length(&s);
+    assert!((got - want).abs() < 1e-13 * want, "{got} vs {want}: {:.2e}", (got - want) / want);
+}
