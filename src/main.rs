@@ -129,8 +129,7 @@ impl<E: std::fmt::Display> From<E> for Failure {
 fn start_threads() -> Result<(), Failure> {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     {
-        let limits = std::fs::read_to_string("/proc/self/limits").unwrap_or_default();
-        if let Some(limit) = cli::memory::address_space_limit(&limits) {
+        if let Some(left) = cli::memory::address_space_left() {
             // SAFETY: a malloc tunable, set before any thread is started.
             unsafe {
                 libc::mallopt(libc::M_ARENA_MAX, 4);
@@ -141,8 +140,6 @@ fn start_threads() -> Result<(), Failure> {
             // std's default thread stack, which rayon keeps, unless RUST_MIN_STACK sets another.
             let stack = std::env::var("RUST_MIN_STACK").ok().and_then(|s| s.parse().ok()).unwrap_or(2 << 20);
             let need = cli::memory::thread_reservation(threads, stack);
-            let used = std::fs::read_to_string("/proc/self/status").ok().as_deref().and_then(cli::memory::vm_size).unwrap_or(0);
-            let left = limit.saturating_sub(used);
             if need > left {
                 return Err(Failure(format!(
                     "cannot start the worker threads ({threads}): their stacks need {} of address space, {} is left under the address-space limit (ulimit -v); set RAYON_NUM_THREADS lower",

@@ -36,11 +36,8 @@ pub fn bounds() -> Vec<Bound> {
     if let Some(bytes) = read(Path::new("/proc/meminfo")).as_deref().and_then(mem_available) {
         out.push(Bound { bytes, source: "MemAvailable in /proc/meminfo" });
     }
-    let limits = read(Path::new("/proc/self/limits"));
-    if let Some(limit) = limits.as_deref().and_then(address_space_limit) {
-        // Without the current size the limit itself is the best bound.
-        let used = read(Path::new("/proc/self/status")).as_deref().and_then(vm_size).unwrap_or(0);
-        out.push(Bound { bytes: limit.saturating_sub(used), source: "the address-space limit (RLIMIT_AS, ulimit -v) less what is mapped" });
+    if let Some(bytes) = address_space_left() {
+        out.push(Bound { bytes, source: "the address-space limit (RLIMIT_AS, ulimit -v) less what is mapped" });
     }
     let cgroup = read(Path::new("/proc/self/cgroup")).unwrap_or_default();
     // The cgroups' usage counts the page cache, which the kernel reclaims
@@ -103,6 +100,15 @@ pub fn mem_available(meminfo: &str) -> Option<u64> {
 /// `VmSize` (the address space mapped) of /proc/self/status.
 pub fn vm_size(status: &str) -> Option<u64> {
     kib_field(status, "VmSize")
+}
+
+/// The address-space limit (RLIMIT_AS) less the address space mapped now,
+/// read afresh; `None` without a limit. (Without the current size the
+/// limit itself is the best bound.)
+pub fn address_space_left() -> Option<u64> {
+    let limit = address_space_limit(&fs::read_to_string("/proc/self/limits").ok()?)?;
+    let used = fs::read_to_string("/proc/self/status").ok().as_deref().and_then(vm_size).unwrap_or(0);
+    Some(limit.saturating_sub(used))
 }
 
 /// The soft limit of "Max address space" in /proc/self/limits; `None` when
