@@ -557,6 +557,24 @@ impl<'a> Piece<'a> {
     }
 }
 
+/// `positions` (and `velocities`, alike) cut into consecutive parts of
+/// `lengths` elements, which must fit.
+fn split_pair<'o, T, U>(lengths: impl Iterator<Item = usize>, positions: &'o mut [T], velocities: Option<&'o mut [U]>) -> Vec<(&'o mut [T], Option<&'o mut [U]>)> {
+    let (mut pos_rest, mut vel_rest) = (positions, velocities);
+    lengths
+        .map(|n| {
+            let (p, rest) = std::mem::take(&mut pos_rest).split_at_mut(n);
+            pos_rest = rest;
+            let v = vel_rest.take().map(|v| {
+                let (a, b) = v.split_at_mut(n);
+                vel_rest = Some(b);
+                a
+            });
+            (p, v)
+        })
+        .collect()
+}
+
 /// Evaluates `rows` of `table` (or `part` of the one row) on `engine`
 /// into `positions` (and `velocities`).
 fn evaluate_piece<E>(engine: &Engine<'_>, table: &SegmentTable, rows: Range<usize>, part: Option<&Range<u32>>, positions: &mut [Vec4], velocities: Option<&mut [Vec4]>) -> std::result::Result<(), StreamError<E>> {
@@ -1246,24 +1264,15 @@ impl Batch<'_> {
     /// Each group with its part of the outputs (`per_sample` values per
     /// sample of each): the positions, and the derivatives or frames.
     fn split<'o, T, U>(&self, groups: Vec<Group>, per_sample: usize, positions: &'o mut [T], velocities: Option<&'o mut [U]>) -> Vec<GroupWork<'o, T, U>> {
-        let mut work = Vec::with_capacity(groups.len());
-        let (mut pos_rest, mut vel_rest) = (positions, velocities);
-        for group in groups {
-            let n = per_sample
-                * match &group {
+        let lengths = groups.iter().map(|group| {
+            per_sample
+                * match group {
                     Group::Curves(r) => self.layout.curves[r.clone()].iter().map(|c| c.samples as usize).sum(),
                     Group::Long(c) => self.layout.curves[*c].samples as usize,
-                };
-            let (p, rest) = std::mem::take(&mut pos_rest).split_at_mut(n);
-            pos_rest = rest;
-            let v = vel_rest.take().map(|v| {
-                let (a, b) = v.split_at_mut(n);
-                vel_rest = Some(b);
-                a
-            });
-            work.push((group, p, v));
-        }
-        work
+                }
+        });
+        let parts = split_pair(lengths, positions, velocities);
+        groups.into_iter().zip(parts).map(|(group, (p, v))| (group, p, v)).collect()
     }
 
     /// Evaluates every sample into packed arrays of `dim` floats per sample
@@ -1313,22 +1322,12 @@ impl Batch<'_> {
         let built = self.long_table(curve, &StreamOptions { evaluate: true, ..StreamOptions::DEFAULT })?;
         let table = &built.table;
         let pieces = Self::row_pieces(table, CHUNK_SAMPLES);
-        let mut work = Vec::with_capacity(pieces.len());
-        let (mut pos_rest, mut vel_rest) = (pos, vel);
-        for (rows, part) in &pieces {
-            let n = table.rows_samples(rows.clone(), part.as_ref());
-            let (p, rest) = std::mem::take(&mut pos_rest).split_at_mut(n * dim);
-            pos_rest = rest;
-            let v = vel_rest.take().map(|v| {
-                let (a, b) = v.split_at_mut(n * dim);
-                vel_rest = Some(b);
-                a
-            });
-            work.push((rows.clone(), part.clone(), n, p, v));
-        }
-        let results: Vec<Result<()>> = work
+        let parts = split_pair(pieces.iter().map(|(rows, part)| dim * table.rows_samples(rows.clone(), part.as_ref())), pos, vel);
+        let results: Vec<Result<()>> = pieces
             .into_par_iter()
-            .map(|(rows, part, n, p, v)| {
+            .zip(parts)
+            .map(|((rows, part), (p, v))| {
+                let n = p.len() / dim;
                 let mut s = self.pool.take();
                 if s.positions.len() < n {
                     s.positions.resize(n, Vec4::ZERO);
