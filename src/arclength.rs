@@ -129,7 +129,8 @@ impl Kinks {
         let dq = |t: f64| ((4.0 * q[4] * t + 3.0 * q[3]) * t + 2.0 * q[2]) * t + q[1];
         let ddq = |t: f64| (12.0 * q[4] * t + 6.0 * q[3]) * t + 2.0 * q[2];
         let value = |t: f64| (((q[4] * t + q[3]) * t + q[2]) * t + q[1]) * t + q[0];
-        // At the ends: v² = q, a² ≈ q''/2 (the bottom's width as inside).
+        // Narrow: v < KINK_WIDTH · a, with v² = q and a² = q''/2 at a
+        // minimum; at the ends, the bottom's width measured alike.
         let narrow = |v2: f64, a2: f64| v2 < KINK_WIDTH * KINK_WIDTH * a2;
         out.ends = [narrow(q[0].max(0.0), 0.5 * ddq(0.0)), narrow(value(1.0).max(0.0), 0.5 * ddq(1.0))];
         // q' is monotone between the roots of q'': bracket its sign changes.
@@ -155,7 +156,7 @@ impl Kinks {
                 n += 1;
             }
         }
-        cuts[n] = 1.0;
+        // (cuts[n] is the end, 1, as initialised.)
         for w in cuts[..=n].windows(2) {
             let (mut lo, mut hi) = (w[0], w[1]);
             // A minimum: q' from negative to positive.
@@ -175,8 +176,7 @@ impl Kinks {
             }
             let t = 0.5 * (lo + hi);
             let (v2, a2) = (value(t).max(0.0), 0.5 * ddq(t));
-            // Narrow: v < KINK_WIDTH · a (a² = q''/2 at the minimum).
-            if t > 0.0 && t < 1.0 && v2 < KINK_WIDTH * KINK_WIDTH * a2 && out.count < out.at.len() {
+            if t > 0.0 && t < 1.0 && narrow(v2, a2) && out.count < out.at.len() {
                 out.at[out.count] = t;
                 out.count += 1;
             }
