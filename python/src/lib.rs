@@ -205,12 +205,9 @@ fn parse_template(kind: &str, samples_per_segment: u32, fields: Option<&str>) ->
                 serde_json::from_value::<CurveSpec>(serde_json::Value::Object(one)).is_err()
             });
             return Err(PyValueError::new_err(match bad {
-                Some((k, _)) => {
-                    // The command's wording (a bare "clamped" says it takes a value), after the field's name.
-                    let plain = spec::plain_message(&e.to_string(), Some(k));
-                    format!("the spec field {k:?}: {}", plain.strip_prefix(&format!("{k}: ")).unwrap_or(&plain))
-                }
-                None => format!("the spec: {}", spec::plain_message(&e.to_string(), None)),
+                // The command's wording (a bare "clamped" says it takes a value).
+                Some((k, _)) => format!("the spec field {k:?}: {}", spec::explained(&e.to_string(), Some(k))),
+                None => format!("the spec: {}", spec::explained(&e.to_string(), None)),
             }));
         }
     };
@@ -439,10 +436,7 @@ fn evaluate<'py>(py: Python<'py>, text: &str, derivatives: bool, in_u: bool, bac
     // curve narrower than 4 a copy of its columns (NumPy's, under the GIL).
     let dims: Vec<usize> = (0..source.len()).map(|i| source.dim(i)).collect();
     let one_dim = dims.first().copied().filter(|&d| dims.iter().all(|&x| x == d));
-    let (width, stride) = match one_dim {
-        Some(d) => (d, d),
-        None => (4, 4),
-    };
+    let stride = one_dim.unwrap_or(4);
     let mut pos = zeroed_vec(samples * stride)?;
     let mut vel = if derivatives { Some(zeroed_vec(samples * stride)?) } else { None };
     run(py, &batch, gpu, stride, &mut pos, vel.as_deref_mut(), in_u, None)?;
@@ -454,7 +448,7 @@ fn evaluate<'py>(py: Python<'py>, text: &str, derivatives: bool, in_u: bool, bac
         let columns = pyo3::types::PySlice::new(py, 0, dim as isize, 1);
         let view = a.get_item((rows, columns))?;
         // A view of the whole: sharing its memory, no copy (mixed widths: a copy of its columns).
-        let view = if dim == width { view } else { view.call_method0("copy")? };
+        let view = if dim == stride { view } else { view.call_method0("copy")? };
         Ok(view.cast_into::<PyArray2<f32>>()?)
     };
     layout

@@ -885,22 +885,27 @@ fn field_of<'a>(rest: impl Iterator<Item = &'a serde_path_to_error::Segment>) ->
 }
 
 /// serde's message after the field it lies in (but an unknown field,
-/// which it names), with what a unit variant given for a variant with a
-/// value means in the contract (`"start": "clamped"`).
-pub fn plain_message(message: &str, field: Option<&str>) -> String {
-    const BARE: &str = "invalid type: unit variant, expected newtype variant";
+/// which it names), in [`explained`] words.
+fn plain_message(message: &str, field: Option<&str>) -> String {
     let at = match field {
         Some(f) if !message.starts_with("unknown field") => format!("{f}: "),
         _ => String::new(),
     };
-    let Some(i) = message.find(BARE) else { return format!("{at}{message}") };
+    format!("{at}{}", explained(message, field))
+}
+
+/// serde's message about `field`, with what a unit variant given for a
+/// variant with a value means in the contract (`"start": "clamped"`).
+pub fn explained(message: &str, field: Option<&str>) -> String {
+    const BARE: &str = "invalid type: unit variant, expected newtype variant";
+    let Some(i) = message.find(BARE) else { return message.to_string() };
     let example = match field {
         Some("ends") => r#"{"clamped": {"start": [x, y, …], "end": [x, y, …]}}, or per end {"start": {"clamped": [x, y, …]}, "end": "open"}"#,
         _ => r#"{"clamped": [x, y, …]} (or "second" or "third", each with its vector)"#,
     };
     // A per-end form's own prefix ("per-end \"ends\": ") says nothing more.
     let before = message[..i].trim_start_matches("per-end \"ends\": ");
-    format!("{at}{before}this option takes a value, as {example}, not a bare name{}", &message[i + BARE.len()..])
+    format!("{before}this option takes a value, as {example}, not a bare name{}", &message[i + BARE.len()..])
 }
 
 /// The contract read curve by curve, for `--keep-going`: a curve that
