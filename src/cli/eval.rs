@@ -790,10 +790,13 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
     // and one that cannot be written takes away the earlier run's at its
     // path, which describes another output (found by review: it stayed).
     let mut missing = Vec::new();
-    if let (Some(path), Some(json)) = (&a.report, report) {
-        if let Err(Failure(m)) = write_json(path, &json) {
-            missing.push(format!("{}; the output {written} was written, without its report{}", m.replace(" (nothing was written)", ""), drop_stale(path)));
+    let mut write_beside = |path: &Path, json: &serde_json::Value, what: &str| {
+        if let Err(Failure(m)) = write_json(path, json) {
+            missing.push(format!("{}; the output {written} was written, without its {what}{}", m.replace(" (nothing was written)", ""), drop_stale(path)));
         }
+    };
+    if let (Some(path), Some(json)) = (&a.report, report) {
+        write_beside(path, &json, "report");
     }
     if let (Some(path), Some(m)) = (&a.manifest, manifest) {
         let json = serde_json::json!({
@@ -808,9 +811,7 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
             "bytes": m.bytes,
             "sha256": m.sha256,
         });
-        if let Err(Failure(m)) = write_json(path, &json) {
-            missing.push(format!("{}; the output {written} was written, without its manifest{}", m.replace(" (nothing was written)", ""), drop_stale(path)));
-        }
+        write_beside(path, &json, "manifest");
     }
     if !missing.is_empty() {
         return Err(Failure(missing.join("\nsplajn: error: ")));
