@@ -95,13 +95,12 @@ run() {
     } > "$out/machine.txt" 2>&1
     timeout 60 "$dir/splajn" info > "$out/info.txt" 2>&1
     echo "device.sh: info rc $?" >&2
-    if [ "${SPLAJN_DEVICE_QUICK:-0}" != 1 ] && ! grep -qi '^--backend gpu uses: .*nvidia' "$out/info.txt"; then
-        echo "device.sh: no NVIDIA Vulkan adapter (see $out/info.txt, $out/machine.txt); not benchmarking" >&2
-        timeout 120 "$dir/gpu-tests" --test-threads 1 > "$out/gpu-tests.txt" 2>&1
-        exit 3
-    fi
     timeout 120 "$dir/gpu-tests" --test-threads 1 > "$out/gpu-tests.txt" 2>&1 || status=1
     echo "device.sh: gpu tests $([ $status = 0 ] && echo ok || echo FAILED) ($(grep -m1 '^test result' "$out/gpu-tests.txt"))" >&2
+    if [ "${SPLAJN_DEVICE_QUICK:-0}" != 1 ] && ! grep -qi '^--backend gpu uses: .*nvidia' "$out/info.txt"; then
+        echo "device.sh: no NVIDIA Vulkan adapter (see $out/info.txt, $out/machine.txt); not benchmarking" >&2
+        exit 3
+    fi
     if [ "${SPLAJN_DEVICE_QUICK:-0}" != 1 ]; then
         local rc=0
         timeout "${SPLAJN_BENCH_SECONDS:-330}" "$dir/splajn" bench --json --no-scipy > "$out/bench.json" 2> "$out/bench.err" || rc=$?
