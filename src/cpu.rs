@@ -71,6 +71,7 @@ fn acceleration(c: &[Vec4; 4], t: f32) -> Vec4 {
 /// samples `part` of its one row, if given) into `out`, back to back, at
 /// the evaluators' f32 `t` (the same parameters as the positions).
 pub fn accelerations(table: &SegmentTable, rows: std::ops::Range<usize>, part: Option<std::ops::Range<u32>>, out: &mut [Vec4]) -> Result<()> {
+    check_range(table, &rows)?;
     check_len(table.rows_samples(rows.clone(), part.as_ref()), out.len())?;
     let kernel = simd::Kernel::detect();
     PARAMS.with_borrow_mut(|params| {
@@ -125,18 +126,22 @@ fn fence() {
 /// Evaluates every sample of `table` into `positions` and, if given,
 /// first derivatives into `velocities` (in `t`). Uses the current rayon
 /// pool: run it inside `ThreadPool::install` to choose the thread count.
+/// A table edited into contradiction ([`SegmentTable::check`]) is
+/// [`SplineError::InvalidTable`]; its rows are checked as they are
+/// evaluated (a pass of its own over hair's table cost a quarter of the
+/// evaluation), so the output is then partly written.
 pub fn evaluate(table: &SegmentTable, positions: &mut [Vec4], velocities: Option<&mut [Vec4]>) -> Result<()> {
     check_len(table.samples, positions.len())?;
     if let Some(v) = &velocities {
         check_len(table.samples, v.len())?;
     }
-    let tasks = split_tasks(table);
+    table.check_rows(0..0)?;
+    let tasks = split_tasks(table)?;
     let mut vel_rest = velocities;
     let mut pos_rest = positions;
     let mut jobs = Vec::with_capacity(tasks.len());
+    let mut first = 0;
     for (range, n) in tasks {
-        let plans = table.row_plans(range.clone());
-        let segs = (&table.segments[range], plans);
         let (p, rest) = std::mem::take(&mut pos_rest).split_at_mut(n);
         pos_rest = rest;
         let v = vel_rest.take().map(|v| {
@@ -144,13 +149,18 @@ pub fn evaluate(table: &SegmentTable, positions: &mut [Vec4], velocities: Option
             vel_rest = Some(b);
             a
         });
-        jobs.push((segs, p, v));
+        jobs.push((range, first, p, v));
+        first += n;
     }
-    jobs.into_par_iter().for_each(|((segs, plans), p, v)| {
-        eval_segments::<true>(segs, (plans, &table.panels), &table.bases, p, v);
-        fence();
-    });
-    Ok(())
+    let done: Vec<Result<()>> = jobs
+        .into_par_iter()
+        .map(|(rows, first, p, v)| {
+            let r = eval_segments::<true>(table, rows, first, p, v);
+            fence();
+            r
+        })
+        .collect();
+    done.into_iter().collect()
 }
 
 /// Evaluates the consecutive `rows` of `table` into `positions` (and
@@ -162,27 +172,30 @@ pub fn evaluate_rows(table: &SegmentTable, rows: std::ops::Range<usize>, positio
     if rows.start > rows.end || rows.end > table.segments.len() {
         return Err(SplineError::OutOfTable { what: "rows", start: rows.start, end: rows.end, len: table.segments.len() });
     }
-    let plans = table.row_plans(rows.clone());
-    let (rows, bases) = (&table.segments[rows], &table.bases[..]);
-    let samples: usize = rows.iter().map(|r| r.count as usize).sum();
+    table.check_rows(0..0)?;
+    let samples: usize = table.segments[rows.clone()].iter().map(|r| r.count as usize).sum();
     check_len(samples, positions.len())?;
     if let Some(v) = &velocities {
         check_len(samples, v.len())?;
     }
+    // The rows' samples back to back from the first's (each row is
+    // checked as it is evaluated).
+    let first = table.segments.get(rows.start).map_or(0, |r| r.first_sample as usize);
     if streaming {
-        eval_segments::<true>(rows, (plans, &table.panels), bases, positions, velocities);
+        let r = eval_segments::<true>(table, rows, first, positions, velocities);
         fence();
+        r
     } else {
-        eval_segments::<false>(rows, (plans, &table.panels), bases, positions, velocities);
+        eval_segments::<false>(table, rows, first, positions, velocities)
     }
-    Ok(())
 }
 
 /// Evaluates samples `j ∈ js` of one `row` into `positions` (and
 /// `velocities`), through cache: the same bits as the whole row gives
 /// (part of a segment that holds more samples than a chunk).
 pub fn evaluate_row_part(table: &SegmentTable, r: usize, js: std::ops::Range<u32>, positions: &mut [Vec4], mut velocities: Option<&mut [Vec4]>) -> Result<()> {
-    let Some(row) = table.segments.get(r) else { return Err(SplineError::OutOfTable { what: "rows", start: r, end: r + 1, len: table.segments.len() }) };
+    check_range(table, &(r..r + 1))?;
+    let row = &table.segments[r];
     // Past the row's count the samples would be extrapolated (t beyond 1).
     if js.start > js.end || js.end > row.count {
         return Err(SplineError::OutOfTable { what: "samples of the row", start: js.start as usize, end: js.end as usize, len: row.count as usize });
@@ -288,6 +301,15 @@ pub fn pack(from: &[Vec4], stride: usize, out: &mut [f32]) {
     }
 }
 
+/// Fails unless `rows` lie in `table` and are consistent there
+/// ([`SegmentTable::check`], of those rows).
+fn check_range(table: &SegmentTable, rows: &std::ops::Range<usize>) -> Result<()> {
+    if rows.start > rows.end || rows.end > table.segments.len() {
+        return Err(SplineError::OutOfTable { what: "rows", start: rows.start, end: rows.end, len: table.segments.len() });
+    }
+    table.check_rows(rows.clone())
+}
+
 /// Fails with [`SplineError::OutputLength`] unless the output has the job's length.
 pub(crate) fn check_len(expected: usize, given: usize) -> Result<()> {
     if expected != given {
@@ -298,20 +320,28 @@ pub(crate) fn check_len(expected: usize, given: usize) -> Result<()> {
 
 /// Groups consecutive rows into tasks of about [`TASK_SAMPLES`] samples,
 /// with their sample counts. The rows' first samples are sorted, so the
-/// boundaries come from binary searches, without a pass over the table.
-fn split_tasks(table: &SegmentTable) -> Vec<(std::ops::Range<usize>, usize)> {
+/// boundaries come from binary searches, without a pass over the table;
+/// first samples out of order (an edited table) that would give a task
+/// fewer than none are an error here, and the tasks check the rest.
+fn split_tasks(table: &SegmentTable) -> Result<Vec<(std::ops::Range<usize>, usize)>> {
     let segs = &table.segments;
     let first = |row: usize| segs.get(row).map_or(table.samples, |s| s.first_sample as usize);
+    if first(0) != 0 && !segs.is_empty() {
+        return Err(SplineError::InvalidTable(format!("row 0 starts at sample {}, not 0", first(0))));
+    }
     let mut tasks = Vec::new();
     let mut start = 0;
     while start < segs.len() {
         let target = first(start) + TASK_SAMPLES;
         // The first row that starts at or after the target ends this task.
         let end = segs.partition_point(|s| (s.first_sample as usize) < target).max(start + 1);
-        tasks.push((start..end, first(end) - first(start)));
+        let Some(n) = first(end).checked_sub(first(start)) else {
+            return Err(SplineError::InvalidTable(format!("row {end} starts at sample {}, before row {start} at {}", first(end), first(start))));
+        };
+        tasks.push((start..end, n));
         start = end;
     }
-    tasks
+    Ok(tasks)
 }
 
 /// Samples per block of parameters handed to a kernel.
@@ -335,11 +365,62 @@ const SCRATCH: usize = 2048;
 /// uniform), and the table's panels they index.
 type Plans<'a> = (&'a [RowPlan], &'a [[f32; 2]]);
 
-fn eval_segments<const NT: bool>(segs: &[GpuSegment], plans: Plans<'_>, bases: &[GpuBasis], pos: &mut [Vec4], vel: Option<&mut [Vec4]>) {
-    PARAMS.with_borrow_mut(|params| eval_rows::<NT>(segs, plans, bases, pos, vel, params));
+/// Evaluates `rows` of `table` into `pos` (and `vel`), which must hold
+/// their samples, the first of which is sample `first`: each row checked
+/// as it is read (its first sample where the rows before it end, its
+/// basis and plan within the table, its samples within the output), an
+/// edited table's fault reported as [`SplineError::InvalidTable`].
+fn eval_segments<const NT: bool>(table: &SegmentTable, rows: std::ops::Range<usize>, first: usize, pos: &mut [Vec4], vel: Option<&mut [Vec4]>) -> Result<()> {
+    let (segs, plans) = (&table.segments[rows.clone()], table.row_plans(rows.clone()));
+    let checks = Checks { first, bases: table.bases.len() as u32, panels: table.panels.len() as u64 };
+    match PARAMS.with_borrow_mut(|params| eval_rows::<NT>(segs, (plans, &table.panels), &table.bases, pos, vel, params, checks)) {
+        Ok(()) => Ok(()),
+        Err((r, expected)) => Err(row_fault(table, rows.start + r, expected)),
+    }
 }
 
-fn eval_rows<const NT: bool>(segs: &[GpuSegment], (plans, panels): Plans<'_>, bases: &[GpuBasis], pos: &mut [Vec4], mut vel: Option<&mut [Vec4]>, params: &mut Params) {
+/// What [`eval_rows`] checks each row against: the first sample of its
+/// output, and the table's basis and panel counts.
+#[derive(Clone, Copy)]
+struct Checks {
+    first: usize,
+    bases: u32,
+    panels: u64,
+}
+
+impl Checks {
+    /// Whether a row whose samples start at output index `k` is
+    /// consistent: it starts where the rows before it end, its basis and
+    /// plan lie within the table, and its samples within the output
+    /// (`room` left there).
+    #[inline(always)]
+    fn row(&self, seg: &GpuSegment, plan: Option<&RowPlan>, k: usize, room: usize) -> bool {
+        let plan_ok = plan.is_none_or(|p| p.kind < RowPlan::ARC || (p.kind == RowPlan::ARC && u64::from(p.first_panel) + u64::from(p.panels) <= self.panels));
+        seg.first_sample as usize == self.first + k && seg.basis < self.bases && seg.count as usize <= room && plan_ok
+    }
+}
+
+/// The fault of row `r` of `table`, whose samples should have started at
+/// `expected` (what [`eval_rows`] found wrong, said in words).
+#[cold]
+fn row_fault(table: &SegmentTable, r: usize, expected: usize) -> SplineError {
+    let Some(row) = table.segments.get(r) else {
+        return SplineError::InvalidTable(format!("its rows end at sample {expected}, before the samples it says it holds"));
+    };
+    if row.first_sample as usize != expected {
+        return SplineError::InvalidTable(format!("row {r} starts at sample {}, but the rows before it end at sample {expected}", row.first_sample));
+    }
+    if let Err(e) = table.check_row(r) {
+        return e;
+    }
+    SplineError::InvalidTable(format!("row {r}'s {} samples from sample {expected} run past the next row's start", row.count))
+}
+
+/// The rows' samples into `pos` (and `vel`); `Err((row, sample))` names
+/// the first row that [`Checks::row`] refuses, and the sample it should
+/// have started at, before anything of it is written.
+#[allow(clippy::too_many_arguments)]
+fn eval_rows<const NT: bool>(segs: &[GpuSegment], (plans, panels): Plans<'_>, bases: &[GpuBasis], pos: &mut [Vec4], mut vel: Option<&mut [Vec4]>, params: &mut Params, checks: Checks) -> std::result::Result<(), (usize, usize)> {
     let kernel = simd::Kernel::detect();
     // With streaming stores and row groups only (see SCRATCH).
     let mut scratch = (NT && kernel.has_row_groups()).then(|| Scratch::new(vel.is_some()));
@@ -350,7 +431,13 @@ fn eval_rows<const NT: bool>(segs: &[GpuSegment], (plans, panels): Plans<'_>, ba
         // the scratch buffer: lane group q of a vector is row q at one t.
         let uniform = |r: usize| plans.get(r..r + 4).is_none_or(|p| p.iter().all(|p| p.kind == RowPlan::UNIFORM));
         if let Some(group) = segs.get(r..r + 4).filter(|g| kernel.has_row_groups() && same_short_rows(g) && uniform(r)) {
-            let n: usize = group.iter().map(|s| s.count as usize).sum();
+            let mut n = 0;
+            for (q, s) in group.iter().enumerate() {
+                if !checks.row(s, None, k + n, pos.len() - k - n) {
+                    return Err((r + q, checks.first + k + n));
+                }
+                n += s.count as usize;
+            }
             let longest = group.iter().map(|s| s.count as usize).max().unwrap_or(0);
             let ts = params.get(kernel, group[0].divisor, 0, longest);
             let basis = &bases[group[0].basis as usize];
@@ -367,6 +454,9 @@ fn eval_rows<const NT: bool>(segs: &[GpuSegment], (plans, panels): Plans<'_>, ba
         }
         let seg = &segs[r];
         let plan = plans.get(r);
+        if !checks.row(seg, plan, k, pos.len() - k) {
+            return Err((r, checks.first + k));
+        }
         r += 1;
         let c = coefficients(seg, &bases[seg.basis as usize]);
         let origin = Vec4::from_array(seg.origin);
@@ -401,6 +491,11 @@ fn eval_rows<const NT: bool>(segs: &[GpuSegment], (plans, panels): Plans<'_>, ba
     if let Some(scratch) = scratch.as_mut() {
         scratch.flush(pos, vel);
     }
+    // Rows that end before the output does.
+    if k < pos.len() {
+        return Err((segs.len(), checks.first + k));
+    }
+    Ok(())
 }
 
 /// Four rows the row-group kernel can take together.
@@ -481,7 +576,10 @@ thread_local! {
 }
 
 impl Params {
-    /// `t` for `j = j0 .. j0 + len`.
+    /// `t` for `j = j0 .. j0 + len`. Inlined into the rows' loop, which
+    /// it serves once a row (left to itself the compiler stopped inlining
+    /// it when that loop grew its checks: 15 % of hair's evaluation).
+    #[inline(always)]
     pub(crate) fn get(&mut self, kernel: simd::Kernel, divisor: u32, j0: usize, len: usize) -> &[f32] {
         let covered = divisor == self.divisor && j0 >= self.j0 && j0 + len <= self.j0.saturating_add(self.ts.len());
         if !covered {
@@ -496,6 +594,7 @@ impl Params {
     /// `t` for samples `j = j0 .. j0 + len` of `row` (coefficients `c`),
     /// whatever its plan.
     #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
     fn row(&mut self, kernel: simd::Kernel, row: &GpuSegment, plan: Option<&RowPlan>, panels: &[[f32; 2]], c: &[Vec4; 4], j0: usize, len: usize) -> &[f32] {
         let Some(plan) = plan.filter(|p| p.kind != RowPlan::UNIFORM) else {
             return self.get(kernel, row.divisor, j0, len);

@@ -83,6 +83,15 @@ pub enum SplineError {
         /// The exponent.
         alpha: f64,
     },
+    /// Consecutive points so far apart that their distance overflows f64,
+    /// which a non-uniform parametrization needs.
+    #[error("points {point} and {next} are so far apart that their distance overflows (coordinates too large?), so a non-uniform parametrization cannot space them")]
+    ChordOverflow {
+        /// Index of the first point.
+        point: usize,
+        /// Index of the next (0 where a closed curve returns).
+        next: usize,
+    },
     /// Knots that are not strictly increasing (or not finite).
     #[error("knot {knot} is {value}, not above knot {} = {previous}: knots must be finite and strictly increasing", knot - 1)]
     KnotOrder {
@@ -242,6 +251,13 @@ pub enum SplineError {
         /// How many there are.
         len: usize,
     },
+    /// A [`crate::table::SegmentTable`] whose fields contradict each other
+    /// (its fields are public, so a caller may have edited them): rows
+    /// whose samples are not back to back, an index beyond the bases or
+    /// panels, plans of another count than the rows. Found before anything
+    /// is evaluated.
+    #[error("the segment table is inconsistent: {0} (was it edited by hand?)")]
+    InvalidTable(String),
     /// A curve that gives another number of samples than it gave when its
     /// batch was laid out: its source's points changed in between (for
     /// example a NumPy array written by another thread during a call).

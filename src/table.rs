@@ -277,11 +277,98 @@ impl SegmentTable {
         }
     }
 
+    /// Checks what the evaluators rely on (they index by these fields
+    /// without bounds checks of their own): one plan per row or none; each
+    /// row's basis, plan kind and panels within the table; the rows'
+    /// samples back to back from 0, adding up to [`Self::samples`]. A
+    /// table from the builders always passes; one whose public fields were
+    /// edited into contradiction is [`SplineError::InvalidTable`], naming
+    /// the first row at fault. The rows are checked in parallel, in one
+    /// pass over them (the CPU evaluator checks its rows as it goes
+    /// instead: a pass of its own over hair's table cost it a third).
+    pub fn check(&self) -> Result<()> {
+        use rayon::prelude::*;
+        self.check_plans()?;
+        const ROWS: usize = 1 << 14;
+        // Each block's samples, or its first fault: the blocks' own rows
+        // back to back, then the blocks' starts checked in order below.
+        let blocks: Vec<Result<(usize, usize)>> = self
+            .segments
+            .par_chunks(ROWS)
+            .enumerate()
+            .map(|(b, rows)| {
+                let start = rows[0].first_sample as usize;
+                let mut next = start;
+                for (k, row) in rows.iter().enumerate() {
+                    let r = b * ROWS + k;
+                    if row.first_sample as usize != next {
+                        return Err(invalid(format!("row {r} starts at sample {}, but the rows before it end at sample {next}", row.first_sample)));
+                    }
+                    self.check_row(r)?;
+                    next += row.count as usize;
+                }
+                Ok((start, next))
+            })
+            .collect();
+        let mut end = 0;
+        for (b, block) in blocks.into_iter().enumerate() {
+            let (start, next) = block?;
+            if start != end {
+                return Err(invalid(format!("row {} starts at sample {start}, but the rows before it end at sample {end}", b * ROWS)));
+            }
+            end = next;
+        }
+        if end != self.samples {
+            return Err(invalid(format!("its rows hold {end} samples, but it says {}", self.samples)));
+        }
+        Ok(())
+    }
+
+    /// [`Self::check`] of `rows` alone (which must lie in the table), for
+    /// the evaluators of part of a table: each row's basis, plan and
+    /// panels, not where its samples lie (those write their rows' samples
+    /// back to back from the output's start).
+    pub(crate) fn check_rows(&self, rows: std::ops::Range<usize>) -> Result<()> {
+        self.check_plans()?;
+        rows.into_iter().try_for_each(|r| self.check_row(r))
+    }
+
+    /// One plan per row, or none.
+    fn check_plans(&self) -> Result<()> {
+        if !self.plans.is_empty() && self.plans.len() != self.segments.len() {
+            return Err(invalid(format!("it has {} row plans for {} rows", self.plans.len(), self.segments.len())));
+        }
+        Ok(())
+    }
+
+    /// Row `r`'s basis, plan kind and panels within the table.
+    pub(crate) fn check_row(&self, r: usize) -> Result<()> {
+        let row = &self.segments[r];
+        if row.basis as usize >= self.bases.len() {
+            return Err(invalid(format!("row {r} has basis {}, beyond the table's {}", row.basis, self.bases.len())));
+        }
+        if let Some(p) = self.plans.get(r) {
+            if p.kind > RowPlan::ARC {
+                return Err(invalid(format!("row {r} has plan kind {}, which is none of uniform (0), at (1) and arc length (2)", p.kind)));
+            }
+            let end = u64::from(p.first_panel) + u64::from(p.panels);
+            if p.kind == RowPlan::ARC && end > self.panels.len() as u64 {
+                return Err(invalid(format!("row {r} has panels {}..{end}, beyond the table's {}", p.first_panel, self.panels.len())));
+            }
+        }
+        Ok(())
+    }
+
     /// Whether row `r` is sampled uniformly (`t = j / divisor`).
     #[must_use]
     pub fn is_uniform_row(&self, r: usize) -> bool {
         self.plans.get(r).is_none_or(|p| p.kind == RowPlan::UNIFORM)
     }
+}
+
+/// [`SplineError::InvalidTable`] with `message`.
+fn invalid(message: String) -> SplineError {
+    SplineError::InvalidTable(message)
 }
 
 /// The range of a table's panels that the arc-length rows among `plans`

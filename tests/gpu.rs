@@ -600,3 +600,31 @@ fn adaptive_counts_on_the_gpu_are_the_cpus() {
         }
     }
 }
+
+/// The GPU's twin of tests/table_edits.rs: a table edited by hand into
+/// contradiction is an error before anything is dispatched, never a
+/// panic, and the context goes on working.
+#[test]
+fn edited_tables_are_errors_on_the_gpu_too() {
+    use common::{edit_table, table_of_every_plan};
+    use std::panic::{catch_unwind, AssertUnwindSafe};
+    let Some(mut ctx) = context(GpuOptions::default()) else { return };
+    let mut r = Rng::new(12);
+    let mut refused = 0;
+    for case in 0..300 {
+        let mut t = table_of_every_plan();
+        let what: Vec<String> = (0..1 + case % 3).map(|_| edit_table(&mut t, &mut r)).collect();
+        let n = t.samples.min(1 << 16);
+        let mut pos = vec![Vec4::ZERO; n];
+        match catch_unwind(AssertUnwindSafe(|| ctx.evaluate(&t, &mut pos, None))) {
+            Err(_) => panic!("case {case}: evaluating after {what:?} panicked"),
+            Ok(Err(GpuError::Spline(splajn::SplineError::InvalidTable(_) | splajn::SplineError::OutputLength { .. }))) => refused += 1,
+            Ok(Err(e)) => panic!("case {case}: after {what:?}, an error that is not about the table: {e}"),
+            Ok(Ok(())) => assert!(t.check().is_ok(), "case {case}: {what:?} evaluated though the check refuses it"),
+        }
+    }
+    assert!(refused > 150, "refused {refused}");
+    let t = table_of_every_plan();
+    let mut ok = vec![Vec4::ZERO; t.samples];
+    ctx.evaluate(&t, &mut ok, None).unwrap();
+}

@@ -98,6 +98,7 @@ impl GpuContext {
     /// bytes a row), and the samples do not exist until they are evaluated.
     pub fn adapt(&mut self, table: &SegmentTable, tolerance: &Tolerance) -> GpuResult<SegmentTable> {
         self.check_health()?;
+        table.check()?;
         if !table.plans.is_empty() {
             return Err(SplineError::InvalidSampling { what: "adaptive counts start from rows sampled uniformly in t (a table without plans)", value: table.plans.len() as f64 }.into());
         }

@@ -562,6 +562,7 @@ impl GpuContext {
     ) -> GpuResult<()> {
         debug_assert!(matches!(stride, 2..=4) && (stride == 4 || targets.is_none()));
         self.check_health()?;
+        table.check()?;
         if table.samples == 0 {
             return Ok(());
         }

@@ -117,3 +117,91 @@ pub fn every_kind(r: &mut Rng, dim: usize, n: usize, scale: f64, center: f64) ->
     }
     out
 }
+
+/// A small table of three curves (arc-length, `at` and uniform plans):
+/// rows of every kind, panels and more than one basis, for [`edit_table`].
+pub fn table_of_every_plan() -> splajn::table::SegmentTable {
+    use splajn::{CardinalEnds, Curve, Plan};
+    let pts: Vec<[f64; 3]> = (0..6).map(|i| [i as f64, (i * i) as f64 * 0.1, (i as f64).sin()]).collect();
+    let cr = Curve::catmull_rom(&Points::new(&pts).unwrap(), CardinalEnds::Duplicate).unwrap();
+    let global = Curve::global(&Points::new(&pts).unwrap(), splajn::GlobalEnds::NATURAL).unwrap();
+    let plans = [Plan::arc_length(9).unwrap(), Plan::at(vec![0.5, 2.0]).unwrap(), Plan::uniform(3).unwrap()];
+    splajn::table::SegmentTable::planned([(&cr, &plans[0]), (&global, &plans[1]), (&cr, &plans[2])]).unwrap()
+}
+
+/// One random edit of a public field of `t` (a caller's hand edit: an
+/// index or count near its valid range, at an extreme, or anywhere);
+/// returns what it changed, for the failure message.
+pub fn edit_table(t: &mut splajn::table::SegmentTable, r: &mut Rng) -> String {
+    let value = |r: &mut Rng, near: u64| -> u32 {
+        match r.below(6) {
+            0 => 0,
+            1 => u32::MAX,
+            2 => (near + r.next_u64() % 4) as u32,
+            3 => near.saturating_sub(1 + r.next_u64() % 3) as u32,
+            4 => r.below(64) as u32,
+            _ => (r.next_u64() as u32) >> r.below(32),
+        }
+    };
+    let rows = t.segments.len();
+    let i = r.below(rows.max(1));
+    let planned = i < t.plans.len();
+    match r.below(12) {
+        0 if i < rows => {
+            t.segments[i].first_sample = value(r, t.samples as u64);
+            format!("row {i} first_sample {}", t.segments[i].first_sample)
+        }
+        1 if i < rows => {
+            t.segments[i].count = value(r, t.segments[i].count as u64);
+            format!("row {i} count {}", t.segments[i].count)
+        }
+        2 if i < rows => {
+            t.segments[i].basis = value(r, t.bases.len() as u64);
+            format!("row {i} basis {}", t.segments[i].basis)
+        }
+        3 if i < rows => {
+            t.segments[i].divisor = value(r, t.segments[i].divisor as u64);
+            format!("row {i} divisor {}", t.segments[i].divisor)
+        }
+        4 if planned => {
+            t.plans[i].kind = value(r, 3);
+            format!("row {i} kind {}", t.plans[i].kind)
+        }
+        5 if planned => {
+            t.plans[i].first_panel = value(r, t.panels.len() as u64);
+            format!("row {i} first_panel {}", t.plans[i].first_panel)
+        }
+        6 if planned => {
+            t.plans[i].panels = value(r, t.plans[i].panels as u64);
+            format!("row {i} panels {}", t.plans[i].panels)
+        }
+        7 if planned => {
+            t.plans[i].segment = value(r, t.plans[i].segment as u64);
+            format!("row {i} segment {}", t.plans[i].segment)
+        }
+        8 => {
+            let n = r.below(rows + 2);
+            t.plans.truncate(n);
+            format!("plans truncated to {n}")
+        }
+        9 => {
+            t.samples = value(r, t.samples as u64) as usize;
+            format!("samples {}", t.samples)
+        }
+        10 => {
+            let n = r.below(t.panels.len() + 1);
+            t.panels.truncate(n);
+            format!("panels truncated to {n}")
+        }
+        11 => {
+            let n = r.below(t.bases.len() + 1);
+            t.bases.truncate(n);
+            format!("bases truncated to {n}")
+        }
+        _ => {
+            let n = r.below(rows + 1);
+            t.segments.truncate(n);
+            format!("rows truncated to {n}")
+        }
+    }
+}
