@@ -65,6 +65,8 @@ impl Parametrization {
         let delta = chord.powf(alpha);
         if delta > 0.0 && delta.is_finite() {
             Ok(delta)
+        } else if chord == f64::INFINITY {
+            Err(SplineError::ChordOverflow { point: i, next })
         } else {
             Err(SplineError::CoincidentPoints { point: i, next, alpha })
         }

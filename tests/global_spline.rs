@@ -334,3 +334,27 @@ fn local_spline_refuses_runaway_error_growth() {
     assert!(Curve::local_with_limit(&pts, Vector::new([1.0, 0.0]), Vector::new([1.0, 0.0]), f64::INFINITY).is_ok());
     assert!((splajn::tangents::local_growth(2) - (2.0 + 3f64.sqrt())).abs() < 1e-12);
 }
+
+/// Finite points whose difference overflows: the solve spreads the
+/// overflow to every tangent, and the error used to name segment 0 (the
+/// first non-finite one) with NaN. It names the segment whose chord
+/// overflows, on every end condition and on knots.
+#[test]
+fn an_overflowing_chord_is_named_not_segment_zero() {
+    let pts = [[0.0, 0.0], [1.0, 1.0], [2.0, 0.0], [3.0, 1.0], [4.0, 0.0], [1e308, 0.0], [-1e308, 0.0], [5.0, 5.0]];
+    let points = Points::new(&pts).unwrap();
+    for ends in [GlobalEnds::NATURAL, GlobalEnds::Closed, GlobalEnds::Cyclic] {
+        match Curve::global(&points, ends) {
+            Err(SplineError::Overflow { segment: 5, value }) => assert_eq!(value, f64::INFINITY),
+            other => panic!("{ends:?}: {other:?}"),
+        }
+    }
+    let knots = splajn::Knots::Values((0..8).map(f64::from).collect());
+    assert!(matches!(Curve::global_on(&points, GlobalEnds::NATURAL, &knots), Err(SplineError::Overflow { segment: 5, .. })));
+    // Under a non-uniform parametrization the chord's length itself
+    // overflows: said so, not taken for coincident points.
+    let chordal = splajn::Knots::Spacing(splajn::Parametrization::CHORDAL);
+    let e = Curve::global_on(&points, GlobalEnds::NATURAL, &chordal).unwrap_err();
+    assert!(matches!(e, SplineError::ChordOverflow { point: 5, next: 6 }), "{e:?}");
+    assert!(e.to_string().contains("overflows"), "{e}");
+}

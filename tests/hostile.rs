@@ -438,6 +438,48 @@ fn outputs_are_replaced_atomically() {
     }
 }
 
+/// A read-only output is refused before any work, as the shell's `>`
+/// refuses it, and stays as it was: the rename would have replaced it
+/// (the directory is writable). Run as `nobody` where the tests run as
+/// root, whom no permission stops.
+#[test]
+fn a_read_only_output_is_refused_and_kept() {
+    use std::os::unix::fs::PermissionsExt;
+    let d = dir("read-only");
+    let root = unsafe { libc::geteuid() } == 0;
+    // Everyone may create files here (the child may be `nobody`).
+    fs::set_permissions(&d, fs::Permissions::from_mode(0o777)).unwrap();
+    let small = d.join("small.json");
+    fs::write(&small, SMALL).unwrap();
+    fs::set_permissions(&small, fs::Permissions::from_mode(0o644)).unwrap();
+    let out = d.join("out.csv");
+    fs::write(&out, "kept\n").unwrap();
+    fs::set_permissions(&out, fs::Permissions::from_mode(0o444)).unwrap();
+    for named in [false, true] {
+        let mut c = bin();
+        c.args(["eval", small.to_str().unwrap(), "-o", out.to_str().unwrap(), "-q"]);
+        if named {
+            c.env("SPLAJN_TEST_NO_O_TMPFILE", "1");
+        }
+        if root {
+            // SAFETY: only async-signal-safe calls between fork and exec.
+            unsafe {
+                c.pre_exec(|| {
+                    if libc::setgid(65534) != 0 || libc::setuid(65534) != 0 {
+                        return Err(std::io::Error::last_os_error());
+                    }
+                    Ok(())
+                });
+            }
+        }
+        let o = c.output().unwrap();
+        assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+        assert!(stderr(&o).contains("may not be written") && stderr(&o).contains("nothing was written"), "{}", stderr(&o));
+        assert_eq!(fs::read_to_string(&out).unwrap(), "kept\n");
+        assert!(leftovers(&d).is_empty(), "{:?}", leftovers(&d));
+    }
+}
+
 /// `eval --tension -3` was rejected by the argument parser.
 #[test]
 fn eval_accepts_negative_flag_values() {

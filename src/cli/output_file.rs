@@ -15,7 +15,9 @@
 //! - a symbolic link: the file it points to is replaced, and the link stays;
 //! - an existing file: replaced by one with its permissions (and, where
 //!   the process may, its owner and group); its other hard links keep the
-//!   old contents, as with any replacement by rename;
+//!   old contents, as with any replacement by rename. One this process
+//!   may not write (read-only) is an error before any work, as the
+//!   shell's `>` would be, not replaced;
 //! - a device, named pipe or socket (`-o /dev/null`, a FIFO), or one of
 //!   the process's descriptors (`/dev/stdout`, `/dev/fd/N`): written into
 //!   as a stream, not replaced, which cannot be atomic;
@@ -48,7 +50,23 @@ pub fn write_output(path: Option<&Path>, f: impl FnOnce(&mut dyn Write) -> io::R
         Ok(m) if m.is_dir() => Err(Failure(format!("{}: is a directory; give the name of a file in it (nothing was written)", path.display()))),
         // What went into a stream may have been read: no "nothing".
         Ok(m) if !m.is_file() => write_stream(&target, f).map_err(|e| Failure(format!("{}: {e}", path.display()))),
-        existing => write_file(&target, existing.ok().as_ref(), f).map_err(nothing),
+        Ok(m) => {
+            refuse_unwritable(&target).map_err(nothing)?;
+            write_file(&target, Some(&m), f).map_err(nothing)
+        }
+        Err(_) => write_file(&target, None, f).map_err(nothing),
+    }
+}
+
+/// An error when this process may not write the existing file `path`:
+/// the rename would replace a file its owner made read-only, where the
+/// shell's `>` refuses. Tested by opening it for writing (without
+/// truncating: nothing changes), before any work is done.
+pub fn refuse_unwritable(path: &Path) -> io::Result<()> {
+    match fs::OpenOptions::new().write(true).open(path) {
+        Err(e) if e.kind() == io::ErrorKind::PermissionDenied => Err(io::Error::new(e.kind(), format!("{e}: the file may not be written (read-only?), so it is not replaced"))),
+        // Any other failure is the write's own to report.
+        _ => Ok(()),
     }
 }
 

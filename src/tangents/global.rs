@@ -377,10 +377,39 @@ impl Curve {
 pub(crate) fn global_segments(points: &Points, ends: &GlobalEnds, tangents: &mut Vec<DVec4>, out: &mut Vec<Segment>) -> Result<()> {
     global_tangents_into(points, ends, tangents)?;
     match ends {
-        GlobalEnds::Closed => hermite_segments(&closed_points(points.as_slice()), tangents, out),
-        _ => hermite_segments(points.as_slice(), tangents, out),
+        GlobalEnds::Closed => {
+            let r = closed_points(points.as_slice());
+            check_solved(&r, tangents)?;
+            hermite_segments(&r, tangents, out);
+        }
+        _ => {
+            check_solved(points.as_slice(), tangents)?;
+            hermite_segments(points.as_slice(), tangents, out);
+        }
     }
     Ok(())
+}
+
+/// Fails naming the segment whose chord is the largest when the tangents
+/// solved through the points `r` are not all finite: finite points whose
+/// differences overflow. The solve spreads an overflow to every tangent
+/// (the sweeps carry it both ways), so the first non-finite segment, which
+/// the segment check would name, was always segment 0.
+pub(crate) fn check_solved(r: &[DVec4], tangents: &[DVec4]) -> Result<()> {
+    if tangents.iter().all(|t| t.is_finite()) {
+        return Ok(());
+    }
+    let chord = |i: usize| {
+        let d = (r[i + 1] - r[i]).abs().max_element();
+        if d.is_nan() {
+            f64::INFINITY
+        } else {
+            d
+        }
+    };
+    let segment = (0..r.len().saturating_sub(1)).fold(0, |best, i| if chord(i) > chord(best) { i } else { best });
+    let value = if r.len() > 1 { chord(segment) } else { f64::NAN };
+    Err(SplineError::Overflow { segment, value })
 }
 
 #[cfg(test)]
