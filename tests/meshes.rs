@@ -294,3 +294,36 @@ fn mesh_files_stream_the_same_bytes_and_agree() {
         assert_eq!(obj_faces, faces, "{mesh:?}: OBJ's triangles");
     }
 }
+
+/// USD draws a curve with `normals` as a ribbon facing them: usda's
+/// `--frames` normals are the normals of `--mesh ribbon`'s strips (the
+/// frames' binormals), so both give the same ribbon. They were the frames'
+/// normals, which turned USD's strip 90° from the mesh's.
+#[test]
+fn usda_normals_face_the_way_the_ribbon_mesh_does() {
+    let (flat, counts, specs) = curves();
+    let source = FlatCurves::new(&flat, 3, &counts, Specs::PerCurve(&specs)).unwrap();
+    let batch = Batch::new(&source).unwrap();
+    let usda = encode::Usda::new(splajn::io::encode::UsdCurves::Linear, None).with_normals();
+    let text = String::from_utf8(streamed(&batch, &usda, usize::MAX)).unwrap();
+    let array = text.split("normal3f[] normals = [").nth(1).expect("normals authored").split(']').next().unwrap();
+    let normals: Vec<Vec3> = array
+        .split('(')
+        .skip(1)
+        .map(|item| {
+            let v: Vec<f32> = item.split(')').next().unwrap().split(',').map(|x| x.trim().parse().unwrap()).collect();
+            Vec3::new(v[0], v[1], v[2])
+        })
+        .collect();
+    assert_eq!(normals.len() as u64, batch.layout().samples);
+    let mesh = Mesh::Ribbon { view: None };
+    let file = MeshFile::new(mesh, MeshFormat::Ply { ascii: false }, &Varying, batch.layout(), |i| specs[i].returns_to_start());
+    let (vertices, faces) = read_ply(&streamed(&batch, &file, usize::MAX));
+    for (c, (v, _, _)) in per_curve(mesh, batch.layout(), &specs, &vertices, &faces).into_iter().enumerate() {
+        let first = batch.layout().curves[c].first_sample as usize;
+        for k in 0..v.len() / 2 {
+            let (n, usd) = (v[2 * k].1, normals[first + k]);
+            assert!((n - usd).length() < DIRECTION, "curve {c} sample {k}: usda normal {usd}, the ribbon's {n}");
+        }
+    }
+}

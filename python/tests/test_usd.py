@@ -213,10 +213,12 @@ def test_usda_of_json_curves_with_widths(splajn_bin, tmp_path):
     check_extent(curves, points, widths)
 
 
-def test_linear_usda_with_frames_has_the_frames_normals(splajn_bin, groom_path, tmp_path):
-    """`--frames` to usda authors each sample's rotation-minimising normal
-    as `normals`, one per point (vertex interpolation), after the widths:
-    the frames `--frames` writes to bin, unit vectors across the strands."""
+def test_linear_usda_with_frames_has_the_frames_binormals(splajn_bin, groom_path, tmp_path):
+    """`--frames` to usda authors each sample's frame binormal as
+    `normals`, one per point (vertex interpolation), after the widths: the
+    third row of the frames `--frames` writes to bin, unit vectors across
+    the strands, so that the ribbon USD draws facing them lies along the
+    rotation-minimising normal (the strip of `--mesh ribbon`)."""
     usda = evaluate(splajn_bin, tmp_path, groom_path, "normals.usda", "--frames")
     curves = open_curves(usda)
     counts, points = topology(curves)
@@ -226,7 +228,7 @@ def test_linear_usda_with_frames_has_the_frames_normals(splajn_bin, groom_path, 
     assert len(curves.GetWidthsAttr().Get()) == len(points)
     # The frames of the same run written as bin, bit for bit.
     binary = evaluate(splajn_bin, tmp_path, groom_path, "normals.bin", "--frames")
-    want = np.concatenate([c["frames"][:, 1] for c in splajn.read_bin(binary)])
+    want = np.concatenate([c["frames"][:, 2] for c in splajn.read_bin(binary)])
     np.testing.assert_array_equal(normals, want)
     np.testing.assert_allclose(np.linalg.norm(normals, axis=1), 1, atol=1e-6)
     # Across each strand: perpendicular to its chords, within what a chord's

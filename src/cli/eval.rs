@@ -648,7 +648,7 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
     // Frames go to the numbers' formats, and to usda as the linear curves' normals.
     let usda_normals = a.frames && format == Format::Usda && usd == UsdCurves::Linear;
     if a.frames && a.mesh.is_none() && !usda_normals && (!numbers || precision == Precision::F64) {
-        let why = if format == Format::Usda { "--usd exact or catmull-rom (usda gets the tessellated curves' normals)".to_string() } else if precision == Precision::F64 { format!("{} with --precision f64", format_name(format)) } else { format_name(format).to_string() };
+        let why = if format == Format::Usda { "--usd exact or catmull-rom (usda gets the tessellated curves' frames as normals)".to_string() } else if precision == Precision::F64 { format!("{} with --precision f64", format_name(format)) } else { format_name(format).to_string() };
         return Err(Failure(format!("--frames writes the f32 samples' frames to csv, json or bin, or their normals to usda; not {why}")));
     }
     // (A mesh refuses them below, with its other options.) Ignored, they

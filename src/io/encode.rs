@@ -1110,9 +1110,10 @@ pub struct Usda<'a> {
     pub curves: UsdCurves,
     /// The widths (none: no widths authored).
     pub widths: Option<&'a dyn Widths>,
-    /// Author each sample's frame normal as `normals` (linear curves; the
-    /// stream must compute frames): renderers draw such curves as ribbons
-    /// facing them.
+    /// Author each sample's frame binormal `B = T × N` as `normals` (linear
+    /// curves; the stream must compute frames): renderers draw such curves
+    /// as ribbons facing them, which then lie along the rotation-minimising
+    /// normal `N`, as [`crate::mesh::Mesh::Ribbon`]'s strips do.
     pub normals: bool,
     /// The bound of what the pieces wrote so far, and their largest width.
     seen: Mutex<Bound>,
@@ -1356,7 +1357,11 @@ impl Encoder for Usda<'_> {
             let frames = piece.frames.expect("normals are the frames'");
             piece.for_each_sample(|c, _, _, k| {
                 usd_item(out, c, piece.starts_curve(c, k), first);
-                usd_point(out, frames[k].normal.to_array());
+                // The binormal: USD draws a curve with normals as a ribbon
+                // facing them, which then lies along the rotation-minimising
+                // normal, the strip of `--mesh ribbon` (its normal is `B`
+                // too; authoring `N` turned USD's strip 90° from the mesh's).
+                usd_point(out, frames[k].binormal.to_array());
             });
             return;
         }
