@@ -212,10 +212,10 @@ def tessellate(
         :class:`Tessellation` ``(positions, derivatives, offsets)``.
 
     Raises:
-        ValueError: an invalid curve (the message names the curve and the
-            point, e.g. ``curve 3: point 1 has a non-finite coordinate 2:
-            NaN``), counts that do not add up to N, a bad spec field or
-            ``out`` array.
+        ValueError: an invalid curve (the message names the curve, the
+            point and its row of ``points``, e.g. ``curve 3: point 1 has a
+            non-finite coordinate 2: NaN (row 17 of points)``), counts that
+            do not add up to N, a bad spec field or ``out`` array.
         TypeError: points or counts of an unsupported dtype.
         RuntimeError: ``backend="gpu"`` without an adapter, or a GPU failure.
     """

@@ -16,6 +16,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
 
 use splajn::batch::{pack, Batch, CurveSource, Engine, FlatCurves, Piece, Spec, Specs, StreamError, StreamOptions, CHUNK_SAMPLES};
+use splajn::SplineError;
 use splajn::gpu::{adapters, GpuContext, GpuOptions};
 use splajn::io::encode;
 use splajn::io::hair::HairFile;
@@ -34,6 +35,28 @@ static GPU: Mutex<Option<GpuContext>> = Mutex::new(None);
 
 fn value_error(e: impl std::fmt::Display) -> PyErr {
     PyValueError::new_err(e.to_string())
+}
+
+/// A batch's error, with the row of the flat `points` array where it names
+/// a point of a curve (`counts` the curves' point counts): "curve 1: point
+/// 3 …" alone left the caller to add up the counts before it.
+fn batch_error(e: SplineError, counts: Option<&[u32]>) -> PyErr {
+    if let (Some(counts), SplineError::Curve { curve, source }) = (counts, &e) {
+        // The point, and the next of a pair.
+        let points = match **source {
+            SplineError::NonFinitePoint { point, .. } | SplineError::AtPoint { point, .. } => Some((point, None)),
+            SplineError::CoincidentPoints { point, next, .. } | SplineError::ChordOverflow { point, next } => Some((point, Some(next))),
+            _ => None,
+        };
+        if let (Some((point, next)), Some(before)) = (points, counts.get(..*curve)) {
+            let first = before.iter().map(|&c| c as usize).sum::<usize>();
+            return PyValueError::new_err(match next {
+                None => format!("{e} (row {} of points)", first + point),
+                Some(next) => format!("{e} (rows {} and {} of points)", first + point, first + next),
+            });
+        }
+    }
+    value_error(e)
 }
 
 /// Whether this machine may have a hardware GPU, judged without loading a
@@ -112,14 +135,17 @@ unsafe impl Sync for Out {}
 /// per sample and `layout.samples` samples, with the GIL released: on the
 /// CPU by `Batch::evaluate_packed`, on the GPU or with frames by streaming
 /// the chunks and packing each into its part of the output.
-fn run(py: Python<'_>, batch: &Batch<'_>, gpu: bool, dim: usize, positions: &mut [f32], velocities: Option<&mut [f32]>, in_u: bool, frames: Option<&mut [f32]>) -> PyResult<()> {
+/// `counts`, the curves' point counts in a flat `points` array, let an
+/// error name the array's row.
+#[allow(clippy::too_many_arguments)]
+fn run(py: Python<'_>, batch: &Batch<'_>, gpu: bool, dim: usize, positions: &mut [f32], velocities: Option<&mut [f32]>, in_u: bool, frames: Option<&mut [f32]>, counts: Option<&[u32]>) -> PyResult<()> {
     let total = batch.layout().samples as usize;
     assert!(positions.len() == total * dim && velocities.as_ref().is_none_or(|v| v.len() == total * dim) && frames.as_ref().is_none_or(|f| f.len() == total * 9));
     // Derivatives in u need each sample's span: the stream's pieces carry them.
     let in_u = in_u && velocities.is_some();
     if !gpu && frames.is_none() && !in_u {
         // The CPU path packs each chunk from cache into the output.
-        return py.detach(|| batch.evaluate_packed(dim, positions, velocities)).map_err(value_error);
+        return py.detach(|| batch.evaluate_packed(dim, positions, velocities)).map_err(|e| batch_error(e, counts));
     }
     let (pos, vel, fr) = (Out(positions.as_mut_ptr()), velocities.map(|v| Out(v.as_mut_ptr())), frames.map(|f| Out(f.as_mut_ptr())));
     let result = py.detach(|| {
@@ -162,7 +188,7 @@ fn run(py: Python<'_>, batch: &Batch<'_>, gpu: bool, dim: usize, positions: &mut
         batch.stream(&engine, options, map, |()| Ok(()))
     });
     result.map_err(|e| match e {
-        StreamError::Spline(e) => value_error(e),
+        StreamError::Spline(e) => batch_error(e, counts),
         StreamError::Gpu(e) => PyRuntimeError::new_err(e.to_string()),
         StreamError::Sink(never) => match never {},
     })
@@ -313,7 +339,7 @@ fn tessellate_flat<'py, T: splajn::batch::Coordinate + numpy::Element>(
             let mut v = vel.as_ref().map(|v| v.try_readwrite().map_err(|_| PyValueError::new_err("out_derivatives is not writeable (or is borrowed elsewhere)"))).transpose()?;
             let ps = p.as_slice_mut().map_err(value_error)?;
             let vs = v.as_mut().map(|v| v.as_slice_mut().map_err(value_error)).transpose()?;
-            run(py, batch, gpu, dim, ps, vs, in_u, None)?;
+            run(py, batch, gpu, dim, ps, vs, in_u, None, Some(counts))?;
         }
         Ok((pos, vel, offsets(py, batch)))
     })
@@ -328,7 +354,7 @@ fn with_batch<'py, T: splajn::batch::Coordinate + numpy::Element, R>(py: Python<
     let flat = ro.as_slice().map_err(|_| PyValueError::new_err("points must be C-contiguous"))?;
     let dim = points.shape()[1];
     let source = FlatCurves::new(flat, dim, counts, specs).map_err(value_error)?;
-    let batch = py.detach(|| Batch::new(&source)).map_err(value_error)?;
+    let batch = py.detach(|| Batch::new(&source)).map_err(|e| batch_error(e, Some(counts)))?;
     let samples = batch.layout().samples as usize;
     let gpu = use_gpu(py, backend, samples as u64)?;
     f(&batch, dim, samples, gpu)
@@ -346,7 +372,7 @@ fn frames_flat<'py, T: splajn::batch::Coordinate + numpy::Element>(
         let (pos, fr) = (zeros(py, samples, dim)?, zeros(py, samples, 9)?);
         {
             let (mut p, mut f) = (pos.readwrite(), fr.readwrite());
-            run(py, batch, gpu, dim, p.as_slice_mut().map_err(value_error)?, None, false, Some(f.as_slice_mut().map_err(value_error)?))?;
+            run(py, batch, gpu, dim, p.as_slice_mut().map_err(value_error)?, None, false, Some(f.as_slice_mut().map_err(value_error)?), Some(counts))?;
         }
         Ok((pos, fr, offsets(py, batch)))
     })
@@ -439,7 +465,7 @@ fn evaluate<'py>(py: Python<'py>, text: &str, derivatives: bool, in_u: bool, bac
     let stride = one_dim.unwrap_or(4);
     let mut pos = zeroed_vec(samples * stride)?;
     let mut vel = if derivatives { Some(zeroed_vec(samples * stride)?) } else { None };
-    run(py, &batch, gpu, stride, &mut pos, vel.as_deref_mut(), in_u, None)?;
+    run(py, &batch, gpu, stride, &mut pos, vel.as_deref_mut(), in_u, None, None)?;
     let whole = |buf: Vec<f32>| PyArray1::from_vec(py, buf).reshape([samples, stride]).map_err(value_error);
     let (pos, vel) = (whole(pos)?, vel.map(whole).transpose()?);
     let cut = |a: &Bound<'py, PyArray2<f32>>, c: &splajn::batch::CurveLayout, dim: usize| -> PyResult<Bound<'py, PyArray2<f32>>> {

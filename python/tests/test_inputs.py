@@ -16,14 +16,23 @@ def grid(n=10, dim=3, dtype=np.float64):
     return walk(n, dim, 0).astype(dtype)
 
 
-def test_nan_names_the_curve_and_the_point():
+def test_nan_names_the_curve_the_point_and_the_row():
     p = grid()
     p[6, 2] = np.nan
-    with pytest.raises(ValueError, match=r"curve 1: point 2 has a non-finite coordinate 2: NaN"):
+    with pytest.raises(ValueError, match=r"curve 1: point 2 has a non-finite coordinate 2: NaN \(row 6 of points\)"):
         splajn.tessellate(p, [4, 6])
     p[6, 2] = np.inf
-    with pytest.raises(ValueError, match=r"curve 1: point 2"):
+    with pytest.raises(ValueError, match=r"curve 1: point 2 .*\(row 6 of points\)"):
         splajn.tessellate(p, [4, 6])
+    # A pair: both rows, the return of a closed curve to its first included.
+    p = grid()
+    p[6] = p[5]
+    with pytest.raises(ValueError, match=r"curve 1: points 1 and 2 coincide.*\(rows 5 and 6 of points\)"):
+        splajn.tessellate(p, [4, 6], "catmull-rom", parametrization="centripetal")
+    p = grid()
+    p[9] = p[4]
+    with pytest.raises(ValueError, match=r"curve 1: points 5 and 0 coincide.*\(rows 9 and 4 of points\)"):
+        splajn.tessellate(p, [4, 6], "catmull-rom", parametrization="centripetal", closed=True)
 
 
 def test_too_few_points():
