@@ -382,19 +382,25 @@ fn ignored_signals_stay_ignored_and_a_file_size_limit_is_an_error() {
         assert_eq!(fs::read_to_string(&out).unwrap().lines().count(), 10_000 * 1000 + 2, "named {named}");
         assert!(leftovers(&d).is_empty(), "{:?}", leftovers(&d));
 
+        // 10⁵ samples: at least 1.2 MB of csv (12 bytes a row), about 4 MB
+        // written. Under a limit of 2 MB the write fails as the file grows;
+        // under 1 MB the room is found short before the work.
+        let input = streaming_job(&d, 100);
         let limited = d.join("limited.csv");
         fs::write(&limited, "old output\n").unwrap();
-        let mut c = bin();
-        c.args(["eval", input.to_str().unwrap(), "-o", limited.to_str().unwrap(), "--backend", "cpu", "-q"]).stderr(Stdio::piped());
-        if named {
-            c.env("SPLAJN_TEST_NO_O_TMPFILE", "1");
+        for (limit, said) in [(2 << 20, "limited.csv: File too large"), (1 << 20, "limited.csv: the output needs at least 1200012 bytes (1.1 MiB), but the file-size limit (ulimit -f) leaves room for 1048576 (1.0 MiB) (nothing was written)")] {
+            let mut c = bin();
+            c.args(["eval", input.to_str().unwrap(), "-o", limited.to_str().unwrap(), "--backend", "cpu", "-q"]).stderr(Stdio::piped());
+            if named {
+                c.env("SPLAJN_TEST_NO_O_TMPFILE", "1");
+            }
+            set_limit(&mut c, libc::RLIMIT_FSIZE, limit);
+            let o = c.output().unwrap();
+            assert_eq!(o.status.code(), Some(1), "named {named}: {:?} {}", o.status, stderr(&o));
+            assert!(stderr(&o).contains(said), "{}", stderr(&o));
+            assert_eq!(fs::read_to_string(&limited).unwrap(), "old output\n");
+            assert!(leftovers(&d).is_empty(), "named {named}: {:?}", leftovers(&d));
         }
-        set_limit(&mut c, libc::RLIMIT_FSIZE, 1 << 20);
-        let o = c.output().unwrap();
-        assert_eq!(o.status.code(), Some(1), "named {named}: {:?} {}", o.status, stderr(&o));
-        assert!(stderr(&o).contains("limited.csv: File too large"), "{}", stderr(&o));
-        assert_eq!(fs::read_to_string(&limited).unwrap(), "old output\n");
-        assert!(leftovers(&d).is_empty(), "named {named}: {:?}", leftovers(&d));
     }
 }
 

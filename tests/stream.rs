@@ -412,3 +412,40 @@ fn frames_of_runs_of_curves_have_the_bits_of_one_curve_at_a_time() {
         }
     }
 }
+
+/// `Encoder::least_bytes`, which the command checks the destination's
+/// room against before the work: bin's is its exact size, csv's and
+/// json's a lower bound, for every combination of what they carry.
+#[test]
+fn least_bytes_is_bin_s_size_and_bounds_the_text_formats() {
+    let widths = splajn::io::widths::Constant::new(0.25).unwrap();
+    for dim in [2, 3, 4] {
+        let flat: Vec<f32> = walk(40, 5).iter().flat_map(|p| p.to_array()[..dim].to_vec()).map(|x| x as f32).collect();
+        let counts = [7u32, 2, 31];
+        let specs = [Spec::new(Spline::CATMULL_ROM, Plan::uniform(5).unwrap()), Spec::new(Spline::CATMULL_ROM, Plan::arc_length(9).unwrap()), Spec::new(Spline::Global(GlobalEnds::NATURAL), Plan::uniform(3).unwrap())];
+        let source = FlatCurves::new(&flat, dim, &counts, Specs::PerCurve(&specs)).unwrap();
+        let batch = Batch::new(&source).unwrap();
+        for bits in 0..32u32 {
+            let (d, d2, frames, w, f64) = (bits & 1 != 0, bits & 2 != 0, bits & 4 != 0, bits & 8 != 0, bits & 16 != 0);
+            let precision = if f64 { Precision::F64 } else { Precision::F32 };
+            if frames && (f64 || dim == 4) {
+                continue; // frames are the f32 samples' (and of 2-D or 3-D curves)
+            }
+            let w = w.then_some(&widths as &dyn Widths);
+            let csv = encode::Csv { derivatives: d, second_derivatives: d2, frames, widths: w, first_curve: 0, columns: 0, precision };
+            let json = encode::Json { derivatives: d, second_derivatives: d2, frames, widths: w, precision };
+            let bin = encode::Bin { derivatives: d, second_derivatives: d2, frames, widths: w, precision };
+            for (name, encoder, exact) in [("csv", &csv as &dyn Encoder, false), ("json", &json, false), ("bin", &bin, true)] {
+                let mut out = Vec::new();
+                let options = StreamOptions { derivatives: d, second_derivatives: d2, frames, ..StreamOptions::DEFAULT };
+                encode::write(&batch, &Engine::Cpu, encoder, options, &mut out, &mut |_| {}).unwrap();
+                let least = encoder.least_bytes(batch.layout());
+                let what = format!("{name}, dim {dim}, flags {bits:05b}: {least} bytes for {}", out.len());
+                assert!(least > 0 && least <= out.len() as u64, "{what}");
+                if exact {
+                    assert_eq!(least, out.len() as u64, "{what}");
+                }
+            }
+        }
+    }
+}

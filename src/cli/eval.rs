@@ -757,6 +757,13 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
     };
     let options = StreamOptions { evaluate: needs.evaluate, derivatives: d, second_derivatives: d2 && needs.evaluate, frames: needs.frames, sections: 1, chunk_samples, segments: needs.segments, spans: needs.spans };
     check_memory(&options, encoded_per_sample).map_err(|Failure(m)| Failure(format!("{file}: {m}")))?;
+    // Room for the output, found now rather than when the disk fills.
+    if let Some(path) = a.output.as_deref().filter(|p| !is_stdio(p) && super::output_file::descriptor(p).is_none()) {
+        let need = encoder.least_bytes(batch.layout());
+        if let Some((room, what)) = super::output_file::room(path).filter(|(room, _)| need > *room) {
+            return Err(Failure(format!("-o {}: the output needs at least {need} bytes ({:.1} MiB), but {what} leaves room for {room} ({:.1} MiB) (nothing was written)", path.display(), need as f64 / 1048576.0, room as f64 / 1048576.0)));
+        }
+    }
     progress.stage("evaluating", samples);
     // An invalid curve stops the stream; it is reported against the input.
     let mut bad_curve = None;

@@ -70,6 +70,60 @@ pub fn refuse_unwritable(path: &Path) -> io::Result<()> {
     }
 }
 
+/// The most bytes a new file at `path` can take, and what sets it: the
+/// free space of its filesystem (to this user: `f_bavail`), or the
+/// process's file-size limit (`ulimit -f`), whichever is less. `None`
+/// where neither is known or the path is a stream (a device, a FIFO). An
+/// existing file is not counted as room: the new one is written beside
+/// it and replaces it only when whole.
+pub fn room(path: &Path) -> Option<(u64, &'static str)> {
+    let target = resolve_links(path).ok()?;
+    if fs::metadata(&target).is_ok_and(|m| !m.is_file()) {
+        return None;
+    }
+    let free = free_space(directory_of(&target)).map(|b| (b, "its filesystem's free space"));
+    let limit = file_size_limit().map(|b| (b, "the file-size limit (ulimit -f)"));
+    match (free, limit) {
+        (Some(f), Some(l)) => Some(if l.0 < f.0 { l } else { f }),
+        (f, l) => f.or(l),
+    }
+}
+
+#[cfg(unix)]
+fn free_space(dir: &Path) -> Option<u64> {
+    use std::os::unix::ffi::OsStrExt;
+    let dir = if dir.as_os_str().is_empty() { Path::new(".") } else { dir };
+    let name = std::ffi::CString::new(dir.as_os_str().as_bytes()).ok()?;
+    let mut st: libc::statvfs = unsafe { std::mem::zeroed() };
+    // SAFETY: a NUL-terminated path and a buffer of the right type.
+    if unsafe { libc::statvfs(name.as_ptr(), &mut st) } != 0 {
+        return None;
+    }
+    Some((st.f_bavail as u64).saturating_mul(st.f_frsize as u64))
+}
+
+#[cfg(not(unix))]
+fn free_space(_: &Path) -> Option<u64> {
+    None
+}
+
+#[cfg(unix)]
+fn file_size_limit() -> Option<u64> {
+    let mut r = libc::rlimit { rlim_cur: 0, rlim_max: 0 };
+    // SAFETY: a buffer of the right type.
+    if unsafe { libc::getrlimit(libc::RLIMIT_FSIZE, &mut r) } != 0 || r.rlim_cur == libc::RLIM_INFINITY {
+        return None;
+    }
+    // `rlim_t` is u64 on Linux, narrower on some other systems.
+    #[allow(clippy::unnecessary_cast)]
+    Some(r.rlim_cur as u64)
+}
+
+#[cfg(not(unix))]
+fn file_size_limit() -> Option<u64> {
+    None
+}
+
 /// `-`: stdin as the input, stdout as an output.
 pub fn is_stdio(path: &Path) -> bool {
     path.as_os_str() == "-"
@@ -466,6 +520,17 @@ mod signals {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn room_is_the_free_space_or_the_file_size_limit() {
+        let (bytes, what) = room(&std::env::temp_dir().join("splajn-room-test")).expect("room is known on Linux");
+        assert!(bytes > 0);
+        if file_size_limit().is_none() {
+            assert_eq!((bytes, what), (free_space(&std::env::temp_dir()).unwrap(), "its filesystem's free space"));
+        }
+        // A stream has no room to check.
+        assert_eq!(room(Path::new("/dev/null")), None);
+    }
 
     #[test]
     fn temp_names_carry_the_pid() {

@@ -87,6 +87,25 @@ pub trait Encoder: Sync {
     fn needs(&self) -> Needs {
         Needs::SAMPLES
     }
+    /// A lower bound of the bytes the batch `layout` encodes to (the
+    /// exact size where the format fixes it): what a destination must
+    /// have room for, checked before the work. 0 where not known.
+    fn least_bytes(&self, _layout: &Layout) -> u64 {
+        0
+    }
+}
+
+/// A lower bound of text output: `numbers` fields a sample, each at least
+/// one character and its separator (a comma, a space, a newline).
+fn least_text(layout: &Layout, numbers: impl Fn(usize) -> u64) -> u64 {
+    layout.curves.iter().map(|c| c.samples.saturating_mul(2 * numbers(c.dim))).fold(0u64, u64::saturating_add)
+}
+
+/// The numbers a sample of width `dim` has beside its position in the
+/// number formats: derivatives, second derivatives (`dim` each), a frame
+/// (9) and a width.
+fn extra_numbers(dim: usize, derivatives: bool, second: bool, frames: bool, widths: bool) -> u64 {
+    (dim * (usize::from(derivatives) + usize::from(second)) + 9 * usize::from(frames) + usize::from(widths)) as u64
 }
 
 /// What an encoder's pieces must carry.
@@ -282,6 +301,11 @@ impl Encoder for Csv<'_> {
     fn needs(&self) -> Needs {
         // The spans give the `u` column.
         Needs { spans: true, frames: self.frames, ..Needs::numbers(self.precision, self.derivatives || self.second_derivatives) }
+    }
+
+    fn least_bytes(&self, layout: &Layout) -> u64 {
+        // curve, segment, t, u, the position and the rest.
+        least_text(layout, |dim| 4 + dim as u64 + extra_numbers(dim, self.derivatives, self.second_derivatives, self.frames, self.widths.is_some()))
     }
 
     fn piece(&self, piece: &Piece<'_>, out: &mut Vec<u8>) {
@@ -571,6 +595,11 @@ impl Encoder for Json<'_> {
         // The spans give the `u` column.
         Needs { spans: true, frames: self.frames, ..Needs::numbers(self.precision, self.derivatives || self.second_derivatives) }
     }
+
+    fn least_bytes(&self, layout: &Layout) -> u64 {
+        // segment, t, u, the position and the rest.
+        least_text(layout, |dim| 3 + dim as u64 + extra_numbers(dim, self.derivatives, self.second_derivatives, self.frames, self.widths.is_some()))
+    }
 }
 
 /// The documented little-endian binary layout (module docs).
@@ -760,6 +789,15 @@ impl Encoder for Bin<'_> {
 
     fn needs(&self) -> Needs {
         Needs { frames: self.frames, ..Needs::numbers(self.precision, self.derivatives || self.second_derivatives) }
+    }
+
+    fn least_bytes(&self, layout: &Layout) -> u64 {
+        // Exactly: the header, and per sample its numbers (frames in f32
+        // whatever the precision).
+        let number = if self.precision == Precision::F64 { 8 } else { 4 };
+        let per_sample = |dim: usize| ((dim * (1 + usize::from(self.derivatives) + usize::from(self.second_derivatives)) + usize::from(self.widths.is_some())) * number + 36 * usize::from(self.frames)) as u64;
+        let data = layout.curves.iter().map(|c| c.samples.saturating_mul(per_sample(c.dim))).fold(0u64, u64::saturating_add);
+        (16 + 8 * layout.curves.len() as u64).saturating_add(data)
     }
 }
 
