@@ -61,6 +61,18 @@ fn set_limit(c: &mut Command, resource: libc::__rlimit_resource_t, value: u64) {
     }
 }
 
+/// Starts the child with its stdout closed (not redirected: descriptor 1
+/// is not open at all).
+fn close_stdout(c: &mut Command) {
+    // SAFETY: close is async-signal-safe.
+    unsafe {
+        c.pre_exec(|| {
+            libc::close(1);
+            Ok(())
+        });
+    }
+}
+
 /// Runs with an address-space limit; returns the status, stderr and the
 /// child's peak RSS in KiB (from wait4, so only this child counts).
 // wait4 reaps the child, which clippy cannot see.
@@ -181,13 +193,7 @@ fn a_manifest_that_cannot_be_written_takes_the_stale_one_away() {
     let out = d.join("out.csv");
     let mut c = bin();
     c.args(["eval", small.to_str().unwrap(), "-q", "-o", out.to_str().unwrap(), "--manifest", "-"]).stderr(Stdio::piped());
-    // SAFETY: close is async-signal-safe.
-    unsafe {
-        c.pre_exec(|| {
-            libc::close(1);
-            Ok(())
-        });
-    }
+    close_stdout(&mut c);
     let o = c.output().unwrap();
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("stdout is closed, so the manifest would be lost; give --manifest a FILE"), "{}", stderr(&o));
@@ -222,13 +228,7 @@ fn closed_stdout_is_an_error() {
     for args in [&["eval", input.to_str().unwrap()][..], &["info"]] {
         let mut c = bin();
         c.args(args).stderr(Stdio::piped());
-        // SAFETY: close is async-signal-safe.
-        unsafe {
-            c.pre_exec(|| {
-                libc::close(1);
-                Ok(())
-            });
-        }
+        close_stdout(&mut c);
         let o = c.output().unwrap();
         assert_eq!(o.status.code(), Some(1), "{args:?}: {}", stderr(&o));
         assert!(stderr(&o).contains("stdout is closed"), "{}", stderr(&o));
