@@ -72,7 +72,27 @@ pub enum Mesh {
 /// it could stand perpendicular to it).
 pub const PLANE_VIEW: Vec3 = Vec3::Z;
 
+/// The normal of a ribbon's strip at a sample framed by `frame`
+/// (docs/math.md#meshes): `view` made perpendicular to the tangent, or,
+/// without one (or where the view is along the tangent), the binormal, so
+/// that the strip lies along the rotation-minimising normal. What usda's
+/// `normals` are too, for USD's ribbons to be these strips.
+#[must_use]
+pub fn ribbon_normal(frame: &Frame<Vec3>, view: Option<Vec3>) -> Vec3 {
+    view.and_then(|v| (v - frame.tangent * v.dot(frame.tangent)).try_normalize()).unwrap_or(frame.binormal)
+}
+
 impl Mesh {
+    /// The ribbon's view for a curve of `dim` components ([`Self::for_dim`]
+    /// of a ribbon without one): [`PLANE_VIEW`] for a 2-D curve, none else.
+    #[must_use]
+    pub fn ribbon_view(dim: usize) -> Option<Vec3> {
+        match (Mesh::Ribbon { view: None }).for_dim(dim) {
+            Mesh::Ribbon { view } => view,
+            Mesh::Tube { .. } => None,
+        }
+    }
+
     /// The mesh for a curve of `dim` components: a 2-D curve's ribbon
     /// without a view faces [`PLANE_VIEW`]; anything else is as it is.
     #[must_use]
@@ -180,7 +200,7 @@ impl Mesh {
                 Mesh::Ribbon { view } => {
                     let h = 0.5 * width(i);
                     // The strip's normal, and its side S with T × S = normal.
-                    let normal = view.and_then(|v| (v - f.tangent * v.dot(f.tangent)).try_normalize()).unwrap_or(f.binormal);
+                    let normal = ribbon_normal(&f, view);
                     let side = normal.cross(f.tangent);
                     out(first + i, vertex(p + side * h, normal));
                     out(first + i, vertex(p - side * h, normal));

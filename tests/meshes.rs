@@ -297,33 +297,41 @@ fn mesh_files_stream_the_same_bytes_and_agree() {
 
 /// USD draws a curve with `normals` as a ribbon facing them: usda's
 /// `--frames` normals are the normals of `--mesh ribbon`'s strips (the
-/// frames' binormals), so both give the same ribbon. They were the frames'
-/// normals, which turned USD's strip 90° from the mesh's.
+/// frames' binormals in 3-D, +z in 2-D), so both give the same ribbon.
+/// They were the frames' normals, which turned USD's strip 90° from the
+/// mesh's (and a first fix, the binormals everywhere, stood 2-D curves'
+/// strips up out of their plane; found by review).
 #[test]
 fn usda_normals_face_the_way_the_ribbon_mesh_does() {
-    let (flat, counts, specs) = curves();
-    let source = FlatCurves::new(&flat, 3, &counts, Specs::PerCurve(&specs)).unwrap();
-    let batch = Batch::new(&source).unwrap();
-    let usda = encode::Usda::new(splajn::io::encode::UsdCurves::Linear, None).with_normals();
-    let text = String::from_utf8(streamed(&batch, &usda, usize::MAX)).unwrap();
-    let array = text.split("normal3f[] normals = [").nth(1).expect("normals authored").split(']').next().unwrap();
-    let normals: Vec<Vec3> = array
-        .split('(')
-        .skip(1)
-        .map(|item| {
-            let v: Vec<f32> = item.split(')').next().unwrap().split(',').map(|x| x.trim().parse().unwrap()).collect();
-            Vec3::new(v[0], v[1], v[2])
-        })
-        .collect();
-    assert_eq!(normals.len() as u64, batch.layout().samples);
-    let mesh = Mesh::Ribbon { view: None };
-    let file = MeshFile::new(mesh, MeshFormat::Ply { ascii: false }, &Varying, batch.layout(), |i| specs[i].returns_to_start());
-    let (vertices, faces) = read_ply(&streamed(&batch, &file, usize::MAX));
-    for (c, (v, _, _)) in per_curve(mesh, batch.layout(), &specs, &vertices, &faces).into_iter().enumerate() {
-        let first = batch.layout().curves[c].first_sample as usize;
-        for k in 0..v.len() / 2 {
-            let (n, usd) = (v[2 * k].1, normals[first + k]);
-            assert!((n - usd).length() < DIRECTION, "curve {c} sample {k}: usda normal {usd}, the ribbon's {n}");
+    let (flat3, counts, specs) = curves();
+    for dim in [2, 3] {
+        let flat: Vec<f32> = flat3.chunks(3).flat_map(|p| p[..dim].to_vec()).collect();
+        let source = FlatCurves::new(&flat, dim, &counts, Specs::PerCurve(&specs)).unwrap();
+        let batch = Batch::new(&source).unwrap();
+        let usda = encode::Usda::new(splajn::io::encode::UsdCurves::Linear, None).with_normals();
+        let text = String::from_utf8(streamed(&batch, &usda, usize::MAX)).unwrap();
+        let array = text.split("normal3f[] normals = [").nth(1).expect("normals authored").split(']').next().unwrap();
+        let normals: Vec<Vec3> = array
+            .split('(')
+            .skip(1)
+            .map(|item| {
+                let v: Vec<f32> = item.split(')').next().unwrap().split(',').map(|x| x.trim().parse().unwrap()).collect();
+                Vec3::new(v[0], v[1], v[2])
+            })
+            .collect();
+        assert_eq!(normals.len() as u64, batch.layout().samples);
+        let mesh = Mesh::Ribbon { view: None };
+        let file = MeshFile::new(mesh, MeshFormat::Ply { ascii: false }, &Varying, batch.layout(), |i| specs[i].returns_to_start());
+        let (vertices, faces) = read_ply(&streamed(&batch, &file, usize::MAX));
+        for (c, (v, _, _)) in per_curve(mesh, batch.layout(), &specs, &vertices, &faces).into_iter().enumerate() {
+            let first = batch.layout().curves[c].first_sample as usize;
+            for k in 0..v.len() / 2 {
+                let (n, usd) = (v[2 * k].1, normals[first + k]);
+                assert!((n - usd).length() < DIRECTION, "{dim}-D curve {c} sample {k}: usda normal {usd}, the ribbon's {n}");
+                if dim == 2 {
+                    assert_eq!(usd, Vec3::Z, "a 2-D curve's ribbon lies in its plane");
+                }
+            }
         }
     }
 }

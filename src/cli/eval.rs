@@ -47,7 +47,8 @@ pub struct EvalArgs {
     #[arg(long, value_name = "ORDER", num_args = 0..=1, default_missing_value = "1", value_parser = clap::value_parser!(u8).range(1..=2))]
     pub derivatives: Option<u8>,
     /// Also write each sample's rotation-minimising frame: unit tangent,
-    /// normal and binormal (csv, json and bin; docs/math.md#frames).
+    /// normal and binormal (csv, json and bin; usda gets the ribbon normals
+    /// they give as its `normals`; docs/math.md#frames).
     #[arg(long)]
     pub frames: bool,
     /// Write a mesh per curve instead of its samples, to ply or obj:

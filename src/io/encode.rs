@@ -1395,11 +1395,13 @@ impl Encoder for Usda<'_> {
             let frames = piece.frames.expect("normals are the frames'");
             piece.for_each_sample(|c, _, _, k| {
                 usd_item(out, c, piece.starts_curve(c, k), first);
-                // The binormal: USD draws a curve with normals as a ribbon
-                // facing them, which then lies along the rotation-minimising
-                // normal, the strip of `--mesh ribbon` (its normal is `B`
-                // too; authoring `N` turned USD's strip 90° from the mesh's).
-                usd_point(out, frames[k].binormal.to_array());
+                // USD draws a curve with normals as a ribbon facing them:
+                // the normal of `--mesh ribbon`'s strip (the binormal, so
+                // that it lies along the rotation-minimising normal; +z
+                // for a 2-D curve) makes it that strip. Authoring `N`
+                // turned USD's strip 90° from the mesh's.
+                let view = crate::mesh::Mesh::ribbon_view(piece.layout.curves[c].dim);
+                usd_point(out, crate::mesh::ribbon_normal(&frames[k], view).to_array());
             });
             return;
         }
