@@ -1727,7 +1727,7 @@ fn evaluate_rows<E>(engine: &Engine<'_>, table: &SegmentTable, rows: Range<usize
             let t = if rows.start == 0 && rows.end == table.segments.len() {
                 table
             } else {
-                sub = table.rows(rows);
+                sub = table.rows(rows)?;
                 &sub
             };
             // A poisoned lock means another chunk panicked; the context is still usable.

@@ -72,6 +72,16 @@ fn acceleration(c: &[Vec4; 4], t: f32) -> Vec4 {
 /// the evaluators' f32 `t` (the same parameters as the positions).
 pub fn accelerations(table: &SegmentTable, rows: std::ops::Range<usize>, part: Option<std::ops::Range<u32>>, out: &mut [Vec4]) -> Result<()> {
     check_range(table, &rows)?;
+    // A part is of one row, within its samples (past them, t beyond 1).
+    if let Some(js) = &part {
+        if rows.len() != 1 {
+            return Err(SplineError::InvalidSpec(format!("a part of a row's samples is asked of one row, not of rows {}..{}", rows.start, rows.end)));
+        }
+        let count = table.segments[rows.start].count;
+        if js.start > js.end || js.end > count {
+            return Err(SplineError::OutOfTable { what: "samples of the row", start: js.start as usize, end: js.end as usize, len: count as usize });
+        }
+    }
     check_len(table.rows_samples(rows.clone(), part.as_ref()), out.len())?;
     let kernel = simd::Kernel::detect();
     PARAMS.with_borrow_mut(|params| {
@@ -328,6 +338,9 @@ fn split_tasks(table: &SegmentTable) -> Result<Vec<(std::ops::Range<usize>, usiz
     let first = |row: usize| segs.get(row).map_or(table.samples, |s| s.first_sample as usize);
     if first(0) != 0 && !segs.is_empty() {
         return Err(SplineError::InvalidTable(format!("row 0 starts at sample {}, not 0", first(0))));
+    }
+    if segs.is_empty() && table.samples != 0 {
+        return Err(SplineError::InvalidTable(format!("it has no rows, but says it holds {} samples", table.samples)));
     }
     let mut tasks = Vec::new();
     let mut start = 0;

@@ -245,16 +245,27 @@ impl SegmentTable {
     }
 
     /// `f(segment, t)` for each sample of curve `curve`, in order (`t` as
-    /// the f32 evaluators compute it for arc-length rows).
-    pub fn for_each_param(&self, curve: usize, mut f: impl FnMut(usize, f64)) {
-        let c = &self.curves[curve];
-        for r in c.first_row..c.first_row + c.rows {
+    /// the f32 evaluators compute it for arc-length rows). A curve beyond
+    /// the table, or a table that fails [`Self::check`], is an error.
+    pub fn for_each_param(&self, curve: usize, mut f: impl FnMut(usize, f64)) -> Result<()> {
+        let Some(c) = self.curves.get(curve) else { return Err(SplineError::OutOfTable { what: "curves", start: curve, end: curve + 1, len: self.curves.len() }) };
+        let Some(end) = c.first_row.checked_add(c.rows).filter(|&e| e <= self.segments.len()) else {
+            return Err(invalid(format!("curve {curve} has rows {}..{}, beyond the table's {}", c.first_row, c.first_row.saturating_add(c.rows), self.segments.len())));
+        };
+        // Its own rows only: a curve at a time, not the whole table each.
+        self.check_rows(c.first_row..end)?;
+        let held: u64 = self.segments[c.first_row..end].iter().map(|r| u64::from(r.count)).sum();
+        if held != c.samples as u64 || c.first_sample.checked_add(c.samples).is_none_or(|e| e > self.samples) {
+            return Err(invalid(format!("curve {curve} says it has samples {}..{}, but its rows hold {held} of the table's {}", c.first_sample, c.first_sample.saturating_add(c.samples), self.samples)));
+        }
+        for r in c.first_row..end {
             let segment = self.row_segment(c, r);
             let mut param = RowParam::new(self, r, None);
             for j in 0..self.segments[r].count {
                 f(segment, param.t(j));
             }
         }
+        Ok(())
     }
 
     /// The plans of `rows` (empty when the table has none).
@@ -320,6 +331,40 @@ impl SegmentTable {
         }
         if end != self.samples {
             return Err(invalid(format!("its rows hold {end} samples, but it says {}", self.samples)));
+        }
+        self.check_curves()
+    }
+
+    /// The curves' ranges: back to back over the rows, segments and
+    /// samples (which the rows' first samples must agree with), of 2 to 4
+    /// components, and each row's segment within its curve's (for tables
+    /// whose rows passed [`Self::check`]'s row checks).
+    fn check_curves(&self) -> Result<()> {
+        let (mut row, mut segment, mut sample) = (0usize, 0usize, 0usize);
+        for (i, c) in self.curves.iter().enumerate() {
+            let bad = |m: String| Err(invalid(format!("curve {i} {m}")));
+            if !(2..=4).contains(&c.dim) {
+                return bad(format!("has {} components, not 2 to 4", c.dim));
+            }
+            if (c.first_row, c.first_segment, c.first_sample) != (row, segment, sample) {
+                return bad(format!("starts at row {}, segment {} and sample {}, but the curves before it end at row {row}, segment {segment} and sample {sample}", c.first_row, c.first_segment, c.first_sample));
+            }
+            let rows = c.first_row.checked_add(c.rows).filter(|&e| e <= self.segments.len());
+            let Some(rows_end) = rows else { return bad(format!("has rows {}..{}, beyond the table's {}", c.first_row, c.first_row.saturating_add(c.rows), self.segments.len())) };
+            let held: usize = self.segments[c.first_row..rows_end].iter().map(|r| r.count as usize).sum();
+            if held != c.samples {
+                return bad(format!("says it has {} samples, but its rows hold {held}", c.samples));
+            }
+            if let Some(p) = self.plans.get(c.first_row..rows_end).and_then(|p| p.iter().position(|p| p.segment as usize >= c.segments)) {
+                return bad(format!("has {} segments, but its row {} evaluates segment {}", c.segments, c.first_row + p, self.plans[c.first_row + p].segment));
+            }
+            if self.plans.is_empty() && c.rows != c.segments {
+                return bad(format!("has {} rows for {} segments, without plans (one row a segment)", c.rows, c.segments));
+            }
+            (row, segment, sample) = (rows_end, segment.saturating_add(c.segments), sample + c.samples);
+        }
+        if (row, segment, sample) != (self.segments.len(), self.segment_total, self.samples) {
+            return Err(invalid(format!("its curves end at row {row}, segment {segment} and sample {sample}, but it has {} rows, {} segments and {} samples", self.segments.len(), self.segment_total, self.samples)));
         }
         Ok(())
     }
@@ -419,28 +464,37 @@ impl Knots<'_> {
 
 impl SegmentTable {
     /// A table of the consecutive `rows` alone, their samples renumbered
-    /// from 0, as one curve (for evaluating part of a long curve).
-    #[must_use]
-    pub fn rows(&self, rows: std::ops::Range<usize>) -> SegmentTable {
+    /// from 0, as one curve (for evaluating part of a long curve): its
+    /// segments are the rows' (those the plans name, or one a row). Rows
+    /// beyond the table, or rows that fail [`Self::check`]'s row checks or
+    /// do not follow each other, are an error.
+    pub fn rows(&self, rows: std::ops::Range<usize>) -> Result<SegmentTable> {
+        if rows.start > rows.end || rows.end > self.segments.len() {
+            return Err(SplineError::OutOfTable { what: "rows", start: rows.start, end: rows.end, len: self.segments.len() });
+        }
+        self.check_rows(rows.clone())?;
         let mut plans = self.row_plans(rows.clone()).to_vec();
         // The rows' panels, renumbered from 0.
         let used = panel_range(&plans);
-        let panels = self.panels.get(used.clone()).unwrap_or(&[]).to_vec();
+        let panels = self.panels[used.clone()].to_vec();
         for p in plans.iter_mut().filter(|p| p.kind == RowPlan::ARC && p.panels > 0) {
             p.first_panel -= used.start as u32;
         }
-        let mut segments = self.segments[rows].to_vec();
-        let base = segments.first().map_or(0, |s| s.first_sample);
+        let mut segments = self.segments[rows.clone()].to_vec();
+        let base = segments.first().map_or(0, |s| s.first_sample as usize);
         let mut samples = 0usize;
-        for s in &mut segments {
-            s.first_sample -= base;
+        for (r, s) in segments.iter_mut().enumerate() {
+            if s.first_sample as usize != base + samples {
+                return Err(invalid(format!("row {} starts at sample {}, but the rows before it end at sample {}", rows.start + r, s.first_sample, base + samples)));
+            }
+            s.first_sample = samples as u32;
             samples += s.count as usize;
         }
         let dim = self.curves.first().map_or(4, |c| c.dim);
         let n = segments.len();
-        let segment_total = self.curves.first().map_or(n, |c| c.segments);
+        let segment_total = if plans.is_empty() { n } else { plans.iter().map(|p| p.segment as usize + 1).max().unwrap_or(0) };
         let curves = vec![CurveRange { dim, first_row: 0, rows: n, first_segment: 0, segments: segment_total, first_sample: 0, samples }];
-        SegmentTable { segments, plans, panels, bases: self.bases.clone(), curves, samples, segment_total }
+        Ok(SegmentTable { segments, plans, panels, bases: self.bases.clone(), curves, samples, segment_total })
     }
 }
 

@@ -1,7 +1,8 @@
 //! A `SegmentTable` has public fields, so a caller can edit one into an
 //! inconsistent state (rows whose samples overlap or run past the end,
 //! indices into bases or panels that do not exist, plans of another count
-//! than the rows). Evaluating such a table is an error, never a panic.
+//! than the rows, curve ranges that do not add up). Evaluating or writing
+//! such a table is an error, never a panic.
 //! (The GPU's twin of this test is in tests/gpu.rs.)
 
 mod common;
@@ -19,7 +20,7 @@ fn the_builders_tables_pass_the_check() {
     t.check().unwrap();
     // And so does every part of one.
     for r in 0..t.segments.len() {
-        t.rows(r..t.segments.len()).check().unwrap();
+        t.rows(r..t.segments.len()).unwrap().check().unwrap();
     }
 }
 
@@ -48,6 +49,21 @@ fn edited_tables_are_errors_not_panics() {
                     let _ = cpu::evaluate_rows(&t, row..row + 1, &mut out[..samples], None, false);
                 }
             }
+            // What reads the curves' ranges: the writers (after a good
+            // evaluation), each curve's parameters, and parts of the rows.
+            if whole.is_ok() && n == t.samples {
+                let tess = splajn::io::output::Tessellation { table: &t, positions: &pos, velocities: Some(&vel) };
+                let csv = splajn::io::encode::Csv { derivatives: true, second_derivatives: false, frames: false, widths: None, first_curve: 0, columns: 0, precision: splajn::io::encode::Precision::F32 };
+                let bin = splajn::io::encode::Bin { derivatives: true, second_derivatives: false, frames: false, widths: None, precision: splajn::io::encode::Precision::F32 };
+                for encoder in [&csv as &dyn splajn::io::encode::Encoder, &bin] {
+                    let _ = tess.write(encoder, &mut Vec::new());
+                }
+            }
+            for c in 0..t.curves.len() + 1 {
+                let _ = t.for_each_param(c, |_, _| {});
+            }
+            let _ = t.rows(case % (rows + 2)..(case * 7) % (rows + 3));
+            let _ = cpu::accelerations(&t, 0..rows, Some(0..2), &mut out[..2]);
             whole
         }));
         match got {
@@ -58,7 +74,12 @@ fn edited_tables_are_errors_not_panics() {
             }
             Ok(Err(SplineError::OutputLength { .. })) => refused += 1,
             Ok(Err(e)) => panic!("case {case}: after {what:?}, an error that is not about the table: {e}"),
-            Ok(Ok(())) => assert!(t.check().is_ok(), "case {case}: {what:?} evaluated though the check refuses it"),
+            // The evaluators read the rows, not the curves' ranges.
+            Ok(Ok(())) => match t.check() {
+                Ok(()) => {}
+                Err(SplineError::InvalidTable(m)) if m.contains("curve") => {}
+                Err(e) => panic!("case {case}: {what:?} evaluated though the check refuses it: {e}"),
+            },
         }
     }
     // Most edits break the table; most refusals name a row.

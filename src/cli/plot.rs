@@ -255,7 +255,7 @@ fn ribbons(input: &std::path::Path, loaded: &eval::Loaded, table: &splajn::table
         splajn::frames::rotation_minimizing_f32(&p, &d, spec.normal.map(|n| n.as_vec3()), closed, &mut frames);
         // Each sample's width at its place along the curve.
         let mut w = Vec::with_capacity(c.samples);
-        table.for_each_param(i, |segment, t| w.push(widths.width(i, segment, t)));
+        table.for_each_param(i, |segment, t| w.push(widths.width(i, segment, t))).map_err(|e| Failure(format!("{file}: {e}")))?;
         let mut v = Vec::with_capacity(2 * c.samples);
         splajn::mesh::Mesh::Ribbon { view: None }.for_dim(c.dim).for_each_vertex(&p, &frames, |k| w[k], closed, |x| v.push(x));
         // A joined ribbon's last quad ends where it started.

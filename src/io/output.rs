@@ -58,6 +58,8 @@ impl Tessellation<'_> {
         if self.positions.len() != self.table.samples || self.velocities.is_some_and(|v| v.len() != self.table.samples) {
             return Err(io::Error::new(io::ErrorKind::InvalidInput, "the samples do not match the table"));
         }
+        // The encoders index the samples and rows by the curves' ranges.
+        self.table.check().map_err(|e| io::Error::new(io::ErrorKind::InvalidInput, e.to_string()))?;
         let layout = self.layout();
         let rows = Rows { table: self.table, range: 0..self.table.segments.len(), first_curve: 0, part: None };
         let piece = Piece {

@@ -146,7 +146,24 @@ pub fn edit_table(t: &mut splajn::table::SegmentTable, r: &mut Rng) -> String {
     let rows = t.segments.len();
     let i = r.below(rows.max(1));
     let planned = i < t.plans.len();
-    match r.below(12) {
+    let curves = t.curves.len();
+    let ci = r.below(curves.max(1));
+    if curves > 0 && r.below(4) == 0 {
+        // The curves' ranges, which the writers and the adaptive pass index by.
+        let c = &mut t.curves[ci];
+        let (field, v): (&str, &mut usize) = match r.below(7) {
+            0 => ("dim", &mut c.dim),
+            1 => ("first_row", &mut c.first_row),
+            2 => ("rows", &mut c.rows),
+            3 => ("first_segment", &mut c.first_segment),
+            4 => ("segments", &mut c.segments),
+            5 => ("first_sample", &mut c.first_sample),
+            _ => ("samples", &mut c.samples),
+        };
+        *v = value(r, *v as u64) as usize;
+        return format!("curve {ci} {field} {v}");
+    }
+    match r.below(13) {
         0 if i < rows => {
             t.segments[i].first_sample = value(r, t.samples as u64);
             format!("row {i} first_sample {}", t.segments[i].first_sample)
@@ -197,6 +214,10 @@ pub fn edit_table(t: &mut splajn::table::SegmentTable, r: &mut Rng) -> String {
             let n = r.below(t.bases.len() + 1);
             t.bases.truncate(n);
             format!("bases truncated to {n}")
+        }
+        12 => {
+            t.segment_total = value(r, t.segment_total as u64) as usize;
+            format!("segment_total {}", t.segment_total)
         }
         _ => {
             let n = r.below(rows + 1);
