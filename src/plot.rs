@@ -483,12 +483,23 @@ impl Layout {
 const CURVES_FRAME: DVec2 = DVec2::new(720.0, 480.0);
 const CURVES_FRAME_MIN: DVec2 = DVec2::new(280.0, 200.0);
 
+/// The largest coordinate a curves' picture frames: an eighth of f64's
+/// largest, so that the range with its room and its width stay finite.
+const MAX_SHOWN: f64 = f64::MAX / 8.0;
+
+/// The least room around the data of a curves' picture: a range of
+/// 2·10⁻³⁰⁰ still has a finite scale (720 px over it) and round ticks.
+const MIN_PAD: f64 = 1e-300;
+
 /// The layout of a picture of points: equal scales in x and y (circles
 /// stay round), the data's bounds and 4 % more in the frame, ticks on
 /// round numbers along both axes.
 fn curves_layout(points: impl Iterator<Item = DVec2>, legend: Option<&Legend>, title: &str) -> Layout {
     let (mut min, mut max) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
+    // Within ±MAX_SHOWN, so that the padded range and its width stay
+    // finite (points beyond lie outside the frame).
     for p in points.filter(|p| p.is_finite()) {
+        let p = p.clamp(DVec2::splat(-MAX_SHOWN), DVec2::splat(MAX_SHOWN));
         min = min.min(p);
         max = max.max(p);
     }
@@ -498,7 +509,9 @@ fn curves_layout(points: impl Iterator<Item = DVec2>, legend: Option<&Legend>, t
     // Widened to a range with room around the data (a single point too).
     let span = (max - min).max_element();
     let far = min.abs().max(max.abs()).max_element();
-    let pad = if span > 0.0 { 0.04 * span } else if far > 0.0 { far / 10.0 } else { 1.0 };
+    // At least MIN_PAD: coordinates near 10⁻³⁰⁸ gave a range whose
+    // reciprocal, the scale, overflowed, and the ticks' search never ended.
+    let pad = (if span > 0.0 { 0.04 * span } else if far > 0.0 { far / 10.0 } else { 1.0 }).max(MIN_PAD);
     let (mut lo, mut hi) = (min - pad, max + pad);
     let scale = (CURVES_FRAME / (hi - lo)).min_element();
     let size = ((hi - lo) * scale).max(CURVES_FRAME_MIN);
@@ -740,6 +753,20 @@ mod tests {
         assert_eq!(check(3.0, 1.0, 4).labels, check(1.0, 3.0, 4).labels, "reversed");
         for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
             assert_eq!(Ticks::covering(bad, 1.0, 5).labels, ["0.0", "0.2", "0.4", "0.6", "0.8", "1.0"]);
+        }
+    }
+
+    /// Coordinates near f64's smallest made the scale overflow and the
+    /// ticks' search loop for ever (found by review): the room around
+    /// the data is at least MIN_PAD, whatever the data's scale.
+    #[test]
+    fn tiny_and_huge_coordinates_get_a_finite_layout() {
+        for v in [1e-308, 5e-324, 1e-300, 1e300, 1.7e308] {
+            let points = [DVec2::new(v, 0.0), DVec2::new(0.0, v), DVec2::ZERO];
+            let l = curves_layout(points.into_iter(), None, "tiny");
+            let (lo, hi) = l.range;
+            assert!(lo.is_finite() && hi.is_finite() && (hi - lo).min_element() > 0.0, "{v:e}: range {lo} to {hi}");
+            assert!(l.ticks.0.values.len() >= 2 && l.ticks.1.values.len() >= 2, "{v:e}");
         }
     }
 

@@ -124,6 +124,23 @@ fn hair_header_bomb_fails_fast_in_small_memory() {
     assert!(stderr(&o).contains("default of 4294967295 segments per strand"), "{}", stderr(&o));
 }
 
+/// CSV's cache of each segment's `t,u` text held every `j` of the
+/// divisor and was rebuilt for each piece of a long row: a segment of
+/// 4·10⁶ samples took over a minute and 650 MB, and 10⁹ samples aborted on
+/// an 80 GB allocation. Long rows are not cached now; the job streams in
+/// what the other formats take.
+#[test]
+fn a_long_segment_streams_as_csv_in_little_memory() {
+    let d = dir("csv-long-row");
+    let input = d.join("long.json");
+    fs::write(&input, r#"{"curves": [{"kind": "catmull-rom", "samples_per_segment": 4000000, "points": [[0, 0], [1, 2]]}]}"#).unwrap();
+    let out = d.join("long.csv");
+    let (status, err, rss_kib) = run_limited(&["eval", input.to_str().unwrap(), "-o", out.to_str().unwrap(), "--backend", "cpu", "-q"], 4 * GIB);
+    assert!(status.success(), "{status:?}: {err}");
+    assert_eq!(fs::read_to_string(&out).unwrap().lines().count(), 4_000_002);
+    assert!(rss_kib < 200 * 1024, "peak RSS {rss_kib} KiB");
+}
+
 /// The memory check read MemAvailable only, so under RLIMIT_AS a job of
 /// 3·10⁸ samples (4.8 GB of positions) tried to allocate them and aborted
 /// (exit 134). The command streams now, a segment of 10⁸ samples in
@@ -939,4 +956,30 @@ fn too_few_points_under_a_parametrization_is_an_error() {
         assert_eq!(o.status.code(), Some(1), "{kind} {ends}: {}", stderr(&o));
         assert!(stderr(&o).contains(&format!("curve 0: {named} with these ends needs at least")), "{kind} {ends}: {}", stderr(&o));
     }
+}
+
+/// Derivatives are written in u, over each segment's span: knots 10⁻²⁰
+/// apart made the second derivatives inf in f32 (and 5·10⁻³²⁴ the first
+/// in f64), written with exit 0 in csv, json (as invalid JSON) and bin.
+/// The stream checks them as converted and names the curve and segment.
+#[test]
+fn derivatives_in_u_that_overflow_are_an_error_naming_the_segment() {
+    let d = dir("derivatives-in-u");
+    let input = d.join("knots.json");
+    let job = |knots: &str| format!(r#"{{"curves": [{{"kind": "hermite", "knots": {knots}, "samples_per_segment": 2, "points": [[0, 0], [1, 2], [3, 1], [4, 3]]}}]}}"#);
+    fs::write(&input, job("[0, 1e-20, 2e-20, 3e-20]")).unwrap();
+    for format in ["csv", "json", "bin"] {
+        let out = d.join(format!("out.{format}"));
+        let o = splajn(&["eval", input.to_str().unwrap(), "--backend", "cpu", "-q", "--derivatives", "2", "-o", out.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(1), "{format}: {}", stderr(&o));
+        assert!(stderr(&o).contains("knots.json: curve 0 segment 0: its second derivative in u overflows f32, divided by the segment's span of 1e-20 in u"), "{format}: {}", stderr(&o));
+        assert!(!out.exists());
+        // First derivatives alone fit f32 there.
+        let o = splajn(&["eval", input.to_str().unwrap(), "--backend", "cpu", "-q", "--derivatives", "-o", out.to_str().unwrap()]);
+        assert!(o.status.success(), "{format}: {}", stderr(&o));
+    }
+    fs::write(&input, job("[0, 5e-324, 1e-323, 1.5e-323]")).unwrap();
+    let o = splajn(&["eval", input.to_str().unwrap(), "-q", "--derivatives", "--precision", "f64", "-o", d.join("f64.csv").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("curve 0 segment 0: its derivative in u overflows f64"), "{}", stderr(&o));
 }

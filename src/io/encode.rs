@@ -93,6 +93,11 @@ pub trait Encoder: Sync {
     fn least_bytes(&self, _layout: &Layout) -> u64 {
         0
     }
+    /// Whether it writes first and second derivatives (in `u`), which the
+    /// stream checks are finite once divided by the segments' spans.
+    fn derivatives(&self) -> (bool, bool) {
+        (false, false)
+    }
 }
 
 /// A lower bound of text output: `numbers` fields a sample, each at least
@@ -165,7 +170,7 @@ pub fn write(
         engine,
         main,
         |piece| {
-            check_finite(piece)?;
+            check_finite(piece, encoder.derivatives())?;
             let mut buf = take();
             encoder.piece(piece, &mut buf);
             Ok((buf, piece.samples() as u64))
@@ -200,14 +205,42 @@ pub fn write(
     w.write_all(&tail).map_err(StreamError::Sink)
 }
 
-/// Never write NaN: a non-finite sample is a bug upstream.
-fn check_finite(piece: &Piece<'_>) -> io::Result<()> {
+/// Never write NaN or infinity: a non-finite sample, or a derivative in
+/// `u` that overflows (`derivatives`: whether first and second
+/// derivatives are written).
+fn check_finite(piece: &Piece<'_>, derivatives: (bool, bool)) -> io::Result<()> {
     // A flat pass the compiler vectorises; the search only on failure.
     let all_finite = |x: &[f32]| x.iter().fold(true, |ok, x| ok & x.is_finite());
     let not_finite = |i: usize, what: &str| Err(io::Error::new(io::ErrorKind::InvalidData, format!("sample {}{what} is not finite", piece.first_sample + i as u64)));
     for (data, what) in std::iter::once((piece.positions, "")).chain(piece.velocities.map(|v| (v, "'s derivative"))).chain(piece.accelerations.map(|a| (a, "'s second derivative"))) {
         if !all_finite(bytemuck::cast_slice::<Vec4, f32>(data)) {
             return not_finite(data.iter().position(|v| !v.is_finite()).unwrap_or(0), what);
+        }
+    }
+    // The derivatives are written in u: over each segment's span, once per
+    // order, which overflows where a span is tiny (knots 10⁻²⁰ apart gave
+    // inf second derivatives in f32, found by review). The f32 ones as the
+    // encoders convert them, the f64 reference's from its segments.
+    if piece.spans.is_some() && !piece.unit_spans() {
+        let mut bad = None;
+        piece.for_each_sample(|c, segment, t, k| {
+            if bad.is_some() {
+                return;
+            }
+            let span = piece.span(c, segment);
+            // (The pieces may carry derivatives for the frames alone.)
+            let f32_bad = [(piece.velocities, derivatives.0, 1), (piece.accelerations, derivatives.1, 2)].into_iter().find(|&(d, written, order)| written && d.is_some_and(|d| !in_u32(d[k], span, order).is_finite()));
+            let f64_bad = match (piece.velocities, piece.segment(c, segment)) {
+                (None, Some(s)) => [(derivatives.0, 1), (derivatives.1, 2)].into_iter().find(|&(written, order)| written && !in_u(if order == 1 { s.velocity(t) } else { s.acceleration(t) }, span, order).is_finite()).map(|(_, order)| (order, "f64")),
+                _ => None,
+            };
+            if let Some((order, kind)) = f32_bad.map(|(_, _, order)| (order, "f32")).or(f64_bad) {
+                bad = Some((c, segment, order, kind, span));
+            }
+        });
+        if let Some((c, segment, order, kind, span)) = bad {
+            let which = if order == 1 { "derivative" } else { "second derivative" };
+            return Err(too_big(format!("curve {c} segment {segment}: its {which} in u overflows {kind}, divided by the segment's span of {span:e} in u; space the knots wider")));
         }
     }
     if let Some(frames) = piece.frames {
@@ -245,6 +278,14 @@ fn too_big(what: String) -> io::Error {
 }
 
 const AXES: [&str; 4] = ["x", "y", "z", "w"];
+
+/// Rows of at most this many samples per segment have their `t,u` text
+/// cached per segment index: a groom's strands repeat them. The cache
+/// holds every `j` of the divisor, so a longer row (few of them, each
+/// of many samples) would rebuild it piece by piece: a segment of 4·10⁶
+/// samples took over a minute and 650 MB, and 10⁹ aborted on 80 GB
+/// (found by review).
+const CSV_CACHED_DIVISOR: u32 = 1024;
 
 /// Segment indices below this have their uniform `t,u` text cached by the
 /// CSV encoder (hair strands have tens of segments; a long curve's
@@ -308,6 +349,10 @@ impl Encoder for Csv<'_> {
         least_text(layout, |dim| 4 + dim as u64 + extra_numbers(dim, self.derivatives, self.second_derivatives, self.frames, self.widths.is_some()))
     }
 
+    fn derivatives(&self) -> (bool, bool) {
+        (self.derivatives, self.second_derivatives)
+    }
+
     fn piece(&self, piece: &Piece<'_>, out: &mut Vec<u8>) {
         let width = max_dim(piece.layout).max(self.columns);
         out.reserve(piece.positions.len() * 48);
@@ -327,7 +372,7 @@ impl Encoder for Csv<'_> {
                 (divisor, tu) = (n, Vec::new());
             }
             // Cached where u is segment + t (unit spans from the segment index).
-            let cached = uniform.is_some() && segment < CSV_CACHED_SEGMENTS && piece.span(curve, segment) == 1.0 && piece.u(curve, segment, 0.0) == segment as f64;
+            let cached = uniform.is_some_and(|n| n <= CSV_CACHED_DIVISOR) && segment < CSV_CACHED_SEGMENTS && piece.span(curve, segment) == 1.0 && piece.u(curve, segment, 0.0) == segment as f64;
             if cached {
                 if tu.len() <= segment {
                     tu.resize(segment + 1, None);
@@ -363,7 +408,7 @@ impl Encoder for Csv<'_> {
                     Some(p) => p.push_to(out),
                     None => out.extend_from_slice(&prefix),
                 }
-                match tu.get(segment).and_then(Option::as_ref).filter(|_| cached).and_then(|texts| texts[j as usize].as_ref()) {
+                match tu.get(segment).and_then(Option::as_ref).filter(|_| cached).and_then(|texts| texts.get(j as usize)?.as_ref()) {
                     Some(text) => text.push_to(out),
                     None => {
                         push_f64(out, t);
@@ -600,6 +645,10 @@ impl Encoder for Json<'_> {
         // segment, t, u, the position and the rest.
         least_text(layout, |dim| 3 + dim as u64 + extra_numbers(dim, self.derivatives, self.second_derivatives, self.frames, self.widths.is_some()))
     }
+
+    fn derivatives(&self) -> (bool, bool) {
+        (self.derivatives, self.second_derivatives)
+    }
 }
 
 /// The documented little-endian binary layout (module docs).
@@ -798,6 +847,10 @@ impl Encoder for Bin<'_> {
         let per_sample = |dim: usize| ((dim * (1 + usize::from(self.derivatives) + usize::from(self.second_derivatives)) + usize::from(self.widths.is_some())) * number + 36 * usize::from(self.frames)) as u64;
         let data = layout.curves.iter().map(|c| c.samples.saturating_mul(per_sample(c.dim))).fold(0u64, u64::saturating_add);
         (16 + 8 * layout.curves.len() as u64).saturating_add(data)
+    }
+
+    fn derivatives(&self) -> (bool, bool) {
+        (self.derivatives, self.second_derivatives)
     }
 }
 

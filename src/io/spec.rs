@@ -255,9 +255,10 @@ pub enum SamplingSpec {
     },
 }
 
-/// [`SamplingSpec`] as its JSON object.
+/// [`SamplingSpec`] as its JSON object (an object only: derive alone also
+/// took `"sampling": [2]` as `{"per_segment": 2}`, found by review).
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(remote = "Self", deny_unknown_fields)]
 #[doc(hidden)]
 pub struct SamplingFields {
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -484,6 +485,7 @@ macro_rules! strict_object {
 }
 strict_object!(Input, "the input");
 strict_object!(CurveSpec, "a curve");
+strict_object!(SamplingFields, "a sampling plan");
 
 /// `{"clamped": {"start": [...], "end": [...]}}`: a struct variant, which
 /// derive would also accept as `[start, end]`.
@@ -1055,6 +1057,11 @@ mod tests {
                           "ends": {"clamped": [[1, 0], [0, 1]]}}]}"#)
         .unwrap_err();
         assert!(e.to_string().starts_with("curve 0: ends: invalid type: sequence, expected clamped ends as a JSON object at line 2"), "{e}");
+        // `[2]` was `{"per_segment": 2}`, and `[null, null, null, null, 0.5]` a tolerance.
+        for plan in ["[2]", "[null, null, null, null, 0.5]"] {
+            let e = parse(&format!(r#"{{"curves": [{{"kind": "catmull-rom", "points": [[0,0],[1,2]], "sampling": {plan}}}]}}"#)).unwrap_err();
+            assert!(e.to_string().starts_with("curve 0: sampling: invalid type: sequence, expected a sampling plan as a JSON object"), "{e}");
+        }
         // Through the trait too, not only through `parse`.
         assert!(serde_json::from_str::<CurveSpec>(r#"[[[0,0],[1,1]],"hermite",2]"#).is_err());
         assert!(serde_json::from_value::<Input>(serde_json::json!([[]])).is_err());
