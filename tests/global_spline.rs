@@ -358,3 +358,18 @@ fn an_overflowing_chord_is_named_not_segment_zero() {
     assert!(matches!(e, SplineError::ChordOverflow { point: 5, next: 6 }), "{e:?}");
     assert!(e.to_string().contains("overflows"), "{e}");
 }
+
+/// On knots the slopes are the chords over their spans: a chord of 10²⁹³
+/// over a span of 2·10⁻¹⁶ overflows while longer chords over unit spans
+/// do not, and that segment is the one named (found by review: the
+/// longest chord, segment 3, was).
+#[test]
+fn on_knots_the_steepest_chord_is_named() {
+    let pts = [[0.0, 0.0], [1.0, 0.0], [1e293, 0.0], [1e293, 0.0], [1e300, 0.0]];
+    let points = Points::new(&pts).unwrap();
+    let knots = splajn::Knots::Values(vec![0.0, 1.0, 1.0 + f64::EPSILON, 2.0, 3.0]);
+    match Curve::global_on(&points, GlobalEnds::NATURAL, &knots) {
+        Err(SplineError::Overflow { segment: 1, .. }) => {}
+        other => panic!("{other:?}"),
+    }
+}

@@ -579,7 +579,8 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
             // samples come first); an error elsewhere fails the shards that
             // hold it, not every shard.
             let checked = read_curves(&a, curves.len());
-            json_specs = if a.keep_going { SpecCurves::keep_going_after(curves, unparsed) } else { SpecCurves::checking(curves, checked).map_err(|e| Failure(format!("{file}: {e}")))? };
+            let specs = if a.keep_going { SpecCurves::keep_going_after(curves, unparsed) } else { SpecCurves::checking(curves, checked) };
+            json_specs = specs.map_err(|e| Failure(format!("{file}: {e}")))?;
             (Box::new(json_specs), "curve", None)
         }
     };

@@ -65,6 +65,8 @@ pub fn write_output(path: Option<&Path>, f: impl FnOnce(&mut dyn Write) -> io::R
 pub fn refuse_unwritable(path: &Path) -> io::Result<()> {
     match fs::OpenOptions::new().write(true).open(path) {
         Err(e) if e.kind() == io::ErrorKind::PermissionDenied => Err(io::Error::new(e.kind(), format!("{e}: the file may not be written (read-only?), so it is not replaced"))),
+        // A read-only mount fails the rename only after the work.
+        Err(e) if e.kind() == io::ErrorKind::ReadOnlyFilesystem => Err(io::Error::new(e.kind(), format!("{e}: the file's filesystem is mounted read-only, so it is not replaced"))),
         // Any other failure is the write's own to report.
         _ => Ok(()),
     }

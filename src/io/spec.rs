@@ -34,7 +34,37 @@ use crate::tangents::{EndCondition, GlobalEnds, Knots};
 #[serde(remote = "Self", deny_unknown_fields)]
 pub struct Input {
     /// The curves, evaluated and written in this order.
+    #[serde(deserialize_with = "curve_list")]
     pub curves: Vec<CurveSpec>,
+}
+
+/// The curves' list, grown with `try_reserve`: a file of millions of
+/// curves needs one contiguous block for them (3·10⁶ curves, 1.8 GB), and
+/// an allocation that fails is an error here, where `Vec`'s own growth
+/// aborted the process (found by review, under `ulimit -v`).
+fn curve_list<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<CurveSpec>, D::Error> {
+    struct Curves;
+    impl<'de> Visitor<'de> for Curves {
+        type Value = Vec<CurveSpec>;
+        fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+            f.write_str("a list of curves")
+        }
+        fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<Vec<CurveSpec>, A::Error> {
+            let mut v: Vec<CurveSpec> = Vec::new();
+            while let Some(c) = seq.next_element::<CurveSpec>()? {
+                if v.len() == v.capacity() {
+                    let more = v.len().max(16);
+                    v.try_reserve(more).map_err(|_| {
+                        let bytes = (v.len() + more).saturating_mul(std::mem::size_of::<CurveSpec>());
+                        <A::Error as serde::de::Error>::custom(format!("the list of curves needs {bytes} bytes of memory for {} curves, which could not be allocated", v.len() + more))
+                    })?;
+                }
+                v.push(c);
+            }
+            Ok(v)
+        }
+    }
+    d.deserialize_seq(Curves)
 }
 
 /// The spline kinds of the contract.
@@ -780,8 +810,19 @@ impl<'a> SpecCurves<'a> {
     /// gets a stand-in spec, which nothing may read (so that an error in
     /// one curve does not fail the shards that leave it out).
     pub fn checking(curves: &'a [CurveSpec], range: std::ops::Range<usize>) -> Result<Self, SpecError> {
-        let specs = curves.iter().enumerate().map(|(i, c)| if range.contains(&i) { c.spec(i) } else { Ok(Self::stand_in()) }).collect::<Result<_, _>>()?;
+        let mut specs = Self::room(curves.len())?;
+        for (i, c) in curves.iter().enumerate() {
+            specs.push(if range.contains(&i) { c.spec(i)? } else { Self::stand_in() });
+        }
         Ok(SpecCurves { curves, specs, invalid: Vec::new() })
+    }
+
+    /// Room for `n` specs, or an error (a million curves' specs take about
+    /// 200 MB in one block, and failing to get it aborted, found by review).
+    fn room<T>(n: usize) -> Result<Vec<T>, SpecError> {
+        let mut v = Vec::new();
+        v.try_reserve_exact(n).map_err(|_| SplineError::OutOfMemory { what: "the list of the curves' specs", bytes: (n as u64).saturating_mul(std::mem::size_of::<T>() as u64) })?;
+        Ok(v)
     }
 
     /// The spec of a curve that is not read.
@@ -793,8 +834,7 @@ impl<'a> SpecCurves<'a> {
     /// [`super::widths::check`]), keeping each invalid curve as
     /// [`CurveSource::invalid`], for [`crate::batch::Batch::keep_going`] to
     /// leave out.
-    #[must_use]
-    pub fn keep_going(curves: &'a [CurveSpec]) -> Self {
+    pub fn keep_going(curves: &'a [CurveSpec]) -> Result<Self, SpecError> {
         Self::keep_going_after(curves, &[])
     }
 
@@ -802,9 +842,9 @@ impl<'a> SpecCurves<'a> {
     /// holds, in the place of each curve that did not parse, its error
     /// (and `curves` a [`CurveSpec::stand_in`] there).
     #[must_use]
-    pub fn keep_going_after(curves: &'a [CurveSpec], unparsed: &[Option<String>]) -> Self {
+    pub fn keep_going_after(curves: &'a [CurveSpec], unparsed: &[Option<String>]) -> Result<Self, SpecError> {
         let any_widths = curves.iter().zip(unparsed.iter().map(Some).chain(std::iter::repeat(None))).any(|(c, u)| c.widths.is_some() && u.is_none_or(Option::is_none));
-        let (mut specs, mut invalid) = (Vec::with_capacity(curves.len()), Vec::with_capacity(curves.len()));
+        let (mut specs, mut invalid) = (Self::room(curves.len())?, Self::room(curves.len())?);
         for (i, c) in curves.iter().enumerate() {
             if let Some(Some(message)) = unparsed.get(i) {
                 specs.push(Self::stand_in());
@@ -824,7 +864,7 @@ impl<'a> SpecCurves<'a> {
                 }
             }
         }
-        SpecCurves { curves, specs, invalid }
+        Ok(SpecCurves { curves, specs, invalid })
     }
 }
 

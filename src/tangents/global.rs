@@ -379,11 +379,11 @@ pub(crate) fn global_segments(points: &Points, ends: &GlobalEnds, tangents: &mut
     match ends {
         GlobalEnds::Closed => {
             let r = closed_points(points.as_slice());
-            check_solved(&r, tangents)?;
+            check_solved(&r, tangents, None)?;
             hermite_segments(&r, tangents, out);
         }
         _ => {
-            check_solved(points.as_slice(), tangents)?;
+            check_solved(points.as_slice(), tangents, None)?;
             hermite_segments(points.as_slice(), tangents, out);
         }
     }
@@ -394,13 +394,15 @@ pub(crate) fn global_segments(points: &Points, ends: &GlobalEnds, tangents: &mut
 /// solved through the points `r` are not all finite: finite points whose
 /// differences overflow. The solve spreads an overflow to every tangent
 /// (the sweeps carry it both ways), so the first non-finite segment, which
-/// the segment check would name, was always segment 0.
-pub(crate) fn check_solved(r: &[DVec4], tangents: &[DVec4]) -> Result<()> {
+/// the segment check would name, was always segment 0. On knots (`spans`,
+/// the segments' `Δu`, given) the slopes are the chords over their spans,
+/// so a short span overflows a short chord: the steepest is named.
+pub(crate) fn check_solved(r: &[DVec4], tangents: &[DVec4], spans: Option<&[f64]>) -> Result<()> {
     if tangents.iter().all(|t| t.is_finite()) {
         return Ok(());
     }
     let chord = |i: usize| {
-        let d = (r[i + 1] - r[i]).abs().max_element();
+        let d = (r[i + 1] - r[i]).abs().max_element() / spans.and_then(|h| h.get(i)).copied().unwrap_or(1.0);
         if d.is_nan() {
             f64::INFINITY
         } else {

@@ -187,7 +187,7 @@ pub(crate) fn global_knot_segments(points: &Points, ends: &GlobalEnds, knots: &K
         GlobalEnds::Acyclic => solve_periodic(r, &h, -1.0)?,
         GlobalEnds::Closed => solve_periodic(r, &h, 1.0)?,
     };
-    super::global::check_solved(r, &d)?;
+    super::global::check_solved(r, &d, Some(&h))?;
     out.extend((0..k).map(|i| Segment::hermite(r[i], r[i + 1], d[i] * h[i], d[i + 1] * h[i])));
     Ok(())
 }
