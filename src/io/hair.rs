@@ -65,12 +65,15 @@ pub enum HairError {
         len: usize,
     },
     /// The header's point count is not the sum of the strands' counts.
-    #[error("the header says {header} points, the segments array gives {counted}")]
+    #[error("the header says {header} points, {}", counted_from(.counted, .default_segments))]
     PointCount {
         /// The header's count.
         header: u32,
         /// The sum of the strands' counts.
         counted: u64,
+        /// Where there is no segments array, the header's default
+        /// segments per strand, which gave the counts.
+        default_segments: Option<u32>,
     },
     /// The file has no points.
     #[error("the file has no points array")]
@@ -125,6 +128,14 @@ pub enum HairError {
         /// Why.
         reason: String,
     },
+}
+
+/// What gave a HAIR file's point count, for [`HairError::PointCount`].
+fn counted_from(counted: &u64, default_segments: &Option<u32>) -> String {
+    match default_segments {
+        Some(d) => format!("but without a segments array the header's default of {d} segments per strand gives {counted}"),
+        None => format!("but the segments array gives {counted}"),
+    }
 }
 
 /// Where a HAIR file's bytes come from, `len` of them in all, in order:
@@ -300,7 +311,7 @@ impl HairFile {
             }
         };
         if counted != u64::from(point_count) {
-            return Err(HairError::PointCount { header: point_count, counted });
+            return Err(HairError::PointCount { header: point_count, counted, default_segments: segments_raw.is_none().then_some(default_segments) });
         }
         if arrays & POINTS_BIT == 0 {
             return Err(HairError::NoPoints);
@@ -560,7 +571,7 @@ mod tests {
         bad[0] = b'X';
         assert!(matches!(HairFile::parse(&bad), Err(HairError::BadMagic(_))));
         bytes[8] = 9;
-        assert!(matches!(HairFile::parse(&bytes), Err(HairError::PointCount { header: 9, counted: 5 })));
+        assert!(matches!(HairFile::parse(&bytes), Err(HairError::PointCount { header: 9, counted: 5, .. })));
     }
 
     fn header(strands: u32, points: u32, arrays: u32, default_segments: u32) -> Vec<u8> {
@@ -597,7 +608,8 @@ mod tests {
         assert_eq!(e, HairError::DefaultSegments { segments: u32::MAX });
         // Two strands of 2^31 points each are 2^32 points: more than the header's u32.
         let e = HairFile::parse(&header(2, 0, POINTS_BIT, (1 << 31) - 1)).unwrap_err();
-        assert_eq!(e, HairError::PointCount { header: 0, counted: 1 << 32 });
+        assert!(matches!(e, HairError::PointCount { header: 0, counted: 4294967296, .. }), "{e:?}");
+        assert_eq!(e.to_string(), "the header says 0 points, but without a segments array the header's default of 2147483647 segments per strand gives 4294967296");
     }
 
     #[test]

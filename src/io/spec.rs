@@ -841,7 +841,6 @@ impl<'a> SpecCurves<'a> {
     /// [`Self::keep_going`] of curves read by [`parse_each`]: `unparsed`
     /// holds, in the place of each curve that did not parse, its error
     /// (and `curves` a [`CurveSpec::stand_in`] there).
-    #[must_use]
     pub fn keep_going_after(curves: &'a [CurveSpec], unparsed: &[Option<String>]) -> Result<Self, SpecError> {
         let any_widths = curves.iter().zip(unparsed.iter().map(Some).chain(std::iter::repeat(None))).any(|(c, u)| c.widths.is_some() && u.is_none_or(Option::is_none));
         let (mut specs, mut invalid) = (Self::room(curves.len())?, Self::room(curves.len())?);
@@ -956,21 +955,27 @@ pub fn explained(message: &str, field: Option<&str>) -> String {
 /// `text`, and the other curves are read. A document that is not JSON, or
 /// whose top level is wrong, fails whole, as with [`parse`].
 pub fn parse_each(text: &str) -> Result<Vec<Result<CurveSpec, String>>, ParseError> {
-    match parse(text) {
+    let inside = match parse(text) {
         Ok(input) => return Ok(input.curves.into_iter().map(Ok).collect()),
         // The error lies inside a curve: the curves are read one by one.
-        Err(e) if e.curve.is_some() => {}
+        Err(e) if e.curve.is_some() => e,
         Err(e) => return Err(e),
-    }
+    };
     #[derive(Deserialize)]
     #[serde(deny_unknown_fields)]
     struct Raw<'a> {
         #[serde(borrow)]
         curves: Vec<&'a serde_json::value::RawValue>,
     }
-    // What is wrong outside the curves (a field beside them, the text
-    // ending early) stops the run, as it would have.
-    let raw = serde_json::from_str::<Raw<'_>>(text).map_err(|source| ParseError { curve: None, field: None, source })?;
+    // Text that is not JSON (a NaN in a curve's points) cannot be cut
+    // into curves: it stops the run, with the error `parse` placed in its
+    // curve (found by review: without the curve and field). What is wrong
+    // outside the curves (a field beside them) stops it too.
+    let raw = match serde_json::from_str::<Raw<'_>>(text) {
+        Ok(raw) => raw,
+        Err(source) if source.is_syntax() || source.is_eof() => return Err(inside),
+        Err(source) => return Err(ParseError { curve: None, field: None, source }),
+    };
     Ok(raw
         .curves
         .iter()
@@ -1083,6 +1088,17 @@ mod tests {
         assert!(e.to_string().contains("unknown variant `bezier`"), "{e}");
         let e = parse(r#"{"curves": [{"points": [[0,0],[1,0]], "kind": "hermite", "samples": 2}]}"#).unwrap_err();
         assert!(e.to_string().contains("unknown field `samples`"), "{e}");
+    }
+
+    /// Text that is not JSON inside a curve stops `--keep-going`'s reading
+    /// too, with the curve and field that `parse` names (it lost them).
+    #[test]
+    fn keep_going_names_the_curve_of_a_syntax_error() {
+        let text = r#"{"curves": [{"kind": "hermite", "samples_per_segment": 2, "points": [[0, 0], [1, 1]]},
+                      {"kind": "hermite", "samples_per_segment": 2, "points": [[0, 0], [NaN, 1]]}]}"#;
+        let (whole, each) = (parse(text).unwrap_err(), parse_each(text).unwrap_err());
+        assert_eq!(each.to_string(), whole.to_string());
+        assert!(each.to_string().starts_with("curve 1: points[1][0]: expected value at line 2"), "{each}");
     }
 
     /// Regression (issue 10): serde derive accepts a struct written as the
