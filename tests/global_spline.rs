@@ -373,3 +373,22 @@ fn on_knots_the_steepest_chord_is_named() {
         other => panic!("{other:?}"),
     }
 }
+
+/// Knots near ±10³⁰⁸: their spans are finite, but their sum overflowed,
+/// the mean spacing was inf and every spacing 0 ("the tangent system is
+/// singular", found by review). The spline on knots is the same curve
+/// whatever their scale, so the positions are those on the knots scaled
+/// down.
+#[test]
+fn knots_whose_spans_sum_past_f64_give_the_curve_of_smaller_ones() {
+    let points = Points::new(&[[0.0, 0.0], [1.0, 2.0], [3.0, 1.0], [4.0, 3.0]]).unwrap();
+    let huge = [-1e308, 0.0, 1e308, 1.7e308];
+    let curve = |knots: Vec<f64>| Curve::global_on(&points, GlobalEnds::NATURAL, &splajn::Knots::Values(knots)).unwrap();
+    let (big, small) = (curve(huge.to_vec()), curve(huge.iter().map(|u| u * 1e-300).collect()));
+    for (a, b) in big.segments().iter().zip(small.segments()) {
+        for t in [0.0, 0.3, 0.5, 1.0] {
+            let (p, q) = (a.position(t), b.position(t));
+            assert!((p - q).abs().max_element() <= 1e-12 * scale_of(&[p, q]).max(1.0), "t {t}: {p} against {q}");
+        }
+    }
+}

@@ -53,7 +53,11 @@ fn spacings(r: &[DVec4], chords: usize, knots: &Knots, points: usize) -> Result<
             }
         }
     }
-    let mean = delta.iter().sum::<f64>() / chords as f64;
+    // Summed as it is unless that overflows (spans near 10³⁰⁸ each, where
+    // the mean of inf made every spacing 0, "singular"): then each over
+    // the count first, which cannot.
+    let sum = delta.iter().sum::<f64>();
+    let mean = if sum.is_finite() { sum / chords as f64 } else { delta.iter().map(|d| d / chords as f64).sum::<f64>() };
     for d in &mut delta {
         *d /= mean;
     }
