@@ -939,6 +939,10 @@ fn plain_message(message: &str, field: Option<&str>) -> String {
 /// variant with a value means in the contract (`"start": "clamped"`).
 pub fn explained(message: &str, field: Option<&str>) -> String {
     const BARE: &str = "invalid type: unit variant, expected newtype variant";
+    // serde says only "expected value" of a number or null for a kind.
+    if field == Some("kind") && message.starts_with("expected value") {
+        return format!("a kind is a string, one of \"hermite\", \"hermite-local\", \"cardinal\", \"catmull-rom\" and \"kochanek-bartels\"{}", &message["expected value".len()..]);
+    }
     let Some(i) = message.find(BARE) else { return message.to_string() };
     let example = match field {
         Some("ends") => r#"{"clamped": {"start": [x, y, …], "end": [x, y, …]}}, or per end {"start": {"clamped": [x, y, …]}, "end": "open"}"#,
@@ -1088,6 +1092,16 @@ mod tests {
         assert!(e.to_string().contains("unknown variant `bezier`"), "{e}");
         let e = parse(r#"{"curves": [{"points": [[0,0],[1,0]], "kind": "hermite", "samples": 2}]}"#).unwrap_err();
         assert!(e.to_string().contains("unknown field `samples`"), "{e}");
+    }
+
+    /// A kind that is not a string: serde said "expected value".
+    #[test]
+    fn a_kind_that_is_not_a_string_says_what_a_kind_is() {
+        for kind in ["3", "null", "[1]"] {
+            let e = parse(&format!(r#"{{"curves": [{{"kind": {kind}, "samples_per_segment": 2, "points": [[0, 0], [1, 1]]}}]}}"#)).unwrap_err();
+            assert!(e.to_string().starts_with(r#"curve 0: kind: a kind is a string, one of "hermite", "#), "{kind}: {e}");
+            assert!(e.to_string().contains(" at line 1 column "), "{kind}: {e}");
+        }
     }
 
     /// Text that is not JSON inside a curve stops `--keep-going`'s reading
