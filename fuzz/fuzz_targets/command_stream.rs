@@ -33,7 +33,8 @@ fuzz_target!(|data: &[u8]| {
     let Ok(each) = spec::parse_each(text) else { return };
     let unparsed: Vec<Option<String>> = each.iter().map(|c| c.as_ref().err().cloned()).collect();
     let curves: Vec<CurveSpec> = each.into_iter().map(|c| c.unwrap_or_else(|_| CurveSpec::stand_in())).collect();
-    let source = SpecCurves::keep_going_after(&curves, &unparsed);
+    // (Fails only where the specs' list cannot be allocated.)
+    let Ok(source) = SpecCurves::keep_going_after(&curves, &unparsed) else { return };
     let (batch, failures) = Batch::keep_going(&source).expect("a layout of left-out curves");
     assert!(failures.iter().all(|f| source.invalid(f.curve).is_some() || f.curve < curves.len()));
     if batch.layout().samples > MAX_SAMPLES {
