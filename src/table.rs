@@ -343,7 +343,9 @@ impl SegmentTable {
         let (mut row, mut segment, mut sample) = (0usize, 0usize, 0usize);
         for (i, c) in self.curves.iter().enumerate() {
             let bad = |m: String| Err(invalid(format!("curve {i} {m}")));
-            if !(2..=4).contains(&c.dim) {
+            // (A curve left out, with no rows and no samples, keeps its
+            // input's width, which may be any.)
+            if !(2..=4).contains(&c.dim) && (c.rows > 0 || c.samples > 0) {
                 return bad(format!("has {} components, not 2 to 4", c.dim));
             }
             if (c.first_row, c.first_segment, c.first_sample) != (row, segment, sample) {
@@ -358,7 +360,9 @@ impl SegmentTable {
             if let Some(p) = self.plans.get(c.first_row..rows_end).and_then(|p| p.iter().position(|p| p.segment as usize >= c.segments)) {
                 return bad(format!("has {} segments, but its row {} evaluates segment {}", c.segments, c.first_row + p, self.plans[c.first_row + p].segment));
             }
-            if self.plans.is_empty() && c.rows != c.segments {
+            // (An "at" plan of no values has no rows, and if no plan came
+            // before it the table has no plans yet.)
+            if self.plans.is_empty() && c.rows != c.segments && c.rows > 0 {
                 return bad(format!("has {} rows for {} segments, without plans (one row a segment)", c.rows, c.segments));
             }
             (row, segment, sample) = (rows_end, segment.saturating_add(c.segments), sample + c.samples);

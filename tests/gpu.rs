@@ -628,3 +628,40 @@ fn edited_tables_are_errors_on_the_gpu_too() {
     let mut ok = vec![Vec4::ZERO; t.samples];
     ctx.evaluate(&t, &mut ok, None).unwrap();
 }
+
+/// Tables the library builds pass the GPU path's table check, with the
+/// CPU's bytes: a curve of an empty "at" plan first (no rows, and no
+/// plans yet before it) and, under keep_going, a left-out curve of width 1
+/// (no rows, its input's width). Both were refused as inconsistent on the
+/// GPU while the CPU ran them (found by review).
+#[test]
+fn tables_with_empty_and_left_out_curves_pass_the_gpu_check() {
+    use splajn::batch::{Batch, Engine, StreamOptions};
+    use splajn::io::encode::{self, Precision};
+    use splajn::io::spec::{self, SpecCurves};
+    let Some(mut ctx) = context(GpuOptions::default()) else { return };
+    let text = r#"{"curves": [
+        {"kind": "catmull-rom", "sampling": {"at": []}, "points": [[0, 0], [1, 1], [2, 0], [3, 1]]},
+        {"kind": "catmull-rom", "samples_per_segment": 3, "points": [[0], [1], [2]]},
+        {"kind": "catmull-rom", "samples_per_segment": 4, "points": [[0, 0], [1, 1], [2, 0]]}]}"#;
+    let curves = spec::parse(text).unwrap().curves;
+    let source = SpecCurves::keep_going(&curves).unwrap();
+    let (batch, failures) = Batch::keep_going(&source).unwrap();
+    assert_eq!(failures.iter().map(|f| f.curve).collect::<Vec<_>>(), [1], "the curve of width 1 is left out");
+    let csv = encode::Csv { derivatives: true, second_derivatives: false, frames: false, widths: None, first_curve: 0, columns: 0, precision: Precision::F32 };
+    let options = StreamOptions { derivatives: true, ..StreamOptions::DEFAULT };
+    let mut on_cpu = Vec::new();
+    encode::write(&batch, &Engine::Cpu, &csv, options, &mut on_cpu, &mut |_| {}).unwrap();
+    let mut on_gpu = Vec::new();
+    encode::write(&batch, &Engine::Gpu(std::sync::Mutex::new(&mut ctx)), &csv, options, &mut on_gpu, &mut |_| {}).unwrap();
+    assert_eq!(String::from_utf8(on_gpu).unwrap(), String::from_utf8(on_cpu.clone()).unwrap());
+    assert_eq!(String::from_utf8(on_cpu).unwrap().lines().count(), 1 + 2 * 4 + 1, "a header and the last curve's samples");
+    // And the planned table of the same empty plan, first.
+    let pts = splajn::Points::new(&[[0.0, 0.0], [1.0, 1.0], [2.0, 0.0], [3.0, 1.0]]).unwrap();
+    let c = Curve::catmull_rom(&pts, splajn::CardinalEnds::Duplicate).unwrap();
+    let (empty, three) = (splajn::Plan::at(vec![]).unwrap(), splajn::Plan::uniform(3).unwrap());
+    let table = SegmentTable::planned([(&c, &empty), (&c, &three)]).unwrap();
+    table.check().unwrap();
+    let mut pos = vec![Vec4::ZERO; table.samples];
+    ctx.evaluate(&table, &mut pos, None).unwrap();
+}

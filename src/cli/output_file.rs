@@ -73,7 +73,8 @@ pub fn refuse_unwritable(path: &Path) -> io::Result<()> {
 }
 
 /// The most bytes a new file at `path` can take, and what sets it: the
-/// free space of its filesystem (to this user: `f_bavail`), or the
+/// free space of its filesystem (to this user: `f_bavail`, and to root
+/// `f_bfree`, with the blocks reserved for it), or the
 /// process's file-size limit (`ulimit -f`), whichever is less. `None`
 /// where neither is known or the path is a stream (a device, a FIFO). An
 /// existing file is not counted as room: the new one is written beside
@@ -101,7 +102,10 @@ fn free_space(dir: &Path) -> Option<u64> {
     if unsafe { libc::statvfs(name.as_ptr(), &mut st) } != 0 {
         return None;
     }
-    Some((st.f_bavail as u64).saturating_mul(st.f_frsize as u64))
+    // Root may also fill the blocks reserved for it (f_bfree counts them).
+    // SAFETY: geteuid has no preconditions.
+    let blocks = if unsafe { libc::geteuid() } == 0 { st.f_bfree } else { st.f_bavail };
+    Some((blocks as u64).saturating_mul(st.f_frsize as u64))
 }
 
 #[cfg(not(unix))]

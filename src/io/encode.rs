@@ -221,7 +221,7 @@ fn check_finite(piece: &Piece<'_>, derivatives: (bool, bool)) -> io::Result<()> 
     // order, which overflows where a span is tiny (knots 10⁻²⁰ apart gave
     // inf second derivatives in f32, found by review). The f32 ones as the
     // encoders convert them, the f64 reference's from its segments.
-    if piece.spans.is_some() && !piece.unit_spans() {
+    if (derivatives.0 || derivatives.1) && piece.spans.is_some() && !piece.unit_spans() {
         let mut bad = None;
         piece.for_each_sample(|c, segment, t, k| {
             if bad.is_some() {

@@ -977,7 +977,9 @@ pub fn parse_each(text: &str) -> Result<Vec<Result<CurveSpec, String>>, ParseErr
     // outside the curves (a field beside them) stops it too.
     let raw = match serde_json::from_str::<Raw<'_>>(text) {
         Ok(raw) => raw,
-        Err(source) if source.is_syntax() || source.is_eof() => return Err(inside),
+        // The whole parse's error where it is this one (an earlier curve's
+        // wrong field would hide the text that stops the run).
+        Err(source) if (source.is_syntax() || source.is_eof()) && (inside.source.is_syntax() || inside.source.is_eof()) => return Err(inside),
         Err(source) => return Err(ParseError { curve: None, field: None, source }),
     };
     Ok(raw
@@ -1113,6 +1115,15 @@ mod tests {
         let (whole, each) = (parse(text).unwrap_err(), parse_each(text).unwrap_err());
         assert_eq!(each.to_string(), whole.to_string());
         assert!(each.to_string().starts_with("curve 1: points[1][0]: expected value at line 2"), "{each}");
+        // An earlier curve's wrong field, which --keep-going leaves out, does
+        // not stand for the text that stops the run, nor for a cut file.
+        let bogus = r#"{"kind": "hermite", "bogus": 1, "samples_per_segment": 2, "points": [[0, 0], [1, 1]]}"#;
+        let text = format!(r#"{{"curves": [{bogus}, {{"kind": "hermite", "samples_per_segment": 2, "points": [[0, 0], [NaN, 1]]}}]}}"#);
+        let e = parse_each(&text).unwrap_err().to_string();
+        assert!(e.starts_with("expected value at line 1 column "), "{e}");
+        let cut = format!(r#"{{"curves": [{bogus}, {{"kind": "hermite""#);
+        let e = parse_each(&cut).unwrap_err().to_string();
+        assert!(e.starts_with("EOF while parsing"), "{e}");
     }
 
     /// Regression (issue 10): serde derive accepts a struct written as the
