@@ -50,7 +50,7 @@ pub struct HairFile {
 #[non_exhaustive]
 pub enum HairError {
     /// The file does not start with `HAIR`.
-    #[error("not a HAIR file: the first bytes are {0:?}, not \"HAIR\"")]
+    #[error("not a HAIR file: it starts with \"{}\", not \"HAIR\"", .0.escape_ascii())]
     BadMagic([u8; 4]),
     /// An array runs past the end of the file.
     #[error("truncated: the {what} needs {needed} bytes at offset {offset}, the file has {len}")]
@@ -286,11 +286,15 @@ impl HairFile {
     }
 
     fn decode(r: &mut impl Source) -> Result<Self, HairError> {
-        let h = &r.take("header", HEADER)?[..];
+        // The magic first: a short file of something else (JSON named
+        // .hair) is "not a HAIR file", not a truncated one.
+        let mut h = r.take("header", 4)?;
         let magic = [h[0], h[1], h[2], h[3]];
         if &magic != b"HAIR" {
             return Err(HairError::BadMagic(magic));
         }
+        h.extend_from_slice(&r.take("header", HEADER - 4)?);
+        let h = &h[..];
         let (strands, point_count, arrays) = (u32_at(h, 4), u32_at(h, 8), u32_at(h, 12));
         let default_segments = u32_at(h, 16);
         let mut info = [0u8; 88];
@@ -602,6 +606,14 @@ mod tests {
 
     /// Regression (issue 10): 0xFFFFFFFF default segments wrapped to 0
     /// points per strand.
+    #[test]
+    fn a_short_file_of_something_else_is_not_a_hair_file() {
+        let e = HairFile::parse(br#"{"curves": []}"#).unwrap_err();
+        assert_eq!(e.to_string(), r#"not a HAIR file: it starts with "{\"cu", not "HAIR""#);
+        assert!(matches!(HairFile::parse(b"HAIR\0\0"), Err(HairError::Truncated { .. })));
+        assert!(matches!(HairFile::parse(b"HA"), Err(HairError::Truncated { .. })));
+    }
+
     #[test]
     fn hair_default_segments_do_not_wrap() {
         let e = HairFile::parse(&header(1, 0, POINTS_BIT, u32::MAX)).unwrap_err();
