@@ -179,9 +179,7 @@ pub fn evaluate(table: &SegmentTable, positions: &mut [Vec4], velocities: Option
 /// again soon); without it the samples stay in cache for an encoder that
 /// reads them next.
 pub fn evaluate_rows(table: &SegmentTable, rows: std::ops::Range<usize>, positions: &mut [Vec4], velocities: Option<&mut [Vec4]>, streaming: bool) -> Result<()> {
-    if rows.start > rows.end || rows.end > table.segments.len() {
-        return Err(SplineError::OutOfTable { what: "rows", start: rows.start, end: rows.end, len: table.segments.len() });
-    }
+    table.check_row_range(&rows)?;
     table.check_rows(0..0)?;
     let samples: usize = table.segments[rows.clone()].iter().map(|r| r.count as usize).sum();
     check_len(samples, positions.len())?;
@@ -314,9 +312,7 @@ pub fn pack(from: &[Vec4], stride: usize, out: &mut [f32]) {
 /// Fails unless `rows` lie in `table` and are consistent there
 /// ([`SegmentTable::check`], of those rows).
 fn check_range(table: &SegmentTable, rows: &std::ops::Range<usize>) -> Result<()> {
-    if rows.start > rows.end || rows.end > table.segments.len() {
-        return Err(SplineError::OutOfTable { what: "rows", start: rows.start, end: rows.end, len: table.segments.len() });
-    }
+    table.check_row_range(rows)?;
     table.check_rows(rows.clone())
 }
 
@@ -385,7 +381,7 @@ type Plans<'a> = (&'a [RowPlan], &'a [[f32; 2]]);
 /// edited table's fault reported as [`SplineError::InvalidTable`].
 fn eval_segments<const NT: bool>(table: &SegmentTable, rows: std::ops::Range<usize>, first: usize, pos: &mut [Vec4], vel: Option<&mut [Vec4]>) -> Result<()> {
     let (segs, plans) = (&table.segments[rows.clone()], table.row_plans(rows.clone()));
-    let checks = Checks { first, bases: table.bases.len() as u32, panels: table.panels.len() as u64 };
+    let checks = Checks { first, bases: table.bases.len() as u32, panels: table.panels.len() };
     match PARAMS.with_borrow_mut(|params| eval_rows::<NT>(segs, (plans, &table.panels), &table.bases, pos, vel, params, checks)) {
         Ok(()) => Ok(()),
         Err((r, expected)) => Err(row_fault(table, rows.start + r, expected)),
@@ -398,7 +394,7 @@ fn eval_segments<const NT: bool>(table: &SegmentTable, rows: std::ops::Range<usi
 struct Checks {
     first: usize,
     bases: u32,
-    panels: u64,
+    panels: usize,
 }
 
 impl Checks {
@@ -408,8 +404,7 @@ impl Checks {
     /// (`room` left there).
     #[inline(always)]
     fn row(&self, seg: &GpuSegment, plan: Option<&RowPlan>, k: usize, room: usize) -> bool {
-        let plan_ok = plan.is_none_or(|p| p.kind < RowPlan::ARC || (p.kind == RowPlan::ARC && u64::from(p.first_panel) + u64::from(p.panels) <= self.panels));
-        seg.first_sample as usize == self.first + k && seg.basis < self.bases && seg.count as usize <= room && plan_ok
+        seg.first_sample as usize == self.first + k && seg.basis < self.bases && seg.count as usize <= room && plan.is_none_or(|p| p.fits(self.panels))
     }
 }
 
@@ -421,7 +416,7 @@ fn row_fault(table: &SegmentTable, r: usize, expected: usize) -> SplineError {
         return SplineError::InvalidTable(format!("its rows end at sample {expected}, before the samples it says it holds"));
     };
     if row.first_sample as usize != expected {
-        return SplineError::InvalidTable(format!("row {r} starts at sample {}, but the rows before it end at sample {expected}", row.first_sample));
+        return crate::table::misplaced(r, row.first_sample, expected);
     }
     if let Err(e) = table.check_row(r) {
         return e;

@@ -97,6 +97,15 @@ impl RowPlan {
         GpuPlan { kind: self.kind, a: self.a as f32, b: self.b as f32, first_panel: self.first_panel.saturating_sub(panel_base), panels: self.panels }
     }
 
+    /// Whether the plan is one the evaluators know and, for an arc-length
+    /// row, its panels lie within a table of `panels` boundaries (what
+    /// [`SegmentTable::check`] asks of each row's plan).
+    #[inline(always)]
+    #[must_use]
+    pub fn fits(&self, panels: usize) -> bool {
+        self.kind < Self::ARC || (self.kind == Self::ARC && u64::from(self.first_panel) + u64::from(self.panels) <= panels as u64)
+    }
+
     /// The row's panel boundaries in `panels` (the table's).
     #[must_use]
     pub fn panels_in<'a>(&self, panels: &'a [[f32; 2]]) -> &'a [[f32; 2]] {
@@ -313,7 +322,7 @@ impl SegmentTable {
                 for (k, row) in rows.iter().enumerate() {
                     let r = b * ROWS + k;
                     if row.first_sample as usize != next {
-                        return Err(invalid(format!("row {r} starts at sample {}, but the rows before it end at sample {next}", row.first_sample)));
+                        return Err(misplaced(r, row.first_sample, next));
                     }
                     self.check_row(r)?;
                     next += row.count as usize;
@@ -325,7 +334,7 @@ impl SegmentTable {
         for (b, block) in blocks.into_iter().enumerate() {
             let (start, next) = block?;
             if start != end {
-                return Err(invalid(format!("row {} starts at sample {start}, but the rows before it end at sample {end}", b * ROWS)));
+                return Err(misplaced(b * ROWS, start as u32, end));
             }
             end = next;
         }
@@ -373,6 +382,14 @@ impl SegmentTable {
         Ok(())
     }
 
+    /// Fails unless the range `rows` lies within the table's rows.
+    pub(crate) fn check_row_range(&self, rows: &std::ops::Range<usize>) -> Result<()> {
+        if rows.start > rows.end || rows.end > self.segments.len() {
+            return Err(SplineError::OutOfTable { what: "rows", start: rows.start, end: rows.end, len: self.segments.len() });
+        }
+        Ok(())
+    }
+
     /// [`Self::check`] of `rows` alone (which must lie in the table), for
     /// the evaluators of part of a table: each row's basis, plan and
     /// panels, not where its samples lie (those write their rows' samples
@@ -396,16 +413,11 @@ impl SegmentTable {
         if row.basis as usize >= self.bases.len() {
             return Err(invalid(format!("row {r} has basis {}, beyond the table's {}", row.basis, self.bases.len())));
         }
-        if let Some(p) = self.plans.get(r) {
-            if p.kind > RowPlan::ARC {
-                return Err(invalid(format!("row {r} has plan kind {}, which is none of uniform (0), at (1) and arc length (2)", p.kind)));
-            }
-            let end = u64::from(p.first_panel) + u64::from(p.panels);
-            if p.kind == RowPlan::ARC && end > self.panels.len() as u64 {
-                return Err(invalid(format!("row {r} has panels {}..{end}, beyond the table's {}", p.first_panel, self.panels.len())));
-            }
+        match self.plans.get(r) {
+            Some(p) if !p.fits(self.panels.len()) && p.kind > RowPlan::ARC => Err(invalid(format!("row {r} has plan kind {}, which is none of uniform (0), at (1) and arc length (2)", p.kind))),
+            Some(p) if !p.fits(self.panels.len()) => Err(invalid(format!("row {r} has panels {}..{}, beyond the table's {}", p.first_panel, u64::from(p.first_panel) + u64::from(p.panels), self.panels.len()))),
+            _ => Ok(()),
         }
-        Ok(())
     }
 
     /// Whether row `r` is sampled uniformly (`t = j / divisor`).
@@ -418,6 +430,12 @@ impl SegmentTable {
 /// [`SplineError::InvalidTable`] with `message`.
 fn invalid(message: String) -> SplineError {
     SplineError::InvalidTable(message)
+}
+
+/// Row `r`, which starts at sample `first`, where the rows before it end
+/// at sample `expected`.
+pub(crate) fn misplaced(r: usize, first: u32, expected: usize) -> SplineError {
+    invalid(format!("row {r} starts at sample {first}, but the rows before it end at sample {expected}"))
 }
 
 /// The range of a table's panels that the arc-length rows among `plans`
@@ -473,9 +491,7 @@ impl SegmentTable {
     /// beyond the table, or rows that fail [`Self::check`]'s row checks or
     /// do not follow each other, are an error.
     pub fn rows(&self, rows: std::ops::Range<usize>) -> Result<SegmentTable> {
-        if rows.start > rows.end || rows.end > self.segments.len() {
-            return Err(SplineError::OutOfTable { what: "rows", start: rows.start, end: rows.end, len: self.segments.len() });
-        }
+        self.check_row_range(&rows)?;
         self.check_rows(rows.clone())?;
         let mut plans = self.row_plans(rows.clone()).to_vec();
         // The rows' panels, renumbered from 0.
@@ -489,7 +505,7 @@ impl SegmentTable {
         let mut samples = 0usize;
         for (r, s) in segments.iter_mut().enumerate() {
             if s.first_sample as usize != base + samples {
-                return Err(invalid(format!("row {} starts at sample {}, but the rows before it end at sample {}", rows.start + r, s.first_sample, base + samples)));
+                return Err(misplaced(rows.start + r, s.first_sample, base + samples));
             }
             s.first_sample = samples as u32;
             samples += s.count as usize;
