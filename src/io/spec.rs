@@ -777,6 +777,11 @@ impl CurveSpec {
     }
 }
 
+impl Kind {
+    /// Every kind, in the contract's order.
+    pub const ALL: [Kind; 5] = [Kind::Hermite, Kind::HermiteLocal, Kind::Cardinal, Kind::CatmullRom, Kind::KochanekBartels];
+}
+
 /// The contract's name of a kind.
 #[must_use]
 pub fn kind_name(k: Kind) -> &'static str {
@@ -941,7 +946,9 @@ pub fn explained(message: &str, field: Option<&str>) -> String {
     const BARE: &str = "invalid type: unit variant, expected newtype variant";
     // serde says only "expected value" of a number or null for a kind.
     if field == Some("kind") && message.starts_with("expected value") {
-        return format!("a kind is a string, one of \"hermite\", \"hermite-local\", \"cardinal\", \"catmull-rom\" and \"kochanek-bartels\"{}", &message["expected value".len()..]);
+        let names: Vec<String> = Kind::ALL.iter().map(|&k| format!("\"{}\"", kind_name(k))).collect();
+        let (last, rest) = names.split_last().expect("kinds");
+        return format!("a kind is a string, one of {} and {last}{}", rest.join(", "), &message["expected value".len()..]);
     }
     let Some(i) = message.find(BARE) else { return message.to_string() };
     let example = match field {
@@ -1104,6 +1111,13 @@ mod tests {
             assert!(e.to_string().starts_with(r#"curve 0: kind: a kind is a string, one of "hermite", "#), "{kind}: {e}");
             assert!(e.to_string().contains(" at line 1 column "), "{kind}: {e}");
         }
+        // The message lists every kind, each a name the contract takes.
+        let e = parse(r#"{"curves": [{"kind": 3, "samples_per_segment": 2, "points": [[0, 0], [1, 1]]}]}"#).unwrap_err().to_string();
+        for k in Kind::ALL {
+            assert!(e.contains(&format!("\"{}\"", kind_name(k))), "{e}");
+            assert_eq!(serde_json::from_str::<Kind>(&format!("\"{}\"", kind_name(k))).unwrap(), k);
+        }
+        assert!(e.contains(r#""catmull-rom" and "kochanek-bartels" at line"#), "{e}");
     }
 
     /// Text that is not JSON inside a curve stops `--keep-going`'s reading
