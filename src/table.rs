@@ -258,16 +258,13 @@ impl SegmentTable {
     /// the table, or a table that fails [`Self::check`], is an error.
     pub fn for_each_param(&self, curve: usize, mut f: impl FnMut(usize, f64)) -> Result<()> {
         let Some(c) = self.curves.get(curve) else { return Err(SplineError::OutOfTable { what: "curves", start: curve, end: curve + 1, len: self.curves.len() }) };
-        let Some(end) = c.first_row.checked_add(c.rows).filter(|&e| e <= self.segments.len()) else {
-            return Err(invalid(format!("curve {curve} has rows {}..{}, beyond the table's {}", c.first_row, c.first_row.saturating_add(c.rows), self.segments.len())));
-        };
-        // Its own rows only: a curve at a time, not the whole table each.
-        self.check_rows(c.first_row..end)?;
-        let held: u64 = self.segments[c.first_row..end].iter().map(|r| u64::from(r.count)).sum();
-        if held != c.samples as u64 || c.first_sample.checked_add(c.samples).is_none_or(|e| e > self.samples) {
-            return Err(invalid(format!("curve {curve} says it has samples {}..{}, but its rows hold {held} of the table's {}", c.first_sample, c.first_sample.saturating_add(c.samples), self.samples)));
+        let rows = self.curve_rows(curve, c)?;
+        if c.first_sample.checked_add(c.samples).is_none_or(|e| e > self.samples) {
+            return Err(invalid(format!("curve {curve} says it has samples {}..{}, beyond the table's {}", c.first_sample, c.first_sample.saturating_add(c.samples), self.samples)));
         }
-        for r in c.first_row..end {
+        // Its own rows only: a curve at a time, not the whole table each.
+        self.check_rows(rows.clone())?;
+        for r in rows {
             let segment = self.row_segment(c, r);
             let mut param = RowParam::new(self, r, None);
             for j in 0..self.segments[r].count {
@@ -360,12 +357,7 @@ impl SegmentTable {
             if (c.first_row, c.first_segment, c.first_sample) != (row, segment, sample) {
                 return bad(format!("starts at row {}, segment {} and sample {}, but the curves before it end at row {row}, segment {segment} and sample {sample}", c.first_row, c.first_segment, c.first_sample));
             }
-            let rows = c.first_row.checked_add(c.rows).filter(|&e| e <= self.segments.len());
-            let Some(rows_end) = rows else { return bad(format!("has rows {}..{}, beyond the table's {}", c.first_row, c.first_row.saturating_add(c.rows), self.segments.len())) };
-            let held: usize = self.segments[c.first_row..rows_end].iter().map(|r| r.count as usize).sum();
-            if held != c.samples {
-                return bad(format!("says it has {} samples, but its rows hold {held}", c.samples));
-            }
+            let rows_end = self.curve_rows(i, c)?.end;
             if let Some(p) = self.plans.get(c.first_row..rows_end).and_then(|p| p.iter().position(|p| p.segment as usize >= c.segments)) {
                 return bad(format!("has {} segments, but its row {} evaluates segment {}", c.segments, c.first_row + p, self.plans[c.first_row + p].segment));
             }
@@ -380,6 +372,19 @@ impl SegmentTable {
             return Err(invalid(format!("its curves end at row {row}, segment {segment} and sample {sample}, but it has {} rows, {} segments and {} samples", self.segments.len(), self.segment_total, self.samples)));
         }
         Ok(())
+    }
+
+    /// Curve `i`'s rows (`c` its range), which must lie within the table's
+    /// and hold its samples.
+    fn curve_rows(&self, i: usize, c: &CurveRange) -> Result<std::ops::Range<usize>> {
+        let Some(end) = c.first_row.checked_add(c.rows).filter(|&e| e <= self.segments.len()) else {
+            return Err(invalid(format!("curve {i} has rows {}..{}, beyond the table's {}", c.first_row, c.first_row.saturating_add(c.rows), self.segments.len())));
+        };
+        let held: u64 = self.segments[c.first_row..end].iter().map(|r| u64::from(r.count)).sum();
+        if held != c.samples as u64 {
+            return Err(invalid(format!("curve {i} says it has {} samples, but its rows hold {held}", c.samples)));
+        }
+        Ok(c.first_row..end)
     }
 
     /// Fails unless the range `rows` lies within the table's rows.
