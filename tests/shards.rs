@@ -194,6 +194,17 @@ fn obj_names_and_format_errors_use_the_inputs_curve_index() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("curve 3 is 4-D"), "{}", String::from_utf8_lossy(&out.stderr));
     let out = splajn(&["eval", j, "-q", "--backend", "cpu", "--format", "hair", "--curves", "4:1", "-o", tmp("long.hair").to_str().unwrap()]);
     assert!(String::from_utf8_lossy(&out.stderr).contains("curve 4 has 80001 points"), "{}", String::from_utf8_lossy(&out.stderr));
+    // A derivative in u that overflows f32 (knots 10⁻³⁰ apart) is found as
+    // the samples are written: it named the curve's index in the shard.
+    let tiny = tmp("tiny.json");
+    let knots = r#"{"points": [[0, 0], [1, 1], [2, 0]], "kind": "hermite", "knots": [0, 1e-30, 2e-30], "samples_per_segment": 4}"#;
+    std::fs::write(&tiny, format!(r#"{{"curves": [{flat}, {flat}, {flat}, {knots}]}}"#)).unwrap();
+    for (range, format) in [("2:2", "csv"), ("3:1", "json"), ("1:3", "bin")] {
+        let out = splajn(&["eval", tiny.to_str().unwrap(), "-q", "--backend", "cpu", "--derivatives", "2", "--format", format, "--curves", range, "-o", tmp(&format!("tiny-{range}.{format}")).to_str().unwrap()]);
+        assert!(!out.status.success(), "{range}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("tiny.json: curve 3 segment 0: its second derivative in u overflows f32"), "{range} {format}: {err}");
+    }
 }
 
 /// `-o` naming a directory (or ending in `/`) was refused only at the

@@ -666,7 +666,6 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
     // The shard's strands read their attributes from the input's.
     let strands = || {
         let mut h = encode::Hair::new(hair, offset);
-        h.first_curve = range.start;
         if hair.is_some() {
             h.starts = h.starts[range.start..=range.end].to_vec();
         }
@@ -736,8 +735,8 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
         Format::Ply => Box::new(encode::Ply { ascii: a.ascii, widths: columns_w }),
         Format::Obj => Box::new(encode::Obj { first_curve: range.start }),
         Format::Hair => Box::new(strands()),
-        Format::Usda if usda_normals => Box::new(encode::Usda::new(usd, widths).with_normals().in_shard(range.start)),
-        Format::Usda => Box::new(encode::Usda::new(usd, widths).in_shard(range.start)),
+        Format::Usda if usda_normals => Box::new(encode::Usda::new(usd, widths).with_normals()),
+        Format::Usda => Box::new(encode::Usda::new(usd, widths)),
     };
     // The GPU evaluates f32 samples; f64 and exact curves come from the
     // segments, on the CPU.
@@ -775,8 +774,9 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
         encode::write(&batch, &engine, encoder.as_ref(), options, &mut hw, &mut |n| progress.inc(n)).map_err(|e| match e {
             // The input's curves that the format cannot hold: named
             // against the input, as an invalid curve is.
+            // Its curve numbered in the input, not the shard.
             StreamError::Sink(e) if e.get_ref().is_some_and(|r| r.is::<encode::FormatLimit>()) => {
-                bad_curve = Some(e.to_string());
+                bad_curve = e.get_ref().and_then(|r| r.downcast_ref::<encode::FormatLimit>()).map(|limit| limit.message(range.start));
                 std::io::Error::other("a curve the format cannot hold")
             }
             StreamError::Sink(e) => e,

@@ -240,7 +240,7 @@ fn check_finite(piece: &Piece<'_>, derivatives: (bool, bool)) -> io::Result<()> 
         });
         if let Some((c, segment, order, kind, span)) = bad {
             let which = if order == 1 { "derivative" } else { "second derivative" };
-            return Err(too_big(format!("curve {c} segment {segment}: its {which} in u overflows {kind}, divided by the segment's span of {span:e} in u; space the knots wider")));
+            return Err(too_big_in(c, format!("segment {segment}: its {which} in u overflows {kind}, divided by the segment's span of {span:e} in u; space the knots wider")));
         }
     }
     if let Some(frames) = piece.frames {
@@ -263,18 +263,42 @@ fn max_dim(layout: &Layout) -> usize {
 /// `io::Error` of the sink (kind `InvalidInput`), where the command finds
 /// it to name the input file.
 #[derive(Debug)]
-pub struct FormatLimit(pub String);
+pub struct FormatLimit {
+    /// The curve at fault, where one is, as the batch counts them: a
+    /// shard's first curve is 0 (see [`FormatLimit::message`]).
+    pub curve: Option<usize>,
+    /// What the format cannot hold, after `curve N` where there is one.
+    pub what: String,
+}
+
+impl FormatLimit {
+    /// The message, its curve numbered from `first_curve` (a shard's first
+    /// curve in its input; 0 for a whole input).
+    #[must_use]
+    pub fn message(&self, first_curve: usize) -> String {
+        match self.curve {
+            Some(c) => format!("curve {} {}", first_curve + c, self.what),
+            None => self.what.clone(),
+        }
+    }
+}
 
 impl std::fmt::Display for FormatLimit {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
+        f.write_str(&self.message(0))
     }
 }
 
 impl std::error::Error for FormatLimit {}
 
+/// A [`FormatLimit`] of the whole output.
 fn too_big(what: String) -> io::Error {
-    io::Error::new(io::ErrorKind::InvalidInput, FormatLimit(what))
+    io::Error::new(io::ErrorKind::InvalidInput, FormatLimit { curve: None, what })
+}
+
+/// A [`FormatLimit`] of the batch's curve `curve`.
+fn too_big_in(curve: usize, what: String) -> io::Error {
+    io::Error::new(io::ErrorKind::InvalidInput, FormatLimit { curve: Some(curve), what })
 }
 
 const AXES: [&str; 4] = ["x", "y", "z", "w"];
@@ -812,7 +836,7 @@ impl Encoder for Bin<'_> {
             | if self.frames { BIN_FRAMES } else { 0 };
         out.extend_from_slice(&flags.to_le_bytes());
         for (i, c) in layout.curves.iter().enumerate() {
-            let samples = u32::try_from(c.samples).map_err(|_| too_big(format!("curve {i} has {} samples; the bin format counts them in a u32", c.samples)))?;
+            let samples = u32::try_from(c.samples).map_err(|_| too_big_in(i, format!("has {} samples; the bin format counts them in a u32", c.samples)))?;
             out.extend_from_slice(&(c.dim as u32).to_le_bytes());
             out.extend_from_slice(&samples.to_le_bytes());
         }
@@ -1030,9 +1054,6 @@ pub struct Hair<'a> {
     /// The input point each curve passes at `u = 0` (1 for open ends), and
     /// whether indices wrap around (closed curves).
     pub offset: (usize, bool),
-    /// Added to the strand index an error names: the index in the whole
-    /// input of the batch's first curve, for a shard of it (0 otherwise).
-    pub first_curve: usize,
 }
 
 impl<'a> Hair<'a> {
@@ -1048,7 +1069,7 @@ impl<'a> Hair<'a> {
                 starts.push(at);
             }
         }
-        Hair { input, starts, offset, first_curve: 0 }
+        Hair { input, starts, offset }
     }
 
     /// Where the point at `(segment, t)` of curve `c` lies along its input
@@ -1120,9 +1141,8 @@ impl Encoder for Hair<'_> {
         let strands = u32::try_from(kept).map_err(|_| too_big(format!("{kept} strands do not fit a HAIR header")))?;
         let points = u32::try_from(layout.samples).map_err(|_| too_big(format!("{} points do not fit a HAIR header", layout.samples)))?;
         if let Some(strand) = layout.curves.iter().position(|c| c.samples > 65536) {
-            // The input's index and word: a .hair input's strand, a JSON curve.
-            let unit = if self.input.is_some() { "strand" } else { "curve" };
-            return Err(too_big(format!("{unit} {} has {} points; a tessellated strand may have at most 65536", self.first_curve + strand, layout.curves[strand].samples)));
+            // (The command names a .hair input's strand as a strand.)
+            return Err(too_big_in(strand, format!("has {} points; a tessellated strand may have at most 65536", layout.curves[strand].samples)));
         }
         let flags = self.attributes().iter().fold(SEGMENTS_BIT | POINTS_BIT, |a, b| a | b);
         let (segments, thickness, transparency, color, info) = match self.input {
@@ -1210,10 +1230,6 @@ pub struct Usda<'a> {
     seen: Mutex<Bound>,
     /// The first curve with samples (whose first item has no comma).
     first_written: std::sync::atomic::AtomicUsize,
-    /// Added to the curve index an error names: the index in the whole
-    /// input of the batch's first curve, for a shard of it (0 otherwise),
-    /// as [`Csv::first_curve`].
-    first_curve: usize,
 }
 
 /// The arrays a `Usda` encoder writes after the points.
@@ -1286,14 +1302,7 @@ impl<'a> Usda<'a> {
     /// The encoder, with `widths` if any.
     #[must_use]
     pub fn new(curves: UsdCurves, widths: Option<&'a dyn Widths>) -> Self {
-        Usda { curves, widths, normals: false, seen: Mutex::new(Bound::EMPTY), first_written: 0.into(), first_curve: 0 }
-    }
-
-    /// The encoder for one shard of an input, whose first curve is curve
-    /// `first` of the whole input (what its errors name).
-    #[must_use]
-    pub fn in_shard(self, first: usize) -> Self {
-        Usda { first_curve: first, ..self }
+        Usda { curves, widths, normals: false, seen: Mutex::new(Bound::EMPTY), first_written: 0.into() }
     }
 
     /// The encoder with each sample's frame normal authored as `normals`
@@ -1351,7 +1360,7 @@ fn usd_close(layout: &Layout) -> &'static [u8] {
 impl Encoder for Usda<'_> {
     fn header(&self, layout: &Layout, out: &mut Vec<u8>) -> io::Result<()> {
         if let Some(c) = layout.curves.iter().position(|c| c.dim > 3) {
-            return Err(too_big(format!("curve {} is {}-D; USD points are 3-D", self.first_curve + c, layout.curves[c].dim)));
+            return Err(too_big_in(c, format!("is {}-D; USD points are 3-D", layout.curves[c].dim)));
         }
         let (kind, basis, wrap) = match self.curves {
             UsdCurves::Linear => ("linear", None, "nonperiodic"),
@@ -1373,10 +1382,10 @@ impl Encoder for Usda<'_> {
         for (k, c) in (0..layout.curves.len()).filter(|&c| layout.curves[c].samples > 0).enumerate() {
             let n = self.count(layout, c);
             if n < 2 {
-                return Err(too_big(format!("curve {} has 1 sample; a USD curve needs at least 2 vertices (csv, json, bin, ply and obj hold a point)", self.first_curve + c)));
+                return Err(too_big_in(c, "has 1 sample; a USD curve needs at least 2 vertices (csv, json, bin, ply and obj hold a point)".into()));
             }
             if n > i32::MAX as u64 {
-                return Err(too_big(format!("curve {c} has {n} points; USD counts them in an int")));
+                return Err(too_big_in(c, format!("has {n} points; USD counts them in an int")));
             }
             if k > 0 {
                 out.extend_from_slice(b", ");
