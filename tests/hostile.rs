@@ -983,3 +983,41 @@ fn derivatives_in_u_that_overflow_are_an_error_naming_the_segment() {
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).contains("curve 0 segment 0: its derivative in u overflows f64"), "{}", stderr(&o));
 }
+
+/// A device or a pipe that never ends (`/dev/zero`, `yes`), as the input
+/// file or on stdin, was read until memory ran out ("cannot read: out of
+/// memory" under a 1 GiB address-space cap, after reading all of it). Its
+/// first bytes, which start neither JSON's object nor HAIR's magic, are
+/// the error now. A pipe that starts with white space, or with HAIR's
+/// magic in pieces, is still read whole.
+#[test]
+fn endless_input_that_is_not_json_or_hair_is_refused_by_its_start() {
+    let (status, err, _) = run_limited(&["eval", "/dev/zero", "-q", "-o", "/dev/null"], GIB);
+    assert_eq!(status.code(), Some(1), "{err}");
+    assert!(err.starts_with("splajn: error: /dev/zero: expected value at line 1 column 1"), "{err}");
+    let mut c = bin();
+    c.args(["eval", "-", "-q", "-o", "/dev/null"]).stdin(File::open("/dev/zero").unwrap()).stdout(Stdio::null()).stderr(Stdio::piped());
+    set_limit(&mut c, libc::RLIMIT_AS, GIB);
+    let o = c.output().unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).starts_with("splajn: error: stdin: expected value at line 1 column 1"), "{}", stderr(&o));
+    let d = dir("endless-input");
+    let sh = |script: &str| {
+        let mut c = Command::new("sh");
+        c.args(["-c", script, env!("CARGO_BIN_EXE_splajn")]).current_dir(&d).env("XDG_RUNTIME_DIR", "/tmp");
+        set_limit(&mut c, libc::RLIMIT_AS, GIB);
+        c.output().unwrap()
+    };
+    let o = sh(r#"yes | "$0" eval - -q -o /dev/null"#);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).starts_with("splajn: error: stdin: expected value at line 1 column 1"), "{}", stderr(&o));
+    let json = r#"{"curves": [{"points": [[0, 0], [1, 1]], "kind": "catmull-rom", "samples_per_segment": 1}]}"#;
+    let o = sh(&format!(r#"(printf '  \n'; sleep 0.2; printf '%s' '{json}') | "$0" eval - -q"#));
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(String::from_utf8_lossy(&o.stdout).lines().count(), 3);
+    let groom = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/groom.hair");
+    let whole = splajn(&["eval", groom.to_str().unwrap(), "-q", "--backend", "cpu"]);
+    let o = sh(&format!(r#"(printf 'HA'; sleep 0.2; tail -c +3 '{}') | "$0" eval - -q --backend cpu"#, groom.display()));
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(o.stdout, whole.stdout);
+}

@@ -383,7 +383,7 @@ pub fn read(path: &Path, a: &EvalArgs) -> Result<Input, Failure> {
     let mut hair = None;
     let mut bytes = Vec::new();
     if is_stdio(path) {
-        std::io::Read::read_to_end(&mut std::io::stdin().lock(), &mut bytes).map_err(cannot)?;
+        bytes = read_sniffed(std::io::stdin().lock()).map_err(cannot)?;
         // Closed or empty: said so, not taken for JSON (whose errors then
         // spoke of the options or of an early end).
         if bytes.is_empty() {
@@ -401,7 +401,9 @@ pub fn read(path: &Path, a: &EvalArgs) -> Result<Input, Failure> {
         let len = f.metadata().map_err(cannot)?.len();
         hair = Some(HairFile::read(&mut f, len));
     } else {
-        bytes = std::fs::read(path).map_err(cannot)?;
+        // A device or a pipe (no size to read to) is sniffed as stdin is.
+        let file = std::fs::File::open(path).map_err(cannot)?;
+        bytes = if file.metadata().map_err(cannot)?.is_file() { std::fs::read(path) } else { read_sniffed(&file) }.map_err(cannot)?;
         if bytes.starts_with(b"HAIR") || is_hair_name(path) {
             hair = Some(HairFile::parse(&bytes));
         }
@@ -436,6 +438,40 @@ pub fn read(path: &Path, a: &EvalArgs) -> Result<Input, Failure> {
         }
         Ok(Input::Json(spec::parse(text).map_err(|e| Failure(format!("{file}: {e}")))?.curves, Vec::new()))
     }
+}
+
+/// Bytes read before [`read_sniffed`] judges its input by them.
+const SNIFF_BYTES: usize = 64 * 1024;
+
+/// All of `r`, unless its first byte past white space (and a byte-order
+/// mark) can start neither a JSON object nor a HAIR file's magic: then
+/// only what the first reads gave, which the parser rejects by its start.
+/// (`/dev/zero` or `/dev/urandom` as input were read until memory ran out.)
+fn read_sniffed(mut r: impl std::io::Read) -> std::io::Result<Vec<u8>> {
+    use std::io::Read as _;
+    let mut bytes = Vec::new();
+    loop {
+        let before = bytes.len();
+        r.by_ref().take(SNIFF_BYTES as u64).read_to_end(&mut bytes)?;
+        if bytes.len() == before {
+            return Ok(bytes);
+        }
+        const BOM: &[u8] = b"\xef\xbb\xbf";
+        let text = bytes.strip_prefix(BOM).unwrap_or(&bytes);
+        let start = text.iter().position(|b| !b.is_ascii_whitespace()).map(|i| &text[i..]);
+        // What may still become a magic or a mark: read on.
+        let partly = |whole: &[u8]| bytes.len() < whole.len() && whole.starts_with(&bytes);
+        match start {
+            Some(s) if s.starts_with(b"{") => break,
+            _ if bytes.starts_with(b"HAIR") => break,
+            // Only white space so far, or the start of a magic or a mark.
+            None => continue,
+            _ if partly(b"HAIR") || partly(BOM) => continue,
+            Some(_) => return Ok(bytes),
+        }
+    }
+    r.read_to_end(&mut bytes)?;
+    Ok(bytes)
 }
 
 fn format_of(a: &EvalArgs) -> Format {
