@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Builds the fuzz targets of fuzz/ and runs each for SECONDS (default 60),
-# one after the other: the JSON contract, the .hair reader, and the whole
-# eval pipeline. Stable Rust is enough: the sanitizer-coverage
+# one after the other: the JSON contract, the .hair reader, the whole
+# eval pipeline and the command's streaming path. Stable Rust is enough: the sanitizer-coverage
 # instrumentation libFuzzer needs comes from stable codegen flags (cargo
 # fuzz, on nightly, adds AddressSanitizer; `cargo fuzz run TARGET` works
 # there too). libfuzzer-sys compiles libFuzzer with the system's C++
@@ -9,7 +9,7 @@
 #
 #   scripts/fuzz.sh [SECONDS] [TARGET...]
 #
-# Seeds are fuzz/seeds/TARGET/ (committed, from examples/); what the
+# Seeds are fuzz/seeds/TARGET/ (committed: examples/ and past findings); what the
 # fuzzer finds interesting goes to fuzz/corpus/TARGET/ and a crash, abort,
 # leak-free OOM or hang to fuzz/artifacts/TARGET/ (both ignored by git).
 # Exits non-zero if any target finds one. Reproduce a finding with

@@ -91,8 +91,8 @@ impl Curve {
     ///   formulas of docs/math.md#kochanek-bartels-splines with the triple of `V_i`.
     /// - **Continuity**: C¹ when `c = 0` (and equal triples at a joint);
     ///   `c ≠ 0` gives a corner; not C² in general.
-    /// - **Ends**: open, duplicated, closed, and clamped, Bessel or relaxed
-    ///   end tangents; with [`Tcb::CATMULL_ROM`] it is Catmull–Rom exactly.
+    /// - **Ends**: open, duplicated, reflected (mirrored neighbours), closed,
+    ///   and clamped, Bessel or relaxed end tangents; with [`Tcb::CATMULL_ROM`] it is Catmull–Rom exactly.
     /// - **Parametrization**: uniform, segment `i` is `u ∈ [i, i+1]`, `t ∈ [0, 1]`.
     /// - **Changes are local**: a point or its triple moves the segments around it.
     ///

@@ -19,7 +19,7 @@
 //!
 //! ## Conventions
 //!
-//! - A segment runs over `t ∈ [0, 1]`; a curve of `k` segments over `u ∈ [0, k]`.
+//! - A segment runs over `t ∈ [0, 1]`; a curve of `k` segments over `u ∈ [0, k]` under the uniform parametrization, over its knots `u_0 … u_k` (given, or spaced by the points) under the others.
 //! - `T = [1 t t² t³]` is a row, `M` is written row by row, row `r` of
 //!   `M · G` is the coefficient of `t^r`.
 //! - Samples: per segment `t = j/n`, `j = 0 … n−1`, then `t = 1` of the last

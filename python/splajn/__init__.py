@@ -11,11 +11,17 @@ Functions:
 - :func:`frames`: the same, with every sample's rotation-minimising frame.
 - :func:`evaluate`: the JSON contract of ``splajn eval`` (``{"curves": [...]}``).
 - :func:`read_hair`, :func:`write_hair`: Cem Yuksel's HAIR files.
-- :func:`read_bin`: the ``bin`` output of ``splajn eval --format bin``.
+- :func:`read_bin`, :func:`write_bin`: the ``bin`` format of
+  ``splajn eval --format bin``.
+- :func:`gpu_adapters`: the GPU adapters wgpu finds; ``backend="auto"``
+  uses one only from :data:`AUTO_GPU_MIN_SAMPLES` samples on.
 
-Samples come in the crate's order: for each curve, for each segment ``i``,
-``t = j/n`` for ``j = 0 … n−1``, then one final sample at ``t = 1`` of the
-last segment (``m·n + 1`` samples for ``m`` segments). Output is float32.
+Samples come in the crate's order. With ``samples_per_segment=n``: for
+each curve, for each segment ``i``, ``t = j/n`` for ``j = 0 … n−1``, then
+one final sample at ``t = 1`` of the last segment (``m·n + 1`` samples for
+``m`` segments). A ``sampling`` plan (arc length, spacing, given
+parameters, a tolerance) has its own order, in the repository's
+docs/math.md#sampling-plans. Output is float32.
 """
 
 from __future__ import annotations
@@ -216,7 +222,9 @@ def tessellate(
             point and its row of ``points``, e.g. ``curve 3: point 1 has a
             non-finite coordinate 2: NaN (row 17 of points)``), counts that
             do not add up to N, a bad spec field or ``out`` array.
-        TypeError: points or counts of an unsupported dtype.
+        TypeError: points or counts of an unsupported dtype, an unknown
+            spec keyword, ``derivatives`` other than False, True, ``"t"``
+            or ``"u"``, or ``out_derivatives`` without ``derivatives``.
         RuntimeError: ``backend="gpu"`` without an adapter, or a GPU failure.
     """
     wanted, in_u = _derivatives(derivatives)

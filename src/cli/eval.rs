@@ -126,8 +126,9 @@ pub struct EvalArgs {
     pub closed: bool,
     /// Evaluate only curves (strands) START … START+COUNT−1 of the input:
     /// one shard of a job split across processes or machines. CSV's `curve`
-    /// column keeps the input's curve index; the other formats write a file
-    /// of the range's curves alone, which the manifest places in the whole.
+    /// column and OBJ's polyline names keep the input's curve index; the
+    /// other formats write a file of the range's curves alone, which the
+    /// manifest places in the whole.
     #[arg(long, value_name = "START:COUNT", value_parser = parse_curves)]
     pub curves: Option<CurveRange>,
     /// Also write a JSON manifest of the output: the range, the sample

@@ -672,7 +672,7 @@ impl CurveSpec {
         ];
         if self.kind == Kind::KochanekBartels && self.parametrization.as_ref().is_some_and(|p| !p.to_parametrization().is_uniform()) {
             // No standard non-uniform form of the TCB tangents to follow.
-            return Err(field("kochanek-bartels has no standard non-uniform form, so \"parametrization\" must be uniform; centripetal or chordal spacing is for catmull-rom and cardinal".into()));
+            return Err(field("kochanek-bartels has no standard non-uniform form, so \"parametrization\" must be uniform; centripetal or chordal spacing is for hermite, catmull-rom and cardinal".into()));
         }
         if let Some((name, _)) = misplaced.iter().find(|(_, bad)| *bad) {
             return Err(field(format!("\"{name}\" does not apply to kind {:?}", kind_name(self.kind))));
