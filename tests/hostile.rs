@@ -269,6 +269,40 @@ fn broken_pipe_is_a_quiet_non_zero_exit() {
     let o = child.wait_with_output().unwrap();
     assert_eq!(o.status.code(), Some(141));
     assert_eq!(stderr(&o), "");
+    // Into another descriptor, and into a named pipe, whose reader left:
+    // they said "Broken pipe (os error 32)" and exited 1.
+    let fifo = d.join("fifo");
+    let path = std::ffi::CString::new(fifo.to_str().unwrap()).unwrap();
+    assert_eq!(unsafe { libc::mkfifo(path.as_ptr(), 0o644) }, 0);
+    let (i, f) = (input.to_str().unwrap(), fifo.to_str().unwrap());
+    let sh = |script: &str| Command::new("sh").args(["-c", script, env!("CARGO_BIN_EXE_splajn"), i, f]).env("XDG_RUNTIME_DIR", "/tmp").output().unwrap();
+    let o = sh(r#"(head -c 100 "$2" > /dev/null &); "$0" eval "$1" --backend cpu -q -o "$2""#);
+    assert_eq!((o.status.code(), stderr(&o).as_str()), (Some(141), ""));
+    let mut fds = [0; 2];
+    assert_eq!(unsafe { libc::pipe(fds.as_mut_ptr()) }, 0);
+    let (read_end, write_end) = (fds[0], fds[1]);
+    let mut c = bin();
+    c.args(["eval", i, "--backend", "cpu", "-q", "-o", "/dev/fd/3"]).stdout(Stdio::null()).stderr(Stdio::piped());
+    // SAFETY: only async-signal-safe calls between fork and exec.
+    unsafe {
+        c.pre_exec(move || {
+            // (The read end may be descriptor 3 itself: closed first.)
+            libc::close(read_end);
+            if libc::dup2(write_end, 3) < 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            Ok(())
+        });
+    }
+    let child = c.spawn().unwrap();
+    unsafe { libc::close(write_end) };
+    // SAFETY: the read end is this process's, owned by the File from here.
+    let mut reader = unsafe { <File as std::os::fd::FromRawFd>::from_raw_fd(read_end) };
+    let read = reader.read_exact(&mut head);
+    drop(reader);
+    let o = child.wait_with_output().unwrap();
+    assert!(read.is_ok() && head.starts_with(b"curve,segment,t,u,x,y\n"), "{read:?}: {}", stderr(&o));
+    assert_eq!((o.status.code(), stderr(&o).as_str()), (Some(141), ""));
 }
 
 /// Waits until `pid` has its output open in `d` (an unnamed `#N (deleted)`
@@ -1020,4 +1054,140 @@ fn endless_input_that_is_not_json_or_hair_is_refused_by_its_start() {
     let o = sh(&format!(r#"(printf 'HA'; sleep 0.2; tail -c +3 '{}') | "$0" eval - -q --backend cpu"#, groom.display()));
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(o.stdout, whole.stdout);
+}
+
+/// Runs `c` as `nobody` (uid and gid 65534) when the tests run as root.
+fn as_nobody(c: &mut Command) {
+    // SAFETY: only async-signal-safe calls between fork and exec.
+    unsafe {
+        c.pre_exec(|| {
+            if libc::setgid(65534) != 0 || libc::setuid(65534) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            Ok(())
+        });
+    }
+}
+
+/// Outputs that could be written but not put in place were found only at
+/// the final rename or link, after the whole job: a name of 240 bytes,
+/// whose temp file's name passed the 255 a name may have; a directory
+/// this user may not write (the new file is made beside the old); another
+/// user's file in a sticky directory; a manifest in an unwritable
+/// directory. The name works now; the others are refused before the work.
+#[test]
+fn outputs_that_could_not_be_put_in_place_are_refused_before_the_work() {
+    use std::os::unix::fs::PermissionsExt;
+    let d = dir("put-in-place");
+    let small = d.join("small.json");
+    fs::write(&small, SMALL).unwrap();
+    let long = d.join("a".repeat(245) + ".csv");
+    for named in [false, true] {
+        let mut c = bin();
+        c.args(["eval", small.to_str().unwrap(), "-q", "-o", long.to_str().unwrap()]);
+        if named {
+            c.env("SPLAJN_TEST_NO_O_TMPFILE", "1");
+        }
+        let o = c.output().unwrap();
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert!(fs::read_to_string(&long).unwrap().starts_with("curve,segment,t,u"));
+        fs::remove_file(&long).unwrap();
+    }
+    if unsafe { libc::geteuid() } != 0 {
+        eprintln!("not root: the other users' cases need a second user");
+        return;
+    }
+    fs::set_permissions(&d, fs::Permissions::from_mode(0o755)).unwrap();
+    fs::set_permissions(&small, fs::Permissions::from_mode(0o644)).unwrap();
+    let (sticky, closed) = (d.join("sticky"), d.join("closed"));
+    for (dir, mode) in [(&sticky, 0o1777), (&closed, 0o755)] {
+        fs::create_dir_all(dir).unwrap();
+        fs::set_permissions(dir, fs::Permissions::from_mode(mode)).unwrap();
+        let old = dir.join("old.csv");
+        fs::write(&old, "kept\n").unwrap();
+        fs::set_permissions(&old, fs::Permissions::from_mode(0o666)).unwrap();
+    }
+    let open = d.join("open");
+    fs::create_dir_all(&open).unwrap();
+    fs::set_permissions(&open, fs::Permissions::from_mode(0o777)).unwrap();
+    let cases = [
+        (vec!["-o", "sticky/old.csv"], "-o sticky/old.csv: the directory sticky is sticky (as /tmp is) and the file is another user's, so it may not be replaced (nothing was written)"),
+        (vec!["-o", "closed/old.csv"], "-o closed/old.csv: Permission denied (os error 13): the directory closed may not be written, and the file is written beside its name and renamed into place; write it elsewhere (nothing was written)"),
+        (vec!["-o", "closed/new.csv"], "-o closed/new.csv: Permission denied (os error 13): the directory closed may not be written"),
+        (vec!["-o", "open/out.csv", "--manifest", "closed/m.json"], "--manifest closed/m.json: Permission denied (os error 13): the directory closed may not be written"),
+    ];
+    for (args, message) in cases {
+        let mut c = bin();
+        c.current_dir(&d).args(["eval", small.to_str().unwrap(), "-q"]).args(&args);
+        as_nobody(&mut c);
+        let o = c.output().unwrap();
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(message), "{args:?}: {}", stderr(&o));
+        assert!(!open.join("out.csv").exists());
+    }
+    for dir in [&sticky, &closed] {
+        assert_eq!(fs::read_to_string(dir.join("old.csv")).unwrap(), "kept\n");
+        assert!(leftovers(dir).is_empty(), "{:?}", leftovers(dir));
+    }
+    // Their own file in the sticky directory, nobody may replace.
+    let mut c = bin();
+    c.current_dir(&d).args(["eval", small.to_str().unwrap(), "-q", "-o", "sticky/mine.csv"]);
+    as_nobody(&mut c);
+    assert!(c.output().unwrap().status.success());
+    let mut c = bin();
+    c.current_dir(&d).args(["eval", small.to_str().unwrap(), "-q", "-o", "sticky/mine.csv"]);
+    as_nobody(&mut c);
+    let o = c.output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+/// The room for an output was the free space with the filesystem's
+/// reserved blocks (`f_bfree`) whenever the process was root, but a
+/// container's root may not fill them (no `CAP_SYS_RESOURCE`; or the mount
+/// reserves them for another user): an output bigger than the room to be
+/// had ran the whole job, filled the disk and failed (found by review).
+/// Needs root and a loop mount; elsewhere it says so and checks nothing.
+#[test]
+fn the_room_for_an_output_leaves_out_blocks_this_process_may_not_fill() {
+    if unsafe { libc::geteuid() } != 0 {
+        eprintln!("not root: no loop mount");
+        return;
+    }
+    let d = dir("reserved-blocks");
+    let (image, mnt) = (d.join("ext4.img"), d.join("mnt"));
+    fs::create_dir_all(&mnt).unwrap();
+    File::create(&image).unwrap().set_len(40 << 20).unwrap();
+    let run = |cmd: &str, args: &[&str]| Command::new(cmd).args(args).output().is_ok_and(|o| o.status.success());
+    // Half the blocks reserved, for nobody alone.
+    if !run("mkfs.ext4", &["-q", "-F", "-m", "50", image.to_str().unwrap()]) || !run("mount", &["-o", "loop,resuid=65534,resgid=65534", image.to_str().unwrap(), mnt.to_str().unwrap()]) {
+        eprintln!("no mkfs.ext4 or loop mount here: nothing checked");
+        return;
+    }
+    struct Unmount<'a>(&'a Path);
+    impl Drop for Unmount<'_> {
+        fn drop(&mut self) {
+            let _ = Command::new("umount").arg(self.0).status();
+        }
+    }
+    let _unmount = Unmount(&mnt);
+    // SAFETY: a NUL-terminated path and a buffer of the right type.
+    let mut st: libc::statvfs = unsafe { std::mem::zeroed() };
+    let name = std::ffi::CString::new(mnt.to_str().unwrap()).unwrap();
+    assert_eq!(unsafe { libc::statvfs(name.as_ptr(), &mut st) }, 0);
+    let (available, free) = (st.f_bavail * st.f_frsize, st.f_bfree * st.f_frsize);
+    // A 2-D bin output between the two: 8 bytes a sample.
+    let samples = (available + free) / 2 / 8;
+    let input = d.join("long.json");
+    fs::write(&input, format!(r#"{{"curves": [{{"kind": "hermite", "samples_per_segment": {samples}, "points": [[0, 0], [1, 1]]}}]}}"#)).unwrap();
+    let caps = fs::read_to_string("/proc/self/status").unwrap();
+    let effective = caps.lines().find_map(|l| l.strip_prefix("CapEff:")).map(|h| u64::from_str_radix(h.trim(), 16).unwrap()).unwrap();
+    let o = splajn(&["eval", input.to_str().unwrap(), "-q", "--backend", "cpu", "-o", mnt.join("out.bin").to_str().unwrap()]);
+    if effective & (1 << 24) != 0 {
+        // With CAP_SYS_RESOURCE the reserve is this process's to fill.
+        assert!(o.status.success(), "{}", stderr(&o));
+    } else {
+        assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+        assert!(stderr(&o).contains("out.bin: the output needs at least") && stderr(&o).contains("its filesystem's free space leaves room for") && stderr(&o).contains("(nothing was written)"), "{}", stderr(&o));
+    }
+    assert!(!mnt.join("out.bin").exists() || o.status.success());
 }

@@ -885,7 +885,7 @@ fn drop_stale(path: &Path) -> String {
 /// done. Devices and pipes (`/dev/null` twice) are streams, not files to
 /// lose.
 fn check_paths(a: &EvalArgs) -> Result<(), Failure> {
-    use super::output_file::{descriptor, directory_of, refuse_unwritable, resolve_links, same_file};
+    use super::output_file::{descriptor, directory_of, refuse_unreplaceable, resolve_links, same_file};
     let named = [("-o", a.output.as_deref()), ("--manifest", a.manifest.as_deref()), ("--report", a.report.as_deref())];
     // Stdout takes the samples without -o, and whatever is given `-`.
     let to_stdout: Vec<&str> = named.iter().filter(|(flag, p)| p.map_or(*flag == "-o", |p| is_stdio(p) || descriptor(p) == Some(1))).map(|n| n.0).collect();
@@ -927,8 +927,9 @@ fn check_paths(a: &EvalArgs) -> Result<(), Failure> {
             let via = if target.as_path() == path { String::new() } else { format!(" (it links to {})", target.display()) };
             return Err(Failure(format!("{flag} {shown}: there is no directory {} to write it in{via} (nothing was written)", dir.display())));
         }
-        if std::fs::metadata(&target).is_ok_and(|m| m.is_file()) {
-            refuse_unwritable(&target).map_err(|e| Failure(format!("{flag} {shown}: {e} (nothing was written)")))?;
+        // A device or a pipe is written in place; a file is put in place.
+        if !stream(&target) {
+            refuse_unreplaceable(&target).map_err(|e| Failure(format!("{flag} {shown}: {e} (nothing was written)")))?;
         }
     }
     Ok(())

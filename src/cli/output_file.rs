@@ -41,20 +41,26 @@ const STALE_AFTER: std::time::Duration = std::time::Duration::from_secs(10);
 /// (or names stdout, `/dev/stdout`).
 pub fn write_output(path: Option<&Path>, f: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> Result<(), Failure> {
     let Some(path) = path.filter(|p| !is_stdio(p) && descriptor(p) != Some(1)) else { return write_stdout(f) };
+    // Whoever read a stream has gone (`3>&1 | head`): a quiet non-zero
+    // exit, as on stdout.
+    let streamed = |e: io::Error| if e.kind() == io::ErrorKind::BrokenPipe { Failure::broken_pipe() } else { Failure(format!("{}: {e}", path.display())) };
     if let Some(fd) = descriptor(path) {
-        return write_descriptor(fd, f).map_err(|e| Failure(format!("{}: {e}", path.display())));
+        return write_descriptor(fd, f).map_err(streamed);
     }
     let nothing = |e: io::Error| Failure(format!("{}: {e} (nothing was written)", path.display()));
     let target = resolve_links(path).map_err(nothing)?;
     match fs::metadata(&target) {
         Ok(m) if m.is_dir() => Err(Failure(format!("{}: is a directory; give the name of a file in it (nothing was written)", path.display()))),
         // What went into a stream may have been read: no "nothing".
-        Ok(m) if !m.is_file() => write_stream(&target, f).map_err(|e| Failure(format!("{}: {e}", path.display()))),
+        Ok(m) if !m.is_file() => write_stream(&target, f).map_err(streamed),
         Ok(m) => {
-            refuse_unwritable(&target).map_err(nothing)?;
+            refuse_unreplaceable(&target).map_err(nothing)?;
             write_file(&target, Some(&m), f).map_err(nothing)
         }
-        Err(_) => write_file(&target, None, f).map_err(nothing),
+        Err(_) => {
+            refuse_unreplaceable(&target).map_err(nothing)?;
+            write_file(&target, None, f).map_err(nothing)
+        }
     }
 }
 
@@ -62,7 +68,7 @@ pub fn write_output(path: Option<&Path>, f: impl FnOnce(&mut dyn Write) -> io::R
 /// the rename would replace a file its owner made read-only, where the
 /// shell's `>` refuses. Tested by opening it for writing (without
 /// truncating: nothing changes), before any work is done.
-pub fn refuse_unwritable(path: &Path) -> io::Result<()> {
+fn refuse_unwritable(path: &Path) -> io::Result<()> {
     match fs::OpenOptions::new().write(true).open(path) {
         Err(e) if e.kind() == io::ErrorKind::PermissionDenied => Err(io::Error::new(e.kind(), format!("{e}: the file may not be written (read-only?), so it is not replaced"))),
         // A read-only mount fails the rename only after the work.
@@ -72,9 +78,49 @@ pub fn refuse_unwritable(path: &Path) -> io::Result<()> {
     }
 }
 
+/// An error when the file `path` (a regular file, or none yet) could not
+/// be put in place once written, found before any work: the file itself
+/// may not be written ([`refuse_unwritable`]); its directory may not be
+/// written, where the new file is made beside it and renamed over it (the
+/// shell's `>` may still write an existing file there, in place); or the
+/// directory is sticky (`/tmp`) and the file another user's, which only
+/// its owner or the directory's may replace. Each was found only at the
+/// final rename, after the whole job (found by review).
+pub fn refuse_unreplaceable(path: &Path) -> io::Result<()> {
+    let existing = fs::metadata(path).ok().filter(|m| m.is_file());
+    if existing.is_some() {
+        refuse_unwritable(path)?;
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::ffi::OsStrExt;
+        use std::os::unix::fs::MetadataExt;
+        let dir = directory_of(path);
+        let name = std::ffi::CString::new(dir.as_os_str().as_bytes()).map_err(|_| io::Error::new(io::ErrorKind::InvalidInput, "a NUL byte in the path"))?;
+        // SAFETY: a NUL-terminated path; AT_EACCESS checks as the effective user.
+        if unsafe { libc::faccessat(libc::AT_FDCWD, name.as_ptr(), libc::W_OK | libc::X_OK, libc::AT_EACCESS) } != 0 {
+            let e = io::Error::last_os_error();
+            let why = match e.kind() {
+                io::ErrorKind::ReadOnlyFilesystem => "is on a filesystem mounted read-only",
+                _ => "may not be written",
+            };
+            return Err(io::Error::new(e.kind(), format!("{e}: the directory {} {why}, and the file is written beside its name and renamed into place; write it elsewhere", dir.display())));
+        }
+        // SAFETY: geteuid has no preconditions.
+        let me = unsafe { libc::geteuid() };
+        if let (Some(file), Ok(d)) = (existing, fs::metadata(dir)) {
+            let sticky = d.mode() & libc::S_ISVTX != 0;
+            if sticky && me != 0 && file.uid() != me && d.uid() != me {
+                return Err(io::Error::new(io::ErrorKind::PermissionDenied, format!("the directory {} is sticky (as /tmp is) and the file is another user's, so it may not be replaced", dir.display())));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// The most bytes a new file at `path` can take, and what sets it: the
-/// free space of its filesystem (to this user: `f_bavail`, and to root
-/// `f_bfree`, with the blocks reserved for it), or the
+/// free space of its filesystem (`f_bavail`; `f_bfree`, with the blocks
+/// the filesystem reserves, for a process that may fill them), or the
 /// process's file-size limit (`ulimit -f`), whichever is less. `None`
 /// where neither is known or the path is a stream (a device, a FIFO). An
 /// existing file is not counted as room: the new one is written beside
@@ -102,10 +148,27 @@ fn free_space(dir: &Path) -> Option<u64> {
     if unsafe { libc::statvfs(name.as_ptr(), &mut st) } != 0 {
         return None;
     }
-    // Root may also fill the blocks reserved for it (f_bfree counts them).
-    // SAFETY: geteuid has no preconditions.
-    let blocks = if unsafe { libc::geteuid() } == 0 { st.f_bfree } else { st.f_bavail };
+    let blocks = if may_fill_reserved_blocks() { st.f_bfree } else { st.f_bavail };
     Some((blocks as u64).saturating_mul(st.f_frsize as u64))
+}
+
+/// Whether this process may fill the blocks a filesystem reserves (ext4's
+/// `-m`): on Linux, one with `CAP_SYS_RESOURCE` in its effective set. Root
+/// without it (a container's, by default) may not, unless the mount's
+/// `resuid` is root's, which statvfs does not tell: then its reserve is
+/// not counted, and a job that would fit only there is refused. (Taking
+/// root's room as `f_bfree` let a container's root run a job that filled
+/// the disk and failed at the end, found by review.) Elsewhere: root.
+#[cfg(unix)]
+fn may_fill_reserved_blocks() -> bool {
+    const CAP_SYS_RESOURCE: u32 = 24;
+    if cfg!(target_os = "linux") {
+        let status = fs::read_to_string("/proc/self/status").unwrap_or_default();
+        let effective = status.lines().find_map(|l| l.strip_prefix("CapEff:")).and_then(|h| u64::from_str_radix(h.trim(), 16).ok());
+        return effective.is_some_and(|caps| caps & (1 << CAP_SYS_RESOURCE) != 0);
+    }
+    // SAFETY: geteuid has no preconditions.
+    unsafe { libc::geteuid() == 0 }
 }
 
 #[cfg(not(unix))]
@@ -352,9 +415,23 @@ impl Write for Writeback {
     }
 }
 
+/// The part of an output's file name that its temp file's name carries:
+/// all of it, or its first bytes where `.NAME.splajn-PID.tmp` would pass
+/// the 255 bytes a name may have (a valid name of 240 bytes failed its
+/// link after the whole job, found by review).
+fn temp_stem(name: &str) -> &str {
+    // '.', ".splajn-", a PID of up to 10 digits, ".tmp".
+    const MAX: usize = 255 - 1 - 8 - 10 - 4;
+    let mut end = name.len().min(MAX);
+    while !name.is_char_boundary(end) {
+        end -= 1;
+    }
+    &name[..end]
+}
+
 fn temp_path(path: &Path) -> PathBuf {
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    path.with_file_name(format!(".{name}.splajn-{}.tmp", std::process::id()))
+    path.with_file_name(format!(".{}.splajn-{}.tmp", temp_stem(&name), std::process::id()))
 }
 
 /// The PID in a temp file's name `.NAME.splajn-PID.tmp`.
@@ -370,7 +447,7 @@ fn temp_pid(file_name: &str) -> Option<u32> {
 /// dead while its process writes, and another output's temp file could be
 /// such a live one (found by review). Best effort: errors are ignored.
 fn remove_stale_temps(path: &Path) {
-    let Some(own) = path.file_name().and_then(|n| n.to_str()).map(|n| format!(".{n}.splajn-")) else { return };
+    let Some(own) = path.file_name().and_then(|n| n.to_str()).map(|n| format!(".{}.splajn-", temp_stem(n))) else { return };
     let Ok(entries) = fs::read_dir(directory_of(path)) else { return };
     for e in entries.flatten() {
         let name = e.file_name();
@@ -546,5 +623,14 @@ mod tests {
         assert_eq!(temp_pid(".out.csv.splajn-x.tmp"), None);
         let p = temp_path(Path::new("/d/out.csv"));
         assert_eq!(temp_pid(p.file_name().unwrap().to_str().unwrap()), Some(std::process::id()));
+        // A name near the 255-byte limit gives a temp name within it,
+        // cut at a character's boundary.
+        for name in ["a".repeat(251) + ".csv", "é".repeat(125) + ".csv"] {
+            let p = temp_path(&Path::new("/d").join(&name));
+            let tmp = p.file_name().unwrap().to_str().unwrap();
+            assert!(tmp.len() <= 255 - 10 + std::process::id().to_string().len(), "{}", tmp.len());
+            assert_eq!(temp_pid(tmp), Some(std::process::id()));
+            assert!(tmp.starts_with(&format!(".{}", &name[..name.len().min(200)])));
+        }
     }
 }
