@@ -1192,6 +1192,20 @@ fn meshes_stay_within_memory_and_refuse_bad_thickness() {
         let e = fails(&path, &["--format", "hair"]);
         assert!(e.contains(message), "{message}: {e}");
     }
+    // Finite attributes of opposite signs near f32's largest: their
+    // difference overflowed f32, and .hair output had NaN and infinities.
+    let mut huge = good.clone();
+    let big = |k: usize| if k % 2 == 0 { f32::MAX } else { -f32::MAX };
+    huge.transparency = Some((0..good.points.len()).map(big).collect());
+    huge.colors = Some((0..good.points.len()).map(|k| [big(k), -big(k), 0.5]).collect());
+    let (input, output) = (tmp("huge-attributes.hair"), tmp("huge-attributes-out.hair"));
+    huge.write(&mut std::fs::File::create(&input).unwrap()).unwrap();
+    ok(&splajn(&["eval", input.to_str().unwrap(), "-q", "--backend", "cpu", "--samples", "4", "-o", output.to_str().unwrap()]));
+    let out = HairFile::parse(&std::fs::read(&output).unwrap()).unwrap();
+    let numbers: Vec<f32> = out.transparency.unwrap().into_iter().chain(out.colors.unwrap().into_iter().flatten()).collect();
+    assert!(numbers.iter().all(|x| x.is_finite()), "{:?}", numbers.iter().find(|x| !x.is_finite()));
+    // A sample on an input point has that point's value.
+    assert_eq!(HairFile::parse(&std::fs::read(&output).unwrap()).unwrap().transparency.unwrap()[0], f32::MAX);
 }
 
 /// `--usd linear` (the default, given) writes planned curves as the

@@ -1177,7 +1177,10 @@ impl Encoder for Hair<'_> {
         let mut places = Places::default();
         piece.for_each_sample(|c, segment, t, _| {
             let (a, b, w) = self.place_in_order(&mut places, c, segment, t);
-            let lerp = |p: f32, q: f32| p + (q - p) * w;
+            // In f64: `q − p` of finite f32s may pass f32's range
+            // (transparency 3.4·10³⁸ beside −3.4·10³⁸ gave NaN and
+            // infinities, found by review); the result lies between them.
+            let lerp = |p: f32, q: f32| (f64::from(p) + (f64::from(q) - f64::from(p)) * f64::from(w)) as f32;
             match attribute {
                 THICKNESS_BIT => out.extend_from_slice(&h.thickness.as_ref().map_or(0.0, |v| lerp(v[a], v[b])).to_le_bytes()),
                 TRANSPARENCY_BIT => out.extend_from_slice(&h.transparency.as_ref().map_or(0.0, |v| lerp(v[a], v[b])).to_le_bytes()),
