@@ -27,7 +27,10 @@ impl Evaluator {
     pub fn describe(&self) -> String {
         match self {
             Evaluator::Gpu(g) => format!("gpu: {} ({:?})", g.adapter_info().name, g.adapter_info().device_type),
-            Evaluator::Cpu => format!("cpu ({} threads)", rayon::current_num_threads()),
+            Evaluator::Cpu => match rayon::current_num_threads() {
+                1 => "cpu (1 thread)".into(),
+                n => format!("cpu ({n} threads)"),
+            },
         }
     }
 

@@ -249,6 +249,8 @@ fn closed_stdout_is_an_error() {
         let o = c.output().unwrap();
         assert_eq!(o.status.code(), Some(1), "{args:?}: {}", stderr(&o));
         assert!(stderr(&o).contains("stdout is closed"), "{}", stderr(&o));
+        // Only eval has samples and -o to speak of.
+        assert_eq!(stderr(&o).contains("-o FILE"), args[0] == "eval", "{}", stderr(&o));
     }
     // An open stdout on /dev/null is not closed.
     let o = bin().args(["eval", input.to_str().unwrap(), "-q"]).stdout(Stdio::null()).output().unwrap();

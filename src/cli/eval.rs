@@ -520,7 +520,8 @@ pub fn choose(backend: Backend, samples: u64, quiet: bool) -> Result<Option<GpuC
     };
     match backend {
         Backend::Cpu => {
-            note(format!("backend cpu ({} threads) for {samples} samples", rayon::current_num_threads()));
+            let threads = rayon::current_num_threads();
+            note(format!("backend cpu ({threads} thread{}) for {samples} samples", if threads == 1 { "" } else { "s" }));
             Ok(None)
         }
         Backend::Gpu => {

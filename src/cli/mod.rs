@@ -20,6 +20,10 @@ pub fn note(msg: impl std::fmt::Display) {
 /// Writes `text` to stdout: a closed stdout is an error, a broken pipe a
 /// quiet non-zero exit (see [`output_file::write_output`]).
 pub fn print(text: &str) -> Result<(), crate::Failure> {
+    // (write_output's own message speaks of samples and of -o.)
+    if stdout_was_closed() {
+        return Err(crate::Failure("stdout is closed, so what this prints would be lost; run it with an open stdout".into()));
+    }
     output_file::write_output(None, |w| w.write_all(text.as_bytes()))
 }
 
