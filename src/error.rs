@@ -49,7 +49,7 @@ pub enum SplineError {
         given: usize,
     },
     /// Phantom end points divide by `s` (docs/math.md#cardinal-ends).
-    #[error("phantom ends divide by s, so s = {s} (tension {tension}) is not allowed with {ends} ends")]
+    #[error("phantom ends divide by s, so s = {} (tension {}) is not allowed with {ends} ends", num(*s), num(*tension))]
     ZeroScale {
         /// The scale coefficient `s = (1 − T)/2`.
         s: f64,
@@ -59,7 +59,7 @@ pub enum SplineError {
         ends: &'static str,
     },
     /// A tension above 1 would make the scale `s = (1 − T)/2` negative.
-    #[error("tension {tension} gives a negative scale s = {s}; the tension must be at most 1")]
+    #[error("tension {} gives a negative scale s = {}; the tension must be at most 1", num(*tension), num(*s))]
     NegativeScale {
         /// The tension `T`.
         tension: f64,
@@ -67,7 +67,7 @@ pub enum SplineError {
         s: f64,
     },
     /// A parametrization exponent outside `[0, 1]`.
-    #[error("the parametrization exponent alpha = {alpha} must lie in [0, 1] (0 uniform, 0.5 centripetal, 1 chordal)")]
+    #[error("the parametrization exponent alpha = {} must lie in [0, 1] (0 uniform, 0.5 centripetal, 1 chordal)", num(*alpha))]
     BadAlpha {
         /// The exponent.
         alpha: f64,
@@ -93,7 +93,7 @@ pub enum SplineError {
         next: usize,
     },
     /// Knots that are not strictly increasing (or not finite).
-    #[error("knot {knot} is {value}, not above knot {} = {previous}: knots must be finite and strictly increasing", knot - 1)]
+    #[error("knot {knot} is {}, not above knot {} = {}: knots must be finite and strictly increasing", num(*value), knot - 1, num(*previous))]
     KnotOrder {
         /// Index of the knot.
         knot: usize,
@@ -172,7 +172,7 @@ pub enum SplineError {
         value: f64,
     },
     /// An evaluation parameter outside the curve's domain `[0, k]`.
-    #[error("parameter u = {u} lies outside the curve's domain [0, {max}]")]
+    #[error("parameter u = {} lies outside the curve's domain [0, {}]", num(*u), num(*max))]
     ParameterOutOfRange {
         /// The parameter.
         u: f64,
@@ -180,7 +180,7 @@ pub enum SplineError {
         max: f64,
     },
     /// A sampling plan's parameter out of its range (a count, a spacing).
-    #[error("{what}, not {value}")]
+    #[error("{what}, not {}", num(*value))]
     InvalidSampling {
         /// What the plan requires, as the message names it.
         what: &'static str,
@@ -188,7 +188,7 @@ pub enum SplineError {
         value: f64,
     },
     /// A parameter of an `at` plan outside the curve's domain.
-    #[error("sampling parameter {index}, u = {u}, lies outside the curve's domain [{min}, {max}]")]
+    #[error("sampling parameter {index}, u = {}, lies outside the curve's domain [{}, {}]", num(*u), num(*min), num(*max))]
     SampleOutOfRange {
         /// Index of the parameter in the plan.
         index: usize,
@@ -310,5 +310,38 @@ pub(crate) fn finite(what: &'static str, value: f64) -> Result<f64> {
         Ok(value)
     } else {
         Err(SplineError::NonFiniteParameter { what, value })
+    }
+}
+
+/// `x` as a message shows it: as Rust prints it where that is short
+/// (`2`, `0.5`, `NaN`), in scientific notation far from 1 (`1e308`, not
+/// 309 digits; `1e-30`, not 31 zeros).
+pub(crate) fn num(x: f64) -> impl std::fmt::Display {
+    struct Num(f64);
+    impl std::fmt::Display for Num {
+        fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            let a = self.0.abs();
+            if a == 0.0 || !a.is_finite() || (1e-5..1e16).contains(&a) {
+                write!(f, "{}", self.0)
+            } else {
+                write!(f, "{:e}", self.0)
+            }
+        }
+    }
+    Num(x)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Huge and tiny values are shown in scientific notation: `--tension
+    /// 1e308` was echoed as 309 digits (found by review).
+    #[test]
+    fn messages_show_extreme_numbers_short() {
+        let shown: Vec<String> = [2.0, 0.5, -1.25, 0.0, 1e308, -5e307, 1e-30, 123456.0, f64::NAN, f64::INFINITY].map(|x| num(x).to_string()).into();
+        assert_eq!(shown, ["2", "0.5", "-1.25", "0", "1e308", "-5e307", "1e-30", "123456", "NaN", "inf"]);
+        let e = SplineError::NegativeScale { tension: 1e308, s: -5e307 };
+        assert_eq!(e.to_string(), "tension 1e308 gives a negative scale s = -5e307; the tension must be at most 1");
     }
 }
