@@ -770,6 +770,12 @@ impl Pool {
     }
 }
 
+/// Chunks a stream maps in parallel at once: four a thread, so that
+/// threads that finish early find more.
+fn wave() -> usize {
+    4 * rayon::current_num_threads().max(1)
+}
+
 /// Where curve `i` of `source` goes, its first sample at `first_sample`,
 /// from its spec and point count alone (nothing is built).
 /// from its spec, its point count and, for plans whose count depends on
@@ -931,6 +937,29 @@ impl<'s> Batch<'s> {
             failed[f.curve] = true;
         }
         Ok((Self::with_failed(source, failed)?, failures))
+    }
+
+    /// Chunks that [`Batch::stream`] holds at most at once, whatever the
+    /// batch: a wave of them being mapped, a wave queued for the sink, and
+    /// the one the sink has.
+    #[must_use]
+    pub fn chunks_in_flight() -> usize {
+        2 * wave() + 1
+    }
+
+    /// Samples that [`Batch::stream`] with `options` holds at most at once
+    /// in its chunks: [`Batch::chunks_in_flight`] of
+    /// [`StreamOptions::chunk_samples`] each, or fewer where this batch's
+    /// pieces hold fewer in all (each long curve's once a section, and one
+    /// piece more for its frames' pass in order).
+    #[must_use]
+    pub fn samples_in_flight(&self, options: &StreamOptions) -> u64 {
+        let chunk = options.chunk_samples.max(1) as u64;
+        let sections = options.sections.max(1) as u64;
+        let curves = &self.layout.curves;
+        let pieces = curves.iter().map(|c| if c.samples > chunk { c.samples.saturating_mul(sections) } else { c.samples }).fold(0, u64::saturating_add);
+        let frames_pass = if options.frames && curves.iter().any(|c| c.samples > chunk) { chunk } else { 0 };
+        pieces.saturating_add(frames_pass).min((Self::chunks_in_flight() as u64).saturating_mul(chunk))
     }
 
     /// A batch for building curves only (no layout).
@@ -1401,7 +1430,7 @@ impl Batch<'_> {
         E: Send,
     {
         let chunk = options.chunk_samples.max(1);
-        let wave = 4 * rayon::current_num_threads().max(1);
+        let wave = wave();
         let groups = self.groups(chunk);
         std::thread::scope(|scope| {
             let (tx, rx) = sync_channel::<std::result::Result<T, StreamError<E>>>(wave);
@@ -1841,6 +1870,35 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// What a stream holds at once (its mapped pieces not yet through the
+    /// sink) is within `samples_in_flight`, which is the batch's own
+    /// samples when it has fewer than the chunks in flight hold.
+    #[test]
+    fn samples_in_flight_bound_what_a_stream_holds() {
+        use std::sync::atomic::{AtomicU64, Ordering::SeqCst};
+        let (flat, counts, specs) = mixed();
+        let source = FlatCurves::new(&flat, 3, &counts, Specs::PerCurve(&specs)).unwrap();
+        let batch = Batch::new(&source).unwrap();
+        for (chunk, sections) in [(1, 1), (64, 1), (64, 2), (1000, 2), (CHUNK_SAMPLES, 1)] {
+            let options = StreamOptions { chunk_samples: chunk, sections, ..StreamOptions::DEFAULT };
+            let (live, most) = (AtomicU64::new(0), AtomicU64::new(0));
+            let held = |p: &Piece<'_>| {
+                let n = p.samples() as u64;
+                most.fetch_max(live.fetch_add(n, SeqCst) + n, SeqCst);
+                Ok::<_, ()>(n)
+            };
+            batch.stream(&Engine::Cpu, options, held, |n| {
+                live.fetch_sub(n, SeqCst);
+                Ok(())
+            }).unwrap();
+            let bound = batch.samples_in_flight(&options);
+            assert!(most.load(SeqCst) <= bound, "chunk {chunk}, sections {sections}: {} held, bound {bound}", most.load(SeqCst));
+            assert!(bound <= Batch::chunks_in_flight() as u64 * chunk as u64, "chunk {chunk}");
+        }
+        let whole = StreamOptions { chunk_samples: 1 << 30, ..StreamOptions::DEFAULT };
+        assert_eq!(batch.samples_in_flight(&whole), batch.layout().samples);
     }
 
     #[test]

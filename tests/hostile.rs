@@ -169,8 +169,9 @@ fn a_job_beyond_the_address_space_limit_streams_within_it() {
 fn many_threads_under_an_address_space_cap_are_refused_or_run() {
     let d = dir("threads");
     let groom = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/groom.hair");
-    let args = ["eval", groom.to_str().unwrap(), "--samples", "64", "-q", "-o", "/dev/null"];
-    for (threads, cap, says) in [("96", GIB / 8, "cannot start the worker threads (96): their stacks need"), ("96", GIB, "chunks of 32768 samples in flight need"), ("24", GIB, "")] {
+    // 1.4·10⁶ samples, and 4.4·10⁷: more than 96 threads' chunks in flight.
+    let (small, large) = (["eval", groom.to_str().unwrap(), "--samples", "64", "-q", "-o", "/dev/null"], ["eval", groom.to_str().unwrap(), "--samples", "2000", "-q", "-o", "/dev/null"]);
+    for (threads, cap, args, says) in [("96", GIB / 8, small, "cannot start the worker threads (96): their stacks need"), ("96", GIB, large, "chunks of 32768 samples in flight need"), ("24", GIB, small, "")] {
         let mut c = bin();
         c.args(args).env("RAYON_NUM_THREADS", threads).stderr(Stdio::piped()).current_dir(&d);
         set_limit(&mut c, libc::RLIMIT_AS, cap);
@@ -182,6 +183,23 @@ fn many_threads_under_an_address_space_cap_are_refused_or_run() {
             assert_eq!(o.status.code(), Some(1), "{threads} threads: {}", stderr(&o));
             assert!(stderr(&o).contains(says), "{threads} threads: {}", stderr(&o));
         }
+    }
+}
+
+/// The memory check counted every thread's chunks in flight, whatever the
+/// job: 438 samples with frames on 96 threads were refused as needing
+/// 3.38 GiB under a 2.8 GiB cap (and as needing 72 MiB on 2 threads under
+/// 58 MiB). Only what the job has can be in flight.
+#[test]
+fn a_small_job_on_many_threads_is_not_refused_for_memory() {
+    let d = dir("small-many-threads");
+    let curves = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/curves.json");
+    for (threads, cap) in [("96", 3_000_000 * 1024), ("2", 60_000 * 1024)] {
+        let mut c = bin();
+        c.args(["eval", curves.to_str().unwrap(), "--frames", "-q", "-o", "/dev/null"]).env("RAYON_NUM_THREADS", threads).stderr(Stdio::piped()).current_dir(&d);
+        set_limit(&mut c, libc::RLIMIT_AS, cap);
+        let o = c.output().unwrap();
+        assert!(o.status.success(), "{threads} threads under {cap} bytes: {:?} {}", o.status, stderr(&o));
     }
 }
 

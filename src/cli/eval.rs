@@ -571,14 +571,16 @@ const GPU_CHUNK_SAMPLES: usize = 1 << 18;
 /// Refuses a job whose chunks in flight would not fit in the memory this
 /// process may still allocate (MemAvailable, RLIMIT_AS, the cgroup's
 /// limit), instead of letting an allocation abort the process. Streaming
-/// keeps a few chunks per thread in flight, whatever the job's size.
-fn check_memory(options: &StreamOptions, encoded_per_sample: u64) -> Result<(), Failure> {
+/// keeps a few chunks per thread in flight, whatever the job's size, and
+/// never more than the job has.
+fn check_memory(batch: &Batch<'_>, options: &StreamOptions, encoded_per_sample: u64) -> Result<(), Failure> {
     // Positions (and derivatives) as vec4, frames, and the encoded bytes,
-    // for each chunk in flight: a wave of four per thread and as many queued.
-    let in_flight = 8 * rayon::current_num_threads() as u64;
-    let chunk = options.chunk_samples as u64;
-    let need = chunk.saturating_mul(16 * (1 + u64::from(options.derivatives || options.frames) + u64::from(options.second_derivatives)) + 48 * u64::from(options.frames) + encoded_per_sample).saturating_mul(in_flight);
-    super::memory::check(need, &format!("{in_flight} chunks of {chunk} samples in flight")).map_err(Failure)
+    // for each sample in flight.
+    let in_flight = batch.samples_in_flight(options);
+    let (chunks, chunk) = (Batch::chunks_in_flight() as u64, options.chunk_samples as u64);
+    let need = in_flight.saturating_mul(16 * (1 + u64::from(options.derivatives || options.frames) + u64::from(options.second_derivatives)) + 48 * u64::from(options.frames) + encoded_per_sample);
+    let what = if in_flight < chunks.saturating_mul(chunk) { format!("the job's {in_flight} samples in flight") } else { format!("{chunks} chunks of {chunk} samples in flight") };
+    super::memory::check(need, &what).map_err(Failure)
 }
 
 /// The curves of an input of `total` that a run reads: the shard's
@@ -795,7 +797,8 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
         None => Engine::Cpu,
     };
     let options = StreamOptions { evaluate: needs.evaluate, derivatives: d, second_derivatives: d2 && needs.evaluate, frames: needs.frames, sections: 1, chunk_samples, segments: needs.segments, spans: needs.spans };
-    check_memory(&options, encoded_per_sample).map_err(|Failure(m)| Failure(format!("{file}: {m}")))?;
+    // A long curve streams once a section of the encoder's.
+    check_memory(&batch, &StreamOptions { sections: encoder.sections(), ..options }, encoded_per_sample).map_err(|Failure(m)| Failure(format!("{file}: {m}")))?;
     // Room for the output, found now rather than when the disk fills.
     if let Some(path) = a.output.as_deref().filter(|p| !is_stdio(p) && super::output_file::descriptor(p).is_none()) {
         let need = encoder.least_bytes(batch.layout());
