@@ -939,6 +939,27 @@ impl<'s> Batch<'s> {
         Ok((Self::with_failed(source, failed)?, failures))
     }
 
+    /// Leaves `curves` out too, as [`Batch::keep_going`] leaves out invalid
+    /// ones: each keeps its place in the layout with no segments and no
+    /// samples, and the samples after it move up. For curves that are valid
+    /// but that an output format cannot hold, found from the layout (the
+    /// encoders' `Encoder::cannot_hold`); nothing is built.
+    pub fn leave_out(&mut self, curves: impl IntoIterator<Item = usize>) {
+        let n = self.layout.curves.len();
+        self.failed.resize(n, false);
+        for c in curves.into_iter().filter(|&c| c < n) {
+            self.failed[c] = true;
+            let l = &mut self.layout.curves[c];
+            (l.segments, l.samples) = (0, 0);
+        }
+        let mut next = 0;
+        for l in &mut self.layout.curves {
+            l.first_sample = next;
+            next += l.samples;
+        }
+        self.layout.samples = next;
+    }
+
     /// Chunks that [`Batch::stream`] holds at most at once, whatever the
     /// batch: a wave of them being mapped, a wave queued for the sink, and
     /// the one the sink has.
@@ -1899,6 +1920,32 @@ mod tests {
         }
         let whole = StreamOptions { chunk_samples: 1 << 30, ..StreamOptions::DEFAULT };
         assert_eq!(batch.samples_in_flight(&whole), batch.layout().samples);
+    }
+
+    /// A curve left out after the layout gives the samples of the others,
+    /// in their places moved up, as if it had failed.
+    #[test]
+    fn leave_out_keeps_the_other_curves_samples() {
+        let (flat, counts, specs) = mixed();
+        let source = FlatCurves::new(&flat, 3, &counts, Specs::PerCurve(&specs)).unwrap();
+        let all = Batch::new(&source).unwrap();
+        let mut some = Batch::new(&source).unwrap();
+        some.leave_out([5, 9]);
+        let gone = |c: usize| all.layout().curves[c].first_sample..all.layout().curves[c].first_sample + all.layout().curves[c].samples;
+        let (a, b) = (all.layout(), some.layout());
+        assert_eq!(b.samples, a.samples - gone(5).count() as u64 - gone(9).count() as u64);
+        assert!(b.curves[5].samples == 0 && b.curves[9].samples == 0 && b.curves[5].segments == 0 && b.curves[5].dim == a.curves[5].dim);
+        let mut want = vec![Vec4::ZERO; a.samples as usize];
+        all.evaluate(&mut want, None).unwrap();
+        let want: Vec<Vec4> = want.iter().enumerate().filter(|(k, _)| !gone(5).contains(&(*k as u64)) && !gone(9).contains(&(*k as u64))).map(|(_, p)| *p).collect();
+        let mut got = vec![Vec4::ZERO; b.samples as usize];
+        some.evaluate(&mut got, None).unwrap();
+        assert!(got == want);
+        for chunk in [7, 1000] {
+            let mut streamed = Vec::new();
+            some.stream(&Engine::Cpu, StreamOptions { chunk_samples: chunk, ..StreamOptions::DEFAULT }, |p| Ok::<_, ()>(p.positions.to_vec()), |p| Ok(streamed.extend(p))).unwrap();
+            assert!(streamed == want, "chunk {chunk}");
+        }
     }
 
     #[test]

@@ -817,6 +817,63 @@ fn keep_going_leaves_out_curves_with_invalid_fields() {
     assert!(stderr(&o).contains("curve 1: samples per segment must be at least 1, not 0"), "{}", stderr(&o));
 }
 
+/// `--keep-going` stopped the whole run, writing nothing, at a curve the
+/// output format cannot hold though the layout shows it: a tessellated
+/// strand of more than 65536 points in `.hair`, a curve of one sample or
+/// of 4-D points in usda. Each is left out and reported now, as an
+/// invalid curve is, also in a shard's manifest; without it the first
+/// still stops the run.
+#[test]
+fn keep_going_leaves_out_curves_the_format_cannot_hold() {
+    let d = dir("unheld");
+    let input = d.join("unheld.json");
+    fs::write(
+        &input,
+        r#"{"curves": [
+            {"kind": "catmull-rom", "samples_per_segment": 4, "points": [[0,0,0],[1,1,0],[2,0,1]]},
+            {"kind": "catmull-rom", "samples_per_segment": 70000, "points": [[0,0,0],[1,1,1]]},
+            {"kind": "catmull-rom", "sampling": {"at": [0.5]}, "points": [[0,0,0],[1,1,1]]},
+            {"kind": "catmull-rom", "samples_per_segment": 2, "points": [[0,0,0,0],[1,2,3,4],[2,0,1,0]]},
+            {"kind": "catmull-rom", "samples_per_segment": 3, "points": [[5,0,0],[6,1,0]]}
+        ]}"#,
+    )
+    .unwrap();
+    let (i, report) = (input.to_str().unwrap(), d.join("report.json"));
+    let failed = || -> Vec<(u64, String)> {
+        let r: serde_json::Value = serde_json::from_str(&fs::read_to_string(&report).unwrap()).unwrap();
+        r["failed"].as_array().unwrap().iter().map(|f| (f["curve"].as_u64().unwrap(), f["error"].as_str().unwrap().to_string())).collect()
+    };
+    let too_long = "curve 1 has 70001 points; a tessellated strand may have at most 65536";
+    let hair = d.join("out.hair");
+    let o = splajn(&["eval", i, "-o", hair.to_str().unwrap(), "--keep-going", "--report", report.to_str().unwrap(), "-q"]);
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    assert!(stderr(&o).contains(&format!("{too_long} (left out)")), "{}", stderr(&o));
+    assert_eq!(failed(), [(1, too_long.to_string())]);
+    // Four strands of 9, 1, 5 and 4 points.
+    let h = fs::read(&hair).unwrap();
+    assert_eq!((u32::from_le_bytes(h[4..8].try_into().unwrap()), u32::from_le_bytes(h[8..12].try_into().unwrap())), (4, 19));
+    let usda = d.join("out.usda");
+    let o = splajn(&["eval", i, "-o", usda.to_str().unwrap(), "--keep-going", "--report", report.to_str().unwrap(), "-q"]);
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    let (one, four) = ("curve 2 has 1 sample; a USD curve needs at least 2 vertices", "curve 3 is 4-D; USD points are 3-D");
+    assert!(stderr(&o).contains(one) && stderr(&o).contains(four), "{}", stderr(&o));
+    assert_eq!(failed().iter().map(|f| f.0).collect::<Vec<_>>(), [2, 3]);
+    assert!(fs::read_to_string(&usda).unwrap().contains("int[] curveVertexCounts = [9, 70001, 4]"));
+    // A shard after them starts where the whole run's output has it.
+    let manifest = d.join("manifest.json");
+    let o = splajn(&["eval", i, "-o", usda.to_str().unwrap(), "--keep-going", "--curves", "4:1", "--manifest", manifest.to_str().unwrap(), "-q"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let m: serde_json::Value = serde_json::from_str(&fs::read_to_string(&manifest).unwrap()).unwrap();
+    assert_eq!((m["samples"]["first"].as_u64(), m["samples"]["count"].as_u64()), (Some(9 + 70001), Some(4)));
+    // Without it, the first stops the run, as before.
+    let o = splajn(&["eval", i, "-o", hair.to_str().unwrap(), "-q"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains(too_long), "{}", stderr(&o));
+    let o = splajn(&["eval", i, "-o", usda.to_str().unwrap(), "-q"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains(one), "{}", stderr(&o));
+}
+
 /// `-o /dev/stdout` (or `/dev/fd/N`) is the open descriptor, written into
 /// as it is: it was taken for the file its link shows and replaced by
 /// rename, so three runs appended by a shell's `>>` left the last one

@@ -645,17 +645,7 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
             Batch::new(s).map(|b| (b, Vec::new()))
         }
     }
-    let (batch, failures) = open(&source, keep_going).map_err(|e| Failure(format!("{file}: {}", in_unit(unit, &global(e).to_string()))))?;
-    // Named on stderr now; the report is written once the output is.
-    let report = report_failures(&a, &file, unit, range.clone(), &failures, &global);
-    let samples = batch.layout().samples;
-    // Where the shard's samples start in the whole input's (its curves' layout alone).
-    let first_sample = if a.manifest.is_some() && range.start > 0 {
-        let before = Subset::new(whole.as_ref(), 0..range.start).map_err(|e| Failure(format!("{file}: {e}")))?;
-        open(&before, keep_going).map_err(|e| Failure(format!("{file}: {}", in_unit(unit, &e.to_string()))))?.0.layout().samples
-    } else {
-        0
-    };
+    let (mut batch, failures) = open(&source, keep_going).map_err(|e| Failure(format!("{file}: {}", in_unit(unit, &global(e).to_string()))))?;
     let format = format_of(&a);
     let precision = match a.precision {
         PrecisionArg::F32 => Precision::F32,
@@ -743,40 +733,72 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
     let columns_w = if a.widths { widths } else { None };
     // A mesh sweeps each curve's frames with its width: --width, or the input's.
     let constant = a.width.map(Constant::new).transpose().map_err(|e| Failure(format!("--{e}")))?;
-    let mesh = match a.mesh {
-        None => None,
-        Some(_) if !matches!(format, Format::Ply | Format::Obj) => return Err(Failure(format!("--mesh writes ply or obj, not {}", format_name(format)))),
-        Some(_) if a.frames || d || a.widths || precision == Precision::F64 => return Err(Failure("--mesh writes vertices with normals and triangles; --frames, --derivatives, --widths and --precision f64 do not apply to it".into())),
-        Some(Mesh::Tube { .. }) if a.view.is_some() => return Err(Failure("--view turns ribbons; a tube is round".into())),
-        Some(m) => {
-            let widths: &dyn Widths = match (&constant, widths) {
-                (Some(c), _) => c,
-                (None, Some(w)) => w,
-                (None, None) => return Err(Failure(format!("{file}: --mesh needs widths: --width W, \"widths\" on every JSON curve, or a .hair file"))),
-            };
-            let m = match m {
-                Mesh::Ribbon { .. } => Mesh::Ribbon { view: a.view },
-                tube => tube,
-            };
-            let format = if format == Format::Obj { MeshFormat::Obj } else { MeshFormat::Ply { ascii: a.ascii } };
-            Some(MeshFile::new(m, format, widths, batch.layout(), |i| source.spec(i).returns_to_start()))
+    // With --keep-going the curves that the format cannot hold (a strand
+    // too long for .hair, a point or a 4-D curve in USD), which its header
+    // refuses, are left out like invalid ones, before the work; the
+    // encoder is made again for the batch without them.
+    let mut unheld: Vec<(usize, String)> = Vec::new();
+    let encoder = loop {
+        let mesh = match a.mesh {
+            None => None,
+            Some(_) if !matches!(format, Format::Ply | Format::Obj) => return Err(Failure(format!("--mesh writes ply or obj, not {}", format_name(format)))),
+            Some(_) if a.frames || d || a.widths || precision == Precision::F64 => return Err(Failure("--mesh writes vertices with normals and triangles; --frames, --derivatives, --widths and --precision f64 do not apply to it".into())),
+            Some(Mesh::Tube { .. }) if a.view.is_some() => return Err(Failure("--view turns ribbons; a tube is round".into())),
+            Some(m) => {
+                let widths: &dyn Widths = match (&constant, widths) {
+                    (Some(c), _) => c,
+                    (None, Some(w)) => w,
+                    (None, None) => return Err(Failure(format!("{file}: --mesh needs widths: --width W, \"widths\" on every JSON curve, or a .hair file"))),
+                };
+                let m = match m {
+                    Mesh::Ribbon { .. } => Mesh::Ribbon { view: a.view },
+                    tube => tube,
+                };
+                let format = if format == Format::Obj { MeshFormat::Obj } else { MeshFormat::Ply { ascii: a.ascii } };
+                Some(MeshFile::new(m, format, widths, batch.layout(), |i| source.spec(i).returns_to_start()))
+            }
+        };
+        let encoder: Box<dyn Encoder + '_> = match format {
+            Format::Ply | Format::Obj if mesh.is_some() => Box::new(mesh.expect("a mesh")),
+            Format::Csv => {
+                // A shard's header has the whole input's columns.
+                // (Of the widths a curve may have: another is that curve's error.)
+                let columns = if a.curves.is_some() { (0..total).map(|i| whole.dim(i)).filter(|d| (2..=4).contains(d)).max().unwrap_or(0) } else { 0 };
+                Box::new(encode::Csv { derivatives: d, second_derivatives: d2, frames: a.frames, widths: columns_w, first_curve: range.start, columns, precision })
+            }
+            Format::Json => Box::new(encode::Json { derivatives: d, second_derivatives: d2, frames: a.frames, widths: columns_w, precision }),
+            Format::Bin => Box::new(encode::Bin { derivatives: d, second_derivatives: d2, frames: a.frames, widths: columns_w, precision }),
+            Format::Ply => Box::new(encode::Ply { ascii: a.ascii, widths: columns_w }),
+            Format::Obj => Box::new(encode::Obj { first_curve: range.start }),
+            Format::Hair => Box::new(strands()),
+            Format::Usda if usda_normals => Box::new(encode::Usda::new(usd, widths).with_normals()),
+            Format::Usda => Box::new(encode::Usda::new(usd, widths)),
+        };
+        let cannot: Vec<encode::FormatLimit> = if keep_going { encode::unheld(encoder.as_ref(), batch.layout()).collect() } else { Vec::new() };
+        if cannot.is_empty() {
+            break encoder;
         }
+        drop(encoder);
+        batch.leave_out(cannot.iter().filter_map(|limit| limit.curve));
+        unheld.extend(cannot.iter().filter_map(|limit| Some((limit.curve?, limit.message(range.start)))));
     };
-    let encoder: Box<dyn Encoder + '_> = match format {
-        Format::Ply | Format::Obj if mesh.is_some() => Box::new(mesh.expect("a mesh")),
-        Format::Csv => {
-            // A shard's header has the whole input's columns.
-            // (Of the widths a curve may have: another is that curve's error.)
-            let columns = if a.curves.is_some() { (0..total).map(|i| whole.dim(i)).filter(|d| (2..=4).contains(d)).max().unwrap_or(0) } else { 0 };
-            Box::new(encode::Csv { derivatives: d, second_derivatives: d2, frames: a.frames, widths: columns_w, first_curve: range.start, columns, precision })
+    // Named on stderr now; the report is written once the output is.
+    let mut left_out: Vec<(usize, String)> = failures.iter().map(|f| (f.curve, global(f.error.clone()).to_string())).chain(unheld).collect();
+    left_out.sort_by_key(|l| l.0);
+    let report = report_failures(&a, &file, unit, range.clone(), &left_out);
+    let samples = batch.layout().samples;
+    // Where the shard's samples start in the whole input's (its curves' layout alone).
+    let first_sample = if a.manifest.is_some() && range.start > 0 {
+        let before = Subset::new(whole.as_ref(), 0..range.start).map_err(|e| Failure(format!("{file}: {e}")))?;
+        let (mut before, _) = open(&before, keep_going).map_err(|e| Failure(format!("{file}: {}", in_unit(unit, &e.to_string()))))?;
+        // Less the curves a shard of their own would leave out for the format.
+        if keep_going {
+            let cannot: Vec<usize> = encode::unheld(encoder.as_ref(), before.layout()).filter_map(|limit| limit.curve).collect();
+            before.leave_out(cannot);
         }
-        Format::Json => Box::new(encode::Json { derivatives: d, second_derivatives: d2, frames: a.frames, widths: columns_w, precision }),
-        Format::Bin => Box::new(encode::Bin { derivatives: d, second_derivatives: d2, frames: a.frames, widths: columns_w, precision }),
-        Format::Ply => Box::new(encode::Ply { ascii: a.ascii, widths: columns_w }),
-        Format::Obj => Box::new(encode::Obj { first_curve: range.start }),
-        Format::Hair => Box::new(strands()),
-        Format::Usda if usda_normals => Box::new(encode::Usda::new(usd, widths).with_normals()),
-        Format::Usda => Box::new(encode::Usda::new(usd, widths)),
+        before.layout().samples
+    } else {
+        0
     };
     // The GPU evaluates f32 samples; f64 and exact curves come from the
     // segments, on the CPU.
@@ -866,7 +888,7 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
     if !missing.is_empty() {
         return Err(Failure(missing.join("\nsplajn: error: ")));
     }
-    Ok(failures.len())
+    Ok(left_out.len())
 }
 
 /// Removes the file at `path`, a manifest or report of an earlier run that
@@ -951,24 +973,21 @@ fn in_unit(unit: &str, message: &str) -> String {
 /// The most invalid curves `--keep-going` names on stderr (all are in `--report`).
 const NAMED_FAILURES: usize = 20;
 
-/// Says which curves `--keep-going` left out, with the input's curve
-/// indices: on stderr (the first [`NAMED_FAILURES`]), and as the JSON of
-/// `--report FILE.json` (every one, with the shard's curve range), which
-/// is written only after the output (no report of an output that failed).
-fn report_failures(a: &EvalArgs, file: &str, unit: &str, range: std::ops::Range<usize>, failures: &[CurveFailure], global: &dyn Fn(splajn::SplineError) -> splajn::SplineError) -> Option<serde_json::Value> {
-    let messages: Vec<String> = failures.iter().map(|f| global(f.error.clone()).to_string()).collect();
-    for m in messages.iter().take(NAMED_FAILURES) {
+/// Says which curves `--keep-going` left out, `(curve in the shard,
+/// message naming it in the input)` in order: on stderr (the first
+/// [`NAMED_FAILURES`]), and as the JSON of `--report FILE.json` (every
+/// one, with the input's curve indices and the shard's curve range),
+/// which is written only after the output (no report of an output that
+/// failed).
+fn report_failures(a: &EvalArgs, file: &str, unit: &str, range: std::ops::Range<usize>, left_out: &[(usize, String)]) -> Option<serde_json::Value> {
+    for (_, m) in left_out.iter().take(NAMED_FAILURES) {
         super::note(format_args!("{file}: {} (left out)", in_unit(unit, m)));
     }
-    if failures.len() > NAMED_FAILURES {
-        super::note(format_args!("{file}: … and {} more invalid {unit}s left out (--report FILE.json lists them all)", failures.len() - NAMED_FAILURES));
+    if left_out.len() > NAMED_FAILURES {
+        super::note(format_args!("{file}: … and {} more {unit}s left out (--report FILE.json lists them all)", left_out.len() - NAMED_FAILURES));
     }
     a.report.as_ref()?;
-    let failed: Vec<serde_json::Value> = failures
-        .iter()
-        .zip(&messages)
-        .map(|(f, m)| serde_json::json!({"curve": range.start + f.curve, "error": m}))
-        .collect();
+    let failed: Vec<serde_json::Value> = left_out.iter().map(|(c, m)| serde_json::json!({"curve": range.start + c, "error": m})).collect();
     Some(serde_json::json!({
         "splajn_report": 1,
         "input": file,

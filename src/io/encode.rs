@@ -98,6 +98,20 @@ pub trait Encoder: Sync {
     fn derivatives(&self) -> (bool, bool) {
         (false, false)
     }
+    /// Why the format cannot hold curve `curve` of `layout` (what follows
+    /// `curve N` in its [`FormatLimit`]), from that curve's entry alone;
+    /// `None` where it can, and for a curve of no samples, which is not
+    /// written. [`Encoder::header`] refuses such a curve; a caller may
+    /// leave it out first instead ([`unheld`], [`Batch::leave_out`]).
+    fn cannot_hold(&self, _layout: &Layout, _curve: usize) -> Option<String> {
+        None
+    }
+}
+
+/// The curves of `layout` that `encoder` cannot hold
+/// ([`Encoder::cannot_hold`]), in order, each as the error its header gives.
+pub fn unheld<'a>(encoder: &'a (impl Encoder + ?Sized), layout: &'a Layout) -> impl Iterator<Item = FormatLimit> + 'a {
+    (0..layout.curves.len()).filter_map(|c| encoder.cannot_hold(layout, c).map(|what| FormatLimit { curve: Some(c), what }))
 }
 
 /// A lower bound of text output: `numbers` fields a sample, each at least
@@ -1135,14 +1149,19 @@ impl Widths for Hair<'_> {
 }
 
 impl Encoder for Hair<'_> {
+    fn cannot_hold(&self, layout: &Layout, strand: usize) -> Option<String> {
+        let points = layout.curves[strand].samples;
+        (points > 65536).then(|| format!("has {points} points; a tessellated strand may have at most 65536"))
+    }
+
     fn header(&self, layout: &Layout, out: &mut Vec<u8>) -> io::Result<()> {
         // Strands left out of the batch (no samples) are not written.
         let kept = layout.curves.iter().filter(|c| c.samples > 0).count();
         let strands = u32::try_from(kept).map_err(|_| too_big(format!("{kept} strands do not fit a HAIR header")))?;
         let points = u32::try_from(layout.samples).map_err(|_| too_big(format!("{} points do not fit a HAIR header", layout.samples)))?;
-        if let Some(strand) = layout.curves.iter().position(|c| c.samples > 65536) {
+        if let Some(limit) = unheld(self, layout).next() {
             // (The command names a .hair input's strand as a strand.)
-            return Err(too_big_in(strand, format!("has {} points; a tessellated strand may have at most 65536", layout.curves[strand].samples)));
+            return Err(io::Error::new(io::ErrorKind::InvalidInput, limit));
         }
         let flags = self.attributes().iter().fold(SEGMENTS_BIT | POINTS_BIT, |a, b| a | b);
         let (segments, thickness, transparency, color, info) = match self.input {
@@ -1361,9 +1380,25 @@ fn usd_close(layout: &Layout) -> &'static [u8] {
 }
 
 impl Encoder for Usda<'_> {
+    fn cannot_hold(&self, layout: &Layout, c: usize) -> Option<String> {
+        let (l, n) = (&layout.curves[c], self.count(layout, c));
+        if l.samples == 0 {
+            // Left out: not written.
+            None
+        } else if l.dim > 3 {
+            Some(format!("is {}-D; USD points are 3-D", l.dim))
+        } else if n < 2 {
+            Some("has 1 sample; a USD curve needs at least 2 vertices (csv, json, bin, ply and obj hold a point)".into())
+        } else if n > i32::MAX as u64 {
+            Some(format!("has {n} points; USD counts them in an int"))
+        } else {
+            None
+        }
+    }
+
     fn header(&self, layout: &Layout, out: &mut Vec<u8>) -> io::Result<()> {
-        if let Some(c) = layout.curves.iter().position(|c| c.dim > 3) {
-            return Err(too_big_in(c, format!("is {}-D; USD points are 3-D", layout.curves[c].dim)));
+        if let Some(limit) = unheld(self, layout).next() {
+            return Err(io::Error::new(io::ErrorKind::InvalidInput, limit));
         }
         let (kind, basis, wrap) = match self.curves {
             UsdCurves::Linear => ("linear", None, "nonperiodic"),
@@ -1384,12 +1419,6 @@ impl Encoder for Usda<'_> {
         // Curves left out of the batch (no samples) are not written.
         for (k, c) in (0..layout.curves.len()).filter(|&c| layout.curves[c].samples > 0).enumerate() {
             let n = self.count(layout, c);
-            if n < 2 {
-                return Err(too_big_in(c, "has 1 sample; a USD curve needs at least 2 vertices (csv, json, bin, ply and obj hold a point)".into()));
-            }
-            if n > i32::MAX as u64 {
-                return Err(too_big_in(c, format!("has {n} points; USD counts them in an int")));
-            }
             if k > 0 {
                 out.extend_from_slice(b", ");
             }
