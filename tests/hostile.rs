@@ -642,6 +642,28 @@ fn kochanek_bartels_refuses_tension_above_one() {
     assert!(stderr(&o).contains("negative scale"), "{}", stderr(&o));
 }
 
+/// `--tension -1e300` (or `--bias 1e200`) on a `.hair` file blamed every
+/// strand ("strand 0: segment 0 overflows … (coordinates too large?)",
+/// and with --keep-going 1981 strands left out and an empty output): the
+/// option's probe strand only built its segments, and the f32 check is
+/// the table builder's. It is one error naming the option now.
+#[test]
+fn hair_options_that_overflow_every_strand_are_one_error() {
+    let d = dir("overflowing-options");
+    let groom = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/groom.hair");
+    let out = d.join("t.bin");
+    for (kind, option, value) in [("cardinal", "--tension", "-1e300"), ("kochanek-bartels", "--bias", "1e200"), ("kochanek-bartels", "--continuity", "-1e100")] {
+        let o = splajn(&["eval", groom.to_str().unwrap(), "--kind", kind, option, value, "--keep-going", "-o", out.to_str().unwrap(), "-q"]);
+        assert_eq!(o.status.code(), Some(1), "{option} {value}: {}", stderr(&o));
+        let e = stderr(&o);
+        assert!(e.contains(&format!("groom.hair: the options for its strands: {option} {value} overflows f32")) && !e.contains("strand 0") && e.lines().count() == 1, "{option} {value}: {e}");
+        assert!(!out.exists());
+    }
+    // Large values that fit still run.
+    let o = splajn(&["eval", groom.to_str().unwrap(), "--kind", "cardinal", "--tension", "-1e20", "--curves", "0:3", "-q", "-o", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
 /// `-o` renamed a new file over whatever was there: `-o /dev/null` (as
 /// root) replaced the device, a FIFO's reader waited forever, a link was
 /// replaced instead of its file, and a private file became world-readable.
