@@ -298,6 +298,33 @@ fn sampling_plans_stream_the_same_bytes_at_every_chunk_size() {
     }
 }
 
+/// The progress `write` reports adds up to the batch's samples, each
+/// counted once, whatever the chunks and sections: a long curve's pieces
+/// come once a section (bin with derivatives and frames has three, json
+/// six), and
+/// were counted each time (a progress bar ended at 87596647/44000020).
+#[test]
+fn progress_counts_every_sample_once() {
+    let (flat, counts, specs) = strands();
+    let source = FlatCurves::new(&flat, 3, &counts, Specs::PerCurve(&specs)).unwrap();
+    let batch = Batch::new(&source).unwrap();
+    let hair = hair_of(&flat, &counts);
+    let bin = encode::Bin { derivatives: true, second_derivatives: false, frames: true, widths: None, precision: Precision::F32 };
+    let json = encode::Json { derivatives: true, second_derivatives: false, frames: true, widths: None, precision: Precision::F32 };
+    assert_eq!((bin.sections(), json.sections()), (3, 6));
+    let mut all: Vec<(String, Box<dyn Encoder>, bool)> = encoders(&hair);
+    all.push(("bin frames".into(), Box::new(bin), true));
+    all.push(("json frames".into(), Box::new(json), true));
+    for (name, encoder, d) in &all {
+        for chunk in [1, 7, 100, CHUNK_SAMPLES] {
+            let options = StreamOptions { derivatives: *d, frames: name.contains("frames"), chunk_samples: chunk, ..StreamOptions::DEFAULT };
+            let mut counted = 0u64;
+            encode::write(&batch, &Engine::Cpu, encoder.as_ref(), options, &mut std::io::sink(), &mut |n| counted += n).unwrap();
+            assert_eq!(counted, batch.layout().samples, "{name}, chunks of {chunk}");
+        }
+    }
+}
+
 /// Frames stream the same bytes at every chunk size: curves longer than
 /// a chunk (in pieces, down to one sample) carry their frames' state from
 /// piece to piece, closed ones their closing twist, in csv and in bin's

@@ -156,7 +156,8 @@ impl Needs {
 
 /// Streams `batch` through `encoder` into `w`: the pieces are evaluated
 /// and encoded in parallel and written in order, with reused buffers.
-/// `progress` is told the samples written after each piece.
+/// `progress` is told the samples written after each piece: each sample
+/// once in all ([`progress_share`]).
 pub fn write(
     batch: &Batch<'_>,
     engine: &Engine<'_>,
@@ -187,7 +188,7 @@ pub fn write(
             check_finite(piece, encoder.derivatives())?;
             let mut buf = take();
             encoder.piece(piece, &mut buf);
-            Ok((buf, piece.samples() as u64))
+            Ok((buf, progress_share(piece, main.sections)))
         },
         |(buf, samples)| {
             w.write_all(&buf)?;
@@ -217,6 +218,19 @@ pub fn write(
     let mut tail = Vec::new();
     encoder.footer(layout, &mut tail);
     w.write_all(&tail).map_err(StreamError::Sink)
+}
+
+/// The samples a piece counts for in [`write()`]'s progress: a long
+/// curve's pieces come once a section (`sections`), so each section's
+/// piece counts its share of the samples, and the curve its samples once
+/// (with --frames, bin's two sections counted them twice; found by review).
+fn progress_share(piece: &Piece<'_>, sections: usize) -> u64 {
+    let n = piece.samples() as u64;
+    if piece.whole {
+        return n;
+    }
+    let (s, of) = (piece.section as u64, sections.max(1) as u64);
+    n * (s + 1) / of - n * s / of
 }
 
 /// Never write NaN or infinity: a non-finite sample, or a derivative in
