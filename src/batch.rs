@@ -1943,7 +1943,11 @@ mod tests {
         assert!(got == want);
         for chunk in [7, 1000] {
             let mut streamed = Vec::new();
-            some.stream(&Engine::Cpu, StreamOptions { chunk_samples: chunk, ..StreamOptions::DEFAULT }, |p| Ok::<_, ()>(p.positions.to_vec()), |p| Ok(streamed.extend(p))).unwrap();
+            some.stream(&Engine::Cpu, StreamOptions { chunk_samples: chunk, ..StreamOptions::DEFAULT }, |p| Ok::<_, ()>(p.positions.to_vec()), |p| {
+                streamed.extend(p);
+                Ok(())
+            })
+            .unwrap();
             assert!(streamed == want, "chunk {chunk}");
         }
     }
