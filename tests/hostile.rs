@@ -568,6 +568,25 @@ fn eval_accepts_negative_flag_values() {
     assert!(out.exists());
 }
 
+/// `--view -1,0,0` was "unexpected argument '-1' found" (exit 2), since a
+/// list is not a number; only `--view=-1,0,0` worked.
+#[test]
+fn eval_accepts_a_view_that_starts_negative() {
+    let d = dir("negative-view");
+    let groom = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/groom.hair");
+    let (joined, spaced) = (d.join("joined.ply"), d.join("spaced.ply"));
+    let eval = |view: &[&str], out: &Path| splajn(&[&["eval", groom.to_str().unwrap(), "--mesh", "ribbon", "--curves", "0:3", "-q", "-o", out.to_str().unwrap()], view].concat());
+    let o = eval(&["--view", "-1,0,-0.5"], &spaced);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = eval(&["--view=-1,0,-0.5"], &joined);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(fs::read(&spaced).unwrap(), fs::read(&joined).unwrap());
+    // A bad list is still the parser's error, naming the value.
+    let o = eval(&["--view", "-1,x,0"], &spaced);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("\"x\" in \"-1,x,0\" is not a number"), "{}", stderr(&o));
+}
+
 /// `plot -o p.jpg` (or .txt, or no extension) wrote SVG with exit 0.
 #[test]
 fn plot_refuses_unknown_picture_formats() {

@@ -59,7 +59,8 @@ pub struct EvalArgs {
     pub mesh: Option<splajn::mesh::Mesh>,
     /// --mesh ribbon: face this direction X,Y,Z instead of lying along the
     /// frames' normal (camera-facing ribbons).
-    #[arg(long, value_name = "X,Y,Z", value_parser = parse_view, requires = "mesh")]
+    // (`-1,0,0` is not a number, which is all allow_negative_numbers lets through.)
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_view, requires = "mesh", allow_hyphen_values = true)]
     pub view: Option<glam::Vec3>,
     /// --mesh: every curve's width W, instead of the input's widths.
     #[arg(long, value_name = "W", requires = "mesh")]
