@@ -816,6 +816,18 @@ fn options_that_would_do_nothing_are_refused() {
         assert_eq!(o.status.code(), Some(2), "{plan:?}");
         assert!(stderr(&o).contains("cannot be used with"), "{plan:?}: {}", stderr(&o));
     }
+    // Exact and Catmull–Rom USD curves are the curves themselves: --samples
+    // (or a plan) changed nothing, with exit 0.
+    for usd in ["exact", "catmull-rom"] {
+        for plan in [&["--samples", "3"][..], &["--arc-length", "5"], &["--tolerance", "0.01", "--max-per-segment", "9"]] {
+            let o = splajn(&[&["eval", groom.to_str().unwrap(), "--usd", usd, "-o", d.join("u.usda").to_str().unwrap()], plan].concat());
+            assert_eq!(o.status.code(), Some(1), "{usd} {plan:?}");
+            let given = plan.iter().filter(|p| p.starts_with("--")).copied().collect::<Vec<_>>().join(", ");
+            assert!(stderr(&o).contains(&format!("--usd exact and catmull-rom write the strands' curves themselves, which {given} do")), "{usd} {plan:?}: {}", stderr(&o));
+        }
+        let o = splajn(&["eval", groom.to_str().unwrap(), "--usd", usd, "--curves", "0:2", "-q", "-o", d.join("u.usda").to_str().unwrap()]);
+        assert!(o.status.success(), "{usd}: {}", stderr(&o));
+    }
     // The same options on the .hair file they apply to still work.
     let o = splajn(&["eval", groom.to_str().unwrap(), "--kind", "hermite", "--samples", "3", "--curves", "0:2", "-q"]);
     assert!(o.status.success(), "{}", stderr(&o));

@@ -254,6 +254,9 @@ fn parametrization(value: &str) -> Result<ParametrizationSpec, String> {
 /// `--samples` of HAIR input when none is given.
 const HAIR_SAMPLES: u32 = 8;
 
+/// The HAIR options that say where each strand is sampled (of [`hair_options`]).
+const SAMPLING_OPTIONS: [&str; 5] = ["--samples", "--arc-length", "--spacing", "--tolerance", "--max-per-segment"];
+
 /// The options that say how to read a HAIR file's strands, by name, where
 /// given: a JSON file's curves carry their own, so there they are errors.
 fn hair_options(a: &EvalArgs) -> Vec<&'static str> {
@@ -683,9 +686,15 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
     }
     let usd = match (a.usd, format) {
         (Some(_), f) if f != Format::Usda => return Err(Failure(format!("--usd applies to usda output, not {}", format_name(f)))),
+        // The options that say where to sample would do nothing.
+        (Some(UsdArg::Exact | UsdArg::CatmullRom), _) if hair.is_some() && hair_options(&a).iter().any(|o| SAMPLING_OPTIONS.contains(o)) => {
+            let given: Vec<&str> = hair_options(&a).into_iter().filter(|o| SAMPLING_OPTIONS.contains(o)).collect();
+            let (does, it) = if given.len() == 1 { ("does", "it") } else { ("do", "them") };
+            return Err(Failure(format!("{file}: --usd exact and catmull-rom write the strands' curves themselves, which {} {does} not change; leave {it} out, or use --usd linear", given.join(", "))));
+        }
         (Some(UsdArg::Exact | UsdArg::CatmullRom), _) if batch.layout().planned => {
             let i = (0..source.len()).find(|&i| source.spec(i).sampling.uniform_sampling().is_none()).unwrap_or(0);
-            return Err(Failure(format!("{file}: --usd exact and catmull-rom write the curves themselves, which a sampling plan does not change; {unit} {} has one ({})", range.start + i, if unit == "strand" { "use --samples instead, or --usd linear" } else { "give it samples_per_segment, or use --usd linear" })));
+            return Err(Failure(format!("{file}: --usd exact and catmull-rom write the curves themselves, which a sampling plan does not change; {unit} {} has one (give it samples_per_segment, or use --usd linear)", range.start + i)));
         }
         (Some(UsdArg::Exact), _) => UsdCurves::Bezier,
         (Some(UsdArg::CatmullRom), _) => {
