@@ -316,7 +316,7 @@ pub(crate) fn finite(what: &'static str, value: f64) -> Result<f64> {
 /// `x` as a message shows it: as Rust prints it where that is short
 /// (`2`, `0.5`, `NaN`), in scientific notation far from 1 (`1e308`, not
 /// 309 digits; `1e-30`, not 31 zeros).
-pub(crate) fn num(x: f64) -> impl std::fmt::Display {
+pub fn num(x: f64) -> impl std::fmt::Display {
     struct Num(f64);
     impl std::fmt::Display for Num {
         fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {

@@ -1195,7 +1195,7 @@ fn meshes_stay_within_memory_and_refuse_bad_thickness() {
     // Finite attributes of opposite signs near f32's largest: their
     // difference overflowed f32, and .hair output had NaN and infinities.
     let mut huge = good.clone();
-    let big = |k: usize| if k % 2 == 0 { f32::MAX } else { -f32::MAX };
+    let big = |k: usize| if k.is_multiple_of(2) { f32::MAX } else { -f32::MAX };
     huge.transparency = Some((0..good.points.len()).map(big).collect());
     huge.colors = Some((0..good.points.len()).map(|k| [big(k), -big(k), 0.5]).collect());
     let (input, output) = (tmp("huge-attributes.hair"), tmp("huge-attributes-out.hair"));

@@ -433,8 +433,7 @@ pub fn read(path: &Path, a: &EvalArgs) -> Result<Input, Failure> {
         }).map_err(|e| match e {
             splajn::SplineError::Overflow { value, .. } => {
                 // (Short: the values that overflow are huge.)
-                let short = |v: f64| if v != 0.0 && !(1e-4..1e6).contains(&v.abs()) { format!("{v:e}") } else { v.to_string() };
-                let given: Vec<String> = [("--tension", a.tension), ("--bias", a.bias), ("--continuity", a.continuity)].iter().filter_map(|(name, v)| Some(format!("{name} {}", short((*v)?)))).collect();
+                let given: Vec<String> = [("--tension", a.tension), ("--bias", a.bias), ("--continuity", a.continuity)].iter().filter_map(|(name, v)| Some(format!("{name} {}", splajn::error::num((*v)?)))).collect();
                 let (given, verb) = match given.len() {
                     0 => ("they".to_string(), "overflow"),
                     1 => (given.join(""), "overflows"),
