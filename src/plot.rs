@@ -55,10 +55,44 @@ impl Decimation {
     /// The decimation `curves_svg` applies to `curves`.
     #[must_use]
     pub fn of(curves: &[PlotCurve]) -> Self {
-        let curve_step = curves.len().div_ceil(MAX_CURVES).max(1);
+        let curve_step = Self::curve_step(curves.len());
         let drawn = curves.iter().step_by(curve_step);
         let points: usize = drawn.clone().map(|c| c.samples.len() + c.control.len()).sum();
-        Decimation { curve_step, curves: drawn.count(), point_step: points.div_ceil(MAX_LINE_POINTS).max(1), dots: points <= MAX_DOTS }
+        Self::of_counts(curve_step, drawn.count(), points)
+    }
+
+    /// [`Decimation::of`] from counts: every `curve_step`-th curve drawn,
+    /// `curves` of them with `points` samples and control points together.
+    #[must_use]
+    pub fn of_counts(curve_step: usize, curves: usize, points: usize) -> Self {
+        Decimation { curve_step, curves, point_step: points.div_ceil(MAX_LINE_POINTS).max(1), dots: points <= MAX_DOTS }
+    }
+
+    /// About the bytes that [`curves_svg`] and [`svg_to_png`] take for the
+    /// curves drawn, `points` samples and control points (as counted for
+    /// the decimation), the most of them in one line `longest`; with
+    /// `ribbons` each curve's samples make a second, filled path.
+    #[must_use]
+    pub fn picture_bytes(&self, points: usize, longest: usize, ribbons: bool) -> u64 {
+        // Measured with resvg 0.45 under address-space limits: the text and
+        // the tree cost little a point, but a path is stroked or filled
+        // whole, one at a time (a line of 100000 points needed about 60 MiB,
+        // its edge list alone 40), and a dot is an element of its own
+        // (18000 took 22 MB).
+        const LINE_POINT: u64 = 32;
+        const PATH_POINT: u64 = 768;
+        const DOT: u64 = 1536;
+        let paths = if ribbons { 2 } else { 1 };
+        let lines = (points.div_ceil(self.point_step) + 2 * self.curves) as u64;
+        let dots = if self.dots { points as u64 } else { 0 };
+        paths * lines * LINE_POINT + longest.div_ceil(self.point_step) as u64 * PATH_POINT + dots * DOT
+    }
+
+    /// Every how-manyth of `curves` curves is drawn (the first among them):
+    /// known from their count alone, so that a caller may build only those.
+    #[must_use]
+    pub fn curve_step(curves: usize) -> usize {
+        curves.div_ceil(MAX_CURVES).max(1)
     }
 
     /// Whether everything is drawn.
@@ -868,6 +902,10 @@ mod tests {
         let many: Vec<PlotCurve> = (0..100_000).map(|_| PlotCurve { control: &control, samples: &samples, label: None, ribbon: &[] }).collect();
         let d = Decimation::of(&many);
         assert_eq!(d, Decimation { curve_step: 50, curves: 2000, point_step: 1, dots: false });
+        // The same from the counts alone, as `splajn plot` decides it
+        // before it builds the curves drawn.
+        assert_eq!(Decimation::curve_step(many.len()), 50);
+        assert_eq!(Decimation::of_counts(50, 2000, 2000 * (9 + 2)), d);
         let svg = curves_svg(&many, "many");
         assert!(svg.len() < 8 << 20, "{} bytes", svg.len());
         assert_eq!(svg.matches("<polyline").count(), 4000);

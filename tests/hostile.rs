@@ -5,7 +5,7 @@
 #![cfg(target_os = "linux")]
 
 use std::fs::{self, File};
-use std::io::Read;
+use std::io::{Read, Write};
 use std::os::unix::process::{CommandExt, ExitStatusExt};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
@@ -90,6 +90,36 @@ fn run_limited(args: &[&str], limit: u64) -> (std::process::ExitStatus, String, 
     let pid = child.id() as libc::pid_t;
     assert_eq!(unsafe { libc::wait4(pid, &mut status, 0, &mut usage) }, pid);
     (std::process::ExitStatus::from_raw(status), err, usage.ru_maxrss)
+}
+
+/// [`run_limited`], forked by a fresh run of this test binary: wait4's
+/// peak counts the pages the forking process held, and this one's, with
+/// the other tests' data, reached 380 MB; a fresh one holds a few.
+fn run_limited_alone(args: &[&str], limit: u64) -> (std::process::ExitStatus, String, i64) {
+    let o = Command::new(std::env::current_exe().unwrap())
+        .args(["--exact", "run_limited_probe", "--nocapture", "--test-threads", "1"])
+        .env(PROBE_ARGS, args.join("\n"))
+        .env(PROBE_LIMIT, limit.to_string())
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    let result = out.lines().find_map(|l| l.strip_prefix("probe result: ")).unwrap_or_else(|| panic!("no probe result: {out}{}", stderr(&o)));
+    let (status, rss_kib) = result.split_once(' ').unwrap();
+    (std::process::ExitStatus::from_raw(status.parse().unwrap()), stderr(&o), rss_kib.parse().unwrap())
+}
+
+const PROBE_ARGS: &str = "SPLAJN_TEST_PROBE_ARGS";
+const PROBE_LIMIT: &str = "SPLAJN_TEST_PROBE_LIMIT";
+
+/// The other half of [`run_limited_alone`]; does nothing in a plain run.
+#[test]
+fn run_limited_probe() {
+    let (Ok(args), Ok(limit)) = (std::env::var(PROBE_ARGS), std::env::var(PROBE_LIMIT)) else { return };
+    let args: Vec<&str> = args.split('\n').collect();
+    let (status, err, rss_kib) = run_limited(&args, limit.parse().unwrap());
+    eprint!("{err}");
+    // On a line of its own: the harness has begun the test's.
+    println!("\nprobe result: {} {rss_kib}", status.into_raw());
 }
 
 const GIB: u64 = 1 << 30;
@@ -622,6 +652,43 @@ fn plot_of_a_huge_input_is_bounded_and_says_so() {
     let png = d.join("many.png");
     let o = splajn(&["plot", input.to_str().unwrap(), "-o", png.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(&fs::read(&png).unwrap()[1..4], b"PNG");
+}
+
+/// `plot` built and sampled every strand before choosing the 2000 it
+/// draws: 300000 strands of 16 points (58 MB) took 1.5 GB, and aborted
+/// under `ulimit -v 1000000`. Only the strands drawn are built now.
+#[test]
+fn plot_of_a_big_hair_file_takes_the_memory_of_what_it_draws() {
+    let d = dir("plot-big-hair");
+    let (strands, per_strand) = (200_000u32, 16u32);
+    let mut h = vec![0u8; 128];
+    h[..4].copy_from_slice(b"HAIR");
+    h[4..8].copy_from_slice(&strands.to_le_bytes());
+    h[8..12].copy_from_slice(&(strands * per_strand).to_le_bytes());
+    h[12..16].copy_from_slice(&2u32.to_le_bytes());
+    h[16..20].copy_from_slice(&(per_strand - 1).to_le_bytes());
+    h[20..24].copy_from_slice(&1f32.to_le_bytes());
+    let input = d.join("big.hair");
+    // Written as it is made: held whole here, the file's 38 MB would count
+    // in the peak RSS of the other tests' children forked meanwhile.
+    let mut w = std::io::BufWriter::new(File::create(&input).unwrap());
+    w.write_all(&h).unwrap();
+    // Points scattered in the unit cube (a multiplicative hash of the index).
+    for k in 0..strands * per_strand * 3 {
+        let x = k.wrapping_mul(2_654_435_761) >> 8;
+        w.write_all(&(x as f32 / (1u32 << 24) as f32).to_le_bytes()).unwrap();
+    }
+    w.flush().unwrap();
+    drop(w);
+    let png = d.join("big.png");
+    let (status, err, rss_kib) = run_limited_alone(&["plot", input.to_str().unwrap(), "-o", png.to_str().unwrap()], GIB);
+    assert!(status.success(), "{status:?}: {err}");
+    // The strands not drawn are still counted (and checked).
+    assert!(err.contains("200000 curves with 24200000 samples are too many to draw in full; drawing every 100th curve (2000 of 200000), every 2nd point of each line, without dots"), "{err}");
+    // The file's 38 MB of points and the picture's few (about 60 MB in
+    // all; it was 1 GB).
+    assert!(rss_kib < 128 * 1024, "peak RSS {rss_kib} KiB");
     assert_eq!(&fs::read(&png).unwrap()[1..4], b"PNG");
 }
 

@@ -217,12 +217,13 @@ fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
 
-/// The curves of a small input (for `plot`): their specs, a .hair file's
-/// strands as JSON curves, and each curve's construction and plan, checked.
-pub struct Loaded {
-    pub specs: Vec<CurveSpec>,
-    pub built: Vec<Spec>,
-    pub points: Vec<Points>,
+/// One curve of an input as `plot` builds it: its spec (a .hair strand's
+/// as a JSON curve, its thickness as widths), its construction and plan,
+/// and its points, checked.
+pub struct InputCurve<'a> {
+    pub spec: std::borrow::Cow<'a, CurveSpec>,
+    pub built: Spec,
+    pub points: Points,
 }
 
 // The HAIR options' parsers, for clap: a bad value is a usage error
@@ -314,35 +315,6 @@ fn hair_template(a: &EvalArgs) -> Result<CurveSpec, Failure> {
     })
 }
 
-/// Reads and builds every curve of `path` whole, naming the file in every error.
-pub fn load(path: &Path, a: &EvalArgs) -> Result<Loaded, Failure> {
-    let file = path.display();
-    let specs = match read(path, a)? {
-        Input::Json(specs, _) => specs,
-        Input::Hair { file: hair, template, .. } => {
-            // Each strand with its points' thickness as its widths.
-            let mut first = 0;
-            hair.strands()
-                .map(|s| {
-                    let widths = match &hair.thickness {
-                        Some(t) => OneOrMany::Many(t[first..first + s.len()].iter().map(|&w| f64::from(w)).collect()),
-                        None => OneOrMany::One(f64::from(hair.default_thickness)),
-                    };
-                    first += s.len();
-                    CurveSpec { points: PointRows::from_flat(3, s.iter().flatten().map(|&x| f64::from(x)).collect()), widths: Some(widths), ..template.clone() }
-                })
-                .collect()
-        }
-    };
-    let mut built = Vec::with_capacity(specs.len());
-    let mut points = Vec::with_capacity(specs.len());
-    for (i, s) in specs.iter().enumerate() {
-        built.push(s.spec(i).map_err(|e| Failure(format!("{file}: {e}")))?);
-        points.push(s.points.points().map_err(|e| Failure(format!("{file}: {}", e.in_curve(i))))?);
-    }
-    Ok(Loaded { specs, built, points })
-}
-
 /// Evaluates a whole table on the chosen backend (for `plot`).
 pub fn evaluate(table: &SegmentTable, backend: Backend, derivatives: bool, quiet: bool) -> Result<(Vec<Vec4>, Option<Vec<Vec4>>), Failure> {
     let mut pos = vec![Vec4::ZERO; table.samples];
@@ -368,6 +340,52 @@ pub enum Input {
     /// The JSON contract, and with `--keep-going` the error of each curve
     /// that did not parse, in its place (a stand-in curve there).
     Json(Vec<CurveSpec>, Vec<Option<String>>),
+}
+
+impl Input {
+    /// How many curves (strands) the input has.
+    pub fn curve_count(&self) -> usize {
+        match self {
+            Input::Hair { file, .. } => file.strand_points.len(),
+            Input::Json(specs, _) => specs.len(),
+        }
+    }
+
+    /// How many points curve (strand) `i` has.
+    pub fn point_count(&self, i: usize) -> usize {
+        match self {
+            Input::Hair { file, .. } => file.strand_points[i] as usize,
+            Input::Json(specs, _) => specs[i].points.len(),
+        }
+    }
+
+    /// Each curve built in turn (for `plot`), the errors naming the file
+    /// `path`: one at a time, so that a caller keeps only what it draws
+    /// (every strand of a .hair file made an f64 spec at once took 20 times
+    /// the file's size).
+    pub fn curves<'a>(&'a self, path: &'a Path) -> impl Iterator<Item = Result<InputCurve<'a>, Failure>> + 'a {
+        use std::borrow::Cow;
+        let specs: Box<dyn Iterator<Item = Cow<'a, CurveSpec>> + 'a> = match self {
+            Input::Json(specs, _) => Box::new(specs.iter().map(Cow::Borrowed)),
+            Input::Hair { file: hair, template, .. } => {
+                let mut first = 0;
+                Box::new(hair.strands().map(move |s| {
+                    let widths = match &hair.thickness {
+                        Some(t) => OneOrMany::Many(t[first..first + s.len()].iter().map(|&w| f64::from(w)).collect()),
+                        None => OneOrMany::One(f64::from(hair.default_thickness)),
+                    };
+                    first += s.len();
+                    Cow::Owned(CurveSpec { points: PointRows::from_flat(3, s.iter().flatten().map(|&x| f64::from(x)).collect()), widths: Some(widths), ..template.clone() })
+                }))
+            }
+        };
+        specs.enumerate().map(move |(i, spec)| {
+            let file = path.display();
+            let built = spec.spec(i).map_err(|e| Failure(format!("{file}: {e}")))?;
+            let points = spec.points.points().map_err(|e| Failure(format!("{file}: {}", e.in_curve(i))))?;
+            Ok(InputCurve { spec, built, points })
+        })
+    }
 }
 
 /// The input's name in messages: its path, or `stdin` for `-`.

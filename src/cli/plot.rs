@@ -164,31 +164,60 @@ pub fn curves_picture(input: &std::path::Path, title: Option<&str>, ribbon: Opti
         keep_going: false,
         report: None,
     };
-    let mut loaded = eval::load(input, &args)?;
+    let read = eval::read(input, &args)?;
     let file = input.display();
-    // A line through "at" samples in the order given zig-zags: the picture
-    // takes them in the order of u, the same samples.
-    for spec in &mut loaded.built {
-        if let splajn::Plan::At(us) = &spec.sampling {
+    // The curves drawn are chosen before any is built: every curve of a
+    // huge input built and sampled at once took 20 times its size (1.5 GB
+    // for a .hair file of 58 MB) to draw 2000 of them.
+    let of = read.curve_count();
+    let step = plot::Decimation::curve_step(of);
+    // Refused before they are built where the input left too little (the
+    // first row of their table aborted).
+    let drawn_points: usize = (0..of).step_by(step).map(|i| read.point_count(i)).sum();
+    super::memory::check(drawn_points as u64 * DRAWN_POINT_BYTES, &format!("the picture's {} curves of {drawn_points} points", of.div_ceil(step)))
+        .map_err(|m| Failure(format!("{file}: {m}")))?;
+    let mut drawn = Drawn::default();
+    let mut undrawn_samples = 0;
+    for (i, c) in read.curves(input).enumerate() {
+        let mut c = c?;
+        if i % step != 0 {
+            // Built and dropped: a curve not drawn is refused as eval
+            // refuses it, and counted in the note.
+            let one = splajn::batch::Spec::table([(&c.built, &c.points)]).map_err(|e| Failure(format!("{file}: {}", in_input(e, |_| i))))?;
+            undrawn_samples += one.samples;
+            continue;
+        }
+        // A line through "at" samples in the order given zig-zags: the
+        // picture takes them in the order of u, the same samples.
+        if let splajn::Plan::At(us) = &c.built.sampling {
             let mut sorted = us.to_vec();
             sorted.sort_by(f64::total_cmp);
-            spec.sampling = splajn::Plan::At(sorted.into());
+            c.built.sampling = splajn::Plan::At(sorted.into());
         }
+        drawn.specs.push(c.spec.into_owned());
+        drawn.built.push(c.built);
+        drawn.points.push(c.points);
     }
     // Each curve with its own knots, as eval builds it (plot built them
     // with u uniform: "at" samples under knots were drawn elsewhere).
-    let table = splajn::batch::Spec::table(loaded.built.iter().zip(&loaded.points)).map_err(|e| Failure(format!("{file}: {e}")))?;
-    let controls = &loaded.points;
-    // The samples are the picture's one large allocation: refuse what the
-    // process may not allocate instead of aborting.
+    let table = splajn::batch::Spec::table(drawn.built.iter().zip(&drawn.points)).map_err(|e| Failure(format!("{file}: {}", in_input(e, |k| k * step))))?;
+    let controls = &drawn.points;
+    // The samples and the drawing are the rest: refuse what the process
+    // may not allocate instead of aborting.
     // With ribbons: derivatives, frames, widths, two vertices and the
     // picture's f64 copies of them, a sample.
     let per_sample = if ribbon.is_some() { 16 + 16 + 36 + 4 + 48 + 64 } else { 16 };
-    super::memory::check(table.samples as u64 * per_sample, &format!("the picture's {} samples", table.samples))
+    // The decimation of the whole input, as the picture of all its curves
+    // would have it: of the points of the curves drawn.
+    let points = table.samples + controls.iter().map(splajn::Points::len).sum::<usize>();
+    let d = plot::Decimation::of_counts(step, table.curves.len(), points);
+    let longest = table.curves.iter().zip(controls).map(|(c, p)| c.samples.max(p.len())).max().unwrap_or(0);
+    let need = table.samples as u64 * per_sample + d.picture_bytes(points, longest, ribbon.is_some());
+    super::memory::check(need, &format!("the picture's {} samples and their drawing", table.samples))
         .map_err(|m| Failure(format!("{file}: {m}; lower samples_per_segment")))?;
     let (pos, vel) = eval::evaluate(&table, Backend::Cpu, ribbon.is_some(), true)?;
     let ribbons = match (ribbon, vel) {
-        (Some(width), Some(vel)) => ribbons(input, &loaded, &table, &pos, &vel, width)?,
+        (Some(width), Some(vel)) => ribbons(input, &drawn, &table, &pos, &vel, width)?,
         _ => vec![Vec::new(); table.curves.len()],
     };
     let curves: Vec<PlotCurve> = table
@@ -198,23 +227,49 @@ pub fn curves_picture(input: &std::path::Path, title: Option<&str>, ribbon: Opti
         .map(|(i, c)| PlotCurve {
             control: controls[i].as_slice(),
             samples: &pos[c.first_sample..c.first_sample + c.samples],
-            label: (table.curves.len() <= 12).then(|| format!("{i}: {}", spec_label(&loaded.specs[i]))),
+            label: (of <= 12).then(|| format!("{i}: {}", spec_label(&drawn.specs[i]))),
             ribbon: &ribbons[i],
         })
         .collect();
-    let d = plot::Decimation::of(&curves);
     if !d.is_complete() {
-        let mut drawn = format!("every {} curve ({} of {})", ordinal(d.curve_step), d.curves, curves.len());
+        let mut what = format!("every {} curve ({} of {of})", ordinal(d.curve_step), d.curves);
         if d.curve_step == 1 {
-            drawn = format!("all {} curves", curves.len());
+            what = format!("all {of} curves");
         }
         if d.point_step > 1 {
-            drawn += &format!(", every {} point of each line", ordinal(d.point_step));
+            what += &format!(", every {} point of each line", ordinal(d.point_step));
         }
-        super::note(format_args!("plot: {} curves with {} samples are too many to draw in full; drawing {drawn}, without dots", curves.len(), table.samples));
+        if !d.dots {
+            what += ", without dots";
+        }
+        super::note(format_args!("plot: {of} curves with {} samples are too many to draw in full; drawing {what}", table.samples + undrawn_samples));
     }
     let name = input.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     Ok(plot::curves_svg(&curves, title.unwrap_or(&name)))
+}
+
+/// Bytes a drawn curve's point costs as it is built: its spec's copy (4
+/// coordinates and a width in f64), its `DVec4`, and the f64 segment and
+/// the table's row (`GpuSegment`, `RowPlan`) it makes, about 330, with
+/// room for a plan's panels.
+const DRAWN_POINT_BYTES: u64 = 512;
+
+/// The curves a picture draws (every `step`-th of the input's, the first
+/// among them), built.
+#[derive(Default)]
+struct Drawn {
+    specs: Vec<splajn::io::spec::CurveSpec>,
+    built: Vec<splajn::batch::Spec>,
+    points: Vec<splajn::Points>,
+}
+
+/// An error of a table of some of the input's curves, its `k`-th curve
+/// renamed after curve `index(k)` of the input.
+fn in_input(e: splajn::SplineError, index: impl Fn(usize) -> usize) -> splajn::SplineError {
+    match e {
+        splajn::SplineError::Curve { curve, source } => splajn::SplineError::Curve { curve: index(curve), source },
+        e => e,
+    }
 }
 
 /// `n` as an English ordinal: 2nd, 3rd, 11th, 21st.
@@ -231,11 +286,11 @@ fn ordinal(n: usize) -> String {
 
 /// Each curve's ribbon: its frames from the f32 samples and derivatives,
 /// and `splajn::mesh`'s ribbon of `width` or the input's widths.
-fn ribbons(input: &std::path::Path, loaded: &eval::Loaded, table: &splajn::table::SegmentTable, pos: &[glam::Vec4], vel: &[glam::Vec4], width: Option<f64>) -> Result<Vec<Vec<splajn::mesh::Vertex>>, Failure> {
+fn ribbons(input: &std::path::Path, drawn: &Drawn, table: &splajn::table::SegmentTable, pos: &[glam::Vec4], vel: &[glam::Vec4], width: Option<f64>) -> Result<Vec<Vec<splajn::mesh::Vertex>>, Failure> {
     use splajn::io::widths::{Constant, PointWidths, Widths};
     let file = input.display();
     let given = width.map(Constant::new).transpose().map_err(|e| Failure(format!("--{e}")))?;
-    let from_input = PointWidths::new(&loaded.specs).map_err(|e| Failure(format!("{file}: {e}")))?;
+    let from_input = PointWidths::new(&drawn.specs).map_err(|e| Failure(format!("{file}: {e}")))?;
     let widths: &dyn Widths = match (&given, &from_input) {
         (Some(c), _) => c,
         (None, Some(w)) => w,
@@ -250,7 +305,7 @@ fn ribbons(input: &std::path::Path, loaded: &eval::Loaded, table: &splajn::table
         frames.clear();
         p.extend(pos[range.clone()].iter().map(|v| v.truncate()));
         d.extend(vel[range].iter().map(|v| v.truncate()));
-        let spec = &loaded.built[i];
+        let spec = &drawn.built[i];
         let closed = spec.returns_to_start();
         splajn::frames::rotation_minimizing_f32(&p, &d, spec.normal.map(|n| n.as_vec3()), closed, &mut frames);
         // Each sample's width at its place along the curve.
