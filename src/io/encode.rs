@@ -157,7 +157,7 @@ impl Needs {
 /// Streams `batch` through `encoder` into `w`: the pieces are evaluated
 /// and encoded in parallel and written in order, with reused buffers.
 /// `progress` is told the samples written after each piece: each sample
-/// once in all ([`progress_share`]).
+/// once in all (`progress_share`).
 pub fn write(
     batch: &Batch<'_>,
     engine: &Engine<'_>,
