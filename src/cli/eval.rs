@@ -701,11 +701,13 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
     if a.ascii && format != Format::Ply {
         return Err(Failure(format!("--ascii applies to ply output, not {}", format_name(format))));
     }
+    // The HAIR options given that say where to sample.
+    let sampling_given: Vec<&str> = if hair.is_some() { hair_options(&a).into_iter().filter(|o| SAMPLING_OPTIONS.contains(o)).collect() } else { Vec::new() };
     let usd = match (a.usd, format) {
         (Some(_), f) if f != Format::Usda => return Err(Failure(format!("--usd applies to usda output, not {}", format_name(f)))),
         // The options that say where to sample would do nothing.
-        (Some(UsdArg::Exact | UsdArg::CatmullRom), _) if hair.is_some() && hair_options(&a).iter().any(|o| SAMPLING_OPTIONS.contains(o)) => {
-            let given: Vec<&str> = hair_options(&a).into_iter().filter(|o| SAMPLING_OPTIONS.contains(o)).collect();
+        (Some(UsdArg::Exact | UsdArg::CatmullRom), _) if !sampling_given.is_empty() => {
+            let given = &sampling_given;
             let (does, it) = if given.len() == 1 { ("does", "it") } else { ("do", "them") };
             return Err(Failure(format!("{file}: --usd exact and catmull-rom write the strands' curves themselves, which {} {does} not change; leave {it} out, or use --usd linear", given.join(", "))));
         }
@@ -884,8 +886,8 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
         let mut hw = Hashing { inner: w, hasher: a.manifest.is_some().then(Sha256::new), bytes: 0 };
         encode::write(&batch, &engine, encoder.as_ref(), options, &mut hw, &mut |n| progress.inc(n)).map_err(|e| match e {
             // The input's curves that the format cannot hold: named
-            // against the input, as an invalid curve is.
-            // Its curve numbered in the input, not the shard.
+            // against the input, as an invalid curve is, numbered in the
+            // input, not the shard.
             StreamError::Sink(e) if e.get_ref().is_some_and(|r| r.is::<encode::FormatLimit>()) => {
                 bad_curve = e.get_ref().and_then(|r| r.downcast_ref::<encode::FormatLimit>()).map(|limit| limit.message(range.start));
                 std::io::Error::other("a curve the format cannot hold")

@@ -53,13 +53,10 @@ pub fn write_output(path: Option<&Path>, f: impl FnOnce(&mut dyn Write) -> io::R
         Ok(m) if m.is_dir() => Err(Failure(format!("{}: is a directory; give the name of a file in it (nothing was written)", path.display()))),
         // What went into a stream may have been read: no "nothing".
         Ok(m) if !m.is_file() => write_stream(&target, f).map_err(streamed),
-        Ok(m) => {
+        // A file, or none yet.
+        existing => {
             refuse_unreplaceable(&target).map_err(nothing)?;
-            write_file(&target, Some(&m), f).map_err(nothing)
-        }
-        Err(_) => {
-            refuse_unreplaceable(&target).map_err(nothing)?;
-            write_file(&target, None, f).map_err(nothing)
+            write_file(&target, existing.ok().as_ref(), f).map_err(nothing)
         }
     }
 }
