@@ -134,6 +134,9 @@ pub fn refuse_unreplaceable(path: &Path) -> io::Result<()> {
         // SAFETY: a NUL-terminated path; AT_EACCESS checks as the effective user.
         if unsafe { libc::faccessat(libc::AT_FDCWD, name.as_ptr(), libc::W_OK | libc::X_OK, libc::AT_EACCESS) } != 0 {
             let e = io::Error::last_os_error();
+            if e.kind() == io::ErrorKind::NotFound {
+                return Err(io::Error::new(e.kind(), format!("{e}: there is no directory {} to write it in", dir.display())));
+            }
             let why = match e.kind() {
                 io::ErrorKind::ReadOnlyFilesystem => "is on a filesystem mounted read-only",
                 _ => "may not be written",
