@@ -30,7 +30,7 @@ import json
 import math
 import operator
 import os
-import tempfile
+import stat
 from typing import Any, NamedTuple, Optional, Sequence, Union
 
 import numpy as np
@@ -349,6 +349,18 @@ def evaluate(spec: Union[str, bytes, dict], derivatives: Union[bool, str] = Fals
     return curves
 
 
+def _path(path: Any) -> str:
+    """``path`` as the str the file functions pass on (bytes decoded as
+    :func:`os.fsdecode` decodes them). A NUL byte, which no path holds (a
+    file's contents given as its path), is a ValueError that shows only
+    the path's start."""
+    p = os.fsdecode(path)
+    if "\0" in p:
+        shown = repr(p[:24]) + (f" … ({len(p)} characters)" if len(p) > 24 else "")
+        raise ValueError(f"the path contains a NUL byte, so it names no file: {shown}")
+    return p
+
+
 def read_hair(path: Any) -> dict:
     """Reads a HAIR file (Cem Yuksel's format).
 
@@ -359,11 +371,78 @@ def read_hair(path: Any) -> dict:
     ``default_color`` (3 floats) and ``info`` (88 bytes). ``points`` and
     ``strand_points`` go straight into :func:`tessellate`.
 
+    A device or a pipe is read as a stream, as the command reads one: one
+    whose first bytes are not ``HAIR`` (``/dev/zero``) is refused by them.
+
     Raises:
-        OSError: the file cannot be read.
-        ValueError: the file is not a valid HAIR file (the message says why).
+        OSError: the file cannot be read: the subclass of its errno
+            (``FileNotFoundError``, ``PermissionError``, ``IsADirectoryError``
+            …), with ``errno`` and ``filename`` set.
+        ValueError: the file is not a valid HAIR file (the message names
+            the file and says why: ``truncated: the color array needs
+            288000 bytes at offset 388128, the file has 676127``), or the
+            path holds a NUL byte.
     """
-    return _splajn.read_hair(os.fsdecode(path))
+    return _splajn.read_hair(_path(path))
+
+
+def _numbers(name: str, a: Any) -> np.ndarray:
+    """``a`` as an array of numbers: floats or integers, else a TypeError
+    naming ``name`` (complex values would lose their imaginary part,
+    strings would be parsed), as :func:`tessellate` refuses them."""
+    original = np.asarray(a)
+    if original.dtype.kind not in "fiu":
+        raise TypeError(f"{name} must be a float array, not {original.dtype}")
+    return original
+
+
+def _float32(name: str, a: np.ndarray, index: Any) -> np.ndarray:
+    """The float32 C-contiguous copy of the numbers ``a``; a value that is
+    not a finite float32 (NaN, an infinity, or beyond float32's range) is
+    a ValueError that ``index(at)`` words."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        f = np.ascontiguousarray(a, dtype=np.float32)
+    if not np.isfinite(f).all():
+        at = tuple(int(x) for x in np.argwhere(~np.isfinite(f))[0])
+        raise ValueError(index(at, a[at]))
+    return f
+
+
+def _integer(name: str, v: Any) -> int:
+    """A u32 header field, an integer (not a bool, a float or a str)."""
+    if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)):
+        raise TypeError(f"{name} is {v!r}; it is an integer")
+    if not 0 <= int(v) <= 0xFFFFFFFF:
+        raise ValueError(f"{name} is {int(v)}; it is from 0 to 2**32 - 1")
+    return int(v)
+
+
+def _number(name: str, v: Any) -> float:
+    """An f32 header field: a real number that is a finite float32."""
+    if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, float, np.integer, np.floating)):
+        raise TypeError(f"{name} is {v!r}; it is a number")
+    with np.errstate(over="ignore", invalid="ignore"):
+        f = np.float32(v)
+    if not np.isfinite(f):
+        raise ValueError(f"{name} is not a finite float32: {v}")
+    return float(f)
+
+
+def _strand_points(a: Any) -> list:
+    """Points per strand as u32s; a HAIR strand holds 1 to 65536 (the
+    writer names a strand of 0 or more)."""
+    c = np.asarray(a)
+    if c.ndim != 1:
+        raise ValueError(f"strand_points must be 1-D (one point count per strand), not of shape {c.shape}")
+    if c.size == 0:
+        return []
+    if not np.issubdtype(c.dtype, np.integer):
+        raise TypeError(f"strand_points must be integers, not {c.dtype}")
+    bad = (c < 0) | (c > 0xFFFFFFFF)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise ValueError(f"strand_points[{i}] is {int(c[i])}; a strand has 1 to 65536 points")
+    return c.astype(np.uint32).tolist()
 
 
 def write_hair(
@@ -379,166 +458,359 @@ def write_hair(
     default_color: Sequence[float] = (1.0, 1.0, 1.0),
     info: bytes = b"",
 ) -> None:
-    """Writes a HAIR file: ``strand_points`` (M,) points per strand (1 to
-    65536 each), ``points`` (N, 3), optional per-point ``thickness``,
-    ``transparency`` (N,) and ``colors`` (N, 3); the header's defaults and
-    up to 88 bytes of ``info``. ``write_hair(path, **read_hair(other))``
-    writes the file back. Arrays are converted to float32.
+    """Writes a HAIR file: ``strand_points`` (M,) integer points per strand
+    (1 to 65536 each), ``points`` (N, 3), optional per-point ``thickness``,
+    ``transparency`` (N,) and ``colors`` (N, 3); the header's defaults
+    (``default_segments`` an integer from 0 to 2**32 − 1, the others
+    numbers) and up to 88 bytes of ``info``. ``write_hair(path,
+    **read_hair(other))`` writes the file back. The arrays are numbers
+    (float or integer), converted to float32, and every value must be a
+    finite float32, as the command writes none other.
 
     Raises:
-        ValueError: lengths that do not match, a strand of 0 or more
-            than 65536 points, or a point that is not a finite float32.
-        OSError: the file cannot be written.
+        ValueError: lengths that do not match, a strand of 0 or more than
+            65536 points, a value that is not a finite float32 (named:
+            ``thickness[7] is not a finite float32: nan``, ``point 1 has a
+            coordinate 2 that is not a finite float32: 1e+39``,
+            ``default_color[1] …``), ``default_segments`` out of range,
+            more than 88 bytes of ``info``, or a path holding a NUL byte.
+        TypeError: arrays of other dtypes (complex, strings), a
+            ``default_segments`` that is not an integer, defaults that are
+            not numbers, ``info`` that is not bytes.
+        OSError: the file cannot be written, as for :func:`write_bin`.
 
-    The file is written whole or not at all (a hidden file beside it,
-    renamed over it when complete): a failure leaves an existing file as
-    it was.
+    The file is written as the command writes ``-o`` (see
+    :func:`write_bin`): whole or not at all, a link's target, an existing
+    file's mode and owner kept, a read-only one refused, a device or a
+    pipe written into.
     """
-    sp = _counts(strand_points)
-    with np.errstate(over="ignore"):  # (values beyond float32 are refused below)
-        pts = np.ascontiguousarray(points, dtype=np.float32)
-    if pts.ndim != 2 or pts.shape[1] != 3:
-        raise ValueError(f"points must be (N, 3), not of shape {pts.shape}")
-    n = pts.shape[0]
+    sp = _strand_points(strand_points)
+    given = _numbers("points", points)
+    if given.ndim != 2 or given.shape[1] != 3:
+        raise ValueError(f"points must be (N, 3), not of shape {given.shape}")
+    n = given.shape[0]
     if sum(sp) != n:
         raise ValueError(f"strand_points add up to {sum(sp)} points; points has {n}")
-    if not np.isfinite(pts).all():
-        # (float64 values beyond float32's range become infinities here.)
-        row, axis = (int(x) for x in np.argwhere(~np.isfinite(pts))[0])
-        raise ValueError(f"point {row} has a coordinate {axis} that is not a finite float32: {np.asarray(points)[row, axis]}")
+    pts = _float32("points", given, lambda at, v: f"point {at[0]} has a coordinate {at[1]} that is not a finite float32: {v}")
 
     def per_point(name: str, a: Any, width: int) -> Any:
         if a is None:
             return None
-        a = np.ascontiguousarray(a, dtype=np.float32)
+        a = _numbers(name, a)
         want = (n,) if width == 1 else (n, width)
         if a.shape != want:
             raise ValueError(f"{name} has shape {a.shape}; this file needs {want}")
-        return a
+        return _float32(name, a, lambda at, v: f"{name}[{', '.join(map(str, at))}] is not a finite float32: {v}")
 
-    color = [float(c) for c in default_color]
+    arrays = [per_point("thickness", thickness, 1), per_point("transparency", transparency, 1), per_point("colors", colors, 3)]
+    segments = _integer("default_segments", default_segments)
+    defaults = [_number("default_thickness", default_thickness), _number("default_transparency", default_transparency)]
+    color = list(default_color)
     if len(color) != 3:
-        raise ValueError("default_color takes 3 numbers")
-    _splajn.write_hair(
-        os.fsdecode(path),
-        sp,
-        pts,
-        per_point("thickness", thickness, 1),
-        per_point("transparency", transparency, 1),
-        per_point("colors", colors, 3),
-        int(default_segments),
-        float(default_thickness),
-        float(default_transparency),
-        color,
-        bytes(info),
-    )
+        raise ValueError(f"default_color takes 3 numbers, not {len(color)}")
+    color = [_number(f"default_color[{i}]", c) for i, c in enumerate(color)]
+    if not isinstance(info, (bytes, bytearray, memoryview)):
+        hint = f": {info!r}.encode()" if isinstance(info, str) else ""
+        raise TypeError(f"info is {info!r} ({type(info).__name__}); it is bytes, up to 88 of them{hint}")
+    _splajn.write_hair(_path(path), sp, pts, *arrays, segments, *defaults, color, bytes(info))
+
+
+#: The blocks of a bin file's curve, in the file's order: (flag bit, name); the positions are always there.
+_BIN_BLOCKS = ((0, "positions"), (1, "derivatives"), (8, "second derivatives"), (16, "frames"), (4, "widths"))
+
+
+def _bin_layout(curves: int, table: np.ndarray, flags: int) -> tuple:
+    """The bin file's blocks, ``[(name, bytes of each curve's), ...]`` in
+    the order of a curve's, and where each curve ends (the file's size at
+    the last)."""
+    number = 8 if flags & 2 else 4
+    dims = table[:, 0].astype(np.uint64)
+    samples = table[:, 1].astype(np.uint64)
+    blocks = []
+    for bit, name in _BIN_BLOCKS:
+        if bit == 0 or flags & bit:
+            per_sample = 36 if bit == 16 else number if bit == 4 else number * dims
+            blocks.append((name, samples * per_sample))
+    per_curve = sum(b for _, b in blocks) if curves else np.zeros(0, np.uint64)
+    ends = 16 + 8 * curves + np.cumsum(per_curve, dtype=np.uint64)
+    return blocks, ends
+
+
+def _bin_truncated(length: int, curves: int, layout: tuple) -> Optional[str]:
+    """Why a bin file of ``length`` bytes is truncated: the first block
+    that runs past its end, or None where it holds them all."""
+    blocks, ends = layout
+    if not curves or int(ends[-1]) <= length:
+        return None
+    c = int(np.searchsorted(ends, length, side="right"))
+    at = int(ends[c - 1]) if c else 16 + 8 * curves
+    for name, sizes in blocks:
+        need = int(sizes[c])
+        if at + need > length:
+            return f"truncated: curve {c}'s {name} need {need} bytes at offset {at}, the file has {length}"
+        at += need
+    raise AssertionError("curve {c} ends past the file, so one of its blocks does")
+
+
+def _read_up_to(f: Any, n: int, out: Optional[bytearray] = None) -> bytearray:
+    """``out`` (or a new bytearray) with up to ``n`` more bytes of the file
+    ``f``, fewer only where it ends first: read in parts, so that a size
+    said too large costs only what arrives."""
+    out = bytearray() if out is None else out
+    end = len(out) + n
+    while len(out) < end:
+        part = f.read(min(end - len(out), 64 << 20))
+        if not part:
+            break
+        out += part
+    return out
 
 
 def read_bin(data: Union[bytes, "os.PathLike[str]", str]) -> list:
     """Parses the ``bin`` output of ``splajn eval --format bin`` (layout in
-    ``src/io/encode.rs``): a path or the bytes. Returns one dict per curve,
+    the repository's docs/formats.md#bin): a path, or the file's contents
+    as bytes (bytes are never a path here). Returns one dict per curve,
     ``{"positions": (s, D) float32}`` plus ``"derivatives"`` when the file
     has them, ``"second_derivatives"`` with ``--derivatives 2`` (flag
     bit 3), ``"frames"`` (s, 3, 3) with ``--frames`` (flag bit 4: tangent,
-    normal and binormal of each sample), ``"widths"`` (s,) when it has widths (``--widths``, flag
-    bit 2); float64 arrays when the file is f64 (``--precision f64``,
-    flag bit 1)."""
-    if not isinstance(data, (bytes, bytearray, memoryview)):
-        with open(data, "rb") as f:
-            data = f.read()
-    data = bytes(data)
-    if data[:4] != b"SPLJ":
-        raise ValueError("not a splajn bin file (the magic is not SPLJ)")
-    version, curves, flags = (int(x) for x in np.frombuffer(data, "<u4", 3, 4))
+    normal and binormal of each sample), ``"widths"`` (s,) when it has
+    widths (``--widths``, flag bit 2); float64 arrays when the file is f64
+    (``--precision f64``, flag bit 1). The arrays of bytes given are
+    read-only views of them.
+
+    A device or a pipe is read as a stream, only as far as its header
+    says: one whose first bytes are not ``SPLJ`` (``/dev/zero``) is
+    refused by them.
+
+    Raises:
+        ValueError: not a bin file, or one the format does not allow: a
+            truncation (``truncated: curve 3's derivatives need 1200 bytes
+            at offset 5000, the file has 5600``), a width other than 2, 3
+            or 4, unknown flag bits, f64 with frames (bits 1 and 4, never
+            set together), bytes after the samples; a path holding a NUL
+            byte. A file's errors start with its path.
+        OSError: the file cannot be read.
+    """
+    if isinstance(data, (bytes, bytearray, memoryview)):
+        return _parse_bin(bytes(data), None)
+    path = _path(data)
+    with open(path, "rb") as f:
+        try:
+            return _parse_bin(f, os.fstat(f.fileno()))
+        except ValueError as e:
+            raise ValueError(f"{path}: {e}") from None
+
+
+def _parse_bin(src: Any, st: Any) -> list:
+    """:func:`read_bin` of the bytes ``src``, or of the open file ``src``
+    (``st`` its status): a regular file is checked against its size before
+    its samples are read, a stream is read as far as its header says."""
+    given = isinstance(src, bytes)
+    at = 0
+
+    def take(n: int) -> bytes:
+        nonlocal at
+        b = src[at : at + n] if given else _read_up_to(src, n)
+        at += len(b)
+        return b
+
+    magic = take(4)
+    if magic != b"SPLJ"[: len(magic)]:
+        hint = "; read_bin reads bytes as a file's contents, not as a path (give a path as a str or a pathlib.Path)" if given else ""
+        raise ValueError(f"not a splajn bin file (the magic is not SPLJ){hint}")
+    header = magic + take(12)
+    if len(header) < 16:
+        raise ValueError(f"truncated: the header needs 16 bytes at offset 0, the file has {at}")
+    version, curves, flags = (int(x) for x in np.frombuffer(header, "<u4", 3, 4))
     if version != 1:
         raise ValueError(f"bin version {version}; this reader knows version 1")
-    table = np.frombuffer(data, "<u4", 2 * int(curves), 16).reshape(-1, 2)
-    at = 16 + 8 * int(curves)
     if flags & ~31:
         raise ValueError(f"bin flags {flags:#x} have bits this reader does not know")
-    number, size = ("<f8", 8) if flags & 2 else ("<f4", 4)
+    if flags & 2 and flags & 16:
+        raise ValueError(f"bin flags {flags:#x} set both f64 (bit 1) and frames (bit 4), which the format never sets together")
+    rows = take(8 * curves)
+    if len(rows) < 8 * curves:
+        raise ValueError(f"truncated: the table of {curves} curve{'' if curves == 1 else 's'} needs {8 * curves} bytes at offset 16, the file has {at}")
+    table = np.frombuffer(rows, "<u4").reshape(-1, 2)
+    bad = (table[:, 0] < 2) | (table[:, 0] > 4)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise ValueError(f"curve {i} has width {int(table[i, 0])}; the bin format's widths are 2, 3 or 4")
+    layout = _bin_layout(curves, table, flags)
+    size = int(layout[1][-1]) if curves else at
+    regular = not given and stat.S_ISREG(st.st_mode)
+    # Bytes, and a regular file by its size, are checked before any is read.
+    why = _bin_truncated(len(src) if given else st.st_size if regular else size, curves, layout)
+    if why:
+        raise ValueError(why)
+    if given:
+        data = src
+    elif regular:
+        # Read into the array's memory: one copy of the samples.
+        data = bytearray(size)
+        data[:at] = header + rows
+        view = memoryview(data)
+        while at < size:
+            n = src.readinto(view[at:])
+            if not n:
+                break
+            at += n
+        view.release()
+        del data[at:]
+    else:
+        data = _read_up_to(src, size - at, header + rows)
+    if not given:
+        why = _bin_truncated(len(data), curves, layout)  # a stream's end, or a file that shrank
+        if why:
+            raise ValueError(why)
+    if given or regular:
+        extra = (len(src) if given else st.st_size) - size
+        if extra > 0:
+            raise ValueError(f"bin file has {extra} bytes after its samples")
+    elif src.read(1):
+        raise ValueError("bin stream has bytes after its samples")
+    number, width = ("<f8", 8) if flags & 2 else ("<f4", 4)
+    at = 16 + 8 * curves
     out = []
+    keys = ["positions"] + (["derivatives"] if flags & 1 else []) + (["second_derivatives"] if flags & 8 else [])
     for dim, samples in table.tolist():
         c = {}
-        keys = ["positions"] + (["derivatives"] if flags & 1 else []) + (["second_derivatives"] if flags & 8 else [])
         for key in keys:
             c[key] = np.frombuffer(data, number, samples * dim, at).reshape(samples, dim)
-            at += size * samples * dim
+            at += width * samples * dim
         if flags & 16:
             c["frames"] = np.frombuffer(data, "<f4", samples * 9, at).reshape(samples, 3, 3)
             at += 4 * samples * 9
         if flags & 4:
             c["widths"] = np.frombuffer(data, number, samples, at)
-            at += size * samples
+            at += width * samples
         out.append(c)
-    if at != len(data):
-        raise ValueError(f"bin file has {len(data) - at} bytes after its samples")
     return out
 
 
-def write_bin(path: Any, t: Tessellation) -> dict:
-    """Writes a :class:`Tessellation` in the ``bin`` format of ``splajn eval
-    --format bin``, and returns ``{"bytes": n, "sha256": hex}`` of what was
-    written (the checksum of ``--manifest``, as ``sha256sum`` prints it).
+def _bin_offsets(offsets: Any, samples: int) -> np.ndarray:
+    """The offsets of a :class:`Tessellation` checked against its
+    ``samples``: M + 1 integers from 0 to the samples, never decreasing,
+    each curve's count a u32."""
+    o = np.asarray(offsets)
+    if o.ndim != 1:
+        raise ValueError(f"offsets must be 1-D, not of shape {o.shape}")
+    if o.size == 0:
+        raise ValueError("offsets is empty; it holds M + 1 entries, each curve's first sample and the total ([0] for no curves)")
+    if not np.issubdtype(o.dtype, np.integer):
+        raise TypeError(f"offsets must be integers, not {o.dtype}")
+    if o.dtype == np.uint64 and o.max() > np.iinfo(np.int64).max:
+        raise ValueError(f"offsets end at {int(o[-1])}; positions has {samples} samples")
+    o = o.astype(np.int64)
+    if o[0] != 0:
+        raise ValueError(f"offsets[0] is {int(o[0])}; the offsets start at 0")
+    counts = np.diff(o)
+    if (counts < 0).any():
+        i = int(np.argmax(counts < 0)) + 1
+        raise ValueError(f"offsets[{i}] is {int(o[i])}, below offsets[{i - 1}] ({int(o[i - 1])}); the offsets do not decrease")
+    if o[-1] != samples:
+        raise ValueError(f"offsets end at {int(o[-1])}; positions has {samples} samples")
+    if len(counts) > 0xFFFFFFFF:
+        raise ValueError(f"{len(counts)} curves do not fit the bin format's u32 count")
+    if (counts > 0xFFFFFFFF).any():
+        i = int(np.argmax(counts > 0xFFFFFFFF))
+        raise ValueError(f"curve {i} has {int(counts[i])} samples; the bin format counts them in a u32")
+    return o
 
-    The positions are the command's bytes for the same curves. Derivatives
+
+def _bin_block(name: str, a: Any, shape: tuple, offsets: np.ndarray, what: str) -> np.ndarray:
+    """A block of :func:`write_bin`'s samples as little-endian float32
+    rows, one per sample; ``shape`` is what it must have (checked by the
+    caller where it says so itself), and a value that is not a finite
+    float32 is a ValueError naming the curve, the sample and the row
+    (``what``: "coordinate" or "number")."""
+    given = np.asarray(a)
+    if given.dtype.kind not in "fiu":
+        raise TypeError(f"{name} must be a float array, not {given.dtype}")
+    with np.errstate(over="ignore", invalid="ignore"):
+        f = np.ascontiguousarray(given, dtype="<f4")
+    bad = ~np.isfinite(f)
+    if bad.any():
+        at = tuple(int(x) for x in np.argwhere(bad)[0])
+        row = at[0]
+        curve = int(np.searchsorted(offsets, row, side="right")) - 1
+        value = given[at]
+        where = f"[{', '.join(map(str, at[1:]))}]" if len(at) > 2 else str(at[1])
+        beyond = " (beyond float32)" if np.isfinite(value) else ""
+        raise ValueError(f"curve {curve}: sample {row - int(offsets[curve])} (row {row} of {name}) has a non-finite {what} {where}: {value}{beyond}")
+    return f.reshape(len(f), -1) if len(f) else f.reshape(0, int(np.prod(f.shape[1:])))
+
+
+def write_bin(path: Any, t: Union[Tessellation, Frames]) -> dict:
+    """Writes a :class:`Tessellation` (positions, and derivatives if it
+    has them) or a :class:`Frames` (positions and frames) in the ``bin``
+    format of ``splajn eval --format bin``, and returns ``{"bytes": n,
+    "sha256": hex}`` of what was written (the checksum of ``--manifest``,
+    as ``sha256sum`` prints it).
+
+    The positions are the command's bytes for the same curves, and a
+    :class:`Frames`'s file is that of ``--frames`` (flag bit 4). Derivatives
     are written as the tessellation holds them: those of
     ``derivatives="u"`` are the command's bytes; those in ``t``
     (``derivatives=True``) are too for uniform curves, but not under knots
     or a non-uniform parametrization, where the command's are in ``u``.
 
-    The file is written whole or not at all: into a hidden file beside
-    ``path``, renamed over it when complete (as the command writes its
-    output), so a reader never sees part of it and a failure leaves an
-    existing file as it was.
-    """
-    import hashlib
+    The file is written as the command writes ``-o`` (one implementation,
+    the crate's ``splajn::io::output_file``): whole or not at all, into an
+    unnamed file (or a hidden ``.NAME.splajn-PID-N.tmp``) beside it,
+    renamed over it when complete, so a reader never sees part of it and a
+    failure leaves an existing file as it was. A symbolic link's target is
+    written and the link kept; an existing file keeps its mode (and, where
+    the process may, its owner); one the process may not write
+    (read-only) is refused, as the shell's ``>`` refuses it; a device, a
+    pipe or a socket (``/dev/null``, a FIFO) is written into, never
+    replaced.
 
-    pos = np.ascontiguousarray(t.positions, dtype="<f4")
-    der = None if t.derivatives is None else np.ascontiguousarray(t.derivatives, dtype="<f4")
-    off = np.asarray(t.offsets, dtype=np.int64)
-    curves = len(off) - 1
-    dim = pos.shape[1] if pos.ndim == 2 else 0
+    Raises:
+        TypeError: ``t`` is neither a Tessellation nor a Frames, or holds
+            arrays that are not numbers.
+        ValueError: ``t`` is inconsistent (offsets that do not start at 0,
+            decrease or do not end at the samples; positions that are not
+            (S, D) with D = 2, 3 or 4; derivatives or frames of another
+            shape), holds a value that is not a finite float32 (named by
+            curve, sample and row), or the path holds a NUL byte. Nothing
+            is written then.
+        OSError: the file cannot be written: the subclass of its errno
+            (``PermissionError`` for a read-only file, ``IsADirectoryError``,
+            ``FileNotFoundError`` …), its ``filename`` the path given.
+    """
+    if not isinstance(t, (Tessellation, Frames)):
+        raise TypeError(f"write_bin takes a Tessellation or a Frames, not {type(t).__name__}")
+    given = _numbers("positions", t.positions)
+    if given.ndim != 2:
+        raise ValueError(f"positions must be 2-D, (S, D) with D = 2, 3 or 4, not of shape {given.shape}")
+    samples, dim = given.shape
+    if dim not in (2, 3, 4):
+        raise ValueError(f"positions have {dim} component{'' if dim == 1 else 's'}; the bin format holds 2, 3 or 4")
+    offsets = _bin_offsets(t.offsets, samples)
+    flags = 0
+    extra = []
+    if isinstance(t, Frames):
+        fr = _numbers("frames", t.frames)
+        if fr.shape != (samples, 3, 3):
+            raise ValueError(f"frames have shape {fr.shape}; positions have {samples} samples, which need {(samples, 3, 3)}")
+        flags |= 16
+        extra.append(("frames", fr, "number"))
+    elif t.derivatives is not None:
+        der = _numbers("derivatives", t.derivatives)
+        if der.shape != given.shape:
+            raise ValueError(f"derivatives have shape {der.shape}; positions have {given.shape}")
+        flags |= 1
+        extra.append(("derivatives", der, "coordinate"))
+    blocks = [_bin_block("positions", given, given.shape, offsets, "coordinate")]
+    blocks += [_bin_block(name, a, a.shape, offsets, what) for name, a, what in extra]
+    curves = len(offsets) - 1
     table = np.empty((curves, 2), "<u4")
     table[:, 0] = dim
-    table[:, 1] = np.diff(off)
-    h = hashlib.sha256()
-    n = 0
-    path = os.fsdecode(path)
-    fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(path) + ".", suffix=".tmp", dir=os.path.dirname(path) or ".")
-    try:
-        with os.fdopen(fd, "wb") as f:
-
-            def put(b: Any) -> None:
-                nonlocal n
-                if b.size == 0 if isinstance(b, np.ndarray) else len(b) == 0:
-                    return  # (an empty array has no byte view)
-                mv = memoryview(b).cast("B")
-                f.write(mv)
-                h.update(mv)
-                n += len(mv)
-
-            put(b"SPLJ" + np.array([1, curves, 0 if der is None else 1], "<u4").tobytes())
-            put(table.tobytes())
-            if der is None:
-                # Positions of every curve back to back: one write.
-                put(pos)
-            else:
-                for i in range(curves):
-                    put(pos[off[i] : off[i + 1]])
-                    put(der[off[i] : off[i + 1]])
-            f.flush()
-            os.fsync(f.fileno())
-        # mkstemp's file is private (0600); the output gets the usual mode.
-        os.chmod(tmp, 0o666 & ~_umask())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-    return {"bytes": n, "sha256": h.hexdigest()}
+    table[:, 1] = np.diff(offsets)
+    header = b"SPLJ" + np.array([1, curves, flags], "<u4").tobytes() + table.tobytes()
+    n, sha256 = _splajn.write_bin(_path(path), header, [b.view(np.uint8) for b in blocks], offsets.tolist())
+    return {"bytes": n, "sha256": sha256}
 
 
 def _umask() -> int:

@@ -8,6 +8,7 @@
 //! (`Batch::evaluate_packed` on the CPU, `Batch::stream` on the GPU), so
 //! the samples cross memory once.
 
+use std::io::Write as _;
 use std::sync::Mutex;
 
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
@@ -20,6 +21,7 @@ use splajn::SplineError;
 use splajn::gpu::{adapters, GpuContext, GpuOptions};
 use splajn::io::encode;
 use splajn::io::hair::HairFile;
+use splajn::io::output_file::write_path;
 use splajn::io::rows::PointRows;
 use splajn::io::spec::{self, CurveSpec, OneOrMany, SpecCurves};
 
@@ -485,11 +487,75 @@ fn evaluate<'py>(py: Python<'py>, text: &str, derivatives: bool, in_u: bool, bac
         .collect()
 }
 
-/// Reads a HAIR file into a dict of NumPy arrays (see `splajn.read_hair`).
+/// The errno of an I/O error: the system's, or else the one its kind
+/// stands for (an error the crate words itself, as the output rules'
+/// refusals, has none of its own), looked up by name in Python's `errno`.
+fn errno_of(py: Python<'_>, e: &std::io::Error) -> Option<i32> {
+    use std::io::ErrorKind as K;
+    if let Some(n) = e.raw_os_error() {
+        return Some(n);
+    }
+    let name = match e.kind() {
+        K::NotFound => "ENOENT",
+        K::PermissionDenied => "EACCES",
+        K::AlreadyExists => "EEXIST",
+        K::IsADirectory => "EISDIR",
+        K::NotADirectory => "ENOTDIR",
+        K::ReadOnlyFilesystem => "EROFS",
+        K::StorageFull => "ENOSPC",
+        K::FileTooLarge => "EFBIG",
+        K::BrokenPipe => "EPIPE",
+        K::InvalidFilename => "ENAMETOOLONG",
+        K::DirectoryNotEmpty => "ENOTEMPTY",
+        K::ResourceBusy => "EBUSY",
+        K::CrossesDevices => "EXDEV",
+        K::Interrupted => "EINTR",
+        K::WouldBlock => "EAGAIN",
+        K::TimedOut => "ETIMEDOUT",
+        K::OutOfMemory => "ENOMEM",
+        _ => return None,
+    };
+    py.import("errno").ok()?.getattr(name).ok()?.extract().ok()
+}
+
+/// The Python exception of the I/O error `e` about `path` (the path as
+/// the caller gave it, never a temp file's): `OSError(errno, message,
+/// path)`, which Python makes the errno's subclass (`FileNotFoundError`,
+/// `PermissionError`, `IsADirectoryError` …), `message` without Rust's
+/// " (os error N)", which the errno tells.
+fn os_error(py: Python<'_>, e: &std::io::Error, message: String, path: &Bound<'_, PyAny>) -> PyErr {
+    match errno_of(py, e) {
+        Some(n) => PyOSError::new_err((n, message.replace(&format!(" (os error {n})"), ""), path.clone().unbind())),
+        None => PyOSError::new_err(format!("{path}: {message}")),
+    }
+}
+
+/// Bytes read of a stream before a HAIR file is judged by its magic.
+const MAGIC_BYTES: u64 = 4;
+
+/// Reads a HAIR file into a dict of NumPy arrays (see `splajn.read_hair`):
+/// a regular file straight into its arrays; a device or a pipe (no size to
+/// read to) is refused by its first bytes unless they are `HAIR`, as the
+/// command's input is (`/dev/zero` was read until memory ran out).
 #[pyfunction]
-fn read_hair<'py>(py: Python<'py>, path: std::path::PathBuf) -> PyResult<Bound<'py, PyDict>> {
-    let bytes = py.detach(|| std::fs::read(&path)).map_err(|e| PyOSError::new_err(format!("{}: cannot read: {e}", path.display())))?;
-    let h = py.detach(|| HairFile::parse(&bytes)).map_err(|e| PyValueError::new_err(format!("{}: {e}", path.display())))?;
+fn read_hair<'py>(py: Python<'py>, path: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
+    use std::io::Read;
+    let p: std::path::PathBuf = path.extract()?;
+    let read = py.detach(|| -> std::io::Result<Result<HairFile, splajn::io::hair::HairError>> {
+        let mut file = std::fs::File::open(&p)?;
+        let meta = file.metadata()?;
+        // (A size of 0 may be a file the kernel makes as it is read, /proc's.)
+        if meta.is_file() && meta.len() > 0 {
+            return Ok(HairFile::read(&mut file, meta.len()));
+        }
+        let mut bytes = Vec::new();
+        (&mut file).take(MAGIC_BYTES).read_to_end(&mut bytes)?;
+        if bytes.starts_with(b"HAIR") {
+            file.read_to_end(&mut bytes)?;
+        }
+        Ok(HairFile::parse(&bytes))
+    });
+    let h = read.map_err(|e| os_error(py, &e, e.to_string(), path))?.map_err(|e| PyValueError::new_err(format!("{}: {e}", p.display())))?;
     let d = PyDict::new(py);
     let vec3 = |v: Vec<[f32; 3]>| -> PyResult<Bound<'py, PyArray2<f32>>> {
         let n = v.len();
@@ -508,14 +574,29 @@ fn read_hair<'py>(py: Python<'py>, path: std::path::PathBuf) -> PyResult<Bound<'
     Ok(d)
 }
 
+/// Writes `path` with `write` by the command's rules for `-o`
+/// (`splajn::io::output_file::write_path`, the one implementation: whole
+/// or not at all, a link's target, an existing file's mode and owner
+/// kept, a read-only file refused, a device or a pipe written into), with
+/// the GIL released. An error the writer raised as `InvalidInput` (what
+/// the format cannot hold) is a `ValueError`; any other an `OSError` of
+/// its errno naming `path` as the caller gave it.
+fn write_file(py: Python<'_>, path: &Bound<'_, PyAny>, write: impl FnOnce(&mut dyn std::io::Write) -> std::io::Result<()> + Send) -> PyResult<()> {
+    let p: std::path::PathBuf = path.extract()?;
+    py.detach(|| write_path(&p, write)).map_err(|e| match e.error.kind() {
+        std::io::ErrorKind::InvalidInput => PyValueError::new_err(e.error.to_string()),
+        _ => os_error(py, &e.error, e.to_string(), path),
+    })
+}
+
 /// Writes a HAIR file (see `splajn.write_hair`); the arrays are checked by
-/// the Python wrapper (contiguous float32, matching lengths).
+/// the Python wrapper (contiguous float32, matching lengths, finite).
 #[pyfunction]
 #[pyo3(signature = (path, strand_points, points, thickness, transparency, colors, default_segments, default_thickness, default_transparency, default_color, info))]
 #[allow(clippy::too_many_arguments)]
 fn write_hair(
     py: Python<'_>,
-    path: std::path::PathBuf,
+    path: &Bound<'_, PyAny>,
     strand_points: Vec<u32>,
     points: PyReadonlyArray2<'_, f32>,
     thickness: Option<PyReadonlyArray1<'_, f32>>,
@@ -549,38 +630,63 @@ fn write_hair(
         default_color,
         info: text,
     };
-    py.detach(|| replace_atomically(&path, |w| h.write(w)))
-    .map_err(|e| match e.kind() {
-        std::io::ErrorKind::InvalidInput => PyValueError::new_err(e.to_string()),
-        _ => PyOSError::new_err(format!("{}: {e}", path.display())),
-    })
+    write_file(py, path, |w| h.write(w))
 }
 
-/// Writes `path` as a whole or not at all (the command's rule): into a
-/// hidden file beside it, renamed over it once complete, so that a failed
-/// write (a strand the format cannot hold, a full disk) leaves an existing
-/// file as it was and no reader sees a part.
-fn replace_atomically(path: &std::path::Path, write: impl FnOnce(&mut dyn std::io::Write) -> std::io::Result<()>) -> std::io::Result<()> {
-    let name = path.file_name().ok_or_else(|| std::io::Error::new(std::io::ErrorKind::InvalidInput, "the path names no file"))?;
-    let mut hidden = std::ffi::OsString::from(".");
-    hidden.push(name);
-    // The process and a count: two threads writing one path must not
-    // share a temp file (and it is created new, never truncating one
-    // another process holds).
-    static WRITES: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
-    let n = WRITES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    hidden.push(format!(".splajn-{}-{n}.tmp", std::process::id()));
-    let tmp = path.with_file_name(hidden);
-    let result = (|| {
-        let mut w = std::io::BufWriter::new(std::fs::OpenOptions::new().write(true).create_new(true).open(&tmp)?);
-        write(&mut w)?;
-        w.into_inner().map_err(std::io::IntoInnerError::into_error)?.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
+/// Writes a bin file (see `splajn.write_bin`, which checks the arrays and
+/// lays out `header`, the magic to the table): then, per curve, its rows
+/// `offsets[i]..offsets[i + 1]` of each block in turn (positions, then
+/// derivatives or frames), each block a C-contiguous array of one row of
+/// bytes per sample. Returns the bytes written and their SHA-256 (hex),
+/// computed as they are written.
+#[pyfunction]
+fn write_bin(py: Python<'_>, path: &Bound<'_, PyAny>, header: &[u8], blocks: Vec<PyReadonlyArray2<'_, u8>>, offsets: Vec<u64>) -> PyResult<(u64, String)> {
+    use sha2::Digest;
+    let rows: Vec<(&[u8], usize)> = blocks.iter().map(|b| Ok((b.as_slice().map_err(value_error)?, b.shape()[1]))).collect::<PyResult<_>>()?;
+    let samples = offsets.last().copied().unwrap_or(0) as usize;
+    if rows.iter().any(|(b, width)| b.len() != samples * width) || offsets.windows(2).any(|w| w[0] > w[1]) {
+        return Err(PyValueError::new_err("the blocks do not hold the offsets' samples"));
     }
-    result
+    let mut digest = None;
+    write_file(py, path, |w| {
+        let mut h = Hashing { inner: w, hasher: sha2::Sha256::new(), bytes: 0 };
+        h.write_all(header)?;
+        if let [(all, _)] = rows[..] {
+            // Positions alone: every curve's back to back, one write.
+            h.write_all(all)?;
+        } else {
+            for c in offsets.windows(2) {
+                for (b, width) in &rows {
+                    h.write_all(&b[c[0] as usize * width..c[1] as usize * width])?;
+                }
+            }
+        }
+        digest = Some((h.bytes, h.hasher.finalize()));
+        Ok(())
+    })?;
+    let (bytes, sum) = digest.expect("written");
+    Ok((bytes, sum.iter().map(|b| format!("{b:02x}")).collect()))
+}
+
+/// A writer that hashes what it passes on and counts its bytes.
+struct Hashing<'a> {
+    inner: &'a mut dyn std::io::Write,
+    hasher: sha2::Sha256,
+    bytes: u64,
+}
+
+impl std::io::Write for Hashing<'_> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        use sha2::Digest;
+        let n = self.inner.write(buf)?;
+        self.hasher.update(&buf[..n]);
+        self.bytes += n as u64;
+        Ok(n)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
+    }
 }
 
 /// The adapters wgpu finds, as `(name, device type, backend)`.
@@ -596,6 +702,7 @@ fn _splajn(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(evaluate, m)?)?;
     m.add_function(wrap_pyfunction!(read_hair, m)?)?;
     m.add_function(wrap_pyfunction!(write_hair, m)?)?;
+    m.add_function(wrap_pyfunction!(write_bin, m)?)?;
     m.add_function(wrap_pyfunction!(gpu_adapters, m)?)?;
     m.add("AUTO_GPU_MIN_SAMPLES", AUTO_GPU_MIN_SAMPLES)?;
     Ok(())
