@@ -396,15 +396,15 @@ def _numbers(name: str, a: Any) -> np.ndarray:
     return original
 
 
-def _float32(name: str, a: np.ndarray, index: Any) -> np.ndarray:
+def _float32(a: np.ndarray, why: Any) -> np.ndarray:
     """The float32 C-contiguous copy of the numbers ``a``; a value that is
     not a finite float32 (NaN, an infinity, or beyond float32's range) is
-    a ValueError that ``index(at)`` words."""
+    a ValueError that ``why(index, value)`` words."""
     with np.errstate(over="ignore", invalid="ignore"):
         f = np.ascontiguousarray(a, dtype=np.float32)
     if not np.isfinite(f).all():
         at = tuple(int(x) for x in np.argwhere(~np.isfinite(f))[0])
-        raise ValueError(index(at, a[at]))
+        raise ValueError(why(at, a[at]))
     return f
 
 
@@ -421,8 +421,11 @@ def _number(name: str, v: Any) -> float:
     """An f32 header field: a real number that is a finite float32."""
     if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, float, np.integer, np.floating)):
         raise TypeError(f"{name} is {v!r}; it is a number")
-    with np.errstate(over="ignore", invalid="ignore"):
-        f = np.float32(v)
+    try:
+        with np.errstate(over="ignore", invalid="ignore"):
+            f = np.float32(v)
+    except OverflowError:  # (an int beyond float64)
+        f = np.float32(np.inf)
     if not np.isfinite(f):
         raise ValueError(f"{name} is not a finite float32: {v}")
     return float(f)
@@ -464,8 +467,8 @@ def write_hair(
     (``default_segments`` an integer from 0 to 2**32 − 1, the others
     numbers) and up to 88 bytes of ``info``. ``write_hair(path,
     **read_hair(other))`` writes the file back. The arrays are numbers
-    (float or integer), converted to float32, and every value must be a
-    finite float32, as the command writes none other.
+    (float or integer), converted to float32; every value, the defaults'
+    too, must be a finite float32.
 
     Raises:
         ValueError: lengths that do not match, a strand of 0 or more than
@@ -491,7 +494,7 @@ def write_hair(
     n = given.shape[0]
     if sum(sp) != n:
         raise ValueError(f"strand_points add up to {sum(sp)} points; points has {n}")
-    pts = _float32("points", given, lambda at, v: f"point {at[0]} has a coordinate {at[1]} that is not a finite float32: {v}")
+    pts = _float32(given, lambda at, v: f"point {at[0]} has a coordinate {at[1]} that is not a finite float32: {v}")
 
     def per_point(name: str, a: Any, width: int) -> Any:
         if a is None:
@@ -500,7 +503,7 @@ def write_hair(
         want = (n,) if width == 1 else (n, width)
         if a.shape != want:
             raise ValueError(f"{name} has shape {a.shape}; this file needs {want}")
-        return _float32(name, a, lambda at, v: f"{name}[{', '.join(map(str, at))}] is not a finite float32: {v}")
+        return _float32(a, lambda at, v: f"{name}[{', '.join(map(str, at))}] is not a finite float32: {v}")
 
     arrays = [per_point("thickness", thickness, 1), per_point("transparency", transparency, 1), per_point("colors", colors, 3)]
     segments = _integer("default_segments", default_segments)
