@@ -508,7 +508,10 @@ def write_hair(
     arrays = [per_point("thickness", thickness, 1), per_point("transparency", transparency, 1), per_point("colors", colors, 3)]
     segments = _integer("default_segments", default_segments)
     defaults = [_number("default_thickness", default_thickness), _number("default_transparency", default_transparency)]
-    color = list(default_color)
+    try:
+        color = list(default_color)
+    except TypeError:
+        raise TypeError(f"default_color is {default_color!r}; it takes 3 numbers") from None
     if len(color) != 3:
         raise ValueError(f"default_color takes 3 numbers, not {len(color)}")
     color = [_number(f"default_color[{i}]", c) for i, c in enumerate(color)]

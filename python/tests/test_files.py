@@ -237,6 +237,7 @@ def test_a_path_with_a_nul_byte_is_named_briefly():
         (dict(default_color=(1, np.nan, 1)), ValueError, "default_color[1] is not a finite float32: nan"),
         (dict(default_color=(1, 1)), ValueError, "default_color takes 3 numbers, not 2"),
         (dict(default_color=(1, "1", 1)), TypeError, "default_color[1] is '1'; it is a number"),
+        (dict(default_color=5), TypeError, "default_color is 5; it takes 3 numbers"),
         (dict(default_thickness="1"), TypeError, "default_thickness is '1'; it is a number"),
         (dict(points=np.zeros((3, 3)) + 1j), TypeError, "points must be a float array, not complex128"),
         (dict(points=np.zeros((3, 3)).astype("<U3")), TypeError, "points must be a float array, not <U3"),
