@@ -105,11 +105,13 @@ def test_a_device_is_written_into_not_replaced(kind, tmp_path):
     assert os.readlink(link) == "/dev/null" and stat.S_ISCHR(os.stat("/dev/null").st_mode)
     if kind == "bin":
         assert info["bytes"] == len(expected(kind, tmp_path))
-    if os.geteuid() == 0:
-        dev = tmp_path / "mynull"
+    dev = tmp_path / "mynull"
+    try:
         os.mknod(dev, stat.S_IFCHR | 0o666, os.makedev(1, 3))
-        write(kind, dev)
-        assert stat.S_ISCHR(os.lstat(dev).st_mode)
+    except PermissionError:
+        return  # (not root, or no CAP_MKNOD: the link above stands for it)
+    write(kind, dev)
+    assert stat.S_ISCHR(os.lstat(dev).st_mode)
 
 
 def _as_nobody(f):
