@@ -152,9 +152,15 @@ impl CardinalEnds {
 
 /// Enough points for `ends` (their [`CardinalEnds::min_points`]), the
 /// check of every builder of the cardinal spline of tension `T` (named as
-/// the Catmull–Rom spline at `T = 0`, as the user most likely asked).
+/// the Catmull–Rom spline at `T = 0`, as the user most likely asked; a
+/// closed one as closed, since it has no ends).
 fn require_points(points: &Points, tension: f64, ends: &CardinalEnds) -> Result<()> {
-    let what = if tension == 0.0 { "a Catmull–Rom spline with these ends" } else { "a cardinal spline with these ends" };
+    let what = match (tension == 0.0, ends.sides().is_none()) {
+        (true, false) => "a Catmull–Rom spline with these ends",
+        (false, false) => "a cardinal spline with these ends",
+        (true, true) => "a closed Catmull–Rom spline",
+        (false, true) => "a closed cardinal spline",
+    };
     points.require(what, ends.min_points())
 }
 

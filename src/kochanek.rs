@@ -112,7 +112,8 @@ impl Curve {
 
 /// Appends the segments of the Kochanek–Bartels spline through `points` to `out`.
 pub(crate) fn kochanek_segments(points: &Points, params: &TcbParams, ends: &CardinalEnds, out: &mut Vec<Segment>) -> Result<()> {
-    points.require("a Kochanek–Bartels spline with these ends", ends.min_points())?;
+    // A closed curve has no ends.
+    points.require(if ends.sides().is_none() { "a closed Kochanek–Bartels spline" } else { "a Kochanek–Bartels spline with these ends" }, ends.min_points())?;
     params.check(points.len())?;
     let v = points.as_slice();
     let n = v.len() - 1;

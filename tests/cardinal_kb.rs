@@ -161,6 +161,13 @@ fn too_few_points_name_the_count_needed() {
         Curve::cardinal(&three, 0.5, CardinalEnds::Open).unwrap_err(),
         SplineError::TooFewPoints { what: "a cardinal spline with these ends", expected: 4, given: 3 }
     );
+    // A closed curve has no ends to blame.
+    let one = Points::new(&[[0.0, 0.0]]).unwrap();
+    assert_eq!(Curve::catmull_rom(&one, CardinalEnds::Closed).unwrap_err(), SplineError::TooFewPoints { what: "a closed Catmull–Rom spline", expected: 2, given: 1 });
+    assert_eq!(Curve::cardinal(&one, 0.5, CardinalEnds::Closed).unwrap_err(), SplineError::TooFewPoints { what: "a closed cardinal spline", expected: 2, given: 1 });
+    let tcb = TcbParams::Uniform(Tcb::new(0.0, 0.0, 0.0));
+    assert_eq!(Curve::kochanek_bartels(&one, &tcb, CardinalEnds::Closed).unwrap_err(), SplineError::TooFewPoints { what: "a closed Kochanek–Bartels spline", expected: 2, given: 1 });
+    assert_eq!(Curve::kochanek_bartels(&one, &tcb, CardinalEnds::Duplicate).unwrap_err(), SplineError::TooFewPoints { what: "a Kochanek–Bartels spline with these ends", expected: 2, given: 1 });
 }
 
 fn same_curve(a: &Curve, b: &Curve, scale: f64) {
