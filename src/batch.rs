@@ -1333,6 +1333,14 @@ impl Batch<'_> {
     /// output, so the samples cross memory once. Same samples as
     /// [`Batch::evaluate`].
     pub fn evaluate_packed(&self, dim: usize, positions: &mut [f32], velocities: Option<&mut [f32]>) -> Result<()> {
+        self.evaluate_packed_unless(dim, positions, velocities, &|| false).map(|_| ())
+    }
+
+    /// [`Batch::evaluate_packed`], which stops early once `stop()` is true:
+    /// each chunk asks it before it starts, so that another thread can
+    /// cancel the call (the Python package's Ctrl-C). Returns whether every
+    /// chunk was evaluated; after a stop, the outputs hold the chunks done.
+    pub fn evaluate_packed_unless(&self, dim: usize, positions: &mut [f32], velocities: Option<&mut [f32]>, stop: &(dyn Fn() -> bool + Sync)) -> Result<bool> {
         if !(2..=4).contains(&dim) {
             return Err(SplineError::UnsupportedDimension(dim));
         }
@@ -1343,13 +1351,19 @@ impl Batch<'_> {
             cpu::check_len(need, v.len())?;
         }
         let work = self.split(self.groups(CHUNK_SAMPLES), dim, positions, velocities);
-        let results: Vec<Result<()>> = work.into_par_iter().map(|(g, p, v)| self.evaluate_group_packed(&g, dim, p, v)).collect();
-        results.into_iter().collect()
+        let stopped = std::sync::atomic::AtomicBool::new(false);
+        let stop = || stop() && { stopped.store(true, std::sync::atomic::Ordering::Relaxed); true };
+        let results: Vec<Result<()>> = work.into_par_iter().map(|(g, p, v)| self.evaluate_group_packed(&g, dim, p, v, &stop)).collect();
+        results.into_iter().collect::<Result<()>>()?;
+        Ok(!stopped.into_inner())
     }
 
-    fn evaluate_group_packed(&self, group: &Group, dim: usize, pos: &mut [f32], vel: Option<&mut [f32]>) -> Result<()> {
+    fn evaluate_group_packed(&self, group: &Group, dim: usize, pos: &mut [f32], vel: Option<&mut [f32]>, stop: &(dyn Fn() -> bool + Sync)) -> Result<()> {
         if let Group::Long(curve) = group {
-            return self.evaluate_long_packed(*curve, dim, pos, vel);
+            return self.evaluate_long_packed(*curve, dim, pos, vel, stop);
+        }
+        if stop() {
+            return Ok(());
         }
         let mut s = self.pool.take();
         let r = self.evaluate_in_scratch(group, pos.len() / dim, vel.is_some(), None, &mut s).map(|n| {
@@ -1368,7 +1382,10 @@ impl Batch<'_> {
     /// whatever the curve's (evaluated whole, a curve of 4·10⁷ samples
     /// took 640 MB of scratch beside its output, and aborted when that
     /// could not be had). The same bits as the whole curve's evaluation.
-    fn evaluate_long_packed(&self, curve: usize, dim: usize, pos: &mut [f32], vel: Option<&mut [f32]>) -> Result<()> {
+    fn evaluate_long_packed(&self, curve: usize, dim: usize, pos: &mut [f32], vel: Option<&mut [f32]>, stop: &(dyn Fn() -> bool + Sync)) -> Result<()> {
+        if stop() {
+            return Ok(());
+        }
         let built = self.long_table(curve, &StreamOptions { evaluate: true, ..StreamOptions::DEFAULT })?;
         let table = &built.table;
         let pieces = Self::row_pieces(table, CHUNK_SAMPLES);
@@ -1377,6 +1394,9 @@ impl Batch<'_> {
             .into_par_iter()
             .zip(parts)
             .map(|((rows, part), (p, v))| {
+                if stop() {
+                    return Ok(());
+                }
                 let n = p.len() / dim;
                 let mut s = self.pool.take();
                 if s.positions.len() < n {
@@ -2051,6 +2071,38 @@ mod tests {
             }
         }
         assert!(batch.evaluate_packed(3, &mut vec![0f32; n * 3 - 1], None).is_err());
+    }
+
+    /// `evaluate_packed_unless`: never stopped, the bits of
+    /// `evaluate_packed` and true; stopped from the start, no chunk
+    /// evaluated and false; stopped after some chunks, those written.
+    #[test]
+    fn evaluate_packed_unless_stops_between_chunks() {
+        // About five chunks, and one curve longer than a chunk (its pieces ask too).
+        let mut flat = Vec::new();
+        for p in walk(200 * 100 + 5000, 3) {
+            flat.extend_from_slice(&p.to_array()[..3]);
+        }
+        let counts: Vec<u32> = std::iter::repeat_n(100, 200).chain([5000]).collect();
+        let spec = Spec::new(Spline::CATMULL_ROM, Plan::uniform(8).unwrap());
+        let source = FlatCurves::new(&flat, 3, &counts, Specs::One(&spec)).unwrap();
+        let batch = Batch::new(&source).unwrap();
+        let n = batch.layout().samples as usize;
+        let mut want = vec![0f32; n * 3];
+        batch.evaluate_packed(3, &mut want, None).unwrap();
+        let mut got = vec![0f32; n * 3];
+        assert!(batch.evaluate_packed_unless(3, &mut got, None, &|| false).unwrap());
+        assert!(got == want);
+        let mut got = vec![f32::NAN; n * 3];
+        assert!(!batch.evaluate_packed_unless(3, &mut got, None, &|| true).unwrap());
+        assert!(got.iter().all(|x| x.is_nan()));
+        // Stopped after the first question: at most the chunks already asked are written.
+        let asked = std::sync::atomic::AtomicUsize::new(0);
+        let mut got = vec![f32::NAN; n * 3];
+        let all = batch.evaluate_packed_unless(3, &mut got, None, &|| asked.fetch_add(1, std::sync::atomic::Ordering::Relaxed) > 0).unwrap();
+        let written = got.iter().zip(&want).filter(|(g, w)| g == w).count();
+        assert!(!all && written > 0 && written < n * 3, "{written} of {}", n * 3);
+        assert!(got.iter().zip(&want).all(|(g, w)| g.is_nan() || g == w));
     }
 
     /// Curves longer than a chunk are packed piece by piece: many rows,

@@ -235,8 +235,13 @@ fn progress_share(piece: &Piece<'_>, sections: usize) -> u64 {
 
 /// Never write NaN or infinity: a non-finite sample, or a derivative in
 /// `u` that overflows (`derivatives`: whether first and second
-/// derivatives are written).
-fn check_finite(piece: &Piece<'_>, derivatives: (bool, bool)) -> io::Result<()> {
+/// derivatives are written). Public for the Python package, whose
+/// derivatives in `u` are refused with the command's message.
+///
+/// # Errors
+/// The first such sample, or the first segment whose derivative in `u`
+/// overflows (a [`FormatLimit`] naming the curve and the segment).
+pub fn check_finite(piece: &Piece<'_>, derivatives: (bool, bool)) -> io::Result<()> {
     // A flat pass the compiler vectorises; the search only on failure.
     let all_finite = |x: &[f32]| x.iter().fold(true, |ok, x| ok & x.is_finite());
     let not_finite = |i: usize, what: &str| Err(io::Error::new(io::ErrorKind::InvalidData, format!("sample {}{what} is not finite", piece.first_sample + i as u64)));
