@@ -195,7 +195,9 @@ def tessellate(
             ``t`` (the segment's own parameter), ``"u"`` in the curve's
             parameter ``u``, the command's ``--derivatives`` (each divided
             by its segment's span; the same as ``t`` where the spans are 1:
-            uniform parametrization without knots).
+            uniform parametrization without knots). A derivative in ``u``
+            beyond float32 (knots 1e-300 apart) is a ValueError, in the
+            command's words, as the command refuses to write it.
         out: a preallocated C-contiguous float32 (S, D) array for the
             positions (S = ``offsets[-1]``); ValueError when it does not fit.
         backend: ``"auto"`` (the GPU only for a hardware adapter and at
@@ -220,12 +222,19 @@ def tessellate(
     Raises:
         ValueError: an invalid curve (the message names the curve, the
             point and its row of ``points``, e.g. ``curve 3: point 1 has a
-            non-finite coordinate 2: NaN (row 17 of points)``), counts that
-            do not add up to N, a bad spec field or ``out`` array.
+            non-finite coordinate 2: NaN (row 17 of points)``; a segment
+            that overflows float32, the limit and the rows it runs
+            between), counts that do not add up to N, a bad spec field
+            (a tension that overflows named as such) or ``out`` array.
         TypeError: points or counts of an unsupported dtype, an unknown
             spec keyword, ``derivatives`` other than False, True, ``"t"``
             or ``"u"``, or ``out_derivatives`` without ``derivatives``.
+        MemoryError: an output (or an ``at`` plan's rows) too large to
+            allocate.
         RuntimeError: ``backend="gpu"`` without an adapter, or a GPU failure.
+        KeyboardInterrupt: Ctrl-C during a large call, which stops within
+            a fraction of a second (the outputs then hold part of the
+            samples).
     """
     wanted, in_u = _derivatives(derivatives)
     if out_derivatives is not None and not wanted:
@@ -272,7 +281,9 @@ class Frames(NamedTuple):
     - ``positions``: (S, D) float32, every curve's samples back to back.
     - ``frames``: (S, 3, 3) float32: for each sample the unit tangent, the
       rotation-minimising normal and the binormal (tangent × normal), as
-      rows; 2-D curves are framed in the plane z = 0.
+      rows; 2-D curves are framed in the plane z = 0, and 4-D curves in
+      their first three coordinates (x, y, z: w is left out, as
+      ``splajn eval --frames`` leaves it).
     - ``offsets``: (M + 1,) int64, as in :class:`Tessellation`.
     """
 
@@ -326,25 +337,36 @@ def evaluate(spec: Union[str, bytes, dict], derivatives: Union[bool, str] = Fals
         "positions": (S, D) float32 array}`` (S = m·n + 1 for
         ``samples_per_segment`` n; a sampling plan's own count), plus
         ``"derivatives"`` (the same shape) when asked for: the positions of
-        ``splajn eval``, and with ``"u"`` its derivatives. Curves of one
-        width are views of one array.
+        ``splajn eval``, and with ``"u"`` its derivatives; and ``"widths"``,
+        (S,) float32, where the curves have ``"widths"``: each sample's,
+        interpolated along the points as ``splajn eval --widths`` writes
+        them. Curves of one width are views of one array.
 
     Raises:
         ValueError: a contract violation (the message names the curve, and
-            the point or the field).
+            the point or the field; for a dict, without the line and column
+            of the JSON made from it), ``"widths"`` the command refuses
+            (negative, not one per point, or on some curves only), or a
+            derivative in ``u`` beyond float32.
+        MemoryError: an output too large to allocate.
+        KeyboardInterrupt: Ctrl-C during a large call on the main thread,
+            as in :func:`tessellate`.
     """
     if backend not in _BACKENDS:
         raise ValueError(f"backend {backend!r} is not one of {', '.join(_BACKENDS)}")
-    if isinstance(spec, bytes):
-        spec = spec.decode("utf-8")
-    if not isinstance(spec, str):
+    if isinstance(spec, (bytes, bytearray)):
+        spec = bytes(spec).decode("utf-8")
+    from_dict = not isinstance(spec, str)
+    if from_dict:
         spec = json.dumps(_contract(spec), allow_nan=False)
     wanted, in_u = _derivatives(derivatives)
     curves = []
-    for dim, segments, pos, vel in _splajn.evaluate(spec, wanted, in_u, backend):
+    for dim, segments, pos, vel, widths in _splajn.evaluate(spec, wanted, in_u, backend, from_dict):
         c = {"dim": dim, "segments": segments, "positions": pos}
         if wanted:
             c["derivatives"] = vel
+        if widths is not None:
+            c["widths"] = widths
         curves.append(c)
     return curves
 

@@ -5,11 +5,13 @@
 //! Every evaluation runs with the GIL released, and each chunk of the batch
 //! is evaluated into the pipeline's pooled, cache-resident buffers and
 //! packed from there straight into its part of the NumPy output array
-//! (`Batch::evaluate_packed` on the CPU, `Batch::stream` on the GPU), so
-//! the samples cross memory once.
+//! (`Batch::evaluate_packed` on the CPU, `Batch::stream` on the GPU and
+//! with frames, widths or derivatives in `u`), so the samples cross memory
+//! once; a running call looks for Ctrl-C every few milliseconds.
 
 use std::io::Write as _;
 use std::sync::Mutex;
+use std::time::{Duration, Instant};
 
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyMemoryError, PyOSError, PyRuntimeError, PyValueError};
@@ -24,12 +26,22 @@ use splajn::io::hair::HairFile;
 use splajn::io::output_file::write_path;
 use splajn::io::rows::PointRows;
 use splajn::io::spec::{self, CurveSpec, OneOrMany, SpecCurves};
+use splajn::io::widths::{Places, PointWidths, Widths};
 
 /// Below this many samples the GPU's fixed costs outweigh what it saves
 /// (the command's `AUTO_GPU_MIN_SAMPLES`).
 const AUTO_GPU_MIN_SAMPLES: u64 = 1 << 17;
 /// Samples per chunk on the GPU (the command's `GPU_CHUNK_SAMPLES`).
 const GPU_CHUNK_SAMPLES: usize = 1 << 18;
+/// From this many samples a packed call looks for a signal (Ctrl-C) while
+/// it runs ([`interruptible`]); a smaller one ends within milliseconds
+/// anyway, and spares the thread.
+const INTERRUPTIBLE_SAMPLES: usize = 1 << 20;
+/// How often a running call looks for a signal.
+const SIGNAL_POLL: Duration = Duration::from_millis(20);
+/// The largest geometry a segment may hold (`F32_SAFE` of
+/// src/table.rs, docs/tolerance.md#overflow-bounds), for the message.
+const F32_SAFE: &str = "f32::MAX / 64 (about 5.3e36)";
 
 /// One GPU context for the process, created on first use: a device and
 /// its pipelines cost far more than a small call.
@@ -39,18 +51,37 @@ fn value_error(e: impl std::fmt::Display) -> PyErr {
     PyValueError::new_err(e.to_string())
 }
 
-/// A batch's error, with the row of the flat `points` array where it names
-/// a point of a curve (`counts` the curves' point counts): "curve 1: point
-/// 3 …" alone left the caller to add up the counts before it.
-fn batch_error(e: SplineError, counts: Option<&[u32]>) -> PyErr {
-    if let (Some(counts), SplineError::Curve { curve, source }) = (counts, &e) {
+/// Where a batch's curves have their points, for its errors.
+#[derive(Clone, Copy)]
+enum PointsOf<'a> {
+    /// A flat `points` array: the curves' point counts, and the ends'
+    /// `(offset, wraps)` (`CurveSpec::point_offset`) of the call's spec.
+    Flat { counts: &'a [u32], offset: (usize, bool) },
+    /// The curves of the contract.
+    Contract(&'a [CurveSpec]),
+}
+
+/// A batch's error: with the row of the flat `points` array where it names
+/// a point of a curve ("curve 1: point 3 …" alone left the caller to add
+/// up the counts before it); for a segment that overflows, the limit and
+/// the points it runs between; a `MemoryError` for memory that could not
+/// be had (an `at` plan's rows).
+fn batch_error(e: SplineError, at: PointsOf<'_>) -> PyErr {
+    let SplineError::Curve { curve, source } = &e else {
+        return match e {
+            SplineError::OutOfMemory { .. } => PyMemoryError::new_err(e.to_string()),
+            e => value_error(e),
+        };
+    };
+    let curve = *curve;
+    if let PointsOf::Flat { counts, .. } = at {
         // The point, and the next of a pair.
         let points = match **source {
             SplineError::NonFinitePoint { point, .. } | SplineError::AtPoint { point, .. } => Some((point, None)),
             SplineError::CoincidentPoints { point, next, .. } | SplineError::ChordOverflow { point, next } => Some((point, Some(next))),
             _ => None,
         };
-        if let (Some((point, next)), Some(before)) = (points, counts.get(..*curve)) {
+        if let (Some((point, next)), Some(before)) = (points, counts.get(..curve)) {
             let first = before.iter().map(|&c| c as usize).sum::<usize>();
             return PyValueError::new_err(match next {
                 None => format!("{e} (row {} of points)", first + point),
@@ -58,7 +89,27 @@ fn batch_error(e: SplineError, counts: Option<&[u32]>) -> PyErr {
             });
         }
     }
-    value_error(e)
+    match **source {
+        SplineError::OutOfMemory { .. } => PyMemoryError::new_err(e.to_string()),
+        SplineError::Overflow { segment, .. } => {
+            // Segment `segment` runs from point `offset + segment` to the next.
+            let (first, n, (offset, wraps)) = match at {
+                PointsOf::Flat { counts, offset } => (counts.get(..curve).unwrap_or_default().iter().map(|&c| c as usize).sum::<usize>(), counts.get(curve).map_or(0, |&c| c as usize), offset),
+                PointsOf::Contract(curves) => (0, curves.get(curve).map_or(0, |c| c.points.len()), curves.get(curve).map_or((0, false), CurveSpec::point_offset)),
+            };
+            let limit = format!("{e}: a segment's geometry must stay within {F32_SAFE}");
+            if n == 0 {
+                return PyValueError::new_err(limit);
+            }
+            let a = if wraps { (offset + segment) % n } else { (offset + segment).min(n - 1) };
+            let b = if wraps { (a + 1) % n } else { (a + 1).min(n - 1) };
+            PyValueError::new_err(match at {
+                PointsOf::Flat { .. } => format!("{limit}; segment {segment} runs from row {} to row {} of points", first + a, first + b),
+                PointsOf::Contract(_) => format!("{limit}; segment {segment} runs from point {a} to point {b}"),
+            })
+        }
+        _ => value_error(e),
+    }
 }
 
 /// Whether this machine may have a hardware GPU, judged without loading a
@@ -132,24 +183,76 @@ struct Out(*mut f32);
 unsafe impl Send for Out {}
 unsafe impl Sync for Out {}
 
+/// `evaluate(stop)` in the thread pool, without the GIL, while this
+/// thread runs Python's signal handlers every `SIGNAL_POLL` (taking the GIL
+/// briefly): where one raises (Ctrl-C's `KeyboardInterrupt`), `stop`
+/// turns true, `evaluate` stops at its next chunk, and that error is the
+/// result. (A pool thread, not a new one: the pool's end of the job wakes
+/// this thread directly, as a call on this thread would be woken. And which
+/// thread is Python's main one, the only one where the handlers run, is
+/// not asked: asking runs Python code, where a pending `KeyboardInterrupt`
+/// could be raised and lost.)
+fn interruptible(py: Python<'_>, evaluate: impl FnOnce(&(dyn Fn() -> bool + Sync)) -> Result<bool, SplineError> + Send) -> PyResult<Result<(), SplineError>> {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let (stop, done) = (AtomicBool::new(false), AtomicBool::new(false));
+    let mut result = None;
+    let signal = py.detach(|| {
+        let me = std::thread::current();
+        let mut signal = None;
+        rayon::in_place_scope(|scope| {
+            let (stop, done, result) = (&stop, &done, &mut result);
+            scope.spawn(move |_| {
+                *result = Some(evaluate(&|| stop.load(Ordering::Relaxed)));
+                done.store(true, Ordering::Release);
+                me.unpark();
+            });
+            while !done.load(Ordering::Acquire) {
+                std::thread::park_timeout(SIGNAL_POLL);
+                if signal.is_none() && !done.load(Ordering::Acquire) {
+                    if let Err(e) = Python::attach(|py| py.check_signals()) {
+                        stop.store(true, Ordering::Relaxed);
+                        signal = Some(e);
+                    }
+                }
+            }
+        });
+        signal
+    });
+    match (signal, result) {
+        (Some(e), _) => Err(e),
+        (None, Some(r)) => Ok(r.map(|_| ())),
+        (None, None) => unreachable!("the scope ran the job"),
+    }
+}
+
 /// Evaluates `batch` into `positions` (and `velocities`, and `frames`: the
-/// tangent, normal and binormal of every sample, 9 floats), `dim` floats
-/// per sample and `layout.samples` samples, with the GIL released: on the
-/// CPU by `Batch::evaluate_packed`, on the GPU or with frames by streaming
-/// the chunks and packing each into its part of the output.
-/// `counts`, the curves' point counts in a flat `points` array, let an
-/// error name the array's row.
+/// tangent, normal and binormal of every sample, 9 floats, and `widths`:
+/// each sample's width, one float, interpolated as the command's
+/// `--widths`), `dim` floats per sample and `layout.samples` samples,
+/// with the GIL released: on the CPU by `Batch::evaluate_packed`, on the
+/// GPU, with frames, widths or derivatives in `u` by streaming the chunks
+/// and packing each into its part of the output. Between chunks a
+/// streaming call takes the GIL briefly to run Python's signal handlers
+/// (`PyErr_CheckSignals`: on the main thread, the one they run on; nothing
+/// elsewhere), and a large packed one has them run beside it
+/// ([`interruptible`]), so that Ctrl-C stops it (`KeyboardInterrupt`, the
+/// output part written).
+/// `at`, where the curves' points are, lets an error name the row.
 #[allow(clippy::too_many_arguments)]
-fn run(py: Python<'_>, batch: &Batch<'_>, gpu: bool, dim: usize, positions: &mut [f32], velocities: Option<&mut [f32]>, in_u: bool, frames: Option<&mut [f32]>, counts: Option<&[u32]>) -> PyResult<()> {
+fn run(py: Python<'_>, batch: &Batch<'_>, gpu: bool, dim: usize, positions: &mut [f32], velocities: Option<&mut [f32]>, in_u: bool, frames: Option<&mut [f32]>, widths: Option<(&dyn Widths, &mut [f32])>, at: PointsOf<'_>) -> PyResult<()> {
     let total = batch.layout().samples as usize;
-    assert!(positions.len() == total * dim && velocities.as_ref().is_none_or(|v| v.len() == total * dim) && frames.as_ref().is_none_or(|f| f.len() == total * 9));
+    assert!(positions.len() == total * dim && velocities.as_ref().is_none_or(|v| v.len() == total * dim) && frames.as_ref().is_none_or(|f| f.len() == total * 9) && widths.as_ref().is_none_or(|(_, w)| w.len() == total));
     // Derivatives in u need each sample's span: the stream's pieces carry them.
     let in_u = in_u && velocities.is_some();
-    if !gpu && frames.is_none() && !in_u {
+    if !gpu && frames.is_none() && !in_u && widths.is_none() {
         // The CPU path packs each chunk from cache into the output.
-        return py.detach(|| batch.evaluate_packed(dim, positions, velocities)).map_err(|e| batch_error(e, counts));
+        if total < INTERRUPTIBLE_SAMPLES {
+            return py.detach(|| batch.evaluate_packed(dim, positions, velocities)).map_err(|e| batch_error(e, at));
+        }
+        return interruptible(py, |stop| batch.evaluate_packed_unless(dim, positions, velocities, stop))?.map_err(|e| batch_error(e, at));
     }
     let (pos, vel, fr) = (Out(positions.as_mut_ptr()), velocities.map(|v| Out(v.as_mut_ptr())), frames.map(|f| Out(f.as_mut_ptr())));
+    let wid = widths.map(|(w, out)| (w, Out(out.as_mut_ptr())));
     let result = py.detach(|| {
         let mut guard;
         let engine = if gpu {
@@ -159,7 +262,7 @@ fn run(py: Python<'_>, batch: &Batch<'_>, gpu: bool, dim: usize, positions: &mut
             Engine::Cpu
         };
         let options = StreamOptions { evaluate: true, derivatives: vel.is_some(), second_derivatives: false, frames: fr.is_some(), sections: 1, chunk_samples: if gpu { GPU_CHUNK_SAMPLES } else { CHUNK_SAMPLES }, segments: false, spans: in_u };
-        let map = |piece: &Piece<'_>| -> Result<(), std::convert::Infallible> {
+        let map = |piece: &Piece<'_>| -> PyResult<()> {
             let first = piece.first_sample as usize;
             let n = piece.positions.len();
             // SAFETY: `at..at + len` is this piece's own range of the output (see `Out`).
@@ -169,10 +272,17 @@ fn run(py: Python<'_>, batch: &Batch<'_>, gpu: bool, dim: usize, positions: &mut
                 let out = to(o, first * dim, n * dim);
                 if in_u && !piece.unit_spans() {
                     // The command's derivatives: each over its segment's span.
+                    let mut finite = true;
                     piece.for_each_sample(|c, segment, _, k| {
                         let d = encode::in_u32(v[k], piece.span(c, segment), 1);
+                        finite &= d.is_finite();
                         out[k * dim..(k + 1) * dim].copy_from_slice(&d.to_array()[..dim]);
                     });
+                    if !finite {
+                        // Refused as the command refuses to write it, in its words.
+                        encode::check_finite(piece, (true, false)).map_err(value_error)?;
+                        return Err(PyValueError::new_err("a derivative in u is not finite"));
+                    }
                 } else {
                     pack(v, out, dim);
                 }
@@ -185,30 +295,86 @@ fn run(py: Python<'_>, batch: &Batch<'_>, gpu: bool, dim: usize, positions: &mut
                     }
                 }
             }
+            if let Some((w, o)) = wid {
+                let out = to(o, first, n);
+                let mut places = Places::default();
+                piece.for_each_sample(|c, segment, t, k| out[k] = w.width_in_order(&mut places, c, segment, t));
+            }
             Ok(())
         };
-        batch.stream(&engine, options, map, |()| Ok(()))
+        let mut polled = Instant::now();
+        let sink = |()| -> PyResult<()> {
+            if polled.elapsed() >= SIGNAL_POLL {
+                polled = Instant::now();
+                Python::attach(|py| py.check_signals())?;
+            }
+            Ok(())
+        };
+        batch.stream(&engine, options, map, sink)
     });
     result.map_err(|e| match e {
-        StreamError::Spline(e) => batch_error(e, counts),
+        StreamError::Spline(e) => batch_error(e, at),
         StreamError::Gpu(e) => PyRuntimeError::new_err(e.to_string()),
-        StreamError::Sink(never) => match never {},
+        StreamError::Sink(e) => e,
     })
 }
 
 /// The spec shared by every curve of a `tessellate` call, from the JSON
 /// contract's fields (`fields`: a JSON object without points), checked
 /// against points of `dim` coordinates (a `normal` must have as many).
-fn template(kind: &str, samples_per_segment: u32, fields: Option<&str>, dim: usize) -> PyResult<Spec> {
-    let mut curve = parse_template(kind, samples_per_segment, fields)?;
-    curve.points = PointRows::from_flat(dim, vec![0.0; dim]);
+fn template(base: &CurveSpec, dim: usize) -> PyResult<Spec> {
+    let curve = CurveSpec { points: PointRows::from_flat(dim, vec![0.0; dim]), ..base.clone() };
     curve.spec(0).map_err(|e| PyValueError::new_err(format!("the spec: {}", e.to_string().trim_start_matches("curve 0: "))))
+}
+
+/// Refuses a spec whose shape options overflow on their own (a tension of
+/// -1e300 scales every segment beyond f32) naming them, not the points
+/// ("coordinates too large?"): probed on a curve of unit size of `dim`
+/// coordinates, as the command probes the options for a .hair file's
+/// strands, in its words. A probe that fails otherwise (knots for another
+/// number of points) leaves the checks to the curves.
+fn probe_options(base: &CurveSpec, dim: usize) -> PyResult<()> {
+    if !(2..=4).contains(&dim) {
+        return Ok(());
+    }
+    let rows: Vec<Vec<f64>> = (0..8).map(|i| {
+        let a = f64::from(i);
+        [a.cos(), a.sin(), 0.3 * a, 0.1 * a][..dim].to_vec()
+    }).collect();
+    let Ok(points) = splajn::Points::from_rows(&rows) else { return Ok(()) };
+    let curve = CurveSpec { points: PointRows::from_flat(dim, rows.concat()), samples_per_segment: Some(1), sampling: None, ..base.clone() };
+    let Ok(spec) = curve.spec(0) else { return Ok(()) };
+    let value = match spec.spline.build(&points).and_then(|_| Spec::table([(&spec, &points)])).map(|_| ()) {
+        Err(SplineError::Overflow { value, .. }) => value,
+        Err(SplineError::Curve { source, .. }) => match *source {
+            SplineError::Overflow { value, .. } => value,
+            _ => return Ok(()),
+        },
+        _ => return Ok(()),
+    };
+    // The shape parameters with their values, else the other fields that
+    // scale the segments.
+    let shape = [("tension", &base.tension), ("bias", &base.bias), ("continuity", &base.continuity)];
+    let mut given: Vec<String> = shape.iter().filter_map(|(name, v)| match v {
+        Some(OneOrMany::One(x)) => Some(format!("{name} {}", splajn::error::num(*x))),
+        _ => None,
+    }).collect();
+    if given.is_empty() {
+        let others = [("r0", base.r0.is_some()), ("r1", base.r1.is_some()), ("start", base.start.is_some()), ("end", base.end.is_some()), ("ends", base.ends.is_some())];
+        given = others.iter().filter(|(_, on)| *on).map(|(name, _)| format!("{name:?}")).collect();
+    }
+    let (given, verb) = match given.len() {
+        0 => ("its fields".to_string(), "overflow"),
+        1 => (given.join(""), "overflows"),
+        _ => (given.join(", "), "overflow"),
+    };
+    Err(PyValueError::new_err(format!("the spec: {given} {verb} f32 in the segments of a curve of unit size (they hold {value:e})")))
 }
 
 /// The contract's curve of a `tessellate` call, without points.
 fn parse_template(kind: &str, samples_per_segment: u32, fields: Option<&str>) -> PyResult<CurveSpec> {
     let mut curve = match fields {
-        Some(f) => serde_json::from_str::<serde_json::Value>(f).map_err(value_error)?,
+        Some(f) => serde_json::from_str::<serde_json::Value>(f).map_err(|e| PyValueError::new_err(format!("the spec fields: {}", without_place(&e.to_string(), &e))))?,
         None => serde_json::Value::Object(Default::default()),
     };
     let obj = curve.as_object_mut().ok_or_else(|| PyValueError::new_err("the spec fields must be a JSON object"))?;
@@ -275,6 +441,13 @@ fn per_curve_specs(base: &CurveSpec, counts: &[u32], dim: usize, per_point: &[(S
     Ok(specs)
 }
 
+/// serde_json's `message` of `e` without its " at line L column C": the
+/// place in JSON that the wrapper wrote, not the caller.
+fn without_place(message: &str, e: &serde_json::Error) -> String {
+    let place = format!(" at line {} column {}", e.line(), e.column());
+    message.strip_suffix(&place).unwrap_or(message).to_string()
+}
+
 /// The points and kind of a template with one sample per segment, without
 /// its other fields (each is tried on this base alone).
 fn obj_base(curve: &serde_json::Value) -> serde_json::Map<String, serde_json::Value> {
@@ -305,6 +478,9 @@ fn output<'py>(py: Python<'py>, out: Option<Bound<'py, PyAny>>, what: &str, samp
     if !a.is_c_contiguous() {
         return Err(PyValueError::new_err(format!("{what} must be C-contiguous")));
     }
+    if !(a.data() as usize).is_multiple_of(std::mem::align_of::<f32>()) {
+        return Err(PyValueError::new_err(format!("{what} is misaligned (its data does not start at a multiple of 4 bytes: a view into a byte buffer?); it must be an aligned float32 array, as np.empty makes")));
+    }
     Ok(a.clone())
 }
 
@@ -327,36 +503,39 @@ fn tessellate_flat<'py, T: splajn::batch::Coordinate + numpy::Element>(
     points: &Bound<'py, PyArray2<T>>,
     counts: &[u32],
     specs: Specs<'_>,
+    offset: (usize, bool),
     derivatives: bool,
     in_u: bool,
     out: Option<Bound<'py, PyAny>>,
     out_derivatives: Option<Bound<'py, PyAny>>,
     backend: &str,
 ) -> PyResult<(Bound<'py, PyArray2<f32>>, Option<Bound<'py, PyArray2<f32>>>, Bound<'py, PyArray1<i64>>)> {
-    with_batch(py, points, counts, specs, backend, |batch, dim, samples, gpu| {
+    let at = PointsOf::Flat { counts, offset };
+    with_batch(py, points, at, specs, backend, |batch, dim, samples, gpu| {
         let pos = output(py, out, "out", samples, dim)?;
         let vel = if derivatives { Some(output(py, out_derivatives, "out_derivatives", samples, dim)?) } else { None };
         {
             let mut p = pos.try_readwrite().map_err(|_| PyValueError::new_err("out is not writeable (or is borrowed elsewhere)"))?;
             let mut v = vel.as_ref().map(|v| v.try_readwrite().map_err(|_| PyValueError::new_err("out_derivatives is not writeable (or is borrowed elsewhere)"))).transpose()?;
-            let ps = p.as_slice_mut().map_err(value_error)?;
-            let vs = v.as_mut().map(|v| v.as_slice_mut().map_err(value_error)).transpose()?;
-            run(py, batch, gpu, dim, ps, vs, in_u, None, Some(counts))?;
+            let ps = p.as_slice_mut().map_err(|e| PyValueError::new_err(format!("out: {e}")))?;
+            let vs = v.as_mut().map(|v| v.as_slice_mut().map_err(|e| PyValueError::new_err(format!("out_derivatives: {e}")))).transpose()?;
+            run(py, batch, gpu, dim, ps, vs, in_u, None, None, at)?;
         }
         Ok((pos, vel, offsets(py, batch)))
     })
 }
 
 /// Calls `f(batch, dim, samples, gpu)` with the batch of `points` (C-contiguous
-/// (N, D)), `counts` and `specs`, and whether `backend` puts it on the GPU.
+/// (N, D)), the counts of `at` and `specs`, and whether `backend` puts it on the GPU.
 /// The batch is built without the GIL (its lengths, for `spacing` and
 /// `tolerance` plans, are most of a call's work).
-fn with_batch<'py, T: splajn::batch::Coordinate + numpy::Element, R>(py: Python<'py>, points: &Bound<'py, PyArray2<T>>, counts: &[u32], specs: Specs<'_>, backend: &str, f: impl FnOnce(&Batch<'_>, usize, usize, bool) -> PyResult<R>) -> PyResult<R> {
+fn with_batch<'py, T: splajn::batch::Coordinate + numpy::Element, R>(py: Python<'py>, points: &Bound<'py, PyArray2<T>>, at: PointsOf<'_>, specs: Specs<'_>, backend: &str, f: impl FnOnce(&Batch<'_>, usize, usize, bool) -> PyResult<R>) -> PyResult<R> {
+    let PointsOf::Flat { counts, .. } = at else { unreachable!("flat points have their counts") };
     let ro: PyReadonlyArray2<'py, T> = points.try_readonly().map_err(value_error)?;
     let flat = ro.as_slice().map_err(|_| PyValueError::new_err("points must be C-contiguous"))?;
     let dim = points.shape()[1];
     let source = FlatCurves::new(flat, dim, counts, specs).map_err(value_error)?;
-    let batch = py.detach(|| Batch::new(&source)).map_err(|e| batch_error(e, Some(counts)))?;
+    let batch = py.detach(|| Batch::new(&source)).map_err(|e| batch_error(e, at))?;
     let samples = batch.layout().samples as usize;
     let gpu = use_gpu(py, backend, samples as u64)?;
     f(&batch, dim, samples, gpu)
@@ -368,13 +547,15 @@ fn frames_flat<'py, T: splajn::batch::Coordinate + numpy::Element>(
     points: &Bound<'py, PyArray2<T>>,
     counts: &[u32],
     specs: Specs<'_>,
+    offset: (usize, bool),
     backend: &str,
 ) -> PyResult<(Bound<'py, PyArray2<f32>>, Bound<'py, PyArray2<f32>>, Bound<'py, PyArray1<i64>>)> {
-    with_batch(py, points, counts, specs, backend, |batch, dim, samples, gpu| {
+    let at = PointsOf::Flat { counts, offset };
+    with_batch(py, points, at, specs, backend, |batch, dim, samples, gpu| {
         let (pos, fr) = (zeros(py, samples, dim)?, zeros(py, samples, 9)?);
         {
             let (mut p, mut f) = (pos.readwrite(), fr.readwrite());
-            run(py, batch, gpu, dim, p.as_slice_mut().map_err(value_error)?, None, false, Some(f.as_slice_mut().map_err(value_error)?), Some(counts))?;
+            run(py, batch, gpu, dim, p.as_slice_mut().map_err(value_error)?, None, false, Some(f.as_slice_mut().map_err(value_error)?), None, at)?;
         }
         Ok((pos, fr, offsets(py, batch)))
     })
@@ -402,24 +583,25 @@ fn tessellate<'py>(
     fields: Option<&str>,
     per_point: Vec<(String, PyReadonlyArray1<'py, f64>)>,
 ) -> PyResult<(Bound<'py, PyArray2<f32>>, Option<Bound<'py, PyArray2<f32>>>, Bound<'py, PyArray1<i64>>)> {
-    let specs = call_specs(kind, samples_per_segment, fields, &counts, points, &per_point)?;
+    let (specs, offset) = call_specs(kind, samples_per_segment, fields, &counts, points, &per_point)?;
     let specs = match &specs {
         Ok(one) => Specs::One(one),
         Err(many) => Specs::PerCurve(many),
     };
-    by_dtype!(points, p => tessellate_flat(py, p, &counts, specs, derivatives, in_u, out, out_derivatives, backend))
+    by_dtype!(points, p => tessellate_flat(py, p, &counts, specs, offset, derivatives, in_u, out, out_derivatives, backend))
 }
 
-/// The specs of a `tessellate` or `frames` call.
-fn call_specs(kind: &str, samples_per_segment: u32, fields: Option<&str>, counts: &[u32], points: &Bound<'_, PyAny>, per_point: &[(String, PyReadonlyArray1<'_, f64>)]) -> PyResult<Result<Spec, Vec<Spec>>> {
+/// The specs of a `tessellate` or `frames` call, and the ends' `(offset,
+/// wraps)` of its curves (`CurveSpec::point_offset`, for the errors).
+#[allow(clippy::type_complexity)]
+fn call_specs(kind: &str, samples_per_segment: u32, fields: Option<&str>, counts: &[u32], points: &Bound<'_, PyAny>, per_point: &[(String, PyReadonlyArray1<'_, f64>)]) -> PyResult<(Result<Spec, Vec<Spec>>, (usize, bool))> {
     // The points' width (the wrapper gives a 2-D array; a wrong one is
     // refused by `by_dtype!` after this).
     let dim = points.cast::<numpy::PyUntypedArray>().ok().and_then(|a| a.shape().get(1).copied()).unwrap_or(3);
-    if per_point.is_empty() {
-        template(kind, samples_per_segment, fields, dim).map(Ok)
-    } else {
-        per_curve_specs(&parse_template(kind, samples_per_segment, fields)?, counts, dim, per_point).map(Err)
-    }
+    let base = parse_template(kind, samples_per_segment, fields)?;
+    let specs = if per_point.is_empty() { Ok(template(&base, dim)?) } else { Err(per_curve_specs(&base, counts, dim, per_point)?) };
+    probe_options(&base, dim)?;
+    Ok((specs, base.point_offset()))
 }
 
 /// Low-level `frames`: as `tessellate`, with each sample's
@@ -438,24 +620,36 @@ fn frames<'py>(
     fields: Option<&str>,
     per_point: Vec<(String, PyReadonlyArray1<'py, f64>)>,
 ) -> PyResult<(Bound<'py, PyArray2<f32>>, Bound<'py, PyArray2<f32>>, Bound<'py, PyArray1<i64>>)> {
-    let specs = call_specs(kind, samples_per_segment, fields, &counts, points, &per_point)?;
+    let (specs, offset) = call_specs(kind, samples_per_segment, fields, &counts, points, &per_point)?;
     let specs = match &specs {
         Ok(one) => Specs::One(one),
         Err(many) => Specs::PerCurve(many),
     };
-    by_dtype!(points, p => frames_flat(py, p, &counts, specs, backend))
+    by_dtype!(points, p => frames_flat(py, p, &counts, specs, offset, backend))
 }
 
-/// Low-level `evaluate`: the JSON contract as a string; returns, per
-/// curve, `(dim, segments, positions, derivatives or None)`, derivatives
-/// in `u` when `in_u`.
+/// Low-level `evaluate`: the JSON contract as a string (`from_dict`: JSON
+/// the wrapper wrote from a dict, whose errors then leave out its line and
+/// column); returns, per curve, `(dim, segments, positions, derivatives
+/// or None, widths or None)`, derivatives in `u` when `in_u`, and each
+/// sample's width (the command's `--widths`) where the curves have
+/// `"widths"`.
 #[pyfunction]
-#[pyo3(signature = (text, derivatives, in_u, backend))]
+#[pyo3(signature = (text, derivatives, in_u, backend, from_dict))]
 #[allow(clippy::type_complexity)]
-fn evaluate<'py>(py: Python<'py>, text: &str, derivatives: bool, in_u: bool, backend: &str) -> PyResult<Vec<(usize, usize, Bound<'py, PyArray2<f32>>, Option<Bound<'py, PyArray2<f32>>>)>> {
-    let input = py.detach(|| spec::parse(text)).map_err(value_error)?;
-    let source = SpecCurves::new(&input.curves).map_err(value_error)?;
-    let batch = py.detach(|| Batch::new(&source)).map_err(value_error)?;
+fn evaluate<'py>(py: Python<'py>, text: &str, derivatives: bool, in_u: bool, backend: &str, from_dict: bool) -> PyResult<Vec<(usize, usize, Bound<'py, PyArray2<f32>>, Option<Bound<'py, PyArray2<f32>>>, Option<Bound<'py, PyArray1<f32>>>)>> {
+    let input = py.detach(|| spec::parse(text)).map_err(|e| {
+        let message = e.to_string();
+        PyValueError::new_err(if from_dict { without_place(&message, &e.source) } else { message })
+    })?;
+    let spec_error = |e: spec::SpecError| match e {
+        spec::SpecError::Spline(e) => batch_error(e, PointsOf::Contract(&input.curves)),
+        e => value_error(e),
+    };
+    let source = SpecCurves::new(&input.curves).map_err(spec_error)?;
+    // Checked as the command checks them: every curve's or none.
+    let point_widths = PointWidths::new(&input.curves).map_err(spec_error)?;
+    let batch = py.detach(|| Batch::new(&source)).map_err(|e| batch_error(e, PointsOf::Contract(&input.curves)))?;
     let layout = batch.layout();
     let samples = layout.samples as usize;
     let gpu = use_gpu(py, backend, samples as u64)?;
@@ -467,9 +661,15 @@ fn evaluate<'py>(py: Python<'py>, text: &str, derivatives: bool, in_u: bool, bac
     let stride = one_dim.unwrap_or(4);
     let mut pos = zeroed_vec(samples * stride)?;
     let mut vel = if derivatives { Some(zeroed_vec(samples * stride)?) } else { None };
-    run(py, &batch, gpu, stride, &mut pos, vel.as_deref_mut(), in_u, None, None)?;
+    let mut wid = match &point_widths {
+        Some(_) => Some(zeroed_vec(samples)?),
+        None => None,
+    };
+    let widths = point_widths.as_ref().map(|w| w as &dyn Widths).zip(wid.as_deref_mut());
+    run(py, &batch, gpu, stride, &mut pos, vel.as_deref_mut(), in_u, None, widths, PointsOf::Contract(&input.curves))?;
     let whole = |buf: Vec<f32>| PyArray1::from_vec(py, buf).reshape([samples, stride]).map_err(value_error);
     let (pos, vel) = (whole(pos)?, vel.map(whole).transpose()?);
+    let wid = wid.map(|w| PyArray1::from_vec(py, w));
     let cut = |a: &Bound<'py, PyArray2<f32>>, c: &splajn::batch::CurveLayout, dim: usize| -> PyResult<Bound<'py, PyArray2<f32>>> {
         let (first, n) = (c.first_sample as usize, c.samples as usize);
         let rows = pyo3::types::PySlice::new(py, first as isize, (first + n) as isize, 1);
@@ -479,11 +679,16 @@ fn evaluate<'py>(py: Python<'py>, text: &str, derivatives: bool, in_u: bool, bac
         let view = if dim == stride { view } else { view.call_method0("copy")? };
         Ok(view.cast_into::<PyArray2<f32>>()?)
     };
+    // Each curve's widths: a view of the whole.
+    let cut_widths = |a: &Bound<'py, PyArray1<f32>>, c: &splajn::batch::CurveLayout| -> PyResult<Bound<'py, PyArray1<f32>>> {
+        let (first, n) = (c.first_sample as usize, c.samples as usize);
+        Ok(a.get_item(pyo3::types::PySlice::new(py, first as isize, (first + n) as isize, 1))?.cast_into::<PyArray1<f32>>()?)
+    };
     layout
         .curves
         .iter()
         .zip(&dims)
-        .map(|(c, &dim)| Ok((dim, c.segments, cut(&pos, c, dim)?, vel.as_ref().map(|v| cut(v, c, dim)).transpose()?)))
+        .map(|(c, &dim)| Ok((dim, c.segments, cut(&pos, c, dim)?, vel.as_ref().map(|v| cut(v, c, dim)).transpose()?, wid.as_ref().map(|w| cut_widths(w, c)).transpose()?)))
         .collect()
 }
 

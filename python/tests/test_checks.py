@@ -1,0 +1,177 @@
+"""What the wrappers refuse, and how they say it: the command's checks and
+messages where it has them, and the field or the row of ``points`` named
+where the wrapper makes its own."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import splajn
+from conftest import walk
+
+CURVE = {"points": [[0, 0], [1, 2], [3, 1]], "kind": "catmull-rom", "samples_per_segment": 2}
+
+
+def command_error(splajn_bin, tmp_path, spec, args=()):
+    """What `splajn eval` says of `spec` when it refuses it (exit 1), after
+    its `splajn: error: FILE: ` prefix."""
+    path = tmp_path / "refused.json"
+    path.write_text(json.dumps(spec))
+    r = subprocess.run([str(splajn_bin), "eval", str(path), "-q", "--backend", "cpu", "--format", "bin", "-o", str(tmp_path / "refused.bin"), *args], capture_output=True, text=True)
+    assert r.returncode == 1, r.stderr
+    return r.stderr.strip().removeprefix("splajn: error: ").removeprefix(f"{path}: ")
+
+
+def test_derivatives_in_u_beyond_float32_are_the_commands_error(splajn_bin, tmp_path):
+    """Knots 1e-300 apart: derivatives in u divided by the span overflow
+    float32. The command refuses to write them; tessellate and evaluate
+    returned infinities."""
+    points, knots = [[0, 0, 0], [1, 2, 0], [3, 1, 1.0]], [0, 1e-300, 2e-300]
+    curve = {"points": points, "kind": "hermite", "samples_per_segment": 2, "knots": knots}
+    said = command_error(splajn_bin, tmp_path, {"curves": [curve]}, ["--derivatives"])
+    assert said == "curve 0 segment 0: its derivative in u overflows f32, divided by the segment's span of 1e-300 in u; space the knots wider"
+    with pytest.raises(ValueError) as e:
+        splajn.tessellate(np.array(points), [3], "hermite", 2, derivatives="u", knots=knots, backend="cpu")
+    assert str(e.value) == said
+    with pytest.raises(ValueError) as e:
+        splajn.evaluate({"curves": [curve]}, derivatives="u", backend="cpu")
+    assert str(e.value) == said
+    # In t they are finite, and so are the positions.
+    t = splajn.tessellate(np.array(points), [3], "hermite", 2, derivatives="t", knots=knots, backend="cpu")
+    assert np.isfinite(t.derivatives).all() and np.isfinite(t.positions).all()
+
+
+@pytest.mark.parametrize(
+    "curves",
+    [[dict(CURVE, widths=-1)], [dict(CURVE, widths=[1, 2])], [dict(CURVE, widths=1), CURVE], [dict(CURVE, widths=[1, float(np.finfo(np.float32).max) * 2, 1])]],
+    ids=["negative", "not-one-per-point", "some-curves-only", "beyond-f32"],
+)
+def test_evaluate_refuses_the_widths_the_command_refuses(splajn_bin, tmp_path, curves):
+    said = command_error(splajn_bin, tmp_path, {"curves": curves}, ["--widths"])
+    with pytest.raises(ValueError) as e:
+        splajn.evaluate({"curves": curves}, backend="cpu")
+    assert str(e.value) == said
+    # And as JSON text.
+    with pytest.raises(ValueError) as e:
+        splajn.evaluate(json.dumps({"curves": curves}), backend="cpu")
+    assert str(e.value) == said
+
+
+def test_evaluate_returns_the_widths_of_the_command(run_eval):
+    """Each sample's width, interpolated along the points as `splajn eval
+    --widths` writes it: per point or one per curve, open and closed, per
+    segment and along the arc length."""
+    p = walk(7, 3, 5).tolist()
+    curves = [
+        {"points": p, "kind": "catmull-rom", "samples_per_segment": 3, "widths": [1, 2, 3, 4, 5, 6, 7]},
+        {"points": p, "kind": "catmull-rom", "closed": True, "sampling": {"arc_length": 17}, "widths": [0.5, 1, 0, 2, 1, 3, 1]},
+        {"points": p[:4], "kind": "hermite", "samples_per_segment": 5, "widths": 0.25},
+    ]
+    want = run_eval({"curves": curves}, ["--widths"])
+    got = splajn.evaluate({"curves": curves}, backend="cpu")
+    for g, w in zip(got, want):
+        assert g["widths"].dtype == np.float32 and g["widths"].shape == (len(g["positions"]),)
+        assert g["widths"].tobytes() == w["widths"].tobytes()
+        assert g["positions"].tobytes() == w["positions"].tobytes()
+    # Curves without widths have none.
+    assert "widths" not in splajn.evaluate({"curves": [CURVE]}, backend="cpu")[0]
+
+
+P10 = walk(10, 3, 3)
+
+
+def test_errors_in_a_dict_have_no_line_and_column_of_the_json_made_from_it():
+    spec = {"curves": [dict(CURVE, samples_per_segment=np.float32(3))]}
+    with pytest.raises(ValueError) as e:
+        splajn.evaluate(spec, backend="cpu")
+    assert str(e.value) == "curve 0: samples_per_segment: invalid type: floating point `3.0`, expected u32"
+    # JSON text the caller wrote keeps its place.
+    with pytest.raises(ValueError, match=r"expected u32 at line 1 column \d+$"):
+        splajn.evaluate(json.dumps(spec, default=float), backend="cpu")
+
+
+def test_a_tension_that_overflows_is_named_not_the_coordinates():
+    """As the command names its options for a .hair file's strands: the
+    shape parameters given, probed on a curve of unit size."""
+    for kind, fields, given in (("cardinal", {"tension": -1e300}, "tension -1e300 overflows"), ("kochanek-bartels", {"tension": -1e300, "bias": 0.5}, "tension -1e300, bias 0.5 overflow")):
+        for extra in ({}, {"sampling": {"arc_length": 9}}):
+            with pytest.raises(ValueError) as e:
+                splajn.tessellate(P10, [10], kind, **fields, **extra, backend="cpu")
+            assert str(e.value).startswith(f"the spec: {given} f32 in the segments of a curve of unit size (they hold "), str(e.value)
+            assert "coordinates" not in str(e.value)
+    # A large tension that fits is no error.
+    assert np.isfinite(splajn.tessellate(P10, [10], "cardinal", tension=-1e3, backend="cpu").positions).all()
+
+
+def test_an_overflowing_segment_names_the_limit_and_its_rows():
+    """Valid float32 points near 1e37 overflow the segments' float32
+    arithmetic: the message says the limit and the rows of `points`."""
+    p = np.concatenate([walk(4, 3, 1), walk(10, 3, 2) * 1e37]).astype(np.float32)
+    with pytest.raises(ValueError) as e:
+        splajn.tessellate(p, [4, 10], backend="cpu")
+    assert str(e.value).startswith("curve 1: segment 0 overflows: its geometry holds "), str(e.value)
+    assert str(e.value).endswith(": a segment's geometry must stay within f32::MAX / 64 (about 5.3e36); segment 0 runs from row 4 to row 5 of points"), str(e.value)
+    # Open ends skip the first point, and the contract names the curve's own points.
+    with pytest.raises(ValueError, match=r"segment 0 runs from row 5 to row 6 of points$"):
+        splajn.tessellate(p, [4, 10], ends="open", backend="cpu")
+    curve = {"points": p[4:].tolist(), "kind": "catmull-rom", "samples_per_segment": 2}
+    with pytest.raises(ValueError, match=r"^curve 0: segment 0 overflows: .*within f32::MAX / 64 \(about 5.3e36\); segment 0 runs from point 0 to point 1$"):
+        splajn.evaluate({"curves": [curve]}, backend="cpu")
+
+
+@pytest.mark.parametrize("kind, named", [("catmull-rom", "a closed Catmull–Rom spline"), ("kochanek-bartels", "a closed Kochanek–Bartels spline")])
+def test_a_closed_curve_has_no_ends_to_blame(kind, named):
+    with pytest.raises(ValueError, match=rf"^curve 0: {named} needs at least 2 points, but was given 1$"):
+        splajn.tessellate(P10[:1], [1], kind, closed=True, backend="cpu")
+    with pytest.raises(ValueError, match=r"^curve 0: a cardinal spline with these ends needs at least 2 points, but was given 1$"):
+        splajn.tessellate(P10[:1], [1], "cardinal", tension=0.5, backend="cpu")
+
+
+def test_a_misaligned_out_is_named():
+    n = splajn.tessellate(P10, [10], backend="cpu").offsets[-1]
+    buf = np.zeros(n * 3 * 4 + 1, np.uint8)[1:].view(np.float32).reshape(n, 3)
+    assert not buf.flags.aligned
+    with pytest.raises(ValueError, match=r"^out is misaligned \(its data does not start at a multiple of 4 bytes"):
+        splajn.tessellate(P10, [10], out=buf, backend="cpu")
+    with pytest.raises(ValueError, match=r"^out_derivatives is misaligned"):
+        splajn.tessellate(P10, [10], derivatives=True, out_derivatives=buf, backend="cpu")
+
+
+MEMORY_SCRIPT = r"""
+import resource, sys
+import splajn
+
+extra = int(sys.argv[1]) << 20
+curve = {"points": [[0, 0], [1, 2], [3, 1], [4, 4]], "kind": "catmull-rom"}
+splajn.evaluate({"curves": [dict(curve, sampling={"at": [1.0, 2.0]})]}, backend="cpu")  # the pool's threads
+at = [1.5] * 2_000_000
+vm = int(next(line for line in open("/proc/self/status") if line.startswith("VmSize")).split()[1]) * 1024
+# Room for the input and its JSON, not for the plan's rows (272 MB).
+resource.setrlimit(resource.RLIMIT_AS, (vm + extra, resource.RLIM_INFINITY))
+try:
+    splajn.evaluate({"curves": [dict(curve, sampling={"at": at})]}, backend="cpu")
+    print("ok")
+except Exception as e:
+    print(type(e).__name__, e)
+"""
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="RLIMIT_AS and /proc/self/status")
+def test_an_at_plan_too_large_to_allocate_is_a_memory_error():
+    """The rows of an `at` plan are asked for up front: where they cannot
+    be had, a MemoryError (as the README says), not a ValueError. Under an
+    address-space limit that leaves room for all but the rows; a limit
+    that another allocation meets first aborts the process instead (Rust
+    cannot report that one), so a few limits are tried."""
+    said = []
+    for extra in (250, 200, 300, 350):
+        r = subprocess.run([sys.executable, "-c", MEMORY_SCRIPT, str(extra)], capture_output=True, text=True, timeout=120)
+        said.append((extra, r.returncode, r.stdout.strip()))
+        assert not r.stdout.startswith("ValueError"), said
+        if r.stdout.startswith("MemoryError"):
+            assert r.stdout.strip() == 'MemoryError curve 0: the rows of an "at" sampling plan needs 272000000 bytes of memory, which could not be allocated', said
+            return
+    pytest.skip(f"no limit tried met the rows' allocation first here: {said}")
