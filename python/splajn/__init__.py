@@ -55,8 +55,9 @@ __all__ = [
 #: The spline kinds of the contract.
 KINDS = ("hermite", "hermite-local", "cardinal", "catmull-rom", "kochanek-bartels")
 
-#: The JSON contract's fields that :func:`tessellate` takes as keywords
-#: (one value for every curve of the call).
+#: The JSON contract's fields that :func:`tessellate` and :func:`frames`
+#: take as keywords (one value for every curve of the call); ``normal``,
+#: the first normal of the frames, only :func:`frames`.
 SPEC_FIELDS = ("start", "end", "periodic", "closed", "r0", "r1", "tension", "bias", "continuity", "ends", "parametrization", "knots", "sampling", "normal")
 
 _BACKENDS = ("auto", "cpu", "gpu")
@@ -129,17 +130,34 @@ def _points(points: Any) -> np.ndarray:
 def _plain(value: Any, where: str) -> Any:
     """A spec value as JSON: NumPy scalars and arrays become numbers and
     lists; a NaN or an infinity (which JSON cannot hold) is a ValueError
-    naming where it is (``where``, e.g. ``"end"`` gives ``"end"["clamped"][1]``)."""
+    naming where it is (``where``, e.g. ``"end"`` gives ``"end"["clamped"][1]``),
+    and so is an integer beyond 64 bits, which no field takes; a value
+    JSON has no form for (a Decimal, a complex number, a set, bytes) or a
+    masked array (whose mask would be lost) is a TypeError naming it."""
+    if isinstance(value, np.ma.MaskedArray):
+        raise TypeError(f"{where} is a masked array, whose mask splajn would ignore; pass .filled(...) or .compressed()")
     if isinstance(value, np.ndarray):
+        if value.dtype.kind not in "biuf":
+            if value.dtype.kind != "O":
+                raise TypeError(f"{where} is an array of {value.dtype}; the spec takes numbers")
         value = value.tolist()
     elif isinstance(value, np.generic):
         value = value.item()
     if isinstance(value, dict):
+        for k in value:
+            if not isinstance(k, str):
+                raise TypeError(f"{where} has the key {k!r}; the spec's keys are strings")
         return {k: _plain(v, f'{where}["{k}"]') for k, v in value.items()}
     if isinstance(value, (list, tuple)):
         return [_plain(v, f"{where}[{i}]") for i, v in enumerate(value)]
     if isinstance(value, float) and not math.isfinite(value):
         raise ValueError(f"{where} is not finite: {value}")
+    if isinstance(value, int) and not isinstance(value, bool) and not -(2**63) <= value < 2**64:
+        # (JSON parsers take such an integer as a float, or refuse it.)
+        text = f"{value}, an integer" if value.bit_length() <= 128 else f"an integer of {value.bit_length()} bits,"
+        raise ValueError(f"{where} is {text} beyond 64 bits: no field takes one (a count is at most 2**32 - 1; give a float for a real number)")
+    if value is not None and not isinstance(value, (bool, int, float, str)):
+        raise TypeError(f"{where} is a {type(value).__name__} ({value!r:.60}); the spec takes numbers (int, float, NumPy scalars), strings, booleans, lists and dicts, as JSON does")
     return value
 
 
@@ -174,7 +192,7 @@ def tessellate(
     points: Any,
     counts: Any,
     kind: str = "catmull-rom",
-    samples_per_segment: int = 8,
+    samples_per_segment: Optional[int] = None,
     derivatives: Union[bool, str] = False,
     out: Optional[np.ndarray] = None,
     backend: str = "auto",
@@ -190,7 +208,10 @@ def tessellate(
             once; other dtypes (integers, float16) raise TypeError.
         counts: points per curve (M integers summing to N).
         kind: one of :data:`KINDS`.
-        samples_per_segment: n >= 1; a curve of m segments gives m·n + 1 samples.
+        samples_per_segment: n from 1 to 2**32 - 2 (8 when not given); a
+            curve of m segments gives m·n + 1 samples, at most 2**32 - 1
+            (more is a ValueError naming the curve). Not with ``sampling``,
+            whose plan gives the samples instead (ValueError).
         derivatives: also return first derivatives: ``True`` or ``"t"`` in
             ``t`` (the segment's own parameter), ``"u"`` in the curve's
             parameter ``u``, the command's ``--derivatives`` (each divided
@@ -211,10 +232,12 @@ def tessellate(
             ``start="not-a-knot"``, ``end={"clamped": [1, 0, 0]}``,
             ``periodic="cyclic"``, ``closed=True``, ``bias``, ``continuity``,
             ``r0``/``r1`` (hermite-local), ``parametrization="centripetal"``,
-            ``sampling={"arc_length": 32}`` (a sampling plan, which then
-            replaces ``samples_per_segment``). ``tension``, ``bias`` and
-            ``continuity`` may also be arrays of N values, one per point
-            (kochanek-bartels: per-point parameters).
+            ``sampling={"arc_length": 32}`` (a sampling plan, instead of
+            ``samples_per_segment``). ``tension``, ``bias`` and
+            ``continuity`` may also be 1-D arrays of N numbers, one per
+            point (kochanek-bartels: per-point parameters). A field given
+            None is left out. ``normal`` is :func:`frames`' alone
+            (TypeError here: a tessellation has no frames).
 
     Returns:
         :class:`Tessellation` ``(positions, derivatives, offsets)``.
@@ -225,10 +248,14 @@ def tessellate(
             non-finite coordinate 2: NaN (row 17 of points)``; a segment
             that overflows float32, the limit and the rows it runs
             between), counts that do not add up to N, a bad spec field
-            (a tension that overflows named as such) or ``out`` array.
-        TypeError: points or counts of an unsupported dtype, an unknown
-            spec keyword, ``derivatives`` other than False, True, ``"t"``
-            or ``"u"``, or ``out_derivatives`` without ``derivatives``.
+            (named; a tension that overflows named as such) or ``out``
+            array.
+        TypeError: points or counts of an unsupported dtype or masked, an
+            unknown spec keyword (``normal`` included), a spec value JSON
+            has no form for (a Decimal, a complex number, a set) or a
+            masked array, a boolean for a field other than ``closed``,
+            ``derivatives`` other than False, True, ``"t"`` or ``"u"``, or
+            ``out_derivatives`` without ``derivatives``.
         MemoryError: an output (or an ``at`` plan's rows) too large to
             allocate.
         RuntimeError: ``backend="gpu"`` without an adapter, or a GPU failure.
@@ -236,6 +263,8 @@ def tessellate(
             a fraction of a second (the outputs then hold part of the
             samples).
     """
+    if "normal" in spec:
+        raise TypeError("normal is the first normal of frames(); tessellate computes no frames (call splajn.frames for them)")
     wanted, in_u = _derivatives(derivatives)
     if out_derivatives is not None and not wanted:
         raise TypeError("out_derivatives was given without derivatives=True (or \"t\" or \"u\")")
@@ -244,7 +273,35 @@ def tessellate(
     return Tessellation(pos, vel, offsets)
 
 
-def _call(points: Any, counts: Any, kind: str, samples_per_segment: int, backend: str, spec: dict) -> tuple:
+def _per_point(name: str, value: Any, n: int) -> np.ndarray:
+    """A per-point shape parameter: 1-D, one number for each of the ``n``
+    points of all the curves."""
+    if isinstance(value, np.ma.MaskedArray):
+        raise TypeError(f"{name} is a masked array, whose mask splajn would ignore; pass {name}.filled(...) with the points to match")
+    if isinstance(value, (bytes, bytearray, memoryview)):
+        raise TypeError(f"{name} is {type(value).__name__}; per-point values are numbers (a list or a 1-D array of {n})")
+    try:
+        a = np.asarray(value)
+    except ValueError:
+        raise ValueError(f"{name} must be 1-D, one value per point ({n} values, all curves back to back); this one is ragged") from None
+    if a.ndim != 1:
+        raise ValueError(f"{name} must be 1-D, one value per point ({n} values, all curves back to back), not of shape {a.shape}")
+    if a.dtype.kind not in "iuf":
+        # The first value that is not a number, as given (None, a string, a boolean).
+        bad = next((k for k, x in enumerate(a.tolist()) if isinstance(x, bool) or not isinstance(x, (int, float))), None)
+        if bad is not None:
+            raise TypeError(f"{name}[{bad}] is {a.tolist()[bad]!r}; per-point values are numbers")
+        a = a.astype(np.float64)
+    values = np.ascontiguousarray(a, dtype=np.float64)
+    if values.shape[0] != n:
+        raise ValueError(f"{name} has {values.shape[0]} values for {n} points (one per point, all curves back to back)")
+    if not np.isfinite(values).all():
+        k = int(np.argmax(~np.isfinite(values)))
+        raise ValueError(f"{name}[{k}] (point {k} of all the curves' points) is not finite: {values[k]}")
+    return values
+
+
+def _call(points: Any, counts: Any, kind: str, samples_per_segment: Optional[int], backend: str, spec: dict) -> tuple:
     """The checked arguments of :func:`tessellate` and :func:`frames`:
     points, counts, samples per segment, the spec fields as JSON, and the
     per-point shape parameters."""
@@ -255,24 +312,33 @@ def _call(points: Any, counts: Any, kind: str, samples_per_segment: int, backend
         raise ValueError(f"kind {kind!r} is not one of {', '.join(KINDS)}")
     if backend not in _BACKENDS:
         raise ValueError(f"backend {backend!r} is not one of {', '.join(_BACKENDS)}")
-    if isinstance(samples_per_segment, (bool, np.bool_)):
-        raise TypeError(f"samples_per_segment is {samples_per_segment!r}; it is an integer")
-    n = operator.index(samples_per_segment)
-    if not 1 <= n <= 0xFFFFFFFF:
-        raise ValueError(f"samples_per_segment is {n}; it must be from 1 to 2**32 - 1")
+    for k, v in spec.items():
+        # (None leaves a field out; False did too, whatever the field.)
+        if isinstance(v, (bool, np.bool_)) and k != "closed":
+            raise TypeError(f"{k} is {v!r}; it is not a yes-or-no field (closed is the only one)")
+    if samples_per_segment is None:
+        n = 8
+    else:
+        if spec.get("sampling") is not None:
+            raise ValueError('"sampling" and samples_per_segment exclude each other: a sampling plan gives the samples; give one of them')
+        if isinstance(samples_per_segment, (bool, np.bool_)):
+            raise TypeError(f"samples_per_segment is {samples_per_segment!r}; it is an integer")
+        n = operator.index(samples_per_segment)
+        if not 1 <= n <= 0xFFFFFFFE:
+            # (The last segment has n + 1 samples, and a curve at most 2**32 - 1.)
+            raise ValueError(f"samples_per_segment is {n}; it must be from 1 to 2**32 - 2 (a curve of m segments has m·n + 1 samples, at most 2**32 - 1)")
+    if isinstance(counts, np.ma.MaskedArray):
+        raise TypeError("counts is a masked array, whose mask splajn would ignore; pass counts.compressed() with the points to match")
+    points = _points(points)
     per_point = []
     for name in ("tension", "bias", "continuity"):
         value = spec.get(name)
-        if value is not None and np.ndim(value) > 0:
+        if value is not None and (isinstance(value, (list, tuple, bytes, bytearray, memoryview, np.ma.MaskedArray)) or np.ndim(value) > 0):
             # One value per point, every curve's back to back (N values).
-            per_point.append((name, np.ascontiguousarray(value, dtype=np.float64).ravel()))
+            per_point.append((name, _per_point(name, value, points.shape[0])))
     per = {name for name, _ in per_point}
-    for name, values in per_point:
-        if not np.isfinite(values).all():
-            k = int(np.argmax(~np.isfinite(values)))
-            raise ValueError(f"{name}[{k}] (point {k} of all the curves' points) is not finite: {values[k]}")
-    fields = {k: _plain(v, f'"{k}"') for k, v in spec.items() if v is not None and v is not False and k not in per}
-    return _points(points), _counts(counts), n, json.dumps(fields, allow_nan=False) if fields else None, per_point
+    fields = {k: _plain(v, f'"{k}"') for k, v in spec.items() if v is not None and k not in per}
+    return points, _counts(counts), n, json.dumps(fields, allow_nan=False) if fields else None, per_point
 
 
 class Frames(NamedTuple):
@@ -296,7 +362,7 @@ def frames(
     points: Any,
     counts: Any,
     kind: str = "catmull-rom",
-    samples_per_segment: int = 8,
+    samples_per_segment: Optional[int] = None,
     backend: str = "auto",
     **spec: Any,
 ) -> Frames:
@@ -314,7 +380,14 @@ def frames(
 
     Returns:
         :class:`Frames` ``(positions, frames, offsets)``.
+
+    Raises:
+        As :func:`tessellate`; TypeError for its ``out``,
+        ``out_derivatives`` and ``derivatives``, which frames does not take.
     """
+    taken = sorted(set(spec) & {"out", "out_derivatives", "derivatives"})
+    if taken:
+        raise TypeError(f"frames takes no {', '.join(taken)}: it returns new arrays of positions and frames (tessellate takes out and derivatives)")
     points, counts, n, fields, per_point = _call(points, counts, kind, samples_per_segment, backend, spec)
     pos, fr, offsets = _splajn.frames(points, counts, kind, n, backend, fields, per_point)
     return Frames(pos, fr.reshape(-1, 3, 3), offsets)
@@ -348,9 +421,11 @@ def evaluate(spec: Union[str, bytes, dict], derivatives: Union[bool, str] = Fals
             of the JSON made from it), ``"widths"`` the command refuses
             (negative, not one per point, or on some curves only), or a
             derivative in ``u`` beyond float32.
+        TypeError: a value JSON has no form for (a Decimal, a set) or a
+            masked array, named.
         MemoryError: an output too large to allocate.
-        KeyboardInterrupt: Ctrl-C during a large call on the main thread,
-            as in :func:`tessellate`.
+        KeyboardInterrupt: Ctrl-C during a large call, as in
+            :func:`tessellate`.
     """
     if backend not in _BACKENDS:
         raise ValueError(f"backend {backend!r} is not one of {', '.join(_BACKENDS)}")

@@ -29,7 +29,8 @@ def tessellate(
     points: npt.ArrayLike,
     counts: npt.ArrayLike,
     kind: Kind = "catmull-rom",
-    samples_per_segment: int = 8,
+    # 8 when None; not with sampling.
+    samples_per_segment: Optional[int] = None,
     derivatives: Derivatives = False,
     out: Optional[npt.NDArray[np.float32]] = None,
     backend: Backend = "auto",
@@ -48,7 +49,6 @@ def tessellate(
     parametrization: Optional[Union[Literal["uniform", "centripetal", "chordal"], Dict[Literal["alpha"], float]]] = None,
     knots: Optional[Sequence[float]] = None,
     sampling: Optional[Dict[str, Any]] = None,
-    normal: Optional[Sequence[float]] = None,
 ) -> Tessellation: ...
 
 class Frames(NamedTuple):
@@ -60,7 +60,7 @@ def frames(
     points: npt.ArrayLike,
     counts: npt.ArrayLike,
     kind: Kind = "catmull-rom",
-    samples_per_segment: int = 8,
+    samples_per_segment: Optional[int] = None,
     backend: Backend = "auto",
     *,
     start: Optional[End] = None,

@@ -2,6 +2,8 @@
 messages where it has them, and the field or the row of ``points`` named
 where the wrapper makes its own."""
 
+import decimal
+import fractions
 import json
 import subprocess
 import sys
@@ -83,6 +85,30 @@ def test_evaluate_returns_the_widths_of_the_command(run_eval):
 P10 = walk(10, 3, 3)
 
 
+@pytest.mark.parametrize(
+    "value, says",
+    [
+        (decimal.Decimal("0.5"), r"^\"tension\" is a Decimal \(Decimal\('0.5'\)\); the spec takes numbers"),
+        (1j, r'^"tension" is a complex \(1j\); the spec takes numbers'),
+        (fractions.Fraction(1, 2), r'^"tension" is a Fraction \(Fraction\(1, 2\)\); the spec takes numbers'),
+        ({1}, r'^"tension" is a set \(\{1\}\); the spec takes numbers'),
+        (bytearray(b"a"), r"^tension is bytearray; per-point values are numbers"),
+    ],
+)
+def test_values_json_cannot_hold_are_named(value, says):
+    with pytest.raises(TypeError, match=says):
+        splajn.tessellate(P10, [10], "cardinal", tension=value, backend="cpu")
+
+
+def test_integers_beyond_64_bits_are_named_as_given():
+    with pytest.raises(ValueError, match=r'^"sampling"\["at"\]\[0\] is an integer of 1329 bits, beyond 64 bits: no field takes one'):
+        splajn.tessellate(P10, [10], sampling={"at": [10**400]}, backend="cpu")
+    with pytest.raises(ValueError, match=r'^"sampling"\["arc_length"\] is 18446744073709551616, an integer beyond 64 bits'):
+        splajn.tessellate(P10, [10], sampling={"arc_length": 2**64}, backend="cpu")
+    with pytest.raises(ValueError, match=r'^curve 0: "samples_per_segment" is 18446744073709551616, an integer beyond 64 bits'):
+        splajn.evaluate({"curves": [dict(CURVE, samples_per_segment=2**64)]}, backend="cpu")
+
+
 def test_errors_in_a_dict_have_no_line_and_column_of_the_json_made_from_it():
     spec = {"curves": [dict(CURVE, samples_per_segment=np.float32(3))]}
     with pytest.raises(ValueError) as e:
@@ -91,6 +117,68 @@ def test_errors_in_a_dict_have_no_line_and_column_of_the_json_made_from_it():
     # JSON text the caller wrote keeps its place.
     with pytest.raises(ValueError, match=r"expected u32 at line 1 column \d+$"):
         splajn.evaluate(json.dumps(spec, default=float), backend="cpu")
+
+
+def test_masked_counts_and_per_point_values_are_refused():
+    with pytest.raises(TypeError, match=r"^counts is a masked array, whose mask splajn would ignore"):
+        splajn.tessellate(P10, np.ma.array([10, 3], mask=[0, 1]), backend="cpu")
+    tension = np.ma.array(np.zeros(10), mask=[1] + [0] * 9)
+    with pytest.raises(TypeError, match=r"^tension is a masked array, whose mask splajn would ignore"):
+        splajn.tessellate(P10, [10], "kochanek-bartels", tension=tension, backend="cpu")
+    with pytest.raises(TypeError, match=r"^tension is a masked array"):
+        splajn.tessellate(P10, [10], "cardinal", tension=np.ma.masked, backend="cpu")
+    with pytest.raises(TypeError, match=r'^"end"\["clamped"\] is a masked array'):
+        splajn.tessellate(P10, [10], "hermite", end={"clamped": np.ma.array([1.0, 0, 0])}, backend="cpu")
+    with pytest.raises(TypeError, match=r'^curve 0: "points" is a masked array'):
+        splajn.evaluate({"curves": [dict(CURVE, points=np.ma.array(CURVE["points"], mask=False))]}, backend="cpu")
+
+
+def test_per_point_values_are_one_dimensional_numbers():
+    with pytest.raises(ValueError, match=r"^tension must be 1-D, one value per point \(10 values, all curves back to back\), not of shape \(5, 2\)"):
+        splajn.tessellate(P10, [10], "kochanek-bartels", tension=np.zeros((5, 2)), backend="cpu")
+    with pytest.raises(ValueError, match=r"^bias must be 1-D.*ragged"):
+        splajn.tessellate(P10, [10], "kochanek-bartels", bias=[0, [1, 2]] + [0] * 8, backend="cpu")
+    with pytest.raises(TypeError, match=r"^tension\[0\] is None; per-point values are numbers"):
+        splajn.tessellate(P10, [10], "kochanek-bartels", tension=np.array([None] * 10), backend="cpu")
+    with pytest.raises(TypeError, match=r"^continuity\[3\] is None; per-point values are numbers"):
+        splajn.tessellate(P10, [10], "kochanek-bartels", continuity=[0.0] * 3 + [None] + [0.0] * 6, backend="cpu")
+    with pytest.raises(TypeError, match=r"^tension\[0\] is True; per-point values are numbers"):
+        splajn.tessellate(P10, [10], "kochanek-bartels", tension=np.ones(10, bool), backend="cpu")
+    with pytest.raises(ValueError, match=r"^tension has 9 values for 10 points"):
+        splajn.tessellate(P10, [10], "kochanek-bartels", tension=np.zeros(9), backend="cpu")
+    # Integers are numbers.
+    a = splajn.tessellate(P10, [10], "kochanek-bartels", tension=[0] * 10, backend="cpu")
+    b = splajn.tessellate(P10, [10], "kochanek-bartels", tension=np.zeros(10), backend="cpu")
+    assert a.positions.tobytes() == b.positions.tobytes()
+
+
+def test_tessellate_refuses_the_keywords_it_would_drop():
+    with pytest.raises(TypeError, match=r"^normal is the first normal of frames\(\); tessellate computes no frames"):
+        splajn.tessellate(P10, [10], normal=[0, 1, 0], backend="cpu")
+    for call in (splajn.tessellate, splajn.frames):
+        with pytest.raises(ValueError, match=r'^"sampling" and samples_per_segment exclude each other'):
+            call(P10, [10], "catmull-rom", 3, sampling={"arc_length": 5}, backend="cpu")
+        with pytest.raises(ValueError, match=r'^"sampling" and samples_per_segment exclude each other'):
+            call(P10, [10], samples_per_segment=8, sampling={"arc_length": 5}, backend="cpu")
+        # Without the count, the plan's own.
+        assert call(P10, [10], sampling={"arc_length": 5}, backend="cpu").offsets[-1] == 5
+        # Without either, 8 a segment.
+        assert call(P10, [10], backend="cpu").offsets[-1] == 9 * 8 + 1
+        for name in ("sampling", "tension", "periodic", "ends"):
+            for value in (False, True, np.bool_(False)):
+                with pytest.raises(TypeError, match=rf"^{name} is {value!r}; it is not a yes-or-no field \(closed is the only one\)"):
+                    call(P10, [10], "cardinal", **{name: value}, backend="cpu")
+        # closed takes one, False as the default.
+        assert call(P10, [10], closed=False, backend="cpu").positions.tobytes() == call(P10, [10], backend="cpu").positions.tobytes()
+        assert len(call(P10, [10], closed=True, backend="cpu").positions) == 10 * 8 + 1
+
+
+def test_frames_names_what_it_does_not_take():
+    out = np.zeros((73, 3), np.float32)
+    with pytest.raises(TypeError, match=r"^frames takes no out: it returns new arrays of positions and frames"):
+        splajn.frames(P10, [10], out=out, backend="cpu")
+    with pytest.raises(TypeError, match=r"^frames takes no derivatives, out_derivatives: it returns new arrays"):
+        splajn.frames(P10, [10], derivatives=True, out_derivatives=out, backend="cpu")
 
 
 def test_a_tension_that_overflows_is_named_not_the_coordinates():
@@ -128,6 +216,14 @@ def test_a_closed_curve_has_no_ends_to_blame(kind, named):
         splajn.tessellate(P10[:1], [1], kind, closed=True, backend="cpu")
     with pytest.raises(ValueError, match=r"^curve 0: a cardinal spline with these ends needs at least 2 points, but was given 1$"):
         splajn.tessellate(P10[:1], [1], "cardinal", tension=0.5, backend="cpu")
+
+
+def test_samples_per_segment_is_at_most_2_to_the_32_minus_2():
+    # 2**32 - 1 a segment can never fit: the last segment has one more.
+    with pytest.raises(ValueError, match=r"^samples_per_segment is 4294967295; it must be from 1 to 2\*\*32 - 2 \(a curve of m segments has m·n \+ 1 samples, at most 2\*\*32 - 1\)$"):
+        splajn.tessellate(P10[:2], [2], "catmull-rom", 2**32 - 1, backend="cpu")
+    with pytest.raises(ValueError, match=r"^curve 0: 4294967297 samples are more than the 4294967295"):
+        splajn.tessellate(P10[:3], [3], "catmull-rom", 2**31, backend="cpu")
 
 
 def test_a_misaligned_out_is_named():

@@ -145,12 +145,12 @@ def test_read_bin_reads_second_derivatives(run_eval):
 
 
 def test_sampling_plans_through_the_spec_fields(run_eval):
-    """A `sampling` plan in the spec fields replaces samples_per_segment,
-    with the command's samples."""
+    """A `sampling` plan in the spec fields, instead of
+    samples_per_segment, with the command's samples."""
     points = walk(12, 3, 11)
     counts = [5, 7]
     fields = {"sampling": {"arc_length": 9}}
-    t = splajn.tessellate(points, counts, "catmull-rom", 8, backend="cpu", **fields)
+    t = splajn.tessellate(points, counts, "catmull-rom", backend="cpu", **fields)
     assert list(t.offsets) == [0, 9, 18]
     spec = {"curves": [{"points": points[0:5].tolist(), "kind": "catmull-rom", **fields}, {"points": points[5:].tolist(), "kind": "catmull-rom", **fields}]}
     want = run_eval(spec)
@@ -176,7 +176,7 @@ def test_tolerance_sampling_through_the_spec_fields(run_eval):
     points = walk(12, 3, 11)
     counts = [5, 7]
     fields = {"sampling": {"tolerance": 0.05, "max_per_segment": 32}}
-    t = splajn.tessellate(points, counts, "catmull-rom", 8, backend="cpu", **fields)
+    t = splajn.tessellate(points, counts, "catmull-rom", backend="cpu", **fields)
     spec = {"curves": [{"points": points[0:5].tolist(), "kind": "catmull-rom", **fields}, {"points": points[5:].tolist(), "kind": "catmull-rom", **fields}]}
     want = run_eval(spec)
     assert list(t.offsets) == [0, len(want[0]["positions"]), len(want[0]["positions"]) + len(want[1]["positions"])]
@@ -206,12 +206,13 @@ def test_derivatives_in_u_are_the_commands(run_eval, fields):
     kind = "hermite" if "knots" in fields else "catmull-rom"
     points = walk(10, 3, 12)
     counts = [5, 5]
-    t = splajn.tessellate(points, counts, kind, 4, derivatives="u", backend="cpu", **fields)
+    n = None if "sampling" in fields else 4
+    t = splajn.tessellate(points, counts, kind, n, derivatives="u", backend="cpu", **fields)
     spec = {"curves": [{"points": points[a:a + 5].tolist(), "kind": kind, **({"samples_per_segment": 4} if "sampling" not in fields else {}), **fields} for a in (0, 5)]}
     want = run_eval(spec, ["--derivatives"])
     assert t.positions.tobytes() == b"".join(w["positions"].tobytes() for w in want)
     assert t.derivatives.tobytes() == b"".join(w["derivatives"].tobytes() for w in want)
-    in_t = splajn.tessellate(points, counts, kind, 4, derivatives=True, backend="cpu", **fields)
+    in_t = splajn.tessellate(points, counts, kind, n, derivatives=True, backend="cpu", **fields)
     assert not np.array_equal(in_t.derivatives, t.derivatives), "the spans are not 1 here: t and u differ"
     e = splajn.evaluate(spec, derivatives="u", backend="cpu")
     assert b"".join(c["derivatives"].tobytes() for c in e) == t.derivatives.tobytes()

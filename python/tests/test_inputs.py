@@ -256,7 +256,7 @@ def test_zero_dimensional_arrays_are_scalars():
 
 
 def test_samples_per_segment_beyond_u32_says_the_range():
-    with pytest.raises(ValueError, match=r"from 1 to 2\*\*32 - 1"):
+    with pytest.raises(ValueError, match=r"from 1 to 2\*\*32 - 2"):
         splajn.tessellate(grid(10), [10], samples_per_segment=2**32)
 
 
