@@ -19,7 +19,6 @@
 //! channel.
 
 use std::ops::Range;
-use std::sync::mpsc::sync_channel;
 use std::sync::{Arc, Mutex};
 
 use glam::{DVec4, Vec4};
@@ -687,6 +686,86 @@ struct LongFrames {
     /// start to the piece's first sample.
     starts: Vec<(crate::frames::WalkF32, f32)>,
     twist: Option<crate::frames::TwistF32>,
+}
+
+/// A stream's tasks, made a wave at a time, and their results.
+struct Waves<'b, 'e> {
+    batch: &'b Batch<'b>,
+    groups: std::vec::IntoIter<Group>,
+    /// The long curve whose tasks are being made.
+    long: Option<LongTasks>,
+    options: StreamOptions,
+    engine: &'b Engine<'e>,
+    /// False once the groups are done or a result failed.
+    more: bool,
+}
+
+/// Where [`Waves`] is in a long curve: its pieces, one pass a section.
+struct LongTasks {
+    curve: usize,
+    built: Arc<Built>,
+    pieces: Vec<(Range<usize>, Option<Range<u32>>)>,
+    frames: Option<Arc<LongFrames>>,
+    section: usize,
+    piece: usize,
+    at: u64,
+}
+
+impl Waves<'_, '_> {
+    /// The results of the next `wave` tasks, in order, run in parallel:
+    /// empty when none is left. After a failure, the last result is the
+    /// first error and no wave follows.
+    fn next<T: Send, E: Send>(&mut self, wave: usize, map: &(impl Fn(&Piece<'_>) -> std::result::Result<T, E> + Sync)) -> Vec<std::result::Result<T, StreamError<E>>> {
+        let mut tasks = Vec::with_capacity(wave);
+        let failed = self.tasks(wave, &mut tasks).err();
+        let (batch, engine, options) = (self.batch, self.engine, self.options);
+        let mut results: Vec<_> = tasks.par_iter().map(|t| batch.run(t, engine, options, map)).collect();
+        if let Some(at) = results.iter().position(std::result::Result::is_err) {
+            results.truncate(at + 1);
+        } else if let Some(e) = failed {
+            results.push(Err(e));
+        }
+        self.more = !results.is_empty() && results.last().is_some_and(std::result::Result::is_ok);
+        results
+    }
+
+    /// Fills `tasks` up to `wave`; a long curve that cannot be built (or
+    /// framed) ends them with its error.
+    fn tasks<E>(&mut self, wave: usize, tasks: &mut Vec<Task>) -> std::result::Result<(), StreamError<E>> {
+        let batch = self.batch;
+        let sections = self.options.sections.max(1);
+        while tasks.len() < wave {
+            if let Some(l) = &mut self.long {
+                if l.piece == l.pieces.len() {
+                    (l.piece, l.at, l.section) = (0, batch.layout.curves[l.curve].first_sample, l.section + 1);
+                }
+                if l.section >= sections || l.pieces.is_empty() {
+                    self.long = None;
+                    continue;
+                }
+                let (rows, part) = l.pieces[l.piece].clone();
+                let n = l.built.table.rows_samples(rows.clone(), part.as_ref()) as u64;
+                let (first, last) = (l.piece == 0, l.piece + 1 == l.pieces.len());
+                tasks.push(Task::Rows { curve: l.curve, table: l.built.clone(), rows, part, section: l.section, first, last, first_sample: l.at, piece: l.piece, frames: l.frames.clone() });
+                (l.at, l.piece) = (l.at + n, l.piece + 1);
+                continue;
+            }
+            match self.groups.next() {
+                None => return Ok(()),
+                Some(Group::Curves(r)) => tasks.push(Task::Curves(r)),
+                Some(Group::Long(curve)) => {
+                    let built = batch.long_table(curve, &self.options).map_err(StreamError::Spline)?;
+                    let pieces = Batch::row_pieces(&built.table, self.options.chunk_samples.max(1));
+                    // Frames run along the curve: their state at each
+                    // piece's start, from a pass in order.
+                    let frames = if self.options.frames && self.options.evaluate { Some(Arc::new(batch.long_frames(curve, &built, &pieces, self.engine)?)) } else { None };
+                    let at = batch.layout.curves[curve].first_sample;
+                    self.long = Some(LongTasks { curve, built, pieces, frames, section: 0, piece: 0, at });
+                }
+            }
+        }
+        Ok(())
+    }
 }
 
 /// A group of the chunk plan: consecutive whole curves, or one long curve.
@@ -1456,9 +1535,10 @@ impl Batch<'_> {
     }
 
     /// Streams the batch through `map` (in parallel, one call per piece,
-    /// on pooled buffers) into `sink` (on the calling thread, in order).
-    /// `map` must not itself run rayon work that could steal another
-    /// piece. Stops at the first error, in batch order.
+    /// on pooled buffers, in the current rayon pool) into `sink` (on the
+    /// calling thread, in order). `map` must not itself run rayon work
+    /// that could steal another piece. Stops at the first error, in batch
+    /// order.
     pub fn stream<T, E>(
         &self,
         engine: &Engine<'_>,
@@ -1470,90 +1550,35 @@ impl Batch<'_> {
         T: Send,
         E: Send,
     {
-        let chunk = options.chunk_samples.max(1);
         let wave = wave();
-        let groups = self.groups(chunk);
-        std::thread::scope(|scope| {
-            let (tx, rx) = sync_channel::<std::result::Result<T, StreamError<E>>>(wave);
-            let map = &map;
-            let producer = scope.spawn(move || {
-                let mut tasks: Vec<Task> = Vec::with_capacity(wave);
-                let flush = |tasks: &mut Vec<Task>| -> bool {
-                    let results: Vec<std::result::Result<T, StreamError<E>>> = tasks.par_iter().map(|t| self.run(t, engine, options, map)).collect();
-                    tasks.clear();
-                    for r in results {
-                        let failed = r.is_err();
-                        if tx.send(r).is_err() || failed {
-                            return false;
-                        }
-                    }
-                    true
-                };
-                for group in groups {
-                    match group {
-                        Group::Curves(r) => tasks.push(Task::Curves(r)),
-                        Group::Long(curve) => {
-                            let built = match self.long_table(curve, &options) {
-                                Ok(t) => t,
-                                Err(e) => {
-                                    if flush(&mut tasks) {
-                                        let _ = tx.send(Err(StreamError::Spline(e)));
-                                    }
-                                    return;
-                                }
-                            };
-                            let pieces = Self::row_pieces(&built.table, chunk);
-                            let first_sample = self.layout.curves[curve].first_sample;
-                            // Frames run along the curve: their state at
-                            // each piece's start, from a pass in order.
-                            let frames = if options.frames && options.evaluate {
-                                match self.long_frames(curve, &built, &pieces, engine) {
-                                    Ok(f) => Some(Arc::new(f)),
-                                    Err(e) => {
-                                        if flush(&mut tasks) {
-                                            let _ = tx.send(Err(e));
-                                        }
-                                        return;
-                                    }
-                                }
-                            } else {
-                                None
-                            };
-                            for section in 0..options.sections.max(1) {
-                                let mut at = first_sample;
-                                for (p, (rows, part)) in pieces.iter().enumerate() {
-                                    let n = built.table.rows_samples(rows.clone(), part.as_ref()) as u64;
-                                    let (rows, part) = (rows.clone(), part.clone());
-                                    tasks.push(Task::Rows { curve, table: built.clone(), rows, part, section, first: p == 0, last: p + 1 == pieces.len(), first_sample: at, piece: p, frames: frames.clone() });
-                                    at += n;
-                                    if tasks.len() >= wave && !flush(&mut tasks) {
-                                        return;
-                                    }
-                                }
-                            }
-                        }
-                    }
-                    if tasks.len() >= wave && !flush(&mut tasks) {
-                        return;
+        let mut waves = Waves { batch: self, groups: self.groups(options.chunk_samples.max(1)).into_iter(), long: None, options, engine, more: true };
+        let map = &map;
+        let mut ready: Vec<std::result::Result<T, StreamError<E>>> = Vec::new();
+        let mut result = Ok(());
+        // Wave k + 1 is computed in the current pool while the caller
+        // sinks wave k; the scope's end waits by running the pool's work,
+        // so a caller that is itself a worker blocks no one (a producer
+        // thread and a channel deadlocked callers on every worker, and
+        // ran `map` in the global pool, whatever the caller's).
+        loop {
+            let mut next = Vec::new();
+            rayon::in_place_scope(|scope| {
+                if waves.more {
+                    let (waves, next) = (&mut waves, &mut next);
+                    scope.spawn(move |_| *next = waves.next(wave, map));
+                }
+                for r in ready.drain(..) {
+                    if let Err(e) = r.and_then(|t| sink(t).map_err(StreamError::Sink)) {
+                        result = Err(e);
+                        break;
                     }
                 }
-                flush(&mut tasks);
             });
-            let mut result = Ok(());
-            for r in rx.iter() {
-                if let Err(e) = r.and_then(|t| sink(t).map_err(StreamError::Sink)) {
-                    result = Err(e);
-                    break;
-                }
+            if result.is_err() || next.is_empty() {
+                return result;
             }
-            // A panic in `map` (or here) reaches the caller as itself, not
-            // as the scope's "a scoped thread panicked", which lost it.
-            drop(rx);
-            if let Err(payload) = producer.join() {
-                std::panic::resume_unwind(payload);
-            }
-            result
-        })
+            ready = next;
+        }
     }
 
     /// The frames of whole curves `curves`, whose samples (from batch
