@@ -157,7 +157,11 @@ impl Needs {
 /// Streams `batch` through `encoder` into `w`: the pieces are evaluated
 /// and encoded in parallel and written in order, with reused buffers.
 /// `progress` is told the samples written after each piece: each sample
-/// once in all (`progress_share`).
+/// once in all (`progress_share`). Of `options`, the chunk size counts:
+/// the stream evaluates what `encoder` writes and needs (its derivatives,
+/// frames, f64 segments), whatever the rest asks. An encoder wanting
+/// frames of f64 output (which has no f32 samples to frame) fails with
+/// [`io::ErrorKind::InvalidInput`], before anything is written.
 pub fn write(
     batch: &Batch<'_>,
     engine: &Engine<'_>,
@@ -167,6 +171,7 @@ pub fn write(
     progress: &mut dyn FnMut(u64),
 ) -> Result<(), StreamError<io::Error>> {
     let layout = batch.layout();
+    let options = stream_options(encoder, options).map_err(StreamError::Sink)?;
     let mut head = Vec::new();
     encoder.header(layout, &mut head).map_err(StreamError::Sink)?;
     w.write_all(&head).map_err(StreamError::Sink)?;
@@ -178,9 +183,7 @@ pub fn write(
             p.push(b);
         }
     };
-    let needs = encoder.needs();
-    let options = StreamOptions { segments: needs.segments, spans: needs.spans, frames: options.frames || needs.frames, ..options };
-    let main = StreamOptions { evaluate: needs.evaluate, sections: encoder.sections(), ..options };
+    let main = StreamOptions { evaluate: encoder.needs().evaluate, sections: encoder.sections(), ..options };
     batch.stream(
         engine,
         main,
@@ -218,6 +221,18 @@ pub fn write(
     let mut tail = Vec::new();
     encoder.footer(layout, &mut tail);
     w.write_all(&tail).map_err(StreamError::Sink)
+}
+
+/// What [`write()`] streams for `encoder`: what it writes and needs
+/// ([`Encoder::derivatives`], [`Encoder::needs`]), whatever `options` ask
+/// (a format had to be streamed with its derivatives asked for again, or
+/// panicked; CSV writes what its pieces carry, columns its header lacked).
+fn stream_options(encoder: &dyn Encoder, options: StreamOptions) -> io::Result<StreamOptions> {
+    let (needs, (derivatives, second)) = (encoder.needs(), encoder.derivatives());
+    if needs.frames && !needs.evaluate {
+        return Err(io::Error::new(io::ErrorKind::InvalidInput, "frames are the f32 samples', which an encoder of the f64 segments alone does not evaluate"));
+    }
+    Ok(StreamOptions { derivatives, second_derivatives: second, frames: needs.frames, segments: needs.segments, spans: needs.spans, ..options })
 }
 
 /// The samples a piece counts for in [`write()`]'s progress: a long

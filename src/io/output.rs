@@ -53,10 +53,27 @@ impl Tessellation<'_> {
         }
     }
 
-    /// Writes the batch in `encoder`'s format.
+    /// Writes the batch in `encoder`'s format. A tessellation holds the
+    /// f32 positions and derivatives alone: an encoder that needs f64
+    /// segments ([`Precision::F64`], exact USD curves), frames or second
+    /// derivatives, or derivatives without [`Tessellation::velocities`],
+    /// fails with [`io::ErrorKind::InvalidInput`] before anything is written.
     pub fn write(&self, encoder: &dyn Encoder, w: &mut (impl Write + ?Sized)) -> io::Result<()> {
         if self.positions.len() != self.table.samples || self.velocities.is_some_and(|v| v.len() != self.table.samples) {
             return Err(io::Error::new(io::ErrorKind::InvalidInput, "the samples do not match the table"));
+        }
+        // The piece carries only what the encoder writes (CSV writes the
+        // derivatives its piece has), and the encoders expect what they
+        // need (they panicked, or wrote CSV rows short of their header).
+        let (needs, (derivatives, second)) = (encoder.needs(), encoder.derivatives());
+        let missing = [
+            (needs.segments, "the f64 segments (f64 precision, exact USD curves)"),
+            (needs.frames, "frames"),
+            (second, "second derivatives"),
+            (derivatives && self.velocities.is_none(), "derivatives (no velocities were given)"),
+        ];
+        if let Some((_, what)) = missing.iter().find(|(lacks, _)| *lacks) {
+            return Err(io::Error::new(io::ErrorKind::InvalidInput, format!("the encoder needs {what}, which a tessellation does not hold")));
         }
         // The encoders index the samples and rows by the curves' ranges.
         self.table.check().map_err(|e| io::Error::new(io::ErrorKind::InvalidInput, e.to_string()))?;
@@ -75,7 +92,7 @@ impl Tessellation<'_> {
             spans: None,
             knots: None,
             positions: self.positions,
-            velocities: self.velocities,
+            velocities: self.velocities.filter(|_| derivatives),
             accelerations: None,
             frames: None,
         };
