@@ -135,3 +135,18 @@ fn a_tessellation_refuses_encoders_needing_what_it_lacks() {
         assert_eq!(rows_match_header(&out), 4 + 2 + 2);
     });
 }
+
+/// `columns` past a curve's 4 coordinates fails the header (it panicked
+/// slicing the axis names).
+#[test]
+fn csv_columns_past_four_are_refused() {
+    let says = "9 coordinate columns asked for; a curve has at most 4";
+    let e = write(&csv(|c| c.columns = 9), StreamOptions::DEFAULT).unwrap_err();
+    assert_eq!((e.kind(), e.to_string().as_str()), (ErrorKind::InvalidInput, says));
+    with_tessellation(false, |tess| {
+        let e = tess.write(&csv(|c| c.columns = 9), &mut Vec::new()).unwrap_err();
+        assert_eq!((e.kind(), e.to_string().as_str()), (ErrorKind::InvalidInput, says));
+    });
+    let four = write(&csv(|c| c.columns = 4), StreamOptions::DEFAULT).unwrap();
+    assert!(four.starts_with(b"curve,segment,t,u,x,y,z,w\n"));
+}

@@ -384,6 +384,8 @@ pub struct Csv<'a> {
     pub first_curve: usize,
     /// Coordinate columns at least (the whole input's widest curve, so that
     /// every shard of it has the same header); 0 for the batch's widest.
+    /// At most 4, as a curve's width: more fails the header
+    /// ([`io::ErrorKind::InvalidInput`]).
     pub columns: usize,
     /// f32 samples or the f64 reference.
     pub precision: Precision,
@@ -391,6 +393,9 @@ pub struct Csv<'a> {
 
 impl Encoder for Csv<'_> {
     fn header(&self, layout: &Layout, out: &mut Vec<u8>) -> io::Result<()> {
+        if self.columns > AXES.len() {
+            return Err(io::Error::new(io::ErrorKind::InvalidInput, format!("{} coordinate columns asked for; a curve has at most {}", self.columns, AXES.len())));
+        }
         let dim = max_dim(layout).max(self.columns);
         let mut header = vec!["curve".to_string(), "segment".into(), "t".into(), "u".into()];
         header.extend(AXES[..dim].iter().map(|a| a.to_string()));
