@@ -150,3 +150,42 @@ fn csv_columns_past_four_are_refused() {
     let four = write(&csv(|c| c.columns = 4), StreamOptions::DEFAULT).unwrap();
     assert!(four.starts_with(b"curve,segment,t,u,x,y,z,w\n"));
 }
+
+/// Zero at sample 5 and after, else `w`.
+struct From5(f32);
+
+impl Widths for From5 {
+    fn width(&self, _: usize, segment: usize, t: f64) -> f32 {
+        // Samples 0..3 are segment 0, 3..6 segment 1.
+        if segment >= 1 && t >= 0.6 {
+            self.0
+        } else {
+            1.0
+        }
+    }
+}
+
+/// Widths are checked as the samples are (`Constant(NaN)`, a public
+/// field, was written as NaN widths and extents; negative ones as they were).
+#[test]
+fn widths_are_finite_and_not_negative() {
+    for (w, shown) in [(f32::NAN, "NaN"), (f32::INFINITY, "inf"), (-5.0, "-5")] {
+        let constant = Constant(w);
+        let from5 = From5(w);
+        for (widths, sample) in [(&constant as &dyn Widths, 0), (&from5, 5)] {
+            let encoders: Vec<Box<dyn Encoder + '_>> = vec![
+                Box::new(Csv { widths: Some(widths), ..csv(|_| {}) }),
+                Box::new(Json { widths: Some(widths), ..json(false, false, false, Precision::F32) }),
+                Box::new(Bin { widths: Some(widths), ..bin(false, false, false, Precision::F64) }),
+                Box::new(Ply { ascii: true, widths: Some(widths) }),
+                Box::new(Usda::new(UsdCurves::Linear, Some(widths))),
+            ];
+            for encoder in encoders {
+                let e = write(encoder.as_ref(), StreamOptions::DEFAULT).unwrap_err();
+                assert_eq!((e.kind(), e.to_string()), (ErrorKind::InvalidData, format!("sample {sample}'s width is {shown}: a width must be finite and at least 0")));
+            }
+        }
+    }
+    let zero = Constant(0.0);
+    write(&Usda::new(UsdCurves::Linear, Some(&zero)), StreamOptions::DEFAULT).unwrap();
+}

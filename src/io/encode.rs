@@ -106,6 +106,11 @@ pub trait Encoder: Sync {
     fn cannot_hold(&self, _layout: &Layout, _curve: usize) -> Option<String> {
         None
     }
+    /// The widths it writes, which [`write()`] checks are finite and at
+    /// least 0 at every sample.
+    fn widths(&self) -> Option<&dyn Widths> {
+        None
+    }
 }
 
 /// The curves of `layout` that `encoder` cannot hold
@@ -188,7 +193,7 @@ pub fn write(
         engine,
         main,
         |piece| {
-            check_finite(piece, encoder.derivatives())?;
+            check_finite(piece, encoder.derivatives(), encoder.widths())?;
             let mut buf = take();
             encoder.piece(piece, &mut buf);
             Ok((buf, progress_share(piece, main.sections)))
@@ -248,15 +253,16 @@ fn progress_share(piece: &Piece<'_>, sections: usize) -> u64 {
     n * (s + 1) / of - n * s / of
 }
 
-/// Never write NaN or infinity: a non-finite sample, or a derivative in
+/// Never write NaN or infinity: a non-finite sample, a derivative in
 /// `u` that overflows (`derivatives`: whether first and second
-/// derivatives are written). Public for the Python package, whose
-/// derivatives in `u` are refused with the command's message.
+/// derivatives are written), or a width that is not finite or is
+/// negative. Public for the Python package, whose derivatives in `u` are
+/// refused with the command's message.
 ///
 /// # Errors
 /// The first such sample, or the first segment whose derivative in `u`
 /// overflows (a [`FormatLimit`] naming the curve and the segment).
-pub fn check_finite(piece: &Piece<'_>, derivatives: (bool, bool)) -> io::Result<()> {
+pub fn check_finite(piece: &Piece<'_>, derivatives: (bool, bool), widths: Option<&dyn Widths>) -> io::Result<()> {
     // A flat pass the compiler vectorises; the search only on failure.
     let all_finite = |x: &[f32]| x.iter().fold(true, |ok, x| ok & x.is_finite());
     let not_finite = |i: usize, what: &str| Err(io::Error::new(io::ErrorKind::InvalidData, format!("sample {}{what} is not finite", piece.first_sample + i as u64)));
@@ -289,6 +295,28 @@ pub fn check_finite(piece: &Piece<'_>, derivatives: (bool, bool)) -> io::Result<
         if let Some((c, segment, order, kind, span)) = bad {
             let which = if order == 1 { "derivative" } else { "second derivative" };
             return Err(too_big_in(c, format!("segment {segment}: its {which} in u overflows {kind}, divided by the segment's span of {span:e} in u; space the knots wider")));
+        }
+    }
+    // A public `Constant(NaN)` or a caller's `Widths` are not checked as
+    // parsed widths are (NaN widths and extents were written, found by
+    // review).
+    if let Some(w) = widths {
+        let bad = |x: f32| !(x.is_finite() && x >= 0.0);
+        let mut first_bad = None;
+        match w.constant() {
+            Some(x) => first_bad = (bad(x) && piece.samples() > 0).then_some((0, x)),
+            None => {
+                let mut places = Places::default();
+                piece.for_each_sample(|c, segment, t, k| {
+                    if first_bad.is_none() {
+                        let x = w.width_in_order(&mut places, c, segment, t);
+                        first_bad = bad(x).then_some((k, x));
+                    }
+                });
+            }
+        }
+        if let Some((k, x)) = first_bad {
+            return Err(io::Error::new(io::ErrorKind::InvalidData, format!("sample {}'s width is {x}: a width must be finite and at least 0", piece.first_sample + k as u64)));
         }
     }
     if let Some(frames) = piece.frames {
@@ -392,6 +420,10 @@ pub struct Csv<'a> {
 }
 
 impl Encoder for Csv<'_> {
+    fn widths(&self) -> Option<&dyn Widths> {
+        self.widths
+    }
+
     fn header(&self, layout: &Layout, out: &mut Vec<u8>) -> io::Result<()> {
         if self.columns > AXES.len() {
             return Err(io::Error::new(io::ErrorKind::InvalidInput, format!("{} coordinate columns asked for; a curve has at most {}", self.columns, AXES.len())));
@@ -674,6 +706,10 @@ impl Json<'_> {
 }
 
 impl Encoder for Json<'_> {
+    fn widths(&self) -> Option<&dyn Widths> {
+        self.widths
+    }
+
     fn header(&self, _: &Layout, out: &mut Vec<u8>) -> io::Result<()> {
         out.extend_from_slice(b"{\"curves\": [\n");
         Ok(())
@@ -877,6 +913,10 @@ impl Bin<'_> {
 }
 
 impl Encoder for Bin<'_> {
+    fn widths(&self) -> Option<&dyn Widths> {
+        self.widths
+    }
+
     fn header(&self, layout: &Layout, out: &mut Vec<u8>) -> io::Result<()> {
         let count = u32::try_from(layout.curves.len()).map_err(|_| too_big(format!("{} curves do not fit the bin format's u32 count", layout.curves.len())))?;
         out.extend_from_slice(BIN_MAGIC);
@@ -980,6 +1020,10 @@ pub struct Ply<'a> {
 }
 
 impl Encoder for Ply<'_> {
+    fn widths(&self) -> Option<&dyn Widths> {
+        self.widths
+    }
+
     fn header(&self, layout: &Layout, out: &mut Vec<u8>) -> io::Result<()> {
         // Edge indices are PLY `int`s.
         if layout.samples > i32::MAX as u64 {
@@ -1419,6 +1463,10 @@ fn usd_close(layout: &Layout) -> &'static [u8] {
 }
 
 impl Encoder for Usda<'_> {
+    fn widths(&self) -> Option<&dyn Widths> {
+        self.widths
+    }
+
     fn cannot_hold(&self, layout: &Layout, c: usize) -> Option<String> {
         let (l, n) = (&layout.curves[c], self.count(layout, c));
         if l.samples == 0 {

@@ -126,6 +126,10 @@ fn push_xyz(out: &mut Vec<u8>, v: [f32; 3], end: u8) {
 }
 
 impl Encoder for MeshFile<'_> {
+    fn widths(&self) -> Option<&dyn Widths> {
+        Some(self.widths)
+    }
+
     fn header(&self, layout: &Layout, out: &mut Vec<u8>) -> io::Result<()> {
         let _ = layout;
         let (vertices, triangles) = (self.vertex_count(), self.triangle_count());
