@@ -339,7 +339,7 @@ fn tubes(device: &wgpu::Device, hair: &HairFile, table: &SegmentTable, positions
             vertices.push(TubeVertex { position: v.position, normal: v.normal, shading: shading(hair, first_point, n, sample, c.samples).to_array() });
             k += 1;
         });
-        mesh.for_each_triangle(c.samples, false, |t| indices.extend(t.map(|i| base + i)));
+        mesh.for_each_triangle(c.samples, false, |t| indices.extend(t.map(|i| base + i))).expect("a strand's tube fits u32 indices");
         first_point += n;
     }
     let vertex_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("groom tubes"), contents: bytemuck::cast_slice(&vertices), usage: wgpu::BufferUsages::VERTEX });

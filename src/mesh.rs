@@ -39,6 +39,15 @@ pub const MIN_SIDES: u32 = 3;
 /// than a screen has pixels across it, and the counts grow without use.
 pub const MAX_SIDES: u32 = 1024;
 
+/// Most vertices one curve's mesh may have: its triangles index them in
+/// `u32` ([`Mesh::for_each_triangle_of`] refuses more).
+pub const MAX_VERTICES: u64 = 1 << 32;
+
+/// A curve's mesh of more vertices than [`MAX_VERTICES`]: the count.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("a mesh of {0} vertices; its u32 indices reach at most {MAX_VERTICES}")]
+pub struct TooManyVertices(pub usize);
+
 /// A mesh's vertex: position and unit normal.
 #[derive(Debug, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
 #[repr(C)]
@@ -139,7 +148,8 @@ impl Mesh {
     /// The number of vertices of a curve of `samples` samples.
     #[must_use]
     pub fn vertices(&self, samples: usize, closed: bool) -> usize {
-        Self::rings(samples, closed) * self.ring() + 2 * usize::from(self.caps(samples, closed))
+        // Saturating: a count past usize is past MAX_VERTICES either way.
+        Self::rings(samples, closed).saturating_mul(self.ring()).saturating_add(2 * usize::from(self.caps(samples, closed)))
     }
 
     /// The number of triangles of a curve of `samples` samples.
@@ -152,7 +162,7 @@ impl Mesh {
             Mesh::Ribbon { .. } => 1,
             Mesh::Tube { .. } => self.ring(),
         };
-        2 * sides * joins + 2 * sides * usize::from(self.caps(samples, closed))
+        (2 * sides).saturating_mul(joins).saturating_add(2 * sides * usize::from(self.caps(samples, closed)))
     }
 
     /// Index of the first ring's first vertex: after a tube's start cap centre.
@@ -221,20 +231,26 @@ impl Mesh {
 
     /// The triangles of a curve of `samples` samples, as indices among its
     /// own vertices (those of [`Self::for_each_vertex`]), counter-clockwise
-    /// seen from where the normals point.
-    pub fn for_each_triangle(&self, samples: usize, closed: bool, out: impl FnMut([u32; 3])) {
-        self.for_each_triangle_of(samples, closed, 0..samples, out);
+    /// seen from where the normals point; fails, yielding none, where the
+    /// mesh has more than [`MAX_VERTICES`].
+    pub fn for_each_triangle(&self, samples: usize, closed: bool, out: impl FnMut([u32; 3])) -> Result<(), TooManyVertices> {
+        self.for_each_triangle_of(samples, closed, 0..samples, out)
     }
 
     /// The triangles that samples `range` of a curve of `samples` samples
     /// own: sample `k` the quads between ring `k − 1` and ring `k`, the
     /// first sample the start cap, the last the end cap or, on a joined
     /// curve, the quads back to the first ring; so every triangle comes
-    /// after its vertices, piece by piece.
-    pub fn for_each_triangle_of(&self, samples: usize, closed: bool, range: std::ops::Range<usize>, mut out: impl FnMut([u32; 3])) {
+    /// after its vertices, piece by piece. Fails, yielding none, where the
+    /// mesh has more than [`MAX_VERTICES`] (its `u32` indices would wrap).
+    pub fn for_each_triangle_of(&self, samples: usize, closed: bool, range: std::ops::Range<usize>, mut out: impl FnMut([u32; 3])) -> Result<(), TooManyVertices> {
+        let vertices = self.vertices(samples, closed);
+        if vertices as u64 > MAX_VERTICES {
+            return Err(TooManyVertices(vertices));
+        }
         let rings = Self::rings(samples, closed);
         if rings == 0 {
-            return;
+            return Ok(());
         }
         let joined = Self::joins(samples, closed);
         let ring = self.ring();
@@ -275,6 +291,7 @@ impl Mesh {
                 }
             }
         }
+        Ok(())
     }
 }
 
@@ -296,7 +313,8 @@ mod tests {
                 mesh.for_each_triangle(samples, closed, |tri| {
                     t += 1;
                     top = top.max(tri.into_iter().max().unwrap_or(0) as usize + 1);
-                });
+                })
+                .unwrap();
                 assert_eq!((v, t), (mesh.vertices(samples, closed), mesh.triangles(samples, closed)), "{mesh:?} {samples} {closed}");
                 assert!(top <= v, "{mesh:?}: an index past the vertices");
             }
@@ -309,7 +327,26 @@ mod tests {
         // Sides outside 3..=1024 are the nearest of them.
         assert_eq!(Mesh::Tube { sides: 0 }.vertices(9, false), Mesh::Tube { sides: 3 }.vertices(9, false));
         let mut t = 0;
-        Mesh::Tube { sides: 0 }.for_each_triangle(9, false, |_| t += 1);
+        Mesh::Tube { sides: 0 }.for_each_triangle(9, false, |_| t += 1).unwrap();
         assert_eq!(t, Mesh::Tube { sides: 3 }.triangles(9, false));
+    }
+
+    /// A mesh past u32 indices is refused, with no triangle given: its
+    /// indices wrapped (5 120 000 002 vertices; found by review).
+    #[test]
+    fn meshes_past_u32_indices_are_refused() {
+        let tube = Mesh::Tube { sides: 1024 };
+        assert_eq!(tube.vertices(5_000_000, false), 5_120_000_002);
+        let mut given = 0;
+        assert_eq!(tube.for_each_triangle_of(5_000_000, false, 4_999_990..5_000_000, |_| given += 1), Err(TooManyVertices(5_120_000_002)));
+        assert_eq!(given, 0);
+        // The last that fits: 2^32 vertices exactly, its last index u32::MAX.
+        let ribbon = Mesh::Ribbon { view: None };
+        assert_eq!(ribbon.vertices(1 << 31, false) as u64, MAX_VERTICES);
+        let mut top = 0;
+        ribbon.for_each_triangle_of(1 << 31, false, (1 << 31) - 1..1 << 31, |t| top = top.max(t[2].max(t[1]))).unwrap();
+        assert_eq!(top, u32::MAX);
+        assert!(ribbon.for_each_triangle_of((1 << 31) + 1, false, 0..1, |_| {}).is_err());
+        assert_eq!(tube.vertices(usize::MAX, false), usize::MAX);
     }
 }

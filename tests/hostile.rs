@@ -994,6 +994,40 @@ fn keep_going_leaves_out_curves_the_format_cannot_hold() {
     assert!(stderr(&o).contains(one), "{}", stderr(&o));
 }
 
+/// A curve whose `--mesh` has more vertices than its indices reach (5 120
+/// 001 026 for a tube of 1024 sides over 5 000 001 samples) stopped a
+/// `--keep-going` run: the mesh encoders refused it in their header alone.
+/// It is left out now, before the work, in OBJ (a curve's u32 indices) and
+/// PLY (int indices).
+#[test]
+fn keep_going_leaves_out_a_curve_whose_mesh_passes_its_indices() {
+    let d = dir("mesh_indices");
+    let input = d.join("big.json");
+    fs::write(
+        &input,
+        r#"{"curves": [
+            {"kind": "catmull-rom", "samples_per_segment": 4, "points": [[0,0,0],[1,1,0],[2,0,1]]},
+            {"kind": "catmull-rom", "samples_per_segment": 5000000, "points": [[0,0,0],[1,1,1]]},
+            {"kind": "catmull-rom", "samples_per_segment": 3, "points": [[5,0,0],[6,1,0]]}
+        ]}"#,
+    )
+    .unwrap();
+    let i = input.to_str().unwrap();
+    for (ext, says) in [("obj", "a curve's u32 vertex indices reach at most 4294967296"), ("ply", "PLY's int vertex indices reach at most 2147483647")] {
+        let out = d.join(format!("out.{ext}"));
+        let too_big = format!("curve 1 has a mesh of 5120001026 vertices; {says}");
+        let o = splajn(&["eval", i, "--mesh", "tube:1024", "--width", "0.1", "-o", out.to_str().unwrap(), "--keep-going", "-q"]);
+        assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+        assert!(stderr(&o).contains(&format!("{too_big} (left out)")), "{}", stderr(&o));
+        // The other two tubes: 9 and 4 rings of 1024 and their caps.
+        let text = String::from_utf8_lossy(&fs::read(&out).unwrap()).into_owned();
+        assert!(text.contains(&format!("{} vertices", 13 * 1024 + 4)) || text.contains(&format!("element vertex {}", 13 * 1024 + 4)), "{}", &text[..200]);
+        let o = splajn(&["eval", i, "--mesh", "tube:1024", "--width", "0.1", "-o", out.to_str().unwrap(), "-q"]);
+        assert_eq!(o.status.code(), Some(1));
+        assert!(stderr(&o).contains(&too_big), "{}", stderr(&o));
+    }
+}
+
 /// `-o /dev/stdout` (or `/dev/fd/N`) is the open descriptor, written into
 /// as it is: it was taken for the file its link shows and replaced by
 /// rename, so three runs appended by a shell's `>>` left the last one

@@ -335,3 +335,32 @@ fn usda_normals_face_the_way_the_ribbon_mesh_does() {
         }
     }
 }
+
+/// A curve's mesh past its indices is one the encoder cannot hold, from
+/// the layout alone, so that `--keep-going` leaves it out (found by
+/// review: the header refused it, stopping the run): OBJ's u32 indices per
+/// curve, PLY's int ones; the header gives the same error.
+#[test]
+fn a_mesh_past_its_indices_is_a_curve_the_format_cannot_hold() {
+    use splajn::batch::CurveLayout;
+    use splajn::io::widths::Constant;
+    let curve = |first_sample, samples| CurveLayout { dim: 3, segments: 1, per_segment: samples as u32 - 1, first_sample, samples };
+    let layout = Layout { curves: vec![curve(0, 9), curve(9, 5_000_001), curve(5_000_010, 2_100_000), curve(7_100_010, 4)], samples: 7_100_014, planned: false };
+    let width = Constant(0.1);
+    let tube = Mesh::Tube { sides: 1024 };
+    let unheld = |format| {
+        let file = MeshFile::new(tube, format, &width, &layout, |_| false);
+        let mut header = Vec::new();
+        let e = file.header(&layout, &mut header).unwrap_err();
+        assert_eq!(e.kind(), std::io::ErrorKind::InvalidInput);
+        let limits: Vec<_> = encode::unheld(&file, &layout).map(|l| l.to_string()).collect();
+        assert_eq!(e.to_string(), limits[0]);
+        limits
+    };
+    // 1024 vertices a sample and the two caps.
+    assert_eq!(unheld(MeshFormat::Obj), ["curve 1 has a mesh of 5120001026 vertices; a curve's u32 vertex indices reach at most 4294967296"]);
+    assert_eq!(
+        unheld(MeshFormat::Ply { ascii: false }),
+        ["curve 1 has a mesh of 5120001026 vertices; PLY's int vertex indices reach at most 2147483647", "curve 2 has a mesh of 2150400002 vertices; PLY's int vertex indices reach at most 2147483647"]
+    );
+}

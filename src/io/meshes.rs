@@ -11,11 +11,11 @@
 
 use std::io;
 
-use super::encode::{Encoder, Needs};
+use super::encode::{unheld, Encoder, Needs};
 use super::text::{push_f32, push_uint};
 use super::widths::Widths;
 use crate::batch::{Layout, Piece};
-use crate::mesh::{Mesh, Vertex};
+use crate::mesh::{Mesh, Vertex, MAX_VERTICES};
 
 /// A mesh file's format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -98,7 +98,9 @@ impl<'a> MeshFile<'a> {
     /// The triangles that samples `range` of curve `c` own, by index in the whole mesh.
     fn for_each_triangle(&self, piece: &Piece<'_>, c: usize, range: std::ops::Range<usize>, mut f: impl FnMut([u64; 3])) {
         let base = self.bases[c];
-        self.mesh.for_each_triangle_of(piece.layout.curves[c].samples as usize, self.closed[c], range, |t| f(t.map(|i| base + u64::from(i))));
+        self.mesh
+            .for_each_triangle_of(piece.layout.curves[c].samples as usize, self.closed[c], range, |t| f(t.map(|i| base + u64::from(i))))
+            .expect("the header refuses a curve's mesh past u32 indices");
     }
 
     /// The samples of each curve that `piece` covers.
@@ -130,16 +132,28 @@ impl Encoder for MeshFile<'_> {
         Some(self.widths)
     }
 
+    /// A curve's mesh past its u32 indices ([`MAX_VERTICES`]), or past
+    /// PLY's int ones. From the layout's entry alone (a shard's encoder
+    /// judges the curves before it): as an open curve, whose mesh is the
+    /// larger by a ring and two caps.
+    fn cannot_hold(&self, layout: &Layout, curve: usize) -> Option<String> {
+        let samples = usize::try_from(layout.curves[curve].samples).unwrap_or(usize::MAX);
+        let vertices = self.mesh.vertices(samples, false) as u64;
+        let (most, whose) = match self.format {
+            MeshFormat::Ply { .. } => (i32::MAX as u64, "PLY's int vertex indices"),
+            MeshFormat::Obj => (MAX_VERTICES, "a curve's u32 vertex indices"),
+        };
+        (vertices > most).then(|| format!("has a mesh of {vertices} vertices; {whose} reach at most {most}"))
+    }
+
     fn header(&self, layout: &Layout, out: &mut Vec<u8>) -> io::Result<()> {
-        let _ = layout;
         let (vertices, triangles) = (self.vertex_count(), self.triangle_count());
         let what = match self.mesh {
             Mesh::Ribbon { .. } => "a ribbon".to_string(),
             Mesh::Tube { .. } => format!("a tube of {} sides", self.mesh.ring()),
         };
-        // A curve's own vertices are indexed in u32.
-        if let Some(c) = self.bases.windows(2).position(|w| w[1] - w[0] > u64::from(u32::MAX)) {
-            return Err(io::Error::new(io::ErrorKind::InvalidInput, format!("curve {c}'s mesh has {} vertices, more than a curve's u32 indices hold", self.bases[c + 1] - self.bases[c])));
+        if let Some(limit) = unheld(self, layout).next() {
+            return Err(io::Error::new(io::ErrorKind::InvalidInput, limit));
         }
         match self.format {
             MeshFormat::Ply { ascii } => {
