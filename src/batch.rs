@@ -1040,8 +1040,9 @@ impl<'s> Batch<'s> {
     }
 
     /// Chunks that [`Batch::stream`] holds at most at once, whatever the
-    /// batch: a wave of them being mapped, a wave queued for the sink, and
-    /// the one the sink has.
+    /// batch: a wave of them being mapped and the wave before it, going
+    /// through the sink, and one to spare (the bound before the stream
+    /// lost its queue, kept for the memory checks).
     #[must_use]
     pub fn chunks_in_flight() -> usize {
         2 * wave() + 1
