@@ -280,7 +280,7 @@ fn run(py: Python<'_>, batch: &Batch<'_>, gpu: bool, dim: usize, positions: &mut
                     });
                     if !finite {
                         // Refused as the command refuses to write it, in its words.
-                        encode::check_finite(piece, (true, false)).map_err(value_error)?;
+                        encode::check_finite(piece, (true, false), None).map_err(value_error)?;
                         return Err(PyValueError::new_err("a derivative in u is not finite"));
                     }
                 } else {
