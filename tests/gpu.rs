@@ -451,6 +451,29 @@ fn wrong_sizes_and_usages_are_errors_not_panics() {
     ctx.evaluate(&table, &mut ok, None).unwrap();
 }
 
+#[test]
+fn a_buffer_of_another_instance_that_names_one_of_the_contexts_own_is_refused() {
+    let Some(mut ctx) = context(GpuOptions::default()) else { return };
+    let Some(other) = context(GpuOptions::default()) else { return };
+    let curves = every_kind(&mut Rng::new(108), 2, 4, 1.0, 0.0);
+    let table = SegmentTable::new(&curves, Sampling::uniform(4).unwrap()).unwrap();
+    // The context's own buffers exist once it has evaluated; the other
+    // instance's first buffers have their ids (bound as the bases, the
+    // rows: wrong errors about them, or samples written into them).
+    let (want, _) = run(&mut ctx, &table, false);
+    let mine = storage_buffer(&ctx, "mine", table.samples, wgpu::BufferUsages::empty());
+    let refused = GpuError::Buffer("is not a buffer of this context's device: it comes from another wgpu instance (create it with GpuContext::device, or hand its device to GpuContext::from_device)".into());
+    // Kept, so that each next one takes a new id.
+    let foreign: Vec<wgpu::Buffer> = (0..3).map(|_| storage_buffer(&other, "foreign", table.samples, wgpu::BufferUsages::empty())).collect();
+    for f in &foreign {
+        assert_eq!(ctx.evaluate_to_buffers(&table, f, None), Err(refused.clone()));
+        assert_eq!(ctx.evaluate_to_buffers(&table, &mine, Some(f)), Err(refused.clone()));
+    }
+    // The context still works afterwards.
+    ctx.evaluate_to_buffers(&table, &mine, None).unwrap();
+    assert_eq!(read_back(&ctx, &mine), want);
+}
+
 /// The f32 arc-length placement bound, in units of 2⁻²⁴ times the
 /// segment's speed bound: the one `tests/sampling_plans.rs` measures on
 /// the CPU mirror of the same algorithm (the sample lies that far along

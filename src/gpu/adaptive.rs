@@ -49,6 +49,11 @@ pub(super) struct Pipelines {
 }
 
 impl Pipelines {
+    /// The uniform buffer of the passes' parameters.
+    pub(super) fn params(&self) -> &wgpu::Buffer {
+        &self.params
+    }
+
     fn new(device: &wgpu::Device) -> Self {
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor { label: Some("splajn adaptive.wgsl"), source: wgpu::ShaderSource::Wgsl(shader::adaptive_source().into()) });
         let entry = |binding: u32, ty: wgpu::BufferBindingType| wgpu::BindGroupLayoutEntry {

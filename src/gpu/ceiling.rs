@@ -49,10 +49,16 @@ impl FillKernel {
 
     /// Fills the first `samples` vec4 of `target` (STORAGE usage) in
     /// binding-sized chunks, waiting for each; returns the wall time.
+    /// `target` must come from `ctx`'s device, as for
+    /// [`GpuContext::evaluate_to_buffers`].
     pub fn run(&self, ctx: &GpuContext, target: &wgpu::Buffer, samples: usize) -> GpuResult<f64> {
         let (device, queue) = (ctx.device(), ctx.queue());
         if target.size() < (samples * 16) as u64 {
             return Err(GpuError::Buffer(format!("holds {} bytes, the fill needs {}", target.size(), samples * 16)));
+        }
+        ctx.check_foreign(target)?;
+        if *target == self.params {
+            return Err(GpuError::Buffer(super::FOREIGN_BUFFER.into()));
         }
         let l = device.limits();
         let max = ((l.max_storage_buffer_binding_size.min(l.max_buffer_size) as usize / 16) / chunk::SAMPLE_ALIGN * chunk::SAMPLE_ALIGN).max(chunk::SAMPLE_ALIGN);

@@ -64,7 +64,8 @@ pub enum GpuError {
     /// The GPU did not finish in time.
     #[error("the GPU did not finish within {0:?}")]
     Timeout(Duration),
-    /// A caller-supplied buffer is too small or lacks a usage.
+    /// A caller-supplied buffer is too small, lacks a usage, or is seen to
+    /// come from another wgpu instance.
     #[error("output buffer: {0}")]
     Buffer(String),
     /// The batch itself is invalid.
@@ -535,6 +536,18 @@ impl GpuContext {
     /// Evaluates `table` into the caller's buffers, which stay on the GPU
     /// (for a renderer: vertex or storage buffers). Each must hold
     /// `16 · samples` bytes from offset 0 and have `STORAGE` usage.
+    ///
+    /// # The buffers must come from this context's device
+    ///
+    /// Create them with [`GpuContext::device`], or hand the renderer's
+    /// device to [`GpuContext::from_device`]. wgpu names a buffer by an id
+    /// that only its own instance can resolve, and cannot tell which
+    /// instance a buffer came from: a buffer of another instance (of a
+    /// second [`GpuContext::new`], say) names whatever buffer of this one
+    /// has the same id. Where that is one of the context's own buffers this
+    /// is refused with a [`GpuError::Buffer`]; otherwise the samples go into
+    /// another of the device's buffers, or wgpu panics on a buffer this
+    /// device does not have.
     pub fn evaluate_to_buffers(&mut self, table: &SegmentTable, positions: &wgpu::Buffer, velocities: Option<&wgpu::Buffer>) -> GpuResult<()> {
         let need = (table.samples * 16) as u64;
         for b in std::iter::once(positions).chain(velocities) {
@@ -546,6 +559,30 @@ impl GpuContext {
             }
         }
         self.dispatch(table, Some((positions, velocities)), velocities.is_some(), 4, &mut |_, _, _, _, _| Ok(()))
+    }
+
+    /// Refuses a caller's buffer that is one of the context's own: wgpu
+    /// compares buffers by id, so this is a buffer of another wgpu instance
+    /// (see [`GpuContext::evaluate_to_buffers`]), which would be bound as
+    /// the context's own buffer.
+    pub(crate) fn check_foreign(&self, buffer: &wgpu::Buffer) -> GpuResult<()> {
+        let reused = [&self.bases]
+            .into_iter()
+            .chain(&self.uploads)
+            .chain(&self.segments)
+            .chain(&self.plans)
+            .chain(&self.panels)
+            .chain(&self.positions)
+            .chain(&self.velocities)
+            .chain(&self.staging_positions)
+            .chain(&self.staging_velocities)
+            .filter_map(|r| r.buffer.as_ref());
+        let timer = self.timer.iter().flat_map(|t| [&t.resolve, &t.readback]);
+        let adaptive = self.adaptive.as_ref().map(adaptive::Pipelines::params);
+        if std::iter::once(&self.params).chain(reused).chain(timer).chain(adaptive).any(|own| own == buffer) {
+            return Err(GpuError::Buffer(FOREIGN_BUFFER.into()));
+        }
+        Ok(())
     }
 
     /// Dispatches every chunk, into `targets` or, when `None`, into the
@@ -657,6 +694,12 @@ impl GpuContext {
                     None => (0, &pos_own[ci % pairs], vel_own.get(ci % pairs).or(dummy.as_ref())),
                 };
                 let vel = vel.expect("a velocity binding");
+                // After the uploads: the chunk's own buffers may be new.
+                if let Some((p, v)) = targets {
+                    for b in std::iter::once(p).chain(v) {
+                        self.check_foreign(b)?;
+                    }
+                }
                 let vel_size = if with_velocity { bytes } else { 16 };
                 let vel_offset = if with_velocity { offset } else { 0 };
                 let bind = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
@@ -883,6 +926,9 @@ struct Readback {
 /// (the readback): the chunk, its positions and its velocities, and the
 /// submission of its dispatch.
 type AfterChunk<'a> = dyn FnMut(&mut GpuContext, &chunk::Chunk, &wgpu::Buffer, Option<&wgpu::Buffer>, wgpu::SubmissionIndex) -> GpuResult<()> + 'a;
+
+/// Why a buffer of another wgpu instance is refused, where it is seen.
+pub(crate) const FOREIGN_BUFFER: &str = "is not a buffer of this context's device: it comes from another wgpu instance (create it with GpuContext::device, or hand its device to GpuContext::from_device)";
 
 /// The most chunks whose passes are timed with timestamp queries.
 pub const TIMED_CHUNKS: usize = 256;
