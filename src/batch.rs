@@ -1070,8 +1070,7 @@ impl<'s> Batch<'s> {
 
     fn with_failed(source: &'s dyn CurveSource, failed: Vec<bool>) -> Result<Self> {
         let mut curves = Vec::new();
-        let bytes = (source.len() as u64).saturating_mul(std::mem::size_of::<CurveLayout>() as u64);
-        curves.try_reserve_exact(source.len()).map_err(|_| SplineError::OutOfMemory { what: "the batch's layout", bytes })?;
+        crate::error::reserve(&mut curves, source.len(), "the batch's layout")?;
         let pool = Pool(Mutex::new(Vec::new()));
         let lengths = curve_measures(source, &failed, &pool)?;
         let mut next = 0u64;

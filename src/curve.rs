@@ -124,14 +124,17 @@ impl Curve {
 
     /// The segment and `t` of every sample of `plan`, in f64 (the
     /// reference the evaluators are tested against); the parameter `u` of
-    /// [`Plan::At`] is that of [`Curve::locate`].
+    /// [`Plan::At`] is that of [`Curve::locate`]. Memory for the samples
+    /// that cannot be had is a [`SplineError::OutOfMemory`], here and in
+    /// the samplers below.
     pub fn params(&self, plan: &Plan) -> Result<Vec<(usize, f64)>> {
         // The rows the evaluators get, each sample's t solved exactly.
         let mut b = crate::table::TableBuilder::default();
         b.push_plan(self.dim, &self.segments, plan, crate::table::Knots::UNIFORM)?;
         let table = &b.table;
         let range = table.curves[0];
-        let mut out = Vec::with_capacity(table.samples);
+        let mut out = Vec::new();
+        crate::error::reserve(&mut out, table.samples, "the reference samples' parameters")?;
         for r in 0..table.segments.len() {
             let segment = table.row_segment(&range, r);
             let mut param = crate::table::RowParam::new(table, r, Some(&self.segments[segment]));
@@ -143,21 +146,33 @@ impl Curve {
     /// The f64 reference samples of `plan`: positions and first derivatives in `t`.
     pub fn sample_plan(&self, plan: &Plan) -> Result<(Vec<DVec4>, Vec<DVec4>)> {
         let params = self.params(plan)?;
-        Ok(params.iter().map(|&(i, t)| (self.segments[i].position(t), self.segments[i].velocity(t))).unzip())
+        let (mut pos, mut vel) = reference_room(params.len())?;
+        for &(i, t) in &params {
+            pos.push(self.segments[i].position(t));
+            vel.push(self.segments[i].velocity(t));
+        }
+        Ok((pos, vel))
     }
 
     /// The f64 reference samples in the crate's sample order (see
     /// [`Sampling`]): positions and first derivatives.
     pub fn sample(&self, sampling: Sampling) -> Result<(Vec<DVec4>, Vec<DVec4>)> {
         let n = sampling.count(self.segment_count())?;
-        let mut pos = Vec::with_capacity(n);
-        let mut vel = Vec::with_capacity(n);
+        let (mut pos, mut vel) = reference_room(n)?;
         for (i, t) in sampling.params(self.segment_count()) {
             pos.push(self.segments[i].position(t));
             vel.push(self.segments[i].velocity(t));
         }
         Ok((pos, vel))
     }
+}
+
+/// Room for `n` reference samples, positions and derivatives.
+fn reference_room(n: usize) -> Result<(Vec<DVec4>, Vec<DVec4>)> {
+    let (mut pos, mut vel) = (Vec::new(), Vec::new());
+    crate::error::reserve(&mut pos, n, "the reference samples' positions")?;
+    crate::error::reserve(&mut vel, n, "the reference samples' derivatives")?;
+    Ok((pos, vel))
 }
 
 /// Appends the Hermite segments through `r` with tangents `t` (equal lengths) to `out`.

@@ -313,6 +313,13 @@ pub(crate) fn finite(what: &'static str, value: f64) -> Result<f64> {
     }
 }
 
+/// Room for `n` more items in `v`, or [`SplineError::OutOfMemory`] naming
+/// `what`: memory sized by the input is asked for, not taken (a failed
+/// `Vec::with_capacity` aborts the process).
+pub(crate) fn reserve<T>(v: &mut Vec<T>, n: usize, what: &'static str) -> Result<()> {
+    v.try_reserve_exact(n).map_err(|_| SplineError::OutOfMemory { what, bytes: (n as u64).saturating_mul(std::mem::size_of::<T>() as u64) })
+}
+
 /// `x` as a message shows it: as Rust prints it where that is short
 /// (`2`, `0.5`, `NaN`), in scientific notation far from 1 (`1e308`, not
 /// 309 digits; `1e-30`, not 31 zeros).

@@ -1422,3 +1422,45 @@ fn the_room_for_an_output_leaves_out_blocks_this_process_may_not_fill() {
     }
     assert!(!mnt.join("out.bin").exists() || o.status.success());
 }
+
+const REFERENCE_PROBE: &str = "SPLAJN_TEST_REFERENCE_PROBE";
+
+/// The f64 reference samplers checked only the per-curve sample limit and
+/// then took their vectors with `Vec::with_capacity`: under a 4 GiB cap
+/// 3·10⁹ samples along the length (48 GB of parameters) and 2³⁰ uniform
+/// samples per segment (103 GB of positions) aborted the process.
+#[test]
+fn the_reference_samplers_report_memory_they_cannot_have() {
+    let o = {
+        let mut c = Command::new(std::env::current_exe().unwrap());
+        c.args(["--exact", "reference_samplers_probe", "--nocapture", "--test-threads", "1"]).env(REFERENCE_PROBE, "1");
+        set_limit(&mut c, libc::RLIMIT_AS, 4 * GIB);
+        c.output().unwrap()
+    };
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{:?}: {out}{}", o.status, stderr(&o));
+    let results: Vec<&str> = out.lines().filter_map(|l| l.strip_prefix("probe: ")).collect();
+    assert_eq!(
+        results,
+        [
+            "the reference samples' parameters needs 48000000000 bytes of memory, which could not be allocated",
+            "the reference samples' parameters needs 48000000000 bytes of memory, which could not be allocated",
+            "the reference samples' positions needs 103079215136 bytes of memory, which could not be allocated",
+        ]
+    );
+}
+
+/// The other half of the test above; does nothing in a plain run.
+#[test]
+fn reference_samplers_probe() {
+    use splajn::{CardinalEnds, Curve, Plan, Points, Sampling};
+    if std::env::var(REFERENCE_PROBE).is_err() {
+        return;
+    }
+    let c = Curve::catmull_rom(&Points::new(&[[0.0, 0.0], [1.0, 2.0], [3.0, 1.0], [4.0, 3.0]]).unwrap(), CardinalEnds::Duplicate).unwrap();
+    let fine = Plan::arc_length(3_000_000_000).unwrap();
+    // On lines of their own: the harness has begun the test's.
+    println!("\nprobe: {}", c.params(&fine).unwrap_err());
+    println!("probe: {}", c.sample_plan(&fine).unwrap_err());
+    println!("probe: {}", c.sample(Sampling::uniform(1 << 30).unwrap()).unwrap_err());
+}

@@ -826,7 +826,7 @@ impl<'a> SpecCurves<'a> {
     /// 200 MB in one block, and failing to get it aborted, found by review).
     fn room<T>(n: usize) -> Result<Vec<T>, SpecError> {
         let mut v = Vec::new();
-        v.try_reserve_exact(n).map_err(|_| SplineError::OutOfMemory { what: "the list of the curves' specs", bytes: (n as u64).saturating_mul(std::mem::size_of::<T>() as u64) })?;
+        crate::error::reserve(&mut v, n, "the list of the curves' specs")?;
         Ok(v)
     }
 
