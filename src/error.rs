@@ -48,6 +48,19 @@ pub enum SplineError {
         /// What was given.
         given: usize,
     },
+    /// A [`crate::Vector`] with a component past its `dim` that is not
+    /// zero (its public fields let one be built so).
+    #[error("{what} has the component {} = {value} past its {dim}, where a vector's components are zero", ["x", "y", "z", "w"][*axis])]
+    PastDimension {
+        /// What was checked, as the message names it.
+        what: &'static str,
+        /// The component (0 = x).
+        axis: usize,
+        /// Its value.
+        value: f64,
+        /// The vector's width.
+        dim: usize,
+    },
     /// Phantom end points divide by `s` (docs/math.md#cardinal-ends).
     #[error("phantom ends divide by s, so s = {} (tension {}) is not allowed with {ends} ends", num(*s), num(*tension))]
     ZeroScale {

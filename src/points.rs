@@ -41,7 +41,8 @@ into_point!([f32; 4], 4, |v| Vec4::from_array(v).as_dvec4());
 /// One point or vector with its width (a tangent, a second derivative, …).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Vector {
-    /// The components, zero past `dim`.
+    /// The components, zero past `dim` (where one is not, the curve it is
+    /// given to is refused: [`SplineError::PastDimension`]).
     pub value: DVec4,
     /// 2, 3 or 4.
     pub dim: usize,
@@ -63,13 +64,18 @@ impl Vector {
         Ok(Vector { value, dim: c.len() })
     }
 
-    /// Checks the width against the curve's and every component for finiteness.
+    /// Checks the width against the curve's, every component for
+    /// finiteness, and those past it for zero (else they enter the curve's
+    /// geometry: a z of a 2-D curve).
     pub(crate) fn checked(&self, what: &'static str, dim: usize) -> Result<DVec4> {
         if self.dim != dim {
             return Err(SplineError::DimensionMismatch { what: what.to_string(), expected: dim, given: self.dim });
         }
         for i in 0..dim {
             crate::error::finite(what, self.value[i])?;
+        }
+        if let Some(axis) = (dim..4).find(|&i| self.value[i] != 0.0) {
+            return Err(SplineError::PastDimension { what, axis, value: self.value[axis], dim });
         }
         Ok(self.value)
     }

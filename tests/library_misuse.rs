@@ -1,8 +1,9 @@
 //! The library's public pieces used the wrong way give errors, not panics
 //! or garbage (found by review): plans built from their variants, a curve
 //! of no segments or of any width, a source whose points disagree with its
-//! counts or that change after the layout, rows and samples beyond a table, a NaN growth limit, and a
-//! panic in a stream's `map`, which reaches the caller as itself.
+//! counts or that change after the layout, rows and samples beyond a table, a NaN growth limit, a
+//! vector with components past its width, and a panic in a stream's `map`, which reaches the caller
+//! as itself.
 
 use glam::Vec4;
 use splajn::batch::{Batch, CurveSource, Engine, FlatCurves, Spec, Specs, StreamOptions};
@@ -187,4 +188,24 @@ fn batches_print_and_packed_lengths_are_checked_before_writing() {
     let (mut pos, mut vel) = (vec![f32::NAN; table.samples * 2], vec![0.0f32; 3]);
     assert!(cpu::evaluate_packed(&table, 2, &mut pos, Some(&mut vel)).is_err());
     assert!(pos.iter().all(|x| x.is_nan()), "the positions were written before the velocities' length was checked");
+}
+
+#[test]
+fn a_vector_with_components_past_its_width_is_refused() {
+    use glam::DVec4;
+    use splajn::{EndCondition, GlobalEnds, Vector};
+    // Its public fields let one be built so; the z of a 2-D clamped end
+    // went into the curve (a 2-D curve with z ≠ 0), and a NaN there was
+    // reported as a segment's overflow.
+    let pts = Points::new(&[[0.0, 0.0], [1.0, 2.0], [3.0, 1.0]]).unwrap();
+    for (value, says) in [
+        (DVec4::new(1.0, 0.0, 7.0, 0.0), "clamped end tangent has the component z = 7 past its 2, where a vector's components are zero"),
+        (DVec4::new(1.0, 0.0, 0.0, f64::NAN), "clamped end tangent has the component w = NaN past its 2, where a vector's components are zero"),
+    ] {
+        let end = EndCondition::Clamped(Vector { value, dim: 2 });
+        let e = Curve::global(&pts, GlobalEnds::Ends { start: EndCondition::Natural, end }).unwrap_err();
+        assert_eq!(e.to_string(), says);
+        let ends = CardinalEnds::Clamped { start: Vector::new([1.0, 0.0]), end: Vector { value, dim: 2 } };
+        assert_eq!(Curve::cardinal(&pts, 0.0, ends).unwrap_err().to_string(), says);
+    }
 }
