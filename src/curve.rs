@@ -207,7 +207,8 @@ pub(crate) fn check_segments(segments: &[Segment]) -> Result<()> {
             worst = worst.max(g.abs().max_element());
         }
         if let crate::basis::Basis::Cardinal { s } = s.basis {
-            entries = entries.max(s.abs());
+            // A NaN s is kept (`f64::max` would drop it), failing the bound.
+            entries = if s.abs() > entries || s.is_nan() { s.abs() } else { entries };
         }
     }
     let bound = worst * (3.0 + 2.0 * entries) * 144.0;
@@ -216,4 +217,18 @@ pub(crate) fn check_segments(segments: &[Segment]) -> Result<()> {
         return Err(SplineError::Overflow { segment, value: worst });
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_nan_cardinal_scale_fails_the_overflow_bound() {
+        // f64::max dropped the NaN, also when a later segment's s was finite.
+        let g = [DVec4::ZERO, DVec4::X, DVec4::Y, DVec4::ONE];
+        let segments = [Segment::cardinal(0.5, g), Segment::cardinal(f64::NAN, g), Segment::cardinal(0.5, g)];
+        assert!(matches!(check_segments(&segments), Err(SplineError::Overflow { .. })));
+        assert_eq!(check_segments(&[segments[0], segments[2]]), Ok(()));
+    }
 }

@@ -583,7 +583,9 @@ impl TableBuilder {
             }),
         };
         let matrix = basis.matrix();
-        let info = BasisInfo { index, matrix, entries: matrix.iter().flatten().fold(0.0f64, |a, b| a.max(b.abs())) };
+        // A NaN entry (a NaN scale s) is kept: `f64::max` would drop it.
+        let entries = matrix.iter().flatten().fold(0.0f64, |a, b| if b.abs() > a || b.is_nan() { b.abs() } else { a });
+        let info = BasisInfo { index, matrix, entries };
         self.last = Some((basis, info));
         info
     }
@@ -823,7 +825,7 @@ fn check_f32_range(seg: &Segment, basis: &BasisInfo, origin: glam::DVec4, g: &[g
     let products = (0..4)
         .map(|r| (0..4).map(|j| g[j].abs() * mat[r][j].abs()).fold(glam::DVec4::ZERO, |a, b| a + b).max_element())
         .fold(0.0, f64::max);
-    let largest = (c[0] + c[1] + c[2] + c[3]).max(origin.abs()).max_element().max(gmax).max(products).max(entries);
+    let largest = if entries.is_nan() { entries } else { (c[0] + c[1] + c[2] + c[3]).max(origin.abs()).max_element().max(gmax).max(products).max(entries) };
     if largest > F32_SAFE || !largest.is_finite() {
         return Err(largest);
     }

@@ -209,3 +209,15 @@ fn a_vector_with_components_past_its_width_is_refused() {
         assert_eq!(Curve::cardinal(&pts, 0.0, ends).unwrap_err().to_string(), says);
     }
 }
+
+#[test]
+fn a_segment_of_a_nan_cardinal_scale_is_refused() {
+    use glam::DVec4;
+    use splajn::segment::Segment;
+    // The table's bound on the basis' entries took them with f64::max,
+    // which drops a NaN: the table built and every sample was NaN.
+    let g = [DVec4::ZERO, DVec4::X, DVec4::Y, DVec4::ONE];
+    let curve = Curve::from_segments(2, vec![Segment::cardinal(0.5, g), Segment::cardinal(f64::NAN, g), Segment::cardinal(0.5, g)]);
+    let e = SegmentTable::new(&[curve], Sampling::uniform(4).unwrap()).unwrap_err();
+    assert!(matches!(&e, SplineError::Curve { curve: 0, source } if matches!(**source, SplineError::Overflow { segment: 1, value } if value.is_nan())), "{e:?}");
+}
