@@ -186,7 +186,7 @@ impl<'a, T: Coordinate> FlatCurves<'a, T> {
         }
         if let Specs::PerCurve(s) = specs {
             if s.len() != counts.len() {
-                return Err(SplineError::ParameterCount { what: "the per-curve specs", expected: counts.len(), given: s.len() });
+                return Err(SplineError::SpecCount { expected: counts.len(), given: s.len() });
             }
         }
         Ok(FlatCurves { points, dim, offsets, specs })
@@ -1425,9 +1425,9 @@ impl Batch<'_> {
         }
         let total = usize::try_from(self.layout.samples).map_err(|_| SplineError::TooManySamples { samples: self.layout.samples, max: usize::MAX as u64 })?;
         let need = total.checked_mul(dim).ok_or(SplineError::TooManySamples { samples: self.layout.samples, max: (usize::MAX / dim) as u64 })?;
-        cpu::check_len(need, positions.len())?;
+        cpu::check_floats(need, positions.len())?;
         if let Some(v) = &velocities {
-            cpu::check_len(need, v.len())?;
+            cpu::check_floats(need, v.len())?;
         }
         let work = self.split(self.groups(CHUNK_SAMPLES), dim, positions, velocities);
         let stopped = std::sync::atomic::AtomicBool::new(false);

@@ -286,11 +286,11 @@ pub fn evaluate_packed(table: &SegmentTable, stride: usize, positions: &mut [f32
     if !(2..=4).contains(&stride) {
         return Err(SplineError::UnsupportedDimension(stride));
     }
-    check_len(table.samples * stride, positions.len())?;
+    check_floats(table.samples * stride, positions.len())?;
     // Both lengths before anything is written (a short velocities buffer
     // was found only after the positions were).
     if let Some(v) = &velocities {
-        check_len(table.samples * stride, v.len())?;
+        check_floats(table.samples * stride, v.len())?;
     }
     let mut pos = vec![Vec4::ZERO; table.samples];
     let mut vel = velocities.as_ref().map(|_| vec![Vec4::ZERO; table.samples]);
@@ -318,8 +318,17 @@ fn check_range(table: &SegmentTable, rows: &std::ops::Range<usize>) -> Result<()
 
 /// Fails with [`SplineError::OutputLength`] unless the output has the job's length.
 pub(crate) fn check_len(expected: usize, given: usize) -> Result<()> {
+    check_output("samples", expected, given)
+}
+
+/// [`check_len`] of a packed output, in floats.
+pub(crate) fn check_floats(expected: usize, given: usize) -> Result<()> {
+    check_output("floats", expected, given)
+}
+
+fn check_output(what: &'static str, expected: usize, given: usize) -> Result<()> {
     if expected != given {
-        return Err(SplineError::OutputLength { expected, given });
+        return Err(SplineError::OutputLength { what, expected, given });
     }
     Ok(())
 }

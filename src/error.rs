@@ -163,6 +163,25 @@ pub enum SplineError {
         /// What was given.
         given: usize,
     },
+    /// A Kochanek–Bartels triple whose tangent weights
+    /// `(1 − T)(1 ± b)(1 ± c)/2` overflow f64 (each finite, the product not).
+    #[error("the tension {}, bias {} and continuity {} overflow: the tangent weights (1 − T)(1 ± b)(1 ± c)/2 are not finite", num(*tension), num(*bias), num(*continuity))]
+    WeightOverflow {
+        /// The tension `T`.
+        tension: f64,
+        /// The bias `b`.
+        bias: f64,
+        /// The continuity `c`.
+        continuity: f64,
+    },
+    /// A per-curve spec list of the wrong length.
+    #[error("the per-curve specs have {given} entries, but there are {expected} curves")]
+    SpecCount {
+        /// The curves.
+        expected: usize,
+        /// The specs given.
+        given: usize,
+    },
     /// The local recurrence would amplify round-off beyond the allowed bound (docs/math.md#local-hermite-spline).
     #[error(
         "the local Hermite recurrence amplifies errors by about {growth:.3e} over {segments} segments, \
@@ -215,17 +234,21 @@ pub enum SplineError {
     /// Sampling needs at least one sample per segment.
     #[error("samples per segment must be at least 1, not {0}")]
     ZeroSamples(u64),
-    /// An output slice of the wrong length.
-    #[error("the output holds {given} samples, but the job produces {expected}")]
+    /// An output slice of the wrong length, in its elements: samples of a
+    /// vector slice, floats of a packed one.
+    #[error("the output holds {given} {what}, but the job produces {expected}")]
     OutputLength {
+        /// What the output's elements are: `"samples"` or `"floats"`.
+        what: &'static str,
         /// What the curve requires.
         expected: usize,
         /// What was given.
         given: usize,
     },
-    /// More samples than their indices allow: one curve's are indexed in
-    /// 32 bits (by a chunk's table of rows), a batch's in 64.
-    #[error("{samples} samples are more than the {max} that can be indexed (one curve's samples in 32 bits)")]
+    /// More samples than their indices allow: one curve's and one segment
+    /// table's are indexed in 32 bits, a batch's in 64 (`samples` and `max`
+    /// both `u64::MAX`: its count overflows), and its outputs by `usize`.
+    #[error("{}", too_many_samples(*samples, *max))]
     TooManySamples {
         /// Samples of the job.
         samples: u64,
@@ -233,8 +256,8 @@ pub enum SplineError {
         max: u64,
     },
     /// A `spacing` plan whose spacing is so far below the curve's length
-    /// that its samples would not fit in one batch.
-    #[error("a spacing of {spacing:e} along a curve of length {length:.3e} gives more than {max} samples, the most that fit in one batch")]
+    /// that its samples would be more than one curve can have.
+    #[error("a spacing of {spacing:e} along a curve of length {length:.3e} gives more than {max} samples, the most one curve can have")]
     SpacingTooFine {
         /// The plan's spacing.
         spacing: f64,
@@ -324,6 +347,15 @@ pub(crate) fn finite(what: &'static str, value: f64) -> Result<f64> {
     } else {
         Err(SplineError::NonFiniteParameter { what, value })
     }
+}
+
+/// [`SplineError::TooManySamples`]'s message.
+fn too_many_samples(samples: u64, max: u64) -> String {
+    if samples == u64::MAX && max == u64::MAX {
+        return "the batch's sample count overflows 64 bits".into();
+    }
+    let why = if max == crate::sampling::MAX_SAMPLES { "a curve's or a segment table's samples are indexed in 32 bits" } else { "the outputs are indexed by usize" };
+    format!("{samples} samples are more than the {max} that can be indexed ({why})")
 }
 
 /// Room for `n` more items in `v`, or [`SplineError::OutOfMemory`] naming

@@ -33,9 +33,14 @@ impl Tcb {
     fn check(&self) -> Result<()> {
         // One tension rule for cardinal and Kochanek–Bartels: the scale
         // (1 − T)/2 of both tangent formulas must not be negative.
-        crate::cardinal::scale_of_tension(self.tension)?;
-        finite("the bias", self.bias)?;
-        finite("the continuity", self.continuity)?;
+        let s = crate::cardinal::scale_of_tension(self.tension)?;
+        let (b, c) = (finite("the bias", self.bias)?, finite("the continuity", self.continuity)?);
+        // Finite parameters can still overflow in the weights, whose NaN
+        // tangents read as a segment's overflow (coordinates too large?).
+        let weights = [(1.0 + b) * (1.0 - c), (1.0 - b) * (1.0 + c), (1.0 + b) * (1.0 + c), (1.0 - b) * (1.0 - c)];
+        if weights.iter().any(|w| !(w * s).is_finite()) {
+            return Err(SplineError::WeightOverflow { tension: self.tension, bias: b, continuity: c });
+        }
         Ok(())
     }
 
@@ -187,5 +192,20 @@ mod tests {
         }
         let e = Curve::kochanek_bartels(&p, &TcbParams::Uniform(Tcb::new(f64::NAN, 0.0, 0.0)), CardinalEnds::Open).unwrap_err();
         assert!(matches!(e, SplineError::NonFiniteParameter { what: "the tension", .. }), "{e}");
+    }
+
+    /// Finite bias and continuity whose weights overflow gave NaN tangents,
+    /// reported as "segment 0 overflows: its geometry holds NaN
+    /// (coordinates too large?)" of the unit-sized points.
+    #[test]
+    fn weights_that_overflow_name_the_parameters() {
+        let p = Points::new(&[[0.0, 0.0], [1.0, 1.0], [2.0, 0.0], [3.0, 1.0]]).unwrap();
+        let e = Curve::kochanek_bartels(&p, &TcbParams::Uniform(Tcb::new(0.0, 1e300, 1e300)), CardinalEnds::Duplicate).unwrap_err();
+        assert_eq!(e.to_string(), "the tension 0, bias 1e300 and continuity 1e300 overflow: the tangent weights (1 − T)(1 ± b)(1 ± c)/2 are not finite");
+        // The scale's half: weights of 10²⁰⁰ each, times (1 − T)/2 = 10³⁰⁰.
+        let e = Curve::kochanek_bartels(&p, &TcbParams::Uniform(Tcb::new(-2e300, 1e100, 1e100)), CardinalEnds::Duplicate).unwrap_err();
+        assert!(matches!(e, SplineError::WeightOverflow { .. }), "{e}");
+        // Large but finite weights stay allowed.
+        Curve::kochanek_bartels(&p, &TcbParams::Uniform(Tcb::new(0.0, 1e100, -1e100)), CardinalEnds::Duplicate).unwrap();
     }
 }

@@ -8,7 +8,9 @@
 
 use crate::error::{Result, SplineError};
 
-/// Largest sample count of one batch: sample indices are `u32` on the GPU.
+/// Largest sample count of one curve, and of one
+/// [`SegmentTable`](crate::table::SegmentTable): sample indices are `u32`
+/// on the GPU. A batch, evaluated in tables of its curves, may hold more.
 pub const MAX_SAMPLES: u64 = u32::MAX as u64;
 
 /// Uniform sampling in `t`, `n` samples per segment.

@@ -221,3 +221,29 @@ fn a_segment_of_a_nan_cardinal_scale_is_refused() {
     let e = SegmentTable::new(&[curve], Sampling::uniform(4).unwrap()).unwrap_err();
     assert!(matches!(&e, SplineError::Curve { curve: 0, source } if matches!(**source, SplineError::Overflow { segment: 1, value } if value.is_nan())), "{e:?}");
 }
+
+#[test]
+fn counts_in_messages_name_what_they_count() {
+    // "the per-curve specs has 1 entries, but the curve has 2 points".
+    let spec = Spec::new(Spline::CATMULL_ROM, Plan::PerSegment(Sampling::ONE));
+    let e = FlatCurves::new(&FLAT, 3, &[2, 2], Specs::PerCurve(std::slice::from_ref(&spec))).unwrap_err();
+    assert_eq!(e.to_string(), "the per-curve specs have 1 entries, but there are 2 curves");
+    // "the output holds 38 samples, but the job produces 39" of 13 samples
+    // of 3 floats; the vec4 output counts samples.
+    let spec = Spec::new(Spline::CATMULL_ROM, Plan::PerSegment(Sampling::uniform(4).unwrap()));
+    let source = FlatCurves::new(&FLAT, 3, &[4], Specs::One(&spec)).unwrap();
+    let batch = Batch::new(&source).unwrap();
+    assert_eq!(batch.evaluate_packed(3, &mut [0.0; 38], None).unwrap_err().to_string(), "the output holds 38 floats, but the job produces 39");
+    assert_eq!(batch.evaluate(&mut [Vec4::ZERO; 12], None).unwrap_err().to_string(), "the output holds 12 samples, but the job produces 13");
+    let table = SegmentTable::new(&[Curve::catmull_rom(&Points::new(&[[0.0, 0.0], [1.0, 2.0], [3.0, 1.0]]).unwrap(), CardinalEnds::Duplicate).unwrap()], Sampling::ONE).unwrap();
+    assert_eq!(cpu::evaluate_packed(&table, 2, &mut [0.0; 5], None).unwrap_err().to_string(), "the output holds 5 floats, but the job produces 6");
+    // A batch's count that overflows u64 printed u64::MAX as both.
+    assert_eq!(SplineError::TooManySamples { samples: u64::MAX, max: u64::MAX }.to_string(), "the batch's sample count overflows 64 bits");
+    assert_eq!(
+        SplineError::TooManySamples { samples: 1 << 32, max: splajn::sampling::MAX_SAMPLES }.to_string(),
+        "4294967296 samples are more than the 4294967295 that can be indexed (a curve's or a segment table's samples are indexed in 32 bits)"
+    );
+    // The limit is a curve's: "the most that fit in one batch".
+    let e = Plan::spacing(1e-12).unwrap().count(1, 1.0).unwrap_err();
+    assert_eq!(e.to_string(), "a spacing of 1e-12 along a curve of length 1.000e0 gives more than 4294967295 samples, the most one curve can have");
+}

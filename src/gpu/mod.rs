@@ -472,9 +472,9 @@ impl GpuContext {
         if !(2..=4).contains(&stride) {
             return Err(SplineError::UnsupportedDimension(stride).into());
         }
-        check_len(table.samples * stride, positions.len())?;
+        crate::cpu::check_floats(table.samples * stride, positions.len())?;
         if let Some(v) = &velocities {
-            check_len(table.samples * stride, v.len())?;
+            crate::cpu::check_floats(table.samples * stride, v.len())?;
         }
         self.evaluate_into(table, Out::Packed(positions, stride), velocities.map(|v| Out::Packed(v, stride)))
     }
