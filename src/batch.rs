@@ -58,7 +58,8 @@ pub struct Spec {
     /// Where the curve is sampled.
     pub sampling: Plan,
     /// The first normal of the curve's frames (made perpendicular to the
-    /// first tangent); `None` for the default (docs/math.md#frames).
+    /// first tangent); `None` for the default (docs/math.md#frames). Any
+    /// finite length but zero: a batch refuses a zero or non-finite one.
     pub normal: Option<glam::DVec3>,
 }
 
@@ -68,6 +69,27 @@ impl Spec {
     #[must_use]
     pub fn new(spline: Spline, sampling: Plan) -> Self {
         Spec { spline, sampling, normal: None }
+    }
+
+    /// [`Spec::normal`] of unit length, or an error where it is zero or
+    /// not finite (the frames replaced those with the default). Scaled in
+    /// f64 before it is normalised: one of 10³⁰⁰ overflowed f32.
+    pub(crate) fn unit_normal(&self) -> Result<Option<glam::DVec3>> {
+        let Some(n) = self.normal else { return Ok(None) };
+        if let Some(&value) = n.to_array().iter().find(|v| !v.is_finite()) {
+            return Err(SplineError::NonFiniteParameter { what: "the first normal", value });
+        }
+        let largest = n.abs().max_element();
+        if largest == 0.0 {
+            return Err(SplineError::ZeroNormal);
+        }
+        Ok(Some((n / largest).normalize()))
+    }
+
+    /// [`Spec::unit_normal`] as the f32 frames take it (the default where
+    /// it is an error, which the layout has reported).
+    fn frame_normal(&self) -> Option<glam::Vec3> {
+        self.unit_normal().ok().flatten().map(|n| n.as_vec3())
     }
 
     /// The table of curves given by their specs and points: the rows a
@@ -867,6 +889,7 @@ fn curve_layout(source: &dyn CurveSource, i: usize, first_sample: u64, length: f
         return Err(SplineError::UnsupportedDimension(dim).in_curve(i));
     }
     let spec = source.spec(i);
+    spec.unit_normal().map_err(|e| e.in_curve(i))?;
     let segments = spec.spline.segment_count(source.point_count(i));
     // One curve's samples are indexed in 32 bits (by a chunk's table).
     let samples = spec.sampling.count(segments, length).map_err(|e| e.in_curve(i))? as u64;
@@ -1287,7 +1310,7 @@ impl<'s> Batch<'s> {
                 (Some(a), Some(b)) => (b - a).try_normalize(),
                 _ => None,
             };
-            let mut walk = WalkF32::start(first_good.or(chord).unwrap_or(glam::Vec3::X), spec.normal.map(|n| n.as_vec3()));
+            let mut walk = WalkF32::start(first_good.or(chord).unwrap_or(glam::Vec3::X), spec.frame_normal());
             let (mut along, mut first, mut last) = (0.0f32, None, None);
             let mut starts = Vec::with_capacity(pieces.len());
             for p in 0..pieces.len() {
@@ -1605,7 +1628,7 @@ impl Batch<'_> {
             // lanes with its first curve again, framed into scratch.
             let run = (c..curves.end.min(c + lanes)).take_while(|&k| layout.curves[k].samples == l.samples && !self.source.spec(k).returns_to_start()).count();
             if run >= 2 {
-                let normals = std::array::from_fn(|k| if k < run { self.source.spec(c + k).normal.map(|n| n.as_vec3()) } else { None });
+                let normals = std::array::from_fn(|k| if k < run { self.source.spec(c + k).frame_normal() } else { None });
                 let curve = |k: usize| {
                     let start = at + if k < run { k * len } else { 0 };
                     start..start + len
@@ -1626,7 +1649,7 @@ impl Batch<'_> {
             one.clear();
             p.extend(positions[at..at + len].iter().map(|q| q.truncate()));
             d.extend(v[at..at + len].iter().map(|q| q.truncate()));
-            crate::frames::rotation_minimizing_f32(p, d, spec.normal.map(|n| n.as_vec3()), spec.returns_to_start(), one);
+            crate::frames::rotation_minimizing_f32(p, d, spec.frame_normal(), spec.returns_to_start(), one);
             out[at..at + len].copy_from_slice(one);
             c += 1;
         }

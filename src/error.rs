@@ -174,6 +174,9 @@ pub enum SplineError {
         /// The continuity `c`.
         continuity: f64,
     },
+    /// A spec's first normal for the frames that is zero.
+    #[error("the first normal is zero, so it gives the frames no direction")]
+    ZeroNormal,
     /// A per-curve spec list of the wrong length.
     #[error("the per-curve specs have {given} entries, but there are {expected} curves")]
     SpecCount {

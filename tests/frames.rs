@@ -343,3 +343,28 @@ fn runs_of_curves_have_the_bits_of_one_at_a_time() {
         assert!(got.iter().zip(&one).all(|(a, b)| bits(a) == bits(b)), "curve {c}");
     }
 }
+
+/// A spec's first normal that is NaN or zero was replaced by the default
+/// without a word, and so was one of 10³⁰⁰ along z, a valid direction
+/// whose f32 conversion overflowed (the frames came out with N = +y).
+#[test]
+fn a_specs_first_normal_is_normalised_in_f64_and_refused_when_it_gives_no_direction() {
+    use splajn::batch::{Batch, FlatCurves, Spec, Specs};
+    use splajn::{Plan, Spline};
+    // In the xy plane, heading along x: the default first normal is +y.
+    let flat = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 2.0, 0.5, 0.0, 3.0, 0.0, 0.0];
+    let frames_of = |normal: Option<DVec3>| {
+        let spec = Spec { normal, ..Spec::new(Spline::CATMULL_ROM, Plan::uniform(4).unwrap()) };
+        let source = FlatCurves::new(&flat, 3, &[4], Specs::One(&spec)).unwrap();
+        let batch = Batch::new(&source)?;
+        let n = batch.layout().samples as usize;
+        let (mut p, mut f) = (vec![Vec4::ZERO; n], vec![Frame { tangent: Vec3::ZERO, normal: Vec3::ZERO, binormal: Vec3::ZERO }; n]);
+        batch.evaluate_frames(&mut p, &mut f)?;
+        Ok::<_, splajn::SplineError>(f[0].normal)
+    };
+    assert_eq!(frames_of(None).unwrap(), Vec3::Y);
+    assert_eq!(frames_of(Some(DVec3::new(0.0, 0.0, 1e300))).unwrap(), Vec3::Z);
+    assert_eq!(frames_of(Some(DVec3::new(0.0, 0.0, 1e-300))).unwrap(), Vec3::Z);
+    assert_eq!(frames_of(Some(DVec3::new(f64::NAN, 0.0, 0.0))).unwrap_err().to_string(), "curve 0: the first normal is not finite: NaN");
+    assert_eq!(frames_of(Some(DVec3::ZERO)).unwrap_err().to_string(), "curve 0: the first normal is zero, so it gives the frames no direction");
+}
