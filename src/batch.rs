@@ -328,12 +328,14 @@ pub struct CurveLayout {
 
 impl CurveLayout {
     /// The segment and `t` of the curve's sample `k`, for a uniform plan;
-    /// `None` for the others (`per_segment` 0), whose rows say where each
+    /// `None` past its samples (a curve left out has none), and for the
+    /// other plans (`per_segment` 0), whose rows say where each
     /// sample is ([`Piece::for_each_sample`]). (It divided by zero there.)
     #[must_use]
     pub fn param(&self, k: u64) -> Option<(usize, f64)> {
         let n = u64::from(self.per_segment);
-        if n == 0 {
+        // Past the samples it extrapolated (k = 1000 of 13: t = 248).
+        if n == 0 || k >= self.samples {
             return None;
         }
         let segment = (k / n).min(self.segments.saturating_sub(1) as u64);
@@ -1045,11 +1047,17 @@ impl<'s> Batch<'s> {
     /// ones: each keeps its place in the layout with no segments and no
     /// samples, and the samples after it move up. For curves that are valid
     /// but that an output format cannot hold, found from the layout (the
-    /// encoders' `Encoder::cannot_hold`); nothing is built.
-    pub fn leave_out(&mut self, curves: impl IntoIterator<Item = usize>) {
+    /// encoders' `Encoder::cannot_hold`); nothing is built. An index past
+    /// the batch's curves is an error, and then none is left out (one was
+    /// ignored: an index of another batch's curves, say).
+    pub fn leave_out(&mut self, curves: impl IntoIterator<Item = usize>) -> Result<()> {
         let n = self.layout.curves.len();
+        let curves: Vec<usize> = curves.into_iter().collect();
+        if let Some(&c) = curves.iter().find(|&&c| c >= n) {
+            return Err(SplineError::OutOfTable { what: "curves", start: c, end: c.saturating_add(1), len: n });
+        }
         self.failed.resize(n, false);
-        for c in curves.into_iter().filter(|&c| c < n) {
+        for c in curves {
             self.failed[c] = true;
             let l = &mut self.layout.curves[c];
             (l.segments, l.samples) = (0, 0);
@@ -1060,6 +1068,7 @@ impl<'s> Batch<'s> {
             next += l.samples;
         }
         self.layout.samples = next;
+        Ok(())
     }
 
     /// Chunks that [`Batch::stream`] holds at most at once, whatever the
@@ -1998,7 +2007,12 @@ mod tests {
         let source = FlatCurves::new(&flat, 3, &counts, Specs::PerCurve(&specs)).unwrap();
         let all = Batch::new(&source).unwrap();
         let mut some = Batch::new(&source).unwrap();
-        some.leave_out([5, 9]);
+        some.leave_out([5, 9]).unwrap();
+        // An index past the curves is an error, and leaves none out.
+        let mut none = Batch::new(&source).unwrap();
+        assert_eq!(none.leave_out([3, all.layout().curves.len()]), Err(SplineError::OutOfTable { what: "curves", start: all.layout().curves.len(), end: all.layout().curves.len() + 1, len: all.layout().curves.len() }));
+        assert_eq!(none.layout().samples, all.layout().samples);
+        assert_eq!(none.leave_out([usize::MAX]).unwrap_err().to_string(), format!("curves {}..{} lie beyond the {} there are", usize::MAX, usize::MAX, all.layout().curves.len()));
         let gone = |c: usize| all.layout().curves[c].first_sample..all.layout().curves[c].first_sample + all.layout().curves[c].samples;
         let (a, b) = (all.layout(), some.layout());
         assert_eq!(b.samples, a.samples - gone(5).count() as u64 - gone(9).count() as u64);

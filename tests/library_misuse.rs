@@ -247,3 +247,18 @@ fn counts_in_messages_name_what_they_count() {
     let e = Plan::spacing(1e-12).unwrap().count(1, 1.0).unwrap_err();
     assert_eq!(e.to_string(), "a spacing of 1e-12 along a curve of length 1.000e0 gives more than 4294967295 samples, the most one curve can have");
 }
+
+#[test]
+fn a_curves_sample_past_its_samples_has_no_parameter() {
+    // 13 samples: k = 13 gave (2, 1.25), k = 1000 (2, 248), and a curve
+    // left out (no samples) (0, 0).
+    let spec = Spec::new(Spline::CATMULL_ROM, Plan::uniform(4).unwrap());
+    let source = FlatCurves::new(&FLAT, 3, &[4], Specs::One(&spec)).unwrap();
+    let mut batch = Batch::new(&source).unwrap();
+    let curve = batch.layout().curves[0];
+    assert_eq!(curve.samples, 13);
+    assert_eq!([curve.param(0), curve.param(5), curve.param(12)], [Some((0, 0.0)), Some((1, 0.25)), Some((2, 1.0))]);
+    assert_eq!([curve.param(13), curve.param(1000), curve.param(u64::MAX)], [None; 3]);
+    batch.leave_out([0]).unwrap();
+    assert_eq!(batch.layout().curves[0].param(0), None);
+}

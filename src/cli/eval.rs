@@ -829,7 +829,7 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
             break encoder;
         }
         drop(encoder);
-        batch.leave_out(cannot.iter().filter_map(|limit| limit.curve));
+        batch.leave_out(cannot.iter().filter_map(|limit| limit.curve)).expect("the layout's curves");
         unheld.extend(cannot.iter().filter_map(|limit| Some((limit.curve?, limit.message(range.start)))));
     };
     // Named on stderr now; the report is written once the output is.
@@ -844,7 +844,7 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
         // Less the curves a shard of their own would leave out for the format.
         if keep_going {
             let cannot: Vec<usize> = encode::unheld(encoder.as_ref(), before.layout()).filter_map(|limit| limit.curve).collect();
-            before.leave_out(cannot);
+            before.leave_out(cannot).expect("the layout's curves");
         }
         before.layout().samples
     } else {
