@@ -71,10 +71,11 @@ impl Spec {
         Spec { spline, sampling, normal: None }
     }
 
-    /// [`Spec::normal`] of unit length, or an error where it is zero or
-    /// not finite (the frames replaced those with the default). Scaled in
-    /// f64 before it is normalised: one of 10³⁰⁰ overflowed f32.
-    pub(crate) fn unit_normal(&self) -> Result<Option<glam::DVec3>> {
+    /// [`Spec::normal`] of unit length, as the frames take it, or an error
+    /// where it is zero or not finite (the frames replaced those with the
+    /// default). Scaled in f64 before it is normalised: one of 10³⁰⁰
+    /// overflowed f32.
+    pub fn unit_normal(&self) -> Result<Option<glam::DVec3>> {
         let Some(n) = self.normal else { return Ok(None) };
         if let Some(&value) = n.to_array().iter().find(|v| !v.is_finite()) {
             return Err(SplineError::NonFiniteParameter { what: "the first normal", value });

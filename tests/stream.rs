@@ -433,7 +433,7 @@ fn frames_of_runs_of_curves_have_the_bits_of_one_curve_at_a_time() {
         let x: Vec<glam::Vec3> = p[r.clone()].iter().map(|q| q.truncate()).collect();
         let d: Vec<glam::Vec3> = v[r.clone()].iter().map(|q| q.truncate()).collect();
         let mut one = Vec::new();
-        splajn::frames::rotation_minimizing_f32(&x, &d, specs[c].normal.map(|n| n.as_vec3()), false, &mut one);
+        splajn::frames::rotation_minimizing_f32(&x, &d, specs[c].unit_normal().unwrap().map(|n| n.as_vec3()), false, &mut one);
         for (k, (a, b)) in frames[r].iter().zip(&one).enumerate() {
             assert_eq!(bits(a), bits(b), "curve {c}, sample {k}");
         }
