@@ -67,7 +67,10 @@ def evaluate_range(groom: str, start: int, count: int, out: str, kind: str, samp
     g = _groom(groom, st.st_mtime_ns, st.st_size)
     total = len(g["strand_points"])
     a, b = g["starts"][start], g["starts"][start + count]
-    t = splajn.tessellate(g["points"][a:b], g["strand_points"][start : start + count], kind, samples, backend=backend, **spec)
+    # A sampling plan in `spec` replaces the samples per segment, which
+    # tessellate refuses beside it.
+    per_segment = None if "sampling" in spec else samples
+    t = splajn.tessellate(g["points"][a:b], g["strand_points"][start : start + count], kind, per_segment, backend=backend, **spec)
     written = splajn.write_bin(out, t)
     return {
         "splajn_manifest": 1,

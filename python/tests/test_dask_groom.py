@@ -121,3 +121,18 @@ def test_ranges_cover_every_strand():
         r = ex.ranges(total, k)
         assert sum(c for _, c in r) == total
         assert all(r[i][0] + r[i][1] == r[i + 1][0] for i in range(len(r) - 1))
+
+
+def test_a_task_with_a_sampling_plan_tessellates_by_it(groom, tmp_path):
+    # The spec's plan replaces the samples per segment, which tessellate
+    # refuses beside a plan: the task passes none then.
+    ex = load_example()
+    plan = {"sampling": {"arc_length": 16}}
+    m = ex.evaluate_range(groom, 3, 5, str(tmp_path / "s.bin"), "catmull-rom", 8, "cpu", plan)
+    h = splajn.read_hair(groom)
+    a = int(np.sum(h["strand_points"][:3]))
+    b = a + int(np.sum(h["strand_points"][3:8]))
+    want = splajn.tessellate(h["points"][a:b], h["strand_points"][3:8], "catmull-rom", backend="cpu", **plan)
+    assert want.offsets[-1] == 5 * 16
+    assert payload(tmp_path / "s.bin") == want.positions.tobytes()
+    assert m["output"] == str(tmp_path / "s.bin")
