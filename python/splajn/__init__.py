@@ -78,14 +78,21 @@ class Tessellation(NamedTuple):
     offsets: np.ndarray
 
 
-def _counts(counts: Any) -> list:
-    c = np.asarray(counts)
+def _integers(a: Any, name: str, what: str) -> np.ndarray:
+    """``a`` as a 1-D array of integers (``what`` says what each is), or
+    the error naming ``name``; an empty one of any dtype."""
+    c = np.asarray(a)
     if c.ndim != 1:
-        raise ValueError(f"counts must be 1-D (one point count per curve), not of shape {c.shape}")
+        raise ValueError(f"{name} must be 1-D ({what}), not of shape {c.shape}")
+    if c.size and not np.issubdtype(c.dtype, np.integer):
+        raise TypeError(f"{name} must be integers, not {c.dtype}")
+    return c
+
+
+def _counts(counts: Any) -> list:
+    c = _integers(counts, "counts", "one point count per curve")
     if c.size == 0:
         return []
-    if not np.issubdtype(c.dtype, np.integer):
-        raise TypeError(f"counts must be integers, not {c.dtype}")
     if c.min() < 0:
         i = int(np.argmax(c < 0))
         raise ValueError(f"counts[{i}] is {int(c[i])}; point counts are >= 0")
@@ -531,13 +538,9 @@ def _number(name: str, v: Any) -> float:
 def _strand_points(a: Any) -> list:
     """Points per strand as u32s; a HAIR strand holds 1 to 65536 (the
     writer names a strand of 0 or more)."""
-    c = np.asarray(a)
-    if c.ndim != 1:
-        raise ValueError(f"strand_points must be 1-D (one point count per strand), not of shape {c.shape}")
+    c = _integers(a, "strand_points", "one point count per strand")
     if c.size == 0:
         return []
-    if not np.issubdtype(c.dtype, np.integer):
-        raise TypeError(f"strand_points must be integers, not {c.dtype}")
     bad = (c < 0) | (c > 0xFFFFFFFF)
     if bad.any():
         i = int(np.argmax(bad))
