@@ -1074,8 +1074,8 @@ impl<'s> Batch<'s> {
 
     /// Chunks that [`Batch::stream`] holds at most at once, whatever the
     /// batch: a wave of them being mapped and the wave before it, going
-    /// through the sink, and one to spare (the bound before the stream
-    /// lost its queue, kept for the memory checks).
+    /// through the sink, and one more, kept as headroom for the memory
+    /// checks that count on this bound.
     #[must_use]
     pub fn chunks_in_flight() -> usize {
         2 * wave() + 1
@@ -1570,8 +1570,10 @@ impl Batch<'_> {
     /// Streams the batch through `map` (in parallel, one call per piece,
     /// on pooled buffers, in the current rayon pool) into `sink` (on the
     /// calling thread, in order). `map` must not itself run rayon work
-    /// that could steal another piece. Stops at the first error, in batch
-    /// order.
+    /// that could steal another piece. A caller that is a thread of the
+    /// pool runs the pool's other jobs while it waits for a wave, so it
+    /// must not hold a lock that they take. Stops at the first error, in
+    /// batch order.
     pub fn stream<T, E>(
         &self,
         engine: &Engine<'_>,

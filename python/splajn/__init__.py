@@ -919,19 +919,6 @@ def write_bin(path: Any, t: Union[Tessellation, Frames]) -> dict:
     return {"bytes": n, "sha256": sha256}
 
 
-def _umask() -> int:
-    """The process's umask, read without changing it (``os.umask`` sets it,
-    which would race with other threads creating files)."""
-    try:
-        with open("/proc/self/status") as f:
-            for line in f:
-                if line.startswith("Umask:"):
-                    return int(line.split()[1], 8)
-    except OSError:
-        pass
-    return 0o022
-
-
 def gpu_adapters() -> list:
     """The adapters wgpu finds: ``(name, device type, backend)`` each."""
     return _splajn.gpu_adapters()

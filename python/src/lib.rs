@@ -202,9 +202,18 @@ fn interruptible(py: Python<'_>, evaluate: impl FnOnce(&(dyn Fn() -> bool + Sync
         rayon::in_place_scope(|scope| {
             let (stop, done, result) = (&stop, &done, &mut result);
             scope.spawn(move |_| {
+                // Done however the job ends: a panic in it ends the wait
+                // below, and the scope then raises it (a flag set after
+                // the call alone left the caller polling forever).
+                struct Done<'a>(&'a AtomicBool, std::thread::Thread);
+                impl Drop for Done<'_> {
+                    fn drop(&mut self) {
+                        self.0.store(true, Ordering::Release);
+                        self.1.unpark();
+                    }
+                }
+                let _done = Done(done, me);
                 *result = Some(evaluate(&|| stop.load(Ordering::Relaxed)));
-                done.store(true, Ordering::Release);
-                me.unpark();
             });
             while !done.load(Ordering::Acquire) {
                 std::thread::park_timeout(SIGNAL_POLL);
@@ -231,8 +240,8 @@ fn interruptible(py: Python<'_>, evaluate: impl FnOnce(&(dyn Fn() -> bool + Sync
 /// `--widths`), `dim` floats per sample and `layout.samples` samples,
 /// with the GIL released: on the CPU by `Batch::evaluate_packed`, on the
 /// GPU, with frames, widths or derivatives in `u` by streaming the chunks
-/// and packing each into its part of the output. Between chunks a
-/// streaming call takes the GIL briefly to run Python's signal handlers
+/// and packing each into its part of the output. As its sink takes each
+/// chunk (a wave of them at a time), a streaming call takes the GIL briefly to run Python's signal handlers
 /// (`PyErr_CheckSignals`: on the main thread, the one they run on; nothing
 /// elsewhere), and a large packed one has them run beside it
 /// ([`interruptible`]), so that Ctrl-C stops it (`KeyboardInterrupt`, the
@@ -783,13 +792,14 @@ fn read_hair<'py>(py: Python<'py>, path: &Bound<'py, PyAny>) -> PyResult<Bound<'
 /// (`splajn::io::output_file::write_path`, the one implementation: whole
 /// or not at all, a link's target, an existing file's mode and owner
 /// kept, a read-only file refused, a device or a pipe written into), with
-/// the GIL released. An error the writer raised as `InvalidInput` (what
-/// the format cannot hold) is a `ValueError`; any other an `OSError` of
+/// the GIL released. An error the writer raised itself as `InvalidInput`
+/// (what the format cannot hold) is a `ValueError`; any other an `OSError` of
 /// its errno naming `path` as the caller gave it.
 fn write_file(py: Python<'_>, path: &Bound<'_, PyAny>, write: impl FnOnce(&mut dyn std::io::Write) -> std::io::Result<()> + Send) -> PyResult<()> {
     let p: std::path::PathBuf = path.extract()?;
-    py.detach(|| write_path(&p, write)).map_err(|e| match e.error.kind() {
-        std::io::ErrorKind::InvalidInput => PyValueError::new_err(e.error.to_string()),
+    // (An EINVAL of the system's is an OSError like any other.)
+    py.detach(|| write_path(&p, write)).map_err(|e| match (e.error.kind(), e.error.raw_os_error()) {
+        (std::io::ErrorKind::InvalidInput, None) => PyValueError::new_err(e.error.to_string()),
         _ => os_error(py, &e.error, e.to_string(), path),
     })
 }

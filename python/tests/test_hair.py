@@ -6,6 +6,19 @@ import pytest
 import splajn
 
 
+def _umask() -> int:
+    """The process's umask, read without changing it (``os.umask`` sets it,
+    which would race with other threads creating files)."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except OSError:
+        pass
+    return 0o022
+
+
 def test_round_trip_is_byte_identical(groom_path, tmp_path):
     h = splajn.read_hair(groom_path)
     assert h["points"].shape == (int(h["strand_points"].sum()), 3)
@@ -70,4 +83,4 @@ def test_write_bin_of_no_samples_is_the_commands_empty_file(tmp_path):
         assert info["bytes"] == len(data)
         assert data[:4] == b"SPLJ" and [c["positions"].shape[0] for c in splajn.read_bin(data)] == [0] * (len(t.offsets) - 1)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["z.bin"]
-    assert (out.stat().st_mode & 0o777) == 0o666 & ~splajn._umask()
+    assert (out.stat().st_mode & 0o777) == 0o666 & ~_umask()
