@@ -88,8 +88,10 @@ impl Spec {
     }
 
     /// [`Spec::unit_normal`] as the f32 frames take it (the default where
-    /// it is an error, which the layout has reported).
-    fn frame_normal(&self) -> Option<glam::Vec3> {
+    /// it is an error, which the layout has reported): what the batch's
+    /// frames and the command's pictures start from.
+    #[must_use]
+    pub fn frame_normal(&self) -> Option<glam::Vec3> {
         self.unit_normal().ok().flatten().map(|n| n.as_vec3())
     }
 

@@ -307,7 +307,7 @@ fn ribbons(input: &std::path::Path, drawn: &Drawn, table: &splajn::table::Segmen
         d.extend(vel[range].iter().map(|v| v.truncate()));
         let spec = &drawn.built[i];
         let closed = spec.returns_to_start();
-        splajn::frames::rotation_minimizing_f32(&p, &d, spec.unit_normal().ok().flatten().map(|n| n.as_vec3()), closed, &mut frames);
+        splajn::frames::rotation_minimizing_f32(&p, &d, spec.frame_normal(), closed, &mut frames);
         // Each sample's width at its place along the curve.
         let mut w = Vec::with_capacity(c.samples);
         table.for_each_param(i, |segment, t| w.push(widths.width(i, segment, t))).map_err(|e| Failure(format!("{file}: {e}")))?;
