@@ -265,9 +265,15 @@ pub fn panels(segment: &Segment, out: &mut Vec<[f64; 2]>) {
 fn rules(c: &[DVec4; 4], a: f64, b: f64) -> (f64, f64) {
     let planar_w = c[1..].iter().all(|v| v.w == 0.0);
     #[cfg(target_arch = "x86_64")]
-    if std::is_x86_feature_detected!("avx") {
-        // SAFETY: the feature was detected at run time.
-        return unsafe { if planar_w { rules_avx::<3>(c, a, b) } else { rules_avx::<4>(c, a, b) } };
+    {
+        if std::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the feature was detected at run time.
+            return unsafe { if planar_w { rules_avx512::<3>(c, a, b) } else { rules_avx512::<4>(c, a, b) } };
+        }
+        if std::is_x86_feature_detected!("avx") {
+            // SAFETY: the feature was detected at run time.
+            return unsafe { if planar_w { rules_avx::<3>(c, a, b) } else { rules_avx::<4>(c, a, b) } };
+        }
     }
     if planar_w {
         rules_any::<3>(c, a, b)
@@ -282,13 +288,39 @@ unsafe fn rules_avx<const D: usize>(c: &[DVec4; 4], a: f64, b: f64) -> (f64, f64
     rules_any::<D>(c, a, b)
 }
 
+/// [`rules_any`] with the 16 squared speeds in two 8-lane vectors and
+/// their square roots as two instructions. Left to the compiler, they were
+/// computed two at a time, each pair waiting on the square roots before
+/// it (the rules were a fifth of the arc-length batch). The same
+/// operations in the same order, so the same bits (a test compares).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn rules_avx512<const D: usize>(c: &[DVec4; 4], a: f64, b: f64) -> (f64, f64) {
+    use std::arch::x86_64::*;
+    let (mid, half) = (0.5 * (a + b), 0.5 * (b - a));
+    let q = quartic::<D>(c, mid, half);
+    let s = _mm512_set1_pd;
+    let x = _mm512_loadu_pd(PAIR_NODES.as_ptr());
+    let xx = _mm512_mul_pd(x, x);
+    let even = _mm512_add_pd(s(q[0]), _mm512_mul_pd(xx, _mm512_add_pd(s(q[2]), _mm512_mul_pd(xx, s(q[4])))));
+    let odd = _mm512_mul_pd(x, _mm512_add_pd(s(q[1]), _mm512_mul_pd(xx, s(q[3]))));
+    // max(0, v) is `v < 0 ? 0 : v`, NaN kept (vmaxpd returns its second
+    // operand when either is NaN, and −0 as it is).
+    let zero = _mm512_setzero_pd();
+    let (mut plus, mut minus) = ([0.0f64; 8], [0.0f64; 8]);
+    _mm512_storeu_pd(plus.as_mut_ptr(), _mm512_sqrt_pd(_mm512_max_pd(zero, _mm512_add_pd(even, odd))));
+    _mm512_storeu_pd(minus.as_mut_ptr(), _mm512_sqrt_pd(_mm512_max_pd(zero, _mm512_sub_pd(even, odd))));
+    sums(&plus, &minus, half)
+}
+
 /// The positive nodes of both rules on `[−1, 1]`: the 8-node rule's four,
 /// then the 5-node rule's two, then its middle node 0, then padding.
 const PAIR_NODES: [f64; 8] = [GL8[0].0, GL8[1].0, GL8[2].0, GL8[3].0, F32_NODES[1].0 as f64, F32_NODES[2].0 as f64, 0.0, 0.0];
 
+/// The coefficients `Q₀ … Q₄` of `|p'(mid + half·x)|²` (see [`rules`]),
+/// over the first `D` components.
 #[inline(always)]
-fn rules_any<const D: usize>(c: &[DVec4; 4], a: f64, b: f64) -> (f64, f64) {
-    let (mid, half) = (0.5 * (a + b), 0.5 * (b - a));
+fn quartic<const D: usize>(c: &[DVec4; 4], mid: f64, half: f64) -> [f64; 5] {
     // p'(mid + half·x) = d0 + d1·x + d2·x² per component, and its square's
     // coefficients summed over the components.
     let mut q = [0.0f64; 5];
@@ -302,6 +334,28 @@ fn rules_any<const D: usize>(c: &[DVec4; 4], a: f64, b: f64) -> (f64, f64) {
         q[3] += 2.0 * d1 * d2;
         q[4] += d2 * d2;
     }
+    q
+}
+
+/// Both rules' sums from the speeds at `+x` and `−x` of each of
+/// [`PAIR_NODES`], times `half`: `(8-node, 5-node)`.
+#[inline(always)]
+fn sums(plus: &[f64; 8], minus: &[f64; 8], half: f64) -> (f64, f64) {
+    let mut g8 = 0.0;
+    for k in 0..4 {
+        g8 += GL8[k].1 * (plus[k] + minus[k]);
+    }
+    let mut g5 = f64::from(F32_NODES[0].1) * plus[6];
+    for k in 1..3 {
+        g5 += f64::from(F32_NODES[k].1) * (plus[3 + k] + minus[3 + k]);
+    }
+    (half * g8, half * g5)
+}
+
+#[inline(always)]
+fn rules_any<const D: usize>(c: &[DVec4; 4], a: f64, b: f64) -> (f64, f64) {
+    let (mid, half) = (0.5 * (a + b), 0.5 * (b - a));
+    let q = quartic::<D>(c, mid, half);
     let mut plus = [0.0f64; 8];
     let mut minus = [0.0f64; 8];
     for i in 0..8 {
@@ -315,15 +369,7 @@ fn rules_any<const D: usize>(c: &[DVec4; 4], a: f64, b: f64) -> (f64, f64) {
         plus[i] = (if p < 0.0 { 0.0 } else { p }).sqrt();
         minus[i] = (if m < 0.0 { 0.0 } else { m }).sqrt();
     }
-    let mut g8 = 0.0;
-    for k in 0..4 {
-        g8 += GL8[k].1 * (plus[k] + minus[k]);
-    }
-    let mut g5 = f64::from(F32_NODES[0].1) * plus[6];
-    for k in 1..3 {
-        g5 += f64::from(F32_NODES[k].1) * (plus[3 + k] + minus[3 + k]);
-    }
-    (half * g8, half * g5)
+    sums(&plus, &minus, half)
 }
 
 /// Calls `boundary(t, length from 0)` at the end of each panel, in order.
@@ -898,6 +944,32 @@ mod tests {
             x ^= x >> 17;
             x ^= x << 5;
             x
+        }
+    }
+
+    /// The vector rules give the portable rules' bits: random segments,
+    /// cusps (squares rounding below zero), zero and non-finite ones.
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn the_vector_rules_have_the_bits_of_the_portable_ones() {
+        if !std::is_x86_feature_detected!("avx512f") {
+            return;
+        }
+        let mut bits = xorshift(0x1234_5678);
+        let mut next = || (bits() >> 8) as f64 / f64::from(1u32 << 24) * 2.0 - 1.0;
+        let cusp = Segment::hermite(V::ZERO, V::X, V::new(1.0, 1.0, 0.0, 0.0), V::new(1.0, -1.0, 0.0, 0.0)).coefficients();
+        let mut cases = vec![cusp, [V::ZERO; 4], [V::splat(f64::NAN); 4], [V::ZERO, V::splat(1e300), V::splat(-1e300), V::splat(1e300)]];
+        for _ in 0..20_000 {
+            let scale = 10f64.powf(6.0 * next());
+            cases.push(std::array::from_fn(|_| V::new(next(), next(), next(), if next() > 0.0 { next() } else { 0.0 }) * scale));
+        }
+        for c in &cases {
+            for (a, b) in [(0.0, 1.0), (0.25, 0.5), (0.49, 0.51), (0.123, 0.987)] {
+                let pairs = [(unsafe { rules_avx512::<3>(c, a, b) }, rules_any::<3>(c, a, b)), (unsafe { rules_avx512::<4>(c, a, b) }, rules_any::<4>(c, a, b))];
+                for ((v8, v5), (p8, p5)) in pairs {
+                    assert_eq!((v8.to_bits(), v5.to_bits()), (p8.to_bits(), p5.to_bits()), "{c:?} on [{a}, {b}]");
+                }
+            }
         }
     }
 
