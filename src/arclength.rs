@@ -374,17 +374,121 @@ fn rules_any<const D: usize>(c: &[DVec4; 4], a: f64, b: f64) -> (f64, f64) {
 
 /// Calls `boundary(t, length from 0)` at the end of each panel, in order.
 fn walk_panels(segment: &Segment, boundary: &mut impl FnMut(f64, f64)) {
+    let (c, unit) = normalized(&segment.coefficients());
+    walk_normalized(&c, unit, None, boundary);
+}
+
+/// [`panels`] of each of `segments` in turn, appended to `out`, and after
+/// each segment's the length of `out` appended to `ends`: the same bits.
+/// The rules over each whole segment, the first that every segment needs,
+/// are computed for eight segments at once in vector lanes
+/// (one segment's chain of square roots, sums and compares left the
+/// processor waiting: the rules were a fifth of the arc-length batch).
+pub fn panels_each(segments: &[Segment], out: &mut Vec<[f64; 2]>, ends: &mut Vec<usize>) {
+    for block in segments.chunks(WHOLE_LANES) {
+        let mut cs = [[DVec4::ZERO; 4]; WHOLE_LANES];
+        let mut units = [1.0; WHOLE_LANES];
+        for (k, seg) in block.iter().enumerate() {
+            (cs[k], units[k]) = normalized(&seg.coefficients());
+        }
+        let whole = whole_rules(&cs);
+        for k in 0..block.len() {
+            out.push([0.0, 0.0]);
+            walk_normalized(&cs[k], units[k], Some(whole[k]), &mut |t, s| out.push([t, s]));
+            ends.push(out.len());
+        }
+    }
+}
+
+/// Segments whose whole-segment rules [`panels_each`] computes together.
+const WHOLE_LANES: usize = 8;
+
+/// [`rules`] over `[0, 1]` of each of `cs` (normalized coefficients), the
+/// same bits: the same operations lane by lane. All four components are
+/// summed: a component whose coefficients are zero adds `+0` to each sum
+/// of squares, which starts at `+0` and so is never `−0`, and adding `+0`
+/// leaves any other value's bits as they are (the 3-component rules skip it).
+fn whole_rules(cs: &[[DVec4; 4]; WHOLE_LANES]) -> [(f64, f64); WHOLE_LANES] {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx512f") {
+        // SAFETY: the feature was detected at run time.
+        return unsafe { whole_rules_avx512(cs) };
+    }
+    cs.map(|c| rules(&c, 0.0, 1.0))
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn whole_rules_avx512(cs: &[[DVec4; 4]; WHOLE_LANES]) -> [(f64, f64); WHOLE_LANES] {
+    whole_rules_lanes(cs)
+}
+
+/// [`rules_any`] over `[0, 1]` with the segments in lanes.
+#[inline(always)]
+fn whole_rules_lanes(cs: &[[DVec4; 4]; WHOLE_LANES]) -> [(f64, f64); WHOLE_LANES] {
+    const L: usize = WHOLE_LANES;
+    let (mid, half) = (0.5 * (0.0 + 1.0), 0.5 * (1.0 - 0.0));
+    let mut q = [[0.0f64; L]; 5];
+    for d in 0..4 {
+        for l in 0..L {
+            let (c1, c2, c3) = (cs[l][1][d], cs[l][2][d], cs[l][3][d]);
+            let d0 = (c3 * (3.0 * mid) + c2 * 2.0) * mid + c1;
+            let d1 = (c3 * (6.0 * mid) + c2 * 2.0) * half;
+            let d2 = c3 * 3.0 * half * half;
+            q[0][l] += d0 * d0;
+            q[1][l] += 2.0 * d0 * d1;
+            q[2][l] += d1 * d1 + 2.0 * d0 * d2;
+            q[3][l] += 2.0 * d1 * d2;
+            q[4][l] += d2 * d2;
+        }
+    }
+    let mut plus = [[0.0f64; L]; 8];
+    let mut minus = [[0.0f64; L]; 8];
+    for i in 0..8 {
+        let x = PAIR_NODES[i];
+        let xx = x * x;
+        for l in 0..L {
+            let even = q[0][l] + xx * (q[2][l] + xx * q[4][l]);
+            let odd = x * (q[1][l] + xx * q[3][l]);
+            let (p, m) = (even + odd, even - odd);
+            plus[i][l] = (if p < 0.0 { 0.0 } else { p }).sqrt();
+            minus[i][l] = (if m < 0.0 { 0.0 } else { m }).sqrt();
+        }
+    }
+    let mut g8 = [0.0f64; L];
+    for k in 0..4 {
+        for l in 0..L {
+            g8[l] += GL8[k].1 * (plus[k][l] + minus[k][l]);
+        }
+    }
+    let mut g5: [f64; L] = std::array::from_fn(|l| f64::from(F32_NODES[0].1) * plus[6][l]);
+    for k in 1..3 {
+        for l in 0..L {
+            g5[l] += f64::from(F32_NODES[k].1) * (plus[3 + k][l] + minus[3 + k][l]);
+        }
+    }
+    std::array::from_fn(|l| (half * g8[l], half * g5[l]))
+}
+
+/// [`walk_panels`] from the normalized coefficients `c` and their unit,
+/// with the rules over `[0, 1]` if already computed (`whole`).
+fn walk_normalized(c: &[DVec4; 4], unit: f64, whole: Option<(f64, f64)>, boundary: &mut impl FnMut(f64, f64)) {
     struct Walk<'a, F> {
         c: [DVec4; 4],
         kinks: Kinks,
         floor: f64,
         tolerance: f64,
         at: f64,
+        /// The rules over `[0, 1]`, for the first split when it is that.
+        whole: Option<(f64, f64)>,
         boundary: &'a mut F,
     }
     impl<F: FnMut(f64, f64)> Walk<'_, F> {
         fn split(&mut self, a: f64, b: f64, depth: u32) {
-            let (g8, g5) = rules(&self.c, a, b);
+            let (g8, g5) = match self.whole.take() {
+                Some(r) if (a, b) == (0.0, 1.0) => r,
+                _ => rules(&self.c, a, b),
+            };
             let gap = (g5 - g8).abs();
             // A panel that ends at a kink is halved to the last depth and
             // its length is the adaptive integral's. Beside a kink the
@@ -406,11 +510,10 @@ fn walk_panels(segment: &Segment, boundary: &mut impl FnMut(f64, f64)) {
             (self.boundary)(b, self.at);
         }
     }
-    let (c, unit) = normalized(&segment.coefficients());
-    let scale = hull(&c);
-    let kinks = Kinks::of(&c);
+    let scale = hull(c);
+    let kinks = Kinks::of(c);
     let mut scaled = |t: f64, s: f64| boundary(t, s * unit);
-    let mut w = Walk { c, kinks, floor: 1e-13 * scale, tolerance: F64_TOLERANCE * scale / 128.0, at: 0.0, boundary: &mut scaled };
+    let mut w = Walk { c: *c, kinks, floor: 1e-13 * scale, tolerance: F64_TOLERANCE * scale / 128.0, at: 0.0, whole, boundary: &mut scaled };
     // Split at the kinks first, each piece starting deeper, so that the
     // segment keeps to MAX_PANEL_BOUNDARIES (two kinks: three pieces of
     // at most 32 panels).
@@ -970,6 +1073,39 @@ mod tests {
                     assert_eq!((v8.to_bits(), v5.to_bits()), (p8.to_bits(), p5.to_bits()), "{c:?} on [{a}, {b}]");
                 }
             }
+        }
+    }
+
+    /// `panels_each`, with the whole segments' rules in lanes, gives each
+    /// segment the boundaries of `panels`, bit for bit: planar and 4-D
+    /// segments mixed, cusps, kinks, zero and non-finite ones, any count.
+    #[test]
+    fn panels_of_many_segments_have_the_bits_of_one_at_a_time() {
+        let mut bits = xorshift(0x9e37_79b9);
+        let mut next = || (bits() >> 8) as f64 / f64::from(1u32 << 24) * 2.0 - 1.0;
+        let mut segments = vec![
+            Segment::hermite(V::ZERO, V::X, V::new(1.0, 1.0, 0.0, 0.0), V::new(1.0, -1.0, 0.0, 0.0)),
+            line(V::ZERO, V::ZERO),
+            line(V::new(-1e308, 0.0, 0.0, 0.0), V::new(1e308, 1.0, 0.0, 0.0)),
+            line(V::ZERO, V::new(1.0, 1e300, 0.0, 0.0)),
+            Segment::hermite(V::ZERO, V::X, V::X * 3.0, V::X * -3.0),
+        ];
+        for _ in 0..3000 {
+            let scale = 10f64.powf(4.0 * next());
+            let mut p = || V::new(next(), next(), next(), if next() > 0.5 { next() } else { 0.0 }) * scale;
+            segments.push(Segment::hermite(p(), p(), p(), p()));
+        }
+        for n in [0, 1, 7, 8, 9, 23, segments.len()] {
+            let (mut out, mut ends) = (Vec::new(), Vec::new());
+            panels_each(&segments[..n], &mut out, &mut ends);
+            assert_eq!(ends.len(), n);
+            let mut one = Vec::new();
+            for seg in &segments[..n] {
+                panels(seg, &mut one);
+            }
+            let bits = |v: &[[f64; 2]]| v.iter().map(|b| b.map(f64::to_bits)).collect::<Vec<_>>();
+            assert_eq!(bits(&out), bits(&one), "{n} segments");
+            assert_eq!(ends.last().copied().unwrap_or(0), one.len());
         }
     }
 

@@ -946,11 +946,8 @@ impl TableBuilder {
                 panels.clear();
                 ends.clear();
                 lengths.clear();
-                for seg in segments {
-                    crate::arclength::panels(seg, &mut panels);
-                    ends.push(panels.len());
-                    lengths.push(panels.last().map_or(0.0, |b| b[1]));
-                }
+                crate::arclength::panels_each(segments, &mut panels, &mut ends);
+                lengths.extend(ends.iter().map(|&e| panels[e - 1][1]));
                 let panels_of = |i: usize| &panels[if i == 0 { 0 } else { ends[i - 1] }..ends[i]];
                 // Summed as `Batch` sums `segment_length` for the layout (the same count).
                 let length: f64 = lengths.iter().sum();
