@@ -424,6 +424,8 @@ unsafe fn whole_rules_avx512(cs: &[[DVec4; 4]; WHOLE_LANES]) -> [(f64, f64); WHO
 }
 
 /// [`rules_any`] over `[0, 1]` with the segments in lanes.
+// Indices, not iterators: each loop runs over lanes of several arrays.
+#[allow(clippy::needless_range_loop)]
 #[inline(always)]
 fn whole_rules_lanes(cs: &[[DVec4; 4]; WHOLE_LANES]) -> [(f64, f64); WHOLE_LANES] {
     const L: usize = WHOLE_LANES;
