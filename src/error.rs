@@ -175,7 +175,7 @@ pub enum SplineError {
         continuity: f64,
     },
     /// A spec's first normal for the frames that is zero.
-    #[error("the first normal is zero, so it gives the frames no direction")]
+    #[error("the first normal is zero in x, y and z, so it gives the frames no direction")]
     ZeroNormal,
     /// A per-curve spec list of the wrong length.
     #[error("the per-curve specs have {given} entries, but there are {expected} curves")]

@@ -1013,7 +1013,11 @@ fn a_given_normal_starts_the_frames() {
     let e = fails(&write("normal-width.json", &text.replace("[1, 2, 3]", "[1, 2]")), &["--frames"]);
     assert!(e.contains("curve 0: \"normal\" has 2 components, but the curve has 3"), "{e}");
     let e = fails(&write("normal-zero.json", &text.replace("[1, 2, 3]", "[0, 0, 0]")), &["--frames"]);
-    assert!(e.contains("\"normal\" is zero"), "{e}");
+    assert!(e.contains("curve 0: \"normal\": the first normal is zero in x, y and z, so it gives the frames no direction"), "{e}");
+    // Only x, y and z of a 4-D curve's normal start its frames.
+    let four = text.replace("[1, 2, 3]", "[0, 0, 0, 1]").replace("[0, 0, 0], [1, 0, 0], [2, 0, 0]", "[0, 0, 0, 0], [1, 0, 0, 0], [2, 0, 0, 0]");
+    let e = fails(&write("normal-zero-4d.json", &four), &["--frames"]);
+    assert!(e.contains("the first normal is zero in x, y and z"), "{e}");
 }
 
 /// `--mesh`: tubes and ribbons in PLY and OBJ, with the counts of

@@ -366,5 +366,5 @@ fn a_specs_first_normal_is_normalised_in_f64_and_refused_when_it_gives_no_direct
     assert_eq!(frames_of(Some(DVec3::new(0.0, 0.0, 1e300))).unwrap(), Vec3::Z);
     assert_eq!(frames_of(Some(DVec3::new(0.0, 0.0, 1e-300))).unwrap(), Vec3::Z);
     assert_eq!(frames_of(Some(DVec3::new(f64::NAN, 0.0, 0.0))).unwrap_err().to_string(), "curve 0: the first normal is not finite: NaN");
-    assert_eq!(frames_of(Some(DVec3::ZERO)).unwrap_err().to_string(), "curve 0: the first normal is zero, so it gives the frames no direction");
+    assert_eq!(frames_of(Some(DVec3::ZERO)).unwrap_err().to_string(), "curve 0: the first normal is zero in x, y and z, so it gives the frames no direction");
 }

@@ -739,13 +739,13 @@ impl CurveSpec {
                 if n.dim != dim {
                     return Err(field(format!("\"normal\" has {} components, but the curve has {dim}", n.dim)));
                 }
-                if n.value.truncate() == glam::DVec3::ZERO {
-                    return Err(field("\"normal\" is zero in x, y and z, so it gives the frames no direction".into()));
-                }
                 Some(n.value.truncate())
             }
         };
-        Ok(Spec { spline, sampling, normal })
+        let spec = Spec { spline, sampling, normal };
+        // The library's rule (a zero normal), named by the field.
+        spec.unit_normal().map_err(|e| field(format!("\"normal\": {e}")))?;
+        Ok(spec)
     }
 
     /// The global spline's ends: start/end conditions, periodic or closed.
