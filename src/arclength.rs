@@ -219,14 +219,16 @@ pub fn segment_length(segment: &Segment) -> f64 {
     length
 }
 
-/// A panel is halved until its 5-node rule (the f32 evaluator's) agrees
+/// A panel is halved until its 5-node rule (the f32 evaluator's, with the
+/// exact nodes and weights, `GL5`) agrees
 /// with its 8-node rule to this fraction of its length: the 5-node rule is
 /// then exact far below f32 round-off on any part of it (no panel holds a
 /// kink, where agreement would prove nothing: see `Kinks`), and the 8-node
 /// rule, kept as the panel's f64 length, is orders of magnitude closer
 /// still (the f64 reference's spacing stays at 6·10⁻¹² on the random
 /// curves of tests/sampling_plans.rs; at 10⁻¹⁰ it reaches 4·10⁻¹⁰, at
-/// 10⁻⁹ 1.3·10⁻⁹). Hair: 1.5 panels per segment.
+/// 10⁻⁹ 1.3·10⁻⁹). Hair: 1.19 panels per segment (1.53 when the rule
+/// had the f32 nodes, see `GL5`).
 pub const KEEP_8_NODES: f64 = 1e-11;
 
 /// Halvings of a segment at most: panels of 1/128 of it, at the finest
@@ -315,7 +317,18 @@ unsafe fn rules_avx512<const D: usize>(c: &[DVec4; 4], a: f64, b: f64) -> (f64, 
 
 /// The positive nodes of both rules on `[−1, 1]`: the 8-node rule's four,
 /// then the 5-node rule's two, then its middle node 0, then padding.
-const PAIR_NODES: [f64; 8] = [GL8[0].0, GL8[1].0, GL8[2].0, GL8[3].0, F32_NODES[1].0 as f64, F32_NODES[2].0 as f64, 0.0, 0.0];
+const PAIR_NODES: [f64; 8] = [GL8[0].0, GL8[1].0, GL8[2].0, GL8[3].0, GL5[1].0, GL5[2].0, 0.0, 0.0];
+
+/// Gauss–Legendre on `[−1, 1]` with 5 nodes, the f32 evaluator's rule
+/// ([`F32_NODES`]) in f64: the panels' criterion measures that rule's
+/// error of truncation with it. With the f32 nodes and weights instead,
+/// the criterion measured their rounding (about `10⁻⁸` of the rule), not
+/// the rule: a segment whose speed varies smoothly by a factor of 2, at
+/// every duplicated end of the hair workload, was halved to 8 panels,
+/// half the rules of the whole batch, while the exact rule agreed with
+/// the 8-node one on it to `10⁻¹³`. The f32 solve's own rounding of the
+/// rule is of f32's size and in its error bound (docs/math.md#arc-length).
+const GL5: [(f64, f64); 3] = [(0.0, 0.568_888_888_888_888_9), (0.538_469_310_105_683_1, 0.478_628_670_499_366_5), (0.906_179_845_938_664, 0.236_926_885_056_189_1)];
 
 /// The coefficients `Q₀ … Q₄` of `|p'(mid + half·x)|²` (see [`rules`]),
 /// over the first `D` components.
@@ -345,9 +358,9 @@ fn sums(plus: &[f64; 8], minus: &[f64; 8], half: f64) -> (f64, f64) {
     for k in 0..4 {
         g8 += GL8[k].1 * (plus[k] + minus[k]);
     }
-    let mut g5 = f64::from(F32_NODES[0].1) * plus[6];
+    let mut g5 = GL5[0].1 * plus[6];
     for k in 1..3 {
-        g5 += f64::from(F32_NODES[k].1) * (plus[3 + k] + minus[3 + k]);
+        g5 += GL5[k].1 * (plus[3 + k] + minus[3 + k]);
     }
     (half * g8, half * g5)
 }
@@ -463,10 +476,10 @@ fn whole_rules_lanes(cs: &[[DVec4; 4]; WHOLE_LANES]) -> [(f64, f64); WHOLE_LANES
             g8[l] += GL8[k].1 * (plus[k][l] + minus[k][l]);
         }
     }
-    let mut g5: [f64; L] = std::array::from_fn(|l| f64::from(F32_NODES[0].1) * plus[6][l]);
+    let mut g5: [f64; L] = std::array::from_fn(|l| GL5[0].1 * plus[6][l]);
     for k in 1..3 {
         for l in 0..L {
-            g5[l] += f64::from(F32_NODES[k].1) * (plus[3 + k][l] + minus[3 + k][l]);
+            g5[l] += GL5[k].1 * (plus[3 + k][l] + minus[3 + k][l]);
         }
     }
     std::array::from_fn(|l| (half * g8[l], half * g5[l]))
@@ -1035,7 +1048,7 @@ mod tests {
                 assert!((g8 - direct8).abs() <= 1e-14 * scale, "[{a}, {b}]: 8 nodes {g8} vs {direct8}");
                 let (mid, half) = (0.5 * (a + b), 0.5 * (b - a));
                 let pair = |x: f64| speed(&c, mid - half * x) + speed(&c, mid + half * x);
-                let direct5 = half * (f64::from(F32_NODES[0].1) * speed(&c, mid) + F32_NODES[1..].iter().map(|&(x, w)| f64::from(w) * pair(f64::from(x))).sum::<f64>());
+                let direct5 = half * (GL5[0].1 * speed(&c, mid) + GL5[1..].iter().map(|&(x, w)| w * pair(x)).sum::<f64>());
                 assert!((g5 - direct5).abs() <= 1e-14 * scale, "[{a}, {b}]: 5 nodes {g5} vs {direct5}");
             }
         }
