@@ -19,7 +19,8 @@
 //!   integrates the speed over any part of them to f32 round-off, with the
 //!   length from the segment's start at each boundary. The target's panel
 //!   by binary search, a start on the cubic Hermite interpolant of `t(s)`
-//!   over it (its slopes are 1 / speed), then Newton steps, each kept
+//!   over it (its slopes are 1 / speed), then Newton steps (the residual
+//!   integrated from the panel's nearer end), each kept
 //!   inside the bracket the residuals leave (bisecting when it would leave
 //!   it), until one is shorter than [`CONVERGED`] of the panel (at most
 //!   [`F32_ITERATIONS`]). Its error bound is in docs/math.md#arc-length and
@@ -916,13 +917,18 @@ fn solve_lanes<const D: usize>(d: &Derivative, s: &[f32; LANES], panels: &[[f32;
         if done.iter().all(|&d| d != 0) {
             break;
         }
-        let length = d.length::<D>(&t0, &t);
+        // The length from the nearer end of the panel: its roundings grow
+        // with the interval integrated.
+        let near_start: [u32; LANES] = std::array::from_fn(|l| mask(t[l] - t0[l] <= t1[l] - t[l]));
+        let from_t: [f32; LANES] = std::array::from_fn(|l| select(near_start[l], t0[l], t[l]));
+        let to_t: [f32; LANES] = std::array::from_fn(|l| select(near_start[l], t[l], t1[l]));
+        let part = d.length::<D>(&from_t, &to_t);
         let v = d.speed::<D>(&t);
         // Conditions as masks and `select`s, not `if`s and `&&`: written
         // with branches, the compiler kept this loop scalar (a division
         // and four branches per lane, a third of the solve).
         for l in 0..LANES {
-            let f = from[l] + length[l] - s[l];
+            let f = select(near_start[l], from[l] + part[l], to[l] - part[l]) - s[l];
             let below = mask(f < 0.0);
             let nlo = select(below, t[l], lo[l]);
             let nhi = select(below, hi[l], t[l]);

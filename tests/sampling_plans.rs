@@ -103,7 +103,7 @@ fn the_f64_reference_spaces_samples_to_1e_9() {
 /// 2⁻²⁴ times its segment's speed bound ([`speed_bound`]): t itself is an
 /// f32, so a sample can only be placed to about half an ulp of t times the
 /// speed, and the target and the quadrature add a few roundings of the
-/// same size, which grow with the panel's length. 4.05 units at most on
+/// same size, which grow with the interval integrated. 3.18 units at most on
 /// the random curves and the cusps here (docs/math.md#arc-length); 8
 /// leaves room for other drivers' `length`.
 const F32_ARC_K: f64 = 8.0;

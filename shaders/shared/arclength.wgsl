@@ -30,7 +30,8 @@ fn length_from(c: Coefficients, t0: f32, t: f32) -> f32 {
 // 1 / speed; the chord where a speed is too small), then Newton steps kept
 // inside the bracket the residuals leave (bisecting when a step would
 // leave it, or where the speed vanishes), until a step is shorter than
-// ARC_CONVERGED of the panel.
+// ARC_CONVERGED of the panel. The residual integrates from whichever end of
+// the panel is nearer.
 fn arc_t(c_in: Coefficients, s_in: f32, first: u32, count: u32) -> f32 {
     if (count < 2u) {
         return 0.0;
@@ -80,7 +81,14 @@ fn arc_t(c_in: Coefficients, s_in: f32, first: u32, count: u32) -> f32 {
         t = hermite;
     }
     for (var i = 0u; i < ARC_ITERATIONS; i++) {
-        let f = s0 + length_from(c, t0, t) - s;
+        // The length from the nearer end of the panel: its roundings grow
+        // with the interval integrated.
+        var f: f32;
+        if (t - t0 <= t1 - t) {
+            f = s0 + length_from(c, t0, t) - s;
+        } else {
+            f = s1 - length_from(c, t, t1) - s;
+        }
         if (f < 0.0) {
             lo = t;
         } else {
