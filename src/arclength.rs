@@ -558,7 +558,20 @@ fn walk_normalized(c: &[DVec4; 4], unit: f64, whole: Option<(f64, f64)>, boundar
 #[inline]
 fn normalized(c: &[DVec4; 4]) -> ([DVec4; 4], f64) {
     const SAFE: (f64, f64) = (power_of_two(-400), power_of_two(400));
-    let largest = c[1..].iter().map(|v| v.abs().max_element()).fold(0.0, f64::max);
+    // The largest magnitude, NaN passed over as `f64::max` does, by plain
+    // compares, per component and then across (`f64::max`'s NaN handling
+    // took a sequence per value, and twelve in a chain made this function
+    // 4 % of the arc-length batch).
+    let mut m = [0.0f64; 4];
+    for v in &c[1..] {
+        for (m, x) in m.iter_mut().zip(v.abs().to_array()) {
+            if x > *m {
+                *m = x;
+            }
+        }
+    }
+    let pair = |a: f64, b: f64| if a > b { a } else { b };
+    let largest = pair(pair(m[0], m[1]), pair(m[2], m[3]));
     if (SAFE.0..=SAFE.1).contains(&largest) || !(largest > 0.0 && largest.is_finite() && c.iter().all(|v| v.is_finite())) {
         return (*c, 1.0);
     }
