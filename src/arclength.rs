@@ -726,25 +726,7 @@ impl Derivative {
         Derivative(std::array::from_fn(|d| [c[1][d] * scale, c[2][d] * scale, c[3][d] * scale]))
     }
 
-    /// `|p'(t)|` in each lane, with the shader's `velocity` arithmetic per
-    /// component (`(c3·(3t) + c2·2)·t + c1`) and the squares summed x, y,
-    /// z, w in order.
-    /// Only the first `D` components: a component whose coefficients are
-    /// all zero adds `+0` to the sum of squares, which leaves its bits as
-    /// they are, so a 3-D curve's (`w = 0`) may skip it.
-    #[inline(always)]
-    fn speed<const D: usize>(&self, t: &[f32; LANES]) -> [f32; LANES] {
-        let mut sum = [0.0f32; LANES];
-        for c in &self.0[..D] {
-            for l in 0..LANES {
-                let v = velocity(c, t[l]);
-                sum[l] += v * v;
-            }
-        }
-        sum.map(f32::sqrt)
-    }
-
-    /// [`Self::speed`] at one `t`, with the same arithmetic (so the same bits).
+    /// [`Speed::speed`] at one `t`, with the same arithmetic (so the same bits).
     #[inline(always)]
     fn speed_at<const D: usize>(&self, t: f32) -> f32 {
         let mut sum = 0.0f32;
@@ -754,22 +736,75 @@ impl Derivative {
         }
         sum.sqrt()
     }
+}
+
+/// The speeds and lengths the lockstep solver takes in `L` lanes: of one
+/// row's [`Derivative`] in every lane, or of each lane's own row
+/// ([`LaneDerivatives`]), with the same arithmetic per lane.
+trait Speed<const L: usize> {
+    /// `|p'(t)|` in each lane, with the shader's `velocity` arithmetic per
+    /// component (`(c3·(3t) + c2·2)·t + c1`) and the squares summed x, y,
+    /// z, w in order.
+    /// Only the first `D` components: a component whose coefficients are
+    /// all zero adds `+0` to the sum of squares, which leaves its bits as
+    /// they are, so a 3-D curve's (`w = 0`) may skip it.
+    fn speed<const D: usize>(&self, t: &[f32; L]) -> [f32; L];
 
     /// The length from `t0` to `t` in each lane, by the 5-node rule.
     #[inline(always)]
-    fn length<const D: usize>(&self, t0: &[f32; LANES], t: &[f32; LANES]) -> [f32; LANES] {
-        let half: [f32; LANES] = std::array::from_fn(|l| 0.5 * (t[l] - t0[l]));
-        let mid: [f32; LANES] = std::array::from_fn(|l| t0[l] + half[l]);
+    fn length<const D: usize>(&self, t0: &[f32; L], t: &[f32; L]) -> [f32; L] {
+        let half: [f32; L] = std::array::from_fn(|l| 0.5 * (t[l] - t0[l]));
+        let mid: [f32; L] = std::array::from_fn(|l| t0[l] + half[l]);
         let centre = self.speed::<D>(&mid);
-        let mut sum: [f32; LANES] = std::array::from_fn(|l| F32_NODES[0].1 * centre[l]);
+        let mut sum: [f32; L] = std::array::from_fn(|l| F32_NODES[0].1 * centre[l]);
         for &(x, w) in &F32_NODES[1..] {
             let left = self.speed::<D>(&std::array::from_fn(|l| mid[l] - half[l] * x));
             let right = self.speed::<D>(&std::array::from_fn(|l| mid[l] + half[l] * x));
-            for l in 0..LANES {
+            for l in 0..L {
                 sum[l] += w * (left[l] + right[l]);
             }
         }
         std::array::from_fn(|l| half[l] * sum[l])
+    }
+}
+
+impl<const L: usize> Speed<L> for Derivative {
+    #[inline(always)]
+    fn speed<const D: usize>(&self, t: &[f32; L]) -> [f32; L] {
+        let mut sum = [0.0f32; L];
+        for c in &self.0[..D] {
+            for l in 0..L {
+                let v = velocity(c, t[l]);
+                sum[l] += v * v;
+            }
+        }
+        sum.map(f32::sqrt)
+    }
+}
+
+/// A [`Derivative`] per lane, `[3·component + (c1, c2, c3)][lane]`: lanes
+/// of several rows solved together ([`solve_rows`]); `w` is all ones in
+/// the lanes of rows with a `w`.
+#[derive(Debug, Clone, Copy)]
+struct LaneDerivatives<const L: usize> {
+    c: [[f32; L]; 12],
+    w: [u32; L],
+}
+
+impl<const L: usize> Speed<L> for LaneDerivatives<L> {
+    #[inline(always)]
+    fn speed<const D: usize>(&self, t: &[f32; L]) -> [f32; L] {
+        let mut sum = [0.0f32; L];
+        for (i, c) in self.c[..3 * D].chunks_exact(3).enumerate() {
+            for l in 0..L {
+                let v = velocity(&[c[0][l], c[1][l], c[2][l]], t[l]);
+                // A 3-D row's lane beside a 4-D one adds +0 for its w, as
+                // skipping it would, whatever its t (a zero w times an
+                // infinite t would be NaN).
+                sum[l] += if i < 3 { v * v } else { select(self.w[l], v * v, 0.0) };
+            }
+        }
+        sum.map(f32::sqrt)
     }
 }
 
@@ -841,6 +876,216 @@ fn solve_block_any(c: &[Vec4; 4], targets: &[f32], panels: &[[f32; 2]], out: &mu
     }
 }
 
+/// Lanes of [`solve_rows`] with AVX-512: 16-wide vectors.
+pub const WIDE_LANES: usize = 16;
+
+/// One row of [`solve_rows`]: what [`solve_block`] takes, its panel
+/// boundaries as a range of the boundaries passed, and the number of the
+/// targets (the next ones) that are its.
+#[derive(Debug, Clone)]
+pub struct PackedRow {
+    /// The coefficients of `1, t, t², t³`.
+    pub c: [Vec4; 4],
+    /// Its panel boundaries, in those passed.
+    pub panels: std::ops::Range<usize>,
+    /// Its targets, after the rows' before it.
+    pub targets: usize,
+}
+
+/// [`solve_block`] for each of `rows`, their targets back to back in
+/// `targets` and their `t`s into `out`: the same bits, the targets of
+/// consecutive rows packed densely into the lanes ([`WIDE_LANES`] with
+/// AVX-512, else [`LANES`]), each lane with its own row's derivative,
+/// panel and boundary speeds. Hair's rows hold 7–9 samples, a row of 9
+/// took two blocks of 8 alone, the second with one busy lane, and each
+/// block's Newton steps wait on their square roots and division: more
+/// busy lanes per block fill that latency.
+pub fn solve_rows(rows: &[PackedRow], panels: &[[f32; 2]], targets: &[f32], out: &mut [f32]) {
+    assert_eq!(targets.len(), out.len());
+    assert_eq!(rows.iter().map(|r| r.targets).sum::<usize>(), targets.len());
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the feature was detected at run time.
+            unsafe { solve_rows_avx512(rows, panels, targets, out) };
+            return;
+        }
+        if std::is_x86_feature_detected!("avx") {
+            // SAFETY: the feature was detected at run time.
+            unsafe { solve_rows_avx(rows, panels, targets, out) };
+            return;
+        }
+    }
+    solve_rows_any::<LANES>(rows, panels, targets, out);
+}
+
+/// [`solve_rows`] compiled for AVX-512, in 16 lanes.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn solve_rows_avx512(rows: &[PackedRow], panels: &[[f32; 2]], targets: &[f32], out: &mut [f32]) {
+    solve_rows_any::<WIDE_LANES>(rows, panels, targets, out);
+}
+
+/// [`solve_rows`] compiled for AVX, in 8 lanes.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+unsafe fn solve_rows_avx(rows: &[PackedRow], panels: &[[f32; 2]], targets: &[f32], out: &mut [f32]) {
+    solve_rows_any::<LANES>(rows, panels, targets, out);
+}
+
+/// What [`solve_block_any`] prepares for a row once, for [`solve_rows`].
+struct Prepared {
+    /// No panels, no length, or too small a one: its `t`s are 0.
+    zero: bool,
+    unit: f32,
+    d: Derivative,
+    planar_w: bool,
+    /// Whether its panels are few enough to be counted; then the speeds
+    /// at their boundaries.
+    few: bool,
+    /// (Whole vectors of [`LANES`].)
+    speeds: [f32; COUNTED_PANELS.next_multiple_of(LANES) + LANES],
+}
+
+impl Prepared {
+    const NONE: Prepared = Prepared { zero: true, unit: 0.0, d: Derivative([[0.0; 3]; 4]), planar_w: true, few: false, speeds: [0.0; COUNTED_PANELS.next_multiple_of(LANES) + LANES] };
+
+    /// Prepares `row` in place (built and moved, it was stored piecewise
+    /// and copied whole, a stall).
+    #[inline(always)]
+    fn prepare(&mut self, row: &PackedRow, panels: &[[f32; 2]]) {
+        let length = panels.last().map_or(0.0, |b| b[1]);
+        let unit = 1.0 / length;
+        let zero = panels.len() < 2 || !(length > 0.0) || !(unit < 3.0e38);
+        let d = Derivative::new(&row.c, unit);
+        let planar_w = row.c[1..].iter().all(|v| v.w == 0.0);
+        let few = !zero && panels.len() - 1 <= COUNTED_PANELS;
+        // Eight boundaries at a time in lanes (`speed_at`'s bits: the
+        // square roots one by one were a tenth of the solve).
+        if few {
+            for (v, b) in self.speeds.chunks_exact_mut(LANES).zip(panels.chunks(LANES)) {
+                let t = std::array::from_fn(|l| b.get(l).map_or(0.0, |b| b[0]));
+                let lanes: [f32; LANES] = if planar_w { d.speed::<3>(&t) } else { d.speed::<4>(&t) };
+                v.copy_from_slice(&lanes);
+            }
+        }
+        (self.zero, self.unit, self.d, self.planar_w, self.few) = (zero, unit, d, planar_w, few);
+    }
+}
+
+/// `v[q]` into the lanes of `into[q]` where `m` is all ones. The lanes
+/// outermost: with the arrays outermost the compiler unrolled the lanes
+/// and made vectors of the arrays instead, with gathers and scatters.
+#[inline(always)]
+fn blend<const L: usize, const Q: usize>(m: &[u32; L], v: &[f32; Q], into: &mut [[f32; L]; Q]) {
+    for l in 0..L {
+        for q in 0..Q {
+            into[q][l] = select(m[l], v[q], into[q][l]);
+        }
+    }
+}
+
+#[inline(always)]
+fn solve_rows_any<const L: usize>(rows: &[PackedRow], panels: &[[f32; 2]], targets: &[f32], out: &mut [f32]) {
+    // Block after block of L consecutive targets; each row's values are
+    // blended into the lanes of its targets (vectors of selects, a row at
+    // a time: a row's lanes are consecutive), and its lanes' panels found
+    // as `solve_lanes` finds them. Lane by lane, gathering cost more than
+    // the Newton steps it fed.
+    let mut rows = rows.iter().map(|r| (r, &panels[r.panels.clone()]));
+    // The row the block starts in (it may have begun in the block before),
+    // prepared, and the index of its first target.
+    let mut current: Option<(&PackedRow, &[[f32; 2]])> = None;
+    let mut prep = Prepared::NONE;
+    let mut row_start = 0;
+    let mut d = LaneDerivatives { c: [[0.0f32; L]; 12], w: [0; L] };
+    let mut panel = [[0.0f32; L]; 6];
+    let mut s = [0.0f32; L];
+    for start in (0..targets.len()).step_by(L) {
+        let n = (targets.len() - start).min(L);
+        // (Copied into a zeroed array, the targets were stored piece by
+        // piece and loaded whole, a stall that cost a tenth of the solve.)
+        let x: [f32; L] = match targets[start..].first_chunk() {
+            Some(x) => *x,
+            None => std::array::from_fn(|l| targets.get(start + l).copied().unwrap_or(0.0)),
+        };
+        // Lanes past the targets, and those of rows whose t is 0, start done.
+        let mut done: [u32; L] = std::array::from_fn(|l| mask(l >= n));
+        let mut zero = [0u32; L];
+        // Whether a lane's row has a w: then every lane takes 4 components.
+        let mut w = false;
+        while row_start < start + n {
+            if current.is_none() {
+                let (row, p) = rows.next().expect("the rows hold the targets");
+                if row.targets == 0 {
+                    continue;
+                }
+                prep.prepare(row, p);
+                current = Some((row, p));
+            }
+            let (row, p) = current.expect("a row");
+            // The row's lanes in this block.
+            let end = row_start + row.targets;
+            let (a, b) = (row_start.max(start) - start, end.min(start + n) - start);
+            let m: [u32; L] = std::array::from_fn(|l| mask((l as u32).wrapping_sub(a as u32) < (b - a) as u32));
+            if prep.zero {
+                for l in 0..L {
+                    zero[l] |= m[l];
+                    done[l] |= m[l];
+                }
+            } else {
+                w |= !prep.planar_w;
+                blend(&m, prep.d.0.as_flattened().try_into().expect("12"), &mut d.c);
+                let has_w = mask(!prep.planar_w);
+                for (w, &m) in d.w.iter_mut().zip(&m) {
+                    *w = (*w & !m) | (has_w & m);
+                }
+                let unit = prep.unit;
+                for l in 0..L {
+                    s[l] = select(m[l], x[l] * unit, s[l]);
+                }
+                if prep.few {
+                    // `panel_by_count` (in 32-bit lanes), then each lane's
+                    // panel by selects, a panel at a time.
+                    let mut index = [0u32; L];
+                    for q in &p[1..p.len() - 1] {
+                        let start = q[1] * unit;
+                        for l in 0..L {
+                            index[l] += u32::from(start <= s[l]);
+                        }
+                    }
+                    for k in 0..p.len() - 1 {
+                        let at: [u32; L] = std::array::from_fn(|l| m[l] & mask(index[l] == k as u32));
+                        let values = [p[k][0], p[k][1] * unit, p[k + 1][0], p[k + 1][1] * unit, prep.speeds[k], prep.speeds[k + 1]];
+                        blend(&at, &values, &mut panel);
+                    }
+                } else {
+                    // Many panels (near a cusp): bisection and the ends'
+                    // speeds lane by lane, as `solve_lanes` takes them.
+                    for l in a..b {
+                        let index = panel_by_bisection(p, unit, &[s[l]])[0];
+                        let (t0, t1) = (p[index][0], p[index + 1][0]);
+                        let speed = |t: f32| if prep.planar_w { prep.d.speed_at::<3>(t) } else { prep.d.speed_at::<4>(t) };
+                        for (lanes, v) in panel.iter_mut().zip([t0, p[index][1] * unit, t1, p[index + 1][1] * unit, speed(t0), speed(t1)]) {
+                            lanes[l] = v;
+                        }
+                    }
+                }
+            }
+            if end > start + n {
+                // It goes on in the next block.
+                break;
+            }
+            row_start = end;
+            current = None;
+        }
+        let t = if w { newton::<4, L, _>(&d, &s, panel, done) } else { newton::<3, L, _>(&d, &s, panel, done) };
+        for l in 0..n {
+            out[start + l] = select(zero[l], 0.0, t[l]);
+        }
+    }
+}
+
 /// Panels up to this many are searched by counting, every lane at once;
 /// more (near a cusp) by bisection, lane by lane.
 const COUNTED_PANELS: usize = 16;
@@ -849,11 +1094,11 @@ const COUNTED_PANELS: usize = 16;
 /// length) is at or before `s`: the boundaries are in order, so it is the
 /// number of later starts at or before `s`, counted in every lane at once.
 #[inline(always)]
-fn panel_by_count(panels: &[[f32; 2]], unit: f32, s: &[f32; LANES]) -> [usize; LANES] {
-    let mut index = [0usize; LANES];
+fn panel_by_count<const L: usize>(panels: &[[f32; 2]], unit: f32, s: &[f32; L]) -> [usize; L] {
+    let mut index = [0usize; L];
     for p in &panels[1..panels.len() - 1] {
         let start = p[1] * unit;
-        for l in 0..LANES {
+        for l in 0..L {
             index[l] += usize::from(start <= s[l]);
         }
     }
@@ -862,7 +1107,7 @@ fn panel_by_count(panels: &[[f32; 2]], unit: f32, s: &[f32; LANES]) -> [usize; L
 
 /// [`panel_by_count`] by bisection, lane by lane (for many panels).
 #[inline(always)]
-fn panel_by_bisection(panels: &[[f32; 2]], unit: f32, s: &[f32; LANES]) -> [usize; LANES] {
+fn panel_by_bisection<const L: usize>(panels: &[[f32; 2]], unit: f32, s: &[f32; L]) -> [usize; L] {
     std::array::from_fn(|l| {
         let (mut a, mut b) = (0usize, panels.len() - 2);
         while a < b {
@@ -901,7 +1146,6 @@ fn solve_lanes<const D: usize>(d: &Derivative, s: &[f32; LANES], panels: &[[f32;
     let from: [f32; LANES] = std::array::from_fn(|l| panels[index[l]][1] * unit);
     let t1: [f32; LANES] = std::array::from_fn(|l| panels[index[l] + 1][0]);
     let to: [f32; LANES] = std::array::from_fn(|l| panels[index[l] + 1][1] * unit);
-    let (mut lo, mut hi) = (t0, t1);
     // The start: the cubic Hermite interpolant of t(s) over the panel,
     // whose slopes dt/ds are 1 / speed at its ends; where a speed is too
     // small for that (a cusp), the chord.
@@ -909,8 +1153,18 @@ fn solve_lanes<const D: usize>(d: &Derivative, s: &[f32; LANES], panels: &[[f32;
         Some(v) => (std::array::from_fn(|l| v[index[l]]), std::array::from_fn(|l| v[index[l] + 1])),
         None => (d.speed::<D>(&t0), d.speed::<D>(&t1)),
     };
-    let mut t = [0.0f32; LANES];
-    for l in 0..LANES {
+    newton::<D, LANES, _>(d, s, [t0, from, t1, to, v0, v1], [0; LANES])
+}
+
+/// The start and the Newton steps of [`solve_lanes`], from each lane's
+/// target `s`, its panel `[t0, t1]` and the lengths `from`, `to` and
+/// speeds `v0`, `v1` at its ends; lanes already `done` (all ones) are
+/// left as they are from the start.
+#[inline(always)]
+fn newton<const D: usize, const L: usize, S: Speed<L>>(d: &S, s: &[f32; L], [t0, from, t1, to, v0, v1]: [[f32; L]; 6], mut done: [u32; L]) -> [f32; L] {
+    let (mut lo, mut hi) = (t0, t1);
+    let mut t = [0.0f32; L];
+    for l in 0..L {
         let h = to[l] - from[l];
         let dt = t1[l] - t0[l];
         let x = if h > 0.0 { ((s[l] - from[l]) / h).clamp(0.0, 1.0) } else { 0.0 };
@@ -925,22 +1179,21 @@ fn solve_lanes<const D: usize>(d: &Derivative, s: &[f32; LANES], panels: &[[f32;
     // stopped lane is left as it is, so each lane's t is its own.
     // Lane masks as 32-bit integers (all ones: done), the width of the
     // lanes' floats, so that the selects stay in vectors.
-    let mut done = [0u32; LANES];
     for _ in 0..F32_ITERATIONS {
         if done.iter().all(|&d| d != 0) {
             break;
         }
         // The length from the nearer end of the panel: its roundings grow
         // with the interval integrated.
-        let near_start: [u32; LANES] = std::array::from_fn(|l| mask(t[l] - t0[l] <= t1[l] - t[l]));
-        let from_t: [f32; LANES] = std::array::from_fn(|l| select(near_start[l], t0[l], t[l]));
-        let to_t: [f32; LANES] = std::array::from_fn(|l| select(near_start[l], t[l], t1[l]));
+        let near_start: [u32; L] = std::array::from_fn(|l| mask(t[l] - t0[l] <= t1[l] - t[l]));
+        let from_t: [f32; L] = std::array::from_fn(|l| select(near_start[l], t0[l], t[l]));
+        let to_t: [f32; L] = std::array::from_fn(|l| select(near_start[l], t[l], t1[l]));
         let part = d.length::<D>(&from_t, &to_t);
         let v = d.speed::<D>(&t);
         // Conditions as masks and `select`s, not `if`s and `&&`: written
         // with branches, the compiler kept this loop scalar (a division
         // and four branches per lane, a third of the solve).
-        for l in 0..LANES {
+        for l in 0..L {
             let f = select(near_start[l], from[l] + part[l], to[l] - part[l]) - s[l];
             let below = mask(f < 0.0);
             let nlo = select(below, t[l], lo[l]);
@@ -1178,6 +1431,84 @@ mod tests {
                 assert_eq!(t.to_bits(), solve_f32(&c32, target, &p32).to_bits(), "target {k}");
             }
         }
+    }
+
+    /// Consecutive rows packed into the lanes ([`solve_rows`], in 8 and 16
+    /// lanes) give each target the bits of [`solve_f32`] alone: smooth
+    /// segments and cusps, 3-D and 4-D, few and many panels, degenerate
+    /// rows, 0..20 targets a row (some beyond the segment's ends), so
+    /// that the blocks are filled by any mix of rows.
+    #[test]
+    fn packed_rows_have_the_bits_of_one_target_at_a_time() {
+        let mut bits = xorshift(0x2545_f491);
+        let mut next = || (bits() >> 8) as f64 / f64::from(1u32 << 24);
+        let (mut few, mut many, mut solved) = (0, 0, 0);
+        // The bits, any NaN as one (which NaN an operation on two passes on
+        // depends on the order of its operands, which vectors may swap).
+        let bits = |t: f32| if t.is_nan() { f32::NAN.to_bits() } else { t.to_bits() };
+        for _ in 0..60 {
+            let mut boundaries: Vec<[f32; 2]> = Vec::new();
+            let mut rows = Vec::new();
+            let mut targets = Vec::new();
+            for _ in 0..(next() * 24.0) as usize {
+                let mut v = || V::new(next() * 2.0 - 1.0, next() * 2.0 - 1.0, next() * 2.0 - 1.0, 0.0);
+                let (a, b, c, d) = (v(), v(), v(), v());
+                let w = if next() < 0.3 { V::new(0.0, 0.0, 0.0, next() - 0.5) } else { V::ZERO };
+                let kind = next();
+                let s = if kind < 0.4 {
+                    // A cusp at t*: p = a + b (t − t*)² + c (t − t*)³.
+                    let at = next();
+                    let p = |t: f64| a + b * (t - at).powi(2) + c * (t - at).powi(3) + w * t;
+                    let dp = |t: f64| b * (2.0 * (t - at)) + c * (3.0 * (t - at).powi(2)) + w;
+                    Segment::hermite(p(0.0), p(1.0), dp(0.0), dp(1.0))
+                } else if kind < 0.45 {
+                    // A point: no length.
+                    Segment::hermite(a, a, V::ZERO, V::ZERO)
+                } else {
+                    Segment::hermite(a, b + w, c * 4.0, d * 4.0)
+                };
+                let l = segment_length(&s);
+                let first = boundaries.len();
+                let mut p = Vec::new();
+                // A row without panels (no samples in the table) now and then.
+                if next() > 0.05 {
+                    panels(&s, &mut p);
+                }
+                boundaries.extend(p.iter().map(|b| b.map(|x| x as f32)));
+                // An edited table's infinite t now and then: the lanes
+                // agree whatever the panels hold.
+                if p.len() > 2 && next() < 0.05 {
+                    let k = first + 1 + (next() * (p.len() - 2) as f64) as usize;
+                    boundaries[k][0] = f32::INFINITY;
+                }
+                if p.len() > COUNTED_PANELS + 1 {
+                    many += 1;
+                } else if p.len() > 2 {
+                    few += 1;
+                }
+                let n = (next() * 21.0) as usize;
+                let (from, step) = ((next() - 0.1) * l, l / (n.max(1) as f64) * (0.8 + next() * 0.4));
+                targets.extend((0..n).map(|j| (from + step * j as f64) as f32));
+                rows.push((s.coefficients().map(|v| v.as_vec4()), first..boundaries.len(), n));
+            }
+            let packed: Vec<PackedRow> = rows.iter().map(|(c, p, n)| PackedRow { c: *c, panels: p.clone(), targets: *n }).collect();
+            let mut alone = Vec::new();
+            for (c, p, n) in &rows {
+                let at = alone.len();
+                alone.extend(targets[at..at + n].iter().map(|&s| bits(solve_f32(c, s, &boundaries[p.clone()]))));
+            }
+            solved += alone.len();
+            let mut out = vec![f32::NAN; targets.len()];
+            type Solve = fn(&[PackedRow], &[[f32; 2]], &[f32], &mut [f32]);
+            let ways: [(&str, Solve); 3] = [("detected", solve_rows), ("8 lanes", solve_rows_any::<LANES>), ("16 lanes", solve_rows_any::<WIDE_LANES>)];
+            for (name, solve) in ways {
+                out.fill(f32::NAN);
+                solve(&packed, &boundaries, &targets, &mut out);
+                let got: Vec<u32> = out.iter().map(|&t| bits(t)).collect();
+                assert_eq!(got, alone, "{name}");
+            }
+        }
+        assert!(few > 20 && many > 20 && solved > 5000, "{few} rows of few panels, {many} of many, {solved} targets");
     }
 
     #[test]

@@ -439,6 +439,7 @@ fn row_fault(table: &SegmentTable, r: usize, expected: usize) -> SplineError {
 #[allow(clippy::too_many_arguments)]
 fn eval_rows<const NT: bool>(segs: &[GpuSegment], (plans, panels): Plans<'_>, bases: &[GpuBasis], pos: &mut [Vec4], mut vel: Option<&mut [Vec4]>, params: &mut Params, checks: Checks) -> std::result::Result<(), (usize, usize)> {
     let kernel = simd::Kernel::detect();
+    params.forget_ahead();
     // With streaming stores and row groups only (see SCRATCH).
     let mut scratch = (NT && kernel.has_row_groups()).then(|| Scratch::new(vel.is_some()));
     let mut k = 0;
@@ -474,13 +475,15 @@ fn eval_rows<const NT: bool>(segs: &[GpuSegment], (plans, panels): Plans<'_>, ba
         if !checks.row(seg, plan, k, pos.len() - k) {
             return Err((r, checks.first + k));
         }
+        // This row and the ones after it, for `Params::arc_rows`.
+        let ahead = (&segs[r..], plans.get(r..).unwrap_or(&[]));
         r += 1;
-        let c = coefficients(seg, &bases[seg.basis as usize]);
+        let c = params.ahead_coefficients(seg).unwrap_or_else(|| coefficients(seg, &bases[seg.basis as usize]));
         let origin = Vec4::from_array(seg.origin);
         let n = seg.count as usize;
         if let Some(scratch) = scratch.as_mut().filter(|_| n <= SCRATCH / 4) {
             let l = scratch.reserve(n, k, pos, vel.as_deref_mut());
-            let ts = params.row(kernel, seg, plan, panels, &c, 0, n);
+            let ts = params.arc_rows(kernel, ahead.0, ahead.1, bases, panels, &c, 0, n);
             kernel.positions::<false>(&c, origin, ts, &mut scratch.pos.0[l..l + n]);
             if let Some(v) = scratch.vel.as_mut() {
                 kernel.velocities::<false>(&c, ts, &mut v.0[l..l + n]);
@@ -495,7 +498,7 @@ fn eval_rows<const NT: bool>(segs: &[GpuSegment], (plans, panels): Plans<'_>, ba
         let mut j0 = 0;
         while j0 < n {
             let len = (n - j0).min(BLOCK);
-            let ts = params.row(kernel, seg, plan, panels, &c, j0, len);
+            let ts = params.arc_rows(kernel, ahead.0, ahead.1, bases, panels, &c, j0, len);
             let out = &mut pos[k + j0..k + j0 + len];
             kernel.positions::<NT>(&c, origin, ts, out);
             if let Some(v) = vel.as_deref_mut() {
@@ -577,14 +580,28 @@ pub(crate) struct Params {
     /// The parameters of the last planned row asked for, and its targets.
     planned: Vec<f32>,
     targets: Vec<f32>,
+    /// Arc-length rows solved together ([`Params::arc_rows`]): each one's
+    /// address, its samples' range, and where its `t`s start in `ahead_ts`;
+    /// `ahead_next` is the next expected.
+    ahead: Vec<(*const GpuSegment, usize, usize, usize)>,
+    ahead_ts: Vec<f32>,
+    ahead_next: usize,
+    packed: Vec<crate::arclength::PackedRow>,
 }
+
+/// Samples of consecutive arc-length rows solved together at most
+/// ([`Params::arc_rows`]): enough that the last block's idle lanes are few.
+const AHEAD_SAMPLES: usize = 128;
+
+/// Rows solved together at most (rows of no samples count too).
+const AHEAD_ROWS: usize = 32;
 
 /// The largest parameter table kept per thread (512 KiB).
 const PARAM_TABLE: usize = 1 << 17;
 
 impl Default for Params {
     fn default() -> Self {
-        Params { ts: Vec::new(), divisor: 0, j0: usize::MAX, planned: Vec::new(), targets: Vec::new() }
+        Params { ts: Vec::new(), divisor: 0, j0: usize::MAX, planned: Vec::new(), targets: Vec::new(), ahead: Vec::new(), ahead_ts: Vec::new(), ahead_next: 0, packed: Vec::new() }
     }
 }
 
@@ -626,6 +643,74 @@ impl Params {
             crate::arclength::solve_block(c, &self.targets, plan.panels_in(panels), &mut self.planned);
         }
         &self.planned
+    }
+}
+
+impl Params {
+    /// Forgets the rows solved ahead: their addresses are those of one
+    /// call's table, which [`eval_rows`] borrows throughout.
+    fn forget_ahead(&mut self) {
+        self.ahead.clear();
+        self.ahead_next = 0;
+    }
+
+    /// The coefficients of `row` where it is the next of the rows solved
+    /// ahead, which computed them (twice, they were a tenth of the rows'
+    /// loop).
+    #[inline(always)]
+    fn ahead_coefficients(&self, row: &GpuSegment) -> Option<[Vec4; 4]> {
+        let &(at, ..) = self.ahead.get(self.ahead_next)?;
+        std::ptr::eq(at, row).then(|| self.packed[self.ahead_next].c)
+    }
+
+    /// [`Params::row`] for `rows[0]` (coefficients `c`) of consecutive
+    /// `rows` with their `plans` (empty: all uniform), samples `j0 .. j0 +
+    /// len`. An arc-length row asked for whole is solved together with the
+    /// arc-length rows after it ([`crate::arclength::solve_rows`], their
+    /// targets packed densely into the lanes), and their `t`s kept for the
+    /// calls that ask for exactly those rows and samples next: hair's rows
+    /// hold 7–9 samples, too few to fill the lanes alone.
+    /// A row ahead is taken only where its plan and basis lie within the
+    /// table (it is checked when its turn comes), and with its samples
+    /// within [`AHEAD_SAMPLES`].
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn arc_rows(&mut self, kernel: simd::Kernel, rows: &[GpuSegment], plans: &[RowPlan], bases: &[GpuBasis], panels: &[[f32; 2]], c: &[Vec4; 4], j0: usize, len: usize) -> &[f32] {
+        let (row, plan) = (&rows[0], plans.first());
+        if plan.is_none_or(|p| p.kind != RowPlan::ARC) {
+            return self.row(kernel, row, plan, panels, c, j0, len);
+        }
+        // Rows are asked for in order, one or none of each (a row of no
+        // samples may be skipped).
+        if let Some(i) = self.ahead[self.ahead_next..].iter().position(|e| std::ptr::eq(e.0, row) && e.1 == j0 && e.2 == len) {
+            self.ahead_next += i + 1;
+            let start = self.ahead[self.ahead_next - 1].3;
+            return &self.ahead_ts[start..start + len];
+        }
+        if j0 != 0 || len != row.count as usize || len > AHEAD_SAMPLES {
+            return self.row(kernel, row, plan, panels, c, j0, len);
+        }
+        self.forget_ahead();
+        self.packed.clear();
+        self.targets.clear();
+        for (i, (r, p)) in rows.iter().zip(plans).take(AHEAD_ROWS).enumerate() {
+            let n = r.count as usize;
+            let fits = p.kind == RowPlan::ARC && p.fits(panels.len()) && r.basis < bases.len() as u32 && self.targets.len() + n <= AHEAD_SAMPLES;
+            if i > 0 && !fits {
+                break;
+            }
+            let gpu = p.gpu(0);
+            self.ahead.push((r, 0, n, self.targets.len()));
+            self.targets.extend((0..n).map(|j| arc_target(&gpu, j as u32)));
+            let c = if i == 0 { *c } else { coefficients(r, &bases[r.basis as usize]) };
+            let first = p.first_panel as usize;
+            self.packed.push(crate::arclength::PackedRow { c, panels: first..first + p.panels as usize, targets: n });
+        }
+        self.ahead_ts.clear();
+        self.ahead_ts.resize(self.targets.len(), 0.0);
+        crate::arclength::solve_rows(&self.packed, panels, &self.targets, &mut self.ahead_ts);
+        self.ahead_next = 1;
+        &self.ahead_ts[..len]
     }
 }
 
@@ -1076,6 +1161,39 @@ mod tests {
                 }
             }
             assert_eq!(k, table.samples);
+        }
+    }
+
+    /// Arc-length rows solved together and served from `Params`'s cache
+    /// give the bits of each row solved alone (`evaluate_row_part`, which
+    /// solves row by row): the whole table, any range of rows (the cache
+    /// starts anew, a range may begin within a group), through the cache
+    /// or streamed, with rows short and long (past `AHEAD_SAMPLES`, and
+    /// past `BLOCK`, solved in parts), and beside uniform and `At` rows.
+    #[test]
+    fn rows_solved_together_have_the_bits_of_rows_alone() {
+        use crate::sampling::Plan;
+        let curves = workload::hair(12, 9);
+        let plans = [Plan::arc_length(8 * 8 + 1), Plan::arc_length(3 * 8), Plan::uniform(5), Plan::arc_length(8 * 1500), Plan::arc_length(8 * 20 + 1), Plan::at(vec![0.5, 1.25, 3.0]), Plan::spacing(0.05)].map(Result::unwrap);
+        let table = SegmentTable::planned(curves.iter().zip(plans.iter().cycle())).unwrap();
+        let bits = |v: &[Vec4]| v.iter().map(|x| x.to_array().map(f32::to_bits)).collect::<Vec<_>>();
+        let (mut alone, mut alone_vel) = (vec![Vec4::ZERO; table.samples], vec![Vec4::ZERO; table.samples]);
+        for (r, row) in table.segments.iter().enumerate() {
+            let at = row.first_sample as usize..(row.first_sample + row.count) as usize;
+            evaluate_row_part(&table, r, 0..row.count, &mut alone[at.clone()], Some(&mut alone_vel[at])).unwrap();
+        }
+        let (mut pos, mut vel) = (vec![Vec4::ZERO; table.samples], vec![Vec4::ZERO; table.samples]);
+        evaluate(&table, &mut pos, Some(&mut vel)).unwrap();
+        assert_eq!(bits(&pos), bits(&alone));
+        assert_eq!(bits(&vel), bits(&alone_vel));
+        let n = table.segments.len();
+        for (a, b) in [(0, n), (1, n), (3, 17), (5, 6), (9, n - 2), (n - 1, n)] {
+            let at = table.segments[a].first_sample as usize..table.segments.get(b).map_or(table.samples, |s| s.first_sample as usize);
+            for streaming in [false, true] {
+                let mut pos = vec![Vec4::ZERO; at.len()];
+                evaluate_rows(&table, a..b, &mut pos, None, streaming).unwrap();
+                assert_eq!(bits(&pos), bits(&alone[at.clone()]), "rows {a}..{b}, streaming {streaming}");
+            }
         }
     }
 }
