@@ -458,9 +458,11 @@ fn whole_rules_lanes(cs: &[[DVec4; 4]; WHOLE_LANES]) -> [(f64, f64); WHOLE_LANES
             q[4][l] += d2 * d2;
         }
     }
+    // The 13 square roots the sums take, not 16: the padding node (7)
+    // has none, and the middle node (6) one, not a pair.
     let mut plus = [[0.0f64; L]; 8];
     let mut minus = [[0.0f64; L]; 8];
-    for i in 0..8 {
+    for i in 0..7 {
         let x = PAIR_NODES[i];
         let xx = x * x;
         for l in 0..L {
@@ -468,7 +470,9 @@ fn whole_rules_lanes(cs: &[[DVec4; 4]; WHOLE_LANES]) -> [(f64, f64); WHOLE_LANES
             let odd = x * (q[1][l] + xx * q[3][l]);
             let (p, m) = (even + odd, even - odd);
             plus[i][l] = (if p < 0.0 { 0.0 } else { p }).sqrt();
-            minus[i][l] = (if m < 0.0 { 0.0 } else { m }).sqrt();
+            if i < 6 {
+                minus[i][l] = (if m < 0.0 { 0.0 } else { m }).sqrt();
+            }
         }
     }
     let mut g8 = [0.0f64; L];
