@@ -329,7 +329,7 @@ const PAIR_NODES: [f64; 8] = [GL8[0].0, GL8[1].0, GL8[2].0, GL8[3].0, GL5[1].0, 
 /// half the rules of the whole batch, while the exact rule agreed with
 /// the 8-node one on it to `10⁻¹³`. The f32 solve's own rounding of the
 /// rule is of f32's size and in its error bound (docs/math.md#arc-length).
-const GL5: [(f64, f64); 3] = [(0.0, 0.568_888_888_888_888_9), (0.538_469_310_105_683_1, 0.478_628_670_499_366_5), (0.906_179_845_938_664, 0.236_926_885_056_189_1)];
+const GL5: [(f64, f64); 3] = [(0.0, 0.568_888_888_888_888_9), (0.538_469_310_105_683_1, 0.478_628_670_499_366_47), (0.906_179_845_938_664, 0.236_926_885_056_189_08)];
 
 /// The coefficients `Q₀ … Q₄` of `|p'(mid + half·x)|²` (see [`rules`]),
 /// over the first `D` components.
@@ -395,8 +395,8 @@ fn walk_panels(segment: &Segment, boundary: &mut impl FnMut(f64, f64)) {
 /// [`panels`] of each of `segments` in turn, appended to `out`, and after
 /// each segment's the length of `out` appended to `ends`: the same bits.
 /// The rules over each whole segment, the first that every segment needs,
-/// are computed for eight segments at once in vector lanes
-/// (one segment's chain of square roots, sums and compares left the
+/// are computed for eight segments at once in vector lanes with AVX-512
+/// (elsewhere one at a time; the same bits: one segment's chain of square roots, sums and compares left the
 /// processor waiting: the rules were a fifth of the arc-length batch).
 pub fn panels_each(segments: &[Segment], out: &mut Vec<[f64; 2]>, ends: &mut Vec<usize>) {
     for block in segments.chunks(WHOLE_LANES) {
@@ -708,8 +708,10 @@ pub const F32_ITERATIONS: u32 = 8;
 /// change), below f32 round-off.
 pub const CONVERGED: f32 = 1e-4;
 
-/// Samples solved together by the CPU's f32 evaluator: every step is the
-/// same arithmetic on each lane, which the compiler turns into vectors.
+/// Lanes of the CPU's f32 solve: one row's targets at a time in
+/// [`solve_block`], and packed rows' in [`solve_rows`] without AVX-512
+/// ([`WIDE_LANES`] with it). Every step is the same arithmetic on each
+/// lane, which the compiler turns into vectors.
 pub const LANES: usize = 8;
 
 /// The coefficients of `p'(t) = d1 + t·(2·c2 + t·3·c3)` per component, as

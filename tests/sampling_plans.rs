@@ -111,7 +111,7 @@ const F32_ARC_K: f64 = 8.0;
 /// The relative spacing error at up to 64 samples per segment: the bound
 /// gives 2 · F32_ARC_K · 2⁻²⁴ · 64 · (speed bound / length) = 6.1·10⁻⁵ ·
 /// (speed bound / length), below this wherever the speed bound is within
-/// 1.6 times the segment's length (an even speed; measured: 2.2·10⁻⁵).
+/// 1.6 times the segment's length (an even speed; measured: 2.3·10⁻⁵).
 const F32_SPACING: f64 = 1e-4;
 
 /// The largest length of the Bézier control points of `p'`, which bound
