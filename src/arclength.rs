@@ -1557,3 +1557,112 @@ mod tests {
         }
     }
 }
+
+/// Hostile inputs (from a review): NaN, infinities, ±0, subnormals, random
+/// bits, unsorted panels, targets out of range. The vector and lane paths
+/// must give the bits of the paths they stand for whatever they are fed.
+#[cfg(test)]
+mod garbage {
+    use super::*;
+    fn rng(seed: u64) -> impl FnMut() -> u64 {
+        let mut x = seed;
+        move || { x ^= x << 13; x ^= x >> 7; x ^= x << 17; x }
+    }
+    fn garbage32(r: &mut impl FnMut() -> u64) -> f32 {
+        match r() % 12 {
+            0 => f32::NAN,
+            1 => f32::INFINITY,
+            2 => f32::NEG_INFINITY,
+            3 => -0.0,
+            4 => 0.0,
+            5 => f32::from_bits(r() as u32),
+            6 => 1e30,
+            7 => 1e-40,
+            _ => ((r() >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0,
+        }
+    }
+    fn garbage64(r: &mut impl FnMut() -> u64) -> f64 {
+        match r() % 14 {
+            0 => f64::NAN,
+            1 => f64::INFINITY,
+            2 => -0.0,
+            3 => 0.0,
+            4 => f64::from_bits(r()),
+            5 => 1e300,
+            6 => 1e-310,
+            _ => ((r() >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0,
+        }
+    }
+    #[test]
+    fn whole_rules_in_lanes_have_the_bits_of_rules_on_any_input() {
+        let mut r = rng(0x1234_5678_9abc);
+        for _ in 0..200_000 {
+            let mut cs = [[DVec4::ZERO; 4]; WHOLE_LANES];
+            for c in cs.iter_mut() {
+                let planar = r().is_multiple_of(2);
+                for v in c.iter_mut() {
+                    *v = DVec4::new(garbage64(&mut r), garbage64(&mut r), garbage64(&mut r), if planar { if r().is_multiple_of(2) { -0.0 } else { 0.0 } } else { garbage64(&mut r) });
+                }
+            }
+            let got = whole_rules(&cs);
+            for (k, c) in cs.iter().enumerate() {
+                let want = rules(c, 0.0, 1.0);
+                let b = |x: f64| if x.is_nan() { u64::MAX } else { x.to_bits() };
+                assert_eq!((b(got[k].0), b(got[k].1)), (b(want.0), b(want.1)), "{c:?}");
+            }
+        }
+    }
+    #[test]
+    fn packed_rows_have_the_bits_of_rows_alone_on_any_input() {
+        let mut r = rng(0xdead_beef_1234);
+        let bits = |t: f32| if t.is_nan() { u32::MAX } else { t.to_bits() };
+        for _ in 0..3000 {
+            let mut boundaries: Vec<[f32; 2]> = Vec::new();
+            let mut rows = Vec::new();
+            let mut targets = Vec::new();
+            for _ in 0..(r() % 12) {
+                let c: [Vec4; 4] = std::array::from_fn(|_| {
+                    let w = if r().is_multiple_of(3) { garbage32(&mut r) } else if r().is_multiple_of(2) { -0.0 } else { 0.0 };
+                    Vec4::new(garbage32(&mut r), garbage32(&mut r), garbage32(&mut r), w)
+                });
+                let first = boundaries.len();
+                let np = match r() % 4 { 0 => (r() % 3) as usize, 1 => 2 + (r() % 15) as usize, 2 => 17 + (r() % 40) as usize, _ => 2 + (r() % 5) as usize };
+                let sorted = r().is_multiple_of(2);
+                let mut acc = 0.0f32;
+                for k in 0..np {
+                    if sorted {
+                        acc += ((r() >> 40) as f32) / (1u64 << 24) as f32;
+                        boundaries.push([k as f32 / (np.max(2) - 1) as f32, acc]);
+                    } else {
+                        boundaries.push([garbage32(&mut r), garbage32(&mut r)]);
+                    }
+                }
+                let n = (r() % 20) as usize;
+                let l = boundaries.last().map_or(1.0, |b| b[1]);
+                for j in 0..n {
+                    targets.push(if r().is_multiple_of(10) { garbage32(&mut r) } else { l * (j as f32 / n as f32) * 1.1 - 0.05 });
+                }
+                rows.push(PackedRow { c, panels: first..boundaries.len(), targets: n });
+            }
+            let mut alone = vec![0.0f32; targets.len()];
+            let mut at = 0;
+            for row in &rows {
+                solve_block(&row.c, &targets[at..at + row.targets], &boundaries[row.panels.clone()], &mut alone[at..at + row.targets]);
+                at += row.targets;
+            }
+            let alone: Vec<u32> = alone.iter().map(|&t| bits(t)).collect();
+            let mut out = vec![0.0f32; targets.len()];
+            type Solve = fn(&[PackedRow], &[[f32; 2]], &[f32], &mut [f32]);
+            let ways: [(&str, Solve); 3] = [("detected", solve_rows), ("8", solve_rows_any::<LANES>), ("16", solve_rows_any::<WIDE_LANES>)];
+            for (name, solve) in ways {
+                out.fill(f32::NAN);
+                solve(&rows, &boundaries, &targets, &mut out);
+                let got: Vec<u32> = out.iter().map(|&t| bits(t)).collect();
+                if got != alone {
+                    let i = got.iter().zip(&alone).position(|(a, b)| a != b).unwrap();
+                    panic!("{name}: target {i}: {} vs {} rows {rows:?} targets {targets:?}", f32::from_bits(got[i]), f32::from_bits(alone[i]));
+                }
+            }
+        }
+    }
+}

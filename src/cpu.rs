@@ -1197,3 +1197,72 @@ mod tests {
         }
     }
 }
+
+/// Edited tables (from a review): the rows solved ahead of their turn
+/// (`Params::arc_rows`) give the samples of each row evaluated alone, on
+/// tables whose plans, panels, bases, counts and geometry were changed.
+#[cfg(test)]
+mod edited_tables {
+    use super::*;
+    use crate::table::RowPlan;
+    fn rng(seed: u64) -> impl FnMut() -> u64 {
+        let mut x = seed;
+        move || { x ^= x << 13; x ^= x >> 7; x ^= x << 17; x }
+    }
+    #[test]
+    fn rows_solved_ahead_match_rows_alone_on_edited_tables() {
+        use crate::sampling::Plan;
+        let curves = crate::workload::hair(10, 9);
+        let plans = [Plan::arc_length(8 * 8 + 1), Plan::arc_length(3 * 8), Plan::uniform(5), Plan::arc_length(8 * 20 + 1), Plan::at(vec![0.5, 1.25, 3.0]), Plan::spacing(0.05)].map(Result::unwrap);
+        let base = SegmentTable::planned(curves.iter().zip(plans.iter().cycle())).unwrap();
+        let mut r = rng(0x5eed_1234_abcd);
+        let canon = |v: &[Vec4]| v.iter().map(|x| x.to_array().map(|f| if f.is_nan() { u32::MAX } else { f.to_bits() })).collect::<Vec<_>>();
+        let mut compared = 0;
+        for case in 0..300 {
+            let mut t = base.clone();
+            let n = t.segments.len();
+            for _ in 0..(1 + case % 8) {
+                let i = (r() as usize) % n;
+                match r() % 9 {
+                    0 => t.plans[i].a = [f64::NAN, -1.0, 1e30, 0.3][(r() % 4) as usize],
+                    1 => t.plans[i].b = [f64::NAN, 0.0, -0.01, 1e30][(r() % 4) as usize],
+                    2 => { let j = (r() as usize) % n; t.plans[i].first_panel = t.plans[j].first_panel; t.plans[i].panels = t.plans[j].panels; t.plans[i].kind = RowPlan::ARC; }
+                    3 => { let p = t.panels.len() as u32; let f = (r() as u32) % (p + 1); t.plans[i].first_panel = f; t.plans[i].panels = (r() as u32) % (p - f + 1); }
+                    4 => t.segments[i].basis = (r() as u32) % t.bases.len() as u32,
+                    5 => { let k = (r() as usize) % t.panels.len(); t.panels[k] = [[f32::NAN, f32::INFINITY, -1.0, 0.5][(r() % 4) as usize], [f32::NAN, f32::INFINITY, -1.0, 0.5][(r() % 4) as usize]]; }
+                    6 => t.segments[i].count = [0, 1, 9, 127, 128, 129, 300][(r() % 7) as usize],
+                    7 => { t.segments[i].geometry[(r() % 4) as usize][(r() % 4) as usize] = [f32::NAN, 1e30, -0.0, 3.0][(r() % 4) as usize]; }
+                    _ => t.plans[i].kind = [RowPlan::UNIFORM, RowPlan::AT, RowPlan::ARC][(r() % 3) as usize],
+                }
+            }
+            // Make the samples consistent again.
+            let mut k = 0u32;
+            for s in t.segments.iter_mut() { s.first_sample = k; k += s.count; }
+            t.samples = k as usize;
+            let mut alone = vec![Vec4::ZERO; t.samples];
+            let mut alone_vel = vec![Vec4::ZERO; t.samples];
+            let mut ok = true;
+            for (ri, row) in t.segments.iter().enumerate() {
+                let at = row.first_sample as usize..(row.first_sample + row.count) as usize;
+                if evaluate_row_part(&t, ri, 0..row.count, &mut alone[at.clone()], Some(&mut alone_vel[at])).is_err() { ok = false; }
+            }
+            if !ok { continue; }
+            let (mut pos, mut vel) = (vec![Vec4::ZERO; t.samples], vec![Vec4::ZERO; t.samples]);
+            if evaluate(&t, &mut pos, Some(&mut vel)).is_err() { continue; }
+            assert_eq!(canon(&pos), canon(&alone), "case {case}");
+            assert_eq!(canon(&vel), canon(&alone_vel), "case {case}");
+            for (a, b) in [(0, n), (1, n), (3, 17), (n / 2, n), (n - 1, n)] {
+                let at = t.segments[a].first_sample as usize..t.segments.get(b).map_or(t.samples, |s| s.first_sample as usize);
+                for streaming in [false, true] {
+                    let mut p = vec![Vec4::ZERO; at.len()];
+                    let mut v = vec![Vec4::ZERO; at.len()];
+                    evaluate_rows(&t, a..b, &mut p, Some(&mut v), streaming).unwrap();
+                    assert_eq!(canon(&p), canon(&alone[at.clone()]), "case {case} rows {a}..{b} {streaming}");
+                    assert_eq!(canon(&v), canon(&alone_vel[at.clone()]), "case {case} rows {a}..{b} {streaming}");
+                }
+            }
+            compared += 1;
+        }
+        assert!(compared > 50, "{compared}");
+    }
+}
