@@ -301,7 +301,7 @@ unsafe fn rules_avx<const D: usize>(c: &[DVec4; 4], a: f64, b: f64) -> (f64, f64
 unsafe fn rules_avx512<const D: usize>(c: &[DVec4; 4], a: f64, b: f64) -> (f64, f64) {
     use std::arch::x86_64::*;
     let (mid, half) = (0.5 * (a + b), 0.5 * (b - a));
-    let q = quartic::<D>(c, mid, half);
+    let q = quartic::<D, 1>(&[*c], &[mid], &[half]).map(|[q]| q);
     let s = _mm512_set1_pd;
     let x = _mm512_loadu_pd(PAIR_NODES.as_ptr());
     let xx = _mm512_mul_pd(x, x);
@@ -313,7 +313,7 @@ unsafe fn rules_avx512<const D: usize>(c: &[DVec4; 4], a: f64, b: f64) -> (f64, 
     let (mut plus, mut minus) = ([0.0f64; 8], [0.0f64; 8]);
     _mm512_storeu_pd(plus.as_mut_ptr(), _mm512_sqrt_pd(_mm512_max_pd(zero, _mm512_add_pd(even, odd))));
     _mm512_storeu_pd(minus.as_mut_ptr(), _mm512_sqrt_pd(_mm512_max_pd(zero, _mm512_sub_pd(even, odd))));
-    sums(&plus, &minus, half)
+    sums(&plus.map(|x| [x]), &minus.map(|x| [x]), &[half])[0]
 }
 
 /// The positive nodes of both rules on `[−1, 1]`: the 8-node rule's four,
@@ -331,59 +331,84 @@ const PAIR_NODES: [f64; 8] = [GL8[0].0, GL8[1].0, GL8[2].0, GL8[3].0, GL5[1].0, 
 /// rule is of f32's size and in its error bound (docs/math.md#arc-length).
 const GL5: [(f64, f64); 3] = [(0.0, 0.568_888_888_888_888_9), (0.538_469_310_105_683_1, 0.478_628_670_499_366_47), (0.906_179_845_938_664, 0.236_926_885_056_189_08)];
 
-/// The coefficients `Q₀ … Q₄` of `|p'(mid + half·x)|²` (see [`rules`]),
-/// over the first `D` components.
+/// The coefficients `Q₀ … Q₄` of `|p'(mid + half·x)|²` (see [`rules`]) in
+/// each lane, over the first `D` components.
+// Indices, not iterators: each loop runs over lanes of several arrays.
+#[allow(clippy::needless_range_loop)]
 #[inline(always)]
-fn quartic<const D: usize>(c: &[DVec4; 4], mid: f64, half: f64) -> [f64; 5] {
+fn quartic<const D: usize, const L: usize>(cs: &[[DVec4; 4]; L], mid: &[f64; L], half: &[f64; L]) -> [[f64; L]; 5] {
     // p'(mid + half·x) = d0 + d1·x + d2·x² per component, and its square's
     // coefficients summed over the components.
-    let mut q = [0.0f64; 5];
-    for ((c1, c2), c3) in c[1].to_array().into_iter().zip(c[2].to_array()).zip(c[3].to_array()).take(D) {
-        let d0 = (c3 * (3.0 * mid) + c2 * 2.0) * mid + c1;
-        let d1 = (c3 * (6.0 * mid) + c2 * 2.0) * half;
-        let d2 = c3 * 3.0 * half * half;
-        q[0] += d0 * d0;
-        q[1] += 2.0 * d0 * d1;
-        q[2] += d1 * d1 + 2.0 * d0 * d2;
-        q[3] += 2.0 * d1 * d2;
-        q[4] += d2 * d2;
+    let mut q = [[0.0f64; L]; 5];
+    for d in 0..D {
+        for l in 0..L {
+            let (c1, c2, c3, mid, half) = (cs[l][1][d], cs[l][2][d], cs[l][3][d], mid[l], half[l]);
+            let d0 = (c3 * (3.0 * mid) + c2 * 2.0) * mid + c1;
+            let d1 = (c3 * (6.0 * mid) + c2 * 2.0) * half;
+            let d2 = c3 * 3.0 * half * half;
+            q[0][l] += d0 * d0;
+            q[1][l] += 2.0 * d0 * d1;
+            q[2][l] += d1 * d1 + 2.0 * d0 * d2;
+            q[3][l] += 2.0 * d1 * d2;
+            q[4][l] += d2 * d2;
+        }
     }
     q
 }
 
 /// Both rules' sums from the speeds at `+x` and `−x` of each of
-/// [`PAIR_NODES`], times `half`: `(8-node, 5-node)`.
+/// [`PAIR_NODES`], times `half`, in each lane: `(8-node, 5-node)`.
+#[allow(clippy::needless_range_loop)]
 #[inline(always)]
-fn sums(plus: &[f64; 8], minus: &[f64; 8], half: f64) -> (f64, f64) {
-    let mut g8 = 0.0;
+fn sums<const L: usize>(plus: &[[f64; L]; 8], minus: &[[f64; L]; 8], half: &[f64; L]) -> [(f64, f64); L] {
+    let mut g8 = [0.0f64; L];
     for k in 0..4 {
-        g8 += GL8[k].1 * (plus[k] + minus[k]);
+        for l in 0..L {
+            g8[l] += GL8[k].1 * (plus[k][l] + minus[k][l]);
+        }
     }
-    let mut g5 = GL5[0].1 * plus[6];
+    let mut g5: [f64; L] = std::array::from_fn(|l| GL5[0].1 * plus[6][l]);
     for k in 1..3 {
-        g5 += GL5[k].1 * (plus[3 + k] + minus[3 + k]);
+        for l in 0..L {
+            g5[l] += GL5[k].1 * (plus[3 + k][l] + minus[3 + k][l]);
+        }
     }
-    (half * g8, half * g5)
+    std::array::from_fn(|l| (half[l] * g8[l], half[l] * g5[l]))
 }
 
 #[inline(always)]
 fn rules_any<const D: usize>(c: &[DVec4; 4], a: f64, b: f64) -> (f64, f64) {
-    let (mid, half) = (0.5 * (a + b), 0.5 * (b - a));
-    let q = quartic::<D>(c, mid, half);
-    let mut plus = [0.0f64; 8];
-    let mut minus = [0.0f64; 8];
-    for i in 0..8 {
+    rules_lanes::<D, 1>(&[*c], &[a], &[b])[0]
+}
+
+/// [`rules`] over `[a[l], b[l]]` of each lane's coefficients `cs[l]`.
+// Indices, not iterators: each loop runs over lanes of several arrays.
+#[allow(clippy::needless_range_loop)]
+#[inline(always)]
+fn rules_lanes<const D: usize, const L: usize>(cs: &[[DVec4; 4]; L], a: &[f64; L], b: &[f64; L]) -> [(f64, f64); L] {
+    let mid: [f64; L] = std::array::from_fn(|l| 0.5 * (a[l] + b[l]));
+    let half: [f64; L] = std::array::from_fn(|l| 0.5 * (b[l] - a[l]));
+    let q = quartic::<D, L>(cs, &mid, &half);
+    // The 13 square roots the sums take, not 16: the padding node (7)
+    // has none, and the middle node (6) one, not a pair.
+    let mut plus = [[0.0f64; L]; 8];
+    let mut minus = [[0.0f64; L]; 8];
+    for i in 0..7 {
         let x = PAIR_NODES[i];
         let xx = x * x;
-        let even = q[0] + xx * (q[2] + xx * q[4]);
-        let odd = x * (q[1] + xx * q[3]);
-        // Rounding can leave a square just below zero at a cusp; NaN (an
-        // overflowing curve) stays NaN.
-        let (p, m) = (even + odd, even - odd);
-        plus[i] = (if p < 0.0 { 0.0 } else { p }).sqrt();
-        minus[i] = (if m < 0.0 { 0.0 } else { m }).sqrt();
+        for l in 0..L {
+            let even = q[0][l] + xx * (q[2][l] + xx * q[4][l]);
+            let odd = x * (q[1][l] + xx * q[3][l]);
+            // Rounding can leave a square just below zero at a cusp; NaN
+            // (an overflowing curve) stays NaN.
+            let (p, m) = (even + odd, even - odd);
+            plus[i][l] = (if p < 0.0 { 0.0 } else { p }).sqrt();
+            if i < 6 {
+                minus[i][l] = (if m < 0.0 { 0.0 } else { m }).sqrt();
+            }
+        }
     }
-    sums(&plus, &minus, half)
+    sums(&plus, &minus, &half)
 }
 
 /// Calls `boundary(t, length from 0)` at the end of each panel, in order.
@@ -434,60 +459,7 @@ fn whole_rules(cs: &[[DVec4; 4]; WHOLE_LANES]) -> [(f64, f64); WHOLE_LANES] {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 unsafe fn whole_rules_avx512(cs: &[[DVec4; 4]; WHOLE_LANES]) -> [(f64, f64); WHOLE_LANES] {
-    whole_rules_lanes(cs)
-}
-
-/// [`rules_any`] over `[0, 1]` with the segments in lanes.
-// Indices, not iterators: each loop runs over lanes of several arrays.
-#[allow(clippy::needless_range_loop)]
-#[inline(always)]
-fn whole_rules_lanes(cs: &[[DVec4; 4]; WHOLE_LANES]) -> [(f64, f64); WHOLE_LANES] {
-    const L: usize = WHOLE_LANES;
-    let (mid, half) = (0.5 * (0.0 + 1.0), 0.5 * (1.0 - 0.0));
-    let mut q = [[0.0f64; L]; 5];
-    for d in 0..4 {
-        for l in 0..L {
-            let (c1, c2, c3) = (cs[l][1][d], cs[l][2][d], cs[l][3][d]);
-            let d0 = (c3 * (3.0 * mid) + c2 * 2.0) * mid + c1;
-            let d1 = (c3 * (6.0 * mid) + c2 * 2.0) * half;
-            let d2 = c3 * 3.0 * half * half;
-            q[0][l] += d0 * d0;
-            q[1][l] += 2.0 * d0 * d1;
-            q[2][l] += d1 * d1 + 2.0 * d0 * d2;
-            q[3][l] += 2.0 * d1 * d2;
-            q[4][l] += d2 * d2;
-        }
-    }
-    // The 13 square roots the sums take, not 16: the padding node (7)
-    // has none, and the middle node (6) one, not a pair.
-    let mut plus = [[0.0f64; L]; 8];
-    let mut minus = [[0.0f64; L]; 8];
-    for i in 0..7 {
-        let x = PAIR_NODES[i];
-        let xx = x * x;
-        for l in 0..L {
-            let even = q[0][l] + xx * (q[2][l] + xx * q[4][l]);
-            let odd = x * (q[1][l] + xx * q[3][l]);
-            let (p, m) = (even + odd, even - odd);
-            plus[i][l] = (if p < 0.0 { 0.0 } else { p }).sqrt();
-            if i < 6 {
-                minus[i][l] = (if m < 0.0 { 0.0 } else { m }).sqrt();
-            }
-        }
-    }
-    let mut g8 = [0.0f64; L];
-    for k in 0..4 {
-        for l in 0..L {
-            g8[l] += GL8[k].1 * (plus[k][l] + minus[k][l]);
-        }
-    }
-    let mut g5: [f64; L] = std::array::from_fn(|l| GL5[0].1 * plus[6][l]);
-    for k in 1..3 {
-        for l in 0..L {
-            g5[l] += GL5[k].1 * (plus[3 + k][l] + minus[3 + k][l]);
-        }
-    }
-    std::array::from_fn(|l| (half * g8[l], half * g5[l]))
+    rules_lanes::<4, WHOLE_LANES>(cs, &[0.0; WHOLE_LANES], &[1.0; WHOLE_LANES])
 }
 
 /// [`walk_panels`] from the normalized coefficients `c` and their unit,
