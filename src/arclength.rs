@@ -1411,6 +1411,29 @@ mod tests {
         }
     }
 
+    /// A solve's `t` as bits, any NaN as one (which NaN an operation on
+    /// two passes on depends on the order of its operands, which vectors
+    /// may swap).
+    pub(super) fn t_bits(t: f32) -> u32 {
+        if t.is_nan() { f32::NAN.to_bits() } else { t.to_bits() }
+    }
+
+    /// Every way of [`solve_rows`] (as detected, in 8 lanes and in 16)
+    /// gives `alone`, the bits ([`t_bits`]) of the rows' targets solved one
+    /// row at a time.
+    pub(super) fn assert_every_packed_solve(rows: &[PackedRow], boundaries: &[[f32; 2]], targets: &[f32], alone: &[u32]) {
+        let mut out = vec![f32::NAN; targets.len()];
+        type Solve = fn(&[PackedRow], &[[f32; 2]], &[f32], &mut [f32]);
+        let ways: [(&str, Solve); 3] = [("detected", solve_rows), ("8 lanes", solve_rows_any::<LANES>), ("16 lanes", solve_rows_any::<WIDE_LANES>)];
+        for (name, solve) in ways {
+            out.fill(f32::NAN);
+            solve(rows, boundaries, targets, &mut out);
+            if let Some(i) = out.iter().zip(alone).position(|(&t, &want)| t_bits(t) != want) {
+                panic!("{name}: target {i}: {} against {} alone; rows {rows:?}, targets {targets:?}", out[i], f32::from_bits(alone[i]));
+            }
+        }
+    }
+
     /// Consecutive rows packed into the lanes ([`solve_rows`], in 8 and 16
     /// lanes) give each target the bits of [`solve_f32`] alone: smooth
     /// segments and cusps, 3-D and 4-D, few and many panels, degenerate
@@ -1421,9 +1444,6 @@ mod tests {
         let mut bits = xorshift(0x2545_f491);
         let mut next = || (bits() >> 8) as f64 / f64::from(1u32 << 24);
         let (mut few, mut many, mut solved) = (0, 0, 0);
-        // The bits, any NaN as one (which NaN an operation on two passes on
-        // depends on the order of its operands, which vectors may swap).
-        let bits = |t: f32| if t.is_nan() { f32::NAN.to_bits() } else { t.to_bits() };
         for _ in 0..60 {
             let mut boundaries: Vec<[f32; 2]> = Vec::new();
             let mut rows = Vec::new();
@@ -1473,18 +1493,10 @@ mod tests {
             let mut alone = Vec::new();
             for (c, p, n) in &rows {
                 let at = alone.len();
-                alone.extend(targets[at..at + n].iter().map(|&s| bits(solve_f32(c, s, &boundaries[p.clone()]))));
+                alone.extend(targets[at..at + n].iter().map(|&s| t_bits(solve_f32(c, s, &boundaries[p.clone()]))));
             }
             solved += alone.len();
-            let mut out = vec![f32::NAN; targets.len()];
-            type Solve = fn(&[PackedRow], &[[f32; 2]], &[f32], &mut [f32]);
-            let ways: [(&str, Solve); 3] = [("detected", solve_rows), ("8 lanes", solve_rows_any::<LANES>), ("16 lanes", solve_rows_any::<WIDE_LANES>)];
-            for (name, solve) in ways {
-                out.fill(f32::NAN);
-                solve(&packed, &boundaries, &targets, &mut out);
-                let got: Vec<u32> = out.iter().map(|&t| bits(t)).collect();
-                assert_eq!(got, alone, "{name}");
-            }
+            assert_every_packed_solve(&packed, &boundaries, &targets, &alone);
         }
         assert!(few > 20 && many > 20 && solved > 5000, "{few} rows of few panels, {many} of many, {solved} targets");
     }
@@ -1587,7 +1599,6 @@ mod garbage {
     #[test]
     fn packed_rows_have_the_bits_of_rows_alone_on_any_input() {
         let mut r = rng(0xdead_beef_1234);
-        let bits = |t: f32| if t.is_nan() { u32::MAX } else { t.to_bits() };
         for _ in 0..3000 {
             let mut boundaries: Vec<[f32; 2]> = Vec::new();
             let mut rows = Vec::new();
@@ -1622,19 +1633,8 @@ mod garbage {
                 solve_block(&row.c, &targets[at..at + row.targets], &boundaries[row.panels.clone()], &mut alone[at..at + row.targets]);
                 at += row.targets;
             }
-            let alone: Vec<u32> = alone.iter().map(|&t| bits(t)).collect();
-            let mut out = vec![0.0f32; targets.len()];
-            type Solve = fn(&[PackedRow], &[[f32; 2]], &[f32], &mut [f32]);
-            let ways: [(&str, Solve); 3] = [("detected", solve_rows), ("8", solve_rows_any::<LANES>), ("16", solve_rows_any::<WIDE_LANES>)];
-            for (name, solve) in ways {
-                out.fill(f32::NAN);
-                solve(&rows, &boundaries, &targets, &mut out);
-                let got: Vec<u32> = out.iter().map(|&t| bits(t)).collect();
-                if got != alone {
-                    let i = got.iter().zip(&alone).position(|(a, b)| a != b).unwrap();
-                    panic!("{name}: target {i}: {} vs {} rows {rows:?} targets {targets:?}", f32::from_bits(got[i]), f32::from_bits(alone[i]));
-                }
-            }
+            let alone: Vec<u32> = alone.iter().map(|&t| super::tests::t_bits(t)).collect();
+            super::tests::assert_every_packed_solve(&rows, &boundaries, &targets, &alone);
         }
     }
 }
