@@ -33,6 +33,12 @@ fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
+/// The `(curve, error)` pairs of a `--keep-going` run's `--report`.
+fn report_failures(report: &Path) -> Vec<(u64, String)> {
+    let r: serde_json::Value = serde_json::from_str(&fs::read_to_string(report).unwrap()).unwrap();
+    r["failed"].as_array().unwrap().iter().map(|f| (f["curve"].as_u64().unwrap(), f["error"].as_str().unwrap().to_string())).collect()
+}
+
 fn leftovers(d: &Path) -> Vec<String> {
     fs::read_dir(d).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).filter(|n| n.contains(".splajn-") || n.ends_with(".tmp")).collect()
 }
@@ -924,8 +930,7 @@ fn keep_going_leaves_out_curves_with_invalid_fields() {
     let curves: Vec<&str> = csv.lines().skip(1).map(|l| l.split(',').next().unwrap()).collect();
     assert_eq!(curves, ["0", "0", "0", "0", "0", "3", "3"], "{csv}");
     assert!(csv.ends_with("3,0,1,1,1,1,4\n"), "{csv}");
-    let r: serde_json::Value = serde_json::from_str(&fs::read_to_string(&report).unwrap()).unwrap();
-    let failed: Vec<(u64, String)> = r["failed"].as_array().unwrap().iter().map(|f| (f["curve"].as_u64().unwrap(), f["error"].as_str().unwrap().to_string())).collect();
+    let failed = report_failures(&report);
     assert_eq!(failed, [(1, "curve 1: samples per segment must be at least 1, not 0".to_string()), (2, "curve 2: point 1: width -2 must be finite, at least 0 and within f32 range".to_string())]);
     // Two left-out curves side by side made the frames' lanes panic.
     let o = splajn(&["eval", i, "--keep-going", "--frames", "-q"]);
@@ -959,10 +964,7 @@ fn keep_going_leaves_out_curves_the_format_cannot_hold() {
     )
     .unwrap();
     let (i, report) = (input.to_str().unwrap(), d.join("report.json"));
-    let failed = || -> Vec<(u64, String)> {
-        let r: serde_json::Value = serde_json::from_str(&fs::read_to_string(&report).unwrap()).unwrap();
-        r["failed"].as_array().unwrap().iter().map(|f| (f["curve"].as_u64().unwrap(), f["error"].as_str().unwrap().to_string())).collect()
-    };
+    let failed = || report_failures(&report);
     let too_long = "curve 1 has 70001 points; a tessellated strand may have at most 65536";
     let hair = d.join("out.hair");
     let o = splajn(&["eval", i, "-o", hair.to_str().unwrap(), "--keep-going", "--report", report.to_str().unwrap(), "-q"]);
@@ -1087,8 +1089,7 @@ fn keep_going_leaves_out_curves_that_do_not_parse() {
     assert_eq!(curves, ["0", "0", "5", "5"], "{csv}");
     // The curves left out widen no column: every valid one is 2-D.
     assert!(csv.starts_with("curve,segment,t,u,x,y\n"), "{csv}");
-    let r: serde_json::Value = serde_json::from_str(&fs::read_to_string(&report).unwrap()).unwrap();
-    let failed: Vec<(u64, String)> = r["failed"].as_array().unwrap().iter().map(|f| (f["curve"].as_u64().unwrap(), f["error"].as_str().unwrap().to_string())).collect();
+    let failed = report_failures(&report);
     let says = [(1, "kind: unknown variant `foo`", 3, 16), (2, "unknown field `foo`", 4, 0), (3, "samples_per_segment: invalid value: integer `-1`, expected u32", 5, 0), (4, "tension: invalid type: string \"x\", expected a number, or an array of numbers (one per point)", 6, 0)];
     assert_eq!(failed.len(), says.len(), "{failed:?}");
     for ((curve, error), (want, what, line, column)) in failed.iter().zip(says) {
