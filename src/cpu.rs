@@ -1164,6 +1164,18 @@ mod tests {
         }
     }
 
+    /// Every row of `table` evaluated alone (`evaluate_row_part`, which
+    /// solves row by row), positions and derivatives: what the rows solved
+    /// ahead must give.
+    pub(super) fn rows_alone(table: &SegmentTable) -> Result<(Vec<Vec4>, Vec<Vec4>)> {
+        let (mut pos, mut vel) = (vec![Vec4::ZERO; table.samples], vec![Vec4::ZERO; table.samples]);
+        for (r, row) in table.segments.iter().enumerate() {
+            let at = row.first_sample as usize..(row.first_sample + row.count) as usize;
+            evaluate_row_part(table, r, 0..row.count, &mut pos[at.clone()], Some(&mut vel[at]))?;
+        }
+        Ok((pos, vel))
+    }
+
     /// Arc-length rows solved together and served from `Params`'s cache
     /// give the bits of each row solved alone (`evaluate_row_part`, which
     /// solves row by row): the whole table, any range of rows (the cache
@@ -1177,11 +1189,7 @@ mod tests {
         let plans = [Plan::arc_length(8 * 8 + 1), Plan::arc_length(3 * 8), Plan::uniform(5), Plan::arc_length(8 * 1500), Plan::arc_length(8 * 20 + 1), Plan::at(vec![0.5, 1.25, 3.0]), Plan::spacing(0.05)].map(Result::unwrap);
         let table = SegmentTable::planned(curves.iter().zip(plans.iter().cycle())).unwrap();
         let bits = |v: &[Vec4]| v.iter().map(|x| x.to_array().map(f32::to_bits)).collect::<Vec<_>>();
-        let (mut alone, mut alone_vel) = (vec![Vec4::ZERO; table.samples], vec![Vec4::ZERO; table.samples]);
-        for (r, row) in table.segments.iter().enumerate() {
-            let at = row.first_sample as usize..(row.first_sample + row.count) as usize;
-            evaluate_row_part(&table, r, 0..row.count, &mut alone[at.clone()], Some(&mut alone_vel[at])).unwrap();
-        }
+        let (alone, alone_vel) = rows_alone(&table).unwrap();
         let (mut pos, mut vel) = (vec![Vec4::ZERO; table.samples], vec![Vec4::ZERO; table.samples]);
         evaluate(&table, &mut pos, Some(&mut vel)).unwrap();
         assert_eq!(bits(&pos), bits(&alone));
@@ -1239,14 +1247,7 @@ mod edited_tables {
             let mut k = 0u32;
             for s in t.segments.iter_mut() { s.first_sample = k; k += s.count; }
             t.samples = k as usize;
-            let mut alone = vec![Vec4::ZERO; t.samples];
-            let mut alone_vel = vec![Vec4::ZERO; t.samples];
-            let mut ok = true;
-            for (ri, row) in t.segments.iter().enumerate() {
-                let at = row.first_sample as usize..(row.first_sample + row.count) as usize;
-                if evaluate_row_part(&t, ri, 0..row.count, &mut alone[at.clone()], Some(&mut alone_vel[at])).is_err() { ok = false; }
-            }
-            if !ok { continue; }
+            let Ok((alone, alone_vel)) = super::tests::rows_alone(&t) else { continue };
             let (mut pos, mut vel) = (vec![Vec4::ZERO; t.samples], vec![Vec4::ZERO; t.samples]);
             if evaluate(&t, &mut pos, Some(&mut vel)).is_err() { continue; }
             assert_eq!(canon(&pos), canon(&alone), "case {case}");
