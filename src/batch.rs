@@ -116,6 +116,40 @@ impl Spec {
         Ok(builder.table)
     }
 
+    /// What the spec's spline options alone do, tried on [`Spec::probe_points`]
+    /// in `dim` coordinates (2 to 4) before any curve is built: the checks
+    /// only a curve makes (a tension's scale, alpha's range), then the rows
+    /// of its segments, one sample each (the plan is each curve's own).
+    /// A shape option that scales every segment beyond f32 (a tension of
+    /// −10³⁰⁰) is [`SplineError::Overflow`] here, whose value a front end
+    /// can report as the options' fault, once, rather than as every
+    /// curve's.
+    pub fn probe(&self, dim: usize) -> Result<()> {
+        let points = Self::probe_points(dim)?;
+        self.spline.build(&points)?;
+        let rows = Spec::new(self.spline.clone(), crate::sampling::Sampling::ONE.into());
+        Spec::table([(&rows, &points)]).map(|_| ()).map_err(|e| match e {
+            SplineError::Curve { source, .. } => *source,
+            e => e,
+        })
+    }
+
+    /// The curve of unit size that [`Spec::probe`] tries: 8 points along a
+    /// helix, the first `dim` (2 to 4) of `(cos a, sin a, 0.3 a, 0.1 a)`
+    /// for `a = 0 … 7`.
+    pub fn probe_points(dim: usize) -> Result<Points> {
+        if !(2..=4).contains(&dim) {
+            return Err(SplineError::UnsupportedDimension(dim));
+        }
+        let rows: Vec<Vec<f64>> = (0..8)
+            .map(|i| {
+                let a = f64::from(i);
+                [a.cos(), a.sin(), 0.3 * a, 0.1 * a][..dim].to_vec()
+            })
+            .collect();
+        Points::from_rows(&rows)
+    }
+
     /// Whether the curve's samples end where they start: a closed spline
     /// sampled to its end (every plan but given parameters, which may stop
     /// anywhere). Its frames then meet themselves, and its meshes join.
@@ -1921,6 +1955,23 @@ mod tests {
         let mut vel = vec![Vec4::ZERO; table.samples];
         cpu::evaluate(&table, &mut pos, Some(&mut vel)).unwrap();
         (pos, vel)
+    }
+
+    /// The probe finds a shape option that overflows f32 on its own, as
+    /// the overflow with its value, in every width; it passes an ordinary
+    /// spec, and refuses a width the batch has none of.
+    #[test]
+    fn the_probe_blames_the_options_that_overflow_on_their_own() {
+        let spec = |tension: f64| Spec::new(Spline::Cardinal { tension, ends: CardinalEnds::Duplicate, parametrization: Parametrization::Uniform }, Plan::uniform(4).unwrap());
+        for dim in 2..=4 {
+            assert!(spec(0.5).probe(dim).is_ok(), "{dim}");
+            match spec(-1e300).probe(dim) {
+                Err(SplineError::Overflow { value, .. }) => assert!(value > 1e290, "{dim}: {value}"),
+                other => panic!("{dim}: {other:?}"),
+            }
+            assert_eq!(Spec::probe_points(dim).unwrap().dim(), dim);
+        }
+        assert!(matches!(spec(0.5).probe(5), Err(SplineError::UnsupportedDimension(5))));
     }
 
     #[test]

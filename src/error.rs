@@ -368,6 +368,18 @@ pub(crate) fn reserve<T>(v: &mut Vec<T>, n: usize, what: &'static str) -> Result
     v.try_reserve_exact(n).map_err(|_| SplineError::OutOfMemory { what, bytes: (n as u64).saturating_mul(std::mem::size_of::<T>() as u64) })
 }
 
+/// `items` as the subject of `verb` in a message: `"a overflows"`, `"a, b
+/// overflow"`, or `none` with the plural verb where there are none
+/// (`"they overflow"`).
+#[must_use]
+pub fn agreeing(items: &[String], none: &str, verb: &str) -> String {
+    match items {
+        [] => format!("{none} {verb}"),
+        [one] => format!("{one} {verb}s"),
+        _ => format!("{} {verb}", items.join(", ")),
+    }
+}
+
 /// `x` as a message shows it: as Rust prints it where that is short
 /// (`2`, `0.5`, `NaN`), in scientific notation far from 1 (`1e308`, not
 /// 309 digits; `1e-30`, not 31 zeros).

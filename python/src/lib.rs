@@ -343,24 +343,10 @@ fn template(base: &CurveSpec, dim: usize) -> PyResult<Spec> {
 /// strands, in its words. A probe that fails otherwise (knots for another
 /// number of points) leaves the checks to the curves.
 fn probe_options(base: &CurveSpec, dim: usize) -> PyResult<()> {
-    if !(2..=4).contains(&dim) {
-        return Ok(());
-    }
-    let rows: Vec<Vec<f64>> = (0..8).map(|i| {
-        let a = f64::from(i);
-        [a.cos(), a.sin(), 0.3 * a, 0.1 * a][..dim].to_vec()
-    }).collect();
-    let Ok(points) = splajn::Points::from_rows(&rows) else { return Ok(()) };
-    let curve = CurveSpec { points: PointRows::from_flat(dim, rows.concat()), samples_per_segment: Some(1), sampling: None, ..base.clone() };
+    let Ok(points) = Spec::probe_points(dim) else { return Ok(()) };
+    let curve = CurveSpec { points: PointRows::from_flat(dim, points.as_slice().iter().flat_map(|p| p.to_array()[..dim].to_vec()).collect()), samples_per_segment: Some(1), sampling: None, ..base.clone() };
     let Ok(spec) = curve.spec(0) else { return Ok(()) };
-    let value = match spec.spline.build(&points).and_then(|_| Spec::table([(&spec, &points)])).map(|_| ()) {
-        Err(SplineError::Overflow { value, .. }) => value,
-        Err(SplineError::Curve { source, .. }) => match *source {
-            SplineError::Overflow { value, .. } => value,
-            _ => return Ok(()),
-        },
-        _ => return Ok(()),
-    };
+    let Err(SplineError::Overflow { value, .. }) = spec.probe(dim) else { return Ok(()) };
     // The shape parameters with their values, else the other fields that
     // scale the segments.
     let shape = [("tension", &base.tension), ("bias", &base.bias), ("continuity", &base.continuity)];
@@ -372,12 +358,7 @@ fn probe_options(base: &CurveSpec, dim: usize) -> PyResult<()> {
         let others = [("r0", base.r0.is_some()), ("r1", base.r1.is_some()), ("start", base.start.is_some()), ("end", base.end.is_some()), ("ends", base.ends.is_some())];
         given = others.iter().filter(|(_, on)| *on).map(|(name, _)| format!("{name:?}")).collect();
     }
-    let (given, verb) = match given.len() {
-        0 => ("its fields".to_string(), "overflow"),
-        1 => (given.join(""), "overflows"),
-        _ => (given.join(", "), "overflow"),
-    };
-    Err(PyValueError::new_err(format!("the spec: {given} {verb} f32 in the segments of a curve of unit size (they hold {value:e})")))
+    Err(PyValueError::new_err(format!("the spec: {} f32 in the segments of a curve of unit size (they hold {value:e})", splajn::error::agreeing(&given, "its fields", "overflow"))))
 }
 
 /// The contract's curve of a `tessellate` call, without points.

@@ -437,27 +437,14 @@ pub fn read(path: &Path, a: &EvalArgs) -> Result<Input, Failure> {
         // The options, not a strand, are at fault: the reason alone.
         let spec = template.spec(0).map_err(|e| Failure(format!("{file}: the options for its strands: {}", e.reason())))?;
         // The checks only a curve makes (a tension's scale, alpha's range)
-        // on a strand of the options' own: a bad option is one error, not
-        // every strand's (with --keep-going, every strand left out).
-        let probe: Vec<[f64; 3]> = (0..8).map(|i| { let a = f64::from(i); [a.cos(), a.sin(), 0.3 * a] }).collect();
-        let probe = splajn::Points::new(&probe).expect("finite");
-        spec.spline.build(&probe).map_err(|e| Failure(format!("{file}: the options for its strands: {e}")))?;
-        // And the table builder's: the shape options scale the segments,
-        // which must fit f32 (the plan's samples are the strands' own).
-        let rows = Spec::new(spec.spline.clone(), splajn::sampling::Sampling::ONE.into());
-        Spec::table([(&rows, &probe)]).map_err(|e| match e {
-            splajn::SplineError::Curve { source, .. } => *source,
-            e => e,
-        }).map_err(|e| match e {
+        // and the table builder's (the shape options scale the segments,
+        // which must fit f32) on a strand of unit size: a bad option is one
+        // error, not every strand's (with --keep-going, every strand left out).
+        spec.probe(3).map_err(|e| match e {
             splajn::SplineError::Overflow { value, .. } => {
                 // (Short: the values that overflow are huge.)
                 let given: Vec<String> = [("--tension", a.tension), ("--bias", a.bias), ("--continuity", a.continuity)].iter().filter_map(|(name, v)| Some(format!("{name} {}", splajn::error::num((*v)?)))).collect();
-                let (given, verb) = match given.len() {
-                    0 => ("they".to_string(), "overflow"),
-                    1 => (given.join(""), "overflows"),
-                    _ => (given.join(", "), "overflow"),
-                };
-                Failure(format!("{file}: the options for its strands: {given} {verb} f32 in the segments of a strand of unit size (they hold {value:e})"))
+                Failure(format!("{file}: the options for its strands: {} f32 in the segments of a strand of unit size (they hold {value:e})", splajn::error::agreeing(&given, "they", "overflow")))
             }
             e => Failure(format!("{file}: the options for its strands: {e}")),
         })?;
