@@ -29,6 +29,15 @@ fn dir(test: &str) -> PathBuf {
     scratch::fresh("hostile", test)
 }
 
+/// A test's own directory ([`dir`]) with `text` written in it as `name`:
+/// the directory and the file.
+fn dir_with(test: &str, name: &str, text: impl AsRef<[u8]>) -> (PathBuf, PathBuf) {
+    let d = dir(test);
+    let path = d.join(name);
+    fs::write(&path, text).unwrap();
+    (d, path)
+}
+
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
@@ -167,9 +176,7 @@ fn hair_header_bomb_fails_fast_in_small_memory() {
 /// what the other formats take.
 #[test]
 fn a_long_segment_streams_as_csv_in_little_memory() {
-    let d = dir("csv-long-row");
-    let input = d.join("long.json");
-    fs::write(&input, r#"{"curves": [{"kind": "catmull-rom", "samples_per_segment": 4000000, "points": [[0, 0], [1, 2]]}]}"#).unwrap();
+    let (d, input) = dir_with("csv-long-row", "long.json", r#"{"curves": [{"kind": "catmull-rom", "samples_per_segment": 4000000, "points": [[0, 0], [1, 2]]}]}"#);
     let out = d.join("long.csv");
     let (status, err, rss_kib) = run_limited(&["eval", input.to_str().unwrap(), "-o", out.to_str().unwrap(), "--backend", "cpu", "-q"], 4 * GIB);
     assert!(status.success(), "{status:?}: {err}");
@@ -184,9 +191,7 @@ fn a_long_segment_streams_as_csv_in_little_memory() {
 /// few hundred MiB.
 #[test]
 fn a_job_beyond_the_address_space_limit_streams_within_it() {
-    let d = dir("rlimit");
-    let input = d.join("three-segments.json");
-    fs::write(&input, r#"{"curves": [{"kind": "catmull-rom", "samples_per_segment": 100000000, "points": [[0, 0], [1, 1], [2, 0], [3, 1]]}]}"#).unwrap();
+    let (d, input) = dir_with("rlimit", "three-segments.json", r#"{"curves": [{"kind": "catmull-rom", "samples_per_segment": 100000000, "points": [[0, 0], [1, 1], [2, 0], [3, 1]]}]}"#);
     // To stdout, which run_limited sends to /dev/null: 2.4 GB of bin.
     let (status, err, rss_kib) = run_limited(&["eval", input.to_str().unwrap(), "--format", "bin", "--backend", "cpu", "-q"], 4 * GIB);
     assert!(status.success(), "{status:?}: {err}");
@@ -245,9 +250,7 @@ fn a_small_job_on_many_threads_is_not_refused_for_memory() {
 /// closed stdout is refused before the job (it was found after it).
 #[test]
 fn a_manifest_that_cannot_be_written_takes_the_stale_one_away() {
-    let d = dir("stale-manifest");
-    let small = d.join("small.json");
-    fs::write(&small, SMALL).unwrap();
+    let (d, small) = dir_with("stale-manifest", "small.json", SMALL);
     let manifest = d.join("m.json");
     fs::write(&manifest, "an earlier run's\n").unwrap();
     let mut c = bin();
@@ -274,9 +277,7 @@ fn a_manifest_that_cannot_be_written_takes_the_stale_one_away() {
 /// `2>/dev/full` panicked (exit 101) on a valid job.
 #[test]
 fn unwritable_stderr_does_not_fail_a_valid_job() {
-    let d = dir("devfull");
-    let input = d.join("small.json");
-    fs::write(&input, SMALL).unwrap();
+    let (d, input) = dir_with("devfull", "small.json", SMALL);
     let out = d.join("out.csv");
     let full = || File::options().write(true).open("/dev/full").unwrap();
     // Without --quiet the backend note goes to stderr.
@@ -293,9 +294,7 @@ fn unwritable_stderr_does_not_fail_a_valid_job() {
 /// `>&-` lost the samples with exit 0.
 #[test]
 fn closed_stdout_is_an_error() {
-    let d = dir("closed");
-    let input = d.join("small.json");
-    fs::write(&input, SMALL).unwrap();
+    let (_, input) = dir_with("closed", "small.json", SMALL);
     for args in [&["eval", input.to_str().unwrap()][..], &["info"]] {
         let mut c = bin();
         c.args(args).stderr(Stdio::piped());
@@ -528,9 +527,7 @@ fn temp_files_of_live_processes_stay() {
 #[test]
 fn outputs_are_replaced_atomically() {
     for named in [false, true] {
-        let d = dir(&format!("replace-{named}"));
-        let small = d.join("small.json");
-        fs::write(&small, SMALL).unwrap();
+        let (d, small) = dir_with(&format!("replace-{named}"), "small.json", SMALL);
         let out = d.join("out.csv");
         fs::write(&out, "old output\n").unwrap();
         let run = |input: &Path| {
@@ -762,9 +759,7 @@ fn hair_options_that_overflow_every_strand_are_one_error() {
 #[test]
 fn outputs_into_pipes_links_and_private_files_keep_what_is_there() {
     use std::os::unix::fs::{FileTypeExt, PermissionsExt};
-    let d = dir("special");
-    let small = d.join("small.json");
-    fs::write(&small, SMALL).unwrap();
+    let (d, small) = dir_with("special", "small.json", SMALL);
     let eval_to = |out: &Path| splajn(&["eval", small.to_str().unwrap(), "-o", out.to_str().unwrap(), "-q"]);
     let want = {
         let o = splajn(&["eval", small.to_str().unwrap(), "-q"]);
@@ -819,9 +814,7 @@ fn outputs_into_pipes_links_and_private_files_keep_what_is_there() {
 /// "nothing was written".
 #[test]
 fn outputs_that_would_destroy_the_input_or_each_other_are_refused_up_front() {
-    let d = dir("collide");
-    let small = d.join("small.json");
-    fs::write(&small, SMALL).unwrap();
+    let (d, small) = dir_with("collide", "small.json", SMALL);
     let (s, out, m) = (small.to_str().unwrap(), d.join("out.csv"), d.join("m.json"));
     let (out, m) = (out.to_str().unwrap(), m.to_str().unwrap());
     // A link into a directory that does not exist (found only at the end
@@ -851,9 +844,7 @@ fn outputs_that_would_destroy_the_input_or_each_other_are_refused_up_front() {
 /// format), with and without --keep-going.
 #[test]
 fn points_of_five_components_are_an_error_in_every_format() {
-    let d = dir("five");
-    let input = d.join("five.json");
-    fs::write(&input, r#"{"curves": [{"kind": "catmull-rom", "samples_per_segment": 2, "points": [[0,0],[1,1]]}, {"kind": "hermite", "samples_per_segment": 2, "points": [[0,1,2,3,4],[1,1,1,1,1]]}]}"#).unwrap();
+    let (_, input) = dir_with("five", "five.json", r#"{"curves": [{"kind": "catmull-rom", "samples_per_segment": 2, "points": [[0,0],[1,1]]}, {"kind": "hermite", "samples_per_segment": 2, "points": [[0,1,2,3,4],[1,1,1,1,1]]}]}"#);
     let i = input.to_str().unwrap();
     for format in ["csv", "json", "bin", "ply", "obj", "hair"] {
         let o = splajn(&["eval", i, "--format", format, "-q"]);
@@ -873,9 +864,7 @@ fn points_of_five_components_are_an_error_in_every_format() {
 /// `--ascii` with a format it does not apply to.
 #[test]
 fn options_that_would_do_nothing_are_refused() {
-    let d = dir("ignored");
-    let small = d.join("small.json");
-    fs::write(&small, SMALL).unwrap();
+    let (d, small) = dir_with("ignored", "small.json", SMALL);
     let s = small.to_str().unwrap();
     let o = splajn(&["eval", s, "--kind", "hermite", "--samples", "3", "--closed"]);
     assert_eq!(o.status.code(), Some(1));
@@ -1036,9 +1025,7 @@ fn keep_going_leaves_out_a_curve_whose_mesh_passes_its_indices() {
 /// alone, and into a pipe it failed ("No such file"; found by review).
 #[test]
 fn descriptor_paths_are_written_into_as_they_are() {
-    let d = dir("descriptors");
-    let small = d.join("small.json");
-    fs::write(&small, SMALL).unwrap();
+    let (d, small) = dir_with("descriptors", "small.json", SMALL);
     let want = splajn(&["eval", small.to_str().unwrap(), "-q"]).stdout;
     let sh = |script: &str| {
         let o = Command::new("sh").arg("-c").arg(script).arg(env!("CARGO_BIN_EXE_splajn")).arg(&small).current_dir(&d).env("XDG_RUNTIME_DIR", "/tmp").output().unwrap();
@@ -1119,9 +1106,7 @@ fn keep_going_leaves_out_curves_that_do_not_parse() {
 /// point of a per-point tension out.
 #[test]
 fn dashes_boms_and_messages_are_what_users_expect() {
-    let d = dir("dash");
-    let small = d.join("small.json");
-    fs::write(&small, SMALL).unwrap();
+    let (d, small) = dir_with("dash", "small.json", SMALL);
     let want = splajn(&["eval", small.to_str().unwrap(), "-q"]).stdout;
     let o = bin().current_dir(&d).args(["eval", "small.json", "-o", "-", "-q"]).output().unwrap();
     assert_eq!(o.stdout, want);
@@ -1190,9 +1175,7 @@ fn a_zero_length_curve_samples_its_start_in_its_first_segment() {
 /// alone: two samples and exit 0.
 #[test]
 fn arc_length_at_extreme_scales_ends_with_samples_or_an_error() {
-    let d = dir("arc-scales");
-    let input = d.join("tiny.json");
-    fs::write(&input, r#"{"curves": [{"kind": "catmull-rom", "sampling": {"arc_length": 5}, "points": [[0, 0], [1e-157, 0], [2e-157, 1e-157]]}]}"#).unwrap();
+    let (d, input) = dir_with("arc-scales", "tiny.json", r#"{"curves": [{"kind": "catmull-rom", "sampling": {"arc_length": 5}, "points": [[0, 0], [1e-157, 0], [2e-157, 1e-157]]}]}"#);
     for precision in ["f32", "f64"] {
         let o = splajn(&["eval", input.to_str().unwrap(), "-q", "--backend", "cpu", "--precision", precision]);
         assert!(o.status.success(), "{precision}: {}", stderr(&o));
@@ -1310,9 +1293,7 @@ fn as_nobody(c: &mut Command) {
 #[test]
 fn outputs_that_could_not_be_put_in_place_are_refused_before_the_work() {
     use std::os::unix::fs::PermissionsExt;
-    let d = dir("put-in-place");
-    let small = d.join("small.json");
-    fs::write(&small, SMALL).unwrap();
+    let (d, small) = dir_with("put-in-place", "small.json", SMALL);
     let long = d.join("a".repeat(245) + ".csv");
     for named in [false, true] {
         let mut c = bin();
