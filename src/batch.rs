@@ -1654,12 +1654,12 @@ impl Batch<'_> {
 
     /// The frames of whole curves `curves`, whose samples (from batch
     /// sample `first_sample`) are `positions` with derivatives `v`, into
-    /// `out`: runs of [`crate::frames::LANES`] open curves of one length
+    /// `out`: runs of [`crate::frames::lanes`] open curves of one length
     /// in vector lanes, the others one at a time (the same bits), with
     /// `scratch` for those.
     fn frame_curves(&self, curves: Range<usize>, first_sample: u64, positions: &[Vec4], v: &[Vec4], out: &mut [Frame<glam::Vec3>], scratch: &mut (Vec<glam::Vec3>, Vec<glam::Vec3>, Vec<Frame<glam::Vec3>>)) {
         let layout = &self.layout;
-        let lanes = crate::frames::LANES;
+        let lanes = crate::frames::lanes();
         let mut c = curves.start;
         while c < curves.end {
             let l = &layout.curves[c];
@@ -1671,23 +1671,17 @@ impl Batch<'_> {
                 continue;
             }
             let spec = self.source.spec(c);
-            // Open curves of one length, LANES at a time (the same bits);
+            // Open curves of one length, `lanes` at a time (the same bits);
             // a run shorter than that (the end of a chunk) fills the other
-            // lanes with its first curve again, framed into scratch.
+            // lanes with its first curve again, framed into scratch, and
+            // one of eight or fewer takes eight lanes.
             let run = (c..curves.end.min(c + lanes)).take_while(|&k| layout.curves[k].samples == l.samples && !self.source.spec(k).returns_to_start()).count();
             if run >= 2 {
-                let normals = std::array::from_fn(|k| if k < run { self.source.spec(c + k).frame_normal() } else { None });
-                let curve = |k: usize| {
-                    let start = at + if k < run { k * len } else { 0 };
-                    start..start + len
-                };
-                let p: [&[Vec4]; crate::frames::LANES] = std::array::from_fn(|k| &positions[curve(k)]);
-                let d: [&[Vec4]; crate::frames::LANES] = std::array::from_fn(|k| &v[curve(k)]);
-                let pad = &mut scratch.2;
-                pad.resize((lanes - run) * len, Frame { tangent: glam::Vec3::ZERO, normal: glam::Vec3::ZERO, binormal: glam::Vec3::ZERO });
-                let (mut real, mut extra) = (out[at..at + run * len].chunks_mut(len), pad.chunks_mut(len));
-                let outs: [&mut [Frame<glam::Vec3>]; crate::frames::LANES] = std::array::from_fn(|k| if k < run { real.next() } else { extra.next() }.expect("one per lane"));
-                crate::frames::rotation_minimizing_lanes(p, d, normals, outs);
+                if run > crate::frames::LANES {
+                    self.frame_run::<{ crate::frames::WIDE_LANES }>(c, run, at, len, positions, v, out, &mut scratch.2);
+                } else {
+                    self.frame_run::<{ crate::frames::LANES }>(c, run, at, len, positions, v, out, &mut scratch.2);
+                }
                 c += run;
                 continue;
             }
@@ -1701,6 +1695,24 @@ impl Batch<'_> {
             out[at..at + len].copy_from_slice(one);
             c += 1;
         }
+    }
+
+    /// The frames of the `run` (at most `L`) open curves of `len` samples
+    /// from curve `c`, whose samples start at `at`, in `L` lanes: those
+    /// past the run frame the first curve again, into `pad`.
+    #[allow(clippy::too_many_arguments)]
+    fn frame_run<const L: usize>(&self, c: usize, run: usize, at: usize, len: usize, positions: &[Vec4], v: &[Vec4], out: &mut [Frame<glam::Vec3>], pad: &mut Vec<Frame<glam::Vec3>>) {
+        let normals = std::array::from_fn(|k| if k < run { self.source.spec(c + k).frame_normal() } else { None });
+        let curve = |k: usize| {
+            let start = at + if k < run { k * len } else { 0 };
+            start..start + len
+        };
+        let p: [&[Vec4]; L] = std::array::from_fn(|k| &positions[curve(k)]);
+        let d: [&[Vec4]; L] = std::array::from_fn(|k| &v[curve(k)]);
+        pad.resize((L - run) * len, Frame { tangent: glam::Vec3::ZERO, normal: glam::Vec3::ZERO, binormal: glam::Vec3::ZERO });
+        let (mut real, mut extra) = (out[at..at + run * len].chunks_mut(len), pad.chunks_mut(len));
+        let outs: [&mut [Frame<glam::Vec3>]; L] = std::array::from_fn(|k| if k < run { real.next() } else { extra.next() }.expect("one per lane"));
+        crate::frames::rotation_minimizing_lanes(p, d, normals, outs);
     }
 
     /// Evaluates every sample's position and rotation-minimising frame

@@ -263,17 +263,35 @@ macro_rules! frames {
 frames!(rotation_minimizing, default_normal, near_unit, near_factor, NEAR_UNIT, Walk, Twist, DVec3, f64, 1.0 / (1u64 << 27) as f64);
 frames!(rotation_minimizing_f32, default_normal_f32, near_unit_f32, near_factor_f32, NEAR_UNIT_F32, WalkF32, TwistF32, Vec3, f32, 1.0 / (1u32 << 12) as f32);
 
-/// Curves framed together by [`rotation_minimizing_lanes`] (sixteen, two
-/// vectors' worth, ran slower on the project's machine).
+/// Curves framed together by [`rotation_minimizing_lanes`] in 256-bit
+/// vectors (sixteen, two vectors' worth, ran slower on a machine without
+/// AVX-512).
 pub const LANES: usize = 8;
 
-/// `s` as [`LANES`] consecutive slices of `len` items (the output of
+/// Curves framed together where the processor has AVX-512 ([`lanes`]):
+/// one 512-bit vector's worth, the same instructions a step as eight in
+/// 256 bits for twice the curves (the lanes are bound by their arithmetic).
+pub const WIDE_LANES: usize = 16;
+
+/// The curves this processor frames together best from samples in cache
+/// (as the batch frames each chunk it evaluates): [`WIDE_LANES`] with
+/// AVX-512, else [`LANES`].
+#[must_use]
+pub fn lanes() -> usize {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx512f") {
+        return WIDE_LANES;
+    }
+    LANES
+}
+
+/// `s` as `L` consecutive slices of `len` items (the output of
 /// [`rotation_minimizing_lanes`] for curves stored back to back).
 ///
 /// # Panics
-/// When `s` is shorter than `LANES · len`.
-pub fn split_lanes<T>(s: &mut [T], len: usize) -> [&mut [T]; LANES] {
-    let mut rest = &mut s[..LANES * len];
+/// When `s` is shorter than `L · len`.
+pub fn split_lanes<T, const L: usize>(s: &mut [T], len: usize) -> [&mut [T]; L] {
+    let mut rest = &mut s[..L * len];
     std::array::from_fn(|_| {
         let (head, tail) = std::mem::take(&mut rest).split_at_mut(len);
         rest = tail;
@@ -285,6 +303,11 @@ pub fn split_lanes<T>(s: &mut [T], len: usize) -> [&mut [T]; LANES] {
 /// (`positions`, `derivatives` and `out` alike, a whole number of curves),
 /// with the default first normal: [`LANES`] curves at a time, the rest
 /// one at a time. The same bits as [`rotation_minimizing_f32`] of each.
+/// Eight lanes even with AVX-512: framing the hair workload's 24.9 M
+/// samples from memory, sixteen took 140–150 ms against 117–122 (one
+/// thread), though in cache they are faster (what [`lanes`] is for):
+/// probably the 48 streams of sixteen curves' samples and frames, against
+/// 24, outrun the processor's prefetchers.
 pub fn rotation_minimizing_runs(positions: &[glam::Vec4], derivatives: &[glam::Vec4], len: usize, out: &mut [Frame<Vec3>]) {
     if len == 0 {
         return;
@@ -293,7 +316,7 @@ pub fn rotation_minimizing_runs(positions: &[glam::Vec4], derivatives: &[glam::V
     let mut chunks = out.chunks_mut(group).zip(positions.chunks(group)).zip(derivatives.chunks(group));
     for ((f, p), d) in &mut chunks {
         if f.len() == group && p.len() == group && d.len() == group {
-            rotation_minimizing_lanes(std::array::from_fn(|k| &p[k * len..(k + 1) * len]), std::array::from_fn(|k| &d[k * len..(k + 1) * len]), [None; LANES], split_lanes(f, len));
+            rotation_minimizing_lanes::<LANES>(std::array::from_fn(|k| &p[k * len..(k + 1) * len]), std::array::from_fn(|k| &d[k * len..(k + 1) * len]), [None; LANES], split_lanes(f, len));
             continue;
         }
         let (mut x, mut v, mut one) = (Vec::new(), Vec::new(), Vec::new());
@@ -309,18 +332,26 @@ pub fn rotation_minimizing_runs(positions: &[glam::Vec4], derivatives: &[glam::V
     }
 }
 
-/// [`rotation_minimizing_f32`] of [`LANES`] open curves of the same
-/// sample count at once, with the same bits as one at a time: the same
+/// [`rotation_minimizing_f32`] of `L` open curves of the same sample
+/// count at once ([`LANES`] or [`WIDE_LANES`]), with the same bits as one at a time: the same
 /// operations in the same order in each lane, the degenerate cases chosen
 /// per lane, so the compiler turns the lanes into vectors and the curves'
 /// running products overlap instead of waiting on each other. The samples
 /// are the evaluators' (`w` ignored); `out[l]` must hold curve `l`'s frames.
-pub fn rotation_minimizing_lanes(points: [&[glam::Vec4]; LANES], derivatives: [&[glam::Vec4]; LANES], first_normals: [Option<Vec3>; LANES], out: [&mut [Frame<Vec3>]; LANES]) {
+pub fn rotation_minimizing_lanes<const L: usize>(points: [&[glam::Vec4]; L], derivatives: [&[glam::Vec4]; L], first_normals: [Option<Vec3>; L], out: [&mut [Frame<Vec3>]; L]) {
+    const { assert!(L == LANES || L == WIDE_LANES, "LANES or WIDE_LANES curves") };
     #[cfg(target_arch = "x86_64")]
-    if std::is_x86_feature_detected!("avx2") {
-        // SAFETY: the feature was detected at run time.
-        unsafe { lanes_avx(points, derivatives, first_normals, out) };
-        return;
+    {
+        if L == WIDE_LANES && std::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the feature was detected at run time.
+            unsafe { lanes_avx512(points, derivatives, first_normals, out) };
+            return;
+        }
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the feature was detected at run time.
+            unsafe { lanes_avx(points, derivatives, first_normals, out) };
+            return;
+        }
     }
     lanes_any(points, derivatives, first_normals, out);
 }
@@ -329,20 +360,27 @@ pub fn rotation_minimizing_lanes(points: [&[glam::Vec4]; LANES], derivatives: [&
 /// lanes' floats for finiteness in one instruction (AVX's take four).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn lanes_avx(points: [&[glam::Vec4]; LANES], derivatives: [&[glam::Vec4]; LANES], first_normals: [Option<Vec3>; LANES], out: [&mut [Frame<Vec3>]; LANES]) {
-    lanes_with::<true>(points, derivatives, first_normals, out);
+unsafe fn lanes_avx<const L: usize>(points: [&[glam::Vec4]; L], derivatives: [&[glam::Vec4]; L], first_normals: [Option<Vec3>; L], out: [&mut [Frame<Vec3>]; L]) {
+    lanes_with::<true, L>(points, derivatives, first_normals, out);
 }
 
-fn lanes_any(points: [&[glam::Vec4]; LANES], derivatives: [&[glam::Vec4]; LANES], first_normals: [Option<Vec3>; LANES], out: [&mut [Frame<Vec3>]; LANES]) {
-    lanes_with::<false>(points, derivatives, first_normals, out);
+/// The lanes compiled for AVX-512: sixteen lanes are one vector.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn lanes_avx512<const L: usize>(points: [&[glam::Vec4]; L], derivatives: [&[glam::Vec4]; L], first_normals: [Option<Vec3>; L], out: [&mut [Frame<Vec3>]; L]) {
+    lanes_with::<true, L>(points, derivatives, first_normals, out);
+}
+
+fn lanes_any<const L: usize>(points: [&[glam::Vec4]; L], derivatives: [&[glam::Vec4]; L], first_normals: [Option<Vec3>; L], out: [&mut [Frame<Vec3>]; L]) {
+    lanes_with::<false, L>(points, derivatives, first_normals, out);
 }
 
 /// The body of [`rotation_minimizing_lanes`]; `AVX`: the samples are read
 /// and the frames written by [`x86`]'s transposes (the same values), which
 /// only a caller compiled for AVX may ask for.
 #[inline(always)]
-fn lanes_with<const AVX: bool>(points: [&[glam::Vec4]; LANES], derivatives: [&[glam::Vec4]; LANES], first_normals: [Option<Vec3>; LANES], out: [&mut [Frame<Vec3>]; LANES]) {
-    let n = (0..LANES).map(|l| points[l].len().min(derivatives[l].len()).min(out[l].len())).min().unwrap_or(0);
+fn lanes_with<const AVX: bool, const L: usize>(points: [&[glam::Vec4]; L], derivatives: [&[glam::Vec4]; L], first_normals: [Option<Vec3>; L], out: [&mut [Frame<Vec3>]; L]) {
+    let n = (0..L).map(|l| points[l].len().min(derivatives[l].len()).min(out[l].len())).min().unwrap_or(0);
     if n == 0 {
         return;
     }
@@ -351,7 +389,7 @@ fn lanes_with<const AVX: bool>(points: [&[glam::Vec4]; LANES], derivatives: [&[g
     let (points, derivatives) = (points.map(|p| &p[..n]), derivatives.map(|d| &d[..n]));
     let mut out = out.map(|o| &mut o[..n]);
     // The start, per lane, as the one-curve path takes it.
-    let start: [(Vec3, Vec3); LANES] = std::array::from_fn(|l| {
+    let start: [(Vec3, Vec3); L] = std::array::from_fn(|l| {
         let (p, d) = (points[l], derivatives[l]);
         let first_good = d[..n].iter().find_map(|&d| d.truncate().try_normalize());
         let chord = (p[n - 1].truncate() - p[0].truncate()).try_normalize();
@@ -366,23 +404,23 @@ fn lanes_with<const AVX: bool>(points: [&[glam::Vec4]; LANES], derivatives: [&[g
     let (mut rx, mut ry, mut rz) = (start.map(|s| s.1.x), start.map(|s| s.1.y), start.map(|s| s.1.z));
     // Each step's frame normal (the running one made unit and perpendicular).
     let (mut ox, mut oy, mut oz) = (rx, ry, rz);
-    let [mut qx, mut qy, mut qz] = load::<AVX>(&points, 0);
+    let [mut qx, mut qy, mut qz] = load::<AVX, L>(&points, 0);
     // Each step's frames are scattered to the curves one step late, from a
     // copy of the lanes made at the end of the step: read back at once,
     // the lanes' vector stores stall the scalar loads that scatter them
     // (a store does not forward to loads of its parts), which cost more
     // than all the frames' arithmetic. For the same reason the first
     // sample is taken apart, so that no step's stores are masked by it.
-    let mut staged = [[0.0f32; LANES]; 9];
-    let [dx, dy, dz] = load::<AVX>(&derivatives, 0);
-    for l in 0..LANES {
+    let mut staged = [[0.0f32; L]; 9];
+    let [dx, dy, dz] = load::<AVX, L>(&derivatives, 0);
+    for l in 0..L {
         (tx[l], ty[l], tz[l]) = unit_or(dx[l], dy[l], dz[l], (tx[l], ty[l], tz[l]));
     }
     stage(&mut staged, [&tx, &ty, &tz, &ox, &oy, &oz]);
     for i in 1..n {
-        let ([dx, dy, dz], [px, py, pz]) = (load::<AVX>(&derivatives, i), load::<AVX>(&points, i));
-        let mut far = [0u32; LANES];
-        for l in 0..LANES {
+        let ([dx, dy, dz], [px, py, pz]) = (load::<AVX, L>(&derivatives, i), load::<AVX, L>(&points, i));
+        let mut far = [0u32; L];
+        for l in 0..L {
             let (nx, ny, nz) = unit_or(dx[l], dy[l], dz[l], (tx[l], ty[l], tz[l]));
             // Reflect in the plane bisecting the chord ...
             let (v1x, v1y, v1z) = (px[l] - qx[l], py[l] - qy[l], pz[l] - qz[l]);
@@ -418,10 +456,10 @@ fn lanes_with<const AVX: bool>(points: [&[glam::Vec4]; LANES], derivatives: [&[g
             far_lanes(&far, &[tx, ty, tz], &mut r, &mut o);
             ([rx, ry, rz], [ox, oy, oz]) = (r, o);
         }
-        scatter::<AVX>(&staged, &mut out, i - 1);
+        scatter::<AVX, L>(&staged, &mut out, i - 1);
         stage(&mut staged, [&tx, &ty, &tz, &ox, &oy, &oz]);
     }
-    scatter::<AVX>(&staged, &mut out, n - 1);
+    scatter::<AVX, L>(&staged, &mut out, n - 1);
 }
 
 /// The lanes of [`lanes_with`] whose frame normal is not nearly unit
@@ -431,8 +469,8 @@ fn lanes_with<const AVX: bool>(points: [&[glam::Vec4]; LANES], derivatives: [&[g
 /// of this step.
 #[cold]
 #[inline(never)]
-fn far_lanes(far: &[u32; LANES], t: &[[f32; LANES]; 3], r: &mut [[f32; LANES]; 3], o: &mut [[f32; LANES]; 3]) {
-    for l in (0..LANES).filter(|&l| far[l] != 0) {
+fn far_lanes<const L: usize>(far: &[u32; L], t: &[[f32; L]; 3], r: &mut [[f32; L]; 3], o: &mut [[f32; L]; 3]) {
+    for l in (0..L).filter(|&l| far[l] != 0) {
         let (rl, tl) = (Vec3::new(r[0][l], r[1][l], r[2][l]), Vec3::new(t[0][l], t[1][l], t[2][l]));
         let (rn, ol) = WalkF32::frame_normal(rl, tl);
         (r[0][l], r[1][l], r[2][l]) = (rn.x, rn.y, rn.z);
@@ -466,8 +504,8 @@ fn unit_or(x: f32, y: f32, z: f32, keep: (f32, f32, f32)) -> (f32, f32, f32) {
 /// The lanes' frames, `T` and `N` component by component with `B = T × N`
 /// (as `Vec3::cross` computes it), as the rows [`scatter`] writes.
 #[inline(always)]
-fn stage(staged: &mut [[f32; LANES]; 9], [tx, ty, tz, rx, ry, rz]: [&[f32; LANES]; 6]) {
-    for l in 0..LANES {
+fn stage<const L: usize>(staged: &mut [[f32; L]; 9], [tx, ty, tz, rx, ry, rz]: [&[f32; L]; 6]) {
+    for l in 0..L {
         let (bx, by, bz) = ((ty[l] * rz[l]) - (ry[l] * tz[l]), (tz[l] * rx[l]) - (rz[l] * tx[l]), (tx[l] * ry[l]) - (rx[l] * ty[l]));
         for (k, x) in [tx[l], ty[l], tz[l], rx[l], ry[l], rz[l], bx, by, bz].into_iter().enumerate() {
             staged[k][l] = x;
@@ -477,7 +515,7 @@ fn stage(staged: &mut [[f32; LANES]; 9], [tx, ty, tz, rx, ry, rz]: [&[f32; LANES
 
 /// Sample `i` of each lane's curve, component by component.
 #[inline(always)]
-fn load<const AVX: bool>(v: &[&[glam::Vec4]; LANES], i: usize) -> [[f32; LANES]; 3] {
+fn load<const AVX: bool, const L: usize>(v: &[&[glam::Vec4]; L], i: usize) -> [[f32; L]; 3] {
     #[cfg(target_arch = "x86_64")]
     if AVX {
         // SAFETY: AVX is asked for only by a caller compiled for it.
@@ -489,7 +527,7 @@ fn load<const AVX: bool>(v: &[&[glam::Vec4]; LANES], i: usize) -> [[f32; LANES];
 /// Writes the staged frames of [`lanes_with`] (`T`, `N`, `B` component by
 /// component, each a row of lanes) as frame `i` of each lane's curve.
 #[inline(always)]
-fn scatter<const AVX: bool>(staged: &[[f32; LANES]; 9], out: &mut [&mut [Frame<Vec3>]; LANES], i: usize) {
+fn scatter<const AVX: bool, const L: usize>(staged: &[[f32; L]; 9], out: &mut [&mut [Frame<Vec3>]; L], i: usize) {
     #[cfg(target_arch = "x86_64")]
     if AVX {
         // SAFETY: AVX is asked for only by a caller compiled for it.
@@ -516,28 +554,43 @@ mod x86 {
 
     const _: () = assert!(std::mem::size_of::<Frame<Vec3>>() == 9 * 4 && LANES == 8);
 
-    /// Sample `i` of each lane as rows of x, y and z: lanes `l` and
-    /// `l + 4` share a register, then a 4 × 4 transpose in each half.
+    /// Sample `i` of each lane as rows of x, y and z, eight lanes at a time
+    /// (`L` a multiple of eight): lanes `l` and `l + 4` of each eight share
+    /// a register, then a 4 × 4 transpose in each half.
     #[inline(always)]
-    pub unsafe fn load(v: &[&[Vec4]; LANES], i: usize) -> [[f32; LANES]; 3] {
-        let mut a = [_mm256_setzero_ps(); 4];
-        for (l, a) in a.iter_mut().enumerate() {
-            let (lo, hi): (*const Vec4, *const Vec4) = (&v[l][i], &v[l + 4][i]);
-            *a = _mm256_insertf128_ps::<1>(_mm256_castps128_ps256(_mm_loadu_ps(lo.cast())), _mm_loadu_ps(hi.cast()));
+    pub unsafe fn load<const L: usize>(v: &[&[Vec4]; L], i: usize) -> [[f32; L]; 3] {
+        let mut rows = [[0.0f32; L]; 3];
+        for e in (0..L).step_by(LANES) {
+            let mut a = [_mm256_setzero_ps(); 4];
+            for (l, a) in a.iter_mut().enumerate() {
+                let (lo, hi): (*const Vec4, *const Vec4) = (&v[e + l][i], &v[e + l + 4][i]);
+                *a = _mm256_insertf128_ps::<1>(_mm256_castps128_ps256(_mm_loadu_ps(lo.cast())), _mm_loadu_ps(hi.cast()));
+            }
+            // [x0 x1 y0 y1 | x4 x5 y4 y5], [z0 z1 w0 w1 | …], and lanes 2, 3 (6, 7).
+            let (t0, t1) = (_mm256_unpacklo_ps(a[0], a[1]), _mm256_unpackhi_ps(a[0], a[1]));
+            let (t2, t3) = (_mm256_unpacklo_ps(a[2], a[3]), _mm256_unpackhi_ps(a[2], a[3]));
+            for (row, r) in rows.iter_mut().zip([_mm256_shuffle_ps::<0x44>(t0, t2), _mm256_shuffle_ps::<0xEE>(t0, t2), _mm256_shuffle_ps::<0x44>(t1, t3)]) {
+                _mm256_storeu_ps(row[e..e + LANES].as_mut_ptr(), r);
+            }
         }
-        // [x0 x1 y0 y1 | x4 x5 y4 y5], [z0 z1 w0 w1 | …], and lanes 2, 3 (6, 7).
-        let (t0, t1) = (_mm256_unpacklo_ps(a[0], a[1]), _mm256_unpackhi_ps(a[0], a[1]));
-        let (t2, t3) = (_mm256_unpacklo_ps(a[2], a[3]), _mm256_unpackhi_ps(a[2], a[3]));
-        let rows = [_mm256_shuffle_ps::<0x44>(t0, t2), _mm256_shuffle_ps::<0xEE>(t0, t2), _mm256_shuffle_ps::<0x44>(t1, t3)];
-        rows.map(|r| std::mem::transmute::<__m256, [f32; LANES]>(r))
+        rows
     }
 
-    /// Frame `i` of each lane from the staged rows (`T.x … B.z`): an 8 × 8
-    /// transpose of the first eight rows, stored per lane, then each lane's
-    /// `B.z`.
+    /// Frame `i` of each lane from the staged rows (`T.x … B.z`), eight
+    /// lanes at a time ([`load`]'s `L`): an 8 × 8 transpose of the first
+    /// eight rows, stored per lane, then each lane's `B.z`.
     #[inline(always)]
-    pub unsafe fn scatter(staged: &[[f32; LANES]; 9], out: &mut [&mut [Frame<Vec3>]; LANES], i: usize) {
-        let r: [__m256; 9] = std::array::from_fn(|k| _mm256_loadu_ps(staged[k].as_ptr()));
+    pub unsafe fn scatter<const L: usize>(staged: &[[f32; L]; 9], out: &mut [&mut [Frame<Vec3>]; L], i: usize) {
+        for e in (0..L).step_by(LANES) {
+            scatter_eight(std::array::from_fn(|k| staged[k][e..e + LANES].as_ptr()), &mut out[e..e + LANES], i);
+        }
+    }
+
+    /// [`scatter`] of the eight lanes whose staged rows start at `rows`
+    /// into `out` (eight curves).
+    #[inline(always)]
+    unsafe fn scatter_eight(rows: [*const f32; 9], out: &mut [&mut [Frame<Vec3>]], i: usize) {
+        let r: [__m256; 9] = std::array::from_fn(|k| _mm256_loadu_ps(rows[k]));
         let t: [__m256; 8] = std::array::from_fn(|k| if k % 2 == 0 { _mm256_unpacklo_ps(r[k], r[k + 1]) } else { _mm256_unpackhi_ps(r[k - 1], r[k]) });
         // s[0]: rows 0–3 of lanes 0 | 4; s[1]: lanes 1 | 5; s[2]: 2 | 6;
         // s[3]: 3 | 7; s[4..8]: the same of rows 4–7.
@@ -653,37 +706,43 @@ mod tests {
         }
     }
 
-    /// The portable body of the lanes gives the bits of the AVX one (which
-    /// the tests of tests/frames.rs check against one curve at a time).
+    /// The portable body of the lanes gives the bits of the vector ones
+    /// (AVX2, and AVX-512 in sixteen lanes; the tests of tests/frames.rs
+    /// check them against one curve at a time), in eight lanes and sixteen.
     #[test]
     fn the_portable_lanes_give_the_bits_of_the_vector_ones() {
+        lanes_agree::<LANES>();
+        lanes_agree::<WIDE_LANES>();
+    }
+
+    fn lanes_agree<const L: usize>() {
         let n = 37;
         let curve = |l: usize| -> (Vec<Vec4>, Vec<Vec4>) {
             let a = 0.3 + l as f32 * 0.17;
             let p = (0..n).map(|k| Vec4::new((a * k as f32).cos(), (a * k as f32).sin(), 0.1 * k as f32, 0.0)).collect();
             let mut d: Vec<Vec4> = (0..n).map(|k| Vec4::new(-(a * k as f32).sin(), (a * k as f32).cos(), 0.1 / a, 0.0)).collect();
-            if l == 3 {
-                d[5] = Vec4::ZERO;
+            if l % 8 == 3 {
+                d[5 + l / 8] = Vec4::ZERO;
             }
             (p, d)
         };
-        let (p, d): (Vec<_>, Vec<_>) = (0..LANES).map(curve).unzip();
+        let (p, d): (Vec<_>, Vec<_>) = (0..L).map(curve).unzip();
         let zero = Frame { tangent: Vec3::ZERO, normal: Vec3::ZERO, binormal: Vec3::ZERO };
         let run = |vector: bool| {
-            let mut f = vec![vec![zero; n]; LANES];
+            let mut f = vec![vec![zero; n]; L];
             let mut it = f.iter_mut();
-            let out: [&mut [Frame<Vec3>]; LANES] = std::array::from_fn(|_| it.next().unwrap().as_mut_slice());
+            let out: [&mut [Frame<Vec3>]; L] = std::array::from_fn(|_| it.next().unwrap().as_mut_slice());
             let (p, d) = (std::array::from_fn(|l| p[l].as_slice()), std::array::from_fn(|l| d[l].as_slice()));
             if vector {
-                rotation_minimizing_lanes(p, d, [None; LANES], out);
+                rotation_minimizing_lanes(p, d, [None; L], out);
             } else {
-                lanes_any(p, d, [None; LANES], out);
+                lanes_any(p, d, [None; L], out);
             }
             f
         };
         let bits = |f: &Vec<Vec<Frame<Vec3>>>| f.iter().flatten().flat_map(|g| [g.tangent, g.normal, g.binormal]).flat_map(|v| v.to_array().map(f32::to_bits)).collect::<Vec<_>>();
         let (portable, vector) = (run(false), run(true));
         assert!(portable.iter().flatten().all(|g| (g.normal.length() - 1.0).abs() < 1e-5));
-        assert_eq!(bits(&portable), bits(&vector));
+        assert_eq!(bits(&portable), bits(&vector), "{L} lanes");
     }
 }

@@ -264,16 +264,22 @@ fn the_running_normal_does_not_drift_on_a_long_curve() {
 }
 
 /// Eight curves framed together (`rotation_minimizing_lanes`, what the
-/// stream uses for runs of open curves of one length) give the bits of
-/// each framed alone, degenerate samples and given normals included.
+/// stream uses for runs of open curves of one length), and sixteen (as it
+/// frames them with AVX-512), give the bits of each framed alone,
+/// degenerate samples and given normals included.
 #[test]
 fn curves_framed_in_lanes_have_the_bits_of_one_at_a_time() {
+    framed_in_lanes::<{ splajn::frames::LANES }>();
+    framed_in_lanes::<{ splajn::frames::WIDE_LANES }>();
+}
+
+fn framed_in_lanes<const L: usize>() {
     let mut r = Rng::new(5);
     let n = 41;
     for round in 0..4 {
         let mut pos: Vec<Vec<Vec4>> = Vec::new();
         let mut der: Vec<Vec<Vec4>> = Vec::new();
-        for l in 0..splajn::frames::LANES {
+        for l in 0..L {
             let c = Curve::catmull_rom(&r.points(6, 3, 1.0), CardinalEnds::Duplicate).unwrap();
             let table = SegmentTable::new(std::slice::from_ref(&c), Sampling::uniform(8).unwrap()).unwrap();
             let (mut p, mut d) = (vec![Vec4::ZERO; n], vec![Vec4::ZERO; n]);
@@ -296,27 +302,27 @@ fn curves_framed_in_lanes_have_the_bits_of_one_at_a_time() {
             pos.push(p);
             der.push(d);
         }
-        let normals: [Option<Vec3>; splajn::frames::LANES] = std::array::from_fn(|l| match (round + l) % 3 {
+        let normals: [Option<Vec3>; L] = std::array::from_fn(|l| match (round + l) % 3 {
             0 => None,
             1 => Some(Vec3::new(0.3, -1.0, 0.2)),
             // Parallel to the first tangent: the default instead.
             _ => Some(der[l][0].truncate() * 2.0),
         });
         let zero = Frame { tangent: Vec3::ZERO, normal: Vec3::ZERO, binormal: Vec3::ZERO };
-        let mut lanes = vec![vec![zero; n]; splajn::frames::LANES];
+        let mut lanes = vec![vec![zero; n]; L];
         {
             let mut it = lanes.iter_mut();
-            let out: [&mut [Frame<Vec3>]; splajn::frames::LANES] = std::array::from_fn(|_| it.next().unwrap().as_mut_slice());
+            let out: [&mut [Frame<Vec3>]; L] = std::array::from_fn(|_| it.next().unwrap().as_mut_slice());
             splajn::frames::rotation_minimizing_lanes(std::array::from_fn(|l| pos[l].as_slice()), std::array::from_fn(|l| der[l].as_slice()), normals, out);
         }
-        for l in 0..splajn::frames::LANES {
+        for l in 0..L {
             let p: Vec<Vec3> = pos[l].iter().map(|v| v.truncate()).collect();
             let d: Vec<Vec3> = der[l].iter().map(|v| v.truncate()).collect();
             let mut one = Vec::new();
             rotation_minimizing_f32(&p, &d, normals[l], false, &mut one);
             let bits = |f: &Frame<Vec3>| [f.tangent, f.normal, f.binormal].map(|v| v.to_array().map(f32::to_bits));
             for k in 0..n {
-                assert_eq!(bits(&lanes[l][k]), bits(&one[k]), "round {round}, lane {l}, sample {k}");
+                assert_eq!(bits(&lanes[l][k]), bits(&one[k]), "{L} lanes: round {round}, lane {l}, sample {k}");
             }
         }
     }
@@ -326,7 +332,7 @@ fn curves_framed_in_lanes_have_the_bits_of_one_at_a_time() {
 /// and the rest one at a time, each with the bits of one at a time.
 #[test]
 fn runs_of_curves_have_the_bits_of_one_at_a_time() {
-    let curves = splajn::workload::hair(2 * splajn::frames::LANES + 3, 7);
+    let curves = splajn::workload::hair(2 * splajn::frames::WIDE_LANES + 3, 7);
     let table = SegmentTable::new(&curves, Sampling::uniform(5).unwrap()).unwrap();
     let (mut p, mut d) = (vec![Vec4::ZERO; table.samples], vec![Vec4::ZERO; table.samples]);
     cpu::evaluate(&table, &mut p, Some(&mut d)).unwrap();
