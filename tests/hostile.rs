@@ -620,6 +620,34 @@ fn eval_accepts_a_view_that_starts_negative() {
     assert!(stderr(&o).contains("\"x\" in \"-1,x,0\" is not a number"), "{}", stderr(&o));
 }
 
+/// `--view` was taken as f32 and normalised there: `1e20,1e20,1e20`
+/// squared to infinity and `1e-40,1e-40,1e-40` to zero, and the ribbons
+/// silently lay along the frames' normal instead of facing the view
+/// (`1e-20,…` lost the normals' unit length); `1e-300,0,0` and `1e39,0,0`
+/// were refused as "not finite and not zero". A direction of any finite
+/// length faces the same way now.
+#[test]
+fn a_view_of_any_length_is_its_direction() {
+    let d = dir("view-length");
+    let input = d.join("c.json");
+    fs::write(&input, r#"{"curves": [{"kind": "catmull-rom", "samples_per_segment": 4, "widths": 0.1, "points": [[0, 0, 0], [1, 2, 0], [3, 1, 0]]}]}"#).unwrap();
+    let ribbon = |view: Option<&str>| {
+        let out = d.join("r.ply");
+        let mut args = vec!["eval", input.to_str().unwrap(), "--mesh", "ribbon", "-q", "-o", out.to_str().unwrap()];
+        args.extend(view.map(|v| ["--view", v]).iter().flatten());
+        let o = splajn(&args);
+        assert!(o.status.success(), "{view:?}: {}", stderr(&o));
+        fs::read(&out).unwrap()
+    };
+    let unit = ribbon(Some("1,1,1"));
+    assert_ne!(unit, ribbon(None));
+    for view in ["1e20,1e20,1e20", "1e-20,1e-20,1e-20", "1e-40,1e-40,1e-40", "1e300,1e300,1e300", "5e-324,5e-324,5e-324"] {
+        assert!(ribbon(Some(view)) == unit, "--view {view} does not face 1,1,1");
+    }
+    assert_eq!(ribbon(Some("1e-300,0,0")), ribbon(Some("1,0,0")));
+    assert_eq!(ribbon(Some("1e39,0,0")), ribbon(Some("1,0,0")));
+}
+
 /// `plot -o p.jpg` (or .txt, or no extension) wrote SVG with exit 0.
 #[test]
 fn plot_refuses_unknown_picture_formats() {

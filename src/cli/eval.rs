@@ -160,11 +160,17 @@ fn parse_mesh(s: &str) -> Result<splajn::mesh::Mesh, String> {
     }
 }
 
-/// `--view X,Y,Z`: three finite numbers, not all zero.
+/// `--view X,Y,Z`: three finite numbers, not all zero; a direction,
+/// normalised in f64 (scaled by its largest component first), so that any
+/// length will do: as f32, 1e20,1e20,1e20 squared to infinity and the
+/// ribbons lay along the frames instead, and 1e-40,… was taken as zero.
 fn parse_view(s: &str) -> Result<glam::Vec3, String> {
-    let v: Vec<f32> = s.split(',').map(|x| x.trim().parse::<f32>().map_err(|_| format!("{x:?} in {s:?} is not a number"))).collect::<Result<_, _>>()?;
+    let v: Vec<f64> = s.split(',').map(|x| x.trim().parse::<f64>().map_err(|_| format!("{x:?} in {s:?} is not a number"))).collect::<Result<_, _>>()?;
     match v[..] {
-        [x, y, z] if [x, y, z].iter().all(|c| c.is_finite()) && [x, y, z] != [0.0; 3] => Ok(glam::Vec3::new(x, y, z)),
+        [x, y, z] if [x, y, z].iter().all(|c| c.is_finite()) && [x, y, z] != [0.0; 3] => {
+            let v = glam::DVec3::new(x, y, z);
+            Ok((v / v.abs().max_element()).normalize().as_vec3())
+        }
         [_, _, _] => Err(format!("{s:?} must be finite and not zero")),
         _ => Err(format!("{s:?} is not X,Y,Z")),
     }
