@@ -742,6 +742,34 @@ fn json_objects_given_as_arrays_are_refused() {
     }
 }
 
+/// A key given twice inside `"ends"` or `"parametrization"` was read
+/// without a word, the last one winning (those two are buffered as a
+/// `serde_json::Value`, which keeps the last), where a key given twice
+/// anywhere else is "duplicate field".
+#[test]
+fn duplicate_keys_in_ends_and_parametrization_are_refused() {
+    let d = dir("duplicates");
+    let curve = |field: &str| format!(r#"{{"curves": [{{"kind": "catmull-rom", "samples_per_segment": 2, "points": [[0,0],[1,1],[2,0],[3,1]], {field}}}]}}"#);
+    for (name, field, want) in [
+        ("per-end.json", r#""ends": {"start": "open", "start": "bessel", "end": "open"}"#, "duplicate field `start`"),
+        ("clamped.json", r#""ends": {"clamped": {"start": [1, 0], "end": [1, 0], "end": [0, 1]}}"#, "duplicate field `end`"),
+        ("one-end.json", r#""ends": {"start": {"clamped": [1, 0]}, "end": "open", "end": "reflected"}"#, "duplicate field `end`"),
+        ("alpha.json", r#""parametrization": {"alpha": 0.5, "alpha": 1}"#, "duplicate field `alpha`"),
+    ] {
+        let input = d.join(name);
+        fs::write(&input, curve(field)).unwrap();
+        let o = splajn(&["eval", input.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(1), "{name}: {}", stderr(&o));
+        assert!(o.stdout.is_empty(), "{name}");
+        assert!(stderr(&o).contains(&format!("{name}: curve 0: ")) && stderr(&o).contains(want), "{name}: {}", stderr(&o));
+    }
+    // The same values once each are read as before.
+    let input = d.join("once.json");
+    fs::write(&input, curve(r#""ends": {"start": {"clamped": [1, 0]}, "end": "reflected"}, "parametrization": {"alpha": 0.5}"#)).unwrap();
+    let o = splajn(&["eval", input.to_str().unwrap(), "-q"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
 /// Kochanek–Bartels with b = c = 0 accepted T > 1, which cardinal refuses.
 #[test]
 fn kochanek_bartels_refuses_tension_above_one() {

@@ -157,7 +157,7 @@ enum BothEnds {
 impl<'de> Deserialize<'de> for EndsSpec {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         use serde::de::Error;
-        let v = serde_json::Value::deserialize(d)?;
+        let v = unique_value(d)?;
         if v.as_object().is_some_and(|m| m.contains_key("start") || m.contains_key("end")) {
             #[derive(Deserialize)]
             #[serde(deny_unknown_fields)]
@@ -177,6 +177,71 @@ impl<'de> Deserialize<'de> for EndsSpec {
             BothEnds::Clamped { start, end } => EndsSpec::Clamped { start, end },
         })
     }
+}
+
+/// A JSON value as `serde_json::Value` reads it, but a key given twice in
+/// one of its objects is an error, "duplicate field", as the derived
+/// structs say: `Value` kept the last, so `"ends": {"start": "open",
+/// "start": "bessel", …}`, `{"clamped": {"start": …, "end": A, "end": B}}`
+/// and `{"alpha": 0.5, "alpha": 1}` were read without a word.
+fn unique_value<'de, D: Deserializer<'de>>(d: D) -> Result<serde_json::Value, D::Error> {
+    struct Unique(serde_json::Value);
+    impl<'de> Deserialize<'de> for Unique {
+        fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+            d.deserialize_any(UniqueVisitor).map(Unique)
+        }
+    }
+    struct UniqueVisitor;
+    impl<'de> Visitor<'de> for UniqueVisitor {
+        type Value = serde_json::Value;
+        fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+            f.write_str("a JSON value")
+        }
+        fn visit_bool<E>(self, v: bool) -> Result<Self::Value, E> {
+            Ok(v.into())
+        }
+        fn visit_i64<E>(self, v: i64) -> Result<Self::Value, E> {
+            Ok(v.into())
+        }
+        fn visit_u64<E>(self, v: u64) -> Result<Self::Value, E> {
+            Ok(v.into())
+        }
+        fn visit_f64<E>(self, v: f64) -> Result<Self::Value, E> {
+            Ok(v.into())
+        }
+        fn visit_str<E>(self, v: &str) -> Result<Self::Value, E> {
+            Ok(v.into())
+        }
+        fn visit_unit<E>(self) -> Result<Self::Value, E> {
+            Ok(serde_json::Value::Null)
+        }
+        fn visit_none<E>(self) -> Result<Self::Value, E> {
+            Ok(serde_json::Value::Null)
+        }
+        fn visit_some<D: Deserializer<'de>>(self, d: D) -> Result<Self::Value, D::Error> {
+            unique_value(d)
+        }
+        fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<Self::Value, A::Error> {
+            let mut v = Vec::new();
+            while let Some(Unique(x)) = seq.next_element()? {
+                v.push(x);
+            }
+            Ok(v.into())
+        }
+        fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Self::Value, A::Error> {
+            use serde::de::Error;
+            let mut m = serde_json::Map::new();
+            while let Some(key) = map.next_key::<String>()? {
+                if m.contains_key(&key) {
+                    return Err(A::Error::custom(format!("duplicate field `{key}`")));
+                }
+                let Unique(x) = map.next_value()?;
+                m.insert(key, x);
+            }
+            Ok(m.into())
+        }
+    }
+    d.deserialize_any(UniqueVisitor)
 }
 
 /// One end of `{"start": END, "end": END}`.
@@ -231,7 +296,7 @@ impl<'de> Deserialize<'de> for ParametrizationSpec {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         use serde::de::Error;
         let expected = "\"uniform\", \"chordal\", \"centripetal\" or {\"alpha\": a}";
-        let v = serde_json::Value::deserialize(d)?;
+        let v = unique_value(d)?;
         match &v {
             serde_json::Value::String(name) => match name.as_str() {
                 "uniform" => Ok(ParametrizationSpec::Uniform),
