@@ -770,6 +770,23 @@ fn duplicate_keys_in_ends_and_parametrization_are_refused() {
     assert!(o.status.success(), "{}", stderr(&o));
 }
 
+/// A global spline's `"start"` or `"end"` that was neither a name nor an
+/// object of one key (`{}`, `{"clamped": …, "second": …}`, a number) was
+/// "end: expected value", which says nothing of what one is.
+#[test]
+fn a_malformed_end_condition_says_what_one_is() {
+    let d = dir("end-condition");
+    for (name, end) in [("two.json", r#"{"clamped": [1, 0], "second": [0, 0]}"#), ("empty.json", "{}"), ("number.json", "5")] {
+        let input = d.join(name);
+        fs::write(&input, format!(r#"{{"curves": [{{"kind": "hermite", "samples_per_segment": 2, "points": [[0,0],[1,1],[2,0]], "end": {end}}}]}}"#)).unwrap();
+        let o = splajn(&["eval", input.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(1), "{name}");
+        let e = stderr(&o);
+        assert!(e.contains(&format!("{name}: curve 0: end: an end condition is one of \"natural\"")) && e.contains(r#"{"clamped": [x, y, …]}"#) && e.contains(" at line 1 column "), "{name}: {e}");
+        assert!(!e.contains("expected value"), "{name}: {e}");
+    }
+}
+
 /// Kochanek–Bartels with b = c = 0 accepted T > 1, which cardinal refuses.
 #[test]
 fn kochanek_bartels_refuses_tension_above_one() {

@@ -1015,6 +1015,14 @@ pub fn explained(message: &str, field: Option<&str>) -> String {
         let (last, rest) = names.split_last().expect("kinds");
         return format!("a kind is a string, one of {} and {last}{}", rest.join(", "), &message["expected value".len()..]);
     }
+    // Nor of a global spline's end that is neither a name nor an object of
+    // one key (`{}`, two conditions, a number).
+    if matches!(field, Some("start" | "end")) && message.starts_with("expected value") {
+        return format!(
+            "an end condition is one of \"natural\", \"quadratic\", \"not-a-knot\" and \"bessel\", or an object of one key, {{\"clamped\": [x, y, …]}}, {{\"second\": [x, y, …]}} or {{\"third\": [x, y, …]}}{}",
+            &message["expected value".len()..]
+        );
+    }
     let Some(i) = message.find(BARE) else { return message.to_string() };
     let example = match field {
         Some("ends") => r#"{"clamped": {"start": [x, y, …], "end": [x, y, …]}}, or per end {"start": {"clamped": [x, y, …]}, "end": "open"}"#,
