@@ -913,6 +913,32 @@ fn outputs_that_would_destroy_the_input_or_each_other_are_refused_up_front() {
     }
 }
 
+/// A descriptor open on the input file, as stdout (`>> in.json`, `-o -`,
+/// `-o /dev/stdout`) or as `-o /dev/fd/N`, was written into as any
+/// descriptor is, so the samples were appended to the input, which `-o`
+/// naming the input refuses ("is the input file").
+#[test]
+fn a_descriptor_open_on_the_input_is_refused_as_the_input() {
+    let d = dir("descriptor-input");
+    let small = d.join("small.json");
+    fs::write(&small, SMALL).unwrap();
+    let s = small.to_str().unwrap();
+    for args in [vec![], vec!["-o", "-"], vec!["-o", "/dev/stdout"], vec!["-o", "/dev/fd/1"], vec!["-o", "/proc/self/fd/1"], vec!["-o", "/dev/null", "--keep-going", "--report", "/dev/fd/1"]] {
+        let appending = fs::OpenOptions::new().append(true).open(&small).unwrap();
+        let o = bin().args([&["eval", s, "-q"][..], &args].concat()).stdout(appending).output().unwrap();
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains("is the input file"), "{args:?}: {}", stderr(&o));
+        assert_eq!(fs::read_to_string(&small).unwrap(), SMALL, "{args:?} wrote into the input");
+    }
+    // Stdout into another file, and stdin's input into its own file, still run.
+    let out = d.join("out.csv");
+    let o = bin().args(["eval", s, "-q"]).stdout(File::create(&out).unwrap()).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let appending = fs::OpenOptions::new().append(true).open(&out).unwrap();
+    let o = bin().args(["eval", "-", "-q"]).stdin(File::open(&small).unwrap()).stdout(appending).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
 /// Points of five components panicked in the CSV header (the default
 /// format), with and without --keep-going.
 #[test]

@@ -969,6 +969,19 @@ fn check_paths(a: &EvalArgs) -> Result<(), Failure> {
     }
     let stream = |p: &Path| std::fs::metadata(p).is_ok_and(|m| !m.is_file() && !m.is_dir());
     for (i, &(flag, path)) in named.iter().enumerate() {
+        // A descriptor (stdout among them) is written into as it is, so
+        // appended to: one open on the input file (`-o /dev/fd/5 5>>in.hair`,
+        // `>> in.json`) grew the input by the output.
+        let fd = match path {
+            Some(p) if descriptor(p).is_some() => Some(p),
+            Some(p) if is_stdio(p) => Some(Path::new("/dev/stdout")),
+            None if flag == "-o" => Some(Path::new("/dev/stdout")),
+            _ => None,
+        };
+        if let Some(fd) = fd.filter(|fd| !stream(fd) && !is_stdio(&a.input) && same_file(fd, &a.input)) {
+            let shown = path.map_or("stdout".into(), |p| if is_stdio(p) { "stdout".into() } else { p.display().to_string() });
+            return Err(Failure(format!("{flag} {shown} is the input file; write to another file (nothing was written)")));
+        }
         // A descriptor is written into as it is (see output_file::descriptor).
         let Some(path) = path.filter(|p| !is_stdio(p) && descriptor(p).is_none()) else { continue };
         let shown = path.display();
