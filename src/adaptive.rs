@@ -42,7 +42,7 @@ impl Tolerance {
         }
         // The evaluators count each segment's samples from 1/(8ε) in f32.
         if !((1.0 / (8.0 * eps)) as f32).is_finite() {
-            return Err(SplineError::InvalidSampling { what: "the chord-error tolerance must be at least 3.7e-40 (1/(8ε) must fit in an f32)", value: eps });
+            return Err(SplineError::InvalidSampling { what: "the chord-error tolerance must be at least 3.6735e-40 (1/(8ε) must fit in an f32)", value: eps });
         }
         if !(1..=MAX_PER_SEGMENT).contains(&max_per_segment) {
             return Err(SplineError::InvalidSampling { what: "max_per_segment must be from 1 to 4096", value: f64::from(max_per_segment) });

@@ -1134,7 +1134,9 @@ fn tolerance_sampling_from_json_and_hair() {
     for (sampling, message) in [
         (r#"{"tolerance": 0}"#, "the chord-error tolerance must be finite and positive"),
         // Positive, but 1/(8ε) overflows f32 (it said "finite and positive").
-        (r#"{"tolerance": 1e-40}"#, "the chord-error tolerance must be at least 3.7e-40"),
+        (r#"{"tolerance": 1e-40}"#, "the chord-error tolerance must be at least 3.6735e-40"),
+        // The floor is the first tolerance whose 1/(8ε) fits f32, as the message says.
+        (r#"{"tolerance": 3.6734e-40}"#, "the chord-error tolerance must be at least 3.6735e-40"),
         (r#"{"tolerance": 0.1, "max_per_segment": 5000}"#, "max_per_segment must be from 1 to 4096"),
         (r#"{"max_per_segment": 5}"#, "\"max_per_segment\" caps a \"tolerance\" plan"),
         (r#"{"tolerance": 0.1, "spacing": 0.2}"#, "exactly one of"),
@@ -1143,6 +1145,9 @@ fn tolerance_sampling_from_json_and_hair() {
         let e = fails(&bad, &[]);
         assert!(e.contains(message), "{sampling}: {e}");
     }
+    // At the floor the message gives, it is a plan.
+    let floor = write("tolerance-floor.json", r#"{"curves": [{"kind": "hermite", "sampling": {"tolerance": 3.6735e-40}, "points": [[0, 0], [1, 1], [2, 0]]}]}"#);
+    ok(&splajn(&["eval", floor.to_str().unwrap(), "-q", "-o", tmp("tolerance-floor.csv").to_str().unwrap()]));
 }
 
 /// A mesh of a groom with a thousand-sided tube streams under a 1 GiB
@@ -1236,4 +1241,24 @@ fn usd_linear_takes_plans_and_bad_hair_options_are_the_options() {
         assert_eq!(out.status.code(), Some(1), "{option} {value}: {e}");
         assert!(e.contains("the options for its strands:") && e.contains(why) && !e.contains("strand 0"), "{option} {value}: {e}");
     }
+}
+
+/// `-o groom.usd` (or `.usdc`, `.usdz`, `.abc`) wrote csv under that name,
+/// the default for an unknown extension (found by review): a name for a
+/// format splajn does not write is refused before the job, nothing
+/// written; `--format` still writes what it says under any name.
+#[test]
+fn an_output_named_for_a_format_splajn_does_not_write_is_refused() {
+    let input = write("usd-name.json", r#"{"curves": [{"kind": "catmull-rom", "samples_per_segment": 2, "points": [[0, 0, 0], [1, 1, 0], [2, 0, 1]]}]}"#);
+    for ext in ["usd", "USDC", "usdz", "abc"] {
+        let out = tmp(&format!("groom.{ext}"));
+        let o = splajn(&["eval", input.to_str().unwrap(), "-q", "-o", out.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(1), "{ext}");
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(e.contains(&format!("groom.{ext}: .{} is ", ext.to_lowercase())) && e.contains("nothing was written"), "{ext}: {e}");
+        assert!(!out.exists(), "{ext}");
+    }
+    let out = tmp("groom-as-usda.usd");
+    ok(&splajn(&["eval", input.to_str().unwrap(), "-q", "--format", "usda", "-o", out.to_str().unwrap()]));
+    assert!(std::fs::read_to_string(&out).unwrap().starts_with("#usda 1.0"));
 }

@@ -525,6 +525,20 @@ fn format_of(a: &EvalArgs) -> Format {
     })
 }
 
+/// Refuses an output named for a format that splajn does not write
+/// (binary USD, Alembic) and would have written as csv, its default: a
+/// groom meant for a renderer came out as text under a `.usd` name.
+fn check_format_name(a: &EvalArgs) -> Result<(), Failure> {
+    let Some(path) = a.output.as_ref().filter(|_| a.format.is_none()) else { return Ok(()) };
+    let ext = path.extension().map(|e| e.to_string_lossy().to_lowercase());
+    let what = match ext.as_deref() {
+        Some("usd" | "usdc" | "usdz") => "binary USD; splajn writes USD as text, .usda",
+        Some("abc") => "Alembic, which splajn does not write (.usda, .hair and .ply are read by the same tools)",
+        _ => return Ok(()),
+    };
+    Err(Failure(format!("{}: .{} is {what}; name the file for a format splajn writes, or give --format (nothing was written)", path.display(), ext.unwrap_or_default())))
+}
+
 /// Whether this machine may have a hardware GPU, judged without loading a
 /// driver: on Linux every GPU driver exposes a render node or, for NVIDIA's,
 /// `/dev/nvidia*`; elsewhere assume it may.
@@ -634,6 +648,7 @@ fn read_curves(a: &EvalArgs, total: usize) -> std::ops::Range<usize> {
 /// Runs `eval`; returns the number of curves left out (by `--keep-going`).
 pub fn run(a: EvalArgs) -> Result<usize, Failure> {
     check_paths(&a)?;
+    check_format_name(&a)?;
     let mut progress = Progress::new(a.quiet);
     let input = read(&a.input, &a)?;
     let file = input_name(&a.input);

@@ -184,7 +184,7 @@ fn checked(x: f64) -> Result<f32, String> {
     if x >= 0.0 && w.is_finite() {
         Ok(w)
     } else {
-        Err(format!("width {x} must be finite, at least 0 and within f32 range"))
+        Err(format!("width {} must be finite, at least 0 and within f32 range", crate::error::num(x)))
     }
 }
 
@@ -240,6 +240,15 @@ impl Widths for Constant {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A width beyond f32 is named as `error::num` writes numbers (a width
+    /// of 1e308 was written out in all of its 309 digits).
+    #[test]
+    fn a_width_out_of_range_is_named_shortly() {
+        assert_eq!(checked(1e308), Err("width 1e308 must be finite, at least 0 and within f32 range".to_string()));
+        assert_eq!(checked(-2.0), Err("width -2 must be finite, at least 0 and within f32 range".to_string()));
+        assert_eq!(checked(0.5), Ok(0.5));
+    }
 
     /// `Places` gives `place`'s answer for every sample of open and closed
     /// curves, in order and out of it: inside a segment, at its ends, past
