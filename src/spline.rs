@@ -96,6 +96,25 @@ impl Spline {
         }
     }
 
+    /// Whether the spline is [`Spline::CATMULL_ROM`] however it was asked
+    /// for: a cardinal spline of tension 0, duplicated ends (given once or
+    /// per end) and α = 0, or Kochanek–Bartels with `T = b = c = 0` at every
+    /// point and duplicated ends. Each has Catmull–Rom's tangents
+    /// `(V_{i+1} − V_{i−1}) / 2`, so the same curve: what USD's pinned
+    /// Catmull–Rom draws from the points.
+    #[must_use]
+    pub fn is_catmull_rom(&self) -> bool {
+        use crate::cardinal::End;
+        let duplicated = |e: &CardinalEnds| matches!(e, CardinalEnds::Duplicate | CardinalEnds::PerEnd { start: End::Duplicate, end: End::Duplicate });
+        let zero = |p: &crate::kochanek::Tcb| p.tension == 0.0 && p.bias == 0.0 && p.continuity == 0.0;
+        match self {
+            Spline::Cardinal { tension, ends, parametrization } => *tension == 0.0 && duplicated(ends) && parametrization.is_uniform(),
+            Spline::KochanekBartels { params: TcbParams::Uniform(p), ends } => duplicated(ends) && zero(p),
+            Spline::KochanekBartels { params: TcbParams::PerPoint(ps), ends } => duplicated(ends) && ps.iter().all(zero),
+            _ => false,
+        }
+    }
+
     /// Whether the curve returns to its first point by construction (closed ends).
     #[must_use]
     pub fn is_closed(&self) -> bool {
@@ -147,6 +166,31 @@ mod tests {
     use super::*;
     use crate::kochanek::Tcb;
     use crate::tangents::EndCondition;
+
+    /// Catmull–Rom however asked for is `is_catmull_rom`; a tension, other
+    /// ends, a non-uniform parametrization or a shaped tangent are not.
+    #[test]
+    fn catmull_rom_is_recognised_in_each_of_its_forms() {
+        use crate::cardinal::End;
+        let per_end = |start, end| CardinalEnds::PerEnd { start, end };
+        let cardinal = |tension, ends, parametrization| Spline::Cardinal { tension, ends, parametrization };
+        let tcb = |t, b, c| Tcb { tension: t, bias: b, continuity: c };
+        let kb = |params, ends| Spline::KochanekBartels { params, ends };
+        for yes in [Spline::CATMULL_ROM, cardinal(-0.0, per_end(End::Duplicate, End::Duplicate), Parametrization::Uniform), kb(TcbParams::Uniform(tcb(0.0, 0.0, 0.0)), CardinalEnds::Duplicate), kb(TcbParams::PerPoint(vec![tcb(0.0, 0.0, 0.0); 3]), CardinalEnds::Duplicate)] {
+            assert!(yes.is_catmull_rom(), "{yes:?}");
+        }
+        for no in [
+            cardinal(0.5, CardinalEnds::Duplicate, Parametrization::Uniform),
+            cardinal(0.0, CardinalEnds::Open, Parametrization::Uniform),
+            cardinal(0.0, per_end(End::Duplicate, End::Reflected), Parametrization::Uniform),
+            Spline::CENTRIPETAL_CATMULL_ROM,
+            kb(TcbParams::Uniform(tcb(0.0, 0.5, 0.0)), CardinalEnds::Duplicate),
+            kb(TcbParams::PerPoint(vec![tcb(0.0, 0.0, 0.0), tcb(0.0, 0.0, 0.1)]), CardinalEnds::Duplicate),
+            Spline::Global(GlobalEnds::Closed),
+        ] {
+            assert!(!no.is_catmull_rom(), "{no:?}");
+        }
+    }
 
     /// `segment_count` is what the builders produce, for every kind and end.
     #[test]

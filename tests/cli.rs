@@ -511,6 +511,25 @@ fn precision_and_usd_options_refuse_what_they_cannot_write() {
     assert!(e.contains("--usd applies to usda output, not csv"), "{e}");
     let e = fails(&input, &["--format", "usda", "--usd", "catmull-rom"]);
     assert!(e.contains("curve 1 is not one"), "{e}");
+    // Catmull–Rom with duplicated ends however it is asked for is one (each
+    // of these was refused, found by a hostile sweep); Catmull–Rom's open
+    // ends and a Kochanek–Bartels bias are not.
+    let same = write(
+        "pinned.json",
+        r#"{"curves": [
+            {"kind": "catmull-rom", "samples_per_segment": 2, "points": [[0, 0, 0], [1, 2, 0], [2, 0, 1]]},
+            {"kind": "catmull-rom", "samples_per_segment": 2, "ends": {"start": "duplicate", "end": "duplicate"}, "points": [[0, 0, 0], [1, 2, 0], [2, 0, 1]]},
+            {"kind": "catmull-rom", "samples_per_segment": 2, "parametrization": {"alpha": 0}, "points": [[0, 0, 0], [1, 2, 0], [2, 0, 1]]},
+            {"kind": "kochanek-bartels", "samples_per_segment": 2, "tension": 0, "bias": 0, "continuity": 0, "points": [[0, 0, 0], [1, 2, 0], [2, 0, 1]]}
+        ]}"#,
+    );
+    let out = ok(&splajn(&["eval", same.to_str().unwrap(), "-q", "--format", "usda", "--usd", "catmull-rom"]));
+    assert_eq!(out.matches("int[] curveVertexCounts = [3, 3, 3, 3]").count(), 1, "{out}");
+    for (other, curve) in [(r#""ends": "open""#, "catmull-rom"), (r#""bias": 0.5"#, "kochanek-bartels")] {
+        let bad = write("not-pinned.json", &format!(r#"{{"curves": [{{"kind": "{curve}", "samples_per_segment": 2, {other}, "points": [[0, 0, 0], [1, 2, 0], [2, 0, 1], [3, 1, 0]]}}]}}"#));
+        let e = fails(&bad, &["--format", "usda", "--usd", "catmull-rom"]);
+        assert!(e.contains("curve 0 is not one"), "{other}: {e}");
+    }
     let four = write("four.json", r#"{"curves": [{"kind": "catmull-rom", "samples_per_segment": 2, "points": [[0, 0, 0, 0], [1, 2, 3, 4], [2, 0, 1, 0]]}]}"#);
     // The input's fault, named against the input (it was named against
     // the output, "writing to stdout: …"; found by review).

@@ -14,7 +14,7 @@ use splajn::io::hair::HairFile;
 use splajn::io::rows::PointRows;
 use splajn::io::spec::{self, CurveSpec, EndSpec, EndsSpec, Kind, OneOrMany, ParametrizationSpec, Periodic, SamplingSpec, SpecCurves};
 use splajn::table::SegmentTable;
-use splajn::{cpu, Points, Spline};
+use splajn::{cpu, Points};
 use glam::Vec4;
 use sha2::{Digest, Sha256};
 
@@ -726,7 +726,7 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
         (Some(UsdArg::Exact), _) => UsdCurves::Bezier,
         (Some(UsdArg::CatmullRom), _) => {
             // USD's pinned Catmull–Rom is Catmull–Rom with duplicated ends.
-            if let Some(i) = (0..source.len()).find(|&i| source.spec(i).spline != Spline::CATMULL_ROM) {
+            if let Some(i) = (0..source.len()).find(|&i| !source.spec(i).spline.is_catmull_rom()) {
                 return Err(Failure(format!("{file}: --usd catmull-rom writes Catmull–Rom curves with duplicated ends (USD's pinned Catmull–Rom); {unit} {} is not one (--usd exact writes any curve)", range.start + i)));
             }
             UsdCurves::CatmullRom
@@ -993,7 +993,7 @@ fn check_paths(a: &EvalArgs) -> Result<(), Failure> {
             None if flag == "-o" => Some(Path::new("/dev/stdout")),
             _ => None,
         };
-        if let Some(fd) = fd.filter(|fd| !stream(fd) && !is_stdio(&a.input) && same_file(fd, &a.input)) {
+        if fd.is_some_and(|fd| !stream(fd) && !is_stdio(&a.input) && same_file(fd, &a.input)) {
             let shown = path.map_or("stdout".into(), |p| if is_stdio(p) { "stdout".into() } else { p.display().to_string() });
             return Err(Failure(format!("{flag} {shown} is the input file; write to another file (nothing was written)")));
         }
