@@ -100,6 +100,12 @@ impl Spec {
     /// [`SegmentTable::planned`] takes `u` uniform), for evaluating small
     /// inputs whole (`splajn plot`).
     pub fn table<'a>(curves: impl IntoIterator<Item = (&'a Spec, &'a Points)>) -> Result<SegmentTable> {
+        Self::table_blaming(curves, true)
+    }
+
+    /// [`Spec::table`], its errors [`Spec::blamed`] where `blame` (not for
+    /// the probe itself, which `blamed` runs).
+    fn table_blaming<'a>(curves: impl IntoIterator<Item = (&'a Spec, &'a Points)>, blame: bool) -> Result<SegmentTable> {
         let mut builder = TableBuilder::default();
         let (mut workspace, mut segments, mut spans) = (Workspace::default(), Vec::new(), Vec::new());
         for (i, (spec, points)) in curves.into_iter().enumerate() {
@@ -111,7 +117,7 @@ impl Spec {
                 let knots = Knots { start: spec.spline.knot_start(), spans: &spans, values: spec.spline.knot_values() };
                 builder.push_plan(points.dim(), &segments, &spec.sampling, knots)
             };
-            push().map_err(|e| e.in_curve(i))?;
+            push().map_err(|e| if blame { spec.blamed(points.dim(), e) } else { e }.in_curve(i))?;
         }
         Ok(builder.table)
     }
@@ -128,10 +134,24 @@ impl Spec {
         let points = Self::probe_points(dim)?;
         self.spline.build(&points)?;
         let rows = Spec::new(self.spline.clone(), crate::sampling::Sampling::ONE.into());
-        Spec::table([(&rows, &points)]).map(|_| ()).map_err(|e| match e {
+        Spec::table_blaming([(&rows, &points)], false).map(|_| ()).map_err(|e| match e {
             SplineError::Curve { source, .. } => *source,
             e => e,
         })
+    }
+
+    /// `e`, an error of one of the spec's curves (of `dim` coordinates),
+    /// with an overflow of its segments that the spec's options give on a
+    /// curve of unit size too ([`Spec::probe`]) blamed on them,
+    /// [`SplineError::OptionsOverflow`], not on the coordinates. Probed on
+    /// the error's path only.
+    #[must_use]
+    pub fn blamed(&self, dim: usize, e: SplineError) -> SplineError {
+        let SplineError::Overflow { .. } = e else { return e };
+        match self.probe(dim) {
+            Err(SplineError::Overflow { value, .. }) => SplineError::OptionsOverflow { value },
+            _ => e,
+        }
     }
 
     /// The curve of unit size that [`Spec::probe`] tries: 8 points along a
@@ -955,7 +975,7 @@ fn curve_measure(source: &dyn CurveSource, i: usize, s: &mut Scratch) -> Result<
     source.spec(i).spline.segments_into(&s.points, &mut s.workspace, &mut s.segments).map_err(|e| e.in_curve(i))?;
     if plan.needs_rows() {
         s.builder.clear();
-        s.builder.push_plan(source.dim(i), &s.segments, plan, Knots::UNIFORM).map_err(|e| e.in_curve(i))?;
+        s.builder.push_plan(source.dim(i), &s.segments, plan, Knots::UNIFORM).map_err(|e| source.spec(i).blamed(source.dim(i), e).in_curve(i))?;
         return Ok(s.builder.table.samples as f64);
     }
     Ok(s.segments.iter().map(crate::arclength::segment_length).sum())
@@ -1249,7 +1269,7 @@ impl<'s> Batch<'s> {
         if !s.keep_spans {
             s.spans.truncate(knots_at);
         }
-        r.map_err(|e| e.in_curve(i))?;
+        r.map_err(|e| spec.blamed(dim, e).in_curve(i))?;
         // The layout sized the outputs: rows that disagree with it (points
         // changed since, in a source that reads live memory) would write
         // past a piece's part of the output.

@@ -214,7 +214,11 @@ pub(crate) fn check_segments(segments: &[Segment]) -> Result<()> {
     let bound = worst * (3.0 + 2.0 * entries) * 144.0;
     if !bound.is_finite() {
         let segment = segments.iter().position(|s| s.geometry.iter().any(|g| !(g.abs().max_element() * (3.0 + 2.0 * entries) * 144.0).is_finite())).unwrap_or(0);
-        return Err(SplineError::Overflow { segment, value: worst });
+        // The larger of the two factors is the one at fault: the
+        // coordinates, or the scale of a tension (worst was reported for
+        // both, so a tension of −10³⁰⁸ on a curve of unit size read "holds 2.1").
+        let value = if entries.is_nan() || entries > worst { entries } else { worst };
+        return Err(SplineError::Overflow { segment, value });
     }
     Ok(())
 }

@@ -206,6 +206,14 @@ pub enum SplineError {
         /// The offending value.
         value: f64,
     },
+    /// The spline's own parameters overflow its segments: on the curve of
+    /// unit size that [`crate::batch::Spec::probe`] tries they hold
+    /// `value`, so the coordinates are not at fault (a tension of −10³⁰⁰).
+    #[error("its shape fields overflow on their own: on a curve of unit size its segments hold {value:e} (a tension, bias, continuity or tangent too large?)")]
+    OptionsOverflow {
+        /// What the probe's segments hold.
+        value: f64,
+    },
     /// An evaluation parameter outside the curve's domain `[0, k]`.
     #[error("parameter u = {} lies outside the curve's domain [0, {}]", num(*u), num(*max))]
     ParameterOutOfRange {

@@ -826,6 +826,43 @@ fn hair_options_that_overflow_every_strand_are_one_error() {
     assert!(o.status.success(), "{}", stderr(&o));
 }
 
+/// A JSON curve whose own fields overflow its segments (`"tension":
+/// -1e300`, an end tangent of 1e308) was blamed on its coordinates,
+/// "segment 0 overflows … (coordinates too large?)", though the curve was
+/// of unit size (found by a hostile sweep): its spec is probed on the
+/// error's path (`Spec::blamed`), which names its fields. Huge
+/// coordinates are still the coordinates' fault, and with `--keep-going`
+/// such a curve is left out with that reason.
+#[test]
+fn a_json_curve_whose_fields_overflow_is_blamed_on_them() {
+    let curve = |fields: &str, points: &str| format!(r#"{{"samples_per_segment": 2, {fields}, "points": {points}}}"#);
+    let unit = "[[0,0],[1,1],[2,0]]";
+    let (_, input) = dir_with(
+        "overflowing-fields",
+        "fields.json",
+        format!(
+            r#"{{"curves": [{}, {}, {}, {}]}}"#,
+            curve(r#""kind": "cardinal", "tension": -1e300"#, unit),
+            curve(r#""kind": "hermite-local", "r0": [1e308, 0], "r1": [0, 0]"#, unit),
+            curve(r#""kind": "catmull-rom""#, "[[0,0],[1e38,1],[2,0]]"),
+            curve(r#""kind": "catmull-rom""#, unit),
+        ),
+    );
+    let report = input.with_extension("report.json");
+    let o = splajn(&["eval", input.to_str().unwrap(), "--keep-going", "--report", report.to_str().unwrap(), "-q"]);
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    let failed = report_failures(&report);
+    let fields = "its shape fields overflow on their own: on a curve of unit size its segments hold";
+    assert_eq!(failed.len(), 3, "{failed:?}");
+    assert!(failed[0].0 == 0 && failed[0].1.starts_with(&format!("curve 0: {fields} 2.5922393964414747e300")), "{failed:?}");
+    assert!(failed[1].0 == 1 && failed[1].1.starts_with(&format!("curve 1: {fields} inf")), "{failed:?}");
+    assert!(failed[2].0 == 2 && failed[2].1.contains("(coordinates too large?)"), "{failed:?}");
+    // Without --keep-going, the first stops the run with that message.
+    let o = splajn(&["eval", input.to_str().unwrap(), "-q", "-o", input.with_extension("csv").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains(&format!("curve 0: {fields}")), "{}", stderr(&o));
+}
+
 /// `-o` renamed a new file over whatever was there: `-o /dev/null` (as
 /// root) replaced the device, a FIFO's reader waited forever, a link was
 /// replaced instead of its file, and a private file became world-readable.
