@@ -440,6 +440,96 @@ fn frames_of_runs_of_curves_have_the_bits_of_one_curve_at_a_time() {
     }
 }
 
+/// Runs of nine to sixteen open curves of one length are framed in
+/// sixteen lanes where the processor has AVX-512 (`frames::lanes()`), a
+/// run of more than sixteen sixteen and the rest, and every run cut short
+/// by a chunk's end pads its lanes with its first curve: through
+/// `Batch::evaluate_frames` and the stream's frames at chunk sizes that
+/// cut the runs anywhere, each curve's frames are the bits of it framed
+/// alone, with given normals, a closed curve of the same sample count
+/// and a curve left out (`Batch::keep_going`) inside runs.
+#[test]
+fn runs_of_nine_to_sixteen_curves_have_the_bits_of_one_curve_at_a_time() {
+    // (points, closed): six points open and five closed are 21 samples.
+    let mut curves: Vec<(usize, bool)> = Vec::new();
+    for run in 9..=17 {
+        curves.extend(std::iter::repeat_n((6, false), run));
+        curves.push((9, false));
+    }
+    let closed_at = curves.len() + 6;
+    curves.extend(std::iter::repeat_n((6, false), 6).chain([(5, true)]).chain(std::iter::repeat_n((6, false), 12)));
+    curves.push((9, false));
+    let left_out = curves.len() + 5;
+    curves.extend(std::iter::repeat_n((6, false), 13));
+    curves.push((9, false));
+    curves.extend(std::iter::repeat_n((6, false), 33));
+    let counts: Vec<u32> = curves.iter().map(|&(n, _)| n as u32).collect();
+    let mut flat = Vec::new();
+    for (i, &n) in counts.iter().enumerate() {
+        flat.extend(walk(n as usize, 900 + i as u64).iter().flat_map(|p| p.to_array()[..3].to_vec()).map(|x| x as f32));
+    }
+    let at = 3 * counts[..left_out].iter().map(|&n| n as usize).sum::<usize>();
+    flat[at + 4] = f32::NAN;
+    let closed = Spline::Cardinal { tension: 0.0, ends: CardinalEnds::Closed, parametrization: Parametrization::Uniform };
+    let specs: Vec<Spec> = curves
+        .iter()
+        .enumerate()
+        .map(|(i, &(_, c))| Spec {
+            spline: if c { closed.clone() } else { Spline::CATMULL_ROM },
+            sampling: Plan::uniform(4).unwrap(),
+            normal: match i % 5 {
+                1 => Some(glam::DVec3::new(0.2, -1.0, 0.4)),
+                3 => Some(glam::DVec3::new(0.0, 0.0, 1e300)),
+                _ => None,
+            },
+        })
+        .collect();
+    let source = FlatCurves::new(&flat, 3, &counts, Specs::PerCurve(&specs)).unwrap();
+    let (batch, failures) = Batch::keep_going(&source).unwrap();
+    assert_eq!(failures.iter().map(|f| f.curve).collect::<Vec<_>>(), vec![left_out]);
+    let layout = batch.layout();
+    assert!(specs[closed_at].returns_to_start() && layout.curves[closed_at].samples == layout.curves[0].samples, "a closed curve inside a run");
+    assert_eq!(layout.curves[left_out].samples, 0);
+    let n = layout.samples as usize;
+    let (mut p, mut v) = (vec![Vec4::ZERO; n], vec![Vec4::ZERO; n]);
+    batch.evaluate(&mut p, Some(&mut v)).unwrap();
+    let bits = |f: &splajn::frames::Frame<glam::Vec3>| [f.tangent, f.normal, f.binormal].map(|v| v.to_array().map(f32::to_bits));
+    let mut want = Vec::with_capacity(n);
+    for (c, l) in layout.curves.iter().enumerate() {
+        let r = l.first_sample as usize..(l.first_sample + l.samples) as usize;
+        let x: Vec<glam::Vec3> = p[r.clone()].iter().map(|q| q.truncate()).collect();
+        let d: Vec<glam::Vec3> = v[r].iter().map(|q| q.truncate()).collect();
+        let mut one = Vec::new();
+        splajn::frames::rotation_minimizing_f32(&x, &d, specs[c].unit_normal().unwrap().map(|n| n.as_vec3()), specs[c].returns_to_start(), &mut one);
+        want.extend(one);
+    }
+    assert_eq!(want.len(), n);
+    let check = |got: &[splajn::frames::Frame<glam::Vec3>], what: &str| {
+        assert_eq!(got.len(), n, "{what}");
+        for (c, l) in layout.curves.iter().enumerate() {
+            for k in l.first_sample as usize..(l.first_sample + l.samples) as usize {
+                assert_eq!(bits(&got[k]), bits(&want[k]), "{what}: curve {c}, sample {}", k - l.first_sample as usize);
+            }
+        }
+    };
+    let (_, pos, frames) = evaluate_frames(&batch);
+    assert!(pos == p, "positions");
+    check(&frames, "evaluate_frames");
+    let len = layout.curves[0].samples as usize;
+    let mut chunks = vec![7, 100, CHUNK_SAMPLES, usize::MAX];
+    chunks.extend((1..=17).map(|k| k * len));
+    chunks.extend([9 * len + 5, 12 * len + len / 2, 16 * len - 1]);
+    for chunk in chunks {
+        let mut got = Vec::new();
+        let options = StreamOptions { frames: true, chunk_samples: chunk, ..StreamOptions::DEFAULT };
+        batch.stream(&Engine::Cpu, options, |p| Ok::<_, std::convert::Infallible>(p.frames.unwrap().to_vec()), |f| {
+            got.extend(f);
+            Ok(())
+        }).unwrap();
+        check(&got, &format!("chunks of {chunk}"));
+    }
+}
+
 /// `Encoder::least_bytes`, which the command checks the destination's
 /// room against before the work: bin's is its exact size, csv's and
 /// json's a lower bound, for every combination of what they carry.
