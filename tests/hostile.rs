@@ -814,7 +814,9 @@ fn hair_options_that_overflow_every_strand_are_one_error() {
     let d = dir("overflowing-options");
     let groom = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/groom.hair");
     let out = d.join("t.bin");
-    for (kind, option, value) in [("cardinal", "--tension", "-1e300"), ("kochanek-bartels", "--bias", "1e200"), ("kochanek-bartels", "--continuity", "-1e100")] {
+    // (-1e307 overflows the segments' f64 bound as they are built, -1e300
+    // only the rows' f32 check: either is the option's fault.)
+    for (kind, option, value) in [("cardinal", "--tension", "-1e300"), ("cardinal", "--tension", "-1e307"), ("kochanek-bartels", "--bias", "1e200"), ("kochanek-bartels", "--continuity", "-1e100")] {
         let o = splajn(&["eval", groom.to_str().unwrap(), "--kind", kind, option, value, "--keep-going", "-o", out.to_str().unwrap(), "-q"]);
         assert_eq!(o.status.code(), Some(1), "{option} {value}: {}", stderr(&o));
         let e = stderr(&o);

@@ -407,13 +407,14 @@ fn evaluate_frames_has_the_streams_frames() {
     assert!(batch.evaluate_frames(&mut pos, &mut short).is_err(), "a frames slice of the wrong size");
 }
 
-/// Open curves of one length are framed in vector lanes, eight at a time;
+/// Open curves of one length are framed in vector lanes, eight at a time
+/// (sixteen with AVX-512: the run of 11 below takes sixteen lanes there);
 /// a shorter run (the end of a chunk or of the batch) fills the other
 /// lanes with its first curve. Each curve's frames are the bits of it
 /// framed alone, given normals included.
 #[test]
 fn frames_of_runs_of_curves_have_the_bits_of_one_curve_at_a_time() {
-    // 8 + 3 curves of one length, then one of another, then 2 more, then
+    // 11 curves of one length (8 + 3 in eight lanes), then one of another, then 2 more, then
     // one longer than a chunk (evaluated and framed whole).
     let counts: Vec<u32> = [6u32; 11].into_iter().chain([9]).chain([6, 6]).chain([(CHUNK_SAMPLES / 4 + 100) as u32]).collect();
     let mut flat = Vec::new();
