@@ -1268,7 +1268,9 @@ fn dashes_boms_and_messages_are_what_users_expect() {
     let g = groom.to_str().unwrap();
     for (args, says) in [
         (vec![g, "--kind", "kochanek-bartels", "--tension", "1.5"], "groom.hair: the options for its strands: tension 1.5 gives a negative scale"),
-        (vec![g, "--kind", "hermite", "--tension", "1"], "groom.hair: the options for its strands: \"tension\" does not apply to kind \"hermite\""),
+        // In the command's words: the flags the options came from.
+        (vec![g, "--kind", "hermite", "--tension", "1"], "groom.hair: the options for its strands: --tension does not apply to --kind hermite"),
+        (vec![g, "--kind", "kochanek-bartels", "--parametrization", "centripetal"], "groom.hair: the options for its strands: kochanek-bartels has no standard non-uniform form, so --parametrization must be uniform"),
         (vec![g, "--ends", "open,relaxed,bessel"], "invalid value 'open,relaxed,bessel' for '--ends <ENDS>': takes one end, or START,END"),
     ] {
         let o = splajn(&[&["eval"][..], &args].concat());

@@ -441,7 +441,7 @@ pub fn read(path: &Path, a: &EvalArgs) -> Result<Input, Failure> {
         let hair = hair.map_err(|e| Failure(format!("{file}: {e}")))?;
         let template = hair_template(a)?;
         // The options, not a strand, are at fault: the reason alone.
-        let spec = template.spec(0).map_err(|e| Failure(format!("{file}: the options for its strands: {}", e.reason())))?;
+        let spec = template.spec(0).map_err(|e| Failure(format!("{file}: the options for its strands: {}", as_flags(&e.reason().to_string()))))?;
         // The checks only a curve makes (a tension's scale, alpha's range)
         // and the table builder's (the shape options scale the segments,
         // which must fit f32) on a strand of unit size: a bad option is one
@@ -508,6 +508,24 @@ fn read_sniffed(mut r: impl std::io::Read) -> std::io::Result<Vec<u8>> {
     }
     r.read_to_end(&mut bytes)?;
     Ok(bytes)
+}
+
+/// A JSON curve's reason in the command's words, for a `.hair` file's
+/// options: `"tension" does not apply to kind "hermite"` is what
+/// `--tension` and `--kind hermite` did (the fields' names are the JSON
+/// contract's; found by a hostile sweep).
+fn as_flags(reason: &str) -> String {
+    let mut out = reason.to_string();
+    for name in ["tension", "bias", "continuity", "parametrization", "ends", "start", "end", "closed"] {
+        out = out.replace(&format!("\"{name}\""), &format!("--{name}"));
+    }
+    // `kind "hermite"`: the kind's name in quotes after the word.
+    while let Some(at) = out.find("kind \"") {
+        let rest = &out[at + 6..];
+        let Some(close) = rest.find('"') else { break };
+        out = format!("{}--kind {}{}", &out[..at], &rest[..close], &rest[close + 1..]);
+    }
+    out
 }
 
 fn format_of(a: &EvalArgs) -> Format {
