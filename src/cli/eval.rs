@@ -528,33 +528,28 @@ fn as_flags(reason: &str) -> String {
     out
 }
 
-fn format_of(a: &EvalArgs) -> Format {
-    a.format.unwrap_or_else(|| {
-        let ext = a.output.as_ref().and_then(|p| p.extension()).map(|e| e.to_string_lossy().to_lowercase());
-        match ext.as_deref() {
-            Some("json") => Format::Json,
-            Some("bin") => Format::Bin,
-            Some("ply") => Format::Ply,
-            Some("obj") => Format::Obj,
-            Some("hair") => Format::Hair,
-            Some("usda") => Format::Usda,
-            _ => Format::Csv,
-        }
-    })
-}
-
-/// Refuses an output named for a format that splajn does not write
-/// (binary USD, Alembic) and would have written as csv, its default: a
+/// The output's format: `--format`, else `-o`'s extension, else csv. An
+/// output named for a format that splajn does not write (binary USD,
+/// Alembic), which csv would have gone to under that name, is refused: a
 /// groom meant for a renderer came out as text under a `.usd` name.
-fn check_format_name(a: &EvalArgs) -> Result<(), Failure> {
-    let Some(path) = a.output.as_ref().filter(|_| a.format.is_none()) else { return Ok(()) };
-    let ext = path.extension().map(|e| e.to_string_lossy().to_lowercase());
-    let what = match ext.as_deref() {
+fn format_of(a: &EvalArgs) -> Result<Format, Failure> {
+    if let Some(f) = a.format {
+        return Ok(f);
+    }
+    let ext = a.output.as_ref().and_then(|p| p.extension()).map(|e| e.to_string_lossy().to_lowercase());
+    let unwritten = match ext.as_deref() {
+        Some("json") => return Ok(Format::Json),
+        Some("bin") => return Ok(Format::Bin),
+        Some("ply") => return Ok(Format::Ply),
+        Some("obj") => return Ok(Format::Obj),
+        Some("hair") => return Ok(Format::Hair),
+        Some("usda") => return Ok(Format::Usda),
         Some("usd" | "usdc" | "usdz") => "binary USD; splajn writes USD as text, .usda",
         Some("abc") => "Alembic, which splajn does not write (.usda, .hair and .ply are read by the same tools)",
-        _ => return Ok(()),
+        _ => return Ok(Format::Csv),
     };
-    Err(Failure(format!("{}: .{} is {what}; name the file for a format splajn writes, or give --format (nothing was written)", path.display(), ext.unwrap_or_default())))
+    let path = a.output.as_ref().expect("an extension is an output's");
+    Err(Failure(format!("{}: .{} is {unwritten}; name the file for a format splajn writes, or give --format (nothing was written)", path.display(), ext.unwrap_or_default())))
 }
 
 /// Whether this machine may have a hardware GPU, judged without loading a
@@ -666,7 +661,8 @@ fn read_curves(a: &EvalArgs, total: usize) -> std::ops::Range<usize> {
 /// Runs `eval`; returns the number of curves left out (by `--keep-going`).
 pub fn run(a: EvalArgs) -> Result<usize, Failure> {
     check_paths(&a)?;
-    check_format_name(&a)?;
+    // (Before the input is read: a name refused wastes no work.)
+    let format = format_of(&a)?;
     let mut progress = Progress::new(a.quiet);
     let input = read(&a.input, &a)?;
     let file = input_name(&a.input);
@@ -714,7 +710,6 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
         }
     }
     let (mut batch, failures) = open(&source, keep_going).map_err(|e| Failure(format!("{file}: {}", in_unit(unit, &global(e).to_string()))))?;
-    let format = format_of(&a);
     let precision = match a.precision {
         PrecisionArg::F32 => Precision::F32,
         PrecisionArg::F64 => Precision::F64,
