@@ -997,25 +997,21 @@ fn check_paths(a: &EvalArgs) -> Result<(), Failure> {
     }
     let stream = |p: &Path| std::fs::metadata(p).is_ok_and(|m| !m.is_file() && !m.is_dir());
     for (i, &(flag, path)) in named.iter().enumerate() {
-        // A descriptor (stdout among them) is written into as it is, so
-        // appended to: one open on the input file (`-o /dev/fd/5 5>>in.hair`,
-        // `>> in.json`) grew the input by the output.
-        let fd = match path {
-            Some(p) if descriptor(p).is_some() => Some(p),
+        // What is written into: the file, or a descriptor (stdout among
+        // them) as it is, so appended to; one open on the input file
+        // (`-o /dev/fd/5 5>>in.hair`, `>> in.json`) grew the input by the output.
+        let into = match path {
             Some(p) if is_stdio(p) => Some(Path::new("/dev/stdout")),
             None if flag == "-o" => Some(Path::new("/dev/stdout")),
-            _ => None,
+            p => p,
         };
-        if fd.is_some_and(|fd| !stream(fd) && !is_stdio(&a.input) && same_file(fd, &a.input)) {
-            let shown = path.map_or("stdout".into(), |p| if is_stdio(p) { "stdout".into() } else { p.display().to_string() });
+        if into.is_some_and(|p| !stream(p) && !is_stdio(&a.input) && same_file(p, &a.input)) {
+            let shown = path.filter(|p| !is_stdio(p)).map_or("stdout".into(), |p| p.display().to_string());
             return Err(Failure(format!("{flag} {shown} is the input file; write to another file (nothing was written)")));
         }
         // A descriptor is written into as it is (see output_file::descriptor).
         let Some(path) = path.filter(|p| !is_stdio(p) && descriptor(p).is_none()) else { continue };
         let shown = path.display();
-        if !stream(path) && !is_stdio(&a.input) && same_file(path, &a.input) {
-            return Err(Failure(format!("{flag} {shown} is the input file; write to another file (nothing was written)")));
-        }
         for &(other, earlier) in &named[..i] {
             if earlier.is_some_and(|q| !stream(path) && same_file(path, q)) {
                 return Err(Failure(format!("{other} and {flag} both name {shown}; give each its own file (nothing was written)")));
