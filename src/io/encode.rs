@@ -300,7 +300,11 @@ pub fn check_finite(piece: &Piece<'_>, derivatives: (bool, bool), widths: Option
     // A public `Constant(NaN)` or a caller's `Widths` are not checked as
     // parsed widths are (NaN widths and extents were written, found by
     // review).
-    if let Some(w) = widths {
+    // Bounded widths (checked per point, interpolated linearly) are
+    // finite and at least 0 wherever `t` is finite, which the finite
+    // positions just checked show (a NaN `t` gives a NaN position).
+    let scan = widths.filter(|w| !(w.bounded() && piece.positions.len() == piece.samples()));
+    if let Some(w) = scan {
         let bad = |x: f32| !(x.is_finite() && x >= 0.0);
         let mut first_bad = None;
         match w.constant() {
@@ -1151,6 +1155,9 @@ pub struct Hair<'a> {
     /// The input point each curve passes at `u = 0` (1 for open ends), and
     /// whether indices wrap around (closed curves).
     pub offset: (usize, bool),
+    /// Whether the input's thickness makes bounded widths
+    /// ([`Widths::bounded`]), once asked.
+    bounded: std::sync::OnceLock<bool>,
 }
 
 impl<'a> Hair<'a> {
@@ -1166,7 +1173,7 @@ impl<'a> Hair<'a> {
                 starts.push(at);
             }
         }
-        Hair { input, starts, offset }
+        Hair { input, starts, offset, bounded: std::sync::OnceLock::new() }
     }
 
     /// Where the point at `(segment, t)` of curve `c` lies along its input
@@ -1228,6 +1235,13 @@ impl Widths for Hair<'_> {
             Some(h) => Some(h.default_thickness),
             None => Some(1.0),
         }
+    }
+
+    fn bounded(&self) -> bool {
+        *self.bounded.get_or_init(|| match self.input {
+            Some(HairFile { thickness: Some(v), .. }) => crate::io::widths::all_bounded(v),
+            _ => false,
+        })
     }
 }
 

@@ -20,6 +20,29 @@ pub trait Widths: Sync {
     fn constant(&self) -> Option<f32> {
         None
     }
+    /// Whether every width this returns at a finite `t` is finite and at
+    /// least 0 by construction: per-point values checked finite, at least 0
+    /// and at most [`BOUNDED`], interpolated as `p + (q − p)·w` with `w` in
+    /// `[0, 1]` (which stays within `[0, max(p, q)]` up to one rounding).
+    /// [`check_finite`](super::encode::check_finite) then skips its scan of
+    /// every sample's width (which cost as much as writing them). False
+    /// unless an implementation knows it.
+    fn bounded(&self) -> bool {
+        false
+    }
+}
+
+/// The largest per-point width a [`Widths::bounded`] implementation holds:
+/// half f32's largest, so that no rounding of an interpolation between two
+/// such widths reaches infinity.
+pub const BOUNDED: f32 = f32::MAX / 2.0;
+
+/// Whether per-point `values` make linearly interpolated widths bounded
+/// (see [`Widths::bounded`]).
+#[must_use]
+pub fn all_bounded(values: &[f32]) -> bool {
+    // Compares that NaN fails, folded without a branch (vectorised).
+    values.iter().fold(true, |ok, &x| ok & (x >= 0.0) & (x <= BOUNDED))
 }
 
 /// Where `(segment, t)` of a curve lies among its `points` input points,
@@ -102,6 +125,8 @@ pub struct PointWidths {
     starts: Vec<usize>,
     /// Each curve's `(offset, wraps)` (see [`place`]).
     places: Vec<(usize, bool)>,
+    /// [`all_bounded`] of `values` (see [`Widths::bounded`]).
+    bounded: bool,
 }
 
 impl PointWidths {
@@ -118,7 +143,7 @@ impl PointWidths {
         if curves.iter().all(|c| c.widths.is_none()) {
             return Ok(None);
         }
-        let mut w = PointWidths { values: Vec::new(), starts: vec![0], places: Vec::with_capacity(curves.len()) };
+        let mut w = PointWidths { values: Vec::new(), starts: vec![0], places: Vec::with_capacity(curves.len()), bounded: false };
         for (i, c) in curves.iter().enumerate() {
             let n = c.points.len();
             if left_out(i) {
@@ -131,6 +156,7 @@ impl PointWidths {
             w.starts.push(w.values.len());
             w.places.push(c.point_offset());
         }
+        w.bounded = all_bounded(&w.values);
         Ok(Some(w))
     }
 
@@ -138,8 +164,10 @@ impl PointWidths {
     #[must_use]
     pub fn shard(&self, range: std::ops::Range<usize>) -> Self {
         let base = self.starts[range.start];
+        let values = self.values[base..self.starts[range.end]].to_vec();
         PointWidths {
-            values: self.values[base..self.starts[range.end]].to_vec(),
+            bounded: all_bounded(&values),
+            values,
             starts: self.starts[range.start..=range.end].iter().map(|s| s - base).collect(),
             places: self.places[range].to_vec(),
         }
@@ -198,6 +226,10 @@ impl Widths for PointWidths {
         let (first, points, offset_wraps) = self.points_of(curve);
         self.lerp(places.place(curve, first, points, offset_wraps, segment, t))
     }
+
+    fn bounded(&self) -> bool {
+        self.bounded
+    }
 }
 
 impl PointWidths {
@@ -240,6 +272,42 @@ impl Widths for Constant {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A Catmull–Rom curve through as many points as `widths`, with them.
+    fn curve_with(widths: &[f64]) -> CurveSpec {
+        let points: Vec<[f64; 2]> = (0..widths.len()).map(|i| [i as f64, 0.0]).collect();
+        serde_json::from_value(serde_json::json!({"kind": "catmull-rom", "points": points, "widths": widths})).expect("a curve")
+    }
+
+    /// What [`Widths::bounded`] promises: between two per-point widths
+    /// within `[0, BOUNDED]`, every weight in `[0, 1]` gives a finite width
+    /// of at least 0 (extremes, subnormals and weights next to 1 included);
+    /// and `all_bounded` refuses a value past `BOUNDED`, a negative or NaN.
+    #[test]
+    fn bounded_widths_interpolate_to_finite_widths() {
+        let values = [0.0, f32::from_bits(1), f32::MIN_POSITIVE, 1e-30, 0.5, 1.0, 3.0, 1e30, BOUNDED / 3.0, BOUNDED * 0.999_999, BOUNDED];
+        let weights = [0.0, f32::from_bits(1), 1e-7, 0.25, 0.5, 0.7, 1.0 - f32::EPSILON, 1.0 - f32::EPSILON / 2.0, 1.0];
+        let mut tried = 0;
+        for &p in &values {
+            for &q in &values {
+                for &w in &weights {
+                    let x = p + (q - p) * w;
+                    assert!(x.is_finite() && x >= 0.0, "{p} to {q} at {w}: {x}");
+                    tried += 1;
+                }
+            }
+        }
+        assert_eq!(tried, values.len() * values.len() * weights.len());
+        assert!(all_bounded(&values));
+        for bad in [f32::MAX, BOUNDED * 1.000_001, -1.0, -0.0 - f32::MIN_POSITIVE, f32::NAN, f32::INFINITY] {
+            assert!(!all_bounded(&[1.0, bad]), "{bad}");
+        }
+        let w = PointWidths::new(&[curve_with(&[1.0, 2.0]), curve_with(&[0.0, 0.5])]).unwrap().unwrap();
+        assert!(w.bounded());
+        let w = PointWidths::new(&[curve_with(&[1.0, 3.0e38])]).unwrap().unwrap();
+        assert!(!w.bounded(), "3e38 lies past BOUNDED");
+        assert!(w.shard(0..1).bounded() == w.bounded());
+    }
 
     /// A width beyond f32 is named as `error::num` writes numbers (a width
     /// of 1e308 was written out in all of its 309 digits).
