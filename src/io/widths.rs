@@ -40,6 +40,8 @@ pub const BOUNDED: f32 = f32::MAX / 2.0;
 /// Whether per-point `values` make linearly interpolated widths bounded
 /// (see [`Widths::bounded`]).
 #[must_use]
+// `&` of two compares, not `contains` (`&&`): the fold stays branch-free.
+#[allow(clippy::manual_range_contains)]
 pub fn all_bounded(values: &[f32]) -> bool {
     // Compares that NaN fails, folded without a branch (vectorised).
     values.iter().fold(true, |ok, &x| ok & (x >= 0.0) & (x <= BOUNDED))
