@@ -111,18 +111,10 @@ impl Kinks {
         // p' = A + B t + C t², |p'|² = q(t) = Σ qₖ tᵏ, q' and q''.
         let (a, b, cc) = (c[1], c[2] * 2.0, c[3] * 3.0);
         let mut out = Kinks::default();
-        // Cheap refusal, for nearly every segment (a few vector operations,
-        // no branch on components): a component of p' that stays above
-        // KINK_WIDTH · (a bound on a) keeps the speed above it, so no
-        // minimum is narrow. About t = ½, p'ₖ = Pₖ + Qₖs + Cₖs² with
-        // |s| ≤ ½; on [0, 1], a² = q''/2 = q₂ + 3q₃t + 6q₄t² ≤ |q₂| + 3|q₃| + 6q₄.
-        let (q2, q3, q4) = (b.dot(b) + 2.0 * a.dot(cc), 2.0 * b.dot(cc), cc.dot(cc));
-        let (mid, slope) = (a + b * 0.5 + cc * 0.25, b + cc);
-        let floor = (mid.abs() - slope.abs() * 0.5 - cc.abs() * 0.25).max_element();
-        let a2_bound = q2.abs() + 3.0 * q3.abs() + 6.0 * q4;
-        if floor > 0.0 && floor * floor >= KINK_WIDTH * KINK_WIDTH * a2_bound {
+        if clear_of_kinks::<1>(&[*c])[0] {
             return out;
         }
+        let (q2, q3, q4) = (b.dot(b) + 2.0 * a.dot(cc), 2.0 * b.dot(cc), cc.dot(cc));
         let q = [a.dot(a), 2.0 * a.dot(b), q2, q3, q4];
         if !q.iter().all(|x| x.is_finite()) {
             return out;
@@ -192,6 +184,39 @@ impl Kinks {
         let end = all.partition_point(|&k| k < b);
         &all[start..end.max(start)]
     }
+}
+
+/// Kinks' cheap refusal, for nearly every segment, in each lane (a few
+/// vector operations, no branch on components): true where a component
+/// of p' stays above KINK_WIDTH · (a bound on a), which keeps the speed
+/// above it, so that no minimum is narrow and the segment has no kinks.
+/// About t = ½, p'ₖ = Pₖ + Qₖs + Cₖs² with |s| ≤ ½; on [0, 1],
+/// a² = q''/2 = q₂ + 3q₃t + 6q₄t² ≤ |q₂| + 3|q₃| + 6q₄. The operations of
+/// glam's `dot` (from `+0`, which adds nothing) and `max_element`, a
+/// component at a time over the lanes, so that they become vectors.
+// Indices, not iterators: each loop runs over lanes of several arrays.
+#[allow(clippy::needless_range_loop)]
+#[inline(always)]
+fn clear_of_kinks<const L: usize>(cs: &[[DVec4; 4]; L]) -> [bool; L] {
+    let (mut bb, mut acc, mut bcc, mut cccc) = ([0.0f64; L], [0.0f64; L], [0.0f64; L], [0.0f64; L]);
+    let mut f = [[0.0f64; L]; 4];
+    for d in 0..4 {
+        for l in 0..L {
+            let (a, b, cc) = (cs[l][1][d], cs[l][2][d] * 2.0, cs[l][3][d] * 3.0);
+            bb[l] += b * b;
+            acc[l] += a * cc;
+            bcc[l] += b * cc;
+            cccc[l] += cc * cc;
+            let (mid, slope) = (a + b * 0.5 + cc * 0.25, b + cc);
+            f[d][l] = mid.abs() - slope.abs() * 0.5 - cc.abs() * 0.25;
+        }
+    }
+    std::array::from_fn(|l| {
+        let (q2, q3, q4) = (bb[l] + 2.0 * acc[l], 2.0 * bcc[l], cccc[l]);
+        let floor = f[0][l].max(f[1][l].max(f[2][l].max(f[3][l])));
+        let a2_bound = q2.abs() + 3.0 * q3.abs() + 6.0 * q4;
+        floor > 0.0 && floor * floor >= KINK_WIDTH * KINK_WIDTH * a2_bound
+    })
 }
 
 /// [`integrate`] from the 8-node rule's `whole` over `[a, b]`: halves
@@ -428,12 +453,18 @@ pub fn panels_each(segments: &[Segment], out: &mut Vec<[f64; 2]>, ends: &mut Vec
         let mut cs = [[DVec4::ZERO; 4]; WHOLE_LANES];
         let mut units = [1.0; WHOLE_LANES];
         for (k, seg) in block.iter().enumerate() {
-            (cs[k], units[k]) = normalized(&seg.coefficients());
+            cs[k] = seg.coefficients();
         }
-        let whole = whole_rules(&cs);
+        normalized_lanes(&mut cs, &mut units);
+        let (whole, one_panel) = whole_rules(&cs);
         for k in 0..block.len() {
             out.push([0.0, 0.0]);
-            walk_normalized(&cs[k], units[k], Some(whole[k]), &mut |t, s| out.push([t, s]));
+            if one_panel[k] {
+                // What the walk gives such a segment (its `at` from 0).
+                out.push([1.0, (0.0 + whole[k].0) * units[k]]);
+            } else {
+                walk_normalized(&cs[k], units[k], Some(whole[k]), &mut |t, s| out.push([t, s]));
+            }
             ends.push(out.len());
         }
     }
@@ -447,19 +478,39 @@ const WHOLE_LANES: usize = 8;
 /// summed: a component whose coefficients are zero adds `+0` to each sum
 /// of squares, which starts at `+0` and so is never `−0`, and adding `+0`
 /// leaves any other value's bits as they are (the 3-component rules skip it).
-fn whole_rules(cs: &[[DVec4; 4]; WHOLE_LANES]) -> [(f64, f64); WHOLE_LANES] {
+///
+/// With them, whether the segment is one panel, as [`walk_normalized`]
+/// would find: clear of kinks by [`clear_of_kinks`] and its rules agreeing
+/// to the criterion, whose floor is `10⁻¹³` of its [`hull`] (NaN fails).
+/// Such a segment, 85 % of hair's, needs no walk: its refusal, hull and
+/// criterion one segment at a time were a tenth of the arc-length batch.
+fn whole_rules(cs: &[[DVec4; 4]; WHOLE_LANES]) -> ([(f64, f64); WHOLE_LANES], [bool; WHOLE_LANES]) {
     #[cfg(target_arch = "x86_64")]
     if std::is_x86_feature_detected!("avx512f") {
         // SAFETY: the feature was detected at run time.
         return unsafe { whole_rules_avx512(cs) };
     }
-    cs.map(|c| rules(&c, 0.0, 1.0))
+    let rules = cs.map(|c| rules(&c, 0.0, 1.0));
+    (rules, one_panel(cs, &rules))
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-unsafe fn whole_rules_avx512(cs: &[[DVec4; 4]; WHOLE_LANES]) -> [(f64, f64); WHOLE_LANES] {
-    rules_lanes::<4, WHOLE_LANES>(cs, &[0.0; WHOLE_LANES], &[1.0; WHOLE_LANES])
+unsafe fn whole_rules_avx512(cs: &[[DVec4; 4]; WHOLE_LANES]) -> ([(f64, f64); WHOLE_LANES], [bool; WHOLE_LANES]) {
+    let rules = rules_lanes::<4, WHOLE_LANES>(cs, &[0.0; WHOLE_LANES], &[1.0; WHOLE_LANES]);
+    (rules, one_panel(cs, &rules))
+}
+
+/// See [`whole_rules`]: the walk's test for its first split, without it.
+#[allow(clippy::needless_range_loop)]
+#[inline(always)]
+fn one_panel<const L: usize>(cs: &[[DVec4; 4]; L], rules: &[(f64, f64); L]) -> [bool; L] {
+    let clear = clear_of_kinks(cs);
+    let scale = hull_lanes(cs);
+    std::array::from_fn(|l| {
+        let (g8, g5) = rules[l];
+        clear[l] && (g5 - g8).abs() <= KEEP_8_NODES * g8.abs() + 1e-13 * scale[l]
+    })
 }
 
 /// [`walk_panels`] from the normalized coefficients `c` and their unit,
@@ -533,26 +584,52 @@ fn walk_normalized(c: &[DVec4; 4], unit: f64, whole: Option<(f64, f64)>, boundar
 /// bits either way, and no cost for every ordinary curve).
 #[inline]
 fn normalized(c: &[DVec4; 4]) -> ([DVec4; 4], f64) {
-    const SAFE: (f64, f64) = (power_of_two(-400), power_of_two(400));
-    // The largest magnitude, NaN passed over as `f64::max` does, by plain
-    // compares, per component and then across (`f64::max`'s NaN handling
-    // took a sequence per value, and twelve in a chain made this function
-    // 4 % of the arc-length batch).
-    let mut m = [0.0f64; 4];
-    for v in &c[1..] {
-        for (m, x) in m.iter_mut().zip(v.abs().to_array()) {
-            if x > *m {
-                *m = x;
-            }
-        }
-    }
-    let pair = |a: f64, b: f64| if a > b { a } else { b };
-    let largest = pair(pair(m[0], m[1]), pair(m[2], m[3]));
+    let largest = largest_derivative_coefficient::<1>(&[*c])[0];
     if (SAFE.0..=SAFE.1).contains(&largest) || !(largest > 0.0 && largest.is_finite() && c.iter().all(|v| v.is_finite())) {
         return (*c, 1.0);
     }
     let (inverse, unit) = binary_scale(largest);
     (c.map(|v| v * inverse), unit)
+}
+
+/// The magnitudes [`normalized`] leaves as they are (their squares are safe).
+const SAFE: (f64, f64) = (power_of_two(-400), power_of_two(400));
+
+/// [`normalized`] of each of `cs` (a coefficient's largest first, in
+/// lanes: the coefficients of nearly every segment are left as they are).
+#[allow(clippy::needless_range_loop)]
+#[inline(always)]
+fn normalized_lanes<const L: usize>(cs: &mut [[DVec4; 4]; L], units: &mut [f64; L]) {
+    let largest = largest_derivative_coefficient(cs);
+    for l in 0..L {
+        units[l] = 1.0;
+        if !(SAFE.0..=SAFE.1).contains(&largest[l]) {
+            (cs[l], units[l]) = normalized(&cs[l]);
+        }
+    }
+}
+
+/// The largest magnitude of the coefficients of `t`, `t²`, `t³`, NaN
+/// passed over as `f64::max` does, by plain compares, per component and
+/// then across (`f64::max`'s NaN handling took a sequence per value, and
+/// twelve in a chain made `normalized` 4 % of the arc-length batch), in
+/// each lane.
+#[allow(clippy::needless_range_loop)]
+#[inline(always)]
+fn largest_derivative_coefficient<const L: usize>(cs: &[[DVec4; 4]; L]) -> [f64; L] {
+    let mut m = [[0.0f64; L]; 4];
+    for k in 1..4 {
+        for d in 0..4 {
+            for l in 0..L {
+                let x = cs[l][k][d].abs();
+                if x > m[d][l] {
+                    m[d][l] = x;
+                }
+            }
+        }
+    }
+    let pair = |a: f64, b: f64| if a > b { a } else { b };
+    std::array::from_fn(|l| pair(pair(m[0][l], m[1][l]), pair(m[2][l], m[3][l])))
 }
 
 /// `(2^−e, 2^e)`, `e` the binary exponent of `largest` (a subnormal's
@@ -574,8 +651,25 @@ pub(crate) const fn power_of_two(k: i32) -> f64 {
 /// `p(1) − p'(1)/3`, `p(1)`, whose legs are `p'(0)/3 = c₁/3`,
 /// `(c₁ + c₂)/3` and `p'(1)/3 = (c₁ + 2c₂ + 3c₃)/3`.
 fn hull(c: &[DVec4; 4]) -> f64 {
-    let legs = c[1].length() + (c[1] + c[2]).length() + (c[1] + c[2] * 2.0 + c[3] * 3.0).length();
-    legs * (1.0 / 3.0)
+    hull_lanes::<1>(&[*c])[0]
+}
+
+/// [`hull`] in each lane: glam's `length` (the dot from `+0`, which adds
+/// nothing), a component at a time over the lanes, as vectors.
+#[allow(clippy::needless_range_loop)]
+#[inline(always)]
+fn hull_lanes<const L: usize>(cs: &[[DVec4; 4]; L]) -> [f64; L] {
+    let mut squares = [[0.0f64; L]; 3];
+    for d in 0..4 {
+        for l in 0..L {
+            let (c1, c2, c3) = (cs[l][1][d], cs[l][2][d], cs[l][3][d]);
+            let legs = [c1, c1 + c2, c1 + c2 * 2.0 + c3 * 3.0];
+            for (s, x) in squares.iter_mut().zip(legs) {
+                s[l] += x * x;
+            }
+        }
+    }
+    std::array::from_fn(|l| (squares[0][l].sqrt() + squares[1][l].sqrt() + squares[2][l].sqrt()) * (1.0 / 3.0))
 }
 
 /// The length of `segment` between `t0` and `t1` (negative for `t1 < t0`),
@@ -1360,6 +1454,15 @@ mod tests {
             let mut p = || V::new(next(), next(), next(), if next() > 0.5 { next() } else { 0.0 }) * scale;
             segments.push(Segment::hermite(p(), p(), p(), p()));
         }
+        // Nearly straight ones, as hair's are, at scales that `normalized`
+        // leaves alone and at scales it divides: mostly one panel.
+        for k in 0..1500 {
+            let scale = [1.0, 1e-3, 1e5, power_of_two(-700), power_of_two(600)][k % 5];
+            let (a, chord) = (V::new(next(), next(), next(), 0.0), V::new(1.0 + next(), next(), next(), 0.0));
+            let mut tangent = || chord + V::new(next(), next(), next(), 0.0) * 0.01;
+            let (m0, m1) = (tangent(), tangent());
+            segments.push(Segment::hermite(a * scale, (a + chord) * scale, m0 * scale, m1 * scale));
+        }
         for n in [0, 1, 7, 8, 9, 23, segments.len()] {
             let (mut out, mut ends) = (Vec::new(), Vec::new());
             panels_each(&segments[..n], &mut out, &mut ends);
@@ -1372,6 +1475,12 @@ mod tests {
             assert_eq!(bits(&out), bits(&one), "{n} segments");
             assert_eq!(ends.last().copied().unwrap_or(0), one.len());
         }
+        // Both of panels_each's ways are taken: segments of one panel,
+        // found in lanes without the walk, and the others.
+        let (mut out, mut ends) = (Vec::new(), Vec::new());
+        panels_each(&segments, &mut out, &mut ends);
+        let single = std::iter::once(0).chain(ends.iter().copied()).collect::<Vec<_>>().windows(2).filter(|w| w[1] - w[0] == 2).count();
+        assert!(single > 1000 && single < segments.len() - 1000, "{single} of {} segments are one panel", segments.len());
     }
 
     /// The solve takes the speeds at a row's panel boundaries once
@@ -1588,11 +1697,18 @@ mod garbage {
                     *v = DVec4::new(garbage64(&mut r), garbage64(&mut r), garbage64(&mut r), if planar { if r().is_multiple_of(2) { -0.0 } else { 0.0 } } else { garbage64(&mut r) });
                 }
             }
-            let got = whole_rules(&cs);
+            let (got, one) = whole_rules(&cs);
             for (k, c) in cs.iter().enumerate() {
                 let want = rules(c, 0.0, 1.0);
                 let b = |x: f64| if x.is_nan() { u64::MAX } else { x.to_bits() };
                 assert_eq!((b(got[k].0), b(got[k].1)), (b(want.0), b(want.1)), "{c:?}");
+                // A segment said to be one panel is what the walk makes it.
+                if one[k] {
+                    let mut walked = Vec::new();
+                    walk_normalized(c, 1.0, None, &mut |t, s| walked.push([t, s]));
+                    assert_eq!(walked.len(), 1, "{c:?}");
+                    assert_eq!((walked[0][0].to_bits(), b(walked[0][1])), (1.0f64.to_bits(), b(0.0 + want.0)), "{c:?}");
+                }
             }
         }
     }
