@@ -1128,6 +1128,16 @@ impl<'s> Batch<'s> {
         Ok(())
     }
 
+    /// Whether every curve the batch evaluates (those with samples) has
+    /// segments of span 1 in `u` by its construction
+    /// ([`Spline::has_unit_spans`]): its derivatives in `t` are then those
+    /// in `u`, and none overflows as they are written. A check of the
+    /// specs alone; nothing is built.
+    #[must_use]
+    pub fn unit_spans(&self) -> bool {
+        self.layout.curves.iter().enumerate().all(|(i, c)| c.samples == 0 || self.source.spec(i).spline.has_unit_spans())
+    }
+
     /// Chunks that [`Batch::stream`] holds at most at once, whatever the
     /// batch: a wave of them being mapped and the wave before it, going
     /// through the sink, and one more, kept as headroom for the memory

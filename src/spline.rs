@@ -146,6 +146,19 @@ impl Spline {
         }
     }
 
+    /// Whether every segment spans 1 in the curve's own parameter `u` by
+    /// its construction (no given knots, no non-uniform parametrization):
+    /// its derivatives in `t` are then those in `u`. False may still have
+    /// spans of 1 (chords of length 1 under a chordal parametrization).
+    #[must_use]
+    pub fn has_unit_spans(&self) -> bool {
+        match self {
+            Spline::GlobalKnots { .. } => false,
+            Spline::Cardinal { parametrization, .. } => parametrization.is_uniform(),
+            _ => true,
+        }
+    }
+
     /// Appends each segment's span in the curve's own parameter `u`
     /// (`Δ_i = u_{i+1} − u_i`: 1 for uniform curves) to `out`: what turns
     /// a derivative in `t` into one in `u` (divide by it).
@@ -223,11 +236,20 @@ mod tests {
         for ends in [GlobalEnds::NATURAL, GlobalEnds::Closed] {
             kinds.push(Spline::GlobalKnots { ends, knots: crate::tangents::Knots::Spacing(Parametrization::CHORDAL) });
         }
+        kinds.push(Spline::GlobalKnots { ends: GlobalEnds::NATURAL, knots: crate::tangents::Knots::Values(vec![0.0, 0.5, 2.0, 2.25]) });
         for n in 4..9 {
             let p = Points::new(&crate::workload::walk(n, 3).iter().map(|p| [p.x, p.y]).collect::<Vec<_>>()).unwrap();
             for k in &kinds {
+                if matches!(k, Spline::GlobalKnots { knots: crate::tangents::Knots::Values(_), .. }) && n != 4 {
+                    continue;
+                }
                 let c = k.build(&p).unwrap();
                 assert_eq!(c.segment_count(), k.segment_count(n), "{k:?}, {n} points");
+                // `has_unit_spans` says what `spans_into` gives (a walk's
+                // chords are not all of length 1).
+                let mut spans = Vec::new();
+                k.spans_into(&p, &mut spans).unwrap();
+                assert_eq!(spans.iter().all(|&s| s == 1.0), k.has_unit_spans(), "{k:?}, {n} points: {spans:?}");
             }
         }
     }

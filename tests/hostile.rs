@@ -1123,6 +1123,148 @@ fn keep_going_leaves_out_curves_the_format_cannot_hold() {
     assert!(stderr(&o).contains(one), "{}", stderr(&o));
 }
 
+/// Curves for the derivatives-in-u tests: `mid` between two good curves
+/// with spans other than 1 (given knots, chordal), and a uniform one.
+fn overflow_job(mid: &str) -> String {
+    format!(
+        r#"{{"curves": [
+            {{"kind": "hermite", "knots": [0, 0.5, 2, 2.5], "samples_per_segment": 3, "points": [[0, 0], [1, 2], [3, 1], [4, 3]]}},
+            {mid},
+            {{"kind": "catmull-rom", "parametrization": "chordal", "ends": "reflected", "samples_per_segment": 4, "points": [[5, 0], [6, 1], [8, 0], [9, 2]]}},
+            {{"kind": "catmull-rom", "samples_per_segment": 2, "points": [[0, 0], [1, 1], [2, 0]]}}
+        ]}}"#
+    )
+}
+
+/// Knots 10⁻²⁰ apart: second derivatives in u that overflow f32.
+const TINY_KNOTS: &str = r#"{"kind": "hermite", "knots": [0, 1e-20, 2e-20, 3e-20], "samples_per_segment": 2, "points": [[0, 0], [1, 2], [3, 1], [4, 3]]}"#;
+const TINY_ERROR: &str = "curve 1 segment 0: its second derivative in u overflows f32, divided by the segment's span of 1e-20 in u; space the knots wider";
+
+/// `--keep-going` stopped the whole run, writing nothing, at a curve whose
+/// derivative in u overflows as written (`d/dt` over a span of 10⁻²⁰),
+/// though it left out every other kind of bad curve. It is found in a
+/// pass of its own and left out now, named on stderr and in the report;
+/// the output is byte for byte the run's where that curve is one
+/// `--keep-going` already left out (knots that do not increase), and the
+/// good curves' CSV rows are a run's without it.
+#[test]
+fn keep_going_leaves_out_curves_whose_derivatives_in_u_overflow() {
+    let d = dir("overflow-in-u");
+    let input = d.join("overflow.json");
+    fs::write(&input, overflow_job(TINY_KNOTS)).unwrap();
+    // The same curve where it is invalid: left out as it always was.
+    let invalid = d.join("invalid.json");
+    fs::write(&invalid, overflow_job(&TINY_KNOTS.replace("[0, 1e-20, 2e-20, 3e-20]", "[0, 1, 1, 2]"))).unwrap();
+    let (i, report) = (input.to_str().unwrap(), d.join("report.json"));
+    for (format, precision) in [("csv", "f32"), ("json", "f32"), ("bin", "f32"), ("bin", "f64")] {
+        let (out, expected) = (d.join(format!("out-{precision}.{format}")), d.join(format!("expected-{precision}.{format}")));
+        let run = |input: &str, out: &Path, report: &Path| splajn(&["eval", input, "--backend", "cpu", "-q", "--derivatives", "2", "--precision", precision, "--keep-going", "--report", report.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+        let o = run(i, &out, &report);
+        if precision == "f64" {
+            // f64's second derivative over 10⁻²⁰ squared fits: nothing left out.
+            assert_eq!(o.status.code(), Some(0), "{format} {precision}: {}", stderr(&o));
+            assert_eq!(report_failures(&report), []);
+            continue;
+        }
+        assert_eq!(o.status.code(), Some(3), "{format}: {}", stderr(&o));
+        assert!(stderr(&o).contains(&format!("overflow.json: {TINY_ERROR} (left out)")), "{format}: {}", stderr(&o));
+        assert_eq!(report_failures(&report), [(1, TINY_ERROR.to_string())], "{format}");
+        let o = run(invalid.to_str().unwrap(), &expected, &d.join("invalid-report.json"));
+        assert_eq!(o.status.code(), Some(3), "{format}: {}", stderr(&o));
+        assert_eq!(fs::read(&out).unwrap(), fs::read(&expected).unwrap(), "{format}");
+    }
+    // The good curves' rows are those of a run without the bad curve (its
+    // curve indices one less after it).
+    let without = d.join("without.json");
+    let job = overflow_job("");
+    let job = job.replacen("]},\n            ,", "]},", 1);
+    fs::write(&without, &job).unwrap();
+    let csv = |input: &Path, extra: &[&str]| {
+        let o = splajn(&[&["eval", input.to_str().unwrap(), "--backend", "cpu", "-q", "--derivatives", "2"][..], extra].concat());
+        (o.status.code(), String::from_utf8(o.stdout).unwrap())
+    };
+    let (code, left) = csv(&input, &["--keep-going"]);
+    assert_eq!(code, Some(3));
+    let (code, alone) = csv(&without, &[]);
+    assert_eq!(code, Some(0));
+    let renumbered: Vec<String> = alone.lines().map(|l| match l.split_once(',') {
+        Some((c, rest)) if c.parse::<usize>().is_ok_and(|c| c >= 1) => format!("{},{rest}", c.parse::<usize>().unwrap() + 1),
+        _ => l.to_string(),
+    }).collect();
+    assert_eq!(left.lines().collect::<Vec<_>>(), renumbered);
+    assert!(left.lines().any(|l| l.starts_with("0,")) && left.lines().any(|l| l.starts_with("2,")) && !left.lines().any(|l| l.starts_with("1,")), "{left}");
+    // f64's first derivatives over 5·10⁻³²⁴ overflow f64: left out too.
+    let f64_knots = TINY_KNOTS.replace("[0, 1e-20, 2e-20, 3e-20]", "[0, 5e-324, 1e-323, 1.5e-323]");
+    fs::write(&input, overflow_job(&f64_knots)).unwrap();
+    let o = splajn(&["eval", i, "-q", "--derivatives", "--precision", "f64", "--keep-going", "--report", report.to_str().unwrap(), "-o", d.join("f64.csv").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    let failed = report_failures(&report);
+    assert_eq!(failed.iter().map(|f| f.0).collect::<Vec<_>>(), [1]);
+    assert!(failed[0].1.starts_with("curve 1 segment 0: its derivative in u overflows f64"), "{failed:?}");
+    // A long curve (600 001 samples, in pieces) is named once.
+    fs::write(&input, overflow_job(&TINY_KNOTS.replace("\"samples_per_segment\": 2", "\"samples_per_segment\": 200000"))).unwrap();
+    let o = splajn(&["eval", i, "--backend", "cpu", "-q", "--derivatives", "2", "--keep-going", "--report", report.to_str().unwrap(), "-o", d.join("long.bin").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    assert_eq!(report_failures(&report), [(1, TINY_ERROR.to_string())]);
+    assert_eq!(fs::read(d.join("long.bin")).unwrap(), fs::read(d.join("expected-f32.bin")).unwrap());
+    assert_eq!(stderr(&o).matches("(left out)").count(), 1, "{}", stderr(&o));
+    assert!(leftovers(&d).is_empty(), "{:?}", leftovers(&d));
+}
+
+/// Without `--keep-going` a derivative in u that overflows still stops
+/// the run with the error naming the file, curve and segment, and nothing
+/// is written; with derivatives not written, the curve is fine.
+#[test]
+fn without_keep_going_a_derivative_in_u_that_overflows_stops_the_run() {
+    let (d, input) = dir_with("overflow-in-u-stops", "overflow.json", overflow_job(TINY_KNOTS));
+    let i = input.to_str().unwrap();
+    for format in ["csv", "json", "bin"] {
+        let out = d.join(format!("out.{format}"));
+        let o = splajn(&["eval", i, "--backend", "cpu", "-q", "--derivatives", "2", "-o", out.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(1), "{format}: {}", stderr(&o));
+        assert!(stderr(&o).starts_with("splajn: error: ") && stderr(&o).contains(&format!("overflow.json: {TINY_ERROR}\n")), "{format}: {}", stderr(&o));
+        assert!(!stderr(&o).contains("left out"), "{format}: {}", stderr(&o));
+        assert!(!out.exists(), "{format}");
+    }
+    let o = splajn(&["eval", i, "--backend", "cpu", "-q", "-o", d.join("positions.csv").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(leftovers(&d).is_empty(), "{:?}", leftovers(&d));
+}
+
+/// With `--keep-going`, a shard's manifest places its samples in the
+/// whole run's output, whose curves that overflow in u before the shard
+/// were left out: each shard starts where the ones before it end, and its
+/// samples are the whole run's there.
+#[test]
+fn shard_manifests_count_the_curves_left_out_for_derivatives_in_u() {
+    let (d, input) = dir_with("overflow-in-u-shards", "overflow.json", overflow_job(TINY_KNOTS));
+    let i = input.to_str().unwrap();
+    let whole = d.join("whole.bin");
+    let o = splajn(&["eval", i, "--backend", "cpu", "-q", "--derivatives", "2", "--keep-going", "-o", whole.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    let all = splajn(&["eval", i, "--backend", "cpu", "-q", "--derivatives", "2", "--keep-going"]);
+    let rows: Vec<String> = String::from_utf8(all.stdout).unwrap().lines().skip(1).map(String::from).collect();
+    let mut next = 0;
+    for (range, left_out) in [("0:1", 0), ("1:1", 1), ("2:1", 0), ("3:1", 0), ("1:2", 1), ("2:2", 0)] {
+        let (out, manifest, report) = (d.join(format!("shard-{range}.csv")), d.join(format!("shard-{range}.json")), d.join(format!("report-{range}.json")));
+        let o = splajn(&["eval", i, "--backend", "cpu", "-q", "--derivatives", "2", "--keep-going", "--curves", range, "--manifest", manifest.to_str().unwrap(), "--report", report.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(if left_out > 0 { 3 } else { 0 }), "{range}: {}", stderr(&o));
+        assert_eq!(report_failures(&report).len(), left_out, "{range}");
+        let m: serde_json::Value = serde_json::from_str(&fs::read_to_string(&manifest).unwrap()).unwrap();
+        let (first, count) = (m["samples"]["first"].as_u64().unwrap() as usize, m["samples"]["count"].as_u64().unwrap() as usize);
+        // The shard's rows are the whole run's from its first sample.
+        let shard: Vec<String> = fs::read_to_string(&out).unwrap().lines().skip(1).map(String::from).collect();
+        assert_eq!(shard.len(), count, "{range}");
+        assert_eq!(shard[..], rows[first..first + count], "{range}");
+        // The single-curve shards tile the whole output.
+        if range.ends_with(":1") {
+            assert_eq!(first, next, "{range}");
+            next += count;
+        }
+    }
+    assert_eq!(next, rows.len());
+}
+
 /// A curve whose `--mesh` has more vertices than its indices reach (5 120
 /// 001 026 for a tube of 1024 sides over 5 000 001 samples) stopped a
 /// `--keep-going` run: the mesh encoders refused it in their header alone.

@@ -567,3 +567,53 @@ fn least_bytes_is_bin_s_size_and_bounds_the_text_formats() {
         }
     }
 }
+
+/// `encode::overflowing_in_u` finds the curves whose derivatives in u
+/// `write` refuses as overflowing (knots 10⁻²⁰ apart: second derivatives
+/// beyond f32), each once and with `write`'s error, whatever the chunks
+/// (pieces of one sample split each curve into parts); with them left
+/// out, `write` writes the rest. None with first derivatives alone (which
+/// fit), without derivatives, or where every span is 1 (no pass).
+#[test]
+fn overflowing_in_u_finds_the_curves_that_write_refuses() {
+    let knots = |u: Vec<f64>| Spline::GlobalKnots { ends: GlobalEnds::NATURAL, knots: splajn::Knots::Values(u) };
+    let splines = [knots(vec![0.0, 0.5, 2.0, 2.5]), knots(vec![0.0, 1e-20, 2e-20, 3e-20]), Spline::CATMULL_ROM, knots(vec![0.0, 1e-20, 2e-20, 3e-20])];
+    let specs: Vec<Spec> = splines.iter().map(|s| Spec { spline: s.clone(), sampling: Plan::uniform(3).unwrap(), normal: None }).collect();
+    let flat: Vec<f32> = [[0.0f32, 0.0], [1.0, 2.0], [3.0, 1.0], [4.0, 3.0]].repeat(4).into_iter().flatten().collect();
+    let source = FlatCurves::new(&flat, 2, &[4; 4], Specs::PerCurve(&specs)).unwrap();
+    let csv = |d: bool, d2: bool| encode::Csv { derivatives: d, second_derivatives: d2, frames: false, widths: None, first_curve: 0, columns: 0, precision: Precision::F32 };
+    for chunk in [1, 5, CHUNK_SAMPLES] {
+        let options = StreamOptions { chunk_samples: chunk, ..StreamOptions::DEFAULT };
+        let batch = Batch::new(&source).unwrap();
+        for (encoder, expected) in [(csv(false, false), vec![]), (csv(true, false), vec![]), (csv(true, true), vec![1, 3])] {
+            let mut checked = 0;
+            let found = encode::overflowing_in_u(&batch, &Engine::Cpu, &encoder, options, &mut |n| checked += n).unwrap();
+            assert_eq!(found.iter().map(|l| l.curve).collect::<Vec<_>>(), expected.iter().map(|&c| Some(c)).collect::<Vec<_>>(), "chunk {chunk}");
+            assert_eq!(checked, if !encoder.derivatives { 0 } else { batch.layout().samples }, "chunk {chunk}");
+        }
+        let encoder = csv(true, true);
+        let found = encode::overflowing_in_u(&batch, &Engine::Cpu, &encoder, options, &mut |_| {}).unwrap();
+        // `write` refuses the first with the same error.
+        let err = encode::write(&batch, &Engine::Cpu, &encoder, options, &mut Vec::new(), &mut |_| {}).unwrap_err();
+        let splajn::batch::StreamError::Sink(e) = err else { panic!("chunk {chunk}: {err:?}") };
+        let limit = e.get_ref().and_then(|r| r.downcast_ref::<encode::FormatLimit>()).expect("a FormatLimit");
+        assert_eq!((limit.curve, limit.message(0)), (found[0].curve, found[0].message(0)), "chunk {chunk}");
+        assert!(found[0].message(0).starts_with("curve 1 segment 0: its second derivative in u overflows f32"), "{}", found[0].message(0));
+        // Left out, the rest is written.
+        let mut rest = Batch::new(&source).unwrap();
+        rest.leave_out(found.iter().filter_map(|l| l.curve)).unwrap();
+        let mut out = Vec::new();
+        encode::write(&rest, &Engine::Cpu, &encoder, options, &mut out, &mut |_| {}).unwrap();
+        let text = String::from_utf8(out).unwrap();
+        assert_eq!(text.lines().count(), 1 + 2 * 10, "chunk {chunk}");
+        assert!(text.lines().skip(1).all(|l| l.starts_with("0,") || l.starts_with("2,")), "chunk {chunk}");
+    }
+    // Spans of 1 by construction: no pass.
+    let uniform: Vec<Spec> = specs.iter().map(|s| Spec { spline: Spline::CATMULL_ROM, ..s.clone() }).collect();
+    let source = FlatCurves::new(&flat, 2, &[4; 4], Specs::PerCurve(&uniform)).unwrap();
+    let batch = Batch::new(&source).unwrap();
+    assert!(batch.unit_spans());
+    let mut checked = 0;
+    assert!(encode::overflowing_in_u(&batch, &Engine::Cpu, &csv(true, true), StreamOptions::DEFAULT, &mut |n| checked += n).unwrap().is_empty());
+    assert_eq!(checked, 0);
+}

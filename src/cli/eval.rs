@@ -853,31 +853,27 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
         batch.leave_out(cannot.iter().filter_map(|limit| limit.curve)).expect("the layout's curves");
         unheld.extend(cannot.iter().filter_map(|limit| Some((limit.curve?, limit.message(range.start)))));
     };
-    // Named on stderr now; the report is written once the output is.
-    let mut left_out: Vec<(usize, String)> = failures.iter().map(|f| (f.curve, global(f.error.clone()).to_string())).chain(unheld).collect();
-    left_out.sort_by_key(|l| l.0);
-    let report = report_failures(&a, &file, unit, range.clone(), &left_out);
-    let samples = batch.layout().samples;
-    // Where the shard's samples start in the whole input's (its curves' layout alone).
-    let first_sample = if a.manifest.is_some() && range.start > 0 {
-        let before = Subset::new(whole.as_ref(), 0..range.start).map_err(|e| Failure(format!("{file}: {e}")))?;
-        let (mut before, _) = open(&before, keep_going).map_err(|e| Failure(format!("{file}: {}", in_unit(unit, &e.to_string()))))?;
-        // Less the curves a shard of their own would leave out for the format.
+    // The curves before a shard, whose samples come first in the whole
+    // input's (with --manifest): less the curves a shard of their own
+    // would leave out for the format.
+    let mut before = None;
+    let before_source;
+    if a.manifest.is_some() && range.start > 0 {
+        before_source = Subset::new(whole.as_ref(), 0..range.start).map_err(|e| Failure(format!("{file}: {e}")))?;
+        let (mut b, _) = open(&before_source, keep_going).map_err(|e| Failure(format!("{file}: {}", in_unit(unit, &e.to_string()))))?;
         if keep_going {
-            let cannot: Vec<usize> = encode::unheld(encoder.as_ref(), before.layout()).filter_map(|limit| limit.curve).collect();
-            before.leave_out(cannot).expect("the layout's curves");
+            let cannot: Vec<usize> = encode::unheld(encoder.as_ref(), b.layout()).filter_map(|limit| limit.curve).collect();
+            b.leave_out(cannot).expect("the layout's curves");
         }
-        before.layout().samples
-    } else {
-        0
-    };
+        before = Some(b);
+    }
     // The GPU evaluates f32 samples; f64 and exact curves come from the
     // segments, on the CPU.
     let needs = encoder.needs();
     if !needs.evaluate && a.backend == Backend::Gpu {
         return Err(Failure("--backend gpu evaluates f32 samples; --precision f64 and exact USD curves are computed on the CPU".into()));
     }
-    let mut gpu = if needs.evaluate { choose(a.backend, samples, a.quiet)? } else { None };
+    let mut gpu = if needs.evaluate { choose(a.backend, batch.layout().samples, a.quiet)? } else { None };
     // A mesh writes a ring of vertices (and their triangles) a sample: its
     // chunks hold as many vertices as other formats' hold samples.
     let ring = a.mesh.map_or(1, |m| m.ring());
@@ -892,6 +888,41 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
     let options = StreamOptions { evaluate: needs.evaluate, derivatives: d, second_derivatives: d2 && needs.evaluate, frames: needs.frames, sections: 1, chunk_samples, segments: needs.segments, spans: needs.spans };
     // A long curve streams once a section of the encoder's.
     check_memory(&batch, &StreamOptions { sections: encoder.sections(), ..options }, encoded_per_sample).map_err(|Failure(m)| Failure(format!("{file}: {m}")))?;
+    // With --keep-going the curves whose derivatives in u overflow as
+    // written (d/dt over a tiny span), which stopped the stream, are found
+    // in a pass of their own and left out too, before the work; and those
+    // before a shard, where its samples start. No pass where no curve's
+    // spans can differ from 1, or without derivatives. (The encoders that
+    // write derivatives, csv, json and bin, take the layout only as they
+    // write: the same encoder writes the batch without them.)
+    let mut overflowing: Vec<(usize, String)> = Vec::new();
+    if keep_going && d && !(batch.unit_spans() && before.as_ref().is_none_or(Batch::unit_spans)) {
+        let checked = batch.layout().samples + before.as_ref().map_or(0, |b| b.layout().samples);
+        progress.stage("checking", checked);
+        // (`in_input`: a batch's error named in the input; the curves
+        // before a shard are the input's from its first.)
+        let pass = |b: &Batch<'_>, in_input: &dyn Fn(splajn::SplineError) -> splajn::SplineError, progress: &mut Progress| {
+            encode::overflowing_in_u(b, &engine, encoder.as_ref(), options, &mut |n| progress.inc(n)).map_err(|e| match e {
+                StreamError::Spline(e) => Failure(format!("{file}: {}", in_unit(unit, &in_input(e).to_string()))),
+                StreamError::Sink(e) => Failure(format!("{file}: {e}")),
+                StreamError::Gpu(e) => Failure(format!("{file}: {e}")),
+            })
+        };
+        if let Some(b) = before.as_mut() {
+            let found = pass(b, &|e| e, &mut progress)?;
+            b.leave_out(found.iter().filter_map(|limit| limit.curve)).expect("the layout's curves");
+        }
+        let found = pass(&batch, &global, &mut progress)?;
+        batch.leave_out(found.iter().filter_map(|limit| limit.curve)).expect("the layout's curves");
+        overflowing.extend(found.iter().filter_map(|limit| Some((limit.curve?, limit.message(range.start)))));
+    }
+    // Named on stderr now; the report is written once the output is.
+    let mut left_out: Vec<(usize, String)> = failures.iter().map(|f| (f.curve, global(f.error.clone()).to_string())).chain(unheld).chain(overflowing).collect();
+    left_out.sort_by_key(|l| l.0);
+    let report = report_failures(&a, &file, unit, range.clone(), &left_out);
+    let samples = batch.layout().samples;
+    // Where the shard's samples start in the whole input's (its curves' layout alone).
+    let first_sample = before.as_ref().map_or(0, |b| b.layout().samples);
     // Room for the output, found now rather than when the disk fills.
     if let Some(path) = a.output.as_deref().filter(|p| !is_stdio(p) && super::output_file::descriptor(p).is_none()) {
         let need = encoder.least_bytes(batch.layout());

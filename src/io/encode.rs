@@ -228,6 +228,62 @@ pub fn write(
     w.write_all(&tail).map_err(StreamError::Sink)
 }
 
+/// The curves of `batch` whose derivatives in `u` overflow as [`write()`]
+/// would write them for `encoder` with `engine` and `options`, in order,
+/// each as the error [`write()`] gives it (a [`FormatLimit`] naming the
+/// curve and segment): for leaving them out ([`Batch::leave_out`]) before
+/// writing, as `splajn eval --keep-going` does. One pass over the samples
+/// as [`write()`] evaluates them, with their derivatives alone (no frames,
+/// no widths, one section); no pass at all where `encoder` writes no
+/// derivatives or every curve's spans are 1 ([`Batch::unit_spans`]),
+/// where none can overflow. Other samples that are not finite are left to
+/// [`write()`] to refuse. `progress` is told the samples checked.
+///
+/// # Errors
+/// What the stream gives (a curve that is invalid, the GPU's errors), and
+/// [`write()`]'s refusal of `encoder`'s options.
+pub fn overflowing_in_u(batch: &Batch<'_>, engine: &Engine<'_>, encoder: &dyn Encoder, options: StreamOptions, progress: &mut dyn FnMut(u64)) -> Result<Vec<FormatLimit>, StreamError<io::Error>> {
+    let derivatives = encoder.derivatives();
+    if !(derivatives.0 || derivatives.1) || batch.unit_spans() {
+        return Ok(Vec::new());
+    }
+    let options = stream_options(encoder, options).map_err(StreamError::Sink)?;
+    let plan = StreamOptions { evaluate: encoder.needs().evaluate, frames: false, sections: 1, ..options };
+    // A curve's error as `write()` gives it, where its derivatives overflow.
+    let overflow = |piece: &Piece<'_>| match check_finite(piece, derivatives, None) {
+        Err(e) if e.get_ref().is_some_and(|r| r.is::<FormatLimit>()) => e.into_inner().and_then(|r| r.downcast::<FormatLimit>().ok()).map(|l| *l),
+        _ => None,
+    };
+    let mut found: Vec<FormatLimit> = Vec::new();
+    batch.stream(
+        engine,
+        plan,
+        |piece| {
+            let mut bad = Vec::new();
+            // The piece at once; its curves one by one only where it fails.
+            if !piece.unit_spans() && check_finite(piece, derivatives, None).is_err() {
+                if piece.whole {
+                    bad.extend(piece.curves.clone().filter_map(|c| overflow(&piece.curve(c))));
+                } else {
+                    bad.extend(overflow(piece));
+                }
+            }
+            Ok::<_, io::Error>((bad, progress_share(piece, 1)))
+        },
+        |(bad, samples)| {
+            // (A long curve comes in several pieces: once.)
+            for limit in bad {
+                if found.last().is_none_or(|f| f.curve != limit.curve) {
+                    found.push(limit);
+                }
+            }
+            progress(samples);
+            Ok(())
+        },
+    )?;
+    Ok(found)
+}
+
 /// What [`write()`] streams for `encoder`: what it writes and needs
 /// ([`Encoder::derivatives`], [`Encoder::needs`]), whatever `options` ask
 /// (a format had to be streamed with its derivatives asked for again, or
