@@ -1249,7 +1249,8 @@ fn shard_manifests_count_the_curves_left_out_for_derivatives_in_u() {
         let (out, manifest, report) = (d.join(format!("shard-{range}.csv")), d.join(format!("shard-{range}.json")), d.join(format!("report-{range}.json")));
         let o = splajn(&["eval", i, "--backend", "cpu", "-q", "--derivatives", "2", "--keep-going", "--curves", range, "--manifest", manifest.to_str().unwrap(), "--report", report.to_str().unwrap(), "-o", out.to_str().unwrap()]);
         assert_eq!(o.status.code(), Some(if left_out > 0 { 3 } else { 0 }), "{range}: {}", stderr(&o));
-        assert_eq!(report_failures(&report).len(), left_out, "{range}");
+        // Named in the input's indices, as the whole run names it.
+        assert_eq!(report_failures(&report), vec![(1, TINY_ERROR.to_string()); left_out], "{range}");
         let m: serde_json::Value = serde_json::from_str(&fs::read_to_string(&manifest).unwrap()).unwrap();
         let (first, count) = (m["samples"]["first"].as_u64().unwrap() as usize, m["samples"]["count"].as_u64().unwrap() as usize);
         // The shard's rows are the whole run's from its first sample.
