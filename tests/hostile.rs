@@ -227,6 +227,41 @@ fn many_threads_under_an_address_space_cap_are_refused_or_run() {
     }
 }
 
+/// A `.hair` file with array bits the format does not define, or bytes
+/// after its last array, was read as if neither were there. Both are
+/// refused, naming the file, whether it is read by name or from stdin;
+/// the example groom and splajn's own `.hair` output still read.
+#[test]
+fn hair_with_unknown_bits_or_trailing_bytes_is_refused() {
+    let d = dir("hair-damaged");
+    let groom = fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/groom.hair")).unwrap();
+    let long = d.join("in.hair");
+    fs::write(&long, [&groom[..], &[0; 12]].concat()).unwrap();
+    let mut bits = groom.clone();
+    bits[12] |= 0x40;
+    let flagged = d.join("flags.hair");
+    fs::write(&flagged, &bits).unwrap();
+    let says_long = "12 bytes after the last array (the header says 2000 strands, 24000 points); the file may be damaged or its counts wrong";
+    let says_bits = "the header's array bits 0x57 include 0x40, which the format does not define";
+    for (path, says) in [(&long, says_long), (&flagged, says_bits)] {
+        let o = splajn(&["eval", path.to_str().unwrap(), "-q", "-o", "/dev/null"]);
+        assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+        let name = path.file_name().unwrap().to_str().unwrap();
+        assert!(stderr(&o).contains(&format!("{name}: {says}")), "{}", stderr(&o));
+        // From stdin, parsed whole: the same error.
+        let o = bin().args(["eval", "-", "-q", "-o", "/dev/null"]).stdin(File::open(path).unwrap()).output().unwrap();
+        assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+        assert!(stderr(&o).contains(&format!("stdin: {says}")), "{}", stderr(&o));
+    }
+    // The groom reads, and what splajn writes from it reads back.
+    let out = d.join("out.hair");
+    let g = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/groom.hair");
+    let o = splajn(&["eval", g.to_str().unwrap(), "-q", "-o", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = splajn(&["eval", out.to_str().unwrap(), "-q", "-o", "/dev/null"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
 /// The memory check counted every thread's chunks in flight, whatever the
 /// job: 438 samples with frames on 96 threads were refused as needing
 /// 3.38 GiB under a 2.8 GiB cap (and as needing 72 MiB on 2 threads under

@@ -3,6 +3,16 @@
 //! (f32), transparency (f32) and colour (3 × f32), all little-endian. A
 //! strand of `s` segments has `s + 1` points; without a segments array every
 //! strand has the header's default count.
+//!
+//! Cem Yuksel's format defines the array bits 1, 2, 4, 8 and 16.
+//! LuxCoreRender's `cyHairFile.h` (and the Blender exporters built on it)
+//! adds bit 32, a UV array of 2 × f32 per point after the colour array:
+//! such files are read, the UV array checked to be within the file and
+//! skipped (a [`HairFile`] has no UVs). Any other bit is refused
+//! ([`HairError::UnknownArrays`]): it flags an array of unknown size, so
+//! nothing after it can be found. So are bytes after the last array
+//! ([`HairError::TrailingBytes`]): no writer leaves any, and counts that
+//! are too small read as a valid file of fewer strands.
 
 use std::io::{self, Write};
 
@@ -18,6 +28,11 @@ pub const THICKNESS_BIT: u32 = 4;
 pub const TRANSPARENCY_BIT: u32 = 8;
 /// Header bit: the colour array is present.
 pub const COLORS_BIT: u32 = 16;
+/// Header bit: a UV array (2 × f32 per point, after the colour array) is
+/// present; LuxCoreRender's addition to the format. Read past, not kept.
+pub const UVS_BIT: u32 = 32;
+/// Every header bit that a reader knows the array of.
+pub const KNOWN_BITS: u32 = SEGMENTS_BIT | POINTS_BIT | THICKNESS_BIT | TRANSPARENCY_BIT | COLORS_BIT | UVS_BIT;
 const HEADER: usize = 128;
 
 /// A parsed HAIR file.
@@ -78,6 +93,23 @@ pub enum HairError {
     /// The file has no points.
     #[error("the file has no points array")]
     NoPoints,
+    /// The header's array bits include some that no writer defines: each
+    /// would flag an array of unknown size.
+    #[error("the header's array bits {bits:#x} include {:#x}, which the format does not define (1 segments, 2 points, 4 thickness, 8 transparency, 16 colour, and LuxCoreRender's 32 UVs); the file may be damaged, or hold arrays that cannot be read", .bits & !KNOWN_BITS)]
+    UnknownArrays {
+        /// The header's array bits, all of them.
+        bits: u32,
+    },
+    /// The file goes on after its last array.
+    #[error("{extra} bytes after the last array (the header says {strands} strands, {points} points); the file may be damaged or its counts wrong")]
+    TrailingBytes {
+        /// Bytes after the last array.
+        extra: u64,
+        /// The header's strand count.
+        strands: u32,
+        /// The header's point count.
+        points: u32,
+    },
     /// A coordinate is NaN or infinite.
     #[error("strand {strand}, point {point}: coordinate {axis} is {value}")]
     NonFinite {
@@ -299,6 +331,9 @@ impl HairFile {
         let default_segments = u32_at(h, 16);
         let mut info = [0u8; 88];
         info.copy_from_slice(&h[40..128]);
+        if arrays & !KNOWN_BITS != 0 {
+            return Err(HairError::UnknownArrays { bits: arrays });
+        }
         // Every size comes from the header, so each is checked against the
         // file's length before anything is allocated: a 128-byte file may
         // claim 2^31 strands.
@@ -320,17 +355,16 @@ impl HairFile {
         if arrays & POINTS_BIT == 0 {
             return Err(HairError::NoPoints);
         }
-        // All flagged arrays must fit in the rest of the file before any is read.
+        // All flagged arrays must fit in the rest of the file before any is
+        // read, and fill it: bytes after them are a damaged file or wrong counts.
         let n = u64::from(point_count);
-        let arrays_len = [(POINTS_BIT, 12), (THICKNESS_BIT, 4), (TRANSPARENCY_BIT, 4), (COLORS_BIT, 12)]
-            .iter()
-            .filter(|(bit, _)| arrays & bit != 0)
-            .fold(0u64, |acc, (_, size)| acc.saturating_add(n.saturating_mul(*size)));
+        const ARRAYS: [(u32, u64, &str); 5] = [(POINTS_BIT, 12, "points array"), (THICKNESS_BIT, 4, "thickness array"), (TRANSPARENCY_BIT, 4, "transparency array"), (COLORS_BIT, 12, "color array"), (UVS_BIT, 8, "UV array")];
+        let arrays_len = ARRAYS.iter().filter(|(bit, ..)| arrays & bit != 0).fold(0u64, |acc, (_, size, _)| acc.saturating_add(n.saturating_mul(*size)));
         let rest = (r.len() - r.at()) as u64;
         if arrays_len > rest {
             // Name the first array that does not fit, as a sequential read would.
             let mut at = r.at() as u64;
-            for (bit, size, what) in [(POINTS_BIT, 12, "points array"), (THICKNESS_BIT, 4, "thickness array"), (TRANSPARENCY_BIT, 4, "transparency array"), (COLORS_BIT, 12, "color array")] {
+            for (bit, size, what) in ARRAYS {
                 if arrays & bit == 0 {
                     continue;
                 }
@@ -340,6 +374,9 @@ impl HairFile {
                 }
                 at += needed;
             }
+        }
+        if arrays_len < rest {
+            return Err(HairError::TrailingBytes { extra: rest - arrays_len, strands, points: point_count });
         }
         // Bounded now: every strand has at least one point, 12 bytes each.
         let mut strand_points: Vec<u32> = reserved("strand list", strands as usize)?;
@@ -353,6 +390,8 @@ impl HairFile {
         let thickness = (arrays & THICKNESS_BIT != 0).then(|| array::<f32>(r, "thickness array", n)).transpose()?;
         let transparency = (arrays & TRANSPARENCY_BIT != 0).then(|| array::<f32>(r, "transparency array", n)).transpose()?;
         let colors = (arrays & COLORS_BIT != 0).then(|| array::<[f32; 3]>(r, "color array", n)).transpose()?;
+        // A UV array, last, is checked above to fill the rest of the file and
+        // is not read: a HairFile holds no UVs.
         let file = HairFile {
             strand_points,
             points,
@@ -622,6 +661,54 @@ mod tests {
         let e = HairFile::parse(&header(2, 0, POINTS_BIT, (1 << 31) - 1)).unwrap_err();
         assert!(matches!(e, HairError::PointCount { header: 0, counted: 4294967296, .. }), "{e:?}");
         assert_eq!(e.to_string(), "the header says 0 points, but without a segments array the header's default of 2147483647 segments per strand gives 4294967296");
+    }
+
+    /// A hostile sweep found these accepted: array bits no writer defines
+    /// (each flags an array of unknown size), and bytes after the last array.
+    #[test]
+    fn hair_refuses_unknown_array_bits_and_trailing_bytes() {
+        let mut good = Vec::new();
+        sample().write(&mut good).unwrap();
+        for bit in [64u32, 1 << 8, 1 << 31] {
+            let mut bad = good.clone();
+            let bits = u32_at(&bad, 12) | bit;
+            bad[12..16].copy_from_slice(&bits.to_le_bytes());
+            let e = HairFile::parse(&bad).unwrap_err();
+            assert_eq!(e, HairError::UnknownArrays { bits }, "{e}");
+            assert_eq!(HairFile::read(&mut &bad[..], bad.len() as u64).unwrap_err(), e);
+        }
+        let e = HairFile::parse(&header(1, 2, 0x80 | POINTS_BIT, 1)).unwrap_err();
+        assert_eq!(e.to_string(), "the header's array bits 0x82 include 0x80, which the format does not define (1 segments, 2 points, 4 thickness, 8 transparency, 16 colour, and LuxCoreRender's 32 UVs); the file may be damaged, or hold arrays that cannot be read");
+        let mut long = good.clone();
+        long.extend_from_slice(&[0; 12]);
+        let e = HairFile::parse(&long).unwrap_err();
+        assert_eq!(e, HairError::TrailingBytes { extra: 12, strands: 2, points: 5 });
+        assert_eq!(e.to_string(), "12 bytes after the last array (the header says 2 strands, 5 points); the file may be damaged or its counts wrong");
+        assert_eq!(HairFile::read(&mut &long[..], long.len() as u64).unwrap_err(), e);
+        // One byte is enough; and counts too small (one strand of the two)
+        // leave the rest of the file after the arrays they count.
+        assert!(matches!(HairFile::parse(&[&good[..], &[0]].concat()), Err(HairError::TrailingBytes { extra: 1, .. })));
+        let mut fewer = header(1, 3, POINTS_BIT, 2);
+        fewer.extend_from_slice(&[0; 5 * 12]);
+        assert_eq!(HairFile::parse(&fewer).unwrap_err(), HairError::TrailingBytes { extra: 24, strands: 1, points: 3 });
+    }
+
+    /// LuxCoreRender's writers set bit 32 for a UV array (2 × f32 per point,
+    /// after the colour array): read, the UVs skipped; short of them, truncated.
+    #[test]
+    fn hair_with_luxcore_uvs_reads_without_them() {
+        let mut bytes = Vec::new();
+        sample().write(&mut bytes).unwrap();
+        let bits = u32_at(&bytes, 12) | UVS_BIT;
+        bytes[12..16].copy_from_slice(&bits.to_le_bytes());
+        let at = bytes.len();
+        bytes.extend((0..10).flat_map(|i| (i as f32 / 10.0).to_le_bytes()));
+        assert_eq!(HairFile::parse(&bytes).unwrap(), sample());
+        assert_eq!(HairFile::read(&mut &bytes[..], bytes.len() as u64).unwrap(), sample());
+        let e = HairFile::parse(&bytes[..bytes.len() - 4]).unwrap_err();
+        assert_eq!(e, HairError::Truncated { what: "UV array", offset: at, needed: 40, len: bytes.len() - 4 });
+        let e = HairFile::parse(&[&bytes[..], &[0; 8]].concat()).unwrap_err();
+        assert!(matches!(e, HairError::TrailingBytes { extra: 8, .. }), "{e}");
     }
 
     #[test]
