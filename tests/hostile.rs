@@ -766,7 +766,7 @@ fn json_objects_given_as_arrays_are_refused() {
     for (name, text, want) in [
         ("top.json", r#"[[[[[0,0],[1,1]],"hermite",2]]]"#, "invalid type: sequence, expected the input as a JSON object at line 1 column 0"),
         ("curve.json", r#"{"curves": [[[[0,0],[1,1]],"hermite",2]]}"#, "curve 0: invalid type: sequence, expected a curve as a JSON object at line 1 column 12"),
-        ("ends.json", r#"{"curves": [{"kind": "cardinal", "samples_per_segment": 2, "points": [[0,0],[1,1]], "ends": {"clamped": [[1,0],[0,1]]}}]}"#, "curve 0: ends: invalid type: sequence, expected clamped ends as a JSON object"),
+        ("ends.json", r#"{"curves": [{"kind": "cardinal", "samples_per_segment": 2, "points": [[0,0],[1,1]], "ends": {"clamped": [[1,0],[0,1]]}}]}"#, "curve 0: ends.clamped: invalid type: sequence, expected clamped ends as a JSON object"),
     ] {
         let input = d.join(name);
         fs::write(&input, text).unwrap();
@@ -774,6 +774,46 @@ fn json_objects_given_as_arrays_are_refused() {
         assert_eq!(o.status.code(), Some(1), "{name}");
         assert!(o.stdout.is_empty(), "{name}");
         assert!(stderr(&o).contains(&format!("{name}: {want}")), "{name}: {}", stderr(&o));
+    }
+}
+
+/// An error inside per-end ends, `"ends": {"start": E, "end": E}`, was
+/// named `ends` alone and placed at the end of `"ends"` (the form was read
+/// from a buffered value), so that `"end": 3` did not say which end; a
+/// clamped tangent of the wrong length said "a clamped end's tangent". Each
+/// names the file, the curve and `ends.start` or `ends.end`, with and
+/// without `--keep-going`.
+#[test]
+fn per_end_ends_errors_name_the_curve_and_the_end() {
+    let d = dir("per-end-errors");
+    let input = d.join("in.json");
+    for (ends, want) in [
+        (r#"{"start": "bogus", "end": "open"}"#, "curve 1: ends.start: unknown variant `bogus`, expected one of `open`, `duplicate`, `reflected`, `relaxed`, `bessel`, `clamped` at line 2 column 26"),
+        (r#"{"start": "open", "end": 3}"#, r#"curve 1: ends.end: 3 is not an end: one of "open", "duplicate", "reflected", "relaxed", "bessel", or {"clamped": [x, y, …]} at line 2 column 36"#),
+        (r#"{"start": null, "end": "open"}"#, "curve 1: ends.start: null is not an end"),
+        (r#"{"start": [1, 0], "end": "open"}"#, "curve 1: ends.start: [1,0] is not an end"),
+        (r#"{"start": "open", "end": {"clamped": "x"}}"#, r#"curve 1: ends.end: invalid type: string "x", expected a sequence"#),
+        (r#"{"start": {"clamped": [1, "a"]}, "end": "open"}"#, r#"curve 1: ends.start: invalid type: string "a", expected f64"#),
+        (r#"{"start": "clamped", "end": "open"}"#, r#"curve 1: ends.start: this option takes a value, as {"clamped": [x, y, …]}, not a bare name"#),
+        (r#"{"start": "open", "end": {"clamped": []}}"#, "curve 1: ends.end: the clamped tangent has 0 numbers; it takes one per coordinate of the points (2, 3 or 4)"),
+        (r#"{"start": "open", "end": {"bogus": [1]}}"#, "curve 1: ends.end: unknown variant `bogus`"),
+        (r#"{"start": "open"}"#, r#"curve 1: ends: per-end "ends": missing field `end`"#),
+        (r#"{"start": "open", "end": "open", "middle": 1}"#, r#"curve 1: ends: per-end "ends": unknown field `middle`, expected `start` or `end`"#),
+        (r#"{"end": "open", "end": "open", "start": "open"}"#, r#"curve 1: ends: per-end "ends": duplicate field `end`"#),
+        ("3", "curve 1: ends: invalid type: integer `3`, expected a name"),
+        (r#""loose""#, "curve 1: ends: unknown variant `loose`, expected one of `open`"),
+        (r#"{"clamped": {"start": [1, 0], "end": [0, 1]}, "start": "open"}"#, r#"curve 1: ends: "start" beside "clamped""#),
+    ] {
+        fs::write(&input, format!("{{\"curves\": [{{\"kind\": \"catmull-rom\", \"samples_per_segment\": 2, \"points\": [[0, 0], [1, 1], [2, 0]]}},\n{{\"ends\": {ends}, \"kind\": \"catmull-rom\", \"samples_per_segment\": 2, \"points\": [[0, 0], [1, 1], [2, 0]]}}]}}")).unwrap();
+        for keep_going in [false, true] {
+            let mut args = vec!["eval", input.to_str().unwrap(), "-q", "-o", "/dev/null"];
+            if keep_going {
+                args.push("--keep-going");
+            }
+            let o = splajn(&args);
+            assert_eq!(o.status.code(), Some(if keep_going { 3 } else { 1 }), "{ends}: {}", stderr(&o));
+            assert!(stderr(&o).contains(&format!("in.json: {want}")), "{ends} (--keep-going {keep_going}): {}", stderr(&o));
+        }
     }
 }
 

@@ -136,9 +136,9 @@ pub enum EndsSpec {
     },
 }
 
-/// The forms of [`EndsSpec`] for both ends at once, as serde reads them
-/// (an untagged per-end variant among them would turn every mistake into
-/// "did not match any variant").
+/// The names of [`EndsSpec`]'s forms for both ends at once, as serde reads
+/// them from a string: `"clamped"` alone is serde's "unit variant, expected
+/// newtype variant", which [`explained`] words.
 #[derive(Deserialize)]
 #[serde(rename_all = "kebab-case")]
 enum BothEnds {
@@ -147,35 +147,78 @@ enum BothEnds {
     Reflected,
     Relaxed,
     Bessel,
-    #[serde(deserialize_with = "clamped_ends")]
-    Clamped {
-        start: Vec<f64>,
-        end: Vec<f64>,
-    },
+    Clamped(serde::de::IgnoredAny),
 }
 
+/// Read from the document itself, not from a buffered `serde_json::Value`:
+/// an error inside the per-end form lies in `ends.start` or `ends.end` and
+/// at the value at fault (read from a `Value`, every one was placed at the
+/// end of `"ends"` and named only `ends`, so that `"end": 3` did not say
+/// which end).
 impl<'de> Deserialize<'de> for EndsSpec {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        use serde::de::Error;
-        let v = unique_value(d)?;
-        if v.as_object().is_some_and(|m| m.contains_key("start") || m.contains_key("end")) {
-            #[derive(Deserialize)]
-            #[serde(deny_unknown_fields)]
-            struct PerEnd {
-                start: OneEndSpec,
-                end: OneEndSpec,
+        struct Ends;
+        impl<'de> Visitor<'de> for Ends {
+            type Value = EndsSpec;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str(r#"a name ("open", "duplicate", "reflected", "relaxed", "bessel"), {"clamped": {"start": [x, y, …], "end": [x, y, …]}}, or per end {"start": END, "end": END}"#)
             }
-            let p: PerEnd = serde_json::from_value(v).map_err(|e| D::Error::custom(format!("per-end \"ends\": {e}")))?;
-            return Ok(EndsSpec::PerEnd { start: p.start, end: p.end });
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<EndsSpec, E> {
+                Ok(match BothEnds::deserialize(serde::de::value::StrDeserializer::<E>::new(v))? {
+                    BothEnds::Open => EndsSpec::Open,
+                    BothEnds::Duplicate => EndsSpec::Duplicate,
+                    BothEnds::Reflected => EndsSpec::Reflected,
+                    BothEnds::Relaxed => EndsSpec::Relaxed,
+                    BothEnds::Bessel => EndsSpec::Bessel,
+                    // (Not from a string: a bare "clamped" is an error above.)
+                    BothEnds::Clamped(_) => return Err(E::custom("\"clamped\" takes its tangents")),
+                })
+            }
+            fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<EndsSpec, A::Error> {
+                use serde::de::Error;
+                const NAMES: &[&str] = &["open", "duplicate", "reflected", "relaxed", "bessel", "clamped"];
+                let Some(first) = map.next_key::<String>()? else {
+                    return Err(A::Error::custom(r#"{} names no ends: give {"clamped": {"start": …, "end": …}} or {"start": END, "end": END}"#));
+                };
+                if first == "clamped" {
+                    struct Both((Vec<f64>, Vec<f64>));
+                    impl<'de> Deserialize<'de> for Both {
+                        fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+                            clamped_ends(d).map(Both)
+                        }
+                    }
+                    let Both((start, end)) = map.next_value()?;
+                    return match map.next_key::<String>()? {
+                        None => Ok(EndsSpec::Clamped { start, end }),
+                        Some(k) if k == "clamped" => Err(A::Error::custom("duplicate field `clamped`")),
+                        Some(k) => Err(A::Error::custom(format!("{k:?} beside \"clamped\": {{\"clamped\": …}} is an object of one key"))),
+                    };
+                }
+                if first != "start" && first != "end" {
+                    return Err(A::Error::custom(format!("unknown variant `{first}`, expected one of {}, or per end \"start\" and \"end\"", NAMES.iter().map(|n| format!("`{n}`")).collect::<Vec<_>>().join(", "))));
+                }
+                let (mut start, mut end) = (None, None);
+                let mut key = Some(first);
+                while let Some(k) = key {
+                    let (slot, name) = match k.as_str() {
+                        "start" => (&mut start, "start"),
+                        "end" => (&mut end, "end"),
+                        other => return Err(A::Error::custom(format!("per-end \"ends\": unknown field `{other}`, expected `start` or `end`"))),
+                    };
+                    if slot.is_some() {
+                        return Err(A::Error::custom(format!("per-end \"ends\": duplicate field `{name}`")));
+                    }
+                    *slot = Some(map.next_value::<OneEndSpec>()?);
+                    key = map.next_key()?;
+                }
+                match (start, end) {
+                    (Some(start), Some(end)) => Ok(EndsSpec::PerEnd { start, end }),
+                    (None, _) => Err(A::Error::custom("per-end \"ends\": missing field `start`")),
+                    (_, None) => Err(A::Error::custom("per-end \"ends\": missing field `end`")),
+                }
+            }
         }
-        Ok(match BothEnds::deserialize(v).map_err(D::Error::custom)? {
-            BothEnds::Open => EndsSpec::Open,
-            BothEnds::Duplicate => EndsSpec::Duplicate,
-            BothEnds::Reflected => EndsSpec::Reflected,
-            BothEnds::Relaxed => EndsSpec::Relaxed,
-            BothEnds::Bessel => EndsSpec::Bessel,
-            BothEnds::Clamped { start, end } => EndsSpec::Clamped { start, end },
-        })
+        d.deserialize_any(Ends)
     }
 }
 
@@ -245,8 +288,10 @@ fn unique_value<'de, D: Deserializer<'de>>(d: D) -> Result<serde_json::Value, D:
 }
 
 /// One end of `{"start": END, "end": END}`.
+// `remote = "Self"`: the derived code is inherent, read from the value that
+// `unique_value` buffers (a key given twice is an error).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
+#[serde(remote = "Self", rename_all = "kebab-case")]
 pub enum OneEndSpec {
     /// Free: the end segment is dropped.
     Open,
@@ -262,15 +307,32 @@ pub enum OneEndSpec {
     Clamped(Vec<f64>),
 }
 
+impl<'de> Deserialize<'de> for OneEndSpec {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        let v = unique_value(d)?;
+        if !(v.is_string() || v.is_object()) {
+            return Err(D::Error::custom(format!(r#"{v} is not an end: one of "open", "duplicate", "reflected", "relaxed", "bessel", or {{"clamped": [x, y, …]}}"#)));
+        }
+        OneEndSpec::deserialize(v).map_err(D::Error::custom)
+    }
+}
+
+impl Serialize for OneEndSpec {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        OneEndSpec::serialize(self, s)
+    }
+}
+
 impl OneEndSpec {
-    fn to_end(&self) -> Result<End, SplineError> {
+    fn to_end(&self, which: &str) -> Result<End, SplineError> {
         Ok(match self {
             OneEndSpec::Open => End::Open,
             OneEndSpec::Duplicate => End::Duplicate,
             OneEndSpec::Reflected => End::Reflected,
             OneEndSpec::Relaxed => End::Relaxed,
             OneEndSpec::Bessel => End::Bessel,
-            OneEndSpec::Clamped(v) => End::Clamped(vector(v, "a clamped end's tangent")?),
+            OneEndSpec::Clamped(v) => End::Clamped(vector(v, &format!("ends.{which}: the clamped tangent"))?),
         })
     }
 }
@@ -666,7 +728,7 @@ impl EndsSpec {
             EndsSpec::Relaxed => CardinalEnds::Relaxed,
             EndsSpec::Bessel => CardinalEnds::Bessel,
             EndsSpec::Clamped { start, end } => CardinalEnds::Clamped { start: vector(start, "the clamped start's tangent")?, end: vector(end, "the clamped end's tangent")? },
-            EndsSpec::PerEnd { start, end } => CardinalEnds::PerEnd { start: start.to_end()?, end: end.to_end()? },
+            EndsSpec::PerEnd { start, end } => CardinalEnds::PerEnd { start: start.to_end("start")?, end: end.to_end("end")? },
         })
     }
 }
@@ -1026,6 +1088,7 @@ pub fn explained(message: &str, field: Option<&str>) -> String {
     let Some(i) = message.find(BARE) else { return message.to_string() };
     let example = match field {
         Some("ends") => r#"{"clamped": {"start": [x, y, …], "end": [x, y, …]}}, or per end {"start": {"clamped": [x, y, …]}, "end": "open"}"#,
+        Some("ends.start" | "ends.end") => r#"{"clamped": [x, y, …]}"#,
         _ => r#"{"clamped": [x, y, …]} (or "second" or "third", each with its vector)"#,
     };
     // A per-end form's own prefix ("per-end \"ends\": ") says nothing more.
@@ -1101,6 +1164,20 @@ mod tests {
 
     /// A parse error inside a curve names it, beside serde_json's line and
     /// column; one outside the curves does not.
+    /// Per-end ends' errors lie in `ends.start` or `ends.end`.
+    #[test]
+    fn per_end_errors_name_the_end() {
+        let e = parse(r#"{"curves": [{"kind": "catmull-rom", "samples_per_segment": 2, "points": [[0, 0], [1, 1]], "ends": {"start": "open", "end": 3}}]}"#).unwrap_err();
+        assert_eq!((e.curve, e.field.as_deref()), (Some(0), Some("ends.end")), "{e}");
+        let e = parse(r#"{"curves": [{"kind": "catmull-rom", "samples_per_segment": 2, "points": [[0, 0], [1, 1]], "ends": {"start": {"clamped": [1, "a"]}, "end": "open"}}]}"#).unwrap_err();
+        assert_eq!((e.curve, e.field.as_deref()), (Some(0), Some("ends.start")), "{e}");
+        // The forms still read, and write back as they read.
+        for ends in [r#""relaxed""#, r#"{"clamped":{"start":[1.0,0.0],"end":[0.0,1.0]}}"#, r#"{"start":"open","end":{"clamped":[1.0,-1.0]}}"#] {
+            let text = format!(r#"{{"curves":[{{"points":[[0.0,0.0],[1.0,1.0]],"kind":"catmull-rom","samples_per_segment":2,"ends":{ends}}}]}}"#);
+            assert_eq!(serde_json::to_string(&parse(&text).unwrap()).unwrap(), text);
+        }
+    }
+
     #[test]
     fn parse_errors_name_the_curve() {
         let good = r#"{"kind": "catmull-rom", "samples_per_segment": 2, "points": [[0, 0], [1, 1]]}"#;
@@ -1224,7 +1301,7 @@ mod tests {
         let e = parse(r#"{"curves": [{"points": [[0,0],[1,1]], "kind": "cardinal", "samples_per_segment": 2,
                           "ends": {"clamped": [[1, 0], [0, 1]]}}]}"#)
         .unwrap_err();
-        assert!(e.to_string().starts_with("curve 0: ends: invalid type: sequence, expected clamped ends as a JSON object at line 2"), "{e}");
+        assert!(e.to_string().starts_with("curve 0: ends.clamped: invalid type: sequence, expected clamped ends as a JSON object at line 2"), "{e}");
         // `[2]` was `{"per_segment": 2}`, and `[null, null, null, null, 0.5]` a tolerance.
         for plan in ["[2]", "[null, null, null, null, 0.5]"] {
             let e = parse(&format!(r#"{{"curves": [{{"kind": "catmull-rom", "points": [[0,0],[1,2]], "sampling": {plan}}}]}}"#)).unwrap_err();
