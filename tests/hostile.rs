@@ -817,6 +817,37 @@ fn per_end_ends_errors_name_the_curve_and_the_end() {
     }
 }
 
+/// `"tension": null` (any optional field given null) was read as the field
+/// left out: the default, and on a kind without the field no error. The
+/// contract refuses it, as it refuses `"closed": null`, naming the field.
+#[test]
+fn null_for_an_optional_field_is_refused() {
+    let d = dir("null-fields");
+    let input = d.join("in.json");
+    for (field, kind, want) in [
+        ("tension", "cardinal", "tension: null is not a number or an array of numbers; leave the field out for its default"),
+        ("tension", "catmull-rom", "tension: null is not a number or an array of numbers"),
+        ("ends", "catmull-rom", "ends: null is not a name of ends or an object of them"),
+        ("parametrization", "catmull-rom", "parametrization: null is not a parametrization"),
+        ("widths", "catmull-rom", "widths: null is not a number or an array of numbers"),
+        ("start", "hermite", "start: null is not an end condition"),
+        ("periodic", "hermite", r#"periodic: null is not "cyclic" or "acyclic""#),
+        ("knots", "hermite", "knots: null is not an array of numbers"),
+        ("r0", "hermite-local", "r0: null is not an array of numbers"),
+        ("sampling", "catmull-rom", "sampling: null is not a sampling plan"),
+    ] {
+        let samples = if field == "sampling" { "" } else { r#""samples_per_segment": 2, "# };
+        fs::write(&input, format!(r#"{{"curves": [{{"kind": "{kind}", {samples}"points": [[0, 0], [1, 1], [2, 0]], "{field}": null}}]}}"#)).unwrap();
+        let o = splajn(&["eval", input.to_str().unwrap(), "-q", "-o", "/dev/null"]);
+        assert_eq!(o.status.code(), Some(1), "{field}: {}", stderr(&o));
+        assert!(stderr(&o).contains(&format!("in.json: curve 0: {want}")), "{field}: {}", stderr(&o));
+    }
+    // Inside a sampling plan too.
+    fs::write(&input, r#"{"curves": [{"kind": "catmull-rom", "sampling": {"tolerance": 0.01, "max_per_segment": null}, "points": [[0, 0], [1, 1], [2, 0]]}]}"#).unwrap();
+    let o = splajn(&["eval", input.to_str().unwrap(), "-q", "-o", "/dev/null"]);
+    assert!(stderr(&o).contains("in.json: curve 0: sampling.max_per_segment: null is not an integer; leave the field out for its default"), "{}", stderr(&o));
+}
+
 /// A key given twice inside `"ends"` or `"parametrization"` was read
 /// without a word, the last one winning (those two are buffered as a
 /// `serde_json::Value`, which keeps the last), where a key given twice

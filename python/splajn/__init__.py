@@ -406,7 +406,9 @@ def evaluate(spec: Union[str, bytes, dict], derivatives: Union[bool, str] = Fals
     Args:
         spec: ``{"curves": [CURVE, ...]}`` as a dict or a JSON string (the
             README's contract: points, kind, samples_per_segment and the
-            kind's fields, per-point shape parameters included).
+            kind's fields, per-point shape parameters included). A field
+            given None is JSON's null, an error as in the contract: leave
+            the field out for its default.
         derivatives: also return first derivatives, as in :func:`tessellate`:
             ``True`` or ``"t"`` in ``t``, ``"u"`` in ``u`` (those of
             ``splajn eval --derivatives``).

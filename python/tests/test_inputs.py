@@ -158,6 +158,11 @@ def test_spec_errors():
         splajn.tessellate(p, [10], backend="tpu")
     with pytest.raises(ValueError, match="curve 0"):
         splajn.evaluate({"curves": [{"points": [[0, 0], [1, 1]], "kind": "catmull-rom", "samples_per_segment": 2, "bias": 1}]})
+    # None in a dict is JSON's null, which the contract refuses (a keyword
+    # of tessellate given None is left out).
+    with pytest.raises(ValueError, match=r"^curve 0: tension: null is not a number or an array of numbers; leave the field out for its default"):
+        splajn.evaluate({"curves": [{"points": [[0, 0], [1, 1]], "kind": "cardinal", "samples_per_segment": 2, "tension": None}]})
+    assert splajn.tessellate(p, [10], "cardinal", tension=None, backend="cpu").positions.shape[0] > 0
     with pytest.raises(ValueError):
         splajn.evaluate("{not json")
 

@@ -418,17 +418,17 @@ pub enum SamplingSpec {
 #[serde(remote = "Self", deny_unknown_fields)]
 #[doc(hidden)]
 pub struct SamplingFields {
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, deserialize_with = "present", skip_serializing_if = "Option::is_none")]
     per_segment: Option<u32>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, deserialize_with = "present", skip_serializing_if = "Option::is_none")]
     at: Option<Vec<f64>>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, deserialize_with = "present", skip_serializing_if = "Option::is_none")]
     arc_length: Option<u32>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, deserialize_with = "present", skip_serializing_if = "Option::is_none")]
     spacing: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, deserialize_with = "present", skip_serializing_if = "Option::is_none")]
     tolerance: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, deserialize_with = "present", skip_serializing_if = "Option::is_none")]
     max_per_segment: Option<u32>,
 }
 
@@ -541,56 +541,104 @@ pub struct CurveSpec {
     /// The spline kind.
     pub kind: Kind,
     /// Samples per segment, at least 1 (or `sampling`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, deserialize_with = "present", skip_serializing_if = "Option::is_none")]
     pub samples_per_segment: Option<u32>,
     /// The sampling plan, instead of `samples_per_segment`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, deserialize_with = "present", skip_serializing_if = "Option::is_none")]
     pub sampling: Option<SamplingSpec>,
     /// Global spline: the start condition (default natural).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, deserialize_with = "present", skip_serializing_if = "Option::is_none")]
     pub start: Option<EndSpec>,
     /// Global spline: the end condition (default natural).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, deserialize_with = "present", skip_serializing_if = "Option::is_none")]
     pub end: Option<EndSpec>,
     /// Global spline: cyclic or acyclic instead of start/end.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, deserialize_with = "present", skip_serializing_if = "Option::is_none")]
     pub periodic: Option<Periodic>,
     /// The curve returns to its first point.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub closed: bool,
     /// Local spline: the first tangent.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, deserialize_with = "present", skip_serializing_if = "Option::is_none")]
     pub r0: Option<Vec<f64>>,
     /// Local spline: the second tangent.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, deserialize_with = "present", skip_serializing_if = "Option::is_none")]
     pub r1: Option<Vec<f64>>,
     /// Cardinal and Kochanek–Bartels: tension (default 0).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, deserialize_with = "present", skip_serializing_if = "Option::is_none")]
     pub tension: Option<OneOrMany>,
     /// Kochanek–Bartels: bias (default 0).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, deserialize_with = "present", skip_serializing_if = "Option::is_none")]
     pub bias: Option<OneOrMany>,
     /// Kochanek–Bartels: continuity (default 0).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, deserialize_with = "present", skip_serializing_if = "Option::is_none")]
     pub continuity: Option<OneOrMany>,
     /// Cardinal, Catmull–Rom and Kochanek–Bartels: the ends (default
     /// duplicate; reflected under a non-uniform parametrization).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, deserialize_with = "present", skip_serializing_if = "Option::is_none")]
     pub ends: Option<EndsSpec>,
     /// Cardinal, Catmull–Rom and the global spline: the knot spacing
     /// (default uniform).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, deserialize_with = "present", skip_serializing_if = "Option::is_none")]
     pub parametrization: Option<ParametrizationSpec>,
     /// Global spline: the knots, one per segment end, instead of a parametrization.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, deserialize_with = "present", skip_serializing_if = "Option::is_none")]
     pub knots: Option<Vec<f64>>,
     /// Widths: one for the curve, or one per point (docs/formats.md#widths).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, deserialize_with = "present", skip_serializing_if = "Option::is_none")]
     pub widths: Option<OneOrMany>,
     /// Every kind: the first normal of the curve's frames (`--frames`),
     /// one number per component; made perpendicular to the first tangent.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, deserialize_with = "present", skip_serializing_if = "Option::is_none")]
     pub normal: Option<Vec<f64>>,
+}
+
+/// What an optional field of the contract holds, for the error that
+/// `null` in it gives ([`present`]).
+trait Described {
+    /// "a number", "a sampling plan".
+    const WHAT: &'static str;
+}
+macro_rules! described {
+    ($($t:ty => $what:literal),* $(,)?) => {
+        $(impl Described for $t {
+            const WHAT: &'static str = $what;
+        })*
+    };
+}
+described! {
+    u32 => "an integer",
+    f64 => "a number",
+    Vec<f64> => "an array of numbers",
+    OneOrMany => "a number or an array of numbers",
+    SamplingSpec => "a sampling plan",
+    EndSpec => "an end condition",
+    EndsSpec => "a name of ends or an object of them",
+    Periodic => "\"cyclic\" or \"acyclic\"",
+    ParametrizationSpec => "a parametrization",
+}
+
+/// An optional field's value, present: `null` is an error, not the field
+/// left out (which serde's `Option` took it for, so that `"tension": null`
+/// was the default tension and, on a kind without a tension, no error).
+fn present<'de, D: Deserializer<'de>, T: Deserialize<'de> + Described>(d: D) -> Result<Option<T>, D::Error> {
+    struct Present<T>(PhantomData<T>);
+    impl<'de, T: Deserialize<'de> + Described> Visitor<'de> for Present<T> {
+        type Value = Option<T>;
+        fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+            f.write_str(T::WHAT)
+        }
+        fn visit_none<E: serde::de::Error>(self) -> Result<Option<T>, E> {
+            Err(E::custom(format!("null is not {}; leave the field out for its default", T::WHAT)))
+        }
+        fn visit_unit<E: serde::de::Error>(self) -> Result<Option<T>, E> {
+            self.visit_none()
+        }
+        fn visit_some<D: Deserializer<'de>>(self, d: D) -> Result<Option<T>, D::Error> {
+            T::deserialize(d).map(Some)
+        }
+    }
+    d.deserialize_option(Present(PhantomData))
 }
 
 /// A struct of the contract read from a JSON object's entries.
@@ -1164,6 +1212,18 @@ mod tests {
 
     /// A parse error inside a curve names it, beside serde_json's line and
     /// column; one outside the curves does not.
+    /// `null` in an optional field was the field left out.
+    #[test]
+    fn null_is_not_an_absent_field() {
+        let e = parse(r#"{"curves": [{"kind": "cardinal", "samples_per_segment": 2, "points": [[0, 0], [1, 1]], "tension": null}]}"#).unwrap_err();
+        assert_eq!(e.to_string(), "curve 0: tension: null is not a number or an array of numbers; leave the field out for its default at line 1 column 103");
+        let e = parse(r#"{"curves": [{"kind": "catmull-rom", "sampling": {"spacing": null}, "points": [[0, 0], [1, 1]]}]}"#).unwrap_err();
+        assert!(e.to_string().starts_with("curve 0: sampling.spacing: null is not a number; leave the field out"), "{e}");
+        // Left out, the defaults; given, the values.
+        let c = parse(r#"{"curves": [{"kind": "cardinal", "samples_per_segment": 2, "points": [[0, 0], [1, 1]], "tension": 0.5}]}"#).unwrap().curves.remove(0);
+        assert_eq!(c.tension, Some(OneOrMany::One(0.5)));
+    }
+
     /// Per-end ends' errors lie in `ends.start` or `ends.end`.
     #[test]
     fn per_end_errors_name_the_end() {
