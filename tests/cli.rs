@@ -1281,3 +1281,40 @@ fn an_output_named_for_a_format_splajn_does_not_write_is_refused() {
     ok(&splajn(&["eval", input.to_str().unwrap(), "-q", "--format", "usda", "-o", out.to_str().unwrap()]));
     assert!(std::fs::read_to_string(&out).unwrap().starts_with("#usda 1.0"));
 }
+
+/// The usage blocks of `splajn eval` in the README (under "Meshes") and at
+/// the top of docs/formats.md name every option that `splajn eval --help`
+/// lists, and none it does not: the README's left out `--curves`,
+/// `--manifest` and the HAIR options.
+#[test]
+fn eval_usage_blocks_in_the_docs_match_the_help() {
+    let help = ok(&splajn(&["eval", "--help"]));
+    let options = |text: &str| -> std::collections::BTreeSet<String> {
+        let mut set = std::collections::BTreeSet::new();
+        for word in text.split(|c: char| !(c.is_ascii_alphanumeric() || c == '-')) {
+            if word.len() > 2 && word.starts_with("--") && word.as_bytes()[2].is_ascii_alphabetic() {
+                set.insert(word.to_string());
+            }
+        }
+        set
+    };
+    // The options themselves: the lines that start with a flag.
+    let listed: String = help.lines().filter(|l| l.trim_start().starts_with('-')).map(|l| format!("{}\n", l.split("  ").find(|s| !s.trim().is_empty()).unwrap_or(""))).collect();
+    let mut want = options(&listed);
+    // `-o OUT` and `-h` stand for these.
+    want.remove("--output");
+    want.remove("--help");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let block_after = |file: &str, heading: &str| -> String {
+        let text = std::fs::read_to_string(root.join(file)).unwrap();
+        let from = text.find(heading).unwrap_or_else(|| panic!("{file}: no {heading:?}"));
+        let rest = &text[from..];
+        let start = rest.find("splajn eval INPUT").unwrap_or_else(|| panic!("{file}: no usage block after {heading:?}"));
+        let end = rest[start..].find("```").unwrap();
+        rest[start..start + end].to_string()
+    };
+    for (file, heading) in [("README.md", "### Meshes"), ("docs/formats.md", "# Input and output formats")] {
+        let got = options(&block_after(file, heading));
+        assert_eq!(got, want, "{file}: missing {:?}, not in --help {:?}", want.difference(&got).collect::<Vec<_>>(), got.difference(&want).collect::<Vec<_>>());
+    }
+}

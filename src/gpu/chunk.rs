@@ -7,9 +7,11 @@ use std::ops::Range;
 use crate::table::GpuSegment;
 
 /// Chunk boundaries fall on multiples of this many samples (16 × 16 bytes =
-/// 256, the storage-buffer offset alignment) unless the row limit cuts a
-/// chunk whose rows hold fewer; a caller's output buffer is bound from the
-/// multiple at or below the chunk's start.
+/// 256: WebGPU's default `min_storage_buffer_offset_alignment`, which an
+/// adapter may lower but not raise, so aligned on every device whatever it
+/// reports) unless the row limit cuts a chunk whose rows hold fewer; a
+/// caller's output buffer is bound from the multiple at or below the
+/// chunk's start.
 pub const SAMPLE_ALIGN: usize = 16;
 
 /// The invocations of one workgroup; keep in sync with `@workgroup_size` in

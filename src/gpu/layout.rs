@@ -22,8 +22,9 @@ pub struct Params {
     /// Non-zero: neighbouring invocations write neighbouring samples.
     pub interleave: u32,
     /// Output slots bound before the chunk's first sample: a caller's
-    /// buffer is bound from the storage-offset alignment (256 bytes, 16
-    /// samples) at or below the chunk, which may start between two.
+    /// buffer is bound from the multiple of 256 bytes (16 samples; WebGPU's
+    /// default storage-offset alignment, the largest a device may require)
+    /// at or below the chunk, which may start between two.
     pub store_skip: u32,
 }
 
