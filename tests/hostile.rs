@@ -791,7 +791,7 @@ fn per_end_ends_errors_name_the_curve_and_the_end() {
         (r#"{"start": "bogus", "end": "open"}"#, "curve 1: ends.start: unknown variant `bogus`, expected one of `open`, `duplicate`, `reflected`, `relaxed`, `bessel`, `clamped` at line 2 column 26"),
         (r#"{"start": "open", "end": 3}"#, r#"curve 1: ends.end: 3 is not an end: one of "open", "duplicate", "reflected", "relaxed", "bessel", or {"clamped": [x, y, …]} at line 2 column 36"#),
         (r#"{"start": null, "end": "open"}"#, "curve 1: ends.start: null is not an end"),
-        (r#"{"start": [1, 0], "end": "open"}"#, "curve 1: ends.start: [1,0] is not an end"),
+        (r#"{"start": [1, 0], "end": "open"}"#, "curve 1: ends.start: an array is not an end"),
         (r#"{"start": "open", "end": {"clamped": "x"}}"#, r#"curve 1: ends.end: invalid type: string "x", expected a sequence"#),
         (r#"{"start": {"clamped": [1, "a"]}, "end": "open"}"#, r#"curve 1: ends.start: invalid type: string "a", expected f64"#),
         (r#"{"start": "clamped", "end": "open"}"#, r#"curve 1: ends.start: this option takes a value, as {"clamped": [x, y, …]}, not a bare name"#),

@@ -311,8 +311,14 @@ impl<'de> Deserialize<'de> for OneEndSpec {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         use serde::de::Error;
         let v = unique_value(d)?;
-        if !(v.is_string() || v.is_object()) {
-            return Err(D::Error::custom(format!(r#"{v} is not an end: one of "open", "duplicate", "reflected", "relaxed", "bessel", or {{"clamped": [x, y, …]}}"#)));
+        // (An array by its kind: it may be long.)
+        let given = match &v {
+            serde_json::Value::String(_) | serde_json::Value::Object(_) => None,
+            serde_json::Value::Array(_) => Some("an array".to_string()),
+            other => Some(other.to_string()),
+        };
+        if let Some(given) = given {
+            return Err(D::Error::custom(format!(r#"{given} is not an end: one of "open", "duplicate", "reflected", "relaxed", "bessel", or {{"clamped": [x, y, …]}}"#)));
         }
         OneEndSpec::deserialize(v).map_err(D::Error::custom)
     }
