@@ -1246,6 +1246,39 @@ fn overflow_job(mid: &str) -> String {
 const TINY_KNOTS: &str = r#"{"kind": "hermite", "knots": [0, 1e-20, 2e-20, 3e-20], "samples_per_segment": 2, "points": [[0, 0], [1, 2], [3, 1], [4, 3]]}"#;
 const TINY_ERROR: &str = "curve 1 segment 0: its second derivative in u overflows f32, divided by the segment's span of 1e-20 in u; space the knots wider";
 
+/// The pass that finds the curves whose derivatives in u overflow runs on
+/// the run's own engine: on the GPU (lavapipe in CI) it leaves out the
+/// same curve, reported alike, and writes the other curves' rows, as the
+/// CPU does.
+#[test]
+fn keep_going_leaves_out_the_same_overflowing_curves_on_the_gpu() {
+    let d = dir("overflow-in-u-gpu");
+    let input = d.join("overflow.json");
+    fs::write(&input, overflow_job(TINY_KNOTS)).unwrap();
+    let run = |backend: &str| {
+        let (out, report) = (d.join(format!("{backend}.csv")), d.join(format!("{backend}-report.json")));
+        let o = splajn(&["eval", input.to_str().unwrap(), "--backend", backend, "-q", "--derivatives", "2", "--keep-going", "--report", report.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+        (o, out, report)
+    };
+    let (cpu, cpu_out, cpu_report) = run("cpu");
+    assert_eq!(cpu.status.code(), Some(3), "{}", stderr(&cpu));
+    let (gpu, gpu_out, gpu_report) = run("gpu");
+    if gpu.status.code() != Some(3) && stderr(&gpu).contains("adapter") {
+        assert!(std::env::var("SPLAJN_REQUIRE_GPU").map_or(true, |v| v != "1"), "GPU required: {}", stderr(&gpu));
+        eprintln!("skipping: no GPU adapter");
+        return;
+    }
+    assert_eq!(gpu.status.code(), Some(3), "{}", stderr(&gpu));
+    assert!(stderr(&gpu).contains(&format!("overflow.json: {TINY_ERROR} (left out)")), "{}", stderr(&gpu));
+    assert_eq!(report_failures(&gpu_report), report_failures(&cpu_report));
+    assert_eq!(report_failures(&gpu_report), [(1, TINY_ERROR.to_string())]);
+    // The same rows: curve, segment and t alike (the values are the GPU's).
+    let keys = |p: &Path| fs::read_to_string(p).unwrap().lines().map(|l| l.splitn(4, ',').take(3).collect::<Vec<_>>().join(",")).collect::<Vec<_>>();
+    let (c, g) = (keys(&cpu_out), keys(&gpu_out));
+    assert!(c.len() > 10 && !c.iter().any(|k| k.starts_with("1,")), "{c:?}");
+    assert_eq!(g, c);
+}
+
 /// `--keep-going` stopped the whole run, writing nothing, at a curve whose
 /// derivative in u overflows as written (`d/dt` over a span of 10⁻²⁰),
 /// though it left out every other kind of bad curve. It is found in a
