@@ -1370,6 +1370,26 @@ fn without_keep_going_a_derivative_in_u_that_overflows_stops_the_run() {
     assert!(leftovers(&d).is_empty(), "{:?}", leftovers(&d));
 }
 
+/// On stdout, which cannot be made atomic, a run whose first chunk fails
+/// (a curve found invalid as it is built: an `"at"` value outside its
+/// domain) writes nothing, where it wrote the header alone; an input of
+/// no curves still gets the header.
+#[test]
+fn a_stream_that_fails_at_once_leaves_stdout_empty() {
+    let (d, input) = dir_with("stdout-at-once", "at.json", r#"{"curves": [{"kind": "catmull-rom", "points": [[0, 0], [1, 0], [2, 0]], "sampling": {"at": [0, 5]}}]}"#.to_string());
+    for format in ["csv", "json", "bin", "ply"] {
+        let o = splajn(&["eval", input.to_str().unwrap(), "--backend", "cpu", "-q", "--format", format]);
+        assert_eq!(o.status.code(), Some(1), "{format}: {}", stderr(&o));
+        assert!(stderr(&o).contains("at.json: curve 0: sampling parameter 1, u = 5, lies outside the curve's domain [0, 2]"), "{format}: {}", stderr(&o));
+        assert!(o.stdout.is_empty(), "{format}: {:?}", String::from_utf8_lossy(&o.stdout));
+    }
+    let empty = d.join("empty.json");
+    fs::write(&empty, r#"{"curves": []}"#).unwrap();
+    let o = splajn(&["eval", empty.to_str().unwrap(), "--backend", "cpu", "-q"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert_eq!(String::from_utf8(o.stdout).unwrap(), "curve,segment,t,u,x,y\n");
+}
+
 /// With `--keep-going`, a shard's manifest places its samples in the
 /// whole run's output, whose curves that overflow in u before the shard
 /// were left out: each shard starts where the ones before it end, and its

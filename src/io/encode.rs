@@ -179,7 +179,10 @@ pub fn write(
     let options = stream_options(encoder, options).map_err(StreamError::Sink)?;
     let mut head = Vec::new();
     encoder.header(layout, &mut head).map_err(StreamError::Sink)?;
-    w.write_all(&head).map_err(StreamError::Sink)?;
+    // Written with the first piece: a stream that fails before it (a
+    // curve found invalid as the first chunk is built) leaves stdout empty,
+    // not with a header alone.
+    let mut head = Some(head);
     let pool: Mutex<Vec<Vec<u8>>> = Mutex::new(Vec::new());
     let take = || pool.lock().ok().and_then(|mut p| p.pop()).unwrap_or_default();
     let put = |mut b: Vec<u8>| {
@@ -199,12 +202,18 @@ pub fn write(
             Ok((buf, progress_share(piece, main.sections)))
         },
         |(buf, samples)| {
+            if let Some(head) = head.take() {
+                w.write_all(&head)?;
+            }
             w.write_all(&buf)?;
             put(buf);
             progress(samples);
             Ok(())
         },
     )?;
+    if let Some(head) = head.take() {
+        w.write_all(&head).map_err(StreamError::Sink)?;
+    }
     for pass in 0..encoder.trailers() {
         let evaluate = encoder.trailer_evaluates(pass);
         let plan = StreamOptions { evaluate, derivatives: false, second_derivatives: false, frames: evaluate && options.frames, sections: 1, ..options };
