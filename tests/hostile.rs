@@ -1376,7 +1376,7 @@ fn without_keep_going_a_derivative_in_u_that_overflows_stops_the_run() {
 /// no curves still gets the header.
 #[test]
 fn a_stream_that_fails_at_once_leaves_stdout_empty() {
-    let (d, input) = dir_with("stdout-at-once", "at.json", r#"{"curves": [{"kind": "catmull-rom", "points": [[0, 0], [1, 0], [2, 0]], "sampling": {"at": [0, 5]}}]}"#.to_string());
+    let (d, input) = dir_with("stdout-at-once", "at.json", r#"{"curves": [{"kind": "catmull-rom", "points": [[0, 0], [1, 0], [2, 0]], "sampling": {"at": [0, 5]}}]}"#);
     for format in ["csv", "json", "bin", "ply"] {
         let o = splajn(&["eval", input.to_str().unwrap(), "--backend", "cpu", "-q", "--format", format]);
         assert_eq!(o.status.code(), Some(1), "{format}: {}", stderr(&o));
