@@ -508,9 +508,21 @@ fn one_panel<const L: usize>(cs: &[[DVec4; 4]; L], rules: &[(f64, f64); L]) -> [
     let clear = clear_of_kinks(cs);
     let scale = hull_lanes(cs);
     std::array::from_fn(|l| {
-        let (g8, g5) = rules[l];
-        clear[l] && (g5 - g8).abs() <= KEEP_8_NODES * g8.abs() + 1e-13 * scale[l]
+        let (gap, allowed) = criterion(rules[l], PANEL_FLOOR * scale[l]);
+        clear[l] && gap <= allowed
     })
+}
+
+/// The floor of the panels' criterion, as a fraction of the segment's
+/// control polygon ([`hull`]).
+const PANEL_FLOOR: f64 = 1e-13;
+
+/// A panel's criterion from its `(8-node, 5-node)` rules: the gap between
+/// them and the gap it allows, [`KEEP_8_NODES`] of the length above
+/// `floor`. A NaN gap neither exceeds what is allowed nor keeps within it.
+#[inline(always)]
+fn criterion((g8, g5): (f64, f64), floor: f64) -> (f64, f64) {
+    ((g5 - g8).abs(), KEEP_8_NODES * g8.abs() + floor)
 }
 
 /// [`walk_panels`] from the normalized coefficients `c` and their unit,
@@ -532,7 +544,7 @@ fn walk_normalized(c: &[DVec4; 4], unit: f64, whole: Option<(f64, f64)>, boundar
                 Some(r) if (a, b) == (0.0, 1.0) => r,
                 _ => rules(&self.c, a, b),
             };
-            let gap = (g5 - g8).abs();
+            let (gap, allowed) = criterion((g8, g5), self.floor);
             // A panel that ends at a kink is halved to the last depth and
             // its length is the adaptive integral's. Beside a kink the
             // speed is about linear from (nearly) 0: the rules agree on it
@@ -542,13 +554,13 @@ fn walk_normalized(c: &[DVec4; 4], unit: f64, whole: Option<(f64, f64)>, boundar
             // steps before it meets the target unless the panel is short
             // (170 units of 2⁻²⁴·V; both found by a review).
             let at_kink = self.kinks.at[..self.kinks.count].iter().any(|&k| k == a || k == b) || (self.kinks.ends[0] && a == 0.0) || (self.kinks.ends[1] && b == 1.0);
-            if (at_kink || gap > KEEP_8_NODES * g8.abs() + self.floor) && depth < PANEL_DEPTH {
+            if (at_kink || gap > allowed) && depth < PANEL_DEPTH {
                 let m = 0.5 * (a + b);
                 self.split(a, m, depth + 1);
                 self.split(m, b, depth + 1);
                 return;
             }
-            let length = if gap <= KEEP_8_NODES * g8.abs() + self.floor && !at_kink { g8 } else { refine(&self.c, a, b, g8, self.tolerance, 0) };
+            let length = if gap <= allowed && !at_kink { g8 } else { refine(&self.c, a, b, g8, self.tolerance, 0) };
             self.at += length;
             (self.boundary)(b, self.at);
         }
@@ -556,7 +568,7 @@ fn walk_normalized(c: &[DVec4; 4], unit: f64, whole: Option<(f64, f64)>, boundar
     let scale = hull(c);
     let kinks = Kinks::of(c);
     let mut scaled = |t: f64, s: f64| boundary(t, s * unit);
-    let mut w = Walk { c: *c, kinks, floor: 1e-13 * scale, tolerance: F64_TOLERANCE * scale / 128.0, at: 0.0, whole, boundary: &mut scaled };
+    let mut w = Walk { c: *c, kinks, floor: PANEL_FLOOR * scale, tolerance: F64_TOLERANCE * scale / 128.0, at: 0.0, whole, boundary: &mut scaled };
     // Split at the kinks first, each piece starting deeper, so that the
     // segment keeps to MAX_PANEL_BOUNDARIES (two kinks: three pieces of
     // at most 32 panels).
