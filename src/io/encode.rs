@@ -259,22 +259,20 @@ pub fn overflowing_in_u(batch: &Batch<'_>, engine: &Engine<'_>, encoder: &dyn En
     let options = stream_options(encoder, options).map_err(StreamError::Sink)?;
     let plan = StreamOptions { evaluate: encoder.needs().evaluate, frames: false, sections: 1, ..options };
     // A curve's error as `write()` gives it, where its derivatives overflow.
-    let overflow = |piece: &Piece<'_>| match check_finite(piece, derivatives, None) {
-        Err(e) if e.get_ref().is_some_and(|r| r.is::<FormatLimit>()) => e.into_inner().and_then(|r| r.downcast::<FormatLimit>().ok()).map(|l| *l),
-        _ => None,
-    };
+    let limit = |e: io::Error| e.into_inner().and_then(|r| r.downcast::<FormatLimit>().ok()).map(|l| *l);
     let mut found: Vec<FormatLimit> = Vec::new();
     batch.stream(
         engine,
         plan,
         |piece| {
             let mut bad = Vec::new();
-            // The piece at once; its curves one by one only where it fails.
-            if !piece.unit_spans() && check_finite(piece, derivatives, None).is_err() {
-                if piece.whole {
-                    bad.extend(piece.curves.clone().filter_map(|c| overflow(&piece.curve(c))));
-                } else {
-                    bad.extend(overflow(piece));
+            // The piece at once; its curves one by one only where it fails
+            // (a part of one curve is that curve).
+            if !piece.unit_spans() {
+                match check_finite(piece, derivatives, None) {
+                    Ok(()) => {}
+                    Err(e) if !piece.whole => bad.extend(limit(e)),
+                    Err(_) => bad.extend(piece.curves.clone().filter_map(|c| check_finite(&piece.curve(c), derivatives, None).err().and_then(limit))),
                 }
             }
             Ok::<_, io::Error>((bad, progress_share(piece, 1)))
