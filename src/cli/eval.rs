@@ -892,11 +892,14 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
     // written (d/dt over a tiny span), which stopped the stream, are found
     // in a pass of their own and left out too, before the work; and those
     // before a shard, where its samples start. No pass where no curve's
-    // spans can differ from 1, or without derivatives. (The encoders that
-    // write derivatives, csv, json and bin, take the layout only as they
-    // write: the same encoder writes the batch without them.)
+    // spans can differ from 1, or without derivatives (`may_overflow_in_u`,
+    // asked here too so that the stage shows only where a pass runs).
+    // (The encoders that write derivatives, csv, json and bin, take the
+    // layout only as they write: the same encoder writes the batch
+    // without them.)
     let mut overflowing: Vec<(usize, String)> = Vec::new();
-    if keep_going && d && !(batch.unit_spans() && before.as_ref().is_none_or(Batch::unit_spans)) {
+    let may_overflow = |b: &Batch<'_>| encode::may_overflow_in_u(b, encoder.as_ref());
+    if keep_going && (may_overflow(&batch) || before.as_ref().is_some_and(may_overflow)) {
         let checked = batch.layout().samples + before.as_ref().map_or(0, |b| b.layout().samples);
         progress.stage("checking", checked);
         // (`in_input`: a batch's error named in the input; the curves

@@ -237,6 +237,16 @@ pub fn write(
     w.write_all(&tail).map_err(StreamError::Sink)
 }
 
+/// Whether [`overflowing_in_u`] has a pass to run for `batch` and
+/// `encoder`: whether `encoder` writes derivatives and some curve's spans
+/// can differ from 1 ([`Batch::unit_spans`]); where not, none of its
+/// derivatives in `u` can overflow.
+#[must_use]
+pub fn may_overflow_in_u(batch: &Batch<'_>, encoder: &dyn Encoder) -> bool {
+    let derivatives = encoder.derivatives();
+    (derivatives.0 || derivatives.1) && !batch.unit_spans()
+}
+
 /// The curves of `batch` whose derivatives in `u` overflow as [`write()`]
 /// would write them for `encoder` with `engine` and `options`, in order,
 /// each as the error [`write()`] gives it (a [`FormatLimit`] naming the
@@ -252,10 +262,10 @@ pub fn write(
 /// What the stream gives (a curve that is invalid, the GPU's errors), and
 /// [`write()`]'s refusal of `encoder`'s options.
 pub fn overflowing_in_u(batch: &Batch<'_>, engine: &Engine<'_>, encoder: &dyn Encoder, options: StreamOptions, progress: &mut dyn FnMut(u64)) -> Result<Vec<FormatLimit>, StreamError<io::Error>> {
-    let derivatives = encoder.derivatives();
-    if !(derivatives.0 || derivatives.1) || batch.unit_spans() {
+    if !may_overflow_in_u(batch, encoder) {
         return Ok(Vec::new());
     }
+    let derivatives = encoder.derivatives();
     let options = stream_options(encoder, options).map_err(StreamError::Sink)?;
     let plan = StreamOptions { evaluate: encoder.needs().evaluate, frames: false, sections: 1, ..options };
     // A curve's error as `write()` gives it, where its derivatives overflow.
