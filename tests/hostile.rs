@@ -803,6 +803,8 @@ fn per_end_ends_errors_name_the_curve_and_the_end() {
         ("3", "curve 1: ends: invalid type: integer `3`, expected a name"),
         (r#""loose""#, "curve 1: ends: unknown variant `loose`, expected one of `open`"),
         (r#"{"clamped": {"start": [1, 0], "end": [0, 1]}, "start": "open"}"#, r#"curve 1: ends: "start" beside "clamped""#),
+        (r#"{"bogus": 1}"#, r#"curve 1: ends: unknown variant `bogus`, expected one of `open`, `duplicate`, `reflected`, `relaxed`, `bessel`, `clamped`, or per end "start" and "end""#),
+        (r#"{"open": 1}"#, r#"curve 1: ends: "open" is a name for both ends, given as a string ("ends": "open"), not as a key"#),
     ] {
         fs::write(&input, format!("{{\"curves\": [{{\"kind\": \"catmull-rom\", \"samples_per_segment\": 2, \"points\": [[0, 0], [1, 1], [2, 0]]}},\n{{\"ends\": {ends}, \"kind\": \"catmull-rom\", \"samples_per_segment\": 2, \"points\": [[0, 0], [1, 1], [2, 0]]}}]}}")).unwrap();
         for keep_going in [false, true] {

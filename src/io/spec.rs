@@ -176,7 +176,6 @@ impl<'de> Deserialize<'de> for EndsSpec {
             }
             fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<EndsSpec, A::Error> {
                 use serde::de::Error;
-                const NAMES: &[&str] = &["open", "duplicate", "reflected", "relaxed", "bessel", "clamped"];
                 let Some(first) = map.next_key::<String>()? else {
                     return Err(A::Error::custom(r#"{} names no ends: give {"clamped": {"start": …, "end": …}} or {"start": END, "end": END}"#));
                 };
@@ -195,7 +194,13 @@ impl<'de> Deserialize<'de> for EndsSpec {
                     };
                 }
                 if first != "start" && first != "end" {
-                    return Err(A::Error::custom(format!("unknown variant `{first}`, expected one of {}, or per end \"start\" and \"end\"", NAMES.iter().map(|n| format!("`{n}`")).collect::<Vec<_>>().join(", "))));
+                    // serde's own words for a name it does not know (the
+                    // names are `BothEnds`'s); a name it knows is a string,
+                    // not a key.
+                    return Err(match BothEnds::deserialize(serde::de::value::StrDeserializer::<A::Error>::new(&first)) {
+                        Err(e) => A::Error::custom(format!("{e}, or per end \"start\" and \"end\"")),
+                        Ok(_) => A::Error::custom(format!("{first:?} is a name for both ends, given as a string (\"ends\": {first:?}), not as a key")),
+                    });
                 }
                 let (mut start, mut end) = (None, None);
                 let mut key = Some(first);
