@@ -31,8 +31,24 @@ pub const COLORS_BIT: u32 = 16;
 /// Header bit: a UV array (2 × f32 per point, after the colour array) is
 /// present; LuxCoreRender's addition to the format. Read past, not kept.
 pub const UVS_BIT: u32 = 32;
+/// The header bits that a reader knows the array of, with what each flags
+/// (for [`HairError::UnknownArrays`]'s words).
+const DEFINED: [(u32, &str); 6] = [(SEGMENTS_BIT, "segments"), (POINTS_BIT, "points"), (THICKNESS_BIT, "thickness"), (TRANSPARENCY_BIT, "transparency"), (COLORS_BIT, "colour"), (UVS_BIT, "LuxCoreRender's UVs")];
 /// Every header bit that a reader knows the array of.
-pub const KNOWN_BITS: u32 = SEGMENTS_BIT | POINTS_BIT | THICKNESS_BIT | TRANSPARENCY_BIT | COLORS_BIT | UVS_BIT;
+pub const KNOWN_BITS: u32 = {
+    let mut bits = 0;
+    let mut i = 0;
+    while i < DEFINED.len() {
+        bits |= DEFINED[i].0;
+        i += 1;
+    }
+    bits
+};
+
+/// The defined bits as the error lists them: "1 segments, 2 points, …".
+fn defined_bits() -> String {
+    DEFINED.iter().map(|(bit, what)| format!("{bit} {what}")).collect::<Vec<_>>().join(", ")
+}
 const HEADER: usize = 128;
 
 /// A parsed HAIR file.
@@ -95,7 +111,7 @@ pub enum HairError {
     NoPoints,
     /// The header's array bits include some that no writer defines: each
     /// would flag an array of unknown size.
-    #[error("the header's array bits {bits:#x} include {:#x}, which the format does not define (1 segments, 2 points, 4 thickness, 8 transparency, 16 colour, and LuxCoreRender's 32 UVs); the file may be damaged, or hold arrays that cannot be read", .bits & !KNOWN_BITS)]
+    #[error("the header's array bits {bits:#x} include {:#x}, which the format does not define ({}); the file may be damaged, or hold arrays that cannot be read", .bits & !KNOWN_BITS, defined_bits())]
     UnknownArrays {
         /// The header's array bits, all of them.
         bits: u32,
@@ -678,7 +694,7 @@ mod tests {
             assert_eq!(HairFile::read(&mut &bad[..], bad.len() as u64).unwrap_err(), e);
         }
         let e = HairFile::parse(&header(1, 2, 0x80 | POINTS_BIT, 1)).unwrap_err();
-        assert_eq!(e.to_string(), "the header's array bits 0x82 include 0x80, which the format does not define (1 segments, 2 points, 4 thickness, 8 transparency, 16 colour, and LuxCoreRender's 32 UVs); the file may be damaged, or hold arrays that cannot be read");
+        assert_eq!(e.to_string(), "the header's array bits 0x82 include 0x80, which the format does not define (1 segments, 2 points, 4 thickness, 8 transparency, 16 colour, 32 LuxCoreRender's UVs); the file may be damaged, or hold arrays that cannot be read");
         let mut long = good.clone();
         long.extend_from_slice(&[0; 12]);
         let e = HairFile::parse(&long).unwrap_err();
