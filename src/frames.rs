@@ -108,8 +108,31 @@ macro_rules! frames {
             #[must_use]
             pub fn start(first_tangent: $v, first_normal: Option<$v>) -> Self {
                 let t = first_tangent;
-                let r = first_normal.and_then(|v| (v - t * v.dot(t)).try_normalize()).unwrap_or_else(|| $default_normal(t));
-                $walk { tangent: t, normal: r, last: None }
+                $walk { tangent: t, normal: Self::first_normal(t, first_normal), last: None }
+            }
+
+            /// The first normal for the unit tangent `t`: `given` made
+            /// perpendicular to `t` and unit ([`Self::across`]), or the
+            /// default where it has no direction across `t`.
+            #[must_use]
+            pub fn first_normal(t: $v, given: Option<$v>) -> $v {
+                given.and_then(|v| Self::across(t, v)).unwrap_or_else(|| $default_normal(t))
+            }
+
+            /// `v` made perpendicular to the unit tangent `t` and unit;
+            /// `None` where it has no direction across `t`: zero, not
+            /// finite, or parallel to `t`, where what the projection
+            /// leaves is below `256 ε` of `v`'s length (round-off, whose
+            /// direction is noise and may lie along `t` itself).
+            #[must_use]
+            pub fn across(t: $v, v: $v) -> Option<$v> {
+                let across = v - t * v.dot(t);
+                let floor = <$s>::EPSILON * 256.0;
+                if across.length_squared() > floor * floor * v.length_squared() {
+                    across.try_normalize()
+                } else {
+                    None
+                }
             }
 
             /// The walk of the curve through `points` with `derivatives`
@@ -394,7 +417,7 @@ fn lanes_with<const AVX: bool, const L: usize>(points: [&[glam::Vec4]; L], deriv
         let first_good = d[..n].iter().find_map(|&d| d.truncate().try_normalize());
         let chord = (p[n - 1].truncate() - p[0].truncate()).try_normalize();
         let t = first_good.or(chord).unwrap_or(Vec3::X);
-        let r = first_normals[l].and_then(|v| (v - t * v.dot(t)).try_normalize()).unwrap_or_else(|| default_normal_f32(t));
+        let r = WalkF32::first_normal(t, first_normals[l]);
         (t, r)
     });
     // The state of each lane, component by component; every step is one

@@ -374,3 +374,48 @@ fn a_specs_first_normal_is_normalised_in_f64_and_refused_when_it_gives_no_direct
     assert_eq!(frames_of(Some(DVec3::new(f64::NAN, 0.0, 0.0))).unwrap_err().to_string(), "curve 0: the first normal is not finite: NaN");
     assert_eq!(frames_of(Some(DVec3::ZERO)).unwrap_err().to_string(), "curve 0: the first normal is zero in x, y and z, so it gives the frames no direction");
 }
+
+/// A first normal along the first tangent has no direction across it:
+/// the default is taken, as docs/math.md#frames says. The projection left
+/// round-off, made unit, so the first normal lay along the tangent itself
+/// (binormal zero) and the frames after it were neither unit nor
+/// perpendicular: `"normal": [1, 1, 0]` on a curve heading along x + y.
+#[test]
+fn a_first_normal_along_the_tangent_gives_the_default() {
+    use splajn::batch::{Batch, FlatCurves, Spec, Specs};
+    use splajn::{Plan, Spline};
+    // Heading along x + y: the first derivative is (0.5, 0.5, 0).
+    let flat = [0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 2.0, 0.0, 0.0];
+    let frames_of = |normal: Option<DVec3>| {
+        let spec = Spec { normal, ..Spec::new(Spline::CATMULL_ROM, Plan::uniform(2).unwrap()) };
+        let source = FlatCurves::new(&flat, 3, &[3], Specs::One(&spec)).unwrap();
+        let batch = Batch::new(&source).unwrap();
+        let n = batch.layout().samples as usize;
+        let (mut p, mut f) = (vec![Vec4::ZERO; n], vec![Frame { tangent: Vec3::ZERO, normal: Vec3::ZERO, binormal: Vec3::ZERO }; n]);
+        batch.evaluate_frames(&mut p, &mut f).unwrap();
+        f
+    };
+    let default = frames_of(None);
+    for along in [DVec3::new(1.0, 1.0, 0.0), DVec3::new(-3.0, -3.0, 0.0)] {
+        let f = frames_of(Some(along));
+        assert_eq!(f, default, "normal {along}");
+        for frame in &f {
+            assert!((frame.binormal.length() - 1.0).abs() < 1e-5 && frame.normal.dot(frame.tangent).abs() < 1e-5, "{frame:?}");
+        }
+    }
+    // The functions themselves, f32 and f64, one curve at a time.
+    let t = Vec3::new(1.0, 1.0, 0.0).normalize();
+    let (points, derivatives) = ([Vec3::ZERO, t], [t, t]);
+    let mut out = Vec::new();
+    rotation_minimizing_f32(&points, &derivatives, Some(Vec3::new(1.0, 1.0, 0.0)), false, &mut out);
+    assert_eq!(out[0].normal, splajn::frames::default_normal_f32(t));
+    let t = DVec3::new(1.0, 1.0, 0.0).normalize();
+    let (points, derivatives) = ([DVec3::ZERO, t], [t, t]);
+    let mut out = Vec::new();
+    rotation_minimizing(&points, &derivatives, Some(DVec3::new(1.0, 1.0, 0.0)), false, &mut out);
+    assert_eq!(out[0].normal, splajn::frames::default_normal(t));
+    // A normal a little off the tangent is still taken, across it.
+    let mut out = Vec::new();
+    rotation_minimizing(&points, &derivatives, Some(DVec3::new(1.0 + 1e-3, 1.0 - 1e-3, 0.0)), false, &mut out);
+    assert!((out[0].normal - DVec3::new(1.0, -1.0, 0.0).normalize()).length() < 1e-9, "{:?}", out[0].normal);
+}
