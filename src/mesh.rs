@@ -88,7 +88,7 @@ pub const PLANE_VIEW: Vec3 = Vec3::Z;
 /// `normals` are too, for USD's ribbons to be these strips.
 #[must_use]
 pub fn ribbon_normal(frame: &Frame<Vec3>, view: Option<Vec3>) -> Vec3 {
-    view.and_then(|v| (v - frame.tangent * v.dot(frame.tangent)).try_normalize()).unwrap_or(frame.binormal)
+    view.and_then(|v| crate::frames::WalkF32::across(frame.tangent, v)).unwrap_or(frame.binormal)
 }
 
 impl Mesh {

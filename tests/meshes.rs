@@ -364,3 +364,20 @@ fn a_mesh_past_its_indices_is_a_curve_the_format_cannot_hold() {
         ["curve 1 has a mesh of 5120001026 vertices; PLY's int vertex indices reach at most 2147483647", "curve 2 has a mesh of 2150400002 vertices; PLY's int vertex indices reach at most 2147483647"]
     );
 }
+
+/// A view along the tangent gives the strip no direction across it: the
+/// ribbon lies along the frames' normal then (its normal the binormal), as
+/// docs/math.md#meshes says. The projection's round-off, made unit, lay
+/// along the tangent, and the ribbon's two edges coincided (`--view 1,1,0`
+/// on a curve heading along x + y).
+#[test]
+fn a_view_along_the_tangent_gives_the_binormal() {
+    let t = Vec3::new(1.0, 1.0, 0.0).normalize();
+    let frame = splajn::frames::Frame { tangent: t, normal: Vec3::Z, binormal: t.cross(Vec3::Z) };
+    for view in [Vec3::new(1.0, 1.0, 0.0), Vec3::new(-2.0, -2.0, 0.0), t] {
+        assert_eq!(splajn::mesh::ribbon_normal(&frame, Some(view)), frame.binormal, "view {view}");
+    }
+    // A view a little off the tangent is still faced.
+    let n = splajn::mesh::ribbon_normal(&frame, Some(Vec3::new(1.0, 1.0, 1e-3)));
+    assert!((n - Vec3::Z).length() < 1e-3, "{n}");
+}
