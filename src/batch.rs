@@ -384,6 +384,17 @@ pub struct CurveLayout {
 }
 
 impl CurveLayout {
+    /// The width curve `i` of `source` has in a layout that leaves it out:
+    /// its own where the formats allow it (where not, that may be why it
+    /// failed, and where it has no points, one that did not parse, it has
+    /// none), else the narrowest, 2, which widens no output's columns. So
+    /// a valid curve's own width, and what a shard's csv header takes for
+    /// the curves beyond it, whether they fail or not.
+    #[must_use]
+    pub fn left_out_dim(source: &dyn CurveSource, i: usize) -> usize {
+        Some(source.dim(i)).filter(|d| (2..=4).contains(d) && source.point_count(i) > 0).unwrap_or(2)
+    }
+
     /// The segment and `t` of the curve's sample `k`, for a uniform plan;
     /// `None` past its samples (a curve left out has none), and for the
     /// other plans (`per_segment` 0), whose rows say where each
@@ -1178,11 +1189,7 @@ impl<'s> Batch<'s> {
             let spec = source.spec(i);
             planned |= spec.sampling.uniform_sampling().is_none();
             if failed.get(i).copied().unwrap_or(false) {
-                // A left-out curve keeps its width where the formats allow
-                // it (where not, that may be why it failed, and where it has
-                // no points, one that did not parse, it has none): the
-                // narrowest, which widens no output's columns.
-                let dim = Some(source.dim(i)).filter(|d| (2..=4).contains(d) && source.point_count(i) > 0).unwrap_or(2);
+                let dim = CurveLayout::left_out_dim(source, i);
                 curves.push(CurveLayout { dim, segments: 0, per_segment: per_segment(&spec.sampling), first_sample: next, samples: 0 });
                 continue;
             }

@@ -220,3 +220,34 @@ fn an_output_naming_a_directory_is_refused_before_the_job() {
         assert!(err.contains("directory; give a file's name (nothing was written)"), "{bad}: {err}");
     }
 }
+
+/// With `--keep-going`, a curve that does not parse (an unknown kind) or
+/// has no points widens no shard's csv header, as it widens none of the
+/// whole run's: the shards took it for 3-D (the width of no points), so
+/// their rows had an empty `z` column that the whole run's lack, and did
+/// not concatenate to it.
+#[test]
+fn csv_shards_with_curves_left_out_have_the_whole_runs_columns() {
+    let json = tmp("unparsed.json");
+    let good = r#"{"points": [[0, 0], [1, 1], [2, 0]], "kind": "catmull-rom", "samples_per_segment": 2}"#;
+    let unknown = r#"{"points": [[0, 0], [1, 1], [2, 0]], "kind": "catmull", "samples_per_segment": 2}"#;
+    let empty = r#"{"points": [], "kind": "catmull-rom", "samples_per_segment": 2}"#;
+    std::fs::write(&json, format!(r#"{{"curves": [{good}, {unknown}, {good}, {empty}, {good}]}}"#)).unwrap();
+    let j = json.to_str().unwrap();
+    let run = |extra: &[&str]| {
+        let out = splajn(&[&["eval", j, "-q", "--keep-going"], extra].concat());
+        assert!(matches!(out.status.code(), Some(0 | 3)), "{}", String::from_utf8_lossy(&out.stderr));
+        String::from_utf8(out.stdout).unwrap()
+    };
+    let whole = run(&[]);
+    let (header, body) = whole.split_once('\n').unwrap();
+    assert_eq!(header, "curve,segment,t,u,x,y");
+    let mut joined = String::new();
+    for range in ["0:2", "2:1", "3:2"] {
+        let out = run(&["--curves", range]);
+        let (h, b) = out.split_once('\n').unwrap();
+        assert_eq!(h, header, "{range}");
+        joined.push_str(b);
+    }
+    assert_eq!(joined, body, "the CSV shards differ from the whole run");
+}

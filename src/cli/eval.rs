@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use clap::Args;
-use splajn::batch::{Batch, CurveFailure, CurveSource, Subset, Engine, FlatCurves, Spec, Specs, StreamError, StreamOptions, CHUNK_SAMPLES};
+use splajn::batch::{Batch, CurveFailure, CurveLayout, CurveSource, Subset, Engine, FlatCurves, Spec, Specs, StreamError, StreamOptions, CHUNK_SAMPLES};
 use splajn::gpu::{adapters, GpuContext, GpuOptions};
 use splajn::io::encode::{self, Encoder, Precision, UsdCurves};
 use splajn::io::meshes::{MeshFile, MeshFormat};
@@ -832,9 +832,11 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
         let encoder: Box<dyn Encoder + '_> = match format {
             Format::Ply | Format::Obj if mesh.is_some() => Box::new(mesh.expect("a mesh")),
             Format::Csv => {
-                // A shard's header has the whole input's columns.
-                // (Of the widths a curve may have: another is that curve's error.)
-                let columns = if a.curves.is_some() { (0..total).map(|i| whole.dim(i)).filter(|d| (2..=4).contains(d)).max().unwrap_or(0) } else { 0 };
+                // A shard's header has the whole input's columns, those of
+                // the whole run's layout, where a curve left out (one that
+                // did not parse has no points, so a stand-in's width of 3)
+                // widens nothing.
+                let columns = if a.curves.is_some() { (0..total).map(|i| CurveLayout::left_out_dim(whole.as_ref(), i)).max().unwrap_or(0) } else { 0 };
                 Box::new(encode::Csv { derivatives: d, second_derivatives: d2, frames: a.frames, widths: columns_w, first_curve: range.start, columns, precision })
             }
             Format::Json => Box::new(encode::Json { derivatives: d, second_derivatives: d2, frames: a.frames, widths: columns_w, precision }),
