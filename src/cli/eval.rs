@@ -137,8 +137,10 @@ pub struct EvalArgs {
     #[arg(long, value_name = "FILE.json")]
     pub manifest: Option<PathBuf>,
     /// Leave invalid curves out (each keeps its index, with no samples),
-    /// name them on stderr and exit 3 when any was; without it the first
-    /// invalid curve stops the run.
+    /// name them on stderr (the first 20; --report lists all) and exit 3
+    /// when any was; without it an invalid curve stops the run (one that
+    /// does not parse is found first, then bad fields, then the rest in
+    /// curve order).
     #[arg(long)]
     pub keep_going: bool,
     /// With --keep-going: write every invalid curve (index, reason) to this JSON file.
