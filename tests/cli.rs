@@ -682,6 +682,19 @@ fn json_widths_become_columns_and_usd_widths() {
     assert_eq!(widths, ["1", "2", "3", "2.5", "2", "0.5", "0.5", "0.5"]);
     let usda = ok(&splajn(&["eval", i, "-q", "--format", "usda"]));
     assert!(usda.contains("float[] widths = [\n        1, 2, 3, 2.5, 2,\n        0.5, 0.5, 0.5\n    ] (\n        interpolation = \"vertex\""), "{usda}");
+    // .hair output: the widths are each point's thickness (they were
+    // dropped, the strands written at the default thickness of 1); a
+    // shard's are its curves'.
+    let hair = tmp("widths.hair");
+    ok(&splajn(&["eval", i, "-q", "-o", hair.to_str().unwrap()]));
+    let strands = HairFile::parse(&std::fs::read(&hair).unwrap()).unwrap();
+    assert_eq!(strands.thickness.as_deref(), Some(&[1.0f32, 2.0, 3.0, 2.5, 2.0, 0.5, 0.5, 0.5][..]));
+    ok(&splajn(&["eval", i, "-q", "--curves", "1:1", "-o", hair.to_str().unwrap()]));
+    assert_eq!(HairFile::parse(&std::fs::read(&hair).unwrap()).unwrap().thickness.as_deref(), Some(&[0.5f32, 0.5, 0.5][..]));
+    let plain = write("no-widths-hair.json", r#"{"curves": [{"kind": "catmull-rom", "samples_per_segment": 2, "points": [[0, 0], [1, 2]]}]}"#);
+    ok(&splajn(&["eval", plain.to_str().unwrap(), "-q", "-o", hair.to_str().unwrap()]));
+    let strands = HairFile::parse(&std::fs::read(&hair).unwrap()).unwrap();
+    assert_eq!((strands.thickness, strands.default_thickness), (None, 1.0));
 
     let bad = |widths: &str| {
         let text = format!(r#"{{"curves": [{{"kind": "catmull-rom", "samples_per_segment": 2, {widths} "points": [[0, 0], [1, 2], [3, 1]]}}, {{"kind": "catmull-rom", "samples_per_segment": 2, "widths": 1, "points": [[0, 0], [1, 2]]}}]}}"#);
@@ -693,6 +706,7 @@ fn json_widths_become_columns_and_usd_widths() {
     let none = write("no-widths.json", r#"{"curves": [{"kind": "catmull-rom", "samples_per_segment": 2, "points": [[0, 0], [1, 2]]}]}"#);
     assert!(fails(&none, &["--widths"]).contains("--widths needs widths in the input"));
     assert!(fails(&input, &["--widths", "--format", "obj"]).contains("--widths adds a column to csv, json, bin or ply; obj has none"));
+    assert!(fails(&input, &["--widths", "--format", "hair"]).contains("--widths adds a column to csv, json, bin or ply; hair writes them anyway, as its thickness"));
 }
 
 const PLANS: &str = r#"{"curves": [

@@ -801,7 +801,11 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
         return Err(Failure(format!("{file}: --widths needs widths in the input (\"widths\" on every JSON curve, or a .hair file)")));
     }
     if a.widths && !matches!(format, Format::Csv | Format::Json | Format::Bin | Format::Ply) {
-        return Err(Failure(format!("--widths adds a column to csv, json, bin or ply; {} {}", format_name(format), if format == Format::Usda { "has its widths anyway" } else { "has none" })));
+        return Err(Failure(format!("--widths adds a column to csv, json, bin or ply; {} {}", format_name(format), match format {
+            Format::Usda => "has its widths anyway",
+            Format::Hair => "writes them anyway, as its thickness",
+            _ => "has none",
+        })));
     }
     let columns_w = if a.widths { widths } else { None };
     // A mesh sweeps each curve's frames with its width: --width, or the input's.
@@ -845,7 +849,11 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
             Format::Bin => Box::new(encode::Bin { derivatives: d, second_derivatives: d2, frames: a.frames, widths: columns_w, precision }),
             Format::Ply => Box::new(encode::Ply { ascii: a.ascii, widths: columns_w }),
             Format::Obj => Box::new(encode::Obj { first_curve: range.start }),
-            Format::Hair => Box::new(strands()),
+            // A JSON input's widths are the strands' thickness.
+            Format::Hair => match &point_widths {
+                Some(w) => Box::new(encode::Hair::with_widths(offset, w)),
+                None => Box::new(strands()),
+            },
             Format::Usda if usda_normals => Box::new(encode::Usda::new(usd, widths).with_normals()),
             Format::Usda => Box::new(encode::Usda::new(usd, widths)),
         };

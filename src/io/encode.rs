@@ -1219,10 +1219,14 @@ impl Encoder for Obj {
 
 /// Cem Yuksel's HAIR format: the samples as strands, with the per-point
 /// thickness, transparency and colour of a HAIR input interpolated
-/// linearly at each sample's place along its strand.
+/// linearly at each sample's place along its strand; from a JSON input,
+/// its widths as the thickness ([`Hair::with_widths`]).
 pub struct Hair<'a> {
     /// The input file, whose header defaults and attributes carry over.
     pub input: Option<&'a HairFile>,
+    /// A JSON input's widths, written as the thickness array (they were
+    /// dropped: the strands came out at the default thickness of 1).
+    json_widths: Option<&'a dyn Widths>,
     /// Index of each input strand's first point (with the total at the end).
     pub starts: Vec<usize>,
     /// The input point each curve passes at `u = 0` (1 for open ends), and
@@ -1246,7 +1250,14 @@ impl<'a> Hair<'a> {
                 starts.push(at);
             }
         }
-        Hair { input, starts, offset, bounded: std::sync::OnceLock::new() }
+        Hair { input, json_widths: None, starts, offset, bounded: std::sync::OnceLock::new() }
+    }
+
+    /// The encoder for strands from a JSON input whose curves have
+    /// `widths`: each sample's width is its point's thickness.
+    #[must_use]
+    pub fn with_widths(offset: (usize, bool), widths: &'a dyn Widths) -> Self {
+        Hair { json_widths: Some(widths), ..Hair::new(None, offset) }
     }
 
     /// Where the point at `(segment, t)` of curve `c` lies along its input
@@ -1264,7 +1275,7 @@ impl<'a> Hair<'a> {
 
     /// The attributes present, in file order: (flag, components).
     fn attributes(&self) -> Vec<u32> {
-        let Some(h) = self.input else { return Vec::new() };
+        let Some(h) = self.input else { return self.json_widths.map(|_| vec![THICKNESS_BIT]).unwrap_or_default() };
         let mut a = Vec::new();
         if h.thickness.is_some() {
             a.push(THICKNESS_BIT);
@@ -1360,10 +1371,19 @@ impl Encoder for Hair<'_> {
         self.attributes().len()
     }
 
+    fn widths(&self) -> Option<&dyn Widths> {
+        self.json_widths
+    }
+
     fn trailer(&self, pass: usize, piece: &Piece<'_>, out: &mut Vec<u8>) {
-        let Some(h) = self.input else { return };
-        let attribute = self.attributes()[pass];
         let mut places = Places::default();
+        let Some(h) = self.input else {
+            if let Some(w) = self.json_widths {
+                piece.for_each_sample(|c, segment, t, _| out.extend_from_slice(&w.width_in_order(&mut places, c, segment, t).to_le_bytes()));
+            }
+            return;
+        };
+        let attribute = self.attributes()[pass];
         piece.for_each_sample(|c, segment, t, _| {
             let (a, b, w) = self.place_in_order(&mut places, c, segment, t);
             // In f64: `q − p` of finite f32s may pass f32's range
