@@ -31,12 +31,14 @@ use glam::{DVec4, Vec4};
 use crate::segment::Segment;
 
 /// Gauss–Legendre on `[−1, 1]` with 8 nodes, as `(node, weight)` pairs of
-/// the positive half (the rule is symmetric).
+/// the positive half (the rule is symmetric), each the f64 nearest its
+/// value: truncated to 15 digits the weights summed to 1 − 10⁻¹⁵, and
+/// every length came out that much short.
 const GL8: [(f64, f64); 4] = [
-    (0.183_434_642_495_65, 0.362_683_783_378_362),
-    (0.525_532_409_916_329, 0.313_706_645_877_887),
-    (0.796_666_477_413_627, 0.222_381_034_453_374),
-    (0.960_289_856_497_536, 0.101_228_536_290_376),
+    (0.183_434_642_495_649_8, 0.362_683_783_378_362),
+    (0.525_532_409_916_329, 0.313_706_645_877_887_27),
+    (0.796_666_477_413_626_7, 0.222_381_034_453_374_48),
+    (0.960_289_856_497_536_3, 0.101_228_536_290_376_26),
 ];
 
 /// The f64 reference stops halving an interval when the 8-node rule and

@@ -432,3 +432,23 @@ fn a_narrow_bottom_at_a_segment_end_is_measured() {
     let got = splajn::arclength::segment_length(&s);
     assert!((got - want).abs() < 1e-13 * want, "{got} vs {want}: {:.2e}", (got - want) / want);
 }
+
+/// A line at constant speed is as long as its chord, to round-off: the
+/// 8-node rule's weights, truncated to 15 digits, once summed to
+/// 1 − 10⁻¹⁵, and every f64 length came out that much short (6 ulps of a
+/// curve's length before a segment 10¹¹ times shorter, found by an
+/// adversarial review of the bounds).
+#[test]
+fn a_line_at_constant_speed_is_as_long_as_its_chord() {
+    let mut r = Rng::new(23);
+    let mut worst = 0.0f64;
+    for _ in 0..200 {
+        let (a, d) = (r.point(3, 10.0), r.point(3, 10.0));
+        let s = splajn::Segment::hermite(a, a + d, d, d);
+        let want = d.length();
+        for got in [splajn::arclength::segment_length(&s), length_between(&s, 0.0, 1.0)] {
+            worst = worst.max((got - want).abs() / want);
+        }
+    }
+    assert!(worst < 8e-16, "{worst:.3e}");
+}
