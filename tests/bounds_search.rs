@@ -573,3 +573,34 @@ fn coincidental_agreement_of_the_rules() {
         assert!(worst < 1e-9 && abs < 1e-12, "N = {n}: spacing {worst:.3e}, sample {abs:.3e}");
     }
 }
+
+/// The same on an ordinary curve: the natural global spline through six
+/// random points (one segment in 15 000 of such curves is off by more than
+/// 10⁻¹²). Its segment 1's first half is kept as a panel with a gap of
+/// 1.008·10⁻¹¹ (inside 10⁻¹¹ plus the criterion's floor) while its 8-node
+/// rule is 3.9·10⁻¹² of it off (mpmath): the segment is 2.3·10⁻¹² short,
+/// and at 1000 samples a segment the f64 reference's relative spacing is
+/// 2.4·10⁻⁹.
+#[test]
+#[ignore = "known violation of the f64 reference's bounds, see the comment"]
+fn an_ordinary_curve_where_the_rules_agree_too_early() {
+    let p = [
+        [-0.5191633120874608, -0.9684052825611213, 0.7437673893764056],
+        [-0.8698662495428917, 0.4631225302365596, 0.7174569464290486],
+        [0.43844101077274833, 0.7703006087542439, -0.06656467928510623],
+        [-0.9969196293458666, -0.2638382597061568, 0.36518057741800947],
+        [-0.25770713144544355, 0.6702442444724694, 0.9438216783050317],
+        [-0.04333069675962076, 0.9460244757659371, -0.3331519172808983],
+    ];
+    let c = Curve::global(&Points::new(&p).unwrap(), GlobalEnds::NATURAL).unwrap();
+    let r = CurveRef::new(&c);
+    let s = &c.segments()[1];
+    let rel = (splajn::arclength::segment_length(s) - r.lengths[1]) / r.lengths[1];
+    eprintln!("segment 1: panels' length off by {rel:.3e}");
+    let n = 1000 * c.segment_count() as u32;
+    let params = c.params(&Plan::arc_length(n).unwrap()).unwrap();
+    let step = r.total / f64::from(n - 1);
+    let worst = params.windows(2).map(|w| (r.between(w[0], w[1]) - step).abs() / step).fold(0.0, f64::max);
+    eprintln!("N = {n}: worst relative spacing error {worst:.3e}");
+    assert!(rel.abs() < 1e-12 && worst < 1e-9, "{rel:.3e}, {worst:.3e}");
+}
