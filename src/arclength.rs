@@ -5,7 +5,8 @@
 //! root of a quartic, with no closed form. Two implementations:
 //!
 //! - **f64 reference** ([`segment_length`], [`Inverse`]): the segment's
-//!   length is the sum of its panels' 8-node Gauss–Legendre rules (below);
+//!   length is the sum of its panels' lengths, each the 8-node
+//!   Gauss–Legendre rules over its halves (below);
 //!   lengths between other `t`s are adaptive Gauss–Legendre (8 nodes per
 //!   interval, halved until two levels agree to [`F64_TOLERANCE`] of the
 //!   segment's length), inverted by Newton's method kept inside a shrinking
@@ -251,9 +252,10 @@ pub fn segment_length(segment: &Segment) -> f64 {
 /// exact nodes and weights, `GL5`) agrees
 /// with its 8-node rule to this fraction of its length: the 5-node rule is
 /// then exact far below f32 round-off on any part of it (no panel holds a
-/// kink, where agreement would prove nothing: see `Kinks`), and the 8-node
-/// rule, kept as the panel's f64 length, is orders of magnitude closer
-/// still (the f64 reference's spacing stays at 6·10⁻¹² on the random
+/// kink, where agreement would prove nothing: see `Kinks`), and the
+/// panel's f64 length is its halves' 8-node rules, checked against its own
+/// ([`verified`]: the two rules can agree by chance), orders of magnitude
+/// closer still (the f64 reference's spacing stays at 6·10⁻¹² on the random
 /// curves of tests/sampling_plans.rs; at 10⁻¹⁰ it reaches 4·10⁻¹⁰, at
 /// 10⁻⁹ 1.3·10⁻⁹). Hair: 1.19 panels per segment (1.53 when the rule
 /// had the f32 nodes, see `GL5`).
@@ -270,9 +272,10 @@ pub const MAX_PANEL_BOUNDARIES: usize = (1 << PANEL_DEPTH) + 1;
 /// `(0, 0)` to `(1, segment_length)`, appended to `out`: the segment, cut
 /// at its kinks (narrow minima of the speed, docs/math.md#arc-length) and
 /// halved until the f32 evaluator's 5-node rule agrees with the 8-node one
-/// to [`KEEP_8_NODES`] of the panel's length; a panel that ends at a kink
-/// is halved to the last depth. A panel's length is the 8-node rule's;
-/// past the last halving, or beside a kink, the adaptive integral's.
+/// to [`KEEP_8_NODES`] of the panel's length, and its halves' 8-node
+/// rules with its own to [`KEEP_LENGTH`]; a panel that ends at a kink is
+/// halved to the last depth. A panel's length is its halves' 8-node
+/// rules; past the last halving, or beside a kink, the adaptive integral's.
 pub fn panels(segment: &Segment, out: &mut Vec<[f64; 2]>) {
     out.push([0.0, 0.0]);
     walk_panels(segment, &mut |t, s| out.push([t, s]));
@@ -461,9 +464,9 @@ pub fn panels_each(segments: &[Segment], out: &mut Vec<[f64; 2]>, ends: &mut Vec
         let (whole, one_panel) = whole_rules(&cs);
         for k in 0..block.len() {
             out.push([0.0, 0.0]);
-            if one_panel[k] {
+            if let Some(length) = one_panel[k] {
                 // What the walk gives such a segment (its `at` from 0).
-                out.push([1.0, (0.0 + whole[k].0) * units[k]]);
+                out.push([1.0, (0.0 + length) * units[k]]);
             } else {
                 walk_normalized(&cs[k], units[k], Some(whole[k]), &mut |t, s| out.push([t, s]));
             }
@@ -486,7 +489,7 @@ const WHOLE_LANES: usize = 8;
 /// to the criterion, whose floor is `10⁻¹³` of its [`hull`] (NaN fails).
 /// Such a segment, 85 % of hair's, needs no walk: its refusal, hull and
 /// criterion one segment at a time were a tenth of the arc-length batch.
-fn whole_rules(cs: &[[DVec4; 4]; WHOLE_LANES]) -> ([(f64, f64); WHOLE_LANES], [bool; WHOLE_LANES]) {
+fn whole_rules(cs: &[[DVec4; 4]; WHOLE_LANES]) -> ([(f64, f64); WHOLE_LANES], [Option<f64>; WHOLE_LANES]) {
     #[cfg(target_arch = "x86_64")]
     if std::is_x86_feature_detected!("avx512f") {
         // SAFETY: the feature was detected at run time.
@@ -498,22 +501,76 @@ fn whole_rules(cs: &[[DVec4; 4]; WHOLE_LANES]) -> ([(f64, f64); WHOLE_LANES], [b
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-unsafe fn whole_rules_avx512(cs: &[[DVec4; 4]; WHOLE_LANES]) -> ([(f64, f64); WHOLE_LANES], [bool; WHOLE_LANES]) {
+unsafe fn whole_rules_avx512(cs: &[[DVec4; 4]; WHOLE_LANES]) -> ([(f64, f64); WHOLE_LANES], [Option<f64>; WHOLE_LANES]) {
     let rules = rules_lanes::<4, WHOLE_LANES>(cs, &[0.0; WHOLE_LANES], &[1.0; WHOLE_LANES]);
     (rules, one_panel(cs, &rules))
 }
 
-/// See [`whole_rules`]: the walk's test for its first split, without it.
+/// See [`whole_rules`]: the walk's test for its first split, without it,
+/// and the panel's length where the segment is one ([`halves`]).
 #[allow(clippy::needless_range_loop)]
 #[inline(always)]
-fn one_panel<const L: usize>(cs: &[[DVec4; 4]; L], rules: &[(f64, f64); L]) -> [bool; L] {
+fn one_panel<const L: usize>(cs: &[[DVec4; 4]; L], rules: &[(f64, f64); L]) -> [Option<f64>; L] {
     let clear = clear_of_kinks(cs);
     let scale = hull_lanes(cs);
+    let halves = halves(cs, &[0.0; L], &[1.0; L]);
     std::array::from_fn(|l| {
-        let (gap, allowed) = criterion(rules[l], PANEL_FLOOR * scale[l]);
-        clear[l] && gap <= allowed
+        let floor = PANEL_FLOOR * scale[l];
+        let (gap, allowed) = criterion(rules[l], floor);
+        (clear[l] && gap <= allowed && verified(rules[l].0, halves[l], floor)).then_some(halves[l])
     })
 }
+
+/// The 8-node rule over each half of `[a, b]`, summed, in each lane (all
+/// four components: a zero `w` adds `+0`): the panel's length once
+/// [`verified`]. The two rules' agreement alone did not bound the 8-node
+/// rule's own error: where the speed has a branch point near the panel (a
+/// rounded minimum just outside it, or a wide one inside), both rules can
+/// be off by about as much, and agree by chance (a segment whose 8-node
+/// rule was 7.4·10⁻¹² of it short kept as one panel, its 5-node rule
+/// within 5.3·10⁻¹² of it; found by an adversarial search against an
+/// independent Gauss–Kronrod reference, tests/bounds_search.rs).
+#[allow(clippy::needless_range_loop)]
+#[inline(always)]
+fn halves<const L: usize>(cs: &[[DVec4; 4]; L], a: &[f64; L], b: &[f64; L]) -> [f64; L] {
+    let m: [f64; L] = std::array::from_fn(|l| 0.5 * (a[l] + b[l]));
+    let (left, right) = (gl8_lanes(cs, a, &m), gl8_lanes(cs, &m, b));
+    std::array::from_fn(|l| left[l] + right[l])
+}
+
+/// The 8-node rule over `[a[l], b[l]]` in each lane, from the panel's
+/// quartic as in [`rules_lanes`] (its nodes' part of [`PAIR_NODES`]).
+#[allow(clippy::needless_range_loop)]
+#[inline(always)]
+fn gl8_lanes<const L: usize>(cs: &[[DVec4; 4]; L], a: &[f64; L], b: &[f64; L]) -> [f64; L] {
+    let mid: [f64; L] = std::array::from_fn(|l| 0.5 * (a[l] + b[l]));
+    let half: [f64; L] = std::array::from_fn(|l| 0.5 * (b[l] - a[l]));
+    let q = quartic::<4, L>(cs, &mid, &half);
+    let mut sum = [0.0f64; L];
+    for &(x, w) in &GL8 {
+        let xx = x * x;
+        for l in 0..L {
+            let even = q[0][l] + xx * (q[2][l] + xx * q[4][l]);
+            let odd = x * (q[1][l] + xx * q[3][l]);
+            let (p, m) = (even + odd, even - odd);
+            sum[l] += w * ((if p < 0.0 { 0.0 } else { p }).sqrt() + (if m < 0.0 { 0.0 } else { m }).sqrt());
+        }
+    }
+    std::array::from_fn(|l| half[l] * sum[l])
+}
+
+/// Whether the 8-node rule over a panel, `g8`, and over its halves,
+/// `halves`, agree to [`KEEP_LENGTH`] of it above `floor`: then the
+/// halves' sum, whose error is far below that gap, is the panel's length.
+/// NaN fails.
+#[inline(always)]
+fn verified(g8: f64, halves: f64, floor: f64) -> bool {
+    (halves - g8).abs() <= KEEP_LENGTH * g8.abs() + floor
+}
+
+/// See [`verified`]: the f64 reference's samples keep to about `10⁻¹³` of
+/// their segment's length where its panels' lengths do.
+pub const KEEP_LENGTH: f64 = 1e-12;
 
 /// The floor of the panels' criterion, as a fraction of the segment's
 /// control polygon ([`hull`]).
@@ -556,13 +613,16 @@ fn walk_normalized(c: &[DVec4; 4], unit: f64, whole: Option<(f64, f64)>, boundar
             // steps before it meets the target unless the panel is short
             // (170 units of 2⁻²⁴·V; both found by a review).
             let at_kink = self.kinks.at[..self.kinks.count].iter().any(|&k| k == a || k == b) || (self.kinks.ends[0] && a == 0.0) || (self.kinks.ends[1] && b == 1.0);
-            if (at_kink || gap > allowed) && depth < PANEL_DEPTH {
+            // The length, where the rules keep the panel: its halves' 8-node
+            // rules, where they agree with its own (see `halves`).
+            let kept = (gap <= allowed && !at_kink).then(|| halves(&[self.c], &[a], &[b])[0]).filter(|&h| verified(g8, h, self.floor));
+            if kept.is_none() && depth < PANEL_DEPTH {
                 let m = 0.5 * (a + b);
                 self.split(a, m, depth + 1);
                 self.split(m, b, depth + 1);
                 return;
             }
-            let length = if gap <= allowed && !at_kink { g8 } else { refine(&self.c, a, b, g8, self.tolerance, 0) };
+            let length = kept.unwrap_or_else(|| refine(&self.c, a, b, g8, self.tolerance, 0));
             self.at += length;
             (self.boundary)(b, self.at);
         }
@@ -1717,11 +1777,11 @@ mod garbage {
                 let b = |x: f64| if x.is_nan() { u64::MAX } else { x.to_bits() };
                 assert_eq!((b(got[k].0), b(got[k].1)), (b(want.0), b(want.1)), "{c:?}");
                 // A segment said to be one panel is what the walk makes it.
-                if one[k] {
+                if let Some(length) = one[k] {
                     let mut walked = Vec::new();
                     walk_normalized(c, 1.0, None, &mut |t, s| walked.push([t, s]));
                     assert_eq!(walked.len(), 1, "{c:?}");
-                    assert_eq!((walked[0][0].to_bits(), b(walked[0][1])), (1.0f64.to_bits(), b(0.0 + want.0)), "{c:?}");
+                    assert_eq!((walked[0][0].to_bits(), b(walked[0][1])), (1.0f64.to_bits(), b(0.0 + length)), "{c:?}");
                 }
             }
         }

@@ -526,15 +526,16 @@ fn search_panel_lengths() {
     }
     eprintln!("segment_length: worst relative error {worst:.3e} at {at}");
     eprintln!("length_between: worst relative error {worst_lb:.3e} at {at_lb}");
-    // The adaptive integral keeps to its 10⁻¹⁴; the panels' lengths do
-    // not keep to the documented "about 10⁻¹³" (7.4·10⁻¹² found here, see
-    // coincidental_agreement_of_the_rules): this bounds what is known.
+    // The adaptive integral keeps to its 10⁻¹⁴, and the panels' lengths
+    // to the documented 10⁻¹³ (measured: 9.1·10⁻¹⁶; 7.4·10⁻¹² before the
+    // panels' lengths were verified, see
+    // coincidental_agreement_of_the_rules).
     assert!(worst_lb < 1e-13, "{worst_lb}: {at_lb}");
-    assert!(worst < 1e-11, "{worst}: {at}");
+    assert!(worst < 1e-13, "{worst}: {at}");
 }
 
-/// A known violation, not fixed: the segment `search_panel_lengths`
-/// found. Its 5- and 8-node rules over [0, 1] agree to 5.3·10⁻¹² of its
+/// A violation of the f64 reference's bounds, fixed: the segment
+/// `search_panel_lengths` found. Its 5- and 8-node rules over [0, 1] agree to 5.3·10⁻¹² of its
 /// length (inside the panels' criterion, 10⁻¹¹) while the 8-node rule is
 /// itself 7.4·10⁻¹² short (checked with mpmath at 40 digits: length
 /// 0.83768409004747709, the rule 0.83768409004127268): both rules' errors
@@ -543,9 +544,11 @@ fn search_panel_lengths() {
 /// reference sample is then up to 7.4·10⁻¹² of the segment's length from
 /// its target (documented: about 10⁻¹³), and the interval that ends each
 /// segment takes the whole shortfall: 3.7·10⁻⁹ relative at N = 1001 on two
-/// such segments (500 a segment, documented: 10⁻⁹ up to 5000).
+/// such segments (500 a segment, documented: 10⁻⁹ up to 5000). A panel's
+/// length is now its halves' 8-node rules where they agree with its own
+/// (`arclength::KEEP_LENGTH`); here they do not, and the panel is halved:
+/// 9.8·10⁻¹⁴ of the segment's length and 4.9·10⁻¹¹ relative at N = 1001.
 #[test]
-#[ignore = "known violation of the f64 reference's bounds, see the comment"]
 fn coincidental_agreement_of_the_rules() {
     let s = Segment::hermite(
         DVec4::new(-0.1646917629143927, -0.35913147139428947, 0.0, 0.0),
@@ -579,10 +582,9 @@ fn coincidental_agreement_of_the_rules() {
 /// 10⁻¹²). Its segment 1's first half is kept as a panel with a gap of
 /// 1.008·10⁻¹¹ (inside 10⁻¹¹ plus the criterion's floor) while its 8-node
 /// rule is 3.9·10⁻¹² of it off (mpmath): the segment is 2.3·10⁻¹² short,
-/// and at 1000 samples a segment the f64 reference's relative spacing is
-/// 2.4·10⁻⁹.
+/// and at 1000 samples a segment the f64 reference's relative spacing was
+/// 2.4·10⁻⁹ (fixed as above: 1.3·10⁻¹⁶ of the segment, 1.2·10⁻¹⁰ relative).
 #[test]
-#[ignore = "known violation of the f64 reference's bounds, see the comment"]
 fn an_ordinary_curve_where_the_rules_agree_too_early() {
     let p = [
         [-0.5191633120874608, -0.9684052825611213, 0.7437673893764056],
