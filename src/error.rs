@@ -198,8 +198,10 @@ pub enum SplineError {
         /// The largest factor allowed.
         limit: f64,
     },
-    /// Finite input whose tangents or phantom points overflow f64.
-    #[error("segment {segment} overflows: its geometry holds {value:e} (coordinates too large?)")]
+    /// Finite input whose tangents or phantom points overflow f64, or
+    /// whose geometry is beyond the f32 evaluators' range, which the
+    /// table is built for whatever the precision (docs/tolerance.md).
+    #[error("segment {segment} overflows: its geometry holds {value:e} (coordinates too large? every evaluator, f64 too, takes segments whose geometry stays below about 5.3e36, f32's range with room for its arithmetic)")]
     Overflow {
         /// Index of the segment in its curve.
         segment: usize,

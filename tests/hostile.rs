@@ -966,7 +966,7 @@ fn a_json_curve_whose_fields_overflow_is_blamed_on_them() {
     assert_eq!(failed.len(), 3, "{failed:?}");
     assert!(failed[0].0 == 0 && failed[0].1.starts_with(&format!("curve 0: {fields} 2.5922393964414747e300")), "{failed:?}");
     assert!(failed[1].0 == 1 && failed[1].1.starts_with(&format!("curve 1: {fields} inf")), "{failed:?}");
-    assert!(failed[2].0 == 2 && failed[2].1.contains("(coordinates too large?)"), "{failed:?}");
+    assert!(failed[2].0 == 2 && failed[2].1.contains("(coordinates too large? every evaluator"), "{failed:?}");
     // Without --keep-going, the first stops the run with that message.
     let o = splajn(&["eval", input.to_str().unwrap(), "-q", "-o", input.with_extension("csv").to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(1));
