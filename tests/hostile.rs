@@ -1574,6 +1574,7 @@ fn dashes_boms_and_messages_are_what_users_expect() {
         (vec![g, "--kind", "kochanek-bartels", "--tension", "1.5"], "groom.hair: the options for its strands: tension 1.5 gives a negative scale"),
         // In the command's words: the flags the options came from.
         (vec![g, "--kind", "hermite", "--tension", "1"], "groom.hair: the options for its strands: --tension does not apply to --kind hermite"),
+        (vec![g, "--tolerance", "0.01", "--max-per-segment", "5000"], "groom.hair: the options for its strands: --max-per-segment must be from 1 to 4096, not 5000"),
         (vec![g, "--kind", "kochanek-bartels", "--parametrization", "centripetal"], "groom.hair: the options for its strands: kochanek-bartels has no standard non-uniform form, so --parametrization must be uniform"),
         (vec![g, "--ends", "open,relaxed,bessel"], "invalid value 'open,relaxed,bessel' for '--ends <ENDS>': takes one end, or START,END"),
     ] {

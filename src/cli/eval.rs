@@ -521,6 +521,8 @@ fn as_flags(reason: &str) -> String {
     for name in ["tension", "bias", "continuity", "parametrization", "ends", "start", "end", "closed"] {
         out = out.replace(&format!("\"{name}\""), &format!("--{name}"));
     }
+    // The sampling plan's field, named bare by the library.
+    out = out.replace("max_per_segment", "--max-per-segment");
     // `kind "hermite"`: the kind's name in quotes after the word.
     while let Some(at) = out.find("kind \"") {
         let rest = &out[at + 6..];
