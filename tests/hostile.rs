@@ -796,6 +796,7 @@ fn per_end_ends_errors_name_the_curve_and_the_end() {
         (r#"{"start": {"clamped": [1, "a"]}, "end": "open"}"#, r#"curve 1: ends.start: invalid type: string "a", expected f64"#),
         (r#"{"start": "clamped", "end": "open"}"#, r#"curve 1: ends.start: this option takes a value, as {"clamped": [x, y, …]}, not a bare name"#),
         (r#"{"start": "open", "end": {"clamped": []}}"#, "curve 1: ends.end: the clamped tangent has 0 numbers; it takes one per coordinate of the points (2, 3 or 4)"),
+        (r#"{"start": {"clamped": [1]}, "end": "open"}"#, "curve 1: ends.start: the clamped tangent has 1 number; it takes one per coordinate of the points (2, 3 or 4)"),
         (r#"{"start": "open", "end": {"bogus": [1]}}"#, "curve 1: ends.end: unknown variant `bogus`"),
         (r#"{"start": "open"}"#, r#"curve 1: ends: per-end "ends": missing field `end`"#),
         (r#"{"start": "open", "end": "open", "middle": 1}"#, r#"curve 1: ends: per-end "ends": unknown field `middle`, expected `start` or `end`"#),

@@ -755,7 +755,8 @@ impl SpecError {
 /// curve has is the field's fault, not the points').
 fn vector(v: &[f64], what: &str) -> Result<Vector, SplineError> {
     if !(2..=4).contains(&v.len()) {
-        return Err(SplineError::InvalidSpec(format!("{what} has {} numbers; it takes one per coordinate of the points (2, 3 or 4)", v.len())));
+        let numbers = if v.len() == 1 { "number" } else { "numbers" };
+        return Err(SplineError::InvalidSpec(format!("{what} has {} {numbers}; it takes one per coordinate of the points (2, 3 or 4)", v.len())));
     }
     Vector::from_slice(v)
 }
