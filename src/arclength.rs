@@ -254,7 +254,7 @@ pub fn segment_length(segment: &Segment) -> f64 {
 /// then exact far below f32 round-off on any part of it (no panel holds a
 /// kink, where agreement would prove nothing: see `Kinks`), and the
 /// panel's f64 length is its halves' 8-node rules, checked against its own
-/// ([`verified`]: the two rules can agree by chance), orders of magnitude
+/// (`verified`: the two rules can agree by chance), orders of magnitude
 /// closer still (the f64 reference's spacing stays at 6·10⁻¹² on the random
 /// curves of tests/sampling_plans.rs; at 10⁻¹⁰ it reaches 4·10⁻¹⁰, at
 /// 10⁻⁹ 1.3·10⁻⁹). Hair: 1.19 panels per segment (1.53 when the rule
@@ -568,7 +568,7 @@ fn verified(g8: f64, halves: f64, floor: f64) -> bool {
     (halves - g8).abs() <= KEEP_LENGTH * g8.abs() + floor
 }
 
-/// See [`verified`]: the f64 reference's samples keep to about `10⁻¹³` of
+/// See `verified`: the f64 reference's samples keep to about `10⁻¹³` of
 /// their segment's length where its panels' lengths do.
 pub const KEEP_LENGTH: f64 = 1e-12;
 

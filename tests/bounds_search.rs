@@ -22,7 +22,7 @@ mod common;
 
 use common::Rng;
 use glam::{DVec4, Vec4};
-use splajn::table::{RowParam, SegmentTable};
+use splajn::table::SegmentTable;
 use splajn::{cpu, CardinalEnds, Curve, EndCondition, GlobalEnds, Knots, Parametrization, Plan, Points, Segment};
 
 const XGK: [f64; 8] = [
@@ -181,14 +181,8 @@ impl CurveRef {
 /// f32 positions `cpu::evaluate` gives there (checked against the f64
 /// segment at that `t`).
 fn f32_params(c: &Curve, plan: &Plan) -> Vec<(usize, f64)> {
+    let out = common::planned_params(c, plan);
     let table = SegmentTable::planned([(c, plan)]).unwrap();
-    let range = table.curves[0];
-    let mut out = Vec::new();
-    for r in 0..table.segments.len() {
-        let segment = table.row_segment(&range, r);
-        let mut p = RowParam::new(&table, r, None);
-        out.extend((0..table.segments[r].count).map(|j| (segment, p.t(j))));
-    }
     let mut pos = vec![Vec4::NAN; table.samples];
     cpu::evaluate(&table, &mut pos, None).unwrap();
     for (k, &(i, t)) in out.iter().enumerate() {

@@ -7,7 +7,7 @@ mod common;
 use common::Rng;
 use glam::{DVec4, Vec4};
 use splajn::arclength::length_between;
-use splajn::table::{RowParam, SegmentTable};
+use splajn::table::SegmentTable;
 use splajn::{cpu, CardinalEnds, Curve, GlobalEnds, Parametrization, Plan, Points};
 
 /// Random curves of the kinds hair and paths use, with awkward ones.
@@ -39,15 +39,7 @@ fn total(c: &Curve) -> f64 {
 
 /// The `(segment, t)` at which the f32 evaluators sample `plan`.
 fn f32_params(c: &Curve, plan: &Plan) -> Vec<(usize, f64)> {
-    let table = SegmentTable::planned([(c, plan)]).unwrap();
-    let range = table.curves[0];
-    let mut out = Vec::new();
-    for r in 0..table.segments.len() {
-        let segment = table.row_segment(&range, r);
-        let mut p = RowParam::new(&table, r, None);
-        out.extend((0..table.segments[r].count).map(|j| (segment, p.t(j))));
-    }
-    out
+    common::planned_params(c, plan)
 }
 
 /// Worst relative error of the spacing of `params` against `step`, but

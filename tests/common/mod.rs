@@ -226,3 +226,18 @@ pub fn edit_table(t: &mut splajn::table::SegmentTable, r: &mut Rng) -> String {
         }
     }
 }
+
+/// The `(segment, t)` of every sample of `c` under `plan`, as the f32
+/// evaluators place them (the rows of its planned table).
+pub fn planned_params(c: &splajn::Curve, plan: &splajn::Plan) -> Vec<(usize, f64)> {
+    use splajn::table::{RowParam, SegmentTable};
+    let table = SegmentTable::planned([(c, plan)]).unwrap();
+    let range = table.curves[0];
+    let mut out = Vec::new();
+    for r in 0..table.segments.len() {
+        let segment = table.row_segment(&range, r);
+        let mut p = RowParam::new(&table, r, None);
+        out.extend((0..table.segments[r].count).map(|j| (segment, p.t(j))));
+    }
+    out
+}
