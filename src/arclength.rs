@@ -615,8 +615,10 @@ fn walk_normalized(c: &[DVec4; 4], unit: f64, whole: Option<(f64, f64)>, boundar
             let at_kink = self.kinks.at[..self.kinks.count].iter().any(|&k| k == a || k == b) || (self.kinks.ends[0] && a == 0.0) || (self.kinks.ends[1] && b == 1.0);
             // The length, where the rules keep the panel: its halves' 8-node
             // rules, where they agree with its own (see `halves`).
+            // (A NaN gap neither splits nor keeps, as before.)
             let kept = (gap <= allowed && !at_kink).then(|| halves(&[self.c], &[a], &[b])[0]).filter(|&h| verified(g8, h, self.floor));
-            if kept.is_none() && depth < PANEL_DEPTH {
+            let unverified = gap <= allowed && !at_kink && kept.is_none();
+            if (at_kink || gap > allowed || unverified) && depth < PANEL_DEPTH {
                 let m = 0.5 * (a + b);
                 self.split(a, m, depth + 1);
                 self.split(m, b, depth + 1);
@@ -1375,7 +1377,8 @@ mod tests {
         assert!(!segment_length(&s).is_finite());
         let mut p = Vec::new();
         panels(&s, &mut p);
-        assert!(p.len() <= MAX_PANEL_BOUNDARIES);
+        // Its criterion is NaN, which neither splits nor keeps a panel.
+        assert_eq!(p.len(), 2, "{p:?}");
         let inv = Inverse::new(&s, f64::INFINITY);
         let _ = inv.t_at(1.0);
         // Speeds of 1e300, whose squares overflow, are measured scaled.
