@@ -1312,7 +1312,7 @@ mod tests {
         assert!(e.to_string().contains("\"ends\" does not apply to closed curves"), "{e}");
         // A vector no curve could take names its field, not the points.
         let e = one(r#"{"points": [[0,0],[1,1]], "kind": "hermite", "start": {"clamped": [1]}, "samples_per_segment": 1}"#).unwrap_err();
-        assert!(e.to_string().contains("a clamped end's tangent has 1 numbers"), "{e}");
+        assert!(e.to_string().contains("a clamped end's tangent has 1 number;"), "{e}");
         let e = one(r#"{"points": [[0,0],[1,1]], "kind": "hermite-local", "r0": [1, 0, 0, 0, 0], "r1": [1, 0], "samples_per_segment": 1}"#).unwrap_err();
         assert!(e.to_string().contains("\"r0\" has 5 numbers"), "{e}");
     }
