@@ -165,6 +165,22 @@ fn worker_threads() -> usize {
     }
 }
 
+/// `args` with a bare `--derivatives` written as `--derivatives=1` where
+/// the next argument is not a number: `splajn eval --derivatives in.json`
+/// had clap take the input's name for the flag's optional order ("invalid
+/// value 'in.json' for '--derivatives [<ORDER>]'", found by an audit). An
+/// order that is a number, valid or not, is left to clap.
+fn derivatives_before_a_file(args: impl IntoIterator<Item = std::ffi::OsString>) -> Vec<std::ffi::OsString> {
+    let mut args: Vec<std::ffi::OsString> = args.into_iter().collect();
+    for i in 0..args.len().saturating_sub(1) {
+        let next = args[i + 1].to_string_lossy();
+        if args[i] == "--derivatives" && !next.starts_with('-') && next.parse::<f64>().is_err() {
+            args[i] = "--derivatives=1".into();
+        }
+    }
+    args
+}
+
 fn main() -> ExitCode {
     // A file-size limit (`ulimit -f`) makes a write fail with EFBIG, which
     // the output's error path reports and cleans up after, instead of
@@ -174,7 +190,7 @@ fn main() -> ExitCode {
     unsafe {
         libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
     }
-    let args = Args::parse();
+    let args = Args::parse_from(derivatives_before_a_file(std::env::args_os()));
     if let Err(Failure(message)) = start_threads() {
         cli::note(format_args!("error: {message}"));
         return ExitCode::FAILURE;

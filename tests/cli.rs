@@ -1332,3 +1332,20 @@ fn eval_usage_blocks_in_the_docs_match_the_help() {
         assert_eq!(got, want, "{file}: missing {:?}, not in --help {:?}", want.difference(&got).collect::<Vec<_>>(), got.difference(&want).collect::<Vec<_>>());
     }
 }
+
+/// `--derivatives` before the input (`splajn eval --derivatives in.json`)
+/// took the input's name for its optional order, a clap error (found by
+/// an audit); it is the first order, as after the input. A number is
+/// still the order: `--derivatives 2`, and 3 is refused.
+#[test]
+fn derivatives_before_the_input_take_the_first_order() {
+    let input = write("derivatives-first.json", r#"{"curves": [{"kind": "catmull-rom", "samples_per_segment": 1, "points": [[0, 0], [1, 1], [2, 0]]}]}"#);
+    let i = input.to_str().unwrap();
+    let before = ok(&splajn(&["eval", "--derivatives", i, "-q"]));
+    assert_eq!(before, ok(&splajn(&["eval", i, "--derivatives", "-q"])));
+    assert!(before.starts_with("curve,segment,t,u,x,y,dx,dy\n"), "{before}");
+    assert!(ok(&splajn(&["eval", "--derivatives", "2", i, "-q"])).starts_with("curve,segment,t,u,x,y,dx,dy,ddx,ddy\n"));
+    let out = splajn(&["eval", "--derivatives", "3", i, "-q"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("3 is not in 1..=2"));
+}
