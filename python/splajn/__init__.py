@@ -185,9 +185,15 @@ def _contract(spec: Any) -> Any:
         points = curve.get("points")
         if points is not None:
             try:
-                p = np.asarray(points, dtype=np.float64)
+                p = np.asarray(points)
             except (TypeError, ValueError):
-                p = None  # ragged or not numbers: the contract's parser says why
+                p = None  # ragged: the contract's parser says why
+            if p is not None and p.dtype.kind == "O" and all(isinstance(x, (int, float, np.integer, np.floating)) for x in p.flat):
+                p = p.astype(np.float64)
+            elif p is not None and p.dtype.kind not in "biuf":
+                # None (JSON's null) and strings are not NaN, which a float64
+                # conversion made of them: the contract's parser names them.
+                p = None
             if p is not None and p.ndim == 2 and not np.isfinite(p).all():
                 row, axis = (int(x) for x in np.argwhere(~np.isfinite(p))[0])
                 raise ValueError(f"curve {i}: point {row} has a non-finite coordinate {axis}: {p[row, axis]}")
@@ -343,9 +349,14 @@ def _call(points: Any, counts: Any, kind: str, samples_per_segment: Optional[int
         if value is not None and (isinstance(value, (list, tuple, bytes, bytearray, memoryview, np.ma.MaskedArray)) or np.ndim(value) > 0):
             # One value per point, every curve's back to back (N values).
             per_point.append((name, _per_point(name, value, points.shape[0])))
+    counts = _counts(counts)
+    if per_point and sum(counts) != points.shape[0]:
+        # The values are one per point of `points`: the counts are what
+        # miss them (the batch's words, which the slicing by counts hid).
+        raise ValueError(f"the point counts add up to {sum(counts)} points, but {points.shape[0]} points were given")
     per = {name for name, _ in per_point}
     fields = {k: _plain(v, f'"{k}"') for k, v in spec.items() if v is not None and k not in per}
-    return points, _counts(counts), n, json.dumps(fields, allow_nan=False) if fields else None, per_point
+    return points, counts, n, json.dumps(fields, allow_nan=False) if fields else None, per_point
 
 
 class Frames(NamedTuple):

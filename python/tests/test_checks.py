@@ -271,3 +271,29 @@ def test_an_at_plan_too_large_to_allocate_is_a_memory_error():
             assert r.stdout.strip() == 'MemoryError curve 0: the rows of an "at" sampling plan needs 272000000 bytes of memory, which could not be allocated', said
             return
     pytest.skip(f"no limit tried met the rows' allocation first here: {said}")
+
+
+def test_a_null_or_a_string_in_a_dicts_points_is_not_called_nan(splajn_bin, tmp_path):
+    """None is JSON's null and "nan" a string, not non-finite numbers: the
+    wrapper's own check (NumPy's float64 made NaN of both) left them to
+    the contract's parser, which names them as the command does."""
+    for value, says in ((None, "invalid type: null, expected f64"), ("nan", 'invalid type: string "nan", expected f64')):
+        spec = {"curves": [dict(CURVE, points=[[0, 0], [1, value], [3, 1]])]}
+        with pytest.raises(ValueError) as e:
+            splajn.evaluate(spec, backend="cpu")
+        assert str(e.value) == f"curve 0: points[1][1]: {says}"
+        assert command_error(splajn_bin, tmp_path, spec).startswith(str(e.value))
+    # A NaN among other objects is still named as the command names it.
+    spec = {"curves": [dict(CURVE, points=np.array([[0, 0], [1, float("nan")], [3, 1]], dtype=object))]}
+    with pytest.raises(ValueError, match=r"^curve 0: point 1 has a non-finite coordinate 1: nan$"):
+        splajn.evaluate(spec, backend="cpu")
+
+
+def test_per_point_values_with_counts_that_do_not_add_up_blame_the_counts():
+    """One tension per point of `points` is right whatever the counts: the
+    counts are what do not add up (it was "tension has 10 values for 11
+    points")."""
+    with pytest.raises(ValueError, match=r"^the point counts add up to 11 points, but 10 points were given$"):
+        splajn.tessellate(P10, [5, 6], "kochanek-bartels", tension=np.zeros(10), backend="cpu")
+    with pytest.raises(ValueError, match=r"^the point counts add up to 9 points, but 10 points were given$"):
+        splajn.frames(P10, [9], "kochanek-bartels", bias=[0.0] * 10, backend="cpu")
