@@ -44,8 +44,55 @@ const SIGNAL_POLL: Duration = Duration::from_millis(20);
 const F32_SAFE: &str = "f32::MAX / 64 (about 5.3e36)";
 
 /// One GPU context for the process, created on first use: a device and
-/// its pipelines cost far more than a small call.
-static GPU: Mutex<Option<GpuContext>> = Mutex::new(None);
+/// its pipelines cost far more than a small call. With the process that
+/// made it: a forked child has the parent's device without the threads
+/// that serve it (its calls waited forever), so it makes its own.
+static GPU: Mutex<Option<(u32, GpuContext)>> = Mutex::new(None);
+
+/// The process whose calls use rayon's global pool: the first to call.
+/// A child that `fork` makes after that (multiprocessing's "fork", Linux's
+/// default before Python 3.14) inherits the started pool without its
+/// threads (a fork keeps only the forking one), where its calls waited
+/// forever; it gets a pool of its own ([`CHILD_POOL`]).
+static PARENT: std::sync::OnceLock<u32> = std::sync::OnceLock::new();
+/// A forked child's pool, and the child it was made in (a grandchild
+/// inherits it without its threads, too).
+static CHILD_POOL: Mutex<Option<(u32, std::sync::Arc<rayon::ThreadPool>)>> = Mutex::new(None);
+
+/// This process's own pool where it is a forked child ([`PARENT`]); None
+/// where rayon's global one serves.
+fn forked_pool() -> PyResult<Option<std::sync::Arc<rayon::ThreadPool>>> {
+    let me = std::process::id();
+    if *PARENT.get_or_init(|| me) == me {
+        return Ok(None);
+    }
+    let mut pool = CHILD_POOL.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    if let Some((_, p)) = pool.as_ref().filter(|(pid, _)| *pid == me) {
+        return Ok(Some(p.clone()));
+    }
+    let p = std::sync::Arc::new(rayon::ThreadPoolBuilder::new().build().map_err(|e| PyRuntimeError::new_err(format!("a thread pool for this forked process: {e}")))?);
+    // A parent's pool has no threads here to stop: never dropped.
+    std::mem::forget(pool.replace((me, p.clone())));
+    Ok(Some(p))
+}
+
+/// `f` in `pool` (a forked child's, [`forked_pool`]), or where it is
+/// None in rayon's global pool.
+fn installed<R: Send>(pool: Option<&rayon::ThreadPool>, f: impl FnOnce() -> R + Send) -> R {
+    match pool {
+        Some(p) => p.install(f),
+        None => f(),
+    }
+}
+
+/// `rayon::in_place_scope` in `pool` (see [`installed`]): `op` on this
+/// thread, its spawns in the pool.
+fn in_place_scope<'scope, R>(pool: Option<&rayon::ThreadPool>, op: impl FnOnce(&rayon::Scope<'scope>) -> R) -> R {
+    match pool {
+        Some(p) => p.in_place_scope(op),
+        None => rayon::in_place_scope(op),
+    }
+}
 
 fn value_error(e: impl std::fmt::Display) -> PyErr {
     PyValueError::new_err(e.to_string())
@@ -148,9 +195,14 @@ fn use_gpu(py: Python<'_>, backend: &str, samples: u64) -> PyResult<bool> {
     }
     py.detach(|| {
         let mut gpu = GPU.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        let me = std::process::id();
+        if gpu.as_ref().is_some_and(|(pid, _)| *pid != me) {
+            // The parent's, which this child cannot use nor release.
+            std::mem::forget(gpu.take());
+        }
         if gpu.is_none() {
             match GpuContext::new(GpuOptions::default()) {
-                Ok(ctx) => *gpu = Some(ctx),
+                Ok(ctx) => *gpu = Some((me, ctx)),
                 Err(e) if backend == "gpu" => return Err(format!("backend \"gpu\": {e}")),
                 Err(_) => return Ok(false),
             }
@@ -192,14 +244,14 @@ unsafe impl Sync for Out {}
 /// thread is Python's main one, the only one where the handlers run, is
 /// not asked: asking runs Python code, where a pending `KeyboardInterrupt`
 /// could be raised and lost.)
-fn interruptible(py: Python<'_>, evaluate: impl FnOnce(&(dyn Fn() -> bool + Sync)) -> Result<bool, SplineError> + Send) -> PyResult<Result<(), SplineError>> {
+fn interruptible(py: Python<'_>, pool: Option<&rayon::ThreadPool>, evaluate: impl FnOnce(&(dyn Fn() -> bool + Sync)) -> Result<bool, SplineError> + Send) -> PyResult<Result<(), SplineError>> {
     use std::sync::atomic::{AtomicBool, Ordering};
     let (stop, done) = (AtomicBool::new(false), AtomicBool::new(false));
     let mut result = None;
     let signal = py.detach(|| {
         let me = std::thread::current();
         let mut signal = None;
-        rayon::in_place_scope(|scope| {
+        in_place_scope(pool, |scope| {
             let (stop, done, result) = (&stop, &done, &mut result);
             scope.spawn(move |_| {
                 // Done however the job ends: a panic in it ends the wait
@@ -253,12 +305,14 @@ fn run(py: Python<'_>, batch: &Batch<'_>, gpu: bool, dim: usize, positions: &mut
     assert!(positions.len() == total * dim && velocities.as_ref().is_none_or(|v| v.len() == total * dim) && frames.as_ref().is_none_or(|f| f.len() == total * 9) && widths.as_ref().is_none_or(|(_, w)| w.len() == total));
     // Derivatives in u need each sample's span: the stream's pieces carry them.
     let in_u = in_u && velocities.is_some();
+    let pool = forked_pool()?;
+    let pool = pool.as_deref();
     if !gpu && frames.is_none() && !in_u && widths.is_none() {
         // The CPU path packs each chunk from cache into the output.
         if total < INTERRUPTIBLE_SAMPLES {
-            return py.detach(|| batch.evaluate_packed(dim, positions, velocities)).map_err(|e| batch_error(e, at));
+            return py.detach(|| installed(pool, || batch.evaluate_packed(dim, positions, velocities))).map_err(|e| batch_error(e, at));
         }
-        return interruptible(py, |stop| batch.evaluate_packed_unless(dim, positions, velocities, stop))?.map_err(|e| batch_error(e, at));
+        return interruptible(py, pool, |stop| batch.evaluate_packed_unless(dim, positions, velocities, stop))?.map_err(|e| batch_error(e, at));
     }
     let (pos, vel, fr) = (Out(positions.as_mut_ptr()), velocities.map(|v| Out(v.as_mut_ptr())), frames.map(|f| Out(f.as_mut_ptr())));
     let wid = widths.map(|(w, out)| (w, Out(out.as_mut_ptr())));
@@ -266,7 +320,7 @@ fn run(py: Python<'_>, batch: &Batch<'_>, gpu: bool, dim: usize, positions: &mut
         let mut guard;
         let engine = if gpu {
             guard = GPU.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-            Engine::Gpu(Mutex::new(guard.as_mut().expect("the GPU context was created")))
+            Engine::Gpu(Mutex::new(&mut guard.as_mut().expect("the GPU context was created").1))
         } else {
             Engine::Cpu
         };
@@ -319,7 +373,7 @@ fn run(py: Python<'_>, batch: &Batch<'_>, gpu: bool, dim: usize, positions: &mut
             }
             Ok(())
         };
-        batch.stream(&engine, options, map, sink)
+        installed(pool, || batch.stream(&engine, options, map, sink))
     });
     result.map_err(|e| match e {
         StreamError::Spline(e) => batch_error(e, at),
@@ -525,7 +579,8 @@ fn with_batch<'py, T: splajn::batch::Coordinate + numpy::Element, R>(py: Python<
     let flat = ro.as_slice().map_err(|_| PyValueError::new_err("points must be C-contiguous"))?;
     let dim = points.shape()[1];
     let source = FlatCurves::new(flat, dim, counts, specs).map_err(value_error)?;
-    let batch = py.detach(|| Batch::new(&source)).map_err(|e| batch_error(e, at))?;
+    let pool = forked_pool()?;
+    let batch = py.detach(|| installed(pool.as_deref(), || Batch::new(&source))).map_err(|e| batch_error(e, at))?;
     let samples = batch.layout().samples as usize;
     let gpu = use_gpu(py, backend, samples as u64)?;
     f(&batch, dim, samples, gpu)
@@ -639,7 +694,8 @@ fn evaluate<'py>(py: Python<'py>, text: &str, derivatives: bool, in_u: bool, bac
     let source = SpecCurves::new(&input.curves).map_err(spec_error)?;
     // Checked as the command checks them: every curve's or none.
     let point_widths = PointWidths::new(&input.curves).map_err(spec_error)?;
-    let batch = py.detach(|| Batch::new(&source)).map_err(|e| batch_error(e, PointsOf::Contract(&input.curves)))?;
+    let pool = forked_pool()?;
+    let batch = py.detach(|| installed(pool.as_deref(), || Batch::new(&source))).map_err(|e| batch_error(e, PointsOf::Contract(&input.curves)))?;
     let layout = batch.layout();
     let samples = layout.samples as usize;
     let gpu = use_gpu(py, backend, samples as u64)?;

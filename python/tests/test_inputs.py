@@ -2,6 +2,9 @@
 0 curves behave as documented."""
 
 import contextlib
+import os
+import subprocess
+import sys
 import threading
 import time
 
@@ -387,3 +390,47 @@ def test_a_bare_end_that_takes_a_value_says_so():
     with pytest.raises(ValueError, match=r'the spec field "start": this option takes a value, as \{"clamped": \[x, y, …\]\}'):
         splajn.tessellate(grid(), [10], "hermite", start="clamped")
     assert splajn.tessellate(grid(), [10], derivatives=1).derivatives is not None
+
+
+FORK_SCRIPT = r"""
+import multiprocessing, sys
+import numpy as np
+import splajn
+
+points = np.cumsum(np.random.default_rng(1).normal(size=(40_000, 3)), axis=0)
+counts = [40] * 1000
+
+
+def job(call):
+    if call == "gpu":
+        return splajn.tessellate(points, counts, samples_per_segment=64, backend="gpu").positions.tobytes()
+    if call == "evaluate":
+        spec = {"curves": [{"points": points[:400].tolist(), "kind": "hermite", "samples_per_segment": 64}] * 200}
+        return [c["positions"].tobytes() for c in splajn.evaluate(spec, backend="cpu")]
+    if call == "frames":
+        return splajn.frames(points, counts, samples_per_segment=64, backend="cpu").frames.tobytes()
+    if call == "u":
+        return splajn.tessellate(points, counts, "hermite", 64, derivatives="u", parametrization="chordal", backend="cpu").derivatives.tobytes()
+    # Large enough for the interruptible path (2**20 samples and more).
+    return splajn.tessellate(points, counts, samples_per_segment=64, backend="cpu").positions.tobytes()
+
+
+calls = ["tessellate", "frames", "u", "evaluate"] + sys.argv[1:]
+here = [job(c) for c in calls]  # the parent's thread pool runs
+with multiprocessing.get_context("fork").Pool(2) as pool:
+    there = pool.map_async(job, calls).get(timeout=60)
+assert here == there
+print("ok")
+"""
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="fork")
+def test_a_forked_child_evaluates_after_the_parent_did():
+    """multiprocessing's fork (Linux's default before Python 3.14) after a
+    call: the child inherits the parent's thread pool without its threads,
+    where its calls waited forever; it evaluates in a pool of its own, the
+    same samples. So with the GPU: the parent's device, which the child
+    waited on too, is replaced by one of its own."""
+    gpu = ["gpu"] if splajn.gpu_adapters() else []
+    r = subprocess.run([sys.executable, "-W", "ignore::DeprecationWarning", "-c", FORK_SCRIPT, *gpu], capture_output=True, text=True, timeout=180)
+    assert r.returncode == 0 and r.stdout.strip() == "ok", r.stderr[-2000:]
