@@ -542,6 +542,12 @@ macro_rules! by_dtype {
     };
 }
 
+/// What `tessellate` returns: the positions, the derivatives or None, the offsets.
+type Tessellated<'py> = (Bound<'py, PyArray2<f32>>, Option<Bound<'py, PyArray2<f32>>>, Bound<'py, PyArray1<i64>>);
+/// What `frames` returns: the positions, the frames (9 floats a sample), the offsets.
+type Framed<'py> = (Bound<'py, PyArray2<f32>>, Bound<'py, PyArray2<f32>>, Bound<'py, PyArray1<i64>>);
+
+#[allow(clippy::too_many_arguments)]
 fn tessellate_flat<'py, T: splajn::batch::Coordinate + numpy::Element>(
     py: Python<'py>,
     points: &Bound<'py, PyArray2<T>>,
@@ -553,7 +559,7 @@ fn tessellate_flat<'py, T: splajn::batch::Coordinate + numpy::Element>(
     out: Option<Bound<'py, PyAny>>,
     out_derivatives: Option<Bound<'py, PyAny>>,
     backend: &str,
-) -> PyResult<(Bound<'py, PyArray2<f32>>, Option<Bound<'py, PyArray2<f32>>>, Bound<'py, PyArray1<i64>>)> {
+) -> PyResult<Tessellated<'py>> {
     let at = PointsOf::Flat { counts, offset };
     with_batch(py, points, at, specs, backend, |batch, dim, samples, gpu| {
         let pos = output(py, out, "out", samples, dim)?;
@@ -594,7 +600,7 @@ fn frames_flat<'py, T: splajn::batch::Coordinate + numpy::Element>(
     specs: Specs<'_>,
     offset: (usize, bool),
     backend: &str,
-) -> PyResult<(Bound<'py, PyArray2<f32>>, Bound<'py, PyArray2<f32>>, Bound<'py, PyArray1<i64>>)> {
+) -> PyResult<Framed<'py>> {
     let at = PointsOf::Flat { counts, offset };
     with_batch(py, points, at, specs, backend, |batch, dim, samples, gpu| {
         let (pos, fr) = (zeros(py, samples, dim)?, zeros(py, samples, 9)?);
@@ -627,7 +633,7 @@ fn tessellate<'py>(
     backend: &str,
     fields: Option<&str>,
     per_point: Vec<(String, PyReadonlyArray1<'py, f64>)>,
-) -> PyResult<(Bound<'py, PyArray2<f32>>, Option<Bound<'py, PyArray2<f32>>>, Bound<'py, PyArray1<i64>>)> {
+) -> PyResult<Tessellated<'py>> {
     let (specs, offset) = call_specs(kind, samples_per_segment, fields, &counts, points, &per_point)?;
     let specs = match &specs {
         Ok(one) => Specs::One(one),
@@ -654,7 +660,7 @@ fn call_specs(kind: &str, samples_per_segment: u32, fields: Option<&str>, counts
 /// sample) instead of derivatives. See `splajn.frames`.
 #[pyfunction]
 #[pyo3(signature = (points, counts, kind, samples_per_segment, backend, fields, per_point))]
-#[allow(clippy::type_complexity)]
+#[allow(clippy::too_many_arguments)]
 fn frames<'py>(
     py: Python<'py>,
     points: &Bound<'py, PyAny>,
@@ -664,7 +670,7 @@ fn frames<'py>(
     backend: &str,
     fields: Option<&str>,
     per_point: Vec<(String, PyReadonlyArray1<'py, f64>)>,
-) -> PyResult<(Bound<'py, PyArray2<f32>>, Bound<'py, PyArray2<f32>>, Bound<'py, PyArray1<i64>>)> {
+) -> PyResult<Framed<'py>> {
     let (specs, offset) = call_specs(kind, samples_per_segment, fields, &counts, points, &per_point)?;
     let specs = match &specs {
         Ok(one) => Specs::One(one),
