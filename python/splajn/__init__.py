@@ -271,7 +271,9 @@ def tessellate(
             ``out_derivatives`` without ``derivatives``.
         MemoryError: an output (or an ``at`` plan's rows) too large to
             allocate.
-        RuntimeError: ``backend="gpu"`` without an adapter, or a GPU failure.
+        RuntimeError: ``backend="gpu"`` without an adapter, or a GPU
+            failure, or in a signal handler that a call on the GPU runs
+            (that call holds it; ``"auto"`` is the CPU there).
         KeyboardInterrupt: Ctrl-C during a large call, which stops within
             a fraction of a second (the outputs then hold part of the
             samples).

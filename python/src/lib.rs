@@ -49,6 +49,29 @@ const F32_SAFE: &str = "f32::MAX / 64 (about 5.3e36)";
 /// that serve it (its calls waited forever), so it makes its own.
 static GPU: Mutex<Option<(u32, GpuContext)>> = Mutex::new(None);
 
+thread_local! {
+    /// Whether this thread's call holds [`GPU`]: a signal handler that the
+    /// call runs between its chunks, and that calls again, would wait for
+    /// it on this thread forever.
+    static HOLDS_GPU: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Holds [`HOLDS_GPU`] true for as long as it lives.
+struct HoldingGpu;
+
+impl HoldingGpu {
+    fn new() -> Self {
+        HOLDS_GPU.set(true);
+        HoldingGpu
+    }
+}
+
+impl Drop for HoldingGpu {
+    fn drop(&mut self) {
+        HOLDS_GPU.set(false);
+    }
+}
+
 /// The process whose calls use rayon's global pool: the first to call.
 /// A child that `fork` makes after that (multiprocessing's "fork", Linux's
 /// default before Python 3.14) inherits the started pool without its
@@ -193,6 +216,10 @@ fn use_gpu(py: Python<'_>, backend: &str, samples: u64) -> PyResult<bool> {
     if !want {
         return Ok(false);
     }
+    if HOLDS_GPU.get() {
+        // A signal handler's call, inside this thread's call on the GPU.
+        return if backend == "gpu" { Err(PyRuntimeError::new_err("backend \"gpu\": the GPU is busy with the call that this one interrupts (from a signal handler)")) } else { Ok(false) };
+    }
     py.detach(|| {
         let mut gpu = GPU.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
         let me = std::process::id();
@@ -317,9 +344,10 @@ fn run(py: Python<'_>, batch: &Batch<'_>, gpu: bool, dim: usize, positions: &mut
     let (pos, vel, fr) = (Out(positions.as_mut_ptr()), velocities.map(|v| Out(v.as_mut_ptr())), frames.map(|f| Out(f.as_mut_ptr())));
     let wid = widths.map(|(w, out)| (w, Out(out.as_mut_ptr())));
     let result = py.detach(|| {
-        let mut guard;
+        let (mut guard, _holding);
         let engine = if gpu {
             guard = GPU.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+            _holding = HoldingGpu::new();
             Engine::Gpu(Mutex::new(&mut guard.as_mut().expect("the GPU context was created").1))
         } else {
             Engine::Cpu

@@ -2,7 +2,9 @@
 0 curves behave as documented."""
 
 import contextlib
+import json
 import os
+import signal
 import subprocess
 import sys
 import threading
@@ -434,3 +436,52 @@ def test_a_forked_child_evaluates_after_the_parent_did():
     gpu = ["gpu"] if splajn.gpu_adapters() else []
     r = subprocess.run([sys.executable, "-W", "ignore::DeprecationWarning", "-c", FORK_SCRIPT, *gpu], capture_output=True, text=True, timeout=180)
     assert r.returncode == 0 and r.stdout.strip() == "ok", r.stderr[-2000:]
+
+
+HANDLER_SCRIPT = r"""
+import json, signal, sys
+import numpy as np
+import splajn
+
+points = np.cumsum(np.random.default_rng(1).normal(size=(400_000, 3)), axis=0)
+small = points[:400]
+said = []
+
+
+def handler(*_):
+    # A call inside the running one, on its thread, between its chunks
+    # (not inside itself: its own Python code runs the handlers too).
+    if busy:
+        return
+    busy.append(True)
+    try:
+        splajn.tessellate(small, [4] * 100, backend="gpu")
+        said.append("ran")
+    except RuntimeError as e:
+        said.append(str(e))
+    busy.clear()
+
+
+busy = []
+splajn.tessellate(small, [4] * 100, backend="gpu")  # NumPy's API and the GPU, set up
+signal.signal(signal.SIGALRM, handler)
+signal.setitimer(signal.ITIMER_REAL, 0.02, 0.02)
+# Derivatives in u: the GPU's streamed path, whose sink runs the handlers.
+t = splajn.tessellate(points, [4] * 100_000, "hermite", 4, derivatives="u", parametrization="chordal", backend="gpu")
+signal.setitimer(signal.ITIMER_REAL, 0)
+print(json.dumps(sorted(set(said))))
+"""
+
+
+@pytest.mark.skipif(not hasattr(signal, "setitimer"), reason="setitimer")
+def test_a_signal_handlers_gpu_call_inside_a_gpu_call_is_refused_not_a_hang():
+    """A handler that the running GPU call runs between its chunks waited
+    for the GPU context that call holds, on the same thread, forever."""
+    if not splajn.gpu_adapters():
+        pytest.skip("no GPU adapter")
+    r = subprocess.run([sys.executable, "-c", HANDLER_SCRIPT], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr[-2000:]
+    # (One that runs before or after the GPU's part runs.)
+    busy = 'backend "gpu": the GPU is busy with the call that this one interrupts (from a signal handler)'
+    said = json.loads(r.stdout)
+    assert busy in said and set(said) <= {busy, "ran"}, said
