@@ -50,6 +50,7 @@ __all__ = [
     "gpu_adapters",
     "KINDS",
     "SPEC_FIELDS",
+    "AUTO_GPU_MIN_SAMPLES",
 ]
 
 #: The spline kinds of the contract.

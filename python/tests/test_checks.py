@@ -297,3 +297,24 @@ def test_per_point_values_with_counts_that_do_not_add_up_blame_the_counts():
         splajn.tessellate(P10, [5, 6], "kochanek-bartels", tension=np.zeros(10), backend="cpu")
     with pytest.raises(ValueError, match=r"^the point counts add up to 9 points, but 10 points were given$"):
         splajn.frames(P10, [9], "kochanek-bartels", bias=[0.0] * 10, backend="cpu")
+
+
+def test_the_stubs_public_names_are_exported():
+    """Every function, class and constant that splajn/__init__.pyi declares
+    exists and is in ``__all__`` (``from splajn import *`` left out
+    AUTO_GPU_MIN_SAMPLES); the functions take the stubs' parameters."""
+    import ast
+    import inspect
+    import pathlib
+
+    stub = ast.parse((pathlib.Path(splajn.__file__).parent / "__init__.pyi").read_text())
+    names = [n.name for n in stub.body if isinstance(n, (ast.FunctionDef, ast.ClassDef))]
+    names += [n.target.id for n in stub.body if isinstance(n, ast.AnnAssign)]
+    assert sorted(set(names) - set(splajn.__all__)) == []
+    for name in names:
+        assert hasattr(splajn, name), name
+    for f in (n for n in stub.body if isinstance(n, ast.FunctionDef)):
+        given = [p.name for p in inspect.signature(getattr(splajn, f.name)).parameters.values() if p.kind != p.VAR_KEYWORD]
+        declared = [a.arg for a in f.args.args + f.args.kwonlyargs]
+        # (The spec's fields are **spec at run time.)
+        assert declared[: len(given)] == given and set(declared[len(given) :]) <= set(splajn.SPEC_FIELDS), f.name
