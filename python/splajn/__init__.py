@@ -234,7 +234,8 @@ def tessellate(
             beyond float32 (knots 1e-300 apart) is a ValueError, in the
             command's words, as the command refuses to write it.
         out: a preallocated C-contiguous float32 (S, D) array for the
-            positions (S = ``offsets[-1]``); ValueError when it does not fit.
+            positions (S = ``offsets[-1]``); ValueError when it does not fit,
+            or shares memory with ``points`` or ``out_derivatives``.
         backend: ``"auto"`` (the GPU only for a hardware adapter and at
             least ``AUTO_GPU_MIN_SAMPLES`` samples, else the CPU), ``"cpu"``,
             or ``"gpu"`` (any adapter, lavapipe included; RuntimeError
@@ -285,6 +286,13 @@ def tessellate(
     if out_derivatives is not None and not wanted:
         raise TypeError("out_derivatives was given without derivatives=True (or \"t\" or \"u\")")
     points, counts, n, fields, per_point = _call(points, counts, kind, samples_per_segment, backend, spec)
+    # Outputs over one memory would write into each other, and `out` over
+    # the points into them: views of one array are refused as borrowed,
+    # arrays NumPy made over one buffer (np.frombuffer) only by this.
+    # (Each is C-contiguous, so overlapping bounds are shared bytes.)
+    for a, b, names in ((out, out_derivatives, "out and out_derivatives"), (out, points, "out and points"), (out_derivatives, points, "out_derivatives and points")):
+        if isinstance(a, np.ndarray) and isinstance(b, np.ndarray) and a.flags.c_contiguous and b.flags.c_contiguous and np.may_share_memory(a, b):
+            raise ValueError(f"{names} share memory; give each its own array")
     pos, vel, offsets = _splajn.tessellate(points, counts, kind, n, wanted, in_u, out, out_derivatives, backend, fields, per_point)
     return Tessellation(pos, vel, offsets)
 

@@ -485,3 +485,30 @@ def test_a_signal_handlers_gpu_call_inside_a_gpu_call_is_refused_not_a_hang():
     busy = 'backend "gpu": the GPU is busy with the call that this one interrupts (from a signal handler)'
     said = json.loads(r.stdout)
     assert busy in said and set(said) <= {busy, "ran"}, said
+
+
+def test_outputs_that_share_memory_are_refused():
+    """`out` and `out_derivatives` over one memory (or `out` over the
+    points) wrote positions and derivatives into each other: views of one
+    NumPy array were refused as borrowed, but arrays NumPy made over one
+    buffer (np.frombuffer) were taken, and both held the same values."""
+    p = grid(10, dtype=np.float32)
+    s = splajn.tessellate(p, [4, 6]).positions.shape
+    out = np.zeros(s, np.float32)
+    alias = np.frombuffer(out.data, np.float32).reshape(s)
+    with pytest.raises(ValueError, match=r"^out and out_derivatives share memory"):
+        splajn.tessellate(p, [4, 6], derivatives=True, out=out, out_derivatives=alias)
+    with pytest.raises(ValueError, match=r"^out and out_derivatives share memory"):
+        splajn.tessellate(p, [4, 6], derivatives=True, out=out, out_derivatives=out)
+    buf = np.zeros(s[0] * 3 + p.size, np.float32)
+    points = buf[: p.size].reshape(p.shape)
+    points[:] = p
+    over = np.frombuffer(buf.data, np.float32)[p.size - 3 : p.size - 3 + s[0] * 3].reshape(s)
+    with pytest.raises(ValueError, match=r"^out and points share memory"):
+        splajn.tessellate(points, [4, 6], out=over)
+    with pytest.raises(ValueError, match=r"^out_derivatives and points share memory"):
+        splajn.tessellate(points, [4, 6], derivatives=True, out_derivatives=over)
+    # Beside each other in one buffer, they are not in each other's way.
+    beside = np.frombuffer(buf.data, np.float32)[p.size :].reshape(s)
+    got = splajn.tessellate(points, [4, 6], out=beside)
+    assert got.positions.tobytes() == splajn.tessellate(p, [4, 6]).positions.tobytes()
