@@ -43,40 +43,64 @@ const SIGNAL_POLL: Duration = Duration::from_millis(20);
 /// src/table.rs, docs/tolerance.md#overflow-bounds), for the message.
 const F32_SAFE: &str = "f32::MAX / 64 (about 5.3e36)";
 
-/// One GPU context for the process, created on first use: a device and
-/// its pipelines cost far more than a small call. With the process that
-/// made it: a forked child has the parent's device without the threads
-/// that serve it (its calls waited forever), so it makes its own.
-static GPU: Mutex<Option<(u32, GpuContext)>> = Mutex::new(None);
+/// A process's GPU context, created on first use: a device and its
+/// pipelines cost far more than a small call.
+type Gpu = Mutex<Option<GpuContext>>;
+/// The process's GPU context.
+static GPU: Gpu = Mutex::new(None);
+/// A forked child's GPU context ([`PARENT`]), and the child it is for:
+/// the parent's device, without the threads that serve it, and its lock,
+/// which a parent's thread may have held at the fork, are not the
+/// child's (its calls waited on them forever).
+static CHILD_GPU: Mutex<Option<(u32, &'static Gpu)>> = Mutex::new(None);
 
-thread_local! {
-    /// Whether this thread's call holds [`GPU`]: a signal handler that the
-    /// call runs between its chunks, and that calls again, would wait for
-    /// it on this thread forever.
-    static HOLDS_GPU: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+/// This process's GPU context: [`GPU`], or a forked child's own.
+fn gpu_context() -> &'static Gpu {
+    let me = std::process::id();
+    if *PARENT.get_or_init(|| me) == me {
+        return &GPU;
+    }
+    let mut child = CHILD_GPU.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    match *child {
+        Some((pid, gpu)) if pid == me => gpu,
+        _ => {
+            let gpu = Box::leak(Box::new(Mutex::new(None)));
+            *child = Some((me, gpu));
+            gpu
+        }
+    }
 }
 
-/// Holds [`HOLDS_GPU`] true for as long as it lives.
+thread_local! {
+    /// The process in which this thread's call holds its GPU context (0:
+    /// none): a signal handler that the call runs between its chunks, and
+    /// that calls again, would wait for it on this thread forever. (A
+    /// child that the handler forks holds none.)
+    static HOLDS_GPU: std::cell::Cell<u32> = const { std::cell::Cell::new(0) };
+}
+
+/// Holds [`HOLDS_GPU`] for as long as it lives.
 struct HoldingGpu;
 
 impl HoldingGpu {
     fn new() -> Self {
-        HOLDS_GPU.set(true);
+        HOLDS_GPU.set(std::process::id());
         HoldingGpu
     }
 }
 
 impl Drop for HoldingGpu {
     fn drop(&mut self) {
-        HOLDS_GPU.set(false);
+        HOLDS_GPU.set(0);
     }
 }
 
-/// The process whose calls use rayon's global pool: the first to call.
-/// A child that `fork` makes after that (multiprocessing's "fork", Linux's
-/// default before Python 3.14) inherits the started pool without its
-/// threads (a fork keeps only the forking one), where its calls waited
-/// forever; it gets a pool of its own ([`CHILD_POOL`]).
+/// The process whose calls use rayon's global pool and [`GPU`]: the first
+/// to call. A child that `fork` makes after that (multiprocessing's
+/// "fork", Linux's default before Python 3.14) inherits the started pool
+/// without its threads (a fork keeps only the forking one), where its
+/// calls waited forever; it gets a pool of its own ([`CHILD_POOL`]), and
+/// a GPU context ([`CHILD_GPU`]).
 static PARENT: std::sync::OnceLock<u32> = std::sync::OnceLock::new();
 /// A forked child's pool, and the child it was made in (a grandchild
 /// inherits it without its threads, too).
@@ -216,20 +240,15 @@ fn use_gpu(py: Python<'_>, backend: &str, samples: u64) -> PyResult<bool> {
     if !want {
         return Ok(false);
     }
-    if HOLDS_GPU.get() {
+    if HOLDS_GPU.get() == std::process::id() {
         // A signal handler's call, inside this thread's call on the GPU.
         return if backend == "gpu" { Err(PyRuntimeError::new_err("backend \"gpu\": the GPU is busy with the call that this one interrupts (from a signal handler)")) } else { Ok(false) };
     }
     py.detach(|| {
-        let mut gpu = GPU.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-        let me = std::process::id();
-        if gpu.as_ref().is_some_and(|(pid, _)| *pid != me) {
-            // The parent's, which this child cannot use nor release.
-            std::mem::forget(gpu.take());
-        }
+        let mut gpu = gpu_context().lock().unwrap_or_else(std::sync::PoisonError::into_inner);
         if gpu.is_none() {
             match GpuContext::new(GpuOptions::default()) {
-                Ok(ctx) => *gpu = Some((me, ctx)),
+                Ok(ctx) => *gpu = Some(ctx),
                 Err(e) if backend == "gpu" => return Err(format!("backend \"gpu\": {e}")),
                 Err(_) => return Ok(false),
             }
@@ -346,9 +365,9 @@ fn run(py: Python<'_>, batch: &Batch<'_>, gpu: bool, dim: usize, positions: &mut
     let result = py.detach(|| {
         let (mut guard, _holding);
         let engine = if gpu {
-            guard = GPU.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+            guard = gpu_context().lock().unwrap_or_else(std::sync::PoisonError::into_inner);
             _holding = HoldingGpu::new();
-            Engine::Gpu(Mutex::new(&mut guard.as_mut().expect("the GPU context was created").1))
+            Engine::Gpu(Mutex::new(guard.as_mut().expect("the GPU context was created")))
         } else {
             Engine::Cpu
         };

@@ -512,3 +512,46 @@ def test_outputs_that_share_memory_are_refused():
     beside = np.frombuffer(buf.data, np.float32)[p.size :].reshape(s)
     got = splajn.tessellate(points, [4, 6], out=beside)
     assert got.positions.tobytes() == splajn.tessellate(p, [4, 6]).positions.tobytes()
+
+
+FORK_IN_GPU_CALL_SCRIPT = r"""
+import os, signal, sys
+import numpy as np
+import splajn
+
+points = np.cumsum(np.random.default_rng(1).normal(size=(400_000, 3)), axis=0)
+small = points[:400]
+want = splajn.tessellate(small, [4] * 100, backend="gpu").positions.tobytes()
+forked = []
+
+
+def handler(*_):
+    # Run by the GPU call between its chunks: it holds the GPU's lock.
+    if forked:
+        return
+    forked.append(None)  # (before the fork, whose own Python code runs the handlers)
+    forked[0] = os.fork()
+    if forked[0] == 0:
+        signal.signal(signal.SIGALRM, signal.SIG_DFL)
+        signal.alarm(60)  # a wait for the parent's lock ends the child
+        got = splajn.tessellate(small, [4] * 100, backend="gpu").positions.tobytes()
+        os._exit(0 if got == want else 3)
+
+
+signal.signal(signal.SIGALRM, handler)
+signal.setitimer(signal.ITIMER_REAL, 0.02, 0.02)
+splajn.tessellate(points, [4] * 100_000, "hermite", 4, derivatives="u", parametrization="chordal", backend="gpu")
+signal.setitimer(signal.ITIMER_REAL, 0)
+assert forked, "no handler ran"
+print(os.waitstatus_to_exitcode(os.waitpid(forked[0], 0)[1]))
+"""
+
+
+@pytest.mark.skipif(not hasattr(os, "fork") or not hasattr(signal, "setitimer"), reason="fork, setitimer")
+def test_a_child_forked_during_a_gpu_call_makes_its_own_context():
+    """A fork while a call holds the GPU (another thread's, or here the
+    call's own signal handler): the child's lock was held for good."""
+    if not splajn.gpu_adapters():
+        pytest.skip("no GPU adapter")
+    r = subprocess.run([sys.executable, "-W", "ignore::DeprecationWarning", "-c", FORK_IN_GPU_CALL_SCRIPT], capture_output=True, text=True, timeout=180)
+    assert r.returncode == 0 and r.stdout.strip() == "0", (r.stdout, r.stderr[-2000:])
