@@ -40,8 +40,10 @@ impl Tolerance {
         if !(eps > 0.0 && eps.is_finite()) {
             return Err(SplineError::InvalidSampling { what: "the chord-error tolerance must be finite and positive", value: eps });
         }
-        // The evaluators count each segment's samples from 1/(8ε) in f32.
-        if !((1.0 / (8.0 * eps)) as f32).is_finite() {
+        // The evaluators count each segment's samples from 1/(8ε) in f32,
+        // rounded up (`scale`): a quotient just above f32::MAX rounds down
+        // to it but up to infinity, which gave every segment the cap.
+        if !(Tolerance { eps, max_per_segment }).scale().is_finite() {
             return Err(SplineError::InvalidSampling { what: "the chord-error tolerance must be at least 3.6735e-40 (1/(8ε) must fit in an f32)", value: eps });
         }
         if !(1..=MAX_PER_SEGMENT).contains(&max_per_segment) {
