@@ -241,3 +241,59 @@ fn hostile_lanes_have_the_bits_of_one_at_a_time() {
     lanes_against_one::<LANES>(1);
     lanes_against_one::<WIDE_LANES>(2);
 }
+
+/// docs/math.md#frames: the f32 frames' normals stay within twice the
+/// accumulated error of the tangents and of the chords' directions (plus
+/// each step's own rounding), here on near-cusps, loops and zero tangents
+/// at every scale and offset, wherever no step turns the tangent by more
+/// than 150°. Measured: the tangents' errors alone do not bound it on
+/// curves far from the origin or sampled finer than their f32 positions
+/// resolve (16 000 times over, the chords' directions lost to rounding);
+/// with the chords', 0.82 of the bound up to 150°, 3.9 up to 170°, 289
+/// up to 179.9° and any beyond (a tangent turned around between two
+/// samples leaves the rotation between them ill-conditioned).
+#[test]
+fn f32_normals_follow_the_f64_ones_on_hostile_curves() {
+    const F32_STEP: f64 = 8.0 / (1u64 << 24) as f64;
+    let mut r = Rng::new(0xd21);
+    const BINS: [f64; 6] = [30.0, 90.0, 150.0, 170.0, 178.0, 179.9];
+    let mut worst = [0.0f64; 7];
+    for k in 0..2000 {
+        let scale = 10f64.powf(r.range(-15.0, 15.0));
+        let off = if k % 2 == 0 { 0.0 } else { scale * 10f64.powf(r.range(0.0, 3.0)) };
+        let s = hostile(&mut r, k % 5, scale, off);
+        let n = [2usize, 5, 17, 64, 300][k % 5];
+        let x: Vec<DVec3> = (0..=n).map(|j| s.position(j as f64 / n as f64).truncate()).collect();
+        let d: Vec<DVec3> = (0..=n).map(|j| s.velocity(j as f64 / n as f64).truncate()).collect();
+        let mut f64s = Vec::new();
+        rotation_minimizing(&x, &d, None, false, &mut f64s);
+        let (p, v): (Vec<Vec3>, Vec<Vec3>) = (x.iter().map(|q| q.as_vec3()).collect(), d.iter().map(|q| q.as_vec3()).collect());
+        let mut f32s = Vec::new();
+        // The same first normal (the default may pick another axis on a tie).
+        rotation_minimizing_f32(&p, &v, Some(f64s[0].normal.as_vec3()), false, &mut f32s);
+        let (mut tangent_errors, mut chord_errors) = (0.0, 0.0);
+        let mut turn = 0.0f64;
+        for (j, (a, b)) in f32s.iter().zip(&f64s).enumerate() {
+            if j > 0 {
+                turn = turn.max(f64s[j - 1].tangent.dot(b.tangent).clamp(-1.0, 1.0).acos().to_degrees());
+            }
+            tangent_errors += (a.tangent.as_dvec3() - b.tangent).length();
+            if j > 0 {
+                // The step's chord direction, as rounded to f32 positions.
+                let (c32, c64) = ((p[j] - p[j - 1]).as_dvec3(), x[j] - x[j - 1]);
+                if c32 != DVec3::ZERO && c64 != DVec3::ZERO {
+                    chord_errors += (c32.normalize() - c64.normalize()).length();
+                } else if c32 != c64 {
+                    // A step below the positions' rounding: no direction left.
+                    chord_errors += 1.0;
+                }
+            }
+            let drift = (a.normal.as_dvec3() - b.normal).length();
+            let bound = 2.0 * (tangent_errors + chord_errors) + F32_STEP * (j + 1) as f64;
+            assert!(turn > 150.0 || drift <= bound, "segment {k} {s:?}, sample {j} of {n} (turns of {turn:.1}°): normal drift {drift:e} > {bound:e}");
+            let bin = BINS.iter().position(|&b| turn <= b).unwrap_or(BINS.len());
+            worst[bin] = worst[bin].max(drift / bound);
+        }
+    }
+    eprintln!("f32 against f64 on hostile curves: normal drift / bound by the largest turn of a step up to {BINS:?} and beyond: {worst:.3?}");
+}
