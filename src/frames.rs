@@ -129,7 +129,11 @@ macro_rules! frames {
                 let across = v - t * v.dot(t);
                 let floor = <$s>::EPSILON * 256.0;
                 if across.length_squared() > floor * floor * v.length_squared() {
-                    across.try_normalize()
+                    // Projected again: the first leaves a part along `t` of
+                    // the rounding of `v·t` (about ε|v|, up to 1/256 of
+                    // `across` near the floor: a first frame 10⁻⁴ from
+                    // orthonormal in f32); the second leaves ε|across|.
+                    (across - t * across.dot(t)).try_normalize()
                 } else {
                     None
                 }

@@ -297,3 +297,35 @@ fn f32_normals_follow_the_f64_ones_on_hostile_curves() {
     }
     eprintln!("f32 against f64 on hostile curves: normal drift / bound by the largest turn of a step up to {BINS:?} and beyond: {worst:.3?}");
 }
+
+/// A given first normal nearly along the first tangent, just past the
+/// `256 ε` floor below which the default is taken: the first frame is
+/// orthonormal too, in f32 and f64.
+#[test]
+fn a_first_normal_nearly_along_the_tangent_gives_an_orthonormal_first_frame() {
+    let mut r = Rng::new(0x1a);
+    let (mut worst32, mut worst64) = (0.0f32, 0.0f64);
+    for k in 0..2000 {
+        let d = r.point(3, 1.0).truncate().normalize();
+        let perp = d.any_orthonormal_vector();
+        let x: Vec<DVec3> = (0..4).map(|j| d * j as f64).collect();
+        let v = vec![d; 4];
+        // From below the f32 floor (2⁻²³·256 ≈ 3·10⁻⁵) to well above.
+        let delta = 10f64.powf(r.range(-6.0, -2.0)) * if k % 2 == 0 { 1.0 } else { -1.0 };
+        let scale = 10f64.powf(r.range(-3.0, 3.0));
+        let given = (d + perp * delta) * scale;
+        let mut f = Vec::new();
+        rotation_minimizing_f32(&x.iter().map(|q| q.as_vec3()).collect::<Vec<_>>(), &v.iter().map(|q| q.as_vec3()).collect::<Vec<_>>(), Some(given.as_vec3()), false, &mut f);
+        let e = f.iter().map(ortho_error).fold(0.0f32, f32::max);
+        assert!(e <= 1e-6, "f32: given {given:?} (off the tangent by {delta:e}): frames off orthonormal by {e:e}: {:?}", f[0]);
+        worst32 = worst32.max(e);
+        let mut g = Vec::new();
+        rotation_minimizing(&x, &v, Some(given), false, &mut g);
+        for fr in &g {
+            let e = [fr.tangent.length() - 1.0, fr.normal.length() - 1.0, fr.tangent.dot(fr.normal), (fr.tangent.cross(fr.normal) - fr.binormal).length()].iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            assert!(e <= 1e-12, "f64: given {given:?}: frame off orthonormal by {e:e}");
+            worst64 = worst64.max(e);
+        }
+    }
+    eprintln!("first normals near the tangent: orthonormal to {worst32:.1e} (f32), {worst64:.1e} (f64)");
+}

@@ -201,3 +201,29 @@ fn a_view_along_the_tangent_gives_the_frames_ribbon() {
         assert!(((a - b).length() - 0.5).abs() < 1e-6 && (a - b).dot(Vec3::X).abs() < 1e-6, "{pair:?}");
     }
 }
+
+/// A ribbon facing a view nearly along the tangent (just past the floor
+/// where the binormal is taken): its normal is across the tangent to 10⁻⁶.
+#[test]
+fn a_view_nearly_along_the_tangent_gives_a_normal_across_it() {
+    let mut r = Rng::new(0x71e);
+    let mut worst = 0.0f32;
+    for k in 0..2000 {
+        let t = r.point(3, 1.0).truncate().normalize().as_vec3();
+        let p: Vec<Vec3> = (0..3).map(|j| t * j as f32).collect();
+        let d = vec![t; 3];
+        let mut frames = Vec::new();
+        rotation_minimizing_f32(&p, &d, None, false, &mut frames);
+        let delta = 10f32.powf(r.range(-6.0, -2.0) as f32) * if k % 2 == 0 { 1.0 } else { -1.0 };
+        let view = t + t.any_orthonormal_vector() * delta;
+        let mut verts = Vec::new();
+        Mesh::Ribbon { view: Some(view) }.for_each_vertex(&p, &frames, |_| 1.0, false, |v| verts.push(v));
+        for (v, f) in verts.iter().zip(frames.iter().flat_map(|f| [f, f])) {
+            let n = Vec3::from(v.normal);
+            let e = n.dot(f.tangent).abs().max((n.length() - 1.0).abs());
+            assert!(e <= 1e-6, "view {view:?} (off the tangent by {delta:e}): the ribbon's normal {n:?} is {e:e} off unit and across {:?}", f.tangent);
+            worst = worst.max(e);
+        }
+    }
+    eprintln!("ribbon normals for views near the tangent: across it to {worst:.1e}");
+}
