@@ -329,3 +329,50 @@ fn a_first_normal_nearly_along_the_tangent_gives_an_orthonormal_first_frame() {
     }
     eprintln!("first normals near the tangent: orthonormal to {worst32:.1e} (f32), {worst64:.1e} (f64)");
 }
+
+/// docs/math.md#frames: f32 frames of curves beyond about 1.8·10¹⁹ (whose
+/// squares overflow) stay defined and orthonormal, and a closed one meets
+/// itself where no square overflows (10¹⁸ and more).
+#[test]
+fn huge_closed_curves_stay_defined_in_f32() {
+    let mut r = Rng::new(0xb16);
+    let mut worst = (0.0f32, 0.0f32, 0.0f32);
+    for k in 0..300 {
+        let scale = 10f64.powf(r.range(18.0, 36.0));
+        let (a, b) = (r.point(3, scale), r.point(3, scale));
+        let (ta, tb) = (r.point(3, scale * 2.0), r.point(3, scale * 2.0));
+        let segs = [Segment::hermite(a, b, ta, tb), Segment::hermite(b, a, tb, ta)];
+        let per = [1usize, 3, 16][k % 3];
+        let (mut x, mut d) = (Vec::new(), Vec::new());
+        for s in &segs {
+            for j in 0..per {
+                let t = j as f64 / per as f64;
+                x.push(s.position(t).truncate().as_vec3());
+                d.push(s.velocity(t).truncate().as_vec3());
+            }
+        }
+        x.push(x[0]);
+        d.push(d[0]);
+        for closed in [false, true] {
+            let mut g = Vec::new();
+            rotation_minimizing_f32(&x, &d, None, closed, &mut g);
+            let e = g.iter().map(ortho_error).fold(0.0f32, |m, e| if e.is_nan() { f32::NAN } else { m.max(e) });
+            assert!(e <= 1e-6, "scale {scale:e}, {} samples, closed {closed}: off orthonormal by {e:e}", x.len());
+            worst.0 = worst.0.max(e);
+            // Where a derivative's or a chord's square overflows, the
+            // frames no longer turn with the curve (docs): its last tangent
+            // need not be its first, and the twist about it cannot close.
+            let squares = d.iter().all(|v| v.length_squared().is_finite()) && x.windows(2).all(|w| (w[1] - w[0]).length_squared().is_finite());
+            if closed {
+                let gap = (g[0].normal - g[g.len() - 1].normal).length();
+                assert!(!squares || gap < 1e-5, "scale {scale:e}, {} samples: gap {gap:e}", x.len());
+                if squares {
+                    worst.1 = worst.1.max(gap);
+                } else {
+                    worst.2 = worst.2.max(gap);
+                }
+            }
+        }
+    }
+    eprintln!("huge curves in f32: orthonormal to {:.1e}, closed gap {:.1e} (where squares overflow: {:.2})", worst.0, worst.1, worst.2);
+}
