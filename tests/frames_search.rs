@@ -376,3 +376,46 @@ fn huge_closed_curves_stay_defined_in_f32() {
     }
     eprintln!("huge curves in f32: orthonormal to {:.1e}, closed gap {:.1e} (where squares overflow: {:.2})", worst.0, worst.1, worst.2);
 }
+
+/// `rotation_minimizing_runs` (groups of LANES curves and the rest one at
+/// a time) on curves of 1 to 29 samples with hostile values: the bits of
+/// one curve at a time.
+#[test]
+fn hostile_runs_have_the_bits_of_one_at_a_time() {
+    let mut r = Rng::new(0x7a);
+    for len in [1usize, 2, 3, 5, 29] {
+        for curves in [1usize, LANES - 1, LANES, LANES + 1, 2 * LANES + 3] {
+            let (mut p, mut d) = (Vec::new(), Vec::new());
+            for c in 0..curves {
+                let scale = 10f64.powf(r.range(-3.0, 3.0));
+                let s = hostile(&mut r, c % 5, scale, 0.0);
+                for j in 0..len {
+                    let t = j as f64 / (len.max(2) - 1) as f64;
+                    let (mut q, mut v) = (s.position(t).as_vec4(), s.velocity(t).as_vec4());
+                    match r.below(8) {
+                        0 => v = Vec4::splat(f32::NAN),
+                        1 => v = Vec4::ZERO,
+                        2 => q.w = f32::NAN,
+                        3 => v.y = f32::INFINITY,
+                        _ => {}
+                    }
+                    p.push(q);
+                    d.push(v);
+                }
+            }
+            let zero = Frame { tangent: Vec3::ZERO, normal: Vec3::ZERO, binormal: Vec3::ZERO };
+            let mut runs = vec![zero; p.len()];
+            splajn::frames::rotation_minimizing_runs(&p, &d, len, &mut runs);
+            for c in 0..curves {
+                let x: Vec<Vec3> = p[c * len..(c + 1) * len].iter().map(|v| v.truncate()).collect();
+                let v: Vec<Vec3> = d[c * len..(c + 1) * len].iter().map(|v| v.truncate()).collect();
+                let mut one = Vec::new();
+                rotation_minimizing_f32(&x, &v, None, false, &mut one);
+                let bits = |f: &Frame<Vec3>| [f.tangent, f.normal, f.binormal].map(|v| v.to_array().map(f32::to_bits));
+                for k in 0..len {
+                    assert_eq!(bits(&runs[c * len + k]), bits(&one[k]), "len {len}, {curves} curves: curve {c} sample {k}");
+                }
+            }
+        }
+    }
+}
