@@ -86,6 +86,12 @@ def _integers(a: Any, name: str, what: str) -> np.ndarray:
     if c.ndim != 1:
         raise ValueError(f"{name} must be 1-D ({what}), not of shape {c.shape}")
     if c.size and not np.issubdtype(c.dtype, np.integer):
+        # Python integers past int64 make an object array: too large, not
+        # of the wrong type.
+        if c.dtype == object and all(isinstance(x, int) and not isinstance(x, bool) for x in c):
+            huge = [i for i, x in enumerate(c) if not -(2**63) <= x < 2**63]
+            if huge:
+                raise ValueError(f"{name}[{huge[0]}] is {c[huge[0]]}, beyond 64-bit integers ({what})")
         raise TypeError(f"{name} must be integers, not {c.dtype}")
     return c
 

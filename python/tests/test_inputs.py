@@ -98,6 +98,12 @@ def test_counts_must_add_up():
         splajn.tessellate(grid(10), [4.0, 6.0])
     with pytest.raises(ValueError, match="1-D"):
         splajn.tessellate(grid(10), [[4, 6]])
+    # A Python integer past int64 makes NumPy an object array: too large,
+    # not of the wrong type (it said "must be integers, not object").
+    with pytest.raises(ValueError, match=r"counts\[1\] is 1180591620717411303424, beyond 64-bit integers"):
+        splajn.tessellate(grid(10), [4, 2**70])
+    with pytest.raises(TypeError, match="integers, not object"):
+        splajn.tessellate(grid(10), np.array([4, 6], dtype=object))
 
 
 def test_zero_curves():
