@@ -1717,6 +1717,40 @@ fn endless_input_that_is_not_json_or_hair_is_refused_by_its_start() {
     assert_eq!(o.stdout, whole.stdout);
 }
 
+/// A stream that starts as JSON or HAIR and then goes on with something
+/// else (`/dev/zero` after a `{` or after a whole `.hair` file) was read
+/// to its end, which never came, until memory ran out. JSON is parsed as
+/// it arrives and refused where it stops being JSON; HAIR is read no
+/// further than its header's sizes and 64 KiB (bytes after the last array
+/// are counted up to that many).
+#[test]
+fn endless_input_after_a_json_or_hair_start_is_refused_where_it_goes_wrong() {
+    let d = dir("endless-after-start");
+    let sh = |script: &str| {
+        let mut c = Command::new("sh");
+        c.args(["-c", script, env!("CARGO_BIN_EXE_splajn")]).current_dir(&d).env("XDG_RUNTIME_DIR", "/tmp");
+        set_limit(&mut c, libc::RLIMIT_AS, GIB);
+        c.output().unwrap()
+    };
+    let o = sh(r#"(printf '{'; cat /dev/zero) | "$0" eval - -q -o /dev/null"#);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).starts_with("splajn: error: stdin: key must be a string at line 1 column 2"), "{}", stderr(&o));
+    let json = r#"{"curves": [{"points": [[0, 0], [1, 1]], "kind": "catmull-rom", "samples_per_segment": 1}]}"#;
+    let o = sh(&format!(r#"(printf '%s' '{json}'; cat /dev/zero) | "$0" eval - -q -o /dev/null"#));
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).starts_with("splajn: error: stdin: trailing characters at line 1 column 92"), "{}", stderr(&o));
+    // An error inside a character of several bytes: the same message as
+    // the whole stream's, not a complaint about a cut character.
+    std::fs::write(d.join("e.json"), "{ \u{e9} }").unwrap();
+    let o = sh(r#"cat e.json | "$0" eval - -q"#);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).starts_with("splajn: error: stdin: key must be a string at line 1 column 3"), "{}", stderr(&o));
+    let groom = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/groom.hair");
+    let o = sh(&format!(r#"(cat '{}'; cat /dev/zero) | "$0" eval - -q -o /dev/null"#, groom.display()));
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).starts_with("splajn: error: stdin: more than 65536 bytes after the last array (the header says 2000 strands"), "{}", stderr(&o));
+}
+
 /// Runs `c` as `nobody` (uid and gid 65534) when the tests run as root.
 fn as_nobody(c: &mut Command) {
     // SAFETY: only async-signal-safe calls between fork and exec.

@@ -10,7 +10,7 @@ use splajn::io::encode::{self, Encoder, Precision, UsdCurves};
 use splajn::io::meshes::{MeshFile, MeshFormat};
 use splajn::io::widths::{Constant, PointWidths, Widths};
 use splajn::mesh::Mesh;
-use splajn::io::hair::HairFile;
+use splajn::io::hair::{HairError, HairFile};
 use splajn::io::rows::PointRows;
 use splajn::io::spec::{self, CurveSpec, EndSpec, EndsSpec, Kind, OneOrMany, ParametrizationSpec, Periodic, SamplingSpec, SpecCurves};
 use splajn::table::SegmentTable;
@@ -413,8 +413,12 @@ pub fn read(path: &Path, a: &EvalArgs) -> Result<Input, Failure> {
     // arrays; anything else whole, as JSON.
     let mut hair = None;
     let mut bytes = Vec::new();
+    // Read by `read_sniffed`, which stops a sniff's worth past where a HAIR
+    // file's sizes end.
+    let mut streamed = false;
     if is_stdio(path) {
         bytes = read_sniffed(std::io::stdin().lock()).map_err(cannot)?;
+        streamed = true;
         // Closed or empty: said so, not taken for JSON (whose errors then
         // spoke of the options or of an early end).
         if bytes.is_empty() {
@@ -434,13 +438,21 @@ pub fn read(path: &Path, a: &EvalArgs) -> Result<Input, Failure> {
     } else {
         // A device or a pipe (no size to read to) is sniffed as stdin is.
         let file = std::fs::File::open(path).map_err(cannot)?;
-        bytes = if file.metadata().map_err(cannot)?.is_file() { std::fs::read(path) } else { read_sniffed(&file) }.map_err(cannot)?;
+        streamed = !file.metadata().map_err(cannot)?.is_file();
+        bytes = if streamed { read_sniffed(&file) } else { std::fs::read(path) }.map_err(cannot)?;
         if bytes.starts_with(b"HAIR") || is_hair_name(path) {
             hair = Some(HairFile::parse(&bytes));
         }
     }
     if let Some(hair) = hair {
-        let hair = hair.map_err(|e| Failure(format!("{file}: {e}")))?;
+        let hair = hair.map_err(|e| match e {
+            // A stream is read no further than the header's sizes and a
+            // sniff's worth (`read_sniffed`): how many more follow is not known.
+            HairError::TrailingBytes { extra, strands, points } if streamed && extra > SNIFF_BYTES as u64 => {
+                Failure(format!("{file}: more than {SNIFF_BYTES} bytes after the last array (the header says {strands} strands, {points} points; a stream is read no further); the file may be damaged or its counts wrong"))
+            }
+            e => Failure(format!("{file}: {e}")),
+        })?;
         let template = hair_template(a)?;
         // The options, not a strand, are at fault: the reason alone.
         let spec = template.spec(0).map_err(|e| Failure(format!("{file}: the options for its strands: {}", as_flags(&e.reason().to_string()))))?;
@@ -508,8 +520,58 @@ fn read_sniffed(mut r: impl std::io::Read) -> std::io::Result<Vec<u8>> {
             Some(_) => return Ok(bytes),
         }
     }
-    r.read_to_end(&mut bytes)?;
+    if bytes.starts_with(b"HAIR") {
+        // No further than the header's sizes and a sniff's worth more: the
+        // parser counts bytes after the last array, up to that many.
+        if bytes.len() < 128 {
+            r.by_ref().take(128 - bytes.len() as u64).read_to_end(&mut bytes)?;
+        }
+        if let Some(len) = HairFile::length_from_header(&bytes) {
+            r.take((len + SNIFF_BYTES as u64 + 1).saturating_sub(bytes.len() as u64)).read_to_end(&mut bytes)?;
+        }
+        return Ok(bytes);
+    }
+    // JSON, parsed as it arrives: a stream that stops being JSON (`{` and
+    // then `/dev/zero`) is not read on to an end that never comes. The
+    // syntax alone; the bytes read are parsed again in full.
+    let head = std::mem::take(&mut bytes);
+    const BOM: &[u8] = b"\xef\xbb\xbf";
+    let json = head.strip_prefix(BOM).unwrap_or(&head);
+    let mut tee = Tee { r, seen: Vec::new() };
+    let syntax = {
+        let mut de = serde_json::Deserializer::from_reader(std::io::BufReader::with_capacity(SNIFF_BYTES, json.chain(&mut tee)));
+        <serde::de::IgnoredAny as serde::Deserialize>::deserialize(&mut de).and_then(|_| de.end())
+    };
+    let mut bytes = head;
+    bytes.append(&mut tee.seen);
+    if let Err(e) = syntax {
+        if e.is_io() {
+            return Err(e.into());
+        }
+        // The bytes up to the error and a buffer's worth after it, which
+        // may end inside a character: cut back to whole ones, so the
+        // parser gives the same error as on the whole stream.
+        if let Err(cut) = std::str::from_utf8(&bytes) {
+            if cut.error_len().is_none() {
+                bytes.truncate(cut.valid_up_to());
+            }
+        }
+    }
     Ok(bytes)
+}
+
+/// A reader that keeps a copy of what it reads.
+struct Tee<R> {
+    r: R,
+    seen: Vec<u8>,
+}
+
+impl<R: std::io::Read> std::io::Read for Tee<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.r.read(buf)?;
+        self.seen.extend_from_slice(&buf[..n]);
+        Ok(n)
+    }
 }
 
 /// A JSON curve's reason in the command's words, for a `.hair` file's

@@ -333,6 +333,22 @@ impl HairFile {
         Self::decode(&mut Stream { reader, len, at: 0 })
     }
 
+    /// The length that a HAIR file's header (its first 128 bytes) gives
+    /// the whole file: the header, the segments array and the arrays its
+    /// bits flag. `None` for fewer bytes, or for bits of unknown size
+    /// (refused anyway). A stream, which has no length of its own, is read
+    /// no further than this (`splajn eval -`: a file followed by
+    /// `/dev/zero` was read until memory ran out).
+    pub fn length_from_header(header: &[u8]) -> Option<u64> {
+        if header.len() < HEADER || u32_at(header, 12) & !KNOWN_BITS != 0 {
+            return None;
+        }
+        let (strands, points, arrays) = (u64::from(u32_at(header, 4)), u64::from(u32_at(header, 8)), u32_at(header, 12));
+        let per_point: u64 = [(POINTS_BIT, 12), (THICKNESS_BIT, 4), (TRANSPARENCY_BIT, 4), (COLORS_BIT, 12), (UVS_BIT, 8)].iter().filter(|(bit, _)| arrays & bit != 0).map(|(_, size)| size).sum();
+        let segments = if arrays & SEGMENTS_BIT != 0 { 2 * strands } else { 0 };
+        Some(HEADER as u64 + segments + points * per_point)
+    }
+
     fn decode(r: &mut impl Source) -> Result<Self, HairError> {
         // The magic first: a short file of something else (JSON named
         // .hair) is "not a HAIR file", not a truncated one.
@@ -565,6 +581,9 @@ mod tests {
         assert_eq!(HairFile::parse(&bytes).unwrap(), f);
         // Read from a stream of the file's length: the same file.
         assert_eq!(HairFile::read(&mut &bytes[..], bytes.len() as u64).unwrap(), f);
+        // The header alone gives the file's length (a stream's, read to it).
+        assert_eq!(HairFile::length_from_header(&bytes[..128]), Some(bytes.len() as u64));
+        assert_eq!(HairFile::length_from_header(&bytes[..127]), None);
     }
 
     #[test]
