@@ -721,6 +721,18 @@ fn plot_of_a_huge_input_is_bounded_and_says_so() {
     assert_eq!(&fs::read(&png).unwrap()[1..4], b"PNG");
 }
 
+/// A picture of too many samples was refused with "lower
+/// samples_per_segment" whatever gave the samples: a spacing plan has no
+/// such field. The refusal names both ways to fewer samples.
+#[test]
+fn plot_of_too_many_samples_says_how_to_have_fewer() {
+    let (d, input) = dir_with("plot-too-many", "spaced.json", r#"{"curves": [{"kind": "catmull-rom", "sampling": {"spacing": 1e-9}, "points": [[0, 0], [1, 1], [2, 0]]}]}"#);
+    let (status, err, _) = run_limited(&["plot", input.to_str().unwrap(), "-o", d.join("spaced.svg").to_str().unwrap()], GIB);
+    assert_eq!(status.code(), Some(1), "{err}");
+    assert!(err.contains("the picture's 2886395994 samples and their drawing need"), "{err}");
+    assert!(err.contains("; fewer samples: a lower samples_per_segment, or a sampling plan of fewer (a larger spacing or tolerance, a smaller arc_length)"), "{err}");
+}
+
 /// `plot` built and sampled every strand before choosing the 2000 it
 /// draws: 300000 strands of 16 points (58 MB) took 1.5 GB, and aborted
 /// under `ulimit -v 1000000`. Only the strands drawn are built now.

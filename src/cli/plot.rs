@@ -214,7 +214,7 @@ pub fn curves_picture(input: &std::path::Path, title: Option<&str>, ribbon: Opti
     let longest = table.curves.iter().zip(controls).map(|(c, p)| c.samples.max(p.len())).max().unwrap_or(0);
     let need = table.samples as u64 * per_sample + d.picture_bytes(points, longest, ribbon.is_some());
     super::memory::check(need, &format!("the picture's {} samples and their drawing", table.samples))
-        .map_err(|m| Failure(format!("{file}: {m}; lower samples_per_segment")))?;
+        .map_err(|m| Failure(format!("{file}: {m}; fewer samples: a lower samples_per_segment, or a sampling plan of fewer (a larger spacing or tolerance, a smaller arc_length)")))?;
     let (pos, vel) = eval::evaluate(&table, Backend::Cpu, ribbon.is_some(), true)?;
     let ribbons = match (ribbon, vel) {
         (Some(width), Some(vel)) => ribbons(input, &drawn, &table, &pos, &vel, width)?,
