@@ -131,13 +131,30 @@ impl Spec {
     /// can report as the options' fault, once, rather than as every
     /// curve's.
     pub fn probe(&self, dim: usize) -> Result<()> {
-        let points = Self::probe_points(dim)?;
+        let points = Self::probe_points_of(dim, self.probe_len())?;
         self.spline.build(&points)?;
         let rows = Spec::new(self.spline.clone(), crate::sampling::Sampling::ONE.into());
         Spec::table_blaming([(&rows, &points)], false).map(|_| ()).map_err(|e| match e {
             SplineError::Curve { source, .. } => *source,
             e => e,
         })
+    }
+
+    /// The point count that the spline's per-point fields (shape values
+    /// per point, given knots) are for, else 8: on 8 points those fields
+    /// failed the probe, and an overflow they made was blamed on the
+    /// coordinates.
+    fn probe_len(&self) -> usize {
+        let n = match &self.spline {
+            Spline::KochanekBartels { params: crate::kochanek::TcbParams::PerPoint(ps), .. } => ps.len(),
+            Spline::GlobalKnots { knots: crate::tangents::Knots::Values(u), .. } => {
+                // One knot per segment end: the points of that many segments.
+                let segments = u.len().saturating_sub(1);
+                if self.spline.segment_count(segments) == segments { segments } else { segments + 1 }
+            }
+            _ => 8,
+        };
+        n.max(2)
     }
 
     /// `e`, an error of one of the spec's curves (of `dim` coordinates),
@@ -158,12 +175,19 @@ impl Spec {
     /// helix, the first `dim` (2 to 4) of `(cos a, sin a, 0.3 a, 0.1 a)`
     /// for `a = 0 … 7`.
     pub fn probe_points(dim: usize) -> Result<Points> {
+        Self::probe_points_of(dim, 8)
+    }
+
+    /// The points [`Spec::probe`] tries: [`Spec::probe_points`], or as many
+    /// as the spec's per-point fields are for (`n ≥ 2`), along the same
+    /// turns of the helix.
+    fn probe_points_of(dim: usize, n: usize) -> Result<Points> {
         if !(2..=4).contains(&dim) {
             return Err(SplineError::UnsupportedDimension(dim));
         }
-        let rows: Vec<Vec<f64>> = (0..8)
+        let rows: Vec<Vec<f64>> = (0..n)
             .map(|i| {
-                let a = f64::from(i);
+                let a = 7.0 * i as f64 / (n - 1) as f64;
                 [a.cos(), a.sin(), 0.3 * a, 0.1 * a][..dim].to_vec()
             })
             .collect();

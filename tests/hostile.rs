@@ -986,6 +986,34 @@ fn a_json_curve_whose_fields_overflow_is_blamed_on_them() {
     assert!(stderr(&o).contains(&format!("curve 0: {fields}")), "{}", stderr(&o));
 }
 
+/// The probe behind [`a_json_curve_whose_fields_overflow_is_blamed_on_them`]
+/// ran on 8 points, which per-point shape values or given knots (one per
+/// point) do not fit: it failed for that, and the overflow of a curve of
+/// unit size was blamed on its coordinates. It probes as many points as
+/// those fields are for now.
+#[test]
+fn overflowing_per_point_fields_and_fields_beside_knots_are_blamed_on_them() {
+    let curve = |fields: &str| format!(r#"{{"samples_per_segment": 2, {fields}, "points": [[0,0],[1,1],[2,0]]}}"#);
+    let (_, input) = dir_with(
+        "overflowing-per-point",
+        "fields.json",
+        format!(
+            r#"{{"curves": [{}, {}, {}]}}"#,
+            curve(r#""kind": "kochanek-bartels", "tension": [0, -1e300, 0]"#),
+            curve(r#""kind": "hermite", "knots": [0, 1, 2], "start": {"clamped": [1e308, 0]}"#),
+            curve(r#""kind": "kochanek-bartels", "closed": true, "bias": [0, 1e308, 0]"#),
+        ),
+    );
+    let report = input.with_extension("report.json");
+    let o = splajn(&["eval", input.to_str().unwrap(), "--keep-going", "--report", report.to_str().unwrap(), "-q"]);
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    let failed = report_failures(&report);
+    assert_eq!(failed.len(), 3, "{failed:?}");
+    for (k, (curve, error)) in failed.iter().enumerate() {
+        assert!(*curve == k as u64 && error.starts_with(&format!("curve {k}: its shape fields overflow on their own")), "{failed:?}");
+    }
+}
+
 /// `-o` renamed a new file over whatever was there: `-o /dev/null` (as
 /// root) replaced the device, a FIFO's reader waited forever, a link was
 /// replaced instead of its file, and a private file became world-readable.
