@@ -151,7 +151,10 @@ fn start_threads() -> Result<(), Failure> {
     }
     rayon::ThreadPoolBuilder::new().build_global().map_err(|e| {
         let threads = std::env::var("RAYON_NUM_THREADS").unwrap_or_else(|_| "one per core".into());
-        Failure(format!("cannot start the worker threads ({threads}): {e}; under an address-space limit (ulimit -v), set RAYON_NUM_THREADS lower"))
+        // A stack the system cannot map fails here too, with no limit set:
+        // RUST_MIN_STACK=99999999999999 was told of ulimit -v alone.
+        let stack = std::env::var("RUST_MIN_STACK").map(|s| format!(" or RUST_MIN_STACK (each thread's stack, {s} bytes)")).unwrap_or_default();
+        Failure(format!("cannot start the worker threads ({threads}): {e}; set RAYON_NUM_THREADS{stack} lower (under an address-space limit, ulimit -v, the stacks must fit in it)"))
     })
 }
 

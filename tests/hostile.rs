@@ -227,6 +227,19 @@ fn many_threads_under_an_address_space_cap_are_refused_or_run() {
     }
 }
 
+/// Worker threads whose stacks (RUST_MIN_STACK) the system cannot map
+/// failed with no address-space limit set, and the error spoke of that
+/// limit and RAYON_NUM_THREADS alone. It names RUST_MIN_STACK.
+#[test]
+fn a_thread_stack_that_cannot_be_mapped_is_named() {
+    let d = dir("huge-stacks");
+    let curves = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/curves.json");
+    // 1 PB a stack: beyond any 64-bit machine's user address space.
+    let o = bin().args(["eval", curves.to_str().unwrap(), "-q", "-o", "/dev/null"]).env("RUST_MIN_STACK", "1000000000000000").current_dir(&d).output().unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("; set RAYON_NUM_THREADS or RUST_MIN_STACK (each thread's stack, 1000000000000000 bytes) lower"), "{}", stderr(&o));
+}
+
 /// A `.hair` file with array bits the format does not define, or bytes
 /// after its last array, was read as if neither were there. Both are
 /// refused, naming the file, whether it is read by name or from stdin;
