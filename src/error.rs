@@ -39,7 +39,7 @@ pub enum SplineError {
     #[error("points must have 2, 3 or 4 components, not {0}")]
     UnsupportedDimension(usize),
     /// A point or vector whose width differs from the rest of its curve.
-    #[error("{what} has {given} components, but the curve has {expected}")]
+    #[error("{what} has {given} {}, but the curve has {expected}", if *.given == 1 { "component" } else { "components" })]
     DimensionMismatch {
         /// What was checked, as the message names it.
         what: String,

@@ -240,6 +240,18 @@ fn a_thread_stack_that_cannot_be_mapped_is_named() {
     assert!(stderr(&o).contains("; set RAYON_NUM_THREADS or RUST_MIN_STACK (each thread's stack, 1000000000000000 bytes) lower"), "{}", stderr(&o));
 }
 
+/// One of a thing was counted in the plural: "point 1 has 1 components",
+/// "past the input's 1 curves".
+#[test]
+fn one_of_a_thing_is_counted_in_the_singular() {
+    let (_, input) = dir_with("singular", "one.json", r#"{"curves": [{"kind": "catmull-rom", "samples_per_segment": 2, "points": [[0, 0], [1], [2, 0]]}]}"#);
+    let o = splajn(&["eval", input.to_str().unwrap(), "-q"]);
+    assert!(stderr(&o).contains("one.json: curve 0: point 1 has 1 component, but the curve has 2"), "{}", stderr(&o));
+    let o = splajn(&["eval", input.to_str().unwrap(), "-q", "--curves", "1:1"]);
+    assert!(stderr(&o).contains("--curves 1:1 ends at 2, past the input's 1 curve"), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("1 curves"), "{}", stderr(&o));
+}
+
 /// A `.hair` file with array bits the format does not define, or bytes
 /// after its last array, was read as if neither were there. Both are
 /// refused, naming the file, whether it is read by name or from stdin;

@@ -758,7 +758,7 @@ pub fn run(a: EvalArgs) -> Result<usize, Failure> {
     let total = whole.len();
     let range = match a.curves {
         Some(CurveRange { start, count }) if start + count > total => {
-            return Err(Failure(format!("{file}: --curves {start}:{count} ends at {}, past the input's {total} {unit}s", start + count)));
+            return Err(Failure(format!("{file}: --curves {start}:{count} ends at {}, past the input's {total} {unit}{}", start + count, if total == 1 { "" } else { "s" })));
         }
         Some(CurveRange { start, count }) => start..start + count,
         None => 0..total,
