@@ -417,8 +417,19 @@ pub fn read(path: &Path, a: &EvalArgs) -> Result<Input, Failure> {
     // file's sizes end.
     let mut streamed = false;
     if is_stdio(path) {
-        bytes = read_sniffed(std::io::stdin().lock()).map_err(cannot)?;
-        streamed = true;
+        // Redirected from a regular file (`- < curves.json`): read whole, as
+        // the file by its name is (the stream's syntax check as it arrives
+        // took a 64 MB file's read from 0.5 s to 0.9 s).
+        match stdin_file().filter(|f| f.metadata().is_ok_and(|m| m.is_file())) {
+            Some(mut f) => {
+                use std::io::Read as _;
+                f.read_to_end(&mut bytes).map_err(cannot)?;
+            }
+            None => {
+                bytes = read_sniffed(std::io::stdin().lock()).map_err(cannot)?;
+                streamed = true;
+            }
+        }
         // Closed or empty: said so, not taken for JSON (whose errors then
         // spoke of the options or of an early end).
         if bytes.is_empty() {
@@ -492,6 +503,18 @@ pub fn read(path: &Path, a: &EvalArgs) -> Result<Input, Failure> {
 
 /// Bytes read before [`read_sniffed`] judges its input by them.
 const SNIFF_BYTES: usize = 64 * 1024;
+
+/// Standard input as a file of its own (the same open file), where the
+/// platform says what it is.
+fn stdin_file() -> Option<std::fs::File> {
+    #[cfg(unix)]
+    {
+        use std::os::fd::AsFd as _;
+        std::io::stdin().as_fd().try_clone_to_owned().ok().map(std::fs::File::from)
+    }
+    #[cfg(not(unix))]
+    None
+}
 
 /// All of `r`, unless its first byte past white space (and a byte-order
 /// mark) can start neither a JSON object nor a HAIR file's magic: then

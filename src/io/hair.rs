@@ -34,6 +34,10 @@ pub const UVS_BIT: u32 = 32;
 /// The header bits that a reader knows the array of, with what each flags
 /// (for [`HairError::UnknownArrays`]'s words).
 const DEFINED: [(u32, &str); 6] = [(SEGMENTS_BIT, "segments"), (POINTS_BIT, "points"), (THICKNESS_BIT, "thickness"), (TRANSPARENCY_BIT, "transparency"), (COLORS_BIT, "colour"), (UVS_BIT, "LuxCoreRender's UVs")];
+
+/// The per-point arrays in the order they follow the segments array: the
+/// bit that flags each, its bytes a point, and its name in errors.
+const ARRAYS: [(u32, u64, &str); 5] = [(POINTS_BIT, 12, "points array"), (THICKNESS_BIT, 4, "thickness array"), (TRANSPARENCY_BIT, 4, "transparency array"), (COLORS_BIT, 12, "color array"), (UVS_BIT, 8, "UV array")];
 /// Every header bit that a reader knows the array of.
 pub const KNOWN_BITS: u32 = {
     let mut bits = 0;
@@ -344,7 +348,7 @@ impl HairFile {
             return None;
         }
         let (strands, points, arrays) = (u64::from(u32_at(header, 4)), u64::from(u32_at(header, 8)), u32_at(header, 12));
-        let per_point: u64 = [(POINTS_BIT, 12), (THICKNESS_BIT, 4), (TRANSPARENCY_BIT, 4), (COLORS_BIT, 12), (UVS_BIT, 8)].iter().filter(|(bit, _)| arrays & bit != 0).map(|(_, size)| size).sum();
+        let per_point: u64 = ARRAYS.iter().filter(|(bit, ..)| arrays & bit != 0).map(|(_, size, _)| size).sum();
         let segments = if arrays & SEGMENTS_BIT != 0 { 2 * strands } else { 0 };
         Some(HEADER as u64 + segments + points * per_point)
     }
@@ -390,7 +394,6 @@ impl HairFile {
         // All flagged arrays must fit in the rest of the file before any is
         // read, and fill it: bytes after them are a damaged file or wrong counts.
         let n = u64::from(point_count);
-        const ARRAYS: [(u32, u64, &str); 5] = [(POINTS_BIT, 12, "points array"), (THICKNESS_BIT, 4, "thickness array"), (TRANSPARENCY_BIT, 4, "transparency array"), (COLORS_BIT, 12, "color array"), (UVS_BIT, 8, "UV array")];
         let arrays_len = ARRAYS.iter().filter(|(bit, ..)| arrays & bit != 0).fold(0u64, |acc, (_, size, _)| acc.saturating_add(n.saturating_mul(*size)));
         let rest = (r.len() - r.at()) as u64;
         if arrays_len > rest {
