@@ -250,6 +250,10 @@ fn one_of_a_thing_is_counted_in_the_singular() {
     let o = splajn(&["eval", input.to_str().unwrap(), "-q", "--curves", "1:1"]);
     assert!(stderr(&o).contains("--curves 1:1 ends at 2, past the input's 1 curve"), "{}", stderr(&o));
     assert!(!stderr(&o).contains("1 curves"), "{}", stderr(&o));
+    // The backend note of a job of one sample.
+    let (_, one) = dir_with("singular-note", "one.json", r#"{"curves": [{"kind": "catmull-rom", "sampling": {"at": [0.5]}, "points": [[0, 0], [1, 1], [2, 0]]}]}"#);
+    let o = splajn(&["eval", one.to_str().unwrap(), "--backend", "auto"]);
+    assert!(o.status.success() && stderr(&o).contains("backend cpu: 1 sample is too few to gain from the GPU"), "{}", stderr(&o));
 }
 
 /// A `.hair` file with array bits the format does not define, or bytes

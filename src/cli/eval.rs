@@ -681,7 +681,7 @@ pub fn choose(backend: Backend, samples: u64, quiet: bool) -> Result<Option<GpuC
             Ok(Some(ctx))
         }
         Backend::Auto if samples < AUTO_GPU_MIN_SAMPLES as u64 => {
-            note(format!("backend cpu: {samples} samples are too few to gain from the GPU (below {AUTO_GPU_MIN_SAMPLES})"));
+            note(format!("backend cpu: {samples} {} too few to gain from the GPU (below {AUTO_GPU_MIN_SAMPLES})", if samples == 1 { "sample is" } else { "samples are" }));
             Ok(None)
         }
         Backend::Auto => {
