@@ -561,7 +561,9 @@ def _number(name: str, v: Any) -> float:
     except OverflowError:  # (an int beyond float64)
         f = np.float32(np.inf)
     if not np.isfinite(f):
-        raise ValueError(f"{name} is not a finite float32: {v}")
+        # An integer far past float32 by its length (10**400 was its 401 digits).
+        shown = f"an integer of {len(str(abs(int(v))))} digits" if isinstance(v, (int, np.integer)) and abs(int(v)) >= 10**20 else v
+        raise ValueError(f"{name} is not a finite float32: {shown}")
     return float(f)
 
 

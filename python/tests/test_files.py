@@ -235,6 +235,8 @@ def test_a_path_with_a_nul_byte_is_named_briefly():
         (dict(colors=[[1, 1, 1], [1, np.nan, 1], [1, 1, 1]]), ValueError, "colors[1, 1] is not a finite float32: nan"),
         (dict(default_thickness=np.nan), ValueError, "default_thickness is not a finite float32: nan"),
         (dict(default_thickness=-1e39), ValueError, "default_thickness is not a finite float32: -1e+39"),
+        (dict(default_thickness=10**400), ValueError, "default_thickness is not a finite float32: an integer of 401 digits"),
+        (dict(default_thickness=10**39), ValueError, "default_thickness is not a finite float32: an integer of 40 digits"),
         (dict(default_transparency=np.inf), ValueError, "default_transparency is not a finite float32: inf"),
         (dict(default_color=(1, np.nan, 1)), ValueError, "default_color[1] is not a finite float32: nan"),
         (dict(default_color=(1, 1)), ValueError, "default_color takes 3 numbers, not 2"),
