@@ -417,19 +417,14 @@ pub fn read(path: &Path, a: &EvalArgs) -> Result<Input, Failure> {
     // file's sizes end.
     let mut streamed = false;
     if is_stdio(path) {
-        // Redirected from a regular file (`- < curves.json`): read whole, as
+        // Redirected from a regular file (`- < curves.json`), read whole as
         // the file by its name is (the stream's syntax check as it arrives
         // took a 64 MB file's read from 0.5 s to 0.9 s).
-        match stdin_file().filter(|f| f.metadata().is_ok_and(|m| m.is_file())) {
-            Some(mut f) => {
-                use std::io::Read as _;
-                f.read_to_end(&mut bytes).map_err(cannot)?;
-            }
-            None => {
-                bytes = read_sniffed(std::io::stdin().lock()).map_err(cannot)?;
-                streamed = true;
-            }
+        (bytes, streamed) = match stdin_file() {
+            Some(f) => read_whole_or_sniffed(&f),
+            None => read_sniffed(std::io::stdin().lock()).map(|b| (b, true)),
         }
+        .map_err(cannot)?;
         // Closed or empty: said so, not taken for JSON (whose errors then
         // spoke of the options or of an early end).
         if bytes.is_empty() {
@@ -447,10 +442,7 @@ pub fn read(path: &Path, a: &EvalArgs) -> Result<Input, Failure> {
         let len = f.metadata().map_err(cannot)?.len();
         hair = Some(HairFile::read(&mut f, len));
     } else {
-        // A device or a pipe (no size to read to) is sniffed as stdin is.
-        let file = std::fs::File::open(path).map_err(cannot)?;
-        streamed = !file.metadata().map_err(cannot)?.is_file();
-        bytes = if streamed { read_sniffed(&file) } else { std::fs::read(path) }.map_err(cannot)?;
+        (bytes, streamed) = read_whole_or_sniffed(&std::fs::File::open(path).map_err(cannot)?).map_err(cannot)?;
         if bytes.starts_with(b"HAIR") || is_hair_name(path) {
             hair = Some(HairFile::parse(&bytes));
         }
@@ -516,6 +508,18 @@ fn stdin_file() -> Option<std::fs::File> {
     None
 }
 
+/// All of `file` where it is a regular file; a device or a pipe (no size
+/// to read to) by [`read_sniffed`], which the `true` says.
+fn read_whole_or_sniffed(mut file: &std::fs::File) -> std::io::Result<(Vec<u8>, bool)> {
+    use std::io::Read as _;
+    if file.metadata()?.is_file() {
+        let mut bytes = Vec::new();
+        file.read_to_end(&mut bytes)?;
+        return Ok((bytes, false));
+    }
+    Ok((read_sniffed(file)?, true))
+}
+
 /// All of `r`, unless its first byte past white space (and a byte-order
 /// mark) can start neither a JSON object nor a HAIR file's magic: then
 /// only what the first reads gave, which the parser rejects by its start.
@@ -546,8 +550,8 @@ fn read_sniffed(mut r: impl std::io::Read) -> std::io::Result<Vec<u8>> {
     if bytes.starts_with(b"HAIR") {
         // No further than the header's sizes and a sniff's worth more: the
         // parser counts bytes after the last array, up to that many.
-        if bytes.len() < 128 {
-            r.by_ref().take(128 - bytes.len() as u64).read_to_end(&mut bytes)?;
+        if bytes.len() < splajn::io::hair::HEADER {
+            r.by_ref().take((splajn::io::hair::HEADER - bytes.len()) as u64).read_to_end(&mut bytes)?;
         }
         if let Some(len) = HairFile::length_from_header(&bytes) {
             r.take((len + SNIFF_BYTES as u64 + 1).saturating_sub(bytes.len() as u64)).read_to_end(&mut bytes)?;

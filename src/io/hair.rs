@@ -53,7 +53,8 @@ pub const KNOWN_BITS: u32 = {
 fn defined_bits() -> String {
     DEFINED.iter().map(|(bit, what)| format!("{bit} {what}")).collect::<Vec<_>>().join(", ")
 }
-const HEADER: usize = 128;
+/// The header's bytes, before the arrays.
+pub const HEADER: usize = 128;
 
 /// A parsed HAIR file.
 #[derive(Debug, Clone, PartialEq)]
