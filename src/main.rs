@@ -176,8 +176,11 @@ fn worker_threads() -> usize {
 fn derivatives_before_a_file(args: impl IntoIterator<Item = std::ffi::OsString>) -> Vec<std::ffi::OsString> {
     let mut args: Vec<std::ffi::OsString> = args.into_iter().collect();
     for i in 0..args.len().saturating_sub(1) {
+        if args[i] != "--derivatives" {
+            continue;
+        }
         let next = args[i + 1].to_string_lossy();
-        if args[i] == "--derivatives" && !next.starts_with('-') && next.parse::<f64>().is_err() {
+        if !next.starts_with('-') && next.parse::<f64>().is_err() {
             args[i] = "--derivatives=1".into();
         }
     }
