@@ -56,19 +56,9 @@ static CHILD_GPU: Mutex<Option<(u32, &'static Gpu)>> = Mutex::new(None);
 
 /// This process's GPU context: [`GPU`], or a forked child's own.
 fn gpu_context() -> &'static Gpu {
-    let me = std::process::id();
-    if *PARENT.get_or_init(|| me) == me {
-        return &GPU;
-    }
-    let mut child = CHILD_GPU.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-    match *child {
-        Some((pid, gpu)) if pid == me => gpu,
-        _ => {
-            let gpu = Box::leak(Box::new(Mutex::new(None)));
-            *child = Some((me, gpu));
-            gpu
-        }
-    }
+    let Some(me) = forked_child() else { return &GPU };
+    let Ok(gpu) = childs_own(&CHILD_GPU, me, || Ok::<_, std::convert::Infallible>(&*Box::leak(Box::new(Mutex::new(None)))));
+    gpu
 }
 
 thread_local! {
@@ -109,18 +99,29 @@ static CHILD_POOL: Mutex<Option<(u32, std::sync::Arc<rayon::ThreadPool>)>> = Mut
 /// This process's own pool where it is a forked child ([`PARENT`]); None
 /// where rayon's global one serves.
 fn forked_pool() -> PyResult<Option<std::sync::Arc<rayon::ThreadPool>>> {
+    let Some(me) = forked_child() else { return Ok(None) };
+    let build = || rayon::ThreadPoolBuilder::new().build().map(std::sync::Arc::new).map_err(|e| PyRuntimeError::new_err(format!("a thread pool for this forked process: {e}")));
+    childs_own(&CHILD_POOL, me, build).map(Some)
+}
+
+/// This process's id where it is a child forked after the first call
+/// ([`PARENT`]); None in that first process.
+fn forked_child() -> Option<u32> {
     let me = std::process::id();
-    if *PARENT.get_or_init(|| me) == me {
-        return Ok(None);
+    (*PARENT.get_or_init(|| me) != me).then_some(me)
+}
+
+/// The forked child `me`'s value in `slot`, made by `make` where the slot
+/// holds none or one inherited from the process that forked this one,
+/// which is never dropped (its threads or its device are not here).
+fn childs_own<T: Clone, E>(slot: &Mutex<Option<(u32, T)>>, me: u32, make: impl FnOnce() -> Result<T, E>) -> Result<T, E> {
+    let mut slot = slot.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    if let Some((_, v)) = slot.as_ref().filter(|(pid, _)| *pid == me) {
+        return Ok(v.clone());
     }
-    let mut pool = CHILD_POOL.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-    if let Some((_, p)) = pool.as_ref().filter(|(pid, _)| *pid == me) {
-        return Ok(Some(p.clone()));
-    }
-    let p = std::sync::Arc::new(rayon::ThreadPoolBuilder::new().build().map_err(|e| PyRuntimeError::new_err(format!("a thread pool for this forked process: {e}")))?);
-    // A parent's pool has no threads here to stop: never dropped.
-    std::mem::forget(pool.replace((me, p.clone())));
-    Ok(Some(p))
+    let v = make()?;
+    std::mem::forget(slot.replace((me, v.clone())));
+    Ok(v)
 }
 
 /// `f` in `pool` (a forked child's, [`forked_pool`]), or where it is
