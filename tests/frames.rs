@@ -308,23 +308,7 @@ fn framed_in_lanes<const L: usize>() {
             // Parallel to the first tangent: the default instead.
             _ => Some(der[l][0].truncate() * 2.0),
         });
-        let zero = Frame { tangent: Vec3::ZERO, normal: Vec3::ZERO, binormal: Vec3::ZERO };
-        let mut lanes = vec![vec![zero; n]; L];
-        {
-            let mut it = lanes.iter_mut();
-            let out: [&mut [Frame<Vec3>]; L] = std::array::from_fn(|_| it.next().unwrap().as_mut_slice());
-            splajn::frames::rotation_minimizing_lanes(std::array::from_fn(|l| pos[l].as_slice()), std::array::from_fn(|l| der[l].as_slice()), normals, out);
-        }
-        for l in 0..L {
-            let p: Vec<Vec3> = pos[l].iter().map(|v| v.truncate()).collect();
-            let d: Vec<Vec3> = der[l].iter().map(|v| v.truncate()).collect();
-            let mut one = Vec::new();
-            rotation_minimizing_f32(&p, &d, normals[l], false, &mut one);
-            let bits = |f: &Frame<Vec3>| [f.tangent, f.normal, f.binormal].map(|v| v.to_array().map(f32::to_bits));
-            for k in 0..n {
-                assert_eq!(bits(&lanes[l][k]), bits(&one[k]), "{L} lanes: round {round}, lane {l}, sample {k}");
-            }
-        }
+        common::framed_in_lanes_as_alone(&pos, &der, normals, round);
     }
 }
 

@@ -22,7 +22,7 @@ mod common;
 
 use common::Rng;
 use glam::{DVec3, DVec4, Vec3, Vec4};
-use splajn::frames::{rotation_minimizing, rotation_minimizing_f32, rotation_minimizing_lanes, Frame, LANES, WIDE_LANES};
+use splajn::frames::{rotation_minimizing, rotation_minimizing_f32, Frame, LANES, WIDE_LANES};
 use splajn::segment::Segment;
 
 /// Double reflection (Wang et al. 2008) straight from the paper, on the
@@ -205,22 +205,8 @@ fn lanes_against_one<const L: usize>(seed: u64) {
             3 => Some(Vec3::ZERO),
             _ => Some(Vec3::new(1e-30, 0.0, 1e-30)),
         });
-        let zero = Frame { tangent: Vec3::ZERO, normal: Vec3::ZERO, binormal: Vec3::ZERO };
-        let mut lanes = vec![vec![zero; n]; L];
-        {
-            let mut it = lanes.iter_mut();
-            let out: [&mut [Frame<Vec3>]; L] = std::array::from_fn(|_| it.next().unwrap().as_mut_slice());
-            rotation_minimizing_lanes(std::array::from_fn(|l| pos[l].as_slice()), std::array::from_fn(|l| der[l].as_slice()), normals, out);
-        }
-        for l in 0..L {
-            let p: Vec<Vec3> = pos[l].iter().map(|v| v.truncate()).collect();
-            let d: Vec<Vec3> = der[l].iter().map(|v| v.truncate()).collect();
-            let mut one = Vec::new();
-            rotation_minimizing_f32(&p, &d, normals[l], false, &mut one);
-            let bits = |f: &Frame<Vec3>| [f.tangent, f.normal, f.binormal].map(|v| v.to_array().map(f32::to_bits));
-            for k in 0..n {
-                assert_eq!(bits(&lanes[l][k]), bits(&one[k]), "{L} lanes: round {round}, lane {l}, sample {k}: {:?} vs {:?}", lanes[l][k], one[k]);
-            }
+        let alone = common::framed_in_lanes_as_alone(&pos, &der, normals, round);
+        for (l, one) in alone.iter().enumerate() {
             // Defined everywhere: a zero or non-finite derivative, coincident
             // samples, a zero or tiny first normal, w ignored: orthonormal
             // (a derivative of 10⁻²² of the curve's scale may fall below

@@ -31,6 +31,15 @@ fn dir(test: &str) -> PathBuf {
 
 /// A test's own directory ([`dir`]) with `text` written in it as `name`:
 /// the directory and the file.
+/// `script` run by `sh` in `dir` under a 1 GiB address-space limit, with
+/// the command as `$0`.
+fn sh_under_a_gib(dir: &Path, script: &str) -> Output {
+    let mut c = Command::new("sh");
+    c.args(["-c", script, env!("CARGO_BIN_EXE_splajn")]).current_dir(dir).env("XDG_RUNTIME_DIR", "/tmp");
+    set_limit(&mut c, libc::RLIMIT_AS, GIB);
+    c.output().unwrap()
+}
+
 fn dir_with(test: &str, name: &str, text: impl AsRef<[u8]>) -> (PathBuf, PathBuf) {
     let d = dir(test);
     let path = d.join(name);
@@ -1766,12 +1775,7 @@ fn endless_input_that_is_not_json_or_hair_is_refused_by_its_start() {
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).starts_with("splajn: error: stdin: expected value at line 1 column 1"), "{}", stderr(&o));
     let d = dir("endless-input");
-    let sh = |script: &str| {
-        let mut c = Command::new("sh");
-        c.args(["-c", script, env!("CARGO_BIN_EXE_splajn")]).current_dir(&d).env("XDG_RUNTIME_DIR", "/tmp");
-        set_limit(&mut c, libc::RLIMIT_AS, GIB);
-        c.output().unwrap()
-    };
+    let sh = |script: &str| sh_under_a_gib(&d, script);
     let o = sh(r#"yes | "$0" eval - -q -o /dev/null"#);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).starts_with("splajn: error: stdin: expected value at line 1 column 1"), "{}", stderr(&o));
@@ -1795,12 +1799,7 @@ fn endless_input_that_is_not_json_or_hair_is_refused_by_its_start() {
 #[test]
 fn endless_input_after_a_json_or_hair_start_is_refused_where_it_goes_wrong() {
     let d = dir("endless-after-start");
-    let sh = |script: &str| {
-        let mut c = Command::new("sh");
-        c.args(["-c", script, env!("CARGO_BIN_EXE_splajn")]).current_dir(&d).env("XDG_RUNTIME_DIR", "/tmp");
-        set_limit(&mut c, libc::RLIMIT_AS, GIB);
-        c.output().unwrap()
-    };
+    let sh = |script: &str| sh_under_a_gib(&d, script);
     let o = sh(r#"(printf '{'; cat /dev/zero) | "$0" eval - -q -o /dev/null"#);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).starts_with("splajn: error: stdin: key must be a string at line 1 column 2"), "{}", stderr(&o));

@@ -241,3 +241,32 @@ pub fn planned_params(c: &splajn::Curve, plan: &splajn::Plan) -> Vec<(usize, f64
     }
     out
 }
+
+/// Frames the `L` curves `pos`, `der` (with their first `normals`) in
+/// lanes, asserts that each lane has the bits of its curve framed alone
+/// (`round` names the case), and returns those frames, curve by curve.
+pub fn framed_in_lanes_as_alone<const L: usize>(pos: &[Vec<glam::Vec4>], der: &[Vec<glam::Vec4>], normals: [Option<glam::Vec3>; L], round: usize) -> Vec<Vec<splajn::frames::Frame<glam::Vec3>>> {
+    use glam::Vec3;
+    use splajn::frames::Frame;
+    let n = pos[0].len();
+    let zero = Frame { tangent: Vec3::ZERO, normal: Vec3::ZERO, binormal: Vec3::ZERO };
+    let mut lanes = vec![vec![zero; n]; L];
+    {
+        let mut it = lanes.iter_mut();
+        let out: [&mut [Frame<Vec3>]; L] = std::array::from_fn(|_| it.next().unwrap().as_mut_slice());
+        splajn::frames::rotation_minimizing_lanes(std::array::from_fn(|l| pos[l].as_slice()), std::array::from_fn(|l| der[l].as_slice()), normals, out);
+    }
+    let bits = |f: &Frame<Vec3>| [f.tangent, f.normal, f.binormal].map(|v| v.to_array().map(f32::to_bits));
+    (0..L)
+        .map(|l| {
+            let p: Vec<Vec3> = pos[l].iter().map(|v| v.truncate()).collect();
+            let d: Vec<Vec3> = der[l].iter().map(|v| v.truncate()).collect();
+            let mut one = Vec::new();
+            splajn::frames::rotation_minimizing_f32(&p, &d, normals[l], false, &mut one);
+            for k in 0..n {
+                assert_eq!(bits(&lanes[l][k]), bits(&one[k]), "{L} lanes: round {round}, lane {l}, sample {k}: {:?} vs {:?}", lanes[l][k], one[k]);
+            }
+            one
+        })
+        .collect()
+}
