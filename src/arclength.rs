@@ -31,6 +31,8 @@ use glam::{DVec4, Vec4};
 
 use crate::segment::Segment;
 
+pub mod fitted;
+
 /// Gauss–Legendre on `[−1, 1]` with 8 nodes, as `(node, weight)` pairs of
 /// the positive half (the rule is symmetric), each the f64 nearest its
 /// value: truncated to 15 digits the weights summed to 1 − 10⁻¹⁵, and

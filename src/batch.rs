@@ -923,6 +923,21 @@ struct Scratch {
     /// The piece's frames, and one curve's samples for computing them.
     frames: Vec<Frame<glam::Vec3>>,
     frame_input: (Vec<glam::Vec3>, Vec<glam::Vec3>, Vec<Frame<glam::Vec3>>),
+    /// An arc-length curve evaluated straight from its segments.
+    direct: Direct,
+}
+
+/// What [`Batch::evaluate_direct`] keeps between curves.
+#[derive(Default)]
+struct Direct {
+    fits: crate::arclength::fitted::Fits,
+    lanes: Box<crate::arclength::fitted::Lanes>,
+    /// The curve's checked rows, and their coefficients.
+    rows: Vec<crate::table::GpuSegment>,
+    coefficients: Vec<[Vec4; 4]>,
+    /// Each sample's t, and after each segment's samples their end.
+    ts: Vec<f32>,
+    ends: Vec<usize>,
 }
 
 impl Scratch {
@@ -954,6 +969,7 @@ impl Pool {
             accelerations: Vec::new(),
             frames: Vec::new(),
             frame_input: (Vec::new(), Vec::new(), Vec::new()),
+            direct: Direct::default(),
         })
     }
     fn put(&self, mut s: Scratch) {
@@ -1484,10 +1500,7 @@ impl<'s> Batch<'s> {
         match group {
             Group::Curves(range) => {
                 let mut s = self.pool.take();
-                let r = self.build(range.clone(), &mut s).and_then(|()| {
-                    let t = &s.builder.table;
-                    cpu::evaluate_rows(t, 0..t.segments.len(), pos, vel, true)
-                });
+                let r = self.evaluate_curves::<true>(range.clone(), &mut s, pos, vel);
                 self.pool.put(s);
                 r
             }
@@ -1500,6 +1513,83 @@ impl<'s> Batch<'s> {
                 r
             }
         }
+    }
+}
+
+impl Batch<'_> {
+    /// Whether curve `i` is evaluated straight from its segments where
+    /// the caller asks for samples only ([`Batch::evaluate`],
+    /// [`Batch::evaluate_packed`]): an arc-length plan, whose rows the
+    /// CPU does not need (docs/math.md#arc-length).
+    fn direct(&self, i: usize) -> bool {
+        self.source.spec(i).sampling.by_length() && !self.failed.get(i).copied().unwrap_or(false)
+    }
+
+    /// Curves `range` into `pos` (and `vel`), which hold exactly their
+    /// samples: each arc-length curve straight from its segments, the runs
+    /// of other curves between them through their rows. Errors in curve
+    /// order.
+    fn evaluate_curves<const NT: bool>(&self, range: Range<usize>, s: &mut Scratch, pos: &mut [Vec4], mut vel: Option<&mut [Vec4]>) -> Result<()> {
+        // The run of curves through rows pending, and its first sample.
+        let (mut run, mut at, mut k) = (range.start, 0, 0);
+        for i in range.clone() {
+            let n = self.layout.curves[i].samples as usize;
+            if self.direct(i) {
+                self.rows_into::<NT>(run..i, s, &mut pos[at..k], vel.as_deref_mut().map(|v| &mut v[at..k]))?;
+                if !self.evaluate_direct::<NT>(i, s, &mut pos[k..k + n], vel.as_deref_mut().map(|v| &mut v[k..k + n]))? {
+                    self.rows_into::<NT>(i..i + 1, s, &mut pos[k..k + n], vel.as_deref_mut().map(|v| &mut v[k..k + n]))?;
+                }
+                (run, at) = (i + 1, k + n);
+            }
+            k += n;
+        }
+        self.rows_into::<NT>(run..range.end, s, &mut pos[at..k], vel.map(|v| &mut v[at..k]))?;
+        if NT {
+            cpu::fence();
+        }
+        Ok(())
+    }
+
+    /// Curves `range` through their rows into `pos` (and `vel`).
+    fn rows_into<const NT: bool>(&self, range: Range<usize>, s: &mut Scratch, pos: &mut [Vec4], vel: Option<&mut [Vec4]>) -> Result<()> {
+        if range.is_empty() {
+            return Ok(());
+        }
+        self.build(range, s)?;
+        let t = &s.builder.table;
+        cpu::evaluate_rows(t, 0..t.segments.len(), pos, vel, NT)
+    }
+
+    /// Arc-length curve `i`'s samples straight from its f64 segments into
+    /// `pos` (and `vel`), which hold exactly its samples: each sample's
+    /// `t` by `arclength::fitted`, then the rows' evaluation at it.
+    /// `Ok(false)` where the plan counts otherwise along the lengths found
+    /// there: the caller takes its rows.
+    fn evaluate_direct<const NT: bool>(&self, i: usize, s: &mut Scratch, pos: &mut [Vec4], mut vel: Option<&mut [Vec4]>) -> Result<bool> {
+        let spec = self.source.spec(i);
+        let dim = self.source.dim(i);
+        self.source.points(i, &mut s.points).map_err(|e| e.in_curve(i))?;
+        check_source(self.source, i, &s.points)?;
+        let Scratch { points, workspace, segments, builder, direct: d, .. } = s;
+        segments.clear();
+        let built = spec.spline.segments_into(points, workspace, segments).and_then(|()| builder.checked_rows(segments, &mut d.rows));
+        built.map_err(|e| spec.blamed(dim, e).in_curve(i))?;
+        let bases = &builder.table.bases;
+        d.coefficients.clear();
+        d.coefficients.extend(d.rows.iter().map(|r| cpu::coefficients(r, &bases[r.basis as usize])));
+        d.fits.fit(segments);
+        if crate::arclength::fitted::curve_params(&spec.sampling, pos.len(), &d.fits, &d.coefficients, &mut d.lanes, &mut d.ts, &mut d.ends).is_none() {
+            return Ok(false);
+        }
+        let mut k0 = 0;
+        for (r, &k1) in d.ends.iter().enumerate() {
+            if k1 > k0 {
+                let origin = Vec4::from_array(d.rows[r].origin);
+                cpu::row_at::<NT>(&d.coefficients[r], origin, &d.ts[k0..k1], &mut pos[k0..k1], vel.as_deref_mut().map(|v| &mut v[k0..k1]));
+            }
+            k0 = k1;
+        }
+        Ok(true)
     }
 }
 
@@ -1575,7 +1665,7 @@ impl Batch<'_> {
             return Ok(());
         }
         let mut s = self.pool.take();
-        let r = self.evaluate_in_scratch(group, pos.len() / dim, vel.is_some(), None, &mut s).map(|n| {
+        let r = self.evaluate_in_scratch(group, pos.len() / dim, vel.is_some(), None, &mut s, true).map(|n| {
             pack(&s.positions[..n], pos, dim);
             if let Some(out) = vel {
                 pack(&s.velocities[..n], out, dim);
@@ -1636,7 +1726,23 @@ impl Batch<'_> {
     /// `into` when given, else into the scratch buffer `s.positions`, and
     /// the derivatives (when asked for) into `s.velocities`, through the
     /// cache for what follows; returns `n`.
-    fn evaluate_in_scratch(&self, group: &Group, n: usize, derivatives: bool, into: Option<&mut [Vec4]>, s: &mut Scratch) -> Result<usize> {
+    fn evaluate_in_scratch(&self, group: &Group, n: usize, derivatives: bool, into: Option<&mut [Vec4]>, s: &mut Scratch, direct: bool) -> Result<usize> {
+        if let (true, Group::Curves(range)) = (direct, group) {
+            if into.is_none() && s.positions.len() < n {
+                s.positions.resize(n, Vec4::ZERO);
+            }
+            if derivatives && s.velocities.len() < n {
+                s.velocities.resize(n, Vec4::ZERO);
+            }
+            let (mut positions, mut velocities) = (std::mem::take(&mut s.positions), std::mem::take(&mut s.velocities));
+            let p = match into {
+                Some(p) => &mut p[..n],
+                None => &mut positions[..n],
+            };
+            let r = self.evaluate_curves::<false>(range.clone(), s, p, derivatives.then(|| &mut velocities[..n]));
+            (s.positions, s.velocities) = (positions, velocities);
+            return r.map(|()| n);
+        }
         match group {
             Group::Curves(range) => self.build(range.clone(), s)?,
             Group::Long(curve) => {
@@ -1795,7 +1901,7 @@ impl Batch<'_> {
                 let f = f.expect("frames");
                 // The positions straight into the output, through the cache,
                 // where the frames read them back at once.
-                let r = self.evaluate_in_scratch(&g, p.len(), true, Some(&mut *p), &mut s).map(|n| {
+                let r = self.evaluate_in_scratch(&g, p.len(), true, Some(&mut *p), &mut s, false).map(|n| {
                     let curves = match g {
                         Group::Curves(r) => r,
                         Group::Long(c) => c..c + 1,

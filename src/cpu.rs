@@ -29,6 +29,18 @@ pub fn coefficients(seg: &GpuSegment, basis: &GpuBasis) -> [Vec4; 4] {
     std::array::from_fn(|r| g * Vec4::from_array(basis.rows[r]))
 }
 
+/// The positions of row `c` (coefficients, and its `origin`) at `ts` into
+/// `pos`, and its derivatives in `t` into `vel`, with the arithmetic of
+/// every row's evaluation (streaming stores with `NT`: then [`fence`]
+/// before the output is read).
+pub(crate) fn row_at<const NT: bool>(c: &[Vec4; 4], origin: Vec4, ts: &[f32], pos: &mut [Vec4], vel: Option<&mut [Vec4]>) {
+    let kernel = simd::Kernel::detect();
+    kernel.positions::<NT>(c, origin, ts, pos);
+    if let Some(v) = vel {
+        kernel.velocities::<NT>(c, ts, v);
+    }
+}
+
 /// The local parameter of sample `j` of a row, as the shader computes it.
 #[inline(always)]
 pub fn param(j: u32, divisor: u32) -> f32 {
@@ -125,7 +137,7 @@ fn put<const NT: bool>(dst: &mut Vec4, v: Vec4) {
     }
 }
 
-fn fence() {
+pub(crate) fn fence() {
     #[cfg(target_arch = "x86_64")]
     // SAFETY: a store fence has no preconditions.
     unsafe {

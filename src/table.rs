@@ -782,6 +782,46 @@ impl TableBuilder {
     }
 }
 
+/// The number of samples `k < count` of the progression `k · step` with
+/// `k · step < s`: sample `k` lies in the segment whose span of arc length
+/// `[start, start + length)` holds `k · step`. `per_step` is `1 / step`,
+/// `step` positive. The guess multiplies by the reciprocal (a division per
+/// segment, and the compare waiting on it, were a tenth of the row
+/// builder's profile); the loop after it makes the count exact whatever
+/// the guess's rounding.
+#[inline(always)]
+pub(crate) fn samples_before(s: f64, step: f64, per_step: f64, count: u64) -> u64 {
+    // In i64, whose conversions to and from f64 are one instruction each
+    // (u64's are a sequence, and `ceil` a call into libm on x86-64's
+    // baseline): the guess rounds the quotient `s · (1/step)` up by hand,
+    // then steps to the exact count (k·step and the quotient round, so the
+    // guess may be off by one).
+    let count = count as i64;
+    let q = s * per_step;
+    let mut k = if q >= count as f64 {
+        count
+    } else if q > 0.0 {
+        let k = q as i64;
+        k + i64::from((k as f64) < q)
+    } else {
+        0
+    };
+    // One loop stepping either way (the guess is seldom off, and then by
+    // one): written as two loops, the second was vectorised, sixteen
+    // products at a time, which cost each segment a tenth of the
+    // arc-length batch to find that the guess was right.
+    loop {
+        if k > 0 && (k - 1) as f64 * step >= s {
+            k -= 1;
+        } else if k < count && (k as f64) * step < s {
+            k += 1;
+        } else {
+            break;
+        }
+    }
+    k as u64
+}
+
 /// The row of `seg` (basis `info`): its samples `count` from
 /// `first_sample`, at `t = j / divisor`, once the segment is checked
 /// ([`check_f32_range`]); the offending value otherwise. One home for every
@@ -866,16 +906,9 @@ impl TableBuilder {
         let m = segments.len();
         // One checked row per segment, the template of that segment's rows.
         let mut templates = std::mem::take(&mut self.templates);
-        templates.clear();
-        for (i, seg) in segments.iter().enumerate() {
-            let info = self.basis(seg.basis);
-            match checked_row(seg, &info, 0, 0, 1) {
-                Ok(row) => templates.push(row),
-                Err(value) => {
-                    self.templates = templates;
-                    return Err(SplineError::Overflow { segment: i, value });
-                }
-            }
+        if let Err(e) = self.checked_rows(segments, &mut templates) {
+            self.templates = templates;
+            return Err(e);
         }
         let first_row = self.table.segments.len();
         let first_sample = self.table.samples as u64;
@@ -896,6 +929,18 @@ impl TableBuilder {
         let range = CurveRange { first_row, ..self.range(dim, rows, m, first_sample, samples) };
         self.table.curves.push(range);
         self.table.segment_total += m;
+        Ok(())
+    }
+
+    /// One checked row of each of `segments` into `rows` (emptied first),
+    /// of no samples, its basis among the table's: what a planned curve's
+    /// rows, and the CPU batch's arc-length samples, are evaluated from.
+    pub(crate) fn checked_rows(&mut self, segments: &[Segment], rows: &mut Vec<GpuSegment>) -> Result<()> {
+        rows.clear();
+        for (i, seg) in segments.iter().enumerate() {
+            let info = self.basis(seg.basis);
+            rows.push(checked_row(seg, &info, 0, 0, 1).map_err(|value| SplineError::Overflow { segment: i, value })?);
+        }
         Ok(())
     }
 
@@ -952,58 +997,16 @@ impl TableBuilder {
                 // Summed as `Batch` sums `segment_length` for the layout (the same count).
                 let length: f64 = lengths.iter().sum();
                 let (step, count) = plan.progression(length);
-                // The guess below multiplies by the reciprocal (a division
-                // per segment, and the compare waiting on it, were a tenth
-                // of the row builder's profile); the loop after it makes
-                // the count exact whatever the guess's rounding.
+                // The reciprocal for `samples_before`'s guess.
                 let per_step = 1.0 / step;
-                // Sample k of the progression lies in the segment whose
-                // span of arc length [start, start + length_i) holds k·step.
-                let before = |s: f64| -> u64 {
-                    // The number of k < count with k·step < s.
-                    // A curve of zero length (an arc-length plan's step is
-                    // then zero too): every sample at its start, in its
-                    // first segment, whatever the plan.
-                    if !(step > 0.0) || !(length > 0.0) {
-                        return count;
-                    }
-                    // In i64, whose conversions to and from f64 are one
-                    // instruction each (u64's are a sequence, and `ceil`
-                    // a call into libm on x86-64's baseline): the guess
-                    // rounds the quotient `s · (1/step)` up by hand, then
-                    // steps to the exact count (k·step and the quotient
-                    // round, so the guess may be off by one).
-                    let count = count as i64;
-                    let q = s * per_step;
-                    let mut k = if q >= count as f64 {
-                        count
-                    } else if q > 0.0 {
-                        let k = q as i64;
-                        k + i64::from((k as f64) < q)
-                    } else {
-                        0
-                    };
-                    // One loop stepping either way (the guess is seldom off,
-                    // and then by one): written as two loops, the
-                    // second was vectorised, sixteen products at a time,
-                    // which cost each segment a tenth of the arc-length
-                    // batch to find that the guess was right.
-                    loop {
-                        if k > 0 && (k - 1) as f64 * step >= s {
-                            k -= 1;
-                        } else if k < count && (k as f64) * step < s {
-                            k += 1;
-                        } else {
-                            break;
-                        }
-                    }
-                    k as u64
-                };
                 let mut start = 0.0;
                 let mut k0 = 0;
                 for i in 0..m {
                     let end = start + lengths[i];
-                    let k1 = if i + 1 == m { count } else { before(end) };
+                    // A curve of zero length (an arc-length plan's step is then
+                    // zero too): every sample at its start, in its first
+                    // segment, whatever the plan.
+                    let k1 = if i + 1 == m || !(step > 0.0 && length > 0.0) { count } else { samples_before(end, step, per_step, count) };
                     // The panels of rows with samples (empty rows need none).
                     let (first_panel, count) = if k1 > k0 {
                         let first = self.table.panels.len() as u32;

@@ -257,7 +257,8 @@ fn measure(c: &Curve, plan: &Plan, name: &str) -> Worst {
         }
         n
     };
-    for (f32_side, params) in [(false, c.params(plan).unwrap()), (true, f32_params(c, plan))] {
+    // The f32 sides: a ready table's rows, and the CPU batch's own.
+    for (f32_side, params) in [(false, c.params(plan).unwrap()), (true, f32_params(c, plan)), (true, common::batch_params(c, plan))] {
         let want = targets(plan, r.total, params.len());
         assert_eq!(want.len(), params.len(), "{name} {plan:?}");
         let step = match plan {

@@ -37,7 +37,14 @@ fn total(c: &Curve) -> f64 {
     c.segments().iter().map(|s| length_between(s, 0.0, 1.0)).sum()
 }
 
-/// The `(segment, t)` at which the f32 evaluators sample `plan`.
+/// The `(segment, t)` at which the f32 evaluators sample a plan: a ready
+/// table's rows (the GPU's solve, step for step) and the CPU batch's
+/// (`arclength::fitted`, straight from the segments). Every f32 bound
+/// below holds for both.
+type Params = fn(&Curve, &Plan) -> Vec<(usize, f64)>;
+const F32_EVALUATORS: [(&str, Params); 2] = [("ready table", common::planned_params), ("CPU batch", common::batch_params)];
+
+/// The ready table's, where a test needs one evaluator.
 fn f32_params(c: &Curve, plan: &Plan) -> Vec<(usize, f64)> {
     common::planned_params(c, plan)
 }
@@ -128,34 +135,36 @@ fn arc_units(c: &Curve, params: &[(usize, f64)], step: f64) -> f64 {
 
 #[test]
 fn the_f32_evaluator_places_samples_within_its_bound() {
-    let mut r = Rng::new(8);
-    let mut cs = curves(&mut r);
-    // Cusps: a Catmull–Rom curve that turns back on itself has zero speed
-    // inside a segment, and a point repeated makes a zero-length chord.
-    let back = Points::new(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.2, 0.0, 0.0], [2.0, 0.1, 0.0], [2.0, 0.1, 0.0], [3.0, 1.0, 0.0]]).unwrap();
-    cs.push(Curve::catmull_rom(&back, CardinalEnds::Duplicate).unwrap());
-    let (mut units, mut spacing) = (0.0f64, 0.0f64);
-    for c in &cs {
-        let l = total(c);
-        let m = c.segment_count() as u32;
-        for n in [2, 9, 64, 64 * m, 1024 * m] {
-            let plan = Plan::arc_length(n).unwrap();
-            let params = f32_params(c, &plan);
-            assert_eq!(params.len(), n as usize);
-            let step = l / f64::from(n - 1);
-            units = units.max(arc_units(c, &params, step));
-            if n <= 64 * m {
-                spacing = spacing.max(params.windows(2).map(|w| (between(c, w[0], w[1]) - step).abs() / step).fold(0.0, f64::max));
+    for (evaluator, f32_params) in F32_EVALUATORS {
+        let mut r = Rng::new(8);
+        let mut cs = curves(&mut r);
+        // Cusps: a Catmull–Rom curve that turns back on itself has zero speed
+        // inside a segment, and a point repeated makes a zero-length chord.
+        let back = Points::new(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.2, 0.0, 0.0], [2.0, 0.1, 0.0], [2.0, 0.1, 0.0], [3.0, 1.0, 0.0]]).unwrap();
+        cs.push(Curve::catmull_rom(&back, CardinalEnds::Duplicate).unwrap());
+        let (mut units, mut spacing) = (0.0f64, 0.0f64);
+        for c in &cs {
+            let l = total(c);
+            let m = c.segment_count() as u32;
+            for n in [2, 9, 64, 64 * m, 1024 * m] {
+                let plan = Plan::arc_length(n).unwrap();
+                let params = f32_params(c, &plan);
+                assert_eq!(params.len(), n as usize);
+                let step = l / f64::from(n - 1);
+                units = units.max(arc_units(c, &params, step));
+                if n <= 64 * m {
+                    spacing = spacing.max(params.windows(2).map(|w| (between(c, w[0], w[1]) - step).abs() / step).fold(0.0, f64::max));
+                }
             }
+            let d = l / 10.5;
+            let params = f32_params(c, &Plan::spacing(d).unwrap());
+            units = units.max(arc_units(c, &params, d));
+            spacing = spacing.max(spacing_error(c, &params, d));
         }
-        let d = l / 10.5;
-        let params = f32_params(c, &Plan::spacing(d).unwrap());
-        units = units.max(arc_units(c, &params, d));
-        spacing = spacing.max(spacing_error(c, &params, d));
+        eprintln!("{evaluator}: worst arc-length error {units:.2} units, worst relative spacing error {spacing:.2e}");
+        assert!(units <= F32_ARC_K, "{evaluator}: {units}");
+        assert!(spacing < F32_SPACING, "{evaluator}: {spacing}");
     }
-    eprintln!("f32 evaluator: worst arc-length error {units:.2} units, worst relative spacing error {spacing:.2e}");
-    assert!(units <= F32_ARC_K, "{units}");
-    assert!(spacing < F32_SPACING, "{spacing}");
 }
 
 #[test]
@@ -184,6 +193,67 @@ fn f32_samples_are_the_segments_at_their_own_t() {
     assert_eq!(k, table.samples);
 }
 
+/// The CPU batch's arc-length curves (straight from their segments,
+/// `arclength::fitted`) are their segments at the batch's own `t`s,
+/// positions and derivatives, beside uniform and `at` curves (through
+/// rows) in the same chunks, by `evaluate` and `evaluate_packed` alike.
+#[test]
+fn the_batch_evaluates_arc_length_curves_at_their_own_params() {
+    use splajn::batch::{Batch, FlatCurves, Spec, Specs};
+    use splajn::Spline;
+    let mut r = Rng::new(31);
+    let kinds = [Spline::CATMULL_ROM, Spline::Global(GlobalEnds::NATURAL), Spline::Cardinal { tension: 0.0, ends: CardinalEnds::Reflected, parametrization: Parametrization::CENTRIPETAL }];
+    let plans = [Plan::arc_length(17).unwrap(), Plan::spacing(0.2).unwrap(), Plan::uniform(5).unwrap(), Plan::arc_length(2).unwrap(), Plan::at(vec![0.5, 1.0, 0.25]).unwrap(), Plan::arc_length(700).unwrap()];
+    let (mut flat, mut counts, mut specs) = (Vec::new(), Vec::new(), Vec::new());
+    for i in 0..60 {
+        let n = 3 + i % 9;
+        for p in r.points(n, 3, 1.0).as_slice() {
+            flat.extend(p.to_array()[..3].iter().copied());
+        }
+        counts.push(n as u32);
+        specs.push(Spec::new(kinds[i % kinds.len()].clone(), plans[i % plans.len()].clone()));
+    }
+    let source = FlatCurves::new(&flat, 3, &counts, Specs::PerCurve(&specs)).unwrap();
+    let batch = Batch::new(&source).unwrap();
+    let n = batch.layout().samples as usize;
+    let (mut pos, mut vel) = (vec![Vec4::NAN; n], vec![Vec4::NAN; n]);
+    batch.evaluate(&mut pos, Some(&mut vel)).unwrap();
+    let (mut packed, mut packed_vel) = (vec![f32::NAN; 3 * n], vec![f32::NAN; 3 * n]);
+    batch.evaluate_packed(3, &mut packed, Some(&mut packed_vel)).unwrap();
+    let bits = |v: &[Vec4]| v.iter().flat_map(|p| p.to_array()[..3].to_vec()).map(f32::to_bits).collect::<Vec<_>>();
+    assert_eq!(bits(&pos), packed.iter().map(|x| x.to_bits()).collect::<Vec<_>>(), "packed positions");
+    assert_eq!(bits(&vel), packed_vel.iter().map(|x| x.to_bits()).collect::<Vec<_>>(), "packed derivatives");
+    let (mut k, mut first) = (0, 0);
+    for (i, spec) in specs.iter().enumerate() {
+        let m = counts[i] as usize;
+        let points = Points::new(&flat[3 * first..3 * (first + m)].chunks(3).map(|p| [p[0], p[1], p[2]]).collect::<Vec<_>>()).unwrap();
+        first += m;
+        let curve = spec.spline.build(&points).unwrap();
+        let params = common::batch_params(&curve, &spec.sampling);
+        if i % kinds.len() != 2 {
+            // Uniform knots: `at` u = segment + t is the batch's t exactly,
+            // and a ready table's row there gives the same bits.
+            let at = Plan::at(params.iter().map(|&(s, t)| s as f64 + t).collect::<Vec<_>>()).unwrap();
+            let table = SegmentTable::planned([(&curve, &at)]).unwrap();
+            let (mut p, mut v) = (vec![Vec4::NAN; params.len()], vec![Vec4::NAN; params.len()]);
+            cpu::evaluate(&table, &mut p, Some(&mut v)).unwrap();
+            assert_eq!(bits(&p), bits(&pos[k..k + params.len()]), "curve {i}: positions");
+            assert_eq!(bits(&v), bits(&vel[k..k + params.len()]), "curve {i}: derivatives");
+        }
+        for (j, (s, t)) in params.into_iter().enumerate() {
+            let seg = &curve.segments()[s];
+            // f32 Horner rounds a few units of the coefficients' scale (the
+            // derivative's are up to three times the segment's).
+            let unit = seg.scale() / (1u64 << 24) as f64;
+            let e = (pos[k].as_dvec4() - seg.position(t)).abs().max_element() / unit;
+            let d = (vel[k].as_dvec4() - seg.velocity(t)).abs().max_element() / unit;
+            assert!(e <= 32.0 && d <= 96.0, "curve {i} sample {j} at ({s}, {t}): position {e} units off, derivative {d}");
+            k += 1;
+        }
+    }
+    assert_eq!(k, n);
+}
+
 #[test]
 fn at_samples_come_in_the_order_given() {
     let p = Points::new(&[[0.0, 0.0], [1.0, 1.0], [2.0, 0.0], [3.0, 1.0]]).unwrap();
@@ -203,22 +273,24 @@ fn at_samples_come_in_the_order_given() {
 
 #[test]
 fn arc_length_works_at_any_coordinate_scale() {
-    // Speeds are squared in f32: coordinates of 10³⁰ would overflow them,
-    // and of 10⁻³⁰ underflow, but for the solver's unit lengths.
-    let base = [[0.0, 0.0, 0.0], [1.0, 2.0, 0.5], [3.0, 1.0, 1.0], [4.0, 3.0, 0.0]];
-    let unit = Curve::catmull_rom(&Points::new(&base).unwrap(), CardinalEnds::Duplicate).unwrap();
-    let want = f32_params(&unit, &Plan::arc_length(33).unwrap());
-    for scale in [1e30, 1e-30, 1e20] {
-        let p: Vec<[f64; 3]> = base.iter().map(|v| v.map(|x| x * scale)).collect();
-        let c = Curve::catmull_rom(&Points::new(&p).unwrap(), CardinalEnds::Duplicate).unwrap();
-        let got = f32_params(&c, &Plan::arc_length(33).unwrap());
-        let l = total(&c);
-        let step = l / 32.0;
-        let e = spacing_error(&c, &got, step);
-        assert!(e < F32_SPACING, "scale {scale}: spacing error {e}");
-        for ((i, t), (j, u)) in got.iter().zip(&want) {
-            assert_eq!(i, j);
-            assert!((t - u).abs() < 1e-6, "scale {scale}: t {t} against {u} at scale 1");
+    for (evaluator, f32_params) in F32_EVALUATORS {
+        // Speeds are squared in f32: coordinates of 10³⁰ would overflow them,
+        // and of 10⁻³⁰ underflow, but for the solver's unit lengths.
+        let base = [[0.0, 0.0, 0.0], [1.0, 2.0, 0.5], [3.0, 1.0, 1.0], [4.0, 3.0, 0.0]];
+        let unit = Curve::catmull_rom(&Points::new(&base).unwrap(), CardinalEnds::Duplicate).unwrap();
+        let want = f32_params(&unit, &Plan::arc_length(33).unwrap());
+        for scale in [1e30, 1e-30, 1e20] {
+            let p: Vec<[f64; 3]> = base.iter().map(|v| v.map(|x| x * scale)).collect();
+            let c = Curve::catmull_rom(&Points::new(&p).unwrap(), CardinalEnds::Duplicate).unwrap();
+            let got = f32_params(&c, &Plan::arc_length(33).unwrap());
+            let l = total(&c);
+            let step = l / 32.0;
+            let e = spacing_error(&c, &got, step);
+            assert!(e < F32_SPACING, "{evaluator}, scale {scale}: spacing error {e}");
+            for ((i, t), (j, u)) in got.iter().zip(&want) {
+                assert_eq!(i, j);
+                assert!((t - u).abs() < 1e-6, "{evaluator}, scale {scale}: t {t} against {u} at scale 1");
+            }
         }
     }
 }
@@ -288,32 +360,34 @@ fn exact_between(c: &Curve, (i, t): (usize, f64), (j, u): (usize, f64)) -> f64 {
 /// in the f64 reference too (found by review). Against the exact length.
 #[test]
 fn paths_that_turn_back_on_a_line_keep_the_bounds() {
-    let mut r = Rng::new(21);
-    let (mut length, mut f64_spacing, mut f32_spacing) = (0.0f64, 0.0f64, 0.0f64);
-    let mut cases: Vec<Vec<[f64; 3]>> = vec![vec![[6.9, 0.0, 0.0], [8.7, 0.0, 0.0], [7.0, 0.0, 0.0], [1.8, 0.0, 0.0]]];
-    for _ in 0..300 {
-        // On a grid of 0.1, as hand-made key values are.
-        cases.push((0..4).map(|_| [(r.range(0.0, 100.0).round()) / 10.0, 0.0, 0.0]).collect());
-    }
-    for p in &cases {
-        let c = Curve::catmull_rom(&Points::new(p).unwrap(), CardinalEnds::Duplicate).unwrap();
-        let exact: f64 = c.segments().iter().map(|s| exact_on_a_line(s, 0.0, 1.0)).sum();
-        if exact == 0.0 {
-            continue;
+    for (evaluator, f32_params) in F32_EVALUATORS {
+        let mut r = Rng::new(21);
+        let (mut length, mut f64_spacing, mut f32_spacing) = (0.0f64, 0.0f64, 0.0f64);
+        let mut cases: Vec<Vec<[f64; 3]>> = vec![vec![[6.9, 0.0, 0.0], [8.7, 0.0, 0.0], [7.0, 0.0, 0.0], [1.8, 0.0, 0.0]]];
+        for _ in 0..300 {
+            // On a grid of 0.1, as hand-made key values are.
+            cases.push((0..4).map(|_| [(r.range(0.0, 100.0).round()) / 10.0, 0.0, 0.0]).collect());
         }
-        let e = (total(&c) - exact).abs() / exact;
-        length = length.max(e);
-        let n = 100;
-        let step = exact / f64::from(n - 1);
-        let plan = Plan::arc_length(n).unwrap();
-        let spacing = |params: &[(usize, f64)]| params.windows(2).map(|w| (exact_between(&c, w[0], w[1]) - step).abs() / step).fold(0.0, f64::max);
-        f64_spacing = f64_spacing.max(spacing(&c.params(&plan).unwrap()));
-        f32_spacing = f32_spacing.max(spacing(&f32_params(&c, &plan)));
+        for p in &cases {
+            let c = Curve::catmull_rom(&Points::new(p).unwrap(), CardinalEnds::Duplicate).unwrap();
+            let exact: f64 = c.segments().iter().map(|s| exact_on_a_line(s, 0.0, 1.0)).sum();
+            if exact == 0.0 {
+                continue;
+            }
+            let e = (total(&c) - exact).abs() / exact;
+            length = length.max(e);
+            let n = 100;
+            let step = exact / f64::from(n - 1);
+            let plan = Plan::arc_length(n).unwrap();
+            let spacing = |params: &[(usize, f64)]| params.windows(2).map(|w| (exact_between(&c, w[0], w[1]) - step).abs() / step).fold(0.0, f64::max);
+            f64_spacing = f64_spacing.max(spacing(&c.params(&plan).unwrap()));
+            f32_spacing = f32_spacing.max(spacing(&f32_params(&c, &plan)));
+        }
+        eprintln!("{evaluator}, turning back on a line: lengths within {length:.2e}, f64 spacing {f64_spacing:.2e}, f32 spacing {f32_spacing:.2e}");
+        assert!(length < 1e-12, "{length}");
+        assert!(f64_spacing < 1e-9, "{f64_spacing}");
+        assert!(f32_spacing < F32_SPACING, "{evaluator}: {f32_spacing}");
     }
-    eprintln!("turning back on a line: lengths within {length:.2e}, f64 spacing {f64_spacing:.2e}, f32 spacing {f32_spacing:.2e}");
-    assert!(length < 1e-12, "{length}");
-    assert!(f64_spacing < 1e-9, "{f64_spacing}");
-    assert!(f32_spacing < F32_SPACING, "{f32_spacing}");
 }
 
 /// `∫ₐᵇ |p'|` of `s` by composite Simpson, split at the known zero `cusp`
@@ -340,31 +414,33 @@ fn reference_length(s: &splajn::Segment, cusp: f64, a: f64, b: f64) -> f64 {
 /// reference to 10⁻⁹, against a reference that knows where the cusp is.
 #[test]
 fn exact_cusps_anywhere_keep_the_bounds() {
-    let mut r = Rng::new(22);
-    let (mut units, mut f64_spacing) = (0.0f64, 0.0f64);
-    for k in 0..150 {
-        let star = if k % 3 == 0 { r.range(0.0, 0.03) } else if k % 3 == 1 { r.range(0.97, 1.0) } else { r.range(0.0, 1.0) };
-        let (u, v, p0) = (r.point(3, 1.0), r.point(3, 1.0), r.point(3, 1.0));
-        // p' = −t* u + (u − t* v) t + v t²: c₁, 2c₂ and 3c₃.
-        let (c1, c2, c3) = (-star * u, (u - star * v) * 0.5, v / 3.0);
-        let p1 = p0 + c1 + c2 + c3;
-        let (m0, m1) = (c1, c1 + c2 * 2.0 + c3 * 3.0);
-        let c = Curve::hermite(&Points::from_dvec4(3, vec![p0, p1]).unwrap(), &Points::from_dvec4(3, vec![m0, m1]).unwrap()).unwrap();
-        let s = &c.segments()[0];
-        let length = reference_length(s, star, 0.0, 1.0);
-        let n = 65;
-        let step = length / f64::from(n - 1);
-        let plan = Plan::arc_length(n).unwrap();
-        let params = c.params(&plan).unwrap();
-        f64_spacing = f64_spacing.max(params.windows(2).map(|w| (reference_length(s, star, w[0].1, w[1].1) - step).abs() / step).fold(0.0, f64::max));
-        let unit = speed_bound(s) / (1u64 << 24) as f64;
-        for (j, (_, t)) in f32_params(&c, &plan).into_iter().enumerate() {
-            units = units.max((reference_length(s, star, 0.0, t) - j as f64 * step).abs() / unit);
+    for (evaluator, f32_params) in F32_EVALUATORS {
+        let mut r = Rng::new(22);
+        let (mut units, mut f64_spacing) = (0.0f64, 0.0f64);
+        for k in 0..150 {
+            let star = if k % 3 == 0 { r.range(0.0, 0.03) } else if k % 3 == 1 { r.range(0.97, 1.0) } else { r.range(0.0, 1.0) };
+            let (u, v, p0) = (r.point(3, 1.0), r.point(3, 1.0), r.point(3, 1.0));
+            // p' = −t* u + (u − t* v) t + v t²: c₁, 2c₂ and 3c₃.
+            let (c1, c2, c3) = (-star * u, (u - star * v) * 0.5, v / 3.0);
+            let p1 = p0 + c1 + c2 + c3;
+            let (m0, m1) = (c1, c1 + c2 * 2.0 + c3 * 3.0);
+            let c = Curve::hermite(&Points::from_dvec4(3, vec![p0, p1]).unwrap(), &Points::from_dvec4(3, vec![m0, m1]).unwrap()).unwrap();
+            let s = &c.segments()[0];
+            let length = reference_length(s, star, 0.0, 1.0);
+            let n = 65;
+            let step = length / f64::from(n - 1);
+            let plan = Plan::arc_length(n).unwrap();
+            let params = c.params(&plan).unwrap();
+            f64_spacing = f64_spacing.max(params.windows(2).map(|w| (reference_length(s, star, w[0].1, w[1].1) - step).abs() / step).fold(0.0, f64::max));
+            let unit = speed_bound(s) / (1u64 << 24) as f64;
+            for (j, (_, t)) in f32_params(&c, &plan).into_iter().enumerate() {
+                units = units.max((reference_length(s, star, 0.0, t) - j as f64 * step).abs() / unit);
+            }
         }
+        eprintln!("{evaluator}, exact cusps: f32 within {units:.2} units, f64 spacing {f64_spacing:.2e}");
+        assert!(units <= F32_ARC_K, "{evaluator}: {units}");
+        assert!(f64_spacing < 1e-9, "{f64_spacing}");
     }
-    eprintln!("exact cusps: f32 within {units:.2} units, f64 spacing {f64_spacing:.2e}");
-    assert!(units <= F32_ARC_K, "{units}");
-    assert!(f64_spacing < 1e-9, "{f64_spacing}");
 }
 
 /// Samples that land just past a kink, at the end of a panel where the
@@ -375,36 +451,38 @@ fn exact_cusps_anywhere_keep_the_bounds() {
 /// (found by a numerical review). Against exact lengths.
 #[test]
 fn samples_next_to_a_kink_keep_the_bounds() {
-    let p = Points::new(&[[1.0, 0.0, 0.0], [-5.0, 0.0, 0.0], [-4.0, 0.0, 0.0], [4.0, 0.0, 0.0]]).unwrap();
-    let c = Curve::catmull_rom(&p, CardinalEnds::Duplicate).unwrap();
-    let exact: f64 = c.segments().iter().map(|s| exact_on_a_line(s, 0.0, 1.0)).sum();
-    let (mut f32_units, mut f64_units) = (0.0f64, 0.0f64);
-    for n in (2..1500).step_by(7) {
-        let plan = Plan::arc_length(n).unwrap();
-        let step = exact / f64::from(n - 1);
-        let units = |params: &[(usize, f64)]| {
-            params
-                .iter()
-                .enumerate()
-                .map(|(k, &q)| {
-                    let want = if k + 1 == params.len() { exact } else { k as f64 * step };
-                    (exact_between(&c, (0, 0.0), q) - want).abs() / (speed_bound(&c.segments()[q.0]) / (1u64 << 24) as f64)
-                })
-                .fold(0.0, f64::max)
-        };
-        f32_units = f32_units.max(units(&f32_params(&c, &plan)));
-        f64_units = f64_units.max(units(&c.params(&plan).unwrap()));
+    for (evaluator, f32_params) in F32_EVALUATORS {
+        let p = Points::new(&[[1.0, 0.0, 0.0], [-5.0, 0.0, 0.0], [-4.0, 0.0, 0.0], [4.0, 0.0, 0.0]]).unwrap();
+        let c = Curve::catmull_rom(&p, CardinalEnds::Duplicate).unwrap();
+        let exact: f64 = c.segments().iter().map(|s| exact_on_a_line(s, 0.0, 1.0)).sum();
+        let (mut f32_units, mut f64_units) = (0.0f64, 0.0f64);
+        for n in (2..1500).step_by(7) {
+            let plan = Plan::arc_length(n).unwrap();
+            let step = exact / f64::from(n - 1);
+            let units = |params: &[(usize, f64)]| {
+                params
+                    .iter()
+                    .enumerate()
+                    .map(|(k, &q)| {
+                        let want = if k + 1 == params.len() { exact } else { k as f64 * step };
+                        (exact_between(&c, (0, 0.0), q) - want).abs() / (speed_bound(&c.segments()[q.0]) / (1u64 << 24) as f64)
+                    })
+                    .fold(0.0, f64::max)
+            };
+            f32_units = f32_units.max(units(&f32_params(&c, &plan)));
+            f64_units = f64_units.max(units(&c.params(&plan).unwrap()));
+        }
+        eprintln!("{evaluator}, next to a kink: f32 within {f32_units:.2} units, f64 within {f64_units:.2e}");
+        assert!(f32_units <= F32_ARC_K, "{evaluator}: {f32_units}");
+        assert!(f64_units < 1e-4, "{f64_units}");
+        // p' = (2t − 1, e): a rounded bottom of width e/2, whose length is
+        // ½ (√(1 + e²) + e² asinh(1/e)).
+        let e: f64 = 3e-6;
+        let near = Curve::hermite(&Points::new(&[[0.0, 0.0], [0.0, e]]).unwrap(), &Points::new(&[[-1.0, e], [1.0, e]]).unwrap()).unwrap();
+        let want = 0.5 * ((1.0 + e * e).sqrt() + e * e * (1.0 / e).asinh());
+        let got = splajn::arclength::segment_length(&near.segments()[0]);
+        assert!((got - want).abs() < 1e-13 * want, "{got} vs {want}");
     }
-    eprintln!("next to a kink: f32 within {f32_units:.2} units, f64 within {f64_units:.2e}");
-    assert!(f32_units <= F32_ARC_K, "{f32_units}");
-    assert!(f64_units < 1e-4, "{f64_units}");
-    // p' = (2t − 1, e): a rounded bottom of width e/2, whose length is
-    // ½ (√(1 + e²) + e² asinh(1/e)).
-    let e: f64 = 3e-6;
-    let near = Curve::hermite(&Points::new(&[[0.0, 0.0], [0.0, e]]).unwrap(), &Points::new(&[[-1.0, e], [1.0, e]]).unwrap()).unwrap();
-    let want = 0.5 * ((1.0 + e * e).sqrt() + e * e * (1.0 / e).asinh());
-    let got = splajn::arclength::segment_length(&near.segments()[0]);
-    assert!((got - want).abs() < 1e-13 * want, "{got} vs {want}");
 }
 
 /// A speed of 2·10⁻⁴ at `t = 0` (its minimum just before the segment):

@@ -242,6 +242,12 @@ pub fn planned_params(c: &splajn::Curve, plan: &splajn::Plan) -> Vec<(usize, f64
     out
 }
 
+/// The `(segment, t)` of each sample of `plan` along `c` as the CPU
+/// batch places them (`splajn::arclength::fitted::params`).
+pub fn batch_params(c: &splajn::Curve, plan: &splajn::Plan) -> Vec<(usize, f64)> {
+    splajn::arclength::fitted::params(c, plan).unwrap()
+}
+
 /// Frames the `L` curves `pos`, `der` (with their first `normals`) in
 /// lanes, asserts that each lane has the bits of its curve framed alone
 /// (`round` names the case), and returns those frames, curve by curve.

@@ -1,0 +1,511 @@
+//! Arc-length plans in the CPU batch, straight from a curve's f64 segments
+//! to its samples' `t`, without rows (docs/math.md#arc-length, "In the CPU
+//! batch").
+//!
+//! A segment's arc length from its start is taken as the integral `S` of
+//! the speed's interpolant at the 8-node Gauss–Legendre nodes (degree 7,
+//! so `S` has degree 8 and `S(1)` is the 8-node rule), where that
+//! interpolant meets the speed at the 5-node rule's nodes to [`CHECK`] of
+//! the segment's length and the segment is clear of kinks: there a
+//! sample's `t` is Newton's steps on `S` in f32, with no square root, the
+//! samples of the whole curve side by side in vector lanes. Every other
+//! segment (a kink, a speed that varies too much for one polynomial) takes
+//! the ready table's panels and f32 solve ([`super::panels`],
+//! [`super::solve_block`]).
+
+use glam::{DVec4, Vec4};
+
+use crate::error::Result;
+use crate::table::{RowParam, SegmentTable, TableBuilder};
+use crate::{Curve, Plan};
+use super::{clear_of_kinks, normalized_lanes, quartic, walk_normalized, CONVERGED, F32_ITERATIONS, GL5, GL8, WHOLE_LANES};
+use crate::segment::Segment;
+
+/// The 8-node rule's nodes on `[−1, 1]`, in increasing order.
+const X8: [f64; 8] = [-GL8[3].0, -GL8[2].0, -GL8[1].0, -GL8[0].0, GL8[0].0, GL8[1].0, GL8[2].0, GL8[3].0];
+
+/// `FIT[j][k]`: the coefficient of `x^j` in `S(x) = ½ ∫₋₁ˣ P`, `P` the
+/// interpolant of degree 7 whose value at `X8[k]` is 1 and 0 at the other
+/// nodes. With `x = 2t − 1`, `S(x)` is the length from `t = 0` when `P`
+/// is the speed in `t`. Computed at compile time from its definition.
+const FIT: [[f64; 8]; 9] = fit_matrix();
+
+const fn abs(x: f64) -> f64 {
+    if x < 0.0 {
+        -x
+    } else {
+        x
+    }
+}
+
+/// The inverse of the Vandermonde matrix of [`X8`] (Gauss–Jordan with
+/// partial pivoting), its rows integrated into [`FIT`]'s.
+const fn fit_matrix() -> [[f64; 8]; 9] {
+    let mut a = [[0.0f64; 16]; 8];
+    let mut k = 0;
+    while k < 8 {
+        let (mut j, mut p) = (0, 1.0);
+        while j < 8 {
+            a[k][j] = p;
+            p *= X8[k];
+            j += 1;
+        }
+        a[k][8 + k] = 1.0;
+        k += 1;
+    }
+    let mut col = 0;
+    while col < 8 {
+        let (mut best, mut r) = (col, col + 1);
+        while r < 8 {
+            if abs(a[r][col]) > abs(a[best][col]) {
+                best = r;
+            }
+            r += 1;
+        }
+        let row = a[col];
+        a[col] = a[best];
+        a[best] = row;
+        let d = a[col][col];
+        let mut j = 0;
+        while j < 16 {
+            a[col][j] /= d;
+            j += 1;
+        }
+        let mut r = 0;
+        while r < 8 {
+            if r != col {
+                let f = a[r][col];
+                let mut j = 0;
+                while j < 16 {
+                    a[r][j] -= f * a[col][j];
+                    j += 1;
+                }
+            }
+            r += 1;
+        }
+        col += 1;
+    }
+    // P = Σ p_j x^j with p_j = Σ_k a[j][8 + k] v_k, and
+    // ½ ∫₋₁ˣ x'^j dx' = (x^{j+1} − (−1)^{j+1}) / (2(j + 1)).
+    let mut m = [[0.0f64; 8]; 9];
+    let mut j = 0;
+    while j < 8 {
+        let mut k = 0;
+        while k < 8 {
+            let p = a[j][8 + k] / (2.0 * (j + 1) as f64);
+            m[j + 1][k] += p;
+            if j % 2 == 0 {
+                m[0][k] += p;
+            } else {
+                m[0][k] -= p;
+            }
+            k += 1;
+        }
+        j += 1;
+    }
+    m
+}
+
+/// A segment keeps its polynomial `S` where the speed's interpolant meets
+/// the speed at each of the 5-node rule's nodes to this fraction of the
+/// segment's length. `benches/arc_inverse_study.py` measured, on hair,
+/// `S` within `5.5·10⁻⁹` of the length wherever this holds (3.2 % of
+/// hair's segments miss it and take panels), two orders below the f32
+/// solve's own bound (`8·2⁻²⁴` of the segment's speed bound).
+pub const CHECK: f64 = 1e-7;
+
+/// A curve's segments as [`curve_params`] takes them: each one's length,
+/// its polynomial or its panels.
+#[derive(Debug, Default)]
+pub(crate) struct Fits {
+    /// Each segment's length.
+    lengths: Vec<f64>,
+    /// Each segment's `S / length` (then `S(1) = 1` to rounding), where it
+    /// keeps its polynomial.
+    fits: Vec<Option<[f32; 9]>>,
+    /// The panels of the others, f32 `(t, s)`, each segment's from the
+    /// end of the one before it (`ends`).
+    panels: Vec<[f32; 2]>,
+    ends: Vec<usize>,
+    walk: Vec<[f64; 2]>,
+}
+
+impl Fits {
+    /// The segments of `segments`, replacing any before. Eight at a time
+    /// in vector lanes, as the ready table's whole-segment rules.
+    pub(crate) fn fit(&mut self, segments: &[Segment]) {
+        self.lengths.clear();
+        self.fits.clear();
+        self.panels.clear();
+        self.ends.clear();
+        for block in segments.chunks(WHOLE_LANES) {
+            let mut cs = [[DVec4::ZERO; 4]; WHOLE_LANES];
+            let mut units = [1.0; WHOLE_LANES];
+            for (k, seg) in block.iter().enumerate() {
+                cs[k] = seg.coefficients();
+            }
+            normalized_lanes(&mut cs, &mut units);
+            let (b, lengths, kept) = fit_lanes(&cs);
+            for k in 0..block.len() {
+                if kept[k] {
+                    let unit = 1.0 / lengths[k];
+                    self.fits.push(Some(std::array::from_fn(|j| (b[j][k] * unit) as f32)));
+                    self.lengths.push(lengths[k] * units[k]);
+                } else {
+                    // The ready table's panels (`panels`, the same bits).
+                    self.walk.clear();
+                    self.walk.push([0.0, 0.0]);
+                    let walk = &mut self.walk;
+                    walk_normalized(&cs[k], units[k], None, &mut |t, s| walk.push([t, s]));
+                    self.panels.extend(self.walk.iter().map(|p| p.map(|x| x as f32)));
+                    self.fits.push(None);
+                    self.lengths.push(self.walk.last().map_or(0.0, |p| p[1]));
+                }
+                self.ends.push(self.panels.len());
+            }
+        }
+    }
+
+    /// The panels of segment `i` (empty where it keeps its polynomial).
+    fn panels_of(&self, i: usize) -> &[[f32; 2]] {
+        &self.panels[if i == 0 { 0 } else { self.ends[i - 1] }..self.ends[i]]
+    }
+}
+
+/// The polynomials `S` of each lane's normalized coefficients: their
+/// coefficients, `S(1)`, and whether the segment keeps it ([`CHECK`],
+/// clear of kinks, a positive finite length).
+fn fit_lanes(cs: &[[DVec4; 4]; WHOLE_LANES]) -> ([[f64; WHOLE_LANES]; 9], [f64; WHOLE_LANES], [bool; WHOLE_LANES]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx512f") {
+        // SAFETY: the feature was detected at run time.
+        return unsafe { fit_lanes_avx512(cs) };
+    }
+    fit_lanes_any(cs)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn fit_lanes_avx512(cs: &[[DVec4; 4]; WHOLE_LANES]) -> ([[f64; WHOLE_LANES]; 9], [f64; WHOLE_LANES], [bool; WHOLE_LANES]) {
+    fit_lanes_any(cs)
+}
+
+// Indices, not iterators: each loop runs over lanes of several arrays.
+#[allow(clippy::needless_range_loop)]
+#[inline(always)]
+fn fit_lanes_any<const L: usize>(cs: &[[DVec4; 4]; L]) -> ([[f64; L]; 9], [f64; L], [bool; L]) {
+    // |p'(½ + ½x)|², whose nodes come in pairs ±x (see `rules`).
+    let q = quartic::<4, L>(cs, &[0.5; L], &[0.5; L]);
+    let mut b = [[0.0f64; L]; 9];
+    let mut slowest = [f64::INFINITY; L];
+    for k in 0..8 {
+        for l in 0..L {
+            let v = speed(&q, X8[k], l);
+            slowest[l] = if v < slowest[l] { v } else { slowest[l] };
+            for j in 0..9 {
+                b[j][l] += FIT[j][k] * v;
+            }
+        }
+    }
+    let clear = clear_of_kinks(cs);
+    let mut length = [0.0f64; L];
+    let mut kept = [false; L];
+    for l in 0..L {
+        for j in 0..9 {
+            length[l] += b[j][l];
+        }
+        kept[l] = clear[l] && slowest[l] > 0.0 && length[l] > 0.0 && length[l] < f64::INFINITY;
+    }
+    for x in [-GL5[2].0, -GL5[1].0, GL5[0].0, GL5[1].0, GL5[2].0] {
+        for l in 0..L {
+            // S'(x) by Horner; P = 2 S'.
+            let mut d = 8.0 * b[8][l];
+            for j in (1..8).rev() {
+                d = d * x + j as f64 * b[j][l];
+            }
+            kept[l] &= (2.0 * d - speed(&q, x, l)).abs() <= CHECK * length[l];
+        }
+    }
+    (b, length, kept)
+}
+
+/// `|p'|` at `x` of lane `l` from its quartic `q` (NaN stays NaN;
+/// rounding can leave a square just below zero).
+#[inline(always)]
+fn speed<const L: usize>(q: &[[f64; L]; 5], x: f64, l: usize) -> f64 {
+    let v = q[0][l] + x * (q[1][l] + x * (q[2][l] + x * (q[3][l] + x * q[4][l])));
+    (if v < 0.0 { 0.0 } else { v }).sqrt()
+}
+
+/// Samples whose `t`s [`solve`] finds together (a curve's come in
+/// windows of this many).
+const WINDOW: usize = 256;
+
+/// A window of samples, a lane each: the target as a fraction of its
+/// segment's length, its segment's `S / length`, and `x = 2t − 1`.
+#[derive(Debug)]
+pub(crate) struct Lanes {
+    u: [f32; WINDOW],
+    b: [[f32; WINDOW]; 9],
+    x: [f32; WINDOW],
+    /// Each lane's sample in the curve.
+    k: [u32; WINDOW],
+    n: usize,
+    /// The targets of a segment with panels.
+    targets: Vec<f32>,
+}
+
+impl Default for Lanes {
+    fn default() -> Self {
+        Lanes { u: [0.0; WINDOW], b: [[0.0; WINDOW]; 9], x: [0.0; WINDOW], k: [0; WINDOW], n: 0, targets: Vec::new() }
+    }
+}
+
+impl Lanes {
+    /// Solves the window's lanes and writes each one's `t` to `ts`, by
+    /// its sample; then the window is empty.
+    fn flush(&mut self, ts: &mut [f32]) {
+        solve(self);
+        for l in 0..self.n {
+            ts[self.k[l] as usize] = (0.5 * self.x[l] + 0.5).clamp(0.0, 1.0);
+        }
+        self.n = 0;
+    }
+}
+
+/// Newton's steps on each lane's `S(x) = u` from `x = 2u − 1`, each lane
+/// stopping after a step shorter than [`CONVERGED`] of the segment (`2·`
+/// that in `x`), so that its `t` is its own whatever the other lanes;
+/// a lane that has not stopped after [`F32_ITERATIONS`] steps is bisected
+/// (no segment that keeps its polynomial has needed it in the tests).
+fn solve(lanes: &mut Lanes) {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx512f") {
+        // SAFETY: the feature was detected at run time.
+        unsafe { solve_avx512(lanes) };
+        return;
+    }
+    solve_any(lanes);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn solve_avx512(lanes: &mut Lanes) {
+    solve_any(lanes);
+}
+
+/// `S` and `S'` at `x` from `b`'s lane `l`.
+#[inline(always)]
+fn horner(b: &[[f32; WINDOW]; 9], x: f32, l: usize) -> (f32, f32) {
+    let (mut s, mut d) = (b[8][l], 0.0f32);
+    for j in (0..8).rev() {
+        d = d * x + s;
+        s = s * x + b[j][l];
+    }
+    (s, d)
+}
+
+// Plain loops over lanes (no closures: they were not inlined into the
+// function of another target feature, and stayed scalar calls).
+#[allow(clippy::needless_range_loop)]
+#[inline(always)]
+fn solve_any(lanes: &mut Lanes) {
+    let Lanes { u, b, x, n, .. } = lanes;
+    let n = (*n).min(WINDOW);
+    let mut done = [false; WINDOW];
+    for l in 0..n {
+        x[l] = (2.0 * u[l] - 1.0).clamp(-1.0, 1.0);
+    }
+    let tolerance = 2.0 * CONVERGED;
+    for _ in 0..F32_ITERATIONS {
+        let mut all = true;
+        for l in 0..n {
+            let (s, d) = horner(b, x[l], l);
+            let next = (x[l] - (s - u[l]) / d).clamp(-1.0, 1.0);
+            // NaN (a zero S') is not a step shorter than the tolerance.
+            let stop = (next - x[l]).abs() <= tolerance;
+            x[l] = if done[l] { x[l] } else { next };
+            done[l] |= stop;
+            all &= done[l];
+        }
+        if all {
+            return;
+        }
+    }
+    for l in 0..n {
+        if !done[l] {
+            // S(−1) − u = −u ≤ 0 ≤ S(1) − u (to rounding): a root between.
+            let (mut lo, mut hi) = (-1.0f32, 1.0f32);
+            for _ in 0..30 {
+                let mid = 0.5 * (lo + hi);
+                if horner(b, mid, l).0 < u[l] {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            x[l] = 0.5 * (lo + hi);
+        }
+    }
+}
+
+/// The `t` of every sample of a by-length `plan` along a curve of
+/// segments `fits` (their f32 coefficients `c` for those with panels)
+/// into `ts`, and after each segment's samples their end into `ends`: `t
+/// = 1` of the last segment for the end of the curve. `None` where the
+/// plan's count along these lengths is not `samples` (a spacing that the
+/// ready table's lengths count otherwise, within 10⁻⁹ of an end), or the
+/// curve has no length: the caller takes the ready table's rows then.
+// Segment by segment over several per-segment arrays.
+#[allow(clippy::needless_range_loop)]
+pub(crate) fn curve_params(plan: &Plan, samples: usize, fits: &Fits, c: &[[Vec4; 4]], lanes: &mut Lanes, ts: &mut Vec<f32>, ends: &mut Vec<usize>) -> Option<()> {
+    let m = fits.lengths.len();
+    let length: f64 = fits.lengths.iter().sum();
+    let (step, count) = plan.progression(length);
+    if m == 0 || !(length > 0.0 && step > 0.0) || count.checked_add(1) != Some(samples as u64) {
+        return None;
+    }
+    ts.clear();
+    ts.resize(samples, 0.0);
+    ends.clear();
+    lanes.n = 0;
+    let per_step = 1.0 / step;
+    let (mut start, mut k0) = (0.0f64, 0u64);
+    for i in 0..m {
+        let end = start + fits.lengths[i];
+        let k1 = if i + 1 == m { count } else { crate::table::samples_before(end, step, per_step, count) };
+        match &fits.fits[i] {
+            Some(b) => {
+                // The segment's samples into the window's next lanes, as
+                // many as fit at a time (in vectors: a lane at a time, the
+                // nine coefficients' stores were a sixth of the batch).
+                let unit = 1.0 / fits.lengths[i];
+                let mut k = k0;
+                while k < k1 {
+                    if lanes.n == WINDOW {
+                        lanes.flush(ts);
+                    }
+                    let (l, take) = (lanes.n, ((k1 - k) as usize).min(WINDOW - lanes.n));
+                    fill(lanes, l, take, k, step, start, unit, b);
+                    lanes.n += take;
+                    k += take as u64;
+                }
+            }
+            None => {
+                lanes.targets.clear();
+                lanes.targets.extend((k0..k1).map(|k| (k as f64 * step - start) as f32));
+                let out = &mut ts[k0 as usize..k1 as usize];
+                super::solve_block(&c[i], &lanes.targets, fits.panels_of(i), out);
+            }
+        }
+        ends.push(k1 as usize);
+        (start, k0) = (end, k1);
+    }
+    lanes.flush(ts);
+    // The end of the curve, exactly.
+    ts[samples - 1] = 1.0;
+    if let Some(e) = ends.last_mut() {
+        *e = samples;
+    }
+    Some(())
+}
+
+/// The `(segment, t)` of each sample of `plan` along `curve` as the CPU
+/// batch places them ([`Batch::evaluate`](crate::Batch::evaluate),
+/// [`Batch::evaluate_packed`](crate::Batch::evaluate_packed)): for a
+/// by-length plan of at most [`CHUNK_SAMPLES`](crate::batch::CHUNK_SAMPLES)
+/// samples, straight from the segments as above; otherwise (a longer
+/// curve is split into pieces of rows), or where the plan counts
+/// otherwise along the lengths found here, as a ready table's rows place
+/// them (and the batch takes the rows then).
+///
+/// # Errors
+/// As [`SegmentTable::planned`] for this curve: a segment whose f32
+/// evaluation would overflow, or a plan that gives too many samples.
+pub fn params(curve: &Curve, plan: &Plan) -> Result<Vec<(usize, f64)>> {
+    if plan.by_length() {
+        let segments = curve.segments();
+        let (mut builder, mut rows) = (TableBuilder::default(), Vec::new());
+        builder.checked_rows(segments, &mut rows)?;
+        let c: Vec<[Vec4; 4]> = rows.iter().map(|r| crate::cpu::coefficients(r, &builder.table.bases[r.basis as usize])).collect();
+        let mut fits = Fits::default();
+        fits.fit(segments);
+        // The batch's layout counts from these lengths.
+        let length: f64 = segments.iter().map(super::segment_length).sum();
+        let samples = plan.count(segments.len(), length)?;
+        if samples > crate::batch::CHUNK_SAMPLES {
+            return table_params(curve, plan);
+        }
+        let (mut lanes, mut ts, mut ends) = (Box::<Lanes>::default(), Vec::new(), Vec::new());
+        if curve_params(plan, samples, &fits, &c, &mut lanes, &mut ts, &mut ends).is_some() {
+            let mut out = Vec::with_capacity(samples);
+            let mut k0 = 0;
+            for (i, &k1) in ends.iter().enumerate() {
+                out.extend(ts[k0..k1].iter().map(|&t| (i, f64::from(t))));
+                k0 = k1;
+            }
+            return Ok(out);
+        }
+    }
+    table_params(curve, plan)
+}
+
+/// [`params`] by a ready table's rows.
+fn table_params(curve: &Curve, plan: &Plan) -> Result<Vec<(usize, f64)>> {
+    let table = SegmentTable::planned([(curve, plan)])?;
+    let range = table.curves[0];
+    let mut out = Vec::with_capacity(table.samples);
+    for r in 0..table.segments.len() {
+        let segment = table.row_segment(&range, r);
+        let mut p = RowParam::new(&table, r, None);
+        out.extend((0..table.segments[r].count).map(|j| (segment, p.t(j))));
+    }
+    Ok(out)
+}
+
+/// Lanes `l .. l + take` of `lanes`: samples `k ..` of a segment that
+/// starts at arc length `start` (`unit` its reciprocal length), `b` its
+/// polynomial.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn fill(lanes: &mut Lanes, l: usize, take: usize, k: u64, step: f64, start: f64, unit: f64, b: &[f32; 9]) {
+    let end = (l + take).min(WINDOW);
+    for (q, (u, n)) in lanes.u[l..end].iter_mut().zip(&mut lanes.k[l..end]).enumerate() {
+        let k = k + q as u64;
+        *u = ((k as f64 * step - start) * unit) as f32;
+        *n = k as u32;
+    }
+    for (lane, &c) in lanes.b.iter_mut().zip(b) {
+        lane[l..end].fill(c);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_fit_integrates_every_polynomial_of_degree_7_exactly() {
+        // S(x) = ½ ∫₋₁ˣ x'^p dx' for P = x^p, from its values at the nodes.
+        for p in 0..8 {
+            let v: Vec<f64> = X8.iter().map(|x| x.powi(p)).collect();
+            for x in [-1.0, -0.3, 0.0, 0.7, 1.0] {
+                let s: f64 = (0..9).map(|j| (0..8).map(|k| FIT[j][k] * v[k]).sum::<f64>() * f64::powi(x, j as i32)).sum();
+                let exact = (f64::powi(x, p + 1) - f64::powi(-1.0, p + 1)) / (2.0 * f64::from(p + 1));
+                assert!((s - exact).abs() < 1e-13, "x^{p} at {x}: {s} against {exact}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_fits_length_is_the_8_node_rule() {
+        // S(1) = ½ Σ w_k v_k: the weights are S(1)'s coefficients.
+        for (k, &x) in X8.iter().enumerate() {
+            let w = GL8.iter().find(|g| (g.0 - x.abs()).abs() < 1e-15).expect("a node").1;
+            let s1: f64 = (0..9).map(|j| FIT[j][k]).sum();
+            // The inversion rounds to some units of 10⁻¹⁵ times the
+            // Vandermonde matrix's condition (about 10²).
+            assert!((s1 - 0.5 * w).abs() < 1e-13 * w, "node {k}: {s1} against {}", 0.5 * w);
+        }
+    }
+}
