@@ -92,6 +92,22 @@ fn arc(repeats: usize) -> Result<(), Box<dyn std::error::Error>> {
     let batch = Batch::new(&source)?;
     let (samples, best) = best_of(&batch, repeats)?;
     println!("arc: {} samples, best {:.1} ms, {:.3} G samples/s", samples, best * 1e3, samples as f64 / best / 1e9);
+    // `splajn bench`'s ratio: against the uniform batch of the same
+    // strands and samples, the two alternating.
+    let uniform = Spec { spline: Spline::CATMULL_ROM, sampling: Plan::uniform(8)?, normal: None };
+    let source = FlatCurves::new(bytemuck::cast_slice::<_, f32>(&groom.points), 3, &groom.strand_points, Specs::One(&uniform))?;
+    let uniform = Batch::new(&source)?;
+    let mut out = vec![glam::Vec4::ZERO; samples];
+    let (mut u, mut a) = (f64::INFINITY, f64::INFINITY);
+    for _ in 0..repeats {
+        let t = Instant::now();
+        uniform.evaluate(&mut out, None)?;
+        u = u.min(t.elapsed().as_secs_f64());
+        let t = Instant::now();
+        batch.evaluate(&mut out, None)?;
+        a = a.min(t.elapsed().as_secs_f64());
+    }
+    println!("arc: uniform batch best {:.1} ms, arc length {:.1} ms; arc length / uniform (rates) {:.3}", u * 1e3, a * 1e3, u / a);
     Ok(())
 }
 

@@ -937,9 +937,15 @@ impl TableBuilder {
     /// rows, and the CPU batch's arc-length samples, are evaluated from.
     pub(crate) fn checked_rows(&mut self, segments: &[Segment], rows: &mut Vec<GpuSegment>) -> Result<()> {
         rows.clear();
+        // Looked up once a run of one basis (a copy of its matrix a
+        // segment was 6 % of the arc-length batch).
+        let mut current: Option<(Basis, BasisInfo)> = None;
         for (i, seg) in segments.iter().enumerate() {
-            let info = self.basis(seg.basis);
-            rows.push(checked_row(seg, &info, 0, 0, 1).map_err(|value| SplineError::Overflow { segment: i, value })?);
+            if current.as_ref().is_none_or(|(b, _)| *b != seg.basis) {
+                current = Some((seg.basis, self.basis(seg.basis)));
+            }
+            let (_, info) = current.as_ref().expect("looked up");
+            rows.push(checked_row(seg, info, 0, 0, 1).map_err(|value| SplineError::Overflow { segment: i, value })?);
         }
         Ok(())
     }

@@ -114,20 +114,42 @@ const fn fit_matrix() -> [[f64; 8]; 9] {
 /// solve's own bound (`8·2⁻²⁴` of the segment's speed bound).
 pub const CHECK: f64 = 1e-7;
 
+/// Halvings of a segment at most before it takes panels instead: a
+/// quarter of hair's segments that miss [`CHECK`] whole meet it in halves.
+const FIT_DEPTH: u32 = 2;
+
+/// A piece `[t0, t0 + dt]` of a segment and its polynomial: `S / length`
+/// of the piece in its own `x` (then `S(1) = 1` to rounding), the length
+/// from the segment's start to `t0`, and the reciprocal of its own.
+#[derive(Debug, Clone, Copy)]
+struct Poly {
+    t0: f32,
+    dt: f32,
+    s0: f64,
+    unit: f64,
+    b: [f32; 9],
+}
+
 /// A curve's segments as [`curve_params`] takes them: each one's length,
-/// its polynomial or its panels.
+/// and its polynomials or its panels.
 #[derive(Debug, Default)]
 pub(crate) struct Fits {
     /// Each segment's length.
     lengths: Vec<f64>,
-    /// Each segment's `S / length` (then `S(1) = 1` to rounding), where it
-    /// keeps its polynomial.
-    fits: Vec<Option<[f32; 9]>>,
-    /// The panels of the others, f32 `(t, s)`, each segment's from the
-    /// end of the one before it (`ends`).
+    /// Whether each segment keeps polynomials (else panels).
+    fitted: Vec<bool>,
+    /// The polynomials, and after each segment's their end.
+    polys: Vec<Poly>,
+    poly_ends: Vec<usize>,
+    /// The panels of the others, f32 `(t, s)`, and after each segment's
+    /// their end.
     panels: Vec<[f32; 2]>,
     ends: Vec<usize>,
     walk: Vec<[f64; 2]>,
+    halves: Vec<(f64, f64, u32)>,
+    /// The length of the pieces of the segment [`Fits::halved`] last
+    /// fitted.
+    halves_length: f64,
 }
 
 impl Fits {
@@ -135,7 +157,9 @@ impl Fits {
     /// in vector lanes, as the ready table's whole-segment rules.
     pub(crate) fn fit(&mut self, segments: &[Segment]) {
         self.lengths.clear();
-        self.fits.clear();
+        self.fitted.clear();
+        self.polys.clear();
+        self.poly_ends.clear();
         self.panels.clear();
         self.ends.clear();
         for block in segments.chunks(WHOLE_LANES) {
@@ -145,12 +169,24 @@ impl Fits {
                 cs[k] = seg.coefficients();
             }
             normalized_lanes(&mut cs, &mut units);
-            let (b, lengths, kept) = fit_lanes(&cs);
+            let (b, lengths, kept, clear) = fit_lanes(&cs);
+            // `S / length` in f32 and the reciprocal lengths, in lanes (a
+            // segment at a time, they were a tenth of the batch).
+            let mut unit = [0.0f64; WHOLE_LANES];
+            let mut scaled = [[0.0f32; 9]; WHOLE_LANES];
+            for l in 0..WHOLE_LANES {
+                let inverse = 1.0 / lengths[l];
+                unit[l] = inverse / units[l];
+                for j in 0..9 {
+                    scaled[l][j] = (b[j][l] * inverse) as f32;
+                }
+            }
             for k in 0..block.len() {
                 if kept[k] {
-                    let unit = 1.0 / lengths[k];
-                    self.fits.push(Some(std::array::from_fn(|j| (b[j][k] * unit) as f32)));
+                    self.polys.push(Poly { t0: 0.0, dt: 1.0, s0: 0.0, unit: unit[k], b: scaled[k] });
                     self.lengths.push(lengths[k] * units[k]);
+                } else if clear[k] && self.halved(&cs[k], lengths[k], units[k]) {
+                    self.lengths.push(self.halves_length);
                 } else {
                     // The ready table's panels (`panels`, the same bits).
                     self.walk.clear();
@@ -158,49 +194,92 @@ impl Fits {
                     let walk = &mut self.walk;
                     walk_normalized(&cs[k], units[k], None, &mut |t, s| walk.push([t, s]));
                     self.panels.extend(self.walk.iter().map(|p| p.map(|x| x as f32)));
-                    self.fits.push(None);
                     self.lengths.push(self.walk.last().map_or(0.0, |p| p[1]));
                 }
+                self.fitted.push(self.poly_ends.last().copied().unwrap_or(0) < self.polys.len());
+                self.poly_ends.push(self.polys.len());
                 self.ends.push(self.panels.len());
             }
         }
     }
 
-    /// The panels of segment `i` (empty where it keeps its polynomial).
+    /// Segment `c` (normalized by `scale`, of about `length` in those
+    /// units) in halves, each halved again where it misses [`CHECK`] of
+    /// `length`, to [`FIT_DEPTH`]: its polynomials pushed (their lengths
+    /// times `scale`), and true; false (nothing pushed) where a piece at the
+    /// last depth misses it still.
+    fn halved(&mut self, c: &[DVec4; 4], length: f64, scale: f64) -> bool {
+        let first = self.polys.len();
+        self.halves.clear();
+        self.halves.push((0.5, 1.0, 1));
+        self.halves.push((0.0, 0.5, 1));
+        let mut s0 = 0.0;
+        while let Some((a, b, depth)) = self.halves.pop() {
+            let (mid, half) = (0.5 * (a + b), 0.5 * (b - a));
+            let (p, len, kept, _) = fit_lanes_any::<1>(&[*c], &[mid], &[half], &[length]);
+            if kept[0] {
+                let unit = 1.0 / len[0];
+                self.polys.push(Poly { t0: a as f32, dt: (b - a) as f32, s0, unit: unit / scale, b: std::array::from_fn(|j| (p[j][0] * unit) as f32) });
+                s0 += len[0] * scale;
+            } else if depth < FIT_DEPTH {
+                self.halves.push((mid, b, depth + 1));
+                self.halves.push((a, mid, depth + 1));
+            } else {
+                self.polys.truncate(first);
+                return false;
+            }
+        }
+        self.halves_length = s0;
+        true
+    }
+
+    /// The panels of segment `i` (empty where it keeps polynomials).
     fn panels_of(&self, i: usize) -> &[[f32; 2]] {
         &self.panels[if i == 0 { 0 } else { self.ends[i - 1] }..self.ends[i]]
     }
+
+    /// The polynomials of segment `i` (empty where it takes panels).
+    fn polys_of(&self, i: usize) -> &[Poly] {
+        &self.polys[if i == 0 { 0 } else { self.poly_ends[i - 1] }..self.poly_ends[i]]
+    }
 }
 
-/// The polynomials `S` of each lane's normalized coefficients: their
-/// coefficients, `S(1)`, and whether the segment keeps it ([`CHECK`],
-/// clear of kinks, a positive finite length).
-fn fit_lanes(cs: &[[DVec4; 4]; WHOLE_LANES]) -> ([[f64; WHOLE_LANES]; 9], [f64; WHOLE_LANES], [bool; WHOLE_LANES]) {
+/// What [`fit_lanes_any`] gives each lane.
+type Fitted<const L: usize> = ([[f64; L]; 9], [f64; L], [bool; L], [bool; L]);
+
+/// [`fit_lanes_any`] of whole segments.
+fn fit_lanes(cs: &[[DVec4; 4]; WHOLE_LANES]) -> Fitted<WHOLE_LANES> {
     #[cfg(target_arch = "x86_64")]
     if std::is_x86_feature_detected!("avx512f") {
         // SAFETY: the feature was detected at run time.
         return unsafe { fit_lanes_avx512(cs) };
     }
-    fit_lanes_any(cs)
+    fit_lanes_any(cs, &[0.5; WHOLE_LANES], &[0.5; WHOLE_LANES], &[f64::NAN; WHOLE_LANES])
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-unsafe fn fit_lanes_avx512(cs: &[[DVec4; 4]; WHOLE_LANES]) -> ([[f64; WHOLE_LANES]; 9], [f64; WHOLE_LANES], [bool; WHOLE_LANES]) {
-    fit_lanes_any(cs)
+unsafe fn fit_lanes_avx512(cs: &[[DVec4; 4]; WHOLE_LANES]) -> Fitted<WHOLE_LANES> {
+    fit_lanes_any(cs, &[0.5; WHOLE_LANES], &[0.5; WHOLE_LANES], &[f64::NAN; WHOLE_LANES])
 }
 
+/// The polynomials `S` of each lane's normalized coefficients over `[mid
+/// − half, mid + half]`: their coefficients, `S(1)`, whether the piece
+/// keeps it ([`CHECK`] of the segment's `length`, where NaN means the
+/// piece's own; a positive finite length; clear of kinks), and whether the
+/// segment is clear of kinks.
 // Indices, not iterators: each loop runs over lanes of several arrays.
 #[allow(clippy::needless_range_loop)]
 #[inline(always)]
-fn fit_lanes_any<const L: usize>(cs: &[[DVec4; 4]; L]) -> ([[f64; L]; 9], [f64; L], [bool; L]) {
-    // |p'(½ + ½x)|², whose nodes come in pairs ±x (see `rules`).
-    let q = quartic::<4, L>(cs, &[0.5; L], &[0.5; L]);
+fn fit_lanes_any<const L: usize>(cs: &[[DVec4; 4]; L], mid: &[f64; L], half: &[f64; L], length: &[f64; L]) -> Fitted<L> {
+    // |p'(mid + half·x)|², whose nodes come in pairs ±x (see `rules`);
+    // the speeds times the piece's width, the derivative of its t in x.
+    let q = quartic::<4, L>(cs, mid, half);
     let mut b = [[0.0f64; L]; 9];
     let mut slowest = [f64::INFINITY; L];
     for k in 0..8 {
         for l in 0..L {
-            let v = speed(&q, X8[k], l);
+            let v = 2.0 * half[l] * speed(&q, X8[k], l);
             slowest[l] = if v < slowest[l] { v } else { slowest[l] };
             for j in 0..9 {
                 b[j][l] += FIT[j][k] * v;
@@ -208,13 +287,14 @@ fn fit_lanes_any<const L: usize>(cs: &[[DVec4; 4]; L]) -> ([[f64; L]; 9], [f64; 
         }
     }
     let clear = clear_of_kinks(cs);
-    let mut length = [0.0f64; L];
+    let (mut own, mut scale) = ([0.0f64; L], [0.0f64; L]);
     let mut kept = [false; L];
     for l in 0..L {
         for j in 0..9 {
-            length[l] += b[j][l];
+            own[l] += b[j][l];
         }
-        kept[l] = clear[l] && slowest[l] > 0.0 && length[l] > 0.0 && length[l] < f64::INFINITY;
+        kept[l] = clear[l] && slowest[l] > 0.0 && own[l] > 0.0 && own[l] < f64::INFINITY;
+        scale[l] = if length[l].is_nan() { own[l] } else { length[l] };
     }
     for x in [-GL5[2].0, -GL5[1].0, GL5[0].0, GL5[1].0, GL5[2].0] {
         for l in 0..L {
@@ -223,10 +303,10 @@ fn fit_lanes_any<const L: usize>(cs: &[[DVec4; 4]; L]) -> ([[f64; L]; 9], [f64; 
             for j in (1..8).rev() {
                 d = d * x + j as f64 * b[j][l];
             }
-            kept[l] &= (2.0 * d - speed(&q, x, l)).abs() <= CHECK * length[l];
+            kept[l] &= (2.0 * d - 2.0 * half[l] * speed(&q, x, l)).abs() <= CHECK * scale[l];
         }
     }
-    (b, length, kept)
+    (b, own, kept, clear)
 }
 
 /// `|p'|` at `x` of lane `l` from its quartic `q` (NaN stays NaN;
@@ -250,6 +330,9 @@ pub(crate) struct Lanes {
     x: [f32; WINDOW],
     /// Each lane's sample in the curve.
     k: [u32; WINDOW],
+    /// Each lane's piece of its segment, `[t0, t0 + dt]`.
+    t0: [f32; WINDOW],
+    dt: [f32; WINDOW],
     n: usize,
     /// The targets of a segment with panels.
     targets: Vec<f32>,
@@ -257,7 +340,7 @@ pub(crate) struct Lanes {
 
 impl Default for Lanes {
     fn default() -> Self {
-        Lanes { u: [0.0; WINDOW], b: [[0.0; WINDOW]; 9], x: [0.0; WINDOW], k: [0; WINDOW], n: 0, targets: Vec::new() }
+        Lanes { u: [0.0; WINDOW], b: [[0.0; WINDOW]; 9], x: [0.0; WINDOW], k: [0; WINDOW], t0: [0.0; WINDOW], dt: [1.0; WINDOW], n: 0, targets: Vec::new() }
     }
 }
 
@@ -267,7 +350,7 @@ impl Lanes {
     fn flush(&mut self, ts: &mut [f32]) {
         solve(self);
         for l in 0..self.n {
-            ts[self.k[l] as usize] = (0.5 * self.x[l] + 0.5).clamp(0.0, 1.0);
+            ts[self.k[l] as usize] = (self.t0[l] + self.dt[l] * (0.5 * self.x[l] + 0.5)).clamp(0.0, 1.0);
         }
         self.n = 0;
     }
@@ -374,24 +457,36 @@ pub(crate) fn curve_params(plan: &Plan, samples: usize, fits: &Fits, c: &[[Vec4;
     for i in 0..m {
         let end = start + fits.lengths[i];
         let k1 = if i + 1 == m { count } else { crate::table::samples_before(end, step, per_step, count) };
-        match &fits.fits[i] {
-            Some(b) => {
+        match fits.polys_of(i) {
+            [p] if fits.fitted[i] => {
                 // The segment's samples into the window's next lanes, as
                 // many as fit at a time (in vectors: a lane at a time, the
                 // nine coefficients' stores were a sixth of the batch).
-                let unit = 1.0 / fits.lengths[i];
                 let mut k = k0;
                 while k < k1 {
                     if lanes.n == WINDOW {
                         lanes.flush(ts);
                     }
                     let (l, take) = (lanes.n, ((k1 - k) as usize).min(WINDOW - lanes.n));
-                    fill(lanes, l, take, k, step, start, unit, b);
+                    fill(lanes, l, take, k, step, start, p);
                     lanes.n += take;
                     k += take as u64;
                 }
             }
-            None => {
+            ps if fits.fitted[i] => {
+                // Halves: each sample's piece, the last that starts at or
+                // before it.
+                for k in k0..k1 {
+                    if lanes.n == WINDOW {
+                        lanes.flush(ts);
+                    }
+                    let s = k as f64 * step - start;
+                    let p = ps[ps.iter().rposition(|p| p.s0 <= s).unwrap_or(0)];
+                    fill(lanes, lanes.n, 1, k, step, start + p.s0, &p);
+                    lanes.n += 1;
+                }
+            }
+            _ => {
                 lanes.targets.clear();
                 lanes.targets.extend((k0..k1).map(|k| (k as f64 * step - start) as f32));
                 let out = &mut ts[k0 as usize..k1 as usize];
@@ -463,21 +558,22 @@ fn table_params(curve: &Curve, plan: &Plan) -> Result<Vec<(usize, f64)>> {
     Ok(out)
 }
 
-/// Lanes `l .. l + take` of `lanes`: samples `k ..` of a segment that
-/// starts at arc length `start` (`unit` its reciprocal length), `b` its
-/// polynomial.
+/// Lanes `l .. l + take` of `lanes`: samples `k ..` in piece `p`, which
+/// starts at arc length `start` along the curve.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn fill(lanes: &mut Lanes, l: usize, take: usize, k: u64, step: f64, start: f64, unit: f64, b: &[f32; 9]) {
+fn fill(lanes: &mut Lanes, l: usize, take: usize, k: u64, step: f64, start: f64, p: &Poly) {
     let end = (l + take).min(WINDOW);
     for (q, (u, n)) in lanes.u[l..end].iter_mut().zip(&mut lanes.k[l..end]).enumerate() {
         let k = k + q as u64;
-        *u = ((k as f64 * step - start) * unit) as f32;
+        *u = ((k as f64 * step - start) * p.unit) as f32;
         *n = k as u32;
     }
-    for (lane, &c) in lanes.b.iter_mut().zip(b) {
+    for (lane, &c) in lanes.b.iter_mut().zip(&p.b) {
         lane[l..end].fill(c);
     }
+    lanes.t0[l..end].fill(p.t0);
+    lanes.dt[l..end].fill(p.dt);
 }
 
 #[cfg(test)]
@@ -495,6 +591,44 @@ mod tests {
                 assert!((s - exact).abs() < 1e-13, "x^{p} at {x}: {s} against {exact}");
             }
         }
+    }
+
+    /// Segments whose speed one polynomial misses are fitted in halves,
+    /// and their samples keep the f32 bound (8 units of `2⁻²⁴ · V`, the
+    /// speed bound) against the f64 lengths.
+    #[test]
+    fn halved_segments_keep_the_f32_bound() {
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut halved, mut worst) = (0, 0.0f64);
+        for _ in 0..400 {
+            let p: Vec<[f64; 3]> = (0..5).map(|_| [next() * 2.0, next(), next() * 0.5]).collect();
+            let curve = Curve::catmull_rom(&crate::Points::new(&p).unwrap(), crate::CardinalEnds::Duplicate).unwrap();
+            let segs = curve.segments();
+            let mut fits = Fits::default();
+            fits.fit(segs);
+            let pieces: Vec<usize> = (0..segs.len()).map(|i| if fits.fitted[i] { fits.polys_of(i).len() } else { 0 }).collect();
+            halved += pieces.iter().filter(|&&n| n > 1).count();
+            let total: f64 = segs.iter().map(super::super::segment_length).sum();
+            let step = total / 63.0;
+            let before: Vec<f64> = segs.iter().scan(0.0, |a, s| Some(std::mem::replace(a, *a + super::super::segment_length(s)))).collect();
+            for (k, (i, t)) in params(&curve, &Plan::arc_length(64).unwrap()).unwrap().into_iter().enumerate().take(63) {
+                if pieces[i] > 1 {
+                    let b = segs[i].bezier();
+                    let v = (0..3).map(|j| ((b[j + 1] - b[j]) * 3.0).length()).fold(0.0, f64::max);
+                    let got = before[i] + super::super::length_between(&segs[i], 0.0, t);
+                    worst = worst.max((got - k as f64 * step).abs() / (v / (1u64 << 24) as f64));
+                }
+            }
+        }
+        eprintln!("halved segments: {halved}, their samples within {worst:.2} units");
+        assert!(halved > 20, "{halved} segments halved");
+        assert!(worst <= 8.0, "{worst} units");
     }
 
     #[test]
