@@ -870,7 +870,7 @@ impl Waves<'_, '_> {
                 None => return Ok(()),
                 Some(Group::Curves(r)) => tasks.push(Task::Curves(r)),
                 Some(Group::Long(curve)) => {
-                    let built = batch.long_table(curve, &self.options).map_err(StreamError::Spline)?;
+                    let built = batch.long_table(curve, &self.options, matches!(self.engine, Engine::Cpu)).map_err(StreamError::Spline)?;
                     let pieces = Batch::row_pieces(&built.table, self.options.chunk_samples.max(1));
                     // Frames run along the curve: their state at each
                     // piece's start, from a pass in order.
@@ -923,21 +923,14 @@ struct Scratch {
     /// The piece's frames, and one curve's samples for computing them.
     frames: Vec<Frame<glam::Vec3>>,
     frame_input: (Vec<glam::Vec3>, Vec<glam::Vec3>, Vec<Frame<glam::Vec3>>),
-    /// An arc-length curve evaluated straight from its segments.
-    direct: Direct,
-}
-
-/// What [`Batch::evaluate_direct`] keeps between curves.
-#[derive(Default)]
-struct Direct {
-    fits: crate::arclength::fitted::Fits,
-    lanes: Box<crate::arclength::fitted::Lanes>,
-    /// The curve's checked rows, and their coefficients.
-    rows: Vec<crate::table::GpuSegment>,
-    coefficients: Vec<[Vec4; 4]>,
-    /// Each sample's t, and after each segment's samples their end.
-    ts: Vec<f32>,
-    ends: Vec<usize>,
+    /// An arc-length curve placed straight from its segments.
+    direct: crate::arclength::fitted::Direct,
+    /// Whether the rows built are evaluated on the CPU: then arc-length
+    /// curves take the `t`s `arclength::fitted` places (as `at` rows,
+    /// unless the f64 segments are kept for the f64 reference), so that
+    /// every CPU path and sink sees the samples `Batch::evaluate` writes;
+    /// the GPU's take panels and solve their `t`s themselves.
+    cpu: bool,
 }
 
 impl Scratch {
@@ -969,12 +962,14 @@ impl Pool {
             accelerations: Vec::new(),
             frames: Vec::new(),
             frame_input: (Vec::new(), Vec::new(), Vec::new()),
-            direct: Direct::default(),
+            direct: Default::default(),
+            cpu: true,
         })
     }
     fn put(&self, mut s: Scratch) {
         s.keep_segments = false;
         s.keep_spans = false;
+        s.cpu = true;
         if let Ok(mut v) = self.0.lock() {
             v.push(s);
         }
@@ -1322,7 +1317,7 @@ impl<'s> Batch<'s> {
                 Knots { start: spec.spline.knot_start(), spans, values: spec.spline.knot_values() }.push_knots(spans.len(), &mut s.knots);
             }
         }
-        let r = self.push_rows(spec, dim, s, long, knots_at);
+        let r = self.push_rows(spec, dim, s, long, knots_at, self.layout.curves.get(i).map(|c| c.samples));
         if !s.keep_spans {
             s.spans.truncate(knots_at);
         }
@@ -1341,8 +1336,8 @@ impl<'s> Batch<'s> {
 
     /// The rows of the curve whose points `s` holds (its spans from
     /// `knots_at`, for `at` plans).
-    fn push_rows(&self, spec: &Spec, dim: usize, s: &mut Scratch, long: bool, knots_at: usize) -> Result<()> {
-        let Scratch { points, workspace, segments, keep_segments, spans, builder, .. } = s;
+    fn push_rows(&self, spec: &Spec, dim: usize, s: &mut Scratch, long: bool, knots_at: usize, samples: Option<u64>) -> Result<()> {
+        let Scratch { points, workspace, segments, keep_segments, spans, builder, direct, cpu, .. } = s;
         // A long global spline's rows straight from its points and
         // tangents, without its f64 segments in memory (unless kept).
         if let (true, false, Spline::Global(ends @ GlobalEnds::Ends { .. }), Some(u)) = (long, *keep_segments, &spec.spline, spec.sampling.uniform_sampling()) {
@@ -1372,6 +1367,15 @@ impl<'s> Batch<'s> {
         let start = segments.len();
         spec.spline.segments_into(points, workspace, segments)?;
         let segments = &segments[start..];
+        // An arc-length curve evaluated on the CPU in f32: the `t`s that
+        // `Batch::evaluate` places, as rows of one sample each. (With its
+        // f64 segments kept, a sink may evaluate the f64 reference, whose
+        // rows find their own `t`s.)
+        if let (true, true, false, Some(n)) = (spec.sampling.by_length(), *cpu, *keep_segments, samples.filter(|&n| n <= CHUNK_SAMPLES as u64)) {
+            if direct.place(builder, segments, &spec.sampling, n as usize)? {
+                return builder.push_given(dim, segments, &direct.rows, &direct.ts, &direct.ends);
+            }
+        }
         match spec.sampling.uniform_sampling() {
             Some(u) if long => builder.push_long_curve(dim, segments, u),
             Some(u) => builder.push_curve(dim, segments, u),
@@ -1381,10 +1385,10 @@ impl<'s> Batch<'s> {
 
     /// The rows of one long curve, built once for all its pieces, with
     /// its segments and spans if `options` asks for them.
-    fn long_table(&self, curve: usize, options: &StreamOptions) -> Result<Arc<Built>> {
+    fn long_table(&self, curve: usize, options: &StreamOptions, cpu: bool) -> Result<Arc<Built>> {
         let mut s = self.pool.take();
         s.clear();
-        (s.keep_segments, s.keep_spans) = (options.segments, options.spans);
+        (s.keep_segments, s.keep_spans, s.cpu) = (options.segments, options.spans, cpu);
         let r = self.build_long_curve(curve, &mut s);
         let table = std::mem::take(&mut s.builder.table);
         let segments = if options.segments { std::mem::take(&mut s.segments) } else { Vec::new() };
@@ -1572,13 +1576,8 @@ impl Batch<'_> {
         check_source(self.source, i, &s.points)?;
         let Scratch { points, workspace, segments, builder, direct: d, .. } = s;
         segments.clear();
-        let built = spec.spline.segments_into(points, workspace, segments).and_then(|()| builder.checked_rows(segments, &mut d.rows));
-        built.map_err(|e| spec.blamed(dim, e).in_curve(i))?;
-        let bases = &builder.table.bases;
-        d.coefficients.clear();
-        d.coefficients.extend(d.rows.iter().map(|r| cpu::coefficients(r, &bases[r.basis as usize])));
-        d.fits.fit(segments);
-        if crate::arclength::fitted::curve_params(&spec.sampling, pos.len(), &d.fits, &d.coefficients, &mut d.lanes, &mut d.ts, &mut d.ends).is_none() {
+        let placed = spec.spline.segments_into(points, workspace, segments).and_then(|()| d.place(builder, segments, &spec.sampling, pos.len()));
+        if !placed.map_err(|e| spec.blamed(dim, e).in_curve(i))? {
             return Ok(false);
         }
         let mut k0 = 0;
@@ -1685,7 +1684,7 @@ impl Batch<'_> {
         if stop() {
             return Ok(());
         }
-        let built = self.long_table(curve, &StreamOptions { evaluate: true, ..StreamOptions::DEFAULT })?;
+        let built = self.long_table(curve, &StreamOptions { evaluate: true, ..StreamOptions::DEFAULT }, true)?;
         let table = &built.table;
         let pieces = Self::row_pieces(table, CHUNK_SAMPLES);
         let parts = split_pair(pieces.iter().map(|(rows, part)| dim * table.rows_samples(rows.clone(), part.as_ref())), pos, vel);
@@ -1942,7 +1941,7 @@ impl Batch<'_> {
             return map(&Piece { layout, curves, whole, section, first, last, first_sample, rows: None, segments: None, spans: None, knots: None, positions: &[], velocities: None, accelerations: None, frames: None }).map_err(StreamError::Sink);
         }
         if let Task::Curves(r) = task {
-            (s.keep_segments, s.keep_spans) = (options.segments, options.spans);
+            (s.keep_segments, s.keep_spans, s.cpu) = (options.segments, options.spans, matches!(engine, Engine::Cpu));
             self.build(r.clone(), s)?;
         }
         let Scratch { builder, segments, spans, knots, positions, velocities, accelerations, frames, frame_input, .. } = s;

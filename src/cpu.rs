@@ -487,6 +487,36 @@ fn eval_rows<const NT: bool>(segs: &[GpuSegment], (plans, panels): Plans<'_>, ba
         if !checks.row(seg, plan, k, pos.len() - k) {
             return Err((r, checks.first + k));
         }
+        // A run of `at` rows of one segment (an arc-length curve's samples
+        // placed by `arclength::fitted`, a row each): their `t`s together
+        // (a row at a time, the command's arc-length rate fell by a third).
+        let run = at_run(segs, plans, r);
+        if run > 1 {
+            for (q, row) in segs.iter().enumerate().take(r + run).skip(r + 1) {
+                if !checks.row(row, plans.get(q), k + q - r, pos.len() - k - (q - r)) {
+                    return Err((q, checks.first + k + q - r));
+                }
+            }
+            params.planned.clear();
+            params.planned.extend(plans[r..r + run].iter().map(|p| p.gpu(0).a));
+            let (c, origin, ts) = (coefficients(seg, &bases[seg.basis as usize]), Vec4::from_array(seg.origin), &params.planned[..]);
+            if let Some(scratch) = scratch.as_mut() {
+                let l = scratch.reserve(run, k, pos, vel.as_deref_mut());
+                kernel.positions::<false>(&c, origin, ts, &mut scratch.pos.0[l..l + run]);
+                if let Some(v) = scratch.vel.as_mut() {
+                    kernel.velocities::<false>(&c, ts, &mut v.0[l..l + run]);
+                }
+                scratch.len += run;
+            } else {
+                kernel.positions::<NT>(&c, origin, ts, &mut pos[k..k + run]);
+                if let Some(v) = vel.as_deref_mut() {
+                    kernel.velocities::<NT>(&c, ts, &mut v[k..k + run]);
+                }
+            }
+            k += run;
+            r += run;
+            continue;
+        }
         // This row and the ones after it, for `Params::arc_rows`.
         let ahead = (&segs[r..], plans.get(r..).unwrap_or(&[]));
         r += 1;
@@ -528,6 +558,21 @@ fn eval_rows<const NT: bool>(segs: &[GpuSegment], (plans, panels): Plans<'_>, ba
         return Err((segs.len(), checks.first + k));
     }
     Ok(())
+}
+
+/// How many rows from `r` are `at` rows of one sample of the same segment
+/// (the same row geometry and basis), at most [`SCRATCH`]` / 4`; 0 where
+/// row `r` is not one.
+#[inline(always)]
+fn at_run(segs: &[GpuSegment], plans: &[RowPlan], r: usize) -> usize {
+    let Some(first) = plans.get(r).filter(|p| p.kind == RowPlan::AT && segs[r].count == 1) else { return 0 };
+    let seg = &segs[r];
+    let same = |q: usize| plans.get(q).is_some_and(|p| p.kind == RowPlan::AT && p.segment == first.segment) && segs.get(q).is_some_and(|s| s.count == 1 && s.basis == seg.basis && s.geometry == seg.geometry && s.origin == seg.origin);
+    let mut e = r + 1;
+    while e - r < SCRATCH / 4 && same(e) {
+        e += 1;
+    }
+    e - r
 }
 
 /// Four rows the row-group kernel can take together.

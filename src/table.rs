@@ -950,6 +950,37 @@ impl TableBuilder {
         Ok(())
     }
 
+    /// Appends one curve of `segments` (their checked `rows`) sampled at
+    /// the given `ts`, segment `i`'s from the end of the one before it to
+    /// `ends[i]`: a row of one sample each, at its `t` (an `at` row), so
+    /// that every evaluation and every sink sees those `t`s. What the CPU
+    /// batch's arc-length curves are streamed as (`arclength::fitted`).
+    pub(crate) fn push_given(&mut self, dim: usize, segments: &[Segment], rows: &[GpuSegment], ts: &[f32], ends: &[usize]) -> Result<()> {
+        check_dim(dim)?;
+        if self.table.bases.is_empty() {
+            self.basis(Basis::Hermite);
+        }
+        self.fill_plans();
+        let (first_row, first_sample) = (self.table.segments.len(), self.table.samples as u64);
+        let mut k0 = 0;
+        for (i, (template, &k1)) in rows.iter().zip(ends).enumerate() {
+            for &t in &ts[k0..k1] {
+                if let Err(e) = self.push_row(template, i, 1, RowPlan { kind: RowPlan::AT, a: f64::from(t), ..RowPlan::uniform(0) }) {
+                    self.table.segments.truncate(first_row);
+                    self.table.plans.truncate(first_row);
+                    self.table.samples = first_sample as usize;
+                    return Err(e);
+                }
+            }
+            k0 = k1;
+        }
+        let (m, samples) = (segments.len(), ts.len() as u64);
+        let range = CurveRange { first_row, ..self.range(dim, self.table.segments.len() - first_row, m, first_sample, samples) };
+        self.table.curves.push(range);
+        self.table.segment_total += m;
+        Ok(())
+    }
+
     /// Pushes one row of `template` for segment `segment`; returns its count.
     fn push_row(&mut self, template: &GpuSegment, segment: usize, count: u64, plan: RowPlan) -> Result<u64> {
         let next = self.table.samples as u64;

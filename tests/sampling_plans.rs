@@ -196,7 +196,8 @@ fn f32_samples_are_the_segments_at_their_own_t() {
 /// The CPU batch's arc-length curves (straight from their segments,
 /// `arclength::fitted`) are their segments at the batch's own `t`s,
 /// positions and derivatives, beside uniform and `at` curves (through
-/// rows) in the same chunks, by `evaluate` and `evaluate_packed` alike.
+/// rows) in the same chunks, by `evaluate`, `evaluate_packed`,
+/// `evaluate_frames` and the stream alike.
 #[test]
 fn the_batch_evaluates_arc_length_curves_at_their_own_params() {
     use splajn::batch::{Batch, FlatCurves, Spec, Specs};
@@ -223,6 +224,26 @@ fn the_batch_evaluates_arc_length_curves_at_their_own_params() {
     let bits = |v: &[Vec4]| v.iter().flat_map(|p| p.to_array()[..3].to_vec()).map(f32::to_bits).collect::<Vec<_>>();
     assert_eq!(bits(&pos), packed.iter().map(|x| x.to_bits()).collect::<Vec<_>>(), "packed positions");
     assert_eq!(bits(&vel), packed_vel.iter().map(|x| x.to_bits()).collect::<Vec<_>>(), "packed derivatives");
+    // The stream on the CPU (what the command writes), in any chunks (a
+    // curve of 700 samples is split into pieces at the smaller ones), and
+    // evaluate_frames' positions: the same samples.
+    for chunk in [splajn::batch::CHUNK_SAMPLES, 256, 37] {
+        let options = splajn::batch::StreamOptions { evaluate: true, derivatives: true, chunk_samples: chunk, ..splajn::batch::StreamOptions::DEFAULT };
+        let (mut sp, mut sv) = (Vec::new(), Vec::new());
+        batch
+            .stream(&splajn::batch::Engine::Cpu, options, |p| Ok::<_, std::convert::Infallible>((p.positions.to_vec(), p.velocities.unwrap().to_vec())), |(p, v)| {
+                sp.extend(p);
+                sv.extend(v);
+                Ok(())
+            })
+            .unwrap();
+        assert_eq!(bits(&sp), bits(&pos), "streamed positions, chunks of {chunk}");
+        assert_eq!(bits(&sv), bits(&vel), "streamed derivatives, chunks of {chunk}");
+    }
+    let mut frames = vec![splajn::frames::Frame { tangent: glam::Vec3::ZERO, normal: glam::Vec3::ZERO, binormal: glam::Vec3::ZERO }; n];
+    let mut framed = vec![Vec4::NAN; n];
+    batch.evaluate_frames(&mut framed, &mut frames).unwrap();
+    assert_eq!(bits(&framed), bits(&pos), "evaluate_frames' positions");
     let (mut k, mut first) = (0, 0);
     for (i, spec) in specs.iter().enumerate() {
         let m = counts[i] as usize;

@@ -505,6 +505,35 @@ pub(crate) fn curve_params(plan: &Plan, samples: usize, fits: &Fits, c: &[[Vec4;
     Some(())
 }
 
+/// What the CPU batch keeps between arc-length curves placed straight
+/// from their segments.
+#[derive(Debug, Default)]
+pub(crate) struct Direct {
+    fits: Fits,
+    lanes: Box<Lanes>,
+    /// The curve's checked rows, and their coefficients.
+    pub rows: Vec<crate::table::GpuSegment>,
+    pub coefficients: Vec<[Vec4; 4]>,
+    /// Each sample's `t`, and after each segment's samples their end.
+    pub ts: Vec<f32>,
+    pub ends: Vec<usize>,
+}
+
+impl Direct {
+    /// The `t` of each of the `samples` samples of a by-length `plan`
+    /// along `segments`, with their rows checked in `builder` (its bases
+    /// theirs): `Ok(false)` where the plan counts otherwise along the
+    /// lengths found here (see [`curve_params`]).
+    pub(crate) fn place(&mut self, builder: &mut TableBuilder, segments: &[Segment], plan: &Plan, samples: usize) -> Result<bool> {
+        builder.checked_rows(segments, &mut self.rows)?;
+        let bases = &builder.table.bases;
+        self.coefficients.clear();
+        self.coefficients.extend(self.rows.iter().map(|r| crate::cpu::coefficients(r, &bases[r.basis as usize])));
+        self.fits.fit(segments);
+        Ok(curve_params(plan, samples, &self.fits, &self.coefficients, &mut self.lanes, &mut self.ts, &mut self.ends).is_some())
+    }
+}
+
 /// The `(segment, t)` of each sample of `plan` along `curve` as the CPU
 /// batch places them ([`Batch::evaluate`](crate::Batch::evaluate),
 /// [`Batch::evaluate_packed`](crate::Batch::evaluate_packed)): for a
@@ -520,33 +549,20 @@ pub(crate) fn curve_params(plan: &Plan, samples: usize, fits: &Fits, c: &[[Vec4;
 pub fn params(curve: &Curve, plan: &Plan) -> Result<Vec<(usize, f64)>> {
     if plan.by_length() {
         let segments = curve.segments();
-        let (mut builder, mut rows) = (TableBuilder::default(), Vec::new());
-        builder.checked_rows(segments, &mut rows)?;
-        let c: Vec<[Vec4; 4]> = rows.iter().map(|r| crate::cpu::coefficients(r, &builder.table.bases[r.basis as usize])).collect();
-        let mut fits = Fits::default();
-        fits.fit(segments);
         // The batch's layout counts from these lengths.
         let length: f64 = segments.iter().map(super::segment_length).sum();
         let samples = plan.count(segments.len(), length)?;
-        if samples > crate::batch::CHUNK_SAMPLES {
-            return table_params(curve, plan);
-        }
-        let (mut lanes, mut ts, mut ends) = (Box::<Lanes>::default(), Vec::new(), Vec::new());
-        if curve_params(plan, samples, &fits, &c, &mut lanes, &mut ts, &mut ends).is_some() {
+        let mut d = Direct::default();
+        if samples <= crate::batch::CHUNK_SAMPLES && d.place(&mut TableBuilder::default(), segments, plan, samples)? {
             let mut out = Vec::with_capacity(samples);
             let mut k0 = 0;
-            for (i, &k1) in ends.iter().enumerate() {
-                out.extend(ts[k0..k1].iter().map(|&t| (i, f64::from(t))));
+            for (i, &k1) in d.ends.iter().enumerate() {
+                out.extend(d.ts[k0..k1].iter().map(|&t| (i, f64::from(t))));
                 k0 = k1;
             }
             return Ok(out);
         }
     }
-    table_params(curve, plan)
-}
-
-/// [`params`] by a ready table's rows.
-fn table_params(curve: &Curve, plan: &Plan) -> Result<Vec<(usize, f64)>> {
     let table = SegmentTable::planned([(curve, plan)])?;
     let range = table.curves[0];
     let mut out = Vec::with_capacity(table.samples);
