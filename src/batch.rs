@@ -14,6 +14,11 @@
 //! (JSON's lists, `.bin`'s positions then derivatives) get one pass over
 //! the pieces per section ([`Piece::section`]).
 //!
+//! On the CPU an arc-length curve's samples are placed straight from its
+//! segments (`arclength::fitted`): written into the caller's slice by
+//! [`Batch::evaluate`] and [`Batch::evaluate_packed`] without rows, and
+//! given to a stream's sinks as rows of one sample each at the same `t`.
+//!
 //! Sinks: a caller slice ([`Batch::evaluate`]), or any ordered consumer
 //! ([`Batch::stream`]): an output encoder (`io::encode`), GPU buffers, a
 //! channel.

@@ -1,6 +1,10 @@
 //! Arc-length plans in the CPU batch, straight from a curve's f64 segments
-//! to its samples' `t`, without rows (docs/math.md#arc-length, "In the CPU
-//! batch").
+//! to its samples' `t`, without panels (docs/math.md#arc-length, "In the
+//! CPU batch"): what `Batch::evaluate` and `evaluate_packed` write, and
+//! what the stream on the CPU gives its sinks as rows of one sample each.
+//! Ready tables and the GPU keep the panels' solve (`solve_f32`, the
+//! shader's `arc_t`); the two place a sample within their bounds of each
+//! other, not at the same bits.
 //!
 //! A segment's arc length from its start is taken as the integral `S` of
 //! the speed's interpolant at the 8-node Gauss–Legendre nodes (degree 7,
