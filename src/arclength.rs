@@ -457,12 +457,7 @@ fn walk_panels(segment: &Segment, boundary: &mut impl FnMut(f64, f64)) {
 /// processor waiting: the rules were a fifth of the arc-length batch).
 pub fn panels_each(segments: &[Segment], out: &mut Vec<[f64; 2]>, ends: &mut Vec<usize>) {
     for block in segments.chunks(WHOLE_LANES) {
-        let mut cs = [[DVec4::ZERO; 4]; WHOLE_LANES];
-        let mut units = [1.0; WHOLE_LANES];
-        for (k, seg) in block.iter().enumerate() {
-            cs[k] = seg.coefficients();
-        }
-        normalized_lanes(&mut cs, &mut units);
+        let (cs, units) = normalized_block(block);
         let (whole, one_panel) = whole_rules(&cs);
         for k in 0..block.len() {
             out.push([0.0, 0.0]);
@@ -479,6 +474,19 @@ pub fn panels_each(segments: &[Segment], out: &mut Vec<[f64; 2]>, ends: &mut Vec
 
 /// Segments whose whole-segment rules [`panels_each`] computes together.
 const WHOLE_LANES: usize = 8;
+
+/// The coefficients of up to [`WHOLE_LANES`] segments `block`, a lane
+/// each, [`normalized`], and their units (the lanes past the block zero).
+#[inline(always)]
+fn normalized_block(block: &[Segment]) -> ([[DVec4; 4]; WHOLE_LANES], [f64; WHOLE_LANES]) {
+    let mut cs = [[DVec4::ZERO; 4]; WHOLE_LANES];
+    let mut units = [1.0; WHOLE_LANES];
+    for (k, seg) in block.iter().enumerate() {
+        cs[k] = seg.coefficients();
+    }
+    normalized_lanes(&mut cs, &mut units);
+    (cs, units)
+}
 
 /// [`rules`] over `[0, 1]` of each of `cs` (normalized coefficients), the
 /// same bits: the same operations lane by lane. All four components are

@@ -22,7 +22,7 @@ use glam::{DVec4, Vec4};
 use crate::error::Result;
 use crate::table::{RowParam, SegmentTable, TableBuilder};
 use crate::{Curve, Plan};
-use super::{clear_of_kinks, normalized_lanes, quartic, walk_normalized, CONVERGED, F32_ITERATIONS, GL5, GL8, WHOLE_LANES};
+use super::{clear_of_kinks, normalized_block, quartic, walk_normalized, CONVERGED, F32_ITERATIONS, GL5, GL8, WHOLE_LANES};
 use crate::segment::Segment;
 
 /// The 8-node rule's nodes on `[−1, 1]`, in increasing order.
@@ -167,12 +167,7 @@ impl Fits {
         self.panels.clear();
         self.ends.clear();
         for block in segments.chunks(WHOLE_LANES) {
-            let mut cs = [[DVec4::ZERO; 4]; WHOLE_LANES];
-            let mut units = [1.0; WHOLE_LANES];
-            for (k, seg) in block.iter().enumerate() {
-                cs[k] = seg.coefficients();
-            }
-            normalized_lanes(&mut cs, &mut units);
+            let (cs, units) = normalized_block(block);
             let (b, lengths, kept, clear) = fit_lanes(&cs);
             // `S / length` in f32 and the reciprocal lengths, in lanes (a
             // segment at a time, they were a tenth of the batch).
