@@ -1729,7 +1729,9 @@ impl Batch<'_> {
     /// Builds `group` and evaluates its `n` samples: the positions into
     /// `into` when given, else into the scratch buffer `s.positions`, and
     /// the derivatives (when asked for) into `s.velocities`, through the
-    /// cache for what follows; returns `n`.
+    /// cache for what follows; returns `n`. With `direct`, whole curves'
+    /// arc-length samples straight from their segments
+    /// ([`Batch::evaluate_curves`]; the bits their rows give).
     fn evaluate_in_scratch(&self, group: &Group, n: usize, derivatives: bool, into: Option<&mut [Vec4]>, s: &mut Scratch, direct: bool) -> Result<usize> {
         if let (true, Group::Curves(range)) = (direct, group) {
             if into.is_none() && s.positions.len() < n {
