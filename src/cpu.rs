@@ -489,7 +489,8 @@ fn eval_rows<const NT: bool>(segs: &[GpuSegment], (plans, panels): Plans<'_>, ba
         }
         // A run of `at` rows of one segment (an arc-length curve's samples
         // placed by `arclength::fitted`, a row each): their `t`s together
-        // (a row at a time, the command's arc-length rate fell by a third).
+        // (a row at a time, the command's arc-length run took 0.82–1.03 s
+        // against 0.70–0.74).
         let run = at_run(segs, plans, r);
         if run > 1 {
             for (q, row) in segs.iter().enumerate().take(r + run).skip(r + 1) {

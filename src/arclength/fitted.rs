@@ -118,8 +118,11 @@ const fn fit_matrix() -> [[f64; 8]; 9] {
 /// solve's own bound (`8·2⁻²⁴` of the segment's speed bound).
 pub const CHECK: f64 = 1e-7;
 
-/// Halvings of a segment at most before it takes panels instead: a
-/// quarter of hair's segments that miss [`CHECK`] whole meet it in halves.
+/// Halvings of a segment at most before it takes panels instead (its
+/// pieces then a quarter of it). Fitted whole only, 3.2 % of hair's
+/// segments took the panels' walk and solve (9 % of the batch's profile);
+/// with halves, the walk left the profile (segments the kink test does not
+/// clear, 328 of hair's 3.1 M, still take it).
 const FIT_DEPTH: u32 = 2;
 
 /// A piece `[t0, t0 + dt]` of a segment and its polynomial: `S / length`
@@ -169,8 +172,7 @@ impl Fits {
         for block in segments.chunks(WHOLE_LANES) {
             let (cs, units) = normalized_block(block);
             let (b, lengths, kept, clear) = fit_lanes(&cs);
-            // `S / length` in f32 and the reciprocal lengths, in lanes (a
-            // segment at a time, they were a tenth of the batch).
+            // `S / length` in f32 and the reciprocal lengths, in lanes.
             let mut unit = [0.0f64; WHOLE_LANES];
             let mut scaled = [[0.0f32; 9]; WHOLE_LANES];
             for l in 0..WHOLE_LANES {
@@ -459,8 +461,7 @@ pub(crate) fn curve_params(plan: &Plan, samples: usize, fits: &Fits, c: &[[Vec4;
         match fits.polys_of(i) {
             [p] if fits.fitted[i] => {
                 // The segment's samples into the window's next lanes, as
-                // many as fit at a time (in vectors: a lane at a time, the
-                // nine coefficients' stores were a sixth of the batch).
+                // many as fit at a time.
                 let mut k = k0;
                 while k < k1 {
                     if lanes.n == WINDOW {
