@@ -143,9 +143,8 @@ struct Poly {
 pub(crate) struct Fits {
     /// Each segment's length.
     lengths: Vec<f64>,
-    /// Whether each segment keeps polynomials (else panels).
-    fitted: Vec<bool>,
-    /// The polynomials, and after each segment's their end.
+    /// The polynomials (none for a segment that takes panels), and after
+    /// each segment's their end.
     polys: Vec<Poly>,
     poly_ends: Vec<usize>,
     /// The panels of the others, f32 `(t, s)`, and after each segment's
@@ -164,7 +163,6 @@ impl Fits {
     /// in vector lanes, as the ready table's whole-segment rules.
     pub(crate) fn fit(&mut self, segments: &[Segment]) {
         self.lengths.clear();
-        self.fitted.clear();
         self.polys.clear();
         self.poly_ends.clear();
         self.panels.clear();
@@ -197,7 +195,6 @@ impl Fits {
                     self.panels.extend(self.walk.iter().map(|p| p.map(|x| x as f32)));
                     self.lengths.push(self.walk.last().map_or(0.0, |p| p[1]));
                 }
-                self.fitted.push(self.poly_ends.last().copied().unwrap_or(0) < self.polys.len());
                 self.poly_ends.push(self.polys.len());
                 self.ends.push(self.panels.len());
             }
@@ -459,7 +456,7 @@ pub(crate) fn curve_params(plan: &Plan, samples: usize, fits: &Fits, c: &[[Vec4;
         let end = start + fits.lengths[i];
         let k1 = if i + 1 == m { count } else { crate::table::samples_before(end, step, per_step, count) };
         match fits.polys_of(i) {
-            [p] if fits.fitted[i] => {
+            [p] => {
                 // The segment's samples into the window's next lanes, as
                 // many as fit at a time.
                 let mut k = k0;
@@ -473,7 +470,14 @@ pub(crate) fn curve_params(plan: &Plan, samples: usize, fits: &Fits, c: &[[Vec4;
                     k += take as u64;
                 }
             }
-            ps if fits.fitted[i] => {
+            [] => {
+                // Panels.
+                lanes.targets.clear();
+                lanes.targets.extend((k0..k1).map(|k| (k as f64 * step - start) as f32));
+                let out = &mut ts[k0 as usize..k1 as usize];
+                super::solve_block(&c[i], &lanes.targets, fits.panels_of(i), out);
+            }
+            ps => {
                 // Halves: each sample's piece, the last that starts at or
                 // before it.
                 for k in k0..k1 {
@@ -485,12 +489,6 @@ pub(crate) fn curve_params(plan: &Plan, samples: usize, fits: &Fits, c: &[[Vec4;
                     fill(lanes, lanes.n, 1, k, step, start + p.s0, &p);
                     lanes.n += 1;
                 }
-            }
-            _ => {
-                lanes.targets.clear();
-                lanes.targets.extend((k0..k1).map(|k| (k as f64 * step - start) as f32));
-                let out = &mut ts[k0 as usize..k1 as usize];
-                super::solve_block(&c[i], &lanes.targets, fits.panels_of(i), out);
             }
         }
         ends.push(k1 as usize);
@@ -628,7 +626,7 @@ mod tests {
             let segs = curve.segments();
             let mut fits = Fits::default();
             fits.fit(segs);
-            let pieces: Vec<usize> = (0..segs.len()).map(|i| if fits.fitted[i] { fits.polys_of(i).len() } else { 0 }).collect();
+            let pieces: Vec<usize> = (0..segs.len()).map(|i| fits.polys_of(i).len()).collect();
             halved += pieces.iter().filter(|&&n| n > 1).count();
             let total: f64 = segs.iter().map(super::super::segment_length).sum();
             let step = total / 63.0;
