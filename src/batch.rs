@@ -1733,46 +1733,29 @@ impl Batch<'_> {
     /// arc-length samples straight from their segments
     /// ([`Batch::evaluate_curves`]; the bits their rows give).
     fn evaluate_in_scratch(&self, group: &Group, n: usize, derivatives: bool, into: Option<&mut [Vec4]>, s: &mut Scratch, direct: bool) -> Result<usize> {
-        if let (true, Group::Curves(range)) = (direct, group) {
-            if into.is_none() && s.positions.len() < n {
-                s.positions.resize(n, Vec4::ZERO);
-            }
-            if derivatives && s.velocities.len() < n {
-                s.velocities.resize(n, Vec4::ZERO);
-            }
-            let (mut positions, mut velocities) = (std::mem::take(&mut s.positions), std::mem::take(&mut s.velocities));
-            let p = match into {
-                Some(p) => &mut p[..n],
-                None => &mut positions[..n],
-            };
-            let r = self.evaluate_curves::<false>(range.clone(), s, p, derivatives.then(|| &mut velocities[..n]));
-            (s.positions, s.velocities) = (positions, velocities);
-            return r.map(|()| n);
-        }
-        match group {
-            Group::Curves(range) => self.build(range.clone(), s)?,
-            Group::Long(curve) => {
-                s.clear();
-                self.build_curve(*curve, s)?;
-            }
-        }
         if into.is_none() && s.positions.len() < n {
             s.positions.resize(n, Vec4::ZERO);
         }
         if derivatives && s.velocities.len() < n {
             s.velocities.resize(n, Vec4::ZERO);
         }
-        let Scratch { builder, positions, velocities, .. } = s;
-        let t = &builder.table;
+        // The outputs out of the scratch while the curves are built in it.
+        let (mut positions, mut velocities) = (std::mem::take(&mut s.positions), std::mem::take(&mut s.velocities));
         let p = match into {
             Some(p) => &mut p[..n],
             None => &mut positions[..n],
         };
-        let v = if derivatives { Some(&mut velocities[..n]) } else { None };
-        match group {
-            Group::Curves(_) => cpu::evaluate_rows(t, 0..t.segments.len(), p, v, false)?,
-            Group::Long(_) => cpu::evaluate(t, p, v)?,
-        }
+        let v = derivatives.then(|| &mut velocities[..n]);
+        let r = match group {
+            Group::Curves(range) if direct => self.evaluate_curves::<false>(range.clone(), s, p, v),
+            Group::Curves(range) => self.rows_into::<false>(range.clone(), s, p, v),
+            Group::Long(curve) => {
+                s.clear();
+                self.build_curve(*curve, s).and_then(|()| cpu::evaluate(&s.builder.table, p, v))
+            }
+        };
+        (s.positions, s.velocities) = (positions, velocities);
+        r?;
         Ok(n)
     }
 
