@@ -199,15 +199,42 @@ impl Kinks {
 /// a² = q''/2 = q₂ + 3q₃t + 6q₄t² ≤ |q₂| + 3|q₃| + 6q₄. The operations of
 /// glam's `dot` (from `+0`, which adds nothing) and `max_element`, a
 /// component at a time over the lanes, so that they become vectors.
+#[inline(always)]
+fn clear_of_kinks<const L: usize>(cs: &[[DVec4; 4]; L]) -> [bool; L] {
+    clear_of_kinks_in(&derivatives(cs))
+}
+
+/// The coefficients of `t`, `t²`, `t³` of each lane's `cs`, as
+/// `[power − 1][component][lane]`: what the functions over lanes read.
+/// Read from `cs` lane by lane inside them, each coefficient was a gather,
+/// and each function gathered its own.
+pub(crate) type Derivatives<const L: usize> = [[[f64; L]; 4]; 3];
+
+/// [`Derivatives`] of `cs`.
+#[allow(clippy::needless_range_loop)]
+#[inline(always)]
+pub(crate) fn derivatives<const L: usize>(cs: &[[DVec4; 4]; L]) -> Derivatives<L> {
+    let mut out = [[[0.0; L]; 4]; 3];
+    for j in 0..3 {
+        for d in 0..4 {
+            for l in 0..L {
+                out[j][d][l] = cs[l][j + 1][d];
+            }
+        }
+    }
+    out
+}
+
+/// [`clear_of_kinks`] of [`Derivatives`].
 // Indices, not iterators: each loop runs over lanes of several arrays.
 #[allow(clippy::needless_range_loop)]
 #[inline(always)]
-fn clear_of_kinks<const L: usize>(cs: &[[DVec4; 4]; L]) -> [bool; L] {
+pub(crate) fn clear_of_kinks_in<const L: usize>(cs: &Derivatives<L>) -> [bool; L] {
     let (mut bb, mut acc, mut bcc, mut cccc) = ([0.0f64; L], [0.0f64; L], [0.0f64; L], [0.0f64; L]);
     let mut f = [[0.0f64; L]; 4];
     for d in 0..4 {
         for l in 0..L {
-            let (a, b, cc) = (cs[l][1][d], cs[l][2][d] * 2.0, cs[l][3][d] * 3.0);
+            let (a, b, cc) = (cs[0][d][l], cs[1][d][l] * 2.0, cs[2][d][l] * 3.0);
             bb[l] += b * b;
             acc[l] += a * cc;
             bcc[l] += b * cc;
@@ -216,12 +243,16 @@ fn clear_of_kinks<const L: usize>(cs: &[[DVec4; 4]; L]) -> [bool; L] {
             f[d][l] = mid.abs() - slope.abs() * 0.5 - cc.abs() * 0.25;
         }
     }
-    std::array::from_fn(|l| {
+    // A plain loop and `&`, not `from_fn` and `&&`: in a function compiled
+    // for AVX-512 the closure stayed scalar, with a branch per lane.
+    let mut clear = [false; L];
+    for l in 0..L {
         let (q2, q3, q4) = (bb[l] + 2.0 * acc[l], 2.0 * bcc[l], cccc[l]);
         let floor = f[0][l].max(f[1][l].max(f[2][l].max(f[3][l])));
         let a2_bound = q2.abs() + 3.0 * q3.abs() + 6.0 * q4;
-        floor > 0.0 && floor * floor >= KINK_WIDTH * KINK_WIDTH * a2_bound
-    })
+        clear[l] = (floor > 0.0) & (floor * floor >= KINK_WIDTH * KINK_WIDTH * a2_bound);
+    }
+    clear
 }
 
 /// [`integrate`] from the 8-node rule's `whole` over `[a, b]`: halves
@@ -365,16 +396,22 @@ const GL5: [(f64, f64); 3] = [(0.0, 0.568_888_888_888_888_9), (0.538_469_310_105
 
 /// The coefficients `Q₀ … Q₄` of `|p'(mid + half·x)|²` (see [`rules`]) in
 /// each lane, over the first `D` components.
+#[inline(always)]
+fn quartic<const D: usize, const L: usize>(cs: &[[DVec4; 4]; L], mid: &[f64; L], half: &[f64; L]) -> [[f64; L]; 5] {
+    quartic_in::<D, L>(&derivatives(cs), mid, half)
+}
+
+/// [`quartic`] of [`Derivatives`].
 // Indices, not iterators: each loop runs over lanes of several arrays.
 #[allow(clippy::needless_range_loop)]
 #[inline(always)]
-fn quartic<const D: usize, const L: usize>(cs: &[[DVec4; 4]; L], mid: &[f64; L], half: &[f64; L]) -> [[f64; L]; 5] {
+pub(crate) fn quartic_in<const D: usize, const L: usize>(cs: &Derivatives<L>, mid: &[f64; L], half: &[f64; L]) -> [[f64; L]; 5] {
     // p'(mid + half·x) = d0 + d1·x + d2·x² per component, and its square's
     // coefficients summed over the components.
     let mut q = [[0.0f64; L]; 5];
     for d in 0..D {
         for l in 0..L {
-            let (c1, c2, c3, mid, half) = (cs[l][1][d], cs[l][2][d], cs[l][3][d], mid[l], half[l]);
+            let (c1, c2, c3, mid, half) = (cs[0][d][l], cs[1][d][l], cs[2][d][l], mid[l], half[l]);
             let d0 = (c3 * (3.0 * mid) + c2 * 2.0) * mid + c1;
             let d1 = (c3 * (6.0 * mid) + c2 * 2.0) * half;
             let d2 = c3 * 3.0 * half * half;

@@ -22,7 +22,7 @@ use glam::{DVec4, Vec4};
 use crate::error::Result;
 use crate::table::{RowParam, SegmentTable, TableBuilder};
 use crate::{Curve, Plan};
-use super::{clear_of_kinks, normalized_block, quartic, walk_normalized, CONVERGED, F32_ITERATIONS, GL5, GL8, WHOLE_LANES};
+use super::{clear_of_kinks_in, derivatives, normalized_block, quartic_in, walk_normalized, CONVERGED, F32_ITERATIONS, GL5, GL8, WHOLE_LANES};
 use crate::segment::Segment;
 
 /// The 8-node rule's nodes on `[−1, 1]`, in increasing order.
@@ -272,7 +272,8 @@ unsafe fn fit_lanes_avx512(cs: &[[DVec4; 4]; WHOLE_LANES]) -> Fitted<WHOLE_LANES
 fn fit_lanes_any<const L: usize>(cs: &[[DVec4; 4]; L], mid: &[f64; L], half: &[f64; L], length: &[f64; L]) -> Fitted<L> {
     // |p'(mid + half·x)|², whose nodes come in pairs ±x (see `rules`);
     // the speeds times the piece's width, the derivative of its t in x.
-    let q = quartic::<4, L>(cs, mid, half);
+    let ds = derivatives(cs);
+    let q = quartic_in::<4, L>(&ds, mid, half);
     let mut b = [[0.0f64; L]; 9];
     let mut slowest = [f64::INFINITY; L];
     for k in 0..8 {
@@ -284,14 +285,14 @@ fn fit_lanes_any<const L: usize>(cs: &[[DVec4; 4]; L], mid: &[f64; L], half: &[f
             }
         }
     }
-    let clear = clear_of_kinks(cs);
+    let clear = clear_of_kinks_in(&ds);
     let (mut own, mut scale) = ([0.0f64; L], [0.0f64; L]);
     let mut kept = [false; L];
     for l in 0..L {
         for j in 0..9 {
             own[l] += b[j][l];
         }
-        kept[l] = clear[l] && slowest[l] > 0.0 && own[l] > 0.0 && own[l] < f64::INFINITY;
+        kept[l] = clear[l] & (slowest[l] > 0.0) & (own[l] > 0.0) & (own[l] < f64::INFINITY);
         scale[l] = if length[l].is_nan() { own[l] } else { length[l] };
     }
     for x in [-GL5[2].0, -GL5[1].0, GL5[0].0, GL5[1].0, GL5[2].0] {
@@ -318,6 +319,9 @@ fn speed<const L: usize>(q: &[[f64; L]; 5], x: f64, l: usize) -> f64 {
 /// Samples whose `t`s [`solve`] finds together (a curve's come in
 /// windows of this many).
 const WINDOW: usize = 256;
+
+/// Lanes that [`fill`] writes at a time: a vector of f32 with AVX-512.
+const CHUNK: usize = 16;
 
 /// A window of samples, a lane each: the target as a fraction of its
 /// segment's length, its segment's `S / length`, and `x = 2t − 1`.
@@ -347,8 +351,19 @@ impl Lanes {
     /// its sample; then the window is empty.
     fn flush(&mut self, ts: &mut [f32]) {
         solve(self);
-        for l in 0..self.n {
-            ts[self.k[l] as usize] = (self.t0[l] + self.dt[l] * (0.5 * self.x[l] + 0.5)).clamp(0.0, 1.0);
+        let n = self.n;
+        let t = |l: usize| (self.t0[l] + self.dt[l] * (0.5 * self.x[l] + 0.5)).clamp(0.0, 1.0);
+        let first = self.k[0] as usize;
+        if n > 0 && self.k[n - 1] as usize == first + n - 1 {
+            // A run of consecutive samples (no panels among them), the
+            // common case: one vector store per chunk, not a scatter.
+            for (l, out) in ts[first..first + n].iter_mut().enumerate() {
+                *out = t(l);
+            }
+        } else {
+            for l in 0..n {
+                ts[self.k[l] as usize] = t(l);
+            }
         }
         self.n = 0;
     }
@@ -392,9 +407,11 @@ fn horner(b: &[[f32; WINDOW]; 9], x: f32, l: usize) -> (f32, f32) {
 #[inline(always)]
 fn solve_any(lanes: &mut Lanes) {
     let Lanes { u, b, x, n, .. } = lanes;
-    let n = (*n).min(WINDOW);
+    // Whole chunks, the lanes past `n` done from the start.
+    let (live, n) = (*n, n.next_multiple_of(CHUNK).min(WINDOW));
     let mut done = [false; WINDOW];
     for l in 0..n {
+        done[l] = l >= live;
         x[l] = (2.0 * u[l] - 1.0).clamp(-1.0, 1.0);
     }
     let tolerance = 2.0 * CONVERGED;
@@ -437,9 +454,27 @@ fn solve_any(lanes: &mut Lanes) {
 /// plan's count along these lengths is not `samples` (a spacing that the
 /// ready table's lengths count otherwise, within 10⁻⁹ of an end), or the
 /// curve has no length: the caller takes the ready table's rows then.
+pub(crate) fn curve_params(plan: &Plan, samples: usize, fits: &Fits, c: &[[Vec4; 4]], lanes: &mut Lanes, ts: &mut Vec<f32>, ends: &mut Vec<usize>) -> Option<()> {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx512f") {
+        // SAFETY: the feature was detected at run time.
+        return unsafe { curve_params_avx512(plan, samples, fits, c, lanes, ts, ends) };
+    }
+    curve_params_any(plan, samples, fits, c, lanes, ts, ends)
+}
+
+/// [`curve_params`] with AVX-512: a [`fill`]'s stores are a vector each
+/// (with SSE2, four).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn curve_params_avx512(plan: &Plan, samples: usize, fits: &Fits, c: &[[Vec4; 4]], lanes: &mut Lanes, ts: &mut Vec<f32>, ends: &mut Vec<usize>) -> Option<()> {
+    curve_params_any(plan, samples, fits, c, lanes, ts, ends)
+}
+
 // Segment by segment over several per-segment arrays.
 #[allow(clippy::needless_range_loop)]
-pub(crate) fn curve_params(plan: &Plan, samples: usize, fits: &Fits, c: &[[Vec4; 4]], lanes: &mut Lanes, ts: &mut Vec<f32>, ends: &mut Vec<usize>) -> Option<()> {
+#[inline(always)]
+fn curve_params_any(plan: &Plan, samples: usize, fits: &Fits, c: &[[Vec4; 4]], lanes: &mut Lanes, ts: &mut Vec<f32>, ends: &mut Vec<usize>) -> Option<()> {
     let m = fits.lengths.len();
     let length: f64 = fits.lengths.iter().sum();
     let (step, count) = plan.progression(length);
@@ -448,51 +483,54 @@ pub(crate) fn curve_params(plan: &Plan, samples: usize, fits: &Fits, c: &[[Vec4;
     }
     ts.clear();
     ts.resize(samples, 0.0);
+    // Each segment's samples' end first, in a pass of its own: each count
+    // waits on a product, two conversions and compares, which overlap
+    // across segments here instead of stalling each segment's fill.
     ends.clear();
-    lanes.n = 0;
     let per_step = 1.0 / step;
-    let (mut start, mut k0) = (0.0f64, 0u64);
+    let mut end = 0.0f64;
     for i in 0..m {
-        let end = start + fits.lengths[i];
-        let k1 = if i + 1 == m { count } else { crate::table::samples_before(end, step, per_step, count) };
+        end += fits.lengths[i];
+        ends.push(if i + 1 == m { count } else { crate::table::samples_before(end, step, per_step, count) } as usize);
+    }
+    lanes.n = 0;
+    let (mut start, mut k0) = (0.0f64, 0usize);
+    for i in 0..m {
+        let k1 = ends[i];
         match fits.polys_of(i) {
             [p] => {
-                // The segment's samples into the window's next lanes, as
-                // many as fit at a time.
+                // The segment's samples into the window's next lanes,
+                // a chunk at a time.
                 let mut k = k0;
                 while k < k1 {
-                    if lanes.n == WINDOW {
+                    if lanes.n + CHUNK > WINDOW {
                         lanes.flush(ts);
                     }
-                    let (l, take) = (lanes.n, ((k1 - k) as usize).min(WINDOW - lanes.n));
-                    fill(lanes, l, take, k, step, start, p);
-                    lanes.n += take;
-                    k += take as u64;
+                    let take = (k1 - k).min(CHUNK);
+                    fill(lanes, take, k, step, start, p);
+                    k += take;
                 }
             }
             [] => {
                 // Panels.
                 lanes.targets.clear();
                 lanes.targets.extend((k0..k1).map(|k| (k as f64 * step - start) as f32));
-                let out = &mut ts[k0 as usize..k1 as usize];
-                super::solve_block(&c[i], &lanes.targets, fits.panels_of(i), out);
+                super::solve_block(&c[i], &lanes.targets, fits.panels_of(i), &mut ts[k0..k1]);
             }
             ps => {
                 // Halves: each sample's piece, the last that starts at or
                 // before it.
                 for k in k0..k1 {
-                    if lanes.n == WINDOW {
+                    if lanes.n + CHUNK > WINDOW {
                         lanes.flush(ts);
                     }
                     let s = k as f64 * step - start;
                     let p = ps[ps.iter().rposition(|p| p.s0 <= s).unwrap_or(0)];
-                    fill(lanes, lanes.n, 1, k, step, start + p.s0, &p);
-                    lanes.n += 1;
+                    fill(lanes, 1, k, step, start + p.s0, &p);
                 }
             }
         }
-        ends.push(k1 as usize);
-        (start, k0) = (end, k1);
+        (start, k0) = (start + fits.lengths[i], k1);
     }
     lanes.flush(ts);
     // The end of the curve, exactly.
@@ -572,22 +610,26 @@ pub fn params(curve: &Curve, plan: &Plan) -> Result<Vec<(usize, f64)>> {
     Ok(out)
 }
 
-/// Lanes `l .. l + take` of `lanes`: samples `k ..` in piece `p`, which
-/// starts at arc length `start` along the curve.
-#[allow(clippy::too_many_arguments)]
+/// The window's next `take` lanes (at most [`CHUNK`]): samples `k ..` in
+/// piece `p`, which starts at arc length `start` along the curve. Writes a
+/// whole chunk, fixed-length stores instead of loops over `take`: lanes
+/// past `take` are the next fill's or past the window's end.
 #[inline(always)]
-fn fill(lanes: &mut Lanes, l: usize, take: usize, k: u64, step: f64, start: f64, p: &Poly) {
-    let end = (l + take).min(WINDOW);
-    for (q, (u, n)) in lanes.u[l..end].iter_mut().zip(&mut lanes.k[l..end]).enumerate() {
-        let k = k + q as u64;
-        *u = ((k as f64 * step - start) * p.unit) as f32;
-        *n = k as u32;
+fn fill(lanes: &mut Lanes, take: usize, k: usize, step: f64, start: f64, p: &Poly) {
+    let l = lanes.n;
+    let chunk = l..l + CHUNK;
+    // k + q exactly in f64 (k < 2³²), without u64's conversion sequence.
+    let k0 = k as u32;
+    for (q, (u, n)) in lanes.u[chunk.clone()].iter_mut().zip(&mut lanes.k[chunk.clone()]).enumerate() {
+        *u = (((f64::from(k0) + q as f64) * step - start) * p.unit) as f32;
+        *n = k0 + q as u32;
     }
     for (lane, &c) in lanes.b.iter_mut().zip(&p.b) {
-        lane[l..end].fill(c);
+        lane[chunk.clone()].fill(c);
     }
-    lanes.t0[l..end].fill(p.t0);
-    lanes.dt[l..end].fill(p.dt);
+    lanes.t0[chunk.clone()].fill(p.t0);
+    lanes.dt[chunk].fill(p.dt);
+    lanes.n += take;
 }
 
 #[cfg(test)]
