@@ -118,23 +118,34 @@ const fn fit_matrix() -> [[f64; 8]; 9] {
 /// solve's own bound (`8·2⁻²⁴` of the segment's speed bound).
 pub const CHECK: f64 = 1e-7;
 
-/// Halvings of a segment at most before it takes panels instead (its
-/// pieces then a quarter of it). Fitted whole only, 3.2 % of hair's
-/// segments took the panels' walk and solve (9 % of the batch's profile);
-/// with halves, the walk left the profile (segments the kink test does not
-/// clear, 328 of hair's 3.1 M, still take it).
-const FIT_DEPTH: u32 = 2;
+/// The pieces of a segment that misses [`CHECK`] whole, as `[t0, t1]`:
+/// its halves, then each half's halves. A half that misses it too takes
+/// its quarters; where a quarter misses it, the segment takes panels.
+/// Fitted whole only, 3.2 % of hair's segments took the panels' walk and
+/// solve (9 % of the batch's profile); with halves, the walk left the
+/// profile (segments the kink test does not clear, 328 of hair's 3.1 M,
+/// still take it). All six are fitted at once, in one call's lanes: one
+/// piece at a time, the fits of hair's halved segments were 7 % of the
+/// batch.
+const PIECES: [(f64, f64); WHOLE_LANES] = [(0.0, 0.5), (0.5, 1.0), (0.0, 0.25), (0.25, 0.5), (0.5, 0.75), (0.75, 1.0), (0.0, 1.0), (0.0, 1.0)];
 
 /// A piece `[t0, t0 + dt]` of a segment and its polynomial: `S / length`
 /// of the piece in its own `x` (then `S(1) = 1` to rounding), the length
 /// from the segment's start to `t0`, and the reciprocal of its own.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Default)]
 struct Poly {
     t0: f32,
     dt: f32,
     s0: f64,
     unit: f64,
     b: [f32; 9],
+    /// The start of Newton's steps, `x(u) ≈ −1 + a₁u + a₂u² + a₃u³`: the
+    /// cubic that meets the inverse of `S` at both ends with its slopes
+    /// `1 / S'` there (Hermite's). From `x = 2u − 1`, hair's samples
+    /// took three steps; from this, a chunk of lanes takes 1.45 on
+    /// average. A slope that is not positive and finite (a speed near 0
+    /// at an end) leaves the straight start.
+    start: [f32; 3],
 }
 
 /// A curve's segments as [`curve_params`] takes them: each one's length,
@@ -152,10 +163,6 @@ pub(crate) struct Fits {
     panels: Vec<[f32; 2]>,
     ends: Vec<usize>,
     walk: Vec<[f64; 2]>,
-    halves: Vec<(f64, f64, u32)>,
-    /// The length of the pieces of the segment [`Fits::halved`] last
-    /// fitted.
-    halves_length: f64,
 }
 
 impl Fits {
@@ -169,23 +176,13 @@ impl Fits {
         self.ends.clear();
         for block in segments.chunks(WHOLE_LANES) {
             let (cs, units) = normalized_block(block);
-            let (b, lengths, kept, clear) = fit_lanes(&cs);
-            // `S / length` in f32 and the reciprocal lengths, in lanes.
-            let mut unit = [0.0f64; WHOLE_LANES];
-            let mut scaled = [[0.0f32; 9]; WHOLE_LANES];
-            for l in 0..WHOLE_LANES {
-                let inverse = 1.0 / lengths[l];
-                unit[l] = inverse / units[l];
-                for j in 0..9 {
-                    scaled[l][j] = (b[j][l] * inverse) as f32;
-                }
-            }
+            let whole = fit_lanes(&cs, &[0.5; WHOLE_LANES], &[0.5; WHOLE_LANES], &[f64::NAN; WHOLE_LANES], &units);
             for k in 0..block.len() {
-                if kept[k] {
-                    self.polys.push(Poly { t0: 0.0, dt: 1.0, s0: 0.0, unit: unit[k], b: scaled[k] });
-                    self.lengths.push(lengths[k] * units[k]);
-                } else if clear[k] && self.halved(&cs[k], lengths[k], units[k]) {
-                    self.lengths.push(self.halves_length);
+                if whole.kept[k] {
+                    self.polys.push(whole.polys[k]);
+                    self.lengths.push(whole.lengths[k] * units[k]);
+                } else if let Some(length) = whole.clear[k].then(|| self.pieces(&cs[k], whole.lengths[k], units[k])).flatten() {
+                    self.lengths.push(length);
                 } else {
                     // The ready table's panels (`panels`, the same bits).
                     self.walk.clear();
@@ -202,33 +199,27 @@ impl Fits {
     }
 
     /// Segment `c` (normalized by `scale`, of about `length` in those
-    /// units) in halves, each halved again where it misses [`CHECK`] of
-    /// `length`, to [`FIT_DEPTH`]: its polynomials pushed (their lengths
-    /// times `scale`), and true; false (nothing pushed) where a piece at the
-    /// last depth misses it still.
-    fn halved(&mut self, c: &[DVec4; 4], length: f64, scale: f64) -> bool {
+    /// units) in [`PIECES`]: their polynomials pushed, and the segment's
+    /// length (the pieces' times `scale`); `None` (nothing pushed) where a
+    /// quarter misses [`CHECK`] of `length`.
+    fn pieces(&mut self, c: &[DVec4; 4], length: f64, scale: f64) -> Option<f64> {
+        let fitted = fit_lanes(&[*c; WHOLE_LANES], &PIECES.map(|(a, b)| 0.5 * (a + b)), &PIECES.map(|(a, b)| 0.5 * (b - a)), &[length; WHOLE_LANES], &[scale; WHOLE_LANES]);
         let first = self.polys.len();
-        self.halves.clear();
-        self.halves.push((0.5, 1.0, 1));
-        self.halves.push((0.0, 0.5, 1));
         let mut s0 = 0.0;
-        while let Some((a, b, depth)) = self.halves.pop() {
-            let (mid, half) = (0.5 * (a + b), 0.5 * (b - a));
-            let (p, len, kept, _) = fit_lanes_any::<1>(&[*c], &[mid], &[half], &[length]);
-            if kept[0] {
-                let unit = 1.0 / len[0];
-                self.polys.push(Poly { t0: a as f32, dt: (b - a) as f32, s0, unit: unit / scale, b: std::array::from_fn(|j| (p[j][0] * unit) as f32) });
-                s0 += len[0] * scale;
-            } else if depth < FIT_DEPTH {
-                self.halves.push((mid, b, depth + 1));
-                self.halves.push((a, mid, depth + 1));
-            } else {
-                self.polys.truncate(first);
-                return false;
+        for half in 0..2 {
+            let quarters = [2 + 2 * half, 3 + 2 * half];
+            let pieces: &[usize] = if fitted.kept[half] { std::slice::from_ref(&half) } else { &quarters };
+            for &k in pieces {
+                if !fitted.kept[k] {
+                    self.polys.truncate(first);
+                    return None;
+                }
+                let (a, b) = PIECES[k];
+                self.polys.push(Poly { t0: a as f32, dt: (b - a) as f32, s0, ..fitted.polys[k] });
+                s0 += fitted.lengths[k] * scale;
             }
         }
-        self.halves_length = s0;
-        true
+        Some(s0)
     }
 
     /// The panels of segment `i` (empty where it keeps polynomials).
@@ -242,34 +233,41 @@ impl Fits {
     }
 }
 
-/// What [`fit_lanes_any`] gives each lane.
-type Fitted<const L: usize> = ([[f64; L]; 9], [f64; L], [bool; L], [bool; L]);
+/// What [`fit_lanes`] gives each lane: its piece's polynomial (as a
+/// whole segment's, `t0 = 0`, `dt = 1`, `s0 = 0`), `S(1)`, whether the
+/// piece keeps it, and whether the segment is clear of kinks.
+struct Fitted<const L: usize> {
+    polys: [Poly; L],
+    lengths: [f64; L],
+    kept: [bool; L],
+    clear: [bool; L],
+}
 
-/// [`fit_lanes_any`] of whole segments.
-fn fit_lanes(cs: &[[DVec4; 4]; WHOLE_LANES]) -> Fitted<WHOLE_LANES> {
+/// [`fit_lanes_any`] with AVX-512 where the machine has it.
+fn fit_lanes(cs: &[[DVec4; 4]; WHOLE_LANES], mid: &[f64; WHOLE_LANES], half: &[f64; WHOLE_LANES], length: &[f64; WHOLE_LANES], scale: &[f64; WHOLE_LANES]) -> Fitted<WHOLE_LANES> {
     #[cfg(target_arch = "x86_64")]
     if std::is_x86_feature_detected!("avx512f") {
         // SAFETY: the feature was detected at run time.
-        return unsafe { fit_lanes_avx512(cs) };
+        return unsafe { fit_lanes_avx512(cs, mid, half, length, scale) };
     }
-    fit_lanes_any(cs, &[0.5; WHOLE_LANES], &[0.5; WHOLE_LANES], &[f64::NAN; WHOLE_LANES])
+    fit_lanes_any(cs, mid, half, length, scale)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-unsafe fn fit_lanes_avx512(cs: &[[DVec4; 4]; WHOLE_LANES]) -> Fitted<WHOLE_LANES> {
-    fit_lanes_any(cs, &[0.5; WHOLE_LANES], &[0.5; WHOLE_LANES], &[f64::NAN; WHOLE_LANES])
+unsafe fn fit_lanes_avx512(cs: &[[DVec4; 4]; WHOLE_LANES], mid: &[f64; WHOLE_LANES], half: &[f64; WHOLE_LANES], length: &[f64; WHOLE_LANES], scale: &[f64; WHOLE_LANES]) -> Fitted<WHOLE_LANES> {
+    fit_lanes_any(cs, mid, half, length, scale)
 }
 
 /// The polynomials `S` of each lane's normalized coefficients over `[mid
-/// − half, mid + half]`: their coefficients, `S(1)`, whether the piece
-/// keeps it ([`CHECK`] of the segment's `length`, where NaN means the
-/// piece's own; a positive finite length; clear of kinks), and whether the
-/// segment is clear of kinks.
+/// − half, mid + half]`, their reciprocal lengths divided by the lane's
+/// `scale` (the normalization's unit), and whether each piece keeps its
+/// polynomial ([`CHECK`] of the segment's `length`, where NaN means the
+/// piece's own; a positive finite length; clear of kinks).
 // Indices, not iterators: each loop runs over lanes of several arrays.
 #[allow(clippy::needless_range_loop)]
 #[inline(always)]
-fn fit_lanes_any<const L: usize>(cs: &[[DVec4; 4]; L], mid: &[f64; L], half: &[f64; L], length: &[f64; L]) -> Fitted<L> {
+fn fit_lanes_any<const L: usize>(cs: &[[DVec4; 4]; L], mid: &[f64; L], half: &[f64; L], length: &[f64; L], scale: &[f64; L]) -> Fitted<L> {
     // |p'(mid + half·x)|², whose nodes come in pairs ±x (see `rules`);
     // the speeds times the piece's width, the derivative of its t in x.
     let ds = derivatives(cs);
@@ -286,26 +284,51 @@ fn fit_lanes_any<const L: usize>(cs: &[[DVec4; 4]; L], mid: &[f64; L], half: &[f
         }
     }
     let clear = clear_of_kinks_in(&ds);
-    let (mut own, mut scale) = ([0.0f64; L], [0.0f64; L]);
+    let (mut own, mut within) = ([0.0f64; L], [0.0f64; L]);
     let mut kept = [false; L];
     for l in 0..L {
         for j in 0..9 {
             own[l] += b[j][l];
         }
         kept[l] = clear[l] & (slowest[l] > 0.0) & (own[l] > 0.0) & (own[l] < f64::INFINITY);
-        scale[l] = if length[l].is_nan() { own[l] } else { length[l] };
+        within[l] = CHECK * if length[l].is_nan() { own[l] } else { length[l] };
+    }
+    // The coefficients of S', once.
+    let mut db = [[0.0f64; L]; 8];
+    for j in 0..8 {
+        for l in 0..L {
+            db[j][l] = (j + 1) as f64 * b[j + 1][l];
+        }
     }
     for x in [-GL5[2].0, -GL5[1].0, GL5[0].0, GL5[1].0, GL5[2].0] {
         for l in 0..L {
             // S'(x) by Horner; P = 2 S'.
-            let mut d = 8.0 * b[8][l];
-            for j in (1..8).rev() {
-                d = d * x + j as f64 * b[j][l];
+            let mut d = db[7][l];
+            for j in (0..7).rev() {
+                d = d * x + db[j][l];
             }
-            kept[l] &= (2.0 * d - 2.0 * half[l] * speed(&q, x, l)).abs() <= CHECK * scale[l];
+            kept[l] &= (2.0 * d - 2.0 * half[l] * speed(&q, x, l)).abs() <= within[l];
         }
     }
-    (b, own, kept, clear)
+    // `S / length` in f32, its slopes at both ends and the start.
+    let mut polys = [Poly::default(); L];
+    for l in 0..L {
+        let inverse = 1.0 / own[l];
+        let (mut right, mut left) = (0.0f64, 0.0f64);
+        for j in (1..9).rev() {
+            right += j as f64 * b[j][l];
+            left = -left + j as f64 * b[j][l];
+        }
+        let (m0, m1) = ((own[l] / left) as f32, (own[l] / right) as f32);
+        let fine = (m0 > 0.0) & (m0 < f32::INFINITY) & (m1 > 0.0) & (m1 < f32::INFINITY);
+        polys[l].start = if fine { [m0, 6.0 - 2.0 * m0 - m1, m0 + m1 - 4.0] } else { [2.0, 0.0, 0.0] };
+        polys[l].unit = inverse / scale[l];
+        polys[l].dt = 1.0;
+        for j in 0..9 {
+            polys[l].b[j] = (b[j][l] * inverse) as f32;
+        }
+    }
+    Fitted { polys, lengths: own, kept, clear }
 }
 
 /// `|p'|` at `x` of lane `l` from its quartic `q` (NaN stays NaN;
@@ -369,7 +392,7 @@ impl Lanes {
     }
 }
 
-/// Newton's steps on each lane's `S(x) = u` from `x = 2u − 1`, each lane
+/// Newton's steps on each lane's `S(x) = u` from its start ([`start`]), each lane
 /// stopping after a step shorter than [`CONVERGED`] of the segment (`2·`
 /// that in `x`), so that its `t` is its own whatever the other lanes;
 /// a lane that has not stopped after [`F32_ITERATIONS`] steps is bisected
@@ -410,21 +433,31 @@ fn solve_any(lanes: &mut Lanes) {
     // Whole chunks, the lanes past `n` done from the start.
     let (live, n) = (*n, n.next_multiple_of(CHUNK).min(WINDOW));
     let mut done = [false; WINDOW];
-    for l in 0..n {
-        done[l] = l >= live;
-        x[l] = (2.0 * u[l] - 1.0).clamp(-1.0, 1.0);
+    for l in live..n {
+        done[l] = true;
     }
+    // Each chunk steps until all its lanes are done (a chunk's lanes are
+    // a segment or two: most stop after two steps, a few need three).
+    let mut chunks_done = [false; WINDOW / CHUNK];
     let tolerance = 2.0 * CONVERGED;
     for _ in 0..F32_ITERATIONS {
         let mut all = true;
-        for l in 0..n {
-            let (s, d) = horner(b, x[l], l);
-            let next = (x[l] - (s - u[l]) / d).clamp(-1.0, 1.0);
-            // NaN (a zero S') is not a step shorter than the tolerance.
-            let stop = (next - x[l]).abs() <= tolerance;
-            x[l] = if done[l] { x[l] } else { next };
-            done[l] |= stop;
-            all &= done[l];
+        for c in 0..n / CHUNK {
+            if chunks_done[c] {
+                continue;
+            }
+            let mut chunk = true;
+            for l in c * CHUNK..(c + 1) * CHUNK {
+                let (s, d) = horner(b, x[l], l);
+                let next = (x[l] - (s - u[l]) / d).clamp(-1.0, 1.0);
+                // NaN (a zero S') is not a step shorter than the tolerance.
+                let stop = (next - x[l]).abs() <= tolerance;
+                x[l] = if done[l] { x[l] } else { next };
+                done[l] |= stop;
+                chunk &= done[l];
+            }
+            chunks_done[c] = chunk;
+            all &= chunk;
         }
         if all {
             return;
@@ -518,15 +551,23 @@ fn curve_params_any(plan: &Plan, samples: usize, fits: &Fits, c: &[[Vec4; 4]], l
                 super::solve_block(&c[i], &lanes.targets, fits.panels_of(i), &mut ts[k0..k1]);
             }
             ps => {
-                // Halves: each sample's piece, the last that starts at or
-                // before it.
-                for k in k0..k1 {
+                // Pieces: each sample's, the last that starts at or before
+                // it; a run of samples in one piece, a chunk at a time.
+                let (mut k, mut j) = (k0, 0);
+                let starts_after = |j: usize, k: usize| ps.get(j + 1).is_some_and(|p| p.s0 <= k as f64 * step - start);
+                while k < k1 {
+                    while starts_after(j, k) {
+                        j += 1;
+                    }
+                    let mut end = k + 1;
+                    while end < k1 && end - k < CHUNK && !starts_after(j, end) {
+                        end += 1;
+                    }
                     if lanes.n + CHUNK > WINDOW {
                         lanes.flush(ts);
                     }
-                    let s = k as f64 * step - start;
-                    let p = ps[ps.iter().rposition(|p| p.s0 <= s).unwrap_or(0)];
-                    fill(lanes, 1, k, step, start + p.s0, &p);
+                    fill(lanes, end - k, k, step, start + ps[j].s0, &ps[j]);
+                    k = end;
                 }
             }
         }
@@ -620,8 +661,10 @@ fn fill(lanes: &mut Lanes, take: usize, k: usize, step: f64, start: f64, p: &Pol
     let chunk = l..l + CHUNK;
     // k + q exactly in f64 (k < 2³²), without u64's conversion sequence.
     let k0 = k as u32;
-    for (q, (u, n)) in lanes.u[chunk.clone()].iter_mut().zip(&mut lanes.k[chunk.clone()]).enumerate() {
+    let [a1, a2, a3] = p.start;
+    for (q, ((u, x), n)) in lanes.u[chunk.clone()].iter_mut().zip(&mut lanes.x[chunk.clone()]).zip(&mut lanes.k[chunk.clone()]).enumerate() {
         *u = (((f64::from(k0) + q as f64) * step - start) * p.unit) as f32;
+        *x = (-1.0 + *u * (a1 + *u * (a2 + *u * a3))).clamp(-1.0, 1.0);
         *n = k0 + q as u32;
     }
     for (lane, &c) in lanes.b.iter_mut().zip(&p.b) {
