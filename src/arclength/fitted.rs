@@ -141,9 +141,9 @@ struct Poly {
     b: [f32; 9],
     /// The start of Newton's steps, `x(u) ≈ −1 + a₁u + a₂u² + a₃u³`: the
     /// cubic that meets the inverse of `S` at both ends with its slopes
-    /// `1 / S'` there (Hermite's). From `x = 2u − 1`, hair's samples
-    /// took three steps; from this, a chunk of lanes takes 1.45 on
-    /// average. A slope that is not positive and finite (a speed near 0
+    /// `1 / S'` there (Hermite's). From `x = 2u − 1`, a window of 256 of
+    /// hair's samples took three steps; from this, a chunk of 16 takes 1.45
+    /// on average. A slope that is not positive and finite (a speed near 0
     /// at an end) leaves the straight start.
     start: [f32; 3],
 }
