@@ -392,9 +392,10 @@ impl Lanes {
     }
 }
 
-/// Newton's steps on each lane's `S(x) = u` from its start ([`start`]), each lane
-/// stopping after a step shorter than [`CONVERGED`] of the segment (`2·`
-/// that in `x`), so that its `t` is its own whatever the other lanes;
+/// Newton's steps on each lane's `S(x) = u` from its start
+/// ([`Poly::start`]), each lane stopping after a step shorter than
+/// [`CONVERGED`] of the segment (`2·` that in `x`), so that its `t` is its
+/// own whatever the other lanes;
 /// a lane that has not stopped after [`F32_ITERATIONS`] steps is bisected
 /// (no segment that keeps its polynomial has needed it in the tests).
 fn solve(lanes: &mut Lanes) {
@@ -437,7 +438,7 @@ fn solve_any(lanes: &mut Lanes) {
         done[l] = true;
     }
     // Each chunk steps until all its lanes are done (a chunk's lanes are
-    // a segment or two: most stop after two steps, a few need three).
+    // a segment or two; on hair a chunk takes 1.45 steps on average).
     let mut chunks_done = [false; WINDOW / CHUNK];
     let tolerance = 2.0 * CONVERGED;
     for _ in 0..F32_ITERATIONS {
