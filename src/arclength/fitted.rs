@@ -290,7 +290,10 @@ fn fit_lanes_any<const L: usize>(cs: &[[DVec4; 4]; L], mid: &[f64; L], half: &[f
         for j in 0..9 {
             own[l] += b[j][l];
         }
-        kept[l] = clear[l] & (slowest[l] > 0.0) & (own[l] > 0.0) & (own[l] < f64::INFINITY);
+        // `<= MAX`, not `< INFINITY`: LLVM turned `0 < x < ∞` into a
+        // test of x's class, which it lowered a lane at a time in integer
+        // registers (160 of this function's 865 instructions).
+        kept[l] = clear[l] & (slowest[l] > 0.0) & (own[l] > 0.0) & (own[l] <= f64::MAX);
         within[l] = CHECK * if length[l].is_nan() { own[l] } else { length[l] };
     }
     // The coefficients of S', once.
@@ -320,7 +323,7 @@ fn fit_lanes_any<const L: usize>(cs: &[[DVec4; 4]; L], mid: &[f64; L], half: &[f
             left = -left + j as f64 * b[j][l];
         }
         let (m0, m1) = ((own[l] / left) as f32, (own[l] / right) as f32);
-        let fine = (m0 > 0.0) & (m0 < f32::INFINITY) & (m1 > 0.0) & (m1 < f32::INFINITY);
+        let fine = (m0 > 0.0) & (m0 <= f32::MAX) & (m1 > 0.0) & (m1 <= f32::MAX);
         polys[l].start = if fine { [m0, 6.0 - 2.0 * m0 - m1, m0 + m1 - 4.0] } else { [2.0, 0.0, 0.0] };
         polys[l].unit = inverse / scale[l];
         polys[l].dt = 1.0;
