@@ -126,7 +126,7 @@ pub const CHECK: f64 = 1e-7;
 /// profile (segments the kink test does not clear, 328 of hair's 3.1 M,
 /// still take it). All six are fitted at once, in one call's lanes: one
 /// piece at a time, the fits of hair's halved segments were 7 % of the
-/// batch.
+/// batch. (The last two lanes repeat the whole segment, and are not read.)
 const PIECES: [(f64, f64); WHOLE_LANES] = [(0.0, 0.5), (0.5, 1.0), (0.0, 0.25), (0.25, 0.5), (0.5, 0.75), (0.75, 1.0), (0.0, 1.0), (0.0, 1.0)];
 
 /// A piece `[t0, t0 + dt]` of a segment and its polynomial: `S / length`
@@ -317,10 +317,11 @@ fn fit_lanes_any<const L: usize>(cs: &[[DVec4; 4]; L], mid: &[f64; L], half: &[f
     let mut polys = [Poly::default(); L];
     for l in 0..L {
         let inverse = 1.0 / own[l];
+        // S'(1) and S'(−1) from the coefficients of S' above.
         let (mut right, mut left) = (0.0f64, 0.0f64);
-        for j in (1..9).rev() {
-            right += j as f64 * b[j][l];
-            left = -left + j as f64 * b[j][l];
+        for j in (0..8).rev() {
+            right += db[j][l];
+            left = -left + db[j][l];
         }
         let (m0, m1) = ((own[l] / left) as f32, (own[l] / right) as f32);
         let fine = (m0 > 0.0) & (m0 <= f32::MAX) & (m1 > 0.0) & (m1 <= f32::MAX);
@@ -535,19 +536,7 @@ fn curve_params_any(plan: &Plan, samples: usize, fits: &Fits, c: &[[Vec4; 4]], l
     for i in 0..m {
         let k1 = ends[i];
         match fits.polys_of(i) {
-            [p] => {
-                // The segment's samples into the window's next lanes,
-                // a chunk at a time.
-                let mut k = k0;
-                while k < k1 {
-                    if lanes.n + CHUNK > WINDOW {
-                        lanes.flush(ts);
-                    }
-                    let take = (k1 - k).min(CHUNK);
-                    fill(lanes, take, k, step, start, p);
-                    k += take;
-                }
-            }
+            [p] => fill_run(lanes, ts, p, k0..k1, step, start),
             [] => {
                 // Panels.
                 lanes.targets.clear();
@@ -556,7 +545,7 @@ fn curve_params_any(plan: &Plan, samples: usize, fits: &Fits, c: &[[Vec4; 4]], l
             }
             ps => {
                 // Pieces: each sample's, the last that starts at or before
-                // it; a run of samples in one piece, a chunk at a time.
+                // it; the run of samples in each piece.
                 let (mut k, mut j) = (k0, 0);
                 let starts_after = |j: usize, k: usize| ps.get(j + 1).is_some_and(|p| p.s0 <= k as f64 * step - start);
                 while k < k1 {
@@ -564,13 +553,10 @@ fn curve_params_any(plan: &Plan, samples: usize, fits: &Fits, c: &[[Vec4; 4]], l
                         j += 1;
                     }
                     let mut end = k + 1;
-                    while end < k1 && end - k < CHUNK && !starts_after(j, end) {
+                    while end < k1 && !starts_after(j, end) {
                         end += 1;
                     }
-                    if lanes.n + CHUNK > WINDOW {
-                        lanes.flush(ts);
-                    }
-                    fill(lanes, end - k, k, step, start + ps[j].s0, &ps[j]);
+                    fill_run(lanes, ts, &ps[j], k..end, step, start + ps[j].s0);
                     k = end;
                 }
             }
@@ -653,6 +639,22 @@ pub fn params(curve: &Curve, plan: &Plan) -> Result<Vec<(usize, f64)>> {
         out.extend((0..table.segments[r].count).map(|j| (segment, p.t(j))));
     }
     Ok(out)
+}
+
+/// Samples `run` in piece `p`, which starts at arc length `start` along
+/// the curve, into the window's next lanes a chunk at a time, the window
+/// solved into `ts` whenever a chunk would not fit.
+#[inline(always)]
+fn fill_run(lanes: &mut Lanes, ts: &mut [f32], p: &Poly, run: std::ops::Range<usize>, step: f64, start: f64) {
+    let mut k = run.start;
+    while k < run.end {
+        if lanes.n + CHUNK > WINDOW {
+            lanes.flush(ts);
+        }
+        let take = (run.end - k).min(CHUNK);
+        fill(lanes, take, k, step, start, p);
+        k += take;
+    }
 }
 
 /// The window's next `take` lanes (at most [`CHUNK`]): samples `k ..` in
